@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.22)
+project(ptsim VERSION 0.1.0 LANGUAGES C CXX)
+
+# ptsim: simulation engine for prescribed-time control (Polyakov & Krstic).
+# One CMake target per engine module (engine/<module>/CMakeLists.txt); dependencies point one way:
+#   math <- design <- {control, plant} <- simulation <- {scenario, io} <- sweep <- cli
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PTSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PTSIM_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(PTSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(PTSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 CONFIG REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# CSDP (Debian libsdp-dev) ships a library and headers but no CMake config.
+find_path(CSDP_INCLUDE_DIR csdp/declarations.h REQUIRED)
+find_library(CSDP_LIBRARY NAMES sdp REQUIRED)
+find_package(LAPACK REQUIRED)
+add_library(csdp::csdp UNKNOWN IMPORTED)
+set_target_properties(csdp::csdp PROPERTIES
+  IMPORTED_LOCATION "${CSDP_LIBRARY}"
+  INTERFACE_INCLUDE_DIRECTORIES "${CSDP_INCLUDE_DIR}"
+  INTERFACE_COMPILE_DEFINITIONS "NOSHORTS"
+  INTERFACE_LINK_LIBRARIES "${LAPACK_LIBRARIES};m")
+
+# Build metadata recorded in every output file.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE PTSIM_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT PTSIM_GIT_REVISION)
+  set(PTSIM_GIT_REVISION "unknown")
+endif()
+
+function(ptsim_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+endfunction()
+
+add_subdirectory(engine)
+
+if(PTSIM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(PTSIM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

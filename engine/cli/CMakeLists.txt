@@ -1,0 +1,11 @@
+# ptsim_cli: the `ptsim` command-line program; one file per subcommand.
+add_library(ptsim_cli_commands design_command.cpp)
+target_link_libraries(ptsim_cli_commands PUBLIC ptsim_io CLI11::CLI11)
+ptsim_warnings(ptsim_cli_commands)
+
+add_executable(ptsim main.cpp)
+target_link_libraries(ptsim PRIVATE ptsim_cli_commands)
+target_compile_definitions(ptsim PRIVATE PTSIM_VERSION="${PROJECT_VERSION}"
+                           PTSIM_GIT_REVISION="${PTSIM_GIT_REVISION}")
+ptsim_warnings(ptsim)
+set_target_properties(ptsim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

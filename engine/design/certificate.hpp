@@ -1,0 +1,45 @@
+#pragma once
+// Certificate of a prescribed-time design: the residual of every equation of Theorem 1 (parts 1-2)
+// and the margins of every inequality, computed from the matrices alone (independently of how
+// they were found). Residuals are Frobenius norms relative to max(1, scale of the data).
+
+#include <string>
+#include <vector>
+
+#include "math/linalg.hpp"
+
+namespace ptsim::design {
+
+struct Certificate {
+  // eq. Y_0G_0
+  double residual_sylvester = 0;     // ||A G0 - G0 A + B Y0 - A|| / max(1, ||A||)
+  double residual_G0B = 0;           // ||G0 B|| / max(1, ||B||)
+  // eq. hom_A0
+  double residual_homogeneity = 0;   // ||A0 G_d - (G_d - I) A0|| / max(1, ||A0|| ||G_d||)
+  double residual_GdB = 0;           // ||G_d B - B|| / max(1, ||B||)
+  // eq. LMI_Rn (equality part)
+  double residual_lmi = 0;           // ||A0 X + X A0^T + BY + Y^T B^T + G_d X + X G_d^T|| / scale
+  double residual_K = 0;             // ||K X - Y|| / max(1, ||Y||)
+  // inequalities
+  double lambda_min_X = 0;           // > 0 required
+  double lambda_min_GdX = 0;         // lambda_min(G_d X + X G_d^T) > 0 required
+  double min_real_eig_Gd = 0;        // > 0 required (anti-Hurwitz)
+  double max_abs_real_eig_M = 0;     // M = A0 + B K + G_d: purely imaginary spectrum expected
+  // conditioning
+  double cond_X = 0;
+  double cond_G0_minus_I = 0;        // finite required (G0 - I invertible)
+  double cond_eigenbasis_Gd = 0;     // cond(V), G_d = V diag V^{-1}
+
+  // Thresholds used by valid(): residuals <= residual_tolerance, margins > 0.
+  static constexpr double kResidualTolerance = 1e-9;
+  bool valid(double residual_tolerance = kResidualTolerance) const;
+  // Names of the failing checks (empty if valid).
+  std::vector<std::string> failures(double residual_tolerance = kResidualTolerance) const;
+};
+
+// Computes every field from the design's matrices.
+Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Matrix& G0,
+                    const math::Matrix& Y0, const math::Matrix& Gd, const math::Matrix& K0,
+                    const math::Matrix& X, const math::Matrix& Y, const math::Matrix& K);
+
+}  // namespace ptsim::design

@@ -1,0 +1,25 @@
+#pragma once
+// Thin wrapper around CSDP (Debian libsdp-dev) for the one semidefinite program the design solves
+// (see prescribed_time_design.hpp). CSDP is a primal-dual interior-point solver for
+//   max tr(C Z)  s.t.  tr(A_i Z) = a_i,  Z >= 0  (Z block diagonal).
+// Every CSDP call lives in lmi_sdp.cpp; its console output is captured, not printed.
+
+#include <string>
+
+#include "math/linalg.hpp"
+
+namespace ptsim::design {
+
+struct LmiSolution {
+  math::Matrix X;       // the minimiser (in the coordinates of the problem data)
+  double kappa = 0;     // objective value (condition bound)
+  int status = 0;       // CSDP return code (0 = solved)
+  std::string message;  // CSDP's meaning of the status
+};
+
+// Solves  min kappa  s.t.  L(X)_{tail} = 0,  X >= I,  kappa I - X >= 0,  G X + X G^T >= I,
+// where L(X) = F X + X F^T, F = A0 + G, and "tail" is the trailing (n-r) x (n-r) block
+// (the rows and columns that B Y + Y^T B^T cannot reach when B = [B1; 0], B1 r x r).
+LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int r);
+
+}  // namespace ptsim::design

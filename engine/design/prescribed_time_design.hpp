@@ -1,0 +1,74 @@
+#pragma once
+// Gain design of Theorem thm:PT_hom_control, parts 1-2, for a controllable pair (A, B), and the
+// prescribed-time scaling used by the feedbacks u_pt, u_ct, u_fxt (eqs. PT_hom_control,
+// PT_hom_control_robust, FxT_hom_control).
+//
+// Part 1 (eq. Y_0G_0, gen_Gd, hom_A0), mu = -1:
+//   A G0 - G0 A + B Y0 = A,  G0 B = 0,  G_d = I - G0 anti-Hurwitz,  K0 = Y0 (G0 - I)^{-1},
+//   A0 = A + B K0  with  A0 G_d = (G_d - I) A0  and  G_d B = B.
+// Method (constructive, no search): an orthogonal staircase (controllability-flag) basis Q,
+// Q^T B = [B1; 0], Q^T A Q block upper Hessenberg with blocks r_1 = rank B >= r_2 >= ... >= r_k.
+// In that basis every solution's generator is block upper triangular with diagonal blocks i*I_{r_i}
+// (the flag R_i = range[B, AB, ..., A^{i-1}B] is G_d-invariant and G_d acts on R_i / R_{i-1} as i);
+// with W = K0 G (G = G_d in the staircase basis) eq. Y_0G_0 is linear in the strictly upper part N
+// of G and W, and is solved as one least-squares problem (Eigen's complete orthogonal
+// decomposition, minimum-norm solution); its residual goes into the certificate. The spectrum of
+// G_d is {1, ..., k}, k the controllability index, so G_d is diagonalisable with a real spectrum.
+//
+// Part 2 (eq. LMI_Rn): X = X^T > 0, Y with
+//   A0 X + X A0^T + B Y + Y^T B^T + G_d X + X G_d^T = 0,   G_d X + X G_d^T > 0,
+// K = Y X^{-1}. In the staircase basis B Y + Y^T B^T fills exactly the first r_1 rows and columns,
+// so the equality is (i) a linear constraint on X alone (the trailing block of
+// C(X) = A0 X + X A0^T + G_d X + X G_d^T vanishes) and (ii) an explicit formula for Y given X.
+// X is found by the semidefinite program (solved by CSDP, Debian's libsdp-dev)
+//   minimise kappa  s.t.  C(X)_22 = 0,  X >= I,  X <= kappa I,  G_d X + X G_d^T >= I,
+// i.e. the best-conditioned X with a unit monotonicity margin. The SDP's X is then projected
+// exactly onto the constraint C(X)_22 = 0 and Y is computed from the formula, so the equality holds
+// to rounding error, not to the SDP solver's tolerance.
+// The equality says M = A0 + B K + G_d satisfies M X + X M^T = 0: M is similar to a skew-symmetric
+// matrix and has a purely imaginary spectrum (checked in the certificate).
+//
+// Prescribed-time scaling (Theorem 1, part 3): K_T = K d(-ln T) and P_T = d(-ln T)^T X^{-1} d(-ln T).
+
+#include <string>
+#include <vector>
+
+#include "design/certificate.hpp"
+#include "math/linalg.hpp"
+
+namespace ptsim::design {
+
+using math::Matrix;
+
+struct DesignOptions {
+  // Relative tolerance of the controllability rank decisions (singular values of the staircase
+  // blocks below tol * max(1, ||[A B]||) count as zero).
+  double rank_tolerance = 1e-10;
+};
+
+struct PrescribedTimeDesign {
+  Matrix A, B;            // the plant
+  double T = 1.0;         // prescribed settling time
+  Matrix G0, Y0;          // eq. Y_0G_0
+  Matrix Gd;              // generator of the dilation, eq. gen_Gd with mu = -1
+  Matrix K0, A0;          // K0 = Y0 (G0 - I)^{-1}, A0 = A + B K0
+  Matrix X, Y, K;         // eq. LMI_Rn, K = Y X^{-1}
+  Matrix KT, PT;          // K d(-ln T), d(-ln T)^T X^{-1} d(-ln T)
+  std::vector<int> block_sizes;  // staircase block sizes r_1 >= ... >= r_k (k = controllability index)
+  Certificate certificate;
+};
+
+// Full design. Throws math::InputError for wrong sizes, non-finite entries, T <= 0 or not finite,
+// B without full column rank, or an uncontrollable pair (the message gives the rank found and the
+// tolerance used); throws std::runtime_error if the SDP solver fails (with its status).
+PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
+                                            const DesignOptions& options = {});
+
+// Completes a design from given gains (e.g. the paper's K0, G_d, X, K): derives G0, Y0, A0, Y, KT,
+// PT and the certificate. Used for designs read from a scenario file. Throws math::InputError for
+// inconsistent sizes, non-finite entries or T <= 0; does not throw for a failing certificate (the
+// caller decides, see Certificate::valid()).
+PrescribedTimeDesign complete_design(const Matrix& A, const Matrix& B, double T, const Matrix& K0,
+                                     const Matrix& Gd, const Matrix& X, const Matrix& K);
+
+}  // namespace ptsim::design

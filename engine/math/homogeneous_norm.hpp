@@ -1,0 +1,74 @@
+#pragma once
+// Canonical homogeneous norm (paper, Definition def:hom_norm_Rn, eq. hom_norm_Rn):
+//   ||x||_d = e^{s_x}, where s_x solves ||d(-s_x) x|| = 1,   ||0||_d = 0,
+// for the weighted Euclidean norm ||x|| = sqrt(x^T P x) and a dilation d that is strictly monotone
+// with respect to it (P G_d + G_d^T P > 0, eq. mon_d_P).
+//
+// Algorithm. With z(s) = d(-s) x, f(s) = ln ||z(s)|| is strictly decreasing, and
+//   f'(s) = - z^T P G_d z / z^T P z  in [-beta, -alpha]
+// (alpha, beta: Dilation::monotonicity_rates). Hence s_x lies in the bracket
+//   [ln||x|| / beta, ln||x|| / alpha]   (endpoints ordered by sign of ln||x||),
+// and s_x is found by Newton's method on f, safeguarded by bisection inside that bracket. Working
+// with ln||z|| instead of ||z||^2 - 1 keeps every iterate finite for ||x|| from 1e-300 to 1e300:
+// when an iterate's z over- or underflows, it is recomputed in the log domain.
+// Stopping: |Delta s| <= kRelativeTolerance, i.e. ||x||_d to relative accuracy 1e-14 (the step
+// after a quadratically convergent Newton step is far below the last |Delta s|). Because s_x is a
+// double, the relative accuracy of e^{s_x} cannot be better than ~|s_x| * 2.2e-16; for
+// |s_x| > 45 (e.g. ||x|| > 1e20 with eigenvalues ~1) the tolerance is floored at 4 ulp(s_x).
+//
+// The gradient is eq. hom_norm_der:
+//   d||x||_d/dx = ||x||_d x^T d^T(-s) P d(-s) / (x^T d^T(-s) P G_d d(-s) x),   s = ln ||x||_d,
+// and the homogeneous projection is pi(x) = d(-ln||x||_d) x, a point of the unit sphere ||.|| = 1.
+//
+// No call allocates: the work vectors live in the object, so one HomogeneousNorm is used by one
+// thread at a time (copy it per thread).
+
+#include <cstdint>
+#include <limits>
+
+#include "math/dilation.hpp"
+
+namespace ptsim::math {
+
+struct NormResult {
+  double value = 0.0;     // ||x||_d (0 for x = 0)
+  double log_value = 0;   // s_x = ln ||x||_d (-inf for x = 0)
+  int iterations = 0;     // Newton/bisection iterations used
+  bool converged = false; // false: value is the best iterate, not a solution; never a silent 0
+};
+
+class HomogeneousNorm {
+ public:
+  static constexpr double kRelativeTolerance = 1e-14;
+  static constexpr int kMaxIterations = 200;
+
+  // Throws InputError if P is not symmetric positive definite or d is not strictly monotone
+  // with respect to P.
+  HomogeneousNorm(Dilation dilation, const Matrix& P);
+
+  const Dilation& dilation() const { return dilation_; }
+  const Matrix& P() const { return P_; }
+
+  // ||x||_d. `warm_start_log`, if finite, is a guess of s_x = ln||x||_d (e.g. the previous value
+  // along a trajectory); it is clipped into the bracket.
+  NormResult evaluate(const Eigen::Ref<const Vector>& x,
+                      double warm_start_log = std::numeric_limits<double>::quiet_NaN()) const;
+  // pi(x) = d(-ln||x||_d) x into `out` (x != 0). Returns the norm result it used.
+  NormResult projection(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
+                        double warm_start_log = std::numeric_limits<double>::quiet_NaN()) const;
+  // d||x||_d/dx (eq. hom_norm_der) into `out` (x != 0). Returns the norm result it used.
+  NormResult gradient(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
+                      double warm_start_log = std::numeric_limits<double>::quiet_NaN()) const;
+
+ private:
+  Dilation dilation_;
+  Matrix P_;
+  // Precomputed: P in the eigenbasis (V^T P V) and V^T P V Lambda for the fast path.
+  Matrix P_eig_, PG_eig_, PG_;
+  double alpha_ = 0.0, beta_ = 0.0;
+  // Work space (mutable: evaluation does not change the norm, only scratch).
+  mutable Vector y_, z_, w_;
+  mutable Matrix d_;
+};
+
+}  // namespace ptsim::math

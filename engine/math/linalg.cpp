@@ -1,0 +1,55 @@
+#include "math/linalg.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace ptsim::math {
+
+void require_shape(const Matrix& M, Eigen::Index rows, Eigen::Index cols, const std::string& name) {
+  const bool rows_ok = rows < 0 || M.rows() == rows;
+  const bool cols_ok = cols < 0 || M.cols() == cols;
+  if (rows_ok && cols_ok) return;
+  std::ostringstream msg;
+  msg << name << ": expected " << (rows < 0 ? std::string("any") : std::to_string(rows)) << "x"
+      << (cols < 0 ? std::string("any") : std::to_string(cols)) << ", got " << M.rows() << "x"
+      << M.cols();
+  throw InputError(msg.str());
+}
+
+void require_finite(const Matrix& M, const std::string& name) {
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      if (!std::isfinite(M(i, j))) {
+        std::ostringstream msg;
+        msg << name << ": entry (" << i + 1 << ", " << j + 1 << ") is " << M(i, j)
+            << ", expected a finite number";
+        throw InputError(msg.str());
+      }
+}
+
+double lambda_min_sym(const Matrix& M) {
+  if (M.size() == 0) return std::numeric_limits<double>::infinity();
+  Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
+  return es.eigenvalues().minCoeff();
+}
+
+double lambda_max_sym(const Matrix& M) {
+  if (M.size() == 0) return -std::numeric_limits<double>::infinity();
+  Eigen::SelfAdjointEigenSolver<Matrix> es(0.5 * (M + M.transpose()), Eigen::EigenvaluesOnly);
+  return es.eigenvalues().maxCoeff();
+}
+
+double condition_number(const Matrix& M) {
+  if (M.size() == 0) return 1.0;
+  Eigen::JacobiSVD<Matrix> svd(M);
+  const auto& s = svd.singularValues();
+  const double smin = s(s.size() - 1);
+  return smin > 0 ? s(0) / smin : std::numeric_limits<double>::infinity();
+}
+
+double relative_residual(const Matrix& M, double scale) {
+  return M.norm() / std::max(1.0, scale);
+}
+
+}  // namespace ptsim::math

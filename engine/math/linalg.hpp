@@ -1,0 +1,36 @@
+#pragma once
+// Small linear-algebra helpers shared by the engine: input checks with messages that name the
+// sizes, symmetric eigenvalue bounds and condition numbers. Everything here is a thin layer over
+// Eigen; nothing is re-implemented that Eigen already does.
+
+#include <Eigen/Dense>
+#include <stdexcept>
+#include <string>
+
+namespace ptsim::math {
+
+using Matrix = Eigen::MatrixXd;
+using Vector = Eigen::VectorXd;
+
+// Thrown for malformed user input (wrong sizes, NaN/Inf, T <= 0, uncontrollable pair, ...).
+// The CLI maps it to exit code 2. `what()` names the field and what was expected.
+class InputError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// Throws InputError("<name>: expected <rows>x<cols>, got <r>x<c>") unless M has that shape.
+// A negative expected dimension means "any".
+void require_shape(const Matrix& M, Eigen::Index rows, Eigen::Index cols, const std::string& name);
+// Throws InputError naming the first non-finite entry (row, column, value).
+void require_finite(const Matrix& M, const std::string& name);
+
+// Smallest and largest eigenvalue of the symmetric part (M + M^T)/2.
+double lambda_min_sym(const Matrix& M);
+double lambda_max_sym(const Matrix& M);
+// 2-norm condition number sigma_max / sigma_min (infinity for a singular matrix).
+double condition_number(const Matrix& M);
+// Frobenius norm of M relative to max(1, scale): the residual measure used by every certificate.
+double relative_residual(const Matrix& M, double scale);
+
+}  // namespace ptsim::math

@@ -1,0 +1,1 @@
+ptsim_add_test(NAME design_tests SOURCES prescribed_time_design_test.cpp certificate_test.cpp LIBS ptsim_design)
