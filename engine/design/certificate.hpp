@@ -18,26 +18,33 @@ struct Certificate {
   double residual_homogeneity = 0;   // ||A0 G_d - (G_d - I) A0|| / max(1, ||A0|| ||G_d||)
   double residual_GdB = 0;           // ||G_d B - B|| / max(1, ||B||)
   // eq. LMI_Rn (equality part)
-  double residual_lmi = 0;           // ||A0 X + X A0^T + BY + Y^T B^T + G_d X + X G_d^T|| / scale
+  double residual_lmi = 0;           // ||A0 X + X A0^T + BY + Y^T B^T + G_d X + X G_d^T|| / scale,
+                                     // scale = max(1, 2 (||A0|| ||X|| + ||B|| ||Y|| + ||G_d|| ||X||)),
+                                     // the size of the terms summed (their rounding level)
   double residual_K = 0;             // ||K X - Y|| / max(1, ||Y||)
+  double residual_symmetry_X = 0;    // ||X - X^T|| / max(1, ||X||) (X = X^T required)
   // inequalities
   double lambda_min_X = 0;           // > 0 required
   double lambda_min_GdX = 0;         // lambda_min(G_d X + X G_d^T) > 0 required
   double min_real_eig_Gd = 0;        // > 0 required (anti-Hurwitz)
-  double max_abs_real_eig_M = 0;     // M = A0 + B K + G_d: purely imaginary spectrum expected
+  double max_abs_real_eig_M = 0;     // max |Re eig(M)| / max(1, ||M||), M = A0 + B K + G_d:
+                                     // purely imaginary spectrum expected (M X + X M^T = 0)
   // conditioning
   double cond_X = 0;
   double cond_G0_minus_I = 0;        // finite required (G0 - I invertible)
-  double cond_eigenbasis_Gd = 0;     // cond(V), G_d = V diag V^{-1}
+  double cond_eigenbasis_Gd = 0;     // cond(V), G_d = V diag V^{-1}, V with an orthonormal basis
+                                     // of each eigenspace; infinity if G_d is not diagonalisable
 
-  // Thresholds used by valid(): residuals <= residual_tolerance, margins > 0.
+  // Thresholds used by valid(): residuals <= residual_tolerance, margins > 0, and
+  // max_abs_real_eig_M <= sqrt(residual_tolerance) (see certificate.cpp for why the square root).
   static constexpr double kResidualTolerance = 1e-9;
   bool valid(double residual_tolerance = kResidualTolerance) const;
   // Names of the failing checks (empty if valid).
   std::vector<std::string> failures(double residual_tolerance = kResidualTolerance) const;
 };
 
-// Computes every field from the design's matrices.
+// Computes every field from the design's matrices. Throws math::InputError for inconsistent
+// sizes (n from A, m from B) or non-finite entries.
 Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Matrix& G0,
                     const math::Matrix& Y0, const math::Matrix& Gd, const math::Matrix& K0,
                     const math::Matrix& X, const math::Matrix& Y, const math::Matrix& K);

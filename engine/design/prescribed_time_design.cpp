@@ -1,1 +1,269 @@
-// placeholder: being implemented
+#include "design/prescribed_time_design.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "design/lmi_sdp.hpp"
+
+namespace ptsim::design {
+
+namespace {
+
+using math::InputError;
+using math::Vector;
+
+void require_T(double T) {
+  if (!(std::isfinite(T) && T > 0.0)) {
+    std::ostringstream msg;
+    msg << "T: expected a finite number > 0, got " << T;
+    throw InputError(msg.str());
+  }
+}
+
+// A n x n with n >= 1, B n x m with 1 <= m <= n, both finite. Returns (n, m).
+std::pair<Eigen::Index, Eigen::Index> require_plant(const Matrix& A, const Matrix& B) {
+  if (A.rows() < 1 || A.rows() != A.cols()) {
+    std::ostringstream msg;
+    msg << "A: expected a square n x n matrix with n >= 1, got " << A.rows() << "x" << A.cols();
+    throw InputError(msg.str());
+  }
+  const Eigen::Index n = A.rows();
+  math::require_shape(B, n, -1, "B");
+  if (B.cols() < 1 || B.cols() > n) {
+    std::ostringstream msg;
+    msg << "B: expected n x m with 1 <= m <= n = " << n << ", got " << B.rows() << "x" << B.cols();
+    throw InputError(msg.str());
+  }
+  math::require_finite(A, "A");
+  math::require_finite(B, "B");
+  return {n, B.cols()};
+}
+
+// Orthogonal staircase (controllability-flag) basis: Q = [Q_1 .. Q_k], range[Q_1 .. Q_i] =
+// range[B, AB, .., A^{i-1}B]. Q_{i+1} spans the part of A Q_i orthogonal to the previous
+// columns; its numerical rank is decided by the SVD with an absolute threshold relative to
+// ||[A B]||, because the blocks' singular values are measured against the data's scale.
+struct Staircase {
+  Matrix Q;
+  std::vector<int> blocks;
+};
+
+Staircase staircase(const Matrix& A, const Matrix& B, double rank_tolerance) {
+  const Eigen::Index n = A.rows(), m = B.cols();
+  Matrix AB(n, n + m);
+  AB << A, B;
+  const double scale = std::max(1.0, Eigen::JacobiSVD<Matrix>(AB).singularValues()(0));
+  const double tol = rank_tolerance * scale;
+
+  Staircase s;
+  s.Q.resize(n, 0);
+  Matrix V = B;
+  Eigen::Index found = 0;
+  bool first = true;
+  while (found < n) {
+    // Classical Gram-Schmidt, applied twice ("twice is enough"): one pass loses orthogonality
+    // in proportion to the condition of V, the second restores it to rounding level.
+    if (found > 0)
+      for (int pass = 0; pass < 2; ++pass) V -= s.Q * (s.Q.transpose() * V);
+    Eigen::JacobiSVD<Matrix> svd(V, Eigen::ComputeThinU);
+    const auto& sv = svd.singularValues();
+    Eigen::Index r = 0;
+    while (r < sv.size() && sv(r) > tol) ++r;
+    if (first && r < m) {
+      std::ostringstream msg;
+      msg << "B: expected full column rank " << m << ", got rank " << r << " (tolerance " << tol
+          << ")";
+      throw InputError(msg.str());
+    }
+    if (r == 0) {
+      std::ostringstream msg;
+      msg << "uncontrollable: rank of the controllability matrix is " << found << " < " << n
+          << " (tolerance " << tol << ")";
+      throw InputError(msg.str());
+    }
+    r = std::min(r, n - found);
+    const Matrix Qi = svd.matrixU().leftCols(r);
+    Matrix Qn(n, found + r);
+    Qn << s.Q, Qi;
+    s.Q = std::move(Qn);
+    s.blocks.push_back(static_cast<int>(r));
+    found += r;
+    V = A * Qi;
+    first = false;
+  }
+  return s;
+}
+
+// Part 1 in staircase coordinates (At = Q^T A Q, Bt = Q^T B). With G = D + N, D =
+// blockdiag(i I_{r_i}) and N strictly block upper triangular, and W = K0 G, eq. Y_0G_0
+// (G0 = I - G, Y0 = -W) reads  G At - At G - Bt W = At,  linear in (N, W):
+//   N At - At N - Bt W = At - (D At - At D).
+// Solved in the least-squares sense, minimum norm (complete orthogonal decomposition): the
+// solution set is an affine space and the minimum-norm member keeps N and W small.
+struct Part1 {
+  Matrix G;  // generator in staircase coordinates
+  Matrix W;  // K0 G in staircase coordinates
+};
+
+Part1 solve_part1(const Matrix& At, const Matrix& Bt, const std::vector<int>& blocks) {
+  const Eigen::Index n = At.rows(), m = Bt.cols();
+  std::vector<int> level(static_cast<std::size_t>(n));  // block index (1-based) of each row
+  {
+    Eigen::Index p = 0;
+    for (std::size_t b = 0; b < blocks.size(); ++b)
+      for (int i = 0; i < blocks[b]; ++i) level[static_cast<std::size_t>(p++)] = int(b) + 1;
+  }
+  Matrix D = Matrix::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) D(i, i) = level[static_cast<std::size_t>(i)];
+
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> nidx;  // strictly block upper entries
+  for (Eigen::Index b = 0; b < n; ++b)
+    for (Eigen::Index a = 0; a < n; ++a)
+      if (level[static_cast<std::size_t>(a)] < level[static_cast<std::size_t>(b)])
+        nidx.emplace_back(a, b);
+  const Eigen::Index nn = static_cast<Eigen::Index>(nidx.size());
+  const Eigen::Index unknowns = nn + m * n;
+
+  // Column-major vectorisation: entry (i, j) of the n x n residual is row i + j n.
+  Matrix S = Matrix::Zero(n * n, unknowns);
+  for (Eigen::Index c = 0; c < nn; ++c) {
+    const auto [a, b] = nidx[static_cast<std::size_t>(c)];
+    // E_ab At - At E_ab: row a gets At(b, :), column b loses At(:, a).
+    for (Eigen::Index j = 0; j < n; ++j) S(a + j * n, c) += At(b, j);
+    for (Eigen::Index i = 0; i < n; ++i) S(i + b * n, c) -= At(i, a);
+  }
+  for (Eigen::Index b = 0; b < n; ++b)
+    for (Eigen::Index a = 0; a < m; ++a)
+      for (Eigen::Index i = 0; i < n; ++i) S(i + b * n, nn + a + b * m) = -Bt(i, a);
+  const Matrix R = At - (D * At - At * D);
+  const Vector rhs = Eigen::Map<const Vector>(R.data(), n * n);
+  const Vector sol = Eigen::CompleteOrthogonalDecomposition<Matrix>(S).solve(rhs);
+
+  Part1 p;
+  p.G = D;
+  for (Eigen::Index c = 0; c < nn; ++c) {
+    const auto [a, b] = nidx[static_cast<std::size_t>(c)];
+    p.G(a, b) = sol(c);
+  }
+  p.W = Eigen::Map<const Matrix>(sol.data() + nn, m, n);
+  return p;
+}
+
+// Solves X Z = rhs: Cholesky when X is SPD (the designed case), a full-pivoting LU otherwise
+// (gains read from a file may be anything; the certificate judges them, this must not throw).
+Matrix solve_with(const Matrix& X, const Matrix& rhs) {
+  Eigen::LLT<Matrix> llt(X);
+  if (llt.info() == Eigen::Success) return llt.solve(rhs);
+  return X.fullPivLu().solve(rhs);
+}
+
+// K_T = K d(-ln T), P_T = d(-ln T)^T X^{-1} d(-ln T), d(s) = exp(s G_d) (Theorem 1, part 3).
+// The matrix exponential is Eigen's scaling-and-squaring Pade; it is evaluated once per design.
+void scale_to_T(PrescribedTimeDesign& d) {
+  const Matrix dT = (-std::log(d.T) * d.Gd).exp();
+  d.KT = d.K * dT;
+  const Matrix P = dT.transpose() * solve_with(d.X, dT);
+  d.PT = 0.5 * (P + P.transpose());
+}
+
+}  // namespace
+
+PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
+                                            const DesignOptions& options) {
+  const auto [n, m] = require_plant(A, B);
+  require_T(T);
+  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0))
+    throw InputError("rank_tolerance: expected a number in (0, 1), got " +
+                     std::to_string(options.rank_tolerance));
+
+  PrescribedTimeDesign d;
+  d.A = A;
+  d.B = B;
+  d.T = T;
+
+  // Part 1.
+  const Staircase st = staircase(A, B, options.rank_tolerance);
+  const Matrix& Q = st.Q;
+  d.block_sizes = st.blocks;
+  const Matrix At = Q.transpose() * A * Q;
+  const Matrix Bt = Q.transpose() * B;
+  const Part1 p1 = solve_part1(At, Bt, st.blocks);
+  // G is upper triangular (block upper triangular with scalar diagonal blocks), diagonal >= 1.
+  const Matrix K0t =
+      p1.G.transpose().triangularView<Eigen::Lower>().solve(p1.W.transpose()).transpose();
+  d.Gd = Q * p1.G * Q.transpose();
+  d.G0 = Matrix::Identity(n, n) - d.Gd;
+  d.Y0 = -p1.W * Q.transpose();  // = K0 (G0 - I) = -K0 G_d
+  d.K0 = K0t * Q.transpose();
+  d.A0 = A + B * d.K0;
+
+  // Part 2 in staircase coordinates, where Bt = [B1; 0] with B1 m x m invertible (r_1 = m).
+  const Matrix F = At + Bt * K0t + p1.G;  // Q^T A0 Q + G
+  const int r = st.blocks.front();
+  const LmiSolution lmi = solve_equality_lmi(F, p1.G, r);
+  if (lmi.status != 0 && lmi.status != 3) {
+    std::ostringstream msg;
+    msg << "design_prescribed_time: the SDP for eq. LMI_Rn failed, CSDP status " << lmi.status
+        << ": " << lmi.message;
+    throw std::runtime_error(msg.str());
+  }
+  // Status 3 (partial success) is accepted: only the margins X >= I, G X + X G^T >= I are
+  // affected by CSDP's accuracy, the equality is restored exactly below, and the certificate
+  // checks the outcome independently.
+  const Matrix& Xt = lmi.X;
+  const Matrix C = F * Xt + Xt * F.transpose();
+  // B Y + Y^T B^T = -C: the (1,2) block gives B1 Y_2 = -C_12, the (1,1) block is met by the
+  // symmetric choice B1 Y_1 = -C_11 / 2; the (2,2) block is the SDP's equality constraint.
+  const Matrix B1 = Bt.topRows(r);
+  Matrix rhsY(r, n);
+  rhsY << -0.5 * C.topLeftCorner(r, r), -C.topRightCorner(r, n - r);
+  const Matrix Yt = B1.colPivHouseholderQr().solve(rhsY);
+  const Matrix Kt = solve_with(Xt, Yt.transpose()).transpose();  // Y X^{-1}, X symmetric
+
+  const Matrix Xo = Q * Xt * Q.transpose();
+  d.X = 0.5 * (Xo + Xo.transpose());
+  d.K = Kt * Q.transpose();
+  // Y is re-formed from the gain actually used by the controller, so that (X, Y, K) are
+  // consistent to rounding and the certificate's eq. LMI_Rn residual is the one of (X, K).
+  d.Y = d.K * d.X;
+
+  scale_to_T(d);
+  d.certificate = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
+  return d;
+}
+
+PrescribedTimeDesign complete_design(const Matrix& A, const Matrix& B, double T, const Matrix& K0,
+                                     const Matrix& Gd, const Matrix& X, const Matrix& K) {
+  const auto [n, m] = require_plant(A, B);
+  require_T(T);
+  math::require_shape(K0, m, n, "K0");
+  math::require_shape(Gd, n, n, "Gd");
+  math::require_shape(X, n, n, "X");
+  math::require_shape(K, m, n, "K");
+  math::require_finite(K0, "K0");
+  math::require_finite(Gd, "Gd");
+  math::require_finite(X, "X");
+  math::require_finite(K, "K");
+
+  PrescribedTimeDesign d;
+  d.A = A;
+  d.B = B;
+  d.T = T;
+  d.K0 = K0;
+  d.Gd = Gd;
+  d.X = X;
+  d.K = K;
+  d.G0 = Matrix::Identity(n, n) - Gd;     // eq. gen_Gd with mu = -1
+  d.Y0 = K0 * (d.G0 - Matrix::Identity(n, n));
+  d.A0 = A + B * K0;
+  d.Y = K * X;
+  scale_to_T(d);
+  d.certificate = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
+  return d;
+}
+
+}  // namespace ptsim::design

@@ -1,0 +1,1 @@
+# ptsim_control: (being written)

@@ -1,0 +1,94 @@
+#pragma once
+// Feedback laws of the paper and baselines, behind one interface. A controller sees only the
+// measurement x_hat = x + q1(t) and its own initial measurement x_hat_0 = x0 + q0
+// (Remark rem:hatx_0); it knows nothing of the plant's integrator or of any output format.
+//
+//   pt    u = K0 x + K_T d(-ln ||x/||x0|| ||_d) x                       eq. PT_hom_control
+//   ct    u = K0 x + K_T d(-ln min{1, ||x/||x0|| ||_d}) x                eq. PT_hom_control_robust
+//   fxt   u = K0 x + K_T d(-ln min{1, ||x/max{||x0||,1}||_d}) x          eq. FxT_hom_control
+//   lin   u = (K0 + K_T) x                                              u_lin (ct for x0 = 0)
+//   tv    u = (K0 + K_T d(-ln(1 - t/T))) x                              time-varying baseline
+//         (the structure of Song et al. 2017: a linear feedback whose gain -> infinity as t -> T).
+//         The gain is frozen at t_freeze = T (1 - tv_freeze_fraction): for t >= t_freeze it is
+//         K0 + K_T d(-ln tv_freeze_fraction), so the law is defined (and finite) at and after T.
+//   linear u = K_lin x                                                  a plain linear feedback
+// with K_T = K d(-ln T), ||.|| = sqrt(x^T P_T x), P_T = d(-ln T)^T X^{-1} d(-ln T) (Theorem 1,
+// part 3) and ||.||_d the canonical homogeneous norm it induces. For x0 = 0, pt/ct/fxt use
+// u_lin (ct, as in the paper) and K0 x (pt).
+//
+// At x_hat = 0 the homogeneous laws are discontinuous; their Filippov regularisation
+// (eq. Filippov_regularization) is the set  U0 = { c K_T v : v^T P_T v <= 1 },  c = ||x0|| for
+// pt/ct and max{||x0||, 1} for fxt; the continuous laws have U0 = {0}. FilippovSet describes U0
+// as the ellipsoid { u : u^T S^{-1} u <= c^2 }, S = K_T P_T^{-1} K_T^T.
+//
+// Coordinates: the gains may be given in any coordinates (the simulator passes them in the
+// coordinates where G_d is diagonal); the controller applies them as given.
+
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "math/homogeneous_norm.hpp"
+
+namespace ptsim::control {
+
+using math::Matrix;
+using math::Vector;
+
+enum class ControllerKind { pt, ct, fxt, lin, tv, linear };
+// "pt", "ct", "fxt", "lin", "tv", "linear"; parse throws math::InputError listing the valid names.
+std::string to_string(ControllerKind kind);
+ControllerKind parse_controller_kind(const std::string& name);
+
+// The data of Theorem 1 a feedback needs, in one coordinate system.
+struct FeedbackGains {
+  Matrix K0, KT, PT, Gd;
+  double T = 1.0;
+};
+
+struct FilippovSet {
+  Matrix S_inv;      // (K_T P_T^{-1} K_T^T)^{-1}, m x m (empty when radius == 0)
+  double radius = 0; // c; 0 means U0 = {0}
+  // c^2 - u^T S^{-1} u: >= 0 iff u is in U0.
+  double margin(const Eigen::Ref<const Vector>& u) const;
+  // The point of U0 on the ray of u closest to u in the S^{-1} metric (u itself if inside).
+  Vector closest_point(const Eigen::Ref<const Vector>& u) const;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual ControllerKind kind() const = 0;
+  virtual Eigen::Index input_dimension() const = 0;
+  // Called once per run with the measured initial state x_hat_0.
+  virtual void reset(const Eigen::Ref<const Vector>& x0_measured) = 0;
+  // u(t, x_hat). No allocation. For the homogeneous laws, x_hat = 0 gives u = 0 (the element of
+  // U0 closest to 0); the simulator handles the origin through filippov_set().
+  virtual void control(double t, const Eigen::Ref<const Vector>& x_measured,
+                       Eigen::Ref<Vector> u) = 0;
+  // U0 at x_hat = 0 for the current x_hat_0.
+  virtual FilippovSet filippov_set() const = 0;
+  // Switch surfaces g_i(t, x_hat) whose sign change is a non-smoothness of the law: for ct,
+  // g = ln ||x_hat/||x_hat_0|| ||_d (the min{1,.} switch), for fxt its counterpart, for tv
+  // g = t - t_freeze. Root-finding on them lets the integrator restart at each switch.
+  virtual int switch_surface_count() const { return 0; }
+  virtual void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& /*x_measured*/,
+                               double* /*g*/) const {}
+  // The homogeneous norm ||x_hat / c||_d of the last control() call (NaN if not applicable):
+  // lets tests and outputs see r without recomputing it.
+  virtual double last_normalized_norm() const { return std::numeric_limits<double>::quiet_NaN(); }
+  virtual std::unique_ptr<Controller> clone() const = 0;
+};
+
+struct ControllerOptions {
+  ControllerKind kind = ControllerKind::ct;
+  Matrix linear_gain;               // K_lin for kind == linear (m x n)
+  double tv_freeze_fraction = 1e-6; // tv: the gain is frozen at t = T (1 - this)
+};
+
+// Builds the controller. Throws math::InputError for wrong gain sizes (expected vs got) or a
+// tv_freeze_fraction outside (0, 1).
+std::unique_ptr<Controller> make_controller(const ControllerOptions& options,
+                                            const FeedbackGains& gains);
+
+}  // namespace ptsim::control

@@ -1,0 +1,1 @@
+# ptsim_plant: (being written)

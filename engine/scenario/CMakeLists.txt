@@ -1,0 +1,1 @@
+# ptsim_scenario: (being written)

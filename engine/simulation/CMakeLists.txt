@@ -1,0 +1,1 @@
+# ptsim_simulation: (being written)

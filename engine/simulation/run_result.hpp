@@ -1,0 +1,53 @@
+#pragma once
+// What one closed-loop run produces: the settling time with its error bound, epsilon-settling
+// times, residual and effort measures, solver statistics, a status, and dense samples.
+// Expected outcomes (settled, not settled by the horizon, solver failure) are a status, never an
+// exception.
+
+#include <string>
+#include <vector>
+
+#include "math/linalg.hpp"
+
+namespace ptsim::simulation {
+
+using math::Matrix;
+using math::Vector;
+
+enum class RunStatus {
+  settled,          // reached x = 0 and stayed there until the horizon (or left and came back)
+  not_settled,      // x != 0 at the horizon
+  solver_failure,   // CVODE failed; message holds CVODE's flag name and text
+  event_limit,      // more origin arrivals/exits than IntegratorOptions::max_origin_events
+};
+std::string to_string(RunStatus s);
+
+struct RunResult {
+  RunStatus status = RunStatus::not_settled;
+  std::string message;
+
+  // Settling (arrival) time: the first time x = 0 is reached after which the state stays at the
+  // origin until the horizon; NaN if none. settling_time_error_bound is a bound on
+  // |settling_time - true arrival time| from the extrapolation of the arrival event
+  // (see simulator.hpp). arrival_times / exit_times: every arrival at and exit from the origin.
+  double settling_time = std::numeric_limits<double>::quiet_NaN();
+  double settling_time_error_bound = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> arrival_times, exit_times;
+
+  // epsilon_settling_times[j]: inf{ t : r(s) <= epsilons[j] for all s in [t, horizon] }, NaN if
+  // r > epsilons[j] at the horizon. r(t) = ||x(t)/||x0|| ||_d.
+  std::vector<double> epsilons, epsilon_settling_times;
+
+  double final_residual = 0;   // sup ||x(t)||_2 over [horizon - final_window, horizon]
+  double max_abs_u = 0;        // max over t and components of |u_i(t)|, at steps and samples
+  long steps = 0, rhs_evaluations = 0, events = 0, reinitializations = 0;
+
+  // Dense samples at the requested times (columns), in the plant's own coordinates.
+  Vector t;           // K
+  Matrix x;           // n x K
+  Matrix x_measured;  // n x K  (x + q1)
+  Matrix u;           // m x K
+  Vector r;           // K, ||x/||x0|| ||_d
+};
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,99 @@
+#pragma once
+// Closed-loop simulation of  x' = A x + B u + q2(t),  u = controller(t, x + q1(t); x0 + q0)
+// on CVODE (SUNDIALS 6.4), with the Filippov switch at x = 0 and the min{1,.} switch as events.
+//
+// Coordinates and time (why): near the origin the state's components shrink at different powers
+// of (T - t), the eigenvalues of G_d, and ||x||_d ~ (T - t): in the plant's coordinates and in t
+// the approach is log-periodic with ever shorter steps and tolerances swamp the small components.
+// The simulator therefore integrates in homogeneous polar coordinates of the coordinates xi in
+// which G_d is diagonal (xi = Phi^{-1} x, Phi = eigenvectors of G_d):
+//     xi = ||x0|| d(rho) theta,   rho = ln ||x/||x0|| ||_d,   theta^T P theta = 1,
+// in the regularised time sigma with dt/dsigma = T e^rho (t is carried as a state). With
+// w = d(-rho) (dxi/dt)/||x0||,
+//     drho/dsigma   = T e^rho  theta^T P w / theta^T P G theta,
+//     dtheta/dsigma = T e^rho (w - (drho/dt) G theta),
+// every component is O(1) and smooth; the nominal loop under u_ct has drho/dsigma = -1 exactly.
+// In xi the design's exact structure is enforced: G = diag of the integers 1..k, A0 has entries
+// only where lambda_i = lambda_j + 1, B has rows only where lambda_i = 1 (eq. hom_A0), so the
+// homogeneity that makes the settling time exact holds to the last bit as the state shrinks.
+//
+// Events (CVODE root finding, then CVodeReInit): the controller's switch surfaces, the
+// epsilon-crossings of rho - ln(eps), and arrival rho = ln(arrival_threshold). Known times
+// (jumps of piecewise-constant noise and disturbances) are stop times, not roots.
+//
+// Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
+// arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
+// the rate at the event: t_s = t_a + eps_a / |dr/dt|(t_a). Nominally dr/dt = -1/T exactly (proof
+// of Theorem thm:PT_hom_control), so t_s = t_a + T eps_a. The error bound reported is
+// eps_a / |dr/dt| (the full remaining time), i.e. T eps_a = 1e-12 T nominally, plus the
+// integration error of t(sigma) (~ rtol T).
+//
+// The origin (sliding mode). At x = 0 the feedback is the set U0 (Controller::filippov_set). If
+// the measurement is exact and the equivalent control u_eq with B u_eq + q2(t) = 0 exists and lies
+// in U0, x = 0 is held (x' = 0) and the run continues in "origin mode": U0 membership of u_eq(t)
+// is monitored on a grid of at most h_check = min(period/32, horizon/1000) (sinusoids) refined by
+// bisection; when u_eq leaves U0 (or q2 is not in range(B)) the state leaves the origin with
+// x' = B u* + q2, u* the point of U0 closest to u_eq, and polar integration restarts at
+// r = 4 eps_a after the short explicit step that gets it there. Arrival and exit times are
+// recorded. With measurement noise, x_hat != 0 at x = 0 and the control is single-valued: no
+// sliding mode exists and integration continues through the origin's neighbourhood.
+
+#include <cstdint>
+#include <vector>
+
+#include "control/controller.hpp"
+#include "design/prescribed_time_design.hpp"
+#include "plant/signal.hpp"
+#include "simulation/run_result.hpp"
+
+namespace ptsim::simulation {
+
+enum class IntegrationMethod { adams, bdf };
+
+struct IntegratorSettings {
+  IntegrationMethod method = IntegrationMethod::adams;
+  double rtol = 1e-11;              // CVODE relative tolerance
+  double atol = 1e-13;              // absolute tolerance of the O(1) polar coordinates
+  long max_steps = 200000;          // per run
+  double arrival_threshold = 1e-12; // eps_a: r below which the origin counts as reached
+  int max_origin_events = 1000;     // arrivals + exits per run before status event_limit
+};
+
+struct DisturbanceSettings {
+  bool matched = true;            // q2 = B gamma(t) (gamma in R^m), or a general q2 in R^n
+  plant::SignalSpec signal;       // kind zero: no disturbance
+};
+
+struct NoiseSettings {
+  plant::SignalSpec signal;       // q1(t); kind zero: exact measurement
+  Vector initial_offset;          // q0: x_hat_0 = x0 + q0 (empty: zero)
+};
+
+struct OutputSettings {
+  double sample_period = 0.001;   // dense samples at k * sample_period, k = 0..floor(horizon/period)
+  std::vector<double> epsilons{1e-3, 1e-6, 1e-9};
+  double final_window = 0.1;      // final_residual = sup ||x|| over [horizon - window, horizon]
+  bool keep_samples = true;       // false: statistics only (sweeps)
+};
+
+struct ClosedLoopSpec {
+  design::PrescribedTimeDesign design;
+  control::ControllerOptions controller;
+  DisturbanceSettings disturbance;
+  NoiseSettings noise;
+  IntegratorSettings integrator;
+  OutputSettings output;
+  double horizon = 2.0;
+};
+
+// Validates a spec: throws math::InputError naming the field (horizon <= 0, tolerances <= 0,
+// sample_period <= 0, epsilons not in (0, 1], signal sizes, ...).
+void validate(const ClosedLoopSpec& spec);
+
+// One run from x0 (x0 = 0 gives the zero solution, status settled at t = 0). `seed` is the run's
+// seed (seeds.hpp: run i of a scenario uses run_seed(master, i)); its random signals use
+// stream_seed(seed, SeedStream::noise / disturbance).
+// Throws math::InputError for a non-finite x0 or a wrong size; a CVODE failure is a status.
+RunResult simulate_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed);
+
+}  // namespace ptsim::simulation

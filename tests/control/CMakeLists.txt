@@ -1,0 +1,1 @@
+# tests of engine/control (being written)

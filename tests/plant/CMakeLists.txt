@@ -1,0 +1,1 @@
+# tests of engine/plant (being written)
