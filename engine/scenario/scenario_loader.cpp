@@ -1,0 +1,718 @@
+#include "scenario/scenario_loader.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <utility>
+#include <vector>
+
+namespace ptsim::scenario {
+namespace {
+
+std::string format_error(const std::string& file, int line, int column, const std::string& key_path,
+                         const std::string& message) {
+  std::ostringstream out;
+  out << file << ':' << line << ':' << column << ": ";
+  if (!key_path.empty()) out << key_path << ": ";
+  out << message;
+  return out.str();
+}
+
+}  // namespace
+
+ScenarioError::ScenarioError(std::string file, int line, int column, std::string key_path,
+                             std::string message)
+    : math::InputError(format_error(file, line, column, key_path, message)),
+      file_(std::move(file)),
+      line_(line),
+      column_(column),
+      key_path_(std::move(key_path)),
+      message_(std::move(message)) {}
+
+ScenarioError::ScenarioError(std::string file, std::string message)
+    : math::InputError(file + ": " + message), file_(std::move(file)), message_(std::move(message)) {}
+
+namespace {
+
+using Index = Eigen::Index;
+
+// Shown as the key path of errors about the document as a whole.
+const char* const kDocumentPath = "(document)";
+
+std::string join(const std::string& parent, const std::string& key) {
+  return parent.empty() ? key : parent + "." + key;
+}
+std::string indexed(const std::string& parent, std::size_t i) {
+  return parent + "[" + std::to_string(i) + "]";
+}
+std::string shape(const Matrix& M) { return std::to_string(M.rows()) + "x" + std::to_string(M.cols()); }
+std::string shape(Index rows, Index cols) { return std::to_string(rows) + "x" + std::to_string(cols); }
+std::string format_number(double x) {
+  std::ostringstream out;
+  out.precision(6);
+  out << x;
+  return out.str();
+}
+// "1 entry", "3 entries".
+std::string entries_text(std::size_t k) {
+  return std::to_string(k) + (k == 1 ? " entry" : " entries");
+}
+// "1 number", "3 numbers".
+std::string numbers_text(Eigen::Index k) {
+  return std::to_string(k) + (k == 1 ? " number" : " numbers");
+}
+std::string list_of(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
+  return out;
+}
+
+// How a node is described after "got" in messages.
+std::string describe(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Null: return "an empty value";
+    case YAML::NodeType::Sequence: return node.size() == 0 ? "an empty sequence" : "a sequence";
+    case YAML::NodeType::Map: return "a mapping";
+    case YAML::NodeType::Scalar:
+      if (node.Tag() == "!") return "the quoted string \"" + node.Scalar() + "\"";
+      return "'" + node.Scalar() + "'";
+    default: return "nothing";
+  }
+}
+
+// A node with the key path that leads to it and the position used in its messages: its own
+// mark, or, for an empty value (whose mark yaml-cpp puts at the next token), its key's mark.
+struct Value {
+  YAML::Node node;
+  std::string path;
+  YAML::Mark mark;
+};
+
+class Context {
+ public:
+  explicit Context(std::string file) : file_(std::move(file)) {}
+  [[noreturn]] void fail(const YAML::Mark& mark, const std::string& path,
+                         const std::string& message) const {
+    // yaml-cpp marks are 0-based; a null mark (-1) means "no position": the document's start.
+    const int line = mark.line >= 0 ? mark.line + 1 : 1;
+    const int column = mark.column >= 0 ? mark.column + 1 : 1;
+    throw ScenarioError(file_, line, column, path.empty() ? kDocumentPath : path, message);
+  }
+  [[noreturn]] void fail(const Value& v, const std::string& message) const {
+    fail(v.mark, v.path, message);
+  }
+
+ private:
+  std::string file_;
+};
+
+// The elements of a sequence node as Values.
+std::vector<Value> elements(const Value& seq) {
+  std::vector<Value> out;
+  std::size_t i = 0;
+  for (auto it = seq.node.begin(); it != seq.node.end(); ++it, ++i) {
+    const YAML::Node child = *it;
+    out.push_back({child, indexed(seq.path, i), child.IsNull() ? seq.mark : child.Mark()});
+  }
+  return out;
+}
+
+// A mapping whose keys were checked: each a plain name, allowed, and given once.
+class Mapping {
+ public:
+  Mapping(const Context& ctx, Value self, std::vector<std::string> allowed)
+      : ctx_(ctx), self_(std::move(self)), allowed_(std::move(allowed)) {
+    if (!self_.node.IsMap())
+      ctx_.fail(self_, "expected a mapping with keys " + list_of(allowed_) + ", got " +
+                           describe(self_.node));
+    for (auto it = self_.node.begin(); it != self_.node.end(); ++it) {
+      const YAML::Node key = it->first;
+      if (!key.IsScalar())
+        ctx_.fail(key.Mark(), self_.path, "expected a key name, got " + describe(key) + " as a key");
+      const std::string name = key.Scalar();
+      const std::string path = join(self_.path, name);
+      bool known = false;
+      for (const auto& a : allowed_) known = known || a == name;
+      if (!known)
+        ctx_.fail(key.Mark(), path,
+                  "unknown key; allowed keys " +
+                      (self_.path.empty() ? std::string("at the top level") : "of " + self_.path) +
+                      ": " + list_of(allowed_));
+      for (const auto& e : entries_)
+        if (e.first == name)
+          ctx_.fail(key.Mark(), path,
+                    "duplicate key (first given at line " + std::to_string(e.second.key_line + 1) + ")");
+      const YAML::Node value = it->second;
+      entries_.push_back(
+          {name, Entry{Value{value, path, value.IsNull() ? key.Mark() : value.Mark()}, key.Mark().line}});
+    }
+  }
+
+  std::optional<Value> find(const std::string& key) const {
+    for (const auto& e : entries_)
+      if (e.first == key) return e.second.value;
+    return std::nullopt;
+  }
+
+  // A missing key is reported at the parent's position.
+  Value required(const std::string& key, const std::string& what) const {
+    if (auto v = find(key)) return *v;
+    ctx_.fail(self_.mark, join(self_.path, key), "required key missing: " + what);
+  }
+
+ private:
+  struct Entry {
+    Value value;
+    int key_line;
+  };
+  const Context& ctx_;
+  Value self_;
+  std::vector<std::string> allowed_;
+  std::vector<std::pair<std::string, Entry>> entries_;
+};
+
+// ---- scalars -------------------------------------------------------------------------------
+
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+// [-+]? (digits [. digits?] | . digits) ([eE] [-+]? digits)?   (YAML 1.2 core schema float/int)
+bool is_decimal_literal(const std::string& s) {
+  std::size_t i = 0;
+  const std::size_t n = s.size();
+  if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+  std::size_t digits = 0;
+  while (i < n && is_digit(s[i])) ++i, ++digits;
+  if (i < n && s[i] == '.') {
+    ++i;
+    while (i < n && is_digit(s[i])) ++i, ++digits;
+  }
+  if (digits == 0) return false;
+  if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
+    std::size_t exp_digits = 0;
+    while (i < n && is_digit(s[i])) ++i, ++exp_digits;
+    if (exp_digits == 0) return false;
+  }
+  return i == n;
+}
+
+// [-+]? digits
+bool is_integer_literal(const std::string& s) {
+  std::size_t i = (!s.empty() && (s[0] == '+' || s[0] == '-')) ? 1 : 0;
+  if (i == s.size()) return false;
+  for (; i < s.size(); ++i)
+    if (!is_digit(s[i])) return false;
+  return true;
+}
+
+// The spellings of infinity and NaN of YAML (.inf, .nan, ...) and of strtod (inf, nan, ...).
+bool is_nonfinite_literal(const std::string& s) {
+  std::string t = (!s.empty() && (s[0] == '+' || s[0] == '-')) ? s.substr(1) : s;
+  for (char& c : t) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return t == ".inf" || t == "inf" || t == "infinity" || t == ".nan" || t == "nan";
+}
+
+// Plain scalars and scalars explicitly tagged as numbers may be numbers; quoted ones are strings.
+bool numeric_tag(const YAML::Node& node, const char* yaml_type) {
+  const std::string& tag = node.Tag();
+  return tag == "?" || tag == std::string("tag:yaml.org,2002:") + yaml_type;
+}
+
+double number(const Context& ctx, const Value& v) {
+  const YAML::Node& node = v.node;
+  if (!node.IsScalar() || !(numeric_tag(node, "float") || numeric_tag(node, "int")))
+    ctx.fail(v, "expected a number, got " + describe(node));
+  const std::string& text = node.Scalar();
+  if (is_nonfinite_literal(text)) ctx.fail(v, "expected a finite number, got " + text);
+  if (!is_decimal_literal(text)) ctx.fail(v, "expected a number, got " + describe(node));
+  const double x = std::strtod(text.c_str(), nullptr);  // overflow gives inf: caught below
+  if (!std::isfinite(x) || std::abs(x) > kMaxMagnitude)
+    ctx.fail(v, "expected |value| <= 1e150 (sanity bound on every number), got " + text);
+  return x;
+}
+
+double positive(const Context& ctx, const Value& v) {
+  const double x = number(ctx, v);
+  if (!(x > 0)) ctx.fail(v, "expected a value > 0, got " + v.node.Scalar());
+  return x;
+}
+
+double in_open_unit_interval(const Context& ctx, const Value& v) {
+  const double x = number(ctx, v);
+  if (!(x > 0 && x < 1)) ctx.fail(v, "expected a value in (0, 1), got " + v.node.Scalar());
+  return x;
+}
+
+double in_half_open_unit_interval(const Context& ctx, const Value& v) {
+  const double x = number(ctx, v);
+  if (!(x > 0 && x <= 1)) ctx.fail(v, "expected a value in (0, 1], got " + v.node.Scalar());
+  return x;
+}
+
+// A positive integer <= max_value; integer literals only.
+long long positive_integer(const Context& ctx, const Value& v, long long max_value) {
+  const YAML::Node& node = v.node;
+  if (!node.IsScalar() || !numeric_tag(node, "int"))
+    ctx.fail(v, "expected an integer, got " + describe(node));
+  const std::string& text = node.Scalar();
+  if (!is_integer_literal(text)) ctx.fail(v, "expected an integer, got " + describe(node));
+  errno = 0;
+  const long long x = std::strtoll(text.c_str(), nullptr, 10);
+  if (errno == ERANGE || x <= 0 || x > max_value)
+    ctx.fail(v, "expected an integer in [1, " + std::to_string(max_value) + "], got " + text);
+  return x;
+}
+
+std::uint64_t unsigned_integer(const Context& ctx, const Value& v) {
+  const YAML::Node& node = v.node;
+  if (!node.IsScalar() || !numeric_tag(node, "int"))
+    ctx.fail(v, "expected a non-negative integer, got " + describe(node));
+  const std::string& text = node.Scalar();
+  if (!is_integer_literal(text) || text[0] == '-')
+    ctx.fail(v, "expected a non-negative integer, got " + describe(node));
+  errno = 0;
+  const unsigned long long x = std::strtoull(text.c_str(), nullptr, 10);
+  if (errno == ERANGE || x > std::numeric_limits<std::uint64_t>::max())
+    ctx.fail(v, "expected a non-negative integer < 2^64, got " + text);
+  return static_cast<std::uint64_t>(x);
+}
+
+bool boolean(const Context& ctx, const Value& v) {
+  const YAML::Node& node = v.node;
+  if (node.IsScalar() && numeric_tag(node, "bool")) {
+    const std::string& t = node.Scalar();
+    if (t == "true" || t == "True" || t == "TRUE") return true;
+    if (t == "false" || t == "False" || t == "FALSE") return false;
+  }
+  ctx.fail(v, "expected true or false, got " + describe(node));
+}
+
+std::string text(const Context& ctx, const Value& v) {
+  if (!v.node.IsScalar() || v.node.Scalar().empty())
+    ctx.fail(v, "expected a string, got " + describe(v.node));
+  return v.node.Scalar();
+}
+
+template <class E>
+E choice(const Context& ctx, const Value& v, const std::vector<std::pair<std::string, E>>& options) {
+  std::vector<std::string> names;
+  for (const auto& o : options) names.push_back(o.first);
+  if (v.node.IsScalar())
+    for (const auto& o : options)
+      if (v.node.Scalar() == o.first) return o.second;
+  ctx.fail(v, "expected one of " + list_of(names) + ", got " + describe(v.node));
+}
+
+// ---- matrices and vectors ------------------------------------------------------------------
+
+// A list of rows; a flat list of numbers is one row.
+Matrix matrix(const Context& ctx, const Value& v) {
+  if (!v.node.IsSequence())
+    ctx.fail(v, "expected a matrix as a list of rows, e.g. [[0, 1], [-1, 0]], got " + describe(v.node));
+  const auto rows = elements(v);
+  if (rows.empty()) ctx.fail(v, "expected a non-empty list of rows, got an empty sequence");
+  if (!rows.front().node.IsSequence()) {  // a flat list: one row
+    Matrix M(1, static_cast<Index>(rows.size()));
+    for (std::size_t j = 0; j < rows.size(); ++j) M(0, static_cast<Index>(j)) = number(ctx, rows[j]);
+    return M;
+  }
+  std::vector<std::vector<double>> values;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!rows[i].node.IsSequence())
+      ctx.fail(rows[i], "expected a row (a list of numbers) like row 0, got " + describe(rows[i].node));
+    const auto entries = elements(rows[i]);
+    if (entries.empty()) ctx.fail(rows[i], "expected a non-empty row, got an empty sequence");
+    if (i > 0 && entries.size() != values.front().size())
+      ctx.fail(rows[i], "expected " + entries_text(values.front().size()) + " like row 0, got " +
+                            std::to_string(entries.size()));
+    std::vector<double> row;
+    for (const auto& e : entries) row.push_back(number(ctx, e));
+    values.push_back(std::move(row));
+  }
+  Matrix M(static_cast<Index>(values.size()), static_cast<Index>(values.front().size()));
+  for (std::size_t i = 0; i < values.size(); ++i)
+    for (std::size_t j = 0; j < values[i].size(); ++j)
+      M(static_cast<Index>(i), static_cast<Index>(j)) = values[i][j];
+  return M;
+}
+
+Matrix matrix_of_shape(const Context& ctx, const Value& v, Index rows, Index cols,
+                       const std::string& note) {
+  Matrix M = matrix(ctx, v);
+  if (M.rows() != rows || M.cols() != cols)
+    ctx.fail(v, "expected " + shape(rows, cols) + " (" + note + "), got " + shape(M));
+  return M;
+}
+
+// A flat list of n numbers, or the column [[x1], ..., [xn]].
+Vector vector(const Context& ctx, const Value& v, Index n, const std::string& note) {
+  if (!v.node.IsSequence())
+    ctx.fail(v, "expected a list of " + numbers_text(n) + " (" + note + "), got " + describe(v.node));
+  const auto entries = elements(v);
+  if (static_cast<Index>(entries.size()) != n)
+    ctx.fail(v, "expected " + entries_text(static_cast<std::size_t>(n)) + " (" + note + "), got " +
+                    std::to_string(entries.size()));
+  Vector x(n);
+  const bool column = !entries.empty() && entries.front().node.IsSequence();
+  for (Index i = 0; i < n; ++i) {
+    const Value& e = entries[static_cast<std::size_t>(i)];
+    if (column) {
+      if (!e.node.IsSequence() || e.node.size() != 1)
+        ctx.fail(e, "expected a one-entry row [value] (a vector given as a column), got " +
+                        (e.node.IsSequence() ? std::to_string(e.node.size()) + " entries"
+                                             : describe(e.node)));
+      x(i) = number(ctx, elements(e).front());
+    } else {
+      x(i) = number(ctx, e);
+    }
+  }
+  return x;
+}
+
+// ---- sections ------------------------------------------------------------------------------
+
+const std::vector<std::string> kTopKeys{"name",       "plant",       "T",     "design",
+                                        "controller", "initial_states", "disturbance", "noise",
+                                        "integrator", "horizon",     "output", "seed"};
+
+// Names used in file names and tables: letters, digits, '_', '-', '.'.
+std::string read_name(const Context& ctx, const Value& v) {
+  const std::string name = text(ctx, v);
+  for (char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || is_digit(c) || c == '_' ||
+                    c == '-' || c == '.';
+    if (!ok)
+      ctx.fail(v, "expected a name of letters, digits, '_', '-' and '.', got " + describe(v.node));
+  }
+  return name;
+}
+
+// The shape note of an m x n gain.
+std::string mn_note(Index n, Index m) {
+  return "m x n, m = " + std::to_string(m) + " from plant.B, n = " + std::to_string(n) + " from plant.A";
+}
+
+GivenGains read_gains(const Context& ctx, const Value& v, Index n, Index m) {
+  const Mapping map(ctx, v, {"K0", "Gd", "X", "K"});
+  const std::string all = "a design block gives all four gains K0, Gd, X, K of Theorem 1";
+  const std::string mn = mn_note(n, m);
+  const std::string nn = "n x n, n = " + std::to_string(n) + " from plant.A";
+  GivenGains g;
+  g.K0 = matrix_of_shape(ctx, map.required("K0", all), m, n, mn);
+  g.Gd = matrix_of_shape(ctx, map.required("Gd", all), n, n, nn);
+  const Value xv = map.required("X", all);
+  g.X = matrix_of_shape(ctx, xv, n, n, nn);
+  const double scale = g.X.cwiseAbs().maxCoeff();
+  if ((g.X - g.X.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
+    ctx.fail(xv, "expected a symmetric matrix (X = X^T > 0, Theorem 1), got X != X^T");
+  if (!(math::lambda_min_sym(g.X) > 0))
+    ctx.fail(xv, "expected a positive definite matrix (X = X^T > 0, Theorem 1), got smallest "
+                 "eigenvalue " + format_number(math::lambda_min_sym(g.X)));
+  g.K = matrix_of_shape(ctx, map.required("K", all), m, n, mn);
+  return g;
+}
+
+control::ControllerOptions read_controller(const Context& ctx, const Value& v, Index n, Index m) {
+  const Mapping map(ctx, v, {"kind", "gain", "tv_freeze_fraction"});
+  control::ControllerOptions opt;
+  if (auto kv = map.find("kind")) {
+    const std::string name = text(ctx, *kv);
+    try {
+      opt.kind = control::parse_controller_kind(name);
+    } catch (const math::InputError& e) {
+      // Its message lists the valid names; its own "controller: " prefix is replaced by the key path.
+      std::string message = e.what();
+      const std::string prefix = "controller: ";
+      if (message.compare(0, prefix.size(), prefix) == 0) message.erase(0, prefix.size());
+      ctx.fail(*kv, message);
+    }
+  }
+  const std::string kind = control::to_string(opt.kind);
+  if (opt.kind == control::ControllerKind::linear) {
+    const Value gv = map.required("gain", "kind linear needs the m x n gain K_lin of u = K_lin x");
+    opt.linear_gain = matrix_of_shape(ctx, gv, m, n, mn_note(n, m));
+  } else if (auto gv = map.find("gain")) {
+    ctx.fail(*gv, "only allowed with kind linear (kind is " + kind + ")");
+  }
+  if (auto fv = map.find("tv_freeze_fraction")) {
+    if (opt.kind != control::ControllerKind::tv)
+      ctx.fail(*fv, "only used by kind tv (kind is " + kind + ")");
+    opt.tv_freeze_fraction = in_open_unit_interval(ctx, *fv);
+  }
+  return opt;
+}
+
+std::vector<Vector> read_initial_states(const Context& ctx, const Value& v, Index n) {
+  if (!v.node.IsSequence())
+    ctx.fail(v, "expected a list of initial states (each a list of " + std::to_string(n) +
+                    " numbers), e.g. [[0.2, 0]], got " + describe(v.node));
+  const auto states = elements(v);
+  if (states.empty())
+    ctx.fail(v, "expected a non-empty list of initial states, e.g. [[0.2, 0]], got an empty sequence");
+  if (!states.front().node.IsSequence())
+    ctx.fail(v, "expected a list of initial states (each a list of " + std::to_string(n) +
+                    " numbers), got a list of numbers: write one state as [[0.2, 0]]");
+  std::vector<Vector> out;
+  const std::string note = "n = " + std::to_string(n) + ", the size of plant.A";
+  for (const auto& s : states) {
+    Vector x0 = vector(ctx, s, n, note);
+    if (x0.isZero(0))
+      ctx.fail(s, "expected a nonzero state: the feedback is defined for x0 != 0 (x0 = 0 gives the "
+                  "trivial zero solution)");
+    out.push_back(std::move(x0));
+  }
+  return out;
+}
+
+// A number (the same for every component) or a list of dim numbers.
+Vector amplitude(const Context& ctx, const Value& v, Index dim, const std::string& note) {
+  if (v.node.IsScalar()) return Vector::Constant(dim, number(ctx, v));
+  if (!v.node.IsSequence())
+    ctx.fail(v, "expected a number or a list of " + numbers_text(dim) + " (" + note +
+                    "), got " + describe(v.node));
+  return vector(ctx, v, dim, note);
+}
+
+// The keys of a signal block that belong to SignalSpec, and the kinds that use each.
+struct SignalKey {
+  const char* key;
+  std::vector<plant::SignalKind> used_by;
+  const char* used_by_text;
+};
+const std::vector<SignalKey>& signal_keys() {
+  using K = plant::SignalKind;
+  static const std::vector<SignalKey> keys{
+      {"amplitude", {K::constant, K::sinusoid, K::random}, "constant, sinusoid and random"},
+      {"frequency", {K::sinusoid}, "sinusoid"},
+      {"phase", {K::sinusoid}, "sinusoid"},
+      {"period", {K::random}, "random"},
+      {"distribution", {K::random}, "random"}};
+  return keys;
+}
+
+std::string kind_name(plant::SignalKind k) {
+  switch (k) {
+    case plant::SignalKind::zero: return "none";
+    case plant::SignalKind::constant: return "constant";
+    case plant::SignalKind::sinusoid: return "sinusoid";
+    case plant::SignalKind::random: return "random";
+  }
+  return "?";
+}
+
+// Reads the SignalSpec part of a disturbance or noise block (the caller reads its own keys).
+// dim: the signal's dimension, note: where it comes from (for messages).
+plant::SignalSpec read_signal(const Context& ctx, const Mapping& map, Index dim,
+                              const std::string& note, double horizon) {
+  using K = plant::SignalKind;
+  plant::SignalSpec spec;
+  if (auto kv = map.find("kind"))
+    spec.kind = choice<K>(ctx, *kv, {{"none", K::zero},
+                                     {"constant", K::constant},
+                                     {"sinusoid", K::sinusoid},
+                                     {"random", K::random}});
+  const std::string kind = kind_name(spec.kind);
+  for (const auto& k : signal_keys()) {
+    bool used = false;
+    for (K u : k.used_by) used = used || u == spec.kind;
+    if (auto v = map.find(k.key); v && !used)
+      ctx.fail(*v, "not used by kind " + kind + " (used by kind " + k.used_by_text + ")");
+  }
+  if (spec.kind == K::zero) return spec;
+
+  const Value av = map.required(
+      "amplitude", "kind " + kind + " needs an amplitude: a number or a list of " +
+                       numbers_text(dim) + " (" + note + ")");
+  spec.amplitude = amplitude(ctx, av, dim, note);
+  if (spec.kind == K::random && (spec.amplitude.array() < 0).any())
+    ctx.fail(av, "expected amplitudes >= 0 (random: the half-width of the uniform distribution or "
+                 "the standard deviation), got a negative value");
+
+  if (spec.kind == K::sinusoid) {
+    spec.frequency = number(
+        ctx, map.required("frequency", "kind sinusoid needs a frequency omega in rad per time unit "
+                                       "(q = a sin(omega t + phase))"));
+    if (auto pv = map.find("phase")) spec.phase = number(ctx, *pv);
+  }
+  if (spec.kind == K::random) {
+    if (auto pv = map.find("period")) {
+      spec.period = positive(ctx, *pv);
+      if (horizon / spec.period > kMaxSampleCount)
+        ctx.fail(*pv, "expected horizon/period <= 1e7 held values, got " +
+                          format_number(horizon / spec.period) + " (horizon " +
+                          format_number(horizon) + ", period " + pv->node.Scalar() + ")");
+    }
+    if (auto dv = map.find("distribution"))
+      spec.distribution = choice<plant::RandomDistribution>(
+          ctx, *dv,
+          {{"uniform", plant::RandomDistribution::uniform},
+           {"gaussian", plant::RandomDistribution::gaussian}});
+  }
+  return spec;
+}
+
+simulation::DisturbanceSettings read_disturbance(const Context& ctx, const Value& v, Index n,
+                                                 Index m, double horizon) {
+  const Mapping map(ctx, v,
+                    {"kind", "matched", "amplitude", "frequency", "phase", "period", "distribution"});
+  simulation::DisturbanceSettings d;
+  const auto mv = map.find("matched");
+  if (mv) d.matched = boolean(ctx, *mv);
+  const Index dim = d.matched ? m : n;
+  const std::string note = d.matched ? "m = " + std::to_string(m) + ", matched: q2 = B gamma"
+                                     : "n = " + std::to_string(n) + ", unmatched: q2 in R^n";
+  d.signal = read_signal(ctx, map, dim, note, horizon);
+  if (mv && d.signal.kind == plant::SignalKind::zero)
+    ctx.fail(*mv, "not used by kind none (used by kind constant, sinusoid and random)");
+  return d;
+}
+
+simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n, double horizon) {
+  const Mapping map(ctx, v, {"kind", "amplitude", "frequency", "phase", "period", "distribution",
+                             "initial_offset"});
+  simulation::NoiseSettings q;
+  const std::string note = "n = " + std::to_string(n) + ", the size of plant.A";
+  q.signal = read_signal(ctx, map, n, note, horizon);
+  if (auto ov = map.find("initial_offset")) q.initial_offset = vector(ctx, *ov, n, note);
+  return q;
+}
+
+simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& v) {
+  const Mapping map(ctx, v, {"method", "rtol", "atol", "max_steps", "arrival_threshold",
+                             "max_origin_events"});
+  simulation::IntegratorSettings s;
+  using M = simulation::IntegrationMethod;
+  if (auto x = map.find("method")) s.method = choice<M>(ctx, *x, {{"adams", M::adams}, {"bdf", M::bdf}});
+  if (auto x = map.find("rtol")) s.rtol = in_open_unit_interval(ctx, *x);
+  if (auto x = map.find("atol")) s.atol = positive(ctx, *x);
+  if (auto x = map.find("max_steps"))
+    s.max_steps = static_cast<long>(positive_integer(ctx, *x, std::numeric_limits<long>::max()));
+  if (auto x = map.find("arrival_threshold")) s.arrival_threshold = in_open_unit_interval(ctx, *x);
+  if (auto x = map.find("max_origin_events"))
+    s.max_origin_events = static_cast<int>(positive_integer(ctx, *x, std::numeric_limits<int>::max()));
+  return s;
+}
+
+simulation::OutputSettings read_output(const Context& ctx, const Value& v, double horizon) {
+  const Mapping map(ctx, v, {"sample_period", "epsilons", "final_window", "keep_samples"});
+  simulation::OutputSettings s;
+  if (auto x = map.find("sample_period")) {
+    s.sample_period = positive(ctx, *x);
+    if (horizon / s.sample_period > kMaxSampleCount)
+      ctx.fail(*x, "expected horizon/sample_period <= 1e7 samples, got " +
+                       format_number(horizon / s.sample_period) + " (horizon " +
+                       format_number(horizon) + ", sample_period " + x->node.Scalar() + ")");
+  }
+  if (auto x = map.find("epsilons")) {
+    if (!x->node.IsSequence())
+      ctx.fail(*x, "expected a list of numbers in (0, 1], got " + describe(x->node));
+    const auto list = elements(*x);
+    if (list.empty()) ctx.fail(*x, "expected a non-empty list of numbers in (0, 1], got an empty sequence");
+    s.epsilons.clear();
+    for (const auto& e : list) s.epsilons.push_back(in_half_open_unit_interval(ctx, e));
+  }
+  if (auto x = map.find("final_window")) {
+    s.final_window = number(ctx, *x);
+    if (!(s.final_window > 0 && s.final_window <= horizon))
+      ctx.fail(*x, "expected a value in (0, horizon] = (0, " + format_number(horizon) + "], got " +
+                       x->node.Scalar());
+  }
+  if (auto x = map.find("keep_samples")) s.keep_samples = boolean(ctx, *x);
+  return s;
+}
+
+Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& default_name) {
+  const Mapping top(ctx, Value{root, "", root.Mark()}, kTopKeys);
+  Scenario s;
+  s.name = default_name;
+  if (auto v = top.find("name")) s.name = read_name(ctx, *v);
+
+  const Mapping plant(ctx,
+                      top.required("plant", "the plant x' = A x + B u, a mapping with keys A and B"),
+                      {"A", "B"});
+  const Value av = plant.required("A", "the n x n matrix A of x' = A x + B u");
+  s.A = matrix(ctx, av);
+  if (s.A.rows() != s.A.cols()) ctx.fail(av, "expected a square matrix (n x n), got " + shape(s.A));
+  const Index n = s.A.rows();
+  const Value bv = plant.required("B", "the n x m matrix B of x' = A x + B u");
+  s.B = matrix(ctx, bv);
+  if (s.B.rows() != n) {
+    std::string msg = "expected " + std::to_string(n) + "xm (n = " + std::to_string(n) +
+                      " rows like plant.A), got " + shape(s.B);
+    if (s.B.rows() == 1 && !elements(bv).front().node.IsSequence())
+      msg += "; a flat list is one row: write a column as [[0], [1]]";
+    ctx.fail(bv, msg);
+  }
+  const Index m = s.B.cols();
+
+  if (auto v = top.find("T")) s.T = positive(ctx, *v);
+  if (auto v = top.find("horizon")) s.horizon = positive(ctx, *v);
+  if (auto v = top.find("design")) s.gains = read_gains(ctx, *v, n, m);
+  if (auto v = top.find("controller")) s.controller = read_controller(ctx, *v, n, m);
+  s.initial_states = read_initial_states(
+      ctx, top.required("initial_states", "a non-empty list of initial states, e.g. [[0.2, 0]]"), n);
+  if (auto v = top.find("disturbance")) s.disturbance = read_disturbance(ctx, *v, n, m, s.horizon);
+  if (auto v = top.find("noise")) s.noise = read_noise(ctx, *v, n, s.horizon);
+  if (auto v = top.find("integrator")) s.integrator = read_integrator(ctx, *v);
+  if (auto v = top.find("output")) s.output = read_output(ctx, *v, s.horizon);
+  // A given final_window was checked against the horizon above: only the default (0.1) can be
+  // longer than a short horizon, which then must have been given.
+  if (s.output.final_window > s.horizon)
+    ctx.fail(top.required("horizon", "").mark, "horizon",
+             "expected a horizon >= output.final_window = " + format_number(s.output.final_window) +
+                 " (the default; give a shorter output.final_window), got " +
+                 format_number(s.horizon));
+  if (auto v = top.find("seed")) s.seed = unsigned_integer(ctx, *v);
+  return s;
+}
+
+}  // namespace
+
+Scenario load_scenario_text(const std::string& text, const std::string& path_for_messages) {
+  const Context ctx(path_for_messages);
+  std::string default_name = std::filesystem::path(path_for_messages).stem().string();
+  if (default_name.empty()) default_name = "scenario";
+  std::vector<YAML::Node> documents;
+  try {
+    documents = YAML::LoadAll(text);
+  } catch (const YAML::Exception& e) {
+    ctx.fail(e.mark, "(syntax)", "YAML syntax error: " + e.msg);
+  }
+  const std::string expected = "expected a mapping with keys " + list_of(kTopKeys);
+  if (documents.empty()) ctx.fail(YAML::Mark(), kDocumentPath, expected + ", got an empty document");
+  if (documents.size() > 1)
+    ctx.fail(documents[1].Mark(), kDocumentPath,
+             "expected one YAML document, got " + std::to_string(documents.size()) +
+                 " ('---' starts another one)");
+  Scenario s;
+  try {
+    s = parse(ctx, documents.front(), default_name);
+  } catch (const YAML::Exception& e) {  // not expected: every access is checked first
+    ctx.fail(e.mark, kDocumentPath, std::string("unexpected YAML error: ") + e.msg);
+  }
+  s.source_path = path_for_messages;
+  s.source_text = text;
+  return s;
+}
+
+Scenario load_scenario_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ScenarioError(path, "cannot open (a directory)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(path, "cannot open");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ScenarioError(path, "cannot open (read error)");
+  return load_scenario_text(text.str(), path);
+}
+
+}  // namespace ptsim::scenario

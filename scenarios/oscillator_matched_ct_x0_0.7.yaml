@@ -1,0 +1,25 @@
+# Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), Fig. "The case of matched
+# additive disturbance B sin(5t) for x0 = (0.7 0)^T" (fig:pert_matched_07): the robust
+# prescribed-time feedback u_ct (eq. PT_hom_control_robust), gains computed from (A, B, T) by
+# Theorem 1.
+# Paper's claim: "The larger initial condition, the larger matched perturbation that can be
+# rejected": for x0 = 0.7 the state is expected to reach zero in finite time despite B sin(5t)
+# (Theorem thm:PT_hom_control_robust: settling by rho T / (rho - 1) when the bound eq. pt_gamma
+# holds; that bound is sufficient, not necessary).
+name: oscillator_matched_ct_x0_0.7
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 1.0
+controller:
+  kind: ct
+initial_states:
+  - [0.7, 0]
+disturbance:
+  kind: sinusoid
+  matched: true        # q2 = B gamma(t), gamma(t) = 1.0 sin(5 t + 0)
+  amplitude: 1.0
+  frequency: 5.0       # rad per time unit
+  phase: 0.0
+horizon: 2.0
+seed: 1

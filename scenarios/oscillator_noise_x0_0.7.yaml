@@ -1,0 +1,22 @@
+# Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), Fig. "The case of noised
+# measurements for x0 = (0.7 0)^T" (fig:noise_07): u_ct (eq. PT_hom_control_robust) fed with
+# x_hat = x + eta, eta uniformly distributed in [-0.01, 0.01], gains computed by Theorem 1.
+# Paper's claim: exact convergence is lost (ISS-like estimate eq. ISS_like_estimate) and "the
+# smaller initial state x0, the less sensitive closed-loop system with respect to measurement
+# noises": the residual here is expected to be larger than in oscillator_noise_x0_0.2.
+name: oscillator_noise_x0_0.7
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 1.0
+controller:
+  kind: ct
+initial_states:
+  - [0.7, 0]
+noise:
+  kind: random
+  amplitude: 0.01      # eta_i uniform in [-0.01, 0.01], per component
+  period: 0.01         # a new value every 0.01 time units (the paper's sampling period h)
+  distribution: uniform
+horizon: 2.0
+seed: 1

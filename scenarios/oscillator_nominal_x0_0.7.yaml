@@ -1,0 +1,16 @@
+# Reproduces: Polyakov & Krstic, Numerical Example, delay-free case, Fig. "Stabilization at the
+# prescribed-time T = 1 for x0 = (0.7 0)^T" (fig:nominal_07).
+# The harmonic oscillator under u_ct (eq. PT_hom_control_robust), gains computed from (A, B, T) by
+# Theorem 1 (the design module; oscillator_nominal.yaml uses the paper's printed gains instead).
+# Paper's claim: the settling time is T = 1 independently of the initial state.
+name: oscillator_nominal_x0_0.7
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 1.0
+controller:
+  kind: ct
+initial_states:
+  - [0.7, 0]
+horizon: 2.0
+seed: 1

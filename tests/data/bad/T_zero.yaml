@@ -1,0 +1,7 @@
+# the prescribed time must be > 0
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 0
+initial_states:
+  - [0.2, 0]

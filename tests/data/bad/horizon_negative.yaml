@@ -1,0 +1,7 @@
+# the horizon must be > 0
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+initial_states:
+  - [0.2, 0]
+horizon: -2.0

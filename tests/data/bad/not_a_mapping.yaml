@@ -1,0 +1,3 @@
+# a scenario is a mapping, not a list
+- plant
+- T

@@ -1,0 +1,4 @@
+# the plant is required
+T: 1.0
+initial_states:
+  - [0.2, 0]

@@ -1,0 +1,6 @@
+# unclosed flow sequence in A
+plant:
+  A: [[0, 1], [-1, 0]
+  B: [[0], [1]]
+initial_states:
+  - [0.2, 0]

@@ -1,0 +1,8 @@
+# one document per file
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+initial_states:
+  - [0.2, 0]
+---
+T: 2.0

@@ -1,0 +1,7 @@
+# horizon must be a number
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+initial_states:
+  - [0.2, 0]
+horizon: abc

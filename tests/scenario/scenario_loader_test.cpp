@@ -1,0 +1,411 @@
+// The scenario loader on valid input: the shipped scenarios, the defaults of absent keys, every
+// key of the schema read into its field, the accepted alternative spellings, and the errors that
+// are not about a file's content (missing file) or that need a constructed text.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "scenario/scenario_loader.hpp"
+
+namespace ptsim::scenario {
+namespace {
+
+using control::ControllerKind;
+using plant::RandomDistribution;
+using plant::SignalKind;
+
+std::string scenario_path(const std::string& name) {
+  return std::string(PTSIM_SOURCE_DIR) + "/scenarios/" + name + ".yaml";
+}
+
+const char* const kOscillator =
+    "plant:\n"
+    "  A: [[0, 1], [-1, 0]]\n"
+    "  B: [[0], [1]]\n"
+    "initial_states:\n"
+    "  - [0.2, 0]\n";
+
+Matrix oscillator_A() { return (Matrix(2, 2) << 0, 1, -1, 0).finished(); }
+Matrix oscillator_B() { return (Matrix(2, 1) << 0, 1).finished(); }
+
+// The message of the ScenarioError thrown for `text` (empty if none is thrown).
+std::string error_of(const std::string& text) {
+  try {
+    load_scenario_text(text, "inline.yaml");
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// ---- shipped scenarios ----------------------------------------------------------------------
+
+TEST(ShippedScenarios, EveryFileLoadsAndIsNamedAfterItsFile) {
+  const std::filesystem::path dir = std::string(PTSIM_SOURCE_DIR) + "/scenarios";
+  std::size_t count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++count;
+    SCOPED_TRACE(entry.path().string());
+    Scenario s;
+    ASSERT_NO_THROW(s = load_scenario_file(entry.path().string()));
+    EXPECT_EQ(s.name, entry.path().stem().string());
+    EXPECT_EQ(s.source_path, entry.path().string());
+    EXPECT_EQ(s.source_text.rfind("# Reproduces: Polyakov & Krstic", 0), 0u)
+        << "each shipped scenario starts with a comment saying what it reproduces";
+    // All reproduce the paper's delay-free harmonic oscillator with T = 1 on [0, 2].
+    EXPECT_EQ(s.A, oscillator_A());
+    EXPECT_EQ(s.B, oscillator_B());
+    EXPECT_EQ(s.T, 1.0);
+    EXPECT_EQ(s.horizon, 2.0);
+    EXPECT_FALSE(s.initial_states.empty());
+  }
+  EXPECT_GE(count, 9u);
+}
+
+TEST(ShippedScenarios, NominalUsesThePapersGains) {
+  const Scenario s = load_scenario_file(scenario_path("oscillator_nominal"));
+  ASSERT_TRUE(s.gains.has_value());
+  EXPECT_EQ(s.gains->K0, (Matrix(1, 2) << 1, 0).finished());
+  EXPECT_EQ(s.gains->Gd, (Matrix(2, 2) << 2, 0, 0, 1).finished());
+  EXPECT_EQ(s.gains->X, (Matrix(2, 2) << 1, -2, -2, 5.5).finished());
+  EXPECT_EQ(s.gains->K, (Matrix(1, 2) << -5.5, -3).finished());
+  EXPECT_EQ(s.controller.kind, ControllerKind::ct);
+  ASSERT_EQ(s.initial_states.size(), 1u);
+  EXPECT_EQ(s.initial_states[0], (Vector(2) << 0.2, 0).finished());
+  EXPECT_EQ(s.disturbance.signal.kind, SignalKind::zero);
+  EXPECT_EQ(s.noise.signal.kind, SignalKind::zero);
+}
+
+TEST(ShippedScenarios, NominalX07ComputesTheDesign) {
+  const Scenario s = load_scenario_file(scenario_path("oscillator_nominal_x0_0.7"));
+  EXPECT_FALSE(s.gains.has_value());
+  EXPECT_EQ(s.initial_states.at(0), (Vector(2) << 0.7, 0).finished());
+}
+
+TEST(ShippedScenarios, MatchedDisturbanceIsBSin5t) {
+  for (const char* kind : {"ct", "fxt"})
+    for (const char* x0 : {"0.2", "0.7"}) {
+      const std::string name = std::string("oscillator_matched_") + kind + "_x0_" + x0;
+      SCOPED_TRACE(name);
+      const Scenario s = load_scenario_file(scenario_path(name));
+      EXPECT_EQ(s.controller.kind, std::string(kind) == "ct" ? ControllerKind::ct : ControllerKind::fxt);
+      EXPECT_EQ(s.initial_states.at(0), (Vector(2) << std::stod(x0), 0).finished());
+      EXPECT_TRUE(s.disturbance.matched);
+      EXPECT_EQ(s.disturbance.signal.kind, SignalKind::sinusoid);
+      EXPECT_EQ(s.disturbance.signal.amplitude, Vector::Ones(1));
+      EXPECT_EQ(s.disturbance.signal.frequency, 5.0);
+      EXPECT_EQ(s.disturbance.signal.phase, 0.0);
+      EXPECT_EQ(s.noise.signal.kind, SignalKind::zero);
+    }
+}
+
+TEST(ShippedScenarios, NoiseIsUniformHundredthHeldForAHundredth) {
+  for (const char* x0 : {"0.2", "0.7"}) {
+    const Scenario s = load_scenario_file(scenario_path(std::string("oscillator_noise_x0_") + x0));
+    EXPECT_EQ(s.controller.kind, ControllerKind::ct);
+    EXPECT_EQ(s.noise.signal.kind, SignalKind::random);
+    EXPECT_EQ(s.noise.signal.amplitude, Vector::Constant(2, 0.01));
+    EXPECT_EQ(s.noise.signal.period, 0.01);
+    EXPECT_EQ(s.noise.signal.distribution, RandomDistribution::uniform);
+    EXPECT_EQ(s.noise.initial_offset.size(), 0);
+    EXPECT_EQ(s.disturbance.signal.kind, SignalKind::zero);
+  }
+}
+
+TEST(ShippedScenarios, ManyInitialStatesSpanTheMagnitudesOfThePaper) {
+  const Scenario s = load_scenario_file(scenario_path("oscillator_nominal_many"));
+  ASSERT_GE(s.initial_states.size(), 8u);
+  double smallest = 1e300, largest = 0;
+  for (const auto& x0 : s.initial_states) {
+    smallest = std::min(smallest, x0.norm());
+    largest = std::max(largest, x0.norm());
+  }
+  EXPECT_LE(smallest, 1e-3);
+  EXPECT_GE(largest, 1e5);
+  EXPECT_FALSE(s.output.keep_samples);
+}
+
+// The complete example of scenarios/README.md is valid (keeps the documentation honest).
+TEST(ShippedScenarios, ReadmeExampleLoads) {
+  const std::string readme = std::string(PTSIM_SOURCE_DIR) + "/scenarios/README.md";
+  std::ifstream in(readme);
+  ASSERT_TRUE(in) << readme;
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string md = text.str();
+  const std::string fence = "```yaml\n";
+  const auto begin = md.find(fence);
+  ASSERT_NE(begin, std::string::npos);
+  const auto end = md.find("```", begin + fence.size());
+  ASSERT_NE(end, std::string::npos);
+  const Scenario s =
+      load_scenario_text(md.substr(begin + fence.size(), end - begin - fence.size()), readme);
+  EXPECT_EQ(s.name, "oscillator_example");
+  EXPECT_EQ(s.initial_states.size(), 2u);
+  EXPECT_EQ(s.noise.initial_offset, (Vector(2) << 0.001, 0).finished());
+}
+
+// ---- defaults and every key ----------------------------------------------------------------
+
+TEST(ScenarioLoader, AbsentKeysKeepTheStructDefaults) {
+  const Scenario s = load_scenario_text(kOscillator, "some/dir/my_case.yaml");
+  const Scenario d;  // the defaults
+  EXPECT_EQ(s.name, "my_case");
+  EXPECT_EQ(s.source_path, "some/dir/my_case.yaml");
+  EXPECT_EQ(s.source_text, kOscillator);
+  EXPECT_EQ(s.T, d.T);
+  EXPECT_FALSE(s.gains.has_value());
+  EXPECT_EQ(s.controller.kind, d.controller.kind);
+  EXPECT_EQ(s.controller.linear_gain.size(), 0);
+  EXPECT_EQ(s.controller.tv_freeze_fraction, d.controller.tv_freeze_fraction);
+  EXPECT_EQ(s.disturbance.matched, d.disturbance.matched);
+  EXPECT_EQ(s.disturbance.signal.kind, SignalKind::zero);
+  EXPECT_EQ(s.noise.signal.kind, SignalKind::zero);
+  EXPECT_EQ(s.noise.initial_offset.size(), 0);
+  EXPECT_EQ(s.integrator.method, d.integrator.method);
+  EXPECT_EQ(s.integrator.rtol, d.integrator.rtol);
+  EXPECT_EQ(s.integrator.atol, d.integrator.atol);
+  EXPECT_EQ(s.integrator.max_steps, d.integrator.max_steps);
+  EXPECT_EQ(s.integrator.arrival_threshold, d.integrator.arrival_threshold);
+  EXPECT_EQ(s.integrator.max_origin_events, d.integrator.max_origin_events);
+  EXPECT_EQ(s.horizon, d.horizon);
+  EXPECT_EQ(s.output.sample_period, d.output.sample_period);
+  EXPECT_EQ(s.output.epsilons, d.output.epsilons);
+  EXPECT_EQ(s.output.final_window, d.output.final_window);
+  EXPECT_EQ(s.output.keep_samples, d.output.keep_samples);
+  EXPECT_EQ(s.seed, d.seed);
+  // The documented default values themselves (scenarios/README.md).
+  EXPECT_EQ(d.T, 1.0);
+  EXPECT_EQ(d.controller.kind, ControllerKind::ct);
+  EXPECT_EQ(d.integrator.rtol, 1e-11);
+  EXPECT_EQ(d.integrator.atol, 1e-13);
+  EXPECT_EQ(d.integrator.max_steps, 200000);
+  EXPECT_EQ(d.output.epsilons, (std::vector<double>{1e-3, 1e-6, 1e-9}));
+}
+
+TEST(ScenarioLoader, EveryKeyIsRead) {
+  const std::string text =
+      "name: full-case.1\n"
+      "plant:\n"
+      "  A: [[0, 1, 0], [0, 0, 1], [-1, -2, -3]]\n"
+      "  B: [[0, 0], [1, 0], [0, 1]]\n"
+      "T: 0.5\n"
+      "controller:\n"
+      "  kind: tv\n"
+      "  tv_freeze_fraction: 1.0e-4\n"
+      "initial_states:\n"
+      "  - [1, 2, 3]\n"
+      "  - [[-1], [0], [0.5]]\n"  // a column is also a vector
+      "disturbance:\n"
+      "  kind: random\n"
+      "  matched: false\n"
+      "  amplitude: [0.1, 0.2, 0.3]\n"
+      "  period: 0.02\n"
+      "  distribution: gaussian\n"
+      "noise:\n"
+      "  kind: sinusoid\n"
+      "  amplitude: 0.01\n"  // a number is broadcast to every component
+      "  frequency: 50\n"
+      "  phase: -1.5\n"
+      "  initial_offset: [0.001, 0, -0.001]\n"
+      "integrator:\n"
+      "  method: bdf\n"
+      "  rtol: 1.0e-8\n"
+      "  atol: 1.0e-10\n"
+      "  max_steps: 5000\n"
+      "  arrival_threshold: 1.0e-10\n"
+      "  max_origin_events: 7\n"
+      "horizon: 3\n"
+      "output:\n"
+      "  sample_period: 0.01\n"
+      "  epsilons: [0.5, 1]\n"
+      "  final_window: 3\n"
+      "  keep_samples: false\n"
+      "seed: 18446744073709551615\n";
+  const Scenario s = load_scenario_text(text, "x.yaml");
+  EXPECT_EQ(s.name, "full-case.1");
+  EXPECT_EQ(s.A.rows(), 3);
+  EXPECT_EQ(s.B, (Matrix(3, 2) << 0, 0, 1, 0, 0, 1).finished());
+  EXPECT_EQ(s.T, 0.5);
+  EXPECT_EQ(s.controller.kind, ControllerKind::tv);
+  EXPECT_EQ(s.controller.tv_freeze_fraction, 1e-4);
+  ASSERT_EQ(s.initial_states.size(), 2u);
+  EXPECT_EQ(s.initial_states[0], (Vector(3) << 1, 2, 3).finished());
+  EXPECT_EQ(s.initial_states[1], (Vector(3) << -1, 0, 0.5).finished());
+  EXPECT_FALSE(s.disturbance.matched);
+  EXPECT_EQ(s.disturbance.signal.kind, SignalKind::random);
+  EXPECT_EQ(s.disturbance.signal.amplitude, (Vector(3) << 0.1, 0.2, 0.3).finished());
+  EXPECT_EQ(s.disturbance.signal.period, 0.02);
+  EXPECT_EQ(s.disturbance.signal.distribution, RandomDistribution::gaussian);
+  EXPECT_EQ(s.noise.signal.kind, SignalKind::sinusoid);
+  EXPECT_EQ(s.noise.signal.amplitude, Vector::Constant(3, 0.01));
+  EXPECT_EQ(s.noise.signal.frequency, 50.0);
+  EXPECT_EQ(s.noise.signal.phase, -1.5);
+  EXPECT_EQ(s.noise.initial_offset, (Vector(3) << 0.001, 0, -0.001).finished());
+  EXPECT_EQ(s.integrator.method, simulation::IntegrationMethod::bdf);
+  EXPECT_EQ(s.integrator.rtol, 1e-8);
+  EXPECT_EQ(s.integrator.atol, 1e-10);
+  EXPECT_EQ(s.integrator.max_steps, 5000);
+  EXPECT_EQ(s.integrator.arrival_threshold, 1e-10);
+  EXPECT_EQ(s.integrator.max_origin_events, 7);
+  EXPECT_EQ(s.horizon, 3.0);
+  EXPECT_EQ(s.output.sample_period, 0.01);
+  EXPECT_EQ(s.output.epsilons, (std::vector<double>{0.5, 1.0}));
+  EXPECT_EQ(s.output.final_window, 3.0);
+  EXPECT_FALSE(s.output.keep_samples);
+  EXPECT_EQ(s.seed, 18446744073709551615ull);
+}
+
+TEST(ScenarioLoader, LinearControllerTakesItsGain) {
+  const Scenario s = load_scenario_text(
+      std::string(kOscillator) + "controller:\n  kind: linear\n  gain: [[-1, -2]]\n", "x.yaml");
+  EXPECT_EQ(s.controller.kind, ControllerKind::linear);
+  EXPECT_EQ(s.controller.linear_gain, (Matrix(1, 2) << -1, -2).finished());
+}
+
+TEST(ScenarioLoader, EveryControllerNameIsAccepted) {
+  const std::vector<std::pair<std::string, ControllerKind>> kinds{
+      {"pt", ControllerKind::pt}, {"ct", ControllerKind::ct}, {"fxt", ControllerKind::fxt},
+      {"lin", ControllerKind::lin}, {"tv", ControllerKind::tv}};
+  for (const auto& [name, kind] : kinds)
+    EXPECT_EQ(load_scenario_text(std::string(kOscillator) + "controller: {kind: " + name + "}\n", "x")
+                  .controller.kind,
+              kind);
+}
+
+TEST(ScenarioLoader, AFlatListIsOneRowSoAFlatK0Works) {
+  const Scenario s = load_scenario_text(std::string(kOscillator) +
+                                            "design:\n  K0: [1, 0]\n  Gd: [[2, 0], [0, 1]]\n"
+                                            "  X: [[1, -2], [-2, 5.5]]\n  K: [-5.5, -3]\n",
+                                        "x.yaml");
+  ASSERT_TRUE(s.gains.has_value());
+  EXPECT_EQ(s.gains->K0, (Matrix(1, 2) << 1, 0).finished());
+  EXPECT_EQ(s.gains->K, (Matrix(1, 2) << -5.5, -3).finished());
+}
+
+TEST(ScenarioLoader, BlockStyleQuotedNamesAndExplicitTagsAreFine) {
+  const Scenario s = load_scenario_text(
+      "plant:\n"
+      "  A:\n"
+      "    - [0, 1]\n"
+      "    - [-1, 0]\n"
+      "  B:\n"
+      "    - - 0\n"
+      "    - - 1\n"
+      "T: !!float 2\n"
+      "controller:\n"
+      "  kind: \"fxt\"\n"
+      "initial_states:\n"
+      "  - - 1.5e-1\n"
+      "    - +0.\n"
+      "seed: 0\n",
+      "x.yaml");
+  EXPECT_EQ(s.A, oscillator_A());
+  EXPECT_EQ(s.B, oscillator_B());
+  EXPECT_EQ(s.T, 2.0);
+  EXPECT_EQ(s.controller.kind, ControllerKind::fxt);
+  EXPECT_EQ(s.initial_states.at(0), (Vector(2) << 0.15, 0).finished());
+  EXPECT_EQ(s.seed, 0u);
+}
+
+TEST(ScenarioLoader, DefaultNameWithoutAPath) {
+  EXPECT_EQ(load_scenario_text(kOscillator, "").name, "scenario");
+  EXPECT_EQ(load_scenario_text(kOscillator, "a/b.c/run.v2.yaml").name, "run.v2");
+}
+
+// ---- errors not covered by tests/data/bad/ ---------------------------------------------------
+
+TEST(ScenarioLoader, MissingFileCannotBeOpened) {
+  const std::string path = std::string(PTSIM_SOURCE_DIR) + "/tests/data/no_such_scenario.yaml";
+  try {
+    load_scenario_file(path);
+    FAIL() << "no error";
+  } catch (const ScenarioError& e) {
+    EXPECT_EQ(std::string(e.what()), path + ": cannot open");
+    EXPECT_EQ(e.line(), 0);
+  }
+  EXPECT_THROW(load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios"), ScenarioError);
+}
+
+TEST(ScenarioLoader, ScenarioErrorIsAnInputError) {
+  EXPECT_THROW(load_scenario_text("T: 1\n", "x.yaml"), math::InputError);
+}
+
+TEST(ScenarioLoader, ErrorsInConstructedTexts) {
+  const std::string osc = kOscillator;
+  struct Case {
+    std::string text, expected;
+  };
+  const std::vector<Case> cases{
+      {osc + "output:\n  sample_period: 0.001\nhorizon: 0.05\n",
+       "inline.yaml:8:10: horizon: expected a horizon >= output.final_window = 0.1"},
+      {osc + "output:\n  epsilons: []\n", "inline.yaml:7:13: output.epsilons: expected a non-empty list"},
+      {osc + "integrator:\n  max_steps: 0\n",
+       "inline.yaml:7:14: integrator.max_steps: expected an integer in [1, "},
+      {osc + "integrator:\n  max_origin_events: 99999999999\n",
+       "inline.yaml:7:22: integrator.max_origin_events: expected an integer in [1, 2147483647], got 99999999999"},
+      {osc + "integrator:\n  method: rk4\n",
+       "inline.yaml:7:11: integrator.method: expected one of adams, bdf, got 'rk4'"},
+      {osc + "noise:\n  kind: white\n",
+       "inline.yaml:7:9: noise.kind: expected one of none, constant, sinusoid, random, got 'white'"},
+      {osc + "noise:\n  kind: none\n  amplitude: 0.1\n",
+       "inline.yaml:8:14: noise.amplitude: not used by kind none"},
+      {osc + "disturbance:\n  matched: false\n",
+       "inline.yaml:7:12: disturbance.matched: not used by kind none"},
+      {osc + "disturbance:\n  kind: sinusoid\n  amplitude: 1\n",
+       "inline.yaml:7:3: disturbance.frequency: required key missing: kind sinusoid needs a frequency"},
+      {osc + "disturbance:\n  kind: random\n  amplitude: -1\n",
+       "inline.yaml:8:14: disturbance.amplitude: expected amplitudes >= 0"},
+      {osc + "noise:\n  kind: random\n  amplitude: 0.1\n  period: 1.0e-8\n",
+       "inline.yaml:9:11: noise.period: expected horizon/period <= 1e7 held values, got 2e+08"},
+      {osc + "noise:\n  initial_offset: [1]\n",
+       "inline.yaml:7:19: noise.initial_offset: expected 2 entries (n = 2, the size of plant.A), got 1"},
+      {osc + "name: has space\n",
+       "inline.yaml:6:7: name: expected a name of letters, digits, '_', '-' and '.', got 'has space'"},
+      {osc + "controller: ct\n",
+       "inline.yaml:6:13: controller: expected a mapping with keys kind, gain, tv_freeze_fraction, got 'ct'"},
+      {osc + "controller:\n  kind: ct\n  tv_freeze_fraction: 0.1\n",
+       "inline.yaml:8:23: controller.tv_freeze_fraction: only used by kind tv (kind is ct)"},
+      {osc + "controller:\n  kind: linear\n  gain: [[1, 2], [3, 4]]\n",
+       "inline.yaml:8:9: controller.gain: expected 1x2 (m x n, m = 1 from plant.B, n = 2 from plant.A), got 2x2"},
+      {osc + "output:\n  keep_samples: yes\n",
+       "inline.yaml:7:17: output.keep_samples: expected true or false, got 'yes'"},
+      {osc + "seed: 1.5\n", "inline.yaml:6:7: seed: expected a non-negative integer, got '1.5'"},
+      {osc + "seed: 18446744073709551616\n",
+       "inline.yaml:6:7: seed: expected a non-negative integer < 2^64, got 18446744073709551616"},
+      {osc + "T: 1e400\n", "inline.yaml:6:4: T: expected |value| <= 1e150"},
+      {osc + "T: -.inf\n", "inline.yaml:6:4: T: expected a finite number, got -.inf"},
+      {osc + "T: 0x10\n", "inline.yaml:6:4: T: expected a number, got '0x10'"},
+      {osc + "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-1, 5.5]]\n"
+             "  K: [[-5.5, -3]]\n",
+       "inline.yaml:9:6: design.X: expected a symmetric matrix"},
+      {"plant:\n  A: []\n  B: [[0]]\ninitial_states: [[1]]\n",
+       "inline.yaml:2:6: plant.A: expected a non-empty list of rows, got an empty sequence"},
+      {"plant:\n  A: [[0, 1], 5]\n  B: [[0], [1]]\ninitial_states: [[1, 0]]\n",
+       "inline.yaml:2:15: plant.A[1]: expected a row (a list of numbers) like row 0, got '5'"},
+      {"plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\ninitial_states: [0.2, 0]\n",
+       "inline.yaml:4:17: initial_states: expected a list of initial states (each a list of 2 numbers), "
+       "got a list of numbers: write one state as [[0.2, 0]]"},
+      {"plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\ninitial_states: [[[0.2, 1], [0]]]\n",
+       "inline.yaml:4:19: initial_states[0][0]: expected a one-entry row [value]"},
+      {"plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n  C: [[1, 0]]\ninitial_states: [[1, 0]]\n",
+       "inline.yaml:4:3: plant.C: unknown key; allowed keys of plant: A, B"},
+      {"plant: {A: [[0, 1], [-1, 0]], B: [[0], [1]]}\ninitial_states: [[1, 0]]\n? [1]\n: 2\n",
+       "inline.yaml:3:3: (document): expected a key name, got a sequence as a key"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.text);
+    const std::string message = error_of(c.text);
+    EXPECT_EQ(message.rfind(c.expected, 0), 0u) << "got:      " << message << "\nexpected: " << c.expected;
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::scenario
