@@ -4,6 +4,7 @@
 // Expected outcomes (settled, not settled by the horizon, solver failure) are a status, never an
 // exception.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -20,7 +21,15 @@ enum class RunStatus {
   solver_failure,   // CVODE failed; message holds CVODE's flag name and text
   event_limit,      // more origin arrivals/exits than IntegratorOptions::max_origin_events
 };
-std::string to_string(RunStatus s);
+inline const char* to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::settled: return "settled";
+    case RunStatus::not_settled: return "not_settled";
+    case RunStatus::solver_failure: return "solver_failure";
+    case RunStatus::event_limit: return "event_limit";
+  }
+  return "unknown";
+}
 
 struct RunResult {
   RunStatus status = RunStatus::not_settled;

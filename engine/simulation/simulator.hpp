@@ -8,7 +8,7 @@
 // The simulator therefore integrates in homogeneous polar coordinates of the coordinates xi in
 // which G_d is diagonal (xi = Phi^{-1} x, Phi = eigenvectors of G_d):
 //     xi = ||x0|| d(rho) theta,   rho = ln ||x/||x0|| ||_d,   theta^T P theta = 1,
-// in the regularised time sigma with dt/dsigma = T e^rho (t is carried as a state). With
+// in the regularised time sigma with dt/dsigma = T e^rho (tau = t/T is carried as a state). With
 // w = d(-rho) (dxi/dt)/||x0||,
 //     drho/dsigma   = T e^rho  theta^T P w / theta^T P G theta,
 //     dtheta/dsigma = T e^rho (w - (drho/dt) G theta),
@@ -39,6 +39,7 @@
 // sliding mode exists and integration continues through the origin's neighbourhood.
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -84,6 +85,35 @@ struct ClosedLoopSpec {
   IntegratorSettings integrator;
   OutputSettings output;
   double horizon = 2.0;
+};
+
+class PolarClosedLoop;
+class CvodeIntegrator;
+struct HomogeneousCoordinates;
+
+// A simulator for one closed-loop specification, reused across runs (sweeps): the design is
+// transformed, the controller built and the CVODE memory allocated once.
+class Simulator {
+ public:
+  // Validates the spec (see validate()).
+  explicit Simulator(const ClosedLoopSpec& spec);
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+  // One run (see simulate_run()).
+  RunResult run(const Vector& x0, std::uint64_t seed);
+  const ClosedLoopSpec& spec() const { return spec_; }
+
+ private:
+  struct Run;
+  ClosedLoopSpec spec_;
+  std::unique_ptr<HomogeneousCoordinates> coordinates_;
+  std::unique_ptr<control::Controller> controller_;
+  plant::MappedSignal q1_, q2_;
+  std::unique_ptr<PolarClosedLoop> loop_;
+  std::unique_ptr<CvodeIntegrator> integrator_;
+  std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
+  Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
 };
 
 // Validates a spec: throws math::InputError naming the field (horizon <= 0, tolerances <= 0,

@@ -1,1 +1,1 @@
-# tests of engine/simulation (being written)
+ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp LIBS ptsim_simulation)

@@ -1,0 +1,39 @@
+#pragma once
+// The coordinates the simulator integrates in: xi = Phi^{-1} x with Phi the (unit-column)
+// eigenvectors of G_d, so that G_d = diag(lambda) and d(s) = diag(e^{s lambda_i}).
+//
+// Why: near the origin the components of xi scale as r^{lambda_i}, r = ||x/||x0|| ||_d; in any
+// other basis a component of size r^3 shares digits with one of size r and is lost to rounding.
+// And why the structure is enforced: a design computed in floating point satisfies
+// A0 G_d = (G_d - I) A0 and G_d B = B (eq. hom_A0) only to ~1e-14, an error that the dilation
+// d(-ln r) amplifies as r -> 0. In xi the relations say exactly that (A0)_ij = 0 unless
+// lambda_i = lambda_j + 1 and B_i = 0 unless lambda_i = 1; those entries are set to zero here, and
+// lambda is snapped to the nearest integer when within 1e-9 (the designs of ptsim::design have
+// lambda in {1, ..., k}). The entries removed are reported (a design whose removed entries are
+// not small is rejected as not homogeneous). The plant matrix used is A_xi = A0_xi - B_xi K0_xi.
+
+#include "control/controller.hpp"
+#include "design/prescribed_time_design.hpp"
+
+namespace ptsim::simulation {
+
+using math::Matrix;
+using math::Vector;
+
+struct HomogeneousCoordinates {
+  Matrix Phi, Phi_inv;  // x = Phi xi
+  Vector lambda;        // G_d in xi: diag(lambda)
+  Matrix A, B;          // plant in xi (A = A0 - B K0 with the exact structure)
+  control::FeedbackGains gains;  // K0, KT, PT, Gd = diag(lambda), T, all in xi
+  double removed_A0 = 0;  // largest |entry| of A0_xi set to zero, relative to ||A0_xi||
+  double removed_B = 0;   // largest |entry| of B_xi set to zero, relative to ||B_xi||
+
+  // Tolerance above which removed entries mean the design is not homogeneous.
+  static constexpr double kStructureTolerance = 1e-8;
+
+  // Throws math::InputError if G_d is not diagonalisable with a real spectrum, or the design
+  // violates the homogeneity structure by more than kStructureTolerance.
+  static HomogeneousCoordinates from_design(const design::PrescribedTimeDesign& design);
+};
+
+}  // namespace ptsim::simulation

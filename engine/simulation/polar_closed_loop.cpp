@@ -1,0 +1,113 @@
+#include "simulation/polar_closed_loop.hpp"
+
+#include <cmath>
+
+namespace ptsim::simulation {
+
+PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
+                                 control::Controller& controller, const plant::MappedSignal& q2,
+                                 const plant::MappedSignal& q1, std::vector<double> epsilons,
+                                 double arrival_threshold)
+    : c_(coordinates),
+      controller_(controller),
+      q2_(q2),
+      q1_(q1),
+      log_arrival_(std::log(arrival_threshold)),
+      lambda_(coordinates.lambda) {
+  for (double e : epsilons) log_eps_.push_back(std::log(e));
+  const auto n = lambda_.size();
+  xi_.resize(n);
+  xi_hat_.resize(n);
+  u_.resize(c_.B.cols());
+  F_.resize(n);
+  q_.resize(n);
+  w_.resize(n);
+  Ptheta_.resize(n);
+  dy_scratch_.resize(n + 2);
+}
+
+void PolarClosedLoop::start_run(double x0_norm, bool arrival_active, double t_stop) {
+  N0_ = x0_norm;
+  arrival_active_ = arrival_active;
+  t_stop_ = t_stop;
+}
+
+int PolarClosedLoop::root_count() const {
+  return first_switch_root() + controller_.switch_surface_count();
+}
+
+std::vector<int> PolarClosedLoop::root_directions() const {
+  std::vector<int> d(root_count(), 0);
+  d[kRootStop] = +1;
+  d[kRootArrival] = -1;
+  d[numerical_zero_root()] = -1;
+  return d;
+}
+
+void PolarClosedLoop::state(const double* y) {
+  const double t = time(y), rho = y[kRho];
+  const auto n = lambda_.size();
+  for (Eigen::Index i = 0; i < n; ++i) xi_[i] = N0_ * std::exp(lambda_[i] * rho) * y[kTheta + i];
+  if (q1_.is_zero()) {
+    xi_hat_ = xi_;
+  } else {
+    q1_.value(t, q_);
+    xi_hat_ = xi_ + q_;
+  }
+  controller_.control(t, xi_hat_, u_);
+}
+
+int PolarClosedLoop::rhs(double, const double* y, double* dy) {
+  state(y);
+  const double t = time(y), rho = y[kRho];
+  const auto n = lambda_.size();
+  F_.noalias() = c_.A * xi_;
+  F_.noalias() += c_.B * u_;
+  if (!q2_.is_zero()) {
+    q2_.value(t, q_);
+    F_ += q_;
+  }
+  // w_i = T e^rho * (d(-rho) F / N0)_i = T e^{(1 - lambda_i) rho} F_i / N0: the sigma-rate.
+  const double T = c_.gains.T;
+  for (Eigen::Index i = 0; i < n; ++i) w_[i] = T * std::exp((1.0 - lambda_[i]) * rho) * F_[i] / N0_;
+  Eigen::Map<const Vector> theta(y + kTheta, n);
+  Ptheta_.noalias() = c_.gains.PT * theta;
+  // theta^T P G theta > 0 by monotonicity (eq. mon_d_P); G = diag(lambda).
+  double denominator = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) denominator += Ptheta_[i] * lambda_[i] * theta[i];
+  const double drho = Ptheta_.dot(w_) / denominator;
+  dy[kTau] = std::exp(rho);
+  dy[kRho] = drho;
+  for (Eigen::Index i = 0; i < n; ++i) dy[kTheta + i] = w_[i] - drho * lambda_[i] * theta[i];
+  for (Eigen::Index i = 0; i < n + 2; ++i)
+    if (!std::isfinite(dy[i])) return 1;  // recoverable: CVODE retries with a smaller step
+  return 0;
+}
+
+int PolarClosedLoop::roots(double, const double* y, double* g) {
+  const double rho = y[kRho];
+  g[kRootStop] = y[kTau] - t_stop_ / c_.gains.T;
+  g[kRootArrival] = arrival_active_ ? rho - log_arrival_ : 1.0;
+  for (std::size_t j = 0; j < log_eps_.size(); ++j) g[kRootEpsilon + j] = rho - log_eps_[j];
+  g[numerical_zero_root()] = rho - std::log(kNumericalZero);
+  if (controller_.switch_surface_count() > 0) {
+    state(y);
+    controller_.switch_surfaces(time(y), xi_hat_, g + first_switch_root());
+  }
+  return 0;
+}
+
+void PolarClosedLoop::evaluate(const double* y, Eigen::Ref<Vector> xi,
+                               Eigen::Ref<Vector> xi_measured, Eigen::Ref<Vector> u) {
+  state(y);
+  xi = xi_;
+  xi_measured = xi_hat_;
+  u = u_;
+}
+
+double PolarClosedLoop::rho_rate(const double* y) {
+  rhs(0.0, y, dy_scratch_.data());
+  return dy_scratch_[kRho] / time_rate(dy_scratch_.data());
+}
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,72 @@
+#pragma once
+// The closed loop in homogeneous polar coordinates and regularised time (see simulator.hpp for the
+// derivation): state y = (t, rho, theta) with xi = ||x0|| d(rho) theta, dt/dsigma = T e^rho.
+// An OdeSystem for CvodeIntegrator; it composes the plant (A, B, q2 in xi), the measurement
+// (q1 in xi) and the controller, and owns none of them.
+//
+// Root functions, in this order:
+//   0              (t - t_stop)/T    (+1)  next known time: a jump of q1/q2, or the horizon
+//   1              rho - ln eps_a    (-1)  arrival at the origin (only when active)
+//   2 .. 2+E-1     rho - ln eps_j    (both) epsilon-crossings
+//   2+E            rho - ln r_floor  (-1)  numerical zero (r_floor = 1e-150): below it xi underflows
+//   3+E ..         the controller's switch surfaces (both)
+
+#include <vector>
+
+#include "control/controller.hpp"
+#include "plant/signal.hpp"
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
+
+namespace ptsim::simulation {
+
+class PolarClosedLoop final : public OdeSystem {
+ public:
+  static constexpr int kTau = 0, kRho = 1, kTheta = 2;
+  static constexpr int kRootStop = 0, kRootArrival = 1, kRootEpsilon = 2;
+  static constexpr double kNumericalZero = 1e-150;
+
+  PolarClosedLoop(const HomogeneousCoordinates& coordinates, control::Controller& controller,
+                  const plant::MappedSignal& q2, const plant::MappedSignal& q1,
+                  std::vector<double> epsilons, double arrival_threshold);
+
+  // Per run: ||x0|| (P_T norm, > 0), whether arrival is detected, the first stop time.
+  void start_run(double x0_norm, bool arrival_active, double t_stop);
+  void set_stop_time(double t_stop) { t_stop_ = t_stop; }
+  // t = T tau of a polar state, and its inverse.
+  double time(const double* y) const { return c_.gains.T * y[kTau]; }
+  void set_time(double* y, double t) const { y[kTau] = t / c_.gains.T; }
+  // dt/dsigma at a state (for dense output).
+  double time_rate(const double* dy) const { return c_.gains.T * dy[kTau]; }
+  double stop_time() const { return t_stop_; }
+  int numerical_zero_root() const { return kRootEpsilon + static_cast<int>(log_eps_.size()); }
+  int first_switch_root() const { return numerical_zero_root() + 1; }
+
+  int dimension() const override { return static_cast<int>(lambda_.size()) + 2; }
+  int root_count() const override;
+  std::vector<int> root_directions() const override;
+  int rhs(double sigma, const double* y, double* dy) override;
+  int roots(double sigma, const double* y, double* g) override;
+
+  // Physical quantities at a polar state (for samples and statistics), in xi coordinates.
+  void evaluate(const double* y, Eigen::Ref<Vector> xi, Eigen::Ref<Vector> xi_measured,
+                Eigen::Ref<Vector> u);
+  // d rho / d t at y (from the right-hand side).
+  double rho_rate(const double* y);
+
+ private:
+  void state(const double* y);  // fills xi_, xi_hat_, u_ for y
+
+  const HomogeneousCoordinates& c_;
+  control::Controller& controller_;
+  const plant::MappedSignal& q2_;
+  const plant::MappedSignal& q1_;
+  std::vector<double> log_eps_;
+  double log_arrival_;
+  Vector lambda_;
+  double N0_ = 1, t_stop_ = 0;
+  bool arrival_active_ = false;
+  Vector xi_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
+};
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,422 @@
+#include "simulation/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/polar_closed_loop.hpp"
+#include "simulation/seeds.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+
+void require_positive(double v, const std::string& field) {
+  if (!(std::isfinite(v) && v > 0)) {
+    std::ostringstream msg;
+    msg << field << ": expected a finite number > 0, got " << v;
+    throw math::InputError(msg.str());
+  }
+}
+
+// A copy of a signal spec with the run's seed for its stream.
+plant::SignalSpec seeded(plant::SignalSpec spec, std::uint64_t run, SeedStream stream) {
+  spec.seed = stream_seed(run, stream);
+  return spec;
+}
+
+}  // namespace
+
+void validate(const ClosedLoopSpec& spec) {
+  require_positive(spec.horizon, "horizon");
+  require_positive(spec.integrator.rtol, "integrator.rtol");
+  require_positive(spec.integrator.atol, "integrator.atol");
+  if (spec.integrator.max_steps <= 0) throw math::InputError("integrator.max_steps: expected > 0");
+  if (!(spec.integrator.arrival_threshold > 0 && spec.integrator.arrival_threshold < 1e-3))
+    throw math::InputError("integrator.arrival_threshold: expected a number in (0, 1e-3)");
+  if (spec.integrator.max_origin_events <= 0)
+    throw math::InputError("integrator.max_origin_events: expected > 0");
+  require_positive(spec.output.sample_period, "output.sample_period");
+  if (spec.horizon / spec.output.sample_period > 1e7)
+    throw math::InputError("output.sample_period: horizon / sample_period exceeds 1e7 samples");
+  if (!(spec.output.final_window > 0 && spec.output.final_window <= spec.horizon))
+    throw math::InputError("output.final_window: expected a number in (0, horizon]");
+  for (double e : spec.output.epsilons)
+    if (!(e > 0 && e <= 1)) throw math::InputError("output.epsilons: expected numbers in (0, 1]");
+  require_positive(spec.design.T, "T");
+}
+
+// The state of one run: what has been computed so far.
+struct Simulator::Run {
+  RunResult result;
+  std::size_t next_sample = 0, sample_count = 0;
+  double sample_period = 0, horizon = 0, window_start = 0;
+  std::vector<double> epsilon_candidate;  // last downward epsilon-crossing (NaN after an upward)
+  int origin_events = 0;
+
+  void record_x(double t, const Vector& x) {
+    if (t >= window_start) result.final_residual = std::max(result.final_residual, x.norm());
+  }
+  void record_u(const Vector& u) {
+    result.max_abs_u = std::max(result.max_abs_u, u.cwiseAbs().maxCoeff());
+  }
+  double sample_time(std::size_t k) const { return static_cast<double>(k) * sample_period; }
+};
+
+Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
+  validate(spec_);
+  coordinates_ = std::make_unique<HomogeneousCoordinates>(
+      HomogeneousCoordinates::from_design(spec_.design));
+  const auto& c = *coordinates_;
+  control::ControllerOptions options = spec_.controller;
+  if (options.kind == control::ControllerKind::linear)
+    options.linear_gain = spec_.controller.linear_gain * c.Phi;  // u = K_lin x = (K_lin Phi) xi
+  controller_ = control::make_controller(options, c.gains);
+  const Eigen::Index n = c.lambda.size(), m = c.B.cols();
+  // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched.
+  const Matrix q2_map = spec_.disturbance.matched ? c.B : c.Phi_inv;
+  q2_ = plant::MappedSignal(q2_map, plant::Signal(spec_.disturbance.signal, q2_map.cols()));
+  q1_ = plant::MappedSignal(c.Phi_inv, plant::Signal(spec_.noise.signal, n));
+  if (spec_.noise.initial_offset.size() != 0)
+    math::require_shape(spec_.noise.initial_offset, n, 1, "noise.initial_offset");
+  loop_ = std::make_unique<PolarClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons,
+                                            spec_.integrator.arrival_threshold);
+  CvodeSettings settings;
+  settings.bdf = spec_.integrator.method == IntegrationMethod::bdf;
+  settings.rtol = spec_.integrator.rtol;
+  // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
+  settings.atol.assign(n + 2, spec_.integrator.atol);
+  integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
+  B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
+  (void)m;
+}
+
+Simulator::~Simulator() = default;
+
+RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
+  const auto& c = *coordinates_;
+  const Eigen::Index n = c.lambda.size(), m = c.B.cols();
+  math::require_shape(x0, n, 1, "x0");
+  math::require_finite(x0, "x0");
+
+  Run run;
+  RunResult& res = run.result;
+  res.epsilons = spec_.output.epsilons;
+  res.epsilon_settling_times.assign(res.epsilons.size(), kNaN);
+  run.epsilon_candidate.assign(res.epsilons.size(), kNaN);
+  run.horizon = spec_.horizon;
+  run.window_start = spec_.horizon - spec_.output.final_window;
+  run.sample_period = spec_.output.sample_period;
+  run.sample_count =
+      spec_.output.keep_samples
+          ? static_cast<std::size_t>(std::floor(spec_.horizon / run.sample_period + 1e-9)) + 1
+          : 0;
+  res.t.resize(run.sample_count);
+  res.x.resize(n, run.sample_count);
+  res.x_measured.resize(n, run.sample_count);
+  res.u.resize(m, run.sample_count);
+  res.r.resize(run.sample_count);
+
+  // The run's signals, seeded from the run seed (seeds.hpp).
+  q1_ = plant::MappedSignal(q1_.map(), plant::Signal(seeded(spec_.noise.signal, seed, SeedStream::noise), n));
+  q2_ = plant::MappedSignal(
+      q2_.map(), plant::Signal(seeded(spec_.disturbance.signal, seed, SeedStream::disturbance),
+                               q2_.map().cols()));
+  q1_.prepare(spec_.horizon);
+  q2_.prepare(spec_.horizon);
+
+  const Vector xi0 = c.Phi_inv * x0;
+  const double N0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+  Vector x0_measured = x0;
+  if (spec_.noise.initial_offset.size() == n) x0_measured += spec_.noise.initial_offset;
+  controller_->reset(c.Phi_inv * x0_measured);
+  const control::FilippovSet U0 = controller_->filippov_set();
+
+  Vector xi(n), xi_m(n), u(m), q(n), x(n), xm(n);
+  auto emit = [&](std::size_t k, const Vector& xi_v, const Vector& xi_meas, const Vector& u_v,
+                  double r) {
+    res.t[k] = run.sample_time(k);
+    res.x.col(k) = c.Phi * xi_v;
+    res.x_measured.col(k) = c.Phi * xi_meas;
+    res.u.col(k) = u_v;
+    res.r[k] = r;
+    run.record_x(res.t[k], res.x.col(k));
+    run.record_u(u_v);
+  };
+  // The equivalent control at the origin: B u_eq = -q2(t) (least squares if q2 is not matched),
+  // and whether it lies in U0 (margin >= 0; q2 outside range(B) is never feasible).
+  auto equivalent_control = [&](double t, Vector& u_eq) {
+    q2_.value(t, q);
+    u_eq = -(B_pinv_ * q);
+    const double unmatched = (c.B * u_eq + q).norm();
+    if (unmatched > 1e-12 * std::max(1.0, q.norm())) return -kInf;
+    return U0.margin(u_eq);
+  };
+  Vector u_eq(m);
+  const Vector zero_n = Vector::Zero(n);
+  auto emit_origin_until = [&](double t_end) {  // samples with t_k <= t_end at the origin
+    while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_end) {
+      equivalent_control(run.sample_time(run.next_sample), u_eq);
+      emit(run.next_sample, zero_n, zero_n, u_eq, 0.0);
+      ++run.next_sample;
+    }
+    if (t_end >= run.window_start) run.record_x(t_end, zero_n);
+  };
+
+  if (N0 == 0.0) {
+    // x0 = 0: the zero solution, provided nothing pushes the state away.
+    if (!q2_.is_zero() || !q1_.is_zero())
+      throw math::InputError(
+          "x0: the zero initial state with a disturbance or noise is not supported (the "
+          "homogeneous coordinates are scaled by ||x0||)");
+    res.status = RunStatus::settled;
+    res.settling_time = 0.0;
+    res.settling_time_error_bound = 0.0;
+    emit_origin_until(spec_.horizon);
+    std::fill(res.epsilon_settling_times.begin(), res.epsilon_settling_times.end(), 0.0);
+    return res;
+  }
+
+  // Arrival is an exact event only where a Filippov sliding mode can exist: a discontinuous law
+  // (U0 != {0}) and an exact measurement.
+  const bool arrival_active = U0.radius > 0 && q1_.is_zero();
+  auto next_known_time = [&](double t) {
+    return std::min({q1_.next_breakpoint(t), q2_.next_breakpoint(t), spec_.horizon});
+  };
+
+  // Polar initial state: rho = 0 (||x0/||x0|| ||_d = 1 since ||x0/||x0|| || = 1), theta = xi0/N0.
+  Vector y(n + 2), y_dense(n + 2), dy(n + 2);
+  loop_->set_time(y.data(), 0.0);
+  y[PolarClosedLoop::kRho] = 0.0;
+  y.tail(n) = xi0 / N0;
+  loop_->start_run(N0, arrival_active, next_known_time(0.0));
+
+  // Re-project theta onto the unit sphere without moving x: theta = d(s) theta', rho' = rho + s.
+  auto normalise = [&](Vector& state) {
+    const Vector theta = state.tail(n);
+    const auto nr = norm_->evaluate(theta, 0.0);
+    if (!nr.converged || !(nr.value > 0)) return;
+    Vector theta_unit(n);
+    norm_->projection(theta, theta_unit, nr.log_value);
+    state[PolarClosedLoop::kRho] += nr.log_value;
+    state.tail(n) = theta_unit;
+  };
+
+  const long steps0 = integrator_->steps(), rhs0 = integrator_->rhs_evaluations();
+  double sigma = 0.0;
+  integrator_->reset(sigma, y);
+  ++res.reinitializations;
+  bool at_origin = false, finished = false;
+  double t_prev = 0.0, sigma_prev = 0.0;
+
+  // Samples in (t_prev, t_now] from the dense output of the last step: sigma_k solves
+  // t(sigma_k) = t_k by Newton's method on the interpolant (t is monotone in sigma).
+  auto emit_polar_samples = [&](double t_now, double sigma_now) {
+    while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_now) {
+      const double tk = run.sample_time(run.next_sample);
+      double sk = (t_now > t_prev) ? sigma_prev + (sigma_now - sigma_prev) * (tk - t_prev) / (t_now - t_prev)
+                                   : sigma_now;
+      for (int it = 0; it < 30; ++it) {
+        integrator_->dense(sk, y_dense, 0);
+        const double err = loop_->time(y_dense.data()) - tk;
+        if (std::abs(err) <= 4e-16 * std::max(1.0, std::abs(tk))) break;
+        integrator_->dense(sk, dy, 1);
+        double next = sk - err / loop_->time_rate(dy.data());
+        sk = std::clamp(next, std::min(sigma_prev, sigma_now), std::max(sigma_prev, sigma_now));
+      }
+      integrator_->dense(sk, y_dense, 0);
+      loop_->evaluate(y_dense.data(), xi, xi_m, u);
+      emit(run.next_sample, xi, xi_m, u, std::exp(y_dense[PolarClosedLoop::kRho]));
+      ++run.next_sample;
+    }
+  };
+
+  auto fail = [&](RunStatus status, const std::string& message) {
+    res.status = status;
+    res.message = message;
+    finished = true;
+  };
+
+  // At the origin from t_s: hold x = 0 while the equivalent control lies in U0; returns the exit
+  // time (>= horizon: stays until the horizon).
+  auto exit_time_from_origin = [&](double t_s) {
+    if (equivalent_control(t_s, u_eq) < 0) return t_s;
+    const auto& src = q2_.source().spec();
+    if (q2_.is_zero() || src.kind == plant::SignalKind::constant ||
+        (src.kind == plant::SignalKind::sinusoid && src.frequency == 0.0))
+      return kInf;
+    if (src.kind == plant::SignalKind::random) {  // constant between jumps: check each jump
+      for (double b = q2_.next_breakpoint(t_s); b < spec_.horizon; b = q2_.next_breakpoint(b))
+        if (equivalent_control(b, u_eq) < 0) return b;
+      return kInf;
+    }
+    // Sinusoid: a grid of h <= period/64, then bisection of the first sign change.
+    const double h = std::min(2.0 * kPi / std::abs(src.frequency) / 64.0, spec_.horizon / 1000.0);
+    double a = t_s;
+    for (long k = 1;; ++k) {
+      double b = t_s + static_cast<double>(k) * h;
+      if (a >= spec_.horizon) return kInf;
+      if (equivalent_control(b, u_eq) < 0) {
+        for (int it = 0; it < 200 && b - a > 1e-15 * std::max(1.0, b); ++it) {
+          const double mid = 0.5 * (a + b);
+          (equivalent_control(mid, u_eq) < 0 ? b : a) = mid;
+        }
+        return b;
+      }
+      a = b;
+    }
+  };
+
+  // Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the
+  // polar state after the explicit step delta that brings r to 4 eps_a.
+  auto leave_origin = [&](double t_e) {
+    equivalent_control(t_e, u_eq);
+    q2_.value(t_e, q);
+    Vector v = c.B * U0.closest_point(u_eq) + q;
+    if (v.norm() == 0.0) v = c.B.col(0);
+    const double target = std::log(4.0 * spec_.integrator.arrival_threshold);
+    double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
+    for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      const Vector z = std::exp(mid) * v / N0;
+      (norm_->evaluate(z).log_value < target ? lo : hi) = mid;
+    }
+    const double delta = std::exp(hi);
+    const Vector z = delta * v / N0;
+    Vector theta(n);
+    const auto nr = norm_->projection(z, theta);
+    loop_->set_time(y.data(), t_e + delta);
+    y[PolarClosedLoop::kRho] = nr.log_value;
+    y.tail(n) = theta;
+  };
+
+  while (!finished) {
+    if (at_origin) break;
+    const auto outcome = integrator_->step(sigma + 1e6);
+    if (outcome == CvodeIntegrator::Outcome::failure) {
+      std::ostringstream msg;
+      msg << "CVODE failed at t = " << loop_->time(integrator_->y().data()) << ": "
+          << integrator_->failure_message();
+      fail(RunStatus::solver_failure, msg.str());
+      break;
+    }
+    sigma = integrator_->s();
+    y = integrator_->y();
+    const double t_now = loop_->time(y.data());
+    emit_polar_samples(t_now, sigma);
+    loop_->evaluate(y.data(), xi, xi_m, u);
+    run.record_x(t_now, c.Phi * xi);
+    run.record_u(u);
+    t_prev = t_now;
+    sigma_prev = sigma;
+    if (integrator_->steps() - steps0 > spec_.integrator.max_steps) {
+      std::ostringstream msg;
+      msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t_now;
+      fail(RunStatus::solver_failure, msg.str());
+      break;
+    }
+    if (outcome != CvodeIntegrator::Outcome::root) continue;
+
+    ++res.events;
+    const auto& found = integrator_->roots_found();
+    for (std::size_t j = 0; j < res.epsilons.size(); ++j) {
+      const int f = found[PolarClosedLoop::kRootEpsilon + j];
+      if (f < 0) run.epsilon_candidate[j] = t_now;
+      if (f > 0) run.epsilon_candidate[j] = kNaN;
+    }
+    // An epsilon-crossing is an observation, not a discontinuity: no restart is needed.
+    bool restart = false;
+    for (int i = 0; i < static_cast<int>(found.size()); ++i)
+      if (found[i] != 0 && (i < PolarClosedLoop::kRootEpsilon || i >= loop_->numerical_zero_root()))
+        restart = true;
+    if (!restart) continue;
+    if (found[loop_->numerical_zero_root()] < 0) {
+      // r < 1e-150: below this xi underflows; the state is zero to every printed digit.
+      std::ostringstream msg;
+      msg << "numerical zero (r < " << PolarClosedLoop::kNumericalZero << ") reached at t = "
+          << t_now << " by a law that is continuous at x = 0; x = 0 from then on";
+      res.message = msg.str();
+      emit_origin_until(spec_.horizon);
+      for (std::size_t j = 0; j < res.epsilons.size(); ++j)
+        if (std::isnan(run.epsilon_candidate[j])) run.epsilon_candidate[j] = t_now;
+      res.status = RunStatus::not_settled;
+      at_origin = true;  // held, but not a finite-time arrival
+      finished = true;
+      break;
+    }
+    if (found[PolarClosedLoop::kRootArrival] < 0) {
+      // Arrival: extrapolate the remaining time with the rate at the event (simulator.hpp).
+      const double rate = loop_->rho_rate(y.data());  // d rho/dt = (dr/dt)/r
+      const double remaining = rate < 0 ? 1.0 / -rate : 0.0;
+      const double t_s = t_now + remaining;
+      res.arrival_times.push_back(t_s);
+      res.settling_time_error_bound = remaining;
+      if (++run.origin_events > spec_.integrator.max_origin_events) {
+        fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
+        break;
+      }
+      const double t_e = exit_time_from_origin(t_s);
+      emit_origin_until(std::min(t_e, spec_.horizon));
+      if (t_e >= spec_.horizon) {
+        res.status = RunStatus::settled;
+        res.settling_time = t_s;
+        at_origin = true;
+        finished = true;
+        break;
+      }
+      res.exit_times.push_back(t_e);
+      ++run.origin_events;
+      leave_origin(t_e);
+      emit_origin_until(loop_->time(y.data()));
+      t_prev = loop_->time(y.data());
+    }
+    if (found[PolarClosedLoop::kRootStop] > 0) {
+      loop_->set_time(y.data(), loop_->stop_time());  // a known time: snap t onto it
+      if (loop_->stop_time() >= spec_.horizon) {
+        emit_polar_samples(spec_.horizon, sigma);
+        res.status = RunStatus::not_settled;
+        finished = true;
+        break;
+      }
+    }
+    loop_->set_stop_time(next_known_time(loop_->time(y.data())));
+    normalise(y);
+    integrator_->reset(sigma, y);
+    ++res.reinitializations;
+    t_prev = loop_->time(y.data());
+    sigma_prev = sigma;
+  }
+
+  // Samples never reached (a solver failure) are dropped: the arrays hold what was computed.
+  if (run.next_sample < run.sample_count) {
+    const auto k = static_cast<Eigen::Index>(run.next_sample);
+    res.t.conservativeResize(k);
+    res.x.conservativeResize(n, k);
+    res.x_measured.conservativeResize(n, k);
+    res.u.conservativeResize(m, k);
+    res.r.conservativeResize(k);
+  }
+  const double r_end = at_origin ? 0.0 : std::exp(y[PolarClosedLoop::kRho]);
+  for (std::size_t j = 0; j < res.epsilons.size(); ++j) {
+    if (res.status != RunStatus::solver_failure && res.status != RunStatus::event_limit &&
+        r_end <= res.epsilons[j])
+      res.epsilon_settling_times[j] = std::isnan(run.epsilon_candidate[j]) ? 0.0 : run.epsilon_candidate[j];
+  }
+  res.steps = integrator_->steps() - steps0;
+  res.rhs_evaluations = integrator_->rhs_evaluations() - rhs0;
+  return res;
+}
+
+RunResult simulate_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
+  Simulator simulator(spec);
+  return simulator.run(x0, seed);
+}
+
+}  // namespace ptsim::simulation

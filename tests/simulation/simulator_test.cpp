@@ -1,0 +1,301 @@
+// Tests of the delay-free closed-loop simulator against the paper's claims and closed forms.
+// Ground truths: the closed form of the nominal loop (simulation/nominal_closed_form.hpp), the settling-time
+// functions of Theorems thm:PT_hom_control and thm:FxT_hom_control, the disturbance bound
+// eq. pt_gamma, and the Filippov set at the origin (eq. Filippov_regularization).
+#include "simulation/simulator.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "simulation/nominal_closed_form.hpp"
+#include "math/homogeneous_norm.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using math::Matrix;
+using math::Vector;
+
+Matrix mat(std::initializer_list<std::initializer_list<double>> rows) {
+  Matrix M(rows.size(), rows.begin()->size());
+  int i = 0;
+  for (auto& r : rows) {
+    int j = 0;
+    for (double v : r) M(i, j++) = v;
+    ++i;
+  }
+  return M;
+}
+
+// The paper's oscillator design (Numerical Example), for a prescribed time T.
+design::PrescribedTimeDesign oscillator(double T) {
+  return design::complete_design(mat({{0, 1}, {-1, 0}}), mat({{0}, {1}}), T, mat({{1, 0}}),
+                                 mat({{2, 0}, {0, 1}}), mat({{1, -2}, {-2, 5.5}}),
+                                 mat({{-5.5, -3}}));
+}
+
+ClosedLoopSpec nominal_spec(const design::PrescribedTimeDesign& d, control::ControllerKind kind) {
+  ClosedLoopSpec spec;
+  spec.design = d;
+  spec.controller.kind = kind;
+  spec.horizon = 1.5 * d.T;
+  spec.output.sample_period = d.T / 100.0;
+  spec.output.final_window = 0.1 * d.T;
+  return spec;
+}
+
+double pt_norm(const design::PrescribedTimeDesign& d, const Vector& x) {
+  return std::sqrt(x.dot(d.PT * x));
+}
+
+// Nominal u_ct: the settling time is exactly T (Theorem thm:PT_hom_control_robust) for every
+// direction and magnitude of x0 and every T. Tolerance 1e-10 T (the target): the arrival
+// extrapolation is exact nominally (dr/dt = -1/T) and leaves T eps_a = 1e-12 T; the rest is the
+// integration error of t(sigma) at rtol = 1e-11.
+TEST(Simulator, NominalSettlingTimeIsExactlyTForAllDirectionsMagnitudesAndT) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  for (double T : {0.01, 1.0, 100.0}) {
+    const auto d = oscillator(T);
+    auto spec = nominal_spec(d, control::ControllerKind::ct);
+    spec.output.keep_samples = false;
+    Simulator sim(spec);
+    for (double magnitude : {1e-6, 1e-3, 1.0, 1e3, 1e6}) {
+      for (int k = 0; k < 4; ++k) {
+        Vector x0(2);
+        x0 << g(rng), g(rng);
+        x0 *= magnitude / x0.norm();
+        const auto res = sim.run(x0, 1);
+        ASSERT_EQ(res.status, RunStatus::settled) << res.message << " T=" << T;
+        EXPECT_NEAR(res.settling_time, T, 1e-10 * T) << "T=" << T << " |x0|=" << magnitude;
+        EXPECT_LE(res.settling_time_error_bound, 2e-12 * T);
+        EXPECT_EQ(res.arrival_times.size(), 1u);
+        EXPECT_TRUE(res.exit_times.empty());
+      }
+    }
+  }
+}
+
+// The trajectory matches the closed form. The error is measured in the homogeneous sense,
+// ||d(-ln r(t)) (x - x_true)|| / ||x0|| with r(t) = 1 - t/T, i.e. relative to the size the state
+// has at time t in each homogeneous direction; 1e-9 is the target, met with rtol 1e-11
+// (CVODE's global error is a small multiple of rtol on this smooth problem in sigma).
+TEST(Simulator, NominalTrajectoryMatchesClosedForm) {
+  for (double T : {0.01, 1.0, 100.0}) {
+    for (double magnitude : {1e-6, 1.0, 1e6}) {
+      const auto d = oscillator(T);
+      auto spec = nominal_spec(d, control::ControllerKind::ct);
+      Simulator sim(spec);
+      Vector x0(2);
+      x0 << 0.6 * magnitude, -0.8 * magnitude;
+      const auto res = sim.run(x0, 1);
+      ASSERT_EQ(res.status, RunStatus::settled);
+      const math::Dilation dil(d.Gd);
+      const double n0 = pt_norm(d, x0);
+      double worst = 0, worst_plain = 0;
+      for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+        const double t = res.t[k];
+        const Vector truth = nominal_closed_form(d, x0, t);
+        if (t >= T) {
+          EXPECT_EQ(res.x.col(k).norm(), 0.0) << "t=" << t;  // held at the origin
+          continue;
+        }
+        const double r = 1.0 - t / T;
+        const Vector e = dil.matrix(-std::log(r)) * (res.x.col(k) - truth);
+        worst = std::max(worst, pt_norm(d, e) / n0);
+        if (r > 1e-3) worst_plain = std::max(worst_plain, (res.x.col(k) - truth).norm() / truth.norm());
+        // r(t) = ||x/||x0|| ||_d is 1 - t/T exactly (proof of Theorem thm:PT_hom_control).
+        EXPECT_NEAR(res.r[k], r, 1e-9 * r) << "t=" << t;
+      }
+      EXPECT_LE(worst, 1e-9) << "T=" << T << " magnitude=" << magnitude;
+      EXPECT_LE(worst_plain, 1e-9) << "T=" << T << " magnitude=" << magnitude;
+    }
+  }
+}
+
+// Nominally ||x(t)|| <= ||x0|| (Lyapunov stability, proof of Theorem thm:PT_hom_control), in the
+// norm of Theorem 1, part 3. Tolerance 1e-12 relative: rounding of the sampled states.
+TEST(Simulator, NominalNormNeverExceedsInitialNorm) {
+  const auto d = oscillator(1.0);
+  Simulator sim(nominal_spec(d, control::ControllerKind::ct));
+  for (double angle = 0; angle < 3.1; angle += 0.5) {
+    Vector x0(2);
+    x0 << std::cos(angle), std::sin(angle);
+    const auto res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+    ASSERT_EQ(res.t.size(), 151);  // samples every T/100 on [0, 1.5 T]
+    const double n0 = pt_norm(d, x0);
+    for (Eigen::Index k = 0; k < res.t.size(); ++k)
+      EXPECT_LE(pt_norm(d, res.x.col(k)), n0 * (1 + 1e-12)) << "t=" << res.t[k];
+  }
+}
+
+// u_pt settles at T too (Theorem thm:PT_hom_control).
+TEST(Simulator, PtSettlesAtT) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::pt);
+  spec.output.keep_samples = false;
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled);
+  EXPECT_NEAR(res.settling_time, 1.0, 1e-10);
+}
+
+// u_fxt: settling time T for ||x0|| >= 1 and T ||x0||_d for ||x0|| < 1
+// (Theorem thm:FxT_hom_control). ||x0||_d is computed independently with HomogeneousNorm.
+// Tolerance 1e-10 T as above.
+TEST(Simulator, FxtSettlingTimeFunction) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::fxt);
+  spec.output.keep_samples = false;
+  Simulator sim(spec);
+  const math::HomogeneousNorm norm(math::Dilation(d.Gd), d.PT);
+  for (double scale : {1e-4, 0.05, 0.3, 0.9, 1.0, 3.0, 1e3}) {
+    Vector x0(2);
+    x0 << 0.6, 0.8;
+    x0 *= scale / pt_norm(d, x0);
+    const auto res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled);
+    const double expected = scale >= 1.0 ? 1.0 : norm.evaluate(x0).value;
+    EXPECT_NEAR(res.settling_time, expected, 1e-10) << "||x0|| = " << scale;
+  }
+}
+
+// A matched disturbance B gamma with ||B gamma|| <= ||x0|| lambda / (2 rho T) (eq. pt_gamma,
+// lambda = lambda_min(X^{-1/2} G_d X^{1/2} + X^{1/2} G_d^T X^{-1/2})) is rejected and the state
+// settles no later than rho T / (rho - 1) (Theorem thm:PT_hom_control_robust). Here T = 1 so
+// P_T = X^{-1} and ||.|| is the X^{-1} norm. Checked for a constant and a sinusoidal gamma at the
+// bound with rho = 2: settling by rho T/(rho - 1) = 2T, and not before T/(1 + 1/rho) (the same
+// proof with the opposite sign: dr/dt >= -(1 + 1/rho)/T). Tolerance 1e-9: integration error.
+TEST(Simulator, MatchedDisturbanceWithinBoundSettlesByRhoTOverRhoMinusOne) {
+  const auto d = oscillator(1.0);
+  Eigen::SelfAdjointEigenSolver<Matrix> es(d.X);
+  const Matrix Xh = es.operatorSqrt(), Xmh = es.operatorInverseSqrt();
+  const double lambda = math::lambda_min_sym(Xmh * d.Gd * Xh + Xh * d.Gd.transpose() * Xmh);
+  const double rho = 2.0;
+  Vector x0(2);
+  x0 << 0.7, 0.0;
+  const double n0 = pt_norm(d, x0);
+  const Vector b = d.B.col(0);
+  const double gamma_max = n0 * lambda / (2 * rho * 1.0) / pt_norm(d, b);
+  for (auto kind : {plant::SignalKind::constant, plant::SignalKind::sinusoid}) {
+    auto spec = nominal_spec(d, control::ControllerKind::ct);
+    spec.horizon = 3.0;
+    spec.disturbance.matched = true;
+    spec.disturbance.signal.kind = kind;
+    spec.disturbance.signal.amplitude = Vector::Constant(1, gamma_max);
+    spec.disturbance.signal.frequency = 5.0;
+    Simulator sim(spec);
+    const auto res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+    EXPECT_LE(res.settling_time, rho / (rho - 1) + 1e-9);
+    EXPECT_GE(res.settling_time, 1.0 / (1.0 + 1.0 / rho) - 1e-9);
+    EXPECT_TRUE(res.exit_times.empty());  // the equivalent control stays inside U0
+  }
+}
+
+// The sliding mode at the origin: with a constant matched disturbance gamma the equivalent
+// control is u_eq = -gamma; U0 = {||x0|| K_T v : v^T P_T v <= 1} (eq. Filippov_regularization)
+// contains it iff gamma^2 <= ||x0||^2 (K_T P_T^{-1} K_T^T). A disturbance switched on after
+// arrival (a sinusoid phase-shifted so it is small at arrival, then large) must make the state
+// leave at the time the equivalent control leaves U0, computed here in closed form.
+TEST(Simulator, SlidingModeIsLeftWhenTheEquivalentControlLeavesTheFilippovSet) {
+  const auto d = oscillator(1.0);
+  Vector x0(2);
+  x0 << 0.7, 0.0;
+  const double n0 = pt_norm(d, x0);
+  const double s = (d.KT * d.PT.inverse() * d.KT.transpose())(0, 0);
+  const double gamma_limit = n0 * std::sqrt(s);  // |u_eq| at the boundary of U0
+  // gamma(t) = a sin(omega (t - 1)): at most 0.58 gamma_limit before the arrival near t = 1,
+  // so that the state still reaches the origin, then exceeding gamma_limit.
+  const double omega = 0.5, a = 1.2 * gamma_limit, phi = -0.5;
+  auto spec = nominal_spec(d, control::ControllerKind::ct);
+  spec.horizon = 3.5;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, a);
+  spec.disturbance.signal.frequency = omega;
+  spec.disturbance.signal.phase = phi;
+  Simulator sim(spec);
+  const auto res = sim.run(x0, 1);
+  ASSERT_GE(res.arrival_times.size(), 1u);
+  ASSERT_GE(res.exit_times.size(), 1u);
+  // Exit when a |sin(omega (t - 1))| = gamma_limit: t = 1 + asin(1/1.2)/omega. The exit time is
+  // located by bisection to ~1e-15 and does not depend on when the hold started (tolerance 1e-9
+  // covers the conditioning of the crossing: d/dt of the margin is O(1) there).
+  EXPECT_NEAR(res.exit_times.front(), 1.0 + std::asin(1.0 / 1.2) / omega, 1e-9);
+  EXPECT_LT(res.arrival_times.front(), res.exit_times.front());
+}
+
+// With measurement noise there is no sliding mode: the control is single-valued at x = 0.
+// The run must still complete and report a residual of the order of the noise.
+TEST(Simulator, NoisyRunCompletesWithoutSliding) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::ct);
+  spec.horizon = 2.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, 0.01);
+  spec.noise.signal.period = 0.01;
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.7, 0.0;
+  const auto res = sim.run(x0, 3);
+  EXPECT_EQ(res.status, RunStatus::not_settled);
+  EXPECT_TRUE(res.arrival_times.empty());
+  EXPECT_GT(res.final_residual, 0.0);
+  EXPECT_LT(res.final_residual, 0.5);  // ISS: bounded by a gain times the noise (Theorem 2)
+  // The same seed gives the same run, bit for bit.
+  const auto again = sim.run(x0, 3);
+  EXPECT_EQ(again.final_residual, res.final_residual);
+  EXPECT_EQ(again.steps, res.steps);
+}
+
+TEST(Simulator, BadInputIsRejected) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::ct);
+  spec.horizon = -1;
+  EXPECT_THROW(Simulator{spec}, math::InputError);
+  spec = nominal_spec(d, control::ControllerKind::ct);
+  spec.integrator.rtol = 0;
+  EXPECT_THROW(Simulator{spec}, math::InputError);
+  spec = nominal_spec(d, control::ControllerKind::ct);
+  Simulator sim(spec);
+  Vector bad(2);
+  bad << std::nan(""), 0;
+  EXPECT_THROW(sim.run(bad, 1), math::InputError);
+  EXPECT_THROW(sim.run(Vector::Ones(3), 1), math::InputError);
+}
+
+// A solver failure is a status, not an exception: max_steps too small.
+TEST(Simulator, SolverFailureIsAStatus) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::ct);
+  spec.integrator.max_steps = 3;
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.2, 0;
+  const auto res = sim.run(x0, 1);
+  EXPECT_EQ(res.status, RunStatus::solver_failure);
+  EXPECT_THAT(res.message, ::testing::HasSubstr("max_steps"));
+}
+
+// The linear feedback never reaches the origin in finite time: no arrival, epsilon-settling only.
+TEST(Simulator, LinearFeedbackDoesNotSettleExactly) {
+  const auto d = oscillator(1.0);
+  auto spec = nominal_spec(d, control::ControllerKind::lin);
+  spec.horizon = 3.0;
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.2, 0;
+  const auto res = sim.run(x0, 1);
+  EXPECT_EQ(res.status, RunStatus::not_settled);
+  EXPECT_TRUE(std::isnan(res.settling_time));
+  EXPECT_FALSE(std::isnan(res.epsilon_settling_times[0]));  // r <= 1e-3 reached
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
