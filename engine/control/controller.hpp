@@ -13,8 +13,9 @@
 //         K0 + K_T d(-ln tv_freeze_fraction), so the law is defined (and finite) at and after T.
 //   linear u = K_lin x                                                  a plain linear feedback
 // with K_T = K d(-ln T), ||.|| = sqrt(x^T P_T x), P_T = d(-ln T)^T X^{-1} d(-ln T) (Theorem 1,
-// part 3) and ||.||_d the canonical homogeneous norm it induces. For x0 = 0, pt/ct/fxt use
-// u_lin (ct, as in the paper) and K0 x (pt).
+// part 3) and ||.||_d the canonical homogeneous norm it induces. For x0 = 0, ct uses u_lin and
+// pt uses K0 x (as in the paper); fxt needs no special case, since max{||0||, 1} = 1: it uses its
+// formula with c = 1 (so U0 has radius 1 and the min{1,.} switch is ||x||_d = 1).
 //
 // At x_hat = 0 the homogeneous laws are discontinuous; their Filippov regularisation
 // (eq. Filippov_regularization) is the set  U0 = { c K_T v : v^T P_T v <= 1 },  c = ||x0|| for

@@ -1,1 +1,3 @@
-# tests of engine/control (being written)
+# Tests of engine/control: the feedback laws, their Filippov set and switch surfaces.
+ptsim_add_test(NAME control_tests SOURCES controller_test.cpp no_allocation_test.cpp
+                               LIBS ptsim_control)

@@ -1,0 +1,366 @@
+#include "control/controller.hpp"
+
+#include <cfloat>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace ptsim::control {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr ControllerKind kAllKinds[] = {ControllerKind::pt,  ControllerKind::ct,
+                                        ControllerKind::fxt, ControllerKind::lin,
+                                        ControllerKind::tv,  ControllerKind::linear};
+
+[[noreturn]] void throw_size(const char* who, const char* what, Eigen::Index expected,
+                             Eigen::Index got) {
+  std::ostringstream msg;
+  msg << who << ": expected " << what << " of size " << expected << ", got " << got;
+  throw math::InputError(msg.str());
+}
+
+// The Filippov set data of eq. Filippov_regularization: U0 = { c K_T v : v^T P_T v <= 1 } is the
+// ellipsoid { u : u^T S^{-1} u <= c^2 } with S = K_T P_T^{-1} K_T^T (substitute v = P_T^{-1/2} w,
+// |w| <= 1: U0 = c K_T P_T^{-1/2} B, whose shape matrix is S). S^{-1} is formed from the
+// symmetric eigendecomposition S = Q diag(sigma) Q^T, inverting only sigma_i > m eps sigma_max
+// (the usual pseudo-inverse threshold). For K_T of full row rank this is the inverse; otherwise U0
+// is a flat ellipsoid inside range(S) and S^{-1} is the Moore-Penrose pseudo-inverse: margin()
+// then measures only the component of u in range(S) (a u with a component outside range(S) is
+// not in U0 but may get a margin >= 0). The designs of ptsim have K_T of full row rank.
+// Returns an empty matrix when K_T = 0 (U0 = {0}).
+Matrix filippov_shape_inverse(const Matrix& KT, const Matrix& PT) {
+  const Eigen::LLT<Matrix> llt(PT);  // P_T is SPD (checked by HomogeneousNorm)
+  Matrix S = KT * llt.solve(KT.transpose());
+  S = (0.5 * (S + S.transpose())).eval();
+  const Eigen::SelfAdjointEigenSolver<Matrix> es(S);
+  const Vector& sigma = es.eigenvalues();
+  const double sigma_max = sigma.size() > 0 ? sigma.maxCoeff() : 0.0;
+  if (!(sigma_max > 0.0)) return Matrix();
+  const double threshold = static_cast<double>(S.rows()) * DBL_EPSILON * sigma_max;
+  Vector inv_sigma(sigma.size());
+  for (Eigen::Index i = 0; i < sigma.size(); ++i)
+    inv_sigma(i) = sigma(i) > threshold ? 1.0 / sigma(i) : 0.0;
+  const Matrix& Q = es.eigenvectors();
+  Matrix S_inv = Q * inv_sigma.asDiagonal() * Q.transpose();
+  return (0.5 * (S_inv + S_inv.transpose())).eval();
+}
+
+// ---------------------------------------------------------------------------------------------
+// pt, ct, fxt: u = K0 x + c K_T pi(x / c), pi(z) = d(-ln||z||_d) z, with the min{1,.} switch
+// (ct, fxt). c K_T pi(x/c) = K_T d(-ln||x/c||_d) x: the projection is bounded (||pi|| = 1), so
+// the law is evaluated in that form and never multiplies a huge d(-s) by a tiny x.
+class HomogeneousLaw final : public Controller {
+ public:
+  HomogeneousLaw(ControllerKind kind, const FeedbackGains& g)
+      : kind_(kind),
+        K0_(g.K0),
+        KT_(g.KT),
+        K_lin_(g.K0 + g.KT),
+        norm_(make_norm(g)),
+        S_inv_(filippov_shape_inverse(g.KT, norm_.P())),
+        xs_(g.Gd.rows()),
+        proj_(g.Gd.rows()),
+        xg_(g.Gd.rows()) {
+    // The switch surface g = ln||x_hat/c||_d is -inf at x_hat = 0; a root finder needs a finite
+    // value below g of every representable x != 0. ln of the smallest positive double (-744.4) is
+    // not such a bound: on an eigen-axis of G_d with eigenvalue lambda_i, g = ln(x_i sqrt(p_ii))
+    // / lambda_i, below -744.4 when p_ii < 1 or lambda_i < 1. A bound that holds: for x != 0 with
+    // entries >= DBL_TRUE_MIN, ||x|| >= sqrt(lambda_min(P)) DBL_TRUE_MIN and, inside the unit
+    // sphere, ln||x||_d >= ln||x|| / alpha (the bracket of HomogeneousNorm). The floor is that
+    // bound minus 1 (more than the bracket's 1e-6 widening and the eigensolver's error in alpha).
+    const double alpha = norm_.dilation().monotonicity_rates(norm_.P()).alpha;
+    const double lambda_min = math::lambda_min_sym(norm_.P());
+    log_floor_ = (std::log(DBL_TRUE_MIN) + 0.5 * std::log(lambda_min)) / alpha - 1.0;
+  }
+
+  ControllerKind kind() const override { return kind_; }
+  Eigen::Index input_dimension() const override { return K0_.rows(); }
+
+  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+    const Eigen::Index n = K0_.cols();
+    if (x0_measured.size() != n) throw_size("Controller::reset", "x0", n, x0_measured.size());
+    if (!x0_measured.allFinite())
+      throw math::InputError("Controller::reset: x0 has a non-finite entry");
+    // ||x0|| = sqrt(x0^T P_T x0), the norm that induces ||.||_d (Theorem 1, part 3).
+    const double x0_norm = std::sqrt(x0_measured.dot(norm_.P() * x0_measured));
+    // fxt: c = max{||x0||, 1} (eq. FxT_hom_control) is >= 1 also for x0 = 0, so the formula is
+    // used as written there; pt, ct with x0 = 0 have c = 0 and fall back to K0 x resp. u_lin.
+    c_ = kind_ == ControllerKind::fxt ? std::max(x0_norm, 1.0) : x0_norm;
+    last_log_ = kNaN;
+    last_r_ = kNaN;
+    ready_ = true;
+  }
+
+  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
+    check_call(x, u);
+    if (c_ == 0.0) {  // x0 = 0 (pt, ct): the laws the paper assigns
+      if (kind_ == ControllerKind::pt) {
+        u.noalias() = K0_ * x;
+      } else {
+        u.noalias() = K_lin_ * x;
+      }
+      last_r_ = kNaN;
+      return;
+    }
+    xs_ = x / c_;
+    if (xs_.isZero(0.0)) {
+      // x_hat = 0 (or x_hat / c underflows to 0): the element of U0 closest to 0.
+      u.setZero();
+      last_r_ = 0.0;
+      return;
+    }
+    // A non-converged norm (not seen for the designs of ptsim within 200 safeguarded Newton steps)
+    // leaves the best iterate; a non-finite x_hat gives NaN and the integrator reports it.
+    const math::NormResult r = norm_.projection(xs_, proj_, last_log_);
+    last_r_ = r.value;
+    if (std::isfinite(r.log_value)) last_log_ = r.log_value;  // warm start for the next call
+    if (kind_ != ControllerKind::pt && r.value >= 1.0) {
+      // min{1, ||x/c||_d} = 1: d(0) = I, u = u_lin (exactly, not via pi(x/c) = x/c rounded).
+      u.noalias() = K_lin_ * x;
+      return;
+    }
+    u.noalias() = K0_ * x;
+    proj_ *= c_;
+    u.noalias() += KT_ * proj_;
+  }
+
+  FilippovSet filippov_set() const override {
+    FilippovSet set;
+    if (c_ > 0.0 && S_inv_.size() > 0) {
+      set.S_inv = S_inv_;
+      set.radius = c_;
+    }
+    return set;
+  }
+
+  int switch_surface_count() const override { return kind_ == ControllerKind::pt ? 0 : 1; }
+
+  void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& x,
+                       double* g) const override {
+    if (kind_ == ControllerKind::pt) return;
+    if (c_ == 0.0) {
+      // ct with x0 = 0 is u_lin everywhere: no switch. A positive constant (the side where
+      // ||x/c||_d >= 1) never changes sign.
+      g[0] = 1.0;
+      return;
+    }
+    xg_ = x / c_;
+    if (xg_.isZero(0.0)) {
+      g[0] = log_floor_;
+      return;
+    }
+    g[0] = norm_.evaluate(xg_, last_log_).log_value;
+  }
+
+  double last_normalized_norm() const override { return last_r_; }
+
+  std::unique_ptr<Controller> clone() const override {
+    return std::make_unique<HomogeneousLaw>(*this);
+  }
+
+ private:
+  static math::HomogeneousNorm make_norm(const FeedbackGains& g) {
+    try {
+      return math::HomogeneousNorm(math::Dilation(g.Gd), g.PT);
+    } catch (const math::InputError& e) {
+      throw math::InputError(std::string("gains (PT, Gd): ") + e.what());
+    }
+  }
+
+  void check_call(const Eigen::Ref<const Vector>& x, const Eigen::Ref<Vector>& u) const {
+    if (!ready_) throw std::logic_error("Controller::control called before reset(x0)");
+    if (x.size() != K0_.cols()) throw_size("Controller::control", "x", K0_.cols(), x.size());
+    if (u.size() != K0_.rows()) throw_size("Controller::control", "u", K0_.rows(), u.size());
+  }
+
+  ControllerKind kind_;
+  Matrix K0_, KT_, K_lin_;
+  math::HomogeneousNorm norm_;
+  Matrix S_inv_;
+  double log_floor_ = 0.0;
+  double c_ = 0.0;
+  bool ready_ = false;
+  double last_log_ = kNaN;  // ln||x_hat/c||_d of the previous call: Newton's warm start
+  double last_r_ = kNaN;
+  Vector xs_, proj_;  // x_hat / c and pi(x_hat / c), preallocated
+  mutable Vector xg_; // x_hat / c for switch_surfaces() (const)
+};
+
+// ---------------------------------------------------------------------------------------------
+// tv: u = (K0 + K_T d(-ln(1 - t/T))) x for t < t_freeze, (K0 + K_T d(-ln f)) x after.
+class TimeVaryingLaw final : public Controller {
+ public:
+  TimeVaryingLaw(const FeedbackGains& g, double freeze_fraction)
+      : K0_(g.K0), KT_(g.KT), dilation_(make_dilation(g.Gd)), T_(g.T),
+        t_freeze_(g.T * (1.0 - freeze_fraction)), w_(g.Gd.rows()) {
+    K_frozen_ = K0_ + KT_ * dilation_.matrix(-std::log(freeze_fraction));
+  }
+
+  ControllerKind kind() const override { return ControllerKind::tv; }
+  Eigen::Index input_dimension() const override { return K0_.rows(); }
+  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+    if (x0_measured.size() != K0_.cols())
+      throw_size("Controller::reset", "x0", K0_.cols(), x0_measured.size());
+    ready_ = true;
+  }
+
+  void control(double t, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
+    if (!ready_) throw std::logic_error("Controller::control called before reset(x0)");
+    if (x.size() != K0_.cols()) throw_size("Controller::control", "x", K0_.cols(), x.size());
+    if (u.size() != K0_.rows()) throw_size("Controller::control", "u", K0_.rows(), u.size());
+    if (t >= t_freeze_) {
+      u.noalias() = K_frozen_ * x;
+      return;
+    }
+    // -ln(1 - t/T) as -log1p(-t/T): accurate for small t, where 1 - t/T rounds.
+    dilation_.apply(-std::log1p(-t / T_), x, w_);
+    u.noalias() = K0_ * x;
+    u.noalias() += KT_ * w_;
+  }
+
+  FilippovSet filippov_set() const override { return {}; }
+  int switch_surface_count() const override { return 1; }
+  void switch_surfaces(double t, const Eigen::Ref<const Vector>& /*x*/, double* g) const override {
+    g[0] = t - t_freeze_;
+  }
+  std::unique_ptr<Controller> clone() const override {
+    return std::make_unique<TimeVaryingLaw>(*this);
+  }
+
+ private:
+  static math::Dilation make_dilation(const Matrix& Gd) {
+    try {
+      return math::Dilation(Gd);
+    } catch (const math::InputError& e) {
+      throw math::InputError(std::string("gains.Gd: ") + e.what());
+    }
+  }
+
+  Matrix K0_, KT_, K_frozen_;
+  math::Dilation dilation_;
+  double T_, t_freeze_;
+  bool ready_ = false;
+  Vector w_;  // d(-ln(1 - t/T)) x, preallocated
+};
+
+// ---------------------------------------------------------------------------------------------
+// lin: u = (K0 + K_T) x;  linear: u = K_lin x. Continuous, so U0 = {0} and no switch.
+class LinearLaw final : public Controller {
+ public:
+  LinearLaw(ControllerKind kind, Matrix K) : kind_(kind), K_(std::move(K)) {}
+  ControllerKind kind() const override { return kind_; }
+  Eigen::Index input_dimension() const override { return K_.rows(); }
+  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+    if (x0_measured.size() != K_.cols())
+      throw_size("Controller::reset", "x0", K_.cols(), x0_measured.size());
+  }
+  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
+    if (x.size() != K_.cols()) throw_size("Controller::control", "x", K_.cols(), x.size());
+    if (u.size() != K_.rows()) throw_size("Controller::control", "u", K_.rows(), u.size());
+    u.noalias() = K_ * x;
+  }
+  FilippovSet filippov_set() const override { return {}; }
+  std::unique_ptr<Controller> clone() const override { return std::make_unique<LinearLaw>(*this); }
+
+ private:
+  ControllerKind kind_;
+  Matrix K_;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+double FilippovSet::margin(const Eigen::Ref<const Vector>& u) const {
+  if (radius == 0.0) return u.isZero(0.0) ? 0.0 : -u.squaredNorm();
+  if (u.size() != S_inv.rows()) throw_size("FilippovSet::margin", "u", S_inv.rows(), u.size());
+  // u^T S^{-1} u by loops: no temporary (the simulator calls this while monitoring the origin).
+  double q = 0.0;
+  for (Eigen::Index j = 0; j < u.size(); ++j) q += u(j) * S_inv.col(j).dot(u);
+  return radius * radius - q;
+}
+
+Vector FilippovSet::closest_point(const Eigen::Ref<const Vector>& u) const {
+  if (radius == 0.0) return Vector::Zero(u.size());
+  if (margin(u) >= 0.0) return u;
+  // On the ray t u, t >= 0, the boundary u^T S^{-1} u = c^2 is at t = c / sqrt(u^T S^{-1} u)
+  // (> 0 here since the margin is negative).
+  const double q = radius * radius - margin(u);
+  return u * (radius / std::sqrt(q));
+}
+
+std::string to_string(ControllerKind kind) {
+  switch (kind) {
+    case ControllerKind::pt: return "pt";
+    case ControllerKind::ct: return "ct";
+    case ControllerKind::fxt: return "fxt";
+    case ControllerKind::lin: return "lin";
+    case ControllerKind::tv: return "tv";
+    case ControllerKind::linear: return "linear";
+  }
+  return "unknown";
+}
+
+ControllerKind parse_controller_kind(const std::string& name) {
+  for (ControllerKind k : kAllKinds)
+    if (to_string(k) == name) return k;
+  std::ostringstream msg;
+  msg << "controller: unknown kind \"" << name << "\", expected one of";
+  const char* sep = " ";
+  for (ControllerKind k : kAllKinds) {
+    msg << sep << to_string(k);
+    sep = ", ";
+  }
+  throw math::InputError(msg.str());
+}
+
+std::unique_ptr<Controller> make_controller(const ControllerOptions& options,
+                                            const FeedbackGains& gains) {
+  // Sizes from G_d (n) and K0 (m); every other matrix is checked against them.
+  const Eigen::Index n = gains.Gd.rows();
+  if (n == 0) throw math::InputError("gains.Gd: expected a non-empty square matrix, got 0x0");
+  math::require_shape(gains.Gd, n, n, "gains.Gd");
+  math::require_shape(gains.K0, -1, n, "gains.K0");
+  const Eigen::Index m = gains.K0.rows();
+  if (m == 0) throw math::InputError("gains.K0: expected at least one row, got 0x" +
+                                     std::to_string(n));
+  math::require_shape(gains.KT, m, n, "gains.KT");
+  math::require_shape(gains.PT, n, n, "gains.PT");
+  math::require_finite(gains.Gd, "gains.Gd");
+  math::require_finite(gains.K0, "gains.K0");
+  math::require_finite(gains.KT, "gains.KT");
+  math::require_finite(gains.PT, "gains.PT");
+  if (!(gains.T > 0.0) || !std::isfinite(gains.T)) {
+    std::ostringstream msg;
+    msg << "gains.T: expected a finite number > 0, got " << gains.T;
+    throw math::InputError(msg.str());
+  }
+
+  switch (options.kind) {
+    case ControllerKind::pt:
+    case ControllerKind::ct:
+    case ControllerKind::fxt:
+      return std::make_unique<HomogeneousLaw>(options.kind, gains);
+    case ControllerKind::lin:
+      return std::make_unique<LinearLaw>(ControllerKind::lin, gains.K0 + gains.KT);
+    case ControllerKind::tv: {
+      const double f = options.tv_freeze_fraction;
+      if (!(f > 0.0 && f < 1.0)) {
+        std::ostringstream msg;
+        msg << "controller.tv_freeze_fraction: expected a number in (0, 1), got " << f;
+        throw math::InputError(msg.str());
+      }
+      return std::make_unique<TimeVaryingLaw>(gains, f);
+    }
+    case ControllerKind::linear:
+      math::require_shape(options.linear_gain, m, n, "controller.linear_gain");
+      math::require_finite(options.linear_gain, "controller.linear_gain");
+      return std::make_unique<LinearLaw>(ControllerKind::linear, options.linear_gain);
+  }
+  throw math::InputError("controller: unknown kind");
+}
+
+}  // namespace ptsim::control
