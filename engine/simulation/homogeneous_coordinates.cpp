@@ -14,8 +14,13 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
         "design.Gd: the simulator needs a generator that is diagonalisable with a real spectrum "
         "(every design computed by ptsim is); this one is not");
   HomogeneousCoordinates c;
+  // Eigenvectors are defined up to scale: scale them so that P_T in xi has a unit diagonal. Then
+  // the components of theta on the unit sphere theta^T P theta = 1 are O(1) whatever T is (P_T
+  // scales like d(-ln T)^2), and one absolute tolerance suits them all.
   c.Phi = dilation.eigenvectors();
-  c.Phi_inv = dilation.eigenvectors_inverse();
+  const Matrix P0 = c.Phi.transpose() * d.PT * c.Phi;
+  for (Eigen::Index i = 0; i < c.Phi.cols(); ++i) c.Phi.col(i) /= std::sqrt(P0(i, i));
+  c.Phi_inv = c.Phi.inverse();
   c.lambda = dilation.eigenvalues();
   for (Eigen::Index i = 0; i < c.lambda.size(); ++i) {
     const double k = std::round(c.lambda[i]);

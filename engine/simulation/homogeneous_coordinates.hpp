@@ -1,6 +1,6 @@
 #pragma once
-// The coordinates the simulator integrates in: xi = Phi^{-1} x with Phi the (unit-column)
-// eigenvectors of G_d, so that G_d = diag(lambda) and d(s) = diag(e^{s lambda_i}).
+// The coordinates the simulator integrates in: xi = Phi^{-1} x with Phi the eigenvectors of G_d,
+// scaled so that P_T has a unit diagonal in xi, so that G_d = diag(lambda) and d(s) = diag(e^{s lambda_i}).
 //
 // Why: near the origin the components of xi scale as r^{lambda_i}, r = ||x/||x0|| ||_d; in any
 // other basis a component of size r^3 shares digits with one of size r and is lost to rounding.

@@ -66,7 +66,11 @@ struct Simulator::Run {
   void record_u(const Vector& u) {
     result.max_abs_u = std::max(result.max_abs_u, u.cwiseAbs().maxCoeff());
   }
-  double sample_time(std::size_t k) const { return static_cast<double>(k) * sample_period; }
+  // Sample k is at k * period (an integer multiple, never an accumulated sum), and the last one
+  // at most at the horizon.
+  double sample_time(std::size_t k) const {
+    return std::min(static_cast<double>(k) * sample_period, horizon);
+  }
 };
 
 Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
@@ -116,7 +120,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
   run.sample_period = spec_.output.sample_period;
   run.sample_count =
       spec_.output.keep_samples
-          ? static_cast<std::size_t>(std::floor(spec_.horizon / run.sample_period + 1e-9)) + 1
+          ? static_cast<std::size_t>(std::floor(spec_.horizon / run.sample_period + 1e-6)) + 1
           : 0;
   res.t.resize(run.sample_count);
   res.x.resize(n, run.sample_count);

@@ -71,7 +71,8 @@ struct NoiseSettings {
 };
 
 struct OutputSettings {
-  double sample_period = 0.001;   // dense samples at k * sample_period, k = 0..floor(horizon/period)
+  double sample_period = 0.001;   // dense samples at min(k * sample_period, horizon),
+                                  // k = 0..floor(horizon/period + 1e-6)
   std::vector<double> epsilons{1e-3, 1e-6, 1e-9};
   double final_window = 0.1;      // final_residual = sup ||x|| over [horizon - window, horizon]
   bool keep_samples = true;       // false: statistics only (sweeps)

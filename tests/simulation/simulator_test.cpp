@@ -79,39 +79,54 @@ TEST(Simulator, NominalSettlingTimeIsExactlyTForAllDirectionsMagnitudesAndT) {
   }
 }
 
-// The trajectory matches the closed form. The error is measured in the homogeneous sense,
-// ||d(-ln r(t)) (x - x_true)|| / ||x0|| with r(t) = 1 - t/T, i.e. relative to the size the state
-// has at time t in each homogeneous direction; 1e-9 is the target, met with rtol 1e-11
-// (CVODE's global error is a small multiple of rtol on this smooth problem in sigma).
+// The trajectory matches the closed form (simulation/nominal_closed_form.hpp), in two ways.
+//  (1) Shape, at equal homogeneous time: each sample's own r_k = ||x/||x0|| ||_d gives the time
+//      t(r_k) = T (1 - r_k) of the closed form, and the error is measured in the homogeneous sense,
+//      ||d(-ln r_k) (x_k - x_true)|| / ||x0||: relative to the size the state has in each
+//      homogeneous direction. Tolerance 1e-9 (the target) on every sample before T.
+//  (2) At equal t: ||x_k - x_true(t_k)||_2 / ||x_true(t_k)||_2 <= 1e-9 while r >= 0.1. Closer to T
+//      an absolute time error delta_t (~5e-12 T at rtol 1e-11) alone gives a relative error
+//      delta_t / (T - t), because the state there is a function of T - t: that is a property of
+//      the time axis, not of the trajectory, and (1) covers it.
+//  And r_k itself: |r_k - (1 - t_k/T)| <= 1e-10 (absolute; it is delta_t / T).
 TEST(Simulator, NominalTrajectoryMatchesClosedForm) {
   for (double T : {0.01, 1.0, 100.0}) {
     for (double magnitude : {1e-6, 1.0, 1e6}) {
       const auto d = oscillator(T);
       auto spec = nominal_spec(d, control::ControllerKind::ct);
+      spec.output.sample_period = T / 1000.0;
       Simulator sim(spec);
       Vector x0(2);
       x0 << 0.6 * magnitude, -0.8 * magnitude;
       const auto res = sim.run(x0, 1);
       ASSERT_EQ(res.status, RunStatus::settled);
+      ASSERT_EQ(res.t.size(), 1501);
       const math::Dilation dil(d.Gd);
       const double n0 = pt_norm(d, x0);
-      double worst = 0, worst_plain = 0;
+      double worst_shape = 0, worst_plain = 0, worst_r = 0;
       for (Eigen::Index k = 0; k < res.t.size(); ++k) {
         const double t = res.t[k];
-        const Vector truth = nominal_closed_form(d, x0, t);
-        if (t >= T) {
+        if (t >= res.settling_time) {
           EXPECT_EQ(res.x.col(k).norm(), 0.0) << "t=" << t;  // held at the origin
           continue;
         }
+        if (t >= T) {  // in [T, t_s): t_s - T <= 1e-10 T (previous test), so r <= 1e-10
+          EXPECT_LE(res.r[k], 1e-10) << "t=" << t;
+          continue;
+        }
+        const double rk = res.r[k];
+        const Vector same_r = nominal_closed_form(d, x0, T * (1.0 - rk));
+        const Vector e = dil.matrix(-std::log(rk)) * (res.x.col(k) - same_r);
+        worst_shape = std::max(worst_shape, pt_norm(d, e) / n0);
         const double r = 1.0 - t / T;
-        const Vector e = dil.matrix(-std::log(r)) * (res.x.col(k) - truth);
-        worst = std::max(worst, pt_norm(d, e) / n0);
-        if (r > 1e-3) worst_plain = std::max(worst_plain, (res.x.col(k) - truth).norm() / truth.norm());
-        // r(t) = ||x/||x0|| ||_d is 1 - t/T exactly (proof of Theorem thm:PT_hom_control).
-        EXPECT_NEAR(res.r[k], r, 1e-9 * r) << "t=" << t;
+        const Vector same_t = nominal_closed_form(d, x0, t);
+        if (r >= 0.1)
+          worst_plain = std::max(worst_plain, (res.x.col(k) - same_t).norm() / same_t.norm());
+        worst_r = std::max(worst_r, std::abs(rk - r));
       }
-      EXPECT_LE(worst, 1e-9) << "T=" << T << " magnitude=" << magnitude;
+      EXPECT_LE(worst_shape, 1e-9) << "T=" << T << " magnitude=" << magnitude;
       EXPECT_LE(worst_plain, 1e-9) << "T=" << T << " magnitude=" << magnitude;
+      EXPECT_LE(worst_r, 1e-10) << "T=" << T << " magnitude=" << magnitude;
     }
   }
 }
@@ -287,7 +302,7 @@ TEST(Simulator, SolverFailureIsAStatus) {
 TEST(Simulator, LinearFeedbackDoesNotSettleExactly) {
   const auto d = oscillator(1.0);
   auto spec = nominal_spec(d, control::ControllerKind::lin);
-  spec.horizon = 3.0;
+  spec.horizon = 10.0;  // A + B(K0 + K_T) has eigenvalues -1.5 +- 1.8i: r <= 1e-3 well before
   Simulator sim(spec);
   Vector x0(2);
   x0 << 0.2, 0;
