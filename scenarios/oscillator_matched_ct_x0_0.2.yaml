@@ -1,7 +1,7 @@
 # Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), Fig. "The case of matched
 # additive disturbance B sin(5t) for x0 = (0.2 0)^T" (fig:pert_matched_02): the robust
-# prescribed-time feedback u_ct (eq. PT_hom_control_robust), gains computed from (A, B, T) by
-# Theorem 1.
+# prescribed-time feedback u_ct (eq. PT_hom_control_robust), with the paper's gains
+# K0 = (1 0), G_d = diag(2, 1), X = [[1, -2], [-2, 5.5]], K = (-5.5 -3).
 # Paper's claim: "such a perturbation cannot be rejected by the prescribed-time controller if the
 # initial state is too small": for x0 = 0.2 the state is not expected to reach zero (u_ct rejects
 # matched perturbations only up to a magnitude proportional to ||x0||, eq. pt_gamma).
@@ -10,6 +10,11 @@ plant:
   A: [[0, 1], [-1, 0]]
   B: [[0], [1]]
 T: 1.0
+design:               # the paper's gains (Numerical Example), as in its figures
+  K0: [[1, 0]]
+  Gd: [[2, 0], [0, 1]]
+  X: [[1, -2], [-2, 5.5]]
+  K: [[-5.5, -3]]
 controller:
   kind: ct
 initial_states:

@@ -1,7 +1,7 @@
 # Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), Fig. "The case of matched
 # additive disturbance B sin(5t) for x0 = (0.7 0)^T" (fig:pert_matched_07): the robust
-# prescribed-time feedback u_ct (eq. PT_hom_control_robust), gains computed from (A, B, T) by
-# Theorem 1.
+# prescribed-time feedback u_ct (eq. PT_hom_control_robust), with the paper's gains
+# K0 = (1 0), G_d = diag(2, 1), X = [[1, -2], [-2, 5.5]], K = (-5.5 -3).
 # Paper's claim: "The larger initial condition, the larger matched perturbation that can be
 # rejected": for x0 = 0.7 the state is expected to reach zero in finite time despite B sin(5t)
 # (Theorem thm:PT_hom_control_robust: settling by rho T / (rho - 1) when the bound eq. pt_gamma
@@ -11,6 +11,11 @@ plant:
   A: [[0, 1], [-1, 0]]
   B: [[0], [1]]
 T: 1.0
+design:               # the paper's gains (Numerical Example), as in its figures
+  K0: [[1, 0]]
+  Gd: [[2, 0], [0, 1]]
+  X: [[1, -2], [-2, 5.5]]
+  K: [[-5.5, -3]]
 controller:
   kind: ct
 initial_states:

@@ -1,6 +1,6 @@
 # Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), the matched additive
 # disturbance B sin(5t) for x0 = (0.7 0)^T (as fig:pert_matched_07) under the fixed-time
-# feedback u_fxt (eq. FxT_hom_control), gains computed from (A, B, T) by Theorem 1.
+# feedback u_fxt (eq. FxT_hom_control), the paper's gains.
 # Paper's claim: "The fixed-time stabilizer rejects the considered matched perturbation for all
 # initial conditions": the state is expected to reach zero in finite time (Theorem
 # thm:FxT_hom_control: settling by rho T / (rho - 1) when ||B gamma|| <= max{1, ||x0||} *
@@ -10,6 +10,11 @@ plant:
   A: [[0, 1], [-1, 0]]
   B: [[0], [1]]
 T: 1.0
+design:               # the paper's gains (Numerical Example), as in its figures
+  K0: [[1, 0]]
+  Gd: [[2, 0], [0, 1]]
+  X: [[1, -2], [-2, 5.5]]
+  K: [[-5.5, -3]]
 controller:
   kind: fxt
 initial_states:

@@ -9,6 +9,11 @@ plant:
   A: [[0, 1], [-1, 0]]
   B: [[0], [1]]
 T: 1.0
+design:               # the paper's gains (Numerical Example), as in its figures
+  K0: [[1, 0]]
+  Gd: [[2, 0], [0, 1]]
+  X: [[1, -2], [-2, 5.5]]
+  K: [[-5.5, -3]]
 controller:
   kind: ct
 initial_states:
