@@ -158,9 +158,11 @@ std::vector<std::string> Certificate::failures(double residual_tolerance) const 
   //    (field of values of X^{-1/2} M X^{1/2}, whose symmetric part is X^{-1/2} E X^{-1/2} / 2);
   //  * the computed eigenvalues of M (QR algorithm, backward error ~ n eps ||M||) are off by at
   //    most cond(V) n eps ||M|| (Bauer-Fike), with V = X^{1/2} U, cond(V) = sqrt(cond(X)).
-  // For cond(X) up to 1e6 and residuals <= tol both stay below sqrt(tol) = 3e-5 relative to
-  // ||M|| at tol = 1e-9, while a gain that does not solve eq. LMI_Rn leaves real parts of
-  // order one relative to ||M|| (see the certificate tests).
+  // The second is below sqrt(tol) = 3e-5 (relative to ||M||, tol = 1e-9) for any cond(X) up to
+  // ~1e20. The first is ~ residual_lmi * cond(X) relative to ||M||: with the residuals designs
+  // attain (<= 1e-13) that is below sqrt(tol) for cond(X) up to ~1e8, and a residual at tol
+  // itself passes for cond(X) up to 1/sqrt(tol). A gain that does not solve eq. LMI_Rn leaves
+  // real parts of order 0.1-1 relative to ||M|| (see the certificate tests), far above.
   const double eig_bound = std::sqrt(residual_tolerance);
   if (!(max_abs_real_eig_M <= eig_bound))
     out.push_back("max_abs_real_eig_M = " + fmt(max_abs_real_eig_M) + " > " + fmt(eig_bound));

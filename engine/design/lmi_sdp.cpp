@@ -51,16 +51,6 @@ Matrix sym_unvec(const Vector& x, const std::vector<std::pair<int, int>>& ij, in
   return X;
 }
 
-Vector sym_vec(const Matrix& X, const std::vector<std::pair<int, int>>& ij) {
-  static const double kSqrt2 = std::sqrt(2.0);
-  Vector x(static_cast<Eigen::Index>(ij.size()));
-  for (std::size_t p = 0; p < ij.size(); ++p) {
-    const auto [i, j] = ij[p];
-    x(static_cast<Eigen::Index>(p)) = i == j ? X(i, i) : 0.5 * (X(i, j) + X(j, i)) * kSqrt2;
-  }
-  return x;
-}
-
 // Matrix of the linear map X -> (F X + X F^T)_tail (tail = rows/cols r..n-1), from the symmetric
 // basis above to the upper-triangle entries of the tail block.
 Matrix tail_map(const Matrix& F, int r) {

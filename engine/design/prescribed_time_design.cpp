@@ -161,13 +161,76 @@ Matrix solve_with(const Matrix& X, const Matrix& rhs) {
   return X.fullPivLu().solve(rhs);
 }
 
-// K_T = K d(-ln T), P_T = d(-ln T)^T X^{-1} d(-ln T), d(s) = exp(s G_d) (Theorem 1, part 3).
-// The matrix exponential is Eigen's scaling-and-squaring Pade; it is evaluated once per design.
-void scale_to_T(PrescribedTimeDesign& d) {
-  const Matrix dT = (-std::log(d.T) * d.Gd).exp();
+Matrix symmetric(const Matrix& M) { return 0.5 * (M + M.transpose()); }
+
+// d(s) = exp(s G) by Eigen's scaling-and-squaring Pade approximant (exp(0) = I exactly). Only a
+// handful of evaluations per design, so there is no point in the eigenbasis fast path here.
+Matrix dilation(const Matrix& G, double s) { return (s * G).exp(); }
+
+// Part 2 at time scale c, in staircase coordinates: the SDP for F_c = c At0 + G, the formula for
+// Y, and K_c = Y_c X_c^{-1} with (c At0 + c Bt K_c + G) X_c + X_c (...)^T = 0.
+struct Part2 {
+  bool ok = false;
+  int status = 0;
+  std::string message;
+  Matrix Xc, Kc;
+};
+
+Part2 solve_part2(const Matrix& At0, const Matrix& Bt, const Matrix& G, int r, double c) {
+  Part2 p;
+  const Eigen::Index n = At0.rows();
+  const Matrix F = c * At0 + G;
+  const LmiSolution lmi = solve_equality_lmi(F, G, r);
+  p.status = lmi.status;
+  p.message = lmi.message;
+  // Status 3 (partial success) is accepted: CSDP's accuracy only affects the margins X >= I and
+  // G X + X G^T >= I, the equality is restored exactly, and the margins are checked right here.
+  if (lmi.status != 0 && lmi.status != 3) return p;
+  const Matrix& X = lmi.X;
+  // CSDP meets the unit margins to its feasibility tolerance (1e-8 relative); anything below 1/2
+  // means the solver's answer is not the SDP's optimum, so try another time scale.
+  if (!(math::lambda_min_sym(X) > 0.5 && math::lambda_min_sym(G * X + X * G.transpose()) > 0.5)) {
+    p.message += " (margins of X not met)";
+    return p;
+  }
+  const Matrix C = F * X + X * F.transpose();
+  // B Y + Y^T B^T = -C with Bt = [B1; 0]: the (1,2) block gives B1 Y_2 = -C_12, the (1,1) block
+  // is met by the symmetric choice B1 Y_1 = -C_11 / 2; the (2,2) block is the SDP's equality.
+  const Matrix B1 = Bt.topRows(r);
+  Matrix rhsY(r, n);
+  rhsY << -0.5 * C.topLeftCorner(r, r), -C.topRightCorner(r, n - r);
+  const Matrix Yc = B1.colPivHouseholderQr().solve(rhsY) / c;  // C contains c Bt Y_c
+  p.Xc = X;
+  p.Kc = solve_with(X, Yc.transpose()).transpose();
+  p.ok = true;
+  return p;
+}
+
+// Time scales tried for the SDP: T first, then T 2^{+-j} alternately. 2^12 = 4096 either way
+// covers plants whose natural time scale differs from T by more than three decades.
+std::vector<double> time_scales(double T) {
+  std::vector<double> c{T};
+  for (int j = 1; j <= 12; ++j) {
+    c.push_back(T * std::ldexp(1.0, j));
+    c.push_back(T * std::ldexp(1.0, -j));
+  }
+  return c;
+}
+
+// K_T, P_T from the unit-time (X, K) (complete_design) and the certificates.
+void finish_from_unit_time(PrescribedTimeDesign& d) {
+  const Matrix dT = dilation(d.Gd, -std::log(d.T));
   d.KT = d.K * dT;
-  const Matrix P = dT.transpose() * solve_with(d.X, dT);
-  d.PT = 0.5 * (P + P.transpose());
+  d.PT = symmetric(dT.transpose() * solve_with(d.X, dT));
+}
+
+void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
+  d.certificate_unit_time = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
+  if (d.T == 1.0) {
+    d.certificate = d.certificate_unit_time;
+  } else {
+    d.certificate = certify(d.T * d.A, d.T * d.B, d.G0, d.Y0, d.Gd, d.K0, XT, d.KT * XT, d.KT);
+  }
 }
 
 }  // namespace
@@ -176,9 +239,11 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
                                             const DesignOptions& options) {
   const auto [n, m] = require_plant(A, B);
   require_T(T);
-  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0))
-    throw InputError("rank_tolerance: expected a number in (0, 1), got " +
-                     std::to_string(options.rank_tolerance));
+  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0)) {
+    std::ostringstream msg;
+    msg << "rank_tolerance: expected a number in (0, 1), got " << options.rank_tolerance;
+    throw InputError(msg.str());
+  }
 
   PrescribedTimeDesign d;
   d.A = A;
@@ -202,37 +267,41 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
   d.A0 = A + B * d.K0;
 
   // Part 2 in staircase coordinates, where Bt = [B1; 0] with B1 m x m invertible (r_1 = m).
-  const Matrix F = At + Bt * K0t + p1.G;  // Q^T A0 Q + G
+  const Matrix At0 = At + Bt * K0t;  // Q^T A0 Q
   const int r = st.blocks.front();
-  const LmiSolution lmi = solve_equality_lmi(F, p1.G, r);
-  if (lmi.status != 0 && lmi.status != 3) {
-    std::ostringstream msg;
-    msg << "design_prescribed_time: the SDP for eq. LMI_Rn failed, CSDP status " << lmi.status
-        << ": " << lmi.message;
-    throw std::runtime_error(msg.str());
+  Part2 p2;
+  std::string first_failure;
+  for (const double c : time_scales(T)) {
+    p2 = solve_part2(At0, Bt, p1.G, r, c);
+    if (p2.ok) {
+      d.sdp_time_scale = c;
+      break;
+    }
+    if (first_failure.empty())
+      first_failure = "CSDP status " + std::to_string(p2.status) + ": " + p2.message;
   }
-  // Status 3 (partial success) is accepted: only the margins X >= I, G X + X G^T >= I are
-  // affected by CSDP's accuracy, the equality is restored exactly below, and the certificate
-  // checks the outcome independently.
-  const Matrix& Xt = lmi.X;
-  const Matrix C = F * Xt + Xt * F.transpose();
-  // B Y + Y^T B^T = -C: the (1,2) block gives B1 Y_2 = -C_12, the (1,1) block is met by the
-  // symmetric choice B1 Y_1 = -C_11 / 2; the (2,2) block is the SDP's equality constraint.
-  const Matrix B1 = Bt.topRows(r);
-  Matrix rhsY(r, n);
-  rhsY << -0.5 * C.topLeftCorner(r, r), -C.topRightCorner(r, n - r);
-  const Matrix Yt = B1.colPivHouseholderQr().solve(rhsY);
-  const Matrix Kt = solve_with(Xt, Yt.transpose()).transpose();  // Y X^{-1}, X symmetric
-
-  const Matrix Xo = Q * Xt * Q.transpose();
-  d.X = 0.5 * (Xo + Xo.transpose());
+  if (!p2.ok) {
+    throw std::runtime_error("design_prescribed_time: the SDP for eq. LMI_Rn failed at every time "
+                             "scale tried; at c = T: " + first_failure);
+  }
+  const double c = d.sdp_time_scale;
+  // Unit time: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c) (all in staircase coordinates).
+  const Matrix Ec = dilation(p1.G, -std::log(c));
+  const Matrix Xt = Ec * p2.Xc * Ec.transpose();
+  const Matrix Kt = p2.Kc * dilation(p1.G, std::log(c));
+  d.X = symmetric(Q * Xt * Q.transpose());
   d.K = Kt * Q.transpose();
   // Y is re-formed from the gain actually used by the controller, so that (X, Y, K) are
   // consistent to rounding and the certificate's eq. LMI_Rn residual is the one of (X, K).
   d.Y = d.K * d.X;
-
-  scale_to_T(d);
-  d.certificate = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
+  // Time T: with S = d(ln(c/T)), K_T = K_c S, P_T = S^T X_c^{-1} S and X_T = S^{-1} X_c S^{-T}
+  // (for c = T: S = I and X_T = X_c, the SDP's own well-conditioned matrix).
+  const double sT = std::log(c / T);
+  const Matrix S = dilation(p1.G, sT), Sinv = dilation(p1.G, -sT);
+  d.KT = p2.Kc * S * Q.transpose();
+  d.PT = symmetric(Q * (S.transpose() * solve_with(p2.Xc, S)) * Q.transpose());
+  const Matrix XT = symmetric(Q * (Sinv * p2.Xc * Sinv.transpose()) * Q.transpose());
+  certify_both(d, XT);
   return d;
 }
 
@@ -261,8 +330,11 @@ PrescribedTimeDesign complete_design(const Matrix& A, const Matrix& B, double T,
   d.Y0 = K0 * (d.G0 - Matrix::Identity(n, n));
   d.A0 = A + B * K0;
   d.Y = K * X;
-  scale_to_T(d);
-  d.certificate = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
+  d.sdp_time_scale = T;
+  finish_from_unit_time(d);
+  // X_T = P_T^{-1} = d(ln T) X d(ln T)^T, formed directly rather than by inverting P_T.
+  const Matrix D = dilation(Gd, std::log(T));
+  certify_both(d, symmetric(D * X * D.transpose()));
   return d;
 }
 

@@ -20,7 +20,8 @@
 // K = Y X^{-1}. In the staircase basis B Y + Y^T B^T fills exactly the first r_1 rows and columns,
 // so the equality is (i) a linear constraint on X alone (the trailing block of
 // C(X) = A0 X + X A0^T + G_d X + X G_d^T vanishes) and (ii) an explicit formula for Y given X.
-// X is found by the semidefinite program (solved by CSDP, Debian's libsdp-dev)
+// X is found by the semidefinite program (solved by CSDP, Debian's libsdp-dev; at a time scale c,
+// A0 -> c A0 in C(X), see below)
 //   minimise kappa  s.t.  C(X)_22 = 0,  X >= I,  X <= kappa I,  G_d X + X G_d^T >= I,
 // i.e. the best-conditioned X with a unit monotonicity margin. The SDP's X is then projected
 // exactly onto the constraint C(X)_22 = 0 and Y is computed from the formula, so the equality holds
@@ -29,6 +30,22 @@
 // matrix and has a purely imaginary spectrum (checked in the certificate).
 //
 // Prescribed-time scaling (Theorem 1, part 3): K_T = K d(-ln T) and P_T = d(-ln T)^T X^{-1} d(-ln T).
+// By eq. hom_A0, d(s) A0 = e^s A0 d(s) and d(s) B = e^s B, so d_T = d(-ln T) gives
+// d_T (A0 + B K_T) d_T^{-1} = (A0 + B K) / T and eq. LMI_Rn becomes, with X_T = P_T^{-1},
+//   (T A0 + T B K_T + G_d) X_T + X_T (T A0 + T B K_T + G_d)^T = 0:                    (PT-LMI)
+// (X_T, K_T) is the eq. LMI_Rn solution of the time-scaled plant (T A, T B) (same G0, Y0, G_d,
+// K0). This is what the feedback actually uses, and what `certificate` certifies.
+//
+// Conditioning and the time scale of the SDP. The best condition number of X in eq. LMI_Rn grows
+// super-exponentially with the controllability index k at a fixed time scale (integrator chain,
+// T = 1: cond X = 18, 1e3, 1.3e5, 3e7 for n = 2..5; beyond ~1e9 CSDP no longer converges, and a
+// matrix with cond > 1/eps cannot be certified in double precision at all): settling a long chain
+// in unit time needs states weighted by (k/T)^i. So the SDP is solved for (PT-LMI) at an internal
+// time scale c, F_c = c A0 + G_d: first c = T (then X_T is the SDP's X itself, the
+// best-conditioned P_T^{-1} for the requested T), and if CSDP fails there, at c = T 2^{+-j},
+// j = 1, 2, ... (sdp_time_scale records the c used). The other quantities follow exactly from the
+// dilation: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c), and K_T, P_T from X_c, K_c with
+// d(ln(c/T)) directly, never through the (possibly ill-conditioned) unit-time X.
 
 #include <string>
 #include <vector>
@@ -52,10 +69,19 @@ struct PrescribedTimeDesign {
   Matrix G0, Y0;          // eq. Y_0G_0
   Matrix Gd;              // generator of the dilation, eq. gen_Gd with mu = -1
   Matrix K0, A0;          // K0 = Y0 (G0 - I)^{-1}, A0 = A + B K0
-  Matrix X, Y, K;         // eq. LMI_Rn, K = Y X^{-1}
+  Matrix X, Y, K;         // eq. LMI_Rn, K = Y X^{-1} (unit time scale)
   Matrix KT, PT;          // K d(-ln T), d(-ln T)^T X^{-1} d(-ln T)
-  std::vector<int> block_sizes;  // staircase block sizes r_1 >= ... >= r_k (k = controllability index)
+  std::vector<int> block_sizes;  // staircase block sizes r_1 >= ... >= r_k (k = controllability
+                                 // index); empty for complete_design
+  double sdp_time_scale = 1.0;   // c at which the SDP was solved (see above); T for complete_design
+  // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
+  // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
+  // the certificate of (X, Y, K) themselves.
   Certificate certificate;
+  // Certificate of the unit-time (X, Y, K) as stored: certify(A, B, G0, Y0, G_d, K0, X, Y, K).
+  // For T != 1 and a large controllability index it may fail only because X is too ill-conditioned
+  // to be represented in double precision (see above), while `certificate` holds.
+  Certificate certificate_unit_time;
 };
 
 // Full design. Throws math::InputError for wrong sizes, non-finite entries, T <= 0 or not finite,

@@ -1,1 +1,545 @@
-// placeholder: being implemented
+// Tests of design_prescribed_time / complete_design (Theorem thm:PT_hom_control, parts 1-3).
+//
+// Ground truth used, by test:
+//  * the paper's Numerical Example (harmonic oscillator): K0 = (1 0), G_d = diag(2, 1) in closed
+//    form, and the paper's own X, K;
+//  * the defining equations Y_0G_0, hom_A0, LMI_Rn re-evaluated here directly from the returned
+//    matrices (not through certify(), which has its own tests in certificate_test.cpp);
+//  * the spectrum of G_d, which the theory fixes to {1, .., k} with multiplicities r_i;
+//  * for the SDP's optimality, a brute-force search over the oscillator's 2-parameter family;
+//  * for the time scaling, closed-form d(-ln T) = diag(T^-2, T^-1) and the prescribed-time
+//    Lyapunov identity derived from eq. hom_A0 and eq. LMI_Rn.
+
+#include "design/prescribed_time_design.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <random>
+
+namespace ptsim::design {
+namespace {
+
+using math::InputError;
+using math::Matrix;
+using ::testing::HasSubstr;
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+Matrix oscillator_A() { return (Matrix(2, 2) << 0, 1, -1, 0).finished(); }
+Matrix oscillator_B() { return (Matrix(2, 1) << 0, 1).finished(); }
+
+// Gaussian pair with a fixed seed; such a pair is controllable with probability one.
+std::pair<Matrix, Matrix> random_pair(int n, int m, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Matrix A(n, n), B(n, m);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) A(i, j) = g(rng);
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) B(i, j) = g(rng);
+  return {A, B};
+}
+
+// The equality of eq. LMI_Rn evaluated from the returned matrices, relative to the size of its
+// terms (the level at which rounding in forming them shows).
+double lmi_residual(const PrescribedTimeDesign& d) {
+  const Matrix A0 = d.A + d.B * d.K0;
+  const Matrix BKX = d.B * d.K * d.X;
+  const Matrix L = A0 * d.X + d.X * A0.transpose() + BKX + BKX.transpose() + d.Gd * d.X +
+                   d.X * d.Gd.transpose();
+  const double scale = 2.0 * (A0.norm() + d.B.norm() * d.K.norm() + d.Gd.norm()) * d.X.norm();
+  return L.norm() / std::max(1.0, scale);
+}
+
+// Checks the design against the equations of Theorem 1 and the spectrum the theory predicts.
+// Part 1 is checked at unit time (it does not depend on T); part 2 is checked for the gains the
+// feedback uses, K_T and P_T, through the prescribed-time identity in its P-form
+//   P_T M_T + M_T^T P_T = 0,   M_T = T A0 + T B K_T + G_d
+// (eq. LMI_Rn congruence-transformed by d(-ln T) and by P_T = X_T^{-1}; derivation in
+// prescribed_time_design.hpp), which needs no inverse and nothing from the design but K_T, P_T.
+struct Residuals {
+  double sylvester = 0, homogeneity = 0, GdB = 0, lmi_T = 0;
+};
+
+Residuals check_design(const PrescribedTimeDesign& d) {
+  const Eigen::Index n = d.A.rows();
+  const double T = d.T;
+  const Matrix I = Matrix::Identity(n, n);
+  Residuals r;
+  r.sylvester = (d.A * d.G0 - d.G0 * d.A + d.B * d.Y0 - d.A).norm() /
+                std::max(1.0, d.A.norm() * d.G0.norm());
+  const Matrix A0 = d.A + d.B * d.K0;
+  r.homogeneity = (A0 * d.Gd - (d.Gd - I) * A0).norm() / std::max(1.0, A0.norm() * d.Gd.norm());
+  r.GdB = (d.Gd * d.B - d.B).norm() / std::max(1.0, d.B.norm());
+  const Matrix MT = T * A0 + T * d.B * d.KT + d.Gd;
+  const Matrix L = d.PT * MT + MT.transpose() * d.PT;
+  const double scale =
+      2.0 * d.PT.norm() * (T * A0.norm() + T * d.B.norm() * d.KT.norm() + d.Gd.norm());
+  r.lmi_T = L.norm() / std::max(1.0, scale);
+
+  // Staircase structure: r_1 = m >= r_2 >= ... summing to n.
+  EXPECT_EQ(d.block_sizes.front(), d.B.cols());
+  int sum = 0;
+  for (std::size_t i = 0; i < d.block_sizes.size(); ++i) {
+    sum += d.block_sizes[i];
+    if (i > 0) {
+      EXPECT_LE(d.block_sizes[i], d.block_sizes[i - 1]);
+    }
+  }
+  EXPECT_EQ(sum, n);
+  // Spectrum of G_d: i with multiplicity r_i. The eigenvalues of a semisimple multiple eigenvalue
+  // are computed with error ~ n eps cond(V) ||G_d||; 1e-8 leaves room for cond(V) up to ~1e6.
+  Eigen::EigenSolver<Matrix> es(d.Gd, false);
+  std::vector<double> re(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    EXPECT_NEAR(es.eigenvalues()(i).imag(), 0.0, 1e-8 * d.Gd.norm());
+    re[static_cast<std::size_t>(i)] = es.eigenvalues()(i).real();
+  }
+  std::sort(re.begin(), re.end());
+  std::size_t p = 0;
+  for (std::size_t b = 0; b < d.block_sizes.size(); ++b)
+    for (int i = 0; i < d.block_sizes[b]; ++i, ++p)
+      EXPECT_NEAR(re[p], static_cast<double>(b + 1), 1e-8 * d.Gd.norm());
+  // The norm of Theorem 1, part 3: P_T > 0, and the dilation is strictly monotone with respect
+  // to it (eq. mon_d_P: P_T G_d + G_d^T P_T > 0).
+  EXPECT_GT(math::lambda_min_sym(d.PT), 0.0);
+  EXPECT_GT(math::lambda_min_sym(d.PT * d.Gd + d.Gd.transpose() * d.PT), 0.0);
+  if (d.sdp_time_scale == T) {
+    // Then X_T is the SDP's own X, with its margins X_T >= I and G_d X_T + X_T G_d^T >= I, i.e.
+    // P_T <= I and P_T G_d + G_d^T P_T >= P_T^2 (congruence by P_T). CSDP meets them to its
+    // feasibility tolerance (1e-8 relative, default axtol/atytol); 1e-6 leaves room for the scale.
+    EXPECT_LE(math::lambda_max_sym(d.PT), 1.0 + 1e-6);
+    EXPECT_GE(math::lambda_min_sym(d.PT * d.Gd + d.Gd.transpose() * d.PT - d.PT * d.PT), -1e-6);
+  }
+  // M_T has a purely imaginary spectrum (P_T M_T + M_T^T P_T = 0, P_T > 0). Bound: see
+  // certificate.cpp, eigenvalue error <= sqrt(cond P_T) n eps ||M_T|| (Bauer-Fike); x100 margin.
+  Eigen::EigenSolver<Matrix> em(MT, false);
+  const double bound = 100.0 * std::sqrt(math::condition_number(d.PT)) * n * kEps *
+                       std::max(1.0, MT.norm());
+  EXPECT_LE(em.eigenvalues().real().cwiseAbs().maxCoeff(), bound);
+  return r;
+}
+
+// ----------------------------------------------------------------------------------------------
+// The paper's Numerical Example.
+// ----------------------------------------------------------------------------------------------
+
+TEST(PrescribedTimeDesign, OscillatorPart1MatchesPaper) {
+  const auto d = design_prescribed_time(oscillator_A(), oscillator_B(), 1.0);
+  // Part 1 is a linear least-squares solve on 2x2 data with O(1) entries: exact up to a few
+  // rounding errors, 1e-14 = ~50 eps.
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  EXPECT_LE((d.K0 - K0).norm(), 1e-14) << d.K0;
+  EXPECT_LE((d.Gd - Gd).norm(), 1e-14) << d.Gd;
+  EXPECT_LE((d.G0 - (Matrix::Identity(2, 2) - Gd)).norm(), 1e-14);
+  EXPECT_LE((d.A0 - (Matrix(2, 2) << 0, 1, 0, 0).finished()).norm(), 1e-14);
+  EXPECT_EQ(d.block_sizes, (std::vector<int>{1, 1}));
+}
+
+TEST(PrescribedTimeDesign, OscillatorPart2MeetsTheEqualities) {
+  const auto d = design_prescribed_time(oscillator_A(), oscillator_B(), 1.0);
+  const Residuals r = check_design(d);
+  // The equalities hold to rounding error on O(1)-O(10) data (the SDP only chooses X; the
+  // equality is restored exactly afterwards): 1e-12 is ~5000 eps.
+  EXPECT_LE(r.sylvester, 1e-12);
+  EXPECT_LE(r.homogeneity, 1e-12);
+  EXPECT_LE(r.GdB, 1e-12);
+  EXPECT_LE(r.lmi_T, 1e-12);
+  EXPECT_LE(lmi_residual(d), 1e-12);  // unit time = T here
+  EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+  EXPECT_LE(d.certificate.residual_lmi, 1e-12);
+}
+
+// Independent check of the SDP's optimality. For the oscillator with G_d = diag(2, 1),
+// A0 + G_d = [2 1; 0 1] and the equality's trailing block (in the staircase basis, the
+// coordinate e_1 here) is 2 (2 x11 + x12) = 0, so X = [a -2a; -2a c]. The best condition bound
+// kappa = lambda_max(X) subject to X >= I and G_d X + X G_d >= I is found by brute force.
+TEST(PrescribedTimeDesign, OscillatorSdpOptimumMatchesBruteForce) {
+  const auto d = design_prescribed_time(oscillator_A(), oscillator_B(), 1.0);
+  EXPECT_NEAR(d.X(0, 1), -2.0 * d.X(0, 0), 1e-12 * d.X.norm());
+  const auto eig2 = [](double p, double q, double r, bool max) {  // [p q; q r]
+    const double m = 0.5 * (p + r), h = std::hypot(0.5 * (p - r), q);
+    return max ? m + h : m - h;
+  };
+  double best = std::numeric_limits<double>::infinity();
+  // Coarse grid then a refined one around the coarse optimum.
+  double a0 = 0, c0 = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const double alo = pass == 0 ? 0.0 : a0 - 0.05, ahi = pass == 0 ? 5.0 : a0 + 0.05;
+    const double clo = pass == 0 ? 0.0 : c0 - 0.2, chi = pass == 0 ? 40.0 : c0 + 0.2;
+    const int N = 1000;
+    for (int i = 0; i <= N; ++i)
+      for (int j = 0; j <= N; ++j) {
+        const double a = alo + (ahi - alo) * i / N, c = clo + (chi - clo) * j / N;
+        if (eig2(a, -2 * a, c, false) < 1.0) continue;
+        if (eig2(4 * a, -6 * a, 2 * c, false) < 1.0) continue;
+        const double k = eig2(a, -2 * a, c, true);
+        if (k < best) {
+          best = k;
+          a0 = a;
+          c0 = c;
+        }
+      }
+  }
+  const double kappa = math::lambda_max_sym(d.X);
+  // The grid optimum is feasible, so it bounds the true optimum from above; its excess is at
+  // most the Lipschitz constant of lambda_max (~1) times the fine grid step (1e-4 in a, 4e-4 in
+  // c): 2e-3. CSDP's optimum is accurate to its relative gap tolerance (1e-8) and its
+  // feasibility tolerance (X >= I - 1e-7 I), so |kappa - best| <= 2e-3 covers both.
+  EXPECT_LE(kappa, best + 1e-6);
+  EXPECT_GE(kappa, best - 2e-3);
+}
+
+TEST(PrescribedTimeDesign, PaperGainsPassTheCertificate) {
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  const Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -3).finished();
+  const auto d = complete_design(oscillator_A(), oscillator_B(), 1.0, K0, Gd, X, K);
+  EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+  // All data are small integers and halves: every product is exact in binary floating point.
+  EXPECT_EQ(d.certificate.residual_lmi, 0.0);
+  EXPECT_EQ(d.certificate.residual_sylvester, 0.0);
+  EXPECT_EQ(d.certificate.residual_homogeneity, 0.0);
+  // Y = K X = (0.5, -5.5) by hand; G0 = I - G_d = diag(-1, 0); Y0 = K0 (G0 - I) = (-2, 0).
+  EXPECT_EQ(d.Y, (Matrix(1, 2) << 0.5, -5.5).finished());
+  EXPECT_EQ(d.G0, (Matrix(2, 2) << -1, 0, 0, 0).finished());
+  EXPECT_EQ(d.Y0, (Matrix(1, 2) << -2, 0).finished());
+  EXPECT_TRUE(d.block_sizes.empty());
+}
+
+TEST(PrescribedTimeDesign, WrongGainFailsTheCertificate) {
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  const Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -2).finished();  // paper: (-5.5, -3)
+  const auto d = complete_design(oscillator_A(), oscillator_B(), 1.0, K0, Gd, X, K);
+  EXPECT_FALSE(d.certificate.valid());
+  const auto f = d.certificate.failures();
+  EXPECT_THAT(f, ::testing::Contains(HasSubstr("residual_lmi")));
+  EXPECT_THAT(f, ::testing::Contains(HasSubstr("max_abs_real_eig_M")));
+}
+
+// ----------------------------------------------------------------------------------------------
+// Random controllable pairs.
+// ----------------------------------------------------------------------------------------------
+
+struct Worst {
+  Residuals r;
+  double cert_max = 0;
+  double eig_M = 0;
+  double cond_XT = 0;
+  int rescaled = 0;  // designs whose SDP needed a time scale c != T
+  void add(const PrescribedTimeDesign& d, const Residuals& x) {
+    r.sylvester = std::max(r.sylvester, x.sylvester);
+    r.homogeneity = std::max(r.homogeneity, x.homogeneity);
+    r.GdB = std::max(r.GdB, x.GdB);
+    r.lmi_T = std::max(r.lmi_T, x.lmi_T);
+    const auto& c = d.certificate;
+    cert_max = std::max({cert_max, c.residual_sylvester, c.residual_G0B, c.residual_homogeneity,
+                         c.residual_GdB, c.residual_lmi, c.residual_K, c.residual_symmetry_X});
+    eig_M = std::max(eig_M, c.max_abs_real_eig_M);
+    cond_XT = std::max(cond_XT, c.cond_X);
+    if (d.sdp_time_scale != d.T) ++rescaled;
+  }
+  void print(const char* what) const {
+    std::cout << "[ worst    ] " << what << ": sylvester " << r.sylvester << ", homogeneity "
+              << r.homogeneity << ", GdB " << r.GdB << ", PT-LMI " << r.lmi_T
+              << "; certificate residuals " << cert_max << ", max|Re eig M| " << eig_M
+              << ", cond X_T " << cond_XT << ", SDP rescaled " << rescaled << "\n";
+  }
+};
+
+// Residual bound for the random pairs. Part 1's least-squares solve and the back transformation
+// lose accuracy in proportion to the conditioning of the staircase data (norms of A up to ~3
+// sqrt(n), G_d's off-diagonal part up to ~1e2, cond X_T up to ~1e8 for these sizes), so the
+// relative residuals are up to a few hundred eps (measured: <= 1e-13); 1e-10 is ~5e5 eps and a
+// decade below the certificate's default tolerance 1e-9.
+constexpr double kRandomResidualBound = 1e-10;
+
+void check_random(const PrescribedTimeDesign& d, Worst& worst) {
+  const Residuals r = check_design(d);
+  EXPECT_LE(r.sylvester, kRandomResidualBound);
+  EXPECT_LE(r.homogeneity, kRandomResidualBound);
+  EXPECT_LE(r.GdB, kRandomResidualBound);
+  EXPECT_LE(r.lmi_T, kRandomResidualBound);
+  EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+  worst.add(d, r);
+}
+
+// Time scale of the random tests. The best cond X of eq. LMI_Rn grows super-exponentially with
+// the controllability index k at a fixed time scale (see prescribed_time_design.hpp): for a
+// Gaussian single-input pair at T = 1 it is ~1e7 at n = 5, ~1e10 at n = 6 and beyond 1/eps
+// (uncertifiable in double precision, by any method) from n ~ 9. Settling in T = n, i.e. on the
+// pair's own time scale, keeps cond X_T <= ~1e8 up to n = 10. T = 1 is tested separately where it
+// is representable.
+TEST(PrescribedTimeDesign, RandomControllablePairsSmall) {
+  std::mt19937 rng(20240611);
+  Worst worst;
+  int count = 0;
+  for (int n = 2; n <= 8; ++n)
+    for (int m = 1; m <= std::min(n, 3); ++m)
+      for (int trial = 0; trial < 4; ++trial) {
+        const auto [A, B] = random_pair(n, m, rng);
+        SCOPED_TRACE("n = " + std::to_string(n) + ", m = " + std::to_string(m) + ", trial " +
+                     std::to_string(trial));
+        check_random(design_prescribed_time(A, B, static_cast<double>(n)), worst);
+        ++count;
+      }
+  EXPECT_EQ(count, 4 * (2 + 6 * 3));
+  worst.print("n = 2..8, m = 1..3, T = n");
+}
+
+TEST(PrescribedTimeDesign, RandomControllablePairsTen) {
+  std::mt19937 rng(77);
+  Worst worst;
+  for (const int m : {1, 1, 1, 2, 2, 3}) {
+    const auto [A, B] = random_pair(10, m, rng);
+    SCOPED_TRACE("n = 10, m = " + std::to_string(m));
+    check_random(design_prescribed_time(A, B, 10.0), worst);
+  }
+  worst.print("n = 10, m = 1, 2, 3, T = 10");
+}
+
+// At unit time the certificate of (X, K) as stored coincides with the one of the feedback.
+TEST(PrescribedTimeDesign, RandomControllablePairsUnitTime) {
+  std::mt19937 rng(4242);
+  Worst worst;
+  for (int n = 2; n <= 6; ++n)
+    for (int m = 1; m <= std::min(n, 3); ++m)
+      for (int trial = 0; trial < 3; ++trial) {
+        const auto [A, B] = random_pair(n, m, rng);
+        SCOPED_TRACE("n = " + std::to_string(n) + ", m = " + std::to_string(m));
+        const auto d = design_prescribed_time(A, B, 1.0);
+        check_random(d, worst);
+        // The unit-time equality itself; cond X here is up to ~1e10 (single input, n = 6), so
+        // rounding in forming K = Y X^{-1} and Y = K X costs up to eps cond X ~ 1e-6 in
+        // principle; measured <= 1e-11, bound 1e-10 as above.
+        EXPECT_LE(lmi_residual(d), kRandomResidualBound);
+        EXPECT_TRUE(d.certificate_unit_time.valid());
+        EXPECT_EQ(d.certificate.residual_lmi, d.certificate_unit_time.residual_lmi);
+      }
+  worst.print("n = 2..6, m = 1..3, T = 1");
+}
+
+// A chain of integrators is already in staircase form: G_d = diag(n, .., 1) and A0 = A.
+TEST(PrescribedTimeDesign, IntegratorChain) {
+  for (int n = 1; n <= 10; ++n) {
+    Matrix A = Matrix::Zero(n, n);
+    for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+    Matrix B = Matrix::Zero(n, 1);
+    B(n - 1, 0) = 1;
+    const auto d = design_prescribed_time(A, B, static_cast<double>(n));
+    Matrix Gd = Matrix::Zero(n, n);
+    for (int i = 0; i < n; ++i) Gd(i, i) = n - i;
+    // Integer data: Part 1 is exact up to a few rounding errors (1e-13 ~ 500 eps).
+    EXPECT_LE((d.Gd - Gd).norm(), 1e-13) << "n = " << n;
+    EXPECT_LE(d.K0.norm(), 1e-13) << "n = " << n;
+    EXPECT_TRUE(d.certificate.valid())
+        << "n = " << n << ": " << ::testing::PrintToString(d.certificate.failures());
+    const Residuals r = check_design(d);
+    EXPECT_LE(r.lmi_T, kRandomResidualBound) << "n = " << n;
+  }
+}
+
+// Six integrators settling in unit time: the best cond X is ~1e10, where CSDP no longer converges
+// at c = T = 1 (it reports infeasibility), so the SDP is solved at another time scale and mapped
+// back by the dilation. The result is still certifiable in double precision.
+TEST(PrescribedTimeDesign, SdpFallsBackToAnotherTimeScale) {
+  const int n = 6;
+  Matrix A = Matrix::Zero(n, n);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+  Matrix B = Matrix::Zero(n, 1);
+  B(n - 1, 0) = 1;
+  const auto d = design_prescribed_time(A, B, 1.0);
+  EXPECT_NE(d.sdp_time_scale, 1.0);
+  EXPECT_GT(d.certificate.cond_X, 1e9);
+  EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+  const Residuals r = check_design(d);
+  // cond X ~ 1e10: the P-form identity loses up to eps cond(X)^(1/2)-ish; measured ~1e-14.
+  EXPECT_LE(r.lmi_T, kRandomResidualBound);
+  EXPECT_LE(lmi_residual(d), kRandomResidualBound);
+}
+
+// ----------------------------------------------------------------------------------------------
+// Input validation.
+// ----------------------------------------------------------------------------------------------
+
+template <typename F>
+std::string input_error_message(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("wrong exception type: ") + e.what();
+  }
+  return "no exception";
+}
+
+TEST(PrescribedTimeDesign, RejectsUncontrollablePairs) {
+  // Two modes, the input reaches only one.
+  const Matrix A = (Matrix(2, 2) << 1, 0, 0, 2).finished();
+  const Matrix B = (Matrix(2, 1) << 1, 0).finished();
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(A, B, 1.0); }),
+              HasSubstr("uncontrollable: rank of the controllability matrix is 1 < 2"));
+  // A repeated mode cannot be controlled by a single input (two Jordan blocks of eigenvalue 1).
+  const Matrix A3 = (Matrix(3, 3) << 1, 0, 0, 0, 1, 0, 0, 0, 2).finished();
+  const Matrix B3 = (Matrix(3, 1) << 1, 1, 1).finished();
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(A3, B3, 1.0); }),
+              HasSubstr("rank of the controllability matrix is 2 < 3"));
+  // Zero input matrix: B itself has rank 0.
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(A, Matrix::Zero(2, 1), 1.0); }),
+              HasSubstr("B: expected full column rank 1, got rank 0"));
+}
+
+TEST(PrescribedTimeDesign, RejectsRankDeficientB) {
+  const Matrix A = Matrix::Random(3, 3);
+  const Matrix B = (Matrix(3, 2) << 1, 2, 2, 4, 0, 0).finished();
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(A, B, 1.0); }),
+              HasSubstr("B: expected full column rank 2, got rank 1"));
+}
+
+TEST(PrescribedTimeDesign, RejectsWrongSizes) {
+  EXPECT_THAT(input_error_message([] { design_prescribed_time(Matrix::Zero(2, 3),
+                                                              Matrix::Zero(2, 1), 1.0); }),
+              HasSubstr("A: expected a square n x n matrix with n >= 1, got 2x3"));
+  EXPECT_THAT(input_error_message([] { design_prescribed_time(Matrix::Zero(0, 0),
+                                                              Matrix::Zero(0, 1), 1.0); }),
+              HasSubstr("got 0x0"));
+  EXPECT_THAT(input_error_message(
+                  [] { design_prescribed_time(oscillator_A(), Matrix::Zero(3, 1), 1.0); }),
+              HasSubstr("B: expected 2xany, got 3x1"));
+  EXPECT_THAT(input_error_message(
+                  [] { design_prescribed_time(oscillator_A(), Matrix::Identity(2, 3), 1.0); }),
+              HasSubstr("B: expected n x m with 1 <= m <= n = 2, got 2x3"));
+  EXPECT_THAT(input_error_message(
+                  [] { design_prescribed_time(oscillator_A(), Matrix::Zero(2, 0), 1.0); }),
+              HasSubstr("got 2x0"));
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  const Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -3).finished();
+  const Matrix A = oscillator_A(), B = oscillator_B();
+  EXPECT_THAT(input_error_message([&] { complete_design(A, B, 1, Matrix::Zero(2, 2), Gd, X, K); }),
+              HasSubstr("K0: expected 1x2, got 2x2"));
+  EXPECT_THAT(input_error_message([&] { complete_design(A, B, 1, K0, Matrix::Zero(3, 3), X, K); }),
+              HasSubstr("Gd: expected 2x2, got 3x3"));
+  EXPECT_THAT(input_error_message([&] { complete_design(A, B, 1, K0, Gd, Matrix::Zero(2, 1), K); }),
+              HasSubstr("X: expected 2x2, got 2x1"));
+  EXPECT_THAT(input_error_message([&] { complete_design(A, B, 1, K0, Gd, X, Matrix::Zero(1, 3)); }),
+              HasSubstr("K: expected 1x2, got 1x3"));
+}
+
+TEST(PrescribedTimeDesign, RejectsNonFiniteEntries) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  Matrix A = oscillator_A();
+  A(0, 1) = nan;
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(A, oscillator_B(), 1.0); }),
+              HasSubstr("A: entry (1, 2) is nan"));
+  Matrix B = oscillator_B();
+  B(1, 0) = -inf;
+  EXPECT_THAT(input_error_message([&] { design_prescribed_time(oscillator_A(), B, 1.0); }),
+              HasSubstr("B: entry (2, 1) is -inf"));
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -3).finished();
+  X(1, 1) = inf;
+  EXPECT_THAT(input_error_message(
+                  [&] { complete_design(oscillator_A(), oscillator_B(), 1, K0, Gd, X, K); }),
+              HasSubstr("X: entry (2, 2) is inf"));
+}
+
+TEST(PrescribedTimeDesign, RejectsBadT) {
+  for (const double T : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+                         std::numeric_limits<double>::infinity()}) {
+    EXPECT_THAT(input_error_message(
+                    [&] { design_prescribed_time(oscillator_A(), oscillator_B(), T); }),
+                HasSubstr("T: expected a finite number > 0, got"))
+        << "T = " << T;
+  }
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  const Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -3).finished();
+  EXPECT_THAT(input_error_message(
+                  [&] { complete_design(oscillator_A(), oscillator_B(), -2, K0, Gd, X, K); }),
+              HasSubstr("T: expected a finite number > 0, got -2"));
+}
+
+// ----------------------------------------------------------------------------------------------
+// Prescribed-time scaling (Theorem 1, part 3).
+// ----------------------------------------------------------------------------------------------
+
+TEST(PrescribedTimeDesign, UnitTimeIsUnscaled) {
+  const auto d = design_prescribed_time(oscillator_A(), oscillator_B(), 1.0);
+  // d(-ln 1) = exp(0) = I exactly (Pade approximant of the zero matrix), so K_T = K and
+  // P_T = X^{-1} up to the rounding of the Cholesky solve (relative 1e-14 ~ 50 eps cond X).
+  EXPECT_EQ(d.KT, d.K);
+  EXPECT_LE((d.PT - d.X.inverse()).norm(), 1e-14 * d.X.inverse().norm());
+}
+
+TEST(PrescribedTimeDesign, OscillatorScalingClosedForm) {
+  const Matrix K0 = (Matrix(1, 2) << 1, 0).finished();
+  const Matrix Gd = (Matrix(2, 2) << 2, 0, 0, 1).finished();
+  const Matrix X = (Matrix(2, 2) << 1, -2, -2, 5.5).finished();
+  const Matrix K = (Matrix(1, 2) << -5.5, -3).finished();
+  for (const double T : {0.1, 0.5, 2.0, 10.0}) {
+    const auto d = complete_design(oscillator_A(), oscillator_B(), T, K0, Gd, X, K);
+    // d(-ln T) = diag(T^-2, T^-1) for G_d = diag(2, 1).
+    const Matrix dT = (Matrix(2, 2) << 1 / (T * T), 0, 0, 1 / T).finished();
+    const Matrix KT = K * dT;
+    const Matrix PT = dT * X.inverse() * dT;
+    // The Pade matrix exponential of a diagonal matrix is accurate to a few eps relative per
+    // entry (1e-13 relative allows ~500 eps for the squarings at T = 0.1, ||ln T G_d|| = 4.6).
+    EXPECT_LE((d.KT - KT).norm(), 1e-13 * KT.norm()) << "T = " << T;
+    EXPECT_LE((d.PT - PT).norm(), 1e-13 * PT.norm()) << "T = " << T;
+    // The certificate of the scaled gains (time-scaled plant, X_T = P_T^{-1}) holds for every T,
+    // and the unit-time one is that of the paper's (X, K) themselves.
+    EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+    EXPECT_TRUE(d.certificate_unit_time.valid());
+    EXPECT_EQ(d.certificate_unit_time.residual_lmi, 0.0);
+  }
+}
+
+// From eq. hom_A0: d(s) A0 = e^s A0 d(s) and d(s) B = e^s B. With d_T = d(-ln T) this gives
+// d_T (A0 + B K_T) d_T^{-1} = (A0 + B K) / T, so eq. LMI_Rn transforms into the prescribed-time
+// identity  P_T (A0 + B K_T) + (A0 + B K_T)^T P_T + (P_T G_d + G_d^T P_T) / T = 0,
+// i.e. the homogeneous norm induced by P_T decreases at rate exactly 1/T.
+TEST(PrescribedTimeDesign, PrescribedTimeIdentity) {
+  std::mt19937 rng(5);
+  for (const int n : {3, 5}) {
+    const auto [A, B] = random_pair(n, 1, rng);
+    for (const double T : {0.25, 1.0, 3.0}) {
+      const auto d = design_prescribed_time(A, B, T);
+      const Matrix Acl = d.A0 + d.B * d.KT;
+      const Matrix L = d.PT * Acl + Acl.transpose() * d.PT +
+                       (d.PT * d.Gd + d.Gd.transpose() * d.PT) / T;
+      const double scale = 2.0 * d.PT.norm() * (Acl.norm() + d.Gd.norm() / T);
+      // d_T has condition T^{+-(k-1)} (k = n here, up to 3^4 = 81 at n = 5), so the identity
+      // holds to eps * cond(X) * 81^2-ish relative; 1e-9 is generous (measured ~1e-13).
+      EXPECT_LE(L.norm() / scale, 1e-9) << "n = " << n << ", T = " << T;
+      // K_T computed independently: d(-ln T) from the eigen-decomposition of G_d, whose
+      // spectrum is {1, .., n} (single input: all blocks of size 1, so G_d is diagonalisable
+      // with distinct eigenvalues and EigenSolver's eigenvectors are reliable).
+      Eigen::EigenSolver<Matrix> es(d.Gd);
+      const Eigen::MatrixXcd V = es.eigenvectors();
+      Eigen::VectorXcd e(n);
+      for (int i = 0; i < n; ++i) e(i) = std::exp(-std::log(T) * es.eigenvalues()(i));
+      const Matrix dT = (V * e.asDiagonal() * V.inverse()).real();
+      // Agreement of two ways of computing exp: limited by cond(V) (here < 1e3) times eps times
+      // ||d_T|| growth; 1e-10 relative.
+      EXPECT_LE((d.KT - d.K * dT).norm(), 1e-10 * (d.K.norm() * dT.norm())) << "T = " << T;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::design
