@@ -33,6 +33,8 @@ int run_design_command(const DesignCommandOptions& options) {
   try {
     const math::Matrix A = io::parse_matrix(options.A, "--A");
     const math::Matrix B = io::parse_matrix(options.B, "--B");
+    math::require_finite(A, "--A");
+    math::require_finite(B, "--B");
     const auto design = design::design_prescribed_time(A, B, options.T);
     if (options.json)
       std::cout << io::design_to_json(design).dump(2) << "\n";

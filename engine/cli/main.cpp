@@ -4,6 +4,7 @@
 
 #include "cli/design_command.hpp"
 #include "cli/exit_codes.hpp"
+#include "cli/run_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -13,6 +14,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "ptsim " PTSIM_VERSION " (" PTSIM_GIT_REVISION ")");
   auto design = ptsim::cli::add_design_command(app);
+  auto run = ptsim::cli::add_run_command(app);
+  for (int i = 0; i < argc; ++i) run->command_line += (i ? " " : "") + std::string(argv[i]);
 
   try {
     app.parse(argc, argv);
@@ -23,5 +26,6 @@ int main(int argc, char** argv) {
     return ptsim::cli::kExitBadInput;
   }
   if (app.got_subcommand("design")) return ptsim::cli::run_design_command(*design);
+  if (app.got_subcommand("run")) return ptsim::cli::run_run_command(*run);
   return ptsim::cli::kExitBadInput;
 }

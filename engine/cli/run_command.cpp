@@ -1,0 +1,132 @@
+#include "cli/run_command.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include "cli/exit_codes.hpp"
+#include "io/run_file.hpp"
+#include "scenario/closed_loop_spec.hpp"
+#include "scenario/scenario_loader.hpp"
+#include "simulation/seeds.hpp"
+
+namespace ptsim::cli {
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+std::string format_vector(const math::Vector& v) {
+  std::string s = "[";
+  char buf[32];
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%s%.6g", i ? ", " : "", v[i]);
+    s += buf;
+  }
+  return s + "]";
+}
+
+}  // namespace
+
+std::shared_ptr<RunCommandOptions> add_run_command(CLI::App& app) {
+  auto options = std::make_shared<RunCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run",
+      "Simulate the closed loop of a scenario file for each of its initial states and write an\n"
+      "HDF5 file: /scenario, /design, /runs/<i>/{t,x,x_measured,u,r}, /summary (see README).");
+  cmd->add_option("scenario", options->scenario, "scenario file (YAML, see scenarios/README.md)")
+      ->required();
+  cmd->add_option("-o,--output", options->output, "output HDF5 file (created or overwritten)")
+      ->required();
+  cmd->add_flag("-q,--quiet", options->quiet, "do not print the one-line summary of each run");
+  return options;
+}
+
+int run_run_command(const RunCommandOptions& options) {
+  scenario::Scenario sc;
+  simulation::ClosedLoopSpec spec;
+  std::unique_ptr<simulation::Simulator> simulator;
+  try {
+    sc = scenario::load_scenario_file(options.scenario);
+    spec = scenario::closed_loop_spec(sc);
+    simulator = std::make_unique<simulation::Simulator>(spec);
+  } catch (const math::InputError& e) {
+    std::cerr << "ptsim run: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "ptsim run: " << options.scenario << ": failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
+
+  io::RunFileMetadata meta;
+  meta.scenario_text = sc.source_text;
+  meta.scenario_path = options.scenario;
+  meta.engine_version = PTSIM_VERSION;
+  meta.git_revision = PTSIM_GIT_REVISION;
+  meta.created_utc = utc_now();
+  meta.command_line = options.command_line;
+
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  std::size_t failed = 0, done = 0;
+  try {
+    io::RunFileWriter writer(options.output, meta, spec.design);
+    for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
+      if (g_stop_signal) break;
+      const auto& x0 = sc.initial_states[i];
+      const std::uint64_t seed = simulation::run_seed(sc.seed, i);
+      simulation::RunResult res;
+      try {
+        res = simulator->run(x0, seed);
+      } catch (const math::InputError& e) {
+        std::cerr << "ptsim run: " << options.scenario << ": initial_states[" << i
+                  << "]: " << e.what() << "\n";
+        return kExitBadInput;
+      }
+      writer.write_run(i, x0, seed, res);
+      ++done;
+      const bool ok = res.status == simulation::RunStatus::settled ||
+                      res.status == simulation::RunStatus::not_settled;
+      if (!ok) ++failed;
+      if (!options.quiet) {
+        std::printf("run %zu: x0 = %s  %s", i, format_vector(x0).c_str(),
+                    simulation::to_string(res.status));
+        if (res.status == simulation::RunStatus::settled)
+          std::printf("  settling_time = %.12f (error bound %.1e)", res.settling_time,
+                      res.settling_time_error_bound);
+        std::printf("  final_residual = %.3e  max|u| = %.4g  steps = %ld", res.final_residual,
+                    res.max_abs_u, res.steps);
+        if (!res.message.empty()) std::printf("  (%s)", res.message.c_str());
+        std::printf("\n");
+        std::fflush(stdout);
+      }
+    }
+    writer.close();
+  } catch (const std::exception& e) {
+    std::cerr << "ptsim run: " << options.output << ": " << e.what() << "\n";
+    return kExitFailure;
+  }
+  if (g_stop_signal) {
+    std::cerr << "ptsim run: interrupted by signal " << g_stop_signal << " after " << done << " of "
+              << sc.initial_states.size() << " runs; " << options.output
+              << " holds every completed run\n";
+    return kExitFailure;
+  }
+  if (failed > 0) {
+    std::cerr << "ptsim run: " << failed << " of " << sc.initial_states.size()
+              << " runs failed (see their status and message in " << options.output << ")\n";
+    return kExitFailure;
+  }
+  if (!options.quiet) std::printf("wrote %s (%zu runs)\n", options.output.c_str(), done);
+  return kExitSuccess;
+}
+
+}  // namespace ptsim::cli
