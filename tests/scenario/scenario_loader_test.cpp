@@ -83,9 +83,10 @@ TEST(ShippedScenarios, NominalUsesThePapersGains) {
   EXPECT_EQ(s.noise.signal.kind, SignalKind::zero);
 }
 
-TEST(ShippedScenarios, NominalX07ComputesTheDesign) {
+TEST(ShippedScenarios, NominalX07UsesThePapersGains) {
   const Scenario s = load_scenario_file(scenario_path("oscillator_nominal_x0_0.7"));
-  EXPECT_FALSE(s.gains.has_value());
+  ASSERT_TRUE(s.gains.has_value());
+  EXPECT_EQ(s.gains->K, (Matrix(1, 2) << -5.5, -3).finished());
   EXPECT_EQ(s.initial_states.at(0), (Vector(2) << 0.7, 0).finished());
 }
 
