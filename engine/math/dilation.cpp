@@ -99,9 +99,10 @@ Dilation::Dilation(const Matrix& generator) : generator_(generator) {
       real_spectrum = false;
   if (!real_spectrum) return;  // general path; V and V^{-1} stay empty
 
+  const Eigen::MatrixXcd vectors = es.eigenvectors();
   Matrix V(n, n);
   for (Eigen::Index k = 0; k < n; ++k)
-    if (!realify_column(es.eigenvectors().col(k), V.col(k))) return;
+    if (!realify_column(vectors.col(k), V.col(k))) return;
 
   const double residual = (generator * V - V * eigenvalues_.asDiagonal()).norm();
   if (!(residual <= kEigenResidualTolerance * std::max(1.0, generator.norm()))) return;

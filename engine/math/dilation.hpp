@@ -31,6 +31,7 @@ class Dilation {
   // True when the eigenbasis fast path is in use.
   bool diagonalizable() const { return diagonal_; }
   // Eigenvalues (real parts when diagonalizable) and eigenvector matrix V with V^{-1}.
+  // On the general path eigenvalues() holds the real parts and V, V^{-1} are empty (0 x 0).
   const Vector& eigenvalues() const { return eigenvalues_; }
   const Matrix& eigenvectors() const { return V_; }
   const Matrix& eigenvectors_inverse() const { return V_inv_; }
@@ -47,6 +48,7 @@ class Dilation {
   // Monotonicity margin lambda_min(P^{-1/2}(P G_d + G_d^T P)P^{-1/2}) / 2 =: alpha and the
   // matching upper rate beta: e^{alpha s}||x|| <= ||d(s)x|| <= e^{beta s}||x|| for s >= 0.
   // The dilation is strictly monotone w.r.t. P iff alpha > 0 (eq. mon_d_P).
+  // Throws InputError unless P is n x n, finite, symmetric and positive definite.
   struct MonotonicityRates {
     double alpha;
     double beta;
