@@ -17,9 +17,14 @@
 // only where lambda_i = lambda_j + 1, B has rows only where lambda_i = 1 (eq. hom_A0), so the
 // homogeneity that makes the settling time exact holds to the last bit as the state shrinks.
 //
-// Events (CVODE root finding, then CVodeReInit): the controller's switch surfaces, the
-// epsilon-crossings of rho - ln(eps), and arrival rho = ln(arrival_threshold). Known times
-// (jumps of piecewise-constant noise and disturbances) are stop times, not roots.
+// Events (CVODE root finding, then CVodeReInit): the controller's switch surfaces and arrival
+// rho = ln(arrival_threshold); the epsilon-crossings of rho - ln(eps) are recorded without a
+// restart (they are observations, not discontinuities). Known times in t (jumps of
+// piecewise-constant noise and disturbances, the horizon) cannot be CVODE stop times because the
+// independent variable is sigma, and t(sigma) is not known in advance; they are the roots of the
+// state component tau - t_k/T, which crosses zero transversally (dtau/dsigma = e^rho > 0), and t is
+// then set to t_k exactly before the restart, so no held value is ever used on the wrong side of
+// its jump.
 //
 // Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with

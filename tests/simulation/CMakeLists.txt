@@ -1,1 +1,2 @@
 ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_allocation_tests SOURCES no_allocation_test.cpp LIBS ptsim_simulation)

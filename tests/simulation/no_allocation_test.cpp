@@ -1,0 +1,61 @@
+// The right-hand side and the root functions of the closed loop do not allocate (the simulator's
+// contract, simulator.hpp), checked by counting heap allocations
+// (tests/support/allocation_counter.hpp): with a matched sinusoidal disturbance, random
+// measurement noise and the u_ct law, i.e. every branch of PolarClosedLoop::rhs and ::roots.
+#include "../support/allocation_counter.hpp"
+
+#include <gtest/gtest.h>
+
+#include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/polar_closed_loop.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using ptsim::testing::start_counting;
+using ptsim::testing::stop_counting;
+
+TEST(NoAllocation, ClosedLoopRightHandSideAndRoots) {
+  PTSIM_REQUIRE_COUNTER();
+  Matrix A(2, 2), B(2, 1), K0(1, 2), Gd(2, 2), X(2, 2), K(1, 2);
+  A << 0, 1, -1, 0;
+  B << 0, 1;
+  K0 << 1, 0;
+  Gd << 2, 0, 0, 1;
+  X << 1, -2, -2, 5.5;
+  K << -5.5, -3;
+  const auto design = design::complete_design(A, B, 1.0, K0, Gd, X, K);
+  const auto coords = HomogeneousCoordinates::from_design(design);
+  control::ControllerOptions options;
+  options.kind = control::ControllerKind::ct;
+  auto controller = control::make_controller(options, coords.gains);
+  plant::SignalSpec sinus;
+  sinus.kind = plant::SignalKind::sinusoid;
+  sinus.amplitude = Vector::Constant(1, 1.0);
+  sinus.frequency = 5.0;
+  plant::SignalSpec noise;
+  noise.kind = plant::SignalKind::random;
+  noise.amplitude = Vector::Constant(2, 0.01);
+  plant::MappedSignal q2(coords.B, plant::Signal(sinus, 1));
+  plant::MappedSignal q1(coords.Phi_inv, plant::Signal(noise, 2));
+  q1.prepare(2.0);
+  PolarClosedLoop loop(coords, *controller, q2, q1, {1e-3, 1e-6}, 1e-12);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  controller->reset(coords.Phi_inv * x0);
+  loop.start_run(1.0, false, 2.0);
+  Vector y(4), dy(4), g(loop.root_count());
+  y << 0.3, -0.5, 0.6, 0.8;
+  loop.rhs(0.0, y.data(), dy.data());  // warm-up outside the count
+  start_counting();
+  for (int i = 0; i < 100; ++i) {
+    y[0] = 0.01 * i;
+    loop.rhs(0.0, y.data(), dy.data());
+    loop.roots(0.0, y.data(), g.data());
+  }
+  EXPECT_EQ(stop_counting(), 0);
+  EXPECT_TRUE(dy.allFinite());
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
