@@ -9,6 +9,7 @@
 
 #include <cmath>
 
+#include "design/paper_example.hpp"
 #include "math/dilation.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/simulator.hpp"
@@ -19,20 +20,9 @@ using ptsim::math::Matrix;
 using ptsim::math::Vector;
 namespace sim = ptsim::simulation;
 
-ptsim::design::PrescribedTimeDesign paper_oscillator() {
-  Matrix A(2, 2), B(2, 1), K0(1, 2), Gd(2, 2), X(2, 2), K(1, 2);
-  A << 0, 1, -1, 0;
-  B << 0, 1;
-  K0 << 1, 0;
-  Gd << 2, 0, 0, 1;
-  X << 1, -2, -2, 5.5;
-  K << -5.5, -3;
-  return ptsim::design::complete_design(A, B, 1.0, K0, Gd, X, K);
-}
-
 sim::ClosedLoopSpec nominal_spec() {
   sim::ClosedLoopSpec spec;
-  spec.design = paper_oscillator();
+  spec.design = ptsim::design::paper_oscillator_design(1.0);
   spec.controller.kind = ptsim::control::ControllerKind::ct;
   spec.horizon = 1.5;
   spec.output.keep_samples = false;

@@ -28,17 +28,6 @@ FeedbackGains oscillator_gains() {  // the paper's design, T = 1 (see controller
   return g;
 }
 
-// Positive control: the counter sees an Eigen allocation (otherwise a zero count would prove
-// nothing).
-TEST(NoAllocation, CounterSeesEigenAllocations) {
-  PTSIM_REQUIRE_COUNTER();
-  start_counting();
-  Vector* v = new Vector(100);
-  const long n = stop_counting();
-  delete v;
-  EXPECT_GE(n, 2);  // the object and its storage
-}
-
 TEST(NoAllocation, ControlAndSwitchSurfacesDoNotAllocate) {
   PTSIM_REQUIRE_COUNTER();
   const FeedbackGains g = oscillator_gains();

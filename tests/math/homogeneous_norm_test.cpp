@@ -6,8 +6,9 @@
 //    ||x||_d^2 = (x2^2 + sqrt(x2^4 + 4 x1^2)) / 2 (the root of x1^2/N^4 + x2^2/N^2 = 1);
 //    G_d = [[1,-2],[2,1]], P = I gives ||x||_d = ||x|| (d(-s) is e^{-s} times a rotation);
 //  - a bisection in long double (64-bit mantissa, exponent range 1e+-4932) on ln||d(-s)x|| with
-//    d(-s) in closed form (diagonal, similarity-diagonal, Jordan, rotation generators); its
-//    root is accurate to ~1e-18 and it cannot overflow for ||x|| in [1e-300, 1e300];
+//    d(-s) in closed form (diagonal, similarity-diagonal, Jordan, rotation generators; for the
+//    design-like generator from a long-double eigendecomposition); its root is accurate to
+//    ~1e-18 and it cannot overflow for ||x|| in [1e-300, 1e300];
 //  - a bisection in double on ||d(-s)x|| with d(-s) from Eigen's matrix exponential (the
 //    definition, eq. hom_norm_Rn, evaluated the slow and obvious way);
 //  - the homogeneity ||d(s)x||_d = e^s ||x||_d, the unit-sphere equivalences stated after
@@ -144,8 +145,19 @@ Case design_like5() {
       -0.3, 0.2, 1.0, 0.1, 0.0,   //
       0.0, 0.1, -0.2, 0.8, 0.2,   //
       0.2, 0.0, 0.1, 0.3, 1.2;
-  const Matrix G = R * T * R.inverse();
-  return Case{"DesignLike5", G, lyapunov_weight(G, Matrix::Identity(5, 5)), {}};
+  // Built in long double; the test uses its rounding to double, the reference its long-double
+  // eigendecomposition (Eigen's EigenSolver at 64-bit precision, ~1e-18).
+  const MatrixLD G_ld = R.cast<LD>() * T.cast<LD>() * R.cast<LD>().inverse();
+  const Matrix G = G_ld.cast<double>();
+  Case c{"DesignLike5", G, lyapunov_weight(G, Matrix::Identity(5, 5)), {}};
+  Eigen::EigenSolver<MatrixLD> es(G.cast<LD>());
+  const MatrixLD V = es.eigenvectors().real();
+  const VectorLD lambda = es.eigenvalues().real();
+  const MatrixLD PL = c.P.cast<LD>();
+  c.log_norm_ld = [V, lambda, PL](LD s, const Vector& x) {
+    return log_norm_eigenbasis_ld(V, lambda, PL, s, x);
+  };
+  return c;
 }
 
 Case jordan() {

@@ -12,15 +12,6 @@ namespace {
 using ptsim::testing::start_counting;
 using ptsim::testing::stop_counting;
 
-TEST(NoAllocation, CounterSeesEigenAllocations) {
-  PTSIM_REQUIRE_COUNTER();
-  start_counting();
-  Vector* v = new Vector(100);
-  const long n = stop_counting();
-  delete v;
-  EXPECT_GE(n, 2);  // the object and its storage
-}
-
 TEST(NoAllocation, SignalValueAndPlantDerivativeDoNotAllocate) {
   PTSIM_REQUIRE_COUNTER();
   Matrix A(2, 2), B(2, 1);

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "design/paper_example.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/polar_closed_loop.hpp"
 
@@ -17,14 +18,7 @@ using ptsim::testing::stop_counting;
 
 TEST(NoAllocation, ClosedLoopRightHandSideAndRoots) {
   PTSIM_REQUIRE_COUNTER();
-  Matrix A(2, 2), B(2, 1), K0(1, 2), Gd(2, 2), X(2, 2), K(1, 2);
-  A << 0, 1, -1, 0;
-  B << 0, 1;
-  K0 << 1, 0;
-  Gd << 2, 0, 0, 1;
-  X << 1, -2, -2, 5.5;
-  K << -5.5, -3;
-  const auto design = design::complete_design(A, B, 1.0, K0, Gd, X, K);
+  const auto design = design::paper_oscillator_design(1.0);
   const auto coords = HomogeneousCoordinates::from_design(design);
   control::ControllerOptions options;
   options.kind = control::ControllerKind::ct;

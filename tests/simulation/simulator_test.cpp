@@ -11,6 +11,7 @@
 #include <random>
 
 #include "simulation/nominal_closed_form.hpp"
+#include "design/paper_example.hpp"
 #include "math/homogeneous_norm.hpp"
 
 namespace ptsim::simulation {
@@ -19,23 +20,8 @@ namespace {
 using math::Matrix;
 using math::Vector;
 
-Matrix mat(std::initializer_list<std::initializer_list<double>> rows) {
-  Matrix M(rows.size(), rows.begin()->size());
-  int i = 0;
-  for (auto& r : rows) {
-    int j = 0;
-    for (double v : r) M(i, j++) = v;
-    ++i;
-  }
-  return M;
-}
-
 // The paper's oscillator design (Numerical Example), for a prescribed time T.
-design::PrescribedTimeDesign oscillator(double T) {
-  return design::complete_design(mat({{0, 1}, {-1, 0}}), mat({{0}, {1}}), T, mat({{1, 0}}),
-                                 mat({{2, 0}, {0, 1}}), mat({{1, -2}, {-2, 5.5}}),
-                                 mat({{-5.5, -3}}));
-}
+design::PrescribedTimeDesign oscillator(double T) { return design::paper_oscillator_design(T); }
 
 ClosedLoopSpec nominal_spec(const design::PrescribedTimeDesign& d, control::ControllerKind kind) {
   ClosedLoopSpec spec;

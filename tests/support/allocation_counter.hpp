@@ -73,3 +73,16 @@ inline long stop_counting() {
 #else
 #define PTSIM_REQUIRE_COUNTER() (void)0
 #endif
+
+#include <Eigen/Dense>
+
+// Positive control, run in every executable that counts: the counter sees an Eigen allocation
+// (otherwise a zero count would prove nothing).
+TEST(AllocationCounter, SeesEigenAllocations) {
+  PTSIM_REQUIRE_COUNTER();
+  ptsim::testing::start_counting();
+  auto* v = new Eigen::VectorXd(100);
+  const long n = ptsim::testing::stop_counting();
+  delete v;
+  EXPECT_GE(n, 2);  // the object and its storage
+}
