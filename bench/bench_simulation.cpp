@@ -1,16 +1,24 @@
 // Benchmarks of the delay-free closed-loop simulator (issue: delay-free simulation).
 //  * BM_NominalOscillatorRun: one nominal run of the paper's oscillator under u_ct to settling
 //    (T = 1, no dense samples), end to end (Simulator::run). Target <= 100 us on one core.
+//  * BM_CvodeBaselineRotation: the irreducible part of that run: CVODE (same settings, same
+//    sigma span to r = 1e-12) on the nominal loop's exact sigma-dynamics written out by hand,
+//    theta' = M theta, rho' = -1, tau' = e^rho, with no controller, norm or event. The ratio
+//    NominalOscillatorRun / CvodeBaselineRotation is what the engine adds on top of CVODE.
 //  * BM_SettlingAccuracyVsRtol/<k>: rtol = 10^-k; counters report the settling-time error
 //    |t_s - T| / T and the worst homogeneous trajectory error against the closed form
 //    (simulation/nominal_closed_form.hpp) together with steps and right-hand-side evaluations,
 //    so one benchmark run gives the error/cost table of the README.
+// Note: benchmark::DoNotOptimize is applied to whole structs, not to one double member: with
+// Google Benchmark 1.7.1 and GCC 12, DoNotOptimize(res.settling_time) on a double was seen to
+// corrupt the value read back afterwards (its "+m,r" in/out constraint), giving nonsense counters.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
 #include "design/paper_example.hpp"
 #include "math/dilation.hpp"
+#include "simulation/cvode_integrator.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/simulator.hpp"
 
@@ -39,12 +47,55 @@ void BM_NominalOscillatorRun(benchmark::State& state) {
     const auto res = simulator.run(x0, 1);
     error = std::abs(res.settling_time - 1.0);
     steps = res.steps;
-    benchmark::DoNotOptimize(res.settling_time);
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
   }
   state.counters["settling_error"] = error;
   state.counters["steps"] = static_cast<double>(steps);
 }
 BENCHMARK(BM_NominalOscillatorRun)->Unit(benchmark::kMicrosecond);
+
+// The nominal polar dynamics in sigma, written out: M = A0 + B K + G_d (T = 1) in the plant's
+// coordinates (any basis gives the same step sequence up to rounding).
+class NominalRotation final : public sim::OdeSystem {
+ public:
+  explicit NominalRotation(const Matrix& M) : M_(M) {}
+  int dimension() const override { return 4; }
+  int root_count() const override { return 0; }
+  int rhs(double, const double* y, double* dy) override {
+    dy[0] = std::exp(y[1]);
+    dy[1] = -1.0;
+    dy[2] = M_(0, 0) * y[2] + M_(0, 1) * y[3];
+    dy[3] = M_(1, 0) * y[2] + M_(1, 1) * y[3];
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+
+ private:
+  Matrix M_;
+};
+
+void BM_CvodeBaselineRotation(benchmark::State& state) {
+  const auto d = ptsim::design::paper_oscillator_design(1.0);
+  NominalRotation system(d.A0 + d.B * d.K + d.Gd);
+  sim::CvodeSettings settings;
+  const sim::IntegratorSettings defaults;
+  settings.rtol = defaults.rtol;
+  settings.atol.assign(4, defaults.atol);
+  sim::CvodeIntegrator integrator(system, settings);
+  const double sigma_end = -std::log(defaults.arrival_threshold);
+  Vector y0(4);
+  y0 << 0.0, 0.0, 0.6, 0.8;
+  long steps = 0;
+  for (auto _ : state) {
+    integrator.reset(0.0, y0);
+    while (integrator.s() < sigma_end)
+      if (integrator.step(sigma_end) == sim::CvodeIntegrator::Outcome::failure) break;
+    steps = integrator.steps();
+    benchmark::DoNotOptimize(integrator.y().data());
+  }
+  state.counters["steps_per_run"] = static_cast<double>(steps) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_CvodeBaselineRotation)->Unit(benchmark::kMicrosecond);
 
 void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   auto spec = nominal_spec();
@@ -58,7 +109,7 @@ void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   sim::RunResult res;
   for (auto _ : state) {
     res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res.settling_time);
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
   }
   const ptsim::math::Dilation dil(spec.design.Gd);
   const double n0 = std::sqrt(x0.dot(spec.design.PT * x0));
