@@ -1,8 +1,9 @@
 # ptsim_cli: the `ptsim` command-line program; one file per subcommand.
-add_library(ptsim_cli_commands design_command.cpp run_command.cpp)
+add_library(ptsim_cli_commands design_command.cpp plot_command.cpp run_command.cpp)
 target_link_libraries(ptsim_cli_commands PUBLIC ptsim_io ptsim_hdf5 ptsim_scenario ptsim_simulation CLI11::CLI11)
 target_compile_definitions(ptsim_cli_commands PRIVATE PTSIM_VERSION="${PROJECT_VERSION}"
-                           PTSIM_GIT_REVISION="${PTSIM_GIT_REVISION}")
+                           PTSIM_GIT_REVISION="${PTSIM_GIT_REVISION}"
+                           PTSIM_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools")
 ptsim_warnings(ptsim_cli_commands)
 
 add_executable(ptsim main.cpp)

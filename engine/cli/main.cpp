@@ -4,6 +4,7 @@
 
 #include "cli/design_command.hpp"
 #include "cli/exit_codes.hpp"
+#include "cli/plot_command.hpp"
 #include "cli/run_command.hpp"
 
 int main(int argc, char** argv) {
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "ptsim " PTSIM_VERSION " (" PTSIM_GIT_REVISION ")");
   auto design = ptsim::cli::add_design_command(app);
   auto run = ptsim::cli::add_run_command(app);
+  auto plot = ptsim::cli::add_plot_command(app);
   for (int i = 0; i < argc; ++i) run->command_line += (i ? " " : "") + std::string(argv[i]);
 
   try {
@@ -27,5 +29,6 @@ int main(int argc, char** argv) {
   }
   if (app.got_subcommand("design")) return ptsim::cli::run_design_command(*design);
   if (app.got_subcommand("run")) return ptsim::cli::run_run_command(*run);
+  if (app.got_subcommand("plot")) return ptsim::cli::run_plot_command(*plot);
   return ptsim::cli::kExitBadInput;
 }

@@ -1,0 +1,15 @@
+# Tests of the tools: tools/ptsim_plot.py (figures), tools/make_results and tools/results_table.py
+# (the results report). They run the real ptsim program and /usr/bin/python3 (numpy, h5py,
+# matplotlib); exit code 77 means skipped (a Python module is missing).
+set(PTSIM_PYTHON /usr/bin/python3)
+
+add_test(NAME tools_ptsim_plot
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_plot_test.py
+                 --ptsim $<TARGET_FILE:ptsim> --source-dir ${PROJECT_SOURCE_DIR}
+                 --plot-command)
+set_tests_properties(tools_ptsim_plot PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+add_test(NAME tools_make_results_smoke
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_results_test.sh $<TARGET_FILE:ptsim>
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(tools_make_results_smoke PROPERTIES TIMEOUT 300)

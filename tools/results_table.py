@@ -1,0 +1,469 @@
+#!/usr/bin/python3
+"""Write results/README.md: each claim of the paper's Numerical Example (delay-free case) beside
+the number the engine measured and the scenario that produced it, with a verdict computed from
+the numbers.
+
+    /usr/bin/python3 tools/results_table.py --data DIR --figures DIR --out README.md [--smoke]
+
+DIR holds the run files <scenario>.h5 written by `ptsim run` (tools/make_results does all of
+this). The script only reads the HDF5 files (tools/ptsim_plot.py's reader) and compares numbers;
+it computes no dynamics. Exit code 0 if every claim could be evaluated, 1 if some run file was
+missing or unreadable (the README is still written, with those claims "not evaluated").
+"""
+
+import argparse
+import math
+import os
+import sys
+
+import numpy as np
+
+sys.dont_write_bytecode = True  # keep tools/ free of __pycache__
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import ptsim_plot  # noqa: E402  (the run-file reader)
+
+# Tolerances of the verdicts. The paper's simulation is sampled (h = 0.01) and observes settling
+# at 1.01 "up to the sampling period"; ours is continuous-time with rtol = 1e-11, so a much
+# stricter test is used: |t_s - T| <= SETTLING_TOL_REL * T.
+SETTLING_TOL_REL = 1e-8
+# "converges to zero with the precision of the machine epsilon": sup ||x|| over the final window
+# <= MACHINE_EPS * ||x0||_2.
+MACHINE_EPS = 2.2e-16
+
+HOLDS, FAILS, NOT_EVALUATED = "holds", "**does not hold**", "not evaluated (no data)"
+
+
+class Missing(Exception):
+    pass
+
+
+class Results:
+    """The run files of one results directory, read on demand."""
+
+    def __init__(self, data_dir, figures_dir, readme_dir):
+        self.data_dir = data_dir
+        self.figures_dir = figures_dir
+        self.readme_dir = readme_dir
+        self.cache = {}
+        self.missing = []
+
+    def get(self, scenario):
+        if scenario not in self.cache:
+            path = os.path.join(self.data_dir, scenario + ".h5")
+            try:
+                self.cache[scenario] = ptsim_plot.read_run_file(path)
+            except ptsim_plot.BadInput as e:
+                self.cache[scenario] = None
+                self.missing.append(f"{scenario}: {e}")
+        if self.cache[scenario] is None:
+            raise Missing(scenario)
+        return self.cache[scenario]
+
+    def run(self, scenario, index=0):
+        data = self.get(scenario)
+        if index >= len(data["runs"]):
+            self.missing.append(f"{scenario}: no run {index}")
+            raise Missing(scenario)
+        return data["runs"][index]
+
+    def figure_links(self, scenario):
+        """Markdown links to the scenario's figures that exist."""
+        links = []
+        if not os.path.isdir(self.figures_dir):
+            return ""
+        for name in sorted(os.listdir(self.figures_dir)):
+            if name.startswith(scenario + "_") and name.endswith(".png"):
+                suffix = name[len(scenario) + 1:-4]
+                if suffix.startswith("run") and suffix[3:].isdigit() or suffix == "summary":
+                    rel = os.path.relpath(os.path.join(self.figures_dir, name), self.readme_dir)
+                    text = name[:-4]
+                    text = text[len("oscillator_"):] if text.startswith("oscillator_") else text
+                    links.append(f"[{text}]({rel})")
+        return " ".join(links)
+
+
+# ------------------------------------------------------------------------------------------
+# Measurements (read from the files) and formatting
+# ------------------------------------------------------------------------------------------
+
+
+def finite(v):
+    try:
+        return v is not None and math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def g(v, digits=4):
+    return f"{float(v):.{digits}g}" if finite(v) else "NaN"
+
+
+def settled(run):
+    return run.get("status") == "settled" and finite(run.get("settling_time"))
+
+
+def norm_x0(run):
+    return float(np.linalg.norm(np.asarray(run["x0"], dtype=float)))
+
+
+def sup_after_settling(run):
+    """sup ||x(t)||_2 over the samples with t > t_s; None without samples or settling."""
+    if not settled(run) or run["t"] is None or len(run["t"]) == 0:
+        return None
+    after = run["t"] > float(run["settling_time"])
+    if not after.any():
+        return None
+    return float(np.linalg.norm(run["x"][after], axis=1).max())
+
+
+def verdict(ok):
+    return HOLDS if ok else FAILS
+
+
+def x0_text(run):
+    return "(" + ", ".join(g(c, 6) for c in run["x0"]) + ")"
+
+
+def settling_text(run, T):
+    if not settled(run):
+        return f"{run.get('status')}, final residual {g(run.get('final_residual'))}"
+    ts = float(run["settling_time"])
+    return (f"t_s = {ts:.12f}, \\|t_s - T\\| = {abs(ts - T):.2g} "
+            f"(event bound {g(run.get('settling_time_error_bound'), 2)})")
+
+
+# ------------------------------------------------------------------------------------------
+# Claims: each returns (claim, scenarios, measured, criterion, verdict)
+# ------------------------------------------------------------------------------------------
+
+
+def claim_nominal_settling(res, scenario, label):
+    run = res.run(scenario)
+    T = res.get(scenario)["T"]
+    ok = settled(run) and abs(float(run["settling_time"]) - T) <= SETTLING_TOL_REL * T
+    return (f"(a) nominal, x0 = {label}: the settling time is T = 1 whatever x0 "
+            "(paper: 1.01, up to h = 0.01)",
+            [scenario], settling_text(run, T),
+            f"settled and \\|t_s - T\\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
+
+
+def claim_residual_after_T(res, scenarios):
+    parts, ok = [], True
+    for sc in scenarios:
+        run = res.run(sc)
+        fr = float(run["final_residual"])
+        ok = ok and settled(run) and fr <= MACHINE_EPS * norm_x0(run)
+        parts.append(f"x0 = {x0_text(run)}: {g(fr)}")
+    return ("(b) nominal: the state converges to zero with machine precision after T "
+            "(final_residual = sup \\|x\\|_2 over the last 0.1 of the horizon 2)",
+            scenarios, "; ".join(parts),
+            f"final_residual <= {MACHINE_EPS:g} \\|x0\\|_2", verdict(ok))
+
+
+def claim_held_after_settling(res, scenarios):
+    parts, ok = [], True
+    for sc in scenarios:
+        run = res.run(sc)
+        sup = sup_after_settling(run)
+        exits = run.get("exit_times")
+        n_exits = 0 if exits is None else len(exits)
+        ok = ok and sup is not None and sup == 0.0 and n_exits == 0
+        parts.append(f"x0 = {x0_text(run)}: sup = {g(sup) if sup is not None else 'n/a'}, "
+                     f"exits {n_exits}")
+    return ("(c) nominal: x(t) = 0 for all t >= T (held at the origin)",
+            scenarios, "; ".join(parts),
+            "sup over samples t > t_s of \\|x\\|_2 == 0 exactly, no exit from the origin",
+            verdict(ok))
+
+
+def claim_matched_ct_small(res):
+    sc = "oscillator_matched_ct_x0_0.2"
+    run = res.run(sc)
+    ok = run.get("status") == "not_settled" and float(run["final_residual"]) > 0
+    return ("(d) matched B sin(5t), u_ct, x0 = (0.2, 0): the perturbation is not rejected "
+            "(x0 too small)", [sc],
+            f"{run.get('status')}, final residual {g(run['final_residual'])}, "
+            f"max \\|u\\| {g(run['max_abs_u'])}",
+            "status not_settled and final residual > 0", verdict(ok))
+
+
+def claim_matched_ct_large(res):
+    sc = "oscillator_matched_ct_x0_0.7"
+    run = res.run(sc)
+    T = res.get(sc)["T"]
+    return ("(d) matched B sin(5t), u_ct, x0 = (0.7, 0): rejected, the state reaches zero "
+            "(Theorem 2: by rho T/(rho-1) if eq. pt_gamma holds; rho is not computed here)",
+            [sc], settling_text(run, T) + f", final residual {g(run['final_residual'])}",
+            "settled", verdict(settled(run)))
+
+
+def claim_matched_fxt(res):
+    scs = ["oscillator_matched_fxt_x0_0.2", "oscillator_matched_fxt_x0_0.7"]
+    parts, ok = [], True
+    for sc in scs:
+        run = res.run(sc)
+        ok = ok and settled(run)
+        parts.append(f"x0 = {x0_text(run)}: " + (f"t_s = {float(run['settling_time']):.6f}"
+                                                 if settled(run) else
+                                                 f"{run.get('status')}, final residual "
+                                                 f"{g(run['final_residual'])}"))
+    return ("(d) matched B sin(5t), u_fxt: rejected for all initial conditions", scs,
+            "; ".join(parts), "both settled", verdict(ok))
+
+
+def claim_noise(res):
+    a, b = res.run("oscillator_noise_x0_0.2"), res.run("oscillator_noise_x0_0.7")
+    small, large = (a, b) if norm_x0(a) <= norm_x0(b) else (b, a)
+    fs, fl = float(small["final_residual"]), float(large["final_residual"])
+    return ("(e) measurement noise uniform in [-0.01, 0.01]: the smaller x0, the less "
+            "sensitive (residual for x0 = 0.2 smaller than for x0 = 0.7)",
+            ["oscillator_noise_x0_0.2", "oscillator_noise_x0_0.7"],
+            f"final residual {g(fs)} (x0 = {x0_text(small)}) vs {g(fl)} "
+            f"(x0 = {x0_text(large)}); relative to \\|x0\\|_2: {g(fs / norm_x0(small), 3)} vs "
+            f"{g(fl / norm_x0(large), 3)}",
+            "residual(smaller \\|x0\\|) < residual(larger \\|x0\\|)",
+            verdict(norm_x0(small) < norm_x0(large) and fs < fl))
+
+
+def claim_many(res):
+    sc = "oscillator_nominal_many"
+    data = res.get(sc)
+    runs = data["runs"]
+    T = data["T"]
+    n_settled = sum(settled(r) for r in runs)
+    errs = [abs(float(r["settling_time"]) - T) for r in runs if settled(r)]
+    worst = max(errs) if errs else float("nan")
+    norms = [norm_x0(r) for r in runs]
+    ok = n_settled == len(runs) and len(runs) > 0 and worst <= SETTLING_TOL_REL * T
+    return ("(f) nominal, initial conditions up to \\|x0\\| = 1e5: the settling time "
+            "remains T = 1", [sc],
+            f"{n_settled} of {len(runs)} runs settled, \\|x0\\|_2 from {g(min(norms), 3)} to "
+            f"{g(max(norms), 3)}; max \\|t_s - 1\\| = {g(worst, 2)}",
+            f"all settled and max \\|t_s - T\\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
+
+
+CLAIMS = [  # (short label for a claim that cannot be evaluated, function)
+    ("(a) nominal settling, x0 = (0.2, 0)",
+     lambda r: claim_nominal_settling(r, "oscillator_nominal", "(0.2, 0)")),
+    ("(a) nominal settling, x0 = (0.7, 0)",
+     lambda r: claim_nominal_settling(r, "oscillator_nominal_x0_0.7", "(0.7, 0)")),
+    ("(b) residual after T",
+     lambda r: claim_residual_after_T(r, ["oscillator_nominal", "oscillator_nominal_x0_0.7"])),
+    ("(c) held at the origin after settling",
+     lambda r: claim_held_after_settling(r, ["oscillator_nominal",
+                                             "oscillator_nominal_x0_0.7"])),
+    ("(d) matched, u_ct, x0 = (0.2, 0)", claim_matched_ct_small),
+    ("(d) matched, u_ct, x0 = (0.7, 0)", claim_matched_ct_large),
+    ("(d) matched, u_fxt", claim_matched_fxt),
+    ("(e) measurement noise", claim_noise),
+    ("(f) nominal, 14 initial conditions", claim_many),
+]
+
+# Scenarios whose data every claim above reads, for the per-scenario table.
+SCENARIOS = [
+    "oscillator_nominal", "oscillator_nominal_x0_0.7", "oscillator_nominal_many",
+    "oscillator_matched_ct_x0_0.2", "oscillator_matched_ct_x0_0.7",
+    "oscillator_matched_fxt_x0_0.2", "oscillator_matched_fxt_x0_0.7",
+    "oscillator_noise_x0_0.2", "oscillator_noise_x0_0.7",
+]
+
+NOT_REPRODUCED = [
+    ("Input delay tau = 0.5, nominal, x0 = (0.2, 0): settling at T + tau = 1.5",
+     "fig:delay_nominal_02", "the input-delay (predictor) simulator"),
+    ("Input delay tau = 0.5, nominal, x0 = (0.7, 0): settling at T + tau = 1.5",
+     "fig:delay_nominal_07", "the input-delay (predictor) simulator"),
+    ("Input delay, matched B sin(5t) (mismatched e^{A tau} B sin(5t) for the predictor), "
+     "x0 = (0.2, 0): not rejected, ISS only", "fig:delay_pert_matched_02",
+     "the input-delay (predictor) simulator"),
+    ("Input delay, matched B sin(5t), x0 = (0.7, 0): not rejected, ISS only",
+     "fig:delay_pert_matched_07", "the input-delay (predictor) simulator"),
+    ("Input delay, measurement noise: the same sensitivity conclusions as without delay",
+     "(text, no figure)", "the input-delay (predictor) simulator"),
+    ("Robustness study: residual and settling against perturbation / noise magnitude and "
+     "\\|x0\\| (ISS gains, the matched-perturbation bound eq. pt_gamma)", "(study)",
+     "parameter sweeps"),
+]
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def md_escape_cell(text):
+    return str(text).replace("\n", " ")
+
+
+def provenance(res):
+    versions, created = set(), []
+    import h5py
+
+    for sc in SCENARIOS:
+        path = os.path.join(res.data_dir, sc + ".h5")
+        if not os.path.isfile(path):
+            continue
+        try:
+            with h5py.File(path, "r") as f:
+                a = f["scenario"].attrs
+                versions.add((ptsim_plot._decode(a.get("engine_version", "?")),
+                              ptsim_plot._decode(a.get("git_revision", "?"))))
+                created.append(ptsim_plot._decode(a.get("created_utc", "")))
+        except (OSError, KeyError):
+            continue
+    text = ", ".join(f"ptsim {v} (git {r})" for v, r in sorted(versions)) or "unknown engine"
+    return text, (max(created) if created else "unknown date")
+
+
+PAPER_GAINS = {"K0": [[1.0, 0.0]], "Gd": [[2.0, 0.0], [0.0, 1.0]],
+               "X": [[1.0, -2.0], [-2.0, 5.5]], "K": [[-5.5, -3.0]]}
+
+
+def gains_text(res):
+    """Which run files carry the paper's printed gains in /design (read, not recomputed)."""
+    import h5py
+
+    paper, other = [], []
+    for sc in SCENARIOS:
+        path = os.path.join(res.data_dir, sc + ".h5")
+        if not os.path.isfile(path):
+            continue
+        try:
+            with h5py.File(path, "r") as f:
+                same = all(np.allclose(f["design"][k][()], v, rtol=0, atol=1e-12)
+                           for k, v in PAPER_GAINS.items())
+        except (OSError, KeyError):
+            continue
+        (paper if same else other).append(sc)
+    if not other:
+        return f"all {len(paper)} run files carry the paper's printed gains in /design"
+    return (f"{len(paper)} run files carry the paper's printed gains in /design; other gains "
+            "in " + ", ".join(f"`{s}`" for s in other))
+
+
+def scenario_rows(res):
+    rows = []
+    for sc in SCENARIOS:
+        try:
+            data = res.get(sc)
+        except Missing:
+            rows.append(f"| `{sc}` | - | no data | | | | | |")
+            continue
+        runs = data["runs"]
+        statuses = {}
+        for r in runs:
+            statuses[r.get("status")] = statuses.get(r.get("status"), 0) + 1
+        status = ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))
+        ts = [float(r["settling_time"]) for r in runs if settled(r)]
+        ts_text = (f"{ts[0]:.12f}" if len(ts) == 1 else
+                   f"{min(ts):.12f} to {max(ts):.12f}" if ts else "-")
+        fr = max(float(r["final_residual"]) for r in runs) if runs else float("nan")
+        umax = max(float(r["max_abs_u"]) for r in runs) if runs else float("nan")
+        steps = sum(int(r["steps"]) for r in runs)
+        rows.append(f"| `{sc}` | {len(runs)} | {status} | {ts_text} | {g(fr)} | {g(umax)} | "
+                    f"{steps} | {res.figure_links(sc)} |")
+    return rows
+
+
+def write_readme(res, out_path, smoke, command):
+    claim_rows = []
+    for label, make in CLAIMS:
+        try:
+            claim, scs, measured, criterion, v = make(res)
+        except Missing as e:
+            claim_rows.append(f"| {label} | `{e}` | - | - | {NOT_EVALUATED} |")
+            continue
+        sc_text = "<br>".join(f"`{s}`" for s in scs)
+        links = " ".join(res.figure_links(s) for s in scs).strip()
+        if links:
+            sc_text += f"<br>{links}"
+        claim_rows.append(f"| {md_escape_cell(claim)} | {sc_text} | {md_escape_cell(measured)} "
+                          f"| {md_escape_cell(criterion)} | {v} |")
+    engine, created = provenance(res)
+    repository = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    scenarios_link = os.path.relpath(os.path.join(repository, "scenarios", "README.md"),
+                                     res.readme_dir)
+    lines = [
+        "# Results: the paper's delay-free Numerical Example",
+        "",
+        "<!-- Generated by tools/make_results (tools/results_table.py): do not edit by hand. -->",
+        "",
+        f"Generated by `{command}` with {engine}; runs of {created}."
+        + (" **Smoke mode.**" if smoke else ""),
+        "Paper: Polyakov & Krstic, section \"Numerical Example\", subsection \"Prescribed-time "
+        "stabilization of the harmonic oscillator in the delay-free case\" "
+        "(A = [[0, 1], [-1, 0]], B = [[0], [1]], T = 1, the paper's gains K0 = (1 0), "
+        "G_d = diag(2, 1), X = [[1, -2], [-2, 5.5]], K = (-5.5 -3); "
+        f"{gains_text(res)}). Scenarios: "
+        f"[scenarios/README.md]({scenarios_link}). Run data: `data/*.h5` (not committed: "
+        "regenerate with `bash tools/make_results`); figures: `figures/*.png`.",
+        "",
+        "## Claims",
+        "",
+        "Each verdict is computed by `tools/results_table.py` from the numbers in the run files "
+        "against the stated criterion.",
+        "",
+        "| paper's claim | scenario (figures) | measured | criterion | verdict |",
+        "|---|---|---|---|---|",
+        *claim_rows,
+        "",
+        "Notes on the numbers:",
+        "",
+        "* *t_s* is the engine's arrival time at the origin; the *event bound* is its bound on "
+        "the extrapolation of the arrival event only (engine/simulation/run_result.hpp). It does "
+        "not include the integration error (rtol = 1e-11), so \\|t_s - T\\| may exceed it; "
+        "the criterion above is \\|t_s - T\\| <= 1e-8 T, far stricter than the paper's "
+        "sampling period h = 0.01.",
+        "* *final residual* is sup \\|x(t)\\|_2 over the last 0.1 time units of the horizon; "
+        "*sup after settling* is taken over the stored samples (every 0.001) after t_s.",
+        "* Matched perturbation, u_ct, x0 = (0.7, 0): the settling time exceeds T; the paper's "
+        "Theorem 2 bounds it by rho T/(rho - 1) when eq. pt_gamma holds, which is sufficient, "
+        "not necessary; rho is not computed here.",
+        "* u_fxt coincides with u_ct when \\|x0\\| >= 1 in the design norm "
+        "sqrt(x0^T P_T x0) (eq. FxT_hom_control), so identical fxt and ct runs are expected "
+        "for such x0.",
+        "",
+        "## Runs",
+        "",
+        "| scenario | runs | status | settling time | max final residual | max \\|u\\| | steps "
+        "| figures |",
+        "|---|---|---|---|---|---|---|---|",
+        *scenario_rows(res),
+        "",
+        "## Not yet reproduced",
+        "",
+        "| paper's experiment | figure | needs |",
+        "|---|---|---|",
+        *[f"| {c} | {f} | {n} |" for c, f, n in NOT_REPRODUCED],
+        "",
+        "The five input-delay experiments (tau = 0.5) and the robustness study are future work "
+        "(the input-delay and sweep issues); they have no scenario yet.",
+        "",
+    ]
+    if res.missing:
+        lines += ["## Missing data", ""] + [f"* {m}" for m in res.missing] + [""]
+    os.makedirs(os.path.dirname(os.path.abspath(out_path)), exist_ok=True)
+    tmp = out_path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines))
+    os.replace(tmp, out_path)
+
+
+def main(argv):
+    p = argparse.ArgumentParser(prog="results_table.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--data", required=True, help="directory of the run files <scenario>.h5")
+    p.add_argument("--figures", required=True, help="directory of the figures")
+    p.add_argument("--out", required=True, help="README.md to write")
+    p.add_argument("--smoke", action="store_true", help="mark the README as a smoke run")
+    p.add_argument("--command", default="bash tools/make_results",
+                   help="the command to name in the README")
+    args = p.parse_args(argv)
+    res = Results(args.data, args.figures, os.path.dirname(os.path.abspath(args.out)))
+    write_readme(res, args.out, args.smoke, args.command)
+    print(args.out)
+    if res.missing:
+        for m in res.missing:
+            print(f"results_table.py: missing data: {m}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
