@@ -40,12 +40,13 @@ set_target_properties(csdp::csdp PROPERTIES
   INTERFACE_COMPILE_DEFINITIONS "NOSHORTS"
   INTERFACE_LINK_LIBRARIES "${LAPACK_LIBRARIES};m")
 
-# Build metadata recorded in every output file.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE PTSIM_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT PTSIM_GIT_REVISION)
-  set(PTSIM_GIT_REVISION "unknown")
-endif()
+# Build metadata recorded in every output file: the git revision, regenerated at every build.
+set(PTSIM_GENERATED_DIR ${PROJECT_BINARY_DIR}/generated)
+add_custom_target(ptsim_git_revision ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${PTSIM_GENERATED_DIR}/ptsim_git_revision.hpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${PTSIM_GENERATED_DIR}/ptsim_git_revision.hpp
+  COMMENT "Recording the git revision")
 
 function(ptsim_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)

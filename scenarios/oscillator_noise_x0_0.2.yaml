@@ -1,6 +1,6 @@
 # Reproduces: Polyakov & Krstic, Numerical Example (delay-free case), Fig. "The case of noised
 # measurements for x0 = (0.2 0)^T" (fig:noise_02): u_ct (eq. PT_hom_control_robust) fed with
-# x_hat = x + eta, eta uniformly distributed in [-0.01, 0.01], gains computed by Theorem 1.
+# x_hat = x + eta, eta uniformly distributed in [-0.01, 0.01], with the paper's gains.
 # Paper's claim: exact convergence is lost (ISS-like estimate eq. ISS_like_estimate) and "the
 # smaller initial state x0, the less sensitive closed-loop system with respect to measurement
 # noises": the residual here is expected to be smaller than in oscillator_noise_x0_0.7.

@@ -1,7 +1,7 @@
 # Reproduces: Polyakov & Krstic, Numerical Example, delay-free case, Fig. "Stabilization at the
 # prescribed-time T = 1 for x0 = (0.7 0)^T" (fig:nominal_07).
-# The harmonic oscillator under u_ct (eq. PT_hom_control_robust), gains computed from (A, B, T) by
-# Theorem 1 (the design module; oscillator_nominal.yaml uses the paper's printed gains instead).
+# The harmonic oscillator under u_ct (eq. PT_hom_control_robust), with the paper's gains
+# (oscillator_design_computed.yaml uses the gains ptsim computes by Theorem 1 instead).
 # Paper's claim: the settling time is T = 1 independently of the initial state.
 name: oscillator_nominal_x0_0.7
 plant:

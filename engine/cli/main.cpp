@@ -4,6 +4,7 @@
 
 #include "cli/design_command.hpp"
 #include "cli/exit_codes.hpp"
+#include "ptsim_git_revision.hpp"
 #include "cli/plot_command.hpp"
 #include "cli/run_command.hpp"
 

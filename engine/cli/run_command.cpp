@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
+#include "ptsim_git_revision.hpp"
 #include "io/run_file.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"

@@ -32,7 +32,7 @@ class OdeSystem {
 
 struct CvodeSettings {
   bool bdf = false;  // false: Adams-Moulton (non-stiff, orders 1-12); true: BDF with a dense solver
-  double rtol = 1e-11;
+  double rtol = 1e-12;
   std::vector<double> atol;  // one per component
   double max_step = 0;       // 0: no limit
 };

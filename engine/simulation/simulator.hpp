@@ -58,7 +58,7 @@ enum class IntegrationMethod { adams, bdf };
 
 struct IntegratorSettings {
   IntegrationMethod method = IntegrationMethod::adams;
-  double rtol = 1e-11;              // CVODE relative tolerance
+  double rtol = 1e-12;              // CVODE relative tolerance (settling error ~5e-12 T, README)
   double atol = 1e-13;              // absolute tolerance of the O(1) polar coordinates
   long max_steps = 200000;          // per run
   double arrival_threshold = 1e-12; // eps_a: r below which the origin counts as reached

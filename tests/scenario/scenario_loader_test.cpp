@@ -185,7 +185,7 @@ TEST(ScenarioLoader, AbsentKeysKeepTheStructDefaults) {
   // The documented default values themselves (scenarios/README.md).
   EXPECT_EQ(d.T, 1.0);
   EXPECT_EQ(d.controller.kind, ControllerKind::ct);
-  EXPECT_EQ(d.integrator.rtol, 1e-11);
+  EXPECT_EQ(d.integrator.rtol, 1e-12);
   EXPECT_EQ(d.integrator.atol, 1e-13);
   EXPECT_EQ(d.integrator.max_steps, 200000);
   EXPECT_EQ(d.output.epsilons, (std::vector<double>{1e-3, 1e-6, 1e-9}));
