@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import ptsim_plot  # noqa: E402  (the run-file reader)
 
 # Tolerances of the verdicts. The paper's simulation is sampled (h = 0.01) and observes settling
-# at 1.01 "up to the sampling period"; ours is continuous-time with rtol = 1e-11, so a much
+# at 1.01 "up to the sampling period"; ours is continuous-time with the default rtol = 1e-12, so a much
 # stricter test is used: |t_s - T| <= SETTLING_TOL_REL * T.
 SETTLING_TOL_REL = 1e-8
 # "converges to zero with the precision of the machine epsilon": sup ||x|| over the final window
@@ -408,7 +408,7 @@ def write_readme(res, out_path, smoke, command):
         "",
         "* *t_s* is the engine's arrival time at the origin; the *event bound* is its bound on "
         "the extrapolation of the arrival event only (engine/simulation/run_result.hpp). It does "
-        "not include the integration error (rtol = 1e-11), so \\|t_s - T\\| may exceed it; "
+        "not include the integration error of t (about rtol T; default rtol 1e-12), so \\|t_s - T\\| may exceed it; "
         "the criterion above is \\|t_s - T\\| <= 1e-8 T, far stricter than the paper's "
         "sampling period h = 0.01.",
         "* *final residual* is sup \\|x(t)\\|_2 over the last 0.1 time units of the horizon; "

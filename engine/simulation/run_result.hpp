@@ -36,9 +36,11 @@ struct RunResult {
   std::string message;
 
   // Settling (arrival) time: the first time x = 0 is reached after which the state stays at the
-  // origin until the horizon; NaN if none. settling_time_error_bound is a bound on
-  // |settling_time - true arrival time| from the extrapolation of the arrival event
-  // (see simulator.hpp). arrival_times / exit_times: every arrival at and exit from the origin.
+  // origin until the horizon; NaN if none. settling_time_error_bound bounds the error of the
+  // extrapolation from the arrival event (the remaining time r/|dr/dt| at r = arrival_threshold,
+  // see simulator.hpp); the integration error of t itself comes on top (about rtol T: measured
+  // 5e-12 T at the default rtol, README's accuracy table). arrival_times / exit_times: every
+  // arrival at and exit from the origin.
   double settling_time = std::numeric_limits<double>::quiet_NaN();
   double settling_time_error_bound = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> arrival_times, exit_times;
