@@ -45,30 +45,23 @@ void report(benchmark::State& state, const ptsim::design::PrescribedTimeDesign& 
   state.counters["sdp_time_scale"] = d.sdp_time_scale;
 }
 
-void BM_DesignRandomSiso(benchmark::State& state) {
+// Full design of the pair make_pair(n), T = n.
+template <class MakePair>
+void design_benchmark(benchmark::State& state, MakePair make_pair) {
   const int n = static_cast<int>(state.range(0));
-  const auto [A, B] = random_siso(n);
-  const double T = n;
+  const auto [A, B] = make_pair(n);
   ptsim::design::PrescribedTimeDesign d;
   for (auto _ : state) {
-    d = ptsim::design::design_prescribed_time(A, B, T);
+    d = ptsim::design::design_prescribed_time(A, B, static_cast<double>(n));
     benchmark::DoNotOptimize(d.KT.data());
   }
   report(state, d);
 }
+
+void BM_DesignRandomSiso(benchmark::State& state) { design_benchmark(state, random_siso); }
 BENCHMARK(BM_DesignRandomSiso)->DenseRange(2, 10)->Unit(benchmark::kMillisecond);
 
-void BM_DesignChain(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  const auto [A, B] = chain(n);
-  const double T = n;
-  ptsim::design::PrescribedTimeDesign d;
-  for (auto _ : state) {
-    d = ptsim::design::design_prescribed_time(A, B, T);
-    benchmark::DoNotOptimize(d.KT.data());
-  }
-  report(state, d);
-}
+void BM_DesignChain(benchmark::State& state) { design_benchmark(state, chain); }
 BENCHMARK(BM_DesignChain)->DenseRange(2, 10)->Unit(benchmark::kMillisecond);
 
 // The certificate alone (what a scenario loader pays for gains read from a file).
