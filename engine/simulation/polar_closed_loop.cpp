@@ -44,17 +44,21 @@ std::vector<int> PolarClosedLoop::root_directions() const {
   return d;
 }
 
-void PolarClosedLoop::state(const double* y) {
-  const double t = time(y), rho = y[kRho];
+void PolarClosedLoop::measured_state(const double* y) {
+  const double rho = y[kRho];
   const auto n = lambda_.size();
   for (Eigen::Index i = 0; i < n; ++i) xi_[i] = N0_ * std::exp(lambda_[i] * rho) * y[kTheta + i];
   if (q1_.is_zero()) {
     xi_hat_ = xi_;
   } else {
-    q1_.value(t, q_);
+    q1_.value(time(y), q_);
     xi_hat_ = xi_ + q_;
   }
-  controller_.control(t, xi_hat_, u_);
+}
+
+void PolarClosedLoop::state(const double* y) {
+  measured_state(y);
+  controller_.control(time(y), xi_hat_, u_);
 }
 
 int PolarClosedLoop::rhs(double, const double* y, double* dy) {
@@ -91,7 +95,7 @@ int PolarClosedLoop::roots(double, const double* y, double* g) {
   for (std::size_t j = 0; j < log_eps_.size(); ++j) g[kRootEpsilon + j] = rho - log_eps_[j];
   g[numerical_zero_root()] = rho - std::log(kNumericalZero);
   if (controller_.switch_surface_count() > 0) {
-    state(y);
+    measured_state(y);  // the surfaces need x_hat only, not the control
     controller_.switch_surfaces(time(y), xi_hat_, g + first_switch_root());
   }
   return 0;

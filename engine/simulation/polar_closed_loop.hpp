@@ -55,7 +55,8 @@ class PolarClosedLoop final : public OdeSystem {
   double rho_rate(const double* y);
 
  private:
-  void state(const double* y);  // fills xi_, xi_hat_, u_ for y
+  void measured_state(const double* y);  // fills xi_, xi_hat_ for y
+  void state(const double* y);           // and u_
 
   const HomogeneousCoordinates& c_;
   control::Controller& controller_;

@@ -143,7 +143,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
   controller_->reset(c.Phi_inv * x0_measured);
   const control::FilippovSet U0 = controller_->filippov_set();
 
-  Vector xi(n), xi_m(n), u(m), q(n), x(n), xm(n);
+  Vector xi(n), xi_m(n), u(m), q(n), x(n);
   auto emit = [&](std::size_t k, const Vector& xi_v, const Vector& xi_meas, const Vector& u_v,
                   double r) {
     res.t[k] = run.sample_time(k);
@@ -316,7 +316,8 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
     const double t_now = loop_->time(y.data());
     emit_polar_samples(t_now, sigma);
     loop_->evaluate(y.data(), xi, xi_m, u);
-    run.record_x(t_now, c.Phi * xi);
+    x.noalias() = c.Phi * xi;
+    run.record_x(t_now, x);
     run.record_u(u);
     t_prev = t_now;
     sigma_prev = sigma;
