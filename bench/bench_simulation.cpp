@@ -5,6 +5,10 @@
 //    sigma span to r = 1e-12) on the nominal loop's exact sigma-dynamics written out by hand,
 //    theta' = M theta, rho' = -1, tau' = e^rho, with no controller, norm or event. The ratio
 //    NominalOscillatorRun / CvodeBaselineRotation is what the engine adds on top of CVODE.
+//  * BM_PhysicalTimeRun: the same nominal run integrated the plain way, for comparison with the
+//    regularised mode: CVODE in physical time t on x' = A x + B u_ct(x) (in the eigenbasis of
+//    G_d, pure relative error control, atol 1e-300) up to t = T (1 - 1e-12), i.e. the same
+//    r = 1e-12. Counters: steps, and the error of r at the end against the exact 1 - t/T.
 //  * BM_SettlingAccuracyVsRtol/<k>: rtol = 10^-k; counters report the settling-time error
 //    |t_s - T| / T and the worst homogeneous trajectory error against the closed form
 //    (simulation/nominal_closed_form.hpp) together with steps and right-hand-side evaluations,
@@ -18,7 +22,9 @@
 
 #include "design/paper_example.hpp"
 #include "math/dilation.hpp"
+#include "control/controller.hpp"
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/simulator.hpp"
 
@@ -96,6 +102,66 @@ void BM_CvodeBaselineRotation(benchmark::State& state) {
   state.counters["steps_per_run"] = static_cast<double>(steps) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_CvodeBaselineRotation)->Unit(benchmark::kMicrosecond);
+
+// x' = A x + B u_ct(x) in physical time, in the coordinates of the simulator (G_d diagonal).
+class PhysicalTimeLoop final : public sim::OdeSystem {
+ public:
+  PhysicalTimeLoop(const sim::HomogeneousCoordinates& c, ptsim::control::Controller& law)
+      : c_(c), law_(law), xi_(2), u_(1) {}
+  int dimension() const override { return 2; }
+  int root_count() const override { return 0; }
+  int rhs(double t, const double* y, double* dy) override {
+    xi_ << y[0], y[1];
+    law_.control(t, xi_, u_);
+    Eigen::Map<Vector>(dy, 2).noalias() = c_.A * xi_ + c_.B * u_;
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+
+ private:
+  const sim::HomogeneousCoordinates& c_;
+  ptsim::control::Controller& law_;
+  Vector xi_, u_;
+};
+
+void BM_PhysicalTimeRun(benchmark::State& state) {
+  const auto d = ptsim::design::paper_oscillator_design(1.0);
+  const auto c = sim::HomogeneousCoordinates::from_design(d);
+  ptsim::control::ControllerOptions options;
+  options.kind = ptsim::control::ControllerKind::ct;
+  auto law = ptsim::control::make_controller(options, c.gains);
+  PhysicalTimeLoop system(c, *law);
+  sim::CvodeSettings settings;
+  settings.rtol = sim::IntegratorSettings{}.rtol;
+  settings.atol.assign(2, 1e-300);
+  sim::CvodeIntegrator integrator(system, settings);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  const Vector xi0 = c.Phi_inv * x0;
+  const double t_end = 1.0 - 1e-12;
+  double r_error = 0;
+  long steps = 0;
+  bool failed = false;
+  for (auto _ : state) {
+    law->reset(xi0);
+    integrator.reset(0.0, xi0);
+    const long before = integrator.steps();
+    while (integrator.s() < t_end)
+      if (integrator.step(t_end) == sim::CvodeIntegrator::Outcome::failure) {
+        failed = true;
+        break;
+      }
+    steps = integrator.steps() - before;
+    Vector u(1);
+    law->control(integrator.s(), integrator.y(), u);
+    r_error = std::abs(law->last_normalized_norm() - (1.0 - integrator.s())) / (1.0 - integrator.s());
+    benchmark::DoNotOptimize(integrator.y().data());
+  }
+  state.counters["steps"] = static_cast<double>(steps);
+  state.counters["relative_r_error_at_end"] = r_error;
+  state.counters["failed"] = failed ? 1.0 : 0.0;
+}
+BENCHMARK(BM_PhysicalTimeRun)->Unit(benchmark::kMicrosecond);
 
 void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   auto spec = nominal_spec();
