@@ -85,8 +85,8 @@ Dilation::Dilation(const Matrix& generator) : generator_(generator) {
   max_re_ = lambda.real().maxCoeff();
   if (!(min_re_ > 0.0)) {
     std::ostringstream msg;
-    msg << "G_d: expected an anti-Hurwitz matrix (every eigenvalue with positive real part) so that "
-           "exp(s G_d) is a dilation, got eigenvalue "
+    msg << "G_d: expected an anti-Hurwitz matrix (every eigenvalue with positive real part) so "
+           "that exp(s G_d) is a dilation, got eigenvalue "
         << format_complex(lambda(worst));
     throw InputError(msg.str());
   }

@@ -48,14 +48,16 @@ constexpr double kBracketWidening = 1e-6;
 // 0) fixes the bracket, every later evaluation moves one end of it (f > 0: the root is to the
 // right), and a Newton step that leaves the bracket (non-finite, or from a slope that is not in
 // [-beta, -alpha] because of rounding) is replaced by bisection.
-// `eval(s, f, fp)` evaluates f and f' at s; it returns false if f cannot be evaluated (the result
-// is then flagged not converged).
+// `eval(s, f, step)` evaluates f at s and the Newton step -f/f'; it returns false if f cannot be
+// evaluated (the result is then flagged not converged). The step is returned instead of f' because
+// it is f q / r: q / r can be divided while ln q is being computed, which takes two dependent
+// divisions off each iteration's critical path (exp -> q -> ln q -> step -> next s).
 template <class Eval>
 inline NormResult safeguarded_newton(double s, double alpha, double beta, Eval&& eval) {
   NormResult res;
   res.iterations = 1;
-  double f, fp;
-  if (eval(s, f, fp)) {
+  double f, step;
+  if (eval(s, f, step)) {
     const double a = f / beta, b = f / alpha;  // same sign as f, |a| <= |b|
     double lo = s + std::min(a, b) - kBracketWidening * std::abs(b);
     double hi = s + std::max(a, b) + kBracketWidening * std::abs(b);
@@ -64,7 +66,7 @@ inline NormResult safeguarded_newton(double s, double alpha, double beta, Eval&&
         res.converged = true;
         break;
       }
-      double next = s - f / fp;
+      double next = s + step;
       if (!(next >= lo && next <= hi)) next = 0.5 * (lo + hi);  // also for NaN
       const double ds = next - s;
       s = next;
@@ -76,7 +78,7 @@ inline NormResult safeguarded_newton(double s, double alpha, double beta, Eval&&
       }
       if (res.iterations >= HomogeneousNorm::kMaxIterations) break;
       ++res.iterations;
-      if (!eval(s, f, fp)) break;
+      if (!eval(s, f, step)) break;
       if (f > 0.0) {
         lo = s;
       } else if (f < 0.0) {
@@ -91,11 +93,12 @@ inline NormResult safeguarded_newton(double s, double alpha, double beta, Eval&&
 
 // Fast path, in the eigenbasis: z(s) = d(-s)x = V u(s) with
 //   u_i(s) = yh_i E_i(s),  E_i(s) = e^{c - lambda_i s},  c = e ln 2,  yh = V^{-1} xh,
-//   q = ||z||^2 = u^T P_eig u,  r = z^T P G_d z = u^T P_eig Lambda u = sum_j lambda_j u_j (P_eig u)_j,
+//   q = ||z||^2 = u^T P_eig u,
+//   r = z^T P G_d z = u^T P_eig Lambda u = sum_j lambda_j u_j (P_eig u)_j,
 // so one n x n product per iterate gives both f = ln(q)/2 and f' = -r/q, for n exponentials (one
-// for an integer spectrum, below) and one logarithm per iterate. (Updating E multiplicatively by Taylor polynomials of e^{-lambda ds}
-// after small steps, or ln q by its series near q = 1, was measured: no faster than libm's
-// exp/log on x86-64 without FMA, so it is not done.)
+// for an integer spectrum, below) and one logarithm per iterate. (Updating E multiplicatively by
+// Taylor polynomials of e^{-lambda ds} after small steps, or ln q by its series near q = 1, was
+// measured: no faster than libm's exp/log on x86-64 without FMA, so it is not done.)
 struct FastData {
   int n;
   const double* lambda;  // eigenvalues of G_d
@@ -138,8 +141,9 @@ inline void quadratic_forms(int n, const double* P_eig, const double* lambda, co
 // so the n logs are not cached, and kept out of line so that the direct form inlines into the
 // Newton loop.
 template <int N>
-[[gnu::noinline, gnu::cold]] bool eval_log_domain(const FastData& d, const double* y, double c, double s, double* u, double& f,
-                     double& fp) {
+[[gnu::noinline, gnu::cold]] bool eval_log_domain(const FastData& d, const double* y, double c,
+                                                  double s, double* u, double& f,
+                                                  double& step) {
   const int n = N > 0 ? N : d.n;
   double m = -kInf;
   for (int i = 0; i < n; ++i) {
@@ -152,8 +156,8 @@ template <int N>
   quadratic_forms<N>(n, d.P_eig, d.lambda, u, q, r);
   if (!normal_positive(q)) return false;
   f = m + 0.5 * std::log(q);
-  fp = -r / q;
-  return std::isfinite(f) && std::isfinite(fp);
+  step = f * (q / r);
+  return std::isfinite(f);
 }
 
 // One call of the fast path. N > 0: compile-time size (loops unroll, work arrays on the stack);
@@ -201,7 +205,7 @@ NormResult solve_fast(const FastData& d, const double* x, double warm_start_log,
 
   // Forced inline: called from two places in safeguarded_newton, and an out-of-line call would
   // keep u in memory and reload every captured value (measured: ~20% of the instructions).
-  const auto eval = [&](double s, double& f, double& fp) __attribute__((always_inline)) {
+  const auto eval = [&](double s, double& f, double& step) __attribute__((always_inline)) {
     if (s == 0.0) {  // cold start: every factor is e^c (1 for unscaled x)
       const double ec = c == 0.0 ? 1.0 : std::exp(c);
       for (int i = 0; i < n; ++i) u[i] = y[i] * ec;
@@ -216,11 +220,12 @@ NormResult solve_fast(const FastData& d, const double* x, double warm_start_log,
     double q, r;
     quadratic_forms<N>(n, d.P_eig, d.lambda, u, q, r);
     if (normal_positive(q)) {
+      const double ratio = q / r;  // 1 / |f'|, independent of the logarithm
       f = 0.5 * std::log(q);
-      fp = -r / q;
+      step = f * ratio;
       return true;
     }
-    return eval_log_domain<N>(d, y, c, s, u, f, fp);  // some u_i over- or underflowed
+    return eval_log_domain<N>(d, y, c, s, u, f, step);  // some u_i over- or underflowed
   };
   const double s0 = std::isfinite(warm_start_log) ? warm_start_log : 0.0;
   res = safeguarded_newton(s0, d.alpha, d.beta, eval);
@@ -282,7 +287,8 @@ HomogeneousNorm::HomogeneousNorm(Dilation dilation, const Matrix& P)
     for (Eigen::Index i = 0; i < lambda.size() && integer; ++i) {
       const double m = std::round(lambda(i) / lmin);
       powers(i) = static_cast<int>(m);
-      integer = m >= 1 && m <= kMaxPower && std::abs(lambda(i) - m * lmin) <= kPowerSnap * lambda(i);
+      integer =
+          m >= 1 && m <= kMaxPower && std::abs(lambda(i) - m * lmin) <= kPowerSnap * lambda(i);
     }
     if (integer) powers_ = std::move(powers);
   }
@@ -344,7 +350,7 @@ NormResult HomogeneousNorm::solve(const Eigen::Ref<const Vector>& x, double warm
   log_scale = c;
   for (Eigen::Index i = 0; i < n; ++i) y_(i) = scale(x(i));
   const double s0 = std::isfinite(warm_start_log) ? warm_start_log : 0.0;
-  return safeguarded_newton(s0, alpha_, beta_, [&](double s, double& f, double& fp) {
+  return safeguarded_newton(s0, alpha_, beta_, [&](double s, double& f, double& step) {
     const double mu = general_propagator(dilation_, s, d_);
     z_.noalias() = d_ * y_;  // z = e^{s mu - c} d(-s) x
     w_.noalias() = P_ * z_;
@@ -353,8 +359,8 @@ NormResult HomogeneousNorm::solve(const Eigen::Ref<const Vector>& x, double warm
     const double r = z_.dot(w_);
     if (!normal_positive(q)) return false;
     f = c - s * mu + 0.5 * std::log(q);
-    fp = -r / q;
-    return std::isfinite(f) && std::isfinite(fp);
+    step = f * (q / r);
+    return std::isfinite(f);
   });
 }
 
@@ -411,7 +417,8 @@ NormResult HomogeneousNorm::gradient(const Eigen::Ref<const Vector>& x, Eigen::R
   }
   const double s = res.log_value;
   if (dilation_.diagonalizable()) {
-    // Eq. hom_norm_der in the eigenbasis, with z = V u, w = P_eig u, d(-s) = V e^{-Lambda s} V^{-1}:
+    // Eq. hom_norm_der in the eigenbasis, with z = V u, w = P_eig u and
+    // d(-s) = V e^{-Lambda s} V^{-1}:
     //   d^T(-s) P z = V^{-T} (e^{-Lambda s} w),   z^T P G_d z = sum_j lambda_j u_j w_j,
     //   grad = V^{-T} v,   v_j = e^{s (1 - lambda_j)} w_j / (z^T P G_d z),
     // where ||x||_d e^{-lambda_j s} = e^{s(1 - lambda_j)} is formed as one exponential.

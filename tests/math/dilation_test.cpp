@@ -13,69 +13,25 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <unsupported/Eigen/MatrixFunctions>
 
-// ---------------------------------------------------------------------------------------------
-// Allocation counter for the "no allocation on the fast path" contract. Eigen allocates through
-// std::malloc (inlined into the library code) and operator new ends in malloc as well, so counting
-// malloc/calloc/realloc is a complete check. We interpose them in this executable and forward to
-// glibc's entry points. Shared with homogeneous_norm_test.cpp (same executable). Sanitizer builds
-// provide their own allocator, so the check is skipped there.
-#if defined(__SANITIZE_ADDRESS__)
-#define PTSIM_COUNT_ALLOCATIONS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define PTSIM_COUNT_ALLOCATIONS 0
-#endif
-#endif
-#if !defined(PTSIM_COUNT_ALLOCATIONS) && defined(__GLIBC__)
-#define PTSIM_COUNT_ALLOCATIONS 1
-#endif
-#ifndef PTSIM_COUNT_ALLOCATIONS
-#define PTSIM_COUNT_ALLOCATIONS 0
-#endif
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-#if PTSIM_COUNT_ALLOCATIONS
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* malloc(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t count, std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  return __libc_calloc(count, n);
-}
-void* realloc(void* p, std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  return __libc_realloc(p, n);
-}
-}
-#endif
+// The shared allocation counter (it defines malloc, so exactly one source file of math_tests
+// includes it: this one; homogeneous_norm_test.cpp reaches it through the functions below).
+#include "../support/allocation_counter.hpp"
 
 namespace ptsim::test {
-bool allocation_counting_available() { return PTSIM_COUNT_ALLOCATIONS != 0; }
-void start_counting_allocations() {
-  g_allocations.store(0);
-  g_counting.store(true);
+bool allocation_counting_available() {
+#ifdef PTSIM_NO_MALLOC_COUNTER
+  return false;
+#else
+  return true;
+#endif
 }
-long stop_counting_allocations() {
-  g_counting.store(false);
-  return g_allocations.load();
-}
+void start_counting_allocations() { ptsim::testing::start_counting(); }
+long stop_counting_allocations() { return ptsim::testing::stop_counting(); }
 }  // namespace ptsim::test
-// ---------------------------------------------------------------------------------------------
 
 namespace ptsim::math {
 namespace {
@@ -229,28 +185,17 @@ TEST(Dilation, ApplyMatchesMatrixOnBothPaths) {
   }
 }
 
-TEST(Dilation, AllocationCounterSeesEigenAllocations) {
-  // Self-test of the instrument, so that a count of 0 below is not vacuous.
-  if (!test::allocation_counting_available()) GTEST_SKIP() << "allocation counting unavailable";
-  test::start_counting_allocations();
-  Vector v(7);
-  v.setZero();
-  const long allocations = test::stop_counting_allocations();
-  EXPECT_GE(allocations, 1);
-  EXPECT_EQ(v.sum(), 0.0);
-}
-
 TEST(Dilation, FastPathDoesNotAllocate) {
-  if (!test::allocation_counting_available()) GTEST_SKIP() << "allocation counting unavailable";
+  PTSIM_REQUIRE_COUNTER();
   const Dilation d(design_like5());
   ASSERT_TRUE(d.diagonalizable());
   const Vector x = Vector::LinSpaced(5, -1.0, 1.0);
   Vector out(5);
   Matrix M(5, 5);
-  test::start_counting_allocations();
+  ptsim::testing::start_counting();
   d.apply(0.7, x, out);
   d.matrix(-0.4, M);
-  const long allocations = test::stop_counting_allocations();
+  const long allocations = ptsim::testing::stop_counting();
   EXPECT_EQ(allocations, 0);
   EXPECT_TRUE(out.allFinite() && M.allFinite());
 }

@@ -28,7 +28,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
-namespace ptsim::test {  // defined in dilation_test.cpp (same executable)
+namespace ptsim::test {  // dilation_test.cpp, over tests/support/allocation_counter.hpp
 bool allocation_counting_available();
 void start_counting_allocations();
 long stop_counting_allocations();
@@ -120,6 +120,40 @@ Case similarity3() {
   Q << 2.0, 0.5, 0.2, 0.5, 1.0, -0.3, 0.2, -0.3, 1.5;
   Case c{"Similarity3", G, lyapunov_weight(G, Q), {}};
   const MatrixLD TL = T.cast<LD>(), PL = c.P.cast<LD>();
+  const VectorLD lL = lambda.cast<LD>();
+  c.log_norm_ld = [TL, lL, PL](LD s, const Vector& x) {
+    return log_norm_eigenbasis_ld(TL, lL, PL, s, x);
+  };
+  return c;
+}
+
+Case non_integer3() {
+  // As similarity3, with a spectrum that is not an integer multiple of its minimum, so the fast
+  // path takes one exponential per eigenvalue.
+  const Matrix T = basis3();
+  const Vector lambda = Eigen::Vector3d(2.5, 1.3, 0.7);
+  const Matrix G = T * lambda.asDiagonal() * T.inverse();
+  Matrix Q(3, 3);
+  Q << 1.0, 0.3, -0.2, 0.3, 2.0, 0.4, -0.2, 0.4, 1.2;
+  Case c{"NonInteger3", G, lyapunov_weight(G, Q), {}};
+  const MatrixLD TL = T.cast<LD>(), PL = c.P.cast<LD>();
+  const VectorLD lL = lambda.cast<LD>();
+  c.log_norm_ld = [TL, lL, PL](LD s, const Vector& x) {
+    return log_norm_eigenbasis_ld(TL, lL, PL, s, x);
+  };
+  return c;
+}
+
+Case chain4() {
+  // G_d = diag(4, 3, 2, 1), the dilation of a chain of four integrators; P from a Lyapunov
+  // equation with Q_ij = 0.5^{|i-j|} (full P). n = 4 is the largest compile-time size.
+  const Vector lambda = Eigen::Vector4d(4.0, 3.0, 2.0, 1.0);
+  const Matrix G = lambda.asDiagonal();
+  Matrix Q(4, 4);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) Q(i, j) = std::pow(0.5, std::abs(i - j));
+  Case c{"Chain4", G, lyapunov_weight(G, Q), {}};
+  const MatrixLD TL = MatrixLD::Identity(4, 4), PL = c.P.cast<LD>();
   const VectorLD lL = lambda.cast<LD>();
   c.log_norm_ld = [TL, lL, PL](LD s, const Vector& x) {
     return log_norm_eigenbasis_ld(TL, lL, PL, s, x);
@@ -388,7 +422,14 @@ TEST_P(HomogeneousNormCase, ExtremeMagnitudes) {
       const NormResult r = norm.evaluate(x);
       ASSERT_TRUE(r.converged) << c.name << " |x| = " << mag;
       EXPECT_TRUE(std::isfinite(r.log_value));
-      EXPECT_TRUE(std::isfinite(r.value) && r.value > 0) << c.name << " |x| = " << mag;
+      // ||x||_d itself is representable when |s_x| < 709 (always for eigenvalues >= 1); for
+      // NonInteger3 (lambda_min = 0.7) ||1e300 u||_d ~ 1e300^{1/0.7} is not, and value is inf
+      // as documented, while log_value stays exact.
+      if (std::abs(r.log_value) < 709) {
+        EXPECT_TRUE(std::isfinite(r.value) && r.value > 0) << c.name << " |x| = " << mag;
+      } else {
+        EXPECT_EQ(r.value, r.log_value > 0 ? std::numeric_limits<double>::infinity() : 0.0);
+      }
       // Homogeneity at the extreme magnitude: ln||d(t)x||_d = t + ln||x||_d. (t is kept
       // moderate: for |t| ~ |s_x| some entries of d(t)x would leave the double range, so that
       // d(t)x would no longer be represented and the identity could not hold for the stored
@@ -463,7 +504,8 @@ TEST_P(HomogeneousNormCase, ProjectionLiesOnUnitSphere) {
 
 INSTANTIATE_TEST_SUITE_P(Generators, HomogeneousNormCase,
                          ::testing::Values(paper_oscillator(), diagonal_identity(), similarity3(),
-                                           design_like5(), jordan(), rotation(), scalar()),
+                                           non_integer3(), chain4(), design_like5(), jordan(),
+                                           rotation(), scalar()),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            return info.param.name;
                          });
@@ -527,9 +569,9 @@ TEST(HomogeneousNorm, ConvergesWithinFewIterationsCold) {
 TEST(HomogeneousNorm, SubnormalAndHugeComponents) {
   const HomogeneousNorm norm(Dilation(mat2(2, 0, 0, 1)), mat2(1, -2, -2, 5.5).inverse());
   const Case c = paper_oscillator();
-  for (const Vector& x : {Vector(Eigen::Vector2d(4e-320, 0.0)), Vector(Eigen::Vector2d(0.0, 1e-310)),
-                          Vector(Eigen::Vector2d(1e300, -1e-300)),
-                          Vector(Eigen::Vector2d(1e-300, 1e300))}) {
+  for (const Vector& x :
+       {Vector(Eigen::Vector2d(4e-320, 0.0)), Vector(Eigen::Vector2d(0.0, 1e-310)),
+        Vector(Eigen::Vector2d(1e300, -1e-300)), Vector(Eigen::Vector2d(1e-300, 1e300))}) {
     const NormResult r = norm.evaluate(x);
     ASSERT_TRUE(r.converged) << x.transpose();
     // Subnormal inputs carry only a few significant bits themselves, but the reference uses the
