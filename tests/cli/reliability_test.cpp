@@ -1,0 +1,161 @@
+// Reliability of `ptsim run` as a process (issue: reliability): every malformed scenario of the
+// corpus exits with 2 and one message naming the file; solver failures are statuses and the exit
+// code says how many runs failed; an interrupted or killed run keeps every completed run.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "run_process.hpp"
+
+using ptsim::testing::run_process;
+using ::testing::HasSubstr;
+
+namespace {
+
+const std::string kExe = PTSIM_EXE;
+const std::string kSource = PTSIM_SOURCE_DIR;
+
+std::string temp_path(const std::string& name) {
+  return "/tmp/ptsim_reliability_" + std::to_string(::getpid()) + "_" + name;
+}
+
+TEST(Reliability, EveryMalformedScenarioExitsWithTwoAndOneMessageNamingTheFile) {
+  std::size_t count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(kSource + "/tests/data/bad")) {
+    const std::string path = entry.path().string();
+    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("bad.h5"));
+    EXPECT_EQ(r.exit_code, 2) << path << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(path + ":")) << path;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << path << "\n" << r.err;
+    EXPECT_EQ(r.out, "") << path;
+    ++count;
+  }
+  EXPECT_GE(count, 30u);
+}
+
+// A scenario that designs from an uncontrollable pair: exit 2, the file and the rank in the message.
+TEST(Reliability, UncontrollablePlantInAScenarioIsBadInput) {
+  const std::string path = temp_path("uncontrollable.yaml");
+  std::ofstream(path) << "plant:\n  A: [[1, 0], [0, 2]]\n  B: [[1], [0]]\ninitial_states:\n  - [1, 1]\n";
+  const auto r = run_process(kExe + " run " + path + " -o " + temp_path("u.h5"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(path + ": design:"));
+  EXPECT_THAT(r.err, HasSubstr("uncontrollable"));
+  std::remove(path.c_str());
+}
+
+// max_steps too small: every run records solver_failure with the reason, all runs are still
+// written, and the exit code is 1 with the count of failed runs.
+TEST(Reliability, SolverFailuresAreStatusesAndTheExitCodeCountsThem) {
+  const std::string path = temp_path("max_steps.yaml");
+  std::ofstream(path) << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n"
+                         "initial_states:\n  - [0.2, 0]\n  - [0.7, 0]\n"
+                         "integrator:\n  max_steps: 5\n";
+  const std::string out = temp_path("max_steps.h5");
+  const auto r = run_process(kExe + " run " + path + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.out, HasSubstr("run 0: x0 = [0.2, 0]  solver_failure"));
+  EXPECT_THAT(r.out, HasSubstr("max_steps (5) reached"));
+  EXPECT_THAT(r.out, HasSubstr("run 1: x0 = [0.7, 0]  solver_failure"));
+  EXPECT_THAT(r.err, HasSubstr("2 of 2 runs failed"));
+  const auto dump = run_process("h5dump -A -g /runs/1 " + out);
+  EXPECT_EQ(dump.exit_code, 0) << dump.err;
+  EXPECT_THAT(dump.out, HasSubstr("solver_failure"));
+  std::remove(path.c_str());
+  std::remove(out.c_str());
+}
+
+// A long scenario (noisy runs: each ~200 re-initialisations) run as a child process.
+pid_t start_long_run(const std::string& scenario, const std::string& out) {
+  std::ofstream s(scenario);
+  s << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n"
+       "noise:\n  kind: random\n  amplitude: 0.01\n  period: 0.001\n"
+       "horizon: 2.0\ninitial_states:\n";
+  for (int i = 0; i < 400; ++i) s << "  - [" << 0.1 + 0.01 * i << ", 0]\n";
+  s.close();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    execl(kExe.c_str(), kExe.c_str(), "run", scenario.c_str(), "-o", out.c_str(), "--quiet",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+// Runs completed so far, read with h5dump (an independent reader; HDF5 file locking is off so
+// that a file a killed writer left open can be read).
+long completed_runs(const std::string& out) {
+  const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE h5dump -H -d /summary " + out);
+  if (r.exit_code != 0) return -1;
+  const auto pos = r.out.find("DATASPACE  SIMPLE { ( ");
+  if (pos == std::string::npos) return -1;
+  return std::stol(r.out.substr(pos + 22));
+}
+
+void kill_after_some_runs(int signal_number, long* runs_at_kill, int* exit_status,
+                          const std::string& out) {
+  const std::string scenario = temp_path("long_" + std::to_string(signal_number) + ".yaml");
+  const pid_t pid = start_long_run(scenario, out);
+  ASSERT_GT(pid, 0);
+  // Wait until at least 3 runs are in the file (bounded: 60 s), then signal.
+  long n = -1;
+  for (int i = 0; i < 600 && n < 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    n = completed_runs(out);
+  }
+  ASSERT_GE(n, 3) << "the child did not write runs in time";
+  ::kill(pid, signal_number);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  *exit_status = status;
+  *runs_at_kill = n;
+  std::remove(scenario.c_str());
+}
+
+// SIGTERM: the current run finishes, the file is closed, exit code 1, fewer than all runs, and
+// every written run is complete (its group has the samples and a status).
+TEST(Reliability, SigtermStopsAfterTheCurrentRunWithEverythingWritten) {
+  const std::string out = temp_path("term.h5");
+  long before = 0;
+  int status = 0;
+  kill_after_some_runs(SIGTERM, &before, &status, out);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const long after = completed_runs(out);
+  EXPECT_GE(after, before);
+  EXPECT_LT(after, 400);
+  const auto last = run_process("h5dump -A -g /runs/" + std::to_string(after - 1) + " " + out);
+  EXPECT_EQ(last.exit_code, 0) << last.err;
+  EXPECT_THAT(last.out, HasSubstr("not_settled"));
+  std::remove(out.c_str());
+}
+
+// SIGKILL: no chance to clean up; the file still opens and holds every run completed before.
+TEST(Reliability, SigkillLeavesAReadableFileWithEveryCompletedRun) {
+  const std::string out = temp_path("kill.h5");
+  long before = 0;
+  int status = 0;
+  kill_after_some_runs(SIGKILL, &before, &status, out);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const long after = completed_runs(out);
+  EXPECT_GE(after, before);
+  const auto dump = run_process("HDF5_USE_FILE_LOCKING=FALSE h5dump -A -g /runs/" +
+                                std::to_string(before - 1) + " " + out);
+  EXPECT_EQ(dump.exit_code, 0) << dump.err;
+  EXPECT_THAT(dump.out, HasSubstr("final_residual"));
+  std::remove(out.c_str());
+}
+
+}  // namespace
