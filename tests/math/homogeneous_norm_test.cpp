@@ -286,7 +286,7 @@ TEST_P(HomogeneousNormCase, AgreesWithBisectionOnMatrixExponential) {
     const double ref = reference_log_norm_expm(c.G, c.P, x);
     // Both sides solve ln||d(-s)x|| = 0 with f evaluated to a few eps * kappa (kappa ~ 10: the
     // conditioning of the quadratic form in the eigenbasis and of the Pade exponential); the
-    // root moves by that / alpha (alpha >= 0.3 here): <= 1e-14. Newton stops at |ds| <= 1e-14 and
+    // root moves by that / alpha (alpha >= 0.35 here): <= 1e-14. Newton stops at |ds| <= 1e-14 and
     // the bisection at one ulp. 1e-12 on s_x (= relative error of ||x||_d) has a 50x margin.
     EXPECT_NEAR(r.log_value, ref, 1e-12) << c.name << " x = " << x.transpose();
     EXPECT_NEAR(r.value, std::exp(ref), 1e-12 * std::exp(ref));
@@ -318,9 +318,10 @@ TEST_P(HomogeneousNormCase, Homogeneity) {
       const NormResult rx = norm.evaluate(x), ry = norm.evaluate(y);
       ASSERT_TRUE(rx.converged && ry.converged);
       // Forming d(t)x in double costs its weakest eigen-components a relative error up to
-      // ~ cond(V) n eps e^{|t| (lambda_max - lambda_min)} (they sit next to components e^{|t| gap}
-      // larger): 10 * 5 * 2.2e-16 * e^4 ~ 6e-14 here (measured up to 2.8e-13 at |t| = 3). That
-      // moves s by at most that / alpha; each norm adds its 1e-14 tolerance: bound 1e-12.
+      // ~ cond(V) n eps e^{|t| (lambda_max - lambda_min)} when V mixes them with components
+      // e^{|t| gap} larger: cond(V) <= 4.1, gap <= 2 where V != I, so <= 4 * 5 * 2.2e-16 * e^4
+      // ~ 2.4e-13 (measured up to 1.2e-14 at |t| = 2, 2.8e-13 at |t| = 3). That moves s by at
+      // most that / alpha (alpha >= 0.35); each norm adds its 1e-14 tolerance: bound 1e-12.
       EXPECT_NEAR(ry.log_value, t + rx.log_value, 1e-12) << c.name << " t = " << t;
     }
 }
@@ -438,12 +439,14 @@ TEST_P(HomogeneousNormCase, ExtremeMagnitudes) {
         d.apply(t, x, xt);
         const NormResult rt = norm.evaluate(xt);
         ASSERT_TRUE(rt.converged);
-        // |s_x| is up to ~700: the 4 ulp(s) floor of the stopping rule is 4.5e-13 there, and
-        // d(t)x has a relative error ~ cond(V) n eps: bound 1e-11.
+        // |s_x| is up to ~1000 (NonInteger3: ln(1e300)/0.7): the 4 ulp(s) floor of the stopping
+        // rule is 4.5e-13 there, the rounding of lambda_i s in the exponents ~1e-13, and d(t)x
+        // has a relative error ~ cond(V) n eps e^{2 gap}: bound 1e-11 (measured <= 8e-13).
         EXPECT_NEAR(rt.log_value, t + r.log_value, 1e-11) << c.name << " |x| = " << mag;
       }
       if (c.log_norm_ld) {
-        // Against the long-double closed form (no overflow there): same error budget.
+        // Against the long-double closed form (no overflow there): the same budget without the
+        // d(t)x term.
         EXPECT_NEAR(r.log_value, reference_log_norm_ld(c, x), 1e-11)
             << c.name << " |x| = " << mag;
       }
@@ -488,8 +491,8 @@ TEST_P(HomogeneousNormCase, ProjectionLiesOnUnitSphere) {
   for (const Vector& x : sample_points(n, 10, 19)) {
     const NormResult r = norm.projection(x, p);
     ASSERT_TRUE(r.converged);
-    // ||pi(x)|| = e^{f(s)} with |s - s_x| <= 1e-14 and |f'| <= beta (<= 3 here), plus rounding:
-    // bound 1e-13.
+    // ||pi(x)|| = e^{f(s)} with |s - s_x| <= 1e-14 and |f'| <= beta (<= 4.1 here): 4.1e-14, plus
+    // rounding: bound 1e-13.
     EXPECT_NEAR(weighted_norm(c.P, p), 1.0, 1e-13) << c.name;
     // pi(x) = d(-s_x) x (same point as the dilation applied directly, up to rounding).
     d.apply(-r.log_value, x, ref);
@@ -575,7 +578,8 @@ TEST(HomogeneousNorm, SubnormalAndHugeComponents) {
     const NormResult r = norm.evaluate(x);
     ASSERT_TRUE(r.converged) << x.transpose();
     // Subnormal inputs carry only a few significant bits themselves, but the reference uses the
-    // same (exact) input: |s_x| <= ~740 gives a 4 ulp floor ~4.5e-13; bound 1e-11 as above.
+    // same (exact) input: |s_x| <= ~740 gives a 4 ulp floor ~4.5e-13 (and the exponents' rounding
+    // ~1e-13); bound 1e-11 as above.
     EXPECT_NEAR(r.log_value, reference_log_norm_ld(c, x), 1e-11) << x.transpose();
   }
 }
