@@ -370,20 +370,26 @@ NormResult HomogeneousNorm::evaluate(const Eigen::Ref<const Vector>& x,
   return solve(x, warm_start_log, log_scale);
 }
 
-NormResult HomogeneousNorm::projection(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
-                                       double warm_start_log) const {
+NormResult HomogeneousNorm::solve_for_output(const char* who, const Eigen::Ref<const Vector>& x,
+                                             Eigen::Ref<Vector> out, double warm_start_log,
+                                             double& log_scale) const {
   const Eigen::Index n = dilation_.dimension();
   if (out.size() != n) {
     std::ostringstream msg;
-    msg << "HomogeneousNorm::projection: expected out of size " << n << ", got " << out.size();
+    msg << "HomogeneousNorm::" << who << ": expected out of size " << n << ", got " << out.size();
     throw InputError(msg.str());
   }
+  const NormResult res = solve(x, warm_start_log, log_scale);
+  if (!std::isfinite(res.log_value)) out.setConstant(kNaN);
+  return res;
+}
+
+NormResult HomogeneousNorm::projection(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
+                                       double warm_start_log) const {
+  const Eigen::Index n = dilation_.dimension();
   double c;
-  const NormResult res = solve(x, warm_start_log, c);
-  if (!std::isfinite(res.log_value)) {  // x = 0 or non-finite x: pi(x) is undefined
-    out.setConstant(kNaN);
-    return res;
-  }
+  const NormResult res = solve_for_output("projection", x, out, warm_start_log, c);
+  if (!std::isfinite(res.log_value)) return res;  // x = 0 or non-finite x: pi(x) is undefined
   const double s = res.log_value;
   if (dilation_.diagonalizable()) {
     // pi(x) = z(s) = V u(s).
@@ -404,17 +410,9 @@ NormResult HomogeneousNorm::projection(const Eigen::Ref<const Vector>& x, Eigen:
 NormResult HomogeneousNorm::gradient(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
                                      double warm_start_log) const {
   const Eigen::Index n = dilation_.dimension();
-  if (out.size() != n) {
-    std::ostringstream msg;
-    msg << "HomogeneousNorm::gradient: expected out of size " << n << ", got " << out.size();
-    throw InputError(msg.str());
-  }
   double c;
-  const NormResult res = solve(x, warm_start_log, c);
-  if (!std::isfinite(res.log_value)) {  // x = 0 or non-finite x: no gradient
-    out.setConstant(kNaN);
-    return res;
-  }
+  const NormResult res = solve_for_output("gradient", x, out, warm_start_log, c);
+  if (!std::isfinite(res.log_value)) return res;  // x = 0 or non-finite x: no gradient
   const double s = res.log_value;
   if (dilation_.diagonalizable()) {
     // Eq. hom_norm_der in the eigenbasis, with z = V u, w = P_eig u and

@@ -77,6 +77,11 @@ class HomogeneousNorm {
   // x 2^{-e}) and e ln 2 in `log_scale`, for projection() and gradient().
   NormResult solve(const Eigen::Ref<const Vector>& x, double warm_start_log,
                    double& log_scale) const;
+  // solve() for projection() and gradient() (`who`): checks the size of `out`, and fills it with
+  // NaN when the result is not finite (x = 0 or a non-finite x).
+  NormResult solve_for_output(const char* who, const Eigen::Ref<const Vector>& x,
+                              Eigen::Ref<Vector> out, double warm_start_log,
+                              double& log_scale) const;
 
   // Precomputed: P in the eigenbasis (V^T P V) for the fast path (z^T P G_d z = u^T P_eig Lambda u
   // is formed from the same product P_eig u), and P G_d for the general path.
