@@ -356,6 +356,17 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
       finished = true;
       break;
     }
+    // The known time first: handling an arrival may move t past it (leaving the origin), and t must
+    // never be snapped back afterwards.
+    if (found[PolarClosedLoop::kRootStop] > 0) {
+      loop_->set_time(y.data(), loop_->stop_time());  // a known time: snap t onto it
+      if (loop_->stop_time() >= spec_.horizon) {
+        emit_polar_samples(spec_.horizon, sigma);
+        res.status = RunStatus::not_settled;
+        finished = true;
+        break;
+      }
+    }
     if (found[PolarClosedLoop::kRootArrival] < 0) {
       // Arrival: extrapolate the remaining time with the rate at the event (simulator.hpp).
       const double rate = loop_->rho_rate(y.data());  // d rho/dt = (dr/dt)/r
@@ -381,15 +392,6 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
       leave_origin(t_e);
       emit_origin_until(loop_->time(y.data()));
       t_prev = loop_->time(y.data());
-    }
-    if (found[PolarClosedLoop::kRootStop] > 0) {
-      loop_->set_time(y.data(), loop_->stop_time());  // a known time: snap t onto it
-      if (loop_->stop_time() >= spec_.horizon) {
-        emit_polar_samples(spec_.horizon, sigma);
-        res.status = RunStatus::not_settled;
-        finished = true;
-        break;
-      }
     }
     loop_->set_stop_time(next_known_time(loop_->time(y.data())));
     normalise(y);
