@@ -54,11 +54,11 @@ std::shared_ptr<RunCommandOptions> add_run_command(CLI::App& app) {
 int run_run_command(const RunCommandOptions& options) {
   scenario::Scenario sc;
   simulation::ClosedLoopSpec spec;
-  std::unique_ptr<simulation::Simulator> simulator;
+  std::unique_ptr<simulation::RunSimulator> simulator;
   try {
     sc = scenario::load_scenario_file(options.scenario);
     spec = scenario::closed_loop_spec(sc);
-    simulator = std::make_unique<simulation::Simulator>(spec);
+    simulator = simulation::make_simulator(spec);
   } catch (const math::InputError& e) {
     std::cerr << "ptsim run: " << e.what() << "\n";
     return kExitBadInput;

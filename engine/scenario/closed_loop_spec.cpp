@@ -26,6 +26,8 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   spec.noise = s.noise;
   spec.integrator = s.integrator;
   spec.output = s.output;
+  spec.delay = s.delay;
+  spec.sampling = s.sampling;
   spec.horizon = s.horizon;
   return spec;
 }

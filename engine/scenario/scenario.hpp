@@ -32,6 +32,8 @@ struct Scenario {
   simulation::NoiseSettings noise;
   simulation::IntegratorSettings integrator;
   simulation::OutputSettings output;
+  simulation::DelaySettings delay;        // tau = 0: delay-free
+  simulation::SamplingSettings sampling;  // continuous by default
   double horizon = 2.0;             // simulated span [0, horizon], time units of A
   std::uint64_t seed = 1;           // master seed: run i uses simulation::run_seed(seed, i)
 };

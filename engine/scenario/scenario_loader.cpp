@@ -382,7 +382,8 @@ Vector vector(const Context& ctx, const Value& v, Index n, const std::string& no
 
 const std::vector<std::string> kTopKeys{"name",       "plant",       "T",     "design",
                                         "controller", "initial_states", "disturbance", "noise",
-                                        "integrator", "horizon",     "output", "seed"};
+                                        "integrator", "horizon",     "output", "seed",
+                                        "delay",      "sampling"};
 
 // Names used in file names and tables: letters, digits, '_', '-', '.'.
 std::string read_name(const Context& ctx, const Value& v) {
@@ -630,6 +631,92 @@ simulation::OutputSettings read_output(const Context& ctx, const Value& v, doubl
   return s;
 }
 
+// delay: {tau, initial_control: {kind: zero | constant | samples, value, times, values}}.
+simulation::DelaySettings read_delay(const Context& ctx, const Value& v, Index m) {
+  const Mapping map(ctx, v, {"tau", "initial_control"});
+  simulation::DelaySettings d;
+  const Value tv = map.required("tau", "the input delay tau >= 0 of x' = A x + B u(t - tau)");
+  d.tau = number(ctx, tv);
+  if (!(d.tau >= 0)) ctx.fail(tv, "expected a delay tau >= 0, got " + tv.node.Scalar());
+  const auto cv = map.find("initial_control");
+  if (!cv) return d;
+  const Mapping phi(ctx, *cv, {"kind", "value", "times", "values"});
+  using K = simulation::InitialControlKind;
+  if (auto kv = phi.find("kind"))
+    d.initial_control = choice<K>(ctx, *kv, {{"zero", K::zero}, {"constant", K::constant},
+                                             {"samples", K::samples}});
+  if (d.initial_control != K::zero && d.tau == 0)
+    ctx.fail(*cv, "an initial control on (-tau, 0) needs delay.tau > 0, got tau = 0");
+  const std::string m_note = "m = " + std::to_string(m) + ", the columns of plant.B";
+  const char* kind = d.initial_control == K::zero       ? "zero"
+                     : d.initial_control == K::constant ? "constant"
+                                                        : "samples";
+  auto only = [&](const char* key, bool used, const char* by) {
+    if (auto x = phi.find(key); x && !used)
+      ctx.fail(*x, std::string("only used by kind ") + by + " (kind is " + kind + ")");
+  };
+  only("value", d.initial_control == K::constant, "constant");
+  only("times", d.initial_control == K::samples, "samples");
+  only("values", d.initial_control == K::samples, "samples");
+  if (d.initial_control == K::constant)
+    d.phi_value = vector(ctx, phi.required("value", "kind constant needs the control value (a list "
+                                                    "of m numbers)"), m, m_note);
+  if (d.initial_control == K::samples) {
+    const Value times = phi.required("times", "kind samples needs the sample times in [-tau, 0)");
+    const Value values = phi.required("values", "kind samples needs one control value per time");
+    if (!times.node.IsSequence() || times.node.size() == 0)
+      ctx.fail(times, "expected a non-empty list of times in [-tau, 0), got " + describe(times.node));
+    const auto t_list = elements(times);
+    for (std::size_t j = 0; j < t_list.size(); ++j) {
+      const double t = number(ctx, t_list[j]);
+      if (j == 0 && t != -d.tau)
+        ctx.fail(t_list[j], "expected the first time to be -tau = " + format_number(-d.tau) +
+                                " (phi must cover [-tau, 0)), got " + t_list[j].node.Scalar());
+      if (!(t < 0)) ctx.fail(t_list[j], "expected a time in [-tau, 0), got " + t_list[j].node.Scalar());
+      if (j > 0 && !(t > d.phi_times.back()))
+        ctx.fail(t_list[j], "expected strictly increasing times, got " + t_list[j].node.Scalar() +
+                                " after " + format_number(d.phi_times.back()));
+      d.phi_times.push_back(t);
+    }
+    if (!values.node.IsSequence() || values.node.size() != t_list.size())
+      ctx.fail(values, "expected a list of " + entries_text(t_list.size()) +
+                           " (one control value per time), got " +
+                           (values.node.IsSequence() ? std::to_string(values.node.size()) + " entries"
+                                                     : describe(values.node)));
+    const auto u_list = elements(values);
+    d.phi_values.resize(m, static_cast<Index>(u_list.size()));
+    for (std::size_t j = 0; j < u_list.size(); ++j)
+      d.phi_values.col(static_cast<Index>(j)) = vector(ctx, u_list[j], m, m_note);
+  }
+  return d;
+}
+
+// sampling: {scheme: continuous | explicit | consistent, period}; checked against T (h <= T) and,
+// for a sampled scheme with a delay, tau = N h.
+simulation::SamplingSettings read_sampling(const Context& ctx, const Value& v, double T,
+                                           double horizon) {
+  const Mapping map(ctx, v, {"scheme", "period"});
+  simulation::SamplingSettings s;
+  using S = simulation::SamplingScheme;
+  if (auto x = map.find("scheme"))
+    s.scheme = choice<S>(ctx, *x, {{"continuous", S::continuous}, {"explicit", S::explicit_hold},
+                                   {"consistent", S::consistent}});
+  const auto pv = map.find("period");
+  if (s.scheme == S::continuous) {
+    if (pv) ctx.fail(*pv, "only used by the sampled schemes explicit and consistent (scheme is continuous)");
+    return s;
+  }
+  const Value hv = map.required("period", std::string("scheme ") + simulation::to_string(s.scheme) +
+                                              " needs the sampling period h in (0, T]");
+  s.period = number(ctx, hv);
+  if (!(s.period > 0 && s.period <= T))
+    ctx.fail(hv, "expected a sampling period h in (0, T] = (0, " + format_number(T) + "], got " +
+                     hv.node.Scalar());
+  if (horizon / s.period > kMaxSampleCount)
+    ctx.fail(hv, "expected horizon/period <= 1e7 samples, got " + format_number(horizon / s.period));
+  return s;
+}
+
 Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& default_name) {
   const Mapping top(ctx, Value{root, "", root.Mark()}, kTopKeys);
   Scenario s;
@@ -672,6 +759,20 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
                  " (the default; give a shorter output.final_window), got " +
                  format_number(s.horizon));
   if (auto v = top.find("seed")) s.seed = unsigned_integer(ctx, *v);
+  if (auto v = top.find("delay")) s.delay = read_delay(ctx, *v, m);
+  if (auto v = top.find("sampling")) s.sampling = read_sampling(ctx, *v, s.T, s.horizon);
+  if (s.sampling.scheme != simulation::SamplingScheme::continuous && s.delay.tau > 0) {
+    // The sampled predictor sums whole held samples (sampled_simulator.hpp): tau = N h.
+    const double N = s.delay.tau / s.sampling.period;
+    if (std::abs(N - std::round(N)) > 1e-9 * std::max(1.0, N)) {
+      const Value dv = *top.find("delay");
+      const Mapping delay(ctx, dv, {"tau", "initial_control"});
+      ctx.fail(delay.required("tau", ""),
+               "expected an integer multiple of sampling.period h = " +
+                   format_number(s.sampling.period) + " (the sampled predictor holds tau/h whole "
+                   "samples), got tau/h = " + format_number(N));
+    }
+  }
   return s;
 }
 

@@ -59,6 +59,9 @@ struct RunResult {
   Matrix x_measured;  // n x K  (x + q1)
   Matrix u;           // m x K
   Vector r;           // K, ||x/||x0|| ||_d
+  // With an input delay (tau > 0) the feedback acts on the predictor y(t) = x(t + tau) (nominal
+  // loop, eq. predictor): its samples, n x K; empty when tau = 0.
+  Matrix y;
 };
 
 }  // namespace ptsim::simulation

@@ -31,7 +31,67 @@ plant::SignalSpec seeded(plant::SignalSpec spec, std::uint64_t run, SeedStream s
   return spec;
 }
 
+std::string number_text(double v) {
+  std::ostringstream out;
+  out.precision(12);
+  out << v;
+  return out.str();
+}
+
+void validate_delay_and_sampling(const ClosedLoopSpec& spec) {
+  const DelaySettings& d = spec.delay;
+  const SamplingSettings& h = spec.sampling;
+  const Eigen::Index m = spec.design.B.cols();
+  if (!(std::isfinite(d.tau) && d.tau >= 0))
+    throw math::InputError("delay.tau: expected a finite number >= 0, got " + number_text(d.tau));
+  if (d.tau == 0 && d.initial_control != InitialControlKind::zero)
+    throw math::InputError("delay.initial_control: an initial control needs delay.tau > 0");
+  if (d.initial_control == InitialControlKind::constant) {
+    math::require_shape(d.phi_value, m, 1, "delay.initial_control.value");
+    math::require_finite(d.phi_value, "delay.initial_control.value");
+  }
+  if (d.initial_control == InitialControlKind::samples) {
+    const auto k = static_cast<Eigen::Index>(d.phi_times.size());
+    if (k == 0) throw math::InputError("delay.initial_control.times: expected a non-empty list");
+    math::require_shape(d.phi_values, m, k, "delay.initial_control.values");
+    math::require_finite(d.phi_values, "delay.initial_control.values");
+    if (d.phi_times.front() != -d.tau)
+      throw math::InputError("delay.initial_control.times: expected the first time to be -tau = " +
+                             number_text(-d.tau) + ", got " + number_text(d.phi_times.front()));
+    for (std::size_t j = 0; j < d.phi_times.size(); ++j) {
+      if (!(d.phi_times[j] < 0))
+        throw math::InputError("delay.initial_control.times[" + std::to_string(j) +
+                               "]: expected a time in [-tau, 0), got " + number_text(d.phi_times[j]));
+      if (j > 0 && !(d.phi_times[j] > d.phi_times[j - 1]))
+        throw math::InputError("delay.initial_control.times[" + std::to_string(j) +
+                               "]: expected strictly increasing times");
+    }
+  }
+  if (h.scheme == SamplingScheme::continuous) return;
+  if (!(std::isfinite(h.period) && h.period > 0 && h.period <= spec.design.T))
+    throw math::InputError("sampling.period: expected h in (0, T] = (0, " +
+                           number_text(spec.design.T) + "] for scheme " + to_string(h.scheme) +
+                           ", got " + number_text(h.period));
+  if (spec.horizon / h.period > 1e7)
+    throw math::InputError("sampling.period: horizon / period exceeds 1e7 samples");
+  // The sampled predictor sums whole held samples (sampled_simulator.hpp): tau = N h.
+  const double N = d.tau / h.period;
+  if (std::abs(N - std::round(N)) > 1e-9 * std::max(1.0, N))
+    throw math::InputError("delay.tau: expected an integer multiple of sampling.period h = " +
+                           number_text(h.period) + " for scheme " + to_string(h.scheme) +
+                           ", got tau = " + number_text(d.tau) + " = " + number_text(N) + " h");
+}
+
 }  // namespace
+
+const char* to_string(SamplingScheme scheme) {
+  switch (scheme) {
+    case SamplingScheme::continuous: return "continuous";
+    case SamplingScheme::explicit_hold: return "explicit";
+    case SamplingScheme::consistent: return "consistent";
+  }
+  return "unknown";
+}
 
 void validate(const ClosedLoopSpec& spec) {
   require_positive(spec.horizon, "horizon");
@@ -50,6 +110,7 @@ void validate(const ClosedLoopSpec& spec) {
   for (double e : spec.output.epsilons)
     if (!(e > 0 && e <= 1)) throw math::InputError("output.epsilons: expected numbers in (0, 1]");
   require_positive(spec.design.T, "T");
+  validate_delay_and_sampling(spec);
 }
 
 // The state of one run: what has been computed so far.
@@ -75,6 +136,10 @@ struct Simulator::Run {
 
 Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   validate(spec_);
+  if (spec_.delay.tau != 0 || spec_.sampling.scheme != SamplingScheme::continuous)
+    throw math::InputError(
+        "Simulator: the continuous delay-free simulator got a delayed or sampled spec (use "
+        "make_simulator)");
   coordinates_ = std::make_unique<HomogeneousCoordinates>(
       HomogeneousCoordinates::from_design(spec_.design));
   const auto& c = *coordinates_;
@@ -422,8 +487,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
 }
 
 RunResult simulate_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
-  Simulator simulator(spec);
-  return simulator.run(x0, seed);
+  return make_simulator(spec)->run(x0, seed);
 }
 
 }  // namespace ptsim::simulation

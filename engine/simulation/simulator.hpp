@@ -83,6 +83,31 @@ struct OutputSettings {
   bool keep_samples = true;       // false: statistics only (sweeps)
 };
 
+// Input delay: x' = A x + B u(t - tau) + q2 (eq. mainsystem), with the initial control
+// u = phi on [-tau, 0) (eq. initial_condition) and the predictor feedback
+// u(t) in u_ct(y(t) + q1, y0) (eq. predictor, PT_hom_control_y). tau = 0: delay-free.
+enum class InitialControlKind { zero, constant, samples };
+struct DelaySettings {
+  double tau = 0;                  // >= 0, time units of A
+  InitialControlKind initial_control = InitialControlKind::zero;
+  Vector phi_value;                // constant: phi = phi_value (m)
+  // samples: phi(t) = phi_values.col(j) on [phi_times[j], phi_times[j+1]) (zero-order hold),
+  // phi_times strictly increasing, phi_times[0] = -tau, all < 0; the last value holds up to 0.
+  std::vector<double> phi_times;
+  Matrix phi_values;               // m x phi_times.size()
+};
+
+// Sampled-data control (zero-order hold with period h, samples at t_k = k h): `continuous` is the
+// continuous-time feedback; `explicit_hold` holds u(x_k) over [t_k, t_k + h); `consistent` is the
+// consistent discretization (sampled_simulator.hpp).
+enum class SamplingScheme { continuous, explicit_hold, consistent };
+struct SamplingSettings {
+  SamplingScheme scheme = SamplingScheme::continuous;
+  double period = 0;               // h > 0 (explicit_hold, consistent); h <= T
+};
+// "continuous", "explicit", "consistent".
+const char* to_string(SamplingScheme scheme);
+
 struct ClosedLoopSpec {
   design::PrescribedTimeDesign design;
   control::ControllerOptions controller;
@@ -90,8 +115,25 @@ struct ClosedLoopSpec {
   NoiseSettings noise;
   IntegratorSettings integrator;
   OutputSettings output;
+  DelaySettings delay;
+  SamplingSettings sampling;
   double horizon = 2.0;
 };
+
+// Any closed-loop simulator: built once for a spec (validated, design transformed, memory
+// allocated), then run for many initial states and seeds (sweeps).
+class RunSimulator {
+ public:
+  virtual ~RunSimulator() = default;
+  // One run from x0 with the run's seed (see simulate_run()).
+  virtual RunResult run(const Vector& x0, std::uint64_t seed) = 0;
+  virtual const ClosedLoopSpec& spec() const = 0;
+};
+
+// The simulator the spec asks for: the continuous delay-free Simulator below, the continuous
+// predictor loop for tau > 0 (delayed_simulator.hpp), or the sampled-data loop for the explicit
+// and consistent schemes (sampled_simulator.hpp). Validates the spec first.
+std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;
 class CvodeIntegrator;
@@ -99,16 +141,17 @@ struct HomogeneousCoordinates;
 
 // A simulator for one closed-loop specification, reused across runs (sweeps): the design is
 // transformed, the controller built and the CVODE memory allocated once.
-class Simulator {
+// The continuous-time, delay-free loop (spec.delay.tau = 0, spec.sampling.scheme = continuous).
+class Simulator final : public RunSimulator {
  public:
-  // Validates the spec (see validate()).
+  // Validates the spec (see validate()); throws math::InputError for a delayed or sampled spec.
   explicit Simulator(const ClosedLoopSpec& spec);
-  ~Simulator();
+  ~Simulator() override;
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
   // One run (see simulate_run()).
-  RunResult run(const Vector& x0, std::uint64_t seed);
-  const ClosedLoopSpec& spec() const { return spec_; }
+  RunResult run(const Vector& x0, std::uint64_t seed) override;
+  const ClosedLoopSpec& spec() const override { return spec_; }
 
  private:
   struct Run;
@@ -123,10 +166,12 @@ class Simulator {
 };
 
 // Validates a spec: throws math::InputError naming the field (horizon <= 0, tolerances <= 0,
-// sample_period <= 0, epsilons not in (0, 1], signal sizes, ...).
+// sample_period <= 0, epsilons not in (0, 1], signal sizes, tau < 0, h <= 0, h > T, tau not a
+// multiple of h for a sampled scheme, initial-control samples out of [-tau, 0), ...).
 void validate(const ClosedLoopSpec& spec);
 
-// One run from x0 (x0 = 0 gives the zero solution, status settled at t = 0). `seed` is the run's
+// One run of make_simulator(spec) from x0 (x0 = 0 gives the zero solution, status settled at
+// t = 0). `seed` is the run's
 // seed (seeds.hpp: run i of a scenario uses run_seed(master, i)); its random signals use
 // stream_seed(seed, SeedStream::noise / disturbance).
 // Throws math::InputError for a non-finite x0 or a wrong size; a CVODE failure is a status.

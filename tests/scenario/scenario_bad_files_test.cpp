@@ -25,7 +25,7 @@ struct BadCase {
 // clang-format off
 const std::vector<BadCase> kBadCases = {
   {"syntax_error.yaml", 4, 3, "(syntax)", "YAML syntax error: "},
-  {"unknown_key.yaml", 7, 1, "horizn", "unknown key; allowed keys at the top level: name, plant, T, design, controller, initial_states, disturbance, noise, integrator, horizon, output, seed"},
+  {"unknown_key.yaml", 7, 1, "horizn", "unknown key; allowed keys at the top level: name, plant, T, design, controller, initial_states, disturbance, noise, integrator, horizon, output, seed, delay, sampling"},
   {"unknown_nested_key.yaml", 9, 3, "integrator.rtoll", "unknown key; allowed keys of integrator: method, rtol, atol, max_steps, arrival_threshold, max_origin_events"},
   {"wrong_type_sequence.yaml", 5, 4, "T", "expected a number, got a sequence"},
   {"wrong_type_string.yaml", 7, 10, "horizon", "expected a number, got 'abc'"},
@@ -66,6 +66,15 @@ const std::vector<BadCase> kBadCases = {
   {"not_a_mapping.yaml", 2, 1, "(document)", "expected a mapping with keys name, plant, T,"},
   {"empty.yaml", 1, 1, "(document)", "got an empty document"},
   {"two_documents.yaml", 8, 1, "(document)", "expected one YAML document, got 2"},
+  {"delay_tau_negative.yaml", 9, 8, "delay.tau", "expected a delay tau >= 0, got -0.5"},
+  {"sampling_period_zero.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 0"},
+  {"sampling_period_above_T.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 1.5"},
+  {"delay_not_multiple_of_period.yaml", 9, 8, "delay.tau", "expected an integer multiple of sampling.period h = 0.01 (the sampled predictor holds tau/h whole samples), got tau/h = 50.5"},
+  {"sampling_period_for_continuous.yaml", 10, 11, "sampling.period", "only used by the sampled schemes explicit and consistent (scheme is continuous)"},
+  {"sampling_scheme_unknown.yaml", 9, 11, "sampling.scheme", "expected one of continuous, explicit, consistent, got 'consistant'"},
+  {"initial_control_times_not_from_minus_tau.yaml", 12, 13, "delay.initial_control.times[0]", "expected the first time to be -tau = -0.5 (phi must cover [-tau, 0)), got -0.4"},
+  {"initial_control_values_count.yaml", 13, 13, "delay.initial_control.values", "expected a list of 2 entries (one control value per time), got 1 entries"},
+  {"initial_control_without_delay.yaml", 11, 5, "delay.initial_control", "an initial control on (-tau, 0) needs delay.tau > 0, got tau = 0"},
 };
 // clang-format on
 

@@ -1,0 +1,10 @@
+# a typo in the scheme name
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 1
+initial_states:
+  - [0.2, 0]
+sampling:
+  scheme: consistant
+  period: 0.01
