@@ -1,19 +1,16 @@
 #include "simulation/nominal_closed_form.hpp"
 
-#include <cmath>
-
-#include <unsupported/Eigen/MatrixFunctions>
+#include "control/homogeneous_flow.hpp"
 
 namespace ptsim::simulation {
 
 math::Vector nominal_closed_form(const design::PrescribedTimeDesign& d, const math::Vector& x0,
                                  double t) {
-  if (t >= d.T) return math::Vector::Zero(x0.size());
-  const double r = 1.0 - t / d.T, s = -std::log(r);
-  const math::Matrix M = d.A0 + d.B * d.K + d.Gd;
-  const math::Matrix dil_rT = (std::log(r * d.T) * d.Gd).exp();
-  const math::Matrix dil_T = (-std::log(d.T) * d.Gd).exp();
-  return dil_rT * (s * M).exp() * dil_T * x0;
+  // ||x0 / ||x0|| ||_d = 1: the flow from x0 with rho = 1 (homogeneous_flow.hpp).
+  const control::HomogeneousFlow flow(d.A, d.B, {d.K0, d.KT, d.PT, d.Gd, d.T});
+  math::Vector x(x0.size());
+  flow.advance(x0, 1.0, t, x);
+  return x;
 }
 
 }  // namespace ptsim::simulation

@@ -1,0 +1,59 @@
+#include "control/homogeneous_flow.hpp"
+
+#include <cmath>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+namespace ptsim::control {
+
+HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const FeedbackGains& g)
+    : T_(g.T), d_(g.Gd) {
+  const Eigen::Index n = A.rows();
+  math::require_shape(A, n, n, "HomogeneousFlow: A");
+  math::require_shape(B, n, -1, "HomogeneousFlow: B");
+  math::require_shape(g.K0, B.cols(), n, "HomogeneousFlow: K0");
+  math::require_shape(g.KT, B.cols(), n, "HomogeneousFlow: KT");
+  math::require_shape(g.Gd, n, n, "HomogeneousFlow: Gd");
+  const Matrix A0 = A + B * g.K0;
+  MT_ = g.T * (A0 + B * g.KT) + g.Gd;
+  A_lin_ = A + B * (g.K0 + g.KT);
+  Eigen::EigenSolver<Matrix> es(MT_);
+  if (es.info() == Eigen::Success) {
+    V_ = es.eigenvectors();
+    mu_ = es.eigenvalues();
+    Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V_);
+    const auto& sv = svd.singularValues();
+    const double cond = sv(sv.size() - 1) > 0 ? sv(0) / sv(sv.size() - 1) : INFINITY;
+    if (cond <= kMaxEigenbasisCondition) {
+      V_inv_ = V_.inverse();
+      eigen_path_ = true;
+    }
+  }
+}
+
+Matrix HomogeneousFlow::exp_MT(double s) const {
+  if (!eigen_path_) return (s * MT_).exp();
+  const Eigen::VectorXcd e = (s * mu_).array().exp().matrix();
+  return (V_ * e.asDiagonal() * V_inv_).real();
+}
+
+void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, double delta,
+                              Eigen::Ref<Vector> out) const {
+  const double r = 1.0 - delta / (rho * T_);
+  if (!(r > 0)) {  // the remaining time rho T has elapsed: the state is at the origin
+    out.setZero();
+    return;
+  }
+  const double s = -std::log(r);
+  Vector z(x.size());
+  d_.apply(-std::log(rho), x, z);
+  const Vector w = exp_MT(s) * z;
+  d_.apply(std::log(rho) + std::log(r), w, out);
+}
+
+void HomogeneousFlow::advance_linear(const Eigen::Ref<const Vector>& x, double delta,
+                                     Eigen::Ref<Vector> out) const {
+  out = (delta * A_lin_).exp() * x;
+}
+
+}  // namespace ptsim::control

@@ -1,0 +1,59 @@
+#pragma once
+// The flow of the nominal continuous closed loop x' = A x + B u under the homogeneous feedback
+// (eq. PT_hom_control; eqs. PT_hom_control_robust and FxT_hom_control where ||x/c||_d <= 1), in
+// closed form. Model-based discretizations (sampled_feedback.hpp) use it to place the sampled
+// state on the continuous trajectory; the simulator's tests use it as ground truth.
+//
+// Derivation (proof of Theorem thm:PT_hom_control). From a state x0 with ||x0/c||_d = 1 the
+// closed loop satisfies ||x(t)/c||_d = 1 - t/T and, with r = 1 - t/T and s = -ln r,
+//     x(t) = d(ln(r T)) e^{s M} d(-ln T) x0,   M = A0 + B K + G_d   (unit-time gains).
+// Since A0 is d-homogeneous of degree -1 (d(a) A0 d(-a) = e^a A0, eq. hom_A0) and d(a) B = e^a B,
+// d(ln T) M d(-ln T) = M_T := T (A0 + B K_T) + G_d, so x(t) = d(ln r) e^{s M_T} x0 with the gains
+// the feedback uses (K_T = K d(-ln T)). The vector field is d-homogeneous of degree -1,
+// f(d(a) x) = e^{-a} d(a) f(x), so the solution from any x with rho = ||x/c||_d > 0 is the
+// rescaled one, z(t) = d(ln rho) Z(d(-ln rho) x, t / rho):
+//     F(x, delta) = d(ln rho + ln r) e^{s M_T} d(-ln rho) x,   r = 1 - delta / (rho T),
+// and F = 0 once delta >= rho T (the remaining time of x is rho T). The reference c = ||x0||
+// (pt, ct) or max{||x0||, 1} (fxt) enters only through rho.
+//
+// In the region rho >= 1, u_ct and u_fxt are the linear u_lin = (K0 + K_T) x, whose flow is
+// e^{(A + B (K0 + K_T)) delta} x (advance_linear).
+//
+// e^{s M_T} is evaluated from one complex eigendecomposition of M_T (computed once) when its
+// eigenvectors are well conditioned, else by Eigen's scaling-and-squaring exponential.
+
+#include <complex>
+
+#include "control/controller.hpp"
+#include "math/dilation.hpp"
+
+namespace ptsim::control {
+
+class HomogeneousFlow {
+ public:
+  // Largest cond(V) of M_T's eigenvectors for the eigendecomposition path.
+  static constexpr double kMaxEigenbasisCondition = 1e6;
+
+  // Gains as the feedback uses them (any coordinates, consistent with A and B).
+  // Throws math::InputError for inconsistent sizes.
+  HomogeneousFlow(const Matrix& A, const Matrix& B, const FeedbackGains& gains);
+
+  // out = F(x, delta) for rho = ||x/c||_d > 0 and delta >= 0 (see above).
+  void advance(const Eigen::Ref<const Vector>& x, double rho, double delta,
+               Eigen::Ref<Vector> out) const;
+  // out = e^{(A + B (K0 + K_T)) delta} x: the flow of u_lin.
+  void advance_linear(const Eigen::Ref<const Vector>& x, double delta, Eigen::Ref<Vector> out) const;
+  // e^{s M_T}.
+  Matrix exp_MT(double s) const;
+  double T() const { return T_; }
+
+ private:
+  double T_ = 1;
+  math::Dilation d_;
+  Matrix MT_, A_lin_;
+  bool eigen_path_ = false;
+  Eigen::MatrixXcd V_, V_inv_;
+  Eigen::VectorXcd mu_;
+};
+
+}  // namespace ptsim::control
