@@ -28,6 +28,13 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# MPI for `mpirun -np K ptsim sweep ...` (OpenMPI from Debian: libopenmpi-dev openmpi-bin).
+# On by default when found; OFF builds the thread-parallel sweep only.
+find_package(MPI QUIET COMPONENTS C)
+option(PTSIM_WITH_MPI "Build ptsim sweep with MPI (mpirun -np K ptsim sweep ...)" ${MPI_C_FOUND})
+if(PTSIM_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+endif()
 
 # CSDP (Debian libsdp-dev) ships a library and headers but no CMake config.
 find_path(CSDP_INCLUDE_DIR csdp/declarations.h REQUIRED)

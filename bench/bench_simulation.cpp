@@ -1,6 +1,11 @@
 // Benchmarks of the delay-free closed-loop simulator (issue: delay-free simulation).
 //  * BM_NominalOscillatorRun: one nominal run of the paper's oscillator under u_ct to settling
 //    (T = 1, no dense samples), end to end (Simulator::run). Target <= 100 us on one core.
+//  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
+//    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
+//  * BM_DelayedRun: the same run with an input delay tau = 0.5 (continuous predictor loop,
+//    delayed_simulator.hpp) to the horizon 2; its ratio to BM_NominalOscillatorRun is the cost of
+//    the delay.
 //  * BM_CvodeBaselineRotation: the irreducible part of that run: CVODE (same settings, same
 //    sigma span to r = 1e-12) on the nominal loop's exact sigma-dynamics written out by hand,
 //    theta' = M theta, rho' = -1, tau' = e^rho, with no controller, norm or event. The ratio
@@ -59,6 +64,54 @@ void BM_NominalOscillatorRun(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(steps);
 }
 BENCHMARK(BM_NominalOscillatorRun)->Unit(benchmark::kMicrosecond);
+
+// The same nominal run with an input delay tau = 0.5 and phi = 0, in continuous time
+// (delayed_simulator.hpp: the predictor's delay-free loop, the control history, the plant
+// integrated behind it), end to end to the horizon 2 (settling at T + tau = 1.5), no dense
+// samples. BM_DelayedRun / BM_NominalOscillatorRun in one benchmark run is the cost of the delay.
+void BM_DelayedRun(benchmark::State& state) {
+  auto spec = nominal_spec();
+  spec.delay.tau = 0.5;
+  spec.horizon = 2.0;
+  const auto simulator = sim::make_simulator(spec);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  double error = 0;
+  long steps = 0;
+  for (auto _ : state) {
+    const auto res = simulator->run(x0, 1);
+    error = std::abs(res.settling_time - 1.5);
+    steps = res.steps;
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
+  }
+  state.counters["settling_error"] = error;
+  state.counters["steps"] = static_cast<double>(steps);
+}
+BENCHMARK(BM_DelayedRun)->Unit(benchmark::kMicrosecond);
+
+// The same nominal oscillator run (T = 1, horizon 1.5, x0 = (0.2, 0)) with sampled-data control,
+// h = 0.01 (the paper's numerical setting): the consistent discretization with the exact ZOH
+// plant (sampled_simulator.hpp), delay-free (arg 0) and with the sampled predictor at
+// tau = 0.5 = 50 h (arg 1; horizon 2). Compare with BM_NominalOscillatorRun in the same run.
+void BM_SampledConsistentRun(benchmark::State& state) {
+  auto spec = nominal_spec();
+  spec.sampling = {sim::SamplingScheme::consistent, 0.01};
+  if (state.range(0) == 1) {
+    spec.delay.tau = 0.5;
+    spec.horizon = 2.0;
+  }
+  const auto simulator = sim::make_simulator(spec);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  double settling = 0;
+  for (auto _ : state) {
+    const auto res = simulator->run(x0, 1);
+    settling = res.settling_time;
+    benchmark::DoNotOptimize(res);
+  }
+  state.counters["settling_time"] = settling;
+}
+BENCHMARK(BM_SampledConsistentRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The nominal polar dynamics in sigma, written out: M = A0 + B K + G_d (T = 1) in the plant's
 // coordinates (any basis gives the same step sequence up to rounding).

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Plot a ptsim output file: an HDF5 run file or a Google Benchmark JSON file.
+"""Plot a ptsim output file: an HDF5 run or sweep file, or a Google Benchmark JSON file.
 
     /usr/bin/python3 tools/ptsim_plot.py IN [-o DIR] [--pdf]
 
@@ -7,10 +7,15 @@ The kind of IN is detected from its content, not its name:
 
 * a ptsim run file (HDF5, root attribute format = "ptsim run file"; layout in
   engine/io/run_file.hpp): for every run i that kept samples, DIR/<stem>_run<i>.png with the
-  state x_j(t), the control u(t), ||x(t)||_2 on a log scale, r(t) = ||x/||x0|| ||_d on linear and
+  state x_j(t) (and, for an input-delay run, the predictor y_j(t) dashed), the control u(t), ||x(t)||_2 on a log scale, r(t) = ||x/||x0|| ||_d on linear and
   log scales and the run's statistics; the settling time is a vertical line when the run settled.
   With more than one run, also DIR/<stem>_summary.png: settling time, |t_s - T| and max |u| per
   run against ||x0||_2 (log x-axis).
+* a ptsim sweep file (root attribute format = "ptsim sweep file"; layout in
+  engine/io/sweep_file.hpp): tools/sweep_plots.py draws the settling-time histograms and ECDFs
+  per cell, the final residual against the noise amplitude per controller and the per-cell
+  settled / not settled / failed counts (DIR/<stem>_settling_histograms.png, _settling_ecdf.png,
+  _residual_vs_noise.png, _failures.png).
 * a Google Benchmark JSON file holding BM_SettlingAccuracyVsRtol/<k> benchmarks
   (build/bench/ptsim_bench --benchmark_filter=SettlingAccuracy --benchmark_format=json):
   DIR/<stem>_rtol.png with the settling-time and trajectory errors against rtol (log-log) and the
@@ -119,7 +124,7 @@ def read_run_file(path):
             run = {"index": int(key)}
             for name, value in g.attrs.items():
                 run[name] = _decode(value)
-            for name in ("t", "x", "x_measured", "u", "r"):
+            for name in ("t", "x", "x_measured", "u", "r", "y"):
                 run[name] = np.asarray(g[name][()]) if name in g else None
             data["runs"].append(run)
     return data
@@ -243,6 +248,11 @@ def panel_state(ax, run, T):
         if xm is not None and xm.shape == x.shape and not (xm[:, j] == x[:, j]).all():
             ax.plot(t, xm[:, j], lw=0.5, alpha=0.5, color=line.get_color(),
                     label=f"measured $\\hat x_{{{j + 1}}}$")
+        # An input-delay run also holds the predictor y (= x(t + tau) in the nominal loop).
+        y = run.get("y")
+        if y is not None and y.shape == x.shape:
+            ax.plot(t, y[:, j], lw=1.0, ls="--", color=line.get_color(),
+                    label=f"predictor $y_{{{j + 1}}}$")
     mark_times(ax, run, T)
     ax.set_title("state")
     ax.set_xlabel("t")
@@ -545,7 +555,15 @@ def main(argv):
                   file=sys.stderr)
             return EXIT_FAILURE
         if kind == "run_file":
-            plot_run_file(args.input, out_dir, args.pdf)
+            sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+            import sweep_plots  # tools/sweep_plots.py: the figures of a `ptsim sweep` file
+            if sweep_plots.is_sweep_file(args.input):
+                try:
+                    sweep_plots.plot_sweep(args.input, out_dir, pdf=args.pdf)
+                except sweep_plots.BadSweepFile as e:
+                    raise BadInput(str(e)) from e
+            else:
+                plot_run_file(args.input, out_dir, args.pdf)
         else:
             plot_benchmark_json(args.input, out_dir, args.pdf)
     except BadInput as e:

@@ -124,11 +124,11 @@ def x0_text(run):
     return "(" + ", ".join(g(c, 6) for c in run["x0"]) + ")"
 
 
-def settling_text(run, T):
+def settling_text(run, T, target="T"):
     if not settled(run):
         return f"{run.get('status')}, final residual {g(run.get('final_residual'))}"
     ts = float(run["settling_time"])
-    return (f"t_s = {ts:.12f}, \\|t_s - T\\| = {abs(ts - T):.2g} "
+    return (f"t_s = {ts:.12f}, \\|t_s - {target}\\| = {abs(ts - T):.2g} "
             f"(event bound {g(run.get('settling_time_error_bound'), 2)})")
 
 
@@ -242,6 +242,79 @@ def claim_many(res):
             f"all settled and max \\|t_s - T\\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
 
 
+def claim_delay_nominal(res, scenario, label):
+    run = res.run(scenario)
+    data = res.get(scenario)
+    T = data["T"]
+    tau = 0.5
+    ok = settled(run) and abs(float(run["settling_time"]) - (T + tau)) <= SETTLING_TOL_REL * T
+    return (f"(g) input delay tau = 0.5, nominal, x0 = {label}: x reaches 0 at T + tau = 1.5 "
+            "(Theorem thm:PT_predictor; sampled predictor, consistent scheme, h = 0.01)",
+            [scenario], settling_text(run, T + tau, "(T + tau)"),
+            f"settled and \|t_s - (T + tau)\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
+
+
+def claim_delay_matched(res):
+    scs = ["oscillator_delay_matched_x0_0.2", "oscillator_delay_matched_x0_0.7"]
+    parts, ok = [], True
+    for sc in scs:
+        run = res.run(sc)
+        fr = float(run["final_residual"])
+        ok = ok and run.get("status") == "not_settled" and 0 < fr < 10.0
+        parts.append(f"x0 = {x0_text(run)}: {run.get('status')}, final residual {g(fr)}")
+    return ("(h) input delay, matched B sin(5t) (unmatched e^{A tau} B sin(5t) for the "
+            "predictor): not rejected, ISS only (a bounded residual)", scs, "; ".join(parts),
+            "both not_settled with 0 < final residual < 10 (10 x the amplitude)", verdict(ok))
+
+
+def claim_delay_noise(res):
+    a, b = res.run("oscillator_delay_noise_x0_0.2"), res.run("oscillator_delay_noise_x0_0.7")
+    fa, fb = float(a["final_residual"]), float(b["final_residual"])
+    return ("(i) input delay, measurement noise: the same sensitivity conclusion as without "
+            "delay (smaller x0, smaller residual)",
+            ["oscillator_delay_noise_x0_0.2", "oscillator_delay_noise_x0_0.7"],
+            f"final residual {g(fa)} (x0 = {x0_text(a)}) vs {g(fb)} (x0 = {x0_text(b)})",
+            "residual(0.2) < residual(0.7)", verdict(fa < fb))
+
+
+def claim_sampled_consistent(res):
+    sc = "oscillator_sampled_consistent"
+    data = res.get(sc)
+    runs, T = data["runs"], data["T"]
+    worst_t, worst_x = 0.0, 0.0
+    ok = len(runs) > 0
+    for r in runs:
+        ok = ok and settled(r)
+        if not settled(r):
+            continue
+        worst_t = max(worst_t, abs(float(r["settling_time"]) - T))
+        after = sup_after_settling(r)
+        if after is not None:
+            worst_x = max(worst_x, after / norm_x0(r))
+    ok = ok and worst_t == 0.0 and worst_x <= 1e-15
+    norms = [norm_x0(r) for r in runs]
+    return ("(j) sampled-data control (h = 0.01, the paper's setting), consistent "
+            "discretization: the state lands on the origin to machine precision at the first "
+            "sampling instant >= T", [sc],
+            f"{sum(settled(r) for r in runs)} of {len(runs)} runs settled, \|x0\|_2 from "
+            f"{g(min(norms), 3)} to {g(max(norms), 3)}; max \|t_s - T\| = {g(worst_t, 2)}; "
+            f"sup after t_s of \|x\|/\|x0\| = {g(worst_x, 2)}",
+            "all settled at t_s = T exactly and \|x\| <= 1e-15 \|x0\| after", verdict(ok))
+
+
+def claim_sampled_explicit(res):
+    sc = "oscillator_sampled_explicit"
+    runs = res.get(sc)["runs"]
+    h = 0.01
+    rel = [float(r["final_residual"]) / (h * norm_x0(r)) for r in runs]
+    ok = len(runs) > 0 and all(r.get("status") == "not_settled" for r in runs) and \
+        all(0.5 <= v <= 20 for v in rel)
+    return ("(k) the explicit discretization (hold u_ct(x_k)) stalls at O(h \|x0\|)", [sc],
+            f"final residual / (h \|x0\|) from {g(min(rel), 3)} to {g(max(rel), 3)}, "
+            f"{sum(r.get('status') == 'not_settled' for r in runs)} of {len(runs)} not settled",
+            "none settled and 0.5 <= residual / (h \|x0\|) <= 20", verdict(ok))
+
+
 CLAIMS = [  # (short label for a claim that cannot be evaluated, function)
     ("(a) nominal settling, x0 = (0.2, 0)",
      lambda r: claim_nominal_settling(r, "oscillator_nominal", "(0.2, 0)")),
@@ -257,6 +330,14 @@ CLAIMS = [  # (short label for a claim that cannot be evaluated, function)
     ("(d) matched, u_fxt", claim_matched_fxt),
     ("(e) measurement noise", claim_noise),
     ("(f) nominal, 14 initial conditions", claim_many),
+    ("(g) input delay, nominal, x0 = (0.2, 0)",
+     lambda r: claim_delay_nominal(r, "oscillator_delay_nominal_x0_0.2", "(0.2, 0)")),
+    ("(g) input delay, nominal, x0 = (0.7, 0)",
+     lambda r: claim_delay_nominal(r, "oscillator_delay_nominal_x0_0.7", "(0.7, 0)")),
+    ("(h) input delay, matched", claim_delay_matched),
+    ("(i) input delay, noise", claim_delay_noise),
+    ("(j) sampled consistent", claim_sampled_consistent),
+    ("(k) sampled explicit", claim_sampled_explicit),
 ]
 
 # Scenarios whose data every claim above reads, for the per-scenario table.
@@ -265,20 +346,13 @@ SCENARIOS = [
     "oscillator_matched_ct_x0_0.2", "oscillator_matched_ct_x0_0.7",
     "oscillator_matched_fxt_x0_0.2", "oscillator_matched_fxt_x0_0.7",
     "oscillator_noise_x0_0.2", "oscillator_noise_x0_0.7",
+    "oscillator_delay_nominal_x0_0.2", "oscillator_delay_nominal_x0_0.7",
+    "oscillator_delay_matched_x0_0.2", "oscillator_delay_matched_x0_0.7",
+    "oscillator_delay_noise_x0_0.2", "oscillator_delay_noise_x0_0.7",
+    "oscillator_sampled_consistent", "oscillator_sampled_explicit",
 ]
 
 NOT_REPRODUCED = [
-    ("Input delay tau = 0.5, nominal, x0 = (0.2, 0): settling at T + tau = 1.5",
-     "fig:delay_nominal_02", "the input-delay (predictor) simulator"),
-    ("Input delay tau = 0.5, nominal, x0 = (0.7, 0): settling at T + tau = 1.5",
-     "fig:delay_nominal_07", "the input-delay (predictor) simulator"),
-    ("Input delay, matched B sin(5t) (mismatched e^{A tau} B sin(5t) for the predictor), "
-     "x0 = (0.2, 0): not rejected, ISS only", "fig:delay_pert_matched_02",
-     "the input-delay (predictor) simulator"),
-    ("Input delay, matched B sin(5t), x0 = (0.7, 0): not rejected, ISS only",
-     "fig:delay_pert_matched_07", "the input-delay (predictor) simulator"),
-    ("Input delay, measurement noise: the same sensitivity conclusions as without delay",
-     "(text, no figure)", "the input-delay (predictor) simulator"),
     ("Robustness study: residual and settling against perturbation / noise magnitude and "
      "\\|x0\\| (ISS gains, the matched-perturbation bound eq. pt_gamma)", "(study)",
      "parameter sweeps"),
@@ -433,8 +507,7 @@ def write_readme(res, out_path, smoke, command):
         "|---|---|---|",
         *[f"| {c} | {f} | {n} |" for c, f, n in NOT_REPRODUCED],
         "",
-        "The five input-delay experiments (tau = 0.5) and the robustness study are future work "
-        "(the input-delay and sweep issues); they have no scenario yet.",
+        "The robustness study is future work (the sweep issue).",
         "",
     ]
     if res.missing:

@@ -6,7 +6,9 @@
 #include "cli/exit_codes.hpp"
 #include "ptsim_git_revision.hpp"
 #include "cli/plot_command.hpp"
+#include "cli/replay_command.hpp"
 #include "cli/run_command.hpp"
+#include "cli/sweep_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -18,7 +20,10 @@ int main(int argc, char** argv) {
   auto design = ptsim::cli::add_design_command(app);
   auto run = ptsim::cli::add_run_command(app);
   auto plot = ptsim::cli::add_plot_command(app);
+  auto sweep = ptsim::cli::add_sweep_command(app);
+  auto replay = ptsim::cli::add_replay_command(app);
   for (int i = 0; i < argc; ++i) run->command_line += (i ? " " : "") + std::string(argv[i]);
+  sweep->command_line = replay->command_line = run->command_line;
 
   try {
     app.parse(argc, argv);
@@ -31,5 +36,7 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("design")) return ptsim::cli::run_design_command(*design);
   if (app.got_subcommand("run")) return ptsim::cli::run_run_command(*run);
   if (app.got_subcommand("plot")) return ptsim::cli::run_plot_command(*plot);
+  if (app.got_subcommand("sweep")) return ptsim::cli::run_sweep_command(*sweep);
+  if (app.got_subcommand("replay")) return ptsim::cli::run_replay_command(*replay);
   return ptsim::cli::kExitBadInput;
 }

@@ -17,6 +17,9 @@ HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const Feedbac
   const Matrix A0 = A + B * g.K0;
   MT_ = g.T * (A0 + B * g.KT) + g.Gd;
   A_lin_ = A + B * (g.K0 + g.KT);
+  z_.resize(n);
+  w_.resize(n);
+  cz_.resize(n);
   Eigen::EigenSolver<Matrix> es(MT_);
   if (es.info() == Eigen::Success) {
     V_ = es.eigenvectors();
@@ -45,10 +48,15 @@ void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, dou
     return;
   }
   const double s = -std::log(r);
-  Vector z(x.size());
-  d_.apply(-std::log(rho), x, z);
-  const Vector w = exp_MT(s) * z;
-  d_.apply(std::log(rho) + std::log(r), w, out);
+  d_.apply(-std::log(rho), x, z_);
+  if (eigen_path_) {  // e^{s M_T} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product
+    cz_.noalias() = V_inv_ * z_.cast<std::complex<double>>();
+    cz_.array() *= (s * mu_).array().exp();
+    w_.noalias() = (V_ * cz_).real();
+  } else {
+    w_.noalias() = (s * MT_).exp() * z_;
+  }
+  d_.apply(std::log(rho) + std::log(r), w_, out);
 }
 
 void HomogeneousFlow::advance_linear(const Eigen::Ref<const Vector>& x, double delta,

@@ -38,7 +38,8 @@ class HomogeneousFlow {
   // Throws math::InputError for inconsistent sizes.
   HomogeneousFlow(const Matrix& A, const Matrix& B, const FeedbackGains& gains);
 
-  // out = F(x, delta) for rho = ||x/c||_d > 0 and delta >= 0 (see above).
+  // out = F(x, delta) for rho = ||x/c||_d > 0 and delta >= 0 (see above). No allocation on the
+  // eigendecomposition path; out must not alias x.
   void advance(const Eigen::Ref<const Vector>& x, double rho, double delta,
                Eigen::Ref<Vector> out) const;
   // out = e^{(A + B (K0 + K_T)) delta} x: the flow of u_lin.
@@ -54,6 +55,8 @@ class HomogeneousFlow {
   bool eigen_path_ = false;
   Eigen::MatrixXcd V_, V_inv_;
   Eigen::VectorXcd mu_;
+  mutable Vector z_, w_;            // workspace of advance() (not thread-safe: one per loop)
+  mutable Eigen::VectorXcd cz_;
 };
 
 }  // namespace ptsim::control

@@ -20,20 +20,7 @@ static_assert(static_cast<int>(RunStatus::settled) == 0 &&
 
 int run_status_code(RunStatus status) { return static_cast<int>(status); }
 
-namespace {
-
-// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit": the code and name of every status.
-std::string status_codes_text() {
-  std::string text;
-  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
-                      RunStatus::event_limit}) {
-    if (!text.empty()) text += ", ";
-    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
-  }
-  return text;
-}
-
-void write_scenario(hdf5::Group& root, const RunFileMetadata& meta) {
+void write_scenario_group(hdf5::Group& root, const RunFileMetadata& meta) {
   hdf5::Group g = root.create_group("scenario");
   g.set_attribute("yaml", meta.scenario_text);
   g.set_attribute("path", meta.scenario_path);
@@ -44,8 +31,9 @@ void write_scenario(hdf5::Group& root, const RunFileMetadata& meta) {
   g.close();
 }
 
-void write_design(hdf5::Group& root, const design::PrescribedTimeDesign& d) {
-  hdf5::Group g = root.create_group("design");
+void write_design_group(hdf5::Group& root, const std::string& name,
+                        const design::PrescribedTimeDesign& d) {
+  hdf5::Group g = root.create_group(name);
   const std::pair<const char*, const math::Matrix*> matrices[] = {
       {"A", &d.A},   {"B", &d.B},   {"G0", &d.G0}, {"Y0", &d.Y0}, {"Gd", &d.Gd}, {"K0", &d.K0},
       {"A0", &d.A0}, {"X", &d.X},   {"Y", &d.Y},   {"K", &d.K},   {"KT", &d.KT}, {"PT", &d.PT},
@@ -73,6 +61,19 @@ void write_design(hdf5::Group& root, const design::PrescribedTimeDesign& d) {
   g.close();
 }
 
+namespace {
+
+// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit": the code and name of every status.
+std::string status_codes_text() {
+  std::string text;
+  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
+                      RunStatus::event_limit}) {
+    if (!text.empty()) text += ", ";
+    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
+  }
+  return text;
+}
+
 std::vector<hdf5::Column> summary_columns(std::size_t n) {
   using hdf5::ColumnType;
   return {
@@ -93,8 +94,8 @@ hdf5::File create_file(const std::string& path, const RunFileMetadata& meta,
   hdf5::File f = hdf5::File::create(path);
   f.set_attribute("format", "ptsim run file");
   f.set_attribute("format_version", kRunFileFormatVersion);
-  write_scenario(f, meta);
-  write_design(f, d);
+  write_scenario_group(f, meta);
+  write_design_group(f, "design", d);
   return f;
 }
 
@@ -162,6 +163,7 @@ void RunFileWriter::write_run(std::size_t index, const math::Vector& x0, std::ui
   require_samples(r.x_measured, s.n, K, where + ": x_measured");
   require_samples(r.u, s.m, K, where + ": u");
   require_size(r.r, K, where + ": r");
+  require_samples(r.y, s.n, r.y.size() == 0 ? 0 : K, where + ": y");
 
   hdf5::Group g = s.runs.create_group(name);  // throws if this run was written before
   if (K > 0) {
@@ -173,6 +175,8 @@ void RunFileWriter::write_run(std::size_t index, const math::Vector& x0, std::ui
     g.write_rows("x_measured", r.x_measured.data(), rows, static_cast<hsize_t>(s.n));
     g.write_rows("u", r.u.data(), rows, static_cast<hsize_t>(s.m));
     g.write_vector("r", r.r);
+    // The predictor's samples of an input-delay run (empty when tau = 0: no dataset).
+    if (r.y.size() != 0) g.write_rows("y", r.y.data(), rows, static_cast<hsize_t>(s.n));
   }
   g.set_attribute("x0", x0);
   g.set_attribute("seed", seed);

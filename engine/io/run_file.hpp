@@ -19,7 +19,11 @@
 //   /runs                group
 //   /runs/<i>            group per run, i = 0, 1, ... (the name is the decimal run index).
 //                        Datasets (only if samples were kept, i.e. K > 0):
-//                          t (K), x (K x n), x_measured (K x n), u (K x m), r (K)
+//                          t (K), x (K x n), x_measured (K x n), u (K x m), r (K), and for a
+//                          run with an input delay tau > 0 also y (K x n): the predictor
+//                          y(t) = e^{A tau} x(t) + int_{t-tau}^t e^{A(t-s)} B u(s) ds the
+//                          feedback acts on (eq. predictor; y(t) = x(t + tau) in the nominal
+//                          loop; simulation/delayed_simulator.hpp); absent when tau = 0
 //                        chunked (min(K, 4096) rows, whole rows), shuffle + deflate level 4.
 //                        Row k is sample k: x[:, 0] is the first state component over time
 //                        (RunResult stores x as n x K, columns = samples; the file stores its
@@ -92,7 +96,7 @@ class RunFileWriter {
 
   // Writes /runs/<index> and appends a /summary row, then flushes. Throws math::InputError if
   // x0 does not have n entries or the samples' shapes disagree (t: K, x and x_measured: n x K,
-  // u: m x K, r: K; K = 0 means no samples), std::runtime_error if /runs/<index> already exists
+  // u: m x K, r: K, y: n x K or empty; K = 0 means no samples), std::runtime_error if /runs/<index> already exists
   // or HDF5 fails, std::logic_error after close().
   void write_run(std::size_t index, const math::Vector& x0, std::uint64_t seed,
                  const simulation::RunResult& result);
@@ -107,5 +111,15 @@ class RunFileWriter {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+namespace hdf5 {
+class Group;
+}
+// The /scenario group (attributes of `metadata`) and a design group (/design of the run file;
+// the sweep file's /designs/<j>) under `parent`, as documented above. The one writer of both
+// layouts: the run file and the sweep file (sweep_file.hpp) call them.
+void write_scenario_group(hdf5::Group& parent, const RunFileMetadata& metadata);
+void write_design_group(hdf5::Group& parent, const std::string& name,
+                        const design::PrescribedTimeDesign& design);
 
 }  // namespace ptsim::io

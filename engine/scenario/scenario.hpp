@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "simulation/simulator.hpp"
+#include "sweep/sweep_spec.hpp"  // header-only plain struct: no link dependency on ptsim_sweep
 
 namespace ptsim::scenario {
 
@@ -36,6 +37,9 @@ struct Scenario {
   simulation::SamplingSettings sampling;  // continuous by default
   double horizon = 2.0;             // simulated span [0, horizon], time units of A
   std::uint64_t seed = 1;           // master seed: run i uses simulation::run_seed(seed, i)
+  // The `sweep:` block (Monte Carlo sweep, `ptsim sweep`); absent in plain scenarios. `ptsim run`
+  // ignores it and simulates initial_states.
+  std::optional<sweep::SweepSpec> sweep;
 };
 
 }  // namespace ptsim::scenario

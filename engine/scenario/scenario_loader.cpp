@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -383,7 +384,7 @@ Vector vector(const Context& ctx, const Value& v, Index n, const std::string& no
 const std::vector<std::string> kTopKeys{"name",       "plant",       "T",     "design",
                                         "controller", "initial_states", "disturbance", "noise",
                                         "integrator", "horizon",     "output", "seed",
-                                        "delay",      "sampling"};
+                                        "delay",      "sampling",    "sweep"};
 
 // Names used in file names and tables: letters, digits, '_', '-', '.'.
 std::string read_name(const Context& ctx, const Value& v) {
@@ -717,6 +718,197 @@ simulation::SamplingSettings read_sampling(const Context& ctx, const Value& v, d
   return s;
 }
 
+// ---- sweep -----------------------------------------------------------------------------------
+
+// The largest number of runs per cell, histogram bins and runs of a sweep (sanity bounds: a run
+// index and its row must stay addressable; 1e12 runs at 1e4 runs/s would take three years).
+constexpr long long kMaxRunsPerCell = 1000000000;
+constexpr long long kMaxHistogramBins = 100000;
+constexpr double kMaxSweepRuns = 1e12;
+
+// A non-empty list, the elements read by `read`.
+template <class T, class F>
+std::vector<T> axis(const Context& ctx, const Value& v, F read) {
+  if (!v.node.IsSequence())
+    ctx.fail(v, "expected a non-empty list of values (a grid axis), got " + describe(v.node));
+  const auto list = elements(v);
+  if (list.empty())
+    ctx.fail(v, "expected a non-empty list of values (a grid axis; leave the key out to keep the "
+                "scenario's value), got an empty sequence");
+  std::vector<T> out;
+  for (const auto& e : list) out.push_back(read(e));
+  return out;
+}
+
+sweep::InitialStateDistribution read_sweep_initial_state(const Context& ctx, const Value& v, Index n) {
+  const Mapping map(ctx, v, {"direction", "norm", "directions", "magnitude"});
+  sweep::InitialStateDistribution d;
+  using D = sweep::DirectionKind;
+  using N = sweep::DirectionNorm;
+  if (auto x = map.find("direction"))
+    d.direction = choice<D>(ctx, *x, {{"sphere", D::sphere}, {"list", D::list}});
+  if (auto x = map.find("norm"))
+    d.norm = choice<N>(ctx, *x, {{"euclidean", N::euclidean}, {"PT", N::PT}});
+  const auto dv = map.find("directions");
+  if (d.direction == D::list) {
+    const Value lv = map.required("directions", "direction list needs the list of directions "
+                                                "(each a list of n numbers)");
+    if (!lv.node.IsSequence() || lv.node.size() == 0)
+      ctx.fail(lv, "expected a non-empty list of directions, e.g. [[1, 0], [0, 1]], got " +
+                       describe(lv.node));
+    const std::string note = "n = " + std::to_string(n) + ", the size of plant.A";
+    for (const auto& e : elements(lv)) {
+      Vector x = vector(ctx, e, n, note);
+      if (x.isZero(0)) ctx.fail(e, "expected a nonzero direction");
+      d.directions.push_back(std::move(x));
+    }
+  } else if (dv) {
+    ctx.fail(*dv, "only used by direction list (direction is sphere)");
+  }
+  if (auto mv = map.find("magnitude")) {
+    const Mapping mag(ctx, *mv, {"kind", "min", "max", "value"});
+    using M = sweep::MagnitudeKind;
+    if (auto kv = mag.find("kind"))
+      d.magnitude = choice<M>(ctx, *kv, {{"log_uniform", M::log_uniform}, {"fixed", M::fixed}});
+    const bool log_uniform = d.magnitude == M::log_uniform;
+    const char* kind = log_uniform ? "log_uniform" : "fixed";
+    auto only = [&](const char* key, bool used, const char* by) {
+      if (auto x = mag.find(key); x && !used)
+        ctx.fail(*x, std::string("only used by kind ") + by + " (kind is " + kind + ")");
+    };
+    only("min", log_uniform, "log_uniform");
+    only("max", log_uniform, "log_uniform");
+    only("value", !log_uniform, "fixed");
+    if (log_uniform) {
+      const Value lo = mag.required("min", "kind log_uniform needs the bounds min and max of ||x0||");
+      const Value hi = mag.required("max", "kind log_uniform needs the bounds min and max of ||x0||");
+      d.magnitude_min = positive(ctx, lo);
+      d.magnitude_max = positive(ctx, hi);
+      if (!(d.magnitude_max >= d.magnitude_min))
+        ctx.fail(hi, "expected max >= min = " + format_number(d.magnitude_min) + ", got " +
+                         hi.node.Scalar());
+    } else {
+      const Value xv = mag.required("value", "kind fixed needs the value of ||x0||");
+      d.magnitude_min = d.magnitude_max = positive(ctx, xv);
+    }
+  }
+  return d;
+}
+
+sweep::ControllerChoice read_controller_choice(const Context& ctx, const Value& v, Index n, Index m) {
+  sweep::ControllerChoice c;
+  if (v.node.IsMap()) {
+    c.options = read_controller(ctx, v, n, m);
+  } else {
+    const std::string name = text(ctx, v);
+    try {
+      c.options.kind = control::parse_controller_kind(name);
+    } catch (const math::InputError& e) {
+      std::string message = e.what();
+      const std::string prefix = "controller: ";
+      if (message.compare(0, prefix.size(), prefix) == 0) message.erase(0, prefix.size());
+      ctx.fail(v, message);
+    }
+    if (c.options.kind == control::ControllerKind::linear)
+      ctx.fail(v, "kind linear needs its gain: write the mapping {kind: linear, gain: [[...]]}");
+  }
+  c.name = control::to_string(c.options.kind);
+  return c;
+}
+
+sweep::SweepSpec read_sweep(const Context& ctx, const Value& v, const Scenario& s) {
+  const Mapping map(ctx, v, {"runs_per_cell", "seed", "initial_state", "grid", "histogram_bins"});
+  const Index n = s.A.rows(), m = s.B.cols();
+  sweep::SweepSpec spec;
+  const Value rv = map.required("runs_per_cell", "the number of runs per grid cell");
+  spec.runs_per_cell = static_cast<std::uint64_t>(positive_integer(ctx, rv, kMaxRunsPerCell));
+  if (auto x = map.find("seed")) spec.seed = unsigned_integer(ctx, *x);
+  if (auto x = map.find("histogram_bins"))
+    spec.histogram_bins = static_cast<int>(positive_integer(ctx, *x, kMaxHistogramBins));
+  if (auto x = map.find("initial_state")) spec.initial_state = read_sweep_initial_state(ctx, *x, n);
+
+  double cells = 1;
+  if (auto gv = map.find("grid")) {
+    const Mapping grid(ctx, *gv, {"controller", "T", "sampling_scheme", "sampling_period", "tau",
+                                  "noise_amplitude", "disturbance_amplitude",
+                                  "disturbance_frequency"});
+    auto& g = spec.grid;
+    if (auto x = grid.find("controller"))
+      g.controller = axis<sweep::ControllerChoice>(
+          ctx, *x, [&](const Value& e) { return read_controller_choice(ctx, e, n, m); });
+    if (auto x = grid.find("T"))
+      g.T = axis<double>(ctx, *x, [&](const Value& e) { return positive(ctx, e); });
+    using S = simulation::SamplingScheme;
+    const auto scheme_v = grid.find("sampling_scheme");
+    if (scheme_v)
+      g.sampling_scheme = axis<S>(ctx, *scheme_v, [&](const Value& e) {
+        return choice<S>(ctx, e, {{"continuous", S::continuous}, {"explicit", S::explicit_hold},
+                                  {"consistent", S::consistent}});
+      });
+    double T_min = s.T;
+    if (!g.T.empty()) T_min = *std::min_element(g.T.begin(), g.T.end());
+    if (auto x = grid.find("sampling_period"))
+      g.sampling_period = axis<double>(ctx, *x, [&](const Value& e) {
+        const double h = number(ctx, e);
+        if (!(h > 0 && h <= T_min))
+          ctx.fail(e, "expected a sampling period h in (0, T] = (0, " + format_number(T_min) +
+                          "] (the smallest T of the sweep), got " + e.node.Scalar());
+        if (s.horizon / h > kMaxSampleCount)
+          ctx.fail(e, "expected horizon/period <= 1e7 samples, got " + format_number(s.horizon / h));
+        return h;
+      });
+    if (scheme_v) {
+      bool sampled = false;
+      for (S x : g.sampling_scheme) sampled = sampled || x != S::continuous;
+      if (sampled && g.sampling_period.empty() && !(s.sampling.period > 0))
+        ctx.fail(*scheme_v, "a sampled scheme (explicit, consistent) needs a sampling period: give "
+                            "sweep.grid.sampling_period or sampling.period");
+    }
+    if (auto x = grid.find("tau"))
+      g.tau = axis<double>(ctx, *x, [&](const Value& e) {
+        const double tau = number(ctx, e);
+        if (!(tau >= 0)) ctx.fail(e, "expected a delay tau >= 0, got " + e.node.Scalar());
+        return tau;
+      });
+    if (auto x = grid.find("noise_amplitude")) {
+      if (s.noise.signal.kind == plant::SignalKind::zero)
+        ctx.fail(*x, "needs a noise block of kind constant, sinusoid or random (the axis sets its "
+                     "amplitude), got no noise");
+      g.noise_amplitude = axis<double>(ctx, *x, [&](const Value& e) {
+        const double a = number(ctx, e);
+        if (!(a >= 0)) ctx.fail(e, "expected a noise amplitude >= 0, got " + e.node.Scalar());
+        return a;
+      });
+    }
+    if (auto x = grid.find("disturbance_amplitude")) {
+      if (s.disturbance.signal.kind == plant::SignalKind::zero)
+        ctx.fail(*x, "needs a disturbance block of kind constant, sinusoid or random (the axis "
+                     "sets its amplitude), got no disturbance");
+      const bool random = s.disturbance.signal.kind == plant::SignalKind::random;
+      g.disturbance_amplitude = axis<double>(ctx, *x, [&](const Value& e) {
+        const double a = number(ctx, e);
+        if (random && !(a >= 0))
+          ctx.fail(e, "expected an amplitude >= 0 (random disturbance), got " + e.node.Scalar());
+        return a;
+      });
+    }
+    if (auto x = grid.find("disturbance_frequency")) {
+      if (s.disturbance.signal.kind != plant::SignalKind::sinusoid)
+        ctx.fail(*x, "needs a disturbance block of kind sinusoid (the axis sets its frequency)");
+      g.disturbance_frequency = axis<double>(ctx, *x, [&](const Value& e) { return number(ctx, e); });
+    }
+    for (std::size_t k : {g.controller.size(), g.T.size(), g.sampling_scheme.size(),
+                          g.sampling_period.size(), g.tau.size(), g.noise_amplitude.size(),
+                          g.disturbance_amplitude.size(), g.disturbance_frequency.size()})
+      cells *= static_cast<double>(std::max<std::size_t>(k, 1));
+  }
+  const double runs = cells * static_cast<double>(spec.runs_per_cell);
+  if (runs > kMaxSweepRuns)
+    ctx.fail(rv, "expected at most 1e12 runs in the sweep, got " + format_number(runs) + " (" +
+                     format_number(cells) + " cells x " + rv.node.Scalar() + " runs per cell)");
+  return spec;
+}
+
 Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& default_name) {
   const Mapping top(ctx, Value{root, "", root.Mark()}, kTopKeys);
   Scenario s;
@@ -773,6 +965,8 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
                    "samples), got tau/h = " + format_number(N));
     }
   }
+  // Read last: its axes are checked against the blocks they modify (noise, disturbance, T).
+  if (auto v = top.find("sweep")) s.sweep = read_sweep(ctx, *v, s);
   return s;
 }
 

@@ -4,6 +4,8 @@
 // 64-bit mixer), so that any run can be replayed alone and runs are independent of execution order.
 #include <cstdint>
 
+#include "plant/signal.hpp"
+
 namespace ptsim::simulation {
 
 inline std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) {
@@ -18,6 +20,11 @@ inline std::uint64_t run_seed(std::uint64_t master, std::uint64_t index) { retur
 enum class SeedStream : std::uint64_t { noise = 1, disturbance = 2, initial_offset = 3 };
 inline std::uint64_t stream_seed(std::uint64_t run, SeedStream s) {
   return mix_seed(run, static_cast<std::uint64_t>(s));
+}
+// A copy of a signal spec seeded for `stream` of the run with seed `run`.
+inline plant::SignalSpec seeded(plant::SignalSpec spec, std::uint64_t run, SeedStream stream) {
+  spec.seed = stream_seed(run, stream);
+  return spec;
 }
 
 }  // namespace ptsim::simulation

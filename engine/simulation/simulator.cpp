@@ -25,11 +25,16 @@ void require_positive(double v, const std::string& field) {
   }
 }
 
-// A copy of a signal spec with the run's seed for its stream.
-plant::SignalSpec seeded(plant::SignalSpec spec, std::uint64_t run, SeedStream stream) {
-  spec.seed = stream_seed(run, stream);
-  return spec;
-}
+// A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
+template <class F>
+class FunctionSource final : public ControlSource {
+ public:
+  explicit FunctionSource(const F& f) : f_(f) {}
+  void value(double t, Eigen::Ref<Vector> u) const override { f_(t, u); }
+
+ private:
+  const F& f_;
+};
 
 std::string number_text(double v) {
   std::ostringstream out;
@@ -84,15 +89,6 @@ void validate_delay_and_sampling(const ClosedLoopSpec& spec) {
 
 }  // namespace
 
-const char* to_string(SamplingScheme scheme) {
-  switch (scheme) {
-    case SamplingScheme::continuous: return "continuous";
-    case SamplingScheme::explicit_hold: return "explicit";
-    case SamplingScheme::consistent: return "consistent";
-  }
-  return "unknown";
-}
-
 void validate(const ClosedLoopSpec& spec) {
   require_positive(spec.horizon, "horizon");
   require_positive(spec.integrator.rtol, "integrator.rtol");
@@ -110,6 +106,10 @@ void validate(const ClosedLoopSpec& spec) {
   for (double e : spec.output.epsilons)
     if (!(e > 0 && e <= 1)) throw math::InputError("output.epsilons: expected numbers in (0, 1]");
   require_positive(spec.design.T, "T");
+  if (spec.disturbance.map.size() != 0) {
+    math::require_shape(spec.disturbance.map, spec.design.A.rows(), -1, "disturbance.map");
+    math::require_finite(spec.disturbance.map, "disturbance.map");
+  }
   validate_delay_and_sampling(spec);
 }
 
@@ -148,8 +148,11 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
     options.linear_gain = spec_.controller.linear_gain * c.Phi;  // u = K_lin x = (K_lin Phi) xi
   controller_ = control::make_controller(options, c.gains);
   const Eigen::Index n = c.lambda.size(), m = c.B.cols();
-  // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched.
-  const Matrix q2_map = spec_.disturbance.matched ? c.B : c.Phi_inv;
+  // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched; an
+  // explicit map (the delayed simulator's e^{A tau} B) is taken to xi like any plant vector.
+  const Matrix q2_map = spec_.disturbance.map.size() != 0 ? Matrix(c.Phi_inv * spec_.disturbance.map)
+                        : spec_.disturbance.matched      ? c.B
+                                                         : c.Phi_inv;
   q2_ = plant::MappedSignal(q2_map, plant::Signal(spec_.disturbance.signal, q2_map.cols()));
   q1_ = plant::MappedSignal(c.Phi_inv, plant::Signal(spec_.noise.signal, n));
   if (spec_.noise.initial_offset.size() != 0)
@@ -169,7 +172,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
 
 Simulator::~Simulator() = default;
 
-RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
+RunResult Simulator::run(const Vector& x0, std::uint64_t seed, ControlObserver* observer) {
   const auto& c = *coordinates_;
   const Eigen::Index n = c.lambda.size(), m = c.B.cols();
   math::require_shape(x0, n, 1, "x0");
@@ -239,6 +242,43 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
     if (t_end >= run.window_start) run.record_x(t_end, zero_n);
   };
 
+  // The observer's view of u (ControlObserver): pieces from observed_t on; observed_break marks a
+  // restart of the integration since the last piece.
+  double observed_t = 0.0;
+  bool observed_break = true;
+  auto observe_constant = [&](double t1, const Vector& value, bool breakpoint) {
+    if (!observer || !(t1 > observed_t)) return;
+    observer->constant(observed_t, t1, breakpoint || observed_break, value);
+    observed_t = t1;
+    observed_break = false;
+  };
+  // The equivalent control at the origin up to t1: constant between the jumps of q2, smooth
+  // stretches of the grid step of exit_time_from_origin for a sinusoid.
+  auto observe_origin = [&](double t1) {
+    if (!observer) return;
+    observed_break = true;  // u jumps from the limit of u_ct to u_eq
+    const auto& src = q2_.source().spec();
+    const bool constant_q2 = q2_.is_zero() || src.kind == plant::SignalKind::constant ||
+                             (src.kind == plant::SignalKind::sinusoid && src.frequency == 0.0);
+    while (observed_t < t1) {
+      if (constant_q2 || src.kind == plant::SignalKind::random) {
+        const double b = constant_q2 ? t1 : std::min(t1, q2_.next_breakpoint(observed_t));
+        equivalent_control(0.5 * (observed_t + b), u_eq);  // inside the piece: the right value
+        observe_constant(b, u_eq, true);
+      } else {
+        const double h = std::min(2.0 * kPi / std::abs(src.frequency) / 64.0, spec_.horizon / 1000.0);
+        const double b = std::min(t1, observed_t + h);
+        auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+          equivalent_control(t, u_eq);
+          out = u_eq;
+        };
+        observer->smooth(observed_t, b, observed_break, FunctionSource<decltype(u_at)>(u_at));
+        observed_t = b;
+        observed_break = false;
+      }
+    }
+  };
+
   if (N0 == 0.0) {
     // x0 = 0: the zero solution, provided nothing pushes the state away.
     if (!q2_.is_zero() || !q1_.is_zero())
@@ -249,6 +289,8 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
     res.settling_time = 0.0;
     res.settling_time_error_bound = 0.0;
     emit_origin_until(spec_.horizon);
+    if (observer) observer->arrived(0.0);
+    observe_origin(spec_.horizon);
     std::fill(res.epsilon_settling_times.begin(), res.epsilon_settling_times.end(), 0.0);
     return res;
   }
@@ -285,26 +327,55 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
   bool at_origin = false, finished = false;
   double t_prev = 0.0, sigma_prev = 0.0;
 
-  // Samples in (t_prev, t_now] from the dense output of the last step: sigma_k solves
-  // t(sigma_k) = t_k by Newton's method on the interpolant (t is monotone in sigma).
+  // sigma_k with t(sigma_k) = t_k inside the last step (t_prev, t_now]: Newton's method on the
+  // dense output (t is monotone in sigma). Leaves y(sigma_k) in y_dense. The samples take
+  // dt/dsigma from the interpolant's derivative; the observer's nodes (`rate_from_state`, 9 per
+  // step) from the state, dt/dsigma = T e^rho, which saves one CVodeGetDky per iteration.
+  auto sigma_at = [&](double tk, double t_now, double sigma_now, bool rate_from_state) {
+    double sk = (t_now > t_prev) ? sigma_prev + (sigma_now - sigma_prev) * (tk - t_prev) / (t_now - t_prev)
+                                 : sigma_now;
+    bool at_sk = false;
+    for (int it = 0; it < 30; ++it) {
+      integrator_->dense(sk, y_dense, 0);
+      at_sk = true;
+      const double err = loop_->time(y_dense.data()) - tk;
+      if (std::abs(err) <= 4e-16 * std::max(1.0, std::abs(tk))) break;
+      double rate;
+      if (rate_from_state) {
+        rate = spec_.design.T * std::exp(y_dense[PolarClosedLoop::kRho]);
+      } else {
+        integrator_->dense(sk, dy, 1);
+        rate = loop_->time_rate(dy.data());
+      }
+      double next = sk - err / rate;
+      sk = std::clamp(next, std::min(sigma_prev, sigma_now), std::max(sigma_prev, sigma_now));
+      at_sk = false;
+    }
+    if (!at_sk || !rate_from_state) integrator_->dense(sk, y_dense, 0);
+    return sk;
+  };
+  // Samples in (t_prev, t_now] from the dense output of the last step.
   auto emit_polar_samples = [&](double t_now, double sigma_now) {
     while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_now) {
-      const double tk = run.sample_time(run.next_sample);
-      double sk = (t_now > t_prev) ? sigma_prev + (sigma_now - sigma_prev) * (tk - t_prev) / (t_now - t_prev)
-                                   : sigma_now;
-      for (int it = 0; it < 30; ++it) {
-        integrator_->dense(sk, y_dense, 0);
-        const double err = loop_->time(y_dense.data()) - tk;
-        if (std::abs(err) <= 4e-16 * std::max(1.0, std::abs(tk))) break;
-        integrator_->dense(sk, dy, 1);
-        double next = sk - err / loop_->time_rate(dy.data());
-        sk = std::clamp(next, std::min(sigma_prev, sigma_now), std::max(sigma_prev, sigma_now));
-      }
-      integrator_->dense(sk, y_dense, 0);
+      sigma_at(run.sample_time(run.next_sample), t_now, sigma_now, false);
       loop_->evaluate(y_dense.data(), xi, xi_m, u);
       emit(run.next_sample, xi, xi_m, u, std::exp(y_dense[PolarClosedLoop::kRho]));
       ++run.next_sample;
     }
+  };
+
+  // The last step as a smooth piece of u for the observer: u(t) = u_ct(x(sigma(t))) on the dense
+  // output (ControlHistory interpolates it at Chebyshev nodes in t).
+  Vector xi_o(n), xi_mo(n);
+  auto observe_step = [&](double t_now, double sigma_now) {
+    if (!observer || !(t_now > observed_t)) return;
+    auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+      sigma_at(t, t_now, sigma_now, true);
+      loop_->evaluate(y_dense.data(), xi_o, xi_mo, out);
+    };
+    observer->smooth(observed_t, t_now, observed_break, FunctionSource<decltype(u_at)>(u_at));
+    observed_t = t_now;
+    observed_break = false;
   };
 
   auto fail = [&](RunStatus status, const std::string& message) {
@@ -380,6 +451,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
     y = integrator_->y();
     const double t_now = loop_->time(y.data());
     emit_polar_samples(t_now, sigma);
+    observe_step(t_now, sigma);
     loop_->evaluate(y.data(), xi, xi_m, u);
     x.noalias() = c.Phi * xi;
     run.record_x(t_now, x);
@@ -414,6 +486,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
           << t_now << " by a law that is continuous at x = 0; x = 0 from then on";
       res.message = msg.str();
       emit_origin_until(spec_.horizon);
+      observe_origin(spec_.horizon);
       for (std::size_t j = 0; j < res.epsilons.size(); ++j)
         if (std::isnan(run.epsilon_candidate[j])) run.epsilon_candidate[j] = t_now;
       res.status = RunStatus::not_settled;
@@ -439,12 +512,17 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
       const double t_s = t_now + remaining;
       res.arrival_times.push_back(t_s);
       res.settling_time_error_bound = remaining;
+      if (observer) {
+        observe_constant(t_s, u, false);  // u(t_a) over the extrapolated remaining time
+        observer->arrived(t_s);
+      }
       if (++run.origin_events > spec_.integrator.max_origin_events) {
         fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
         break;
       }
       const double t_e = exit_time_from_origin(t_s);
       emit_origin_until(std::min(t_e, spec_.horizon));
+      observe_origin(std::min(t_e, spec_.horizon));
       if (t_e >= spec_.horizon) {
         res.status = RunStatus::settled;
         res.settling_time = t_s;
@@ -456,12 +534,17 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed) {
       ++run.origin_events;
       leave_origin(t_e);
       emit_origin_until(loop_->time(y.data()));
+      if (observer) {  // the explicit exit step, x' = B u* + q2(t_e)
+        equivalent_control(t_e, u_eq);
+        observe_constant(loop_->time(y.data()), U0.closest_point(u_eq), true);
+      }
       t_prev = loop_->time(y.data());
     }
     loop_->set_stop_time(next_known_time(loop_->time(y.data())));
     normalise(y);
     integrator_->reset(sigma, y);
     ++res.reinitializations;
+    observed_break = true;
     t_prev = loop_->time(y.data());
     sigma_prev = sigma;
   }

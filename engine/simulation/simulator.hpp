@@ -48,8 +48,10 @@
 #include <vector>
 
 #include "control/controller.hpp"
+#include "control/sampled_feedback.hpp"
 #include "design/prescribed_time_design.hpp"
 #include "plant/signal.hpp"
+#include "simulation/control_history.hpp"
 #include "simulation/run_result.hpp"
 
 namespace ptsim::simulation {
@@ -68,6 +70,11 @@ struct IntegratorSettings {
 struct DisturbanceSettings {
   bool matched = true;            // q2 = B gamma(t) (gamma in R^m), or a general q2 in R^n
   plant::SignalSpec signal;       // kind zero: no disturbance
+  // Internal, not a scenario field: if non-empty (n x k), q2 = map gamma(t) with gamma in R^k,
+  // in the plant's coordinates, and `matched` is ignored. The delayed simulator sets it to
+  // e^{A tau} B (or e^{A tau}) for the loop of its predictor, y' = A y + B u + e^{A tau} q2
+  // (eq. system_y_pert), where a matched q2 becomes unmatched.
+  Matrix map;
 };
 
 struct NoiseSettings {
@@ -99,14 +106,13 @@ struct DelaySettings {
 
 // Sampled-data control (zero-order hold with period h, samples at t_k = k h): `continuous` is the
 // continuous-time feedback; `explicit_hold` holds u(x_k) over [t_k, t_k + h); `consistent` is the
-// consistent discretization (sampled_simulator.hpp).
-enum class SamplingScheme { continuous, explicit_hold, consistent };
+// consistent discretization (control/sampled_feedback.hpp; the loop: sampled_simulator.hpp).
+using control::SamplingScheme;  // continuous, explicit_hold, consistent (sampled_feedback.hpp)
+using control::to_string;
 struct SamplingSettings {
   SamplingScheme scheme = SamplingScheme::continuous;
   double period = 0;               // h > 0 (explicit_hold, consistent); h <= T
 };
-// "continuous", "explicit", "consistent".
-const char* to_string(SamplingScheme scheme);
 
 struct ClosedLoopSpec {
   design::PrescribedTimeDesign design;
@@ -139,6 +145,25 @@ class PolarClosedLoop;
 class CvodeIntegrator;
 struct HomogeneousCoordinates;
 
+// Observes the control signal u(t) of a Simulator run (the delayed simulator records it in its
+// ControlHistory, delayed_simulator.hpp). Pieces are reported in increasing t and tile [0, end of
+// the run] without gaps (each starts where the previous one ended): one per accepted CVODE step
+// (smooth; `source` evaluates u on the step's dense output, in physical time), the short
+// extrapolated stretch [t_a, t_s] before the origin (u(t_a), constant), the stay at the origin
+// (the equivalent control: constant between jumps of q2, or smooth stretches of at most
+// h_check), and the explicit exit step (constant). `breakpoint`: u or one of its derivatives may
+// jump at t0 (the integration restarted there after an event or a known time). With an observer
+// the controller is also evaluated at the interpolation nodes, which moves the warm start of its
+// homogeneous norm: the run then differs from the unobserved one at rounding level (~1e-14).
+class ControlObserver {
+ public:
+  virtual ~ControlObserver() = default;
+  virtual void smooth(double t0, double t1, bool breakpoint, const ControlSource& source) = 0;
+  virtual void constant(double t0, double t1, bool breakpoint, const Eigen::Ref<const Vector>& u) = 0;
+  // The state reached the origin at t_s (the run's arrival time, after extrapolation).
+  virtual void arrived(double /*t_s*/) {}
+};
+
 // A simulator for one closed-loop specification, reused across runs (sweeps): the design is
 // transformed, the controller built and the CVODE memory allocated once.
 // The continuous-time, delay-free loop (spec.delay.tau = 0, spec.sampling.scheme = continuous).
@@ -150,7 +175,9 @@ class Simulator final : public RunSimulator {
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
   // One run (see simulate_run()).
-  RunResult run(const Vector& x0, std::uint64_t seed) override;
+  RunResult run(const Vector& x0, std::uint64_t seed) override { return run(x0, seed, nullptr); }
+  // The same run, reporting its control signal to `observer` (if not null) as it is computed.
+  RunResult run(const Vector& x0, std::uint64_t seed, ControlObserver* observer);
   const ClosedLoopSpec& spec() const override { return spec_; }
 
  private:

@@ -3,3 +3,12 @@ ptsim_add_test(NAME cli_tests SOURCES design_command_test.cpp run_command_test.c
                LIBS nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
 add_dependencies(cli_tests ptsim)
+
+# `ptsim sweep` and `ptsim replay` as processes; they read the sweep files with ptsim_sweep.
+# With PTSIM_WITH_MPI, sweep_mpi_test runs `mpirun -np 2` on loopback (skipped otherwise).
+ptsim_add_test(NAME sweep_cli_tests SOURCES sweep_command_test.cpp sweep_mpi_test.cpp LIBS ptsim_sweep)
+target_compile_definitions(sweep_cli_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
+if(PTSIM_WITH_MPI)
+  target_compile_definitions(sweep_cli_tests PRIVATE PTSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
+add_dependencies(sweep_cli_tests ptsim)

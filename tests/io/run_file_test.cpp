@@ -422,6 +422,39 @@ TEST_F(RunFile, SampledRunIsStoredWithSamplesAsRows) {
   EXPECT_EQ(f.attr_int64("/runs/0", "reinitializations"), 4);
 }
 
+// An input-delay run (tau > 0) also stores the predictor's samples y (K x n, row k = sample k,
+// same storage as x); a delay-free run (empty RunResult::y) has no y dataset; a y of the wrong
+// shape is refused naming the dataset.
+TEST_F(RunFile, DelayedRunStoresThePredictorSamples) {
+  RunResult delayed = sampled_run();
+  delayed.y = filled(kN, kK, -7.0);
+  {
+    RunFileWriter w(path_, fake_metadata(), fake_design());
+    w.write_run(0, kX0a, kSeed0, delayed);
+    w.write_run(1, kX0b, kSeed1, sampled_run());
+    RunResult bad = sampled_run();
+    bad.y = filled(kN, kK - 1, 0.0);
+    try {
+      w.write_run(2, kX0b, kSeed1, bad);
+      ADD_FAILURE() << "a y with K - 1 columns was accepted";
+    } catch (const ptsim::math::InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(": y"));
+    }
+    w.close();
+  }
+  Reader f(path_);
+  const auto y = f.dataset("/runs/0/y");
+  ASSERT_EQ(y.shape, (std::vector<hsize_t>{kK, kN}));
+  for (Eigen::Index k = 0; k < kK; ++k)
+    for (Eigen::Index i = 0; i < kN; ++i)
+      EXPECT_EQ(y.at(static_cast<hsize_t>(k), static_cast<hsize_t>(i)), delayed.y(i, k));
+  const auto st = f.storage("/runs/0/y");
+  EXPECT_EQ(st.deflate_level, 4);
+  EXPECT_TRUE(st.shuffle);
+  EXPECT_FALSE(f.exists("/runs/1/y"));
+  EXPECT_FALSE(f.exists("/runs/2"));
+}
+
 TEST_F(RunFile, RunWithoutSamplesHasAttributesOnlyAndEmptyArrays) {
   write_standard_file();
   Reader f(path_);

@@ -25,7 +25,7 @@ struct BadCase {
 // clang-format off
 const std::vector<BadCase> kBadCases = {
   {"syntax_error.yaml", 4, 3, "(syntax)", "YAML syntax error: "},
-  {"unknown_key.yaml", 7, 1, "horizn", "unknown key; allowed keys at the top level: name, plant, T, design, controller, initial_states, disturbance, noise, integrator, horizon, output, seed, delay, sampling"},
+  {"unknown_key.yaml", 7, 1, "horizn", "unknown key; allowed keys at the top level: name, plant, T, design, controller, initial_states, disturbance, noise, integrator, horizon, output, seed, delay, sampling, sweep"},
   {"unknown_nested_key.yaml", 9, 3, "integrator.rtoll", "unknown key; allowed keys of integrator: method, rtol, atol, max_steps, arrival_threshold, max_origin_events"},
   {"wrong_type_sequence.yaml", 5, 4, "T", "expected a number, got a sequence"},
   {"wrong_type_string.yaml", 7, 10, "horizon", "expected a number, got 'abc'"},
@@ -75,6 +75,12 @@ const std::vector<BadCase> kBadCases = {
   {"initial_control_times_not_from_minus_tau.yaml", 12, 13, "delay.initial_control.times[0]", "expected the first time to be -tau = -0.5 (phi must cover [-tau, 0)), got -0.4"},
   {"initial_control_values_count.yaml", 13, 13, "delay.initial_control.values", "expected a list of 2 entries (one control value per time), got 1 entries"},
   {"initial_control_without_delay.yaml", 11, 5, "delay.initial_control", "an initial control on (-tau, 0) needs delay.tau > 0, got tau = 0"},
+  {"sweep_runs_negative.yaml", 8, 18, "sweep.runs_per_cell", "expected an integer in [1, 1000000000], got -5"},
+  {"sweep_magnitude_reversed.yaml", 13, 12, "sweep.initial_state.magnitude.max", "expected max >= min = 100, got 0.01"},
+  {"sweep_controller_unknown.yaml", 10, 22, "sweep.grid.controller[1]", "unknown kind \"sliding\", expected one of pt, ct, fxt, lin, tv, linear"},
+  {"sweep_axis_empty.yaml", 10, 8, "sweep.grid.T", "expected a non-empty list of values (a grid axis; leave the key out to keep the scenario's value), got an empty sequence"},
+  {"sweep_noise_axis_without_noise.yaml", 10, 22, "sweep.grid.noise_amplitude", "needs a noise block of kind constant, sinusoid or random (the axis sets its amplitude), got no noise"},
+  {"sweep_unknown_key.yaml", 8, 3, "sweep.run_per_cell", "unknown key; allowed keys of sweep: runs_per_cell, seed, initial_state, grid, histogram_bins"},
 };
 // clang-format on
 

@@ -59,11 +59,12 @@ TEST(ShippedScenarios, EveryFileLoadsAndIsNamedAfterItsFile) {
     EXPECT_EQ(s.source_path, entry.path().string());
     EXPECT_EQ(s.source_text.rfind("# Reproduces: Polyakov & Krstic", 0), 0u)
         << "each shipped scenario starts with a comment saying what it reproduces";
-    // All reproduce the paper's delay-free harmonic oscillator with T = 1 on [0, 2].
+    // All reproduce the paper's harmonic oscillator with T = 1, on a horizon that shows the
+    // settling (T + tau) and at least 0.4 time units after it.
     EXPECT_EQ(s.A, oscillator_A());
     EXPECT_EQ(s.B, oscillator_B());
     EXPECT_EQ(s.T, 1.0);
-    EXPECT_EQ(s.horizon, 2.0);
+    EXPECT_GE(s.horizon, s.T + s.delay.tau + 0.4);
     EXPECT_FALSE(s.initial_states.empty());
   }
   EXPECT_GE(count, 9u);

@@ -13,3 +13,8 @@ add_test(NAME tools_make_results_smoke
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_results_test.sh $<TARGET_FILE:ptsim>
                  ${PROJECT_SOURCE_DIR})
 set_tests_properties(tools_make_results_smoke PROPERTIES TIMEOUT 300)
+
+add_test(NAME tools_sweep_plots
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep_plots_test.py
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(tools_sweep_plots PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

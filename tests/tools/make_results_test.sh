@@ -18,15 +18,15 @@ readme="$tmp/out/README.md"
 [ -s "$readme" ] || fail "no README.md"
 grep -q '^| paper'"'"'s claim | scenario (figures) | measured | criterion | verdict |$' "$readme" ||
   fail "README.md has no claims table"
-n_claims=$(grep -cE '^\| \([a-f]\) .*\| (holds|\*\*does not hold\*\*) \|$' "$readme" || true)
-[ "$n_claims" -eq 9 ] || { cat "$readme"; fail "expected 9 evaluated claims, got $n_claims"; }
+n_claims=$(grep -cE '^\| \([a-k]\) .*\| (holds|\*\*does not hold\*\*) \|$' "$readme" || true)
+[ "$n_claims" -eq 15 ] || { cat "$readme"; fail "expected 15 evaluated claims, got $n_claims"; }
 grep -q 'not evaluated' "$readme" && fail "README.md has claims not evaluated"
 grep -q 'Smoke mode' "$readme" || fail "README.md does not say it is a smoke run"
 grep -q '^## Not yet reproduced' "$readme" || fail "README.md lacks the not-reproduced section"
-[ "$(grep -c 'input-delay (predictor) simulator' "$readme")" -eq 5 ] ||
-  fail "README.md should list the five input-delay experiments as not reproduced"
+grep -q 'input-delay (predictor) simulator' "$readme" &&
+  fail "README.md lists input-delay experiments as not reproduced"
 n_h5=$(find "$tmp/out/data" -name '*.h5' | wc -l)
-[ "$n_h5" -eq 9 ] || fail "expected 9 run files, got $n_h5"
+[ "$n_h5" -eq 17 ] || fail "expected 17 run files, got $n_h5"
 [ -s "$tmp/out/figures/oscillator_nominal_run0.png" ] || fail "no figure for oscillator_nominal"
 
 # The verdicts are computed: with a larger residual for x0 = 0.2, claim (e) does not hold.
@@ -38,7 +38,7 @@ cp "$tmp/out/data/"*.h5 "$tmp/altered/"
   --out "$tmp/altered.md" >/dev/null || fail "results_table.py on the altered data failed"
 grep -E '^\| \(e\) .*\| \*\*does not hold\*\* \|$' "$tmp/altered.md" >/dev/null ||
   fail "claim (e) should not hold with a larger residual for x0 = 0.2"
-[ "$(grep -c '| holds |$' "$tmp/altered.md")" -eq 8 ] || fail "the other 8 claims should hold"
+[ "$(grep -c '| holds |$' "$tmp/altered.md")" -eq 14 ] || fail "the other 14 claims should hold"
 
 # A missing run file: the table is still written, the claim is "not evaluated", exit code 1.
 rm "$tmp/out/data/oscillator_noise_x0_0.7.h5"

@@ -138,6 +138,22 @@ class PlotTest(unittest.TestCase):
         self.assertFalse([n for n in os.listdir(self.tmp) if "_run" in n])
         self.assertIn("without samples", res.stderr)
 
+    def test_delayed_run_reads_and_plots_the_predictor(self):
+        # An input-delay run holds y beside x (engine/io/run_file.hpp). Ground truth: in the
+        # nominal loop y(t) = x(t + tau) (Theorem thm:PT_predictor's proof); tau = 0.5 is 500
+        # samples of 0.001, and both come from CVODE at rtol 1e-12: 1e-10 * |x0| = 2e-11.
+        import importlib.util
+        h5 = self.run_scenario("oscillator_delay_continuous_x0_0.2")
+        spec = importlib.util.spec_from_file_location("ptsim_plot", script())
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        run = module.read_run_file(h5)["runs"][0]
+        self.assertEqual(run["y"].shape, run["x"].shape)
+        self.assertLess(np.abs(run["y"][:-500] - run["x"][500:]).max(), 2e-11)
+        res = plot(h5, "-o", self.tmp)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        self.assertPng(os.path.join(self.tmp, "oscillator_delay_continuous_x0_0.2_run0.png"))
+
     def test_synthetic_file_in_the_documented_layout(self):
         h5 = os.path.join(self.tmp, "synthetic.h5")
         write_synthetic_run_file(h5)

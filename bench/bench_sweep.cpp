@@ -1,0 +1,113 @@
+// End-to-end sweep throughput (issue: Monte Carlo sweeps): runs per second of a whole sweep into
+// an HDF5 sweep file (sweep::execute_sweep: x0 sampling, simulation, ordered chunked writing with
+// a flush per chunk, statistics at the end), with 1 and 2 threads measured in the same benchmark
+// run (the speedup counter), for
+//   continuous  the paper's oscillator under u_ct, continuous time, default rtol 1e-12;
+//   consistent  the same loop sampled with the consistent scheme, h = 0.01 (skipped with the
+//               reason while make_simulator does not accept it);
+// and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
+// No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "scenario/scenario_loader.hpp"
+#include "sweep/execute.hpp"
+
+namespace {
+
+using namespace ptsim;
+
+std::string sweep_text(bool sampled, long runs) {
+  std::string s =
+      "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
+      "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
+      "controller:\n  kind: ct\ninitial_states:\n  - [0.2, 0]\nhorizon: 2.0\n"
+      "output:\n  keep_samples: false\n"
+      "sweep:\n  runs_per_cell: " + std::to_string(runs) + "\n  seed: 1\n"
+      "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0e2}\n";
+  if (sampled) s += "  grid:\n    sampling_scheme: [consistent]\n    sampling_period: [0.01]\n";
+  return s;
+}
+
+std::string temp_file() { return "/tmp/ptsim_bench_sweep_" + std::to_string(::getpid()) + ".h5"; }
+
+// Wall-clock seconds of one whole sweep; throws math::InputError if a cell is not accepted.
+double time_sweep(const sweep::Grid& grid, unsigned threads) {
+  sweep::SweepJob job;
+  job.output = temp_file();
+  job.threads = threads;
+  job.metadata.scenario_text = grid.scenario().source_text;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto out = sweep::execute_sweep(grid, job);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::remove(job.output.c_str());
+  if (out.present != grid.total_runs()) throw std::runtime_error("bench sweep incomplete");
+  return s;
+}
+
+// One sweep with 1 thread and the same sweep with 2 threads per iteration.
+void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
+  const sweep::Grid grid(scenario::load_scenario_text(sweep_text(sampled, runs), "bench_sweep.yaml"));
+  try {
+    simulation::make_simulator(grid.spec(0));
+  } catch (const std::exception& e) {
+    state.SkipWithError((std::string("make_simulator does not accept the cell: ") + e.what()).c_str());
+    return;
+  }
+  double t1 = 0, t2 = 0;
+  long iterations = 0;
+  for (auto _ : state) {
+    t1 += time_sweep(grid, 1);
+    t2 += time_sweep(grid, 2);
+    ++iterations;
+  }
+  const double n = static_cast<double>(runs) * static_cast<double>(iterations);
+  state.counters["runs_per_s_1_thread"] = n / t1;
+  state.counters["runs_per_s_2_threads"] = n / t2;
+  state.counters["speedup_2_threads"] = t1 / t2;
+}
+
+void BM_SweepContinuousNominal(benchmark::State& state) { sweep_speedup(state, false, 1000); }
+BENCHMARK(BM_SweepContinuousNominal)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+void BM_SweepConsistentSampled(benchmark::State& state) { sweep_speedup(state, true, 10000); }
+BENCHMARK(BM_SweepConsistentSampled)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+long peak_rss_kib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;  // KiB on Linux
+}
+
+// Peak RSS after a 10^3-run sweep and after a 10^4-run sweep (2 threads): the growth is what
+// the sweep holds per run (one double per settled run for the statistics pass, nothing else).
+void BM_SweepMemoryFlat(benchmark::State& state) {
+  const bool sampled = [] {
+    try {
+      const sweep::Grid g(scenario::load_scenario_text(sweep_text(true, 1), "bench_sweep.yaml"));
+      simulation::make_simulator(g.spec(0));
+      return true;
+    } catch (const std::exception&) {
+      return false;
+    }
+  }();
+  for (auto _ : state) {
+    const sweep::Grid small(scenario::load_scenario_text(sweep_text(sampled, 1000), "bench_sweep.yaml"));
+    const sweep::Grid large(scenario::load_scenario_text(sweep_text(sampled, 10000), "bench_sweep.yaml"));
+    time_sweep(small, 2);
+    const long after_small = peak_rss_kib();
+    time_sweep(large, 2);
+    const long after_large = peak_rss_kib();
+    state.counters["peak_rss_kib_1e3_runs"] = static_cast<double>(after_small);
+    state.counters["peak_rss_kib_1e4_runs"] = static_cast<double>(after_large);
+    state.counters["growth_kib"] = static_cast<double>(after_large - after_small);
+    state.counters["sampled_consistent"] = sampled ? 1 : 0;
+  }
+}
+BENCHMARK(BM_SweepMemoryFlat)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+}  // namespace

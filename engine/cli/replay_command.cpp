@@ -1,0 +1,130 @@
+#include "cli/replay_command.hpp"
+
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include "cli/exit_codes.hpp"
+#include "io/run_file.hpp"
+#include "io/sweep_file.hpp"
+#include "ptsim_git_revision.hpp"
+#include "scenario/scenario_loader.hpp"
+#include "sweep/grid.hpp"
+#include "sweep/runner.hpp"
+
+namespace ptsim::cli {
+namespace {
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+// The position of run `index` in the file's /runs table, or rows() if absent.
+std::uint64_t find_row(const io::SweepFile& file, std::uint64_t index) {
+  constexpr std::uint64_t kBlock = 65536;
+  for (std::uint64_t b = 0; b < file.rows(); b += kBlock) {
+    const auto rows = file.read_summaries(b, std::min(kBlock, file.rows() - b));
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      if (rows[k].index == index) return b + k;
+  }
+  return file.rows();
+}
+
+}  // namespace
+
+std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
+  auto options = std::make_shared<ReplayCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "replay",
+      "Re-run one run of a sweep file alone, check it reproduces its row bitwise, and write it\n"
+      "with its full trajectory as a run file (the layout of `ptsim run`).");
+  cmd->add_option("sweep_file", options->sweep_file, "HDF5 sweep file written by ptsim sweep")->required();
+  cmd->add_option("--run", options->run, "the run's index (the /runs index column)")->required();
+  cmd->add_option("-o,--output", options->output, "output HDF5 run file")->required();
+  cmd->add_flag("-q,--quiet", options->quiet, "do not print the run's summary line");
+  return options;
+}
+
+int run_replay_command(const ReplayCommandOptions& options) {
+  const char* const who = "ptsim replay: ";
+  const std::uint64_t I = options.run;
+  std::unique_ptr<sweep::Grid> grid;
+  io::SweepRow stored;
+  std::string yaml, path;
+  try {
+    const io::SweepFile file = io::SweepFile::open(options.sweep_file, false);
+    yaml = file.scenario_attribute("yaml");
+    path = file.scenario_attribute("path");
+    const scenario::Scenario sc = scenario::load_scenario_text(yaml, path);
+    if (!sc.sweep) throw math::InputError(options.sweep_file + ": the stored scenario has no sweep block");
+    grid = std::make_unique<sweep::Grid>(sc);
+    if (I >= grid->total_runs())
+      throw math::InputError(options.sweep_file + ": --run " + std::to_string(I) +
+                             ": the sweep has runs 0.." + std::to_string(grid->total_runs() - 1));
+    const std::uint64_t pos = find_row(file, I);
+    if (pos == file.rows())
+      throw math::InputError(options.sweep_file + ": run " + std::to_string(I) +
+                             " is not in /runs (not computed yet: finish the sweep with --resume)");
+    stored = file.read_rows(pos, 1).front();
+  } catch (const math::InputError& e) {
+    std::cerr << who << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << who << options.sweep_file << ": " << e.what() << "\n";
+    return kExitFailure;
+  }
+
+  try {
+    const std::size_t cell = grid->cell_of_run(I);
+    simulation::ClosedLoopSpec spec = grid->spec(cell);
+    // 1. The statistics-only run, exactly as the sweep ran it: must give the stored row.
+    auto simulator = simulation::make_simulator(spec);
+    const io::SweepRow again = sweep::simulate_row(*grid, *simulator, I);
+    const std::string diff = sweep::row_difference(again, stored);
+    // 2. The same run with its trajectory.
+    spec.output.keep_samples = true;
+    const simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
+
+    io::RunFileMetadata meta;
+    meta.scenario_text = yaml;
+    meta.scenario_path = path;
+    meta.engine_version = PTSIM_VERSION;
+    meta.git_revision = PTSIM_GIT_REVISION;
+    meta.created_utc = utc_now();
+    meta.command_line = options.command_line;
+    io::RunFileWriter writer(options.output, meta, spec.design);
+    writer.write_run(I, again.x0, again.seed, r);
+    writer.close();
+    if (!options.quiet) {
+      std::printf("run %llu (cell %zu: %s): seed %llu  %s", static_cast<unsigned long long>(I), cell,
+                  grid->describe(cell).c_str(), static_cast<unsigned long long>(again.seed),
+                  simulation::to_string(r.status));
+      if (r.status == simulation::RunStatus::settled)
+        std::printf("  settling_time = %.12f", r.settling_time);
+      std::printf("  steps = %ld\n", r.steps);
+      if (diff.empty())
+        std::printf("statistics-only rerun identical to the sweep row (bitwise); trajectory rerun: "
+                    "settling time %+.3e from the row, steps %+ld; wrote %s\n",
+                    r.settling_time - stored.settling_time, r.steps - stored.steps,
+                    options.output.c_str());
+    }
+    if (!diff.empty()) {
+      std::cerr << who << options.sweep_file << ": run " << I << ": the rerun differs from the "
+                << "stored row in " << diff << " (another build or platform?); wrote "
+                << options.output << " anyway\n";
+      return kExitFailure;
+    }
+  } catch (const math::InputError& e) {
+    std::cerr << who << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << who << options.output << ": " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitSuccess;
+}
+
+}  // namespace ptsim::cli

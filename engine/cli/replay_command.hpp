@@ -1,0 +1,31 @@
+#pragma once
+// `ptsim replay OUT.h5 --run I -o RUN.h5 [--quiet]`: re-creates run I of a sweep file from the
+// stored scenario text (its cell's spec, its seed run_seed(master, I) and its x0), checks that a
+// statistics-only rerun reproduces the stored row bitwise, then reruns it with its trajectory
+// (keep_samples) and writes a run file (engine/io/run_file.hpp) with /runs/<I>.
+// The trajectory rerun is the same run with dense samples, but NOT bitwise the row: evaluating
+// the feedback at the samples moves the controller's warm start of the homogeneous norm, so the
+// integration differs at rounding level (e.g. 335 vs 343 steps; the settling time agrees to about
+// rtol T), and max_abs_u / final_residual also see the samples. The bitwise check is the first,
+// statistics-only rerun; the command prints both comparisons.
+
+#include <CLI/CLI.hpp>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace ptsim::cli {
+
+struct ReplayCommandOptions {
+  std::string sweep_file, output;
+  std::uint64_t run = 0;
+  bool quiet = false;
+  std::string command_line;
+};
+
+std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app);
+// Exit code: 0 replayed and identical to the row, 1 the rerun differs from the row (the message
+// names the field) or a file error, 2 bad input (not a sweep file, run not in the file).
+int run_replay_command(const ReplayCommandOptions& options);
+
+}  // namespace ptsim::cli

@@ -1,0 +1,170 @@
+#include "cli/sweep_command.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "cli/exit_codes.hpp"
+#include "ptsim_git_revision.hpp"
+#include "scenario/scenario_loader.hpp"
+#include "sweep/execute.hpp"
+#include "sweep/mpi_runner.hpp"
+#include "sweep/progress.hpp"
+#include "sweep/statistics.hpp"
+
+namespace ptsim::cli {
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_sweep_stop_signal(int sig) { g_stop_signal = sig; }
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+// One line per cell: the counts and the settling-time and residual quantiles.
+void print_cells(const sweep::Grid& grid, const std::vector<sweep::CellStatistics>& stats) {
+  for (std::size_t c = 0; c < stats.size(); ++c) {
+    const auto& s = stats[c];
+    const auto& q = s.settling_time.quantiles;      // 1 5 25 50 75 95 99 %
+    const auto& r = s.final_residual_quantiles;
+    std::printf("cell %zu (%s): %lld runs, %lld settled, %lld not settled, %lld failed; settling "
+                "time median %.9g, 95%% %.9g, max %.9g; final_residual median %.3e, 95%% %.3e\n",
+                c, grid.describe(c).c_str(), static_cast<long long>(s.runs),
+                static_cast<long long>(s.settled), static_cast<long long>(s.not_settled),
+                static_cast<long long>(s.failed), q[3], q[5], s.settling_time.max, r[3], r[5]);
+  }
+}
+
+}  // namespace
+
+std::shared_ptr<SweepCommandOptions> add_sweep_command(CLI::App& app) {
+  auto options = std::make_shared<SweepCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "sweep",
+      "Run the Monte Carlo sweep of a scenario file's `sweep:` block and write an HDF5 sweep file:\n"
+      "/scenario, /designs, /cells (grid values, statistics), /runs (one row per run; see\n"
+      "engine/io/sweep_file.hpp). Under mpirun the ranks share the runs and rank 0 writes.");
+  cmd->add_option("scenario", options->scenario, "scenario file with a sweep block (YAML)")->required();
+  cmd->add_option("-o,--output", options->output, "output HDF5 sweep file")->required();
+  cmd->add_option("-j,--threads", options->threads,
+                  "worker threads per process (default: every core, 0 = every core)");
+  cmd->add_option("--chunk-size", options->chunk_size,
+                  "runs per chunk: the unit of work, of writing and flushing (default 256)")
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 30));
+  cmd->add_flag("--resume", options->resume,
+                "continue OUT.h5 (same scenario text): run exactly its missing runs");
+  cmd->add_flag("-q,--quiet", options->quiet, "no progress and no per-cell summary");
+  cmd->add_option("--progress-interval", options->progress_interval,
+                  "seconds between progress lines when stderr is not a terminal (default 10)")
+      ->check(CLI::PositiveNumber);
+  return options;
+}
+
+int run_sweep_command(const SweepCommandOptions& options) {
+  const char* const who = "ptsim sweep: ";
+  // Under mpirun (and built with MPI): one rank of K; only rank 0 writes and prints.
+  std::unique_ptr<sweep::mpi::Session> mpi;
+  if (sweep::mpi::available() && sweep::mpi::launched_by_mpirun()) {
+    try {
+      mpi = std::make_unique<sweep::mpi::Session>();
+    } catch (const std::exception& e) {
+      std::cerr << who << e.what() << "\n";
+      return kExitFailure;
+    }
+  }
+  const bool root = !mpi || mpi->rank() == 0;
+  std::ostringstream error_text;  // printed by rank 0 only
+  scenario::Scenario sc;
+  std::unique_ptr<sweep::Grid> grid;
+  int status = kExitSuccess;
+  try {
+    sc = scenario::load_scenario_file(options.scenario);
+    if (!sc.sweep)
+      throw math::InputError(options.scenario + ": no sweep block (a `sweep:` mapping with "
+                             "runs_per_cell, initial_state, grid; scenarios/README.md)");
+    grid = std::make_unique<sweep::Grid>(sc);
+    // Every cell must be accepted by the simulator before anything is written.
+    for (std::size_t c = 0; c < grid->cells(); ++c) {
+      try {
+        simulation::make_simulator(grid->spec(c));
+      } catch (const math::InputError& e) {
+        throw math::InputError(options.scenario + ": sweep cell " + std::to_string(c) + " (" +
+                               grid->describe(c) + "): " + e.what());
+      }
+    }
+  } catch (const math::InputError& e) {
+    error_text << who << e.what() << "\n";
+    status = kExitBadInput;
+  } catch (const std::exception& e) {
+    error_text << who << options.scenario << ": failed: " << e.what() << "\n";
+    status = kExitFailure;
+  }
+  if (mpi) status = mpi->max_over_ranks(status);
+  if (status != kExitSuccess) {
+    if (root) std::cerr << (error_text.str().empty() ? std::string(who) + "failed on another rank\n" : error_text.str());
+    return status;
+  }
+
+  sweep::SweepJob job;
+  job.output = options.output;
+  job.resume = options.resume;
+  job.chunk_size = options.chunk_size;
+  job.threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  job.metadata.scenario_text = sc.source_text;
+  job.metadata.scenario_path = options.scenario;
+  job.metadata.engine_version = PTSIM_VERSION;
+  job.metadata.git_revision = PTSIM_GIT_REVISION;
+  job.metadata.created_utc = utc_now();
+  job.metadata.command_line = options.command_line;
+  job.stop = [] { return g_stop_signal != 0; };
+  std::unique_ptr<sweep::Progress> progress;
+  job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total) {
+    if (!progress)
+      progress = std::make_unique<sweep::Progress>(total, before, options.quiet || !root,
+                                                   options.progress_interval);
+    progress->update(done);
+  };
+
+  std::signal(SIGINT, on_sweep_stop_signal);
+  std::signal(SIGTERM, on_sweep_stop_signal);
+  sweep::SweepOutcome out;
+  try {
+    out = mpi ? sweep::mpi::execute_sweep_mpi(*grid, job, *mpi) : sweep::execute_sweep(*grid, job);
+  } catch (const sweep::mpi::RankAbort& abort) {
+    return abort.exit_code;  // rank 0 reported it
+  } catch (const math::InputError& e) {
+    std::cerr << who << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << who << options.output << ": " << e.what() << "\n";
+    return kExitFailure;
+  }
+  if (progress) progress->finish(out.written);
+  if (!root) return out.interrupted || g_stop_signal ? kExitFailure : out.failed > 0 ? kExitFailure : kExitSuccess;
+  if (!options.quiet) print_cells(*grid, out.statistics);
+  if (out.interrupted || g_stop_signal) {
+    std::cerr << who << "interrupted by signal " << g_stop_signal << " with " << out.present << " of "
+              << out.total << " runs in " << options.output
+              << " (every completed chunk; finish with --resume)\n";
+    return kExitFailure;
+  }
+  if (out.failed > 0) {
+    std::cerr << who << out.failed << " of " << out.total
+              << " runs failed (see their status and message in " << options.output << " /runs)\n";
+    return kExitFailure;
+  }
+  if (!options.quiet)
+    std::printf("wrote %s (%llu runs in %zu cells%s)\n", options.output.c_str(),
+                static_cast<unsigned long long>(out.total), grid->cells(),
+                options.resume ? (", " + std::to_string(out.written) + " resumed").c_str() : "");
+  return kExitSuccess;
+}
+
+}  // namespace ptsim::cli

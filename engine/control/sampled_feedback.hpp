@@ -1,0 +1,68 @@
+#pragma once
+// Sampled-data feedback: at the sampling instants t_k = k h the controller sees a measurement and
+// returns the input held (zero-order hold) on [t_k, t_k + h). Two discretizations of the
+// homogeneous feedback:
+//
+// explicit_hold   u_k = u(t_k, x_hat_k): the continuous law evaluated at the sample. Near the
+//                 origin the law has degree 0 (|u| does not shrink with x), so the held input
+//                 overshoots and the state chatters in an O(h ||x0||) neighbourhood: it stalls.
+//
+// consistent      the sampled loop follows the continuous closed-loop flow and lands on the
+//                 origin (in the spirit of Polyakov, Efimov, Ping, Automatica 2023: a
+//                 discretization that keeps the continuous loop's exact settling). With the ZOH
+//                 model x_{k+1} = Ad x_k + Bd u_k (math::zero_order_hold) and nn the smallest j for
+//                 which the j-step reachability matrix R_j = [Ad^{j-1} Bd, ..., Ad Bd, Bd] has rank
+//                 n (nn = the controllability index for a generic h):
+//   * flow phase (k < k_land - nn): the inputs u_k..u_{k+nn-1} are the least-norm solution of
+//       Ad^nn x_k + R_nn U = F(x_k, nn h),
+//     F the continuous flow of the homogeneous law from x_k (control::HomogeneousFlow; in the
+//     linear region ||x/c||_d >= 1 of ct and fxt, the flow of u_lin), and u_k is applied
+//     (receding horizon): nominally the state is on the continuous trajectory every nn samples;
+//   * landing phase (k_land - nn <= k < k_land): the fixed-terminal dead-beat problem
+//       Ad^j x_k + R_j U = 0,  j = k_land - k  (least squares for j < nn: exact nominally, since
+//     x_k is on the path planned at k_land - nn), with k_land = ceil(T/h) the first sampling
+//     instant >= T: the state reaches the origin exactly (to rounding) at t = k_land h;
+//   * at the origin (k >= k_land): the discrete equivalent control, the least-norm U with
+//     Ad^nn x_k + R_nn U = 0, projected onto the Filippov set U0 (eq. Filippov_regularization):
+//     the sampled counterpart of the sliding mode, which holds x = 0 nominally (u = 0) and keeps
+//     the input bounded by U0 under noise and disturbances, as the continuous law does.
+//   Why not shrink ||x_k||_d by h/T per sample with the continuous law's shape: with one input
+//   the set reachable in one sample is a line, and no sequence of such steps can hit the origin
+//   at a prescribed instant; matching the flow every nn samples is what makes the origin
+//   reachable. For m > 1 (MIMO), nn is smaller (R_nn is n x m nn with m nn >= n) and the
+//   least-norm solution is used; the landing at k_land h holds for any controllable pair.
+//   Defined for the homogeneous laws pt, ct, fxt (whose flow is known in closed form).
+
+#include <memory>
+#include <vector>
+
+#include "control/controller.hpp"
+#include "control/homogeneous_flow.hpp"
+
+namespace ptsim::control {
+
+enum class SamplingScheme { continuous, explicit_hold, consistent };
+// "continuous", "explicit", "consistent".
+const char* to_string(SamplingScheme scheme);
+
+class SampledFeedback {
+ public:
+  virtual ~SampledFeedback() = default;
+  // Called once per run with the measured initial state (x_hat_0, or y_hat_0 with a predictor).
+  virtual void reset(const Eigen::Ref<const Vector>& x0_measured) = 0;
+  // The input u_k held on [t_k, t_k + h), t_k = k h, from the measurement at t_k. No allocation.
+  virtual void control(long k, double t_k, const Eigen::Ref<const Vector>& x_measured,
+                       Eigen::Ref<Vector> u) = 0;
+  // The controllability index nn used (consistent), 1 for explicit_hold.
+  virtual int horizon_samples() const = 0;
+};
+
+// The plant model (A, B) is needed by the consistent scheme. Throws math::InputError for
+// scheme continuous, h <= 0, a consistent scheme with a non-homogeneous law (lin, tv, linear),
+// or a pair whose sampled reachability matrix never reaches rank n (h pathological).
+std::unique_ptr<SampledFeedback> make_sampled_feedback(SamplingScheme scheme, double h,
+                                                       const ControllerOptions& options,
+                                                       const FeedbackGains& gains,
+                                                       const Matrix& A, const Matrix& B);
+
+}  // namespace ptsim::control

@@ -1,0 +1,562 @@
+#include "io/sweep_file.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include "io/hdf5_file.hpp"
+
+namespace ptsim::io {
+namespace {
+
+using hdf5::check;
+using hdf5::Handle;
+using simulation::RunStatus;
+
+// In-memory row layout of /runs (8-byte aligned; the file type is packed, matched by name).
+struct RowLayout {
+  std::size_t n = 0, E = 0;
+  static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kStatus = 24,
+                               kSettling = 32, kBound = 40, kResidual = 48, kMaxU = 56,
+                               kSteps = 64, kRhs = 72, kEvents = 80, kMessage = 88, kX0 = 96;
+  std::size_t eps() const { return kX0 + 8 * n; }
+  std::size_t size() const { return eps() + 8 * std::max<std::size_t>(E, 1); }
+};
+
+// Summary layout (a subset of the members: HDF5 converts by member name).
+struct SummaryLayout {
+  static constexpr std::size_t kIndex = 0, kCell = 8, kSettling = 16, kResidual = 24, kStatus = 32,
+                               kSize = 40;
+};
+
+Handle string_type(const std::string& file) {
+  Handle t(check(H5Tcopy(H5T_C_S1), file, "/", "H5Tcopy"), H5Tclose);
+  check(H5Tset_size(t.get(), H5T_VARIABLE), file, "/", "H5Tset_size");
+  check(H5Tset_cset(t.get(), H5T_CSET_UTF8), file, "/", "H5Tset_cset");
+  return t;
+}
+
+Handle array_type(hid_t base, std::size_t k, const std::string& file) {
+  const hsize_t dims[1] = {k};
+  return Handle(check(H5Tarray_create2(base, 1, dims), file, "/runs", "H5Tarray_create2"), H5Tclose);
+}
+
+void insert(hid_t compound, const char* name, std::size_t offset, hid_t type, const std::string& file) {
+  check(H5Tinsert(compound, name, offset, type), file, "/runs", "H5Tinsert");
+}
+
+// The memory type of a full row.
+Handle row_memory_type(const RowLayout& L, const std::string& file) {
+  Handle t(check(H5Tcreate(H5T_COMPOUND, L.size()), file, "/runs", "H5Tcreate"), H5Tclose);
+  insert(t.get(), "index", L.kIndex, H5T_NATIVE_UINT64, file);
+  insert(t.get(), "seed", L.kSeed, H5T_NATIVE_UINT64, file);
+  insert(t.get(), "cell", L.kCell, H5T_NATIVE_UINT64, file);
+  insert(t.get(), "status", L.kStatus, H5T_NATIVE_INT32, file);
+  insert(t.get(), "settling_time", L.kSettling, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "settling_time_error_bound", L.kBound, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "final_residual", L.kResidual, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "max_abs_u", L.kMaxU, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "steps", L.kSteps, H5T_NATIVE_INT64, file);
+  insert(t.get(), "rhs_evaluations", L.kRhs, H5T_NATIVE_INT64, file);
+  insert(t.get(), "events", L.kEvents, H5T_NATIVE_INT64, file);
+  Handle s = string_type(file);
+  insert(t.get(), "message", L.kMessage, s.get(), file);
+  Handle x0 = array_type(H5T_NATIVE_DOUBLE, L.n, file);
+  insert(t.get(), "x0", L.kX0, x0.get(), file);
+  if (L.E > 0) {
+    Handle e = array_type(H5T_NATIVE_DOUBLE, L.E, file);
+    insert(t.get(), "epsilon_settling_times", L.eps(), e.get(), file);
+  }
+  return t;
+}
+
+// The file type: packed little-endian, members in the documented order.
+Handle row_file_type(const RowLayout& L, const std::string& file) {
+  Handle s = string_type(file);
+  Handle x0 = array_type(H5T_IEEE_F64LE, L.n, file);
+  Handle e = L.E > 0 ? array_type(H5T_IEEE_F64LE, L.E, file) : Handle();
+  struct M {
+    const char* name;
+    hid_t type;
+  };
+  std::vector<M> members = {{"index", H5T_STD_U64LE},
+                            {"seed", H5T_STD_U64LE},
+                            {"cell", H5T_STD_U64LE},
+                            {"x0", x0.get()},
+                            {"settling_time", H5T_IEEE_F64LE},
+                            {"settling_time_error_bound", H5T_IEEE_F64LE}};
+  if (L.E > 0) members.push_back({"epsilon_settling_times", e.get()});
+  for (const M& m : std::vector<M>{{"final_residual", H5T_IEEE_F64LE},
+                                   {"max_abs_u", H5T_IEEE_F64LE},
+                                   {"steps", H5T_STD_I64LE},
+                                   {"rhs_evaluations", H5T_STD_I64LE},
+                                   {"events", H5T_STD_I64LE},
+                                   {"status", H5T_STD_I32LE},
+                                   {"message", s.get()}})
+    members.push_back(m);
+  std::size_t size = 0;
+  for (const M& m : members) size += H5Tget_size(m.type);
+  Handle t(check(H5Tcreate(H5T_COMPOUND, size), file, "/runs", "H5Tcreate"), H5Tclose);
+  std::size_t offset = 0;
+  for (const M& m : members) {
+    insert(t.get(), m.name, offset, m.type, file);
+    offset += H5Tget_size(m.type);
+  }
+  return t;
+}
+
+Handle summary_memory_type(const std::string& file) {
+  using S = SummaryLayout;
+  Handle t(check(H5Tcreate(H5T_COMPOUND, S::kSize), file, "/runs", "H5Tcreate"), H5Tclose);
+  insert(t.get(), "index", S::kIndex, H5T_NATIVE_UINT64, file);
+  insert(t.get(), "cell", S::kCell, H5T_NATIVE_UINT64, file);
+  insert(t.get(), "settling_time", S::kSettling, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "final_residual", S::kResidual, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "status", S::kStatus, H5T_NATIVE_INT32, file);
+  return t;
+}
+
+Handle index_memory_type(const std::string& file) {
+  Handle t(check(H5Tcreate(H5T_COMPOUND, 8), file, "/runs", "H5Tcreate"), H5Tclose);
+  insert(t.get(), "index", 0, H5T_NATIVE_UINT64, file);
+  return t;
+}
+
+RunStatus status_from_code(std::int32_t code) {
+  switch (code) {
+    case 0: return RunStatus::settled;
+    case 1: return RunStatus::not_settled;
+    case 2: return RunStatus::solver_failure;
+    case 3: return RunStatus::event_limit;
+  }
+  throw math::InputError("sweep file: unknown status code " + std::to_string(code));
+}
+
+std::string status_codes_text() {
+  std::string text;
+  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
+                      RunStatus::event_limit}) {
+    if (!text.empty()) text += ", ";
+    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
+  }
+  return text;
+}
+
+// ---- attributes read back --------------------------------------------------------------------
+
+std::string read_string_attribute(hid_t loc, const std::string& name, const std::string& file,
+                                  const std::string& where) {
+  const std::string w = where + " (attribute " + name + ")";
+  if (check(H5Aexists(loc, name.c_str()), file, w, "H5Aexists") <= 0)
+    throw math::InputError(file + ": not a ptsim sweep file (" + w + " missing)");
+  Handle attr(check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), file, w, "H5Aopen"), H5Aclose);
+  Handle type = string_type(file);
+  char* value = nullptr;
+  check(H5Aread(attr.get(), type.get(), &value), file, w, "H5Aread");
+  std::string out = value ? value : "";
+  H5free_memory(value);
+  return out;
+}
+
+template <class T>
+T read_scalar_attribute(hid_t loc, const std::string& name, hid_t mem_type, const std::string& file,
+                        const std::string& where) {
+  const std::string w = where + " (attribute " + name + ")";
+  if (check(H5Aexists(loc, name.c_str()), file, w, "H5Aexists") <= 0)
+    throw math::InputError(file + ": not a ptsim sweep file (" + w + " missing)");
+  Handle attr(check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), file, w, "H5Aopen"), H5Aclose);
+  T value{};
+  check(H5Aread(attr.get(), mem_type, &value), file, w, "H5Aread");
+  return value;
+}
+
+// A double-array attribute.
+std::vector<double> read_doubles_attribute(hid_t loc, const std::string& name,
+                                           const std::string& file, const std::string& where) {
+  const std::string w = where + " (attribute " + name + ")";
+  Handle attr(check(H5Aopen(loc, name.c_str(), H5P_DEFAULT), file, w, "H5Aopen"), H5Aclose);
+  Handle space(check(H5Aget_space(attr.get()), file, w, "H5Aget_space"), H5Sclose);
+  const hssize_t k = check(H5Sget_simple_extent_npoints(space.get()), file, w, "npoints");
+  std::vector<double> v(static_cast<std::size_t>(k));
+  if (k > 0) check(H5Aread(attr.get(), H5T_NATIVE_DOUBLE, v.data()), file, w, "H5Aread");
+  return v;
+}
+
+// ---- datasets of /cells ----------------------------------------------------------------------
+
+void write_dataset(hdf5::Group& g, const SweepDataset& d) {
+  const std::string& file = g.file_name();
+  const std::string where = g.path() + "/" + d.name;
+  const hsize_t dims[2] = {d.rows, d.cols};
+  const int rank = (d.one_dimensional && d.cols == 1) ? 1 : 2;
+  Handle space(check(H5Screate_simple(rank, dims, nullptr), file, where, "H5Screate_simple"), H5Sclose);
+  const std::size_t count = static_cast<std::size_t>(d.rows * d.cols);
+  hid_t ftype = H5T_IEEE_F64LE, mtype = H5T_NATIVE_DOUBLE;
+  Handle stype;
+  const void* data = nullptr;
+  std::vector<const char*> pointers;
+  switch (d.type) {
+    case SweepDataset::Type::float64:
+      if (d.doubles.size() != count) throw std::logic_error(where + ": wrong number of values");
+      data = d.doubles.data();
+      break;
+    case SweepDataset::Type::int64:
+      if (d.ints.size() != count) throw std::logic_error(where + ": wrong number of values");
+      ftype = H5T_STD_I64LE;
+      mtype = H5T_NATIVE_INT64;
+      data = d.ints.data();
+      break;
+    case SweepDataset::Type::string:
+      if (d.strings.size() != count) throw std::logic_error(where + ": wrong number of values");
+      stype = string_type(file);
+      ftype = mtype = stype.get();
+      for (const auto& s : d.strings) pointers.push_back(s.c_str());
+      data = pointers.data();
+      break;
+  }
+  Handle ds(check(H5Dcreate2(g.id(), d.name.c_str(), ftype, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+                             H5P_DEFAULT),
+                  file, where, "H5Dcreate2"),
+            H5Dclose);
+  if (count > 0) check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), file, where, "H5Dwrite");
+  check(ds.release(), file, where, "H5Dclose");
+}
+
+void write_group_data(hdf5::Group& g, const SweepGroupData& data) {
+  for (const auto& a : data.attributes) {
+    using T = SweepAttribute::Type;
+    switch (a.type) {
+      case T::float64: g.set_attribute(a.name, a.d); break;
+      case T::uint64: g.set_attribute(a.name, a.u); break;
+      case T::int32: g.set_attribute(a.name, a.i); break;
+      case T::string: g.set_attribute(a.name, a.s); break;
+      case T::float64_array: g.set_attribute(a.name, a.da); break;
+      case T::int32_array: g.set_attribute(a.name, a.ia); break;
+      case T::string_array: g.set_attribute(a.name, a.sa); break;
+    }
+  }
+  for (const auto& d : data.datasets) write_dataset(g, d);
+}
+
+hdf5::Group open_group(hdf5::Group& parent, const std::string& name) {
+  const std::string path = parent.path() == "/" ? "/" + name : parent.path() + "/" + name;
+  const htri_t exists = H5Lexists(parent.id(), name.c_str(), H5P_DEFAULT);
+  if (exists <= 0)
+    throw math::InputError(parent.file_name() + ": not a ptsim sweep file (" + path + " missing)");
+  return hdf5::Group(Handle(check(H5Gopen2(parent.id(), name.c_str(), H5P_DEFAULT),
+                                  parent.file_name(), path, "H5Gopen2"),
+                            H5Gclose),
+                     parent.file_name(), path);
+}
+
+}  // namespace
+
+struct SweepFile::Impl {
+  std::string path;
+  RowLayout layout;
+  hdf5::File file{Handle(), "", "/"};
+  hdf5::Group scenario{Handle(), "", ""}, cells{Handle(), "", ""};
+  Handle runs;  // the /runs dataset
+  Handle memory_type, summary_type, index_type;
+  std::uint64_t rows = 0;
+  bool writable = false;
+
+  void set_rows_written() {
+    hdf5::Object obj(Handle(check(H5Dopen2(file.id(), "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"),
+                            H5Dclose),
+                     path, "/runs");
+    obj.set_attribute("rows_written", rows);
+    obj.close();
+  }
+  void make_types() {
+    memory_type = row_memory_type(layout, path);
+    summary_type = summary_memory_type(path);
+    index_type = index_memory_type(path);
+  }
+  // Reads rows [begin, begin + count) in memory type `type` into `buffer`.
+  void read(std::uint64_t begin, std::uint64_t count, hid_t type, void* buffer) const {
+    if (begin + count > rows)
+      throw std::out_of_range(path + ": /runs rows [" + std::to_string(begin) + ", " +
+                              std::to_string(begin + count) + ") beyond rows_written = " +
+                              std::to_string(rows));
+    if (count == 0) return;
+    const hsize_t start[1] = {begin}, n[1] = {count};
+    Handle fspace(check(H5Dget_space(runs.get()), path, "/runs", "H5Dget_space"), H5Sclose);
+    check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, n, nullptr), path,
+          "/runs", "H5Sselect_hyperslab");
+    Handle mspace(check(H5Screate_simple(1, n, nullptr), path, "/runs", "H5Screate_simple"), H5Sclose);
+    check(H5Dread(runs.get(), type, mspace.get(), fspace.get(), H5P_DEFAULT, buffer), path,
+          "/runs", "H5Dread");
+  }
+};
+
+SweepFile::SweepFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SweepFile::~SweepFile() {
+  try {
+    close();
+  } catch (...) {
+  }
+}
+SweepFile::SweepFile(SweepFile&&) noexcept = default;
+SweepFile& SweepFile::operator=(SweepFile&&) noexcept = default;
+
+SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& header) {
+  if (header.designs.empty()) throw math::InputError("sweep file " + path + ": no design");
+  const auto& d0 = header.designs.front();
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->writable = true;
+  impl->layout.n = static_cast<std::size_t>(d0.A.rows());
+  impl->layout.E = header.epsilons.size();
+  if (impl->layout.n < 1) throw math::InputError("sweep file " + path + ": design.A is empty");
+  impl->file = hdf5::File::create(path);
+  hdf5::File& f = impl->file;
+  f.set_attribute("format", "ptsim sweep file");
+  f.set_attribute("format_version", kSweepFileFormatVersion);
+  write_scenario_group(f, header.metadata);
+  {
+    hdf5::Group designs = f.create_group("designs");
+    for (std::size_t j = 0; j < header.designs.size(); ++j)
+      write_design_group(designs, std::to_string(j), header.designs[j]);
+    designs.close();
+  }
+  {
+    hdf5::Group cells = f.create_group("cells");
+    write_group_data(cells, header.cells);
+    cells.close();
+  }
+  // /runs
+  {
+    Handle ftype = row_file_type(impl->layout, path);
+    const hsize_t dims[1] = {0}, max_dims[1] = {H5S_UNLIMITED},
+                  chunk[1] = {std::max<hsize_t>(1, header.chunk_rows)};
+    Handle space(check(H5Screate_simple(1, dims, max_dims), path, "/runs", "H5Screate_simple"), H5Sclose);
+    Handle dcpl(check(H5Pcreate(H5P_DATASET_CREATE), path, "/runs", "H5Pcreate"), H5Pclose);
+    check(H5Pset_chunk(dcpl.get(), 1, chunk), path, "/runs", "H5Pset_chunk");
+    check(H5Pset_shuffle(dcpl.get()), path, "/runs", "H5Pset_shuffle");
+    check(H5Pset_deflate(dcpl.get(), hdf5::kDeflateLevel), path, "/runs", "H5Pset_deflate");
+    Handle ds(check(H5Dcreate2(f.id(), "runs", ftype.get(), space.get(), H5P_DEFAULT, dcpl.get(),
+                               H5P_DEFAULT),
+                    path, "/runs", "H5Dcreate2"),
+              H5Dclose);
+    hdf5::Object obj(std::move(ds), path, "/runs");
+    obj.set_attribute("rows_written", std::uint64_t{0});
+    obj.set_attribute("epsilons", header.epsilons);
+    obj.set_attribute("status_codes", status_codes_text());
+    obj.set_attribute("chunk_rows", static_cast<std::uint64_t>(header.chunk_rows));
+    obj.close();
+  }
+  impl->runs = Handle(check(H5Dopen2(f.id(), "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"), H5Dclose);
+  impl->scenario = open_group(f, "scenario");
+  impl->cells = open_group(f, "cells");
+  impl->make_types();
+  f.flush();
+  return SweepFile(std::move(impl));
+}
+
+SweepFile SweepFile::open(const std::string& path, bool writable) {
+  check(H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr), path, "/", "H5Eset_auto2");
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw math::InputError(path + ": not an HDF5 file (or cannot open)");
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->writable = writable;
+  Handle fapl(check(H5Pcreate(H5P_FILE_ACCESS), path, "/", "H5Pcreate"), H5Pclose);
+  check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18), path, "/",
+        "H5Pset_libver_bounds");
+  const hid_t fid = check(H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, fapl.get()),
+                          path, "/", "H5Fopen");
+  impl->file = hdf5::File(Handle(fid, H5Fclose), path, "/");
+  const std::string format = read_string_attribute(fid, "format", path, "/");
+  if (format != "ptsim sweep file")
+    throw math::InputError(path + ": not a ptsim sweep file (format is \"" + format + "\")");
+  impl->scenario = open_group(impl->file, "scenario");
+  impl->cells = open_group(impl->file, "cells");
+  if (H5Lexists(fid, "runs", H5P_DEFAULT) <= 0)
+    throw math::InputError(path + ": not a ptsim sweep file (/runs missing)");
+  impl->runs = Handle(check(H5Dopen2(fid, "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"), H5Dclose);
+  impl->rows = read_scalar_attribute<std::uint64_t>(impl->runs.get(), "rows_written",
+                                                    H5T_NATIVE_UINT64, path, "/runs");
+  impl->layout.E = read_doubles_attribute(impl->runs.get(), "epsilons", path, "/runs").size();
+  {
+    Handle ftype(check(H5Dget_type(impl->runs.get()), path, "/runs", "H5Dget_type"), H5Tclose);
+    const int k = check(H5Tget_member_index(ftype.get(), "x0"), path, "/runs", "H5Tget_member_index");
+    Handle x0t(check(H5Tget_member_type(ftype.get(), static_cast<unsigned>(k)), path, "/runs",
+                     "H5Tget_member_type"),
+               H5Tclose);
+    impl->layout.n = H5Tget_size(x0t.get()) / 8;
+  }
+  Handle fspace(check(H5Dget_space(impl->runs.get()), path, "/runs", "H5Dget_space"), H5Sclose);
+  hsize_t extent[1] = {0};
+  check(H5Sget_simple_extent_dims(fspace.get(), extent, nullptr), path, "/runs", "H5Sget_simple_extent_dims");
+  if (impl->rows > extent[0])
+    throw math::InputError(path + ": /runs rows_written = " + std::to_string(impl->rows) +
+                           " exceeds the dataset's " + std::to_string(extent[0]) + " rows");
+  if (writable && extent[0] > impl->rows) {  // a chunk a killed writer did not finish
+    const hsize_t keep[1] = {impl->rows};
+    check(H5Dset_extent(impl->runs.get(), keep), path, "/runs", "H5Dset_extent");
+  }
+  impl->make_types();
+  return SweepFile(std::move(impl));
+}
+
+const std::string& SweepFile::path() const { return impl_->path; }
+std::size_t SweepFile::state_size() const { return impl_->layout.n; }
+std::size_t SweepFile::epsilon_count() const { return impl_->layout.E; }
+std::uint64_t SweepFile::rows() const { return impl_->rows; }
+
+void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
+  Impl& s = *impl_;
+  if (!s.file.is_open()) throw std::logic_error("SweepFile::append_rows after close()");
+  if (!s.writable) throw std::logic_error("SweepFile::append_rows on a read-only file");
+  if (rows.empty()) return;
+  const RowLayout& L = s.layout;
+  std::vector<unsigned char> buffer(rows.size() * L.size(), 0);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const SweepRow& r = rows[k];
+    if (static_cast<std::size_t>(r.x0.size()) != L.n)
+      throw math::InputError("sweep file " + s.path + ", run " + std::to_string(r.index) +
+                             ": x0: expected " + std::to_string(L.n) + " entries, got " +
+                             std::to_string(r.x0.size()));
+    if (r.epsilon_settling_times.size() != L.E)
+      throw math::InputError("sweep file " + s.path + ", run " + std::to_string(r.index) +
+                             ": epsilon_settling_times: expected " + std::to_string(L.E) +
+                             " entries, got " + std::to_string(r.epsilon_settling_times.size()));
+    unsigned char* p = buffer.data() + k * L.size();
+    const std::int32_t status = run_status_code(r.status);
+    const char* message = r.message.c_str();
+    std::memcpy(p + L.kIndex, &r.index, 8);
+    std::memcpy(p + L.kSeed, &r.seed, 8);
+    std::memcpy(p + L.kCell, &r.cell, 8);
+    std::memcpy(p + L.kStatus, &status, 4);
+    std::memcpy(p + L.kSettling, &r.settling_time, 8);
+    std::memcpy(p + L.kBound, &r.settling_time_error_bound, 8);
+    std::memcpy(p + L.kResidual, &r.final_residual, 8);
+    std::memcpy(p + L.kMaxU, &r.max_abs_u, 8);
+    std::memcpy(p + L.kSteps, &r.steps, 8);
+    std::memcpy(p + L.kRhs, &r.rhs_evaluations, 8);
+    std::memcpy(p + L.kEvents, &r.events, 8);
+    std::memcpy(p + L.kMessage, &message, sizeof message);
+    std::memcpy(p + L.kX0, r.x0.data(), 8 * L.n);
+    if (L.E > 0) std::memcpy(p + L.eps(), r.epsilon_settling_times.data(), 8 * L.E);
+  }
+  const hsize_t start[1] = {s.rows}, n[1] = {rows.size()}, extent[1] = {s.rows + rows.size()};
+  check(H5Dset_extent(s.runs.get(), extent), s.path, "/runs", "H5Dset_extent");
+  Handle fspace(check(H5Dget_space(s.runs.get()), s.path, "/runs", "H5Dget_space"), H5Sclose);
+  check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, n, nullptr), s.path,
+        "/runs", "H5Sselect_hyperslab");
+  Handle mspace(check(H5Screate_simple(1, n, nullptr), s.path, "/runs", "H5Screate_simple"), H5Sclose);
+  check(H5Dwrite(s.runs.get(), s.memory_type.get(), mspace.get(), fspace.get(), H5P_DEFAULT,
+                 buffer.data()),
+        s.path, "/runs", "H5Dwrite");
+  s.rows += rows.size();
+  s.set_rows_written();
+  s.file.flush();
+}
+
+std::vector<SweepRow> SweepFile::read_rows(std::uint64_t begin, std::uint64_t count) const {
+  const Impl& s = *impl_;
+  const RowLayout& L = s.layout;
+  std::vector<unsigned char> buffer(count * L.size(), 0);
+  s.read(begin, count, s.memory_type.get(), buffer.data());
+  std::vector<SweepRow> out(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    const unsigned char* p = buffer.data() + k * L.size();
+    SweepRow& r = out[k];
+    std::int32_t status = 0;
+    char* message = nullptr;
+    std::memcpy(&r.index, p + L.kIndex, 8);
+    std::memcpy(&r.seed, p + L.kSeed, 8);
+    std::memcpy(&r.cell, p + L.kCell, 8);
+    std::memcpy(&status, p + L.kStatus, 4);
+    std::memcpy(&r.settling_time, p + L.kSettling, 8);
+    std::memcpy(&r.settling_time_error_bound, p + L.kBound, 8);
+    std::memcpy(&r.final_residual, p + L.kResidual, 8);
+    std::memcpy(&r.max_abs_u, p + L.kMaxU, 8);
+    std::memcpy(&r.steps, p + L.kSteps, 8);
+    std::memcpy(&r.rhs_evaluations, p + L.kRhs, 8);
+    std::memcpy(&r.events, p + L.kEvents, 8);
+    std::memcpy(&message, p + L.kMessage, sizeof message);
+    r.status = status_from_code(status);
+    r.message = message ? message : "";
+    r.x0.resize(static_cast<Eigen::Index>(L.n));
+    std::memcpy(r.x0.data(), p + L.kX0, 8 * L.n);
+    r.epsilon_settling_times.resize(L.E);
+    if (L.E > 0) std::memcpy(r.epsilon_settling_times.data(), p + L.eps(), 8 * L.E);
+  }
+  // Frees the strings HDF5 allocated.
+  if (count > 0) {
+    const hsize_t n[1] = {count};
+    Handle mspace(check(H5Screate_simple(1, n, nullptr), s.path, "/runs", "H5Screate_simple"), H5Sclose);
+    check(H5Dvlen_reclaim(s.memory_type.get(), mspace.get(), H5P_DEFAULT, buffer.data()), s.path,
+          "/runs", "H5Dvlen_reclaim");
+  }
+  return out;
+}
+
+std::vector<std::uint64_t> SweepFile::read_indices() const {
+  std::vector<std::uint64_t> out(impl_->rows);
+  impl_->read(0, impl_->rows, impl_->index_type.get(), out.data());
+  return out;
+}
+
+std::vector<SweepRowSummary> SweepFile::read_summaries(std::uint64_t begin, std::uint64_t count) const {
+  using S = SummaryLayout;
+  std::vector<unsigned char> buffer(count * S::kSize);
+  impl_->read(begin, count, impl_->summary_type.get(), buffer.data());
+  std::vector<SweepRowSummary> out(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    const unsigned char* p = buffer.data() + k * S::kSize;
+    std::int32_t status = 0;
+    std::memcpy(&out[k].index, p + S::kIndex, 8);
+    std::memcpy(&out[k].cell, p + S::kCell, 8);
+    std::memcpy(&out[k].settling_time, p + S::kSettling, 8);
+    std::memcpy(&out[k].final_residual, p + S::kResidual, 8);
+    std::memcpy(&status, p + S::kStatus, 4);
+    out[k].status = status_from_code(status);
+  }
+  return out;
+}
+
+std::string SweepFile::scenario_attribute(const std::string& name) const {
+  return read_string_attribute(impl_->scenario.id(), name, impl_->path, "/scenario");
+}
+
+void SweepFile::record_resume(const std::string& utc, const std::string& command_line) {
+  Impl& s = *impl_;
+  int count = 0;
+  if (H5Aexists(s.scenario.id(), "resume_count") > 0)
+    count = read_scalar_attribute<int>(s.scenario.id(), "resume_count", H5T_NATIVE_INT, s.path,
+                                       "/scenario");
+  s.scenario.set_attribute("resume_count", count + 1);
+  s.scenario.set_attribute("resumed_utc", utc);
+  s.scenario.set_attribute("resume_command_line", command_line);
+  s.file.flush();
+}
+
+std::uint64_t SweepFile::cells_attribute_uint64(const std::string& name) const {
+  return read_scalar_attribute<std::uint64_t>(impl_->cells.id(), name, H5T_NATIVE_UINT64,
+                                              impl_->path, "/cells");
+}
+
+void SweepFile::write_statistics(const SweepGroupData& statistics) {
+  Impl& s = *impl_;
+  if (H5Lexists(s.cells.id(), "statistics", H5P_DEFAULT) > 0)
+    check(H5Ldelete(s.cells.id(), "statistics", H5P_DEFAULT), s.path, "/cells/statistics", "H5Ldelete");
+  hdf5::Group g = s.cells.create_group("statistics");
+  write_group_data(g, statistics);
+  g.close();
+  s.file.flush();
+}
+
+void SweepFile::close() {
+  if (!impl_ || !impl_->file.is_open()) return;
+  impl_->memory_type.release();
+  impl_->summary_type.release();
+  impl_->index_type.release();
+  impl_->runs.release();
+  impl_->cells.close();
+  impl_->scenario.close();
+  impl_->file.close();
+}
+
+}  // namespace ptsim::io

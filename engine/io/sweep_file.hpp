@@ -1,0 +1,183 @@
+#pragma once
+// The HDF5 sweep file: a Monte Carlo sweep's scenario, designs, grid cells, one table row per run
+// (written in chunks as the sweep goes) and per-cell statistics (written at the end).
+//
+// Layout (format_version 1). Conventions as in run_file.hpp / hdf5_file.hpp: shapes (rows, cols)
+// row-major, little-endian doubles and integers, variable-length UTF-8 strings; n = rows of A,
+// E = the number of output.epsilons, C = the number of cells, Q = 7 quantile levels, H = bins.
+//
+//   /                    root; attributes: format = "ptsim sweep file", format_version (int32) = 1
+//   /scenario            group; attributes (strings) as in the run file: yaml (the scenario text,
+//                        verbatim: `--resume` and `ptsim replay` rebuild the sweep from it), path,
+//                        engine_version, git_revision, created_utc, command_line; after a
+//                        `--resume`: resume_count (int32), resumed_utc, resume_command_line (the
+//                        last resume's)
+//   /designs/<j>         one group per distinct prescribed time T of the sweep (j = 0, 1, ... in
+//                        the order of the T axis; a single group 0 without a T axis), each with the
+//                        datasets and attributes of the run file's /design
+//   /cells               group; attributes: cells (uint64) = C, runs_per_cell (uint64),
+//                        total_runs (uint64) = C * runs_per_cell, master_seed (uint64),
+//                        axes (string array: the grid axes present, slowest-varying first),
+//                        axis_sizes (int32 array), direction, norm, magnitude (strings: the x0
+//                        distribution), magnitude_min, magnitude_max (doubles).
+//                        Datasets of C rows, row c = cell c (grid.hpp: run i is in cell
+//                        i / runs_per_cell), written at creation:
+//                          controller, sampling_scheme (strings), T, sampling_period, tau,
+//                          noise_amplitude, disturbance_amplitude, disturbance_frequency (doubles;
+//                          NaN where the scenario has no such signal), design (int64: j of
+//                          /designs/<j>)
+//   /cells/statistics    group written when the sweep ends (interrupted or not; rewritten by
+//                        --resume from the whole /runs table). Attributes: complete (int32 1 iff
+//                        every run of the sweep is in /runs), quantile_levels (Q doubles
+//                        0.01 0.05 0.25 0.5 0.75 0.95 0.99), quantile_method (string), std_ddof
+//                        (int32 0), histogram_range (string). Datasets (C rows):
+//                          runs, settled, not_settled, failed (int64): rows present, by status
+//                          (failed = solver_failure + event_limit);
+//                          count (int64): settled runs with a finite settling time (the sample of
+//                          every statistic below);
+//                          mean, std, min, max (doubles, NaN if count = 0), quantiles (C x Q),
+//                          histogram (C x H, int64), histogram_edges (H + 1 doubles);
+//                          final_residual_quantiles (C x Q): of final_residual over the settled
+//                          and not settled runs (NaN if none).
+//                        Definitions: sweep/statistics.hpp.
+//   /runs                1-D compound dataset, one element per run, extendible, chunked
+//                        (chunk_rows rows per HDF5 chunk, shuffle + deflate 4), written chunk by
+//                        chunk; rows in the order written (by increasing index for a sweep never
+//                        interrupted; after --resume the resumed runs follow): sort by index.
+//                          index, seed, cell (uint64), x0 (n doubles), settling_time,
+//                          settling_time_error_bound (doubles, NaN if not settled),
+//                          epsilon_settling_times (E doubles, NaN where not reached),
+//                          final_residual, max_abs_u (doubles), steps, rhs_evaluations, events
+//                          (int64), status (int32: 0 settled, 1 not_settled, 2 solver_failure,
+//                          3 event_limit), message (string; CVODE's message for failed runs,
+//                          usually empty otherwise)
+//                        attributes: rows_written (uint64: the rows of completed chunks; rows
+//                        beyond it, left by a process killed inside a write, are ignored and
+//                        overwritten by --resume), epsilons (E doubles), status_codes (string),
+//                        chunk_rows (uint64)
+//
+// h5py:  r = f['runs'][:]; r[np.argsort(r['index'])]['settling_time'];
+//        f['cells/statistics/quantiles'][c]; f['cells/controller'][:].
+//
+// Durability: append_rows() writes a whole chunk, updates rows_written and flushes (H5Fflush),
+// so a process killed between chunks leaves a file holding every completed chunk (as run_file.hpp).
+// Errors: HDF5 failures throw std::runtime_error (hdf5_file.hpp); a file that is not a sweep file
+// or whose shapes disagree throws math::InputError. Not thread-safe: one thread uses a SweepFile.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "design/prescribed_time_design.hpp"
+#include "io/run_file.hpp"
+#include "simulation/run_result.hpp"
+
+namespace ptsim::io {
+
+inline constexpr int kSweepFileFormatVersion = 1;
+
+// One row of /runs.
+struct SweepRow {
+  std::uint64_t index = 0, seed = 0, cell = 0;
+  math::Vector x0;
+  double settling_time = 0, settling_time_error_bound = 0;
+  std::vector<double> epsilon_settling_times;
+  double final_residual = 0, max_abs_u = 0;
+  std::int64_t steps = 0, rhs_evaluations = 0, events = 0;
+  simulation::RunStatus status = simulation::RunStatus::not_settled;
+  std::string message;
+};
+
+// The columns of /runs the statistics need (read without the others).
+struct SweepRowSummary {
+  std::uint64_t index = 0, cell = 0;
+  simulation::RunStatus status = simulation::RunStatus::not_settled;
+  double settling_time = 0, final_residual = 0;
+};
+
+// A dataset of the /cells or /cells/statistics groups: doubles, int64 or strings, rows x cols
+// (cols = 1: a 1-D dataset of shape (rows,)); values row-major.
+struct SweepDataset {
+  enum class Type { float64, int64, string };
+  std::string name;
+  Type type = Type::float64;
+  std::uint64_t rows = 0, cols = 1;
+  std::vector<double> doubles;
+  std::vector<std::int64_t> ints;
+  std::vector<std::string> strings;
+  bool one_dimensional = true;  // false: shape (rows, cols) even if cols == 1
+};
+// An attribute of those groups (one of the values, by type).
+struct SweepAttribute {
+  enum class Type { float64, uint64, int32, string, float64_array, int32_array, string_array };
+  std::string name;
+  Type type = Type::string;
+  double d = 0;
+  std::uint64_t u = 0;
+  int i = 0;
+  std::string s;
+  std::vector<double> da;
+  std::vector<int> ia;
+  std::vector<std::string> sa;
+};
+struct SweepGroupData {
+  std::vector<SweepAttribute> attributes;
+  std::vector<SweepDataset> datasets;
+};
+
+struct SweepFileHeader {
+  RunFileMetadata metadata;
+  std::vector<design::PrescribedTimeDesign> designs;  // /designs/<j>
+  std::vector<double> epsilons;                       // E = size
+  std::uint64_t chunk_rows = 1000;
+  SweepGroupData cells;                               // /cells
+};
+
+class SweepFile {
+ public:
+  // Creates (or truncates) `path` with /scenario, /designs, /cells and an empty /runs; flushes.
+  static SweepFile create(const std::string& path, const SweepFileHeader& header);
+  // Opens an existing sweep file; throws math::InputError if it is not one. writable: for
+  // --resume (rows beyond rows_written are dropped).
+  static SweepFile open(const std::string& path, bool writable);
+
+  ~SweepFile();  // closes; never throws
+  SweepFile(SweepFile&&) noexcept;
+  SweepFile& operator=(SweepFile&&) noexcept;
+  SweepFile(const SweepFile&) = delete;
+  SweepFile& operator=(const SweepFile&) = delete;
+
+  const std::string& path() const;
+  std::size_t state_size() const;   // n
+  std::size_t epsilon_count() const;  // E
+
+  // Appends rows (one chunk) to /runs, updates rows_written and flushes. Throws math::InputError
+  // if a row's x0 or epsilon_settling_times has the wrong size.
+  void append_rows(const std::vector<SweepRow>& rows);
+  std::uint64_t rows() const;  // rows_written
+  // Rows [begin, begin + count) in file order.
+  std::vector<SweepRow> read_rows(std::uint64_t begin, std::uint64_t count) const;
+  // The index column of every row, in file order.
+  std::vector<std::uint64_t> read_indices() const;
+  // The summary columns of rows [begin, begin + count).
+  std::vector<SweepRowSummary> read_summaries(std::uint64_t begin, std::uint64_t count) const;
+
+  // /scenario's attribute `name` (a string).
+  std::string scenario_attribute(const std::string& name) const;
+  // Records a resume in /scenario (resume_count += 1, resumed_utc, resume_command_line).
+  void record_resume(const std::string& utc, const std::string& command_line);
+  // /cells' attribute `name` as uint64.
+  std::uint64_t cells_attribute_uint64(const std::string& name) const;
+  // Writes (replacing) /cells/statistics; flushes.
+  void write_statistics(const SweepGroupData& statistics);
+
+  void close();  // idempotent; throws std::runtime_error if HDF5 fails
+
+ private:
+  struct Impl;
+  explicit SweepFile(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ptsim::io

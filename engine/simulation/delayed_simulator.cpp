@@ -1,0 +1,487 @@
+#include "simulation/delayed_simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/seeds.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+// Relative distance below which two times are one for CVODE (its CV_TOO_CLOSE test is ~2 ulps).
+constexpr double kTooClose = 64 * kEps;
+
+double pt_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
+
+// The spec of the predictor's delay-free loop (eq. system_y_pert): no delay, the disturbance
+// mapped by e^{A tau}.
+ClosedLoopSpec feedback_spec(const ClosedLoopSpec& spec, const Matrix& q2_map) {
+  ClosedLoopSpec s = spec;
+  s.delay = DelaySettings{};
+  s.disturbance.map = (spec.design.A * spec.delay.tau).exp() * q2_map;
+  return s;
+}
+
+Matrix disturbance_map(const ClosedLoopSpec& spec) {
+  if (spec.disturbance.map.size() != 0) return spec.disturbance.map;
+  const Eigen::Index n = spec.design.A.rows();
+  return spec.disturbance.matched ? spec.design.B : Matrix(Matrix::Identity(n, n));
+}
+
+const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
+  validate(spec);
+  if (!(spec.delay.tau > 0) || spec.sampling.scheme != SamplingScheme::continuous)
+    throw math::InputError(
+        "DelayedSimulator: expected delay.tau > 0 and sampling.scheme continuous (use "
+        "make_simulator)");
+  return spec;
+}
+
+}  // namespace
+
+// z' = A z + (B u(t - tau) + q2(t)) / scale with x = scale z: the plant, scaled so that one
+// absolute tolerance fits every x0. u(t - tau) comes from the history. The integration runs on
+// intervals [t0, t1] between restarts, which correspond to [s0, s1] in the history's time
+// (s1 = the breakpoint b when t1 = b + tau): at t >= t1 the left limit u(s1-) is read, at t <= t0
+// the right limit u(s0+), and s = t - tau is clamped to [s0, s1], so that the rounding of
+// (b + tau) - tau never reads the other side of a jump.
+class DelayedSimulator::Plant final : public OdeSystem {
+ public:
+  Plant(const Matrix& A, const Matrix& B, double tau, const ControlHistory& history,
+        const plant::MappedSignal& q2)
+      : A_(A), B_(B), tau_(tau), history_(history), q2_(q2), u_(B.cols()), q_(A.rows()) {}
+  void start_run(double scale) { scale_ = scale; }
+  void set_interval(double t0, double s0, double t1, double s1) {
+    t0_ = t0;
+    s0_ = s0;
+    t1_ = t1;
+    s1_ = s1;
+  }
+  int dimension() const override { return static_cast<int>(A_.rows()); }
+  int root_count() const override { return 0; }
+  int roots(double, const double*, double*) override { return 0; }
+  int rhs(double t, const double* z, double* dz) override {
+    const Eigen::Index n = A_.rows();
+    try {
+      if (t >= t1_) {
+        history_.value(s1_, ControlHistory::Side::left, u_);
+      } else {
+        const double s = t <= t0_ ? s0_ : std::clamp(t - tau_, s0_, s1_);
+        history_.value(s, ControlHistory::Side::right, u_);
+      }
+    } catch (const std::out_of_range&) {
+      return -1;  // a bug of the interleaving (the plant outran the history): unrecoverable
+    }
+    Eigen::Map<const Vector> zv(z, n);
+    Eigen::Map<Vector> dv(dz, n);
+    dv.noalias() = A_ * zv;
+    dv.noalias() += (1.0 / scale_) * (B_ * u_);
+    if (!q2_.is_zero()) {
+      q2_.value(t, q_);
+      dv += (1.0 / scale_) * q_;
+    }
+    return 0;
+  }
+
+ private:
+  Matrix A_, B_;
+  double tau_, scale_ = 1.0, t0_ = 0, s0_ = 0, t1_ = kInf, s1_ = kInf;
+  const ControlHistory& history_;
+  const plant::MappedSignal& q2_;
+  mutable Vector u_, q_;
+};
+
+DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
+    : spec_(checked(spec)),
+      q2_map_(disturbance_map(spec_)),
+      history_(spec_.design.B.cols()),
+      predictor_(spec_.design.A, spec_.design.B, spec_.delay.tau),
+      norm_(math::Dilation(spec_.design.Gd), spec_.design.PT) {
+  feedback_ = std::make_unique<Simulator>(feedback_spec(spec_, q2_map_));
+  q2_ = plant::MappedSignal(q2_map_, plant::Signal(spec_.disturbance.signal, q2_map_.cols()));
+  plant_ = std::make_unique<Plant>(spec_.design.A, spec_.design.B, spec_.delay.tau, history_, q2_);
+  CvodeSettings settings;
+  settings.bdf = spec_.integrator.method == IntegrationMethod::bdf;
+  settings.rtol = spec_.integrator.rtol;
+  settings.atol.assign(static_cast<std::size_t>(spec_.design.A.rows()), spec_.integrator.atol);
+  integrator_ = std::make_unique<CvodeIntegrator>(*plant_, settings);
+}
+
+DelayedSimulator::~DelayedSimulator() = default;
+
+// One run's state: the observer of the feedback loop's control, and the plant's integration,
+// advanced behind it.
+class DelayedSimulator::Run final : public ControlObserver {
+ public:
+  Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
+      : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
+        horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau / 8.0),
+        n_(s.spec_.design.A.rows()), x_(n_), z_(n_) {
+    const auto& out = s.spec_.output;
+    sample_period_ = out.sample_period;
+    window_start_ = horizon_ - out.final_window;
+    sample_count_ = out.keep_samples
+                        ? static_cast<std::size_t>(std::floor(horizon_ / sample_period_ + 1e-6)) + 1
+                        : 0;
+    res_.t.resize(static_cast<Eigen::Index>(sample_count_));
+    res_.x.resize(n_, static_cast<Eigen::Index>(sample_count_));
+    res_.r.resize(static_cast<Eigen::Index>(sample_count_));
+    if (s.check_predictor_) s.diagnostics_.predicted.resize(n_, static_cast<Eigen::Index>(sample_count_));
+    res_.epsilons = out.epsilons;
+    res_.epsilon_settling_times.assign(out.epsilons.size(), kNaN);
+    candidate_.assign(out.epsilons.size(), kNaN);
+    above_.assign(out.epsilons.size(), true);
+  }
+
+  // Plant at t = 0.
+  void start(const Vector& x0) {
+    x_ = x0;
+    z_ = x0 / scale_;
+    s_x_ = -tau_;
+    s_.plant_->start_run(scale_);
+    s_.integrator_->reset(0.0, z_);
+    ++reinitializations_;
+    steps0_ = s_.integrator_->steps();
+    rhs0_ = s_.integrator_->rhs_evaluations();
+    const double r0 = r_of(x0);
+    for (std::size_t j = 0; j < candidate_.size(); ++j) {
+      above_[j] = r0 > res_.epsilons[j];
+      if (!above_[j]) candidate_[j] = 0.0;
+    }
+    record(0.0, x0);
+    emit_samples_until(0.0, /*dense=*/false);
+  }
+
+  // ControlObserver: append, then let the plant catch up.
+  void smooth(double t0, double t1, bool breakpoint, const ControlSource& source) override {
+    s_.history_.append_smooth(t0, t1, breakpoint, source);
+    after_append();
+  }
+  void constant(double t0, double t1, bool breakpoint, const Eigen::Ref<const Vector>& u) override {
+    s_.history_.append_constant(t0, t1, breakpoint, u);
+    after_append();
+  }
+  void arrived(double t_s) override {
+    // With q2 = 0, x(t) = y(t - tau) (proof of Theorem thm:PT_predictor): x = 0 from t_s + tau.
+    if (s_.q2_.is_zero() && snap_time_ == kInf) snap_time_ = t_s + tau_;
+  }
+
+  // Advances the plant as far as the history allows (at most to `target`).
+  void advance(double target) {
+    ControlHistory& h = s_.history_;
+    CvodeIntegrator& integ = *s_.integrator_;
+    target = std::min({target, h.end(), horizon_});
+    while (!failed_ && t_x_ < target) {
+      double bp_s = kNaN;
+      const double bp = next_breakpoint(t_x_, bp_s);
+      const bool at_break = bp <= target;
+      const double stop = at_break ? bp : target;
+      const double stop_s = at_break && std::isfinite(bp_s) ? bp_s : stop - tau_;
+      if (stop - t_x_ <= kTooClose * std::max(1.0, std::abs(t_x_))) {
+        // Closer than CVODE can step (e.g. tau + a switch found at t ~ 1e-17): the state is
+        // taken as it is at t_x (a shift of a few ulps in t), only the restart remains.
+        if (!at_break) break;  // wait for more history
+        t_prev_ = t_x_ = stop;
+      }
+      s_.plant_->set_interval(t_x_, s_x_, stop, stop_s);
+      while (t_x_ < stop) {
+        if (integ.step(stop) == CvodeIntegrator::Outcome::failure) {
+          std::ostringstream msg;
+          msg << "plant: CVODE failed at t = " << integ.s() << ": " << integ.failure_message();
+          failed_ = true;
+          message_ = msg.str();
+          return;
+        }
+        const double t_now = integ.s();
+        x_ = scale_ * integ.y();
+        emit_samples_until(t_now, true);
+        record(t_now, x_);
+        track_epsilons(t_prev_, t_now);
+        t_prev_ = t_x_ = t_now;
+        if (integ.steps() - steps0_ > s_.spec_.integrator.max_steps) {
+          std::ostringstream msg;
+          msg << "plant: max_steps (" << s_.spec_.integrator.max_steps << ") reached at t = " << t_now;
+          failed_ = true;
+          message_ = msg.str();
+          return;
+        }
+      }
+      if (at_break && stop < horizon_) {
+        // A known discontinuity of u(t - tau) or q2: restart the multistep method there.
+        if (stop == snap_time_) {
+          s_.diagnostics_.snap_jump = x_.norm();
+          x_.setZero();
+          record(stop, x_);
+          track_epsilons(stop, stop);
+        }
+        z_ = x_ / scale_;
+        integ.reset(stop, z_);
+        ++reinitializations_;
+        s_x_ = stop_s;
+      } else {
+        s_x_ = t_x_ - tau_;
+      }
+      // Pieces before t - tau are no longer needed (s_x: the restart's side of a breakpoint that
+      // t - tau may have passed by rounding).
+      h.drop_before(std::min(t_x_ - tau_, s_x_));
+    }
+  }
+
+  void finish() {
+    advance(horizon_);
+    if (!failed_ && t_x_ < horizon_) {
+      // The history ended before the horizon (the feedback loop failed): what was computed stays.
+      failed_ = true;
+      if (message_.empty()) message_ = "plant: stopped at t = " + std::to_string(t_x_);
+    }
+    if (next_sample_ < sample_count_) {
+      const auto k = static_cast<Eigen::Index>(next_sample_);
+      res_.t.conservativeResize(k);
+      res_.x.conservativeResize(n_, k);
+      res_.r.conservativeResize(k);
+      if (s_.check_predictor_) s_.diagnostics_.predicted.conservativeResize(n_, k);
+    }
+    const double r_end = r_of(x_);
+    for (std::size_t j = 0; j < candidate_.size(); ++j)
+      if (!failed_ && r_end <= res_.epsilons[j]) res_.epsilon_settling_times[j] = candidate_[j];
+    res_.final_residual = final_residual_;
+  }
+
+  bool failed() const { return failed_; }
+  const std::string& message() const { return message_; }
+  long steps() const { return s_.integrator_->steps() - steps0_; }
+  long rhs_evaluations() const { return s_.integrator_->rhs_evaluations() - rhs0_; }
+  long reinitializations() const { return reinitializations_; }
+
+ private:
+  void after_append() {
+    ControlHistory& h = s_.history_;
+    auto& d = s_.diagnostics_;
+    d.max_history_pieces = std::max(d.max_history_pieces, h.size());
+    d.max_history_capacity = std::max(d.max_history_capacity, h.capacity());
+    if (h.end() >= t_x_ + chunk_) advance(h.end());
+  }
+
+  // The next time after t where the plant's input or disturbance may jump: a breakpoint b of the
+  // history plus tau (b in `b_s`, NaN otherwise), a jump of q2, or the horizon.
+  double next_breakpoint(double t, double& b_s) const {
+    double s = t - tau_, hb = kInf;
+    for (;;) {
+      hb = s_.history_.next_breakpoint(s);
+      if (!std::isfinite(hb) || hb + tau_ > t) break;
+      s = hb;  // hb + tau rounds to t or below: already passed
+    }
+    const double other = std::min(s_.q2_.next_breakpoint(t), horizon_);
+    if (hb + tau_ <= other) {
+      b_s = hb;
+      return hb + tau_;
+    }
+    b_s = kNaN;
+    return other;
+  }
+
+  // r = ||x/c||_d, warm-started at the previous value (consecutive calls are nearby points).
+  double r_of(const Vector& x) {
+    if (x.isZero(0.0)) return 0.0;
+    const auto nr = s_.norm_.evaluate(x / c_norm_, last_log_r_);
+    if (std::isfinite(nr.log_value)) last_log_r_ = nr.log_value;
+    return nr.value;
+  }
+
+  void record(double t, const Vector& x) {
+    if (t >= window_start_) final_residual_ = std::max(final_residual_, x.norm());
+  }
+
+  // Epsilon-crossings of r between the step ends t0 and t1 (bisection on the dense output).
+  void track_epsilons(double t0, double t1) {
+    const double r1 = r_of(x_);
+    for (std::size_t j = 0; j < candidate_.size(); ++j) {
+      const double eps = res_.epsilons[j];
+      if (r1 > eps) {
+        above_[j] = true;
+        candidate_[j] = kNaN;
+        continue;
+      }
+      if (!above_[j]) continue;
+      above_[j] = false;
+      double lo = t0, hi = t1;
+      if (t1 > t0) {
+        Vector z(n_);
+        for (int it = 0; it < 60 && hi - lo > 4 * kEps * std::max(1.0, hi); ++it) {
+          const double mid = 0.5 * (lo + hi);
+          s_.integrator_->dense(mid, z);
+          (r_of(scale_ * z) > eps ? lo : hi) = mid;
+        }
+      }
+      candidate_[j] = hi;
+    }
+  }
+
+  // Samples with t_k <= t_now: from the dense output of the plant's last step (dense), or the
+  // current state (t_now = 0).
+  void emit_samples_until(double t_now, bool dense) {
+    while (next_sample_ < sample_count_) {
+      const double tk = std::min(static_cast<double>(next_sample_) * sample_period_, horizon_);
+      if (tk > t_now) break;
+      Vector xk = x_;
+      if (dense && tk < t_now) {
+        s_.integrator_->dense(tk, z_);
+        xk = scale_ * z_;
+      }
+      const auto k = static_cast<Eigen::Index>(next_sample_);
+      res_.t[k] = tk;
+      res_.x.col(k) = xk;
+      res_.r[k] = r_of(xk);
+      record(tk, xk);
+      if (s_.check_predictor_) {
+        // The history covers [t_k - tau, t_k] (the plant never passes its end).
+        const ControlHistory& h = s_.history_;
+        s_.diagnostics_.predicted.col(k) =
+            tk <= h.end() ? s_.predictor_.apply(xk, h, tk) : Vector::Constant(n_, kNaN);
+      }
+      ++next_sample_;
+    }
+  }
+
+  DelayedSimulator& s_;
+  RunResult& res_;
+  double scale_, c_norm_, tau_, horizon_, chunk_;
+  Eigen::Index n_;
+  Vector x_, z_;
+  double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, final_residual_ = 0, last_log_r_ = kNaN;
+  double sample_period_ = 0, window_start_ = 0;
+  std::size_t sample_count_ = 0, next_sample_ = 0;
+  std::vector<double> candidate_;
+  std::vector<bool> above_;
+  bool failed_ = false;
+  std::string message_;
+  long steps0_ = 0, rhs0_ = 0, reinitializations_ = 0;
+};
+
+RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
+  const Eigen::Index n = spec_.design.A.rows(), m = spec_.design.B.cols();
+  math::require_shape(x0, n, 1, "x0");
+  math::require_finite(x0, "x0");
+  const DelaySettings& d = spec_.delay;
+  diagnostics_ = Diagnostics{};
+
+  // phi on [-tau, 0) (eq. initial_condition), then the feedback's u from 0 (a breakpoint).
+  history_.clear();
+  double max_phi = 0;
+  switch (d.initial_control) {
+    case InitialControlKind::zero:
+      history_.append_constant(-d.tau, 0.0, false, Vector::Zero(m));
+      break;
+    case InitialControlKind::constant:
+      history_.append_constant(-d.tau, 0.0, false, d.phi_value);
+      max_phi = d.phi_value.cwiseAbs().maxCoeff();
+      break;
+    case InitialControlKind::samples:
+      for (std::size_t j = 0; j < d.phi_times.size(); ++j) {
+        const double b = j + 1 < d.phi_times.size() ? d.phi_times[j + 1] : 0.0;
+        const auto col = d.phi_values.col(static_cast<Eigen::Index>(j));
+        history_.append_constant(d.phi_times[j], b, j > 0, col);
+        max_phi = std::max(max_phi, col.cwiseAbs().maxCoeff());
+      }
+      break;
+  }
+  const bool phi_zero = max_phi == 0.0;
+
+  // y0 = e^{A tau} x0 + int_{-tau}^0 e^{-A theta} B phi(theta) dtheta (exact for held phi).
+  const Vector free_part = predictor_.exp_A_tau() * x0;
+  const Vector phi_part = predictor_.integral(history_, -d.tau, 0.0);
+  Vector y0 = free_part + phi_part;
+  if (y0.norm() <= 16 * kEps * (free_part.norm() + phi_part.norm())) y0.setZero();
+  diagnostics_.y0 = y0;
+
+  // The run's disturbance, seeded as the feedback loop seeds its own (the same gamma(t)).
+  plant::SignalSpec q2_spec = spec_.disturbance.signal;
+  q2_spec.seed = stream_seed(seed, SeedStream::disturbance);
+  q2_ = plant::MappedSignal(q2_map_, plant::Signal(q2_spec, q2_map_.cols()));
+  q2_.prepare(spec_.horizon);
+
+  const double nx0 = pt_norm(spec_.design.PT, x0), ny0 = pt_norm(spec_.design.PT, y0);
+  const double c_norm = nx0 > 0 ? nx0 : (ny0 > 0 ? ny0 : 1.0);
+  const double scale_inf = std::max(x0.cwiseAbs().maxCoeff(), y0.cwiseAbs().maxCoeff());
+  const double scale = scale_inf > 0 ? scale_inf : 1.0;
+
+  RunResult res;
+  Run run(*this, res, scale, c_norm);
+  run.start(x0);
+  RunResult fb;
+  try {
+    fb = feedback_->run(y0, seed, &run);
+  } catch (const math::InputError& e) {
+    if (y0.isZero(0.0))
+      throw math::InputError(
+          "x0: the initial predictor y0 = e^{A tau} x0 + int e^{-A theta} B phi is zero; with a "
+          "disturbance or noise this is not supported (the feedback loop is scaled by ||y0||)");
+    throw;
+  }
+  run.finish();
+
+  // Samples: y and u from the feedback loop (same grid), x and r from the plant.
+  const Eigen::Index K = std::min(res.t.size(), fb.t.size());
+  res.t.conservativeResize(K);
+  res.x.conservativeResize(n, K);
+  res.r.conservativeResize(K);
+  res.x_measured = res.x;
+  res.y = fb.x.leftCols(K);
+  res.u = fb.u.leftCols(K);
+  if (check_predictor_ && K > 0) {
+    diagnostics_.predicted.conservativeResize(n, K);
+    diagnostics_.max_predictor_mismatch = (diagnostics_.predicted - res.y).colwise().norm().maxCoeff();
+  }
+
+  res.max_abs_u = std::max(fb.max_abs_u, max_phi);
+  res.steps = fb.steps + run.steps();
+  res.rhs_evaluations = fb.rhs_evaluations + run.rhs_evaluations();
+  res.events = fb.events;
+  res.reinitializations = fb.reinitializations + run.reinitializations();
+
+  if (fb.status == RunStatus::solver_failure || fb.status == RunStatus::event_limit) {
+    res.status = fb.status;
+    res.message = "predictor loop: " + fb.message;
+    return res;
+  }
+  if (run.failed()) {
+    res.status = RunStatus::solver_failure;
+    res.message = run.message();
+    return res;
+  }
+  if (!q2_.is_zero()) {
+    res.status = RunStatus::not_settled;
+    res.message = "q2 != 0: x(t) = y(t - tau) + int_{t-tau}^t e^{A(t-s)} q2(s) ds is not held at 0";
+    if (!fb.message.empty()) res.message += "; predictor loop: " + fb.message;
+    return res;
+  }
+  // q2 = 0: x(t) = y(t - tau) for t >= tau.
+  for (double t : fb.arrival_times)
+    if (t + d.tau <= spec_.horizon) res.arrival_times.push_back(t + d.tau);
+  for (double t : fb.exit_times)
+    if (t + d.tau <= spec_.horizon) res.exit_times.push_back(t + d.tau);
+  res.message = fb.message;
+  if (fb.status == RunStatus::settled) {
+    const double ts = (fb.settling_time == 0.0 && x0.isZero(0.0) && phi_zero) ? 0.0
+                                                                            : fb.settling_time + d.tau;
+    if (ts <= spec_.horizon) {
+      res.status = RunStatus::settled;
+      res.settling_time = ts;
+      res.settling_time_error_bound = fb.settling_time_error_bound;
+      return res;
+    }
+  }
+  res.status = RunStatus::not_settled;
+  return res;
+}
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,64 @@
+#pragma once
+// A whole sweep into a sweep file (io/sweep_file.hpp): creates the file (or, with resume, opens
+// it, checks that it holds the same scenario text and finds the runs already present), runs
+// exactly the missing runs (runner.hpp; MPI ranks: mpi_runner.hpp), appends them chunk by chunk,
+// and (re)writes /cells/statistics from the whole table at the end -- also when interrupted.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "io/run_file.hpp"
+#include "io/sweep_file.hpp"
+#include "sweep/grid.hpp"
+#include "sweep/runner.hpp"
+#include "sweep/statistics.hpp"
+
+namespace ptsim::sweep {
+
+struct SweepJob {
+  std::string output;
+  bool resume = false;
+  std::uint64_t chunk_size = 256;      // runs per chunk (per write and flush, per HDF5 chunk)
+  unsigned threads = 1;
+  io::RunFileMetadata metadata;        // scenario text etc.; on resume: command line, time
+  std::function<bool()> stop;          // polled: SIGINT/SIGTERM seen
+  // Progress: called with (runs present before this session, runs done this session, total).
+  std::function<void(std::uint64_t, std::uint64_t, std::uint64_t)> progress;
+};
+
+struct SweepOutcome {
+  std::uint64_t total = 0;          // runs of the sweep
+  std::uint64_t present_before = 0; // rows found by --resume (0 for a new file)
+  std::uint64_t written = 0;        // rows written in this session
+  std::uint64_t present = 0;        // rows in the file at the end
+  std::uint64_t failed = 0;         // failed runs in the whole file (solver_failure, event_limit)
+  bool interrupted = false;
+  bool complete = false;            // every run is in the file
+  std::vector<CellStatistics> statistics;  // of every row in the file, per cell
+};
+
+// The resumed file was written for another scenario text (a math::InputError: bad input).
+class ResumeMismatch : public math::InputError {
+ public:
+  using math::InputError::InputError;
+};
+
+// The /cells group of a grid (sweep_file.hpp) and the file header.
+io::SweepGroupData cells_group(const Grid& grid);
+io::SweepFileHeader sweep_file_header(const Grid& grid, const io::RunFileMetadata& metadata,
+                                      std::uint64_t chunk_size);
+
+// Runs the sweep (threads only). Throws ResumeMismatch, math::InputError (not a sweep file,
+// duplicate rows), std::runtime_error (HDF5).
+SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job);
+
+// The runs still to do in an existing file (sorted disjoint ranges); throws if the file has
+// duplicate or out-of-range indices. present receives the number of rows.
+std::vector<IndexRange> runs_to_do(const io::SweepFile& file, std::uint64_t total,
+                                          std::uint64_t* present);
+
+// Recomputes and writes /cells/statistics from every row of the file; returns them.
+std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid);
+
+}  // namespace ptsim::sweep

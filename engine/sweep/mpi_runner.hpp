@@ -1,0 +1,54 @@
+#pragma once
+// A sweep across MPI ranks (built with PTSIM_WITH_MPI; `mpirun -np K ptsim sweep ...`).
+//
+// Rank 0 creates (or, with --resume, opens and checks) the file, finds the runs to do and
+// broadcasts them; every rank cuts them into the same units (runner.hpp: make_units) and computes
+// the units u with u mod K == rank (static round-robin split) with its own thread pool. Ranks
+// 1..K-1 send each completed unit's rows to rank 0 (MPI_Send, in their unit order) and an end
+// message when they have no more; rank 0 writes every unit in unit order as it arrives, so the
+// file is the one a single process writes: rows depend only on the run index (the same build on
+// every rank; designs computed by CSDP on each rank from the same input), bitwise. Only the main
+// thread of each rank calls MPI (MPI_THREAD_FUNNELED). A stop signal on a rank stops that rank
+// (mpirun forwards SIGINT/SIGTERM to every rank); rank 0 still writes what the others send.
+// Rank 0 writes the statistics and broadcasts the outcome, so every rank exits with the same code.
+
+#include "sweep/execute.hpp"
+
+namespace ptsim::sweep::mpi {
+
+// True when built with MPI (PTSIM_WITH_MPI).
+bool available();
+// True when this process was started by an MPI launcher (OpenMPI's OMPI_COMM_WORLD_SIZE, or
+// PMI_SIZE / PMIX_RANK) -- without one, ptsim sweep does not initialise MPI at all.
+bool launched_by_mpirun();
+
+// MPI_Init_thread (FUNNELED) ... MPI_Finalize. Only one per process.
+class Session {
+ public:
+  Session();
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  // Every rank gets rank 0's value.
+  int broadcast(int value) const;
+  // The largest value over the ranks, on every rank.
+  int max_over_ranks(int value) const;
+
+ private:
+  int rank_ = 0, size_ = 1;
+};
+
+// Rank 0 failed before or while running (its exception was reported there): the other ranks
+// end with this exit code.
+struct RankAbort {
+  int exit_code;
+};
+
+// The sweep across the session's ranks (see above). On rank 0 as execute_sweep (throws the
+// same errors, after telling the other ranks, which throw RankAbort); on the other ranks the
+// outcome's counts are rank 0's.
+SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Session& session);
+
+}  // namespace ptsim::sweep::mpi

@@ -1,0 +1,167 @@
+#include "sweep/statistics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace ptsim::sweep {
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Rows read at a time from the table.
+constexpr std::uint64_t kBlockRows = 65536;
+}  // namespace
+
+double quantile_of_sorted(const std::vector<double>& x, double q) {
+  if (x.empty()) return kNaN;
+  const double h = static_cast<double>(x.size() - 1) * q;
+  const double lo = std::floor(h);
+  const auto i = static_cast<std::size_t>(lo);
+  if (i + 1 >= x.size()) return x.back();
+  return x[i] + (h - lo) * (x[i + 1] - x[i]);
+}
+
+SampleStatistics describe_sample(std::vector<double> values) {
+  SampleStatistics s;
+  s.count = static_cast<std::int64_t>(values.size());
+  if (values.empty()) {
+    s.mean = s.std = s.min = s.max = kNaN;
+    s.quantiles.fill(kNaN);
+    return s;
+  }
+  std::sort(values.begin(), values.end());
+  double sum = 0;
+  for (double v : values) sum += v;
+  s.mean = sum / static_cast<double>(values.size());
+  double ss = 0;
+  for (double v : values) ss += (v - s.mean) * (v - s.mean);
+  s.std = std::sqrt(ss / static_cast<double>(values.size()));
+  s.min = values.front();
+  s.max = values.back();
+  for (std::size_t k = 0; k < kQuantileLevels.size(); ++k)
+    s.quantiles[k] = quantile_of_sorted(values, kQuantileLevels[k]);
+  return s;
+}
+
+std::vector<std::int64_t> histogram(const std::vector<double>& values, double horizon, int bins) {
+  std::vector<std::int64_t> counts(static_cast<std::size_t>(bins), 0);
+  for (double t : values) {
+    if (!(t >= 0 && t <= horizon)) continue;
+    auto k = static_cast<std::size_t>(std::floor(t / horizon * bins));
+    if (k >= counts.size()) k = counts.size() - 1;  // t = horizon (or rounding just below it)
+    // The bin edges are horizon k / bins: move by one if rounding put t on the wrong side.
+    while (k > 0 && t < horizon * static_cast<double>(k) / bins) --k;
+    while (k + 1 < counts.size() && t >= horizon * static_cast<double>(k + 1) / bins) ++k;
+    ++counts[k];
+  }
+  return counts;
+}
+
+std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
+                                                    double horizon, int bins) {
+  std::vector<std::vector<double>> times(cells), residuals(cells);
+  std::vector<CellStatistics> out(cells);
+  using simulation::RunStatus;
+  for (std::uint64_t begin = 0; begin < file.rows(); begin += kBlockRows) {
+    const auto rows = file.read_summaries(begin, std::min(kBlockRows, file.rows() - begin));
+    for (const auto& r : rows) {
+      if (r.cell >= cells)
+        throw std::out_of_range(file.path() + ": /runs row of run " + std::to_string(r.index) +
+                                " has cell " + std::to_string(r.cell) + " of " + std::to_string(cells));
+      CellStatistics& c = out[r.cell];
+      ++c.runs;
+      switch (r.status) {
+        case RunStatus::settled:
+          ++c.settled;
+          if (std::isfinite(r.settling_time)) times[r.cell].push_back(r.settling_time);
+          residuals[r.cell].push_back(r.final_residual);
+          break;
+        case RunStatus::not_settled:
+          ++c.not_settled;
+          residuals[r.cell].push_back(r.final_residual);
+          break;
+        case RunStatus::solver_failure:
+        case RunStatus::event_limit: ++c.failed; break;
+      }
+    }
+  }
+  for (std::size_t c = 0; c < cells; ++c) {
+    out[c].histogram = histogram(times[c], horizon, bins);
+    out[c].settling_time = describe_sample(std::move(times[c]));
+    std::vector<double>& res = residuals[c];
+    std::sort(res.begin(), res.end());
+    for (std::size_t k = 0; k < kQuantileLevels.size(); ++k)
+      out[c].final_residual_quantiles[k] = quantile_of_sorted(res, kQuantileLevels[k]);
+  }
+  return out;
+}
+
+io::SweepGroupData statistics_group(const std::vector<CellStatistics>& stats, double horizon,
+                                    int bins, bool complete) {
+  using D = io::SweepDataset;
+  using A = io::SweepAttribute;
+  const std::uint64_t C = stats.size(), Q = kQuantileLevels.size();
+  io::SweepGroupData g;
+  A a;
+  a.name = "complete", a.type = A::Type::int32, a.i = complete ? 1 : 0;
+  g.attributes.push_back(a);
+  a = A{};
+  a.name = "quantile_levels", a.type = A::Type::float64_array;
+  a.da.assign(kQuantileLevels.begin(), kQuantileLevels.end());
+  g.attributes.push_back(a);
+  a = A{};
+  a.name = "quantile_method", a.type = A::Type::string;
+  a.s = "linear interpolation between order statistics (numpy default 'linear', type 7)";
+  g.attributes.push_back(a);
+  a = A{};
+  a.name = "std_ddof", a.type = A::Type::int32, a.i = 0;
+  g.attributes.push_back(a);
+  a = A{};
+  a.name = "histogram_range", a.type = A::Type::string;
+  a.s = "equal-width bins on [0, horizon]; bin k: edges[k] <= t < edges[k+1], the last bin closed";
+  g.attributes.push_back(a);
+
+  auto ints = [&](const char* name, auto get) {
+    D d;
+    d.name = name, d.type = D::Type::int64, d.rows = C;
+    for (const auto& s : stats) d.ints.push_back(get(s));
+    g.datasets.push_back(std::move(d));
+  };
+  auto doubles = [&](const char* name, auto get) {
+    D d;
+    d.name = name, d.rows = C;
+    for (const auto& s : stats) d.doubles.push_back(get(s));
+    g.datasets.push_back(std::move(d));
+  };
+  ints("runs", [](const CellStatistics& s) { return s.runs; });
+  ints("settled", [](const CellStatistics& s) { return s.settled; });
+  ints("not_settled", [](const CellStatistics& s) { return s.not_settled; });
+  ints("failed", [](const CellStatistics& s) { return s.failed; });
+  ints("count", [](const CellStatistics& s) { return s.settling_time.count; });
+  doubles("mean", [](const CellStatistics& s) { return s.settling_time.mean; });
+  doubles("std", [](const CellStatistics& s) { return s.settling_time.std; });
+  doubles("min", [](const CellStatistics& s) { return s.settling_time.min; });
+  doubles("max", [](const CellStatistics& s) { return s.settling_time.max; });
+  D q;
+  q.name = "quantiles", q.rows = C, q.cols = Q, q.one_dimensional = false;
+  D rq = q;
+  rq.name = "final_residual_quantiles";
+  D h;
+  h.name = "histogram", h.type = D::Type::int64, h.rows = C, h.cols = static_cast<std::uint64_t>(bins);
+  h.one_dimensional = false;
+  for (const auto& s : stats) {
+    q.doubles.insert(q.doubles.end(), s.settling_time.quantiles.begin(), s.settling_time.quantiles.end());
+    rq.doubles.insert(rq.doubles.end(), s.final_residual_quantiles.begin(), s.final_residual_quantiles.end());
+    h.ints.insert(h.ints.end(), s.histogram.begin(), s.histogram.end());
+  }
+  g.datasets.push_back(std::move(q));
+  g.datasets.push_back(std::move(rq));
+  g.datasets.push_back(std::move(h));
+  D e;
+  e.name = "histogram_edges", e.rows = static_cast<std::uint64_t>(bins) + 1;
+  for (int k = 0; k <= bins; ++k) e.doubles.push_back(horizon * k / bins);
+  g.datasets.push_back(std::move(e));
+  return g;
+}
+
+}  // namespace ptsim::sweep

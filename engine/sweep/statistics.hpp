@@ -1,0 +1,62 @@
+#pragma once
+// Per-cell statistics of a sweep, computed from the sweep file's /runs table (so that a resumed
+// sweep recomputes them from every row, old and new), and their /cells/statistics group.
+//
+// The sample of a cell: the settling times of its runs with status settled. A settled run always
+// has a finite settling time; a non-finite one (not expected) is left out of the sample (runs
+// counts it, count does not). NaN settling times of runs that did not settle or failed are never
+// part of a sample: those runs are counted in not_settled and failed instead.
+//  * mean: the sum of the sorted sample (ascending, so independent of row order) over count;
+//    std: the population standard deviation (ddof = 0, numpy's default), two-pass;
+//    min, max; all NaN if count = 0.
+//  * quantiles at kQuantileLevels by linear interpolation between order statistics (numpy's
+//    default method "linear", Hyndman & Fan type 7): with the sorted sample x_0 <= ... <= x_{n-1},
+//    h = (n - 1) q, Q(q) = x_floor(h) + (h - floor(h)) (x_floor(h)+1 - x_floor(h)).
+//  * histogram: `bins` equal-width bins on [0, horizon], edges e_k = horizon k / bins
+//    (k = 0..bins); bin k holds e_k <= t < e_{k+1}, the last bin also t = horizon; times outside
+//    [0, horizon] (not expected) are not counted.
+//  * final_residual_quantiles: the same quantiles of final_residual over the settled and not
+//    settled runs (failed runs excluded).
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "io/sweep_file.hpp"
+
+namespace ptsim::sweep {
+
+inline constexpr std::array<double, 7> kQuantileLevels{0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99};
+
+// Q(q) of a sorted, non-empty sample (definition above). q in [0, 1].
+double quantile_of_sorted(const std::vector<double>& sorted, double q);
+
+struct SampleStatistics {
+  std::int64_t count = 0;
+  double mean, std, min, max;  // NaN if count = 0
+  std::array<double, 7> quantiles;
+};
+// Sorts `values` (every value finite) and describes them.
+SampleStatistics describe_sample(std::vector<double> values);
+
+// Counts of `values` in the bins defined above.
+std::vector<std::int64_t> histogram(const std::vector<double>& values, double horizon, int bins);
+
+struct CellStatistics {
+  std::int64_t runs = 0, settled = 0, not_settled = 0, failed = 0;
+  SampleStatistics settling_time;
+  std::vector<std::int64_t> histogram;
+  std::array<double, 7> final_residual_quantiles;
+};
+
+// Reads every row of the file's /runs table (in blocks) and computes the statistics of each of
+// `cells` cells. Memory: one double per settled run (the sample), never trajectories.
+// Throws std::out_of_range for a row whose cell is >= cells.
+std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
+                                                    double horizon, int bins);
+
+// The /cells/statistics group (sweep_file.hpp) of these statistics. complete: every run present.
+io::SweepGroupData statistics_group(const std::vector<CellStatistics>& statistics, double horizon,
+                                    int bins, bool complete);
+
+}  // namespace ptsim::sweep

@@ -1,0 +1,280 @@
+// `ptsim sweep` and `ptsim replay` as processes: the table and statistics, 1 thread == 2 threads
+// bitwise, replay == row, SIGKILL then --resume loses and duplicates nothing (== an uninterrupted
+// sweep, bitwise), SIGTERM exits 1 with every completed chunk, solver failures are counted in
+// the exit code, --resume refuses another scenario text, progress lines when not a terminal.
+#include <fcntl.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "io/sweep_file.hpp"
+#include "run_process.hpp"
+#include "sweep/runner.hpp"
+
+using ptsim::testing::run_process;
+using ::testing::HasSubstr;
+
+namespace {
+
+const std::string kExe = PTSIM_EXE;
+const std::string kSource = PTSIM_SOURCE_DIR;
+
+std::string temp_path(const std::string& name) {
+  return "/tmp/ptsim_sweep_cli_" + std::to_string(::getpid()) + "_" + name;
+}
+
+// The paper's oscillator and gains; rtol 1e-8 for speed. grid: 2 controllers x 2 noise levels.
+std::string scenario_text(int runs_per_cell, const std::string& extra_top = "",
+                          const std::string& noise_period = "0.01") {
+  return "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
+         "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
+         "initial_states:\n  - [0.2, 0]\nhorizon: 1.5\nintegrator:\n  rtol: 1.0e-8\n" + extra_top +
+         "noise:\n  kind: random\n  amplitude: 0.001\n  period: " + noise_period + "\n"
+         "sweep:\n  runs_per_cell: " + std::to_string(runs_per_cell) +
+         "\n  seed: 3\n  histogram_bins: 15\n"
+         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0}\n  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n";
+}
+
+std::string write_scenario(const std::string& name, const std::string& text) {
+  const std::string path = temp_path(name);
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::vector<ptsim::io::SweepRow> sorted_rows(const std::string& path) {
+  const auto f = ptsim::io::SweepFile::open(path, false);
+  auto rows = f.read_rows(0, f.rows());
+  std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.index < b.index; });
+  return rows;
+}
+
+void expect_identical_tables(const std::string& a, const std::string& b) {
+  const auto ra = sorted_rows(a), rb = sorted_rows(b);
+  ASSERT_EQ(ra.size(), rb.size());
+  for (std::size_t k = 0; k < ra.size(); ++k)
+    ASSERT_EQ(ptsim::sweep::row_difference(ra[k], rb[k]), "") << "row " << k;
+}
+
+TEST(SweepCommand, WritesOneRowPerRunAndPerCellStatistics) {
+  const std::string yaml = write_scenario("basic.yaml", scenario_text(10));
+  const std::string out = temp_path("basic.h5");
+  const auto r = run_process(kExe + " sweep " + yaml + " -o " + out + " --threads 2 --chunk-size 7");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("cell 0 (controller ct, noise_amplitude 0): 10 runs, 10 settled"));
+  EXPECT_THAT(r.out, HasSubstr("wrote " + out + " (40 runs in 4 cells)"));
+  const auto rows = sorted_rows(out);
+  ASSERT_EQ(rows.size(), 40u);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    EXPECT_EQ(rows[k].index, k);
+    EXPECT_EQ(rows[k].cell, k / 10);
+  }
+  // Exact measurement: u_ct settles at T = 1 from every x0 (error ~ rtol).
+  for (std::size_t k = 0; k < 10; ++k) EXPECT_NEAR(rows[k].settling_time, 1.0, 1e-6);
+  const auto dump = run_process("h5dump -d /cells/statistics/count -d /cells/controller " + out);
+  EXPECT_EQ(dump.exit_code, 0) << dump.err;
+  EXPECT_THAT(dump.out, HasSubstr("(0): 10,"));
+  EXPECT_THAT(dump.out, HasSubstr("\"fxt\""));
+  std::remove(out.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(SweepCommand, OneThreadAndTwoThreadsGiveBitwiseIdenticalTables) {
+  const std::string yaml = write_scenario("threads.yaml", scenario_text(6));
+  const std::string a = temp_path("t1.h5"), b = temp_path("t2.h5");
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + a + " -q --threads 1").exit_code, 0);
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + b + " -q --threads 2 --chunk-size 5").exit_code, 0);
+  expect_identical_tables(a, b);
+  std::remove(a.c_str());
+  std::remove(b.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
+  const std::string yaml = write_scenario("replay.yaml", scenario_text(4));
+  const std::string out = temp_path("replay.h5"), run = temp_path("run13.h5");
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + out + " -q").exit_code, 0);
+  for (int i : {2, 13}) {  // an exact cell and a noisy one
+    const auto r = run_process(kExe + " replay " + out + " --run " + std::to_string(i) + " -o " + run);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("statistics-only rerun identical to the sweep row (bitwise)"));
+    // The trajectory rerun: the same run with dense samples. Evaluating the feedback at the
+    // samples moves the controller's warm start of the homogeneous norm, so its steps differ at
+    // rounding level (observed 335 vs 343) and its settling time agrees to the integration
+    // tolerance (rtol 1e-8 here), not bitwise; the bitwise check is the statistics-only rerun.
+    const auto row = sorted_rows(out)[static_cast<std::size_t>(i)];
+    const auto dump = run_process("h5dump -A -g /runs/" + std::to_string(i) + " " + run);
+    EXPECT_EQ(dump.exit_code, 0) << dump.err;
+    EXPECT_THAT(dump.out, HasSubstr(ptsim::simulation::to_string(row.status)));
+    if (row.status == ptsim::simulation::RunStatus::settled) {
+      const auto pos = r.out.find("settling_time = ");
+      ASSERT_NE(pos, std::string::npos) << r.out;
+      EXPECT_NEAR(std::stod(r.out.substr(pos + 16)), row.settling_time, 1e-9);  // ~ rtol T
+    }
+    EXPECT_EQ(run_process("h5dump -H -d /runs/" + std::to_string(i) + "/x " + run).exit_code, 0);
+  }
+  const auto missing = run_process(kExe + " replay " + out + " --run 16 -o " + run);
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("the sweep has runs 0..15"));
+  std::remove(out.c_str());
+  std::remove(run.c_str());
+  std::remove(yaml.c_str());
+}
+
+// A sweep that takes a few seconds (noisy runs, fine noise: many restarts per run).
+pid_t start_sweep(const std::string& yaml, const std::string& out, const std::string& chunk) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    execl(kExe.c_str(), kExe.c_str(), "sweep", yaml.c_str(), "-o", out.c_str(), "--quiet",
+          "--threads", "2", "--chunk-size", chunk.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+long rows_written(const std::string& out) {
+  const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE h5dump -a /runs/rows_written " + out);
+  const auto pos = r.out.find("(0): ");
+  if (r.exit_code != 0 || pos == std::string::npos) return -1;
+  return std::stol(r.out.substr(pos + 5));
+}
+
+long wait_for_rows(const std::string& out, long at_least) {
+  long n = -1;
+  for (int i = 0; i < 600 && n < at_least; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    n = rows_written(out);
+  }
+  return n;
+}
+
+// 160 runs: ~3 s with 2 threads on this machine (the noisy half costs ~1000 steps per run).
+const std::string kLongScenario = scenario_text(40);
+
+TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothing) {
+  const std::string yaml = write_scenario("kill.yaml", kLongScenario);
+  const std::string out = temp_path("kill.h5"), ref = temp_path("kill_ref.h5");
+  const pid_t pid = start_sweep(yaml, out, "4");
+  const long before = wait_for_rows(out, 8);
+  ASSERT_GE(before, 8) << "the child wrote no chunks in time";
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const long after = rows_written(out);
+  ASSERT_GE(after, before);
+  ASSERT_LT(after, 160) << "the sweep finished before the kill: make it longer";
+  EXPECT_EQ(after % 4, 0);  // whole chunks
+  const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE " + kExe + " sweep " + yaml + " -o " + out +
+                             " --resume -q --chunk-size 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = sorted_rows(out);
+  ASSERT_EQ(rows.size(), 160u);
+  for (std::size_t k = 0; k < rows.size(); ++k) ASSERT_EQ(rows[k].index, k);  // none lost, none twice
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 2").exit_code, 0);
+  expect_identical_tables(out, ref);
+  const auto dump = run_process("h5dump -a /cells/statistics/complete -a /scenario/resume_count " + out);
+  EXPECT_THAT(dump.out, HasSubstr("(0): 1"));
+  std::remove(out.c_str());
+  std::remove(ref.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
+  const std::string yaml = write_scenario("term.yaml", kLongScenario);
+  const std::string out = temp_path("term.h5");
+  const pid_t pid = start_sweep(yaml, out, "4");
+  ASSERT_GE(wait_for_rows(out, 4), 4);
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  // Opens without disabling file locking: the writer closed it.
+  const auto f = ptsim::io::SweepFile::open(out, false);
+  EXPECT_GE(f.rows(), 4u);
+  EXPECT_LT(f.rows(), 160u);
+  EXPECT_EQ(f.rows() % 4, 0u);
+  const auto dump = run_process("h5dump -a /cells/statistics/complete " + out);
+  EXPECT_EQ(dump.exit_code, 0) << dump.err;
+  EXPECT_THAT(dump.out, HasSubstr("(0): 0"));
+  std::remove(out.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(SweepCommand, SolverFailuresAreRecordedAndCountedInTheExitCode) {
+  const std::string yaml = write_scenario(
+      "fail.yaml", scenario_text(3, "").replace(scenario_text(3, "").find("  rtol: 1.0e-8\n"), 15,
+                                                "  rtol: 1.0e-8\n  max_steps: 5\n"));
+  const std::string out = temp_path("fail.h5");
+  const auto r = run_process(kExe + " sweep " + yaml + " -o " + out + " -q");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("12 of 12 runs failed"));
+  const auto rows = sorted_rows(out);
+  ASSERT_EQ(rows.size(), 12u);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.status, ptsim::simulation::RunStatus::solver_failure);
+    EXPECT_THAT(row.message, HasSubstr("max_steps (5) reached"));
+  }
+  std::remove(out.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(SweepCommand, ResumeRefusesAFileOfAnotherScenarioText) {
+  const std::string yaml = write_scenario("a.yaml", scenario_text(2));
+  const std::string other = write_scenario("b.yaml", scenario_text(3));
+  const std::string out = temp_path("mismatch.h5");
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + out + " -q").exit_code, 0);
+  const auto r = run_process(kExe + " sweep " + other + " -o " + out + " --resume");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("different scenario text"));
+  // Resuming a complete sweep runs nothing and succeeds.
+  const auto again = run_process(kExe + " sweep " + yaml + " -o " + out + " --resume");
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.out, HasSubstr("0 resumed"));
+  std::remove(out.c_str());
+  std::remove(yaml.c_str());
+  std::remove(other.c_str());
+}
+
+TEST(SweepCommand, BadInputExitsTwo) {
+  const auto none = run_process(kExe + " sweep " + kSource + "/scenarios/oscillator_nominal.yaml -o " +
+                                temp_path("none.h5"));
+  EXPECT_EQ(none.exit_code, 2);
+  EXPECT_THAT(none.err, HasSubstr("no sweep block"));
+  const auto bad = run_process(kExe + " sweep " + kSource + "/tests/data/bad/sweep_runs_negative.yaml -o " +
+                               temp_path("bad.h5"));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("sweep_runs_negative.yaml:8:18: sweep.runs_per_cell:"));
+}
+
+TEST(SweepCommand, PrintsPlainProgressLinesWhenNotATerminal) {
+  const std::string yaml = write_scenario("progress.yaml", scenario_text(10));
+  const std::string out = temp_path("progress.h5");
+  const auto r = run_process(kExe + " sweep " + yaml + " -o " + out + " --progress-interval 0.01 --chunk-size 2");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("ptsim sweep: 40/40 runs (100.0%)"));
+  EXPECT_THAT(r.err, HasSubstr("runs/s, ETA"));
+  EXPECT_EQ(r.err.find('\r'), std::string::npos);
+  std::remove(out.c_str());
+  std::remove(yaml.c_str());
+}
+
+TEST(SweepCommand, RunOnASweepFileIgnoresTheSweepBlock) {
+  const std::string yaml = write_scenario("run.yaml", scenario_text(5));
+  const auto r = run_process(kExe + " run " + yaml + " -o " + temp_path("run.h5") + " -q");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  std::remove(temp_path("run.h5").c_str());
+  std::remove(yaml.c_str());
+}
+
+}  // namespace

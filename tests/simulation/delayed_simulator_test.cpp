@@ -1,0 +1,283 @@
+// Tests of the continuous input-delay loop with Artstein's predictor (delayed_simulator.hpp).
+// Ground truths: Theorem thm:PT_predictor (settling at exactly T + tau for phi = 0), the identity
+// x(t + tau) = y(t) of its proof, the predictor formula evaluated independently from the
+// integrated x and the history (predictor.hpp), the paper's two-initial-states counter-example
+// for phi != 0 (closed forms of x0* and of x(tau) for the oscillator), and, with a disturbance,
+// the Cauchy formula x(t) = y(t - tau) + int_{t-tau}^t e^{A(t-s)} q2(s) ds with the integral in
+// closed form (Van Loan's augmented exponential of the sinusoid's generator).
+#include "simulation/delayed_simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "design/paper_example.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+ClosedLoopSpec delayed_spec(double T, double tau, double horizon) {
+  ClosedLoopSpec spec;
+  spec.design = design::paper_oscillator_design(T);
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.delay.tau = tau;
+  spec.horizon = horizon;
+  spec.output.sample_period = 0.01;
+  spec.output.final_window = 0.1;
+  return spec;
+}
+
+Vector vec2(double a, double b) {
+  Vector v(2);
+  v << a, b;
+  return v;
+}
+
+// Theorem thm:PT_predictor: with phi = 0 the plant reaches x = 0 at exactly T + tau for every
+// x0 != 0 (directions, magnitudes 1e-3..1e3), and x(t) != 0 before. Tolerances: the settling time
+// is the feedback loop's (1e-10 T, as the delay-free tests: extrapolation 1e-12 T plus the
+// integration error of t ~ rtol T) plus tau exactly. The integrated x just before T + tau, where
+// the identity x = y(. - tau) = 0 takes over, is only as accurate as the plant's integration
+// (physical time, an input oscillating log-periodically near T + tau): ||x(T + tau-)|| <= 1e-9
+// ||x0|| (measured up to 1.9e-10 ||x0||, at the largest tau / T).
+TEST(DelayedSimulator, SettlesAtExactlyTPlusTauForEveryInitialState) {
+  for (double T : {0.5, 1.0, 3.0}) {
+    for (double tau : {0.1, 0.5, 1.5}) {
+      auto spec = delayed_spec(T, tau, T + tau + 0.5);
+      DelayedSimulator sim(spec);
+      for (double magnitude : {1e-3, 1.0, 1e3}) {
+        for (double angle : {0.0, 2.0, 4.0}) {
+          const Vector x0 = magnitude * vec2(std::cos(angle), std::sin(angle));
+          const auto res = sim.run(x0, 1);
+          ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+          EXPECT_NEAR(res.settling_time, T + tau, 1e-10 * T) << "T=" << T << " tau=" << tau;
+          EXPECT_LE(sim.diagnostics().snap_jump, 1e-9 * magnitude) << "T=" << T << " tau=" << tau;
+          for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+            if (res.t[k] < T + tau - 1e-9) {
+              EXPECT_GT(res.x.col(k).norm(), 0.0);
+            } else if (res.t[k] > res.settling_time) {
+              EXPECT_EQ(res.x.col(k).norm(), 0.0);
+            }
+          }
+          ASSERT_EQ(res.arrival_times.size(), 1u);
+          EXPECT_EQ(res.arrival_times[0], res.settling_time);
+          EXPECT_EQ(res.final_residual, 0.0);
+        }
+      }
+    }
+  }
+}
+
+// The predictor is the future state: (1) y(t) of the feedback loop equals the predictor formula
+// evaluated from the integrated x(t) and the history (an independent computation: quadrature
+// and ZOH products, not the loop's ODE), and (2) x(t + tau) = y(t). Both compare two CVODE
+// integrations at rtol = 1e-12 over [0, 2.5] with errors ~ rtol ||x0|| per unit time, amplified
+// by at most ||e^{A s}|| = 1: tolerance 1e-10 ||x0|| (measured 2e-11 ||x0|| here, up to 2e-10 for
+// tau = 1.5, T = 0.5).
+TEST(DelayedSimulator, PredictorEqualsTheFutureState) {
+  for (double magnitude : {0.2, 50.0}) {
+    auto spec = delayed_spec(1.0, 0.5, 2.5);
+    DelayedSimulator sim(spec);
+    sim.set_check_predictor(true);
+    const Vector x0 = magnitude * vec2(1.0, 0.0);
+    const auto res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled);
+    ASSERT_EQ(res.t.size(), 251);
+    ASSERT_EQ(res.y.cols(), 251);
+    EXPECT_LE(sim.diagnostics().max_predictor_mismatch, 1e-10 * magnitude);
+    double worst = 0;
+    for (Eigen::Index k = 0; k + 50 < res.t.size(); ++k)  // tau = 50 samples
+      worst = std::max(worst, (res.x.col(k + 50) - res.y.col(k)).norm());
+    EXPECT_LE(worst, 1e-10 * magnitude);
+    // y0 = e^{A tau} x0 for phi = 0: for the oscillator e^{A tau} = [[cos, sin], [-sin, cos]].
+    EXPECT_NEAR(res.y(0, 0), magnitude * std::cos(0.5), 1e-15 * magnitude);
+    EXPECT_NEAR(res.y(1, 0), -magnitude * std::sin(0.5), 1e-15 * magnitude);
+  }
+}
+
+// The paper's argument after Theorem thm:PT_predictor: with a constant phi != 0, the initial
+// state x0* = -e^{-A tau} int_{-tau}^0 e^{-A theta} B phi dtheta has y0 = 0, so x(tau) = 0 and x
+// stays 0 (settling at tau), while 2 x0* has y0 = e^{A tau} x0* != 0, x(tau) = y0 != 0 and settles
+// at T + tau: two non-zero initial states, two settling times. Closed forms for the oscillator:
+// int_{-tau}^0 e^{-A theta} B dtheta = (1 - cos tau, sin tau)^T, e^{-A tau} = [[cos, -sin],
+// [sin, cos]]. x(tau) from the plant's integration: to ~rtol ||x0*|| (tolerance 1e-10 ||x0*||).
+TEST(DelayedSimulator, ConstantInitialControlGivesTwoSettlingTimes) {
+  const double tau = 0.5, phi = 0.5, T = 1.0;
+  auto spec = delayed_spec(T, tau, 2.5);
+  spec.delay.initial_control = InitialControlKind::constant;
+  spec.delay.phi_value = Vector::Constant(1, phi);
+  DelayedSimulator sim(spec);
+  const Vector I = phi * vec2(1 - std::cos(tau), std::sin(tau));
+  Matrix E_minus(2, 2);
+  E_minus << std::cos(tau), -std::sin(tau), std::sin(tau), std::cos(tau);
+  const Vector x_star = -(E_minus * I);
+
+  const auto a = sim.run(x_star, 1);
+  EXPECT_TRUE(sim.diagnostics().y0.isZero(0.0));
+  ASSERT_EQ(a.status, RunStatus::settled) << a.message;
+  EXPECT_EQ(a.settling_time, tau);
+  EXPECT_LE(sim.diagnostics().snap_jump, 1e-10 * x_star.norm());  // x(tau-) from the plant
+  for (Eigen::Index k = 0; k < a.t.size(); ++k) {
+    if (a.t[k] < tau - 1e-9) {
+      EXPECT_GT(a.x.col(k).norm(), 0.0);
+    } else if (a.t[k] > tau) {
+      EXPECT_EQ(a.x.col(k).norm(), 0.0);
+    }
+  }
+
+  const auto b = sim.run(2.0 * x_star, 1);
+  const Vector y0 = sim.diagnostics().y0;
+  Matrix E_plus(2, 2);
+  E_plus << std::cos(tau), std::sin(tau), -std::sin(tau), std::cos(tau);
+  EXPECT_LE((y0 - E_plus * x_star).norm(), 1e-15);
+  ASSERT_EQ(b.status, RunStatus::settled) << b.message;
+  EXPECT_NEAR(b.settling_time, T + tau, 1e-10 * T);
+  const Eigen::Index k_tau = 50;  // t = 0.5 = tau
+  ASSERT_DOUBLE_EQ(b.t[k_tau], tau);
+  EXPECT_LE((b.x.col(k_tau) - y0).norm(), 1e-10 * x_star.norm());  // x(tau) = y0 != 0
+  EXPECT_GT(b.x.col(k_tau).norm(), 0.1 * x_star.norm());
+  EXPECT_GT(std::abs(b.settling_time - a.settling_time), 0.9 * T);
+}
+
+// phi given as held samples: x on [0, tau] is driven by phi only, so x(tau) = y0 (the identity
+// at t = 0), with y0 in closed form: for the oscillator int_a^b e^{-A theta} B dtheta =
+// (cos b - cos a, sin b - sin a)^T... with the sign of e^{-A theta} B = (-sin theta, cos theta)^T.
+// The plant must stop at the jumps of phi (+ tau) to get x(tau) to rtol: 1e-10 ||x0||.
+TEST(DelayedSimulator, SampledInitialControlIsHeldAndIntegratedExactly) {
+  const double tau = 0.5;
+  auto spec = delayed_spec(1.0, tau, 2.0);
+  spec.delay.initial_control = InitialControlKind::samples;
+  spec.delay.phi_times = {-0.5, -0.3, -0.05};
+  spec.delay.phi_values.resize(1, 3);
+  spec.delay.phi_values << 1.0, -2.0, 0.5;
+  DelayedSimulator sim(spec);
+  const Vector x0 = vec2(0.2, 0.1);
+  const auto res = sim.run(x0, 1);
+  Vector I = Vector::Zero(2);
+  const double knots[] = {-0.5, -0.3, -0.05, 0.0};
+  for (int j = 0; j < 3; ++j) {
+    const double a = knots[j], b = knots[j + 1], c = spec.delay.phi_values(0, j);
+    I += c * vec2(std::cos(b) - std::cos(a), std::sin(b) - std::sin(a));
+  }
+  Matrix E_plus(2, 2);
+  E_plus << std::cos(tau), std::sin(tau), -std::sin(tau), std::cos(tau);
+  const Vector y0 = E_plus * x0 + I;
+  EXPECT_LE((sim.diagnostics().y0 - y0).norm(), 1e-15);
+  EXPECT_LE((res.x.col(50) - y0).norm(), 1e-10 * x0.norm());
+  ASSERT_EQ(res.status, RunStatus::settled);
+  EXPECT_NEAR(res.settling_time, 1.0 + tau, 1e-10);
+}
+
+// The matched disturbance q2 = B sin(5t) with tau = 0.5 (the continuous counterpart of
+// fig:delay_pert_matched_02/07): in the predictor loop it is e^{A tau} B sin(5t), unmatched, so
+// it is not rejected (eq. system_y_pert); x stays bounded (ISS, eq. ISS_like_estimate_delay).
+// Ground truth: x(t) = y(t - tau) + int_{t-tau}^t e^{A(t-s)} B sin(5s) ds, the integral by the
+// augmented exponential of (A, B) driven by the generator of sin(5t), to 1e-9 (two CVODE
+// integrations at rtol 1e-12 over 4 time units, plus the oscillating y near the origin).
+TEST(DelayedSimulator, MatchedSinusoidIsNotRejectedButBounded) {
+  const double tau = 0.5;
+  auto spec = delayed_spec(1.0, tau, 4.0);
+  spec.disturbance.matched = true;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+  spec.disturbance.signal.frequency = 5.0;
+  DelayedSimulator sim(spec);
+  for (double magnitude : {0.2, 0.7}) {
+    const auto res = sim.run(vec2(magnitude, 0.0), 1);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+    EXPECT_TRUE(std::isnan(res.settling_time));
+    EXPECT_GT(res.final_residual, 1e-2);  // not rejected
+    double sup = 0;
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) sup = std::max(sup, res.x.col(k).norm());
+    EXPECT_LE(sup, 2.0);  // bounded (ISS): measured ~0.8 for |x0| = 0.7
+    // Cauchy formula: z' = A z + B w0, w' = [[0, 5], [-5, 0]] w, w(s) = (sin 5s, cos 5s).
+    Matrix M = Matrix::Zero(4, 4);
+    M.topLeftCorner(2, 2) = spec.design.A;
+    M(1, 2) = 1.0;
+    M(2, 3) = 5.0;
+    M(3, 2) = -5.0;
+    const Matrix E = (M * tau).exp();
+    double worst = 0;
+    for (Eigen::Index k = 50; k < res.t.size(); ++k) {
+      const double s0 = res.t[k] - tau;
+      Vector w0(4);
+      w0 << 0, 0, std::sin(5 * s0), std::cos(5 * s0);
+      const Vector integral = (E * w0).head(2);
+      worst = std::max(worst, (res.x.col(k) - res.y.col(k - 50) - integral).norm());
+    }
+    EXPECT_LE(worst, 1e-9) << "|x0| = " << magnitude;
+  }
+}
+
+// Memory: the history holds the window [t - tau, t] (plus the feedback loop's lead of tau/8), so
+// its size and capacity do not grow with the horizon (2.5 vs 250: after settling the stay at the
+// origin is one piece).
+TEST(DelayedSimulator, HistoryMemoryIsBoundedAsTheHorizonGrows) {
+  std::size_t pieces[2], capacity[2];
+  int i = 0;
+  for (double horizon : {2.5, 250.0}) {
+    auto spec = delayed_spec(1.0, 0.5, horizon);
+    spec.output.keep_samples = false;
+    DelayedSimulator sim(spec);
+    const auto res = sim.run(vec2(0.2, 0.0), 1);
+    ASSERT_EQ(res.status, RunStatus::settled);
+    pieces[i] = sim.diagnostics().max_history_pieces;
+    capacity[i] = sim.diagnostics().max_history_capacity;
+    ++i;
+  }
+  EXPECT_EQ(pieces[0], pieces[1]);
+  EXPECT_EQ(capacity[0], capacity[1]);
+  EXPECT_LE(capacity[0], 2048u);
+}
+
+// The history reproduces the feedback's control: a Simulator run reports its u to an observer
+// that keeps every piece; at 15000 sample times before arrival the stored u (degree-8
+// Chebyshev interpolants of each CVODE step) equals the control evaluated directly on CVODE's
+// dense output (the run's u samples). Both come from the same dense output, so the difference is
+// the interpolation error alone: measured 1.3e-14 (2.3e-13 at degree 6, 1.3e-9 at degree 4);
+// tolerance 1e-12, below the integration error (~rtol) so that interpolation never dominates.
+TEST(DelayedSimulator, HistoryReproducesTheFeedbackControlOnTheDenseOutput) {
+  struct Recorder final : ControlObserver {
+    ControlHistory h{1};
+    void smooth(double a, double b, bool bp, const ControlSource& s) override { h.append_smooth(a, b, bp, s); }
+    void constant(double a, double b, bool bp, const Eigen::Ref<const Vector>& u) override {
+      h.append_constant(a, b, bp, u);
+    }
+  } recorder;
+  ClosedLoopSpec spec;
+  spec.design = design::paper_oscillator_design(1.0);
+  spec.horizon = 1.5;
+  spec.output.sample_period = 1e-4;
+  Simulator sim(spec);
+  const auto res = sim.run(vec2(0.2, 0.0), 1, &recorder);
+  ASSERT_EQ(res.status, RunStatus::settled);
+  EXPECT_EQ(recorder.h.begin(), 0.0);
+  EXPECT_GE(recorder.h.end(), 1.5 - 1e-12);
+  const double t_a = res.settling_time - res.settling_time_error_bound;
+  double worst = 0;
+  Vector u(1);
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] < t_a; ++k) {
+    recorder.h.value(res.t[k], ControlHistory::Side::right, u);
+    worst = std::max(worst, std::abs(u[0] - res.u(0, k)));
+  }
+  EXPECT_LE(worst, 1e-12);
+  recorder.h.value(1.2, ControlHistory::Side::right, u);  // at the origin: u_eq = 0 exactly
+  EXPECT_EQ(u[0], 0.0);
+}
+
+// make_simulator builds the delayed loop for tau > 0; the delayed simulator refuses tau = 0.
+TEST(DelayedSimulator, IsWhatMakeSimulatorBuildsForAPositiveDelay) {
+  auto spec = delayed_spec(1.0, 0.5, 2.0);
+  auto sim = make_simulator(spec);
+  EXPECT_NE(dynamic_cast<DelayedSimulator*>(sim.get()), nullptr);
+  const auto res = sim->run(vec2(0.2, 0.0), 1);
+  EXPECT_EQ(res.status, RunStatus::settled);
+  spec.delay.tau = 0.0;
+  EXPECT_THROW(DelayedSimulator{spec}, math::InputError);
+  EXPECT_THROW(simulate_run(delayed_spec(1.0, 0.5, 2.0), Vector::Zero(3), 1), math::InputError);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation

@@ -1,0 +1,276 @@
+// Tests of the sampled-data loop (simulation/sampled_simulator.hpp) with the explicit and the
+// consistent discretization (control/sampled_feedback.hpp), delay-free and with the sampled
+// predictor. Ground truths:
+//  - Theorem thm:PT_hom_control / thm:PT_predictor: the continuous loop settles at exactly T
+//    (T + tau); the consistent scheme must land at the first sampling instant >= T (+ tau);
+//  - the identity y_k = x_{k+N} of the sampled predictor in the nominal loop (exact ZOH algebra);
+//  - the paper's counter-example after Theorem thm:PT_predictor (phi != 0);
+//  - a second method for the plant: exact ZOH steps written out in the test vs CVODE;
+//  - the continuous closed form (control::HomogeneousFlow) for the sampled trajectory.
+// Tolerances are stated per test with their reason.
+
+#include "simulation/sampled_simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "design/paper_example.hpp"
+#include "math/zero_order_hold.hpp"
+#include "simulation/nominal_closed_form.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+ClosedLoopSpec sampled_spec(const design::PrescribedTimeDesign& d, SamplingScheme scheme,
+                            double h, double tau = 0.0) {
+  ClosedLoopSpec spec;
+  spec.design = d;
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.sampling = {scheme, h};
+  spec.delay.tau = tau;
+  spec.horizon = 1.5 * d.T + tau;
+  spec.output.sample_period = h;  // one dense sample per instant: x.col(k) = x(t_k)
+  spec.output.final_window = 0.1 * d.T;
+  return spec;
+}
+
+std::vector<Vector> initial_states() {
+  std::vector<Vector> out;
+  Vector a(2), b(2);
+  a << 0.2, 0;
+  b << 0.7, 0;
+  out.push_back(a);
+  out.push_back(b);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  for (double magnitude : {1e-3, 1.0, 1e3, 1e5}) {
+    Vector x(2);
+    x << g(rng), g(rng);
+    out.push_back(magnitude * x / x.norm());
+  }
+  return out;
+}
+
+// The consistent scheme on the paper's oscillator, T = 1, h = 0.01: the state is at machine
+// precision from t = k_land h = 1.00 on (the issue asks for 1e-15 ||x0|| at T + h = 1.01; the
+// landing phase reaches it one sample earlier, at the first instant >= T), and not before: at
+// 0.99 it is still a finite fraction of ||x0||. Level 1e-15 ||x0||: the landing step cancels
+// O(||x0||) terms, leaving a few ulps (measured ~3e-18 ||x0||). Homogeneity makes the loop
+// invariant under x0 -> s x0, so magnitudes up to 1e5 behave alike.
+TEST(SampledSimulator, ConsistentSchemeLandsOnTheOriginAtTheFirstInstantAfterT) {
+  const auto d = design::paper_oscillator_design(1.0);
+  SampledSimulator sim(sampled_spec(d, SamplingScheme::consistent, 0.01));
+  for (const Vector& x0 : initial_states()) {
+    const RunResult res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+    EXPECT_EQ(res.settling_time, 1.0) << "x0 = " << x0.transpose();
+    ASSERT_EQ(res.t.size(), 151);
+    EXPECT_GT(res.x.col(99).norm(), 1e-3 * x0.norm()) << "not at the origin before T";
+    for (Eigen::Index k = 100; k < res.t.size(); ++k)
+      EXPECT_LE(res.x.col(k).norm(), 1e-15 * x0.norm()) << "t = " << res.t[k];
+  }
+}
+
+// Before the landing phase the consistent scheme follows the continuous closed loop to first
+// order in h: each receding-horizon plan lands on the flow from the current state nn samples
+// ahead, but only its first input is applied, so the state drifts along the flow by O(h) in time
+// (the landing phase then removes the drift). Ground truth: the continuous trajectory from x0
+// (HomogeneousFlow, exact). Measured max ||x_k - x(t_k)|| / ||x0|| over t <= 0.9: 0.73 h for
+// h = 0.01 and 0.74 h for h = 0.005: first order (ratio 2 when h halves); bound 1.0 h.
+TEST(SampledSimulator, ConsistentSchemeFollowsTheContinuousTrajectory) {
+  const auto d = design::paper_oscillator_design(1.0);
+  double previous = 0;
+  for (double h : {0.01, 0.005}) {
+    SampledSimulator sim(sampled_spec(d, SamplingScheme::consistent, h));
+    Vector x0(2);
+    x0 << 0.2, 0;
+    const RunResult res = sim.run(x0, 1);
+    double worst = 0;
+    for (Eigen::Index k = 0; res.t[k] <= 0.9 + 1e-12; ++k)
+      worst = std::max(worst, (res.x.col(k) - nominal_closed_form(d, x0, res.t[k])).norm());
+    worst /= x0.norm();
+    EXPECT_LT(worst, 1.0 * h) << "h = " << h;
+    if (previous > 0) {
+      EXPECT_NEAR(worst / previous, 0.5, 0.1) << "not first order in h";
+    }
+    previous = worst;
+  }
+}
+
+// The explicit scheme (hold u_ct(x_k)) stalls in an O(h) neighbourhood: the law has degree 0 at
+// the origin, so each held input overshoots by O(h). Measured residual sup ||x|| over the last
+// 0.1 T: 5.8 h ||x0|| for h = 0.01; halving h halves it (ratio 2 +- 0.5), which is what O(h)
+// means; the consistent scheme's residual is 0 on the same window.
+TEST(SampledSimulator, ExplicitSchemeStallsAtOrderH) {
+  const auto d = design::paper_oscillator_design(1.0);
+  Vector x0(2);
+  x0 << 0.2, 0;
+  std::vector<double> residual;
+  for (double h : {0.01, 0.005}) {
+    SampledSimulator sim(sampled_spec(d, SamplingScheme::explicit_hold, h));
+    const RunResult res = sim.run(x0, 1);
+    EXPECT_EQ(res.status, RunStatus::not_settled);
+    const double rel = res.final_residual / (h * x0.norm());
+    EXPECT_GT(rel, 0.5) << "h = " << h;
+    EXPECT_LT(rel, 20.0) << "h = " << h;
+    residual.push_back(res.final_residual);
+  }
+  EXPECT_NEAR(residual[0] / residual[1], 2.0, 0.5);
+}
+
+// A MIMO pair (n = 3, m = 2, controllability index 2) designed by ptsim at T = 3, h = 0.03: the
+// consistent scheme lands at k_land h = 3 (least-norm inputs, R_2 is 3 x 4). Level 1e-13 ||x0||:
+// rounding of the landing step (measured ~1e-16).
+TEST(SampledSimulator, ConsistentSchemeLandsForAMimoDesign) {
+  Matrix A(3, 3), B(3, 2);
+  A << 0.2, 1, 0, -1, 0, 0.5, 0.3, 0, -0.4;
+  B << 0, 0, 1, 0, 0, 1;
+  const auto d = design::design_prescribed_time(A, B, 3.0);
+  SampledSimulator sim(sampled_spec(d, SamplingScheme::consistent, 0.03));
+  Vector x0(3);
+  x0 << 1, -2, 0.5;
+  const RunResult res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled);
+  EXPECT_EQ(res.settling_time, 100 * 0.03);
+  for (Eigen::Index k = 100; k < res.t.size(); ++k)
+    EXPECT_LE(res.x.col(k).norm(), 1e-13 * x0.norm()) << "t = " << res.t[k];
+  EXPECT_GT(res.x.col(99).norm(), 1e-4 * x0.norm());
+}
+
+// The paper's delay experiment: tau = 0.5 = 50 h, h = 0.01, T = 1, x0 = (0.2, 0) and (0.7, 0):
+// the predictor equals the future state, y_k = x_{k+N} (exact ZOH algebra; tolerance 1e-13
+// ||x0||: the predictor sum accumulates N = 50 products of O(||x0||) terms), and x lands at
+// k_land h + tau = 1.5.
+TEST(SampledSimulator, SampledPredictorSettlesAtTPlusTau) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const double h = 0.01, tau = 0.5;
+  SampledSimulator sim(sampled_spec(d, SamplingScheme::consistent, h, tau));
+  for (double a : {0.2, 0.7}) {
+    Vector x0(2);
+    x0 << a, 0;
+    const RunResult res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled);
+    EXPECT_EQ(res.settling_time, 1.5);
+    ASSERT_EQ(res.y.cols(), res.t.size());
+    const Eigen::Index N = 50;
+    for (Eigen::Index k = 0; k + N < res.t.size(); ++k)
+      EXPECT_LT((res.y.col(k) - res.x.col(k + N)).norm(), 1e-13 * x0.norm()) << "t = " << res.t[k];
+    EXPECT_GT(res.x.col(149).norm(), 1e-3 * x0.norm()) << "not at the origin before T + tau";
+  }
+}
+
+// The counter-example after Theorem thm:PT_predictor: with phi = const != 0, x0* = -e^{-A tau}
+// integral e^{-A theta} B phi gives y0 = 0 and x(tau) = 0 (settles at tau), while 2 x0* gives
+// y0 = -integral != 0 and settles at T + tau: two non-zero initial states, two settling times.
+// (The integral is the sampled one, sum_j Ad^{j-1} Bd phi, exact for the held phi.)
+TEST(SampledSimulator, NonzeroInitialControlBreaksTheConstantSettlingTime) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const double h = 0.01, tau = 0.5;
+  auto spec = sampled_spec(d, SamplingScheme::consistent, h, tau);
+  spec.delay.initial_control = InitialControlKind::constant;
+  spec.delay.phi_value = Vector::Constant(1, 1.0);
+  const auto zoh = math::zero_order_hold(d.A, d.B, h);
+  Vector integral = Vector::Zero(2);
+  Matrix Ad_pow = Matrix::Identity(2, 2);
+  for (int j = 1; j <= 50; ++j) {
+    integral += Ad_pow * zoh.Bd * 1.0;
+    Ad_pow = zoh.Ad * Ad_pow;
+  }
+  const Vector x_star = -Ad_pow.inverse() * integral;  // Ad^50 = e^{A tau}
+  SampledSimulator sim(spec);
+  const RunResult one = sim.run(x_star, 1), two = sim.run(2 * x_star, 1);
+  ASSERT_EQ(one.status, RunStatus::settled);
+  ASSERT_EQ(two.status, RunStatus::settled);
+  EXPECT_EQ(one.settling_time, 0.5);
+  EXPECT_EQ(two.settling_time, 1.5);
+}
+
+// Second method for the plant: with a matched constant disturbance the simulator integrates with
+// CVODE between instants; the same loop written out with exact ZOH steps (the disturbance is one
+// more constant input) must agree up to T. Tolerance 2e-10 ||x0||: CVODE at rtol 1e-12 restarted
+// at each of 100 instants accumulates ~4e-11 ||x0|| (measured). After T the explicit law
+// chatters at the origin, where its degree-0 discontinuity amplifies any difference to O(h):
+// there the two methods legitimately part, so they are compared on [0, T].
+TEST(SampledSimulator, CvodeBetweenInstantsAgreesWithExactZohForAConstantDisturbance) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const double h = 0.01, dist = 0.3;
+  auto spec = sampled_spec(d, SamplingScheme::explicit_hold, h);
+  spec.disturbance.signal.kind = plant::SignalKind::constant;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, dist);
+  Vector x0(2);
+  x0 << 0.7, 0;
+  SampledSimulator sim(spec);
+  const RunResult res = sim.run(x0, 1);
+  ASSERT_NE(res.status, RunStatus::solver_failure) << res.message;
+  EXPECT_GT(res.rhs_evaluations, 0) << "the CVODE path was not used";
+
+  auto law = control::make_controller(spec.controller, {d.K0, d.KT, d.PT, d.Gd, d.T});
+  law->reset(x0);
+  const auto zoh = math::zero_order_hold(d.A, d.B, h);
+  Vector x = x0, u(1);
+  double worst = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    if (res.t[k] <= 1.0) worst = std::max(worst, (res.x.col(k) - x).norm());
+    law->control(k * h, x, u);
+    x = zoh.Ad * x + zoh.Bd * (u + Vector::Constant(1, dist));
+  }
+  EXPECT_LT(worst, 2e-10 * x0.norm());
+}
+
+// The matched disturbance B sin(5 t) of the paper's delay experiment becomes unmatched for the
+// predictor (e^{A tau} B sin(5 t), eq. system_y_pert): it is not rejected (no settling), only
+// ISS holds, so the residual is bounded. Bound: 10 x the disturbance amplitude (measured 0.68
+// for x0 = (0.2, 0) and 0.42 for (0.7, 0), amplitude 1).
+TEST(SampledSimulator, MatchedDisturbanceIsNotRejectedWithADelay) {
+  const auto d = design::paper_oscillator_design(1.0);
+  auto spec = sampled_spec(d, SamplingScheme::consistent, 0.01, 0.5);
+  spec.horizon = 2.0;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+  spec.disturbance.signal.frequency = 5.0;
+  SampledSimulator sim(spec);
+  for (double a : {0.2, 0.7}) {
+    Vector x0(2);
+    x0 << a, 0;
+    const RunResult res = sim.run(x0, 1);
+    EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+    EXPECT_GT(res.final_residual, 1e-3);
+    EXPECT_LT(res.final_residual, 10.0);
+  }
+}
+
+// Statistics are taken at the instants, so they do not depend on whether samples are kept.
+TEST(SampledSimulator, OutcomesDoNotDependOnKeptSamples) {
+  const auto d = design::paper_oscillator_design(1.0);
+  auto spec = sampled_spec(d, SamplingScheme::consistent, 0.01);
+  spec.output.sample_period = 0.001;
+  SampledSimulator with(spec);
+  spec.output.keep_samples = false;
+  SampledSimulator without(spec);
+  Vector x0(2);
+  x0 << 0.3, -0.1;
+  const RunResult a = with.run(x0, 5), b = without.run(x0, 5);
+  EXPECT_EQ(a.settling_time, b.settling_time);
+  EXPECT_EQ(a.final_residual, b.final_residual);
+  EXPECT_EQ(a.max_abs_u, b.max_abs_u);
+  EXPECT_EQ(a.epsilon_settling_times, b.epsilon_settling_times);
+  EXPECT_EQ(b.t.size(), 0);
+}
+
+TEST(SampledSimulator, BadSpecsAreRejected) {
+  const auto d = design::paper_oscillator_design(1.0);
+  auto spec = sampled_spec(d, SamplingScheme::consistent, 0.01);
+  spec.controller.kind = control::ControllerKind::tv;
+  EXPECT_THROW(SampledSimulator{spec}, math::InputError);  // consistent needs a homogeneous law
+  spec = sampled_spec(d, SamplingScheme::consistent, 0.01, 0.505);
+  EXPECT_THROW(SampledSimulator{spec}, math::InputError);  // tau not a multiple of h
+  spec = sampled_spec(d, SamplingScheme::consistent, 2.0);
+  EXPECT_THROW(SampledSimulator{spec}, math::InputError);  // h > T
+  spec = sampled_spec(d, SamplingScheme::continuous, 0.01);
+  EXPECT_THROW(SampledSimulator{spec}, math::InputError);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation

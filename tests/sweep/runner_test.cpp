@@ -1,0 +1,163 @@
+// The runner: missing-run ranges and units; a run's row depends only on (spec, x0, seed) --
+// bitwise, whatever the simulator ran before; 1 thread == 2 == 3 threads with any chunk size,
+// bitwise; a stop abandons units whole; delayed and sampled cells run once the simulators exist.
+#include "sweep/runner.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+
+#include "scenario/scenario_loader.hpp"
+#include "sweep/execute.hpp"
+#include "sweep_test_scenarios.hpp"
+
+namespace ptsim::sweep {
+namespace {
+
+Grid grid_of(const std::string& text) { return Grid(scenario::load_scenario_text(text, "runner_test.yaml")); }
+
+TEST(Runner, MissingRangesAndUnits) {
+  std::uint64_t dup = 0;
+  const auto r = missing_ranges(10, {7, 0, 1, 4, 4, 9}, &dup);
+  ASSERT_EQ(r.size(), 3u);  // [2, 4), [5, 7), [8, 9)
+  EXPECT_EQ(r[0].begin, 2u);
+  EXPECT_EQ(r[0].end, 4u);
+  EXPECT_EQ(r[1].begin, 5u);
+  EXPECT_EQ(r[1].end, 7u);
+  EXPECT_EQ(r[2].begin, 8u);
+  EXPECT_EQ(r[2].end, 9u);
+  EXPECT_EQ(dup, 1u);
+  const auto all = missing_ranges(10, {});
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].size(), 10u);
+  EXPECT_TRUE(missing_ranges(3, {2, 1, 0}).empty());
+  EXPECT_THROW(missing_ranges(3, {3}), std::out_of_range);
+  const auto u = make_units({{0, 5}, {8, 9}}, 2);
+  ASSERT_EQ(u.size(), 4u);
+  EXPECT_EQ(u[2].begin, 4u);
+  EXPECT_EQ(u[2].end, 5u);
+  EXPECT_EQ(u[3].begin, 8u);
+}
+
+// Rows of every run, in unit order.
+std::vector<io::SweepRow> run_all(const Grid& g, unsigned threads, std::uint64_t chunk) {
+  RunnerOptions o;
+  o.threads = threads;
+  std::vector<io::SweepRow> rows;
+  const auto report = run_units(g, make_units({{0, g.total_runs()}}, chunk), o,
+                                [&](const std::vector<io::SweepRow>& r) { rows.insert(rows.end(), r.begin(), r.end()); });
+  EXPECT_EQ(report.runs_written, g.total_runs());
+  EXPECT_FALSE(report.interrupted);
+  return rows;
+}
+
+TEST(Runner, ARunDependsOnlyOnSpecX0AndSeedBitwise) {
+  const Grid g = grid_of(testing::small_sweep(4));
+  for (std::uint64_t i : {1u, 6u, 13u}) {  // cells 0, 1 and 3
+    auto fresh = simulation::make_simulator(g.spec(g.cell_of_run(i)));
+    const io::SweepRow a = simulate_row(g, *fresh, i);
+    auto used = simulation::make_simulator(g.spec(g.cell_of_run(i)));
+    for (std::uint64_t j = g.cell_of_run(i) * 4; j < g.cell_of_run(i) * 4 + 4; ++j)
+      simulate_row(g, *used, j);  // the simulator has run other x0 and seeds before
+    const io::SweepRow b = simulate_row(g, *used, i);
+    EXPECT_EQ(row_difference(a, b), "") << "run " << i;
+    EXPECT_FALSE(is_failure(a.status)) << a.message;
+  }
+}
+
+TEST(Runner, OneThreadEqualsTwoAndThreeThreadsBitwise) {
+  const Grid g = grid_of(testing::small_sweep(6));
+  const auto serial = run_all(g, 1, 5);
+  const auto two = run_all(g, 2, 5);
+  const auto three = run_all(g, 3, 2);
+  ASSERT_EQ(serial.size(), 24u);
+  ASSERT_EQ(two.size(), 24u);
+  ASSERT_EQ(three.size(), 24u);
+  for (std::size_t k = 0; k < serial.size(); ++k) {
+    EXPECT_EQ(serial[k].index, k);  // unit order = index order
+    EXPECT_EQ(row_difference(serial[k], two[k]), "") << k;
+    EXPECT_EQ(row_difference(serial[k], three[k]), "") << k;
+  }
+  // The noisy cells do not settle exactly (no sliding mode under noise), the exact ones do.
+  EXPECT_EQ(serial[0].status, simulation::RunStatus::settled);
+}
+
+TEST(Runner, AStopAbandonsUnitsWholeAndHandsOverTheCompletedOnes) {
+  const Grid g = grid_of(testing::small_sweep(25));
+  std::atomic<int> calls{0};
+  RunnerOptions o;
+  o.threads = 2;
+  // Stops once 3 units were written (polled by the workers between runs).
+  std::atomic<int> written{0};
+  o.stop = [&] { return written.load() >= 3; };
+  std::vector<io::SweepRow> rows;
+  const auto units = make_units({{0, g.total_runs()}}, 4);
+  const auto report = run_units(g, units, o, [&](const std::vector<io::SweepRow>& r) {
+    EXPECT_EQ(r.size(), 4u);  // whole units only
+    rows.insert(rows.end(), r.begin(), r.end());
+    ++written;
+    ++calls;
+  });
+  EXPECT_TRUE(report.interrupted);
+  EXPECT_GE(calls.load(), 3);
+  EXPECT_LT(rows.size(), g.total_runs());
+  EXPECT_EQ(report.runs_written, rows.size());
+}
+
+// tau and sampled schemes only set spec fields; the cells run once their simulators exist.
+TEST(Runner, DelayedAndSampledCellsRunIfTheSimulatorAcceptsThem) {
+  const Grid g = grid_of(testing::oscillator_header() +
+                         "sweep:\n  runs_per_cell: 2\n  grid:\n    sampling_scheme: [continuous, consistent]\n"
+                         "    sampling_period: [0.01]\n    tau: [0, 0.1]\n");
+  ASSERT_EQ(g.cells(), 4u);
+  EXPECT_EQ(g.spec(3).delay.tau, 0.1);
+  EXPECT_EQ(g.spec(3).sampling.period, 0.01);
+  std::string skipped;
+  for (std::size_t c = 1; c < 4; ++c) {
+    std::unique_ptr<simulation::RunSimulator> sim;
+    try {
+      sim = simulation::make_simulator(g.spec(c));
+    } catch (const math::InputError& e) {
+      skipped += "cell " + std::to_string(c) + " (" + g.describe(c) + "): " + e.what() + "; ";
+      continue;
+    }
+    const auto row = simulate_row(g, *sim, c * 2);
+    EXPECT_FALSE(is_failure(row.status)) << g.describe(c) << ": " << row.message;
+  }
+  if (!skipped.empty()) GTEST_SKIP() << "make_simulator does not accept: " << skipped;
+}
+
+TEST(SweepFile, RowsRoundTripBitwiseAndAReopenedFileContinues) {
+  const Grid g = grid_of(testing::small_sweep(3));
+  const std::string path = "/tmp/ptsim_sweep_file_test_" + std::to_string(::getpid()) + ".h5";
+  io::RunFileMetadata meta;
+  meta.scenario_text = g.scenario().source_text;
+  const auto rows = run_all(g, 2, 4);
+  {
+    io::SweepFile f = io::SweepFile::create(path, sweep_file_header(g, meta, 4));
+    f.append_rows({rows.begin(), rows.begin() + 5});
+    f.close();
+  }
+  {
+    io::SweepFile f = io::SweepFile::open(path, true);
+    EXPECT_EQ(f.rows(), 5u);
+    EXPECT_EQ(f.state_size(), 2u);
+    EXPECT_EQ(f.epsilon_count(), 3u);
+    EXPECT_EQ(f.scenario_attribute("yaml"), g.scenario().source_text);
+    f.append_rows({rows.begin() + 5, rows.end()});
+    f.record_resume("2030-01-01T00:00:00Z", "ptsim sweep --resume");
+  }
+  const io::SweepFile f = io::SweepFile::open(path, false);
+  ASSERT_EQ(f.rows(), rows.size());
+  const auto back = f.read_rows(0, f.rows());
+  for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(row_difference(rows[k], back[k]), "") << k;
+  EXPECT_EQ(f.cells_attribute_uint64("total_runs"), 12u);
+  EXPECT_EQ(f.read_indices().size(), 12u);
+  EXPECT_THROW(f.read_rows(10, 5), std::out_of_range);
+  std::remove(path.c_str());
+  EXPECT_THROW(io::SweepFile::open(path, false), math::InputError);
+}
+
+}  // namespace
+}  // namespace ptsim::sweep

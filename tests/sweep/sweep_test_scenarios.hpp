@@ -1,0 +1,24 @@
+#pragma once
+// Scenario texts of the sweep tests: the paper's oscillator with its gains (no CSDP), short
+// horizons and tolerances chosen for speed (rtol 1e-8: ~0.8 ms per nominal run, README).
+#include <string>
+
+namespace ptsim::sweep::testing {
+
+inline std::string oscillator_header(const std::string& extra = "") {
+  return "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
+         "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
+         "initial_states:\n  - [0.2, 0]\nhorizon: 1.5\nintegrator:\n  rtol: 1.0e-8\n" +
+         extra;
+}
+
+// A 2 x 2 grid (controller ct/fxt x noise 0/1e-3) of `runs` runs per cell; ||x0|| <= 1 (larger
+// states with noise chatter near the origin and cost up to max_steps per run).
+inline std::string small_sweep(int runs, const std::string& sweep_extra = "") {
+  return oscillator_header("noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n") +
+         "sweep:\n  runs_per_cell: " + std::to_string(runs) +
+         "\n  seed: 42\n  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0}\n"
+         "  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n" + sweep_extra;
+}
+
+}  // namespace ptsim::sweep::testing
