@@ -1,6 +1,7 @@
 #include "cli/replay_command.hpp"
 
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <iostream>
 
@@ -105,11 +106,20 @@ int run_replay_command(const ReplayCommandOptions& options) {
       if (r.status == simulation::RunStatus::settled)
         std::printf("  settling_time = %.12f", r.settling_time);
       std::printf("  steps = %ld\n", r.steps);
-      if (diff.empty())
-        std::printf("statistics-only rerun identical to the sweep row (bitwise); trajectory rerun: "
-                    "settling time %+.3e from the row, steps %+ld; wrote %s\n",
-                    r.settling_time - stored.settling_time, r.steps - stored.steps,
-                    options.output.c_str());
+      if (diff.empty()) {
+        const bool same = r.steps == stored.steps &&
+                          std::memcmp(&r.settling_time, &stored.settling_time, sizeof(double)) == 0 &&
+                          std::memcmp(&r.final_residual, &stored.final_residual, sizeof(double)) == 0;
+        if (same) {
+          std::printf("statistics-only rerun identical to the sweep row (bitwise); trajectory "
+                      "rerun identical to the row (bitwise); wrote %s\n", options.output.c_str());
+        } else {
+          std::printf("statistics-only rerun identical to the sweep row (bitwise); trajectory "
+                      "rerun: settling time %+.3e from the row, steps %+ld; wrote %s\n",
+                      r.settling_time - stored.settling_time, r.steps - stored.steps,
+                      options.output.c_str());
+        }
+      }
     }
     if (!diff.empty()) {
       std::cerr << who << options.sweep_file << ": run " << I << ": the rerun differs from the "

@@ -156,6 +156,8 @@ class HomogeneousLaw final : public Controller {
   }
 
   double last_normalized_norm() const override { return last_r_; }
+  double warm_start() const override { return last_log_; }
+  void set_warm_start(double log_value) override { last_log_ = log_value; }
 
   std::unique_ptr<Controller> clone() const override {
     return std::make_unique<HomogeneousLaw>(*this);

@@ -78,6 +78,12 @@ class Controller {
   // The homogeneous norm ||x_hat / c||_d of the last control() call (NaN if not applicable):
   // lets tests and outputs see r without recomputing it.
   virtual double last_normalized_norm() const { return std::numeric_limits<double>::quiet_NaN(); }
+  // The warm start of the homogeneous norm's Newton iteration (ln ||x_hat/c||_d of the last
+  // call; NaN if none or not applicable). It only speeds up the next call, but it changes the
+  // result in the last bits: evaluations that must not perturb a run (dense samples, observers)
+  // save it and restore it afterwards, so that a run with samples is bitwise the run without.
+  virtual double warm_start() const { return std::numeric_limits<double>::quiet_NaN(); }
+  virtual void set_warm_start(double /*log_value*/) {}
   virtual std::unique_ptr<Controller> clone() const = 0;
 };
 

@@ -138,9 +138,11 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   const double N0 = std::sqrt(x0.dot(d.PT * x0));
   if (N0 == 0.0)
     throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
-  double log_warm = kNaN;
+  // Separate warm starts for the instants and the dense samples, so that kept samples do not
+  // change the outcomes in the last bits.
+  double warm_instants = kNaN, warm_samples = kNaN;
   Vector x_unit(n);
-  auto r_of = [&](const Vector& x) {
+  auto r_of = [&](const Vector& x, double& log_warm) {
     x_unit.noalias() = x / N0;
     const auto nr = norm_->evaluate(x_unit, log_warm);
     if (std::isfinite(nr.log_value)) log_warm = nr.log_value;
@@ -171,7 +173,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   const double window_start = horizon - spec_.output.final_window;
   double r_last = 1.0;
   auto observe_instant = [&](double t, const Vector& xt) {
-    r_last = r_of(xt);
+    r_last = r_of(xt, warm_instants);
     arrival.observe(t, xt.norm());
     for (auto& e : eps) e.observe(t, r_last);
     if (t >= window_start) res.final_residual = std::max(res.final_residual, xt.norm());
@@ -181,7 +183,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
     res.x.col(s) = xs;
     res.x_measured.col(s) = y_meas;
     res.u.col(s) = u;
-    res.r[s] = r_of(xs);
+    res.r[s] = r_of(xs, warm_samples);
     if (N_ > 0) res.y.col(s) = y;
   };
 

@@ -87,6 +87,19 @@ void validate_delay_and_sampling(const ClosedLoopSpec& spec) {
                            ", got tau = " + number_text(d.tau) + " = " + number_text(N) + " h");
 }
 
+// Saves the controller's warm start and restores it on scope exit (controller.hpp).
+class WarmStartGuard {
+ public:
+  explicit WarmStartGuard(control::Controller& c) : c_(c), saved_(c.warm_start()) {}
+  ~WarmStartGuard() { c_.set_warm_start(saved_); }
+  WarmStartGuard(const WarmStartGuard&) = delete;
+  WarmStartGuard& operator=(const WarmStartGuard&) = delete;
+
+ private:
+  control::Controller& c_;
+  double saved_;
+};
+
 }  // namespace
 
 void validate(const ClosedLoopSpec& spec) {
@@ -355,7 +368,10 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed, ControlObserver* 
     return sk;
   };
   // Samples in (t_prev, t_now] from the dense output of the last step.
+  // The controller's warm start is restored afterwards: samples must not perturb the run (a run
+  // with samples is bitwise the run without; ptsim replay relies on it).
   auto emit_polar_samples = [&](double t_now, double sigma_now) {
+    const WarmStartGuard guard(*controller_);
     while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_now) {
       sigma_at(run.sample_time(run.next_sample), t_now, sigma_now, false);
       loop_->evaluate(y_dense.data(), xi, xi_m, u);
@@ -369,6 +385,7 @@ RunResult Simulator::run(const Vector& x0, std::uint64_t seed, ControlObserver* 
   Vector xi_o(n), xi_mo(n);
   auto observe_step = [&](double t_now, double sigma_now) {
     if (!observer || !(t_now > observed_t)) return;
+    const WarmStartGuard guard(*controller_);
     auto u_at = [&](double t, Eigen::Ref<Vector> out) {
       sigma_at(t, t_now, sigma_now, true);
       loop_->evaluate(y_dense.data(), xi_o, xi_mo, out);

@@ -153,8 +153,8 @@ struct HomogeneousCoordinates;
 // (the equivalent control: constant between jumps of q2, or smooth stretches of at most
 // h_check), and the explicit exit step (constant). `breakpoint`: u or one of its derivatives may
 // jump at t0 (the integration restarted there after an event or a known time). With an observer
-// the controller is also evaluated at the interpolation nodes, which moves the warm start of its
-// homogeneous norm: the run then differs from the unobserved one at rounding level (~1e-14).
+// the controller is also evaluated at the interpolation nodes; its warm start is saved and
+// restored around them (as around dense samples), so the run is bitwise the unobserved one.
 class ControlObserver {
  public:
   virtual ~ControlObserver() = default;

@@ -104,10 +104,8 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
     const auto r = run_process(kExe + " replay " + out + " --run " + std::to_string(i) + " -o " + run);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_THAT(r.out, HasSubstr("statistics-only rerun identical to the sweep row (bitwise)"));
-    // The trajectory rerun: the same run with dense samples. Evaluating the feedback at the
-    // samples moves the controller's warm start of the homogeneous norm, so its steps differ at
-    // rounding level (observed 335 vs 343) and its settling time agrees to the integration
-    // tolerance (rtol 1e-8 here), not bitwise; the bitwise check is the statistics-only rerun.
+    // The trajectory rerun: the same run with dense samples, bitwise the row (the samples leave
+    // the integration untouched: the controller's warm start is restored around them).
     const auto row = sorted_rows(out)[static_cast<std::size_t>(i)];
     const auto dump = run_process("h5dump -A -g /runs/" + std::to_string(i) + " " + run);
     EXPECT_EQ(dump.exit_code, 0) << dump.err;
@@ -115,7 +113,7 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
     if (row.status == ptsim::simulation::RunStatus::settled) {
       const auto pos = r.out.find("settling_time = ");
       ASSERT_NE(pos, std::string::npos) << r.out;
-      EXPECT_NEAR(std::stod(r.out.substr(pos + 16)), row.settling_time, 1e-9);  // ~ rtol T
+      EXPECT_THAT(r.out, HasSubstr("trajectory rerun identical to the row (bitwise)"));
     }
     EXPECT_EQ(run_process("h5dump -H -d /runs/" + std::to_string(i) + "/x " + run).exit_code, 0);
   }

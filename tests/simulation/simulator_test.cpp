@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "simulation/nominal_closed_form.hpp"
@@ -296,6 +297,40 @@ TEST(Simulator, LinearFeedbackDoesNotSettleExactly) {
   EXPECT_EQ(res.status, RunStatus::not_settled);
   EXPECT_TRUE(std::isnan(res.settling_time));
   EXPECT_FALSE(std::isnan(res.epsilon_settling_times[0]));  // r <= 1e-3 reached
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// Dense samples and statistics-only runs are the same integration: evaluating the feedback at the
+// samples restores the controller's warm start (controller.hpp), so the outcomes are bitwise
+// equal (ptsim replay relies on it). Checked on a nominal and a noisy run.
+TEST(Simulator, KeptSamplesDoNotChangeTheRunBitwise) {
+  for (bool noisy : {false, true}) {
+    auto spec = nominal_spec(oscillator(1.0), control::ControllerKind::ct);
+    if (noisy) {
+      spec.noise.signal.kind = plant::SignalKind::random;
+      spec.noise.signal.amplitude = Vector::Constant(2, 1e-3);
+      spec.noise.signal.period = 0.01;
+    }
+    spec.output.sample_period = 0.001;
+    Simulator with(spec);
+    spec.output.keep_samples = false;
+    Simulator without(spec);
+    Vector x0(2);
+    x0 << 0.3, -0.2;
+    const RunResult a = with.run(x0, 9), b = without.run(x0, 9);
+    EXPECT_EQ(a.steps, b.steps) << "noisy = " << noisy;
+    EXPECT_EQ(std::memcmp(&a.settling_time, &b.settling_time, sizeof(double)), 0);
+    EXPECT_EQ(std::memcmp(&a.final_residual, &b.final_residual, sizeof(double)), 0);
+    EXPECT_EQ(a.epsilon_settling_times.size(), b.epsilon_settling_times.size());
+    for (std::size_t j = 0; j < a.epsilon_settling_times.size(); ++j)
+      EXPECT_EQ(std::memcmp(&a.epsilon_settling_times[j], &b.epsilon_settling_times[j],
+                            sizeof(double)), 0);
+  }
 }
 
 }  // namespace
