@@ -11,10 +11,13 @@
 #    (compare final_residual_quantiles of ct and tv along noise_amplitude);
 #  * the fixed-time variant u_fxt rejects larger matched disturbances (compare the settled counts
 #    of ct and fxt at disturbance_amplitude 1: u_ct rejects B sin(5t) only for ||x0|| large enough).
-# Settings for statistics: rtol 1e-9 (settling-time error ~1e-9 T, README); max_steps 20000 caps the
-# cost of a run in the chattering regime (noise and a large gain: such runs end as
-# solver_failure with the step limit in their message, counted in `failed`); the residual is
-# sup ||x|| over the last 0.5 of the horizon; no trajectories are kept.
+# Settings for statistics: rtol 1e-9 (settling-time error ~1e-9 T, README); horizon 1.5 and the
+# residual sup ||x|| over [1.25, 1.5]; max_steps 50000 caps the cost of a run in the chattering
+# regime (noise near the origin makes the polar integration slow: such runs end as
+# solver_failure with the step limit in their message, counted in `failed`); the tv baseline is
+# frozen at t = 0.9 T (tv_freeze_fraction 0.1: its gain grows by 10 to 100 before it freezes),
+# because with a later freeze its exponential decay after T costs the polar integration
+# unboundedly many steps (README, known limits); no trajectories are kept.
 name: robustness_study
 plant:
   A: [[0, 1], [-1, 0]]
@@ -41,11 +44,11 @@ noise:                   # scaled by the grid's noise_amplitude (0: exact measur
   distribution: uniform
 integrator:
   rtol: 1.0e-9
-  max_steps: 20000
-horizon: 2.0
+  max_steps: 50000
+horizon: 1.5
 output:
   epsilons: [1.0e-2, 1.0e-4, 1.0e-6]
-  final_window: 0.5
+  final_window: 0.25
   keep_samples: false
 seed: 2024
 sweep:
@@ -55,7 +58,7 @@ sweep:
     norm: euclidean
     magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0e2}
   grid:
-    controller: [ct, fxt, tv, lin]
+    controller: [ct, fxt, {kind: tv, tv_freeze_fraction: 0.1}, lin]
     disturbance_amplitude: [0, 1.0]
     noise_amplitude: [0, 1.0e-4, 1.0e-3, 1.0e-2]
   histogram_bins: 40

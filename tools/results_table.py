@@ -59,6 +59,29 @@ class Results:
             raise Missing(scenario)
         return self.cache[scenario]
 
+    def sweep(self):
+        """The robustness study's sweep file: robustness_study.h5, else the smoke version.
+        Returns (scenario name, cells, runs) with cells[c] = dict(controller, noise, disturbance,
+        settled, not_settled, failed) and runs = dict of numpy columns (cell, rel_residual,
+        status), rel_residual = final_residual / ||x0||_2."""
+        if "sweep" not in self.cache:
+            self.cache["sweep"] = None
+            for name in ("robustness_study", "robustness_study_smoke"):
+                path = os.path.join(self.data_dir, name + ".h5")
+                if not os.path.exists(path):
+                    continue
+                try:
+                    self.cache["sweep"] = read_study(path, name)
+                except (OSError, KeyError, ValueError) as e:
+                    self.missing.append(f"{name}: {e}")
+                break
+            else:
+                self.missing.append("robustness_study: no sweep file (robustness_study.h5 or "
+                                    "robustness_study_smoke.h5)")
+        if self.cache["sweep"] is None:
+            raise Missing("robustness_study")
+        return self.cache["sweep"]
+
     def run(self, scenario, index=0):
         data = self.get(scenario)
         if index >= len(data["runs"]):
@@ -74,7 +97,9 @@ class Results:
         for name in sorted(os.listdir(self.figures_dir)):
             if name.startswith(scenario + "_") and name.endswith(".png"):
                 suffix = name[len(scenario) + 1:-4]
-                if suffix.startswith("run") and suffix[3:].isdigit() or suffix == "summary":
+                sweep_figure = suffix.split("_")[0] in ("settling", "residual", "failures")
+                if suffix.startswith("run") and suffix[3:].isdigit() or suffix == "summary" or \
+                        sweep_figure:
                     rel = os.path.relpath(os.path.join(self.figures_dir, name), self.readme_dir)
                     text = name[:-4]
                     text = text[len("oscillator_"):] if text.startswith("oscillator_") else text
@@ -85,6 +110,31 @@ class Results:
 # ------------------------------------------------------------------------------------------
 # Measurements (read from the files) and formatting
 # ------------------------------------------------------------------------------------------
+
+
+def read_study(path, name):
+    import h5py
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") not in ("ptsim sweep file", b"ptsim sweep file"):
+            raise ValueError(f"{path}: not a ptsim sweep file")
+        c = f["cells"]
+        st = c["statistics"]
+
+        def text(v):
+            return v.decode() if isinstance(v, bytes) else str(v)
+        cells = []
+        for i in range(int(c.attrs["cells"])):
+            cells.append(dict(controller=text(c["controller"][i]),
+                              noise=float(c["noise_amplitude"][i]),
+                              disturbance=float(c["disturbance_amplitude"][i]),
+                              settled=int(st["settled"][i]), not_settled=int(st["not_settled"][i]),
+                              failed=int(st["failed"][i])))
+        r = f["runs"][: int(f["runs"].attrs["rows_written"])]
+        x0 = np.linalg.norm(np.asarray(r["x0"], dtype=float).reshape(len(r), -1), axis=1)
+        runs = dict(cell=np.asarray(r["cell"], dtype=int), status=np.asarray(r["status"]),
+                    rel_residual=np.asarray(r["final_residual"], dtype=float) / x0)
+        complete = int(st.attrs.get("complete", 0))
+    return name, cells, runs, complete
 
 
 def finite(v):
@@ -315,6 +365,48 @@ def claim_sampled_explicit(res):
             "none settled and 0.5 <= residual / (h \|x0\|) <= 20", verdict(ok))
 
 
+def study_cell(cells, controller, noise, disturbance):
+    for i, c in enumerate(cells):
+        if c["controller"] == controller and c["noise"] == noise and c["disturbance"] == disturbance:
+            return i
+    raise KeyError(f"no cell {controller}, noise {noise}, disturbance {disturbance}")
+
+
+def claim_study_noise(res):
+    name, cells, runs, complete = res.sweep()
+    noises = sorted({c["noise"] for c in cells if c["noise"] > 0})
+    parts, ok = [], bool(noises)
+    for q in noises:
+        med, p95 = {}, {}
+        for ctrl in ("ct", "tv"):
+            i = study_cell(cells, ctrl, q, 0.0)
+            sel = (runs["cell"] == i) & (runs["status"] <= 1)  # settled or not settled
+            rel = runs["rel_residual"][sel]
+            med[ctrl] = float(np.median(rel)) if sel.any() else float("nan")
+            p95[ctrl] = float(np.quantile(rel, 0.95)) if sel.any() else float("nan")
+        ok = ok and finite(med["ct"]) and finite(med["tv"]) and med["ct"] < med["tv"]
+        parts.append(f"noise {q:g}: median ct {g(med['ct'], 3)} vs tv {g(med['tv'], 3)}, "
+                     f"95 % ct {g(p95['ct'], 3)} vs tv {g(p95['tv'], 3)}")
+    return ("(l) robustness study: the static feedback u_ct is less sensitive to measurement "
+            "noise than the time-varying baseline (final residual / \\|x0\\|, no disturbance, "
+            "runs that did not fail; tv frozen at 0.9 T, see the note below)", [name],
+            "; ".join(parts), "median: ct < tv at every noise amplitude > 0", verdict(ok))
+
+
+def claim_study_disturbance(res):
+    name, cells, runs, complete = res.sweep()
+    frac = {}
+    for ctrl in ("ct", "fxt"):
+        c = cells[study_cell(cells, ctrl, 0.0, 1.0)]
+        total = c["settled"] + c["not_settled"] + c["failed"]
+        frac[ctrl] = (c["settled"] / total) if total else float("nan")
+    ok = finite(frac["ct"]) and finite(frac["fxt"]) and frac["fxt"] > frac["ct"]
+    return ("(m) robustness study: the fixed-time variant u_fxt rejects larger matched "
+            "disturbances than u_ct (B sin(5t), no noise, \|x0\| log-uniform in [1e-2, 1e2])",
+            [name], f"settled fraction: fxt {g(frac['fxt'], 3)} vs ct {g(frac['ct'], 3)}",
+            "fxt > ct", verdict(ok))
+
+
 CLAIMS = [  # (short label for a claim that cannot be evaluated, function)
     ("(a) nominal settling, x0 = (0.2, 0)",
      lambda r: claim_nominal_settling(r, "oscillator_nominal", "(0.2, 0)")),
@@ -338,6 +430,8 @@ CLAIMS = [  # (short label for a claim that cannot be evaluated, function)
     ("(i) input delay, noise", claim_delay_noise),
     ("(j) sampled consistent", claim_sampled_consistent),
     ("(k) sampled explicit", claim_sampled_explicit),
+    ("(l) robustness study, noise", claim_study_noise),
+    ("(m) robustness study, disturbance", claim_study_disturbance),
 ]
 
 # Scenarios whose data every claim above reads, for the per-scenario table.
@@ -352,11 +446,6 @@ SCENARIOS = [
     "oscillator_sampled_consistent", "oscillator_sampled_explicit",
 ]
 
-NOT_REPRODUCED = [
-    ("Robustness study: residual and settling against perturbation / noise magnitude and "
-     "\\|x0\\| (ISS gains, the matched-perturbation bound eq. pt_gamma)", "(study)",
-     "parameter sweeps"),
-]
 
 
 # ------------------------------------------------------------------------------------------
@@ -436,6 +525,36 @@ def scenario_rows(res):
     return rows
 
 
+def study_section(res):
+    """The robustness study's per-cell table (tools/sweep_plots.py draws its figures)."""
+    try:
+        name, cells, runs, complete = res.sweep()
+    except Missing:
+        return ["## Robustness study", "", "No sweep file: run `ptsim sweep "
+                "scenarios/robustness_study.yaml` (tools/make_results does).", ""]
+    rows = []
+    for i, c in enumerate(cells):
+        sel = (runs["cell"] == i) & (runs["status"] <= 1)
+        rel = runs["rel_residual"][sel]
+        q = (lambda p: g(float(np.quantile(rel, p)), 3)) if rel.size else (lambda p: "-")
+        rows.append(f"| {c['controller']} | {c['noise']:g} | {c['disturbance']:g} | "
+                    f"{c['settled']} / {c['not_settled']} / {c['failed']} | {q(0.5)} | {q(0.95)} |")
+    return [
+        "## Robustness study",
+        "",
+        f"`scenarios/{name}.yaml` (`ptsim sweep`; {'complete' if complete else 'INCOMPLETE'}): "
+        "per cell, the runs settled / not settled / failed (failed: the step cap in the "
+        "chattering regime, see the scenario's comment) and the final residual relative to "
+        "\\|x0\\|_2 over the runs that did not fail. Figures: " + (res.figure_links(name) or "-"),
+        "",
+        "| controller | noise | disturbance | settled / not / failed | median residual / \\|x0\\| "
+        "| 95 % |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
 def write_readme(res, out_path, smoke, command):
     claim_rows = []
     for label, make in CLAIMS:
@@ -490,6 +609,13 @@ def write_readme(res, out_path, smoke, command):
         "* Matched perturbation, u_ct, x0 = (0.7, 0): the settling time exceeds T; the paper's "
         "Theorem 2 bounds it by rho T/(rho - 1) when eq. pt_gamma holds, which is sufficient, "
         "not necessary; rho is not computed here.",
+        "* Robustness study: final residuals are relative to \\|x0\\|_2 (x0 spans 1e-2 to 1e2); "
+        "runs that hit the step cap (`failed`, continuous-time chattering under noise) are left "
+        "out of the residual statistics, so the noisy ct and fxt cells describe the runs that "
+        "completed. The tv baseline is frozen at t = 0.9 T (its gain grows by 10 to 100 only): "
+        "its median noise residual is below u_ct's, its 95 % tail above it at noise 1e-2; the "
+        "paper's claim concerns the unbounded time-varying gain, which the continuous-time "
+        "simulation cannot follow past 0.99 T (README, known limits).",
         "* u_fxt coincides with u_ct when \\|x0\\| >= 1 in the design norm "
         "sqrt(x0^T P_T x0) (eq. FxT_hom_control), so identical fxt and ct runs are expected "
         "for such x0.",
@@ -501,14 +627,7 @@ def write_readme(res, out_path, smoke, command):
         "|---|---|---|---|---|---|---|---|",
         *scenario_rows(res),
         "",
-        "## Not yet reproduced",
-        "",
-        "| paper's experiment | figure | needs |",
-        "|---|---|---|",
-        *[f"| {c} | {f} | {n} |" for c, f, n in NOT_REPRODUCED],
-        "",
-        "The robustness study is future work (the sweep issue).",
-        "",
+        *study_section(res),
     ]
     if res.missing:
         lines += ["## Missing data", ""] + [f"* {m}" for m in res.missing] + [""]

@@ -50,14 +50,17 @@ import os
 import re
 import sys
 
+sys.dont_write_bytecode = True  # keep tools/ free of __pycache__
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+# One HDF5 reader helper and one figure writer for both tools.
+from ptsim_plot import DPI, HDF5_SIGNATURE, _attr, _decode, save  # noqa: E402
+
 EXIT_SUCCESS = 0
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
 
 SWEEP_FILE_FORMAT = "ptsim sweep file"
 SWEEP_FILE_VERSION = 1
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-DPI = 100
 MAX_PANELS = 16           # panels per figure (histograms, ECDF)
 MAX_CELLS_ONE_PANEL = 16  # histograms: one panel per cell up to this many cells
 MAX_ECDF_LINES = 8        # ECDF: a single panel up to this many cells (and lines per panel)
@@ -92,16 +95,6 @@ class BadSweepFile(Exception):
 # --------------------------------------------------------------------------------------------
 # Reading
 # --------------------------------------------------------------------------------------------
-
-
-def _decode(value):
-    if isinstance(value, bytes):
-        return value.decode("utf-8", "replace")
-    return value
-
-
-def _attr(attrs, name, default=None):
-    return _decode(attrs[name]) if name in attrs else default
 
 
 def is_sweep_file(path):
@@ -400,20 +393,6 @@ def _colours(n):
 
 def _fmt_time(t):
     return f"{t:.10g}" if math.isfinite(t) else "-"
-
-
-def save(fig, out_dir, name, pdf):
-    """Writes fig as DIR/name.png (and .pdf), prints the paths, closes fig."""
-    import matplotlib.pyplot as plt
-
-    paths = [os.path.join(out_dir, name + ".png")]
-    if pdf:
-        paths.append(os.path.join(out_dir, name + ".pdf"))
-    for p in paths:
-        fig.savefig(p, dpi=DPI)
-        print(p)
-    plt.close(fig)
-    return paths
 
 
 def _page_name(base, k):

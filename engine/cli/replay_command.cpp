@@ -6,9 +6,9 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
+#include "cli/run_metadata.hpp"
 #include "io/run_file.hpp"
 #include "io/sweep_file.hpp"
-#include "ptsim_git_revision.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sweep/grid.hpp"
 #include "sweep/runner.hpp"
@@ -16,12 +16,6 @@
 namespace ptsim::cli {
 namespace {
 
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
 
 // The position of run `index` in the file's /runs table, or rows() if absent.
 std::uint64_t find_row(const io::SweepFile& file, std::uint64_t index) {
@@ -89,13 +83,7 @@ int run_replay_command(const ReplayCommandOptions& options) {
     spec.output.keep_samples = true;
     const simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
 
-    io::RunFileMetadata meta;
-    meta.scenario_text = yaml;
-    meta.scenario_path = path;
-    meta.engine_version = PTSIM_VERSION;
-    meta.git_revision = PTSIM_GIT_REVISION;
-    meta.created_utc = utc_now();
-    meta.command_line = options.command_line;
+    const io::RunFileMetadata meta = run_metadata(yaml, path, options.command_line);
     io::RunFileWriter writer(options.output, meta, spec.design);
     writer.write_run(I, again.x0, again.seed, r);
     writer.close();

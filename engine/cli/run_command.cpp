@@ -6,7 +6,7 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
-#include "ptsim_git_revision.hpp"
+#include "cli/run_metadata.hpp"
 #include "io/run_file.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
@@ -18,12 +18,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
 
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
 
 std::string format_vector(const math::Vector& v) {
   std::string s = "[";
@@ -67,13 +61,7 @@ int run_run_command(const RunCommandOptions& options) {
     return kExitFailure;
   }
 
-  io::RunFileMetadata meta;
-  meta.scenario_text = sc.source_text;
-  meta.scenario_path = options.scenario;
-  meta.engine_version = PTSIM_VERSION;
-  meta.git_revision = PTSIM_GIT_REVISION;
-  meta.created_utc = utc_now();
-  meta.command_line = options.command_line;
+  const io::RunFileMetadata meta = run_metadata(sc.source_text, options.scenario, options.command_line);
 
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);

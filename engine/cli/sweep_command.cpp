@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "cli/exit_codes.hpp"
-#include "ptsim_git_revision.hpp"
+#include "cli/run_metadata.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sweep/execute.hpp"
 #include "sweep/mpi_runner.hpp"
@@ -21,12 +21,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_sweep_stop_signal(int sig) { g_stop_signal = sig; }
 
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
 
 // One line per cell: the counts and the settling-time and residual quantiles.
 void print_cells(const sweep::Grid& grid, const std::vector<sweep::CellStatistics>& stats) {
@@ -117,12 +111,7 @@ int run_sweep_command(const SweepCommandOptions& options) {
   job.resume = options.resume;
   job.chunk_size = options.chunk_size;
   job.threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  job.metadata.scenario_text = sc.source_text;
-  job.metadata.scenario_path = options.scenario;
-  job.metadata.engine_version = PTSIM_VERSION;
-  job.metadata.git_revision = PTSIM_GIT_REVISION;
-  job.metadata.created_utc = utc_now();
-  job.metadata.command_line = options.command_line;
+  job.metadata = run_metadata(sc.source_text, options.scenario, options.command_line);
   job.stop = [] { return g_stop_signal != 0; };
   std::unique_ptr<sweep::Progress> progress;
   job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total) {

@@ -18,15 +18,16 @@ readme="$tmp/out/README.md"
 [ -s "$readme" ] || fail "no README.md"
 grep -q '^| paper'"'"'s claim | scenario (figures) | measured | criterion | verdict |$' "$readme" ||
   fail "README.md has no claims table"
-n_claims=$(grep -cE '^\| \([a-k]\) .*\| (holds|\*\*does not hold\*\*) \|$' "$readme" || true)
-[ "$n_claims" -eq 15 ] || { cat "$readme"; fail "expected 15 evaluated claims, got $n_claims"; }
+n_claims=$(grep -cE '^\| \([a-m]\) .*\| (holds|\*\*does not hold\*\*) \|$' "$readme" || true)
+[ "$n_claims" -eq 17 ] || { cat "$readme"; fail "expected 17 evaluated claims, got $n_claims"; }
 grep -q 'not evaluated' "$readme" && fail "README.md has claims not evaluated"
 grep -q 'Smoke mode' "$readme" || fail "README.md does not say it is a smoke run"
-grep -q '^## Not yet reproduced' "$readme" || fail "README.md lacks the not-reproduced section"
+grep -q '^## Robustness study' "$readme" || fail "README.md lacks the robustness study section"
+[ "$(grep -cE '^\| (ct|fxt|tv|lin) \| ' "$readme")" -eq 32 ] || fail "the study table should have 32 cells"
 grep -q 'input-delay (predictor) simulator' "$readme" &&
   fail "README.md lists input-delay experiments as not reproduced"
 n_h5=$(find "$tmp/out/data" -name '*.h5' | wc -l)
-[ "$n_h5" -eq 17 ] || fail "expected 17 run files, got $n_h5"
+[ "$n_h5" -eq 18 ] || fail "expected 17 run files and the study's sweep file, got $n_h5"
 [ -s "$tmp/out/figures/oscillator_nominal_run0.png" ] || fail "no figure for oscillator_nominal"
 
 # The verdicts are computed: with a larger residual for x0 = 0.2, claim (e) does not hold.
@@ -38,7 +39,9 @@ cp "$tmp/out/data/"*.h5 "$tmp/altered/"
   --out "$tmp/altered.md" >/dev/null || fail "results_table.py on the altered data failed"
 grep -E '^\| \(e\) .*\| \*\*does not hold\*\* \|$' "$tmp/altered.md" >/dev/null ||
   fail "claim (e) should not hold with a larger residual for x0 = 0.2"
-[ "$(grep -c '| holds |$' "$tmp/altered.md")" -eq 14 ] || fail "the other 14 claims should hold"
+n_holds=$(grep -c '| holds |$' "$readme")
+[ "$(grep -c '| holds |$' "$tmp/altered.md")" -eq $((n_holds - 1)) ] ||
+  fail "only claim (e) should change its verdict"
 
 # A missing run file: the table is still written, the claim is "not evaluated", exit code 1.
 rm "$tmp/out/data/oscillator_noise_x0_0.7.h5"
