@@ -1,6 +1,7 @@
 #include "io/matrix_text.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <sstream>
 #include <vector>
@@ -39,10 +40,14 @@ math::Matrix parse_matrix(const std::string& text, const std::string& field) {
       errno = 0;
       char* end = nullptr;
       const double v = std::strtod(token.c_str(), &end);
-      if (end == token.c_str() || *end != '\0' || errno == ERANGE) {
+      // ERANGE also flags underflow (a subnormal such as 4.9e-324, which strtod returns exactly
+      // or rounded towards 0): that is a representable number; only overflow is out of range
+      // (the fuzzer found 0x1p-1074 accepted while its decimal form was rejected).
+      const bool overflow = errno == ERANGE && std::abs(v) > 1.0;
+      if (end == token.c_str() || *end != '\0' || overflow) {
         std::ostringstream msg;
         msg << field << ": row " << i + 1 << ", entry " << values.size() + 1 << " is '" << token
-            << "', expected a number" << (errno == ERANGE ? " within double range" : "");
+            << "', expected a number" << (overflow ? " within double range" : "");
         throw math::InputError(msg.str());
       }
       values.push_back(v);

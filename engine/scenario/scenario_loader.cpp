@@ -1,5 +1,6 @@
 #include "scenario/scenario_loader.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -18,12 +19,29 @@
 namespace ptsim::scenario {
 namespace {
 
+// Control characters (a NUL byte in a key would end what() early, found by fuzzing) are shown
+// as \xNN, so that a message is always one complete line.
+std::string printable(const std::string& text) {
+  std::string out;
+  for (unsigned char c : text) {
+    if (c < 0x20 || c == 0x7f) {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
 std::string format_error(const std::string& file, int line, int column, const std::string& key_path,
                          const std::string& message) {
   std::ostringstream out;
-  out << file << ':' << line << ':' << column << ": ";
-  if (!key_path.empty()) out << key_path << ": ";
-  out << message;
+  out << printable(file) << ':' << line << ':' << column << ": ";
+  if (!key_path.empty()) out << printable(key_path) << ": ";
+  out << printable(message);
   return out.str();
 }
 
@@ -35,11 +53,13 @@ ScenarioError::ScenarioError(std::string file, int line, int column, std::string
       file_(std::move(file)),
       line_(line),
       column_(column),
-      key_path_(std::move(key_path)),
-      message_(std::move(message)) {}
+      key_path_(printable(key_path)),
+      message_(printable(message)) {}
 
 ScenarioError::ScenarioError(std::string file, std::string message)
-    : math::InputError(file + ": " + message), file_(std::move(file)), message_(std::move(message)) {}
+    : math::InputError(printable(file) + ": " + printable(message)),
+      file_(std::move(file)),
+      message_(printable(message)) {}
 
 namespace {
 
@@ -319,6 +339,15 @@ E choice(const Context& ctx, const Value& v, const std::vector<std::pair<std::st
 Matrix matrix(const Context& ctx, const Value& v) {
   if (!v.node.IsSequence())
     ctx.fail(v, "expected a matrix as a list of rows, e.g. [[0, 1], [-1, 0]], got " + describe(v.node));
+  // Sizes are checked before any element is read: YAML aliases can make a short file describe a
+  // huge matrix (found by fuzzing).
+  if (v.node.size() > static_cast<std::size_t>(kMaxMatrixDimension))
+    ctx.fail(v, "expected at most " + std::to_string(kMaxMatrixDimension) + " rows (absurd size), got " +
+                    std::to_string(v.node.size()));
+  for (auto it = v.node.begin(); it != v.node.end(); ++it)
+    if (it->IsSequence() && it->size() > static_cast<std::size_t>(kMaxMatrixDimension))
+      ctx.fail(v, "expected at most " + std::to_string(kMaxMatrixDimension) +
+                      " entries per row (absurd size), got " + std::to_string(it->size()));
   const auto rows = elements(v);
   if (rows.empty()) ctx.fail(v, "expected a non-empty list of rows, got an empty sequence");
   if (!rows.front().node.IsSequence()) {  // a flat list: one row
@@ -970,27 +999,55 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
   return s;
 }
 
+// Records where each YAML document starts; ignores everything else.
+struct DocumentCounter final : YAML::EventHandler {
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+constexpr std::size_t kMaxDocuments = 16;
+
 }  // namespace
 
 Scenario load_scenario_text(const std::string& text, const std::string& path_for_messages) {
   const Context ctx(path_for_messages);
   std::string default_name = std::filesystem::path(path_for_messages).stem().string();
   if (default_name.empty()) default_name = "scenario";
-  std::vector<YAML::Node> documents;
+  // Documents are counted by a bounded loop, not by YAML::LoadAll: yaml-cpp 0.7 returns null
+  // documents forever for some inputs (a lone ',', found by fuzzing).
+  DocumentCounter counter;
+  YAML::Node document;
   try {
-    documents = YAML::LoadAll(text);
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    while (counter.starts.size() < kMaxDocuments && parser.HandleNextDocument(counter)) {
+    }
+    if (!counter.starts.empty()) document = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     ctx.fail(e.mark, "(syntax)", "YAML syntax error: " + e.msg);
   }
   const std::string expected = "expected a mapping with keys " + list_of(kTopKeys);
-  if (documents.empty()) ctx.fail(YAML::Mark(), kDocumentPath, expected + ", got an empty document");
-  if (documents.size() > 1)
-    ctx.fail(documents[1].Mark(), kDocumentPath,
-             "expected one YAML document, got " + std::to_string(documents.size()) +
+  if (counter.starts.empty() || document.IsNull())
+    ctx.fail(YAML::Mark(), kDocumentPath, expected + ", got an empty document");
+  if (counter.starts.size() > 1)
+    ctx.fail(counter.starts[1], kDocumentPath,
+             "expected one YAML document, got " +
+                 (counter.starts.size() < kMaxDocuments
+                      ? std::to_string(counter.starts.size())
+                      : "at least " + std::to_string(kMaxDocuments)) +
                  " ('---' starts another one)");
   Scenario s;
   try {
-    s = parse(ctx, documents.front(), default_name);
+    s = parse(ctx, document, default_name);
   } catch (const YAML::Exception& e) {  // not expected: every access is checked first
     ctx.fail(e.mark, kDocumentPath, std::string("unexpected YAML error: ") + e.msg);
   }

@@ -18,8 +18,10 @@
 //    (1 x 2): for B with m = 1 write the column `[[0], [1]]`; `B: [0, 1]` gives "expected 2xm ...,
 //    got 1x2". A vector (an initial state, initial_offset, a list amplitude) is a flat list
 //    `[0.2, 0]` or, equivalently, a column `[[0.2], [0]]`.
-//  * Absurd sizes are rejected: horizon / output.sample_period <= 1e7 samples, and
-//    horizon / period <= 1e7 held values for random signals.
+//  * Absurd sizes are rejected: horizon / output.sample_period <= 1e7 samples,
+//    horizon / period <= 1e7 held values for random signals, matrices of at most 200 x 200.
+//  * One YAML document per file; control characters in keys or values are shown as \xNN in
+//    messages.
 //
 // Errors: ScenarioError, what() = "<file>:<line>:<column>: <key.path>: <message>", line and column
 // 1-based (from yaml-cpp's marks). The key path joins mapping keys with '.' and list indices as
@@ -40,6 +42,9 @@ inline constexpr double kMaxMagnitude = 1e150;
 // The largest number of output samples (horizon / sample_period) and of held values of a random
 // signal (horizon / period) a scenario may ask for.
 inline constexpr double kMaxSampleCount = 1e7;
+// The largest number of rows and of columns of a matrix in a scenario (the design's semidefinite
+// program is far beyond practical long before: its cost grows like n^6).
+inline constexpr long kMaxMatrixDimension = 200;
 
 class ScenarioError : public math::InputError {
  public:
@@ -51,6 +56,7 @@ class ScenarioError : public math::InputError {
   const std::string& file() const { return file_; }
   int line() const { return line_; }      // 0 when there is no position
   int column() const { return column_; }  // 0 when there is no position
+  // The key path and message with control characters shown as \xNN (as in what()).
   const std::string& key_path() const { return key_path_; }
   const std::string& message() const { return message_; }
 

@@ -4,6 +4,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 using ptsim::io::parse_matrix;
 using ptsim::math::InputError;
 using ::testing::HasSubstr;
@@ -41,6 +44,17 @@ TEST(MatrixText, RejectsMalformedText) {
   EXPECT_THAT(error_of("1 2; 3"), HasSubstr("row 2 has 1 entries, expected 2"));
   EXPECT_THAT(error_of("1;;2"), HasSubstr("row 2 is empty"));
   EXPECT_THAT(error_of("1e999"), HasSubstr("within double range"));
+}
+
+// Underflow is not an error: subnormals are numbers (strtod flags them with ERANGE), in decimal
+// as in hexadecimal form (a fuzzing finding: fuzz/regressions/matrix_text/); ground truth:
+// std::numeric_limits<double>::denorm_min().
+TEST(MatrixText, AcceptsSubnormalsInEveryForm) {
+  const double tiny = std::numeric_limits<double>::denorm_min();
+  EXPECT_EQ(parse_matrix("4.9406564584124654e-324", "--A")(0, 0), tiny);
+  EXPECT_EQ(parse_matrix("0x1p-1074", "--A")(0, 0), tiny);
+  EXPECT_EQ(parse_matrix("-1e-400", "--A")(0, 0), 0.0);  // rounds to (negative) zero
+  EXPECT_THAT(error_of("-1e999"), HasSubstr("within double range"));
 }
 
 TEST(MatrixText, ReadsNonFiniteSoThatCallersCanNameThem) {

@@ -65,7 +65,7 @@ const std::vector<BadCase> kBadCases = {
   {"duplicate_key.yaml", 8, 1, "T", "duplicate key (first given at line 5)"},
   {"not_a_mapping.yaml", 2, 1, "(document)", "expected a mapping with keys name, plant, T,"},
   {"empty.yaml", 1, 1, "(document)", "got an empty document"},
-  {"two_documents.yaml", 8, 1, "(document)", "expected one YAML document, got 2"},
+  {"two_documents.yaml", 7, 1, "(document)", "expected one YAML document, got 2"},
   {"delay_tau_negative.yaml", 9, 8, "delay.tau", "expected a delay tau >= 0, got -0.5"},
   {"sampling_period_zero.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 0"},
   {"sampling_period_above_T.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 1.5"},
