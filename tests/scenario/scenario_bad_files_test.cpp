@@ -66,6 +66,11 @@ const std::vector<BadCase> kBadCases = {
   {"not_a_mapping.yaml", 2, 1, "(document)", "expected a mapping with keys name, plant, T,"},
   {"empty.yaml", 1, 1, "(document)", "got an empty document"},
   {"two_documents.yaml", 7, 1, "(document)", "expected one YAML document, got 2"},
+  // Fuzzing findings (fuzz/regressions/scenario_loader/): an endless document stream, a NUL byte
+  // in a key (escaped, so the message is one complete line), an alias bomb.
+  {"stray_comma_document.yaml", 1, 1, "(document)", "got an empty document"},
+  {"key_with_nul_byte.yaml", 3, 3, "plant.A\\x00B", "unknown key; allowed keys of plant: A, B"},
+  {"alias_huge_matrix.yaml", 3, 6, "plant.A", "expected at most 200 rows (absurd size), got 3000"},
   {"delay_tau_negative.yaml", 9, 8, "delay.tau", "expected a delay tau >= 0, got -0.5"},
   {"sampling_period_zero.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 0"},
   {"sampling_period_above_T.yaml", 10, 11, "sampling.period", "expected a sampling period h in (0, T] = (0, 1], got 1.5"},

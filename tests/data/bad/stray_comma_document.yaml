@@ -1,0 +1,2 @@
+# a stray flow entry: yaml-cpp reads it as endless empty documents
+,
