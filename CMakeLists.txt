@@ -16,6 +16,7 @@ endif()
 option(PTSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PTSIM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(PTSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PTSIM_BUILD_FUZZ "Build the libFuzzer targets (clang only; fuzz/README.md, tools/fuzz)" OFF)
 
 if(PTSIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -70,3 +71,4 @@ if(PTSIM_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+add_subdirectory(fuzz)  # its replay test if PTSIM_BUILD_TESTS, its fuzzers if PTSIM_BUILD_FUZZ
