@@ -4,9 +4,9 @@
 // design in the fuzz build; scenarios with more than kMaxDimension states or inputs are skipped,
 // since the SDP's cost grows steeply with n (the loader allows n up to kMaxMatrixDimension = 200).
 //
-// Expected outcome of bad input: math::InputError from the loader or the design (bad sizes,
-// uncontrollable pair, gains failing their certificate). Any other exception (e.g. the
-// std::runtime_error of a solver failure on a plant the loader accepted), a crash, a sanitizer
+// Expected outcomes: math::InputError from the loader or the design (bad sizes, uncontrollable
+// pair, gains failing their certificate), and the one documented std::runtime_error, CSDP finding
+// no solution on an admissible plant (see below). Any other exception, a crash, a sanitizer
 // report, a hang or a broken contract (FUZZ_CHECK) is a finding. Contract checked on success:
 // "a simulation is never run on a design that is not certified" (closed_loop_spec.hpp), so the
 // returned design's certificate is valid, and its gains have the shapes of Theorem 1.
@@ -51,7 +51,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const ptsim::math::InputError&) {
     // expected: no design, or a design that fails its certificate, is rejected with a message
   } catch (const std::runtime_error& e) {
-    // Finding 4 (fuzz/README.md): for some controllable plants, e.g. A = [[7000, 1], [-1, 6]],
+    // Finding 5 (fuzz/README.md): for some controllable plants, e.g. A = [[7000, 1], [-1, 6]],
     // B = [[0], [1]], the SDP of eq. LMI_Rn fails at every time scale. closed_loop_spec.hpp now
     // documents this solver failure as a std::runtime_error (exit code 1 in the CLI), so exactly
     // that error is an expected outcome; any other runtime_error is still a finding.
