@@ -156,6 +156,7 @@ class HomogeneousLaw final : public Controller {
   }
 
   double last_normalized_norm() const override { return last_r_; }
+  double normalization() const override { return ready_ ? c_ : kNaN; }
   double warm_start() const override { return last_log_; }
   void set_warm_start(double log_value) override { last_log_ = log_value; }
 

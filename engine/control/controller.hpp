@@ -78,6 +78,10 @@ class Controller {
   // The homogeneous norm ||x_hat / c||_d of the last control() call (NaN if not applicable):
   // lets tests and outputs see r without recomputing it.
   virtual double last_normalized_norm() const { return std::numeric_limits<double>::quiet_NaN(); }
+  // The reference c of last_normalized_norm (||x_0|| for pt and ct, max{||x_0||, 1} for fxt;
+  // NaN if not applicable): a caller that needs ||x_hat/c||_d of the same x_hat with the same c
+  // can take last_normalized_norm() instead of a second norm evaluation.
+  virtual double normalization() const { return std::numeric_limits<double>::quiet_NaN(); }
   // The warm start of the homogeneous norm's Newton iteration (ln ||x_hat/c||_d of the last
   // call; NaN if none or not applicable). It only speeds up the next call, but it changes the
   // result in the last bits: evaluations that must not perturb a run (dense samples, observers)

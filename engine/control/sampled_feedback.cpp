@@ -1,12 +1,15 @@
 #include "control/sampled_feedback.hpp"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "math/zero_order_hold.hpp"
 
 namespace ptsim::control {
 namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class ExplicitHold final : public SampledFeedback {
  public:
@@ -17,6 +20,8 @@ class ExplicitHold final : public SampledFeedback {
     law_->control(t_k, x, u);
   }
   int horizon_samples() const override { return 1; }
+  double last_normalized_norm() const override { return law_->last_normalized_norm(); }
+  double normalization() const override { return law_->normalization(); }
 
  private:
   std::unique_ptr<Controller> law_;
@@ -26,7 +31,7 @@ class ConsistentDiscretization final : public SampledFeedback {
  public:
   ConsistentDiscretization(std::unique_ptr<Controller> law, const FeedbackGains& gains,
                            const Matrix& A, const Matrix& B, double h)
-      : law_(std::move(law)), flow_(A, B, gains), h_(h), kind_(law_->kind()) {
+      : law_(std::move(law)), flow_(A, B, gains), h_(h), T_(gains.T), kind_(law_->kind()) {
     const auto zoh = math::zero_order_hold(A, B, h);
     const Eigen::Index n = A.rows(), m = B.cols();
     // R_j = [Ad^{j-1} Bd, ..., Bd] and Ad^j for j = 1, 2, ... until rank n.
@@ -61,16 +66,30 @@ class ConsistentDiscretization final : public SampledFeedback {
   void reset(const Eigen::Ref<const Vector>& x0) override {
     law_->reset(x0);
     U0_ = law_->filippov_set();
+    rho_ = kNaN;
   }
 
   int horizon_samples() const override { return nn_; }
+  double last_normalized_norm() const override { return rho_; }
+  double normalization() const override { return law_->normalization(); }
 
   void control(long k, double t_k, const Eigen::Ref<const Vector>& x,
                Eigen::Ref<Vector> u) override {
     const Eigen::Index m = u.size();
-    // rho = ||x/c||_d from the law itself (its reference c and norm).
-    law_->control(t_k, x, u_law_);
-    const double rho = law_->last_normalized_norm();
+    const double rho_prev = rho_;
+    rho_ = kNaN;
+    if (k < k_land_) {
+      // rho = ||x/c||_d from the law itself (its reference c and norm). Warm start: on the
+      // homogeneous flow ||x/c||_d decreases by exactly h/T per sample (proof of Theorem
+      // thm:PT_hom_control: d/dt ||x/||x0|| ||_d = -1/T), so ln(rho_{k-1} - h/T) is off by the
+      // scheme's tracking error only, which saves Newton iterations; it changes the result in
+      // the last bits only.
+      const bool homogeneous = kind_ == ControllerKind::pt || rho_prev < 1.0;
+      if (homogeneous && rho_prev - h_ / T_ > 0) law_->set_warm_start(std::log(rho_prev - h_ / T_));
+      law_->control(t_k, x, u_law_);
+      rho_ = law_->last_normalized_norm();
+    }
+    const double rho = rho_;
     const bool at_origin = k >= k_land_ || !(rho > 0);  // rho NaN: reference c = 0 (x0 = 0)
     if (at_origin) {
       solve(nn_, x, nullptr);
@@ -102,8 +121,9 @@ class ConsistentDiscretization final : public SampledFeedback {
 
   std::unique_ptr<Controller> law_;
   HomogeneousFlow flow_;
-  double h_;
+  double h_, T_;
   ControllerKind kind_;
+  double rho_ = kNaN;  // ||x_k/c||_d of the last call, NaN if not evaluated
   int nn_ = 0;
   long k_land_ = 0;
   std::vector<Matrix> Ad_pow_, R_pinv_;  // index j - 1: Ad^j and R_j^+

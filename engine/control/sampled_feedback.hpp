@@ -55,6 +55,11 @@ class SampledFeedback {
                        Eigen::Ref<Vector> u) = 0;
   // The controllability index nn used (consistent), 1 for explicit_hold.
   virtual int horizon_samples() const = 0;
+  // ||x_hat_k / c||_d of the measurement of the last control() call and its reference c (see
+  // Controller::normalization); NaN when that call did not evaluate it. The sampled simulator
+  // takes it for its own r when the measurement is the state and c = ||x_0||.
+  virtual double last_normalized_norm() const = 0;
+  virtual double normalization() const = 0;
 };
 
 // The plant model (A, B) is needed by the consistent scheme. Throws math::InputError for

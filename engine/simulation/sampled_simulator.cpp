@@ -171,11 +171,18 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   std::vector<BelowSince> eps;
   for (double e : res.epsilons) eps.push_back({e});
   const double window_start = horizon - spec_.output.final_window;
-  double r_last = 1.0;
-  auto observe_instant = [&](double t, const Vector& xt) {
-    r_last = r_of(xt, warm_instants);
+  // r of the state at an instant where the feedback has just evaluated ||y_hat_k/c||_d: the same
+  // number when y_hat_k is x_k (no delay, no noise) and c = ||x0|| (pt, ct; fxt with ||x0|| >= 1),
+  // so it is taken from the feedback (same norm, same x/c) instead of a second Newton solve.
+  auto r_at_instant = [&](const Vector& xt) {
+    const double rho = feedback_->last_normalized_norm();
+    if (N_ == 0 && feedback_->normalization() == N0 && y_meas == xt && !std::isnan(rho)) return rho;
+    return r_of(xt, warm_instants);
+  };
+  auto observe_instant = [&](double t, const Vector& xt, bool after_control) {
+    const double r = after_control ? r_at_instant(xt) : r_of(xt, warm_instants);
     arrival.observe(t, xt.norm());
-    for (auto& e : eps) e.observe(t, r_last);
+    for (auto& e : eps) e.observe(t, r);
     if (t >= window_start) res.final_residual = std::max(res.final_residual, xt.norm());
   };
   auto emit = [&](std::size_t s, const Vector& xs) {
@@ -209,7 +216,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
     } else {
       v = u;
     }
-    observe_instant(t_k, x);
+    observe_instant(t_k, x, true);
     ++res.steps;
     const double t_next = std::min(static_cast<double>(k + 1) * h_, horizon);
     const bool last = t_next >= horizon;
@@ -277,7 +284,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
       x = N0 * cvode_->y();
     }
     if (last) {
-      if (t_next > t_k) observe_instant(t_next, x);
+      if (t_next > t_k) observe_instant(t_next, x, false);
       while (next_sample < sample_count) emit(next_sample++, x);
       break;
     }
@@ -304,7 +311,6 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   } else {
     res.status = RunStatus::not_settled;
   }
-  (void)r_last;
   return res;
 }
 
