@@ -287,12 +287,26 @@ double FilippovSet::margin(const Eigen::Ref<const Vector>& u) const {
 }
 
 Vector FilippovSet::closest_point(const Eigen::Ref<const Vector>& u) const {
-  if (radius == 0.0) return Vector::Zero(u.size());
-  if (margin(u) >= 0.0) return u;
+  Vector out(u.size());
+  closest_point(u, out);
+  return out;
+}
+
+void FilippovSet::closest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const {
+  if (out.size() != u.size()) throw_size("FilippovSet::closest_point", "out", u.size(), out.size());
+  if (radius == 0.0) {
+    out.setZero();
+    return;
+  }
+  const double m = margin(u);
+  if (m >= 0.0) {
+    out = u;
+    return;
+  }
   // On the ray t u, t >= 0, the boundary u^T S^{-1} u = c^2 is at t = c / sqrt(u^T S^{-1} u)
   // (> 0 here since the margin is negative).
-  const double q = radius * radius - margin(u);
-  return u * (radius / std::sqrt(q));
+  const double q = radius * radius - m;
+  out = u * (radius / std::sqrt(q));
 }
 
 std::string to_string(ControllerKind kind) {

@@ -54,6 +54,8 @@ struct FilippovSet {
   double margin(const Eigen::Ref<const Vector>& u) const;
   // The point of U0 on the ray of u closest to u in the S^{-1} metric (u itself if inside).
   Vector closest_point(const Eigen::Ref<const Vector>& u) const;
+  // The same into `out` (may alias u), without allocating (sampled loops call it every sample).
+  void closest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
 };
 
 class Controller {

@@ -20,6 +20,7 @@ HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const Feedbac
   z_.resize(n);
   w_.resize(n);
   cz_.resize(n);
+  cw_.resize(n);
   Eigen::EigenSolver<Matrix> es(MT_);
   if (es.info() == Eigen::Success) {
     V_ = es.eigenvectors();
@@ -50,9 +51,12 @@ void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, dou
   const double s = -std::log(r);
   d_.apply(-std::log(rho), x, z_);
   if (eigen_path_) {  // e^{s M_T} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product
-    cz_.noalias() = V_inv_ * z_.cast<std::complex<double>>();
+    // Work vectors and coefficient-wise products: no temporaries (called every sample).
+    cw_ = z_.cast<std::complex<double>>();
+    cz_.noalias() = V_inv_.lazyProduct(cw_);
     cz_.array() *= (s * mu_).array().exp();
-    w_.noalias() = (V_ * cz_).real();
+    cw_.noalias() = V_.lazyProduct(cz_);
+    w_ = cw_.real();
   } else {
     w_.noalias() = (s * MT_).exp() * z_;
   }
@@ -61,7 +65,11 @@ void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, dou
 
 void HomogeneousFlow::advance_linear(const Eigen::Ref<const Vector>& x, double delta,
                                      Eigen::Ref<Vector> out) const {
-  out = (delta * A_lin_).exp() * x;
+  if (!(delta == linear_delta_)) {
+    linear_exp_ = (delta * A_lin_).exp();
+    linear_delta_ = delta;
+  }
+  out.noalias() = linear_exp_.lazyProduct(x);
 }
 
 }  // namespace ptsim::control

@@ -23,6 +23,7 @@
 // eigenvectors are well conditioned, else by Eigen's scaling-and-squaring exponential.
 
 #include <complex>
+#include <limits>
 
 #include "control/controller.hpp"
 #include "math/dilation.hpp"
@@ -42,7 +43,9 @@ class HomogeneousFlow {
   // eigendecomposition path; out must not alias x.
   void advance(const Eigen::Ref<const Vector>& x, double rho, double delta,
                Eigen::Ref<Vector> out) const;
-  // out = e^{(A + B (K0 + K_T)) delta} x: the flow of u_lin.
+  // out = e^{(A + B (K0 + K_T)) delta} x: the flow of u_lin. The exponential is kept for the last
+  // delta (a sampled loop always asks for the same one): no allocation after the first call with
+  // a given delta.
   void advance_linear(const Eigen::Ref<const Vector>& x, double delta, Eigen::Ref<Vector> out) const;
   // e^{s M_T}.
   Matrix exp_MT(double s) const;
@@ -56,7 +59,9 @@ class HomogeneousFlow {
   Eigen::MatrixXcd V_, V_inv_;
   Eigen::VectorXcd mu_;
   mutable Vector z_, w_;            // workspace of advance() (not thread-safe: one per loop)
-  mutable Eigen::VectorXcd cz_;
+  mutable Eigen::VectorXcd cz_, cw_;
+  mutable double linear_delta_ = std::numeric_limits<double>::quiet_NaN();
+  mutable Matrix linear_exp_;        // e^{(A + B (K0 + K_T)) linear_delta_}
 };
 
 }  // namespace ptsim::control

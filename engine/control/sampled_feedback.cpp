@@ -93,7 +93,7 @@ class ConsistentDiscretization final : public SampledFeedback {
     const bool at_origin = k >= k_land_ || !(rho > 0);  // rho NaN: reference c = 0 (x0 = 0)
     if (at_origin) {
       solve(nn_, x, nullptr);
-      u = U0_.closest_point(U_.head(m));
+      U0_.closest_point(U_.head(m), u);
       return;
     }
     if (k >= k_land_ - nn_) {  // landing: reach the origin exactly at k_land
@@ -113,10 +113,16 @@ class ConsistentDiscretization final : public SampledFeedback {
 
  private:
   // U (first m j entries) = R_j^+ (target - Ad^j x), target = 0 if null.
+  // Coefficient-wise (lazy) products: the matrices are n x n and m nn x n with n small, where
+  // Eigen's blocked matrix-vector kernel costs more than the arithmetic; no temporaries.
   void solve(int j, const Eigen::Ref<const Vector>& x, const Vector* target) {
-    rhs_.noalias() = -(Ad_pow_[j - 1] * x);
-    if (target) rhs_ += *target;
-    U_.head(R_pinv_[j - 1].rows()).noalias() = R_pinv_[j - 1] * rhs_;
+    rhs_.noalias() = Ad_pow_[j - 1].lazyProduct(x);
+    if (target) {
+      rhs_ = *target - rhs_;
+    } else {
+      rhs_ = -rhs_;
+    }
+    U_.head(R_pinv_[j - 1].rows()).noalias() = R_pinv_[j - 1].lazyProduct(rhs_);
   }
 
   std::unique_ptr<Controller> law_;

@@ -370,6 +370,23 @@ NormResult HomogeneousNorm::evaluate(const Eigen::Ref<const Vector>& x,
   return solve(x, warm_start_log, log_scale);
 }
 
+double HomogeneousNorm::log_upper_bound(const Eigen::Ref<const Vector>& x) const {
+  if (x.size() != dilation_.dimension()) {
+    std::ostringstream msg;
+    msg << "HomogeneousNorm: expected x of size " << dilation_.dimension() << ", got " << x.size();
+    throw InputError(msg.str());
+  }
+  if (!x.allFinite()) return kNaN;
+  const double amax = x.cwiseAbs().maxCoeff();
+  if (amax == 0.0) return -kInf;
+  // ln||x|| = ln amax + ln||x/amax||: x^T P x cannot under- or overflow.
+  w_ = x / amax;
+  z_.noalias() = P_.lazyProduct(w_);
+  const double f = std::log(amax) + 0.5 * std::log(w_.dot(z_));
+  const double a = f / beta_, b = f / alpha_;  // safeguarded_newton's bracket at s0 = 0
+  return std::max(a, b) + kBracketWidening * std::abs(b);
+}
+
 NormResult HomogeneousNorm::solve_for_output(const char* who, const Eigen::Ref<const Vector>& x,
                                              Eigen::Ref<Vector> out, double warm_start_log,
                                              double& log_scale) const {

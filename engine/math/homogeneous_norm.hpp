@@ -61,6 +61,12 @@ class HomogeneousNorm {
   // InputError if x does not have size n.
   NormResult evaluate(const Eigen::Ref<const Vector>& x,
                       double warm_start_log = std::numeric_limits<double>::quiet_NaN()) const;
+  // An upper bound of ln||x||_d without iterating: the upper end of the solver's bracket from
+  // s0 = 0, ln||x|| / beta for ||x|| <= 1 and ln||x|| / alpha for ||x|| >= 1 (widened as the
+  // bracket is; -inf for x = 0, NaN for a non-finite x). Lets a caller that only compares
+  // ||x||_d with a level skip the solve when the bound is already below it. Throws InputError if
+  // x does not have size n.
+  double log_upper_bound(const Eigen::Ref<const Vector>& x) const;
   // pi(x) = d(-ln||x||_d) x into `out` (x != 0; for x = 0 `out` is NaN). Returns the norm result
   // it used.
   NormResult projection(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,

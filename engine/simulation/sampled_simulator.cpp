@@ -174,15 +174,27 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   // r of the state at an instant where the feedback has just evaluated ||y_hat_k/c||_d: the same
   // number when y_hat_k is x_k (no delay, no noise) and c = ||x0|| (pt, ct; fxt with ||x0|| >= 1),
   // so it is taken from the feedback (same norm, same x/c) instead of a second Newton solve.
+  // NaN when it cannot be taken.
   auto r_at_instant = [&](const Vector& xt) {
     const double rho = feedback_->last_normalized_norm();
-    if (N_ == 0 && feedback_->normalization() == N0 && y_meas == xt && !std::isnan(rho)) return rho;
-    return r_of(xt, warm_instants);
+    return N_ == 0 && feedback_->normalization() == N0 && y_meas == xt ? rho : kNaN;
   };
+  // r only decides the epsilon-settling times, by comparisons with each level: once the norm's
+  // bracket puts r below the lowest level (after the landing x_k is at the rounding floor), the
+  // bound decides every comparison as the exact r would, without a Newton solve.
+  double lowest_level = kNaN;
+  for (double e : res.epsilons) lowest_level = std::isnan(lowest_level) ? e : std::min(lowest_level, e);
   auto observe_instant = [&](double t, const Vector& xt, bool after_control) {
-    const double r = after_control ? r_at_instant(xt) : r_of(xt, warm_instants);
     arrival.observe(t, xt.norm());
-    for (auto& e : eps) e.observe(t, r);
+    if (!eps.empty()) {
+      double r = after_control ? r_at_instant(xt) : kNaN;
+      if (std::isnan(r)) {
+        x_unit.noalias() = xt / N0;
+        const double bound = std::exp(norm_->log_upper_bound(x_unit));
+        r = bound <= lowest_level ? bound : r_of(xt, warm_instants);
+      }
+      for (auto& e : eps) e.observe(t, r);
+    }
     if (t >= window_start) res.final_residual = std::max(res.final_residual, xt.norm());
   };
   auto emit = [&](std::size_t s, const Vector& xs) {
@@ -234,8 +246,8 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
         emit(next_sample++, x_s);
       }
       if (t_next == static_cast<double>(k + 1) * h_) {
-        x_s.noalias() = zoh_.Ad * x;
-        x_s.noalias() += zoh_.Bd * v;
+        x_s.noalias() = zoh_.Ad.lazyProduct(x);  // n small: coefficient-wise, no GEMV kernel
+        x_s.noalias() += zoh_.Bd.lazyProduct(v);
       } else {  // the partial last hold up to the horizon
         const auto part = math::zero_order_hold(d.A, d.B, t_next - t_k);
         x_s.noalias() = part.Ad * x;

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "control/controller.hpp"
+#include "control/sampled_feedback.hpp"
+#include "math/zero_order_hold.hpp"
 
 namespace ptsim::control {
 namespace {
@@ -70,6 +72,49 @@ TEST(NoAllocation, ControlAndSwitchSurfacesDoNotAllocate) {
     EXPECT_EQ(n, 0) << to_string(kind);
     EXPECT_TRUE(std::isnan(sink) || std::isfinite(sink));  // keep the loop from being elided
   }
+}
+
+// The contract "SampledFeedback::control does not allocate" (sampled_feedback.hpp), over whole
+// sampled runs of both schemes from x0 inside and outside the unit ball of ||.||_d (ct and fxt
+// start in the linear region there), through the flow, landing and origin phases. The first run
+// may allocate (the linear region's exponential is formed once per h); the second's control()
+// calls must not.
+TEST(NoAllocation, SampledFeedbackControlDoesNotAllocate) {
+  PTSIM_REQUIRE_COUNTER();
+  const FeedbackGains g = oscillator_gains();
+  Matrix A(2, 2), B(2, 1);
+  A << 0, 1, -1, 0;
+  B << 0, 1;
+  const double h = 0.01;
+  const auto zoh = math::zero_order_hold(A, B, h);
+  for (SamplingScheme scheme : {SamplingScheme::explicit_hold, SamplingScheme::consistent})
+    for (ControllerKind kind : {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt})
+      for (double magnitude : {0.2, 5.0}) {
+        ControllerOptions o;
+        o.kind = kind;
+        auto feedback = make_sampled_feedback(scheme, h, o, g, A, B);
+        Vector x0(2), x(2), next(2), u(1);
+        x0 << magnitude, 0.0;
+        double sink = 0.0;
+        long n = 0;
+        auto run = [&](bool count) {  // reset() is per run and may allocate; control() not
+          x = x0;
+          feedback->reset(x0);
+          if (count) start_counting();
+          for (long k = 0; k <= 150; ++k) {
+            feedback->control(k, static_cast<double>(k) * h, x, u);
+            sink += u(0) + feedback->last_normalized_norm();
+            next.noalias() = zoh.Ad * x;
+            next.noalias() += zoh.Bd * u;
+            x = next;
+          }
+          if (count) n = stop_counting();
+        };
+        run(false);
+        run(true);
+        EXPECT_EQ(n, 0) << to_string(scheme) << " " << to_string(kind) << " |x0| = " << magnitude;
+        EXPECT_TRUE(std::isnan(sink) || std::isfinite(sink));
+      }
 }
 
 }  // namespace

@@ -454,6 +454,40 @@ TEST_P(HomogeneousNormCase, ExtremeMagnitudes) {
   }
 }
 
+// log_upper_bound is the upper end of the bracket [ln||x||/beta, ln||x||/alpha] (ordered by the
+// sign of ln||x||) that the paper's monotonicity (eq. mon_d_P) gives; ground truth: the matrix-
+// exponential bisection (the definition) for ||x|| over six decades, and the long-double closed
+// form at the extreme magnitudes. The bound must never be below s_x (margin 1e-12: the
+// references' own accuracy, see AgreesWithBisectionOnMatrixExponential) and is at most the
+// bracket's width above it (|ln||x||| (1/alpha - 1/beta), plus the 1e-6 widening).
+TEST_P(HomogeneousNormCase, LogUpperBoundIsTheBracketEndAboveTheNorm) {
+  const Case& c = GetParam();
+  const HomogeneousNorm norm(Dilation(c.G), c.P);
+  const auto rates = Dilation(c.G).monotonicity_rates(c.P);
+  auto check = [&](const Vector& x, double ref) {
+    const double bound = norm.log_upper_bound(x);
+    const double f = std::log(weighted_norm(c.P, x / x.cwiseAbs().maxCoeff())) +
+                     std::log(x.cwiseAbs().maxCoeff());
+    const double width = std::abs(f) * (1 / rates.alpha - 1 / rates.beta);
+    EXPECT_GE(bound, ref - 1e-12) << c.name << " x = " << x.transpose();
+    EXPECT_LE(bound, ref + width + 1e-6 * std::abs(f / rates.alpha) + 1e-12) << c.name;
+  };
+  for (const Vector& x : sample_points(c.G.rows(), 25, 17))
+    check(x, reference_log_norm_expm(c.G, c.P, x));
+  if (c.log_norm_ld)
+    for (const Vector& x0 : sample_points(c.G.rows(), 3, 19))
+      for (double mag : {1e-300, 1e300}) {
+        const Vector x = mag * x0 / x0.norm();
+        check(x, reference_log_norm_ld(c, x));
+      }
+  const Eigen::Index n = c.G.rows();
+  EXPECT_EQ(norm.log_upper_bound(Vector::Zero(n)), -std::numeric_limits<double>::infinity());
+  Vector bad = Vector::Ones(n);
+  bad(0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(std::isnan(norm.log_upper_bound(bad)));
+  EXPECT_THROW(norm.log_upper_bound(Vector::Ones(n + 1)), InputError);
+}
+
 TEST_P(HomogeneousNormCase, GradientMatchesFiniteDifferencesAndEulerIdentity) {
   const Case& c = GetParam();
   const Eigen::Index n = c.G.rows();

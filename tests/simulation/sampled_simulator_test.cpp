@@ -17,6 +17,7 @@
 #include <random>
 
 #include "design/paper_example.hpp"
+#include "math/homogeneous_norm.hpp"
 #include "math/zero_order_hold.hpp"
 #include "simulation/nominal_closed_form.hpp"
 
@@ -257,6 +258,63 @@ TEST(SampledSimulator, OutcomesDoNotDependOnKeptSamples) {
   EXPECT_EQ(a.max_abs_u, b.max_abs_u);
   EXPECT_EQ(a.epsilon_settling_times, b.epsilon_settling_times);
   EXPECT_EQ(b.t.size(), 0);
+}
+
+// The epsilon-settling times of a sampled run, against a direct computation from the kept
+// samples: r(t_k) = ||x_k/||x0|| ||_d by a separate HomogeneousNorm (cold start, the solver's
+// own definition, eq. hom_norm_Rn), then inf{t_k : r(t_j) <= eps for all j >= k}. The loop takes
+// r from the feedback's own norm evaluation when the measurement is the state and c = ||x0||
+// (nominal ct, explicit or consistent), from the norm's bracket once that is below every level,
+// and solves for it otherwise (noise; fxt with ||x0|| < 1, whose c = 1): every path must give
+// the same times. Exact equality: the times are sampling instants, and the two norm values
+// differ by <= 1e-14 relative, which cannot move a comparison unless r is that close to a level
+// (the levels 1e-3, 1e-6, 1e-9, 1e-12 are crossed between instants).
+TEST(SampledSimulator, EpsilonSettlingTimesAgreeWithAnIndependentNormOfTheSamples) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const math::HomogeneousNorm norm(math::Dilation(d.Gd), d.PT);
+  struct Case {
+    const char* name;
+    SamplingScheme scheme;
+    control::ControllerKind kind;
+    double magnitude, noise;
+  };
+  for (const Case c : {Case{"consistent ct", SamplingScheme::consistent, control::ControllerKind::ct, 0.2, 0},
+                       Case{"consistent ct large", SamplingScheme::consistent, control::ControllerKind::ct, 1e3, 0},
+                       Case{"consistent ct noise", SamplingScheme::consistent, control::ControllerKind::ct, 0.7, 1e-4},
+                       Case{"consistent fxt", SamplingScheme::consistent, control::ControllerKind::fxt, 0.2, 0},
+                       Case{"explicit ct", SamplingScheme::explicit_hold, control::ControllerKind::ct, 0.7, 0}}) {
+    ClosedLoopSpec spec = sampled_spec(d, c.scheme, 0.01);
+    spec.controller.kind = c.kind;
+    spec.output.epsilons = {1e-3, 1e-6, 1e-9, 1e-12};
+    if (c.noise > 0) {
+      spec.noise.signal.kind = plant::SignalKind::random;
+      spec.noise.signal.amplitude = Vector::Constant(2, c.noise);
+      spec.noise.signal.period = 0.01;
+    }
+    SampledSimulator sim(spec);
+    Vector x0(2);
+    x0 << c.magnitude, 0.3 * c.magnitude;
+    const RunResult res = sim.run(x0, 5);
+    ASSERT_NE(res.status, RunStatus::solver_failure) << c.name << ": " << res.message;
+    const double N0 = std::sqrt(x0.dot(d.PT * x0));
+    ASSERT_EQ(res.t.size(), 151) << c.name;
+    for (std::size_t j = 0; j < res.epsilons.size(); ++j) {
+      double since = std::numeric_limits<double>::quiet_NaN();
+      for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+        const double r = norm.evaluate(Vector(res.x.col(k) / N0)).value;
+        if (r <= res.epsilons[j]) {
+          if (std::isnan(since)) since = res.t[k];
+        } else {
+          since = std::numeric_limits<double>::quiet_NaN();
+        }
+      }
+      if (std::isnan(since)) {
+        EXPECT_TRUE(std::isnan(res.epsilon_settling_times[j])) << c.name << " eps " << res.epsilons[j];
+      } else {
+        EXPECT_EQ(res.epsilon_settling_times[j], since) << c.name << " eps " << res.epsilons[j];
+      }
+    }
+  }
 }
 
 TEST(SampledSimulator, BadSpecsAreRejected) {
