@@ -3,15 +3,19 @@
 // a flush per chunk, statistics at the end), with 1 and 2 threads measured in the same benchmark
 // run (the speedup counter), for
 //   continuous  the paper's oscillator under u_ct, continuous time, default rtol 1e-12;
-//   consistent  the same loop sampled with the consistent scheme, h = 0.01 (skipped with the
-//               reason while make_simulator does not accept it);
+//   consistent  the same loop as the paper simulates it (its section on the oscillator: ZOH and
+//               the consistent discretization, h = 0.01), horizon 2 T;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
+// This machine is shared: each figure is the fastest of three alternating 1-thread / 2-thread
+// sweeps, so that another process on a core in one of them does not decide the ratio.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "scenario/scenario_loader.hpp"
@@ -49,7 +53,7 @@ double time_sweep(const sweep::Grid& grid, unsigned threads) {
   return s;
 }
 
-// One sweep with 1 thread and the same sweep with 2 threads per iteration.
+// Three alternating pairs of sweeps (1 thread, then 2 threads) per iteration; the fastest of each.
 void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
   const sweep::Grid grid(scenario::load_scenario_text(sweep_text(sampled, runs), "bench_sweep.yaml"));
   try {
@@ -58,14 +62,15 @@ void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
     state.SkipWithError((std::string("make_simulator does not accept the cell: ") + e.what()).c_str());
     return;
   }
-  double t1 = 0, t2 = 0;
-  long iterations = 0;
+  constexpr int kPairs = 3;
+  double t1 = INFINITY, t2 = INFINITY;
   for (auto _ : state) {
-    t1 += time_sweep(grid, 1);
-    t2 += time_sweep(grid, 2);
-    ++iterations;
+    for (int p = 0; p < kPairs; ++p) {
+      t1 = std::min(t1, time_sweep(grid, 1));
+      t2 = std::min(t2, time_sweep(grid, 2));
+    }
   }
-  const double n = static_cast<double>(runs) * static_cast<double>(iterations);
+  const double n = static_cast<double>(runs);
   state.counters["runs_per_s_1_thread"] = n / t1;
   state.counters["runs_per_s_2_threads"] = n / t2;
   state.counters["speedup_2_threads"] = t1 / t2;
@@ -74,7 +79,7 @@ void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
 void BM_SweepContinuousNominal(benchmark::State& state) { sweep_speedup(state, false, 1000); }
 BENCHMARK(BM_SweepContinuousNominal)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
-void BM_SweepConsistentSampled(benchmark::State& state) { sweep_speedup(state, true, 10000); }
+void BM_SweepConsistentSampled(benchmark::State& state) { sweep_speedup(state, true, 40000); }
 BENCHMARK(BM_SweepConsistentSampled)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 long peak_rss_kib() {

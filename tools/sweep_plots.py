@@ -60,7 +60,7 @@ EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
 
 SWEEP_FILE_FORMAT = "ptsim sweep file"
-SWEEP_FILE_VERSION = 1
+SWEEP_FILE_VERSION = 2
 MAX_PANELS = 16           # panels per figure (histograms, ECDF)
 MAX_CELLS_ONE_PANEL = 16  # histograms: one panel per cell up to this many cells
 MAX_ECDF_LINES = 8        # ECDF: a single panel up to this many cells (and lines per panel)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
 #include <stdexcept>
 
 #include "io/hdf5_file.hpp"
@@ -9,18 +10,33 @@
 namespace ptsim::io {
 namespace {
 
+constexpr unsigned kRunsDeflateLevel = 1;  // see SweepFile::create
+
 using hdf5::check;
 using hdf5::Handle;
 using simulation::RunStatus;
 
-// In-memory row layout of /runs (8-byte aligned; the file type is packed, matched by name).
+// Row layout of /runs, in memory and in the file alike (packed, members in the documented
+// order): the memory type is the file type, so HDF5 writes a chunk without converting it (a
+// per-member conversion of a compound costs more than the simulation of a sampled run).
 struct RowLayout {
   std::size_t n = 0, E = 0;
-  static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kStatus = 24,
-                               kSettling = 32, kBound = 40, kResidual = 48, kMaxU = 56,
-                               kSteps = 64, kRhs = 72, kEvents = 80, kMessage = 88, kX0 = 96;
-  std::size_t eps() const { return kX0 + 8 * n; }
-  std::size_t size() const { return eps() + 8 * std::max<std::size_t>(E, 1); }
+  static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kX0 = 24;
+  std::size_t settling() const { return kX0 + 8 * n; }
+  std::size_t bound() const { return settling() + 8; }
+  std::size_t eps() const { return bound() + 8; }
+  std::size_t residual() const { return eps() + 8 * E; }
+  std::size_t max_u() const { return residual() + 8; }
+  std::size_t steps() const { return max_u() + 8; }
+  std::size_t rhs() const { return steps() + 8; }
+  std::size_t events() const { return rhs() + 8; }
+  std::size_t status() const { return events() + 8; }
+  std::size_t size() const { return status() + 4; }
+};
+
+// Row layout of /messages.
+struct MessageLayout {
+  static constexpr std::size_t kIndex = 0, kMessage = 8, kSize = 16;
 };
 
 // Summary layout (a subset of the members: HDF5 converts by member name).
@@ -45,63 +61,41 @@ void insert(hid_t compound, const char* name, std::size_t offset, hid_t type, co
   check(H5Tinsert(compound, name, offset, type), file, "/runs", "H5Tinsert");
 }
 
-// The memory type of a full row.
-Handle row_memory_type(const RowLayout& L, const std::string& file) {
+// The row type at the offsets of RowLayout: with `native` the memory type, else the file type
+// (little-endian). On a little-endian machine the two are equal and HDF5 copies the chunk as is.
+Handle row_type(const RowLayout& L, bool native, const std::string& file) {
+  const hid_t u64 = native ? H5T_NATIVE_UINT64 : H5T_STD_U64LE;
+  const hid_t i64 = native ? H5T_NATIVE_INT64 : H5T_STD_I64LE;
+  const hid_t i32 = native ? H5T_NATIVE_INT32 : H5T_STD_I32LE;
+  const hid_t f64 = native ? H5T_NATIVE_DOUBLE : H5T_IEEE_F64LE;
   Handle t(check(H5Tcreate(H5T_COMPOUND, L.size()), file, "/runs", "H5Tcreate"), H5Tclose);
-  insert(t.get(), "index", L.kIndex, H5T_NATIVE_UINT64, file);
-  insert(t.get(), "seed", L.kSeed, H5T_NATIVE_UINT64, file);
-  insert(t.get(), "cell", L.kCell, H5T_NATIVE_UINT64, file);
-  insert(t.get(), "status", L.kStatus, H5T_NATIVE_INT32, file);
-  insert(t.get(), "settling_time", L.kSettling, H5T_NATIVE_DOUBLE, file);
-  insert(t.get(), "settling_time_error_bound", L.kBound, H5T_NATIVE_DOUBLE, file);
-  insert(t.get(), "final_residual", L.kResidual, H5T_NATIVE_DOUBLE, file);
-  insert(t.get(), "max_abs_u", L.kMaxU, H5T_NATIVE_DOUBLE, file);
-  insert(t.get(), "steps", L.kSteps, H5T_NATIVE_INT64, file);
-  insert(t.get(), "rhs_evaluations", L.kRhs, H5T_NATIVE_INT64, file);
-  insert(t.get(), "events", L.kEvents, H5T_NATIVE_INT64, file);
-  Handle s = string_type(file);
-  insert(t.get(), "message", L.kMessage, s.get(), file);
-  Handle x0 = array_type(H5T_NATIVE_DOUBLE, L.n, file);
+  insert(t.get(), "index", L.kIndex, u64, file);
+  insert(t.get(), "seed", L.kSeed, u64, file);
+  insert(t.get(), "cell", L.kCell, u64, file);
+  Handle x0 = array_type(f64, L.n, file);
   insert(t.get(), "x0", L.kX0, x0.get(), file);
+  insert(t.get(), "settling_time", L.settling(), f64, file);
+  insert(t.get(), "settling_time_error_bound", L.bound(), f64, file);
   if (L.E > 0) {
-    Handle e = array_type(H5T_NATIVE_DOUBLE, L.E, file);
+    Handle e = array_type(f64, L.E, file);
     insert(t.get(), "epsilon_settling_times", L.eps(), e.get(), file);
   }
+  insert(t.get(), "final_residual", L.residual(), f64, file);
+  insert(t.get(), "max_abs_u", L.max_u(), f64, file);
+  insert(t.get(), "steps", L.steps(), i64, file);
+  insert(t.get(), "rhs_evaluations", L.rhs(), i64, file);
+  insert(t.get(), "events", L.events(), i64, file);
+  insert(t.get(), "status", L.status(), i32, file);
   return t;
 }
 
-// The file type: packed little-endian, members in the documented order.
-Handle row_file_type(const RowLayout& L, const std::string& file) {
+// The /messages row type (memory and file: the string is variable-length either way).
+Handle message_type(bool native, const std::string& file) {
+  using M = MessageLayout;
+  Handle t(check(H5Tcreate(H5T_COMPOUND, M::kSize), file, "/messages", "H5Tcreate"), H5Tclose);
+  insert(t.get(), "index", M::kIndex, native ? H5T_NATIVE_UINT64 : H5T_STD_U64LE, file);
   Handle s = string_type(file);
-  Handle x0 = array_type(H5T_IEEE_F64LE, L.n, file);
-  Handle e = L.E > 0 ? array_type(H5T_IEEE_F64LE, L.E, file) : Handle();
-  struct M {
-    const char* name;
-    hid_t type;
-  };
-  std::vector<M> members = {{"index", H5T_STD_U64LE},
-                            {"seed", H5T_STD_U64LE},
-                            {"cell", H5T_STD_U64LE},
-                            {"x0", x0.get()},
-                            {"settling_time", H5T_IEEE_F64LE},
-                            {"settling_time_error_bound", H5T_IEEE_F64LE}};
-  if (L.E > 0) members.push_back({"epsilon_settling_times", e.get()});
-  for (const M& m : std::vector<M>{{"final_residual", H5T_IEEE_F64LE},
-                                   {"max_abs_u", H5T_IEEE_F64LE},
-                                   {"steps", H5T_STD_I64LE},
-                                   {"rhs_evaluations", H5T_STD_I64LE},
-                                   {"events", H5T_STD_I64LE},
-                                   {"status", H5T_STD_I32LE},
-                                   {"message", s.get()}})
-    members.push_back(m);
-  std::size_t size = 0;
-  for (const M& m : members) size += H5Tget_size(m.type);
-  Handle t(check(H5Tcreate(H5T_COMPOUND, size), file, "/runs", "H5Tcreate"), H5Tclose);
-  std::size_t offset = 0;
-  for (const M& m : members) {
-    insert(t.get(), m.name, offset, m.type, file);
-    offset += H5Tget_size(m.type);
-  }
+  insert(t.get(), "message", M::kMessage, s.get(), file);
   return t;
 }
 
@@ -256,22 +250,64 @@ struct SweepFile::Impl {
   RowLayout layout;
   hdf5::File file{Handle(), "", "/"};
   hdf5::Group scenario{Handle(), "", ""}, cells{Handle(), "", ""};
-  Handle runs;  // the /runs dataset
-  Handle memory_type, summary_type, index_type;
-  std::uint64_t rows = 0;
+  Handle runs, messages;  // the /runs and /messages datasets
+  Handle memory_type, summary_type, index_type, message_memory_type;
+  std::uint64_t rows = 0, message_rows = 0;
   bool writable = false;
+  // index -> message of /messages, read on the first read_rows() and kept up to date after.
+  mutable std::map<std::uint64_t, std::string> message_of;
+  mutable bool messages_loaded = false;
 
   void set_rows_written() {
     hdf5::Object obj(Handle(check(H5Dopen2(file.id(), "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"),
                             H5Dclose),
                      path, "/runs");
     obj.set_attribute("rows_written", rows);
+    obj.set_attribute("messages_written", message_rows);
     obj.close();
   }
   void make_types() {
-    memory_type = row_memory_type(layout, path);
+    memory_type = row_type(layout, true, path);
     summary_type = summary_memory_type(path);
     index_type = index_memory_type(path);
+    message_memory_type = message_type(true, path);
+  }
+  // Appends `count` elements of `type` from `data` to the 1-D dataset `ds` of `rows` elements.
+  void append(hid_t ds, const char* where, std::uint64_t at, std::uint64_t count, hid_t type,
+              const void* data) {
+    const hsize_t start[1] = {at}, n[1] = {count}, extent[1] = {at + count};
+    check(H5Dset_extent(ds, extent), path, where, "H5Dset_extent");
+    Handle fspace(check(H5Dget_space(ds), path, where, "H5Dget_space"), H5Sclose);
+    check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, n, nullptr), path,
+          where, "H5Sselect_hyperslab");
+    Handle mspace(check(H5Screate_simple(1, n, nullptr), path, where, "H5Screate_simple"), H5Sclose);
+    check(H5Dwrite(ds, type, mspace.get(), fspace.get(), H5P_DEFAULT, data), path, where, "H5Dwrite");
+  }
+  void load_messages() const {
+    if (messages_loaded) return;
+    using M = MessageLayout;
+    std::vector<unsigned char> buffer(message_rows * M::kSize, 0);
+    if (message_rows > 0) {
+      const hsize_t start[1] = {0}, n[1] = {message_rows};
+      Handle fspace(check(H5Dget_space(messages.get()), path, "/messages", "H5Dget_space"), H5Sclose);
+      check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, n, nullptr), path,
+            "/messages", "H5Sselect_hyperslab");
+      Handle mspace(check(H5Screate_simple(1, n, nullptr), path, "/messages", "H5Screate_simple"),
+                    H5Sclose);
+      check(H5Dread(messages.get(), message_memory_type.get(), mspace.get(), fspace.get(),
+                    H5P_DEFAULT, buffer.data()),
+            path, "/messages", "H5Dread");
+      for (std::uint64_t k = 0; k < message_rows; ++k) {
+        std::uint64_t index = 0;
+        char* text = nullptr;
+        std::memcpy(&index, buffer.data() + k * M::kSize + M::kIndex, 8);
+        std::memcpy(&text, buffer.data() + k * M::kSize + M::kMessage, sizeof text);
+        message_of[index] = text ? text : "";
+      }
+      check(H5Dvlen_reclaim(message_memory_type.get(), mspace.get(), H5P_DEFAULT, buffer.data()),
+            path, "/messages", "H5Dvlen_reclaim");
+    }
+    messages_loaded = true;
   }
   // Reads rows [begin, begin + count) in memory type `type` into `buffer`.
   void read(std::uint64_t begin, std::uint64_t count, hid_t type, void* buffer) const {
@@ -327,26 +363,47 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   }
   // /runs
   {
-    Handle ftype = row_file_type(impl->layout, path);
+    Handle ftype = row_type(impl->layout, false, path);
     const hsize_t dims[1] = {0}, max_dims[1] = {H5S_UNLIMITED},
                   chunk[1] = {std::max<hsize_t>(1, header.chunk_rows)};
     Handle space(check(H5Screate_simple(1, dims, max_dims), path, "/runs", "H5Screate_simple"), H5Sclose);
     Handle dcpl(check(H5Pcreate(H5P_DATASET_CREATE), path, "/runs", "H5Pcreate"), H5Pclose);
     check(H5Pset_chunk(dcpl.get(), 1, chunk), path, "/runs", "H5Pset_chunk");
     check(H5Pset_shuffle(dcpl.get()), path, "/runs", "H5Pset_shuffle");
-    check(H5Pset_deflate(dcpl.get(), hdf5::kDeflateLevel), path, "/runs", "H5Pset_deflate");
+    // Deflate level 1, not hdf5::kDeflateLevel: the table is compressed by the thread that also
+    // hands the workers their units, so compression is the sweep's serial part; level 1 costs 30 %
+    // less than level 4 here for a file 1 % larger (5000 sampled runs: 236 vs 233 kB).
+    check(H5Pset_deflate(dcpl.get(), kRunsDeflateLevel), path, "/runs", "H5Pset_deflate");
     Handle ds(check(H5Dcreate2(f.id(), "runs", ftype.get(), space.get(), H5P_DEFAULT, dcpl.get(),
                                H5P_DEFAULT),
                     path, "/runs", "H5Dcreate2"),
               H5Dclose);
     hdf5::Object obj(std::move(ds), path, "/runs");
     obj.set_attribute("rows_written", std::uint64_t{0});
+    obj.set_attribute("messages_written", std::uint64_t{0});
     obj.set_attribute("epsilons", header.epsilons);
     obj.set_attribute("status_codes", status_codes_text());
     obj.set_attribute("chunk_rows", static_cast<std::uint64_t>(header.chunk_rows));
     obj.close();
   }
+  // /messages: the non-empty messages of /runs (failed runs), by run index
+  {
+    Handle ftype = message_type(false, path);
+    const hsize_t dims[1] = {0}, max_dims[1] = {H5S_UNLIMITED}, chunk[1] = {64};
+    Handle space(check(H5Screate_simple(1, dims, max_dims), path, "/messages", "H5Screate_simple"),
+                 H5Sclose);
+    Handle dcpl(check(H5Pcreate(H5P_DATASET_CREATE), path, "/messages", "H5Pcreate"), H5Pclose);
+    check(H5Pset_chunk(dcpl.get(), 1, chunk), path, "/messages", "H5Pset_chunk");
+    Handle ds(check(H5Dcreate2(f.id(), "messages", ftype.get(), space.get(), H5P_DEFAULT,
+                               dcpl.get(), H5P_DEFAULT),
+                    path, "/messages", "H5Dcreate2"),
+              H5Dclose);
+    check(ds.release(), path, "/messages", "H5Dclose");
+  }
   impl->runs = Handle(check(H5Dopen2(f.id(), "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"), H5Dclose);
+  impl->messages =
+      Handle(check(H5Dopen2(f.id(), "messages", H5P_DEFAULT), path, "/messages", "H5Dopen2"), H5Dclose);
+  impl->messages_loaded = true;  // a new file has none
   impl->scenario = open_group(f, "scenario");
   impl->cells = open_group(f, "cells");
   impl->make_types();
@@ -369,6 +426,11 @@ SweepFile SweepFile::open(const std::string& path, bool writable) {
   const std::string format = read_string_attribute(fid, "format", path, "/");
   if (format != "ptsim sweep file")
     throw math::InputError(path + ": not a ptsim sweep file (format is \"" + format + "\")");
+  const int version = read_scalar_attribute<int>(fid, "format_version", H5T_NATIVE_INT, path, "/");
+  if (version != kSweepFileFormatVersion)
+    throw math::InputError(path + ": ptsim sweep file format_version " + std::to_string(version) +
+                           "; this ptsim reads version " + std::to_string(kSweepFileFormatVersion) +
+                           " (rerun the sweep)");
   impl->scenario = open_group(impl->file, "scenario");
   impl->cells = open_group(impl->file, "cells");
   if (H5Lexists(fid, "runs", H5P_DEFAULT) <= 0)
@@ -376,6 +438,12 @@ SweepFile SweepFile::open(const std::string& path, bool writable) {
   impl->runs = Handle(check(H5Dopen2(fid, "runs", H5P_DEFAULT), path, "/runs", "H5Dopen2"), H5Dclose);
   impl->rows = read_scalar_attribute<std::uint64_t>(impl->runs.get(), "rows_written",
                                                     H5T_NATIVE_UINT64, path, "/runs");
+  impl->message_rows = read_scalar_attribute<std::uint64_t>(impl->runs.get(), "messages_written",
+                                                            H5T_NATIVE_UINT64, path, "/runs");
+  if (H5Lexists(fid, "messages", H5P_DEFAULT) <= 0)
+    throw math::InputError(path + ": not a ptsim sweep file (/messages missing)");
+  impl->messages =
+      Handle(check(H5Dopen2(fid, "messages", H5P_DEFAULT), path, "/messages", "H5Dopen2"), H5Dclose);
   impl->layout.E = read_doubles_attribute(impl->runs.get(), "epsilons", path, "/runs").size();
   {
     Handle ftype(check(H5Dget_type(impl->runs.get()), path, "/runs", "H5Dget_type"), H5Tclose);
@@ -395,6 +463,21 @@ SweepFile SweepFile::open(const std::string& path, bool writable) {
     const hsize_t keep[1] = {impl->rows};
     check(H5Dset_extent(impl->runs.get(), keep), path, "/runs", "H5Dset_extent");
   }
+  {
+    Handle mspace(check(H5Dget_space(impl->messages.get()), path, "/messages", "H5Dget_space"),
+                  H5Sclose);
+    hsize_t mextent[1] = {0};
+    check(H5Sget_simple_extent_dims(mspace.get(), mextent, nullptr), path, "/messages",
+          "H5Sget_simple_extent_dims");
+    if (impl->message_rows > mextent[0])
+      throw math::InputError(path + ": /runs messages_written = " +
+                             std::to_string(impl->message_rows) + " exceeds /messages' " +
+                             std::to_string(mextent[0]) + " rows");
+    if (writable && mextent[0] > impl->message_rows) {  // the same for its messages
+      const hsize_t keep[1] = {impl->message_rows};
+      check(H5Dset_extent(impl->messages.get(), keep), path, "/messages", "H5Dset_extent");
+    }
+  }
   impl->make_types();
   return SweepFile(std::move(impl));
 }
@@ -411,6 +494,7 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
   if (rows.empty()) return;
   const RowLayout& L = s.layout;
   std::vector<unsigned char> buffer(rows.size() * L.size(), 0);
+  std::vector<unsigned char> messages;  // MessageLayout rows of the non-empty messages
   for (std::size_t k = 0; k < rows.size(); ++k) {
     const SweepRow& r = rows[k];
     if (static_cast<std::size_t>(r.x0.size()) != L.n)
@@ -423,32 +507,39 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
                              " entries, got " + std::to_string(r.epsilon_settling_times.size()));
     unsigned char* p = buffer.data() + k * L.size();
     const std::int32_t status = run_status_code(r.status);
-    const char* message = r.message.c_str();
     std::memcpy(p + L.kIndex, &r.index, 8);
     std::memcpy(p + L.kSeed, &r.seed, 8);
     std::memcpy(p + L.kCell, &r.cell, 8);
-    std::memcpy(p + L.kStatus, &status, 4);
-    std::memcpy(p + L.kSettling, &r.settling_time, 8);
-    std::memcpy(p + L.kBound, &r.settling_time_error_bound, 8);
-    std::memcpy(p + L.kResidual, &r.final_residual, 8);
-    std::memcpy(p + L.kMaxU, &r.max_abs_u, 8);
-    std::memcpy(p + L.kSteps, &r.steps, 8);
-    std::memcpy(p + L.kRhs, &r.rhs_evaluations, 8);
-    std::memcpy(p + L.kEvents, &r.events, 8);
-    std::memcpy(p + L.kMessage, &message, sizeof message);
     std::memcpy(p + L.kX0, r.x0.data(), 8 * L.n);
+    std::memcpy(p + L.settling(), &r.settling_time, 8);
+    std::memcpy(p + L.bound(), &r.settling_time_error_bound, 8);
     if (L.E > 0) std::memcpy(p + L.eps(), r.epsilon_settling_times.data(), 8 * L.E);
+    std::memcpy(p + L.residual(), &r.final_residual, 8);
+    std::memcpy(p + L.max_u(), &r.max_abs_u, 8);
+    std::memcpy(p + L.steps(), &r.steps, 8);
+    std::memcpy(p + L.rhs(), &r.rhs_evaluations, 8);
+    std::memcpy(p + L.events(), &r.events, 8);
+    std::memcpy(p + L.status(), &status, 4);
+    if (!r.message.empty()) {
+      unsigned char m[MessageLayout::kSize];
+      const char* text = r.message.c_str();
+      std::memcpy(m + MessageLayout::kIndex, &r.index, 8);
+      std::memcpy(m + MessageLayout::kMessage, &text, sizeof text);
+      messages.insert(messages.end(), m, m + MessageLayout::kSize);
+    }
   }
-  const hsize_t start[1] = {s.rows}, n[1] = {rows.size()}, extent[1] = {s.rows + rows.size()};
-  check(H5Dset_extent(s.runs.get(), extent), s.path, "/runs", "H5Dset_extent");
-  Handle fspace(check(H5Dget_space(s.runs.get()), s.path, "/runs", "H5Dget_space"), H5Sclose);
-  check(H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start, nullptr, n, nullptr), s.path,
-        "/runs", "H5Sselect_hyperslab");
-  Handle mspace(check(H5Screate_simple(1, n, nullptr), s.path, "/runs", "H5Screate_simple"), H5Sclose);
-  check(H5Dwrite(s.runs.get(), s.memory_type.get(), mspace.get(), fspace.get(), H5P_DEFAULT,
-                 buffer.data()),
-        s.path, "/runs", "H5Dwrite");
+  // Messages first, then the rows, then both counts and one flush: a process killed anywhere in
+  // between leaves counts that name only complete chunks (open() trims what lies beyond them).
+  const std::uint64_t message_count = messages.size() / MessageLayout::kSize;
+  if (message_count > 0)
+    s.append(s.messages.get(), "/messages", s.message_rows, message_count,
+             s.message_memory_type.get(), messages.data());
+  s.append(s.runs.get(), "/runs", s.rows, rows.size(), s.memory_type.get(), buffer.data());
   s.rows += rows.size();
+  s.message_rows += message_count;
+  if (s.messages_loaded)
+    for (const SweepRow& r : rows)
+      if (!r.message.empty()) s.message_of[r.index] = r.message;
   s.set_rows_written();
   s.file.flush();
 }
@@ -463,32 +554,29 @@ std::vector<SweepRow> SweepFile::read_rows(std::uint64_t begin, std::uint64_t co
     const unsigned char* p = buffer.data() + k * L.size();
     SweepRow& r = out[k];
     std::int32_t status = 0;
-    char* message = nullptr;
     std::memcpy(&r.index, p + L.kIndex, 8);
     std::memcpy(&r.seed, p + L.kSeed, 8);
     std::memcpy(&r.cell, p + L.kCell, 8);
-    std::memcpy(&status, p + L.kStatus, 4);
-    std::memcpy(&r.settling_time, p + L.kSettling, 8);
-    std::memcpy(&r.settling_time_error_bound, p + L.kBound, 8);
-    std::memcpy(&r.final_residual, p + L.kResidual, 8);
-    std::memcpy(&r.max_abs_u, p + L.kMaxU, 8);
-    std::memcpy(&r.steps, p + L.kSteps, 8);
-    std::memcpy(&r.rhs_evaluations, p + L.kRhs, 8);
-    std::memcpy(&r.events, p + L.kEvents, 8);
-    std::memcpy(&message, p + L.kMessage, sizeof message);
+    std::memcpy(&status, p + L.status(), 4);
+    std::memcpy(&r.settling_time, p + L.settling(), 8);
+    std::memcpy(&r.settling_time_error_bound, p + L.bound(), 8);
+    std::memcpy(&r.final_residual, p + L.residual(), 8);
+    std::memcpy(&r.max_abs_u, p + L.max_u(), 8);
+    std::memcpy(&r.steps, p + L.steps(), 8);
+    std::memcpy(&r.rhs_evaluations, p + L.rhs(), 8);
+    std::memcpy(&r.events, p + L.events(), 8);
     r.status = status_from_code(status);
-    r.message = message ? message : "";
     r.x0.resize(static_cast<Eigen::Index>(L.n));
     std::memcpy(r.x0.data(), p + L.kX0, 8 * L.n);
     r.epsilon_settling_times.resize(L.E);
     if (L.E > 0) std::memcpy(r.epsilon_settling_times.data(), p + L.eps(), 8 * L.E);
   }
-  // Frees the strings HDF5 allocated.
   if (count > 0) {
-    const hsize_t n[1] = {count};
-    Handle mspace(check(H5Screate_simple(1, n, nullptr), s.path, "/runs", "H5Screate_simple"), H5Sclose);
-    check(H5Dvlen_reclaim(s.memory_type.get(), mspace.get(), H5P_DEFAULT, buffer.data()), s.path,
-          "/runs", "H5Dvlen_reclaim");
+    s.load_messages();
+    for (SweepRow& r : out) {
+      const auto it = s.message_of.find(r.index);
+      if (it != s.message_of.end()) r.message = it->second;
+    }
   }
   return out;
 }
@@ -553,7 +641,9 @@ void SweepFile::close() {
   impl_->memory_type.release();
   impl_->summary_type.release();
   impl_->index_type.release();
+  impl_->message_memory_type.release();
   impl_->runs.release();
+  impl_->messages.release();
   impl_->cells.close();
   impl_->scenario.close();
   impl_->file.close();

@@ -41,7 +41,7 @@
 //                          and not settled runs (NaN if none).
 //                        Definitions: sweep/statistics.hpp.
 //   /runs                1-D compound dataset, one element per run, extendible, chunked
-//                        (chunk_rows rows per HDF5 chunk, shuffle + deflate 4), written chunk by
+//                        (chunk_rows rows per HDF5 chunk, shuffle + deflate 1), written chunk by
 //                        chunk; rows in the order written (by increasing index for a sweep never
 //                        interrupted; after --resume the resumed runs follow): sort by index.
 //                          index, seed, cell (uint64), x0 (n doubles), settling_time,
@@ -49,15 +49,21 @@
 //                          epsilon_settling_times (E doubles, NaN where not reached),
 //                          final_residual, max_abs_u (doubles), steps, rhs_evaluations, events
 //                          (int64), status (int32: 0 settled, 1 not_settled, 2 solver_failure,
-//                          3 event_limit), message (string; CVODE's message for failed runs,
-//                          usually empty otherwise)
+//                          3 event_limit); packed, and the same in memory, so that a chunk is
+//                          written without a type conversion (format_version 1 had a message
+//                          string in each row, whose conversion cost more than a sampled run)
 //                        attributes: rows_written (uint64: the rows of completed chunks; rows
 //                        beyond it, left by a process killed inside a write, are ignored and
-//                        overwritten by --resume), epsilons (E doubles), status_codes (string),
-//                        chunk_rows (uint64)
+//                        overwritten by --resume), messages_written (uint64: the same for
+//                        /messages), epsilons (E doubles), status_codes (string), chunk_rows
+//                        (uint64)
+//   /messages            1-D compound dataset, extendible: index (uint64), message (string), one
+//                        element per run of /runs with a non-empty message (CVODE's or the step
+//                        limit's message for failed runs), appended with its chunk of /runs
 //
 // h5py:  r = f['runs'][:]; r[np.argsort(r['index'])]['settling_time'];
-//        f['cells/statistics/quantiles'][c]; f['cells/controller'][:].
+//        f['cells/statistics/quantiles'][c]; f['cells/controller'][:];
+//        dict(f['messages'][:f['runs'].attrs['messages_written']]) (index -> message).
 //
 // Durability: append_rows() writes a whole chunk, updates rows_written and flushes (H5Fflush),
 // so a process killed between chunks leaves a file holding every completed chunk (as run_file.hpp).
@@ -75,7 +81,7 @@
 
 namespace ptsim::io {
 
-inline constexpr int kSweepFileFormatVersion = 1;
+inline constexpr int kSweepFileFormatVersion = 2;
 
 // One row of /runs.
 struct SweepRow {

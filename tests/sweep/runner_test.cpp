@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <hdf5.h>
+
 #include <atomic>
 
 #include "scenario/scenario_loader.hpp"
@@ -157,6 +159,55 @@ TEST(SweepFile, RowsRoundTripBitwiseAndAReopenedFileContinues) {
   EXPECT_THROW(f.read_rows(10, 5), std::out_of_range);
   std::remove(path.c_str());
   EXPECT_THROW(io::SweepFile::open(path, false), math::InputError);
+}
+
+// Messages live in /messages (only the failed runs have one), written with their chunk: they
+// come back with their rows, across a reopen, and a row without a message reads back "".
+// A file of another format_version is refused with the version named, not misread.
+TEST(SweepFile, MessagesRoundTripWithTheirRowsAndOtherFormatVersionsAreRefused) {
+  const Grid g = grid_of(testing::small_sweep(3));
+  const std::string path = "/tmp/ptsim_sweep_messages_test_" + std::to_string(::getpid()) + ".h5";
+  io::RunFileMetadata meta;
+  meta.scenario_text = g.scenario().source_text;
+  auto rows = run_all(g, 1, 4);
+  rows[1].message = "CVODE failed at t = 0.25: the corrector convergence test failed";
+  rows[6].message = "max_steps (50000) reached at t = 1.4";
+  rows[11].message = std::string(3000, 'x');  // long: a variable-length string, not truncated
+  {
+    io::SweepFile f = io::SweepFile::create(path, sweep_file_header(g, meta, 4));
+    f.append_rows({rows.begin(), rows.begin() + 4});
+    f.append_rows({rows.begin() + 4, rows.begin() + 8});
+  }
+  {
+    io::SweepFile f = io::SweepFile::open(path, true);
+    ASSERT_EQ(f.read_rows(0, 8)[1].message, rows[1].message);  // loaded before the append
+    f.append_rows({rows.begin() + 8, rows.end()});
+    EXPECT_EQ(f.read_rows(11, 1)[0].message, rows[11].message);  // and kept up to date
+  }
+  {
+    const io::SweepFile f = io::SweepFile::open(path, false);
+    const auto back = f.read_rows(0, f.rows());
+    ASSERT_EQ(back.size(), rows.size());
+    for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(row_difference(rows[k], back[k]), "") << k;
+    EXPECT_EQ(back[0].message, "");
+  }
+  {  // the same file, relabelled as format_version 1
+    const hid_t fid = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(fid, 0);
+    const int old_version = 1;
+    const hid_t attr = H5Aopen(fid, "format_version", H5P_DEFAULT);
+    ASSERT_GE(H5Awrite(attr, H5T_NATIVE_INT, &old_version), 0);
+    H5Aclose(attr);
+    H5Fclose(fid);
+  }
+  try {
+    io::SweepFile::open(path, false);
+    ADD_FAILURE() << "a format_version 1 file was opened";
+  } catch (const math::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("format_version 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
 }
 
 }  // namespace

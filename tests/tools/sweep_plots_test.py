@@ -4,7 +4,7 @@
     /usr/bin/python3 tests/tools/sweep_plots_test.py SOURCE_DIR
 
 The sweep files are written here with h5py, following the layout documented at the top of
-engine/io/sweep_file.hpp (format_version 1) and the statistics of engine/sweep/statistics.hpp,
+engine/io/sweep_file.hpp (format_version 2) and the statistics of engine/sweep/statistics.hpp,
 independently of the engine: a 2 controllers x 2 disturbance amplitudes x 3 noise amplitudes
 sweep of 20 runs per cell (settled, not settled and failed runs, a cell that never settles, NaNs),
 the same file without /cells/statistics and with a partly written /runs (an interrupted sweep),
@@ -147,7 +147,7 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
 
     with h5py.File(path, "w") as f:
         f.attrs["format"] = "ptsim sweep file"
-        f.attrs["format_version"] = np.int32(1)
+        f.attrs["format_version"] = np.int32(2)
         s = f.create_group("scenario")
         for key, value in (("yaml", yaml_text(name, grid_lines)), ("path", "synthetic.yaml"),
                            ("engine_version", "0.1.0"), ("git_revision", "0" * 12),
@@ -187,8 +187,7 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
                           ("settling_time_error_bound", "<f8"),
                           ("epsilon_settling_times", "<f8", (len(EPSILONS),)),
                           ("final_residual", "<f8"), ("max_abs_u", "<f8"), ("steps", "<i8"),
-                          ("rhs_evaluations", "<i8"), ("events", "<i8"), ("status", "<i4"),
-                          ("message", string)])
+                          ("rhs_evaluations", "<i8"), ("events", "<i8"), ("status", "<i4")])
         table = np.zeros(total, dtype=dtype)
         for key in ("index", "cell", "status", "settling_time", "final_residual"):
             table[key] = runs[key]
@@ -202,21 +201,24 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
             np.nan)
         table["max_abs_u"] = rng.uniform(0.1, 10.0, total)
         table["steps"], table["rhs_evaluations"], table["events"] = 400, 650, 4
-        table["message"] = np.array(["max_steps (20000) reached" if st == 2 else
-                                     "event limit" if st == 3 else "" for st in runs["status"]],
-                                    dtype=object)
+        messages = [(i, "max_steps (20000) reached" if st == 2 else "event limit")
+                    for i, st in zip(runs["index"], runs["status"]) if st in (2, 3)]
         # Written in the order of a resumed sweep (not by index): the reader must sort.
         order = np.concatenate([np.arange(written)[::-1], np.arange(written, total)])
         stored = table[order][:written]
         if garbage_rows:
             junk = np.zeros(garbage_rows, dtype=dtype)
             junk["cell"] = 10 ** 6  # a cell that does not exist: must be ignored
-            junk["message"] = ""
             stored = np.concatenate([stored, junk])
         chunk_rows = 16
         r = f.create_dataset("runs", data=stored, maxshape=(None,), chunks=(chunk_rows,),
                              shuffle=True, compression="gzip", compression_opts=4)
         r.attrs["rows_written"] = np.uint64(written)
+        written_set = set(int(i) for i in stored["index"][:written])
+        kept = [(i, m) for i, m in messages if int(i) in written_set]
+        f.create_dataset("messages", data=np.array(kept, dtype=[("index", "<u8"), ("message", string)]),
+                         maxshape=(None,), chunks=(64,))
+        r.attrs["messages_written"] = np.uint64(len(kept))
         r.attrs["epsilons"] = EPSILONS
         r.attrs.create("status_codes", "0 settled, 1 not_settled, 2 solver_failure, "
                        "3 event_limit", dtype=string)
