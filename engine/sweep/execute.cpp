@@ -107,9 +107,16 @@ std::vector<IndexRange> runs_to_do(const io::SweepFile& file, std::uint64_t tota
 }
 
 std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid) {
+  CellStatisticsAccumulator table(grid.cells(), file.path());
+  table.add_table(file);
+  return finish_statistics(file, grid, table);
+}
+
+std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid,
+                                              CellStatisticsAccumulator& table) {
   const int bins = grid.spec().histogram_bins;
   const double horizon = grid.scenario().horizon;
-  const auto stats = compute_cell_statistics(file, grid.cells(), horizon, bins);
+  const auto stats = table.finish(horizon, bins);
   std::uint64_t rows = 0;
   for (const auto& s : stats) rows += static_cast<std::uint64_t>(s.runs);
   file.write_statistics(statistics_group(stats, horizon, bins, rows == grid.total_runs()));
@@ -129,8 +136,13 @@ SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job) {
     return f;
   }();
   std::vector<IndexRange> todo{{0, out.total}};
+  // The statistics follow the table as it is written (the rows already there first, in the
+  // file's order), so the end of the sweep does not read the table back: bitwise the same as
+  // finish_statistics(file, grid), which tests check.
+  CellStatisticsAccumulator statistics(grid.cells(), file.path());
   if (job.resume) {
     todo = runs_to_do(file, out.total, &out.present_before);
+    statistics.add_table(file);
     file.record_resume(job.metadata.created_utc, job.metadata.command_line);
   }
   const auto units = make_units(todo, job.chunk_size);
@@ -140,12 +152,16 @@ SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job) {
   if (job.progress)
     options.progress = [&](std::uint64_t done) { job.progress(out.present_before, done, out.total); };
   const RunnerReport report =
-      run_units(grid, units, options, [&](const std::vector<io::SweepRow>& rows) { file.append_rows(rows); });
+      run_units(grid, units, options, [&](const std::vector<io::SweepRow>& rows) {
+        file.append_rows(rows);
+        for (const auto& r : rows)
+          statistics.add({r.index, r.cell, r.status, r.settling_time, r.final_residual});
+      });
   out.written = report.runs_written;
   out.interrupted = report.interrupted;
   out.present = file.rows();
   out.complete = out.present == out.total;
-  out.statistics = finish_statistics(file, grid);
+  out.statistics = finish_statistics(file, grid, statistics);
   for (const auto& s : out.statistics) out.failed += static_cast<std::uint64_t>(s.failed);
   file.close();
   return out;

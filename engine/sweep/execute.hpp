@@ -60,5 +60,8 @@ std::vector<IndexRange> runs_to_do(const io::SweepFile& file, std::uint64_t tota
 
 // Recomputes and writes /cells/statistics from every row of the file; returns them.
 std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid);
+// Writes /cells/statistics from an accumulator that holds every row of the file; returns them.
+std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid,
+                                              CellStatisticsAccumulator& table);
 
 }  // namespace ptsim::sweep

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 namespace ptsim::sweep {
 namespace {
@@ -57,43 +58,58 @@ std::vector<std::int64_t> histogram(const std::vector<double>& values, double ho
   return counts;
 }
 
-std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
-                                                    double horizon, int bins) {
-  std::vector<std::vector<double>> times(cells), residuals(cells);
-  std::vector<CellStatistics> out(cells);
+CellStatisticsAccumulator::CellStatisticsAccumulator(std::size_t cells, std::string source)
+    : source_(std::move(source)), out_(cells), times_(cells), residuals_(cells) {}
+
+void CellStatisticsAccumulator::add(const io::SweepRowSummary& r) {
   using simulation::RunStatus;
-  for (std::uint64_t begin = 0; begin < file.rows(); begin += kBlockRows) {
-    const auto rows = file.read_summaries(begin, std::min(kBlockRows, file.rows() - begin));
-    for (const auto& r : rows) {
-      if (r.cell >= cells)
-        throw std::out_of_range(file.path() + ": /runs row of run " + std::to_string(r.index) +
-                                " has cell " + std::to_string(r.cell) + " of " + std::to_string(cells));
-      CellStatistics& c = out[r.cell];
-      ++c.runs;
-      switch (r.status) {
-        case RunStatus::settled:
-          ++c.settled;
-          if (std::isfinite(r.settling_time)) times[r.cell].push_back(r.settling_time);
-          residuals[r.cell].push_back(r.final_residual);
-          break;
-        case RunStatus::not_settled:
-          ++c.not_settled;
-          residuals[r.cell].push_back(r.final_residual);
-          break;
-        case RunStatus::solver_failure:
-        case RunStatus::event_limit: ++c.failed; break;
-      }
-    }
+  if (r.cell >= out_.size())
+    throw std::out_of_range(source_ + ": /runs row of run " + std::to_string(r.index) +
+                            " has cell " + std::to_string(r.cell) + " of " + std::to_string(out_.size()));
+  CellStatistics& c = out_[r.cell];
+  ++c.runs;
+  switch (r.status) {
+    case RunStatus::settled:
+      ++c.settled;
+      if (std::isfinite(r.settling_time)) times_[r.cell].push_back(r.settling_time);
+      residuals_[r.cell].push_back(r.final_residual);
+      break;
+    case RunStatus::not_settled:
+      ++c.not_settled;
+      residuals_[r.cell].push_back(r.final_residual);
+      break;
+    case RunStatus::solver_failure:
+    case RunStatus::event_limit: ++c.failed; break;
   }
+}
+
+void CellStatisticsAccumulator::add_table(const io::SweepFile& file) {
+  for (std::uint64_t begin = 0; begin < file.rows(); begin += kBlockRows)
+    for (const auto& r : file.read_summaries(begin, std::min(kBlockRows, file.rows() - begin))) add(r);
+}
+
+std::vector<CellStatistics> CellStatisticsAccumulator::finish(double horizon, int bins) {
+  const std::size_t cells = out_.size();
   for (std::size_t c = 0; c < cells; ++c) {
-    out[c].histogram = histogram(times[c], horizon, bins);
-    out[c].settling_time = describe_sample(std::move(times[c]));
-    std::vector<double>& res = residuals[c];
+    out_[c].histogram = histogram(times_[c], horizon, bins);
+    out_[c].settling_time = describe_sample(std::move(times_[c]));
+    std::vector<double>& res = residuals_[c];
     std::sort(res.begin(), res.end());
     for (std::size_t k = 0; k < kQuantileLevels.size(); ++k)
-      out[c].final_residual_quantiles[k] = quantile_of_sorted(res, kQuantileLevels[k]);
+      out_[c].final_residual_quantiles[k] = quantile_of_sorted(res, kQuantileLevels[k]);
   }
+  std::vector<CellStatistics> out = std::move(out_);
+  out_.assign(cells, CellStatistics{});
+  times_.assign(cells, {});
+  residuals_.assign(cells, {});
   return out;
+}
+
+std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
+                                                    double horizon, int bins) {
+  CellStatisticsAccumulator acc(cells, file.path());
+  acc.add_table(file);
+  return acc.finish(horizon, bins);
 }
 
 io::SweepGroupData statistics_group(const std::vector<CellStatistics>& stats, double horizon,

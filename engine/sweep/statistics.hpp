@@ -19,6 +19,7 @@
 //    settled runs (failed runs excluded).
 
 #include <array>
+#include <string>
 #include <cstdint>
 #include <vector>
 
@@ -49,9 +50,29 @@ struct CellStatistics {
   std::array<double, 7> final_residual_quantiles;
 };
 
+// The statistics of `cells` cells, accumulated row by row: from a file's table, or from the rows
+// as a sweep writes them (so that the sweep need not read its table back at the end). Rows added
+// in the file's order give bitwise the statistics of compute_cell_statistics. Memory: the
+// settling time and the final residual of each run (the samples), never trajectories.
+class CellStatisticsAccumulator {
+ public:
+  // `source` names the table in error messages.
+  CellStatisticsAccumulator(std::size_t cells, std::string source);
+  // Throws std::out_of_range for a row whose cell is >= cells.
+  void add(const io::SweepRowSummary& row);
+  // Every row of the file's /runs table, in blocks.
+  void add_table(const io::SweepFile& file);
+  // The statistics of the rows added; leaves the accumulator empty.
+  std::vector<CellStatistics> finish(double horizon, int bins);
+
+ private:
+  std::string source_;
+  std::vector<CellStatistics> out_;
+  std::vector<std::vector<double>> times_, residuals_;
+};
+
 // Reads every row of the file's /runs table (in blocks) and computes the statistics of each of
-// `cells` cells. Memory: one double per settled run (the sample), never trajectories.
-// Throws std::out_of_range for a row whose cell is >= cells.
+// `cells` cells (a CellStatisticsAccumulator over the table).
 std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
                                                     double horizon, int bins);
 

@@ -9,6 +9,7 @@
 #include <hdf5.h>
 
 #include <atomic>
+#include <cstring>
 
 #include "scenario/scenario_loader.hpp"
 #include "sweep/execute.hpp"
@@ -159,6 +160,64 @@ TEST(SweepFile, RowsRoundTripBitwiseAndAReopenedFileContinues) {
   EXPECT_THROW(f.read_rows(10, 5), std::out_of_range);
   std::remove(path.c_str());
   EXPECT_THROW(io::SweepFile::open(path, false), math::InputError);
+}
+
+// execute_sweep accumulates the statistics from the rows as it writes them (after the rows a
+// resumed file already holds); ground truth: the same statistics recomputed from the table read
+// back (compute_cell_statistics, itself checked against a direct computation in
+// statistics_test.cpp). Bitwise: both see the rows in the file's order. For a sweep interrupted
+// after a few units and resumed, and for the result of the resume.
+TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
+  const Grid g = grid_of(testing::small_sweep(6));
+  const std::string path = "/tmp/ptsim_execute_stats_test_" + std::to_string(::getpid()) + ".h5";
+  auto same = [](const std::vector<CellStatistics>& a, const std::vector<CellStatistics>& b) {
+    ASSERT_EQ(a.size(), b.size());
+    auto bits = [](double x) {
+      std::uint64_t u;
+      std::memcpy(&u, &x, 8);
+      return u;
+    };
+    for (std::size_t c = 0; c < a.size(); ++c) {
+      EXPECT_EQ(a[c].runs, b[c].runs) << c;
+      EXPECT_EQ(a[c].settled, b[c].settled) << c;
+      EXPECT_EQ(a[c].not_settled, b[c].not_settled) << c;
+      EXPECT_EQ(a[c].failed, b[c].failed) << c;
+      EXPECT_EQ(a[c].histogram, b[c].histogram) << c;
+      EXPECT_EQ(a[c].settling_time.count, b[c].settling_time.count) << c;
+      for (double SampleStatistics::*m : {&SampleStatistics::mean, &SampleStatistics::std,
+                                          &SampleStatistics::min, &SampleStatistics::max})
+        EXPECT_EQ(bits(a[c].settling_time.*m), bits(b[c].settling_time.*m)) << c;
+      for (std::size_t k = 0; k < kQuantileLevels.size(); ++k) {
+        EXPECT_EQ(bits(a[c].settling_time.quantiles[k]), bits(b[c].settling_time.quantiles[k])) << c;
+        EXPECT_EQ(bits(a[c].final_residual_quantiles[k]), bits(b[c].final_residual_quantiles[k])) << c;
+      }
+    }
+  };
+  SweepJob job;
+  job.output = path;
+  job.chunk_size = 3;
+  job.threads = 2;
+  job.metadata.scenario_text = g.scenario().source_text;
+  std::atomic<int> polls{0};
+  job.stop = [&] { return polls.fetch_add(1) >= 10; };  // a few runs, then a stop
+  const SweepOutcome first = execute_sweep(g, job);
+  ASSERT_TRUE(first.interrupted);
+  ASSERT_GT(first.present, 0u);
+  ASSERT_LT(first.present, g.total_runs());
+  {
+    const io::SweepFile f = io::SweepFile::open(path, false);
+    same(first.statistics, compute_cell_statistics(f, g.cells(), g.scenario().horizon, g.spec().histogram_bins));
+  }
+  job.resume = true;
+  job.stop = nullptr;
+  const SweepOutcome second = execute_sweep(g, job);
+  ASSERT_TRUE(second.complete);
+  EXPECT_EQ(second.present_before, first.present);
+  {
+    const io::SweepFile f = io::SweepFile::open(path, false);
+    same(second.statistics, compute_cell_statistics(f, g.cells(), g.scenario().horizon, g.spec().histogram_bins));
+  }
+  std::remove(path.c_str());
 }
 
 // Messages live in /messages (only the failed runs have one), written with their chunk: they
