@@ -7,7 +7,7 @@
 //               the consistent discretization, h = 0.01), horizon 2 T;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
-// This machine is shared: each figure is the fastest of three alternating 1-thread / 2-thread
+// This machine is shared: each figure is the fastest of five alternating 1-thread / 2-thread
 // sweeps, so that another process on a core in one of them does not decide the ratio.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
@@ -53,7 +53,7 @@ double time_sweep(const sweep::Grid& grid, unsigned threads) {
   return s;
 }
 
-// Three alternating pairs of sweeps (1 thread, then 2 threads) per iteration; the fastest of each.
+// Five alternating pairs of sweeps (1 thread, then 2 threads) per iteration; the fastest of each.
 void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
   const sweep::Grid grid(scenario::load_scenario_text(sweep_text(sampled, runs), "bench_sweep.yaml"));
   try {
@@ -62,7 +62,7 @@ void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
     state.SkipWithError((std::string("make_simulator does not accept the cell: ") + e.what()).c_str());
     return;
   }
-  constexpr int kPairs = 3;
+  constexpr int kPairs = 5;
   double t1 = INFINITY, t2 = INFINITY;
   for (auto _ : state) {
     for (int p = 0; p < kPairs; ++p) {
