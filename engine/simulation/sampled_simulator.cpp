@@ -142,11 +142,14 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   // change the outcomes in the last bits.
   double warm_instants = kNaN, warm_samples = kNaN;
   Vector x_unit(n);
-  auto r_of = [&](const Vector& x, double& log_warm) {
-    x_unit.noalias() = x / N0;
+  auto r_of_unit = [&](double& log_warm) {  // r of x_unit
     const auto nr = norm_->evaluate(x_unit, log_warm);
     if (std::isfinite(nr.log_value)) log_warm = nr.log_value;
     return nr.value;
+  };
+  auto r_of = [&](const Vector& x, double& log_warm) {
+    x_unit.noalias() = x / N0;
+    return r_of_unit(log_warm);
   };
 
   // Ring buffer of the last N inputs: column (i mod N) holds u_i for i in [k - N, k - 1].
@@ -182,8 +185,8 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   // r only decides the epsilon-settling times, by comparisons with each level: once the norm's
   // bracket puts r below the lowest level (after the landing x_k is at the rounding floor), the
   // bound decides every comparison as the exact r would, without a Newton solve.
-  double lowest_level = kNaN;
-  for (double e : res.epsilons) lowest_level = std::isnan(lowest_level) ? e : std::min(lowest_level, e);
+  const double lowest_level =
+      res.epsilons.empty() ? kNaN : *std::min_element(res.epsilons.begin(), res.epsilons.end());
   auto observe_instant = [&](double t, const Vector& xt, bool after_control) {
     arrival.observe(t, xt.norm());
     if (!eps.empty()) {
@@ -191,7 +194,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
       if (std::isnan(r)) {
         x_unit.noalias() = xt / N0;
         const double bound = std::exp(norm_->log_upper_bound(x_unit));
-        r = bound <= lowest_level ? bound : r_of(xt, warm_instants);
+        r = bound <= lowest_level ? bound : r_of_unit(warm_instants);
       }
       for (auto& e : eps) e.observe(t, r);
     }
