@@ -17,8 +17,9 @@ using hdf5::Handle;
 using simulation::RunStatus;
 
 // Row layout of /runs, in memory and in the file alike (packed, members in the documented
-// order): the memory type is the file type, so HDF5 writes a chunk without converting it (a
-// per-member conversion of a compound costs more than the simulation of a sampled run).
+// order): the memory type is the file type, so HDF5 writes a chunk without converting it (the
+// member-by-member conversion of a compound was the largest part of the writing thread's work,
+// which is the serial part of a sweep).
 struct RowLayout {
   std::size_t n = 0, E = 0;
   static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kX0 = 24;

@@ -51,7 +51,8 @@
 //                          (int64), status (int32: 0 settled, 1 not_settled, 2 solver_failure,
 //                          3 event_limit); packed, and the same in memory, so that a chunk is
 //                          written without a type conversion (format_version 1 had a message
-//                          string in each row, whose conversion cost more than a sampled run)
+//                          string in each row, and converting every row was the largest part
+//                          of the writing thread's work)
 //                        attributes: rows_written (uint64: the rows of completed chunks; rows
 //                        beyond it, left by a process killed inside a write, are ignored and
 //                        overwritten by --resume), messages_written (uint64: the same for
