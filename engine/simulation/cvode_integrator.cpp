@@ -104,14 +104,18 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
 
 CvodeIntegrator::~CvodeIntegrator() = default;
 
-void CvodeIntegrator::reset(double s0, const Eigen::Ref<const math::Vector>& y0) {
+void CvodeIntegrator::reset(double s0, const Eigen::Ref<const math::Vector>& y0,
+                            double initial_step) {
   // Statistics accumulate over re-initialisations (CVodeReInit zeroes CVODE's counters).
   steps_before_ = steps();
   rhs_before_ = rhs_evaluations();
   roots_before_ = root_evaluations();
   for (int i = 0; i < y0.size(); ++i) NV_Ith_S(impl_->y, i) = y0[i];
   check(CVodeReInit(impl_->mem, s0, impl_->y), "CVodeReInit");
+  // The optional input persists across re-initialisations: set it every time (0 = estimate).
+  check(CVodeSetInitStep(impl_->mem, initial_step > 0 ? initial_step : 0.0), "CVodeSetInitStep");
   s_ = s0;
+  reached_limit_ = false;
   y_ = y0;
   failure_.clear();
 }
@@ -125,6 +129,7 @@ CvodeIntegrator::Outcome CvodeIntegrator::step(double s_limit) {
     return Outcome::failure;
   }
   s_ = s_ret;
+  reached_limit_ = flag == CV_TSTOP_RETURN || s_ret == s_limit;
   const double* data = N_VGetArrayPointer(impl_->y);
   for (int i = 0; i < y_.size(); ++i) y_[i] = data[i];
   if (flag == CV_ROOT_RETURN) {
@@ -138,6 +143,12 @@ void CvodeIntegrator::dense(double s, Eigen::Ref<math::Vector> out, int derivati
   check(CVodeGetDky(impl_->mem, s, derivative, impl_->scratch), "CVodeGetDky");
   const double* data = N_VGetArrayPointer(impl_->scratch);
   for (int i = 0; i < out.size(); ++i) out[i] = data[i];
+}
+
+double CvodeIntegrator::last_step() const {
+  realtype h = 0;
+  CVodeGetLastStep(impl_->mem, &h);
+  return h;
 }
 
 long CvodeIntegrator::steps() const {

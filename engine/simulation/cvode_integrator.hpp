@@ -46,11 +46,18 @@ class CvodeIntegrator {
   CvodeIntegrator(const CvodeIntegrator&) = delete;
   CvodeIntegrator& operator=(const CvodeIntegrator&) = delete;
 
-  // (Re)start at s0 from y0 (CVodeInit the first time, CVodeReInit afterwards).
-  void reset(double s0, const Eigen::Ref<const math::Vector>& y0);
+  // (Re)start at s0 from y0 (CVodeInit the first time, CVodeReInit afterwards). `initial_step`
+  // > 0 is the first step to try (CVodeSetInitStep): a restart after a jump of a piecewise-constant
+  // input passes the last accepted step, so that it does not begin again from CVODE's tiny
+  // estimate; 0 lets CVODE estimate it.
+  void reset(double s0, const Eigen::Ref<const math::Vector>& y0, double initial_step = 0.0);
   // One internal step towards s_limit (never beyond: CVodeSetStopTime(s_limit)).
   Outcome step(double s_limit);
   double s() const { return s_; }
+  // Whether the last step() ended exactly at its s_limit (CVODE's stop time).
+  bool reached_limit() const { return reached_limit_; }
+  // The size of the last accepted step (CVodeGetLastStep; 0 before the first step).
+  double last_step() const;
   const math::Vector& y() const { return y_; }
   // y(s) for s inside the last step (CVodeGetDky, k = 0 or 1).
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const;
@@ -69,6 +76,7 @@ class CvodeIntegrator {
   OdeSystem& system_;
   math::Vector y_;
   double s_ = 0;
+  bool reached_limit_ = false;
   std::vector<int> roots_found_;
   std::string failure_;
   long steps_before_ = 0, rhs_before_ = 0, roots_before_ = 0;

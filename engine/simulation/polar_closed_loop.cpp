@@ -1,5 +1,6 @@
 #include "simulation/polar_closed_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ptsim::simulation {
@@ -41,6 +42,7 @@ std::vector<int> PolarClosedLoop::root_directions() const {
   d[kRootStop] = +1;
   d[kRootArrival] = -1;
   d[numerical_zero_root()] = -1;
+  d[handover_root()] = -1;
   return d;
 }
 
@@ -94,11 +96,35 @@ int PolarClosedLoop::roots(double, const double* y, double* g) {
   g[kRootArrival] = arrival_active_ ? rho - log_arrival_ : 1.0;
   for (std::size_t j = 0; j < log_eps_.size(); ++j) g[kRootEpsilon + j] = rho - log_eps_[j];
   g[numerical_zero_root()] = rho - std::log(kNumericalZero);
+  g[handover_root()] = handover_function(y);
   if (controller_.switch_surface_count() > 0) {
-    measured_state(y);  // the surfaces need x_hat only, not the control
+    if (!handover_noise_) measured_state(y);  // the surfaces need x_hat only, not the control
     controller_.switch_surfaces(time(y), xi_hat_, g + first_switch_root());
   }
   return 0;
+}
+
+PolarClosedLoop::Events PolarClosedLoop::events(const std::vector<int>& found) const {
+  Events e;
+  e.known_time = found[kRootStop] > 0;
+  e.arrival = found[kRootArrival] < 0;
+  e.epsilon.assign(found.begin() + kRootEpsilon, found.begin() + numerical_zero_root());
+  e.numerical_zero = found[numerical_zero_root()] < 0;
+  e.handover = found[handover_root()] < 0;
+  for (int i = first_switch_root(); i < static_cast<int>(found.size()); ++i)
+    if (found[i] != 0) e.switch_surface = true;
+  return e;
+}
+
+double PolarClosedLoop::handover_function(const double* y) {
+  double g = 1.0;
+  if (handover_decay_) g = y[kRho] - std::log(kDecayHandover);
+  if (handover_noise_) {
+    measured_state(y);  // leaves q1(t) in q_
+    const double noise = q_.norm();
+    if (noise > 0) g = std::min(g, std::log(xi_.norm()) - std::log(kNoiseHandover * noise));
+  }
+  return g;
 }
 
 void PolarClosedLoop::evaluate(const double* y, Eigen::Ref<Vector> xi,

@@ -9,7 +9,11 @@
 //   1              rho - ln eps_a    (-1)  arrival at the origin (only when active)
 //   2 .. 2+E-1     rho - ln eps_j    (both) epsilon-crossings
 //   2+E            rho - ln r_floor  (-1)  numerical zero (r_floor = 1e-150): below it xi underflows
-//   3+E ..         the controller's switch surfaces (both)
+//   3+E            the hand-over to the physical-time phase (-1; simulator.hpp), only when set:
+//                  rho - ln kDecayHandover for a law continuous at the origin, and
+//                  ln ||xi|| - ln(kNoiseHandover ||q1(t)||) under measurement noise (the smaller
+//                  of the two when both apply); 1 otherwise
+//   4+E ..         the controller's switch surfaces (both)
 
 #include <vector>
 
@@ -25,6 +29,25 @@ class PolarClosedLoop final : public OdeSystem {
   static constexpr int kTau = 0, kRho = 1, kTheta = 2;
   static constexpr int kRootStop = 0, kRootArrival = 1, kRootEpsilon = 2;
   static constexpr double kNumericalZero = 1e-150;
+  // Hand-over levels (simulator.hpp, "Phases"): r below which a law that is continuous at the
+  // origin decays exponentially (where the regularised time degenerates), and the ratio
+  // ||x|| / ||q1|| below which the noisy law's singular point x = -q1 is as close as the origin.
+  static constexpr double kDecayHandover = 1e-3;
+  static constexpr double kNoiseHandover = 10.0;
+
+  // The events of one root return, by name (from CvodeIntegrator::roots_found()).
+  struct Events {
+    bool known_time = false;      // t reached the stop time
+    bool arrival = false;         // r fell to the arrival threshold
+    bool numerical_zero = false;  // r fell below kNumericalZero
+    bool handover = false;        // the physical-time phase takes over
+    bool switch_surface = false;  // a switch surface of the controller
+    std::vector<int> epsilon;     // per level: -1 down, +1 up, 0 none (observations only)
+    bool needs_restart() const {
+      return known_time || arrival || numerical_zero || handover || switch_surface;
+    }
+  };
+  Events events(const std::vector<int>& found) const;
 
   PolarClosedLoop(const HomogeneousCoordinates& coordinates, control::Controller& controller,
                   const plant::MappedSignal& q2, const plant::MappedSignal& q1,
@@ -32,6 +55,14 @@ class PolarClosedLoop final : public OdeSystem {
 
   // Per run: ||x0|| (P_T norm, > 0), whether arrival is detected, the first stop time.
   void start_run(double x0_norm, bool arrival_active, double t_stop);
+  // Which hand-overs to the physical-time phase the run watches (root 3+E): decay (a law
+  // continuous at the origin) and noise (a measurement with noise). Both false: the root is off.
+  void set_handover(bool on_decay, bool on_noise) {
+    handover_decay_ = on_decay;
+    handover_noise_ = on_noise;
+  }
+  // The hand-over root function at a state (<= 0: hand over), +1 when off.
+  double handover_function(const double* y);
   void set_stop_time(double t_stop) { t_stop_ = t_stop; }
   // t = T tau of a polar state, and its inverse.
   double time(const double* y) const { return c_.gains.T * y[kTau]; }
@@ -40,7 +71,8 @@ class PolarClosedLoop final : public OdeSystem {
   double time_rate(const double* dy) const { return c_.gains.T * dy[kTau]; }
   double stop_time() const { return t_stop_; }
   int numerical_zero_root() const { return kRootEpsilon + static_cast<int>(log_eps_.size()); }
-  int first_switch_root() const { return numerical_zero_root() + 1; }
+  int handover_root() const { return numerical_zero_root() + 1; }
+  int first_switch_root() const { return handover_root() + 1; }
 
   int dimension() const override { return static_cast<int>(lambda_.size()) + 2; }
   int root_count() const override;
@@ -66,7 +98,7 @@ class PolarClosedLoop final : public OdeSystem {
   double log_arrival_;
   Vector lambda_;
   double N0_ = 1, t_stop_ = 0;
-  bool arrival_active_ = false;
+  bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
   Vector xi_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
 };
 

@@ -7,7 +7,9 @@
 
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
+#include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
 
 namespace ptsim::simulation {
@@ -126,27 +128,6 @@ void validate(const ClosedLoopSpec& spec) {
   validate_delay_and_sampling(spec);
 }
 
-// The state of one run: what has been computed so far.
-struct Simulator::Run {
-  RunResult result;
-  std::size_t next_sample = 0, sample_count = 0;
-  double sample_period = 0, horizon = 0, window_start = 0;
-  std::vector<double> epsilon_candidate;  // last downward epsilon-crossing (NaN after an upward)
-  int origin_events = 0;
-
-  void record_x(double t, const Vector& x) {
-    if (t >= window_start) result.final_residual = std::max(result.final_residual, x.norm());
-  }
-  void record_u(const Vector& u) {
-    result.max_abs_u = std::max(result.max_abs_u, u.cwiseAbs().maxCoeff());
-  }
-  // Sample k is at k * period (an integer multiple, never an accumulated sum), and the last one
-  // at most at the horizon.
-  double sample_time(std::size_t k) const {
-    return std::min(static_cast<double>(k) * sample_period, horizon);
-  }
-};
-
 Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   validate(spec_);
   if (spec_.delay.tau != 0 || spec_.sampling.scheme != SamplingScheme::continuous)
@@ -160,7 +141,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   if (options.kind == control::ControllerKind::linear)
     options.linear_gain = spec_.controller.linear_gain * c.Phi;  // u = K_lin x = (K_lin Phi) xi
   controller_ = control::make_controller(options, c.gains);
-  const Eigen::Index n = c.lambda.size(), m = c.B.cols();
+  const Eigen::Index n = c.lambda.size();
   // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched; an
   // explicit map (the delayed simulator's e^{A tau} B) is taken to xi like any plant vector.
   const Matrix q2_map = spec_.disturbance.map.size() != 0 ? Matrix(c.Phi_inv * spec_.disturbance.map)
@@ -178,412 +159,647 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   settings.atol.assign(n + 2, spec_.integrator.atol);
   integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  // The physical-time phase (physical_closed_loop.hpp): w = xi / S is O(1) as well. The
+  // time-varying baseline's gain grows like 1/(T - t) and is frozen at a value ~1/tv_freeze_fraction
+  // times its initial one, so that loop is stiff: BDF (with a dense Jacobian) there.
+  physical_loop_ =
+      std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
+  CvodeSettings physical = settings;
+  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
+  physical.atol.assign(n, spec_.integrator.atol);
+  physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
-  (void)m;
+  if (spec_.output.keep_samples)
+    sample_times_ = uniform_sample_times(spec_.output.sample_period, spec_.horizon);
 }
 
 Simulator::~Simulator() = default;
 
-RunResult Simulator::run(const Vector& x0, std::uint64_t seed, ControlObserver* observer) {
-  const auto& c = *coordinates_;
-  const Eigen::Index n = c.lambda.size(), m = c.B.cols();
-  math::require_shape(x0, n, 1, "x0");
+// One run of a Simulator: the phases of the integration as methods, the state of the run as
+// members (simulator.hpp, "Phases"). Polar phase: steps in (sigma, rho, theta) with the events of
+// PolarClosedLoop; the origin: hold while the equivalent control exists, then leave; physical
+// phase: steps in (t, w) after the hand-over. Each method leaves the run in a consistent state and
+// says which phase comes next.
+class Simulator::Run {
+ public:
+  Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer);
+  RunResult execute();
+
+ private:
+  enum class Next { polar, physical, done };
+
+  void prepare_signals(std::uint64_t seed);
+  void zero_solution();
+  bool handover_due(const double* y) { return loop_.handover_function(y) <= 0; }
+
+  // Polar phase.
+  Next polar_phase();
+  void record_polar_step(double t_now);
+  Next polar_events(double t_now);
+  Next numerical_zero(double t_now);
+  Next arrival(double t_now);
+  void restart_polar(bool keep_step);
+  void normalise(Vector& state);
+  double sigma_at(double tk, double t_now, double sigma_now, bool rate_from_state);
+  void emit_polar_samples(double t_now, double sigma_now);
+  void observe_polar_step(double t_now, double sigma_now);
+
+  // The origin.
+  double equivalent_control(double t, Vector& u_eq);
+  double exit_time_from_origin(double t_s);
+  void hold_at_origin_until(double t_end);
+  void leave_origin(double t_e);
+  double sinusoid_check_step() const;
+  bool q2_constant() const;
+
+  // Physical phase.
+  void enter_physical(const Eigen::Ref<const Vector>& xi, double t);
+  Next physical_phase();
+  Next physical_events(double t_now);
+  void restart_physical(double t, bool new_segment);
+  void emit_physical_samples(double t_now);
+  void observe_physical_step(double t_now);
+
+  // The observer's view of u (ControlObserver).
+  void observe_constant(double t1, const Vector& value, bool breakpoint);
+  void observe_origin(double t1);
+
+  bool step_cap_reached(double t_now);
+  void fail(RunStatus status, const std::string& message) {
+    res_.status = status;
+    res_.message = message;
+  }
+  double next_known_time(double t) const {
+    return std::min({q1_.next_breakpoint(t), q2_.next_breakpoint(t), spec_.horizon});
+  }
+
+  Simulator& sim_;
+  const ClosedLoopSpec& spec_;
+  const HomogeneousCoordinates& c_;
+  control::Controller& controller_;
+  plant::MappedSignal& q1_;
+  plant::MappedSignal& q2_;
+  PolarClosedLoop& loop_;
+  CvodeIntegrator& integrator_;
+  PhysicalClosedLoop& physical_loop_;
+  CvodeIntegrator& physical_integrator_;
+  ControlObserver* observer_;
+  const Vector x0_;
+  const Eigen::Index n_, m_;
+
+  RunResult res_;
+  RunRecorder recorder_;
+  control::FilippovSet U0_;
+  double N0_ = 0;
+  long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0;
+  int origin_events_ = 0;
+  bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
+  // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
+  double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0;
+  Vector y_, y_dense_, dy_;
+  // Physical phase: the state w at t.
+  Vector w_, w_dense_;
+  // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
+  double observed_t_ = 0;
+  bool observed_break_ = true;
+  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_;
+};
+
+Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer)
+    : sim_(sim),
+      spec_(sim.spec_),
+      c_(*sim.coordinates_),
+      controller_(*sim.controller_),
+      q1_(sim.q1_),
+      q2_(sim.q2_),
+      loop_(*sim.loop_),
+      integrator_(*sim.integrator_),
+      physical_loop_(*sim.physical_loop_),
+      physical_integrator_(*sim.physical_integrator_),
+      observer_(observer),
+      x0_(x0),
+      n_(c_.lambda.size()),
+      m_(c_.B.cols()),
+      recorder_(res_, sim.sample_times_, n_, m_, spec_.output.epsilons,
+                spec_.horizon - spec_.output.final_window) {
+  math::require_shape(x0, n_, 1, "x0");
   math::require_finite(x0, "x0");
+  prepare_signals(seed);
+  const Vector xi0 = c_.Phi_inv * x0;
+  N0_ = std::sqrt(xi0.dot(c_.gains.PT * xi0));
+  Vector x0_measured = x0;
+  if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
+  controller_.reset(c_.Phi_inv * x0_measured);
+  U0_ = controller_.filippov_set();
+  y_.resize(n_ + 2);
+  y_dense_.resize(n_ + 2);
+  dy_.resize(n_ + 2);
+  w_.resize(n_);
+  w_dense_.resize(n_);
+  for (Vector* v : {&xi_, &xi_m_, &q_, &x_, &xi_o_, &xi_mo_}) v->resize(n_);
+  u_.resize(m_);
+  u_eq_.resize(m_);
+}
 
-  Run run;
-  RunResult& res = run.result;
-  res.epsilons = spec_.output.epsilons;
-  res.epsilon_settling_times.assign(res.epsilons.size(), kNaN);
-  run.epsilon_candidate.assign(res.epsilons.size(), kNaN);
-  run.horizon = spec_.horizon;
-  run.window_start = spec_.horizon - spec_.output.final_window;
-  run.sample_period = spec_.output.sample_period;
-  run.sample_count =
-      spec_.output.keep_samples
-          ? static_cast<std::size_t>(std::floor(spec_.horizon / run.sample_period + 1e-6)) + 1
-          : 0;
-  res.t.resize(run.sample_count);
-  res.x.resize(n, run.sample_count);
-  res.x_measured.resize(n, run.sample_count);
-  res.u.resize(m, run.sample_count);
-  res.r.resize(run.sample_count);
-
-  // The run's signals, seeded from the run seed (seeds.hpp).
-  q1_ = plant::MappedSignal(q1_.map(), plant::Signal(seeded(spec_.noise.signal, seed, SeedStream::noise), n));
+// The run's signals, seeded from the run seed (seeds.hpp).
+void Simulator::Run::prepare_signals(std::uint64_t seed) {
+  q1_ = plant::MappedSignal(q1_.map(),
+                            plant::Signal(seeded(spec_.noise.signal, seed, SeedStream::noise), n_));
   q2_ = plant::MappedSignal(
       q2_.map(), plant::Signal(seeded(spec_.disturbance.signal, seed, SeedStream::disturbance),
                                q2_.map().cols()));
   q1_.prepare(spec_.horizon);
   q2_.prepare(spec_.horizon);
+}
 
-  const Vector xi0 = c.Phi_inv * x0;
-  const double N0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
-  Vector x0_measured = x0;
-  if (spec_.noise.initial_offset.size() == n) x0_measured += spec_.noise.initial_offset;
-  controller_->reset(c.Phi_inv * x0_measured);
-  const control::FilippovSet U0 = controller_->filippov_set();
-
-  Vector xi(n), xi_m(n), u(m), q(n), x(n);
-  auto emit = [&](std::size_t k, const Vector& xi_v, const Vector& xi_meas, const Vector& u_v,
-                  double r) {
-    res.t[k] = run.sample_time(k);
-    res.x.col(k) = c.Phi * xi_v;
-    res.x_measured.col(k) = c.Phi * xi_meas;
-    res.u.col(k) = u_v;
-    res.r[k] = r;
-    run.record_x(res.t[k], res.x.col(k));
-    run.record_u(u_v);
-  };
-  // The equivalent control at the origin: B u_eq = -q2(t) (least squares if q2 is not matched),
-  // and whether it lies in U0 (margin >= 0; q2 outside range(B) is never feasible).
-  auto equivalent_control = [&](double t, Vector& u_eq) {
-    q2_.value(t, q);
-    u_eq = -(B_pinv_ * q);
-    const double unmatched = (c.B * u_eq + q).norm();
-    if (unmatched > 1e-12 * std::max(1.0, q.norm())) return -kInf;
-    return U0.margin(u_eq);
-  };
-  Vector u_eq(m);
-  const Vector zero_n = Vector::Zero(n);
-  auto emit_origin_until = [&](double t_end) {  // samples with t_k <= t_end at the origin
-    while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_end) {
-      equivalent_control(run.sample_time(run.next_sample), u_eq);
-      emit(run.next_sample, zero_n, zero_n, u_eq, 0.0);
-      ++run.next_sample;
-    }
-    if (t_end >= run.window_start) run.record_x(t_end, zero_n);
-  };
-
-  // The observer's view of u (ControlObserver): pieces from observed_t on; observed_break marks a
-  // restart of the integration since the last piece.
-  double observed_t = 0.0;
-  bool observed_break = true;
-  auto observe_constant = [&](double t1, const Vector& value, bool breakpoint) {
-    if (!observer || !(t1 > observed_t)) return;
-    observer->constant(observed_t, t1, breakpoint || observed_break, value);
-    observed_t = t1;
-    observed_break = false;
-  };
-  // The equivalent control at the origin up to t1: constant between the jumps of q2, smooth
-  // stretches of the grid step of exit_time_from_origin for a sinusoid.
-  auto observe_origin = [&](double t1) {
-    if (!observer) return;
-    observed_break = true;  // u jumps from the limit of u_ct to u_eq
-    const auto& src = q2_.source().spec();
-    const bool constant_q2 = q2_.is_zero() || src.kind == plant::SignalKind::constant ||
-                             (src.kind == plant::SignalKind::sinusoid && src.frequency == 0.0);
-    while (observed_t < t1) {
-      if (constant_q2 || src.kind == plant::SignalKind::random) {
-        const double b = constant_q2 ? t1 : std::min(t1, q2_.next_breakpoint(observed_t));
-        equivalent_control(0.5 * (observed_t + b), u_eq);  // inside the piece: the right value
-        observe_constant(b, u_eq, true);
-      } else {
-        const double h = std::min(2.0 * kPi / std::abs(src.frequency) / 64.0, spec_.horizon / 1000.0);
-        const double b = std::min(t1, observed_t + h);
-        auto u_at = [&](double t, Eigen::Ref<Vector> out) {
-          equivalent_control(t, u_eq);
-          out = u_eq;
-        };
-        observer->smooth(observed_t, b, observed_break, FunctionSource<decltype(u_at)>(u_at));
-        observed_t = b;
-        observed_break = false;
-      }
-    }
-  };
-
-  if (N0 == 0.0) {
-    // x0 = 0: the zero solution, provided nothing pushes the state away.
-    if (!q2_.is_zero() || !q1_.is_zero())
-      throw math::InputError(
-          "x0: the zero initial state with a disturbance or noise is not supported (the "
-          "homogeneous coordinates are scaled by ||x0||)");
-    res.status = RunStatus::settled;
-    res.settling_time = 0.0;
-    res.settling_time_error_bound = 0.0;
-    emit_origin_until(spec_.horizon);
-    if (observer) observer->arrived(0.0);
-    observe_origin(spec_.horizon);
-    std::fill(res.epsilon_settling_times.begin(), res.epsilon_settling_times.end(), 0.0);
-    return res;
+RunResult Simulator::Run::execute() {
+  if (N0_ == 0.0) {
+    zero_solution();
+    return res_;
   }
-
   // Arrival is an exact event only where a Filippov sliding mode can exist: a discontinuous law
-  // (U0 != {0}) and an exact measurement.
-  const bool arrival_active = U0.radius > 0 && q1_.is_zero();
-  auto next_known_time = [&](double t) {
-    return std::min({q1_.next_breakpoint(t), q2_.next_breakpoint(t), spec_.horizon});
-  };
+  // (U0 != {0}) and an exact measurement. The hand-over to physical time is watched where the
+  // polar formulation degenerates: a law continuous at the origin, or a noisy measurement.
+  const bool arrival_active = U0_.radius > 0 && q1_.is_zero();
+  loop_.set_handover(U0_.radius == 0, !q1_.is_zero());
+  physical_loop_.start_run(N0_);
+  steps0_ = integrator_.steps();
+  rhs0_ = integrator_.rhs_evaluations();
+  physical_steps0_ = physical_integrator_.steps();
+  physical_rhs0_ = physical_integrator_.rhs_evaluations();
 
   // Polar initial state: rho = 0 (||x0/||x0|| ||_d = 1 since ||x0/||x0|| || = 1), theta = xi0/N0.
-  Vector y(n + 2), y_dense(n + 2), dy(n + 2);
-  loop_->set_time(y.data(), 0.0);
-  y[PolarClosedLoop::kRho] = 0.0;
-  y.tail(n) = xi0 / N0;
-  loop_->start_run(N0, arrival_active, next_known_time(0.0));
+  const Vector xi0 = c_.Phi_inv * x0_;
+  loop_.set_time(y_.data(), 0.0);
+  y_[PolarClosedLoop::kRho] = 0.0;
+  y_.tail(n_) = xi0 / N0_;
+  loop_.start_run(N0_, arrival_active, next_known_time(0.0));
+  Next next = Next::polar;
+  if (handover_due(y_.data())) {
+    enter_physical(xi0, 0.0);
+    next = Next::physical;
+  } else {
+    integrator_.reset(sigma_, y_);
+    ++res_.reinitializations;
+  }
+  while (next != Next::done) next = next == Next::polar ? polar_phase() : physical_phase();
 
-  // Re-project theta onto the unit sphere without moving x: theta = d(s) theta', rho' = rho + s.
-  auto normalise = [&](Vector& state) {
-    const Vector theta = state.tail(n);
-    const auto nr = norm_->evaluate(theta, 0.0);
-    if (!nr.converged || !(nr.value > 0)) return;
-    Vector theta_unit(n);
-    norm_->projection(theta, theta_unit, nr.log_value);
-    state[PolarClosedLoop::kRho] += nr.log_value;
-    state.tail(n) = theta_unit;
-  };
+  double r_end = 0.0;
+  if (!at_origin_)
+    r_end = physical_ ? std::exp(physical_loop_.log_r(w_.data()))
+                : std::exp(y_[PolarClosedLoop::kRho]);
+  recorder_.finish(r_end);
+  res_.steps = integrator_.steps() - steps0_ + physical_integrator_.steps() - physical_steps0_;
+  res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
+                         physical_integrator_.rhs_evaluations() - physical_rhs0_;
+  return res_;
+}
 
-  const long steps0 = integrator_->steps(), rhs0 = integrator_->rhs_evaluations();
-  double sigma = 0.0;
-  integrator_->reset(sigma, y);
-  ++res.reinitializations;
-  bool at_origin = false, finished = false;
-  double t_prev = 0.0, sigma_prev = 0.0;
+// x0 = 0: the zero solution, provided nothing pushes the state away.
+void Simulator::Run::zero_solution() {
+  if (!q2_.is_zero() || !q1_.is_zero())
+    throw math::InputError(
+        "x0: the zero initial state with a disturbance or noise is not supported (the "
+        "homogeneous coordinates are scaled by ||x0||)");
+  res_.status = RunStatus::settled;
+  res_.settling_time = 0.0;
+  res_.settling_time_error_bound = 0.0;
+  hold_at_origin_until(spec_.horizon);
+  if (observer_) observer_->arrived(0.0);
+  observe_origin(spec_.horizon);
+  recorder_.finish(0.0);
+  std::fill(res_.epsilon_settling_times.begin(), res_.epsilon_settling_times.end(), 0.0);
+}
 
-  // sigma_k with t(sigma_k) = t_k inside the last step (t_prev, t_now]: Newton's method on the
-  // dense output (t is monotone in sigma). Leaves y(sigma_k) in y_dense. The samples take
-  // dt/dsigma from the interpolant's derivative; the observer's nodes (`rate_from_state`, 9 per
-  // step) from the state, dt/dsigma = T e^rho, which saves one CVodeGetDky per iteration.
-  auto sigma_at = [&](double tk, double t_now, double sigma_now, bool rate_from_state) {
-    double sk = (t_now > t_prev) ? sigma_prev + (sigma_now - sigma_prev) * (tk - t_prev) / (t_now - t_prev)
-                                 : sigma_now;
-    bool at_sk = false;
-    for (int it = 0; it < 30; ++it) {
-      integrator_->dense(sk, y_dense, 0);
-      at_sk = true;
-      const double err = loop_->time(y_dense.data()) - tk;
-      if (std::abs(err) <= 4e-16 * std::max(1.0, std::abs(tk))) break;
-      double rate;
-      if (rate_from_state) {
-        rate = spec_.design.T * std::exp(y_dense[PolarClosedLoop::kRho]);
-      } else {
-        integrator_->dense(sk, dy, 1);
-        rate = loop_->time_rate(dy.data());
-      }
-      double next = sk - err / rate;
-      sk = std::clamp(next, std::min(sigma_prev, sigma_now), std::max(sigma_prev, sigma_now));
-      at_sk = false;
-    }
-    if (!at_sk || !rate_from_state) integrator_->dense(sk, y_dense, 0);
-    return sk;
-  };
-  // Samples in (t_prev, t_now] from the dense output of the last step.
-  // The controller's warm start is restored afterwards: samples must not perturb the run (a run
-  // with samples is bitwise the run without; ptsim replay relies on it).
-  auto emit_polar_samples = [&](double t_now, double sigma_now) {
-    const WarmStartGuard guard(*controller_);
-    while (run.next_sample < run.sample_count && run.sample_time(run.next_sample) <= t_now) {
-      sigma_at(run.sample_time(run.next_sample), t_now, sigma_now, false);
-      loop_->evaluate(y_dense.data(), xi, xi_m, u);
-      emit(run.next_sample, xi, xi_m, u, std::exp(y_dense[PolarClosedLoop::kRho]));
-      ++run.next_sample;
-    }
-  };
+bool Simulator::Run::step_cap_reached(double t_now) {
+  const long steps = integrator_.steps() - steps0_ + physical_integrator_.steps() - physical_steps0_;
+  if (steps <= spec_.integrator.max_steps) return false;
+  std::ostringstream msg;
+  msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t_now;
+  fail(RunStatus::solver_failure, msg.str());
+  return true;
+}
 
-  // The last step as a smooth piece of u for the observer: u(t) = u_ct(x(sigma(t))) on the dense
-  // output (ControlHistory interpolates it at Chebyshev nodes in t).
-  Vector xi_o(n), xi_mo(n);
-  auto observe_step = [&](double t_now, double sigma_now) {
-    if (!observer || !(t_now > observed_t)) return;
-    const WarmStartGuard guard(*controller_);
-    auto u_at = [&](double t, Eigen::Ref<Vector> out) {
-      sigma_at(t, t_now, sigma_now, true);
-      loop_->evaluate(y_dense.data(), xi_o, xi_mo, out);
-    };
-    observer->smooth(observed_t, t_now, observed_break, FunctionSource<decltype(u_at)>(u_at));
-    observed_t = t_now;
-    observed_break = false;
-  };
+// ---- Polar phase ----------------------------------------------------------------------------
 
-  auto fail = [&](RunStatus status, const std::string& message) {
-    res.status = status;
-    res.message = message;
-    finished = true;
-  };
-
-  // At the origin from t_s: hold x = 0 while the equivalent control lies in U0; returns the exit
-  // time (>= horizon: stays until the horizon).
-  auto exit_time_from_origin = [&](double t_s) {
-    if (equivalent_control(t_s, u_eq) < 0) return t_s;
-    const auto& src = q2_.source().spec();
-    if (q2_.is_zero() || src.kind == plant::SignalKind::constant ||
-        (src.kind == plant::SignalKind::sinusoid && src.frequency == 0.0))
-      return kInf;
-    if (src.kind == plant::SignalKind::random) {  // constant between jumps: check each jump
-      for (double b = q2_.next_breakpoint(t_s); b < spec_.horizon; b = q2_.next_breakpoint(b))
-        if (equivalent_control(b, u_eq) < 0) return b;
-      return kInf;
-    }
-    // Sinusoid: a grid of h <= period/64, then bisection of the first sign change.
-    const double h = std::min(2.0 * kPi / std::abs(src.frequency) / 64.0, spec_.horizon / 1000.0);
-    double a = t_s;
-    for (long k = 1;; ++k) {
-      double b = t_s + static_cast<double>(k) * h;
-      if (a >= spec_.horizon) return kInf;
-      if (equivalent_control(b, u_eq) < 0) {
-        for (int it = 0; it < 200 && b - a > 1e-15 * std::max(1.0, b); ++it) {
-          const double mid = 0.5 * (a + b);
-          (equivalent_control(mid, u_eq) < 0 ? b : a) = mid;
-        }
-        return b;
-      }
-      a = b;
-    }
-  };
-
-  // Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the
-  // polar state after the explicit step delta that brings r to 4 eps_a.
-  auto leave_origin = [&](double t_e) {
-    equivalent_control(t_e, u_eq);
-    q2_.value(t_e, q);
-    Vector v = c.B * U0.closest_point(u_eq) + q;
-    if (v.norm() == 0.0) v = c.B.col(0);
-    const double target = std::log(4.0 * spec_.integrator.arrival_threshold);
-    double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
-    for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      const Vector z = std::exp(mid) * v / N0;
-      (norm_->evaluate(z).log_value < target ? lo : hi) = mid;
-    }
-    const double delta = std::exp(hi);
-    const Vector z = delta * v / N0;
-    Vector theta(n);
-    const auto nr = norm_->projection(z, theta);
-    loop_->set_time(y.data(), t_e + delta);
-    y[PolarClosedLoop::kRho] = nr.log_value;
-    y.tail(n) = theta;
-  };
-
-  while (!finished) {
-    if (at_origin) break;
-    const auto outcome = integrator_->step(sigma + 1e6);
+Simulator::Run::Next Simulator::Run::polar_phase() {
+  while (true) {
+    const auto outcome = integrator_.step(sigma_ + 1e6);
     if (outcome == CvodeIntegrator::Outcome::failure) {
       std::ostringstream msg;
-      msg << "CVODE failed at t = " << loop_->time(integrator_->y().data()) << ": "
-          << integrator_->failure_message();
+      msg << "CVODE failed at t = " << loop_.time(integrator_.y().data()) << ": "
+          << integrator_.failure_message();
       fail(RunStatus::solver_failure, msg.str());
-      break;
+      return Next::done;
     }
-    sigma = integrator_->s();
-    y = integrator_->y();
-    const double t_now = loop_->time(y.data());
-    emit_polar_samples(t_now, sigma);
-    observe_step(t_now, sigma);
-    loop_->evaluate(y.data(), xi, xi_m, u);
-    x.noalias() = c.Phi * xi;
-    run.record_x(t_now, x);
-    run.record_u(u);
-    t_prev = t_now;
-    sigma_prev = sigma;
-    if (integrator_->steps() - steps0 > spec_.integrator.max_steps) {
-      std::ostringstream msg;
-      msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t_now;
-      fail(RunStatus::solver_failure, msg.str());
-      break;
-    }
+    sigma_ = integrator_.s();
+    y_ = integrator_.y();
+    const double t_now = loop_.time(y_.data());
+    record_polar_step(t_now);
+    if (step_cap_reached(t_now)) return Next::done;
     if (outcome != CvodeIntegrator::Outcome::root) continue;
+    const Next next = polar_events(t_now);
+    if (next != Next::polar) return next;
+  }
+}
 
-    ++res.events;
-    const auto& found = integrator_->roots_found();
-    for (std::size_t j = 0; j < res.epsilons.size(); ++j) {
-      const int f = found[PolarClosedLoop::kRootEpsilon + j];
-      if (f < 0) run.epsilon_candidate[j] = t_now;
-      if (f > 0) run.epsilon_candidate[j] = kNaN;
+// Samples and observer pieces inside the last step, and the statistics at its end.
+void Simulator::Run::record_polar_step(double t_now) {
+  emit_polar_samples(t_now, sigma_);
+  observe_polar_step(t_now, sigma_);
+  loop_.evaluate(y_.data(), xi_, xi_m_, u_);
+  x_.noalias() = c_.Phi * xi_;
+  recorder_.record_state(t_now, x_);
+  recorder_.record_control(u_);
+  t_prev_ = t_now;
+  sigma_prev_ = sigma_;
+}
+
+// The events found at the end of the last step (PolarClosedLoop's root functions).
+Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
+  ++res_.events;
+  const auto events = loop_.events(integrator_.roots_found());
+  for (std::size_t j = 0; j < events.epsilon.size(); ++j)
+    recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
+  // An epsilon-crossing is an observation, not a discontinuity: no restart is needed.
+  if (!events.needs_restart()) return Next::polar;
+  if (events.numerical_zero) return numerical_zero(t_now);
+  // The known time first: handling an arrival may move t past it (leaving the origin), and t must
+  // never be snapped back afterwards.
+  if (events.known_time) {
+    loop_.set_time(y_.data(), loop_.stop_time());  // a known time: snap t onto it
+    if (loop_.stop_time() >= spec_.horizon) {
+      emit_polar_samples(spec_.horizon, sigma_);
+      res_.status = RunStatus::not_settled;
+      return Next::done;
     }
-    // An epsilon-crossing is an observation, not a discontinuity: no restart is needed.
-    bool restart = false;
-    for (int i = 0; i < static_cast<int>(found.size()); ++i)
-      if (found[i] != 0 && (i < PolarClosedLoop::kRootEpsilon || i >= loop_->numerical_zero_root()))
-        restart = true;
-    if (!restart) continue;
-    if (found[loop_->numerical_zero_root()] < 0) {
-      // r < 1e-150: below this xi underflows; the state is zero to every printed digit.
+  }
+  if (events.arrival) {
+    const Next next = arrival(t_now);
+    if (next != Next::polar) return next;
+  }
+  if (events.handover || handover_due(y_.data())) {
+    loop_.evaluate(y_.data(), xi_, xi_m_, u_);
+    enter_physical(xi_, loop_.time(y_.data()));
+    return Next::physical;
+  }
+  // A jump of a held input keeps the step size (the solution is smooth, only its forcing jumps);
+  // switch surfaces, arrivals and exits start afresh.
+  restart_polar(events.known_time && !events.arrival && !events.switch_surface);
+  return Next::polar;
+}
+
+// r < 1e-150: below this xi underflows; the state is zero to every printed digit.
+Simulator::Run::Next Simulator::Run::numerical_zero(double t_now) {
+  std::ostringstream msg;
+  msg << "numerical zero (r < " << PolarClosedLoop::kNumericalZero << ") reached at t = " << t_now
+      << " by a law that is continuous at x = 0; x = 0 from then on";
+  res_.message = msg.str();
+  hold_at_origin_until(spec_.horizon);
+  observe_origin(spec_.horizon);
+  recorder_.all_levels_reached(t_now);
+  res_.status = RunStatus::not_settled;
+  at_origin_ = true;  // held, but not a finite-time arrival
+  return Next::done;
+}
+
+// Arrival: extrapolate the remaining time with the rate at the event (simulator.hpp), hold the
+// origin while the equivalent control exists, then leave it (or stay until the horizon).
+Simulator::Run::Next Simulator::Run::arrival(double t_now) {
+  const double rate = loop_.rho_rate(y_.data());  // d rho/dt = (dr/dt)/r
+  const double remaining = rate < 0 ? 1.0 / -rate : 0.0;
+  const double t_s = t_now + remaining;
+  res_.arrival_times.push_back(t_s);
+  res_.settling_time_error_bound = remaining;
+  if (observer_) {
+    observe_constant(t_s, u_, false);  // u(t_a) over the extrapolated remaining time
+    observer_->arrived(t_s);
+  }
+  if (++origin_events_ > spec_.integrator.max_origin_events) {
+    fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
+    return Next::done;
+  }
+  const double t_e = exit_time_from_origin(t_s);
+  hold_at_origin_until(std::min(t_e, spec_.horizon));
+  observe_origin(std::min(t_e, spec_.horizon));
+  if (t_e >= spec_.horizon) {
+    res_.status = RunStatus::settled;
+    res_.settling_time = t_s;
+    at_origin_ = true;
+    return Next::done;
+  }
+  res_.exit_times.push_back(t_e);
+  ++origin_events_;
+  leave_origin(t_e);
+  hold_at_origin_until(loop_.time(y_.data()));
+  if (observer_) {  // the explicit exit step, x' = B u* + q2(t_e)
+    equivalent_control(t_e, u_eq_);
+    observe_constant(loop_.time(y_.data()), U0_.closest_point(u_eq_), true);
+  }
+  t_prev_ = loop_.time(y_.data());
+  return Next::polar;
+}
+
+void Simulator::Run::restart_polar(bool keep_step) {
+  loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
+  normalise(y_);
+  integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
+  ++res_.reinitializations;
+  observed_break_ = true;
+  t_prev_ = loop_.time(y_.data());
+  sigma_prev_ = sigma_;
+}
+
+// Re-project theta onto the unit sphere without moving x: theta = d(s) theta', rho' = rho + s.
+void Simulator::Run::normalise(Vector& state) {
+  const Vector theta = state.tail(n_);
+  const auto nr = sim_.norm_->evaluate(theta, 0.0);
+  if (!nr.converged || !(nr.value > 0)) return;
+  Vector theta_unit(n_);
+  sim_.norm_->projection(theta, theta_unit, nr.log_value);
+  state[PolarClosedLoop::kRho] += nr.log_value;
+  state.tail(n_) = theta_unit;
+}
+
+// sigma_k with t(sigma_k) = t_k inside the last step (t_prev, t_now]: Newton's method on the
+// dense output (t is monotone in sigma). Leaves y(sigma_k) in y_dense_. The samples take
+// dt/dsigma from the interpolant's derivative; the observer's nodes (`rate_from_state`, 9 per
+// step) from the state, dt/dsigma = T e^rho, which saves one CVodeGetDky per iteration.
+double Simulator::Run::sigma_at(double tk, double t_now, double sigma_now, bool rate_from_state) {
+  double sk = (t_now > t_prev_)
+                  ? sigma_prev_ + (sigma_now - sigma_prev_) * (tk - t_prev_) / (t_now - t_prev_)
+                  : sigma_now;
+  bool at_sk = false;
+  for (int it = 0; it < 30; ++it) {
+    integrator_.dense(sk, y_dense_, 0);
+    at_sk = true;
+    const double err = loop_.time(y_dense_.data()) - tk;
+    if (std::abs(err) <= 4e-16 * std::max(1.0, std::abs(tk))) break;
+    double rate;
+    if (rate_from_state) {
+      rate = spec_.design.T * std::exp(y_dense_[PolarClosedLoop::kRho]);
+    } else {
+      integrator_.dense(sk, dy_, 1);
+      rate = loop_.time_rate(dy_.data());
+    }
+    const double next = sk - err / rate;
+    sk = std::clamp(next, std::min(sigma_prev_, sigma_now), std::max(sigma_prev_, sigma_now));
+    at_sk = false;
+  }
+  if (!at_sk || !rate_from_state) integrator_.dense(sk, y_dense_, 0);
+  return sk;
+}
+
+// Samples in (t_prev, t_now] from the dense output of the last step. The controller's warm start
+// is restored afterwards: samples must not perturb the run (a run with samples is bitwise the run
+// without; ptsim replay relies on it).
+void Simulator::Run::emit_polar_samples(double t_now, double sigma_now) {
+  const WarmStartGuard guard(controller_);
+  while (recorder_.sample_due(t_now)) {
+    sigma_at(recorder_.next_sample_time(), t_now, sigma_now, false);
+    loop_.evaluate(y_dense_.data(), xi_, xi_m_, u_);
+    recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, std::exp(y_dense_[PolarClosedLoop::kRho]));
+  }
+}
+
+// The last step as a smooth piece of u for the observer: u(t) = u_ct(x(sigma(t))) on the dense
+// output (ControlHistory interpolates it at Chebyshev nodes in t).
+void Simulator::Run::observe_polar_step(double t_now, double sigma_now) {
+  if (!observer_ || !(t_now > observed_t_)) return;
+  const WarmStartGuard guard(controller_);
+  auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+    sigma_at(t, t_now, sigma_now, true);
+    loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, out);
+  };
+  observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
+  observed_t_ = t_now;
+  observed_break_ = false;
+}
+
+// ---- The origin ----------------------------------------------------------------------------
+
+// The equivalent control at the origin: B u_eq = -q2(t) (least squares if q2 is not matched),
+// and whether it lies in U0 (margin >= 0; q2 outside range(B) is never feasible).
+double Simulator::Run::equivalent_control(double t, Vector& u_eq) {
+  q2_.value(t, q_);
+  u_eq = -(sim_.B_pinv_ * q_);
+  const double unmatched = (c_.B * u_eq + q_).norm();
+  if (unmatched > 1e-12 * std::max(1.0, q_.norm())) return -kInf;
+  return U0_.margin(u_eq);
+}
+
+bool Simulator::Run::q2_constant() const {
+  const auto& src = q2_.source().spec();
+  return q2_.is_zero() || src.kind == plant::SignalKind::constant ||
+         (src.kind == plant::SignalKind::sinusoid && src.frequency == 0.0);
+}
+
+// The grid on which U0 membership of a sinusoid's equivalent control is checked: 64 points per
+// period (a margin that changes sign between two of them is found by the bisection of the
+// first sign change), and at most horizon/1000.
+double Simulator::Run::sinusoid_check_step() const {
+  constexpr double kPointsPerPeriod = 64.0, kPointsPerHorizon = 1000.0;
+  const double omega = std::abs(q2_.source().spec().frequency);
+  return std::min(2.0 * kPi / omega / kPointsPerPeriod, spec_.horizon / kPointsPerHorizon);
+}
+
+// At the origin from t_s: x = 0 is held while the equivalent control lies in U0; the exit time
+// (>= horizon: stays until the horizon).
+double Simulator::Run::exit_time_from_origin(double t_s) {
+  if (equivalent_control(t_s, u_eq_) < 0) return t_s;
+  if (q2_constant()) return kInf;
+  if (q2_.source().spec().kind == plant::SignalKind::random) {  // constant between jumps
+    for (double b = q2_.next_breakpoint(t_s); b < spec_.horizon; b = q2_.next_breakpoint(b))
+      if (equivalent_control(b, u_eq_) < 0) return b;
+    return kInf;
+  }
+  const double h = sinusoid_check_step();
+  double a = t_s;
+  for (long k = 1;; ++k) {
+    double b = t_s + static_cast<double>(k) * h;
+    if (a >= spec_.horizon) return kInf;
+    if (equivalent_control(b, u_eq_) < 0) {
+      for (int it = 0; it < 200 && b - a > 1e-15 * std::max(1.0, b); ++it) {
+        const double mid = 0.5 * (a + b);
+        (equivalent_control(mid, u_eq_) < 0 ? b : a) = mid;
+      }
+      return b;
+    }
+    a = b;
+  }
+}
+
+// Samples with t_k <= t_end at the origin (x = 0, u = u_eq).
+void Simulator::Run::hold_at_origin_until(double t_end) {
+  const Vector zero = Vector::Zero(n_);
+  while (recorder_.sample_due(t_end)) {
+    equivalent_control(recorder_.next_sample_time(), u_eq_);
+    recorder_.emit(zero, zero, u_eq_, 0.0);
+  }
+  recorder_.record_zero_state(t_end);
+}
+
+// Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the
+// polar state after the explicit step delta that brings r to 4 eps_a.
+void Simulator::Run::leave_origin(double t_e) {
+  equivalent_control(t_e, u_eq_);
+  q2_.value(t_e, q_);
+  Vector v = c_.B * U0_.closest_point(u_eq_) + q_;
+  if (v.norm() == 0.0) v = c_.B.col(0);
+  const double target = std::log(4.0 * spec_.integrator.arrival_threshold);
+  double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
+  for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const Vector z = std::exp(mid) * v / N0_;
+    (sim_.norm_->evaluate(z).log_value < target ? lo : hi) = mid;
+  }
+  const double delta = std::exp(hi);
+  const Vector z = delta * v / N0_;
+  Vector theta(n_);
+  const auto nr = sim_.norm_->projection(z, theta);
+  loop_.set_time(y_.data(), t_e + delta);
+  y_[PolarClosedLoop::kRho] = nr.log_value;
+  y_.tail(n_) = theta;
+}
+
+// ---- Physical phase -------------------------------------------------------------------------
+
+// Hand-over at t with the state xi (continuous in x, exact in t): w = xi / ||xi||.
+void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
+  const double scale = xi.norm();
+  w_ = xi / scale;
+  physical_ = true;
+  physical_loop_.start_segment(t, scale);
+  physical_integrator_.reset(t, w_);
+  ++res_.reinitializations;
+  observed_break_ = true;
+  t_prev_ = t;
+}
+
+Simulator::Run::Next Simulator::Run::physical_phase() {
+  while (true) {
+    const double t_stop = next_known_time(physical_integrator_.s());
+    const auto outcome = physical_integrator_.step(t_stop);
+    if (outcome == CvodeIntegrator::Outcome::failure) {
       std::ostringstream msg;
-      msg << "numerical zero (r < " << PolarClosedLoop::kNumericalZero << ") reached at t = "
-          << t_now << " by a law that is continuous at x = 0; x = 0 from then on";
-      res.message = msg.str();
-      emit_origin_until(spec_.horizon);
-      observe_origin(spec_.horizon);
-      for (std::size_t j = 0; j < res.epsilons.size(); ++j)
-        if (std::isnan(run.epsilon_candidate[j])) run.epsilon_candidate[j] = t_now;
-      res.status = RunStatus::not_settled;
-      at_origin = true;  // held, but not a finite-time arrival
-      finished = true;
-      break;
+      msg << "CVODE failed at t = " << physical_integrator_.s() << ": "
+          << physical_integrator_.failure_message();
+      fail(RunStatus::solver_failure, msg.str());
+      return Next::done;
     }
-    // The known time first: handling an arrival may move t past it (leaving the origin), and t must
-    // never be snapped back afterwards.
-    if (found[PolarClosedLoop::kRootStop] > 0) {
-      loop_->set_time(y.data(), loop_->stop_time());  // a known time: snap t onto it
-      if (loop_->stop_time() >= spec_.horizon) {
-        emit_polar_samples(spec_.horizon, sigma);
-        res.status = RunStatus::not_settled;
-        finished = true;
-        break;
-      }
+    const double t_now = physical_integrator_.s();
+    w_ = physical_integrator_.y();
+    emit_physical_samples(t_now);
+    observe_physical_step(t_now);
+    physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_);
+    x_.noalias() = c_.Phi * xi_;
+    recorder_.record_state(t_now, x_);
+    recorder_.record_control(u_);
+    t_prev_ = t_now;
+    if (step_cap_reached(t_now)) return Next::done;
+    if (outcome == CvodeIntegrator::Outcome::root) {
+      const Next next = physical_events(t_now);
+      if (next != Next::physical) return next;
     }
-    if (found[PolarClosedLoop::kRootArrival] < 0) {
-      // Arrival: extrapolate the remaining time with the rate at the event (simulator.hpp).
-      const double rate = loop_->rho_rate(y.data());  // d rho/dt = (dr/dt)/r
-      const double remaining = rate < 0 ? 1.0 / -rate : 0.0;
-      const double t_s = t_now + remaining;
-      res.arrival_times.push_back(t_s);
-      res.settling_time_error_bound = remaining;
-      if (observer) {
-        observe_constant(t_s, u, false);  // u(t_a) over the extrapolated remaining time
-        observer->arrived(t_s);
+    if (t_now >= t_stop) {  // a known time: a jump of q1 or q2, or the horizon
+      if (t_stop >= spec_.horizon) {
+        res_.status = RunStatus::not_settled;
+        return Next::done;
       }
-      if (++run.origin_events > spec_.integrator.max_origin_events) {
-        fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
-        break;
-      }
-      const double t_e = exit_time_from_origin(t_s);
-      emit_origin_until(std::min(t_e, spec_.horizon));
-      observe_origin(std::min(t_e, spec_.horizon));
-      if (t_e >= spec_.horizon) {
-        res.status = RunStatus::settled;
-        res.settling_time = t_s;
-        at_origin = true;
-        finished = true;
-        break;
-      }
-      res.exit_times.push_back(t_e);
-      ++run.origin_events;
-      leave_origin(t_e);
-      emit_origin_until(loop_->time(y.data()));
-      if (observer) {  // the explicit exit step, x' = B u* + q2(t_e)
-        equivalent_control(t_e, u_eq);
-        observe_constant(loop_->time(y.data()), U0.closest_point(u_eq), true);
-      }
-      t_prev = loop_->time(y.data());
+      restart_physical(t_now, true);
     }
-    loop_->set_stop_time(next_known_time(loop_->time(y.data())));
-    normalise(y);
-    integrator_->reset(sigma, y);
-    ++res.reinitializations;
-    observed_break = true;
-    t_prev = loop_->time(y.data());
-    sigma_prev = sigma;
   }
+}
 
-  // Samples never reached (a solver failure) are dropped: the arrays hold what was computed.
-  if (run.next_sample < run.sample_count) {
-    const auto k = static_cast<Eigen::Index>(run.next_sample);
-    res.t.conservativeResize(k);
-    res.x.conservativeResize(n, k);
-    res.x_measured.conservativeResize(n, k);
-    res.u.conservativeResize(m, k);
-    res.r.conservativeResize(k);
+Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
+  ++res_.events;
+  const auto events = physical_loop_.events(physical_integrator_.roots_found());
+  for (std::size_t j = 0; j < events.epsilon.size(); ++j)
+    recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
+  if (events.rescale) {
+    const double norm_w = w_.norm();
+    const double scale = physical_loop_.scale() * norm_w;
+    if (scale < PolarClosedLoop::kNumericalZero * N0_) return numerical_zero(t_now);
+    w_ /= norm_w;
+    physical_loop_.start_segment(t_now, scale);
   }
-  const double r_end = at_origin ? 0.0 : std::exp(y[PolarClosedLoop::kRho]);
-  for (std::size_t j = 0; j < res.epsilons.size(); ++j) {
-    if (res.status != RunStatus::solver_failure && res.status != RunStatus::event_limit &&
-        r_end <= res.epsilons[j])
-      res.epsilon_settling_times[j] = std::isnan(run.epsilon_candidate[j]) ? 0.0 : run.epsilon_candidate[j];
+  if (events.rescale || events.switch_surface) restart_physical(t_now, false);
+  return Next::physical;
+}
+
+// Restart at t (after a rescale, a switch surface or a known time; `new_segment`: a known time,
+// where held inputs take their next value), keeping the last step size: the state is continuous,
+// only the forcing (or the scale of w) changed.
+void Simulator::Run::restart_physical(double t, bool new_segment) {
+  if (new_segment) physical_loop_.start_segment(t, physical_loop_.scale());
+  physical_integrator_.reset(t, w_, physical_integrator_.last_step());
+  ++res_.reinitializations;
+  observed_break_ = true;
+  t_prev_ = t;
+}
+
+// Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).
+// Neither the controller's nor the loop's warm starts are touched (samples do not perturb a run):
+// r is taken from the simulator's own norm, without warm start.
+void Simulator::Run::emit_physical_samples(double t_now) {
+  const WarmStartGuard guard(controller_);
+  while (recorder_.sample_due(t_now)) {
+    const double tk = recorder_.next_sample_time();
+    physical_integrator_.dense(tk, w_dense_, 0);
+    physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_);
+    const double r = sim_.norm_->evaluate(xi_ / N0_).value;
+    recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
   }
-  res.steps = integrator_->steps() - steps0;
-  res.rhs_evaluations = integrator_->rhs_evaluations() - rhs0;
-  return res;
+}
+
+void Simulator::Run::observe_physical_step(double t_now) {
+  if (!observer_ || !(t_now > observed_t_)) return;
+  const WarmStartGuard guard(controller_);
+  auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+    physical_integrator_.dense(t, w_dense_, 0);
+    physical_loop_.evaluate(t, w_dense_.data(), xi_o_, xi_mo_, out);
+  };
+  observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
+  observed_t_ = t_now;
+  observed_break_ = false;
+}
+
+// ---- The observer's view of u -----------------------------------------------------------------
+
+void Simulator::Run::observe_constant(double t1, const Vector& value, bool breakpoint) {
+  if (!observer_ || !(t1 > observed_t_)) return;
+  observer_->constant(observed_t_, t1, breakpoint || observed_break_, value);
+  observed_t_ = t1;
+  observed_break_ = false;
+}
+
+// The equivalent control at the origin up to t1: constant between the jumps of q2, smooth
+// stretches of the grid step of exit_time_from_origin for a sinusoid.
+void Simulator::Run::observe_origin(double t1) {
+  if (!observer_) return;
+  observed_break_ = true;  // u jumps from the limit of u_ct to u_eq
+  const bool constant_q2 = q2_constant();
+  while (observed_t_ < t1) {
+    if (constant_q2 || q2_.source().spec().kind == plant::SignalKind::random) {
+      const double b = constant_q2 ? t1 : std::min(t1, q2_.next_breakpoint(observed_t_));
+      equivalent_control(0.5 * (observed_t_ + b), u_eq_);  // inside the piece: the right value
+      observe_constant(b, u_eq_, true);
+    } else {
+      const double b = std::min(t1, observed_t_ + sinusoid_check_step());
+      auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+        equivalent_control(t, u_eq_);
+        out = u_eq_;
+      };
+      observer_->smooth(observed_t_, b, observed_break_, FunctionSource<decltype(u_at)>(u_at));
+      observed_t_ = b;
+      observed_break_ = false;
+    }
+  }
+}
+
+RunResult Simulator::run(const Vector& x0, std::uint64_t seed, ControlObserver* observer) {
+  return Run(*this, x0, seed, observer).execute();
 }
 
 RunResult simulate_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {

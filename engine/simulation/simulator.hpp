@@ -26,6 +26,27 @@
 // then set to t_k exactly before the restart, so no held value is ever used on the wrong side of
 // its jump.
 //
+// Phases. A run is a sequence of phases (Simulator::Run in simulator.cpp, a method each):
+//   polar     the formulation above, from t = 0;
+//   origin    x = 0 held while the equivalent control exists (below), then the polar phase again;
+//   physical  physical time t in xi = S w (physical_closed_loop.hpp), from the hand-over to the
+//             horizon; known times are CVODE stop times there.
+// The polar formulation is centred on x = 0, the singular point of the nominal law; it degenerates
+// where the law has no singularity there. The hand-over to the physical phase (a root of the polar
+// loop, exact in t; x is continuous across it) happens
+//   * for a law continuous at the origin (U0 = {0}: lin, linear, tv) when r <= 1e-3: from there on
+//     the loop is (nearly) linear and decays exponentially, which costs the regularised time
+//     dt/dsigma = T r ever more sigma per unit t (tv frozen at 0.99 T took > 200,000 steps before);
+//   * under measurement noise when ||x|| <= 10 ||q1(t)||: the law's singular point x_hat = 0 is
+//     x = -q1, as close as the origin, and the state passes near x = 0 with a non-zero velocity,
+//     each passage costing the polar coordinates ~ln(1/r) units of sigma (the noisy robustness
+//     study hit its step caps there).
+// Runs without noise under the discontinuous laws (pt, ct, fxt) never hand over: they keep the
+// polar method and its exact arrival bitwise. In every phase a restart at a jump of a held input
+// keeps the last step size (CvodeIntegrator::reset's initial step), so a jump costs a few steps.
+// In the physical phase the time-varying baseline integrates with BDF (its frozen gain makes the
+// loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method.
+//
 // Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
 // the rate at the event: t_s = t_a + eps_a / |dr/dt|(t_a). Nominally dr/dt = -1/T exactly (proof
@@ -142,6 +163,7 @@ class RunSimulator {
 std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;
+class PhysicalClosedLoop;
 class CvodeIntegrator;
 struct HomogeneousCoordinates;
 
@@ -181,13 +203,16 @@ class Simulator final : public RunSimulator {
   const ClosedLoopSpec& spec() const override { return spec_; }
 
  private:
-  struct Run;
+  class Run;
   ClosedLoopSpec spec_;
   std::unique_ptr<HomogeneousCoordinates> coordinates_;
   std::unique_ptr<control::Controller> controller_;
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<PolarClosedLoop> loop_;
   std::unique_ptr<CvodeIntegrator> integrator_;
+  std::unique_ptr<PhysicalClosedLoop> physical_loop_;
+  std::unique_ptr<CvodeIntegrator> physical_integrator_;
+  std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
 };

@@ -1,0 +1,106 @@
+#pragma once
+// The closed loop in physical time, in the coordinates xi where G_d is diagonal (see
+// homogeneous_coordinates.hpp): the near-origin phase of the simulator (simulator.hpp).
+//
+//     xi' = A xi + B u(t, xi + q1(t)) + q2(t),     xi = S w,
+//
+// integrated for w = xi / S, where the scale S > 0 is fixed between restarts and reset to the
+// current ||xi||_2 whenever ||w||_2 leaves [kRescaleLow, kRescaleHigh] (a root): every component
+// stays O(1) relative to the state, so one absolute tolerance keeps the relative accuracy while
+// the state decays by hundreds of decades (laws continuous at the origin decay exponentially).
+//
+// Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
+// centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there
+// and make that formulation singular instead: laws continuous at 0 (lin, linear, tv; their
+// exponential decay needs ever more regularised time, dt/dsigma = T r), and a noisy measurement,
+// where the law's singular point is x_hat = x + q1 = 0, i.e. x = -q1, while the state itself
+// passes through x = 0 with a non-zero velocity (each passage costs ~ln(1/r) units of sigma and
+// many steps). In physical time both are benign: the right-hand side is bounded and smooth away
+// from x_hat = 0, and the known times of the inputs are CVODE stop times.
+//
+// Known times (jumps of piecewise-constant q1, q2, the horizon) are CVODE stop times set by the
+// caller; inside a segment [t_segment, t_stop] a piecewise-constant signal is evaluated at
+// t_segment, so the corrector's evaluation at the stop time itself still sees the held value of
+// the segment and never the next one.
+//
+// Root functions, in this order:
+//   0            ln||w|| - ln kRescaleLow   (-1)  rescale (the state shrank)
+//   1            ln||w|| - ln kRescaleHigh  (+1)  rescale (the state grew)
+//   2 .. 2+E-1   ln r - ln eps_j            (both) epsilon-crossings, r = ||xi/N0||_d
+//   2+E ..       the controller's switch surfaces (both)
+
+#include <vector>
+
+#include "control/controller.hpp"
+#include "math/homogeneous_norm.hpp"
+#include "plant/signal.hpp"
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
+
+namespace ptsim::simulation {
+
+class PhysicalClosedLoop final : public OdeSystem {
+ public:
+  static constexpr int kRootShrink = 0, kRootGrow = 1, kRootEpsilon = 2;
+  // The band of ||w|| between restarts: three decades either way keeps every component within
+  // a factor 1e3 of the tolerance's scale, at one restart per three decades of decay.
+  static constexpr double kRescaleLow = 1e-3, kRescaleHigh = 1e3;
+  // No rescaling below S = kRescaleFloor ||x0||: there the absolute tolerance takes over, so an
+  // exponential decay (e.g. the time-varying baseline after its freeze, rate ~1e6/T) is not
+  // followed to relative accuracy through hundreds of decades that no output can show. 1e-30 is
+  // far below every epsilon level (>= 1e-15 in practice) and every printed residual.
+  static constexpr double kRescaleFloor = 1e-30;
+
+  // The events of one root return, by name (from CvodeIntegrator::roots_found()).
+  struct Events {
+    bool rescale = false;         // ||w|| left [kRescaleLow, kRescaleHigh]
+    bool switch_surface = false;  // a switch surface of the controller
+    std::vector<int> epsilon;     // per level: -1 down, +1 up, 0 none (observations only)
+  };
+  Events events(const std::vector<int>& found) const;
+
+  PhysicalClosedLoop(const HomogeneousCoordinates& coordinates, control::Controller& controller,
+                     const plant::MappedSignal& q2, const plant::MappedSignal& q1,
+                     std::vector<double> epsilons);
+
+  // Per run: ||x0|| (P_T norm), the normaliser of r.
+  void start_run(double x0_norm) { N0_ = x0_norm; }
+  // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
+  bool rescaling_down() const { return S_ >= kRescaleFloor * N0_; }
+  // The current segment: its start (where piecewise-constant inputs are evaluated) and scale S.
+  void start_segment(double t_segment, double scale) {
+    t_segment_ = t_segment;
+    S_ = scale;
+  }
+  double scale() const { return S_; }
+  int first_switch_root() const { return kRootEpsilon + static_cast<int>(log_eps_.size()); }
+
+  int dimension() const override { return static_cast<int>(c_.lambda.size()); }
+  int root_count() const override;
+  std::vector<int> root_directions() const override;
+  int rhs(double t, const double* w, double* dw) override;
+  int roots(double t, const double* w, double* g) override;
+
+  // Physical quantities at (t, w), in xi coordinates: the state, the measurement, the control.
+  void evaluate(double t, const double* w, Eigen::Ref<Vector> xi, Eigen::Ref<Vector> xi_measured,
+                Eigen::Ref<Vector> u);
+  // ln r = ln ||xi/N0||_d at w (warm-started along the trajectory).
+  double log_r(const double* w);
+
+ private:
+  void measured_state(double t, const double* w);  // fills xi_, xi_hat_
+  double signal_time(const plant::MappedSignal& q, double t) const {
+    return q.source().piecewise_constant() ? t_segment_ : t;
+  }
+
+  const HomogeneousCoordinates& c_;
+  control::Controller& controller_;
+  const plant::MappedSignal& q2_;
+  const plant::MappedSignal& q1_;
+  std::vector<double> log_eps_;
+  math::HomogeneousNorm norm_;  // ||.||_d in xi (G = diag(lambda), P_T)
+  double N0_ = 1, S_ = 1, t_segment_ = 0, log_r_warm_;
+  Vector xi_, xi_hat_, u_, F_, q_;
+};
+
+}  // namespace ptsim::simulation

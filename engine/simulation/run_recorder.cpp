@@ -1,0 +1,85 @@
+#include "simulation/run_recorder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ptsim::simulation {
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}
+
+RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, Eigen::Index n,
+                         Eigen::Index m, const std::vector<double>& epsilons, double window_start)
+    : res_(result), times_(times), window_start_(window_start) {
+  res_.epsilons = epsilons;
+  res_.epsilon_settling_times.assign(epsilons.size(), kNaN);
+  candidate_.assign(epsilons.size(), kNaN);
+  const auto k = static_cast<Eigen::Index>(times_.size());
+  res_.t.resize(k);
+  res_.x.resize(n, k);
+  res_.x_measured.resize(n, k);
+  res_.u.resize(m, k);
+  res_.r.resize(k);
+}
+
+void RunRecorder::emit(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& x_measured,
+                       const Eigen::Ref<const Vector>& u, double r) {
+  const auto k = static_cast<Eigen::Index>(next_);
+  res_.t[k] = times_[next_];
+  res_.x.col(k) = x;
+  res_.x_measured.col(k) = x_measured;
+  res_.u.col(k) = u;
+  res_.r[k] = r;
+  record_state(res_.t[k], res_.x.col(k));
+  record_control(u);
+  ++next_;
+}
+
+void RunRecorder::record_state(double t, const Eigen::Ref<const Vector>& x) {
+  if (t >= window_start_) res_.final_residual = std::max(res_.final_residual, x.norm());
+}
+
+void RunRecorder::record_zero_state(double t) {
+  if (t >= window_start_) res_.final_residual = std::max(res_.final_residual, 0.0);
+}
+
+void RunRecorder::record_control(const Eigen::Ref<const Vector>& u) {
+  res_.max_abs_u = std::max(res_.max_abs_u, u.cwiseAbs().maxCoeff());
+}
+
+void RunRecorder::epsilon_crossing(std::size_t j, int direction, double t) {
+  if (direction < 0) candidate_[j] = t;
+  if (direction > 0) candidate_[j] = kNaN;
+}
+
+void RunRecorder::all_levels_reached(double t) {
+  for (double& c : candidate_)
+    if (std::isnan(c)) c = t;
+}
+
+void RunRecorder::finish(double r_end) {
+  if (next_ < times_.size()) {
+    const auto k = static_cast<Eigen::Index>(next_);
+    const Eigen::Index n = res_.x.rows(), m = res_.u.rows();
+    res_.t.conservativeResize(k);
+    res_.x.conservativeResize(n, k);
+    res_.x_measured.conservativeResize(n, k);
+    res_.u.conservativeResize(m, k);
+    res_.r.conservativeResize(k);
+  }
+  if (res_.status == RunStatus::solver_failure || res_.status == RunStatus::event_limit) return;
+  for (std::size_t j = 0; j < res_.epsilons.size(); ++j)
+    if (r_end <= res_.epsilons[j])
+      res_.epsilon_settling_times[j] = std::isnan(candidate_[j]) ? 0.0 : candidate_[j];
+}
+
+std::vector<double> uniform_sample_times(double period, double horizon) {
+  const auto count = static_cast<std::size_t>(std::floor(horizon / period + 1e-6)) + 1;
+  std::vector<double> times(count);
+  for (std::size_t k = 0; k < count; ++k)
+    times[k] = std::min(static_cast<double>(k) * period, horizon);
+  return times;
+}
+
+}  // namespace ptsim::simulation
