@@ -3,19 +3,29 @@
 
     /usr/bin/python3 tools/ptsim_plot.py IN [-o DIR] [--pdf]
 
-The kind of IN is detected from its content, not its name:
+The kind of IN is detected from its content, not its name (tools/ptsim_files.py reads it):
 
 * a ptsim run file (HDF5, root attribute format = "ptsim run file"; layout in
-  engine/io/run_file.hpp): for every run i that kept samples, DIR/<stem>_run<i>.png with the
-  state x_j(t) (and, for an input-delay run, the predictor y_j(t) dashed), the control u(t), ||x(t)||_2 on a log scale, r(t) = ||x/||x0|| ||_d on linear and
-  log scales and the run's statistics; the settling time is a vertical line when the run settled.
+  engine/io/run_file.hpp): for every run i that kept samples, DIR/<stem>_run<i>.png with
+    - the state x_j(t) (an input-delay run: the predictor y_j(t) too; measured values only when
+      the scenario has measurement noise and they differ from x) and the control u(t);
+    - ||x(t)||_2 and r(t) = ||x/||x0|| ||_d on a log scale, and r(t) on a linear scale;
+    - "near the arrival": ||x||_2, r and every |x_j| against t* - t on log-log axes, with
+      reference lines of slope lambda for each eigenvalue lambda of G_d (read from /design/Gd:
+      |x| ~ (t* - t)^lambda along the eigenvectors, r ~ (t* - t)^1), and u against t* - t on a
+      log axis, where its rotation is one fixed angle per decade. t* is the run's settling time
+      when it settled (the instant the state reaches the origin), else T. The time axis runs to
+      the right (t* - t decreasing);
+    - for a sampled-data run (scenario sampling.scheme explicit_hold or consistent), instead of
+      the log-log panel, ||x_k||/||x0|| at every sampling instant t_k = k h, the landing on the
+      origin marked;
+    - the run's statistics.
+  State and input names and units come from the file's attributes state_names, state_units,
+  input_names, input_units (of /design or of a /plant group), else x_1..x_n and u_1..u_m.
   With more than one run, also DIR/<stem>_summary.png: settling time, |t_s - T| and max |u| per
-  run against ||x0||_2 (log x-axis).
-* a ptsim sweep file (root attribute format = "ptsim sweep file"; layout in
-  engine/io/sweep_file.hpp): tools/sweep_plots.py draws the settling-time histograms and ECDFs
-  per cell, the final residual against the noise amplitude per controller and the per-cell
-  settled / not settled / failed counts (DIR/<stem>_settling_histograms.png, _settling_ecdf.png,
-  _residual_vs_noise.png, _failures.png).
+  run against ||x0||_2.
+* a ptsim sweep file (root attribute format = "ptsim sweep file"): tools/sweep_plots.py draws
+  its figures.
 * a Google Benchmark JSON file holding BM_SettlingAccuracyVsRtol/<k> benchmarks
   (build/bench/ptsim_bench --benchmark_filter=SettlingAccuracy --benchmark_format=json):
   DIR/<stem>_rtol.png with the settling-time and trajectory errors against rtol (log-log) and the
@@ -24,9 +34,15 @@ The kind of IN is detected from its content, not its name:
 <stem> is the file name of IN without its extension; DIR defaults to the directory of IN. With
 --pdf every figure is also written as a PDF. Each written file is printed on its own line.
 
-The script only reads and draws what the engine wrote: it computes no dynamics. Exact zeros on a
-log axis (x = 0 after arrival at the origin) are drawn on a floor line one decade below the
-smallest positive value, in a distinct colour, so that the arrival is visible.
+Log axes: exact zeros (x = 0 after the arrival) and values more than LOG_AXIS_DECADES = 20
+decades below the largest one (round-off after a sampled run's landing) are drawn on a grey
+floor line, so that the arrival is visible and the transient keeps its room. Markers: T is a
+dotted black line on top of the settling time's wide translucent red band (both stay visible
+when they coincide), exits from the origin are dashed purple; no state or input line uses these
+colours. Legends sit outside the axes; log-axis tick labels are decades only (tools/ptsim_files.py).
+
+The script only reads and draws what the engine wrote: it computes no dynamics (the eigenvalues
+of G_d are read from the file's design).
 
 Exit codes (those of ptsim): 0 success, 1 failure while plotting, 2 bad input (missing,
 unreadable or unrecognised file).
@@ -36,98 +52,27 @@ import argparse
 import json
 import math
 import os
-import re
 import sys
 
-EXIT_SUCCESS = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
+sys.dont_write_bytecode = True  # keep tools/ free of __pycache__
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import ptsim_files as pf  # noqa: E402  (readers, format checks, style)
+from ptsim_files import BadInput  # noqa: E402,F401  (re-exported for the tools' callers)
 
-RUN_FILE_FORMAT = "ptsim run file"
-RUN_FILE_VERSION = 1
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 BENCH_ACCURACY_PREFIX = "BM_SettlingAccuracyVsRtol/"
-DPI = 100
-ZERO_COLOUR = "tab:gray"
-SETTLING_COLOUR = "tab:red"
-
-
-class BadInput(Exception):
-    """The input cannot be plotted: missing, unreadable or of an unknown kind (exit code 2)."""
+# An output sample is "at" the sampling instant k h if it is within this fraction of h of it
+# (the output grid holds k h exactly when h is a multiple of the output period: rounding only).
+INSTANT_MATCH = 1e-9
 
 
 # --------------------------------------------------------------------------------------------
-# Input detection and reading
+# Reading
 # --------------------------------------------------------------------------------------------
-
-
-def detect_kind(path):
-    """Returns "run_file" or "benchmark_json"; raises BadInput otherwise."""
-    if not os.path.exists(path):
-        raise BadInput(f"{path}: no such file")
-    if not os.path.isfile(path):
-        raise BadInput(f"{path}: not a regular file")
-    try:
-        with open(path, "rb") as f:
-            head = f.read(8)
-    except OSError as e:
-        raise BadInput(f"{path}: cannot open: {e.strerror}") from e
-    if head == HDF5_SIGNATURE:
-        return "run_file"
-    if head.lstrip()[:1] in (b"{", b"["):
-        return "benchmark_json"
-    raise BadInput(f"{path}: unrecognised file: neither an HDF5 ptsim run file nor a Google "
-                   "Benchmark JSON file")
-
-
-def _decode(value):
-    if isinstance(value, bytes):
-        return value.decode("utf-8", "replace")
-    return value
-
-
-def _attr(attrs, name, default=None):
-    return _decode(attrs[name]) if name in attrs else default
 
 
 def read_run_file(path):
-    """Reads a ptsim run file into plain Python/numpy objects (see engine/io/run_file.hpp)."""
-    import h5py
-    import numpy as np
-
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise BadInput(f"{path}: cannot read as HDF5: {e}") from e
-    with f:
-        fmt = _attr(f.attrs, "format")
-        if fmt != RUN_FILE_FORMAT:
-            raise BadInput(f"{path}: an HDF5 file but not a ptsim run file (root attribute "
-                           f"format = {fmt!r}, expected {RUN_FILE_FORMAT!r})")
-        version = int(_attr(f.attrs, "format_version", -1))
-        if version != RUN_FILE_VERSION:
-            raise BadInput(f"{path}: ptsim run file format_version {version}; this script "
-                           f"reads version {RUN_FILE_VERSION}")
-        for group in ("scenario", "design", "runs"):
-            if group not in f:
-                raise BadInput(f"{path}: ptsim run file without /{group}")
-        yaml_text = _attr(f["scenario"].attrs, "yaml", "")
-        match = re.search(r"^name:\s*[\"']?([^\s\"'#]+)", yaml_text, re.MULTILINE)
-        data = {
-            "path": path,
-            "name": match.group(1) if match else os.path.splitext(os.path.basename(path))[0],
-            "T": float(_attr(f["design"].attrs, "T", float("nan"))),
-            "runs": [],
-        }
-        for key in sorted(f["runs"].keys(), key=int):
-            g = f["runs"][key]
-            run = {"index": int(key)}
-            for name, value in g.attrs.items():
-                run[name] = _decode(value)
-            for name in ("t", "x", "x_measured", "u", "r", "y"):
-                run[name] = np.asarray(g[name][()]) if name in g else None
-            data["runs"].append(run)
-    return data
+    """tools/ptsim_files.py's reader (kept here for the callers of this script)."""
+    return pf.read_run_file(path)
 
 
 def read_benchmark_json(path):
@@ -162,78 +107,93 @@ def read_benchmark_json(path):
 
 
 # --------------------------------------------------------------------------------------------
-# Drawing helpers
+# Labels and markers
 # --------------------------------------------------------------------------------------------
-
-
-def _finite(value):
-    try:
-        return value is not None and math.isfinite(float(value))
-    except (TypeError, ValueError):
-        return False
 
 
 def _fmt_vector(v):
     return "(" + ", ".join(f"{float(c):.6g}" for c in v) + ")"
 
 
-def semilogy_with_zeros(ax, t, y, label, colour):
-    """Plots y >= 0 on a log axis: positive values as a line, exact zeros on a floor line one
-    decade below the smallest positive value (marked and labelled), so that an arrival at the
-    origin is visible rather than silently dropped."""
-    import numpy as np
+def _math_name(name):
+    """x_1 -> $x_{1}$ (the default names); a name from the file is shown as written."""
+    head, sep, tail = name.partition("_")
+    if sep and tail.isdigit() and head in ("x", "u", "y"):
+        return f"${head}_{{{tail}}}$"
+    return name
 
-    y = np.asarray(y, dtype=float)
-    positive = np.where(y > 0, y, np.nan)
-    ax.semilogy(t, positive, color=colour, label=label, lw=1.2)
-    zeros = y == 0
-    if zeros.any():
-        smallest = np.nanmin(positive) if np.isfinite(positive).any() else 1.0
-        floor = max(10.0 ** (math.floor(math.log10(smallest)) - 1), 1e-300)
-        ax.semilogy(t, np.where(zeros, floor, np.nan), color=ZERO_COLOUR, lw=3,
-                    label=f"exactly 0 (drawn at {floor:.0e})")
-        ax.axhline(floor, color=ZERO_COLOUR, lw=0.5, ls=":")
+
+def state_label(data, j, prefix=""):
+    """"$x_{1}$" or "position q [m]" for state j (prefix: e.g. "measured ")."""
+    labels = data["labels"]
+    unit = labels["state_units"][j]
+    return prefix + _math_name(labels["state_names"][j]) + (f" [{unit}]" if unit else "")
+
+
+def input_label(data, j):
+    labels = data["labels"]
+    unit = labels["input_units"][j]
+    return _math_name(labels["input_names"][j]) + (f" [{unit}]" if unit else "")
+
+
+def arrival_instant(data, run):
+    """t*: the settling time when the run settled, else T (None if neither is finite)."""
+    if run.get("status") == "settled" and pf.finite(run.get("settling_time")):
+        return float(run["settling_time"]), "t_s"
+    if pf.finite(data["T"]):
+        return float(data["T"]), "T"
+    return None, None
 
 
 def mark_times(ax, run, T, label=True):
-    """Vertical lines: the prescribed time T (dotted) and the settling time (solid red) when the
-    run settled; every exit from the origin after an arrival (dashed purple)."""
-    if _finite(T):
-        ax.axvline(T, color="k", ls=":", lw=0.8, label=f"T = {T:g}" if label else None)
-    if run.get("status") == "settled" and _finite(run.get("settling_time")):
+    """Vertical lines: the settling time (a wide translucent band) under the prescribed time T
+    (dotted, on top), every exit from the origin (dashed)."""
+    if run.get("status") == "settled" and pf.finite(run.get("settling_time")):
         ts = float(run["settling_time"])
-        ax.axvline(ts, color=SETTLING_COLOUR, lw=1.2,
+        ax.axvline(ts, color=pf.SETTLING_COLOUR, lw=5, alpha=0.35, zorder=1,
                    label=f"settling time {ts:.12g}" if label else None)
+    if pf.finite(T):
+        ax.axvline(T, color=pf.T_COLOUR, ls=":", lw=1.2, zorder=5,
+                   label=f"T = {T:g}" if label else None)
     exits = run.get("exit_times")
     for k, te in enumerate([] if exits is None else list(exits)):
-        ax.axvline(float(te), color="tab:purple", ls="--", lw=0.8,
+        ax.axvline(float(te), color=pf.EXIT_COLOUR, ls="--", lw=0.8,
                    label="exit from 0" if (label and k == 0) else None)
 
 
 def run_title(data, run):
     status = run.get("status", "?")
     text = f"{data['name']} - run {run['index']}: x0 = {_fmt_vector(run.get('x0', []))}, {status}"
-    if status == "settled" and _finite(run.get("settling_time")):
+    if status == "settled" and pf.finite(run.get("settling_time")):
         text += f", settling time = {float(run['settling_time']):.12g}"
-        if _finite(run.get("settling_time_error_bound")):
+        if pf.finite(run.get("settling_time_error_bound")):
             text += f" (event bound {float(run['settling_time_error_bound']):.1e})"
-    elif _finite(run.get("final_residual")):
+    elif pf.finite(run.get("final_residual")):
         text += f", final residual = {float(run['final_residual']):.3e}"
     return text
 
 
-def save(fig, out_dir, stem, pdf):
-    """Writes fig as DIR/stem.png (and .pdf), prints the paths, closes fig."""
-    import matplotlib.pyplot as plt
+def has_noise(data):
+    """Whether the scenario measures x with noise (noise.kind other than none, or an
+    initial_offset): only then are measured values drawn."""
+    kind = pf.scenario_value(data["yaml"], "noise.kind")
+    offset = pf.scenario_value(data["yaml"], "noise.initial_offset")
+    return (kind is not None and kind != "none") or offset is not None
 
-    paths = [os.path.join(out_dir, stem + ".png")]
-    if pdf:
-        paths.append(os.path.join(out_dir, stem + ".pdf"))
-    for p in paths:
-        fig.savefig(p, dpi=DPI)
-        print(p)
-    plt.close(fig)
-    return paths
+
+def gd_eigenvalues(data):
+    """The distinct real parts of the eigenvalues of /design/Gd, ascending (empty without Gd)."""
+    import numpy as np
+
+    Gd = data["design"].get("Gd")
+    if Gd is None or Gd.ndim != 2 or Gd.shape[0] != Gd.shape[1] or not Gd.size:
+        return []
+    values = sorted(float(v) for v in np.linalg.eigvals(Gd).real)
+    distinct = []
+    for v in values:
+        if not distinct or abs(v - distinct[-1]) > 1e-9 * max(1.0, abs(v)):
+            distinct.append(v)
+    return distinct
 
 
 # --------------------------------------------------------------------------------------------
@@ -241,97 +201,221 @@ def save(fig, out_dir, stem, pdf):
 # --------------------------------------------------------------------------------------------
 
 
-def panel_state(ax, run, T):
+def panel_state(ax, data, run, T):
     x, xm, t = run["x"], run["x_measured"], run["t"]
+    measured = has_noise(data) and xm is not None and xm.shape == x.shape
     for j in range(x.shape[1]):
-        line, = ax.plot(t, x[:, j], lw=1.2, label=f"$x_{{{j + 1}}}$")
-        if xm is not None and xm.shape == x.shape and not (xm[:, j] == x[:, j]).all():
-            ax.plot(t, xm[:, j], lw=0.5, alpha=0.5, color=line.get_color(),
-                    label=f"measured $\\hat x_{{{j + 1}}}$")
+        colour, ls = pf.line_style(j)
+        ax.plot(t, x[:, j], lw=1.2, color=colour, ls=ls, label=state_label(data, j))
+        if measured and not (xm[:, j] == x[:, j]).all():
+            ax.plot(t, xm[:, j], lw=0.5, alpha=0.5, color=colour,
+                    label=state_label(data, j, "measured "))
         # An input-delay run also holds the predictor y (= x(t + tau) in the nominal loop).
         y = run.get("y")
         if y is not None and y.shape == x.shape:
-            ax.plot(t, y[:, j], lw=1.0, ls="--", color=line.get_color(),
-                    label=f"predictor $y_{{{j + 1}}}$")
+            ax.plot(t, y[:, j], lw=1.0, ls=(0, (1, 1)), color=colour,
+                    label="predictor of " + state_label(data, j))
     mark_times(ax, run, T)
     ax.set_title("state")
     ax.set_xlabel("t")
-    ax.set_ylabel("$x_j(t)$")
+    ax.set_ylabel("x(t)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    pf.legend_outside(ax)
 
 
-def panel_control(ax, run, T):
+def panel_control(ax, data, run, T):
     u, t = run["u"], run["t"]
     for j in range(u.shape[1]):
-        ax.plot(t, u[:, j], lw=1.0, label=f"$u_{{{j + 1}}}$")
+        colour, ls = pf.line_style(j)
+        ax.plot(t, u[:, j], lw=1.0, color=colour, ls=ls, label=input_label(data, j))
     mark_times(ax, run, T, label=False)
     ax.set_title("control")
     ax.set_xlabel("t")
-    ax.set_ylabel("$u(t)$")
+    ax.set_ylabel("u(t)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    pf.legend_outside(ax)
 
 
-def panel_norm_log(ax, run, T):
+def panel_norms_log(ax, run, T):
+    """||x(t)||_2 and r(t) on one log axis, against t."""
     import numpy as np
 
-    norm = np.linalg.norm(run["x"], axis=1)
-    semilogy_with_zeros(ax, run["t"], norm, "$\\Vert x(t)\\Vert _2$", "tab:blue")
+    norm = pf.row_norms(run["x"])
+    floor = pf.log_floor(np.concatenate([norm, run["r"]]))
+    pf.plot_log_with_floor(ax, run["t"], norm, floor, "$\\Vert x(t)\\Vert_2$", pf.NORM_COLOUR)
+    pf.plot_log_with_floor(ax, run["t"], run["r"], floor, "r(t)", pf.R_COLOUR, ls="--",
+                           zero_label=False)
+    ax.set_yscale("log")
     mark_times(ax, run, T, label=False)
-    ax.set_title("$\\Vert x(t)\\Vert _2$ (log scale)")
+    ax.set_title("$\\Vert x\\Vert_2$ and $r = \\Vert x/\\Vert x_0\\Vert\\,\\Vert_d$ (log scale)")
     ax.set_xlabel("t")
-    ax.set_ylabel("$\\Vert x(t)\\Vert _2$")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best")
+    ax.set_ylim(bottom=floor / 3)
+    pf.tidy_log_axis(ax, "y")
+    pf.legend_outside(ax)
 
 
 def panel_r_linear(ax, run, T):
-    ax.plot(run["t"], run["r"], color="tab:green", lw=1.2)
+    ax.plot(run["t"], run["r"], color=pf.R_COLOUR, lw=1.2, label="r(t)")
     mark_times(ax, run, T, label=False)
-    ax.set_title("$r(t) = \\Vert x/\\Vert x_0\\Vert \\Vert _d$ (linear)")
+    ax.set_title("$r(t)$ (linear scale)")
     ax.set_xlabel("t")
     ax.set_ylabel("r(t)")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
 
 
-def panel_r_log(ax, run, T):
-    semilogy_with_zeros(ax, run["t"], run["r"], "r(t)", "tab:green")
-    mark_times(ax, run, T, label=False)
-    ax.set_title("$r(t)$ (log scale)")
-    ax.set_xlabel("t")
-    ax.set_ylabel("r(t)")
+def _before_arrival(run, t_star):
+    """The samples with t < t*, and s = t* - t > 0 there."""
+    t = run["t"]
+    mask = t < t_star
+    return mask, t_star - t[mask]
+
+
+def _zero_note(ax, run, t_star, name):
+    """A legend entry naming the samples from t* on at which x is exactly 0 (they have no
+    t* - t > 0, so a log axis cannot show them)."""
+    import numpy as np
+
+    after = run["t"] >= t_star
+    zero = after & ~np.any(run["x"] != 0, axis=1)
+    if zero.any():
+        ax.plot([], [], " ", label=f"x = 0 exactly at {int(zero.sum())} of the "
+                f"{int(after.sum())} samples with t >= {name}")
+
+
+def panel_near_arrival(ax, data, run, t_star, name):
+    """||x||_2, r and every |x_j| against t* - t on log-log axes, with the slopes of G_d."""
+    import numpy as np
+
+    mask, s = _before_arrival(run, t_star)
+    x = run["x"][mask]
+    norm = pf.row_norms(x)
+    curves = [(norm, "$\\Vert x\\Vert_2$", pf.NORM_COLOUR, "-", 2.2),
+              (run["r"][mask], "r", pf.R_COLOUR, "--", 2.2)]
+    for j in range(x.shape[1]):
+        colour, ls = pf.line_style(j)
+        curves.append((np.abs(x[:, j]), "|" + state_label(data, j) + "|", colour, ls, 1.0))
+    every = np.concatenate([c[0] for c in curves]) if len(s) else np.zeros(0)
+    top = float(np.nanmax(every)) if every.size and np.isfinite(every).any() else 1.0
+    floor = pf.log_floor(every, top=top)
+    for y, label, colour, ls, lw in curves:
+        pf.plot_log_with_floor(ax, s, y, floor, label, colour, ls=ls, lw=lw,
+                               zero_label=label == curves[0][1])
+    # Reference slopes: c s^lambda through (s_max, 2 ||x(s_max)||_2), one per eigenvalue of G_d.
+    positive = (s > 0) & (norm > 0)
+    if positive.any():
+        s_ref = float(s[positive].max())
+        y_ref = 2.0 * float(norm[positive][np.argmax(s[positive])])
+        s_line = np.logspace(math.log10(max(float(s[positive].min()), floor)),
+                             math.log10(s_ref), 50)
+        for k, lam in enumerate(gd_eigenvalues(data)):
+            ax.plot(s_line, y_ref * (s_line / s_ref) ** lam, color=pf.ZERO_COLOUR,
+                    ls=pf.LINE_STYLES[1 + k % 3], lw=0.9,
+                    label=f"slope {lam:g} (eigenvalue of $G_d$)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    if len(s):
+        ax.set_xlim(float(s.max()) * 1.5, float(s[s > 0].min()) / 1.5)  # time runs to the right
+    ax.set_ylim(floor / 3, top * 10)
+    ax.set_title(f"near the arrival: magnitudes against {name} - t (log-log)")
+    ax.set_xlabel(f"{name} - t  ({name} = {t_star:.12g}; time runs to the right)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best")
+    pf.tidy_log_axis(ax, "x")
+    pf.tidy_log_axis(ax, "y")
+    _zero_note(ax, run, t_star, name)
+    pf.legend_outside(ax)
+
+
+def panel_control_near_arrival(ax, data, run, t_star, name):
+    """u against t* - t on a log axis: the rotation of u, one fixed angle per decade."""
+    mask, s = _before_arrival(run, t_star)
+    u = run["u"][mask]
+    for j in range(u.shape[1]):
+        colour, ls = pf.line_style(j)
+        ax.plot(s, u[:, j], lw=1.0, color=colour, ls=ls, marker=".", ms=2,
+                label=input_label(data, j))
+    ax.set_xscale("log")
+    if len(s):
+        ax.set_xlim(float(s.max()) * 1.5, float(s[s > 0].min()) / 1.5)
+    ax.set_title(f"control near the arrival, against log({name} - t)")
+    ax.set_xlabel(f"{name} - t  (log scale; time runs to the right)")
+    ax.set_ylabel("u")
+    ax.grid(alpha=0.3, which="both")
+    pf.tidy_log_axis(ax, "x")
+    pf.legend_outside(ax)
+
+
+def sampling_instants(run, period):
+    """(indices of the output samples at t_k = k h, t_k): the samples within INSTANT_MATCH h of
+    a multiple of h."""
+    import numpy as np
+
+    t = run["t"]
+    k = np.rint(t / period)
+    at = np.abs(t - k * period) <= INSTANT_MATCH * period
+    return np.flatnonzero(at), t[at]
+
+
+def panel_sampled_instants(ax, data, run, T):
+    """||x_k||/||x0||_2 at the sampling instants t_k = k h, the landing on the origin marked."""
+    import numpy as np
+
+    h = float(data["sampling"]["period"])
+    idx, tk = sampling_instants(run, h)
+    x0 = float(np.linalg.norm(np.asarray(run.get("x0", [np.nan]), dtype=float)))
+    rel = pf.row_norms(run["x"][idx]) / x0 if x0 > 0 else np.full(len(idx), np.nan)
+    floor = pf.log_floor(rel, top=max(1.0, float(np.nanmax(rel)) if len(rel) else 1.0))
+    shown = rel >= floor
+    ax.semilogy(tk[shown], rel[shown], "o", ms=3, color=pf.NORM_COLOUR,
+                label="$\\Vert x_k\\Vert_2/\\Vert x_0\\Vert_2$ at $t_k = k h$")
+    low = np.isfinite(rel) & ~shown
+    if low.any():
+        ax.semilogy(tk[low], np.full(low.sum(), floor), "v", ms=3, color=pf.ZERO_COLOUR,
+                    label=f"exactly 0 or < {floor:.0e} (drawn at {floor:.0e})")
+    zero = np.flatnonzero(rel == 0)
+    if len(zero):
+        t_land = float(tk[zero[0]])
+        ax.axvline(t_land, color=pf.SETTLING_COLOUR, lw=5, alpha=0.35, zorder=1,
+                   label=f"lands on 0 at t_k = {t_land:.12g} (k = {int(round(t_land / h))})")
+    if pf.finite(T):
+        ax.axvline(T, color=pf.T_COLOUR, ls=":", lw=1.2, zorder=5, label=f"T = {T:g}")
+    ax.set_title(f"sampled-data run: the state at each sampling instant (h = {h:g})")
+    ax.set_xlabel("t")
+    ax.set_ylim(floor / 3, max(1.0, float(np.nanmax(rel)) if len(rel) else 1.0) * 3)
+    ax.grid(alpha=0.3, which="both")
+    pf.tidy_log_axis(ax, "y")
+    pf.legend_outside(ax)
 
 
 def panel_statistics(ax, run, T):
-    """The run's attributes as text."""
+    """The run's attributes as text, in two columns."""
 
     def num(name, fmt):
         value = run.get(name)
-        return format(float(value), fmt) if _finite(value) else "-"
+        return format(float(value), fmt) if pf.finite(value) else "-"
 
     def arr(name, fmt=".9g"):
         values = run.get(name)
         if values is None or len(values) == 0:
             return "none"
-        return ", ".join(format(float(v), fmt) if _finite(v) else "NaN" for v in values)
+        return ", ".join(format(float(v), fmt) if pf.finite(v) else "NaN" for v in values)
 
     eps = run.get("epsilons")
     eps_lines = []
     if eps is not None:
         for e, te in zip(eps, run.get("epsilon_settling_times", [])):
             eps_lines.append(f"  r <= {float(e):.0e} from t = "
-                             f"{format(float(te), '.9g') if _finite(te) else 'never'}")
-    lines = [
+                             f"{format(float(te), '.9g') if pf.finite(te) else 'never'}")
+    left = [
         f"status: {run.get('status', '?')}",
         f"prescribed time T: {T:g}",
         f"settling time: {num('settling_time', '.12g')}",
         f"  event error bound: {num('settling_time_error_bound', '.1e')}",
         f"arrival times: {arr('arrival_times')}",
         f"exit times: {arr('exit_times')}",
+    ]
+    right = [
         "epsilon-settling times:",
         *eps_lines,
         f"final residual: {num('final_residual', '.3e')}",
@@ -341,25 +425,37 @@ def panel_statistics(ax, run, T):
         f"{run.get('reinitializations', '-')}",
     ]
     if run.get("message"):
-        lines.append(f"message: {run['message']}")
+        left.append(f"message: {run['message']}")
     ax.axis("off")
-    ax.text(0.0, 1.0, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=8,
-            transform=ax.transAxes, wrap=True)
+    for x, lines in ((0.0, left), (0.5, right)):
+        ax.text(x, 1.0, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=8,
+                transform=ax.transAxes)
 
 
 def figure_run(data, run):
     import matplotlib.pyplot as plt
 
     T = data["T"]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 10), constrained_layout=True)
-    panel_state(axes[0, 0], run, T)
-    panel_control(axes[0, 1], run, T)
-    panel_norm_log(axes[1, 0], run, T)
-    panel_r_linear(axes[1, 1], run, T)
-    panel_r_log(axes[2, 0], run, T)
-    panel_statistics(axes[2, 1], run, T)
-    for ax in axes.flat[:5]:
-        ax.set_xlim(run["t"][0], run["t"][-1])
+    fig = plt.figure(figsize=(15, 15), constrained_layout=True)
+    grid = fig.add_gridspec(4, 2, height_ratios=[1, 1, 1.25, 0.45])
+    axes = {name: fig.add_subplot(grid[r, c]) for name, (r, c) in
+            (("state", (0, 0)), ("control", (0, 1)), ("norms", (1, 0)), ("r", (1, 1)),
+             ("near", (2, 0)), ("u_near", (2, 1)))}
+    panel_state(axes["state"], data, run, T)
+    panel_control(axes["control"], data, run, T)
+    panel_norms_log(axes["norms"], run, T)
+    panel_r_linear(axes["r"], run, T)
+    for name in ("state", "control", "norms", "r"):
+        axes[name].set_xlim(run["t"][0], run["t"][-1])
+    t_star, star_name = arrival_instant(data, run)
+    if data["sampling"] is not None:
+        panel_sampled_instants(axes["near"], data, run, T)
+        axes["near"].set_xlim(run["t"][0], run["t"][-1])
+    elif t_star is not None:
+        panel_near_arrival(axes["near"], data, run, t_star, star_name)
+    if t_star is not None:
+        panel_control_near_arrival(axes["u_near"], data, run, t_star, star_name)
+    panel_statistics(fig.add_subplot(grid[3, :]), run, T)
     fig.suptitle(run_title(data, run), fontsize=10)
     return fig
 
@@ -372,53 +468,62 @@ def figure_summary(data):
     T = data["T"]
     runs = data["runs"]
     norm0 = np.array([float(np.linalg.norm(r.get("x0", [np.nan]))) for r in runs])
-    settled = np.array([r.get("status") == "settled" and _finite(r.get("settling_time"))
+    settled = np.array([r.get("status") == "settled" and pf.finite(r.get("settling_time"))
                         for r in runs])
     ts = np.array([float(r["settling_time"]) if s else np.nan for r, s in zip(runs, settled)])
     bound = np.array([float(r.get("settling_time_error_bound", np.nan)) if s else np.nan
                       for r, s in zip(runs, settled)])
     umax = np.array([float(r.get("max_abs_u", np.nan)) for r in runs])
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.5), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), constrained_layout=True)
     ax = axes[0]
-    ax.semilogx(norm0[settled], ts[settled], "o", color=SETTLING_COLOUR, label="settled")
+    ax.semilogx(norm0[settled], ts[settled], "o", color=pf.LINE_COLOURS[0], label="settled")
     if (~settled).any():
-        ax.semilogx(norm0[~settled], np.full((~settled).sum(), T if _finite(T) else 1.0), "x",
+        ax.semilogx(norm0[~settled], np.full((~settled).sum(), T if pf.finite(T) else 1.0), "x",
                     color="k", ms=9, label="not settled (drawn at T)")
-    if _finite(T):
-        ax.axhline(T, color="k", ls=":", lw=0.8, label=f"T = {T:g}")
+    if pf.finite(T):
+        ax.axhline(T, color=pf.T_COLOUR, ls=":", lw=1.0, label=f"T = {T:g}")
     ax.set_title("settling time per run")
     ax.set_xlabel("$\\Vert x_0\\Vert _2$")
     ax.set_ylabel("settling time")
     ax.ticklabel_format(axis="y", useOffset=False)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    pf.tidy_log_axis(ax, "x")
+    pf.legend_outside(ax)
 
     ax = axes[1]
     err = np.abs(ts - T)
     shown = settled & (err > 0)
     if shown.any():
-        ax.loglog(norm0[shown], err[shown], "o", color=SETTLING_COLOUR, label="$|t_s - T|$")
+        ax.loglog(norm0[shown], err[shown], "o", color=pf.LINE_COLOURS[0], label="$|t_s - T|$")
     exact = settled & (err == 0)
     if exact.any():
-        ax.loglog(norm0[exact], np.full(exact.sum(), 1e-16), "v", color=ZERO_COLOUR,
+        ax.loglog(norm0[exact], np.full(exact.sum(), 1e-16), "v", color=pf.ZERO_COLOUR,
                   label="$t_s = T$ exactly (drawn at 1e-16)")
     b = settled & (bound > 0)
     if b.any():
         ax.loglog(norm0[b], bound[b], "_", color="k", ms=12, label="event error bound")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_title("$|t_s - T|$ per run")
     ax.set_xlabel("$\\Vert x_0\\Vert _2$")
     ax.set_ylabel("$|t_s - T|$")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    pf.tidy_log_axis(ax, "x")
+    pf.tidy_log_axis(ax, "y")
+    pf.legend_outside(ax)
 
     ax = axes[2]
     ok = umax > 0
-    ax.loglog(norm0[ok], umax[ok], "s", color="tab:blue")
+    ax.loglog(norm0[ok], umax[ok], "s", color=pf.LINE_COLOURS[0])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_title("max |u| per run")
     ax.set_xlabel("$\\Vert x_0\\Vert _2$")
     ax.set_ylabel("max |u(t)|")
     ax.grid(alpha=0.3, which="both")
+    pf.tidy_log_axis(ax, "x")
+    pf.tidy_log_axis(ax, "y")
 
     n_settled = int(settled.sum())
     fig.suptitle(f"{data['name']}: {len(runs)} runs, {n_settled} settled", fontsize=10)
@@ -426,7 +531,7 @@ def figure_summary(data):
 
 
 def plot_run_file(path, out_dir, pdf):
-    data = read_run_file(path)
+    data = pf.read_run_file(path)
     stem = os.path.splitext(os.path.basename(path))[0]
     written = []
     if not data["runs"]:
@@ -436,12 +541,12 @@ def plot_run_file(path, out_dir, pdf):
         if run["t"] is None or len(run["t"]) == 0:
             without_samples.append(str(run["index"]))
             continue
-        written += save(figure_run(data, run), out_dir, f"{stem}_run{run['index']}", pdf)
+        written += pf.save(figure_run(data, run), out_dir, f"{stem}_run{run['index']}", pdf)
     if without_samples:
         print(f"{path}: {len(without_samples)} run(s) without samples (keep_samples: false), "
               f"no time-series figure: {' '.join(without_samples)}", file=sys.stderr)
     if len(data["runs"]) > 1:
-        written += save(figure_summary(data), out_dir, f"{stem}_summary", pdf)
+        written += pf.save(figure_summary(data), out_dir, f"{stem}_summary", pdf)
     return written
 
 
@@ -466,7 +571,7 @@ def panel_rtol_accuracy(ax, rows):
         y = _column(rows, key)
         ax.loglog(rtol[y > 0], y[y > 0], marker + "-", label=label)
         if (y == 0).any():
-            ax.loglog(rtol[y == 0], np.full((y == 0).sum(), 1e-17), "v", color=ZERO_COLOUR,
+            ax.loglog(rtol[y == 0], np.full((y == 0).sum(), 1e-17), "v", color=pf.ZERO_COLOUR,
                       label=f"{key} = 0 (drawn at 1e-17)")
     ax.loglog(rtol, rtol, "k:", lw=0.8, label="error = rtol")
     ax.set_title("accuracy against rtol")
@@ -514,7 +619,7 @@ def figure_benchmark(bench):
 def plot_benchmark_json(path, out_dir, pdf):
     bench = read_benchmark_json(path)
     stem = os.path.splitext(os.path.basename(path))[0]
-    return save(figure_benchmark(bench), out_dir, f"{stem}_rtol", pdf)
+    return pf.save(figure_benchmark(bench), out_dir, f"{stem}_rtol", pdf)
 
 
 # --------------------------------------------------------------------------------------------
@@ -523,9 +628,9 @@ def plot_benchmark_json(path, out_dir, pdf):
 def parse_args(argv):
     parser = argparse.ArgumentParser(
         prog="ptsim_plot.py",
-        description="Plot a ptsim HDF5 run file (one PNG per run, a summary for several runs) "
-                    "or a Google Benchmark JSON file of BM_SettlingAccuracyVsRtol.")
-    parser.add_argument("input", metavar="IN", help="run file (.h5) or benchmark JSON file")
+        description="Plot a ptsim HDF5 run file (one PNG per run, a summary for several runs), "
+                    "a sweep file, or a Google Benchmark JSON file of BM_SettlingAccuracyVsRtol.")
+    parser.add_argument("input", metavar="IN", help="run or sweep file (.h5), or benchmark JSON")
     parser.add_argument("-o", "--output-dir", metavar="DIR",
                         help="directory for the figures (created; default: the directory of IN)")
     parser.add_argument("--pdf", action="store_true", help="also write every figure as PDF")
@@ -538,41 +643,35 @@ def main(argv):
     except SystemExit as e:  # argparse: 0 for --help, 2 for usage errors
         return int(e.code or 0)
     try:
-        kind = detect_kind(args.input)
+        try:
+            import matplotlib
+            matplotlib.use("Agg")
+            import numpy  # noqa: F401
+            import h5py  # noqa: F401
+        except ImportError as e:
+            print(f"ptsim_plot.py: {e}: run with /usr/bin/python3 (numpy, h5py, matplotlib)",
+                  file=sys.stderr)
+            return pf.EXIT_FAILURE
+        kind = pf.file_kind(args.input)
         out_dir = args.output_dir or os.path.dirname(os.path.abspath(args.input))
         try:
             os.makedirs(out_dir, exist_ok=True)
         except OSError as e:
             raise BadInput(f"{out_dir}: cannot create the output directory: {e.strerror}") from e
-        try:
-            import matplotlib
-            matplotlib.use("Agg")
-            import numpy  # noqa: F401
-            if kind == "run_file":
-                import h5py  # noqa: F401
-        except ImportError as e:
-            print(f"ptsim_plot.py: {e}: run with /usr/bin/python3 (numpy, h5py, matplotlib)",
-                  file=sys.stderr)
-            return EXIT_FAILURE
-        if kind == "run_file":
-            sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        if kind == "sweep_file":
             import sweep_plots  # tools/sweep_plots.py: the figures of a `ptsim sweep` file
-            if sweep_plots.is_sweep_file(args.input):
-                try:
-                    sweep_plots.plot_sweep(args.input, out_dir, pdf=args.pdf)
-                except sweep_plots.BadSweepFile as e:
-                    raise BadInput(str(e)) from e
-            else:
-                plot_run_file(args.input, out_dir, args.pdf)
+            sweep_plots.plot_sweep(args.input, out_dir, pdf=args.pdf)
+        elif kind == "run_file":
+            plot_run_file(args.input, out_dir, args.pdf)
         else:
             plot_benchmark_json(args.input, out_dir, args.pdf)
     except BadInput as e:
         print(f"ptsim_plot.py: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return pf.EXIT_BAD_INPUT
     except Exception as e:  # pylint: disable=broad-except
         print(f"ptsim_plot.py: {args.input}: failed: {type(e).__name__}: {e}", file=sys.stderr)
-        return EXIT_FAILURE
-    return EXIT_SUCCESS
+        return pf.EXIT_FAILURE
+    return pf.EXIT_SUCCESS
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ the numbers.
     /usr/bin/python3 tools/results_table.py --data DIR --figures DIR --out README.md [--smoke]
 
 DIR holds the run files <scenario>.h5 written by `ptsim run` (tools/make_results does all of
-this). The script only reads the HDF5 files (tools/ptsim_plot.py's reader) and compares numbers;
+this). The script only reads the HDF5 files (tools/ptsim_files.py's readers) and compares numbers;
 it computes no dynamics. Exit code 0 if every claim could be evaluated, 1 if some run file was
 missing or unreadable (the README is still written, with those claims "not evaluated").
 """
@@ -20,7 +20,7 @@ import numpy as np
 
 sys.dont_write_bytecode = True  # keep tools/ free of __pycache__
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import ptsim_plot  # noqa: E402  (the run-file reader)
+import ptsim_files  # noqa: E402  (the run-file and sweep-file readers)
 
 # Tolerances of the verdicts. The paper's simulation is sampled (h = 0.01) and observes settling
 # at 1.01 "up to the sampling period"; ours is continuous-time with the default rtol = 1e-12, so a much
@@ -51,8 +51,8 @@ class Results:
         if scenario not in self.cache:
             path = os.path.join(self.data_dir, scenario + ".h5")
             try:
-                self.cache[scenario] = ptsim_plot.read_run_file(path)
-            except ptsim_plot.BadInput as e:
+                self.cache[scenario] = ptsim_files.read_run_file(path)
+            except ptsim_files.BadInput as e:
                 self.cache[scenario] = None
                 self.missing.append(f"{scenario}: {e}")
         if self.cache[scenario] is None:
@@ -62,8 +62,8 @@ class Results:
     def sweep(self):
         """The robustness study's sweep file: robustness_study.h5, else the smoke version.
         Returns (scenario name, cells, runs) with cells[c] = dict(controller, noise, disturbance,
-        settled, not_settled, failed) and runs = dict of numpy columns (cell, rel_residual,
-        status), rel_residual = final_residual / ||x0||_2."""
+        settled, not_settled, failed) and runs = dict of numpy columns (cell, status,
+        completed = settled or not settled, rel_residual = final_residual / ||x0||_2)."""
         if "sweep" not in self.cache:
             self.cache["sweep"] = None
             for name in ("robustness_study", "robustness_study_smoke"):
@@ -72,7 +72,7 @@ class Results:
                     continue
                 try:
                     self.cache["sweep"] = read_study(path, name)
-                except (OSError, KeyError, ValueError) as e:
+                except (ptsim_files.BadInput, OSError, KeyError, ValueError) as e:
                     self.missing.append(f"{name}: {e}")
                 break
             else:
@@ -113,28 +113,20 @@ class Results:
 
 
 def read_study(path, name):
-    import h5py
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("format") not in ("ptsim sweep file", b"ptsim sweep file"):
-            raise ValueError(f"{path}: not a ptsim sweep file")
-        c = f["cells"]
-        st = c["statistics"]
-
-        def text(v):
-            return v.decode() if isinstance(v, bytes) else str(v)
-        cells = []
-        for i in range(int(c.attrs["cells"])):
-            cells.append(dict(controller=text(c["controller"][i]),
-                              noise=float(c["noise_amplitude"][i]),
-                              disturbance=float(c["disturbance_amplitude"][i]),
-                              settled=int(st["settled"][i]), not_settled=int(st["not_settled"][i]),
-                              failed=int(st["failed"][i])))
-        r = f["runs"][: int(f["runs"].attrs["rows_written"])]
-        x0 = np.linalg.norm(np.asarray(r["x0"], dtype=float).reshape(len(r), -1), axis=1)
-        runs = dict(cell=np.asarray(r["cell"], dtype=int), status=np.asarray(r["status"]),
-                    rel_residual=np.asarray(r["final_residual"], dtype=float) / x0)
-        complete = int(st.attrs.get("complete", 0))
-    return name, cells, runs, complete
+    """The robustness study's cells and runs from its sweep file (tools/ptsim_files.py)."""
+    data = ptsim_files.read_sweep(path)
+    st, values = data["stats"], data["values"]
+    cells = [dict(controller=values["controller"][i],
+                  noise=float(values["noise_amplitude"][i]),
+                  disturbance=float(values["disturbance_amplitude"][i]),
+                  settled=int(st["settled"][i]), not_settled=int(st["not_settled"][i]),
+                  failed=int(st["failed"][i]))
+             for i in range(data["cells"])]
+    r, code = data["runs"], data["status"]
+    runs = dict(cell=r["cell"], status=r["status"],
+                completed=np.isin(r["status"], (code["settled"], code["not_settled"])),
+                rel_residual=r["final_residual"] / np.linalg.norm(r["x0"], axis=1))
+    return name, cells, runs, bool(data["statistics_complete"])
 
 
 def finite(v):
@@ -380,7 +372,7 @@ def claim_study_noise(res):
         med, p95 = {}, {}
         for ctrl in ("ct", "tv"):
             i = study_cell(cells, ctrl, q, 0.0)
-            sel = (runs["cell"] == i) & (runs["status"] <= 1)  # settled or not settled
+            sel = (runs["cell"] == i) & runs["completed"]  # settled or not settled
             rel = runs["rel_residual"][sel]
             med[ctrl] = float(np.median(rel)) if sel.any() else float("nan")
             p95[ctrl] = float(np.quantile(rel, 0.95)) if sel.any() else float("nan")
@@ -466,9 +458,9 @@ def provenance(res):
         try:
             with h5py.File(path, "r") as f:
                 a = f["scenario"].attrs
-                versions.add((ptsim_plot._decode(a.get("engine_version", "?")),
-                              ptsim_plot._decode(a.get("git_revision", "?"))))
-                created.append(ptsim_plot._decode(a.get("created_utc", "")))
+                versions.add((ptsim_files.decode(a.get("engine_version", "?")),
+                              ptsim_files.decode(a.get("git_revision", "?"))))
+                created.append(ptsim_files.decode(a.get("created_utc", "")))
         except (OSError, KeyError):
             continue
     text = ", ".join(f"ptsim {v} (git {r})" for v, r in sorted(versions)) or "unknown engine"
@@ -534,7 +526,7 @@ def study_section(res):
                 "scenarios/robustness_study.yaml` (tools/make_results does).", ""]
     rows = []
     for i, c in enumerate(cells):
-        sel = (runs["cell"] == i) & (runs["status"] <= 1)
+        sel = (runs["cell"] == i) & runs["completed"]
         rel = runs["rel_residual"][sel]
         q = (lambda p: g(float(np.quantile(rel, p)), 3)) if rel.size else (lambda p: "-")
         rows.append(f"| {c['controller']} | {c['noise']:g} | {c['disturbance']:g} | "

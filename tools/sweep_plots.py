@@ -36,9 +36,9 @@ attribute, else the file stem). With --pdf every figure is also written as a PDF
 is printed on its own line.
 
 An interrupted sweep may have no /cells/statistics: the counts, histograms and quantiles are then
-computed here from /runs with the definitions of engine/sweep/statistics.hpp (histogram on
-[0, horizon] with the scenario's histogram_bins, numpy's default "linear" quantiles), and every
-figure says so. Apart from that the script only reads and counts: no dynamics in Python.
+computed from /runs with the definitions of engine/sweep/statistics.hpp (tools/ptsim_files.py:
+histogram on [0, horizon] with the scenario's histogram_bins, else the engine's default 50,
+numpy's default "linear" quantiles), and every figure says so. Apart from that the script only reads and counts: no dynamics in Python.
 
 Exit codes (those of ptsim): 0 success, 1 failure while plotting, 2 bad input (missing,
 unreadable, not a sweep file).
@@ -47,28 +47,16 @@ unreadable, not a sweep file).
 import argparse
 import math
 import os
-import re
 import sys
 
 sys.dont_write_bytecode = True  # keep tools/ free of __pycache__
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-# One HDF5 reader helper and one figure writer for both tools.
-from ptsim_plot import DPI, HDF5_SIGNATURE, _attr, _decode, save  # noqa: E402
+import ptsim_files as pf  # noqa: E402  (the sweep-file reader, format checks, style)
 
-EXIT_SUCCESS = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
-
-SWEEP_FILE_FORMAT = "ptsim sweep file"
-SWEEP_FILE_VERSION = 2
 MAX_PANELS = 16           # panels per figure (histograms, ECDF)
 MAX_CELLS_ONE_PANEL = 16  # histograms: one panel per cell up to this many cells
 MAX_ECDF_LINES = 8        # ECDF: a single panel up to this many cells (and lines per panel)
 MAX_GROUP_LINES = 8       # cells grouped into panels by an axis of at most this many values
-DEFAULT_BINS = 40
-DEFAULT_QUANTILE_LEVELS = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
-ZERO_COLOUR = "tab:gray"
-STATUS_SETTLED, STATUS_NOT_SETTLED, STATUS_SOLVER_FAILURE, STATUS_EVENT_LIMIT = 0, 1, 2, 3
 COUNT_COLOURS = {"settled": "tab:green", "not settled": "tab:orange", "failed": "tab:red",
                  "missing": "0.85"}
 
@@ -83,189 +71,6 @@ AXIS_LABELS = {
     "disturbance_frequency": "dist freq",
     "noise_amplitude": "noise",
 }
-STRING_AXES = ("controller", "sampling_scheme")
-STAT_DATASETS = ("runs", "settled", "not_settled", "failed", "count", "histogram",
-                 "histogram_edges", "quantiles", "final_residual_quantiles")
-
-
-class BadSweepFile(Exception):
-    """The input is missing, unreadable or not a ptsim sweep file (exit code 2)."""
-
-
-# --------------------------------------------------------------------------------------------
-# Reading
-# --------------------------------------------------------------------------------------------
-
-
-def is_sweep_file(path):
-    """True iff path is an HDF5 file whose root attribute format is "ptsim sweep file"."""
-    try:
-        with open(path, "rb") as f:
-            if f.read(8) != HDF5_SIGNATURE:
-                return False
-    except OSError:
-        return False
-    try:
-        import h5py
-        with h5py.File(path, "r") as f:
-            return _attr(f.attrs, "format") == SWEEP_FILE_FORMAT
-    except Exception:  # pylint: disable=broad-except
-        return False
-
-
-def _scenario_value(yaml_text, pattern):
-    match = re.search(pattern, yaml_text, re.MULTILINE)
-    return match.group(1) if match else None
-
-
-def read_sweep(path):
-    """Reads a sweep file into plain Python/numpy objects. The per-cell statistics come from
-    /cells/statistics when present (data["statistics_source"] = "file"), else are computed from
-    /runs ("runs")."""
-    import h5py
-    import numpy as np
-
-    if not os.path.exists(path):
-        raise BadSweepFile(f"{path}: no such file")
-    if not os.path.isfile(path):
-        raise BadSweepFile(f"{path}: not a regular file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise BadSweepFile(f"{path}: cannot read as HDF5: {e}") from e
-    with f:
-        fmt = _attr(f.attrs, "format")
-        if fmt != SWEEP_FILE_FORMAT:
-            raise BadSweepFile(f"{path}: not a ptsim sweep file (root attribute format = "
-                               f"{fmt!r}, expected {SWEEP_FILE_FORMAT!r})")
-        version = int(_attr(f.attrs, "format_version", -1))
-        if version != SWEEP_FILE_VERSION:
-            raise BadSweepFile(f"{path}: ptsim sweep file format_version {version}; this "
-                               f"script reads version {SWEEP_FILE_VERSION}")
-        for group in ("cells", "runs"):
-            if group not in f:
-                raise BadSweepFile(f"{path}: ptsim sweep file without /{group}")
-        yaml_text = _attr(f["scenario"].attrs, "yaml", "") if "scenario" in f else ""
-        stem = os.path.splitext(os.path.basename(path))[0]
-        name = _scenario_value(yaml_text, r"^name:\s*[\"']?([^\s\"'#]+)") or stem
-        horizon = _scenario_value(yaml_text, r"^horizon:\s*([-+0-9.eE]+)")
-        bins = _scenario_value(yaml_text, r"^\s+histogram_bins:\s*([0-9]+)")
-
-        cells = f["cells"]
-        values = {}
-        for axis in AXIS_LABELS:
-            if axis in cells:
-                raw = cells[axis][()]
-                if axis in STRING_AXES:
-                    values[axis] = [str(_decode(v)) for v in raw]
-                else:
-                    values[axis] = np.asarray(raw, dtype=float).reshape(-1)
-        n_cells = int(_attr(cells.attrs, "cells", 0) or 0)
-        if n_cells <= 0:
-            n_cells = max([len(v) for v in values.values()] + [1])
-        for axis, v in values.items():
-            if len(v) != n_cells:
-                raise BadSweepFile(f"{path}: /cells/{axis} has {len(v)} rows, expected "
-                                   f"{n_cells} (attribute cells)")
-        axes = [str(_decode(a)) for a in _attr(cells.attrs, "axes", [])]
-        sizes = [int(s) for s in _attr(cells.attrs, "axis_sizes", [])]
-        if len(sizes) != len(axes):
-            sizes = [len(set(values[a])) if a in values else 1 for a in axes]
-        varying = [a for a, s in zip(axes, sizes) if s > 1 and a in values]
-
-        runs_ds = f["runs"]
-        rows = int(_attr(runs_ds.attrs, "rows_written", runs_ds.shape[0]))
-        rows = max(0, min(rows, runs_ds.shape[0]))
-        names = runs_ds.dtype.names or ()
-        missing = [k for k in ("index", "cell", "status", "settling_time", "final_residual")
-                   if k not in names]
-        if missing:
-            raise BadSweepFile(f"{path}: /runs lacks the field(s) {', '.join(missing)}")
-        table = runs_ds[:rows] if rows > 0 else np.zeros(0, dtype=runs_ds.dtype)
-        table = table[np.argsort(table["index"], kind="stable")]
-        runs = {k: np.asarray(table[k]) for k in ("index", "cell", "status", "settling_time",
-                                                   "final_residual")}
-        runs["cell"] = runs["cell"].astype(np.int64)
-        runs["status"] = runs["status"].astype(np.int64)
-        runs["settling_time"] = runs["settling_time"].astype(float)
-        runs["final_residual"] = runs["final_residual"].astype(float)
-
-        stats, stats_complete, levels = None, None, list(DEFAULT_QUANTILE_LEVELS)
-        if "statistics" in cells:
-            g = cells["statistics"]
-            if all(k in g for k in STAT_DATASETS):
-                stats = {k: np.asarray(g[k][()]) for k in STAT_DATASETS}
-                levels = [float(q) for q in _attr(g.attrs, "quantile_levels", levels)]
-                stats_complete = bool(int(_attr(g.attrs, "complete", 1)))
-                if (len(stats["runs"]) != n_cells
-                        or stats["final_residual_quantiles"].shape != (n_cells, len(levels))):
-                    raise BadSweepFile(f"{path}: /cells/statistics shapes disagree with "
-                                       f"{n_cells} cells and {len(levels)} quantile levels")
-
-        data = {
-            "path": path,
-            "stem": stem,
-            "name": name,
-            "cells": n_cells,
-            "runs_per_cell": int(_attr(cells.attrs, "runs_per_cell", 0) or 0),
-            "total_runs": int(_attr(cells.attrs, "total_runs", 0) or 0),
-            "axes": axes,
-            "varying": varying,
-            "values": values,
-            "runs": runs,
-            "horizon": float(horizon) if horizon is not None else None,
-            "bins": int(bins) if bins is not None else DEFAULT_BINS,
-            "quantile_levels": levels,
-            "statistics_complete": stats_complete,
-        }
-    bad_cells = runs["cell"][(runs["cell"] < 0) | (runs["cell"] >= n_cells)]
-    if len(bad_cells):
-        raise BadSweepFile(f"{path}: /runs has a row of cell {int(bad_cells[0])} >= {n_cells}")
-    if stats is not None:
-        data["statistics_source"] = "file"
-        data["stats"] = stats
-    else:
-        data["statistics_source"] = "runs"
-        data["stats"] = statistics_from_runs(data)
-    return data
-
-
-def statistics_from_runs(data):
-    """The per-cell statistics of engine/sweep/statistics.hpp, from the /runs table: for an
-    interrupted sweep without /cells/statistics."""
-    import numpy as np
-
-    C, runs, levels = data["cells"], data["runs"], data["quantile_levels"]
-    ts = runs["settling_time"]
-    settled_times = ts[(runs["status"] == STATUS_SETTLED) & np.isfinite(ts)]
-    horizon = data["horizon"]
-    if horizon is None or not horizon > 0:
-        horizon = float(settled_times.max()) * 1.05 if len(settled_times) else 1.0
-    bins = max(1, data["bins"])
-    edges = horizon * np.arange(bins + 1) / bins
-    out = {k: np.zeros(C, dtype=np.int64) for k in ("runs", "settled", "not_settled", "failed",
-                                                       "count")}
-    out["histogram"] = np.zeros((C, bins), dtype=np.int64)
-    out["histogram_edges"] = edges
-    out["quantiles"] = np.full((C, len(levels)), np.nan)
-    out["final_residual_quantiles"] = np.full((C, len(levels)), np.nan)
-    for c in range(C):
-        m = runs["cell"] == c
-        status = runs["status"][m]
-        out["runs"][c] = m.sum()
-        out["settled"][c] = (status == STATUS_SETTLED).sum()
-        out["not_settled"][c] = (status == STATUS_NOT_SETTLED).sum()
-        out["failed"][c] = np.isin(status, (STATUS_SOLVER_FAILURE, STATUS_EVENT_LIMIT)).sum()
-        t = ts[m][(status == STATUS_SETTLED) & np.isfinite(ts[m])]
-        out["count"][c] = len(t)
-        if len(t):
-            out["quantiles"][c] = np.quantile(t, levels)
-            out["histogram"][c] = np.histogram(t, bins=bins, range=(0.0, horizon))[0]
-        r = runs["final_residual"][m]
-        r = r[np.isin(status, (STATUS_SETTLED, STATUS_NOT_SETTLED)) & np.isfinite(r)]
-        if len(r):
-            out["final_residual_quantiles"][c] = np.quantile(r, levels)
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -274,7 +79,7 @@ def statistics_from_runs(data):
 
 
 def _fmt_value(axis, v):
-    if axis in STRING_AXES:
+    if axis in pf.STRING_AXES:
         return str(v)
     v = float(v)
     if not math.isfinite(v):
@@ -314,7 +119,7 @@ def median_settling_time(data, c):
 def _settled_times(data, c):
     import numpy as np
     runs = data["runs"]
-    m = (runs["cell"] == c) & (runs["status"] == STATUS_SETTLED) & np.isfinite(
+    m = (runs["cell"] == c) & (runs["status"] == data["status"]["settled"]) & np.isfinite(
         runs["settling_time"])
     return np.sort(runs["settling_time"][m])
 
@@ -463,7 +268,7 @@ def figures_histograms(data):
                 else:
                     ax.text(0.5, 0.5, "no settled run" if int(s["runs"][c]) else "no run",
                             ha="center", va="center", transform=ax.transAxes,
-                            color=ZERO_COLOUR, fontsize=10)
+                            color=pf.ZERO_COLOUR, fontsize=10)
                 ax.text(0.02, 0.97, _annotation(data, c), ha="left", va="top", fontsize=7,
                         transform=ax.transAxes, family="monospace",
                         bbox=dict(facecolor="white", alpha=0.8, lw=0))
@@ -544,7 +349,7 @@ def figures_ecdf(data):
                 ax.axvline(T, color="k", ls=":", lw=0.8, zorder=1.5, label=f"T = {T:g}")
             if not drawn:
                 ax.text(0.5, 0.5, "no settled run", ha="center", va="center",
-                        transform=ax.transAxes, color=ZERO_COLOUR, fontsize=10)
+                        transform=ax.transAxes, color=pf.ZERO_COLOUR, fontsize=10)
             ax.set_ylim(-0.02, 1.02)
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("settling time", fontsize=8)
@@ -560,16 +365,6 @@ def figures_ecdf(data):
     return figures
 
 
-def _log_floor(values):
-    """One decade below the smallest positive finite value (1e-16 if none)."""
-    import numpy as np
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v) & (v > 0)]
-    if not len(v):
-        return 1e-16
-    return 10.0 ** (math.floor(math.log10(v.min())) - 1)
-
-
 def figure_residual_vs_noise(data):
     """Median and 5-95 % band of final_residual against the noise amplitude; None without a
     noise_amplitude axis."""
@@ -582,7 +377,7 @@ def figure_residual_vs_noise(data):
     frq = np.asarray(data["stats"]["final_residual_quantiles"], dtype=float)
     k_lo, k_med, k_hi = (_quantile_index(data, q) for q in (0.05, 0.5, 0.95))
     if k_med is None:
-        raise BadSweepFile(f"{data['path']}: /cells/statistics quantile_levels without 0.5")
+        raise pf.BadInput(f"{data['path']}: /cells/statistics quantile_levels without 0.5")
     med = frq[:, k_med]
     lo = frq[:, k_lo] if k_lo is not None else med
     hi = frq[:, k_hi] if k_hi is not None else med
@@ -602,7 +397,7 @@ def figure_residual_vs_noise(data):
     positive = noise[np.isfinite(noise) & (noise > 0)]
     has_zero = bool((noise == 0).any())
     x_zero = (10.0 ** (math.floor(math.log10(positive.min())) - 1)) if len(positive) else 1.0
-    y_floor = _log_floor(np.concatenate([lo, med, hi]))
+    y_floor = pf.log_floor(np.concatenate([lo, med, hi]))
 
     def yv(v):
         v = np.asarray(v, dtype=float)
@@ -655,9 +450,9 @@ def figure_residual_vs_noise(data):
         if has_zero and len(positive):
             # Broken axis: 0 one decade left of the smallest positive amplitude.
             x_break = math.sqrt(x_zero * positive.min())
-            ax.axvline(x_break, color=ZERO_COLOUR, lw=0.8, ls="--")
+            ax.axvline(x_break, color=pf.ZERO_COLOUR, lw=0.8, ls="--")
             ax.text(x_break, 0.0, "//", transform=ax.get_xaxis_transform(), ha="center",
-                    va="center", fontsize=12, color=ZERO_COLOUR, clip_on=False)
+                    va="center", fontsize=12, color=pf.ZERO_COLOUR, clip_on=False)
             values = sorted(set(float(p) for p in positive))
             if len(values) > 6:  # too many to label: the decades
                 lo10 = math.ceil(math.log10(values[0]) - 1e-9)
@@ -672,7 +467,7 @@ def figure_residual_vs_noise(data):
             ax.set_xticks([x_zero])
             ax.set_xticklabels(["0"])
         if zero_y_used:
-            ax.axhline(y_floor, color=ZERO_COLOUR, lw=2, alpha=0.6,
+            ax.axhline(y_floor, color=pf.ZERO_COLOUR, lw=2, alpha=0.6,
                        label=f"residual exactly 0 (drawn at {y_floor:.0e})")
         title = (f"{AXIS_LABELS[panel_axis]} amplitude {_fmt_value(panel_axis, pk)}"
                  if panel_axis else "final residual")
@@ -730,7 +525,7 @@ def plot_sweep(path, out_dir, pdf=False):
     import matplotlib
     matplotlib.use("Agg")
 
-    data = read_sweep(path)
+    data = pf.read_sweep(path)
     os.makedirs(out_dir, exist_ok=True)
     stem = data["stem"]
     if data["statistics_source"] == "runs":
@@ -740,15 +535,15 @@ def plot_sweep(path, out_dir, pdf=False):
         print(f"{path}: /runs is empty", file=sys.stderr)
     written = []
     for fig, name in figures_histograms(data):
-        written += save(fig, out_dir, f"{stem}_{name}", pdf)
+        written += pf.save(fig, out_dir, f"{stem}_{name}", pdf)
     for fig, name in figures_ecdf(data):
-        written += save(fig, out_dir, f"{stem}_{name}", pdf)
+        written += pf.save(fig, out_dir, f"{stem}_{name}", pdf)
     fig = figure_residual_vs_noise(data)
     if fig is None:
         print(f"{path}: no noise_amplitude axis: no residual-vs-noise figure", file=sys.stderr)
     else:
-        written += save(fig, out_dir, f"{stem}_residual_vs_noise", pdf)
-    written += save(figure_failures(data), out_dir, f"{stem}_failures", pdf)
+        written += pf.save(fig, out_dir, f"{stem}_residual_vs_noise", pdf)
+    written += pf.save(figure_failures(data), out_dir, f"{stem}_failures", pdf)
     return written
 
 
@@ -781,25 +576,25 @@ def main(argv=None):
     except ImportError as e:
         print(f"sweep_plots.py: {e}: run with /usr/bin/python3 (numpy, h5py, matplotlib)",
               file=sys.stderr)
-        return EXIT_FAILURE
+        return pf.EXIT_FAILURE
     out_dir = args.output_dir or os.path.dirname(os.path.abspath(args.input))
     try:
-        if os.path.exists(args.input) and not is_sweep_file(args.input):
-            raise BadSweepFile(f"{args.input}: not a ptsim sweep file (for run files and "
+        if os.path.exists(args.input) and not pf.is_sweep_file(args.input):
+            raise pf.BadInput(f"{args.input}: not a ptsim sweep file (for run files and "
                                "benchmark JSON: tools/ptsim_plot.py)")
         try:
             os.makedirs(out_dir, exist_ok=True)
         except OSError as e:
-            raise BadSweepFile(f"{out_dir}: cannot create the output directory: "
+            raise pf.BadInput(f"{out_dir}: cannot create the output directory: "
                                f"{e.strerror}") from e
         plot_sweep(args.input, out_dir, args.pdf)
-    except BadSweepFile as e:
+    except pf.BadInput as e:
         print(f"sweep_plots.py: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return pf.EXIT_BAD_INPUT
     except Exception as e:  # pylint: disable=broad-except
         print(f"sweep_plots.py: {args.input}: failed: {type(e).__name__}: {e}", file=sys.stderr)
-        return EXIT_FAILURE
-    return EXIT_SUCCESS
+        return pf.EXIT_FAILURE
+    return pf.EXIT_SUCCESS
 
 
 if __name__ == "__main__":
