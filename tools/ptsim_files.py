@@ -462,11 +462,13 @@ R_COLOUR = "#00441b"         # r = ||x/||x0|| ||_d (dark green)
 # The state and input lines: tab10 without its red, purple and grey (the markers' colours).
 LINE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#8c564b", "#e377c2", "#bcbd22", "#17becf")
 LINE_STYLES = ("-", "--", "-.", ":")
-# A log axis shows at most this many decades below its largest value: smaller values (round-off
-# after a sampled run's landing reaches 1e-160) and exact zeros are drawn on the floor line, so
-# that the transient keeps its room. 17 decades reach one decade below double precision's
-# relative resolution 2.2e-16: every value a computation resolves relative to the largest one
-# (the "machine precision" level of an arrival) is still shown.
+# The log axes of a sampled-data run show at most this many decades below their largest value:
+# smaller values (round-off after the landing reaches 1e-160) and exact zeros are drawn on the
+# floor line, so that the transient keeps its room. 17 decades reach one decade below double
+# precision's relative resolution 2.2e-16: every value a computation resolves relative to the
+# largest one (the "machine precision" level of a landing) is still shown. Continuous-time runs
+# are not clipped: their small values are the exact power laws of the approach to T
+# (|x_i| ~ (T - t)^lambda_i reaches 1e-24 at T - t = 1e-12 for lambda_i = 2).
 LOG_AXIS_DECADES = 17
 LEGEND_FONTSIZE = 7
 
@@ -478,19 +480,21 @@ def line_style(j):
                                                             len(LINE_STYLES)]
 
 
-def log_floor(values, top=None):
+def log_floor(values, clip=False, top=None):
     """The floor of a log axis for `values`: one decade below the smallest positive finite
-    value, but not below top * 10^-LOG_AXIS_DECADES (top: the largest value by default).
-    1e-16 if no value is positive."""
+    value; with clip, not below top * 10^-LOG_AXIS_DECADES (top: the largest value by
+    default). 1e-16 if no value is positive."""
     import numpy as np
 
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v) & (v > 0)]
     if not len(v):
         return 1e-16
+    floor = 10.0 ** (math.floor(math.log10(v.min())) - 1)
+    if not clip:
+        return floor
     top = float(v.max()) if top is None else float(top)
-    lowest = 10.0 ** (math.floor(math.log10(top)) - LOG_AXIS_DECADES)
-    return max(10.0 ** (math.floor(math.log10(v.min())) - 1), lowest)
+    return max(floor, 10.0 ** (math.floor(math.log10(top)) - LOG_AXIS_DECADES))
 
 
 def plot_log_with_floor(ax, t, y, floor, label, colour, ls="-", lw=1.2, zero_label=True):

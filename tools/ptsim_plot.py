@@ -34,12 +34,13 @@ The kind of IN is detected from its content, not its name (tools/ptsim_files.py 
 <stem> is the file name of IN without its extension; DIR defaults to the directory of IN. With
 --pdf every figure is also written as a PDF. Each written file is printed on its own line.
 
-Log axes: exact zeros (x = 0 after the arrival) and values more than LOG_AXIS_DECADES = 20
-decades below the largest one (round-off after a sampled run's landing) are drawn on a grey
-floor line, so that the arrival is visible and the transient keeps its room. Markers: T is a
-dotted black line on top of the settling time's wide translucent red band (both stay visible
-when they coincide), exits from the origin are dashed purple; no state or input line uses these
-colours. Legends sit outside the axes; log-axis tick labels are decades only (tools/ptsim_files.py).
+Log axes: exact zeros (x = 0 after the arrival) and, in a sampled-data run, values more than
+LOG_AXIS_DECADES decades below the largest one (round-off after the landing; the number and its
+reason are in tools/ptsim_files.py) are drawn on a grey floor line, so that the arrival is
+visible and the transient keeps its room. Markers: T is a dotted black line on top of the
+settling time's wide translucent red band (both stay visible when they coincide), exits from
+the origin are dashed purple; no state or input line uses these colours. Legends sit outside
+the axes; log-axis tick labels are decades only.
 
 The script only reads and draws what the engine wrote: it computes no dynamics (the eigenvalues
 of G_d are read from the file's design).
@@ -236,12 +237,12 @@ def panel_control(ax, data, run, T):
     pf.legend_outside(ax)
 
 
-def panel_norms_log(ax, run, T):
-    """||x(t)||_2 and r(t) on one log axis, against t."""
+def panel_norms_log(ax, run, T, sampled):
+    """||x(t)||_2 and r(t) on one log axis, against t (a sampled-data run's floor clipped)."""
     import numpy as np
 
     norm = pf.row_norms(run["x"])
-    floor = pf.log_floor(np.concatenate([norm, run["r"]]))
+    floor = pf.log_floor(np.concatenate([norm, run["r"]]), clip=sampled)
     pf.plot_log_with_floor(ax, run["t"], norm, floor, "$\\Vert x(t)\\Vert_2$", pf.NORM_COLOUR)
     pf.plot_log_with_floor(ax, run["t"], run["r"], floor, "r(t)", pf.R_COLOUR, ls="--",
                            zero_label=False)
@@ -298,7 +299,7 @@ def panel_near_arrival(ax, data, run, t_star, name):
         curves.append((np.abs(x[:, j]), "|" + state_label(data, j) + "|", colour, ls, 1.0))
     every = np.concatenate([c[0] for c in curves]) if len(s) else np.zeros(0)
     top = float(np.nanmax(every)) if every.size and np.isfinite(every).any() else 1.0
-    floor = pf.log_floor(every, top=top)
+    floor = pf.log_floor(every)
     for y, label, colour, ls, lw in curves:
         pf.plot_log_with_floor(ax, s, y, floor, label, colour, ls=ls, lw=lw,
                                zero_label=label == curves[0][1])
@@ -365,7 +366,8 @@ def panel_sampled_instants(ax, data, run, T):
     idx, tk = sampling_instants(run, h)
     x0 = float(np.linalg.norm(np.asarray(run.get("x0", [np.nan]), dtype=float)))
     rel = pf.row_norms(run["x"][idx]) / x0 if x0 > 0 else np.full(len(idx), np.nan)
-    floor = pf.log_floor(rel, top=max(1.0, float(np.nanmax(rel)) if len(rel) else 1.0))
+    floor = pf.log_floor(rel, clip=True,
+                         top=max(1.0, float(np.nanmax(rel)) if len(rel) else 1.0))
     shown = rel >= floor
     ax.semilogy(tk[shown], rel[shown], "o", ms=3, color=pf.NORM_COLOUR,
                 label="$\\Vert x_k\\Vert_2/\\Vert x_0\\Vert_2$ at $t_k = k h$")
@@ -443,7 +445,7 @@ def figure_run(data, run):
              ("near", (2, 0)), ("u_near", (2, 1)))}
     panel_state(axes["state"], data, run, T)
     panel_control(axes["control"], data, run, T)
-    panel_norms_log(axes["norms"], run, T)
+    panel_norms_log(axes["norms"], run, T, sampled=data["sampling"] is not None)
     panel_r_linear(axes["r"], run, T)
     for name in ("state", "control", "norms", "r"):
         axes[name].set_xlim(run["t"][0], run["t"][-1])

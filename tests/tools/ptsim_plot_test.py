@@ -3,14 +3,21 @@
 
     /usr/bin/python3 tests/tools/ptsim_plot_test.py --ptsim build/ptsim --source-dir . [--plot-command]
 
-Run files come from the real `ptsim run` on shipped scenarios, plus one written with h5py
-directly (two runs, one not settled, one with an exit from the origin) so that the reader is
-tested against the documented layout (engine/io/run_file.hpp) independently of the engine.
+Run files come from the real `ptsim run` on shipped scenarios, plus files written with h5py
+directly, so that the reader and the figures are tested against the documented layout
+(engine/io/run_file.hpp) independently of the engine: two runs (one not settled, one with an
+exit from the origin); continuous runs with and without state and input names, with samples
+dense near T, whose components follow the power laws of G_d in closed form; a sampled-data run
+that lands on the origin after round-off values of 1e-100; a 6-state plant; many runs whose
+settling times lie within one decade. The figures are inspected through matplotlib: the near-T
+panel's data and reference slopes, legend texts, marker and line colours, legend and tick-label
+placement.
 Exit code 77 (CTest SKIP_RETURN_CODE) if numpy, h5py or matplotlib is missing.
 """
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -20,7 +27,9 @@ import unittest
 try:
     import h5py
     import numpy as np
-    import matplotlib  # noqa: F401
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.colors
 except ImportError as e:
     print(f"skipped: {e} (run with /usr/bin/python3)")
     sys.exit(77)
@@ -36,6 +45,14 @@ def script():
 def plot(*args):
     return subprocess.run([sys.executable, script(), *args], capture_output=True, text=True,
                           timeout=300)
+
+
+def load_plot_module():
+    """tools/ptsim_plot.py as a module (its ptsim_files is tools/ptsim_files.py)."""
+    sys.path.insert(0, os.path.join(ARGS.source_dir, "tools"))
+    import importlib
+    import ptsim_plot
+    return importlib.reload(ptsim_plot)
 
 
 def ptsim(*args):
@@ -88,6 +105,129 @@ def write_synthetic_run_file(path):
             g.attrs["max_abs_u"] = 1.0
             for k in ("steps", "rhs_evaluations", "events", "reinitializations"):
                 g.attrs[k] = np.int64(10)
+
+
+# ---- synthetic run files with a closed-form trajectory -------------------------------------
+
+T_SYNTH = 1.0
+TURNS_PER_DECADE = 0.45  # the rotation of the synthetic x and u per decade of T - t
+
+
+def dense_near_T_times(T=T_SYNTH, horizon=2.0, h=1e-3, start=0.9, floor=1e-12, per_decade=20):
+    """The log_to_T grid of engine/simulation/output_grid.hpp, written out from its description
+    (uniform below start T, N per decade of T - t down to floor T, T, uniform after T)."""
+    j_last = int(math.floor(per_decade * math.log10((1 - start) / floor) + 1e-9))
+    t = [k * h for k in range(int(math.ceil(start * T / h)) + 1) if k * h < start * T]
+    t += list(T - (1 - start) * T * 10.0 ** (-np.arange(j_last + 1) / per_decade)) + [T]
+    t += [k * h for k in range(int(T / h), int(horizon / h + 1e-6) + 1) if k * h > T]
+    return np.array(t)
+
+
+def write_closed_form_run_file(path, t, n=2, names=None, noise=False, sampled_period=None,
+                               tiny_before_landing=False, runs=1):
+    """Run files whose state is x_i = 0.2 (s/T)^lambda_i cos(phase + i), s = max(T - t, 0),
+    phase = 2 pi 0.45 log10(s), with G_d = diag(n, ..., 1) (lambda_i = n + 1 - i): the
+    components shrink at the powers of G_d's eigenvalues, as Theorem thm:PT_hom_control's
+    closed loop does, and r = s/T. x = 0 exactly from T on. names = (state names, state units)
+    on a /plant group, the input's name and unit on /design. noise: the scenario has
+    measurement noise and x_measured = x + 1e-3; without, x_measured = x. sampled_period: the
+    scenario is a consistent sampled-data scheme of that period; tiny_before_landing scales the
+    state on (0.9 T, T) by 1e-100 (round-off before the landing). runs > 1: settling times
+    spread over [0.2, 0.4] (one decade), for the summary figure."""
+    s = np.clip(T_SYNTH - t, 0.0, None)
+    phase = 2 * np.pi * TURNS_PER_DECADE * np.log10(np.where(s > 0, s, 1.0))
+    lam = np.arange(n, 0, -1).astype(float)
+    x = np.stack([0.2 * (s / T_SYNTH) ** lam[i] * np.cos(phase + i) for i in range(n)], axis=1)
+    if tiny_before_landing:
+        x[(t > 0.9 * T_SYNTH) & (t < T_SYNTH)] *= 1e-100
+    u = (np.cos(phase) * (s > 0))[:, None]
+    yaml = f"name: closed_form\nT: {T_SYNTH}\n"
+    if noise:
+        yaml += "noise:\n  kind: random\n  amplitude: 1.0e-3\n"
+    if sampled_period:
+        yaml += f"sampling:\n  scheme: consistent\n  period: {sampled_period}\n"
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "ptsim run file"
+        f.attrs["format_version"] = np.int32(1)
+        f.create_group("scenario").attrs["yaml"] = yaml
+        d = f.create_group("design")
+        d.attrs["T"] = T_SYNTH
+        d["Gd"], d["A"], d["B"] = np.diag(lam), np.zeros((n, n)), np.ones((n, 1))
+        if names:
+            plant = f.create_group("plant")
+            plant.attrs["state_names"], plant.attrs["state_units"] = names
+            d.attrs["input_names"], d.attrs["input_units"] = ["force F"], ["N"]
+        group = f.create_group("runs")
+        for i in range(runs):
+            g = group.create_group(str(i))
+            ts = T_SYNTH if runs == 1 else 0.2 * 2.0 ** (i / max(1, runs - 1))
+            g["t"], g["x"], g["u"], g["r"] = t, x, u, s / T_SYNTH
+            g["x_measured"] = x + 1e-3 if noise else x
+            g.attrs["x0"] = x[0] * (1.0 + i)
+            g.attrs["status"] = "settled"
+            g.attrs["message"] = ""
+            g.attrs["settling_time"] = ts
+            g.attrs["settling_time_error_bound"] = 1e-12
+            g.attrs["arrival_times"] = np.array([ts])
+            g.attrs["exit_times"] = np.zeros(0)
+            g.attrs["epsilons"] = np.array([1e-3])
+            g.attrs["epsilon_settling_times"] = np.array([0.999])
+            g.attrs["final_residual"] = 0.0
+            g.attrs["max_abs_u"] = 1.0 + i
+            for k in ("steps", "rhs_evaluations", "events", "reinitializations"):
+                g.attrs[k] = np.int64(10)
+
+
+def panel(fig, title_part):
+    found = [ax for ax in fig.axes if title_part in ax.get_title()]
+    assert len(found) == 1, f"{len(found)} panels titled ...{title_part}..."
+    return found[0]
+
+
+def legend_texts(ax):
+    legend = ax.get_legend()
+    return [t.get_text() for t in legend.get_texts()] if legend else []
+
+
+def overlapping_tick_labels(fig):
+    """Pairs of tick labels of one axis whose drawn boxes overlap (more than 1 pixel)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    found = []
+    for ax in fig.axes:
+        frame = ax.get_window_extent(renderer)
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            boxes = []
+            for label in axis.get_ticklabels(which="both"):
+                if not (label.get_visible() and label.get_text()):
+                    continue
+                box = label.get_window_extent(renderer)
+                centre = (box.x0 + box.x1) / 2 if name == "x" else (box.y0 + box.y1) / 2
+                lo, hi = (frame.x0, frame.x1) if name == "x" else (frame.y0, frame.y1)
+                if lo - 1 <= centre <= hi + 1:  # a tick inside the view (drawn)
+                    boxes.append((label.get_text(), box))
+            for i in range(len(boxes)):
+                for j in range(i + 1, len(boxes)):
+                    a, b = boxes[i][1], boxes[j][1]
+                    if (min(a.x1, b.x1) - max(a.x0, b.x0) > 1 and
+                            min(a.y1, b.y1) - max(a.y0, b.y0) > 1):
+                        found.append((ax.get_title(), name, boxes[i][0], boxes[j][0]))
+    return found
+
+
+def legends_over_data(fig):
+    """Titles of the axes whose legend box intersects the axes' data area."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    found = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        a, b = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        if min(a.x1, b.x1) > max(a.x0, b.x0) and min(a.y1, b.y1) > max(a.y0, b.y0):
+            found.append(ax.get_title())
+    return found
 
 
 class PlotTest(unittest.TestCase):
@@ -161,6 +301,141 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(res.returncode, 0, res.stderr)
         for name in ("synthetic_run0.png", "synthetic_run1.png", "synthetic_summary.png"):
             self.assertPng(os.path.join(self.tmp, name))
+
+    # ---- the figures, inspected ----------------------------------------------------------------
+
+    def closed_form_figure(self, **kwargs):
+        h5 = os.path.join(self.tmp, "closed_form.h5")
+        write_closed_form_run_file(h5, kwargs.pop("t", dense_near_T_times()), **kwargs)
+        module = load_plot_module()
+        data = module.read_run_file(h5)
+        return module, data, module.figure_run(data, data["runs"][0])
+
+    def test_near_T_panel_draws_the_magnitudes_against_T_minus_t(self):
+        # Ground truth: the file's closed form. The near-T panel must plot, against s = t_s - t
+        # (t_s = T here), ||x||_2, r = s/T and |x_i| = 0.2 s^lambda_i |cos(...)|, and reference
+        # lines whose log-log slopes are the eigenvalues {1, 2} of the file's G_d = diag(2, 1).
+        # Tolerances: the samples are the file's doubles, s is recomputed as T - t in double
+        # (error <= ulp(1) = 2.2e-16 absolute, 2.2e-4 relative at the floor s = 1e-12): rtol 1e-3
+        # on r = s/T there; the reference lines are exact power laws: slope to 1e-9.
+        module, data, fig = self.closed_form_figure()
+        ax = panel(fig, "magnitudes against")
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        t = dense_near_T_times()
+        before = t < T_SYNTH
+        r_line = lines["r"]
+        np.testing.assert_allclose(r_line.get_xdata(), T_SYNTH - t[before], rtol=0, atol=0)
+        np.testing.assert_allclose(r_line.get_ydata(), (T_SYNTH - t[before]) / T_SYNTH,
+                                   rtol=1e-3)
+        # the dense samples reach the floor: 12 decades of T - t are drawn
+        self.assertLess(np.nanmin(np.asarray(r_line.get_xdata(), dtype=float)), 1.1e-12)
+        slopes = sorted(
+            (np.diff(np.log10(l.get_ydata()))[0] / np.diff(np.log10(l.get_xdata()))[0])
+            for name, l in lines.items() if name.startswith("slope"))
+        np.testing.assert_allclose(slopes, [1.0, 2.0], atol=1e-9)
+        self.assertEqual(sorted(n for n in lines if n.startswith("slope")),
+                         ["slope 1 (eigenvalue of $G_d$)", "slope 2 (eigenvalue of $G_d$)"])
+        # |x_1| ~ s^2 (fit over the last 10 decades, where cos(...) varies: envelope slope
+        # taken from the maxima per decade; they follow 0.2 s^2 to the cosine's max 1 within
+        # the 20 samples per decade, a factor 1 - cos(pi/20 * 0.45 * 2) ~ 1 %: tol 0.05)
+        x1 = lines["|$x_{1}$|"]
+        s1, y1 = np.asarray(x1.get_xdata(), float), np.asarray(x1.get_ydata(), float)
+        peaks = [(d, np.nanmax(y1[(s1 <= 10.0 ** -d) & (s1 > 10.0 ** -(d + 1))]))
+                 for d in range(1, 11)]
+        slope = np.polyfit([-(d + 0.5) for d, _ in peaks], np.log10([p for _, p in peaks]), 1)[0]
+        self.assertAlmostEqual(slope, 2.0, delta=0.05)
+        # x = 0 exactly from T on is named, since a log axis cannot show it
+        self.assertTrue(any(text.startswith("x = 0 exactly at") for text in legend_texts(ax)))
+
+    def test_control_panel_against_log_T_minus_t(self):
+        # u = cos(2 pi 0.45 log10(s)): against log10(s) a sinusoid of 0.45 turns per decade, so
+        # over the 12 decades of the dense grid its sign changes 2 * 0.45 * 12 = 10.8 times:
+        # 10 or 11 (the ends cut a half turn).
+        module, data, fig = self.closed_form_figure()
+        ax = panel(fig, "control near the arrival")
+        self.assertEqual(ax.get_xscale(), "log")
+        u = np.asarray(ax.get_lines()[0].get_ydata(), float)
+        s = np.asarray(ax.get_lines()[0].get_xdata(), float)
+        keep = s < 1.0
+        changes = int(np.sum(np.diff(np.sign(u[keep])) != 0))
+        self.assertIn(changes, (10, 11))
+        left, right = ax.get_xlim()
+        self.assertGreater(left, right)  # time runs to the right: T - t decreases
+
+    def test_markers_have_colours_no_state_line_uses(self):
+        module, data, fig = self.closed_form_figure(n=6)
+        ax = panel(fig, "state")
+        to_rgba = matplotlib.colors.to_rgba
+        state = [to_rgba(l.get_color()) for l in ax.get_lines() if l.get_label().startswith("$x")]
+        self.assertEqual(len(state), 6)
+        settling = [l for l in ax.get_lines() if l.get_label().startswith("settling time")]
+        t_line = [l for l in ax.get_lines() if l.get_label().startswith("T = ")]
+        self.assertEqual((len(settling), len(t_line)), (1, 1))
+        for marker in settling + t_line:
+            self.assertNotIn(to_rgba(marker.get_color(), 1.0), state)
+        # T stays visible where the settling time coincides with it: drawn above the band
+        self.assertGreater(t_line[0].get_zorder(), settling[0].get_zorder())
+        self.assertEqual(legends_over_data(fig), [])
+        self.assertEqual(overlapping_tick_labels(fig), [])
+
+    def test_measured_entries_only_with_noise(self):
+        for noise in (False, True):
+            with self.subTest(noise=noise):
+                module, data, fig = self.closed_form_figure(noise=noise)
+                texts = legend_texts(panel(fig, "state"))
+                measured = [t for t in texts if t.startswith("measured")]
+                self.assertEqual(len(measured), 2 if noise else 0, texts)
+
+    def test_names_and_units_from_the_file(self):
+        names = (["position q", "velocity v"], ["m", "m/s"])
+        module, data, fig = self.closed_form_figure(names=names)
+        self.assertIn("position q [m]", legend_texts(panel(fig, "state")))
+        self.assertIn("|velocity v [m/s]|", legend_texts(panel(fig, "magnitudes against")))
+        self.assertIn("force F [N]", legend_texts(panel(fig, "control near")))
+        # without names: x_1, x_2 and u_1
+        module, data, fig = self.closed_form_figure()
+        self.assertEqual(data["labels"]["state_names"], ["x_1", "x_2"])
+        self.assertIn("$u_{1}$", legend_texts(panel(fig, "control near")))
+
+    def test_wrong_number_of_names_is_bad_input(self):
+        h5 = os.path.join(self.tmp, "bad_names.h5")
+        write_closed_form_run_file(h5, dense_near_T_times(), names=(["q"], ["m"]))
+        res = plot(h5, "-o", self.tmp)
+        self.assertEqual(res.returncode, 2, res.stderr)
+        self.assertIn("/plant attribute state_names has 1 entries, expected n = 2", res.stderr)
+
+    def test_sampled_run_per_instant_with_landing_and_clipped_floor(self):
+        # A consistent sampled-data run of h = 0.01 whose state is 1e-100 of the closed form on
+        # (0.9, 1) and exactly 0 from t = 1 = k h, k = 100, on. The per-instant panel draws
+        # ||x_k||/||x0|| at the 151 instants of [0, 1.5]; the round-off values and the zeros go
+        # on the floor, 10^-LOG_AXIS_DECADES below the largest value (1), so the axis does not
+        # reach 1e-100; the landing is marked at t_k = 1.
+        module, data, fig = self.closed_form_figure(t=np.arange(1501) * 1e-3,
+                                                    sampled_period=0.01,
+                                                    tiny_before_landing=True)
+        ax = panel(fig, "sampling instant")
+        drawn = sum(len(l.get_xdata()) for l in ax.get_lines()
+                    if l.get_label().startswith(("$\\Vert x_k", "exactly 0")))
+        self.assertEqual(drawn, 151)
+        floor = 10.0 ** -module.pf.LOG_AXIS_DECADES
+        self.assertGreaterEqual(ax.get_ylim()[0], floor / 10)
+        landing = [l for l in ax.get_lines() if l.get_label().startswith("lands on 0")]
+        self.assertEqual(len(landing), 1)
+        self.assertEqual(landing[0].get_xdata()[0], 1.0)
+        self.assertIn("k = 100", landing[0].get_label())
+        self.assertEqual(overlapping_tick_labels(fig), [])
+        self.assertEqual(legends_over_data(fig), [])
+
+    def test_summary_tick_labels_do_not_overlap(self):
+        # Settling times within [0.2, 0.4] and ||x0|| within one decade: the axes that printed
+        # "2x10^-1 3x10^-1 4x10^-1" on top of each other.
+        h5 = os.path.join(self.tmp, "many.h5")
+        write_closed_form_run_file(h5, dense_near_T_times(), runs=8)
+        module = load_plot_module()
+        fig = module.figure_summary(module.read_run_file(h5))
+        self.assertEqual(overlapping_tick_labels(fig), [])
+        self.assertEqual(legends_over_data(fig), [])
+
 
     def test_benchmark_json(self):
         path = os.path.join(self.tmp, "bench.json")

@@ -263,6 +263,7 @@ class SweepPlotsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.sp = load_module()
+        cls.pf = cls.sp.pf  # tools/ptsim_files.py, the reader sweep_plots uses
 
     def setUp(self):
         self._tmp = tempfile.TemporaryDirectory(prefix="sweep_plots_test_")
@@ -294,8 +295,8 @@ class SweepPlotsTest(unittest.TestCase):
     def test_full_sweep_every_figure(self):
         h5 = os.path.join(self.tmp, "study.h5")
         write_sweep_file(h5, STUDY_AXES)
-        self.assertTrue(self.sp.is_sweep_file(h5))
-        data = self.sp.read_sweep(h5)
+        self.assertTrue(self.pf.is_sweep_file(h5))
+        data = self.pf.read_sweep(h5)
         self.assertEqual(data["statistics_source"], "file")
         self.assertEqual(data["name"], "synthetic_sweep")
         self.assertEqual(data["cells"], 12)
@@ -312,8 +313,8 @@ class SweepPlotsTest(unittest.TestCase):
         # engine/sweep/statistics.hpp, as written by this test's statistics()).
         h5 = os.path.join(self.tmp, "study.h5")
         write_sweep_file(h5, STUDY_AXES)
-        data = self.sp.read_sweep(h5)
-        computed = self.sp.statistics_from_runs(data)
+        data = self.pf.read_sweep(h5)
+        computed = self.pf.statistics_from_runs(data)
         for key in ("runs", "settled", "not_settled", "failed", "count", "histogram"):
             np.testing.assert_array_equal(computed[key], data["stats"][key], err_msg=key)
         for key in ("histogram_edges", "quantiles", "final_residual_quantiles"):
@@ -325,7 +326,7 @@ class SweepPlotsTest(unittest.TestCase):
         h5 = os.path.join(self.tmp, "interrupted.h5")
         write_sweep_file(h5, STUDY_AXES, with_statistics=False, rows_written=150,
                          garbage_rows=7)
-        data = self.sp.read_sweep(h5)
+        data = self.pf.read_sweep(h5)
         self.assertEqual(data["statistics_source"], "runs")
         self.assertEqual(len(data["runs"]["index"]), 150)  # rows beyond rows_written ignored
         np.testing.assert_array_equal(data["runs"]["index"], np.arange(150))
@@ -338,7 +339,7 @@ class SweepPlotsTest(unittest.TestCase):
     def test_one_cell_sweep(self):
         h5 = os.path.join(self.tmp, "one_cell.h5")
         write_sweep_file(h5, [], name="single")
-        data = self.sp.read_sweep(h5)
+        data = self.pf.read_sweep(h5)
         self.assertEqual(data["cells"], 1)
         self.assertEqual(data["varying"], [])
         written = self.plot(h5)
@@ -349,7 +350,7 @@ class SweepPlotsTest(unittest.TestCase):
     def test_robustness_study_layout_32_cells(self):
         h5 = os.path.join(self.tmp, "robustness.h5")
         write_sweep_file(h5, ROBUSTNESS_AXES, name="robustness_study", runs_per_cell=10)
-        data = self.sp.read_sweep(h5)
+        data = self.pf.read_sweep(h5)
         self.assertEqual(data["cells"], 32)
         self.assertEqual(len(self.sp.grouped_panels(data)), 8)  # 2 dist x 4 noise panels
         written = self.plot(h5, pdf=True)
@@ -379,19 +380,19 @@ class SweepPlotsTest(unittest.TestCase):
     def test_is_sweep_file_rejects_other_files(self):
         run = os.path.join(self.tmp, "run.h5")
         write_run_file(run)
-        self.assertFalse(self.sp.is_sweep_file(run))
+        self.assertFalse(self.pf.is_sweep_file(run))
         foreign = os.path.join(self.tmp, "foreign.h5")
         with h5py.File(foreign, "w") as f:
             f["data"] = np.zeros(3)
-        self.assertFalse(self.sp.is_sweep_file(foreign))
+        self.assertFalse(self.pf.is_sweep_file(foreign))
         text = os.path.join(self.tmp, "notes.txt")
         with open(text, "w") as f:
             f.write("not a data file\n")
-        self.assertFalse(self.sp.is_sweep_file(text))
-        self.assertFalse(self.sp.is_sweep_file(os.path.join(self.tmp, "missing.h5")))
-        self.assertFalse(self.sp.is_sweep_file(self.tmp))
-        with self.assertRaises(self.sp.BadSweepFile):
-            self.sp.read_sweep(run)
+        self.assertFalse(self.pf.is_sweep_file(text))
+        self.assertFalse(self.pf.is_sweep_file(os.path.join(self.tmp, "missing.h5")))
+        self.assertFalse(self.pf.is_sweep_file(self.tmp))
+        with self.assertRaises(self.pf.BadInput):
+            self.pf.read_sweep(run)
 
     def test_command_line(self):
         h5 = os.path.join(self.tmp, "study.h5")
