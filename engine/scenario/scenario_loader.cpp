@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include "simulation/output_grid.hpp"
+
 namespace ptsim::scenario {
 namespace {
 
@@ -634,8 +636,28 @@ simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& 
 }
 
 simulation::OutputSettings read_output(const Context& ctx, const Value& v, double horizon) {
-  const Mapping map(ctx, v, {"sample_period", "epsilons", "final_window", "keep_samples"});
+  const Mapping map(ctx, v, {"sample_period", "sampling", "log_start", "log_floor", "samples_per_decade",
+                             "epsilons", "final_window", "keep_samples"});
   simulation::OutputSettings s;
+  // sampling and its log_to_T parameters: the rules of simulation::validate_output_grid.
+  using S = simulation::OutputSampling;
+  if (auto x = map.find("sampling"))
+    s.sampling = choice<S>(ctx, *x, {{"uniform", S::uniform}, {"log_to_T", S::log_to_T}});
+  for (const char* key : {"log_start", "log_floor", "samples_per_decade"})
+    if (auto x = map.find(key); x && s.sampling != S::log_to_T)
+      ctx.fail(*x, "only used by sampling log_to_T (sampling is uniform)");
+  if (auto x = map.find("log_start")) s.log_start = in_open_unit_interval(ctx, *x);
+  if (auto x = map.find("log_floor")) {
+    s.log_floor = number(ctx, *x);
+    if (!(s.log_floor >= simulation::kMinLogFloor && s.log_floor < 1 - s.log_start))
+      ctx.fail(*x, "expected a fraction of T in [1e-14, 1 - log_start) = [1e-14, " +
+                       format_number(1 - s.log_start) + "), got " + x->node.Scalar());
+  }
+  if (auto x = map.find("log_start"); x && !(s.log_floor < 1 - s.log_start))  // the default floor
+    ctx.fail(*x, "expected log_start < 1 - log_floor = " + format_number(1 - s.log_floor) + ", got " +
+                     x->node.Scalar());
+  if (auto x = map.find("samples_per_decade"))
+    s.samples_per_decade = static_cast<int>(positive_integer(ctx, *x, simulation::kMaxSamplesPerDecade));
   if (auto x = map.find("sample_period")) {
     s.sample_period = positive(ctx, *x);
     if (horizon / s.sample_period > kMaxSampleCount)

@@ -1,7 +1,7 @@
 # ptsim_simulation: the closed loop on CVODE (the only module that sees SUNDIALS).
 add_library(ptsim_simulation simulator.cpp make_simulator.cpp polar_closed_loop.cpp homogeneous_coordinates.cpp
             cvode_integrator.cpp nominal_closed_form.cpp control_history.cpp predictor.cpp
-            delayed_simulator.cpp sampled_simulator.cpp)
+            delayed_simulator.cpp sampled_simulator.cpp output_grid.cpp)
 target_link_libraries(ptsim_simulation PUBLIC ptsim_design ptsim_control ptsim_plant
                       PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense
                       SUNDIALS::sunlinsoldense SUNDIALS::sunnonlinsolfixedpoint)

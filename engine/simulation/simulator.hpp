@@ -82,9 +82,16 @@ struct NoiseSettings {
   Vector initial_offset;          // q0: x_hat_0 = x0 + q0 (empty: zero)
 };
 
+// Where the output samples lie (simulation/output_grid.hpp): uniform in t, or uniform up to
+// log_start T and then geometric in T - t down to log_floor T.
+enum class OutputSampling { uniform, log_to_T };
 struct OutputSettings {
   double sample_period = 0.001;   // dense samples at min(k * sample_period, horizon),
                                   // k = 0..floor(horizon/period + 1e-6)
+  OutputSampling sampling = OutputSampling::uniform;
+  double log_start = 0.9;         // log_to_T: geometric in T - t from t = log_start T
+  double log_floor = 1e-12;       // log_to_T: down to T - t = log_floor T
+  int samples_per_decade = 20;    // log_to_T: samples per decade of T - t
   std::vector<double> epsilons{1e-3, 1e-6, 1e-9};
   double final_window = 0.1;      // final_residual = sup ||x|| over [horizon - window, horizon]
   bool keep_samples = true;       // false: statistics only (sweeps)
