@@ -293,7 +293,7 @@ def claim_delay_nominal(res, scenario, label):
     return (f"(g) input delay tau = 0.5, nominal, x0 = {label}: x reaches 0 at T + tau = 1.5 "
             "(Theorem thm:PT_predictor; sampled predictor, consistent scheme, h = 0.01)",
             [scenario], settling_text(run, T + tau, "(T + tau)"),
-            f"settled and \|t_s - (T + tau)\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
+            f"settled and \\|t_s - (T + tau)\\| <= {SETTLING_TOL_REL:g} T", verdict(ok))
 
 
 def claim_delay_matched(res):
@@ -338,10 +338,10 @@ def claim_sampled_consistent(res):
     return ("(j) sampled-data control (h = 0.01, the paper's setting), consistent "
             "discretization: the state lands on the origin to machine precision at the first "
             "sampling instant >= T", [sc],
-            f"{sum(settled(r) for r in runs)} of {len(runs)} runs settled, \|x0\|_2 from "
-            f"{g(min(norms), 3)} to {g(max(norms), 3)}; max \|t_s - T\| = {g(worst_t, 2)}; "
-            f"sup after t_s of \|x\|/\|x0\| = {g(worst_x, 2)}",
-            "all settled at t_s = T exactly and \|x\| <= 1e-15 \|x0\| after", verdict(ok))
+            f"{sum(settled(r) for r in runs)} of {len(runs)} runs settled, \\|x0\\|_2 from "
+            f"{g(min(norms), 3)} to {g(max(norms), 3)}; max \\|t_s - T\\| = {g(worst_t, 2)}; "
+            f"sup after t_s of \\|x\\|/\\|x0\\| = {g(worst_x, 2)}",
+            "all settled at t_s = T exactly and \\|x\\| <= 1e-15 \\|x0\\| after", verdict(ok))
 
 
 def claim_sampled_explicit(res):
@@ -351,10 +351,10 @@ def claim_sampled_explicit(res):
     rel = [float(r["final_residual"]) / (h * norm_x0(r)) for r in runs]
     ok = len(runs) > 0 and all(r.get("status") == "not_settled" for r in runs) and \
         all(0.5 <= v <= 20 for v in rel)
-    return ("(k) the explicit discretization (hold u_ct(x_k)) stalls at O(h \|x0\|)", [sc],
-            f"final residual / (h \|x0\|) from {g(min(rel), 3)} to {g(max(rel), 3)}, "
+    return ("(k) the explicit discretization (hold u_ct(x_k)) stalls at O(h \\|x0\\|)", [sc],
+            f"final residual / (h \\|x0\\|) from {g(min(rel), 3)} to {g(max(rel), 3)}, "
             f"{sum(r.get('status') == 'not_settled' for r in runs)} of {len(runs)} not settled",
-            "none settled and 0.5 <= residual / (h \|x0\|) <= 20", verdict(ok))
+            "none settled and 0.5 <= residual / (h \\|x0\\|) <= 20", verdict(ok))
 
 
 def study_cell(cells, controller, noise, disturbance):
@@ -394,7 +394,7 @@ def claim_study_disturbance(res):
         frac[ctrl] = (c["settled"] / total) if total else float("nan")
     ok = finite(frac["ct"]) and finite(frac["fxt"]) and frac["fxt"] > frac["ct"]
     return ("(m) robustness study: the fixed-time variant u_fxt rejects larger matched "
-            "disturbances than u_ct (B sin(5t), no noise, \|x0\| log-uniform in [1e-2, 1e2])",
+            "disturbances than u_ct (B sin(5t), no noise, \\|x0\\| log-uniform in [1e-2, 1e2])",
             [name], f"settled fraction: fxt {g(frac['fxt'], 3)} vs ct {g(frac['ct'], 3)}",
             "fxt > ct", verdict(ok))
 

@@ -1,5 +1,6 @@
-# Tests of the tools: tools/ptsim_plot.py (figures), tools/make_results and tools/results_table.py
-# (the results report). They run the real ptsim program and /usr/bin/python3 (numpy, h5py,
+# Tests of the tools: tools/ptsim_files.py (the shared readers and style), tools/ptsim_plot.py
+# (figures), tools/sweep_plots.py, tools/make_results and tools/results_table.py (the results
+# report). They run the real ptsim program and /usr/bin/python3 (numpy, h5py,
 # matplotlib); exit code 77 means skipped (a Python module is missing).
 set(PTSIM_PYTHON /usr/bin/python3)
 
@@ -7,7 +8,13 @@ add_test(NAME tools_ptsim_plot
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_plot_test.py
                  --ptsim $<TARGET_FILE:ptsim> --source-dir ${PROJECT_SOURCE_DIR}
                  --plot-command)
-set_tests_properties(tools_ptsim_plot PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# 600 s: each inspected figure is drawn twice (legend and tick-label boxes) on a busy machine.
+set_tests_properties(tools_ptsim_plot PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+add_test(NAME tools_ptsim_files
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_files_test.py
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(tools_ptsim_files PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 add_test(NAME tools_make_results_smoke
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_results_test.sh $<TARGET_FILE:ptsim>
