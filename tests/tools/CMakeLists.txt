@@ -8,7 +8,8 @@ add_test(NAME tools_ptsim_plot
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_plot_test.py
                  --ptsim $<TARGET_FILE:ptsim> --source-dir ${PROJECT_SOURCE_DIR}
                  --plot-command)
-# 600 s: each inspected figure is drawn twice (legend and tick-label boxes) on a busy machine.
+# 600 s: the inspected figures are drawn to measure legend and tick-label boxes (minutes on a
+# busy 2-core machine).
 set_tests_properties(tools_ptsim_plot PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 add_test(NAME tools_ptsim_files

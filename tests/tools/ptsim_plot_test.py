@@ -189,11 +189,13 @@ def legend_texts(ax):
     return [t.get_text() for t in legend.get_texts()] if legend else []
 
 
-def overlapping_tick_labels(fig):
-    """Pairs of tick labels of one axis whose drawn boxes overlap (more than 1 pixel)."""
+def layout_problems(fig):
+    """What a reader could not read, from one drawing of fig: pairs of tick labels of one axis
+    whose boxes overlap by more than 1 pixel, and titles of the axes whose legend box intersects
+    the axes' data area. ([], []) for a readable figure."""
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    found = []
+    overlaps, legends = [], []
     for ax in fig.axes:
         frame = ax.get_window_extent(renderer)
         for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
@@ -211,23 +213,14 @@ def overlapping_tick_labels(fig):
                     a, b = boxes[i][1], boxes[j][1]
                     if (min(a.x1, b.x1) - max(a.x0, b.x0) > 1 and
                             min(a.y1, b.y1) - max(a.y0, b.y0) > 1):
-                        found.append((ax.get_title(), name, boxes[i][0], boxes[j][0]))
-    return found
-
-
-def legends_over_data(fig):
-    """Titles of the axes whose legend box intersects the axes' data area."""
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    found = []
-    for ax in fig.axes:
+                        overlaps.append((ax.get_title(), name, boxes[i][0], boxes[j][0]))
         legend = ax.get_legend()
-        if legend is None:
-            continue
-        a, b = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
-        if min(a.x1, b.x1) > max(a.x0, b.x0) and min(a.y1, b.y1) > max(a.y0, b.y0):
-            found.append(ax.get_title())
-    return found
+        if legend is not None:
+            a = legend.get_window_extent(renderer)
+            if min(a.x1, frame.x1) > max(a.x0, frame.x0) and \
+                    min(a.y1, frame.y1) > max(a.y0, frame.y0):
+                legends.append(ax.get_title())
+    return overlaps, legends
 
 
 class PlotTest(unittest.TestCase):
@@ -375,8 +368,7 @@ class PlotTest(unittest.TestCase):
             self.assertNotIn(to_rgba(marker.get_color(), 1.0), state)
         # T stays visible where the settling time coincides with it: drawn above the band
         self.assertGreater(t_line[0].get_zorder(), settling[0].get_zorder())
-        self.assertEqual(legends_over_data(fig), [])
-        self.assertEqual(overlapping_tick_labels(fig), [])
+        self.assertEqual(layout_problems(fig), ([], []))
 
     def test_measured_entries_only_with_noise(self):
         for noise in (False, True):
@@ -423,8 +415,7 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(len(landing), 1)
         self.assertEqual(landing[0].get_xdata()[0], 1.0)
         self.assertIn("k = 100", landing[0].get_label())
-        self.assertEqual(overlapping_tick_labels(fig), [])
-        self.assertEqual(legends_over_data(fig), [])
+        self.assertEqual(layout_problems(fig), ([], []))
 
     def test_summary_tick_labels_do_not_overlap(self):
         # Settling times within [0.2, 0.4] and ||x0|| within one decade: the axes that printed
@@ -433,8 +424,7 @@ class PlotTest(unittest.TestCase):
         write_closed_form_run_file(h5, dense_near_T_times(), runs=8)
         module = load_plot_module()
         fig = module.figure_summary(module.read_run_file(h5))
-        self.assertEqual(overlapping_tick_labels(fig), [])
-        self.assertEqual(legends_over_data(fig), [])
+        self.assertEqual(layout_problems(fig), ([], []))
 
 
     def test_benchmark_json(self):
