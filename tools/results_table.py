@@ -12,7 +12,6 @@ missing or unreadable (the README is still written, with those claims "not evalu
 """
 
 import argparse
-import math
 import os
 import sys
 
@@ -129,19 +128,12 @@ def read_study(path, name):
     return name, cells, runs, bool(data["statistics_complete"])
 
 
-def finite(v):
-    try:
-        return v is not None and math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False
-
-
 def g(v, digits=4):
-    return f"{float(v):.{digits}g}" if finite(v) else "NaN"
+    return f"{float(v):.{digits}g}" if ptsim_files.finite(v) else "NaN"
 
 
 def settled(run):
-    return run.get("status") == "settled" and finite(run.get("settling_time"))
+    return run.get("status") == "settled" and ptsim_files.finite(run.get("settling_time"))
 
 
 def norm_x0(run):
@@ -376,7 +368,7 @@ def claim_study_noise(res):
             rel = runs["rel_residual"][sel]
             med[ctrl] = float(np.median(rel)) if sel.any() else float("nan")
             p95[ctrl] = float(np.quantile(rel, 0.95)) if sel.any() else float("nan")
-        ok = ok and finite(med["ct"]) and finite(med["tv"]) and med["ct"] < med["tv"]
+        ok = ok and ptsim_files.finite(med["ct"]) and ptsim_files.finite(med["tv"]) and med["ct"] < med["tv"]
         parts.append(f"noise {q:g}: median ct {g(med['ct'], 3)} vs tv {g(med['tv'], 3)}, "
                      f"95 % ct {g(p95['ct'], 3)} vs tv {g(p95['tv'], 3)}")
     return ("(l) robustness study: the static feedback u_ct is less sensitive to measurement "
@@ -392,7 +384,7 @@ def claim_study_disturbance(res):
         c = cells[study_cell(cells, ctrl, 0.0, 1.0)]
         total = c["settled"] + c["not_settled"] + c["failed"]
         frac[ctrl] = (c["settled"] / total) if total else float("nan")
-    ok = finite(frac["ct"]) and finite(frac["fxt"]) and frac["fxt"] > frac["ct"]
+    ok = ptsim_files.finite(frac["ct"]) and ptsim_files.finite(frac["fxt"]) and frac["fxt"] > frac["ct"]
     return ("(m) robustness study: the fixed-time variant u_fxt rejects larger matched "
             "disturbances than u_ct (B sin(5t), no noise, \\|x0\\| log-uniform in [1e-2, 1e2])",
             [name], f"settled fraction: fxt {g(frac['fxt'], 3)} vs ct {g(frac['ct'], 3)}",
