@@ -13,9 +13,10 @@ The kind of IN is detected from its content, not its name (tools/ptsim_files.py 
     - "near the arrival": ||x||_2, r and every |x_j| against t* - t on log-log axes, with
       reference lines of slope lambda for each eigenvalue lambda of G_d (read from /design/Gd:
       |x| ~ (t* - t)^lambda along the eigenvectors, r ~ (t* - t)^1), and u against t* - t on a
-      log axis, where its rotation is one fixed angle per decade. t* is the run's settling time
-      when it settled (the instant the state reaches the origin), else T. The time axis runs to
-      the right (t* - t decreasing);
+      log axis, where its rotation is one fixed angle per decade, with the bound it rotates
+      inside as x -> 0 (u_ct, u_fxt: c sqrt(K_T P_T^{-1} K_T^T) from /design; control_limit).
+      t* is the run's settling time when it settled (the instant the state reaches the origin),
+      else T. The time axis runs to the right (t* - t decreasing);
     - for a sampled-data run (scenario sampling.scheme explicit_hold or consistent), instead of
       the log-log panel, ||x_k||/||x0|| at every sampling instant t_k = k h, the landing on the
       origin marked;
@@ -328,14 +329,41 @@ def panel_near_arrival(ax, data, run, t_star, name):
     pf.legend_outside(ax)
 
 
+def control_limit(data, run):
+    """The bound of u_j as x -> 0, or None: u = K0 x + c K_T z with z^T P_T z = 1 (eq.
+    PT_hom_control: z = d(-ln r) x/c has unit homogeneous norm) and K0 x -> 0, so
+    |u_j| tends to at most c sqrt((K_T P_T^{-1} K_T^T)_jj), c = sqrt(x0^T P_T x0) for u_ct and
+    max(c, 1) for u_fxt (eq. FxT_hom_control). None for other controllers, without KT and PT in
+    /design, or with an initial measurement offset (c is then taken at x0 + q0, not stored)."""
+    import numpy as np
+
+    kind = pf.scenario_value(data["yaml"], "controller.kind") or "ct"
+    KT, PT = data["design"].get("KT"), data["design"].get("PT")
+    x0 = np.asarray(run.get("x0", []), dtype=float)
+    if kind not in ("ct", "fxt") or KT is None or PT is None or x0.shape != (PT.shape[0],) \
+            or pf.scenario_value(data["yaml"], "noise.initial_offset") is not None:
+        return None
+    c = math.sqrt(float(x0 @ PT @ x0))
+    if kind == "fxt":
+        c = max(c, 1.0)
+    return c * np.sqrt(np.diag(KT @ np.linalg.solve(PT, KT.T)))
+
+
 def panel_control_near_arrival(ax, data, run, t_star, name):
-    """u against t* - t on a log axis: the rotation of u, one fixed angle per decade."""
+    """u against t* - t on a log axis: the rotation of u, one fixed angle per decade, inside
+    its limit +-c sqrt((K_T P_T^{-1} K_T^T)_jj) (control_limit)."""
     mask, s = _before_arrival(run, t_star)
     u = run["u"][mask]
+    limit = control_limit(data, run)
     for j in range(u.shape[1]):
         colour, ls = pf.line_style(j)
         ax.plot(s, u[:, j], lw=1.0, color=colour, ls=ls, marker=".", ms=2,
                 label=input_label(data, j))
+        if limit is not None:
+            for sign in (1, -1):
+                ax.axhline(sign * limit[j], color=colour, lw=0.8, ls=(0, (4, 4)), alpha=0.7,
+                           label=(f"bound of |{input_label(data, j)}| as x -> 0: "
+                                  f"{limit[j]:.4g}") if sign == 1 else None)
     ax.set_xscale("log")
     if len(s):
         ax.set_xlim(float(s.max()) * 1.5, float(s[s > 0].min()) / 1.5)
