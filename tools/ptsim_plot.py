@@ -268,22 +268,24 @@ def panel_r_linear(ax, run, T):
 
 
 def _before_arrival(run, t_star):
-    """The samples with t < t*, and s = t* - t > 0 there."""
+    """The samples before the arrival: t < t* and x not exactly 0 (the engine holds x = 0 from
+    its arrival event on, which lies up to the event bound before t_s), and s = t* - t > 0."""
+    import numpy as np
+
     t = run["t"]
-    mask = t < t_star
+    mask = (t < t_star) & np.any(run["x"] != 0, axis=1)
     return mask, t_star - t[mask]
 
 
-def _zero_note(ax, run, t_star, name):
-    """A legend entry naming the samples from t* on at which x is exactly 0 (they have no
-    t* - t > 0, so a log axis cannot show them)."""
+def _zero_note(ax, run):
+    """A legend entry counting the samples at which x is exactly 0 (a log axis cannot show
+    them: they are the arrival)."""
     import numpy as np
 
-    after = run["t"] >= t_star
-    zero = after & ~np.any(run["x"] != 0, axis=1)
+    zero = ~np.any(run["x"] != 0, axis=1)
     if zero.any():
-        ax.plot([], [], " ", label=f"x = 0 exactly at {int(zero.sum())} of the "
-                f"{int(after.sum())} samples with t >= {name}")
+        ax.plot([], [], " ", label=f"x = 0 exactly at {int(zero.sum())} of the {len(zero)} "
+                f"samples, the first at t = {float(run['t'][zero][0]):.12g}")
 
 
 def panel_near_arrival(ax, data, run, t_star, name):
@@ -325,7 +327,7 @@ def panel_near_arrival(ax, data, run, t_star, name):
     ax.grid(alpha=0.3, which="both")
     pf.tidy_log_axis(ax, "x")
     pf.tidy_log_axis(ax, "y")
-    _zero_note(ax, run, t_star, name)
+    _zero_note(ax, run)
     pf.legend_outside(ax)
 
 
@@ -334,13 +336,17 @@ def control_limit(data, run):
     PT_hom_control: z = d(-ln r) x/c has unit homogeneous norm) and K0 x -> 0, so
     |u_j| tends to at most c sqrt((K_T P_T^{-1} K_T^T)_jj), c = sqrt(x0^T P_T x0) for u_ct and
     max(c, 1) for u_fxt (eq. FxT_hom_control). None for other controllers, without KT and PT in
-    /design, or with an initial measurement offset (c is then taken at x0 + q0, not stored)."""
+    /design, for sampled-data runs (a held or discretized control) and input-delay runs (the
+    feedback acts on the predictor y), or with an initial measurement offset (c is then taken
+    at x0 + q0, which the file does not store)."""
     import numpy as np
 
     kind = pf.scenario_value(data["yaml"], "controller.kind") or "ct"
     KT, PT = data["design"].get("KT"), data["design"].get("PT")
     x0 = np.asarray(run.get("x0", []), dtype=float)
+    delayed = pf.scenario_number(data["yaml"], "delay.tau", 0.0) > 0  # u acts on y, not x
     if kind not in ("ct", "fxt") or KT is None or PT is None or x0.shape != (PT.shape[0],) \
+            or data["sampling"] is not None or delayed \
             or pf.scenario_value(data["yaml"], "noise.initial_offset") is not None:
         return None
     c = math.sqrt(float(x0 @ PT @ x0))
@@ -403,11 +409,16 @@ def panel_sampled_instants(ax, data, run, T):
     if low.any():
         ax.semilogy(tk[low], np.full(low.sum(), floor), "v", ms=3, color=pf.ZERO_COLOUR,
                     label=f"exactly 0 or < {floor:.0e} (drawn at {floor:.0e})")
+    # The landing: the engine's settling time (the instant at which ||x_k|| reaches round-off
+    # relative to ||x0||); the first instant with x_k exactly 0 may come later.
+    if run.get("status") == "settled" and pf.finite(run.get("settling_time")):
+        t_land = float(run["settling_time"])
+        ax.axvline(t_land, color=pf.SETTLING_COLOUR, lw=5, alpha=0.35, zorder=1,
+                   label=f"lands at t_s = {t_land:.12g} (k = {t_land / h:.6g})")
     zero = np.flatnonzero(rel == 0)
     if len(zero):
-        t_land = float(tk[zero[0]])
-        ax.axvline(t_land, color=pf.SETTLING_COLOUR, lw=5, alpha=0.35, zorder=1,
-                   label=f"lands on 0 at t_k = {t_land:.12g} (k = {int(round(t_land / h))})")
+        ax.plot([], [], " ", label=f"x_k exactly 0 from t_k = {float(tk[zero[0]]):.12g} "
+                f"(k = {int(round(float(tk[zero[0]]) / h))}) on")
     if pf.finite(T):
         ax.axvline(T, color=pf.T_COLOUR, ls=":", lw=1.2, zorder=5, label=f"T = {T:g}")
     ax.set_title(f"sampled-data run: the state at each sampling instant (h = {h:g})")

@@ -287,6 +287,25 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(res.returncode, 0, res.stderr)
         self.assertPng(os.path.join(self.tmp, "oscillator_delay_continuous_x0_0.2_run0.png"))
 
+    def test_control_bound_against_the_engine(self):
+        # u = K0 x + c K_T z with z^T P_T z = 1 (eq. PT_hom_control), so by Cauchy-Schwarz
+        # |u - K0 x| <= c sqrt(K_T P_T^{-1} K_T^T) at every sample with x != 0, with equality
+        # where z is aligned: the engine's run is the ground truth for the normalisation c the
+        # figure uses. Tolerances: z is on the unit sphere to the homogeneous norm's accuracy
+        # (1e-12, and rtol 1e-12 of the integration): 1e-9 relative; the 1000 samples of a
+        # rotation of 1.5 turns come within 1 % of its extreme (a sample every < 1 degree).
+        h5 = self.run_scenario("oscillator_nominal")
+        module = load_plot_module()
+        data = module.read_run_file(h5)
+        run = data["runs"][0]
+        bound = module.control_limit(data, run)
+        self.assertEqual(bound.shape, (1,))
+        moving = np.any(run["x"] != 0, axis=1)
+        K0 = data["design"]["K0"]
+        deviation = np.abs(run["u"][moving] - run["x"][moving] @ K0.T)[:, 0]
+        self.assertLessEqual(deviation.max(), bound[0] * (1 + 1e-9))
+        self.assertGreaterEqual(deviation.max(), 0.99 * bound[0])
+
     def test_synthetic_file_in_the_documented_layout(self):
         h5 = os.path.join(self.tmp, "synthetic.h5")
         write_synthetic_run_file(h5)
@@ -411,10 +430,11 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(drawn, 151)
         floor = 10.0 ** -module.pf.LOG_AXIS_DECADES
         self.assertGreaterEqual(ax.get_ylim()[0], floor / 10)
-        landing = [l for l in ax.get_lines() if l.get_label().startswith("lands on 0")]
+        landing = [l for l in ax.get_lines() if l.get_label().startswith("lands at t_s")]
         self.assertEqual(len(landing), 1)
         self.assertEqual(landing[0].get_xdata()[0], 1.0)
         self.assertIn("k = 100", landing[0].get_label())
+        self.assertIn("x_k exactly 0 from t_k = 1 (k = 100) on", legend_texts(ax))
         self.assertEqual(layout_problems(fig), ([], []))
 
     def test_summary_tick_labels_do_not_overlap(self):
