@@ -183,9 +183,9 @@ TEST(OutputGridScenario, ReadsSamplingAndItsParameters) {
 }
 
 TEST(OutputGridScenario, PositionedErrors) {
-  // line 6 is the first line of the output block (5 lines of kOscillator, then "output:")
+  // line 7 is the first key of the output block (5 lines of kOscillator, then "output:")
   EXPECT_EQ(loader_error("  sampling: dense\n"),
-            "inline.yaml:7:13: output.sampling: expected one of uniform, log_to_T, got dense");
+            "inline.yaml:7:13: output.sampling: expected one of uniform, log_to_T, got 'dense'");
   EXPECT_NE(loader_error("  log_floor: 1.0e-10\n").find(
                 "inline.yaml:7:14: output.log_floor: only used by sampling log_to_T"),
             std::string::npos);
