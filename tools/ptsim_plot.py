@@ -18,8 +18,8 @@ The kind of IN is detected from its content, not its name (tools/ptsim_files.py 
       t* is the run's settling time when it settled (the instant the state reaches the origin),
       else T. The time axis runs to the right (t* - t decreasing);
     - for a sampled-data run (scenario sampling.scheme explicit_hold or consistent), instead of
-      the log-log panel, ||x_k||/||x0|| at every sampling instant t_k = k h, the landing on the
-      origin marked;
+      the log-log panel, ||x_k||/||x0|| at every sampling instant t_k = k h, the landing (the
+      engine's settling time) marked and the first instant with x_k exactly 0 named;
     - the run's statistics.
   State and input names and units come from the file's attributes state_names, state_units,
   input_names, input_units (of /design or of a /plant group), else x_1..x_n and u_1..u_m.
@@ -43,8 +43,8 @@ settling time's wide translucent red band (both stay visible when they coincide)
 the origin are dashed purple; no state or input line uses these colours. Legends sit outside
 the axes; log-axis tick labels are decades only.
 
-The script only reads and draws what the engine wrote: it computes no dynamics (the eigenvalues
-of G_d are read from the file's design).
+The script only reads and draws what the engine wrote: it computes no dynamics (the slopes are
+the eigenvalues of the file's G_d, the control bound comes from the file's K_T and P_T).
 
 Exit codes (those of ptsim): 0 success, 1 failure while plotting, 2 bad input (missing,
 unreadable or unrecognised file).
