@@ -38,7 +38,8 @@ is printed on its own line.
 An interrupted sweep may have no /cells/statistics: the counts, histograms and quantiles are then
 computed from /runs with the definitions of engine/sweep/statistics.hpp (tools/ptsim_files.py:
 histogram on [0, horizon] with the scenario's histogram_bins, else the engine's default 50,
-numpy's default "linear" quantiles), and every figure says so. Apart from that the script only reads and counts: no dynamics in Python.
+numpy's default "linear" quantiles), and every figure says so. Apart from that the script only
+reads and counts: no dynamics in Python.
 
 Exit codes (those of ptsim): 0 success, 1 failure while plotting, 2 bad input (missing,
 unreadable, not a sweep file).
