@@ -6,6 +6,7 @@
 #include "design/prescribed_time_design.hpp"
 #include "io/design_report.hpp"
 #include "io/matrix_text.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 
 namespace ptsim::cli {
 
@@ -35,14 +36,26 @@ int run_design_command(const DesignCommandOptions& options) {
     const math::Matrix B = io::parse_matrix(options.B, "--B");
     math::require_finite(A, "--A");
     math::require_finite(B, "--B");
-    const auto design = design::design_prescribed_time(A, B, options.T);
+    auto design = design::design_prescribed_time(A, B, options.T);
+    // The certificate also covers the coordinates `ptsim run` integrates in.
+    std::string rejection;
+    simulation::HomogeneousCoordinates::certify_integrated(design, rejection);
     if (options.json)
       std::cout << io::design_to_json(design).dump(2) << "\n";
     else
       std::cout << io::design_to_text(design);
     if (!design.certificate.valid()) {
+      const auto& c = design.certificate;
       std::cerr << "ptsim design: the design failed its certificate:";
-      for (const auto& f : design.certificate.failures()) std::cerr << " " << f << ";";
+      for (const auto& f : c.failures()) std::cerr << " " << f << ";";
+      std::cerr << " achieved settling-rate error " << c.settling_rate_error
+                << " (exported P_T, K_T)";
+      if (c.settling_rate_error_integrated)
+        std::cerr << ", " << *c.settling_rate_error_integrated << " (simulator coordinates)";
+      std::cerr << " against " << design::Certificate::kResidualTolerance
+                << "; conditioning: cond(P_T^-1) = " << c.cond_X
+                << ", cond(eigenbasis of Gd) = " << c.cond_eigenbasis_Gd;
+      if (!rejection.empty()) std::cerr << "; the simulator rejects it: " << rejection;
       std::cerr << "\n";
       return kExitFailure;
     }

@@ -66,6 +66,27 @@ double eigenbasis_condition(const Matrix& G) {
   return s(n - 1) > 0 ? s(0) / s(n - 1) : kInf;
 }
 
+using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+
+// max |lambda(S, W)| / min lambda(D, W) for symmetric S, D and W > 0, with W = L L^T:
+// lambda(., W) are the eigenvalues of L^{-1} . L^{-T}. Infinity unless W is positive definite and
+// min lambda(D, W) > 0.
+double generalised_eigenvalue_ratio(const LMatrix& S, const LMatrix& D, const LMatrix& W) {
+  const Eigen::LLT<LMatrix> llt(W);
+  if (llt.info() != Eigen::Success) return kInf;
+  const auto whiten = [&](const LMatrix& M) {
+    const LMatrix half = llt.matrixL().solve(M);
+    const LMatrix full = llt.matrixL().solve(half.transpose());
+    return LMatrix(0.5L * (full + full.transpose()));  // a temporary: no aliasing
+  };
+  const Eigen::SelfAdjointEigenSolver<LMatrix> es_s(whiten(S), Eigen::EigenvaluesOnly);
+  const Eigen::SelfAdjointEigenSolver<LMatrix> es_d(whiten(D), Eigen::EigenvaluesOnly);
+  if (es_s.info() != Eigen::Success || es_d.info() != Eigen::Success) return kInf;
+  const long double den = es_d.eigenvalues().minCoeff();
+  if (!(den > 0.0L)) return kInf;
+  return static_cast<double>(es_s.eigenvalues().cwiseAbs().maxCoeff() / den);
+}
+
 std::string fmt(double x) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3g", x);
@@ -123,6 +144,17 @@ Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Ma
     c.max_abs_real_eig_M =
         ev.size() == n ? ev.real().cwiseAbs().maxCoeff() / std::max(1.0, M.norm()) : kInf;
   }
+  {
+    // X-form of settling_rate_error (S = P L P with P = X^{-1}, L = M X + X M^T, and
+    // lambda(P L P, P) = lambda(L, X); likewise for the denominator), evaluated without forming
+    // X^{-1}: the unit-time X of a long chain is too ill-conditioned to be inverted in double.
+    const LMatrix Xl = X.cast<long double>();
+    const LMatrix Ml = A0.cast<long double>() + B.cast<long double>() * K.cast<long double>() +
+                       Gd.cast<long double>();
+    const LMatrix Gl = Gd.cast<long double>();
+    c.settling_rate_error = generalised_eigenvalue_ratio(
+        Ml * Xl + Xl * Ml.transpose(), Gl * Xl + Xl * Gl.transpose(), Xl);
+  }
   c.cond_X = math::condition_number(X);
   c.cond_G0_minus_I = math::condition_number(G0 - I);
   c.cond_eigenbasis_Gd = eigenbasis_condition(Gd);
@@ -146,6 +178,9 @@ std::vector<std::string> Certificate::failures(double residual_tolerance) const 
   residual(residual_lmi, "residual_lmi");
   residual(residual_K, "residual_K");
   residual(residual_symmetry_X, "residual_symmetry_X");
+  residual(settling_rate_error, "settling_rate_error");
+  if (settling_rate_error_integrated)
+    residual(*settling_rate_error_integrated, "settling_rate_error_integrated");
   positive(lambda_min_X, "lambda_min_X");
   positive(lambda_min_GdX, "lambda_min_GdX");
   positive(min_real_eig_Gd, "min_real_eig_Gd");
@@ -171,6 +206,25 @@ std::vector<std::string> Certificate::failures(double residual_tolerance) const 
 
 bool Certificate::valid(double residual_tolerance) const {
   return failures(residual_tolerance).empty();
+}
+
+double settling_rate_error(const math::Matrix& A0, const math::Matrix& B, const math::Matrix& KT,
+                           const math::Matrix& Gd, const math::Matrix& P, double T) {
+  const Eigen::Index n = A0.rows();
+  math::require_shape(A0, n, n, "A0");
+  math::require_shape(B, n, -1, "B");
+  math::require_shape(KT, B.cols(), n, "KT");
+  math::require_shape(Gd, n, n, "Gd");
+  math::require_shape(P, n, n, "P");
+  // Multiplied through by T: S T = P M + M^T P with M = T (A0 + B K_T) + G_d; the ratio is the
+  // same.
+  const long double Tl = T;
+  const LMatrix Pl = P.cast<long double>();
+  const LMatrix Gl = Gd.cast<long double>();
+  const LMatrix Ml =
+      Tl * (A0.cast<long double>() + B.cast<long double>() * KT.cast<long double>()) + Gl;
+  return generalised_eigenvalue_ratio(Pl * Ml + Ml.transpose() * Pl,
+                                      Pl * Gl + Gl.transpose() * Pl, Pl);
 }
 
 }  // namespace ptsim::design

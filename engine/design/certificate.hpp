@@ -3,6 +3,7 @@
 // and the margins of every inequality, computed from the matrices alone (independently of how
 // they were found). Residuals are Frobenius norms relative to max(1, scale of the data).
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,13 +30,21 @@ struct Certificate {
   double min_real_eig_Gd = 0;        // > 0 required (anti-Hurwitz)
   double max_abs_real_eig_M = 0;     // max |Re eig(M)| / max(1, ||M||), M = A0 + B K + G_d:
                                      // purely imaginary spectrum expected (M X + X M^T = 0)
+  // Settling-rate error (see settling_rate_error below): the relative error of the rate
+  // d||x||_d/dt = -1/T that Theorem 1, part 3 predicts. certify() computes it from (X, K) as given;
+  // in PrescribedTimeDesign::certificate it is that of the exported pair (P_T, K_T).
+  double settling_rate_error = 0;
+  // The same for the representation the simulator integrates (the xi coordinates of
+  // simulation::HomogeneousCoordinates), when it has been computed (ptsim design does).
+  std::optional<double> settling_rate_error_integrated;
   // conditioning
   double cond_X = 0;
   double cond_G0_minus_I = 0;        // finite required (G0 - I invertible)
   double cond_eigenbasis_Gd = 0;     // cond(V), G_d = V diag V^{-1}, V with an orthonormal basis
                                      // of each eigenspace; infinity if G_d is not diagonalisable
 
-  // Thresholds used by valid(): residuals <= residual_tolerance, margins > 0, and
+  // Thresholds used by valid(): residuals and settling-rate errors <= residual_tolerance, margins
+  // > 0, and
   // max_abs_real_eig_M <= sqrt(residual_tolerance) (see certificate.cpp for why the square root).
   static constexpr double kResidualTolerance = 1e-9;
   bool valid(double residual_tolerance = kResidualTolerance) const;
@@ -48,5 +57,18 @@ struct Certificate {
 Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Matrix& G0,
                     const math::Matrix& Y0, const math::Matrix& Gd, const math::Matrix& K0,
                     const math::Matrix& X, const math::Matrix& Y, const math::Matrix& K);
+
+// Settling-rate error of a feedback u = K0 x + K_T pi(x) with the norm ||x|| = sqrt(x^T P x):
+//   S = P A0 + A0^T P + P B K_T + K_T^T B^T P + (P G_d + G_d^T P) / T,
+//   rate error = max |lambda(S, P)| / min lambda((P G_d + G_d^T P) / T, P),
+// lambda(., P) the generalised eigenvalues (of P^{-1/2} . P^{-1/2}). Theorem 1, part 3 gives
+// d||x||_d/dt = -1/T exactly when S = 0 (eq. LMI_Rn scaled to time T, see
+// prescribed_time_design.hpp); along the flow d||x||_d/dt = -(1/T)(1 + e), |e| <= rate error, so
+// the settling time is within T (1 +- rate error). Evaluated in long double (the 64-bit mantissa
+// of x87 extended precision) from the double matrices as given, so that the number measures the
+// matrices, not the rounding of its own evaluation (which would be ~eps cond(P) in double).
+// Returns infinity if P is not positive definite.
+double settling_rate_error(const math::Matrix& A0, const math::Matrix& B, const math::Matrix& KT,
+                           const math::Matrix& Gd, const math::Matrix& P, double T);
 
 }  // namespace ptsim::design

@@ -231,6 +231,8 @@ void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
   } else {
     d.certificate = certify(d.T * d.A, d.T * d.B, d.G0, d.Y0, d.Gd, d.K0, XT, d.KT * XT, d.KT);
   }
+  // The exported pair is judged as exported: (P_T, K_T), not X_T (formed separately).
+  d.certificate.settling_rate_error = settling_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
 }
 
 }  // namespace
@@ -261,6 +263,8 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
   const Matrix K0t =
       p1.G.transpose().triangularView<Eigen::Lower>().solve(p1.W.transpose()).transpose();
   d.Gd = Q * p1.G * Q.transpose();
+  d.staircase_basis = Q;
+  d.staircase_generator = p1.G;
   d.G0 = Matrix::Identity(n, n) - d.Gd;
   d.Y0 = -p1.W * Q.transpose();  // = K0 (G0 - I) = -K0 G_d
   d.K0 = K0t * Q.transpose();
@@ -303,6 +307,37 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
   const Matrix XT = symmetric(Q * (Sinv * p2.Xc * Sinv.transpose()) * Q.transpose());
   certify_both(d, XT);
   return d;
+}
+
+bool structured_eigenbasis(const PrescribedTimeDesign& d, GeneratorEigenbasis& out) {
+  const Matrix& Q = d.staircase_basis;
+  const Matrix& G = d.staircase_generator;
+  const Eigen::Index n = G.rows();
+  if (d.block_sizes.empty() || n == 0 || Q.rows() != n || Q.cols() != n) return false;
+  std::vector<Eigen::Index> start{0};  // first row of each block
+  for (const int r : d.block_sizes) start.push_back(start.back() + r);
+  if (start.back() != n) return false;
+  const Eigen::Index k = static_cast<Eigen::Index>(d.block_sizes.size());
+  Matrix W = Matrix::Zero(n, n);
+  math::Vector lambda(n);
+  for (Eigen::Index i = 0; i < k; ++i) {  // block i + 1 (eigenvalue i + 1)
+    const Eigen::Index ri = d.block_sizes[static_cast<std::size_t>(i)];
+    auto Wi = W.middleCols(start[i], ri);
+    Wi.middleRows(start[i], ri).setIdentity();
+    lambda.segment(start[i], ri).setConstant(static_cast<double>(i + 1));
+    for (Eigen::Index j = i - 1; j >= 0; --j) {
+      const Eigen::Index rj = d.block_sizes[static_cast<std::size_t>(j)];
+      // Rows of block j: N[j, l] W_i[l] over l = j+1..i, i.e. G's rows of block j from the
+      // start of block j + 1 up to the end of block i.
+      const Eigen::Index from = start[j + 1], len = start[i + 1] - from;
+      Wi.middleRows(start[j], rj) =
+          G.block(start[j], from, rj, len) * Wi.middleRows(from, len) / static_cast<double>(i - j);
+    }
+  }
+  out.V = Q * W;
+  out.V_inv = W.triangularView<Eigen::UnitUpper>().solve(Q.transpose());
+  out.lambda = lambda;
+  return true;
 }
 
 PrescribedTimeDesign complete_design(const Matrix& A, const Matrix& B, double T, const Matrix& K0,

@@ -73,6 +73,9 @@ struct PrescribedTimeDesign {
   Matrix KT, PT;          // K d(-ln T), d(-ln T)^T X^{-1} d(-ln T)
   std::vector<int> block_sizes;  // staircase block sizes r_1 >= ... >= r_k (k = controllability
                                  // index); empty for complete_design
+  // The staircase basis Q (orthogonal) and G_d in it, G = Q^T G_d Q: block upper triangular with
+  // diagonal blocks i I_{r_i} exactly (see above). Empty for complete_design.
+  Matrix staircase_basis, staircase_generator;
   double sdp_time_scale = 1.0;   // c at which the SDP was solved (see above); T for complete_design
   // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
   // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
@@ -89,6 +92,20 @@ struct PrescribedTimeDesign {
 // tolerance used); throws std::runtime_error if the SDP solver fails (with its status).
 PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
                                             const DesignOptions& options = {});
+
+// Eigenbasis of G_d from the design's block structure: G_d V = V diag(lambda) with
+// lambda = (1 x r_1, 2 x r_2, ..., k x r_k), exact integers. In the staircase basis G = D + N,
+// D = blockdiag(i I_{r_i}), N strictly block upper triangular, and the eigenvectors of eigenvalue
+// i are W_i with blocks W_i[j] = 0 (j > i), W_i[i] = I_{r_i} and, by back substitution,
+//   W_i[j] = sum_{l = j+1..i} N[j, l] W_i[l] / (i - j),   j = i-1, ..., 1,
+// so V = Q [W_1 .. W_k] and V^{-1} = W^{-1} Q^T (W unit upper triangular): no eigensolver, no division by a small number (i - j >= 1), and no
+// question whether a multiple eigenvalue is semisimple (it is, by construction). Returns false
+// (and leaves `out` untouched) when the design carries no block structure (complete_design).
+struct GeneratorEigenbasis {
+  Matrix V, V_inv;
+  math::Vector lambda;
+};
+bool structured_eigenbasis(const PrescribedTimeDesign& design, GeneratorEigenbasis& out);
 
 // Completes a design from given gains (e.g. the paper's K0, G_d, X, K): derives G0, Y0, A0, Y, KT,
 // PT and the certificate. Used for designs read from a scenario file. Throws math::InputError for

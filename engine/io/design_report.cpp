@@ -1,20 +1,40 @@
 #include "io/design_report.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <vector>
 
 namespace ptsim::io {
 namespace {
 
+// Text rendering only (--json keeps full values): an entry below kDisplayZero times the largest
+// |entry| of its matrix is printed as 0. 1e-12 is ~5e3 eps: the rounding level of matrices formed
+// by a few products of O(n) terms each (e.g. 1.8660525e-17 next to entries of size 2), while the
+// smallest meaningful entries of the designs are far above it (the weights of P_T span at most
+// ~1e10 for the designs that pass their certificate).
+constexpr double kDisplayZero = 1e-12;
+
+// Right-aligned columns of common width, two spaces apart, so that no two entries run together.
 std::string format_matrix(const math::Matrix& M, const std::string& indent) {
-  std::ostringstream out;
+  const double largest = M.size() > 0 ? M.cwiseAbs().maxCoeff() : 0.0;
+  std::vector<std::string> cells;
+  std::size_t width = 1;
   char buf[64];
+  for (Eigen::Index i = 0; i < M.rows(); ++i)
+    for (Eigen::Index j = 0; j < M.cols(); ++j) {
+      const double v = std::abs(M(i, j)) < kDisplayZero * largest ? 0.0 : M(i, j);
+      std::snprintf(buf, sizeof buf, "%.8g", v);
+      cells.emplace_back(buf);
+      width = std::max(width, cells.back().size());
+    }
+  std::ostringstream out;
+  std::size_t k = 0;
   for (Eigen::Index i = 0; i < M.rows(); ++i) {
     out << indent << "[";
-    for (Eigen::Index j = 0; j < M.cols(); ++j) {
-      std::snprintf(buf, sizeof buf, "%14.8g", M(i, j));
-      out << buf;
-    }
+    for (Eigen::Index j = 0; j < M.cols(); ++j, ++k)
+      out << "  " << std::string(width - cells[k].size(), ' ') << cells[k];
     out << " ]\n";
   }
   return out.str();
@@ -50,6 +70,10 @@ nlohmann::json certificate_to_json(const design::Certificate& c) {
       {"lambda_min_GdX", c.lambda_min_GdX},
       {"min_real_eig_Gd", c.min_real_eig_Gd},
       {"max_abs_real_eig_M", c.max_abs_real_eig_M},
+      {"settling_rate_error", c.settling_rate_error},
+      {"settling_rate_error_integrated",
+       c.settling_rate_error_integrated ? nlohmann::json(*c.settling_rate_error_integrated)
+                                        : nlohmann::json(nullptr)},
       {"cond_X", c.cond_X},
       {"cond_G0_minus_I", c.cond_G0_minus_I},
       {"cond_eigenbasis_Gd", c.cond_eigenbasis_Gd},
@@ -92,19 +116,31 @@ std::string design_to_text(const design::PrescribedTimeDesign& d) {
   section("PT   (d(-ln T)^T X^-1 d(-ln T): the norm of Theorem 1, part 3)", d.PT);
   const auto& c = d.certificate;
   out << "\n  certificate (" << (c.valid() ? "valid" : "INVALID") << ")\n";
-  out << in << "residual A G0 - G0 A + B Y0 - A      " << sci(c.residual_sylvester) << "\n";
-  out << in << "residual G0 B                        " << sci(c.residual_G0B) << "\n";
-  out << in << "residual A0 Gd - (Gd - I) A0         " << sci(c.residual_homogeneity) << "\n";
-  out << in << "residual Gd B - B                    " << sci(c.residual_GdB) << "\n";
-  out << in << "residual of the LMI_Rn equality      " << sci(c.residual_lmi) << "\n";
-  out << in << "residual K X - Y                     " << sci(c.residual_K) << "\n";
-  out << in << "lambda_min(X)                        " << sci(c.lambda_min_X) << "\n";
-  out << in << "lambda_min(Gd X + X Gd^T)            " << sci(c.lambda_min_GdX) << "\n";
-  out << in << "min Re eig(Gd)                       " << sci(c.min_real_eig_Gd) << "\n";
-  out << in << "max |Re eig(A0 + B K + Gd)|          " << sci(c.max_abs_real_eig_M) << "\n";
-  out << in << "cond(X)                              " << sci(c.cond_X) << "\n";
-  out << in << "cond(G0 - I)                         " << sci(c.cond_G0_minus_I) << "\n";
-  out << in << "cond(eigenbasis of Gd)               " << sci(c.cond_eigenbasis_Gd) << "\n";
+  // The certificate is that of the feedback at time T (prescribed_time_design.hpp): its X is
+  // X_T = P_T^-1 and its K is K_T, so the labels name those matrices.
+  const auto line = [&](const char* label, double value) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%-46s%s\n", label, sci(value).c_str());
+    out << in << buf;
+  };
+  line("residual A G0 - G0 A + B Y0 - A", c.residual_sylvester);
+  line("residual G0 B", c.residual_G0B);
+  line("residual A0 Gd - (Gd - I) A0", c.residual_homogeneity);
+  line("residual Gd B - B", c.residual_GdB);
+  line("residual of the LMI_Rn equality (time T)", c.residual_lmi);
+  line("residual K_T P_T^-1 - Y_T", c.residual_K);
+  line("settling-rate error, exported (P_T, K_T)", c.settling_rate_error);
+  if (c.settling_rate_error_integrated)
+    line("settling-rate error, simulator coordinates", *c.settling_rate_error_integrated);
+  line("lambda_min(P_T^-1)", c.lambda_min_X);
+  line("lambda_min(Gd P_T^-1 + P_T^-1 Gd^T)", c.lambda_min_GdX);
+  line("min Re eig(Gd)", c.min_real_eig_Gd);
+  line("max |Re eig(T A0 + T B K_T + Gd)| / norm", c.max_abs_real_eig_M);
+  line("cond(P_T^-1) = cond(P_T)", c.cond_X);
+  line("cond(G0 - I)", c.cond_G0_minus_I);
+  line("cond(eigenbasis of Gd)", c.cond_eigenbasis_Gd);
+  out << in << "(entries below " << kDisplayZero
+      << " times their matrix's largest entry are shown as 0; --json has full values)\n";
   for (const auto& f : c.failures()) out << in << "FAILED: " << f << "\n";
   return out.str();
 }

@@ -1,42 +1,67 @@
 #include "simulation/homogeneous_coordinates.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "math/dilation.hpp"
 
 namespace ptsim::simulation {
 
-HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::PrescribedTimeDesign& d) {
+namespace {
+
+// Eigenvalue snapping: the designs of ptsim::design have lambda in {1, ..., k}; a user-given G_d
+// whose eigenvalues are integers to within this tolerance gets them exactly.
+constexpr double kIntegerEigenvalueTolerance = 1e-9;
+
+// G_d = V diag(lambda) V^{-1}: from the design's block structure when it carries one (every
+// design computed by ptsim::design), else from the numerical eigensolver of math::Dilation.
+design::GeneratorEigenbasis generator_eigenbasis(const design::PrescribedTimeDesign& d) {
+  design::GeneratorEigenbasis e;
+  if (design::structured_eigenbasis(d, e)) return e;
   const math::Dilation dilation(d.Gd);
   if (!dilation.diagonalizable())
     throw math::InputError(
         "design.Gd: the simulator needs a generator that is diagonalisable with a real spectrum "
         "(every design computed by ptsim is); this one is not");
+  e.V = dilation.eigenvectors();
+  e.V_inv = dilation.eigenvectors_inverse();
+  e.lambda = dilation.eigenvalues();
+  for (Eigen::Index i = 0; i < e.lambda.size(); ++i) {
+    const double k = std::round(e.lambda[i]);
+    if (std::abs(e.lambda[i] - k) <= kIntegerEigenvalueTolerance) e.lambda[i] = k;
+  }
+  return e;
+}
+
+}  // namespace
+
+HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::PrescribedTimeDesign& d) {
+  const design::GeneratorEigenbasis basis = generator_eigenbasis(d);
   HomogeneousCoordinates c;
   // Eigenvectors are defined up to scale: scale them so that P_T in xi has a unit diagonal. Then
   // the components of theta on the unit sphere theta^T P theta = 1 are O(1) whatever T is (P_T
   // scales like d(-ln T)^2), and one absolute tolerance suits them all.
-  c.Phi = dilation.eigenvectors();
+  c.Phi = basis.V;
+  c.Phi_inv = basis.V_inv;
   const Matrix P0 = c.Phi.transpose() * d.PT * c.Phi;
-  for (Eigen::Index i = 0; i < c.Phi.cols(); ++i) c.Phi.col(i) /= std::sqrt(P0(i, i));
-  c.Phi_inv = c.Phi.inverse();
-  c.lambda = dilation.eigenvalues();
-  for (Eigen::Index i = 0; i < c.lambda.size(); ++i) {
-    const double k = std::round(c.lambda[i]);
-    if (std::abs(c.lambda[i] - k) <= 1e-9) c.lambda[i] = k;
+  for (Eigen::Index i = 0; i < c.Phi.cols(); ++i) {
+    const double s = std::sqrt(P0(i, i));
+    c.Phi.col(i) /= s;
+    c.Phi_inv.row(i) *= s;
   }
+  c.lambda = basis.lambda;
   const Eigen::Index n = c.lambda.size();
   Matrix A0 = c.Phi_inv * d.A0 * c.Phi;
   Matrix B = c.Phi_inv * d.B;
   const double a0_scale = std::max(1.0, A0.norm()), b_scale = std::max(1.0, B.norm());
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = 0; j < n; ++j)
-      if (std::abs(c.lambda[i] - c.lambda[j] - 1.0) > 1e-9) {
+      if (std::abs(c.lambda[i] - c.lambda[j] - 1.0) > kIntegerEigenvalueTolerance) {
         c.removed_A0 = std::max(c.removed_A0, std::abs(A0(i, j)) / a0_scale);
         A0(i, j) = 0.0;
       }
-    if (std::abs(c.lambda[i] - 1.0) > 1e-9)
+    if (std::abs(c.lambda[i] - 1.0) > kIntegerEigenvalueTolerance)
       for (Eigen::Index j = 0; j < B.cols(); ++j) {
         c.removed_B = std::max(c.removed_B, std::abs(B(i, j)) / b_scale);
         B(i, j) = 0.0;
@@ -53,12 +78,27 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
   c.B = B;
   c.gains.K0 = d.K0 * c.Phi;
   c.gains.KT = d.KT * c.Phi;
-  c.gains.PT = c.Phi.transpose() * d.PT * c.Phi;
-  c.gains.PT = 0.5 * (c.gains.PT + c.gains.PT.transpose());
+  // Symmetrised through a temporary: in place, Eigen would read entries of the transpose that the
+  // same assignment has already overwritten (aliasing) and leave a quarter of the asymmetry.
+  const Matrix PT_xi = c.Phi.transpose() * d.PT * c.Phi;
+  c.gains.PT = 0.5 * (PT_xi + PT_xi.transpose());
   c.gains.Gd = c.lambda.asDiagonal();
   c.gains.T = d.T;
   c.A = A0 - c.B * c.gains.K0;
+  c.settling_rate_error =
+      design::settling_rate_error(A0, c.B, c.gains.KT, c.gains.Gd, c.gains.PT, c.gains.T);
   return c;
+}
+
+void HomogeneousCoordinates::certify_integrated(design::PrescribedTimeDesign& design,
+                                                std::string& rejection) {
+  rejection.clear();
+  try {
+    design.certificate.settling_rate_error_integrated = from_design(design).settling_rate_error;
+  } catch (const math::InputError& e) {
+    design.certificate.settling_rate_error_integrated = std::numeric_limits<double>::infinity();
+    rejection = e.what();
+  }
 }
 
 }  // namespace ptsim::simulation

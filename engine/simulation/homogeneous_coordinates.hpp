@@ -9,8 +9,14 @@
 // d(-ln r) amplifies as r -> 0. In xi the relations say exactly that (A0)_ij = 0 unless
 // lambda_i = lambda_j + 1 and B_i = 0 unless lambda_i = 1; those entries are set to zero here, and
 // lambda is snapped to the nearest integer when within 1e-9 (the designs of ptsim::design have
-// lambda in {1, ..., k}). The entries removed are reported (a design whose removed entries are
+// lambda in {1, ..., k}).
+// The eigenbasis: for a design computed by ptsim::design it is built from the design's block
+// structure (design::structured_eigenbasis: exact eigenvalues, semisimple by construction, no
+// eigensolver); a numerical eigensolver decides repeated eigenvalues poorly and may call such a
+// G_d defective. For a user-given G_d (complete_design) the numerical eigensolver is used. The entries removed are reported (a design whose removed entries are
 // not small is rejected as not homogeneous). The plant matrix used is A_xi = A0_xi - B_xi K0_xi.
+
+#include <string>
 
 #include "control/controller.hpp"
 #include "design/prescribed_time_design.hpp"
@@ -27,13 +33,21 @@ struct HomogeneousCoordinates {
   control::FeedbackGains gains;  // K0, KT, PT, Gd = diag(lambda), T, all in xi
   double removed_A0 = 0;  // largest |entry| of A0_xi set to zero, relative to ||A0_xi||
   double removed_B = 0;   // largest |entry| of B_xi set to zero, relative to ||B_xi||
+  // design::settling_rate_error of the matrices integrated: (A0_xi, B_xi, KT_xi, diag(lambda),
+  // PT_xi) as above. The design's certificate reports it (settling_rate_error_integrated).
+  double settling_rate_error = 0;
 
   // Tolerance above which removed entries mean the design is not homogeneous.
   static constexpr double kStructureTolerance = 1e-8;
 
-  // Throws math::InputError if G_d is not diagonalisable with a real spectrum, or the design
+  // Throws math::InputError if a user-given G_d is not (numerically) diagonalisable with a real
+  // spectrum, or the design
   // violates the homogeneity structure by more than kStructureTolerance.
   static HomogeneousCoordinates from_design(const design::PrescribedTimeDesign& design);
+
+  // design.certificate.settling_rate_error_integrated from from_design(design); +infinity when the
+  // simulator's coordinates reject the design (then `rejection` says why, else it is cleared).
+  static void certify_integrated(design::PrescribedTimeDesign& design, std::string& rejection);
 };
 
 }  // namespace ptsim::simulation

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "run_process.hpp"
 
@@ -34,7 +37,65 @@ TEST(DesignCommand, TextOutputShowsTheCertificate) {
   const auto r = run_process(kExe + " design --A '0 1; -1 0' --B '0; 1' --T 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("certificate (valid)"));
-  EXPECT_THAT(r.out, HasSubstr("lambda_min(Gd X + X Gd^T)"));
+  // The certificate is that of (P_T, K_T): its labels name those matrices.
+  EXPECT_THAT(r.out, HasSubstr("lambda_min(P_T^-1)"));
+  EXPECT_THAT(r.out, HasSubstr("lambda_min(Gd P_T^-1 + P_T^-1 Gd^T)"));
+  EXPECT_THAT(r.out, HasSubstr("settling-rate error, exported (P_T, K_T)"));
+  EXPECT_THAT(r.out, HasSubstr("settling-rate error, simulator coordinates"));
+}
+
+// The rows of a printed matrix (the lines after its title), and their tokens between '[' and ']'.
+struct PrintedMatrix {
+  std::vector<std::string> lines;
+  std::vector<std::vector<std::string>> rows;
+};
+PrintedMatrix printed_matrix(const std::string& out, const std::string& title) {
+  PrintedMatrix p;
+  std::istringstream in(out.substr(out.find("\n", out.find("\n  " + title + " ") + 1) + 1));
+  std::string line;
+  while (std::getline(in, line) && line.find('[') != std::string::npos) {
+    p.lines.push_back(line);
+    std::istringstream cells(line.substr(line.find('[') + 1, line.find(']') - line.find('[') - 1));
+    std::vector<std::string> row;
+    for (std::string t; cells >> t;) row.push_back(t);
+    p.rows.push_back(row);
+  }
+  return p;
+}
+
+// Columns are aligned and never run together (a negative entry next to another used to print as
+// "-2-1.8660525e-17"), and rounding noise below the documented threshold prints as 0. Ground
+// truth: the JSON output of the same design, whose entries are checked against the text.
+TEST(DesignCommand, TextColumnsAreSeparatedAndNoiseIsZero) {
+  const std::string args = " design --A '0 1 0; 0 0 1; 0.3 -1 0.5' --B '0; 0; 1' --T 1.5";
+  const auto text = run_process(kExe + args);
+  const auto json = run_process(kExe + args + " --json");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  for (const char* name : {"G0", "Gd", "K0", "A0", "X", "KT", "PT"}) {
+    const PrintedMatrix printed = printed_matrix(text.out, name);
+    const auto& rows = printed.rows;
+    const auto& M = j[name];
+    ASSERT_EQ(rows.size(), M.size()) << name;
+    double largest = 0;
+    for (const auto& row : M)
+      for (const auto& v : row) largest = std::max(largest, std::abs(v.get<double>()));
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      ASSERT_EQ(rows[i].size(), M[i].size()) << name << " row " << i << ": entries ran together";
+      for (std::size_t k = 0; k < rows[i].size(); ++k) {
+        const double v = M[i][k].get<double>(), shown = std::stod(rows[i][k]);
+        // Printed with 8 significant digits: relative 1e-7 (5e-9 rounding, with margin).
+        if (std::abs(v) < 1e-12 * largest) {
+          EXPECT_EQ(shown, 0.0) << name;
+        } else {
+          EXPECT_NEAR(shown, v, 1e-7 * std::abs(v)) << name;
+        }
+      }
+    }
+    // Aligned: right-aligned columns of a common width make every row equally long.
+    for (const auto& line : printed.lines) EXPECT_EQ(line.size(), printed.lines[0].size()) << name;
+  }
 }
 
 TEST(DesignCommand, BadInputExitsWithTwoAndNamesTheField) {

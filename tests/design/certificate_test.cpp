@@ -56,8 +56,51 @@ TEST(Certificate, PaperExampleHandComputedFields) {
   // M = A0 + B K + G_d = [2 1; -5.5 -2]: trace 0, det 1.5, eigenvalues +-i sqrt(1.5). The QR
   // algorithm on a 2x2 matrix gives the real parts to a few eps * ||M|| (~6): 1e-14.
   EXPECT_LE(c.max_abs_real_eig_M, 1e-14);
+  // M X + X M^T = 0 exactly (small integers and halves): no settling-rate error.
+  EXPECT_EQ(c.settling_rate_error, 0.0);
+  EXPECT_FALSE(c.settling_rate_error_integrated.has_value());
   EXPECT_TRUE(c.valid());
   EXPECT_TRUE(c.failures().empty());
+}
+
+// Closed form of the settling-rate error for the paper's gains with A0 shifted by eps I: then
+// S = 2 eps P, every lambda(S, P) is 2 eps, and lambda(P G_d + G_d^T P, P) =
+// lambda(G_d X + X G_d^T, X) are the roots of det([4 -6; -6 11] - mu X) = 1.5 mu^2 - 9 mu + 8,
+// the smaller (9 - sqrt 33) / 3; so the rate error is 6 eps T / (9 - sqrt 33) (T scales the
+// denominator (P G_d + G_d^T P) / T). Relative tolerance 1e-9: the long-double evaluation is exact
+// to ~1e-18 relative, but P = X^{-1} = [5.5 2; 2 1] / 1.5 is rounded to double (1e-16) and the
+// exact design's own part of S cancels only to that level, i.e. ~1e-16 / eps of the shift.
+TEST(Certificate, SettlingRateErrorClosedForm) {
+  const Paper p;
+  const Matrix P = (Matrix(2, 2) << 5.5, 2, 2, 1).finished() / 1.5;
+  const Matrix A0 = p.A + p.B * p.K0;
+  for (const double T : {1.0, 0.5}) {
+    // At time T the gain is K_T = K d(-ln T) and P_T = d(-ln T) P d(-ln T) (G_d diagonal here).
+    const Matrix dT = (Matrix(2, 2) << std::pow(T, 2), 0, 0, T).finished().inverse();
+    const Matrix KT = p.K * dT, PT = dT * P * dT;
+    EXPECT_LE(settling_rate_error(A0, p.B, KT, p.Gd, PT, T), 1e-15) << "T = " << T;
+    for (const double eps : {1e-6, 1e-3}) {
+      const Matrix shifted = A0 + eps * Matrix::Identity(2, 2);
+      const double expected = 6.0 * eps * T / (9.0 - std::sqrt(33.0));
+      EXPECT_NEAR(settling_rate_error(shifted, p.B, KT, p.Gd, PT, T), expected, 1e-9 * expected)
+          << "T = " << T << ", eps = " << eps;
+    }
+  }
+  // Not positive definite: infinity, which fails every check.
+  EXPECT_EQ(settling_rate_error(A0, p.B, p.K, p.Gd, -P, 1.0),
+            std::numeric_limits<double>::infinity());
+}
+
+// A rate error above the tolerance fails the certificate by name, for either representation.
+TEST(Certificate, SettlingRateErrorIsChecked) {
+  Certificate c = Paper{}.certify();
+  c.settling_rate_error = 1e-5;
+  EXPECT_THAT(c.failures(), Contains(HasSubstr("settling_rate_error")));
+  c = Paper{}.certify();
+  c.settling_rate_error_integrated = 1e-5;
+  EXPECT_THAT(c.failures(), Contains(HasSubstr("settling_rate_error_integrated")));
+  c.settling_rate_error_integrated = 1e-12;
+  EXPECT_TRUE(c.valid());
 }
 
 TEST(Certificate, WrongGainFails) {
@@ -73,11 +116,18 @@ TEST(Certificate, WrongGainFails) {
   // M = [2 1; -5.5 -1]: trace 1, det 3.5: eigenvalues 0.5 +- i sqrt(3.25), real part 0.5.
   const double normM = std::sqrt(4 + 1 + 30.25 + 1);
   EXPECT_NEAR(c.max_abs_real_eig_M, 0.5 / normM, 1e-14);
+  // Settling-rate error by hand: L = M X + X M^T = [0 -2; -2 11] (the change B dK X + X dK^T B^T),
+  // det(L - mu X) = 1.5 mu^2 - 3 mu - 4, largest |mu| = (3 + sqrt 33) / 3; over the smallest
+  // lambda(G_d X + X G_d^T, X) = (9 - sqrt 33) / 3 (see SettlingRateErrorClosedForm). Long-double
+  // evaluation of exact data: 1e-14 relative.
+  const double rate = (3.0 + std::sqrt(33.0)) / (9.0 - std::sqrt(33.0));
+  EXPECT_NEAR(c.settling_rate_error, rate, 1e-14 * rate);
   EXPECT_FALSE(c.valid());
   const auto f = c.failures();
   EXPECT_THAT(f, Contains(HasSubstr("residual_lmi")));
   EXPECT_THAT(f, Contains(HasSubstr("max_abs_real_eig_M")));
-  EXPECT_EQ(f.size(), 2u) << ::testing::PrintToString(f);
+  EXPECT_THAT(f, Contains(HasSubstr("settling_rate_error")));
+  EXPECT_EQ(f.size(), 3u) << ::testing::PrintToString(f);
 }
 
 TEST(Certificate, InconsistentYIsReported) {

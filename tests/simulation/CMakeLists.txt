@@ -3,3 +3,4 @@ ptsim_add_test(NAME simulation_allocation_tests SOURCES no_allocation_test.cpp L
 ptsim_add_test(NAME simulation_delay_tests SOURCES control_history_test.cpp predictor_test.cpp
                delayed_simulator_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_sampled_tests SOURCES sampled_simulator_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates_test.cpp LIBS ptsim_simulation)
