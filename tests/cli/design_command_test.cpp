@@ -98,6 +98,36 @@ TEST(DesignCommand, TextColumnsAreSeparatedAndNoiseIsZero) {
   }
 }
 
+// A pair whose design cannot reach the settling-rate tolerance gets exit 1 and a message with the
+// achieved rate error and the conditioning, never "valid": eight integrators at T = 1 (cond P_T
+// ~5e15, rate error ~6e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
+TEST(DesignCommand, UnreachableRateErrorExitsWithOneAndSaysWhy) {
+  std::string A;
+  for (int i = 0; i < 8; ++i) {
+    for (int j = 0; j < 8; ++j) A += (j == i + 1 ? "1 " : "0 ");
+    if (i < 7) A += "; ";
+  }
+  const std::string args = " design --A '" + A + "' --B '0; 0; 0; 0; 0; 0; 0; 1' --T 1";
+  const auto r = run_process(kExe + args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("certificate (INVALID)"));
+  EXPECT_THAT(r.err, HasSubstr("settling_rate_error = "));
+  EXPECT_THAT(r.err, HasSubstr("achieved settling-rate error"));
+  EXPECT_THAT(r.err, HasSubstr("cond(P_T^-1) = "));
+  const auto j = run_process(kExe + args + " --json");
+  EXPECT_EQ(j.exit_code, 1);
+  const auto c = nlohmann::json::parse(j.out)["certificate"];
+  EXPECT_FALSE(c["valid"].get<bool>());
+  EXPECT_GT(c["settling_rate_error"].get<double>(), 1e-9);
+}
+
+// The fast-mode plant: the SDP has no solution at any time scale tried; exit 1 naming the solver.
+TEST(DesignCommand, FastModePlantFailsInTheSdp) {
+  const auto r = run_process(kExe + " design --A '7000 1; -1 6' --B '0; 1' --T 1");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("CSDP status"));
+}
+
 TEST(DesignCommand, BadInputExitsWithTwoAndNamesTheField) {
   struct Case {
     std::string args, message;

@@ -129,13 +129,15 @@ FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
                 c.settling_rate_error_integrated.value_or(-1.0), c.cond_X,
                 c.valid() ? "valid" : "not valid");
     if (!c.valid()) {
-      EXPECT_FALSE(c.failures().empty());
+      const auto failures = c.failures();
+      EXPECT_FALSE(failures.empty());
+      for (const auto& f : failures) std::printf("    %s\n", f.c_str());
       continue;
     }
     ++out.certified;
     EXPECT_TRUE(rejection.empty()) << rejection;
     const RunResult r = nominal_run(d, 1000u + static_cast<unsigned>(i));
-    EXPECT_EQ(r.status, RunStatus::settled) << to_string(r.status);
+    EXPECT_EQ(r.status, RunStatus::settled) << to_string(r.status) << ": " << r.message;
     if (r.status != RunStatus::settled) continue;
     const double err = std::abs(r.settling_time - d.T) / d.T;
     out.worst_settling_error = std::max(out.worst_settling_error, err);
