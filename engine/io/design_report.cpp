@@ -59,7 +59,7 @@ nlohmann::json matrix_to_json(const math::Matrix& M) {
 }
 
 nlohmann::json certificate_to_json(const design::Certificate& c) {
-  return {
+  nlohmann::json j = {
       {"residual_sylvester", c.residual_sylvester},
       {"residual_G0B", c.residual_G0B},
       {"residual_homogeneity", c.residual_homogeneity},
@@ -71,15 +71,16 @@ nlohmann::json certificate_to_json(const design::Certificate& c) {
       {"min_real_eig_Gd", c.min_real_eig_Gd},
       {"max_abs_real_eig_M", c.max_abs_real_eig_M},
       {"settling_rate_error", c.settling_rate_error},
-      {"settling_rate_error_integrated",
-       c.settling_rate_error_integrated ? nlohmann::json(*c.settling_rate_error_integrated)
-                                        : nlohmann::json(nullptr)},
       {"cond_X", c.cond_X},
       {"cond_G0_minus_I", c.cond_G0_minus_I},
       {"cond_eigenbasis_Gd", c.cond_eigenbasis_Gd},
       {"valid", c.valid()},
       {"failures", c.failures()},
   };
+  // Only when it has been computed (ptsim design computes it; a run file's design may not have).
+  if (c.settling_rate_error_integrated)
+    j["settling_rate_error_integrated"] = *c.settling_rate_error_integrated;
+  return j;
 }
 
 nlohmann::json design_to_json(const design::PrescribedTimeDesign& d) {
