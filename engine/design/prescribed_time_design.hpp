@@ -79,7 +79,9 @@ struct PrescribedTimeDesign {
   double sdp_time_scale = 1.0;   // c at which the SDP was solved (see above); T for complete_design
   // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
   // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
-  // the certificate of (X, Y, K) themselves.
+  // the certificate of (X, Y, K) themselves. Its settling_rate_error is that of the exported
+  // (P_T, K_T) (certificate.hpp); settling_rate_error_integrated is left for the simulator's
+  // coordinates to fill (simulation::HomogeneousCoordinates::certify_integrated).
   Certificate certificate;
   // Certificate of the unit-time (X, Y, K) as stored: certify(A, B, G0, Y0, G_d, K0, X, Y, K).
   // For T != 1 and a large controllability index it may fail only because X is too ill-conditioned
