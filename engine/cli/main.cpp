@@ -4,6 +4,7 @@
 
 #include "cli/design_command.hpp"
 #include "cli/exit_codes.hpp"
+#include "cli/export_command.hpp"
 #include "ptsim_git_revision.hpp"
 #include "cli/plot_command.hpp"
 #include "cli/replay_command.hpp"
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   auto plot = ptsim::cli::add_plot_command(app);
   auto sweep = ptsim::cli::add_sweep_command(app);
   auto replay = ptsim::cli::add_replay_command(app);
+  auto export_cmd = ptsim::cli::add_export_command(app);
   for (int i = 0; i < argc; ++i) run->command_line += (i ? " " : "") + std::string(argv[i]);
   sweep->command_line = replay->command_line = run->command_line;
 
@@ -38,5 +40,6 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("plot")) return ptsim::cli::run_plot_command(*plot);
   if (app.got_subcommand("sweep")) return ptsim::cli::run_sweep_command(*sweep);
   if (app.got_subcommand("replay")) return ptsim::cli::run_replay_command(*replay);
+  if (app.got_subcommand("export")) return ptsim::cli::run_export_command(*export_cmd);
   return ptsim::cli::kExitBadInput;
 }

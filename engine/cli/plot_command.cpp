@@ -19,11 +19,7 @@
 #endif
 
 namespace ptsim::cli {
-namespace {
 
-// Runs argv[0] with argv (no shell, no PATH search) and waits for it. Returns its exit status
-// as from waitpid, or -1 with `error` set if it could not be started (errno of fork/execv,
-// reported by the child through a close-on-exec pipe).
 int spawn_and_wait(const std::vector<std::string>& args, int& error) {
   std::vector<char*> argv;
   std::vector<std::string> storage = args;
@@ -74,8 +70,6 @@ int spawn_and_wait(const std::vector<std::string>& args, int& error) {
   }
   return status;
 }
-
-}  // namespace
 
 const std::string& default_python() {
   static const std::string path = "/usr/bin/python3";

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace ptsim::cli {
 
@@ -22,6 +23,11 @@ struct PlotCommandOptions {
 const std::string& default_python();
 // <source dir>/tools/ptsim_plot.py (PTSIM_TOOLS_DIR, fixed at compile time).
 const std::string& default_plot_script();
+
+// Runs args[0] with args (no shell, no PATH search) and waits for it. Returns its exit status
+// as from waitpid, or -1 with `error` set if it could not be started (errno of fork/execv,
+// reported by the child through a close-on-exec pipe). Also used by `ptsim export`.
+int spawn_and_wait(const std::vector<std::string>& args, int& error);
 
 // Registers the subcommand on `app`; the returned options are filled when it is parsed.
 std::shared_ptr<PlotCommandOptions> add_plot_command(CLI::App& app);
