@@ -19,7 +19,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 2.10 CONFIG REQUIRED)
 
 set(PTSIM_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/ptsim)
-pybind11_add_module(ptsim_python_core module.cpp)
+pybind11_add_module(ptsim_python_core NO_EXTRAS module.cpp)  # NO_EXTRAS: no LTO (faster builds)
 target_link_libraries(ptsim_python_core PRIVATE ptsim_cli_commands ptsim_sweep ptsim_hdf5
                       ptsim_scenario ptsim_simulation ptsim_io)
 ptsim_warnings(ptsim_python_core)

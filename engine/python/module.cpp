@@ -4,13 +4,13 @@
 //   design(A, B, T)                  -> dict: A B G0 Y0 Gd K0 A0 X Y K KT PT (numpy arrays, the
 //                                       matrices of `ptsim design --json`), T, block_sizes,
 //                                       certificate (dict, io::certificate_to_json's keys)
-//   run(source, is_file, output, command_line)
+//   run(source, is_file, name, output, command_line)
 //                                    -> list of dicts, one per initial state, keys as the
 //                                       attributes and datasets of /runs/<i> (run_file.hpp)
-//   sweep(source, is_file, output, threads, resume, chunk_size, quiet, progress_interval,
+//   sweep(source, is_file, name, output, threads, resume, chunk_size, quiet, progress_interval,
 //         command_line)              -> dict: the sweep's outcome (execute.hpp SweepOutcome)
 //
-// source is a scenario file path (is_file) or YAML text. Errors: math::InputError (bad input,
+// source is a scenario file path (is_file) or YAML text, called `name` in messages. Errors: math::InputError (bad input,
 // e.g. a scenario field, a matrix shape) raises ValueError with the CLI's message; other engine
 // failures raise RuntimeError; Ctrl-C raises KeyboardInterrupt after stopping cleanly (a run:
 // between runs; a sweep: as `ptsim sweep` on SIGINT, every completed chunk and the statistics
@@ -26,6 +26,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <memory>
@@ -99,6 +100,7 @@ py::array samples_view(const math::Matrix& M, const py::object& owner) {
                              M.data(), owner);
 }
 py::array vector_view(const math::Vector& v, const py::object& owner) {
+  if (v.size() == 0) return py::array_t<double>(std::vector<py::ssize_t>{0});
   return py::array_t<double>({static_cast<py::ssize_t>(v.size())}, {py::ssize_t(sizeof(double))},
                              v.data(), owner);
 }
@@ -137,14 +139,14 @@ py::dict run_dict(std::size_t index, const math::Vector& x0, std::uint64_t seed,
   return d;
 }
 
-scenario::Scenario load(const std::string& source, bool is_file) {
-  return is_file ? scenario::load_scenario_file(source)
-                 : scenario::load_scenario_text(source, "<scenario>");
+// A scenario file (is_file) or YAML text; `name` stands for the text in messages ("<dict>").
+scenario::Scenario load(const std::string& source, bool is_file, const std::string& name) {
+  return is_file ? scenario::load_scenario_file(source) : scenario::load_scenario_text(source, name);
 }
 
-py::list run(const std::string& source, bool is_file, const std::string& output,
-             const std::string& command_line) {
-  const scenario::Scenario sc = load(source, is_file);
+py::list run(const std::string& source, bool is_file, const std::string& name,
+             const std::string& output, const std::string& command_line) {
+  const scenario::Scenario sc = load(source, is_file, name);
   simulation::ClosedLoopSpec spec;
   std::unique_ptr<simulation::RunSimulator> simulator;
   {
@@ -178,14 +180,15 @@ py::list run(const std::string& source, bool is_file, const std::string& output,
   return runs;
 }
 
-py::dict sweep(const std::string& source, bool is_file, const std::string& output, unsigned threads,
+py::dict sweep(const std::string& source, bool is_file, const std::string& name,
+               const std::string& output, unsigned threads,
                bool resume, std::uint64_t chunk_size, bool quiet, double progress_interval,
                const std::string& command_line) {
   if (chunk_size < 1) throw math::InputError("chunk_size: expected >= 1, got 0");
   if (!(progress_interval > 0))
     throw math::InputError("progress_interval: expected > 0 seconds, got " +
                            std::to_string(progress_interval));
-  const scenario::Scenario sc = load(source, is_file);
+  const scenario::Scenario sc = load(source, is_file, name);
   if (!sc.sweep)
     throw math::InputError(sc.source_path + ": no sweep block (a `sweep:` mapping with "
                            "runs_per_cell, initial_state, grid; scenarios/README.md)");
@@ -266,9 +269,9 @@ PYBIND11_MODULE(_core, m) {
     }
   });
   m.def("design", &design, py::arg("A"), py::arg("B"), py::arg("T"));
-  m.def("run", &run, py::arg("source"), py::arg("is_file"), py::arg("output"),
+  m.def("run", &run, py::arg("source"), py::arg("is_file"), py::arg("name"), py::arg("output"),
         py::arg("command_line"));
-  m.def("sweep", &sweep, py::arg("source"), py::arg("is_file"), py::arg("output"),
+  m.def("sweep", &sweep, py::arg("source"), py::arg("is_file"), py::arg("name"), py::arg("output"),
         py::arg("threads"), py::arg("resume"), py::arg("chunk_size"), py::arg("quiet"),
         py::arg("progress_interval"), py::arg("command_line"));
 }

@@ -104,16 +104,18 @@ def _plain(value):
 
 
 def _source(scenario):
-    """(text or path, is_file) of a scenario given as a path, a YAML string or a dict."""
+    """(text or path, is_file, name in messages) of a scenario: a path, a YAML string or a dict.
+    A str is YAML text if it has a line break, or a ':' and no such file exists."""
     if isinstance(scenario, dict):
         # JSON is YAML (flow style); the scenario loader checks every field as for a file.
-        return json.dumps(scenario, indent=1, default=_plain, allow_nan=True), False
+        return json.dumps(scenario, indent=1, default=_plain, allow_nan=True), False, "<dict>"
     if isinstance(scenario, os.PathLike):
-        return os.fspath(scenario), True
+        path = os.fspath(scenario)
+        return path, True, path
     if isinstance(scenario, str):
         if "\n" in scenario or (":" in scenario and not os.path.exists(scenario)):
-            return scenario, False
-        return scenario, True
+            return scenario, False, "<string>"
+        return scenario, True, scenario
     raise TypeError("ptsim: scenario must be a path, a YAML string or a dict, got %s"
                     % type(scenario).__name__)
 
@@ -146,10 +148,10 @@ def run(scenario, output=None):
     engine integrates; Ctrl-C between runs raises KeyboardInterrupt (a run file written so far
     holds every completed run).
     """
-    source, is_file = _source(scenario)
+    source, is_file, name = _source(scenario)
     out = "" if output is None else os.fspath(output)
-    runs = _require_core().run(source, is_file, out,
-                               _command_line("run", scenario=source if is_file else "<text>",
+    runs = _require_core().run(source, is_file, name, out,
+                               _command_line("run", scenario=name,
                                              output=output))
     return [Run(r) for r in runs]
 
@@ -165,10 +167,10 @@ def sweep(scenario, output, threads=None, resume=False, chunk_size=256, quiet=Fa
     in the file (finish with resume=True), then KeyboardInterrupt is raised.
     Returns the path of the file; read it with read_sweep(path).
     """
-    source, is_file = _source(scenario)
+    source, is_file, name = _source(scenario)
     path = os.fspath(output)
-    _require_core().sweep(source, is_file, path, int(threads or 0), bool(resume),
+    _require_core().sweep(source, is_file, name, path, int(threads or 0), bool(resume),
                           int(chunk_size), bool(quiet), float(progress_interval),
-                          _command_line("sweep", scenario=source if is_file else "<text>",
+                          _command_line("sweep", scenario=name,
                                         output=path, threads=threads, resume=resume))
     return path
