@@ -36,6 +36,15 @@ def _text(value):
     return value.decode("utf-8") if isinstance(value, bytes) else value
 
 
+def _attribute(value):
+    """An HDF5 attribute with its strings decoded (str, or a list of str for a string array)."""
+    if isinstance(value, (bytes, str)):
+        return _text(value)
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
+        return [_text(v) for v in value.ravel()]
+    return value
+
+
 def status_names(status_codes):
     """{code: name} from a status_codes attribute "0 settled, 1 not_settled, ..."."""
     names = {}
@@ -70,8 +79,7 @@ def _open(path, expected_format):
 
 
 def _scenario_attrs(f):
-    return {k: _text(v) if isinstance(v, (bytes, str)) else v
-            for k, v in f["scenario"].attrs.items()}
+    return {k: _attribute(v) for k, v in f["scenario"].attrs.items()}
 
 
 def _split_columns(frame, name, values, names):
@@ -185,8 +193,7 @@ def _cells_frame(f):
         frame.attrs["histogram_edges"] = s["histogram_edges"][:]
         frame.attrs["complete"] = bool(s.attrs["complete"])
         frame.attrs["quantile_levels"] = levels
-    frame.attrs.update({k: _text(v) if isinstance(v, (bytes, str)) else v
-                        for k, v in cells.attrs.items()})
+    frame.attrs.update({k: _attribute(v) for k, v in cells.attrs.items()})
     return frame
 
 
