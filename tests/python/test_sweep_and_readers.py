@@ -195,3 +195,26 @@ def test_sweep_bad_input(tmp_path):
 def test_resume_of_another_scenario_is_refused(sweep_files, tmp_path):
     with pytest.raises(ValueError, match="different scenario text"):
         ptsim.sweep(sweeps.grid_sweep(runs_per_cell=5), sweep_files[0], resume=True, quiet=True)
+
+
+def test_readers_work_without_the_extension(sweep_files, source_dir):
+    """With only the source package on the path (no build): read_sweep works and gives the same
+    frame; design raises ImportError saying how to get the extension."""
+    import subprocess
+    import sys
+    code = (
+        "import ptsim, sys\n"
+        "assert ptsim._core is None\n"
+        "runs, cells = ptsim.read_sweep(sys.argv[1])\n"
+        "runs.to_pickle(sys.argv[2])\n"
+        "try:\n"
+        "    ptsim.design([[0, 1], [-1, 0]], [[0], [1]])\n"
+        "except ImportError as e:\n"
+        "    print(e)\n")
+    pickle = sweep_files[0] + ".pkl"
+    env = {"PYTHONPATH": os.path.join(source_dir, "engine", "python"), "PATH": os.environ["PATH"]}
+    done = subprocess.run([sys.executable, "-c", code, sweep_files[0], pickle], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "ptsim._core is not available" in done.stdout and "tools/setup" in done.stdout
+    pd.testing.assert_frame_equal(pd.read_pickle(pickle), ptsim.read_sweep(sweep_files[0]).runs)
