@@ -19,6 +19,7 @@ KeyboardInterrupt after stopping cleanly.
 
 import json
 import os
+import re
 import sys
 
 from .readers import (read_run, read_sweep, read_trajectory, SweepTables, status_names,
@@ -103,12 +104,27 @@ def _plain(value):
                     "lists and dicts" % type(value).__name__)
 
 
+def _yaml(mapping, indent=""):
+    """A scenario dict as YAML text: mappings in block style, lists and scalars in JSON's flow
+    style (which is YAML), so that the text stored in output files reads like a scenario file."""
+    lines = []
+    for key, value in mapping.items():
+        key = str(key)
+        name = key if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key) else json.dumps(key)
+        if isinstance(value, dict) and value:
+            lines.append("%s%s:" % (indent, name))
+            lines.append(_yaml(value, indent + "  "))
+        else:
+            lines.append("%s%s: %s" % (indent, name, json.dumps(value, default=_plain)))
+    return "\n".join(lines)
+
+
 def _source(scenario):
     """(text or path, is_file, name in messages) of a scenario: a path, a YAML string or a dict.
     A str is YAML text if it has a line break, or a ':' and no such file exists."""
     if isinstance(scenario, dict):
-        # JSON is YAML (flow style); the scenario loader checks every field as for a file.
-        return json.dumps(scenario, indent=1, default=_plain, allow_nan=True), False, "<dict>"
+        # The scenario loader checks every field as for a file.
+        return _yaml(scenario) + "\n", False, "<dict>"
     if isinstance(scenario, os.PathLike):
         path = os.fspath(scenario)
         return path, True, path
