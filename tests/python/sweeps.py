@@ -43,5 +43,6 @@ def failing_sweep():
 def long_sweep(runs_per_cell):
     """One cell of noise-free continuous runs: long enough to be interrupted."""
     s = grid_sweep(runs_per_cell=runs_per_cell)
+    del s["noise"]
     s["sweep"] = dict(s["sweep"], grid={"controller": ["ct"]})
     return s

@@ -14,10 +14,11 @@ def test_tolerance_study_example(source_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert os.path.getsize(tmp_path / "tolerance_study.png") > 10000  # a drawn figure, not empty
     table = pd.read_csv(tmp_path / "tolerance_study.csv", index_col="rtol")
-    assert list(table.index) == [1e-6, 1e-8, 1e-10, 1e-12]
+    assert list(table.index) == [1e-12, 1e-10, 1e-8, 1e-6]
     assert (table["count"] == 10).all() and (table["settled"] == 10).all()
     # Theorem 1: the nominal loop settles at exactly T; what remains is the integration error,
-    # measured at about 5 rtol T (README's accuracy table): 100 rtol T (T = 1.5) bounds it with
-    # margin while a wrong settling time (an O(1e-3) error) would fail it.
+    # proportional to rtol: measured here at most 2 to 23 rtol T over ||x0|| in [1e-3, 1e3]
+    # (README's accuracy table: 5 rtol T for the paper's x0). 100 rtol T bounds it with margin,
+    # while a settling time off by a sampling step or a wrong T (errors >= 1e-3) fails it.
     for rtol, row in table.iterrows():
         assert row["max"] <= 100 * rtol * 1.5 + 1e-12, (rtol, row["max"])

@@ -18,12 +18,13 @@ def sweep_file(tmp_path_factory):
 
 
 def assert_csv_equals_frame(csv, frame):
-    back = pd.read_csv(csv, keep_default_na=False, na_values=[""])
+    # float_precision="round_trip": pandas' default fast parser may be off by an ulp.
+    back = pd.read_csv(csv, keep_default_na=False, na_values=[""], float_precision="round_trip")
     assert list(back.columns) == list(frame.columns)
     for name in frame.columns:
         expected = frame[name]
         if expected.dtype.kind in "fiu":
-            # pandas writes the shortest decimal that reads back to the same double: exact.
+            # The CSV holds the shortest decimal that reads back to the same double: exact.
             assert np.array_equal(back[name].to_numpy(dtype=float), expected.to_numpy(dtype=float),
                                   equal_nan=True), name
         else:

@@ -16,8 +16,8 @@ import ptsim
 from conftest import run_cli, same
 import sweeps
 
-RUNS = 4000           # one cell: a few seconds on two threads, enough to interrupt it
-CHUNK = 25
+RUNS = 1500           # one cell of noise-free runs: ~10 s on two loaded cores; enough to interrupt
+CHUNK = 10
 # Seconds the sweep may take to stop after SIGINT: the workers abandon their unit at once
 # (runner.hpp) and the writer's progress callback polls the signal every ~200 ms; 30 s only
 # guards against a hang on a loaded machine.
@@ -43,11 +43,13 @@ def test_sweep_is_interruptible_and_resumable(tmp_path, ptsim_exe):
     code = CHILD.format(tests=os.path.dirname(__file__), runs=RUNS, path=path, chunk=CHUNK)
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
-    # Wait for a progress line showing some runs done, then press Ctrl-C.
-    line = child.stderr.readline()
-    while line and "ptsim sweep: 0/" in line:
+    # Wait for a progress line showing a tenth of the runs computed (so that whole chunks have
+    # been written: the count includes runs of chunks not yet handed to the writer), then Ctrl-C.
+    done = 0
+    while done < RUNS // 10:
         line = child.stderr.readline()
-    assert line.startswith("ptsim sweep: "), line
+        assert line.startswith("ptsim sweep: "), (line, child.stderr.read())
+        done = int(line.split()[2].split("/")[0])
     child.send_signal(signal.SIGINT)
     sent = time.monotonic()
     out, err = child.communicate(timeout=STOP_TIMEOUT)

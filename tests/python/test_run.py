@@ -91,7 +91,9 @@ def test_nominal_run_settles_at_T(source_dir):
     # Samples: rows are samples (K x n), every 0.001 over [0, 2]; after T the state is zero to
     # machine precision relative to ||x0|| = 0.2 (the paper's claim, ~1e-16).
     assert run.x.shape == (2001, 2) and run.u.shape == (2001, 1) and run.t.shape == (2001,)
-    assert np.array_equal(run.x[0], [0.2, 0.0])
+    # x(0) is rebuilt from the polar coordinates (||x||_d and the unit vector): within a few
+    # ulp of x0 (ulp(0.2) = 2.8e-17), so 1e-16.
+    assert np.abs(run.x[0] - [0.2, 0.0]).max() <= 1e-16
     assert np.abs(run.x[run.t > 1.0 + 1e-9]).max() < 1e-14
     assert run.x.flags["C_CONTIGUOUS"] and not run.x.flags["OWNDATA"]  # a view, no copy
 

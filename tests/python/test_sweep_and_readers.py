@@ -25,7 +25,10 @@ def sweep_files(tmp_path_factory, ptsim_exe):
     with open(text, "w") as f:
         json.dump(scenario, f)  # JSON is YAML
     cli = str(d / "cli.h5")
-    run_cli(ptsim_exe, "sweep", text, "-o", cli, "-j", "1", "--chunk-size", "5", "-q")
+    done = run_cli(ptsim_exe, "sweep", text, "-o", cli, "-j", "1", "--chunk-size", "5", "-q",
+                   check=False)
+    # Exit code 1 when some runs failed (noisy runs at the step limit): an outcome, recorded.
+    assert done.returncode == 0 or (done.returncode == 1 and "runs failed" in done.stderr), done.stderr
     return module, cli
 
 
@@ -48,7 +51,8 @@ def test_module_sweep_equals_cli_sweep(sweep_files):
             assert same(fa["cells/statistics"][name][()], fb["cells/statistics"][name][()]), name
         for name in fb["cells"]:
             if isinstance(fb["cells"][name], h5py.Dataset):
-                assert list(fa["cells"][name][()]) == list(fb["cells"][name][()]), name
+                va, vb = fa["cells"][name][()], fb["cells"][name][()]
+                assert (list(va) == list(vb)) if va.dtype.kind == "O" else same(va, vb), name
 
 
 def test_read_sweep_round_trips_every_field_of_runs(sweep_files):
@@ -83,11 +87,19 @@ def test_read_sweep_round_trips_every_field_of_runs(sweep_files):
     assert {"eps_settling_1e-02", "eps_settling_1e-04", "eps_settling_2.5e-06"} <= covered
     # The cell parameters, joined by the run's cell; strings decoded.
     for name in readers.CELL_PARAMETERS:
-        expected = [v.decode() if isinstance(v, bytes) else v for v in cell_values[name][raw["cell"]]]
-        assert list(runs[name]) == list(expected), name
+        expected = cell_values[name][raw["cell"]]
+        if expected.dtype.kind == "O":
+            assert list(runs[name]) == [v.decode() for v in expected], name
+        else:
+            assert same(runs[name].to_numpy(), expected), name
         covered.add(name)
     assert runs["controller"].map(type).eq(str).all()
-    assert list(runs["message"]) == [""] * len(runs)  # no failed run here
+    with h5py.File(path, "r") as f:
+        m = f["messages"][:int(f["runs"].attrs["messages_written"])]
+        messages = {int(i): s.decode() for i, s in zip(m["index"], m["message"])}
+    assert list(runs["message"]) == [messages.get(int(i), "") for i in raw["index"]]
+    failed = runs["status"].isin(["solver_failure", "event_limit"])
+    assert (runs.loc[failed, "message"] != "").all()
     covered.add("message")
     assert set(runs.columns) == covered
     assert "yaml" in runs.attrs["scenario"] and "sweep" in runs.attrs["scenario"]["yaml"]
