@@ -6,8 +6,8 @@
 # build and _core*.so), so that
 #     PYTHONPATH=build/python /usr/bin/python3 -c "import ptsim"
 # works. `cmake --install` puts the package in PTSIM_PYTHON_INSTALL_DIR (default: the
-# interpreter's site-packages directory under CMAKE_INSTALL_PREFIX: on Debian
-# <prefix>/lib/python3.11/dist-packages, which /usr/bin/python3 searches for prefix /usr/local).
+# interpreter's site-packages directory under the install prefix: on Debian
+# lib/python3.11/dist-packages, which /usr/bin/python3 searches for the default prefix /usr/local).
 option(PTSIM_BUILD_PYTHON "Build the Python module ptsim (pybind11-dev, python3-dev)" ON)
 if(NOT PTSIM_BUILD_PYTHON)
   return()
@@ -40,13 +40,14 @@ add_custom_target(ptsim_python_package ALL DEPENDS ${copied})
 add_dependencies(ptsim_python_core ptsim_python_package)
 
 if(NOT DEFINED PTSIM_PYTHON_INSTALL_DIR)
+  # Relative to the install prefix (so that `cmake --install build --prefix P` relocates it).
   execute_process(
     COMMAND ${Python3_EXECUTABLE} -c
-            "import sys, sysconfig; p = sysconfig.get_path('platlib', 'posix_prefix', vars={'platbase': sys.argv[1], 'base': sys.argv[1]}); print(p.replace('site-packages', 'dist-packages') if 'dist-packages' in sysconfig.get_path('platlib') else p)"
-            ${CMAKE_INSTALL_PREFIX}
+            "import sysconfig; p = sysconfig.get_path('platlib', 'posix_prefix', vars={'platbase': '/', 'base': '/'}).lstrip('/'); print(p.replace('site-packages', 'dist-packages') if 'dist-packages' in sysconfig.get_path('platlib') else p)"
     OUTPUT_VARIABLE PTSIM_PYTHON_INSTALL_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
 endif()
-set(PTSIM_PYTHON_INSTALL_DIR ${PTSIM_PYTHON_INSTALL_DIR} CACHE PATH "Where cmake --install puts the ptsim package")
+set(PTSIM_PYTHON_INSTALL_DIR ${PTSIM_PYTHON_INSTALL_DIR} CACHE PATH
+    "Where cmake --install puts the ptsim package (relative: under CMAKE_INSTALL_PREFIX)")
 install(TARGETS ptsim_python_core LIBRARY DESTINATION ${PTSIM_PYTHON_INSTALL_DIR}/ptsim)
 list(TRANSFORM PTSIM_PYTHON_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ptsim/)
 install(FILES ${PTSIM_PYTHON_SOURCES} DESTINATION ${PTSIM_PYTHON_INSTALL_DIR}/ptsim)
