@@ -13,7 +13,7 @@ OSCILLATOR = {
 
 
 def grid_sweep(runs_per_cell=4, **changes):
-    """2 controllers x 2 noise amplitudes x 3 rtol-independent cells: 4 cells."""
+    """2 controllers (ct, fxt) x 2 noise amplitudes (0, 1e-3): 4 cells, 3 epsilons."""
     s = dict(OSCILLATOR)
     s.update({
         "name": "python_test_sweep",
