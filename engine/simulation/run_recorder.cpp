@@ -74,12 +74,4 @@ void RunRecorder::finish(double r_end) {
       res_.epsilon_settling_times[j] = std::isnan(candidate_[j]) ? 0.0 : candidate_[j];
 }
 
-std::vector<double> uniform_sample_times(double period, double horizon) {
-  const auto count = static_cast<std::size_t>(std::floor(horizon / period + 1e-6)) + 1;
-  std::vector<double> times(count);
-  for (std::size_t k = 0; k < count; ++k)
-    times[k] = std::min(static_cast<double>(k) * period, horizon);
-  return times;
-}
-
 }  // namespace ptsim::simulation

@@ -17,7 +17,8 @@ namespace ptsim::simulation {
 
 class RunRecorder {
  public:
-  // `times`: the output sample times (sorted, within [0, horizon]); empty: statistics only.
+  // `times`: the output sample times (output_grid.hpp: sorted, within [0, horizon]); empty:
+  // statistics only.
   RunRecorder(RunResult& result, const std::vector<double>& times, Eigen::Index n, Eigen::Index m,
               const std::vector<double>& epsilons, double window_start);
 
@@ -49,9 +50,5 @@ class RunRecorder {
   double window_start_;
   std::vector<double> candidate_;  // last downward crossing (NaN after an upward one)
 };
-
-// Output sample times of the uniform grid: min(k * period, horizon), k = 0..floor(horizon/period
-// + 1e-6) (integer multiples, never an accumulated sum).
-std::vector<double> uniform_sample_times(double period, double horizon);
 
 }  // namespace ptsim::simulation

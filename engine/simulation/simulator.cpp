@@ -9,6 +9,7 @@
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
+#include "simulation/output_grid.hpp"
 #include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
 
@@ -125,6 +126,12 @@ void validate(const ClosedLoopSpec& spec) {
     math::require_shape(spec.disturbance.map, spec.design.A.rows(), -1, "disturbance.map");
     math::require_finite(spec.disturbance.map, "disturbance.map");
   }
+  validate_output_grid(spec.output, spec.design.T, spec.horizon);
+  if (spec.output.sampling != OutputSampling::uniform &&
+      (spec.delay.tau != 0 || spec.sampling.scheme != SamplingScheme::continuous))
+    throw math::InputError(
+        "output.sampling: log_to_T is available for continuous delay-free runs only; expected "
+        "uniform with delay.tau > 0 or a sampled scheme");
   validate_delay_and_sampling(spec);
 }
 
@@ -171,7 +178,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
   if (spec_.output.keep_samples)
-    sample_times_ = uniform_sample_times(spec_.output.sample_period, spec_.horizon);
+    sample_times_ = output_sample_times(spec_.output, spec_.design.T, spec_.horizon);
 }
 
 Simulator::~Simulator() = default;
