@@ -221,6 +221,7 @@ class Simulator::Run {
   bool q2_constant() const;
 
   // Physical phase.
+  double segment_scale(const Eigen::Ref<const Vector>& xi, double t);
   void enter_physical(const Eigen::Ref<const Vector>& xi, double t);
   Next physical_phase();
   Next physical_events(double t_now);
@@ -672,9 +673,26 @@ void Simulator::Run::leave_origin(double t_e) {
 
 // ---- Physical phase -------------------------------------------------------------------------
 
-// Hand-over at t with the state xi (continuous in x, exact in t): w = xi / ||xi||.
+// The scale S of w = xi / S for a segment from t: ||xi||, but never below the forcing's own
+// scale ||q1(t)|| + T ||q2(t)|| (what a held input can push the state to within ~T). Without
+// the floor, a state that decayed far below the noise (tv after its freeze) would see the next
+// noise value as a jump of w by many decades, which no step size can follow.
+double Simulator::Run::segment_scale(const Eigen::Ref<const Vector>& xi, double t) {
+  double forcing = 0.0;
+  if (!q1_.is_zero()) {
+    q1_.value(t, q_);
+    forcing += q_.norm();
+  }
+  if (!q2_.is_zero()) {
+    q2_.value(t, q_);
+    forcing += spec_.design.T * q_.norm();
+  }
+  return std::max(xi.norm(), forcing);
+}
+
+// Hand-over at t with the state xi (continuous in x, exact in t): w = xi / S.
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
-  const double scale = xi.norm();
+  const double scale = segment_scale(xi, t);
   w_ = xi / scale;
   physical_ = true;
   physical_loop_.start_segment(t, scale);
@@ -725,10 +743,10 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
   for (std::size_t j = 0; j < events.epsilon.size(); ++j)
     recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
   if (events.rescale) {
-    const double norm_w = w_.norm();
-    const double scale = physical_loop_.scale() * norm_w;
+    const Vector xi = physical_loop_.scale() * w_;
+    const double scale = segment_scale(xi, t_now);
     if (scale < PolarClosedLoop::kNumericalZero * N0_) return numerical_zero(t_now);
-    w_ /= norm_w;
+    w_ = xi / scale;
     physical_loop_.start_segment(t_now, scale);
   }
   if (events.rescale || events.switch_surface) restart_physical(t_now, false);
@@ -739,7 +757,12 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
 // where held inputs take their next value), keeping the last step size: the state is continuous,
 // only the forcing (or the scale of w) changed.
 void Simulator::Run::restart_physical(double t, bool new_segment) {
-  if (new_segment) physical_loop_.start_segment(t, physical_loop_.scale());
+  if (new_segment) {
+    const Vector xi = physical_loop_.scale() * w_;
+    const double scale = segment_scale(xi, t);
+    w_ = xi / scale;
+    physical_loop_.start_segment(t, scale);
+  }
   physical_integrator_.reset(t, w_, physical_integrator_.last_step());
   ++res_.reinitializations;
   observed_break_ = true;
