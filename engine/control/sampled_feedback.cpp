@@ -1,5 +1,6 @@
 #include "control/sampled_feedback.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -20,6 +21,7 @@ class ExplicitHold final : public SampledFeedback {
     law_->control(t_k, x, u);
   }
   int horizon_samples() const override { return 1; }
+  int landing_samples() const override { return 0; }
   double last_normalized_norm() const override { return law_->last_normalized_norm(); }
   double normalization() const override { return law_->normalization(); }
 
@@ -29,37 +31,58 @@ class ExplicitHold final : public SampledFeedback {
 
 class ConsistentDiscretization final : public SampledFeedback {
  public:
+  // A state within this multiple of ||x_hat_0|| of the origin after k_land is the rounding
+  // residue of the landing (measured 1e-18 to 1e-16 ||x0|| on the oscillator, integrator chains,
+  // cart-pole and random n = 4 plants), not a deviation caused by noise or a disturbance.
+  static constexpr double kRoundingLevel = 1e-13;
+  // The horizon of the at-origin minimum-energy correction, capped at the prescribed time.
+  static constexpr long kOriginHorizonSamples = 1000;
+  // ||x_0/c||_d = 1 up to the norm's solver tolerance (HomogeneousNorm, 1e-14 relative): above
+  // 1 + this, the state is in the linear region of ct and fxt.
+  static constexpr double kUnitSphereTolerance = 1e-12;
+
   ConsistentDiscretization(std::unique_ptr<Controller> law, const FeedbackGains& gains,
-                           const Matrix& A, const Matrix& B, double h)
+                           const Matrix& A, const Matrix& B, double h, int landing_samples)
       : law_(std::move(law)), flow_(A, B, gains), h_(h), T_(gains.T), kind_(law_->kind()) {
     const auto zoh = math::zero_order_hold(A, B, h);
     const Eigen::Index n = A.rows(), m = B.cols();
-    // R_j = [Ad^{j-1} Bd, ..., Bd] and Ad^j for j = 1, 2, ... until rank n.
+    k_land_ = static_cast<long>(std::ceil(gains.T / h - 1e-9));
+    const long J = std::min(k_land_, kOriginHorizonSamples);
+    // R_j = [Ad^{j-1} Bd, ..., Bd] and Ad^j for j = 1, 2, ...: the gains G_j (the first m rows
+    // of R_j^+, the only ones applied) for j up to max(nn, L), and G_J.
     Matrix Ad_pow = Matrix::Identity(n, n);
     Matrix R(n, 0);
-    for (int j = 1; j <= n; ++j) {
+    for (long j = 1;; ++j) {
       Matrix next(n, m * j);
       next.leftCols(m) = Ad_pow * zoh.Bd;  // Ad^{j-1} Bd multiplies u_k
       if (j > 1) next.rightCols(m * (j - 1)) = R;
       R = next;
       Ad_pow = zoh.Ad * Ad_pow;
+      const bool landing = nn_ == 0 || j <= L_;
+      const bool origin = origin_gain_.size() == 0 && j >= J;  // J >= nn: checked below
+      if (!landing && !origin) continue;
       Eigen::CompleteOrthogonalDecomposition<Matrix> cod(R);
       cod.setThreshold(1e-10);
-      Ad_pow_.push_back(Ad_pow);
-      R_pinv_.push_back(cod.pseudoInverse());
-      if (cod.rank() == n) {
-        nn_ = j;
-        break;
+      const Matrix G = cod.pseudoInverse().topRows(m);
+      if (landing) {
+        Ad_pow_.push_back(Ad_pow);
+        G_.push_back(G);
       }
+      if (nn_ == 0 && cod.rank() == n) {
+        nn_ = static_cast<int>(j);
+        L_ = landing_samples == 0 ? nn_ : landing_samples;
+        check_landing_samples(landing_samples);
+      }
+      if (origin && nn_ > 0) origin_gain_ = -G * Ad_pow;  // J' = max(J, nn)
+      if (nn_ == 0 && j == n) break;  // not reachable
+      if (nn_ > 0 && j >= L_ && origin_gain_.size() > 0) break;
     }
     if (nn_ == 0)
       throw math::InputError(
           "sampling.period: the sampled pair (e^{Ah}, Bd) is not reachable in n samples for h = " +
           std::to_string(h) + " (a pathological sampling period): choose another h");
-    k_land_ = static_cast<long>(std::ceil(gains.T / h - 1e-9));
     target_.resize(n);
     rhs_.resize(n);
-    U_.resize(m * nn_);
     u_law_.resize(m);
   }
 
@@ -67,15 +90,16 @@ class ConsistentDiscretization final : public SampledFeedback {
     law_->reset(x0);
     U0_ = law_->filippov_set();
     rho_ = kNaN;
+    rounding_level_ = kRoundingLevel * x0.norm();
   }
 
   int horizon_samples() const override { return nn_; }
+  int landing_samples() const override { return L_; }
   double last_normalized_norm() const override { return rho_; }
   double normalization() const override { return law_->normalization(); }
 
   void control(long k, double t_k, const Eigen::Ref<const Vector>& x,
                Eigen::Ref<Vector> u) override {
-    const Eigen::Index m = u.size();
     const double rho_prev = rho_;
     rho_ = kNaN;
     if (k < k_land_) {
@@ -92,37 +116,53 @@ class ConsistentDiscretization final : public SampledFeedback {
     const double rho = rho_;
     const bool at_origin = k >= k_land_ || !(rho > 0);  // rho NaN: reference c = 0 (x0 = 0)
     if (at_origin) {
-      solve(nn_, x, nullptr);
-      U0_.closest_point(U_.head(m), u);
+      if (x.norm() <= rounding_level_) {
+        u.noalias() = origin_gain_.lazyProduct(x);
+      } else {
+        solve(nn_, x, nullptr, u);
+      }
+      U0_.closest_point(u, u);
       return;
     }
-    if (k >= k_land_ - nn_) {  // landing: reach the origin exactly at k_land
-      solve(static_cast<int>(k_land_ - k), x, nullptr);
-      u = U_.head(m);
+    if (k >= k_land_ - L_) {  // landing: reach the origin exactly at k_land
+      solve(static_cast<int>(k_land_ - k), x, nullptr, u);
       return;
     }
-    const bool linear_region = kind_ != ControllerKind::pt && rho >= 1.0;
+    const bool linear_region = kind_ != ControllerKind::pt && rho > 1.0 + kUnitSphereTolerance;
     if (linear_region) {
       flow_.advance_linear(x, nn_ * h_, target_);
     } else {
       flow_.advance(x, rho, nn_ * h_, target_);
     }
-    solve(nn_, x, &target_);
-    u = U_.head(m);
+    solve(nn_, x, &target_, u);
   }
 
  private:
-  // U (first m j entries) = R_j^+ (target - Ad^j x), target = 0 if null.
-  // Coefficient-wise (lazy) products: the matrices are n x n and m nn x n with n small, where
+  void check_landing_samples(int L) const {
+    if (L == 0) return;
+    const long upper = std::min<long>(k_land_, kMaxLandingSamples);
+    if (L < nn_ || L > upper)
+      throw math::InputError(
+          "sampling.landing_samples: expected an integer L in [nn, min(ceil(T/h), " +
+          std::to_string(kMaxLandingSamples) + ")] = [" + std::to_string(nn_) + ", " +
+          std::to_string(upper) + "], got " + std::to_string(L) + " (nn = " +
+          std::to_string(nn_) + ": the samples the sampled pair needs to reach the origin " +
+          "from every state; ceil(T/h) = " + std::to_string(k_land_) +
+          ": the landing starts at or after t = 0)");
+  }
+
+  // u = G_j (target - Ad^j x), target = 0 if null: the first input of the least-norm plan.
+  // Coefficient-wise (lazy) products: the matrices are n x n and m x n with n small, where
   // Eigen's blocked matrix-vector kernel costs more than the arithmetic; no temporaries.
-  void solve(int j, const Eigen::Ref<const Vector>& x, const Vector* target) {
+  void solve(int j, const Eigen::Ref<const Vector>& x, const Vector* target,
+             Eigen::Ref<Vector> u) {
     rhs_.noalias() = Ad_pow_[j - 1].lazyProduct(x);
     if (target) {
       rhs_ = *target - rhs_;
     } else {
       rhs_ = -rhs_;
     }
-    U_.head(R_pinv_[j - 1].rows()).noalias() = R_pinv_[j - 1].lazyProduct(rhs_);
+    u.noalias() = G_[j - 1].lazyProduct(rhs_);
   }
 
   std::unique_ptr<Controller> law_;
@@ -130,11 +170,13 @@ class ConsistentDiscretization final : public SampledFeedback {
   double h_, T_;
   ControllerKind kind_;
   double rho_ = kNaN;  // ||x_k/c||_d of the last call, NaN if not evaluated
-  int nn_ = 0;
+  double rounding_level_ = 0;  // kRoundingLevel ||x_hat_0||
+  int nn_ = 0, L_ = 0;
   long k_land_ = 0;
-  std::vector<Matrix> Ad_pow_, R_pinv_;  // index j - 1: Ad^j and R_j^+
+  std::vector<Matrix> Ad_pow_, G_;  // index j - 1: Ad^j and the first m rows of R_j^+
+  Matrix origin_gain_;              // -G_J' Ad^J', J' = max(J, nn)
   FilippovSet U0_;
-  Vector target_, rhs_, U_, u_law_;
+  Vector target_, rhs_, u_law_;
 };
 
 }  // namespace
@@ -151,9 +193,14 @@ const char* to_string(SamplingScheme scheme) {
 std::unique_ptr<SampledFeedback> make_sampled_feedback(SamplingScheme scheme, double h,
                                                        const ControllerOptions& options,
                                                        const FeedbackGains& gains,
-                                                       const Matrix& A, const Matrix& B) {
+                                                       const Matrix& A, const Matrix& B,
+                                                       int landing_samples) {
   if (!(std::isfinite(h) && h > 0))
     throw math::InputError("sampling.period: expected h > 0, got " + std::to_string(h));
+  if (landing_samples < 0 || (landing_samples != 0 && scheme != SamplingScheme::consistent))
+    throw math::InputError("sampling.landing_samples: expected an integer >= 1 with scheme "
+                           "consistent (0: the default), got " + std::to_string(landing_samples) +
+                           " with scheme " + to_string(scheme));
   auto law = make_controller(options, gains);
   switch (scheme) {
     case SamplingScheme::explicit_hold:
@@ -163,7 +210,8 @@ std::unique_ptr<SampledFeedback> make_sampled_feedback(SamplingScheme scheme, do
       if (kind != ControllerKind::pt && kind != ControllerKind::ct && kind != ControllerKind::fxt)
         throw math::InputError("sampling.scheme: consistent needs a homogeneous law (controller "
                                "kind pt, ct or fxt), got kind " + to_string(kind));
-      return std::make_unique<ConsistentDiscretization>(std::move(law), gains, A, B, h);
+      return std::make_unique<ConsistentDiscretization>(std::move(law), gains, A, B, h,
+                                                        landing_samples);
     }
     case SamplingScheme::continuous: break;
   }

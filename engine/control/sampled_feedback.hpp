@@ -13,19 +13,34 @@
 //                 model x_{k+1} = Ad x_k + Bd u_k (math::zero_order_hold) and nn the smallest j for
 //                 which the j-step reachability matrix R_j = [Ad^{j-1} Bd, ..., Ad Bd, Bd] has rank
 //                 n (nn = the controllability index for a generic h):
-//   * flow phase (k < k_land - nn): the inputs u_k..u_{k+nn-1} are the least-norm solution of
+//   * flow phase (k < k_land - L): the inputs u_k..u_{k+nn-1} are the least-norm solution of
 //       Ad^nn x_k + R_nn U = F(x_k, nn h),
 //     F the continuous flow of the homogeneous law from x_k (control::HomogeneousFlow; in the
-//     linear region ||x/c||_d >= 1 of ct and fxt, the flow of u_lin), and u_k is applied
+//     linear region ||x/c||_d > 1 of ct and fxt, the flow of u_lin: the first sample, where
+//     ||x_0/c||_d = 1, follows the homogeneous flow, as u_ct's trajectory does), and u_k is applied
 //     (receding horizon): nominally the state is on the continuous trajectory every nn samples;
-//   * landing phase (k_land - nn <= k < k_land): the fixed-terminal dead-beat problem
-//       Ad^j x_k + R_j U = 0,  j = k_land - k  (least squares for j < nn: exact nominally, since
-//     x_k is on the path planned at k_land - nn), with k_land = ceil(T/h) the first sampling
-//     instant >= T: the state reaches the origin exactly (to rounding) at t = k_land h;
-//   * at the origin (k >= k_land): the discrete equivalent control, the least-norm U with
-//     Ad^nn x_k + R_nn U = 0, projected onto the Filippov set U0 (eq. Filippov_regularization):
-//     the sampled counterpart of the sliding mode, which holds x = 0 nominally (u = 0) and keeps
-//     the input bounded by U0 under noise and disturbances, as the continuous law does.
+//   * landing phase (k_land - L <= k < k_land), L = landing_samples >= nn (default nn): the
+//     fixed-terminal least-norm problem
+//       min ||U||  subject to  Ad^j x_k + R_j U = 0,  j = k_land - k
+//     (least squares for j < nn), with k_land = ceil(T/h) the first sampling instant >= T: the
+//     state reaches the origin exactly (to rounding) at t = k_land h. The tail of a least-norm
+//     plan is the least-norm plan from the state it reaches (the cost is a sum over samples, the
+//     constraint terminal), so nominally re-solving at every sample follows the plan made at
+//     k_land - L, also for j < nn where R_j has rank < n. A longer landing spreads the
+//     correction of the flow phase's O(h) drift over more samples: smaller inputs;
+//   * at the origin (k >= k_land), two cases:
+//     - ||x_k|| <= kRoundingLevel ||x_hat_0||, the rounding residue of the landing (nominal
+//       run): the equivalent control of the origin (u = 0 holds x = 0 for the model) plus a
+//       low-gain correction of the residue, the receding-horizon minimum-energy input over
+//       J = max(nn, min(k_land, kOriginHorizonSamples)) samples, u = -[first m rows of R_J^+]
+//       Ad^J x (Kleinman's gain; asymptotically stabilising for any reachable pair with Ad
+//       invertible, Kwon & Pearson 1978). Its horizon is ~T instead of nn h: the dead-beat
+//       (J = nn) steers the residue back through states ~h^{1-n} times larger (measured with it:
+//       1e-17 -> 1.5e-11 ||x0||, random n = 4, h = 0.01);
+//     - otherwise (noise, disturbance): the dead-beat, the least-norm U with
+//       Ad^nn x_k + R_nn U = 0, projected onto the Filippov set U0 (eq. Filippov_regularization):
+//       the sampled counterpart of the sliding mode, which keeps the input bounded by U0, as the
+//       continuous law does.
 //   Why not shrink ||x_k||_d by h/T per sample with the continuous law's shape: with one input
 //   the set reachable in one sample is a line, and no sequence of such steps can hit the origin
 //   at a prescribed instant; matching the flow every nn samples is what makes the origin
@@ -55,6 +70,8 @@ class SampledFeedback {
                        Eigen::Ref<Vector> u) = 0;
   // The controllability index nn used (consistent), 1 for explicit_hold.
   virtual int horizon_samples() const = 0;
+  // The landing samples L (consistent), 0 for explicit_hold.
+  virtual int landing_samples() const = 0;
   // ||x_hat_k / c||_d of the measurement of the last control() call and its reference c (see
   // Controller::normalization); NaN when that call did not evaluate it. The sampled simulator
   // takes it for its own r when the measurement is the state and c = ||x_0||.
@@ -62,12 +79,19 @@ class SampledFeedback {
   virtual double normalization() const = 0;
 };
 
-// The plant model (A, B) is needed by the consistent scheme. Throws math::InputError for
-// scheme continuous, h <= 0, a consistent scheme with a non-homogeneous law (lin, tv, linear),
-// or a pair whose sampled reachability matrix never reaches rank n (h pathological).
+// The largest landing_samples accepted: the construction solves one least-norm problem per
+// landing sample, O(n^2 m L^2) in all (L = 1000: ~0.1 s for n = 4).
+constexpr int kMaxLandingSamples = 1000;
+
+// The plant model (A, B) is needed by the consistent scheme; landing_samples = L (0: L = nn).
+// Throws math::InputError for scheme continuous, h <= 0, a consistent scheme with a
+// non-homogeneous law (lin, tv, linear), a pair whose sampled reachability matrix never reaches
+// rank n (h pathological), L != 0 with scheme explicit, or L outside [nn, min(k_land,
+// kMaxLandingSamples)] (the landing must start at or after t = 0).
 std::unique_ptr<SampledFeedback> make_sampled_feedback(SamplingScheme scheme, double h,
                                                        const ControllerOptions& options,
                                                        const FeedbackGains& gains,
-                                                       const Matrix& A, const Matrix& B);
+                                                       const Matrix& A, const Matrix& B,
+                                                       int landing_samples);
 
 }  // namespace ptsim::control

@@ -725,12 +725,19 @@ simulation::DelaySettings read_delay(const Context& ctx, const Value& v, Index m
 // for a sampled scheme with a delay, tau = N h.
 simulation::SamplingSettings read_sampling(const Context& ctx, const Value& v, double T,
                                            double horizon) {
-  const Mapping map(ctx, v, {"scheme", "period"});
+  const Mapping map(ctx, v, {"scheme", "period", "landing_samples"});
   simulation::SamplingSettings s;
   using S = simulation::SamplingScheme;
   if (auto x = map.find("scheme"))
     s.scheme = choice<S>(ctx, *x, {{"continuous", S::continuous}, {"explicit", S::explicit_hold},
                                    {"consistent", S::consistent}});
+  if (auto x = map.find("landing_samples")) {
+    // The lower bound nn (the samples the sampled pair needs) is checked with the design.
+    if (s.scheme != S::consistent)
+      ctx.fail(*x, "only used by the consistent scheme (scheme is " +
+                       std::string(simulation::to_string(s.scheme)) + ")");
+    s.landing_samples = static_cast<int>(positive_integer(ctx, *x, control::kMaxLandingSamples));
+  }
   const auto pv = map.find("period");
   if (s.scheme == S::continuous) {
     if (pv) ctx.fail(*pv, "only used by the sampled schemes explicit and consistent (scheme is continuous)");

@@ -89,7 +89,7 @@ SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(spec) {
   }
   const control::FeedbackGains gains{d.K0, d.KT, d.PT, d.Gd, d.T};
   feedback_ = control::make_sampled_feedback(spec_.sampling.scheme, h_, spec_.controller, gains,
-                                             d.A, d.B);
+                                             d.A, d.B, spec_.sampling.landing_samples);
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(d.Gd), d.PT);
   const Matrix q2_map = spec_.disturbance.matched ? d.B : Matrix::Identity(n, n);
   q2_ = plant::MappedSignal(q2_map, plant::Signal(spec_.disturbance.signal, q2_map.cols()));

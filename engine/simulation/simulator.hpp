@@ -112,6 +112,8 @@ using control::to_string;
 struct SamplingSettings {
   SamplingScheme scheme = SamplingScheme::continuous;
   double period = 0;               // h > 0 (explicit_hold, consistent); h <= T
+  // consistent: the samples L >= nn of the least-norm landing (sampled_feedback.hpp); 0: L = nn.
+  int landing_samples = 0;
 };
 
 struct ClosedLoopSpec {

@@ -149,6 +149,7 @@ simulation::ClosedLoopSpec Grid::spec(std::size_t cell) const {
   if (!g.sampling_scheme.empty()) s.sampling.scheme = g.sampling_scheme[at[kScheme]];
   if (!g.sampling_period.empty()) s.sampling.period = g.sampling_period[at[kPeriod]];
   if (s.sampling.scheme == simulation::SamplingScheme::continuous) s.sampling.period = 0;
+  if (s.sampling.scheme != simulation::SamplingScheme::consistent) s.sampling.landing_samples = 0;
   if (!g.tau.empty()) s.delay.tau = g.tau[at[kTau]];
   // Amplitude axes: a scalar for every component; 0 switches the signal off (an exact
   // measurement / no disturbance), so that e.g. the sliding mode at the origin exists.

@@ -77,6 +77,8 @@ const std::vector<BadCase> kBadCases = {
   {"delay_not_multiple_of_period.yaml", 9, 8, "delay.tau", "expected an integer multiple of sampling.period h = 0.01 (the sampled predictor holds tau/h whole samples), got tau/h = 50.5"},
   {"sampling_period_for_continuous.yaml", 10, 11, "sampling.period", "only used by the sampled schemes explicit and consistent (scheme is continuous)"},
   {"sampling_scheme_unknown.yaml", 9, 11, "sampling.scheme", "expected one of continuous, explicit, consistent, got 'consistant'"},
+  {"landing_samples_with_explicit.yaml", 11, 20, "sampling.landing_samples", "only used by the consistent scheme (scheme is explicit)"},
+  {"landing_samples_zero.yaml", 11, 20, "sampling.landing_samples", "expected an integer in [1, 1000], got 0"},
   {"initial_control_times_not_from_minus_tau.yaml", 12, 13, "delay.initial_control.times[0]", "expected the first time to be -tau = -0.5 (phi must cover [-tau, 0)), got -0.4"},
   {"initial_control_values_count.yaml", 13, 13, "delay.initial_control.values", "expected a list of 2 entries (one control value per time), got 1 entries"},
   {"initial_control_without_delay.yaml", 11, 5, "delay.initial_control", "an initial control on (-tau, 0) needs delay.tau > 0, got tau = 0"},

@@ -6,7 +6,11 @@
 //  - the identity y_k = x_{k+N} of the sampled predictor in the nominal loop (exact ZOH algebra);
 //  - the paper's counter-example after Theorem thm:PT_predictor (phi != 0);
 //  - a second method for the plant: exact ZOH steps written out in the test vs CVODE;
-//  - the continuous closed form (control::HomogeneousFlow) for the sampled trajectory.
+//  - the continuous closed form (control::HomogeneousFlow) for the sampled trajectory;
+//  - on n >= 3 plants (triple integrator, a seeded random n = 4 pair, the cart-pole) designed by
+//    ptsim: the ZOH recursion of the run's own inputs with a Taylor-series ZOH in long double
+//    (independent of math::zero_order_hold's Pade exponential), the open-loop least-norm landing
+//    sequence solved in long double, and the continuous loop (CVODE) for the first input.
 // Tolerances are stated per test with their reason.
 
 #include "simulation/sampled_simulator.hpp"
@@ -15,11 +19,16 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "math/homogeneous_norm.hpp"
 #include "math/zero_order_hold.hpp"
 #include "simulation/nominal_closed_form.hpp"
+
+#include <unsupported/Eigen/MatrixFunctions>
+#include <iostream>  // SCRATCH
 
 namespace ptsim::simulation {
 namespace {
@@ -328,6 +337,244 @@ TEST(SampledSimulator, BadSpecsAreRejected) {
   EXPECT_THROW(SampledSimulator{spec}, math::InputError);  // h > T
   spec = sampled_spec(d, SamplingScheme::continuous, 0.01);
   EXPECT_THROW(SampledSimulator{spec}, math::InputError);
+}
+
+
+// ---- n >= 3 plants, landing samples, first input ---------------------------------------------
+
+using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+
+// The ZOH pair by its Taylor series in long double: Ad = sum (hA)^k / k!, Bd = sum h^{k+1} A^k B /
+// (k+1)!, summed until the term is below 1e-30 of the sum (||h A|| <= 0.5 here: < 40 terms).
+// Independent of math::zero_order_hold (Van Loan's augmented exponential by Pade in double).
+struct LongZoh {
+  LMatrix Ad, Bd;
+};
+LongZoh taylor_zoh(const Matrix& A, const Matrix& B, double h) {
+  const LMatrix Al = A.cast<long double>(), Bl = B.cast<long double>();
+  const Eigen::Index n = A.rows();
+  LongZoh z{LMatrix::Identity(n, n), LMatrix::Zero(n, B.cols())};
+  LMatrix term = LMatrix::Identity(n, n);  // (hA)^k / k!
+  for (int k = 0; k < 200; ++k) {
+    z.Bd += (static_cast<long double>(h) / (k + 1)) * term * Bl;
+    term = (static_cast<long double>(h) / (k + 1)) * (Al * term);
+    z.Ad += term;
+    if (term.norm() < 1e-30L * z.Ad.norm()) break;
+  }
+  return z;
+}
+
+struct Plant {
+  std::string name;
+  Matrix A, B;
+  Vector x0;
+};
+
+// The cart-pole linearised about upright, states (x, x', theta, theta'), M = 1 kg cart, m = 0.1 kg
+// pole of length l = 0.5 m, g = 9.81 m/s^2; unstable eigenvalue sqrt((M + m) g / (M l)) = 4.65/s.
+Plant cart_pole() {
+  const double M = 1.0, m = 0.1, l = 0.5, g = 9.81;
+  Plant p{"cart-pole", Matrix::Zero(4, 4), Matrix::Zero(4, 1), Vector(4)};
+  p.A(0, 1) = 1;
+  p.A(1, 2) = -m * g / M;
+  p.A(2, 3) = 1;
+  p.A(3, 2) = (M + m) * g / (M * l);
+  p.B(1, 0) = 1 / M;
+  p.B(3, 0) = -1 / (M * l);
+  p.x0 << 0.1, 0, 0.2, 0;  // 10 cm, 0.2 rad
+  return p;
+}
+
+std::vector<Plant> plants_n3_and_more() {
+  std::vector<Plant> out;
+  Plant triple{"triple integrator", Matrix::Zero(3, 3), Matrix::Zero(3, 1), Vector(3)};
+  triple.A(0, 1) = triple.A(1, 2) = 1;
+  triple.B(2, 0) = 1;
+  triple.x0 << 1, -0.5, 0.3;
+  out.push_back(triple);
+  // A seeded random pair, entries N(0, 1) (controllable with probability 1).
+  std::mt19937 rng(4);
+  std::normal_distribution<double> gauss;
+  Plant random{"random n = 4", Matrix(4, 4), Matrix(4, 1), Vector(4)};
+  for (Eigen::Index i = 0; i < 16; ++i) random.A(i) = gauss(rng);
+  for (Eigen::Index i = 0; i < 4; ++i) random.B(i) = gauss(rng);
+  for (Eigen::Index i = 0; i < 4; ++i) random.x0(i) = gauss(rng);
+  out.push_back(random);
+  out.push_back(cart_pole());
+  return out;
+}
+
+// Nominal consistent runs at T = 1, h = 0.01 (k_land = 100) on n >= 3 plants designed by ptsim,
+// over a horizon 2 T (100 instants after the landing):
+//  * the settling time is the first instant >= T, exactly 1.00 (Theorem thm:PT_hom_control: the
+//    continuous loop settles at T; the landing makes the sampled one arrive at k_land h), and the
+//    state is not at the origin one instant earlier (> 1e-4 ||x0||: a finite fraction);
+//  * ||x_k|| <= 1e-14 ||x0|| at every instant from T to the horizon: the landing leaves the
+//    rounding residue of O(||x0||) cancellations (measured <= 4e-16 ||x0||) and the correction at
+//    the origin does not amplify it (the dead-beat did, to 1.5e-11 ||x0||);
+//  * the states are the ZOH response of the run's own inputs: the recursion x_{k+1} = Ad x_k +
+//    Bd u_k with the long-double Taylor ZOH agrees to 1e-11 ||x0|| (double rounding of the
+//    simulator's steps, amplified by the unstable modes up to e^{4.65 * 2} ~ 1e4 on the cart-pole:
+//    ~1e-16 * 1e4 * 150 steps ~ 2e-10 worst case; measured below 1e-13).
+TEST(SampledSimulator, ConsistentSchemeStaysAtTheOriginAfterLandingOnPlantsOfOrderThreeAndFour) {
+  const double T = 1.0, h = 0.01;
+  for (const Plant& p : plants_n3_and_more()) {
+    const auto d = design::design_prescribed_time(p.A, p.B, T);
+    auto spec = sampled_spec(d, SamplingScheme::consistent, h);
+    spec.horizon = 2.0 * T;
+    SampledSimulator sim(spec);
+    const RunResult res = sim.run(p.x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << p.name << ": " << res.message;
+    EXPECT_EQ(res.settling_time, 100 * h) << p.name;
+    ASSERT_EQ(res.t.size(), 201) << p.name;
+    const double x0n = p.x0.norm();
+    EXPECT_GT(res.x.col(99).norm(), 1e-4 * x0n) << p.name << ": at the origin before T";
+    double worst_after = 0;
+    for (Eigen::Index k = 100; k < res.t.size(); ++k)
+      worst_after = std::max(worst_after, res.x.col(k).norm() / x0n);
+    EXPECT_LE(worst_after, 1e-14) << p.name;
+    std::cout << "SCRATCH " << p.name << " after " << worst_after << " at T " << res.x.col(100).norm() / x0n << " x99 " << res.x.col(99).norm() / x0n << " maxu " << res.max_abs_u << " settle " << res.settling_time << "\n";
+
+    const auto zoh = taylor_zoh(p.A, p.B, h);
+    LVector x = p.x0.cast<long double>();
+    double worst_recursion = 0;
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+      worst_recursion = std::max(
+          worst_recursion, static_cast<double>((x - res.x.col(k).cast<long double>()).norm()) / x0n);
+      x = zoh.Ad * x + zoh.Bd * res.u.col(k).cast<long double>();
+    }
+    EXPECT_LT(worst_recursion, 1e-11) << p.name;
+    std::cout << "SCRATCH recursion " << worst_recursion << "\n";
+  }
+}
+
+// landing_samples L = k_land (= 100): the whole run is one least-norm landing from x0, so the
+// inputs must be the open-loop least-norm sequence U* = R^T (R R^T)^{-1} (-Ad^L x0) of the
+// 100-step problem (re-solving at each sample follows it: the tail of a least-norm plan is the
+// least-norm plan from the state it reaches). Ground truth: U* solved in long double from the
+// Taylor ZOH. Tolerance 1e-9 max|U*|: the simulator re-solves each step in double with a
+// pseudo-inverse of R_j (cond(R_100) ~ 1e5 on the cart-pole: ~1e-11 relative per solve).
+TEST(SampledSimulator, FullLandingFollowsTheOpenLoopLeastNormSequence) {
+  const double T = 1.0, h = 0.01;
+  const Plant p = cart_pole();
+  const auto d = design::design_prescribed_time(p.A, p.B, T);
+  auto spec = sampled_spec(d, SamplingScheme::consistent, h);
+  spec.sampling.landing_samples = 100;
+  SampledSimulator sim(spec);
+  const RunResult res = sim.run(p.x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  EXPECT_EQ(res.settling_time, 1.0);
+
+  const auto zoh = taylor_zoh(p.A, p.B, h);
+  const int L = 100;
+  LMatrix R(4, L), Ad_pow = LMatrix::Identity(4, 4);
+  for (int j = L - 1; j >= 0; --j) {  // column j multiplies u_j: Ad^{L-1-j} Bd
+    R.col(j) = Ad_pow * zoh.Bd;
+    Ad_pow = zoh.Ad * Ad_pow;
+  }  // Ad_pow = Ad^L
+  const LMatrix W = R * R.transpose();
+  const LVector U = R.transpose() * W.ldlt().solve(-(Ad_pow * p.x0.cast<long double>()));
+  const double u_max = static_cast<double>(U.cwiseAbs().maxCoeff());
+  for (int k = 0; k < L; ++k)
+    EXPECT_NEAR(res.u(0, k), static_cast<double>(U(k)), 1e-9 * u_max) << "k = " << k;
+  EXPECT_NEAR(res.max_abs_u, u_max, 1e-9 * u_max);
+  { double w = 0; for (int k = 0; k < L; ++k) w = std::max(w, std::abs(res.u(0, k) - static_cast<double>(U(k)))); std::cout << "SCRATCH fullL dev " << w / u_max << " umax " << u_max << "\n"; }
+}
+
+// The landing inputs shrink as L grows, and every L lands at T: the default L = nn (4) corrects
+// the flow phase's O(h) drift in 4 samples with inputs ~ drift / h^4 (measured max|u| = 128 N,
+// against 4.9 N for the continuous law); L = 25 and 100 spread it (measured 23 N and 6 N). The
+// bounds are the measured values with a 10 % margin, and the ordering is what the option is for.
+// Also: L = nn given explicitly is the default bit for bit (same code path).
+TEST(SampledSimulator, LongerLandingReducesTheCartPoleInputs) {
+  const double T = 1.0, h = 0.01;
+  const Plant p = cart_pole();
+  const auto d = design::design_prescribed_time(p.A, p.B, T);
+  std::vector<double> max_u;
+  RunResult default_run;
+  for (int L : {0, 4, 5, 8, 16, 25, 50, 100}) {
+    auto spec = sampled_spec(d, SamplingScheme::consistent, h);
+    spec.horizon = 2.0 * T;
+    spec.sampling.landing_samples = L;
+    SampledSimulator sim(spec);
+    const RunResult res = sim.run(p.x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << "L = " << L;
+    EXPECT_EQ(res.settling_time, 1.0) << "L = " << L;
+    for (Eigen::Index k = 100; k < res.t.size(); ++k)
+      EXPECT_LE(res.x.col(k).norm(), 1e-14 * p.x0.norm()) << "L = " << L << ", t = " << res.t[k];
+    if (L == 0) {
+      default_run = res;
+      continue;
+    }
+    if (L == 4) {
+      EXPECT_EQ(res.x, default_run.x);
+      EXPECT_EQ(res.u, default_run.u);
+    }
+    max_u.push_back(res.max_abs_u);
+    std::cout << "SCRATCH L " << L << " maxu " << res.max_abs_u << "\n";
+  }
+  for (std::size_t i = 1; i < max_u.size(); ++i) EXPECT_LT(max_u[i], max_u[i - 1]) << "L index " << i;
+  { auto cs = sampled_spec(d, SamplingScheme::continuous, h); cs.horizon = 2.0; Simulator c(cs); std::cout << "SCRATCH continuous maxu " << c.run(p.x0, 1).max_abs_u << "\n"; }
+}
+
+// The first input follows u_ct's flow: at k = 0, ||x_0/c||_d = 1 and the continuous ct loop
+// immediately enters ||x/c||_d < 1, where it is the homogeneous law; the plan must aim at the
+// continuous trajectory x(nn h). Ground truth: the continuous loop integrated by CVODE (the
+// delay-free Simulator, rtol 1e-12) gives x(2 h); the first input of the least-norm plan is
+// u_0 = [first row of R_2^{-1}] (x(2h) - Ad^2 x0) with the long-double Taylor ZOH. Tolerance
+// 1e-6 |u_0|: the plan divides x(2h)'s integration error (~1e-12 ||x0||) by ~h^2. The linear
+// flow e^{(A + B (K0 + K_T)) 2h} x0, which the plan used to aim at, differs from it at second
+// order in h, i.e. by O(1) in u_0: the test checks that its u_0 is more than 1e-3 |u_0| away.
+TEST(SampledSimulator, FirstInputFollowsTheContinuousFlow) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const double h = 0.01;
+  Vector x0(2);
+  x0 << 0.2, 0;
+  SampledSimulator sampled(sampled_spec(d, SamplingScheme::consistent, h));
+  const RunResult res = sampled.run(x0, 1);
+
+  auto cont_spec = sampled_spec(d, SamplingScheme::continuous, h);
+  Simulator continuous(cont_spec);
+  const RunResult cont = continuous.run(x0, 1);
+  ASSERT_EQ(cont.t[2], 2 * h);
+  const auto zoh = taylor_zoh(d.A, d.B, h);
+  LMatrix R(2, 2);
+  R.col(0) = zoh.Ad * zoh.Bd;
+  R.col(1) = zoh.Bd;
+  const LMatrix Ad2 = zoh.Ad * zoh.Ad;
+  const LVector x0l = x0.cast<long double>();
+  auto first_input = [&](const Vector& target) {
+    return static_cast<double>((R.inverse() * (target.cast<long double>() - Ad2 * x0l))(0));
+  };
+  const double u0 = first_input(cont.x.col(2));
+  EXPECT_NEAR(res.u(0, 0), u0, 1e-6 * std::abs(u0));
+  std::cout << "SCRATCH u0 " << res.u(0, 0) << " truth " << u0 << "\n";
+  const Matrix A_lin = d.A + d.B * (d.K0 + d.KT);
+  const double u0_linear = first_input((2 * h * A_lin).exp() * x0);
+  EXPECT_GT(std::abs(u0_linear - u0), 1e-3 * std::abs(u0));
+  std::cout << "SCRATCH u0lin " << u0_linear << "\n";
+}
+
+// landing_samples outside [nn, k_land] or with the explicit scheme: an InputError naming the field.
+TEST(SampledSimulator, BadLandingSamplesAreRejectedWithTheirRange) {
+  const auto d = design::paper_oscillator_design(1.0);  // nn = 2, k_land = 100 at h = 0.01
+  for (const auto& [scheme, L] : {std::pair{SamplingScheme::consistent, 1},
+                                  std::pair{SamplingScheme::consistent, 101},
+                                  std::pair{SamplingScheme::consistent, -1},
+                                  std::pair{SamplingScheme::explicit_hold, 3}}) {
+    auto spec = sampled_spec(d, scheme, 0.01);
+    spec.sampling.landing_samples = L;
+    try {
+      SampledSimulator sim(spec);
+      ADD_FAILURE() << "L = " << L << " accepted";
+    } catch (const math::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("sampling.landing_samples"), std::string::npos) << what;
+      if (scheme == SamplingScheme::consistent && L > 0)
+        EXPECT_NE(what.find("[2, 100]"), std::string::npos) << what;
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,11 @@
+# landing_samples must be a positive integer
+plant:
+  A: [[0, 1], [-1, 0]]
+  B: [[0], [1]]
+T: 1
+initial_states:
+  - [0.2, 0]
+sampling:
+  scheme: consistent
+  period: 0.01
+  landing_samples: 0
