@@ -3,6 +3,8 @@
 //    (T = 1, no dense samples), end to end (Simulator::run). Target <= 100 us on one core.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
+//  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
+//    the engine's design), default landing and landing_samples = 100.
 //  * BM_DelayedRun: the same run with an input delay tau = 0.5 (continuous predictor loop,
 //    delayed_simulator.hpp) to the horizon 2; its ratio to BM_NominalOscillatorRun is the cost of
 //    the delay.
@@ -26,6 +28,7 @@
 #include <cmath>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "math/dilation.hpp"
 #include "control/controller.hpp"
 #include "simulation/cvode_integrator.hpp"
@@ -112,6 +115,38 @@ void BM_SampledConsistentRun(benchmark::State& state) {
   state.counters["settling_time"] = settling;
 }
 BENCHMARK(BM_SampledConsistentRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// A consistent sampled run on an unstable n = 4 plant: the cart-pole linearised about upright
+// (M = 1 kg, m = 0.1 kg, l = 0.5 m, g = 9.81), the engine's design, ct, T = 1, h = 0.01, horizon
+// 1.5, x0 = (0.1, 0, 0.2, 0), with the default landing over nn = 4 samples (arg 0) and over
+// landing_samples = 100 (arg 100: the whole run is one least-norm landing). The construction (ZOH,
+// the least-norm gains of every landing length) is outside the timed loop.
+void BM_SampledCartPoleRun(benchmark::State& state) {
+  const double M = 1.0, m = 0.1, l = 0.5, g = 9.81;
+  Matrix A = Matrix::Zero(4, 4), B = Matrix::Zero(4, 1);
+  A(0, 1) = 1;
+  A(1, 2) = -m * g / M;
+  A(2, 3) = 1;
+  A(3, 2) = (M + m) * g / (M * l);
+  B(1, 0) = 1 / M;
+  B(3, 0) = -1 / (M * l);
+  auto spec = nominal_spec();
+  spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+  spec.sampling = {sim::SamplingScheme::consistent, 0.01, static_cast<int>(state.range(0))};
+  const auto simulator = sim::make_simulator(spec);
+  Vector x0(4);
+  x0 << 0.1, 0.0, 0.2, 0.0;
+  double settling = 0, max_u = 0;
+  for (auto _ : state) {
+    const auto res = simulator->run(x0, 1);
+    settling = res.settling_time;
+    max_u = res.max_abs_u;
+    benchmark::DoNotOptimize(res);
+  }
+  state.counters["settling_time"] = settling;
+  state.counters["max_abs_u"] = max_u;
+}
+BENCHMARK(BM_SampledCartPoleRun)->Arg(0)->Arg(100)->Unit(benchmark::kMicrosecond);
 
 // The nominal polar dynamics in sigma, written out: M = A0 + B K + G_d (T = 1) in the plant's
 // coordinates (any basis gives the same step sequence up to rounding).

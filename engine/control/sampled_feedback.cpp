@@ -35,8 +35,11 @@ class ConsistentDiscretization final : public SampledFeedback {
   // residue of the landing (measured 1e-18 to 1e-16 ||x0|| on the oscillator, integrator chains,
   // cart-pole and random n = 4 plants), not a deviation caused by noise or a disturbance.
   static constexpr double kRoundingLevel = 1e-13;
-  // The horizon of the at-origin minimum-energy correction, capped at the prescribed time.
-  static constexpr long kOriginHorizonSamples = 1000;
+  // The Riccati recursion of the residue correction (residue_gain): stop at this relative change
+  // of P (it converges geometrically, at the closed loop's slowest rate per iteration), at most
+  // this many iterations (a bound; measured 420 to 2500 iterations at h = 0.01 on the tested plants).
+  static constexpr double kRiccatiTolerance = 1e-12;
+  static constexpr int kRiccatiMaxIterations = 100000;
   // ||x_0/c||_d = 1 up to the norm's solver tolerance (HomogeneousNorm, 1e-14 relative): above
   // 1 + this, the state is in the linear region of ct and fxt.
   static constexpr double kUnitSphereTolerance = 1e-12;
@@ -47,40 +50,32 @@ class ConsistentDiscretization final : public SampledFeedback {
     const auto zoh = math::zero_order_hold(A, B, h);
     const Eigen::Index n = A.rows(), m = B.cols();
     k_land_ = static_cast<long>(std::ceil(gains.T / h - 1e-9));
-    const long J = std::min(k_land_, kOriginHorizonSamples);
     // R_j = [Ad^{j-1} Bd, ..., Bd] and Ad^j for j = 1, 2, ...: the gains G_j (the first m rows
-    // of R_j^+, the only ones applied) for j up to max(nn, L), and G_J.
+    // of R_j^+, the only ones applied) for j up to max(nn, L).
     Matrix Ad_pow = Matrix::Identity(n, n);
     Matrix R(n, 0);
-    for (long j = 1;; ++j) {
+    for (long j = 1; nn_ == 0 || j <= L_; ++j) {
       Matrix next(n, m * j);
       next.leftCols(m) = Ad_pow * zoh.Bd;  // Ad^{j-1} Bd multiplies u_k
       if (j > 1) next.rightCols(m * (j - 1)) = R;
       R = next;
       Ad_pow = zoh.Ad * Ad_pow;
-      const bool landing = nn_ == 0 || j <= L_;
-      const bool origin = origin_gain_.size() == 0 && j >= J;  // J >= nn: checked below
-      if (!landing && !origin) continue;
       Eigen::CompleteOrthogonalDecomposition<Matrix> cod(R);
       cod.setThreshold(1e-10);
-      const Matrix G = cod.pseudoInverse().topRows(m);
-      if (landing) {
-        Ad_pow_.push_back(Ad_pow);
-        G_.push_back(G);
-      }
+      Ad_pow_.push_back(Ad_pow);
+      G_.push_back(cod.pseudoInverse().topRows(m));
       if (nn_ == 0 && cod.rank() == n) {
         nn_ = static_cast<int>(j);
         L_ = landing_samples == 0 ? nn_ : landing_samples;
         check_landing_samples(landing_samples);
       }
-      if (origin && nn_ > 0) origin_gain_ = -G * Ad_pow;  // J' = max(J, nn)
       if (nn_ == 0 && j == n) break;  // not reachable
-      if (nn_ > 0 && j >= L_ && origin_gain_.size() > 0) break;
     }
     if (nn_ == 0)
       throw math::InputError(
           "sampling.period: the sampled pair (e^{Ah}, Bd) is not reachable in n samples for h = " +
           std::to_string(h) + " (a pathological sampling period): choose another h");
+    origin_gain_ = residue_gain(zoh.Ad, zoh.Bd);
     target_.resize(n);
     rhs_.resize(n);
     u_law_.resize(m);
@@ -151,6 +146,33 @@ class ConsistentDiscretization final : public SampledFeedback {
           ": the landing starts at or after t = 0)");
   }
 
+  // The gain -F of the state-weighted optimal regulator without input weight,
+  //     min sum_k ||x_k||^2,  F = (Bd^T P Bd)^{-1} Bd^T P Ad,
+  //     P = I + Ad^T P Ad - Ad^T P Bd (Bd^T P Bd)^{-1} Bd^T P Ad  (discrete Riccati equation),
+  // by the Riccati recursion from P = I (the optimal cost of ever longer horizons, increasing
+  // and bounded for a reachable pair) until it stops changing. Why this correction of the
+  // rounding residue: it returns the state to the origin with the least sum of squared state
+  // norms, so it cannot swing the residue through large states, as the dead-beat (J = nn samples,
+  // states ~h^{1-n} times the residue) and the long-horizon minimum-energy control do (measured:
+  // 4e-15 -> 4e-9 and 4e-15 -> 3.7e-14 in three samples on a random n = 4 pair, h = 0.01); the
+  // input is unweighted because, applied to a residue ~1e-16 ||x0||, it is negligible anyway.
+  static Matrix residue_gain(const Matrix& Ad, const Matrix& Bd) {
+    const Eigen::Index n = Ad.rows();
+    Matrix P = Matrix::Identity(n, n), F;
+    for (int i = 0; i < kRiccatiMaxIterations; ++i) {
+      const Matrix PB = P * Bd;
+      F = (Bd.transpose() * PB).ldlt().solve(PB.transpose() * Ad);
+      Matrix next = Matrix::Identity(n, n) + Ad.transpose() * P * Ad -
+                    (PB.transpose() * Ad).transpose() * F;
+      next = (0.5 * (next + next.transpose())).eval();  // symmetric to rounding
+      const double change = (next - P).norm() / next.norm();
+      P = next;
+      if (change <= kRiccatiTolerance) break;
+    }
+    const Matrix PB = P * Bd;
+    return -(Bd.transpose() * PB).ldlt().solve(PB.transpose() * Ad);
+  }
+
   // u = G_j (target - Ad^j x), target = 0 if null: the first input of the least-norm plan.
   // Coefficient-wise (lazy) products: the matrices are n x n and m x n with n small, where
   // Eigen's blocked matrix-vector kernel costs more than the arithmetic; no temporaries.
@@ -174,7 +196,7 @@ class ConsistentDiscretization final : public SampledFeedback {
   int nn_ = 0, L_ = 0;
   long k_land_ = 0;
   std::vector<Matrix> Ad_pow_, G_;  // index j - 1: Ad^j and the first m rows of R_j^+
-  Matrix origin_gain_;              // -G_J' Ad^J', J' = max(J, nn)
+  Matrix origin_gain_;              // -F of residue_gain
   FilippovSet U0_;
   Vector target_, rhs_, u_law_;
 };

@@ -31,12 +31,11 @@
 //   * at the origin (k >= k_land), two cases:
 //     - ||x_k|| <= kRoundingLevel ||x_hat_0||, the rounding residue of the landing (nominal
 //       run): the equivalent control of the origin (u = 0 holds x = 0 for the model) plus a
-//       low-gain correction of the residue, the receding-horizon minimum-energy input over
-//       J = max(nn, min(k_land, kOriginHorizonSamples)) samples, u = -[first m rows of R_J^+]
-//       Ad^J x (Kleinman's gain; asymptotically stabilising for any reachable pair with Ad
-//       invertible, Kwon & Pearson 1978). Its horizon is ~T instead of nn h: the dead-beat
-//       (J = nn) steers the residue back through states ~h^{1-n} times larger (measured with it:
-//       1e-17 -> 1.5e-11 ||x0||, random n = 4, h = 0.01);
+//       correction of the residue that does not amplify it, u = -F x with F the regulator
+//       minimising sum_k ||x_k||^2 (discrete Riccati equation, no input weight): the residue stays
+//       at its size and decays. The dead-beat (nn samples) would steer it back through states
+//       ~h^{1-n} times larger (measured with it: 1e-17 -> 1.5e-11 ||x0||, random n = 4,
+//       h = 0.01), the receding-horizon minimum-energy control over ~T through ~10 times larger;
 //     - otherwise (noise, disturbance): the dead-beat, the least-norm U with
 //       Ad^nn x_k + R_nn U = 0, projected onto the Filippov set U0 (eq. Filippov_regularization):
 //       the sampled counterpart of the sliding mode, which keeps the input bounded by U0, as the

@@ -25,12 +25,14 @@
 // Outcomes, measured at the instants t_k (and at the horizon), so that they do not depend on
 // whether samples are kept: r_k = ||x_k/||x0|| ||_d; settling_time = the first instant from which
 // ||x_k|| <= kArrivalRelativeNorm ||x0|| (1e-12) at every later instant up to the horizon (status
-// settled). The level sits above the rounding floor of the sampled state: delay-free, the landing
-// step cancels O(||x0||) terms and leaves ~1e-17 ||x0|| (measured); with a delay, the predictor
-// sum cancels N terms of size ||x|| (y_k ~ 0 while x_k = O(||x0||)) and the at-origin dead-beat
-// gain ~h^-nn turns that rounding into ~2e-14 ||x0|| after T + tau (measured, tau = 50 h);
-// the test is on ||x||, not on r: r ~ ||x||^{1/lambda_max} would put the rounding floor at
-// r ~ 1e-9 (integrator.arrival_threshold is a property of the continuous loop).
+// settled). The level sits above the rounding floor of the sampled state: delay-free, the last
+// landing steps cancel states of size S (the trajectory near T) and leave ~1e-16 S (measured
+// 1e-17 to 1.3e-14 ||x0|| on the oscillator, a triple integrator, a cart-pole and a random n = 4
+// pair, whose S is up to 46 ||x0||), which the at-origin correction does not amplify
+// (sampled_feedback.hpp); with a delay, the predictor sum also cancels N terms of size ||x||
+// (y_k ~ 0 while x_k = O(||x0||)). The test is on ||x|| / ||x0||, not on r: r ~
+// ||x||^{1/lambda_max} would put the rounding floor at r ~ 1e-9; integrator.arrival_threshold is a
+// property of the continuous loop.
 // settling_time_error_bound = h (the level is crossed inside the last hold interval);
 // epsilon-settling times likewise; final_residual = max ||x_k|| over the instants in
 // [horizon - final_window, horizon]; max_abs_u over the held inputs; steps = the instants
