@@ -272,6 +272,17 @@ TEST(ScenarioLoader, LinearControllerTakesItsGain) {
   EXPECT_EQ(s.controller.linear_gain, (Matrix(1, 2) << -1, -2).finished());
 }
 
+TEST(ScenarioLoader, LandingSamplesAreRead) {
+  const Scenario s = load_scenario_text(
+      std::string(kOscillator) +
+          "sampling:\n  scheme: consistent\n  period: 0.01\n  landing_samples: 8\n", "x.yaml");
+  EXPECT_EQ(s.sampling.landing_samples, 8);
+  EXPECT_EQ(load_scenario_text(std::string(kOscillator) +
+                                   "sampling: {scheme: consistent, period: 0.01}\n", "x.yaml")
+                .sampling.landing_samples,
+            0);  // the default: nn
+}
+
 TEST(ScenarioLoader, EveryControllerNameIsAccepted) {
   const std::vector<std::pair<std::string, ControllerKind>> kinds{
       {"pt", ControllerKind::pt}, {"ct", ControllerKind::ct}, {"fxt", ControllerKind::fxt},
