@@ -31,9 +31,10 @@ class ExplicitHold final : public SampledFeedback {
 
 class ConsistentDiscretization final : public SampledFeedback {
  public:
-  // A state within this multiple of ||x_hat_0|| of the origin after k_land is the rounding
-  // residue of the landing (measured 1e-18 to 1e-16 ||x0|| on the oscillator, integrator chains,
-  // cart-pole and random n = 4 plants), not a deviation caused by noise or a disturbance.
+  // A state within this multiple of S = max(||x_hat_0||, max ||x_k|| over the landing samples)
+  // of the origin after k_land is the rounding residue of the landing, which cancels states of
+  // size S (measured <= 4.6e-16 S on the oscillator, a triple integrator, a cart-pole and a
+  // random n = 4 pair), not a deviation caused by noise or a disturbance.
   static constexpr double kRoundingLevel = 1e-13;
   // The Riccati recursion of the residue correction (residue_gain): stop at this relative change
   // of P (it converges geometrically, at the closed loop's slowest rate per iteration), at most
@@ -85,7 +86,7 @@ class ConsistentDiscretization final : public SampledFeedback {
     law_->reset(x0);
     U0_ = law_->filippov_set();
     rho_ = kNaN;
-    rounding_level_ = kRoundingLevel * x0.norm();
+    landing_scale_ = x0.norm();
   }
 
   int horizon_samples() const override { return nn_; }
@@ -111,7 +112,7 @@ class ConsistentDiscretization final : public SampledFeedback {
     const double rho = rho_;
     const bool at_origin = k >= k_land_ || !(rho > 0);  // rho NaN: reference c = 0 (x0 = 0)
     if (at_origin) {
-      if (x.norm() <= rounding_level_) {
+      if (x.norm() <= kRoundingLevel * landing_scale_) {
         u.noalias() = origin_gain_.lazyProduct(x);
       } else {
         solve(nn_, x, nullptr, u);
@@ -120,6 +121,7 @@ class ConsistentDiscretization final : public SampledFeedback {
       return;
     }
     if (k >= k_land_ - L_) {  // landing: reach the origin exactly at k_land
+      landing_scale_ = std::max(landing_scale_, x.norm());
       solve(static_cast<int>(k_land_ - k), x, nullptr, u);
       return;
     }
@@ -154,7 +156,8 @@ class ConsistentDiscretization final : public SampledFeedback {
   // rounding residue: it returns the state to the origin with the least sum of squared state
   // norms, so it cannot swing the residue through large states, as the dead-beat (J = nn samples,
   // states ~h^{1-n} times the residue) and the long-horizon minimum-energy control do (measured:
-  // 4e-15 -> 4e-9 and 4e-15 -> 3.7e-14 in three samples on a random n = 4 pair, h = 0.01); the
+  // 1.3e-14 -> 1.4e-8 ||x0|| in five samples and 1.3e-14 -> 1.2e-13 ||x0|| in three on a random
+  // n = 4 pair, h = 0.01); the
   // input is unweighted because, applied to a residue ~1e-16 ||x0||, it is negligible anyway.
   static Matrix residue_gain(const Matrix& Ad, const Matrix& Bd) {
     const Eigen::Index n = Ad.rows();
@@ -192,7 +195,7 @@ class ConsistentDiscretization final : public SampledFeedback {
   double h_, T_;
   ControllerKind kind_;
   double rho_ = kNaN;  // ||x_k/c||_d of the last call, NaN if not evaluated
-  double rounding_level_ = 0;  // kRoundingLevel ||x_hat_0||
+  double landing_scale_ = 0;  // S: max(||x_hat_0||, ||x_k|| over the landing samples so far)
   int nn_ = 0, L_ = 0;
   long k_land_ = 0;
   std::vector<Matrix> Ad_pow_, G_;  // index j - 1: Ad^j and the first m rows of R_j^+

@@ -29,13 +29,15 @@
 //     k_land - L, also for j < nn where R_j has rank < n. A longer landing spreads the
 //     correction of the flow phase's O(h) drift over more samples: smaller inputs;
 //   * at the origin (k >= k_land), two cases:
-//     - ||x_k|| <= kRoundingLevel ||x_hat_0||, the rounding residue of the landing (nominal
-//       run): the equivalent control of the origin (u = 0 holds x = 0 for the model) plus a
+//     - ||x_k|| <= kRoundingLevel (1e-13) S, S = max(||x_hat_0||, ||x_k|| over the landing
+//       samples), the rounding residue of the landing (nominal run; measured <= 4.6e-16 S): the
+//       equivalent control of the origin (u = 0 holds x = 0 for the model) plus a
 //       correction of the residue that does not amplify it, u = -F x with F the regulator
 //       minimising sum_k ||x_k||^2 (discrete Riccati equation, no input weight): the residue stays
 //       at its size and decays. The dead-beat (nn samples) would steer it back through states
-//       ~h^{1-n} times larger (measured with it: 1e-17 -> 1.5e-11 ||x0||, random n = 4,
-//       h = 0.01), the receding-horizon minimum-energy control over ~T through ~10 times larger;
+//       ~h^{1-n} times larger (measured with it: 1.3e-14 -> 1.4e-8 ||x0|| in 5 samples, random
+//       n = 4 pair, h = 0.01), the receding-horizon minimum-energy control over ~T through ~10
+//       times larger;
 //     - otherwise (noise, disturbance): the dead-beat, the least-norm U with
 //       Ad^nn x_k + R_nn U = 0, projected onto the Filippov set U0 (eq. Filippov_regularization):
 //       the sampled counterpart of the sliding mode, which keeps the input bounded by U0, as the
