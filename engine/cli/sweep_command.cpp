@@ -50,7 +50,8 @@ std::shared_ptr<SweepCommandOptions> add_sweep_command(CLI::App& app) {
   cmd->add_option("-j,--threads", options->threads,
                   "worker threads per process (default: every core, 0 = every core)");
   cmd->add_option("--chunk-size", options->chunk_size,
-                  "runs per chunk: the unit of work, of writing and flushing (default 256)")
+                  "runs per chunk: the unit of writing and flushing (default 256); threads and "
+                  "ranks share the work run by run")
       ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 30));
   cmd->add_flag("--resume", options->resume,
                 "continue OUT.h5 (same scenario text): run exactly its missing runs");
@@ -114,11 +115,12 @@ int run_sweep_command(const SweepCommandOptions& options) {
   job.metadata = run_metadata(sc.source_text, options.scenario, options.command_line);
   job.stop = [] { return g_stop_signal != 0; };
   std::unique_ptr<sweep::Progress> progress;
-  job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total) {
+  job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total,
+                      const sweep::WorkEstimate& work) {
     if (!progress)
       progress = std::make_unique<sweep::Progress>(total, before, options.quiet || !root,
                                                    options.progress_interval);
-    progress->update(done);
+    progress->update(done, work);
   };
 
   std::signal(SIGINT, on_sweep_stop_signal);

@@ -16,25 +16,6 @@ using hdf5::check;
 using hdf5::Handle;
 using simulation::RunStatus;
 
-// Row layout of /runs, in memory and in the file alike (packed, members in the documented
-// order): the memory type is the file type, so HDF5 writes a chunk without converting it (the
-// member-by-member conversion of a compound was the largest part of the writing thread's work,
-// which is the serial part of a sweep).
-struct RowLayout {
-  std::size_t n = 0, E = 0;
-  static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kX0 = 24;
-  std::size_t settling() const { return kX0 + 8 * n; }
-  std::size_t bound() const { return settling() + 8; }
-  std::size_t eps() const { return bound() + 8; }
-  std::size_t residual() const { return eps() + 8 * E; }
-  std::size_t max_u() const { return residual() + 8; }
-  std::size_t steps() const { return max_u() + 8; }
-  std::size_t rhs() const { return steps() + 8; }
-  std::size_t events() const { return rhs() + 8; }
-  std::size_t status() const { return events() + 8; }
-  std::size_t size() const { return status() + 4; }
-};
-
 // Row layout of /messages.
 struct MessageLayout {
   static constexpr std::size_t kIndex = 0, kMessage = 8, kSize = 16;
@@ -190,24 +171,20 @@ void write_dataset(hdf5::Group& g, const SweepDataset& d) {
   Handle stype;
   const void* data = nullptr;
   std::vector<const char*> pointers;
-  switch (d.type) {
-    case SweepDataset::Type::float64:
-      if (d.doubles.size() != count) throw std::logic_error(where + ": wrong number of values");
-      data = d.doubles.data();
-      break;
-    case SweepDataset::Type::int64:
-      if (d.ints.size() != count) throw std::logic_error(where + ": wrong number of values");
-      ftype = H5T_STD_I64LE;
-      mtype = H5T_NATIVE_INT64;
-      data = d.ints.data();
-      break;
-    case SweepDataset::Type::string:
-      if (d.strings.size() != count) throw std::logic_error(where + ": wrong number of values");
-      stype = string_type(file);
-      ftype = mtype = stype.get();
-      for (const auto& s : d.strings) pointers.push_back(s.c_str());
-      data = pointers.data();
-      break;
+  const std::size_t values = std::visit([](const auto& v) { return v.size(); }, d.values);
+  if (values != count)
+    throw std::logic_error(where + ": " + std::to_string(values) + " values for " + std::to_string(count));
+  if (const auto* v = std::get_if<std::vector<double>>(&d.values)) {
+    data = v->data();
+  } else if (const auto* v = std::get_if<std::vector<std::int64_t>>(&d.values)) {
+    ftype = H5T_STD_I64LE;
+    mtype = H5T_NATIVE_INT64;
+    data = v->data();
+  } else {
+    stype = string_type(file);
+    ftype = mtype = stype.get();
+    for (const auto& x : std::get<std::vector<std::string>>(d.values)) pointers.push_back(x.c_str());
+    data = pointers.data();
   }
   Handle ds(check(H5Dcreate2(g.id(), d.name.c_str(), ftype, space.get(), H5P_DEFAULT, H5P_DEFAULT,
                              H5P_DEFAULT),
@@ -218,18 +195,8 @@ void write_dataset(hdf5::Group& g, const SweepDataset& d) {
 }
 
 void write_group_data(hdf5::Group& g, const SweepGroupData& data) {
-  for (const auto& a : data.attributes) {
-    using T = SweepAttribute::Type;
-    switch (a.type) {
-      case T::float64: g.set_attribute(a.name, a.d); break;
-      case T::uint64: g.set_attribute(a.name, a.u); break;
-      case T::int32: g.set_attribute(a.name, a.i); break;
-      case T::string: g.set_attribute(a.name, a.s); break;
-      case T::float64_array: g.set_attribute(a.name, a.da); break;
-      case T::int32_array: g.set_attribute(a.name, a.ia); break;
-      case T::string_array: g.set_attribute(a.name, a.sa); break;
-    }
-  }
+  for (const auto& a : data.attributes)
+    std::visit([&](const auto& value) { g.set_attribute(a.name, value); }, a.value);
   for (const auto& d : data.datasets) write_dataset(g, d);
 }
 
@@ -245,6 +212,54 @@ hdf5::Group open_group(hdf5::Group& parent, const std::string& name) {
 }
 
 }  // namespace
+
+void RowLayout::pack(const SweepRow& r, unsigned char* p) const {
+  const std::int32_t code = run_status_code(r.status);
+  std::memcpy(p + kIndex, &r.index, 8);
+  std::memcpy(p + kSeed, &r.seed, 8);
+  std::memcpy(p + kCell, &r.cell, 8);
+  std::memcpy(p + kX0, r.x0.data(), 8 * n);
+  std::memcpy(p + settling(), &r.settling_time, 8);
+  std::memcpy(p + bound(), &r.settling_time_error_bound, 8);
+  if (E > 0) std::memcpy(p + eps(), r.epsilon_settling_times.data(), 8 * E);
+  std::memcpy(p + residual(), &r.final_residual, 8);
+  std::memcpy(p + max_u(), &r.max_abs_u, 8);
+  std::memcpy(p + steps(), &r.steps, 8);
+  std::memcpy(p + rhs(), &r.rhs_evaluations, 8);
+  std::memcpy(p + events(), &r.events, 8);
+  std::memcpy(p + status(), &code, 4);
+}
+
+void RowLayout::unpack(const unsigned char* p, SweepRow& r) const {
+  std::int32_t code = 0;
+  std::memcpy(&r.index, p + kIndex, 8);
+  std::memcpy(&r.seed, p + kSeed, 8);
+  std::memcpy(&r.cell, p + kCell, 8);
+  std::memcpy(&code, p + status(), 4);
+  std::memcpy(&r.settling_time, p + settling(), 8);
+  std::memcpy(&r.settling_time_error_bound, p + bound(), 8);
+  std::memcpy(&r.final_residual, p + residual(), 8);
+  std::memcpy(&r.max_abs_u, p + max_u(), 8);
+  std::memcpy(&r.steps, p + steps(), 8);
+  std::memcpy(&r.rhs_evaluations, p + rhs(), 8);
+  std::memcpy(&r.events, p + events(), 8);
+  r.status = status_from_code(code);
+  r.x0.resize(static_cast<Eigen::Index>(n));
+  std::memcpy(r.x0.data(), p + kX0, 8 * n);
+  r.epsilon_settling_times.resize(E);
+  if (E > 0) std::memcpy(r.epsilon_settling_times.data(), p + eps(), 8 * E);
+}
+
+void RowLayout::check(const SweepRow& r, const std::string& file) const {
+  if (static_cast<std::size_t>(r.x0.size()) != n)
+    throw math::InputError("sweep file " + file + ", run " + std::to_string(r.index) +
+                           ": x0: expected " + std::to_string(n) + " entries, got " +
+                           std::to_string(r.x0.size()));
+  if (r.epsilon_settling_times.size() != E)
+    throw math::InputError("sweep file " + file + ", run " + std::to_string(r.index) +
+                           ": epsilon_settling_times: expected " + std::to_string(E) +
+                           " entries, got " + std::to_string(r.epsilon_settling_times.size()));
+}
 
 struct SweepFile::Impl {
   std::string path;
@@ -498,29 +513,8 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
   std::vector<unsigned char> messages;  // MessageLayout rows of the non-empty messages
   for (std::size_t k = 0; k < rows.size(); ++k) {
     const SweepRow& r = rows[k];
-    if (static_cast<std::size_t>(r.x0.size()) != L.n)
-      throw math::InputError("sweep file " + s.path + ", run " + std::to_string(r.index) +
-                             ": x0: expected " + std::to_string(L.n) + " entries, got " +
-                             std::to_string(r.x0.size()));
-    if (r.epsilon_settling_times.size() != L.E)
-      throw math::InputError("sweep file " + s.path + ", run " + std::to_string(r.index) +
-                             ": epsilon_settling_times: expected " + std::to_string(L.E) +
-                             " entries, got " + std::to_string(r.epsilon_settling_times.size()));
-    unsigned char* p = buffer.data() + k * L.size();
-    const std::int32_t status = run_status_code(r.status);
-    std::memcpy(p + L.kIndex, &r.index, 8);
-    std::memcpy(p + L.kSeed, &r.seed, 8);
-    std::memcpy(p + L.kCell, &r.cell, 8);
-    std::memcpy(p + L.kX0, r.x0.data(), 8 * L.n);
-    std::memcpy(p + L.settling(), &r.settling_time, 8);
-    std::memcpy(p + L.bound(), &r.settling_time_error_bound, 8);
-    if (L.E > 0) std::memcpy(p + L.eps(), r.epsilon_settling_times.data(), 8 * L.E);
-    std::memcpy(p + L.residual(), &r.final_residual, 8);
-    std::memcpy(p + L.max_u(), &r.max_abs_u, 8);
-    std::memcpy(p + L.steps(), &r.steps, 8);
-    std::memcpy(p + L.rhs(), &r.rhs_evaluations, 8);
-    std::memcpy(p + L.events(), &r.events, 8);
-    std::memcpy(p + L.status(), &status, 4);
+    L.check(r, s.path);
+    L.pack(r, buffer.data() + k * L.size());
     if (!r.message.empty()) {
       unsigned char m[MessageLayout::kSize];
       const char* text = r.message.c_str();
@@ -552,25 +546,7 @@ std::vector<SweepRow> SweepFile::read_rows(std::uint64_t begin, std::uint64_t co
   s.read(begin, count, s.memory_type.get(), buffer.data());
   std::vector<SweepRow> out(count);
   for (std::size_t k = 0; k < count; ++k) {
-    const unsigned char* p = buffer.data() + k * L.size();
-    SweepRow& r = out[k];
-    std::int32_t status = 0;
-    std::memcpy(&r.index, p + L.kIndex, 8);
-    std::memcpy(&r.seed, p + L.kSeed, 8);
-    std::memcpy(&r.cell, p + L.kCell, 8);
-    std::memcpy(&status, p + L.status(), 4);
-    std::memcpy(&r.settling_time, p + L.settling(), 8);
-    std::memcpy(&r.settling_time_error_bound, p + L.bound(), 8);
-    std::memcpy(&r.final_residual, p + L.residual(), 8);
-    std::memcpy(&r.max_abs_u, p + L.max_u(), 8);
-    std::memcpy(&r.steps, p + L.steps(), 8);
-    std::memcpy(&r.rhs_evaluations, p + L.rhs(), 8);
-    std::memcpy(&r.events, p + L.events(), 8);
-    r.status = status_from_code(status);
-    r.x0.resize(static_cast<Eigen::Index>(L.n));
-    std::memcpy(r.x0.data(), p + L.kX0, 8 * L.n);
-    r.epsilon_settling_times.resize(L.E);
-    if (L.E > 0) std::memcpy(r.epsilon_settling_times.data(), p + L.eps(), 8 * L.E);
+    L.unpack(buffer.data() + k * L.size(), out[k]);
   }
   if (count > 0) {
     s.load_messages();

@@ -74,6 +74,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "design/prescribed_time_design.hpp"
@@ -96,6 +97,32 @@ struct SweepRow {
   std::string message;
 };
 
+// The packed /runs row: members in the documented order at these byte offsets, no padding; the
+// same in memory, in the file (so that HDF5 writes a chunk without a type conversion: converting
+// a compound member by member was the largest part of the writing thread's work, the serial part
+// of a sweep) and in the MPI messages of mpi_runner.cpp. n = state size, E = epsilons.
+struct RowLayout {
+  std::size_t n = 0, E = 0;
+  static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kX0 = 24;
+  std::size_t settling() const { return kX0 + 8 * n; }
+  std::size_t bound() const { return settling() + 8; }
+  std::size_t eps() const { return bound() + 8; }
+  std::size_t residual() const { return eps() + 8 * E; }
+  std::size_t max_u() const { return residual() + 8; }
+  std::size_t steps() const { return max_u() + 8; }
+  std::size_t rhs() const { return steps() + 8; }
+  std::size_t events() const { return rhs() + 8; }
+  std::size_t status() const { return events() + 8; }
+  std::size_t size() const { return status() + 4; }
+  // Every member but the message (which lives in /messages); the row must pass check().
+  void pack(const SweepRow& row, unsigned char* out) const;
+  // Every member but the message; unknown status codes throw math::InputError.
+  void unpack(const unsigned char* in, SweepRow& row) const;
+  // Throws math::InputError (naming `file` and the run) if x0 or epsilon_settling_times has
+  // the wrong size.
+  void check(const SweepRow& row, const std::string& file) const;
+};
+
 // The columns of /runs the statistics need (read without the others).
 struct SweepRowSummary {
   std::uint64_t index = 0, cell = 0;
@@ -103,30 +130,23 @@ struct SweepRowSummary {
   double settling_time = 0, final_residual = 0;
 };
 
-// A dataset of the /cells or /cells/statistics groups: doubles, int64 or strings, rows x cols
-// (cols = 1: a 1-D dataset of shape (rows,)); values row-major.
+// A dataset of the /cells or /cells/statistics groups: doubles (float64), int64 or strings
+// (variable-length UTF-8), rows x cols (cols = 1: a 1-D dataset of shape (rows,) unless
+// one_dimensional is false); values row-major, rows * cols of them.
 struct SweepDataset {
-  enum class Type { float64, int64, string };
+  using Values = std::variant<std::vector<double>, std::vector<std::int64_t>, std::vector<std::string>>;
   std::string name;
-  Type type = Type::float64;
   std::uint64_t rows = 0, cols = 1;
-  std::vector<double> doubles;
-  std::vector<std::int64_t> ints;
-  std::vector<std::string> strings;
-  bool one_dimensional = true;  // false: shape (rows, cols) even if cols == 1
+  Values values;
+  bool one_dimensional = true;
 };
-// An attribute of those groups (one of the values, by type).
+// An attribute of those groups; its HDF5 type follows the value's: float64, uint64, int32,
+// string, and arrays of float64, int32, strings.
 struct SweepAttribute {
-  enum class Type { float64, uint64, int32, string, float64_array, int32_array, string_array };
+  using Value = std::variant<double, std::uint64_t, std::int32_t, std::string, std::vector<double>,
+                             std::vector<std::int32_t>, std::vector<std::string>>;
   std::string name;
-  Type type = Type::string;
-  double d = 0;
-  std::uint64_t u = 0;
-  int i = 0;
-  std::string s;
-  std::vector<double> da;
-  std::vector<int> ia;
-  std::vector<std::string> sa;
+  Value value;
 };
 struct SweepGroupData {
   std::vector<SweepAttribute> attributes;

@@ -9,72 +9,43 @@
 namespace ptsim::sweep {
 
 io::SweepGroupData cells_group(const Grid& grid) {
-  using D = io::SweepDataset;
-  using A = io::SweepAttribute;
   const std::size_t C = grid.cells();
   io::SweepGroupData g;
-  auto u64 = [&](const char* name, std::uint64_t v) {
-    A a;
-    a.name = name, a.type = A::Type::uint64, a.u = v;
-    g.attributes.push_back(a);
-  };
-  auto str = [&](const char* name, const std::string& v) {
-    A a;
-    a.name = name, a.type = A::Type::string, a.s = v;
-    g.attributes.push_back(a);
-  };
-  auto dbl = [&](const char* name, double v) {
-    A a;
-    a.name = name, a.type = A::Type::float64, a.d = v;
-    g.attributes.push_back(a);
-  };
-  u64("cells", C);
-  u64("runs_per_cell", grid.runs_per_cell());
-  u64("total_runs", grid.total_runs());
-  u64("master_seed", grid.master_seed());
+  auto attribute = [&](const char* name, io::SweepAttribute::Value v) { g.attributes.push_back({name, std::move(v)}); };
+  attribute("cells", std::uint64_t{C});
+  attribute("runs_per_cell", std::uint64_t{grid.runs_per_cell()});
+  attribute("total_runs", std::uint64_t{grid.total_runs()});
+  attribute("master_seed", std::uint64_t{grid.master_seed()});
+  attribute("axes", grid.axis_names());
   {
-    A a;
-    a.name = "axes", a.type = A::Type::string_array, a.sa = grid.axis_names();
-    g.attributes.push_back(a);
-    A b;
-    b.name = "axis_sizes", b.type = A::Type::int32_array;
-    for (auto k : grid.axis_sizes()) b.ia.push_back(static_cast<int>(k));
-    g.attributes.push_back(b);
+    std::vector<std::int32_t> sizes;
+    for (auto k : grid.axis_sizes()) sizes.push_back(static_cast<std::int32_t>(k));
+    attribute("axis_sizes", std::move(sizes));
   }
   const auto& d = grid.spec().initial_state;
-  str("direction", d.direction == DirectionKind::sphere ? "sphere" : "list");
-  str("norm", d.norm == DirectionNorm::euclidean ? "euclidean" : "PT");
-  str("magnitude", d.magnitude == MagnitudeKind::fixed ? "fixed" : "log_uniform");
-  dbl("magnitude_min", d.magnitude_min);
-  dbl("magnitude_max", d.magnitude_max);
+  attribute("direction", std::string(d.direction == DirectionKind::sphere ? "sphere" : "list"));
+  attribute("norm", std::string(d.norm == DirectionNorm::euclidean ? "euclidean" : "PT"));
+  attribute("magnitude", std::string(d.magnitude == MagnitudeKind::fixed ? "fixed" : "log_uniform"));
+  attribute("magnitude_min", double{d.magnitude_min});
+  attribute("magnitude_max", double{d.magnitude_max});
 
   std::vector<CellParameters> p;
   for (std::size_t c = 0; c < C; ++c) p.push_back(grid.parameters(c));
-  auto strings = [&](const char* name, auto get) {
-    D ds;
-    ds.name = name, ds.type = D::Type::string, ds.rows = C;
-    for (const auto& x : p) ds.strings.push_back(get(x));
-    g.datasets.push_back(std::move(ds));
+  auto column = [&](const char* name, auto get) {
+    std::vector<decltype(get(p.front()))> v;
+    for (const auto& x : p) v.push_back(get(x));
+    g.datasets.push_back({name, C, 1, std::move(v), true});
   };
-  auto doubles = [&](const char* name, auto get) {
-    D ds;
-    ds.name = name, ds.rows = C;
-    for (const auto& x : p) ds.doubles.push_back(get(x));
-    g.datasets.push_back(std::move(ds));
-  };
-  strings("controller", [](const CellParameters& x) { return x.controller; });
-  strings("sampling_scheme",
-          [](const CellParameters& x) { return std::string(simulation::to_string(x.sampling_scheme)); });
-  doubles("T", [](const CellParameters& x) { return x.T; });
-  doubles("sampling_period", [](const CellParameters& x) { return x.sampling_period; });
-  doubles("tau", [](const CellParameters& x) { return x.tau; });
-  doubles("noise_amplitude", [](const CellParameters& x) { return x.noise_amplitude; });
-  doubles("disturbance_amplitude", [](const CellParameters& x) { return x.disturbance_amplitude; });
-  doubles("disturbance_frequency", [](const CellParameters& x) { return x.disturbance_frequency; });
-  D design;
-  design.name = "design", design.type = D::Type::int64, design.rows = C;
-  for (const auto& x : p) design.ints.push_back(static_cast<std::int64_t>(x.design));
-  g.datasets.push_back(std::move(design));
+  column("controller", [](const CellParameters& x) { return x.controller; });
+  column("sampling_scheme",
+         [](const CellParameters& x) { return std::string(simulation::to_string(x.sampling_scheme)); });
+  column("T", [](const CellParameters& x) { return x.T; });
+  column("sampling_period", [](const CellParameters& x) { return x.sampling_period; });
+  column("tau", [](const CellParameters& x) { return x.tau; });
+  column("noise_amplitude", [](const CellParameters& x) { return x.noise_amplitude; });
+  column("disturbance_amplitude", [](const CellParameters& x) { return x.disturbance_amplitude; });
+  column("disturbance_frequency", [](const CellParameters& x) { return x.disturbance_frequency; });
+  column("design", [](const CellParameters& x) { return static_cast<std::int64_t>(x.design); });
   return g;
 }
 
@@ -123,40 +94,48 @@ std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& g
   return stats;
 }
 
-SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job) {
+OpenedSweep open_or_resume(const Grid& grid, const SweepJob& job) {
+  const std::uint64_t total = grid.total_runs();
+  if (!job.resume)
+    return {io::SweepFile::create(job.output, sweep_file_header(grid, job.metadata, job.chunk_size)),
+            {{0, total}}, 0};
+  io::SweepFile f = io::SweepFile::open(job.output, true);
+  if (f.scenario_attribute("yaml") != job.metadata.scenario_text)
+    throw ResumeMismatch(job.output + ": --resume: the file was written for a different scenario "
+                         "text than " + job.metadata.scenario_path +
+                         " (resume needs the scenario file unchanged)");
+  std::uint64_t present = 0;
+  auto todo = runs_to_do(f, total, &present);
+  f.record_resume(job.metadata.created_utc, job.metadata.command_line);
+  return {std::move(f), std::move(todo), present};
+}
+
+SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep opened,
+                              RemoteWorkers* remote) {
   SweepOutcome out;
   out.total = grid.total_runs();
-  io::SweepFile file = [&] {
-    if (!job.resume) return io::SweepFile::create(job.output, sweep_file_header(grid, job.metadata, job.chunk_size));
-    io::SweepFile f = io::SweepFile::open(job.output, true);
-    if (f.scenario_attribute("yaml") != job.metadata.scenario_text)
-      throw ResumeMismatch(job.output + ": --resume: the file was written for a different scenario "
-                           "text than " + job.metadata.scenario_path +
-                           " (resume needs the scenario file unchanged)");
-    return f;
-  }();
-  std::vector<IndexRange> todo{{0, out.total}};
+  out.present_before = opened.present_before;
+  io::SweepFile& file = opened.file;
   // The statistics follow the table as it is written (the rows already there first, in the
   // file's order), so the end of the sweep does not read the table back: bitwise the same as
   // finish_statistics(file, grid), which tests check.
   CellStatisticsAccumulator statistics(grid.cells(), file.path());
-  if (job.resume) {
-    todo = runs_to_do(file, out.total, &out.present_before);
-    statistics.add_table(file);
-    file.record_resume(job.metadata.created_utc, job.metadata.command_line);
-  }
-  const auto units = make_units(todo, job.chunk_size);
+  if (out.present_before > 0) statistics.add_table(file);
   RunnerOptions options;
   options.threads = job.threads;
   options.stop = job.stop;
   if (job.progress)
-    options.progress = [&](std::uint64_t done) { job.progress(out.present_before, done, out.total); };
-  const RunnerReport report =
-      run_units(grid, units, options, [&](const std::vector<io::SweepRow>& rows) {
+    options.progress = [&](std::uint64_t done, const WorkEstimate& work) {
+      job.progress(out.present_before, done, out.total, work);
+    };
+  const RunnerReport report = run_units(
+      grid, make_units(opened.todo, job.chunk_size), options,
+      [&](const std::vector<io::SweepRow>& rows) {
         file.append_rows(rows);
         for (const auto& r : rows)
           statistics.add({r.index, r.cell, r.status, r.settling_time, r.final_residual});
-      });
+      },
+      remote);
   out.written = report.runs_written;
   out.interrupted = report.interrupted;
   out.present = file.rows();
@@ -165,6 +144,10 @@ SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job) {
   for (const auto& s : out.statistics) out.failed += static_cast<std::uint64_t>(s.failed);
   file.close();
   return out;
+}
+
+SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job) {
+  return run_opened_sweep(grid, job, open_or_resume(grid, job));
 }
 
 }  // namespace ptsim::sweep

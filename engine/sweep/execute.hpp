@@ -2,7 +2,9 @@
 // A whole sweep into a sweep file (io/sweep_file.hpp): creates the file (or, with resume, opens
 // it, checks that it holds the same scenario text and finds the runs already present), runs
 // exactly the missing runs (runner.hpp; MPI ranks: mpi_runner.hpp), appends them chunk by chunk,
-// and (re)writes /cells/statistics from the whole table at the end -- also when interrupted.
+// and (re)writes /cells/statistics at the end -- also when interrupted. The statistics follow
+// the table as it is written (CellStatisticsAccumulator: the rows a resumed file already holds
+// first, then each chunk appended), the same path with threads and with MPI ranks.
 
 #include <cstdint>
 #include <functional>
@@ -23,8 +25,9 @@ struct SweepJob {
   unsigned threads = 1;
   io::RunFileMetadata metadata;        // scenario text etc.; on resume: command line, time
   std::function<bool()> stop;          // polled: SIGINT/SIGTERM seen
-  // Progress: called with (runs present before this session, runs done this session, total).
-  std::function<void(std::uint64_t, std::uint64_t, std::uint64_t)> progress;
+  // Progress: called with (runs present before this session, runs done this session, total,
+  // the work estimate of the ETA).
+  std::function<void(std::uint64_t, std::uint64_t, std::uint64_t, const WorkEstimate&)> progress;
 };
 
 struct SweepOutcome {
@@ -49,8 +52,22 @@ io::SweepGroupData cells_group(const Grid& grid);
 io::SweepFileHeader sweep_file_header(const Grid& grid, const io::RunFileMetadata& metadata,
                                       std::uint64_t chunk_size);
 
-// Runs the sweep (threads only). Throws ResumeMismatch, math::InputError (not a sweep file,
+// The file of a job, created or (resume) opened and checked, and what is left to do.
+struct OpenedSweep {
+  io::SweepFile file;
+  std::vector<IndexRange> todo;     // the missing runs
+  std::uint64_t present_before = 0; // rows already in the file
+};
+// Creates job.output, or with job.resume opens it, checks its scenario text, finds the missing
+// runs and records the resume. Throws ResumeMismatch, math::InputError (not a sweep file,
 // duplicate rows), std::runtime_error (HDF5).
+OpenedSweep open_or_resume(const Grid& grid, const SweepJob& job);
+// Runs the opened sweep's missing runs (this process's threads and, if not null, `remote`),
+// appends them, writes the statistics and closes the file.
+SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep opened,
+                              RemoteWorkers* remote = nullptr);
+
+// open_or_resume + run_opened_sweep (threads only).
 SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job);
 
 // The runs still to do in an existing file (sorted disjoint ranges); throws if the file has

@@ -1,6 +1,9 @@
 #include "sweep/mpi_runner.hpp"
 
+#include <algorithm>
 #include <cstdlib>
+#include <deque>
+#include <memory>
 #include <cstring>
 #include <stdexcept>
 #include <thread>
@@ -32,61 +35,175 @@ bool available() { return true; }
 
 namespace {
 
-constexpr int kTagRows = 1, kTagEnd = 2;
+// Messages: a rank asks rank 0 for runs (kTagRequest, empty), rank 0 answers with a block of
+// consecutive runs (kTagRuns: begin, end; empty = no more), the rank sends the rows of the runs
+// it completed (kTagRows) and, once it has no runs left, how many it was given and did not
+// compute (kTagEnd: stopped).
+constexpr int kTagRequest = 1, kTagRuns = 2, kTagRows = 3, kTagEnd = 4;
 
 void check_mpi(int rc, const char* call) {
   if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + call + " failed");
 }
 
-template <class T>
-void put(std::vector<char>& b, const T& v) {
-  const auto* p = reinterpret_cast<const char*>(&v);
-  b.insert(b.end(), p, p + sizeof v);
+io::RowLayout row_layout(const Grid& grid) {
+  io::RowLayout L;
+  L.n = static_cast<std::size_t>(grid.initial_state(0).size());
+  L.E = grid.scenario().output.epsilons.size();
+  return L;
 }
-template <class T>
-T get(const char*& p) {
-  T v;
-  std::memcpy(&v, p, sizeof v);
-  p += sizeof v;
+
+void put_u64(std::vector<unsigned char>& b, std::uint64_t v) {
+  const auto* p = reinterpret_cast<const unsigned char*>(&v);
+  b.insert(b.end(), p, p + 8);
+}
+std::uint64_t get_u64(const unsigned char*& p) {
+  std::uint64_t v;
+  std::memcpy(&v, p, 8);
+  p += 8;
   return v;
 }
 
-std::vector<char> serialise(const std::vector<io::SweepRow>& rows) {
-  std::vector<char> b;
-  put<std::uint64_t>(b, rows.size());
-  for (const auto& r : rows) {
-    put(b, r.index), put(b, r.seed), put(b, r.cell);
-    put<std::int64_t>(b, static_cast<std::int64_t>(r.status));
-    put(b, r.settling_time), put(b, r.settling_time_error_bound), put(b, r.final_residual);
-    put(b, r.max_abs_u), put(b, r.steps), put(b, r.rhs_evaluations), put(b, r.events);
-    put<std::uint64_t>(b, static_cast<std::uint64_t>(r.x0.size()));
-    for (Eigen::Index i = 0; i < r.x0.size(); ++i) put(b, r.x0[i]);
-    put<std::uint64_t>(b, r.epsilon_settling_times.size());
-    for (double e : r.epsilon_settling_times) put(b, e);
-    put<std::uint64_t>(b, r.message.size());
-    b.insert(b.end(), r.message.begin(), r.message.end());
+// A kTagRows message: count, the rows packed as in /runs (io::RowLayout), their seconds, then
+// (position, length, text) for each row with a message.
+std::vector<unsigned char> pack_runs(const io::RowLayout& L, const std::vector<ComputedRun>& runs) {
+  std::vector<unsigned char> b;
+  put_u64(b, runs.size());
+  const std::size_t rows_at = b.size();
+  b.resize(rows_at + runs.size() * (L.size() + 8));
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    L.pack(runs[k].row, b.data() + rows_at + k * L.size());
+    std::memcpy(b.data() + rows_at + runs.size() * L.size() + 8 * k, &runs[k].seconds, 8);
+  }
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const std::string& m = runs[k].row.message;
+    if (m.empty()) continue;
+    put_u64(b, k);
+    put_u64(b, m.size());
+    b.insert(b.end(), m.begin(), m.end());
   }
   return b;
 }
 
-std::vector<io::SweepRow> deserialise(const std::vector<char>& b) {
-  const char* p = b.data();
-  std::vector<io::SweepRow> rows(get<std::uint64_t>(p));
-  for (auto& r : rows) {
-    r.index = get<std::uint64_t>(p), r.seed = get<std::uint64_t>(p), r.cell = get<std::uint64_t>(p);
-    r.status = static_cast<simulation::RunStatus>(get<std::int64_t>(p));
-    r.settling_time = get<double>(p), r.settling_time_error_bound = get<double>(p);
-    r.final_residual = get<double>(p), r.max_abs_u = get<double>(p);
-    r.steps = get<std::int64_t>(p), r.rhs_evaluations = get<std::int64_t>(p), r.events = get<std::int64_t>(p);
-    r.x0.resize(static_cast<Eigen::Index>(get<std::uint64_t>(p)));
-    for (Eigen::Index i = 0; i < r.x0.size(); ++i) r.x0[i] = get<double>(p);
-    r.epsilon_settling_times.resize(get<std::uint64_t>(p));
-    for (double& e : r.epsilon_settling_times) e = get<double>(p);
-    const auto len = get<std::uint64_t>(p);
-    r.message.assign(p, len);
-    p += len;
+std::vector<ComputedRun> unpack_runs(const io::RowLayout& L, const std::vector<unsigned char>& b) {
+  const unsigned char* p = b.data();
+  const unsigned char* const end = b.data() + b.size();
+  std::vector<ComputedRun> runs(get_u64(p));
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    L.unpack(p + k * L.size(), runs[k].row);
+    std::memcpy(&runs[k].seconds, p + runs.size() * L.size() + 8 * k, 8);
   }
-  return rows;
+  p += runs.size() * (L.size() + 8);
+  while (p < end) {
+    const std::uint64_t k = get_u64(p), length = get_u64(p);
+    runs.at(k).row.message.assign(reinterpret_cast<const char*>(p), length);
+    p += length;
+  }
+  return runs;
+}
+
+std::vector<unsigned char> receive(const MPI_Status& st) {
+  int n = 0;
+  MPI_Get_count(&st, MPI_BYTE, &n);
+  std::vector<unsigned char> bytes(static_cast<std::size_t>(n));
+  check_mpi(MPI_Recv(bytes.data(), n, MPI_BYTE, st.MPI_SOURCE, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+            "MPI_Recv");
+  return bytes;
+}
+
+// Rank 0's view of the other ranks (run_units polls it on the writer thread).
+class OtherRanks final : public RemoteWorkers {
+ public:
+  OtherRanks(int size, io::RowLayout layout) : size_(size), layout_(layout) {}
+
+  void poll(RunDispenser& dispenser, std::size_t units_written,
+            const std::function<void(ComputedRun)>& deliver) override {
+    for (;;) {
+      int flag = 0;
+      MPI_Status st;
+      check_mpi(MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
+      if (!flag) break;
+      const auto bytes = receive(st);
+      if (st.MPI_TAG == kTagRequest) {
+        requests_.push_back(st.MPI_SOURCE);
+      } else if (st.MPI_TAG == kTagRows) {
+        for (auto& run : unpack_runs(layout_, bytes)) deliver(std::move(run));
+      } else if (st.MPI_TAG == kTagEnd) {
+        std::uint64_t lost = 0;
+        std::memcpy(&lost, bytes.data(), 8);
+        lost_ += lost;
+        ++ended_;
+      }
+    }
+    // Every request is answered, with runs or (nothing more to hand out) an empty block; a
+    // request the window holds back waits for the next poll.
+    while (!requests_.empty()) {
+      const IndexRange r = dispenser.next(kRunsPerBlock, units_written);
+      if (r.empty() && !dispenser.exhausted()) break;
+      const std::uint64_t block[2] = {r.begin, r.end};
+      check_mpi(MPI_Send(block, 2, MPI_UINT64_T, requests_.front(), kTagRuns, MPI_COMM_WORLD), "MPI_Send");
+      requests_.pop_front();
+    }
+  }
+  bool finished() const override { return ended_ == size_ - 1; }
+  std::uint64_t lost() const override { return lost_; }
+
+ private:
+  int size_;
+  io::RowLayout layout_;
+  std::deque<int> requests_;  // the rank of each unanswered request, in arrival order
+  int ended_ = 0;
+  std::uint64_t lost_ = 0;
+};
+
+// A rank other than 0: asks for blocks of runs while it has few queued, computes them with its
+// pool and sends their rows back, until rank 0 has no more (or a stop signal).
+void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
+  const io::RowLayout layout = row_layout(grid);
+  const unsigned threads = std::max(1u, job.threads);
+  const std::uint64_t ahead = threads * kBlocksAheadPerThread * kRunsPerBlock;
+  RunPool pool(grid, threads, job.stop);
+  std::uint64_t outstanding = 0, lost = 0;  // requests not yet answered; runs not computed
+  bool no_more = false, closed = false;
+  std::vector<ComputedRun> done;
+  for (;;) {
+    const bool stopping = job.stop && job.stop();
+    while (!no_more && !stopping && pool.queued() + outstanding * kRunsPerBlock < ahead) {
+      check_mpi(MPI_Send(nullptr, 0, MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD), "MPI_Send");
+      ++outstanding;
+    }
+    for (;;) {
+      int flag = 0;
+      MPI_Status st;
+      check_mpi(MPI_Iprobe(0, kTagRuns, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
+      if (!flag) break;
+      std::uint64_t block[2] = {0, 0};
+      check_mpi(MPI_Recv(block, 2, MPI_UINT64_T, 0, kTagRuns, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
+      --outstanding;
+      const IndexRange r{block[0], block[1]};
+      if (r.empty())
+        no_more = true;
+      else if (stopping)
+        lost += r.size();
+      else
+        pool.feed(r);
+    }
+    if (!closed && (no_more || stopping)) {
+      pool.close();
+      closed = true;
+    }
+    done.clear();
+    pool.drain(done, threads * kRunsPerBlock, ahead / 2, kRemotePollInterval);
+    if (!done.empty()) {
+      const auto bytes = pack_runs(layout, done);
+      check_mpi(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, 0, kTagRows, MPI_COMM_WORLD),
+                "MPI_Send");
+    }
+    if (closed && outstanding == 0 && pool.finished()) {
+      lost += pool.dropped();
+      check_mpi(MPI_Send(&lost, 8, MPI_BYTE, 0, kTagEnd, MPI_COMM_WORLD), "MPI_Send");
+      return;
+    }
+  }
 }
 
 }  // namespace
@@ -117,29 +234,13 @@ int Session::max_over_ranks(int value) const {
 
 SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Session& session) {
   const int rank = session.rank(), size = session.size();
-  SweepOutcome out;
-  out.total = grid.total_runs();
-  std::unique_ptr<io::SweepFile> file;
-  std::vector<std::uint64_t> ranges;  // begin, end pairs
-  // 1. Rank 0 opens the file and finds the runs to do; a failure is broadcast as an exit code.
+  // 1. Rank 0 opens the file (the one open-or-resume path); a failure is broadcast as an exit code.
+  std::unique_ptr<OpenedSweep> opened;
   int status = 0;
   std::exception_ptr error;
   if (rank == 0) {
     try {
-      if (!job.resume) {
-        file = std::make_unique<io::SweepFile>(
-            io::SweepFile::create(job.output, sweep_file_header(grid, job.metadata, job.chunk_size)));
-        ranges = {0, out.total};
-      } else {
-        file = std::make_unique<io::SweepFile>(io::SweepFile::open(job.output, true));
-        if (file->scenario_attribute("yaml") != job.metadata.scenario_text)
-          throw ResumeMismatch(job.output + ": --resume: the file was written for a different "
-                               "scenario text than " + job.metadata.scenario_path +
-                               " (resume needs the scenario file unchanged)");
-        for (const auto& r : runs_to_do(*file, out.total, &out.present_before))
-          ranges.push_back(r.begin), ranges.push_back(r.end);
-        file->record_resume(job.metadata.created_utc, job.metadata.command_line);
-      }
+      opened = std::make_unique<OpenedSweep>(open_or_resume(grid, job));
     } catch (const math::InputError&) {
       status = 2, error = std::current_exception();
     } catch (...) {
@@ -151,101 +252,26 @@ SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Sess
     if (rank == 0) std::rethrow_exception(error);
     throw RankAbort{status};
   }
-  std::uint64_t count = ranges.size();
-  check_mpi(MPI_Bcast(&count, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
-  ranges.resize(count);
-  if (count) check_mpi(MPI_Bcast(ranges.data(), static_cast<int>(count), MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
-  std::vector<IndexRange> todo;
-  for (std::size_t k = 0; k + 1 < ranges.size(); k += 2) todo.push_back({ranges[k], ranges[k + 1]});
-  const auto units = make_units(todo, job.chunk_size);
-  std::vector<IndexRange> mine;
-  for (std::size_t u = static_cast<std::size_t>(rank); u < units.size(); u += static_cast<std::size_t>(size))
-    mine.push_back(units[u]);
-
-  // 2. Compute (every rank) and gather (rank 0).
-  std::uint64_t summary[5] = {0, 0, 0, 0, 0};  // present, written, failed, interrupted, complete
+  // 2. Rank 0 hands out the runs, computes some itself and writes; the others compute.
+  SweepOutcome out;
+  std::uint64_t summary[6] = {0, 0, 0, 0, 0, 0};  // present, written, failed, interrupted, complete, before
   try {
-    UnitPool pool(grid, mine, job.threads, job.stop);
-    std::vector<io::SweepRow> rows;
-    auto take = [&](std::size_t j) {  // the next local unit; false: never
-      UnitPool::Take t;
-      while ((t = pool.take(j, rows, std::chrono::milliseconds(200))) == UnitPool::Take::pending)
-        if (rank == 0 && job.progress) job.progress(out.present_before, out.written + pool.runs_completed(), out.total);
-      return t == UnitPool::Take::ready;
-    };
-    if (rank != 0) {
-      for (std::size_t j = 0; j < mine.size(); ++j) {
-        if (!take(j)) break;
-        const auto bytes = serialise(rows);
-        check_mpi(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_CHAR, 0, kTagRows, MPI_COMM_WORLD), "MPI_Send");
-      }
-      check_mpi(MPI_Send(nullptr, 0, MPI_CHAR, 0, kTagEnd, MPI_COMM_WORLD), "MPI_Send");
-    } else {
-      std::vector<bool> ended(static_cast<std::size_t>(size), false);
-      std::size_t local = 0;
-      std::vector<char> bytes;
-      for (std::size_t u = 0; u < units.size(); ++u) {
-        const int owner = static_cast<int>(u % static_cast<std::size_t>(size));
-        bool have = false;
-        if (owner == 0) {
-          have = take(local++);
-        } else if (!ended[static_cast<std::size_t>(owner)]) {
-          MPI_Status st;
-          int flag = 0;
-          for (;;) {  // poll, so that the progress line keeps moving
-            check_mpi(MPI_Iprobe(owner, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
-            if (flag) break;
-            if (job.progress) job.progress(out.present_before, out.written, out.total);
-            std::this_thread::sleep_for(std::chrono::milliseconds(2));
-          }
-          int n = 0;
-          MPI_Get_count(&st, MPI_CHAR, &n);
-          bytes.resize(static_cast<std::size_t>(n));
-          check_mpi(MPI_Recv(bytes.data(), n, MPI_CHAR, owner, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-          if (st.MPI_TAG == kTagEnd) {
-            ended[static_cast<std::size_t>(owner)] = true;
-          } else {
-            rows = deserialise(bytes);
-            have = true;
-          }
-        }
-        if (!have) {
-          out.interrupted = true;
-          continue;
-        }
-        file->append_rows(rows);
-        out.written += rows.size();
-        if (job.progress) job.progress(out.present_before, out.written, out.total);
-      }
-      // Ranks that had units left when rank 0's loop ended still owe their end message.
-      for (int r = 1; r < size; ++r) {
-        if (ended[static_cast<std::size_t>(r)]) continue;
-        for (;;) {
-          MPI_Status st;
-          check_mpi(MPI_Probe(r, MPI_ANY_TAG, MPI_COMM_WORLD, &st), "MPI_Probe");
-          int n = 0;
-          MPI_Get_count(&st, MPI_CHAR, &n);
-          bytes.resize(static_cast<std::size_t>(n));
-          check_mpi(MPI_Recv(bytes.data(), n, MPI_CHAR, r, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-          if (st.MPI_TAG == kTagEnd) break;
-          // (not reached: a rank sends its units in order and rank 0 took them all)
-        }
-      }
-      out.present = file->rows();
-      out.complete = out.present == out.total;
-      out.statistics = finish_statistics(*file, grid);
-      for (const auto& s : out.statistics) out.failed += static_cast<std::uint64_t>(s.failed);
-      file->close();
+    if (rank == 0) {
+      OtherRanks others(size, row_layout(grid));
+      out = run_opened_sweep(grid, job, std::move(*opened), &others);
       summary[0] = out.present, summary[1] = out.written, summary[2] = out.failed;
-      summary[3] = out.interrupted, summary[4] = out.complete;
+      summary[3] = out.interrupted, summary[4] = out.complete, summary[5] = out.present_before;
+    } else {
+      work_for_rank_zero(grid, job);
     }
   } catch (...) {
     // A failure inside the loop (HDF5, memory) cannot be recovered across ranks.
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
-  check_mpi(MPI_Bcast(summary, 5, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  check_mpi(MPI_Bcast(summary, 6, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  out.total = grid.total_runs();
   out.present = summary[0], out.written = summary[1], out.failed = summary[2];
-  out.interrupted = summary[3] != 0, out.complete = summary[4] != 0;
+  out.interrupted = summary[3] != 0, out.complete = summary[4] != 0, out.present_before = summary[5];
   return out;
 }
 

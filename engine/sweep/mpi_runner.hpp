@@ -1,16 +1,18 @@
 #pragma once
 // A sweep across MPI ranks (built with PTSIM_WITH_MPI; `mpirun -np K ptsim sweep ...`).
 //
-// Rank 0 creates (or, with --resume, opens and checks) the file, finds the runs to do and
-// broadcasts them; every rank cuts them into the same units (runner.hpp: make_units) and computes
-// the units u with u mod K == rank (static round-robin split) with its own thread pool. Ranks
-// 1..K-1 send each completed unit's rows to rank 0 (MPI_Send, in their unit order) and an end
-// message when they have no more; rank 0 writes every unit in unit order as it arrives, so the
-// file is the one a single process writes: rows depend only on the run index (the same build on
-// every rank; designs computed by CSDP on each rank from the same input), bitwise. Only the main
-// thread of each rank calls MPI (MPI_THREAD_FUNNELED). A stop signal on a rank stops that rank
-// (mpirun forwards SIGINT/SIGTERM to every rank); rank 0 still writes what the others send.
-// Rank 0 writes the statistics and broadcasts the outcome, so every rank exits with the same code.
+// Rank 0 creates (or, with --resume, opens and checks) the file and runs run_units with the
+// other ranks as RemoteWorkers (runner.hpp): it hands out the runs in index order, in blocks of
+// kRunsPerBlock consecutive runs, to whichever rank asks (a rank asks while it holds fewer than
+// kBlocksAheadPerThread blocks per thread), computes blocks itself with its own threads, and
+// writes every unit in unit order as its rows arrive -- the file a single process writes, bitwise:
+// rows depend only on the run index (the same build on every rank; designs computed by CSDP on
+// each rank from the same input). Rows travel packed as in the file (io::RowLayout), with their
+// messages and their cost for the progress estimate. Only the main thread of each rank calls MPI
+// (MPI_THREAD_FUNNELED). A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM
+// to every rank): it computes no new run and tells rank 0 how many runs it was given and did not
+// compute, and rank 0 then hands out no more; rank 0 still writes every complete unit. Rank 0
+// writes the statistics and broadcasts the outcome, so every rank exits with the same code.
 
 #include "sweep/execute.hpp"
 

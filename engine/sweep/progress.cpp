@@ -16,6 +16,36 @@ std::string hms(double seconds) {
 }
 }  // namespace
 
+WorkEstimate::WorkEstimate(std::vector<std::uint64_t> to_do)
+    : to_do_(std::move(to_do)), runs_(to_do_.size(), 0), work_(to_do_.size(), 0.0) {}
+
+void WorkEstimate::record(std::size_t cell, double work) {
+  if (cell >= to_do_.size()) return;  // not a cell of this session (not expected)
+  ++runs_[cell];
+  work_[cell] += work;
+  ++done_runs_;
+  done_work_ += work;
+}
+
+double WorkEstimate::remaining() const {
+  if (done_runs_ == 0) return NAN;
+  const double mean = done_work_ / static_cast<double>(done_runs_);
+  double w = 0;
+  for (std::size_t c = 0; c < to_do_.size(); ++c) {
+    if (runs_[c] >= to_do_[c]) continue;
+    const double per_run = runs_[c] > 0 ? work_[c] / static_cast<double>(runs_[c]) : mean;
+    w += static_cast<double>(to_do_[c] - runs_[c]) * per_run;
+  }
+  return w;
+}
+
+double eta_seconds(double elapsed, const WorkEstimate& work) {
+  const double remaining = work.remaining();
+  if (remaining == 0) return 0;
+  if (!(work.done() > 0) || !(elapsed > 0)) return NAN;
+  return remaining * elapsed / work.done();
+}
+
 Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet,
                    double interval_seconds, std::FILE* out)
     : total_(total),
@@ -27,26 +57,25 @@ Progress::Progress(std::uint64_t total, std::uint64_t already_done, bool quiet,
       start_(Clock::now()),
       last_(start_) {}
 
-void Progress::update(std::uint64_t runs) {
+void Progress::update(std::uint64_t runs, const WorkEstimate& work) {
   if (quiet_) return;
   const auto now = Clock::now();
   const double since = std::chrono::duration<double>(now - last_).count();
   if (since < (tty_ ? 0.1 : interval_)) return;
   last_ = now;
-  print(runs, false);
+  print(runs, &work, false);
 }
 
 void Progress::finish(std::uint64_t runs) {
   if (quiet_) return;
-  print(runs, true);
+  print(runs, nullptr, true);
 }
 
-void Progress::print(std::uint64_t runs, bool final) {
+void Progress::print(std::uint64_t runs, const WorkEstimate* work, bool final) {
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
   const std::uint64_t done = already_ + runs;
   const double rate = elapsed > 0 ? static_cast<double>(runs) / elapsed : 0.0;
-  const double remaining = total_ > done ? static_cast<double>(total_ - done) : 0.0;
-  const double eta = rate > 0 ? remaining / rate : (remaining == 0 ? 0.0 : NAN);
+  const double eta = final || done >= total_ ? 0.0 : work ? eta_seconds(elapsed, *work) : NAN;
   const double percent = total_ ? 100.0 * static_cast<double>(done) / static_cast<double>(total_) : 100.0;
   if (tty_) {
     constexpr int kWidth = 30;

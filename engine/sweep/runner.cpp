@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 #include <unordered_map>
+#include <utility>
 
 namespace ptsim::sweep {
 
@@ -90,67 +91,111 @@ io::SweepRow simulate_row(const Grid& grid, simulation::RunSimulator& simulator,
   return row;
 }
 
-UnitPool::UnitPool(const Grid& grid, std::vector<IndexRange> units, unsigned threads,
-                   std::function<bool()> stop, std::size_t window)
-    : grid_(grid),
-      units_(std::move(units)),
-      stop_(std::move(stop)),
-      window_(window ? window : 4 * std::max(1u, threads)),
-      abandoned_(units_.size(), false) {
+// ---- RunDispenser ------------------------------------------------------------------------------
+
+RunDispenser::RunDispenser(std::vector<IndexRange> units, std::size_t window)
+    : units_(std::move(units)), window_(std::max<std::size_t>(1, window)) {
+  while (unit_ < units_.size() && units_[unit_].empty()) ++unit_;
+}
+
+IndexRange RunDispenser::next(std::uint64_t max_runs, std::size_t units_written) {
+  if (exhausted() || unit_ >= units_written + window_) return {};
+  const IndexRange& u = units_[unit_];
+  const std::uint64_t begin = u.begin + next_run_;
+  const std::uint64_t end = std::min(u.end, begin + std::max<std::uint64_t>(1, max_runs));
+  next_run_ += end - begin;
+  if (u.begin + next_run_ >= u.end) {
+    next_run_ = 0;
+    do ++unit_;
+    while (unit_ < units_.size() && units_[unit_].empty());
+  }
+  return {begin, end};
+}
+
+// ---- RunPool -----------------------------------------------------------------------------------
+
+RunPool::RunPool(const Grid& grid, unsigned threads, std::function<bool()> stop)
+    : grid_(grid), stop_(std::move(stop)) {
   threads = std::max(1u, threads);
   active_workers_ = threads;
   for (unsigned t = 0; t < threads; ++t) threads_.emplace_back([this] { work(); });
 }
 
-UnitPool::~UnitPool() {
+RunPool::~RunPool() {
   quit_ = true;
-  window_cv_.notify_all();
+  feed_cv_.notify_all();
   for (auto& t : threads_) t.join();
 }
 
-void UnitPool::work() {
-  // This thread's simulators, one per cell met (units are consecutive runs, cells consecutive
-  // blocks of runs: a thread meets few cells; the cache is cleared beyond kMaxCached).
+void RunPool::feed(IndexRange runs) {
+  if (runs.empty()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back(runs);
+    queued_ += runs.size();
+  }
+  feed_cv_.notify_all();
+}
+
+void RunPool::close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+  }
+  feed_cv_.notify_all();
+}
+
+std::uint64_t RunPool::queued() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return queued_;
+}
+
+bool RunPool::wake_condition() const {
+  return error_ || done_.size() >= wake_rows_ || signal_;
+}
+
+void RunPool::work() {
+  // This thread's simulators, one per cell met (runs are taken in index order and cells are
+  // consecutive blocks of runs: a thread meets few cells; the cache is cleared beyond kMaxCached).
   constexpr std::size_t kMaxCached = 32;
   std::unordered_map<std::size_t, std::unique_ptr<simulation::RunSimulator>> simulators;
   auto stopping = [&] { return quit_.load() || (stop_ && stop_()); };
   try {
     for (;;) {
-      std::size_t k;
+      std::uint64_t i;
       {
         std::unique_lock<std::mutex> lock(mutex_);
-        while (!stopping() && !error_ && next_unit_ < units_.size() && next_unit_ >= taken_ + window_)
-          window_cv_.wait_for(lock, std::chrono::milliseconds(100));
-        if (stopping() || error_ || next_unit_ >= units_.size()) break;
-        k = next_unit_++;
-      }
-      std::vector<io::SweepRow> rows;
-      rows.reserve(units_[k].size());
-      bool abandoned = false;
-      for (std::uint64_t i = units_[k].begin; i < units_[k].end; ++i) {
-        if (stopping()) {
-          abandoned = true;
-          break;
+        // The stop is polled while waiting for runs too (at most this late).
+        constexpr std::chrono::milliseconds kStopPoll{100};
+        if (queue_.empty() && !closed_) {  // idle: the writer may have rows to write and runs to feed
+          signal_ = true;
+          done_cv_.notify_all();
         }
-        const std::size_t cell = grid_.cell_of_run(i);
-        auto it = simulators.find(cell);
-        if (it == simulators.end()) {
-          if (simulators.size() >= kMaxCached) simulators.clear();
-          it = simulators.emplace(cell, simulation::make_simulator(grid_.spec(cell))).first;
+        while (!stopping() && !error_ && queue_.empty() && !closed_) feed_cv_.wait_for(lock, kStopPoll);
+        if (stopping() || error_ || queue_.empty()) break;
+        IndexRange& front = queue_.front();
+        i = front.begin++;
+        if (front.empty()) queue_.pop_front();
+        --queued_;
+        if (queued_ + 1 == low_water_) {  // just fell below the low-water mark: feed me
+          signal_ = true;
+          done_cv_.notify_all();
         }
-        rows.push_back(simulate_row(grid_, *it->second, i));
-        runs_completed_.fetch_add(1);
       }
+      const auto t0 = std::chrono::steady_clock::now();
+      const std::size_t cell = grid_.cell_of_run(i);
+      auto it = simulators.find(cell);
+      if (it == simulators.end()) {
+        if (simulators.size() >= kMaxCached) simulators.clear();
+        it = simulators.emplace(cell, simulation::make_simulator(grid_.spec(cell))).first;
+      }
+      ComputedRun run{simulate_row(grid_, *it->second, i), 0.0};
+      run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       {
         std::lock_guard<std::mutex> lock(mutex_);
-        if (abandoned) {
-          abandoned_[k] = true;
-          runs_completed_.fetch_sub(rows.size());
-        } else {
-          done_.emplace(k, std::move(rows));
-        }
+        done_.push_back(std::move(run));
+        if (done_.size() >= wake_rows_) done_cv_.notify_all();
       }
-      ready_cv_.notify_all();
     }
   } catch (...) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -159,53 +204,166 @@ void UnitPool::work() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     --active_workers_;
+    signal_ = true;
   }
-  ready_cv_.notify_all();
+  done_cv_.notify_all();
+  feed_cv_.notify_all();
 }
 
-UnitPool::Take UnitPool::take(std::size_t k, std::vector<io::SweepRow>& rows,
-                              std::chrono::milliseconds timeout) {
+void RunPool::drain(std::vector<ComputedRun>& out, std::size_t wake_rows, std::uint64_t low_water,
+                    std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
-  auto state = [&] {
-    if (error_) return Take::never;
-    if (done_.count(k)) return Take::ready;
-    // Never: abandoned, or not claimed and no worker will claim it any more.
-    if (abandoned_[k] || (k >= next_unit_ && active_workers_ == 0)) return Take::never;
-    return Take::pending;
-  };
-  ready_cv_.wait_for(lock, timeout, [&] { return state() != Take::pending; });
+  wake_rows_ = std::max<std::size_t>(1, wake_rows);
+  low_water_ = low_water;
+  done_cv_.wait_for(lock, timeout, [&] { return wake_condition(); });
+  signal_ = false;
   if (error_) std::rethrow_exception(error_);
-  const Take t = state();
-  if (t == Take::ready) {
-    auto it = done_.find(k);
-    rows = std::move(it->second);
-    done_.erase(it);
-  }
-  if (t != Take::pending) {
-    taken_ = std::max(taken_, k + 1);
-    window_cv_.notify_all();
-  }
-  return t;
+  for (auto& r : done_) out.push_back(std::move(r));
+  done_.clear();
 }
+
+bool RunPool::finished() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return active_workers_ == 0 && done_.empty();
+}
+
+std::uint64_t RunPool::dropped() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return queued_;
+}
+
+// ---- ChunkAssembler ----------------------------------------------------------------------------
+
+ChunkAssembler::ChunkAssembler(std::vector<IndexRange> units) : units_(std::move(units)) {}
+
+std::size_t ChunkAssembler::unit_of(std::uint64_t index) const {
+  // The last unit beginning at or before index (units are sorted and disjoint).
+  auto it = std::upper_bound(units_.begin(), units_.end(), index,
+                             [](std::uint64_t i, const IndexRange& u) { return i < u.begin; });
+  if (it == units_.begin() || index >= std::prev(it)->end)
+    throw std::logic_error("sweep runner: run " + std::to_string(index) + " is in no unit");
+  return static_cast<std::size_t>(std::prev(it) - units_.begin());
+}
+
+void ChunkAssembler::add(io::SweepRow row) {
+  const std::size_t u = unit_of(row.index);
+  if (u < next_) throw std::logic_error("sweep runner: run " + std::to_string(row.index) + " of a unit already written");
+  Slot& slot = open_[u];
+  if (slot.rows.empty()) {
+    slot.rows.resize(units_[u].size());
+    slot.present.assign(units_[u].size(), false);
+  }
+  const std::size_t k = static_cast<std::size_t>(row.index - units_[u].begin);
+  if (slot.present[k]) throw std::logic_error("sweep runner: run " + std::to_string(row.index) + " given twice");
+  slot.rows[k] = std::move(row);
+  slot.present[k] = true;
+  ++slot.filled;
+}
+
+bool ChunkAssembler::pop_next(std::vector<io::SweepRow>& rows) {
+  if (next_ >= units_.size()) return false;
+  auto it = open_.find(next_);
+  if (it == open_.end() || it->second.filled < units_[next_].size()) return false;
+  rows = std::move(it->second.rows);
+  open_.erase(it);
+  ++next_;
+  return true;
+}
+
+void ChunkAssembler::skip_next() {
+  if (next_ >= units_.size()) return;
+  open_.erase(next_);
+  ++next_;
+}
+
+// ---- run_units ---------------------------------------------------------------------------------
+
+namespace {
+// The runs of each cell in the units (for the work estimate).
+std::vector<std::uint64_t> runs_per_cell(const Grid& grid, const std::vector<IndexRange>& units) {
+  std::vector<std::uint64_t> out(grid.cells(), 0);
+  const std::uint64_t per = grid.runs_per_cell();
+  for (const auto& u : units)
+    for (std::uint64_t b = u.begin; b < u.end;) {
+      const std::size_t c = grid.cell_of_run(b);
+      const std::uint64_t e = std::min(u.end, (c + 1) * per);
+      out[c] += e - b;
+      b = e;
+    }
+  return out;
+}
+}  // namespace
 
 RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
                        const RunnerOptions& options,
-                       const std::function<void(const std::vector<io::SweepRow>&)>& write) {
+                       const std::function<void(const std::vector<io::SweepRow>&)>& write,
+                       RemoteWorkers* remote) {
+  // Units ahead of the first unwritten one whose runs may be handed out: enough for every
+  // thread to be busy while an earlier slow run holds its unit back, few enough that the rows
+  // waiting for it stay a few chunks.
+  constexpr std::size_t kWindowUnitsPerThread = 4;
+  // The writer's longest sleep without MPI (progress lines, the stop flag).
+  constexpr std::chrono::milliseconds kWriterPoll{50};
+  const unsigned threads = std::max(1u, options.threads);
   RunnerReport report;
-  UnitPool pool(grid, units, options.threads, options.stop);
+  RunPool pool(grid, threads, options.stop);
+  ChunkAssembler chunks(units);
+  RunDispenser dispenser(units, kWindowUnitsPerThread * threads * (remote ? 2 : 1));
+  WorkEstimate work(runs_per_cell(grid, units));
+  // Alone, this process's threads may take every run the window allows (they still take them
+  // one by one); with other ranks it keeps only a few blocks per thread, so that no rank holds
+  // runs the others could be computing.
+  const std::uint64_t unit_runs = units.empty() ? 1 : units.front().size();
+  const std::uint64_t ahead = remote ? threads * kBlocksAheadPerThread * kRunsPerBlock : UINT64_MAX;
+  const std::uint64_t block = remote ? kRunsPerBlock : unit_runs;
+  const std::uint64_t low_water = remote ? ahead / 2 : unit_runs * threads;
+  const std::size_t wake_rows = static_cast<std::size_t>(remote ? threads * kRunsPerBlock : unit_runs);
+  std::uint64_t completed = 0;
+  std::vector<ComputedRun> done;
   std::vector<io::SweepRow> rows;
-  for (std::size_t k = 0; k < pool.units(); ++k) {
-    UnitPool::Take t;
-    while ((t = pool.take(k, rows, std::chrono::milliseconds(200))) == UnitPool::Take::pending)
-      if (options.progress) options.progress(pool.runs_completed());
-    if (t == UnitPool::Take::never) {
-      report.interrupted = true;
-      continue;
+  auto deliver = [&](ComputedRun run) {
+    work.record(run.row.cell, run.seconds);
+    ++completed;
+    chunks.add(std::move(run.row));
+  };
+  bool closed = false;
+  for (;;) {
+    if (options.stop && options.stop()) dispenser.stop();
+    for (std::uint64_t q = pool.queued(); q < ahead;) {
+      const IndexRange r = dispenser.next(std::min(block, ahead - q), chunks.next());
+      if (r.empty()) break;
+      pool.feed(r);
+      q += r.size();
     }
-    write(rows);
-    report.runs_written += rows.size();
-    for (const auto& r : rows) report.failed += is_failure(r.status) ? 1 : 0;
-    if (options.progress) options.progress(pool.runs_completed());
+    if (!closed && dispenser.exhausted()) {
+      pool.close();
+      closed = true;
+    }
+    done.clear();
+    pool.drain(done, wake_rows, low_water, remote ? kRemotePollInterval : kWriterPoll);
+    for (auto& d : done) deliver(std::move(d));
+    if (remote) remote->poll(dispenser, chunks.next(), deliver);
+    while (chunks.pop_next(rows)) {
+      write(rows);
+      report.runs_written += rows.size();
+      for (const auto& r : rows) report.failed += is_failure(r.status) ? 1 : 0;
+    }
+    if (options.progress) options.progress(completed, work);
+    if (pool.finished() && (!remote || remote->finished())) break;
+    // A run lost by a stopped rank keeps its unit from completing: stop handing out runs
+    // beyond it too (the sweep is interrupted either way).
+    if (remote && remote->lost() > 0) dispenser.stop();
+  }
+  // Interrupted: the units left incomplete are skipped, the complete ones after them written.
+  while (chunks.next() < chunks.units()) {
+    if (chunks.pop_next(rows)) {
+      write(rows);
+      report.runs_written += rows.size();
+      for (const auto& r : rows) report.failed += is_failure(r.status) ? 1 : 0;
+    } else {
+      report.interrupted = true;
+      chunks.skip_next();
+    }
   }
   return report;
 }

@@ -1,39 +1,51 @@
 #pragma once
-// Running a sweep: the runs to do cut into work units of consecutive run indices, computed by a
-// pool of std::threads (each owns its simulators, one per cell it meets, built from Grid::spec),
-// and handed back IN UNIT ORDER to one thread (the caller: the file writer), one unit per call,
-// so that the file's rows come in increasing index order. A run's row depends only on
-// (scenario, run index): the same for any number of threads or MPI ranks (mpi_runner.hpp).
+// Running a sweep: the runs to do are shared PER RUN between a pool of std::threads (and, under
+// MPI, the other ranks: mpi_runner.hpp), and written IN INDEX ORDER, in chunks, by one thread
+// (the caller of run_units). A run's row depends only on (scenario, run index): the file is
+// bitwise the same for any number of threads or MPI ranks, and for any scheduling.
 //
-// Work units: the missing runs (all, or those --resume did not find in the file) as sorted
-// disjoint ranges, cut into units of at most chunk_size consecutive indices; unit u is one chunk
-// of the file (one append, one flush).
+// Units: the missing runs (all, or those --resume did not find in the file) as sorted disjoint
+// ranges, cut into units of at most chunk_size consecutive indices; unit u is one chunk of the
+// file (one append, one flush). Units are the unit of WRITING only: computing is shared run by
+// run, so a sweep with fewer runs than threads x chunk_size, or with a few expensive runs, still
+// keeps every thread busy (a thread that finishes a cheap run takes the next run, whichever
+// unit it is in).
 //
-// Stopping (SIGINT/SIGTERM): once stop() returns true, workers claim no new unit and abandon the
-// unit they are computing (its rows are not written: the file only ever holds whole units);
-// completed units are still handed over. Memory is bounded: a worker does not start unit u
-// before unit u - window has been taken (window = 4 x threads by default).
+//   RunDispenser   hands out the runs in index order, in blocks of at most the caller's size,
+//                  never beyond `window` units ahead of the first unit not yet written (memory
+//                  bound: the rows waiting for an earlier, slower run of their unit);
+//   RunPool        threads taking fed runs ONE AT A TIME (each owns its simulators, one per cell
+//                  it meets, built from Grid::spec) and collecting their rows;
+//   ChunkAssembler puts the rows (in any order) back into their units and hands the units out
+//                  in unit order once complete.
+//
+// Stopping (SIGINT/SIGTERM): once stop() returns true, no thread starts a new run (a run in
+// progress completes); units left incomplete are not written (the file only ever holds whole
+// units), complete ones are, in unit order.
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <exception>
 #include <functional>
 #include <map>
 #include <mutex>
-#include <optional>
 #include <thread>
 #include <vector>
 
 #include "io/sweep_file.hpp"
 #include "simulation/simulator.hpp"
 #include "sweep/grid.hpp"
+#include "sweep/progress.hpp"
 
 namespace ptsim::sweep {
 
 struct IndexRange {
   std::uint64_t begin = 0, end = 0;  // [begin, end)
   std::uint64_t size() const { return end - begin; }
+  bool empty() const { return end <= begin; }
 };
 
 // The runs of [0, total) not in `present`, as sorted disjoint ranges. duplicates (if not null)
@@ -53,57 +65,139 @@ std::string row_difference(const io::SweepRow& a, const io::SweepRow& b);
 // A failed run: status solver_failure or event_limit.
 bool is_failure(simulation::RunStatus status);
 
-// Threads computing a list of units; take(k) hands unit k of the list back (k = 0, 1, ... in order).
-class UnitPool {
- public:
-  // threads >= 1. stop: polled by the workers (may be empty: never stop).
-  UnitPool(const Grid& grid, std::vector<IndexRange> units, unsigned threads,
-           std::function<bool()> stop, std::size_t window = 0);
-  ~UnitPool();  // stops and joins the workers
-  UnitPool(const UnitPool&) = delete;
-  UnitPool& operator=(const UnitPool&) = delete;
+// A computed run: its row and the wall-clock seconds its thread spent on it (the work measure of
+// the progress estimate; not part of the file).
+struct ComputedRun {
+  io::SweepRow row;
+  double seconds = 0;
+};
 
-  enum class Take { ready, pending, never };
-  // Waits up to `timeout` for unit k; ready: rows holds its rows; never: the unit will not be
-  // computed (stopped first). Rethrows a worker's exception (e.g. std::bad_alloc).
-  Take take(std::size_t k, std::vector<io::SweepRow>& rows, std::chrono::milliseconds timeout);
-  std::size_t units() const { return units_.size(); }
-  // Runs completed so far (including runs of units not yet taken), for progress reports.
-  std::uint64_t runs_completed() const { return runs_completed_.load(); }
+// The runs of a list of units in index order, in blocks of consecutive runs within one unit.
+class RunDispenser {
+ public:
+  // window >= 1: runs of unit u are handed out only while u < units_written + window.
+  RunDispenser(std::vector<IndexRange> units, std::size_t window);
+  // The next at most max_runs (>= 1) runs; empty if none may be handed out now (window) or ever.
+  IndexRange next(std::uint64_t max_runs, std::size_t units_written);
+  // Nothing more will be handed out: every run was, or stop() was called.
+  bool exhausted() const { return stopped_ || unit_ >= units_.size(); }
+  void stop() { stopped_ = true; }
+
+ private:
+  std::vector<IndexRange> units_;
+  std::size_t window_, unit_ = 0;
+  std::uint64_t next_run_ = 0;  // within units_[unit_]
+  bool stopped_ = false;
+};
+
+// Threads computing the runs fed to them, one run at a time, in the order fed.
+class RunPool {
+ public:
+  // threads >= 1. stop: polled by the workers before each run (may be empty: never stop).
+  RunPool(const Grid& grid, unsigned threads, std::function<bool()> stop);
+  ~RunPool();  // stops and joins the workers
+  RunPool(const RunPool&) = delete;
+  RunPool& operator=(const RunPool&) = delete;
+
+  void feed(IndexRange runs);
+  // No more runs will be fed: the workers end once the queue is empty.
+  void close();
+  // Runs fed and not yet started.
+  std::uint64_t queued() const;
+  // Waits up to `timeout` until at least wake_rows rows are done, or since the last drain the
+  // queue fell below low_water runs, a worker found it empty or a worker ended; then moves the
+  // rows done so far to the end of `out`.
+  // Rethrows a worker's exception (e.g. std::bad_alloc).
+  void drain(std::vector<ComputedRun>& out, std::size_t wake_rows, std::uint64_t low_water,
+             std::chrono::milliseconds timeout);
+  // Every worker has ended (closed and empty, or stopped) and every row was drained.
+  bool finished() const;
+  // Runs fed that no worker will start (stopped): known once finished().
+  std::uint64_t dropped() const;
 
  private:
   void work();
+  bool wake_condition() const;  // mutex_ held
   const Grid& grid_;
-  std::vector<IndexRange> units_;
   std::function<bool()> stop_;
-  std::size_t window_;
-  std::mutex mutex_;
-  std::condition_variable ready_cv_, window_cv_;
-  std::size_t next_unit_ = 0, taken_ = 0;  // guarded by mutex_
-  std::map<std::size_t, std::vector<io::SweepRow>> done_;
-  std::vector<bool> abandoned_;
+  mutable std::mutex mutex_;
+  std::condition_variable feed_cv_, done_cv_;
+  std::deque<IndexRange> queue_;  // guarded by mutex_
+  std::uint64_t queued_ = 0;      // runs in queue_
+  std::vector<ComputedRun> done_;
+  std::size_t wake_rows_ = 1;
+  std::uint64_t low_water_ = 0;
+  bool closed_ = false;
+  bool signal_ = false;  // a worker asked the writer to wake (low water, idle, ended)
   unsigned active_workers_ = 0;
   std::exception_ptr error_;
   std::atomic<bool> quit_{false};
-  std::atomic<std::uint64_t> runs_completed_{0};
   std::vector<std::thread> threads_;
+};
+
+// The rows of a list of units, gathered in any order and handed out unit by unit in unit order.
+class ChunkAssembler {
+ public:
+  explicit ChunkAssembler(std::vector<IndexRange> units);
+  // Throws std::logic_error for a run in no unit or given twice.
+  void add(io::SweepRow row);
+  // The next unit if complete (rows in index order); false otherwise.
+  bool pop_next(std::vector<io::SweepRow>& rows);
+  // Skips the next unit (it will never be complete: interrupted).
+  void skip_next();
+  std::size_t next() const { return next_; }  // units handed out or skipped so far
+  std::size_t units() const { return units_.size(); }
+
+ private:
+  struct Slot {
+    std::vector<io::SweepRow> rows;
+    std::vector<bool> present;
+    std::uint64_t filled = 0;
+  };
+  std::size_t unit_of(std::uint64_t index) const;
+  std::vector<IndexRange> units_;
+  std::map<std::size_t, Slot> open_;
+  std::size_t next_ = 0;
+};
+
+// Other processes computing runs of this sweep (the other MPI ranks, mpi_runner.cpp), served by
+// run_units on the calling thread between its own work.
+class RemoteWorkers {
+ public:
+  virtual ~RemoteWorkers() = default;
+  // Answers their requests for runs from the dispenser (units_written: the window), passes each
+  // run they completed to `deliver`; returns without blocking.
+  virtual void poll(RunDispenser& dispenser, std::size_t units_written,
+                    const std::function<void(ComputedRun)>& deliver) = 0;
+  // Every remote worker has ended; lost: runs handed to them and never returned (stopped).
+  virtual bool finished() const = 0;
+  virtual std::uint64_t lost() const = 0;
 };
 
 struct RunnerOptions {
   unsigned threads = 1;
   std::function<bool()> stop;  // SIGINT/SIGTERM seen
-  // Called on the writer thread after each unit and at least every ~200 ms with the runs done
-  // in this session (written or computed).
-  std::function<void(std::uint64_t)> progress;
+  // Called on the writer thread at least every ~50 ms with the runs completed in this session
+  // (written or waiting for their unit) and the work estimate.
+  std::function<void(std::uint64_t, const WorkEstimate&)> progress;
 };
 struct RunnerReport {
   std::uint64_t runs_written = 0, failed = 0;
-  bool interrupted = false;  // stop() was seen and some unit was not done
+  bool interrupted = false;  // some unit was not written (stopped)
 };
-// Runs every unit with a pool of options.threads threads and calls write(rows) for each completed
-// unit in unit order on the calling thread.
+// Computes every run of the units (this process's pool of options.threads threads and, if not
+// null, `remote`) and calls write(rows) for each complete unit in unit order on the calling
+// thread.
 RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
                        const RunnerOptions& options,
-                       const std::function<void(const std::vector<io::SweepRow>&)>& write);
+                       const std::function<void(const std::vector<io::SweepRow>&)>& write,
+                       RemoteWorkers* remote = nullptr);
+
+// Runs handed to this process's own pool at a time when other ranks share the work (a rank that
+// has taken many runs would leave the others idle at the end), and the poll interval of the MPI
+// messages on the writer thread.
+inline constexpr std::uint64_t kRunsPerBlock = 4;
+inline constexpr std::uint64_t kBlocksAheadPerThread = 2;
+inline constexpr std::chrono::milliseconds kRemotePollInterval{1};
 
 }  // namespace ptsim::sweep

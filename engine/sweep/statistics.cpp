@@ -114,40 +114,26 @@ std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, s
 
 io::SweepGroupData statistics_group(const std::vector<CellStatistics>& stats, double horizon,
                                     int bins, bool complete) {
-  using D = io::SweepDataset;
-  using A = io::SweepAttribute;
   const std::uint64_t C = stats.size(), Q = kQuantileLevels.size();
   io::SweepGroupData g;
-  A a;
-  a.name = "complete", a.type = A::Type::int32, a.i = complete ? 1 : 0;
-  g.attributes.push_back(a);
-  a = A{};
-  a.name = "quantile_levels", a.type = A::Type::float64_array;
-  a.da.assign(kQuantileLevels.begin(), kQuantileLevels.end());
-  g.attributes.push_back(a);
-  a = A{};
-  a.name = "quantile_method", a.type = A::Type::string;
-  a.s = "linear interpolation between order statistics (numpy default 'linear', type 7)";
-  g.attributes.push_back(a);
-  a = A{};
-  a.name = "std_ddof", a.type = A::Type::int32, a.i = 0;
-  g.attributes.push_back(a);
-  a = A{};
-  a.name = "histogram_range", a.type = A::Type::string;
-  a.s = "equal-width bins on [0, horizon]; bin k: edges[k] <= t < edges[k+1], the last bin closed";
-  g.attributes.push_back(a);
+  g.attributes.push_back({"complete", std::int32_t{complete ? 1 : 0}});
+  g.attributes.push_back({"quantile_levels", std::vector<double>(kQuantileLevels.begin(), kQuantileLevels.end())});
+  g.attributes.push_back(
+      {"quantile_method", std::string("linear interpolation between order statistics (numpy default 'linear', type 7)")});
+  g.attributes.push_back({"std_ddof", std::int32_t{0}});
+  g.attributes.push_back(
+      {"histogram_range",
+       std::string("equal-width bins on [0, horizon]; bin k: edges[k] <= t < edges[k+1], the last bin closed")});
 
   auto ints = [&](const char* name, auto get) {
-    D d;
-    d.name = name, d.type = D::Type::int64, d.rows = C;
-    for (const auto& s : stats) d.ints.push_back(get(s));
-    g.datasets.push_back(std::move(d));
+    std::vector<std::int64_t> v;
+    for (const auto& s : stats) v.push_back(get(s));
+    g.datasets.push_back({name, C, 1, std::move(v), true});
   };
   auto doubles = [&](const char* name, auto get) {
-    D d;
-    d.name = name, d.rows = C;
-    for (const auto& s : stats) d.doubles.push_back(get(s));
-    g.datasets.push_back(std::move(d));
+    std::vector<double> v;
+    for (const auto& s : stats) v.push_back(get(s));
+    g.datasets.push_back({name, C, 1, std::move(v), true});
   };
   ints("runs", [](const CellStatistics& s) { return s.runs; });
   ints("settled", [](const CellStatistics& s) { return s.settled; });
@@ -158,25 +144,19 @@ io::SweepGroupData statistics_group(const std::vector<CellStatistics>& stats, do
   doubles("std", [](const CellStatistics& s) { return s.settling_time.std; });
   doubles("min", [](const CellStatistics& s) { return s.settling_time.min; });
   doubles("max", [](const CellStatistics& s) { return s.settling_time.max; });
-  D q;
-  q.name = "quantiles", q.rows = C, q.cols = Q, q.one_dimensional = false;
-  D rq = q;
-  rq.name = "final_residual_quantiles";
-  D h;
-  h.name = "histogram", h.type = D::Type::int64, h.rows = C, h.cols = static_cast<std::uint64_t>(bins);
-  h.one_dimensional = false;
+  std::vector<double> q, rq;
+  std::vector<std::int64_t> h;
   for (const auto& s : stats) {
-    q.doubles.insert(q.doubles.end(), s.settling_time.quantiles.begin(), s.settling_time.quantiles.end());
-    rq.doubles.insert(rq.doubles.end(), s.final_residual_quantiles.begin(), s.final_residual_quantiles.end());
-    h.ints.insert(h.ints.end(), s.histogram.begin(), s.histogram.end());
+    q.insert(q.end(), s.settling_time.quantiles.begin(), s.settling_time.quantiles.end());
+    rq.insert(rq.end(), s.final_residual_quantiles.begin(), s.final_residual_quantiles.end());
+    h.insert(h.end(), s.histogram.begin(), s.histogram.end());
   }
-  g.datasets.push_back(std::move(q));
-  g.datasets.push_back(std::move(rq));
-  g.datasets.push_back(std::move(h));
-  D e;
-  e.name = "histogram_edges", e.rows = static_cast<std::uint64_t>(bins) + 1;
-  for (int k = 0; k <= bins; ++k) e.doubles.push_back(horizon * k / bins);
-  g.datasets.push_back(std::move(e));
+  g.datasets.push_back({"quantiles", C, Q, std::move(q), false});
+  g.datasets.push_back({"final_residual_quantiles", C, Q, std::move(rq), false});
+  g.datasets.push_back({"histogram", C, static_cast<std::uint64_t>(bins), std::move(h), false});
+  std::vector<double> e;
+  for (int k = 0; k <= bins; ++k) e.push_back(horizon * k / bins);
+  g.datasets.push_back({"histogram_edges", static_cast<std::uint64_t>(bins) + 1, 1, std::move(e), true});
   return g;
 }
 
