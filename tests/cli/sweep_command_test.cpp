@@ -1,6 +1,7 @@
-// `ptsim sweep` and `ptsim replay` as processes: the table and statistics, 1 thread == 2 threads
-// bitwise, replay == row, SIGKILL then --resume loses and duplicates nothing (== an uninterrupted
-// sweep, bitwise), SIGTERM exits 1 with every completed chunk, solver failures are counted in
+// `ptsim sweep` and `ptsim replay` as processes: the table and statistics, 1 thread == 2 == 3
+// threads bitwise, replay == row, SIGKILL then --resume with uneven run costs loses and duplicates
+// nothing (== an uninterrupted sweep, bitwise), SIGTERM exits 1 with every completed chunk (the
+// children are frozen whenever the test signals them: no race), solver failures are counted in
 // the exit code, --resume refuses another scenario text, progress lines when not a terminal.
 #include <fcntl.h>
 #include <gmock/gmock.h>
@@ -85,14 +86,24 @@ TEST(SweepCommand, WritesOneRowPerRunAndPerCellStatistics) {
   std::remove(yaml.c_str());
 }
 
-TEST(SweepCommand, OneThreadAndTwoThreadsGiveBitwiseIdenticalTables) {
+// Rows bitwise (expect_identical_tables), and every object of the file but the run metadata
+// (/scenario: created_utc, command_line) equal as h5diff compares them.
+TEST(SweepCommand, OneTwoAndThreeThreadsGiveBitwiseIdenticalTables) {
   const std::string yaml = write_scenario("threads.yaml", scenario_text(6));
-  const std::string a = temp_path("t1.h5"), b = temp_path("t2.h5");
+  const std::string a = temp_path("t1.h5"), b = temp_path("t2.h5"), c = temp_path("t3.h5");
   ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + a + " -q --threads 1").exit_code, 0);
-  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + b + " -q --threads 2 --chunk-size 5").exit_code, 0);
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + b + " -q --threads 2").exit_code, 0);
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + c + " -q --threads 3").exit_code, 0);
   expect_identical_tables(a, b);
+  expect_identical_tables(a, c);
+  for (const auto& other : {b, c})
+    for (const char* object : {"/runs", "/messages", "/cells", "/designs"}) {
+      const auto d = run_process("h5diff -r " + a + " " + other + " " + object);
+      EXPECT_EQ(d.exit_code, 0) << object << ": " << d.out << d.err;
+    }
   std::remove(a.c_str());
   std::remove(b.c_str());
+  std::remove(c.c_str());
   std::remove(yaml.c_str());
 }
 
@@ -125,20 +136,6 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
   std::remove(yaml.c_str());
 }
 
-// A sweep that takes a few seconds (noisy runs, fine noise: many restarts per run).
-pid_t start_sweep(const std::string& yaml, const std::string& out, const std::string& chunk) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, 1);
-    dup2(devnull, 2);
-    execl(kExe.c_str(), kExe.c_str(), "sweep", yaml.c_str(), "-o", out.c_str(), "--quiet",
-          "--threads", "2", "--chunk-size", chunk.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  return pid;
-}
-
 long rows_written(const std::string& out) {
   const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE h5dump -a /runs/rows_written " + out);
   const auto pos = r.out.find("(0): ");
@@ -146,39 +143,109 @@ long rows_written(const std::string& out) {
   return std::stol(r.out.substr(pos + 5));
 }
 
-long wait_for_rows(const std::string& out, long at_least) {
-  long n = -1;
-  for (int i = 0; i < 600 && n < at_least; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    n = rows_written(out);
+// A child `ptsim sweep` that is guaranteed to be running when the test signals it: it starts
+// stopped (SIGSTOP before exec) and the test lets it run in short slices, freezing it (SIGSTOP,
+// then waitpid WUNTRACED) after each one to read the rows it has written. It is signalled only
+// while frozen, so it cannot have finished in between (no race with the clock on a busy machine:
+// a slower machine only takes more slices). A child that exits inside the slices (a sweep
+// shorter than a few slices) fails the test, which says so.
+class FrozenSweep {
+ public:
+  FrozenSweep(const std::string& yaml, const std::string& out, const std::string& chunk) : out_(out) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      const int devnull = open("/dev/null", O_WRONLY);
+      dup2(devnull, 1);
+      dup2(devnull, 2);
+      raise(SIGSTOP);
+      execl(kExe.c_str(), kExe.c_str(), "sweep", yaml.c_str(), "-o", out.c_str(), "--quiet",
+            "--threads", "2", "--chunk-size", chunk.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    int status = 0;
+    waitpid(pid_, &status, WUNTRACED);
+    frozen_ = WIFSTOPPED(status);
   }
-  return n;
-}
+  ~FrozenSweep() {
+    if (!reaped_) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  FrozenSweep(const FrozenSweep&) = delete;
+  FrozenSweep& operator=(const FrozenSweep&) = delete;
 
-// 160 runs: ~3 s with 2 threads on this machine (the noisy half costs ~1000 steps per run).
-const std::string kLongScenario = scenario_text(40);
+  // Runs the child slice by slice until its file holds at least `rows` rows and returns them,
+  // the child frozen; -1 if it exited first.
+  long run_until_rows(long rows) {
+    constexpr auto kSlice = std::chrono::milliseconds(20);
+    constexpr int kMaxSlices = 3000;  // 60 s of running time: a failure, not a wait forever
+    long n = -1;
+    for (int i = 0; i < kMaxSlices && frozen_; ++i) {
+      ::kill(pid_, SIGCONT);
+      std::this_thread::sleep_for(kSlice);
+      ::kill(pid_, SIGSTOP);
+      int status = 0;
+      waitpid(pid_, &status, WUNTRACED);
+      if (!WIFSTOPPED(status)) {
+        frozen_ = false;
+        reaped_ = true;
+        return -1;
+      }
+      n = rows_written(out_);
+      if (n >= rows) return n;
+    }
+    return n;
+  }
+  // Sends `signal` to the frozen child, lets it continue and returns its wait status.
+  int signal_and_wait(int signal) {
+    ::kill(pid_, signal);
+    ::kill(pid_, SIGCONT);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    reaped_ = true;
+    frozen_ = false;
+    return status;
+  }
+  bool frozen() const { return frozen_; }
 
-TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothing) {
-  const std::string yaml = write_scenario("kill.yaml", kLongScenario);
+ private:
+  std::string out_;
+  pid_t pid_ = -1;
+  bool frozen_ = false, reaped_ = false;
+};
+
+// 160 runs of uneven cost: initial states up to ||x0|| = 3 under noise 1e-3, whose runs chatter
+// near the origin for many steps (sweep/runner_test.cpp checks the spread on the same grid).
+const std::string kUnevenScenario = [] {
+  std::string s = scenario_text(40);
+  const std::string from = "max: 1.0}", to = "max: 3.0}";
+  s.replace(s.find(from), from.size(), to);
+  return s;
+}();
+
+TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRunCosts) {
+  const std::string yaml = write_scenario("kill.yaml", kUnevenScenario);
   const std::string out = temp_path("kill.h5"), ref = temp_path("kill_ref.h5");
-  const pid_t pid = start_sweep(yaml, out, "4");
-  const long before = wait_for_rows(out, 8);
-  ASSERT_GE(before, 8) << "the child wrote no chunks in time";
-  ::kill(pid, SIGKILL);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFSIGNALED(status));
-  const long after = rows_written(out);
-  ASSERT_GE(after, before);
-  ASSERT_LT(after, 160) << "the sweep finished before the kill: make it longer";
-  EXPECT_EQ(after % 4, 0);  // whole chunks
+  {
+    FrozenSweep child(yaml, out, "4");
+    ASSERT_TRUE(child.frozen());
+    const long before = child.run_until_rows(8);
+    ASSERT_GE(before, 8) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
+    const int status = child.signal_and_wait(SIGKILL);
+    ASSERT_TRUE(WIFSIGNALED(status));
+    const long after = rows_written(out);
+    ASSERT_EQ(after, before);  // frozen from the count to the kill
+    ASSERT_LT(after, 160);
+    EXPECT_EQ(after % 4, 0);  // whole chunks
+  }
   const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE " + kExe + " sweep " + yaml + " -o " + out +
                              " --resume -q --chunk-size 5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = sorted_rows(out);
   ASSERT_EQ(rows.size(), 160u);
   for (std::size_t k = 0; k < rows.size(); ++k) ASSERT_EQ(rows[k].index, k);  // none lost, none twice
-  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 2").exit_code, 0);
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 1").exit_code, 0);
   expect_identical_tables(out, ref);
   const auto dump = run_process("h5dump -a /cells/statistics/complete -a /scenario/resume_count " + out);
   EXPECT_THAT(dump.out, HasSubstr("(0): 1"));
@@ -188,15 +255,16 @@ TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothing) {
 }
 
 TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
-  const std::string yaml = write_scenario("term.yaml", kLongScenario);
+  const std::string yaml = write_scenario("term.yaml", kUnevenScenario);
   const std::string out = temp_path("term.h5");
-  const pid_t pid = start_sweep(yaml, out, "4");
-  ASSERT_GE(wait_for_rows(out, 4), 4);
-  ::kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 1);
+  {
+    FrozenSweep child(yaml, out, "4");
+    ASSERT_TRUE(child.frozen());
+    ASSERT_GE(child.run_until_rows(4), 4) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
+    const int status = child.signal_and_wait(SIGTERM);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+  }
   // Opens without disabling file locking: the writer closed it.
   const auto f = ptsim::io::SweepFile::open(out, false);
   EXPECT_GE(f.rows(), 4u);

@@ -1,6 +1,7 @@
 // `mpirun -np 2 ptsim sweep` (built with PTSIM_WITH_MPI) writes the table a single process
-// writes, bitwise (rows sorted by index; rank 0 writes in unit order, so even the row order is
-// the same).
+// writes, bitwise, in the same row order (rank 0 writes in unit order), with the runs shared in
+// blocks between the ranks: with small chunks and with one chunk larger than the sweep, 1 and 2
+// threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -27,22 +28,24 @@ TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
          "initial_states:\n  - [0.2, 0]\nhorizon: 1.5\nintegrator:\n  rtol: 1.0e-8\n"
          "noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n"
          "sweep:\n  runs_per_cell: 6\n  seed: 11\n"
-         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0}\n  grid:\n    controller: [ct, fxt]\n"
+         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 3.0}\n  grid:\n    controller: [ct, fxt]\n"
          "    noise_amplitude: [0, 1.0e-3]\n";
   ASSERT_EQ(ptsim::testing::run_process(kExe + " sweep " + yaml + " -o " + one + " -q --threads 1").exit_code, 0);
   // As root OpenMPI needs the two variables; shared memory and loopback only (no network).
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
-  const auto r = ptsim::testing::run_process(mpirun + kExe + " sweep " + yaml + " -o " + two +
-                                             " --threads 1 --chunk-size 5");
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + two + " (24 runs in 4 cells)"));
   const auto a = ptsim::io::SweepFile::open(one, false).read_rows(0, 24);
-  const auto f = ptsim::io::SweepFile::open(two, false);
-  ASSERT_EQ(f.rows(), 24u);
-  const auto b = f.read_rows(0, 24);
-  for (std::size_t k = 0; k < 24; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << k;
+  for (const std::string options : {"--threads 1 --chunk-size 5", "--threads 2 --chunk-size 1000"}) {
+    std::remove(two.c_str());
+    const auto r = ptsim::testing::run_process(mpirun + kExe + " sweep " + yaml + " -o " + two + " " + options);
+    ASSERT_EQ(r.exit_code, 0) << options << ": " << r.out << r.err;
+    EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + two + " (24 runs in 4 cells)"));
+    const auto f = ptsim::io::SweepFile::open(two, false);
+    ASSERT_EQ(f.rows(), 24u) << options;
+    const auto b = f.read_rows(0, 24);
+    for (std::size_t k = 0; k < 24; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << options << ", row " << k;
+  }
   std::remove(yaml.c_str());
   std::remove(one.c_str());
   std::remove(two.c_str());

@@ -1,6 +1,9 @@
-// The runner: missing-run ranges and units; a run's row depends only on (spec, x0, seed) --
-// bitwise, whatever the simulator ran before; 1 thread == 2 == 3 threads with any chunk size,
-// bitwise; a stop abandons units whole; delayed and sampled cells run once the simulators exist.
+// The runner: missing-run ranges and units; the dispenser (blocks, window), the assembler (rows
+// in any order back into units in unit order), the pool (every fed run exactly once); a run's
+// row depends only on (spec, x0, seed) -- bitwise, whatever the simulator ran before; 1 thread ==
+// 2 == 3 threads with any chunk size, bitwise, also with uneven run costs and a single unit; a
+// stop abandons units whole; delayed and sampled cells run once the simulators exist; the ETA's
+// work estimate.
 #include "sweep/runner.hpp"
 
 #include <gtest/gtest.h>
@@ -8,7 +11,10 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <atomic>
+#include <climits>
+#include <cmath>
 #include <cstring>
 
 #include "scenario/scenario_loader.hpp"
@@ -41,6 +47,88 @@ TEST(Runner, MissingRangesAndUnits) {
   EXPECT_EQ(u[2].begin, 4u);
   EXPECT_EQ(u[2].end, 5u);
   EXPECT_EQ(u[3].begin, 8u);
+}
+
+TEST(Runner, TheDispenserHandsOutBlocksInIndexOrderWithinTheWindow) {
+  RunDispenser d({{0, 5}, {5, 10}, {12, 14}}, 2);
+  auto same = [](IndexRange r, std::uint64_t b, std::uint64_t e) { return r.begin == b && r.end == e; };
+  EXPECT_TRUE(same(d.next(3, 0), 0, 3));
+  EXPECT_TRUE(same(d.next(3, 0), 3, 5));  // a block never spans two units
+  EXPECT_TRUE(same(d.next(1, 0), 5, 6));
+  EXPECT_TRUE(same(d.next(9, 0), 6, 10));
+  EXPECT_TRUE(d.next(3, 0).empty());      // unit 2 is beyond the window of 2 units after 0 written
+  EXPECT_FALSE(d.exhausted());
+  EXPECT_TRUE(same(d.next(3, 1), 12, 14));
+  EXPECT_TRUE(d.exhausted());
+  EXPECT_TRUE(d.next(3, 3).empty());
+  RunDispenser stopped({{0, 5}}, 1);
+  stopped.stop();
+  EXPECT_TRUE(stopped.exhausted());
+  EXPECT_TRUE(stopped.next(3, 0).empty());
+}
+
+io::SweepRow row_of(std::uint64_t index) {
+  io::SweepRow r;
+  r.index = index;
+  r.x0 = math::Vector::Constant(2, static_cast<double>(index));
+  return r;
+}
+
+TEST(Runner, TheAssemblerHandsOutUnitsInUnitOrderWhateverTheOrderOfTheRows) {
+  ChunkAssembler a({{0, 3}, {3, 5}, {8, 9}});
+  std::vector<io::SweepRow> rows;
+  a.add(row_of(4));
+  a.add(row_of(3));  // unit 1 complete, unit 0 not yet
+  EXPECT_FALSE(a.pop_next(rows));
+  a.add(row_of(2));
+  a.add(row_of(0));
+  EXPECT_THROW(a.add(row_of(0)), std::logic_error);  // twice
+  EXPECT_THROW(a.add(row_of(6)), std::logic_error);  // in no unit
+  EXPECT_FALSE(a.pop_next(rows));
+  a.add(row_of(1));
+  ASSERT_TRUE(a.pop_next(rows));
+  ASSERT_EQ(rows.size(), 3u);
+  for (std::uint64_t k = 0; k < 3; ++k) EXPECT_EQ(rows[k].index, k);
+  ASSERT_TRUE(a.pop_next(rows));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].index, 3u);
+  EXPECT_EQ(rows[1].index, 4u);
+  EXPECT_FALSE(a.pop_next(rows));
+  EXPECT_THROW(a.add(row_of(3)), std::logic_error);  // its unit was handed out
+  a.skip_next();
+  EXPECT_EQ(a.next(), a.units());
+}
+
+// Every fed run is computed exactly once, with the row a fresh simulator gives (independent
+// recomputation with simulate_row), whatever thread took it.
+TEST(Runner, ThePoolComputesEveryFedRunOnceAndDropsTheQueuedOnesOnAStop) {
+  const Grid g = grid_of(testing::small_sweep(6));
+  RunPool pool(g, 3, nullptr);
+  pool.feed({2, 9});
+  pool.feed({15, 20});
+  pool.close();
+  std::vector<ComputedRun> done;
+  while (!pool.finished()) pool.drain(done, 1, 0, std::chrono::milliseconds(50));
+  ASSERT_EQ(done.size(), 12u);
+  std::sort(done.begin(), done.end(), [](const auto& a, const auto& b) { return a.row.index < b.row.index; });
+  std::vector<std::uint64_t> expected;
+  for (std::uint64_t i = 2; i < 9; ++i) expected.push_back(i);
+  for (std::uint64_t i = 15; i < 20; ++i) expected.push_back(i);
+  for (std::size_t k = 0; k < done.size(); ++k) {
+    ASSERT_EQ(done[k].row.index, expected[k]);
+    EXPECT_GT(done[k].seconds, 0.0);
+    auto fresh = simulation::make_simulator(g.spec(g.cell_of_run(expected[k])));
+    EXPECT_EQ(row_difference(done[k].row, simulate_row(g, *fresh, expected[k])), "") << expected[k];
+  }
+  EXPECT_EQ(pool.dropped(), 0u);
+
+  std::atomic<int> polls{0};
+  RunPool stopped(g, 2, [&] { return polls.fetch_add(1) >= 6; });  // a few polls, then a stop
+  stopped.feed({0, 24});
+  std::vector<ComputedRun> some;
+  while (!stopped.finished()) stopped.drain(some, 1, 0, std::chrono::milliseconds(50));
+  EXPECT_LT(some.size(), 24u);
+  EXPECT_EQ(some.size() + stopped.dropped(), 24u);  // none lost, none twice
 }
 
 // Rows of every run, in unit order.
@@ -86,6 +174,27 @@ TEST(Runner, OneThreadEqualsTwoAndThreeThreadsBitwise) {
   EXPECT_EQ(serial[0].status, simulation::RunStatus::settled);
 }
 
+// Uneven run costs (noisy runs from large states cost ~100x the others, sweep_test_scenarios.hpp)
+// and units larger than the sweep: one unit, shared run by run between the threads; the rows are
+// bitwise those of one thread, which computes them in index order.
+TEST(Runner, UnevenRunCostsInASingleUnitGiveTheSameRowsForOneTwoAndThreeThreads) {
+  const Grid g = grid_of(testing::uneven_sweep(6));
+  const auto serial = run_all(g, 1, 1000);
+  ASSERT_EQ(serial.size(), g.total_runs());
+  for (unsigned threads : {2u, 3u})
+    for (std::uint64_t chunk : {std::uint64_t{1000}, std::uint64_t{1}, std::uint64_t{7}}) {
+      const auto rows = run_all(g, threads, chunk);
+      ASSERT_EQ(rows.size(), serial.size());
+      for (std::size_t k = 0; k < rows.size(); ++k)
+        EXPECT_EQ(row_difference(serial[k], rows[k]), "") << threads << " threads, chunk " << chunk << ", run " << k;
+    }
+  // The costs are uneven indeed (what the test is about): the most expensive run takes at least
+  // 20x the steps of the cheapest (ratio measured ~100x; 20x leaves a margin for other tolerances).
+  std::int64_t lo = INT64_MAX, hi = 0;
+  for (const auto& r : serial) lo = std::min(lo, r.steps), hi = std::max(hi, r.steps);
+  EXPECT_GE(hi, 20 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
+}
+
 TEST(Runner, AStopAbandonsUnitsWholeAndHandsOverTheCompletedOnes) {
   const Grid g = grid_of(testing::small_sweep(25));
   std::atomic<int> calls{0};
@@ -116,19 +225,17 @@ TEST(Runner, DelayedAndSampledCellsRunIfTheSimulatorAcceptsThem) {
   ASSERT_EQ(g.cells(), 4u);
   EXPECT_EQ(g.spec(3).delay.tau, 0.1);
   EXPECT_EQ(g.spec(3).sampling.period, 0.01);
-  std::string skipped;
   for (std::size_t c = 1; c < 4; ++c) {
     std::unique_ptr<simulation::RunSimulator> sim;
     try {
       sim = simulation::make_simulator(g.spec(c));
     } catch (const math::InputError& e) {
-      skipped += "cell " + std::to_string(c) + " (" + g.describe(c) + "): " + e.what() + "; ";
+      ADD_FAILURE() << "make_simulator refuses cell " << c << " (" << g.describe(c) << "): " << e.what();
       continue;
     }
     const auto row = simulate_row(g, *sim, c * 2);
     EXPECT_FALSE(is_failure(row.status)) << g.describe(c) << ": " << row.message;
   }
-  if (!skipped.empty()) GTEST_SKIP() << "make_simulator does not accept: " << skipped;
 }
 
 TEST(SweepFile, RowsRoundTripBitwiseAndAReopenedFileContinues) {
@@ -267,6 +374,28 @@ TEST(SweepFile, MessagesRoundTripWithTheirRowsAndOtherFormatVersionsAreRefused) 
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
   }
   std::remove(path.c_str());
+}
+
+// The ETA's estimate against its closed form: cell 0 (4 runs to do) has runs of 1 s and 3 s
+// done (2 s each), cell 1 (4 to do) one of 10 s, cell 2 (2 to do) none, so the mean over every
+// run done, 14/3 s: W_rem = 2 * 2 + 3 * 10 + 2 * 14/3 = 43.33 s; after 7 s of wall clock for 14 s
+// of work, ETA = 43.33 * 7 / 14 = 21.67 s (by runs it would be 7 runs / (3 runs / 7 s) = 16.3 s).
+// Doubles of small integers and thirds: exact up to a few ulps, hence 1e-12.
+TEST(Progress, TheEtaFollowsTheMeasuredWorkPerCellNotTheRunCount) {
+  WorkEstimate w({4, 4, 2});
+  EXPECT_TRUE(std::isnan(eta_seconds(1.0, w)));  // nothing done: unknown
+  w.record(0, 1.0);
+  w.record(0, 3.0);
+  w.record(1, 10.0);
+  EXPECT_EQ(w.runs(), 3u);
+  EXPECT_DOUBLE_EQ(w.done(), 14.0);
+  EXPECT_NEAR(w.remaining(), 4.0 + 30.0 + 28.0 / 3.0, 1e-12);
+  EXPECT_NEAR(eta_seconds(7.0, w), (4.0 + 30.0 + 28.0 / 3.0) * 7.0 / 14.0, 1e-12);
+  for (int k = 0; k < 2; ++k) w.record(0, 2.0);
+  for (int k = 0; k < 3; ++k) w.record(1, 10.0);
+  for (int k = 0; k < 2; ++k) w.record(2, 0.5);
+  EXPECT_EQ(w.remaining(), 0.0);
+  EXPECT_EQ(eta_seconds(7.0, w), 0.0);
 }
 
 }  // namespace

@@ -21,4 +21,13 @@ inline std::string small_sweep(int runs, const std::string& sweep_extra = "") {
          "  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n" + sweep_extra;
 }
 
+// Uneven run costs: the same grid with initial states up to ||x0|| = 3 under noise 1e-3, whose
+// noisy runs from large states chatter near the origin for many steps; 2 x 2 cells of `runs`.
+inline std::string uneven_sweep(int runs) {
+  return oscillator_header("noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n") +
+         "sweep:\n  runs_per_cell: " + std::to_string(runs) +
+         "\n  seed: 5\n  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 3.0}\n"
+         "  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n";
+}
+
 }  // namespace ptsim::sweep::testing
