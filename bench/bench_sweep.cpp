@@ -5,6 +5,13 @@
 //   continuous  the paper's oscillator under u_ct, continuous time, default rtol 1e-12;
 //   consistent  the same loop as the paper simulates it (its section on the oscillator: ZOH and
 //               the consistent discretization, h = 0.01), horizon 2 T;
+//   smoke      scenarios/robustness_study_smoke.yaml (160 runs, 32 cells of 5: run costs from
+//              ~0.5 ms to the 50,000-step cap), the sweep that shared work per write chunk left
+//              on one thread;
+//   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 3: the most
+//              expensive runs cost ~100x the cheapest), fewer runs than one write chunk;
+//   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
+//              `--threads 2` (processes, start-up included) on 1000 runs of the uneven kind;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
 // This machine is shared: each figure is the fastest of five alternating 1-thread / 2-thread
@@ -17,6 +24,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 
 #include "scenario/scenario_loader.hpp"
 #include "sweep/execute.hpp"
@@ -76,11 +85,89 @@ void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
   state.counters["speedup_2_threads"] = t1 / t2;
 }
 
+// The same, for a grid given by its scenario text; `pairs` alternating pairs.
+void speedup_of(benchmark::State& state, const sweep::Grid& grid, int pairs) {
+  double t1 = INFINITY, t2 = INFINITY;
+  for (auto _ : state) {
+    for (int p = 0; p < pairs; ++p) {
+      t1 = std::min(t1, time_sweep(grid, 1));
+      t2 = std::min(t2, time_sweep(grid, 2));
+    }
+  }
+  const double n = static_cast<double>(grid.total_runs());
+  state.counters["runs"] = n;
+  state.counters["seconds_1_thread"] = t1;
+  state.counters["seconds_2_threads"] = t2;
+  state.counters["speedup_2_threads"] = t1 / t2;
+}
+
 void BM_SweepContinuousNominal(benchmark::State& state) { sweep_speedup(state, false, 1000); }
 BENCHMARK(BM_SweepContinuousNominal)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 void BM_SweepConsistentSampled(benchmark::State& state) { sweep_speedup(state, true, 40000); }
 BENCHMARK(BM_SweepConsistentSampled)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+void BM_SweepSmokeStudy(benchmark::State& state) {
+  const sweep::Grid grid(scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                                      "/scenarios/robustness_study_smoke.yaml"));
+  speedup_of(state, grid, 2);
+}
+BENCHMARK(BM_SweepSmokeStudy)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+std::string uneven_text(long runs_per_cell) {
+  return "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
+         "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
+         "initial_states:\n  - [0.2, 0]\nhorizon: 1.5\nintegrator:\n  rtol: 1.0e-8\n"
+         "noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n"
+         "output:\n  keep_samples: false\n"
+         "sweep:\n  runs_per_cell: " + std::to_string(runs_per_cell) + "\n  seed: 5\n"
+         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 3.0}\n"
+         "  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n";
+}
+
+void BM_SweepUnevenCosts(benchmark::State& state) {
+  const sweep::Grid grid(scenario::load_scenario_text(uneven_text(40), "bench_sweep.yaml"));
+  speedup_of(state, grid, 3);
+}
+BENCHMARK(BM_SweepUnevenCosts)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+// Wall-clock seconds of a shell command; throws if it fails.
+double time_command(const std::string& command) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (std::system((command + " >/dev/null 2>&1").c_str()) != 0)
+    throw std::runtime_error("bench_sweep: failed: " + command);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void BM_SweepMpiTwoRanks(benchmark::State& state) {
+#ifndef PTSIM_MPIEXEC
+  state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
+#else
+  const std::string base = "/tmp/ptsim_bench_mpi_" + std::to_string(::getpid());
+  std::ofstream(base + ".yaml") << uneven_text(250);
+  const std::string sweep = std::string(PTSIM_EXE) + " sweep " + base + ".yaml -o " + base + ".h5 -q ";
+  const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
+                             PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
+                             "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
+  constexpr int kRounds = 2;
+  double t1 = INFINITY, t2 = INFINITY, tm = INFINITY;
+  for (auto _ : state) {
+    for (int p = 0; p < kRounds; ++p) {
+      t1 = std::min(t1, time_command(sweep + "--threads 1"));
+      t2 = std::min(t2, time_command(sweep + "--threads 2"));
+      tm = std::min(tm, time_command(mpirun + sweep + "--threads 1"));
+    }
+  }
+  std::remove((base + ".yaml").c_str());
+  std::remove((base + ".h5").c_str());
+  state.counters["seconds_1_thread"] = t1;
+  state.counters["seconds_2_threads"] = t2;
+  state.counters["seconds_2_ranks"] = tm;
+  state.counters["speedup_2_threads"] = t1 / t2;
+  state.counters["speedup_2_ranks"] = t1 / tm;
+#endif
+}
+BENCHMARK(BM_SweepMpiTwoRanks)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 long peak_rss_kib() {
   rusage u{};
