@@ -2,11 +2,11 @@
 // The HDF5 sweep file: a Monte Carlo sweep's scenario, designs, grid cells, one table row per run
 // (written in chunks as the sweep goes) and per-cell statistics (written at the end).
 //
-// Layout (format_version 1). Conventions as in run_file.hpp / hdf5_file.hpp: shapes (rows, cols)
+// Layout (format_version 2). Conventions as in run_file.hpp / hdf5_file.hpp: shapes (rows, cols)
 // row-major, little-endian doubles and integers, variable-length UTF-8 strings; n = rows of A,
 // E = the number of output.epsilons, C = the number of cells, Q = 7 quantile levels, H = bins.
 //
-//   /                    root; attributes: format = "ptsim sweep file", format_version (int32) = 1
+//   /                    root; attributes: format = "ptsim sweep file", format_version (int32) = 2
 //   /scenario            group; attributes (strings) as in the run file: yaml (the scenario text,
 //                        verbatim: `--resume` and `ptsim replay` rebuild the sweep from it), path,
 //                        engine_version, git_revision, created_utc, command_line; after a
