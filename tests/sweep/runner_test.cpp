@@ -327,6 +327,73 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
   std::remove(path.c_str());
 }
 
+// The group values are std::variant alternatives; each must land in the HDF5 type the layout
+// documents (sweep_file.hpp: uint64 counts, int32 arrays and flags, float64, variable-length
+// strings, int64 datasets), which is what readers of format_version 2 files rely on.
+TEST(SweepFile, GroupValuesHaveTheDocumentedHdf5Types) {
+  const Grid g = grid_of(testing::small_sweep(2));
+  const std::string path = "/tmp/ptsim_sweep_types_test_" + std::to_string(::getpid()) + ".h5";
+  io::RunFileMetadata meta;
+  meta.scenario_text = g.scenario().source_text;
+  {
+    io::SweepFile f = io::SweepFile::create(path, sweep_file_header(g, meta, 4));
+    finish_statistics(f, g);
+  }
+  const hid_t fid = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(fid, 0);
+  struct Expected {
+    const char* object;
+    const char* attribute;  // nullptr: the dataset itself
+    H5T_class_t type_class;
+    std::size_t size;       // bytes of one element (0: variable-length string)
+    H5T_sign_t sign;        // for integers
+  };
+  const Expected expected[] = {
+      {"/cells", "cells", H5T_INTEGER, 8, H5T_SGN_NONE},
+      {"/cells", "master_seed", H5T_INTEGER, 8, H5T_SGN_NONE},
+      {"/cells", "axis_sizes", H5T_INTEGER, 4, H5T_SGN_2},
+      {"/cells", "magnitude_min", H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells", "direction", H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells", "axes", H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells/design", nullptr, H5T_INTEGER, 8, H5T_SGN_2},
+      {"/cells/T", nullptr, H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells/controller", nullptr, H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells/statistics", "complete", H5T_INTEGER, 4, H5T_SGN_2},
+      {"/cells/statistics", "quantile_levels", H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells/statistics/histogram", nullptr, H5T_INTEGER, 8, H5T_SGN_2},
+      {"/cells/statistics/quantiles", nullptr, H5T_FLOAT, 8, H5T_SGN_ERROR},
+  };
+  for (const auto& e : expected) {
+    const std::string what = std::string(e.object) + (e.attribute ? std::string(" @") + e.attribute : "");
+    hid_t obj = -1, type = -1;
+    if (e.attribute) {
+      obj = H5Oopen(fid, e.object, H5P_DEFAULT);
+      ASSERT_GE(obj, 0) << what;
+      const hid_t attr = H5Aopen(obj, e.attribute, H5P_DEFAULT);
+      ASSERT_GE(attr, 0) << what;
+      type = H5Aget_type(attr);
+      H5Aclose(attr);
+    } else {
+      obj = H5Dopen2(fid, e.object, H5P_DEFAULT);
+      ASSERT_GE(obj, 0) << what;
+      type = H5Dget_type(obj);
+    }
+    EXPECT_EQ(H5Tget_class(type), e.type_class) << what;
+    if (e.type_class == H5T_STRING) {
+      EXPECT_TRUE(H5Tis_variable_str(type) > 0) << what;
+    } else {
+      EXPECT_EQ(H5Tget_size(type), e.size) << what;
+      if (e.type_class == H5T_INTEGER) {
+        EXPECT_EQ(H5Tget_sign(type), e.sign) << what;
+      }
+    }
+    H5Tclose(type);
+    H5Oclose(obj);
+  }
+  H5Fclose(fid);
+  std::remove(path.c_str());
+}
+
 // Messages live in /messages (only the failed runs have one), written with their chunk: they
 // come back with their rows, across a reopen, and a row without a message reads back "".
 // A file of another format_version is refused with the version named, not misread.
