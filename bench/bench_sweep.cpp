@@ -9,7 +9,7 @@
 //              ~0.5 ms to the 50,000-step cap), the sweep that shared work per write chunk left
 //              on one thread;
 //   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 3: the most
-//              expensive runs cost ~100x the cheapest), fewer runs than one write chunk;
+//              expensive runs take ~70x the steps of the cheapest), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
 //              `--threads 2` (processes, start-up included) on 1000 runs of the uneven kind;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).

@@ -215,11 +215,12 @@ class FrozenSweep {
   bool frozen_ = false, reaped_ = false;
 };
 
-// 160 runs of uneven cost: initial states up to ||x0|| = 3 under noise 1e-3, whose runs chatter
-// near the origin for many steps (sweep/runner_test.cpp checks the spread on the same grid).
+// 160 runs of uneven cost: initial states up to ||x0|| = 1.5 under noise 1e-3, whose runs
+// chatter near the origin for many steps (measured: 299 to 144,330 steps per run, none failed;
+// up to 3 one run reaches the 200,000-step limit).
 const std::string kUnevenScenario = [] {
   std::string s = scenario_text(40);
-  const std::string from = "max: 1.0}", to = "max: 3.0}";
+  const std::string from = "max: 1.0}", to = "max: 1.5}";
   s.replace(s.find(from), from.size(), to);
   return s;
 }();

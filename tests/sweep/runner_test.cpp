@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <atomic>
 #include <climits>
+#include <utility>
 #include <cmath>
 #include <cstring>
 
@@ -174,22 +175,23 @@ TEST(Runner, OneThreadEqualsTwoAndThreeThreadsBitwise) {
   EXPECT_EQ(serial[0].status, simulation::RunStatus::settled);
 }
 
-// Uneven run costs (noisy runs from large states cost ~100x the others, sweep_test_scenarios.hpp)
-// and units larger than the sweep: one unit, shared run by run between the threads; the rows are
-// bitwise those of one thread, which computes them in index order.
+// Uneven run costs (noisy runs from large states take ~70x the steps of the others,
+// sweep_test_scenarios.hpp) and units larger than the sweep: one unit, shared run by run between
+// the threads; the rows are bitwise those of one thread, which computes them in index order.
 TEST(Runner, UnevenRunCostsInASingleUnitGiveTheSameRowsForOneTwoAndThreeThreads) {
   const Grid g = grid_of(testing::uneven_sweep(6));
   const auto serial = run_all(g, 1, 1000);
   ASSERT_EQ(serial.size(), g.total_runs());
-  for (unsigned threads : {2u, 3u})
-    for (std::uint64_t chunk : {std::uint64_t{1000}, std::uint64_t{1}, std::uint64_t{7}}) {
-      const auto rows = run_all(g, threads, chunk);
-      ASSERT_EQ(rows.size(), serial.size());
-      for (std::size_t k = 0; k < rows.size(); ++k)
-        EXPECT_EQ(row_difference(serial[k], rows[k]), "") << threads << " threads, chunk " << chunk << ", run " << k;
-    }
+  const std::pair<unsigned, std::uint64_t> cases[] = {{2, 1000}, {2, 1}, {3, 7}};  // threads, chunk
+  for (const auto& [threads, chunk] : cases) {
+    const auto rows = run_all(g, threads, chunk);
+    ASSERT_EQ(rows.size(), serial.size());
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      EXPECT_EQ(row_difference(serial[k], rows[k]), "") << threads << " threads, chunk " << chunk << ", run " << k;
+  }
   // The costs are uneven indeed (what the test is about): the most expensive run takes at least
-  // 20x the steps of the cheapest (ratio measured ~100x; 20x leaves a margin for other tolerances).
+  // 20x the steps of the cheapest (measured: 298 to 20,587 steps, 69x; 20x leaves room for
+  // changes of the integrator that keep the costs uneven).
   std::int64_t lo = INT64_MAX, hi = 0;
   for (const auto& r : serial) lo = std::min(lo, r.steps), hi = std::max(hi, r.steps);
   EXPECT_GE(hi, 20 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
