@@ -246,7 +246,7 @@ TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRu
   const auto rows = sorted_rows(out);
   ASSERT_EQ(rows.size(), 160u);
   for (std::size_t k = 0; k < rows.size(); ++k) ASSERT_EQ(rows[k].index, k);  // none lost, none twice
-  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 1").exit_code, 0);
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 2").exit_code, 0);
   expect_identical_tables(out, ref);
   const auto dump = run_process("h5dump -a /cells/statistics/complete -a /scenario/resume_count " + out);
   EXPECT_THAT(dump.out, HasSubstr("(0): 1"));
