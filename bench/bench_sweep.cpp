@@ -26,9 +26,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <vector>
 
 #include "scenario/scenario_loader.hpp"
 #include "sweep/execute.hpp"
+#include "sweep/runner.hpp"
 
 namespace {
 
@@ -130,6 +132,51 @@ void BM_SweepUnevenCosts(benchmark::State& state) {
   speedup_of(state, grid, 3);
 }
 BENCHMARK(BM_SweepUnevenCosts)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+// The speed-up the schedule allows with 2 workers, from the CPU cost of every run (one thread):
+// runs taken in index order by whichever worker is free first, one at a time (this runner) or in
+// 256-run chunks (work shared per write chunk), makespan against the sum of the costs. A property
+// of the schedule alone, so it can be measured on a loaded machine where the wall-clock ratios
+// above cannot; the writing thread's share is not in it.
+double makespan(const std::vector<double>& costs, std::size_t grain, int workers) {
+  std::vector<double> free_at(static_cast<std::size_t>(workers), 0.0);
+  for (std::size_t b = 0; b < costs.size(); b += grain) {
+    double c = 0;
+    for (std::size_t k = b; k < std::min(costs.size(), b + grain); ++k) c += costs[k];
+    *std::min_element(free_at.begin(), free_at.end()) += c;
+  }
+  return *std::max_element(free_at.begin(), free_at.end());
+}
+
+void schedule_of(benchmark::State& state, const sweep::Grid& grid) {
+  constexpr std::size_t kChunk = 256;
+  std::vector<double> cost(grid.total_runs(), 0.0);
+  for (auto _ : state) {
+    sweep::RunPool pool(grid, 1, nullptr);
+    pool.feed({0, grid.total_runs()});
+    pool.close();
+    std::vector<sweep::ComputedRun> done;
+    while (!pool.finished()) pool.drain(done, 1, 0, std::chrono::milliseconds(50));
+    for (const auto& d : done) cost[d.row.index] = d.seconds;
+  }
+  double total = 0;
+  for (double c : cost) total += c;
+  state.counters["cpu_seconds"] = total;
+  state.counters["max_run_share"] = *std::max_element(cost.begin(), cost.end()) / total;
+  state.counters["schedule_speedup_per_run"] = total / makespan(cost, 1, 2);
+  state.counters["schedule_speedup_per_chunk"] = total / makespan(cost, kChunk, 2);
+}
+
+void BM_SweepScheduleSmokeStudy(benchmark::State& state) {
+  schedule_of(state, sweep::Grid(scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                                              "/scenarios/robustness_study_smoke.yaml")));
+}
+BENCHMARK(BM_SweepScheduleSmokeStudy)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+void BM_SweepScheduleUnevenCosts(benchmark::State& state) {
+  schedule_of(state, sweep::Grid(scenario::load_scenario_text(uneven_text(40), "bench_sweep.yaml")));
+}
+BENCHMARK(BM_SweepScheduleUnevenCosts)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 // Wall-clock seconds of a shell command; throws if it fails.
 double time_command(const std::string& command) {

@@ -10,7 +10,7 @@
 // The ETA is by WORK, not by runs: run costs differ by orders of magnitude between cells (a
 // noisy continuous-time cell costs ~1000x a sampled one), so "remaining runs / run rate" is
 // wrong whenever the expensive cells come late. WorkEstimate measures the work of each completed
-// run (its thread's wall-clock seconds) and estimates the remaining work cell by cell:
+// run (its thread's CPU seconds) and estimates the remaining work cell by cell:
 //     W_rem = sum_c  m_c * w_c,   w_c = (work done in cell c) / (runs done in cell c),
 // m_c the runs of cell c still to do; w_c of a cell with no run done yet is the mean over every
 // run done. ETA = W_rem / (work done / elapsed): the work done per wall-clock second counts every

@@ -1,5 +1,7 @@
 #include "sweep/runner.hpp"
 
+#include <time.h>
+
 #include <algorithm>
 #include <cstring>
 #include <memory>
@@ -114,6 +116,12 @@ IndexRange RunDispenser::next(std::uint64_t max_runs, std::size_t units_written)
 
 // ---- RunPool -----------------------------------------------------------------------------------
 
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 RunPool::RunPool(const Grid& grid, unsigned threads, std::function<bool()> stop)
     : grid_(grid), stop_(std::move(stop)) {
   threads = std::max(1u, threads);
@@ -182,7 +190,7 @@ void RunPool::work() {
           done_cv_.notify_all();
         }
       }
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = thread_cpu_seconds();
       const std::size_t cell = grid_.cell_of_run(i);
       auto it = simulators.find(cell);
       if (it == simulators.end()) {
@@ -190,7 +198,7 @@ void RunPool::work() {
         it = simulators.emplace(cell, simulation::make_simulator(grid_.spec(cell))).first;
       }
       ComputedRun run{simulate_row(grid_, *it->second, i), 0.0};
-      run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      run.seconds = thread_cpu_seconds() - t0;
       {
         std::lock_guard<std::mutex> lock(mutex_);
         done_.push_back(std::move(run));

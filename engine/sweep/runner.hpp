@@ -65,8 +65,8 @@ std::string row_difference(const io::SweepRow& a, const io::SweepRow& b);
 // A failed run: status solver_failure or event_limit.
 bool is_failure(simulation::RunStatus status);
 
-// A computed run: its row and the wall-clock seconds its thread spent on it (the work measure of
-// the progress estimate; not part of the file).
+// A computed run: its row and the CPU seconds its thread spent on it (the work measure of the
+// progress estimate, unaffected by other processes on the cores; not part of the file).
 struct ComputedRun {
   io::SweepRow row;
   double seconds = 0;
@@ -89,6 +89,9 @@ class RunDispenser {
   std::uint64_t next_run_ = 0;  // within units_[unit_]
   bool stopped_ = false;
 };
+
+// The CPU time of the calling thread (CLOCK_THREAD_CPUTIME_ID), seconds.
+double thread_cpu_seconds();
 
 // Threads computing the runs fed to them, one run at a time, in the order fed.
 class RunPool {
