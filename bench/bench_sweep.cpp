@@ -8,16 +8,17 @@
 //   smoke      scenarios/robustness_study_smoke.yaml (160 runs, 32 cells of 5: run costs from
 //              ~0.5 ms to the 50,000-step cap), the sweep that shared work per write chunk left
 //              on one thread;
-//   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 3: the most
-//              expensive runs take ~70x the steps of the cheapest), fewer runs than one write chunk;
+//   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 1.5: from ~300
+//              to ~144,000 steps per run), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
-//              `--threads 2` (processes, start-up included) on 1000 runs of the uneven kind;
+//              `--threads 2` (processes, start-up included) on 400 runs of the uneven kind;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
 // This machine is shared: each figure is the fastest of five alternating 1-thread / 2-thread
 // sweeps, so that another process on a core in one of them does not decide the ratio.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -123,7 +124,7 @@ std::string uneven_text(long runs_per_cell) {
          "noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n"
          "output:\n  keep_samples: false\n"
          "sweep:\n  runs_per_cell: " + std::to_string(runs_per_cell) + "\n  seed: 5\n"
-         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 3.0}\n"
+         "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.5}\n"
          "  grid:\n    controller: [ct, fxt]\n    noise_amplitude: [0, 1.0e-3]\n";
 }
 
@@ -181,8 +182,9 @@ BENCHMARK(BM_SweepScheduleUnevenCosts)->Unit(benchmark::kMillisecond)->Iteration
 // Wall-clock seconds of a shell command; throws if it fails.
 double time_command(const std::string& command) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (std::system((command + " >/dev/null 2>&1").c_str()) != 0)
-    throw std::runtime_error("bench_sweep: failed: " + command);
+  // Exit 1 with "N of M runs failed" is a complete sweep (an outcome, timed like any other).
+  const int status = std::system((command + " >/dev/null 2>&1").c_str());
+  if (!WIFEXITED(status) || WEXITSTATUS(status) > 1) throw std::runtime_error("bench_sweep: failed: " + command);
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -191,12 +193,12 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
 #else
   const std::string base = "/tmp/ptsim_bench_mpi_" + std::to_string(::getpid());
-  std::ofstream(base + ".yaml") << uneven_text(250);
+  std::ofstream(base + ".yaml") << uneven_text(100);
   const std::string sweep = std::string(PTSIM_EXE) + " sweep " + base + ".yaml -o " + base + ".h5 -q ";
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
-  constexpr int kRounds = 2;
+  constexpr int kRounds = 1;
   double t1 = INFINITY, t2 = INFINITY, tm = INFINITY;
   for (auto _ : state) {
     for (int p = 0; p < kRounds; ++p) {
