@@ -1,6 +1,9 @@
-// The runner: missing-run ranges and units; a run's row depends only on (spec, x0, seed) --
-// bitwise, whatever the simulator ran before; 1 thread == 2 == 3 threads with any chunk size,
-// bitwise; a stop abandons units whole; delayed and sampled cells run once the simulators exist.
+// The runner: missing-run ranges and units; the dispenser (blocks, window), the assembler (rows
+// in any order back into units in unit order), the pool (every fed run exactly once); a run's
+// row depends only on (spec, x0, seed) -- bitwise, whatever the simulator ran before; 1 thread ==
+// 2 == 3 threads with any chunk size, bitwise, also with uneven run costs and a single unit; a
+// stop abandons units whole; delayed and sampled cells run once the simulators exist; the ETA's
+// work estimate.
 #include "sweep/runner.hpp"
 
 #include <gtest/gtest.h>
@@ -8,7 +11,11 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <atomic>
+#include <climits>
+#include <utility>
+#include <cmath>
 #include <cstring>
 
 #include "scenario/scenario_loader.hpp"
@@ -41,6 +48,88 @@ TEST(Runner, MissingRangesAndUnits) {
   EXPECT_EQ(u[2].begin, 4u);
   EXPECT_EQ(u[2].end, 5u);
   EXPECT_EQ(u[3].begin, 8u);
+}
+
+TEST(Runner, TheDispenserHandsOutBlocksInIndexOrderWithinTheWindow) {
+  RunDispenser d({{0, 5}, {5, 10}, {12, 14}}, 2);
+  auto same = [](IndexRange r, std::uint64_t b, std::uint64_t e) { return r.begin == b && r.end == e; };
+  EXPECT_TRUE(same(d.next(3, 0), 0, 3));
+  EXPECT_TRUE(same(d.next(3, 0), 3, 5));  // a block never spans two units
+  EXPECT_TRUE(same(d.next(1, 0), 5, 6));
+  EXPECT_TRUE(same(d.next(9, 0), 6, 10));
+  EXPECT_TRUE(d.next(3, 0).empty());      // unit 2 is beyond the window of 2 units after 0 written
+  EXPECT_FALSE(d.exhausted());
+  EXPECT_TRUE(same(d.next(3, 1), 12, 14));
+  EXPECT_TRUE(d.exhausted());
+  EXPECT_TRUE(d.next(3, 3).empty());
+  RunDispenser stopped({{0, 5}}, 1);
+  stopped.stop();
+  EXPECT_TRUE(stopped.exhausted());
+  EXPECT_TRUE(stopped.next(3, 0).empty());
+}
+
+io::SweepRow row_of(std::uint64_t index) {
+  io::SweepRow r;
+  r.index = index;
+  r.x0 = math::Vector::Constant(2, static_cast<double>(index));
+  return r;
+}
+
+TEST(Runner, TheAssemblerHandsOutUnitsInUnitOrderWhateverTheOrderOfTheRows) {
+  ChunkAssembler a({{0, 3}, {3, 5}, {8, 9}});
+  std::vector<io::SweepRow> rows;
+  a.add(row_of(4));
+  a.add(row_of(3));  // unit 1 complete, unit 0 not yet
+  EXPECT_FALSE(a.pop_next(rows));
+  a.add(row_of(2));
+  a.add(row_of(0));
+  EXPECT_THROW(a.add(row_of(0)), std::logic_error);  // twice
+  EXPECT_THROW(a.add(row_of(6)), std::logic_error);  // in no unit
+  EXPECT_FALSE(a.pop_next(rows));
+  a.add(row_of(1));
+  ASSERT_TRUE(a.pop_next(rows));
+  ASSERT_EQ(rows.size(), 3u);
+  for (std::uint64_t k = 0; k < 3; ++k) EXPECT_EQ(rows[k].index, k);
+  ASSERT_TRUE(a.pop_next(rows));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].index, 3u);
+  EXPECT_EQ(rows[1].index, 4u);
+  EXPECT_FALSE(a.pop_next(rows));
+  EXPECT_THROW(a.add(row_of(3)), std::logic_error);  // its unit was handed out
+  a.skip_next();
+  EXPECT_EQ(a.next(), a.units());
+}
+
+// Every fed run is computed exactly once, with the row a fresh simulator gives (independent
+// recomputation with simulate_row), whatever thread took it.
+TEST(Runner, ThePoolComputesEveryFedRunOnceAndDropsTheQueuedOnesOnAStop) {
+  const Grid g = grid_of(testing::small_sweep(6));
+  RunPool pool(g, 3, nullptr);
+  pool.feed({2, 9});
+  pool.feed({15, 20});
+  pool.close();
+  std::vector<ComputedRun> done;
+  while (!pool.finished()) pool.drain(done, 1, 0, std::chrono::milliseconds(50));
+  ASSERT_EQ(done.size(), 12u);
+  std::sort(done.begin(), done.end(), [](const auto& a, const auto& b) { return a.row.index < b.row.index; });
+  std::vector<std::uint64_t> expected;
+  for (std::uint64_t i = 2; i < 9; ++i) expected.push_back(i);
+  for (std::uint64_t i = 15; i < 20; ++i) expected.push_back(i);
+  for (std::size_t k = 0; k < done.size(); ++k) {
+    ASSERT_EQ(done[k].row.index, expected[k]);
+    EXPECT_GT(done[k].seconds, 0.0);
+    auto fresh = simulation::make_simulator(g.spec(g.cell_of_run(expected[k])));
+    EXPECT_EQ(row_difference(done[k].row, simulate_row(g, *fresh, expected[k])), "") << expected[k];
+  }
+  EXPECT_EQ(pool.dropped(), 0u);
+
+  std::atomic<int> polls{0};
+  RunPool stopped(g, 2, [&] { return polls.fetch_add(1) >= 6; });  // a few polls, then a stop
+  stopped.feed({0, 24});
+  std::vector<ComputedRun> some;
+  while (!stopped.finished()) stopped.drain(some, 1, 0, std::chrono::milliseconds(50));
+  EXPECT_LT(some.size(), 24u);
+  EXPECT_EQ(some.size() + stopped.dropped(), 24u);  // none lost, none twice
 }
 
 // Rows of every run, in unit order.
@@ -86,6 +175,28 @@ TEST(Runner, OneThreadEqualsTwoAndThreeThreadsBitwise) {
   EXPECT_EQ(serial[0].status, simulation::RunStatus::settled);
 }
 
+// Uneven run costs (noisy runs from large states take ~70x the steps of the others,
+// sweep_test_scenarios.hpp) and units larger than the sweep: one unit, shared run by run between
+// the threads; the rows are bitwise those of one thread, which computes them in index order.
+TEST(Runner, UnevenRunCostsInASingleUnitGiveTheSameRowsForOneTwoAndThreeThreads) {
+  const Grid g = grid_of(testing::uneven_sweep(6));
+  const auto serial = run_all(g, 1, 1000);
+  ASSERT_EQ(serial.size(), g.total_runs());
+  const std::pair<unsigned, std::uint64_t> cases[] = {{2, 1000}, {2, 1}, {3, 7}};  // threads, chunk
+  for (const auto& [threads, chunk] : cases) {
+    const auto rows = run_all(g, threads, chunk);
+    ASSERT_EQ(rows.size(), serial.size());
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      EXPECT_EQ(row_difference(serial[k], rows[k]), "") << threads << " threads, chunk " << chunk << ", run " << k;
+  }
+  // The costs are uneven indeed (what the test is about): the most expensive run takes at least
+  // 20x the steps of the cheapest (measured: 298 to 20,587 steps, 69x; 20x leaves room for
+  // changes of the integrator that keep the costs uneven).
+  std::int64_t lo = INT64_MAX, hi = 0;
+  for (const auto& r : serial) lo = std::min(lo, r.steps), hi = std::max(hi, r.steps);
+  EXPECT_GE(hi, 20 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
+}
+
 TEST(Runner, AStopAbandonsUnitsWholeAndHandsOverTheCompletedOnes) {
   const Grid g = grid_of(testing::small_sweep(25));
   std::atomic<int> calls{0};
@@ -116,19 +227,17 @@ TEST(Runner, DelayedAndSampledCellsRunIfTheSimulatorAcceptsThem) {
   ASSERT_EQ(g.cells(), 4u);
   EXPECT_EQ(g.spec(3).delay.tau, 0.1);
   EXPECT_EQ(g.spec(3).sampling.period, 0.01);
-  std::string skipped;
   for (std::size_t c = 1; c < 4; ++c) {
     std::unique_ptr<simulation::RunSimulator> sim;
     try {
       sim = simulation::make_simulator(g.spec(c));
     } catch (const math::InputError& e) {
-      skipped += "cell " + std::to_string(c) + " (" + g.describe(c) + "): " + e.what() + "; ";
+      ADD_FAILURE() << "make_simulator refuses cell " << c << " (" << g.describe(c) << "): " << e.what();
       continue;
     }
     const auto row = simulate_row(g, *sim, c * 2);
     EXPECT_FALSE(is_failure(row.status)) << g.describe(c) << ": " << row.message;
   }
-  if (!skipped.empty()) GTEST_SKIP() << "make_simulator does not accept: " << skipped;
 }
 
 TEST(SweepFile, RowsRoundTripBitwiseAndAReopenedFileContinues) {
@@ -220,6 +329,73 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
   std::remove(path.c_str());
 }
 
+// The group values are std::variant alternatives; each must land in the HDF5 type the layout
+// documents (sweep_file.hpp: uint64 counts, int32 arrays and flags, float64, variable-length
+// strings, int64 datasets), which is what readers of format_version 2 files rely on.
+TEST(SweepFile, GroupValuesHaveTheDocumentedHdf5Types) {
+  const Grid g = grid_of(testing::small_sweep(2));
+  const std::string path = "/tmp/ptsim_sweep_types_test_" + std::to_string(::getpid()) + ".h5";
+  io::RunFileMetadata meta;
+  meta.scenario_text = g.scenario().source_text;
+  {
+    io::SweepFile f = io::SweepFile::create(path, sweep_file_header(g, meta, 4));
+    finish_statistics(f, g);
+  }
+  const hid_t fid = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(fid, 0);
+  struct Expected {
+    const char* object;
+    const char* attribute;  // nullptr: the dataset itself
+    H5T_class_t type_class;
+    std::size_t size;       // bytes of one element (0: variable-length string)
+    H5T_sign_t sign;        // for integers
+  };
+  const Expected expected[] = {
+      {"/cells", "cells", H5T_INTEGER, 8, H5T_SGN_NONE},
+      {"/cells", "master_seed", H5T_INTEGER, 8, H5T_SGN_NONE},
+      {"/cells", "axis_sizes", H5T_INTEGER, 4, H5T_SGN_2},
+      {"/cells", "magnitude_min", H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells", "direction", H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells", "axes", H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells/design", nullptr, H5T_INTEGER, 8, H5T_SGN_2},
+      {"/cells/T", nullptr, H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells/controller", nullptr, H5T_STRING, 0, H5T_SGN_ERROR},
+      {"/cells/statistics", "complete", H5T_INTEGER, 4, H5T_SGN_2},
+      {"/cells/statistics", "quantile_levels", H5T_FLOAT, 8, H5T_SGN_ERROR},
+      {"/cells/statistics/histogram", nullptr, H5T_INTEGER, 8, H5T_SGN_2},
+      {"/cells/statistics/quantiles", nullptr, H5T_FLOAT, 8, H5T_SGN_ERROR},
+  };
+  for (const auto& e : expected) {
+    const std::string what = std::string(e.object) + (e.attribute ? std::string(" @") + e.attribute : "");
+    hid_t obj = -1, type = -1;
+    if (e.attribute) {
+      obj = H5Oopen(fid, e.object, H5P_DEFAULT);
+      ASSERT_GE(obj, 0) << what;
+      const hid_t attr = H5Aopen(obj, e.attribute, H5P_DEFAULT);
+      ASSERT_GE(attr, 0) << what;
+      type = H5Aget_type(attr);
+      H5Aclose(attr);
+    } else {
+      obj = H5Dopen2(fid, e.object, H5P_DEFAULT);
+      ASSERT_GE(obj, 0) << what;
+      type = H5Dget_type(obj);
+    }
+    EXPECT_EQ(H5Tget_class(type), e.type_class) << what;
+    if (e.type_class == H5T_STRING) {
+      EXPECT_TRUE(H5Tis_variable_str(type) > 0) << what;
+    } else {
+      EXPECT_EQ(H5Tget_size(type), e.size) << what;
+      if (e.type_class == H5T_INTEGER) {
+        EXPECT_EQ(H5Tget_sign(type), e.sign) << what;
+      }
+    }
+    H5Tclose(type);
+    H5Oclose(obj);
+  }
+  H5Fclose(fid);
+  std::remove(path.c_str());
+}
+
 // Messages live in /messages (only the failed runs have one), written with their chunk: they
 // come back with their rows, across a reopen, and a row without a message reads back "".
 // A file of another format_version is refused with the version named, not misread.
@@ -267,6 +443,28 @@ TEST(SweepFile, MessagesRoundTripWithTheirRowsAndOtherFormatVersionsAreRefused) 
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
   }
   std::remove(path.c_str());
+}
+
+// The ETA's estimate against its closed form: cell 0 (4 runs to do) has runs of 1 s and 3 s
+// done (2 s each), cell 1 (4 to do) one of 10 s, cell 2 (2 to do) none, so the mean over every
+// run done, 14/3 s: W_rem = 2 * 2 + 3 * 10 + 2 * 14/3 = 43.33 s; after 7 s of wall clock for 14 s
+// of work, ETA = 43.33 * 7 / 14 = 21.67 s (by runs it would be 7 runs / (3 runs / 7 s) = 16.3 s).
+// Doubles of small integers and thirds: exact up to a few ulps, hence 1e-12.
+TEST(Progress, TheEtaFollowsTheMeasuredWorkPerCellNotTheRunCount) {
+  WorkEstimate w({4, 4, 2});
+  EXPECT_TRUE(std::isnan(eta_seconds(1.0, w)));  // nothing done: unknown
+  w.record(0, 1.0);
+  w.record(0, 3.0);
+  w.record(1, 10.0);
+  EXPECT_EQ(w.runs(), 3u);
+  EXPECT_DOUBLE_EQ(w.done(), 14.0);
+  EXPECT_NEAR(w.remaining(), 4.0 + 30.0 + 28.0 / 3.0, 1e-12);
+  EXPECT_NEAR(eta_seconds(7.0, w), (4.0 + 30.0 + 28.0 / 3.0) * 7.0 / 14.0, 1e-12);
+  for (int k = 0; k < 2; ++k) w.record(0, 2.0);
+  for (int k = 0; k < 3; ++k) w.record(1, 10.0);
+  for (int k = 0; k < 2; ++k) w.record(2, 0.5);
+  EXPECT_EQ(w.remaining(), 0.0);
+  EXPECT_EQ(eta_seconds(7.0, w), 0.0);
 }
 
 }  // namespace
