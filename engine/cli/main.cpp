@@ -25,6 +25,17 @@ int main(int argc, char** argv) {
   for (int i = 0; i < argc; ++i) run->command_line += (i ? " " : "") + std::string(argv[i]);
   sweep->command_line = replay->command_line = run->command_line;
 
+  // CLI11 reports a misspelt subcommand as "A subcommand is required": name it instead.
+  const auto is_subcommand = [&app](const std::string& name) {
+    for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+      if (sub->check_name(name)) return true;
+    return false;
+  };
+  if (argc > 1 && argv[1][0] != '-' && !is_subcommand(argv[1])) {
+    std::cerr << "ptsim: unknown subcommand '" << argv[1]
+              << "' (expected one of design, run, plot, sweep, replay; see ptsim --help)\n";
+    return ptsim::cli::kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {

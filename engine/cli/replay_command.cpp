@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
+#include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "io/run_file.hpp"
 #include "io/sweep_file.hpp"
@@ -37,8 +38,13 @@ std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
       "Re-run one run of a sweep file alone, check it reproduces its row bitwise, and write it\n"
       "with its full trajectory as a run file (the layout of `ptsim run`).");
   cmd->add_option("sweep_file", options->sweep_file, "HDF5 sweep file written by ptsim sweep")->required();
-  cmd->add_option("--run", options->run, "the run's index (the /runs index column)")->required();
-  cmd->add_option("-o,--output", options->output, "output HDF5 run file")->required();
+  cmd->add_option("--run", options->run, "the run's index (the /runs index column)")
+      ->required()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("-o,--output", options->output,
+                  "output HDF5 run file (must not exist, or pass --force; never the sweep file)")
+      ->required();
+  cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_flag("-q,--quiet", options->quiet, "do not print the run's summary line");
   return options;
 }
@@ -46,6 +52,11 @@ std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
 int run_replay_command(const ReplayCommandOptions& options) {
   const char* const who = "ptsim replay: ";
   const std::uint64_t I = options.run;
+  const std::string problem = output_problem(options.output, {options.sweep_file}, options.force);
+  if (!problem.empty()) {
+    std::cerr << who << problem << "\n";
+    return kExitBadInput;
+  }
   std::unique_ptr<sweep::Grid> grid;
   io::SweepRow stored;
   std::string yaml, path;
@@ -81,10 +92,11 @@ int run_replay_command(const ReplayCommandOptions& options) {
     const std::string diff = sweep::row_difference(again, stored);
     // 2. The same run with its trajectory.
     spec.output.keep_samples = true;
-    const simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
+    simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
+    simulation::clear_unreached_statistics(r);
 
     const io::RunFileMetadata meta = run_metadata(yaml, path, options.command_line);
-    io::RunFileWriter writer(options.output, meta, spec.design);
+    io::RunFileWriter writer(options.output, meta, spec.design, existing_policy(options.force));
     writer.write_run(I, again.x0, again.seed, r);
     writer.close();
     if (!options.quiet) {

@@ -1,5 +1,5 @@
 #pragma once
-// `ptsim replay OUT.h5 --run I -o RUN.h5 [--quiet]`: re-creates run I of a sweep file from the
+// `ptsim replay OUT.h5 --run I -o RUN.h5 [--quiet] [--force]`: re-creates run I of a sweep file from the
 // stored scenario text (its cell's spec, its seed run_seed(master, I) and its x0), checks that a
 // statistics-only rerun reproduces the stored row bitwise, then reruns it with its trajectory
 // (keep_samples) and writes a run file (engine/io/run_file.hpp) with /runs/<I>.
@@ -20,6 +20,7 @@ struct ReplayCommandOptions {
   std::string sweep_file, output;
   std::uint64_t run = 0;
   bool quiet = false;
+  bool force = false;  // replace an existing output
   std::string command_line;
 };
 

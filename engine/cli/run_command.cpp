@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
+#include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "io/run_file.hpp"
 #include "scenario/closed_loop_spec.hpp"
@@ -39,13 +40,24 @@ std::shared_ptr<RunCommandOptions> add_run_command(CLI::App& app) {
       "HDF5 file: /scenario, /design, /runs/<i>/{t,x,x_measured,u,r}, /summary (see README).");
   cmd->add_option("scenario", options->scenario, "scenario file (YAML, see scenarios/README.md)")
       ->required();
-  cmd->add_option("-o,--output", options->output, "output HDF5 file (created or overwritten)")
+  cmd->add_option("-o,--output", options->output,
+                  "output HDF5 file (must not exist, or pass --force; never the scenario file)")
       ->required();
+  cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_flag("-q,--quiet", options->quiet, "do not print the one-line summary of each run");
   return options;
 }
 
 int run_run_command(const RunCommandOptions& options) {
+  const std::string problem = output_problem(options.output, {options.scenario}, options.force);
+  if (!problem.empty()) {
+    std::cerr << "ptsim run: " << problem << "\n";
+    return kExitBadInput;
+  }
+  // From here on SIGINT/SIGTERM only set the flag: the set-up (design, simulator) finishes, then
+  // the command stops with exit 1 and a message instead of dying by the signal.
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
   scenario::Scenario sc;
   simulation::ClosedLoopSpec spec;
   std::unique_ptr<simulation::RunSimulator> simulator;
@@ -60,14 +72,17 @@ int run_run_command(const RunCommandOptions& options) {
     std::cerr << "ptsim run: " << options.scenario << ": failed: " << e.what() << "\n";
     return kExitFailure;
   }
+  if (g_stop_signal) {
+    std::cerr << "ptsim run: interrupted by signal " << g_stop_signal
+              << " during the set-up (design); nothing was written\n";
+    return kExitFailure;
+  }
 
   const io::RunFileMetadata meta = run_metadata(sc.source_text, options.scenario, options.command_line);
 
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
   std::size_t failed = 0, done = 0;
   try {
-    io::RunFileWriter writer(options.output, meta, spec.design);
+    io::RunFileWriter writer(options.output, meta, spec.design, existing_policy(options.force));
     for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
       if (g_stop_signal) break;
       const auto& x0 = sc.initial_states[i];
@@ -75,6 +90,7 @@ int run_run_command(const RunCommandOptions& options) {
       simulation::RunResult res;
       try {
         res = simulator->run(x0, seed);
+        simulation::clear_unreached_statistics(res);
       } catch (const math::InputError& e) {
         std::cerr << "ptsim run: " << options.scenario << ": initial_states[" << i
                   << "]: " << e.what() << "\n";

@@ -1,5 +1,5 @@
 #pragma once
-// `ptsim run FILE.yaml -o OUT.h5 [--quiet]`: simulates every initial state of a scenario and
+// `ptsim run FILE.yaml -o OUT.h5 [--quiet] [--force]`: simulates every initial state of a scenario and
 // writes the HDF5 run file (layout: engine/io/run_file.hpp, README). Each run is written and
 // flushed as soon as it completes; SIGINT/SIGTERM stop after the current run with the file closed.
 
@@ -12,6 +12,7 @@ namespace ptsim::cli {
 struct RunCommandOptions {
   std::string scenario, output;
   bool quiet = false;
+  bool force = false;  // replace an existing output
   std::string command_line;
 };
 

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "cli/exit_codes.hpp"
+#include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sweep/execute.hpp"
@@ -19,6 +20,10 @@ namespace ptsim::cli {
 namespace {
 
 volatile std::sig_atomic_t g_stop_signal = 0;
+// The largest chunk of /runs, in bytes, --chunk-size may ask for: HDF5 holds a chunk whole in
+// memory (and caps it at 4 GiB); 256 MiB is 2.1e6 runs of a 2-state row with 3 epsilons,
+// 8e5 of a 30-state row: far above any useful chunk (256 by default), far below the machine.
+constexpr std::uint64_t kMaxChunkBytes = std::uint64_t{256} << 20;
 extern "C" void on_sweep_stop_signal(int sig) { g_stop_signal = sig; }
 
 
@@ -46,14 +51,19 @@ std::shared_ptr<SweepCommandOptions> add_sweep_command(CLI::App& app) {
       "/scenario, /designs, /cells (grid values, statistics), /runs (one row per run; see\n"
       "engine/io/sweep_file.hpp). Under mpirun the ranks share the runs and rank 0 writes.");
   cmd->add_option("scenario", options->scenario, "scenario file with a sweep block (YAML)")->required();
-  cmd->add_option("-o,--output", options->output, "output HDF5 sweep file")->required();
+  cmd->add_option("-o,--output", options->output,
+                  "output HDF5 sweep file (must not exist unless --resume or --force)")
+      ->required();
+  cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_option("-j,--threads", options->threads,
                   "worker threads per process (default: every core, 0 = every core)");
   cmd->add_option("--chunk-size", options->chunk_size,
-                  "runs per chunk: the unit of work, of writing and flushing (default 256)")
+                  "runs per chunk: the unit of work, of writing and flushing (default 256; at "
+                  "most a chunk of " + std::to_string(kMaxChunkBytes >> 20) + " MiB of /runs)")
       ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 30));
   cmd->add_flag("--resume", options->resume,
-                "continue OUT.h5 (same scenario text): run exactly its missing runs");
+                "continue OUT.h5 (same scenario text): run exactly its missing runs")
+      ->excludes("--force");
   cmd->add_flag("-q,--quiet", options->quiet, "no progress and no per-cell summary");
   cmd->add_option("--progress-interval", options->progress_interval,
                   "seconds between progress lines when stderr is not a terminal (default 10)")
@@ -74,11 +84,22 @@ int run_sweep_command(const SweepCommandOptions& options) {
     }
   }
   const bool root = !mpi || mpi->rank() == 0;
+  // From here on SIGINT/SIGTERM only set the flag: the set-up (designs, grid) finishes, then the
+  // command stops with exit 1 and a message instead of dying by the signal.
+  std::signal(SIGINT, on_sweep_stop_signal);
+  std::signal(SIGTERM, on_sweep_stop_signal);
   std::ostringstream error_text;  // printed by rank 0 only
   scenario::Scenario sc;
   std::unique_ptr<sweep::Grid> grid;
   int status = kExitSuccess;
   try {
+    if (!options.resume) {
+      const std::string problem = output_problem(options.output, {options.scenario}, options.force);
+      if (!problem.empty()) throw math::InputError(problem);
+    } else {
+      const std::string problem = output_problem(options.output, {options.scenario}, true);
+      if (!problem.empty()) throw math::InputError(problem);
+    }
     sc = scenario::load_scenario_file(options.scenario);
     if (!sc.sweep)
       throw math::InputError(options.scenario + ": no sweep block (a `sweep:` mapping with "
@@ -93,11 +114,27 @@ int run_sweep_command(const SweepCommandOptions& options) {
                                grid->describe(c) + "): " + e.what());
       }
     }
+    // The HDF5 chunk of /runs is allocated whole in memory at its first write (and HDF5 limits a
+    // chunk to 4 GiB): refuse a chunk size that would not fit before any work.
+    const std::size_t row_bytes = io::sweep_row_bytes(static_cast<std::size_t>(sc.A.rows()),
+                                                      sc.output.epsilons.size());
+    const std::uint64_t max_chunk = kMaxChunkBytes / row_bytes;
+    if (options.chunk_size > max_chunk)
+      throw math::InputError("--chunk-size " + std::to_string(options.chunk_size) +
+                             ": expected at most " + std::to_string(max_chunk) + " runs (a chunk of "
+                             "/runs is held whole in memory; " + std::to_string(row_bytes) +
+                             " bytes per run, at most " + std::to_string(kMaxChunkBytes >> 20) +
+                             " MiB per chunk)");
   } catch (const math::InputError& e) {
     error_text << who << e.what() << "\n";
     status = kExitBadInput;
   } catch (const std::exception& e) {
     error_text << who << options.scenario << ": failed: " << e.what() << "\n";
+    status = kExitFailure;
+  }
+  if (status == kExitSuccess && g_stop_signal) {
+    error_text << who << "interrupted by signal " << g_stop_signal
+               << " during the set-up (designs, grid); nothing was written\n";
     status = kExitFailure;
   }
   if (mpi) status = mpi->max_over_ranks(status);
@@ -121,8 +158,6 @@ int run_sweep_command(const SweepCommandOptions& options) {
     progress->update(done);
   };
 
-  std::signal(SIGINT, on_sweep_stop_signal);
-  std::signal(SIGTERM, on_sweep_stop_signal);
   sweep::SweepOutcome out;
   try {
     out = mpi ? sweep::mpi::execute_sweep_mpi(*grid, job, *mpi) : sweep::execute_sweep(*grid, job);

@@ -1,6 +1,6 @@
 #pragma once
 // `ptsim sweep FILE.yaml -o OUT.h5 [--threads N] [--chunk-size C] [--resume] [--quiet]
-//  [--progress-interval S]`: the Monte Carlo sweep of the scenario's `sweep:` block
+//  [--progress-interval S] [--force]`: the Monte Carlo sweep of the scenario's `sweep:` block
 // (scenarios/README.md) into a sweep file (engine/io/sweep_file.hpp). All cores by default;
 // under `mpirun -np K` (built with PTSIM_WITH_MPI) the ranks split the chunks and rank 0 writes.
 // Rows are written and flushed chunk by chunk; SIGINT/SIGTERM stop at once (the chunks being
@@ -19,6 +19,7 @@ struct SweepCommandOptions {
   unsigned threads = 0;             // 0: every core (std::thread::hardware_concurrency)
   std::uint64_t chunk_size = 256;   // runs per chunk
   bool resume = false, quiet = false;
+  bool force = false;               // replace an existing output (not with --resume)
   double progress_interval = 10;    // seconds between progress lines when stderr is not a terminal
   std::string command_line;
 };

@@ -1,6 +1,13 @@
 #include "io/hdf5_file.hpp"
 
+#include <fcntl.h>
+#include <stdio.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <stdexcept>
 
@@ -360,15 +367,117 @@ Table Group::create_table(const std::string& name, const std::vector<Column>& co
 
 // ---- File ----
 
-File File::create(const std::string& path) {
+namespace {
+
+std::string errno_text(int e) { return std::strerror(e); }
+
+// ".<name>.<pid>.tmp" next to `path`: the same file system, so the rename is atomic.
+std::string temporary_name(const std::string& path) {
+  const std::string::size_type slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
+  const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+  return dir + "." + name + "." + std::to_string(::getpid()) + ".tmp";
+}
+
+}  // namespace
+
+std::string output_conflict(const std::string& path, Existing existing) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return "";  // absent (or unreachable: create() will say)
+  if (existing == Existing::refuse) return "exists";
+  if (S_ISDIR(st.st_mode)) return "is a directory";
+  // HDF5 1.10 holds an exclusive flock on a file open for writing for as long as it is open.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "";
+  std::string problem;
+  if (::flock(fd, LOCK_SH | LOCK_NB) != 0 && errno == EWOULDBLOCK)
+    problem = "is open for writing by another process";
+  ::close(fd);
+  return problem;
+}
+
+File File::create(const std::string& path, Existing existing) {
+  const std::string conflict = output_conflict(path, existing);
+  if (!conflict.empty())
+    throw std::runtime_error(path + ": " + conflict +
+                             (existing == Existing::refuse ? " (refusing to overwrite it)" : ""));
   // The error stack goes into our exceptions; HDF5 need not also print it.
   check(H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr), path, "/", "H5Eset_auto2");
   Handle fapl(check(H5Pcreate(H5P_FILE_ACCESS), path, "/", "H5Pcreate"), H5Pclose);
   check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18), path, "/",
         "H5Pset_libver_bounds");
-  const hid_t f =
-      check(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), path, "/", "H5Fcreate");
-  return File(Handle(f, H5Fclose), path, "/");
+  const std::string temporary = temporary_name(path);
+  // H5F_ACC_EXCL: a stale temporary file of this pid is an error, not truncated silently.
+  ::unlink(temporary.c_str());
+  const hid_t f = check(H5Fcreate(temporary.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get()), path,
+                        "/", "H5Fcreate");
+  File file(Handle(f, H5Fclose), path, "/");
+  file.temporary_path_ = temporary;
+  file.existing_ = existing;
+  return file;
+}
+
+File::File(File&& other) noexcept
+    : Group(std::move(other)),
+      temporary_path_(std::move(other.temporary_path_)),
+      existing_(other.existing_),
+      published_(other.published_) {
+  other.temporary_path_.clear();
+}
+
+File& File::operator=(File&& other) noexcept {
+  if (this != &other) {
+    discard_temporary();
+    Group::operator=(std::move(other));
+    temporary_path_ = std::move(other.temporary_path_);
+    existing_ = other.existing_;
+    published_ = other.published_;
+    other.temporary_path_.clear();
+  }
+  return *this;
+}
+
+File::~File() { discard_temporary(); }
+
+void File::discard_temporary() noexcept {
+  if (temporary_path_.empty()) return;
+  ::unlink(temporary_path_.c_str());  // best effort: nothing to report from a destructor
+  temporary_path_.clear();
+}
+
+void File::publish() {
+  if (published_ || temporary_path_.empty()) return;
+  flush();
+  int rc = 0;
+  if (existing_ == Existing::refuse) {
+    // Atomic "create if absent": fails with EEXIST if another process made the target meanwhile.
+    rc = ::renameat2(AT_FDCWD, temporary_path_.c_str(), AT_FDCWD, file_.c_str(), RENAME_NOREPLACE);
+    if (rc != 0 && errno == EINVAL) {  // a file system without RENAME_NOREPLACE
+      rc = ::link(temporary_path_.c_str(), file_.c_str());
+      if (rc == 0) ::unlink(temporary_path_.c_str());
+    }
+  } else {
+    const std::string conflict = output_conflict(file_, existing_);
+    if (!conflict.empty()) {
+      discard_temporary();
+      throw std::runtime_error(file_ + ": " + conflict + " (not replaced)");
+    }
+    rc = ::rename(temporary_path_.c_str(), file_.c_str());
+  }
+  if (rc != 0) {
+    const int e = errno;
+    discard_temporary();
+    throw std::runtime_error(file_ + ": cannot create: " + errno_text(e) +
+                             (e == EEXIST ? " (another process created it meanwhile; not replaced)"
+                                          : ""));
+  }
+  temporary_path_.clear();
+  published_ = true;
+}
+
+void File::close() {
+  Object::close();
+  discard_temporary();
 }
 
 void File::flush() { check(H5Fflush(id(), H5F_SCOPE_GLOBAL), file_, path_, "H5Fflush"); }

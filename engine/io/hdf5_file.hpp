@@ -175,16 +175,49 @@ class Group : public Object {
   void write_doubles(const std::string& name, const double* data, int rank, const hsize_t* dims);
 };
 
+// What File::create does about a file already at the target path.
+enum class Existing {
+  refuse,   // the output must not exist (checked again, atomically, when the file is published)
+  replace,  // replace it (--force, or a sweep file being rewritten), unless a writer has it open
+};
+
+// The problem with replacing or creating `path` now, or "" if none: "exists" (for refuse) or "is
+// open for writing by another process" (HDF5's lock on it is held; probed with a shared flock).
+std::string output_conflict(const std::string& path, Existing existing);
+
 // A file, seen as its root group "/". Attributes set on it belong to the root group.
+//
+// Outputs are never destroyed by accident: create() writes a new file under a temporary name in
+// the target's directory (".<name>.<pid>.tmp") and publish() renames it to the target (atomic on
+// POSIX file systems): until then the target, if any, is untouched, and a second writer of the
+// same target can neither truncate nor replace a file that is being written. A File destroyed or
+// closed unpublished removes its temporary file (a process killed by SIGKILL leaves it behind).
 class File : public Group {
  public:
-  // Creates (truncating any existing file) for writing.
-  static File create(const std::string& path);
+  // Creates the temporary file for writing; throws std::runtime_error naming `path` if
+  // output_conflict(path, existing) reports one or HDF5 fails.
+  static File create(const std::string& path, Existing existing);
+  // Flushes and renames the temporary file to the target path (once; later calls do nothing).
+  // Throws std::runtime_error with the errno text if the target appeared meanwhile (refuse), is
+  // now open by a writer (replace) or the rename fails; the temporary file is then removed.
+  void publish();
+  bool published() const { return published_; }
+  File(File&& other) noexcept;
+  File& operator=(File&& other) noexcept;
+  ~File();
   // Writes every buffered object and raw data to the file (H5Fflush, global scope): a process
   // killed afterwards leaves a readable file with everything written so far.
   void flush();
+  // Closes (checked); an unpublished file's temporary file is removed.
+  void close();
 
   using Group::Group;
+
+ private:
+  void discard_temporary() noexcept;
+  std::string temporary_path_;  // empty once published, or for a file not made by create()
+  Existing existing_ = Existing::refuse;
+  bool published_ = false;
 };
 
 }  // namespace ptsim::io::hdf5

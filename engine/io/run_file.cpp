@@ -86,12 +86,12 @@ std::vector<hdf5::Column> summary_columns(std::size_t n) {
 }
 
 hdf5::File create_file(const std::string& path, const RunFileMetadata& meta,
-                       const design::PrescribedTimeDesign& d) {
+                       const design::PrescribedTimeDesign& d, hdf5::Existing existing) {
   const Eigen::Index n = d.A.rows();
   if (n < 1) throw math::InputError("run file " + path + ": design.A is empty");
   math::require_shape(d.A, n, n, "run file " + path + ": design.A");
   math::require_shape(d.B, n, -1, "run file " + path + ": design.B");
-  hdf5::File f = hdf5::File::create(path);
+  hdf5::File f = hdf5::File::create(path, existing);
   f.set_attribute("format", "ptsim run file");
   f.set_attribute("format_version", kRunFileFormatVersion);
   write_scenario_group(f, meta);
@@ -115,15 +115,16 @@ void require_size(const math::Vector& v, Eigen::Index size, const std::string& n
 }  // namespace
 
 struct RunFileWriter::Impl {
-  Impl(const std::string& p, const RunFileMetadata& meta, const design::PrescribedTimeDesign& d)
+  Impl(const std::string& p, const RunFileMetadata& meta, const design::PrescribedTimeDesign& d,
+       hdf5::Existing existing)
       : path(p),
         n(d.A.rows()),
         m(d.B.cols()),
-        file(create_file(p, meta, d)),
+        file(create_file(p, meta, d, existing)),
         runs(file.create_group("runs")),
         summary(file.create_table("summary", summary_columns(static_cast<std::size_t>(n)))) {
     summary.set_attribute("status_codes", status_codes_text());
-    file.flush();
+    file.publish();  // flushes: from here on `path` is a valid run file
   }
 
   std::string path;
@@ -136,8 +137,8 @@ struct RunFileWriter::Impl {
 };
 
 RunFileWriter::RunFileWriter(const std::string& path, const RunFileMetadata& metadata,
-                             const design::PrescribedTimeDesign& design)
-    : impl_(std::make_unique<Impl>(path, metadata, design)) {}
+                             const design::PrescribedTimeDesign& design, hdf5::Existing existing)
+    : impl_(std::make_unique<Impl>(path, metadata, design, existing)) {}
 
 RunFileWriter::~RunFileWriter() {
   try {

@@ -63,6 +63,7 @@
 #include <string>
 
 #include "design/prescribed_time_design.hpp"
+#include "io/hdf5_file.hpp"
 #include "simulation/run_result.hpp"
 
 namespace ptsim::io {
@@ -84,10 +85,14 @@ int run_status_code(simulation::RunStatus status);
 
 class RunFileWriter {
  public:
-  // Creates (or truncates) `path`, writes /scenario and /design, creates /runs and /summary, and
-  // flushes. n = design.A.rows(), m = design.B.cols() fix the shapes of every run.
+  // Writes /scenario and /design, creates /runs and /summary under a temporary name and then
+  // publishes the file at `path` (hdf5::File::create / publish: an existing file is replaced, with
+  // Existing::replace, only by a complete header and never while another writer has it open; with
+  // Existing::refuse an existing `path` is an error). n = design.A.rows(), m = design.B.cols() fix
+  // the shapes of every run.
   RunFileWriter(const std::string& path, const RunFileMetadata& metadata,
-                const design::PrescribedTimeDesign& design);
+                const design::PrescribedTimeDesign& design,
+                hdf5::Existing existing = hdf5::Existing::replace);
   ~RunFileWriter();  // closes; never throws (errors are swallowed: call close() to see them)
   RunFileWriter(RunFileWriter&&) noexcept;
   RunFileWriter& operator=(RunFileWriter&&) noexcept;

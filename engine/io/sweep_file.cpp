@@ -327,6 +327,13 @@ struct SweepFile::Impl {
   }
 };
 
+std::size_t sweep_row_bytes(std::size_t n, std::size_t E) {
+  RowLayout L;
+  L.n = n;
+  L.E = E;
+  return L.size();
+}
+
 SweepFile::SweepFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SweepFile::~SweepFile() {
   try {
@@ -337,7 +344,8 @@ SweepFile::~SweepFile() {
 SweepFile::SweepFile(SweepFile&&) noexcept = default;
 SweepFile& SweepFile::operator=(SweepFile&&) noexcept = default;
 
-SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& header) {
+SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& header,
+                            hdf5::Existing existing) {
   if (header.designs.empty()) throw math::InputError("sweep file " + path + ": no design");
   const auto& d0 = header.designs.front();
   auto impl = std::make_unique<Impl>();
@@ -346,7 +354,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   impl->layout.n = static_cast<std::size_t>(d0.A.rows());
   impl->layout.E = header.epsilons.size();
   if (impl->layout.n < 1) throw math::InputError("sweep file " + path + ": design.A is empty");
-  impl->file = hdf5::File::create(path);
+  impl->file = hdf5::File::create(path, existing);
   hdf5::File& f = impl->file;
   f.set_attribute("format", "ptsim sweep file");
   f.set_attribute("format_version", kSweepFileFormatVersion);
@@ -408,7 +416,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   impl->scenario = open_group(f, "scenario");
   impl->cells = open_group(f, "cells");
   impl->make_types();
-  f.flush();
+  f.publish();  // flushes: from here on `path` is a valid (empty) sweep file
   return SweepFile(std::move(impl));
 }
 
@@ -529,13 +537,16 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
       messages.insert(messages.end(), m, m + MessageLayout::kSize);
     }
   }
-  // Messages first, then the rows, then both counts and one flush: a process killed anywhere in
-  // between leaves counts that name only complete chunks (open() trims what lies beyond them).
+  // Messages first, then the rows, a flush, and only then both counts and a second flush: a
+  // process killed anywhere in between, or a write that fails (a full disk: the first flush
+  // throws with the errno text), leaves counts that name only chunks that are on disk (open()
+  // trims what lies beyond them, so --resume continues once there is space again).
   const std::uint64_t message_count = messages.size() / MessageLayout::kSize;
   if (message_count > 0)
     s.append(s.messages.get(), "/messages", s.message_rows, message_count,
              s.message_memory_type.get(), messages.data());
   s.append(s.runs.get(), "/runs", s.rows, rows.size(), s.memory_type.get(), buffer.data());
+  s.file.flush();
   s.rows += rows.size();
   s.message_rows += message_count;
   if (s.messages_loaded)

@@ -141,10 +141,15 @@ struct SweepFileHeader {
   SweepGroupData cells;                               // /cells
 };
 
+// Bytes of one /runs row for state size n and E epsilons (the packed layout above).
+std::size_t sweep_row_bytes(std::size_t n, std::size_t E);
+
 class SweepFile {
  public:
-  // Creates (or truncates) `path` with /scenario, /designs, /cells and an empty /runs; flushes.
-  static SweepFile create(const std::string& path, const SweepFileHeader& header);
+  // Creates `path` with /scenario, /designs, /cells and an empty /runs, written under a temporary
+  // name and published when complete (as RunFileWriter: see hdf5::File::create).
+  static SweepFile create(const std::string& path, const SweepFileHeader& header,
+                          hdf5::Existing existing = hdf5::Existing::replace);
   // Opens an existing sweep file; throws math::InputError if it is not one. writable: for
   // --resume (rows beyond rows_written are dropped).
   static SweepFile open(const std::string& path, bool writable);

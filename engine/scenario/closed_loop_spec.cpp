@@ -1,12 +1,43 @@
 #include "scenario/closed_loop_spec.hpp"
 
 #include <sstream>
+#include <stdexcept>
 
 namespace ptsim::scenario {
+
+namespace {
+
+std::string format_number(double x) {
+  std::ostringstream o;
+  o.precision(6);
+  o << x;
+  return o.str();
+}
+
+}  // namespace
+
+std::string prescribed_time_problem(double T) {
+  if (T >= kMinPrescribedTime && T <= kMaxPrescribedTime) return "";
+  return "expected a prescribed time in [" + format_number(kMinPrescribedTime) + ", " +
+         format_number(kMaxPrescribedTime) + "] (the supported range of T), got " +
+         format_number(T);
+}
+
+std::string initial_norm_problem(double norm) {
+  if (norm >= kMinInitialNorm && norm <= kMaxInitialNorm) return "";
+  return "expected ||x0|| in [" + format_number(kMinInitialNorm) + ", " +
+         format_number(kMaxInitialNorm) + "] (the supported range of initial states), got " +
+         format_number(norm);
+}
 
 simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   simulation::ClosedLoopSpec spec;
   const std::string where = s.source_path.empty() ? std::string("scenario") : s.source_path;
+  if (const std::string p = prescribed_time_problem(s.T); !p.empty())
+    throw math::InputError(where + ": T: " + p);
+  for (std::size_t i = 0; i < s.initial_states.size(); ++i)
+    if (const std::string p = initial_norm_problem(s.initial_states[i].norm()); !p.empty())
+      throw math::InputError(where + ": initial_states[" + std::to_string(i) + "]: " + p);
   try {
     spec.design = s.gains ? design::complete_design(s.A, s.B, s.T, s.gains->K0, s.gains->Gd,
                                                     s.gains->X, s.gains->K)
@@ -19,7 +50,10 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
     msg << where << ": design: the " << (s.gains ? "given gains fail" : "computed design fails")
         << " the certificate of Theorem 1:";
     for (const auto& f : spec.design.certificate.failures()) msg << " " << f << ";";
-    throw math::InputError(msg.str());
+    // Gains from the file are bad input; a design computed from an admissible (A, B, T) that
+    // fails its certificate is a failure of the computation (exit 1, as `ptsim design`).
+    if (s.gains) throw math::InputError(msg.str());
+    throw std::runtime_error(msg.str());
   }
   spec.controller = s.controller;
   spec.disturbance = s.disturbance;

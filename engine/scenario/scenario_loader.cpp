@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include "scenario/closed_loop_spec.hpp"
+
 namespace ptsim::scenario {
 namespace {
 
@@ -267,6 +269,20 @@ double positive(const Context& ctx, const Value& v) {
   return x;
 }
 
+// A prescribed time: > 0 and in the supported range (closed_loop_spec.hpp).
+double prescribed_time(const Context& ctx, const Value& v) {
+  const double T = positive(ctx, v);
+  if (const std::string p = prescribed_time_problem(T); !p.empty()) ctx.fail(v, p);
+  return T;
+}
+
+// A bound on ||x0||: > 0 and in the supported range of initial states (closed_loop_spec.hpp).
+double initial_norm(const Context& ctx, const Value& v) {
+  const double x = positive(ctx, v);
+  if (const std::string p = initial_norm_problem(x); !p.empty()) ctx.fail(v, p);
+  return x;
+}
+
 double in_open_unit_interval(const Context& ctx, const Value& v) {
   const double x = number(ctx, v);
   if (!(x > 0 && x < 1)) ctx.fail(v, "expected a value in (0, 1), got " + v.node.Scalar());
@@ -499,6 +515,7 @@ std::vector<Vector> read_initial_states(const Context& ctx, const Value& v, Inde
     if (x0.isZero(0))
       ctx.fail(s, "expected a nonzero state: the feedback is defined for x0 != 0 (x0 = 0 gives the "
                   "trivial zero solution)");
+    if (const std::string p = initial_norm_problem(x0.norm()); !p.empty()) ctx.fail(s, p);
     out.push_back(std::move(x0));
   }
   return out;
@@ -811,14 +828,14 @@ sweep::InitialStateDistribution read_sweep_initial_state(const Context& ctx, con
     if (log_uniform) {
       const Value lo = mag.required("min", "kind log_uniform needs the bounds min and max of ||x0||");
       const Value hi = mag.required("max", "kind log_uniform needs the bounds min and max of ||x0||");
-      d.magnitude_min = positive(ctx, lo);
-      d.magnitude_max = positive(ctx, hi);
+      d.magnitude_min = initial_norm(ctx, lo);
+      d.magnitude_max = initial_norm(ctx, hi);
       if (!(d.magnitude_max >= d.magnitude_min))
         ctx.fail(hi, "expected max >= min = " + format_number(d.magnitude_min) + ", got " +
                          hi.node.Scalar());
     } else {
       const Value xv = mag.required("value", "kind fixed needs the value of ||x0||");
-      d.magnitude_min = d.magnitude_max = positive(ctx, xv);
+      d.magnitude_min = d.magnitude_max = initial_norm(ctx, xv);
     }
   }
   return d;
@@ -866,7 +883,7 @@ sweep::SweepSpec read_sweep(const Context& ctx, const Value& v, const Scenario& 
       g.controller = axis<sweep::ControllerChoice>(
           ctx, *x, [&](const Value& e) { return read_controller_choice(ctx, e, n, m); });
     if (auto x = grid.find("T"))
-      g.T = axis<double>(ctx, *x, [&](const Value& e) { return positive(ctx, e); });
+      g.T = axis<double>(ctx, *x, [&](const Value& e) { return prescribed_time(ctx, e); });
     using S = simulation::SamplingScheme;
     const auto scheme_v = grid.find("sampling_scheme");
     if (scheme_v)
@@ -962,7 +979,7 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
   }
   const Index m = s.B.cols();
 
-  if (auto v = top.find("T")) s.T = positive(ctx, *v);
+  if (auto v = top.find("T")) s.T = prescribed_time(ctx, *v);
   if (auto v = top.find("horizon")) s.horizon = positive(ctx, *v);
   if (auto v = top.find("design")) s.gains = read_gains(ctx, *v, n, m);
   if (auto v = top.find("controller")) s.controller = read_controller(ctx, *v, n, m);
@@ -1016,9 +1033,15 @@ struct DocumentCounter final : YAML::EventHandler {
 };
 constexpr std::size_t kMaxDocuments = 16;
 
+std::string too_large_message() {
+  return "expected a scenario file of at most " + std::to_string(kMaxScenarioBytes >> 20) +
+         " MiB, got more (a scenario is a few kB of YAML)";
+}
+
 }  // namespace
 
 Scenario load_scenario_text(const std::string& text, const std::string& path_for_messages) {
+  if (text.size() > kMaxScenarioBytes) throw ScenarioError(path_for_messages, too_large_message());
   const Context ctx(path_for_messages);
   std::string default_name = std::filesystem::path(path_for_messages).stem().string();
   if (default_name.empty()) default_name = "scenario";
@@ -1032,6 +1055,11 @@ Scenario load_scenario_text(const std::string& text, const std::string& path_for
     while (counter.starts.size() < kMaxDocuments && parser.HandleNextDocument(counter)) {
     }
     if (!counter.starts.empty()) document = YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {
+    ctx.fail(e.mark, "(syntax)",
+             "nesting too deep: more than " + std::to_string(e.depth() - 1) +
+                 " levels of nested lists or mappings (the YAML parser's limit; a scenario "
+                 "needs at most 5)");
   } catch (const YAML::Exception& e) {
     ctx.fail(e.mark, "(syntax)", "YAML syntax error: " + e.msg);
   }
@@ -1058,13 +1086,19 @@ Scenario load_scenario_text(const std::string& text, const std::string& path_for
 
 Scenario load_scenario_file(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ScenarioError(path, "cannot open (a directory)");
+  const auto status = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(status)) throw ScenarioError(path, "cannot open (a directory)");
+  if (std::filesystem::is_character_file(status) || std::filesystem::is_block_file(status))
+    throw ScenarioError(path, "cannot open (a device, not a file: a scenario is a YAML file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(path, "cannot open");
-  std::ostringstream text;
-  text << in.rdbuf();
+  // At most kMaxScenarioBytes + 1 bytes are read, so that a pipe that never ends is refused too.
+  std::string text(kMaxScenarioBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw ScenarioError(path, "cannot open (read error)");
-  return load_scenario_text(text.str(), path);
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxScenarioBytes) throw ScenarioError(path, too_large_message());
+  return load_scenario_text(text, path);
 }
 
 }  // namespace ptsim::scenario

@@ -21,7 +21,8 @@
 //  * Absurd sizes are rejected: horizon / output.sample_period <= 1e7 samples,
 //    horizon / period <= 1e7 held values for random signals, matrices of at most 200 x 200.
 //  * One YAML document per file; control characters in keys or values are shown as \xNN in
-//    messages.
+//    messages. At most kMaxScenarioBytes (16 MiB) of text; a regular file or a pipe, not a device;
+//    lists and mappings nested at most 1999 deep (yaml-cpp's limit), "nesting too deep" beyond.
 //
 // Errors: ScenarioError, what() = "<file>:<line>:<column>: <key.path>: <message>", line and column
 // 1-based (from yaml-cpp's marks). The key path joins mapping keys with '.' and list indices as
@@ -42,6 +43,10 @@ inline constexpr double kMaxMagnitude = 1e150;
 // The largest number of output samples (horizon / sample_period) and of held values of a random
 // signal (horizon / period) a scenario may ask for.
 inline constexpr double kMaxSampleCount = 1e7;
+// The largest scenario file (and scenario text) accepted: far above any real scenario (a
+// 200 x 200 matrix in full precision is about 1 MB), small enough that reading it is instant.
+// Longer files, and devices such as /dev/zero, are refused before parsing.
+inline constexpr std::size_t kMaxScenarioBytes = std::size_t{16} << 20;
 // The largest number of rows and of columns of a matrix in a scenario (the design's semidefinite
 // program is far beyond practical long before: its cost grows like n^6).
 inline constexpr long kMaxMatrixDimension = 200;

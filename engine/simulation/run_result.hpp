@@ -49,8 +49,12 @@ struct RunResult {
   // r > epsilons[j] at the horizon. r(t) = ||x(t)/||x0|| ||_d.
   std::vector<double> epsilons, epsilon_settling_times;
 
-  double final_residual = 0;   // sup ||x(t)||_2 over [horizon - final_window, horizon]
-  double max_abs_u = 0;        // max over t and components of |u_i(t)|, at steps and samples
+  // sup ||x(t)||_2 over [horizon - final_window, horizon]; NaN for a failed run (see
+  // clear_unreached_statistics). The simulators accumulate it from 0 with std::max.
+  double final_residual = 0;
+  // max over t and components of |u_i(t)|, at steps and samples; for a failed run, over the part
+  // of [0, horizon] it computed (a lower bound, and often the sign of the blow-up that failed it).
+  double max_abs_u = 0;
   long steps = 0, rhs_evaluations = 0, events = 0, reinitializations = 0;
 
   // Dense samples at the requested times (columns), in the plant's own coordinates.
@@ -63,5 +67,23 @@ struct RunResult {
   // loop, eq. predictor): its samples, n x K; empty when tau = 0.
   Matrix y;
 };
+
+// Whether the run reached the horizon (settled or not_settled): only then are the statistics
+// defined over [0, horizon] -- settling time, epsilon-settling times, final residual -- computed.
+inline bool reached_horizon(RunStatus s) {
+  return s == RunStatus::settled || s == RunStatus::not_settled;
+}
+
+// A failed run (solver_failure, event_limit) stopped before the horizon: sets the statistics it
+// did not reach to NaN, so that no number of a failed run reads as a result (a final residual of
+// 0 looks perfect). Called where results leave the engine: the run and replay commands and the
+// sweep's row conversion.
+inline void clear_unreached_statistics(RunResult& r) {
+  if (reached_horizon(r.status)) return;
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  r.settling_time = r.settling_time_error_bound = kNaN;
+  r.final_residual = kNaN;
+  for (double& t : r.epsilon_settling_times) t = kNaN;
+}
 
 }  // namespace ptsim::simulation

@@ -77,6 +77,7 @@ io::SweepRow simulate_row(const Grid& grid, simulation::RunSimulator& simulator,
   row.cell = grid.cell_of_run(index);
   row.x0 = grid.initial_state(index);
   simulation::RunResult r = simulator.run(row.x0, row.seed);
+  simulation::clear_unreached_statistics(r);  // a failed run: NaN, not 0, for what it did not reach
   row.settling_time = r.settling_time;
   row.settling_time_error_bound = r.settling_time_error_bound;
   row.epsilon_settling_times = std::move(r.epsilon_settling_times);

@@ -12,3 +12,10 @@ if(PTSIM_WITH_MPI)
   target_compile_definitions(sweep_cli_tests PRIVATE PTSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
 add_dependencies(sweep_cli_tests ptsim)
+
+# Outputs never destroyed by accident, failed writes that keep what was finished, corrupt sweep
+# files that never crash a command, bounded input and CLI parse errors (all as processes).
+ptsim_add_test(NAME output_safety_tests SOURCES output_safety_test.cpp corrupt_sweep_file_test.cpp
+               LIBS ptsim_hdf5)
+target_compile_definitions(output_safety_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
+add_dependencies(output_safety_tests ptsim)
