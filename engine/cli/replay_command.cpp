@@ -40,7 +40,12 @@ std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
   cmd->add_option("sweep_file", options->sweep_file, "HDF5 sweep file written by ptsim sweep")->required();
   cmd->add_option("--run", options->run, "the run's index (the /runs index column)")
       ->required()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            return text.empty() || text[0] == '-' ? "expected a run index >= 0, got " + text
+                                                  : std::string();
+          },
+          "INDEX"));
   cmd->add_option("-o,--output", options->output,
                   "output HDF5 run file (must not exist, or pass --force; never the sweep file)")
       ->required();

@@ -69,7 +69,11 @@ int run_run_command(const RunCommandOptions& options) {
     std::cerr << "ptsim run: " << e.what() << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "ptsim run: " << options.scenario << ": failed: " << e.what() << "\n";
+    // closed_loop_spec's messages already start with the file's name.
+    const std::string what = e.what();
+    std::cerr << "ptsim run: "
+              << (what.rfind(options.scenario + ":", 0) == 0 ? "" : options.scenario + ": failed: ")
+              << what << "\n";
     return kExitFailure;
   }
   if (g_stop_signal) {

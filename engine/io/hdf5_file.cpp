@@ -14,6 +14,17 @@
 namespace ptsim::io::hdf5 {
 namespace {
 
+// HDF5 closes every id still open from an atexit handler (H5_term_library). After a failed write
+// or on a corrupt file, a file whose H5Fclose failed is left half-closed, and that handler then
+// dies with SIGSEGV in H5F__close_cb (measured: a sweep whose header flush hit the file-size
+// limit; --resume on flipped bytes). Everything a ptsim file promises is flushed when it is
+// written, so nothing is lost by letting the process exit without it: the handler is disabled
+// before the library is first used (H5dont_atexit must precede every other HDF5 call).
+const bool kNoHdf5AtExit = [] {
+  H5dont_atexit();
+  return true;
+}();
+
 // Collects the descriptions of HDF5's error stack, outermost (API) call first.
 herr_t collect_error(unsigned /*n*/, const H5E_error2_t* e, void* client) {
   static_cast<std::vector<std::string>*>(client)->push_back(e->desc ? e->desc : "");

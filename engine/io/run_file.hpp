@@ -48,7 +48,8 @@
 // h5py:  f = h5py.File(path);  f['runs/0/x'][:, 0];  f['summary'][:]['settling_time'];
 //        f['runs/3'].attrs['status'];  f['scenario'].attrs['yaml'].
 //
-// Durability. The constructor writes /scenario, /design, an empty /runs and /summary and flushes;
+// Durability. The constructor writes /scenario, /design, an empty /runs and /summary under a
+// temporary name, flushes and renames the file to its path (hdf5::File::create / publish);
 // every write_run() writes its group and summary row and flushes (H5Fflush), so a process killed
 // at any time leaves a readable file holding every completed run (not an fsync: a power loss may
 // still lose the OS's buffers). While a writer has the file open, HDF5 1.10 file locking makes

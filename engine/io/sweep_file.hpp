@@ -66,8 +66,10 @@
 //        f['cells/statistics/quantiles'][c]; f['cells/controller'][:];
 //        dict(f['messages'][:f['runs'].attrs['messages_written']]) (index -> message).
 //
-// Durability: append_rows() writes a whole chunk, updates rows_written and flushes (H5Fflush),
-// so a process killed between chunks leaves a file holding every completed chunk (as run_file.hpp).
+// Durability: create() writes the header under a temporary name and renames it to `path` when
+// complete (as run_file.hpp). append_rows() writes a whole chunk and flushes, then updates
+// rows_written and flushes again, so a process killed between chunks, or a write that fails (a
+// full disk), leaves rows_written counting only chunks that are on disk.
 // Errors: HDF5 failures throw std::runtime_error (hdf5_file.hpp); a file that is not a sweep file
 // or whose shapes disagree throws math::InputError. Not thread-safe: one thread uses a SweepFile.
 

@@ -14,6 +14,10 @@ std::string format_number(double x) {
   return o.str();
 }
 
+// max |A_ij| * T above which a failing design is blamed on the plant's time scale: the paper's
+// examples have 1; a plant with an eigenvalue 7000 / T already defeats the SDP (measured).
+constexpr double kLargeTimeScaleRatio = 1e3;
+
 }  // namespace
 
 std::string prescribed_time_problem(double T) {
@@ -38,18 +42,30 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   for (std::size_t i = 0; i < s.initial_states.size(); ++i)
     if (const std::string p = initial_norm_problem(s.initial_states[i].norm()); !p.empty())
       throw math::InputError(where + ": initial_states[" + std::to_string(i) + "]: " + p);
+  // A design that fails on a plant whose A acts far faster than T: say so, since the design's
+  // own message (a rank found under a tolerance, an SDP without solution) names a symptom.
+  const double time_scale_ratio = s.A.size() > 0 ? s.A.cwiseAbs().maxCoeff() * s.T : 0.0;
+  const std::string cause =
+      time_scale_ratio > kLargeTimeScaleRatio
+          ? " (the likely cause: max |A_ij| * T = " + format_number(time_scale_ratio) +
+                ", A acts on time scales far shorter than T, beyond the precision of the "
+                "design's rank test and SDP; rescale the plant or choose a shorter T)"
+          : "";
   try {
     spec.design = s.gains ? design::complete_design(s.A, s.B, s.T, s.gains->K0, s.gains->Gd,
                                                     s.gains->X, s.gains->K)
                           : design::design_prescribed_time(s.A, s.B, s.T);
   } catch (const math::InputError& e) {
-    throw math::InputError(where + ": design: " + e.what());
+    throw math::InputError(where + ": design: " + e.what() + cause);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(where + ": design: " + e.what() + cause);
   }
   if (!spec.design.certificate.valid()) {
     std::ostringstream msg;
     msg << where << ": design: the " << (s.gains ? "given gains fail" : "computed design fails")
         << " the certificate of Theorem 1:";
     for (const auto& f : spec.design.certificate.failures()) msg << " " << f << ";";
+    msg << cause;
     // Gains from the file are bad input; a design computed from an admissible (A, B, T) that
     // fails its certificate is a failure of the computation (exit 1, as `ptsim design`).
     if (s.gains) throw math::InputError(msg.str());

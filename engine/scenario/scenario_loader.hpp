@@ -22,7 +22,7 @@
 //    horizon / period <= 1e7 held values for random signals, matrices of at most 200 x 200.
 //  * One YAML document per file; control characters in keys or values are shown as \xNN in
 //    messages. At most kMaxScenarioBytes (16 MiB) of text; a regular file or a pipe, not a device;
-//    lists and mappings nested at most 1999 deep (yaml-cpp's limit), "nesting too deep" beyond.
+//    lists and mappings nested at most 499 deep (yaml-cpp's depth limit), "nesting too deep" beyond.
 //
 // Errors: ScenarioError, what() = "<file>:<line>:<column>: <key.path>: <message>", line and column
 // 1-based (from yaml-cpp's marks). The key path joins mapping keys with '.' and list indices as

@@ -1,6 +1,7 @@
 // Corrupt sweep files never crash a command: 200 seeded single-byte corruptions (a random byte of
 // the file XORed with a random nonzero value) of a small complete sweep file, each given to
-// `ptsim replay`, `ptsim plot` and `ptsim sweep --resume`. Every process must exit normally
+// `ptsim replay` and `ptsim sweep --resume`, and every 10th to `ptsim plot` (a plot starts Python
+// with matplotlib, about 2 s: 200 of them would take the test past CI's budget). Every process must exit normally
 // with 0, 1 or 2 (a corruption may hit unused bytes, or data that reads as other numbers), and
 // say why on stderr whenever it does not exit 0. A segfault or an abort in HDF5 shows up as a
 // death by signal, the failure this test exists for.
@@ -24,6 +25,7 @@ const std::string kExe = PTSIM_EXE;
 // Corruptions tried: enough to reach the superblock, object headers, B-trees, heaps, attributes
 // and chunks of a 40-row file (about 30 kB) many times over, few enough for CI (a few minutes).
 constexpr int kCorruptions = 200;
+constexpr int kPlotEvery = 10;
 
 TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
   const std::string dir = "/tmp/ptsim_corrupt_" + std::to_string(::getpid());
@@ -50,11 +52,11 @@ TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
     const std::size_t at = rng() % bytes.size();
     bytes[at] = static_cast<char>(bytes[at] ^ static_cast<char>(1 + rng() % 255));
     const std::string where = "corruption " + std::to_string(k) + " (byte " + std::to_string(at) + ")";
-    const std::vector<std::string> commands = {
+    std::vector<std::string> commands = {
         kExe + " replay " + bad + " --run 5 -o " + dir + "/replay.h5 --force -q",
-        kExe + " plot " + bad + " -o " + dir + "/plots",
         kExe + " sweep " + scenario + " -o " + bad + " --resume -q -j 1",
     };
+    if (k % kPlotEvery == 0) commands.push_back(kExe + " plot " + bad + " -o " + dir + "/plots");
     for (const auto& command : commands) {
       std::ofstream(bad, std::ios::binary) << bytes;  // resume may change the file: a fresh copy
       const auto r = run_process(command);
