@@ -486,6 +486,19 @@ void File::publish() {
   published_ = true;
 }
 
+void File::reserve(std::uint64_t bytes) {
+  void* handle = nullptr;
+  check(H5Fget_vfd_handle(id(), H5P_DEFAULT, &handle), file_, path_, "H5Fget_vfd_handle");
+  const int fd = *static_cast<int*>(handle);  // the sec2 driver's handle is its descriptor
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw std::runtime_error(file_ + ": fstat: " + errno_text(errno));
+  const int rc = ::posix_fallocate(fd, 0, st.st_size + static_cast<off_t>(bytes));
+  if (rc != 0)
+    throw std::runtime_error(file_ + ": cannot reserve " + std::to_string(bytes) +
+                             " bytes for the next write: " + errno_text(rc) +
+                             " (the file holds everything written before)");
+}
+
 void File::close() {
   Object::close();
   discard_temporary();

@@ -208,6 +208,12 @@ class File : public Group {
   // Writes every buffered object and raw data to the file (H5Fflush, global scope): a process
   // killed afterwards leaves a readable file with everything written so far.
   void flush();
+  // Reserves `bytes` of disk space past the end of the file (posix_fallocate), so that the HDF5
+  // writes of the next operation land in allocated blocks and cannot fail half-way: on a full
+  // disk (or above the file-size limit) this throws std::runtime_error with the errno text
+  // *before* anything is written, and the file stays consistent. HDF5 returns the unused space
+  // when it next flushes (it truncates the file to its allocated size).
+  void reserve(std::uint64_t bytes);
   // Closes (checked); an unpublished file's temporary file is removed.
   void close();
 

@@ -11,6 +11,9 @@ namespace ptsim::io {
 namespace {
 
 constexpr unsigned kRunsDeflateLevel = 1;  // see SweepFile::create
+// Disk space reserved for the metadata one append or statistics write changes (B-tree nodes of
+// the chunk index, object headers, attributes, heaps: a few kB each).
+constexpr std::uint64_t kMetadataReserve = 64 << 10;
 
 using hdf5::check;
 using hdf5::Handle;
@@ -542,6 +545,16 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
   // throws with the errno text), leaves counts that name only chunks that are on disk (open()
   // trims what lies beyond them, so --resume continues once there is space again).
   const std::uint64_t message_count = messages.size() / MessageLayout::kSize;
+  // Disk space first (hdf5::File::reserve): the rows may straddle two HDF5 chunks of /runs, the
+  // messages go to the global heap, and the B-tree, object header and attribute updates take
+  // far less than kMetadataReserve; a full disk then fails here, before any write.
+  Handle dcpl(check(H5Dget_create_plist(s.runs.get()), s.path, "/runs", "H5Dget_create_plist"),
+              H5Pclose);
+  hsize_t chunk_rows[1] = {0};
+  check(H5Pget_chunk(dcpl.get(), 1, chunk_rows), s.path, "/runs", "H5Pget_chunk");
+  std::uint64_t need = 2 * chunk_rows[0] * L.size() + messages.size() + kMetadataReserve;
+  for (const SweepRow& r : rows) need += r.message.size();
+  s.file.reserve(need);
   if (message_count > 0)
     s.append(s.messages.get(), "/messages", s.message_rows, message_count,
              s.message_memory_type.get(), messages.data());
@@ -627,6 +640,7 @@ void SweepFile::record_resume(const std::string& utc, const std::string& command
   if (H5Aexists(s.scenario.id(), "resume_count") > 0)
     count = read_scalar_attribute<int>(s.scenario.id(), "resume_count", H5T_NATIVE_INT, s.path,
                                        "/scenario");
+  s.file.reserve(kMetadataReserve);
   s.scenario.set_attribute("resume_count", count + 1);
   s.scenario.set_attribute("resumed_utc", utc);
   s.scenario.set_attribute("resume_command_line", command_line);
@@ -640,6 +654,12 @@ std::uint64_t SweepFile::cells_attribute_uint64(const std::string& name) const {
 
 void SweepFile::write_statistics(const SweepGroupData& statistics) {
   Impl& s = *impl_;
+  std::uint64_t need = kMetadataReserve;
+  for (const auto& d : statistics.datasets) {
+    need += 8 * d.rows * d.cols;
+    for (const auto& text : d.strings) need += text.size() + 16;
+  }
+  s.file.reserve(need);
   if (H5Lexists(s.cells.id(), "statistics", H5P_DEFAULT) > 0)
     check(H5Ldelete(s.cells.id(), "statistics", H5P_DEFAULT), s.path, "/cells/statistics", "H5Ldelete");
   hdf5::Group g = s.cells.create_group("statistics");

@@ -90,9 +90,9 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 // -o onto the scenario itself: refused even with --force, and the scenario is unchanged.
 TEST_F(OutputSafety, OutputEqualToTheInputIsRefusedEvenWithForce) {
   const std::string scenario = write("s.yaml", kRunScenario);
-  for (const std::string out : {scenario, dir_ + "/./s.yaml", dir_ + "/../" +
+  for (const std::string& out : {scenario, dir_ + "/./s.yaml", dir_ + "/../" +
                                 std::filesystem::path(dir_).filename().string() + "/s.yaml"}) {
-    for (const std::string force : {"", " --force"}) {
+    for (const char* force : {"", " --force"}) {
       const auto r = run_process(kExe + " run " + scenario + " -o " + out + force);
       EXPECT_EQ(r.exit_code, 2) << out << force << "\n" << r.err;
       EXPECT_THAT(r.err, HasSubstr("the output is the input file")) << out << force;
@@ -129,7 +129,7 @@ TEST_F(OutputSafety, ReplayAndSweepDoNotOverwriteTheSweepFile) {
   const std::string sweep = path("sweep.h5");
   ASSERT_EQ(run_process(kExe + " sweep " + scenario + " -o " + sweep + " -q -j 1").exit_code, 0);
   const std::string before = slurp(sweep);
-  for (const std::string force : {"", " --force"}) {
+  for (const char* force : {"", " --force"}) {
     const auto r = run_process(kExe + " replay " + sweep + " --run 0 -o " + sweep + force);
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_THAT(r.err, HasSubstr("the output is the input file"));
@@ -202,14 +202,10 @@ TEST_F(OutputSafety, FailedWriteKeepsTheFinishedRowsAndResumes) {
   const std::string scenario = write("s.yaml", sweep_scenario(600));
   const std::string clean = path("clean.h5"), out = path("out.h5");
   ASSERT_EQ(run_process(kExe + " sweep " + scenario + " -o " + clean + " -q --chunk-size 16").exit_code, 0);
-  // The header alone: a sweep of one run per cell.
-  const std::string header = path("header.h5");
-  ASSERT_EQ(run_process(kExe + " sweep " + write("h.yaml", sweep_scenario(1)) + " -o " + header +
-                        " -q").exit_code, 0);
-  const auto header_bytes = std::filesystem::file_size(header);
-  const auto clean_bytes = std::filesystem::file_size(clean);
-  // Room for the header and a third of the rows (in 1 KiB blocks of bash's ulimit -f).
-  const auto limit_kib = (header_bytes + (clean_bytes - header_bytes) / 3) / 1024;
+  // The size of the clean file (in 1 KiB blocks of bash's ulimit -f): each chunk reserves disk
+  // space for itself and 64 KiB of metadata before it is written, so the sweep fails some chunks
+  // before its end, after most of its rows.
+  const auto limit_kib = std::filesystem::file_size(clean) / 1024;
   const auto r = run_process("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(limit_kib) +
                              "; exec " + kExe + " sweep " + scenario + " -o " + out +
                              " -q -j 1 --chunk-size 16\"");
@@ -307,7 +303,8 @@ TEST_F(OutputSafety, ChunkSizeIsBoundedBeforeAnyWork) {
 // handlers already installed; the signal arrives there; the set-up completes; exit 1 with a
 // message, nothing written.
 TEST_F(OutputSafety, SigtermDuringSetUpExitsOneWithAMessage) {
-  for (const std::string command : {"run", "sweep"}) {
+  for (const char* name : {"run", "sweep"}) {
+    const std::string command = name;
     const std::string fifo = path(command + ".fifo"), out = path(command + ".h5");
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const std::string err = path(command + ".err");
