@@ -40,7 +40,7 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   if (const std::string p = prescribed_time_problem(s.T); !p.empty())
     throw math::InputError(where + ": T: " + p);
   for (std::size_t i = 0; i < s.initial_states.size(); ++i)
-    if (const std::string p = initial_norm_problem(s.initial_states[i].norm()); !p.empty())
+    if (const std::string p = initial_norm_problem(s.initial_states[i].stableNorm()); !p.empty())
       throw math::InputError(where + ": initial_states[" + std::to_string(i) + "]: " + p);
   // A design that fails on a plant whose A acts far faster than T: say so, since the design's
   // own message (a rank found under a tolerance, an SDP without solution) names a symptom.

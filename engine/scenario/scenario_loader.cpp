@@ -516,7 +516,7 @@ std::vector<Vector> read_initial_states(const Context& ctx, const Value& v, Inde
     if (x0.isZero(0))
       ctx.fail(s, "expected a nonzero state: the feedback is defined for x0 != 0 (x0 = 0 gives the "
                   "trivial zero solution)");
-    if (const std::string p = initial_norm_problem(x0.norm()); !p.empty()) ctx.fail(s, p);
+    if (const std::string p = initial_norm_problem(x0.stableNorm()); !p.empty()) ctx.fail(s, p);
     out.push_back(std::move(x0));
   }
   return out;

@@ -101,7 +101,7 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
   const std::string out = temp_path("replay.h5"), run = temp_path("run13.h5");
   ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + out + " -q").exit_code, 0);
   for (int i : {2, 13}) {  // an exact cell and a noisy one
-    const auto r = run_process(kExe + " replay " + out + " --run " + std::to_string(i) + " -o " + run);
+    const auto r = run_process(kExe + " replay " + out + " --run " + std::to_string(i) + " -o " + run + " --force");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_THAT(r.out, HasSubstr("statistics-only rerun identical to the sweep row (bitwise)"));
     // The trajectory rerun: the same run with dense samples, bitwise the row (the samples leave
@@ -117,7 +117,7 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
     }
     EXPECT_EQ(run_process("h5dump -H -d /runs/" + std::to_string(i) + "/x " + run).exit_code, 0);
   }
-  const auto missing = run_process(kExe + " replay " + out + " --run 16 -o " + run);
+  const auto missing = run_process(kExe + " replay " + out + " --run 16 -o " + run + " --force");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.err, HasSubstr("the sweep has runs 0..15"));
   std::remove(out.c_str());

@@ -86,6 +86,13 @@ const std::vector<BadCase> kBadCases = {
   {"sweep_axis_empty.yaml", 10, 8, "sweep.grid.T", "expected a non-empty list of values (a grid axis; leave the key out to keep the scenario's value), got an empty sequence"},
   {"sweep_noise_axis_without_noise.yaml", 10, 22, "sweep.grid.noise_amplitude", "needs a noise block of kind constant, sinusoid or random (the axis sets its amplitude), got no noise"},
   {"sweep_unknown_key.yaml", 8, 3, "sweep.run_per_cell", "unknown key; allowed keys of sweep: runs_per_cell, seed, initial_state, grid, histogram_bins"},
+  {"T_below_supported_range.yaml", 5, 4, "T", "expected a prescribed time in [1e-06, 1e+06] (the supported range of T), got 1e-77"},
+  {"T_above_supported_range.yaml", 5, 4, "T", "expected a prescribed time in [1e-06, 1e+06] (the supported range of T), got 5e+08"},
+  {"x0_norm_below_supported_range.yaml", 7, 5, "initial_states[1]", "expected ||x0|| in [1e-150, 1e+150] (the supported range of initial states), got 1e-162"},
+  {"x0_norm_above_supported_range.yaml", 6, 5, "initial_states[0]", "expected ||x0|| in [1e-150, 1e+150] (the supported range of initial states), got 1.41421e+150"},
+  {"sweep_T_axis_below_supported_range.yaml", 10, 12, "sweep.grid.T[1]", "expected a prescribed time in [1e-06, 1e+06] (the supported range of T), got 1e-100"},
+  {"sweep_magnitude_below_supported_range.yaml", 12, 12, "sweep.initial_state.magnitude.min", "expected ||x0|| in [1e-150, 1e+150] (the supported range of initial states), got 1e-170"},
+  {"nesting_too_deep.yaml", 4, 1, "(syntax)", "nesting too deep: more than 499 levels of nested lists or mappings"},
 };
 // clang-format on
 
