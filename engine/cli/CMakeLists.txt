@@ -1,6 +1,6 @@
 # ptsim_cli: the `ptsim` command-line program; one file per subcommand.
 add_library(ptsim_cli_commands design_command.cpp plot_command.cpp run_command.cpp sweep_command.cpp
-            replay_command.cpp run_metadata.cpp output_guard.cpp)
+            replay_command.cpp run_metadata.cpp output_guard.cpp fatal_signal.cpp)
 target_link_libraries(ptsim_cli_commands PUBLIC ptsim_io ptsim_hdf5 ptsim_scenario ptsim_simulation
                       ptsim_sweep CLI11::CLI11)
 target_compile_definitions(ptsim_cli_commands PRIVATE PTSIM_VERSION="${PROJECT_VERSION}"

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/exit_codes.hpp"
+#include "cli/fatal_signal.hpp"
 #include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "io/run_file.hpp"
@@ -62,6 +63,7 @@ int run_replay_command(const ReplayCommandOptions& options) {
     std::cerr << who << problem << "\n";
     return kExitBadInput;
   }
+  report_fatal_signals_while_open(options.sweep_file);
   std::unique_ptr<sweep::Grid> grid;
   io::SweepRow stored;
   std::string yaml, path;

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "cli/exit_codes.hpp"
+#include "cli/fatal_signal.hpp"
 #include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "scenario/scenario_loader.hpp"
@@ -143,6 +144,7 @@ int run_sweep_command(const SweepCommandOptions& options) {
     return status;
   }
 
+  if (options.resume) report_fatal_signals_while_open(options.output);
   sweep::SweepJob job;
   job.output = options.output;
   job.resume = options.resume;

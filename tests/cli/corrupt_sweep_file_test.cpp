@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -45,7 +46,7 @@ TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
   const std::string original = slurp(base);
   ASSERT_GT(original.size(), 1000u);
 
-  int nonzero = 0;
+  int nonzero = 0, commands_run = 0;
   for (int k = 0; k < kCorruptions; ++k) {
     std::mt19937_64 rng(static_cast<std::uint64_t>(k));
     std::string bytes = original;
@@ -60,6 +61,7 @@ TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
     for (const auto& command : commands) {
       std::ofstream(bad, std::ios::binary) << bytes;  // resume may change the file: a fresh copy
       const auto r = run_process(command);
+      ++commands_run;
       EXPECT_TRUE(r.exit_code >= 0 && r.exit_code <= 2)
           << where << ": " << command << " exited " << r.exit_code << "\n" << r.err;
       // `ptsim plot` reports a crash of its Python child as exit 1 "killed by signal N".
@@ -70,8 +72,9 @@ TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
       }
     }
   }
-  // Most flips hit data the commands read: a test whose corruptions are all harmless proves
-  // nothing. (Measured: about a third of the 600 commands fail.)
+  // Many flips hit data the commands read: a test whose corruptions are all harmless proves
+  // nothing, so at least a tenth of the corruptions must make some command fail.
+  std::printf("%d of %d commands exited nonzero\n", nonzero, commands_run);
   EXPECT_GT(nonzero, kCorruptions / 10);
   std::filesystem::remove_all(dir);
 }

@@ -331,6 +331,38 @@ TEST_F(OutputSafety, SigtermDuringSetUpExitsOneWithAMessage) {
   }
 }
 
+// Design failures: a computed design that fails its own certificate (a chain of 10 integrators:
+// lambda_min(X) about -1e-13) is a failure of the computation, exit 1 as `ptsim design`; a plant
+// whose A acts far faster than T gets a message naming that cause, whether the design's symptom
+// is an SDP without solution (exit 1) or a rank test lost to the magnitude of A (exit 2).
+TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
+  std::string chain = "plant:\n  A: [";
+  std::string b = "  B: [", x0 = "  - [";
+  for (int i = 0; i < 10; ++i) {
+    chain += std::string(i ? ", " : "") + "[";
+    for (int j = 0; j < 10; ++j) chain += std::string(j ? ", " : "") + (j == i + 1 ? "1" : "0");
+    chain += "]";
+    b += std::string(i ? ", " : "") + (i == 9 ? "[1]" : "[0]");
+    x0 += std::string(i ? ", " : "") + "0.1";
+  }
+  chain += "]\n" + b + "]\ninitial_states:\n" + x0 + "]\n";
+  auto r = run_process(kExe + " run " + write("chain.yaml", chain) + " -o " + path("c.h5"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("chain.yaml: design: the computed design fails the certificate"));
+  r = run_process(kExe + " run " +
+                  write("fast.yaml", "plant:\n  A: [[7000, 1], [-1, 6]]\n  B: [[0], [1]]\n"
+                                     "initial_states:\n  - [1, 0]\n") +
+                  " -o " + path("f.h5"));
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("max |A_ij| * T = 7000, A acts on time scales far shorter than T"));
+  r = run_process(kExe + " run " +
+                  write("huge.yaml", "plant:\n  A: [[1.0e150, 1], [-1, -1.0e150]]\n  B: [[0], [1]]\n"
+                                     "initial_states:\n  - [1, 0]\n") +
+                  " -o " + path("h.h5"));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("max |A_ij| * T = 1e+150, A acts on time scales far shorter than T"));
+}
+
 // Parse errors name the problem.
 TEST_F(OutputSafety, CommandLineErrorsNameTheProblem) {
   auto r = run_process(kExe + " frobnicate x.yaml");
