@@ -48,7 +48,8 @@
 // h5py:  f = h5py.File(path);  f['runs/0/x'][:, 0];  f['summary'][:]['settling_time'];
 //        f['runs/3'].attrs['status'];  f['scenario'].attrs['yaml'].
 //
-// Durability. The constructor writes /scenario, /design, an empty /runs and /summary and flushes;
+// Durability. The constructor writes /scenario, /design, an empty /runs and /summary under a
+// temporary name, flushes and renames the file to its path (hdf5::File::create / publish);
 // every write_run() writes its group and summary row and flushes (H5Fflush), so a process killed
 // at any time leaves a readable file holding every completed run (not an fsync: a power loss may
 // still lose the OS's buffers). While a writer has the file open, HDF5 1.10 file locking makes
@@ -63,6 +64,7 @@
 #include <string>
 
 #include "design/prescribed_time_design.hpp"
+#include "io/hdf5_file.hpp"
 #include "simulation/run_result.hpp"
 
 namespace ptsim::io {
@@ -84,10 +86,14 @@ int run_status_code(simulation::RunStatus status);
 
 class RunFileWriter {
  public:
-  // Creates (or truncates) `path`, writes /scenario and /design, creates /runs and /summary, and
-  // flushes. n = design.A.rows(), m = design.B.cols() fix the shapes of every run.
+  // Writes /scenario and /design, creates /runs and /summary under a temporary name and then
+  // publishes the file at `path` (hdf5::File::create / publish: an existing file is replaced, with
+  // Existing::replace, only by a complete header and never while another writer has it open; with
+  // Existing::refuse an existing `path` is an error). n = design.A.rows(), m = design.B.cols() fix
+  // the shapes of every run.
   RunFileWriter(const std::string& path, const RunFileMetadata& metadata,
-                const design::PrescribedTimeDesign& design);
+                const design::PrescribedTimeDesign& design,
+                hdf5::Existing existing = hdf5::Existing::replace);
   ~RunFileWriter();  // closes; never throws (errors are swallowed: call close() to see them)
   RunFileWriter(RunFileWriter&&) noexcept;
   RunFileWriter& operator=(RunFileWriter&&) noexcept;

@@ -11,6 +11,9 @@ namespace ptsim::io {
 namespace {
 
 constexpr unsigned kRunsDeflateLevel = 1;  // see SweepFile::create
+// Disk space reserved for the metadata one append or statistics write changes (B-tree nodes of
+// the chunk index, object headers, attributes, heaps: a few kB each).
+constexpr std::uint64_t kMetadataReserve = 64 << 10;
 
 using hdf5::check;
 using hdf5::Handle;
@@ -342,6 +345,13 @@ struct SweepFile::Impl {
   }
 };
 
+std::size_t sweep_row_bytes(std::size_t n, std::size_t E) {
+  RowLayout L;
+  L.n = n;
+  L.E = E;
+  return L.size();
+}
+
 SweepFile::SweepFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SweepFile::~SweepFile() {
   try {
@@ -352,7 +362,8 @@ SweepFile::~SweepFile() {
 SweepFile::SweepFile(SweepFile&&) noexcept = default;
 SweepFile& SweepFile::operator=(SweepFile&&) noexcept = default;
 
-SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& header) {
+SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& header,
+                            hdf5::Existing existing) {
   if (header.designs.empty()) throw math::InputError("sweep file " + path + ": no design");
   const auto& d0 = header.designs.front();
   auto impl = std::make_unique<Impl>();
@@ -361,7 +372,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   impl->layout.n = static_cast<std::size_t>(d0.A.rows());
   impl->layout.E = header.epsilons.size();
   if (impl->layout.n < 1) throw math::InputError("sweep file " + path + ": design.A is empty");
-  impl->file = hdf5::File::create(path);
+  impl->file = hdf5::File::create(path, existing);
   hdf5::File& f = impl->file;
   f.set_attribute("format", "ptsim sweep file");
   f.set_attribute("format_version", kSweepFileFormatVersion);
@@ -423,7 +434,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   impl->scenario = open_group(f, "scenario");
   impl->cells = open_group(f, "cells");
   impl->make_types();
-  f.flush();
+  f.publish();  // flushes: from here on `path` is a valid (empty) sweep file
   return SweepFile(std::move(impl));
 }
 
@@ -523,13 +534,26 @@ void SweepFile::append_rows(const std::vector<SweepRow>& rows) {
       messages.insert(messages.end(), m, m + MessageLayout::kSize);
     }
   }
-  // Messages first, then the rows, then both counts and one flush: a process killed anywhere in
-  // between leaves counts that name only complete chunks (open() trims what lies beyond them).
+  // Messages first, then the rows, a flush, and only then both counts and a second flush: a
+  // process killed anywhere in between, or a write that fails (a full disk: the first flush
+  // throws with the errno text), leaves counts that name only chunks that are on disk (open()
+  // trims what lies beyond them, so --resume continues once there is space again).
   const std::uint64_t message_count = messages.size() / MessageLayout::kSize;
+  // Disk space first (hdf5::File::reserve): the rows may straddle two HDF5 chunks of /runs, the
+  // messages go to the global heap, and the B-tree, object header and attribute updates take
+  // far less than kMetadataReserve; a full disk then fails here, before any write.
+  Handle dcpl(check(H5Dget_create_plist(s.runs.get()), s.path, "/runs", "H5Dget_create_plist"),
+              H5Pclose);
+  hsize_t chunk_rows[1] = {0};
+  check(H5Pget_chunk(dcpl.get(), 1, chunk_rows), s.path, "/runs", "H5Pget_chunk");
+  std::uint64_t need = 2 * chunk_rows[0] * L.size() + messages.size() + kMetadataReserve;
+  for (const SweepRow& r : rows) need += r.message.size();
+  s.file.reserve(need);
   if (message_count > 0)
     s.append(s.messages.get(), "/messages", s.message_rows, message_count,
              s.message_memory_type.get(), messages.data());
   s.append(s.runs.get(), "/runs", s.rows, rows.size(), s.memory_type.get(), buffer.data());
+  s.file.flush();
   s.rows += rows.size();
   s.message_rows += message_count;
   if (s.messages_loaded)
@@ -592,6 +616,7 @@ void SweepFile::record_resume(const std::string& utc, const std::string& command
   if (H5Aexists(s.scenario.id(), "resume_count") > 0)
     count = read_scalar_attribute<int>(s.scenario.id(), "resume_count", H5T_NATIVE_INT, s.path,
                                        "/scenario");
+  s.file.reserve(kMetadataReserve);
   s.scenario.set_attribute("resume_count", count + 1);
   s.scenario.set_attribute("resumed_utc", utc);
   s.scenario.set_attribute("resume_command_line", command_line);
@@ -605,6 +630,12 @@ std::uint64_t SweepFile::cells_attribute_uint64(const std::string& name) const {
 
 void SweepFile::write_statistics(const SweepGroupData& statistics) {
   Impl& s = *impl_;
+  std::uint64_t need = kMetadataReserve;
+  for (const auto& d : statistics.datasets) {
+    need += 8 * d.rows * d.cols;
+    for (const auto& text : d.strings) need += text.size() + 16;
+  }
+  s.file.reserve(need);
   if (H5Lexists(s.cells.id(), "statistics", H5P_DEFAULT) > 0)
     check(H5Ldelete(s.cells.id(), "statistics", H5P_DEFAULT), s.path, "/cells/statistics", "H5Ldelete");
   hdf5::Group g = s.cells.create_group("statistics");

@@ -66,8 +66,10 @@
 //        f['cells/statistics/quantiles'][c]; f['cells/controller'][:];
 //        dict(f['messages'][:f['runs'].attrs['messages_written']]) (index -> message).
 //
-// Durability: append_rows() writes a whole chunk, updates rows_written and flushes (H5Fflush),
-// so a process killed between chunks leaves a file holding every completed chunk (as run_file.hpp).
+// Durability: create() writes the header under a temporary name and renames it to `path` when
+// complete (as run_file.hpp). append_rows() writes a whole chunk and flushes, then updates
+// rows_written and flushes again, so a process killed between chunks, or a write that fails (a
+// full disk), leaves rows_written counting only chunks that are on disk.
 // Errors: HDF5 failures throw std::runtime_error (hdf5_file.hpp); a file that is not a sweep file
 // or whose shapes disagree throws math::InputError. Not thread-safe: one thread uses a SweepFile.
 
@@ -161,10 +163,15 @@ struct SweepFileHeader {
   SweepGroupData cells;                               // /cells
 };
 
+// Bytes of one /runs row for state size n and E epsilons (the packed layout above).
+std::size_t sweep_row_bytes(std::size_t n, std::size_t E);
+
 class SweepFile {
  public:
-  // Creates (or truncates) `path` with /scenario, /designs, /cells and an empty /runs; flushes.
-  static SweepFile create(const std::string& path, const SweepFileHeader& header);
+  // Creates `path` with /scenario, /designs, /cells and an empty /runs, written under a temporary
+  // name and published when complete (as RunFileWriter: see hdf5::File::create).
+  static SweepFile create(const std::string& path, const SweepFileHeader& header,
+                          hdf5::Existing existing = hdf5::Existing::replace);
   // Opens an existing sweep file; throws math::InputError if it is not one. writable: for
   // --resume (rows beyond rows_written are dropped).
   static SweepFile open(const std::string& path, bool writable);
