@@ -633,7 +633,8 @@ void SweepFile::write_statistics(const SweepGroupData& statistics) {
   std::uint64_t need = kMetadataReserve;
   for (const auto& d : statistics.datasets) {
     need += 8 * d.rows * d.cols;
-    for (const auto& text : d.strings) need += text.size() + 16;
+    if (const auto* texts = std::get_if<std::vector<std::string>>(&d.values))
+      for (const auto& text : *texts) need += text.size() + 16;
   }
   s.file.reserve(need);
   if (H5Lexists(s.cells.id(), "statistics", H5P_DEFAULT) > 0)

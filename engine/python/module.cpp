@@ -218,10 +218,11 @@ py::dict sweep(const std::string& source, bool is_file, const std::string& name,
   // The KeyboardInterrupt (or other exception) a signal handler raised, re-raised at the end.
   std::unique_ptr<py::error_already_set> interrupt;
   std::unique_ptr<sweep::Progress> progress;
-  job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total) {
+  job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total,
+                     const sweep::WorkEstimate& work) {
     if (!progress)
       progress = std::make_unique<sweep::Progress>(total, before, quiet, progress_interval);
-    progress->update(done);
+    progress->update(done, work);
     if (stop.load()) return;
     py::gil_scoped_acquire acquire;
     if (PyErr_CheckSignals() != 0) {

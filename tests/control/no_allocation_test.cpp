@@ -92,7 +92,7 @@ TEST(NoAllocation, SampledFeedbackControlDoesNotAllocate) {
       for (double magnitude : {0.2, 5.0}) {
         ControllerOptions o;
         o.kind = kind;
-        auto feedback = make_sampled_feedback(scheme, h, o, g, A, B);
+        auto feedback = make_sampled_feedback(scheme, h, o, g, A, B, 0);
         Vector x0(2), x(2), next(2), u(1);
         x0 << magnitude, 0.0;
         double sink = 0.0;
