@@ -12,6 +12,8 @@
 namespace ptsim::simulation {
 namespace {
 
+constexpr int kMaxErrorTestFailures = 30;
+
 // Setup calls must succeed; a failure there is a programming or configuration error.
 void check(int flag, const char* call) {
   if (flag < 0)
@@ -78,6 +80,11 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
   // bounds the internal work of a single call.
   check(CVodeSetMaxNumSteps(impl_->mem, 100000), "CVodeSetMaxNumSteps");
   check(CVodeSetMaxHnilWarns(impl_->mem, -1), "CVodeSetMaxHnilWarns");
+  // A restart that keeps the last step size (reset's initial_step) may meet a transient many
+  // decades faster than the step (a jump of noise through the time-varying baseline's frozen gain
+  // ~1e12): CVODE cuts h by 10 per failure after the third, so 7 failures (its default) give up
+  // after ~4 decades. 30 allow ~27 decades. A run that succeeds with 7 is unchanged by this.
+  check(CVodeSetMaxErrTestFails(impl_->mem, kMaxErrorTestFailures), "CVodeSetMaxErrTestFails");
   if (settings.max_step > 0) check(CVodeSetMaxStep(impl_->mem, settings.max_step), "CVodeSetMaxStep");
   if (settings.bdf) {
     impl_->J = SUNDenseMatrix(n, n, impl_->ctx);

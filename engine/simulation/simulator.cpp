@@ -19,6 +19,9 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
+// A switch-surface root within this fraction of T after a restart is the rounding of the
+// surface's function at the restart point, not a crossing (Simulator::Run::polar_events).
+constexpr double kSwitchRepeatWindow = 1e-9;
 
 void require_positive(double v, const std::string& field) {
   if (!(std::isfinite(v) && v > 0)) {
@@ -264,7 +267,7 @@ class Simulator::Run {
   int origin_events_ = 0;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
-  double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0;
+  double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
   Vector y_, y_dense_, dy_;
   // Physical phase: the state w at t.
   Vector w_, w_dense_;
@@ -447,6 +450,14 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
     const Next next = arrival(t_now);
     if (next != Next::polar) return next;
   }
+  // A switch surface met again right after a restart is the rounding of the surface's function at
+  // the restart point (e.g. u_ct's min{1,.} switch at t = 0, where r = 1 exactly): restarting again
+  // would repeat it at every step of ~1e-16 (Zeno). The law is continuous across its switches,
+  // so such a root is stepped through without a restart.
+  const bool switch_only = events.switch_surface && !events.known_time && !events.arrival &&
+                           !events.handover;
+  if (switch_only && t_now - t_restart_ <= kSwitchRepeatWindow * spec_.design.T)
+    return Next::polar;
   if (events.handover || handover_due(y_.data())) {
     loop_.evaluate(y_.data(), xi_, xi_m_, u_);
     enter_physical(xi_, loop_.time(y_.data()));
@@ -513,6 +524,7 @@ void Simulator::Run::restart_polar(bool keep_step) {
   loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
   normalise(y_);
   integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
+  t_restart_ = loop_.time(y_.data());
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = loop_.time(y_.data());

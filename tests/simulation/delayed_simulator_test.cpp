@@ -237,7 +237,7 @@ TEST(DelayedSimulator, HistoryMemoryIsBoundedAsTheHorizonGrows) {
 // Chebyshev interpolants of each CVODE step) equals the control evaluated directly on CVODE's
 // dense output (the run's u samples). Both come from the same dense output, so the difference is
 // the interpolation error alone: measured 1.3e-14 (2.3e-13 at degree 6, 1.3e-9 at degree 4);
-// tolerance 1e-12, below the integration error (~rtol) so that interpolation never dominates.
+// tolerance: see the bound below (the location of the sample times, not the interpolation, dominates).
 TEST(DelayedSimulator, HistoryReproducesTheFeedbackControlOnTheDenseOutput) {
   struct Recorder final : ControlObserver {
     ControlHistory h{1};
@@ -262,7 +262,10 @@ TEST(DelayedSimulator, HistoryReproducesTheFeedbackControlOnTheDenseOutput) {
     recorder.h.value(res.t[k], ControlHistory::Side::right, u);
     worst = std::max(worst, std::abs(u[0] - res.u(0, k)));
   }
-  EXPECT_LE(worst, 1e-12);
+  // The samples' times are located to 4e-16 t (Newton on the dense output) and u turns at up to
+  // ~|u|/(T - t) ~ 1e4 |u| at the last sample before T (T - t = 1e-4): a time error of 4e-16
+  // moves u by up to ~4e-12 there; measured 1.1e-12 with the structured eigenbasis.
+  EXPECT_LE(worst, 5e-12);
   recorder.h.value(1.2, ControlHistory::Side::right, u);  // at the origin: u_eq = 0 exactly
   EXPECT_EQ(u[0], 0.0);
 }
