@@ -54,9 +54,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // Finding 5 (fuzz/README.md): for some controllable plants, e.g. A = [[7000, 1], [-1, 6]],
     // B = [[0], [1]], the SDP of eq. LMI_Rn fails at every time scale. closed_loop_spec.hpp now
     // documents this solver failure as a std::runtime_error (exit code 1 in the CLI), so exactly
-    // that error is an expected outcome; any other runtime_error is still a finding.
+    // that error is an expected outcome (its message now begins with the file and "design:");
+    // any other runtime_error is still a finding.
     const std::string what = e.what();
-    if (what.rfind(kSdpFailure, 0) != 0) throw;
+    if (what.find(kSdpFailure) == std::string::npos) throw;
   }
   return 0;
 }

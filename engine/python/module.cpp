@@ -38,6 +38,7 @@
 #include "io/run_file.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/seeds.hpp"
 #include "sweep/execute.hpp"
 #include "sweep/progress.hpp"
@@ -86,6 +87,9 @@ py::dict design(const math::Matrix& A, const math::Matrix& B, double T) {
   {
     py::gil_scoped_release release;
     d = design::design_prescribed_time(A, B, T);
+    // As `ptsim design`: the certificate also covers the coordinates the simulator integrates in.
+    std::string rejection;
+    simulation::HomogeneousCoordinates::certify_integrated(d, rejection);
   }
   return design_dict(d);
 }

@@ -40,7 +40,7 @@ def test_export_sweep_runs_and_cells(ptsim_exe, sweep_file, tmp_path):
     assert_csv_equals_frame(csv, runs)
     csv = str(tmp_path / "cells.csv")
     run_cli(ptsim_exe, "export", sweep_file, "--csv", csv, "--table", "cells")
-    back = pd.read_csv(csv)
+    back = pd.read_csv(csv, float_precision="round_trip")
     assert len(back) == 4
     assert np.array_equal(back["settling_time_q50"], cells["settling_time_q50"], equal_nan=True)
     assert back["histogram"].iloc[0].split() == [repr(float(v)) for v in cells["histogram"].iloc[0]]
@@ -53,7 +53,7 @@ def test_export_run_file(ptsim_exe, source_dir, tmp_path):
         csv = str(tmp_path / (table + ".csv"))
         run_cli(ptsim_exe, "export", h5, "--csv", csv, "--table", table)
         frame = reader(h5)
-        back = pd.read_csv(csv)
+        back = pd.read_csv(csv, float_precision="round_trip")
         assert len(back) == 4
         assert np.array_equal(back["settling_time"], frame["settling_time"], equal_nan=True)
         assert list(back["status"]) == list(frame["status"].astype(str))
