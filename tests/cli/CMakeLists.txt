@@ -18,4 +18,7 @@ add_dependencies(sweep_cli_tests ptsim)
 ptsim_add_test(NAME output_safety_tests SOURCES output_safety_test.cpp corrupt_sweep_file_test.cpp
                LIBS ptsim_hdf5)
 target_compile_definitions(output_safety_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
+if(PTSIM_SANITIZE)
+  target_compile_definitions(output_safety_tests PRIVATE PTSIM_CORRUPTIONS=40)
+endif()
 add_dependencies(output_safety_tests ptsim)

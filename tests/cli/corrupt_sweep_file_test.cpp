@@ -24,11 +24,17 @@ namespace {
 
 const std::string kExe = PTSIM_EXE;
 // Corruptions tried: enough to reach the superblock, object headers, B-trees, heaps, attributes
-// and chunks of a 40-row file (about 30 kB) many times over, few enough for CI (a few minutes).
-constexpr int kCorruptions = 200;
+// and chunks of a 40-row file (about 30 kB) many times over, few enough for CI (a minute in
+// Release). The Debug + ASan build of the sanitizer suite runs the first 40 of the same seeded
+// corruptions (PTSIM_CORRUPTIONS): there each command costs ~6x more (327 s for all 200), and its
+// point is memory errors in our readers, which the Release suite's 200 do not look for.
+#ifndef PTSIM_CORRUPTIONS
+#define PTSIM_CORRUPTIONS 200
+#endif
+constexpr int kCorruptions = PTSIM_CORRUPTIONS;
 constexpr int kPlotEvery = 10;
 
-TEST(CorruptSweepFile, NoCommandCrashesOnAnyOf200ByteFlips) {
+TEST(CorruptSweepFile, NoCommandCrashesOnAnySeededByteFlip) {
   const std::string dir = "/tmp/ptsim_corrupt_" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
