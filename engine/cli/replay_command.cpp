@@ -66,12 +66,12 @@ int run_replay_command(const ReplayCommandOptions& options) {
   report_fatal_signals_while_open(options.sweep_file);
   std::unique_ptr<sweep::Grid> grid;
   io::SweepRow stored;
-  std::string yaml, path;
+  io::RunFileMetadata meta;
   try {
     const io::SweepFile file = io::SweepFile::open(options.sweep_file, false);
-    yaml = file.scenario_attribute("yaml");
-    path = file.scenario_attribute("path");
-    const scenario::Scenario sc = scenario::load_scenario_text(yaml, path);
+    const scenario::Scenario sc =
+        scenario::load_scenario_text(file.scenario_attribute("yaml"), file.scenario_attribute("path"));
+    meta = run_metadata(sc, options.command_line);
     if (!sc.sweep) throw math::InputError(options.sweep_file + ": the stored scenario has no sweep block");
     grid = std::make_unique<sweep::Grid>(sc);
     if (I >= grid->total_runs())
@@ -102,7 +102,6 @@ int run_replay_command(const ReplayCommandOptions& options) {
     simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
     simulation::clear_unreached_statistics(r);
 
-    const io::RunFileMetadata meta = run_metadata(yaml, path, options.command_line);
     io::RunFileWriter writer(options.output, meta, spec.design, existing_policy(options.force));
     writer.write_run(I, again.x0, again.seed, r);
     writer.close();

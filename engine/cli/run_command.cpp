@@ -82,7 +82,7 @@ int run_run_command(const RunCommandOptions& options) {
     return kExitFailure;
   }
 
-  const io::RunFileMetadata meta = run_metadata(sc.source_text, options.scenario, options.command_line);
+  const io::RunFileMetadata meta = run_metadata(sc, options.command_line);
 
   std::size_t failed = 0, done = 0;
   try {

@@ -151,7 +151,7 @@ int run_sweep_command(const SweepCommandOptions& options) {
   job.resume = options.resume;
   job.chunk_size = options.chunk_size;
   job.threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
-  job.metadata = run_metadata(sc.source_text, options.scenario, options.command_line);
+  job.metadata = run_metadata(sc, options.command_line);
   job.stop = [] { return g_stop_signal != 0; };
   std::unique_ptr<sweep::Progress> progress;
   job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total,

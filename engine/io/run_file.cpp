@@ -31,6 +31,23 @@ void write_scenario_group(hdf5::Group& root, const RunFileMetadata& meta) {
   g.close();
 }
 
+void write_plant_group(hdf5::Group& root, const plant::PlantLabels& labels, Eigen::Index n,
+                       Eigen::Index m) {
+  hdf5::Group g = root.create_group("plant");
+  auto write = [&](const char* name, const std::vector<std::string>& list, Eigen::Index size) {
+    if (list.empty()) return;  // not given
+    if (static_cast<Eigen::Index>(list.size()) != size)
+      throw math::InputError(std::string("plant labels: ") + name + ": expected " +
+                             std::to_string(size) + " entries, got " + std::to_string(list.size()));
+    g.set_attribute(name, list);
+  };
+  write("state_names", labels.state_names, n);
+  write("state_units", labels.state_units, n);
+  write("input_names", labels.input_names, m);
+  write("input_units", labels.input_units, m);
+  g.close();
+}
+
 void write_design_group(hdf5::Group& root, const std::string& name,
                         const design::PrescribedTimeDesign& d) {
   hdf5::Group g = root.create_group(name);
@@ -95,6 +112,7 @@ hdf5::File create_file(const std::string& path, const RunFileMetadata& meta,
   f.set_attribute("format", "ptsim run file");
   f.set_attribute("format_version", kRunFileFormatVersion);
   write_scenario_group(f, meta);
+  write_plant_group(f, meta.plant_labels, n, d.B.cols());
   write_design_group(f, "design", d);
   return f;
 }

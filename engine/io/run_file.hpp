@@ -8,6 +8,10 @@
 //   /                    root group; attributes: format = "ptsim run file", format_version (int32) = 1
 //   /scenario            group; attributes (strings): yaml (the scenario text), path,
 //                        engine_version, git_revision, created_utc (ISO 8601), command_line
+//   /plant               group; attributes (string arrays), each present only when the scenario
+//                        gives it (plant.state_names, ...: scenarios/README.md): state_names,
+//                        state_units (n strings), input_names, input_units (m strings); a unit
+//                        "" means none. Readers show x_1..x_n, u_1..u_m for absent names.
 //   /design              group; datasets A (n x n), B (n x m), G0 (n x n), Y0 (m x n), Gd (n x n),
 //                        K0 (m x n), A0 (n x n), X (n x n), Y (m x n), K (m x n), KT (m x n),
 //                        PT (n x n): each matrix M of design::PrescribedTimeDesign with M(i, j) at
@@ -65,6 +69,7 @@
 
 #include "design/prescribed_time_design.hpp"
 #include "io/hdf5_file.hpp"
+#include "plant/plant_labels.hpp"
 #include "simulation/run_result.hpp"
 
 namespace ptsim::io {
@@ -78,6 +83,7 @@ struct RunFileMetadata {
   std::string git_revision;
   std::string created_utc;     // ISO 8601, e.g. 2024-05-01T12:00:00Z
   std::string command_line;
+  plant::PlantLabels plant_labels;  // the /plant group (names and units of x and u)
 };
 
 // The code stored in /summary's status column: the position in simulation::RunStatus.
@@ -121,10 +127,13 @@ class RunFileWriter {
 namespace hdf5 {
 class Group;
 }
-// The /scenario group (attributes of `metadata`) and a design group (/design of the run file;
-// the sweep file's /designs/<j>) under `parent`, as documented above. The one writer of both
-// layouts: the run file and the sweep file (sweep_file.hpp) call them.
+// The /scenario group (attributes of `metadata`), the /plant group (metadata.plant_labels; throws
+// math::InputError unless each given list has n or m entries) and a design group (/design of the
+// run file; the sweep file's /designs/<j>) under `parent`, as documented above. The one writer of
+// these layouts: the run file and the sweep file (sweep_file.hpp) call them.
 void write_scenario_group(hdf5::Group& parent, const RunFileMetadata& metadata);
+void write_plant_group(hdf5::Group& parent, const plant::PlantLabels& labels, Eigen::Index n,
+                       Eigen::Index m);
 void write_design_group(hdf5::Group& parent, const std::string& name,
                         const design::PrescribedTimeDesign& design);
 

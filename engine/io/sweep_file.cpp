@@ -377,6 +377,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
   f.set_attribute("format", "ptsim sweep file");
   f.set_attribute("format_version", kSweepFileFormatVersion);
   write_scenario_group(f, header.metadata);
+  write_plant_group(f, header.metadata.plant_labels, d0.A.rows(), d0.B.cols());
   {
     hdf5::Group designs = f.create_group("designs");
     for (std::size_t j = 0; j < header.designs.size(); ++j)

@@ -12,6 +12,7 @@
 //                        engine_version, git_revision, created_utc, command_line; after a
 //                        `--resume`: resume_count (int32), resumed_utc, resume_command_line (the
 //                        last resume's)
+//   /plant               as in the run file: the names and units of x and u the scenario gives
 //   /designs/<j>         one group per distinct prescribed time T of the sweep (j = 0, 1, ... in
 //                        the order of the T axis; a single group 0 without a T axis), each with the
 //                        datasets and attributes of the run file's /design

@@ -161,7 +161,7 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
   std::unique_ptr<io::RunFileWriter> writer;
   if (!output.empty())
     writer = std::make_unique<io::RunFileWriter>(
-        output, cli::run_metadata(sc.source_text, sc.source_path, command_line), spec.design);
+        output, cli::run_metadata(sc, command_line), spec.design);
   py::list runs;
   for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
     if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C between runs
@@ -216,7 +216,7 @@ py::dict sweep(const std::string& source, bool is_file, const std::string& name,
   job.resume = resume;
   job.chunk_size = chunk_size;
   job.threads = threads ? threads : std::max(1u, std::thread::hardware_concurrency());
-  job.metadata = cli::run_metadata(sc.source_text, sc.source_path, command_line);
+  job.metadata = cli::run_metadata(sc, command_line);
   std::atomic<bool> stop{false};
   job.stop = [&stop] { return stop.load(); };
   // The KeyboardInterrupt (or other exception) a signal handler raised, re-raised at the end.

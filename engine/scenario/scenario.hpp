@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "plant/plant_labels.hpp"
 #include "simulation/simulator.hpp"
 #include "sweep/sweep_spec.hpp"  // header-only plain struct: no link dependency on ptsim_sweep
 
@@ -25,6 +26,7 @@ struct Scenario {
   std::string source_text;          // the YAML text, stored in outputs
   std::string name;                 // defaults to the file name without extension
   Matrix A, B;
+  plant::PlantLabels labels;        // plant.state_names, ...: figures and files only
   double T = 1.0;                   // prescribed settling time
   std::optional<GivenGains> gains;  // absent: design computed from (A, B, T)
   control::ControllerOptions controller;

@@ -445,6 +445,30 @@ std::string read_name(const Context& ctx, const Value& v) {
   return name;
 }
 
+// A list of `count` strings naming the state or input components (plant.state_names, ...): one
+// line of text each (no control characters: they are figure labels). Names are non-empty; a unit
+// may be "" (dimensionless: no unit shown).
+std::vector<std::string> read_labels(const Context& ctx, const Value& v, Index count,
+                                     const std::string& note, bool allow_empty) {
+  const std::string expected = "expected a list of " + std::to_string(count) + " strings (" + note + ")";
+  if (!v.node.IsSequence()) ctx.fail(v, expected + ", got " + describe(v.node));
+  const auto list = elements(v);
+  if (static_cast<Index>(list.size()) != count)
+    ctx.fail(v, expected + ", got " + entries_text(list.size()));
+  std::vector<std::string> out;
+  for (const auto& e : list) {
+    if (!e.node.IsScalar() || (!allow_empty && e.node.Scalar().empty()))
+      ctx.fail(e, std::string("expected a ") + (allow_empty ? "" : "non-empty ") + "string, got " +
+                      describe(e.node));
+    const std::string& label = e.node.Scalar();
+    for (unsigned char c : label)
+      if (c < 0x20 || c == 0x7f)
+        ctx.fail(e, "expected one line of text (a figure label), got a control character");
+    out.push_back(label);
+  }
+  return out;
+}
+
 // The shape note of an m x n gain.
 std::string mn_note(Index n, Index m) {
   return "m x n, m = " + std::to_string(m) + " from plant.B, n = " + std::to_string(n) + " from plant.A";
@@ -992,7 +1016,7 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
 
   const Mapping plant(ctx,
                       top.required("plant", "the plant x' = A x + B u, a mapping with keys A and B"),
-                      {"A", "B"});
+                      {"A", "B", "state_names", "state_units", "input_names", "input_units"});
   const Value av = plant.required("A", "the n x n matrix A of x' = A x + B u");
   s.A = matrix(ctx, av);
   if (s.A.rows() != s.A.cols()) ctx.fail(av, "expected a square matrix (n x n), got " + shape(s.A));
@@ -1007,6 +1031,12 @@ Scenario parse(const Context& ctx, const YAML::Node& root, const std::string& de
     ctx.fail(bv, msg);
   }
   const Index m = s.B.cols();
+  const std::string n_note = "n = " + std::to_string(n) + ", the size of plant.A";
+  const std::string m_note = "m = " + std::to_string(m) + ", the columns of plant.B";
+  if (auto v = plant.find("state_names")) s.labels.state_names = read_labels(ctx, *v, n, n_note, false);
+  if (auto v = plant.find("state_units")) s.labels.state_units = read_labels(ctx, *v, n, n_note, true);
+  if (auto v = plant.find("input_names")) s.labels.input_names = read_labels(ctx, *v, m, m_note, false);
+  if (auto v = plant.find("input_units")) s.labels.input_units = read_labels(ctx, *v, m, m_note, true);
 
   if (auto v = top.find("T")) s.T = prescribed_time(ctx, *v);
   if (auto v = top.find("horizon")) s.horizon = positive(ctx, *v);

@@ -1,0 +1,24 @@
+# The plant library (scenarios/plant_*.yaml), one CTest entry per plant: `ptsim run` and `ptsim
+# sweep` of the shipped file settle at T within the tolerance of plant_library_test.py, or, for
+# the plants whose design fails today (scenarios/README.md, plant library), `ptsim run` exits 1
+# with the documented message.
+set(PTSIM_PYTHON /usr/bin/python3)
+set(PLANTS_SETTLING double_integrator triple_integrator cart_pole spacecraft_attitude dc_motor stiff)
+foreach(plant IN LISTS PLANTS_SETTLING)
+  add_test(NAME scenario_plant_${plant}
+           COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
+                   --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_${plant}.yaml)
+  set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endforeach()
+# The design fails today: the certificate of the n = 10 chain (cond P_T ~ 7e21) and the SDP of the
+# fast-mode plant.
+add_test(NAME scenario_plant_integrator_chain_10
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
+                 --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_integrator_chain_10.yaml
+                 --expect-failure "design: the computed design fails the certificate of Theorem 1")
+add_test(NAME scenario_plant_fast_mode
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
+                 --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_fast_mode.yaml
+                 --expect-failure "the SDP for eq. LMI_Rn failed at every time scale tried")
+set_tests_properties(scenario_plant_integrator_chain_10 scenario_plant_fast_mode
+                     PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
