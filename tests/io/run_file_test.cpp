@@ -326,6 +326,39 @@ TEST_F(RunFile, ScenarioGroupHoldsMetadataAttributes) {
   EXPECT_EQ(f.attr_string("/scenario", "command_line"), m.command_line);
 }
 
+TEST_F(RunFile, PlantGroupHoldsTheGivenLabelsOnly) {
+  // Without labels: an empty /plant group (readers then show x_1.., u_1..).
+  write_standard_file();
+  {
+    Reader f(path_);
+    ASSERT_TRUE(f.exists("/plant"));
+    for (const char* name : {"state_names", "state_units", "input_names", "input_units"})
+      EXPECT_LE(H5Aexists_by_name(f.file.get(), "/plant", name, H5P_DEFAULT), 0) << name;
+  }
+  // Given names and units come back verbatim (UTF-8, spaces, an empty unit: dimensionless).
+  auto meta = fake_metadata();
+  meta.plant_labels.state_names = {"position q", "velocity \xce\xbd"};
+  meta.plant_labels.state_units = {"m", ""};
+  meta.plant_labels.input_names = {"force F"};
+  RunFileWriter(path_, meta, fake_design()).close();
+  Reader f(path_);
+  EXPECT_EQ(f.attr_strings("/plant", "state_names"), meta.plant_labels.state_names);
+  EXPECT_EQ(f.attr_strings("/plant", "state_units"), meta.plant_labels.state_units);
+  EXPECT_EQ(f.attr_strings("/plant", "input_names"), meta.plant_labels.input_names);
+  EXPECT_LE(H5Aexists_by_name(f.file.get(), "/plant", "input_units", H5P_DEFAULT), 0);
+}
+
+TEST_F(RunFile, PlantLabelsOfTheWrongSizeAreRejected) {
+  auto meta = fake_metadata();
+  meta.plant_labels.input_units = {"N", "N m"};  // m = 1
+  try {
+    RunFileWriter(path_, meta, fake_design());
+    FAIL() << "no error";
+  } catch (const ptsim::math::InputError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("input_units: expected 1 entries, got 2"));
+  }
+}
+
 TEST_F(RunFile, DesignGroupHoldsEveryMatrixRowMajorAndTheCertificate) {
   write_standard_file();
   Reader f(path_);

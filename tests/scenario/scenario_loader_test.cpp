@@ -57,6 +57,16 @@ TEST(ShippedScenarios, EveryFileLoadsAndIsNamedAfterItsFile) {
     ASSERT_NO_THROW(s = load_scenario_file(entry.path().string()));
     EXPECT_EQ(s.name, entry.path().stem().string());
     EXPECT_EQ(s.source_path, entry.path().string());
+    if (s.name.rfind("plant_", 0) == 0) {
+      // The plant library: a comment saying what it shows, the engine's own design, a run and a
+      // small sweep in one file.
+      EXPECT_EQ(s.source_text.rfind("# Plant library: ", 0), 0u)
+          << "each plant of the library starts with a comment saying what it shows";
+      EXPECT_FALSE(s.gains.has_value()) << "the plant library uses the engine's design";
+      EXPECT_TRUE(s.sweep.has_value()) << "each plant of the library has a small sweep";
+      EXPECT_GE(s.horizon, s.T + 0.4);
+      continue;
+    }
     EXPECT_EQ(s.source_text.rfind("# Reproduces: Polyakov & Krstic", 0), 0u)
         << "each shipped scenario starts with a comment saying what it reproduces";
     // All reproduce the paper's harmonic oscillator with T = 1, on a horizon that shows the
@@ -351,6 +361,34 @@ TEST(ScenarioLoader, ScenarioErrorIsAnInputError) {
   EXPECT_THROW(load_scenario_text("T: 1\n", "x.yaml"), math::InputError);
 }
 
+// The oscillator with `extra` (indented keys) added to its plant block, on line 4.
+std::string plant_with(const std::string& extra) {
+  return "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n" + extra + "initial_states: [[1, 0]]\n";
+}
+
+TEST(ScenarioLoader, PlantLabelsAreReadWhenGiven) {
+  const Scenario none = load_scenario_text(kOscillator, "x");
+  EXPECT_TRUE(none.labels.state_names.empty() && none.labels.state_units.empty() &&
+              none.labels.input_names.empty() && none.labels.input_units.empty());
+  const Scenario s = load_scenario_text(
+      plant_with("  state_names: [position q, \"velocity v\"]\n  state_units: [m, \"\"]\n"
+                 "  input_names: [force F]\n  input_units: [1]\n"),
+      "x");
+  EXPECT_EQ(s.labels.state_names, (std::vector<std::string>{"position q", "velocity v"}));
+  EXPECT_EQ(s.labels.state_units, (std::vector<std::string>{"m", ""}));  // "": dimensionless
+  EXPECT_EQ(s.labels.input_names, (std::vector<std::string>{"force F"}));
+  EXPECT_EQ(s.labels.input_units, (std::vector<std::string>{"1"}));  // a plain scalar is text
+}
+
+TEST(ShippedScenarios, PlantLibraryLabelsHaveOneEntryPerComponent) {
+  const Scenario motor = load_scenario_file(scenario_path("plant_dc_motor"));
+  EXPECT_EQ(motor.labels.state_units, (std::vector<std::string>{"rad", "rad/s", "A"}));
+  EXPECT_EQ(motor.labels.input_units, (std::vector<std::string>{"V"}));
+  const Scenario craft = load_scenario_file(scenario_path("plant_spacecraft_attitude"));
+  EXPECT_EQ(craft.labels.state_names.size(), 6u);
+  EXPECT_EQ(craft.labels.input_names.size(), 3u);
+}
+
 TEST(ScenarioLoader, ErrorsInConstructedTexts) {
   const std::string osc = kOscillator;
   struct Case {
@@ -409,7 +447,27 @@ TEST(ScenarioLoader, ErrorsInConstructedTexts) {
       {"plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\ninitial_states: [[[0.2, 1], [0]]]\n",
        "inline.yaml:4:19: initial_states[0][0]: expected a one-entry row [value]"},
       {"plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n  C: [[1, 0]]\ninitial_states: [[1, 0]]\n",
-       "inline.yaml:4:3: plant.C: unknown key; allowed keys of plant: A, B"},
+       "inline.yaml:4:3: plant.C: unknown key; allowed keys of plant: A, B, state_names, state_units, "
+       "input_names, input_units"},
+      // plant labels: one string per component, names non-empty, one line each
+      {plant_with("  state_names: [q]\n"),
+       "inline.yaml:4:16: plant.state_names: expected a list of 2 strings (n = 2, the size of "
+       "plant.A), got 1 entry"},
+      {plant_with("  input_units: [N, N m]\n"),
+       "inline.yaml:4:16: plant.input_units: expected a list of 1 strings (m = 1, the columns of "
+       "plant.B), got 2 entries"},
+      {plant_with("  state_units: m\n"),
+       "inline.yaml:4:16: plant.state_units: expected a list of 2 strings (n = 2, the size of "
+       "plant.A), got 'm'"},
+      {plant_with("  state_names: [q, \"\"]\n"),
+       "inline.yaml:4:20: plant.state_names[1]: expected a non-empty string, got the quoted string \"\""},
+      {plant_with("  input_names: [[F]]\n"),
+       "inline.yaml:4:17: plant.input_names[0]: expected a non-empty string, got a sequence"},
+      {plant_with("  state_names: [q, \"v\\tx\"]\n"),
+       "inline.yaml:4:20: plant.state_names[1]: expected one line of text (a figure label), got a "
+       "control character"},
+      {plant_with("  state_names: [q, v]\n  state_names: [a, b]\n"),
+       "inline.yaml:5:3: plant.state_names: duplicate key (first given at line 4)"},
       {"plant: {A: [[0, 1], [-1, 0]], B: [[0], [1]]}\ninitial_states: [[1, 0]]\n? [1]\n: 2\n",
        "inline.yaml:3:3: (document): expected a key name, got a sequence as a key"},
   };
