@@ -179,6 +179,25 @@ def test_read_run_round_trips_every_attribute(ptsim_exe, source_dir, tmp_path):
     assert trajectory["x"].shape == (trajectory["t"].shape[0], 2)
 
 
+def test_plant_labels_of_run_and_sweep_files(ptsim_exe, source_dir, tmp_path):
+    # The cart-pole scenario names its 4 states and its input with units: the run file and the
+    # sweep file carry them verbatim in /plant; the oscillator gives none: {}.
+    scenario = os.path.join(source_dir, "scenarios", "plant_cart_pole.yaml")
+    run_path, sweep_path = str(tmp_path / "run.h5"), str(tmp_path / "sweep.h5")
+    run_cli(ptsim_exe, "run", scenario, "-o", run_path, "-q")
+    run_cli(ptsim_exe, "sweep", scenario, "-o", sweep_path, "-q", "--threads", "1")
+    expected = {"state_names": ["cart position", "cart velocity", "pole angle", "pole rate"],
+                "state_units": ["m", "m/s", "rad", "rad/s"],
+                "input_names": ["force on the cart"], "input_units": ["N"]}
+    assert ptsim.read_plant(run_path) == expected
+    assert ptsim.read_run(run_path).attrs["plant"] == expected
+    assert ptsim.read_sweep(sweep_path).runs.attrs["plant"] == expected
+    plain = str(tmp_path / "plain.h5")
+    run_cli(ptsim_exe, "run", os.path.join(source_dir, "scenarios", "oscillator_nominal.yaml"),
+            "-o", plain, "-q")
+    assert ptsim.read_plant(plain) == {}
+
+
 def test_readers_reject_other_files(tmp_path, sweep_files):
     with pytest.raises(ValueError, match="not a ptsim run file"):
         ptsim.read_run(sweep_files[0])

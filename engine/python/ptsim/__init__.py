@@ -22,8 +22,8 @@ import os
 import re
 import sys
 
-from .readers import (read_run, read_sweep, read_trajectory, SweepTables, status_names,
-                      epsilon_column)
+from .readers import (read_run, read_sweep, read_trajectory, read_plant, SweepTables,
+                      status_names, epsilon_column)
 
 try:
     from . import _core
@@ -32,7 +32,7 @@ except ImportError as _error:  # the readers work without the extension
     _core_error = _error
 
 __all__ = ["design", "run", "sweep", "Design", "Run", "read_run", "read_sweep",
-           "read_trajectory", "SweepTables"]
+           "read_trajectory", "read_plant", "SweepTables"]
 
 
 def _require_core():

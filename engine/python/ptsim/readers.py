@@ -11,7 +11,9 @@ name ('settled', 'not_settled', 'solver_failure', 'event_limit'). Rows are sorte
 A sweep's runs frame has the run's grid cell parameters joined (controller, sampling_scheme, T,
 sampling_period, tau, noise_amplitude, disturbance_amplitude, disturbance_frequency, design) and
 the message of a failed run (empty if none). The file's /scenario attributes (yaml, path,
-engine_version, ...) are in frame.attrs["scenario"].
+engine_version, ...) are in frame.attrs["scenario"]; the plant's labels (the /plant attributes
+state_names, state_units, input_names, input_units the scenario gave, as lists of str; absent
+keys were not given) in frame.attrs["plant"] (read_plant returns them alone).
 File layouts: engine/io/run_file.hpp and engine/io/sweep_file.hpp.
 """
 
@@ -82,6 +84,21 @@ def _scenario_attrs(f):
     return {k: _attribute(v) for k, v in f["scenario"].attrs.items()}
 
 
+def _plant_attrs(f):
+    """The /plant labels as {name: list of str}; {} for files written before /plant existed."""
+    if "plant" not in f:
+        return {}
+    return {k: list(np.atleast_1d(_attribute(v))) for k, v in f["plant"].attrs.items()}
+
+
+def read_plant(path):
+    """The state and input names and units of a run or sweep file (the /plant group): a dict
+    with the keys the scenario gave among state_names, state_units (n str each), input_names,
+    input_units (m str each)."""
+    with h5py.File(path, "r") as f:
+        return _plant_attrs(f)
+
+
 def _split_columns(frame, name, values, names):
     """Adds one column per entry of the 2-D `values` (rows x k), named names[j]."""
     values = np.asarray(values)
@@ -125,6 +142,7 @@ def read_run(path):
         if len(frame):
             frame = frame.sort_values("index", kind="stable").reset_index(drop=True)
         frame.attrs["scenario"] = _scenario_attrs(f)
+        frame.attrs["plant"] = _plant_attrs(f)
         return frame
 
 
@@ -229,6 +247,7 @@ def read_sweep(path):
             for name in CELL_PARAMETERS:
                 frame[name] = parameters[name].iloc[:0]
         frame.attrs["scenario"] = _scenario_attrs(f)
+        frame.attrs["plant"] = _plant_attrs(f)
         frame.attrs["epsilons"] = epsilons
         cells.attrs["scenario"] = frame.attrs["scenario"]
         return SweepTables(frame, cells)
