@@ -408,6 +408,50 @@ class PlotTest(unittest.TestCase):
         self.assertEqual(data["labels"]["state_names"], ["x_1", "x_2"])
         self.assertIn("$u_{1}$", legend_texts(panel(fig, "control near")))
 
+    def engine_figure(self, scenario_text, name):
+        """`ptsim run` of scenario_text (written to a file), read and drawn as ptsim_plot does."""
+        yaml = os.path.join(self.tmp, name + ".yaml")
+        with open(yaml, "w") as f:
+            f.write(scenario_text)
+        h5 = os.path.join(self.tmp, name + ".h5")
+        res = ptsim("run", "--quiet", yaml, "-o", h5)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        module = load_plot_module()
+        data = module.read_run_file(h5)
+        res = plot(h5, "-o", self.tmp)
+        self.assertEqual(res.returncode, 0, res.stderr)
+        self.assertPng(os.path.join(self.tmp, name + "_run0.png"))
+        return data, module.figure_run(data, data["runs"][0])
+
+    def test_engine_run_files_with_and_without_names(self):
+        # Ground truth: the names and units of the scenario (plant_dc_motor.yaml), stored by the
+        # engine in /plant; the figures' legends and axis labels show them, continuous and
+        # sampled (the consistent scheme, h = 0.01). Without names (the oscillator): x_1, x_2, u_1.
+        with open(os.path.join(ARGS.source_dir, "scenarios", "plant_dc_motor.yaml")) as f:
+            motor = f.read()
+        data, fig = self.engine_figure(motor, "plant_dc_motor")
+        self.assertEqual(data["labels"]["state_names"],
+                         ["shaft angle theta", "speed omega", "current i"])
+        self.assertEqual(data["labels"]["input_units"], ["V"])
+        self.assertIn("shaft angle theta [rad]", legend_texts(panel(fig, "state")))
+        self.assertIn("|current i [A]|", legend_texts(panel(fig, "magnitudes against")))
+        self.assertIn("armature voltage V [V]", legend_texts(panel(fig, "control near")))
+        sampled = motor.replace("  sampling: log_to_T\n", "").replace(
+            "name: plant_dc_motor\n", "name: motor_sampled\n") + \
+            "sampling:\n  scheme: consistent\n  period: 0.01\n"
+        data, fig = self.engine_figure(sampled, "motor_sampled")
+        self.assertIsNotNone(data["sampling"])
+        texts = [t for ax in fig.axes for t in legend_texts(ax)]
+        self.assertIn("shaft angle theta [rad]", texts)
+        self.assertIn("armature voltage V [V]", texts)
+        panel(fig, "sampling instant")  # the per-instant panel of a sampled run
+        with open(os.path.join(ARGS.source_dir, "scenarios", "oscillator_nominal.yaml")) as f:
+            data, fig = self.engine_figure(f.read(), "oscillator_nominal")
+        self.assertEqual(data["labels"]["state_names"], ["x_1", "x_2"])
+        self.assertFalse(data["labels"]["named"])
+        self.assertIn("$x_{1}$", legend_texts(panel(fig, "state")))
+        self.assertIn("$u_{1}$", legend_texts(panel(fig, "control near")))
+
     def test_wrong_number_of_names_is_bad_input(self):
         h5 = os.path.join(self.tmp, "bad_names.h5")
         write_closed_form_run_file(h5, dense_near_T_times(), names=(["q"], ["m"]))
