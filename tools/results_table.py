@@ -539,6 +539,69 @@ def study_section(res):
     ]
 
 
+def plant_library_names(repository):
+    """The plant library's scenarios (scenarios/plant_*.yaml), sorted."""
+    directory = os.path.join(repository, "scenarios")
+    return sorted(n[:-5] for n in os.listdir(directory)
+                  if n.startswith("plant_") and n.endswith(".yaml"))
+
+
+def plant_row(res, name):
+    """One row of the plant-library table: the run file's numbers, or the design's failure
+    message (tools/make_results keeps `ptsim run`'s stderr in <name>.err when no file came)."""
+    h5 = os.path.join(res.data_dir, name + ".h5")
+    err = os.path.join(res.data_dir, name + ".err")
+    if not os.path.exists(h5):
+        message = ""
+        if os.path.exists(err):
+            with open(err, encoding="utf-8", errors="replace") as f:
+                lines = f.read().strip().splitlines()
+            message = lines[-1] if lines else ""
+        if not message:
+            res.missing.append(f"{name}: no run file and no message")
+            return f"| `{name}` | - | - | no data | - | - | - | - | {NOT_EVALUATED} |"
+        message = message.split(": design: ", 1)[-1].replace("|", "\\|")  # a table cell
+        return (f"| `{name}` | - | - | **design failed** (exit 1): {md_escape_cell(message)} "
+                "| - | - | - | - | expected today (scenarios/README.md) |")
+    data = res.get(name)
+    design = data["design"]
+    n, m = design["B"].shape
+    with ptsim_files.open_ptsim_file(h5, ptsim_files.RUN_FILE_FORMAT, ptsim_files.RUN_FILE_VERSION,
+                                     ("design",)) as f:
+        attrs = f["design"].attrs
+        cond = float(attrs["cond_X"])  # cond(P_T^-1) = cond(P_T)
+        rate = float(attrs.get("settling_rate_error_integrated", attrs["settling_rate_error"]))
+    T = data["T"]
+    runs = data["runs"]
+    errors = [abs(float(r["settling_time"]) - T) / T for r in runs if settled(r)]
+    umax = max(float(r["max_abs_u"]) for r in runs)
+    unit = data["labels"]["input_units"][0] if m == 1 else ""
+    ok = len(errors) == len(runs) and max(errors) <= SETTLING_TOL_REL
+    return (f"| `{name}` | {n}, {m} | {len(errors)} of {len(runs)} settled | "
+            f"{g(max(errors), 2) if errors else '-'} | {g(umax)}{' ' + unit if unit else ''} | "
+            f"{g(cond, 2)} | {g(rate, 2)} | {res.figure_links(name)} | {verdict(ok)} |")
+
+
+def plant_section(res):
+    repository = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return [
+        "## Plant library",
+        "",
+        "The plants of `scenarios/plant_*.yaml` under the engine's own design (scenarios/README.md, "
+        "plant library): `ptsim run` of each file. *settling error* is \|t_s - T\| / T; "
+        "*cond(P_T)* and the *settling-rate error* (the relative error of d\|x\|_d/dt = -1/T "
+        "for the gains the simulator integrates) are the design certificate's; the verdict is "
+        f"\|t_s - T\| <= {SETTLING_TOL_REL:g} T for every run. A plant whose design fails today "
+        "shows the engine's message.",
+        "",
+        "| scenario | n, m | status | settling error | max \|u\| | cond(P_T) | settling-rate error "
+        "| figures | verdict |",
+        "|---|---|---|---|---|---|---|---|---|",
+        *[plant_row(res, name) for name in plant_library_names(repository)],
+        "",
+    ]
+
+
 def write_readme(res, out_path, smoke, command):
     claim_rows = []
     for label, make in CLAIMS:
@@ -612,6 +675,7 @@ def write_readme(res, out_path, smoke, command):
         *scenario_rows(res),
         "",
         *study_section(res),
+        *plant_section(res),
     ]
     if res.missing:
         lines += ["## Missing data", ""] + [f"* {m}" for m in res.missing] + [""]
