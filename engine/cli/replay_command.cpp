@@ -50,6 +50,11 @@ std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
   cmd->add_option("-o,--output", options->output,
                   "output HDF5 run file (must not exist, or pass --force; never the sweep file)")
       ->required();
+  cmd->add_option("--output-sampling", options->output_sampling,
+                  "output grid of the trajectory: uniform, or log_to_T (samples dense near T and the "
+                  "arrival instant; continuous delay-free cells); default: the scenario's "
+                  "output.sampling")
+      ->check(CLI::IsMember({"uniform", "log_to_T"}));
   cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_flag("-q,--quiet", options->quiet, "do not print the run's summary line");
   return options;
@@ -97,8 +102,12 @@ int run_replay_command(const ReplayCommandOptions& options) {
     auto simulator = simulation::make_simulator(spec);
     const io::SweepRow again = sweep::simulate_row(*grid, *simulator, I);
     const std::string diff = sweep::row_difference(again, stored);
-    // 2. The same run with its trajectory.
+    // 2. The same run with its trajectory, on the grid asked for.
     spec.output.keep_samples = true;
+    if (!options.output_sampling.empty())
+      spec.output.sampling = options.output_sampling == "log_to_T"
+                                 ? simulation::OutputSampling::log_to_T
+                                 : simulation::OutputSampling::uniform;
     simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
     simulation::clear_unreached_statistics(r);
 

@@ -28,7 +28,8 @@
 //      - the horizon.
 //    Instants beyond the horizon are left out (a horizon before T cuts the geometric part).
 //    The arrival instant t_s of a run (the engine's settling time, in general not on this grid)
-//    is not known in advance: the simulator adds it to the samples it writes.
+//    is not known in advance: the delay-free simulator adds it to the samples it writes, with
+//    x = 0 and r = 0 exactly at t = t_s (RunRecorder::emit_off_grid; once per arrival).
 //
 // Why the floor. t is stored as a double: near t = T, T - t is resolved to ulp(T) ~ 2.2e-16 T,
 // so at T - t = 1e-14 T the relative error of T - t read back from the file is already ~2 %.
@@ -41,9 +42,11 @@
 // (+ 1 if the horizon is not a multiple of h), J = floor(N log10((1 - f)/phi)): the geometric
 // part replaces the ~(1 - f) T/h uniform samples of [f T, T] by J + 1 = N log10((1 - f)/phi) + 1
 // samples. Defaults (f = 0.9, phi = 1e-12, N = 20; J = 220), T = 1, horizon = 2, h = 0.001:
-// K = 900 + 221 + 1 + 1000 = 2122 samples instead of 2001, 119 KB instead of 112 KB in memory
-// per run (the file's datasets are deflate-compressed, run_file.hpp). output_sample_times()
-// reserves an upper bound of K first, so it allocates once.
+// K = 900 + 221 + 1 + 1000 = 2122 samples, + 1 for the arrival instant = 2123 instead of 2001:
+// 119 KB instead of 112 KB in memory per run (the file's datasets are deflate-compressed,
+// run_file.hpp: a run file of the oscillator is about 100 KB either way). output_sample_times()
+// reserves an upper bound of K first, so it allocates once; the run's sample arrays hold K + 1
+// (one arrival) and grow only for a run that arrives again after leaving the origin.
 //
 // Errors: math::InputError naming the field ("output.log_floor: expected ..., got ...") if the
 // settings are outside the rules below, T <= 0 or horizon <= 0. validate_output_grid() states

@@ -15,7 +15,8 @@ RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, Ei
   res_.epsilons = epsilons;
   res_.epsilon_settling_times.assign(epsilons.size(), kNaN);
   candidate_.assign(epsilons.size(), kNaN);
-  const auto k = static_cast<Eigen::Index>(times_.size());
+  // One column beyond the grid for an off-grid sample (the arrival instant).
+  const auto k = times_.empty() ? Eigen::Index{0} : static_cast<Eigen::Index>(times_.size()) + 1;
   res_.t.resize(k);
   res_.x.resize(n, k);
   res_.x_measured.resize(n, k);
@@ -23,17 +24,47 @@ RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, Ei
   res_.r.resize(k);
 }
 
+namespace {
+// Writes column k of the samples (the arrays have at least k + 1 columns).
+void write_sample(RunResult& res, Eigen::Index k, double t, const Eigen::Ref<const Vector>& x,
+                  const Eigen::Ref<const Vector>& x_measured, const Eigen::Ref<const Vector>& u,
+                  double r) {
+  res.t[k] = t;
+  res.x.col(k) = x;
+  res.x_measured.col(k) = x_measured;
+  res.u.col(k) = u;
+  res.r[k] = r;
+}
+}  // namespace
+
 void RunRecorder::emit(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& x_measured,
                        const Eigen::Ref<const Vector>& u, double r) {
-  const auto k = static_cast<Eigen::Index>(next_);
-  res_.t[k] = times_[next_];
-  res_.x.col(k) = x;
-  res_.x_measured.col(k) = x_measured;
-  res_.u.col(k) = u;
-  res_.r[k] = r;
-  record_state(res_.t[k], res_.x.col(k));
+  if (count_ == res_.t.size()) resize_samples(count_ + 1);
+  write_sample(res_, count_, times_[next_], x, x_measured, u, r);
+  record_state(res_.t[count_], res_.x.col(count_));
   record_control(u);
+  ++count_;
   ++next_;
+}
+
+void RunRecorder::emit_off_grid(double t, const Eigen::Ref<const Vector>& x,
+                                const Eigen::Ref<const Vector>& x_measured,
+                                const Eigen::Ref<const Vector>& u, double r) {
+  if (times_.empty() || (count_ > 0 && !(t > res_.t[count_ - 1]))) return;
+  if (count_ == res_.t.size()) resize_samples(count_ + 1);
+  write_sample(res_, count_, t, x, x_measured, u, r);
+  record_state(t, x);
+  record_control(u);
+  ++count_;
+}
+
+void RunRecorder::resize_samples(Eigen::Index k) {
+  const Eigen::Index n = res_.x.rows(), m = res_.u.rows();
+  res_.t.conservativeResize(k);
+  res_.x.conservativeResize(n, k);
+  res_.x_measured.conservativeResize(n, k);
+  res_.u.conservativeResize(m, k);
+  res_.r.conservativeResize(k);
 }
 
 void RunRecorder::record_state(double t, const Eigen::Ref<const Vector>& x) {
@@ -59,15 +90,7 @@ void RunRecorder::all_levels_reached(double t) {
 }
 
 void RunRecorder::finish(double r_end) {
-  if (next_ < times_.size()) {
-    const auto k = static_cast<Eigen::Index>(next_);
-    const Eigen::Index n = res_.x.rows(), m = res_.u.rows();
-    res_.t.conservativeResize(k);
-    res_.x.conservativeResize(n, k);
-    res_.x_measured.conservativeResize(n, k);
-    res_.u.conservativeResize(m, k);
-    res_.r.conservativeResize(k);
-  }
+  if (count_ < res_.t.size()) resize_samples(count_);
   if (res_.status == RunStatus::solver_failure || res_.status == RunStatus::event_limit) return;
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j)
     if (r_end <= res_.epsilons[j])

@@ -219,6 +219,7 @@ class Simulator::Run {
   double equivalent_control(double t, Vector& u_eq);
   double exit_time_from_origin(double t_s);
   void hold_at_origin_until(double t_end);
+  void sample_arrival(double t_s);
   void leave_origin(double t_e);
   double sinusoid_check_step() const;
   bool q2_constant() const;
@@ -500,6 +501,7 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
     return Next::done;
   }
   const double t_e = exit_time_from_origin(t_s);
+  sample_arrival(t_s);
   hold_at_origin_until(std::min(t_e, spec_.horizon));
   observe_origin(std::min(t_e, spec_.horizon));
   if (t_e >= spec_.horizon) {
@@ -658,6 +660,16 @@ void Simulator::Run::hold_at_origin_until(double t_end) {
     recorder_.emit(zero, zero, u_eq_, 0.0);
   }
   recorder_.record_zero_state(t_end);
+}
+
+// With output.sampling log_to_T the arrival instant itself is a sample (output_grid.hpp):
+// x = 0 exactly at t = t_s, u = u_eq(t_s), after the grid's samples before it.
+void Simulator::Run::sample_arrival(double t_s) {
+  if (spec_.output.sampling != OutputSampling::log_to_T || !(t_s <= spec_.horizon)) return;
+  hold_at_origin_until(t_s);
+  equivalent_control(t_s, u_eq_);
+  const Vector zero = Vector::Zero(n_);
+  recorder_.emit_off_grid(t_s, zero, zero, u_eq_, 0.0);
 }
 
 // Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the

@@ -136,6 +136,34 @@ TEST(ReplayCommand, ReplaysARunAloneIdenticalToItsRowWithItsTrajectory) {
   std::remove(yaml.c_str());
 }
 
+// --output-sampling log_to_T: the trajectory of a uniform sweep on the grid dense near T, with
+// the arrival instant as a sample. Ground truth: the settling time printed is the stored row's
+// (bitwise, the samples do not change the run), and the file's sample count is the log_to_T grid
+// of the scenario (T = 1, horizon 1.5, h = 0.001: 900 + 221 + 1 + 500 = 1622, output_grid.hpp)
+// plus the arrival instant, against 1501 on the uniform grid; an unknown grid name is bad usage.
+TEST(ReplayCommand, OutputSamplingLogToTAddsTheSamplesNearTAndTheArrival) {
+  const std::string yaml = write_scenario("replay_log.yaml", scenario_text(4));
+  const std::string out = temp_path("replay_log.h5"), run = temp_path("run_log.h5");
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + out + " -q").exit_code, 0);
+  const auto count = [&](const std::string& flags) {
+    const auto r = run_process(kExe + " replay " + out + " --run 2 -o " + run + " --force " + flags);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("trajectory rerun identical to the row (bitwise)"));
+    const auto dump = run_process("h5dump -H -d /runs/2/t " + run);
+    const auto pos = dump.out.find("DATASPACE  SIMPLE { ( ");
+    return pos == std::string::npos ? -1L : std::stol(dump.out.substr(pos + 22));
+  };
+  EXPECT_EQ(count(""), 1501);
+  EXPECT_EQ(count("--output-sampling uniform"), 1501);
+  EXPECT_EQ(count("--output-sampling log_to_T"), 1623);
+  const auto bad = run_process(kExe + " replay " + out + " --run 2 -o " + run +
+                               " --force --output-sampling dense");
+  EXPECT_EQ(bad.exit_code, 2);
+  std::remove(out.c_str());
+  std::remove(run.c_str());
+  std::remove(yaml.c_str());
+}
+
 long rows_written(const std::string& out) {
   const auto r = run_process("HDF5_USE_FILE_LOCKING=FALSE h5dump -a /runs/rows_written " + out);
   const auto pos = r.out.find("(0): ");

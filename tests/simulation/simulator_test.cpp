@@ -12,6 +12,7 @@
 #include <random>
 
 #include "simulation/nominal_closed_form.hpp"
+#include "simulation/output_grid.hpp"
 #include "design/paper_example.hpp"
 #include "math/homogeneous_norm.hpp"
 
@@ -331,6 +332,44 @@ TEST(Simulator, KeptSamplesDoNotChangeTheRunBitwise) {
       EXPECT_EQ(std::memcmp(&a.epsilon_settling_times[j], &b.epsilon_settling_times[j],
                             sizeof(double)), 0);
   }
+}
+
+// With output.sampling log_to_T the arrival instant is a sample of its own (output_grid.hpp):
+// t = settling_time exactly (the same double), x = 0 and r = 0 there, while the samples with
+// T - t >= 1e-11 T still have x != 0 (the arrival event fires at r = arrival_threshold = 1e-12,
+// i.e. T - t ~ 1e-12 T; grid samples between it and t_s, within the extrapolated remaining time,
+// are held at 0 as before; t_s is T to ~1e-11 T). Ground truth: the grid itself (output_sample_times) for the
+// other samples, which must be exactly the grid's, in order, with t_s inserted once. A uniform
+// grid gets no such sample (its samples are exactly output_sample_times).
+TEST(Simulator, LogToTSamplesTheArrivalInstantItself) {
+  auto spec = nominal_spec(oscillator(1.0), control::ControllerKind::ct);
+  spec.horizon = 2.0;
+  spec.output.sample_period = 0.001;
+  spec.output.sampling = OutputSampling::log_to_T;
+  Vector x0(2);
+  x0 << 0.2, 0;
+  const RunResult r = Simulator(spec).run(x0, 1);
+  ASSERT_EQ(r.status, RunStatus::settled) << r.message;
+  const std::vector<double> grid = output_sample_times(spec.output, spec.design.T, spec.horizon);
+  ASSERT_EQ(r.t.size(), static_cast<Eigen::Index>(grid.size()) + 1);
+  Eigen::Index k_s = -1;
+  for (Eigen::Index k = 0; k < r.t.size(); ++k)
+    if (r.t[k] == r.settling_time) k_s = k;
+  ASSERT_GT(k_s, 0) << "no sample at t_s = " << r.settling_time;
+  EXPECT_TRUE(r.x.col(k_s).isZero(0));
+  EXPECT_EQ(r.r[k_s], 0.0);
+  for (Eigen::Index k = 0; k < k_s; ++k)
+    if (r.t[k] <= spec.design.T * (1 - 1e-11)) EXPECT_GT(r.x.col(k).norm(), 0.0) << "t = " << r.t[k];
+  for (Eigen::Index k = k_s; k < r.t.size(); ++k) EXPECT_TRUE(r.x.col(k).isZero(0)) << "t = " << r.t[k];
+  std::vector<double> others;
+  for (Eigen::Index k = 0; k < r.t.size(); ++k)
+    if (k != k_s) others.push_back(r.t[k]);
+  EXPECT_EQ(others, grid);
+
+  spec.output.sampling = OutputSampling::uniform;
+  const RunResult u = Simulator(spec).run(x0, 1);
+  const std::vector<double> uniform = output_sample_times(spec.output, spec.design.T, spec.horizon);
+  EXPECT_EQ(std::vector<double>(u.t.data(), u.t.data() + u.t.size()), uniform);
 }
 
 }  // namespace
