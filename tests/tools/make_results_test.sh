@@ -27,12 +27,20 @@ grep -q '^## Robustness study' "$readme" || fail "README.md lacks the robustness
 grep -q 'input-delay (predictor) simulator' "$readme" &&
   fail "README.md lists input-delay experiments as not reproduced"
 n_h5=$(find "$tmp/out/data" -name '*.h5' | wc -l)
-[ "$n_h5" -eq 18 ] || fail "expected 17 run files and the study's sweep file, got $n_h5"
+n_plants=$(find "$src/scenarios" -name 'plant_*.yaml' | wc -l)
+# The plant library: 2 plants whose design fails today (scenarios/README.md) write no run file.
+[ "$n_h5" -eq $((18 + n_plants - 2)) ] ||
+  fail "expected 17 run files, the study's sweep file and $((n_plants - 2)) plant run files, got $n_h5"
+grep -q '^## Plant library' "$readme" || fail "README.md lacks the plant library section"
+[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq $((n_plants - 2)) ] ||
+  fail "expected $((n_plants - 2)) plants settling at T in the plant table"
+[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| - \| - \| \*\*design failed\*\* \(exit 1\): ' "$readme")" -eq 2 ] ||
+  fail "expected the 2 plants whose design fails today, with the engine's message"
 [ -s "$tmp/out/figures/oscillator_nominal_run0.png" ] || fail "no figure for oscillator_nominal"
 
 # The verdicts are computed: with a larger residual for x0 = 0.2, claim (e) does not hold.
 mkdir "$tmp/altered"
-cp "$tmp/out/data/"*.h5 "$tmp/altered/"
+cp "$tmp/out/data/"*.h5 "$tmp/out/data/"*.err "$tmp/altered/"
 /usr/bin/python3 -c 'import h5py, sys; h5py.File(sys.argv[1], "r+")["runs/0"].attrs["final_residual"] = 1.0' \
   "$tmp/altered/oscillator_noise_x0_0.2.h5"
 /usr/bin/python3 "$src/tools/results_table.py" --data "$tmp/altered" --figures "$tmp/out/figures" \
