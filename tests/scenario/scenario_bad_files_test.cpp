@@ -38,6 +38,7 @@ const std::vector<BadCase> kBadCases = {
   {"design_incomplete.yaml", 6, 3, "design.X", "required key missing: a design block gives all four gains K0, Gd, X, K of Theorem 1"},
   {"design_X_not_positive_definite.yaml", 8, 6, "design.X", "expected a positive definite matrix (X = X^T > 0, Theorem 1), got smallest eigenvalue -1"},
   {"nan_in_matrix.yaml", 3, 11, "plant.A[0][1]", "expected a finite number, got .nan"},
+  {"plant_state_names_too_few.yaml", 5, 16, "plant.state_names", "expected a list of 2 strings (n = 2, the size of plant.A), got 1 entry"},
   {"absurd_magnitude.yaml", 3, 11, "plant.A[0][1]", "expected |value| <= 1e150 (sanity bound on every number), got 1.0e200"},
   {"T_zero.yaml", 5, 4, "T", "expected a value > 0, got 0"},
   {"horizon_negative.yaml", 7, 10, "horizon", "expected a value > 0, got -2.0"},
