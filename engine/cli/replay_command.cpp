@@ -50,6 +50,11 @@ std::shared_ptr<ReplayCommandOptions> add_replay_command(CLI::App& app) {
   cmd->add_option("-o,--output", options->output,
                   "output HDF5 run file (must not exist, or pass --force; never the sweep file)")
       ->required();
+  cmd->add_option("--output-sampling", options->output_sampling,
+                  "output grid of the trajectory: uniform, or log_to_T (samples dense near T and the "
+                  "arrival instant; continuous delay-free cells); default: the scenario's "
+                  "output.sampling")
+      ->check(CLI::IsMember({"uniform", "log_to_T"}));
   cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_flag("-q,--quiet", options->quiet, "do not print the run's summary line");
   return options;
@@ -66,12 +71,12 @@ int run_replay_command(const ReplayCommandOptions& options) {
   report_fatal_signals_while_open(options.sweep_file);
   std::unique_ptr<sweep::Grid> grid;
   io::SweepRow stored;
-  std::string yaml, path;
+  io::RunFileMetadata meta;
   try {
     const io::SweepFile file = io::SweepFile::open(options.sweep_file, false);
-    yaml = file.scenario_attribute("yaml");
-    path = file.scenario_attribute("path");
-    const scenario::Scenario sc = scenario::load_scenario_text(yaml, path);
+    const scenario::Scenario sc =
+        scenario::load_scenario_text(file.scenario_attribute("yaml"), file.scenario_attribute("path"));
+    meta = run_metadata(sc, options.command_line);
     if (!sc.sweep) throw math::InputError(options.sweep_file + ": the stored scenario has no sweep block");
     grid = std::make_unique<sweep::Grid>(sc);
     if (I >= grid->total_runs())
@@ -97,12 +102,15 @@ int run_replay_command(const ReplayCommandOptions& options) {
     auto simulator = simulation::make_simulator(spec);
     const io::SweepRow again = sweep::simulate_row(*grid, *simulator, I);
     const std::string diff = sweep::row_difference(again, stored);
-    // 2. The same run with its trajectory.
+    // 2. The same run with its trajectory, on the grid asked for.
     spec.output.keep_samples = true;
+    if (!options.output_sampling.empty())
+      spec.output.sampling = options.output_sampling == "log_to_T"
+                                 ? simulation::OutputSampling::log_to_T
+                                 : simulation::OutputSampling::uniform;
     simulation::RunResult r = simulation::make_simulator(spec)->run(again.x0, again.seed);
     simulation::clear_unreached_statistics(r);
 
-    const io::RunFileMetadata meta = run_metadata(yaml, path, options.command_line);
     io::RunFileWriter writer(options.output, meta, spec.design, existing_policy(options.force));
     writer.write_run(I, again.x0, again.seed, r);
     writer.close();
