@@ -194,13 +194,14 @@ BENCHMARK(BM_CvodeBaselineRotation)->Unit(benchmark::kMicrosecond);
 // x' = A x + B u_ct(x) in physical time, in the coordinates of the simulator (G_d diagonal).
 class PhysicalTimeLoop final : public sim::OdeSystem {
  public:
-  PhysicalTimeLoop(const sim::HomogeneousCoordinates& c, ptsim::control::Controller& law)
-      : c_(c), law_(law), xi_(2), u_(1) {}
+  PhysicalTimeLoop(const sim::HomogeneousCoordinates& c, const ptsim::control::Controller& law,
+                   ptsim::control::ControllerWorkspace& ws)
+      : c_(c), law_(law), ws_(ws), xi_(2), u_(1) {}
   int dimension() const override { return 2; }
   int root_count() const override { return 0; }
   int rhs(double t, const double* y, double* dy) override {
     xi_ << y[0], y[1];
-    law_.control(t, xi_, u_);
+    law_.control(t, xi_, u_, ws_);
     Eigen::Map<Vector>(dy, 2).noalias() = c_.A * xi_ + c_.B * u_;
     return 0;
   }
@@ -208,7 +209,8 @@ class PhysicalTimeLoop final : public sim::OdeSystem {
 
  private:
   const sim::HomogeneousCoordinates& c_;
-  ptsim::control::Controller& law_;
+  const ptsim::control::Controller& law_;
+  ptsim::control::ControllerWorkspace& ws_;
   Vector xi_, u_;
 };
 
@@ -218,7 +220,8 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
   ptsim::control::ControllerOptions options;
   options.kind = ptsim::control::ControllerKind::ct;
   auto law = ptsim::control::make_controller(options, c.gains);
-  PhysicalTimeLoop system(c, *law);
+  ptsim::control::ControllerWorkspace ws = law->make_workspace();
+  PhysicalTimeLoop system(c, *law, ws);
   sim::CvodeSettings settings;
   settings.rtol = sim::IntegratorSettings{}.rtol;
   settings.atol.assign(2, 1e-300);
@@ -231,7 +234,7 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
   long steps = 0;
   bool failed = false;
   for (auto _ : state) {
-    law->reset(xi0);
+    law->reset(xi0, ws);
     integrator.reset(0.0, xi0);
     const long before = integrator.steps();
     while (integrator.s() < t_end)
@@ -241,8 +244,8 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
       }
     steps = integrator.steps() - before;
     Vector u(1);
-    law->control(integrator.s(), integrator.y(), u);
-    r_error = std::abs(law->last_normalized_norm() - (1.0 - integrator.s())) / (1.0 - integrator.s());
+    law->control(integrator.s(), integrator.y(), u, ws);
+    r_error = std::abs(ws.normalized_norm - (1.0 - integrator.s())) / (1.0 - integrator.s());
     benchmark::DoNotOptimize(integrator.y().data());
   }
   state.counters["steps"] = static_cast<double>(steps);

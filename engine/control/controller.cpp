@@ -60,10 +60,7 @@ class HomogeneousLaw final : public Controller {
         KT_(g.KT),
         K_lin_(g.K0 + g.KT),
         norm_(make_norm(g)),
-        S_inv_(filippov_shape_inverse(g.KT, norm_.P())),
-        xs_(g.Gd.rows()),
-        proj_(g.Gd.rows()),
-        xg_(g.Gd.rows()) {
+        S_inv_(filippov_shape_inverse(g.KT, norm_.P())) {
     // The switch surface g = ln||x_hat/c||_d is -inf at x_hat = 0; a root finder needs a finite
     // value below g of every representable x != 0. ln of the smallest positive double (-744.4) is
     // not such a bound: on an eigen-axis of G_d with eigenvalue lambda_i, g = ln(x_i sqrt(p_ii))
@@ -79,7 +76,15 @@ class HomogeneousLaw final : public Controller {
   ControllerKind kind() const override { return kind_; }
   Eigen::Index input_dimension() const override { return K0_.rows(); }
 
-  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+  ControllerWorkspace make_workspace() const override {
+    ControllerWorkspace ws;
+    ws.scaled.resize(K0_.cols());
+    ws.projection.resize(K0_.cols());
+    ws.surface_scaled.resize(K0_.cols());
+    return ws;
+  }
+
+  void reset(const Eigen::Ref<const Vector>& x0_measured, ControllerWorkspace& ws) const override {
     const Eigen::Index n = K0_.cols();
     if (x0_measured.size() != n) throw_size("Controller::reset", "x0", n, x0_measured.size());
     if (!x0_measured.allFinite())
@@ -88,80 +93,74 @@ class HomogeneousLaw final : public Controller {
     const double x0_norm = std::sqrt(x0_measured.dot(norm_.P() * x0_measured));
     // fxt: c = max{||x0||, 1} (eq. FxT_hom_control) is >= 1 also for x0 = 0, so the formula is
     // used as written there; pt, ct with x0 = 0 have c = 0 and fall back to K0 x resp. u_lin.
-    c_ = kind_ == ControllerKind::fxt ? std::max(x0_norm, 1.0) : x0_norm;
-    last_log_ = kNaN;
-    last_r_ = kNaN;
-    ready_ = true;
+    ws.normalization = kind_ == ControllerKind::fxt ? std::max(x0_norm, 1.0) : x0_norm;
+    ws.warm_start_log = kNaN;
+    ws.normalized_norm = kNaN;
+    ws.ready = true;
   }
 
-  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
-    check_call(x, u);
-    if (c_ == 0.0) {  // x0 = 0 (pt, ct): the laws the paper assigns
+  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u,
+               ControllerWorkspace& ws) const override {
+    check_call(x, u, ws);
+    const double c = ws.normalization;
+    if (c == 0.0) {  // x0 = 0 (pt, ct): the laws the paper assigns
       if (kind_ == ControllerKind::pt) {
         u.noalias() = K0_ * x;
       } else {
         u.noalias() = K_lin_ * x;
       }
-      last_r_ = kNaN;
+      ws.normalized_norm = kNaN;
       return;
     }
-    xs_ = x / c_;
-    if (xs_.isZero(0.0)) {
+    ws.scaled = x / c;
+    if (ws.scaled.isZero(0.0)) {
       // x_hat = 0 (or x_hat / c underflows to 0): the element of U0 closest to 0.
       u.setZero();
-      last_r_ = 0.0;
+      ws.normalized_norm = 0.0;
       return;
     }
     // A non-converged norm (not seen for the designs of ptsim within 200 safeguarded Newton steps)
     // leaves the best iterate; a non-finite x_hat gives NaN and the integrator reports it.
-    const math::NormResult r = norm_.projection(xs_, proj_, last_log_);
-    last_r_ = r.value;
-    if (std::isfinite(r.log_value)) last_log_ = r.log_value;  // warm start for the next call
+    const math::NormResult r = norm_.projection(ws.scaled, ws.projection, ws.warm_start_log);
+    ws.normalized_norm = r.value;
+    if (std::isfinite(r.log_value)) ws.warm_start_log = r.log_value;  // for the next call
     if (kind_ != ControllerKind::pt && r.value >= 1.0) {
       // min{1, ||x/c||_d} = 1: d(0) = I, u = u_lin (exactly, not via pi(x/c) = x/c rounded).
       u.noalias() = K_lin_ * x;
       return;
     }
     u.noalias() = K0_ * x;
-    proj_ *= c_;
-    u.noalias() += KT_ * proj_;
+    ws.projection *= c;
+    u.noalias() += KT_ * ws.projection;
   }
 
-  FilippovSet filippov_set() const override {
+  FilippovSet filippov_set(const ControllerWorkspace& ws) const override {
     FilippovSet set;
-    if (c_ > 0.0 && S_inv_.size() > 0) {
+    if (ws.normalization > 0.0 && S_inv_.size() > 0) {
       set.S_inv = S_inv_;
-      set.radius = c_;
+      set.radius = ws.normalization;
     }
     return set;
   }
 
   int switch_surface_count() const override { return kind_ == ControllerKind::pt ? 0 : 1; }
 
-  void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& x,
+  void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& x, ControllerWorkspace& ws,
                        double* g) const override {
     if (kind_ == ControllerKind::pt) return;
-    if (c_ == 0.0) {
+    const double c = ws.normalization;
+    if (c == 0.0) {
       // ct with x0 = 0 is u_lin everywhere: no switch. A positive constant (the side where
       // ||x/c||_d >= 1) never changes sign.
       g[0] = 1.0;
       return;
     }
-    xg_ = x / c_;
-    if (xg_.isZero(0.0)) {
+    ws.surface_scaled = x / c;
+    if (ws.surface_scaled.isZero(0.0)) {
       g[0] = log_floor_;
       return;
     }
-    g[0] = norm_.evaluate(xg_, last_log_).log_value;
-  }
-
-  double last_normalized_norm() const override { return last_r_; }
-  double normalization() const override { return ready_ ? c_ : kNaN; }
-  double warm_start() const override { return last_log_; }
-  void set_warm_start(double log_value) override { last_log_ = log_value; }
-
-  std::unique_ptr<Controller> clone() const override {
-    return std::make_unique<HomogeneousLaw>(*this);
+    g[0] = norm_.evaluate(ws.surface_scaled, ws.warm_start_log).log_value;
   }
 
  private:
@@ -173,8 +172,9 @@ class HomogeneousLaw final : public Controller {
     }
   }
 
-  void check_call(const Eigen::Ref<const Vector>& x, const Eigen::Ref<Vector>& u) const {
-    if (!ready_) throw std::logic_error("Controller::control called before reset(x0)");
+  void check_call(const Eigen::Ref<const Vector>& x, const Eigen::Ref<Vector>& u,
+                  const ControllerWorkspace& ws) const {
+    if (!ws.ready) throw std::logic_error("Controller::control called before reset(x0)");
     if (x.size() != K0_.cols()) throw_size("Controller::control", "x", K0_.cols(), x.size());
     if (u.size() != K0_.rows()) throw_size("Controller::control", "u", K0_.rows(), u.size());
   }
@@ -184,12 +184,6 @@ class HomogeneousLaw final : public Controller {
   math::HomogeneousNorm norm_;
   Matrix S_inv_;
   double log_floor_ = 0.0;
-  double c_ = 0.0;
-  bool ready_ = false;
-  double last_log_ = kNaN;  // ln||x_hat/c||_d of the previous call: Newton's warm start
-  double last_r_ = kNaN;
-  Vector xs_, proj_;  // x_hat / c and pi(x_hat / c), preallocated
-  mutable Vector xg_; // x_hat / c for switch_surfaces() (const)
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -198,20 +192,26 @@ class TimeVaryingLaw final : public Controller {
  public:
   TimeVaryingLaw(const FeedbackGains& g, double freeze_fraction)
       : K0_(g.K0), KT_(g.KT), dilation_(make_dilation(g.Gd)), T_(g.T),
-        t_freeze_(g.T * (1.0 - freeze_fraction)), w_(g.Gd.rows()) {
+        t_freeze_(g.T * (1.0 - freeze_fraction)) {
     K_frozen_ = K0_ + KT_ * dilation_.matrix(-std::log(freeze_fraction));
   }
 
   ControllerKind kind() const override { return ControllerKind::tv; }
   Eigen::Index input_dimension() const override { return K0_.rows(); }
-  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+  ControllerWorkspace make_workspace() const override {
+    ControllerWorkspace ws;
+    ws.scaled.resize(K0_.cols());
+    return ws;
+  }
+  void reset(const Eigen::Ref<const Vector>& x0_measured, ControllerWorkspace& ws) const override {
     if (x0_measured.size() != K0_.cols())
       throw_size("Controller::reset", "x0", K0_.cols(), x0_measured.size());
-    ready_ = true;
+    ws.ready = true;
   }
 
-  void control(double t, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
-    if (!ready_) throw std::logic_error("Controller::control called before reset(x0)");
+  void control(double t, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u,
+               ControllerWorkspace& ws) const override {
+    if (!ws.ready) throw std::logic_error("Controller::control called before reset(x0)");
     if (x.size() != K0_.cols()) throw_size("Controller::control", "x", K0_.cols(), x.size());
     if (u.size() != K0_.rows()) throw_size("Controller::control", "u", K0_.rows(), u.size());
     if (t >= t_freeze_) {
@@ -219,18 +219,16 @@ class TimeVaryingLaw final : public Controller {
       return;
     }
     // -ln(1 - t/T) as -log1p(-t/T): accurate for small t, where 1 - t/T rounds.
-    dilation_.apply(-std::log1p(-t / T_), x, w_);
+    dilation_.apply(-std::log1p(-t / T_), x, ws.scaled);  // d(-ln(1 - t/T)) x
     u.noalias() = K0_ * x;
-    u.noalias() += KT_ * w_;
+    u.noalias() += KT_ * ws.scaled;
   }
 
-  FilippovSet filippov_set() const override { return {}; }
+  FilippovSet filippov_set(const ControllerWorkspace& /*ws*/) const override { return {}; }
   int switch_surface_count() const override { return 1; }
-  void switch_surfaces(double t, const Eigen::Ref<const Vector>& /*x*/, double* g) const override {
+  void switch_surfaces(double t, const Eigen::Ref<const Vector>& /*x*/,
+                       ControllerWorkspace& /*ws*/, double* g) const override {
     g[0] = t - t_freeze_;
-  }
-  std::unique_ptr<Controller> clone() const override {
-    return std::make_unique<TimeVaryingLaw>(*this);
   }
 
  private:
@@ -245,8 +243,6 @@ class TimeVaryingLaw final : public Controller {
   Matrix K0_, KT_, K_frozen_;
   math::Dilation dilation_;
   double T_, t_freeze_;
-  bool ready_ = false;
-  Vector w_;  // d(-ln(1 - t/T)) x, preallocated
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -256,17 +252,19 @@ class LinearLaw final : public Controller {
   LinearLaw(ControllerKind kind, Matrix K) : kind_(kind), K_(std::move(K)) {}
   ControllerKind kind() const override { return kind_; }
   Eigen::Index input_dimension() const override { return K_.rows(); }
-  void reset(const Eigen::Ref<const Vector>& x0_measured) override {
+  ControllerWorkspace make_workspace() const override { return {}; }
+  void reset(const Eigen::Ref<const Vector>& x0_measured, ControllerWorkspace& ws) const override {
     if (x0_measured.size() != K_.cols())
       throw_size("Controller::reset", "x0", K_.cols(), x0_measured.size());
+    ws.ready = true;
   }
-  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u) override {
+  void control(double /*t*/, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u,
+               ControllerWorkspace& /*ws*/) const override {
     if (x.size() != K_.cols()) throw_size("Controller::control", "x", K_.cols(), x.size());
     if (u.size() != K_.rows()) throw_size("Controller::control", "u", K_.rows(), u.size());
     u.noalias() = K_ * x;
   }
-  FilippovSet filippov_set() const override { return {}; }
-  std::unique_ptr<Controller> clone() const override { return std::make_unique<LinearLaw>(*this); }
+  FilippovSet filippov_set(const ControllerWorkspace& /*ws*/) const override { return {}; }
 
  private:
   ControllerKind kind_;

@@ -58,39 +58,52 @@ struct FilippovSet {
   void closest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
 };
 
+// The per-run data of a law: the law is the model (immutable, shared by every run of a
+// simulator), the workspace is the data (Pinocchio's Model/Data, Drake's System/Context). It holds
+// what reset() derives from x_hat_0, the warm start of the homogeneous norm's Newton iteration,
+// the norm of the last evaluation, and preallocated scratch. Every evaluation takes the workspace
+// of its run explicitly: an evaluation that must not perturb a run (dense samples, observers)
+// runs on a copy of the run's workspace, so that a run with samples is bitwise the run without.
+// Make it with Controller::make_workspace() (sized for the law; copies then do not allocate).
+struct ControllerWorkspace {
+  bool ready = false;  // reset() was called
+  // The reference c of normalized_norm: ||x_0|| for pt and ct, max{||x_0||, 1} for fxt; NaN
+  // for the laws without one (lin, tv, linear).
+  double normalization = std::numeric_limits<double>::quiet_NaN();
+  // ln ||x_hat/c||_d of the last control() call (NaN if none or not applicable): the warm start
+  // of the next norm evaluation. It only speeds the next call up, but it changes the result in
+  // the last bits, which is why it belongs to one run.
+  double warm_start_log = std::numeric_limits<double>::quiet_NaN();
+  // ||x_hat / c||_d of the last control() call (NaN if not applicable): lets tests and outputs
+  // see r without recomputing it.
+  double normalized_norm = std::numeric_limits<double>::quiet_NaN();
+  Vector scaled, projection, surface_scaled;  // scratch: x_hat / c, pi(x_hat / c), d(.) x
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
   virtual ControllerKind kind() const = 0;
   virtual Eigen::Index input_dimension() const = 0;
-  // Called once per run with the measured initial state x_hat_0.
-  virtual void reset(const Eigen::Ref<const Vector>& x0_measured) = 0;
-  // u(t, x_hat). No allocation. For the homogeneous laws, x_hat = 0 gives u = 0 (the element of
-  // U0 closest to 0); the simulator handles the origin through filippov_set().
-  virtual void control(double t, const Eigen::Ref<const Vector>& x_measured,
-                       Eigen::Ref<Vector> u) = 0;
-  // U0 at x_hat = 0 for the current x_hat_0.
-  virtual FilippovSet filippov_set() const = 0;
+  // A workspace for one run of this law (scratch preallocated; not yet reset).
+  virtual ControllerWorkspace make_workspace() const = 0;
+  // Called once per run with the measured initial state x_hat_0: fills the run's workspace.
+  virtual void reset(const Eigen::Ref<const Vector>& x0_measured,
+                     ControllerWorkspace& ws) const = 0;
+  // u(t, x_hat) for the run of `ws` (reset before). No allocation. For the homogeneous laws,
+  // x_hat = 0 gives u = 0 (the element of U0 closest to 0); the simulator handles the origin
+  // through filippov_set().
+  virtual void control(double t, const Eigen::Ref<const Vector>& x_measured, Eigen::Ref<Vector> u,
+                       ControllerWorkspace& ws) const = 0;
+  // U0 at x_hat = 0 for the x_hat_0 of the run of `ws`.
+  virtual FilippovSet filippov_set(const ControllerWorkspace& ws) const = 0;
   // Switch surfaces g_i(t, x_hat) whose sign change is a non-smoothness of the law: for ct,
   // g = ln ||x_hat/||x_hat_0|| ||_d (the min{1,.} switch), for fxt its counterpart, for tv
-  // g = t - t_freeze. Root-finding on them lets the integrator restart at each switch.
+  // g = t - t_freeze. Root-finding on them lets the integrator restart at each switch. Uses the
+  // warm start of `ws` and its scratch, and leaves the warm start as it was.
   virtual int switch_surface_count() const { return 0; }
   virtual void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& /*x_measured*/,
-                               double* /*g*/) const {}
-  // The homogeneous norm ||x_hat / c||_d of the last control() call (NaN if not applicable):
-  // lets tests and outputs see r without recomputing it.
-  virtual double last_normalized_norm() const { return std::numeric_limits<double>::quiet_NaN(); }
-  // The reference c of last_normalized_norm (||x_0|| for pt and ct, max{||x_0||, 1} for fxt;
-  // NaN if not applicable): a caller that needs ||x_hat/c||_d of the same x_hat with the same c
-  // can take last_normalized_norm() instead of a second norm evaluation.
-  virtual double normalization() const { return std::numeric_limits<double>::quiet_NaN(); }
-  // The warm start of the homogeneous norm's Newton iteration (ln ||x_hat/c||_d of the last
-  // call; NaN if none or not applicable). It only speeds up the next call, but it changes the
-  // result in the last bits: evaluations that must not perturb a run (dense samples, observers)
-  // save it and restore it afterwards, so that a run with samples is bitwise the run without.
-  virtual double warm_start() const { return std::numeric_limits<double>::quiet_NaN(); }
-  virtual void set_warm_start(double /*log_value*/) {}
-  virtual std::unique_ptr<Controller> clone() const = 0;
+                               ControllerWorkspace& /*ws*/, double* /*g*/) const {}
 };
 
 struct ControllerOptions {

@@ -15,15 +15,21 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 class ExplicitHold final : public SampledFeedback {
  public:
   explicit ExplicitHold(std::unique_ptr<Controller> law) : law_(std::move(law)) {}
-  void reset(const Eigen::Ref<const Vector>& x0) override { law_->reset(x0); }
-  void control(long /*k*/, double t_k, const Eigen::Ref<const Vector>& x,
-               Eigen::Ref<Vector> u) override {
-    law_->control(t_k, x, u);
+  SampledFeedbackWorkspace make_workspace() const override {
+    SampledFeedbackWorkspace ws;
+    ws.law = law_->make_workspace();
+    return ws;
+  }
+  void reset(const Eigen::Ref<const Vector>& x0, SampledFeedbackWorkspace& ws) const override {
+    law_->reset(x0, ws.law);
+  }
+  void control(long /*k*/, double t_k, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u,
+               SampledFeedbackWorkspace& ws) const override {
+    law_->control(t_k, x, u, ws.law);
+    ws.normalized_norm = ws.law.normalized_norm;
   }
   int horizon_samples() const override { return 1; }
   int landing_samples() const override { return 0; }
-  double last_normalized_norm() const override { return law_->last_normalized_norm(); }
-  double normalization() const override { return law_->normalization(); }
 
  private:
   std::unique_ptr<Controller> law_;
@@ -77,27 +83,32 @@ class ConsistentDiscretization final : public SampledFeedback {
           "sampling.period: the sampled pair (e^{Ah}, Bd) is not reachable in n samples for h = " +
           std::to_string(h) + " (a pathological sampling period): choose another h");
     origin_gain_ = residue_gain(zoh.Ad, zoh.Bd);
-    target_.resize(n);
-    rhs_.resize(n);
-    u_law_.resize(m);
   }
 
-  void reset(const Eigen::Ref<const Vector>& x0) override {
-    law_->reset(x0);
-    U0_ = law_->filippov_set();
-    rho_ = kNaN;
-    landing_scale_ = x0.norm();
+  SampledFeedbackWorkspace make_workspace() const override {
+    SampledFeedbackWorkspace ws;
+    ws.law = law_->make_workspace();
+    const Eigen::Index n = origin_gain_.cols(), m = origin_gain_.rows();
+    ws.target.resize(n);
+    ws.rhs.resize(n);
+    ws.u_law.resize(m);
+    return ws;
+  }
+
+  void reset(const Eigen::Ref<const Vector>& x0, SampledFeedbackWorkspace& ws) const override {
+    law_->reset(x0, ws.law);
+    ws.U0 = law_->filippov_set(ws.law);
+    ws.normalized_norm = kNaN;
+    ws.landing_scale = x0.norm();
   }
 
   int horizon_samples() const override { return nn_; }
   int landing_samples() const override { return L_; }
-  double last_normalized_norm() const override { return rho_; }
-  double normalization() const override { return law_->normalization(); }
 
-  void control(long k, double t_k, const Eigen::Ref<const Vector>& x,
-               Eigen::Ref<Vector> u) override {
-    const double rho_prev = rho_;
-    rho_ = kNaN;
+  void control(long k, double t_k, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> u,
+               SampledFeedbackWorkspace& ws) const override {
+    const double rho_prev = ws.normalized_norm;
+    ws.normalized_norm = kNaN;
     if (k < k_land_) {
       // rho = ||x/c||_d from the law itself (its reference c and norm). Warm start: on the
       // homogeneous flow ||x/c||_d decreases by exactly h/T per sample (proof of Theorem
@@ -105,33 +116,34 @@ class ConsistentDiscretization final : public SampledFeedback {
       // scheme's tracking error only, which saves Newton iterations; it changes the result in
       // the last bits only.
       const bool homogeneous = kind_ == ControllerKind::pt || rho_prev < 1.0;
-      if (homogeneous && rho_prev - h_ / T_ > 0) law_->set_warm_start(std::log(rho_prev - h_ / T_));
-      law_->control(t_k, x, u_law_);
-      rho_ = law_->last_normalized_norm();
+      if (homogeneous && rho_prev - h_ / T_ > 0)
+        ws.law.warm_start_log = std::log(rho_prev - h_ / T_);
+      law_->control(t_k, x, ws.u_law, ws.law);
+      ws.normalized_norm = ws.law.normalized_norm;
     }
-    const double rho = rho_;
+    const double rho = ws.normalized_norm;
     const bool at_origin = k >= k_land_ || !(rho > 0);  // rho NaN: reference c = 0 (x0 = 0)
     if (at_origin) {
-      if (x.norm() <= kRoundingLevel * landing_scale_) {
+      if (x.norm() <= kRoundingLevel * ws.landing_scale) {
         u.noalias() = origin_gain_.lazyProduct(x);
       } else {
-        solve(nn_, x, nullptr, u);
+        solve(nn_, x, nullptr, u, ws.rhs);
       }
-      U0_.closest_point(u, u);
+      ws.U0.closest_point(u, u);
       return;
     }
     if (k >= k_land_ - L_) {  // landing: reach the origin exactly at k_land
-      landing_scale_ = std::max(landing_scale_, x.norm());
-      solve(static_cast<int>(k_land_ - k), x, nullptr, u);
+      ws.landing_scale = std::max(ws.landing_scale, x.norm());
+      solve(static_cast<int>(k_land_ - k), x, nullptr, u, ws.rhs);
       return;
     }
     const bool linear_region = kind_ != ControllerKind::pt && rho > 1.0 + kUnitSphereTolerance;
     if (linear_region) {
-      flow_.advance_linear(x, nn_ * h_, target_);
+      flow_.advance_linear(x, nn_ * h_, ws.target);
     } else {
-      flow_.advance(x, rho, nn_ * h_, target_);
+      flow_.advance(x, rho, nn_ * h_, ws.target);
     }
-    solve(nn_, x, &target_, u);
+    solve(nn_, x, &ws.target, u, ws.rhs);
   }
 
  private:
@@ -179,29 +191,25 @@ class ConsistentDiscretization final : public SampledFeedback {
   // u = G_j (target - Ad^j x), target = 0 if null: the first input of the least-norm plan.
   // Coefficient-wise (lazy) products: the matrices are n x n and m x n with n small, where
   // Eigen's blocked matrix-vector kernel costs more than the arithmetic; no temporaries.
-  void solve(int j, const Eigen::Ref<const Vector>& x, const Vector* target,
-             Eigen::Ref<Vector> u) {
-    rhs_.noalias() = Ad_pow_[j - 1].lazyProduct(x);
+  void solve(int j, const Eigen::Ref<const Vector>& x, const Vector* target, Eigen::Ref<Vector> u,
+             Vector& rhs) const {
+    rhs.noalias() = Ad_pow_[j - 1].lazyProduct(x);
     if (target) {
-      rhs_ = *target - rhs_;
+      rhs = *target - rhs;
     } else {
-      rhs_ = -rhs_;
+      rhs = -rhs;
     }
-    u.noalias() = G_[j - 1].lazyProduct(rhs_);
+    u.noalias() = G_[j - 1].lazyProduct(rhs);
   }
 
   std::unique_ptr<Controller> law_;
   HomogeneousFlow flow_;
   double h_, T_;
   ControllerKind kind_;
-  double rho_ = kNaN;  // ||x_k/c||_d of the last call, NaN if not evaluated
-  double landing_scale_ = 0;  // S: max(||x_hat_0||, ||x_k|| over the landing samples so far)
   int nn_ = 0, L_ = 0;
   long k_land_ = 0;
   std::vector<Matrix> Ad_pow_, G_;  // index j - 1: Ad^j and the first m rows of R_j^+
   Matrix origin_gain_;              // -F of residue_gain
-  FilippovSet U0_;
-  Vector target_, rhs_, u_law_;
 };
 
 }  // namespace

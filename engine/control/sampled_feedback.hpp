@@ -49,6 +49,7 @@
 //   least-norm solution is used; the landing at k_land h holds for any controllable pair.
 //   Defined for the homogeneous laws pt, ct, fxt (whose flow is known in closed form).
 
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -61,23 +62,36 @@ enum class SamplingScheme { continuous, explicit_hold, consistent };
 // "continuous", "explicit", "consistent".
 const char* to_string(SamplingScheme scheme);
 
+// The per-run data of a sampled feedback (see ControllerWorkspace): the workspace of the law it
+// discretizes, what the scheme carries from sample to sample, and preallocated scratch. Owned by
+// the run that calls control(); make it with SampledFeedback::make_workspace().
+struct SampledFeedbackWorkspace {
+  ControllerWorkspace law;
+  // ||x_hat_k / c||_d of the measurement of the last control() call (NaN when that call did not
+  // evaluate it), with c = law.normalization. The sampled simulator takes it for its own r when
+  // the measurement is the state and c = ||x_0||.
+  double normalized_norm = std::numeric_limits<double>::quiet_NaN();
+  double landing_scale = 0;  // consistent: max(||x_hat_0||, ||x_k|| over the landing samples)
+  FilippovSet U0;            // consistent: U0 of the run's x_hat_0
+  Vector target, rhs, u_law;  // scratch (consistent)
+};
+
 class SampledFeedback {
  public:
   virtual ~SampledFeedback() = default;
+  // A workspace for one run (scratch preallocated; not yet reset).
+  virtual SampledFeedbackWorkspace make_workspace() const = 0;
   // Called once per run with the measured initial state (x_hat_0, or y_hat_0 with a predictor).
-  virtual void reset(const Eigen::Ref<const Vector>& x0_measured) = 0;
-  // The input u_k held on [t_k, t_k + h), t_k = k h, from the measurement at t_k. No allocation.
+  virtual void reset(const Eigen::Ref<const Vector>& x0_measured,
+                     SampledFeedbackWorkspace& ws) const = 0;
+  // The input u_k held on [t_k, t_k + h), t_k = k h, from the measurement at t_k, for the run of
+  // `ws`. No allocation.
   virtual void control(long k, double t_k, const Eigen::Ref<const Vector>& x_measured,
-                       Eigen::Ref<Vector> u) = 0;
+                       Eigen::Ref<Vector> u, SampledFeedbackWorkspace& ws) const = 0;
   // The controllability index nn used (consistent), 1 for explicit_hold.
   virtual int horizon_samples() const = 0;
   // The landing samples L (consistent), 0 for explicit_hold.
   virtual int landing_samples() const = 0;
-  // ||x_hat_k / c||_d of the measurement of the last control() call and its reference c (see
-  // Controller::normalization); NaN when that call did not evaluate it. The sampled simulator
-  // takes it for its own r when the measurement is the state and c = ||x_0||.
-  virtual double last_normalized_norm() const = 0;
-  virtual double normalization() const = 0;
 };
 
 // The largest landing_samples accepted: the construction solves one least-norm problem per

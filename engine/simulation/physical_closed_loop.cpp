@@ -8,7 +8,7 @@
 namespace ptsim::simulation {
 
 PhysicalClosedLoop::PhysicalClosedLoop(const HomogeneousCoordinates& coordinates,
-                                       control::Controller& controller,
+                                       const control::Controller& controller,
                                        const plant::MappedSignal& q2,
                                        const plant::MappedSignal& q1, std::vector<double> epsilons)
     : c_(coordinates),
@@ -59,7 +59,7 @@ void PhysicalClosedLoop::measured_state(double t, const double* w) {
 
 int PhysicalClosedLoop::rhs(double t, const double* w, double* dw) {
   measured_state(t, w);
-  controller_.control(t, xi_hat_, u_);
+  controller_.control(t, xi_hat_, u_, *workspace_);
   F_.noalias() = c_.A * xi_;
   F_.noalias() += c_.B * u_;
   if (!q2_.is_zero()) {
@@ -93,15 +93,16 @@ int PhysicalClosedLoop::roots(double t, const double* w, double* g) {
   }
   if (controller_.switch_surface_count() > 0) {
     measured_state(t, w);  // the surfaces need x_hat only, not the control
-    controller_.switch_surfaces(t, xi_hat_, g + first_switch_root());
+    controller_.switch_surfaces(t, xi_hat_, *workspace_, g + first_switch_root());
   }
   return 0;
 }
 
 void PhysicalClosedLoop::evaluate(double t, const double* w, Eigen::Ref<Vector> xi,
-                                  Eigen::Ref<Vector> xi_measured, Eigen::Ref<Vector> u) {
+                                  Eigen::Ref<Vector> xi_measured, Eigen::Ref<Vector> u,
+                                  control::ControllerWorkspace& ws) {
   measured_state(t, w);
-  controller_.control(t, xi_hat_, u_);
+  controller_.control(t, xi_hat_, u_, ws);
   xi = xi_;
   xi_measured = xi_hat_;
   u = u_;

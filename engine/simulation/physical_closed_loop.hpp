@@ -59,12 +59,16 @@ class PhysicalClosedLoop final : public OdeSystem {
   };
   Events events(const std::vector<int>& found) const;
 
-  PhysicalClosedLoop(const HomogeneousCoordinates& coordinates, control::Controller& controller,
-                     const plant::MappedSignal& q2, const plant::MappedSignal& q1,
+  PhysicalClosedLoop(const HomogeneousCoordinates& coordinates,
+                     const control::Controller& controller, const plant::MappedSignal& q2, const plant::MappedSignal& q1,
                      std::vector<double> epsilons);
 
-  // Per run: ||x0|| (P_T norm), the normaliser of r.
-  void start_run(double x0_norm) { N0_ = x0_norm; }
+  // Per run: ||x0|| (P_T norm), the normaliser of r, and the run's controller workspace (owned
+  // by the run) that rhs() and roots() evaluate the law with.
+  void start_run(double x0_norm, control::ControllerWorkspace& workspace) {
+    N0_ = x0_norm;
+    workspace_ = &workspace;
+  }
   // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
   bool rescaling_down() const { return S_ >= kRescaleFloor * N0_; }
   // The current segment: its start (where piecewise-constant inputs are evaluated) and scale S.
@@ -81,9 +85,10 @@ class PhysicalClosedLoop final : public OdeSystem {
   int rhs(double t, const double* w, double* dw) override;
   int roots(double t, const double* w, double* g) override;
 
-  // Physical quantities at (t, w), in xi coordinates: the state, the measurement, the control.
+  // Physical quantities at (t, w), in xi coordinates: the state, the measurement, the control,
+  // with the law evaluated on `ws` (a copy of the run's workspace leaves the run unperturbed).
   void evaluate(double t, const double* w, Eigen::Ref<Vector> xi, Eigen::Ref<Vector> xi_measured,
-                Eigen::Ref<Vector> u);
+                Eigen::Ref<Vector> u, control::ControllerWorkspace& ws);
   // ln r = ln ||xi/N0||_d at w (warm-started along the trajectory).
   double log_r(const double* w);
 
@@ -94,7 +99,8 @@ class PhysicalClosedLoop final : public OdeSystem {
   }
 
   const HomogeneousCoordinates& c_;
-  control::Controller& controller_;
+  const control::Controller& controller_;
+  control::ControllerWorkspace* workspace_ = nullptr;  // the run's (start_run)
   const plant::MappedSignal& q2_;
   const plant::MappedSignal& q1_;
   std::vector<double> log_eps_;

@@ -6,7 +6,7 @@
 namespace ptsim::simulation {
 
 PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
-                                 control::Controller& controller, const plant::MappedSignal& q2,
+                                 const control::Controller& controller, const plant::MappedSignal& q2,
                                  const plant::MappedSignal& q1, std::vector<double> epsilons,
                                  double arrival_threshold)
     : c_(coordinates),
@@ -27,7 +27,9 @@ PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
   dy_scratch_.resize(n + 2);
 }
 
-void PolarClosedLoop::start_run(double x0_norm, bool arrival_active, double t_stop) {
+void PolarClosedLoop::start_run(double x0_norm, bool arrival_active, double t_stop,
+                                control::ControllerWorkspace& workspace) {
+  workspace_ = &workspace;
   N0_ = x0_norm;
   arrival_active_ = arrival_active;
   t_stop_ = t_stop;
@@ -58,13 +60,13 @@ void PolarClosedLoop::measured_state(const double* y) {
   }
 }
 
-void PolarClosedLoop::state(const double* y) {
+void PolarClosedLoop::state(const double* y, control::ControllerWorkspace& ws) {
   measured_state(y);
-  controller_.control(time(y), xi_hat_, u_);
+  controller_.control(time(y), xi_hat_, u_, ws);
 }
 
 int PolarClosedLoop::rhs(double, const double* y, double* dy) {
-  state(y);
+  state(y, *workspace_);
   const double t = time(y), rho = y[kRho];
   const auto n = lambda_.size();
   F_.noalias() = c_.A * xi_;
@@ -99,7 +101,7 @@ int PolarClosedLoop::roots(double, const double* y, double* g) {
   g[handover_root()] = handover_function(y);
   if (controller_.switch_surface_count() > 0) {
     if (!handover_noise_) measured_state(y);  // the surfaces need x_hat only, not the control
-    controller_.switch_surfaces(time(y), xi_hat_, g + first_switch_root());
+    controller_.switch_surfaces(time(y), xi_hat_, *workspace_, g + first_switch_root());
   }
   return 0;
 }
@@ -128,8 +130,9 @@ double PolarClosedLoop::handover_function(const double* y) {
 }
 
 void PolarClosedLoop::evaluate(const double* y, Eigen::Ref<Vector> xi,
-                               Eigen::Ref<Vector> xi_measured, Eigen::Ref<Vector> u) {
-  state(y);
+                               Eigen::Ref<Vector> xi_measured, Eigen::Ref<Vector> u,
+                               control::ControllerWorkspace& ws) {
+  state(y, ws);
   xi = xi_;
   xi_measured = xi_hat_;
   u = u_;

@@ -49,12 +49,14 @@ class PolarClosedLoop final : public OdeSystem {
   };
   Events events(const std::vector<int>& found) const;
 
-  PolarClosedLoop(const HomogeneousCoordinates& coordinates, control::Controller& controller,
+  PolarClosedLoop(const HomogeneousCoordinates& coordinates, const control::Controller& controller,
                   const plant::MappedSignal& q2, const plant::MappedSignal& q1,
                   std::vector<double> epsilons, double arrival_threshold);
 
-  // Per run: ||x0|| (P_T norm, > 0), whether arrival is detected, the first stop time.
-  void start_run(double x0_norm, bool arrival_active, double t_stop);
+  // Per run: ||x0|| (P_T norm, > 0), whether arrival is detected, the first stop time, and the
+  // run's controller workspace (owned by the run) that rhs() and roots() evaluate the law with.
+  void start_run(double x0_norm, bool arrival_active, double t_stop,
+                 control::ControllerWorkspace& workspace);
   // Which hand-overs to the physical-time phase the run watches (root 3+E): decay (a law
   // continuous at the origin) and noise (a measurement with noise). Both false: the root is off.
   void set_handover(bool on_decay, bool on_noise) {
@@ -80,18 +82,20 @@ class PolarClosedLoop final : public OdeSystem {
   int rhs(double sigma, const double* y, double* dy) override;
   int roots(double sigma, const double* y, double* g) override;
 
-  // Physical quantities at a polar state (for samples and statistics), in xi coordinates.
+  // Physical quantities at a polar state (for samples and statistics), in xi coordinates, with
+  // the law evaluated on `ws` (a copy of the run's workspace leaves the run unperturbed).
   void evaluate(const double* y, Eigen::Ref<Vector> xi, Eigen::Ref<Vector> xi_measured,
-                Eigen::Ref<Vector> u);
+                Eigen::Ref<Vector> u, control::ControllerWorkspace& ws);
   // d rho / d t at y (from the right-hand side).
   double rho_rate(const double* y);
 
  private:
   void measured_state(const double* y);  // fills xi_, xi_hat_ for y
-  void state(const double* y);           // and u_
+  void state(const double* y, control::ControllerWorkspace& ws);  // and u_
 
   const HomogeneousCoordinates& c_;
-  control::Controller& controller_;
+  const control::Controller& controller_;
+  control::ControllerWorkspace* workspace_ = nullptr;  // the run's (start_run)
   const plant::MappedSignal& q2_;
   const plant::MappedSignal& q1_;
   std::vector<double> log_eps_;

@@ -138,6 +138,8 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   const double N0 = std::sqrt(x0.dot(d.PT * x0));
   if (N0 == 0.0)
     throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
+  // The feedback's workspace of this run (control/sampled_feedback.hpp).
+  control::SampledFeedbackWorkspace feedback_ws = feedback_->make_workspace();
   // Separate warm starts for the instants and the dense samples, so that kept samples do not
   // change the outcomes in the last bits.
   double warm_instants = kNaN, warm_samples = kNaN;
@@ -179,8 +181,8 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   // so it is taken from the feedback (same norm, same x/c) instead of a second Newton solve.
   // NaN when it cannot be taken.
   auto r_at_instant = [&](const Vector& xt) {
-    const double rho = feedback_->last_normalized_norm();
-    return N_ == 0 && feedback_->normalization() == N0 && y_meas == xt ? rho : kNaN;
+    const double rho = feedback_ws.normalized_norm;
+    return N_ == 0 && feedback_ws.law.normalization == N0 && y_meas == xt ? rho : kNaN;
   };
   // r only decides the epsilon-settling times, by comparisons with each level: once the norm's
   // bracket puts r below the lowest level (after the landing x_k is at the rounding floor), the
@@ -221,9 +223,9 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
     if (k == 0) {
       Vector y0_meas = y_meas;
       if (spec_.noise.initial_offset.size() == n) y0_meas = y + spec_.noise.initial_offset;
-      feedback_->reset(y0_meas);
+      feedback_->reset(y0_meas, feedback_ws);
     }
-    feedback_->control(k, t_k, y_meas, u);
+    feedback_->control(k, t_k, y_meas, u, feedback_ws);
     res.max_abs_u = std::max(res.max_abs_u, u.cwiseAbs().maxCoeff());
     if (N_ > 0) {
       v = ring.col(slot(k));  // u_{k-N}, read before u_k overwrites its slot

@@ -70,7 +70,7 @@ class SampledSimulator final : public RunSimulator {
   math::ZeroOrderHold zoh_;          // over one hold h
   Matrix Ad_N_;                      // e^{A tau} = Ad^N
   std::vector<Matrix> delay_terms_;  // [j - 1]: Ad^{j-1} Bd, j = 1..N
-  std::unique_ptr<control::SampledFeedback> feedback_;
+  std::unique_ptr<const control::SampledFeedback> feedback_;  // the law; per-run data in run()
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d of the design (x coordinates)
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<HeldInputPlant> plant_;

@@ -93,19 +93,6 @@ void validate_delay_and_sampling(const ClosedLoopSpec& spec) {
                            ", got tau = " + number_text(d.tau) + " = " + number_text(N) + " h");
 }
 
-// Saves the controller's warm start and restores it on scope exit (controller.hpp).
-class WarmStartGuard {
- public:
-  explicit WarmStartGuard(control::Controller& c) : c_(c), saved_(c.warm_start()) {}
-  ~WarmStartGuard() { c_.set_warm_start(saved_); }
-  WarmStartGuard(const WarmStartGuard&) = delete;
-  WarmStartGuard& operator=(const WarmStartGuard&) = delete;
-
- private:
-  control::Controller& c_;
-  double saved_;
-};
-
 }  // namespace
 
 void validate(const ClosedLoopSpec& spec) {
@@ -248,7 +235,7 @@ class Simulator::Run {
   Simulator& sim_;
   const ClosedLoopSpec& spec_;
   const HomogeneousCoordinates& c_;
-  control::Controller& controller_;
+  const control::Controller& controller_;
   plant::MappedSignal& q1_;
   plant::MappedSignal& q2_;
   PolarClosedLoop& loop_;
@@ -261,6 +248,10 @@ class Simulator::Run {
 
   RunResult res_;
   RunRecorder recorder_;
+  // The controller's workspace of this run (the integration evaluates the law with it), and the
+  // one samples and the observer evaluate it with: a copy of the run's taken before each batch,
+  // so that they never write into the run's (a run with samples is bitwise the run without).
+  control::ControllerWorkspace law_ws_, probe_ws_;
   control::FilippovSet U0_;
   double N0_ = 0;
   long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0;
@@ -301,8 +292,10 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   N0_ = std::sqrt(xi0.dot(c_.gains.PT * xi0));
   Vector x0_measured = x0;
   if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
-  controller_.reset(c_.Phi_inv * x0_measured);
-  U0_ = controller_.filippov_set();
+  law_ws_ = controller_.make_workspace();
+  controller_.reset(c_.Phi_inv * x0_measured, law_ws_);
+  probe_ws_ = law_ws_;
+  U0_ = controller_.filippov_set(law_ws_);
   y_.resize(n_ + 2);
   y_dense_.resize(n_ + 2);
   dy_.resize(n_ + 2);
@@ -334,7 +327,7 @@ RunResult Simulator::Run::execute() {
   // polar formulation degenerates: a law continuous at the origin, or a noisy measurement.
   const bool arrival_active = U0_.radius > 0 && q1_.is_zero();
   loop_.set_handover(U0_.radius == 0, !q1_.is_zero());
-  physical_loop_.start_run(N0_);
+  physical_loop_.start_run(N0_, law_ws_);
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = physical_integrator_.steps();
@@ -345,7 +338,7 @@ RunResult Simulator::Run::execute() {
   loop_.set_time(y_.data(), 0.0);
   y_[PolarClosedLoop::kRho] = 0.0;
   y_.tail(n_) = xi0 / N0_;
-  loop_.start_run(N0_, arrival_active, next_known_time(0.0));
+  loop_.start_run(N0_, arrival_active, next_known_time(0.0), law_ws_);
   Next next = Next::polar;
   if (handover_due(y_.data())) {
     enter_physical(xi0, 0.0);
@@ -419,7 +412,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
 void Simulator::Run::record_polar_step(double t_now) {
   emit_polar_samples(t_now, sigma_);
   observe_polar_step(t_now, sigma_);
-  loop_.evaluate(y_.data(), xi_, xi_m_, u_);
+  loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
   x_.noalias() = c_.Phi * xi_;
   recorder_.record_state(t_now, x_);
   recorder_.record_control(u_);
@@ -459,7 +452,7 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
   if (switch_only && t_now - t_restart_ <= kSwitchRepeatWindow * spec_.design.T)
     return Next::polar;
   if (events.handover || handover_due(y_.data())) {
-    loop_.evaluate(y_.data(), xi_, xi_m_, u_);
+    loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
     enter_physical(xi_, loop_.time(y_.data()));
     return Next::physical;
   }
@@ -571,14 +564,14 @@ double Simulator::Run::sigma_at(double tk, double t_now, double sigma_now, bool 
   return sk;
 }
 
-// Samples in (t_prev, t_now] from the dense output of the last step. The controller's warm start
-// is restored afterwards: samples must not perturb the run (a run with samples is bitwise the run
-// without; ptsim replay relies on it).
+// Samples in (t_prev, t_now] from the dense output of the last step, with the law evaluated on a
+// copy of the run's workspace: samples must not perturb the run (a run with samples is bitwise
+// the run without; ptsim replay relies on it).
 void Simulator::Run::emit_polar_samples(double t_now, double sigma_now) {
-  const WarmStartGuard guard(controller_);
+  probe_ws_ = law_ws_;
   while (recorder_.sample_due(t_now)) {
     sigma_at(recorder_.next_sample_time(), t_now, sigma_now, false);
-    loop_.evaluate(y_dense_.data(), xi_, xi_m_, u_);
+    loop_.evaluate(y_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, std::exp(y_dense_[PolarClosedLoop::kRho]));
   }
 }
@@ -587,10 +580,10 @@ void Simulator::Run::emit_polar_samples(double t_now, double sigma_now) {
 // output (ControlHistory interpolates it at Chebyshev nodes in t).
 void Simulator::Run::observe_polar_step(double t_now, double sigma_now) {
   if (!observer_ || !(t_now > observed_t_)) return;
-  const WarmStartGuard guard(controller_);
+  probe_ws_ = law_ws_;
   auto u_at = [&](double t, Eigen::Ref<Vector> out) {
     sigma_at(t, t_now, sigma_now, true);
-    loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, out);
+    loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, out, probe_ws_);
   };
   observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
   observed_t_ = t_now;
@@ -729,7 +722,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     w_ = physical_integrator_.y();
     emit_physical_samples(t_now);
     observe_physical_step(t_now);
-    physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_);
+    physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_, law_ws_);
     x_.noalias() = c_.Phi * xi_;
     recorder_.record_state(t_now, x_);
     recorder_.record_control(u_);
@@ -782,14 +775,15 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
 }
 
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).
-// Neither the controller's nor the loop's warm starts are touched (samples do not perturb a run):
-// r is taken from the simulator's own norm, without warm start.
+// Neither the run's controller workspace nor the loop's warm start is touched (samples do not
+// perturb a run): the law runs on a copy of the workspace, r comes from the simulator's own norm,
+// without warm start.
 void Simulator::Run::emit_physical_samples(double t_now) {
-  const WarmStartGuard guard(controller_);
+  probe_ws_ = law_ws_;
   while (recorder_.sample_due(t_now)) {
     const double tk = recorder_.next_sample_time();
     physical_integrator_.dense(tk, w_dense_, 0);
-    physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_);
+    physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
   }
@@ -797,10 +791,10 @@ void Simulator::Run::emit_physical_samples(double t_now) {
 
 void Simulator::Run::observe_physical_step(double t_now) {
   if (!observer_ || !(t_now > observed_t_)) return;
-  const WarmStartGuard guard(controller_);
+  probe_ws_ = law_ws_;
   auto u_at = [&](double t, Eigen::Ref<Vector> out) {
     physical_integrator_.dense(t, w_dense_, 0);
-    physical_loop_.evaluate(t, w_dense_.data(), xi_o_, xi_mo_, out);
+    physical_loop_.evaluate(t, w_dense_.data(), xi_o_, xi_mo_, out, probe_ws_);
   };
   observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
   observed_t_ = t_now;

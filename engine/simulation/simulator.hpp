@@ -184,8 +184,8 @@ struct HomogeneousCoordinates;
 // (the equivalent control: constant between jumps of q2, or smooth stretches of at most
 // h_check), and the explicit exit step (constant). `breakpoint`: u or one of its derivatives may
 // jump at t0 (the integration restarted there after an event or a known time). With an observer
-// the controller is also evaluated at the interpolation nodes; its warm start is saved and
-// restored around them (as around dense samples), so the run is bitwise the unobserved one.
+// the controller is also evaluated at the interpolation nodes, on a copy of the run's controller
+// workspace (as dense samples are), so the run is bitwise the unobserved one.
 class ControlObserver {
  public:
   virtual ~ControlObserver() = default;
@@ -215,7 +215,7 @@ class Simulator final : public RunSimulator {
   class Run;
   ClosedLoopSpec spec_;
   std::unique_ptr<HomogeneousCoordinates> coordinates_;
-  std::unique_ptr<control::Controller> controller_;
+  std::unique_ptr<const control::Controller> controller_;  // the law; per-run data in Run
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<PolarClosedLoop> loop_;
   std::unique_ptr<CvodeIntegrator> integrator_;

@@ -57,12 +57,29 @@ struct Oscillator {
   }
 };
 
-std::unique_ptr<Controller> make(ControllerKind kind, const FeedbackGains& g,
-                                 double freeze = 1e-6) {
+// A law and the workspace of one run, as a simulator pairs them: the tests below follow one run
+// of a law each (law->reset(x0), law->control(...)) and read what the run's workspace holds.
+struct LawRun {
+  std::shared_ptr<const Controller> law;
+  ControllerWorkspace ws;
+  ControllerKind kind() const { return law->kind(); }
+  Eigen::Index input_dimension() const { return law->input_dimension(); }
+  void reset(const Vector& x0) { law->reset(x0, ws); }
+  void control(double t, const Vector& x, Eigen::Ref<Vector> u) { law->control(t, x, u, ws); }
+  FilippovSet filippov_set() const { return law->filippov_set(ws); }
+  int switch_surface_count() const { return law->switch_surface_count(); }
+  void switch_surfaces(double t, const Vector& x, double* g) { law->switch_surfaces(t, x, ws, g); }
+  double last_normalized_norm() const { return ws.normalized_norm; }
+  LawRun* operator->() { return this; }
+};
+
+LawRun make(ControllerKind kind, const FeedbackGains& g, double freeze = 1e-6) {
   ControllerOptions o;
   o.kind = kind;
   o.tv_freeze_fraction = freeze;
-  return make_controller(o, g);
+  LawRun run{make_controller(o, g), {}};
+  run.ws = run.law->make_workspace();
+  return run;
 }
 
 double weighted_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
@@ -73,7 +90,7 @@ Vector vec2(double a, double b) {
   return v;
 }
 
-Vector control_at(Controller& c, const Vector& x, double t = 0.0) {
+Vector control_at(LawRun& c, const Vector& x, double t = 0.0) {
   Vector u(c.input_dimension());
   c.control(t, x, u);
   return u;
@@ -114,7 +131,7 @@ TEST(HomogeneousLaws, AtTheInitialStateEqualTheLinearLaw) {
     auto pt = make(ControllerKind::pt, g);
     for (const Vector& x0 : {vec2(0.2, 0), vec2(0.7, 0), vec2(-3, 40), vec2(1e5, -2e4)}) {
       pt->reset(x0);
-      const Vector u = control_at(*pt, x0);
+      const Vector u = control_at(pt, x0);
       const Vector u_lin = (g.K0 + g.KT) * x0;
       EXPECT_NEAR(u(0), u_lin(0), 1e-12 * g.KT.norm() * x0.norm()) << "x0 = " << x0.transpose();
       EXPECT_NEAR(pt->last_normalized_norm(), 1.0, 1e-13);
@@ -133,7 +150,7 @@ TEST(HomogeneousLaws, CtEqualsLinearOutsideTheInitialBall) {
   const double c = weighted_norm(g.PT, x0);
   for (double factor : {1.0 + 1e-12, 1.5, 10.0, 1e6})
     for (const Vector& x : points_with_norm(g.PT, factor * c, 20, 3)) {
-      const Vector u = control_at(*ct, x);
+      const Vector u = control_at(ct, x);
       const Vector u_lin = (g.K0 + g.KT) * x;
       EXPECT_NEAR(u(0), u_lin(0), 4e-16 * (g.K0 + g.KT).norm() * x.norm());
       EXPECT_GE(ct->last_normalized_norm(), 1.0);
@@ -144,8 +161,8 @@ TEST(HomogeneousLaws, CtEqualsLinearOutsideTheInitialBall) {
   auto pt = make(ControllerKind::pt, g);
   pt->reset(x0);
   for (const Vector& x : points_with_norm(g.PT, 0.5 * c, 20, 4)) {
-    const double u_pt = control_at(*pt, x)(0);
-    EXPECT_NEAR(control_at(*ct, x)(0), u_pt, 1e-13 * std::abs(u_pt));
+    const double u_pt = control_at(pt, x)(0);
+    EXPECT_NEAR(control_at(ct, x)(0), u_pt, 1e-13 * std::abs(u_pt));
   }
 }
 
@@ -162,11 +179,11 @@ TEST(HomogeneousLaws, ProjectionIsInvariantAlongDilationOrbits) {
   pt->reset(x0);
   const double c = weighted_norm(g.PT, x0);
   for (const Vector& x : points_with_norm(g.PT, 0.4 * c, 10, 5)) {
-    const Vector base = control_at(*pt, x) - g.K0 * x;
+    const Vector base = control_at(pt, x) - g.K0 * x;
     for (double s : {-3.0, -0.5, 0.7, 2.5}) {
       const Vector xs = Oscillator::d(s) * x;
       const Vector k0x = g.K0 * xs;
-      const Vector moved = control_at(*pt, xs) - k0x;
+      const Vector moved = control_at(pt, xs) - k0x;
       EXPECT_NEAR(moved(0), base(0), 1e-12 * (c * g.KT.norm() + std::abs(k0x(0))))
           << "s = " << s;
     }
@@ -200,7 +217,7 @@ TEST(HomogeneousLaws, NormDecaysAtExactlyOneOverT) {
           // A point with ||x/c||_d = r exactly: x = c d(ln r) dir, ||dir|| = 1.
           const double r = std::exp(log_r(gen));
           const Vector x = c * (Oscillator::d(std::log(r)) * dir);
-          const Vector u = control_at(*law, x);
+          const Vector u = control_at(law, x);
           const Vector dx = osc.A * x + osc.B * u;
           // Sized from x, not a literal 2: GCC 12 otherwise propagates the size into Eigen's
           // vectorised loops and emits a bogus -Warray-bounds.
@@ -228,7 +245,7 @@ TEST(HomogeneousLaws, CtDecreasesTheWeightedNormOutsideTheBall) {
   ct->reset(x0);
   const double c = weighted_norm(g.PT, x0);
   for (const Vector& x : points_with_norm(g.PT, 3 * c, 25, 9)) {
-    const Vector dx = osc.A * x + osc.B * control_at(*ct, x);
+    const Vector dx = osc.A * x + osc.B * control_at(ct, x);
     EXPECT_LT(x.dot(g.PT * dx), 0.0);
   }
 }
@@ -252,7 +269,7 @@ TEST(HomogeneousLaws, FxtUsesMaxOfInitialNormAndOne) {
   ct->reset(big);
   for (double rho : {0.1, 0.5, 2.0, 10.0})
     for (const Vector& x : points_with_norm(g.PT, rho, 10, 11))
-      EXPECT_EQ(control_at(*fxt, x)(0), control_at(*ct, x)(0));
+      EXPECT_EQ(control_at(fxt, x)(0), control_at(ct, x)(0));
 
   const math::HomogeneousNorm norm(math::Dilation(g.Gd), g.PT);
   for (const Vector& small : {vec2(0.2, 0.0), Vector(Vector::Zero(2))}) {
@@ -264,7 +281,7 @@ TEST(HomogeneousLaws, FxtUsesMaxOfInitialNormAndOne) {
         const Vector expected =
             r >= 1.0 ? Vector((g.K0 + g.KT) * x)
                      : Vector(g.K0 * x + g.KT * (Oscillator::d(-std::log(r)) * x));
-        const Vector u = control_at(*fxt, x);
+        const Vector u = control_at(fxt, x);
         EXPECT_NEAR(u(0), expected(0), 1e-13 * (1 + std::abs(expected(0))));
         EXPECT_NEAR(fxt->last_normalized_norm(), r, 1e-14 * r);
       }
@@ -281,8 +298,8 @@ TEST(HomogeneousLaws, ZeroInitialStateGivesThePapersLaws) {
   ct->reset(Vector::Zero(2));
   const Vector x = vec2(0.3, -0.8);
   // Same products as the references: equal to rounding of a 2-term dot product.
-  EXPECT_NEAR(control_at(*pt, x)(0), (g.K0 * x)(0), 1e-16);
-  EXPECT_NEAR(control_at(*ct, x)(0), ((g.K0 + g.KT) * x)(0), 1e-15);
+  EXPECT_NEAR(control_at(pt, x)(0), (g.K0 * x)(0), 1e-16);
+  EXPECT_NEAR(control_at(ct, x)(0), ((g.K0 + g.KT) * x)(0), 1e-15);
   EXPECT_TRUE(std::isnan(ct->last_normalized_norm()));
   EXPECT_EQ(pt->filippov_set().radius, 0.0);
   EXPECT_EQ(ct->filippov_set().radius, 0.0);
@@ -298,7 +315,7 @@ TEST(HomogeneousLaws, OriginGivesZeroControl) {
   for (ControllerKind kind : {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt}) {
     auto law = make(kind, g);
     law->reset(vec2(0.7, 0.0));
-    const Vector u = control_at(*law, Vector::Zero(2));
+    const Vector u = control_at(law, Vector::Zero(2));
     EXPECT_EQ(u(0), 0.0) << to_string(kind);
     EXPECT_EQ(law->last_normalized_norm(), 0.0);
   }
@@ -345,10 +362,10 @@ TEST(FilippovSet, ContinuousLawsHaveTheSingletonZero) {
   ControllerOptions lin_opt;
   lin_opt.kind = ControllerKind::linear;
   lin_opt.linear_gain = vec2(-1, -2).transpose();
-  std::vector<std::unique_ptr<Controller>> laws;
+  std::vector<LawRun> laws;
   laws.push_back(make(ControllerKind::lin, g));
   laws.push_back(make(ControllerKind::tv, g));
-  laws.push_back(make_controller(lin_opt, g));
+  laws.push_back(LawRun{make_controller(lin_opt, g), {}});
   for (auto& law : laws) {
     law->reset(vec2(1, 1));
     const FilippovSet U0 = law->filippov_set();
@@ -454,21 +471,21 @@ TEST(TimeVarying, GainFollowsTheTimeScalingAndFreezes) {
   tv->reset(vec2(1, 0));
   const Vector x = vec2(0.4, -1.3);
   const double u_lin = ((g.K0 + g.KT) * x)(0);
-  EXPECT_NEAR(control_at(*tv, x, 0.0)(0), u_lin, 1e-15 * (g.K0 + g.KT).norm() * x.norm());
+  EXPECT_NEAR(control_at(tv, x, 0.0)(0), u_lin, 1e-15 * (g.K0 + g.KT).norm() * x.norm());
 
   Matrix D_half(2, 2);
   D_half << 4, 0, 0, 2;
   const Vector half = g.K0 * x + g.KT * (D_half * x);
-  EXPECT_NEAR(control_at(*tv, x, 0.5 * T)(0), half(0), 1e-14 * (1 + std::abs(half(0))));
+  EXPECT_NEAR(control_at(tv, x, 0.5 * T)(0), half(0), 1e-14 * (1 + std::abs(half(0))));
 
   const Vector frozen = g.K0 * x + g.KT * (Oscillator::d(-std::log(f)) * x);
   const double scale = 1e-14 * (1 + std::abs(frozen(0)));
   const double t_freeze = T * (1 - f);
-  EXPECT_NEAR(control_at(*tv, x, t_freeze)(0), frozen(0), scale);
-  EXPECT_NEAR(control_at(*tv, x, T)(0), frozen(0), scale);
-  EXPECT_NEAR(control_at(*tv, x, 5 * T)(0), frozen(0), scale);
+  EXPECT_NEAR(control_at(tv, x, t_freeze)(0), frozen(0), scale);
+  EXPECT_NEAR(control_at(tv, x, T)(0), frozen(0), scale);
+  EXPECT_NEAR(control_at(tv, x, 5 * T)(0), frozen(0), scale);
   // Continuous at the freeze time: just before, -ln(1 - t/T) differs from -ln f by ~1e-13.
-  EXPECT_NEAR(control_at(*tv, x, std::nextafter(t_freeze, 0.0))(0), frozen(0),
+  EXPECT_NEAR(control_at(tv, x, std::nextafter(t_freeze, 0.0))(0), frozen(0),
               1e-9 * std::abs(frozen(0)));
 
   EXPECT_EQ(tv->switch_surface_count(), 1);
@@ -489,22 +506,24 @@ TEST(LinearLaws, LinAndLinearAreTheirMatrices) {
   ControllerOptions o;
   o.kind = ControllerKind::linear;
   o.linear_gain = vec2(-2, -3).transpose();
-  auto linear = make_controller(o, g);
+  LawRun linear{make_controller(o, g), {}};
   const Vector x = vec2(0.5, 0.25);
   lin->reset(x);
   linear->reset(x);
-  EXPECT_EQ(control_at(*lin, x)(0), -3.0);  // (-4.5, -3).(0.5, 0.25): exact in binary
-  EXPECT_EQ(control_at(*linear, x)(0), -1.75);
+  EXPECT_EQ(control_at(lin, x)(0), -3.0);  // (-4.5, -3).(0.5, 0.25): exact in binary
+  EXPECT_EQ(control_at(linear, x)(0), -1.75);
   EXPECT_EQ(lin->switch_surface_count(), 0);
   EXPECT_EQ(linear->kind(), ControllerKind::linear);
 }
 
-// clone() is a deep copy, warm start included: after the original is reset to another x0 and
-// used, the clone still gives exactly (==) what the original would have given from the state it
-// had when cloned. reset() clears the warm start, so a history of calls does not change the
-// result beyond the norm's tolerance (Newton from another start stops at another point within
-// 1e-14 relative; times d(-ln r) ~ 6.5 at the point used: 1e-12 relative keeps a margin).
-TEST(Controller, CloneIsDeepAndResetForgetsHistory) {
+// The law is immutable and the run's data is its workspace: a copy of a workspace (warm start
+// included) is independent of the original, so after the original run is reset to another x0 and
+// used, the copy still gives exactly (==) what the original would have given from the state it
+// had when copied, and two runs of one law do not see each other. reset() clears the warm start,
+// so a history of calls does not change the result beyond the norm's tolerance (Newton from
+// another start stops at another point within 1e-14 relative; times d(-ln r) ~ 6.5 at the point
+// used: 1e-12 relative keeps a margin).
+TEST(Controller, WorkspaceCopyIsIndependentAndResetForgetsHistory) {
   const Oscillator osc;
   const FeedbackGains g = osc.gains();
   for (ControllerKind kind : {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt,
@@ -512,19 +531,19 @@ TEST(Controller, CloneIsDeepAndResetForgetsHistory) {
     auto a = make(kind, g);
     a->reset(vec2(0.7, 0.0));
     const Vector x = vec2(0.1, 0.05);
-    control_at(*a, x, 0.3);  // sets the warm start
-    auto b = a->clone();
+    control_at(a, x, 0.3);  // sets the warm start
+    LawRun b{a.law, a.ws};  // the same law, a copy of the run's workspace
     EXPECT_EQ(b->kind(), kind);
-    const double expected = control_at(*a, x, 0.3)(0);
+    const double expected = control_at(a, x, 0.3)(0);
     a->reset(vec2(5.0, 5.0));
-    control_at(*a, vec2(-2.0, 1.0), 0.3);
-    EXPECT_EQ(control_at(*b, x, 0.3)(0), expected) << to_string(kind);
+    control_at(a, vec2(-2.0, 1.0), 0.3);
+    EXPECT_EQ(control_at(b, x, 0.3)(0), expected) << to_string(kind);
 
     auto fresh = make(kind, g);
     fresh->reset(vec2(0.7, 0.0));
-    for (const Vector& y : points_with_norm(g.PT, 0.02, 5, 23)) control_at(*b, y, 0.3);
+    for (const Vector& y : points_with_norm(g.PT, 0.02, 5, 23)) control_at(b, y, 0.3);
     b->reset(vec2(0.7, 0.0));
-    EXPECT_NEAR(control_at(*b, x, 0.3)(0), control_at(*fresh, x, 0.3)(0),
+    EXPECT_NEAR(control_at(b, x, 0.3)(0), control_at(fresh, x, 0.3)(0),
                 1e-12 * std::abs(expected));
   }
 }

@@ -52,20 +52,27 @@ TEST(NoAllocation, ControlAndSwitchSurfacesDoNotAllocate) {
     auto law = make_controller(o, g);
     Vector x0(2);
     x0 << 0.7, 0.0;
-    law->reset(x0);
-    const FilippovSet U0 = law->filippov_set();
+    ControllerWorkspace ws = law->make_workspace();
+    law->reset(x0, ws);
+    ControllerWorkspace probe = ws;
+    const FilippovSet U0 = law->filippov_set(ws);
     Vector u(1);
     double gv[1] = {0.0};
     double sink = 0.0;
     start_counting();
     for (double t : {0.0, 0.3, 0.999999, 1.0, 2.0})
       for (const Vector& x : xs) {
-        law->control(t, x, u);
-        sink += u(0) + law->last_normalized_norm();
+        law->control(t, x, u, ws);
+        sink += u(0) + ws.normalized_norm;
         if (law->switch_surface_count() > 0) {
-          law->switch_surfaces(t, x, gv);
+          law->switch_surfaces(t, x, ws, gv);
           sink += gv[0];
         }
+        // The simulator evaluates dense samples on a copy of the run's workspace, taken at every
+        // step: a copy into a workspace of the same law reuses its storage.
+        probe = ws;
+        law->control(t, x, u, probe);
+        sink += u(0);
         sink += U0.margin(u);
       }
     const long n = stop_counting();
@@ -93,17 +100,18 @@ TEST(NoAllocation, SampledFeedbackControlDoesNotAllocate) {
         ControllerOptions o;
         o.kind = kind;
         auto feedback = make_sampled_feedback(scheme, h, o, g, A, B, 0);
+        SampledFeedbackWorkspace ws = feedback->make_workspace();
         Vector x0(2), x(2), next(2), u(1);
         x0 << magnitude, 0.0;
         double sink = 0.0;
         long n = 0;
         auto run = [&](bool count) {  // reset() is per run and may allocate; control() not
           x = x0;
-          feedback->reset(x0);
+          feedback->reset(x0, ws);
           if (count) start_counting();
           for (long k = 0; k <= 150; ++k) {
-            feedback->control(k, static_cast<double>(k) * h, x, u);
-            sink += u(0) + feedback->last_normalized_norm();
+            feedback->control(k, static_cast<double>(k) * h, x, u, ws);
+            sink += u(0) + ws.normalized_norm;
             next.noalias() = zoh.Ad * x;
             next.noalias() += zoh.Bd * u;
             x = next;

@@ -36,8 +36,9 @@ TEST(NoAllocation, ClosedLoopRightHandSideAndRoots) {
   PolarClosedLoop loop(coords, *controller, q2, q1, {1e-3, 1e-6}, 1e-12);
   Vector x0(2);
   x0 << 0.2, 0.0;
-  controller->reset(coords.Phi_inv * x0);
-  loop.start_run(1.0, false, 2.0);
+  control::ControllerWorkspace ws = controller->make_workspace();
+  controller->reset(coords.Phi_inv * x0, ws);
+  loop.start_run(1.0, false, 2.0, ws);
   Vector y(4), dy(4), g(loop.root_count());
   y << 0.3, -0.5, 0.6, 0.8;
   loop.rhs(0.0, y.data(), dy.data());  // warm-up outside the count

@@ -216,13 +216,14 @@ TEST(SampledSimulator, CvodeBetweenInstantsAgreesWithExactZohForAConstantDisturb
   EXPECT_GT(res.rhs_evaluations, 0) << "the CVODE path was not used";
 
   auto law = control::make_controller(spec.controller, {d.K0, d.KT, d.PT, d.Gd, d.T});
-  law->reset(x0);
+  control::ControllerWorkspace ws = law->make_workspace();
+  law->reset(x0, ws);
   const auto zoh = math::zero_order_hold(d.A, d.B, h);
   Vector x = x0, u(1);
   double worst = 0;
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
     if (res.t[k] <= 1.0) worst = std::max(worst, (res.x.col(k) - x).norm());
-    law->control(k * h, x, u);
+    law->control(k * h, x, u, ws);
     x = zoh.Ad * x + zoh.Bd * (u + Vector::Constant(1, dist));
   }
   EXPECT_LT(worst, 2e-10 * x0.norm());
