@@ -1,4 +1,4 @@
-// Reliability of `ptsim run` as a process (issue: reliability): every malformed scenario of the
+// Reliability of `ptsim run` as a process: every malformed scenario of the
 // corpus exits with 2 and one message naming the file; solver failures are statuses and the exit
 // code says how many runs failed; an interrupted or killed run keeps every completed run.
 #include <gmock/gmock.h>
@@ -14,6 +14,7 @@
 #include <fstream>
 #include <thread>
 
+#include "frozen_child.hpp"
 #include "run_process.hpp"
 
 using ptsim::testing::run_process;
@@ -74,24 +75,13 @@ TEST(Reliability, SolverFailuresAreStatusesAndTheExitCodeCountsThem) {
   std::remove(out.c_str());
 }
 
-// A long scenario (noisy runs: each ~200 re-initialisations) run as a child process.
-pid_t start_long_run(const std::string& scenario, const std::string& out) {
+// A long scenario (noisy runs: each ~200 re-initialisations, 400 of them).
+void write_long_scenario(const std::string& scenario) {
   std::ofstream s(scenario);
   s << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n"
        "noise:\n  kind: random\n  amplitude: 0.01\n  period: 0.001\n"
        "horizon: 2.0\ninitial_states:\n";
   for (int i = 0; i < 400; ++i) s << "  - [" << 0.1 + 0.01 * i << ", 0]\n";
-  s.close();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, 1);
-    dup2(devnull, 2);
-    execl(kExe.c_str(), kExe.c_str(), "run", scenario.c_str(), "-o", out.c_str(), "--quiet",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  return pid;
 }
 
 // Runs completed so far, read with h5dump (an independent reader; HDF5 file locking is off so
@@ -104,22 +94,20 @@ long completed_runs(const std::string& out) {
   return std::stol(r.out.substr(pos + 22));
 }
 
+// `ptsim run` of the long scenario as a frozen child (frozen_child.hpp): it runs until at least 3
+// runs are in its file, and is signalled while frozen, so it is still running then, whatever the
+// machine's load.
 void kill_after_some_runs(int signal_number, long* runs_at_kill, int* exit_status,
                           const std::string& out) {
   const std::string scenario = temp_path("long_" + std::to_string(signal_number) + ".yaml");
-  const pid_t pid = start_long_run(scenario, out);
-  ASSERT_GT(pid, 0);
-  // Wait until at least 3 runs are in the file (bounded: 60 s), then signal.
-  long n = -1;
-  for (int i = 0; i < 600 && n < 3; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    n = completed_runs(out);
-  }
-  ASSERT_GE(n, 3) << "the child did not write runs in time";
-  ::kill(pid, signal_number);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  *exit_status = status;
+  write_long_scenario(scenario);
+  ptsim::testing::FrozenChild child({kExe, "run", scenario, "-o", out, "--quiet"},
+                                    [out] { return completed_runs(out); });
+  ASSERT_TRUE(child.frozen());
+  const long n = child.run_until(3, std::chrono::milliseconds(100));
+  ASSERT_GE(n, 3) << "the child exited, or wrote fewer than 3 runs in 60 s, before it was signalled";
+  ASSERT_LT(n, 400) << "the child finished every run before it was signalled";
+  *exit_status = child.signal_and_wait(signal_number);
   *runs_at_kill = n;
   std::remove(scenario.c_str());
 }

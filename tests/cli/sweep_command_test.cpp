@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "io/sweep_file.hpp"
+#include "frozen_child.hpp"
 #include "run_process.hpp"
 #include "sweep/runner.hpp"
 
@@ -143,77 +144,14 @@ long rows_written(const std::string& out) {
   return std::stol(r.out.substr(pos + 5));
 }
 
-// A child `ptsim sweep` that is guaranteed to be running when the test signals it: it starts
-// stopped (SIGSTOP before exec) and the test lets it run in short slices, freezing it (SIGSTOP,
-// then waitpid WUNTRACED) after each one to read the rows it has written. It is signalled only
-// while frozen, so it cannot have finished in between (no race with the clock on a busy machine:
-// a slower machine only takes more slices). A child that exits inside the slices (a sweep
-// shorter than a few slices) fails the test, which says so.
-class FrozenSweep {
- public:
-  FrozenSweep(const std::string& yaml, const std::string& out, const std::string& chunk) : out_(out) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      const int devnull = open("/dev/null", O_WRONLY);
-      dup2(devnull, 1);
-      dup2(devnull, 2);
-      raise(SIGSTOP);
-      execl(kExe.c_str(), kExe.c_str(), "sweep", yaml.c_str(), "-o", out.c_str(), "--quiet",
-            "--threads", "2", "--chunk-size", chunk.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    int status = 0;
-    waitpid(pid_, &status, WUNTRACED);
-    frozen_ = WIFSTOPPED(status);
-  }
-  ~FrozenSweep() {
-    if (!reaped_) {
-      ::kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  FrozenSweep(const FrozenSweep&) = delete;
-  FrozenSweep& operator=(const FrozenSweep&) = delete;
-
-  // Runs the child slice by slice until its file holds at least `rows` rows and returns them,
-  // the child frozen; -1 if it exited first.
-  long run_until_rows(long rows) {
-    constexpr auto kSlice = std::chrono::milliseconds(20);
-    constexpr int kMaxSlices = 3000;  // 60 s of running time: a failure, not a wait forever
-    long n = -1;
-    for (int i = 0; i < kMaxSlices && frozen_; ++i) {
-      ::kill(pid_, SIGCONT);
-      std::this_thread::sleep_for(kSlice);
-      ::kill(pid_, SIGSTOP);
-      int status = 0;
-      waitpid(pid_, &status, WUNTRACED);
-      if (!WIFSTOPPED(status)) {
-        frozen_ = false;
-        reaped_ = true;
-        return -1;
-      }
-      n = rows_written(out_);
-      if (n >= rows) return n;
-    }
-    return n;
-  }
-  // Sends `signal` to the frozen child, lets it continue and returns its wait status.
-  int signal_and_wait(int signal) {
-    ::kill(pid_, signal);
-    ::kill(pid_, SIGCONT);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    reaped_ = true;
-    frozen_ = false;
-    return status;
-  }
-  bool frozen() const { return frozen_; }
-
- private:
-  std::string out_;
-  pid_t pid_ = -1;
-  bool frozen_ = false, reaped_ = false;
-};
+// A child `ptsim sweep` with 2 threads and the given chunk size, frozen until the test lets it
+// run (frozen_child.hpp); its progress is the rows in its file.
+ptsim::testing::FrozenChild frozen_sweep(const std::string& yaml, const std::string& out,
+                                         const std::string& chunk) {
+  return ptsim::testing::FrozenChild(
+      {kExe, "sweep", yaml, "-o", out, "--quiet", "--threads", "2", "--chunk-size", chunk},
+      [out] { return rows_written(out); });
+}
 
 // 160 runs of uneven cost: initial states up to ||x0|| = 1.5 under noise 1e-3, whose runs
 // chatter near the origin for many steps (measured: 299 to 144,330 steps per run, none failed;
@@ -229,9 +167,9 @@ TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRu
   const std::string yaml = write_scenario("kill.yaml", kUnevenScenario);
   const std::string out = temp_path("kill.h5"), ref = temp_path("kill_ref.h5");
   {
-    FrozenSweep child(yaml, out, "4");
+    auto child = frozen_sweep(yaml, out, "4");
     ASSERT_TRUE(child.frozen());
-    const long before = child.run_until_rows(8);
+    const long before = child.run_until(8);
     ASSERT_GE(before, 8) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
     const int status = child.signal_and_wait(SIGKILL);
     ASSERT_TRUE(WIFSIGNALED(status));
@@ -259,9 +197,9 @@ TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
   const std::string yaml = write_scenario("term.yaml", kUnevenScenario);
   const std::string out = temp_path("term.h5");
   {
-    FrozenSweep child(yaml, out, "4");
+    auto child = frozen_sweep(yaml, out, "4");
     ASSERT_TRUE(child.frozen());
-    ASSERT_GE(child.run_until_rows(4), 4) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
+    ASSERT_GE(child.run_until(4), 4) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
     const int status = child.signal_and_wait(SIGTERM);
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 1);

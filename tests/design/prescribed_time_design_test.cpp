@@ -298,7 +298,6 @@ void check_random(const PrescribedTimeDesign& d, Worst& worst) {
 TEST(PrescribedTimeDesign, RandomControllablePairsSmall) {
   std::mt19937 rng(20240611);
   Worst worst;
-  int count = 0;
   for (int n = 2; n <= 8; ++n)
     for (int m = 1; m <= std::min(n, 3); ++m)
       for (int trial = 0; trial < 4; ++trial) {
@@ -306,9 +305,7 @@ TEST(PrescribedTimeDesign, RandomControllablePairsSmall) {
         SCOPED_TRACE("n = " + std::to_string(n) + ", m = " + std::to_string(m) + ", trial " +
                      std::to_string(trial));
         check_random(design_prescribed_time(A, B, static_cast<double>(n)), worst);
-        ++count;
       }
-  EXPECT_EQ(count, 4 * (2 + 6 * 3));
   worst.print("n = 2..8, m = 1..3, T = n");
 }
 

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -75,32 +74,6 @@ TEST(PhysicalPhase, TimeVaryingBaselineAtTheDefaultFreezeReachesTheHorizon) {
   EXPECT_LT(res.final_residual, 1e-30 * x0.norm());
   ASSERT_EQ(res.t.size(), 5);
   EXPECT_EQ(res.t[4], 2.0);
-}
-
-// The hand-over does not touch runs that never hand over: nominal u_ct keeps the polar method
-// (the closed-form tests of simulator_test.cpp hold unchanged), and a run with kept samples is
-// bitwise the run without in the physical phase too (samples use their own norm evaluation and
-// restore the controller's warm start).
-TEST(PhysicalPhase, KeptSamplesDoNotChangeAPhysicalRunBitwise) {
-  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::ct}) {
-    auto spec = oscillator_spec(kind, 2.0);
-    spec.noise.signal.kind = plant::SignalKind::random;
-    spec.noise.signal.amplitude = Vector::Constant(2, 1e-3);
-    spec.noise.signal.period = 0.01;
-    spec.output.sample_period = 0.001;
-    Simulator with(spec);
-    spec.output.keep_samples = false;
-    Simulator without(spec);
-    Vector x0(2);
-    x0 << 0.3, -0.2;
-    const RunResult a = with.run(x0, 9), b = without.run(x0, 9);
-    ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
-    EXPECT_EQ(a.steps, b.steps);
-    EXPECT_EQ(a.events, b.events);
-    for (std::size_t j = 0; j < a.epsilon_settling_times.size(); ++j)
-      EXPECT_EQ(std::memcmp(&a.epsilon_settling_times[j], &b.epsilon_settling_times[j],
-                            sizeof(double)), 0);
-  }
 }
 
 }  // namespace

@@ -305,12 +305,20 @@ TEST(Simulator, LinearFeedbackDoesNotSettleExactly) {
 namespace ptsim::simulation {
 namespace {
 
-// Dense samples and statistics-only runs are the same integration: evaluating the feedback at the
-// samples restores the controller's warm start (controller.hpp), so the outcomes are bitwise
-// equal (ptsim replay relies on it). Checked on a nominal and a noisy run.
+// Dense samples and statistics-only runs are the same integration: the feedback is evaluated at
+// the samples on a copy of the run's controller workspace (controller.hpp), so the outcomes are
+// bitwise equal (ptsim replay relies on it). Checked on a nominal and a noisy u_ct run (polar
+// phase, and the physical phase after the noise hand-over) and a noisy lin run (the physical
+// phase of a law continuous at the origin, whose samples also take r from their own norm).
 TEST(Simulator, KeptSamplesDoNotChangeTheRunBitwise) {
-  for (bool noisy : {false, true}) {
-    auto spec = nominal_spec(oscillator(1.0), control::ControllerKind::ct);
+  struct Case {
+    control::ControllerKind kind;
+    bool noisy;
+  };
+  for (const Case c : {Case{control::ControllerKind::ct, false}, Case{control::ControllerKind::ct, true},
+                       Case{control::ControllerKind::lin, true}}) {
+    const bool noisy = c.noisy;
+    auto spec = nominal_spec(oscillator(1.0), c.kind);
     if (noisy) {
       spec.noise.signal.kind = plant::SignalKind::random;
       spec.noise.signal.amplitude = Vector::Constant(2, 1e-3);
@@ -323,9 +331,19 @@ TEST(Simulator, KeptSamplesDoNotChangeTheRunBitwise) {
     Vector x0(2);
     x0 << 0.3, -0.2;
     const RunResult a = with.run(x0, 9), b = without.run(x0, 9);
-    EXPECT_EQ(a.steps, b.steps) << "noisy = " << noisy;
+    SCOPED_TRACE(to_string(c.kind) + (noisy ? ", noisy" : ", nominal"));
+    // The noisy runs chatter about the origin up to the horizon (the physical phase).
+    EXPECT_EQ(a.status, noisy ? RunStatus::not_settled : RunStatus::settled) << a.message;
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_EQ(a.steps, b.steps);
+    EXPECT_EQ(a.events, b.events);
     EXPECT_EQ(std::memcmp(&a.settling_time, &b.settling_time, sizeof(double)), 0);
-    EXPECT_EQ(std::memcmp(&a.final_residual, &b.final_residual, sizeof(double)), 0);
+    // The final residual is the sup of ||x|| over the step ends and the samples in the final
+    // window (run_recorder.hpp): the run with samples takes it over more points of the same
+    // trajectory, so it is >= (equal when the sup is at a step end, as for the u_ct runs).
+    EXPECT_GE(a.final_residual, b.final_residual);
+    if (c.kind == control::ControllerKind::ct)
+      EXPECT_EQ(std::memcmp(&a.final_residual, &b.final_residual, sizeof(double)), 0);
     EXPECT_EQ(a.epsilon_settling_times.size(), b.epsilon_settling_times.size());
     for (std::size_t j = 0; j < a.epsilon_settling_times.size(); ++j)
       EXPECT_EQ(std::memcmp(&a.epsilon_settling_times[j], &b.epsilon_settling_times[j],
