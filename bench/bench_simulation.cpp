@@ -1,6 +1,6 @@
-// Benchmarks of the delay-free closed-loop simulator (issue: delay-free simulation).
+// Benchmarks of the delay-free closed-loop simulator.
 //  * BM_NominalOscillatorRun: one nominal run of the paper's oscillator under u_ct to settling
-//    (T = 1, no dense samples), end to end (Simulator::run). Target <= 100 us on one core.
+//    (T = 1, no dense samples), end to end (Simulator::run). Required: <= 100 us on one core.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,

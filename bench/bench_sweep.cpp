@@ -1,4 +1,4 @@
-// End-to-end sweep throughput (issue: Monte Carlo sweeps): runs per second of a whole sweep into
+// End-to-end Monte Carlo sweep throughput: runs per second of a whole sweep into
 // an HDF5 sweep file (sweep::execute_sweep: x0 sampling, simulation, ordered chunked writing with
 // a flush per chunk, statistics at the end), with 1 and 2 threads measured in the same benchmark
 // run (the speedup counter), for

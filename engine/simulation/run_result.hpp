@@ -19,7 +19,7 @@ enum class RunStatus {
   settled,          // reached x = 0 and stayed there until the horizon (or left and came back)
   not_settled,      // x != 0 at the horizon
   solver_failure,   // CVODE failed; message holds CVODE's flag name and text
-  event_limit,      // more origin arrivals/exits than IntegratorOptions::max_origin_events
+  event_limit,      // more origin arrivals/exits than IntegratorSettings::max_origin_events
 };
 inline const char* to_string(RunStatus s) {
   switch (s) {

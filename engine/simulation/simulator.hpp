@@ -57,7 +57,8 @@
 // The origin (sliding mode). At x = 0 the feedback is the set U0 (Controller::filippov_set). If
 // the measurement is exact and the equivalent control u_eq with B u_eq + q2(t) = 0 exists and lies
 // in U0, x = 0 is held (x' = 0) and the run continues in "origin mode": U0 membership of u_eq(t)
-// is monitored on a grid of at most h_check = min(period/32, horizon/1000) (sinusoids) refined by
+// is monitored on a grid of step h_check (for a sinusoid: a fixed number of points per period and
+// per horizon, the named constants of Run::sinusoid_check_step in simulator.cpp) refined by
 // bisection; when u_eq leaves U0 (or q2 is not in range(B)) the state leaves the origin with
 // x' = B u* + q2, u* the point of U0 closest to u_eq, and polar integration restarts at
 // r = 4 eps_a after the short explicit step that gets it there. Arrival and exit times are

@@ -29,7 +29,7 @@ TEST(RunCommand, DefaultScenarioSettlesAtTAndWritesTheDocumentedLayout) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("run 0: x0 = [0.2, 0]  settled  settling_time = 1.0000000000"));
   // h5py reads the layout of the README; the settling time is T = 1 to 1e-10 (the simulator's
-  // accuracy target), x is K x n with K = horizon / sample_period + 1 = 2001 samples.
+  // required accuracy), x is K x n with K = horizon / sample_period + 1 = 2001 samples.
   const std::string script =
       "import h5py, math\n"
       "f = h5py.File('" + out + "', 'r')\n"

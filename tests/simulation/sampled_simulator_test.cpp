@@ -63,7 +63,7 @@ std::vector<Vector> initial_states() {
 }
 
 // The consistent scheme on the paper's oscillator, T = 1, h = 0.01: the state is at machine
-// precision from t = k_land h = 1.00 on (the issue asks for 1e-15 ||x0|| at T + h = 1.01; the
+// precision from t = k_land h = 1.00 on (required: 1e-15 ||x0|| at T + h = 1.01; the
 // landing phase reaches it one sample earlier, at the first instant >= T), and not before: at
 // 0.99 it is still a finite fraction of ||x0||. Level 1e-15 ||x0||: the landing step cancels
 // O(||x0||) terms, leaving a few ulps (measured ~3e-18 ||x0||). Homogeneity makes the loop

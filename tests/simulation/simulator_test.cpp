@@ -39,7 +39,7 @@ double pt_norm(const design::PrescribedTimeDesign& d, const Vector& x) {
 }
 
 // Nominal u_ct: the settling time is exactly T (Theorem thm:PT_hom_control_robust) for every
-// direction and magnitude of x0 and every T. Tolerance 1e-10 T (the target): the arrival
+// direction and magnitude of x0 and every T. Tolerance 1e-10 T (the required accuracy): the arrival
 // extrapolation is exact nominally (dr/dt = -1/T) and leaves T eps_a = 1e-12 T; the rest is the
 // integration error of t(sigma) at the default rtol (1e-12).
 TEST(Simulator, NominalSettlingTimeIsExactlyTForAllDirectionsMagnitudesAndT) {
@@ -70,7 +70,7 @@ TEST(Simulator, NominalSettlingTimeIsExactlyTForAllDirectionsMagnitudesAndT) {
 //  (1) Shape, at equal homogeneous time: each sample's own r_k = ||x/||x0|| ||_d gives the time
 //      t(r_k) = T (1 - r_k) of the closed form, and the error is measured in the homogeneous sense,
 //      ||d(-ln r_k) (x_k - x_true)|| / ||x0||: relative to the size the state has in each
-//      homogeneous direction. Tolerance 1e-9 (the target) on every sample before T.
+//      homogeneous direction. Tolerance 1e-9 (the required accuracy) on every sample before T.
 //  (2) At equal t: ||x_k - x_true(t_k)||_2 / ||x_true(t_k)||_2 <= 1e-9 while r >= 0.1. Closer to T
 //      an absolute time error delta_t (~5e-12 T at the default rtol 1e-12) alone gives a relative error
 //      delta_t / (T - t), because the state there is a function of T - t: that is a property of
