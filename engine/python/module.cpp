@@ -4,11 +4,14 @@
 //   design(A, B, T)                  -> dict: A B G0 Y0 Gd K0 A0 X Y K KT PT (numpy arrays, the
 //                                       matrices of `ptsim design --json`), T, block_sizes,
 //                                       certificate (dict, io::certificate_to_json's keys)
-//   run(source, is_file, name, output, command_line)
+//   run(source, is_file, name, output, force, command_line)
 //                                    -> list of dicts, one per initial state, keys as the
 //                                       attributes and datasets of /runs/<i> (run_file.hpp)
-//   sweep(source, is_file, name, output, threads, resume, chunk_size, quiet, progress_interval,
-//         command_line)              -> dict: the sweep's outcome (execute.hpp SweepOutcome)
+//   sweep(source, is_file, name, output, force, threads, resume, chunk_size, quiet,
+//         progress_interval, command_line)
+// An output is checked as the command line checks it (cli/output_guard.hpp: not an input, an
+// existing file replaced only with force, a sweep file continued with resume) and written under a
+// temporary name that is renamed when complete.              -> dict: the sweep's outcome (execute.hpp SweepOutcome)
 //
 // source is a scenario file path (is_file) or YAML text, called `name` in messages. Errors: math::InputError (bad input,
 // e.g. a scenario field, a matrix shape) raises ValueError with the CLI's message; other engine
@@ -32,6 +35,7 @@
 #include <memory>
 #include <thread>
 
+#include "cli/output_guard.hpp"
 #include "cli/run_metadata.hpp"
 #include "design/prescribed_time_design.hpp"
 #include "io/design_report.hpp"
@@ -148,8 +152,19 @@ scenario::Scenario load(const std::string& source, bool is_file, const std::stri
   return is_file ? scenario::load_scenario_file(source) : scenario::load_scenario_text(source, name);
 }
 
+// The output checks of the command line (cli/output_guard.hpp), before any work: the output is
+// not the scenario file, and an existing output is replaced only with force (resume: continued).
+void check_output(const std::string& output, const std::string& source, bool is_file, bool force) {
+  if (output.empty()) return;
+  std::vector<std::string> inputs;
+  if (is_file) inputs.push_back(source);
+  const std::string problem = cli::output_problem(output, inputs, force);
+  if (!problem.empty()) throw math::InputError(problem);
+}
+
 py::list run(const std::string& source, bool is_file, const std::string& name,
-             const std::string& output, const std::string& command_line) {
+             const std::string& output, bool force, const std::string& command_line) {
+  check_output(output, source, is_file, force);
   const scenario::Scenario sc = load(source, is_file, name);
   simulation::ClosedLoopSpec spec;
   std::unique_ptr<simulation::RunSimulator> simulator;
@@ -161,7 +176,8 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
   std::unique_ptr<io::RunFileWriter> writer;
   if (!output.empty())
     writer = std::make_unique<io::RunFileWriter>(
-        output, cli::run_metadata(sc.source_text, sc.source_path, command_line), spec.design);
+        output, cli::run_metadata(sc.source_text, sc.source_path, command_line), spec.design,
+        cli::existing_policy(force));
   py::list runs;
   for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
     if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C between runs
@@ -185,9 +201,10 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
 }
 
 py::dict sweep(const std::string& source, bool is_file, const std::string& name,
-               const std::string& output, unsigned threads,
+               const std::string& output, bool force, unsigned threads,
                bool resume, std::uint64_t chunk_size, bool quiet, double progress_interval,
                const std::string& command_line) {
+  check_output(output, source, is_file, force || resume);
   if (chunk_size < 1) throw math::InputError("chunk_size: expected >= 1, got 0");
   if (!(progress_interval > 0))
     throw math::InputError("progress_interval: expected > 0 seconds, got " +
@@ -275,8 +292,8 @@ PYBIND11_MODULE(_core, m) {
   });
   m.def("design", &design, py::arg("A"), py::arg("B"), py::arg("T"));
   m.def("run", &run, py::arg("source"), py::arg("is_file"), py::arg("name"), py::arg("output"),
-        py::arg("command_line"));
+        py::arg("force"), py::arg("command_line"));
   m.def("sweep", &sweep, py::arg("source"), py::arg("is_file"), py::arg("name"), py::arg("output"),
-        py::arg("threads"), py::arg("resume"), py::arg("chunk_size"), py::arg("quiet"),
+        py::arg("force"), py::arg("threads"), py::arg("resume"), py::arg("chunk_size"), py::arg("quiet"),
         py::arg("progress_interval"), py::arg("command_line"));
 }

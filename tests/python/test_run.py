@@ -145,3 +145,34 @@ def test_bad_scenario_types():
         ptsim.run(42)
     with pytest.raises(TypeError, match="holds a"):
         ptsim.run(oscillator_dict(horizon=object()))
+
+
+def test_run_and_sweep_outputs_are_guarded_as_on_the_command_line(source_dir, tmp_path):
+    """The writers of ptsim.run and ptsim.sweep use the command line's output guard
+    (engine/cli/output_guard.hpp): an existing output is kept unless force=True (the file is
+    bitwise untouched), the scenario file itself is never an output, and with force=True the
+    file is replaced by the new one."""
+    scenario = os.path.join(source_dir, "scenarios", "oscillator_nominal.yaml")
+    out = tmp_path / "run.h5"
+    out.write_bytes(b"an earlier result")
+    with pytest.raises(ValueError, match="--force|force"):
+        ptsim.run(scenario, output=str(out))
+    assert out.read_bytes() == b"an earlier result"
+    ptsim.run(scenario, output=str(out), force=True)
+    with h5py.File(out, "r") as f:
+        assert f.attrs["format"] == "ptsim run file"
+    copy = tmp_path / "scenario.yaml"
+    copy.write_bytes(open(scenario, "rb").read())
+    with pytest.raises(ValueError, match="scenario.yaml"):
+        ptsim.run(str(copy), output=str(copy), force=True)
+    assert copy.read_bytes() == open(scenario, "rb").read()
+
+    import sweeps
+    sweep_out = tmp_path / "sweep.h5"
+    sweep_out.write_bytes(b"an earlier sweep")
+    with pytest.raises(ValueError, match="force"):
+        ptsim.sweep(sweeps.grid_sweep(runs_per_cell=1), str(sweep_out), quiet=True)
+    assert sweep_out.read_bytes() == b"an earlier sweep"
+    ptsim.sweep(sweeps.grid_sweep(runs_per_cell=1), str(sweep_out), quiet=True, force=True)
+    with h5py.File(sweep_out, "r") as f:
+        assert f.attrs["format"] == "ptsim sweep file"

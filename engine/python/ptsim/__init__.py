@@ -154,11 +154,13 @@ def design(A, B, T=1.0):
     return Design(_require_core().design(A, B, float(T)))
 
 
-def run(scenario, output=None):
+def run(scenario, output=None, force=False):
     """Simulates the closed loop of a scenario for each of its initial states.
 
     scenario: a path to a YAML file, a YAML string, or a dict with the scenario schema.
-    output: if given, also writes the run file of `ptsim run` there (bitwise the same numbers).
+    output: if given, also writes the run file of `ptsim run` there (bitwise the same numbers),
+    under a temporary name renamed when complete; an existing file is replaced only with
+    force=True (as `ptsim run --force`), and never the scenario file itself (ValueError).
     Returns a list of Run objects (t, x, x_measured, u, r as numpy arrays, rows = samples;
     status, settling_time, epsilon_settling_times, steps, ...). The GIL is released while the
     engine integrates; Ctrl-C between runs raises KeyboardInterrupt (a run file written so far
@@ -166,27 +168,28 @@ def run(scenario, output=None):
     """
     source, is_file, name = _source(scenario)
     out = "" if output is None else os.fspath(output)
-    runs = _require_core().run(source, is_file, name, out,
+    runs = _require_core().run(source, is_file, name, out, bool(force),
                                _command_line("run", scenario=name,
                                              output=output))
     return [Run(r) for r in runs]
 
 
 def sweep(scenario, output, threads=None, resume=False, chunk_size=256, quiet=False,
-          progress_interval=10.0):
+          progress_interval=10.0, force=False):
     """Runs the Monte Carlo sweep of a scenario's `sweep:` block into an HDF5 sweep file.
 
     As `ptsim sweep SCENARIO -o OUTPUT [-j THREADS] [--resume] [--chunk-size N] [-q]`:
     threads None or 0 = every core; resume: continue OUTPUT (same scenario text) with exactly
     its missing runs; progress on stderr as the command line (quiet: none). The GIL is released
     while the sweep runs. Ctrl-C stops it cleanly: every completed chunk and the statistics are
-    in the file (finish with resume=True), then KeyboardInterrupt is raised.
+    in the file (finish with resume=True), then KeyboardInterrupt is raised. An existing OUTPUT
+    is replaced only with force=True (as `ptsim sweep --force`; ValueError otherwise).
     Returns the path of the file; read it with read_sweep(path).
     """
     source, is_file, name = _source(scenario)
     path = os.fspath(output)
-    _require_core().sweep(source, is_file, name, path, int(threads or 0), bool(resume),
-                          int(chunk_size), bool(quiet), float(progress_interval),
-                          _command_line("sweep", scenario=name,
-                                        output=path, threads=threads, resume=resume))
+    _require_core().sweep(source, is_file, name, path, bool(force), int(threads or 0),
+                          bool(resume), int(chunk_size), bool(quiet), float(progress_interval),
+                          _command_line("sweep", scenario=name, output=path, threads=threads,
+                                        resume=resume))
     return path
