@@ -1,6 +1,6 @@
-// Benchmarks of the delay-free closed-loop simulator (issue: delay-free simulation).
+// Benchmarks of the delay-free closed-loop simulator.
 //  * BM_NominalOscillatorRun: one nominal run of the paper's oscillator under u_ct to settling
-//    (T = 1, no dense samples), end to end (Simulator::run). Target <= 100 us on one core.
+//    (T = 1, no dense samples), end to end (Simulator::run). Required: <= 100 us on one core.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
@@ -194,13 +194,14 @@ BENCHMARK(BM_CvodeBaselineRotation)->Unit(benchmark::kMicrosecond);
 // x' = A x + B u_ct(x) in physical time, in the coordinates of the simulator (G_d diagonal).
 class PhysicalTimeLoop final : public sim::OdeSystem {
  public:
-  PhysicalTimeLoop(const sim::HomogeneousCoordinates& c, ptsim::control::Controller& law)
-      : c_(c), law_(law), xi_(2), u_(1) {}
+  PhysicalTimeLoop(const sim::HomogeneousCoordinates& c, const ptsim::control::Controller& law,
+                   ptsim::control::ControllerWorkspace& ws)
+      : c_(c), law_(law), ws_(ws), xi_(2), u_(1) {}
   int dimension() const override { return 2; }
   int root_count() const override { return 0; }
   int rhs(double t, const double* y, double* dy) override {
     xi_ << y[0], y[1];
-    law_.control(t, xi_, u_);
+    law_.control(t, xi_, u_, ws_);
     Eigen::Map<Vector>(dy, 2).noalias() = c_.A * xi_ + c_.B * u_;
     return 0;
   }
@@ -208,7 +209,8 @@ class PhysicalTimeLoop final : public sim::OdeSystem {
 
  private:
   const sim::HomogeneousCoordinates& c_;
-  ptsim::control::Controller& law_;
+  const ptsim::control::Controller& law_;
+  ptsim::control::ControllerWorkspace& ws_;
   Vector xi_, u_;
 };
 
@@ -218,7 +220,8 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
   ptsim::control::ControllerOptions options;
   options.kind = ptsim::control::ControllerKind::ct;
   auto law = ptsim::control::make_controller(options, c.gains);
-  PhysicalTimeLoop system(c, *law);
+  ptsim::control::ControllerWorkspace ws = law->make_workspace();
+  PhysicalTimeLoop system(c, *law, ws);
   sim::CvodeSettings settings;
   settings.rtol = sim::IntegratorSettings{}.rtol;
   settings.atol.assign(2, 1e-300);
@@ -231,7 +234,7 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
   long steps = 0;
   bool failed = false;
   for (auto _ : state) {
-    law->reset(xi0);
+    law->reset(xi0, ws);
     integrator.reset(0.0, xi0);
     const long before = integrator.steps();
     while (integrator.s() < t_end)
@@ -241,8 +244,8 @@ void BM_PhysicalTimeRun(benchmark::State& state) {
       }
     steps = integrator.steps() - before;
     Vector u(1);
-    law->control(integrator.s(), integrator.y(), u);
-    r_error = std::abs(law->last_normalized_norm() - (1.0 - integrator.s())) / (1.0 - integrator.s());
+    law->control(integrator.s(), integrator.y(), u, ws);
+    r_error = std::abs(ws.normalized_norm - (1.0 - integrator.s())) / (1.0 - integrator.s());
     benchmark::DoNotOptimize(integrator.y().data());
   }
   state.counters["steps"] = static_cast<double>(steps);

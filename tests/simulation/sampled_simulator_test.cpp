@@ -63,7 +63,7 @@ std::vector<Vector> initial_states() {
 }
 
 // The consistent scheme on the paper's oscillator, T = 1, h = 0.01: the state is at machine
-// precision from t = k_land h = 1.00 on (the issue asks for 1e-15 ||x0|| at T + h = 1.01; the
+// precision from t = k_land h = 1.00 on (required: 1e-15 ||x0|| at T + h = 1.01; the
 // landing phase reaches it one sample earlier, at the first instant >= T), and not before: at
 // 0.99 it is still a finite fraction of ||x0||. Level 1e-15 ||x0||: the landing step cancels
 // O(||x0||) terms, leaving a few ulps (measured ~3e-18 ||x0||). Homogeneity makes the loop
@@ -216,13 +216,14 @@ TEST(SampledSimulator, CvodeBetweenInstantsAgreesWithExactZohForAConstantDisturb
   EXPECT_GT(res.rhs_evaluations, 0) << "the CVODE path was not used";
 
   auto law = control::make_controller(spec.controller, {d.K0, d.KT, d.PT, d.Gd, d.T});
-  law->reset(x0);
+  control::ControllerWorkspace ws = law->make_workspace();
+  law->reset(x0, ws);
   const auto zoh = math::zero_order_hold(d.A, d.B, h);
   Vector x = x0, u(1);
   double worst = 0;
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
     if (res.t[k] <= 1.0) worst = std::max(worst, (res.x.col(k) - x).norm());
-    law->control(k * h, x, u);
+    law->control(k * h, x, u, ws);
     x = zoh.Ad * x + zoh.Bd * (u + Vector::Constant(1, dist));
   }
   EXPECT_LT(worst, 2e-10 * x0.norm());
