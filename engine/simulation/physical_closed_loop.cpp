@@ -1,5 +1,6 @@
 #include "simulation/physical_closed_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -24,6 +25,34 @@ PhysicalClosedLoop::PhysicalClosedLoop(const HomogeneousCoordinates& coordinates
   u_.resize(c_.B.cols());
   F_.resize(n);
   q_.resize(n);
+  centre_ = Vector::Zero(n);
+  w0_.resize(n);
+}
+
+double PhysicalClosedLoop::distance_from_centre(double t, const Eigen::Ref<const Vector>& xi) {
+  if (!centred_) return xi.norm();
+  q1_.value(t, q_);
+  return (xi + q_).norm();
+}
+
+const Vector& PhysicalClosedLoop::start_segment(double t_segment, const Eigen::Ref<const Vector>& xi,
+                                                double scale_floor) {
+  t_segment_ = t_segment;
+  if (centred_) {
+    q1_.value(t_segment, q_);
+    centre_ = -q_;
+    w0_ = xi + q_;  // x_hat at the segment's start
+  } else {
+    w0_ = xi;
+  }
+  S_ = std::max(w0_.norm(), scale_floor);
+  w0_ /= S_;
+  return w0_;
+}
+
+void PhysicalClosedLoop::state(const Eigen::Ref<const Vector>& w, Eigen::Ref<Vector> xi) const {
+  xi = S_ * w;
+  if (centred_) xi += centre_;
 }
 
 PhysicalClosedLoop::Events PhysicalClosedLoop::events(const std::vector<int>& found) const {
@@ -51,6 +80,12 @@ void PhysicalClosedLoop::measured_state(double t, const double* w) {
   xi_ = S_ * Eigen::Map<const Vector>(w, n);
   if (q1_.is_zero()) {
     xi_hat_ = xi_;
+  } else if (centred_) {
+    // x_hat = S w + (q1(t) - q1(t_segment)): the bracket is exactly 0 for a held q1, so x_hat
+    // carries the full relative accuracy of w however close it is to 0.
+    q1_.value(signal_time(q1_, t), q_);
+    xi_hat_ = xi_ + (q_ + centre_);
+    xi_ += centre_;
   } else {
     q1_.value(signal_time(q1_, t), q_);
     xi_hat_ = xi_ + q_;
@@ -77,6 +112,7 @@ int PhysicalClosedLoop::rhs(double t, const double* w, double* dw) {
 double PhysicalClosedLoop::log_r(const double* w) {
   const auto n = c_.lambda.size();
   xi_ = (S_ / N0_) * Eigen::Map<const Vector>(w, n);
+  if (centred_) xi_ += centre_ / N0_;
   const auto nr = norm_.evaluate(xi_, log_r_warm_);
   if (std::isfinite(nr.log_value)) log_r_warm_ = nr.log_value;
   return nr.log_value;

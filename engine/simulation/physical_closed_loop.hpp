@@ -2,12 +2,26 @@
 // The closed loop in physical time, in the coordinates xi where G_d is diagonal (see
 // homogeneous_coordinates.hpp): the near-origin phase of the simulator (simulator.hpp).
 //
-//     xi' = A xi + B u(t, xi + q1(t)) + q2(t),     xi = S w,
+//     xi' = A xi + B u(t, xi + q1(t)) + q2(t),     xi = c + S w,
 //
-// integrated for w = xi / S, where the scale S > 0 is fixed between restarts and reset to the
-// current ||xi||_2 whenever ||w||_2 leaves [kRescaleLow, kRescaleHigh] (a root): every component
-// stays O(1) relative to the state, so one absolute tolerance keeps the relative accuracy while
-// the state decays by hundreds of decades (laws continuous at the origin decay exponentially).
+// integrated for w = (xi - c) / S, where the centre c and the scale S > 0 are fixed between
+// restarts and S is reset to the current ||xi - c||_2 whenever ||w||_2 leaves
+// [kRescaleLow, kRescaleHigh] (a root): every component stays O(1) relative to the distance from
+// the centre, so one absolute tolerance keeps the relative accuracy while that distance shrinks by
+// hundreds of decades (laws continuous at the origin decay exponentially).
+//
+// The centre. Without measurement noise c = 0 (w is the state itself, scaled). Under noise the
+// phase is centred on the law's singular point x_hat = xi + q1 = 0: c = -q1(t_segment), so that
+// S w = x_hat exactly for a held (piecewise-constant) q1, with no cancellation. Why: between jumps
+// x_hat obeys x_hat' = A x_hat + B u(x_hat) + (q2 - A q1) (a constant, unmatched perturbation),
+// and after T the discontinuous laws (ct, fxt) hold x_hat at a rest point (or a slow manifold
+// when q2 varies) of homogeneous size r far below the noise (measured: r ~ 5e-9 for noise 1e-6
+// and ||x0|| = 27), where the loop's time scale is ~r T. In coordinates centred on x = 0 the
+// components of x_hat there are differences of O(||q1||) numbers: the difference-quotient
+// Jacobian perturbs them by more than their size and the step size collapses to ~1e-12 T
+// (200,000 steps within 2e-4 T after T). Centred on x_hat = 0 the same loop is an ordinary stiff
+// problem for BDF (the simulator uses BDF in this phase under noise): the rest point is reached
+// in a few dozen steps and held with steps as long as the hold.
 //
 // Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
 // centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there
@@ -67,12 +81,19 @@ class PhysicalClosedLoop final : public OdeSystem {
   void start_run(double x0_norm) { N0_ = x0_norm; }
   // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
   bool rescaling_down() const { return S_ >= kRescaleFloor * N0_; }
-  // The current segment: its start (where piecewise-constant inputs are evaluated) and scale S.
-  void start_segment(double t_segment, double scale) {
-    t_segment_ = t_segment;
-    S_ = scale;
-  }
+  // Whether the phase is centred on the measurement's singular point (noise; see above).
+  void set_centred(bool centred) { centred_ = centred; }
+  // A new segment at t_segment (where piecewise-constant inputs are evaluated) through the state
+  // xi: the centre c (0, or -q1(t_segment) when centred) and the scale S = max(||xi - c||,
+  // scale_floor); returns w = (xi - c) / S. `scale_floor` > 0.
+  const Vector& start_segment(double t_segment, const Eigen::Ref<const Vector>& xi,
+                              double scale_floor);
   double scale() const { return S_; }
+  // The distance ||xi - c|| the scale follows (xi from the state), for the caller's floor rules.
+  double distance_from_centre(double t, const Eigen::Ref<const Vector>& xi);
+  bool centred() const { return centred_; }
+  // xi = c + S w.
+  void state(const Eigen::Ref<const Vector>& w, Eigen::Ref<Vector> xi) const;
   int first_switch_root() const { return kRootEpsilon + static_cast<int>(log_eps_.size()); }
 
   int dimension() const override { return static_cast<int>(c_.lambda.size()); }
@@ -100,7 +121,8 @@ class PhysicalClosedLoop final : public OdeSystem {
   std::vector<double> log_eps_;
   math::HomogeneousNorm norm_;  // ||.||_d in xi (G = diag(lambda), P_T)
   double N0_ = 1, S_ = 1, t_segment_ = 0, log_r_warm_;
-  Vector xi_, xi_hat_, u_, F_, q_;
+  bool centred_ = false;
+  Vector centre_, w0_, xi_, xi_hat_, u_, F_, q_;
 };
 
 }  // namespace ptsim::simulation

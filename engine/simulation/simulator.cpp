@@ -169,13 +169,16 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   settings.atol.assign(n + 2, spec_.integrator.atol);
   integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
-  // The physical-time phase (physical_closed_loop.hpp): w = xi / S is O(1) as well. The
-  // time-varying baseline's gain grows like 1/(T - t) and is frozen at a value ~1/tv_freeze_fraction
-  // times its initial one, so that loop is stiff: BDF (with a dense Jacobian) there.
+  // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
+  // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
+  // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
+  // initial one; and any law under measurement noise, whose rest point x_hat* after T lies at a
+  // homogeneous size r far below the noise, with the loop's time scale ~r T there.
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
   CvodeSettings physical = settings;
-  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
+  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv || !q1_.is_zero();
+  physical_loop_->set_centred(!q1_.is_zero());
   physical.atol.assign(n, spec_.integrator.atol);
   physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
@@ -224,7 +227,7 @@ class Simulator::Run {
   bool q2_constant() const;
 
   // Physical phase.
-  double segment_scale(const Eigen::Ref<const Vector>& xi, double t);
+  double segment_floor(double t);
   void enter_physical(const Eigen::Ref<const Vector>& xi, double t);
   Next physical_phase();
   Next physical_events(double t_now);
@@ -685,29 +688,27 @@ void Simulator::Run::leave_origin(double t_e) {
 
 // ---- Physical phase -------------------------------------------------------------------------
 
-// The scale S of w = xi / S for a segment from t: ||xi||, but never below the forcing's own
-// scale ||q1(t)|| + T ||q2(t)|| (what a held input can push the state to within ~T). Without
-// the floor, a state that decayed far below the noise (tv after its freeze) would see the next
-// noise value as a jump of w by many decades, which no step size can follow.
-double Simulator::Run::segment_scale(const Eigen::Ref<const Vector>& xi, double t) {
+// The floor of the scale S of w = (xi - c) / S for a segment from t (physical_closed_loop.hpp).
+// Centred on x = 0 (no noise): the forcing's own scale T ||q2(t)|| (what a held input can push
+// the state to within ~T). Without it, a state that decayed far below the forcing (tv after its
+// freeze) would see the next held value as a jump of w by many decades, which no step size can
+// follow. Centred on x_hat = 0 (noise): a jump of q1 moves the centre, not w, so no forcing
+// floor is needed (one would cap the relative accuracy of x_hat at its rest point far below the
+// noise); kRescaleFloor ||x0|| only keeps S > 0.
+double Simulator::Run::segment_floor(double t) {
+  if (physical_loop_.centred()) return PhysicalClosedLoop::kRescaleFloor * N0_;
   double forcing = 0.0;
-  if (!q1_.is_zero()) {
-    q1_.value(t, q_);
-    forcing += q_.norm();
-  }
   if (!q2_.is_zero()) {
     q2_.value(t, q_);
     forcing += spec_.design.T * q_.norm();
   }
-  return std::max(xi.norm(), forcing);
+  return forcing > 0 ? forcing : std::numeric_limits<double>::min();
 }
 
-// Hand-over at t with the state xi (continuous in x, exact in t): w = xi / S.
+// Hand-over at t with the state xi (continuous in x, exact in t).
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
-  const double scale = segment_scale(xi, t);
-  w_ = xi / scale;
+  w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
   physical_ = true;
-  physical_loop_.start_segment(t, scale);
   physical_integrator_.reset(t, w_);
   ++res_.reinitializations;
   observed_break_ = true;
@@ -755,11 +756,11 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
   for (std::size_t j = 0; j < events.epsilon.size(); ++j)
     recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
   if (events.rescale) {
-    const Vector xi = physical_loop_.scale() * w_;
-    const double scale = segment_scale(xi, t_now);
-    if (scale < PolarClosedLoop::kNumericalZero * N0_) return numerical_zero(t_now);
-    w_ = xi / scale;
-    physical_loop_.start_segment(t_now, scale);
+    physical_loop_.state(w_, xi_);
+    if (!physical_loop_.centred() &&
+        std::max(xi_.norm(), segment_floor(t_now)) < PolarClosedLoop::kNumericalZero * N0_)
+      return numerical_zero(t_now);
+    w_ = physical_loop_.start_segment(t_now, xi_, segment_floor(t_now));
   }
   if (events.rescale || events.switch_surface) restart_physical(t_now, false);
   return Next::physical;
@@ -770,10 +771,8 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
 // only the forcing (or the scale of w) changed.
 void Simulator::Run::restart_physical(double t, bool new_segment) {
   if (new_segment) {
-    const Vector xi = physical_loop_.scale() * w_;
-    const double scale = segment_scale(xi, t);
-    w_ = xi / scale;
-    physical_loop_.start_segment(t, scale);
+    physical_loop_.state(w_, xi_);
+    w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
   }
   physical_integrator_.reset(t, w_, physical_integrator_.last_step());
   ++res_.reinitializations;
