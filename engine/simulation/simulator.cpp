@@ -22,6 +22,12 @@ constexpr double kPi = 3.14159265358979323846;
 // A switch-surface root within this fraction of T after a restart is the rounding of the
 // surface's function at the restart point, not a crossing (Simulator::Run::polar_events).
 constexpr double kSwitchRepeatWindow = 1e-9;
+// Steps of the non-stiff method within one held value of the noise beyond which the physical
+// phase switches to BDF (Simulator::Run::switch_to_stiff). Measured on the paper's oscillator:
+// Adams needs ~20 steps per held value where the loop is not stiff (noise 1e-4 held 1e-4: 395,857
+// steps for 20,000 values, BDF 631,015), and thousands in the fast regime (noise 1e-6 held 1e-2:
+// over 2,000,000 steps before t = 1.35, BDF 205,303 to the horizon 2).
+constexpr long kStiffSegmentSteps = 200;
 
 void require_positive(double v, const std::string& field) {
   if (!(std::isfinite(v) && v > 0)) {
@@ -177,10 +183,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
   CvodeSettings physical = settings;
-  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv || !q1_.is_zero();
+  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
   physical_loop_->set_centred(!q1_.is_zero());
   physical.atol.assign(n, spec_.integrator.atol);
   physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
+  if (!q1_.is_zero() && !physical.bdf) {
+    CvodeSettings stiff = physical;
+    stiff.bdf = true;
+    stiff_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, stiff);
+  }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
   if (spec_.output.keep_samples)
@@ -232,6 +243,7 @@ class Simulator::Run {
   Next physical_phase();
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
+  void switch_to_stiff(double t);
   void emit_physical_samples(double t_now);
   void observe_physical_step(double t_now);
 
@@ -240,6 +252,10 @@ class Simulator::Run {
   void observe_origin(double t1);
 
   bool step_cap_reached(double t_now);
+  long steps_taken() const {
+    return integrator_.steps() - steps0_ + sim_.physical_integrator_->steps() - physical_steps0_ +
+           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0);
+  }
   void fail(RunStatus status, const std::string& message) {
     res_.status = status;
     res_.message = message;
@@ -257,7 +273,10 @@ class Simulator::Run {
   PolarClosedLoop& loop_;
   CvodeIntegrator& integrator_;
   PhysicalClosedLoop& physical_loop_;
-  CvodeIntegrator& physical_integrator_;
+  // The physical phase's integrator: the configured one, or the stiff one once the run has
+  // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
+  CvodeIntegrator* pint_;
+  CvodeIntegrator* stiff_;
   ControlObserver* observer_;
   const Vector x0_;
   const Eigen::Index n_, m_;
@@ -266,7 +285,8 @@ class Simulator::Run {
   RunRecorder recorder_;
   control::FilippovSet U0_;
   double N0_ = 0;
-  long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0;
+  long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0, stiff_steps0_ = 0,
+       stiff_rhs0_ = 0, segment_steps0_ = 0;
   int origin_events_ = 0;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
@@ -290,7 +310,8 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
       loop_(*sim.loop_),
       integrator_(*sim.integrator_),
       physical_loop_(*sim.physical_loop_),
-      physical_integrator_(*sim.physical_integrator_),
+      pint_(sim.physical_integrator_.get()),
+      stiff_(sim.stiff_integrator_.get()),
       observer_(observer),
       x0_(x0),
       n_(c_.lambda.size()),
@@ -340,8 +361,12 @@ RunResult Simulator::Run::execute() {
   physical_loop_.start_run(N0_);
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
-  physical_steps0_ = physical_integrator_.steps();
-  physical_rhs0_ = physical_integrator_.rhs_evaluations();
+  physical_steps0_ = pint_->steps();
+  physical_rhs0_ = pint_->rhs_evaluations();
+  if (stiff_) {
+    stiff_steps0_ = stiff_->steps();
+    stiff_rhs0_ = stiff_->rhs_evaluations();
+  }
 
   // Polar initial state: rho = 0 (||x0/||x0|| ||_d = 1 since ||x0/||x0|| || = 1), theta = xi0/N0.
   const Vector xi0 = c_.Phi_inv * x0_;
@@ -364,9 +389,10 @@ RunResult Simulator::Run::execute() {
     r_end = physical_ ? std::exp(physical_loop_.log_r(w_.data()))
                 : std::exp(y_[PolarClosedLoop::kRho]);
   recorder_.finish(r_end);
-  res_.steps = integrator_.steps() - steps0_ + physical_integrator_.steps() - physical_steps0_;
+  res_.steps = steps_taken();
   res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
-                         physical_integrator_.rhs_evaluations() - physical_rhs0_;
+                         sim_.physical_integrator_->rhs_evaluations() - physical_rhs0_ +
+                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0);
   return res_;
 }
 
@@ -387,7 +413,7 @@ void Simulator::Run::zero_solution() {
 }
 
 bool Simulator::Run::step_cap_reached(double t_now) {
-  const long steps = integrator_.steps() - steps0_ + physical_integrator_.steps() - physical_steps0_;
+  const long steps = steps_taken();
   if (steps <= spec_.integrator.max_steps) return false;
   std::ostringstream msg;
   msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t_now;
@@ -709,7 +735,8 @@ double Simulator::Run::segment_floor(double t) {
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
   w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
   physical_ = true;
-  physical_integrator_.reset(t, w_);
+  pint_->reset(t, w_);
+  segment_steps0_ = pint_->steps();
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
@@ -717,17 +744,17 @@ void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t
 
 Simulator::Run::Next Simulator::Run::physical_phase() {
   while (true) {
-    const double t_stop = next_known_time(physical_integrator_.s());
-    const auto outcome = physical_integrator_.step(t_stop);
+    const double t_stop = next_known_time(pint_->s());
+    const auto outcome = pint_->step(t_stop);
     if (outcome == CvodeIntegrator::Outcome::failure) {
       std::ostringstream msg;
-      msg << "CVODE failed at t = " << physical_integrator_.s() << ": "
-          << physical_integrator_.failure_message();
+      msg << "CVODE failed at t = " << pint_->s() << ": "
+          << pint_->failure_message();
       fail(RunStatus::solver_failure, msg.str());
       return Next::done;
     }
-    const double t_now = physical_integrator_.s();
-    w_ = physical_integrator_.y();
+    const double t_now = pint_->s();
+    w_ = pint_->y();
     emit_physical_samples(t_now);
     observe_physical_step(t_now);
     physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_);
@@ -746,13 +773,30 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
         return Next::done;
       }
       restart_physical(t_now, true);
+      segment_steps0_ = pint_->steps();
+    } else if (stiff_ && pint_ != stiff_ && pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
+      switch_to_stiff(t_now);
     }
   }
 }
 
+// The fast regime under noise (physical_closed_loop.hpp, "The centre"): the non-stiff method
+// needed more than kStiffSegmentSteps steps within one held value. The run continues from (t, w)
+// with BDF, keeping the step size, until its horizon: after T the rest points of x_hat stay far
+// below the noise, so the loop stays stiff.
+void Simulator::Run::switch_to_stiff(double t) {
+  const double h = pint_->last_step();
+  pint_ = stiff_;
+  pint_->reset(t, w_, h);
+  ++res_.reinitializations;
+  observed_break_ = true;
+  t_prev_ = t;
+  segment_steps0_ = pint_->steps();
+}
+
 Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
   ++res_.events;
-  const auto events = physical_loop_.events(physical_integrator_.roots_found());
+  const auto events = physical_loop_.events(pint_->roots_found());
   for (std::size_t j = 0; j < events.epsilon.size(); ++j)
     recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
   if (events.rescale) {
@@ -774,7 +818,7 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
   }
-  physical_integrator_.reset(t, w_, physical_integrator_.last_step());
+  pint_->reset(t, w_, pint_->last_step());
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
@@ -787,7 +831,7 @@ void Simulator::Run::emit_physical_samples(double t_now) {
   const WarmStartGuard guard(controller_);
   while (recorder_.sample_due(t_now)) {
     const double tk = recorder_.next_sample_time();
-    physical_integrator_.dense(tk, w_dense_, 0);
+    pint_->dense(tk, w_dense_, 0);
     physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
@@ -798,7 +842,7 @@ void Simulator::Run::observe_physical_step(double t_now) {
   if (!observer_ || !(t_now > observed_t_)) return;
   const WarmStartGuard guard(controller_);
   auto u_at = [&](double t, Eigen::Ref<Vector> out) {
-    physical_integrator_.dense(t, w_dense_, 0);
+    pint_->dense(t, w_dense_, 0);
     physical_loop_.evaluate(t, w_dense_.data(), xi_o_, xi_mo_, out);
   };
   observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));

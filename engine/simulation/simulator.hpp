@@ -221,6 +221,7 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<CvodeIntegrator> integrator_;
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
   std::unique_ptr<CvodeIntegrator> physical_integrator_;
+  std::unique_ptr<CvodeIntegrator> stiff_integrator_;  // BDF for the fast regime under noise
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
