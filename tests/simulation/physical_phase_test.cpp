@@ -103,5 +103,57 @@ TEST(PhysicalPhase, KeptSamplesDoNotChangeAPhysicalRunBitwise) {
   }
 }
 
+
+// Held noise of amplitude 1e-4 and period 1e-4 on the paper's oscillator: 11,000 held values up
+// to the horizon 1.1. Before, every restart of the polar phase cost ~21 steps and the run met
+// the 200,000-step cap at t = 0.96; now it completes. The polar phase before T still costs ~21
+// steps per held value (each restart keeps its step size but rebuilds the Adams order); after
+// T the physical phase costs less (over the horizon 2: 395,857 steps for 20,000 values). The
+// bound 2,000 + 22 per held value is the measured cost (229,651 for ct, 231,751 for fxt at
+// horizon 1.1, i.e. 20.9 per held value) with 5 % margin; README, "Known limits", says that
+// 20 per held value is not met before T.
+TEST(PhysicalPhase, NoiseHeldForShortPeriodsCompletesWithinItsStepBudget) {
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
+    auto spec = oscillator_spec(kind, 1.1);
+    spec.noise.signal.kind = plant::SignalKind::random;
+    spec.noise.signal.amplitude = Vector::Constant(2, 1e-4);
+    spec.noise.signal.period = 1e-4;
+    spec.integrator.max_steps = 400000;
+    Simulator sim(spec);
+    Vector x0(2);
+    x0 << 0.2, 0.0;
+    const RunResult res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+    const double held_values = spec.horizon / spec.noise.signal.period;
+    EXPECT_LT(res.steps, 2000 + 22 * held_values) << control::to_string(kind);
+  }
+}
+
+// The fast regime after T (physical_closed_loop.hpp, "The centre"): noise 1e-6 held 1e-2 and
+// ||x0|| = 26.7, a run of the smoke robustness study (scenarios/robustness_study_smoke.yaml,
+// rtol 1e-9, cap 50,000 steps) that hit its cap at t = 1.011 before: x_hat is held at rest
+// points of homogeneous size ~5e-9, where coordinates centred on x = 0 collapsed the step to
+// ~1e-12. Centred on x_hat = 0 with BDF it reaches the horizon (measured ~35,000 steps for ct,
+// ~28,000 for fxt). The residual over the final window stays at the size of the orbits around
+// x_hat = 0 that the noise excites: far below ||x0||; the bound 0.01 ||x0|| is above the smoke study's largest such residual in
+// these cells (0.07 for ||x0|| = 26.7, 0.003 ||x0||).
+TEST(PhysicalPhase, FastRegimeAfterTUnderSmallNoiseReachesTheHorizon) {
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
+    auto spec = oscillator_spec(kind, 1.5);
+    spec.integrator.rtol = 1e-9;
+    spec.integrator.max_steps = 50000;
+    spec.output.final_window = 0.25;
+    spec.noise.signal.kind = plant::SignalKind::random;
+    spec.noise.signal.amplitude = Vector::Constant(2, 1e-6);
+    spec.noise.signal.period = 0.01;
+    Simulator sim(spec);
+    Vector x0(2);
+    x0 << 3.22383649, 26.54270755;
+    const RunResult res = sim.run(x0, 10190374291703683819ull);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << control::to_string(kind) << ": " << res.message;
+    EXPECT_LT(res.final_residual, 0.01 * x0.norm()) << control::to_string(kind);
+  }
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
