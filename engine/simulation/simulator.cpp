@@ -23,11 +23,13 @@ constexpr double kPi = 3.14159265358979323846;
 // surface's function at the restart point, not a crossing (Simulator::Run::polar_events).
 constexpr double kSwitchRepeatWindow = 1e-9;
 // Steps of the non-stiff method within one held value of the noise beyond which the physical
-// phase switches to BDF (Simulator::Run::switch_to_stiff). Measured on the paper's oscillator:
-// Adams needs ~20 steps per held value where the loop is not stiff (noise 1e-4 held 1e-4: 395,857
-// steps for 20,000 values, BDF 631,015), and thousands in the fast regime (noise 1e-6 held 1e-2:
-// over 2,000,000 steps before t = 1.35, BDF 205,303 to the horizon 2).
-constexpr long kStiffSegmentSteps = 200;
+// phase switches to BDF (Simulator::Run::switch_to_stiff). Measured on the paper's oscillator,
+// x0 = (0.2, 0), rtol 1e-12, horizon 2: Adams needs ~20 steps per held value where the loop is
+// not stiff (noise 1e-4 held 1e-4: 395,857 steps for 20,000 values, BDF throughout 631,015), and
+// thousands in the fast regime (noise 1e-6 held 1e-2: over 2,000,000 steps before t = 1.35;
+// with the switch 202,989). Thresholds 200 / 500 / 1000 give fxt under the paper's noise 10,885 /
+// 10,670 / 7,526 steps (switching where BDF is not cheaper), and the fast-regime runs within 1 %.
+constexpr long kStiffSegmentSteps = 1000;
 
 void require_positive(double v, const std::string& field) {
   if (!(std::isfinite(v) && v > 0)) {
