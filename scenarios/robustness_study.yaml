@@ -12,12 +12,12 @@
 #  * the fixed-time variant u_fxt rejects larger matched disturbances (compare the settled counts
 #    of ct and fxt at disturbance_amplitude 1: u_ct rejects B sin(5t) only for ||x0|| large enough).
 # Settings for statistics: rtol 1e-9 (settling-time error ~1e-9 T, README); horizon 1.5 and the
-# residual sup ||x|| over [1.25, 1.5]; max_steps 50000 caps the cost of a run in the chattering
-# regime (noise near the origin makes the polar integration slow: such runs end as
-# solver_failure with the step limit in their message, counted in `failed`); the tv baseline is
-# frozen at t = 0.9 T (tv_freeze_fraction 0.1: its gain grows by 10 to 100 before it freezes),
-# because with a later freeze its exponential decay after T costs the polar integration
-# unboundedly many steps (README, known limits); no trajectories are kept.
+# residual sup ||x|| over [1.25, 1.5]; max_steps 50000 caps the cost of a run (the fast regime
+# of small noise after T costs ct and fxt up to ~41,000 steps in the smoke study, README known
+# limits; a run that hits the cap ends as solver_failure with the step limit in its message,
+# counted in `failed`); the tv baseline is frozen at t = 0.9 T (tv_freeze_fraction 0.1: its gain
+# grows by 10 to 100 before it freezes), because with the default freeze a held noise value after
+# T through the frozen gain still fails (README, known limits); no trajectories are kept.
 name: robustness_study
 plant:
   A: [[0, 1], [-1, 0]]
