@@ -8,6 +8,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "design/paper_example.hpp"
+#include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -153,6 +154,48 @@ TEST(PhysicalPhase, FastRegimeAfterTUnderSmallNoiseReachesTheHorizon) {
     ASSERT_EQ(res.status, RunStatus::not_settled) << control::to_string(kind) << ": " << res.message;
     EXPECT_LT(res.final_residual, 0.01 * x0.norm()) << control::to_string(kind);
   }
+}
+
+// Fidelity of a noisy run against an independent reference: u_lin = (K0 + K_T) x_hat is linear,
+// so between the jumps of the held noise the loop x' = A_cl x + B K q1_k (A_cl = A + B K,
+// K = K0 + K_T) has the exact solution of the zero-order-hold pair of [[A_cl, B K], [0, 0]] h.
+// The reference rebuilds the run's noise sequence from its seed (seeds.hpp) and steps it hold
+// by hold with that matrix exponential, no integrator involved. The run goes through the polar
+// phase, the hand-over and the measurement-centred physical phase. Tolerance 1e-7 ||x0||: the
+// error of the run is its integration error, ~rtol per step relative to the state over ~5,000
+// steps (~5e-9 ||x0||; measured 1.6e-9 ||x0||), plus the exponential's own rounding over 200
+// holds (~1e-13).
+TEST(PhysicalPhase, NoisyLinearRunAgreesWithTheExactHeldNoiseReference) {
+  auto spec = oscillator_spec(control::ControllerKind::lin, 2.0);
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, 1e-2);
+  spec.noise.signal.period = 0.01;
+  spec.output.sample_period = 0.01;
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  const std::uint64_t seed = 5;
+  const RunResult res = sim.run(x0, seed);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), 2);
+  q1.prepare(spec.horizon);
+  const auto& d = spec.design;
+  const Matrix K = d.K0 + d.KT;
+  Matrix M = Matrix::Zero(4, 4);
+  M.topLeftCorner(2, 2) = d.A + d.B * K;
+  M.topRightCorner(2, 2) = d.B * K;
+  const Eigen::Matrix4d E = (M * spec.noise.signal.period).exp();
+  Eigen::Vector2d x = x0, q;
+  Eigen::Vector4d z;
+  double worst = 0.0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    ASSERT_NEAR(res.t[k], 0.01 * static_cast<double>(k), 1e-12);
+    worst = std::max(worst, (res.x.col(k) - Vector(x)).norm());
+    q1.value(res.t[k], q);  // the value held on [t_k, t_k + h)
+    z << x, q;
+    x = (E * z).head<2>();
+  }
+  EXPECT_LT(worst, 1e-7 * x0.norm());
 }
 
 }  // namespace
