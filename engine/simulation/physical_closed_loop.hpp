@@ -20,8 +20,9 @@
 // components of x_hat there are differences of O(||q1||) numbers: the difference-quotient
 // Jacobian perturbs them by more than their size and the step size collapses to ~1e-12 T
 // (200,000 steps within 2e-4 T after T). Centred on x_hat = 0 the same loop is an ordinary stiff
-// problem for BDF (the simulator uses BDF in this phase under noise): the rest point is reached
-// in a few dozen steps and held with steps as long as the hold.
+// problem: the simulator integrates it with the configured method per held value and switches
+// to BDF once a held value costs more than kStiffSegmentSteps (simulator.cpp), after which each
+// transient to a new rest point costs ~500 steps (README, known limits).
 //
 // Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
 // centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there
