@@ -31,7 +31,7 @@ HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 RUN_FILE_FORMAT = "ptsim run file"
 RUN_FILE_VERSION = 1      # io::kRunFileFormatVersion (engine/io/run_file.hpp)
 SWEEP_FILE_FORMAT = "ptsim sweep file"
-SWEEP_FILE_VERSION = 2    # io::kSweepFileFormatVersion (engine/io/sweep_file.hpp)
+SWEEP_FILE_VERSION = 3    # io::kSweepFileFormatVersion (engine/io/sweep_file.hpp)
 # The engine's default of sweep.histogram_bins (engine/sweep/sweep_spec.hpp). Only used to
 # rebuild the histograms of an interrupted sweep whose file has no /cells/statistics (whose
 # histogram would give the number) and whose scenario does not set histogram_bins.

@@ -64,6 +64,9 @@ int run_run_command(const RunCommandOptions& options) {
   try {
     sc = scenario::load_scenario_file(options.scenario);
     spec = scenario::closed_loop_spec(sc);
+    // The error estimate of the settling time is on by default for single runs (its cost is one
+    // companion run at a tighter tolerance: settling_error_estimate.hpp).
+    if (!spec.integrator.error_estimate) spec.integrator.error_estimate = true;
     simulator = simulation::make_simulator(spec);
   } catch (const math::InputError& e) {
     std::cerr << "ptsim run: " << e.what() << "\n";
@@ -109,8 +112,8 @@ int run_run_command(const RunCommandOptions& options) {
         std::printf("run %zu: x0 = %s  %s", i, format_vector(x0).c_str(),
                     simulation::to_string(res.status));
         if (res.status == simulation::RunStatus::settled)
-          std::printf("  settling_time = %.12f (error bound %.1e)", res.settling_time,
-                      res.settling_time_error_bound);
+          std::printf("  settling_time = %.12f (error estimate %.1e)", res.settling_time,
+                      res.settling_time_error_estimate);
         std::printf("  final_residual = %.3e  max|u| = %.4g  steps = %ld", res.final_residual,
                     res.max_abs_u, res.steps);
         if (!res.message.empty()) std::printf("  (%s)", res.message.c_str());

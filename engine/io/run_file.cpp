@@ -79,6 +79,7 @@ std::vector<hdf5::Column> summary_columns(std::size_t n) {
   return {
       {"index", ColumnType::uint64},         {"seed", ColumnType::uint64},
       {"x0", ColumnType::float64, n},        {"settling_time", ColumnType::float64},
+      {"settling_time_error_estimate", ColumnType::float64},
       {"status", ColumnType::int32},         {"final_residual", ColumnType::float64},
       {"max_abs_u", ColumnType::float64},    {"steps", ColumnType::int64},
       {"rhs_evaluations", ColumnType::int64}, {"events", ColumnType::int64},
@@ -185,6 +186,7 @@ void RunFileWriter::write_run(std::size_t index, const math::Vector& x0, std::ui
   g.set_attribute("message", r.message);
   g.set_attribute("settling_time", r.settling_time);
   g.set_attribute("settling_time_error_bound", r.settling_time_error_bound);
+  g.set_attribute("settling_time_error_estimate", r.settling_time_error_estimate);
   g.set_attribute("arrival_times", r.arrival_times);
   g.set_attribute("exit_times", r.exit_times);
   g.set_attribute("epsilons", r.epsilons);
@@ -202,6 +204,7 @@ void RunFileWriter::write_run(std::size_t index, const math::Vector& x0, std::ui
       .set_uint64("seed", seed)
       .set_doubles("x0", x0)
       .set_double("settling_time", r.settling_time)
+      .set_double("settling_time_error_estimate", r.settling_time_error_estimate)
       .set_int32("status", run_status_code(r.status))
       .set_double("final_residual", r.final_residual)
       .set_double("max_abs_u", r.max_abs_u)

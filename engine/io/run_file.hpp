@@ -30,14 +30,18 @@
 //                        transpose). Attributes:
 //                          x0 (n doubles), seed (uint64), status (string, simulation::to_string:
 //                          settled, not_settled, solver_failure, event_limit), message (string), settling_time,
-//                          settling_time_error_bound (doubles, NaN if not settled),
+//                          settling_time_error_bound (the arrival extrapolation's part),
+//                          settling_time_error_estimate (the error estimate of t_s,
+//                          simulation/settling_error_estimate.hpp; doubles, NaN if not settled
+//                          or the estimate is off),
 //                          arrival_times, exit_times, epsilons, epsilon_settling_times (double
 //                          arrays, possibly empty), final_residual, max_abs_u (doubles),
 //                          steps, rhs_evaluations, events, reinitializations (int64)
 //   /summary             1-D compound dataset, one element per run, extendible (chunks of 256
 //                        rows), rows in the order the runs were written (sort by index):
 //                          index (uint64), seed (uint64), x0 (array of n doubles),
-//                          settling_time (double, NaN if not settled),
+//                          settling_time, settling_time_error_estimate (doubles, NaN if not
+//                          settled),
 //                          status (int32: 0 settled, 1 not_settled, 2 solver_failure,
 //                                  3 event_limit -- the order of simulation::RunStatus),
 //                          final_residual, max_abs_u (doubles),

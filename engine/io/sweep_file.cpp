@@ -61,6 +61,7 @@ Handle row_type(const RowLayout& L, bool native, const std::string& file) {
   insert(t.get(), "x0", L.kX0, x0.get(), file);
   insert(t.get(), "settling_time", L.settling(), f64, file);
   insert(t.get(), "settling_time_error_bound", L.bound(), f64, file);
+  insert(t.get(), "settling_time_error_estimate", L.estimate(), f64, file);
   if (L.E > 0) {
     Handle e = array_type(f64, L.E, file);
     insert(t.get(), "epsilon_settling_times", L.eps(), e.get(), file);
@@ -224,6 +225,7 @@ void RowLayout::pack(const SweepRow& r, unsigned char* p) const {
   std::memcpy(p + kX0, r.x0.data(), 8 * n);
   std::memcpy(p + settling(), &r.settling_time, 8);
   std::memcpy(p + bound(), &r.settling_time_error_bound, 8);
+  std::memcpy(p + estimate(), &r.settling_time_error_estimate, 8);
   if (E > 0) std::memcpy(p + eps(), r.epsilon_settling_times.data(), 8 * E);
   std::memcpy(p + residual(), &r.final_residual, 8);
   std::memcpy(p + max_u(), &r.max_abs_u, 8);
@@ -241,6 +243,7 @@ void RowLayout::unpack(const unsigned char* p, SweepRow& r) const {
   std::memcpy(&code, p + status(), 4);
   std::memcpy(&r.settling_time, p + settling(), 8);
   std::memcpy(&r.settling_time_error_bound, p + bound(), 8);
+  std::memcpy(&r.settling_time_error_estimate, p + estimate(), 8);
   std::memcpy(&r.final_residual, p + residual(), 8);
   std::memcpy(&r.max_abs_u, p + max_u(), 8);
   std::memcpy(&r.steps, p + steps(), 8);

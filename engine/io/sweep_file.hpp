@@ -2,11 +2,11 @@
 // The HDF5 sweep file: a Monte Carlo sweep's scenario, designs, grid cells, one table row per run
 // (written in chunks as the sweep goes) and per-cell statistics (written at the end).
 //
-// Layout (format_version 2). Conventions as in run_file.hpp / hdf5_file.hpp: shapes (rows, cols)
+// Layout (format_version 3). Conventions as in run_file.hpp / hdf5_file.hpp: shapes (rows, cols)
 // row-major, little-endian doubles and integers, variable-length UTF-8 strings; n = rows of A,
 // E = the number of output.epsilons, C = the number of cells, Q = 7 quantile levels, H = bins.
 //
-//   /                    root; attributes: format = "ptsim sweep file", format_version (int32) = 2
+//   /                    root; attributes: format = "ptsim sweep file", format_version (int32) = 3
 //   /scenario            group; attributes (strings) as in the run file: yaml (the scenario text,
 //                        verbatim: `--resume` and `ptsim replay` rebuild the sweep from it), path,
 //                        engine_version, git_revision, created_utc, command_line; after a
@@ -45,14 +45,18 @@
 //                        chunk; rows in the order written (by increasing index for a sweep never
 //                        interrupted; after --resume the resumed runs follow): sort by index.
 //                          index, seed, cell (uint64), x0 (n doubles), settling_time,
-//                          settling_time_error_bound (doubles, NaN if not settled),
+//                          settling_time_error_bound (the arrival extrapolation),
+//                          settling_time_error_estimate (simulation/settling_error_estimate.hpp;
+//                          NaN unless integrator.error_estimate is on; doubles, NaN if not
+//                          settled),
 //                          epsilon_settling_times (E doubles, NaN where not reached),
 //                          final_residual, max_abs_u (doubles), steps, rhs_evaluations, events
 //                          (int64), status (int32: 0 settled, 1 not_settled, 2 solver_failure,
 //                          3 event_limit); packed, and the same in memory, so that a chunk is
 //                          written without a type conversion (format_version 1 had a message
 //                          string in each row, and converting every row was the largest part
-//                          of the writing thread's work)
+//                          of the writing thread's work; format_version 2 had no
+//                          settling_time_error_estimate)
 //                        attributes: rows_written (uint64: the rows of completed chunks; rows
 //                        beyond it, left by a process killed inside a write, are ignored and
 //                        overwritten by --resume), messages_written (uint64: the same for
@@ -85,13 +89,13 @@
 
 namespace ptsim::io {
 
-inline constexpr int kSweepFileFormatVersion = 2;
+inline constexpr int kSweepFileFormatVersion = 3;
 
 // One row of /runs.
 struct SweepRow {
   std::uint64_t index = 0, seed = 0, cell = 0;
   math::Vector x0;
-  double settling_time = 0, settling_time_error_bound = 0;
+  double settling_time = 0, settling_time_error_bound = 0, settling_time_error_estimate = 0;
   std::vector<double> epsilon_settling_times;
   double final_residual = 0, max_abs_u = 0;
   std::int64_t steps = 0, rhs_evaluations = 0, events = 0;
@@ -108,7 +112,8 @@ struct RowLayout {
   static constexpr std::size_t kIndex = 0, kSeed = 8, kCell = 16, kX0 = 24;
   std::size_t settling() const { return kX0 + 8 * n; }
   std::size_t bound() const { return settling() + 8; }
-  std::size_t eps() const { return bound() + 8; }
+  std::size_t estimate() const { return bound() + 8; }
+  std::size_t eps() const { return estimate() + 8; }
   std::size_t residual() const { return eps() + 8 * E; }
   std::size_t max_u() const { return residual() + 8; }
   std::size_t steps() const { return max_u() + 8; }

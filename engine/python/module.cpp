@@ -124,6 +124,7 @@ py::dict run_dict(std::size_t index, const math::Vector& x0, std::uint64_t seed,
   d["message"] = s.message;
   d["settling_time"] = s.settling_time;
   d["settling_time_error_bound"] = s.settling_time_error_bound;
+  d["settling_time_error_estimate"] = s.settling_time_error_estimate;
   d["arrival_times"] = py::array(py::cast(s.arrival_times));
   d["exit_times"] = py::array(py::cast(s.exit_times));
   d["epsilons"] = py::array(py::cast(s.epsilons));
@@ -156,6 +157,7 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
   {
     py::gil_scoped_release release;
     spec = scenario::closed_loop_spec(sc);
+    if (!spec.integrator.error_estimate) spec.integrator.error_estimate = true;  // as ptsim run
     simulator = simulation::make_simulator(spec);
   }
   std::unique_ptr<io::RunFileWriter> writer;

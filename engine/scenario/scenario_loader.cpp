@@ -638,7 +638,7 @@ simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n
 
 simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& v) {
   const Mapping map(ctx, v, {"method", "rtol", "atol", "max_steps", "arrival_threshold",
-                             "max_origin_events"});
+                             "max_origin_events", "error_estimate"});
   simulation::IntegratorSettings s;
   using M = simulation::IntegrationMethod;
   if (auto x = map.find("method")) s.method = choice<M>(ctx, *x, {{"adams", M::adams}, {"bdf", M::bdf}});
@@ -649,6 +649,7 @@ simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& 
   if (auto x = map.find("arrival_threshold")) s.arrival_threshold = in_open_unit_interval(ctx, *x);
   if (auto x = map.find("max_origin_events"))
     s.max_origin_events = static_cast<int>(positive_integer(ctx, *x, std::numeric_limits<int>::max()));
+  if (auto x = map.find("error_estimate")) s.error_estimate = boolean(ctx, *x);
   return s;
 }
 

@@ -36,13 +36,16 @@ struct RunResult {
   std::string message;
 
   // Settling (arrival) time: the first time x = 0 is reached after which the state stays at the
-  // origin until the horizon; NaN if none. settling_time_error_bound bounds the error of the
-  // extrapolation from the arrival event (the remaining time r/|dr/dt| at r = arrival_threshold,
-  // see simulator.hpp); the integration error of t itself comes on top (about rtol T: measured
-  // 5e-12 T at the default rtol, README's accuracy table). arrival_times / exit_times: every
-  // arrival at and exit from the origin.
+  // origin until the horizon; NaN if none. settling_time_error_bound is the arrival
+  // extrapolation's part only (the remaining time r/|dr/dt| at r = arrival_threshold, see
+  // simulator.hpp; h for a sampled loop). settling_time_error_estimate is the error estimate of
+  // t_s (settling_error_estimate.hpp: integration error of t from a companion run at a tighter
+  // tolerance + the extrapolation + the design's residual); NaN when not settled or when
+  // integrator.error_estimate is off, +infinity when the companion run did not settle.
+  // arrival_times / exit_times: every arrival at and exit from the origin.
   double settling_time = std::numeric_limits<double>::quiet_NaN();
   double settling_time_error_bound = std::numeric_limits<double>::quiet_NaN();
+  double settling_time_error_estimate = std::numeric_limits<double>::quiet_NaN();
   std::vector<double> arrival_times, exit_times;
 
   // epsilon_settling_times[j]: inf{ t : r(s) <= epsilons[j] for all s in [t, horizon] }, NaN if
@@ -81,7 +84,7 @@ inline bool reached_horizon(RunStatus s) {
 inline void clear_unreached_statistics(RunResult& r) {
   if (reached_horizon(r.status)) return;
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  r.settling_time = r.settling_time_error_bound = kNaN;
+  r.settling_time = r.settling_time_error_bound = r.settling_time_error_estimate = kNaN;
   r.final_residual = kNaN;
   for (double& t : r.epsilon_settling_times) t = kNaN;
 }

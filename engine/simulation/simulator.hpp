@@ -66,6 +66,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -86,6 +87,10 @@ struct IntegratorSettings {
   long max_steps = 200000;          // per run
   double arrival_threshold = 1e-12; // eps_a: r below which the origin counts as reached
   int max_origin_events = 1000;     // arrivals + exits per run before status event_limit
+  // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
+  // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
+  // make_simulator itself).
+  std::optional<bool> error_estimate;
 };
 
 struct DisturbanceSettings {
@@ -168,7 +173,8 @@ class RunSimulator {
 
 // The simulator the spec asks for: the continuous delay-free Simulator below, the continuous
 // predictor loop for tau > 0 (delayed_simulator.hpp), or the sampled-data loop for the explicit
-// and consistent schemes (sampled_simulator.hpp). Validates the spec first.
+// and consistent schemes (sampled_simulator.hpp), wrapped in an EstimatingSimulator when
+// spec.integrator.error_estimate is on (settling_error_estimate.hpp). Validates the spec first.
 std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;

@@ -56,6 +56,8 @@ std::string row_difference(const io::SweepRow& a, const io::SweepRow& b) {
   if (!same_bits(a.settling_time, b.settling_time)) return "settling_time";
   if (!same_bits(a.settling_time_error_bound, b.settling_time_error_bound))
     return "settling_time_error_bound";
+  if (!same_bits(a.settling_time_error_estimate, b.settling_time_error_estimate))
+    return "settling_time_error_estimate";
   if (a.epsilon_settling_times.size() != b.epsilon_settling_times.size()) return "epsilon_settling_times";
   for (std::size_t i = 0; i < a.epsilon_settling_times.size(); ++i)
     if (!same_bits(a.epsilon_settling_times[i], b.epsilon_settling_times[i])) return "epsilon_settling_times";
@@ -83,6 +85,7 @@ io::SweepRow simulate_row(const Grid& grid, simulation::RunSimulator& simulator,
   simulation::clear_unreached_statistics(r);  // a failed run: NaN, not 0, for what it did not reach
   row.settling_time = r.settling_time;
   row.settling_time_error_bound = r.settling_time_error_bound;
+  row.settling_time_error_estimate = r.settling_time_error_estimate;
   row.epsilon_settling_times = std::move(r.epsilon_settling_times);
   row.final_residual = r.final_residual;
   row.max_abs_u = r.max_abs_u;

@@ -20,6 +20,7 @@ SCENARIOS = [
 ]
 
 RUN_FIELDS = ["x0", "seed", "status", "message", "settling_time", "settling_time_error_bound",
+              "settling_time_error_estimate",
               "arrival_times", "exit_times", "epsilons", "epsilon_settling_times",
               "final_residual", "max_abs_u", "steps", "rhs_evaluations", "events",
               "reinitializations"]

@@ -4,7 +4,7 @@
     /usr/bin/python3 tests/tools/sweep_plots_test.py SOURCE_DIR
 
 The sweep files are written here with h5py, following the layout documented at the top of
-engine/io/sweep_file.hpp (format_version 2) and the statistics of engine/sweep/statistics.hpp,
+engine/io/sweep_file.hpp (format_version 3) and the statistics of engine/sweep/statistics.hpp,
 independently of the engine: a 2 controllers x 2 disturbance amplitudes x 3 noise amplitudes
 sweep of 20 runs per cell (settled, not settled and failed runs, a cell that never settles, NaNs),
 the same file without /cells/statistics and with a partly written /runs (an interrupted sweep),
@@ -147,7 +147,7 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
 
     with h5py.File(path, "w") as f:
         f.attrs["format"] = "ptsim sweep file"
-        f.attrs["format_version"] = np.int32(2)
+        f.attrs["format_version"] = np.int32(3)
         s = f.create_group("scenario")
         for key, value in (("yaml", yaml_text(name, grid_lines)), ("path", "synthetic.yaml"),
                            ("engine_version", "0.1.0"), ("git_revision", "0" * 12),
@@ -185,6 +185,7 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
         dtype = np.dtype([("index", "<u8"), ("seed", "<u8"), ("cell", "<u8"),
                           ("x0", "<f8", (N,)), ("settling_time", "<f8"),
                           ("settling_time_error_bound", "<f8"),
+                          ("settling_time_error_estimate", "<f8"),
                           ("epsilon_settling_times", "<f8", (len(EPSILONS),)),
                           ("final_residual", "<f8"), ("max_abs_u", "<f8"), ("steps", "<i8"),
                           ("rhs_evaluations", "<i8"), ("events", "<i8"), ("status", "<i4")])
@@ -196,6 +197,7 @@ def write_sweep_file(path, axes, name="synthetic_sweep", runs_per_cell=20, with_
         table["x0"] = rng.standard_normal((total, N))
         settled = runs["status"] == 0
         table["settling_time_error_bound"] = np.where(settled, 1e-12, np.nan)
+        table["settling_time_error_estimate"] = np.where(settled, 3e-12, np.nan)
         table["epsilon_settling_times"] = np.where(
             settled[:, None], runs["settling_time"][:, None] - 1e-3 * np.arange(len(EPSILONS)),
             np.nan)

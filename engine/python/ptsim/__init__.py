@@ -86,7 +86,8 @@ class Run(_Fields):
       t (K), x (K x n), x_measured (K x n), u (K x m), r (K) = ||x / ||x0|| ||_d,
       y (K x n, the predictor of an input-delay run; empty when tau = 0).
     Outcome: index, x0, seed, status ('settled', 'not_settled', 'solver_failure',
-      'event_limit'), message, settling_time, settling_time_error_bound (NaN if not settled),
+      'event_limit'), message, settling_time, settling_time_error_bound (the arrival
+      extrapolation), settling_time_error_estimate (the error estimate of t_s; NaN if not settled),
       arrival_times, exit_times, epsilons, epsilon_settling_times (NaN where not reached),
       final_residual, max_abs_u, steps, rhs_evaluations, events, reinitializations.
     """

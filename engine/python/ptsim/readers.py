@@ -93,7 +93,8 @@ def read_run(path):
     """The runs of a `ptsim run` file as a DataFrame, one row per run (sorted by index).
 
     Columns: index, seed, x0_0 ... x0_{n-1}, status, message, settling_time,
-    settling_time_error_bound, eps_settling_<epsilon> ..., final_residual, max_abs_u, steps,
+    settling_time_error_bound (the arrival extrapolation), settling_time_error_estimate (the
+    error estimate of t_s), eps_settling_<epsilon> ..., final_residual, max_abs_u, steps,
     rhs_evaluations, events, reinitializations, samples (the number K of kept samples), and
     arrival_times, exit_times (numpy arrays: every arrival at and exit from the origin).
     The trajectories: read_trajectory(path, index).
@@ -111,6 +112,8 @@ def read_run(path):
             rec["message"] = _text(a["message"])
             for key in ("settling_time", "settling_time_error_bound"):
                 rec[key] = float(a[key])
+            rec["settling_time_error_estimate"] = float(
+                a.get("settling_time_error_estimate", np.nan))
             for e, t in zip(np.atleast_1d(a["epsilons"]), np.atleast_1d(a["epsilon_settling_times"])):
                 rec[epsilon_column(float(e))] = float(t)
             for key in ("final_residual", "max_abs_u"):
@@ -201,7 +204,8 @@ def read_sweep(path):
     """The runs and the cells of a `ptsim sweep` file: SweepTables(runs, cells).
 
     runs: one row per run present (the rows of completed chunks, sorted by index): index, seed,
-    cell, x0_0 ..., settling_time, settling_time_error_bound, eps_settling_<epsilon> ...,
+    cell, x0_0 ..., settling_time, settling_time_error_bound, settling_time_error_estimate,
+    eps_settling_<epsilon> ...,
     final_residual, max_abs_u, steps, rhs_evaluations, events, status (name), message, and the
     cell's parameters (controller, sampling_scheme, T, sampling_period, tau, noise_amplitude,
     disturbance_amplitude, disturbance_frequency, design).
