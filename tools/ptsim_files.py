@@ -298,8 +298,9 @@ def read_run_file(path):
 
 # The /cells datasets of the grid axes (engine/sweep/grid.hpp order).
 SWEEP_AXES = ("controller", "T", "sampling_scheme", "sampling_period", "tau",
-              "disturbance_amplitude", "disturbance_frequency", "noise_amplitude")
-STRING_AXES = ("controller", "sampling_scheme")
+              "disturbance_amplitude", "disturbance_frequency", "noise_amplitude", "rtol", "atol",
+              "method", "arrival_threshold")
+STRING_AXES = ("controller", "sampling_scheme", "method")
 STAT_DATASETS = ("runs", "settled", "not_settled", "failed", "count", "histogram",
                  "histogram_edges", "quantiles", "final_residual_quantiles")
 # The quantile levels of engine/sweep/statistics.hpp, for an interrupted sweep whose file has no

@@ -71,6 +71,10 @@ AXIS_LABELS = {
     "disturbance_amplitude": "dist",
     "disturbance_frequency": "dist freq",
     "noise_amplitude": "noise",
+    "rtol": "rtol",
+    "atol": "atol",
+    "method": "method",
+    "arrival_threshold": "eps_a",
 }
 
 

@@ -25,7 +25,8 @@
 //                          controller, sampling_scheme (strings), T, sampling_period, tau,
 //                          noise_amplitude, disturbance_amplitude, disturbance_frequency (doubles;
 //                          NaN where the scenario has no such signal), design (int64: j of
-//                          /designs/<j>)
+//                          /designs/<j>), rtol, atol (doubles), method (string: adams, bdf),
+//                          arrival_threshold (double): the cell's integrator settings
 //   /cells/statistics    group written when the sweep ends (interrupted or not; rewritten by
 //                        --resume from the whole /runs table). Attributes: complete (int32 1 iff
 //                        every run of the sweep is in /runs), quantile_levels (Q doubles

@@ -907,7 +907,8 @@ sweep::SweepSpec read_sweep(const Context& ctx, const Value& v, const Scenario& 
   if (auto gv = map.find("grid")) {
     const Mapping grid(ctx, *gv, {"controller", "T", "sampling_scheme", "sampling_period", "tau",
                                   "noise_amplitude", "disturbance_amplitude",
-                                  "disturbance_frequency"});
+                                  "disturbance_frequency", "rtol", "atol", "method",
+                                  "arrival_threshold"});
     auto& g = spec.grid;
     if (auto x = grid.find("controller"))
       g.controller = axis<sweep::ControllerChoice>(
@@ -973,9 +974,24 @@ sweep::SweepSpec read_sweep(const Context& ctx, const Value& v, const Scenario& 
         ctx.fail(*x, "needs a disturbance block of kind sinusoid (the axis sets its frequency)");
       g.disturbance_frequency = axis<double>(ctx, *x, [&](const Value& e) { return number(ctx, e); });
     }
+    // The integrator axes: each value under the rule of its integrator field (read_integrator).
+    if (auto x = grid.find("rtol"))
+      g.rtol = axis<double>(ctx, *x, [&](const Value& e) { return in_open_unit_interval(ctx, e); });
+    if (auto x = grid.find("atol"))
+      g.atol = axis<double>(ctx, *x, [&](const Value& e) { return positive(ctx, e); });
+    if (auto x = grid.find("method")) {
+      using M = simulation::IntegrationMethod;
+      g.method = axis<M>(ctx, *x, [&](const Value& e) {
+        return choice<M>(ctx, e, {{"adams", M::adams}, {"bdf", M::bdf}});
+      });
+    }
+    if (auto x = grid.find("arrival_threshold"))
+      g.arrival_threshold =
+          axis<double>(ctx, *x, [&](const Value& e) { return in_open_unit_interval(ctx, e); });
     for (std::size_t k : {g.controller.size(), g.T.size(), g.sampling_scheme.size(),
                           g.sampling_period.size(), g.tau.size(), g.noise_amplitude.size(),
-                          g.disturbance_amplitude.size(), g.disturbance_frequency.size()})
+                          g.disturbance_amplitude.size(), g.disturbance_frequency.size(),
+                          g.rtol.size(), g.atol.size(), g.method.size(), g.arrival_threshold.size()})
       cells *= static_cast<double>(std::max<std::size_t>(k, 1));
   }
   const double runs = cells * static_cast<double>(spec.runs_per_cell);

@@ -46,6 +46,12 @@ io::SweepGroupData cells_group(const Grid& grid) {
   column("disturbance_amplitude", [](const CellParameters& x) { return x.disturbance_amplitude; });
   column("disturbance_frequency", [](const CellParameters& x) { return x.disturbance_frequency; });
   column("design", [](const CellParameters& x) { return static_cast<std::int64_t>(x.design); });
+  column("rtol", [](const CellParameters& x) { return x.rtol; });
+  column("atol", [](const CellParameters& x) { return x.atol; });
+  column("method", [](const CellParameters& x) {
+    return std::string(x.method == simulation::IntegrationMethod::bdf ? "bdf" : "adams");
+  });
+  column("arrival_threshold", [](const CellParameters& x) { return x.arrival_threshold; });
   return g;
 }
 

@@ -12,10 +12,17 @@ namespace ptsim::sweep {
 namespace {
 
 // The axes in cell order (slowest first), with their names in the scenario file.
-enum Axis { kController, kT, kScheme, kPeriod, kTau, kDistAmp, kDistFreq, kNoiseAmp, kAxisCount };
+enum Axis {
+  kController, kT, kScheme, kPeriod, kTau, kDistAmp, kDistFreq, kNoiseAmp,
+  kRtol, kAtol, kMethod, kArrival, kAxisCount
+};
 const char* const kAxisNames[kAxisCount] = {
     "controller", "T", "sampling_scheme", "sampling_period", "tau", "disturbance_amplitude",
-    "disturbance_frequency", "noise_amplitude"};
+    "disturbance_frequency", "noise_amplitude", "rtol", "atol", "method", "arrival_threshold"};
+
+const char* method_name(simulation::IntegrationMethod m) {
+  return m == simulation::IntegrationMethod::bdf ? "bdf" : "adams";
+}
 
 std::size_t axis_size(const GridAxes& g, int axis) {
   switch (axis) {
@@ -27,6 +34,10 @@ std::size_t axis_size(const GridAxes& g, int axis) {
     case kDistAmp: return g.disturbance_amplitude.size();
     case kDistFreq: return g.disturbance_frequency.size();
     case kNoiseAmp: return g.noise_amplitude.size();
+    case kRtol: return g.rtol.size();
+    case kAtol: return g.atol.size();
+    case kMethod: return g.method.size();
+    case kArrival: return g.arrival_threshold.size();
   }
   return 0;
 }
@@ -116,6 +127,12 @@ CellParameters Grid::parameters(std::size_t cell) const {
   p.disturbance_frequency = g.disturbance_frequency.empty()
                                 ? (ds.kind == plant::SignalKind::sinusoid ? ds.frequency : kNaN)
                                 : g.disturbance_frequency[at[kDistFreq]];
+  const auto& in = scenario_.integrator;
+  p.rtol = g.rtol.empty() ? in.rtol : g.rtol[at[kRtol]];
+  p.atol = g.atol.empty() ? in.atol : g.atol[at[kAtol]];
+  p.method = g.method.empty() ? in.method : g.method[at[kMethod]];
+  p.arrival_threshold = g.arrival_threshold.empty() ? in.arrival_threshold
+                                                    : g.arrival_threshold[at[kArrival]];
   return p;
 }
 
@@ -133,6 +150,10 @@ std::string Grid::describe(std::size_t cell) const {
       case kDistAmp: value = format(p.disturbance_amplitude); break;
       case kDistFreq: value = format(p.disturbance_frequency); break;
       case kNoiseAmp: value = format(p.noise_amplitude); break;
+      case kRtol: value = format(p.rtol); break;
+      case kAtol: value = format(p.atol); break;
+      case kMethod: value = method_name(p.method); break;
+      case kArrival: value = format(p.arrival_threshold); break;
     }
     out += (out.empty() ? "" : ", ") + std::string(kAxisNames[a]) + " " + value;
   }
@@ -165,6 +186,10 @@ simulation::ClosedLoopSpec Grid::spec(std::size_t cell) const {
   if (!g.disturbance_frequency.empty()) s.disturbance.signal.frequency = g.disturbance_frequency[at[kDistFreq]];
   if (!g.disturbance_amplitude.empty())
     set_amplitude(s.disturbance.signal, g.disturbance_amplitude[at[kDistAmp]]);
+  if (!g.rtol.empty()) s.integrator.rtol = g.rtol[at[kRtol]];
+  if (!g.atol.empty()) s.integrator.atol = g.atol[at[kAtol]];
+  if (!g.method.empty()) s.integrator.method = g.method[at[kMethod]];
+  if (!g.arrival_threshold.empty()) s.integrator.arrival_threshold = g.arrival_threshold[at[kArrival]];
   return s;
 }
 

@@ -4,7 +4,7 @@
 //
 // Cells. The axes present, in the fixed order
 //     controller, T, sampling_scheme, sampling_period, tau, disturbance_amplitude,
-//     disturbance_frequency, noise_amplitude
+//     disturbance_frequency, noise_amplitude, rtol, atol, method, arrival_threshold
 // (absent axes have one value: the scenario's), give cell index c = mixed-radix number of the
 // axis indices with the LAST axis varying fastest (numpy's C order: np.unravel_index(c, sizes)).
 // Runs. Run i (0 <= i < cells * runs_per_cell) belongs to cell i / runs_per_cell and is run
@@ -36,6 +36,8 @@ struct CellParameters {
   double tau = 0;
   double noise_amplitude = 0, disturbance_amplitude = 0, disturbance_frequency = 0;
   std::size_t design = 0;            // index into Grid::designs()
+  double rtol = 0, atol = 0, arrival_threshold = 0;  // the cell's integrator settings
+  simulation::IntegrationMethod method = simulation::IntegrationMethod::adams;
 };
 
 class Grid {

@@ -59,6 +59,7 @@ struct ControllerChoice {
 //   noise_amplitude         a >= 0 of the scenario's noise signal, every component (0: no noise)
 //   disturbance_amplitude   a of the scenario's disturbance signal, every component (0: none)
 //   disturbance_frequency   omega of the scenario's sinusoidal disturbance
+//   rtol, atol, method, arrival_threshold   the integrator's settings (accuracy studies)
 struct GridAxes {
   std::vector<ControllerChoice> controller;
   std::vector<double> T;
@@ -68,6 +69,9 @@ struct GridAxes {
   std::vector<double> noise_amplitude;
   std::vector<double> disturbance_amplitude;
   std::vector<double> disturbance_frequency;
+  std::vector<double> rtol, atol;
+  std::vector<simulation::IntegrationMethod> method;
+  std::vector<double> arrival_threshold;
 };
 
 struct SweepSpec {

@@ -115,3 +115,38 @@ TEST(Grid, ALinearControllerComesWithItsGain) {
 
 }  // namespace
 }  // namespace ptsim::sweep
+
+namespace ptsim::sweep {
+namespace {
+
+// The integrator axes (accuracy studies): after the signal axes, in the order rtol, atol, method,
+// arrival_threshold; the cell's spec carries them, absent axes keep the scenario's values, and a
+// value outside its integrator field's range is refused with its position.
+TEST(Grid, IntegratorAxesSetTheCellsTolerancesMethodAndArrivalThreshold) {
+  const Grid g = grid_of(testing::oscillator_header() +
+                         "sweep:\n  runs_per_cell: 1\n  grid:\n    T: [1.0]\n"
+                         "    rtol: [1.0e-6, 1.0e-10]\n    method: [adams, bdf]\n"
+                         "    arrival_threshold: [1.0e-12, 1.0e-9]\n");
+  EXPECT_EQ(g.axis_names(),
+            (std::vector<std::string>{"T", "rtol", "method", "arrival_threshold"}));
+  const std::size_t c = g.cell_index({0, 1, 1, 0});
+  const auto s = g.spec(c);
+  EXPECT_EQ(s.integrator.rtol, 1e-10);
+  EXPECT_EQ(s.integrator.atol, 1e-13);  // the scenario's (the default)
+  EXPECT_EQ(s.integrator.method, simulation::IntegrationMethod::bdf);
+  EXPECT_EQ(s.integrator.arrival_threshold, 1e-12);
+  const auto p = g.parameters(c);
+  EXPECT_EQ(p.rtol, 1e-10);
+  EXPECT_EQ(p.atol, 1e-13);
+  EXPECT_EQ(p.method, simulation::IntegrationMethod::bdf);
+  EXPECT_EQ(g.describe(c), "T 1, rtol 1e-10, method bdf, arrival_threshold 1e-12");
+  try {
+    grid_of(testing::oscillator_header() + "sweep:\n  runs_per_cell: 1\n  grid:\n    rtol: [2]\n");
+    ADD_FAILURE() << "rtol 2 accepted";
+  } catch (const math::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sweep.grid.rtol"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::sweep

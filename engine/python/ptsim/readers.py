@@ -26,7 +26,8 @@ SWEEP_FILE = "ptsim sweep file"
 
 # The columns of /cells (sweep_file.hpp) joined to each run of the cell, in this order.
 CELL_PARAMETERS = ["controller", "sampling_scheme", "T", "sampling_period", "tau",
-                   "noise_amplitude", "disturbance_amplitude", "disturbance_frequency", "design"]
+                   "noise_amplitude", "disturbance_amplitude", "disturbance_frequency", "design",
+                   "rtol", "atol", "method", "arrival_threshold"]
 
 SweepTables = collections.namedtuple("SweepTables", ["runs", "cells"])
 SweepTables.__doc__ = """read_sweep's result: runs (one row per run), cells (one row per cell)."""
