@@ -17,7 +17,7 @@
 //    G_d, pure relative error control, atol 1e-300) up to t = T (1 - 1e-12), i.e. the same
 //    r = 1e-12. Counters: steps, and the error of r at the end against the exact 1 - t/T.
 //  * BM_SettlingAccuracyVsRtol/<k>: rtol = 10^-k; counters report the settling-time error
-//    |t_s - T| / T and the worst homogeneous trajectory error against the closed form
+//    |t_s - T| / T, its error estimate (settling_error_estimate.hpp) and the worst homogeneous trajectory error against the closed form
 //    (simulation/nominal_closed_form.hpp) together with steps and right-hand-side evaluations,
 //    so one benchmark run gives the error/cost table of the README.
 // Note: benchmark::DoNotOptimize is applied to whole structs, not to one double member: with
@@ -254,7 +254,8 @@ BENCHMARK(BM_PhysicalTimeRun)->Unit(benchmark::kMicrosecond);
 void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   auto spec = nominal_spec();
   spec.integrator.rtol = std::pow(10.0, -static_cast<double>(state.range(0)));
-  spec.integrator.atol = spec.integrator.rtol * 1e-2;
+  // atol stays the scenario default (IntegratorSettings, 1e-13): a user's `integrator: {rtol: ..}`
+  // gives the same loop, so the table is comparable with a user's runs.
   spec.output.keep_samples = true;
   spec.output.sample_period = 0.01;
   sim::Simulator simulator(spec);
@@ -276,7 +277,14 @@ void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
     worst = std::max(worst, std::sqrt(e.dot(spec.design.PT * e)) / n0);
   }
   state.counters["rtol"] = spec.integrator.rtol;
+  state.counters["atol"] = spec.integrator.atol;
   state.counters["settling_error"] = std::abs(res.settling_time - 1.0);
+  // The run's error estimate (settling_error_estimate.hpp), computed once outside the timing.
+  auto estimating = spec;
+  estimating.integrator.error_estimate = true;
+  estimating.output.keep_samples = false;
+  state.counters["error_estimate"] =
+      sim::make_simulator(estimating)->run(x0, 1).settling_time_error_estimate;
   state.counters["trajectory_error"] = worst;
   state.counters["steps"] = static_cast<double>(res.steps);
   state.counters["rhs_evals"] = static_cast<double>(res.rhs_evaluations);
