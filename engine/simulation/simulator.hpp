@@ -51,8 +51,9 @@
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
 // the rate at the event: t_s = t_a + eps_a / |dr/dt|(t_a). Nominally dr/dt = -1/T exactly (proof
 // of Theorem thm:PT_hom_control), so t_s = t_a + T eps_a. The error bound reported is
-// eps_a / |dr/dt| (the full remaining time), i.e. T eps_a = 1e-12 T nominally, plus the
-// integration error of t(sigma) (~ rtol T).
+// eps_a / |dr/dt| (the full remaining time), i.e. T eps_a = 1e-12 T nominally
+// (settling_time_error_bound); the integration error of t(sigma) comes on top, and
+// settling_time_error_estimate accounts for both (settling_error_estimate.hpp).
 //
 // The origin (sliding mode). At x = 0 the feedback is the set U0 (Controller::filippov_set). If
 // the measurement is exact and the equivalent control u_eq with B u_eq + q2(t) = 0 exists and lies
