@@ -54,8 +54,9 @@
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
 // the rate at the event: t_s = t_a + eps_a / |dr/dt|(t_a). Nominally dr/dt = -1/T exactly (proof
 // of Theorem thm:PT_hom_control), so t_s = t_a + T eps_a. The error bound reported is
-// eps_a / |dr/dt| (the full remaining time), i.e. T eps_a = 1e-12 T nominally, plus the
-// integration error of t(sigma) (~ rtol T).
+// eps_a / |dr/dt| (the full remaining time), i.e. T eps_a = 1e-12 T nominally
+// (settling_time_error_bound); the integration error of t(sigma) comes on top, and
+// settling_time_error_estimate accounts for both (settling_error_estimate.hpp).
 //
 // The origin (sliding mode). At x = 0 the feedback is the set U0 (Controller::filippov_set). If
 // the measurement is exact and the equivalent control u_eq with B u_eq + q2(t) = 0 exists and lies
@@ -70,6 +71,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -90,6 +92,10 @@ struct IntegratorSettings {
   long max_steps = 200000;          // per run
   double arrival_threshold = 1e-12; // eps_a: r below which the origin counts as reached
   int max_origin_events = 1000;     // arrivals + exits per run before status event_limit
+  // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
+  // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
+  // make_simulator itself).
+  std::optional<bool> error_estimate;
 };
 
 struct DisturbanceSettings {
@@ -172,7 +178,8 @@ class RunSimulator {
 
 // The simulator the spec asks for: the continuous delay-free Simulator below, the continuous
 // predictor loop for tau > 0 (delayed_simulator.hpp), or the sampled-data loop for the explicit
-// and consistent schemes (sampled_simulator.hpp). Validates the spec first.
+// and consistent schemes (sampled_simulator.hpp), wrapped in an EstimatingSimulator when
+// spec.integrator.error_estimate is on (settling_error_estimate.hpp). Validates the spec first.
 std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;
