@@ -66,7 +66,7 @@ double eigenbasis_condition(const Matrix& G) {
   return s(n - 1) > 0 ? s(0) / s(n - 1) : kInf;
 }
 
-using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+using LMatrix = ExtendedMatrix;
 
 // max |lambda(S, W)| / min lambda(D, W) for symmetric S, D and W > 0, with W = L L^T:
 // lambda(., W) are the eigenvalues of L^{-1} . L^{-T}. Infinity unless W is positive definite and
@@ -85,6 +85,27 @@ double generalised_eigenvalue_ratio(const LMatrix& S, const LMatrix& D, const LM
   const long double den = es_d.eigenvalues().minCoeff();
   if (!(den > 0.0L)) return kInf;
   return static_cast<double>(es_s.eigenvalues().cwiseAbs().maxCoeff() / den);
+}
+
+// Smallest eigenvalue of a symmetric M, accurate also for the graded matrices of long chains
+// (cond up to ~1e20, far beyond 1/eps: a plain eigensolver there returns lambda_min to an absolute
+// error eps ||M||, i.e. with a random sign). With D = diag(M)^{-1/2}, M~ = D M D has a unit diagonal;
+// when its Cholesky factorisation (long double) exists, M > 0 and lambda_min(M) = 1 / lambda_max(M^{-1})
+// with M^{-1} = D M~^{-1} D: the largest eigenvalue of a symmetric matrix is computed to a small
+// relative error. Otherwise M is not numerically positive definite and the plain value is returned.
+double lambda_min_graded(const Matrix& M) {
+  const double plain = math::lambda_min_sym(M);
+  if (!(M.diagonal().minCoeff() > 0.0)) return plain;
+  const LMatrix d = M.diagonal().cast<long double>().cwiseSqrt().cwiseInverse().asDiagonal();
+  const LMatrix scaled = d * M.cast<long double>() * d;
+  const Eigen::LLT<LMatrix> llt(LMatrix(0.5L * (scaled + scaled.transpose())));
+  if (llt.info() != Eigen::Success) return plain;
+  const LMatrix inv = d * llt.solve(LMatrix::Identity(M.rows(), M.cols())) * d;
+  const Eigen::SelfAdjointEigenSolver<LMatrix> es(LMatrix(0.5L * (inv + inv.transpose())),
+                                                  Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return plain;
+  const long double top = es.eigenvalues().maxCoeff();
+  return top > 0.0L ? static_cast<double>(1.0L / top) : plain;
 }
 
 std::string fmt(double x) {
@@ -131,8 +152,8 @@ Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Ma
   c.residual_K = relative_residual(K * X - Y, Y.norm());
   c.residual_symmetry_X = relative_residual(X - X.transpose(), X.norm());
   // Inequalities of eq. LMI_Rn and eq. gen_Gd.
-  c.lambda_min_X = math::lambda_min_sym(X);
-  c.lambda_min_GdX = math::lambda_min_sym(Gd * X + X * Gd.transpose());
+  c.lambda_min_X = lambda_min_graded(X);
+  c.lambda_min_GdX = lambda_min_graded(Gd * X + X * Gd.transpose());
   {
     const Eigen::VectorXcd ev = eigenvalues(Gd);
     c.min_real_eig_Gd = ev.size() == n ? ev.real().minCoeff() : -kInf;

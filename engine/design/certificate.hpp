@@ -11,6 +11,11 @@
 
 namespace ptsim::design {
 
+// Extended precision (the 64-bit mantissa of x87 long double) for the computations whose rounding
+// would otherwise be amplified by cond(X): the certificate's rate errors and the design's
+// projection of eq. LMI_Rn.
+using ExtendedMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+
 struct Certificate {
   // eq. Y_0G_0
   double residual_sylvester = 0;     // ||A G0 - G0 A + B Y0 - A|| / max(1, ||A||)

@@ -37,9 +37,13 @@ std::vector<std::pair<int, int>> sym_index(int n) {
   return ij;
 }
 
-Matrix sym_unvec(const Vector& x, const std::vector<std::pair<int, int>>& ij, int n) {
-  static const double kInvSqrt2 = 1.0 / std::sqrt(2.0);
-  Matrix X = Matrix::Zero(n, n);
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> sym_unvec(
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1>& x, const std::vector<std::pair<int, int>>& ij,
+    int n) {
+  const Scalar kInvSqrt2 = Scalar(1) / std::sqrt(Scalar(2));
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> X =
+      Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>::Zero(n, n);
   for (std::size_t p = 0; p < ij.size(); ++p) {
     const auto [i, j] = ij[p];
     if (i == j) {
@@ -52,18 +56,23 @@ Matrix sym_unvec(const Vector& x, const std::vector<std::pair<int, int>>& ij, in
 }
 
 // Matrix of the linear map X -> (F X + X F^T)_tail (tail = rows/cols r..n-1), from the symmetric
-// basis above to the upper-triangle entries of the tail block.
-Matrix tail_map(const Matrix& F, int r) {
+// basis above to the upper-triangle entries of the tail block. In double for the SDP's data, in
+// long double for the final projection (see solve_equality_lmi).
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> tail_map(
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& F, int r) {
+  using M = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using V = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   const int n = static_cast<int>(F.rows());
   const int t = n - r;
   const auto ij = sym_index(n);
-  Matrix L(t * (t + 1) / 2, static_cast<Eigen::Index>(ij.size()));
-  Vector e = Vector::Zero(static_cast<Eigen::Index>(ij.size()));
+  M L(t * (t + 1) / 2, static_cast<Eigen::Index>(ij.size()));
+  V e = V::Zero(static_cast<Eigen::Index>(ij.size()));
   for (std::size_t p = 0; p < ij.size(); ++p) {
     e.setZero();
-    e(static_cast<Eigen::Index>(p)) = 1.0;
-    const Matrix E = sym_unvec(e, ij, n);
-    const Matrix C = F * E + E * F.transpose();
+    e(static_cast<Eigen::Index>(p)) = Scalar(1);
+    const M E = sym_unvec(e, ij, n);
+    const M C = F * E + E * F.transpose();
     Eigen::Index row = 0;
     for (int j = 0; j < t; ++j)
       for (int i = 0; i <= j; ++i) L(row++, static_cast<Eigen::Index>(p)) = C(r + i, r + j);
@@ -121,7 +130,7 @@ std::string csdp_status_message(int status) {
   // solution".
   switch (status) {
     case 0: return "solved to full accuracy";
-    case 1: return "primal infeasible (the LMI's objective is unbounded: cannot happen, kappa >= 1)";
+    case 1: return "primal infeasible (the LMI's objective is unbounded: cannot happen, t <= 1)";
     case 2: return "dual infeasible (the LMI has no solution)";
     case 3: return "partial success: solution found, but not to full accuracy";
     case 4: return "failure: maximum iterations reached";
@@ -204,21 +213,19 @@ LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int
   //    writing equalities as pairs of inequalities (which has no interior).
   const auto ij = sym_index(n);
   const int q = static_cast<int>(ij.size());
-  const Matrix L = tail_map(F, r);
+  const Matrix L = tail_map<double>(F, r);
   Matrix kernel;  // q x d
   if (L.rows() == 0) {
     kernel = Matrix::Identity(q, q);
   } else {
+    // The map is onto (full row rank): the eigenvalues of F are those of G (F = c A0 + G is
+    // similar to G + c' A0 for every c' > 0 by the dilation, eq. hom_A0, hence to G), all >= 1, so
+    // X -> F X + X F^T is invertible and its restriction to the tail block is surjective. The
+    // kernel's dimension is therefore known exactly; deciding it from a numerical rank threshold
+    // would misjudge it when the map is ill-conditioned (and CSDP would then see too few or too
+    // many directions).
     Eigen::JacobiSVD<Matrix> svd(L, Eigen::ComputeFullV);
-    const auto& s = svd.singularValues();
-    // Default rank threshold of a backward-stable SVD: singular values below
-    // max(size) * eps * sigma_max are indistinguishable from zero.
-    const double thr = static_cast<double>(std::max(L.rows(), L.cols())) *
-                       std::numeric_limits<double>::epsilon() * (s.size() > 0 ? s(0) : 0.0);
-    int rank = 0;
-    for (Eigen::Index i = 0; i < s.size(); ++i)
-      if (s(i) > thr) ++rank;
-    kernel = svd.matrixV().rightCols(q - rank);
+    kernel = svd.matrixV().rightCols(q - L.rows());
   }
   const int d = static_cast<int>(kernel.cols());
   if (d == 0) {
@@ -228,12 +235,18 @@ LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int
     return sol;
   }
 
-  // 2. CSDP data. Dual (our LMI): min a^T y  s.t.  sum_i y_i A_i - C >= 0 with
-  //    y = (z_1..z_d, kappa), a = (0, .., 0, 1) and three n x n blocks
-  //      block 1: X - I >= 0,   block 2: kappa I - X >= 0,   block 3: G X + X G^T - I >= 0.
-  //    So A_j = diag(E_j, -E_j, G E_j + E_j G^T), A_{d+1} = diag(0, I, 0), C = diag(I, 0, I).
-  //    Both problems are strictly feasible (X = 2 t X_0 for any solution X_0 scaled large; the
-  //    CSDP primal has Z = diag(I/n - eps(G + G^T), I/n, eps I)-type interior points), so the
+  // 2. CSDP data. The problem is solved in the equivalent normalisation
+  //      max t  s.t.  X >= t I,  X <= I,  G X + X G^T >= t I
+  //    (X / t is the minimiser of the header's problem with kappa = 1 / t): every variable is
+  //    then O(1), whereas X >= I, X <= kappa I makes them O(kappa), and CSDP's absolute
+  //    feasibility tolerance (1e-8) then reports an ill-conditioned but feasible problem as
+  //    infeasible (measured: random pairs needing kappa ~ 1e5 were declared dual infeasible).
+  //    CSDP's dual: min a^T y  s.t.  sum_i y_i A_i - C >= 0 with y = (z_1..z_d, t),
+  //    a = (0, .., 0, -1) and three n x n blocks
+  //      block 1: X - t I >= 0,   block 2: I - X >= 0,   block 3: G X + X G^T - t I >= 0.
+  //    So A_j = diag(E_j, -E_j, G E_j + E_j G^T), A_{d+1} = diag(-I, 0, -I), C = diag(0, -I, 0).
+  //    Both problems are strictly feasible (X = X_0 / (2 ||X_0||) for any solution X_0 with a
+  //    small t; the CSDP primal has interior points for the same reason as before), so the
   //    interior-point method has no trouble with the encoding itself.
   const int k = d + 1;
   const int total = 3 * n;
@@ -247,21 +260,19 @@ LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int
                                                             sizeof(double)));
     if (C.blocks[b].data.mat == nullptr) throw std::bad_alloc();
   }
-  for (int i = 1; i <= n; ++i) {
-    C.blocks[1].data.mat[ijtok(i, i, n)] = 1.0;
-    C.blocks[3].data.mat[ijtok(i, i, n)] = 1.0;
-  }
+  for (int i = 1; i <= n; ++i) C.blocks[2].data.mat[ijtok(i, i, n)] = -1.0;
   double* a = csdp_alloc<double>(static_cast<std::size_t>(k));
-  a[k] = 1.0;
+  a[k] = -1.0;
   auto* constraints = csdp_alloc<constraintmatrix>(static_cast<std::size_t>(k));
   for (int j = 0; j < d; ++j) {
-    const Matrix E = sym_unvec(kernel.col(j), ij, n);
+    const Matrix E = sym_unvec<double>(kernel.col(j), ij, n);
     const Matrix GE = G * E + E * G.transpose();
     add_constraint_block(constraints, j + 1, 3, GE);
     add_constraint_block(constraints, j + 1, 2, -E);
     add_constraint_block(constraints, j + 1, 1, E);
   }
-  add_constraint_block(constraints, k, 2, Matrix::Identity(n, n));
+  add_constraint_block(constraints, k, 3, -Matrix::Identity(n, n));
+  add_constraint_block(constraints, k, 1, -Matrix::Identity(n, n));
 
   blockmatrix Xp, Zd;
   double* y = nullptr;
@@ -280,21 +291,30 @@ LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int
   sol.status = status;
   sol.message = csdp_status_message(status);
   if (status != 0 && !last_line.empty()) sol.message += " (CSDP: " + last_line + ")";
+  // Back to the header's normalisation X >= I, G X + X G^T >= I: divide by t.
+  const double t = y[k];
   Vector z(d);
-  for (int j = 0; j < d; ++j) z(j) = y[j + 1];
-  sol.kappa = y[k];
+  for (int j = 0; j < d; ++j) z(j) = y[j + 1] / t;
+  sol.kappa = 1.0 / t;
   free_prob(total, k, C, a, constraints, Xp, y, Zd);
 
-  // 3. Exact projection onto the constraint. X = sum z_j E_j is in the kernel only up to the
-  //    accuracy of the computed kernel basis; one least-squares correction with the map's own
-  //    pseudo-inverse (x <- x - L^+ L x, complete orthogonal decomposition) brings L(X)_tail down
-  //    to rounding level of evaluating the map itself.
-  Vector x = kernel * z;
+  // 3. Projection onto the constraint, in long double. X = sum z_j E_j is in the kernel only up
+  //    to the accuracy of the computed kernel basis; one least-squares correction with the map's
+  //    own pseudo-inverse (x <- x - L^+ L x, complete orthogonal decomposition) brings L(X)_tail
+  //    down to the rounding level of evaluating the map. Done in the 64-bit mantissa of long
+  //    double and rounded once by the caller: what is left of the equality in X (and of the rate
+  //    error it causes, ~ eps cond(X) in the arithmetic used) is then set by the final rounding
+  //    of X's entries, not by the projection's own rounding (measured on integrator chains
+  //    n = 8..10 at T = 1: the rate error of the double projection was 3e-9 to 9e-9).
+  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  VectorL x = (kernel * z).cast<long double>();
   if (L.rows() > 0) {
-    Eigen::CompleteOrthogonalDecomposition<Matrix> cod(L);
-    x -= cod.solve(L * x);
+    const ExtendedMatrix Ll = tail_map<long double>(F.cast<long double>(), r);
+    Eigen::CompleteOrthogonalDecomposition<ExtendedMatrix> cod(Ll);
+    x -= cod.solve(VectorL(Ll * x));
   }
-  sol.X = sym_unvec(x, ij, n);
+  sol.X_extended = sym_unvec<long double>(x, ij, n);
+  sol.X = sol.X_extended.cast<double>();
   return sol;
 }
 

@@ -7,12 +7,14 @@
 
 #include <string>
 
+#include "design/certificate.hpp"
 #include "math/linalg.hpp"
 
 namespace ptsim::design {
 
 struct LmiSolution {
-  math::Matrix X;       // the minimiser (in the coordinates of the problem data)
+  math::Matrix X;       // the minimiser (in the coordinates of the problem data), rounded
+  ExtendedMatrix X_extended;  // the same before rounding (projected in long double, see below)
   double kappa = 0;     // objective value (condition bound)
   int status = 0;       // CSDP return code (0 = solved)
   std::string message;  // CSDP's meaning of the status
@@ -24,7 +26,8 @@ struct LmiSolution {
 // Encoding: the equality is eliminated by writing X = sum_j z_j E_j over a Frobenius-orthonormal
 // basis {E_j} of the kernel of X -> L(X)_tail; the three inequalities are then CSDP's dual LMI in
 // y = (z, kappa). The returned X is projected onto L(X)_tail = 0 by one least-squares correction
-// (pseudo-inverse of the map), so the equality holds to rounding, not to CSDP's tolerance.
+// (pseudo-inverse of the map, in long double), so the equality holds to rounding, not to CSDP's
+// tolerance.
 // Does not throw for a solver failure: the status and message say what happened (X is then
 // meaningless). Calls are serialised (CSDP's output capture redirects the process's stdout).
 // CSDP reads its parameters from a file param.csdp in the working directory if there is one.

@@ -162,46 +162,55 @@ Matrix solve_with(const Matrix& X, const Matrix& rhs) {
 }
 
 Matrix symmetric(const Matrix& M) { return 0.5 * (M + M.transpose()); }
+ExtendedMatrix symmetric(const ExtendedMatrix& M) { return 0.5L * (M + M.transpose()); }
 
 // d(s) = exp(s G) by Eigen's scaling-and-squaring Pade approximant (exp(0) = I exactly). Only a
 // handful of evaluations per design, so there is no point in the eigenbasis fast path here.
 Matrix dilation(const Matrix& G, double s) { return (s * G).exp(); }
+ExtendedMatrix dilation(const ExtendedMatrix& G, long double s) { return (s * G).exp(); }
 
 // Part 2 at time scale c, in staircase coordinates: the SDP for F_c = c At0 + G, the formula for
-// Y, and K_c = Y_c X_c^{-1} with (c At0 + c Bt K_c + G) X_c + X_c (...)^T = 0.
+// Y, and K_c = Y_c X_c^{-1} with (c At0 + c Bt K_c + G) X_c + X_c (...)^T = 0. Everything after
+// the SDP is in long double (from the SDP's projected X, see lmi_sdp.hpp) and rounded once, when
+// the design's matrices are formed: the equality then holds to the rounding of its final entries.
 struct Part2 {
   bool ok = false;
   int status = 0;
+  double kappa = 0;  // the SDP's condition bound of X_c
   std::string message;
-  Matrix Xc, Kc;
+  ExtendedMatrix Xc, Kc;
 };
 
 Part2 solve_part2(const Matrix& At0, const Matrix& Bt, const Matrix& G, int r, double c) {
   Part2 p;
   const Eigen::Index n = At0.rows();
-  const Matrix F = c * At0 + G;
-  const LmiSolution lmi = solve_equality_lmi(F, G, r);
+  const LmiSolution lmi = solve_equality_lmi(c * At0 + G, G, r);
   p.status = lmi.status;
+  p.kappa = lmi.kappa;
   p.message = lmi.message;
   // Status 3 (partial success) is accepted: CSDP's accuracy only affects the margins X >= I and
   // G X + X G^T >= I, the equality is restored exactly, and the margins are checked right here.
   if (lmi.status != 0 && lmi.status != 3) return p;
-  const Matrix& X = lmi.X;
   // CSDP meets the unit margins to its feasibility tolerance (1e-8 relative); anything below 1/2
   // means the solver's answer is not the SDP's optimum, so try another time scale.
-  if (!(math::lambda_min_sym(X) > 0.5 && math::lambda_min_sym(G * X + X * G.transpose()) > 0.5)) {
+  if (!(math::lambda_min_sym(lmi.X) > 0.5 &&
+        math::lambda_min_sym(G * lmi.X + lmi.X * G.transpose()) > 0.5)) {
     p.message += " (margins of X not met)";
     return p;
   }
-  const Matrix C = F * X + X * F.transpose();
+  const ExtendedMatrix& X = lmi.X_extended;
+  const ExtendedMatrix F = static_cast<long double>(c) * At0.cast<long double>() +
+                           G.cast<long double>();
+  const ExtendedMatrix C = F * X + X * F.transpose();
   // B Y + Y^T B^T = -C with Bt = [B1; 0]: the (1,2) block gives B1 Y_2 = -C_12, the (1,1) block
   // is met by the symmetric choice B1 Y_1 = -C_11 / 2; the (2,2) block is the SDP's equality.
-  const Matrix B1 = Bt.topRows(r);
-  Matrix rhsY(r, n);
-  rhsY << -0.5 * C.topLeftCorner(r, r), -C.topRightCorner(r, n - r);
-  const Matrix Yc = B1.colPivHouseholderQr().solve(rhsY) / c;  // C contains c Bt Y_c
+  const ExtendedMatrix B1 = Bt.topRows(r).cast<long double>();
+  ExtendedMatrix rhsY(r, n);
+  rhsY << -0.5L * C.topLeftCorner(r, r), -C.topRightCorner(r, n - r);
+  // C contains c Bt Y_c.
+  const ExtendedMatrix Yc = B1.colPivHouseholderQr().solve(rhsY) / static_cast<long double>(c);
   p.Xc = X;
-  p.Kc = solve_with(X, Yc.transpose()).transpose();
+  p.Kc = Eigen::LLT<ExtendedMatrix>(X).solve(Yc.transpose()).transpose();
   p.ok = true;
   return p;
 }
@@ -221,7 +230,7 @@ std::vector<double> time_scales(double T) {
 void finish_from_unit_time(PrescribedTimeDesign& d) {
   const Matrix dT = dilation(d.Gd, -std::log(d.T));
   d.KT = d.K * dT;
-  d.PT = symmetric(dT.transpose() * solve_with(d.X, dT));
+  d.PT = symmetric(Matrix(dT.transpose() * solve_with(d.X, dT)));
 }
 
 void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
@@ -289,22 +298,28 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
                              "scale tried; at c = T: " + first_failure);
   }
   const double c = d.sdp_time_scale;
-  // Unit time: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c) (all in staircase coordinates).
-  const Matrix Ec = dilation(p1.G, -std::log(c));
-  const Matrix Xt = Ec * p2.Xc * Ec.transpose();
-  const Matrix Kt = p2.Kc * dilation(p1.G, std::log(c));
-  d.X = symmetric(Q * Xt * Q.transpose());
-  d.K = Kt * Q.transpose();
+  // Unit time: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c) (all in staircase coordinates), then
+  // time T: with S = d(ln(c/T)), K_T = K_c S, P_T = S^T X_c^{-1} S and X_T = S^{-1} X_c S^{-T}
+  // (for c = T: S = I and X_T = X_c, the SDP's own well-conditioned matrix). In long double from
+  // the SDP's projected X_c, each rounded once.
+  const ExtendedMatrix Gl = p1.G.cast<long double>(), Ql = Q.cast<long double>();
+  const long double lc = std::log(static_cast<long double>(c));
+  const ExtendedMatrix Ec = dilation(Gl, -lc);
+  const ExtendedMatrix Xt = Ec * p2.Xc * Ec.transpose();
+  const ExtendedMatrix Kt = p2.Kc * dilation(Gl, lc);
+  d.X = symmetric(ExtendedMatrix(Ql * Xt * Ql.transpose())).cast<double>();
+  d.K = ExtendedMatrix(Kt * Ql.transpose()).cast<double>();
   // Y is re-formed from the gain actually used by the controller, so that (X, Y, K) are
   // consistent to rounding and the certificate's eq. LMI_Rn residual is the one of (X, K).
   d.Y = d.K * d.X;
-  // Time T: with S = d(ln(c/T)), K_T = K_c S, P_T = S^T X_c^{-1} S and X_T = S^{-1} X_c S^{-T}
-  // (for c = T: S = I and X_T = X_c, the SDP's own well-conditioned matrix).
-  const double sT = std::log(c / T);
-  const Matrix S = dilation(p1.G, sT), Sinv = dilation(p1.G, -sT);
-  d.KT = p2.Kc * S * Q.transpose();
-  d.PT = symmetric(Q * (S.transpose() * solve_with(p2.Xc, S)) * Q.transpose());
-  const Matrix XT = symmetric(Q * (Sinv * p2.Xc * Sinv.transpose()) * Q.transpose());
+  const long double sT = lc - std::log(static_cast<long double>(T));
+  const ExtendedMatrix S = dilation(Gl, sT), Sinv = dilation(Gl, -sT);
+  d.KT = ExtendedMatrix(p2.Kc * S * Ql.transpose()).cast<double>();
+  const ExtendedMatrix PTt = S.transpose() * Eigen::LLT<ExtendedMatrix>(p2.Xc).solve(S);
+  d.PT = symmetric(ExtendedMatrix(Ql * PTt * Ql.transpose())).cast<double>();
+  const Matrix XT =
+      symmetric(ExtendedMatrix(Ql * (Sinv * p2.Xc * Sinv.transpose()) * Ql.transpose()))
+          .cast<double>();
   certify_both(d, XT);
   return d;
 }
@@ -369,7 +384,7 @@ PrescribedTimeDesign complete_design(const Matrix& A, const Matrix& B, double T,
   finish_from_unit_time(d);
   // X_T = P_T^{-1} = d(ln T) X d(ln T)^T, formed directly rather than by inverting P_T.
   const Matrix D = dilation(Gd, std::log(T));
-  certify_both(d, symmetric(D * X * D.transpose()));
+  certify_both(d, symmetric(Matrix(D * X * D.transpose())));
   return d;
 }
 

@@ -52,8 +52,17 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
   }
   c.lambda = basis.lambda;
   const Eigen::Index n = c.lambda.size();
-  Matrix A0 = c.Phi_inv * d.A0 * c.Phi;
-  Matrix B = c.Phi_inv * d.B;
+  // The matrices in xi are formed in long double from the design's double matrices and the double
+  // Phi, with Phi's exact inverse (in long double), and rounded once: a similarity (congruence for
+  // P_T) leaves the settling-rate error unchanged, so what the simulator integrates is as accurate
+  // as the exported pair plus the rounding of its own entries, whatever cond(Phi) is (measured:
+  // forming them in double lost ~eps cond(Phi) cond(P_T), 1.1e-8 on the fast-mode plant).
+  using design::ExtendedMatrix;
+  const ExtendedMatrix Phi_l = c.Phi.cast<long double>();
+  const ExtendedMatrix Phi_inv_l = Phi_l.fullPivLu().inverse();
+  c.Phi_inv = Phi_inv_l.cast<double>();
+  Matrix A0 = ExtendedMatrix(Phi_inv_l * d.A0.cast<long double>() * Phi_l).cast<double>();
+  Matrix B = ExtendedMatrix(Phi_inv_l * d.B.cast<long double>()).cast<double>();
   const double a0_scale = std::max(1.0, A0.norm()), b_scale = std::max(1.0, B.norm());
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = 0; j < n; ++j)
@@ -76,12 +85,12 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
     throw math::InputError(msg.str());
   }
   c.B = B;
-  c.gains.K0 = d.K0 * c.Phi;
-  c.gains.KT = d.KT * c.Phi;
+  c.gains.K0 = ExtendedMatrix(d.K0.cast<long double>() * Phi_l).cast<double>();
+  c.gains.KT = ExtendedMatrix(d.KT.cast<long double>() * Phi_l).cast<double>();
   // Symmetrised through a temporary: in place, Eigen would read entries of the transpose that the
   // same assignment has already overwritten (aliasing) and leave a quarter of the asymmetry.
-  const Matrix PT_xi = c.Phi.transpose() * d.PT * c.Phi;
-  c.gains.PT = 0.5 * (PT_xi + PT_xi.transpose());
+  const ExtendedMatrix PT_xi = Phi_l.transpose() * d.PT.cast<long double>() * Phi_l;
+  c.gains.PT = ExtendedMatrix(0.5L * (PT_xi + PT_xi.transpose())).cast<double>();
   c.gains.Gd = c.lambda.asDiagonal();
   c.gains.T = d.T;
   c.A = A0 - c.B * c.gains.K0;
