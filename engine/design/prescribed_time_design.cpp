@@ -244,18 +244,11 @@ void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
   d.certificate.settling_rate_error = settling_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
 }
 
-}  // namespace
-
-PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
-                                            const DesignOptions& options) {
+// The design in the given coordinates, without its certificates (design_prescribed_time adds the
+// balancing and certifies); X_T = P_T^{-1} formed directly is returned in XT.
+PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, double T,
+                                           const DesignOptions& options, Matrix& XT) {
   const auto [n, m] = require_plant(A, B);
-  require_T(T);
-  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0)) {
-    std::ostringstream msg;
-    msg << "rank_tolerance: expected a number in (0, 1), got " << options.rank_tolerance;
-    throw InputError(msg.str());
-  }
-
   PrescribedTimeDesign d;
   d.A = A;
   d.B = B;
@@ -317,10 +310,96 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
   d.KT = ExtendedMatrix(p2.Kc * S * Ql.transpose()).cast<double>();
   const ExtendedMatrix PTt = S.transpose() * Eigen::LLT<ExtendedMatrix>(p2.Xc).solve(S);
   d.PT = symmetric(ExtendedMatrix(Ql * PTt * Ql.transpose())).cast<double>();
-  const Matrix XT =
-      symmetric(ExtendedMatrix(Ql * (Sinv * p2.Xc * Sinv.transpose()) * Ql.transpose()))
-          .cast<double>();
+  XT = symmetric(ExtendedMatrix(Ql * (Sinv * p2.Xc * Sinv.transpose()) * Ql.transpose()))
+           .cast<double>();
+  return d;
+}
+
+// cond(V) above which the design is repeated in balanced coordinates (see design_prescribed_time):
+// well-conditioned eigenbases (the paper's oscillator: ~3) keep their design unchanged.
+constexpr double kBalancingTrigger = 1e3;
+
+// Power-of-two state scaling s (x = diag(s) x~) that equilibrates the eigenbasis V of G_d: a few
+// alternating column and row normalisations of V (Ruiz's equilibration), rows accumulated in s.
+// Power-of-two so that the scaling and its undoing are exact in floating point.
+Vector balancing_scaling(const PrescribedTimeDesign& d) {
+  GeneratorEigenbasis e;
+  const Eigen::Index n = d.A.rows();
+  Vector s = Vector::Ones(n);
+  if (!structured_eigenbasis(d, e)) return s;
+  Matrix V = e.V;
+  constexpr int kSweeps = 8;  // equilibration converges in a few sweeps; 8 is ample for n <= 10
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    for (Eigen::Index j = 0; j < n; ++j) V.col(j) /= V.col(j).norm();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double r = V.row(i).norm();
+      V.row(i) /= r;
+      s(i) *= r;
+    }
+  }
+  const double ref = s.maxCoeff();
+  for (Eigen::Index i = 0; i < n; ++i) s(i) = std::ldexp(1.0, static_cast<int>(std::lround(std::log2(s(i) / ref))));
+  return s;
+}
+
+// Undoes the state scaling x = diag(s) x~ exactly (s powers of two): every matrix of the design
+// as a function of x, with the certificates recomputed from them.
+void undo_scaling(PrescribedTimeDesign& d, const Matrix& A, const Matrix& B, const Vector& s) {
+  const auto D = s.asDiagonal();
+  const auto Dinv = s.cwiseInverse().asDiagonal();
+  d.A = A;
+  d.B = B;
+  d.G0 = D * d.G0 * Dinv;
+  d.Gd = D * d.Gd * Dinv;
+  d.Y0 = d.Y0 * Dinv;
+  d.K0 = d.K0 * Dinv;
+  d.A0 = A + B * d.K0;
+  d.X = D * d.X * D;
+  d.Y = d.Y * D;
+  d.K = d.K * Dinv;
+  d.KT = d.KT * Dinv;
+  d.PT = Dinv * d.PT * Dinv;
+  d.state_scaling = s;
+}
+
+}  // namespace
+
+PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
+                                            const DesignOptions& options) {
+  require_plant(A, B);
+  require_T(T);
+  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0)) {
+    std::ostringstream msg;
+    msg << "rank_tolerance: expected a number in (0, 1), got " << options.rank_tolerance;
+    throw InputError(msg.str());
+  }
+  Matrix XT;
+  PrescribedTimeDesign d = design_in_coordinates(A, B, T, options, XT);
   certify_both(d, XT);
+  // Balancing: when the eigenbasis of G_d is ill-conditioned, the gains cancel large terms
+  // (K0 ~ cond(V) ||A||) and the simulator's coordinates inherit that rounding; the design is then
+  // repeated for the equilibrated state x~ = diag(s)^{-1} x and mapped back exactly (measured on
+  // the fast-mode plant: cond(V) 4.9e7 -> ~1, the rate error of the simulator's coordinates
+  // 1.1e-8 -> the exported pair's). The balanced design is kept if its rate error is not worse.
+  GeneratorEigenbasis e;
+  if (!structured_eigenbasis(d, e) || !(math::condition_number(e.V) > kBalancingTrigger))
+    return d;
+  const Vector s = balancing_scaling(d);
+  if ((s.array() == 1.0).all()) return d;
+  const auto D = s.asDiagonal();
+  const auto Dinv = s.cwiseInverse().asDiagonal();
+  try {
+    Matrix XT_b;
+    PrescribedTimeDesign b =
+        design_in_coordinates(Matrix(Dinv * A * D), Matrix(Dinv * B), T, options, XT_b);
+    undo_scaling(b, A, B, s);
+    certify_both(b, Matrix(D * XT_b * D));
+    if (b.certificate.settling_rate_error <=
+        std::max(d.certificate.settling_rate_error, Certificate::kResidualTolerance))
+      return b;
+  } catch (const std::runtime_error&) {
+    // The balanced SDP failed where the unbalanced one did not: keep the latter.
+  }
   return d;
 }
 
@@ -351,6 +430,10 @@ bool structured_eigenbasis(const PrescribedTimeDesign& d, GeneratorEigenbasis& o
   }
   out.V = Q * W;
   out.V_inv = W.triangularView<Eigen::UnitUpper>().solve(Q.transpose());
+  if (d.state_scaling.size() == n) {  // x = diag(s) x~, Q the staircase basis of x~
+    out.V = d.state_scaling.asDiagonal() * out.V;
+    out.V_inv = out.V_inv * d.state_scaling.cwiseInverse().asDiagonal();
+  }
   out.lambda = lambda;
   return true;
 }

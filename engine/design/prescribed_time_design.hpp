@@ -76,6 +76,9 @@ struct PrescribedTimeDesign {
   // The staircase basis Q (orthogonal) and G_d in it, G = Q^T G_d Q: block upper triangular with
   // diagonal blocks i I_{r_i} exactly (see above). Empty for complete_design.
   Matrix staircase_basis, staircase_generator;
+  // Balancing: x = diag(state_scaling) x~ (powers of two), the staircase basis and generator
+  // above being those of x~ (empty: no scaling). See design_prescribed_time.
+  math::Vector state_scaling;
   double sdp_time_scale = 1.0;   // c at which the SDP was solved (see above); T for complete_design
   // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
   // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
