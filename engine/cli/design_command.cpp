@@ -45,16 +45,8 @@ int run_design_command(const DesignCommandOptions& options) {
     else
       std::cout << io::design_to_text(design);
     if (!design.certificate.valid()) {
-      const auto& c = design.certificate;
-      std::cerr << "ptsim design: the design failed its certificate:";
-      for (const auto& f : c.failures()) std::cerr << " " << f << ";";
-      std::cerr << " achieved settling-rate error " << c.settling_rate_error
-                << " (exported P_T, K_T)";
-      if (c.settling_rate_error_integrated)
-        std::cerr << ", " << *c.settling_rate_error_integrated << " (simulator coordinates)";
-      std::cerr << " against " << design::Certificate::kResidualTolerance
-                << "; conditioning: cond(P_T^-1) = " << c.cond_X
-                << ", cond(eigenbasis of Gd) = " << c.cond_eigenbasis_Gd;
+      std::cerr << "ptsim design: the design failed its certificate: "
+                << design::failure_summary(design.certificate);
       if (!rejection.empty()) std::cerr << "; the simulator rejects it: " << rejection;
       std::cerr << "\n";
       return kExitFailure;

@@ -4,6 +4,7 @@
 #include <complex>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 #include <string>
 
 namespace ptsim::design {
@@ -223,6 +224,18 @@ std::vector<std::string> Certificate::failures(double residual_tolerance) const 
   if (!(max_abs_real_eig_M <= eig_bound))
     out.push_back("max_abs_real_eig_M = " + fmt(max_abs_real_eig_M) + " > " + fmt(eig_bound));
   return out;
+}
+
+std::string failure_summary(const Certificate& c) {
+  std::ostringstream out;
+  for (const auto& f : c.failures()) out << f << "; ";
+  out << "achieved settling-rate error " << c.settling_rate_error << " (exported P_T, K_T)";
+  if (c.settling_rate_error_integrated)
+    out << ", " << *c.settling_rate_error_integrated << " (simulator coordinates)";
+  out << " against " << Certificate::kResidualTolerance
+      << "; conditioning: cond(P_T^-1) = " << c.cond_X
+      << ", cond(eigenbasis of Gd) = " << c.cond_eigenbasis_Gd;
+  return out.str();
 }
 
 bool Certificate::valid(double residual_tolerance) const {

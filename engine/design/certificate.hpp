@@ -57,6 +57,11 @@ struct Certificate {
   std::vector<std::string> failures(double residual_tolerance = kResidualTolerance) const;
 };
 
+// One line for a design that fails its certificate: the failing checks (each followed by "; "), the achieved
+// settling-rate errors (exported pair and, when computed, the simulator's coordinates) against
+// the tolerance, and the conditioning (cond(P_T^{-1}) and the eigenbasis of G_d).
+std::string failure_summary(const Certificate& c);
+
 // Computes every field from the design's matrices. Throws math::InputError for inconsistent
 // sizes (n from A, m from B) or non-finite entries.
 Certificate certify(const math::Matrix& A, const math::Matrix& B, const math::Matrix& G0,

@@ -3,6 +3,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "simulation/homogeneous_coordinates.hpp"
+
 namespace ptsim::scenario {
 
 namespace {
@@ -60,11 +62,16 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(where + ": design: " + e.what() + cause);
   }
+  // The certificate also covers the coordinates the simulator integrates in (as ptsim design's):
+  // a design whose simulator representation misses the settling rate, or that the simulator's
+  // coordinates reject, is refused here, before any run.
+  std::string rejection;
+  simulation::HomogeneousCoordinates::certify_integrated(spec.design, rejection);
   if (!spec.design.certificate.valid()) {
     std::ostringstream msg;
     msg << where << ": design: the " << (s.gains ? "given gains fail" : "computed design fails")
-        << " the certificate of Theorem 1:";
-    for (const auto& f : spec.design.certificate.failures()) msg << " " << f << ";";
+        << " the certificate of Theorem 1: " << design::failure_summary(spec.design.certificate);
+    if (!rejection.empty()) msg << "; the simulator rejects it: " << rejection;
     msg << cause;
     // Gains from the file are bad input; a design computed from an admissible (A, B, T) that
     // fails its certificate is a failure of the computation (exit 1, as `ptsim design`).
