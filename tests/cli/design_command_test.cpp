@@ -99,15 +99,15 @@ TEST(DesignCommand, TextColumnsAreSeparatedAndNoiseIsZero) {
 }
 
 // A pair whose design cannot reach the settling-rate tolerance gets exit 1 and a message with the
-// achieved rate error and the conditioning, never "valid": eight integrators at T = 1 (cond P_T
-// ~5e15, rate error ~6e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
+// achieved rate error and the conditioning, never "valid": ten integrators at T = 1 (cond P_T
+// ~1.4e18, rate error ~2e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
 TEST(DesignCommand, UnreachableRateErrorExitsWithOneAndSaysWhy) {
   std::string A;
-  for (int i = 0; i < 8; ++i) {
-    for (int j = 0; j < 8; ++j) A += (j == i + 1 ? "1 " : "0 ");
-    if (i < 7) A += "; ";
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 10; ++j) A += (j == i + 1 ? "1 " : "0 ");
+    if (i < 9) A += "; ";
   }
-  const std::string args = " design --A '" + A + "' --B '0; 0; 0; 0; 0; 0; 0; 1' --T 1";
+  const std::string args = " design --A '" + A + "' --B '0; 0; 0; 0; 0; 0; 0; 0; 0; 1' --T 1";
   const auto r = run_process(kExe + args);
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_THAT(r.out, HasSubstr("certificate (INVALID)"));
@@ -121,11 +121,15 @@ TEST(DesignCommand, UnreachableRateErrorExitsWithOneAndSaysWhy) {
   EXPECT_GT(c["settling_rate_error"].get<double>(), 1e-9);
 }
 
-// The fast-mode plant: the SDP has no solution at any time scale tried; exit 1 naming the solver.
-TEST(DesignCommand, FastModePlantFailsInTheSdp) {
-  const auto r = run_process(kExe + " design --A '7000 1; -1 6' --B '0; 1' --T 1");
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("CSDP status"));
+// The fast-mode plant, which once failed in the SDP at every time scale (CSDP declared the
+// ill-conditioned LMI infeasible), is designed and certified (balanced coordinates, see
+// prescribed_time_design.hpp). Ground truth: the certificate's own checks in the JSON output.
+TEST(DesignCommand, FastModePlantIsCertified) {
+  const auto r = run_process(kExe + " design --A '7000 1; -1 6' --B '0; 1' --T 1 --json");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const auto c = nlohmann::json::parse(r.out)["certificate"];
+  EXPECT_TRUE(c["valid"].get<bool>());
+  EXPECT_LE(c["settling_rate_error_integrated"].get<double>(), 1e-9);
 }
 
 TEST(DesignCommand, BadInputExitsWithTwoAndNamesTheField) {

@@ -113,7 +113,11 @@ constexpr double kSettlingTolerance = 1e-9;
 // T = 6.6, rate error 3.6e-10) stops at the step limit (200,000) at t = T, before r reaches the
 // arrival threshold. Listed by name, and the test requires that they still fail: when the
 // simulator learns to finish them, this list must shrink (the test then fails and says so).
-bool known_run_failure(const std::string& name) { return name.rfind("pair 13:", 0) == 0; }
+// The fast-mode plant (certified since the balanced design, rate error 2.5e-12) stops at the step
+// limit at t = 0.28 T (max|u| 1.2e9: the mode at 7000/s is fought by the full state feedback).
+bool known_run_failure(const std::string& name) {
+  return name.rfind("pair 13:", 0) == 0 || name == "fast-mode plant";
+}
 
 FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
   FamilyOutcome out;
@@ -138,6 +142,10 @@ FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
       const auto failures = c.failures();
       EXPECT_FALSE(failures.empty());
       for (const auto& f : failures) std::printf("    %s\n", f.c_str());
+      // What ptsim design and ptsim run print for it: the rate errors and the conditioning.
+      const std::string summary = design::failure_summary(c);
+      EXPECT_NE(summary.find("achieved settling-rate error"), std::string::npos) << summary;
+      EXPECT_NE(summary.find("cond(P_T^-1)"), std::string::npos) << summary;
       continue;
     }
     ++out.certified;
@@ -171,6 +179,8 @@ TEST(CertifiedDesigns, RandomFamilySettlesAtT) {
   EXPECT_GE(out.certified, kFamilyCertifiedAtLeast);
 }
 
+constexpr int kChainsAndFastModeCertifiedAtLeast = 9;
+
 TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
   std::vector<testing::PlantCase> cases;
   for (int n = 2; n <= 10; ++n) cases.push_back(testing::integrator_chain(n, 1.0));
@@ -178,7 +188,10 @@ TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
   const auto out = check_cases(cases);
   std::printf("chains n = 2..10 and fast mode: %d of %zu certified, worst %.2e T\n",
               out.certified, cases.size(), out.worst_settling_error);
-  EXPECT_EQ(out.settled_at_T, out.certified);
+  EXPECT_EQ(out.settled_at_T + out.known_run_failures, out.certified);
+  // Measured: chains n = 2..9 and the fast-mode plant are certified; n = 10 (cond P_T 1.4e18)
+  // misses the rate tolerance (2e-9) and is reported with its numbers.
+  EXPECT_GE(out.certified, kChainsAndFastModeCertifiedAtLeast);
 }
 
 }  // namespace
