@@ -108,12 +108,14 @@ Residuals check_design(const PrescribedTimeDesign& d) {
   // to it (eq. mon_d_P: P_T G_d + G_d^T P_T > 0).
   EXPECT_GT(math::lambda_min_sym(d.PT), 0.0);
   EXPECT_GT(math::lambda_min_sym(d.PT * d.Gd + d.Gd.transpose() * d.PT), 0.0);
-  if (d.sdp_time_scale == T) {
-    // Then X_T is the SDP's own X, with its margins X_T >= I and G_d X_T + X_T G_d^T >= I, i.e.
-    // P_T <= I and P_T G_d + G_d^T P_T >= P_T^2 (congruence by P_T). CSDP meets them to its
-    // feasibility tolerance (1e-8 relative, default axtol/atytol); 1e-6 leaves room for the scale.
-    EXPECT_LE(math::lambda_max_sym(d.PT), 1.0 + 1e-6);
-    EXPECT_GE(math::lambda_min_sym(d.PT * d.Gd + d.Gd.transpose() * d.PT - d.PT * d.PT), -1e-6);
+  if (d.sdp_time_scale == T && d.state_scaling.size() == 0) {
+    // Then X_T is the SDP's own X (unbalanced), with its margins X_T >= I and
+    // G_d X_T + X_T G_d^T >= I, i.e. P_T <= I and P_T G_d + G_d^T P_T >= P_T^2 (congruence by
+    // P_T). CSDP meets X >= t I to its absolute feasibility tolerance (1e-8) and X_T = X / t with
+    // t = 1 / kappa ~ 1 / cond(P_T) (lmi_sdp.cpp), so the margins hold to 1e-8 cond(P_T); x100.
+    const double tol = 1e-6 * std::max(1.0, math::condition_number(d.PT));
+    EXPECT_LE(math::lambda_max_sym(d.PT), 1.0 + tol);
+    EXPECT_GE(math::lambda_min_sym(d.PT * d.Gd + d.Gd.transpose() * d.PT - d.PT * d.PT), -tol);
   }
   // M_T has a purely imaginary spectrum (P_T M_T + M_T^T P_T = 0, P_T > 0). Bound: see
   // certificate.cpp, eigenvalue error <= sqrt(cond P_T) n eps ||M_T|| (Bauer-Fike); x100 margin.
