@@ -11,6 +11,11 @@
 
 namespace ptsim::design {
 
+// Extended precision (the 64-bit mantissa of x87 long double) for the computations whose rounding
+// would otherwise be amplified by cond(X): the certificate's rate errors and the design's
+// projection of eq. LMI_Rn.
+using ExtendedMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+
 struct Certificate {
   // eq. Y_0G_0
   double residual_sylvester = 0;     // ||A G0 - G0 A + B Y0 - A|| / max(1, ||A||)
@@ -51,6 +56,11 @@ struct Certificate {
   // Names of the failing checks (empty if valid).
   std::vector<std::string> failures(double residual_tolerance = kResidualTolerance) const;
 };
+
+// One line for a design that fails its certificate: the failing checks (each followed by "; "), the achieved
+// settling-rate errors (exported pair and, when computed, the simulator's coordinates) against
+// the tolerance, and the conditioning (cond(P_T^{-1}) and the eigenbasis of G_d).
+std::string failure_summary(const Certificate& c);
 
 // Computes every field from the design's matrices. Throws math::InputError for inconsistent
 // sizes (n from A, m from B) or non-finite entries.
