@@ -10,8 +10,9 @@ foreach(plant IN LISTS PLANTS_SETTLING)
                    --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_${plant}.yaml)
   set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
-# The design fails today: the certificate of the n = 10 chain (cond P_T ~ 7e21) and the SDP of the
-# fast-mode plant.
+# Expected failures today (scenarios/README.md): the n = 10 chain's design misses the certificate
+# (settling-rate error 2.1e-9 > 1e-9, cond P_T ~ 1e18); the fast-mode plant's design is certified
+# but its run stops at the step cap (max|u| ~ 1e6 at t ~ 0.3 T).
 add_test(NAME scenario_plant_integrator_chain_10
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                  --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_integrator_chain_10.yaml
@@ -19,6 +20,6 @@ add_test(NAME scenario_plant_integrator_chain_10
 add_test(NAME scenario_plant_fast_mode
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                  --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_fast_mode.yaml
-                 --expect-failure "the SDP for eq. LMI_Rn failed at every time scale tried")
+                 --expect-run-failure "max_steps \\([0-9]+\\) reached")
 set_tests_properties(scenario_plant_integrator_chain_10 scenario_plant_fast_mode
                      PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -5,6 +5,8 @@ plant, tests/scenarios/CMakeLists.txt).
     /usr/bin/python3 tests/scenarios/plant_library_test.py --ptsim build/ptsim SCENARIO.yaml
     /usr/bin/python3 tests/scenarios/plant_library_test.py --ptsim build/ptsim SCENARIO.yaml \
         --expect-failure REGEX
+    /usr/bin/python3 tests/scenarios/plant_library_test.py --ptsim build/ptsim SCENARIO.yaml \
+        --expect-run-failure REGEX
 
 Without --expect-failure: `ptsim run` must exit 0 and every run settle at T, and `ptsim sweep`
 (the file's sweep block) must settle every run at its cell's T, within
@@ -24,6 +26,10 @@ must carry the scenario's plant labels in /plant.
 With --expect-failure: the design of this plant fails today; `ptsim run` must exit 1 (the
 documented exit code of a failed computation) with a message matching REGEX and write no file.
 When the design improves this test fails, and its CTest entry is switched to the check above.
+
+With --expect-run-failure: the design is certified but the simulator cannot finish the run today;
+`ptsim run` must exit 1, write the run file, and every run's status message must match REGEX (the
+certificate still valid). When the simulator improves this test fails likewise.
 Exit code 77 (CTest SKIP_RETURN_CODE) if h5py or numpy is missing.
 """
 
@@ -138,16 +144,36 @@ def check_expected_failure(ptsim, scenario, tmp, pattern):
     print(f"expected failure: {res.stderr.strip()}")
 
 
+def check_expected_run_failure(ptsim, scenario, tmp, pattern):
+    out = os.path.join(tmp, "run.h5")
+    res = run([ptsim, "run", "--quiet", scenario, "-o", out])
+    assert res.returncode == EXIT_FAILURE, \
+        f"ptsim run exited {res.returncode}, expected {EXIT_FAILURE} for the runs that fail today " \
+        f"(if they now settle, switch this CTest entry to the settling check): {res.stderr}"
+    assert os.path.exists(out), "no run file was written"
+    with h5py.File(out, "r") as f:
+        assert int(f["design"].attrs["valid"]) == 1, "the design certificate is not valid"
+        runs = [f["runs"][k] for k in f["runs"]]
+        assert runs, "no runs in the file"
+        for r in runs:
+            message = text(r.attrs["message"])
+            assert re.search(pattern, message), f"run message {message!r} does not match {pattern!r}"
+            print(f"expected run failure: {message}")
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--ptsim", required=True)
     p.add_argument("scenario")
     p.add_argument("--expect-failure", metavar="REGEX")
+    p.add_argument("--expect-run-failure", metavar="REGEX")
     args = p.parse_args()
     with tempfile.TemporaryDirectory(prefix="ptsim_plant_library_") as tmp:
         try:
             if args.expect_failure:
                 check_expected_failure(args.ptsim, args.scenario, tmp, args.expect_failure)
+            elif args.expect_run_failure:
+                check_expected_run_failure(args.ptsim, args.scenario, tmp, args.expect_run_failure)
             else:
                 check_run(args.ptsim, args.scenario, tmp)
                 check_sweep(args.ptsim, args.scenario, tmp)
