@@ -132,24 +132,27 @@ def check_sweep(ptsim, scenario, tmp):
         print(f"sweep: {len(rows)} runs settled at their cell's T")
 
 
-def check_expected_failure(ptsim, scenario, tmp, pattern):
+def run_expecting_failure(ptsim, scenario, tmp):
+    """`ptsim run` of a plant that fails today: exit 1 (the documented exit code of a failed
+    computation); returns the completed process and the output path."""
     out = os.path.join(tmp, "run.h5")
     res = run([ptsim, "run", "--quiet", scenario, "-o", out])
     assert res.returncode == EXIT_FAILURE, \
         f"ptsim run exited {res.returncode}, expected the documented failure {EXIT_FAILURE} " \
-        f"(if the design now succeeds, switch this CTest entry to the settling check): " \
+        f"(if the plant now settles, switch this CTest entry to the settling check): " \
         f"{res.stderr}{res.stdout}"
+    return res, out
+
+
+def check_expected_failure(ptsim, scenario, tmp, pattern):
+    res, out = run_expecting_failure(ptsim, scenario, tmp)
     assert re.search(pattern, res.stderr), f"message {res.stderr!r} does not match {pattern!r}"
     assert not os.path.exists(out), "a run file was written"
     print(f"expected failure: {res.stderr.strip()}")
 
 
 def check_expected_run_failure(ptsim, scenario, tmp, pattern):
-    out = os.path.join(tmp, "run.h5")
-    res = run([ptsim, "run", "--quiet", scenario, "-o", out])
-    assert res.returncode == EXIT_FAILURE, \
-        f"ptsim run exited {res.returncode}, expected {EXIT_FAILURE} for the runs that fail today " \
-        f"(if they now settle, switch this CTest entry to the settling check): {res.stderr}"
+    _, out = run_expecting_failure(ptsim, scenario, tmp)
     assert os.path.exists(out), "no run file was written"
     with h5py.File(out, "r") as f:
         assert int(f["design"].attrs["valid"]) == 1, "the design certificate is not valid"
