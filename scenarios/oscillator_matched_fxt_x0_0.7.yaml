@@ -26,4 +26,8 @@ disturbance:
   frequency: 5.0       # rad per time unit
   phase: 0.0
 horizon: 2.0
+output:
+  # dense toward T (geometric in T - t down to 1e-12 T, plus the arrival instant), so that the
+  # plot's near-T panels show the approach, the rates and the rotation of u
+  sampling: log_to_T
 seed: 1
