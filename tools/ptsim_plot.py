@@ -168,7 +168,9 @@ def run_title(data, run):
     text = f"{data['name']} - run {run['index']}: x0 = {_fmt_vector(run.get('x0', []))}, {status}"
     if status == "settled" and pf.finite(run.get("settling_time")):
         text += f", settling time = {float(run['settling_time']):.12g}"
-        if pf.finite(run.get("settling_time_error_bound")):
+        if pf.finite(run.get("settling_time_error_estimate")):
+            text += f" (error estimate {float(run['settling_time_error_estimate']):.1e})"
+        elif pf.finite(run.get("settling_time_error_bound")):
             text += f" (event bound {float(run['settling_time_error_bound']):.1e})"
     elif pf.finite(run.get("final_residual")):
         text += f", final residual = {float(run['final_residual']):.3e}"
@@ -452,6 +454,7 @@ def panel_statistics(ax, run, T):
         f"status: {run.get('status', '?')}",
         f"prescribed time T: {T:g}",
         f"settling time: {num('settling_time', '.12g')}",
+        f"  error estimate: {num('settling_time_error_estimate', '.1e')}",
         f"  event error bound: {num('settling_time_error_bound', '.1e')}",
         f"arrival times: {arr('arrival_times')}",
         f"exit times: {arr('exit_times')}",

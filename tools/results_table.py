@@ -163,7 +163,8 @@ def settling_text(run, T, target="T"):
         return f"{run.get('status')}, final residual {g(run.get('final_residual'))}"
     ts = float(run["settling_time"])
     return (f"t_s = {ts:.12f}, \\|t_s - {target}\\| = {abs(ts - T):.2g} "
-            f"(event bound {g(run.get('settling_time_error_bound'), 2)})")
+            f"(error estimate {g(run.get('settling_time_error_estimate'), 2)}, "
+            f"event bound {g(run.get('settling_time_error_bound'), 2)})")
 
 
 # ------------------------------------------------------------------------------------------
@@ -646,7 +647,10 @@ def write_readme(res, out_path, smoke, command):
         "",
         "Notes on the numbers:",
         "",
-        "* *t_s* is the engine's arrival time at the origin; the *event bound* is its bound on "
+        "* *t_s* is the engine's arrival time at the origin; the *error estimate* is its per-run "
+        "estimate of \\|t_s - t_s(exact)\\|: twice the difference to a companion run at rtol/100, "
+        "plus the event bound, plus the design's settling-rate error times T "
+        "(engine/simulation/settling_error_estimate.hpp); the *event bound* is the bound on "
         "the extrapolation of the arrival event only (engine/simulation/run_result.hpp). It does "
         "not include the integration error of t (about rtol T; default rtol 1e-12), so \\|t_s - T\\| may exceed it; "
         "the criterion above is \\|t_s - T\\| <= 1e-8 T, far stricter than the paper's "
