@@ -1,0 +1,254 @@
+// Fidelity of noisy runs of the delay-free simulator against an independent reference.
+//
+// The reference rebuilds the run's held noise sequence from its seed (seeds.hpp: the noise of run
+// `seed` is the random signal seeded with stream_seed(seed, SeedStream::noise)) and integrates the
+// same closed loop,
+//     x' = A x + B u(t, x + q1_k),    t in [k h, (k+1) h),   q1_k the k-th held value,
+// in a different formulation: the plant's own coordinates and matrices (not the structured xi of
+// HomogeneousCoordinates), physical time from t = 0 (no polar coordinates, no regularised time,
+// no hand-over, no centring on x_hat = 0, no rescaling), BDF throughout, a fresh CVODE start at
+// every jump of q1 (and at the tv law's freeze time), and a tolerance 100 times tighter than the
+// run's. The law itself is the engine's (built from the design's gains in plant coordinates):
+// what is checked is the integration of the noisy loop (phases, hand-over, restarts that keep
+// their step, the measurement-centred physical phase, the switch to BDF), not the formula of u.
+// The reference's own error is bounded by running it at two tolerances (below).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "design/paper_example.hpp"
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/seeds.hpp"
+#include "simulation/simulator.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using math::Matrix;
+using math::Vector;
+
+// x' = A x + B u(t, x + q) with q the held value of the current hold (set by the caller).
+class ReferenceLoop final : public OdeSystem {
+ public:
+  ReferenceLoop(const design::PrescribedTimeDesign& d, const control::ControllerOptions& options,
+                const Vector& x0_measured)
+      : A_(d.A), B_(d.B),
+        law_(control::make_controller(options, control::FeedbackGains{d.K0, d.KT, d.PT, d.Gd, d.T})),
+        ws_(law_->make_workspace()), q_(Vector::Zero(d.A.rows())), u_(d.B.cols()) {
+    law_->reset(x0_measured, ws_);
+  }
+  void hold(const Vector& q) { q_ = q; }
+  // The gain of a law linear in x_hat at t: column j is u(t, e_j).
+  Matrix linear_gain(double t) {
+    const Eigen::Index n = A_.rows();
+    Matrix K(B_.cols(), n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      law_->control(t, Vector::Unit(n, j), u_, ws_);
+      K.col(j) = u_;
+    }
+    return K;
+  }
+  int dimension() const override { return static_cast<int>(A_.rows()); }
+  int root_count() const override { return 0; }
+  int rhs(double t, const double* x, double* dx) override {
+    const Eigen::Map<const Vector> xv(x, dimension());
+    law_->control(t, xv + q_, u_, ws_);
+    Eigen::Map<Vector>(dx, dimension()) = A_ * xv + B_ * u_;
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+
+ private:
+  Matrix A_, B_;
+  std::unique_ptr<const control::Controller> law_;
+  control::ControllerWorkspace ws_;
+  Vector q_, u_;
+};
+
+struct Reference {
+  Matrix x;         // n x samples, at `times`
+  long steps = 0;
+  bool ok = true;
+};
+
+// The reference at `times` (sorted, in [0, horizon]), stopping at every jump of the run's noise,
+// at every sample time and at `extra_stop` (the tv freeze; NaN: none).
+Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
+                        const Eigen::VectorXd& times, double rtol, double atol, double extra_stop) {
+  plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
+  q1.prepare(spec.horizon);
+  ReferenceLoop loop(spec.design, spec.controller, x0);
+  CvodeSettings settings;
+  settings.bdf = true;
+  settings.rtol = rtol;
+  settings.atol.assign(x0.size(), atol);
+  CvodeIntegrator cvode(loop, settings);
+  Reference ref;
+  ref.x.resize(x0.size(), times.size());
+  Vector x = x0, q(x0.size());
+  double t = 0.0;
+  Eigen::Index k = 0;
+  while (k < times.size() && times[k] <= 0.0) ref.x.col(k++) = x;
+  // After the tv law's freeze the loop is linear with constant coefficients on each hold,
+  // x' = A_f x + B K_f q_k, A_f = A + B K_f: exactly x(t) = x*_k + e^{A_f (t - t_k)} (x(t_k) - x*_k)
+  // with the rest point x*_k = -A_f^{-1} B K_f q_k. Its rate ~1e6/T (1e12 on the lambda = 2
+  // component) makes any integrator resolve a fresh transient at every jump; the exponential
+  // needs none.
+  Matrix A_f, BK_f;
+  if (std::isfinite(extra_stop)) {
+    BK_f = spec.design.B * loop.linear_gain(extra_stop);
+    A_f = spec.design.A + BK_f;
+  }
+  while (t < spec.horizon && k < times.size()) {
+    q1.value(t, q);  // the value held on [t, next jump)
+    loop.hold(q);
+    if (std::isfinite(extra_stop) && t >= extra_stop) {
+      const double stop = std::min(q1.next_breakpoint(t), spec.horizon);
+      const Vector x_rest = -A_f.partialPivLu().solve(BK_f * q);
+      while (k < times.size() && times[k] <= stop) {
+        ref.x.col(k) = x_rest + (A_f * (times[k] - t)).exp() * (x - x_rest);
+        ++k;
+      }
+      x = x_rest + (A_f * (stop - t)).exp() * (x - x_rest);
+      t = stop;
+      continue;
+    }
+    double stop = std::min(q1.next_breakpoint(t), spec.horizon);
+    if (extra_stop > t && extra_stop < stop) stop = extra_stop;
+    cvode.reset(t, x);
+    while (true) {
+      const double limit = std::min(stop, times[k]);
+      if (cvode.step(limit) == CvodeIntegrator::Outcome::failure) {
+        ref.ok = false;
+        return ref;
+      }
+      if (cvode.s() >= times[k]) {
+        ref.x.col(k++) = cvode.y();
+        if (k == times.size()) break;
+      }
+      if (cvode.s() >= stop) break;
+    }
+    x = cvode.y();
+    t = stop;
+  }
+  ref.steps = cvode.steps();
+  return ref;
+}
+
+ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, double period) {
+  ClosedLoopSpec spec;
+  spec.design = design::paper_oscillator_design(1.0);
+  spec.controller.kind = kind;
+  spec.horizon = 2.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, amplitude);
+  spec.noise.signal.period = period;
+  // Samples on every jump and in the middle of every hold (x is continuous across a jump).
+  spec.output.sample_period = 0.5 * period;
+  spec.output.final_window = 0.5;
+  return spec;
+}
+
+struct Agreement {
+  double worst = 0, sup_x = 0, reference_spread = 0;
+  long run_steps = 0, reference_steps = 0;
+  RunStatus status = RunStatus::solver_failure;
+  std::string message;
+  bool reference_ok = true;
+};
+
+Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
+  Agreement a;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, seed);
+  a.status = res.status;
+  a.message = res.message;
+  a.run_steps = res.steps;
+  const double freeze = spec.controller.kind == control::ControllerKind::tv
+                            ? spec.design.T * (1.0 - spec.controller.tv_freeze_fraction)
+                            : std::numeric_limits<double>::quiet_NaN();
+  // Two reference tolerances: the tighter is the reference, their difference bounds its error
+  // (BDF's error is roughly proportional to rtol, so the tighter one is ~10x closer to the truth).
+  const double rtol = 1e-2 * spec.integrator.rtol, atol = 1e-4 * spec.integrator.atol;
+  const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze);
+  const Reference coarse = reference_run(spec, x0, seed, res.t, 10 * rtol, 10 * atol, freeze);
+  a.reference_ok = fine.ok && coarse.ok;
+  if (!a.reference_ok) return a;
+  a.reference_steps = fine.steps;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    a.worst = std::max(a.worst, (res.x.col(k) - fine.x.col(k)).norm());
+    a.reference_spread = std::max(a.reference_spread, (fine.x.col(k) - coarse.x.col(k)).norm());
+    a.sup_x = std::max(a.sup_x, fine.x.col(k).norm());
+  }
+  return a;
+}
+
+std::string describe(const Agreement& a) {
+  std::ostringstream out;
+  out << "worst |x - x_ref| = " << a.worst << ", reference spread " << a.reference_spread
+      << ", sup |x| " << a.sup_x << ", steps " << a.run_steps << " (reference " << a.reference_steps
+      << "), " << a.message;
+  return out.str();
+}
+
+// The paper's noise (uniform 1e-2 held 0.01, scenarios/oscillator_noise_x0_0.2.yaml) and a
+// smaller noise held longer (1e-3 held 0.02), on the paper's oscillator from x0 = (0.2, 0), over
+// the horizon 2 T: the polar phase, the hand-over, and after T the measurement-centred physical
+// phase. Tolerance 1e-7 ||x0||: the run's integration error is ~rtol per step relative to the
+// state (rtol 1e-12, 4,000-16,000 steps: ~1e-8 ||x0||), and after T the loop contracts every
+// difference towards the rest point of the held value, so errors do not pile up over the holds.
+// Measured worst differences, in ||x0||: ct 2.2e-8 / 3.7e-9, fxt 1.3e-9 / 4.5e-9, lin 6.8e-10 /
+// 1.3e-9 (paper's noise / the smaller one). The reference's own error (the spread of its two
+// tolerances, measured <= 1.5e-9 ||x0||) must stay 10x below the tolerance.
+// Smaller noise (1e-4) is the fast regime after T, where x_hat rests far below the noise: there
+// the reference itself, in coordinates centred on x = 0, needs 534,000 steps for ct and did not
+// finish within 250 s for fxt, which is why it is not part of this test.
+TEST(NoiseFidelity, DiscontinuousAndLinearLawsAgreeWithAPhysicalTimeReference) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  struct Case {
+    double amplitude, period;
+  };
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt,
+                    control::ControllerKind::lin}) {
+    for (const Case& c : {Case{1e-2, 1e-2}, Case{1e-3, 2e-2}}) {
+      const auto spec = noisy_oscillator(kind, c.amplitude, c.period);
+      const Agreement a = compare_with_reference(spec, x0, 7);
+      SCOPED_TRACE(control::to_string(kind) + " noise " + std::to_string(c.amplitude) + " held " +
+                   std::to_string(c.period) + ": " + describe(a));
+      ASSERT_TRUE(a.reference_ok);
+      ASSERT_EQ(a.status, RunStatus::not_settled);
+      EXPECT_LT(a.reference_spread, 1e-8 * x0.norm());
+      EXPECT_LT(a.worst, 1e-7 * x0.norm());
+    }
+  }
+}
+
+// The time-varying baseline under the paper's noise. Its gain grows like 1/(T - t) until the
+// freeze, which amplifies every difference; hence the tolerance 1e-6 sup ||x||. The freeze here
+// is 1e-2 T before T (measured: 33,784 steps, worst difference 6.4e-11 sup ||x||). At later
+// freezes the run itself does not reach the horizon (README, known limits; measured on this
+// case: freeze 1e-3 185,411 steps, 1e-4 and 1e-5 the 200,000-step cap at t = 1.81 and 1.70, the
+// default 1e-6 a CVODE corrector failure at t = 1.03), while up to where it stops it agrees with
+// this reference to 2.5e-8 sup ||x|| (default freeze): the cost of the frozen loop's transients,
+// not an inaccuracy.
+TEST(NoiseFidelity, TimeVaryingBaselineAgreesWithAPhysicalTimeReference) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  auto spec = noisy_oscillator(control::ControllerKind::tv, 1e-2, 1e-2);
+  spec.controller.tv_freeze_fraction = 1e-2;
+  const Agreement a = compare_with_reference(spec, x0, 7);
+  SCOPED_TRACE(describe(a));
+  ASSERT_TRUE(a.reference_ok);
+  ASSERT_EQ(a.status, RunStatus::not_settled);
+  EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
