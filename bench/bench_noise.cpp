@@ -1,0 +1,68 @@
+// Cost of noisy runs of the delay-free simulator (simulator.hpp, "Phases"): the paper's
+// oscillator from x0 = (0.2, 0) to the horizon 2 T, measurement noise uniform and held,
+//   BM_NoisyRun/<law>/<a>/<h>:  law 0..4 = pt, ct, fxt, lin, tv (tv at its default freeze, 1e-6 T
+//   before T; `linear` with the gain K0 + K_T is lin), per-component amplitude 10^-a ||x0||,
+//   hold period 10^-h.
+// The step budget of a run is 2,000 + 20 x (held values in the horizon), and max_steps is set to
+// it, so a run over budget stops there: `within_budget` = 1 iff the run reached the horizon within
+// it. Counters: steps, held values, budget, steps per held value, the time t the run reached
+// (t_end = 2 for a complete run) and within_budget; the time per iteration is the cost of one run.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "design/paper_example.hpp"
+#include "simulation/simulator.hpp"
+
+namespace {
+
+using ptsim::math::Vector;
+namespace sim = ptsim::simulation;
+using ptsim::control::ControllerKind;
+
+// The time a failed run stopped at, from its message ("... at t = 1.03..."); NaN if none.
+double stop_time(const std::string& message) {
+  const auto at = message.find("t = ");
+  return at == std::string::npos ? std::nan("") : std::atof(message.c_str() + at + 4);
+}
+
+void BM_NoisyRun(benchmark::State& state) {
+  constexpr ControllerKind kLaws[] = {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt,
+                                      ControllerKind::lin, ControllerKind::tv};
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  sim::ClosedLoopSpec spec;
+  spec.design = ptsim::design::paper_oscillator_design(1.0);
+  spec.controller.kind = kLaws[state.range(0)];
+  spec.horizon = 2.0;
+  spec.output.keep_samples = false;
+  spec.output.final_window = 0.5;
+  spec.noise.signal.kind = ptsim::plant::SignalKind::random;
+  spec.noise.signal.amplitude =
+      Vector::Constant(2, std::pow(10.0, -static_cast<double>(state.range(1))) * x0.norm());
+  spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(2)));
+  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
+  const long budget = 2000 + static_cast<long>(20 * held_values);
+  spec.integrator.max_steps = budget;
+  sim::Simulator simulator(spec);
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);  // the whole struct (bench_simulation.cpp, the note)
+  }
+  const bool complete = res.status != sim::RunStatus::solver_failure;
+  state.counters["steps"] = static_cast<double>(res.steps);
+  state.counters["held_values"] = held_values;
+  state.counters["budget"] = static_cast<double>(budget);
+  state.counters["steps_per_held_value"] = static_cast<double>(res.steps) / held_values;
+  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
+  state.counters["within_budget"] = complete ? 1.0 : 0.0;
+}
+BENCHMARK(BM_NoisyRun)
+    ->ArgsProduct({{0, 1, 2, 3, 4}, {6, 3, 1}, {4, 2, 1}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
