@@ -205,9 +205,10 @@ std::string describe(const Agreement& a) {
 // Measured worst differences, in ||x0||: ct 2.2e-8 / 3.7e-9, fxt 1.3e-9 / 4.5e-9, lin 6.8e-10 /
 // 1.3e-9 (paper's noise / the smaller one). The reference's own error (the spread of its two
 // tolerances, measured <= 1.5e-9 ||x0||) must stay 10x below the tolerance.
-// Smaller noise (1e-4) is the fast regime after T, where x_hat rests far below the noise: there
-// the reference itself, in coordinates centred on x = 0, needs 534,000 steps for ct and did not
-// finish within 250 s for fxt, which is why it is not part of this test.
+// Smaller noise (1e-4 held 0.02) is the fast regime after T, where x_hat rests far below the
+// noise: ct agrees there to 6.3e-10 ||x0|| (measured once), but the reference itself, in
+// coordinates centred on x = 0, needs 534,000 steps (3 s) for ct and did not finish within 250 s
+// for fxt, which is why it is not part of this test.
 TEST(NoiseFidelity, DiscontinuousAndLinearLawsAgreeWithAPhysicalTimeReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
