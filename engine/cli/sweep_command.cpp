@@ -29,24 +29,27 @@ constexpr std::uint64_t kMaxChunkBytes = std::uint64_t{256} << 20;
 extern "C" void on_sweep_stop_signal(int sig) { g_stop_signal = sig; }
 
 
-// One line per cell: the counts, the settling-time and residual quantiles, and the largest
-// relative settling deviation max |t_s - T|/T = max(max t_s - T, T - min t_s)/T (exact from the
-// extremes; NaN without settled runs).
+// One line per cell: the counts, the median settling time, the settling-time accuracy
+// |t_s - T|/T (median, 95 %, max) and, when integrator.error_estimate is on, the estimate / T
+// (median, max) and in how many runs it is >= |t_s - T|; the final-residual quantiles.
 void print_cells(const sweep::Grid& grid, const std::vector<sweep::CellStatistics>& stats) {
   for (std::size_t c = 0; c < stats.size(); ++c) {
     const auto& s = stats[c];
-    const auto& q = s.settling_time.quantiles;      // 1 5 25 50 75 95 99 %
+    const auto& d = s.relative_deviation;  // quantiles 1 5 25 50 75 95 99 %
+    const auto& e = s.relative_estimate;
     const auto& r = s.final_residual_quantiles;
-    const double T = grid.parameters(c).T;
-    const double deviation =
-        std::max(s.settling_time.max - T, T - s.settling_time.min) / T;
+    char estimate[160] = "estimate off";
+    if (e.count > 0)
+      std::snprintf(estimate, sizeof estimate, "estimate/T median %.2e, max %.2e, >= |t_s - T| in %lld of %lld",
+                    e.quantiles[3], e.max, static_cast<long long>(s.estimate_bounds),
+                    static_cast<long long>(e.count));
     std::printf("cell %zu (%s): %lld runs, %lld settled, %lld not settled, %lld failed; settling "
-                "time median %.9g, 95%% %.9g, max %.9g, max |t_s - T|/T %.2e; final_residual "
-                "median %.3e, 95%% %.3e\n",
+                "time median %.12g; |t_s - T|/T median %.2e, 95%% %.2e, max %.2e; %s; "
+                "final_residual median %.3e, 95%% %.3e\n",
                 c, grid.describe(c).c_str(), static_cast<long long>(s.runs),
                 static_cast<long long>(s.settled), static_cast<long long>(s.not_settled),
-                static_cast<long long>(s.failed), q[3], q[5], s.settling_time.max, deviation, r[3],
-                r[5]);
+                static_cast<long long>(s.failed), s.settling_time.quantiles[3], d.quantiles[3],
+                d.quantiles[5], d.max, estimate, r[3], r[5]);
   }
 }
 

@@ -26,8 +26,8 @@ struct MessageLayout {
 
 // Summary layout (a subset of the members: HDF5 converts by member name).
 struct SummaryLayout {
-  static constexpr std::size_t kIndex = 0, kCell = 8, kSettling = 16, kResidual = 24, kStatus = 32,
-                               kSize = 40;
+  static constexpr std::size_t kIndex = 0, kCell = 8, kSettling = 16, kResidual = 24, kEstimate = 32,
+                               kStatus = 40, kSize = 44;
 };
 
 Handle string_type(const std::string& file) {
@@ -92,6 +92,7 @@ Handle summary_memory_type(const std::string& file) {
   insert(t.get(), "cell", S::kCell, H5T_NATIVE_UINT64, file);
   insert(t.get(), "settling_time", S::kSettling, H5T_NATIVE_DOUBLE, file);
   insert(t.get(), "final_residual", S::kResidual, H5T_NATIVE_DOUBLE, file);
+  insert(t.get(), "settling_time_error_estimate", S::kEstimate, H5T_NATIVE_DOUBLE, file);
   insert(t.get(), "status", S::kStatus, H5T_NATIVE_INT32, file);
   return t;
 }
@@ -604,6 +605,7 @@ std::vector<SweepRowSummary> SweepFile::read_summaries(std::uint64_t begin, std:
     std::memcpy(&out[k].cell, p + S::kCell, 8);
     std::memcpy(&out[k].settling_time, p + S::kSettling, 8);
     std::memcpy(&out[k].final_residual, p + S::kResidual, 8);
+    std::memcpy(&out[k].settling_time_error_estimate, p + S::kEstimate, 8);
     std::memcpy(&status, p + S::kStatus, 4);
     out[k].status = status_from_code(status);
   }

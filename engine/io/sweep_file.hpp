@@ -137,6 +137,7 @@ struct SweepRowSummary {
   std::uint64_t index = 0, cell = 0;
   simulation::RunStatus status = simulation::RunStatus::not_settled;
   double settling_time = 0, final_residual = 0;
+  double settling_time_error_estimate = 0;  // NaN unless integrator.error_estimate is on
 };
 
 // A dataset of the /cells or /cells/statistics groups: doubles (float64), int64 or strings

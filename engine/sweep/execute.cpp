@@ -83,8 +83,14 @@ std::vector<IndexRange> runs_to_do(const io::SweepFile& file, std::uint64_t tota
   return todo;
 }
 
+std::vector<double> cell_prescribed_times(const Grid& grid) {
+  std::vector<double> T;
+  for (std::size_t c = 0; c < grid.cells(); ++c) T.push_back(grid.parameters(c).T);
+  return T;
+}
+
 std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid) {
-  CellStatisticsAccumulator table(grid.cells(), file.path());
+  CellStatisticsAccumulator table(cell_prescribed_times(grid), file.path());
   table.add_table(file);
   return finish_statistics(file, grid, table);
 }
@@ -125,7 +131,7 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
   // The statistics follow the table as it is written (the rows already there first, in the
   // file's order), so the end of the sweep does not read the table back: bitwise the same as
   // finish_statistics(file, grid), which tests check.
-  CellStatisticsAccumulator statistics(grid.cells(), file.path());
+  CellStatisticsAccumulator statistics(cell_prescribed_times(grid), file.path());
   if (out.present_before > 0) statistics.add_table(file);
   RunnerOptions options;
   options.threads = job.threads;
@@ -139,7 +145,8 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
       [&](const std::vector<io::SweepRow>& rows) {
         file.append_rows(rows);
         for (const auto& r : rows)
-          statistics.add({r.index, r.cell, r.status, r.settling_time, r.final_residual});
+          statistics.add({r.index, r.cell, r.status, r.settling_time, r.final_residual,
+                          r.settling_time_error_estimate});
       },
       remote);
   out.written = report.runs_written;

@@ -75,6 +75,8 @@ SweepOutcome execute_sweep(const Grid& grid, const SweepJob& job);
 std::vector<IndexRange> runs_to_do(const io::SweepFile& file, std::uint64_t total,
                                           std::uint64_t* present);
 
+// T of each cell (the CellStatisticsAccumulator's prescribed_times).
+std::vector<double> cell_prescribed_times(const Grid& grid);
 // Recomputes and writes /cells/statistics from every row of the file; returns them.
 std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& grid);
 // Writes /cells/statistics from an accumulator that holds every row of the file; returns them.

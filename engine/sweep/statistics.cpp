@@ -58,8 +58,37 @@ std::vector<std::int64_t> histogram(const std::vector<double>& values, double ho
   return counts;
 }
 
-CellStatisticsAccumulator::CellStatisticsAccumulator(std::size_t cells, std::string source)
-    : source_(std::move(source)), out_(cells), times_(cells), residuals_(cells) {}
+std::vector<double> deviation_histogram_edges() {
+  std::vector<double> e;
+  for (int k = 0; k <= kDeviationBins; ++k)
+    e.push_back(std::pow(10.0, kDeviationDecadeMin + static_cast<double>(k) / kDeviationBinsPerDecade));
+  return e;
+}
+
+DeviationHistogram deviation_histogram(const std::vector<double>& deviations) {
+  static const std::vector<double> edges = deviation_histogram_edges();
+  DeviationHistogram h;
+  h.counts.assign(kDeviationBins, 0);
+  for (double x : deviations) {
+    if (std::isnan(x)) continue;
+    if (x < edges.front()) { ++h.below; continue; }
+    if (x >= edges.back()) { ++h.above; continue; }
+    // The first edge > x, so edges[k] <= x < edges[k + 1] with the edges as stored.
+    const auto k = std::upper_bound(edges.begin(), edges.end(), x) - edges.begin() - 1;
+    ++h.counts[static_cast<std::size_t>(k)];
+  }
+  return h;
+}
+
+CellStatisticsAccumulator::CellStatisticsAccumulator(std::vector<double> prescribed_times,
+                                                     std::string source)
+    : source_(std::move(source)),
+      out_(prescribed_times.size()),
+      T_(std::move(prescribed_times)),
+      times_(T_.size()),
+      residuals_(T_.size()),
+      deviations_(T_.size()),
+      estimates_(T_.size()) {}
 
 void CellStatisticsAccumulator::add(const io::SweepRowSummary& r) {
   using simulation::RunStatus;
@@ -71,7 +100,16 @@ void CellStatisticsAccumulator::add(const io::SweepRowSummary& r) {
   switch (r.status) {
     case RunStatus::settled:
       ++c.settled;
-      if (std::isfinite(r.settling_time)) times_[r.cell].push_back(r.settling_time);
+      if (std::isfinite(r.settling_time)) {
+        const double T = T_[r.cell];
+        const double deviation = std::abs(r.settling_time - T);
+        times_[r.cell].push_back(r.settling_time);
+        deviations_[r.cell].push_back(deviation / T);
+        if (std::isfinite(r.settling_time_error_estimate)) {
+          estimates_[r.cell].push_back(r.settling_time_error_estimate / T);
+          if (r.settling_time_error_estimate >= deviation) ++c.estimate_bounds;
+        }
+      }
       residuals_[r.cell].push_back(r.final_residual);
       break;
     case RunStatus::not_settled:
@@ -93,6 +131,9 @@ std::vector<CellStatistics> CellStatisticsAccumulator::finish(double horizon, in
   for (std::size_t c = 0; c < cells; ++c) {
     out_[c].histogram = histogram(times_[c], horizon, bins);
     out_[c].settling_time = describe_sample(std::move(times_[c]));
+    out_[c].deviation_histogram = deviation_histogram(deviations_[c]);
+    out_[c].relative_deviation = describe_sample(std::move(deviations_[c]));
+    out_[c].relative_estimate = describe_sample(std::move(estimates_[c]));
     std::vector<double>& res = residuals_[c];
     std::sort(res.begin(), res.end());
     for (std::size_t k = 0; k < kQuantileLevels.size(); ++k)
@@ -102,12 +143,15 @@ std::vector<CellStatistics> CellStatisticsAccumulator::finish(double horizon, in
   out_.assign(cells, CellStatistics{});
   times_.assign(cells, {});
   residuals_.assign(cells, {});
+  deviations_.assign(cells, {});
+  estimates_.assign(cells, {});
   return out;
 }
 
-std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file, std::size_t cells,
+std::vector<CellStatistics> compute_cell_statistics(const io::SweepFile& file,
+                                                    std::vector<double> prescribed_times,
                                                     double horizon, int bins) {
-  CellStatisticsAccumulator acc(cells, file.path());
+  CellStatisticsAccumulator acc(std::move(prescribed_times), file.path());
   acc.add_table(file);
   return acc.finish(horizon, bins);
 }
@@ -157,6 +201,29 @@ io::SweepGroupData statistics_group(const std::vector<CellStatistics>& stats, do
   std::vector<double> e;
   for (int k = 0; k <= bins; ++k) e.push_back(horizon * k / bins);
   g.datasets.push_back({"histogram_edges", static_cast<std::uint64_t>(bins) + 1, 1, std::move(e), true});
+
+  // The settling-time accuracy: |t_s - T| / T and settling_time_error_estimate / T.
+  g.attributes.push_back(
+      {"deviation_histogram_range",
+       std::string("|t_s - T|/T, log scale: bin k: edges[k] <= x < edges[k+1]; below: x < edges[0] "
+                   "(0 included), above: x >= edges[last]")});
+  const auto sample = [&](const std::string& prefix, auto get) {
+    ints((prefix + "_count").c_str(), [&](const CellStatistics& s) { return get(s).count; });
+    doubles((prefix + "_max").c_str(), [&](const CellStatistics& s) { return get(s).max; });
+    std::vector<double> v;
+    for (const auto& s : stats) v.insert(v.end(), get(s).quantiles.begin(), get(s).quantiles.end());
+    g.datasets.push_back({prefix + "_quantiles", C, Q, std::move(v), false});
+  };
+  sample("relative_deviation", [](const CellStatistics& s) -> const SampleStatistics& { return s.relative_deviation; });
+  sample("relative_estimate", [](const CellStatistics& s) -> const SampleStatistics& { return s.relative_estimate; });
+  ints("estimate_bounds", [](const CellStatistics& s) { return s.estimate_bounds; });
+  ints("deviation_below", [](const CellStatistics& s) { return s.deviation_histogram.below; });
+  ints("deviation_above", [](const CellStatistics& s) { return s.deviation_histogram.above; });
+  std::vector<std::int64_t> dh;
+  for (const auto& s : stats) dh.insert(dh.end(), s.deviation_histogram.counts.begin(), s.deviation_histogram.counts.end());
+  g.datasets.push_back({"deviation_histogram", C, static_cast<std::uint64_t>(kDeviationBins), std::move(dh), false});
+  g.datasets.push_back({"deviation_histogram_edges", static_cast<std::uint64_t>(kDeviationBins) + 1, 1,
+                        deviation_histogram_edges(), true});
   return g;
 }
 

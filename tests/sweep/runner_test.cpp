@@ -292,6 +292,9 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
       EXPECT_EQ(a[c].not_settled, b[c].not_settled) << c;
       EXPECT_EQ(a[c].failed, b[c].failed) << c;
       EXPECT_EQ(a[c].histogram, b[c].histogram) << c;
+      EXPECT_EQ(a[c].deviation_histogram.counts, b[c].deviation_histogram.counts) << c;
+      EXPECT_EQ(a[c].estimate_bounds, b[c].estimate_bounds) << c;
+      EXPECT_EQ(a[c].relative_estimate.count, b[c].relative_estimate.count) << c;
       EXPECT_EQ(a[c].settling_time.count, b[c].settling_time.count) << c;
       for (double SampleStatistics::*m : {&SampleStatistics::mean, &SampleStatistics::std,
                                           &SampleStatistics::min, &SampleStatistics::max})
@@ -299,6 +302,8 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
       for (std::size_t k = 0; k < kQuantileLevels.size(); ++k) {
         EXPECT_EQ(bits(a[c].settling_time.quantiles[k]), bits(b[c].settling_time.quantiles[k])) << c;
         EXPECT_EQ(bits(a[c].final_residual_quantiles[k]), bits(b[c].final_residual_quantiles[k])) << c;
+        EXPECT_EQ(bits(a[c].relative_deviation.quantiles[k]), bits(b[c].relative_deviation.quantiles[k])) << c;
+        EXPECT_EQ(bits(a[c].relative_estimate.quantiles[k]), bits(b[c].relative_estimate.quantiles[k])) << c;
       }
     }
   };
@@ -315,7 +320,7 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
   ASSERT_LT(first.present, g.total_runs());
   {
     const io::SweepFile f = io::SweepFile::open(path, false);
-    same(first.statistics, compute_cell_statistics(f, g.cells(), g.scenario().horizon, g.spec().histogram_bins));
+    same(first.statistics, compute_cell_statistics(f, cell_prescribed_times(g), g.scenario().horizon, g.spec().histogram_bins));
   }
   job.resume = true;
   job.stop = nullptr;
@@ -324,7 +329,7 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
   EXPECT_EQ(second.present_before, first.present);
   {
     const io::SweepFile f = io::SweepFile::open(path, false);
-    same(second.statistics, compute_cell_statistics(f, g.cells(), g.scenario().horizon, g.spec().histogram_bins));
+    same(second.statistics, compute_cell_statistics(f, cell_prescribed_times(g), g.scenario().horizon, g.spec().histogram_bins));
   }
   std::remove(path.c_str());
 }

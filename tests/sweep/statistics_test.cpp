@@ -52,6 +52,24 @@ TEST(Statistics, HistogramBinsAreHalfOpenWithTheLastClosed) {
   EXPECT_EQ(g[7], 1);
 }
 
+TEST(Statistics, DeviationHistogramIsLogScaleWithHalfOpenBinsAndOutOfRangeCounts) {
+  const auto edges = deviation_histogram_edges();
+  ASSERT_EQ(edges.size(), static_cast<std::size_t>(kDeviationBins) + 1);
+  EXPECT_EQ(edges.front(), 1e-16);
+  EXPECT_EQ(edges.back(), 1.0);
+  EXPECT_DOUBLE_EQ(edges[2], 1e-15);  // two bins per decade
+  // 0 and 1e-17 below; an edge opens its bin; 0.5 in the last bin; 1 and 3 above; NaN nowhere.
+  const auto h = deviation_histogram({0.0, 1e-17, edges[0], edges[5], 3e-14, 0.5, 1.0, 3.0, kNaN});
+  EXPECT_EQ(h.below, 2);
+  EXPECT_EQ(h.above, 2);
+  std::vector<std::int64_t> expected(kDeviationBins, 0);
+  expected[0] = 1;
+  expected[5] = 1;
+  expected[4] = 1;   // 3e-14 in [10^-14, 10^-13.5)
+  expected[kDeviationBins - 1] = 1;
+  EXPECT_EQ(h.counts, expected);
+}
+
 // The direct computation: an independent implementation of the documented definitions.
 double direct_quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
@@ -76,8 +94,9 @@ TEST(Statistics, CellStatisticsFromAFileEqualADirectComputation) {
       simulation::RunStatus::not_settled, simulation::RunStatus::solver_failure,
       simulation::RunStatus::settled, simulation::RunStatus::event_limit,
       simulation::RunStatus::settled};
-  std::vector<std::vector<double>> times(3), residuals(3);
-  std::vector<std::int64_t> failed(3, 0), not_settled(3, 0);
+  const std::vector<double> T{1.0, 0.9, 1.2};
+  std::vector<std::vector<double>> times(3), residuals(3), deviations(3), estimates(3);
+  std::vector<std::int64_t> failed(3, 0), not_settled(3, 0), bounds(3, 0);
   std::vector<io::SweepRow> chunk;
   std::uint64_t state = 1;
   auto uniform = [&] { return static_cast<double>((state = simulation::mix_seed(state, 1)) >> 11) * 0x1.0p-53; };
@@ -88,9 +107,24 @@ TEST(Statistics, CellStatisticsFromAFileEqualADirectComputation) {
     r.x0 = math::Vector::Ones(2);
     r.epsilon_settling_times = {kNaN};
     r.status = cycle[i % 7];
-    r.settling_time = r.status == simulation::RunStatus::settled ? 0.5 + uniform() : kNaN;
+    // Settling times T (1 +- 10^-u), u uniform on [1, 15]: deviations over 14 decades; an
+    // estimate on every other run, 10^(+-1) times the deviation.
+    const double sign = uniform() < 0.5 ? -1.0 : 1.0;
+    const double t = T[r.cell] * (1 + sign * std::pow(10.0, -1 - 14 * uniform()));
+    r.settling_time = r.status == simulation::RunStatus::settled ? t : kNaN;
+    r.settling_time_error_estimate =
+        r.status == simulation::RunStatus::settled && i % 2 == 0
+            ? std::abs(t - T[r.cell]) * std::pow(10.0, 2 * uniform() - 1)
+            : kNaN;
     r.final_residual = uniform() * 1e-3;
-    if (r.status == simulation::RunStatus::settled) times[r.cell].push_back(r.settling_time);
+    if (r.status == simulation::RunStatus::settled) {
+      times[r.cell].push_back(r.settling_time);
+      deviations[r.cell].push_back(std::abs(r.settling_time - T[r.cell]) / T[r.cell]);
+      if (i % 2 == 0) {
+        estimates[r.cell].push_back(r.settling_time_error_estimate / T[r.cell]);
+        if (r.settling_time_error_estimate >= std::abs(r.settling_time - T[r.cell])) ++bounds[r.cell];
+      }
+    }
     if (r.status == simulation::RunStatus::settled || r.status == simulation::RunStatus::not_settled)
       residuals[r.cell].push_back(r.final_residual);
     if (r.status == simulation::RunStatus::not_settled) ++not_settled[r.cell];
@@ -103,7 +137,7 @@ TEST(Statistics, CellStatisticsFromAFileEqualADirectComputation) {
     }
   }
   file.append_rows(chunk);
-  const auto stats = compute_cell_statistics(file, 3, 2.0, 20);
+  const auto stats = compute_cell_statistics(file, T, 2.0, 20);
   ASSERT_EQ(stats.size(), 3u);
   for (std::size_t c = 0; c < 3; ++c) {
     const auto& s = stats[c];
@@ -117,7 +151,7 @@ TEST(Statistics, CellStatisticsFromAFileEqualADirectComputation) {
     const double mean = sum / times[c].size();
     double ss = 0;
     for (double t : times[c]) ss += (t - mean) * (t - mean);
-    // Summation order differs (sorted vs row order): a few ulps of the sum of ~50 values in [0.5, 1.5].
+    // Summation order differs (sorted vs row order): a few ulps of the sum of ~50 values near 1.
     EXPECT_NEAR(s.settling_time.mean, mean, 1e-14);
     EXPECT_NEAR(s.settling_time.std, std::sqrt(ss / times[c].size()), 1e-14);
     EXPECT_EQ(s.settling_time.min, mn);
@@ -129,6 +163,28 @@ TEST(Statistics, CellStatisticsFromAFileEqualADirectComputation) {
     std::vector<std::int64_t> hist(20, 0);
     for (double t : times[c]) ++hist[std::min<std::size_t>(19, static_cast<std::size_t>(t / 0.1))];
     EXPECT_EQ(s.histogram, hist);
+    // The accuracy statistics: the same definitions on |t_s - T|/T and estimate/T (quantiles of
+    // the same sorted values: equal up to the interpolation's rounding, relative 1e-15).
+    EXPECT_EQ(s.relative_deviation.count, static_cast<std::int64_t>(deviations[c].size()));
+    EXPECT_EQ(s.relative_estimate.count, static_cast<std::int64_t>(estimates[c].size()));
+    EXPECT_EQ(s.relative_deviation.max, *std::max_element(deviations[c].begin(), deviations[c].end()));
+    EXPECT_EQ(s.relative_estimate.max, *std::max_element(estimates[c].begin(), estimates[c].end()));
+    EXPECT_EQ(s.estimate_bounds, bounds[c]);
+    EXPECT_GT(bounds[c], 0);  // the estimates straddle the deviations: both outcomes occur
+    EXPECT_LT(bounds[c], s.relative_estimate.count);
+    for (std::size_t k = 0; k < kQuantileLevels.size(); ++k) {
+      const double d = direct_quantile(deviations[c], kQuantileLevels[k]);
+      const double e = direct_quantile(estimates[c], kQuantileLevels[k]);
+      EXPECT_NEAR(s.relative_deviation.quantiles[k], d, 1e-15 * d);
+      EXPECT_NEAR(s.relative_estimate.quantiles[k], e, 1e-15 * e);
+    }
+    // Log bins counted directly: floor(2 (log10 x + 16)); deviations 1e-15..1e-1 (never below or
+    // above the range, and a random value on an edge has probability 0).
+    std::vector<std::int64_t> log_hist(kDeviationBins, 0);
+    for (double x : deviations[c])
+      ++log_hist[static_cast<std::size_t>(std::floor(kDeviationBinsPerDecade * (std::log10(x) - kDeviationDecadeMin)))];
+    EXPECT_EQ(s.deviation_histogram.counts, log_hist);
+    EXPECT_EQ(s.deviation_histogram.below + s.deviation_histogram.above, 0);
   }
   file.close();
   std::remove(path.c_str());
