@@ -303,6 +303,13 @@ SWEEP_AXES = ("controller", "T", "sampling_scheme", "sampling_period", "tau",
 STRING_AXES = ("controller", "sampling_scheme", "method")
 STAT_DATASETS = ("runs", "settled", "not_settled", "failed", "count", "histogram",
                  "histogram_edges", "quantiles", "final_residual_quantiles")
+# The settling-time accuracy statistics (|t_s - T|/T, the estimate / T, the log-scale histogram of
+# |t_s - T|/T; engine/sweep/statistics.hpp). Read when present: files written before them lack them.
+ACCURACY_DATASETS = ("relative_deviation_count", "relative_deviation_max",
+                     "relative_deviation_quantiles", "relative_estimate_count",
+                     "relative_estimate_max", "relative_estimate_quantiles", "estimate_bounds",
+                     "deviation_below", "deviation_above", "deviation_histogram",
+                     "deviation_histogram_edges")
 # The quantile levels of engine/sweep/statistics.hpp, for an interrupted sweep whose file has no
 # /cells/statistics (whose quantile_levels attribute gives them otherwise).
 ENGINE_QUANTILE_LEVELS = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
@@ -312,7 +319,9 @@ def read_sweep(path):
     """A sweep file as a dict. The per-cell statistics come from /cells/statistics when present
     (data["statistics_source"] = "file"), else are computed from /runs ("runs");
     data["status"] maps the status names to the file's codes. /runs holds the columns index,
-    cell, status, settling_time, final_residual and x0 (runs x n)."""
+    cell, status, settling_time, final_residual and x0 (runs x n), and when the file has them
+    settling_time_error_estimate, steps and epsilon_settling_times (runs x E); the statistics
+    hold ACCURACY_DATASETS when the file's /cells/statistics has them."""
     import numpy as np
 
     with open_ptsim_file(path, SWEEP_FILE_FORMAT, SWEEP_FILE_VERSION, ("cells", "runs")) as f:
@@ -363,6 +372,12 @@ def read_sweep(path):
         }
         if "x0" in names:
             runs["x0"] = np.asarray(table["x0"], dtype=float).reshape(len(table), -1)
+        for k in ("settling_time_error_estimate", "steps"):
+            if k in names:
+                runs[k] = np.asarray(table[k]).astype(float)
+        if "epsilon_settling_times" in names:
+            runs["epsilon_settling_times"] = np.asarray(
+                table["epsilon_settling_times"], dtype=float).reshape(len(table), -1)
 
         stats, stats_complete, levels = None, None, list(ENGINE_QUANTILE_LEVELS)
         if "statistics" in cells:
@@ -376,6 +391,8 @@ def read_sweep(path):
                     raise BadInput(f"{path}: /cells/statistics shapes disagree with "
                                    f"{n_cells} cells and {len(levels)} quantile levels")
                 bins = stats["histogram"].reshape(n_cells, -1).shape[1]
+                if all(k in g for k in ACCURACY_DATASETS):
+                    stats.update({k: np.asarray(g[k][()]) for k in ACCURACY_DATASETS})
 
         data = {
             "path": path,

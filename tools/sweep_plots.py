@@ -19,6 +19,13 @@ Also used by tools/ptsim_plot.py, which hands a sweep file to plot_sweep(). Figu
   settled by t, so a curve ends at settled / runs: the gap to 1 is the not settled and failed
   runs. Up to 8 cells in one panel; more: panels grouped as the histograms, or (nothing to group
   by) 8 consecutive cells per panel; pages as for the histograms.
+* <stem>_deviation_histograms.png: the settling-time accuracy |t_s - T|/T of every cell on a log
+  scale (/cells/statistics deviation_histogram on deviation_histogram_edges, two bins per decade
+  from 1e-16 to 1), one panel per cell (pages of 16 as above), annotated with the median and the
+  max of |t_s - T|/T, the runs below 1e-16 (t_s = T to the precision of t_s) and above 1, and,
+  when the sweep ran with integrator.error_estimate, the median estimate / T and the runs whose
+  estimate is >= |t_s - T|. Not written (a note on stderr) for a file without these statistics
+  (written before them, or an interrupted sweep without /cells/statistics).
 * <stem>_residual_vs_noise.png: the final residual (the median, and the 5-95 % band, of
   final_residual over the settled and not settled runs: /cells/statistics
   final_residual_quantiles) against the noise amplitude, one line per controller, one panel per
@@ -309,6 +316,61 @@ def figures_histograms(data):
     return figures
 
 
+def figures_deviation_histograms(data):
+    """[(figure, name suffix)] of the log-scale histograms of |t_s - T|/T; [] without them."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    s = data["stats"]
+    if "deviation_histogram" not in s:
+        return []
+    C = data["cells"]
+    edges = np.asarray(s["deviation_histogram_edges"], dtype=float)
+    hist = np.asarray(s["deviation_histogram"]).reshape(C, -1)
+    q50 = _quantile_index(data, 0.5)
+    figures = []
+    pages = _pages(list(range(C)), MAX_PANELS)
+    for k, page in enumerate(pages):
+        nrows, ncols = _grid(len(page))
+        fig, axes = plt.subplots(nrows, ncols,
+                                 figsize=(max(7.0, 4.2 * ncols), max(4.5, 3.2 * nrows + 1.0)),
+                                 constrained_layout=True, squeeze=False)
+        for ax in axes.flat[len(page):]:
+            ax.axis("off")
+        for ax, c in zip(axes.flat, page):
+            if hist[c].sum() > 0:
+                ax.bar(edges[:-1], hist[c], width=np.diff(edges), align="edge", color="tab:blue",
+                       edgecolor="tab:blue", lw=0.5)
+            ax.set_xscale("log")
+            ax.set_xlim(edges[0], edges[-1])
+            lines = [f"n = {int(s['relative_deviation_count'][c])}"]
+            if int(s["relative_deviation_count"][c]):
+                lines += [f"median {s['relative_deviation_quantiles'][c][q50]:.2e}",
+                          f"max {s['relative_deviation_max'][c]:.2e}"]
+            lines.append(f"< 1e-16: {int(s['deviation_below'][c])}, >= 1: "
+                         f"{int(s['deviation_above'][c])}")
+            e = int(s["relative_estimate_count"][c])
+            if e:
+                lines += [f"estimate/T median {s['relative_estimate_quantiles'][c][q50]:.2e}",
+                          f"estimate >= |t_s-T|: {int(s['estimate_bounds'][c])} of {e}"]
+            ax.text(0.02, 0.97, "\n".join(lines), ha="left", va="top", fontsize=7,
+                    transform=ax.transAxes, family="monospace",
+                    bbox=dict(facecolor="white", alpha=0.8, lw=0))
+            ymax = max(int(hist[c].max()) if hist[c].size else 0, 1)
+            ax.set_ylim(0, ymax * 1.8)
+            ax.set_title(cell_label(data, c), fontsize=9)
+            ax.set_xlabel("|t_s - T| / T", fontsize=8)
+            ax.set_ylabel("runs", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+        what = "settling-time accuracy |t_s - T|/T (log scale)"
+        if len(pages) > 1:
+            what += f", page {k + 1} of {len(pages)}"
+        _suptitle(fig, data, what)
+        figures.append((fig, _page_name("deviation_histograms", k)))
+    return figures
+
+
 def figures_ecdf(data):
     import matplotlib.pyplot as plt
     import numpy as np
@@ -542,6 +604,12 @@ def plot_sweep(path, out_dir, pdf=False):
     for fig, name in figures_histograms(data):
         written += pf.save(fig, out_dir, f"{stem}_{name}", pdf)
     for fig, name in figures_ecdf(data):
+        written += pf.save(fig, out_dir, f"{stem}_{name}", pdf)
+    deviation = figures_deviation_histograms(data)
+    if not deviation:
+        print(f"{path}: no |t_s - T|/T statistics in /cells/statistics: no deviation histograms",
+              file=sys.stderr)
+    for fig, name in deviation:
         written += pf.save(fig, out_dir, f"{stem}_{name}", pdf)
     fig = figure_residual_vs_noise(data)
     if fig is None:
