@@ -7,10 +7,10 @@
 # of results/README.md, "Settling-time accuracy". The tolerances are the scenario's own (atol
 # stays at integrator.atol's default 1e-13 in every cell), so the numbers are those of a user's
 # `ptsim run` at that rtol.
-# The grid is a full product: a continuous cell ignores h (its three h cells are the same runs)
-# and a sampled cell advances the plant exactly between instants (zero-order hold: rtol does not
-# act), so its eight rtol cells are the same runs too; tools/accuracy_study.py checks that they
-# agree and reads one of each. Cost: a few seconds (COST).
+# The grid is a full product: a continuous cell ignores h and a sampled cell advances the plant
+# exactly between instants (zero-order hold: rtol does not act), so the three h cells of one rtol
+# (continuous) and the eight rtol cells of one h (sampled) are further samples of one setting
+# (other x0): tools/accuracy_study.py pools them (18 and 48 runs). Cost: a few seconds (COST).
 name: accuracy_study_attitude
 plant:
   A: [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1],

@@ -603,6 +603,34 @@ def plant_section(res):
     ]
 
 
+def accuracy_section(res):
+    """The settling-time accuracy study: its figure and the table tools/accuracy_study.py wrote
+    (README.md's directory, accuracy_study.md)."""
+    path = os.path.join(res.readme_dir, "accuracy_study.md")
+    if not os.path.exists(path):
+        res.missing.append("accuracy_study: no accuracy_study.md (tools/accuracy_study.py)")
+        return []
+    with open(path, encoding="utf-8") as f:
+        table = f.read().rstrip("\n").split("\n")
+    figure = os.path.relpath(os.path.join(res.figures_dir, "accuracy_study.png"), res.readme_dir)
+    return [
+        "## Settling-time accuracy",
+        "",
+        "`scenarios/accuracy_study_*.yaml` (one `ptsim sweep` per plant; nominal u_ct, "
+        "x0 log-uniform 1e-3..1e3, atol 1e-13 as in a user's run, integrator.error_estimate on): "
+        "\\|t_s − T\\|/T (T is the exact settling time of the nominal loop) and the per-run "
+        "estimate / T against rtol, h and the CVODE steps "
+        f"([figure]({figure}); `tools/accuracy_study.py`). A continuous cell pools its three h "
+        "cells (h does not act), a sampled cell its eight rtol cells (the plant is advanced "
+        "exactly between instants). \"estimate ≥ error\": the estimate bounds \\|t_s − T\\|; "
+        "\"estimate ≤ 100× error\": it exceeds it by at most 100× or 1e-13 T. The explicit hold "
+        "never reaches the origin (no t_s): its column shows the final residual.",
+        "",
+        *table,
+        "",
+    ]
+
+
 def write_readme(res, out_path, smoke, command):
     claim_rows = []
     for label, make in CLAIMS:
@@ -680,6 +708,7 @@ def write_readme(res, out_path, smoke, command):
         "",
         *study_section(res),
         *plant_section(res),
+        *accuracy_section(res),
     ]
     if res.missing:
         lines += ["## Missing data", ""] + [f"* {m}" for m in res.missing] + [""]

@@ -31,8 +31,13 @@ n_plants=$(find "$src/scenarios" -name 'plant_*.yaml' | wc -l)
 # The plant library (scenarios/README.md): the n = 10 chain's design fails today (no run file);
 # the fast-mode plant's design is certified but its run stops at the step cap (a run file, the
 # verdict "does not hold"); every other plant settles at T.
-[ "$n_h5" -eq $((18 + n_plants - 1)) ] ||
-  fail "expected 17 run files, the study's sweep file and $((n_plants - 1)) plant run files, got $n_h5"
+[ "$n_h5" -eq $((19 + n_plants - 1)) ] ||
+  fail "expected 17 run files, the study's and the oscillator accuracy study's sweep files and $((n_plants - 1)) plant run files, got $n_h5"
+grep -q '^## Settling-time accuracy' "$readme" || fail "README.md lacks the accuracy study section"
+# The smoke accuracy study: the oscillator's 8 rtol rows, 3 consistent and 3 explicit rows.
+[ "$(grep -cE '^\| accuracy_study_oscillator \| rtol 1e-[0-9]+ \| 18/18 \| ' "$readme")" -eq 8 ] ||
+  fail "expected 8 settled rtol rows of the oscillator accuracy study"
+[ -s "$tmp/out/figures/accuracy_study.png" ] || fail "no accuracy study figure"
 grep -q '^## Plant library' "$readme" || fail "README.md lacks the plant library section"
 [ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq $((n_plants - 2)) ] ||
   fail "expected $((n_plants - 2)) plants settling at T in the plant table"
