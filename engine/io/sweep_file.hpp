@@ -41,6 +41,16 @@
 //                          histogram (C x H, int64), histogram_edges (H + 1 doubles);
 //                          final_residual_quantiles (C x Q): of final_residual over the settled
 //                          and not settled runs (NaN if none).
+//                          The settling-time accuracy (T: the cell's prescribed time):
+//                          relative_deviation_count, _max (C), _quantiles (C x Q) of |t_s - T|/T
+//                          over the sample of count; relative_estimate_count, _max, _quantiles of
+//                          settling_time_error_estimate / T over the settled runs with a finite
+//                          estimate (count 0 when integrator.error_estimate is off);
+//                          estimate_bounds (int64): runs of that sample with estimate >=
+//                          |t_s - T|; deviation_histogram (C x 32, int64) of |t_s - T|/T on
+//                          deviation_histogram_edges (33 doubles, 10^(-16 + k/2)),
+//                          deviation_below (x < 1e-16, 0 included), deviation_above (x >= 1);
+//                          attribute deviation_histogram_range (string).
 //                        Definitions: sweep/statistics.hpp.
 //   /runs                1-D compound dataset, one element per run, extendible, chunked
 //                        (chunk_rows rows per HDF5 chunk, shuffle + deflate 1), written chunk by

@@ -213,6 +213,16 @@ def _cells_frame(f):
             _split_columns(frame, name, s[name][:], [_quantile_column(prefix, q) for q in levels])
         frame["histogram"] = list(s["histogram"][:])
         frame.attrs["histogram_edges"] = s["histogram_edges"][:]
+        if "relative_deviation_quantiles" in s:  # the settling-time accuracy (|t_s - T|/T)
+            for prefix in ("relative_deviation", "relative_estimate"):
+                frame[prefix + "_count"] = s[prefix + "_count"][:]
+                frame[prefix + "_max"] = s[prefix + "_max"][:]
+                _split_columns(frame, prefix + "_quantiles", s[prefix + "_quantiles"][:],
+                               [_quantile_column(prefix, q) for q in levels])
+            for name in ("estimate_bounds", "deviation_below", "deviation_above"):
+                frame[name] = s[name][:]
+            frame["deviation_histogram"] = list(s["deviation_histogram"][:])
+            frame.attrs["deviation_histogram_edges"] = s["deviation_histogram_edges"][:]
         frame.attrs["complete"] = bool(s.attrs["complete"])
         frame.attrs["quantile_levels"] = levels
     frame.attrs.update({k: _attribute(v) for k, v in cells.attrs.items()})
@@ -231,7 +241,11 @@ def read_sweep(path):
     cells: one row per cell: cell, its parameters and, once the sweep has ended (also after an
     interruption), the statistics of /cells/statistics (sweep/statistics.hpp): runs, settled,
     not_settled, failed, count, settling_time_{mean,std,min,max}, settling_time_q1 ... q99,
-    final_residual_q1 ... q99, histogram (counts; edges in cells.attrs['histogram_edges']).
+    final_residual_q1 ... q99, histogram (counts; edges in cells.attrs['histogram_edges']);
+    the settling-time accuracy: relative_deviation_{count,max,q1 ... q99} of |t_s - T|/T,
+    relative_estimate_{count,max,q1 ... q99} of the estimate / T, estimate_bounds,
+    deviation_below, deviation_above, deviation_histogram (edges in
+    cells.attrs['deviation_histogram_edges']).
     """
     with _open(path, SWEEP_FILE) as f:
         runs = f["runs"]
