@@ -26,3 +26,8 @@ add_test(NAME tools_sweep_plots
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep_plots_test.py
                  ${PROJECT_SOURCE_DIR})
 set_tests_properties(tools_sweep_plots PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+add_test(NAME tools_accuracy_study
+         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_study_test.py
+                 $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(tools_accuracy_study PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
