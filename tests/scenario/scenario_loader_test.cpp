@@ -67,6 +67,15 @@ TEST(ShippedScenarios, EveryFileLoadsAndIsNamedAfterItsFile) {
       EXPECT_GE(s.horizon, s.T + 0.4);
       continue;
     }
+    if (s.name.rfind("accuracy_study_", 0) == 0) {
+      // The accuracy study: rtol x sampling, with the estimate on and the default atol.
+      EXPECT_EQ(s.source_text.rfind("# Settling-time accuracy study", 0), 0u);
+      ASSERT_TRUE(s.sweep.has_value());
+      EXPECT_EQ(s.sweep->grid.rtol.size(), 8u);
+      EXPECT_TRUE(s.sweep->grid.atol.empty()) << "the study keeps the scenario's atol";
+      EXPECT_EQ(s.integrator.error_estimate, std::optional<bool>(true));
+      continue;
+    }
     EXPECT_EQ(s.source_text.rfind("# Reproduces: Polyakov & Krstic", 0), 0u)
         << "each shipped scenario starts with a comment saying what it reproduces";
     // All reproduce the paper's harmonic oscillator with T = 1, on a horizon that shows the
