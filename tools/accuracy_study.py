@@ -2,7 +2,7 @@
 """The settling-time accuracy study: figure and table from the sweep files of
 scenarios/accuracy_study_*.yaml (one per plant; `ptsim sweep`, layout engine/io/sweep_file.hpp).
 
-    /usr/bin/python3 tools/accuracy_study.py STUDY.h5 [STUDY.h5 ...] --figure PNG --table MD
+    /usr/bin/python3 tools/accuracy_study.py STUDY.h5 [STUDY.h5 ...] --figure PNG [--table MD]
 
 Per plant (one row of the figure), from the /runs table of its sweep file:
 * error vs rtol (continuous cells): the median and the largest |t_s - T|/T of the cell's runs,
@@ -11,7 +11,8 @@ Per plant (one row of the figure), from the /runs table of its sweep file:
   and its estimate; explicit hold: its final_residual (the held u_ct never reaches the origin,
   so t_s does not exist: the accuracy of that scheme is the residual it leaves, not a time);
 * error vs cost: the median |t_s - T|/T of each continuous cell against its median CVODE steps.
-The table (markdown, one line per plant and rtol, then per sampled cell) gives the same medians,
+The table (markdown, one line per plant and rtol, then per sampled cell; tools/results_table.py
+puts it into results/README.md from the same files) gives the same medians,
 the largest error, and in how many runs the estimate bounds |t_s - T| and exceeds it by at most
 100x (or 1e-13 T, whichever is larger): the criteria of README, "Accuracy of the settling time".
 
@@ -32,6 +33,8 @@ import ptsim_files as pf  # noqa: E402
 
 # The "within 100x" criterion of the estimate (README, "Accuracy of the settling time"): it may
 # exceed |t_s - T| by 100x, or by 1e-13 T where the error is below what a double resolves.
+# The shipped study's sweep files (scenarios/<name>.yaml), in the order of the figure and table.
+STUDIES = ("accuracy_study_oscillator", "accuracy_study_triple_integrator", "accuracy_study_attitude")
 OVERESTIMATE_FACTOR = 100.0
 OVERESTIMATE_FLOOR = 1e-13
 # Exact zeros of |t_s - T|/T (the consistent scheme lands at T) are drawn on this line: one decade
@@ -177,7 +180,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="accuracy_study.py", description=__doc__.splitlines()[0])
     p.add_argument("files", nargs="+")
     p.add_argument("--figure", required=True)
-    p.add_argument("--table", required=True)
+    p.add_argument("--table")
     a = p.parse_args(argv)
     try:
         studies = [plant_study(f) for f in a.files]
@@ -185,10 +188,11 @@ def main(argv=None):
         print(f"accuracy_study.py: {e}", file=sys.stderr)
         return 2
     figure(studies, a.figure)
-    with open(a.table, "w") as f:
-        f.write(table(studies))
     print(a.figure)
-    print(a.table)
+    if a.table:
+        with open(a.table, "w") as f:
+            f.write(table(studies))
+        print(a.table)
     return 0
 
 

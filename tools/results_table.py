@@ -604,14 +604,20 @@ def plant_section(res):
 
 
 def accuracy_section(res):
-    """The settling-time accuracy study: its figure and the table tools/accuracy_study.py wrote
-    (README.md's directory, accuracy_study.md)."""
-    path = os.path.join(res.readme_dir, "accuracy_study.md")
-    if not os.path.exists(path):
-        res.missing.append("accuracy_study: no accuracy_study.md (tools/accuracy_study.py)")
+    """The settling-time accuracy study: its figure and the table of tools/accuracy_study.py,
+    from the study's sweep files in the data directory (accuracy_study_<plant>.h5)."""
+    import accuracy_study
+    paths = [os.path.join(res.data_dir, n + ".h5") for n in accuracy_study.STUDIES]
+    paths = [p for p in paths if os.path.exists(p)]
+    if not paths:
+        res.missing.append("accuracy_study: no sweep file (accuracy_study_*.h5)")
         return []
-    with open(path, encoding="utf-8") as f:
-        table = f.read().rstrip("\n").split("\n")
+    try:
+        table = accuracy_study.table([accuracy_study.plant_study(p) for p in paths])
+    except (ptsim_files.BadInput, OSError, KeyError, ValueError) as e:
+        res.missing.append(f"accuracy_study: {e}")
+        return []
+    table = table.rstrip("\n").split("\n")
     figure = os.path.relpath(os.path.join(res.figures_dir, "accuracy_study.png"), res.readme_dir)
     return [
         "## Settling-time accuracy",
