@@ -10,7 +10,8 @@
 # The grid is a full product: a continuous cell ignores h and a sampled cell advances the plant
 # exactly between instants (zero-order hold: rtol does not act), so the three h cells of one rtol
 # (continuous) and the eight rtol cells of one h (sampled) are further samples of one setting
-# (other x0): tools/accuracy_study.py pools them (18 and 48 runs). Cost: a few seconds (COST).
+# (other x0): tools/accuracy_study.py pools them (18 and 48 runs). Cost (measured,
+# `ptsim sweep -j2`, 432 runs, CPU time): 7.7 s.
 name: accuracy_study_attitude
 plant:
   A: [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1],
