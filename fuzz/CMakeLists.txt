@@ -1,5 +1,5 @@
-# fuzz/: libFuzzer targets on ptsim's two text parsers, the scenario loader and the matrix literal
-# parser of `ptsim design`, and on loader -> design -> certificate (closed_loop_spec), with the
+# fuzz/: libFuzzer targets on ptsim's two text parsers, the scenario loader (and its strict YAML
+# layer alone) and the matrix literal parser of `ptsim design`, and on loader -> design -> certificate (closed_loop_spec), with the
 # replay of their seeds and regression cases (fuzz/README.md).
 #
 #  * PTSIM_BUILD_TESTS (gcc, CI): fuzz_replay_<target> = the same target source + replay_main.cpp,
@@ -9,13 +9,15 @@
 
 # Each target: its source fuzz_<name>.cpp, the engine library it links, its seed folders.
 # ptsim_io: matrix_text.cpp is all that is linked from it (no HDF5, which is ptsim_hdf5).
-set(PTSIM_FUZZ_TARGETS scenario_loader matrix_text closed_loop_spec)
+set(PTSIM_FUZZ_TARGETS yaml_reader scenario_loader matrix_text closed_loop_spec)
+set(PTSIM_FUZZ_LIB_yaml_reader ptsim_yaml_reader)
 set(PTSIM_FUZZ_LIB_scenario_loader ptsim_scenario)
 set(PTSIM_FUZZ_LIB_closed_loop_spec ptsim_scenario)
 set(PTSIM_FUZZ_LIB_matrix_text ptsim_io)
 set(PTSIM_FUZZ_SEEDS_scenario_loader ${PROJECT_SOURCE_DIR}/scenarios
     ${PROJECT_SOURCE_DIR}/tests/data/bad)
 set(PTSIM_FUZZ_SEEDS_closed_loop_spec ${PTSIM_FUZZ_SEEDS_scenario_loader})
+set(PTSIM_FUZZ_SEEDS_yaml_reader ${PTSIM_FUZZ_SEEDS_scenario_loader})
 set(PTSIM_FUZZ_SEEDS_matrix_text ${CMAKE_CURRENT_SOURCE_DIR}/corpus/matrix_text
     ${PROJECT_SOURCE_DIR}/tests/data/bad)
 
@@ -57,8 +59,8 @@ if(PTSIM_BUILD_FUZZ)
   set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined)
   # The engine libraries the targets link are compiled with coverage feedback (fuzzer-no-link)
   # and the sanitizers; whatever links them also links the sanitizer runtimes.
-  foreach(lib ptsim_math ptsim_design ptsim_plant ptsim_control ptsim_simulation ptsim_scenario
-              ptsim_io)
+  foreach(lib ptsim_math ptsim_design ptsim_plant ptsim_control ptsim_simulation ptsim_yaml_reader
+              ptsim_scenario ptsim_io)
     target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${sanitizers}
                            -fno-omit-frame-pointer)
     target_link_options(${lib} INTERFACE ${sanitizers})

@@ -9,7 +9,8 @@
 //  * on success: the shapes and bounds the header promises (A n x n, B n x m with n, m <=
 //    kMaxMatrixDimension, every number finite and |x| <= kMaxMagnitude, nonzero initial states of
 //    size n, positive T and horizon, at most kMaxSampleCount output samples, final_window <=
-//    horizon).
+//    horizon), and the settings pass simulation::validate_settings (the loader reported every
+//    violated rule).
 
 #include <cmath>
 #include <cstddef>
@@ -17,39 +18,20 @@
 #include <string>
 
 #include "fuzz_check.hpp"
+#include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "scenario_error_check.hpp"
 
 namespace {
 
 using ptsim::math::Matrix;
 using ptsim::scenario::kMaxMagnitude;
 
-const char* const kPath = "fuzz.yaml";
 
 bool bounded(const Matrix& M) { return M.allFinite() && M.cwiseAbs().maxCoeff() <= kMaxMagnitude; }
 bool bounded(double x) { return std::isfinite(x) && std::abs(x) <= kMaxMagnitude; }
 bool shaped(const Matrix& M, Eigen::Index rows, Eigen::Index cols) {
   return M.rows() == rows && M.cols() == cols && bounded(M);
-}
-
-void check_error(const ptsim::scenario::ScenarioError& e) {
-  const std::string what = e.what();
-  FUZZ_CHECK(e.file() == kPath, "the error names the file");
-  FUZZ_CHECK(what.rfind(std::string(kPath) + ":", 0) == 0, "what() starts with '<file>:'");
-  FUZZ_CHECK(!e.message().empty(), "the error has a message");
-  for (const unsigned char c : what)
-    FUZZ_CHECK(c >= 0x20 && c != 0x7f,
-               "what() is one printable line (control characters shown as \\xNN)");
-  if (e.line() == 0) {
-    FUZZ_CHECK(e.column() == 0, "an error without a line has no column");
-  } else {
-    FUZZ_CHECK(e.line() >= 1 && e.column() >= 1, "positions are 1-based");
-    const std::string prefix = std::string(kPath) + ":" + std::to_string(e.line()) + ":" +
-                               std::to_string(e.column()) + ": " + e.key_path() + ": ";
-    FUZZ_CHECK(!e.key_path().empty(), "a positioned error has a key path");
-    FUZZ_CHECK(what.rfind(prefix, 0) == 0,
-               "what() = '<file>:<line>:<column>: <key path>: <message>'");
-  }
 }
 
 void check_scenario(const ptsim::scenario::Scenario& s, const std::string& text) {
@@ -69,11 +51,18 @@ void check_scenario(const ptsim::scenario::Scenario& s, const std::string& text)
   for (const auto& x0 : s.initial_states)
     FUZZ_CHECK(x0.size() == n && bounded(x0) && !x0.isZero(0), "initial states: nonzero, size n");
   FUZZ_CHECK(s.output.sample_period > 0 &&
-                 s.horizon / s.output.sample_period <= ptsim::scenario::kMaxSampleCount,
+                 s.horizon / s.output.sample_period <= ptsim::simulation::kMaxSampleCount,
              "at most kMaxSampleCount output samples");
   FUZZ_CHECK(s.output.final_window > 0 && s.output.final_window <= s.horizon,
              "final_window in (0, horizon]");
   FUZZ_CHECK(s.source_text == text && s.source_path == kPath, "the scenario keeps its source");
+  bool valid = true;
+  try {
+    ptsim::simulation::validate_settings(ptsim::scenario::loop_settings(s), ptsim::scenario::plant_shape(s));
+  } catch (const ptsim::simulation::SpecError&) {
+    valid = false;
+  }
+  FUZZ_CHECK(valid, "a loaded scenario's settings pass simulation::validate_settings");
 }
 
 }  // namespace

@@ -11,9 +11,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-constexpr ControllerKind kAllKinds[] = {ControllerKind::pt,  ControllerKind::ct,
-                                        ControllerKind::fxt, ControllerKind::lin,
-                                        ControllerKind::tv,  ControllerKind::linear};
 
 [[noreturn]] void throw_size(const char* who, const char* what, Eigen::Index expected,
                              Eigen::Index got) {
@@ -307,29 +304,12 @@ void FilippovSet::closest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Ve
   out = u * (radius / std::sqrt(q));
 }
 
-std::string to_string(ControllerKind kind) {
-  switch (kind) {
-    case ControllerKind::pt: return "pt";
-    case ControllerKind::ct: return "ct";
-    case ControllerKind::fxt: return "fxt";
-    case ControllerKind::lin: return "lin";
-    case ControllerKind::tv: return "tv";
-    case ControllerKind::linear: return "linear";
-  }
-  return "unknown";
-}
+std::string to_string(ControllerKind kind) { return math::name_of(kControllerKindNames, kind); }
 
 ControllerKind parse_controller_kind(const std::string& name) {
-  for (ControllerKind k : kAllKinds)
-    if (to_string(k) == name) return k;
-  std::ostringstream msg;
-  msg << "controller: unknown kind \"" << name << "\", expected one of";
-  const char* sep = " ";
-  for (ControllerKind k : kAllKinds) {
-    msg << sep << to_string(k);
-    sep = ", ";
-  }
-  throw math::InputError(msg.str());
+  if (auto k = math::value_named(kControllerKindNames, name)) return *k;
+  throw math::InputError("controller: unknown kind \"" + name + "\", expected one of " +
+                         math::names_list(kControllerKindNames));
 }
 
 std::unique_ptr<Controller> make_controller(const ControllerOptions& options,

@@ -29,6 +29,7 @@
 #include <memory>
 #include <string>
 
+#include "math/enum_names.hpp"
 #include "math/homogeneous_norm.hpp"
 
 namespace ptsim::control {
@@ -37,6 +38,13 @@ using math::Matrix;
 using math::Vector;
 
 enum class ControllerKind { pt, ct, fxt, lin, tv, linear };
+inline constexpr math::EnumNames<ControllerKind, 6> kControllerKindNames{
+    {{ControllerKind::pt, "pt"},
+     {ControllerKind::ct, "ct"},
+     {ControllerKind::fxt, "fxt"},
+     {ControllerKind::lin, "lin"},
+     {ControllerKind::tv, "tv"},
+     {ControllerKind::linear, "linear"}}};
 // "pt", "ct", "fxt", "lin", "tv", "linear"; parse throws math::InputError listing the valid names.
 std::string to_string(ControllerKind kind);
 ControllerKind parse_controller_kind(const std::string& name);

@@ -214,15 +214,6 @@ class ConsistentDiscretization final : public SampledFeedback {
 
 }  // namespace
 
-const char* to_string(SamplingScheme scheme) {
-  switch (scheme) {
-    case SamplingScheme::continuous: return "continuous";
-    case SamplingScheme::explicit_hold: return "explicit";
-    case SamplingScheme::consistent: return "consistent";
-  }
-  return "unknown";
-}
-
 std::unique_ptr<SampledFeedback> make_sampled_feedback(SamplingScheme scheme, double h,
                                                        const ControllerOptions& options,
                                                        const FeedbackGains& gains,

@@ -59,8 +59,12 @@
 namespace ptsim::control {
 
 enum class SamplingScheme { continuous, explicit_hold, consistent };
+inline constexpr math::EnumNames<SamplingScheme, 3> kSamplingSchemeNames{
+    {{SamplingScheme::continuous, "continuous"},
+     {SamplingScheme::explicit_hold, "explicit"},
+     {SamplingScheme::consistent, "consistent"}}};
 // "continuous", "explicit", "consistent".
-const char* to_string(SamplingScheme scheme);
+inline const char* to_string(SamplingScheme scheme) { return math::name_of(kSamplingSchemeNames, scheme); }
 
 // The per-run data of a sampled feedback (see ControllerWorkspace): the workspace of the law it
 // discretizes, what the scheme carries from sample to sample, and preallocated scratch. Owned by

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "math/enum_names.hpp"
 #include "math/linalg.hpp"
 
 namespace ptsim::plant {
@@ -27,8 +28,17 @@ namespace ptsim::plant {
 using math::Matrix;
 using math::Vector;
 
+// The names as in a scenario file (kind `none` is the zero signal).
 enum class SignalKind { zero, constant, sinusoid, random };
+inline constexpr math::EnumNames<SignalKind, 4> kSignalKindNames{{{SignalKind::zero, "none"},
+                                                                  {SignalKind::constant, "constant"},
+                                                                  {SignalKind::sinusoid, "sinusoid"},
+                                                                  {SignalKind::random, "random"}}};
+inline const char* to_string(SignalKind k) { return math::name_of(kSignalKindNames, k); }
 enum class RandomDistribution { uniform, gaussian };
+inline constexpr math::EnumNames<RandomDistribution, 2> kRandomDistributionNames{
+    {{RandomDistribution::uniform, "uniform"}, {RandomDistribution::gaussian, "gaussian"}}};
+inline const char* to_string(RandomDistribution d) { return math::name_of(kRandomDistributionNames, d); }
 
 struct SignalSpec {
   SignalKind kind = SignalKind::zero;

@@ -22,13 +22,6 @@ constexpr double kLargeTimeScaleRatio = 1e3;
 
 }  // namespace
 
-std::string prescribed_time_problem(double T) {
-  if (T >= kMinPrescribedTime && T <= kMaxPrescribedTime) return "";
-  return "expected a prescribed time in [" + format_number(kMinPrescribedTime) + ", " +
-         format_number(kMaxPrescribedTime) + "] (the supported range of T), got " +
-         format_number(T);
-}
-
 std::string initial_norm_problem(double norm) {
   if (norm >= kMinInitialNorm && norm <= kMaxInitialNorm) return "";
   return "expected ||x0|| in [" + format_number(kMinInitialNorm) + ", " +
@@ -36,11 +29,30 @@ std::string initial_norm_problem(double norm) {
          format_number(norm);
 }
 
-simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
+simulation::ClosedLoopSpec loop_settings(const Scenario& s) {
   simulation::ClosedLoopSpec spec;
+  spec.controller = s.controller;
+  spec.disturbance = s.disturbance;
+  spec.noise = s.noise;
+  spec.integrator = s.integrator;
+  spec.output = s.output;
+  spec.delay = s.delay;
+  spec.sampling = s.sampling;
+  spec.horizon = s.horizon;
+  return spec;
+}
+
+simulation::PlantShape plant_shape(const Scenario& s) { return {s.T, s.A.rows(), s.B.cols()}; }
+
+simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
+  simulation::ClosedLoopSpec spec = loop_settings(s);
   const std::string where = s.source_path.empty() ? std::string("scenario") : s.source_path;
-  if (const std::string p = prescribed_time_problem(s.T); !p.empty())
-    throw math::InputError(where + ": T: " + p);
+  // The settings before the design: T out of range would give a design that looks valid.
+  try {
+    simulation::validate_settings(spec, plant_shape(s));
+  } catch (const simulation::SpecError& e) {
+    throw math::InputError(where + ": " + e.what());
+  }
   for (std::size_t i = 0; i < s.initial_states.size(); ++i)
     if (const std::string p = initial_norm_problem(s.initial_states[i].stableNorm()); !p.empty())
       throw math::InputError(where + ": initial_states[" + std::to_string(i) + "]: " + p);
@@ -78,14 +90,6 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
     if (s.gains) throw math::InputError(msg.str());
     throw std::runtime_error(msg.str());
   }
-  spec.controller = s.controller;
-  spec.disturbance = s.disturbance;
-  spec.noise = s.noise;
-  spec.integrator = s.integrator;
-  spec.output = s.output;
-  spec.delay = s.delay;
-  spec.sampling = s.sampling;
-  spec.horizon = s.horizon;
   return spec;
 }
 

@@ -5,31 +5,29 @@
 #include <string>
 
 #include "scenario/scenario.hpp"
-#include "simulation/simulator.hpp"
+#include "simulation/simulator.hpp"  // the spec is built to be simulated (make_simulator)
 
 namespace ptsim::scenario {
 
-// The supported input range. Outside it a scenario is refused as bad input (exit 2) with a message
-// naming the key and the range, instead of a result that looks valid (a loop reported settled at
-// t = 0, not_settled after nine steps, gains of NaN):
-//  * the prescribed time T (the top-level T and every value of a sweep's T axis) in
-//    [kMinPrescribedTime, kMaxPrescribedTime] = [1e-6, 1e6] time units of A;
-//  * the initial state's size ||x0||_2 (each of initial_states; a sweep's magnitude bounds, in its
-//    norm) in [kMinInitialNorm, kMaxInitialNorm] = [1e-150, 1e150]: r(t) = ||x(t) / ||x0|| ||_d
-//    and the arrival threshold are relative, but the state itself must stay a normal double far
-//    from under- and overflow over the whole run.
-// The scenario loader checks these with the file position of the key; closed_loop_spec() checks
-// them again for scenarios built in code (and every cell of a sweep).
-inline constexpr double kMinPrescribedTime = 1e-6, kMaxPrescribedTime = 1e6;
+// The supported range of the initial state's size ||x0||_2 (each of initial_states; a sweep's
+// magnitude bounds, in its norm): [kMinInitialNorm, kMaxInitialNorm] = [1e-150, 1e150].
+// r(t) = ||x(t) / ||x0|| ||_d and the arrival threshold are relative, but the state itself must
+// stay a normal double far from under- and overflow over the whole run. Outside it a scenario is
+// refused as bad input (exit 2). (The range of T is a rule of the spec: kMinPrescribedTime,
+// simulation/closed_loop_spec.hpp.)
 inline constexpr double kMinInitialNorm = 1e-150, kMaxInitialNorm = 1e150;
 
-// "" if T is in the supported range, else what was expected and what was found.
-std::string prescribed_time_problem(double T);
 // "" if ||x0||_2 = norm is in the supported range, else what was expected and what was found.
 std::string initial_norm_problem(double norm);
 
-// Throws math::InputError (naming the scenario file) if the input admits no design (bad sizes, an
-// uncontrollable pair), lies outside the supported range above, or the given gains fail their
+// The scenario's loop settings as a spec without a design (the design is closed_loop_spec's).
+simulation::ClosedLoopSpec loop_settings(const Scenario& scenario);
+// T and the sizes of A and B, what the settings are checked against (validate_settings).
+simulation::PlantShape plant_shape(const Scenario& scenario);
+
+// Throws math::InputError (naming the scenario file) if the settings break a rule of
+// simulation::validate_settings, the input admits no design (bad sizes, an uncontrollable pair),
+// lies outside the supported ranges above, or the given gains fail their
 // certificate: a simulation is never run on a design that is not certified. A numerical failure of
 // the design on an admissible plant (CSDP finds no solution of eq. LMI_Rn at any time scale tried,
 // e.g. a plant with an eigenvalue thousands of times 1/T; or a computed design that fails its own

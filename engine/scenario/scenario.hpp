@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "plant/plant_labels.hpp"
-#include "simulation/simulator.hpp"
+#include "simulation/closed_loop_spec.hpp"
 #include "sweep/sweep_spec.hpp"  // header-only plain struct: no link dependency on ptsim_sweep
 
 namespace ptsim::scenario {

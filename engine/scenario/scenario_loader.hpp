@@ -1,7 +1,10 @@
 #pragma once
-// Reading a scenario file (YAML) into scenario::Scenario, with every field validated.
-// The schema is the struct (scenario.hpp); scenarios/README.md documents every key with its unit
-// and default. Summary of the rules (the README has the full tables):
+// Reading a scenario file (YAML) into scenario::Scenario, with every field validated, in three
+// layers: the strict YAML reader (yaml_reader.hpp: scalars, matrices, keys, positions), the
+// scenario's sections (scenario_sections.hpp) with the rules of simulation::validate_settings
+// (simulation/closed_loop_spec.hpp) reported at the key they name, and the sweep block
+// (sweep_block.hpp). The schema is the struct (scenario.hpp); scenarios/README.md documents every
+// key with its unit and default. Summary of the rules (the README has the full tables):
 //
 //  * Every key is optional except plant.A, plant.B and initial_states (and, if a `design:` block is
 //    present, its four gains; for controller kind `linear`, controller.gain). Absent keys keep the
@@ -33,43 +36,10 @@
 
 #include <string>
 
-#include "math/linalg.hpp"
 #include "scenario/scenario.hpp"
+#include "scenario/yaml_reader.hpp"  // ScenarioError and the reader's bounds (kMaxMagnitude, ...)
 
 namespace ptsim::scenario {
-
-// The sanity bound on every number of a scenario file (see above).
-inline constexpr double kMaxMagnitude = 1e150;
-// The largest number of output samples (horizon / sample_period) and of held values of a random
-// signal (horizon / period) a scenario may ask for.
-inline constexpr double kMaxSampleCount = 1e7;
-// The largest scenario file (and scenario text) accepted: far above any real scenario (a
-// 200 x 200 matrix in full precision is about 1 MB), small enough that reading it is instant.
-// Longer files, and devices such as /dev/zero, are refused before parsing.
-inline constexpr std::size_t kMaxScenarioBytes = std::size_t{16} << 20;
-// The largest number of rows and of columns of a matrix in a scenario (the design's semidefinite
-// program is far beyond practical long before: its cost grows like n^6).
-inline constexpr long kMaxMatrixDimension = 200;
-
-class ScenarioError : public math::InputError {
- public:
-  // A positioned error; line and column 1-based.
-  ScenarioError(std::string file, int line, int column, std::string key_path, std::string message);
-  // An error without a position (e.g. "cannot open"): what() = "<file>: <message>".
-  ScenarioError(std::string file, std::string message);
-
-  const std::string& file() const { return file_; }
-  int line() const { return line_; }      // 0 when there is no position
-  int column() const { return column_; }  // 0 when there is no position
-  // The key path and message with control characters shown as \xNN (as in what()).
-  const std::string& key_path() const { return key_path_; }
-  const std::string& message() const { return message_; }
-
- private:
-  std::string file_;
-  int line_ = 0, column_ = 0;
-  std::string key_path_, message_;
-};
 
 // Reads the file and parses it; source_path = path, source_text = the file's text.
 // Throws ScenarioError (a math::InputError) for an unreadable file or any invalid content.

@@ -22,17 +22,15 @@ constexpr double kTooClose = 64 * kEps;
 
 double pt_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
 
-// The spec of the predictor's delay-free loop (eq. system_y_pert): no delay, the disturbance
-// mapped by e^{A tau}.
-ClosedLoopSpec feedback_spec(const ClosedLoopSpec& spec, const Matrix& q2_map) {
+// The spec of the predictor's delay-free loop (eq. system_y_pert): no delay; its disturbance is
+// mapped by e^{A tau} (the Simulator's disturbance_map).
+ClosedLoopSpec feedback_spec(const ClosedLoopSpec& spec) {
   ClosedLoopSpec s = spec;
   s.delay = DelaySettings{};
-  s.disturbance.map = (spec.design.A * spec.delay.tau).exp() * q2_map;
   return s;
 }
 
 Matrix disturbance_map(const ClosedLoopSpec& spec) {
-  if (spec.disturbance.map.size() != 0) return spec.disturbance.map;
   const Eigen::Index n = spec.design.A.rows();
   return spec.disturbance.matched ? spec.design.B : Matrix(Matrix::Identity(n, n));
 }
@@ -106,7 +104,8 @@ DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
       history_(spec_.design.B.cols()),
       predictor_(spec_.design.A, spec_.design.B, spec_.delay.tau),
       norm_(math::Dilation(spec_.design.Gd), spec_.design.PT) {
-  feedback_ = std::make_unique<Simulator>(feedback_spec(spec_, q2_map_));
+  feedback_ = std::make_unique<Simulator>(feedback_spec(spec_),
+                                          Matrix((spec_.design.A * spec_.delay.tau).exp() * q2_map_));
   q2_ = plant::MappedSignal(q2_map_, plant::Signal(spec_.disturbance.signal, q2_map_.cols()));
   plant_ = std::make_unique<Plant>(spec_.design.A, spec_.design.B, spec_.delay.tau, history_, q2_);
   CvodeSettings settings;

@@ -19,15 +19,16 @@ constexpr double kIndexSlack = 1e-6;
 // in double precision must still count 11 decades.
 constexpr double kDecadeSlack = 1e-9;
 
-std::string number_text(double v) {
+// A bound derived from the settings, to 6 digits (1 - 0.9 is shown as 0.1).
+std::string bound_text(double v) {
   std::ostringstream s;
-  s.precision(17);
+  s.precision(6);
   s << v;
   return s.str();
 }
 
 [[noreturn]] void reject(const std::string& field, const std::string& expected, double got) {
-  throw math::InputError(field + ": expected " + expected + ", got " + number_text(got));
+  throw SpecError(field, "expected " + expected + ", got " + number_text(got));
 }
 
 long last_uniform_index(double h, double horizon) {
@@ -42,10 +43,6 @@ long last_geometric_index(const OutputSettings& o) {
 
 }  // namespace
 
-const char* to_string(OutputSampling sampling) {
-  return sampling == OutputSampling::log_to_T ? "log_to_T" : "uniform";
-}
-
 void validate_output_grid(const OutputSettings& o, double T, double horizon) {
   if (!(o.sample_period > 0)) reject("output.sample_period", "a value > 0", o.sample_period);
   if (!(T > 0)) reject("T", "a value > 0", T);
@@ -55,7 +52,7 @@ void validate_output_grid(const OutputSettings& o, double T, double horizon) {
     reject("output.log_start", "a fraction of T in (0, 1)", o.log_start);
   if (!(o.log_floor >= kMinLogFloor && o.log_floor < 1 - o.log_start))
     reject("output.log_floor",
-           "a fraction of T in [1e-14, 1 - log_start) = [1e-14, " + number_text(1 - o.log_start) + ")",
+           "a fraction of T in [1e-14, 1 - log_start) = [1e-14, " + bound_text(1 - o.log_start) + ")",
            o.log_floor);
   if (!(o.samples_per_decade >= 1 && o.samples_per_decade <= kMaxSamplesPerDecade))
     reject("output.samples_per_decade", "an integer in [1, " + std::to_string(kMaxSamplesPerDecade) + "]",

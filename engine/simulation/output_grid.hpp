@@ -48,14 +48,14 @@
 // reserves an upper bound of K first, so it allocates once; the run's sample arrays hold K + 1
 // (one arrival) and grow only for a run that arrives again after leaving the origin.
 //
-// Errors: math::InputError naming the field ("output.log_floor: expected ..., got ...") if the
-// settings are outside the rules below, T <= 0 or horizon <= 0. validate_output_grid() states
-// each rule once; the scenario loader checks the same rules with the same constants and adds
-// the file position.
+// Errors: SpecError (closed_loop_spec.hpp) naming the field ("output.log_floor: expected ...,
+// got ...") if the settings are outside the rules below, T <= 0 or horizon <= 0.
+// validate_output_grid() states each rule of the grid once; validate_settings() calls it, and the
+// scenario loader adds the file position.
 
 #include <vector>
 
-#include "simulation/simulator.hpp"
+#include "simulation/closed_loop_spec.hpp"
 
 namespace ptsim::simulation {
 
@@ -65,7 +65,7 @@ inline constexpr double kMinLogFloor = 1e-14;
 // the bound keeps K within the loader's sample-count limit for every valid floor).
 inline constexpr int kMaxSamplesPerDecade = 1000;
 
-// Throws math::InputError naming the field unless: sample_period > 0; log_start in (0, 1);
+// Throws SpecError naming the field unless: sample_period > 0; log_start in (0, 1);
 // log_floor in [kMinLogFloor, 1 - log_start) (at least one sample below the uniform part);
 // samples_per_decade in [1, kMaxSamplesPerDecade]; T > 0; horizon > 0. The log_* fields are
 // checked for sampling = log_to_T only.
@@ -73,8 +73,5 @@ void validate_output_grid(const OutputSettings& output, double T, double horizon
 
 // The sample times described above. Validates first (validate_output_grid).
 std::vector<double> output_sample_times(const OutputSettings& output, double T, double horizon);
-
-// The name of a sampling kind as written in a scenario file: "uniform", "log_to_T".
-const char* to_string(OutputSampling sampling);
 
 }  // namespace ptsim::simulation

@@ -31,14 +31,6 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // 10,670 / 7,526 steps (switching where BDF is not cheaper), and the fast-regime runs within 1 %.
 constexpr long kStiffSegmentSteps = 1000;
 
-void require_positive(double v, const std::string& field) {
-  if (!(std::isfinite(v) && v > 0)) {
-    std::ostringstream msg;
-    msg << field << ": expected a finite number > 0, got " << v;
-    throw math::InputError(msg.str());
-  }
-}
-
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
 template <class F>
 class FunctionSource final : public ControlSource {
@@ -50,90 +42,9 @@ class FunctionSource final : public ControlSource {
   const F& f_;
 };
 
-std::string number_text(double v) {
-  std::ostringstream out;
-  out.precision(12);
-  out << v;
-  return out.str();
-}
-
-void validate_delay_and_sampling(const ClosedLoopSpec& spec) {
-  const DelaySettings& d = spec.delay;
-  const SamplingSettings& h = spec.sampling;
-  const Eigen::Index m = spec.design.B.cols();
-  if (!(std::isfinite(d.tau) && d.tau >= 0))
-    throw math::InputError("delay.tau: expected a finite number >= 0, got " + number_text(d.tau));
-  if (d.tau == 0 && d.initial_control != InitialControlKind::zero)
-    throw math::InputError("delay.initial_control: an initial control needs delay.tau > 0");
-  if (d.initial_control == InitialControlKind::constant) {
-    math::require_shape(d.phi_value, m, 1, "delay.initial_control.value");
-    math::require_finite(d.phi_value, "delay.initial_control.value");
-  }
-  if (d.initial_control == InitialControlKind::samples) {
-    const auto k = static_cast<Eigen::Index>(d.phi_times.size());
-    if (k == 0) throw math::InputError("delay.initial_control.times: expected a non-empty list");
-    math::require_shape(d.phi_values, m, k, "delay.initial_control.values");
-    math::require_finite(d.phi_values, "delay.initial_control.values");
-    if (d.phi_times.front() != -d.tau)
-      throw math::InputError("delay.initial_control.times: expected the first time to be -tau = " +
-                             number_text(-d.tau) + ", got " + number_text(d.phi_times.front()));
-    for (std::size_t j = 0; j < d.phi_times.size(); ++j) {
-      if (!(d.phi_times[j] < 0))
-        throw math::InputError("delay.initial_control.times[" + std::to_string(j) +
-                               "]: expected a time in [-tau, 0), got " + number_text(d.phi_times[j]));
-      if (j > 0 && !(d.phi_times[j] > d.phi_times[j - 1]))
-        throw math::InputError("delay.initial_control.times[" + std::to_string(j) +
-                               "]: expected strictly increasing times");
-    }
-  }
-  if (h.scheme == SamplingScheme::continuous) return;
-  if (!(std::isfinite(h.period) && h.period > 0 && h.period <= spec.design.T))
-    throw math::InputError("sampling.period: expected h in (0, T] = (0, " +
-                           number_text(spec.design.T) + "] for scheme " + to_string(h.scheme) +
-                           ", got " + number_text(h.period));
-  if (spec.horizon / h.period > 1e7)
-    throw math::InputError("sampling.period: horizon / period exceeds 1e7 samples");
-  // The sampled predictor sums whole held samples (sampled_simulator.hpp): tau = N h.
-  const double N = d.tau / h.period;
-  if (std::abs(N - std::round(N)) > 1e-9 * std::max(1.0, N))
-    throw math::InputError("delay.tau: expected an integer multiple of sampling.period h = " +
-                           number_text(h.period) + " for scheme " + to_string(h.scheme) +
-                           ", got tau = " + number_text(d.tau) + " = " + number_text(N) + " h");
-}
-
 }  // namespace
 
-void validate(const ClosedLoopSpec& spec) {
-  require_positive(spec.horizon, "horizon");
-  require_positive(spec.integrator.rtol, "integrator.rtol");
-  require_positive(spec.integrator.atol, "integrator.atol");
-  if (spec.integrator.max_steps <= 0) throw math::InputError("integrator.max_steps: expected > 0");
-  if (!(spec.integrator.arrival_threshold > 0 && spec.integrator.arrival_threshold < 1e-3))
-    throw math::InputError("integrator.arrival_threshold: expected a number in (0, 1e-3)");
-  if (spec.integrator.max_origin_events <= 0)
-    throw math::InputError("integrator.max_origin_events: expected > 0");
-  require_positive(spec.output.sample_period, "output.sample_period");
-  if (spec.horizon / spec.output.sample_period > 1e7)
-    throw math::InputError("output.sample_period: horizon / sample_period exceeds 1e7 samples");
-  if (!(spec.output.final_window > 0 && spec.output.final_window <= spec.horizon))
-    throw math::InputError("output.final_window: expected a number in (0, horizon]");
-  for (double e : spec.output.epsilons)
-    if (!(e > 0 && e <= 1)) throw math::InputError("output.epsilons: expected numbers in (0, 1]");
-  require_positive(spec.design.T, "T");
-  if (spec.disturbance.map.size() != 0) {
-    math::require_shape(spec.disturbance.map, spec.design.A.rows(), -1, "disturbance.map");
-    math::require_finite(spec.disturbance.map, "disturbance.map");
-  }
-  validate_output_grid(spec.output, spec.design.T, spec.horizon);
-  if (spec.output.sampling != OutputSampling::uniform &&
-      (spec.delay.tau != 0 || spec.sampling.scheme != SamplingScheme::continuous))
-    throw math::InputError(
-        "output.sampling: log_to_T is available for continuous delay-free runs only; expected "
-        "uniform with delay.tau > 0 or a sampled scheme");
-  validate_delay_and_sampling(spec);
-}
-
-Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
+Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) : spec_(spec) {
   validate(spec_);
   if (spec_.delay.tau != 0 || spec_.sampling.scheme != SamplingScheme::continuous)
     throw math::InputError(
@@ -149,9 +60,13 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   const Eigen::Index n = c.lambda.size();
   // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched; an
   // explicit map (the delayed simulator's e^{A tau} B) is taken to xi like any plant vector.
-  const Matrix q2_map = spec_.disturbance.map.size() != 0 ? Matrix(c.Phi_inv * spec_.disturbance.map)
-                        : spec_.disturbance.matched      ? c.B
-                                                         : c.Phi_inv;
+  if (disturbance_map.size() != 0) {
+    math::require_shape(disturbance_map, spec_.design.A.rows(), -1, "disturbance map");
+    math::require_finite(disturbance_map, "disturbance map");
+  }
+  const Matrix q2_map = disturbance_map.size() != 0 ? Matrix(c.Phi_inv * disturbance_map)
+                        : spec_.disturbance.matched ? c.B
+                                                    : c.Phi_inv;
   q2_ = plant::MappedSignal(q2_map, plant::Signal(spec_.disturbance.signal, q2_map.cols()));
   q1_ = plant::MappedSignal(c.Phi_inv, plant::Signal(spec_.noise.signal, n));
   if (spec_.noise.initial_offset.size() != 0)

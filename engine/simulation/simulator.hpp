@@ -76,95 +76,12 @@
 
 #include "control/controller.hpp"
 #include "control/sampled_feedback.hpp"
-#include "design/prescribed_time_design.hpp"
 #include "plant/signal.hpp"
+#include "simulation/closed_loop_spec.hpp"
 #include "simulation/control_history.hpp"
 #include "simulation/run_result.hpp"
 
 namespace ptsim::simulation {
-
-enum class IntegrationMethod { adams, bdf };
-
-struct IntegratorSettings {
-  IntegrationMethod method = IntegrationMethod::adams;
-  double rtol = 1e-12;              // CVODE relative tolerance (settling error ~5e-12 T, README)
-  double atol = 1e-13;              // absolute tolerance of the O(1) polar coordinates
-  long max_steps = 200000;          // per run
-  double arrival_threshold = 1e-12; // eps_a: r below which the origin counts as reached
-  int max_origin_events = 1000;     // arrivals + exits per run before status event_limit
-  // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
-  // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
-  // make_simulator itself).
-  std::optional<bool> error_estimate;
-};
-
-struct DisturbanceSettings {
-  bool matched = true;            // q2 = B gamma(t) (gamma in R^m), or a general q2 in R^n
-  plant::SignalSpec signal;       // kind zero: no disturbance
-  // Internal, not a scenario field: if non-empty (n x k), q2 = map gamma(t) with gamma in R^k,
-  // in the plant's coordinates, and `matched` is ignored. The delayed simulator sets it to
-  // e^{A tau} B (or e^{A tau}) for the loop of its predictor, y' = A y + B u + e^{A tau} q2
-  // (eq. system_y_pert), where a matched q2 becomes unmatched.
-  Matrix map;
-};
-
-struct NoiseSettings {
-  plant::SignalSpec signal;       // q1(t); kind zero: exact measurement
-  Vector initial_offset;          // q0: x_hat_0 = x0 + q0 (empty: zero)
-};
-
-// Where the output samples lie (simulation/output_grid.hpp): uniform in t, or uniform up to
-// log_start T and then geometric in T - t down to log_floor T.
-enum class OutputSampling { uniform, log_to_T };
-struct OutputSettings {
-  double sample_period = 0.001;   // dense samples at min(k * sample_period, horizon),
-                                  // k = 0..floor(horizon/period + 1e-6)
-  OutputSampling sampling = OutputSampling::uniform;
-  double log_start = 0.9;         // log_to_T: geometric in T - t from t = log_start T
-  double log_floor = 1e-12;       // log_to_T: down to T - t = log_floor T
-  int samples_per_decade = 20;    // log_to_T: samples per decade of T - t
-  std::vector<double> epsilons{1e-3, 1e-6, 1e-9};
-  double final_window = 0.1;      // final_residual = sup ||x|| over [horizon - window, horizon]
-  bool keep_samples = true;       // false: statistics only (sweeps)
-};
-
-// Input delay: x' = A x + B u(t - tau) + q2 (eq. mainsystem), with the initial control
-// u = phi on [-tau, 0) (eq. initial_condition) and the predictor feedback
-// u(t) in u_ct(y(t) + q1, y0) (eq. predictor, PT_hom_control_y). tau = 0: delay-free.
-enum class InitialControlKind { zero, constant, samples };
-struct DelaySettings {
-  double tau = 0;                  // >= 0, time units of A
-  InitialControlKind initial_control = InitialControlKind::zero;
-  Vector phi_value;                // constant: phi = phi_value (m)
-  // samples: phi(t) = phi_values.col(j) on [phi_times[j], phi_times[j+1]) (zero-order hold),
-  // phi_times strictly increasing, phi_times[0] = -tau, all < 0; the last value holds up to 0.
-  std::vector<double> phi_times;
-  Matrix phi_values;               // m x phi_times.size()
-};
-
-// Sampled-data control (zero-order hold with period h, samples at t_k = k h): `continuous` is the
-// continuous-time feedback; `explicit_hold` holds u(x_k) over [t_k, t_k + h); `consistent` is the
-// consistent discretization (control/sampled_feedback.hpp; the loop: sampled_simulator.hpp).
-using control::SamplingScheme;  // continuous, explicit_hold, consistent (sampled_feedback.hpp)
-using control::to_string;
-struct SamplingSettings {
-  SamplingScheme scheme = SamplingScheme::continuous;
-  double period = 0;               // h > 0 (explicit_hold, consistent); h <= T
-  // consistent: the samples L >= nn of the least-norm landing (sampled_feedback.hpp); 0: L = nn.
-  int landing_samples = 0;
-};
-
-struct ClosedLoopSpec {
-  design::PrescribedTimeDesign design;
-  control::ControllerOptions controller;
-  DisturbanceSettings disturbance;
-  NoiseSettings noise;
-  IntegratorSettings integrator;
-  OutputSettings output;
-  DelaySettings delay;
-  SamplingSettings sampling;
-  double horizon = 2.0;
-};
 
 // Any closed-loop simulator: built once for a spec (validated, design transformed, memory
 // allocated), then run for many initial states and seeds (sweeps).
@@ -211,8 +128,13 @@ class ControlObserver {
 // The continuous-time, delay-free loop (spec.delay.tau = 0, spec.sampling.scheme = continuous).
 class Simulator final : public RunSimulator {
  public:
-  // Validates the spec (see validate()); throws math::InputError for a delayed or sampled spec.
-  explicit Simulator(const ClosedLoopSpec& spec);
+  // Validates the spec (validate(), closed_loop_spec.hpp); throws math::InputError for a delayed
+  // or sampled spec. disturbance_map: if non-empty (n x k), q2 = disturbance_map gamma(t) with
+  // gamma in R^k the disturbance signal, in the plant's coordinates, and disturbance.matched is
+  // ignored. The delayed simulator passes e^{A tau} B (or e^{A tau}) for the loop of its
+  // predictor, y' = A y + B u + e^{A tau} q2 (eq. system_y_pert), where a matched q2 becomes
+  // unmatched.
+  explicit Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map = Matrix());
   ~Simulator() override;
   Simulator(const Simulator&) = delete;
   Simulator& operator=(const Simulator&) = delete;
@@ -237,11 +159,6 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
 };
-
-// Validates a spec: throws math::InputError naming the field (horizon <= 0, tolerances <= 0,
-// sample_period <= 0, epsilons not in (0, 1], signal sizes, tau < 0, h <= 0, h > T, tau not a
-// multiple of h for a sampled scheme, initial-control samples out of [-tau, 0), ...).
-void validate(const ClosedLoopSpec& spec);
 
 // One run of make_simulator(spec) from x0 (x0 = 0 gives the zero solution, status settled at
 // t = 0). `seed` is the run's

@@ -23,9 +23,9 @@ io::SweepGroupData cells_group(const Grid& grid) {
     attribute("axis_sizes", std::move(sizes));
   }
   const auto& d = grid.spec().initial_state;
-  attribute("direction", std::string(d.direction == DirectionKind::sphere ? "sphere" : "list"));
-  attribute("norm", std::string(d.norm == DirectionNorm::euclidean ? "euclidean" : "PT"));
-  attribute("magnitude", std::string(d.magnitude == MagnitudeKind::fixed ? "fixed" : "log_uniform"));
+  attribute("direction", std::string(to_string(d.direction)));
+  attribute("norm", std::string(to_string(d.norm)));
+  attribute("magnitude", std::string(to_string(d.magnitude)));
   attribute("magnitude_min", double{d.magnitude_min});
   attribute("magnitude_max", double{d.magnitude_max});
 
@@ -49,7 +49,7 @@ io::SweepGroupData cells_group(const Grid& grid) {
   column("rtol", [](const CellParameters& x) { return x.rtol; });
   column("atol", [](const CellParameters& x) { return x.atol; });
   column("method", [](const CellParameters& x) {
-    return std::string(x.method == simulation::IntegrationMethod::bdf ? "bdf" : "adams");
+    return std::string(simulation::to_string(x.method));
   });
   column("arrival_threshold", [](const CellParameters& x) { return x.arrival_threshold; });
   return g;

@@ -20,10 +20,6 @@ const char* const kAxisNames[kAxisCount] = {
     "controller", "T", "sampling_scheme", "sampling_period", "tau", "disturbance_amplitude",
     "disturbance_frequency", "noise_amplitude", "rtol", "atol", "method", "arrival_threshold"};
 
-const char* method_name(simulation::IntegrationMethod m) {
-  return m == simulation::IntegrationMethod::bdf ? "bdf" : "adams";
-}
-
 std::size_t axis_size(const GridAxes& g, int axis) {
   switch (axis) {
     case kController: return g.controller.size();
@@ -152,7 +148,7 @@ std::string Grid::describe(std::size_t cell) const {
       case kNoiseAmp: value = format(p.noise_amplitude); break;
       case kRtol: value = format(p.rtol); break;
       case kAtol: value = format(p.atol); break;
-      case kMethod: value = method_name(p.method); break;
+      case kMethod: value = simulation::to_string(p.method); break;
       case kArrival: value = format(p.arrival_threshold); break;
     }
     out += (out.empty() ? "" : ", ") + std::string(kAxisNames[a]) + " " + value;

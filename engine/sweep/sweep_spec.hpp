@@ -17,7 +17,8 @@
 
 #include "control/controller.hpp"
 #include "math/linalg.hpp"
-#include "simulation/simulator.hpp"
+#include "math/enum_names.hpp"
+#include "simulation/closed_loop_spec.hpp"
 
 namespace ptsim::sweep {
 
@@ -26,13 +27,22 @@ namespace ptsim::sweep {
 //   PT         v^T P_T v = 1 with P_T of the cell's design (Theorem 1, part 3; the norm the
 //              homogeneous feedback uses: ||x0||_{P_T} is the "||x0||" of u_ct and u_fxt).
 enum class DirectionNorm { euclidean, PT };
+inline constexpr math::EnumNames<DirectionNorm, 2> kDirectionNormNames{
+    {{DirectionNorm::euclidean, "euclidean"}, {DirectionNorm::PT, "PT"}}};
+inline const char* to_string(DirectionNorm k) { return math::name_of(kDirectionNormNames, k); }
 // sphere: uniform on the unit sphere of the norm (for PT: the image of the uniform distribution on
 //         the Euclidean sphere under v = L^{-T} z, P_T = L L^T);
 // list:   the given directions, normalised to unit norm, run k of a cell takes list[k mod size].
 enum class DirectionKind { sphere, list };
+inline constexpr math::EnumNames<DirectionKind, 2> kDirectionKindNames{
+    {{DirectionKind::sphere, "sphere"}, {DirectionKind::list, "list"}}};
+inline const char* to_string(DirectionKind k) { return math::name_of(kDirectionKindNames, k); }
 // fixed: ||x0|| = magnitude_min (= magnitude_max); log_uniform: ln ||x0|| uniform on
 // [ln magnitude_min, ln magnitude_max].
 enum class MagnitudeKind { fixed, log_uniform };
+inline constexpr math::EnumNames<MagnitudeKind, 2> kMagnitudeKindNames{
+    {{MagnitudeKind::log_uniform, "log_uniform"}, {MagnitudeKind::fixed, "fixed"}}};
+inline const char* to_string(MagnitudeKind k) { return math::name_of(kMagnitudeKindNames, k); }
 
 struct InitialStateDistribution {
   DirectionKind direction = DirectionKind::sphere;

@@ -396,7 +396,9 @@ TEST(ScenarioLoader, ErrorsInConstructedTexts) {
   };
   const std::vector<Case> cases{
       {osc + "output:\n  sample_period: 0.001\nhorizon: 0.05\n",
-       "inline.yaml:8:10: horizon: expected a horizon >= output.final_window = 0.1"},
+       // A default that breaks a rule is reported at its parent (output), as a missing key.
+       "inline.yaml:7:3: output.final_window: expected a value in (0, horizon] = (0, 0.05], got 0.1 "
+       "(the default value: output.final_window is not in the file)"},
       {osc + "output:\n  epsilons: []\n", "inline.yaml:7:13: output.epsilons: expected a non-empty list"},
       {osc + "integrator:\n  max_steps: 0\n",
        "inline.yaml:7:14: integrator.max_steps: expected an integer in [1, "},

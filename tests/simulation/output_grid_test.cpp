@@ -192,9 +192,13 @@ TEST(OutputGridScenario, PositionedErrors) {
   EXPECT_NE(loader_error("  sampling: log_to_T\n  log_floor: 1.0e-15\n")
                 .find("inline.yaml:8:14: output.log_floor: expected a fraction of T in [1e-14"),
             std::string::npos);
-  EXPECT_NE(loader_error("  sampling: log_to_T\n  log_start: 0.99999999999999\n")
-                .find("output.log_start: expected log_start < 1 - log_floor"),
-            std::string::npos);
+  // log_start leaves no room for the default floor: the floor's rule, at the output block (the
+  // position of a default value), naming the default.
+  const std::string no_room = loader_error("  sampling: log_to_T\n  log_start: 0.99999999999999\n");
+  EXPECT_EQ(no_room.rfind("inline.yaml:7:3: output.log_floor: expected a fraction of T in [1e-14, 1 - "
+                          "log_start)", 0), 0u) << no_room;
+  EXPECT_NE(no_room.find("(the default value: output.log_floor is not in the file)"),
+            std::string::npos) << no_room;
   EXPECT_NE(loader_error("  sampling: log_to_T\n  samples_per_decade: 1001\n")
                 .find("output.samples_per_decade: expected an integer in [1, 1000]"),
             std::string::npos);
