@@ -81,6 +81,44 @@ std::shared_ptr<SweepCommandOptions> add_sweep_command(CLI::App& app) {
   return options;
 }
 
+namespace {
+
+// The set-up before anything is written: the output path checked (an existing file only with
+// --force or --resume), the scenario and its sweep block read, every cell accepted by the
+// simulator, the chunk size within memory. Throws math::InputError saying what is wrong.
+std::unique_ptr<sweep::Grid> prepare_sweep(const SweepCommandOptions& options, scenario::Scenario& sc) {
+  const std::string problem =
+      output_problem(options.output, {options.scenario}, options.force || options.resume);
+  if (!problem.empty()) throw math::InputError(problem);
+  sc = scenario::load_scenario_file(options.scenario);
+  if (!sc.sweep)
+    throw math::InputError(options.scenario + ": no sweep block (a `sweep:` mapping with "
+                           "runs_per_cell, initial_state, grid; scenarios/README.md)");
+  auto grid = std::make_unique<sweep::Grid>(sc);
+  for (std::size_t c = 0; c < grid->cells(); ++c) {
+    try {
+      simulation::make_simulator(grid->spec(c));
+    } catch (const math::InputError& e) {
+      throw math::InputError(options.scenario + ": sweep cell " + std::to_string(c) + " (" +
+                             grid->describe(c) + "): " + e.what());
+    }
+  }
+  // The HDF5 chunk of /runs is allocated whole in memory at its first write (and HDF5 limits a
+  // chunk to 4 GiB): refuse a chunk size that would not fit before any work.
+  const std::size_t row_bytes = io::sweep_row_bytes(static_cast<std::size_t>(sc.A.rows()),
+                                                    sc.output.epsilons.size());
+  const std::uint64_t max_chunk = kMaxChunkBytes / row_bytes;
+  if (options.chunk_size > max_chunk)
+    throw math::InputError("--chunk-size " + std::to_string(options.chunk_size) +
+                           ": expected at most " + std::to_string(max_chunk) + " runs (a chunk of "
+                           "/runs is held whole in memory; " + std::to_string(row_bytes) +
+                           " bytes per run, at most " + std::to_string(kMaxChunkBytes >> 20) +
+                           " MiB per chunk)");
+  return grid;
+}
+
+}  // namespace
+
 int run_sweep_command(const SweepCommandOptions& options) {
   const char* const who = "ptsim sweep: ";
   // Under mpirun (and built with MPI): one rank of K; only rank 0 writes and prints.
@@ -103,38 +141,7 @@ int run_sweep_command(const SweepCommandOptions& options) {
   std::unique_ptr<sweep::Grid> grid;
   int status = kExitSuccess;
   try {
-    if (!options.resume) {
-      const std::string problem = output_problem(options.output, {options.scenario}, options.force);
-      if (!problem.empty()) throw math::InputError(problem);
-    } else {
-      const std::string problem = output_problem(options.output, {options.scenario}, true);
-      if (!problem.empty()) throw math::InputError(problem);
-    }
-    sc = scenario::load_scenario_file(options.scenario);
-    if (!sc.sweep)
-      throw math::InputError(options.scenario + ": no sweep block (a `sweep:` mapping with "
-                             "runs_per_cell, initial_state, grid; scenarios/README.md)");
-    grid = std::make_unique<sweep::Grid>(sc);
-    // Every cell must be accepted by the simulator before anything is written.
-    for (std::size_t c = 0; c < grid->cells(); ++c) {
-      try {
-        simulation::make_simulator(grid->spec(c));
-      } catch (const math::InputError& e) {
-        throw math::InputError(options.scenario + ": sweep cell " + std::to_string(c) + " (" +
-                               grid->describe(c) + "): " + e.what());
-      }
-    }
-    // The HDF5 chunk of /runs is allocated whole in memory at its first write (and HDF5 limits a
-    // chunk to 4 GiB): refuse a chunk size that would not fit before any work.
-    const std::size_t row_bytes = io::sweep_row_bytes(static_cast<std::size_t>(sc.A.rows()),
-                                                      sc.output.epsilons.size());
-    const std::uint64_t max_chunk = kMaxChunkBytes / row_bytes;
-    if (options.chunk_size > max_chunk)
-      throw math::InputError("--chunk-size " + std::to_string(options.chunk_size) +
-                             ": expected at most " + std::to_string(max_chunk) + " runs (a chunk of "
-                             "/runs is held whole in memory; " + std::to_string(row_bytes) +
-                             " bytes per run, at most " + std::to_string(kMaxChunkBytes >> 20) +
-                             " MiB per chunk)");
+    grid = prepare_sweep(options, sc);
   } catch (const math::InputError& e) {
     error_text << who << e.what() << "\n";
     status = kExitBadInput;

@@ -12,6 +12,9 @@ namespace ptsim::math {
 using Matrix = Eigen::MatrixXd;
 using Vector = Eigen::VectorXd;
 
+// pi in double precision (C++17 has no std::numbers::pi).
+inline constexpr double kPi = 3.14159265358979323846;
+
 // Thrown for malformed user input (wrong sizes, NaN/Inf, T <= 0, uncontrollable pair, ...).
 // The CLI maps it to exit code 2. `what()` names the field and what was expected.
 class InputError : public std::invalid_argument {

@@ -7,7 +7,6 @@
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kInitialCapacity = 64;
 
@@ -21,13 +20,13 @@ ControlHistory::ControlHistory(Eigen::Index m, int degree) : m_(m), degree_(degr
   const int N = degree + 1;
   stride_ = static_cast<std::size_t>(m) * static_cast<std::size_t>(N);
   nodes_.resize(N);
-  for (int j = 0; j < N; ++j) nodes_[j] = std::cos(kPi * (j + 0.5) / N);
+  for (int j = 0; j < N; ++j) nodes_[j] = std::cos(math::kPi * (j + 0.5) / N);
   // Discrete Chebyshev transform at first-kind nodes: c_k = (2/N) sum_j f_j T_k(x_j), c_0 halved,
   // so that p(x) = sum_k c_k T_k(x) interpolates f at the nodes.
   cheb_.resize(N, N);
   for (int k = 0; k < N; ++k)
     for (int j = 0; j < N; ++j)
-      cheb_(k, j) = (k == 0 ? 1.0 : 2.0) / N * std::cos(kPi * k * (j + 0.5) / N);
+      cheb_(k, j) = (k == 0 ? 1.0 : 2.0) / N * std::cos(math::kPi * k * (j + 0.5) / N);
   work_.resize(m);
   values_.resize(N);
   a_.resize(kInitialCapacity);

@@ -7,7 +7,10 @@
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <sstream>
 #include <stdexcept>
+
+#include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
 namespace {
@@ -172,6 +175,26 @@ long CvodeIntegrator::root_evaluations() const {
   long v = 0;
   CVodeGetNumGEvals(impl_->mem, &v);
   return roots_before_ + v;
+}
+
+CvodeSettings cvode_settings(const IntegratorSettings& integrator, int dimension) {
+  CvodeSettings settings;
+  settings.bdf = integrator.method == IntegrationMethod::bdf;
+  settings.rtol = integrator.rtol;
+  settings.atol.assign(static_cast<std::size_t>(dimension), integrator.atol);
+  return settings;
+}
+
+std::string failure_text(const CvodeIntegrator& integrator, double t) {
+  std::ostringstream msg;
+  msg << "CVODE failed at t = " << t << ": " << integrator.failure_message();
+  return msg.str();
+}
+
+std::string step_limit_text(long max_steps, double t) {
+  std::ostringstream msg;
+  msg << "max_steps (" << max_steps << ") reached at t = " << t;
+  return msg.str();
 }
 
 }  // namespace ptsim::simulation

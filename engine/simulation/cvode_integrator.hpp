@@ -63,7 +63,7 @@ class CvodeIntegrator {
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const;
   // Which root functions have a root at the returned s (after Outcome::root): +1/-1 direction.
   const std::vector<int>& roots_found() const { return roots_found_; }
-  // "CV_TOO_MUCH_WORK: ..." after Outcome::failure.
+  // "CV_TOO_MUCH_WORK: ..." after Outcome::failure (failure_text below says where).
   const std::string& failure_message() const { return failure_; }
 
   long steps() const;
@@ -81,5 +81,17 @@ class CvodeIntegrator {
   std::string failure_;
   long steps_before_ = 0, rhs_before_ = 0, roots_before_ = 0;
 };
+
+// The CVODE settings of a closed-loop integration of `dimension` components from the spec's
+// integrator block: its method, rtol, and its atol for every component (the simulators scale
+// their states so that one absolute tolerance fits every component).
+struct IntegratorSettings;
+CvodeSettings cvode_settings(const IntegratorSettings& integrator, int dimension);
+
+// The messages of a run's solver_failure, one wording for every simulator: CVODE's failure of the
+// last step at the run's time t (t, not the integrator's s, which may be a regularised time), and
+// the run's step cap.
+std::string failure_text(const CvodeIntegrator& integrator, double t);
+std::string step_limit_text(long max_steps, double t);
 
 }  // namespace ptsim::simulation

@@ -3,12 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/output_grid.hpp"
+#include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
 
 namespace ptsim::simulation {
@@ -19,6 +20,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 // Relative distance below which two times are one for CVODE (its CV_TOO_CLOSE test is ~2 ulps).
 constexpr double kTooClose = 64 * kEps;
+// The plant is advanced once the feedback loop is this fraction of tau ahead of it: a few long
+// plant integrations per tau instead of one per feedback step, while the history the plant still
+// needs stays within (1 + kPlantLagFraction) tau.
+constexpr double kPlantLagFraction = 1.0 / 8.0;
 
 double pt_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
 
@@ -109,11 +114,11 @@ DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
   feedback_ = std::make_unique<Simulator>(feedback_spec(spec_, q2_map_));
   q2_ = plant::MappedSignal(q2_map_, plant::Signal(spec_.disturbance.signal, q2_map_.cols()));
   plant_ = std::make_unique<Plant>(spec_.design.A, spec_.design.B, spec_.delay.tau, history_, q2_);
-  CvodeSettings settings;
-  settings.bdf = spec_.integrator.method == IntegrationMethod::bdf;
-  settings.rtol = spec_.integrator.rtol;
-  settings.atol.assign(static_cast<std::size_t>(spec_.design.A.rows()), spec_.integrator.atol);
-  integrator_ = std::make_unique<CvodeIntegrator>(*plant_, settings);
+  integrator_ = std::make_unique<CvodeIntegrator>(
+      *plant_, cvode_settings(spec_.integrator, static_cast<int>(spec_.design.A.rows())));
+  // x reaches the origin at T + tau (Theorem thm:PT_predictor).
+  if (spec_.output.keep_samples)
+    sample_times_ = output_sample_times(spec_.output, spec_.design.T + spec_.delay.tau, spec_.horizon);
 }
 
 DelayedSimulator::~DelayedSimulator() = default;
@@ -122,24 +127,16 @@ DelayedSimulator::~DelayedSimulator() = default;
 // advanced behind it.
 class DelayedSimulator::Run final : public ControlObserver {
  public:
+  // The plant's samples are x (x_measured = x: in eq. closedloop_delay_q the noise acts on the
+  // predictor) and r; u and y are the feedback loop's (DelayedSimulator::run).
   Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
       : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
-        horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau / 8.0),
-        n_(s.spec_.design.A.rows()), x_(n_), z_(n_) {
-    const auto& out = s.spec_.output;
-    sample_period_ = out.sample_period;
-    window_start_ = horizon_ - out.final_window;
-    sample_count_ = out.keep_samples
-                        ? static_cast<std::size_t>(std::floor(horizon_ / sample_period_ + 1e-6)) + 1
-                        : 0;
-    res_.t.resize(static_cast<Eigen::Index>(sample_count_));
-    res_.x.resize(n_, static_cast<Eigen::Index>(sample_count_));
-    res_.r.resize(static_cast<Eigen::Index>(sample_count_));
-    if (s.check_predictor_) s.diagnostics_.predicted.resize(n_, static_cast<Eigen::Index>(sample_count_));
-    res_.epsilons = out.epsilons;
-    res_.epsilon_settling_times.assign(out.epsilons.size(), kNaN);
-    candidate_.assign(out.epsilons.size(), kNaN);
-    above_.assign(out.epsilons.size(), true);
+        horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau * kPlantLagFraction),
+        n_(s.spec_.design.A.rows()), x_(n_), z_(n_),
+        recorder_(res, s.sample_times_, SampleRows{n_, 0, false}, SampleStatistics::state,
+                  s.spec_.output, s.spec_.horizon) {
+    if (s.check_predictor_)
+      s.diagnostics_.predicted.resize(n_, static_cast<Eigen::Index>(s.sample_times_.size()));
   }
 
   // Plant at t = 0.
@@ -152,12 +149,8 @@ class DelayedSimulator::Run final : public ControlObserver {
     ++reinitializations_;
     steps0_ = s_.integrator_->steps();
     rhs0_ = s_.integrator_->rhs_evaluations();
-    const double r0 = r_of(x0);
-    for (std::size_t j = 0; j < candidate_.size(); ++j) {
-      above_[j] = r0 > res_.epsilons[j];
-      if (!above_[j]) candidate_[j] = 0.0;
-    }
-    record(0.0, x0);
+    recorder_.observe_levels(r_of(x0), [](std::size_t) { return 0.0; });
+    recorder_.record_state(0.0, x0);
     emit_samples_until(0.0, /*dense=*/false);
   }
 
@@ -195,23 +188,19 @@ class DelayedSimulator::Run final : public ControlObserver {
       s_.plant_->set_interval(t_x_, s_x_, stop, stop_s);
       while (t_x_ < stop) {
         if (integ.step(stop) == CvodeIntegrator::Outcome::failure) {
-          std::ostringstream msg;
-          msg << "plant: CVODE failed at t = " << integ.s() << ": " << integ.failure_message();
           failed_ = true;
-          message_ = msg.str();
+          message_ = "plant: " + failure_text(integ, integ.s());
           return;
         }
         const double t_now = integ.s();
         x_ = scale_ * integ.y();
         emit_samples_until(t_now, true);
-        record(t_now, x_);
+        recorder_.record_state(t_now, x_);
         track_epsilons(t_prev_, t_now);
         t_prev_ = t_x_ = t_now;
         if (integ.steps() - steps0_ > s_.spec_.integrator.max_steps) {
-          std::ostringstream msg;
-          msg << "plant: max_steps (" << s_.spec_.integrator.max_steps << ") reached at t = " << t_now;
           failed_ = true;
-          message_ = msg.str();
+          message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_now);
           return;
         }
       }
@@ -220,7 +209,7 @@ class DelayedSimulator::Run final : public ControlObserver {
         if (stop == snap_time_) {
           s_.diagnostics_.snap_jump = x_.norm();
           x_.setZero();
-          record(stop, x_);
+          recorder_.record_state(stop, x_);
           track_epsilons(stop, stop);
         }
         z_ = x_ / scale_;
@@ -236,24 +225,18 @@ class DelayedSimulator::Run final : public ControlObserver {
     }
   }
 
-  void finish() {
+  // The plant up to the horizon (or the end of the history), then the recorder's end of the run;
+  // at most `feedback_samples` samples are kept (those of the feedback loop's u and y).
+  void finish(Eigen::Index feedback_samples) {
     advance(horizon_);
     if (!failed_ && t_x_ < horizon_) {
       // The history ended before the horizon (the feedback loop failed): what was computed stays.
       failed_ = true;
       if (message_.empty()) message_ = "plant: stopped at t = " + std::to_string(t_x_);
     }
-    if (next_sample_ < sample_count_) {
-      const auto k = static_cast<Eigen::Index>(next_sample_);
-      res_.t.conservativeResize(k);
-      res_.x.conservativeResize(n_, k);
-      res_.r.conservativeResize(k);
-      if (s_.check_predictor_) s_.diagnostics_.predicted.conservativeResize(n_, k);
-    }
-    const double r_end = r_of(x_);
-    for (std::size_t j = 0; j < candidate_.size(); ++j)
-      if (!failed_ && r_end <= res_.epsilons[j]) res_.epsilon_settling_times[j] = candidate_[j];
-    res_.final_residual = final_residual_;
+    if (failed_) res_.status = RunStatus::solver_failure;  // DelayedSimulator::run says which
+    recorder_.finish(r_of(x_), feedback_samples);
+    if (s_.check_predictor_) s_.diagnostics_.predicted.conservativeResize(n_, recorder_.samples());
   }
 
   bool failed() const { return failed_; }
@@ -297,22 +280,10 @@ class DelayedSimulator::Run final : public ControlObserver {
     return nr.value;
   }
 
-  void record(double t, const Vector& x) {
-    if (t >= window_start_) final_residual_ = std::max(final_residual_, x.norm());
-  }
-
   // Epsilon-crossings of r between the step ends t0 and t1 (bisection on the dense output).
   void track_epsilons(double t0, double t1) {
-    const double r1 = r_of(x_);
-    for (std::size_t j = 0; j < candidate_.size(); ++j) {
+    recorder_.observe_levels(r_of(x_), [&](std::size_t j) {
       const double eps = res_.epsilons[j];
-      if (r1 > eps) {
-        above_[j] = true;
-        candidate_[j] = kNaN;
-        continue;
-      }
-      if (!above_[j]) continue;
-      above_[j] = false;
       double lo = t0, hi = t1;
       if (t1 > t0) {
         Vector z(n_);
@@ -322,33 +293,27 @@ class DelayedSimulator::Run final : public ControlObserver {
           (r_of(scale_ * z) > eps ? lo : hi) = mid;
         }
       }
-      candidate_[j] = hi;
-    }
+      return hi;
+    });
   }
 
   // Samples with t_k <= t_now: from the dense output of the plant's last step (dense), or the
   // current state (t_now = 0).
   void emit_samples_until(double t_now, bool dense) {
-    while (next_sample_ < sample_count_) {
-      const double tk = std::min(static_cast<double>(next_sample_) * sample_period_, horizon_);
-      if (tk > t_now) break;
+    while (recorder_.sample_due(t_now)) {
+      const double tk = recorder_.next_sample_time();
       Vector xk = x_;
       if (dense && tk < t_now) {
         s_.integrator_->dense(tk, z_);
         xk = scale_ * z_;
       }
-      const auto k = static_cast<Eigen::Index>(next_sample_);
-      res_.t[k] = tk;
-      res_.x.col(k) = xk;
-      res_.r[k] = r_of(xk);
-      record(tk, xk);
       if (s_.check_predictor_) {
         // The history covers [t_k - tau, t_k] (the plant never passes its end).
         const ControlHistory& h = s_.history_;
-        s_.diagnostics_.predicted.col(k) =
+        s_.diagnostics_.predicted.col(recorder_.samples()) =
             tk <= h.end() ? s_.predictor_.apply(xk, h, tk) : Vector::Constant(n_, kNaN);
       }
-      ++next_sample_;
+      recorder_.emit(xk, xk, no_control_, r_of(xk));
     }
   }
 
@@ -357,11 +322,9 @@ class DelayedSimulator::Run final : public ControlObserver {
   double scale_, c_norm_, tau_, horizon_, chunk_;
   Eigen::Index n_;
   Vector x_, z_;
-  double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, final_residual_ = 0, last_log_r_ = kNaN;
-  double sample_period_ = 0, window_start_ = 0;
-  std::size_t sample_count_ = 0, next_sample_ = 0;
-  std::vector<double> candidate_;
-  std::vector<bool> above_;
+  const Vector no_control_;  // the plant's samples hold no u (SampleRows::m = 0)
+  RunRecorder recorder_;
+  double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, last_log_r_ = kNaN;
   bool failed_ = false;
   std::string message_;
   long steps0_ = 0, rhs0_ = 0, reinitializations_ = 0;
@@ -404,10 +367,7 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
   diagnostics_.y0 = y0;
 
   // The run's disturbance, seeded as the feedback loop seeds its own (the same gamma(t)).
-  plant::SignalSpec q2_spec = spec_.disturbance.signal;
-  q2_spec.seed = stream_seed(seed, SeedStream::disturbance);
-  q2_ = plant::MappedSignal(q2_map_, plant::Signal(q2_spec, q2_map_.cols()));
-  q2_.prepare(spec_.horizon);
+  q2_ = run_signal(q2_map_, spec_.disturbance.signal, seed, SeedStream::disturbance, spec_.horizon);
 
   const double nx0 = pt_norm(spec_.design.PT, x0), ny0 = pt_norm(spec_.design.PT, y0);
   const double c_norm = nx0 > 0 ? nx0 : (ny0 > 0 ? ny0 : 1.0);
@@ -427,20 +387,14 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
           "disturbance or noise this is not supported (the feedback loop is scaled by ||y0||)");
     throw;
   }
-  run.finish();
+  run.finish(fb.t.size());
 
-  // Samples: y and u from the feedback loop (same grid), x and r from the plant.
-  const Eigen::Index K = std::min(res.t.size(), fb.t.size());
-  res.t.conservativeResize(K);
-  res.x.conservativeResize(n, K);
-  res.r.conservativeResize(K);
-  res.x_measured = res.x;
+  // Samples: x and r from the plant, y and u from the feedback loop (same grid).
+  const Eigen::Index K = res.t.size();
   res.y = fb.x.leftCols(K);
   res.u = fb.u.leftCols(K);
-  if (check_predictor_ && K > 0) {
-    diagnostics_.predicted.conservativeResize(n, K);
+  if (check_predictor_ && K > 0)
     diagnostics_.max_predictor_mismatch = (diagnostics_.predicted - res.y).colwise().norm().maxCoeff();
-  }
 
   res.max_abs_u = std::max(fb.max_abs_u, max_phi);
   res.steps = fb.steps + run.steps();

@@ -23,10 +23,11 @@
 //       instance (Adams, the spec's rtol, atol = the spec's atol times max(|x0|, |y0|)), reading
 //       u(t - tau) from the history, with stop times (and re-initialisation) at every breakpoint
 //       of u plus tau, at the jumps of q2 and at the breakpoints of phi plus tau. The plant is
-//       advanced whenever the feedback loop is tau/8 ahead of it, never beyond the end of the
-//       history, so the predictor of x(t) is computable at every t the plant reaches; pieces older
-//       than t - tau are dropped: the history holds about tau/(step size) + tau/8 pieces, bounded by
-//       tau, not by the horizon.
+//       advanced whenever the feedback loop is a fixed fraction c of tau ahead of it
+//       (kPlantLagFraction in delayed_simulator.cpp), never beyond the end of the history, so the
+//       predictor of x(t) is computable at every t the plant reaches; pieces older than t - tau
+//       are dropped: the history holds about (1 + c) tau/(step size) pieces, bounded by tau, not
+//       by the horizon.
 //
 // What is recorded (RunResult): t the sample times; x the directly integrated plant state;
 // x_measured = x (in eq. closedloop_delay_q the noise q1 acts on the predictor, not on x); y the
@@ -111,6 +112,7 @@ class DelayedSimulator final : public RunSimulator {
   math::HomogeneousNorm norm_;           // ||.||_d in the plant's coordinates
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<CvodeIntegrator> integrator_;
+  std::vector<double> sample_times_;  // output sample times (empty: none kept)
   bool check_predictor_ = false;
   Diagnostics diagnostics_;
 };

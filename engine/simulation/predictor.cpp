@@ -10,7 +10,6 @@
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Gauss-Legendre nodes and weights on [-1, 1]: Newton's method on P_G from the Chebyshev guess
 // (converges to rounding in a few iterations for G <= 32).
@@ -18,7 +17,7 @@ void gauss_legendre(int G, Vector& x, Vector& w) {
   x.resize(G);
   w.resize(G);
   for (int i = 0; i < G; ++i) {
-    double z = std::cos(kPi * (i + 0.75) / (G + 0.5)), dp = 1.0;
+    double z = std::cos(math::kPi * (i + 0.75) / (G + 0.5)), dp = 1.0;
     for (int it = 0; it < 100; ++it) {
       double p0 = 1.0, p1 = z;  // P_0, P_1; recurrence up to P_G
       for (int k = 2; k <= G; ++k) {

@@ -9,40 +9,54 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }
 
-RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, Eigen::Index n,
-                         Eigen::Index m, const std::vector<double>& epsilons, double window_start)
-    : res_(result), times_(times), window_start_(window_start) {
-  res_.epsilons = epsilons;
-  res_.epsilon_settling_times.assign(epsilons.size(), kNaN);
-  candidate_.assign(epsilons.size(), kNaN);
-  // One column beyond the grid for an off-grid sample (the arrival instant).
-  const auto k = times_.empty() ? Eigen::Index{0} : static_cast<Eigen::Index>(times_.size()) + 1;
+RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, const SampleRows& rows,
+                         SampleStatistics statistics, const OutputSettings& output, double horizon)
+    : res_(result),
+      times_(times),
+      statistics_(statistics),
+      predictor_(rows.predictor),
+      window_start_(horizon - output.final_window) {
+  res_.epsilons = output.epsilons;
+  res_.epsilon_settling_times.assign(output.epsilons.size(), kNaN);
+  candidate_.assign(output.epsilons.size(), kNaN);
+  above_.assign(output.epsilons.size(), true);
+  // With log_to_T one column beyond the grid for an off-grid sample (the arrival instant).
+  const bool off_grid = output.sampling == OutputSampling::log_to_T;
+  const auto k = times_.empty() ? Eigen::Index{0}
+                                : static_cast<Eigen::Index>(times_.size()) + (off_grid ? 1 : 0);
   res_.t.resize(k);
-  res_.x.resize(n, k);
-  res_.x_measured.resize(n, k);
-  res_.u.resize(m, k);
+  res_.x.resize(rows.n, k);
+  res_.x_measured.resize(rows.n, k);
+  res_.u.resize(rows.m, k);
   res_.r.resize(k);
+  if (rows.predictor) res_.y.resize(rows.n, k);
 }
 
-namespace {
-// Writes column k of the samples (the arrays have at least k + 1 columns).
-void write_sample(RunResult& res, Eigen::Index k, double t, const Eigen::Ref<const Vector>& x,
-                  const Eigen::Ref<const Vector>& x_measured, const Eigen::Ref<const Vector>& u,
-                  double r) {
-  res.t[k] = t;
-  res.x.col(k) = x;
-  res.x_measured.col(k) = x_measured;
-  res.u.col(k) = u;
-  res.r[k] = r;
+// Writes column count_ of the samples (growing the arrays if they are full) and its statistics.
+void RunRecorder::write_sample(double t, const Eigen::Ref<const Vector>& x,
+                               const Eigen::Ref<const Vector>& x_measured,
+                               const Eigen::Ref<const Vector>& u, double r) {
+  if (count_ == res_.t.size()) resize_samples(count_ + 1);
+  res_.t[count_] = t;
+  res_.x.col(count_) = x;
+  res_.x_measured.col(count_) = x_measured;
+  res_.u.col(count_) = u;
+  res_.r[count_] = r;
+  if (statistics_ != SampleStatistics::none) record_state(t, res_.x.col(count_));
+  if (statistics_ == SampleStatistics::state_and_control) record_control(u);
 }
-}  // namespace
 
 void RunRecorder::emit(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& x_measured,
                        const Eigen::Ref<const Vector>& u, double r) {
-  if (count_ == res_.t.size()) resize_samples(count_ + 1);
-  write_sample(res_, count_, times_[next_], x, x_measured, u, r);
-  record_state(res_.t[count_], res_.x.col(count_));
-  record_control(u);
+  write_sample(times_[next_], x, x_measured, u, r);
+  ++count_;
+  ++next_;
+}
+
+void RunRecorder::emit(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& x_measured,
+                       const Eigen::Ref<const Vector>& u, double r, const Eigen::Ref<const Vector>& y) {
+  write_sample(times_[next_], x, x_measured, u, r);
+  res_.y.col(count_) = y;
   ++count_;
   ++next_;
 }
@@ -51,10 +65,7 @@ void RunRecorder::emit_off_grid(double t, const Eigen::Ref<const Vector>& x,
                                 const Eigen::Ref<const Vector>& x_measured,
                                 const Eigen::Ref<const Vector>& u, double r) {
   if (times_.empty() || (count_ > 0 && !(t > res_.t[count_ - 1]))) return;
-  if (count_ == res_.t.size()) resize_samples(count_ + 1);
-  write_sample(res_, count_, t, x, x_measured, u, r);
-  record_state(t, x);
-  record_control(u);
+  write_sample(t, x, x_measured, u, r);
   ++count_;
 }
 
@@ -65,6 +76,7 @@ void RunRecorder::resize_samples(Eigen::Index k) {
   res_.x_measured.conservativeResize(n, k);
   res_.u.conservativeResize(m, k);
   res_.r.conservativeResize(k);
+  if (predictor_) res_.y.conservativeResize(n, k);
 }
 
 void RunRecorder::record_state(double t, const Eigen::Ref<const Vector>& x) {
@@ -80,16 +92,23 @@ void RunRecorder::record_control(const Eigen::Ref<const Vector>& u) {
 }
 
 void RunRecorder::epsilon_crossing(std::size_t j, int direction, double t) {
-  if (direction < 0) candidate_[j] = t;
-  if (direction > 0) candidate_[j] = kNaN;
+  if (direction < 0) {
+    candidate_[j] = t;
+    above_[j] = false;
+  }
+  if (direction > 0) {
+    candidate_[j] = kNaN;
+    above_[j] = true;
+  }
 }
 
 void RunRecorder::all_levels_reached(double t) {
-  for (double& c : candidate_)
-    if (std::isnan(c)) c = t;
+  for (std::size_t j = 0; j < candidate_.size(); ++j)
+    if (std::isnan(candidate_[j])) epsilon_crossing(j, -1, t);
 }
 
-void RunRecorder::finish(double r_end) {
+void RunRecorder::finish(double r_end, Eigen::Index max_samples) {
+  count_ = std::min(count_, max_samples);
   if (count_ < res_.t.size()) resize_samples(count_);
   if (res_.status == RunStatus::solver_failure || res_.status == RunStatus::event_limit) return;
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j)

@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/output_grid.hpp"
+#include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
 
 namespace ptsim::simulation {
@@ -97,238 +98,274 @@ SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(spec) {
   if (spec_.noise.initial_offset.size() != 0)
     math::require_shape(spec_.noise.initial_offset, n, 1, "noise.initial_offset");
   plant_ = std::make_unique<HeldInputPlant>(d.A, d.B, q2_);
-  CvodeSettings settings;
-  settings.bdf = spec_.integrator.method == IntegrationMethod::bdf;
-  settings.rtol = spec_.integrator.rtol;
-  settings.atol.assign(n, spec_.integrator.atol);
-  cvode_ = std::make_unique<CvodeIntegrator>(*plant_, settings);
+  cvode_ = std::make_unique<CvodeIntegrator>(*plant_,
+                                             cvode_settings(spec_.integrator, static_cast<int>(n)));
+  // The loop is designed to reach the origin at T + tau (the consistent scheme at k_land h + tau).
+  if (spec_.output.keep_samples)
+    sample_times_ = output_sample_times(spec_.output, d.T + spec_.delay.tau, spec_.horizon);
 }
 
 SampledSimulator::~SampledSimulator() = default;
 
-RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
-  const auto& d = spec_.design;
-  const Eigen::Index n = d.A.rows(), m = d.B.cols();
-  math::require_shape(x0, n, 1, "x0");
-  math::require_finite(x0, "x0");
-  const double horizon = spec_.horizon;
+// One run of the sampled loop: the instants t_k = k h as a loop over hold intervals, the state
+// of the run as members. Each hold interval: the predictor and the feedback at t_k (control), the
+// outcomes at t_k (observe_instant), then the plant over [t_k, t_{k+1}] (hold_exact or
+// hold_integrated) with the dense samples inside it.
+class SampledSimulator::Run {
+ public:
+  Run(SampledSimulator& sim, const Vector& x0, std::uint64_t seed);
+  RunResult execute();
 
-  RunResult res;
-  res.epsilons = spec_.output.epsilons;
-  res.epsilon_settling_times.assign(res.epsilons.size(), kNaN);
-  const double period = spec_.output.sample_period;
-  const std::size_t sample_count =
-      spec_.output.keep_samples ? static_cast<std::size_t>(std::floor(horizon / period + 1e-6)) + 1 : 0;
-  auto sample_time = [&](std::size_t s) { return std::min(static_cast<double>(s) * period, horizon); };
-  res.t.resize(sample_count);
-  res.x.resize(n, sample_count);
-  res.x_measured.resize(n, sample_count);
-  res.u.resize(m, sample_count);
-  res.r.resize(sample_count);
-  if (N_ > 0) res.y.resize(n, sample_count);
-  std::size_t next_sample = 0;
+ private:
+  void predictor(long k);
+  void control(long k, double t_k);
+  double r_of_unit(double& log_warm);
+  double r_at_instant(const Vector& xt) const;
+  void observe_instant(double t, const Vector& xt, bool after_control);
+  void emit(const Eigen::Ref<const Vector>& xs);
+  void hold_exact(long k, double t_k, double t_next, bool last);
+  bool hold_integrated(double t_k, double t_next, bool last);
+  // The next sample lies in the hold interval that ends at t_next (the last one includes it).
+  bool sample_in_hold(double t_next, bool last) const {
+    return last ? recorder_.sample_due(t_next) : recorder_.sample_due_before(t_next);
+  }
+  Eigen::Index slot(long i) const { return static_cast<Eigen::Index>(((i % N_) + N_) % N_); }
 
-  q1_ = plant::MappedSignal(q1_.map(), plant::Signal(seeded(spec_.noise.signal, seed, SeedStream::noise), n));
-  q2_ = plant::MappedSignal(
-      q2_.map(), plant::Signal(seeded(spec_.disturbance.signal, seed, SeedStream::disturbance),
-                               q2_.map().cols()));
-  q1_.prepare(horizon);
-  q2_.prepare(horizon);
-
-  const double N0 = std::sqrt(x0.dot(d.PT * x0));
-  if (N0 == 0.0)
-    throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
+  SampledSimulator& sim_;
+  const ClosedLoopSpec& spec_;
+  const design::PrescribedTimeDesign& d_;
+  const Eigen::Index n_, m_;
+  const long N_;
+  const double h_, horizon_;
+  RunResult res_;
+  RunRecorder recorder_;
+  double N0_ = 0;
   // The feedback's workspace of this run (control/sampled_feedback.hpp).
-  control::SampledFeedbackWorkspace feedback_ws = feedback_->make_workspace();
+  control::SampledFeedbackWorkspace feedback_ws_;
   // Separate warm starts for the instants and the dense samples, so that kept samples do not
   // change the outcomes in the last bits.
-  double warm_instants = kNaN, warm_samples = kNaN;
-  Vector x_unit(n);
-  auto r_of_unit = [&](double& log_warm) {  // r of x_unit
-    const auto nr = norm_->evaluate(x_unit, log_warm);
-    if (std::isfinite(nr.log_value)) log_warm = nr.log_value;
-    return nr.value;
-  };
-  auto r_of = [&](const Vector& x, double& log_warm) {
-    x_unit.noalias() = x / N0;
-    return r_of_unit(log_warm);
-  };
-
-  // Ring buffer of the last N inputs: column (i mod N) holds u_i for i in [k - N, k - 1].
-  Matrix ring(m, std::max<long>(N_, 1));
-  auto slot = [&](long i) { return static_cast<Eigen::Index>(((i % N_) + N_) % N_); };
-  for (long j = 1; j <= N_; ++j)
-    initial_control(spec_.delay, -static_cast<double>(j) * h_, h_, ring.col(slot(-j)));
-
-  Vector x = x0, y(n), y_meas(n), q(n), u(m), v(m), x_s(n);
-  auto predictor = [&](long k) {  // y_k from x_k and u_{k-1}, ..., u_{k-N}
-    if (N_ == 0) {
-      y = x;
-      return;
-    }
-    y.noalias() = Ad_N_ * x;
-    for (long j = 1; j <= N_; ++j) y.noalias() += delay_terms_[j - 1] * ring.col(slot(k - j));
-  };
-
-  // Arrival on ||x_k|| (not on r, whose components scale as ||x||^{1/lambda_i}: a state at the
-  // rounding floor 1e-17 ||x0|| has r ~ 1e-9 for lambda = (2, 1)).
-  BelowSince arrival{kArrivalRelativeNorm * x0.norm()};
-  std::vector<BelowSince> eps;
-  for (double e : res.epsilons) eps.push_back({e});
-  const double window_start = horizon - spec_.output.final_window;
-  // r of the state at an instant where the feedback has just evaluated ||y_hat_k/c||_d: the same
-  // number when y_hat_k is x_k (no delay, no noise) and c = ||x0|| (pt, ct; fxt with ||x0|| >= 1),
-  // so it is taken from the feedback (same norm, same x/c) instead of a second Newton solve.
-  // NaN when it cannot be taken.
-  auto r_at_instant = [&](const Vector& xt) {
-    const double rho = feedback_ws.normalized_norm;
-    return N_ == 0 && feedback_ws.law.normalization == N0 && y_meas == xt ? rho : kNaN;
-  };
+  double warm_instants_ = std::numeric_limits<double>::quiet_NaN(),
+         warm_samples_ = std::numeric_limits<double>::quiet_NaN();
+  // r at the last instant it was computed (the epsilon-settling times at the end).
+  double r_last_ = std::numeric_limits<double>::quiet_NaN();
   // r only decides the epsilon-settling times, by comparisons with each level: once the norm's
   // bracket puts r below the lowest level (after the landing x_k is at the rounding floor), the
   // bound decides every comparison as the exact r would, without a Newton solve.
-  const double lowest_level =
-      res.epsilons.empty() ? kNaN : *std::min_element(res.epsilons.begin(), res.epsilons.end());
-  auto observe_instant = [&](double t, const Vector& xt, bool after_control) {
-    arrival.observe(t, xt.norm());
-    if (!eps.empty()) {
-      double r = after_control ? r_at_instant(xt) : kNaN;
-      if (std::isnan(r)) {
-        x_unit.noalias() = xt / N0;
-        const double bound = std::exp(norm_->log_upper_bound(x_unit));
-        r = bound <= lowest_level ? bound : r_of_unit(warm_instants);
-      }
-      for (auto& e : eps) e.observe(t, r);
-    }
-    if (t >= window_start) res.final_residual = std::max(res.final_residual, xt.norm());
-  };
-  auto emit = [&](std::size_t s, const Vector& xs) {
-    res.t[s] = sample_time(s);
-    res.x.col(s) = xs;
-    res.x_measured.col(s) = y_meas;
-    res.u.col(s) = u;
-    res.r[s] = r_of(xs, warm_samples);
-    if (N_ > 0) res.y.col(s) = y;
-  };
+  double lowest_level_ = std::numeric_limits<double>::quiet_NaN();
+  // Arrival on ||x_k|| (not on r, whose components scale as ||x||^{1/lambda_i}: a state at the
+  // rounding floor 1e-17 ||x0|| has r ~ 1e-9 for lambda = (2, 1)).
+  BelowSince arrival_;
+  // Ring buffer of the last N inputs: column (i mod N) holds u_i for i in [k - N, k - 1].
+  Matrix ring_;
+  Vector x_, x_unit_, y_, y_meas_, q_, u_, v_, x_s_;
+  long rhs0_ = 0, steps0_ = 0;
+};
 
-  const long rhs0 = cvode_->rhs_evaluations(), steps0 = cvode_->steps();
-  const bool exact = q2_.is_zero();
+SampledSimulator::Run::Run(SampledSimulator& sim, const Vector& x0, std::uint64_t seed)
+    : sim_(sim),
+      spec_(sim.spec_),
+      d_(sim.spec_.design),
+      n_(d_.A.rows()),
+      m_(d_.B.cols()),
+      N_(sim.N_),
+      h_(sim.h_),
+      horizon_(sim.spec_.horizon),
+      recorder_(res_, sim.sample_times_, SampleRows{n_, m_, sim.N_ > 0}, SampleStatistics::none,
+                spec_.output, spec_.horizon) {
+  math::require_shape(x0, n_, 1, "x0");
+  math::require_finite(x0, "x0");
+  sim_.q1_ = run_signal(sim_.q1_.map(), spec_.noise.signal, seed, SeedStream::noise, horizon_);
+  sim_.q2_ = run_signal(sim_.q2_.map(), spec_.disturbance.signal, seed, SeedStream::disturbance,
+                        horizon_);
+  N0_ = std::sqrt(x0.dot(d_.PT * x0));
+  if (N0_ == 0.0)
+    throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
+  feedback_ws_ = sim_.feedback_->make_workspace();
+  const auto& eps = res_.epsilons;
+  if (!eps.empty()) lowest_level_ = *std::min_element(eps.begin(), eps.end());
+  arrival_.level = kArrivalRelativeNorm * x0.norm();
+  ring_.resize(m_, std::max<long>(N_, 1));
+  for (long j = 1; j <= N_; ++j)
+    initial_control(spec_.delay, -static_cast<double>(j) * h_, h_, ring_.col(slot(-j)));
+  x_ = x0;
+  for (Vector* w : {&x_unit_, &y_, &y_meas_, &q_, &x_s_}) w->resize(n_);
+  u_.resize(m_);
+  v_.resize(m_);
+}
+
+// y_k from x_k and u_{k-1}, ..., u_{k-N} (sampled_simulator.hpp).
+void SampledSimulator::Run::predictor(long k) {
+  if (N_ == 0) {
+    y_ = x_;
+    return;
+  }
+  y_.noalias() = sim_.Ad_N_ * x_;
+  for (long j = 1; j <= N_; ++j) y_.noalias() += sim_.delay_terms_[j - 1] * ring_.col(slot(k - j));
+}
+
+// The measurement and the feedback at t_k: u_k, and the input v_k = u_{k-N} the plant receives.
+void SampledSimulator::Run::control(long k, double t_k) {
+  predictor(k);
+  sim_.q1_.value(t_k, q_);
+  y_meas_ = y_ + q_;
+  if (k == 0) {
+    Vector y0_meas = y_meas_;
+    if (spec_.noise.initial_offset.size() == n_) y0_meas = y_ + spec_.noise.initial_offset;
+    sim_.feedback_->reset(y0_meas, feedback_ws_);
+  }
+  sim_.feedback_->control(k, t_k, y_meas_, u_, feedback_ws_);
+  recorder_.record_control(u_);
+  if (N_ > 0) {
+    v_ = ring_.col(slot(k));  // u_{k-N}, read before u_k overwrites its slot
+    ring_.col(slot(k)) = u_;
+  } else {
+    v_ = u_;
+  }
+}
+
+// r of x_unit_.
+double SampledSimulator::Run::r_of_unit(double& log_warm) {
+  const auto nr = sim_.norm_->evaluate(x_unit_, log_warm);
+  if (std::isfinite(nr.log_value)) log_warm = nr.log_value;
+  return nr.value;
+}
+
+// r of the state at an instant where the feedback has just evaluated ||y_hat_k/c||_d: the same
+// number when y_hat_k is x_k (no delay, no noise) and c = ||x0|| (pt, ct; fxt with ||x0|| >= 1),
+// so it is taken from the feedback (same norm, same x/c) instead of a second Newton solve.
+// NaN when it cannot be taken.
+double SampledSimulator::Run::r_at_instant(const Vector& xt) const {
+  const double rho = feedback_ws_.normalized_norm;
+  return N_ == 0 && feedback_ws_.law.normalization == N0_ && y_meas_ == xt ? rho : kNaN;
+}
+
+// The outcomes at an instant t (or at the horizon): arrival, epsilon levels, final residual.
+void SampledSimulator::Run::observe_instant(double t, const Vector& xt, bool after_control) {
+  arrival_.observe(t, xt.norm());
+  if (!res_.epsilons.empty()) {
+    double r = after_control ? r_at_instant(xt) : kNaN;
+    if (std::isnan(r)) {
+      x_unit_.noalias() = xt / N0_;
+      const double bound = std::exp(sim_.norm_->log_upper_bound(x_unit_));
+      r = bound <= lowest_level_ ? bound : r_of_unit(warm_instants_);
+    }
+    recorder_.observe_levels(r, [t](std::size_t) { return t; });
+    r_last_ = r;
+  }
+  recorder_.record_state(t, xt);
+}
+
+// The next sample with the plant state xs and the held values of the last instant.
+void SampledSimulator::Run::emit(const Eigen::Ref<const Vector>& xs) {
+  x_unit_.noalias() = xs / N0_;
+  const double r = r_of_unit(warm_samples_);
+  if (N_ > 0)
+    recorder_.emit(xs, y_meas_, u_, r, y_);
+  else
+    recorder_.emit(xs, y_meas_, u_, r);
+}
+
+// No disturbance: the plant is advanced exactly over [t_k, t_next] (math::zero_order_hold).
+void SampledSimulator::Run::hold_exact(long k, double t_k, double t_next, bool last) {
+  while (sample_in_hold(t_next, last)) {
+    const double delta = recorder_.next_sample_time() - t_k;
+    const auto part = math::zero_order_hold(d_.A, d_.B, delta);
+    x_s_.noalias() = part.Ad * x_;
+    x_s_.noalias() += part.Bd * v_;
+    emit(x_s_);
+  }
+  if (t_next == static_cast<double>(k + 1) * h_) {
+    x_s_.noalias() = sim_.zoh_.Ad.lazyProduct(x_);  // n small: coefficient-wise, no GEMV kernel
+    x_s_.noalias() += sim_.zoh_.Bd.lazyProduct(v_);
+  } else {  // the partial last hold up to the horizon
+    const auto part = math::zero_order_hold(d_.A, d_.B, t_next - t_k);
+    x_s_.noalias() = part.Ad * x_;
+    x_s_.noalias() += part.Bd * v_;
+  }
+  x_ = x_s_;
+}
+
+// With a disturbance: CVODE from t_k to t_next, restarted at every jump of q2. False after a
+// failure (status and message set).
+bool SampledSimulator::Run::hold_integrated(double t_k, double t_next, bool last) {
+  CvodeIntegrator& cvode = *sim_.cvode_;
+  sim_.plant_->set_input(v_, N0_);
+  double t = t_k;
+  Vector z = x_ / N0_, zd(n_);
+  cvode.reset(t, z);
+  ++res_.reinitializations;
+  while (t < t_next) {
+    const double stop = std::min(t_next, sim_.q2_.next_breakpoint(t));
+    if (cvode.step(stop) == CvodeIntegrator::Outcome::failure) {
+      res_.status = RunStatus::solver_failure;
+      res_.message = failure_text(cvode, cvode.s());
+      return false;
+    }
+    const double s_now = cvode.s();
+    while (recorder_.sample_due(s_now) && sample_in_hold(t_next, last)) {
+      cvode.dense(recorder_.next_sample_time(), zd, 0);
+      emit(N0_ * zd);
+    }
+    t = s_now;
+    if (cvode.steps() - steps0_ > spec_.integrator.max_steps) {
+      res_.status = RunStatus::solver_failure;
+      res_.message = step_limit_text(spec_.integrator.max_steps, t);
+      return false;
+    }
+    if (t >= stop && t < t_next) {  // a jump of q2: restart the multistep history
+      cvode.reset(t, cvode.y());
+      ++res_.reinitializations;
+    }
+  }
+  x_ = N0_ * cvode.y();
+  return true;
+}
+
+RunResult SampledSimulator::Run::execute() {
+  rhs0_ = sim_.cvode_->rhs_evaluations();
+  steps0_ = sim_.cvode_->steps();
+  const bool exact = sim_.q2_.is_zero();
   bool failed = false;
   for (long k = 0;; ++k) {
     const double t_k = static_cast<double>(k) * h_;
-    if (t_k > horizon) break;
-    predictor(k);
-    q1_.value(t_k, q);
-    y_meas = y + q;
-    if (k == 0) {
-      Vector y0_meas = y_meas;
-      if (spec_.noise.initial_offset.size() == n) y0_meas = y + spec_.noise.initial_offset;
-      feedback_->reset(y0_meas, feedback_ws);
-    }
-    feedback_->control(k, t_k, y_meas, u, feedback_ws);
-    res.max_abs_u = std::max(res.max_abs_u, u.cwiseAbs().maxCoeff());
-    if (N_ > 0) {
-      v = ring.col(slot(k));  // u_{k-N}, read before u_k overwrites its slot
-      ring.col(slot(k)) = u;
-    } else {
-      v = u;
-    }
-    observe_instant(t_k, x, true);
-    ++res.steps;
-    const double t_next = std::min(static_cast<double>(k + 1) * h_, horizon);
-    const bool last = t_next >= horizon;
+    if (t_k > horizon_) break;
+    control(k, t_k);
+    observe_instant(t_k, x_, true);
+    ++res_.steps;
+    const double t_next = std::min(static_cast<double>(k + 1) * h_, horizon_);
+    const bool last = t_next >= horizon_;
     if (t_next <= t_k) {  // t_k is the horizon
-      while (next_sample < sample_count) emit(next_sample++, x);
+      while (recorder_.sample_due(horizon_)) emit(x_);
       break;
     }
-    auto due = [&](double ts) { return last ? ts <= t_next : ts < t_next; };
     if (exact) {
-      while (next_sample < sample_count && due(sample_time(next_sample))) {
-        const double delta = sample_time(next_sample) - t_k;
-        const auto part = math::zero_order_hold(d.A, d.B, delta);
-        x_s.noalias() = part.Ad * x;
-        x_s.noalias() += part.Bd * v;
-        emit(next_sample++, x_s);
-      }
-      if (t_next == static_cast<double>(k + 1) * h_) {
-        x_s.noalias() = zoh_.Ad.lazyProduct(x);  // n small: coefficient-wise, no GEMV kernel
-        x_s.noalias() += zoh_.Bd.lazyProduct(v);
-      } else {  // the partial last hold up to the horizon
-        const auto part = math::zero_order_hold(d.A, d.B, t_next - t_k);
-        x_s.noalias() = part.Ad * x;
-        x_s.noalias() += part.Bd * v;
-      }
-      x = x_s;
-    } else {
-      // CVODE from t_k to t_next, restarted at every jump of q2.
-      plant_->set_input(v, N0);
-      double t = t_k;
-      Vector z = x / N0, zd(n);
-      cvode_->reset(t, z);
-      ++res.reinitializations;
-      while (t < t_next) {
-        const double stop = std::min(t_next, q2_.next_breakpoint(t));
-        const auto outcome = cvode_->step(stop);
-        if (outcome == CvodeIntegrator::Outcome::failure) {
-          std::ostringstream msg;
-          msg << "CVODE failed at t = " << cvode_->s() << ": " << cvode_->failure_message();
-          res.status = RunStatus::solver_failure;
-          res.message = msg.str();
-          failed = true;
-          break;
-        }
-        const double s_now = cvode_->s();
-        while (next_sample < sample_count && sample_time(next_sample) <= s_now &&
-               due(sample_time(next_sample))) {
-          cvode_->dense(sample_time(next_sample), zd, 0);
-          emit(next_sample++, N0 * zd);
-        }
-        t = s_now;
-        if (cvode_->steps() - steps0 > spec_.integrator.max_steps) {
-          std::ostringstream msg;
-          msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t;
-          res.status = RunStatus::solver_failure;
-          res.message = msg.str();
-          failed = true;
-          break;
-        }
-        if (t >= stop && t < t_next) {  // a jump of q2: restart the multistep history
-          cvode_->reset(t, cvode_->y());
-          ++res.reinitializations;
-        }
-      }
-      if (failed) break;
-      x = N0 * cvode_->y();
+      hold_exact(k, t_k, t_next, last);
+    } else if (!hold_integrated(t_k, t_next, last)) {
+      failed = true;
+      break;
     }
     if (last) {
-      if (t_next > t_k) observe_instant(t_next, x, false);
-      while (next_sample < sample_count) emit(next_sample++, x);
+      observe_instant(t_next, x_, false);
+      while (recorder_.sample_due(horizon_)) emit(x_);
       break;
     }
   }
-
-  if (next_sample < sample_count) {  // a failure: keep what was computed
-    const auto kk = static_cast<Eigen::Index>(next_sample);
-    res.t.conservativeResize(kk);
-    res.x.conservativeResize(n, kk);
-    res.x_measured.conservativeResize(n, kk);
-    res.u.conservativeResize(m, kk);
-    res.r.conservativeResize(kk);
-    if (N_ > 0) res.y.conservativeResize(n, kk);
-  }
-  res.rhs_evaluations = cvode_->rhs_evaluations() - rhs0;
-  if (failed) return res;
-  for (std::size_t j = 0; j < eps.size(); ++j)
-    if (!std::isnan(eps[j].since)) res.epsilon_settling_times[j] = eps[j].since;
-  if (!std::isnan(arrival.since)) {
-    res.status = RunStatus::settled;
-    res.settling_time = arrival.since;
-    res.settling_time_error_bound = h_;
-    res.arrival_times.push_back(arrival.since);
+  res_.rhs_evaluations = sim_.cvode_->rhs_evaluations() - rhs0_;
+  recorder_.finish(r_last_);  // cuts the samples back after a failure
+  if (failed) return res_;
+  if (!std::isnan(arrival_.since)) {
+    res_.status = RunStatus::settled;
+    res_.settling_time = arrival_.since;
+    res_.settling_time_error_bound = h_;
+    res_.arrival_times.push_back(arrival_.since);
   } else {
-    res.status = RunStatus::not_settled;
+    res_.status = RunStatus::not_settled;
   }
-  return res;
+  return res_;
+}
+
+RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
+  return Run(*this, x0, seed).execute();
 }
 
 }  // namespace ptsim::simulation

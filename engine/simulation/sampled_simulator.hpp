@@ -36,9 +36,10 @@
 // settling_time_error_bound = h (the level is crossed inside the last hold interval);
 // epsilon-settling times likewise; final_residual = max ||x_k|| over the instants in
 // [horizon - final_window, horizon]; max_abs_u over the held inputs; steps = the instants
-// processed, rhs_evaluations = CVODE's (0 for the exact ZOH). Dense samples (output.sample_period)
-// hold x(t) exactly between instants (ZOH or CVODE dense output); u, x_measured and y are the
-// held values of the last instant (what the controller computed and saw).
+// processed, rhs_evaluations = CVODE's (0 for the exact ZOH). Dense samples (at the output sample
+// times, output_grid.hpp; recorded by RunRecorder without entering these statistics) hold x(t)
+// exactly between instants (ZOH or CVODE dense output); u, x_measured and y are the held values
+// of the last instant (what the controller computed and saw).
 
 #include <memory>
 #include <vector>
@@ -64,6 +65,7 @@ class SampledSimulator final : public RunSimulator {
 
  private:
   class HeldInputPlant;
+  class Run;
   ClosedLoopSpec spec_;
   double h_ = 0;
   long N_ = 0;                       // tau = N h
@@ -75,6 +77,7 @@ class SampledSimulator final : public RunSimulator {
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<HeldInputPlant> plant_;
   std::unique_ptr<CvodeIntegrator> cvode_;
+  std::vector<double> sample_times_;  // output sample times (empty: none kept)
 };
 
 }  // namespace ptsim::simulation

@@ -26,5 +26,14 @@ inline plant::SignalSpec seeded(plant::SignalSpec spec, std::uint64_t run, SeedS
   spec.seed = stream_seed(run, stream);
   return spec;
 }
+// A run's signal q(t) = map s(t): s from `spec` seeded for `stream` of the run with seed `run`,
+// its random samples prepared up to `horizon`. Every simulator builds its signals so at the start
+// of a run.
+inline plant::MappedSignal run_signal(const math::Matrix& map, const plant::SignalSpec& spec,
+                                      std::uint64_t run, SeedStream stream, double horizon) {
+  plant::MappedSignal q(map, plant::Signal(seeded(spec, run, stream), map.cols()));
+  q.prepare(horizon);
+  return q;
+}
 
 }  // namespace ptsim::simulation

@@ -18,7 +18,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kPi = 3.14159265358979323846;
 // A switch-surface root within this fraction of T after a restart is the rounding of the
 // surface's function at the restart point, not a crossing (Simulator::Run::polar_events).
 constexpr double kSwitchRepeatWindow = 1e-9;
@@ -158,11 +157,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
     math::require_shape(spec_.noise.initial_offset, n, 1, "noise.initial_offset");
   loop_ = std::make_unique<PolarClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons,
                                             spec_.integrator.arrival_threshold);
-  CvodeSettings settings;
-  settings.bdf = spec_.integrator.method == IntegrationMethod::bdf;
-  settings.rtol = spec_.integrator.rtol;
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
-  settings.atol.assign(n + 2, spec_.integrator.atol);
+  const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
@@ -171,10 +167,9 @@ Simulator::Simulator(const ClosedLoopSpec& spec) : spec_(spec) {
   // homogeneous size r far below the noise, with the loop's time scale ~r T there.
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
-  CvodeSettings physical = settings;
+  CvodeSettings physical = cvode_settings(spec_.integrator, static_cast<int>(n));
   physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
   physical_loop_->set_centred(!q1_.is_zero());
-  physical.atol.assign(n, spec_.integrator.atol);
   physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   if (!q1_.is_zero() && !physical.bdf) {
     CvodeSettings stiff = physical;
@@ -310,8 +305,8 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
       x0_(x0),
       n_(c_.lambda.size()),
       m_(c_.B.cols()),
-      recorder_(res_, sim.sample_times_, n_, m_, spec_.output.epsilons,
-                spec_.horizon - spec_.output.final_window) {
+      recorder_(res_, sim.sample_times_, SampleRows{n_, m_, false},
+                SampleStatistics::state_and_control, spec_.output, spec_.horizon) {
   math::require_shape(x0, n_, 1, "x0");
   math::require_finite(x0, "x0");
   prepare_signals(seed);
@@ -335,13 +330,9 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
 
 // The run's signals, seeded from the run seed (seeds.hpp).
 void Simulator::Run::prepare_signals(std::uint64_t seed) {
-  q1_ = plant::MappedSignal(q1_.map(),
-                            plant::Signal(seeded(spec_.noise.signal, seed, SeedStream::noise), n_));
-  q2_ = plant::MappedSignal(
-      q2_.map(), plant::Signal(seeded(spec_.disturbance.signal, seed, SeedStream::disturbance),
-                               q2_.map().cols()));
-  q1_.prepare(spec_.horizon);
-  q2_.prepare(spec_.horizon);
+  q1_ = run_signal(q1_.map(), spec_.noise.signal, seed, SeedStream::noise, spec_.horizon);
+  q2_ = run_signal(q2_.map(), spec_.disturbance.signal, seed, SeedStream::disturbance,
+                   spec_.horizon);
 }
 
 RunResult Simulator::Run::execute() {
@@ -411,9 +402,7 @@ void Simulator::Run::zero_solution() {
 bool Simulator::Run::step_cap_reached(double t_now) {
   const long steps = steps_taken();
   if (steps <= spec_.integrator.max_steps) return false;
-  std::ostringstream msg;
-  msg << "max_steps (" << spec_.integrator.max_steps << ") reached at t = " << t_now;
-  fail(RunStatus::solver_failure, msg.str());
+  fail(RunStatus::solver_failure, step_limit_text(spec_.integrator.max_steps, t_now));
   return true;
 }
 
@@ -423,10 +412,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
   while (true) {
     const auto outcome = integrator_.step(sigma_ + 1e6);
     if (outcome == CvodeIntegrator::Outcome::failure) {
-      std::ostringstream msg;
-      msg << "CVODE failed at t = " << loop_.time(integrator_.y().data()) << ": "
-          << integrator_.failure_message();
-      fail(RunStatus::solver_failure, msg.str());
+      fail(RunStatus::solver_failure, failure_text(integrator_, loop_.time(integrator_.y().data())));
       return Next::done;
     }
     sigma_ = integrator_.s();
@@ -647,7 +633,7 @@ bool Simulator::Run::q2_constant() const {
 double Simulator::Run::sinusoid_check_step() const {
   constexpr double kPointsPerPeriod = 64.0, kPointsPerHorizon = 1000.0;
   const double omega = std::abs(q2_.source().spec().frequency);
-  return std::min(2.0 * kPi / omega / kPointsPerPeriod, spec_.horizon / kPointsPerHorizon);
+  return std::min(2.0 * math::kPi / omega / kPointsPerPeriod, spec_.horizon / kPointsPerHorizon);
 }
 
 // At the origin from t_s: x = 0 is held while the equivalent control lies in U0; the exit time
@@ -754,10 +740,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     const double t_stop = next_known_time(pint_->s());
     const auto outcome = pint_->step(t_stop);
     if (outcome == CvodeIntegrator::Outcome::failure) {
-      std::ostringstream msg;
-      msg << "CVODE failed at t = " << pint_->s() << ": "
-          << pint_->failure_message();
-      fail(RunStatus::solver_failure, msg.str());
+      fail(RunStatus::solver_failure, failure_text(*pint_, pint_->s()));
       return Next::done;
     }
     const double t_now = pint_->s();

@@ -34,10 +34,12 @@
 // The polar formulation is centred on x = 0, the singular point of the nominal law; it degenerates
 // where the law has no singularity there. The hand-over to the physical phase (a root of the polar
 // loop, exact in t; x is continuous across it) happens
-//   * for a law continuous at the origin (U0 = {0}: lin, linear, tv) when r <= 1e-3: from there on
+//   * for a law continuous at the origin (U0 = {0}: lin, linear, tv) when r falls to
+//     PolarClosedLoop::kDecayHandover: from there on
 //     the loop is (nearly) linear and decays exponentially, which costs the regularised time
 //     dt/dsigma = T r ever more sigma per unit t (tv frozen at 0.99 T took > 200,000 steps before);
-//   * under measurement noise when ||x|| <= 10 ||q1(t)||: the law's singular point x_hat = 0 is
+//   * under measurement noise when ||x|| <= PolarClosedLoop::kNoiseHandover ||q1(t)||: the law's
+//     singular point x_hat = 0 is
 //     x = -q1, as close as the origin, and the state passes near x = 0 with a non-zero velocity,
 //     each passage costing the polar coordinates ~ln(1/r) units of sigma (the noisy robustness
 //     study hit its step caps there).
@@ -48,7 +50,8 @@
 // loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method.
 // Under noise the physical phase is centred on x_hat = 0 (physical_closed_loop.hpp, "The
 // centre"), and switches to BDF for the rest of the run once one held value costs the configured
-// method more than 1,000 steps (the fast regime after T, where x_hat rests far below the noise).
+// method more than kStiffSegmentSteps steps (simulator.cpp; the fast regime after T, where x_hat
+// rests far below the noise).
 //
 // Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with

@@ -14,7 +14,6 @@
 namespace ptsim::sweep {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kSamples = 20000;
 // Kolmogorov-Smirnov: P(sqrt(N) D_N > 1.95) ~ 0.001 for N this large (Kolmogorov's
 // distribution); the draws are deterministic (fixed seeds), so the test passes or fails for good.
@@ -61,7 +60,7 @@ TEST(InitialStateSampler, EuclideanSphereDirectionsAreUnitAndUniform) {
     m0 += v[0] / kSamples;
     m1 += v[1] / kSamples;
     s0 += v[0] * v[0] / kSamples;
-    angles.push_back((std::atan2(v[1], v[0]) + kPi) / (2 * kPi));
+    angles.push_back((std::atan2(v[1], v[0]) + math::kPi) / (2 * math::kPi));
   }
   // Uniform on the circle: E v = 0 (standard error sqrt(1/2 / N) = 0.005), E v_1^2 = 1/2
   // (standard error sqrt(1/8 / N) = 0.0025); 5 standard errors.
