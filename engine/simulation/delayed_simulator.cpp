@@ -168,16 +168,16 @@ class DelayedSimulator::Run final : public ControlObserver {
     if (s_.q2_.is_zero() && snap_time_ == kInf) snap_time_ = t_s + tau_;
   }
 
-  // Advances the plant as far as the history allows (at most to `target`).
-  void advance(double target) {
+  // Advances the plant as far as the history allows (at most to `until`).
+  void advance(double until) {
     ControlHistory& h = s_.history_;
     CvodeIntegrator& integ = *s_.integrator_;
-    target = std::min({target, h.end(), horizon_});
-    while (!failed_ && t_x_ < target) {
+    until = std::min({until, h.end(), horizon_});
+    while (!failed_ && t_x_ < until) {
       double bp_s = kNaN;
       const double bp = next_breakpoint(t_x_, bp_s);
-      const bool at_break = bp <= target;
-      const double stop = at_break ? bp : target;
+      const bool at_break = bp <= until;
+      const double stop = at_break ? bp : until;
       const double stop_s = at_break && std::isfinite(bp_s) ? bp_s : stop - tau_;
       if (stop - t_x_ <= kTooClose * std::max(1.0, std::abs(t_x_))) {
         // Closer than CVODE can step (e.g. tau + a switch found at t ~ 1e-17): the state is

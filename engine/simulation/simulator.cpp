@@ -689,12 +689,12 @@ void Simulator::Run::leave_origin(double t_e) {
   q2_.value(t_e, q_);
   Vector v = c_.B * U0_.closest_point(u_eq_) + q_;
   if (v.norm() == 0.0) v = c_.B.col(0);
-  const double target = std::log(4.0 * spec_.integrator.arrival_threshold);
+  const double log_r_exit = std::log(4.0 * spec_.integrator.arrival_threshold);
   double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
   for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
     const double mid = 0.5 * (lo + hi);
     const Vector z = std::exp(mid) * v / N0_;
-    (sim_.norm_->evaluate(z).log_value < target ? lo : hi) = mid;
+    (sim_.norm_->evaluate(z).log_value < log_r_exit ? lo : hi) = mid;
   }
   const double delta = std::exp(hi);
   const Vector z = delta * v / N0_;
