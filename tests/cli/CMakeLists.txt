@@ -5,13 +5,21 @@ target_compile_definitions(cli_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
 add_dependencies(cli_tests ptsim)
 
 # `ptsim sweep` and `ptsim replay` as processes; they read the sweep files with ptsim_sweep.
-# With PTSIM_WITH_MPI, sweep_mpi_test runs `mpirun -np 2` on loopback (skipped otherwise).
-ptsim_add_test(NAME sweep_cli_tests SOURCES sweep_command_test.cpp sweep_mpi_test.cpp LIBS ptsim_sweep)
+ptsim_add_test(NAME sweep_cli_tests SOURCES sweep_command_test.cpp LIBS ptsim_sweep)
 target_compile_definitions(sweep_cli_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
-if(PTSIM_WITH_MPI)
-  target_compile_definitions(sweep_cli_tests PRIVATE PTSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
-endif()
 add_dependencies(sweep_cli_tests ptsim)
+# `mpirun -np 2 ptsim sweep` on loopback: registered only when ptsim is built with MPI (a build
+# without MPI has no such test, rather than a test that skips); with MPI, a missing mpirun is a
+# configuration error, not a skip.
+if(PTSIM_WITH_MPI)
+  if(NOT MPIEXEC_EXECUTABLE)
+    message(FATAL_ERROR "PTSIM_WITH_MPI is ON but no mpiexec/mpirun was found (MPIEXEC_EXECUTABLE)")
+  endif()
+  ptsim_add_test(NAME sweep_mpi_tests SOURCES sweep_mpi_test.cpp LIBS ptsim_sweep)
+  target_compile_definitions(sweep_mpi_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>"
+                             PTSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(sweep_mpi_tests ptsim)
+endif()
 
 # Outputs never destroyed by accident, failed writes that keep what was finished, corrupt sweep
 # files that never crash a command, bounded input and CLI parse errors (all as processes).

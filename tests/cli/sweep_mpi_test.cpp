@@ -2,6 +2,7 @@
 // writes, bitwise, in the same row order (rank 0 writes in unit order), with the runs shared in
 // blocks between the ranks: with small chunks and with one chunk larger than the sweep, 1 and 2
 // threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise).
+// Built and registered only with PTSIM_WITH_MPI (tests/cli/CMakeLists.txt).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -17,9 +18,6 @@ namespace {
 const std::string kExe = PTSIM_EXE;
 
 TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
-#ifndef PTSIM_MPIEXEC
-  GTEST_SKIP() << "ptsim was built without MPI (PTSIM_WITH_MPI=OFF)";
-#else
   const std::string base = "/tmp/ptsim_sweep_mpi_" + std::to_string(::getpid());
   const std::string yaml = base + ".yaml", one = base + "_1.h5", two = base + "_2.h5";
   std::ofstream(yaml)
@@ -49,7 +47,6 @@ TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
   std::remove(yaml.c_str());
   std::remove(one.c_str());
   std::remove(two.c_str());
-#endif
 }
 
 }  // namespace
