@@ -233,6 +233,25 @@ void finish_from_unit_time(PrescribedTimeDesign& d) {
   d.PT = symmetric(Matrix(dT.transpose() * solve_with(d.X, dT)));
 }
 
+// max |eig(M)|, M = T (A0 + B K_T) + G_d (see PrescribedTimeDesign::rotation_rate); infinity if
+// the eigensolver does not converge.
+double rotation_rate(const PrescribedTimeDesign& d) {
+  const Matrix M = d.T * (d.A0 + d.B * d.KT) + d.Gd;
+  Eigen::EigenSolver<Matrix> es(M, /*computeEigenvectors=*/false);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+// Rotation rate (radians per T) above which the design is repeated at smaller time scales, and
+// how many halvings of c are tried. The step count of a run grows in proportion to the rate
+// (measured with Adams at rtol 1e-12: ~540 steps per radian on pair 13 of the random family,
+// ~330 on the fast-mode plant at rate 17): 64 rad keeps a run at a few 1e4 steps, far below the
+// default step cap (2e5), and every design with a moderate rate is left as it was (integrator
+// chains n <= 9 turn at <= 44 rad, the paper's oscillator at ~2). 16 halvings reach c = T/65536,
+// beyond which the SDP's X is too ill-conditioned for CSDP on every plant tried.
+constexpr double kMaxRotationRate = 64.0;
+constexpr int kMaxRotationHalvings = 16;
+
 void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
   d.certificate_unit_time = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
   if (d.T == 1.0) {
@@ -242,6 +261,7 @@ void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
   }
   // The exported pair is judged as exported: (P_T, K_T), not X_T (formed separately).
   d.certificate.settling_rate_error = settling_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
+  d.rotation_rate = rotation_rate(d);
 }
 
 // The design in the given coordinates, without its certificates (design_prescribed_time adds the
@@ -277,7 +297,9 @@ PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, dou
   const int r = st.blocks.front();
   Part2 p2;
   std::string first_failure;
-  for (const double c : time_scales(T)) {
+  const std::vector<double> scales =
+      options.sdp_time_scale > 0.0 ? std::vector<double>{options.sdp_time_scale} : time_scales(T);
+  for (const double c : scales) {
     p2 = solve_part2(At0, Bt, p1.G, r, c);
     if (p2.ok) {
       d.sdp_time_scale = c;
@@ -362,17 +384,10 @@ void undo_scaling(PrescribedTimeDesign& d, const Matrix& A, const Matrix& B, con
   d.state_scaling = s;
 }
 
-}  // namespace
-
-PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
-                                            const DesignOptions& options) {
-  require_plant(A, B);
-  require_T(T);
-  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0)) {
-    std::ostringstream msg;
-    msg << "rank_tolerance: expected a number in (0, 1), got " << options.rank_tolerance;
-    throw InputError(msg.str());
-  }
+// The design at the time scales of `options` (one given c, or the automatic sequence), with the
+// balancing below; certified.
+PrescribedTimeDesign design_with_balancing(const Matrix& A, const Matrix& B, double T,
+                                           const DesignOptions& options) {
   Matrix XT;
   PrescribedTimeDesign d = design_in_coordinates(A, B, T, options, XT);
   certify_both(d, XT);
@@ -399,6 +414,47 @@ PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, do
       return b;
   } catch (const std::runtime_error&) {
     // The balanced SDP failed where the unbalanced one did not: keep the latter.
+  }
+  return d;
+}
+
+}  // namespace
+
+PrescribedTimeDesign design_prescribed_time(const Matrix& A, const Matrix& B, double T,
+                                            const DesignOptions& options) {
+  require_plant(A, B);
+  require_T(T);
+  if (!(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0)) {
+    std::ostringstream msg;
+    msg << "rank_tolerance: expected a number in (0, 1), got " << options.rank_tolerance;
+    throw InputError(msg.str());
+  }
+  if (!(std::isfinite(options.sdp_time_scale) && options.sdp_time_scale >= 0.0)) {
+    std::ostringstream msg;
+    msg << "sdp_time_scale: expected 0 (automatic) or a finite number > 0, got "
+        << options.sdp_time_scale;
+    throw InputError(msg.str());
+  }
+  PrescribedTimeDesign d = design_with_balancing(A, B, T, options);
+  if (options.sdp_time_scale > 0.0 || !d.certificate.valid() ||
+      !(d.rotation_rate > kMaxRotationRate))
+    return d;
+  // The closed loop turns too fast for the integrator (see kMaxRotationRate): smaller time scales
+  // c trade conditioning for rotation, and each halving of c roughly halves the rate. Halve c
+  // while the certificate stays valid, until the rate is at most kMaxRotationRate; keep the last
+  // valid design (the slowest).
+  DesignOptions fixed = options;
+  for (int j = 1; j <= kMaxRotationHalvings; ++j) {
+    fixed.sdp_time_scale = d.sdp_time_scale * 0.5;
+    PrescribedTimeDesign slower;
+    try {
+      slower = design_with_balancing(A, B, T, fixed);
+    } catch (const std::runtime_error&) {
+      break;  // the SDP fails at this time scale (and, in practice, at every smaller one)
+    }
+    if (!slower.certificate.valid()) break;
+    d = std::move(slower);
+    if (d.rotation_rate <= kMaxRotationRate) break;
   }
   return d;
 }

@@ -61,6 +61,9 @@ struct DesignOptions {
   // Relative tolerance of the controllability rank decisions (singular values of the staircase
   // blocks below tol * max(1, ||[A B]||) count as zero).
   double rank_tolerance = 1e-10;
+  // Time scale c of the SDP (see above); 0: automatic (T first, then T 2^{+-j}, then smaller c
+  // while the rotation rate is high, see PrescribedTimeDesign::rotation_rate).
+  double sdp_time_scale = 0.0;
 };
 
 struct PrescribedTimeDesign {
@@ -80,6 +83,14 @@ struct PrescribedTimeDesign {
   // above being those of x~ (empty: no scaling). See design_prescribed_time.
   math::Vector state_scaling;
   double sdp_time_scale = 1.0;   // c at which the SDP was solved (see above); T for complete_design
+  // Rotation rate of the closed loop on the unit sphere, in radians per T: max |eig(M)| with
+  // M = T (A0 + B K_T) + G_d, which eq. LMI_Rn makes similar to a skew-symmetric matrix, so that
+  // d||x||_d/dt = -1/T while the direction of x turns at up to this rate (per T, in the time
+  // of the homogeneous flow). It sets the integrator's work: a fast unstable mode cancelled by
+  // the feedback (the fast-mode plant: 3.4e4 rad at c = T) needs ~1e7 steps. When it exceeds
+  // 64 rad, design_prescribed_time repeats the SDP at smaller c (a slower, less
+  // well-conditioned design) while the certificate stays valid.
+  double rotation_rate = 0.0;
   // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
   // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
   // the certificate of (X, Y, K) themselves. Its settling_rate_error is that of the exported

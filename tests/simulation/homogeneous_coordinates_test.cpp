@@ -4,6 +4,7 @@
 // at T" on the seeded family of random plants (tests/design/random_plant_family.hpp).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -81,7 +82,15 @@ TEST(HomogeneousCoordinates, UserGivenGeneratorUsesTheEigensolver) {
   }
 }
 
-// Nominal u_ct run from a random x0: the settling time measured by the simulator against T.
+// Rotation rate (rad per T) up to which the family test computes the settling time's error
+// estimate: its companion run (100x tighter tolerances, settling_error_estimate.hpp) takes ~12x
+// the run's steps (measured: chain n = 8, 19,454 and 228,736), and the run ~540 steps per radian
+// (pair 13, 580 rad per T: 3.2e5 steps), so a companion beyond 64 rad would cost 1e6 - 4e6 steps
+// per design, too long for ctest. Designs turning faster are judged on kRateToleranceOnly below.
+constexpr double kEstimatedUpToRotation = 64.0;
+
+// Nominal u_ct run from a random x0. Step cap: 1000 steps per radian that the loop turns (about
+// twice the measured need), x12 when the companion runs, never below the simulator's default.
 RunResult nominal_run(const design::PrescribedTimeDesign& d, unsigned seed) {
   ClosedLoopSpec spec;
   spec.design = d;
@@ -90,6 +99,11 @@ RunResult nominal_run(const design::PrescribedTimeDesign& d, unsigned seed) {
   spec.output.sample_period = d.T / 20.0;
   spec.output.final_window = 0.1 * d.T;
   spec.output.keep_samples = false;
+  const bool estimate = d.rotation_rate <= kEstimatedUpToRotation;
+  spec.integrator.error_estimate = estimate;
+  spec.integrator.max_steps =
+      std::max(spec.integrator.max_steps,
+               static_cast<long>((estimate ? 12000.0 : 1000.0) * d.rotation_rate));
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);
   Vector x0(d.A.rows());
@@ -100,24 +114,27 @@ RunResult nominal_run(const design::PrescribedTimeDesign& d, unsigned seed) {
 struct FamilyOutcome {
   int certified = 0, settled_at_T = 0, known_run_failures = 0;
   double worst_settling_error = 0;  // max |t_s - T| / T over the certified designs
+  double worst_estimate = 0;        // max settling_time_error_estimate / T where computed
 };
-
-// Settling-time tolerance of a certified design: rate error <= 1e-9 bounds the settling time's
-// relative error by 1e-9 (certificate.hpp); the integrator adds ~5e-12 T (README, rtol 1e-12).
-constexpr double kSettlingTolerance = 1e-9;
 
 // design -> certificate (incl. the simulator's coordinates) -> run. Every certified design must
 // be accepted by the simulator and settle at T; a design that is not certified must say so by
 // naming a failing check.
-// Certified designs whose nominal run the simulator cannot finish yet: pair 13 (n = 9, m = 1,
-// T = 6.6, rate error 3.6e-10) stops at the step limit (200,000) at t = T, before r reaches the
-// arrival threshold. Listed by name, and the test requires that they still fail: when the
-// simulator learns to finish them, this list must shrink (the test then fails and says so).
-// The fast-mode plant (certified since the balanced design, rate error 2.5e-12) stops at the step
-// limit at t = 0.28 T (max|u| 1.2e9: the mode at 7000/s is fought by the full state feedback).
-bool known_run_failure(const std::string& name) {
-  return name.rfind("pair 13:", 0) == 0 || name == "fast-mode plant";
-}
+// Settling-time tolerance of a certified design, per design and run: the run's
+// settling_time_error_estimate, i.e. settling_rate_error_integrated x T (the exact solution of
+// the integrated matrices settles within T (1 +- rate error), certificate.hpp) + the integration
+// error of t_s measured against the companion run + the arrival extrapolation
+// (settling_error_estimate.hpp). A fixed tolerance would be either loose for the well-conditioned
+// designs (rate errors ~1e-14) or wrong for those near the certificate's 1e-9.
+// Without the estimate (rotation above kEstimatedUpToRotation): the certificate's own bound, rate
+// error <= 1e-9 so |t_s - T| <= 1e-9 T for the exact solution, which leaves ~10x the integration
+// errors measured with the estimate on the other designs (<= 9e-11 T, pair 10 at 93 rad per T).
+constexpr double kRateToleranceOnly = 1e-9;
+// Certified designs whose nominal run the simulator cannot finish yet: none (pair 13, rate 580 rad
+// per T, needed 3.2e5 steps; the fast-mode plant, 3.4e4 rad per T at c = T, is now designed at a
+// smaller time scale, see PrescribedTimeDesign::rotation_rate). Listed by name if any reappear,
+// and the test requires that they still fail, so that the list can only shrink.
+bool known_run_failure(const std::string&) { return false; }
 
 FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
   FamilyOutcome out;
@@ -159,10 +176,19 @@ FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
     }
     EXPECT_EQ(r.status, RunStatus::settled) << to_string(r.status) << ": " << r.message;
     if (r.status != RunStatus::settled) continue;
-    const double err = std::abs(r.settling_time - d.T) / d.T;
-    out.worst_settling_error = std::max(out.worst_settling_error, err);
-    EXPECT_LE(err, kSettlingTolerance) << "t_s = " << r.settling_time << ", T = " << d.T;
-    if (err <= kSettlingTolerance) ++out.settled_at_T;
+    const double err = std::abs(r.settling_time - d.T);
+    out.worst_settling_error = std::max(out.worst_settling_error, err / d.T);
+    std::printf("    rotation %.1f rad per T, steps %ld: |t_s - T| = %.2e T, estimate %.2e T\n",
+                d.rotation_rate, r.steps, err / d.T, r.settling_time_error_estimate / d.T);
+    double bound = kRateToleranceOnly * d.T;
+    if (d.rotation_rate <= kEstimatedUpToRotation) {
+      // An infinite estimate (companion run not settled) would make the bound vacuous.
+      EXPECT_TRUE(std::isfinite(r.settling_time_error_estimate));
+      bound = r.settling_time_error_estimate;
+      out.worst_estimate = std::max(out.worst_estimate, bound / d.T);
+    }
+    EXPECT_LE(err, bound) << "t_s = " << r.settling_time << ", T = " << d.T;
+    if (std::isfinite(bound) && err <= bound) ++out.settled_at_T;
   }
   return out;
 }
@@ -173,8 +199,8 @@ constexpr int kFamilyCertifiedAtLeast = 15;
 
 TEST(CertifiedDesigns, RandomFamilySettlesAtT) {
   const auto out = check_cases(testing::random_plant_family());
-  std::printf("random family: %d of %d certified, all settled within %.2e T\n", out.certified,
-              testing::kFamilySize, out.worst_settling_error);
+  std::printf("random family: %d of %d certified, worst |t_s - T| %.2e T, worst estimate %.2e T\n",
+              out.certified, testing::kFamilySize, out.worst_settling_error, out.worst_estimate);
   EXPECT_EQ(out.settled_at_T + out.known_run_failures, out.certified);
   EXPECT_GE(out.certified, kFamilyCertifiedAtLeast);
 }
@@ -186,8 +212,9 @@ TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
   for (int n = 2; n <= 10; ++n) cases.push_back(testing::integrator_chain(n, 1.0));
   cases.push_back(testing::fast_mode_plant());
   const auto out = check_cases(cases);
-  std::printf("chains n = 2..10 and fast mode: %d of %zu certified, worst %.2e T\n",
-              out.certified, cases.size(), out.worst_settling_error);
+  std::printf("chains n = 2..10 and fast mode: %d of %zu certified, worst |t_s - T| %.2e T, "
+              "worst estimate %.2e T\n",
+              out.certified, cases.size(), out.worst_settling_error, out.worst_estimate);
   EXPECT_EQ(out.settled_at_T + out.known_run_failures, out.certified);
   // Measured: chains n = 2..9 and the fast-mode plant are certified; n = 10 (cond P_T 1.4e18)
   // misses the rate tolerance (2e-9) and is reported with its numbers.
