@@ -1,11 +1,10 @@
 # Plant library: a plant with a fast unstable mode, A = [[7000, 1], [-1, 6]], B = [[0], [1]]
 # (n = 2, m = 1; open-loop eigenvalues about 7000 and 6: the input acts on the fast mode only
 # through the weak coupling A[0][1] = 1).
-# Shows what the engine does with a plant it cannot yet simulate: the design is certified
-# (settling-rate error 2.6e-12, cond P_T 1.2e9), but the run stops at the step cap at t ~ 0.3 T
-# (max|u| ~ 1e6), so `ptsim run` exits 1 with the run file and the run's message "max_steps (...)
-# reached" (scenarios/README.md, plant library). The CTest entry expects that failure: it flips
-# to a settling check once the simulator handles this plant.
+# Shows a plant whose prescribed-time loop must cancel a fast mode: at the SDP time scale c = T
+# the closed loop turns at 3.4e4 rad per T and the run stopped at the step cap; the engine's
+# design takes c = T/1024 instead (33 rad per T, settling-rate error 7.4e-11, cond P_T 2.2e12), and
+# the run settles at T (max|u| 5.6e4 from this x0).
 # ptsim run: one run; ptsim sweep: 2 prescribed times x 4 random x0 (the sweep block).
 name: plant_fast_mode
 plant:

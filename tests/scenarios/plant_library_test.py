@@ -19,7 +19,8 @@ integrated exactly arrives at T / (1 + delta), |delta| <= eps, i.e. within eps T
 of T), b, the run's own settling_time_error_bound (the extrapolation of the arrival event), and
 the integration error of t, about rtol T (README's accuracy table: 5.2e-12 T at the default rtol
 1e-12 on the oscillator; 5.1e-11 T measured on the stiff plant with BDF, the worst of the
-library): 100 rtol T leaves a factor 2 above that. The state must be exactly 0 after t_s
+library): 100 rtol T leaves a factor 2 above that. --integration-rtols raises it for a plant
+whose measured integration error is larger (its CTest entry says why). The state must be exactly 0 after t_s
 (final_residual 0: the engine's exact arrival), the design certificate valid, and the run file
 must carry the scenario's plant labels in /plant.
 
@@ -71,8 +72,11 @@ def rate_error(design_attrs):
     raise AssertionError("/design has no settling_rate_error")
 
 
+integration_rtols = INTEGRATION_ERROR_RTOLS  # --integration-rtols
+
+
 def check_settling(t_s, bound, T, eps, rtol, where):
-    tol = eps * T / (1 - eps) + bound + INTEGRATION_ERROR_RTOLS * rtol * T
+    tol = eps * T / (1 - eps) + bound + integration_rtols * rtol * T
     err = abs(t_s - T)
     assert math.isfinite(t_s) and err <= tol, \
         f"{where}: settling time {t_s!r}, |t_s - T| = {err:.3e} > tol {tol:.3e} (T = {T})"
@@ -170,7 +174,10 @@ def main():
     p.add_argument("scenario")
     p.add_argument("--expect-failure", metavar="REGEX")
     p.add_argument("--expect-run-failure", metavar="REGEX")
+    p.add_argument("--integration-rtols", type=float, default=INTEGRATION_ERROR_RTOLS)
     args = p.parse_args()
+    global integration_rtols
+    integration_rtols = args.integration_rtols
     with tempfile.TemporaryDirectory(prefix="ptsim_plant_library_") as tmp:
         try:
             if args.expect_failure:

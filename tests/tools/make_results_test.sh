@@ -29,17 +29,14 @@ grep -q 'input-delay (predictor) simulator' "$readme" &&
 n_h5=$(find "$tmp/out/data" -name '*.h5' | wc -l)
 n_plants=$(find "$src/scenarios" -name 'plant_*.yaml' | wc -l)
 # The plant library (scenarios/README.md): the n = 10 chain's design fails today (no run file);
-# the fast-mode plant's design is certified but its run stops at the step cap (a run file, the
-# verdict "does not hold"); every other plant settles at T.
+# every other plant settles at T.
 [ "$n_h5" -eq $((18 + n_plants - 1)) ] ||
   fail "expected 17 run files, the study's sweep file and $((n_plants - 1)) plant run files, got $n_h5"
 grep -q '^## Plant library' "$readme" || fail "README.md lacks the plant library section"
-[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq $((n_plants - 2)) ] ||
-  fail "expected $((n_plants - 2)) plants settling at T in the plant table"
+[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq $((n_plants - 1)) ] ||
+  fail "expected $((n_plants - 1)) plants settling at T in the plant table"
 [ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| - \| - \| \*\*design failed\*\* \(exit 1\): ' "$readme")" -eq 1 ] ||
   fail "expected the 1 plant whose design fails today, with the engine's message"
-grep -qE '^\| `plant_fast_mode` \| 2, 1 \| 0 of 1 settled \| .* \*\*does not hold\*\* \|$' "$readme" ||
-  fail "expected the fast-mode plant's failed run in the plant table"
 [ -s "$tmp/out/figures/oscillator_nominal_run0.png" ] || fail "no figure for oscillator_nominal"
 
 # The verdicts are computed: with a larger residual for x0 = 0.2, claim (e) does not hold.
