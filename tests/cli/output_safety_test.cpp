@@ -332,7 +332,8 @@ TEST_F(OutputSafety, SigtermDuringSetUpExitsOneWithAMessage) {
 }
 
 // Design failures: a computed design that fails its own certificate (a chain of 10 integrators:
-// rate error 2.1e-9 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; a plant
+// rate error 2.1e-9 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; the
+// fast-mode plant, whose run used to stop at the step cap, settles (exit 0); a plant
 // whose A acts far faster than T gets a message naming that cause, whether the design's symptom
 // is an SDP without solution (exit 1) or a rank test lost to the magnitude of A (exit 2).
 TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
@@ -353,9 +354,9 @@ TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
                   write("fast.yaml", "plant:\n  A: [[7000, 1], [-1, 6]]\n  B: [[0], [1]]\n"
                                      "initial_states:\n  - [1, 0]\n") +
                   " -o " + path("f.h5"));
-  // The fast-mode plant is designed and certified; its run stops at the step limit: exit 1.
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("runs failed"));
+  // The fast-mode plant is designed (at a time scale where its loop turns slowly enough to be
+  // integrated, PrescribedTimeDesign::rotation_rate), certified, and its run settles: exit 0.
+  EXPECT_EQ(r.exit_code, 0) << r.err;
   r = run_process(kExe + " run " +
                   write("huge.yaml", "plant:\n  A: [[1.0e150, 1], [-1, -1.0e150]]\n  B: [[0], [1]]\n"
                                      "initial_states:\n  - [1, 0]\n") +

@@ -398,6 +398,50 @@ std::string input_error_message(F&& f) {
   return "no exception";
 }
 
+// The fast-mode plant A = [[7000, 1], [-1, 6]], B = e_2 (regression: at c = T its loop turned at
+// 3.4e4 rad per T and the run stopped at the step cap at t = 0.3 T). The rotation rate is checked
+// against its definition, max |eig(T (A0 + B K_T) + G_d)|, evaluated here, and against the rate at
+// c = T (DesignOptions::sdp_time_scale), which must be the larger by the ratio of the time scales
+// to within a factor 2 (eigenvalues of c A0 + G scale ~ c once c A0 dominates G).
+TEST(PrescribedTimeDesign, FastModeIsDesignedAtASlowerTimeScale) {
+  const Matrix A = (Matrix(2, 2) << 7000, 1, -1, 6).finished();
+  const Matrix B = (Matrix(2, 1) << 0, 1).finished();
+  const auto d = design_prescribed_time(A, B, 1.0);
+  EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
+  EXPECT_LT(d.sdp_time_scale, 1.0);
+  EXPECT_LE(d.rotation_rate, 64.0);
+  const Matrix M = d.T * (d.A0 + d.B * d.KT) + d.Gd;
+  EXPECT_NEAR(d.rotation_rate, M.eigenvalues().cwiseAbs().maxCoeff(), 1e-9 * d.rotation_rate);
+  DesignOptions at_T;
+  at_T.sdp_time_scale = 1.0;
+  const auto fast = design_prescribed_time(A, B, 1.0, at_T);
+  EXPECT_EQ(fast.sdp_time_scale, 1.0);
+  const double ratio = fast.rotation_rate / d.rotation_rate;
+  EXPECT_GT(ratio, 0.5 / d.sdp_time_scale);
+  EXPECT_LT(ratio, 2.0 / d.sdp_time_scale);
+}
+
+// A slowly turning design (the oscillator at T = 1: ~2 rad per T) keeps c = T.
+TEST(PrescribedTimeDesign, SlowLoopKeepsTheTimeScaleT) {
+  const Matrix A = (Matrix(2, 2) << 0, 1, -1, 0).finished();
+  const Matrix B = (Matrix(2, 1) << 0, 1).finished();
+  const auto d = design_prescribed_time(A, B, 1.0);
+  EXPECT_EQ(d.sdp_time_scale, 1.0);
+  EXPECT_LE(d.rotation_rate, 64.0);
+}
+
+TEST(PrescribedTimeDesign, RejectsBadSdpTimeScale) {
+  const Matrix A = (Matrix(2, 2) << 0, 1, -1, 0).finished();
+  const Matrix B = (Matrix(2, 1) << 0, 1).finished();
+  for (const double c : {-1.0, std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN()}) {
+    DesignOptions o;
+    o.sdp_time_scale = c;
+    EXPECT_THAT(input_error_message([&] { design_prescribed_time(A, B, 1.0, o); }),
+                ::testing::HasSubstr("sdp_time_scale: expected 0 (automatic) or a finite number > 0"));
+  }
+}
+
 TEST(PrescribedTimeDesign, RejectsUncontrollablePairs) {
   // Two modes, the input reaches only one.
   const Matrix A = (Matrix(2, 2) << 1, 0, 0, 2).finished();
