@@ -1,5 +1,6 @@
 #include "design/prescribed_time_design.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -215,13 +216,53 @@ Part2 solve_part2(const Matrix& At0, const Matrix& Bt, const Matrix& G, int r, d
   return p;
 }
 
-// Time scales tried for the SDP: T first, then T 2^{+-j} alternately. 2^12 = 4096 either way
-// covers plants whose natural time scale differs from T by more than three decades.
-std::vector<double> time_scales(double T) {
-  std::vector<double> c{T};
+// The plant's own time scale for the SDP: c0 = 1 / (geometric mean of ||At_{i+1,i}||), the norms
+// of the staircase's sub-diagonal blocks, i.e. of the couplings of the integrator chain that
+// A0 is (by eq. hom_A0 A0 maps the eigenspace of G_d for i + 1 into that for i; K0 only changes
+// the first block row). Why: c A0 = d(ln c) A0 d(-ln c), so the SDPs at every c are the same
+// problem up to a congruence, but their objective (the best-conditioned X_c) is not invariant: as
+// c / c0 grows, cond X_c -> 1 and the closed loop M = c A0 + c B K_c + G_d rotates ever faster
+// (|Im eig M| ~ c / c0: the double integrator's best X at c = 1e6 is ~I with |Im eig M| = 1e6,
+// i.e. 1e6 rotations per e-fold of ||x||_d, more than any step budget; and its u is ~||x0||
+// instead of ~||x0|| / T^2); as c / c0 shrinks, cond X_c grows until CSDP fails (a chain of three
+// at c = 1e-6). Without a chain (one block, A0 = 0) every c gives the same loop: c0 = T.
+double plant_time_scale(const Matrix& At, const std::vector<int>& blocks, double T) {
+  if (blocks.size() < 2) return T;
+  double log_sum = 0.0;
+  Eigen::Index start = 0;
+  for (std::size_t i = 0; i + 1 < blocks.size(); ++i) {
+    const Eigen::Index next = start + blocks[i];
+    const Matrix coupling = At.block(next, start, blocks[i + 1], blocks[i]);
+    log_sum += std::log(Eigen::JacobiSVD<Matrix>(coupling).singularValues()(0));
+    start = next;
+  }
+  return std::exp(-log_sum / static_cast<double>(blocks.size() - 1));
+}
+
+// The SDP is solved at T while T is within a factor W = 4^(k-1) of the plant's time scale c0 (k
+// the controllability index), so the designs for T of the order of the plant's time scale are the
+// best-conditioned X_T for T itself; else at the nearest end of that window, and the design at T
+// is that design dilated (design_in_coordinates): exact, and the loop in homogeneous coordinates
+// is then the same for every T beyond the window. Why W grows with k: the best-conditioned X_c of
+// a longer chain lies at a larger c / c0 (cond X at c = c0 grows super-exponentially with k, see
+// the header), and the random family's certified designs with k = 4, 5, 9 at T / c0 ~ 15..50
+// need it; why 4 for k = 2: the double integrator's run at T = 4 takes 2,449 steps with a relative
+// settling error of 8.5e-12, at T = 8 11,985 steps and 2.7e-10, at T = 64 93,071 and 2.1e-9
+// (rtol 1e-12; the steps grow like the rotation |Im eig M| ~ c / c0).
+double sdp_time_scale_window(std::size_t controllability_index) {
+  return std::ldexp(1.0, 2 * static_cast<int>(std::max<std::size_t>(controllability_index, 1) - 1));
+}
+
+// Time scales tried for the SDP: c = T clamped to the window above first, then c 2^{+-j}
+// alternately. 2^12 = 4096 either way covers plants whose best-conditioned scale lies more than
+// three decades from it.
+std::vector<double> time_scales(double T, double plant_scale, std::size_t controllability_index) {
+  const double window = sdp_time_scale_window(controllability_index);
+  const double first = std::clamp(T, plant_scale / window, plant_scale * window);
+  std::vector<double> c{first};
   for (int j = 1; j <= 12; ++j) {
-    c.push_back(T * std::ldexp(1.0, j));
-    c.push_back(T * std::ldexp(1.0, -j));
+    c.push_back(first * std::ldexp(1.0, j));
+    c.push_back(first * std::ldexp(1.0, -j));
   }
   return c;
 }
@@ -277,7 +318,8 @@ PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, dou
   const int r = st.blocks.front();
   Part2 p2;
   std::string first_failure;
-  for (const double c : time_scales(T)) {
+  const std::vector<double> scales = time_scales(T, plant_time_scale(At, st.blocks, T), st.blocks.size());
+  for (const double c : scales) {
     p2 = solve_part2(At0, Bt, p1.G, r, c);
     if (p2.ok) {
       d.sdp_time_scale = c;
@@ -288,7 +330,8 @@ PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, dou
   }
   if (!p2.ok) {
     throw std::runtime_error("design_prescribed_time: the SDP for eq. LMI_Rn failed at every time "
-                             "scale tried; at c = T: " + first_failure);
+                             "scale tried; at the first, c = " + std::to_string(scales.front()) +
+                             ": " + first_failure);
   }
   const double c = d.sdp_time_scale;
   // Unit time: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c) (all in staircase coordinates), then

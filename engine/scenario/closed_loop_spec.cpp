@@ -78,6 +78,16 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
     if (s.gains) throw math::InputError(msg.str());
     throw std::runtime_error(msg.str());
   }
+  const double cancellation =
+      simulation::HomogeneousCoordinates::from_design(spec.design).linear_cancellation;
+  if (!(cancellation <= kMaxLinearCancellation))
+    throw math::InputError(
+        where + ": plant.A, T: the feedback's term K0 x cancels the part of A that is not "
+        "homogeneous (eq. hom_A0), T ||B K0|| = " + format_number(cancellation) +
+        " in the simulator's coordinates; expected at most " +
+        format_number(kMaxLinearCancellation) +
+        " (the supported range of A against T: beyond it the cancellation's rounding exceeds the "
+        "settling time's error estimate); choose a shorter T or rescale the plant's time");
   spec.controller = s.controller;
   spec.disturbance = s.disturbance;
   spec.noise = s.noise;

@@ -18,10 +18,21 @@ namespace ptsim::scenario {
 //    norm) in [kMinInitialNorm, kMaxInitialNorm] = [1e-150, 1e150]: r(t) = ||x(t) / ||x0|| ||_d
 //    and the arrival threshold are relative, but the state itself must stay a normal double far
 //    from under- and overflow over the whole run.
-// The scenario loader checks these with the file position of the key; closed_loop_spec() checks
-// them again for scenarios built in code (and every cell of a sweep).
+//  * the plant's time scale against T: the feedback's linear term K0 x cancels the part B K0 of
+//    A that is not homogeneous (A0 = A + B K0, eq. hom_A0), and the simulator's right-hand side
+//    carries that cancellation's rounding, eps T ||B K0|| relative to the loop's rate
+//    (simulation::HomogeneousCoordinates::linear_cancellation, in the simulator's coordinates).
+//    Up to kMaxLinearCancellation = 5e5 the settling time stays within its reported error
+//    estimate; beyond, it does not (measured on the paper's oscillator with the paper's gains,
+//    whose T ||B K0|| grows like 0.43 T^2: within at T = 1,000 and 1,200, i.e. 4.3e5 and 6.1e5;
+//    outside at T = 1,500, 9.6e5, and the max_steps cap hit at T = 1e6). Integrator chains
+//    (K0 = 0) have 0 at every T. A scenario beyond it is refused naming plant.A and T.
+// The scenario loader checks T and ||x0|| with the file position of the key; closed_loop_spec()
+// checks them again for scenarios built in code (and every cell of a sweep), and checks the time
+// scale, which needs the design.
 inline constexpr double kMinPrescribedTime = 1e-6, kMaxPrescribedTime = 1e6;
 inline constexpr double kMinInitialNorm = 1e-150, kMaxInitialNorm = 1e150;
+inline constexpr double kMaxLinearCancellation = 5e5;
 
 // "" if T is in the supported range, else what was expected and what was found.
 std::string prescribed_time_problem(double T);

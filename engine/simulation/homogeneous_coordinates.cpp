@@ -94,6 +94,7 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
   c.gains.Gd = c.lambda.asDiagonal();
   c.gains.T = d.T;
   c.A = A0 - c.B * c.gains.K0;
+  c.linear_cancellation = d.T * (c.B * c.gains.K0).norm();
   c.settling_rate_error =
       design::settling_rate_error(A0, c.B, c.gains.KT, c.gains.Gd, c.gains.PT, c.gains.T);
   return c;

@@ -36,6 +36,12 @@ struct HomogeneousCoordinates {
   // design::settling_rate_error of the matrices integrated: (A0_xi, B_xi, KT_xi, diag(lambda),
   // PT_xi) as above. The design's certificate reports it (settling_rate_error_integrated).
   double settling_rate_error = 0;
+  // T ||B K0||_F in xi: the size, on the time scale of T, of the part of the plant that the linear
+  // term K0 x of the feedback cancels (A = A0 - B K0; A0 is the homogeneous part, eq. hom_A0).
+  // The closed loop integrates A xi + B u with u = K0 xi + ..., so F = A xi + B u carries the
+  // rounding of two terms of size ||B K0 xi|| that cancel, eps T ||B K0|| relative to the loop's
+  // own rate: 0 for an integrator chain (K0 = 0), T^2-ish for the paper's oscillator.
+  double linear_cancellation = 0;
 
   // Tolerance above which removed entries mean the design is not homogeneous.
   static constexpr double kStructureTolerance = 1e-8;

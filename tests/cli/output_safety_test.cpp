@@ -353,9 +353,9 @@ TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
                   write("fast.yaml", "plant:\n  A: [[7000, 1], [-1, 6]]\n  B: [[0], [1]]\n"
                                      "initial_states:\n  - [1, 0]\n") +
                   " -o " + path("f.h5"));
-  // The fast-mode plant is designed and certified; its run stops at the step limit: exit 1.
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("runs failed"));
+  // The fast-mode plant is designed and certified, and its run settles (scenario_plant_fast_mode
+  // checks the settling time): exit 0, no message.
+  EXPECT_EQ(r.exit_code, 0) << r.err;
   r = run_process(kExe + " run " +
                   write("huge.yaml", "plant:\n  A: [[1.0e150, 1], [-1, -1.0e150]]\n  B: [[0], [1]]\n"
                                      "initial_states:\n  - [1, 0]\n") +

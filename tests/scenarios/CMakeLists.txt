@@ -3,23 +3,19 @@
 # the plants whose design fails today (scenarios/README.md, plant library), `ptsim run` exits 1
 # with the documented message.
 set(PTSIM_PYTHON /usr/bin/python3)
-set(PLANTS_SETTLING double_integrator triple_integrator cart_pole spacecraft_attitude dc_motor stiff)
+set(PLANTS_SETTLING double_integrator triple_integrator cart_pole spacecraft_attitude dc_motor stiff
+    fast_mode)
 foreach(plant IN LISTS PLANTS_SETTLING)
   add_test(NAME scenario_plant_${plant}
            COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                    --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_${plant}.yaml)
   set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
-# Expected failures today (scenarios/README.md): the n = 10 chain's design misses the certificate
-# (settling-rate error 2.1e-9 > 1e-9, cond P_T ~ 1e18); the fast-mode plant's design is certified
-# but its run stops at the step cap (max|u| ~ 1e6 at t ~ 0.3 T).
+# Expected failure today (scenarios/README.md): the n = 10 chain's design misses the certificate
+# (settling-rate error 2.1e-9 > 1e-9, cond P_T ~ 1e18).
 add_test(NAME scenario_plant_integrator_chain_10
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                  --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_integrator_chain_10.yaml
                  --expect-failure "design: the computed design fails the certificate of Theorem 1")
-add_test(NAME scenario_plant_fast_mode
-         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
-                 --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_fast_mode.yaml
-                 --expect-run-failure "max_steps \\([0-9]+\\) reached")
-set_tests_properties(scenario_plant_integrator_chain_10 scenario_plant_fast_mode
+set_tests_properties(scenario_plant_integrator_chain_10
                      PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -113,11 +113,7 @@ constexpr double kSettlingTolerance = 1e-9;
 // T = 6.6, rate error 3.6e-10) stops at the step limit (200,000) at t = T, before r reaches the
 // arrival threshold. Listed by name, and the test requires that they still fail: when the
 // simulator learns to finish them, this list must shrink (the test then fails and says so).
-// The fast-mode plant (certified since the balanced design, rate error 2.5e-12) stops at the step
-// limit at t = 0.28 T (max|u| 1.2e9: the mode at 7000/s is fought by the full state feedback).
-bool known_run_failure(const std::string& name) {
-  return name.rfind("pair 13:", 0) == 0 || name == "fast-mode plant";
-}
+bool known_run_failure(const std::string& name) { return name.rfind("pair 13:", 0) == 0; }
 
 FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
   FamilyOutcome out;
