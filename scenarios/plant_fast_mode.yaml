@@ -1,11 +1,9 @@
 # Plant library: a plant with a fast unstable mode, A = [[7000, 1], [-1, 6]], B = [[0], [1]]
 # (n = 2, m = 1; open-loop eigenvalues about 7000 and 6: the input acts on the fast mode only
 # through the weak coupling A[0][1] = 1).
-# Shows what the engine does with a plant it cannot yet simulate: the design is certified
-# (settling-rate error 2.6e-12, cond P_T 1.2e9), but the run stops at the step cap at t ~ 0.3 T
-# (max|u| ~ 1e6), so `ptsim run` exits 1 with the run file and the run's message "max_steps (...)
-# reached" (scenarios/README.md, plant library). The CTest entry expects that failure: it flips
-# to a settling check once the simulator handles this plant.
+# Shows a plant whose time scale (1/7000) is far from T: the SDP is solved at the plant's own
+# time scale and the design dilated to T (engine/design/prescribed_time_design.hpp); the run
+# settles at T (scenarios/README.md, plant library; at c = T the run stopped at the step cap).
 # ptsim run: one run; ptsim sweep: 2 prescribed times x 4 random x0 (the sweep block).
 name: plant_fast_mode
 plant:

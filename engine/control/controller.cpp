@@ -90,7 +90,7 @@ class HomogeneousLaw final : public Controller {
     if (!x0_measured.allFinite())
       throw math::InputError("Controller::reset: x0 has a non-finite entry");
     // ||x0|| = sqrt(x0^T P_T x0), the norm that induces ||.||_d (Theorem 1, part 3).
-    const double x0_norm = std::sqrt(x0_measured.dot(norm_.P() * x0_measured));
+    const double x0_norm = math::quadratic_norm(norm_.P(), x0_measured);
     // fxt: c = max{||x0||, 1} (eq. FxT_hom_control) is >= 1 also for x0 = 0, so the formula is
     // used as written there; pt, ct with x0 = 0 have c = 0 and fall back to K0 x resp. u_lin.
     ws.normalization = kind_ == ControllerKind::fxt ? std::max(x0_norm, 1.0) : x0_norm;

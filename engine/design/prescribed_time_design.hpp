@@ -41,8 +41,11 @@
 // T = 1: cond X = 18, 1e3, 1.3e5, 3e7 for n = 2..5; beyond ~1e9 CSDP no longer converges, and a
 // matrix with cond > 1/eps cannot be certified in double precision at all): settling a long chain
 // in unit time needs states weighted by (k/T)^i. So the SDP is solved for (PT-LMI) at an internal
-// time scale c, F_c = c A0 + G_d: first c = T (then X_T is the SDP's X itself, the
-// best-conditioned P_T^{-1} for the requested T), and if CSDP fails there, at c = T 2^{+-j},
+// time scale c, F_c = c A0 + G_d: first c = T clamped to [c0 / W, c0 W], c0 the plant's own time
+// scale (1 / the geometric mean of the staircase couplings ||At_{i+1,i}||) and W = 4^(k-1) (for T
+// inside that window X_T is the SDP's X itself, the best-conditioned P_T^{-1} for the requested
+// T; beyond it the best-conditioned X_c makes the loop rotate ~c / c0 times per e-fold of
+// ||x||_d, or CSDP fails, see time_scales() in the .cpp), and if CSDP fails there, at c 2^{+-j},
 // j = 1, 2, ... (sdp_time_scale records the c used). The other quantities follow exactly from the
 // dilation: X = d(-ln c) X_c d(-ln c)^T, K = K_c d(ln c), and K_T, P_T from X_c, K_c with
 // d(ln(c/T)) directly, never through the (possibly ill-conditioned) unit-time X.

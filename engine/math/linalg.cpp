@@ -52,4 +52,15 @@ double relative_residual(const Matrix& M, double scale) {
   return M.norm() / std::max(1.0, scale);
 }
 
+double quadratic_norm(const Matrix& P, const Eigen::Ref<const Vector>& x) {
+  // Outside this range the square has lost digits to underflow or is about to overflow.
+  constexpr double kPlainLow = 1e-280, kPlainHigh = 1e280;
+  const double q = x.dot(P * x);
+  if (q >= kPlainLow && q <= kPlainHigh) return std::sqrt(q);
+  const double s = x.cwiseAbs().maxCoeff();
+  if (!(s > 0) || !std::isfinite(s)) return std::sqrt(q);
+  const Vector y = x / s;
+  return s * std::sqrt(y.dot(P * y));
+}
+
 }  // namespace ptsim::math

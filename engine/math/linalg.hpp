@@ -30,6 +30,11 @@ double lambda_min_sym(const Matrix& M);
 double lambda_max_sym(const Matrix& M);
 // 2-norm condition number sigma_max / sigma_min (infinity for a singular matrix).
 double condition_number(const Matrix& M);
+// sqrt(x^T P x) for P > 0 without overflow or underflow of the square: where x^T P x lies in
+// [1e-280, 1e280] the plain formula (bitwise), else with x scaled by its largest |entry| first
+// (a state of size 1e150 in coordinates where P_T has a unit diagonal at T = 1e-6 has entries
+// ~1e162, whose squares overflow; 1e-150 at T = 1e6 gives ~1e-162, whose squares underflow).
+double quadratic_norm(const Matrix& P, const Eigen::Ref<const Vector>& x);
 // Frobenius norm of M relative to max(1, scale): the residual measure used by every certificate.
 double relative_residual(const Matrix& M, double scale);
 

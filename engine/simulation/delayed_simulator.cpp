@@ -20,7 +20,7 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 // Relative distance below which two times are one for CVODE (its CV_TOO_CLOSE test is ~2 ulps).
 constexpr double kTooClose = 64 * kEps;
 
-double pt_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
+double pt_norm(const Matrix& P, const Vector& x) { return math::quadratic_norm(P, x); }
 
 // The spec of the predictor's delay-free loop (eq. system_y_pert): no delay, the disturbance
 // mapped by e^{A tau}.

@@ -135,7 +135,7 @@ RunResult SampledSimulator::run(const Vector& x0, std::uint64_t seed) {
   q1_.prepare(horizon);
   q2_.prepare(horizon);
 
-  const double N0 = std::sqrt(x0.dot(d.PT * x0));
+  const double N0 = math::quadratic_norm(d.PT, x0);
   if (N0 == 0.0)
     throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
   // The feedback's workspace of this run (control/sampled_feedback.hpp).

@@ -316,7 +316,7 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   math::require_finite(x0, "x0");
   prepare_signals(seed);
   const Vector xi0 = c_.Phi_inv * x0;
-  N0_ = std::sqrt(xi0.dot(c_.gains.PT * xi0));
+  N0_ = math::quadratic_norm(c_.gains.PT, xi0);
   Vector x0_measured = x0;
   if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
   law_ws_ = controller_.make_workspace();

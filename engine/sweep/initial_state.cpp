@@ -35,7 +35,7 @@ InitialStateSampler::InitialStateSampler(const InitialStateDistribution& distrib
 }
 
 double InitialStateSampler::norm(const math::Vector& x) const {
-  return d_.norm == DirectionNorm::euclidean ? x.norm() : std::sqrt(x.dot(PT_ * x));
+  return d_.norm == DirectionNorm::euclidean ? x.norm() : math::quadratic_norm(PT_, x);
 }
 
 math::Vector InitialStateSampler::sample(std::uint64_t run_seed, std::uint64_t index_in_cell) const {

@@ -54,6 +54,34 @@ TEST(Reliability, UncontrollablePlantInAScenarioIsBadInput) {
   std::remove(path.c_str());
 }
 
+// The time scale of A against T (closed_loop_spec.hpp): the paper's oscillator with its gains has
+// T ||B K0|| ~ 0.43 T^2 in the simulator's coordinates; at T = 1e6 (4.3e11) and at T = 1,500
+// (9.6e5, the first measured T whose settling time left its error estimate) it is refused with
+// exit 2 naming plant.A and T and the supported bound; at T = 1,000 (4.3e5) it runs and settles.
+TEST(Reliability, PlantTooFastForTheTimeScaleOfTIsBadInputNamingPlantAAndT) {
+  const std::string path = temp_path("oscillator_long_T.yaml");
+  for (const char* T : {"1.0e6", "1500", "1000"}) {
+    std::ofstream(path) << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: " << T
+                        << "\ndesign:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n"
+                           "  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
+                           "initial_states:\n  - [0.2, 0]\nhorizon: 2.0e6\n"
+                           "output:\n  sample_period: 1000\n";
+    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("t.h5") + " --force");
+    SCOPED_TRACE(std::string("T = ") + T);
+    if (std::string(T) == "1000") {
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+      EXPECT_THAT(r.out, HasSubstr("settled"));
+      continue;
+    }
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(path + ": plant.A, T: "));
+    EXPECT_THAT(r.err, HasSubstr("expected at most 500000 (the supported range of A against T"));
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  std::remove(path.c_str());
+  std::remove(temp_path("t.h5").c_str());
+}
+
 // max_steps too small: every run records solver_failure with the reason, all runs are still
 // written, and the exit code is 1 with the count of failed runs.
 TEST(Reliability, SolverFailuresAreStatusesAndTheExitCodeCountsThem) {

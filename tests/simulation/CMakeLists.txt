@@ -7,3 +7,4 @@ ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.
 ptsim_add_test(NAME simulation_output_grid_tests SOURCES output_grid_test.cpp LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_input_range_tests SOURCES input_range_test.cpp LIBS ptsim_simulation)
