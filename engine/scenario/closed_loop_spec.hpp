@@ -9,13 +9,27 @@
 
 namespace ptsim::scenario {
 
-// The supported range of the initial state's size ||x0||_2 (each of initial_states; a sweep's
-// magnitude bounds, in its norm): [kMinInitialNorm, kMaxInitialNorm] = [1e-150, 1e150].
-// r(t) = ||x(t) / ||x0|| ||_d and the arrival threshold are relative, but the state itself must
-// stay a normal double far from under- and overflow over the whole run. Outside it a scenario is
-// refused as bad input (exit 2). (The range of T is a rule of the spec: kMinPrescribedTime,
-// simulation/closed_loop_spec.hpp.)
+// The supported input range. Outside it a scenario is refused as bad input (exit 2) with a message
+// naming the key and the range, instead of a result that looks valid (a loop reported settled at
+// t = 0, not_settled after nine steps, gains of NaN):
+//  * the prescribed time T: a rule of the spec (kMinPrescribedTime, kMaxPrescribedTime in
+//    simulation/closed_loop_spec.hpp: [1e-6, 1e6] time units of A);
+//  * the initial state's size ||x0||_2 (each of initial_states; a sweep's magnitude bounds, in its
+//    norm) in [kMinInitialNorm, kMaxInitialNorm] = [1e-150, 1e150]: r(t) = ||x(t) / ||x0|| ||_d
+//    and the arrival threshold are relative, but the state itself must stay a normal double far
+//    from under- and overflow over the whole run.
+//  * the plant's time scale against T: the feedback's linear term K0 x cancels the part B K0 of
+//    A that is not homogeneous (A0 = A + B K0, eq. hom_A0), and the simulator's right-hand side
+//    carries that cancellation's rounding, eps T ||B K0|| relative to the loop's rate
+//    (simulation::HomogeneousCoordinates::linear_cancellation, in the simulator's coordinates).
+//    Up to kMaxLinearCancellation = 5e5 the settling time stays within its reported error
+//    estimate; beyond, it does not (measured on the paper's oscillator with the paper's gains,
+//    whose T ||B K0|| grows like 0.43 T^2: within at T = 1,000 and 1,200, i.e. 4.3e5 and 6.1e5;
+//    outside at T = 1,500, 9.6e5, and the max_steps cap hit at T = 1e6). Integrator chains
+//    (K0 = 0) have 0 at every T. A scenario beyond it is refused naming plant.A and T; this check
+//    needs the design, so it is closed_loop_spec()'s (with the file name, no line).
 inline constexpr double kMinInitialNorm = 1e-150, kMaxInitialNorm = 1e150;
+inline constexpr double kMaxLinearCancellation = 5e5;
 
 // "" if ||x0||_2 = norm is in the supported range, else what was expected and what was found.
 std::string initial_norm_problem(double norm);

@@ -25,7 +25,7 @@ constexpr double kTooClose = 64 * kEps;
 // needs stays within (1 + kPlantLagFraction) tau.
 constexpr double kPlantLagFraction = 1.0 / 8.0;
 
-double pt_norm(const Matrix& P, const Vector& x) { return std::sqrt(x.dot(P * x)); }
+double pt_norm(const Matrix& P, const Vector& x) { return math::quadratic_norm(P, x); }
 
 // The spec of the predictor's delay-free loop (eq. system_y_pert): no delay; its disturbance is
 // mapped by e^{A tau} (the Simulator's disturbance_map).

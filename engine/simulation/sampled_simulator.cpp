@@ -177,7 +177,7 @@ SampledSimulator::Run::Run(SampledSimulator& sim, const Vector& x0, std::uint64_
   sim_.q1_ = run_signal(sim_.q1_.map(), spec_.noise.signal, seed, SeedStream::noise, horizon_);
   sim_.q2_ = run_signal(sim_.q2_.map(), spec_.disturbance.signal, seed, SeedStream::disturbance,
                         horizon_);
-  N0_ = std::sqrt(x0.dot(d_.PT * x0));
+  N0_ = math::quadratic_norm(d_.PT, x0);
   if (N0_ == 0.0)
     throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
   feedback_ws_ = sim_.feedback_->make_workspace();

@@ -355,7 +355,8 @@ TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
                                      "initial_states:\n  - [1, 0]\n") +
                   " -o " + path("f.h5"));
   // The fast-mode plant is designed (at a time scale where its loop turns slowly enough to be
-  // integrated, PrescribedTimeDesign::rotation_rate), certified, and its run settles: exit 0.
+  // integrated: PrescribedTimeDesign::rotation_rate, sdp_time_scale), certified, and its run
+  // settles (scenario_plant_fast_mode checks the settling time): exit 0.
   EXPECT_EQ(r.exit_code, 0) << r.err;
   r = run_process(kExe + " run " +
                   write("huge.yaml", "plant:\n  A: [[1.0e150, 1], [-1, -1.0e150]]\n  B: [[0], [1]]\n"
