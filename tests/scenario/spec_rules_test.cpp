@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,9 @@ struct RuleCase {
   const char* key_path;  // the path validate_settings names
   const char* message;   // a part of its message
 };
+
+// gtest prints a failing case's parameter with this (otherwise "24-byte object <...>").
+void PrintTo(const RuleCase& c, std::ostream* os) { *os << c.key_path << ": " << c.message; }
 
 // clang-format off
 const std::vector<RuleCase> kRuleCases = {
