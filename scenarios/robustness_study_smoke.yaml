@@ -13,12 +13,11 @@
 #  * the fixed-time variant u_fxt rejects larger matched disturbances (compare the settled counts
 #    of ct and fxt at disturbance_amplitude 1: u_ct rejects B sin(5t) only for ||x0|| large enough).
 # Settings for statistics: rtol 1e-9 (settling-time error ~1e-9 T, README); horizon 1.5 and the
-# residual sup ||x|| over [1.25, 1.5]; max_steps 50000 caps the cost of a run (the fast regime
-# of small noise after T costs ct and fxt up to ~41,000 steps in the smoke study, README known
-# limits; a run that hits the cap ends as solver_failure with the step limit in its message,
-# counted in `failed`); the tv baseline is frozen at t = 0.9 T (tv_freeze_fraction 0.1: its gain
-# grows by 10 to 100 before it freezes), because with the default freeze a held noise value after
-# T through the frozen gain still fails (README, known limits); no trajectories are kept.
+# residual sup ||x|| over [1.25, 1.5]; the integrator's default step cap (max_steps 200,000 per
+# run: a run that hits it ends as solver_failure with the step limit in its message, counted in
+# `failed`, never dropped silently); the tv baseline at its default freeze (tv_freeze_fraction
+# 1e-6: the paper's unbounded gain up to t = (1 - 1e-6) T, frozen after it so that the law is
+# defined at and after T); no trajectories are kept.
 name: robustness_study_smoke
 plant:
   A: [[0, 1], [-1, 0]]
@@ -45,7 +44,6 @@ noise:                   # scaled by the grid's noise_amplitude (0: exact measur
   distribution: uniform
 integrator:
   rtol: 1.0e-9
-  max_steps: 50000
 horizon: 1.5
 output:
   epsilons: [1.0e-2, 1.0e-4, 1.0e-6]
@@ -59,7 +57,7 @@ sweep:
     norm: euclidean
     magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0e2}
   grid:
-    controller: [ct, fxt, {kind: tv, tv_freeze_fraction: 0.1}, lin]
+    controller: [ct, fxt, tv, lin]
     disturbance_amplitude: [0, 1.0]
     noise_amplitude: [0, 1.0e-4, 1.0e-3, 1.0e-2]
   histogram_bins: 40
