@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <fstream>
 #include <thread>
 
@@ -182,8 +183,8 @@ ptsim::testing::FrozenChild frozen_sweep(const std::string& yaml, const std::str
 }
 
 // 160 runs of uneven cost: initial states up to ||x0|| = 1.5 under noise 1e-3, whose runs
-// chatter near the origin for many steps (measured: 299 to 144,330 steps per run, none failed;
-// up to 3 one run reaches the 200,000-step limit).
+// follow the noise near the origin for many steps (measured 2026-12-18: 291 to 9,029 steps per
+// run, 31x; the noise-free cells 291 to 393, the noisy ones 1,723 to 9,029; none failed).
 const std::string kUnevenScenario = [] {
   std::string s = scenario_text(40);
   const std::string from = "max: 1.0}", to = "max: 1.5}";
@@ -191,14 +192,19 @@ const std::string kUnevenScenario = [] {
   return s;
 }();
 
+// Killed mid-way (at least half of the 160 rows on disk, runs taken one by one by 2 threads, so
+// rows complete out of index order around the kill), resumed with another chunk size: the table
+// equals the uninterrupted sweep's, and so does every object of the file but the run metadata
+// (/scenario: created_utc, command_line, resume_count), as h5diff compares them -- the written
+// units are always a prefix in index order, so even the row order is the same.
 TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRunCosts) {
   const std::string yaml = write_scenario("kill.yaml", kUnevenScenario);
   const std::string out = temp_path("kill.h5"), ref = temp_path("kill_ref.h5");
   {
     auto child = frozen_sweep(yaml, out, "4");
     ASSERT_TRUE(child.frozen());
-    const long before = child.run_until(8);
-    ASSERT_GE(before, 8) << "the child exited, or wrote no chunks in 60 s, before it was signalled";
+    const long before = child.run_until(80);
+    ASSERT_GE(before, 80) << "the child exited, or wrote too few chunks in 60 s, before it was signalled";
     const int status = child.signal_and_wait(SIGKILL);
     ASSERT_TRUE(WIFSIGNALED(status));
     const long after = rows_written(out);
@@ -212,10 +218,21 @@ TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRu
   const auto rows = sorted_rows(out);
   ASSERT_EQ(rows.size(), 160u);
   for (std::size_t k = 0; k < rows.size(); ++k) ASSERT_EQ(rows[k].index, k);  // none lost, none twice
-  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 2").exit_code, 0);
+  // The reference's chunk size is the killed sweep's: the file records it (/runs chunk_rows).
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 2 --chunk-size 4").exit_code, 0);
   expect_identical_tables(out, ref);
+  for (const char* object : {"/runs", "/messages", "/cells", "/designs"}) {
+    const auto d = run_process("h5diff -r " + out + " " + ref + " " + object);
+    EXPECT_EQ(d.exit_code, 0) << object << ": " << d.out << d.err;
+  }
   const auto dump = run_process("h5dump -a /cells/statistics/complete -a /scenario/resume_count " + out);
   EXPECT_THAT(dump.out, HasSubstr("(0): 1"));
+  // The costs are uneven indeed (what the test is about): the most expensive run at least 10x
+  // the steps of the cheapest (measured 31x, comment above; 10x leaves room for cheaper noisy
+  // runs from a better integration of the noise that keep the costs uneven).
+  std::int64_t lo = INT64_MAX, hi = 0;
+  for (const auto& row : rows) lo = std::min(lo, row.steps), hi = std::max(hi, row.steps);
+  EXPECT_GE(hi, 10 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
   std::remove(out.c_str());
   std::remove(ref.c_str());
   std::remove(yaml.c_str());
