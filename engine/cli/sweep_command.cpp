@@ -68,7 +68,8 @@ std::shared_ptr<SweepCommandOptions> add_sweep_command(CLI::App& app) {
       ->required();
   cmd->add_flag("--force", options->force, "replace an existing output file");
   cmd->add_option("-j,--threads", options->threads,
-                  "worker threads per process (default: every core, 0 = every core)");
+                  "worker threads per process (default and 0: every core; under mpirun the "
+                  "machine's cores divided by its ranks)");
   cmd->add_option("--chunk-size", options->chunk_size,
                   "runs per chunk: the unit of writing and flushing (default 256; at most a "
                   "chunk of " + std::to_string(kMaxChunkBytes >> 20) + " MiB of /runs); threads "
@@ -168,7 +169,11 @@ int run_sweep_command(const SweepCommandOptions& options) {
   job.output = options.output;
   job.resume = options.resume;
   job.chunk_size = options.chunk_size;
-  job.threads = options.threads ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  // Default: every core, shared between the ranks mpirun started on this machine (two ranks on
+  // two cores run one thread each, not two threads each on the same two cores).
+  const unsigned ranks_here = mpi ? static_cast<unsigned>(std::max(1, mpi->local_size())) : 1u;
+  job.threads = options.threads ? options.threads
+                                : std::max(1u, std::thread::hardware_concurrency() / ranks_here);
   job.metadata = run_metadata(sc, options.command_line);
   job.stop = [] { return g_stop_signal != 0; };
   std::unique_ptr<sweep::Progress> progress;

@@ -33,13 +33,16 @@ class Session {
   Session& operator=(const Session&) = delete;
   int rank() const { return rank_; }
   int size() const { return size_; }
+  // The ranks on this rank's machine (MPI_COMM_TYPE_SHARED), this one included: the default
+  // thread count per rank divides the machine's cores between them.
+  int local_size() const { return local_size_; }
   // Every rank gets rank 0's value.
   int broadcast(int value) const;
   // The largest value over the ranks, on every rank.
   int max_over_ranks(int value) const;
 
  private:
-  int rank_ = 0, size_ = 1;
+  int rank_ = 0, size_ = 1, local_size_ = 1;
 };
 
 // Rank 0 failed before or while running (its exception was reported there): the other ranks
