@@ -30,3 +30,15 @@ if(PTSIM_SANITIZE)
   target_compile_definitions(output_safety_tests PRIVATE PTSIM_CORRUPTIONS=40)
 endif()
 add_dependencies(output_safety_tests ptsim)
+
+# Nominal runs of pt, ct and fxt (oscillator, triple integrator) against the values recorded by
+# the engine from before the physical-time phase (nominal_golden.json, rewritten by
+# tools/nominal_golden.sh): bitwise, and within the method's settling accuracy (the script's
+# docstring says what each tier compares). /usr/bin/python3 for h5py; 77 = skipped.
+foreach(tier bitwise accuracy)
+  add_test(NAME cli_nominal_golden_${tier}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/nominal_golden_test.py
+                   --ptsim $<TARGET_FILE:ptsim> --check ${CMAKE_CURRENT_SOURCE_DIR}/nominal_golden.json
+                   --tier ${tier})
+  set_tests_properties(cli_nominal_golden_${tier} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endforeach()
