@@ -194,7 +194,8 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
 #else
   const std::string base = "/tmp/ptsim_bench_mpi_" + std::to_string(::getpid());
   std::ofstream(base + ".yaml") << uneven_text(100);
-  const std::string sweep = std::string(PTSIM_EXE) + " sweep " + base + ".yaml -o " + base + ".h5 -q ";
+  // --force: each sweep replaces the previous one's file.
+  const std::string sweep = std::string(PTSIM_EXE) + " sweep " + base + ".yaml -o " + base + ".h5 -q --force ";
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
