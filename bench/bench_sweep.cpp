@@ -6,10 +6,10 @@
 //   consistent  the same loop as the paper simulates it (its section on the oscillator: ZOH and
 //               the consistent discretization, h = 0.01), horizon 2 T;
 //   smoke      scenarios/robustness_study_smoke.yaml (160 runs, 32 cells of 5: run costs from
-//              ~0.5 ms to the 50,000-step cap), the sweep that shared work per write chunk left
-//              on one thread;
+//              ~0.5 ms to ~60,000 steps, the tv cells under noise), the sweep that shared work
+//              per write chunk left on one thread;
 //   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 1.5: from ~300
-//              to ~144,000 steps per run), fewer runs than one write chunk;
+//              to ~9,000 steps per run, measured 2026-12-18), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
 //              `--threads 2` (processes, start-up included) on 400 runs of the uneven kind;
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
