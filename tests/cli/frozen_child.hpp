@@ -66,6 +66,7 @@ class FrozenChild {
       if (!WIFSTOPPED(status)) {
         frozen_ = false;
         reaped_ = true;
+        exit_status_ = status;
         return -1;
       }
       n = progress_();
@@ -84,11 +85,19 @@ class FrozenChild {
     return status;
   }
   bool frozen() const { return frozen_; }
+  // How the child ended when run_until() found it gone: "exit N", "signal N" (for messages).
+  std::string how_it_ended() const {
+    if (!reaped_) return "still running";
+    if (WIFEXITED(exit_status_)) return "exit " + std::to_string(WEXITSTATUS(exit_status_));
+    if (WIFSIGNALED(exit_status_)) return "signal " + std::to_string(WTERMSIG(exit_status_));
+    return "wait status " + std::to_string(exit_status_);
+  }
 
  private:
   std::function<long()> progress_;
   pid_t pid_ = -1;
   bool frozen_ = false, reaped_ = false;
+  int exit_status_ = 0;
 };
 
 }  // namespace ptsim::testing

@@ -204,7 +204,8 @@ TEST(SweepCommand, SigkillThenResumeLosesNothingAndDuplicatesNothingWithUnevenRu
     auto child = frozen_sweep(yaml, out, "4");
     ASSERT_TRUE(child.frozen());
     const long before = child.run_until(80);
-    ASSERT_GE(before, 80) << "the child exited, or wrote too few chunks in 60 s, before it was signalled";
+    ASSERT_GE(before, 80) << "the child exited (" << child.how_it_ended()
+                          << "), or wrote too few chunks in 60 s, before it was signalled";
     const int status = child.signal_and_wait(SIGKILL);
     ASSERT_TRUE(WIFSIGNALED(status));
     const long after = rows_written(out);
