@@ -33,6 +33,10 @@ class FrozenChild {
       const int devnull = open("/dev/null", O_WRONLY);
       dup2(devnull, 1);
       dup2(devnull, 2);
+      // A stopped process whose process group becomes orphaned gets SIGHUP (POSIX): when the
+      // shell that started the test exits while the test runs on (ctest in the background),
+      // the frozen child would die of it. It ignores SIGHUP (inherited across exec).
+      signal(SIGHUP, SIG_IGN);
       raise(SIGSTOP);
       execv(args[0], args.data());
       _exit(127);
