@@ -118,6 +118,14 @@ double PhysicalClosedLoop::log_r(const double* w) {
   return nr.log_value;
 }
 
+void PhysicalClosedLoop::component_scales(const Eigen::Ref<const Vector>& w,
+                                          Eigen::Ref<Vector> scale) {
+  xi_ = (S_ / N0_) * w;
+  const double log_rho = norm_.evaluate(xi_).log_value;
+  for (Eigen::Index i = 0; i < scale.size(); ++i)
+    scale[i] = (N0_ / S_) * std::exp(c_.lambda[i] * log_rho);
+}
+
 int PhysicalClosedLoop::roots(double t, const double* w, double* g) {
   const auto n = c_.lambda.size();
   const double log_w = std::log(Eigen::Map<const Vector>(w, n).norm());

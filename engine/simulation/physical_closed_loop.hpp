@@ -113,6 +113,9 @@ class PhysicalClosedLoop final : public OdeSystem {
                 Eigen::Ref<Vector> u, control::ControllerWorkspace& ws);
   // ln r = ln ||xi/N0||_d at w (warm-started along the trajectory).
   double log_r(const double* w);
+  // The size of each component of w at the homogeneous size of the distance from the centre,
+  // N0 rho^lambda_i / S with rho = ||(xi - c)/N0||_d (the steps of a difference Jacobian).
+  void component_scales(const Eigen::Ref<const Vector>& w, Eigen::Ref<Vector> scale);
 
  private:
   void measured_state(double t, const double* w);  // fills xi_, xi_hat_

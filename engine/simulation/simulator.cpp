@@ -10,6 +10,7 @@
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
 #include "simulation/output_grid.hpp"
+#include "simulation/rest_point.hpp"
 #include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
 
@@ -144,6 +145,7 @@ class Simulator::Run {
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
   void switch_to_stiff(double t);
+  bool rest_until(double t_now, double t_stop);
   void emit_physical_samples(double t_now);
   void observe_physical_step(double t_now);
 
@@ -154,7 +156,7 @@ class Simulator::Run {
   bool step_cap_reached(double t_now);
   long steps_taken() const {
     return integrator_.steps() - steps0_ + sim_.physical_integrator_->steps() - physical_steps0_ +
-           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0);
+           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0) + rest_steps_;
   }
   void fail(RunStatus status, const std::string& message) {
     res_.status = status;
@@ -193,6 +195,12 @@ class Simulator::Run {
        stiff_rhs0_ = 0, segment_steps0_ = 0;
   int origin_events_ = 0;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
+  // The rest points of held values (rest_point.hpp): whether the loop is autonomous between
+  // jumps, the rest point found in the current held value (if any), and the steps it stood for.
+  bool rest_eligible_ = false;
+  RestPoint rest_;
+  long rest_steps_ = 0, rest_retry_ = 0;
+  bool rest_polished_ = false;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
   Vector y_, y_dense_, dy_;
@@ -241,6 +249,12 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   for (Vector* v : {&xi_, &xi_m_, &q_, &x_, &xi_o_, &xi_mo_}) v->resize(n_);
   u_.resize(m_);
   u_eq_.resize(m_);
+  // Between jumps the centred loop is autonomous for a time-invariant law and held inputs.
+  const auto kind = controller_.kind();
+  rest_eligible_ = physical_loop_.centred() && q1_.source().piecewise_constant() &&
+                   q2_.source().piecewise_constant() &&
+                   (kind == control::ControllerKind::pt || kind == control::ControllerKind::ct ||
+                    kind == control::ControllerKind::fxt);
 }
 
 // The run's signals, seeded from the run seed (seeds.hpp).
@@ -658,7 +672,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       fail(RunStatus::solver_failure, failure_text(*pint_, pint_->s()));
       return Next::done;
     }
-    const double t_now = pint_->s();
+    double t_now = pint_->s();
     w_ = pint_->y();
     emit_physical_samples(t_now);
     observe_physical_step(t_now);
@@ -672,6 +686,9 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       const Next next = physical_events(t_now);
       if (next != Next::physical) return next;
     }
+    if (outcome == CvodeIntegrator::Outcome::step && rest_eligible_ && t_now < t_stop &&
+        rest_until(t_now, t_stop))
+      t_now = t_stop;
     if (t_now >= t_stop) {  // a known time: a jump of q1 or q2, or the horizon
       if (t_stop >= spec_.horizon) {
         res_.status = RunStatus::not_settled;
@@ -679,10 +696,60 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       }
       restart_physical(t_now, true);
       segment_steps0_ = pint_->steps();
-    } else if (stiff_ && pint_ != stiff_ && pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
+    } else if (stiff_ && pint_ != stiff_ && !rest_eligible_ && pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
       switch_to_stiff(t_now);
     }
   }
+}
+
+// The rest point of the held value (rest_point.hpp): once the state w at t_now is certified to
+// be within the run's tolerance of a stable rest point w*, the solution is w* to that tolerance
+// until the jump at t_stop, and to rounding at t_stop: the run advances there in one step.
+// Newton is tried where the last step changed w by <= kRestGate of itself (near a rest point;
+// the transient's steps change it by ~1e-2), and its rest point is kept for the held value, so
+// that later steps only compare their distance to it.
+bool Simulator::Run::rest_until(double t_now, double t_stop) {
+  constexpr double kRestGate = 1e-6;
+  constexpr long kRetrySteps = 10;  // steps before Newton is tried again after a failure
+  constexpr double kRestPolish = 1e-6;
+  if (rest_.w.size() == 0) {
+    if (pint_->steps() < rest_retry_) return false;
+    pint_->dense(t_now, w_dense_, 1);
+    if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
+    Vector scale(n_);
+    physical_loop_.component_scales(w_, scale);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
+      rest_retry_ = pint_->steps() + kRetrySteps;
+      return false;
+    }
+    rest_ = std::move(rest);
+  }
+  double distance = rest_.distance_from(w_);
+  if (distance <= kRestPolish && !rest_polished_) {
+    // Newton's rest point from the gate's state is polished once from a state within
+    // kRestPolish of it (1-2 iterations), so that its own error stays below the tolerance.
+    rest_polished_ = true;
+    Vector scale(n_);
+    physical_loop_.component_scales(w_, scale);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    if (rest.w.size() == 0) return false;
+    rest_ = std::move(rest);
+    distance = rest_.distance;
+  }
+  if (!(rest_.condition * distance <= spec_.integrator.rtol)) return false;
+  w_ = rest_.w;
+  ++rest_steps_;
+  probe_ws_ = law_ws_;
+  physical_loop_.evaluate(t_stop, w_.data(), xi_, xi_m_, u_, probe_ws_);
+  const double r = sim_.norm_->evaluate(xi_ / N0_).value;
+  while (recorder_.sample_due(t_stop)) recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
+  observe_constant(t_stop, u_, false);
+  x_.noalias() = c_.Phi * xi_;
+  recorder_.record_state(t_stop, x_);
+  recorder_.record_control(u_);
+  t_prev_ = t_stop;
+  return true;
 }
 
 // The fast regime under noise (physical_closed_loop.hpp, "The centre"): the non-stiff method
@@ -719,6 +786,9 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
 // where held inputs take their next value), keeping the last step size: the state is continuous,
 // only the forcing (or the scale of w) changed.
 void Simulator::Run::restart_physical(double t, bool new_segment) {
+  rest_ = RestPoint();  // a new held value, or a new scale of w
+  rest_retry_ = 0;
+  rest_polished_ = false;
   if (new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));

@@ -1,0 +1,59 @@
+#pragma once
+// The rest point of a held value (simulator.hpp, "Phases"; physical_closed_loop.hpp, "The
+// centre"). Between two jumps of piecewise-constant noise and disturbance, the measurement of a
+// time-invariant law obeys the autonomous loop
+//     x_hat' = F(x_hat) = A x_hat + B u(x_hat) + p,     p = q2 - A q1 (held),
+// smooth away from x_hat = 0. After T the discontinuous laws (pt, ct, fxt) under small noise drive
+// x_hat, in finite time ~r0 T from its homogeneous size r0 after the jump, to a stable
+// equilibrium x_hat* with F(x_hat*) = 0, a focus of homogeneous size r* ~ T ||p||/c far below the
+// noise whose Jacobian has eigenvalues ~1/(r* T) (measured on the paper's oscillator, noise 1e-6
+// ||x0||: r* ~ 2e-7, eigenvalues -6.7e6 +- 3.9e6 i). There the trajectory is constant to rounding
+// for the rest of the held value, but any integrator must keep steps ~r* T to stay stable on it
+// (Adams: ~70,000 steps per held value of 1e-2; BDF ~100 after its transient).
+//
+// find_rest_point() certifies such a rest point from a state w of a step's end, in the loop's
+// coordinates (w = x_hat / S): Newton's method on F(w) = 0 with a central-difference Jacobian
+// (steps 1e-6 of each component's scale: truncation ~1e-12, rounding ~1e-10 relative, which
+// only slows Newton down; the residual itself is evaluated exactly), then the eigenvalues
+// mu_i = a_i + i b_i of the Jacobian J at w* and the condition number kappa of their
+// eigenvectors. It is accepted when
+//   * Newton converged: the last correction is <= kNewtonTolerance ||w*||;
+//   * it is stable: alpha = -max a_i > 0;
+//   * the state has arrived: kappa ||w - w*|| <= rtol ||w*|| (the remaining distance is below
+//     the tolerance the run integrates with).
+// Then, for the rest of the held value (duration D), the exact solution is
+//     w(t) = w* + e^{J (t - t_c)} (w - w*) + O(||w - w*||^2 / ||w*||),
+// whose distance from w* is <= kappa ||w - w*|| e^{-alpha (t - t_c)} <= rtol ||w*||: the constant
+// w* is the solution to the run's tolerance throughout and, at the end of the held value, to
+// kappa e^{-alpha D} rtol (e^{-alpha D} < 1e-300 for the case above): exact to rounding.
+#include "simulation/cvode_integrator.hpp"
+
+namespace ptsim::simulation {
+
+using math::Matrix;
+using math::Vector;
+
+struct RestPoint {
+  bool found = false;
+  Vector w;                 // w* (loop coordinates)
+  double decay_rate = 0;    // alpha = -max Re mu_i (1 / time)
+  double condition = 0;     // kappa, cond of J's eigenvectors
+  Vector inv_scale;         // D^{-1}: the distances are ||D^{-1} (w - w*)|| / ||D^{-1} w*||
+  double distance = 0;      // at the call
+  double distance_from(const Vector& w_now) const {
+    return (w_now - w).cwiseProduct(inv_scale).norm() / w.cwiseProduct(inv_scale).norm();
+  }
+  int newton_iterations = 0;
+};
+
+// Newton's last correction relative to ||w*|| for convergence: 1e3 eps (the residual's own
+// rounding, with the few-digit Jacobian, leaves corrections of a few hundred eps).
+inline constexpr double kNewtonTolerance = 1e3 * 2.220446049250313e-16;
+
+// The rest point of the autonomous `loop` (its rhs at time t, held inputs) near w, with
+// `scale` the size of each component of w at the state's homogeneous size (the Jacobian's
+// difference steps). Evaluates the loop's rhs ~(2n + 1) times per Newton iteration (<= 8).
+RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vector& scale,
+                          double rtol);
+
+}  // namespace ptsim::simulation
