@@ -1,0 +1,239 @@
+// Tests of the rest points of held values (rest_point.hpp) and of the fast regime after T that
+// they shorten (simulator.hpp, "Phases"; README, "Known limits").
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "design/paper_example.hpp"
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/rest_point.hpp"
+#include "simulation/seeds.hpp"
+#include "simulation/simulator.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+// w' = J (w - w*) + c ((w - w*)_0)^2 e_1: a rest point w* known exactly, stable or not with J.
+class QuadraticLoop final : public OdeSystem {
+ public:
+  QuadraticLoop(Matrix J, Vector w_star) : J_(std::move(J)), w_star_(std::move(w_star)) {}
+  int dimension() const override { return static_cast<int>(w_star_.size()); }
+  int root_count() const override { return 0; }
+  int rhs(double, const double* w, double* dw) override {
+    const Vector d = Eigen::Map<const Vector>(w, dimension()) - w_star_;
+    Vector f = J_ * d;
+    f[1] += 3.0 * d[0] * d[0];
+    Eigen::Map<Vector>(dw, dimension()) = f;
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+
+ private:
+  Matrix J_;
+  Vector w_star_;
+};
+
+// Ground truth: the rest point is w* by construction. From a state 1e-3 away Newton finds it to
+// rounding (its correction test is 1e3 eps relative); the eigenvalues are J's (-2 +- 5i: alpha
+// = 2); the state is accepted only once it is within rtol / kappa of w*.
+TEST(RestPoint, NewtonFindsAStableRestPointAndAcceptsOnlyAnArrivedState) {
+  Matrix J(2, 2);
+  J << -2.0, 5.0, -5.0, -2.0;
+  Vector w_star(2);
+  w_star << 0.7, -0.4;
+  QuadraticLoop loop(J, w_star);
+  const Vector scale = Vector::Ones(2);
+  Vector w = w_star + Vector::Constant(2, 1e-3);
+  RestPoint far = find_rest_point(loop, 0.0, w, scale, 1e-12);
+  ASSERT_EQ(far.w.size(), 2);
+  EXPECT_LT((far.w - w_star).norm(), 1e-14);
+  EXPECT_NEAR(far.decay_rate, 2.0, 1e-6);  // difference Jacobian: ~1e-10 relative
+  EXPECT_FALSE(far.found);  // 1e-3 away: not arrived
+  w = w_star + Vector::Constant(2, 1e-14);
+  const RestPoint near = find_rest_point(loop, 0.0, w, scale, 1e-12);
+  EXPECT_TRUE(near.found);
+  EXPECT_LE(near.condition * near.distance, 1e-12);
+}
+
+TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
+  Matrix J(2, 2);
+  J << 0.5, 5.0, -5.0, 0.5;  // eigenvalues 0.5 +- 5i
+  Vector w_star(2);
+  w_star << 0.7, -0.4;
+  QuadraticLoop loop(J, w_star);
+  const RestPoint rest = find_rest_point(loop, 0.0, w_star, Vector::Ones(2), 1e-12);
+  EXPECT_FALSE(rest.found);
+  EXPECT_LT(rest.decay_rate, 0.0);
+}
+
+// An independent reference for the fast regime: per held value q1_k, the measurement itself,
+//     x_hat' = A x_hat + B u(x_hat) - A q1_k,     x = x_hat - q1_k,
+// in the plant's coordinates (not the simulator's xi), scaled per held value by ||x_hat(t_k)||,
+// BDF at 1/100 of the run's rtol from a fresh start at every jump, stepped through every held
+// value to its end (no rest point, no polar phase, no hand-over, no rescaling). Centred on x_hat
+// like the simulator's physical phase, it differs from it in everything else; centred on x = 0
+// (noise_fidelity_test.cpp) the same runs cost the reference ~1e6 steps.
+class MeasurementLoop final : public OdeSystem {
+ public:
+  MeasurementLoop(const design::PrescribedTimeDesign& d, const control::ControllerOptions& options,
+                  const Vector& x0)
+      : A_(d.A), B_(d.B),
+        law_(control::make_controller(options, control::FeedbackGains{d.K0, d.KT, d.PT, d.Gd, d.T})),
+        ws_(law_->make_workspace()), p_(d.A.rows()), u_(d.B.cols()) {
+    law_->reset(x0, ws_);
+  }
+  void hold(const Vector& q1, double scale) {
+    p_ = -A_ * q1;
+    S_ = scale;
+  }
+  int dimension() const override { return static_cast<int>(A_.rows()); }
+  int root_count() const override { return 0; }
+  int rhs(double, const double* w, double* dw) override {
+    const Vector x_hat = S_ * Eigen::Map<const Vector>(w, dimension());
+    law_->control(0.0, x_hat, u_, ws_);
+    Eigen::Map<Vector>(dw, dimension()) = (A_ * x_hat + B_ * u_ + p_) / S_;
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+
+ private:
+  Matrix A_, B_;
+  std::unique_ptr<const control::Controller> law_;
+  control::ControllerWorkspace ws_;
+  Vector p_, u_;
+  double S_ = 1;
+};
+
+// x at `times` (the run's samples, on the jumps and in the middle of every held value).
+Matrix measurement_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
+                             const Vector& times, double rtol, long& steps) {
+  plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
+  q1.prepare(spec.horizon);
+  MeasurementLoop loop(spec.design, spec.controller, x0);
+  CvodeSettings settings;
+  settings.bdf = true;
+  settings.rtol = rtol;
+  settings.atol.assign(x0.size(), 1e-3 * rtol);  // w = x_hat / S is O(1)
+  CvodeIntegrator cvode(loop, settings);
+  Matrix out(x0.size(), times.size());
+  Vector x = x0, q(x0.size());
+  double t = 0.0;
+  Eigen::Index k = 0;
+  steps = 0;
+  while (k < times.size()) {
+    q1.value(t, q);
+    const double stop = std::min(q1.next_breakpoint(t), spec.horizon);
+    const Vector x_hat = x + q;
+    const double S = x_hat.norm();
+    loop.hold(q, S);
+    cvode.reset(t, x_hat / S);
+    // x is continuous at a jump: a sample within rounding of it (k h against the jump's own
+    // k' h) takes x there.
+    const double near = 1e-12 * spec.horizon;
+    while (k < times.size() && times[k] <= t + near) out.col(k++) = x;
+    while (cvode.s() < stop) {
+      const double limit = k < times.size() && times[k] < stop - near ? times[k] : stop;
+      if (cvode.step(limit) == CvodeIntegrator::Outcome::failure) {
+        ADD_FAILURE() << "reference: " << cvode.failure_message() << " at t = " << cvode.s() << " limit " << limit;
+        return Matrix();
+      }
+      if (k < times.size() && cvode.s() >= times[k] && times[k] < stop - near)
+        out.col(k++) = S * cvode.y() - q;
+    }
+    x = S * cvode.y() - q;
+    t = stop;
+    steps = cvode.steps();
+    if (t >= spec.horizon) break;
+  }
+  while (k < times.size()) out.col(k++) = x;
+  return out;
+}
+
+ClosedLoopSpec small_noise_oscillator(control::ControllerKind kind, double amplitude,
+                                      double period, double horizon) {
+  ClosedLoopSpec spec;
+  spec.design = design::paper_oscillator_design(1.0);
+  spec.controller.kind = kind;
+  spec.horizon = horizon;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, amplitude);
+  spec.noise.signal.period = period;
+  spec.output.final_window = 0.1;
+  return spec;
+}
+
+struct Agreement {
+  double worst = 0, spread = 0, sup_after_T = 0, worst_after_T = 0;
+  long run_steps = 0, reference_steps = 0;
+};
+
+Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
+  Agreement a;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, seed);
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  a.run_steps = res.steps;
+  long coarse_steps = 0;
+  const Matrix fine = measurement_reference(spec, x0, seed, res.t, 1e-2 * spec.integrator.rtol,
+                                            a.reference_steps);
+  const Matrix coarse = measurement_reference(spec, x0, seed, res.t, 1e-1 * spec.integrator.rtol,
+                                              coarse_steps);
+  EXPECT_EQ(fine.cols(), res.t.size());
+  EXPECT_EQ(coarse.cols(), res.t.size());
+  if (fine.cols() != res.t.size() || coarse.cols() != res.t.size()) return a;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    a.worst = std::max(a.worst, (res.x.col(k) - fine.col(k)).norm());
+    a.spread = std::max(a.spread, (fine.col(k) - coarse.col(k)).norm());
+    if (res.t[k] > spec.design.T) {
+      a.sup_after_T = std::max(a.sup_after_T, fine.col(k).norm());
+      a.worst_after_T = std::max(a.worst_after_T, (res.x.col(k) - fine.col(k)).norm());
+    }
+  }
+  return a;
+}
+
+// The fast regime after T (noise 1e-6 ||x0|| held 1e-2 on the paper's oscillator from
+// x0 = (0.2, 0), horizon 1.2: 20 held values after T, each a transient of x_hat from r ~ 1e-4 to
+// its rest point r* ~ 2e-7 and then the rest point for the rest of the held value). Samples on
+// every jump and in the middle of every held value, where the run is at a rest point it jumped
+// to. Tolerance 1e-7 ||x0|| (as noise_fidelity_test.cpp): measured worst differences below.
+TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::pt,
+                    control::ControllerKind::fxt}) {
+    auto spec = small_noise_oscillator(kind, 1e-6 * x0.norm(), 1e-2, 1.2);
+    spec.output.sample_period = 1e-4;
+    const Agreement a = agree(spec, x0, 1);
+    SCOPED_TRACE(control::to_string(kind) + ": worst " + std::to_string(a.worst) +
+                 ", after T " + std::to_string(a.worst_after_T) + " of sup " +
+                 std::to_string(a.sup_after_T) + ", steps " + std::to_string(a.run_steps) +
+                 " (reference " + std::to_string(a.reference_steps) + ")");
+    EXPECT_LT(a.spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
+    EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
+    EXPECT_LT(a.worst_after_T, 2e-9 * a.sup_after_T);
+  }
+}
+
+// The cost of the fast regime (README, "Known limits"): ct under noise 1e-6 ||x0|| held 1e-2,
+// horizon 2 (200 held values, 100 after T). Before the rest points it took 208,245 steps (BDF
+// after 1,000 Adams steps in a held value, ~2,050 per held value after T); now 95,053: 3,504 up
+// to T and ~915 per held value after T, Adams through each transient and one step for each rest
+// point. The bound is 2,000 + 20 per held value plus 1,100 per held value after T (the measured
+// transient's cost with 20 % margin); the step budget 2,000 + 20 per held value is not met in
+// this regime (README).
+TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  auto spec = small_noise_oscillator(control::ControllerKind::ct, 1e-6 * x0.norm(), 1e-2, 2.0);
+  spec.output.keep_samples = false;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LT(res.steps, 2000 + 20 * 200 + 1100 * 100);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
