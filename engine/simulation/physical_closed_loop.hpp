@@ -20,9 +20,14 @@
 // components of x_hat there are differences of O(||q1||) numbers: the difference-quotient
 // Jacobian perturbs them by more than their size and the step size collapses to ~1e-12 T
 // (200,000 steps within 2e-4 T after T). Centred on x_hat = 0 the same loop is an ordinary stiff
-// problem: the simulator integrates it with the configured method per held value and switches
-// to BDF once a held value costs more than kStiffSegmentSteps (simulator.cpp), after which each
-// transient to a new rest point costs ~500 steps (README, known limits).
+// problem. Its rest regime is a stable equilibrium x_hat* of the smooth field (rest_point.hpp:
+// measured a focus of homogeneous size ~2e-7 for noise 1e-6 ||x0||, eigenvalues ~-6.7e6 +-
+// 3.9e6 i), reached in finite time ~r0 T from the homogeneous size r0 ~ 1e-4 after each jump.
+// The simulator integrates the transient with the configured method and, once the state is
+// certified to be at x_hat* to the run's tolerance, advances to the next jump in one step
+// (Simulator::Run::rest_until); for pt, ct, fxt that replaces the switch to BDF, which the laws
+// without rest points keep (more than kStiffSegmentSteps steps in one held value, simulator.cpp).
+// The transient costs ~600-900 Adams steps at rtol 1e-12 (README, known limits).
 //
 // Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
 // centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there

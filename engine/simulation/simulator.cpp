@@ -29,6 +29,10 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // thousands in the fast regime (noise 1e-6 held 1e-2: over 2,000,000 steps before t = 1.35;
 // with the switch 202,989). Thresholds 200 / 500 / 1000 give fxt under the paper's noise 10,885 /
 // 10,670 / 7,526 steps (switching where BDF is not cheaper), and the fast-regime runs within 1 %.
+// The switch is for the laws without rest points (rest_point.hpp: lin, linear under noise); pt,
+// ct and fxt stay with Adams, whose cost in a held value is its transient once the rest point
+// takes the rest of it in one step (ct, noise 1e-6 held 1e-2: 95,053 steps, 208,245 with BDF
+// after 1,000 Adams steps, whose steps through a transient are ~2x Adams').
 constexpr long kStiffSegmentSteps = 1000;
 
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
@@ -80,7 +84,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
   // initial one; and any law under measurement noise, whose rest point x_hat* after T lies at a
-  // homogeneous size r far below the noise, with the loop's time scale ~r T there.
+  // homogeneous size r far below the noise, with the loop's time scale ~r T there (pt, ct and
+  // fxt: the rest point's one step replaces BDF, Run::rest_until).
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
   CvodeSettings physical = cvode_settings(spec_.integrator, static_cast<int>(n));
@@ -696,7 +701,8 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       }
       restart_physical(t_now, true);
       segment_steps0_ = pint_->steps();
-    } else if (stiff_ && pint_ != stiff_ && !rest_eligible_ && pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
+    } else if (stiff_ && pint_ != stiff_ && !rest_eligible_ &&
+               pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
       switch_to_stiff(t_now);
     }
   }
@@ -752,10 +758,9 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   return true;
 }
 
-// The fast regime under noise (physical_closed_loop.hpp, "The centre"): the non-stiff method
-// needed more than kStiffSegmentSteps steps within one held value. The run continues from (t, w)
-// with BDF, keeping the step size, until its horizon: after T the rest points of x_hat stay far
-// below the noise, so the loop stays stiff.
+// A law without rest points under noise (lin, linear; pt, ct and fxt have rest_until): the
+// non-stiff method needed more than kStiffSegmentSteps steps within one held value. The run
+// continues from (t, w) with BDF, keeping the step size, until its horizon.
 void Simulator::Run::switch_to_stiff(double t) {
   const double h = pint_->last_step();
   pint_ = stiff_;

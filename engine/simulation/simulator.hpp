@@ -49,9 +49,11 @@
 // In the physical phase the time-varying baseline integrates with BDF (its frozen gain makes the
 // loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method.
 // Under noise the physical phase is centred on x_hat = 0 (physical_closed_loop.hpp, "The
-// centre"), and switches to BDF for the rest of the run once one held value costs the configured
-// method more than kStiffSegmentSteps steps (simulator.cpp; the fast regime after T, where x_hat
-// rests far below the noise).
+// centre"). For pt, ct and fxt between jumps of held inputs the loop is autonomous: once the
+// state is certified to sit at a stable rest point of the held value (rest_point.hpp), the run
+// advances to the next jump in one step (the fast regime after T, where x_hat rests far below
+// the noise). Other laws switch to BDF for the rest of the run once one held value costs the
+// configured method more than kStiffSegmentSteps steps (simulator.cpp).
 //
 // Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
