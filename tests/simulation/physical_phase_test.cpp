@@ -106,8 +106,9 @@ TEST(PhysicalPhase, NoiseHeldForShortPeriodsCompletesWithinItsStepBudget) {
 // ||x0|| = 26.7, a run of the smoke robustness study (scenarios/robustness_study_smoke.yaml,
 // rtol 1e-9, cap 50,000 steps) that hit its cap at t = 1.011 before: x_hat is held at rest
 // points of homogeneous size ~5e-9, where coordinates centred on x = 0 collapsed the step to
-// ~1e-12. Centred on x_hat = 0 with BDF it reaches the horizon (measured ~35,000 steps for ct,
-// ~28,000 for fxt). The residual over the final window stays at the size of the orbits around
+// ~1e-12. Centred on x_hat = 0 it reaches the horizon (measured 27,825 steps for ct and for fxt,
+// whose c = max{||x0||, 1} is ||x0|| here, with Adams through each transient and one step for
+// each rest point, rest_point.hpp; 46,314 with the earlier switch to BDF). The residual over the final window stays at the size of the orbits around
 // x_hat = 0 that the noise excites: far below ||x0||; the bound 0.01 ||x0|| is above the smoke study's largest such residual in
 // these cells (0.07 for ||x0|| = 26.7, 0.003 ||x0||).
 TEST(PhysicalPhase, FastRegimeAfterTUnderSmallNoiseReachesTheHorizon) {
