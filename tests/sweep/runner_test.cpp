@@ -175,7 +175,7 @@ TEST(Runner, OneThreadEqualsTwoAndThreeThreadsBitwise) {
   EXPECT_EQ(serial[0].status, simulation::RunStatus::settled);
 }
 
-// Uneven run costs (noisy runs from large states take ~70x the steps of the others,
+// Uneven run costs (noisy runs from large states take ~19x the steps of the others,
 // sweep_test_scenarios.hpp) and units larger than the sweep: one unit, shared run by run between
 // the threads; the rows are bitwise those of one thread, which computes them in index order.
 TEST(Runner, UnevenRunCostsInASingleUnitGiveTheSameRowsForOneTwoAndThreeThreads) {
@@ -190,11 +190,12 @@ TEST(Runner, UnevenRunCostsInASingleUnitGiveTheSameRowsForOneTwoAndThreeThreads)
       EXPECT_EQ(row_difference(serial[k], rows[k]), "") << threads << " threads, chunk " << chunk << ", run " << k;
   }
   // The costs are uneven indeed (what the test is about): the most expensive run takes at least
-  // 20x the steps of the cheapest (measured: 298 to 20,587 steps, 69x; 20x leaves room for
-  // changes of the integrator that keep the costs uneven).
+  // 10x the steps of the cheapest (measured: 299 to 5,591 steps, 19x, since the rest points of
+  // held values take the noisy runs' rest after T in one step; 298 to 20,587 before; 10x leaves
+  // room for changes of the integrator that keep the costs uneven).
   std::int64_t lo = INT64_MAX, hi = 0;
   for (const auto& r : serial) lo = std::min(lo, r.steps), hi = std::max(hi, r.steps);
-  EXPECT_GE(hi, 20 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
+  EXPECT_GE(hi, 10 * lo) << "cheapest " << lo << " steps, most expensive " << hi;
 }
 
 TEST(Runner, AStopAbandonsUnitsWholeAndHandsOverTheCompletedOnes) {
