@@ -9,7 +9,7 @@
 // noise whose Jacobian has eigenvalues ~1/(r* T) (measured on the paper's oscillator, noise 1e-6
 // ||x0||: r* ~ 2e-7, eigenvalues -6.7e6 +- 3.9e6 i). There the trajectory is constant to rounding
 // for the rest of the held value, but any integrator must keep steps ~r* T to stay stable on it
-// (Adams: ~70,000 steps per held value of 1e-2; BDF ~100 after its transient).
+// (Adams: 68,000 to 94,000 steps per held value of 1e-2; BDF ~100 after its transient).
 //
 // find_rest_point() certifies such a rest point from a state w of a step's end, in the loop's
 // coordinates (w = x_hat / S): Newton's method on F(w) = 0 with a central-difference Jacobian
@@ -21,6 +21,9 @@
 //   * it is stable: alpha = -max a_i > 0;
 //   * the state has arrived: kappa ||w - w*|| <= rtol ||w*|| (the remaining distance is below
 //     the tolerance the run integrates with).
+// Norms, kappa and Newton's test are taken in the components scaled by their size at the state's
+// homogeneous size (z = D^{-1} w, `scale` = diag D), where every component is O(1): in w itself
+// they differ by the homogeneous weights (~1e-7 apart at r* ~ 2e-7), and kappa was ~5e6 there.
 // Then, for the rest of the held value (duration D), the exact solution is
 //     w(t) = w* + e^{J (t - t_c)} (w - w*) + O(||w - w*||^2 / ||w*||),
 // whose distance from w* is <= kappa ||w - w*|| e^{-alpha (t - t_c)} <= rtol ||w*||: the constant
