@@ -252,12 +252,16 @@ def read_run_file(path):
     (read_labels), sampling (scheme and period of a sampled-data scenario, else None) and runs
     (one dict per run: index, the attributes of /runs/<i> and the datasets t, x, x_measured, u,
     r, y, None when absent)."""
+    import h5py
     import numpy as np
 
     with open_ptsim_file(path, RUN_FILE_FORMAT, RUN_FILE_VERSION,
                          ("scenario", "design", "runs")) as f:
         yaml_text = attr(f["scenario"].attrs, "yaml", "")
-        design = {k: np.asarray(f["design"][k][()], dtype=float) for k in f["design"].keys()}
+        # Datasets only: the subgroup /design/xi (the design in the simulator's coordinates) is
+        # not a matrix of x.
+        design = {k: np.asarray(v[()], dtype=float) for k, v in f["design"].items()
+                  if isinstance(v, h5py.Dataset)}
         n = design["A"].shape[0] if "A" in design else None
         m = design["B"].shape[1] if "B" in design and design["B"].ndim == 2 else None
         runs = []

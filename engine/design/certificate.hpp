@@ -37,8 +37,15 @@ struct Certificate {
                                      // purely imaginary spectrum expected (M X + X M^T = 0)
   // Settling-rate error (see settling_rate_error below): the relative error of the rate
   // d||x||_d/dt = -1/T that Theorem 1, part 3 predicts. certify() computes it from (X, K) as given;
-  // in PrescribedTimeDesign::certificate it is that of the exported pair (P_T, K_T).
+  // in PrescribedTimeDesign::certificate it is that of the exported pair (P_T, K_T): for a design
+  // computed by ptsim the pair in the simulator's coordinates xi (PrescribedTimeDesign::xi, with
+  // x = Phi xi), for gains given in x (complete_design) the pair in x.
   double settling_rate_error = 0;
+  // The same for (P_T, K_T) in x coordinates, rounded there (PrescribedTimeDesign::KT, PT; the
+  // sampled and delayed simulators integrate these). Equal to settling_rate_error for
+  // complete_design; for a computed design it is reported, and required by the sampled and delayed
+  // simulators only (it can be far larger: ~eps cond(P_T) in x, see HomogeneousRepresentation).
+  std::optional<double> settling_rate_error_x;
   // The same for the representation the simulator integrates (the xi coordinates of
   // simulation::HomogeneousCoordinates), when it has been computed (ptsim design does).
   std::optional<double> settling_rate_error_integrated;

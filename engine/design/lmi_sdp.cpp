@@ -200,7 +200,27 @@ class StdoutCapture {
   bool done_ = false;
 };
 
+using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+
 }  // namespace
+
+void project_onto_tail_equality(const ExtendedMatrix& F, int r, ExtendedMatrix& X) {
+  const int n = static_cast<int>(F.rows());
+  if (r >= n) return;  // no tail block: nothing to project
+  const auto ij = sym_index(n);
+  VectorL x(static_cast<Eigen::Index>(ij.size()));
+  for (std::size_t p = 0; p < ij.size(); ++p) {
+    const auto [i, j] = ij[p];
+    // Coordinates in the orthonormal basis of sym_unvec (off-diagonal entries carry sqrt(2)),
+    // from the symmetric part of X.
+    x(static_cast<Eigen::Index>(p)) =
+        i == j ? X(i, i) : (X(i, j) + X(j, i)) * (std::sqrt(2.0L) / 2.0L);
+  }
+  const ExtendedMatrix L = tail_map<long double>(F, r);
+  Eigen::CompleteOrthogonalDecomposition<ExtendedMatrix> cod(L);
+  x -= cod.solve(VectorL(L * x));
+  X = sym_unvec<long double>(x, ij, n);
+}
 
 LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int r) {
   const int n = static_cast<int>(F.rows());
@@ -298,22 +318,12 @@ LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int
   sol.kappa = 1.0 / t;
   free_prob(total, k, C, a, constraints, Xp, y, Zd);
 
-  // 3. Projection onto the constraint, in long double. X = sum z_j E_j is in the kernel only up
-  //    to the accuracy of the computed kernel basis; one least-squares correction with the map's
-  //    own pseudo-inverse (x <- x - L^+ L x, complete orthogonal decomposition) brings L(X)_tail
-  //    down to the rounding level of evaluating the map. Done in the 64-bit mantissa of long
-  //    double and rounded once by the caller: what is left of the equality in X (and of the rate
-  //    error it causes, ~ eps cond(X) in the arithmetic used) is then set by the final rounding
-  //    of X's entries, not by the projection's own rounding (measured on integrator chains
-  //    n = 8..10 at T = 1: the rate error of the double projection was 3e-9 to 9e-9).
-  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
-  VectorL x = (kernel * z).cast<long double>();
-  if (L.rows() > 0) {
-    const ExtendedMatrix Ll = tail_map<long double>(F.cast<long double>(), r);
-    Eigen::CompleteOrthogonalDecomposition<ExtendedMatrix> cod(Ll);
-    x -= cod.solve(VectorL(Ll * x));
-  }
-  sol.X_extended = sym_unvec<long double>(x, ij, n);
+  // 3. Projection onto the constraint, in long double (project_onto_tail_equality). X = sum z_j
+  //    E_j is in the kernel only up to the accuracy of the computed kernel basis; the projection
+  //    brings L(X)_tail down to the rounding level of evaluating the map (measured on integrator
+  //    chains n = 8..10 at T = 1: the rate error of a projection in double was 3e-9 to 9e-9).
+  sol.X_extended = sym_unvec<long double>(VectorL((kernel * z).cast<long double>()), ij, n);
+  project_onto_tail_equality(F.cast<long double>(), r, sol.X_extended);
   sol.X = sol.X_extended.cast<double>();
   return sol;
 }

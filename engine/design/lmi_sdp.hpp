@@ -31,6 +31,13 @@ struct LmiSolution {
 // Does not throw for a solver failure: the status and message say what happened (X is then
 // meaningless). Calls are serialised (CSDP's output capture redirects the process's stdout).
 // CSDP reads its parameters from a file param.csdp in the working directory if there is one.
+// The projection used above, on its own: X (symmetric, n x n) <- the nearest symmetric matrix (in
+// the Frobenius norm) with (F X + X F^T)_tail = 0, in long double (least squares with the map's
+// pseudo-inverse). Also used to refine a design in coordinates where X is well conditioned (see
+// prescribed_time_design.cpp), since the correction's size, and so the rounding it leaves, is
+// measured in the coordinates it is done in.
+void project_onto_tail_equality(const ExtendedMatrix& F, int r, ExtendedMatrix& X);
+
 LmiSolution solve_equality_lmi(const math::Matrix& F, const math::Matrix& G, int r);
 
 }  // namespace ptsim::design

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
@@ -154,6 +155,43 @@ Part1 solve_part1(const Matrix& At, const Matrix& Bt, const std::vector<int>& bl
   return p;
 }
 
+// The unit upper triangular W with G W = W diag(lambda) (structured_eigenbasis in the header: the
+// back substitution there, in the arithmetic of Scalar).
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> generator_eigenvectors(
+    const Matrix& G_in, const std::vector<int>& blocks) {
+  using M = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  const M G = G_in.cast<Scalar>();
+  const Eigen::Index n = G.rows();
+  std::vector<Eigen::Index> start{0};  // first row of each block
+  for (const int r : blocks) start.push_back(start.back() + r);
+  const Eigen::Index k = static_cast<Eigen::Index>(blocks.size());
+  M W = M::Zero(n, n);
+  for (Eigen::Index i = 0; i < k; ++i) {  // block i + 1 (eigenvalue i + 1)
+    const Eigen::Index ri = blocks[static_cast<std::size_t>(i)];
+    auto Wi = W.middleCols(start[i], ri);
+    Wi.middleRows(start[i], ri).setIdentity();
+    for (Eigen::Index j = i - 1; j >= 0; --j) {
+      const Eigen::Index rj = blocks[static_cast<std::size_t>(j)];
+      // Rows of block j: N[j, l] W_i[l] over l = j+1..i, i.e. G's rows of block j from the
+      // start of block j + 1 up to the end of block i.
+      const Eigen::Index from = start[j + 1], len = start[i + 1] - from;
+      Wi.middleRows(start[j], rj) =
+          G.block(start[j], from, rj, len) * Wi.middleRows(from, len) / static_cast<Scalar>(i - j);
+    }
+  }
+  return W;
+}
+
+// lambda = (1 x r_1, 2 x r_2, ..., k x r_k).
+Vector block_eigenvalues(const std::vector<int>& blocks) {
+  Vector lambda(std::accumulate(blocks.begin(), blocks.end(), Eigen::Index{0}));
+  Eigen::Index p = 0;
+  for (std::size_t i = 0; i < blocks.size(); ++i)
+    for (int j = 0; j < blocks[i]; ++j) lambda(p++) = static_cast<double>(i + 1);
+  return lambda;
+}
+
 // Solves X Z = rhs: Cholesky when X is SPD (the designed case), a full-pivoting LU otherwise
 // (gains read from a file may be anything; the certificate judges them, this must not throw).
 Matrix solve_with(const Matrix& X, const Matrix& rhs) {
@@ -214,6 +252,93 @@ Part2 solve_part2(const Matrix& At0, const Matrix& Bt, const Matrix& G, int r, d
   p.Kc = Eigen::LLT<ExtendedMatrix>(X).solve(Yc.transpose()).transpose();
   p.ok = true;
   return p;
+}
+
+// The design in the simulator's coordinates (HomogeneousRepresentation, prescribed_time_design.hpp),
+// from the staircase-coordinate data (At0 = Q^T A0 Q, Bt = [B1; 0], K0t = K0 Q, the generator G
+// and its blocks) and the SDP's long-double (X_c, K_c) at time scale c. In long double throughout:
+//  1. zeta = W^{-1} x_t with G W = W diag(lambda): G -> diag(lambda), B -> [B1; 0] (W is unit
+//     upper triangular with identity diagonal blocks), A0 -> W^{-1} At0 W with its entries off the
+//     structure of eq. hom_A0 (rounding level) set to zero, and X_T = d^{-1} X_c d^{-T} with the
+//     diagonal d = d(ln(c/T)) = diag((c/T)^lambda) (see design_in_coordinates);
+//  2. eta = diag(X_T)^{-1/2} zeta: X_T gets a unit diagonal, its conditioning close to the best a
+//     diagonal scaling allows;
+//  3. there eq. (PT-LMI) is projected again (project_onto_tail_equality) and K_T is corrected for
+//     the projected X_T by the formula of solve_part2: what the projection leaves of the equality
+//     is the long-double rounding of a well-conditioned X (~1e-19 cond), not of the
+//     ill-conditioned x_t;
+//  4. P_T = X_T^{-1}, and xi = diag(P_T)^{1/2} eta gives P_T a unit diagonal.
+// Each matrix is rounded to double once, at the end.
+HomogeneousRepresentation homogeneous_representation(const Matrix& At0, const Matrix& Bt,
+                                                     const Matrix& K0t, const Matrix& Q,
+                                                     const Matrix& G, const std::vector<int>& blocks,
+                                                     const Part2& p2, double c, double T) {
+  using L = ExtendedMatrix;
+  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  const Eigen::Index n = G.rows(), m = Bt.cols();
+  const int r = blocks.front();
+  HomogeneousRepresentation h;
+  h.lambda = block_eigenvalues(blocks);
+  const VectorL lambda = h.lambda.cast<long double>();
+  // 1.
+  const L W = generator_eigenvectors<long double>(G, blocks);
+  const L W_inv = W.triangularView<Eigen::UnitUpper>().solve(L::Identity(n, n));
+  L A0 = W_inv * At0.cast<long double>() * W;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (lambda(i) != lambda(j) + 1.0L) A0(i, j) = 0.0L;
+  L B = L::Zero(n, m);
+  B.topRows(r) = Bt.topRows(r).cast<long double>();
+  const long double log_ratio =
+      std::log(static_cast<long double>(c)) - std::log(static_cast<long double>(T));
+  const VectorL d_inv = (-log_ratio * lambda).array().exp();  // d(ln(c/T))^{-1} in zeta
+  L X = d_inv.asDiagonal() * L(W_inv * p2.Xc * W_inv.transpose()) * d_inv.asDiagonal();
+  // 2.
+  const VectorL jacobi = X.diagonal().cwiseSqrt();
+  X = jacobi.cwiseInverse().asDiagonal() * X * jacobi.cwiseInverse().asDiagonal();
+  A0 = jacobi.cwiseInverse().asDiagonal() * A0 * jacobi.asDiagonal();
+  B = jacobi.cwiseInverse().asDiagonal() * B;
+  // 3. F = T A0 + G_d; C = F X + X F^T = -T (B Y + Y^T B^T), met by the formula of solve_part2.
+  const long double Tl = T;
+  const L F = Tl * A0 + L(lambda.asDiagonal());
+  project_onto_tail_equality(F, r, X);
+  // K_T of the SDP's design transformed (K_T = K_c d(ln(c/T)) in staircase coordinates, x_t =
+  // W zeta, zeta = diag(jacobi) eta), then corrected by the least change of Y that meets the
+  // equality for the projected X: R = C + T (B Y + Y^T B^T) with Y = K X, and B dY + dY^T B^T = -R
+  // by the formula (R's tail block is zero: X meets the tail equality and B Y cannot reach it).
+  // Correcting instead of re-forming Y keeps the gain that of the design in x: Y is not unique
+  // (any B dY with B dY + dY^T B^T = 0 may be added), and the formula's symmetric choice of the
+  // leading block depends on the coordinates it is made in.
+  const VectorL d_T = (log_ratio * lambda).array().exp();
+  const L K_tr = p2.Kc * W * d_T.asDiagonal() * jacobi.asDiagonal();
+  const L BY = B * L(K_tr * X);
+  const L R = F * X + X * F.transpose() + Tl * (BY + BY.transpose());
+  L rhsY(r, n);
+  rhsY << -0.5L * R.topLeftCorner(r, r), -R.topRightCorner(r, n - r);
+  const L dY = B.topRows(r).colPivHouseholderQr().solve(rhsY) / Tl;
+  const Eigen::LLT<L> llt(X);
+  L K = K_tr + L(llt.solve(dY.transpose()).transpose());
+  L P = llt.solve(L::Identity(n, n));
+  P = L(0.5L * (P + P.transpose()));
+  // 4.
+  const VectorL sigma = P.diagonal().cwiseSqrt().cwiseInverse();  // x_eta = sigma xi
+  P = sigma.asDiagonal() * P * sigma.asDiagonal();
+  K = K * sigma.asDiagonal();
+  A0 = sigma.cwiseInverse().asDiagonal() * A0 * sigma.asDiagonal();
+  B = sigma.cwiseInverse().asDiagonal() * B;
+  const VectorL scale = jacobi.cwiseProduct(sigma);  // x_zeta = diag(scale) xi
+  const L Phi_t = W * scale.asDiagonal();              // x_t = Phi_t xi
+  const L Phi_t_inv = scale.cwiseInverse().asDiagonal() * W_inv;
+  const L Ql = Q.cast<long double>();
+  h.Phi = L(Ql * Phi_t).cast<double>();
+  h.Phi_inv = L(Phi_t_inv * Ql.transpose()).cast<double>();
+  h.A0 = A0.cast<double>();
+  h.B = B.cast<double>();
+  h.K0 = L(K0t.cast<long double>() * Phi_t).cast<double>();
+  h.KT = K.cast<double>();
+  h.PT = P.cast<double>();
+  h.XT = L(sigma.cwiseInverse().asDiagonal() * X * sigma.cwiseInverse().asDiagonal()).cast<double>();
+  return h;
 }
 
 // The plant's own time scale for the SDP: c0 = 1 / (geometric mean of ||At_{i+1,i}||), the norms
@@ -295,13 +420,28 @@ constexpr int kMaxRotationHalvings = 16;
 
 void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
   d.certificate_unit_time = certify(d.A, d.B, d.G0, d.Y0, d.Gd, d.K0, d.X, d.Y, d.K);
-  if (d.T == 1.0) {
+  if (!d.xi.empty()) {
+    // The exported representation, in xi: A = A0 - B K0, G0 = I - G_d, Y0 = K0 (G0 - I).
+    const HomogeneousRepresentation& h = d.xi;
+    const Eigen::Index n = h.lambda.size();
+    const Matrix G = h.lambda.asDiagonal();
+    const Matrix G0 = Matrix::Identity(n, n) - G;
+    d.certificate = certify(d.T * (h.A0 - h.B * h.K0), d.T * h.B, G0, Matrix(-h.K0 * G), G, h.K0,
+                            h.XT, h.KT * h.XT, h.KT);
+  } else if (d.T == 1.0) {
     d.certificate = d.certificate_unit_time;
   } else {
     d.certificate = certify(d.T * d.A, d.T * d.B, d.G0, d.Y0, d.Gd, d.K0, XT, d.KT * XT, d.KT);
   }
-  // The exported pair is judged as exported: (P_T, K_T), not X_T (formed separately).
-  d.certificate.settling_rate_error = settling_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
+  // The exported pair is judged as exported: (P_T, K_T), not X_T (formed separately); a computed
+  // design exports its representation in xi (PrescribedTimeDesign::xi), and the pair rounded in x
+  // is reported beside it (the sampled and delayed simulators integrate that one).
+  const double in_x = settling_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
+  d.certificate.settling_rate_error_x = in_x;
+  d.certificate.settling_rate_error =
+      d.xi.empty() ? in_x
+                   : settling_rate_error(d.xi.A0, d.xi.B, d.xi.KT, Matrix(d.xi.lambda.asDiagonal()),
+                                         d.xi.PT, d.T);
   d.rotation_rate = rotation_rate(d);
 }
 
@@ -378,6 +518,7 @@ PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, dou
   d.PT = symmetric(ExtendedMatrix(Ql * PTt * Ql.transpose())).cast<double>();
   XT = symmetric(ExtendedMatrix(Ql * (Sinv * p2.Xc * Sinv.transpose()) * Ql.transpose()))
            .cast<double>();
+  d.xi = homogeneous_representation(At0, Bt, K0t, Q, p1.G, st.blocks, p2, c, T);
   return d;
 }
 
@@ -425,6 +566,8 @@ void undo_scaling(PrescribedTimeDesign& d, const Matrix& A, const Matrix& B, con
   d.K = d.K * Dinv;
   d.KT = d.KT * Dinv;
   d.PT = Dinv * d.PT * Dinv;
+  d.xi.Phi = D * d.xi.Phi;  // xi itself and the matrices in it are unchanged
+  d.xi.Phi_inv = d.xi.Phi_inv * Dinv;
   d.state_scaling = s;
 }
 
@@ -508,33 +651,15 @@ bool structured_eigenbasis(const PrescribedTimeDesign& d, GeneratorEigenbasis& o
   const Matrix& G = d.staircase_generator;
   const Eigen::Index n = G.rows();
   if (d.block_sizes.empty() || n == 0 || Q.rows() != n || Q.cols() != n) return false;
-  std::vector<Eigen::Index> start{0};  // first row of each block
-  for (const int r : d.block_sizes) start.push_back(start.back() + r);
-  if (start.back() != n) return false;
-  const Eigen::Index k = static_cast<Eigen::Index>(d.block_sizes.size());
-  Matrix W = Matrix::Zero(n, n);
-  math::Vector lambda(n);
-  for (Eigen::Index i = 0; i < k; ++i) {  // block i + 1 (eigenvalue i + 1)
-    const Eigen::Index ri = d.block_sizes[static_cast<std::size_t>(i)];
-    auto Wi = W.middleCols(start[i], ri);
-    Wi.middleRows(start[i], ri).setIdentity();
-    lambda.segment(start[i], ri).setConstant(static_cast<double>(i + 1));
-    for (Eigen::Index j = i - 1; j >= 0; --j) {
-      const Eigen::Index rj = d.block_sizes[static_cast<std::size_t>(j)];
-      // Rows of block j: N[j, l] W_i[l] over l = j+1..i, i.e. G's rows of block j from the
-      // start of block j + 1 up to the end of block i.
-      const Eigen::Index from = start[j + 1], len = start[i + 1] - from;
-      Wi.middleRows(start[j], rj) =
-          G.block(start[j], from, rj, len) * Wi.middleRows(from, len) / static_cast<double>(i - j);
-    }
-  }
+  if (std::accumulate(d.block_sizes.begin(), d.block_sizes.end(), 0) != n) return false;
+  const Matrix W = generator_eigenvectors<double>(G, d.block_sizes);
   out.V = Q * W;
   out.V_inv = W.triangularView<Eigen::UnitUpper>().solve(Q.transpose());
   if (d.state_scaling.size() == n) {  // x = diag(s) x~, Q the staircase basis of x~
     out.V = d.state_scaling.asDiagonal() * out.V;
     out.V_inv = out.V_inv * d.state_scaling.cwiseInverse().asDiagonal();
   }
-  out.lambda = lambda;
+  out.lambda = block_eigenvalues(d.block_sizes);
   return true;
 }
 

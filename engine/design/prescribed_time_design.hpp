@@ -69,6 +69,25 @@ struct DesignOptions {
   double sdp_time_scale = 0.0;
 };
 
+// The design in the coordinates the simulator integrates in, x = Phi xi: the eigenbasis of G_d
+// (built from the block structure, see structured_eigenbasis), each column scaled so that P_T has
+// a unit diagonal in xi. There G_d = diag(lambda), the dilation is diagonal, and eq. hom_A0 says
+// exactly that (A0)_ij = 0 unless lambda_i = lambda_j + 1 and B_i = 0 unless lambda_i = 1 (the
+// entries are set so). Why the design exports this representation: P_T in xi is far better
+// conditioned than in x (random plants with short T: cond P_T 1e8..1e17 in x against 1e2..1e7 in
+// xi), and a pair (P_T, K_T) rounded to double carries a settling-rate error ~eps cond(P_T) in
+// the coordinates it is rounded in. So eq. (PT-LMI) is projected once more in long double in
+// these coordinates (where the correction's rounding is that of a well-conditioned X), K_T and
+// P_T are formed there and rounded once; the x-coordinate (P_T, K_T) above are the same design
+// rounded in x.
+struct HomogeneousRepresentation {
+  Matrix Phi, Phi_inv;          // x = Phi xi (each rounded once from long double)
+  math::Vector lambda;          // G_d in xi: diag(lambda), lambda in {1, ..., k}
+  Matrix A0, B, K0, KT, PT;     // A0, B, K0, K_T, P_T in xi
+  Matrix XT;                    // X_T = P_T^{-1} in xi (the refined X, rounded once)
+  bool empty() const { return Phi.size() == 0; }
+};
+
 struct PrescribedTimeDesign {
   Matrix A, B;            // the plant
   double T = 1.0;         // prescribed settling time
@@ -95,11 +114,15 @@ struct PrescribedTimeDesign {
   // well-conditioned design) while the certificate stays valid.
   double rotation_rate = 0.0;
   // Certificate of the design as used by the feedback: eq. Y_0G_0, hom_A0 and (PT-LMI), i.e.
-  // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}. For T = 1 it is
-  // the certificate of (X, Y, K) themselves. Its settling_rate_error is that of the exported
+  // certify(T A, T B, G0, Y0, G_d, K0, X_T, K_T X_T, K_T) with X_T = P_T^{-1}, of the exported
+  // representation: for a computed design in xi (every matrix of `xi` below, G_d = diag(lambda)),
+  // for complete_design in x (for T = 1 the certificate of (X, Y, K) themselves). Its settling_rate_error is that of the exported
   // (P_T, K_T) (certificate.hpp); settling_rate_error_integrated is left for the simulator's
   // coordinates to fill (simulation::HomogeneousCoordinates::certify_integrated).
   Certificate certificate;
+  // The design in the simulator's coordinates (see HomogeneousRepresentation); empty for
+  // complete_design (gains given in x, transformed by the simulator itself).
+  HomogeneousRepresentation xi;
   // Certificate of the unit-time (X, Y, K) as stored: certify(A, B, G0, Y0, G_d, K0, X, Y, K).
   // For T != 1 and a large controllability index it may fail only because X is too ill-conditioned
   // to be represented in double precision (see above), while `certificate` holds.

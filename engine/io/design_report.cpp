@@ -48,6 +48,8 @@ std::string sci(double v) {
 
 }  // namespace
 
+using math::Matrix;
+
 nlohmann::json matrix_to_json(const math::Matrix& M) {
   nlohmann::json rows = nlohmann::json::array();
   for (Eigen::Index i = 0; i < M.rows(); ++i) {
@@ -80,11 +82,22 @@ nlohmann::json certificate_to_json(const design::Certificate& c) {
   // Only when it has been computed (ptsim design computes it; a run file's design may not have).
   if (c.settling_rate_error_integrated)
     j["settling_rate_error_integrated"] = *c.settling_rate_error_integrated;
+  if (c.settling_rate_error_x) j["settling_rate_error_x"] = *c.settling_rate_error_x;
   return j;
 }
 
-nlohmann::json design_to_json(const design::PrescribedTimeDesign& d) {
+nlohmann::json homogeneous_representation_to_json(const design::HomogeneousRepresentation& h) {
   return {
+      {"Phi", matrix_to_json(h.Phi)}, {"Phi_inv", matrix_to_json(h.Phi_inv)},
+      {"lambda", matrix_to_json(Matrix(h.lambda))}, {"A0", matrix_to_json(h.A0)},
+      {"B", matrix_to_json(h.B)},     {"K0", matrix_to_json(h.K0)},
+      {"KT", matrix_to_json(h.KT)},   {"PT", matrix_to_json(h.PT)},
+      {"XT", matrix_to_json(h.XT)},
+  };
+}
+
+nlohmann::json design_to_json(const design::PrescribedTimeDesign& d) {
+  nlohmann::json j = {
       {"A", matrix_to_json(d.A)},   {"B", matrix_to_json(d.B)},   {"T", d.T},
       {"G0", matrix_to_json(d.G0)}, {"Y0", matrix_to_json(d.Y0)}, {"Gd", matrix_to_json(d.Gd)},
       {"K0", matrix_to_json(d.K0)}, {"A0", matrix_to_json(d.A0)}, {"X", matrix_to_json(d.X)},
@@ -92,6 +105,8 @@ nlohmann::json design_to_json(const design::PrescribedTimeDesign& d) {
       {"PT", matrix_to_json(d.PT)}, {"block_sizes", d.block_sizes},
       {"certificate", certificate_to_json(d.certificate)},
   };
+  if (!d.xi.empty()) j["xi"] = homogeneous_representation_to_json(d.xi);
+  return j;
 }
 
 std::string design_to_text(const design::PrescribedTimeDesign& d) {
@@ -115,6 +130,17 @@ std::string design_to_text(const design::PrescribedTimeDesign& d) {
   section("K    (K = Y X^-1)", d.K);
   section("KT   (K d(-ln T))", d.KT);
   section("PT   (d(-ln T)^T X^-1 d(-ln T): the norm of Theorem 1, part 3)", d.PT);
+  if (!d.xi.empty()) {
+    out << "\n  in the simulator's coordinates xi, x = Phi xi (the exported pair: the certificate "
+           "below is of these)\n";
+    section("Phi", d.xi.Phi);
+    section("lambda (Gd = diag(lambda) in xi)", Matrix(d.xi.lambda.transpose()));
+    section("A0 in xi", d.xi.A0);
+    section("B in xi", d.xi.B);
+    section("K0 in xi", d.xi.K0);
+    section("KT in xi", d.xi.KT);
+    section("PT in xi", d.xi.PT);
+  }
   const auto& c = d.certificate;
   out << "\n  certificate (" << (c.valid() ? "valid" : "INVALID") << ")\n";
   // The certificate is that of the feedback at time T (prescribed_time_design.hpp): its X is
@@ -133,6 +159,8 @@ std::string design_to_text(const design::PrescribedTimeDesign& d) {
   line("settling-rate error, exported (P_T, K_T)", c.settling_rate_error);
   if (c.settling_rate_error_integrated)
     line("settling-rate error, simulator coordinates", *c.settling_rate_error_integrated);
+  if (c.settling_rate_error_x && !d.xi.empty())
+    line("settling-rate error, (P_T, K_T) in x", *c.settling_rate_error_x);
   line("lambda_min(P_T^-1)", c.lambda_min_X);
   line("lambda_min(Gd P_T^-1 + P_T^-1 Gd^T)", c.lambda_min_GdX);
   line("min Re eig(Gd)", c.min_real_eig_Gd);

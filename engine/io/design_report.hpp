@@ -11,7 +11,9 @@ namespace ptsim::io {
 
 // A matrix as an array of rows: [[1, 0]] for a row vector, [[0], [1]] for a column.
 nlohmann::json matrix_to_json(const math::Matrix& M);
-// Keys: G0 Y0 Gd K0 A0 X Y K KT PT certificate (and A, B, T, block_sizes).
+// Keys: G0 Y0 Gd K0 A0 X Y K KT PT certificate (and A, B, T, block_sizes), and for a computed
+// design xi: the exported pair in the simulator's coordinates (Phi Phi_inv lambda A0 B K0 KT PT XT,
+// design::HomogeneousRepresentation).
 nlohmann::json design_to_json(const design::PrescribedTimeDesign& d);
 nlohmann::json certificate_to_json(const design::Certificate& c);
 // Multi-line text: each matrix with its meaning and equation label, then the certificate.

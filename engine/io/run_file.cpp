@@ -75,6 +75,16 @@ void write_design_group(hdf5::Group& root, const std::string& name,
   // certificate_to_json does not (yet) report this field; the file keeps every field.
   if (!cert.contains("residual_symmetry_X"))
     g.set_attribute("residual_symmetry_X", d.certificate.residual_symmetry_X);
+  if (!d.xi.empty()) {  // the exported pair in the simulator's coordinates, x = Phi xi
+    hdf5::Group xi = g.create_group("xi");
+    const std::pair<const char*, math::Matrix> xi_matrices[] = {
+        {"Phi", d.xi.Phi}, {"Phi_inv", d.xi.Phi_inv}, {"lambda", d.xi.lambda},
+        {"A0", d.xi.A0},   {"B", d.xi.B},             {"K0", d.xi.K0},
+        {"KT", d.xi.KT},   {"PT", d.xi.PT},           {"XT", d.xi.XT},
+    };
+    for (const auto& [name, M] : xi_matrices) xi.write_matrix(name, M);
+    xi.close();
+  }
   g.close();
 }
 

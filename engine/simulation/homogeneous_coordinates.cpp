@@ -34,35 +34,63 @@ design::GeneratorEigenbasis generator_eigenbasis(const design::PrescribedTimeDes
   return e;
 }
 
+
+// The representation in xi of a design given in x (complete_design): Phi from the eigenbasis,
+// scaled so that P_T has a unit diagonal in xi (then the components of theta on the unit sphere
+// theta^T P theta = 1 are O(1) whatever T is, P_T scaling like d(-ln T)^2, and one absolute
+// tolerance suits them all). The matrices are formed in long double from the design's double
+// matrices and the double Phi, with Phi's exact inverse (in long double), and rounded once: a
+// similarity (congruence for P_T) leaves the settling-rate error unchanged, so what the simulator
+// integrates is as accurate as the given pair plus the rounding of its own entries, whatever
+// cond(Phi) is (measured: forming them in double lost ~eps cond(Phi) cond(P_T), 1.1e-8 on the
+// fast-mode plant). A computed design carries this representation already, formed and refined in
+// xi itself (design::HomogeneousRepresentation), and it is used as is.
+design::HomogeneousRepresentation representation_in_xi(const design::PrescribedTimeDesign& d) {
+  if (!d.xi.empty()) return d.xi;
+  const design::GeneratorEigenbasis basis = generator_eigenbasis(d);
+  design::HomogeneousRepresentation h;
+  h.Phi = basis.V;
+  h.lambda = basis.lambda;
+  const Matrix P0 = h.Phi.transpose() * d.PT * h.Phi;
+  for (Eigen::Index i = 0; i < h.Phi.cols(); ++i) {
+    if (!(P0(i, i) > 0.0)) {
+      std::ostringstream msg;
+      msg << "design: P_T is not positive definite in the eigenbasis of Gd (diagonal entry " << i
+          << " of Phi^T P_T Phi is " << P0(i, i) << ")";
+      throw math::InputError(msg.str());
+    }
+    h.Phi.col(i) /= std::sqrt(P0(i, i));
+  }
+  using design::ExtendedMatrix;
+  const ExtendedMatrix Phi_l = h.Phi.cast<long double>();
+  const ExtendedMatrix Phi_inv_l = Phi_l.fullPivLu().inverse();
+  h.Phi_inv = Phi_inv_l.cast<double>();
+  h.A0 = ExtendedMatrix(Phi_inv_l * d.A0.cast<long double>() * Phi_l).cast<double>();
+  h.B = ExtendedMatrix(Phi_inv_l * d.B.cast<long double>()).cast<double>();
+  h.K0 = ExtendedMatrix(d.K0.cast<long double>() * Phi_l).cast<double>();
+  h.KT = ExtendedMatrix(d.KT.cast<long double>() * Phi_l).cast<double>();
+  // Symmetrised through a temporary: in place, Eigen would read entries of the transpose that the
+  // same assignment has already overwritten (aliasing) and leave a quarter of the asymmetry.
+  const ExtendedMatrix PT_xi = Phi_l.transpose() * d.PT.cast<long double>() * Phi_l;
+  h.PT = ExtendedMatrix(0.5L * (PT_xi + PT_xi.transpose())).cast<double>();
+  return h;
+}
+
 }  // namespace
 
 HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::PrescribedTimeDesign& d) {
-  const design::GeneratorEigenbasis basis = generator_eigenbasis(d);
+  const design::HomogeneousRepresentation h = representation_in_xi(d);
   HomogeneousCoordinates c;
-  // Eigenvectors are defined up to scale: scale them so that P_T in xi has a unit diagonal. Then
-  // the components of theta on the unit sphere theta^T P theta = 1 are O(1) whatever T is (P_T
-  // scales like d(-ln T)^2), and one absolute tolerance suits them all.
-  c.Phi = basis.V;
-  c.Phi_inv = basis.V_inv;
-  const Matrix P0 = c.Phi.transpose() * d.PT * c.Phi;
-  for (Eigen::Index i = 0; i < c.Phi.cols(); ++i) {
-    const double s = std::sqrt(P0(i, i));
-    c.Phi.col(i) /= s;
-    c.Phi_inv.row(i) *= s;
-  }
-  c.lambda = basis.lambda;
+  c.Phi = h.Phi;
+  c.Phi_inv = h.Phi_inv;
+  c.lambda = h.lambda;
   const Eigen::Index n = c.lambda.size();
-  // The matrices in xi are formed in long double from the design's double matrices and the double
-  // Phi, with Phi's exact inverse (in long double), and rounded once: a similarity (congruence for
-  // P_T) leaves the settling-rate error unchanged, so what the simulator integrates is as accurate
-  // as the exported pair plus the rounding of its own entries, whatever cond(Phi) is (measured:
-  // forming them in double lost ~eps cond(Phi) cond(P_T), 1.1e-8 on the fast-mode plant).
-  using design::ExtendedMatrix;
-  const ExtendedMatrix Phi_l = c.Phi.cast<long double>();
-  const ExtendedMatrix Phi_inv_l = Phi_l.fullPivLu().inverse();
-  c.Phi_inv = Phi_inv_l.cast<double>();
-  Matrix A0 = ExtendedMatrix(Phi_inv_l * d.A0.cast<long double>() * Phi_l).cast<double>();
-  Matrix B = ExtendedMatrix(Phi_inv_l * d.B.cast<long double>()).cast<double>();
+  Matrix A0 = h.A0;
+  Matrix B = h.B;
+  // Non-finite entries would pass the comparisons below unnoticed (std::max ignores a NaN).
+  if (!(A0.allFinite() && B.allFinite() && h.K0.allFinite() && h.KT.allFinite() &&
+        h.PT.allFinite()))
+    throw math::InputError("design: the matrices in the simulator's coordinates are not finite");
   const double a0_scale = std::max(1.0, A0.norm()), b_scale = std::max(1.0, B.norm());
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = 0; j < n; ++j)
@@ -85,12 +113,9 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
     throw math::InputError(msg.str());
   }
   c.B = B;
-  c.gains.K0 = ExtendedMatrix(d.K0.cast<long double>() * Phi_l).cast<double>();
-  c.gains.KT = ExtendedMatrix(d.KT.cast<long double>() * Phi_l).cast<double>();
-  // Symmetrised through a temporary: in place, Eigen would read entries of the transpose that the
-  // same assignment has already overwritten (aliasing) and leave a quarter of the asymmetry.
-  const ExtendedMatrix PT_xi = Phi_l.transpose() * d.PT.cast<long double>() * Phi_l;
-  c.gains.PT = ExtendedMatrix(0.5L * (PT_xi + PT_xi.transpose())).cast<double>();
+  c.gains.K0 = h.K0;
+  c.gains.KT = h.KT;
+  c.gains.PT = h.PT;
   c.gains.Gd = c.lambda.asDiagonal();
   c.gains.T = d.T;
   c.A = A0 - c.B * c.gains.K0;

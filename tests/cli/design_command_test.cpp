@@ -100,7 +100,7 @@ TEST(DesignCommand, TextColumnsAreSeparatedAndNoiseIsZero) {
 
 // A pair whose design cannot reach the settling-rate tolerance gets exit 1 and a message with the
 // achieved rate error and the conditioning, never "valid": ten integrators at T = 1 (cond P_T
-// ~1.4e18, rate error ~2e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
+// 1.2e8 in the exported coordinates xi, 1.4e18 in x, rate error 3.1e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
 TEST(DesignCommand, UnreachableRateErrorExitsWithOneAndSaysWhy) {
   std::string A;
   for (int i = 0; i < 10; ++i) {

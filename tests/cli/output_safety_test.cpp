@@ -332,7 +332,7 @@ TEST_F(OutputSafety, SigtermDuringSetUpExitsOneWithAMessage) {
 }
 
 // Design failures: a computed design that fails its own certificate (a chain of 10 integrators:
-// rate error 2.1e-9 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; the
+// rate error 3.1e-9 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; the
 // fast-mode plant, whose run used to stop at the step cap, settles (exit 0); a plant
 // whose A acts far faster than T gets a message naming that cause, whether the design's symptom
 // is an SDP without solution (exit 1) or a rank test lost to the magnitude of A (exit 2).

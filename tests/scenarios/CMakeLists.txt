@@ -12,7 +12,7 @@ foreach(plant IN LISTS PLANTS_SETTLING)
   set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
 # Expected failure today (scenarios/README.md): the n = 10 chain's design misses the certificate
-# (settling-rate error 2.1e-9 > 1e-9, cond P_T ~ 1e18).
+# (settling-rate error 3.1e-9 > 1e-9, cond P_T 1.2e8 in the exported coordinates xi).
 add_test(NAME scenario_plant_integrator_chain_10
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                  --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_integrator_chain_10.yaml

@@ -82,6 +82,61 @@ TEST(HomogeneousCoordinates, UserGivenGeneratorUsesTheEigensolver) {
   }
 }
 
+// The design exported in the simulator's coordinates (design::HomogeneousRepresentation) is the
+// same design as the pair in x: on a well-conditioned pair (pair 0, cond P_T 16) Phi^T P_T Phi and
+// K_T Phi agree with the xi matrices to 1e-12 relative (both are one rounding of the same
+// long-double design, transformed by a Phi with cond ~10: a few hundred eps), Phi Phi_inv = I to
+// the same level, and the structure of eq. hom_A0 is exact in xi (entries off it are exactly 0).
+TEST(HomogeneousCoordinates, ExportedRepresentationInXiIsTheDesignInX) {
+  const auto c0 = testing::random_plant_family()[0];
+  const design::PrescribedTimeDesign d = design::design_prescribed_time(c0.A, c0.B, c0.T);
+  ASSERT_FALSE(d.xi.empty());
+  const auto& h = d.xi;
+  const Eigen::Index n = h.lambda.size();
+  constexpr double kTolerance = 1e-12;
+  EXPECT_LE((h.Phi * h.Phi_inv - Matrix::Identity(n, n)).norm(), kTolerance);
+  const Matrix P = h.Phi.transpose() * d.PT * h.Phi;
+  EXPECT_LE((P - h.PT).norm(), kTolerance * h.PT.norm());
+  EXPECT_LE((d.KT * h.Phi - h.KT).norm(), kTolerance * h.KT.norm());
+  EXPECT_LE((h.Phi_inv * d.A0 * h.Phi - h.A0).norm(), kTolerance * h.A0.norm());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    EXPECT_EQ(h.PT(i, i), 1.0) << "unit diagonal, to the last bit? " << h.PT(i, i) - 1.0;
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (h.lambda(i) != h.lambda(j) + 1.0) EXPECT_EQ(h.A0(i, j), 0.0);
+    if (h.lambda(i) != 1.0) EXPECT_EQ(h.B.row(i).cwiseAbs().maxCoeff(), 0.0);
+  }
+  // What the simulator integrates is this representation itself.
+  const auto c = HomogeneousCoordinates::from_design(d);
+  EXPECT_EQ(c.gains.PT, h.PT);
+  EXPECT_EQ(c.gains.KT, h.KT);
+  EXPECT_EQ(c.settling_rate_error, d.certificate.settling_rate_error);
+}
+
+// Pair 5 of the family (n = 6, m = 1, T = 0.58, designed at c = 32 T): its P_T in x has
+// cond 3.6e17 and, rounded to double, is not positive definite (Phi^T P_T Phi had a diagonal
+// entry -1.9). The simulator used to scale Phi's columns by the square roots of that diagonal:
+// NaN columns, whose entries std::max then skipped, so the design was rejected with a spurious
+// "A0 Gd = (Gd - I) A0 violated by 0.13" (the relations hold to 2e-15 in the unscaled
+// eigenbasis). Now (a) the design is certified in its own coordinates xi (rate error 2e-13) and
+// the simulator accepts it, and (b) the pair in x, given to the simulator alone, is rejected for
+// what it is: P_T not positive definite.
+TEST(HomogeneousCoordinates, IndefiniteRoundedPTIsNamedNotMistakenForBrokenHomogeneity) {
+  const auto pc = testing::random_plant_family()[5];
+  design::PrescribedTimeDesign d = design::design_prescribed_time(pc.A, pc.B, pc.T);
+  std::string rejection;
+  HomogeneousCoordinates::certify_integrated(d, rejection);
+  EXPECT_TRUE(d.certificate.valid()) << design::failure_summary(d.certificate);
+  EXPECT_TRUE(rejection.empty()) << rejection;
+  d.xi = {};  // the simulator must now transform (P_T, K_T) from x itself
+  try {
+    HomogeneousCoordinates::from_design(d);
+    FAIL() << "an indefinite P_T was accepted";
+  } catch (const math::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("P_T is not positive definite"), std::string::npos)
+        << e.what();
+  }
+}
+
 // Rotation rate (rad per T) up to which the family test computes the settling time's error
 // estimate: its companion run (100x tighter tolerances, settling_error_estimate.hpp) takes ~12x
 // the run's steps (measured: chain n = 8, 19,454 and 228,736), and the run ~540 steps per radian
@@ -193,9 +248,13 @@ FamilyOutcome check_cases(const std::vector<testing::PlantCase>& cases) {
   return out;
 }
 
-// How many of the 24 pairs ptsim certifies (measured; see README, "ptsim design"). The others fail
-// on the settling-rate error alone, set by the rounding of an ill-conditioned P_T.
-constexpr int kFamilyCertifiedAtLeast = 15;
+// How many of the 24 pairs ptsim certifies (measured; see README, "ptsim design"): all, since the
+// design is refined and exported in the simulator's coordinates xi. The nine pairs that failed
+// with the pair exported in x (cond P_T 3e8..4e17 there, 1e2..6e6 in xi), rate error in xi now /
+// before (in x): pair 1 1.4e-12 / 18, 5 2.2e-13 / inf, 6 1.6e-13 / 2.7e-4, 7 2.8e-14 / 4.6e-8,
+// 8 3.1e-12 / 5.8e2, 9 2.5e-15 / 2.0e-6, 12 2.8e-10 / 1.7e5, 18 1.1e-14 / 2.0e-6,
+// 20 2.5e-14 / 3.6e-4.
+constexpr int kFamilyCertifiedAtLeast = 24;
 
 TEST(CertifiedDesigns, RandomFamilySettlesAtT) {
   const auto out = check_cases(testing::random_plant_family());
@@ -216,8 +275,10 @@ TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
               "worst estimate %.2e T\n",
               out.certified, cases.size(), out.worst_settling_error, out.worst_estimate);
   EXPECT_EQ(out.settled_at_T + out.known_run_failures, out.certified);
-  // Measured: chains n = 2..9 and the fast-mode plant are certified; n = 10 (cond P_T 1.4e18)
-  // misses the rate tolerance (2e-9) and is reported with its numbers.
+  // Measured: chains n = 2..9 and the fast-mode plant are certified; n = 10 (designed at c = 8 T;
+  // cond P_T 1.4e18 in x, 1.2e8 in the exported xi, rate error 3.1e-9 there; at c = 16 T it is
+  // 8e-12, but the loop turns at ~2,500 rad per T, ~1e6 steps) misses the rate tolerance and is
+  // reported with its numbers (before the export in xi: 2.1e-9).
   EXPECT_GE(out.certified, kChainsAndFastModeCertifiedAtLeast);
 }
 
