@@ -338,7 +338,10 @@ TEST(PrescribedTimeDesign, RandomControllablePairsUnitTime) {
         // principle; measured <= 1e-11, bound 1e-10 as above.
         EXPECT_LE(lmi_residual(d), kRandomResidualBound);
         expect_certified_up_to_rate(d.certificate_unit_time);
-        EXPECT_EQ(d.certificate.residual_lmi, d.certificate_unit_time.residual_lmi);
+        // The certificate proper is that of the exported representation in xi (another rounding
+        // of the same design, prescribed_time_design.hpp), so its residual is not the unit-time
+        // one bit for bit; both are at rounding level.
+        EXPECT_LE(d.certificate.residual_lmi, kRandomResidualBound);
       }
   worst.print("n = 2..6, m = 1..3, T = 1");
 }
@@ -374,7 +377,9 @@ TEST(PrescribedTimeDesign, SdpFallsBackToAnotherTimeScale) {
   B(n - 1, 0) = 1;
   const auto d = design_prescribed_time(A, B, 1.0);
   EXPECT_NE(d.sdp_time_scale, 1.0);
-  EXPECT_GT(d.certificate.cond_X, 1e9);
+  // cond X in x (the unit-time X dilated to T = 1); the certificate's cond_X is that of the
+  // exported X_T in xi (measured 1.3e5).
+  EXPECT_GT(math::condition_number(d.X), 1e9);
   EXPECT_TRUE(d.certificate.valid()) << ::testing::PrintToString(d.certificate.failures());
   const Residuals r = check_design(d);
   // cond X ~ 1e10: the P-form identity loses up to eps cond(X)^(1/2)-ish; measured ~1e-14.
