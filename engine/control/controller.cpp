@@ -222,6 +222,8 @@ class TimeVaryingLaw final : public Controller {
   }
 
   FilippovSet filippov_set(const ControllerWorkspace& /*ws*/) const override { return {}; }
+  double linear_from() const override { return t_freeze_; }
+  Matrix linear_gain() const override { return K_frozen_; }
   int switch_surface_count() const override { return 1; }
   void switch_surfaces(double t, const Eigen::Ref<const Vector>& /*x*/,
                        ControllerWorkspace& /*ws*/, double* g) const override {
@@ -262,6 +264,8 @@ class LinearLaw final : public Controller {
     u.noalias() = K_ * x;
   }
   FilippovSet filippov_set(const ControllerWorkspace& /*ws*/) const override { return {}; }
+  double linear_from() const override { return -std::numeric_limits<double>::infinity(); }
+  Matrix linear_gain() const override { return K_; }
 
  private:
   ControllerKind kind_;

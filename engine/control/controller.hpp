@@ -109,6 +109,13 @@ class Controller {
   // g = ln ||x_hat/||x_hat_0|| ||_d (the min{1,.} switch), for fxt its counterpart, for tv
   // g = t - t_freeze. Root-finding on them lets the integrator restart at each switch. Uses the
   // warm start of `ws` and its scratch, and leaves the warm start as it was.
+  // The time from which the law is u = K x_hat with one constant gain K (linear_gain()): the
+  // whole run (-infinity) for lin and linear, the freeze time for tv, never (+infinity) for the
+  // homogeneous laws. The simulator solves the loop exactly from there on when its forcing is
+  // piecewise constant (simulation/linear_segment_propagator.hpp).
+  virtual double linear_from() const { return std::numeric_limits<double>::infinity(); }
+  // K (m x n) for t >= linear_from(); empty where linear_from() is +infinity.
+  virtual Matrix linear_gain() const { return Matrix(); }
   virtual int switch_surface_count() const { return 0; }
   virtual void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& /*x_measured*/,
                                ControllerWorkspace& /*ws*/, double* /*g*/) const {}

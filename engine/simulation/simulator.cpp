@@ -7,6 +7,7 @@
 
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/linear_segment_propagator.hpp"
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
 #include "simulation/output_grid.hpp"
@@ -91,6 +92,12 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     stiff.bdf = true;
     stiff_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, stiff);
   }
+  if (controller_->linear_from() < kInf) {
+    linear_from_ = controller_->linear_from();
+    linear_gain_ = controller_->linear_gain();
+    linear_BK_ = c.B * linear_gain_;
+    linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_);
+  }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
   if (spec_.output.keep_samples)
@@ -147,6 +154,11 @@ class Simulator::Run {
   void emit_physical_samples(double t_now);
   void observe_physical_step(double t_now);
 
+  // Linear phase (linear_segment_propagator.hpp).
+  bool linear_due(double t) const;
+  Next linear_phase(double t);
+  void linear_crossings(double t0, double h, const Vector& x0, const Vector& b, double& log_r);
+
   // The observer's view of u (ControlObserver).
   void observe_constant(double t1, const Vector& value, bool breakpoint);
   void observe_origin(double t1);
@@ -154,7 +166,7 @@ class Simulator::Run {
   bool step_cap_reached(double t_now);
   long steps_taken() const {
     return integrator_.steps() - steps0_ + sim_.physical_integrator_->steps() - physical_steps0_ +
-           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0);
+           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0) + linear_steps_;
   }
   void fail(RunStatus status, const std::string& message) {
     res_.status = status;
@@ -191,6 +203,8 @@ class Simulator::Run {
   double N0_ = 0;
   long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0, stiff_steps0_ = 0,
        stiff_rhs0_ = 0, segment_steps0_ = 0;
+  // Linear phase: segments propagated (one step each) and sub-steps (counted as evaluations).
+  long linear_steps_ = 0, linear_substeps_ = 0;
   int origin_events_ = 0;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
@@ -294,7 +308,7 @@ RunResult Simulator::Run::execute() {
   res_.steps = steps_taken();
   res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
                          sim_.physical_integrator_->rhs_evaluations() - physical_rhs0_ +
-                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0);
+                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_;
   return res_;
 }
 
@@ -652,6 +666,7 @@ void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t
 
 Simulator::Run::Next Simulator::Run::physical_phase() {
   while (true) {
+    if (linear_due(pint_->s())) return linear_phase(pint_->s());
     const double t_stop = next_known_time(pint_->s());
     const auto outcome = pint_->step(t_stop);
     if (outcome == CvodeIntegrator::Outcome::failure) {
@@ -754,6 +769,116 @@ void Simulator::Run::observe_physical_step(double t_now) {
   observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
   observed_t_ = t_now;
   observed_break_ = false;
+}
+
+// ---- Linear phase ---------------------------------------------------------------------------
+
+// The loop is linear and time-invariant from t on and its forcing piecewise constant. A tv root
+// at the freeze lies within CVODE's root tolerance (~1e-14 t) of the freeze time, maybe before
+// it: the window kFreezeWindow accepts it (the gain there differs from the frozen one by a
+// relative ~1e-13 / tv_freeze_fraction, acting over ~1e-13 T: nothing a double can show).
+bool Simulator::Run::linear_due(double t) const {
+  constexpr double kFreezeWindow = 1e-12;
+  return sim_.linear_ && t >= sim_.linear_from_ - kFreezeWindow * spec_.design.T &&
+         q1_.source().piecewise_constant() && q2_.source().piecewise_constant();
+}
+
+// From (t, the physical phase's state) to the horizon, exactly (linear_segment_propagator.hpp):
+// one segment per stretch between known times (jumps of q1 and q2, output samples, the horizon),
+// each counted as one step; inside a segment the sub-steps of the propagator carry what the
+// physical phase reports per CVODE step (statistics at their ends, epsilon-crossings located on
+// the exact solution, observer pieces), and are counted as right-hand side evaluations.
+Simulator::Run::Next Simulator::Run::linear_phase(double t) {
+  LinearSegmentPropagator& prop = *sim_.linear_;
+  Vector x(n_), x_next(n_), b(n_), b_held = Vector::Constant(n_, kNaN), rest(n_), q1(n_), q2(n_);
+  physical_loop_.state(w_, x);
+  double log_r = sim_.norm_->evaluate(x / N0_).log_value;
+  double since_jump = 0.0;
+  bool has_rest = false, at_rest = false;
+  observed_break_ = true;
+  while (true) {
+    double t_end = next_known_time(t);
+    if (recorder_.sample_due(t_end)) t_end = std::max(t, std::min(t_end, recorder_.next_sample_time()));
+    q1_.value(t, q1);  // the values held on [t, t_end)
+    q2_.value(t, q2);
+    b.noalias() = sim_.linear_BK_ * q1;
+    b += q2;
+    if (b != b_held) {  // the forcing jumped: a new transient towards a new rest point
+      b_held = b;
+      since_jump = 0.0;
+      has_rest = prop.rest_point(b, rest);
+      at_rest = false;
+      observed_break_ = true;
+    }
+    while (t < t_end) {
+      const double h = at_rest ? t_end - t : std::min(prop.substep(since_jump), t_end - t);
+      const bool last = h >= t_end - t;
+      prop.advance(h, x, b, x_next);
+      ++linear_substeps_;
+      if (!res_.epsilons.empty()) linear_crossings(t, h, x, b, log_r);
+      if (observer_ && t + h > observed_t_) {
+        const double t0 = t;
+        auto u_at = [&](double tu, Eigen::Ref<Vector> out) {
+          prop.evaluate(tu - t0, x, b, xi_o_);
+          xi_o_ += q1;
+          out.noalias() = sim_.linear_gain_ * xi_o_;
+        };
+        observer_->smooth(observed_t_, last ? t_end : t + h, observed_break_,
+                          FunctionSource<decltype(u_at)>(u_at));
+        observed_t_ = last ? t_end : t + h;
+        observed_break_ = false;
+      }
+      x.swap(x_next);
+      t = last ? t_end : t + h;
+      since_jump += h;
+      xi_m_ = x + q1;
+      u_.noalias() = sim_.linear_gain_ * xi_m_;
+      x_.noalias() = c_.Phi * x;
+      recorder_.record_state(t, x_);
+      recorder_.record_control(u_);
+      at_rest = has_rest && (x - rest).norm() <= LinearSegmentPropagator::kAtRest * rest.norm();
+    }
+    ++linear_steps_;
+    while (recorder_.sample_due(t)) {  // at t itself (segments end at sample times)
+      const double r = sim_.norm_->evaluate(x / N0_).value;
+      recorder_.emit(c_.Phi * x, c_.Phi * xi_m_, u_, r);
+    }
+    t_prev_ = t;
+    if (step_cap_reached(t)) return Next::done;
+    if (!physical_loop_.centred() &&
+        std::max(x.norm(), segment_floor(t)) < PolarClosedLoop::kNumericalZero * N0_)
+      return numerical_zero(t);
+    if (t >= spec_.horizon) {
+      w_ = physical_loop_.start_segment(t, x, segment_floor(t));  // r at the end (execute())
+      res_.status = RunStatus::not_settled;
+      return Next::done;
+    }
+  }
+}
+
+// Epsilon-crossings of ln r = ln ||x/||x0|| ||_d over the sub-step (t0, t0 + h] from x0 under the
+// held b: the sign of ln r - ln eps_j at the sub-step's ends, each change located by bisection on
+// the exact solution (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h.
+void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& b,
+                                      double& log_r) {
+  LinearSegmentPropagator& prop = *sim_.linear_;
+  Vector x(n_);
+  auto log_r_at = [&](double tau) {
+    prop.evaluate(tau, x0, b, x);
+    return sim_.norm_->evaluate(x / N0_, std::isfinite(log_r) ? log_r : kNaN).log_value;
+  };
+  const double lr0 = log_r, lr1 = log_r_at(h);
+  for (std::size_t j = 0; j < res_.epsilons.size(); ++j) {
+    const double level = std::log(res_.epsilons[j]);
+    if ((lr0 > level) == (lr1 > level)) continue;
+    double lo = 0.0, hi = h;
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * (t0 + hi); ++it) {
+      const double mid = 0.5 * (lo + hi);
+      ((log_r_at(mid) > level) == (lr0 > level) ? lo : hi) = mid;
+    }
+    recorder_.epsilon_crossing(j, lr1 > level ? +1 : -1, t0 + hi);
+  }
+  log_r = lr1;
 }
 
 // ---- The observer's view of u -----------------------------------------------------------------

@@ -31,6 +31,11 @@
 //   origin    x = 0 held while the equivalent control exists (below), then the polar phase again;
 //   physical  physical time t in xi = S w (physical_closed_loop.hpp), from the hand-over to the
 //             horizon; known times are CVODE stop times there.
+//   linear    for a loop linear and time-invariant from then on (lin, linear; tv once frozen)
+//             under piecewise-constant forcing (noise and disturbance none, constant or held):
+//             the physical phase's state solved exactly from one known time (jumps, output
+//             samples, the horizon) to the next, one step per such segment
+//             (linear_segment_propagator.hpp); a sinusoidal disturbance keeps CVODE.
 // The polar formulation is centred on x = 0, the singular point of the nominal law; it degenerates
 // where the law has no singularity there. The hand-over to the physical phase (a root of the polar
 // loop, exact in t; x is continuous across it) happens
@@ -104,6 +109,7 @@ std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;
 class PhysicalClosedLoop;
+class LinearSegmentPropagator;
 class CvodeIntegrator;
 struct HomogeneousCoordinates;
 
@@ -158,6 +164,11 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
   std::unique_ptr<CvodeIntegrator> physical_integrator_;
   std::unique_ptr<CvodeIntegrator> stiff_integrator_;  // BDF for the fast regime under noise
+  // The exact solution of a loop linear and time-invariant from linear_from_ on (lin, linear,
+  // tv after its freeze; null for the other laws): A_cl = A + B K, and B K for the held forcing.
+  std::unique_ptr<LinearSegmentPropagator> linear_;
+  double linear_from_ = 0;
+  Matrix linear_gain_, linear_BK_;
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
