@@ -6,7 +6,10 @@
 //     x(t0 + dt) = E(dt) x(t0) + F(dt) b,   E = e^{A_cl dt},   F = integral_0^dt e^{A_cl s} ds.
 // E and F come from one exponential of the augmented matrix [[A_cl, I], [0, 0]] dt
 // (math::zero_order_hold, Van Loan 1978), so a singular A_cl needs no inverse; with I as the
-// input matrix one pair serves every value of b.
+// input matrix one pair serves every value of b. The exponential is taken of A_cl balanced by a
+// diagonal similarity of powers of 2 (Parlett-Reinsch): the frozen tv gain makes A_cl graded
+// (entries from 1 to ~1/tv_freeze_fraction^2), where scaling and squaring of A_cl itself loses
+// ~11 digits.
 //
 // Why: integrated step by step, the time-varying baseline after its freeze (the gain frozen at
 // ~1/tv_freeze_fraction times its initial size, A_cl's eigenvalues ~1e6/T at the default freeze)
@@ -22,8 +25,8 @@
 // reports at each step (statistics at its end, epsilon-crossings of ||x/||x0||_d between its
 // ends). They follow the loop's own time scales: from 1/(8 rho(A_cl)) after a jump, doubling
 // with the time since the jump, at most a quarter turn of the fastest rotation and the slowest
-// decay time; once x is at its rest point x* = -A_cl^{-1} b to rounding, the rest of the stretch
-// is one sub-step (x(t) = x* to every bit).
+// decay time; once x is at its rest point x* = -A_cl^{-1} b to kAtRest, the rest of the stretch
+// is one sub-step (x(t) stays within kAtRest of x*).
 
 #include <vector>
 
@@ -37,8 +40,10 @@ using math::Vector;
 class LinearSegmentPropagator {
  public:
   static constexpr std::size_t kCacheSize = 32;
-  // The rest point counts as reached when ||x - x*|| <= kAtRest ||x*||: below half an ulp of x*.
-  static constexpr double kAtRest = 1e-17;
+  // The rest point counts as reached when ||x - x*|| <= kAtRest ||x*|| (norms in the balanced
+  // coordinates D^{-1} x, below): 1e3 ulp, above the rounding the products E x + F b leave at
+  // the rest point (~1e-16, so a stricter test would never pass), below any printed digit.
+  static constexpr double kAtRest = 1e-13;
 
   // A_cl (n x n, finite). Throws math::InputError otherwise.
   explicit LinearSegmentPropagator(Matrix A_cl);
@@ -55,6 +60,8 @@ class LinearSegmentPropagator {
 
   // The rest point x* = -A_cl^{-1} b into `out`; false (out untouched) if A_cl is singular.
   bool rest_point(const Eigen::Ref<const Vector>& b, Eigen::Ref<Vector> out) const;
+  // Whether x is at the rest point `rest` (kAtRest).
+  bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest) const;
   // The next sub-step's length (see above), `since_jump` the time since b last changed.
   double substep(double since_jump) const;
 
@@ -69,8 +76,10 @@ class LinearSegmentPropagator {
     Matrix E, F;
   };
   const Pair& pair(double dt);
+  Pair compute(double dt) const;
 
-  Matrix A_cl_;
+  Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)
+  Vector D_;
   Eigen::PartialPivLU<Matrix> lu_;
   bool invertible_ = false;
   double rho_ = 0, omega_ = 0, decay_ = 0, h_min_ = 0, h_max_ = 0;

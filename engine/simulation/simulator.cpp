@@ -291,7 +291,11 @@ RunResult Simulator::Run::execute() {
   y_.tail(n_) = xi0 / N0_;
   loop_.start_run(N0_, arrival_active, next_known_time(0.0), law_ws_);
   Next next = Next::polar;
-  if (handover_due(y_.data())) {
+  // A law linear from t = 0 under a non-zero piecewise-constant forcing is solved exactly from
+  // the start (the linear phase): its state need not decay to the hand-over's r <= 1e-3, and
+  // every held value would cost the polar phase ~20 steps.
+  const bool forced = !q1_.is_zero() || !q2_.is_zero();
+  if (handover_due(y_.data()) || (forced && linear_due(0.0))) {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
@@ -836,7 +840,12 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       x_.noalias() = c_.Phi * x;
       recorder_.record_state(t, x_);
       recorder_.record_control(u_);
-      at_rest = has_rest && (x - rest).norm() <= LinearSegmentPropagator::kAtRest * rest.norm();
+      at_rest = has_rest && prop.at_rest(x, rest);
+      if (!physical_loop_.centred() &&
+          std::max(x.norm(), segment_floor(t)) < PolarClosedLoop::kNumericalZero * N0_) {
+        ++linear_steps_;
+        return numerical_zero(t);
+      }
     }
     ++linear_steps_;
     while (recorder_.sample_due(t)) {  // at t itself (segments end at sample times)
@@ -845,9 +854,6 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
     }
     t_prev_ = t;
     if (step_cap_reached(t)) return Next::done;
-    if (!physical_loop_.centred() &&
-        std::max(x.norm(), segment_floor(t)) < PolarClosedLoop::kNumericalZero * N0_)
-      return numerical_zero(t);
     if (t >= spec_.horizon) {
       w_ = physical_loop_.start_segment(t, x, segment_floor(t));  // r at the end (execute())
       res_.status = RunStatus::not_settled;
