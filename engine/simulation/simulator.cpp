@@ -84,7 +84,14 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
   CvodeSettings physical = cvode_settings(spec_.integrator, static_cast<int>(n));
-  physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
+  // tv under piecewise-constant forcing is solved exactly once frozen (the linear phase), so
+  // BDF is needed there only before the freeze, where the stiff-regime switch below takes over
+  // under noise (a held value costing the configured method more than kStiffSegmentSteps).
+  const bool tv_exact_after_freeze =
+      spec_.noise.signal.kind != plant::SignalKind::sinusoid &&
+      spec_.disturbance.signal.kind != plant::SignalKind::sinusoid;
+  physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv &&
+                                  !(tv_exact_after_freeze && !q1_.is_zero()));
   physical_loop_->set_centred(!q1_.is_zero());
   physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   if (!q1_.is_zero() && !physical.bdf) {

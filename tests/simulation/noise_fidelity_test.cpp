@@ -16,10 +16,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
+#include <memory>
 #include <sstream>
 
-#include <unsupported/Eigen/MatrixFunctions>
+#include <Eigen/Eigenvalues>
 
 #include "design/paper_example.hpp"
 #include "simulation/cvode_integrator.hpp"
@@ -70,6 +72,40 @@ class ReferenceLoop final : public OdeSystem {
   Vector q_, u_;
 };
 
+// The frozen loop x' = A_f x + B K_f q on a hold, solved by the eigendecomposition of A_f in long
+// double: x(t) = x* + V e^{Lambda (t - t_k)} V^{-1} (x(t_k) - x*), x* = -A_f^{-1} B K_f q. No
+// matrix exponential: the engine's linear phase takes one of A_f (balanced, in its own
+// coordinates), so this is a second method. Long double (64-bit mantissa) because V is
+// ill-conditioned for the frozen gain (A_f's entries range over 12 decades): the ~1e-19 rounding
+// times cond V (~1e6) stays far below the 1e-6 sup ||x|| checked.
+class FrozenLoopSolution {
+ public:
+  using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using CMatrix = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, Eigen::Dynamic>;
+  using CVector = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, 1>;
+  FrozenLoopSolution(const Matrix& A_f, const Matrix& BK_f)
+      : A_(A_f.cast<long double>()), BK_(BK_f.cast<long double>()) {
+    Eigen::EigenSolver<LMatrix> es(A_);
+    V_ = es.eigenvectors();
+    lambda_ = es.eigenvalues();
+    V_lu_ = V_.partialPivLu();
+  }
+  // x(t0 + tau) from x(t0) under the held q.
+  Vector at(const Vector& x, const Vector& q, double tau) const {
+    using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+    const LVector rest = -A_.partialPivLu().solve(BK_ * q.cast<long double>());
+    CVector c = V_lu_.solve((x.cast<long double>() - rest).cast<std::complex<long double>>());
+    for (Eigen::Index i = 0; i < c.size(); ++i) c[i] *= std::exp(lambda_[i] * static_cast<long double>(tau));
+    return (rest + (V_ * c).real()).cast<double>();
+  }
+
+ private:
+  LMatrix A_, BK_;
+  CMatrix V_;
+  CVector lambda_;
+  Eigen::PartialPivLU<CMatrix> V_lu_;
+};
+
 struct Reference {
   Matrix x;         // n x samples, at `times`
   long steps = 0;
@@ -95,26 +131,24 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
   Eigen::Index k = 0;
   while (k < times.size() && times[k] <= 0.0) ref.x.col(k++) = x;
   // After the tv law's freeze the loop is linear with constant coefficients on each hold,
-  // x' = A_f x + B K_f q_k, A_f = A + B K_f: exactly x(t) = x*_k + e^{A_f (t - t_k)} (x(t_k) - x*_k)
-  // with the rest point x*_k = -A_f^{-1} B K_f q_k. Its rate ~1e6/T (1e12 on the lambda = 2
-  // component) makes any integrator resolve a fresh transient at every jump; the exponential
-  // needs none.
-  Matrix A_f, BK_f;
+  // x' = A_f x + B K_f q_k, A_f = A + B K_f, solved in closed form (FrozenLoopSolution). Its rate
+  // ~1e6/T (1e12 on the lambda = 2 component) makes any integrator resolve a fresh transient at
+  // every jump; the closed form needs none.
+  std::unique_ptr<FrozenLoopSolution> frozen;
   if (std::isfinite(extra_stop)) {
-    BK_f = spec.design.B * loop.linear_gain(extra_stop);
-    A_f = spec.design.A + BK_f;
+    const Matrix BK_f = spec.design.B * loop.linear_gain(extra_stop);
+    frozen = std::make_unique<FrozenLoopSolution>(spec.design.A + BK_f, BK_f);
   }
   while (t < spec.horizon && k < times.size()) {
     q1.value(t, q);  // the value held on [t, next jump)
     loop.hold(q);
     if (std::isfinite(extra_stop) && t >= extra_stop) {
       const double stop = std::min(q1.next_breakpoint(t), spec.horizon);
-      const Vector x_rest = -A_f.partialPivLu().solve(BK_f * q);
       while (k < times.size() && times[k] <= stop) {
-        ref.x.col(k) = x_rest + (A_f * (times[k] - t)).exp() * (x - x_rest);
+        ref.x.col(k) = frozen->at(x, q, times[k] - t);
         ++k;
       }
-      x = x_rest + (A_f * (stop - t)).exp() * (x - x_rest);
+      x = frozen->at(x, q, stop - t);
       t = stop;
       continue;
     }
@@ -230,25 +264,39 @@ TEST(NoiseFidelity, DiscontinuousAndLinearLawsAgreeWithAPhysicalTimeReference) {
   }
 }
 
-// The time-varying baseline under the paper's noise. Its gain grows like 1/(T - t) until the
-// freeze, which amplifies every difference; hence the tolerance 1e-6 sup ||x||. The freeze here
-// is 1e-2 T before T (measured: 33,784 steps, worst difference 6.4e-11 sup ||x||). At later
-// freezes the run itself does not reach the horizon (README, known limits; measured on this
-// case: freeze 1e-3 185,411 steps, 1e-4 and 1e-5 the 200,000-step cap at t = 1.81 and 1.70, the
-// default 1e-6 a CVODE corrector failure at t = 1.03), while up to where it stops it agrees with
-// this reference to 2.5e-8 sup ||x|| (default freeze): the cost of the frozen loop's transients,
-// not an inaccuracy.
-TEST(NoiseFidelity, TimeVaryingBaselineAgreesWithAPhysicalTimeReference) {
+// The time-varying baseline at its default freeze (1e-6 T before T) under the paper's noise
+// (1e-2 held 1e-2) and under 1e-4 held 1e-4. Its gain grows like 1/(T - t) until the freeze,
+// which amplifies every difference; hence the tolerance 1e-6 sup ||x||. After the freeze the
+// engine solves the loop exactly per segment (the linear phase, one balanced matrix exponential
+// per distinct segment length), the reference by the eigendecomposition of the frozen loop in
+// long double (FrozenLoopSolution): different methods, different coordinates (the engine works in
+// the eigenbasis of G_d, the reference in the plant's). Before the freeze the reference is the
+// BDF integration above, fresh at every jump. Measured worst differences: 1.2e-10 and 1.1e-9
+// sup ||x|| (paper's noise / 1e-4), reference spreads 4.7e-12 and 2.2e-10 sup ||x||; before, the
+// step-by-step physical phase failed shortly after T (CVODE's corrector at t = 1.03 on the
+// paper's noise) and this test froze the gain 1e-2 T before T. The step budget of a noisy run,
+// 2,000 + 20 per held value, is the run's max_steps and is checked (measured 4,305 of 6,000 and
+// 253,505 of 402,000, nearly all of it before the freeze).
+TEST(NoiseFidelity, TimeVaryingBaselineAtItsDefaultFreezeAgreesWithAnIndependentReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
-  auto spec = noisy_oscillator(control::ControllerKind::tv, 1e-2, 1e-2);
-  spec.controller.tv_freeze_fraction = 1e-2;
-  const Agreement a = compare_with_reference(spec, x0, 7);
-  SCOPED_TRACE(describe(a));
-  ASSERT_TRUE(a.reference_ok);
-  ASSERT_EQ(a.status, RunStatus::not_settled);
-  EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
-  EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+  struct Case {
+    double amplitude, period;
+  };
+  for (const Case& c : {Case{1e-2, 1e-2}, Case{1e-4, 1e-4}}) {
+    auto spec = noisy_oscillator(control::ControllerKind::tv, c.amplitude, c.period);
+    ASSERT_EQ(spec.controller.tv_freeze_fraction, 1e-6);
+    const double held_values = spec.horizon / c.period;
+    spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+    const Agreement a = compare_with_reference(spec, x0, 7);
+    SCOPED_TRACE("noise " + std::to_string(c.amplitude) + " held " + std::to_string(c.period) +
+                 ": " + describe(a));
+    ASSERT_TRUE(a.reference_ok);
+    ASSERT_EQ(a.status, RunStatus::not_settled);
+    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
+    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+  }
 }
 
 }  // namespace

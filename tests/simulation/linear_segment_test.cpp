@@ -1,0 +1,227 @@
+// Tests of the linear phase (linear_segment_propagator.hpp; simulator.hpp, "Phases"): loops
+// linear and time-invariant between known times solved exactly, checked against the
+// eigendecomposition of the closed-loop matrix in long double (no matrix exponential: a second
+// method), and the cost of noisy runs against the step budget 2,000 + 20 per held value.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <complex>
+
+#include <Eigen/Eigenvalues>
+
+#include "design/paper_example.hpp"
+#include "math/dilation.hpp"
+#include "math/homogeneous_norm.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/linear_segment_propagator.hpp"
+#include "simulation/seeds.hpp"
+#include "simulation/simulator.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using math::Matrix;
+using math::Vector;
+
+// x' = A x + b from x0: x(tau) = x* + V e^{Lambda tau} V^{-1} (x0 - x*), x* = -A^{-1} b, in long
+// double (64-bit mantissa: ~1e-19 times cond V, ~1e6 for the frozen tv loop, well below the
+// tolerances checked).
+class EigenSolution {
+ public:
+  using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  using C = std::complex<long double>;
+  explicit EigenSolution(const Matrix& A) : A_(A.cast<long double>()) {
+    Eigen::EigenSolver<LMatrix> es(A_);
+    V_ = es.eigenvectors();
+    lambda_ = es.eigenvalues();
+  }
+  Vector at(const Vector& x0, const Vector& b, double tau) const {
+    const LVector rest = -A_.partialPivLu().solve(b.cast<long double>());
+    Eigen::Matrix<C, Eigen::Dynamic, 1> c =
+        V_.partialPivLu().solve((x0.cast<long double>() - rest).cast<C>());
+    for (Eigen::Index i = 0; i < c.size(); ++i) c[i] *= std::exp(lambda_[i] * static_cast<long double>(tau));
+    return (rest + (V_ * c).real()).cast<double>();
+  }
+
+ private:
+  LMatrix A_;
+  Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic> V_;
+  Eigen::Matrix<C, Eigen::Dynamic, 1> lambda_;
+};
+
+// The loop's matrices in the simulator's coordinates (xi, where G_d is diagonal).
+struct LinearLoop {
+  Matrix A_cl, BK;
+};
+LinearLoop loop_in_xi(control::ControllerKind kind) {
+  const auto c = HomogeneousCoordinates::from_design(design::paper_oscillator_design(1.0));
+  control::ControllerOptions options;
+  options.kind = kind;
+  const Matrix K = control::make_controller(options, c.gains)->linear_gain();
+  return {c.A + c.B * K, c.B * K};
+}
+
+// One step of the propagator against the eigendecomposition, for the lin loop (eigenvalues
+// -1.5 +- 1.8i) and the tv loop frozen at its default 1e-6 T before T (A_cl's entries from 2.3 to
+// 2.3e12, eigenvalues ~ -1.5e6 +- 1.8e6i), over sub-steps from 1e-8 to 10, from a state off the
+// rest point of a held input (b = B K q). The cached pair is used twice (the same answer).
+// Tolerance 1e-10 of max(||x0||, ||x(tau)||): the exponential's scaling and squaring rounds at
+// every squaring, ~log2(rho tau) of them (25 for the tv loop at tau = 10, 1.5e7 decay times);
+// measured for tv 1.9e-16 up to tau = 1e-6, 8.6e-12 up to tau = 1, 5.0e-11 at tau = 10 (the
+// rest point, where the pair F = integral e^{A_cl s} ds carries it), for lin <= 1.8e-16. Without the
+// balancing (D^{-1} A_cl D) the tv loop's error was 2e-5 of ||x(tau)|| at tau = 1e-6.
+TEST(LinearSegmentPropagator, OneStepMatchesTheEigendecomposition) {
+  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::tv}) {
+    const LinearLoop loop = loop_in_xi(kind);
+    LinearSegmentPropagator p(loop.A_cl);
+    const EigenSolution exact(loop.A_cl);
+    Vector x0(2), q(2), out(2), again(2), inside(2);
+    x0 << 0.1, -0.05;
+    q << 3e-3, -2e-3;
+    const Vector b = loop.BK * q;
+    for (double tau : {1e-8, 1e-7, 1e-6, 1e-5, 1e-2, 1.0, 10.0}) {
+      p.advance(tau, x0, b, out);
+      p.advance(tau, x0, b, again);
+      p.evaluate(tau, x0, b, inside);
+      const Vector ref = exact.at(x0, b, tau);
+      const double scale = std::max(x0.norm(), ref.norm());
+      SCOPED_TRACE(control::to_string(kind) + " tau " + std::to_string(tau));
+      EXPECT_LE((out - ref).norm(), 1e-10 * scale);
+      EXPECT_EQ(out, again);
+      EXPECT_LE((inside - ref).norm(), 1e-10 * scale);
+    }
+    // The rest point is the closed form's limit.
+    Vector rest(2);
+    ASSERT_TRUE(p.rest_point(b, rest));
+    EXPECT_LE((rest - exact.at(x0, b, 1e3)).norm(), 1e-12 * rest.norm());
+  }
+}
+
+ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, double period,
+                                double horizon) {
+  ClosedLoopSpec spec;
+  spec.design = design::paper_oscillator_design(1.0);
+  spec.controller.kind = kind;
+  spec.horizon = horizon;
+  spec.output.sample_period = period;
+  spec.output.final_window = 0.5;
+  spec.output.epsilons = {1e-3, 1e-6};
+  if (amplitude > 0) {
+    spec.noise.signal.kind = plant::SignalKind::random;
+    spec.noise.signal.amplitude = Vector::Constant(2, amplitude);
+    spec.noise.signal.period = period;
+  }
+  return spec;
+}
+
+// lin under held noise is solved exactly from t = 0 (a law linear from the start, forced): one
+// step per hold (samples on the jumps), against the eigendecomposition in the plant's
+// coordinates stepped hold by hold with the rebuilt noise sequence (seeds.hpp). Before, the run
+// stayed in the polar phase (its state never fell to the hand-over's 10 ||q1||) and went over
+// the budget (noise 1e-3 ||x0|| held 1e-2: 6,000 steps by t = 1.91). Tolerance 1e-11 ||x0||:
+// each hold adds the rounding of one product (~1e-16 of the state) in both methods, and the
+// loop forgets old errors only over its decay time 1/1.5, i.e. ~7,000 holds of 1e-4; measured
+// 5.0e-15 ||x0|| (hold 1e-2, 201 steps) and 1.2e-12 ||x0|| (hold 1e-4, 20,001 steps).
+TEST(LinearPhase, NoisyLinearLawIsExactPerHoldWithinItsBudget) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  for (double period : {1e-2, 1e-4}) {
+    auto spec = noisy_oscillator(control::ControllerKind::lin, 1e-3 * x0.norm(), period, 2.0);
+    const double held_values = spec.horizon / period;
+    spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+    Simulator sim(spec);
+    const std::uint64_t seed = 3;
+    const RunResult res = sim.run(x0, seed);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+    EXPECT_LE(res.steps, 2000 + 20 * held_values);
+    plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), 2);
+    q1.prepare(spec.horizon);
+    const auto& d = spec.design;
+    const Matrix BK = d.B * (d.K0 + d.KT);
+    const EigenSolution exact(d.A + BK);
+    Vector x = x0, q(2);
+    double worst = 0.0;
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+      ASSERT_NEAR(res.t[k], period * static_cast<double>(k), 1e-12);
+      worst = std::max(worst, (res.x.col(k) - x).norm());
+      q1.value(res.t[k], q);  // the value held on [t_k, t_k + h)
+      x = exact.at(x, BK * q, period);
+    }
+    EXPECT_LT(worst, 1e-11 * x0.norm()) << "hold " << period;
+  }
+}
+
+// The epsilon-settling times of the noise-free lin decay over the horizon 40 (to ~1e-27 ||x0||):
+// r = ||xi/||x0|| ||_d crosses 1e-6 and 1e-9 in the linear phase (after the hand-over at r =
+// 1e-3), where the crossings are bisected on the exact solution. Ground truth: the last downward
+// crossing of r(t) = ||Phi^{-1} e^{A_cl t} x0 / ||x0|| ||_d (eigendecomposition) located by
+// scanning a grid of 1e-3 and bisecting. Tolerance 1e-9: a relative state error ~1e-12 moves a
+// crossing by ~1e-12 / |d ln r/dt| (~1); the run's polar phase before the hand-over carries
+// CVODE's error (~1e-9 relative at rtol 1e-12, 1e-8 measured over 3,700 steps before), which
+// the exact phase then propagates: measured <= 2e-10.
+TEST(LinearPhase, EpsilonCrossingsLieOnTheExactSolution) {
+  auto spec = noisy_oscillator(control::ControllerKind::lin, 0.0, 0.5, 40.0);
+  spec.output.epsilons = {1e-6, 1e-9, 1e-12};
+  Simulator sim(spec);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  const RunResult res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LE(res.final_residual, 1e-12 * x0.norm());
+  const auto& d = spec.design;
+  const auto c = HomogeneousCoordinates::from_design(d);
+  math::HomogeneousNorm norm(math::Dilation(c.gains.Gd), c.gains.PT);
+  const double N0 = std::sqrt((c.Phi_inv * x0).dot(c.gains.PT * (c.Phi_inv * x0)));
+  const EigenSolution exact(d.A + d.B * (d.K0 + d.KT));
+  const Vector zero = Vector::Zero(2);
+  auto log_r = [&](double t) {
+    return norm.evaluate(c.Phi_inv * exact.at(x0, zero, t) / N0).log_value;
+  };
+  ASSERT_EQ(res.epsilon_settling_times.size(), 3u);
+  for (std::size_t j = 0; j < 3; ++j) {
+    const double level = std::log(spec.output.epsilons[j]);
+    double last = std::nan("");
+    for (double t = 0; t < spec.horizon; t += 1e-3) {
+      if (log_r(t) > level && log_r(t + 1e-3) <= level) {
+        double lo = t, hi = t + 1e-3;
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (log_r(mid) > level ? lo : hi) = mid;
+        }
+        last = hi;
+      }
+    }
+    ASSERT_TRUE(std::isfinite(last));
+    EXPECT_NEAR(res.epsilon_settling_times[j], last, 1e-9) << "eps " << spec.output.epsilons[j];
+  }
+}
+
+// The cost of noisy lin and tv runs (tv at its default freeze) against the budget 2,000 + 20 per
+// held value, on the paper's oscillator from x0 = (0.2, 0) over the horizon 2 T (the rows of
+// bench/bench_noise.cpp with samples off): every run reaches the horizon within its budget.
+// Measured: lin 200 / 20 steps (hold 1e-2 / 1e-1, every amplitude), tv 2,621..3,974 of 6,000
+// and 944..1,350 of 2,400 (nearly all before the freeze). Before, tv failed shortly after T in
+// every such run and lin with noise 1e-3 went over.
+TEST(LinearPhase, NoisyLinearAndTimeVaryingRunsStayWithinTheStepBudget) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::tv}) {
+    for (double amplitude : {1e-6, 1e-3, 1e-1}) {
+      for (double period : {1e-2, 1e-1}) {
+        auto spec = noisy_oscillator(kind, amplitude * x0.norm(), period, 2.0);
+        spec.output.keep_samples = false;
+        const double held_values = spec.horizon / period;
+        spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+        Simulator sim(spec);
+        const RunResult res = sim.run(x0, 1);
+        EXPECT_EQ(res.status, RunStatus::not_settled)
+            << control::to_string(kind) << " noise " << amplitude << " held " << period << ": "
+            << res.message;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
