@@ -795,7 +795,8 @@ bool Simulator::Run::linear_due(double t) const {
 }
 
 // From (t, the physical phase's state) to the horizon, exactly (linear_segment_propagator.hpp):
-// one segment per stretch between known times (jumps of q1 and q2, output samples, the horizon),
+// one segment per stretch between known times (jumps of q1 and q2, the horizon; output samples
+// are evaluated inside, so that they do not change the run),
 // each counted as one step; inside a segment the sub-steps of the propagator carry what the
 // physical phase reports per CVODE step (statistics at their ends, epsilon-crossings located on
 // the exact solution, observer pieces), and are counted as right-hand side evaluations.
@@ -808,8 +809,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
   bool has_rest = false, at_rest = false;
   observed_break_ = true;
   while (true) {
-    double t_end = next_known_time(t);
-    if (recorder_.sample_due(t_end)) t_end = std::max(t, std::min(t_end, recorder_.next_sample_time()));
+    const double t_end = next_known_time(t);
     q1_.value(t, q1);  // the values held on [t, t_end)
     q2_.value(t, q2);
     b.noalias() = sim_.linear_BK_ * q1;
@@ -839,8 +839,18 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
         observed_t_ = last ? t_end : t + h;
         observed_break_ = false;
       }
+      // Samples inside the sub-step on the closed form (no cache access: a run with samples is
+      // bitwise the run without).
+      const double t_next = last ? t_end : t + h;
+      while (recorder_.sample_due(t_next)) {
+        const double tk = recorder_.next_sample_time();
+        if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, b, xi_o_);
+        xi_mo_ = xi_o_ + q1;
+        u_eq_.noalias() = sim_.linear_gain_ * xi_mo_;
+        recorder_.emit(c_.Phi * xi_o_, c_.Phi * xi_mo_, u_eq_, sim_.norm_->evaluate(xi_o_ / N0_).value);
+      }
       x.swap(x_next);
-      t = last ? t_end : t + h;
+      t = t_next;
       since_jump += h;
       xi_m_ = x + q1;
       u_.noalias() = sim_.linear_gain_ * xi_m_;
@@ -855,10 +865,6 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       }
     }
     ++linear_steps_;
-    while (recorder_.sample_due(t)) {  // at t itself (segments end at sample times)
-      const double r = sim_.norm_->evaluate(x / N0_).value;
-      recorder_.emit(c_.Phi * x, c_.Phi * xi_m_, u_, r);
-    }
     t_prev_ = t;
     if (step_cap_reached(t)) return Next::done;
     if (t >= spec_.horizon) {

@@ -122,7 +122,7 @@ ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, 
 // the budget (noise 1e-3 ||x0|| held 1e-2: 6,000 steps by t = 1.91). Tolerance 1e-11 ||x0||:
 // each hold adds the rounding of one product (~1e-16 of the state) in both methods, and the
 // loop forgets old errors only over its decay time 1/1.5, i.e. ~7,000 holds of 1e-4; measured
-// 5.0e-15 ||x0|| (hold 1e-2, 201 steps) and 1.2e-12 ||x0|| (hold 1e-4, 20,001 steps).
+// 5.0e-15 ||x0|| (hold 1e-2, 200 steps) and 1.2e-12 ||x0|| (hold 1e-4, 20,000 steps).
 TEST(LinearPhase, NoisyLinearLawIsExactPerHoldWithinItsBudget) {
   Vector x0(2);
   x0 << 0.2, 0.0;
