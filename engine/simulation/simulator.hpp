@@ -33,8 +33,8 @@
 //             horizon; known times are CVODE stop times there.
 //   linear    for a loop linear and time-invariant from then on (lin, linear; tv once frozen)
 //             under piecewise-constant forcing (noise and disturbance none, constant or held):
-//             the physical phase's state solved exactly from one known time (jumps, output
-//             samples, the horizon) to the next, one step per such segment
+//             the physical phase's state solved exactly from one known time (jumps, the
+//             horizon) to the next, one step per such segment
 //             (linear_segment_propagator.hpp); a sinusoidal disturbance keeps CVODE.
 // The polar formulation is centred on x = 0, the singular point of the nominal law; it degenerates
 // where the law has no singularity there. The hand-over to the physical phase (a root of the polar
