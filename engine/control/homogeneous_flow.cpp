@@ -50,17 +50,32 @@ void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, dou
   }
   const double s = -std::log(r);
   d_.apply(-std::log(rho), x, z_);
-  if (eigen_path_) {  // e^{s M_T} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product
-    // Work vectors and coefficient-wise products: no temporaries (called every sample).
-    cw_ = z_.cast<std::complex<double>>();
-    cz_.noalias() = V_inv_.lazyProduct(cw_);
-    cz_.array() *= (s * mu_).array().exp();
-    cw_.noalias() = V_.lazyProduct(cz_);
-    w_ = cw_.real();
+  if (eigen_path_) {
+    rotate(s, z_, w_);
   } else {
     w_.noalias() = (s * MT_).exp() * z_;
   }
   d_.apply(std::log(rho) + std::log(r), w_, out);
+}
+
+void HomogeneousFlow::rotate(double s, const Eigen::Ref<const Vector>& z,
+                             Eigen::Ref<Vector> out) const {
+  // e^{s M_T} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product. Work vectors and
+  // coefficient-wise products: no temporaries (called every sample and every right-hand side).
+  cw_ = z.cast<std::complex<double>>();
+  cz_.noalias() = V_inv_.lazyProduct(cw_);
+  cz_.array() *= (s * mu_).array().exp();
+  cw_.noalias() = V_.lazyProduct(cz_);
+  out = cw_.real();
+}
+
+void HomogeneousFlow::apply_generator(const Eigen::Ref<const Vector>& z,
+                                      Eigen::Ref<Vector> out) const {
+  cw_ = z.cast<std::complex<double>>();
+  cz_.noalias() = V_inv_.lazyProduct(cw_);
+  cz_.array() *= mu_.array();
+  cw_.noalias() = V_.lazyProduct(cz_);
+  out = cw_.real();
 }
 
 void HomogeneousFlow::advance_linear(const Eigen::Ref<const Vector>& x, double delta,

@@ -49,6 +49,14 @@ class HomogeneousFlow {
   void advance_linear(const Eigen::Ref<const Vector>& x, double delta, Eigen::Ref<Vector> out) const;
   // e^{s M_T}.
   Matrix exp_MT(double s) const;
+  // Whether e^{s M_T} is evaluated from the eigendecomposition (cond(V) <= kMaxEigenbasisCondition).
+  bool has_eigenbasis() const { return eigen_path_; }
+  // out = e^{s M_T} z, and out = M~ z with M~ = V diag(mu) V^{-1} the generator of the exponential
+  // actually evaluated (M_T to ~eps cond(V)): d/ds (e^{s M_T} z) = M~ e^{s M_T} z to rounding, so a
+  // frame rotating with e^{s M_T} and subtracting M~ is consistent whatever cond(V) is. Eigenbasis
+  // path only (has_eigenbasis()); no allocation; out must not alias z.
+  void rotate(double s, const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
+  void apply_generator(const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
   double T() const { return T_; }
 
  private:

@@ -236,10 +236,11 @@ simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n
 }
 
 simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& v) {
-  const Mapping map(ctx, v, {"method", "rtol", "atol", "max_steps", "arrival_threshold",
+  const Mapping map(ctx, v, {"method", "frame", "rtol", "atol", "max_steps", "arrival_threshold",
                              "max_origin_events", "error_estimate"});
   simulation::IntegratorSettings s;
   if (auto x = map.find("method")) s.method = choice(ctx, *x, simulation::kIntegrationMethodNames);
+  if (auto x = map.find("frame")) s.frame = choice(ctx, *x, simulation::kIntegrationFrameNames);
   if (auto x = map.find("rtol")) s.rtol = number(ctx, *x);
   if (auto x = map.find("atol")) s.atol = number(ctx, *x);
   if (auto x = map.find("max_steps"))

@@ -32,6 +32,15 @@ inline constexpr math::EnumNames<IntegrationMethod, 2> kIntegrationMethodNames{
     {{IntegrationMethod::adams, "adams"}, {IntegrationMethod::bdf, "bdf"}}};
 inline const char* to_string(IntegrationMethod m) { return math::name_of(kIntegrationMethodNames, m); }
 
+// The frame of the polar phase (rotating_frame.hpp): rotating with the nominal flow e^{s M_T}
+// (CVODE integrates the deviation from it), or fixed (CVODE integrates (tau, rho, theta)).
+// Rotating applies to the homogeneous laws (pt, ct, fxt) under an exact measurement; the other
+// runs use the fixed frame whatever is set.
+enum class IntegrationFrame { rotating, fixed };
+inline constexpr math::EnumNames<IntegrationFrame, 2> kIntegrationFrameNames{
+    {{IntegrationFrame::rotating, "rotating"}, {IntegrationFrame::fixed, "fixed"}}};
+inline const char* to_string(IntegrationFrame f) { return math::name_of(kIntegrationFrameNames, f); }
+
 // The largest arrival threshold eps_a: arrival is the crossing of r = eps_a, and the settling time
 // is extrapolated from it with the rate at the event (simulator.hpp, "Settling time"), an error of
 // order eps_a T; above 1e-3 the loop is not yet in its final approach.
@@ -39,6 +48,7 @@ inline constexpr double kMaxArrivalThreshold = 1e-3;
 
 struct IntegratorSettings {
   IntegrationMethod method = IntegrationMethod::adams;
+  IntegrationFrame frame = IntegrationFrame::rotating;  // of the polar phase (see above)
   double rtol = 1e-12;              // CVODE relative tolerance in (0, 1) (settling error ~5e-12 T)
   double atol = 1e-13;              // absolute tolerance (> 0) of the O(1) polar coordinates
   long max_steps = 200000;          // per run, >= 1

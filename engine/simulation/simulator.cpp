@@ -9,6 +9,7 @@
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
+#include "simulation/rotating_frame.hpp"
 #include "simulation/output_grid.hpp"
 #include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
@@ -74,7 +75,14 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
-  integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  // The rotating frame follows the nominal flow of the homogeneous laws; under noise the polar
+  // phase hands over to physical time and restarts at every held value (the fixed frame).
+  const bool homogeneous_law = options.kind == control::ControllerKind::pt ||
+                               options.kind == control::ControllerKind::ct ||
+                               options.kind == control::ControllerKind::fxt;
+  integrator_ = std::make_unique<PolarIntegrator>(
+      *loop_, c, settings,
+      spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero());
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
@@ -171,7 +179,7 @@ class Simulator::Run {
   plant::MappedSignal& q1_;
   plant::MappedSignal& q2_;
   PolarClosedLoop& loop_;
-  CvodeIntegrator& integrator_;
+  PolarIntegrator& integrator_;
   PhysicalClosedLoop& physical_loop_;
   // The physical phase's integrator: the configured one, or the stiff one once the run has
   // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
@@ -327,7 +335,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
   while (true) {
     const auto outcome = integrator_.step(sigma_ + 1e6);
     if (outcome == CvodeIntegrator::Outcome::failure) {
-      fail(RunStatus::solver_failure, failure_text(integrator_, loop_.time(integrator_.y().data())));
+      fail(RunStatus::solver_failure, failure_text(integrator_.cvode(), loop_.time(integrator_.y().data())));
       return Next::done;
     }
     sigma_ = integrator_.s();

@@ -105,6 +105,7 @@ std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 class PolarClosedLoop;
 class PhysicalClosedLoop;
 class CvodeIntegrator;
+class PolarIntegrator;
 struct HomogeneousCoordinates;
 
 // Observes the control signal u(t) of a Simulator run (the delayed simulator records it in its
@@ -154,7 +155,7 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<const control::Controller> controller_;  // the law; per-run data in Run
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<PolarClosedLoop> loop_;
-  std::unique_ptr<CvodeIntegrator> integrator_;
+  std::unique_ptr<PolarIntegrator> integrator_;  // the polar phase's (rotating_frame.hpp)
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
   std::unique_ptr<CvodeIntegrator> physical_integrator_;
   std::unique_ptr<CvodeIntegrator> stiff_integrator_;  // BDF for the fast regime under noise

@@ -1,0 +1,127 @@
+#include "simulation/rotating_frame.hpp"
+
+#include <cmath>
+
+namespace ptsim::simulation {
+
+using K = PolarClosedLoop;
+
+RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow)
+    : loop_(loop), flow_(flow) {
+  const int d = loop_.dimension();
+  y_.resize(d);
+  dy_.resize(d);
+  v_.resize(d - K::kTheta);
+  w_.resize(d - K::kTheta);
+}
+
+void RotatingFrame::anchor(double sigma0, const Eigen::Ref<const Vector>& y0,
+                           Eigen::Ref<Vector> z0) {
+  sigma0_ = sigma0;
+  tau0_ = y0[K::kTau];
+  rho0_ = y0[K::kRho];
+  z0 = y0;
+  z0[K::kTau] = 0.0;
+  z0[K::kRho] = 0.0;
+}
+
+void RotatingFrame::to_polar(double sigma, const double* z, double* y) const {
+  const double s = sigma - sigma0_;
+  const auto n = v_.size();
+  // e^rho0 (1 - e^-s) as -expm1(-s): exact for the short s after a restart.
+  y[K::kTau] = tau0_ + std::exp(rho0_) * -std::expm1(-s) + z[K::kTau];
+  y[K::kRho] = rho0_ - s + z[K::kRho];
+  flow_.rotate(s, Eigen::Map<const Vector>(z + K::kTheta, n), Eigen::Map<Vector>(y + K::kTheta, n));
+}
+
+void RotatingFrame::to_polar_rate(double sigma, const double* z, const double* dz,
+                                  double* dy) const {
+  const double s = sigma - sigma0_;
+  const auto n = v_.size();
+  dy[K::kTau] = dz[K::kTau] + std::exp(rho0_ - s);
+  dy[K::kRho] = dz[K::kRho] - 1.0;
+  // theta' = e^{s M} (phi' + M~ phi)
+  flow_.apply_generator(Eigen::Map<const Vector>(z + K::kTheta, n), w_);
+  w_ += Eigen::Map<const Vector>(dz + K::kTheta, n);
+  flow_.rotate(s, w_, Eigen::Map<Vector>(dy + K::kTheta, n));
+}
+
+int RotatingFrame::rhs(double sigma, const double* z, double* dz) {
+  const double s = sigma - sigma0_;
+  const auto n = v_.size();
+  to_polar(sigma, z, y_.data());
+  const int flag = loop_.rhs(sigma, y_.data(), dy_.data());
+  if (flag != 0) return flag;
+  // zeta' = e^{rho0 - s} (e^eta - 1): the expm1 form is exactly zero on the nominal loop.
+  dz[K::kTau] = std::exp(rho0_ - s) * std::expm1(z[K::kRho]);
+  dz[K::kRho] = dy_[K::kRho] + 1.0;
+  // phi' = e^{-s M} (theta' - M~ theta)
+  flow_.apply_generator(y_.tail(n), v_);
+  v_ = dy_.tail(n) - v_;
+  flow_.rotate(-s, v_, Eigen::Map<Vector>(dz + K::kTheta, n));
+  for (int i = 0; i < dimension(); ++i)
+    if (!std::isfinite(dz[i])) return 1;  // recoverable, as in the fixed frame
+  return 0;
+}
+
+int RotatingFrame::roots(double sigma, const double* z, double* g) {
+  to_polar(sigma, z, y_.data());
+  return loop_.roots(sigma, y_.data(), g);
+}
+
+PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& c,
+                                 const CvodeSettings& settings, bool rotating) {
+  if (rotating) {
+    flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
+    if (flow_->has_eigenbasis()) frame_ = std::make_unique<RotatingFrame>(loop, *flow_);
+  }
+  if (frame_) {
+    CvodeSettings s = settings;
+    s.max_step = s.max_step > 0 ? std::min(s.max_step, RotatingFrame::kMaxFrameStep)
+                                : RotatingFrame::kMaxFrameStep;
+    cvode_ = std::make_unique<CvodeIntegrator>(*frame_, s);
+  } else {
+    cvode_ = std::make_unique<CvodeIntegrator>(loop, settings);
+  }
+  const int d = loop.dimension();
+  y_.resize(d);
+  z_.resize(d);
+  z_dense_.resize(d);
+  dz_dense_.resize(d);
+}
+
+void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step) {
+  y_ = y0;
+  if (!frame_) {
+    cvode_->reset(s0, y0, initial_step);
+    return;
+  }
+  frame_->anchor(s0, y0, z_);
+  cvode_->reset(s0, z_, initial_step);
+}
+
+CvodeIntegrator::Outcome PolarIntegrator::step(double s_limit) {
+  const auto outcome = cvode_->step(s_limit);
+  if (!frame_) {
+    y_ = cvode_->y();
+  } else {
+    frame_->to_polar(cvode_->s(), cvode_->y().data(), y_.data());
+  }
+  return outcome;
+}
+
+void PolarIntegrator::dense(double s, Eigen::Ref<Vector> out, int derivative) const {
+  if (!frame_) {
+    cvode_->dense(s, out, derivative);
+    return;
+  }
+  cvode_->dense(s, z_dense_, 0);
+  if (derivative == 0) {
+    frame_->to_polar(s, z_dense_.data(), out.data());
+    return;
+  }
+  cvode_->dense(s, dz_dense_, 1);
+  frame_->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
+}
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,90 @@
+#pragma once
+// The polar closed loop (polar_closed_loop.hpp) integrated in the frame that moves with its
+// nominal flow. In the regularised time sigma the nominal loop under u_pt / u_ct is linear with
+// a constant matrix (proof of Theorem thm:PT_hom_control; nominal_closed_form.hpp):
+//     rho' = -1,   theta' = M_T theta,   M_T = T (A0 + B K_T) + G_d,   tau' = e^rho,
+// so that from a state (tau0, rho0, theta0) at sigma0, with s = sigma - sigma0,
+//     tau = tau0 + e^rho0 (1 - e^-s),   rho = rho0 - s,   theta = e^{s M_T} theta0.
+// CVODE integrates the deviation from that flow instead of the state:
+//     tau = tau0 + e^rho0 (1 - e^-s) + zeta,   rho = rho0 - s + eta,   theta = e^{s M_T} phi,
+//     zeta' = tau' - e^{rho0 - s} = e^{rho0 - s} (e^eta - 1),   eta' = rho' + 1,
+//     phi'  = e^{-s M_T} (theta' - M~ theta),
+// which is zero on the nominal loop: its steps are then limited by the events and by
+// kMaxFrameStep only, not by the 5.4 turns of e^{s M_T} on the way to r = 1e-12 that Adams
+// resolves step by step in the fixed frame. Under a disturbance the deviation carries what the
+// disturbance adds to the polar right-hand side. The transformation is exact for any state (it
+// is a change of variables, not an approximation); M~ is the generator of the exponential
+// actually evaluated (control::HomogeneousFlow::apply_generator), so the frame is consistent to
+// rounding whatever the conditioning of M_T's eigenvectors. The frame is anchored at every
+// (re)start (PolarIntegrator::reset): s stays the regularised time since the last event.
+//
+// PolarIntegrator integrates the polar loop in the fixed frame (CVODE on (tau, rho, theta)
+// directly) or in the rotating one, and presents polar states (tau, rho, theta) either way: the
+// simulator's polar phase reads states, dense output and roots from it without knowing the frame.
+
+#include <memory>
+#include <vector>
+
+#include "control/homogeneous_flow.hpp"
+#include "simulation/closed_loop_spec.hpp"
+#include "simulation/cvode_integrator.hpp"
+#include "simulation/polar_closed_loop.hpp"
+
+namespace ptsim::simulation {
+
+class RotatingFrame final : public OdeSystem {
+ public:
+  // Largest step in sigma: one step never shrinks r by more than e^-8 (3.4e-4), so a step never
+  // lands far beyond the arrival level or the numerical zero (r = 1e-150, sigma ~ 345), where the
+  // state underflows; on the nominal loop the run to r = 1e-12 (sigma = 27.6) is then a few steps.
+  static constexpr double kMaxFrameStep = 8.0;
+
+  RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow);
+  // Anchors the frame at (sigma0, y0) (polar) and writes the frame's state there: (0, 0, theta0).
+  void anchor(double sigma0, const Eigen::Ref<const Vector>& y0, Eigen::Ref<Vector> z0);
+  // The polar state y at sigma from the frame's state z (and its sigma-derivative dy from dz).
+  void to_polar(double sigma, const double* z, double* y) const;
+  void to_polar_rate(double sigma, const double* z, const double* dz, double* dy) const;
+
+  int dimension() const override { return loop_.dimension(); }
+  int root_count() const override { return loop_.root_count(); }
+  std::vector<int> root_directions() const override { return loop_.root_directions(); }
+  int rhs(double sigma, const double* z, double* dz) override;
+  int roots(double sigma, const double* z, double* g) override;
+
+ private:
+  PolarClosedLoop& loop_;
+  const control::HomogeneousFlow& flow_;
+  double sigma0_ = 0, tau0_ = 0, rho0_ = 0;
+  mutable Vector y_, dy_, v_, w_;
+};
+
+class PolarIntegrator {
+ public:
+  // The frame is rotating when `rotating` and the flow has an eigenbasis (HomogeneousFlow), else
+  // fixed.
+  PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
+                  const CvodeSettings& settings, bool rotating);
+  bool rotating() const { return frame_ != nullptr; }
+
+  // The CvodeIntegrator interface, in polar states (tau, rho, theta).
+  void reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step = 0.0);
+  CvodeIntegrator::Outcome step(double s_limit);
+  double s() const { return cvode_->s(); }
+  const Vector& y() const { return y_; }
+  double last_step() const { return cvode_->last_step(); }
+  void dense(double s, Eigen::Ref<Vector> out, int derivative = 0) const;
+  const std::vector<int>& roots_found() const { return cvode_->roots_found(); }
+  long steps() const { return cvode_->steps(); }
+  long rhs_evaluations() const { return cvode_->rhs_evaluations(); }
+  const CvodeIntegrator& cvode() const { return *cvode_; }
+
+ private:
+  std::unique_ptr<control::HomogeneousFlow> flow_;
+  std::unique_ptr<RotatingFrame> frame_;
+  std::unique_ptr<CvodeIntegrator> cvode_;
+  Vector y_, z_;
+  mutable Vector z_dense_, dz_dense_;
+};
+
+}  // namespace ptsim::simulation
