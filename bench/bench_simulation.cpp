@@ -1,6 +1,14 @@
 // Benchmarks of the delay-free closed-loop simulator.
-//  * BM_NominalOscillatorRun: one nominal run of the paper's oscillator under u_ct to settling
-//    (T = 1, no dense samples), end to end (Simulator::run). Required: <= 100 us on one core.
+//  * BM_NominalOscillatorRun/<frame>: one nominal run of the paper's oscillator under u_ct to
+//    settling (T = 1, no dense samples), end to end (Simulator::run), with the polar phase in the
+//    rotating frame (arg 0, the default; rotating_frame.hpp) and in the fixed frame (arg 1, the
+//    method before it), so that one benchmark run gives their ratio.
+//  * BM_ContinuousRun/<case>/<frame>: other continuous runs in both frames (the frame option;
+//    runs with a disturbance use the fixed frame whatever is set, so their two rows are the same
+//    method): 0 fxt from x0 = (0.2, 0) (||x0|| < 1: c = 1, settling before T), 1 fxt from
+//    (3, 1), 2 pt from (0.2, 0), 3 ct under the matched B sin(5t) from (0.7, 0) (the paper's
+//    figure), 4 the triple integrator (engine design) under ct, 5 the cart-pole (n = 4, engine
+//    design) under ct; counters: steps, the settling time.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
@@ -16,7 +24,7 @@
 //    regularised mode: CVODE in physical time t on x' = A x + B u_ct(x) (in the eigenbasis of
 //    G_d, pure relative error control, atol 1e-300) up to t = T (1 - 1e-12), i.e. the same
 //    r = 1e-12. Counters: steps, and the error of r at the end against the exact 1 - t/T.
-//  * BM_SettlingAccuracyVsRtol/<k>: rtol = 10^-k; counters report the settling-time error
+//  * BM_SettlingAccuracyVsRtol/<k>/<frame>: rtol = 10^-k, frame as above; counters report the settling-time error
 //    |t_s - T| / T, its error estimate (settling_error_estimate.hpp) and the worst homogeneous trajectory error against the closed form
 //    (simulation/nominal_closed_form.hpp) together with steps and right-hand-side evaluations,
 //    so one benchmark run gives the error/cost table of the README.
@@ -51,8 +59,14 @@ sim::ClosedLoopSpec nominal_spec() {
   return spec;
 }
 
+sim::IntegrationFrame frame_arg(const benchmark::State& state, int k) {
+  return state.range(k) == 0 ? sim::IntegrationFrame::rotating : sim::IntegrationFrame::fixed;
+}
+
 void BM_NominalOscillatorRun(benchmark::State& state) {
-  sim::Simulator simulator(nominal_spec());
+  auto spec = nominal_spec();
+  spec.integrator.frame = frame_arg(state, 0);
+  sim::Simulator simulator(spec);
   Vector x0(2);
   x0 << 0.2, 0.0;
   double error = 0;
@@ -66,7 +80,75 @@ void BM_NominalOscillatorRun(benchmark::State& state) {
   state.counters["settling_error"] = error;
   state.counters["steps"] = static_cast<double>(steps);
 }
-BENCHMARK(BM_NominalOscillatorRun)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NominalOscillatorRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+Matrix cart_pole_A() {
+  const double M = 1.0, m = 0.1, l = 0.5, g = 9.81;
+  Matrix A = Matrix::Zero(4, 4);
+  A(0, 1) = 1;
+  A(1, 2) = -m * g / M;
+  A(2, 3) = 1;
+  A(3, 2) = (M + m) * g / (M * l);
+  return A;
+}
+
+Matrix cart_pole_B() {
+  const double M = 1.0, l = 0.5;
+  Matrix B = Matrix::Zero(4, 1);
+  B(1, 0) = 1 / M;
+  B(3, 0) = -1 / (M * l);
+  return B;
+}
+
+void BM_ContinuousRun(benchmark::State& state) {
+  auto spec = nominal_spec();
+  spec.horizon = 2.0;
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  switch (state.range(0)) {
+    case 0:
+      spec.controller.kind = ptsim::control::ControllerKind::fxt;
+      break;
+    case 1:
+      spec.controller.kind = ptsim::control::ControllerKind::fxt;
+      x0 << 3.0, 1.0;
+      break;
+    case 2:
+      spec.controller.kind = ptsim::control::ControllerKind::pt;
+      break;
+    case 3:
+      spec.disturbance.matched = true;
+      spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
+      spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+      spec.disturbance.signal.frequency = 5.0;
+      x0 << 0.7, 0.0;
+      break;
+    case 4: {
+      Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+      A(0, 1) = A(1, 2) = 1;
+      B(2, 0) = 1;
+      spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+      x0 = Vector::Constant(3, 0.5);
+      break;
+    }
+    default:
+      spec.design = ptsim::design::design_prescribed_time(cart_pole_A(), cart_pole_B(), 1.0);
+      x0.resize(4);
+      x0 << 0.1, 0.0, 0.2, 0.0;
+  }
+  spec.integrator.frame = frame_arg(state, 1);
+  sim::Simulator simulator(spec);
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
+  }
+  state.counters["settling_time"] = res.settling_time;
+  state.counters["steps"] = static_cast<double>(res.steps);
+}
+BENCHMARK(BM_ContinuousRun)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond);
 
 // The same nominal run with an input delay tau = 0.5 and phi = 0, in continuous time
 // (delayed_simulator.hpp: the predictor's delay-free loop, the control history, the plant
@@ -122,16 +204,8 @@ BENCHMARK(BM_SampledConsistentRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond
 // landing_samples = 100 (arg 100: the whole run is one least-norm landing). The construction (ZOH,
 // the least-norm gains of every landing length) is outside the timed loop.
 void BM_SampledCartPoleRun(benchmark::State& state) {
-  const double M = 1.0, m = 0.1, l = 0.5, g = 9.81;
-  Matrix A = Matrix::Zero(4, 4), B = Matrix::Zero(4, 1);
-  A(0, 1) = 1;
-  A(1, 2) = -m * g / M;
-  A(2, 3) = 1;
-  A(3, 2) = (M + m) * g / (M * l);
-  B(1, 0) = 1 / M;
-  B(3, 0) = -1 / (M * l);
   auto spec = nominal_spec();
-  spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+  spec.design = ptsim::design::design_prescribed_time(cart_pole_A(), cart_pole_B(), 1.0);
   spec.sampling = {sim::SamplingScheme::consistent, 0.01, static_cast<int>(state.range(0))};
   const auto simulator = sim::make_simulator(spec);
   Vector x0(4);
@@ -257,6 +331,7 @@ BENCHMARK(BM_PhysicalTimeRun)->Unit(benchmark::kMicrosecond);
 void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   auto spec = nominal_spec();
   spec.integrator.rtol = std::pow(10.0, -static_cast<double>(state.range(0)));
+  spec.integrator.frame = frame_arg(state, 1);
   // atol stays the scenario default (IntegratorSettings, 1e-13): a user's `integrator: {rtol: ..}`
   // gives the same loop, so the table is comparable with a user's runs.
   spec.output.keep_samples = true;
@@ -292,6 +367,8 @@ void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(res.steps);
   state.counters["rhs_evals"] = static_cast<double>(res.rhs_evaluations);
 }
-BENCHMARK(BM_SettlingAccuracyVsRtol)->DenseRange(6, 13, 1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SettlingAccuracyVsRtol)
+    ->ArgsProduct({benchmark::CreateDenseRange(6, 13, 1), {0, 1}})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

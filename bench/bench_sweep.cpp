@@ -37,7 +37,8 @@ namespace {
 
 using namespace ptsim;
 
-std::string sweep_text(bool sampled, long runs) {
+// frame: the continuous polar phase's integrator.frame (rotating_frame.hpp; "" the default).
+std::string sweep_text(bool sampled, long runs, const std::string& frame = "") {
   std::string s =
       "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
       "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
@@ -46,6 +47,7 @@ std::string sweep_text(bool sampled, long runs) {
       "sweep:\n  runs_per_cell: " + std::to_string(runs) + "\n  seed: 1\n"
       "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 1.0e2}\n";
   if (sampled) s += "  grid:\n    sampling_scheme: [consistent]\n    sampling_period: [0.01]\n";
+  if (!frame.empty()) s += "integrator:\n  frame: " + frame + "\n";
   return s;
 }
 
@@ -66,8 +68,9 @@ double time_sweep(const sweep::Grid& grid, unsigned threads) {
 }
 
 // Five alternating pairs of sweeps (1 thread, then 2 threads) per iteration; the fastest of each.
-void sweep_speedup(benchmark::State& state, bool sampled, long runs) {
-  const sweep::Grid grid(scenario::load_scenario_text(sweep_text(sampled, runs), "bench_sweep.yaml"));
+void sweep_speedup(benchmark::State& state, bool sampled, long runs, const std::string& frame = "") {
+  const sweep::Grid grid(
+      scenario::load_scenario_text(sweep_text(sampled, runs, frame), "bench_sweep.yaml"));
   try {
     simulation::make_simulator(grid.spec(0));
   } catch (const std::exception& e) {
@@ -104,8 +107,16 @@ void speedup_of(benchmark::State& state, const sweep::Grid& grid, int pairs) {
   state.counters["speedup_2_threads"] = t1 / t2;
 }
 
-void BM_SweepContinuousNominal(benchmark::State& state) { sweep_speedup(state, false, 1000); }
-BENCHMARK(BM_SweepContinuousNominal)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+// Arg 0: the polar phase in the rotating frame (the default; 20,000 runs), 1: in the fixed frame,
+// the method before it (1000 runs).
+void BM_SweepContinuousNominal(benchmark::State& state) {
+  if (state.range(0) == 0) {
+    sweep_speedup(state, false, 20000);
+  } else {
+    sweep_speedup(state, false, 1000, "fixed");
+  }
+}
+BENCHMARK(BM_SweepContinuousNominal)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 void BM_SweepConsistentSampled(benchmark::State& state) { sweep_speedup(state, true, 40000); }
 BENCHMARK(BM_SweepConsistentSampled)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();

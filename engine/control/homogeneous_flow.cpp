@@ -28,6 +28,7 @@ HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const Feedbac
     Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V_);
     const auto& sv = svd.singularValues();
     const double cond = sv(sv.size() - 1) > 0 ? sv(0) / sv(sv.size() - 1) : INFINITY;
+    eigenbasis_condition_ = cond;
     if (cond <= kMaxEigenbasisCondition) {
       V_inv_ = V_.inverse();
       eigen_path_ = true;

@@ -51,6 +51,8 @@ class HomogeneousFlow {
   Matrix exp_MT(double s) const;
   // Whether e^{s M_T} is evaluated from the eigendecomposition (cond(V) <= kMaxEigenbasisCondition).
   bool has_eigenbasis() const { return eigen_path_; }
+  // cond(V) of M_T's eigenvectors (2-norm; +infinity when the eigensolver failed).
+  double eigenbasis_condition() const { return eigenbasis_condition_; }
   // out = e^{s M_T} z, and out = M~ z with M~ = V diag(mu) V^{-1} the generator of the exponential
   // actually evaluated (M_T to ~eps cond(V)): d/ds (e^{s M_T} z) = M~ e^{s M_T} z to rounding, so a
   // frame rotating with e^{s M_T} and subtracting M~ is consistent whatever cond(V) is. Eigenbasis
@@ -64,6 +66,7 @@ class HomogeneousFlow {
   math::Dilation d_;
   Matrix MT_, A_lin_;
   bool eigen_path_ = false;
+  double eigenbasis_condition_ = INFINITY;
   Eigen::MatrixXcd V_, V_inv_;
   Eigen::VectorXcd mu_;
   mutable Vector z_, w_;            // workspace of advance() (not thread-safe: one per loop)

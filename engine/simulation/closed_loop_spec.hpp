@@ -34,7 +34,7 @@ inline const char* to_string(IntegrationMethod m) { return math::name_of(kIntegr
 
 // The frame of the polar phase (rotating_frame.hpp): rotating with the nominal flow e^{s M_T}
 // (CVODE integrates the deviation from it), or fixed (CVODE integrates (tau, rho, theta)).
-// Rotating applies to the homogeneous laws (pt, ct, fxt) under an exact measurement; the other
+// Rotating applies to the homogeneous laws (pt, ct, fxt) without noise and disturbance; the other
 // runs use the fixed frame whatever is set.
 enum class IntegrationFrame { rotating, fixed };
 inline constexpr math::EnumNames<IntegrationFrame, 2> kIntegrationFrameNames{

@@ -1,5 +1,6 @@
 #include "simulation/rotating_frame.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ptsim::simulation {
@@ -73,16 +74,18 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
                                  const CvodeSettings& settings, bool rotating) {
   if (rotating) {
     flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
-    if (flow_->has_eigenbasis()) frame_ = std::make_unique<RotatingFrame>(loop, *flow_);
+    if (flow_->has_eigenbasis() &&
+        flow_->eigenbasis_condition() <= RotatingFrame::kMaxEigenbasisCondition)
+      frame_ = std::make_unique<RotatingFrame>(loop, *flow_);
   }
+  fixed_ = std::make_unique<CvodeIntegrator>(loop, settings);
   if (frame_) {
     CvodeSettings s = settings;
     s.max_step = s.max_step > 0 ? std::min(s.max_step, RotatingFrame::kMaxFrameStep)
                                 : RotatingFrame::kMaxFrameStep;
-    cvode_ = std::make_unique<CvodeIntegrator>(*frame_, s);
-  } else {
-    cvode_ = std::make_unique<CvodeIntegrator>(loop, settings);
+    rotating_ = std::make_unique<CvodeIntegrator>(*frame_, s);
   }
+  active_ = rotating_ ? rotating_.get() : fixed_.get();
   const int d = loop.dimension();
   y_.resize(d);
   z_.resize(d);
@@ -92,35 +95,35 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
 
 void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step) {
   y_ = y0;
-  if (!frame_) {
-    cvode_->reset(s0, y0, initial_step);
+  if (!rotating()) {
+    active_->reset(s0, y0, initial_step);
     return;
   }
   frame_->anchor(s0, y0, z_);
-  cvode_->reset(s0, z_, initial_step);
+  active_->reset(s0, z_, initial_step);
 }
 
 CvodeIntegrator::Outcome PolarIntegrator::step(double s_limit) {
-  const auto outcome = cvode_->step(s_limit);
-  if (!frame_) {
-    y_ = cvode_->y();
+  const auto outcome = active_->step(s_limit);
+  if (!rotating()) {
+    y_ = active_->y();
   } else {
-    frame_->to_polar(cvode_->s(), cvode_->y().data(), y_.data());
+    frame_->to_polar(active_->s(), active_->y().data(), y_.data());
   }
   return outcome;
 }
 
 void PolarIntegrator::dense(double s, Eigen::Ref<Vector> out, int derivative) const {
-  if (!frame_) {
-    cvode_->dense(s, out, derivative);
+  if (!rotating()) {
+    active_->dense(s, out, derivative);
     return;
   }
-  cvode_->dense(s, z_dense_, 0);
+  active_->dense(s, z_dense_, 0);
   if (derivative == 0) {
     frame_->to_polar(s, z_dense_.data(), out.data());
     return;
   }
-  cvode_->dense(s, dz_dense_, 1);
+  active_->dense(s, dz_dense_, 1);
   frame_->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
 }
 

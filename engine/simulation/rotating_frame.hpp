@@ -39,6 +39,14 @@ class RotatingFrame final : public OdeSystem {
   // state underflows; on the nominal loop the run to r = 1e-12 (sigma = 27.6) is then a few steps.
   static constexpr double kMaxFrameStep = 8.0;
 
+  // Largest cond(V) of M_T's eigenvectors for which the frame is used. e^{-s M_T} amplifies the
+  // rounding of the polar right-hand side by up to cond(V), and Adams' error estimate (differences
+  // of the right-hand side) sees that noise: measured on the integrator chains (engine design,
+  // T = 1, rtol 1e-12) cond(V) = 2.2 / 5.0 / 15 / 54 / 189 for n = 2 / 3 / 4 / 5 / 6 gave 5 / 10 /
+  // 79 / 504 / 7,098 steps in this frame (n = 7, 8, 9: 85,000 steps to the step cap). Above the
+  // limit the fixed frame is used.
+  static constexpr double kMaxEigenbasisCondition = 20.0;
+
   RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow);
   // Anchors the frame at (sigma0, y0) (polar) and writes the frame's state there: (0, 0, theta0).
   void anchor(double sigma0, const Eigen::Ref<const Vector>& y0, Eigen::Ref<Vector> z0);
@@ -61,28 +69,35 @@ class RotatingFrame final : public OdeSystem {
 
 class PolarIntegrator {
  public:
-  // The frame is rotating when `rotating` and the flow has an eigenbasis (HomogeneousFlow), else
-  // fixed.
+  // The rotating frame is available when `rotating` and the flow has an eigenbasis
+  // (HomogeneousFlow) with cond(V) <= RotatingFrame::kMaxEigenbasisCondition; the fixed frame
+  // always.
   PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
                   const CvodeSettings& settings, bool rotating);
-  bool rotating() const { return frame_ != nullptr; }
+  // Chooses the frame of the next run (before its reset): rotating if asked and available.
+  void select(bool rotating) { active_ = rotating && rotating_ ? rotating_.get() : fixed_.get(); }
+  bool rotating() const { return active_ == rotating_.get(); }
 
   // The CvodeIntegrator interface, in polar states (tau, rho, theta).
   void reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step = 0.0);
   CvodeIntegrator::Outcome step(double s_limit);
-  double s() const { return cvode_->s(); }
+  double s() const { return active_->s(); }
   const Vector& y() const { return y_; }
-  double last_step() const { return cvode_->last_step(); }
+  double last_step() const { return active_->last_step(); }
   void dense(double s, Eigen::Ref<Vector> out, int derivative = 0) const;
-  const std::vector<int>& roots_found() const { return cvode_->roots_found(); }
-  long steps() const { return cvode_->steps(); }
-  long rhs_evaluations() const { return cvode_->rhs_evaluations(); }
-  const CvodeIntegrator& cvode() const { return *cvode_; }
+  const std::vector<int>& roots_found() const { return active_->roots_found(); }
+  // Over both frames' integrators (a run's count is the difference of two calls).
+  long steps() const { return fixed_->steps() + (rotating_ ? rotating_->steps() : 0); }
+  long rhs_evaluations() const {
+    return fixed_->rhs_evaluations() + (rotating_ ? rotating_->rhs_evaluations() : 0);
+  }
+  const CvodeIntegrator& cvode() const { return *active_; }
 
  private:
   std::unique_ptr<control::HomogeneousFlow> flow_;
   std::unique_ptr<RotatingFrame> frame_;
-  std::unique_ptr<CvodeIntegrator> cvode_;
+  std::unique_ptr<CvodeIntegrator> fixed_, rotating_;
+  CvodeIntegrator* active_ = nullptr;
   Vector y_, z_;
   mutable Vector z_dense_, dz_dense_;
 };

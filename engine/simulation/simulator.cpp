@@ -75,14 +75,17 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
-  // The rotating frame follows the nominal flow of the homogeneous laws; under noise the polar
-  // phase hands over to physical time and restarts at every held value (the fixed frame).
+  // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
+  // Runs with noise or a disturbance keep the fixed frame: under noise the polar phase hands over
+  // to physical time; under the paper's matched B sin(5t) the deviation is as large as the
+  // rotation (x0 = 0.7: 1,901 steps rotating, 1,722 fixed).
   const bool homogeneous_law = options.kind == control::ControllerKind::pt ||
                                options.kind == control::ControllerKind::ct ||
                                options.kind == control::ControllerKind::fxt;
   integrator_ = std::make_unique<PolarIntegrator>(
       *loop_, c, settings,
-      spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero());
+      spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
+          q2_.is_zero());
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
@@ -269,6 +272,9 @@ RunResult Simulator::Run::execute() {
   const bool arrival_active = U0_.radius > 0 && q1_.is_zero();
   loop_.set_handover(U0_.radius == 0, !q1_.is_zero());
   physical_loop_.start_run(N0_, law_ws_);
+  // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
+  // interpolates u on each step, which needs steps short in t, not the rotating frame's.
+  integrator_.select(observer_ == nullptr);
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = pint_->steps();

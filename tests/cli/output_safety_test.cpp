@@ -239,11 +239,11 @@ TEST_F(OutputSafety, FailedWriteKeepsTheFinishedRowsAndResumes) {
   }
 }
 
-// A run that fails (max_steps 5) has NaN, not 0, as final residual and epsilon-settling times,
+// A run that fails (max_steps 2) has NaN, not 0, as final residual and epsilon-settling times,
 // in the run file and in the sweep rows.
 TEST_F(OutputSafety, FailedRunsReportNaNForWhatTheyDidNotReach) {
   const std::string scenario =
-      write("s.yaml", std::string(kRunScenario) + "integrator:\n  max_steps: 5\n");
+      write("s.yaml", std::string(kRunScenario) + "integrator:\n  max_steps: 2\n");
   const std::string out = path("run.h5");
   const auto r = run_process(kExe + " run " + scenario + " -o " + out);
   EXPECT_EQ(r.exit_code, 1) << r.err;
@@ -252,7 +252,7 @@ TEST_F(OutputSafety, FailedRunsReportNaNForWhatTheyDidNotReach) {
   EXPECT_THAT(dump.out, HasSubstr("nan")) << dump.out;
   const std::string sweep_in = write("sw.yaml", sweep_scenario(2, "output:\n  epsilons: [0.1]\n"));
   std::string text = slurp(sweep_in);
-  text.replace(text.find("  rtol: 1.0e-8\n"), 15, "  rtol: 1.0e-8\n  max_steps: 5\n");
+  text.replace(text.find("  rtol: 1.0e-8\n"), 15, "  rtol: 1.0e-8\n  max_steps: 2\n");
   write("sw.yaml", text);
   const std::string sweep = path("sweep.h5");
   const auto s = run_process(kExe + " sweep " + sweep_in + " -o " + sweep + " -q");

@@ -88,12 +88,12 @@ TEST(Reliability, SolverFailuresAreStatusesAndTheExitCodeCountsThem) {
   const std::string path = temp_path("max_steps.yaml");
   std::ofstream(path) << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n"
                          "initial_states:\n  - [0.2, 0]\n  - [0.7, 0]\n"
-                         "integrator:\n  max_steps: 5\n";
+                         "integrator:\n  max_steps: 2\n";
   const std::string out = temp_path("max_steps.h5");
   const auto r = run_process(kExe + " run " + path + " -o " + out);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.out, HasSubstr("run 0: x0 = [0.2, 0]  solver_failure"));
-  EXPECT_THAT(r.out, HasSubstr("max_steps (5) reached"));
+  EXPECT_THAT(r.out, HasSubstr("max_steps (2) reached"));
   EXPECT_THAT(r.out, HasSubstr("run 1: x0 = [0.7, 0]  solver_failure"));
   EXPECT_THAT(r.err, HasSubstr("2 of 2 runs failed"));
   const auto dump = run_process("h5dump -A -g /runs/1 " + out);

@@ -247,7 +247,7 @@ TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
 TEST(SweepCommand, SolverFailuresAreRecordedAndCountedInTheExitCode) {
   const std::string yaml = write_scenario(
       "fail.yaml", scenario_text(3, "").replace(scenario_text(3, "").find("  rtol: 1.0e-8\n"), 15,
-                                                "  rtol: 1.0e-8\n  max_steps: 5\n"));
+                                                "  rtol: 1.0e-8\n  max_steps: 2\n"));
   const std::string out = temp_path("fail.h5");
   const auto r = run_process(kExe + " sweep " + yaml + " -o " + out + " -q");
   EXPECT_EQ(r.exit_code, 1);
@@ -256,7 +256,7 @@ TEST(SweepCommand, SolverFailuresAreRecordedAndCountedInTheExitCode) {
   ASSERT_EQ(rows.size(), 12u);
   for (const auto& row : rows) {
     EXPECT_EQ(row.status, ptsim::simulation::RunStatus::solver_failure);
-    EXPECT_THAT(row.message, HasSubstr("max_steps (5) reached"));
+    EXPECT_THAT(row.message, HasSubstr("max_steps (2) reached"));
   }
   std::remove(out.c_str());
   std::remove(yaml.c_str());

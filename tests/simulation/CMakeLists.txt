@@ -9,3 +9,4 @@ ptsim_add_test(NAME simulation_output_grid_tests SOURCES output_grid_test.cpp LI
 ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_input_range_tests SOURCES input_range_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_rotating_frame_tests SOURCES rotating_frame_test.cpp LIBS ptsim_simulation)

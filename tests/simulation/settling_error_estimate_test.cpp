@@ -91,6 +91,10 @@ TEST(SettlingErrorEstimate, BoundsTheTrueErrorOnNominalRunsAndIsNotFarAboveIt) {
       spec.integrator.rtol = rtol;
       spec.integrator.atol = rtol / 10;
       spec.integrator.error_estimate = true;
+      // The fixed frame: the integration error whose estimate this measures. In the rotating
+      // frame (rotating_frame.hpp) a nominal run's integration error is ~1e-16 T and the estimate
+      // is the arrival extrapolation's bound T eps_a = 1e-12 T: it bounds, but is not within 100x.
+      spec.integrator.frame = IntegrationFrame::fixed;
       const auto sim = make_simulator(spec);
       for (double magnitude : {1e-3, 1e3}) {
         Vector x0(d.A.rows());

@@ -1,0 +1,141 @@
+// The polar phase in the rotating frame (rotating_frame.hpp) against the fixed frame and the
+// closed form of the nominal loop (simulation/nominal_closed_form.hpp, the ground truth).
+#include "simulation/rotating_frame.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
+#include "math/dilation.hpp"
+#include "simulation/nominal_closed_form.hpp"
+#include "simulation/simulator.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using math::Matrix;
+using math::Vector;
+
+ClosedLoopSpec spec_for(const design::PrescribedTimeDesign& d, control::ControllerKind kind,
+                        IntegrationFrame frame) {
+  ClosedLoopSpec spec;
+  spec.design = d;
+  spec.controller.kind = kind;
+  spec.horizon = 1.5 * d.T;
+  spec.output.sample_period = d.T / 200.0;
+  spec.integrator.frame = frame;
+  return spec;
+}
+
+// Worst homogeneous error at equal t, ||d(-ln(1 - t/T)) (x_k - x_true(t_k))||_P / ||x0||, over
+// the samples before T (the error measure of the accuracy benchmark).
+double worst_trajectory_error(const design::PrescribedTimeDesign& d, const Vector& x0,
+                              const RunResult& res) {
+  const math::Dilation dil(d.Gd);
+  const double n0 = std::sqrt(x0.dot(d.PT * x0));
+  double worst = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    const double t = res.t[k];
+    if (t >= d.T) continue;
+    const Vector e = dil.matrix(-std::log(1.0 - t / d.T)) * (res.x.col(k) - nominal_closed_form(d, x0, t));
+    worst = std::max(worst, std::sqrt(e.dot(d.PT * e)) / n0);
+  }
+  return worst;
+}
+
+// Nominal pt and ct (and fxt from ||x0|| > 1, where it is ct) in both frames: settling at T
+// within 1e-10 T and the trajectory within 1e-9 at equal homogeneous time (the required
+// accuracies), at T = 0.01, 1, 100. The rotating frame integrates a deviation that is zero up to
+// rounding, so its steps are set by kMaxFrameStep: at most 40 (sigma = 27.6 to r = 1e-12 in steps
+// of at most 8, CVODE's first steps growing from its initial estimate; measured 6-8), against
+// ~500-700 in the fixed frame.
+TEST(RotatingFrame, NominalRunsMatchTheClosedFormInBothFrames) {
+  for (double T : {0.01, 1.0, 100.0}) {
+    const auto d = design::paper_oscillator_design(T);
+    for (auto kind : {control::ControllerKind::pt, control::ControllerKind::ct,
+                      control::ControllerKind::fxt}) {
+      for (auto frame : {IntegrationFrame::rotating, IntegrationFrame::fixed}) {
+        Vector x0(2);
+        x0 << 3.0, -1.0;
+        const auto res = Simulator(spec_for(d, kind, frame)).run(x0, 1);
+        const std::string what = "T=" + std::to_string(T) + " law " + control::to_string(kind) +
+                                 " frame " + to_string(frame);
+        ASSERT_EQ(res.status, RunStatus::settled) << what << ": " << res.message;
+        EXPECT_NEAR(res.settling_time, T, 1e-10 * T) << what;
+        EXPECT_LE(worst_trajectory_error(d, x0, res), 1e-9) << what;
+        if (frame == IntegrationFrame::rotating) {
+          EXPECT_LE(res.steps, 40) << what;
+        } else {
+          EXPECT_GE(res.steps, 300) << what;
+        }
+      }
+    }
+  }
+}
+
+// The frame is a change of variables, exact for any state: where the loop is not the nominal
+// rotation (fxt from ||x0|| < 1, normalised by c = 1; a plant of the engine's design, n = 3 and
+// 4) the two frames give the same settling time to within the run's error estimate (the
+// companion run at rtol / 100, settling_error_estimate.hpp) of each.
+TEST(RotatingFrame, BothFramesAgreeWithinTheErrorEstimate) {
+  struct Case {
+    design::PrescribedTimeDesign d;
+    control::ControllerKind kind;
+    Vector x0;
+  };
+  std::vector<Case> cases;
+  cases.push_back({design::paper_oscillator_design(1.0), control::ControllerKind::fxt,
+                   (Vector(2) << 0.2, 0.0).finished()});
+  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+  A(0, 1) = A(1, 2) = 1;
+  B(2, 0) = 1;
+  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+                   Vector::Constant(3, 0.5)});
+  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
+  A4(0, 1) = 1;
+  A4(1, 2) = -0.981;
+  A4(2, 3) = 1;
+  A4(3, 2) = 21.582;
+  B4(1, 0) = 1;
+  B4(3, 0) = -2;
+  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+                   (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
+  for (const auto& c : cases) {
+    double t_s[2], estimate[2];
+    for (int f = 0; f < 2; ++f) {
+      auto spec = spec_for(c.d, c.kind, f == 0 ? IntegrationFrame::rotating : IntegrationFrame::fixed);
+      spec.output.keep_samples = false;
+      spec.integrator.error_estimate = true;
+      const auto res = make_simulator(spec)->run(c.x0, 1);
+      ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+      t_s[f] = res.settling_time;
+      estimate[f] = res.settling_time_error_estimate;
+    }
+    EXPECT_LE(std::abs(t_s[0] - t_s[1]), estimate[0] + estimate[1])
+        << "n=" << c.x0.size() << " " << t_s[0] << " vs " << t_s[1];
+  }
+}
+
+// Runs with a disturbance keep the fixed frame (simulator.cpp): the option changes nothing there.
+TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
+  const auto d = design::paper_oscillator_design(1.0);
+  RunResult res[2];
+  for (int f = 0; f < 2; ++f) {
+    auto spec = spec_for(d, control::ControllerKind::ct,
+                         f == 0 ? IntegrationFrame::rotating : IntegrationFrame::fixed);
+    spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+    spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+    spec.disturbance.signal.frequency = 5.0;
+    spec.horizon = 2.0;
+    res[f] = Simulator(spec).run((Vector(2) << 0.7, 0.0).finished(), 1);
+  }
+  ASSERT_EQ(res[0].status, RunStatus::settled);
+  EXPECT_EQ(res[0].settling_time, res[1].settling_time);
+  EXPECT_EQ(res[0].steps, res[1].steps);
+  EXPECT_TRUE(res[0].x == res[1].x);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
