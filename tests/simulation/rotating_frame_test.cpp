@@ -25,6 +25,7 @@ ClosedLoopSpec spec_for(const design::PrescribedTimeDesign& d, control::Controll
   spec.controller.kind = kind;
   spec.horizon = 1.5 * d.T;
   spec.output.sample_period = d.T / 200.0;
+  spec.output.final_window = 0.1 * d.T;
   spec.integrator.frame = frame;
   return spec;
 }
@@ -45,7 +46,7 @@ double worst_trajectory_error(const design::PrescribedTimeDesign& d, const Vecto
   return worst;
 }
 
-// Nominal pt and ct (and fxt from ||x0|| > 1, where it is ct) in both frames: settling at T
+// Nominal pt and ct (and fxt where ||x0|| >= 1, where it is ct) in both frames: settling at T
 // within 1e-10 T and the trajectory within 1e-9 at equal homogeneous time (the required
 // accuracies), at T = 0.01, 1, 100. The rotating frame integrates a deviation that is zero up to
 // rounding, so its steps are set by kMaxFrameStep: at most 40 (sigma = 27.6 to r = 1e-12 in steps
@@ -59,6 +60,8 @@ TEST(RotatingFrame, NominalRunsMatchTheClosedFormInBothFrames) {
       for (auto frame : {IntegrationFrame::rotating, IntegrationFrame::fixed}) {
         Vector x0(2);
         x0 << 3.0, -1.0;
+        // fxt is ct only where ||x0|| >= 1 (c = max{||x0||, 1}); at T = 100 this x0 has ||x0|| < 1.
+        if (kind == control::ControllerKind::fxt && x0.dot(d.PT * x0) < 1.0) continue;
         const auto res = Simulator(spec_for(d, kind, frame)).run(x0, 1);
         const std::string what = "T=" + std::to_string(T) + " law " + control::to_string(kind) +
                                  " frame " + to_string(frame);
