@@ -10,6 +10,7 @@
 #include "simulation/linear_segment_propagator.hpp"
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
+#include "simulation/rotating_frame.hpp"
 #include "simulation/output_grid.hpp"
 #include "simulation/rest_point.hpp"
 #include "simulation/run_recorder.hpp"
@@ -80,7 +81,17 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
-  integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
+  // Runs with noise or a disturbance keep the fixed frame: under noise the polar phase hands over
+  // to physical time; under the paper's matched B sin(5t) the deviation is as large as the
+  // rotation (x0 = 0.7: 1,901 steps rotating, 1,722 fixed).
+  const bool homogeneous_law = options.kind == control::ControllerKind::pt ||
+                               options.kind == control::ControllerKind::ct ||
+                               options.kind == control::ControllerKind::fxt;
+  integrator_ = std::make_unique<PolarIntegrator>(
+      *loop_, c, settings,
+      spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
+          q2_.is_zero());
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
@@ -197,7 +208,7 @@ class Simulator::Run {
   plant::MappedSignal& q1_;
   plant::MappedSignal& q2_;
   PolarClosedLoop& loop_;
-  CvodeIntegrator& integrator_;
+  PolarIntegrator& integrator_;
   PhysicalClosedLoop& physical_loop_;
   // The physical phase's integrator: the configured one, or the stiff one once the run has
   // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
@@ -301,6 +312,9 @@ RunResult Simulator::Run::execute() {
   const bool arrival_active = U0_.radius > 0 && q1_.is_zero();
   loop_.set_handover(U0_.radius == 0, !q1_.is_zero());
   physical_loop_.start_run(N0_, law_ws_);
+  // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
+  // interpolates u on each step, which needs steps short in t, not the rotating frame's.
+  integrator_.select(observer_ == nullptr);
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = pint_->steps();
@@ -371,7 +385,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
   while (true) {
     const auto outcome = integrator_.step(sigma_ + 1e6);
     if (outcome == CvodeIntegrator::Outcome::failure) {
-      fail(RunStatus::solver_failure, failure_text(integrator_, loop_.time(integrator_.y().data())));
+      fail(RunStatus::solver_failure, failure_text(integrator_.cvode(), loop_.time(integrator_.y().data())));
       return Next::done;
     }
     sigma_ = integrator_.s();

@@ -113,6 +113,7 @@ class PolarClosedLoop;
 class PhysicalClosedLoop;
 class LinearSegmentPropagator;
 class CvodeIntegrator;
+class PolarIntegrator;
 struct HomogeneousCoordinates;
 
 // Observes the control signal u(t) of a Simulator run (the delayed simulator records it in its
@@ -162,7 +163,7 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<const control::Controller> controller_;  // the law; per-run data in Run
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<PolarClosedLoop> loop_;
-  std::unique_ptr<CvodeIntegrator> integrator_;
+  std::unique_ptr<PolarIntegrator> integrator_;  // the polar phase's (rotating_frame.hpp)
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
   std::unique_ptr<CvodeIntegrator> physical_integrator_;
   std::unique_ptr<CvodeIntegrator> stiff_integrator_;  // BDF for the fast regime under noise
