@@ -1,12 +1,14 @@
 // Cost of noisy runs of the delay-free simulator (simulator.hpp, "Phases"): the paper's
-// oscillator from x0 = (0.2, 0) to the horizon 2 T, measurement noise uniform and held,
-//   BM_NoisyRun/<law>/<a>/<h>:  law 0..4 = pt, ct, fxt, lin, tv (tv at its default freeze, 1e-6 T
-//   before T; `linear` with the gain K0 + K_T is lin), per-component amplitude 10^-a ||x0||,
-//   hold period 10^-h.
+// oscillator from x0 = (0.2, 0) to the horizon H T, measurement noise uniform and held,
+//   BM_NoisyRun/<law>/<a>/<h>/<H>:  law 0..4 = pt, ct, fxt, lin, tv (tv at its default freeze,
+//   1e-6 T before T; `linear` with the gain K0 + K_T is lin), per-component amplitude
+//   10^-a ||x0||, hold period 10^-h, horizon H = 2 (the whole run) or 1 (the cost before T: the
+//   run is causal, so its steps up to T are those of the longer run up to T).
 // The step budget of a run is 2,000 + 20 x (held values in the horizon), and max_steps is set to
 // it, so a run over budget stops there: `within_budget` = 1 iff the run reached the horizon within
-// it. Counters: steps, held values, budget, steps per held value, the time t the run reached
-// (t_end = 2 for a complete run) and within_budget; the time per iteration is the cost of one run.
+// it. Held values in the horizon: horizon / period. Counters: steps, held values, budget, steps
+// per held value, the time t the run reached (t_end = H for a complete run) and within_budget;
+// the time per iteration is the cost of one run.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -36,7 +38,7 @@ void BM_NoisyRun(benchmark::State& state) {
   sim::ClosedLoopSpec spec;
   spec.design = ptsim::design::paper_oscillator_design(1.0);
   spec.controller.kind = kLaws[state.range(0)];
-  spec.horizon = 2.0;
+  spec.horizon = static_cast<double>(state.range(3));
   spec.output.keep_samples = false;
   spec.output.final_window = 0.5;
   spec.noise.signal.kind = ptsim::plant::SignalKind::random;
@@ -61,7 +63,7 @@ void BM_NoisyRun(benchmark::State& state) {
   state.counters["within_budget"] = complete ? 1.0 : 0.0;
 }
 BENCHMARK(BM_NoisyRun)
-    ->ArgsProduct({{0, 1, 2, 3, 4}, {6, 3, 1}, {4, 2, 1}})
+    ->ArgsProduct({{0, 1, 2, 3, 4}, {6, 3, 1}, {4, 2, 1}, {2, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

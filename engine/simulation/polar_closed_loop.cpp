@@ -55,7 +55,7 @@ void PolarClosedLoop::measured_state(const double* y) {
   if (q1_.is_zero()) {
     xi_hat_ = xi_;
   } else {
-    q1_.value(time(y), q_);
+    q1_.value(signal_time(q1_, time(y)), q_);
     xi_hat_ = xi_ + q_;
   }
 }
@@ -72,7 +72,7 @@ int PolarClosedLoop::rhs(double, const double* y, double* dy) {
   F_.noalias() = c_.A * xi_;
   F_.noalias() += c_.B * u_;
   if (!q2_.is_zero()) {
-    q2_.value(t, q_);
+    q2_.value(signal_time(q2_, t), q_);
     F_ += q_;
   }
   // w_i = T e^rho * (d(-rho) F / N0)_i = T e^{(1 - lambda_i) rho} F_i / N0: the sigma-rate.

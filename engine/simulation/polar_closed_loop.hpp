@@ -15,6 +15,8 @@
 //                  of the two when both apply); 1 otherwise
 //   4+E ..         the controller's switch surfaces (both)
 
+#include <cmath>
+#include <limits>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -66,6 +68,11 @@ class PolarClosedLoop final : public OdeSystem {
   // The hand-over root function at a state (<= 0: hand over), +1 when off.
   double handover_function(const double* y);
   void set_stop_time(double t_stop) { t_stop_ = t_stop; }
+  // Piecewise-constant inputs evaluated at the start t_segment of the integration segment (the
+  // last restart) instead of at t: a step of the one-step method that overshoots the next jump
+  // then sees a smooth right-hand side, and the jump is located as the known-time root
+  // (simulator.hpp, "Phases"). NaN (the default): at t.
+  void set_segment_start(double t_segment) { t_segment_ = t_segment; }
   // t = T tau of a polar state, and its inverse.
   double time(const double* y) const { return c_.gains.T * y[kTau]; }
   void set_time(double* y, double t) const { y[kTau] = t / c_.gains.T; }
@@ -91,6 +98,9 @@ class PolarClosedLoop final : public OdeSystem {
 
  private:
   void measured_state(const double* y);  // fills xi_, xi_hat_ for y
+  double signal_time(const plant::MappedSignal& q, double t) const {
+    return !std::isnan(t_segment_) && q.source().piecewise_constant() ? t_segment_ : t;
+  }
   void state(const double* y, control::ControllerWorkspace& ws);  // and u_
 
   const HomogeneousCoordinates& c_;
@@ -101,7 +111,7 @@ class PolarClosedLoop final : public OdeSystem {
   std::vector<double> log_eps_;
   double log_arrival_;
   Vector lambda_;
-  double N0_ = 1, t_stop_ = 0;
+  double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
   Vector xi_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
 };

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
 #include "simulation/polar_closed_loop.hpp"
@@ -74,7 +75,13 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
-  integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  // Under measurement noise every jump of the held value restarts the polar loop: a one-step
+  // method there (simulator.hpp, "Phases"); without noise CVODE, bitwise as before.
+  const bool one_step = !q1_.is_zero();
+  if (one_step && !settings.bdf)
+    integrator_ = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
+  else
+    integrator_ = std::make_unique<CvodeIntegrator>(*loop_, settings);
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
@@ -85,7 +92,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   CvodeSettings physical = cvode_settings(spec_.integrator, static_cast<int>(n));
   physical.bdf = settings.bdf || options.kind == control::ControllerKind::tv;
   physical_loop_->set_centred(!q1_.is_zero());
-  physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
+  if (one_step && !physical.bdf)
+    physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
+  else
+    physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   if (!q1_.is_zero() && !physical.bdf) {
     CvodeSettings stiff = physical;
     stiff.bdf = true;
@@ -171,12 +181,12 @@ class Simulator::Run {
   plant::MappedSignal& q1_;
   plant::MappedSignal& q2_;
   PolarClosedLoop& loop_;
-  CvodeIntegrator& integrator_;
+  Integrator& integrator_;
   PhysicalClosedLoop& physical_loop_;
   // The physical phase's integrator: the configured one, or the stiff one once the run has
   // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
-  CvodeIntegrator* pint_;
-  CvodeIntegrator* stiff_;
+  Integrator* pint_;
+  Integrator* stiff_;
   ControlObserver* observer_;
   const Vector x0_;
   const Eigen::Index n_, m_;
@@ -281,6 +291,7 @@ RunResult Simulator::Run::execute() {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
+    if (!q1_.is_zero()) loop_.set_segment_start(0.0);
     integrator_.reset(sigma_, y_);
     ++res_.reinitializations;
   }
@@ -326,7 +337,7 @@ bool Simulator::Run::step_cap_reached(double t_now) {
 Simulator::Run::Next Simulator::Run::polar_phase() {
   while (true) {
     const auto outcome = integrator_.step(sigma_ + 1e6);
-    if (outcome == CvodeIntegrator::Outcome::failure) {
+    if (outcome == Integrator::Outcome::failure) {
       fail(RunStatus::solver_failure, failure_text(integrator_, loop_.time(integrator_.y().data())));
       return Next::done;
     }
@@ -335,7 +346,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     const double t_now = loop_.time(y_.data());
     record_polar_step(t_now);
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome != CvodeIntegrator::Outcome::root) continue;
+    if (outcome != Integrator::Outcome::root) continue;
     const Next next = polar_events(t_now);
     if (next != Next::polar) return next;
   }
@@ -449,6 +460,7 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
 
 void Simulator::Run::restart_polar(bool keep_step) {
   loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
+  if (!q1_.is_zero()) loop_.set_segment_start(loop_.time(y_.data()));
   normalise(y_);
   integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
   t_restart_ = loop_.time(y_.data());
@@ -654,7 +666,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
   while (true) {
     const double t_stop = next_known_time(pint_->s());
     const auto outcome = pint_->step(t_stop);
-    if (outcome == CvodeIntegrator::Outcome::failure) {
+    if (outcome == Integrator::Outcome::failure) {
       fail(RunStatus::solver_failure, failure_text(*pint_, pint_->s()));
       return Next::done;
     }
@@ -668,7 +680,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     recorder_.record_control(u_);
     t_prev_ = t_now;
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome == CvodeIntegrator::Outcome::root) {
+    if (outcome == Integrator::Outcome::root) {
       const Next next = physical_events(t_now);
       if (next != Next::physical) return next;
     }

@@ -104,6 +104,7 @@ std::unique_ptr<RunSimulator> make_simulator(const ClosedLoopSpec& spec);
 
 class PolarClosedLoop;
 class PhysicalClosedLoop;
+class Integrator;
 class CvodeIntegrator;
 struct HomogeneousCoordinates;
 
@@ -154,10 +155,10 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<const control::Controller> controller_;  // the law; per-run data in Run
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<PolarClosedLoop> loop_;
-  std::unique_ptr<CvodeIntegrator> integrator_;
+  std::unique_ptr<Integrator> integrator_;
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
-  std::unique_ptr<CvodeIntegrator> physical_integrator_;
-  std::unique_ptr<CvodeIntegrator> stiff_integrator_;  // BDF for the fast regime under noise
+  std::unique_ptr<Integrator> physical_integrator_;
+  std::unique_ptr<Integrator> stiff_integrator_;  // BDF for the fast regime under noise
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi

@@ -1,0 +1,106 @@
+#include "simulation/erk_integrator.hpp"
+
+#include <arkode/arkode_erkstep.h>
+
+#include <stdexcept>
+
+#include "simulation/sundials_state.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+// As CvodeIntegrator's: a restart that keeps the step may meet a transient many decades faster
+// than it; ARKODE cuts h by at least 0.3 per failure (its etamxf), 30 failures allow ~15 decades.
+constexpr int kMaxErrorTestFailures = 30;
+
+ARKODE_ERKTableID table_id(ErkTable table) {
+  switch (table) {
+    case ErkTable::verner_6_5: return ARKODE_VERNER_8_5_6;
+    case ErkTable::fehlberg_8_7: return ARKODE_FEHLBERG_13_7_8;
+    case ErkTable::dormand_prince_5_4: return ARKODE_DORMAND_PRINCE_7_4_5;
+  }
+  return ARKODE_VERNER_8_5_6;
+}
+
+// The pair of the closed loops (measured, README "Phases").
+constexpr ErkTable kClosedLoopTable = ErkTable::verner_6_5;
+
+}  // namespace
+
+ErkSettings erk_settings(const ToleranceSettings& tolerances) {
+  ErkSettings settings;
+  static_cast<ToleranceSettings&>(settings) = tolerances;
+  settings.table = kClosedLoopTable;
+  return settings;
+}
+
+ErkIntegrator::ErkIntegrator(OdeSystem& system, const ErkSettings& settings)
+    : Integrator(system, settings) {
+  SundialsState& sun = *sun_;
+  mem_ = ERKStepCreate(SundialsState::rhs, 0.0, sun.y, sun.ctx);
+  if (!mem_) throw std::runtime_error("ARKODE: ERKStepCreate failed");
+  check(ERKStepSetUserData(mem_, &system_), "ERKStepSetUserData");
+  check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
+  check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
+  check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");
+  // ptsim counts steps itself; in one-step mode this limit only bounds one call's internal work.
+  check(ERKStepSetMaxNumSteps(mem_, 100000), "ERKStepSetMaxNumSteps");
+  check(ERKStepSetMaxHnilWarns(mem_, -1), "ERKStepSetMaxHnilWarns");
+  check(ERKStepSetMaxErrTestFails(mem_, kMaxErrorTestFailures), "ERKStepSetMaxErrTestFails");
+  if (settings.max_step > 0) check(ERKStepSetMaxStep(mem_, settings.max_step), "ERKStepSetMaxStep");
+  const int nr = system.root_count();
+  if (nr > 0) {
+    check(ERKStepRootInit(mem_, nr, SundialsState::roots), "ERKStepRootInit");
+    std::vector<int> dirs = system.root_directions();
+    check(ERKStepSetRootDirection(mem_, dirs.data()), "ERKStepSetRootDirection");
+    check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
+  }
+}
+
+ErkIntegrator::~ErkIntegrator() {
+  if (mem_) ERKStepFree(&mem_);
+}
+
+void ErkIntegrator::restart(double s0, double initial_step) {
+  check(ERKStepReset(mem_, s0, sun_->y), "ERKStepReset");
+  check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
+}
+
+Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
+  check(ERKStepSetStopTime(mem_, s_limit), "ERKStepSetStopTime");
+  realtype s_ret = s_out;
+  Advance a;
+  a.flag = ERKStepEvolve(mem_, s_limit, sun_->y, &s_ret, ARK_ONE_STEP);
+  if (a.flag < 0) return a;
+  s_out = s_ret;
+  a.stop_time = a.flag == ARK_TSTOP_RETURN;
+  a.root = a.flag == ARK_ROOT_RETURN;
+  if (a.root) check(ERKStepGetRootInfo(mem_, roots_found_.data()), "ERKStepGetRootInfo");
+  return a;
+}
+
+std::string ErkIntegrator::flag_name(int flag) const {
+  return SundialsState::take_name(ERKStepGetReturnFlagName(flag));
+}
+
+void ErkIntegrator::dense(double s, Eigen::Ref<math::Vector> out, int derivative) const {
+  check(ERKStepGetDky(mem_, s, derivative, sun_->scratch), "ERKStepGetDky");
+  const double* data = N_VGetArrayPointer(sun_->scratch);
+  for (int i = 0; i < out.size(); ++i) out[i] = data[i];
+}
+
+double ErkIntegrator::last_step() const {
+  realtype h = 0;
+  ERKStepGetLastStep(mem_, &h);
+  return h;
+}
+
+Integrator::Counters ErkIntegrator::counters() const {
+  Counters c;
+  ERKStepGetNumSteps(mem_, &c.steps);
+  ERKStepGetNumRhsEvals(mem_, &c.rhs);
+  ERKStepGetNumGEvals(mem_, &c.roots);
+  return c;
+}
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,50 @@
+#pragma once
+// The one-step implementation of the integrator interface (integrator.hpp): ARKODE's ERKStep
+// (SUNDIALS 6.4), an embedded explicit Runge-Kutta pair with ARKODE's adaptive step control and
+// Hermite dense output. reset() is ERKStepReset: the state and the time are replaced, the step
+// size and the controller's error history are kept (initial_step > 0 sets the next step, 0 has
+// ARKODE estimate one). A one-step method has no history to rebuild after a restart, which is
+// why it integrates the loops that restart at every jump of a held input (simulator.hpp,
+// "Phases"): CVODE's Adams method climbs back from order 1 there, ~19 steps per restart at rtol
+// 1e-12.
+
+#include <memory>
+
+#include "simulation/integrator.hpp"
+
+namespace ptsim::simulation {
+
+// The embedded pairs of ARKODE 6.4 of order >= 5 (order / embedding / stages).
+enum class ErkTable {
+  verner_6_5,          // ARKODE_VERNER_8_5_6
+  fehlberg_8_7,        // ARKODE_FEHLBERG_13_7_8
+  dormand_prince_5_4,  // ARKODE_DORMAND_PRINCE_7_4_5
+};
+
+struct ErkSettings : ToleranceSettings {
+  ErkTable table = ErkTable::verner_6_5;
+};
+
+// The one-step method for a loop that CVODE would integrate with `tolerances`: the same
+// tolerances, the pair chosen for the simulators (kClosedLoopTable in erk_integrator.cpp).
+ErkSettings erk_settings(const ToleranceSettings& tolerances);
+
+class ErkIntegrator final : public Integrator {
+ public:
+  ErkIntegrator(OdeSystem& system, const ErkSettings& settings);
+  ~ErkIntegrator() override;
+
+  double last_step() const override;
+  void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
+  const char* solver_name() const override { return "ARKODE"; }
+
+ private:
+  Counters counters() const override;
+  void restart(double s0, double initial_step) override;
+  Advance advance(double s_limit, double& s_out) override;
+  std::string flag_name(int flag) const override;
+
+  void* mem_ = nullptr;
+};
+
+}  // namespace ptsim::simulation

@@ -1,0 +1,79 @@
+#include "simulation/integrator.hpp"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "simulation/sundials_state.hpp"
+
+namespace ptsim::simulation {
+
+Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
+    : system_(system), sun_(std::make_unique<SundialsState>()) {
+  const int n = system.dimension();
+  if (static_cast<int>(settings.atol.size()) != n)
+    throw std::invalid_argument("Integrator: atol has the wrong size");
+  if (SUNContext_Create(nullptr, &sun_->ctx) < 0)
+    throw std::runtime_error("SUNDIALS: SUNContext_Create failed");
+  sun_->y = N_VNew_Serial(n, sun_->ctx);
+  sun_->scratch = N_VNew_Serial(n, sun_->ctx);
+  sun_->atol = N_VNew_Serial(n, sun_->ctx);
+  if (!sun_->y || !sun_->scratch || !sun_->atol)
+    throw std::runtime_error("SUNDIALS: N_VNew_Serial failed");
+  for (int i = 0; i < n; ++i) NV_Ith_S(sun_->atol, i) = settings.atol[i];
+  N_VConst(0.0, sun_->y);
+  roots_found_.assign(system.root_count(), 0);
+  y_.resize(n);
+}
+
+Integrator::~Integrator() = default;
+
+void Integrator::check(int flag, const char* call) const {
+  if (flag < 0)
+    throw std::runtime_error(std::string(solver_name()) + ": " + call + " failed: " +
+                             flag_name(flag));
+}
+
+void Integrator::reset(double s0, const Eigen::Ref<const math::Vector>& y0, double initial_step) {
+  // Totals accumulate over restarts: CVodeReInit zeroes CVODE's counters, ERKStepReset keeps
+  // ARKODE's; counting what the restart changed covers both.
+  const Counters own = counters();
+  for (int i = 0; i < y0.size(); ++i) NV_Ith_S(sun_->y, i) = y0[i];
+  restart(s0, initial_step > 0 ? initial_step : 0.0);
+  const Counters after = counters();
+  before_.steps += own.steps - after.steps;
+  before_.rhs += own.rhs - after.rhs;
+  before_.roots += own.roots - after.roots;
+  s_ = s0;
+  reached_limit_ = false;
+  y_ = y0;
+  failure_.clear();
+}
+
+Integrator::Outcome Integrator::step(double s_limit) {
+  double s_ret = s_;
+  const Advance a = advance(s_limit, s_ret);
+  if (a.flag < 0) {
+    failure_ = flag_name(a.flag) + ": " + sun_->last_error;
+    return Outcome::failure;
+  }
+  s_ = s_ret;
+  reached_limit_ = a.stop_time || s_ret == s_limit;
+  const double* data = N_VGetArrayPointer(sun_->y);
+  for (int i = 0; i < y_.size(); ++i) y_[i] = data[i];
+  return a.root ? Outcome::root : Outcome::step;
+}
+
+std::string failure_text(const Integrator& integrator, double t) {
+  std::ostringstream msg;
+  msg << integrator.solver_name() << " failed at t = " << t << ": "
+      << integrator.failure_message();
+  return msg.str();
+}
+
+std::string step_limit_text(long max_steps, double t) {
+  std::ostringstream msg;
+  msg << "max_steps (" << max_steps << ") reached at t = " << t;
+  return msg.str();
+}
+
+}  // namespace ptsim::simulation
