@@ -22,7 +22,7 @@ enum class ErkTable {
 };
 
 struct ErkSettings : ToleranceSettings {
-  ErkTable table = ErkTable::verner_6_5;
+  ErkTable table = ErkTable::dormand_prince_5_4;
 };
 
 // The one-step method for a loop that CVODE would integrate with `tolerances`: the same

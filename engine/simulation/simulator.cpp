@@ -31,6 +31,12 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // 10,670 / 7,526 steps (switching where BDF is not cheaper), and the fast-regime runs within 1 %.
 constexpr long kStiffSegmentSteps = 1000;
 
+// Whether the measurement noise is held (random, a jump every period): every jump restarts the
+// integration, so the non-stiff phases use the one-step method (simulator.hpp, "Phases").
+bool held_noise(const ClosedLoopSpec& spec) {
+  return spec.noise.signal.kind == plant::SignalKind::random;
+}
+
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
 template <class F>
 class FunctionSource final : public ControlSource {
@@ -75,9 +81,9 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
-  // Under measurement noise every jump of the held value restarts the polar loop: a one-step
-  // method there (simulator.hpp, "Phases"); without noise CVODE, bitwise as before.
-  const bool one_step = !q1_.is_zero();
+  // Under held noise every jump restarts the polar loop: a one-step method there (simulator.hpp,
+  // "Phases"); otherwise CVODE, bitwise as before.
+  const bool one_step = held_noise(spec_);
   if (one_step && !settings.bdf)
     integrator_ = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
   else
@@ -291,7 +297,7 @@ RunResult Simulator::Run::execute() {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
-    if (!q1_.is_zero()) loop_.set_segment_start(0.0);
+    if (held_noise(spec_)) loop_.set_segment_start(0.0);
     integrator_.reset(sigma_, y_);
     ++res_.reinitializations;
   }
@@ -460,7 +466,7 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
 
 void Simulator::Run::restart_polar(bool keep_step) {
   loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
-  if (!q1_.is_zero()) loop_.set_segment_start(loop_.time(y_.data()));
+  if (held_noise(spec_)) loop_.set_segment_start(loop_.time(y_.data()));
   normalise(y_);
   integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
   t_restart_ = loop_.time(y_.data());

@@ -230,6 +230,33 @@ TEST(NoiseFidelity, DiscontinuousAndLinearLawsAgreeWithAPhysicalTimeReference) {
   }
 }
 
+// Held noise of amplitude 1e-4 (5e-4 ||x0||) and period 1e-4 under u_ct over the horizon 2 T:
+// 20,000 held values, each a restart. With CVODE's Adams method every restart rebuilt the order
+// from 1 (380,000-396,000 steps, the budget 2,000 + 20 per held value = 402,000 met with no
+// margin; 200,000 before t = 0.82 before restarts kept the step size); the one-step method
+// (ErkIntegrator, simulator.hpp "Phases") costs ~1 step per held value where the hold limits the
+// step: measured 33,894 steps (1.7 per held value), worst difference 5.0e-11 from the reference
+// (726,474 BDF steps, spread of its two tolerances 5.3e-10). Bounds: the budget of noisy runs
+// (README, "Noisy runs against the step budget"), and 2 steps per held value (+ 2,000 for the
+// nominal part), which only a method that keeps no history across restarts meets; the trajectory
+// is checked against the reference like the cases above.
+TEST(NoiseFidelity, NoiseHeldForShortPeriodsStaysWithinTheBudgetAndAgreesWithTheReference) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  auto spec = noisy_oscillator(control::ControllerKind::ct, 1e-4, 1e-4);
+  spec.output.sample_period = 1e-2;  // the reference stops at every jump anyway
+  const double held_values = spec.horizon / spec.noise.signal.period;
+  spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+  const Agreement a = compare_with_reference(spec, x0, 7);
+  SCOPED_TRACE(describe(a));
+  ASSERT_TRUE(a.reference_ok);
+  ASSERT_EQ(a.status, RunStatus::not_settled);
+  EXPECT_LE(a.run_steps, spec.integrator.max_steps);
+  EXPECT_LT(a.run_steps, 2000 + 2 * held_values);
+  EXPECT_LT(a.reference_spread, 1e-8 * x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * x0.norm());
+}
+
 // The time-varying baseline under the paper's noise. Its gain grows like 1/(T - t) until the
 // freeze, which amplifies every difference; hence the tolerance 1e-6 sup ||x||. The freeze here
 // is 1e-2 T before T (measured: 33,784 steps, worst difference 6.4e-11 sup ||x||). At later

@@ -78,13 +78,12 @@ TEST(PhysicalPhase, TimeVaryingBaselineAtTheDefaultFreezeReachesTheHorizon) {
 }
 
 // Held noise of amplitude 1e-4 and period 1e-4 on the paper's oscillator: 11,000 held values up
-// to the horizon 1.1. Before, every restart of the polar phase cost ~21 steps and the run met
-// the 200,000-step cap at t = 0.96; now it completes. The polar phase before T still costs ~21
-// steps per held value (each restart keeps its step size but rebuilds the Adams order); after
-// T the physical phase costs less (over the horizon 2: 395,857 steps for 20,000 values). The
-// bound 2,000 + 22 per held value is the measured cost (229,651 for ct, 231,751 for fxt at
-// horizon 1.1, i.e. 20.9 per held value) with 5 % margin; README, "Known limits", says that
-// 20 per held value is not met before T.
+// to the horizon 1.1. Once every restart of the polar phase cost ~21 steps and the run met the
+// 200,000-step cap at t = 0.96; with CVODE's Adams method keeping the step size it completed
+// at 20.9 steps per held value (229,651 for ct, 231,751 for fxt: each restart rebuilt the
+// order). With the one-step method of held-noise runs (simulator.hpp, "Phases") it costs 12,478
+// (ct) and 21,542 (fxt) steps. The bound is the budget of noisy runs, 2,000 + 20 per held value
+// (README, "Noisy runs against the step budget").
 TEST(PhysicalPhase, NoiseHeldForShortPeriodsCompletesWithinItsStepBudget) {
   for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
     auto spec = oscillator_spec(kind, 1.1);
@@ -98,7 +97,7 @@ TEST(PhysicalPhase, NoiseHeldForShortPeriodsCompletesWithinItsStepBudget) {
     const RunResult res = sim.run(x0, 1);
     ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
     const double held_values = spec.horizon / spec.noise.signal.period;
-    EXPECT_LT(res.steps, 2000 + 22 * held_values) << control::to_string(kind);
+    EXPECT_LT(res.steps, 2000 + 20 * held_values) << control::to_string(kind);
   }
 }
 
