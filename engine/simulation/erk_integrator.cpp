@@ -25,11 +25,11 @@ ARKODE_ERKTableID table_id(ErkTable table) {
 // The pair of the closed loops, chosen by measurement at rtol 1e-12 (README, "Phases"): the
 // noise-fidelity reference (tests/simulation/noise_fidelity_test.cpp, u_ct under the paper's
 // noise) agrees to 1.9e-11 ||x0|| with Dormand-Prince 5(4), but only to 9.8e-7 with Verner 6(5)
-// and 3.3e-7 with Fehlberg 8(7) (tolerance 1e-7): events restart from ARKODE's Hermite
-// interpolant, of degree <= 5, which matches the order of the 5(4) pair but not the longer steps
-// of the higher orders. Where the hold limits the step all three cost ~1 step per held value;
-// Verner 6(5) is never cheaper than Dormand-Prince, Fehlberg 8(7) 2-4 times cheaper at holds
-// >= 1e-2 T (bench_noise.cpp).
+// and 3.3e-7 with Fehlberg 8(7) (tolerance 1e-7; likely cause, not traced: events restart from
+// ARKODE's Hermite interpolant, of degree <= 5, which matches the order of the 5(4) pair but not
+// the longer steps of the higher orders). Where the hold limits the step all three cost 1-2.6
+// steps per held value; Verner 6(5) is never cheaper than Dormand-Prince, Fehlberg 8(7) is
+// 1.8-2.3 times cheaper at holds >= 1e-2 T (bench_noise.cpp).
 constexpr ErkTable kClosedLoopTable = ErkTable::dormand_prince_5_4;
 
 }  // namespace

@@ -1,6 +1,7 @@
 #pragma once
 // Closed-loop simulation of  x' = A x + B u + q2(t),  u = controller(t, x + q1(t); x0 + q0)
-// on CVODE (SUNDIALS 6.4), with the Filippov switch at x = 0 and the min{1,.} switch as events.
+// on CVODE and ARKODE (SUNDIALS 6.4), with the Filippov switch at x = 0 and the min{1,.} switch
+// as events.
 //
 // Coordinates and time (why): near the origin the state's components shrink at different powers
 // of (T - t), the eigenvalues of G_d, and ||x||_d ~ (T - t): in the plant's coordinates and in t
@@ -45,9 +46,22 @@
 //     study hit its step caps there).
 // Runs without noise under the discontinuous laws (pt, ct, fxt) never hand over: they keep the
 // polar method and its exact arrival bitwise. In every phase a restart at a jump of a held input
-// keeps the last step size (CvodeIntegrator::reset's initial step), so a jump costs a few steps.
+// keeps the last step size (Integrator::reset's initial step).
+// The method. Under held (random) measurement noise every jump restarts the integration, and a
+// multistep method pays for each restart: CVODE's Adams climbs back from order 1, ~19 steps per
+// held value at rtol 1e-12 whatever the initial step. Such runs therefore integrate the polar
+// phase and the non-stiff physical phase with a one-step method (ErkIntegrator, ARKODE's
+// Dormand-Prince 5(4), chosen by measurement: erk_integrator.cpp), which keeps nothing but the
+// step size across a restart: ~1 step per held value where the hold is shorter than the natural
+// step (ct, noise 1e-3 ||x0|| held 1e-4 T: 1.08 per held value before T, 19-20 with Adams). In the
+// polar phase the held inputs are then evaluated at the start of the segment
+// (PolarClosedLoop::set_segment_start), so the step that overshoots the next jump sees a smooth
+// right-hand side and the jump is its known-time root. Runs without held noise keep CVODE,
+// bitwise. Where the natural step is shorter than the hold (hold >= 1e-1 T, noise <= 1e-3) the
+// order-5 pair costs up to ~1.3 times Adams (README, "Noisy runs against the step budget").
 // In the physical phase the time-varying baseline integrates with BDF (its frozen gain makes the
-// loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method.
+// loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method (the
+// one-step method under held noise).
 // Under noise the physical phase is centred on x_hat = 0 (physical_closed_loop.hpp, "The
 // centre"), and switches to BDF for the rest of the run once one held value costs the configured
 // method more than kStiffSegmentSteps steps (simulator.cpp; the fast regime after T, where x_hat
