@@ -12,6 +12,7 @@ namespace {
 // As CvodeIntegrator's: a restart that keeps the step may meet a transient many decades faster
 // than it; ARKODE cuts h by at least 0.3 per failure (its etamxf), 30 failures allow ~15 decades.
 constexpr int kMaxErrorTestFailures = 30;
+constexpr int kDenseDegree = 3;
 
 ARKODE_ERKTableID table_id(ErkTable table) {
   switch (table) {
@@ -50,6 +51,11 @@ ErkIntegrator::ErkIntegrator(OdeSystem& system, const ErkSettings& settings)
   check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
   check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
   check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");
+  // Cubic Hermite dense output: built from y and f at the ends of the step only. Degrees 4 and 5
+  // evaluate f at interior points whenever the interpolant is evaluated, i.e. the loop's
+  // right-hand side (and the controller's warm start) would run for every sample, and a run with
+  // samples would no longer be bitwise the run without.
+  check(ERKStepSetInterpolantDegree(mem_, kDenseDegree), "ERKStepSetInterpolantDegree");
   // ptsim counts steps itself; in one-step mode this limit only bounds one call's internal work.
   check(ERKStepSetMaxNumSteps(mem_, 100000), "ERKStepSetMaxNumSteps");
   check(ERKStepSetMaxHnilWarns(mem_, -1), "ERKStepSetMaxHnilWarns");
@@ -68,8 +74,14 @@ ErkIntegrator::~ErkIntegrator() {
   if (mem_) ERKStepFree(&mem_);
 }
 
+// A restart that keeps the step (initial_step > 0) is ERKStepReset: the step-size controller's
+// error history carries over. A fresh start is ERKStepReInit, which clears it too, so that a run
+// does not depend on the runs before it on the same integrator (sweeps reuse it).
 void ErkIntegrator::restart(double s0, double initial_step) {
-  check(ERKStepReset(mem_, s0, sun_->y), "ERKStepReset");
+  if (initial_step > 0)
+    check(ERKStepReset(mem_, s0, sun_->y), "ERKStepReset");
+  else
+    check(ERKStepReInit(mem_, SundialsState::rhs, s0, sun_->y), "ERKStepReInit");
   check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
 }
 
