@@ -43,10 +43,17 @@ ErkSettings erk_settings(const ToleranceSettings& tolerances) {
 }
 
 ErkIntegrator::ErkIntegrator(OdeSystem& system, const ErkSettings& settings)
-    : Integrator(system, settings) {
+    : Integrator(system, settings), settings_(settings) {
+  create(0.0);
+}
+
+// A new ARKODE memory at s0 from the state vector, configured from settings_.
+void ErkIntegrator::create(double s0) {
+  if (mem_) ERKStepFree(&mem_);
   SundialsState& sun = *sun_;
-  mem_ = ERKStepCreate(SundialsState::rhs, 0.0, sun.y, sun.ctx);
+  mem_ = ERKStepCreate(SundialsState::rhs, s0, sun.y, sun.ctx);
   if (!mem_) throw std::runtime_error("ARKODE: ERKStepCreate failed");
+  const ErkSettings& settings = settings_;
   check(ERKStepSetUserData(mem_, &system_), "ERKStepSetUserData");
   check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
   check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
@@ -61,10 +68,10 @@ ErkIntegrator::ErkIntegrator(OdeSystem& system, const ErkSettings& settings)
   check(ERKStepSetMaxHnilWarns(mem_, -1), "ERKStepSetMaxHnilWarns");
   check(ERKStepSetMaxErrTestFails(mem_, kMaxErrorTestFailures), "ERKStepSetMaxErrTestFails");
   if (settings.max_step > 0) check(ERKStepSetMaxStep(mem_, settings.max_step), "ERKStepSetMaxStep");
-  const int nr = system.root_count();
+  const int nr = system_.root_count();
   if (nr > 0) {
     check(ERKStepRootInit(mem_, nr, SundialsState::roots), "ERKStepRootInit");
-    std::vector<int> dirs = system.root_directions();
+    std::vector<int> dirs = system_.root_directions();
     check(ERKStepSetRootDirection(mem_, dirs.data()), "ERKStepSetRootDirection");
     check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
   }
@@ -75,13 +82,15 @@ ErkIntegrator::~ErkIntegrator() {
 }
 
 // A restart that keeps the step (initial_step > 0) is ERKStepReset: the step-size controller's
-// error history carries over. A fresh start is ERKStepReInit, which clears it too, so that a run
-// does not depend on the runs before it on the same integrator (sweeps reuse it).
+// error history carries over. A fresh start builds a new ARKODE memory: ERKStepReInit leaves
+// some of the controller's state of the previous integration in place (measured: runs of a
+// sweep then depended on the runs before them on the same thread), and a run must depend only on
+// its spec, x0 and seed.
 void ErkIntegrator::restart(double s0, double initial_step) {
   if (initial_step > 0)
     check(ERKStepReset(mem_, s0, sun_->y), "ERKStepReset");
   else
-    check(ERKStepReInit(mem_, SundialsState::rhs, s0, sun_->y), "ERKStepReInit");
+    create(s0);
   check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
 }
 

@@ -44,6 +44,7 @@
 //   2 .. 2+E-1   ln r - ln eps_j            (both) epsilon-crossings, r = ||xi/N0||_d
 //   2+E ..       the controller's switch surfaces (both)
 
+#include <limits>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -83,6 +84,7 @@ class PhysicalClosedLoop final : public OdeSystem {
   void start_run(double x0_norm, control::ControllerWorkspace& workspace) {
     N0_ = x0_norm;
     workspace_ = &workspace;
+    log_r_warm_ = std::numeric_limits<double>::quiet_NaN();  // a run depends on no earlier run
   }
   // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
   bool rescaling_down() const { return S_ >= kRescaleFloor * N0_; }
