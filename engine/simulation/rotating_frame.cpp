@@ -71,14 +71,15 @@ int RotatingFrame::roots(double sigma, const double* z, double* g) {
 }
 
 PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& c,
-                                 const CvodeSettings& settings, bool rotating) {
+                                 const CvodeSettings& settings, bool rotating,
+                                 std::unique_ptr<Integrator> fixed)
+    : fixed_(std::move(fixed)) {
   if (rotating) {
     flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
     if (flow_->has_eigenbasis() &&
         flow_->eigenbasis_condition() <= RotatingFrame::kMaxEigenbasisCondition)
       frame_ = std::make_unique<RotatingFrame>(loop, *flow_);
   }
-  fixed_ = std::make_unique<CvodeIntegrator>(loop, settings);
   if (frame_) {
     CvodeSettings s = settings;
     s.max_step = s.max_step > 0 ? std::min(s.max_step, RotatingFrame::kMaxFrameStep)
@@ -103,7 +104,7 @@ void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, doubl
   active_->reset(s0, z_, initial_step);
 }
 
-CvodeIntegrator::Outcome PolarIntegrator::step(double s_limit) {
+Integrator::Outcome PolarIntegrator::step(double s_limit) {
   const auto outcome = active_->step(s_limit);
   if (!rotating()) {
     y_ = active_->y();

@@ -23,6 +23,7 @@
 // simulator's polar phase reads states, dense output and roots from it without knowing the frame.
 
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "control/homogeneous_flow.hpp"
@@ -72,15 +73,17 @@ class PolarIntegrator {
   // The rotating frame is available when `rotating` and the flow has an eigenbasis
   // (HomogeneousFlow) with cond(V) <= RotatingFrame::kMaxEigenbasisCondition; the fixed frame
   // always.
+  // `fixed` integrates the loop itself (the fixed frame: CVODE, or the one-step method under held
+  // noise, simulator.hpp "Phases"); the rotating frame always runs on CVODE with `settings`.
   PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
-                  const CvodeSettings& settings, bool rotating);
+                  const CvodeSettings& settings, bool rotating, std::unique_ptr<Integrator> fixed);
   // Chooses the frame of the next run (before its reset): rotating if asked and available.
   void select(bool rotating) { active_ = rotating && rotating_ ? rotating_.get() : fixed_.get(); }
   bool rotating() const { return active_ == rotating_.get(); }
 
-  // The CvodeIntegrator interface, in polar states (tau, rho, theta).
+  // The Integrator interface, in polar states (tau, rho, theta).
   void reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step = 0.0);
-  CvodeIntegrator::Outcome step(double s_limit);
+  Integrator::Outcome step(double s_limit);
   double s() const { return active_->s(); }
   const Vector& y() const { return y_; }
   double last_step() const { return active_->last_step(); }
@@ -91,13 +94,13 @@ class PolarIntegrator {
   long rhs_evaluations() const {
     return fixed_->rhs_evaluations() + (rotating_ ? rotating_->rhs_evaluations() : 0);
   }
-  const CvodeIntegrator& cvode() const { return *active_; }
+  const Integrator& active() const { return *active_; }
 
  private:
   std::unique_ptr<control::HomogeneousFlow> flow_;
   std::unique_ptr<RotatingFrame> frame_;
-  std::unique_ptr<CvodeIntegrator> fixed_, rotating_;
-  CvodeIntegrator* active_ = nullptr;
+  std::unique_ptr<Integrator> fixed_, rotating_;
+  Integrator* active_ = nullptr;
   Vector y_, z_;
   mutable Vector z_dense_, dz_dense_;
 };

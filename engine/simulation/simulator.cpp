@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/linear_segment_propagator.hpp"
 #include "simulation/physical_closed_loop.hpp"
@@ -36,6 +37,12 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // takes the rest of it in one step (ct, noise 1e-6 held 1e-2: 95,053 steps, 208,245 with BDF
 // after 1,000 Adams steps, whose steps through a transient are ~2x Adams').
 constexpr long kStiffSegmentSteps = 1000;
+
+// Whether the measurement noise is held (random, a jump every period): every jump restarts the
+// integration, so the non-stiff phases use the one-step method (simulator.hpp, "Phases").
+bool held_noise(const ClosedLoopSpec& spec) {
+  return spec.noise.signal.kind == plant::SignalKind::random;
+}
 
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
 template <class F>
@@ -88,10 +95,19 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   const bool homogeneous_law = options.kind == control::ControllerKind::pt ||
                                options.kind == control::ControllerKind::ct ||
                                options.kind == control::ControllerKind::fxt;
+  // Under held noise every jump restarts the polar loop: a one-step method there (simulator.hpp,
+  // "Phases"); otherwise CVODE, bitwise as before.
+  const bool one_step = held_noise(spec_);
+  std::unique_ptr<Integrator> fixed_frame;
+  if (one_step && !settings.bdf)
+    fixed_frame = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
+  else
+    fixed_frame = std::make_unique<CvodeIntegrator>(*loop_, settings);
   integrator_ = std::make_unique<PolarIntegrator>(
       *loop_, c, settings,
       spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
-          q2_.is_zero());
+          q2_.is_zero(),
+      std::move(fixed_frame));
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its
@@ -110,7 +126,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv &&
                                   !(tv_exact_after_freeze && !q1_.is_zero()));
   physical_loop_->set_centred(!q1_.is_zero());
-  physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
+  if (one_step && !physical.bdf)
+    physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
+  else
+    physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   if (!q1_.is_zero() && !physical.bdf) {
     CvodeSettings stiff = physical;
     stiff.bdf = true;
@@ -212,8 +231,8 @@ class Simulator::Run {
   PhysicalClosedLoop& physical_loop_;
   // The physical phase's integrator: the configured one, or the stiff one once the run has
   // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
-  CvodeIntegrator* pint_;
-  CvodeIntegrator* stiff_;
+  Integrator* pint_;
+  Integrator* stiff_;
   ControlObserver* observer_;
   const Vector x0_;
   const Eigen::Index n_, m_;
@@ -339,6 +358,7 @@ RunResult Simulator::Run::execute() {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
+    if (held_noise(spec_)) loop_.set_segment_start(0.0);
     integrator_.reset(sigma_, y_);
     ++res_.reinitializations;
   }
@@ -384,8 +404,8 @@ bool Simulator::Run::step_cap_reached(double t_now) {
 Simulator::Run::Next Simulator::Run::polar_phase() {
   while (true) {
     const auto outcome = integrator_.step(sigma_ + 1e6);
-    if (outcome == CvodeIntegrator::Outcome::failure) {
-      fail(RunStatus::solver_failure, failure_text(integrator_.cvode(), loop_.time(integrator_.y().data())));
+    if (outcome == Integrator::Outcome::failure) {
+      fail(RunStatus::solver_failure, failure_text(integrator_.active(), loop_.time(integrator_.y().data())));
       return Next::done;
     }
     sigma_ = integrator_.s();
@@ -393,7 +413,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     const double t_now = loop_.time(y_.data());
     record_polar_step(t_now);
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome != CvodeIntegrator::Outcome::root) continue;
+    if (outcome != Integrator::Outcome::root) continue;
     const Next next = polar_events(t_now);
     if (next != Next::polar) return next;
   }
@@ -507,6 +527,7 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
 
 void Simulator::Run::restart_polar(bool keep_step) {
   loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
+  if (held_noise(spec_)) loop_.set_segment_start(loop_.time(y_.data()));
   normalise(y_);
   integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
   t_restart_ = loop_.time(y_.data());
@@ -713,7 +734,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     if (linear_due(pint_->s())) return linear_phase(pint_->s());
     const double t_stop = next_known_time(pint_->s());
     const auto outcome = pint_->step(t_stop);
-    if (outcome == CvodeIntegrator::Outcome::failure) {
+    if (outcome == Integrator::Outcome::failure) {
       fail(RunStatus::solver_failure, failure_text(*pint_, pint_->s()));
       return Next::done;
     }
@@ -727,11 +748,11 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     recorder_.record_control(u_);
     t_prev_ = t_now;
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome == CvodeIntegrator::Outcome::root) {
+    if (outcome == Integrator::Outcome::root) {
       const Next next = physical_events(t_now);
       if (next != Next::physical) return next;
     }
-    if (outcome == CvodeIntegrator::Outcome::step && rest_eligible_ && t_now < t_stop &&
+    if (outcome == Integrator::Outcome::step && rest_eligible_ && t_now < t_stop &&
         rest_until(t_now, t_stop))
       t_now = t_stop;
     if (t_now >= t_stop) {  // a known time: a jump of q1 or q2, or the horizon
