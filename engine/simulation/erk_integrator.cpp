@@ -87,10 +87,13 @@ ErkIntegrator::~ErkIntegrator() {
 // sweep then depended on the runs before them on the same thread), and a run must depend only on
 // its spec, x0 and seed.
 void ErkIntegrator::restart(double s0, double initial_step) {
-  if (initial_step > 0)
+  // ERKStepReset keeps the step controller's error history: within a run that is the point of a
+  // restart at a jump; across runs it would make a run depend on the one before.
+  if (initial_step > 0 && !fresh_)
     check(ERKStepReset(mem_, s0, sun_->y), "ERKStepReset");
   else
     create(s0);
+  fresh_ = false;
   check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
 }
 

@@ -37,6 +37,7 @@ class ErkIntegrator final : public Integrator {
   double last_step() const override;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
   const char* solver_name() const override { return "ARKODE"; }
+  void begin_run() override { fresh_ = true; }
 
  private:
   Counters counters() const override;
@@ -48,6 +49,7 @@ class ErkIntegrator final : public Integrator {
 
   ErkSettings settings_;
   void* mem_ = nullptr;
+  bool fresh_ = true;  // the next restart creates the solver anew (begin_run)
 };
 
 }  // namespace ptsim::simulation

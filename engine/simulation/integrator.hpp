@@ -58,6 +58,10 @@ class Integrator {
   // of a piecewise-constant input passes the last accepted step, so that it does not begin again
   // from the solver's tiny estimate; 0 lets the solver estimate it.
   void reset(double s0, const Eigen::Ref<const math::Vector>& y0, double initial_step = 0.0);
+  // A new run begins: the next reset must not carry anything of earlier runs (a run's result
+  // depends on its own data only: sweeps are bitwise the same for any thread count). CVODE keeps
+  // nothing across a reset; ARKODE's step controller keeps its error history (ErkIntegrator).
+  virtual void begin_run() {}
   // One internal step towards s_limit (never beyond: s_limit is the solver's stop time).
   Outcome step(double s_limit);
   double s() const { return s_; }

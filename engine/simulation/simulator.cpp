@@ -38,6 +38,11 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // after 1,000 Adams steps, whose steps through a transient are ~2x Adams').
 constexpr long kStiffSegmentSteps = 1000;
 
+// Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
+// one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
+// and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
+constexpr double kOneStepMaxHold = 1e-3;
+
 // Whether the measurement noise is held (random, a jump every period): every jump restarts the
 // integration, so the non-stiff phases use the one-step method (simulator.hpp, "Phases").
 bool held_noise(const ClosedLoopSpec& spec) {
@@ -126,7 +131,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv &&
                                   !(tv_exact_after_freeze && !q1_.is_zero()));
   physical_loop_->set_centred(!q1_.is_zero());
-  if (one_step && !physical.bdf)
+  // The physical phase of pt, ct and fxt under noise held longer than kOneStepMaxHold T keeps
+  // Adams: after T each held value is a transient of ~600-900 steps into a rest point
+  // (rest_point.hpp), where the natural step is far shorter than the hold and the multistep
+  // method is the cheaper one (ct, noise 1e-6 held 1e-2: 95,053 steps with Adams, 148,270 with
+  // the one-step method). Held for 1e-4 T the transient (~1.5e-4 T) never ends within a held
+  // value, the hold limits the step, and the one-step method costs ~1-2 steps per held value
+  // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T).
+  const bool short_hold = spec_.noise.signal.period <= kOneStepMaxHold * spec_.design.T;
+  if (one_step && !physical.bdf && (!homogeneous_law || short_hold))
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
   else
     physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
@@ -334,6 +347,7 @@ RunResult Simulator::Run::execute() {
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
   // interpolates u on each step, which needs steps short in t, not the rotating frame's.
   integrator_.select(observer_ == nullptr);
+  sim_.physical_integrator_->begin_run();
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = pint_->steps();
@@ -354,11 +368,13 @@ RunResult Simulator::Run::execute() {
   // the start (the linear phase): its state need not decay to the hand-over's r <= 1e-3, and
   // every held value would cost the polar phase ~20 steps.
   const bool forced = !q1_.is_zero() || !q2_.is_zero();
+  // Before the first evaluation of the loop (handover_due below): the held inputs of this run's
+  // first segment, not the last segment of the run before (a run depends on its own data only).
+  if (held_noise(spec_)) loop_.set_segment_start(0.0);
   if (handover_due(y_.data()) || (forced && linear_due(0.0))) {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
-    if (held_noise(spec_)) loop_.set_segment_start(0.0);
     integrator_.reset(sigma_, y_);
     ++res_.reinitializations;
   }
