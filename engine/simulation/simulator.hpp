@@ -62,7 +62,9 @@
 // polar phase the held inputs are then evaluated at the start of the segment
 // (PolarClosedLoop::set_segment_start), so the step that overshoots the next jump sees a smooth
 // right-hand side and the jump is its known-time root. Runs without held noise keep CVODE,
-// bitwise. Where the natural step is shorter than the hold (hold >= 1e-1 T, noise <= 1e-3) the
+// bitwise. The physical phase of pt, ct and fxt keeps Adams where the noise is held longer than
+// kOneStepMaxHold T (simulator.cpp: the rest points' transients cost less with a multistep
+// method). Where the natural step is shorter than the hold (hold >= 1e-1 T, noise <= 1e-3) the
 // order-5 pair costs up to ~1.3 times Adams (README, "Noisy runs against the step budget").
 // In the physical phase the time-varying baseline integrates with BDF (its frozen gain makes the
 // loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method (the
