@@ -375,7 +375,7 @@ def claim_study_noise(res):
                      f"95 % ct {g(p95['ct'], 3)} vs tv {g(p95['tv'], 3)}")
     return ("(l) robustness study: the static feedback u_ct is less sensitive to measurement "
             "noise than the time-varying baseline (final residual / \\|x0\\|, no disturbance, "
-            "runs that did not fail; tv frozen at 0.9 T, see the note below)", [name],
+            "runs that did not fail; tv at its default freeze, 1e-6 T before T, see the note below)", [name],
             "; ".join(parts), "median: ct < tv at every noise amplitude > 0", verdict(ok))
 
 
@@ -529,8 +529,8 @@ def study_section(res):
         "## Robustness study",
         "",
         f"`scenarios/{name}.yaml` (`ptsim sweep`; {'complete' if complete else 'INCOMPLETE'}): "
-        "per cell, the runs settled / not settled / failed (failed: the step cap in the "
-        "chattering regime, see the scenario's comment) and the final residual relative to "
+        "per cell, the runs settled / not settled / failed (failed: a solver failure or the step "
+        "cap, with its message in the file's /messages) and the final residual relative to "
         "\\|x0\\|_2 over the runs that did not fail. Figures: " + (res.figure_links(name) or "-"),
         "",
         "| controller | noise | disturbance | settled / not / failed | median residual / \\|x0\\| "
@@ -698,10 +698,11 @@ def write_readme(res, out_path, smoke, command):
         "* Robustness study: final residuals are relative to \\|x0\\|_2 (x0 spans 1e-2 to 1e2); "
         "runs that hit the step cap (`failed`, continuous-time chattering under noise) are left "
         "out of the residual statistics, so the noisy ct and fxt cells describe the runs that "
-        "completed. The tv baseline is frozen at t = 0.9 T (its gain grows by 10 to 100 only): "
-        "its median noise residual is below u_ct's, its 95 % tail above it at noise 1e-2; the "
-        "paper's claim concerns the unbounded time-varying gain, which the continuous-time "
-        "simulation cannot follow past 0.99 T (README, known limits).",
+        "completed. The tv baseline runs at its default freeze (tv_freeze_fraction 1e-6: its gain "
+        "grows like T/(T - t) up to 1e-6 T before T): a held noise value through that gain moves "
+        "the state by orders of magnitude more than under u_ct, which is the paper's point. Its "
+        "failed runs are under noise together with the sinusoidal disturbance, where the frozen "
+        "loop is integrated by CVODE instead of the exact linear phase (README, known limits).",
         "* u_fxt coincides with u_ct when \\|x0\\| >= 1 in the design norm "
         "sqrt(x0^T P_T x0) (eq. FxT_hom_control), so identical fxt and ct runs are expected "
         "for such x0.",
