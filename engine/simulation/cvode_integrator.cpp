@@ -114,7 +114,6 @@ Integrator::Counters CvodeIntegrator::counters() const {
   Counters c;
   CVodeGetNumSteps(impl_->mem, &c.steps);
   CVodeGetNumRhsEvals(impl_->mem, &c.rhs);
-  CVodeGetNumGEvals(impl_->mem, &c.roots);
   return c;
 }
 

@@ -130,7 +130,6 @@ Integrator::Counters ErkIntegrator::counters() const {
   Counters c;
   ERKStepGetNumSteps(mem_, &c.steps);
   ERKStepGetNumRhsEvals(mem_, &c.rhs);
-  ERKStepGetNumGEvals(mem_, &c.roots);
   return c;
 }
 

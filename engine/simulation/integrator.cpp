@@ -42,7 +42,6 @@ void Integrator::reset(double s0, const Eigen::Ref<const math::Vector>& y0, doub
   const Counters after = counters();
   before_.steps += own.steps - after.steps;
   before_.rhs += own.rhs - after.rhs;
-  before_.roots += own.roots - after.roots;
   s_ = s0;
   reached_limit_ = false;
   y_ = y0;

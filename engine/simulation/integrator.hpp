@@ -80,17 +80,17 @@ class Integrator {
   // The solver's name in messages: "CVODE" or "ARKODE".
   virtual const char* solver_name() const = 0;
 
-  // Totals since construction, over every reset.
+  // Totals since construction, over every reset. (No root-evaluation count: ARKODE 6.4's
+  // ERKStepRootInit leaves its counter uninitialised, and nothing needs it.)
   long steps() const { return before_.steps + counters().steps; }
   long rhs_evaluations() const { return before_.rhs + counters().rhs; }
-  long root_evaluations() const { return before_.roots + counters().roots; }
 
  protected:
   // Creates the context and the vectors for `system` (settings.atol has one entry per component).
   Integrator(OdeSystem& system, const ToleranceSettings& settings);
 
   struct Counters {
-    long steps = 0, rhs = 0, roots = 0;
+    long steps = 0, rhs = 0;
   };
   // What one call of the solver returned: a flag < 0 is a failure (flag_name() names it).
   struct Advance {
