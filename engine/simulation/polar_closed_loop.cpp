@@ -48,10 +48,10 @@ std::vector<int> PolarClosedLoop::root_directions() const {
   return d;
 }
 
-void PolarClosedLoop::measured_state(const double* y) {
-  const double rho = y[kRho];
+void PolarClosedLoop::measured_state(const double* y, double scale_ratio) {
+  const double rho = y[kRho], N = scale_ratio * N0_;
   const auto n = lambda_.size();
-  for (Eigen::Index i = 0; i < n; ++i) xi_[i] = N0_ * std::exp(lambda_[i] * rho) * y[kTheta + i];
+  for (Eigen::Index i = 0; i < n; ++i) xi_[i] = N * std::exp(lambda_[i] * rho) * y[kTheta + i];
   if (q1_.is_zero()) {
     xi_hat_ = xi_;
   } else {
@@ -60,14 +60,17 @@ void PolarClosedLoop::measured_state(const double* y) {
   }
 }
 
-void PolarClosedLoop::state(const double* y, control::ControllerWorkspace& ws) {
-  measured_state(y);
+void PolarClosedLoop::state(const double* y, control::ControllerWorkspace& ws,
+                            double scale_ratio) {
+  measured_state(y, scale_ratio);
   controller_.control(time(y), xi_hat_, u_, ws);
 }
 
-int PolarClosedLoop::rhs(double, const double* y, double* dy) {
-  state(y, *workspace_);
-  const double t = time(y), rho = y[kRho];
+int PolarClosedLoop::rhs(double, const double* y, double* dy) { return rhs_scaled(y, dy, 1.0); }
+
+int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio) {
+  state(y, *workspace_, scale_ratio);
+  const double t = time(y), rho = y[kRho], N = scale_ratio * N0_;
   const auto n = lambda_.size();
   F_.noalias() = c_.A * xi_;
   F_.noalias() += c_.B * u_;
@@ -77,7 +80,7 @@ int PolarClosedLoop::rhs(double, const double* y, double* dy) {
   }
   // w_i = T e^rho * (d(-rho) F / N0)_i = T e^{(1 - lambda_i) rho} F_i / N0: the sigma-rate.
   const double T = c_.gains.T;
-  for (Eigen::Index i = 0; i < n; ++i) w_[i] = T * std::exp((1.0 - lambda_[i]) * rho) * F_[i] / N0_;
+  for (Eigen::Index i = 0; i < n; ++i) w_[i] = T * std::exp((1.0 - lambda_[i]) * rho) * F_[i] / N;
   Eigen::Map<const Vector> theta(y + kTheta, n);
   Ptheta_.noalias() = c_.gains.PT * theta;
   // theta^T P G theta > 0 by monotonicity (eq. mon_d_P); G = diag(lambda).

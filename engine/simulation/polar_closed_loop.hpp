@@ -87,6 +87,10 @@ class PolarClosedLoop final : public OdeSystem {
   int root_count() const override;
   std::vector<int> root_directions() const override;
   int rhs(double sigma, const double* y, double* dy) override;
+  // The right-hand side in the polar coordinates of the scale `scale_ratio` ||x0|| instead of
+  // ||x0||: xi = scale_ratio ||x0|| d(rho) theta, dt/dsigma = T e^rho (the rotating frame's
+  // coordinates for fxt, rotating_frame.hpp). scale_ratio = 1 is rhs().
+  int rhs_scaled(const double* y, double* dy, double scale_ratio);
   int roots(double sigma, const double* y, double* g) override;
 
   // Physical quantities at a polar state (for samples and statistics), in xi coordinates, with
@@ -97,11 +101,11 @@ class PolarClosedLoop final : public OdeSystem {
   double rho_rate(const double* y);
 
  private:
-  void measured_state(const double* y);  // fills xi_, xi_hat_ for y
+  void measured_state(const double* y, double scale_ratio = 1.0);  // fills xi_, xi_hat_ for y
   double signal_time(const plant::MappedSignal& q, double t) const {
     return !std::isnan(t_segment_) && q.source().piecewise_constant() ? t_segment_ : t;
   }
-  void state(const double* y, control::ControllerWorkspace& ws);  // and u_
+  void state(const double* y, control::ControllerWorkspace& ws, double scale_ratio = 1.0);  // and u_
 
   const HomogeneousCoordinates& c_;
   const control::Controller& controller_;

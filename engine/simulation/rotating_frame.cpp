@@ -7,51 +7,110 @@ namespace ptsim::simulation {
 
 using K = PolarClosedLoop;
 
-RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow)
-    : loop_(loop), flow_(flow) {
+RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow,
+                             const HomogeneousCoordinates& c)
+    : loop_(loop),
+      flow_(flow),
+      norm_(math::Dilation(c.gains.Gd), c.gains.PT),
+      lambda_(c.lambda) {
   const int d = loop_.dimension();
   y_.resize(d);
   dy_.resize(d);
+  yc_.resize(d);
+  dyc_.resize(d);
+  yr_.resize(d);
   v_.resize(d - K::kTheta);
   w_.resize(d - K::kTheta);
+  kv_.resize(d - K::kTheta);
+  u_.resize(d - K::kTheta);
 }
 
 void RotatingFrame::anchor(double sigma0, const Eigen::Ref<const Vector>& y0,
                            Eigen::Ref<Vector> z0) {
   sigma0_ = sigma0;
-  tau0_ = y0[K::kTau];
-  rho0_ = y0[K::kRho];
   z0 = y0;
+  if (k_ != 1.0) {
+    // x / c = d(rho) theta / k: rho_c = rho + ln||theta / k||_d, theta_c = pi(theta / k).
+    const auto n = v_.size();
+    kv_ = y0.tail(n) / k_;
+    z0[K::kRho] = y0[K::kRho] + norm_.projection(kv_, z0.tail(n)).log_value;
+  }
+  tau0_ = z0[K::kTau];
+  rho0_ = z0[K::kRho];
   z0[K::kTau] = 0.0;
   z0[K::kRho] = 0.0;
 }
 
-void RotatingFrame::to_polar(double sigma, const double* z, double* y) const {
+void RotatingFrame::frame_polar(double sigma, const double* z, double* yc) const {
   const double s = sigma - sigma0_;
   const auto n = v_.size();
   // e^rho0 (1 - e^-s) as -expm1(-s): exact for the short s after a restart.
-  y[K::kTau] = tau0_ + std::exp(rho0_) * -std::expm1(-s) + z[K::kTau];
-  y[K::kRho] = rho0_ - s + z[K::kRho];
-  flow_.rotate(s, Eigen::Map<const Vector>(z + K::kTheta, n), Eigen::Map<Vector>(y + K::kTheta, n));
+  yc[K::kTau] = tau0_ + std::exp(rho0_) * -std::expm1(-s) + z[K::kTau];
+  yc[K::kRho] = rho0_ - s + z[K::kRho];
+  flow_.rotate(s, Eigen::Map<const Vector>(z + K::kTheta, n), Eigen::Map<Vector>(yc + K::kTheta, n));
+}
+
+void RotatingFrame::frame_polar_rate(double sigma, const double* z, const double* dz,
+                                     double* dyc) const {
+  const double s = sigma - sigma0_;
+  const auto n = v_.size();
+  dyc[K::kTau] = dz[K::kTau] + std::exp(rho0_ - s);
+  dyc[K::kRho] = dz[K::kRho] - 1.0;
+  // theta' = e^{s M} (phi' + M~ phi)
+  flow_.apply_generator(Eigen::Map<const Vector>(z + K::kTheta, n), w_);
+  w_ += Eigen::Map<const Vector>(dz + K::kTheta, n);
+  flow_.rotate(s, w_, Eigen::Map<Vector>(dyc + K::kTheta, n));
+}
+
+void RotatingFrame::from_frame(const double* yc, double* y) const {
+  const auto n = v_.size();
+  kv_ = k_ * Eigen::Map<const Vector>(yc + K::kTheta, n);
+  a_ = norm_.projection(kv_, Eigen::Map<Vector>(y + K::kTheta, n)).log_value;
+  y[K::kTau] = yc[K::kTau];
+  y[K::kRho] = yc[K::kRho] + a_;
+}
+
+void RotatingFrame::from_frame_rate(const double* y, const double* dyc, double* dy) const {
+  // theta = u = d(-a) v with v = k theta_c and u^T P u = 1, so u' = d(-a) v' - a' G u and
+  // u^T P u' = 0 give a' = u^T P d(-a) v' / u^T P G u.
+  const auto n = v_.size();
+  Eigen::Map<const Vector> u(y + K::kTheta, n);
+  for (Eigen::Index i = 0; i < n; ++i) kv_[i] = std::exp(-lambda_[i] * a_) * k_ * dyc[K::kTheta + i];
+  u_.noalias() = norm_.P() * u;
+  double denominator = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) denominator += u_[i] * lambda_[i] * u[i];
+  const double da = u_.dot(kv_) / denominator;
+  dy[K::kTau] = dyc[K::kTau];
+  dy[K::kRho] = dyc[K::kRho] + da;
+  for (Eigen::Index i = 0; i < n; ++i) dy[K::kTheta + i] = kv_[i] - da * lambda_[i] * u[i];
+}
+
+void RotatingFrame::to_polar(double sigma, const double* z, double* y) const {
+  if (k_ == 1.0) {
+    frame_polar(sigma, z, y);
+    return;
+  }
+  frame_polar(sigma, z, yc_.data());
+  from_frame(yc_.data(), y);
 }
 
 void RotatingFrame::to_polar_rate(double sigma, const double* z, const double* dz,
                                   double* dy) const {
-  const double s = sigma - sigma0_;
-  const auto n = v_.size();
-  dy[K::kTau] = dz[K::kTau] + std::exp(rho0_ - s);
-  dy[K::kRho] = dz[K::kRho] - 1.0;
-  // theta' = e^{s M} (phi' + M~ phi)
-  flow_.apply_generator(Eigen::Map<const Vector>(z + K::kTheta, n), w_);
-  w_ += Eigen::Map<const Vector>(dz + K::kTheta, n);
-  flow_.rotate(s, w_, Eigen::Map<Vector>(dy + K::kTheta, n));
+  if (k_ == 1.0) {
+    frame_polar_rate(sigma, z, dz, dy);
+    return;
+  }
+  frame_polar(sigma, z, yc_.data());
+  frame_polar_rate(sigma, z, dz, dyc_.data());
+  from_frame(yc_.data(), yr_.data());
+  from_frame_rate(yr_.data(), dyc_.data(), dy);
 }
 
 int RotatingFrame::rhs(double sigma, const double* z, double* dz) {
   const double s = sigma - sigma0_;
   const auto n = v_.size();
-  to_polar(sigma, z, y_.data());
-  const int flag = loop_.rhs(sigma, y_.data(), dy_.data());
+  frame_polar(sigma, z, y_.data());
+  const int flag = loop_.rhs_scaled(y_.data(), dy_.data(), k_);
   if (flag != 0) return flag;
   // zeta' = e^{rho0 - s} (e^eta - 1): the expm1 form is exactly zero on the nominal loop.
   dz[K::kTau] = std::exp(rho0_ - s) * std::expm1(z[K::kRho]);
@@ -78,7 +137,7 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
     flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
     if (flow_->has_eigenbasis() &&
         flow_->eigenbasis_condition() <= RotatingFrame::kMaxEigenbasisCondition)
-      frame_ = std::make_unique<RotatingFrame>(loop, *flow_);
+      frame_ = std::make_unique<RotatingFrame>(loop, *flow_, c);
   }
   if (frame_) {
     CvodeSettings s = settings;

@@ -18,6 +18,21 @@
 // rounding whatever the conditioning of M_T's eigenvectors. The frame is anchored at every
 // (re)start (PolarIntegrator::reset): s stays the regularised time since the last event.
 //
+// The frame's polar coordinates are those of the law's own normalisation c (eqs.
+// PT_hom_control_robust, FxT_hom_control): xi = c d(rho_c) theta_c with rho_c = ln||x/c||_d, in
+// which the nominal flow is the one above. For pt and ct, c = ||x0||: they are the run's polar
+// coordinates (tau, rho, theta) themselves. For fxt from ||x0|| < 1, c = 1: then x / ||x0|| =
+// k d(rho_c) theta_c with k = c / ||x0|| > 1, a scaling that is not a dilation, so in the run's
+// coordinates ||x/||x0|| ||_d = e^rho_c ||k theta_c||_d, and the nominal flow there is e^{s M_T}
+// distorted by the map theta_c -> pi(k theta_c) and run at the direction-dependent speed
+// ||k theta_c||_d (the oscillator from (0.2, 0): 4,403 steps in the fixed frame, 4,256 in a
+// frame of the run's coordinates). The frame converts (one homogeneous-norm solve each way):
+//     rho = rho_c + a,   theta = d(-a) k theta_c,   a = ln||k theta_c||_d,
+// and integrates in its own regularised time sigma_c (dt/dsigma_c = T e^rho_c). The run sees
+// the states (tau, rho, theta) at the frame's s = sigma_c: its regularised time is the active
+// frame's, which the simulator only uses as the integration variable (restarts, dense output;
+// an observed run keeps the fixed frame, Simulator::Run::execute).
+//
 // PolarIntegrator integrates the polar loop in the fixed frame (CVODE on (tau, rho, theta)
 // directly) or in the rotating one, and presents polar states (tau, rho, theta) either way: the
 // simulator's polar phase reads states, dense output and roots from it without knowing the frame.
@@ -27,6 +42,7 @@
 #include <vector>
 
 #include "control/homogeneous_flow.hpp"
+#include "math/homogeneous_norm.hpp"
 #include "simulation/closed_loop_spec.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/polar_closed_loop.hpp"
@@ -48,10 +64,15 @@ class RotatingFrame final : public OdeSystem {
   // limit the fixed frame is used.
   static constexpr double kMaxEigenbasisCondition = 20.0;
 
-  RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow);
-  // Anchors the frame at (sigma0, y0) (polar) and writes the frame's state there: (0, 0, theta0).
+  RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow,
+                const HomogeneousCoordinates& coordinates);
+  // k = c / ||x0|| of the next run (before its anchor): 1 for pt and ct (no conversion).
+  void set_scale_ratio(double k) { k_ = k; }
+  // Anchors the frame at (sigma0, y0) (the run's polar state) and writes the frame's state
+  // there: (0, 0, theta_c0).
   void anchor(double sigma0, const Eigen::Ref<const Vector>& y0, Eigen::Ref<Vector> z0);
-  // The polar state y at sigma from the frame's state z (and its sigma-derivative dy from dz).
+  // The run's polar state y at sigma from the frame's state z (and its sigma-derivative dy from
+  // dz).
   void to_polar(double sigma, const double* z, double* y) const;
   void to_polar_rate(double sigma, const double* z, const double* dz, double* dy) const;
 
@@ -62,10 +83,22 @@ class RotatingFrame final : public OdeSystem {
   int roots(double sigma, const double* z, double* g) override;
 
  private:
+  // The frame's polar state y_c (coordinates of c) from z, and its derivative.
+  void frame_polar(double sigma, const double* z, double* yc) const;
+  void frame_polar_rate(double sigma, const double* z, const double* dz, double* dyc) const;
+  // y = the run's polar state of the frame's polar state yc (k != 1), and its derivative dy from
+  // dyc (after from_frame at the same yc). Each is exact: the norm is solved to 1e-14.
+  void from_frame(const double* yc, double* y) const;
+  void from_frame_rate(const double* y, const double* dyc, double* dy) const;
+
   PolarClosedLoop& loop_;
   const control::HomogeneousFlow& flow_;
+  math::HomogeneousNorm norm_;
+  Vector lambda_;
+  double k_ = 1.0;
   double sigma0_ = 0, tau0_ = 0, rho0_ = 0;
-  mutable Vector y_, dy_, v_, w_;
+  mutable double a_ = 0;  // ln||k theta_c||_d of the last from_frame
+  mutable Vector y_, dy_, v_, w_, yc_, dyc_, yr_, kv_, u_;
 };
 
 class PolarIntegrator {
@@ -77,8 +110,12 @@ class PolarIntegrator {
   // noise, simulator.hpp "Phases"); the rotating frame always runs on CVODE with `settings`.
   PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
                   const CvodeSettings& settings, bool rotating, std::unique_ptr<Integrator> fixed);
-  // Chooses the frame of the next run (before its reset): rotating if asked and available.
-  void select(bool rotating) { active_ = rotating && rotating_ ? rotating_.get() : fixed_.get(); }
+  // Chooses the frame of the next run (before its reset): rotating if asked and available, with
+  // the ratio c / ||x0|| of the law's normalisation to ||x0|| (see above).
+  void select(bool rotating, double scale_ratio = 1.0) {
+    active_ = rotating && rotating_ ? rotating_.get() : fixed_.get();
+    if (frame_) frame_->set_scale_ratio(scale_ratio);
+  }
   bool rotating() const { return active_ == rotating_.get(); }
 
   // The Integrator interface, in polar states (tau, rho, theta).

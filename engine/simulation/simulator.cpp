@@ -346,7 +346,9 @@ RunResult Simulator::Run::execute() {
   physical_loop_.start_run(N0_, law_ws_);
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
   // interpolates u on each step, which needs steps short in t, not the rotating frame's.
-  integrator_.select(observer_ == nullptr);
+  // The rotating frame works in the law's own normalisation c (rotating_frame.hpp).
+  integrator_.select(observer_ == nullptr,
+                     law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0);
   sim_.physical_integrator_->begin_run();
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();

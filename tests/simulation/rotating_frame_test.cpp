@@ -8,7 +8,9 @@
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
+#include "control/homogeneous_flow.hpp"
 #include "math/dilation.hpp"
+#include "math/homogeneous_norm.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/simulator.hpp"
 
@@ -74,6 +76,46 @@ TEST(RotatingFrame, NominalRunsMatchTheClosedFormInBothFrames) {
           EXPECT_GE(res.steps, 300) << what;
         }
       }
+    }
+  }
+}
+
+// fxt from ||x0|| < 1 (c = 1, eq. FxT_hom_control): the frame integrates in the coordinates of
+// x / c, where the loop is the nominal rotation, and converts to the run's (rotating_frame.hpp).
+// Ground truth: Theorem thm:FxT_hom_control's settling time T ||x0||_d and its closed form
+// x(t) = F(x0, t) with rho = ||x0 / c||_d (control::HomogeneousFlow::advance), both independent
+// of CVODE and of the polar coordinates. Required: settling within 1e-10 T, the trajectory within
+// 1e-9 at equal homogeneous time (||d(-ln r(t)) (x_k - x(t))||, r(t) = ||x0||_d - t / T the
+// closed form's ||x(t)||_d), and a few steps (the deviation is zero to rounding; bound as in the
+// nominal test above), against ~4,400 in the fixed frame.
+TEST(RotatingFrame, FxtFromInsideTheUnitBallIsTheNominalRotationInItsOwnScale) {
+  for (double T : {0.01, 1.0, 100.0}) {
+    const auto d = design::paper_oscillator_design(T);
+    const math::HomogeneousNorm norm(math::Dilation(d.Gd), d.PT);
+    const control::HomogeneousFlow flow(d.A, d.B, control::FeedbackGains{d.K0, d.KT, d.PT, d.Gd, d.T});
+    const math::Dilation dil(d.Gd);
+    for (double size : {0.9, 0.2, 1e-3}) {
+      Vector x0(2);
+      x0 << 0.6, -0.8;
+      x0 *= size / std::sqrt(x0.dot(d.PT * x0));  // ||x0|| = size < 1: c = 1
+      const double r0 = norm.evaluate(x0).value;
+      auto spec = spec_for(d, control::ControllerKind::fxt, IntegrationFrame::rotating);
+      spec.output.sample_period = r0 * T / 200.0;
+      const auto res = Simulator(spec).run(x0, 1);
+      const std::string what = "T=" + std::to_string(T) + " ||x0||=" + std::to_string(size);
+      ASSERT_EQ(res.status, RunStatus::settled) << what << ": " << res.message;
+      EXPECT_NEAR(res.settling_time, r0 * T, 1e-10 * T) << what;
+      EXPECT_LE(res.steps, 40) << what;
+      double worst = 0;
+      Vector x_true(2);
+      for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+        const double r = r0 - res.t[k] / T;
+        if (!(r > 0)) continue;
+        flow.advance(x0, r0, res.t[k], x_true);
+        const Vector e = dil.matrix(-std::log(r)) * (res.x.col(k) - x_true);
+        worst = std::max(worst, std::sqrt(e.dot(d.PT * e)));
+      }
+      EXPECT_LE(worst, 1e-9) << what;
     }
   }
 }
