@@ -5,13 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
 #include "control/homogeneous_flow.hpp"
 #include "math/dilation.hpp"
 #include "math/homogeneous_norm.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/nominal_closed_form.hpp"
+#include "simulation/polar_closed_loop.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -117,6 +120,60 @@ TEST(RotatingFrame, FxtFromInsideTheUnitBallIsTheNominalRotationInItsOwnScale) {
       }
       EXPECT_LE(worst, 1e-9) << what;
     }
+  }
+}
+
+// The conversion from the frame's scale to the run's polar coordinates, on PolarIntegrator
+// directly (fxt from ||x0|| = 0.2, k = c / ||x0|| = 5): the polar state presented is on the run's
+// unit sphere (||theta|| = 1, rho = ln||x / ||x0|| ||_d of the state it stands for), and the
+// dense derivative is the derivative of the dense state: central differences of dense(s) with
+// h = 1e-5 agree with dense(s, 1) to h^2 |y'''| / 6 (measured 1.5e-7 at h = 1e-4, so ~1.5e-9
+// here) plus rounding ~1e-16 / h = 1e-11 (the interpolant is a polynomial in s composed with
+// the smooth conversion); 1e-6 leaves a factor of ~500, and a wrong a' shows at O(1).
+TEST(RotatingFrame, ConvertedDenseOutputAndItsDerivative) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const auto c = HomogeneousCoordinates::from_design(d);
+  control::ControllerOptions options;
+  options.kind = control::ControllerKind::fxt;
+  const auto law = control::make_controller(options, c.gains);
+  const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
+  const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, 2));
+  PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+  IntegratorSettings defaults;
+  const auto settings = cvode_settings(defaults, 4);
+  PolarIntegrator integrator(loop, c, settings, true,
+                             std::make_unique<CvodeIntegrator>(loop, settings));
+  const Vector x0 = (Vector(2) << 0.2, 0.0).finished();
+  const Vector xi0 = c.Phi_inv * x0;
+  const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+  auto ws = law->make_workspace();
+  law->reset(xi0, ws);
+  ASSERT_DOUBLE_EQ(ws.normalization, 1.0);
+  loop.start_run(n0, true, 10.0, ws);
+  integrator.select(true, ws.normalization / n0);
+  ASSERT_TRUE(integrator.rotating());
+  Vector y0(4);
+  y0 << 0.0, 0.0, xi0[0] / n0, xi0[1] / n0;
+  integrator.reset(0.0, y0);
+  ASSERT_EQ(integrator.step(1e6), Integrator::Outcome::step);
+  const double s1 = integrator.s();
+  ASSERT_GT(s1, 0.5);
+  const math::HomogeneousNorm norm(math::Dilation(c.gains.Gd), c.gains.PT);
+  Vector y(4), yp(4), ym(4), dy(4);
+  const double h = 1e-5;
+  for (double f : {0.25, 0.5, 0.75}) {
+    const double s = f * s1;
+    integrator.dense(s, y);
+    const Vector theta = y.tail(2);
+    EXPECT_NEAR(theta.dot(c.gains.PT * theta), 1.0, 1e-13) << s;
+    // xi / ||x0|| = d(rho) theta: its homogeneous norm is e^rho.
+    Vector xi(2);
+    for (int i = 0; i < 2; ++i) xi[i] = std::exp(c.lambda[i] * y[1]) * theta[i];
+    EXPECT_NEAR(norm.evaluate(xi).log_value, y[1], 1e-13) << s;
+    integrator.dense(s, dy, 1);
+    integrator.dense(s + h, yp);
+    integrator.dense(s - h, ym);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(dy[i], (yp[i] - ym[i]) / (2 * h), 1e-6) << s << " " << i;
   }
 }
 
