@@ -55,7 +55,9 @@ struct RunResult {
   // sup ||x(t)||_2 over [horizon - final_window, horizon]; NaN for a failed run (see
   // clear_unreached_statistics). The simulators accumulate it from 0 with std::max.
   double final_residual = 0;
-  // max over t and components of |u_i(t)|, at steps and samples; for a failed run, over the part
+  // max over t and components of |u_i(t)|, at steps, samples and, in the continuous loop's polar
+  // phase, points inside each step no more than 0.2 rad of turn apart (simulator.cpp,
+  // kControlAngleSpacing); a lower bound of the true maximum. For a failed run, over the part
   // of [0, horizon] it computed (a lower bound, and often the sign of the blow-up that failed it).
   double max_abs_u = 0;
   long steps = 0, rhs_evaluations = 0, events = 0, reinitializations = 0;

@@ -42,6 +42,16 @@ constexpr long kStiffSegmentSteps = 1000;
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
 constexpr double kOneStepMaxHold = 1e-3;
+// max|u| inside a polar step: the direction theta turns by at most this angle (rad) between two
+// evaluations of the law, and the largest of them is refined at the vertex of the parabola through
+// it and its neighbours. Why: steps in the rotating frame (rotating_frame.hpp) span whole turns
+// of the nominal flow (8 steps per oscillator run), so the maximum over step ends alone missed the
+// peak (fxt from (0.2, 0): 3.678 against 3.709). The refinement's few evaluations take it to
+// the peak of the dense output (measured: ct and fxt from (0.2, 0) within 1e-9 of a run sampled
+// every 1e-5 T).
+constexpr double kControlAngleSpacing = 0.2;
+constexpr int kMaxControlPointsPerStep = 4096;
+constexpr int kControlRefinements = 6;
 
 // Whether the measurement noise is held (random, a jump every period): every jump restarts the
 // integration, so the non-stiff phases use the one-step method (simulator.hpp, "Phases").
@@ -182,6 +192,8 @@ class Simulator::Run {
   // Polar phase.
   Next polar_phase();
   void record_polar_step(double t_now);
+  void record_control_inside_step();
+  double control_size_at(double sigma);
   Next polar_events(double t_now);
   Next numerical_zero(double t_now);
   Next arrival(double t_now);
@@ -278,7 +290,7 @@ class Simulator::Run {
   // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
   double observed_t_ = 0;
   bool observed_break_ = true;
-  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_;
+  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_;
 };
 
 Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer)
@@ -317,6 +329,7 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   w_dense_.resize(n_);
   for (Vector* v : {&xi_, &xi_m_, &q_, &x_, &xi_o_, &xi_mo_}) v->resize(n_);
   u_.resize(m_);
+  u_probe_.resize(m_);
   u_eq_.resize(m_);
   // Between jumps the centred loop is autonomous for a time-invariant law and held inputs.
   const auto kind = controller_.kind();
@@ -441,12 +454,88 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
 void Simulator::Run::record_polar_step(double t_now) {
   emit_polar_samples(t_now, sigma_);
   observe_polar_step(t_now, sigma_);
+  record_control_inside_step();
   loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
   x_.noalias() = c_.Phi * xi_;
   recorder_.record_state(t_now, x_);
   recorder_.record_control(u_);
   t_prev_ = t_now;
   sigma_prev_ = sigma_;
+}
+
+// max|u| at interior points of the last step (kControlAngleSpacing), on a copy of the run's
+// workspace as the samples are. The number of points follows the angular speed |d theta/d sigma|
+// at the step's ends (Adams' short steps in the fixed frame need none); the largest is then
+// refined by successive parabolic interpolation in its bracket.
+void Simulator::Run::record_control_inside_step() {
+  const double ds = sigma_ - sigma_prev_;
+  if (!(ds > 0)) return;
+  integrator_.dense(sigma_, dy_, 1);
+  double speed = dy_.tail(n_).norm();
+  integrator_.dense(sigma_prev_, dy_, 1);
+  speed = std::max(speed, dy_.tail(n_).norm());
+  const double turn = ds * speed;
+  if (!(turn > kControlAngleSpacing)) return;
+  const int k = static_cast<int>(
+      std::min<double>(std::ceil(turn / kControlAngleSpacing) - 1, kMaxControlPointsPerStep));
+  const double h = ds / (k + 1);
+  probe_ws_ = law_ws_;
+  // The ends too (j = 0, k + 1): neighbours of a peak next to them.
+  double best = -1, before = -1, after = -1, previous = -1;
+  int j_best = 0;
+  for (int j = 0; j <= k + 1; ++j) {
+    const double v = control_size_at(sigma_prev_ + j * h);
+    if (v > best) {
+      best = v;
+      j_best = j;
+      before = previous;
+      after = -1;
+    } else if (j == j_best + 1) {
+      after = v;
+    }
+    previous = v;
+  }
+  // Bracket (a, b, c) with f(b) >= f(a), f(c); each vertex replaces the worse end. A peak next to
+  // an end: the midpoint towards the neighbour brackets it, or the end is the largest (the step
+  // on its other side searched that side).
+  double a = sigma_prev_ + (j_best - 1) * h, b = a + h, c = b + h;
+  double fa = before, fb = best, fc = after;
+  if (j_best == 0 || j_best == k + 1) {
+    const double end = sigma_prev_ + j_best * h, mid = end + (j_best == 0 ? h : -h) / 2;
+    const double f_mid = control_size_at(mid);
+    if (!(f_mid > best)) return;
+    a = j_best == 0 ? end : end - h;
+    fa = j_best == 0 ? best : before;
+    c = j_best == 0 ? end + h : end;
+    fc = j_best == 0 ? after : best;
+    b = mid;
+    fb = f_mid;
+  }
+  for (int it = 0; it < kControlRefinements; ++it) {
+    const double p = (b - a) * (fb - fc), q = (b - c) * (fb - fa);
+    const double denominator = 2 * (p - q);
+    if (!(denominator != 0)) return;
+    const double x = b - ((b - a) * p - (b - c) * q) / denominator;
+    if (!(x > a && x < c) || std::abs(x - b) <= 1e-9 * h) return;
+    const double fx = control_size_at(x);
+    if (fx >= fb) {
+      (x < b ? c : a) = b;
+      (x < b ? fc : fa) = fb;
+      b = x;
+      fb = fx;
+    } else {
+      (x < b ? a : c) = x;
+      (x < b ? fa : fc) = fx;
+    }
+  }
+}
+
+// max_i |u_i| of the law on the dense output at sigma (recorded in max_abs_u).
+double Simulator::Run::control_size_at(double sigma) {
+  integrator_.dense(sigma, y_dense_, 0);
+  loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, u_probe_, probe_ws_);
+  recorder_.record_control(u_probe_);
+  return u_probe_.cwiseAbs().maxCoeff();
 }
 
 // The events found at the end of the last step (PolarClosedLoop's root functions).

@@ -239,5 +239,29 @@ TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
   EXPECT_TRUE(res[0].x == res[1].x);
 }
 
+// max|u| of a run whose steps span whole turns (8-10 steps per run in the rotating frame): the
+// points inside each step and their refinement reach the peak. Reference: the fixed frame (a
+// second method) sampled every 1e-5 T, whose sampled maximum is within |u''| (1e-5 T)^2 / 8 ~ 1e-8
+// of the peak (|u''| ~ 1e3 here); 1e-7 relative leaves room for the two integrations' own
+// difference (rtol 1e-12 over ~10 units of regularised time). Without the refinement the
+// rotating frame's value was 8e-3 low for fxt.
+TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
+  const auto d = design::paper_oscillator_design(1.0);
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
+    ClosedLoopSpec rotating = spec_for(d, kind, IntegrationFrame::rotating);
+    rotating.output.sample_period = d.T;  // no samples near the peak
+    ClosedLoopSpec fine = spec_for(d, kind, IntegrationFrame::fixed);
+    fine.output.sample_period = 1e-5 * d.T;
+    const auto a = Simulator(rotating).run(x0, 1);
+    const auto b = Simulator(fine).run(x0, 1);
+    ASSERT_EQ(a.status, RunStatus::settled) << a.message;
+    ASSERT_EQ(b.status, RunStatus::settled) << b.message;
+    EXPECT_LE(a.steps, 40);
+    EXPECT_NEAR(a.max_abs_u, b.max_abs_u, 1e-7 * b.max_abs_u) << control::to_string(kind);
+  }
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
