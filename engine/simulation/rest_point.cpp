@@ -1,6 +1,7 @@
 #include "simulation/rest_point.hpp"
 
 #include <cmath>
+#include <complex>
 
 #include <Eigen/Eigenvalues>
 
@@ -65,9 +66,20 @@ RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vect
   rest.distance = (w - ws).cwiseProduct(inv_scale).norm() / ws.cwiseProduct(inv_scale).norm();
   rest.w = ws;
   rest.inv_scale = inv_scale;
+  rest.mu = es.eigenvalues();
+  rest.V = V;
+  rest.V_inv = V.inverse();
+  rest.jacobian_norm = Js.norm();
   rest.found = rest.decay_rate > 0 && std::isfinite(rest.condition) &&
                rest.condition * rest.distance <= rtol;
   return rest;
+}
+
+Vector RestPoint::linearised(const Vector& w_c, double tau) const {
+  const Eigen::VectorXcd z = V_inv * (w_c - w).cwiseProduct(inv_scale).cast<std::complex<double>>();
+  const Eigen::VectorXcd e = (mu * tau).array().exp().matrix().cwiseProduct(z);
+  const Vector dz = (V * e).real();
+  return w + dz.cwiseQuotient(inv_scale);
 }
 
 }  // namespace ptsim::simulation

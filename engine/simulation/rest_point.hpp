@@ -29,6 +29,18 @@
 // whose distance from w* is <= kappa ||w - w*|| e^{-alpha (t - t_c)} <= rtol ||w*||: the constant
 // w* is the solution to the run's tolerance throughout and, at the end of the held value, to
 // kappa e^{-alpha D} rtol (e^{-alpha D} < 1e-300 for the case above): exact to rounding.
+//
+// The linearised transient. From a state at distance d (relative, scaled components) the
+// solution is, with z = D^{-1} (w - w*) and J_s = D^{-1} J D = V diag(mu) V^{-1},
+//     w(t_c + tau) = w* + D V e^{diag(mu) tau} V^{-1} z(t_c) + R(tau),
+// where, by variation of constants with a quadratic remainder |N(z)| <= (L/2) |z|^2 of the field
+// (L ~ ||J_s||: the centred field is homogeneous, it changes by O(1) of itself when z changes by
+// O(1), and ||z*|| = 1 in the scaled components),
+//     |R(tau)| <= kappa^3 L d^2 / (2 alpha)      (linearisation_error(d)).
+// Where that bound is <= rtol the linear solution is the solution to the run's tolerance: the
+// simulator takes it from d ~ 1e-6 instead of integrating the last decades of the spiral into
+// the focus step by step (Simulator::Run::rest_until). Measured against the full integration in
+// tests/simulation/rest_point_test.cpp.
 #include "simulation/cvode_integrator.hpp"
 
 namespace ptsim::simulation {
@@ -47,6 +59,17 @@ struct RestPoint {
     return (w_now - w).cwiseProduct(inv_scale).norm() / w.cwiseProduct(inv_scale).norm();
   }
   int newton_iterations = 0;
+  // J_s = V diag(mu) V^{-1} (the scaled Jacobian at w*) and ||J_s||.
+  Eigen::VectorXcd mu;
+  Eigen::MatrixXcd V, V_inv;
+  double jacobian_norm = 0;
+  // The bound of the linearised solution's error relative to ||w*|| (above) from distance d.
+  double linearisation_error(double d) const {
+    return condition * condition * condition * jacobian_norm * d * d / (2.0 * decay_rate);
+  }
+  // The linearised solution tau >= 0 after a state w_c: w* + D V e^{diag(mu) tau} V^{-1} D^{-1}
+  // (w_c - w*) (above).
+  Vector linearised(const Vector& w_c, double tau) const;
 };
 
 // Newton's last correction relative to ||w*|| for convergence: 1e3 eps (the residual's own

@@ -208,6 +208,7 @@ class Simulator::Run {
   void restart_physical(double t, bool new_segment);
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
+  void rest_linear_from(double t_now, double t_stop);
   void emit_physical_samples(double t_now);
   void observe_physical_step(double t_now);
 
@@ -788,6 +789,10 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
 // The rest point of the held value (rest_point.hpp): once the state w at t_now is certified to
 // be within the run's tolerance of a stable rest point w*, the solution is w* to that tolerance
 // until the jump at t_stop, and to rounding at t_stop: the run advances there in one step.
+// Earlier, from where the linearised solution about w* is the solution to the run's tolerance
+// (RestPoint::linearisation_error(d) <= rtol, d ~ 1e-6), the run takes that solution to t_stop in
+// one step instead (samples and the observer's pieces on it), skipping the last ~14 e-foldings
+// of the spiral into the focus.
 // Newton is tried where the last step changed w by <= kRestGate of itself (near a rest point;
 // the transient's steps change it by ~1e-2), and its rest point is kept for the held value, so
 // that later steps only compare their distance to it.
@@ -816,23 +821,52 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
-    if (rest.w.size() == 0) return false;
+    if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
     distance = rest_.distance;
   }
-  if (!(rest_.condition * distance <= spec_.integrator.rtol)) return false;
-  w_ = rest_.w;
+  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= spec_.integrator.rtol))
+    return false;
+  rest_linear_from(t_now, t_stop);
+  return true;
+}
+
+// From (t_now, w_) to t_stop on the linearised solution about the rest point rest_ (rest_until).
+void Simulator::Run::rest_linear_from(double t_now, double t_stop) {
+  // The observer's pieces: kDecayPieces pieces of length 1/alpha (each smooth enough for its
+  // interpolation), then u at w* (constant to e^{-kDecayPieces} kappa d <= rtol).
+  constexpr int kDecayPieces = 30;
+  const Vector w_c = w_;
   ++rest_steps_;
   probe_ws_ = law_ws_;
+  while (recorder_.sample_due(t_stop)) {
+    const double tk = recorder_.next_sample_time();
+    w_dense_ = rest_.linearised(w_c, tk - t_now);
+    physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
+    recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, sim_.norm_->evaluate(xi_ / N0_).value);
+  }
+  if (observer_) {
+    probe_ws_ = law_ws_;
+    auto u_at = [&](double t, Eigen::Ref<Vector> out) {
+      w_dense_ = rest_.linearised(w_c, t - t_now);
+      physical_loop_.evaluate(t, w_dense_.data(), xi_o_, xi_mo_, out, probe_ws_);
+    };
+    for (int k = 1; k <= kDecayPieces && observed_t_ < t_stop; ++k) {
+      const double t1 = std::min(t_stop, t_now + k / rest_.decay_rate);
+      if (t1 <= observed_t_) continue;
+      observer_->smooth(observed_t_, t1, observed_break_, FunctionSource<decltype(u_at)>(u_at));
+      observed_t_ = t1;
+      observed_break_ = false;
+    }
+  }
+  w_ = rest_.linearised(w_c, t_stop - t_now);
+  probe_ws_ = law_ws_;
   physical_loop_.evaluate(t_stop, w_.data(), xi_, xi_m_, u_, probe_ws_);
-  const double r = sim_.norm_->evaluate(xi_ / N0_).value;
-  while (recorder_.sample_due(t_stop)) recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
   observe_constant(t_stop, u_, false);
   x_.noalias() = c_.Phi * xi_;
   recorder_.record_state(t_stop, x_);
   recorder_.record_control(u_);
   t_prev_ = t_stop;
-  return true;
 }
 
 // A law without rest points under noise (lin, linear; pt, ct and fxt have rest_until): the

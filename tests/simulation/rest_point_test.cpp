@@ -67,6 +67,45 @@ TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
   EXPECT_LT(rest.decay_rate, 0.0);
 }
 
+// The linearised solution about w* against the full nonlinear solution (CVODE, BDF at rtol
+// 1e-13, a second method): from a state at distance d the difference is bounded by
+// RestPoint::linearisation_error(d) relative to ||w*|| (variation of constants, rest_point.hpp),
+// and it shrinks like d^2 (the remainder is quadratic). Measured: 1.9e-7 (d = 1e-3) and 4.9e-8
+// (d = 5e-4) against the bounds 1.9e-6 and 4.8e-7, ratio 4.0 per halving of d.
+TEST(RestPoint, LinearisedSolutionAgreesWithTheNonlinearOneToItsBound) {
+  Matrix J(2, 2);
+  J << -2.0, 5.0, -5.0, -2.0;
+  Vector w_star(2);
+  w_star << 0.7, -0.4;
+  QuadraticLoop loop(J, w_star);
+  const Vector scale = Vector::Ones(2);
+  const RestPoint rest = find_rest_point(loop, 0.0, w_star + Vector::Constant(2, 1e-9), scale, 1e-12);
+  ASSERT_EQ(rest.w.size(), 2);
+  CvodeSettings settings;
+  settings.bdf = true;
+  settings.rtol = 1e-13;
+  settings.atol.assign(2, 1e-16);
+  CvodeIntegrator cvode(loop, settings);
+  double previous = 0;
+  for (double d : {1e-3, 5e-4}) {
+    Vector w_c = w_star;
+    w_c[0] += d * w_star.norm();
+    cvode.reset(0.0, w_c);
+    double worst = 0;
+    for (double tau : {0.05, 0.2, 0.5, 1.0, 3.0}) {
+      while (cvode.s() < tau) ASSERT_NE(cvode.step(tau), CvodeIntegrator::Outcome::failure);
+      Vector exact(2);
+      cvode.dense(tau, exact, 0);
+      worst = std::max(worst, (rest.linearised(w_c, tau) - exact).norm() / w_star.norm());
+    }
+    SCOPED_TRACE("d = " + std::to_string(d) + ": worst " + std::to_string(worst));
+    EXPECT_GT(worst, 0.0);
+    EXPECT_LE(worst, rest.linearisation_error(d));
+    if (previous > 0) EXPECT_NEAR(previous / worst, 4.0, 0.5);  // quadratic in d
+    previous = worst;
+  }
+}
+
 // An independent reference for the fast regime: per held value q1_k, the measurement itself,
 //     x_hat' = A x_hat + B u(x_hat) - A q1_k,     x = x_hat - q1_k,
 // in the plant's coordinates (not the simulator's xi), scaled per held value by ||x_hat(t_k)||,
@@ -197,7 +236,10 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // x0 = (0.2, 0), horizon 1.2: 20 held values after T, each a transient of x_hat from r ~ 1e-4 to
 // its rest point r* ~ 2e-7 and then the rest point for the rest of the held value). Samples on
 // every jump and in the middle of every held value, where the run is at a rest point it jumped
-// to. Tolerance 1e-7 ||x0|| (as noise_fidelity_test.cpp): measured worst differences below.
+// to (the linearised solution about it, or the rest point itself). Tolerance 1e-7 ||x0|| (as
+// noise_fidelity_test.cpp). Measured with the linearised solution (rest_point.hpp): worst over the
+// run 1.0e-9 / 1.0e-9 / 2.3e-9 (ct / pt / fxt, the part before T), after T 5.3e-14 / 4.6e-14 /
+// 2.8e-13 against sup ||x|| 4.5e-4 / 4.5e-4 / 7.3e-4 there (bound 2e-9 sup).
 TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -219,11 +261,12 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
 
 // The cost of the fast regime (README, "Known limits"): ct under noise 1e-6 ||x0|| held 1e-2,
 // horizon 2 (200 held values, 100 after T). Before the rest points it took 208,245 steps (BDF
-// after 1,000 Adams steps in a held value, ~2,050 per held value after T); now 95,053: 3,504 up
-// to T and ~915 per held value after T, Adams through each transient and one step for each rest
-// point. The bound is 2,000 + 20 per held value plus 1,100 per held value after T (the measured
-// transient's cost with 20 % margin); the step budget 2,000 + 20 per held value is not met in
-// this regime (README).
+// after 1,000 Adams steps in a held value, ~2,050 per held value after T); with the rest points
+// 95,053 (~915 per held value after T); with the linearised solution about each rest point from
+// distance ~1e-6 (rest_point.hpp) 86,021: 3,504 up to T and ~825 per held value after T, Adams
+// through each transient and one step for the rest of it. The bound is 2,000 + 20 per held value
+// plus 1,000 per held value after T (the measured transient's cost with 20 % margin); the step
+// budget 2,000 + 20 per held value is not met in this regime (README).
 TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -232,7 +275,7 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Simulator sim(spec);
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, 2000 + 20 * 200 + 1100 * 100);
+  EXPECT_LT(res.steps, 2000 + 20 * 200 + 1000 * 100);
 }
 
 }  // namespace
