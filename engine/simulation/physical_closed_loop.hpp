@@ -24,10 +24,12 @@
 // measured a focus of homogeneous size ~2e-7 for noise 1e-6 ||x0||, eigenvalues ~-6.7e6 +-
 // 3.9e6 i), reached in finite time ~r0 T from the homogeneous size r0 ~ 1e-4 after each jump.
 // The simulator integrates the transient with the configured method and, once the state is
-// certified to be at x_hat* to the run's tolerance, advances to the next jump in one step
-// (Simulator::Run::rest_until); for pt, ct, fxt that replaces the switch to BDF, which the laws
-// without rest points keep (more than kStiffSegmentSteps steps in one held value, simulator.cpp).
-// The transient costs ~600-900 Adams steps at rtol 1e-12 (README, known limits).
+// certified to be where the linearised solution about x_hat* is the solution to the run's
+// tolerance (rest_point.hpp, "The linearised transient"), advances to the next jump in one step
+// on it (Simulator::Run::rest_until); for pt, ct, fxt that replaces the switch to BDF, which the
+// laws without rest points keep (more than kStiffSegmentSteps steps in one held value,
+// simulator.cpp). The transient before it costs ~600-800 Adams steps at rtol 1e-12 (README,
+// known limits).
 //
 // Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
 // centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there
