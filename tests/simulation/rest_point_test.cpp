@@ -34,15 +34,24 @@ class QuadraticLoop final : public OdeSystem {
   Vector w_star_;
 };
 
+// The stable focus of the tests below: J with eigenvalues -2 +- 5i, w* = (0.7, -0.4).
+Vector focus_rest_point() {
+  Vector w_star(2);
+  w_star << 0.7, -0.4;
+  return w_star;
+}
+QuadraticLoop stable_focus_loop() {
+  Matrix J(2, 2);
+  J << -2.0, 5.0, -5.0, -2.0;
+  return QuadraticLoop(J, focus_rest_point());
+}
+
 // Ground truth: the rest point is w* by construction. From a state 1e-3 away Newton finds it to
 // rounding (its correction test is 1e3 eps relative); the eigenvalues are J's (-2 +- 5i: alpha
 // = 2); the state is accepted only once it is within rtol / kappa of w*.
 TEST(RestPoint, NewtonFindsAStableRestPointAndAcceptsOnlyAnArrivedState) {
-  Matrix J(2, 2);
-  J << -2.0, 5.0, -5.0, -2.0;
-  Vector w_star(2);
-  w_star << 0.7, -0.4;
-  QuadraticLoop loop(J, w_star);
+  const Vector w_star = focus_rest_point();
+  QuadraticLoop loop = stable_focus_loop();
   const Vector scale = Vector::Ones(2);
   Vector w = w_star + Vector::Constant(2, 1e-3);
   RestPoint far = find_rest_point(loop, 0.0, w, scale, 1e-12);
@@ -73,11 +82,8 @@ TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
 // and it shrinks like d^2 (the remainder is quadratic). Measured: 1.9e-7 (d = 1e-3) and 4.9e-8
 // (d = 5e-4) against the bounds 1.9e-6 and 4.8e-7, ratio 4.0 per halving of d.
 TEST(RestPoint, LinearisedSolutionAgreesWithTheNonlinearOneToItsBound) {
-  Matrix J(2, 2);
-  J << -2.0, 5.0, -5.0, -2.0;
-  Vector w_star(2);
-  w_star << 0.7, -0.4;
-  QuadraticLoop loop(J, w_star);
+  const Vector w_star = focus_rest_point();
+  QuadraticLoop loop = stable_focus_loop();
   const Vector scale = Vector::Ones(2);
   const RestPoint rest = find_rest_point(loop, 0.0, w_star + Vector::Constant(2, 1e-9), scale, 1e-12);
   ASSERT_EQ(rest.w.size(), 2);
