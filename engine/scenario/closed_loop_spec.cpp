@@ -74,7 +74,8 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(where + ": design: " + e.what() + cause);
   }
-  // The certificate also covers the coordinates the simulator integrates in (as ptsim design's):
+  // The certificate also covers the coordinates the simulators integrate in (as ptsim design's;
+  // the continuous, delayed and sampled loops all evaluate the feedback in xi):
   // a design whose simulator representation misses the settling rate, or that the simulator's
   // coordinates reject, is refused here, before any run.
   std::string rejection;
@@ -88,19 +89,6 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
     // Gains from the file are bad input; a design computed from an admissible (A, B, T) that
     // fails its certificate is a failure of the computation (exit 1, as `ptsim design`).
     if (s.gains) throw math::InputError(msg.str());
-    throw std::runtime_error(msg.str());
-  }
-  // The delayed and sampled simulators integrate the pair (P_T, K_T) in x coordinates, whose
-  // rounding can miss the settling rate where the exported pair in xi does not (the certificate's
-  // settling_rate_error_x): such loops need it within the same tolerance.
-  const double rate_error_x = spec.design.certificate.settling_rate_error_x.value_or(0.0);
-  if ((spec.delay.tau != 0 || spec.sampling.scheme != simulation::SamplingScheme::continuous) &&
-      !(rate_error_x <= design::Certificate::kResidualTolerance)) {
-    std::ostringstream msg;
-    msg << where << ": design: the delayed and sampled loops integrate (P_T, K_T) in x "
-        << "coordinates, whose settling-rate error is " << rate_error_x << " > "
-        << design::Certificate::kResidualTolerance << " (cond(P_T) in x too large for double "
-        << "precision; the continuous loop, in the design's coordinates xi, is certified)" << cause;
     throw std::runtime_error(msg.str());
   }
   const double cancellation =

@@ -25,7 +25,10 @@ constexpr double kTooClose = 64 * kEps;
 // needs stays within (1 + kPlantLagFraction) tau.
 constexpr double kPlantLagFraction = 1.0 / 8.0;
 
-double pt_norm(const Matrix& P, const Vector& x) { return math::quadratic_norm(P, x); }
+// ||x||_{P_T} = sqrt(xi^T P_T xi) with P_T and xi = Phi^{-1} x in the design's coordinates.
+double pt_norm(const HomogeneousCoordinates& c, const Vector& x) {
+  return math::quadratic_norm(c.gains.PT, c.Phi_inv * x);
+}
 
 // The spec of the predictor's delay-free loop (eq. system_y_pert): no delay; its disturbance is
 // mapped by e^{A tau} (the Simulator's disturbance_map).
@@ -108,7 +111,8 @@ DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
       q2_map_(disturbance_map(spec_)),
       history_(spec_.design.B.cols()),
       predictor_(spec_.design.A, spec_.design.B, spec_.delay.tau),
-      norm_(math::Dilation(spec_.design.Gd), spec_.design.PT) {
+      coordinates_(HomogeneousCoordinates::from_design(spec_.design)),
+      norm_(math::Dilation(coordinates_.gains.Gd), coordinates_.gains.PT) {
   feedback_ = std::make_unique<Simulator>(feedback_spec(spec_),
                                           Matrix((spec_.design.A * spec_.delay.tau).exp() * q2_map_));
   q2_ = plant::MappedSignal(q2_map_, plant::Signal(spec_.disturbance.signal, q2_map_.cols()));
@@ -131,7 +135,7 @@ class DelayedSimulator::Run final : public ControlObserver {
   Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
       : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
         horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau * kPlantLagFraction),
-        n_(s.spec_.design.A.rows()), x_(n_), z_(n_),
+        n_(s.spec_.design.A.rows()), x_(n_), z_(n_), xi_unit_(n_),
         recorder_(res, s.sample_times_, SampleRows{n_, 0, false}, SampleStatistics::state,
                   s.spec_.output, s.spec_.horizon) {
     if (s.check_predictor_)
@@ -271,10 +275,13 @@ class DelayedSimulator::Run final : public ControlObserver {
     return other;
   }
 
-  // r = ||x/c||_d, warm-started at the previous value (consecutive calls are nearby points).
+  // r = ||x/c||_d (in xi), warm-started at the previous value (consecutive calls are nearby
+  // points).
   double r_of(const Vector& x) {
     if (x.isZero(0.0)) return 0.0;
-    const auto nr = s_.norm_.evaluate(x / c_norm_, last_log_r_);
+    xi_unit_.noalias() = s_.coordinates_.Phi_inv * x;
+    xi_unit_ /= c_norm_;
+    const auto nr = s_.norm_.evaluate(xi_unit_, last_log_r_);
     if (std::isfinite(nr.log_value)) last_log_r_ = nr.log_value;
     return nr.value;
   }
@@ -320,7 +327,7 @@ class DelayedSimulator::Run final : public ControlObserver {
   RunResult& res_;
   double scale_, c_norm_, tau_, horizon_, chunk_;
   Eigen::Index n_;
-  Vector x_, z_;
+  Vector x_, z_, xi_unit_;
   const Vector no_control_;  // the plant's samples hold no u (SampleRows::m = 0)
   RunRecorder recorder_;
   double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, last_log_r_ = kNaN;
@@ -368,7 +375,7 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
   // The run's disturbance, seeded as the feedback loop seeds its own (the same gamma(t)).
   q2_ = run_signal(q2_map_, spec_.disturbance.signal, seed, SeedStream::disturbance, spec_.horizon);
 
-  const double nx0 = pt_norm(spec_.design.PT, x0), ny0 = pt_norm(spec_.design.PT, y0);
+  const double nx0 = pt_norm(coordinates_, x0), ny0 = pt_norm(coordinates_, y0);
   const double c_norm = nx0 > 0 ? nx0 : (ny0 > 0 ? ny0 : 1.0);
   const double scale_inf = std::max(x0.cwiseAbs().maxCoeff(), y0.cwiseAbs().maxCoeff());
   const double scale = scale_inf > 0 ? scale_inf : 1.0;

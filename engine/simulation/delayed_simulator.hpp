@@ -33,7 +33,10 @@
 // x_measured = x (in eq. closedloop_delay_q the noise q1 acts on the predictor, not on x); y the
 // feedback loop's predictor y(t) (the state the feedback acts on; y + q1 is what the controller
 // sees); u(t) the control computed at t (the plant receives it at t + tau); r = ||x/c||_d with
-// c = ||x0|| (the P_T norm; ||y0|| if x0 = 0, 1 if both are 0).
+// c = ||x0|| (the P_T norm; ||y0|| if x0 = 0, 1 if both are 0). Both norms are evaluated in the
+// design's coordinates xi = Phi^{-1} x (homogeneous_coordinates.hpp), where the pair (P_T, G_d) is
+// refined and certified, as in the feedback loop; the plant itself, which needs only (A, B), is
+// integrated in x.
 //
 // Settling time. For t >= tau, x(t) = y(t - tau) + int_{t-tau}^t e^{A(t-s)} q2(s) ds (Cauchy
 // formula, proof of Theorem thm:PT_predictor and of the ISS theorem).
@@ -63,6 +66,7 @@
 
 #include "math/homogeneous_norm.hpp"
 #include "simulation/control_history.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/predictor.hpp"
 #include "simulation/simulator.hpp"
 
@@ -109,7 +113,8 @@ class DelayedSimulator final : public RunSimulator {
   plant::MappedSignal q2_;
   ControlHistory history_;
   Predictor predictor_;
-  math::HomogeneousNorm norm_;           // ||.||_d in the plant's coordinates
+  HomogeneousCoordinates coordinates_;   // xi = Phi^{-1} x, the design's (P_T, G_d) in xi
+  math::HomogeneousNorm norm_;           // ||.||_d in xi
   std::unique_ptr<Plant> plant_;
   std::unique_ptr<CvodeIntegrator> integrator_;
   std::vector<double> sample_times_;  // output sample times (empty: none kept)

@@ -125,6 +125,13 @@ HomogeneousCoordinates HomogeneousCoordinates::from_design(const design::Prescri
   return c;
 }
 
+control::ControllerOptions HomogeneousCoordinates::law_options(
+    const control::ControllerOptions& options) const {
+  control::ControllerOptions in_xi = options;
+  if (in_xi.kind == control::ControllerKind::linear) in_xi.linear_gain = options.linear_gain * Phi;
+  return in_xi;
+}
+
 void HomogeneousCoordinates::certify_integrated(design::PrescribedTimeDesign& design,
                                                 std::string& rejection) {
   rejection.clear();

@@ -46,6 +46,10 @@ struct HomogeneousCoordinates {
   // Tolerance above which removed entries mean the design is not homogeneous.
   static constexpr double kStructureTolerance = 1e-8;
 
+  // The law's options in xi: a linear law u = K_lin x is u = (K_lin Phi) xi; the other options
+  // are coordinate-free.
+  control::ControllerOptions law_options(const control::ControllerOptions& options) const;
+
   // Throws math::InputError if a user-given G_d is not (numerically) diagonalisable with a real
   // spectrum, or the design
   // violates the homogeneity structure by more than kStructureTolerance.

@@ -44,7 +44,8 @@ struct BelowSince {
 
 }  // namespace
 
-// x' = A x + B v + q2(t) in the scaled state z = x / s (s = ||x0||): z' = A z + (B v + q2)/s.
+// xi' = A xi + B v + q2(t) (all in xi) in the scaled state z = xi / s (s = ||xi0||_{P_T}):
+// z' = A z + (B v + q2)/s.
 class SampledSimulator::HeldInputPlant final : public OdeSystem {
  public:
   HeldInputPlant(const Matrix& A, const Matrix& B, const plant::MappedSignal& q2)
@@ -82,22 +83,27 @@ SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(spec) {
   const Eigen::Index n = d.A.rows();
   h_ = spec_.sampling.period;
   N_ = std::lround(spec_.delay.tau / h_);
-  zoh_ = math::zero_order_hold(d.A, d.B, h_);
+  // The design's coordinates xi (as the continuous simulator's): what it certifies.
+  coordinates_ = std::make_unique<HomogeneousCoordinates>(HomogeneousCoordinates::from_design(d));
+  const HomogeneousCoordinates& c = *coordinates_;
+  zoh_ = math::zero_order_hold(c.A, c.B, h_);
   Ad_N_ = Matrix::Identity(n, n);
   for (long j = 1; j <= N_; ++j) {
     delay_terms_.push_back(Ad_N_ * zoh_.Bd);  // Ad^{j-1} Bd
     Ad_N_ = zoh_.Ad * Ad_N_;
   }
-  const control::FeedbackGains gains{d.K0, d.KT, d.PT, d.Gd, d.T};
-  feedback_ = control::make_sampled_feedback(spec_.sampling.scheme, h_, spec_.controller, gains,
-                                             d.A, d.B, spec_.sampling.landing_samples);
-  norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(d.Gd), d.PT);
-  const Matrix q2_map = spec_.disturbance.matched ? d.B : Matrix::Identity(n, n);
+  feedback_ = control::make_sampled_feedback(spec_.sampling.scheme, h_,
+                                             c.law_options(spec_.controller), c.gains, c.A, c.B,
+                                             spec_.sampling.landing_samples);
+  norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
+  // q2 and q1 in xi: a matched disturbance through the exactly structured B_xi (it stays
+  // matched), any other plant vector through Phi^{-1}.
+  const Matrix q2_map = spec_.disturbance.matched ? c.B : c.Phi_inv;
   q2_ = plant::MappedSignal(q2_map, plant::Signal(spec_.disturbance.signal, q2_map.cols()));
-  q1_ = plant::MappedSignal(Matrix::Identity(n, n), plant::Signal(spec_.noise.signal, n));
+  q1_ = plant::MappedSignal(c.Phi_inv, plant::Signal(spec_.noise.signal, n));
   if (spec_.noise.initial_offset.size() != 0)
     math::require_shape(spec_.noise.initial_offset, n, 1, "noise.initial_offset");
-  plant_ = std::make_unique<HeldInputPlant>(d.A, d.B, q2_);
+  plant_ = std::make_unique<HeldInputPlant>(c.A, c.B, q2_);
   cvode_ = std::make_unique<CvodeIntegrator>(*plant_,
                                              cvode_settings(spec_.integrator, static_cast<int>(n)));
   // The loop is designed to reach the origin at T + tau (the consistent scheme at k_land h + tau).
@@ -108,7 +114,7 @@ SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(spec) {
 SampledSimulator::~SampledSimulator() = default;
 
 // One run of the sampled loop: the instants t_k = k h as a loop over hold intervals, the state
-// of the run as members. Each hold interval: the predictor and the feedback at t_k (control), the
+// of the run as members (in xi; x = Phi xi where it is recorded or judged). Each hold interval: the predictor and the feedback at t_k (control), the
 // outcomes at t_k (observe_instant), then the plant over [t_k, t_{k+1}] (hold_exact or
 // hold_integrated) with the dense samples inside it.
 class SampledSimulator::Run {
@@ -133,7 +139,7 @@ class SampledSimulator::Run {
 
   SampledSimulator& sim_;
   const ClosedLoopSpec& spec_;
-  const design::PrescribedTimeDesign& d_;
+  const HomogeneousCoordinates& c_;
   const Eigen::Index n_, m_;
   const long N_;
   const double h_, horizon_;
@@ -157,16 +163,18 @@ class SampledSimulator::Run {
   BelowSince arrival_;
   // Ring buffer of the last N inputs: column (i mod N) holds u_i for i in [k - N, k - 1].
   Matrix ring_;
-  Vector x_, x_unit_, y_, y_meas_, q_, u_, v_, x_s_;
+  // x_, y_, y_meas_, x_s_: the state, the predictor, the measurement and a dense sample in xi;
+  // x_out_, y_out_, y_meas_out_: their images in x (recorded).
+  Vector x_, x_unit_, y_, y_meas_, q_, u_, v_, x_s_, x_out_, y_out_, y_meas_out_;
   long rhs0_ = 0, steps0_ = 0;
 };
 
 SampledSimulator::Run::Run(SampledSimulator& sim, const Vector& x0, std::uint64_t seed)
     : sim_(sim),
       spec_(sim.spec_),
-      d_(sim.spec_.design),
-      n_(d_.A.rows()),
-      m_(d_.B.cols()),
+      c_(*sim.coordinates_),
+      n_(c_.A.rows()),
+      m_(c_.B.cols()),
       N_(sim.N_),
       h_(sim.h_),
       horizon_(sim.spec_.horizon),
@@ -177,7 +185,8 @@ SampledSimulator::Run::Run(SampledSimulator& sim, const Vector& x0, std::uint64_
   sim_.q1_ = run_signal(sim_.q1_.map(), spec_.noise.signal, seed, SeedStream::noise, horizon_);
   sim_.q2_ = run_signal(sim_.q2_.map(), spec_.disturbance.signal, seed, SeedStream::disturbance,
                         horizon_);
-  N0_ = math::quadratic_norm(d_.PT, x0);
+  x_ = c_.Phi_inv * x0;
+  N0_ = math::quadratic_norm(c_.gains.PT, x_);
   if (N0_ == 0.0)
     throw math::InputError("x0: the sampled loop needs x0 != 0 (r = ||x/||x0|| ||_d is undefined)");
   feedback_ws_ = sim_.feedback_->make_workspace();
@@ -187,8 +196,8 @@ SampledSimulator::Run::Run(SampledSimulator& sim, const Vector& x0, std::uint64_
   ring_.resize(m_, std::max<long>(N_, 1));
   for (long j = 1; j <= N_; ++j)
     initial_control(spec_.delay, -static_cast<double>(j) * h_, h_, ring_.col(slot(-j)));
-  x_ = x0;
-  for (Vector* w : {&x_unit_, &y_, &y_meas_, &q_, &x_s_}) w->resize(n_);
+  for (Vector* w : {&x_unit_, &y_, &y_meas_, &q_, &x_s_, &x_out_, &y_out_, &y_meas_out_})
+    w->resize(n_);
   u_.resize(m_);
   v_.resize(m_);
 }
@@ -210,7 +219,8 @@ void SampledSimulator::Run::control(long k, double t_k) {
   y_meas_ = y_ + q_;
   if (k == 0) {
     Vector y0_meas = y_meas_;
-    if (spec_.noise.initial_offset.size() == n_) y0_meas = y_ + spec_.noise.initial_offset;
+    if (spec_.noise.initial_offset.size() == n_)
+      y0_meas = y_ + c_.Phi_inv * spec_.noise.initial_offset;
     sim_.feedback_->reset(y0_meas, feedback_ws_);
   }
   sim_.feedback_->control(k, t_k, y_meas_, u_, feedback_ws_);
@@ -239,9 +249,11 @@ double SampledSimulator::Run::r_at_instant(const Vector& xt) const {
   return N_ == 0 && feedback_ws_.law.normalization == N0_ && y_meas_ == xt ? rho : kNaN;
 }
 
-// The outcomes at an instant t (or at the horizon): arrival, epsilon levels, final residual.
+// The outcomes at an instant t (or at the horizon) of the state xt (in xi): arrival, epsilon
+// levels, final residual.
 void SampledSimulator::Run::observe_instant(double t, const Vector& xt, bool after_control) {
-  arrival_.observe(t, xt.norm());
+  x_out_.noalias() = c_.Phi * xt;
+  arrival_.observe(t, x_out_.norm());
   if (!res_.epsilons.empty()) {
     double r = after_control ? r_at_instant(xt) : kNaN;
     if (std::isnan(r)) {
@@ -252,24 +264,28 @@ void SampledSimulator::Run::observe_instant(double t, const Vector& xt, bool aft
     recorder_.observe_levels(r, [t](std::size_t) { return t; });
     r_last_ = r;
   }
-  recorder_.record_state(t, xt);
+  recorder_.record_state(t, x_out_);
 }
 
-// The next sample with the plant state xs and the held values of the last instant.
+// The next sample with the plant state xs (in xi) and the held values of the last instant.
 void SampledSimulator::Run::emit(const Eigen::Ref<const Vector>& xs) {
   x_unit_.noalias() = xs / N0_;
   const double r = r_of_unit(warm_samples_);
-  if (N_ > 0)
-    recorder_.emit(xs, y_meas_, u_, r, y_);
-  else
-    recorder_.emit(xs, y_meas_, u_, r);
+  x_out_.noalias() = c_.Phi * xs;
+  y_meas_out_.noalias() = c_.Phi * y_meas_;
+  if (N_ > 0) {
+    y_out_.noalias() = c_.Phi * y_;
+    recorder_.emit(x_out_, y_meas_out_, u_, r, y_out_);
+  } else {
+    recorder_.emit(x_out_, y_meas_out_, u_, r);
+  }
 }
 
 // No disturbance: the plant is advanced exactly over [t_k, t_next] (math::zero_order_hold).
 void SampledSimulator::Run::hold_exact(long k, double t_k, double t_next, bool last) {
   while (sample_in_hold(t_next, last)) {
     const double delta = recorder_.next_sample_time() - t_k;
-    const auto part = math::zero_order_hold(d_.A, d_.B, delta);
+    const auto part = math::zero_order_hold(c_.A, c_.B, delta);
     x_s_.noalias() = part.Ad * x_;
     x_s_.noalias() += part.Bd * v_;
     emit(x_s_);
@@ -278,7 +294,7 @@ void SampledSimulator::Run::hold_exact(long k, double t_k, double t_next, bool l
     x_s_.noalias() = sim_.zoh_.Ad.lazyProduct(x_);  // n small: coefficient-wise, no GEMV kernel
     x_s_.noalias() += sim_.zoh_.Bd.lazyProduct(v_);
   } else {  // the partial last hold up to the horizon
-    const auto part = math::zero_order_hold(d_.A, d_.B, t_next - t_k);
+    const auto part = math::zero_order_hold(c_.A, c_.B, t_next - t_k);
     x_s_.noalias() = part.Ad * x_;
     x_s_.noalias() += part.Bd * v_;
   }

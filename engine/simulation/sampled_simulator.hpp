@@ -5,11 +5,18 @@
 // with the discretizations of control/sampled_feedback.hpp. Instants are integer multiples k h,
 // never accumulated sums.
 //
+// Coordinates: those of the continuous simulator (homogeneous_coordinates.hpp), xi = Phi^{-1} x,
+// where G_d = diag(lambda) and the design is refined and certified (the pair (P_T, K_T) rounded
+// in x can miss the settling rate by far more: the certificate's settling_rate_error_x). The
+// plant (A_xi, B_xi), its ZOH pair, the predictor sum, the law, its flow and ||.||_d are all in
+// xi; the noise and disturbance enter through Phi^{-1} (a matched disturbance through B_xi). What
+// is recorded and judged (x, x_measured, y, arrival on ||x_k||) is mapped back, x = Phi xi.
+//
 // Plant between instants: without a disturbance the plant is LTI with a constant input and is
 // advanced exactly, x_{k+1} = Ad x_k + Bd v_k (math::zero_order_hold); with a disturbance q2 it is
 // integrated by CVODE in physical time from t_k to t_{k+1}, restarted at every instant and at every
-// jump of q2 (stop times), in the scaled state x/||x0|| so that integrator.atol is relative to
-// ||x0||.
+// jump of q2 (stop times), in the scaled state xi/||xi0||_{P_T} so that integrator.atol is relative
+// to the initial state (P_T has a unit diagonal in xi).
 //
 // Delay tau = N h (the validation requires an integer N). The predictor of eq. predictor at the
 // instants is the exact sum of the paper's numerical section,
@@ -46,6 +53,7 @@
 
 #include "math/homogeneous_norm.hpp"
 #include "math/zero_order_hold.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -70,10 +78,11 @@ class SampledSimulator final : public RunSimulator {
   double h_ = 0;
   long N_ = 0;                       // tau = N h
   math::ZeroOrderHold zoh_;          // over one hold h
-  Matrix Ad_N_;                      // e^{A tau} = Ad^N
+  Matrix Ad_N_;                      // e^{A tau} = Ad^N (in xi, as every matrix below)
   std::vector<Matrix> delay_terms_;  // [j - 1]: Ad^{j-1} Bd, j = 1..N
+  std::unique_ptr<HomogeneousCoordinates> coordinates_;  // xi = Phi^{-1} x and the plant in xi
   std::unique_ptr<const control::SampledFeedback> feedback_;  // the law; per-run data in run()
-  std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d of the design (x coordinates)
+  std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d of the design in xi
   plant::MappedSignal q1_, q2_;
   std::unique_ptr<HeldInputPlant> plant_;
   std::unique_ptr<CvodeIntegrator> cvode_;

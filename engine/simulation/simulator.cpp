@@ -71,9 +71,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   coordinates_ = std::make_unique<HomogeneousCoordinates>(
       HomogeneousCoordinates::from_design(spec_.design));
   const auto& c = *coordinates_;
-  control::ControllerOptions options = spec_.controller;
-  if (options.kind == control::ControllerKind::linear)
-    options.linear_gain = spec_.controller.linear_gain * c.Phi;  // u = K_lin x = (K_lin Phi) xi
+  const control::ControllerOptions options = c.law_options(spec_.controller);
   controller_ = control::make_controller(options, c.gains);
   const Eigen::Index n = c.lambda.size();
   // q2 in xi: matched disturbances use the exactly structured B_xi, so they stay matched; an
