@@ -2,7 +2,8 @@ ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp LIBS ptsim_simul
 ptsim_add_test(NAME simulation_allocation_tests SOURCES no_allocation_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_delay_tests SOURCES control_history_test.cpp predictor_test.cpp
                delayed_simulator_test.cpp LIBS ptsim_simulation)
-ptsim_add_test(NAME simulation_sampled_tests SOURCES sampled_simulator_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_sampled_tests SOURCES sampled_simulator_test.cpp
+               certified_designs_sampled_delayed_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.cpp noise_fidelity_test.cpp
                linear_segment_test.cpp
                LIBS ptsim_simulation)
