@@ -41,10 +41,10 @@ struct Certificate {
   // computed by ptsim the pair in the simulator's coordinates xi (PrescribedTimeDesign::xi, with
   // x = Phi xi), for gains given in x (complete_design) the pair in x.
   double settling_rate_error = 0;
-  // The same for (P_T, K_T) in x coordinates, rounded there (PrescribedTimeDesign::KT, PT; the
-  // sampled and delayed simulators integrate these). Equal to settling_rate_error for
-  // complete_design; for a computed design it is reported, and required by the sampled and delayed
-  // simulators only (it can be far larger: ~eps cond(P_T) in x, see HomogeneousRepresentation).
+  // The same for (P_T, K_T) in x coordinates, rounded there (PrescribedTimeDesign::KT, PT, the
+  // exported pair in x; no simulator integrates it: all of them work in xi). Equal to
+  // settling_rate_error for complete_design; for a computed design it is reported only (it can be
+  // far larger: ~eps cond(P_T) in x, see HomogeneousRepresentation).
   std::optional<double> settling_rate_error_x;
   // The same for the representation the simulator integrates (the xi coordinates of
   // simulation::HomogeneousCoordinates), when it has been computed (ptsim design does).
