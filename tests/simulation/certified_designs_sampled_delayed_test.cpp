@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "../design/random_plant_family.hpp"
 #include "design/prescribed_time_design.hpp"
@@ -28,12 +29,28 @@ namespace {
 // 14's sampled loop diverges (inputs 1e19); 13's sampled pair at h = T/100 fails the rank test.
 constexpr int kFormerlyRefusedPairs[] = {6, 7, 9, 18, 20};
 
-design::PrescribedTimeDesign certified_design(const testing::PlantCase& pc) {
-  const auto d = design::design_prescribed_time(pc.A, pc.B, pc.T);
-  EXPECT_TRUE(d.certificate.valid());
-  // The kind of design the delayed and sampled loops refused while they integrated in x.
-  EXPECT_GT(d.certificate.settling_rate_error_x.value_or(0.0), design::Certificate::kResidualTolerance);
-  return d;
+struct FormerlyRefused {
+  testing::PlantCase plant;
+  ClosedLoopSpec loop;  // the u_ct loop of the engine's design of the plant
+};
+
+// The pairs above with their loops, each checked to be certified and of the kind the delayed and
+// sampled loops refused while they integrated in x.
+std::vector<FormerlyRefused> formerly_refused() {
+  const auto family = testing::random_plant_family();
+  std::vector<FormerlyRefused> out;
+  for (int i : kFormerlyRefusedPairs) {
+    FormerlyRefused f;
+    f.plant = family[i];
+    f.loop.design = design::design_prescribed_time(f.plant.A, f.plant.B, f.plant.T);
+    f.loop.controller.kind = control::ControllerKind::ct;
+    const auto& c = f.loop.design.certificate;
+    EXPECT_TRUE(c.valid()) << f.plant.name;
+    EXPECT_GT(c.settling_rate_error_x.value_or(0.0), design::Certificate::kResidualTolerance)
+        << f.plant.name;
+    out.push_back(std::move(f));
+  }
+  return out;
 }
 
 Vector initial_state(Eigen::Index n) {
@@ -55,15 +72,10 @@ Vector initial_state(Eigen::Index n) {
 // xi, mapped by Phi), and the differences add up over 150 steps, with some amplification by
 // ||Ad^k|| on these unstable plants; measured <= 2.3e-15.
 TEST(CertifiedDesigns, ConsistentSampledLoopLandsAtTheFirstInstantAfterT) {
-  const auto family = testing::random_plant_family();
-  for (int i : kFormerlyRefusedPairs) {
-    const auto& pc = family[i];
+  for (auto& [pc, spec] : formerly_refused()) {
     SCOPED_TRACE(pc.name);
-    const auto d = certified_design(pc);
+    const auto& d = spec.design;
     const double h = d.T / 100;
-    ClosedLoopSpec spec;
-    spec.design = d;
-    spec.controller.kind = control::ControllerKind::ct;
     spec.sampling = {SamplingScheme::consistent, h};
     spec.sampling.landing_samples = 30;
     spec.horizon = 1.5 * d.T;
@@ -100,14 +112,9 @@ TEST(CertifiedDesigns, ConsistentSampledLoopLandsAtTheFirstInstantAfterT) {
 // (final_residual over a window that is the whole run), over 0.6e4..3.5e4 steps, grow like a
 // random walk to ~2e-10 S; bound 1e-8 S (measured <= 1.6e-11 S, with S up to 1.3e5 ||x0||).
 TEST(CertifiedDesigns, PredictorLoopSettlesAtTPlusTau) {
-  const auto family = testing::random_plant_family();
-  for (int i : kFormerlyRefusedPairs) {
-    const auto& pc = family[i];
+  for (auto& [pc, spec] : formerly_refused()) {
     SCOPED_TRACE(pc.name);
-    const auto d = certified_design(pc);
-    ClosedLoopSpec spec;
-    spec.design = d;
-    spec.controller.kind = control::ControllerKind::ct;
+    const auto& d = spec.design;
     spec.delay.tau = 0.25 * d.T;
     spec.horizon = 1.5 * d.T + spec.delay.tau;
     spec.output.keep_samples = false;
