@@ -252,7 +252,7 @@ double SampledSimulator::Run::r_at_instant(const Vector& xt) const {
 // The outcomes at an instant t (or at the horizon) of the state xt (in xi): arrival, epsilon
 // levels, final residual.
 void SampledSimulator::Run::observe_instant(double t, const Vector& xt, bool after_control) {
-  x_out_.noalias() = c_.Phi * xt;
+  x_out_.noalias() = c_.Phi.lazyProduct(xt);  // n small: no GEMV kernel
   arrival_.observe(t, x_out_.norm());
   if (!res_.epsilons.empty()) {
     double r = after_control ? r_at_instant(xt) : kNaN;
@@ -271,10 +271,10 @@ void SampledSimulator::Run::observe_instant(double t, const Vector& xt, bool aft
 void SampledSimulator::Run::emit(const Eigen::Ref<const Vector>& xs) {
   x_unit_.noalias() = xs / N0_;
   const double r = r_of_unit(warm_samples_);
-  x_out_.noalias() = c_.Phi * xs;
-  y_meas_out_.noalias() = c_.Phi * y_meas_;
+  x_out_.noalias() = c_.Phi.lazyProduct(xs);
+  y_meas_out_.noalias() = c_.Phi.lazyProduct(y_meas_);
   if (N_ > 0) {
-    y_out_.noalias() = c_.Phi * y_;
+    y_out_.noalias() = c_.Phi.lazyProduct(y_);
     recorder_.emit(x_out_, y_meas_out_, u_, r, y_out_);
   } else {
     recorder_.emit(x_out_, y_meas_out_, u_, r);
