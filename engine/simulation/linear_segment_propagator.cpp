@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -53,10 +54,17 @@ Vector balancing(const Matrix& A) {
 
 }  // namespace
 
-LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl) : A_cl_(std::move(A_cl)) {
+LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinusoid> sinusoids)
+    : A_cl_(std::move(A_cl)), sinusoids_(std::move(sinusoids)) {
   math::require_shape(A_cl_, A_cl_.rows(), A_cl_.rows(), "LinearSegmentPropagator: A_cl");
   math::require_finite(A_cl_, "LinearSegmentPropagator: A_cl");
   const Eigen::Index n = A_cl_.rows();
+  for (const Sinusoid& s : sinusoids_) {
+    math::require_shape(s.g, n, 1, "LinearSegmentPropagator: sinusoid g");
+    math::require_finite(s.g, "LinearSegmentPropagator: sinusoid g");
+    if (!std::isfinite(s.omega) || !std::isfinite(s.phi))
+      throw math::InputError("LinearSegmentPropagator: expected a finite sinusoid omega and phi");
+  }
   D_ = balancing(A_cl_);
   A_balanced_ = D_.cwiseInverse().asDiagonal() * A_cl_ * D_.asDiagonal();
   lu_.compute(A_balanced_);
@@ -67,6 +75,26 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl) : A_cl_(std::move(
   for (Eigen::Index i = 0; i < n; ++i)
     smallest_pivot = std::min(smallest_pivot, std::abs(lu_.matrixLU()(i, i)));
   invertible_ = n > 0 && smallest_pivot > 1e-12 * scale;
+  // The periodic response of each sinusoid: x_p = Im((i omega - A_cl)^{-1} g e^{i(omega t + phi)})
+  // = Re(R) S + Im(R) C, R = (i omega - A_cl)^{-1} = D (i omega - A_b)^{-1} D^{-1}; the same
+  // pivot test for i omega - A_b (a resonance has no periodic rest point).
+  h_forcing_ = kInf;
+  for (const Sinusoid& s : sinusoids_) {
+    const Eigen::MatrixXcd M =
+        std::complex<double>(0.0, s.omega) * Eigen::MatrixXcd::Identity(n, n) -
+        A_balanced_.cast<std::complex<double>>();
+    const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
+    double pivot = kInf;
+    for (Eigen::Index i = 0; i < n; ++i) pivot = std::min(pivot, std::abs(lu.matrixLU()(i, i)));
+    invertible_ = invertible_ && pivot > 1e-12 * std::max(scale, std::abs(s.omega));
+    const Eigen::MatrixXcd R = lu.inverse();
+    Matrix response(n, 2 * n);
+    response.leftCols(n) = D_.asDiagonal() * R.real() * D_.cwiseInverse().asDiagonal();
+    response.rightCols(n) = D_.asDiagonal() * R.imag() * D_.cwiseInverse().asDiagonal();
+    periodic_response_.push_back(std::move(response));
+    if (s.omega != 0)
+      h_forcing_ = std::min(h_forcing_, 2 * math::kPi / (kForcingSubsteps * std::abs(s.omega)));
+  }
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Matrix>(A_cl_, false).eigenvalues();
   decay_ = kInf;
   for (Eigen::Index i = 0; i < lambda.size(); ++i) {
@@ -75,20 +103,49 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl) : A_cl_(std::move(
     if (std::abs(lambda[i]) > 0) decay_ = std::min(decay_, std::abs(lambda[i]));
   }
   h_min_ = rho_ > 0 ? 0.125 / rho_ : kInf;
-  h_max_ = std::min(omega_ > 0 ? 0.5 * math::kPi / omega_ : kInf, 1.0 / decay_);
+  h_max_ = std::min({omega_ > 0 ? 0.5 * math::kPi / omega_ : kInf, 1.0 / decay_, h_forcing_});
   cache_.reserve(kCacheSize);
+}
+
+void LinearSegmentPropagator::forcing(double t, const Eigen::Ref<const Vector>& b,
+                                      Eigen::Ref<Vector> u) const {
+  const Eigen::Index n = A_cl_.rows();
+  u.head(n) = b;
+  for (Eigen::Index k = 0; k < sinusoids(); ++k) {
+    const Sinusoid& s = sinusoids_[static_cast<std::size_t>(k)];
+    const double theta = s.omega * t + s.phi;  // as plant::Signal::value
+    u.segment(n * (1 + 2 * k), n) = std::sin(theta) * s.g;
+    u.segment(n * (2 + 2 * k), n) = std::cos(theta) * s.g;
+  }
 }
 
 // E = D e^{A_b dt} D^{-1}, F = D (integral_0^dt e^{A_b s} ds) D^{-1} for the balanced
 // A_b = D^{-1} A_cl D: the same pair in exact arithmetic, and to rounding in floating point where
 // the exponential of A_cl itself is not (the frozen tv loop at the default freeze, entries from 1
 // to 2e12: relative error 2e-5 unbalanced, 1e-16 balanced, tests/simulation/linear_segment_test.cpp).
+// The oscillators enter as states of the augmented loop (the header), their columns of F scaled
+// by D^{-1} as b's: each oscillator block acts on every component alone and commutes with D.
 LinearSegmentPropagator::Pair LinearSegmentPropagator::compute(double dt) const {
-  const Eigen::Index n = A_cl_.rows();
-  auto zoh = math::zero_order_hold(A_balanced_, Matrix::Identity(n, n), dt);
+  const Eigen::Index n = A_cl_.rows(), m = sinusoids(), N = n * (1 + 2 * m);
+  Matrix A = Matrix::Zero(N, N);  // the states (x, S_1, C_1, ...)
+  A.topLeftCorner(n, n) = A_balanced_;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const double w = sinusoids_[static_cast<std::size_t>(k)].omega;
+    const Eigen::Index s = n * (1 + 2 * k), c = s + n;
+    A.block(0, s, n, n).setIdentity();
+    A.block(s, c, n, n) = w * Matrix::Identity(n, n);
+    A.block(c, s, n, n) = -w * Matrix::Identity(n, n);
+  }
+  Matrix B = Matrix::Zero(A.rows(), n);
+  B.topRows(n).setIdentity();
+  const auto zoh = math::zero_order_hold(A, B, dt);
   const auto D = D_.asDiagonal();
   const auto D_inv = D_.cwiseInverse().asDiagonal();
-  return Pair{dt, D * zoh.Ad * D_inv, D * zoh.Bd * D_inv};
+  Pair p{dt, D * zoh.Ad.topLeftCorner(n, n) * D_inv, Matrix(n, N)};
+  p.F.leftCols(n) = D * zoh.Bd.topRows(n) * D_inv;
+  for (Eigen::Index j = n; j < N; j += n)
+    p.F.middleCols(j, n) = D * zoh.Ad.block(0, j, n, n) * D_inv;
+  return p;
 }
 
 const LinearSegmentPropagator::Pair& LinearSegmentPropagator::pair(double dt) {
@@ -120,10 +177,14 @@ void LinearSegmentPropagator::evaluate(double dt, const Eigen::Ref<const Vector>
   out.noalias() += p.F * b;
 }
 
-bool LinearSegmentPropagator::rest_point(const Eigen::Ref<const Vector>& b,
+bool LinearSegmentPropagator::rest_point(const Eigen::Ref<const Vector>& u,
                                          Eigen::Ref<Vector> out) const {
   if (!invertible_) return false;
-  out = -(D_.asDiagonal() * lu_.solve(D_.cwiseInverse().asDiagonal() * b));
+  const Eigen::Index n = A_cl_.rows();
+  out = -(D_.asDiagonal() * lu_.solve(D_.cwiseInverse().asDiagonal() * u.head(n)));
+  for (Eigen::Index k = 0; k < sinusoids(); ++k)
+    out.noalias() +=
+        periodic_response_[static_cast<std::size_t>(k)] * u.segment(n * (1 + 2 * k), 2 * n);
   return out.allFinite();
 }
 

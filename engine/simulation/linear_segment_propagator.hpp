@@ -1,32 +1,47 @@
 #pragma once
 // The exact solution of a closed loop that is linear and time-invariant between known times
-// (lin and linear for the whole run, tv after its freeze), under piecewise-constant forcing:
-//     x' = A_cl x + b,   A_cl = A + B K,   b = B K q1 + q2   (q1, q2 held between their jumps),
-// over a stretch of length dt with b constant:
-//     x(t0 + dt) = E(dt) x(t0) + F(dt) b,   E = e^{A_cl dt},   F = integral_0^dt e^{A_cl s} ds.
-// E and F come from one exponential of the augmented matrix [[A_cl, I], [0, 0]] dt
-// (math::zero_order_hold, Van Loan 1978), so a singular A_cl needs no inverse; with I as the
-// input matrix one pair serves every value of b. The exponential is taken of A_cl balanced by a
-// diagonal similarity of powers of 2 (Parlett-Reinsch): the frozen tv gain makes A_cl graded
+// (lin and linear for the whole run, tv after its freeze), under piecewise-constant and
+// sinusoidal forcing:
+//     x' = A_cl x + b + sum_k g_k sin(omega_k t + phi_k),   A_cl = A + B K,
+//     b = B K q1 + q2 (the held parts of q1, q2, constant between their jumps),
+//     g_k sin(omega_k t + phi_k) the sinusoidal ones (B K q1 for the noise, q2 for the disturbance).
+// Each sinusoid is the output of its harmonic oscillator S_k = g_k sin(.), C_k = g_k cos(.),
+// S_k' = omega_k C_k, C_k' = -omega_k S_k, so over a stretch of length dt from t0 the loop is
+// autonomous in z = (x, b, S_1, C_1, ...) and
+//     x(t0 + dt) = E(dt) x(t0) + F(dt) u(t0),   u(t0) = (b, S_1(t0), C_1(t0), ...)
+// (the forcing vector, n (1 + 2 m) entries for m sinusoids: forcing()), E = e^{A_cl dt}, F the
+// top-right block of the exponential of the augmented matrix
+//     [[A_cl, I, I, 0, ...], [0, 0, 0, 0, ...], [0, 0, 0, omega_1 I, ...], [0, 0, -omega_1 I, 0, ...], ...] dt
+// (math::zero_order_hold of the loop augmented with the oscillators, Van Loan 1978), exact for
+// sin and cos over any dt, and with identity couplings one pair serves every value of b and
+// every amplitude and phase; a singular A_cl or a resonant omega_k needs no inverse. Without
+// sinusoids this is the pair of [[A_cl, I], [0, 0]]. The exponential is taken of A_cl balanced
+// by a diagonal similarity of powers of 2 (Parlett-Reinsch; the oscillator blocks act on each
+// component alone, so the same D balances them): the frozen tv gain makes A_cl graded
 // (entries from 1 to ~1/tv_freeze_fraction^2), where scaling and squaring of A_cl itself loses
 // ~11 digits.
 //
 // Why: integrated step by step, the time-varying baseline after its freeze (the gain frozen at
 // ~1/tv_freeze_fraction times its initial size, A_cl's eigenvalues ~1e6/T at the default freeze)
 // starts a transient that fast at every jump of a held input, which cost CVODE thousands of
-// steps per held value or a corrector failure; the exponential has no step size to collapse.
+// steps per held value or a corrector failure (under a held noise with a sinusoidal disturbance:
+// CV_CONV_FAILURE in 133 of the robustness study's 32,000 runs); the exponential has no step size
+// to collapse.
 //
 // Pairs are cached per distinct dt (the hold period and the sub-steps of a hold recur in every
 // hold; kCacheSize entries, replaced round robin), so a hold costs matrix-vector products only.
-// The propagator is built once per simulator (the gain is the same in every run) and is not
-// thread-safe (one per simulator, as the CVODE memory).
+// The propagator is built once per simulator (the gain and the sinusoids are the same in every
+// run) and is not thread-safe (one per simulator, as the CVODE memory).
 //
 // Sub-steps (substep()): within a stretch of constant b the run reports what the physical phase
 // reports at each step (statistics at its end, epsilon-crossings of ||x/||x0||_d between its
 // ends). They follow the loop's own time scales: from 1/(8 rho(A_cl)) after a jump, doubling
-// with the time since the jump, at most a quarter turn of the fastest rotation and the slowest
-// decay time; once x is at its rest point x* = -A_cl^{-1} b to kAtRest, the rest of the stretch
-// is one sub-step (x(t) stays within kAtRest of x*).
+// with the time since the jump, at most a quarter turn of the fastest rotation, the slowest
+// decay time and 1/kForcingSubsteps of the shortest forcing period; once x is at its rest point
+// (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest, the
+// sub-steps are rest_substep() (the rest of the stretch without sinusoids: x(t) stays within
+// kAtRest of x*; with them 1/kForcingSubsteps of a forcing period, so the statistics see the
+// periodic orbit).
 
 #include <vector>
 
@@ -44,26 +59,49 @@ class LinearSegmentPropagator {
   // coordinates D^{-1} x, below): 1e3 ulp, above the rounding the products E x + F b leave at
   // the rest point (~1e-16, so a stricter test would never pass), below any printed digit.
   static constexpr double kAtRest = 1e-13;
+  // Sub-steps per forcing period 2 pi / |omega_k|: the statistics (sup ||x||, max |u|) taken at
+  // sub-step ends see a sinusoidal orbit within 1 - cos(pi / 64) = 1.2e-3 of its maximum.
+  static constexpr double kForcingSubsteps = 64;
 
-  // A_cl (n x n, finite). Throws math::InputError otherwise.
-  explicit LinearSegmentPropagator(Matrix A_cl);
+  // A sinusoidal forcing g sin(omega t + phi) (g in the coordinates of A_cl).
+  struct Sinusoid {
+    Vector g;
+    double omega = 0, phi = 0;
+  };
+
+  // A_cl (n x n, finite) and the sinusoids (g of size n, all finite). Throws math::InputError
+  // otherwise.
+  explicit LinearSegmentPropagator(Matrix A_cl, std::vector<Sinusoid> sinusoids = {});
 
   const Matrix& matrix() const { return A_cl_; }
   Eigen::Index dimension() const { return A_cl_.rows(); }
+  // Entries of the forcing vector u: n (1 + 2 m).
+  Eigen::Index forcing_dimension() const { return A_cl_.rows() * (1 + 2 * sinusoids()); }
+  Eigen::Index sinusoids() const { return static_cast<Eigen::Index>(sinusoids_.size()); }
 
-  // out = x(t0 + dt) = E(dt) x + F(dt) b, the pair cached per dt. `out` may not alias x or b.
-  void advance(double dt, const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& b,
+  // The forcing vector at t under the held part b: u = (b, g_k sin(omega_k t + phi_k),
+  // g_k cos(omega_k t + phi_k), ...) into `u` (size forcing_dimension()).
+  void forcing(double t, const Eigen::Ref<const Vector>& b, Eigen::Ref<Vector> u) const;
+
+  // out = x(t0 + dt) = E(dt) x + F(dt) u, u the forcing vector at t0, the pair cached per dt.
+  // `out` may not alias x or u.
+  void advance(double dt, const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
                Eigen::Ref<Vector> out);
   // The same without touching the cache (points inside a sub-step: crossings, observer nodes).
-  void evaluate(double dt, const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& b,
+  void evaluate(double dt, const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
                 Eigen::Ref<Vector> out) const;
 
-  // The rest point x* = -A_cl^{-1} b into `out`; false (out untouched) if A_cl is singular.
-  bool rest_point(const Eigen::Ref<const Vector>& b, Eigen::Ref<Vector> out) const;
+  // The rest point at the time u is taken, into `out`: x* = -A_cl^{-1} b plus the periodic
+  // response Re((i omega_k - A_cl)^{-1}) S_k + Im((i omega_k - A_cl)^{-1}) C_k of each sinusoid
+  // (the solution all others approach); false (out untouched) if A_cl is singular or an omega_k
+  // resonant (i omega_k an eigenvalue, to the pivots' test).
+  bool rest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
   // Whether x is at the rest point `rest` (kAtRest).
   bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest) const;
   // The next sub-step's length (see above), `since_jump` the time since b last changed.
   double substep(double since_jump) const;
+  // The sub-step once at rest: +infinity (the rest of the stretch) without sinusoids.
+  double rest_substep() const { return h_forcing_; }
 
   // Spectral data of A_cl the sub-steps follow: rho(A_cl), max |Im lambda|, min |Re lambda|.
   double spectral_radius() const { return rho_; }
@@ -79,10 +117,13 @@ class LinearSegmentPropagator {
   Pair compute(double dt) const;
 
   Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)
+  std::vector<Sinusoid> sinusoids_;
   Vector D_;
   Eigen::PartialPivLU<Matrix> lu_;
+  // Per sinusoid [Re, Im] of (i omega_k - A_cl)^{-1} (n x 2n), for the periodic rest point.
+  std::vector<Matrix> periodic_response_;
   bool invertible_ = false;
-  double rho_ = 0, omega_ = 0, decay_ = 0, h_min_ = 0, h_max_ = 0;
+  double rho_ = 0, omega_ = 0, decay_ = 0, h_min_ = 0, h_max_ = 0, h_forcing_ = 0;
   std::vector<Pair> cache_;
   std::size_t victim_ = 0;
 };

@@ -122,14 +122,12 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   physical_loop_ =
       std::make_unique<PhysicalClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons);
   CvodeSettings physical = cvode_settings(spec_.integrator, static_cast<int>(n));
-  // tv under piecewise-constant forcing is solved exactly once frozen (the linear phase), so
-  // BDF is needed there only before the freeze, where the stiff-regime switch below takes over
-  // under noise (a held value costing the configured method more than kStiffSegmentSteps).
-  const bool tv_exact_after_freeze =
-      spec_.noise.signal.kind != plant::SignalKind::sinusoid &&
-      spec_.disturbance.signal.kind != plant::SignalKind::sinusoid;
-  physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv &&
-                                  !(tv_exact_after_freeze && !q1_.is_zero()));
+  // tv is solved exactly once frozen (the linear phase), so BDF is needed there only before the
+  // freeze, where the stiff-regime switch below takes over under a held noise (a held value
+  // costing the configured method more than kStiffSegmentSteps); without held values to switch
+  // at (no noise, or a sinusoidal one) BDF throughout.
+  const bool held_values = !q1_.is_zero() && q1_.source().piecewise_constant();
+  physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv && !held_values);
   physical_loop_->set_centred(!q1_.is_zero());
   // The physical phase of pt, ct and fxt under noise held longer than kOneStepMaxHold T keeps
   // Adams: after T each held value is a transient of ~600-900 steps into a rest point
@@ -152,7 +150,16 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     linear_from_ = controller_->linear_from();
     linear_gain_ = controller_->linear_gain();
     linear_BK_ = c.B * linear_gain_;
-    linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_);
+    // The sinusoidal parts of b = B K q1 + q2 (in xi), exact in the propagator's oscillators.
+    std::vector<LinearSegmentPropagator::Sinusoid> sinusoids;
+    for (const auto* q : {&q1_, &q2_}) {
+      const plant::SignalSpec& s = q->source().spec();
+      if (s.kind != plant::SignalKind::sinusoid) continue;
+      Vector g = q->map() * s.amplitude;
+      if (q == &q1_) g = linear_BK_ * g;
+      sinusoids.push_back({std::move(g), s.frequency, s.phase});
+    }
+    linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
@@ -214,7 +221,7 @@ class Simulator::Run {
   // Linear phase (linear_segment_propagator.hpp).
   bool linear_due(double t) const;
   Next linear_phase(double t);
-  void linear_crossings(double t0, double h, const Vector& x0, const Vector& b, double& log_r);
+  void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, double& log_r);
 
   // The observer's view of u (ControlObserver).
   void observe_constant(double t1, const Vector& value, bool breakpoint);
@@ -910,14 +917,14 @@ void Simulator::Run::observe_physical_step(double t_now) {
 
 // ---- Linear phase ---------------------------------------------------------------------------
 
-// The loop is linear and time-invariant from t on and its forcing piecewise constant. A tv root
+// The loop is linear and time-invariant from t on (its forcing piecewise constant and
+// sinusoidal, both exact in the propagator). A tv root
 // at the freeze lies within CVODE's root tolerance (~1e-14 t) of the freeze time, maybe before
 // it: the window kFreezeWindow accepts it (the gain there differs from the frozen one by a
 // relative ~1e-13 / tv_freeze_fraction, acting over ~1e-13 T: nothing a double can show).
 bool Simulator::Run::linear_due(double t) const {
   constexpr double kFreezeWindow = 1e-12;
-  return sim_.linear_ && t >= sim_.linear_from_ - kFreezeWindow * spec_.design.T &&
-         q1_.source().piecewise_constant() && q2_.source().piecewise_constant();
+  return sim_.linear_ && t >= sim_.linear_from_ - kFreezeWindow * spec_.design.T;
 }
 
 // From (t, the physical phase's state) to the horizon, exactly (linear_segment_propagator.hpp):
@@ -925,10 +932,24 @@ bool Simulator::Run::linear_due(double t) const {
 // are evaluated inside, so that they do not change the run),
 // each counted as one step; inside a segment the sub-steps of the propagator carry what the
 // physical phase reports per CVODE step (statistics at their ends, epsilon-crossings located on
-// the exact solution, observer pieces), and are counted as right-hand side evaluations.
+// the exact solution, observer pieces), and are counted as right-hand side evaluations. A
+// sinusoidal q1 or q2 is in the propagator's forcing vector u (taken at each sub-step's start),
+// not in the held b; the measurement x + q1 then takes q1 at its own time.
 Simulator::Run::Next Simulator::Run::linear_phase(double t) {
   LinearSegmentPropagator& prop = *sim_.linear_;
-  Vector x(n_), x_next(n_), b(n_), b_held = Vector::Constant(n_, kNaN), rest(n_), q1(n_), q2(n_);
+  Vector x(n_), x_next(n_), b(n_), b_held = Vector::Constant(n_, kNaN), rest(n_), q1(n_), q2(n_),
+      q1_now(n_), u(prop.forcing_dimension());
+  const bool sinusoidal_noise = q1_.source().spec().kind == plant::SignalKind::sinusoid;
+  const bool sinusoidal_disturbance = q2_.source().spec().kind == plant::SignalKind::sinusoid;
+  const bool periodic = prop.sinusoids() > 0;
+  auto add_noise = [&](double tau, Eigen::Ref<Vector> xi) {  // xi + q1(tau): the measurement
+    if (!sinusoidal_noise) {
+      xi += q1;  // the value held on the segment (its left limit at the segment's end)
+      return;
+    }
+    q1_.value(tau, q1_now);
+    xi += q1_now;
+  };
   physical_loop_.state(w_, x);
   double log_r = sim_.norm_->evaluate(x / N0_).log_value;
   double since_jump = 0.0;
@@ -936,28 +957,31 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
   observed_break_ = true;
   while (true) {
     const double t_end = next_known_time(t);
-    q1_.value(t, q1);  // the values held on [t, t_end)
-    q2_.value(t, q2);
+    if (sinusoidal_noise) q1.setZero(); else q1_.value(t, q1);  // the values held on [t, t_end)
+    if (sinusoidal_disturbance) q2.setZero(); else q2_.value(t, q2);
     b.noalias() = sim_.linear_BK_ * q1;
     b += q2;
     if (b != b_held) {  // the forcing jumped: a new transient towards a new rest point
       b_held = b;
       since_jump = 0.0;
-      has_rest = prop.rest_point(b, rest);
+      prop.forcing(t, b, u);
+      has_rest = prop.rest_point(u, rest);
       at_rest = false;
       observed_break_ = true;
     }
     while (t < t_end) {
-      const double h = at_rest ? t_end - t : std::min(prop.substep(since_jump), t_end - t);
+      const double h = at_rest ? std::min(prop.rest_substep(), t_end - t)
+                               : std::min(prop.substep(since_jump), t_end - t);
       const bool last = h >= t_end - t;
-      prop.advance(h, x, b, x_next);
+      prop.forcing(t, b, u);
+      prop.advance(h, x, u, x_next);
       ++linear_substeps_;
-      if (!res_.epsilons.empty()) linear_crossings(t, h, x, b, log_r);
+      if (!res_.epsilons.empty()) linear_crossings(t, h, x, u, log_r);
       if (observer_ && t + h > observed_t_) {
         const double t0 = t;
         auto u_at = [&](double tu, Eigen::Ref<Vector> out) {
-          prop.evaluate(tu - t0, x, b, xi_o_);
-          xi_o_ += q1;
+          prop.evaluate(tu - t0, x, u, xi_o_);
+          add_noise(tu, xi_o_);
           out.noalias() = sim_.linear_gain_ * xi_o_;
         };
         observer_->smooth(observed_t_, last ? t_end : t + h, observed_break_,
@@ -970,20 +994,28 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       const double t_next = last ? t_end : t + h;
       while (recorder_.sample_due(t_next)) {
         const double tk = recorder_.next_sample_time();
-        if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, b, xi_o_);
-        xi_mo_ = xi_o_ + q1;
+        if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, u, xi_o_);
+        xi_mo_ = xi_o_;
+        add_noise(std::min(tk, t_next), xi_mo_);
         u_eq_.noalias() = sim_.linear_gain_ * xi_mo_;
         recorder_.emit(c_.Phi * xi_o_, c_.Phi * xi_mo_, u_eq_, sim_.norm_->evaluate(xi_o_ / N0_).value);
       }
       x.swap(x_next);
       t = t_next;
       since_jump += h;
-      xi_m_ = x + q1;
+      xi_m_ = x;
+      add_noise(t, xi_m_);
       u_.noalias() = sim_.linear_gain_ * xi_m_;
       x_.noalias() = c_.Phi * x;
       recorder_.record_state(t, x_);
       recorder_.record_control(u_);
-      at_rest = has_rest && prop.at_rest(x, rest);
+      // Under sinusoids the rest point moves along its periodic orbit: the one at t. Once there,
+      // x stays on the orbit up to the decaying transient (at rest for the rest of the segment).
+      if (periodic && has_rest && !at_rest) {
+        prop.forcing(t, b, u);
+        has_rest = prop.rest_point(u, rest);
+      }
+      at_rest = (periodic && at_rest) || (has_rest && prop.at_rest(x, rest));
       if (!physical_loop_.centred() &&
           std::max(x.norm(), segment_floor(t)) < PolarClosedLoop::kNumericalZero * N0_) {
         ++linear_steps_;
@@ -1002,14 +1034,15 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
 }
 
 // Epsilon-crossings of ln r = ln ||x/||x0|| ||_d over the sub-step (t0, t0 + h] from x0 under the
-// held b: the sign of ln r - ln eps_j at the sub-step's ends, each change located by bisection on
-// the exact solution (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h.
-void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& b,
+// forcing vector u at t0 (the held b and the sinusoids, exact over the sub-step): the sign of
+// ln r - ln eps_j at the sub-step's ends, each change located by bisection on the exact solution
+// (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h.
+void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& u,
                                       double& log_r) {
   LinearSegmentPropagator& prop = *sim_.linear_;
   Vector x(n_);
   auto log_r_at = [&](double tau) {
-    prop.evaluate(tau, x0, b, x);
+    prop.evaluate(tau, x0, u, x);
     return sim_.norm_->evaluate(x / N0_, std::isfinite(log_r) ? log_r : kNaN).log_value;
   };
   const double lr0 = log_r, lr1 = log_r_at(h);

@@ -33,10 +33,10 @@
 //   physical  physical time t in xi = S w (physical_closed_loop.hpp), from the hand-over to the
 //             horizon; known times are CVODE stop times there.
 //   linear    for a loop linear and time-invariant from then on (lin, linear; tv once frozen)
-//             under piecewise-constant forcing (noise and disturbance none, constant or held):
+//             under any forcing (noise and disturbance none, constant, held or sinusoidal):
 //             the physical phase's state solved exactly from one known time (jumps, the
-//             horizon) to the next, one step per such segment
-//             (linear_segment_propagator.hpp); a sinusoidal disturbance keeps CVODE.
+//             horizon) to the next, one step per such segment, sinusoids exact through their
+//             oscillators (linear_segment_propagator.hpp).
 // The polar formulation is centred on x = 0, the singular point of the nominal law; it degenerates
 // where the law has no singularity there. The hand-over to the physical phase (a root of the polar
 // loop, exact in t; x is continuous across it) happens
