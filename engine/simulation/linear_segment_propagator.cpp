@@ -93,7 +93,7 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
     response.rightCols(n) = D_.asDiagonal() * R.imag() * D_.cwiseInverse().asDiagonal();
     periodic_response_.push_back(std::move(response));
     if (s.omega != 0)
-      h_forcing_ = std::min(h_forcing_, 2 * math::kPi / (kForcingSubsteps * std::abs(s.omega)));
+      h_forcing_ = std::min(h_forcing_, 2 * math::kPi / (kSubstepsPerTurn * std::abs(s.omega)));
   }
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Matrix>(A_cl_, false).eigenvalues();
   decay_ = kInf;
@@ -103,7 +103,8 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
     if (std::abs(lambda[i]) > 0) decay_ = std::min(decay_, std::abs(lambda[i]));
   }
   h_min_ = rho_ > 0 ? 0.125 / rho_ : kInf;
-  h_max_ = std::min({omega_ > 0 ? 0.5 * math::kPi / omega_ : kInf, 1.0 / decay_, h_forcing_});
+  h_max_ = std::min(
+      {omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf, 1.0 / decay_, h_forcing_});
   cache_.reserve(kCacheSize);
 }
 

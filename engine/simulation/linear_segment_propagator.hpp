@@ -36,11 +36,11 @@
 // Sub-steps (substep()): within a stretch of constant b the run reports what the physical phase
 // reports at each step (statistics at its end, epsilon-crossings of ||x/||x0||_d between its
 // ends). They follow the loop's own time scales: from 1/(8 rho(A_cl)) after a jump, doubling
-// with the time since the jump, at most a quarter turn of the fastest rotation, the slowest
-// decay time and 1/kForcingSubsteps of the shortest forcing period; once x is at its rest point
+// with the time since the jump, at most 1/kSubstepsPerTurn of a turn of the fastest rotation
+// of A_cl and of the fastest sinusoid, and the slowest decay time; once x is at its rest point
 // (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest, the
 // sub-steps are rest_substep() (the rest of the stretch without sinusoids: x(t) stays within
-// kAtRest of x*; with them 1/kForcingSubsteps of a forcing period, so the statistics see the
+// kAtRest of x*; with them 1/kSubstepsPerTurn of a forcing period, so the statistics see the
 // periodic orbit).
 
 #include <vector>
@@ -59,9 +59,11 @@ class LinearSegmentPropagator {
   // coordinates D^{-1} x, below): 1e3 ulp, above the rounding the products E x + F b leave at
   // the rest point (~1e-16, so a stricter test would never pass), below any printed digit.
   static constexpr double kAtRest = 1e-13;
-  // Sub-steps per forcing period 2 pi / |omega_k|: the statistics (sup ||x||, max |u|) taken at
-  // sub-step ends see a sinusoidal orbit within 1 - cos(pi / 64) = 1.2e-3 of its maximum.
-  static constexpr double kForcingSubsteps = 64;
+  // Sub-steps per turn of a rotation (a forcing period 2 pi / |omega_k|, an oscillation of the
+  // transient 2 pi / |Im lambda|): the statistics (sup ||x||, max |u|) taken at sub-step ends see
+  // an oscillation within 1 - cos(pi / 64) = 1.2e-3 of its peak. A quarter turn missed the
+  // overshoot of the frozen tv loop's transient (~7 % of a jump) by up to 1.05 % of sup ||x||.
+  static constexpr double kSubstepsPerTurn = 64;
 
   // A sinusoidal forcing g sin(omega t + phi) (g in the coordinates of A_cl).
   struct Sinusoid {

@@ -221,7 +221,8 @@ class Simulator::Run {
   // Linear phase (linear_segment_propagator.hpp).
   bool linear_due(double t) const;
   Next linear_phase(double t);
-  void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, double& log_r);
+  void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
+                        double& log_r);
 
   // The observer's view of u (ControlObserver).
   void observe_constant(double t1, const Vector& value, bool breakpoint);
@@ -968,6 +969,12 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       has_rest = prop.rest_point(u, rest);
       at_rest = false;
       observed_break_ = true;
+      // u = K (x + q1) jumps with q1: its right limit at t enters max |u| (the sub-steps record
+      // u at their ends, after the transient has begun to decay: 15 % less for the frozen tv).
+      xi_m_ = x;
+      add_noise(t, xi_m_);
+      u_.noalias() = sim_.linear_gain_ * xi_m_;
+      recorder_.record_control(u_);
     }
     while (t < t_end) {
       const double h = at_rest ? std::min(prop.rest_substep(), t_end - t)
@@ -976,7 +983,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       prop.forcing(t, b, u);
       prop.advance(h, x, u, x_next);
       ++linear_substeps_;
-      if (!res_.epsilons.empty()) linear_crossings(t, h, x, u, log_r);
+      if (!res_.epsilons.empty()) linear_crossings(t, h, x, u, x_next, log_r);
       if (observer_ && t + h > observed_t_) {
         const double t0 = t;
         auto u_at = [&](double tu, Eigen::Ref<Vector> out) {
@@ -1036,16 +1043,18 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
 // Epsilon-crossings of ln r = ln ||x/||x0|| ||_d over the sub-step (t0, t0 + h] from x0 under the
 // forcing vector u at t0 (the held b and the sinusoids, exact over the sub-step): the sign of
 // ln r - ln eps_j at the sub-step's ends, each change located by bisection on the exact solution
-// (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h.
+// (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h; x1 is the state at
+// t0 + h (the sub-step's, so that only a bisection takes exponentials outside the cache).
 void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& u,
-                                      double& log_r) {
+                                      const Vector& x1, double& log_r) {
   LinearSegmentPropagator& prop = *sim_.linear_;
   Vector x(n_);
+  const double guess = std::isfinite(log_r) ? log_r : kNaN;
   auto log_r_at = [&](double tau) {
     prop.evaluate(tau, x0, u, x);
-    return sim_.norm_->evaluate(x / N0_, std::isfinite(log_r) ? log_r : kNaN).log_value;
+    return sim_.norm_->evaluate(x / N0_, guess).log_value;
   };
-  const double lr0 = log_r, lr1 = log_r_at(h);
+  const double lr0 = log_r, lr1 = sim_.norm_->evaluate(x1 / N0_, guess).log_value;
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j) {
     const double level = std::log(res_.epsilons[j]);
     if ((lr0 > level) == (lr1 > level)) continue;

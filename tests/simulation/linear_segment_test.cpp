@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <complex>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 
@@ -23,31 +24,49 @@ namespace {
 using math::Matrix;
 using math::Vector;
 
-// x' = A x + b from x0: x(tau) = x* + V e^{Lambda tau} V^{-1} (x0 - x*), x* = -A^{-1} b, in long
-// double (64-bit mantissa: ~1e-19 times cond V, ~1e6 for the frozen tv loop, well below the
-// tolerances checked).
+// x' = A x + b + sum_k g_k sin(omega_k t + phi_k) from x0 at t = 0: x(tau) = x_p(tau) +
+// V e^{Lambda tau} V^{-1} (x0 - x_p(0)), with the particular solution x_p(t) = -A^{-1} b +
+// sum_k Im((i omega_k - A)^{-1} g_k e^{i(omega_k t + phi_k)}) (frequency response, no matrix
+// exponential and no oscillator state: a second method), in long double (64-bit mantissa: ~1e-19
+// times cond V, ~1e6 for the frozen tv loop, well below the tolerances checked).
 class EigenSolution {
  public:
   using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
   using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
   using C = std::complex<long double>;
-  explicit EigenSolution(const Matrix& A) : A_(A.cast<long double>()) {
+  using CVector = Eigen::Matrix<C, Eigen::Dynamic, 1>;
+  explicit EigenSolution(const Matrix& A,
+                         std::vector<LinearSegmentPropagator::Sinusoid> sinusoids = {})
+      : A_(A.cast<long double>()), sinusoids_(std::move(sinusoids)) {
     Eigen::EigenSolver<LMatrix> es(A_);
     V_ = es.eigenvectors();
     lambda_ = es.eigenvalues();
   }
+  Vector particular(const Vector& b, double t) const {
+    LVector x = -A_.partialPivLu().solve(b.cast<long double>());
+    for (const auto& s : sinusoids_) {
+      const Eigen::Index n = A_.rows();
+      Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic> M =
+          C(0, s.omega) * Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic>::Identity(n, n) -
+          A_.cast<C>();
+      const CVector z = M.partialPivLu().solve(s.g.cast<long double>().cast<C>());
+      const C phase = std::exp(C(0, static_cast<long double>(s.omega) * t + s.phi));
+      x += (z * phase).imag();
+    }
+    return x.cast<double>();
+  }
   Vector at(const Vector& x0, const Vector& b, double tau) const {
-    const LVector rest = -A_.partialPivLu().solve(b.cast<long double>());
-    Eigen::Matrix<C, Eigen::Dynamic, 1> c =
-        V_.partialPivLu().solve((x0.cast<long double>() - rest).cast<C>());
+    const LVector rest = particular(b, 0.0).cast<long double>();
+    CVector c = V_.partialPivLu().solve((x0.cast<long double>() - rest).cast<C>());
     for (Eigen::Index i = 0; i < c.size(); ++i) c[i] *= std::exp(lambda_[i] * static_cast<long double>(tau));
-    return (rest + (V_ * c).real()).cast<double>();
+    return (particular(b, tau).cast<long double>() + (V_ * c).real()).cast<double>();
   }
 
  private:
   LMatrix A_;
+  std::vector<LinearSegmentPropagator::Sinusoid> sinusoids_;
   Eigen::Matrix<C, Eigen::Dynamic, Eigen::Dynamic> V_;
-  Eigen::Matrix<C, Eigen::Dynamic, 1> lambda_;
+  CVector lambda_;
 };
 
 // The loop's matrices in the simulator's coordinates (xi, where G_d is diagonal).
@@ -95,6 +114,51 @@ TEST(LinearSegmentPropagator, OneStepMatchesTheEigendecomposition) {
     Vector rest(2);
     ASSERT_TRUE(p.rest_point(b, rest));
     EXPECT_LE((rest - exact.at(x0, b, 1e3)).norm(), 1e-12 * rest.norm());
+  }
+}
+
+// Sinusoidal forcing through the oscillators: a sinusoidal noise (b = B K a sin(7 t + 0.3)) and
+// the matched disturbance B sin(5 t) on top of a held b, for lin and the frozen tv loop, one step
+// from t0 = 0 against the frequency-response reference above, over sub-steps from 1e-8 to 10
+// (eight periods of sin 5t). Tolerance 1e-10 of max(||x0||, ||x(tau)||), as for the held input
+// alone (the oscillators add two rotations to the same scaling and squaring); measured <= 9e-16
+// for lin, for tv 1.9e-16 up to tau = 1e-6, 8.8e-12 up to tau = 1, 5.0e-11 at tau = 10 (as
+// without sinusoids). Then the periodic rest point against the reference's x_p(0) (one solve of
+// (i omega - A_cl) each in double and long double: 1e-12 relative; measured 0), and the
+// solution from it stays on the orbit: x_p(10), to the same absolute 1e-10 ||x0|| (the rounding
+// is that of F u, the forcing's, not of the state: 5.6e-12 for tv, as from x0 at tau = 10).
+TEST(LinearSegmentPropagator, SinusoidalForcingMatchesTheFrequencyResponse) {
+  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::tv}) {
+    const LinearLoop loop = loop_in_xi(kind);
+    const auto c = HomogeneousCoordinates::from_design(design::paper_oscillator_design(1.0));
+    Vector a(2), q(2);
+    a << 2e-3, -1e-3;
+    q << 3e-3, -2e-3;
+    const std::vector<LinearSegmentPropagator::Sinusoid> sinusoids{
+        {loop.BK * a, 7.0, 0.3}, {c.B.col(0), 5.0, 0.0}};
+    LinearSegmentPropagator p(loop.A_cl, sinusoids);
+    ASSERT_EQ(p.forcing_dimension(), 10);
+    const EigenSolution exact(loop.A_cl, sinusoids);
+    Vector x0(2), u(p.forcing_dimension()), out(2), inside(2), rest(2);
+    x0 << 0.1, -0.05;
+    const Vector b = loop.BK * q;
+    p.forcing(0.0, b, u);
+    for (double tau : {1e-8, 1e-6, 1e-5, 1e-2, 0.3, 1.0, 10.0}) {
+      p.advance(tau, x0, u, out);
+      p.evaluate(tau, x0, u, inside);
+      const Vector ref = exact.at(x0, b, tau);
+      const double scale = std::max(x0.norm(), ref.norm());
+      SCOPED_TRACE(control::to_string(kind) + " tau " + std::to_string(tau));
+      EXPECT_LE((out - ref).norm(), 1e-10 * scale);
+      EXPECT_LE((inside - ref).norm(), 1e-10 * scale);
+    }
+    ASSERT_TRUE(p.rest_point(u, rest));
+    const Vector orbit = exact.particular(b, 0.0);
+    EXPECT_LE((rest - orbit).norm(), 1e-12 * orbit.norm());
+    // From the rest point the solution is the orbit: at t = 10 (reference x_p(10)).
+    p.advance(10.0, rest, u, out);
+    const Vector later = exact.particular(b, 10.0);
+    EXPECT_LE((out - later).norm(), 1e-10 * x0.norm());
   }
 }
 
@@ -221,6 +285,63 @@ TEST(LinearPhase, NoisyLinearAndTimeVaryingRunsStayWithinTheStepBudget) {
       }
     }
   }
+}
+
+// lin under a sinusoidal noise a sin(7 t + 0.3) and the matched disturbance B sin(5 t) is solved
+// exactly from t = 0 (one segment: no known time before the horizon), against the frequency-
+// response reference in the plant's coordinates, x' = (A + B K) x + B K a sin(7t + 0.3) +
+// B sin(5t), K = K0 + K_T, at every output sample. Before, the run stayed on CVODE (the linear
+// phase excluded sinusoids). Tolerance 1e-12 ||x0||: each of the ~150 sub-steps (1/64 of the
+// period of sin 7t) adds the rounding of one product E x + F u (~1e-16 of the state), which the
+// loop forgets over its decay time 1/1.5; measured 1.4e-14 ||x0||.
+TEST(LinearPhase, SinusoidalForcingIsExactForTheLinearLaw) {
+  Vector x0(2), a(2);
+  x0 << 0.2, 0.0;
+  a << 2e-3, -1e-3;
+  auto spec = noisy_oscillator(control::ControllerKind::lin, 0.0, 1e-2, 2.0);
+  spec.noise.signal.kind = plant::SignalKind::sinusoid;
+  spec.noise.signal.amplitude = a;
+  spec.noise.signal.frequency = 7.0;
+  spec.noise.signal.phase = 0.3;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Ones(1);
+  spec.disturbance.signal.frequency = 5.0;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_EQ(res.steps, 1);
+  const auto& d = spec.design;
+  const Matrix BK = d.B * (d.K0 + d.KT);
+  const EigenSolution exact(d.A + BK, {{BK * a, 7.0, 0.3}, {d.B.col(0), 5.0, 0.0}});
+  const Vector zero = Vector::Zero(2);
+  double worst = 0.0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k)
+    worst = std::max(worst, (res.x.col(k) - exact.at(x0, zero, res.t[k])).norm());
+  ASSERT_EQ(res.t.size(), 201);
+  EXPECT_LT(worst, 1e-12 * x0.norm());
+}
+
+// tv at its default freeze under a held noise with the matched disturbance B sin(5 t): a run of
+// the robustness study's cell (tv, noise 1e-4 held 0.01, disturbance 1; its x0 and seed) that
+// failed on CVODE after the freeze (CV_CONV_FAILURE at t = 1.13, h = 1.7e-8) now reaches the
+// horizon within the budget 2,000 + 20 per held value (measured 660 steps).
+TEST(LinearPhase, TimeVaryingUnderNoiseAndSinusoidReachesTheHorizon) {
+  Vector x0(2);
+  x0 << 1.1954417638507773, -2.241285245876189;
+  auto spec = noisy_oscillator(control::ControllerKind::tv, 1e-4, 1e-2, 1.5);
+  spec.integrator.rtol = 1e-9;
+  spec.output.keep_samples = false;
+  spec.output.final_window = 0.25;
+  spec.output.epsilons = {1e-2, 1e-4, 1e-6};
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Ones(1);
+  spec.disturbance.signal.frequency = 5.0;
+  const double held_values = spec.horizon / spec.noise.signal.period;
+  spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, 11487996472437173461ull);
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LE(res.steps, 2000 + 20 * held_values);
 }
 
 }  // namespace
