@@ -372,7 +372,7 @@ RunResult Simulator::Run::execute() {
   y_.tail(n_) = xi0 / N0_;
   loop_.start_run(N0_, arrival_active, next_known_time(0.0), law_ws_);
   Next next = Next::polar;
-  // A law linear from t = 0 under a non-zero piecewise-constant forcing is solved exactly from
+  // A law linear from t = 0 under a non-zero forcing (held or sinusoidal) is solved exactly from
   // the start (the linear phase): its state need not decay to the hand-over's r <= 1e-3, and
   // every held value would cost the polar phase ~20 steps.
   const bool forced = !q1_.is_zero() || !q2_.is_zero();

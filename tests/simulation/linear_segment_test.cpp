@@ -81,6 +81,21 @@ LinearLoop loop_in_xi(control::ControllerKind kind) {
   return {c.A + c.B * K, c.B * K};
 }
 
+// One sub-step tau from x0 under the forcing vector u (held part b), by advance (cached) and
+// evaluate, against the reference within 1e-10 of max(||x0||, ||x(tau)||) (the callers say why);
+// returns advance's state.
+Vector expect_step_matches(LinearSegmentPropagator& p, const EigenSolution& exact, const Vector& x0,
+                           const Vector& b, const Vector& u, double tau) {
+  Vector out(x0.size()), inside(x0.size());
+  p.advance(tau, x0, u, out);
+  p.evaluate(tau, x0, u, inside);
+  const Vector ref = exact.at(x0, b, tau);
+  const double scale = std::max(x0.norm(), ref.norm());
+  EXPECT_LE((out - ref).norm(), 1e-10 * scale);
+  EXPECT_LE((inside - ref).norm(), 1e-10 * scale);
+  return out;
+}
+
 // One step of the propagator against the eigendecomposition, for the lin loop (eigenvalues
 // -1.5 +- 1.8i) and the tv loop frozen at its default 1e-6 T before T (A_cl's entries from 2.3 to
 // 2.3e12, eigenvalues ~ -1.5e6 +- 1.8e6i), over sub-steps from 1e-8 to 10, from a state off the
@@ -95,20 +110,15 @@ TEST(LinearSegmentPropagator, OneStepMatchesTheEigendecomposition) {
     const LinearLoop loop = loop_in_xi(kind);
     LinearSegmentPropagator p(loop.A_cl);
     const EigenSolution exact(loop.A_cl);
-    Vector x0(2), q(2), out(2), again(2), inside(2);
+    Vector x0(2), q(2), out(2), again(2);
     x0 << 0.1, -0.05;
     q << 3e-3, -2e-3;
     const Vector b = loop.BK * q;
     for (double tau : {1e-8, 1e-7, 1e-6, 1e-5, 1e-2, 1.0, 10.0}) {
-      p.advance(tau, x0, b, out);
-      p.advance(tau, x0, b, again);
-      p.evaluate(tau, x0, b, inside);
-      const Vector ref = exact.at(x0, b, tau);
-      const double scale = std::max(x0.norm(), ref.norm());
       SCOPED_TRACE(control::to_string(kind) + " tau " + std::to_string(tau));
-      EXPECT_LE((out - ref).norm(), 1e-10 * scale);
+      out = expect_step_matches(p, exact, x0, b, b, tau);
+      p.advance(tau, x0, b, again);
       EXPECT_EQ(out, again);
-      EXPECT_LE((inside - ref).norm(), 1e-10 * scale);
     }
     // The rest point is the closed form's limit.
     Vector rest(2);
@@ -139,18 +149,13 @@ TEST(LinearSegmentPropagator, SinusoidalForcingMatchesTheFrequencyResponse) {
     LinearSegmentPropagator p(loop.A_cl, sinusoids);
     ASSERT_EQ(p.forcing_dimension(), 10);
     const EigenSolution exact(loop.A_cl, sinusoids);
-    Vector x0(2), u(p.forcing_dimension()), out(2), inside(2), rest(2);
+    Vector x0(2), u(p.forcing_dimension()), out(2), rest(2);
     x0 << 0.1, -0.05;
     const Vector b = loop.BK * q;
     p.forcing(0.0, b, u);
     for (double tau : {1e-8, 1e-6, 1e-5, 1e-2, 0.3, 1.0, 10.0}) {
-      p.advance(tau, x0, u, out);
-      p.evaluate(tau, x0, u, inside);
-      const Vector ref = exact.at(x0, b, tau);
-      const double scale = std::max(x0.norm(), ref.norm());
       SCOPED_TRACE(control::to_string(kind) + " tau " + std::to_string(tau));
-      EXPECT_LE((out - ref).norm(), 1e-10 * scale);
-      EXPECT_LE((inside - ref).norm(), 1e-10 * scale);
+      expect_step_matches(p, exact, x0, b, u, tau);
     }
     ASSERT_TRUE(p.rest_point(u, rest));
     const Vector orbit = exact.particular(b, 0.0);
