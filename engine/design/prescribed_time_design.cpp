@@ -10,6 +10,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "design/lmi_sdp.hpp"
+#include "design/lyapunov_rounding.hpp"
 
 namespace ptsim::design {
 
@@ -336,7 +337,12 @@ HomogeneousRepresentation homogeneous_representation(const Matrix& At0, const Ma
   h.B = B.cast<double>();
   h.K0 = L(K0t.cast<long double>() * Phi_t).cast<double>();
   h.KT = K.cast<double>();
-  h.PT = P.cast<double>();
+  // P_T is rounded for the settling rate of the loop as exported (lyapunov_rounding.hpp): the
+  // closed loop from the rounded A0, B, K_T.
+  const L M_exported = Tl * (h.A0.cast<long double>() +
+                             h.B.cast<long double>() * h.KT.cast<long double>()) +
+                       L(lambda.asDiagonal());
+  h.PT = round_for_settling_rate(P, M_exported);
   h.XT = L(sigma.cwiseInverse().asDiagonal() * X * sigma.cwiseInverse().asDiagonal()).cast<double>();
   return h;
 }
