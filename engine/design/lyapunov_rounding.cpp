@@ -189,6 +189,10 @@ math::Matrix round_for_settling_rate(const ExtendedMatrix& P, const ExtendedMatr
     }
     if (!moved) break;
   }
+  // The search follows the linear model r + dt J; its result is kept only if the residual
+  // evaluated afresh is below nearest rounding's (the long-double evaluation has its own rounding,
+  // ~1e-19 |P| |M| amplified by up to cond(P), which the model's many small steps do not see).
+  if (!(whitened(best.cast<long double>()).norm() < r0.norm())) return nearest;
   return best;
 }
 

@@ -10,9 +10,13 @@
 // K_T, A0 and B costs nothing measurable. Every double within a few units in the last place
 // (ulps) of P is an equally faithful rounding of the design, and S is linear in P, so the
 // rounding is chosen among them: the off-diagonal entries are moved by integer multiples of their
-// ulp to minimise the Frobenius norm of the whitened S (an integer least-squares problem, solved
-// by coordinate descent; the diagonal stays rounded to nearest, so that a unit diagonal stays
-// exactly one).
+// ulp to minimise the Frobenius norm of the whitened S: an integer least-squares problem (a
+// closest-vector problem in the lattice of one-ulp changes), solved by LLL reduction and Babai's
+// nearest plane, then polished by coordinate descent; the diagonal stays rounded to nearest, so
+// that a unit diagonal stays exactly one. Measured on the ten-integrator chain at T = 1: rate
+// error 3.1e-9 -> 2.9e-11 in xi, 1.8e-9 -> 3.1e-11 in x (cond P_T 1.2e8 and 1.4e18), entries
+// moved by up to 7,486 ulps (1.7e-12 relative). The certificate judges the rounded pair as
+// exported, so this changes which faithful rounding is exported, never what is certified.
 
 #include "design/certificate.hpp"
 #include "math/linalg.hpp"
@@ -22,7 +26,9 @@ namespace ptsim::design {
 // P (symmetric positive definite, long double) rounded to a symmetric double matrix within
 // `max_ulps` ulps of nearest rounding in each off-diagonal entry, chosen so that the whitened
 // residual L^{-1} (P_d M + M^T P_d) L^{-T} (P = L L^T) has a Frobenius norm no larger than that
-// of nearest rounding. M is the closed loop as it will be used (from the rounded gains).
+// of nearest rounding (else nearest rounding is returned). M is the closed loop as it will be
+// used (from the rounded gains). max_ulps = 2^16 (1.5e-11 relative) bounds the distance from the
+// refined P; the chains need up to 7,486.
 math::Matrix round_for_settling_rate(const ExtendedMatrix& P, const ExtendedMatrix& M,
                                      int max_ulps = 1 << 16);
 

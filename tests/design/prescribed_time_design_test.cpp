@@ -20,6 +20,7 @@
 #include <iostream>
 #include <limits>
 #include <random>
+#include <vector>
 
 namespace ptsim::design {
 namespace {
@@ -364,6 +365,114 @@ TEST(PrescribedTimeDesign, IntegratorChain) {
     const Residuals r = check_design(d);
     EXPECT_LE(r.lmi_T, kRandomResidualBound) << "n = " << n;
   }
+}
+
+// Settling-rate error (certificate.hpp) recomputed independently of certificate.cpp, in binary128
+// (GCC's __float128, 113-bit mantissa: a product of two doubles is exact in it): S = P M + M^T P
+// and D = P G_d + G_d^T P are formed in quad precision, whitened with a quad-precision Cholesky
+// factor of P by triangular solves, and only the whitened matrices, whose entries are already
+// accurate to ~1e-34 cond(P) relative, are rounded to long double for Eigen's symmetric
+// eigensolver. Reliable for cond(P) up to ~1e25, i.e. also for the pair in x (cond P_T ~1e18 on
+// the ten-integrator chain), where the certificate's long-double evaluation is near its limit.
+using Quad = __float128;
+using QuadMatrix = std::vector<std::vector<Quad>>;
+
+Quad quad_sqrt(Quad x) {
+  Quad y = std::sqrt(static_cast<double>(x));  // two Newton steps: 53 -> 106 -> 113 bits
+  for (int i = 0; i < 2; ++i) y = static_cast<Quad>(0.5) * (y + x / y);
+  return y;
+}
+
+double independent_rate_error(const Matrix& A0, const Matrix& B, const Matrix& KT,
+                              const Matrix& Gd, const Matrix& P, double T) {
+  const int n = static_cast<int>(A0.rows());
+  const auto zero = [n] { return QuadMatrix(n, std::vector<Quad>(n, 0)); };
+  QuadMatrix M = zero(), Pq = zero(), G = zero();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      Quad bk = 0;
+      for (int k = 0; k < B.cols(); ++k) bk += static_cast<Quad>(B(i, k)) * KT(k, j);
+      M[i][j] = static_cast<Quad>(T) * (static_cast<Quad>(A0(i, j)) + bk) + Gd(i, j);
+      Pq[i][j] = P(i, j);
+      G[i][j] = Gd(i, j);
+    }
+  const auto lyap = [&](const QuadMatrix& F) {  // P F + F^T P
+    QuadMatrix S = zero();
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) S[i][j] += Pq[i][k] * F[k][j] + F[k][i] * Pq[k][j];
+    return S;
+  };
+  // Cholesky P = L L^T (P is symmetric as exported; its lower triangle is used).
+  QuadMatrix L = zero();
+  for (int j = 0; j < n; ++j) {
+    Quad d = Pq[j][j];
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0)) return std::numeric_limits<double>::infinity();
+    L[j][j] = quad_sqrt(d);
+    for (int i = j + 1; i < n; ++i) {
+      Quad v = Pq[i][j];
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v / L[j][j];
+    }
+  }
+  const auto whiten = [&](QuadMatrix S) {  // L^{-1} S L^{-T}, by forward substitution twice
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int c = 0; c < n; ++c)
+        for (int i = 0; i < n; ++i) {
+          Quad v = S[i][c];
+          for (int k = 0; k < i; ++k) v -= L[i][k] * S[k][c];
+          S[i][c] = v / L[i][i];
+        }
+      QuadMatrix St = zero();
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) St[i][j] = S[j][i];
+      S = St;
+    }
+    design::ExtendedMatrix W(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) W(i, j) = static_cast<long double>(static_cast<Quad>(0.5) * (S[i][j] + S[j][i]));
+    return W;
+  };
+  const Eigen::SelfAdjointEigenSolver<design::ExtendedMatrix> es(whiten(lyap(M)),
+                                                                 Eigen::EigenvaluesOnly);
+  const Eigen::SelfAdjointEigenSolver<design::ExtendedMatrix> ed(whiten(lyap(G)),
+                                                                 Eigen::EigenvaluesOnly);
+  return static_cast<double>(es.eigenvalues().cwiseAbs().maxCoeff() / ed.eigenvalues().minCoeff());
+}
+
+// Ten integrators settling in unit time, the longest chain of the plant library: cond P_T 1.2e8
+// in the exported coordinates xi, where rounding the refined P_T to nearest left a rate error of
+// 3.1e-9 (3.3e-11 before rounding); P_T rounded for the settling rate (lyapunov_rounding.hpp)
+// brings it to 2.9e-11 (xi) and 3.1e-11 (x), measured. Judged by the certificate and by the
+// independent quad-precision recomputation above, for the exported pair in xi (the one the
+// continuous simulator integrates, simulation::HomogeneousCoordinates) and for the pair in x (the
+// sampled and delayed simulators'). The two evaluations must agree to 1e-11 absolute, two
+// decades below the 1e-9 tolerance: the certificate forms S in long double from terms of size
+// |P_T| |M| ~ 3e2, whose rounding (~3e-17) whitening may amplify by up to cond P_T; measured
+// difference 2.0e-12 in xi (2.87e-11 against 2.67e-11), 3e-14 in x.
+TEST(PrescribedTimeDesign, TenIntegratorsInUnitTimeAreCertified) {
+  const int n = 10;
+  Matrix A = Matrix::Zero(n, n);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+  Matrix B = Matrix::Zero(n, 1);
+  B(n - 1, 0) = 1;
+  const auto d = design_prescribed_time(A, B, 1.0);
+  EXPECT_TRUE(d.certificate.valid()) << failure_summary(d.certificate);
+  const auto& h = d.xi;
+  ASSERT_FALSE(h.empty());
+  const double in_xi = independent_rate_error(h.A0, h.B, h.KT, Matrix(h.lambda.asDiagonal()),
+                                              h.PT, d.T);
+  const double in_x = independent_rate_error(d.A0, d.B, d.KT, d.Gd, d.PT, d.T);
+  std::cout << "[ chain 10 ] rate error (independent, quad): xi " << in_xi << ", x " << in_x
+            << "; certificate: xi " << d.certificate.settling_rate_error << ", x "
+            << d.certificate.settling_rate_error_x.value_or(-1.0) << "; cond P_T (xi) "
+            << d.certificate.cond_X << ", c = " << d.sdp_time_scale << "\n";
+  EXPECT_LE(in_xi, Certificate::kResidualTolerance);
+  EXPECT_LE(in_x, Certificate::kResidualTolerance);
+  EXPECT_NEAR(d.certificate.settling_rate_error, in_xi, 1e-11);
+  ASSERT_TRUE(d.certificate.settling_rate_error_x.has_value());
+  EXPECT_NEAR(*d.certificate.settling_rate_error_x, in_x, 1e-11);
 }
 
 // Six integrators settling in unit time: the best cond X is ~1e10, where CSDP no longer converges

@@ -264,7 +264,7 @@ TEST(CertifiedDesigns, RandomFamilySettlesAtT) {
   EXPECT_GE(out.certified, kFamilyCertifiedAtLeast);
 }
 
-constexpr int kChainsAndFastModeCertifiedAtLeast = 9;
+constexpr int kChainsAndFastModeCertifiedAtLeast = 10;
 
 TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
   std::vector<testing::PlantCase> cases;
@@ -275,10 +275,10 @@ TEST(CertifiedDesigns, IntegratorChainsAndFastModeSettleAtT) {
               "worst estimate %.2e T\n",
               out.certified, cases.size(), out.worst_settling_error, out.worst_estimate);
   EXPECT_EQ(out.settled_at_T + out.known_run_failures, out.certified);
-  // Measured: chains n = 2..9 and the fast-mode plant are certified; n = 10 (designed at c = 8 T;
-  // cond P_T 1.4e18 in x, 1.2e8 in the exported xi, rate error 3.1e-9 there; at c = 16 T it is
-  // 8e-12, but the loop turns at ~2,500 rad per T, ~1e6 steps) misses the rate tolerance and is
-  // reported with its numbers (before the export in xi: 2.1e-9).
+  // Measured: all ten are certified; n = 10 (designed at c = 8 T, cond P_T 1.2e8 in xi, 340 rad
+  // per T, ~5e4 steps) has a rate error of 2.9e-11 with P_T rounded for the settling rate
+  // (design/lyapunov_rounding.hpp; 3.1e-9 with P_T rounded to nearest) and settles within
+  // 5.5e-12 T.
   EXPECT_GE(out.certified, kChainsAndFastModeCertifiedAtLeast);
 }
 
