@@ -1,12 +1,11 @@
 # Plant library: the integrator chain of length n = 10 (x_i' = x_(i+1), x_10' = u), the hardest
 # chain of the library: the dilation's generator G_d = diag(10, ..., 1) spreads the components'
 # rates over ten powers of T - t, and the design's P_T is graded accordingly.
-# Shows what the engine does with a plant its design cannot yet certify: today the computed gains
-# fail their certificate (lambda_min_X slightly below 0; cond(P_T^-1) about 7e21, far beyond what
-# double precision resolves), so `ptsim run` exits 1 with the message
-#   "the design failed its certificate: ... achieved settling-rate error ... conditioning ..."
-# and writes no file (scenarios/README.md, plant library). The CTest entry expects that failure:
-# it flips to a settling check once the design certifies this chain.
+# Shows the engine at the edge of double precision: cond P_T is 1.2e8 in the simulator's
+# coordinates (1.4e18 in x), and P_T rounded to nearest would miss the settling-rate tolerance
+# (3.1e-9); rounded for the settling rate (engine/design/lyapunov_rounding.hpp) the design is
+# certified (2.9e-11) and the run settles at T (measured t_s - T = -6.3e-12); its loop turns at
+# 340 rad per T and the input peaks at ~3e12 from x0 = e_1 (ten powers of 1/T).
 # ptsim run: one run from x0 = e_1; ptsim sweep: 2 prescribed times x 4 random x0.
 name: plant_integrator_chain_10
 plant:

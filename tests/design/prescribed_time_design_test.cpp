@@ -12,6 +12,8 @@
 
 #include "design/prescribed_time_design.hpp"
 
+#include "random_plant_family.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -452,12 +454,8 @@ double independent_rate_error(const Matrix& A0, const Matrix& B, const Matrix& K
 // |P_T| |M| ~ 3e2, whose rounding (~3e-17) whitening may amplify by up to cond P_T; measured
 // difference 2.0e-12 in xi (2.87e-11 against 2.67e-11), 3e-14 in x.
 TEST(PrescribedTimeDesign, TenIntegratorsInUnitTimeAreCertified) {
-  const int n = 10;
-  Matrix A = Matrix::Zero(n, n);
-  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
-  Matrix B = Matrix::Zero(n, 1);
-  B(n - 1, 0) = 1;
-  const auto d = design_prescribed_time(A, B, 1.0);
+  const auto chain = testing::integrator_chain(10, 1.0);
+  const auto d = design_prescribed_time(chain.A, chain.B, chain.T);
   EXPECT_TRUE(d.certificate.valid()) << failure_summary(d.certificate);
   const auto& h = d.xi;
   ASSERT_FALSE(h.empty());

@@ -4,18 +4,10 @@
 # with the documented message.
 set(PTSIM_PYTHON /usr/bin/python3)
 set(PLANTS_SETTLING double_integrator triple_integrator cart_pole spacecraft_attitude dc_motor stiff
-    fast_mode)
+    fast_mode integrator_chain_10)
 foreach(plant IN LISTS PLANTS_SETTLING)
   add_test(NAME scenario_plant_${plant}
            COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
                    --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_${plant}.yaml)
   set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
-# Expected failure today (scenarios/README.md): the n = 10 chain's design misses the certificate
-# (settling-rate error 3.1e-9 > 1e-9, cond P_T 1.2e8 in the exported coordinates xi).
-add_test(NAME scenario_plant_integrator_chain_10
-         COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plant_library_test.py
-                 --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_integrator_chain_10.yaml
-                 --expect-failure "design: the computed design fails the certificate of Theorem 1")
-set_tests_properties(scenario_plant_integrator_chain_10
-                     PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -28,20 +28,19 @@ grep -q 'input-delay (predictor) simulator' "$readme" &&
   fail "README.md lists input-delay experiments as not reproduced"
 n_h5=$(find "$tmp/out/data" -name '*.h5' | wc -l)
 n_plants=$(find "$src/scenarios" -name 'plant_*.yaml' | wc -l)
-# The plant library (scenarios/README.md): the n = 10 chain's design fails today (no run file);
-# every other plant settles at T.
-[ "$n_h5" -eq $((19 + n_plants - 1)) ] ||
-  fail "expected 17 run files, the study's and the oscillator accuracy study's sweep files and $((n_plants - 1)) plant run files, got $n_h5"
+# The plant library (scenarios/README.md): every plant settles at T, one run file each.
+[ "$n_h5" -eq $((19 + n_plants)) ] ||
+  fail "expected 17 run files, the study's and the oscillator accuracy study's sweep files and $n_plants plant run files, got $n_h5"
 grep -q '^## Settling-time accuracy' "$readme" || fail "README.md lacks the accuracy study section"
 # The smoke accuracy study: the oscillator's 8 rtol rows, 3 consistent and 3 explicit rows.
 [ "$(grep -cE '^\| accuracy_study_oscillator \| rtol 1e-[0-9]+ \| 18/18 \| ' "$readme")" -eq 8 ] ||
   fail "expected 8 settled rtol rows of the oscillator accuracy study"
 [ -s "$tmp/out/figures/accuracy_study.png" ] || fail "no accuracy study figure"
 grep -q '^## Plant library' "$readme" || fail "README.md lacks the plant library section"
-[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq $((n_plants - 1)) ] ||
-  fail "expected $((n_plants - 1)) plants settling at T in the plant table"
-[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| - \| - \| \*\*design failed\*\* \(exit 1\): ' "$readme")" -eq 1 ] ||
-  fail "expected the 1 plant whose design fails today, with the engine's message"
+[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| [0-9]+, [0-9]+ \| .* \| holds \|$' "$readme")" -eq "$n_plants" ] ||
+  fail "expected $n_plants plants settling at T in the plant table"
+[ "$(grep -cE '^\| `plant_[a-z0-9_]+` \| - \| - \| \*\*design failed\*\* \(exit 1\): ' "$readme")" -eq 0 ] ||
+  fail "expected no plant whose design fails"
 [ -s "$tmp/out/figures/oscillator_nominal_run0.png" ] || fail "no figure for oscillator_nominal"
 
 # The verdicts are computed: with a larger residual for x0 = 0.2, claim (e) does not hold.
