@@ -14,7 +14,7 @@
 // closest-vector problem in the lattice of one-ulp changes), solved by LLL reduction and Babai's
 // nearest plane, then polished by coordinate descent; the diagonal stays rounded to nearest, so
 // that a unit diagonal stays exactly one. Measured on the ten-integrator chain at T = 1: rate
-// error 3.1e-9 -> 2.9e-11 in xi, 1.8e-9 -> 3.1e-11 in x (cond P_T 1.2e8 and 1.4e18), entries
+// error 3.1e-9 -> 2.9e-11 in xi (cond P_T 1.2e8; in x, cond 1.4e18, it would give 1.8e-9 -> 3.1e-11), entries
 // moved by up to 7,486 ulps (1.7e-12 relative). The certificate judges the rounded pair as
 // exported, so this changes which faithful rounding is exported, never what is certified.
 

@@ -80,7 +80,7 @@ struct DesignOptions {
 // these coordinates (where the correction's rounding is that of a well-conditioned X), K_T and
 // P_T are formed there and rounded once, P_T to the nearby doubles that keep the settling rate
 // (lyapunov_rounding.hpp); the x-coordinate (P_T, K_T) above are the same design rounded in x
-// (P_T likewise).
+// (to nearest).
 struct HomogeneousRepresentation {
   Matrix Phi, Phi_inv;          // x = Phi xi (each rounded once from long double)
   math::Vector lambda;          // G_d in xi: diag(lambda), lambda in {1, ..., k}
