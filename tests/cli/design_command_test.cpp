@@ -99,15 +99,20 @@ TEST(DesignCommand, TextColumnsAreSeparatedAndNoiseIsZero) {
 }
 
 // A pair whose design cannot reach the settling-rate tolerance gets exit 1 and a message with the
-// achieved rate error and the conditioning, never "valid": ten integrators at T = 1 (cond P_T
-// 1.2e8 in the exported coordinates xi, 1.4e18 in x, rate error 3.1e-9 > 1e-9, README). Ground truth: the certificate in the JSON output.
+// achieved rate error and the conditioning, never "valid": 21 integrators at T = 1 (cond P_T^-1
+// 2.1e8 in the exported coordinates xi, rate error 1.5e-8 > 1e-9; ten, the library's chain, are
+// certified at 2.9e-11, README; 22 and more fail in the SDP instead). ~3 s per design. Ground
+// truth: the certificate in the JSON output.
 TEST(DesignCommand, UnreachableRateErrorExitsWithOneAndSaysWhy) {
   std::string A;
-  for (int i = 0; i < 10; ++i) {
-    for (int j = 0; j < 10; ++j) A += (j == i + 1 ? "1 " : "0 ");
-    if (i < 9) A += "; ";
+  std::string B;
+  const int n = 21;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) A += (j == i + 1 ? "1 " : "0 ");
+    B += i + 1 < n ? "0; " : "1";
+    if (i + 1 < n) A += "; ";
   }
-  const std::string args = " design --A '" + A + "' --B '0; 0; 0; 0; 0; 0; 0; 0; 0; 1' --T 1";
+  const std::string args = " design --A '" + A + "' --B '" + B + "' --T 1";
   const auto r = run_process(kExe + args);
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_THAT(r.out, HasSubstr("certificate (INVALID)"));

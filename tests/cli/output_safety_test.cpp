@@ -331,19 +331,20 @@ TEST_F(OutputSafety, SigtermDuringSetUpExitsOneWithAMessage) {
   }
 }
 
-// Design failures: a computed design that fails its own certificate (a chain of 10 integrators:
-// rate error 3.1e-9 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; the
+// Design failures: a computed design that fails its own certificate (a chain of 21 integrators:
+// rate error 1.5e-8 > 1e-9) is a failure of the computation, exit 1 as `ptsim design`; the
 // fast-mode plant, whose run used to stop at the step cap, settles (exit 0); a plant
 // whose A acts far faster than T gets a message naming that cause, whether the design's symptom
 // is an SDP without solution (exit 1) or a rank test lost to the magnitude of A (exit 2).
 TEST_F(OutputSafety, DesignFailuresHaveTheDocumentedExitCodeAndNameTheCause) {
   std::string chain = "plant:\n  A: [";
   std::string b = "  B: [", x0 = "  - [";
-  for (int i = 0; i < 10; ++i) {
+  const int n = 21;
+  for (int i = 0; i < n; ++i) {
     chain += std::string(i ? ", " : "") + "[";
-    for (int j = 0; j < 10; ++j) chain += std::string(j ? ", " : "") + (j == i + 1 ? "1" : "0");
+    for (int j = 0; j < n; ++j) chain += std::string(j ? ", " : "") + (j == i + 1 ? "1" : "0");
     chain += "]";
-    b += std::string(i ? ", " : "") + (i == 9 ? "[1]" : "[0]");
+    b += std::string(i ? ", " : "") + (i == n - 1 ? "[1]" : "[0]");
     x0 += std::string(i ? ", " : "") + "0.1";
   }
   chain += "]\n" + b + "]\ninitial_states:\n" + x0 + "]\n";
