@@ -696,13 +696,12 @@ def write_readme(res, out_path, smoke, command):
         "Theorem 2 bounds it by rho T/(rho - 1) when eq. pt_gamma holds, which is sufficient, "
         "not necessary; rho is not computed here.",
         "* Robustness study: final residuals are relative to \\|x0\\|_2 (x0 spans 1e-2 to 1e2); "
-        "runs that hit the step cap (`failed`, continuous-time chattering under noise) are left "
-        "out of the residual statistics, so the noisy ct and fxt cells describe the runs that "
-        "completed. The tv baseline runs at its default freeze (tv_freeze_fraction 1e-6: its gain "
-        "grows like T/(T - t) up to 1e-6 T before T): a held noise value through that gain moves "
-        "the state by orders of magnitude more than under u_ct, which is the paper's point. Its "
-        "failed runs are under noise together with the sinusoidal disturbance, where the frozen "
-        "loop is integrated by CVODE instead of the exact linear phase (README, known limits).",
+        "runs that fail (a solver failure or the step cap; the table's `failed` column counts "
+        "them) are left out of the residual statistics. The tv baseline runs at its default "
+        "freeze (tv_freeze_fraction 1e-6: its gain grows like T/(T - t) up to 1e-6 T before T), "
+        "after which the linear phase solves its loop exactly, also under the sinusoidal "
+        "disturbance: a held noise value through that gain moves the state by orders of "
+        "magnitude more than under u_ct, which is the paper's point.",
         "* u_fxt coincides with u_ct when \\|x0\\| >= 1 in the design norm "
         "sqrt(x0^T P_T x0) (eq. FxT_hom_control), so identical fxt and ct runs are expected "
         "for such x0.",
