@@ -239,27 +239,48 @@ TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
   EXPECT_TRUE(res[0].x == res[1].x);
 }
 
-// max|u| of a run whose steps span whole turns (8-10 steps per run in the rotating frame): the
+// max|u| of a run whose steps span whole turns (8-130 steps per run in the rotating frame): the
 // points inside each step and their refinement reach the peak. Reference: the fixed frame (a
-// second method) sampled every 1e-5 T, whose sampled maximum is within |u''| (1e-5 T)^2 / 8 ~ 1e-8
-// of the peak (|u''| ~ 1e3 here); 1e-7 relative leaves room for the two integrations' own
-// difference (rtol 1e-12 over ~10 units of regularised time). Without the refinement the
-// rotating frame's value was 8e-3 low for fxt.
+// second method) sampled every 1e-5 T, whose sampled maximum is within |u''| (1e-5 T)^2 / 8 of
+// the peak (<= ~1e-8 relative for these runs); 1e-7 relative leaves room for the two
+// integrations' own difference (rtol 1e-12). Without the refinement the rotating frame's value
+// was 8e-3 low for the oscillator's fxt. Plants: the oscillator (ct, fxt from ||x0|| < 1) and two
+// of the engine's designs (triple integrator, cart-pole).
 TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
-  const auto d = design::paper_oscillator_design(1.0);
-  Vector x0(2);
-  x0 << 0.2, 0.0;
-  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
-    ClosedLoopSpec rotating = spec_for(d, kind, IntegrationFrame::rotating);
-    rotating.output.sample_period = d.T;  // no samples near the peak
-    ClosedLoopSpec fine = spec_for(d, kind, IntegrationFrame::fixed);
-    fine.output.sample_period = 1e-5 * d.T;
-    const auto a = Simulator(rotating).run(x0, 1);
-    const auto b = Simulator(fine).run(x0, 1);
-    ASSERT_EQ(a.status, RunStatus::settled) << a.message;
-    ASSERT_EQ(b.status, RunStatus::settled) << b.message;
-    EXPECT_LE(a.steps, 40);
-    EXPECT_NEAR(a.max_abs_u, b.max_abs_u, 1e-7 * b.max_abs_u) << control::to_string(kind);
+  struct Case {
+    design::PrescribedTimeDesign d;
+    control::ControllerKind kind;
+    Vector x0;
+  };
+  std::vector<Case> cases;
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt})
+    cases.push_back({design::paper_oscillator_design(1.0), kind, (Vector(2) << 0.2, 0.0).finished()});
+  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+  A(0, 1) = A(1, 2) = 1;
+  B(2, 0) = 1;
+  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+                   Vector::Constant(3, 0.5)});
+  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
+  A4(0, 1) = 1;
+  A4(1, 2) = -0.981;
+  A4(2, 3) = 1;
+  A4(3, 2) = 21.582;
+  B4(1, 0) = 1;
+  B4(3, 0) = -2;
+  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+                   (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
+  for (const auto& c : cases) {
+    ClosedLoopSpec rotating = spec_for(c.d, c.kind, IntegrationFrame::rotating);
+    rotating.output.sample_period = c.d.T;  // no samples near the peak
+    ClosedLoopSpec fine = spec_for(c.d, c.kind, IntegrationFrame::fixed);
+    fine.output.sample_period = 1e-5 * c.d.T;
+    const auto a = Simulator(rotating).run(c.x0, 1);
+    const auto b = Simulator(fine).run(c.x0, 1);
+    const std::string what = "n=" + std::to_string(c.x0.size()) + " " + control::to_string(c.kind);
+    ASSERT_EQ(a.status, RunStatus::settled) << what << ": " << a.message;
+    ASSERT_EQ(b.status, RunStatus::settled) << what << ": " << b.message;
+    EXPECT_LT(4 * a.steps, b.steps) << what;  // long steps: the case being tested
+    EXPECT_NEAR(a.max_abs_u, b.max_abs_u, 1e-7 * b.max_abs_u) << what;
   }
 }
 
