@@ -1,5 +1,6 @@
 #include "scenario/scenario_loader.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -37,11 +38,18 @@ Scenario load_scenario_file(const std::string& path) {
     throw ScenarioError(path, "cannot open (a device, not a file: a scenario is a YAML file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(path, "cannot open");
-  // At most kMaxScenarioBytes + 1 bytes are read, so that a pipe that never ends is refused too.
-  std::string text(kMaxScenarioBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  // At most kMaxScenarioBytes + 1 bytes are read, so that a pipe that never ends is refused too;
+  // in blocks, because a buffer of the bound itself (16 MiB, zeroed) cost 40-70 ms of page
+  // faults per process -- a share of a small sweep that every MPI rank paid.
+  std::string text;
+  char block[1 << 16];
+  while (text.size() <= kMaxScenarioBytes && in) {
+    in.read(block, static_cast<std::streamsize>(
+                       std::min<std::size_t>(sizeof block, kMaxScenarioBytes + 1 - text.size())));
+    text.append(block, static_cast<std::size_t>(in.gcount()));
+  }
   if (in.bad()) throw ScenarioError(path, "cannot open (read error)");
-  text.resize(static_cast<std::size_t>(in.gcount()));  // too long: refused by the reader
+  // too long (kMaxScenarioBytes + 1 bytes): refused by the reader
   return load_scenario_text(text, path);
 }
 
