@@ -1,6 +1,7 @@
 #include "sweep/mpi_runner.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <deque>
 #include <memory>
@@ -35,8 +36,8 @@ bool available() { return true; }
 
 namespace {
 
-// Messages: a rank asks rank 0 for runs (kTagRequest, empty), rank 0 answers with a block of
-// consecutive runs (kTagRuns: begin, end; empty = no more), the rank sends the rows of the runs
+// Messages: a rank asks rank 0 for at most some runs (kTagRequest: how many, <= kRunsPerBlock),
+// rank 0 answers with a block of consecutive runs (kTagRuns: begin, end; empty = no more), the rank sends the rows of the runs
 // it completed (kTagRows) and, once it has no runs left, how many it was given and did not
 // compute (kTagEnd: stopped).
 constexpr int kTagRequest = 1, kTagRuns = 2, kTagRows = 3, kTagEnd = 4;
@@ -101,6 +102,26 @@ std::vector<ComputedRun> unpack_runs(const io::RowLayout& L, const std::vector<u
   return runs;
 }
 
+// Waits for a non-blocking collective, sleeping between tests: Open MPI's blocking collectives
+// poll a core until every rank has arrived, and ranks wait in them for rank 0's file creation
+// at the start and its statistics at the end (tens of ms each); on a shared machine that core
+// is the working ranks' (a rank waiting 0.5 s in MPI_Bcast took 0.18 s of CPU at load 6, 0.04 s
+// here). A sleep of 0.5 ms delays each collective by at most that.
+void wait_without_spinning(MPI_Request& request, const char* call) {
+  for (;;) {
+    int done = 0;
+    check_mpi(MPI_Test(&request, &done, MPI_STATUS_IGNORE), call);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+}
+
+void broadcast_from_rank_zero(void* data, int count, MPI_Datatype type) {
+  MPI_Request request;
+  check_mpi(MPI_Ibcast(data, count, type, 0, MPI_COMM_WORLD, &request), "MPI_Ibcast");
+  wait_without_spinning(request, "MPI_Ibcast");
+}
+
 std::vector<unsigned char> receive(const MPI_Status& st) {
   int n = 0;
   MPI_Get_count(&st, MPI_BYTE, &n);
@@ -124,7 +145,9 @@ class OtherRanks final : public RemoteWorkers {
       if (!flag) break;
       const auto bytes = receive(st);
       if (st.MPI_TAG == kTagRequest) {
-        requests_.push_back(st.MPI_SOURCE);
+        std::uint64_t runs = kRunsPerBlock;
+        if (bytes.size() == 8) std::memcpy(&runs, bytes.data(), 8);
+        requests_.push_back({st.MPI_SOURCE, std::clamp<std::uint64_t>(runs, 1, kRunsPerBlock)});
       } else if (st.MPI_TAG == kTagRows) {
         for (auto& run : unpack_runs(layout_, bytes)) deliver(std::move(run));
       } else if (st.MPI_TAG == kTagEnd) {
@@ -137,10 +160,10 @@ class OtherRanks final : public RemoteWorkers {
     // Every request is answered, with runs or (nothing more to hand out) an empty block; a
     // request the window holds back waits for the next poll.
     while (!requests_.empty()) {
-      const IndexRange r = dispenser.next(kRunsPerBlock, units_written);
+      const IndexRange r = dispenser.next(requests_.front().runs, units_written);
       if (r.empty() && !dispenser.exhausted()) break;
       const std::uint64_t block[2] = {r.begin, r.end};
-      check_mpi(MPI_Send(block, 2, MPI_UINT64_T, requests_.front(), kTagRuns, MPI_COMM_WORLD), "MPI_Send");
+      check_mpi(MPI_Send(block, 2, MPI_UINT64_T, requests_.front().rank, kTagRuns, MPI_COMM_WORLD), "MPI_Send");
       requests_.pop_front();
     }
   }
@@ -150,26 +173,35 @@ class OtherRanks final : public RemoteWorkers {
  private:
   int size_;
   io::RowLayout layout_;
-  std::deque<int> requests_;  // the rank of each unanswered request, in arrival order
+  struct Request {
+    int rank;
+    std::uint64_t runs;  // at most
+  };
+  std::deque<Request> requests_;  // unanswered, in arrival order
   int ended_ = 0;
   std::uint64_t lost_ = 0;
 };
 
-// A rank other than 0: asks for blocks of runs while it has few queued, computes them with its
-// pool and sends their rows back, until rank 0 has no more (or a stop signal).
+// A rank other than 0: asks for blocks of runs while it has few queued (RunsAhead), computes
+// them with its pool and sends their rows back, until rank 0 has no more (or a stop signal).
 void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
   const io::RowLayout layout = row_layout(grid);
   const unsigned threads = std::max(1u, job.threads);
-  const std::uint64_t ahead = threads * kBlocksAheadPerThread * kRunsPerBlock;
+  RunsAhead runs_ahead(threads);
   RunPool pool(grid, threads, job.stop);
-  std::uint64_t outstanding = 0, lost = 0;  // requests not yet answered; runs not computed
+  std::deque<std::uint64_t> outstanding;  // the runs asked for by each request not yet answered
+  std::uint64_t asked = 0, lost = 0;      // their sum; runs not computed
   bool no_more = false, closed = false;
   std::vector<ComputedRun> done;
   for (;;) {
     const bool stopping = job.stop && job.stop();
-    while (!no_more && !stopping && pool.queued() + outstanding * kRunsPerBlock < ahead) {
-      check_mpi(MPI_Send(nullptr, 0, MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD), "MPI_Send");
-      ++outstanding;
+    const std::uint64_t ahead = runs_ahead.runs();
+    for (std::uint64_t have = pool.queued() + asked; !no_more && !stopping && have < ahead;) {
+      const std::uint64_t want = std::min(kRunsPerBlock, ahead - have);
+      check_mpi(MPI_Send(&want, 8, MPI_BYTE, 0, kTagRequest, MPI_COMM_WORLD), "MPI_Send");
+      outstanding.push_back(want);
+      asked += want;
+      have += want;
     }
     for (;;) {
       int flag = 0;
@@ -178,7 +210,8 @@ void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
       if (!flag) break;
       std::uint64_t block[2] = {0, 0};
       check_mpi(MPI_Recv(block, 2, MPI_UINT64_T, 0, kTagRuns, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
-      --outstanding;
+      asked -= outstanding.front();
+      outstanding.pop_front();
       const IndexRange r{block[0], block[1]};
       if (r.empty())
         no_more = true;
@@ -192,13 +225,14 @@ void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
       closed = true;
     }
     done.clear();
-    pool.drain(done, threads * kRunsPerBlock, ahead / 2, kRemotePollInterval);
+    pool.drain(done, threads * kRunsPerBlock, (ahead + 1) / 2, kRemotePollInterval);
+    for (const auto& d : done) runs_ahead.record(d.seconds);
     if (!done.empty()) {
       const auto bytes = pack_runs(layout, done);
       check_mpi(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, 0, kTagRows, MPI_COMM_WORLD),
                 "MPI_Send");
     }
-    if (closed && outstanding == 0 && pool.finished()) {
+    if (closed && outstanding.empty() && pool.finished()) {
       lost += pool.dropped();
       check_mpi(MPI_Send(&lost, 8, MPI_BYTE, 0, kTagEnd, MPI_COMM_WORLD), "MPI_Send");
       return;
@@ -244,13 +278,15 @@ Session::Session() {
 Session::~Session() { MPI_Finalize(); }
 
 int Session::broadcast(int value) const {
-  check_mpi(MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  broadcast_from_rank_zero(&value, 1, MPI_INT);
   return value;
 }
 
 int Session::max_over_ranks(int value) const {
   int out = value;
-  check_mpi(MPI_Allreduce(&value, &out, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce");
+  MPI_Request request;
+  check_mpi(MPI_Iallreduce(&value, &out, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD, &request), "MPI_Iallreduce");
+  wait_without_spinning(request, "MPI_Iallreduce");
   return out;
 }
 
@@ -290,7 +326,7 @@ SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Sess
     // A failure inside the loop (HDF5, memory) cannot be recovered across ranks.
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
-  check_mpi(MPI_Bcast(summary, 6, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  broadcast_from_rank_zero(summary, 6, MPI_UINT64_T);
   out.total = grid.total_runs();
   out.present = summary[0], out.written = summary[1], out.failed = summary[2];
   out.interrupted = summary[3] != 0, out.complete = summary[4] != 0, out.present_before = summary[5];

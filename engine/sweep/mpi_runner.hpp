@@ -3,9 +3,10 @@
 //
 // Rank 0 creates (or, with --resume, opens and checks) the file and runs run_units with the
 // other ranks as RemoteWorkers (runner.hpp): it hands out the runs in index order, in blocks of
-// kRunsPerBlock consecutive runs, to whichever rank asks (a rank asks while it holds fewer than
-// kBlocksAheadPerThread blocks per thread), computes blocks itself with its own threads, and
-// writes every unit in unit order as its rows arrive -- the file a single process writes, bitwise:
+// at most kRunsPerBlock consecutive runs, to whichever rank asks (a rank asks while it holds
+// fewer runs than RunsAhead: ~5 ms of work per thread), computes blocks itself with its own
+// threads, and writes every unit in unit order as its rows arrive -- the file a single process
+// writes, bitwise:
 // rows depend only on the run index (the same build on every rank; designs computed by CSDP on
 // each rank from the same input). Rows travel packed as in the file (io::RowLayout), with their
 // messages and their cost for the progress estimate. Only the main thread of each rank calls MPI
@@ -44,6 +45,9 @@ class Session {
  private:
   int rank_ = 0, size_ = 1, local_size_ = 1;
 };
+
+// On one machine (every rank local), Session makes Open MPI's pml ob1 the default unless one is
+// chosen (mpi_runner.cpp: UCX's start-up is 0.2 s per rank there).
 
 // Rank 0 failed before or while running (its exception was reported there): the other ranks
 // end with this exit code.

@@ -3,6 +3,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -288,6 +289,18 @@ void ChunkAssembler::skip_next() {
   ++next_;
 }
 
+// ---- RunsAhead ---------------------------------------------------------------------------------
+
+std::uint64_t RunsAhead::runs() const {
+  constexpr std::uint64_t kMost = kBlocksAheadPerThread * kRunsPerBlock;
+  std::uint64_t per_thread = kMost;
+  if (runs_ > 0 && seconds_ > 0) {
+    const double mean = seconds_ / static_cast<double>(runs_);
+    per_thread = static_cast<std::uint64_t>(std::clamp(std::ceil(kRefillSeconds / mean), 1.0, double(kMost)));
+  }
+  return per_thread * threads_;
+}
+
 // ---- run_units ---------------------------------------------------------------------------------
 
 namespace {
@@ -326,9 +339,8 @@ RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
   // one by one); with other ranks it keeps only a few blocks per thread, so that no rank holds
   // runs the others could be computing.
   const std::uint64_t unit_runs = units.empty() ? 1 : units.front().size();
-  const std::uint64_t ahead = remote ? threads * kBlocksAheadPerThread * kRunsPerBlock : UINT64_MAX;
+  RunsAhead runs_ahead(threads);
   const std::uint64_t block = remote ? kRunsPerBlock : unit_runs;
-  const std::uint64_t low_water = remote ? ahead / 2 : unit_runs * threads;
   const std::size_t wake_rows = static_cast<std::size_t>(remote ? threads * kRunsPerBlock : unit_runs);
   std::uint64_t completed = 0;
   std::vector<ComputedRun> done;
@@ -341,6 +353,8 @@ RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
   bool closed = false;
   for (;;) {
     if (options.stop && options.stop()) dispenser.stop();
+    const std::uint64_t ahead = remote ? runs_ahead.runs() : UINT64_MAX;
+    const std::uint64_t low_water = remote ? (ahead + 1) / 2 : unit_runs * threads;
     for (std::uint64_t q = pool.queued(); q < ahead;) {
       const IndexRange r = dispenser.next(std::min(block, ahead - q), chunks.next());
       if (r.empty()) break;
@@ -353,7 +367,10 @@ RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
     }
     done.clear();
     pool.drain(done, wake_rows, low_water, remote ? kRemotePollInterval : kWriterPoll);
-    for (auto& d : done) deliver(std::move(d));
+    for (auto& d : done) {
+      runs_ahead.record(d.seconds);
+      deliver(std::move(d));
+    }
     if (remote) remote->poll(dispenser, chunks.next(), deliver);
     while (chunks.pop_next(rows)) {
       write(rows);

@@ -23,6 +23,7 @@
 // progress completes); units left incomplete are not written (the file only ever holds whole
 // units), complete ones are, in unit order.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -202,5 +203,28 @@ RunnerReport run_units(const Grid& grid, const std::vector<IndexRange>& units,
 inline constexpr std::uint64_t kRunsPerBlock = 4;
 inline constexpr std::uint64_t kBlocksAheadPerThread = 2;
 inline constexpr std::chrono::milliseconds kRemotePollInterval{1};
+
+// How many runs a process keeps queued for its threads (fed or asked for) when other ranks share
+// the work: kRefillSeconds of work per thread by the mean CPU cost of the runs it has computed,
+// so that more arrive before the queue runs dry (a request takes a poll interval on each side,
+// and rank 0's writer may be compressing a chunk), from 1 to kBlocksAheadPerThread blocks per
+// thread (before the first run: the most). Fewer queued runs leave less for one rank alone at the
+// end: with 8 queued runs of ~7 ms each rank 0 worked 55-60 ms alone at the end of 400 uneven
+// runs (BM_SweepMpiTwoRanks), a run of ~11 ms (the smoke study) now queues 1 per thread.
+class RunsAhead {
+ public:
+  explicit RunsAhead(unsigned threads) : threads_(std::max(1u, threads)) {}
+  void record(double cpu_seconds) {
+    ++runs_;
+    seconds_ += cpu_seconds;
+  }
+  std::uint64_t runs() const;
+
+ private:
+  static constexpr double kRefillSeconds = 0.005;
+  unsigned threads_;
+  std::uint64_t runs_ = 0;
+  double seconds_ = 0;
+};
 
 }  // namespace ptsim::sweep
