@@ -11,7 +11,8 @@
 //   uneven     160 continuous-time runs of uneven cost (noise 1e-3, ||x0|| up to 1.5: from ~300
 //              to ~9,000 steps per run, measured 2026-12-18), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
-//              `--threads 2` (processes, start-up included) on 400 runs of the uneven kind;
+//              `--threads 2` (processes, start-up included) on the smoke study and on 400 runs of
+//              the uneven kind, with and without the launch (median of five rounds);
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
 // This machine is shared: each figure is the fastest of five alternating 1-thread / 2-thread
@@ -199,36 +200,57 @@ double time_command(const std::string& command) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Arg 0: scenarios/robustness_study_smoke.yaml (160 runs), 1: 400 runs of the uneven kind. Five
+// rounds of: one thread, two threads, `mpirun -np 2` (one thread per rank), and the launch alone
+// (`ptsim --version` and `mpirun -np 2 ptsim --version`: process start and mpirun's own cost,
+// which no change to ptsim can cut); medians. speedup_2_ranks is the wall of the whole mpirun
+// command against the one-thread process (the measure); ..._without_launch subtracts
+// each command's launch alone from it (MPI_Init and MPI_Finalize stay in: ptsim calls them).
 void BM_SweepMpiTwoRanks(benchmark::State& state) {
 #ifndef PTSIM_MPIEXEC
   state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
 #else
   const std::string base = "/tmp/ptsim_bench_mpi_" + std::to_string(::getpid());
-  std::ofstream(base + ".yaml") << uneven_text(100);
+  const std::string scenario =
+      state.range(0) == 0 ? std::string(PTSIM_SOURCE_DIR) + "/scenarios/robustness_study_smoke.yaml" : base + ".yaml";
+  if (state.range(0) != 0) std::ofstream(scenario) << uneven_text(100);
   // --force: each sweep replaces the previous one's file.
-  const std::string sweep = std::string(PTSIM_EXE) + " sweep " + base + ".yaml -o " + base + ".h5 -q --force ";
+  const std::string sweep = std::string(PTSIM_EXE) + " sweep " + scenario + " -o " + base + ".h5 -q --force ";
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
-  constexpr int kRounds = 1;
-  double t1 = INFINITY, t2 = INFINITY, tm = INFINITY;
+  const std::string version = std::string(PTSIM_EXE) + " --version";
+  constexpr int kRounds = 5;
+  std::vector<double> t1, t2, tm, l1, lm;
   for (auto _ : state) {
     for (int p = 0; p < kRounds; ++p) {
-      t1 = std::min(t1, time_command(sweep + "--threads 1"));
-      t2 = std::min(t2, time_command(sweep + "--threads 2"));
-      tm = std::min(tm, time_command(mpirun + sweep + "--threads 1"));
+      t1.push_back(time_command(sweep + "--threads 1"));
+      t2.push_back(time_command(sweep + "--threads 2"));
+      tm.push_back(time_command(mpirun + sweep + "--threads 1"));
+      l1.push_back(time_command(version));
+      lm.push_back(time_command(mpirun + version));
     }
   }
-  std::remove((base + ".yaml").c_str());
+  if (state.range(0) != 0) std::remove(scenario.c_str());
   std::remove((base + ".h5").c_str());
-  state.counters["seconds_1_thread"] = t1;
-  state.counters["seconds_2_threads"] = t2;
-  state.counters["seconds_2_ranks"] = tm;
-  state.counters["speedup_2_threads"] = t1 / t2;
-  state.counters["speedup_2_ranks"] = t1 / tm;
+  const double s1 = median(t1), s2 = median(t2), sm = median(tm), launch1 = median(l1), launchm = median(lm);
+  state.counters["seconds_1_thread"] = s1;
+  state.counters["seconds_2_threads"] = s2;
+  state.counters["seconds_2_ranks"] = sm;
+  state.counters["seconds_launch_1_process"] = launch1;
+  state.counters["seconds_launch_mpirun_2_ranks"] = launchm;
+  state.counters["speedup_2_threads"] = s1 / s2;
+  state.counters["speedup_2_ranks"] = s1 / sm;
+  state.counters["speedup_2_ranks_without_launch"] = (s1 - launch1) / (sm - launchm);
 #endif
 }
-BENCHMARK(BM_SweepMpiTwoRanks)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_SweepMpiTwoRanks)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 long peak_rss_kib() {
   rusage u{};

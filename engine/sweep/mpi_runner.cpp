@@ -243,11 +243,12 @@ void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
 }  // namespace
 
 namespace {
-// Open MPI's default point-to-point layer on this build is UCX, whose transport probing costs
-// ~0.2 s of MPI_Init per rank (measured: MPI_Init 0.31 s against 0.10 s with pml ob1, two ranks
-// on one machine, 2026-12-24) -- a seventh of a 1.5 s sweep -- and buys nothing when every rank
-// is on one machine, where ob1 uses shared memory (btl vader) for the few small messages of a
-// sweep. So when mpirun says that every rank is local (OMPI_COMM_WORLD_LOCAL_SIZE equal to
+// Open MPI picks its point-to-point layer (pml) by opening every candidate: UCX and cm (with its
+// libfabric/PSM transports) probe for network devices, ~0.2 s of MPI_Init per rank before ob1 is
+// chosen anyway on a machine without such devices (measured: MPI_Init 0.31 s against 0.10 s
+// with pml ob1, two ranks on one machine, 2026-12-24; excluding only ucx or only cm saves about
+// half) -- a seventh of a 1.5 s sweep -- and buys nothing when every rank is on one machine,
+// where ob1 uses shared memory (btl vader) for the few small messages of a sweep. So when mpirun says that every rank is local (OMPI_COMM_WORLD_LOCAL_SIZE equal to
 // OMPI_COMM_WORLD_SIZE), ob1 is the default. Only a default: an explicit choice (`mpirun --mca
 // pml ucx`, OMPI_MCA_pml in the environment) is kept, though one in an mca-params.conf file is
 // not (the environment outranks files); runs on several machines are left to Open MPI.

@@ -47,7 +47,7 @@ class Session {
 };
 
 // On one machine (every rank local), Session makes Open MPI's pml ob1 the default unless one is
-// chosen (mpi_runner.cpp: UCX's start-up is 0.2 s per rank there).
+// chosen (mpi_runner.cpp: probing the others costs 0.2 s of MPI_Init per rank).
 
 // Rank 0 failed before or while running (its exception was reported there): the other ranks
 // end with this exit code.

@@ -1,12 +1,15 @@
 // `mpirun -np 2 ptsim sweep` (built with PTSIM_WITH_MPI) writes the table a single process
 // writes, bitwise, in the same row order (rank 0 writes in unit order), with the runs shared in
 // blocks between the ranks: with small chunks and with one chunk larger than the sweep, 1 and 2
-// threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise).
+// threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise); it
+// completes a partial file with --resume to the one-thread table; and on one machine it makes
+// Open MPI's pml ob1 the default without overriding a pml chosen on the command line.
 // Built and registered only with PTSIM_WITH_MPI (tests/cli/CMakeLists.txt).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "io/sweep_file.hpp"
@@ -16,23 +19,29 @@
 namespace {
 
 const std::string kExe = PTSIM_EXE;
+// As root OpenMPI needs the two variables; shared memory and loopback only (no network).
+const std::string kMpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
+                            PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
+                            "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
 
-TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
-  const std::string base = "/tmp/ptsim_sweep_mpi_" + std::to_string(::getpid());
-  const std::string yaml = base + ".yaml", one = base + "_1.h5", two = base + "_2.h5";
+// 4 cells (ct, fxt x noise 0, 1e-3) of runs_per_cell runs of uneven cost.
+void write_uneven_scenario(const std::string& yaml, int runs_per_cell) {
   std::ofstream(yaml)
       << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
          "design:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
          "initial_states:\n  - [0.2, 0]\nhorizon: 1.5\nintegrator:\n  rtol: 1.0e-8\n"
          "noise:\n  kind: random\n  amplitude: 0.001\n  period: 0.01\n"
-         "sweep:\n  runs_per_cell: 6\n  seed: 11\n"
+         "sweep:\n  runs_per_cell: " << runs_per_cell << "\n  seed: 11\n"
          "  initial_state:\n    magnitude: {kind: log_uniform, min: 1.0e-2, max: 3.0}\n  grid:\n    controller: [ct, fxt]\n"
          "    noise_amplitude: [0, 1.0e-3]\n";
+}
+
+TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
+  const std::string base = "/tmp/ptsim_sweep_mpi_" + std::to_string(::getpid());
+  const std::string yaml = base + ".yaml", one = base + "_1.h5", two = base + "_2.h5";
+  write_uneven_scenario(yaml, 6);
   ASSERT_EQ(ptsim::testing::run_process(kExe + " sweep " + yaml + " -o " + one + " -q --threads 1").exit_code, 0);
-  // As root OpenMPI needs the two variables; shared memory and loopback only (no network).
-  const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
-                             PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
-                             "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
+  const std::string& mpirun = kMpirun;
   const auto a = ptsim::io::SweepFile::open(one, false).read_rows(0, 24);
   for (const std::string options : {"--threads 1 --chunk-size 5", "--threads 2 --chunk-size 1000"}) {
     std::remove(two.c_str());
@@ -47,6 +56,62 @@ TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
   std::remove(yaml.c_str());
   std::remove(one.c_str());
   std::remove(two.c_str());
+}
+
+// A sweep stopped part-way by a file-size limit (as output_safety_test.cpp's failed write: each
+// chunk reserves room before it is written, beyond the clean file's size for so small a file, so
+// the limit grows from that size until some rows are written, 8 of 120 at +112 KiB when this was
+// written) is completed by `mpirun -np 2 ... --resume`: every run once, the rows bitwise the
+// one-thread sweep's, /cells (statistics included) equal to it by h5diff.
+TEST(SweepMpi, TwoRanksResumeAPartialFileToTheOneThreadTable) {
+  const std::string base = "/tmp/ptsim_sweep_mpi_resume_" + std::to_string(::getpid());
+  const std::string yaml = base + ".yaml", clean = base + "_clean.h5", out = base + "_out.h5";
+  write_uneven_scenario(yaml, 30);
+  ASSERT_EQ(ptsim::testing::run_process(kExe + " sweep " + yaml + " -o " + clean + " -q -j 1 --chunk-size 4").exit_code, 0);
+  std::uint64_t before = 0;
+  for (auto limit_kib = std::filesystem::file_size(clean) / 1024; before == 0 && limit_kib < 4096; limit_kib += 32) {
+    std::remove(out.c_str());
+    const auto partial = ptsim::testing::run_process(
+        "bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(limit_kib) + "; exec " + kExe + " sweep " + yaml +
+        " -o " + out + " -q -j 1 --chunk-size 4\"");
+    ASSERT_EQ(partial.exit_code, 1) << limit_kib << " KiB: " << partial.err;
+    before = ptsim::io::SweepFile::open(out, false).rows();
+  }
+  ASSERT_GT(before, 0u);
+  ASSERT_LT(before, 120u);  // a partial file indeed
+  const auto r = ptsim::testing::run_process(kMpirun + kExe + " sweep " + yaml + " -o " + out + " --resume --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + out + " (120 runs in 4 cells, " + std::to_string(120 - before) + " resumed)"));
+  const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, 120);
+  const auto f = ptsim::io::SweepFile::open(out, false);
+  ASSERT_EQ(f.rows(), 120u);
+  const auto b = f.read_rows(0, 120);
+  for (std::size_t k = 0; k < 120; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << "row " << k;
+  const auto d = ptsim::testing::run_process("h5diff -r " + clean + " " + out + " /cells");
+  EXPECT_EQ(d.exit_code, 0) << d.out << d.err;
+  std::remove(yaml.c_str());
+  std::remove(clean.c_str());
+  std::remove(out.c_str());
+}
+
+// On one machine ptsim makes pml ob1 Open MPI's default (mpi_runner.cpp): Open MPI then does not
+// even load the other point-to-point layers, as its own selection log says (pml_base_verbose:
+// without the default it loads cm and ucx and probes them); a pml given on the command line
+// (here "^ucx": any but UCX) is kept, and Open MPI loads cm again.
+TEST(SweepMpi, OneMachineDefaultsToPmlOb1UnlessAPmlIsChosen) {
+  const std::string base = "/tmp/ptsim_sweep_mpi_pml_" + std::to_string(::getpid());
+  const std::string yaml = base + ".yaml", out = base + ".h5";
+  write_uneven_scenario(yaml, 1);
+  const std::string sweep = kExe + " sweep " + yaml + " -o " + out + " -q --force --threads 1";
+  const auto by_default = ptsim::testing::run_process(kMpirun + "--mca pml_base_verbose 10 " + sweep);
+  ASSERT_EQ(by_default.exit_code, 0) << by_default.err;
+  EXPECT_THAT(by_default.err, ::testing::HasSubstr("select: component ob1 selected"));
+  EXPECT_THAT(by_default.err, ::testing::Not(::testing::HasSubstr("found loaded component cm")));
+  const auto chosen = ptsim::testing::run_process(kMpirun + "--mca pml_base_verbose 10 --mca pml ^ucx " + sweep);
+  ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
+  EXPECT_THAT(chosen.err, ::testing::HasSubstr("found loaded component cm"));
+  std::remove(yaml.c_str());
+  std::remove(out.c_str());
 }
 
 }  // namespace
