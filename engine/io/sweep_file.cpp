@@ -195,7 +195,14 @@ void write_dataset(hdf5::Group& g, const SweepDataset& d) {
                              H5P_DEFAULT),
                   file, where, "H5Dcreate2"),
             H5Dclose);
-  if (count > 0) check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), file, where, "H5Dwrite");
+  // A conversion buffer of the dataset's size: HDF5's default is a zeroed 1 MiB per H5Dwrite that
+  // converts (the string columns of /cells), about 1 ms of page faults each, ~15 of the ~26 ms
+  // a sweep file's creation took (perf, 2026-12-24) -- before the first run of every sweep (and
+  // every MPI rank waits for it). 64 bytes hold any element converted here (a string: 16).
+  Handle dxpl(check(H5Pcreate(H5P_DATASET_XFER), file, where, "H5Pcreate"), H5Pclose);
+  check(H5Pset_buffer(dxpl.get(), std::max<std::size_t>(count, 1) * 64, nullptr, nullptr), file, where,
+        "H5Pset_buffer");
+  if (count > 0) check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, dxpl.get(), data), file, where, "H5Dwrite");
   check(ds.release(), file, where, "H5Dclose");
 }
 
