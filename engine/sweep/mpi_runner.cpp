@@ -37,9 +37,9 @@ bool available() { return true; }
 namespace {
 
 // Messages: a rank asks rank 0 for at most some runs (kTagRequest: how many, <= kRunsPerBlock),
-// rank 0 answers with a block of consecutive runs (kTagRuns: begin, end; empty = no more), the rank sends the rows of the runs
-// it completed (kTagRows) and, once it has no runs left, how many it was given and did not
-// compute (kTagEnd: stopped).
+// rank 0 answers with a block of consecutive runs (kTagRuns: begin, end; empty = no more), the
+// rank sends the rows of the runs it completed (kTagRows) and, once it has no runs left, how many
+// it was given and did not compute (kTagEnd: stopped).
 constexpr int kTagRequest = 1, kTagRuns = 2, kTagRows = 3, kTagEnd = 4;
 
 void check_mpi(int rc, const char* call) {
@@ -240,23 +240,22 @@ void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
   }
 }
 
-}  // namespace
-
-namespace {
 // Open MPI picks its point-to-point layer (pml) by opening every candidate: UCX and cm (with its
 // libfabric/PSM transports) probe for network devices, ~0.2 s of MPI_Init per rank before ob1 is
 // chosen anyway on a machine without such devices (measured: MPI_Init 0.31 s against 0.10 s
 // with pml ob1, two ranks on one machine, 2026-12-24; excluding only ucx or only cm saves about
 // half) -- a seventh of a 1.5 s sweep -- and buys nothing when every rank is on one machine,
-// where ob1 uses shared memory (btl vader) for the few small messages of a sweep. So when mpirun says that every rank is local (OMPI_COMM_WORLD_LOCAL_SIZE equal to
-// OMPI_COMM_WORLD_SIZE), ob1 is the default. Only a default: an explicit choice (`mpirun --mca
-// pml ucx`, OMPI_MCA_pml in the environment) is kept, though one in an mca-params.conf file is
-// not (the environment outranks files); runs on several machines are left to Open MPI.
+// where ob1 uses shared memory (btl vader) for the few small messages of a sweep. So when mpirun
+// says that every rank is local (OMPI_COMM_WORLD_LOCAL_SIZE equal to OMPI_COMM_WORLD_SIZE), ob1
+// is the default. Only a default: an explicit choice (`mpirun --mca pml ucx`, OMPI_MCA_pml in
+// the environment) is kept, though one in an mca-params.conf file is not (the environment
+// outranks files); runs on several machines are left to Open MPI.
 void prefer_ob1_on_one_machine() {
   const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
   const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
   if (size && local && std::strcmp(size, local) == 0) ::setenv("OMPI_MCA_pml", "ob1", 0);
 }
+
 }  // namespace
 
 Session::Session() {

@@ -296,7 +296,8 @@ std::uint64_t RunsAhead::runs() const {
   std::uint64_t per_thread = kMost;
   if (runs_ > 0 && seconds_ > 0) {
     const double mean = seconds_ / static_cast<double>(runs_);
-    per_thread = static_cast<std::uint64_t>(std::clamp(std::ceil(kRefillSeconds / mean), 1.0, double(kMost)));
+    per_thread = static_cast<std::uint64_t>(
+        std::clamp(std::ceil(kRefillSeconds / mean), 1.0, static_cast<double>(kMost)));
   }
   return per_thread * threads_;
 }
