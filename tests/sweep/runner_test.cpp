@@ -75,6 +75,26 @@ io::SweepRow row_of(std::uint64_t index) {
   return r;
 }
 
+// The runs a rank keeps queued with other ranks sharing the work (RunsAhead): ~5 ms of work per
+// thread by the mean CPU cost of its runs, within 1 and kBlocksAheadPerThread blocks per thread;
+// the expected counts are ceil(5 ms / mean) worked by hand. A rank with ~11 ms runs (the smoke
+// study) keeps one per thread, not the 8 it kept before (which left a rank alone at the end).
+TEST(Runner, RanksQueueAboutFiveMillisecondsOfWorkPerThread) {
+  using ptsim::sweep::RunsAhead;
+  const std::uint64_t most = ptsim::sweep::kBlocksAheadPerThread * ptsim::sweep::kRunsPerBlock;
+  EXPECT_EQ(RunsAhead(2).runs(), 2 * most);  // nothing measured yet
+  RunsAhead expensive(1);
+  expensive.record(0.010);
+  expensive.record(0.012);
+  EXPECT_EQ(expensive.runs(), 1u);  // ceil(5 / 11) = 1
+  RunsAhead medium(3);
+  for (int k = 0; k < 4; ++k) medium.record(0.0012);
+  EXPECT_EQ(medium.runs(), 3u * 5u);  // ceil(5 / 1.2) = 5 per thread
+  RunsAhead cheap(1);
+  cheap.record(0.0001);
+  EXPECT_EQ(cheap.runs(), most);  // ceil(5 / 0.1) = 50, at most 8
+}
+
 TEST(Runner, TheAssemblerHandsOutUnitsInUnitOrderWhateverTheOrderOfTheRows) {
   ChunkAssembler a({{0, 3}, {3, 5}, {8, 9}});
   std::vector<io::SweepRow> rows;
