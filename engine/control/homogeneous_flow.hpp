@@ -60,6 +60,13 @@ class HomogeneousFlow {
   void rotate(double s, const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
   void apply_generator(const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
   double T() const { return T_; }
+  // M_T = V diag(mu) V^{-1} on the eigenbasis path (has_eigenbasis()): e^{s M_T} z is the sum
+  // over the modes k of V_k e^{s mu_k} (V^{-1} z)_k. On the nominal loop M_T preserves the unit
+  // sphere theta^T P_T theta = 1 (||x/c||_d falls as 1 - t/T, Theorem thm:PT_hom_control), so
+  // mu is imaginary up to rounding and each mode turns at |Im mu_k| rad per unit of s.
+  const Eigen::VectorXcd& eigenvalues() const { return mu_; }
+  const Eigen::MatrixXcd& eigenvectors() const { return V_; }
+  const Eigen::MatrixXcd& inverse_eigenvectors() const { return V_inv_; }
 
  private:
   double T_ = 1;

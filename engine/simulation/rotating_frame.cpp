@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <limits>
 
 namespace ptsim::simulation {
 
@@ -23,6 +25,46 @@ RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFl
   w_.resize(d - K::kTheta);
   kv_.resize(d - K::kTheta);
   u_.resize(d - K::kTheta);
+  const Eigen::MatrixXcd& V = flow_.eigenvectors();
+  KTV_abs_ = (c.gains.KT.cast<std::complex<double>>() * V).cwiseAbs();
+  K0_abs_ = c.gains.K0.cwiseAbs();
+  Klin_abs_ = (c.gains.K0 + c.gains.KT).cwiseAbs();
+  V_abs_ = V.cwiseAbs();
+  rotation_rate_ = flow_.eigenvalues().imag().cwiseAbs().maxCoeff();
+  amplitude_.resize(d - K::kTheta);
+  theta_bound_.resize(d - K::kTheta);
+  modal_bound_.resize(c.gains.KT.rows());
+  modes_.resize(d - K::kTheta);
+}
+
+void RotatingFrame::bound_step(double s1, const double* z0, const double* z1) {
+  const auto n = v_.size();
+  const Eigen::VectorXcd& mu = flow_.eigenvalues();
+  amplitude_.setZero();
+  for (const double* z : {z0, z1}) {
+    modes_.noalias() =
+        flow_.inverse_eigenvectors() * Eigen::Map<const Vector>(z + K::kTheta, n).cast<std::complex<double>>();
+    amplitude_ = amplitude_.cwiseMax(modes_.cwiseAbs());
+  }
+  for (Eigen::Index k = 0; k < n; ++k)
+    amplitude_[k] *= std::exp(std::max(0.0, mu[k].real()) * (s1 - sigma0_));
+  theta_bound_.noalias() = V_abs_ * amplitude_;
+  modal_bound_.noalias() = KTV_abs_ * amplitude_;
+  eta_max_ = std::max(z0[K::kRho], z1[K::kRho]);
+}
+
+double RotatingFrame::control_bound(double s) const {
+  const auto n = v_.size();
+  const double rho_max = rho0_ - (s - sigma0_) + eta_max_;
+  for (Eigen::Index j = 0; j < n; ++j) kv_[j] = std::exp(lambda_[j] * rho_max) * theta_bound_[j];
+  double bound = 0.0;
+  for (Eigen::Index i = 0; i < modal_bound_.size(); ++i) {
+    double b = modal_bound_[i] + K0_abs_.row(i).dot(kv_);
+    // The linear region of ct and fxt (||x/c||_d >= 1); within rounding of it, either form.
+    if (rho_max >= -1e-9) b = std::max(b, Klin_abs_.row(i).dot(kv_));
+    bound = std::max(bound, b);
+  }
+  return bound;
 }
 
 void RotatingFrame::anchor(double sigma0, const Eigen::Ref<const Vector>& y0,
@@ -150,6 +192,7 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
   y_.resize(d);
   z_.resize(d);
   z_dense_.resize(d);
+  z_start_.resize(d);
   dz_dense_.resize(d);
 }
 
@@ -164,6 +207,8 @@ void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, doubl
 }
 
 Integrator::Outcome PolarIntegrator::step(double s_limit) {
+  if (rotating()) z_start_ = active_->y();
+  bound_ready_ = false;
   const auto outcome = active_->step(s_limit);
   if (!rotating()) {
     y_ = active_->y();
@@ -185,6 +230,15 @@ void PolarIntegrator::dense(double s, Eigen::Ref<Vector> out, int derivative) co
   }
   active_->dense(s, dz_dense_, 1);
   frame_->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
+}
+
+double PolarIntegrator::control_bound(double s) {
+  if (!rotating()) return std::numeric_limits<double>::infinity();
+  if (!bound_ready_) {
+    frame_->bound_step(active_->s(), z_start_.data(), active_->y().data());
+    bound_ready_ = true;
+  }
+  return frame_->control_bound(s);
 }
 
 }  // namespace ptsim::simulation

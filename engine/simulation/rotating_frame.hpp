@@ -76,6 +76,25 @@ class RotatingFrame final : public OdeSystem {
   void to_polar(double sigma, const double* z, double* y) const;
   void to_polar_rate(double sigma, const double* z, const double* dz, double* dy) const;
 
+  // The law on the frame's nominal flow, for max|u| (Simulator::Run::record_control_inside_step).
+  // In the frame's coordinates xi = c d(rho_c) theta_c, so u = K0 xi + c K_T pi(xi / c)
+  // (eqs. PT_hom_control, PT_hom_control_robust, FxT_hom_control) is
+  //     u = c (K0 d(rho_c) + K_T) theta_c   (rho_c < 0),   u = c (K0 + K_T) d(rho_c) theta_c
+  // (rho_c >= 0, ct and fxt), with theta_c = e^{s M_T} phi = sum_k V_k e^{s mu_k} (V^{-1} phi)_k.
+  // Over a step each mode's amplitude |(V^{-1} phi)_k| is bounded by its larger value at the
+  // step's ends (phi is constant on the nominal loop, up to the integration's deviation) and
+  // |e^{s mu_k}| <= max(1, e^{s Re mu_k}), so with a_k these amplitudes
+  //     |u_i| / c <= sum_k |(K_T V)_ik| a_k + sum_j |K0_ij| e^{lambda_j rho_max} sum_k |V_jk| a_k,
+  // rho_max the largest rho_c from s on (rho_c falls: rho_c' = -1 + eta'). For one pair of modes
+  // (n = 2, or n = 3 with a zero mode) the first sum is the supremum the trajectory reaches every
+  // turn. bound_step prepares a step from the frame's states z0, z1 at its ends (s1: its end);
+  // control_bound(s) is then the bound of max_i |u_i| / c over [s, s1].
+  void bound_step(double s1, const double* z0, const double* z1);
+  double control_bound(double s) const;
+  // The fastest mode's angular rate max_k |Im mu_k| (rad per unit of s): theta_c turns by at most
+  // this times a step's length in s.
+  double rotation_rate() const { return rotation_rate_; }
+
   int dimension() const override { return loop_.dimension(); }
   int root_count() const override { return loop_.root_count(); }
   std::vector<int> root_directions() const override { return loop_.root_directions(); }
@@ -97,6 +116,13 @@ class RotatingFrame final : public OdeSystem {
   Vector lambda_;
   double k_ = 1.0;
   double sigma0_ = 0, tau0_ = 0, rho0_ = 0;
+  // control_bound's data: |K_T V|, |K0|, |K0 + K_T|, |V|, and per step the amplitudes a_k, the
+  // bound of |theta_c,j|, sum_k |(K_T V)_ik| a_k, and the largest eta at the step's ends.
+  Matrix KTV_abs_, K0_abs_, Klin_abs_, V_abs_;
+  double rotation_rate_ = 0;
+  Vector amplitude_, theta_bound_, modal_bound_;
+  double eta_max_ = 0;
+  mutable Eigen::VectorXcd modes_;
   mutable double a_ = 0;  // ln||k theta_c||_d of the last from_frame
   mutable Vector y_, dy_, v_, w_, yc_, dyc_, yr_, kv_, u_;
 };
@@ -132,13 +158,20 @@ class PolarIntegrator {
     return fixed_->rhs_evaluations() + (rotating_ ? rotating_->rhs_evaluations() : 0);
   }
   const Integrator& active() const { return *active_; }
+  // The rotating frame's bound of max_i |u_i| / c over [s, end of the last step] (c the law's
+  // normalisation; RotatingFrame::control_bound), +infinity in the fixed frame. The first call
+  // after a step prepares it (RotatingFrame::bound_step).
+  double control_bound(double s);
+  // RotatingFrame::rotation_rate() in the rotating frame, 0 in the fixed one.
+  double rotation_rate() const { return rotating() ? frame_->rotation_rate() : 0.0; }
 
  private:
   std::unique_ptr<control::HomogeneousFlow> flow_;
   std::unique_ptr<RotatingFrame> frame_;
   std::unique_ptr<Integrator> fixed_, rotating_;
   Integrator* active_ = nullptr;
-  Vector y_, z_;
+  Vector y_, z_, z_start_;  // z_start_: the frame's state at the last step's start
+  bool bound_ready_ = false;
   mutable Vector z_dense_, dz_dense_;
 };
 

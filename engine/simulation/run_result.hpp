@@ -56,8 +56,9 @@ struct RunResult {
   // clear_unreached_statistics). The simulators accumulate it from 0 with std::max.
   double final_residual = 0;
   // max over t and components of |u_i(t)|, at steps, samples and, in the continuous loop's polar
-  // phase, points inside each step no more than 0.2 rad of turn apart (simulator.cpp,
-  // kControlAngleSpacing); a lower bound of the true maximum. For a failed run, over the part
+  // phase, points inside each step no more than 0.5 rad of turn apart with the local maxima that
+  // may exceed the running maximum refined (simulator.cpp, record_control_inside_step); a lower
+  // bound of the true maximum (measured within 2e-9 of it). For a failed run, over the part
   // of [0, horizon] it computed (a lower bound, and often the sign of the blow-up that failed it).
   double max_abs_u = 0;
   long steps = 0, rhs_evaluations = 0, events = 0, reinitializations = 0;

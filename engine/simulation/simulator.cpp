@@ -42,14 +42,25 @@ constexpr long kStiffSegmentSteps = 1000;
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
 constexpr double kOneStepMaxHold = 1e-3;
-// max|u| inside a polar step: the direction theta turns by at most this angle (rad) between two
-// evaluations of the law, and the largest of them is refined at the vertex of the parabola through
-// it and its neighbours. Why: steps in the rotating frame (rotating_frame.hpp) span whole turns
-// of the nominal flow (8 steps per oscillator run), so the maximum over step ends alone missed the
-// peak (fxt from (0.2, 0): 3.678 against 3.709). The refinement's few evaluations take it to
-// the peak of the dense output (measured: ct and fxt from (0.2, 0) within 1e-9 of a run sampled
-// every 1e-5 T).
-constexpr double kControlAngleSpacing = 0.2;
+// max|u| inside a polar step (Simulator::Run::record_control_inside_step). Steps in the rotating
+// frame (rotating_frame.hpp) span whole turns of the nominal flow (8 steps per oscillator run),
+// so the maximum over step ends alone missed the peak (fxt from (0.2, 0): 3.678 against 3.709),
+// and in the fixed frame Adams' steps of ~0.05 rad of turn missed it by ~5e-4 (ct from (0.2, 0):
+// 1.42039 against 1.42105). Inside a long step the law is evaluated at points at most
+// kControlAngleSpacing rad of turn apart; each local maximum of these values (and of the step
+// ends) that may exceed the running maximum is refined by successive parabolic interpolation.
+// Which may: a sample f at most theta rad of turn from the peak P of a function of angular
+// frequency <= the turn rate has f >= P (1 - theta^2 / 8) (|f''| <= rate^2 P, Bernstein's
+// inequality; kTurnScreen = 1/4 leaves a factor 2 for the decaying K0 x terms), and in the
+// rotating frame the modes' bound of the law over the rest of the step
+// (RotatingFrame::control_bound) must exceed the running maximum by more than kBoundSlack
+// (relative): steps after the peak cost no evaluation. A peak next to a step's end is located by
+// the slope there (one evaluation kSlopeProbe of the interval inside the end): the dense output
+// of a step is gone after the next one.
+constexpr double kControlAngleSpacing = 0.5;
+constexpr double kTurnScreen = 0.25;
+constexpr double kBoundSlack = 1e-9;
+constexpr double kSlopeProbe = 1e-3;
 constexpr int kMaxControlPointsPerStep = 4096;
 constexpr int kControlRefinements = 6;
 
@@ -197,7 +208,10 @@ class Simulator::Run {
   // Polar phase.
   Next polar_phase();
   void record_polar_step(double t_now);
-  void record_control_inside_step();
+  void record_control_inside_step(double v_end);
+  void refine_control_peak(double a, double fa, double b, double fb, double c, double fc,
+                           double rate);
+  static double parabola_vertex(double a, double fa, double b, double fb, double c, double fc);
   double control_size_at(double sigma);
   Next polar_events(double t_now);
   Next numerical_zero(double t_now);
@@ -291,6 +305,12 @@ class Simulator::Run {
   bool rest_polished_ = false;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
+  // max_i |u_i| at sigma_prev_ (NaN after a restart: u may jump there) and whether it was rising
+  // there (a peak lies in the next step or beyond; record_control_inside_step).
+  double control_size_prev_ = kNaN;
+  bool control_rising_ = false;
+  // The point of the scan before sigma_prev_ (its sigma and max_i |u_i|; NaN: none).
+  double sigma_before_ = kNaN, control_size_before_ = kNaN;
   Vector y_, y_dense_, dy_;
   // Physical phase: the state w at t.
   Vector w_, w_dense_;
@@ -461,69 +481,150 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
 void Simulator::Run::record_polar_step(double t_now) {
   emit_polar_samples(t_now, sigma_);
   observe_polar_step(t_now, sigma_);
-  record_control_inside_step();
   loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
   x_.noalias() = c_.Phi * xi_;
   recorder_.record_state(t_now, x_);
   recorder_.record_control(u_);
+  record_control_inside_step(u_.cwiseAbs().maxCoeff());
   t_prev_ = t_now;
   sigma_prev_ = sigma_;
 }
 
-// max|u| at interior points of the last step (kControlAngleSpacing), on a copy of the run's
-// workspace as the samples are. The number of points follows the angular speed |d theta/d sigma|
-// at the step's ends (Adams' short steps in the fixed frame need none); the largest is then
-// refined by successive parabolic interpolation in its bracket.
-void Simulator::Run::record_control_inside_step() {
-  const double ds = sigma_ - sigma_prev_;
+// max|u| inside the last step [sigma_prev_, sigma_] (kControlAngleSpacing), on a copy of the
+// run's workspace as the samples are; v_end = max_i |u_i| at its end (recorded). The turn is the
+// frame's rotation rate times the step in the rotating frame (exact for the nominal flow), and
+// estimated from the angular speed |d theta/d sigma| at the step's ends in the fixed frame. The
+// points are scanned in order and a local maximum is refined at once, so that the running
+// maximum the screens compare with is the largest found so far. A peak next to a step's end:
+// the parabola through the last three points (the point before the step's start for the start)
+// predicts it; where it cannot tell (the peak within a fraction of the interval of the end) the
+// slope probe decides.
+void Simulator::Run::record_control_inside_step(double v_end) {
+  const double a = sigma_prev_, ds = sigma_ - sigma_prev_;
+  double f_start = control_size_prev_;
+  const bool rising_at_start = control_rising_;
+  const double x_before = sigma_before_, f_before = control_size_before_;
+  control_size_prev_ = v_end;
+  control_rising_ = false;
+  sigma_before_ = control_size_before_ = kNaN;
   if (!(ds > 0)) return;
-  integrator_.dense(sigma_, dy_, 1);
-  double speed = dy_.tail(n_).norm();
-  integrator_.dense(sigma_prev_, dy_, 1);
-  speed = std::max(speed, dy_.tail(n_).norm());
-  const double turn = ds * speed;
-  if (!(turn > kControlAngleSpacing)) return;
-  const int k = static_cast<int>(
-      std::min<double>(std::ceil(turn / kControlAngleSpacing) - 1, kMaxControlPointsPerStep));
-  const double h = ds / (k + 1);
+  double turn = integrator_.rotation_rate() * ds;
+  if (!integrator_.rotating()) {
+    integrator_.dense(sigma_, dy_, 1);
+    double speed = dy_.tail(n_).norm();
+    integrator_.dense(sigma_prev_, dy_, 1);
+    speed = std::max(speed, dy_.tail(n_).norm());
+    turn = ds * speed;
+  }
+  const int k = turn > kControlAngleSpacing
+                    ? static_cast<int>(std::min<double>(std::ceil(turn / kControlAngleSpacing) - 1,
+                                                        kMaxControlPointsPerStep))
+                    : 0;
+  const double h = ds / (k + 1), turn_h = turn / (k + 1), rate = turn / ds;
+  const double c = law_ws_.normalization;
+  // Whether [s, sigma_] may hold a value above the running maximum: the modes' bound (rotating
+  // frame), and the turn screen for a sample f within the interval's turn of it.
+  auto bound_allows = [&](double s) {
+    return !(c * integrator_.control_bound(s) <= res_.max_abs_u * (1 + kBoundSlack));
+  };
+  auto near_max = [&](double f) {
+    return f >= res_.max_abs_u * (1 - kTurnScreen * turn_h * turn_h);
+  };
+  if (!bound_allows(a)) return;
   probe_ws_ = law_ws_;
-  // The ends too (j = 0, k + 1): neighbours of a peak next to them.
-  double best = -1, before = -1, after = -1, previous = -1;
-  int j_best = 0;
-  for (int j = 0; j <= k + 1; ++j) {
-    const double v = control_size_at(sigma_prev_ + j * h);
-    if (v > best) {
-      best = v;
-      j_best = j;
-      before = previous;
-      after = -1;
-    } else if (j == j_best + 1) {
-      after = v;
+  if (std::isnan(f_start)) {
+    if (k == 0 && !near_max(v_end)) return;
+    f_start = control_size_at(a);
+  }
+  // The scan: (x1, f1) the last point, (x0, f0) the one before it (f0 NaN: none in this step).
+  double x0 = a, f0 = kNaN, x1 = a, f1 = f_start;
+  for (int j = 1; j <= k + 1; ++j) {
+    const double x2 = j <= k ? a + j * h : sigma_;
+    // Nothing from x0 on can exceed the running maximum: the rest of the step is done.
+    if (j <= k && j >= 2 && !bound_allows(x0)) return;
+    const double f2 = j <= k ? control_size_at(x2) : v_end;
+    if (j == 1 && rising_at_start && f2 < f1 && near_max(f1) && bound_allows(x1)) {
+      // Rising at the step's start (the step before said so) and falling towards x2: the peak is
+      // in (a, x2).
+      const double xv = parabola_vertex(x_before, f_before, a, f1, x2, f2);
+      const double fv = xv > a && xv < x2 ? control_size_at(xv) : kNaN;
+      if (fv > f1) {
+        refine_control_peak(a, f1, xv, fv, x2, f2, rate);
+      } else {
+        const double xp = a + kSlopeProbe * h, fp = control_size_at(xp);
+        if (fp > f1) refine_control_peak(a, f1, xp, fp, std::isnan(fv) ? x2 : xv,
+                                         std::isnan(fv) ? f2 : fv, rate);
+      }
+    } else if (!std::isnan(f0) && f1 >= f0 && f1 >= f2 && near_max(f1) && bound_allows(x0)) {
+      refine_control_peak(x0, f0, x1, f1, x2, f2, rate);
     }
-    previous = v;
+    x0 = x1;
+    f0 = f1;
+    x1 = x2;
+    f1 = f2;
   }
-  // Bracket (a, b, c) with f(b) >= f(a), f(c); each vertex replaces the worse end. A peak next to
-  // an end: the midpoint towards the neighbour brackets it, or the end is the largest (the step
-  // on its other side searched that side).
-  double a = sigma_prev_ + (j_best - 1) * h, b = a + h, c = b + h;
-  double fa = before, fb = best, fc = after;
-  if (j_best == 0 || j_best == k + 1) {
-    const double end = sigma_prev_ + j_best * h, mid = end + (j_best == 0 ? h : -h) / 2;
-    const double f_mid = control_size_at(mid);
-    if (!(f_mid > best)) return;
-    a = j_best == 0 ? end : end - h;
-    fa = j_best == 0 ? best : before;
-    c = j_best == 0 ? end + h : end;
-    fc = j_best == 0 ? after : best;
-    b = mid;
-    fb = f_mid;
+  // The next step's point before its start.
+  sigma_before_ = x0;
+  control_size_before_ = f0;
+  // Rising into the step's end: the peak is inside or in the next step.
+  if (!(f1 > f0) || !near_max(f1) || !bound_allows(x0)) return;
+  const double xm = k > 0 ? x0 - h : x_before, fm = k > 0 ? kNaN : f_before;
+  double fv = kNaN, xv = kNaN;
+  if (!std::isnan(fm) && xm < x0) {
+    // The parabola through (xm, x0, sigma_) rising at the end by at least half the chord's slope
+    // is rising there.
+    const double chord = (f1 - f0) / (sigma_ - x0);
+    const double curvature = (chord - (f0 - fm) / (x0 - xm)) / (sigma_ - xm);
+    const double slope_end = chord + curvature * (sigma_ - x0);
+    if (slope_end >= 0.5 * chord) {
+      control_rising_ = true;
+      return;
+    }
+    xv = parabola_vertex(xm, fm, x0, f0, sigma_, f1);
+    if (xv > x0 && xv < sigma_) fv = control_size_at(xv);
+    if (fv > f1) {
+      refine_control_peak(x0, f0, xv, fv, sigma_, f1, rate);
+      return;
+    }
   }
+  const double xp = sigma_ - kSlopeProbe * h, fp = control_size_at(xp);
+  if (fp > f1) {
+    const bool inner = fv > f0;  // (xv, fv) is a closer lower end than (x0, f0)
+    refine_control_peak(inner ? xv : x0, inner ? fv : f0, xp, fp, sigma_, f1, rate);
+  } else {
+    control_rising_ = true;
+  }
+}
+
+// The abscissa of the vertex of the parabola through three points (NaN if they are collinear or
+// any is NaN).
+double Simulator::Run::parabola_vertex(double a, double fa, double b, double fb, double c,
+                                       double fc) {
+  const double p = (b - a) * (fb - fc), q = (b - c) * (fb - fa);
+  const double denominator = 2 * (p - q);
+  if (!(denominator != 0)) return kNaN;
+  return b - ((b - a) * p - (b - c) * q) / denominator;
+}
+
+// Successive parabolic interpolation in the bracket a < b < c with f(b) >= f(a), f(c) (each vertex
+// replaces the worse end), at most kControlRefinements evaluations. It stops where the parabola's
+// vertex value cannot exceed the running maximum: for a function of angular frequency <= rate the
+// vertex value of a bracket of w rad of turn errs by ~w^4 / 736 (a sinusoid), the margin is
+// w^4 / 16; where the gain it predicts is below kRefineTolerance; and where the steps stall.
+void Simulator::Run::refine_control_peak(double a, double fa, double b, double fb, double c,
+                                         double fc, double rate) {
+  constexpr double kRefineTolerance = 1e-12;
+  const double scale = c - a;
   for (int it = 0; it < kControlRefinements; ++it) {
-    const double p = (b - a) * (fb - fc), q = (b - c) * (fb - fa);
-    const double denominator = 2 * (p - q);
-    if (!(denominator != 0)) return;
-    const double x = b - ((b - a) * p - (b - c) * q) / denominator;
-    if (!(x > a && x < c) || std::abs(x - b) <= 1e-9 * h) return;
+    const double x = parabola_vertex(a, fa, b, fb, c, fc);
+    if (!(x > a && x < c) || std::abs(x - b) <= 1e-7 * scale) return;
+    // The parabola's value at x (Newton form through a, b, c).
+    const double d1 = (fb - fa) / (b - a), d2 = ((fc - fb) / (c - b) - d1) / (c - a);
+    const double predicted = fa + (x - a) * (d1 + (x - b) * d2);
+    const double w = rate * (c - a), margin = w * w * w * w / 16;
+    if (predicted < res_.max_abs_u * (1 - margin) ||
+        predicted - fb <= kRefineTolerance * fb)
+      return;
     const double fx = control_size_at(x);
     if (fx >= fb) {
       (x < b ? c : a) = b;
@@ -649,6 +750,9 @@ void Simulator::Run::restart_polar(bool keep_step) {
   observed_break_ = true;
   t_prev_ = loop_.time(y_.data());
   sigma_prev_ = sigma_;
+  control_size_prev_ = kNaN;
+  control_rising_ = false;
+  sigma_before_ = control_size_before_ = kNaN;
 }
 
 // Re-project theta onto the unit sphere without moving x: theta = d(s) theta', rho' = rho + s.

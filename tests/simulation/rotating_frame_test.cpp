@@ -239,13 +239,17 @@ TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
   EXPECT_TRUE(res[0].x == res[1].x);
 }
 
-// max|u| of a run whose steps span whole turns (8-130 steps per run in the rotating frame): the
-// points inside each step and their refinement reach the peak. Reference: the fixed frame (a
-// second method) sampled every 1e-5 T, whose sampled maximum is within |u''| (1e-5 T)^2 / 8 of
-// the peak (<= ~1e-8 relative for these runs); 1e-7 relative leaves room for the two
-// integrations' own difference (rtol 1e-12). Without the refinement the rotating frame's value
-// was 8e-3 low for the oscillator's fxt. Plants: the oscillator (ct, fxt from ||x0|| < 1) and two
-// of the engine's designs (triple integrator, cart-pole).
+// max|u| where the steps are long against u's variation: the rotating frame's steps span whole
+// turns (8-130 steps per run), the fixed frame's Adams steps ~0.05 rad of turn (~5e-4 relative
+// below the peak at step ends alone). Reference: the fixed frame (a second method) sampled every
+// 1e-5 T, the largest |u_i| over its samples (not its max_abs_u, which the search inside steps
+// under test contributes to), within |u''| (1e-5 T)^2 / 8 of the peak (<= ~1e-9 relative for
+// these runs); 1e-7 relative leaves room for the two integrations' own difference (rtol 1e-12).
+// Both frames without samples must reach it: the points inside long steps and the refinement of
+// peaks next to step ends (simulator.cpp, record_control_inside_step). Without the refinement the
+// rotating frame's value was 8e-3 low for the oscillator's fxt, the fixed frame's 4.7e-4 for ct.
+// Plants: the oscillator (ct, pt, fxt from ||x0|| < 1 and > 1) and two of the engine's designs
+// (triple integrator, cart-pole).
 TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
   struct Case {
     design::PrescribedTimeDesign d;
@@ -253,8 +257,11 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
     Vector x0;
   };
   std::vector<Case> cases;
-  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt})
-    cases.push_back({design::paper_oscillator_design(1.0), kind, (Vector(2) << 0.2, 0.0).finished()});
+  const auto oscillator = design::paper_oscillator_design(1.0);
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::pt,
+                    control::ControllerKind::fxt})
+    cases.push_back({oscillator, kind, (Vector(2) << 0.2, 0.0).finished()});
+  cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 3.0, 1.0).finished()});
   Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
   A(0, 1) = A(1, 2) = 1;
   B(2, 0) = 1;
@@ -270,17 +277,23 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
   cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
   for (const auto& c : cases) {
-    ClosedLoopSpec rotating = spec_for(c.d, c.kind, IntegrationFrame::rotating);
-    rotating.output.sample_period = c.d.T;  // no samples near the peak
     ClosedLoopSpec fine = spec_for(c.d, c.kind, IntegrationFrame::fixed);
     fine.output.sample_period = 1e-5 * c.d.T;
-    const auto a = Simulator(rotating).run(c.x0, 1);
-    const auto b = Simulator(fine).run(c.x0, 1);
-    const std::string what = "n=" + std::to_string(c.x0.size()) + " " + control::to_string(c.kind);
-    ASSERT_EQ(a.status, RunStatus::settled) << what << ": " << a.message;
-    ASSERT_EQ(b.status, RunStatus::settled) << what << ": " << b.message;
-    EXPECT_LT(4 * a.steps, b.steps) << what;  // long steps: the case being tested
-    EXPECT_NEAR(a.max_abs_u, b.max_abs_u, 1e-7 * b.max_abs_u) << what;
+    const auto reference = Simulator(fine).run(c.x0, 1);
+    const std::string what = "n=" + std::to_string(c.x0.size()) + " " +
+                             control::to_string(c.kind) + " x0_1=" + std::to_string(c.x0[0]);
+    ASSERT_EQ(reference.status, RunStatus::settled) << what << ": " << reference.message;
+    const double peak = reference.u.cwiseAbs().maxCoeff();
+    for (auto frame : {IntegrationFrame::rotating, IntegrationFrame::fixed}) {
+      ClosedLoopSpec spec = spec_for(c.d, c.kind, frame);
+      spec.output.sample_period = c.d.T;  // no samples near the peak
+      const auto res = Simulator(spec).run(c.x0, 1);
+      const std::string which = what + (frame == IntegrationFrame::rotating ? " rotating" : " fixed");
+      ASSERT_EQ(res.status, RunStatus::settled) << which << ": " << res.message;
+      if (frame == IntegrationFrame::rotating)
+        EXPECT_LT(4 * res.steps, reference.steps) << which;  // long steps: the case being tested
+      EXPECT_NEAR(res.max_abs_u, peak, 1e-7 * peak) << which;
+    }
   }
 }
 
