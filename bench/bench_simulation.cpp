@@ -2,7 +2,9 @@
 //  * BM_NominalOscillatorRun/<frame>: one nominal run of the paper's oscillator under u_ct to
 //    settling (T = 1, no dense samples), end to end (Simulator::run), with the polar phase in the
 //    rotating frame (arg 0, the default; rotating_frame.hpp) and in the fixed frame (arg 1, the
-//    method before it), so that one benchmark run gives their ratio.
+//    method before it), so that one benchmark run gives their ratio; counters: steps, the
+//    settling error, max_abs_u (its search inside steps, simulator.cpp record_control_inside_step,
+//    is part of the cost).
 //  * BM_ContinuousRun/<case>/<frame>: other continuous runs in both frames (the frame option;
 //    runs with a disturbance use the fixed frame whatever is set, so their two rows are the same
 //    method): 0 fxt from x0 = (0.2, 0) (||x0|| < 1: c = 1, settling before T), 1 fxt from
@@ -69,16 +71,20 @@ void BM_NominalOscillatorRun(benchmark::State& state) {
   sim::Simulator simulator(spec);
   Vector x0(2);
   x0 << 0.2, 0.0;
-  double error = 0;
+  double error = 0, max_abs_u = 0;
   long steps = 0;
   for (auto _ : state) {
     const auto res = simulator.run(x0, 1);
     error = std::abs(res.settling_time - 1.0);
+    max_abs_u = res.max_abs_u;
     steps = res.steps;
     benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
   }
   state.counters["settling_error"] = error;
   state.counters["steps"] = static_cast<double>(steps);
+  // The peak of |u| is 1.4210536 (both frames find it inside their steps; at step ends alone the
+  // fixed frame reported 1.42039).
+  state.counters["max_abs_u"] = max_abs_u;
 }
 BENCHMARK(BM_NominalOscillatorRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
