@@ -239,6 +239,86 @@ TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
   EXPECT_TRUE(res[0].x == res[1].x);
 }
 
+// The modes' bound of the law over the rest of a step (RotatingFrame::control_bound), against the
+// law itself evaluated on the step's dense output every 1e-3 rad of turn (the ground truth; a
+// second computation of u through the controller): the largest |u_i| from s to the step's end
+// never exceeds c times the bound from s. For one pair of modes (the oscillator; the triple
+// integrator's M_T has a zero mode besides) the bound is the supremum the trajectory reaches
+// every turn once the K0 x term has decayed (rho < -13: e^{2 rho} < 1e-11), so on a late step
+// of ~8 in sigma (~10 rad) the sampled maximum is within (5e-4)^2 / 2 relative of it (1e-6
+// leaves room); for the cart-pole's two pairs the bound only has to hold.
+TEST(RotatingFrame, ControlBoundHoldsOnTheNominalFlowAndIsReachedForOnePairOfModes) {
+  struct Case {
+    design::PrescribedTimeDesign d;
+    control::ControllerKind kind;
+    Vector x0;
+    bool one_pair;
+  };
+  std::vector<Case> cases;
+  const auto oscillator = design::paper_oscillator_design(1.0);
+  cases.push_back({oscillator, control::ControllerKind::pt, (Vector(2) << 0.2, 0.0).finished(), true});
+  // fxt from ||x0|| < 1: the frame in x / c with c = 1 (the run's coordinates are converted).
+  cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 0.2, 0.0).finished(), true});
+  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+  A(0, 1) = A(1, 2) = 1;
+  B(2, 0) = 1;
+  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::pt,
+                   Vector::Constant(3, 0.5), true});
+  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
+  A4(0, 1) = 1;
+  A4(1, 2) = -0.981;
+  A4(2, 3) = 1;
+  A4(3, 2) = 21.582;
+  B4(1, 0) = 1;
+  B4(3, 0) = -2;
+  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::pt,
+                   (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished(), false});
+  for (const auto& k : cases) {
+    const auto c = HomogeneousCoordinates::from_design(k.d);
+    const Eigen::Index n = c.lambda.size();
+    control::ControllerOptions options;
+    options.kind = k.kind;
+    const auto law = control::make_controller(options, c.gains);
+    const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
+    const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, n));
+    PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+    const auto settings = cvode_settings(IntegratorSettings{}, static_cast<int>(n + 2));
+    PolarIntegrator integrator(loop, c, settings, true,
+                               std::make_unique<CvodeIntegrator>(loop, settings));
+    const Vector xi0 = c.Phi_inv * k.x0;
+    const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+    auto ws = law->make_workspace();
+    law->reset(xi0, ws);
+    loop.start_run(n0, false, 10.0, ws);
+    integrator.select(true, ws.normalization / n0);
+    const std::string what = "n=" + std::to_string(n) + " " + control::to_string(k.kind);
+    ASSERT_TRUE(integrator.rotating()) << what;
+    Vector y(n + 2), xi(n), xi_m(n), u(1);
+    y << 0.0, 0.0, xi0 / n0;
+    integrator.reset(0.0, y);
+    auto probe = ws;
+    double step_max = 0, step_bound = 0;
+    while (integrator.s() < 20.0) {
+      const double s0 = integrator.s();
+      ASSERT_NE(integrator.step(1e6), Integrator::Outcome::failure) << what;
+      const double s1 = integrator.s();
+      const int points = static_cast<int>(std::ceil(integrator.rotation_rate() * (s1 - s0) / 1e-3));
+      double suffix_max = 0;  // max |u| over [s_j, s1]
+      for (int j = points; j >= 0; --j) {
+        const double s = s0 + (s1 - s0) * j / points;
+        integrator.dense(s, y);
+        loop.evaluate(y.data(), xi, xi_m, u, probe);
+        suffix_max = std::max(suffix_max, u.cwiseAbs().maxCoeff());
+        ASSERT_LE(suffix_max, ws.normalization * integrator.control_bound(s) * (1 + 1e-12))
+            << what << " s=" << s << " in [" << s0 << ", " << s1 << "]";
+      }
+      step_max = suffix_max;
+      step_bound = ws.normalization * integrator.control_bound(s0);
+    }
+    if (k.one_pair) EXPECT_NEAR(step_max, step_bound, 1e-6 * step_bound) << what;
+  }
+}
+
 // max|u| where the steps are long against u's variation: the rotating frame's steps span whole
 // turns (8-130 steps per run), the fixed frame's Adams steps ~0.05 rad of turn (~5e-4 relative
 // below the peak at step ends alone). Reference: the fixed frame (a second method) sampled every
