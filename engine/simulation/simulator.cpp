@@ -536,8 +536,10 @@ void Simulator::Run::record_control_inside_step(double v_end) {
     if (k == 0 && !near_max(v_end)) return;
     f_start = control_size_at(a);
   }
-  // The scan: (x1, f1) the last point, (x0, f0) the one before it (f0 NaN: none in this step).
-  double x0 = a, f0 = kNaN, x1 = a, f1 = f_start;
+  // The scan: (x1, f1) the last point, (x0, f0) the one before it, (xm, fm) the one before that;
+  // before the step's start they are the step before's (its dense output is gone: no bracket
+  // reaches into it).
+  double xm = kNaN, fm = kNaN, x0 = x_before, f0 = f_before, x1 = a, f1 = f_start;
   for (int j = 1; j <= k + 1; ++j) {
     const double x2 = j <= k ? a + j * h : sigma_;
     // Nothing from x0 on can exceed the running maximum: the rest of the step is done.
@@ -546,7 +548,7 @@ void Simulator::Run::record_control_inside_step(double v_end) {
     if (j == 1 && rising_at_start && f2 < f1 && near_max(f1) && bound_allows(x1)) {
       // Rising at the step's start (the step before said so) and falling towards x2: the peak is
       // in (a, x2).
-      const double xv = parabola_vertex(x_before, f_before, a, f1, x2, f2);
+      const double xv = parabola_vertex(x0, f0, a, f1, x2, f2);
       const double fv = xv > a && xv < x2 ? control_size_at(xv) : kNaN;
       if (fv > f1) {
         refine_control_peak(a, f1, xv, fv, x2, f2, rate);
@@ -555,9 +557,11 @@ void Simulator::Run::record_control_inside_step(double v_end) {
         if (fp > f1) refine_control_peak(a, f1, xp, fp, std::isnan(fv) ? x2 : xv,
                                          std::isnan(fv) ? f2 : fv, rate);
       }
-    } else if (!std::isnan(f0) && f1 >= f0 && f1 >= f2 && near_max(f1) && bound_allows(x0)) {
+    } else if (j >= 2 && f1 >= f0 && f1 >= f2 && near_max(f1) && bound_allows(x0)) {
       refine_control_peak(x0, f0, x1, f1, x2, f2, rate);
     }
+    xm = x0;
+    fm = f0;
     x0 = x1;
     f0 = f1;
     x1 = x2;
@@ -568,7 +572,6 @@ void Simulator::Run::record_control_inside_step(double v_end) {
   control_size_before_ = f0;
   // Rising into the step's end: the peak is inside or in the next step.
   if (!(f1 > f0) || !near_max(f1) || !bound_allows(x0)) return;
-  const double xm = k > 0 ? x0 - h : x_before, fm = k > 0 ? kNaN : f_before;
   double fv = kNaN, xv = kNaN;
   if (!std::isnan(fm) && xm < x0) {
     // The parabola through (xm, x0, sigma_) rising at the end by at least half the chord's slope
@@ -589,7 +592,7 @@ void Simulator::Run::record_control_inside_step(double v_end) {
   }
   const double xp = sigma_ - kSlopeProbe * h, fp = control_size_at(xp);
   if (fp > f1) {
-    const bool inner = fv > f0;  // (xv, fv) is a closer lower end than (x0, f0)
+    const bool inner = fv > f0 && xv < xp;  // (xv, fv) is a closer lower end than (x0, f0)
     refine_control_peak(inner ? xv : x0, inner ? fv : f0, xp, fp, sigma_, f1, rate);
   } else {
     control_rising_ = true;
