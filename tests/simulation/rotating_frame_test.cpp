@@ -35,6 +35,25 @@ ClosedLoopSpec spec_for(const design::PrescribedTimeDesign& d, control::Controll
   return spec;
 }
 
+// Two of the engine's designs (T = 1): the triple integrator and the cart-pole, upright.
+design::PrescribedTimeDesign triple_integrator_design() {
+  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+  A(0, 1) = A(1, 2) = 1;
+  B(2, 0) = 1;
+  return design::design_prescribed_time(A, B, 1.0);
+}
+
+design::PrescribedTimeDesign cart_pole_design() {
+  Matrix A = Matrix::Zero(4, 4), B = Matrix::Zero(4, 1);
+  A(0, 1) = 1;
+  A(1, 2) = -0.981;
+  A(2, 3) = 1;
+  A(3, 2) = 21.582;
+  B(1, 0) = 1;
+  B(3, 0) = -2;
+  return design::design_prescribed_time(A, B, 1.0);
+}
+
 // Worst homogeneous error at equal t, ||d(-ln(1 - t/T)) (x_k - x_true(t_k))||_P / ||x0||, over
 // the samples before T (the error measure of the accuracy benchmark).
 double worst_trajectory_error(const design::PrescribedTimeDesign& d, const Vector& x0,
@@ -190,19 +209,9 @@ TEST(RotatingFrame, BothFramesAgreeWithinTheErrorEstimate) {
   std::vector<Case> cases;
   cases.push_back({design::paper_oscillator_design(1.0), control::ControllerKind::fxt,
                    (Vector(2) << 0.2, 0.0).finished()});
-  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
-  A(0, 1) = A(1, 2) = 1;
-  B(2, 0) = 1;
-  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+  cases.push_back({triple_integrator_design(), control::ControllerKind::ct,
                    Vector::Constant(3, 0.5)});
-  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
-  A4(0, 1) = 1;
-  A4(1, 2) = -0.981;
-  A4(2, 3) = 1;
-  A4(3, 2) = 21.582;
-  B4(1, 0) = 1;
-  B4(3, 0) = -2;
-  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+  cases.push_back({cart_pole_design(), control::ControllerKind::ct,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
   for (const auto& c : cases) {
     double t_s[2], estimate[2];
@@ -259,19 +268,9 @@ TEST(RotatingFrame, ControlBoundHoldsOnTheNominalFlowAndIsReachedForOnePairOfMod
   cases.push_back({oscillator, control::ControllerKind::pt, (Vector(2) << 0.2, 0.0).finished(), true});
   // fxt from ||x0|| < 1: the frame in x / c with c = 1 (the run's coordinates are converted).
   cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 0.2, 0.0).finished(), true});
-  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
-  A(0, 1) = A(1, 2) = 1;
-  B(2, 0) = 1;
-  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::pt,
+  cases.push_back({triple_integrator_design(), control::ControllerKind::pt,
                    Vector::Constant(3, 0.5), true});
-  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
-  A4(0, 1) = 1;
-  A4(1, 2) = -0.981;
-  A4(2, 3) = 1;
-  A4(3, 2) = 21.582;
-  B4(1, 0) = 1;
-  B4(3, 0) = -2;
-  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::pt,
+  cases.push_back({cart_pole_design(), control::ControllerKind::pt,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished(), false});
   for (const auto& k : cases) {
     const auto c = HomogeneousCoordinates::from_design(k.d);
@@ -342,19 +341,9 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
                     control::ControllerKind::fxt})
     cases.push_back({oscillator, kind, (Vector(2) << 0.2, 0.0).finished()});
   cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 3.0, 1.0).finished()});
-  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
-  A(0, 1) = A(1, 2) = 1;
-  B(2, 0) = 1;
-  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+  cases.push_back({triple_integrator_design(), control::ControllerKind::ct,
                    Vector::Constant(3, 0.5)});
-  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
-  A4(0, 1) = 1;
-  A4(1, 2) = -0.981;
-  A4(2, 3) = 1;
-  A4(3, 2) = 21.582;
-  B4(1, 0) = 1;
-  B4(3, 0) = -2;
-  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+  cases.push_back({cart_pole_design(), control::ControllerKind::ct,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
   for (const auto& c : cases) {
     ClosedLoopSpec fine = spec_for(c.d, c.kind, IntegrationFrame::fixed);
