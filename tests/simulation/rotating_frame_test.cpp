@@ -35,6 +35,25 @@ ClosedLoopSpec spec_for(const design::PrescribedTimeDesign& d, control::Controll
   return spec;
 }
 
+// Two of the engine's designs (T = 1): the triple integrator and the cart-pole, upright.
+design::PrescribedTimeDesign triple_integrator_design() {
+  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
+  A(0, 1) = A(1, 2) = 1;
+  B(2, 0) = 1;
+  return design::design_prescribed_time(A, B, 1.0);
+}
+
+design::PrescribedTimeDesign cart_pole_design() {
+  Matrix A = Matrix::Zero(4, 4), B = Matrix::Zero(4, 1);
+  A(0, 1) = 1;
+  A(1, 2) = -0.981;
+  A(2, 3) = 1;
+  A(3, 2) = 21.582;
+  B(1, 0) = 1;
+  B(3, 0) = -2;
+  return design::design_prescribed_time(A, B, 1.0);
+}
+
 // Worst homogeneous error at equal t, ||d(-ln(1 - t/T)) (x_k - x_true(t_k))||_P / ||x0||, over
 // the samples before T (the error measure of the accuracy benchmark).
 double worst_trajectory_error(const design::PrescribedTimeDesign& d, const Vector& x0,
@@ -190,19 +209,9 @@ TEST(RotatingFrame, BothFramesAgreeWithinTheErrorEstimate) {
   std::vector<Case> cases;
   cases.push_back({design::paper_oscillator_design(1.0), control::ControllerKind::fxt,
                    (Vector(2) << 0.2, 0.0).finished()});
-  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
-  A(0, 1) = A(1, 2) = 1;
-  B(2, 0) = 1;
-  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+  cases.push_back({triple_integrator_design(), control::ControllerKind::ct,
                    Vector::Constant(3, 0.5)});
-  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
-  A4(0, 1) = 1;
-  A4(1, 2) = -0.981;
-  A4(2, 3) = 1;
-  A4(3, 2) = 21.582;
-  B4(1, 0) = 1;
-  B4(3, 0) = -2;
-  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+  cases.push_back({cart_pole_design(), control::ControllerKind::ct,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
   for (const auto& c : cases) {
     double t_s[2], estimate[2];
@@ -239,13 +248,87 @@ TEST(RotatingFrame, DisturbedRunsUseTheFixedFrameBitwise) {
   EXPECT_TRUE(res[0].x == res[1].x);
 }
 
-// max|u| of a run whose steps span whole turns (8-130 steps per run in the rotating frame): the
-// points inside each step and their refinement reach the peak. Reference: the fixed frame (a
-// second method) sampled every 1e-5 T, whose sampled maximum is within |u''| (1e-5 T)^2 / 8 of
-// the peak (<= ~1e-8 relative for these runs); 1e-7 relative leaves room for the two
-// integrations' own difference (rtol 1e-12). Without the refinement the rotating frame's value
-// was 8e-3 low for the oscillator's fxt. Plants: the oscillator (ct, fxt from ||x0|| < 1) and two
-// of the engine's designs (triple integrator, cart-pole).
+// The modes' bound of the law over the rest of a step (RotatingFrame::control_bound), against the
+// law itself evaluated on the step's dense output every 1e-3 rad of turn (the ground truth; a
+// second computation of u through the controller): the largest |u_i| from s to the step's end
+// never exceeds c times the bound from s. For one pair of modes (the oscillator; the triple
+// integrator's M_T has a zero mode besides) the bound is the supremum the trajectory reaches
+// every turn once the K0 x term has decayed (rho < -13: e^{2 rho} < 1e-11), so on a late step
+// of ~8 in sigma (~10 rad) the sampled maximum is within (5e-4)^2 / 2 relative of it (1e-6
+// leaves room); for the cart-pole's two pairs the bound only has to hold.
+TEST(RotatingFrame, ControlBoundHoldsOnTheNominalFlowAndIsReachedForOnePairOfModes) {
+  struct Case {
+    design::PrescribedTimeDesign d;
+    control::ControllerKind kind;
+    Vector x0;
+    bool one_pair;
+  };
+  std::vector<Case> cases;
+  const auto oscillator = design::paper_oscillator_design(1.0);
+  cases.push_back({oscillator, control::ControllerKind::pt, (Vector(2) << 0.2, 0.0).finished(), true});
+  // fxt from ||x0|| < 1: the frame in x / c with c = 1 (the run's coordinates are converted).
+  cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 0.2, 0.0).finished(), true});
+  cases.push_back({triple_integrator_design(), control::ControllerKind::pt,
+                   Vector::Constant(3, 0.5), true});
+  cases.push_back({cart_pole_design(), control::ControllerKind::pt,
+                   (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished(), false});
+  for (const auto& k : cases) {
+    const auto c = HomogeneousCoordinates::from_design(k.d);
+    const Eigen::Index n = c.lambda.size();
+    control::ControllerOptions options;
+    options.kind = k.kind;
+    const auto law = control::make_controller(options, c.gains);
+    const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
+    const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, n));
+    PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+    const auto settings = cvode_settings(IntegratorSettings{}, static_cast<int>(n + 2));
+    PolarIntegrator integrator(loop, c, settings, true,
+                               std::make_unique<CvodeIntegrator>(loop, settings));
+    const Vector xi0 = c.Phi_inv * k.x0;
+    const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+    auto ws = law->make_workspace();
+    law->reset(xi0, ws);
+    loop.start_run(n0, false, 10.0, ws);
+    integrator.select(true, ws.normalization / n0);
+    const std::string what = "n=" + std::to_string(n) + " " + control::to_string(k.kind);
+    ASSERT_TRUE(integrator.rotating()) << what;
+    Vector y(n + 2), xi(n), xi_m(n), u(1);
+    y << 0.0, 0.0, xi0 / n0;
+    integrator.reset(0.0, y);
+    auto probe = ws;
+    double step_max = 0, step_bound = 0;
+    while (integrator.s() < 20.0) {
+      const double s0 = integrator.s();
+      ASSERT_NE(integrator.step(1e6), Integrator::Outcome::failure) << what;
+      const double s1 = integrator.s();
+      const int points = static_cast<int>(std::ceil(integrator.rotation_rate() * (s1 - s0) / 1e-3));
+      double suffix_max = 0;  // max |u| over [s_j, s1]
+      for (int j = points; j >= 0; --j) {
+        const double s = s0 + (s1 - s0) * j / points;
+        integrator.dense(s, y);
+        loop.evaluate(y.data(), xi, xi_m, u, probe);
+        suffix_max = std::max(suffix_max, u.cwiseAbs().maxCoeff());
+        ASSERT_LE(suffix_max, ws.normalization * integrator.control_bound(s) * (1 + 1e-12))
+            << what << " s=" << s << " in [" << s0 << ", " << s1 << "]";
+      }
+      step_max = suffix_max;
+      step_bound = ws.normalization * integrator.control_bound(s0);
+    }
+    if (k.one_pair) EXPECT_NEAR(step_max, step_bound, 1e-6 * step_bound) << what;
+  }
+}
+
+// max|u| where the steps are long against u's variation: the rotating frame's steps span whole
+// turns (8-130 steps per run), the fixed frame's Adams steps ~0.05 rad of turn (~5e-4 relative
+// below the peak at step ends alone). Reference: the fixed frame (a second method) sampled every
+// 1e-5 T, the largest |u_i| over its samples (not its max_abs_u, which the search inside steps
+// under test contributes to), within |u''| (1e-5 T)^2 / 8 of the peak (<= ~1e-9 relative for
+// these runs); 1e-7 relative leaves room for the two integrations' own difference (rtol 1e-12).
+// Both frames without samples must reach it: the points inside long steps and the refinement of
+// peaks next to step ends (simulator.cpp, record_control_inside_step). Without the refinement the
+// rotating frame's value was 8e-3 low for the oscillator's fxt, the fixed frame's 4.7e-4 for ct.
+// Plants: the oscillator (ct, pt, fxt from ||x0|| < 1 and > 1) and two of the engine's designs
+// (triple integrator, cart-pole).
 TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
   struct Case {
     design::PrescribedTimeDesign d;
@@ -253,34 +336,33 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
     Vector x0;
   };
   std::vector<Case> cases;
-  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt})
-    cases.push_back({design::paper_oscillator_design(1.0), kind, (Vector(2) << 0.2, 0.0).finished()});
-  Matrix A = Matrix::Zero(3, 3), B = Matrix::Zero(3, 1);
-  A(0, 1) = A(1, 2) = 1;
-  B(2, 0) = 1;
-  cases.push_back({design::design_prescribed_time(A, B, 1.0), control::ControllerKind::ct,
+  const auto oscillator = design::paper_oscillator_design(1.0);
+  for (auto kind : {control::ControllerKind::ct, control::ControllerKind::pt,
+                    control::ControllerKind::fxt})
+    cases.push_back({oscillator, kind, (Vector(2) << 0.2, 0.0).finished()});
+  cases.push_back({oscillator, control::ControllerKind::fxt, (Vector(2) << 3.0, 1.0).finished()});
+  cases.push_back({triple_integrator_design(), control::ControllerKind::ct,
                    Vector::Constant(3, 0.5)});
-  Matrix A4 = Matrix::Zero(4, 4), B4 = Matrix::Zero(4, 1);  // the cart-pole, upright
-  A4(0, 1) = 1;
-  A4(1, 2) = -0.981;
-  A4(2, 3) = 1;
-  A4(3, 2) = 21.582;
-  B4(1, 0) = 1;
-  B4(3, 0) = -2;
-  cases.push_back({design::design_prescribed_time(A4, B4, 1.0), control::ControllerKind::ct,
+  cases.push_back({cart_pole_design(), control::ControllerKind::ct,
                    (Vector(4) << 0.1, 0.0, 0.2, 0.0).finished()});
   for (const auto& c : cases) {
-    ClosedLoopSpec rotating = spec_for(c.d, c.kind, IntegrationFrame::rotating);
-    rotating.output.sample_period = c.d.T;  // no samples near the peak
     ClosedLoopSpec fine = spec_for(c.d, c.kind, IntegrationFrame::fixed);
     fine.output.sample_period = 1e-5 * c.d.T;
-    const auto a = Simulator(rotating).run(c.x0, 1);
-    const auto b = Simulator(fine).run(c.x0, 1);
-    const std::string what = "n=" + std::to_string(c.x0.size()) + " " + control::to_string(c.kind);
-    ASSERT_EQ(a.status, RunStatus::settled) << what << ": " << a.message;
-    ASSERT_EQ(b.status, RunStatus::settled) << what << ": " << b.message;
-    EXPECT_LT(4 * a.steps, b.steps) << what;  // long steps: the case being tested
-    EXPECT_NEAR(a.max_abs_u, b.max_abs_u, 1e-7 * b.max_abs_u) << what;
+    const auto reference = Simulator(fine).run(c.x0, 1);
+    const std::string what = "n=" + std::to_string(c.x0.size()) + " " +
+                             control::to_string(c.kind) + " x0_1=" + std::to_string(c.x0[0]);
+    ASSERT_EQ(reference.status, RunStatus::settled) << what << ": " << reference.message;
+    const double peak = reference.u.cwiseAbs().maxCoeff();
+    for (auto frame : {IntegrationFrame::rotating, IntegrationFrame::fixed}) {
+      ClosedLoopSpec spec = spec_for(c.d, c.kind, frame);
+      spec.output.sample_period = c.d.T;  // no samples near the peak
+      const auto res = Simulator(spec).run(c.x0, 1);
+      const std::string which = what + (frame == IntegrationFrame::rotating ? " rotating" : " fixed");
+      ASSERT_EQ(res.status, RunStatus::settled) << which << ": " << res.message;
+      if (frame == IntegrationFrame::rotating)
+        EXPECT_LT(4 * res.steps, reference.steps) << which;  // long steps: the case being tested
+      EXPECT_NEAR(res.max_abs_u, peak, 1e-7 * peak) << which;
+    }
   }
 }
 
