@@ -94,6 +94,10 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
   return a;
 }
 
+void CvodeIntegrator::apply_tolerances(double rtol) {
+  check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
+}
+
 std::string CvodeIntegrator::flag_name(int flag) const {
   return SundialsState::take_name(CVodeGetReturnFlagName(flag));
 }

@@ -28,6 +28,7 @@ class CvodeIntegrator final : public Integrator {
   void restart(double s0, double initial_step) override;
   Advance advance(double s_limit, double& s_out) override;
   std::string flag_name(int flag) const override;
+  void apply_tolerances(double rtol) override;
 
   struct Impl;
   std::unique_ptr<Impl> impl_;

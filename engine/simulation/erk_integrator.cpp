@@ -110,6 +110,12 @@ Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
   return a;
 }
 
+// create() reads settings_.rtol and sun_->atol: a fresh memory keeps the scaled tolerances.
+void ErkIntegrator::apply_tolerances(double rtol) {
+  settings_.rtol = rtol;
+  check(ERKStepSVtolerances(mem_, rtol, sun_->atol), "ERKStepSVtolerances");
+}
+
 std::string ErkIntegrator::flag_name(int flag) const {
   return SundialsState::take_name(ERKStepGetReturnFlagName(flag));
 }

@@ -8,7 +8,8 @@
 namespace ptsim::simulation {
 
 Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
-    : system_(system), sun_(std::make_unique<SundialsState>()) {
+    : system_(system), sun_(std::make_unique<SundialsState>()), rtol_(settings.rtol),
+      atol_(settings.atol) {
   const int n = system.dimension();
   if (static_cast<int>(settings.atol.size()) != n)
     throw std::invalid_argument("Integrator: atol has the wrong size");
@@ -31,6 +32,15 @@ void Integrator::check(int flag, const char* call) const {
   if (flag < 0)
     throw std::runtime_error(std::string(solver_name()) + ": " + call + " failed: " +
                              flag_name(flag));
+}
+
+void Integrator::set_tolerance_factor(double factor) {
+  if (!(factor > 0)) throw std::invalid_argument("Integrator: tolerance factor must be > 0");
+  if (factor == factor_) return;
+  factor_ = factor;
+  for (std::size_t i = 0; i < atol_.size(); ++i)
+    NV_Ith_S(sun_->atol, static_cast<sunindextype>(i)) = factor * atol_[i];
+  apply_tolerances(factor * rtol_);
 }
 
 void Integrator::reset(double s0, const Eigen::Ref<const math::Vector>& y0, double initial_step) {

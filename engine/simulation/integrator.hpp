@@ -85,6 +85,13 @@ class Integrator {
   long steps() const { return before_.steps + counters().steps; }
   long rhs_evaluations() const { return before_.rhs + counters().rhs; }
 
+  // rtol and every atol are those given at construction times `factor` (> 0) from now on (the
+  // caller resets next); 1 restores them. Only a noisy run's physical phase changes them (its
+  // accuracy relative to ||x0||, simulator.cpp "The accuracy of noisy runs"); an integrator
+  // whose factor was never set is configured exactly as constructed.
+  void set_tolerance_factor(double factor);
+  double tolerance_factor() const { return factor_; }
+
  protected:
   // Creates the context and the vectors for `system` (settings.atol has one entry per component).
   Integrator(OdeSystem& system, const ToleranceSettings& settings);
@@ -104,6 +111,8 @@ class Integrator {
   // One step in one-step mode with stop time s_limit; leaves the new s in `s_out`, the state in
   // the state vector and, after a root, the directions in roots_found_.
   virtual Advance advance(double s_limit, double& s_out) = 0;
+  // Passes rtol and the atol vector (sun_->atol, already scaled) to the solver.
+  virtual void apply_tolerances(double rtol) = 0;
 
   // Setup calls must succeed; a failure there is a programming or configuration error.
   void check(int flag, const char* call) const;
@@ -119,6 +128,8 @@ class Integrator {
   bool reached_limit_ = false;
   std::string failure_;
   Counters before_;
+  double rtol_ = 0, factor_ = 1;
+  std::vector<double> atol_;  // as constructed
 };
 
 // The messages of a run's solver_failure, one wording for every simulator: the solver's failure

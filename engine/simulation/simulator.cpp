@@ -42,6 +42,14 @@ constexpr long kStiffSegmentSteps = 1000;
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
 constexpr double kOneStepMaxHold = 1e-3;
+// The accuracy of noisy runs (Simulator::Run::reset_physical). Centred on x_hat = 0 the physical
+// phase's state w = x_hat / S is O(1) at the scale S ~ ||x_hat|| of the measurement, which under
+// noise is the noise's size and far below (its rest points, rest_point.hpp): rtol relative to w
+// is then an absolute accuracy ~rtol S in x, 1e-18 ||x0|| at noise 1e-6 ||x0||, where the
+// measurement itself is wrong by 1e-6 ||x0||. The phase integrates instead to the absolute
+// accuracy of the run's start, rtol ||x0||: its tolerances relative to w are rtol ||x0|| / S,
+// never tighter than rtol and never looser than this cap. TO BE MEASURED.
+constexpr double kNoisyToleranceCap = 1e-6;
 // max|u| inside a polar step: the direction theta turns by at most this angle (rad) between two
 // evaluations of the law, and the largest of them is refined at the vertex of the parabola through
 // it and its neighbours. Why: steps in the rotating frame (rotating_frame.hpp) span whole turns
@@ -223,6 +231,8 @@ class Simulator::Run {
   Next physical_phase();
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
+  void reset_physical(double t, double initial_step);
+  double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
   void rest_linear_from(double t_now, double t_stop);
@@ -836,7 +846,7 @@ double Simulator::Run::segment_floor(double t) {
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
   w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
   physical_ = true;
-  pint_->reset(t, w_);
+  reset_physical(t, 0.0);
   segment_steps0_ = pint_->steps();
   ++res_.reinitializations;
   observed_break_ = true;
@@ -894,16 +904,19 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
 // the transient's steps change it by ~1e-2), and its rest point is kept for the held value, so
 // that later steps only compare their distance to it.
 bool Simulator::Run::rest_until(double t_now, double t_stop) {
-  constexpr double kRestGate = 1e-6;
   constexpr long kRetrySteps = 10;  // steps before Newton is tried again after a failure
-  constexpr double kRestPolish = 1e-6;
+  // The phase's tolerance relative to w (rtol, or looser under noise: reset_physical), and the
+  // distance sqrt(tol) where the linearised solution's error ~d^2 reaches it (1e-6 at rtol
+  // 1e-12): Newton is tried, and polished, from there on.
+  const double tol = physical_tolerance();
+  const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
     if (pint_->steps() < rest_retry_) return false;
     pint_->dense(t_now, w_dense_, 1);
     if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
       rest_retry_ = pint_->steps() + kRetrySteps;
       return false;
@@ -917,12 +930,12 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     rest_polished_ = true;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
     distance = rest_.distance;
   }
-  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= spec_.integrator.rtol))
+  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
     return false;
   rest_linear_from(t_now, t_stop);
   return true;
@@ -972,7 +985,7 @@ void Simulator::Run::rest_linear_from(double t_now, double t_stop) {
 void Simulator::Run::switch_to_stiff(double t) {
   const double h = pint_->last_step();
   pint_ = stiff_;
-  pint_->reset(t, w_, h);
+  reset_physical(t, h);
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
@@ -1006,10 +1019,24 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
   }
-  pint_->reset(t, w_, pint_->last_step());
+  reset_physical(t, pint_->last_step());
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
+}
+
+// The accuracy of noisy runs (kNoisyToleranceCap): (re)start the physical phase's integrator at
+// (t, w_) with its tolerances for the current scale S of w. Centred on x_hat = 0 (noise) the
+// tolerances are the run's rtol and atol times clamp(||x0|| / S, 1, kNoisyToleranceCap / rtol):
+// the error per step in xi = c + S w is then ~rtol ||x0|| (the absolute accuracy of the run's
+// start) instead of ~rtol S. Without noise the factor is never set: the integrator is as built.
+void Simulator::Run::reset_physical(double t, double initial_step) {
+  if (physical_loop_.centred()) {
+    const double rtol = spec_.integrator.rtol;
+    const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
+    pint_->set_tolerance_factor(std::clamp(N0_ / physical_loop_.scale(), 1.0, cap));
+  }
+  pint_->reset(t, w_, initial_step);
 }
 
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).
