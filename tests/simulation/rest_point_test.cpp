@@ -243,9 +243,13 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // its rest point r* ~ 2e-7 and then the rest point for the rest of the held value). Samples on
 // every jump and in the middle of every held value, where the run is at a rest point it jumped
 // to (the linearised solution about it, or the rest point itself). Tolerance 1e-7 ||x0|| (as
-// noise_fidelity_test.cpp). Measured with the linearised solution (rest_point.hpp): worst over the
-// run 1.0e-9 / 1.0e-9 / 2.3e-9 (ct / pt / fxt, the part before T), after T 5.3e-14 / 4.6e-14 /
-// 2.8e-13 against sup ||x|| 4.5e-4 / 4.5e-4 / 7.3e-4 there (bound 2e-9 sup).
+// noise_fidelity_test.cpp). After T the physical phase integrates to the run's own absolute
+// accuracy, rtol ||x0|| per step and at most kNoisyToleranceCap = 1e-6 relative to x_hat
+// (simulator.cpp, "The accuracy of noisy runs"), not to rtol relative to x_hat: measured worst
+// after T 1.47e-8 / 1.47e-8 / 1.41e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
+// 7.3e-4 there; bound 5e-8 ||x0||. (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 / 2.8e-13
+// absolute, and the bound 2e-9 sup ||x||: that accuracy, 1e-18 ||x0|| per step, is what the
+// criterion gives up, at 4.4x fewer steps.)
 TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -261,18 +265,20 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
     EXPECT_LT(a.spread, 1e-8 * x0.norm());
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
-    EXPECT_LT(a.worst_after_T, 2e-9 * a.sup_after_T);
+    EXPECT_LT(a.worst_after_T, 5e-8 * x0.norm());
   }
 }
 
 // The cost of the fast regime (README, "Known limits"): ct under noise 1e-6 ||x0|| held 1e-2,
 // horizon 2 (200 held values, 100 after T). Before the rest points it took 208,245 steps (BDF
 // after 1,000 Adams steps in a held value, ~2,050 per held value after T); with the rest points
-// 95,053 (~915 per held value after T); with the linearised solution about each rest point from
-// distance ~1e-6 (rest_point.hpp) 86,021: 3,504 up to T and ~825 per held value after T, Adams
-// through each transient and one step for the rest of it. The bound is 2,000 + 20 per held value
-// plus 1,000 per held value after T (the measured transient's cost with 20 % margin); the step
-// budget 2,000 + 20 per held value is not met in this regime (README).
+// 95,053 (~915 per held value after T); with the linearised solution about each rest point 86,021
+// (~825 per held value after T); with the physical phase at the run's own accuracy (simulator.cpp,
+// "The accuracy of noisy runs") 19,542: ~175 Adams steps per held value after T, ~130 of them in
+// the transient's swing (x_hat out to ~1e3 times the noise and back, at tolerance rtol ||x0|| /
+// ||x_hat|| ~ 3e-9) and the rest into the focus. Bound: 2,000 + 20 per held value plus 200 per
+// held value after T = 26,000 (fails against the code before this criterion, 86,021); the step
+// budget 2,000 + 20 per held value = 6,000 is not met in this regime (README).
 TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -281,7 +287,42 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Simulator sim(spec);
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, 2000 + 20 * 200 + 1000 * 100);
+  EXPECT_LT(res.steps, 2000 + 20 * 200 + 200 * 100);
+}
+
+// Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
+// accuracy (simulator.cpp, "The accuracy of noisy runs") brought within it, each run with
+// max_steps = its budget 2,000 + 20 per held value over the horizon 2 T (a run over it fails):
+//   * u_ct under noise 1e-3 ||x0|| held 1e-2 (budget 6,000; measured 5,343 steps, 10,619 before),
+//     checked against the measurement-centred reference above over the whole horizon, 64 samples
+//     per held value; tolerance 1e-7 ||x0|| (noise_fidelity_test.cpp), measured 4.9e-9 ||x0||
+//     (reference spread 2.0e-11);
+//   * u_fxt under noise 1e-6 ||x0|| held 1e-4 (budget 402,000; measured 161,561, 804,297 before):
+//     its transients outlast the hold, so no rest point is reached and every held value is
+//     integrated, by the one-step method, to rtol ||x0|| instead of rtol ||x_hat||. Measured once
+//     against the same reference: 4.2e-8 ||x0|| (spread 6.7e-10), but the reference needs 6.0 M BDF
+//     steps (~15 s), so only the budget is checked here.
+TEST(RestPoint, RunsAtTheirOwnAccuracyStayWithinTheStepBudget) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  {
+    auto spec = small_noise_oscillator(control::ControllerKind::ct, 1e-3 * x0.norm(), 1e-2, 2.0);
+    spec.output.sample_period = 1e-2 / 64;
+    spec.integrator.max_steps = 2000 + 20 * 200;
+    const Agreement a = agree(spec, x0, 1);
+    SCOPED_TRACE("ct: worst " + std::to_string(a.worst / x0.norm()) + " ||x0||, spread " +
+                 std::to_string(a.spread / x0.norm()) + ", steps " + std::to_string(a.run_steps));
+    EXPECT_LE(a.run_steps, spec.integrator.max_steps);
+    EXPECT_LT(a.spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
+  }
+  auto spec = small_noise_oscillator(control::ControllerKind::fxt, 1e-6 * x0.norm(), 1e-4, 2.0);
+  spec.output.keep_samples = false;
+  spec.integrator.max_steps = 2000 + 20 * 20000;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, 1);
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LE(res.steps, spec.integrator.max_steps);
 }
 
 }  // namespace
