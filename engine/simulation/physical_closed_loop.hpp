@@ -28,8 +28,9 @@
 // tolerance (rest_point.hpp, "The linearised transient"), advances to the next jump in one step
 // on it (Simulator::Run::rest_until); for pt, ct, fxt that replaces the switch to BDF, which the
 // laws without rest points keep (more than kStiffSegmentSteps steps in one held value,
-// simulator.cpp). The transient before it costs ~600-800 Adams steps at rtol 1e-12 (README,
-// known limits).
+// simulator.cpp). The transient before it costs ~120-290 Adams steps at the run's own accuracy
+// (rtol ||x0|| absolute, simulator.cpp "The accuracy of noisy runs"; ~600-800 at rtol relative to
+// w; README, known limits).
 //
 // Why this phase exists: the polar coordinates and the regularised time of PolarClosedLoop are
 // centred on x = 0, the singular point of the *nominal* law. Two cases have no singularity there

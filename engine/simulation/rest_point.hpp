@@ -37,9 +37,11 @@
 // (L ~ ||J_s||: the centred field is homogeneous, it changes by O(1) of itself when z changes by
 // O(1), and ||z*|| = 1 in the scaled components),
 //     |R(tau)| <= kappa^3 L d^2 / (2 alpha)      (linearisation_error(d)).
-// Where that bound is <= rtol the linear solution is the solution to the run's tolerance: the
-// simulator takes it from d ~ 1e-6 instead of integrating the last decades of the spiral into
-// the focus step by step (Simulator::Run::rest_until). Measured against the full integration in
+// Where that bound is <= tol (the physical phase's tolerance relative to w: rtol, or under noise
+// the looser one of simulator.cpp, "The accuracy of noisy runs") the linear solution is the
+// solution to the run's tolerance: the simulator takes it from d ~ sqrt(tol) (1e-6 at 1e-12,
+// 1e-4..1e-3 at the noisy runs' cap 1e-6) instead of integrating the last decades of the spiral
+// into the focus step by step (Simulator::Run::rest_until). Measured against the full integration in
 // tests/simulation/rest_point_test.cpp.
 #include "simulation/cvode_integrator.hpp"
 

@@ -44,11 +44,24 @@ constexpr long kStiffSegmentSteps = 1000;
 constexpr double kOneStepMaxHold = 1e-3;
 // The accuracy of noisy runs (Simulator::Run::reset_physical). Centred on x_hat = 0 the physical
 // phase's state w = x_hat / S is O(1) at the scale S ~ ||x_hat|| of the measurement, which under
-// noise is the noise's size and far below (its rest points, rest_point.hpp): rtol relative to w
-// is then an absolute accuracy ~rtol S in x, 1e-18 ||x0|| at noise 1e-6 ||x0||, where the
-// measurement itself is wrong by 1e-6 ||x0||. The phase integrates instead to the absolute
-// accuracy of the run's start, rtol ||x0||: its tolerances relative to w are rtol ||x0|| / S,
-// never tighter than rtol and never looser than this cap. TO BE MEASURED.
+// noise is the noise's size and, at the rest points after T (rest_point.hpp), far below it: rtol
+// relative to w is there an absolute accuracy ~rtol S in x, 1e-18 ||x0|| at noise 1e-6 ||x0||,
+// where the measurement itself is wrong by 1e-6 ||x0||. Under noise the phase integrates instead
+// to the absolute accuracy of the run's start, rtol ||x0|| (||.|| the P_T norm of xi, N0): its
+// rtol and atol in w are the run's times clamp(||x0|| / S, 1, kNoisyToleranceCap / rtol), never
+// tighter than the run's and at most this cap relative to x_hat (six digits of the measurement's
+// distance from the law's singular point). Why it is safe: after T each held value's transient
+// ends at the certified stable rest point of that value (rest_point.hpp), which depends on the
+// held inputs only, so a transient's errors decay there and do not carry into the next held value;
+// before T and where no rest point is reached they are ~rtol ||x0|| per step, as at the start.
+// Measured on the paper's oscillator from (0.2, 0), horizon 2 T, noise 1e-6 ||x0|| held 1e-2
+// (tests/simulation/rest_point_test.cpp, the measurement-centred reference): trajectory error after
+// T ~30 cap ||x0|| (cap 1e-7 / 1e-6: 4.2e-9 / 2.7e-8 ||x0|| for ct, 3.3e-9 / 2.1e-8 for fxt;
+// before T the polar phase's 5e-9 / 1.2e-8), steps ct 24,734 / 19,542 and fxt 42,908 / 37,365
+// (86,021 and 128,909 at rtol relative to w); the noise_fidelity_test cases (noise >= 1e-3, the
+// cap not reached) agree with their reference as before (ct 5.4e-9, fxt 1.5e-8 ||x0||). The cap
+// 1e-6 keeps the fast regime's error 4x below the 1e-7 ||x0|| of the fidelity requirement
+// (README, "Noisy runs against the step budget"). Runs without noise never set the factor.
 constexpr double kNoisyToleranceCap = 1e-6;
 // max|u| inside a polar step: the direction theta turns by at most this angle (rad) between two
 // evaluations of the law, and the largest of them is refined at the vertex of the parabola through
@@ -151,7 +164,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // method is the cheaper one (ct, noise 1e-6 held 1e-2: 95,053 steps with Adams, 148,270 with
   // the one-step method). Held for 1e-4 T the transient (~1.5e-4 T) never ends within a held
   // value, the hold limits the step, and the one-step method costs ~1-2 steps per held value
-  // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T).
+  // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T). At the noisy runs' own
+  // accuracy (kNoisyToleranceCap) the one-step method takes 1.3-1.6x fewer steps than Adams at
+  // holds 1e-2 and 1e-1 T but evaluates the loop 2x as often: CPU time equal for ct and 1.0-1.2x
+  // Adams' for fxt and noise 1e-3 (one benchmark run, noise 1e-6 / 1e-3, both laws), so Adams stays.
   const bool short_hold = spec_.noise.signal.period <= kOneStepMaxHold * spec_.design.T;
   if (one_step && !physical.bdf && (!homogeneous_law || short_hold))
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
@@ -897,9 +913,9 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
 // be within the run's tolerance of a stable rest point w*, the solution is w* to that tolerance
 // until the jump at t_stop, and to rounding at t_stop: the run advances there in one step.
 // Earlier, from where the linearised solution about w* is the solution to the run's tolerance
-// (RestPoint::linearisation_error(d) <= rtol, d ~ 1e-6), the run takes that solution to t_stop in
-// one step instead (samples and the observer's pieces on it), skipping the last ~14 e-foldings
-// of the spiral into the focus.
+// (RestPoint::linearisation_error(d) <= tol, the phase's tolerance: d ~ 1e-6 at 1e-12, ~1e-4 at
+// the noisy runs' cap), the run takes that solution to t_stop in one step instead (samples and the
+// observer's pieces on it), skipping the last e-foldings of the spiral into the focus.
 // Newton is tried where the last step changed w by <= kRestGate of itself (near a rest point;
 // the transient's steps change it by ~1e-2), and its rest point is kept for the held value, so
 // that later steps only compare their distance to it.
