@@ -70,7 +70,8 @@
 // loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method (the
 // one-step method under held noise).
 // Under noise the physical phase is centred on x_hat = 0 (physical_closed_loop.hpp, "The
-// centre"). For pt, ct and fxt between jumps of held inputs the loop is autonomous: once the
+// centre") and integrates to the run's own absolute accuracy rtol ||x0||, at most 1e-6 relative to
+// x_hat, instead of rtol relative to x_hat (simulator.cpp, "The accuracy of noisy runs"). For pt, ct and fxt between jumps of held inputs the loop is autonomous: once the
 // state is certified to sit at a stable rest point of the held value (rest_point.hpp), the run
 // advances to the next jump in one step (the fast regime after T, where x_hat rests far below
 // the noise). Other laws switch to BDF for the rest of the run once one held value costs the
