@@ -253,6 +253,7 @@ class Simulator::Run {
   bool rest_until(double t_now, double t_stop);
   void rest_linear_from(double t_now, double t_stop);
   void emit_physical_samples(double t_now);
+  void record_state_inside_step(double t_now);
   void observe_physical_step(double t_now);
 
   // Linear phase (linear_segment_propagator.hpp).
@@ -884,6 +885,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     observe_physical_step(t_now);
     physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_, law_ws_);
     x_.noalias() = c_.Phi * xi_;
+    record_state_inside_step(t_now);
     recorder_.record_state(t_now, x_);
     recorder_.record_control(u_);
     t_prev_ = t_now;
@@ -1067,6 +1069,25 @@ void Simulator::Run::emit_physical_samples(double t_now) {
     physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
+  }
+}
+
+// The final window's sup ||x|| inside the last step (t_prev_, t_now) of a noisy run, from the
+// dense output at kStatePointsPerStep - 1 interior points (no right-hand side is evaluated). Why:
+// at the noisy runs' own accuracy (kNoisyToleranceCap) a transient's swing, of which the sup is
+// made, takes ~4x fewer steps, and the maximum over step ends alone came out low (ct, noise 1e-6
+// ||x0|| held 1e-2: 4.30827e-4 against 4.32061e-4 with samples every 2e-6 T, -0.28 %). Runs
+// without noise (not centred) keep the step ends only, bitwise as before.
+void Simulator::Run::record_state_inside_step(double t_now) {
+  constexpr int kStatePointsPerStep = 4;
+  const double window_start = spec_.horizon - spec_.output.final_window;
+  if (!physical_loop_.centred() || !(t_now > window_start)) return;
+  const double t0 = std::max(t_prev_, window_start);
+  for (int k = 1; k < kStatePointsPerStep; ++k) {
+    const double t = t0 + (t_now - t0) * k / kStatePointsPerStep;
+    pint_->dense(t, w_dense_, 0);
+    physical_loop_.state(w_dense_, xi_o_);
+    recorder_.record_state(t, c_.Phi * xi_o_);
   }
 }
 
