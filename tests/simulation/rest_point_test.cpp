@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "design/paper_example.hpp"
@@ -323,6 +324,33 @@ TEST(RestPoint, RunsAtTheirOwnAccuracyStayWithinTheStepBudget) {
   const RunResult res = sim.run(x0, 1);
   EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
   EXPECT_LE(res.steps, spec.integrator.max_steps);
+}
+
+// The final window's sup ||x|| of a noisy run without samples (a sweep's final_residual) against
+// the maximum over samples every 2e-6 T of the same run (ground truth to the samples' spacing: the
+// run with samples is the same trajectory, samples do not perturb it). At the noisy runs' own
+// accuracy a transient's swing takes few steps, and the maximum over step ends alone was low by
+// 2.9e-3 (ct, noise 1e-6 ||x0|| held 1e-2, horizon 2, window 0.1 T, the run of `ptsim run` with
+// scenario seed 1); with 3 interior points per step in the window
+// (Simulator::Run::record_state_inside_step) measured 4.3e-5 low. Bound 5e-4 (fails against the
+// step ends alone).
+TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  auto spec = small_noise_oscillator(control::ControllerKind::ct, 1e-6 * x0.norm(), 1e-2, 2.0);
+  spec.output.final_window = 0.1;
+  spec.output.keep_samples = false;
+  const std::uint64_t seed = 10451216379200822465ULL;  // `ptsim run`'s run of scenario seed 1
+  const RunResult plain = Simulator(spec).run(x0, seed);
+  spec.output.keep_samples = true;
+  spec.output.sample_period = 2e-6;
+  const RunResult sampled = Simulator(spec).run(x0, seed);
+  double sup = 0;
+  for (Eigen::Index k = 0; k < sampled.t.size(); ++k)
+    if (sampled.t[k] >= spec.horizon - spec.output.final_window)
+      sup = std::max(sup, sampled.x.col(k).norm());
+  EXPECT_EQ(plain.steps, sampled.steps);  // the same run
+  EXPECT_LT(std::abs(plain.final_residual / sup - 1.0), 5e-4);
 }
 
 }  // namespace
