@@ -38,10 +38,6 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // after 1,000 Adams steps, whose steps through a transient are ~2x Adams').
 constexpr long kStiffSegmentSteps = 1000;
 
-// Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
-// one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
-// and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
-constexpr double kOneStepMaxHold = 1e-3;
 // The accuracy of noisy runs (Simulator::Run::reset_physical). Centred on x_hat = 0 the physical
 // phase's state w = x_hat / S is O(1) at the scale S ~ ||x_hat|| of the measurement, which under
 // noise is the noise's size and, at the rest points after T (rest_point.hpp), far below it: rtol
@@ -63,6 +59,11 @@ constexpr double kOneStepMaxHold = 1e-3;
 // 1e-6 keeps the fast regime's error 4x below the 1e-7 ||x0|| of the fidelity requirement
 // (README, "Noisy runs against the step budget"). Runs without noise never set the factor.
 constexpr double kNoisyToleranceCap = 1e-6;
+
+// Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
+// one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
+// and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
+constexpr double kOneStepMaxHold = 1e-3;
 // max|u| inside a polar step: the direction theta turns by at most this angle (rad) between two
 // evaluations of the law, and the largest of them is refined at the vertex of the parabola through
 // it and its neighbours. Why: steps in the rotating frame (rotating_frame.hpp) span whole turns
