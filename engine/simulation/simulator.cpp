@@ -38,6 +38,28 @@ constexpr double kSwitchRepeatWindow = 1e-9;
 // after 1,000 Adams steps, whose steps through a transient are ~2x Adams').
 constexpr long kStiffSegmentSteps = 1000;
 
+// The accuracy of noisy runs (Simulator::Run::reset_physical). Centred on x_hat = 0 the physical
+// phase's state w = x_hat / S is O(1) at the scale S ~ ||x_hat|| of the measurement, which under
+// noise is the noise's size and, at the rest points after T (rest_point.hpp), far below it: rtol
+// relative to w is there an absolute accuracy ~rtol S in x, 1e-18 ||x0|| at noise 1e-6 ||x0||,
+// where the measurement itself is wrong by 1e-6 ||x0||. Under noise the phase integrates instead
+// to the absolute accuracy of the run's start, rtol ||x0|| (||.|| the P_T norm of xi, N0): its
+// rtol and atol in w are the run's times clamp(||x0|| / S, 1, kNoisyToleranceCap / rtol), never
+// tighter than the run's and at most this cap relative to x_hat (six digits of the measurement's
+// distance from the law's singular point). Why it is safe: after T each held value's transient
+// ends at the certified stable rest point of that value (rest_point.hpp), which depends on the
+// held inputs only, so a transient's errors decay there and do not carry into the next held value;
+// before T and where no rest point is reached they are ~rtol ||x0|| per step, as at the start.
+// Measured on the paper's oscillator from (0.2, 0), horizon 2 T, noise 1e-6 ||x0|| held 1e-2
+// (tests/simulation/rest_point_test.cpp, the measurement-centred reference): trajectory error after
+// T ~30 cap ||x0|| (cap 1e-7 / 1e-6: 4.2e-9 / 2.7e-8 ||x0|| for ct, 3.3e-9 / 2.1e-8 for fxt;
+// before T the polar phase's 5e-9 / 1.2e-8), steps ct 24,734 / 19,542 and fxt 42,908 / 37,365
+// (86,021 and 128,909 at rtol relative to w); the noise_fidelity_test cases (noise >= 1e-3, the
+// cap not reached) agree with their reference as before (ct 5.4e-9, fxt 1.5e-8 ||x0||). The cap
+// 1e-6 keeps the fast regime's error 4x below the 1e-7 ||x0|| of the fidelity requirement
+// (README, "Noisy runs against the step budget"). Runs without noise never set the factor.
+constexpr double kNoisyToleranceCap = 1e-6;
+
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
@@ -154,7 +176,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // method is the cheaper one (ct, noise 1e-6 held 1e-2: 95,053 steps with Adams, 148,270 with
   // the one-step method). Held for 1e-4 T the transient (~1.5e-4 T) never ends within a held
   // value, the hold limits the step, and the one-step method costs ~1-2 steps per held value
-  // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T).
+  // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T). At the noisy runs' own
+  // accuracy (kNoisyToleranceCap) the one-step method takes 1.3-1.6x fewer steps than Adams at
+  // holds 1e-2 and 1e-1 T but evaluates the loop 2x as often: CPU time equal for ct and 1.0-1.2x
+  // Adams' for fxt and noise 1e-3 (one benchmark run, noise 1e-6 / 1e-3, both laws), so Adams stays.
   const bool short_hold = spec_.noise.signal.period <= kOneStepMaxHold * spec_.design.T;
   if (one_step && !physical.bdf && (!homogeneous_law || short_hold))
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
@@ -237,10 +262,13 @@ class Simulator::Run {
   Next physical_phase();
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
+  void reset_physical(double t, double initial_step);
+  double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
   void rest_linear_from(double t_now, double t_stop);
   void emit_physical_samples(double t_now);
+  void record_state_inside_step(double t_now);
   void observe_physical_step(double t_now);
 
   // Linear phase (linear_segment_propagator.hpp).
@@ -943,7 +971,7 @@ double Simulator::Run::segment_floor(double t) {
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
   w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
   physical_ = true;
-  pint_->reset(t, w_);
+  reset_physical(t, 0.0);
   segment_steps0_ = pint_->steps();
   ++res_.reinitializations;
   observed_break_ = true;
@@ -965,6 +993,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     observe_physical_step(t_now);
     physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_, law_ws_);
     x_.noalias() = c_.Phi * xi_;
+    record_state_inside_step(t_now);
     recorder_.record_state(t_now, x_);
     recorder_.record_control(u_);
     t_prev_ = t_now;
@@ -994,23 +1023,26 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
 // be within the run's tolerance of a stable rest point w*, the solution is w* to that tolerance
 // until the jump at t_stop, and to rounding at t_stop: the run advances there in one step.
 // Earlier, from where the linearised solution about w* is the solution to the run's tolerance
-// (RestPoint::linearisation_error(d) <= rtol, d ~ 1e-6), the run takes that solution to t_stop in
-// one step instead (samples and the observer's pieces on it), skipping the last ~14 e-foldings
-// of the spiral into the focus.
+// (RestPoint::linearisation_error(d) <= tol, the phase's tolerance: d ~ 1e-6 at 1e-12, ~1e-4 at
+// the noisy runs' cap), the run takes that solution to t_stop in one step instead (samples and the
+// observer's pieces on it), skipping the last e-foldings of the spiral into the focus.
 // Newton is tried where the last step changed w by <= kRestGate of itself (near a rest point;
 // the transient's steps change it by ~1e-2), and its rest point is kept for the held value, so
 // that later steps only compare their distance to it.
 bool Simulator::Run::rest_until(double t_now, double t_stop) {
-  constexpr double kRestGate = 1e-6;
   constexpr long kRetrySteps = 10;  // steps before Newton is tried again after a failure
-  constexpr double kRestPolish = 1e-6;
+  // The phase's tolerance relative to w (rtol, or looser under noise: reset_physical), and the
+  // distance sqrt(tol) where the linearised solution's error ~d^2 reaches it (1e-6 at rtol
+  // 1e-12): Newton is tried, and polished, from there on.
+  const double tol = physical_tolerance();
+  const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
     if (pint_->steps() < rest_retry_) return false;
     pint_->dense(t_now, w_dense_, 1);
     if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
       rest_retry_ = pint_->steps() + kRetrySteps;
       return false;
@@ -1024,12 +1056,12 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     rest_polished_ = true;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, spec_.integrator.rtol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
     distance = rest_.distance;
   }
-  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= spec_.integrator.rtol))
+  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
     return false;
   rest_linear_from(t_now, t_stop);
   return true;
@@ -1079,7 +1111,7 @@ void Simulator::Run::rest_linear_from(double t_now, double t_stop) {
 void Simulator::Run::switch_to_stiff(double t) {
   const double h = pint_->last_step();
   pint_ = stiff_;
-  pint_->reset(t, w_, h);
+  reset_physical(t, h);
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
@@ -1113,10 +1145,24 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
   }
-  pint_->reset(t, w_, pint_->last_step());
+  reset_physical(t, pint_->last_step());
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
+}
+
+// The accuracy of noisy runs (kNoisyToleranceCap): (re)start the physical phase's integrator at
+// (t, w_) with its tolerances for the current scale S of w. Centred on x_hat = 0 (noise) the
+// tolerances are the run's rtol and atol times clamp(||x0|| / S, 1, kNoisyToleranceCap / rtol):
+// the error per step in xi = c + S w is then ~rtol ||x0|| (the absolute accuracy of the run's
+// start) instead of ~rtol S. Without noise the factor is never set: the integrator is as built.
+void Simulator::Run::reset_physical(double t, double initial_step) {
+  if (physical_loop_.centred()) {
+    const double rtol = spec_.integrator.rtol;
+    const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
+    pint_->set_tolerance_factor(std::clamp(N0_ / physical_loop_.scale(), 1.0, cap));
+  }
+  pint_->reset(t, w_, initial_step);
 }
 
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).
@@ -1131,6 +1177,25 @@ void Simulator::Run::emit_physical_samples(double t_now) {
     physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);
+  }
+}
+
+// The final window's sup ||x|| inside the last step (t_prev_, t_now) of a noisy run, from the
+// dense output at kStatePointsPerStep - 1 interior points (no right-hand side is evaluated). Why:
+// at the noisy runs' own accuracy (kNoisyToleranceCap) a transient's swing, of which the sup is
+// made, takes ~4x fewer steps, and the maximum over step ends alone came out low (ct, noise 1e-6
+// ||x0|| held 1e-2: 4.30827e-4 against 4.32061e-4 with samples every 2e-6 T, -0.28 %). Runs
+// without noise (not centred) keep the step ends only, bitwise as before.
+void Simulator::Run::record_state_inside_step(double t_now) {
+  constexpr int kStatePointsPerStep = 4;
+  const double window_start = spec_.horizon - spec_.output.final_window;
+  if (!physical_loop_.centred() || !(t_now > window_start)) return;
+  const double t0 = std::max(t_prev_, window_start);
+  for (int k = 1; k < kStatePointsPerStep; ++k) {
+    const double t = t0 + (t_now - t0) * k / kStatePointsPerStep;
+    pint_->dense(t, w_dense_, 0);
+    physical_loop_.state(w_dense_, xi_o_);
+    recorder_.record_state(t, c_.Phi * xi_o_);
   }
 }
 
