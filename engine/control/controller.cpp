@@ -131,6 +131,48 @@ class HomogeneousLaw final : public Controller {
     u.noalias() += KT_ * ws.projection;
   }
 
+  // x/c = (scale/c) d(rho) theta = d(rho) theta' with theta' = (scale/c) theta, so
+  // ln||x/c||_d = rho + ln||theta'||_d and pi(x/c) = d(-ln||theta'||_d) theta': for theta' near
+  // the sphere both come from log_near_unit and small_dilation, without exponentials of the
+  // dilation. Elsewhere (theta' off the sphere, e.g. fxt from ||x0|| < 1 where scale/c = ||x0||;
+  // x0 = 0; x_hat underflowed to 0) control() decides.
+  void control_polar(double t, const Eigen::Ref<const Vector>& x, double scale, double rho,
+                     const Eigen::Ref<const Vector>& theta, Eigen::Ref<Vector> u,
+                     ControllerWorkspace& ws) const override {
+    check_call(x, u, ws);
+    const double c = ws.normalization;
+    const double s = c > 0.0 ? near_unit_log(scale / c, rho, theta, x, ws.scaled) : kNaN;
+    if (!std::isfinite(s)) {
+      control(t, x, u, ws);
+      return;
+    }
+    const double log_r = rho + s;
+    ws.normalized_norm = std::exp(log_r);
+    ws.warm_start_log = log_r;
+    if (kind_ != ControllerKind::pt && ws.normalized_norm >= 1.0) {
+      u.noalias() = K_lin_ * x;  // as in control(): min{1, ||x/c||_d} = 1
+      return;
+    }
+    norm_.small_dilation(s, ws.scaled, ws.projection);  // d(-s) theta'
+    u.noalias() = K0_ * x;
+    ws.projection *= c;
+    u.noalias() += KT_ * ws.projection;
+  }
+
+  void switch_surfaces_polar(double t, const Eigen::Ref<const Vector>& x, double scale,
+                             double rho, const Eigen::Ref<const Vector>& theta,
+                             ControllerWorkspace& ws, double* g) const override {
+    const double c = ws.normalization;
+    const double s = kind_ != ControllerKind::pt && c > 0.0
+                         ? near_unit_log(scale / c, rho, theta, x, ws.surface_scaled)
+                         : kNaN;
+    if (std::isfinite(s)) {
+      g[0] = rho + s;
+    } else {
+      switch_surfaces(t, x, ws, g);
+    }
+  }
+
   FilippovSet filippov_set(const ControllerWorkspace& ws) const override {
     FilippovSet set;
     if (ws.normalization > 0.0 && S_inv_.size() > 0) {
@@ -167,6 +209,15 @@ class HomogeneousLaw final : public Controller {
     } catch (const math::InputError& e) {
       throw math::InputError(std::string("gains (PT, Gd): ") + e.what());
     }
+  }
+
+  // ln||theta'||_d for theta' = ratio theta (into `scaled`) when log_near_unit accepts it and
+  // rho is finite and x != 0 (control() returns u = 0 at x = 0); NaN otherwise.
+  double near_unit_log(double ratio, double rho, const Eigen::Ref<const Vector>& theta,
+                       const Eigen::Ref<const Vector>& x, Vector& scaled) const {
+    if (!std::isfinite(rho) || theta.size() != x.size() || x.isZero(0.0)) return kNaN;
+    scaled = ratio * theta;
+    return norm_.log_near_unit(scaled);
   }
 
   void check_call(const Eigen::Ref<const Vector>& x, const Eigen::Ref<Vector>& u,

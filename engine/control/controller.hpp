@@ -103,6 +103,19 @@ class Controller {
   // through filippov_set().
   virtual void control(double t, const Eigen::Ref<const Vector>& x_measured, Eigen::Ref<Vector> u,
                        ControllerWorkspace& ws) const = 0;
+  // control() for a measurement known in the polar form of the continuous loop
+  // (simulation/polar_closed_loop.hpp): x_hat = scale d(rho) theta, with theta near the unit
+  // sphere theta^T P_T theta = 1 (on it in exact arithmetic; the integrator's error moves it off
+  // by ~rtol). The homogeneous laws read ||x_hat/c||_d = e^rho ||(scale/c) theta||_d off it
+  // without a norm solve where (scale/c) theta is close enough to the sphere
+  // (math::HomogeneousNorm::log_near_unit: the result is control()'s to rounding) and call
+  // control() elsewhere; the other laws call control().
+  virtual void control_polar(double t, const Eigen::Ref<const Vector>& x_measured, double scale,
+                             double rho, const Eigen::Ref<const Vector>& theta,
+                             Eigen::Ref<Vector> u, ControllerWorkspace& ws) const {
+    (void)scale, (void)rho, (void)theta;
+    control(t, x_measured, u, ws);
+  }
   // U0 at x_hat = 0 for the x_hat_0 of the run of `ws`.
   virtual FilippovSet filippov_set(const ControllerWorkspace& ws) const = 0;
   // Switch surfaces g_i(t, x_hat) whose sign change is a non-smoothness of the law: for ct,
@@ -119,6 +132,15 @@ class Controller {
   virtual int switch_surface_count() const { return 0; }
   virtual void switch_surfaces(double /*t*/, const Eigen::Ref<const Vector>& /*x_measured*/,
                                ControllerWorkspace& /*ws*/, double* /*g*/) const {}
+  // switch_surfaces() for a measurement in the polar form of control_polar(), without a norm
+  // solve where control_polar() needs none.
+  virtual void switch_surfaces_polar(double t, const Eigen::Ref<const Vector>& x_measured,
+                                     double scale, double rho,
+                                     const Eigen::Ref<const Vector>& theta,
+                                     ControllerWorkspace& ws, double* g) const {
+    (void)scale, (void)rho, (void)theta;
+    switch_surfaces(t, x_measured, ws, g);
+  }
 };
 
 struct ControllerOptions {

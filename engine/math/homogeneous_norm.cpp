@@ -292,11 +292,55 @@ HomogeneousNorm::HomogeneousNorm(Dilation dilation, const Matrix& P)
     }
     if (integer) powers_ = std::move(powers);
   }
+  // With P = L L^T and w = L^T z: q = |w|^2 and f'' = -(|Hw|^2 + w^T H^2 w)/q + 2 (w^T H w/q)^2
+  // for H = L^T G_d L^{-T}, so |f''| <= 4 ||H||^2 (log_near_unit's bound).
+  const Eigen::LLT<Matrix> llt(P_);
+  const Matrix LT = llt.matrixU();
+  const Matrix H = LT * dilation_.generator() *
+                   LT.triangularView<Eigen::Upper>().solve(Matrix::Identity(LT.rows(), LT.cols()));
+  const double h_norm = Eigen::JacobiSVD<Matrix>(H).singularValues()(0);
+  near_unit_error_factor_ = 2.0 * h_norm * h_norm / (alpha_ * alpha_ * alpha_);
   const Eigen::Index n = dilation_.dimension();
   y_.resize(n);
   z_.resize(n);
   w_.resize(n);
   d_.resize(n, n);
+}
+
+double HomogeneousNorm::log_near_unit(const Eigen::Ref<const Vector>& x) const {
+  const Eigen::Index n = dilation_.dimension();
+  if (x.size() != n) {
+    std::ostringstream msg;
+    msg << "HomogeneousNorm: expected x of size " << n << ", got " << x.size();
+    throw InputError(msg.str());
+  }
+  // q = x^T P x and r = x^T P G_d x = -f'(0) q, by loops (no temporary).
+  double q = 0.0, r = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    q += x(j) * P_.col(j).dot(x);
+    r += x(j) * PG_.col(j).dot(x);
+  }
+  if (!(q > 0.5 && q < 2.0) || !(r > 0.0)) return kNaN;  // far from the sphere, 0 or NaN
+  const double f0 = 0.5 * std::log(q);
+  if (!(near_unit_error_factor_ * f0 * f0 <= kNearUnitError)) return kNaN;
+  return f0 * (q / r);
+}
+
+void HomogeneousNorm::small_dilation(double s, const Eigen::Ref<const Vector>& x,
+                                     Eigen::Ref<Vector> out) const {
+  const Eigen::Index n = dilation_.dimension();
+  if (x.size() != n || out.size() != n) {
+    std::ostringstream msg;
+    msg << "HomogeneousNorm::small_dilation: expected x and out of size " << n << ", got "
+        << x.size() << " and " << out.size();
+    throw InputError(msg.str());
+  }
+  const Matrix& G = dilation_.generator();
+  // out = x - s G (x - (s/2) G x), by loops into the work vector (out may not alias x).
+  w_.noalias() = G * x;
+  z_ = x - (0.5 * s) * w_;
+  w_.noalias() = G * z_;
+  out = x - s * w_;
 }
 
 NormResult HomogeneousNorm::solve(const Eigen::Ref<const Vector>& x, double warm_start_log,

@@ -67,6 +67,20 @@ class HomogeneousNorm {
   // ||x||_d with a level skip the solve when the bound is already below it. Throws InputError if
   // x does not have size n.
   double log_upper_bound(const Eigen::Ref<const Vector>& x) const;
+  // ln||x||_d for an x close to the unit sphere ||x|| = 1, without iterating: the first Newton
+  // step from s = 0, s1 = f(0) / |f'(0)| with f(0) = ln||x||, which costs two quadratic forms and
+  // one logarithm (no exponential). Its error is <= M/(2 alpha) (f(0)/alpha)^2 (Newton's error
+  // bound, |s_x| <= |f(0)|/alpha, |f'| >= alpha, M >= |f''| = 4 ||P^{1/2} G_d P^{-1/2}||^2, see
+  // near_unit_error_factor_); the step is used only where that bound is <= kNearUnitError, below
+  // the rounding of s itself, so the result is the one solve() gives to rounding. Elsewhere, or
+  // for x = 0 or a non-finite x: NaN (the caller solves). Throws InputError if x does not have
+  // size n.
+  static constexpr double kNearUnitError = 1e-17;
+  double log_near_unit(const Eigen::Ref<const Vector>& x) const;
+  // d(-s) x for |s| as small as log_near_unit() accepts (|s| < ~1e-8/alpha), by its Taylor
+  // polynomial x - s G_d x + s^2/2 G_d^2 x (the omitted term is below ||G_d s||^3/6 ~ 1e-24
+  // relative). Throws InputError if x or out does not have size n.
+  void small_dilation(double s, const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out) const;
   // pi(x) = d(-ln||x||_d) x into `out` (x != 0; for x = 0 `out` is NaN). Returns the norm result
   // it used.
   NormResult projection(const Eigen::Ref<const Vector>& x, Eigen::Ref<Vector> out,
@@ -93,6 +107,8 @@ class HomogeneousNorm {
   // is formed from the same product P_eig u), and P G_d for the general path.
   Matrix P_eig_, PG_;
   double alpha_ = 0.0, beta_ = 0.0;
+  // 2 ||P^{1/2} G_d P^{-1/2}||^2 / alpha^3: log_near_unit's error is <= this times f(0)^2.
+  double near_unit_error_factor_ = 0.0;
   // Integer spectrum lambda_i = m_i * lambda_min (m_i <= 16; e.g. {1, ..., k} for every design):
   // e^{-lambda_i s} = (e^{-lambda_min s})^{m_i}, one exponential per iterate. Empty otherwise.
   Eigen::VectorXi powers_;

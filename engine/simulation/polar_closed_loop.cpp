@@ -1,6 +1,7 @@
 #include "simulation/polar_closed_loop.hpp"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 
 namespace ptsim::simulation {
@@ -18,6 +19,7 @@ PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
   for (double e : epsilons) log_eps_.push_back(std::log(e));
   const auto n = lambda_.size();
   xi_.resize(n);
+  dilation_.resize(n);
   xi_hat_.resize(n);
   u_.resize(c_.B.cols());
   F_.resize(n);
@@ -51,7 +53,10 @@ std::vector<int> PolarClosedLoop::root_directions() const {
 void PolarClosedLoop::measured_state(const double* y, double scale_ratio) {
   const double rho = y[kRho], N = scale_ratio * N0_;
   const auto n = lambda_.size();
-  for (Eigen::Index i = 0; i < n; ++i) xi_[i] = N * std::exp(lambda_[i] * rho) * y[kTheta + i];
+  for (Eigen::Index i = 0; i < n; ++i) {
+    dilation_[i] = std::exp(lambda_[i] * rho);
+    xi_[i] = N * dilation_[i] * y[kTheta + i];
+  }
   if (q1_.is_zero()) {
     xi_hat_ = xi_;
   } else {
@@ -63,7 +68,12 @@ void PolarClosedLoop::measured_state(const double* y, double scale_ratio) {
 void PolarClosedLoop::state(const double* y, control::ControllerWorkspace& ws,
                             double scale_ratio) {
   measured_state(y, scale_ratio);
-  controller_.control(time(y), xi_hat_, u_, ws);
+  if (q1_.is_zero()) {  // x_hat = xi = N d(rho) theta: the law may use the polar form
+    const Eigen::Map<const Vector> theta(y + kTheta, lambda_.size());
+    controller_.control_polar(time(y), xi_hat_, scale_ratio * N0_, y[kRho], theta, u_, ws);
+  } else {
+    controller_.control(time(y), xi_hat_, u_, ws);
+  }
 }
 
 int PolarClosedLoop::rhs(double, const double* y, double* dy) { return rhs_scaled(y, dy, 1.0); }
@@ -78,16 +88,23 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
     q2_.value(signal_time(q2_, t), q_);
     F_ += q_;
   }
-  // w_i = T e^rho * (d(-rho) F / N0)_i = T e^{(1 - lambda_i) rho} F_i / N0: the sigma-rate.
+  // w_i = T e^rho * (d(-rho) F / N0)_i = T e^{(1 - lambda_i) rho} F_i / N0: the sigma-rate,
+  // with e^{(1 - lambda_i) rho} = e^rho / e^{lambda_i rho} from measured_state's exponentials
+  // (one rounding more than a direct exponential) unless e^{lambda_i rho} left the normal range.
   const double T = c_.gains.T;
-  for (Eigen::Index i = 0; i < n; ++i) w_[i] = T * std::exp((1.0 - lambda_[i]) * rho) * F_[i] / N;
+  const double e_rho = std::exp(rho);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double d = dilation_[i];
+    const double rate = d >= DBL_MIN && d <= DBL_MAX ? e_rho / d : std::exp((1.0 - lambda_[i]) * rho);
+    w_[i] = T * rate * F_[i] / N;
+  }
   Eigen::Map<const Vector> theta(y + kTheta, n);
   Ptheta_.noalias() = c_.gains.PT * theta;
   // theta^T P G theta > 0 by monotonicity (eq. mon_d_P); G = diag(lambda).
   double denominator = 0.0;
   for (Eigen::Index i = 0; i < n; ++i) denominator += Ptheta_[i] * lambda_[i] * theta[i];
   const double drho = Ptheta_.dot(w_) / denominator;
-  dy[kTau] = std::exp(rho);
+  dy[kTau] = e_rho;
   dy[kRho] = drho;
   for (Eigen::Index i = 0; i < n; ++i) dy[kTheta + i] = w_[i] - drho * lambda_[i] * theta[i];
   for (Eigen::Index i = 0; i < n + 2; ++i)
@@ -104,7 +121,13 @@ int PolarClosedLoop::roots(double, const double* y, double* g) {
   g[handover_root()] = handover_function(y);
   if (controller_.switch_surface_count() > 0) {
     if (!handover_noise_) measured_state(y);  // the surfaces need x_hat only, not the control
-    controller_.switch_surfaces(time(y), xi_hat_, *workspace_, g + first_switch_root());
+    if (q1_.is_zero()) {
+      const Eigen::Map<const Vector> theta(y + kTheta, lambda_.size());
+      controller_.switch_surfaces_polar(time(y), xi_hat_, N0_, rho, theta, *workspace_,
+                                        g + first_switch_root());
+    } else {
+      controller_.switch_surfaces(time(y), xi_hat_, *workspace_, g + first_switch_root());
+    }
   }
   return 0;
 }

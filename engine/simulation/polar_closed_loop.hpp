@@ -117,7 +117,8 @@ class PolarClosedLoop final : public OdeSystem {
   Vector lambda_;
   double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
-  Vector xi_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
+  // dilation_: e^{lambda_i rho} of the last measured_state(), shared with rhs_scaled().
+  Vector xi_, dilation_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
 };
 
 }  // namespace ptsim::simulation

@@ -458,6 +458,55 @@ TEST(SwitchSurfaces, CtAndFxtSurfaceIsTheLogNorm) {
   EXPECT_LT(gv, 0.0);
 }
 
+// control_polar and switch_surfaces_polar (the polar form x = scale d(rho) theta of the continuous
+// loop) against control and switch_surfaces at the same x, the latter with the full Newton solve:
+// theta on the sphere (to rounding) and off it by the integrator's ~1e-12, rho inside and outside
+// the initial ball (ct's linear region) and near the origin. The shortcut differs from the solve
+// by rounding only (HomogeneousNorm::log_near_unit): 1e-13 relative to the size of the terms
+// (|K0 x| + c |K_T|, the law's two parts), and 1e-14 for g (s to a few eps / alpha). Where the
+// polar form does not apply (fxt from ||x0|| < 1: scale = ||x0||, c = 1, so theta' = ||x0||
+// theta is far from the sphere; x0 = 0) it is control() itself: bitwise.
+TEST(HomogeneousLaws, PolarFormAgreesWithTheNormSolve) {
+  const Oscillator osc;
+  const FeedbackGains g = osc.gains();
+  for (ControllerKind kind : {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt}) {
+    for (const Vector& x0 : {vec2(0.7, 0.0), vec2(3.0, 1.0), vec2(0.2, 0.0)}) {
+      auto polar = make(kind, g), solve = make(kind, g);
+      polar->reset(x0);
+      solve->reset(x0);
+      const double N = weighted_norm(g.PT, x0);
+      const double c = kind == ControllerKind::fxt ? std::max(N, 1.0) : N;
+      for (const Vector& theta0 : points_with_norm(g.PT, 1.0, 4, 5)) {
+        for (double offset : {0.0, 1e-12}) {
+          const Vector theta = (1.0 + offset) * theta0;
+          for (double rho : {0.4, 0.0, -0.3, -8.0, -25.0}) {
+            const Vector x = N * osc.d(rho) * theta;
+            Vector u_polar(1), u_solve(1);
+            polar.law->control_polar(0.0, x, N, rho, theta, u_polar, polar.ws);
+            solve.law->control(0.0, x, u_solve, solve.ws);
+            const double size = (g.K0 * x).norm() + c * g.KT.norm();
+            const std::string where = to_string(kind) + " x0 " + std::to_string(x0(0)) +
+                                      " rho " + std::to_string(rho);
+            if (kind == ControllerKind::fxt && N < 1.0) {
+              EXPECT_EQ(u_polar(0), u_solve(0)) << where;  // control() itself
+            } else {
+              EXPECT_NEAR(u_polar(0), u_solve(0), 1e-13 * size) << where;
+            }
+            EXPECT_NEAR(polar.ws.normalized_norm, solve.ws.normalized_norm,
+                        1e-14 * solve.ws.normalized_norm)
+                << where;
+            if (kind == ControllerKind::pt) continue;
+            double g_polar = kNaN, g_solve = kNaN;
+            polar.law->switch_surfaces_polar(0.0, x, N, rho, theta, polar.ws, &g_polar);
+            solve.law->switch_surfaces(0.0, x, solve.ws, &g_solve);
+            EXPECT_NEAR(g_polar, g_solve, 1e-14 * std::max(1.0, std::abs(g_solve))) << where;
+          }
+        }
+      }
+    }
+  }
+}
+
 // tv: u = (K0 + K_T d(-ln(1 - t/T))) x. At t = 0, d(0) = I: u_lin (the eigenbasis of the
 // diagonal G_d is exact, so to rounding, 1e-15 relative). At t = T/2, d(ln 2) = diag(4, 2) in
 // closed form. From t_freeze = T (1 - f) on the gain is K0 + K_T d(-ln f), also at and after T.

@@ -73,6 +73,10 @@ TEST(NoAllocation, ControlAndSwitchSurfacesDoNotAllocate) {
         probe = ws;
         law->control(t, x, u, probe);
         sink += u(0);
+        // The polar form of the continuous loop (x = ||x0|| d(rho) theta, here theta = x, rho = 0).
+        law->control_polar(t, x, 0.7, 0.0, x, u, probe);
+        law->switch_surfaces_polar(t, x, 0.7, 0.0, x, probe, gv);
+        sink += u(0) + gv[0];
         sink += U0.margin(u);
       }
     const long n = stop_counting();

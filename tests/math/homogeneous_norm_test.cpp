@@ -539,6 +539,53 @@ TEST_P(HomogeneousNormCase, ProjectionLiesOnUnitSphere) {
   }
 }
 
+TEST_P(HomogeneousNormCase, NearUnitStepAgreesWithLongDoubleReference) {
+  // log_near_unit against the long-double bisection (root to ~1e-18) at points ratio * theta,
+  // theta on the unit sphere (x / ||x||, to rounding): what the polar loop's theta is, off the
+  // sphere by the integrator's error (ratio - 1 <= 1e-9), and a point far off it (1e-3).
+  const Case& c = GetParam();
+  const Eigen::Index n = c.G.rows();
+  const Dilation d(c.G);
+  const HomogeneousNorm norm(d, c.P);
+  const double alpha = d.monotonicity_rates(c.P).alpha;
+  for (const Vector& x : sample_points(n, 10, 37)) {
+    const Vector theta = x / weighted_norm(c.P, x);
+    for (double offset : {0.0, 1e-14, -3e-13, 1e-12, -1e-11}) {
+      const Vector y = (1.0 + offset) * theta;
+      const double s = norm.log_near_unit(y);
+      // Accepted this close to the sphere (the factor 2 ||H||^2 / alpha^3 is <= 1e3 here, so the
+      // bound 1e-17 admits |ln||y||| up to 1e-10).
+      ASSERT_TRUE(std::isfinite(s)) << c.name << " offset " << offset;
+      // Its error: the Newton step's <= kNearUnitError, and the rounding of ln(y^T P y) / 2
+      // (n + 2 eps relative in y^T P y) divided by |f'| >= alpha.
+      EXPECT_NEAR(s, reference_log_norm_ld(c, y),
+                  HomogeneousNorm::kNearUnitError + (n + 2) * kEps / alpha)
+          << c.name << " offset " << offset;
+    }
+    // Far from the sphere the step is refused: the caller solves.
+    EXPECT_TRUE(std::isnan(norm.log_near_unit(1.001 * theta))) << c.name;
+    EXPECT_TRUE(std::isnan(norm.log_near_unit(0.2 * theta))) << c.name;
+  }
+  EXPECT_TRUE(std::isnan(norm.log_near_unit(Vector::Zero(n))));
+}
+
+TEST_P(HomogeneousNormCase, SmallDilationAgreesWithMatrixExponential) {
+  // small_dilation(s, x) = d(-s) x by its Taylor polynomial, against Eigen's matrix exponential
+  // of -s G_d (accurate to a few eps for ||s G_d|| << 1): both are rounding-level apart.
+  const Case& c = GetParam();
+  const Eigen::Index n = c.G.rows();
+  const HomogeneousNorm norm(Dilation(c.G), c.P);
+  Vector out(n);
+  const double g = c.G.norm();
+  for (const Vector& x : sample_points(n, 5, 41)) {
+    for (double s : {1e-8, -3e-10, 1e-12, 0.0}) {
+      norm.small_dilation(s, x, out);
+      const Vector ref = (-s * c.G).exp() * x;
+      EXPECT_LT((out - ref).norm(), 4 * kEps * (1 + g) * x.norm()) << c.name << " s " << s;
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Generators, HomogeneousNormCase,
                          ::testing::Values(paper_oscillator(), diagonal_identity(), similarity3(),
                                            non_integer3(), chain4(), design_like5(), jordan(),
@@ -654,6 +701,7 @@ TEST(HomogeneousNorm, FastPathDoesNotAllocate) {
     const Eigen::Index n = c.G.rows();
     const Vector x = Vector::LinSpaced(n, -0.7, 1.3);
     const Vector huge = 1e300 * x;  // exercises the log-domain recomputation as well
+    const Vector unit = x / std::sqrt(x.dot(c.P * x));  // log_near_unit's domain
     Vector out(n);
     double sum = 0.0;
     test::start_counting_allocations();
@@ -662,6 +710,8 @@ TEST(HomogeneousNorm, FastPathDoesNotAllocate) {
     sum += norm.evaluate(huge).value;
     sum += norm.projection(x, out).value;
     sum += norm.gradient(x, out).value;
+    sum += norm.log_near_unit(unit);
+    norm.small_dilation(1e-10, x, out);
     const long allocations = test::stop_counting_allocations();
     EXPECT_EQ(allocations, 0) << c.name;
     EXPECT_TRUE(std::isfinite(sum));
