@@ -7,6 +7,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -369,7 +371,10 @@ TEST(Simulator, LogToTSamplesTheArrivalInstantItself) {
   const RunResult r = Simulator(spec).run(x0, 1);
   ASSERT_EQ(r.status, RunStatus::settled) << r.message;
   const std::vector<double> grid = output_sample_times(spec.output, spec.design.T, spec.horizon);
-  ASSERT_EQ(r.t.size(), static_cast<Eigen::Index>(grid.size()) + 1);
+  // t_s may itself be a grid time: the exact t_s = T is one (the nominal ct run in the rotating
+  // frame lands on it to the last bit), and then that grid sample is the arrival's.
+  const bool on_grid = std::find(grid.begin(), grid.end(), r.settling_time) != grid.end();
+  ASSERT_EQ(r.t.size(), static_cast<Eigen::Index>(grid.size()) + (on_grid ? 0 : 1));
   Eigen::Index k_s = -1;
   for (Eigen::Index k = 0; k < r.t.size(); ++k)
     if (r.t[k] == r.settling_time) k_s = k;
@@ -381,7 +386,7 @@ TEST(Simulator, LogToTSamplesTheArrivalInstantItself) {
   for (Eigen::Index k = k_s; k < r.t.size(); ++k) EXPECT_TRUE(r.x.col(k).isZero(0)) << "t = " << r.t[k];
   std::vector<double> others;
   for (Eigen::Index k = 0; k < r.t.size(); ++k)
-    if (k != k_s) others.push_back(r.t[k]);
+    if (k != k_s || on_grid) others.push_back(r.t[k]);
   EXPECT_EQ(others, grid);
 
   spec.output.sampling = OutputSampling::uniform;
