@@ -198,7 +198,6 @@ class Simulator::Run {
   Next polar_phase();
   void record_polar_step(double t_now);
   void record_control_inside_step();
-  void refine_control_peak(int j_best, int k, double h, double before, double best, double after);
   double control_size_at(double sigma);
   Next polar_events(double t_now);
   Next numerical_zero(double t_now);
@@ -473,10 +472,8 @@ void Simulator::Run::record_polar_step(double t_now) {
 
 // max|u| at interior points of the last step (kControlAngleSpacing), on a copy of the run's
 // workspace as the samples are. The number of points follows the angular speed |d theta/d sigma|
-// at the step's ends (Adams' short steps in the fixed frame need none); every local maximum of
-// them is then refined by successive parabolic interpolation in its bracket (a step may span
-// several turns, and the largest sample need not lie next to the largest peak: the oscillator's
-// ct run in 5 rotating-frame steps sampled its second-highest peak highest, 9.5e-4 low).
+// at the step's ends (Adams' short steps in the fixed frame need none); the largest is then
+// refined by successive parabolic interpolation in its bracket.
 void Simulator::Run::record_control_inside_step() {
   const double ds = sigma_ - sigma_prev_;
   if (!(ds > 0)) return;
@@ -491,18 +488,20 @@ void Simulator::Run::record_control_inside_step() {
   const double h = ds / (k + 1);
   probe_ws_ = law_ws_;
   // The ends too (j = 0, k + 1): neighbours of a peak next to them.
-  std::vector<double> v(static_cast<std::size_t>(k) + 2);
-  for (int j = 0; j <= k + 1; ++j) v[j] = control_size_at(sigma_prev_ + j * h);
+  double best = -1, before = -1, after = -1, previous = -1;
+  int j_best = 0;
   for (int j = 0; j <= k + 1; ++j) {
-    const double before = j > 0 ? v[j - 1] : -1, after = j <= k ? v[j + 1] : -1;
-    if (v[j] >= before && v[j] >= after) refine_control_peak(j, k, h, before, v[j], after);
+    const double v = control_size_at(sigma_prev_ + j * h);
+    if (v > best) {
+      best = v;
+      j_best = j;
+      before = previous;
+      after = -1;
+    } else if (j == j_best + 1) {
+      after = v;
+    }
+    previous = v;
   }
-}
-
-// The parabolic refinement of record_control_inside_step around its point j of k + 2 (spacing
-// h) with value `best` and neighbours `before`, `after` (-1 beyond the ends).
-void Simulator::Run::refine_control_peak(int j_best, int k, double h, double before, double best,
-                                         double after) {
   // Bracket (a, b, c) with f(b) >= f(a), f(c); each vertex replaces the worse end. A peak next to
   // an end: the midpoint towards the neighbour brackets it, or the end is the largest (the step
   // on its other side searched that side).
