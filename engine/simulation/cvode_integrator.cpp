@@ -14,6 +14,12 @@ namespace ptsim::simulation {
 namespace {
 
 constexpr int kMaxErrorTestFailures = 30;
+// Adams' order cap (CVODE's default 12). At rtol 1e-12 the closed loops' runs never go above
+// order 9 (cap 9 and 12 give the same steps), and CVODE's Nordsieck predictor costs q(q+1)/2
+// vector sums per step: cap 8 took the disturbed ct run from 1,713 to 1,670 steps and ~9 % less
+// time, the fixed-frame nominal run 551 -> 638 steps at ~3 % less (bench_simulation.cpp,
+// 2026-12-24); 7 costs more steps than it saves (2,128 and 856).
+constexpr int kAdamsMaxOrder = 8;
 
 }  // namespace
 
@@ -51,6 +57,7 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
   // ~1e12): CVODE cuts h by 10 per failure after the third, so 7 failures (its default) give up
   // after ~4 decades. 30 allow ~27 decades. A run that succeeds with 7 is unchanged by this.
   check(CVodeSetMaxErrTestFails(impl_->mem, kMaxErrorTestFailures), "CVodeSetMaxErrTestFails");
+  if (!settings.bdf) check(CVodeSetMaxOrd(impl_->mem, kAdamsMaxOrder), "CVodeSetMaxOrd");
   if (settings.max_step > 0) check(CVodeSetMaxStep(impl_->mem, settings.max_step), "CVodeSetMaxStep");
   if (settings.bdf) {
     impl_->J = SUNDenseMatrix(n, n, sun.ctx);
