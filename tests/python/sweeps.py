@@ -41,8 +41,9 @@ def failing_sweep():
 
 
 def long_sweep(runs_per_cell):
-    """One cell of noise-free continuous runs: long enough to be interrupted."""
+    """One cell of noisy continuous runs (noise 1e-3 held 1e-2: ~9 ms of CPU per run on an idle
+    core), long enough to be interrupted. Noise-free runs take the rotating frame (~30 us each):
+    a sweep of them ends before a signal sent on its first progress line can arrive."""
     s = grid_sweep(runs_per_cell=runs_per_cell)
-    del s["noise"]
     s["sweep"] = dict(s["sweep"], grid={"controller": ["ct"]})
     return s

@@ -16,7 +16,10 @@ import ptsim
 from conftest import run_cli, same
 import sweeps
 
-RUNS = 1500           # one cell of noise-free runs: ~10 s on two loaded cores; enough to interrupt
+# One cell of noisy runs: ~2.7 s on two idle cores, so the signal sent at a tenth of the runs
+# arrives ~2.4 s before the end even on a machine several times faster (1,500 noise-free runs
+# finished in 50 ms, before the signal: CI failed on it).
+RUNS = 600
 CHUNK = 10
 # Seconds the sweep may take to stop after SIGINT: the workers abandon their unit at once
 # (runner.hpp) and the writer's progress callback polls the signal every ~200 ms; 30 s only
