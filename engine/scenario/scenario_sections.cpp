@@ -237,7 +237,7 @@ simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n
 
 simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& v) {
   const Mapping map(ctx, v, {"method", "frame", "rtol", "atol", "max_steps", "arrival_threshold",
-                             "max_origin_events", "error_estimate"});
+                             "max_origin_events", "error_estimate", "graded_tolerances"});
   simulation::IntegratorSettings s;
   if (auto x = map.find("method")) s.method = choice(ctx, *x, simulation::kIntegrationMethodNames);
   if (auto x = map.find("frame")) s.frame = choice(ctx, *x, simulation::kIntegrationFrameNames);
@@ -249,6 +249,7 @@ simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& 
   if (auto x = map.find("max_origin_events"))
     s.max_origin_events = static_cast<int>(positive_integer(ctx, *x, std::numeric_limits<int>::max()));
   if (auto x = map.find("error_estimate")) s.error_estimate = boolean(ctx, *x);
+  if (auto x = map.find("graded_tolerances")) s.graded_tolerances = boolean(ctx, *x);
   return s;
 }
 

@@ -54,6 +54,10 @@ struct IntegratorSettings {
   long max_steps = 200000;          // per run, >= 1
   double arrival_threshold = 1e-12; // eps_a in (0, kMaxArrivalThreshold): r below which the origin is reached
   int max_origin_events = 1000;     // arrivals + exits per run (>= 1) before status event_limit
+  // Under a disturbance without noise: the polar phase's tolerances graded by the state, the
+  // run's absolute accuracy (simulator.cpp, "The accuracy of disturbed runs"); false: rtol
+  // relative to the polar state throughout (the method before it).
+  bool graded_tolerances = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

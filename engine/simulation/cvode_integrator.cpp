@@ -44,8 +44,8 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
   impl_->mem = CVodeCreate(settings.bdf ? CV_BDF : CV_ADAMS, sun.ctx);
   if (!impl_->mem) throw std::runtime_error("CVODE: CVodeCreate failed");
   check(CVodeInit(impl_->mem, SundialsState::rhs, 0.0, sun.y), "CVodeInit");
-  check(CVodeSetUserData(impl_->mem, &system_), "CVodeSetUserData");
-  check(CVodeSVtolerances(impl_->mem, settings.rtol, sun.atol), "CVodeSVtolerances");
+  check(CVodeSetUserData(impl_->mem, &sun), "CVodeSetUserData");
+  apply_tolerances(settings.rtol);
   check(CVodeSetErrHandlerFn(impl_->mem, SundialsState::error_handler, &sun),
         "CVodeSetErrHandlerFn");
   // ptsim counts steps itself (IntegratorSettings::max_steps); in one-step mode this limit only
@@ -101,8 +101,13 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
   return a;
 }
 
+// Graded tolerances (OdeSystem::tolerance_factors) are CVODE's error-weight function, which it
+// calls before every step with the current state; sun_->rtol and sun_->atol hold the tolerances.
 void CvodeIntegrator::apply_tolerances(double rtol) {
-  check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
+  if (system_.graded_tolerances())
+    check(CVodeWFtolerances(impl_->mem, SundialsState::error_weights), "CVodeWFtolerances");
+  else
+    check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
 }
 
 std::string CvodeIntegrator::flag_name(int flag) const {

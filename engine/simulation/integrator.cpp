@@ -13,6 +13,8 @@ Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
   const int n = system.dimension();
   if (static_cast<int>(settings.atol.size()) != n)
     throw std::invalid_argument("Integrator: atol has the wrong size");
+  sun_->system = &system;
+  sun_->rtol = settings.rtol;
   if (SUNContext_Create(nullptr, &sun_->ctx) < 0)
     throw std::runtime_error("SUNDIALS: SUNContext_Create failed");
   sun_->y = N_VNew_Serial(n, sun_->ctx);
@@ -40,6 +42,7 @@ void Integrator::set_tolerance_factor(double factor) {
   factor_ = factor;
   for (std::size_t i = 0; i < atol_.size(); ++i)
     NV_Ith_S(sun_->atol, static_cast<sunindextype>(i)) = factor * atol_[i];
+  sun_->rtol = factor * rtol_;
   apply_tolerances(factor * rtol_);
 }
 

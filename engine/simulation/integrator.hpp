@@ -34,6 +34,11 @@ class OdeSystem {
   virtual std::vector<int> root_directions() const { return std::vector<int>(root_count(), 0); }
   virtual int rhs(double s, const double* y, double* dy) = 0;
   virtual int roots(double s, const double* y, double* g) = 0;
+  // Tolerances graded by the state (CvodeIntegrator only): when graded_tolerances() (fixed for
+  // the system's lifetime), the integrator's rtol and atol of component i are multiplied by
+  // f_i(y) >= 1, which tolerance_factors writes into f, before every step, at the step's start.
+  virtual bool graded_tolerances() const { return false; }
+  virtual void tolerance_factors(const double* /*y*/, double* /*f*/) const {}
 };
 
 // What every method is given: the relative tolerance, one absolute tolerance per component and

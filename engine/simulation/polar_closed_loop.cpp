@@ -112,6 +112,13 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
   return 0;
 }
 
+void PolarClosedLoop::tolerance_factors(const double* y, double* f) const {
+  const double factor = std::clamp(std::exp(-y[kRho]), 1.0, grading_cap_);
+  f[kTau] = 1.0;
+  f[kRho] = factor;
+  for (Eigen::Index i = 0; i < lambda_.size(); ++i) f[kTheta + i] = factor;
+}
+
 int PolarClosedLoop::roots(double, const double* y, double* g) {
   const double rho = y[kRho];
   g[kRootStop] = y[kTau] - t_stop_ / c_.gains.T;

@@ -68,6 +68,13 @@ class PolarClosedLoop final : public OdeSystem {
   // The hand-over root function at a state (<= 0: hand over), +1 when off.
   double handover_function(const double* y);
   void set_stop_time(double t_stop) { t_stop_ = t_stop; }
+  // Tolerances graded by the state (OdeSystem::tolerance_factors; simulator.cpp, "The accuracy
+  // of disturbed runs"): rho's and theta's rtol and atol times clamp(e^-rho, 1, cap), tau's as
+  // configured. Set before an integrator is built on the loop; off by default.
+  void set_graded_tolerances(bool on, double cap) {
+    graded_ = on;
+    grading_cap_ = cap;
+  }
   // Piecewise-constant inputs evaluated at the start t_segment of the integration segment (the
   // last restart) instead of at t: a step of the one-step method that overshoots the next jump
   // then sees a smooth right-hand side, and the jump is located as the known-time root
@@ -87,6 +94,8 @@ class PolarClosedLoop final : public OdeSystem {
   int root_count() const override;
   std::vector<int> root_directions() const override;
   int rhs(double sigma, const double* y, double* dy) override;
+  bool graded_tolerances() const override { return graded_; }
+  void tolerance_factors(const double* y, double* f) const override;
   // The right-hand side in the polar coordinates of the scale `scale_ratio` ||x0|| instead of
   // ||x0||: xi = scale_ratio ||x0|| d(rho) theta, dt/dsigma = T e^rho (the rotating frame's
   // coordinates for fxt, rotating_frame.hpp). scale_ratio = 1 is rhs().
@@ -117,6 +126,8 @@ class PolarClosedLoop final : public OdeSystem {
   Vector lambda_;
   double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
+  bool graded_ = false;
+  double grading_cap_ = 1;
   // dilation_: e^{lambda_i rho} of the last measured_state(), shared with rhs_scaled().
   Vector xi_, dilation_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
 };

@@ -60,6 +60,31 @@ constexpr long kStiffSegmentSteps = 1000;
 // (README, "Noisy runs against the step budget"). Runs without noise never set the factor.
 constexpr double kNoisyToleranceCap = 1e-6;
 
+// The accuracy of disturbed runs (PolarClosedLoop::set_graded_tolerances). Under a disturbance
+// (and no noise) the polar phase's tolerances of rho and theta are the run's times
+// f = clamp(e^-rho, 1, kGradedToleranceCap), tau's as configured: the run keeps the absolute
+// accuracy of its start, rtol ||x0|| in x and rtol T in t, where rtol relative to the polar state
+// would ask for rtol ||x|| ever smaller. Why f = e^-rho meets both requirements:
+//   * the settling time: t_s = t(sigma) + R(sigma), R = integral of T e^rho over the rest of
+//     the run. A local error d in rho (or in theta, which moves rho by O(d) through rho's rate)
+//     at sigma shifts the rest of the trajectory by d in rho (near the origin the disturbed loop
+//     is homogeneous in sigma: a matched disturbance has the law's degree 0), so it changes t_s
+//     by ~ d R(sigma), and R(sigma) ~ T e^rho / |rho'| (rho' ~ -1, the nominal rate: -1 exactly
+//     in the proof of Theorem thm:PT_hom_control). With d ~ f rtol every step's share of the t_s error is ~ rtol T, as at the
+//     start (rho = 0, R ~ T), instead of rtol T e^rho;
+//   * the trajectory: x = ||x0|| d(rho) theta, so errors d in rho and theta are errors
+//     <= ||x0|| e^rho d (lambda_i >= 1, |x| ~ ||x0|| e^rho) in x, i.e. rtol ||x0|| with d = f rtol.
+// tau's error is e^rho times rho's already (dtau/dsigma = e^rho) and stays at rtol. The cap keeps
+// six digits in theta, on which u = K0 x + ||x0|| K_T pi(x / ||x0||) depends at O(1) (eq.
+// PT_hom_control_robust): u (samples, max|u|) is accurate to f rtol relative, at most 1e-6 at
+// rtol 1e-12. The companion run of the error estimate (settling_error_estimate.hpp) has the same
+// factor, so its tolerances are 100 times the run's everywhere. Measured on the paper's
+// oscillator under u_ct and B sin 5t from (0.7, 0), rtol 1e-12 (bench_simulation.cpp,
+// BM_ContinuousRun/3, tests/simulation/simulator_test.cpp against a scipy reference):
+// MEASUREMENTS_HERE.
+// Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
+constexpr double kGradedToleranceCap = 1e6;
+
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
@@ -132,6 +157,9 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     math::require_shape(spec_.noise.initial_offset, n, 1, "noise.initial_offset");
   loop_ = std::make_unique<PolarClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons,
                                             spec_.integrator.arrival_threshold);
+  // "The accuracy of disturbed runs" (above): before the polar integrators are built.
+  loop_->set_graded_tolerances(
+      spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero(), kGradedToleranceCap);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).

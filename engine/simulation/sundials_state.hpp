@@ -1,12 +1,14 @@
 #pragma once
 // The SUNDIALS pieces both integrators share (integrator.hpp): the context, the state, scratch
 // and tolerance vectors, the message of the last error, and the callbacks that forward to an
-// OdeSystem. CVODE's and ARKODE's right-hand side, root and error-handler callbacks have the same
-// signatures, so one set serves both. Internal to the simulation module.
+// OdeSystem. CVODE's and ARKODE's right-hand side, root, error-weight and error-handler callbacks
+// have the same signatures, so one set serves both; their user data is this state. Internal to
+// the simulation module.
 
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -18,6 +20,8 @@ struct SundialsState {
   SUNContext ctx = nullptr;
   N_Vector y = nullptr, scratch = nullptr, atol = nullptr;
   std::string last_error;  // written by error_handler
+  OdeSystem* system = nullptr;
+  double rtol = 0;  // the solver's rtol (error_weights)
 
   SundialsState() = default;
   SundialsState(const SundialsState&) = delete;
@@ -36,11 +40,28 @@ struct SundialsState {
     return copy;
   }
 
-  static int rhs(realtype s, N_Vector y, N_Vector dy, void* system) {
-    return static_cast<OdeSystem*>(system)->rhs(s, N_VGetArrayPointer(y), N_VGetArrayPointer(dy));
+  static int rhs(realtype s, N_Vector y, N_Vector dy, void* state) {
+    return static_cast<SundialsState*>(state)->system->rhs(s, N_VGetArrayPointer(y),
+                                                           N_VGetArrayPointer(dy));
   }
-  static int roots(realtype s, N_Vector y, realtype* g, void* system) {
-    return static_cast<OdeSystem*>(system)->roots(s, N_VGetArrayPointer(y), g);
+  static int roots(realtype s, N_Vector y, realtype* g, void* state) {
+    return static_cast<SundialsState*>(state)->system->roots(s, N_VGetArrayPointer(y), g);
+  }
+  // The error weights of graded tolerances (OdeSystem::tolerance_factors): component i's weight
+  // 1 / (f_i(y) (rtol |y_i| + atol_i)), the solvers' own formula with both tolerances times f_i.
+  static int error_weights(N_Vector y, N_Vector ewt, void* data) {
+    const SundialsState& state = *static_cast<SundialsState*>(data);
+    const double* v = N_VGetArrayPointer(y);
+    const double* atol = N_VGetArrayPointer(state.atol);
+    double* w = N_VGetArrayPointer(ewt);
+    state.system->tolerance_factors(v, w);
+    const sunindextype n = N_VGetLength(y);
+    for (sunindextype i = 0; i < n; ++i) {
+      const double tolerance = w[i] * (state.rtol * std::abs(v[i]) + atol[i]);
+      if (!(tolerance > 0)) return -1;
+      w[i] = 1.0 / tolerance;
+    }
+    return 0;
   }
   static void error_handler(int, const char* module, const char* function, char* msg,
                             void* state) {

@@ -1,0 +1,178 @@
+#!/usr/bin/python3
+"""Independent reference of a continuous run under a matched disturbance (issue 17 item 1).
+
+A second method for the runs ptsim integrates in homogeneous polar coordinates and regularised
+time (engine/simulation/simulator.hpp): scipy's DOP853 in physical time t on the plant's own
+coordinates,
+
+    x' = A x + B (u(x) + gamma(t)),    gamma(t) = a sin(omega t + phi) (matched),
+
+with the law u_pt / u_ct of the paper (eqs. PT_hom_control, PT_hom_control_robust) evaluated
+here, not by the engine: c = ||x0|| = sqrt(x0^T P_T x0), r = ||x/c||_d the root of
+    (x/c)^T d(-ln r)^T P_T d(-ln r) (x/c) = 1
+(safeguarded Newton on ln of the left side, strictly decreasing in ln r: eq. mon_d_P), d(s) =
+e^{s G_d} from G_d's eigenvectors, and u = K0 x + c K_T d(-ln r) x/c for r < 1 (ct: u_lin =
+(K0 + K_T) x for r >= 1). The gains (A, B, K0, K_T, P_T, G_d, T) are read from a run file's
+/design (they define the law; the engine's integration is not used).
+
+Output (JSON, to stdout or --out): the times t where r crosses 1e-3, 1e-6, 1e-9 (located by
+scipy's event root finding on ln r - ln eps) and 1e-12 (the arrival threshold), the settling time
+t_s = t(r = 1e-12) + 1 / |d ln r / dt| there (the engine's extrapolation, simulator.hpp), and x at
+the sample times of the run file (runs/0/t, up to the last one before t_s). The reference's own
+error: run it at two tolerances (--rtol) and compare.
+Usage: tools/disturbed_reference.py RUN.h5 [--rtol 1e-13] [--out ref.json]
+"""
+import argparse
+import json
+import math
+import sys
+
+import h5py
+import numpy as np
+import yaml
+from scipy.integrate import solve_ivp
+
+
+class Law:
+    def __init__(self, design, x0, kind):
+        self.K0 = np.asarray(design["K0"][()], dtype=float)
+        self.KT = np.asarray(design["KT"][()], dtype=float)
+        self.P = np.asarray(design["PT"][()], dtype=float)
+        Gd = np.asarray(design["Gd"][()], dtype=float)
+        lam, V = np.linalg.eig(Gd)
+        assert np.all(np.abs(lam.imag) < 1e-12), "G_d with a complex spectrum"
+        self.lam = lam.real
+        self.V = V.real
+        self.Vinv = np.linalg.inv(self.V)
+        # P in G_d's eigen-coordinates: z = V zeta, d(-s) z = V diag(e^{-lam s}) zeta.
+        self.Pz = self.V.T @ self.P @ self.V
+        self.kind = kind
+        self.c = math.sqrt(float(x0 @ self.P @ x0))
+        self.log_r = 0.0  # warm start
+
+    def log_norm(self, z):
+        """s = ln ||z||_d: Q(s) = zeta^T E(s) Pz E(s) zeta = 1, E(s) = diag(e^{-lam s})."""
+        zeta = self.Vinv @ z
+        if not np.any(zeta):
+            return -math.inf
+        lam, Pz = self.lam, self.Pz
+
+        def lnq(s):
+            v = np.exp(-lam * s) * zeta
+            q = float(v @ Pz @ v)
+            # dQ/ds = -v^T (Lam Pz + Pz Lam) v
+            dq = -float(v @ (lam[:, None] * Pz + Pz * lam[None, :]) @ v)
+            return math.log(q), dq / q
+
+        s = self.log_r if math.isfinite(self.log_r) else 0.0
+        lo, hi = -math.inf, math.inf  # ln Q(lo) > 0 > ln Q(hi)
+        for _ in range(200):
+            f, df = lnq(s)
+            if f > 0:
+                lo = s
+            else:
+                hi = s
+            if abs(f) < 1e-15:
+                break
+            step = -f / df
+            s_new = s + step
+            if not (lo < s_new < hi):  # safeguard: bisection, or expansion of the bracket
+                if math.isfinite(lo) and math.isfinite(hi):
+                    s_new = 0.5 * (lo + hi)
+                elif math.isfinite(lo):
+                    s_new = lo + max(1.0, abs(step))
+                else:
+                    s_new = hi - max(1.0, abs(step))
+            if abs(s_new - s) <= 1e-16 * max(1.0, abs(s)):
+                s = s_new
+                break
+            s = s_new
+        self.log_r = s
+        return s
+
+    def dilate(self, s, z):
+        return self.V @ (np.exp(s * self.lam) * (self.Vinv @ z))
+
+    def control(self, x):
+        c = self.c
+        z = x / c
+        s = self.log_norm(z)
+        if self.kind != "pt" and s >= 0.0:
+            return (self.K0 + self.KT) @ x, s
+        if not math.isfinite(s):
+            return np.zeros(self.K0.shape[0]), s
+        return self.K0 @ x + c * (self.KT @ self.dilate(-s, z)), s
+
+    def log_rate(self, x, dx):
+        """d ln r / dt at x with x' = dx (implicit differentiation of Q(s, z) = 1)."""
+        z = x / self.c
+        s = self.log_norm(z)
+        v = self.dilate(-s, z)
+        dv = self.dilate(-s, dx / self.c)
+        G = self.V @ np.diag(self.lam) @ self.Vinv
+        return float(v @ self.P @ dv) / float(v @ self.P @ (G @ v))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("run_file")
+    ap.add_argument("--rtol", type=float, default=1e-13)
+    ap.add_argument("--method", default="DOP853")
+    ap.add_argument("--out")
+    args = ap.parse_args()
+    f = h5py.File(args.run_file, "r")
+    scenario = yaml.safe_load(f["scenario"].attrs["yaml"])
+    d = f["design"]
+    A = np.asarray(d["A"][()], dtype=float)
+    B = np.asarray(d["B"][()], dtype=float)
+    run = f["runs/0"]
+    x0 = np.asarray(run.attrs["x0"], dtype=float)
+    kind = scenario["controller"]["kind"]
+    dist = scenario.get("disturbance", {})
+    assert dist.get("kind") == "sinusoid" and dist.get("matched"), "a matched sinusoid only"
+    amp = np.atleast_1d(np.asarray(dist["amplitude"], dtype=float))
+    amp = amp if amp.size == B.shape[1] else np.full(B.shape[1], float(amp[0]))
+    omega, phi = float(dist["frequency"]), float(dist.get("phase", 0.0))
+    law = Law(d, x0, kind)
+    nfev = [0]
+
+    def rhs(t, x):
+        nfev[0] += 1
+        u, _ = law.control(x)
+        return A @ x + B @ (u + amp * math.sin(omega * t + phi))
+
+    levels = [1e-3, 1e-6, 1e-9, 1e-12]
+    events = []
+    for k, eps in enumerate(levels):
+        def ev(t, x, eps=eps):
+            return law.log_norm(x / law.c) - math.log(eps)
+        ev.direction = -1
+        ev.terminal = k == len(levels) - 1
+        events.append(ev)
+    horizon = float(scenario.get("horizon", 2.0))
+    sol = solve_ivp(rhs, (0.0, horizon), x0, method=args.method, rtol=args.rtol,
+                    atol=1e-60, first_step=1e-4, events=events, dense_output=True)
+    crossings = [float(te[0]) if len(te) else None for te in sol.t_events]
+    if crossings[-1] is None:
+        print("no arrival at r = 1e-12 before the horizon", file=sys.stderr)
+        sys.exit(1)
+    t_a = crossings[-1]
+    x_a = sol.y_events[-1][0]
+    rate = law.log_rate(x_a, rhs(t_a, x_a))
+    t_s = t_a + 1.0 / -rate
+    times = np.asarray(run["t"][()], dtype=float)
+    keep = times[times < t_a]
+    xs = sol.sol(keep).T if len(keep) else np.zeros((0, len(x0)))
+    out = {"rtol": args.rtol, "method": args.method, "steps": int(len(sol.t) - 1), "nfev": nfev[0],
+           "epsilons": levels[:-1], "epsilon_times": crossings[:-1], "arrival_time": t_a,
+           "settling_time": t_s, "sample_t": keep.tolist(), "sample_x": xs.tolist()}
+    text = json.dumps(out)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text)
+    else:
+        print(text)
+
+
+if __name__ == "__main__":
+    main()
