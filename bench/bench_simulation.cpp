@@ -11,6 +11,8 @@
 //    (3, 1), 2 pt from (0.2, 0), 3 ct under the matched B sin(5t) from (0.7, 0) (the paper's
 //    figure), 4 the triple integrator (engine design) under ct, 5 the cart-pole (n = 4, engine
 //    design) under ct; counters: steps, the settling time.
+//  * BM_MatchedDisturbanceRun/<0|1>: BM_ContinuousRun/3 with the polar tolerances as before (0)
+//    and graded by the state (1, the default): the ratio of the two is the graded tolerances' gain.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
@@ -155,6 +157,35 @@ void BM_ContinuousRun(benchmark::State& state) {
 BENCHMARK(BM_ContinuousRun)
     ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}})
     ->Unit(benchmark::kMicrosecond);
+
+// The matched-disturbance run of BM_ContinuousRun/3 (u_ct, B sin 5t, x0 = (0.7, 0), the paper's
+// figure fig:pert_matched_07) with the polar tolerances graded by the state (arg 1, the default;
+// simulator.cpp, "The accuracy of disturbed runs") and rtol relative to the polar state throughout
+// (arg 0, integrator.graded_tolerances: false, the method before it). Counters: steps, and the
+// settling-time error against the independent reference 1.2158023731110 (tools/
+// disturbed_reference.py: scipy DOP853 in physical time at rtol 1e-13 and 1e-14, which agree to
+// 2.5e-15; tests/simulation/simulator_test.cpp asserts it).
+void BM_MatchedDisturbanceRun(benchmark::State& state) {
+  constexpr double kReferenceSettlingTime = 1.2158023731110;
+  auto spec = nominal_spec();
+  spec.horizon = 2.0;
+  spec.disturbance.matched = true;
+  spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+  spec.disturbance.signal.frequency = 5.0;
+  spec.integrator.graded_tolerances = state.range(0) == 1;
+  sim::Simulator simulator(spec);
+  Vector x0(2);
+  x0 << 0.7, 0.0;
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
+  }
+  state.counters["settling_error"] = std::abs(res.settling_time - kReferenceSettlingTime);
+  state.counters["steps"] = static_cast<double>(res.steps);
+}
+BENCHMARK(BM_MatchedDisturbanceRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The same nominal run with an input delay tau = 0.5 and phi = 0, in continuous time
 // (delayed_simulator.hpp: the predictor's delay-free loop, the control history, the plant

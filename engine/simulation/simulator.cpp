@@ -365,6 +365,8 @@ class Simulator::Run {
   // there (a peak lies in the next step or beyond; record_control_inside_step).
   double control_size_prev_ = kNaN;
   bool control_rising_ = false;
+  // |d theta/d sigma| at sigma_prev_ in the fixed frame (NaN after a restart: it may jump there).
+  double speed_prev_ = kNaN;
   // The point of the scan before sigma_prev_ (its sigma and max_i |u_i|; NaN: none).
   double sigma_before_ = kNaN, control_size_before_ = kNaN;
   Vector y_, y_dense_, dy_;
@@ -566,11 +568,17 @@ void Simulator::Run::record_control_inside_step(double v_end) {
   if (!(ds > 0)) return;
   double turn = integrator_.rotation_rate() * ds;
   if (!integrator_.rotating()) {
+    // The speed at the start is the last step's at its end (the same point, a different
+    // interpolant) unless the integration restarted there: one dense output per step.
     integrator_.dense(sigma_, dy_, 1);
-    double speed = dy_.tail(n_).norm();
-    integrator_.dense(sigma_prev_, dy_, 1);
-    speed = std::max(speed, dy_.tail(n_).norm());
-    turn = ds * speed;
+    const double speed_end = dy_.tail(n_).norm();
+    double speed_start = speed_prev_;
+    if (std::isnan(speed_start)) {
+      integrator_.dense(sigma_prev_, dy_, 1);
+      speed_start = dy_.tail(n_).norm();
+    }
+    speed_prev_ = speed_end;
+    turn = ds * std::max(speed_end, speed_start);
   }
   const int k = turn > kControlAngleSpacing
                     ? static_cast<int>(std::min<double>(std::ceil(turn / kControlAngleSpacing) - 1,
@@ -811,6 +819,7 @@ void Simulator::Run::restart_polar(bool keep_step) {
   sigma_prev_ = sigma_;
   control_size_prev_ = kNaN;
   control_rising_ = false;
+  speed_prev_ = kNaN;
   sigma_before_ = control_size_before_ = kNaN;
 }
 
