@@ -17,7 +17,8 @@ e^{s G_d} from G_d's eigenvectors, and u = K0 x + c K_T d(-ln r) x/c for r < 1 (
 
 Output (JSON, to stdout or --out): the times t where r crosses 1e-3, 1e-6, 1e-9 (located by
 scipy's event root finding on ln r - ln eps) and 1e-12 (the arrival threshold), the settling time
-t_s = t(r = 1e-12) + 1 / |d ln r / dt| there (the engine's extrapolation, simulator.hpp), and x at
+t_s = t(r = 1e-12) + 1 / |d ln r / dt| there (the engine's extrapolation, simulator.hpp), max_i |u_i|
+over [0, t(r = 1e-12)] (32 points per step, the largest refined on the dense output), and x at
 the sample times of the run file (runs/0/t, up to the last one before t_s). The reference's own
 error: run it at two tolerances (--rtol) and compare.
 Usage: tools/disturbed_reference.py RUN.h5 [--rtol 1e-13] [--out ref.json]
@@ -160,12 +161,27 @@ def main():
     x_a = sol.y_events[-1][0]
     rate = law.log_rate(x_a, rhs(t_a, x_a))
     t_s = t_a + 1.0 / -rate
+    # max_i |u_i| over [0, t_a]: 32 points per step of the reference, the largest refined on the
+    # dense output (bounded scalar search over the neighbouring points).
+    from scipy.optimize import minimize_scalar
+
+    def size(t):
+        return float(np.max(np.abs(law.control(sol.sol(t))[0])))
+
+    grid = np.unique(np.concatenate([np.linspace(a, b, 33) for a, b in zip(sol.t[:-1], sol.t[1:])]))
+    grid = grid[grid <= t_a]
+    values = np.array([size(t) for t in grid])
+    k = int(np.argmax(values))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    best = minimize_scalar(lambda t: -size(t), bounds=(lo, hi), method="bounded",
+                           options={"xatol": 1e-14 * max(1.0, hi)})
+    max_abs_u = max(values[k], -best.fun)
     times = np.asarray(run["t"][()], dtype=float)
     keep = times[times < t_a]
     xs = sol.sol(keep).T if len(keep) else np.zeros((0, len(x0)))
     out = {"rtol": args.rtol, "method": args.method, "steps": int(len(sol.t) - 1), "nfev": nfev[0],
            "epsilons": levels[:-1], "epsilon_times": crossings[:-1], "arrival_time": t_a,
-           "settling_time": t_s, "sample_t": keep.tolist(), "sample_x": xs.tolist()}
+           "settling_time": t_s, "max_abs_u": max_abs_u, "sample_t": keep.tolist(), "sample_x": xs.tolist()}
     text = json.dumps(out)
     if args.out:
         with open(args.out, "w") as fh:

@@ -27,6 +27,14 @@ PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
   w_.resize(n);
   Ptheta_.resize(n);
   dy_scratch_.resize(n + 2);
+  const auto kind = controller.kind();
+  if (kind == control::ControllerKind::pt || kind == control::ControllerKind::ct ||
+      kind == control::ControllerKind::fxt) {
+    const Matrix P_inv = c_.gains.PT.inverse();
+    ceiling_KT_ = (c_.gains.KT * P_inv * c_.gains.KT.transpose()).diagonal().cwiseMax(0.0).cwiseSqrt();
+    ceiling_theta_ = P_inv.diagonal().cwiseMax(0.0).cwiseSqrt();
+    ceiling_K0_ = c_.gains.K0.cwiseAbs();
+  }
 }
 
 void PolarClosedLoop::start_run(double x0_norm, bool arrival_active, double t_stop,
@@ -35,6 +43,7 @@ void PolarClosedLoop::start_run(double x0_norm, bool arrival_active, double t_st
   N0_ = x0_norm;
   arrival_active_ = arrival_active;
   t_stop_ = t_stop;
+  control_maximum_ = 0;
 }
 
 int PolarClosedLoop::root_count() const {
@@ -114,9 +123,36 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
 
 void PolarClosedLoop::tolerance_factors(const double* y, double* f) const {
   const double factor = std::clamp(std::exp(-y[kRho]), 1.0, grading_cap_);
+  double direction = std::min(factor, direction_cap_);
+  if (factor > direction &&
+      control_ceiling(y) <= (1.0 - kCeilingClearance) * control_maximum_)
+    direction = factor;
   f[kTau] = 1.0;
   f[kRho] = factor;
-  for (Eigen::Index i = 0; i < lambda_.size(); ++i) f[kTheta + i] = factor;
+  for (Eigen::Index i = 0; i < lambda_.size(); ++i) f[kTheta + i] = direction;
+}
+
+double PolarClosedLoop::control_ceiling(const double* y) const {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double c = workspace_ ? workspace_->normalization : 0.0;
+  if (ceiling_KT_.size() == 0 || !(c > 0)) return kInf;
+  const auto n = lambda_.size();
+  const Matrix& P = c_.gains.PT;
+  double q = 0.0;  // theta^T P theta, by loops (no temporary)
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) q += y[kTheta + i] * P(i, j) * y[kTheta + j];
+  const double rho = y[kRho];
+  // ||x/c||_d = (N0/c)-scaled e^rho ||theta||_d: well inside the unit ball (u is the homogeneous
+  // form) when rho + ln(N0/c) < -1 and theta is within 10 % of the sphere.
+  if (!(rho + std::log(N0_ / c) < -1.0) || !(q < 1.1)) return kInf;
+  double ceiling = 0.0;
+  for (Eigen::Index i = 0; i < ceiling_KT_.size(); ++i) {
+    double linear = 0.0;
+    for (Eigen::Index j = 0; j < n; ++j)
+      linear += ceiling_K0_(i, j) * std::exp(lambda_[j] * rho) * ceiling_theta_[j];
+    ceiling = std::max(ceiling, c * ceiling_KT_[i] + std::sqrt(q) * N0_ * linear);
+  }
+  return ceiling;
 }
 
 int PolarClosedLoop::roots(double, const double* y, double* g) {

@@ -69,12 +69,26 @@ class PolarClosedLoop final : public OdeSystem {
   double handover_function(const double* y);
   void set_stop_time(double t_stop) { t_stop_ = t_stop; }
   // Tolerances graded by the state (OdeSystem::tolerance_factors; simulator.cpp, "The accuracy
-  // of disturbed runs"): rho's and theta's rtol and atol times clamp(e^-rho, 1, cap), tau's as
-  // configured. Set before an integrator is built on the loop; off by default.
-  void set_graded_tolerances(bool on, double cap) {
+  // of disturbed runs"): rho's rtol and atol times f = clamp(e^-rho, 1, cap), theta's times
+  // min(f, direction_cap) unless the law cannot reach the run's max|u| at the state
+  // (control_ceiling), then f; tau's as configured. Set before an integrator is built on the
+  // loop; off by default.
+  void set_graded_tolerances(bool on, double cap, double direction_cap) {
     graded_ = on;
     grading_cap_ = cap;
+    direction_cap_ = direction_cap;
   }
+  // The run's max_i |u_i| so far (the simulator sets it after every step; start_run: 0).
+  void set_control_maximum(double max_abs_u) { control_maximum_ = max_abs_u; }
+  // Below this fraction of the run's max|u| the law's ceiling lets theta's tolerance grow.
+  static constexpr double kCeilingClearance = 1e-3;
+  // An upper bound of max_i |u_i| over every state with the rho and ||theta|| of y (+infinity
+  // where none is known: laws other than pt, ct, fxt, or ||x/c||_d near 1). For pt, ct, fxt
+  // inside ||x/c||_d < 1, u = K0 x + c K_T pi(x/c) (eqs. PT_hom_control, PT_hom_control_robust,
+  // FxT_hom_control) with pi(x/c) on the unit sphere and x = ||x0|| d(rho) theta, so
+  //     |u_i| <= c sqrt(K_T,i P^-1 K_T,i^T) + q^(1/2) sum_j |K0_ij| ||x0|| e^{lambda_j rho} (P^-1)_jj^(1/2),
+  // q = theta^T P theta (max of e_j^T theta over theta^T P theta = q).
+  double control_ceiling(const double* y) const;
   // Piecewise-constant inputs evaluated at the start t_segment of the integration segment (the
   // last restart) instead of at t: a step of the one-step method that overshoots the next jump
   // then sees a smooth right-hand side, and the jump is located as the known-time root
@@ -127,7 +141,11 @@ class PolarClosedLoop final : public OdeSystem {
   double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
   bool graded_ = false;
-  double grading_cap_ = 1;
+  double grading_cap_ = 1, direction_cap_ = 1, control_maximum_ = 0;
+  // control_ceiling's data: sqrt(K_T,i P^-1 K_T,i^T) per input, |K0|, sqrt((P^-1)_jj); empty
+  // for laws without the homogeneous form.
+  Vector ceiling_KT_, ceiling_theta_;
+  Matrix ceiling_K0_;
   // dilation_: e^{lambda_i rho} of the last measured_state(), shared with rhs_scaled().
   Vector xi_, dilation_, xi_hat_, u_, F_, q_, w_, Ptheta_, dy_scratch_;
 };

@@ -74,16 +74,23 @@ constexpr double kNoisyToleranceCap = 1e-6;
 //     start (rho = 0, R ~ T), instead of rtol T e^rho;
 //   * the trajectory: x = ||x0|| d(rho) theta, so errors d in rho and theta are errors
 //     <= ||x0|| e^rho d (lambda_i >= 1, |x| ~ ||x0|| e^rho) in x, i.e. rtol ||x0|| with d = f rtol.
-// tau's error is e^rho times rho's already (dtau/dsigma = e^rho) and stays at rtol. The cap keeps
-// six digits in theta, on which u = K0 x + ||x0|| K_T pi(x / ||x0||) depends at O(1) (eq.
-// PT_hom_control_robust): u (samples, max|u|) is accurate to f rtol relative, at most 1e-6 at
-// rtol 1e-12. The companion run of the error estimate (settling_error_estimate.hpp) has the same
-// factor, so its tolerances are 100 times the run's everywhere. Measured on the paper's
-// oscillator under u_ct and B sin 5t from (0.7, 0), rtol 1e-12 (bench_simulation.cpp,
-// BM_ContinuousRun/3, tests/simulation/simulator_test.cpp against a scipy reference):
+// tau's error is e^rho times rho's already (dtau/dsigma = e^rho) and stays at rtol.
+// The law is what keeps theta tighter: u = K0 x + c K_T pi(x / c) depends on the direction theta
+// at O(1) (eqs. PT_hom_control_robust, FxT_hom_control), not at e^rho, so theta's factor is
+// min(f, kGradedDirectionCap) (u to ~1e3 rtol relative, measured within 1.5e-7 of the reference's
+// max|u| on the triple integrator, whose max|u| is the limit cycle's near the origin: at 1e4
+// 2.9e-7, at 1e6 2.4e-5). Where the law cannot reach the run's max|u| whatever theta on (10 % off)
+// the sphere (PolarClosedLoop::control_ceiling, below 1 - kCeilingClearance of it) theta's
+// factor is f as well: max|u| is then exact whatever theta's error, and samples of u there are
+// accurate to ~f rtol relative (their x to rtol ||x0||). kGradedToleranceCap bounds f (six digits
+// in rho and theta). The companion run of the error estimate (settling_error_estimate.hpp) has
+// the same factors, so its tolerances are 100 times the run's. Measured on the paper's oscillator
+// under u_ct and B sin 5t from (0.7, 0), rtol 1e-12 (bench_simulation.cpp,
+// BM_MatchedDisturbanceRun, tests/simulation/simulator_test.cpp against a scipy reference):
 // MEASUREMENTS_HERE.
 // Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
 constexpr double kGradedToleranceCap = 1e6;
+constexpr double kGradedDirectionCap = 1e3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -158,8 +165,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   loop_ = std::make_unique<PolarClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons,
                                             spec_.integrator.arrival_threshold);
   // "The accuracy of disturbed runs" (above): before the polar integrators are built.
-  loop_->set_graded_tolerances(
-      spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero(), kGradedToleranceCap);
+  loop_->set_graded_tolerances(spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero(),
+                               kGradedToleranceCap, kGradedDirectionCap);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
@@ -544,6 +551,7 @@ void Simulator::Run::record_polar_step(double t_now) {
   recorder_.record_state(t_now, x_);
   recorder_.record_control(u_);
   record_control_inside_step(u_.cwiseAbs().maxCoeff());
+  loop_.set_control_maximum(res_.max_abs_u);  // for graded tolerances (PolarClosedLoop)
   t_prev_ = t_now;
   sigma_prev_ = sigma_;
 }
