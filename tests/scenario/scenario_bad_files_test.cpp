@@ -26,7 +26,7 @@ struct BadCase {
 const std::vector<BadCase> kBadCases = {
   {"syntax_error.yaml", 4, 3, "(syntax)", "YAML syntax error: "},
   {"unknown_key.yaml", 7, 1, "horizn", "unknown key; allowed keys at the top level: name, plant, T, design, controller, initial_states, disturbance, noise, integrator, horizon, output, seed, delay, sampling, sweep"},
-  {"unknown_nested_key.yaml", 9, 3, "integrator.rtoll", "unknown key; allowed keys of integrator: method, frame, rtol, atol, max_steps, arrival_threshold, max_origin_events, error_estimate"},
+  {"unknown_nested_key.yaml", 9, 3, "integrator.rtoll", "unknown key; allowed keys of integrator: method, frame, rtol, atol, max_steps, arrival_threshold, max_origin_events, error_estimate, graded_tolerances"},
   {"wrong_type_sequence.yaml", 5, 4, "T", "expected a number, got a sequence"},
   {"wrong_type_string.yaml", 7, 10, "horizon", "expected a number, got 'abc'"},
   {"quoted_number.yaml", 5, 4, "T", "expected a number, got the quoted string \"1.0\""},
