@@ -108,6 +108,27 @@ Matrix cart_pole_B() {
   return B;
 }
 
+// The paper's matched-disturbance case (fig:pert_matched_07): u_ct under B sin 5t, horizon 2.
+sim::ClosedLoopSpec matched_disturbance_spec() {
+  auto spec = nominal_spec();
+  spec.horizon = 2.0;
+  spec.disturbance.matched = true;
+  spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+  spec.disturbance.signal.frequency = 5.0;
+  return spec;
+}
+
+// The timed loop: runs from x0 (seed 1); the last result.
+sim::RunResult timed_runs(benchmark::State& state, sim::Simulator& simulator, const Vector& x0) {
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
+  }
+  return res;
+}
+
 void BM_ContinuousRun(benchmark::State& state) {
   auto spec = nominal_spec();
   spec.horizon = 2.0;
@@ -125,10 +146,7 @@ void BM_ContinuousRun(benchmark::State& state) {
       spec.controller.kind = ptsim::control::ControllerKind::pt;
       break;
     case 3:
-      spec.disturbance.matched = true;
-      spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
-      spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
-      spec.disturbance.signal.frequency = 5.0;
+      spec = matched_disturbance_spec();
       x0 << 0.7, 0.0;
       break;
     case 4: {
@@ -146,11 +164,7 @@ void BM_ContinuousRun(benchmark::State& state) {
   }
   spec.integrator.frame = frame_arg(state, 1);
   sim::Simulator simulator(spec);
-  sim::RunResult res;
-  for (auto _ : state) {
-    res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
-  }
+  const sim::RunResult res = timed_runs(state, simulator, x0);
   state.counters["settling_time"] = res.settling_time;
   state.counters["steps"] = static_cast<double>(res.steps);
 }
@@ -167,21 +181,12 @@ BENCHMARK(BM_ContinuousRun)
 // 2.5e-15; tests/simulation/simulator_test.cpp asserts it).
 void BM_MatchedDisturbanceRun(benchmark::State& state) {
   constexpr double kReferenceSettlingTime = 1.2158023731110;
-  auto spec = nominal_spec();
-  spec.horizon = 2.0;
-  spec.disturbance.matched = true;
-  spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
-  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
-  spec.disturbance.signal.frequency = 5.0;
+  auto spec = matched_disturbance_spec();
   spec.integrator.graded_tolerances = state.range(0) == 1;
   sim::Simulator simulator(spec);
   Vector x0(2);
   x0 << 0.7, 0.0;
-  sim::RunResult res;
-  for (auto _ : state) {
-    res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
-  }
+  const sim::RunResult res = timed_runs(state, simulator, x0);
   state.counters["settling_error"] = std::abs(res.settling_time - kReferenceSettlingTime);
   state.counters["steps"] = static_cast<double>(res.steps);
 }
@@ -376,11 +381,7 @@ void BM_SettlingAccuracyVsRtol(benchmark::State& state) {
   sim::Simulator simulator(spec);
   Vector x0(2);
   x0 << 0.2, 0.0;
-  sim::RunResult res;
-  for (auto _ : state) {
-    res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res);  // the whole struct: a memory operand (see the note above)
-  }
+  const sim::RunResult res = timed_runs(state, simulator, x0);
   const ptsim::math::Dilation dil(spec.design.Gd);
   const double n0 = std::sqrt(x0.dot(spec.design.PT * x0));
   double worst = 0;
