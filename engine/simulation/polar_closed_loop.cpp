@@ -31,7 +31,8 @@ PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
   if (kind == control::ControllerKind::pt || kind == control::ControllerKind::ct ||
       kind == control::ControllerKind::fxt) {
     const Matrix P_inv = c_.gains.PT.inverse();
-    ceiling_KT_ = (c_.gains.KT * P_inv * c_.gains.KT.transpose()).diagonal().cwiseMax(0.0).cwiseSqrt();
+    const Matrix KT_PKT = c_.gains.KT * P_inv * c_.gains.KT.transpose();
+    ceiling_KT_ = KT_PKT.diagonal().cwiseMax(0.0).cwiseSqrt();
     ceiling_theta_ = P_inv.diagonal().cwiseMax(0.0).cwiseSqrt();
     ceiling_K0_ = c_.gains.K0.cwiseAbs();
   }

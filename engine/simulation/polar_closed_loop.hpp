@@ -86,7 +86,8 @@ class PolarClosedLoop final : public OdeSystem {
   // where none is known: laws other than pt, ct, fxt, or ||x/c||_d near 1). For pt, ct, fxt
   // inside ||x/c||_d < 1, u = K0 x + c K_T pi(x/c) (eqs. PT_hom_control, PT_hom_control_robust,
   // FxT_hom_control) with pi(x/c) on the unit sphere and x = ||x0|| d(rho) theta, so
-  //     |u_i| <= c sqrt(K_T,i P^-1 K_T,i^T) + q^(1/2) sum_j |K0_ij| ||x0|| e^{lambda_j rho} (P^-1)_jj^(1/2),
+  //     |u_i| <= c sqrt(K_T,i P^-1 K_T,i^T)
+  //              + q^(1/2) sum_j |K0_ij| ||x0|| e^{lambda_j rho} (P^-1)_jj^(1/2),
   // q = theta^T P theta (max of e_j^T theta over theta^T P theta = q).
   double control_ceiling(const double* y) const;
   // Piecewise-constant inputs evaluated at the start t_segment of the integration segment (the

@@ -70,8 +70,8 @@ constexpr double kNoisyToleranceCap = 1e-6;
 //     at sigma shifts the rest of the trajectory by d in rho (near the origin the disturbed loop
 //     is homogeneous in sigma: a matched disturbance has the law's degree 0), so it changes t_s
 //     by ~ d R(sigma), and R(sigma) ~ T e^rho / |rho'| (rho' ~ -1, the nominal rate: -1 exactly
-//     in the proof of Theorem thm:PT_hom_control). With d ~ f rtol every step's share of the t_s error is ~ rtol T, as at the
-//     start (rho = 0, R ~ T), instead of rtol T e^rho;
+//     in the proof of Theorem thm:PT_hom_control). With d ~ f rtol every step's share of the t_s
+//     error is ~ rtol T, as at the start (rho = 0, R ~ T), instead of rtol T e^rho;
 //   * the trajectory: x = ||x0|| d(rho) theta, so errors d in rho and theta are errors
 //     <= ||x0|| e^rho d (lambda_i >= 1, |x| ~ ||x0|| e^rho) in x, i.e. rtol ||x0|| with d = f rtol.
 // tau's error is e^rho times rho's already (dtau/dsigma = e^rho) and stays at rtol.
@@ -86,8 +86,14 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // in rho and theta). The companion run of the error estimate (settling_error_estimate.hpp) has
 // the same factors, so its tolerances are 100 times the run's. Measured on the paper's oscillator
 // under u_ct and B sin 5t from (0.7, 0), rtol 1e-12 (bench_simulation.cpp,
-// BM_MatchedDisturbanceRun, tests/simulation/simulator_test.cpp against a scipy reference):
-// MEASUREMENTS_HERE.
+// BM_MatchedDisturbanceRun; tests/simulation/disturbed_reference_test.cpp against a scipy
+// reference): 1,670 -> 791 steps, 3.82 -> 1.96 ms CPU in one loaded run (1.94x; the session's
+// starting binary 4.24 ms, 2.16x), settling-time error 1.2e-12 -> 1.4e-11 T, x 6e-12 -> 1.8e-11,
+// max|u| 5e-14 (its peak is early: the ceiling opens theta's grading in the tail); triple
+// integrator 3,658 -> 2,075 steps, attitude (MIMO) 2,102 -> 1,288. Where the steps are left (the
+// oscillator): 364 before rho = -5 (factor <= 148: the run's start at rtol, Adams' ~100 steps per
+// turn of the disturbance), ~200 to rho = -13.8 where f reaches the cap, ~220 after it; without
+// the caps (f uncapped, theta too) 675 steps, 2.4x: the grading alone cannot give 3x.
 // Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
 constexpr double kGradedToleranceCap = 1e6;
 constexpr double kGradedDirectionCap = 1e3;
@@ -165,8 +171,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   loop_ = std::make_unique<PolarClosedLoop>(c, *controller_, q2_, q1_, spec_.output.epsilons,
                                             spec_.integrator.arrival_threshold);
   // "The accuracy of disturbed runs" (above): before the polar integrators are built.
-  loop_->set_graded_tolerances(spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero(),
-                               kGradedToleranceCap, kGradedDirectionCap);
+  const bool graded = spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero();
+  loop_->set_graded_tolerances(graded, kGradedToleranceCap, kGradedDirectionCap);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).

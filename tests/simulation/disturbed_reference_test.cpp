@@ -18,6 +18,7 @@
 // method before) are held to them, and the graded run must take fewer steps. Measured (graded /
 // before): oscillator t_s 1.4e-11 / 1.2e-12, x 1.8e-11 / 6.1e-12, 791 / 1,670 steps; triple
 // integrator 1.3e-11 / 1.2e-12, 2,075 / 3,658 steps; attitude 2.1e-12 / 8.9e-13, 1,288 / 2,102.
+// The companion run's settling-time error estimate must still bound the error.
 // max|u|: the oscillator's peak is early (the law's ceiling over the sphere, 4.970, lies below
 // it, so theta's tolerance grows fully in the tail) and is checked to 1e-9 relative (measured
 // 5e-14); the triple integrator's is the limit cycle's near the origin (theta's tolerance stays
@@ -150,20 +151,21 @@ std::vector<Case> cases() {
 }
 
 struct Errors {
-  double settling = 0, epsilon = 0, trajectory = 0, max_abs_u = 0;
+  double settling = 0, estimate = 0, epsilon = 0, trajectory = 0, max_abs_u = 0;
   long steps = 0;
 };
 
 Errors errors(const Case& c, bool graded) {
   ClosedLoopSpec spec = c.spec;
   spec.integrator.graded_tolerances = graded;
-  Simulator sim(spec);
-  const RunResult res = sim.run(c.x0, 1);
+  spec.integrator.error_estimate = true;  // the companion run (settling_error_estimate.hpp)
+  const RunResult res = make_simulator(spec)->run(c.x0, 1);
   Errors e;
   EXPECT_EQ(res.status, RunStatus::settled) << c.name << ": " << res.message;
   if (res.status != RunStatus::settled) return e;
   e.steps = res.steps;
   e.settling = std::abs(res.settling_time - c.reference.settling_time);
+  e.estimate = res.settling_time_error_estimate;
   for (int j = 0; j < 3; ++j)
     e.epsilon = std::max(e.epsilon, std::abs(res.epsilon_settling_times[j] - c.reference.epsilon_times[j]));
   for (const Sample& s : c.reference.samples) {
@@ -184,6 +186,9 @@ TEST(DisturbedReference, GradedAndRelativeTolerancesMeetTheRequirements) {
       const Errors e = errors(c, graded);
       SCOPED_TRACE(std::string(c.name) + (graded ? " (graded)" : " (relative)"));
       EXPECT_LE(e.settling, 1e-10 * T);
+      // The companion run has the same grading at 1/100 of the tolerances: its estimate still
+      // bounds the error (measured 2.7e-11 / 1.4e-11, 2.7e-11 / 1.3e-11, 5.2e-12 / 2.1e-12).
+      EXPECT_GE(e.estimate, e.settling);
       EXPECT_LE(e.epsilon, 1e-10 * T);
       EXPECT_LE(e.trajectory, 1e-9);
       EXPECT_LE(e.max_abs_u, c.reference.max_abs_u_tolerance);
