@@ -7,15 +7,17 @@ coordinates,
 
     x' = A x + B (u(x) + gamma(t)),    gamma(t) = a sin(omega t + phi) (matched),
 
-with the law u_pt / u_ct of the paper (eqs. PT_hom_control, PT_hom_control_robust) evaluated
-here, not by the engine: c = ||x0|| = sqrt(x0^T P_T x0), r = ||x/c||_d the root of
+with the law u_pt / u_ct / u_fxt of the paper (eqs. PT_hom_control, PT_hom_control_robust,
+FxT_hom_control) evaluated here, not by the engine: c = ||x0|| = sqrt(x0^T P_T x0) (fxt:
+max{||x0||, 1}), r = ||x/c||_d the root of
     (x/c)^T d(-ln r)^T P_T d(-ln r) (x/c) = 1
 (safeguarded Newton on ln of the left side, strictly decreasing in ln r: eq. mon_d_P), d(s) =
-e^{s G_d} from G_d's eigenvectors, and u = K0 x + c K_T d(-ln r) x/c for r < 1 (ct: u_lin =
+e^{s G_d} from G_d's eigenvectors, and u = K0 x + c K_T d(-ln r) x/c for r < 1 (ct, fxt: u_lin =
 (K0 + K_T) x for r >= 1). The gains (A, B, K0, K_T, P_T, G_d, T) are read from a run file's
 /design (they define the law; the engine's integration is not used).
 
-Output (JSON, to stdout or --out): the times t where r crosses 1e-3, 1e-6, 1e-9 (located by
+Output (JSON, to stdout or --out): the times t where r = ||x/||x0|| ||_d (the engine's r) crosses
+1e-3, 1e-6, 1e-9 (located by
 scipy's event root finding on ln r - ln eps) and 1e-12 (the arrival threshold), the settling time
 t_s = t(r = 1e-12) + 1 / |d ln r / dt| there (the engine's extrapolation, simulator.hpp), max_i |u_i|
 over [0, t(r = 1e-12)] (32 points per step, the largest refined on the dense output), and x at
@@ -48,7 +50,10 @@ class Law:
         # P in G_d's eigen-coordinates: z = V zeta, d(-s) z = V diag(e^{-lam s}) zeta.
         self.Pz = self.V.T @ self.P @ self.V
         self.kind = kind
+        # c = ||x0|| (pt, ct; eq. PT_hom_control_robust), max{||x0||, 1} (fxt; eq. FxT_hom_control)
         self.c = math.sqrt(float(x0 @ self.P @ x0))
+        if kind == "fxt":
+            self.c = max(self.c, 1.0)
         self.log_r = 0.0  # warm start
 
     def log_norm(self, z):
@@ -104,12 +109,12 @@ class Law:
             return np.zeros(self.K0.shape[0]), s
         return self.K0 @ x + c * (self.KT @ self.dilate(-s, z)), s
 
-    def log_rate(self, x, dx):
-        """d ln r / dt at x with x' = dx (implicit differentiation of Q(s, z) = 1)."""
-        z = x / self.c
+    def log_rate(self, x, dx, scale):
+        """d ln ||x / scale||_d / dt at x with x' = dx (implicit differentiation of Q(s, z) = 1)."""
+        z = x / scale
         s = self.log_norm(z)
         v = self.dilate(-s, z)
-        dv = self.dilate(-s, dx / self.c)
+        dv = self.dilate(-s, dx / scale)
         G = self.V @ np.diag(self.lam) @ self.Vinv
         return float(v @ self.P @ dv) / float(v @ self.P @ (G @ v))
 
@@ -142,24 +147,28 @@ def main():
         u, _ = law.control(x)
         return A @ x + B @ (u + amp * math.sin(omega * t + phi))
 
+    # The engine's r is ||x / ||x0|| ||_d (RunResult::r), whatever the law's c.
+    n0 = math.sqrt(float(x0 @ law.P @ x0))
     levels = [1e-3, 1e-6, 1e-9, 1e-12]
     events = []
     for k, eps in enumerate(levels):
         def ev(t, x, eps=eps):
-            return law.log_norm(x / law.c) - math.log(eps)
+            return law.log_norm(x / n0) - math.log(eps)
         ev.direction = -1
         ev.terminal = k == len(levels) - 1
         events.append(ev)
     horizon = float(scenario.get("horizon", 2.0))
     sol = solve_ivp(rhs, (0.0, horizon), x0, method=args.method, rtol=args.rtol,
                     atol=1e-60, first_step=1e-4, events=events, dense_output=True)
-    crossings = [float(te[0]) if len(te) else None for te in sol.t_events]
+    # The last downward crossing of each level: the engine's epsilon settling time (r stays below
+    # eps from then on; it may cross a level more than once before).
+    crossings = [float(te[-1]) if len(te) else None for te in sol.t_events]
     if crossings[-1] is None:
         print("no arrival at r = 1e-12 before the horizon", file=sys.stderr)
         sys.exit(1)
     t_a = crossings[-1]
     x_a = sol.y_events[-1][0]
-    rate = law.log_rate(x_a, rhs(t_a, x_a))
+    rate = law.log_rate(x_a, rhs(t_a, x_a), n0)
     t_s = t_a + 1.0 / -rate
     # max_i |u_i| over [0, t_a]: 32 points per step of the reference, the largest refined on the
     # dense output (bounded scalar search over the neighbouring points).

@@ -8,16 +8,18 @@
 // the gains of the same design, its crossings of r = 1e-3, 1e-6, 1e-9, 1e-12 located by scipy's
 // event finding and t_s extrapolated from r = 1e-12 as the engine does. The values below are its
 // output at rtol 1e-14 (atol 1e-60: relative accuracy in every component near the origin); at
-// rtol 1e-13 it agrees with them to 2.5e-15 (oscillator), 8.9e-15 (triple integrator) and
-// 1.6e-14 (attitude) in t and 5.6e-13, 3.9e-12, 6.6e-14 in x: the reference's own error is
-// below 1 % of the tolerances checked.
+// rtol 1e-13 it agrees with them to 2.5e-15 (oscillator), 8.9e-15 (triple integrator),
+// 1.6e-14 (attitude) and 1.4e-14 (fxt) in t and 5.6e-13, 3.9e-12, 6.6e-14, 1.8e-13 in x: the
+// reference's own error is below 1 % of the tolerances checked. Its epsilon times are the last
+// downward crossings of r = ||x/||x0|| ||_d (the engine's r and epsilon settling times).
 //
 // The tolerances are the requirements: settling time and epsilon-crossing times within
 // 1e-10 T, x within 1e-9 (absolute, at equal t) on the samples. Both the graded tolerances (the
 // default) and rtol relative to the polar state throughout (graded_tolerances = false, the
 // method before) are held to them, and the graded run must take fewer steps. Measured (graded /
 // before): oscillator t_s 1.4e-11 / 1.2e-12, x 1.8e-11 / 6.1e-12, 791 / 1,670 steps; triple
-// integrator 1.3e-11 / 1.2e-12, 2,075 / 3,658 steps; attitude 2.1e-12 / 8.9e-13, 1,288 / 2,102.
+// integrator 1.3e-11 / 1.2e-12, 2,075 / 3,658 steps; attitude 2.1e-12 / 8.9e-13, 1,288 / 2,102;
+// fxt 9.9e-12, x 2.6e-11, 2,384 / 3,853 steps.
 // The companion run's settling-time error estimate must still bound the error.
 // max|u|: the oscillator's peak is early (the law's ceiling over the sphere, 4.970, lies below
 // it, so theta's tolerance grows fully in the tail) and is checked to 1e-9 relative (measured
@@ -146,6 +148,24 @@ std::vector<Case> cases() {
                            -0.052579698537597405, 0.026221781786957197, -0.0077945888120577378}},
                    {0.90, {-0.00036440084083525068, 0.00018111374283694468, -7.997761606222475e-05,
                            0.035854516319036994, -0.017940399315402807, 0.0024567463185397724}}}}});
+  }
+  {
+    // fxt from ||x0|| < 1 (c = 1, not ||x0||: the law's normalisation differs from the polar
+    // coordinates'; scenarios/oscillator_matched_fxt_x0_0.2.yaml).
+    Vector x0(2);
+    x0 << 0.2, 0.0;
+    ClosedLoopSpec spec =
+        disturbed_spec(design::paper_oscillator_design(1.0), Vector::Constant(1, 1.0), 5.0, 0.0);
+    spec.controller.kind = control::ControllerKind::fxt;
+    c.push_back({"oscillator fxt B sin 5t", spec, x0,
+                 {0.66588793185359219,
+                  {0.66561268834889475, 0.66588733682512191, 0.66588793158559234},
+                  3.7082783630270471,
+                  1e-9,
+                  {{0.10, {0.18727413414706695, -0.23803268221373428}},
+                   {0.30, {0.11411624729805961, -0.43811551105480762}},
+                   {0.50, {0.030343196816408013, -0.35423891743815111}},
+                   {0.60, {0.0033172111914618568, -0.15565395004241417}}}}});
   }
   return c;
 }
