@@ -38,14 +38,19 @@ struct CvodeIntegrator::Impl {
 };
 
 CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& settings)
-    : Integrator(system, settings), impl_(std::make_unique<Impl>()) {
+    : Integrator(system, settings),
+      impl_(std::make_unique<Impl>()),
+      tolerances_between_steps_(settings.tolerances_between_steps) {
   const int n = system.dimension();
   SundialsState& sun = *sun_;
   impl_->mem = CVodeCreate(settings.bdf ? CV_BDF : CV_ADAMS, sun.ctx);
   if (!impl_->mem) throw std::runtime_error("CVODE: CVodeCreate failed");
   check(CVodeInit(impl_->mem, SundialsState::rhs, 0.0, sun.y), "CVodeInit");
-  check(CVodeSetUserData(impl_->mem, &system_), "CVodeSetUserData");
-  check(CVodeSVtolerances(impl_->mem, settings.rtol, sun.atol), "CVodeSVtolerances");
+  check(CVodeSetUserData(impl_->mem, &sun), "CVodeSetUserData");
+  if (settings.tolerances_between_steps)
+    check(CVodeWFtolerances(impl_->mem, SundialsState::weights), "CVodeWFtolerances");
+  else
+    check(CVodeSVtolerances(impl_->mem, settings.rtol, sun.atol), "CVodeSVtolerances");
   check(CVodeSetErrHandlerFn(impl_->mem, SundialsState::error_handler, &sun),
         "CVodeSetErrHandlerFn");
   // ptsim counts steps itself (IntegratorSettings::max_steps); in one-step mode this limit only
@@ -102,6 +107,8 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
 }
 
 void CvodeIntegrator::apply_tolerances(double rtol) {
+  sun_->rtol = rtol;
+  if (tolerances_between_steps_) return;  // SundialsState::weights reads them from the next step
   check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
 }
 

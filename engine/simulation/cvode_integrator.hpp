@@ -12,6 +12,9 @@ namespace ptsim::simulation {
 
 struct CvodeSettings : ToleranceSettings {
   bool bdf = false;  // false: Adams-Moulton (non-stiff, orders 1-12); true: BDF with a dense solver
+  // Whether set_tolerance_factor may change the tolerances between steps without a reset (the
+  // error weights then come from SundialsState::weights, the same arithmetic as CVODE's own).
+  bool tolerances_between_steps = false;
 };
 
 class CvodeIntegrator final : public Integrator {
@@ -32,6 +35,7 @@ class CvodeIntegrator final : public Integrator {
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  bool tolerances_between_steps_;
 };
 
 // The CVODE settings of a closed-loop integration of `dimension` components from the spec's

@@ -54,7 +54,7 @@ void ErkIntegrator::create(double s0) {
   mem_ = ERKStepCreate(SundialsState::rhs, s0, sun.y, sun.ctx);
   if (!mem_) throw std::runtime_error("ARKODE: ERKStepCreate failed");
   const ErkSettings& settings = settings_;
-  check(ERKStepSetUserData(mem_, &system_), "ERKStepSetUserData");
+  check(ERKStepSetUserData(mem_, &sun), "ERKStepSetUserData");
   check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
   check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
   check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");

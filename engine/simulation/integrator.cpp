@@ -22,6 +22,8 @@ Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
     throw std::runtime_error("SUNDIALS: N_VNew_Serial failed");
   for (int i = 0; i < n; ++i) NV_Ith_S(sun_->atol, i) = settings.atol[i];
   N_VConst(0.0, sun_->y);
+  sun_->system = &system_;
+  sun_->rtol = settings.rtol;
   roots_found_.assign(system.root_count(), 0);
   y_.resize(n);
 }
@@ -34,12 +36,14 @@ void Integrator::check(int flag, const char* call) const {
                              flag_name(flag));
 }
 
-void Integrator::set_tolerance_factor(double factor) {
-  if (!(factor > 0)) throw std::invalid_argument("Integrator: tolerance factor must be > 0");
-  if (factor == factor_) return;
+void Integrator::set_tolerance_factor(double factor, double atol_factor) {
+  if (!(factor > 0) || !(atol_factor > 0))
+    throw std::invalid_argument("Integrator: tolerance factor must be > 0");
+  if (factor == factor_ && atol_factor == atol_factor_) return;
   factor_ = factor;
+  atol_factor_ = atol_factor;
   for (std::size_t i = 0; i < atol_.size(); ++i)
-    NV_Ith_S(sun_->atol, static_cast<sunindextype>(i)) = factor * atol_[i];
+    NV_Ith_S(sun_->atol, static_cast<sunindextype>(i)) = atol_factor * atol_[i];
   apply_tolerances(factor * rtol_);
 }
 

@@ -85,11 +85,13 @@ class Integrator {
   long steps() const { return before_.steps + counters().steps; }
   long rhs_evaluations() const { return before_.rhs + counters().rhs; }
 
-  // rtol and every atol are those given at construction times `factor` (> 0) from now on (the
-  // caller resets next); 1 restores them. Only a noisy run's physical phase changes them (its
-  // accuracy relative to ||x0||, simulator.cpp "The accuracy of noisy runs"); an integrator
-  // whose factor was never set is configured exactly as constructed.
-  void set_tolerance_factor(double factor);
+  // rtol and every atol are those given at construction times `factor` (> 0) from the next step
+  // on, with or without a reset; 1 restores them. Only a noisy run's physical phase changes them
+  // (its accuracy relative to ||x0||, simulator.cpp "The accuracy of noisy runs"; between steps
+  // where its state's scale changes, without a restart); an integrator whose factor was never
+  // set is configured exactly as constructed. `atol_factor` (> 0) scales the atol instead.
+  void set_tolerance_factor(double factor) { set_tolerance_factor(factor, factor); }
+  void set_tolerance_factor(double factor, double atol_factor);
   double tolerance_factor() const { return factor_; }
 
  protected:
@@ -128,7 +130,7 @@ class Integrator {
   bool reached_limit_ = false;
   std::string failure_;
   Counters before_;
-  double rtol_ = 0, factor_ = 1;
+  double rtol_ = 0, factor_ = 1, atol_factor_ = 1;
   std::vector<double> atol_;  // as constructed
 };
 

@@ -46,6 +46,8 @@ const Vector& PhysicalClosedLoop::start_segment(double t_segment, const Eigen::R
     w0_ = xi;
   }
   S_ = std::max(w0_.norm(), scale_floor);
+  S_tol_ = S_;
+  log_scale_ratio_ = 0.0;
   w0_ /= S_;
   return w0_;
 }
@@ -128,7 +130,8 @@ void PhysicalClosedLoop::component_scales(const Eigen::Ref<const Vector>& w,
 
 int PhysicalClosedLoop::roots(double t, const double* w, double* g) {
   const auto n = c_.lambda.size();
-  const double log_w = std::log(Eigen::Map<const Vector>(w, n).norm());
+  // ln(||xi - c|| / S_tol): ln||w|| itself unless the centred phase follows its scale.
+  const double log_w = std::log(Eigen::Map<const Vector>(w, n).norm()) + log_scale_ratio_;
   g[kRootShrink] = rescaling_down() ? log_w - std::log(kRescaleLow) : 1.0;
   g[kRootGrow] = log_w - std::log(kRescaleHigh);
   if (!log_eps_.empty()) {

@@ -8,7 +8,10 @@
 // restarts and S is reset to the current ||xi - c||_2 whenever ||w||_2 leaves
 // [kRescaleLow, kRescaleHigh] (a root): every component stays O(1) relative to the distance from
 // the centre, so one absolute tolerance keeps the relative accuracy while that distance shrinks by
-// hundreds of decades (laws continuous at the origin decay exponentially).
+// hundreds of decades (laws continuous at the origin decay exponentially). Centred on x_hat
+// (noise) a held value's transient stays within a few decades of its start, so the same root
+// moves the integrator's tolerances to the new distance instead (follow_scale: equivalent to the
+// rescale for the error test, without the restart, which cost ~120 steps per held value).
 //
 // The centre. Without measurement noise c = 0 (w is the state itself, scaled). Under noise the
 // phase is centred on the law's singular point x_hat = xi + q1 = 0: c = -q1(t_segment), so that
@@ -95,7 +98,7 @@ class PhysicalClosedLoop final : public OdeSystem {
     log_r_warm_ = std::numeric_limits<double>::quiet_NaN();  // a run depends on no earlier run
   }
   // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
-  bool rescaling_down() const { return S_ >= kRescaleFloor * N0_; }
+  bool rescaling_down() const { return S_tol_ >= kRescaleFloor * N0_; }
   // Whether the phase is centred on the measurement's singular point (noise; see above).
   void set_centred(bool centred) { centred_ = centred; }
   // A new segment at t_segment (where piecewise-constant inputs are evaluated) through the state
@@ -104,6 +107,16 @@ class PhysicalClosedLoop final : public OdeSystem {
   const Vector& start_segment(double t_segment, const Eigen::Ref<const Vector>& xi,
                               double scale_floor);
   double scale() const { return S_; }
+  // The scale the integrator's tolerances follow (the distance from the centre at the last
+  // rescale): S itself, except that the centred phase does not rescale w within a held value but
+  // follows ||x_hat|| here instead (follow_scale; simulator.cpp, "The accuracy of noisy runs").
+  double tolerance_scale() const { return S_tol_; }
+  // Centred phase, at a rescale root: the tolerance scale becomes the current ||x_hat|| = S ||w||;
+  // w and S are unchanged (no restart), and the rescale roots follow the new scale.
+  void follow_scale(const Eigen::Ref<const Vector>& w) {
+    S_tol_ = S_ * w.norm();
+    log_scale_ratio_ = std::log(S_ / S_tol_);
+  }
   // The distance ||xi - c|| the scale follows (xi from the state), for the caller's floor rules.
   double distance_from_centre(double t, const Eigen::Ref<const Vector>& xi);
   bool centred() const { return centred_; }
@@ -141,6 +154,7 @@ class PhysicalClosedLoop final : public OdeSystem {
   std::vector<double> log_eps_;
   math::HomogeneousNorm norm_;  // ||.||_d in xi (G = diag(lambda), P_T)
   double N0_ = 1, S_ = 1, t_segment_ = 0, log_r_warm_;
+  double S_tol_ = 1, log_scale_ratio_ = 0;  // tolerance_scale() and ln(S / S_tol)
   bool centred_ = false;
   Vector centre_, w0_, xi_, xi_hat_, u_, F_, q_;
 };

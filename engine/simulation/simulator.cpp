@@ -57,8 +57,31 @@ constexpr long kStiffSegmentSteps = 1000;
 // (86,021 and 128,909 at rtol relative to w); the noise_fidelity_test cases (noise >= 1e-3, the
 // cap not reached) agree with their reference as before (ct 5.4e-9, fxt 1.5e-8 ||x0||). The cap
 // 1e-6 keeps the fast regime's error 4x below the 1e-7 ||x0|| of the fidelity requirement
-// (README, "Noisy runs against the step budget"). Runs without noise never set the factor.
+// (README, "Noisy runs against the step budget"). Runs without noise never set the factor. S
+// here is the tolerance scale (PhysicalClosedLoop::tolerance_scale): where ||x_hat|| leaves
+// [1e-3, 1e3] S the tolerances move to the new scale between steps (Run::tune_physical), which is
+// the rescaled error test without the restart that rescaling w cost (~120 steps where the swing
+// outgrew 1e3 times the jump: ct noise 1e-6 held 1e-2 19,323 -> 17,904 steps, same trajectory
+// error 1.47e-8 ||x0||).
 constexpr double kNoisyToleranceCap = 1e-6;
+
+// The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
+// point (Run::rest_until), the next one starts from a state that depends on the held inputs only
+// and ends at its own rest point, where its errors decay (above): only the error along its
+// transient counts. That transient is the homogeneous loop's from the jump's homogeneous size
+// r_hat = ||x_hat / ||x0|| ||_d (x_hat swings out to ~r_hat ||x0||, ~1e3 times the jump, and
+// spirals, within 1.2-1.7 turns about x_hat = 0 over its 2.4-3.5 decades of r, into the rest
+// point), and it passes close to the law's singular point x_hat = 0, which amplifies a relative
+// error tau made anywhere on it to ~K tau r_hat ||x0||, measured K ~ 20 (ct) and ~60 (fxt) on
+// the paper's oscillator (tests/simulation/rest_point_test.cpp). So such a held value is
+// integrated at one relative tolerance throughout, tau = clamp(kNoisyTransientAccuracy / r_hat,
+// rtol, cap) (noise 1e-6 ||x0||: r_hat ~ 2e-4..1.3e-3, tau ~ 2e-7..1e-6), for an error
+// ~K kNoisyTransientAccuracy ||x0|| = 6e-9 / 1.8e-8 ||x0||, within the fidelity requirement's
+// 1e-7 ||x0|| by 5x, whatever the swing; the tolerances follow the swing's scale without a
+// restart (above). Before, the rule above gave 1e-6 at the start and ~1.5e-9 relative where
+// the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 / 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786,
+// fxt 37,399 -> 25,206 (README table).
+constexpr double kNoisyTransientAccuracy = 3e-10;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -170,6 +193,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   const bool held_values = !q1_.is_zero() && q1_.source().piecewise_constant();
   physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv && !held_values);
   physical_loop_->set_centred(!q1_.is_zero());
+  // Centred, the tolerances follow the distance from x_hat = 0 between steps (tune_physical).
+  physical.tolerances_between_steps = !q1_.is_zero();
   // The physical phase of pt, ct and fxt under noise held longer than kOneStepMaxHold T keeps
   // Adams: after T each held value is a transient of ~600-900 steps into a rest point
   // (rest_point.hpp), where the natural step is far shorter than the hold and the multistep
@@ -263,6 +288,7 @@ class Simulator::Run {
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
   void reset_physical(double t, double initial_step);
+  void tune_physical();
   double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
@@ -331,6 +357,10 @@ class Simulator::Run {
   RestPoint rest_;
   long rest_steps_ = 0, rest_retry_ = 0;
   bool rest_polished_ = false;
+  // The fast regime (kNoisyTransientAccuracy): whether the current held value ended at its rest
+  // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
+  bool rest_reached_ = false;
+  double transient_size_ = 0;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
   // max_i |u_i| at sigma_prev_ (NaN after a restart: u may jump there) and whether it was rising
@@ -1064,6 +1094,7 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
     return false;
   rest_linear_from(t_now, t_stop);
+  rest_reached_ = true;
   return true;
 }
 
@@ -1123,14 +1154,21 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
   const auto events = physical_loop_.events(pint_->roots_found());
   for (std::size_t j = 0; j < events.epsilon.size(); ++j)
     recorder_.epsilon_crossing(j, events.epsilon[j], t_now);
-  if (events.rescale) {
+  if (events.rescale && physical_loop_.centred()) {
+    // Centred on x_hat: the tolerances follow the new distance, the solver continues (its
+    // history is kept: a restart there cost ~120 steps per held value; tune_physical).
+    physical_loop_.follow_scale(w_);
+    tune_physical();
+    if (!events.switch_surface) return Next::physical;
+  } else if (events.rescale) {
     physical_loop_.state(w_, xi_);
     if (!physical_loop_.centred() &&
         std::max(xi_.norm(), segment_floor(t_now)) < PolarClosedLoop::kNumericalZero * N0_)
       return numerical_zero(t_now);
     w_ = physical_loop_.start_segment(t_now, xi_, segment_floor(t_now));
   }
-  if (events.rescale || events.switch_surface) restart_physical(t_now, false);
+  if ((events.rescale && !physical_loop_.centred()) || events.switch_surface)
+    restart_physical(t_now, false);
   return Next::physical;
 }
 
@@ -1144,6 +1182,11 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
   if (new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
+    // The fast regime (kNoisyTransientAccuracy): the last held value ended at its rest point.
+    transient_size_ = 0.0;
+    if (rest_reached_ && physical_loop_.centred())
+      transient_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
+    rest_reached_ = false;
   }
   reset_physical(t, pint_->last_step());
   ++res_.reinitializations;
@@ -1157,12 +1200,23 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
 // the error per step in xi = c + S w is then ~rtol ||x0|| (the absolute accuracy of the run's
 // start) instead of ~rtol S. Without noise the factor is never set: the integrator is as built.
 void Simulator::Run::reset_physical(double t, double initial_step) {
-  if (physical_loop_.centred()) {
-    const double rtol = spec_.integrator.rtol;
-    const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
-    pint_->set_tolerance_factor(std::clamp(N0_ / physical_loop_.scale(), 1.0, cap));
-  }
+  tune_physical();
   pint_->reset(t, w_, initial_step);
+}
+
+// The tolerances of the physical phase for the current tolerance scale S_tol of the centred
+// phase (PhysicalClosedLoop::follow_scale; S_tol = S after a restart): the factor
+// clamp(||x0|| / S_tol, 1, cap) on rtol, and that factor times S_tol / S on atol, which is the
+// error test of w rescaled to S_tol (the weight rtol |w| + atol of w S / S_tol, over S / S_tol).
+void Simulator::Run::tune_physical() {
+  if (!physical_loop_.centred()) return;
+  const double rtol = spec_.integrator.rtol;
+  const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
+  const double S_tol = physical_loop_.tolerance_scale();
+  const double factor = transient_size_ > 0
+                            ? std::clamp(kNoisyTransientAccuracy / (rtol * transient_size_), 1.0, cap)
+                            : std::clamp(N0_ / S_tol, 1.0, cap);
+  pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
 }
 
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).

@@ -7,6 +7,7 @@
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -36,11 +37,35 @@ struct SundialsState {
     return copy;
   }
 
-  static int rhs(realtype s, N_Vector y, N_Vector dy, void* system) {
-    return static_cast<OdeSystem*>(system)->rhs(s, N_VGetArrayPointer(y), N_VGetArrayPointer(dy));
+  // The callbacks' user data is this state: the system they forward to, and the tolerances of
+  // weights() (rtol here, atol in `atol`).
+  OdeSystem* system = nullptr;
+  double rtol = 0;
+  static int rhs(realtype s, N_Vector y, N_Vector dy, void* state) {
+    return static_cast<SundialsState*>(state)->system->rhs(s, N_VGetArrayPointer(y),
+                                                           N_VGetArrayPointer(dy));
   }
-  static int roots(realtype s, N_Vector y, realtype* g, void* system) {
-    return static_cast<OdeSystem*>(system)->roots(s, N_VGetArrayPointer(y), g);
+  static int roots(realtype s, N_Vector y, realtype* g, void* state) {
+    return static_cast<SundialsState*>(state)->system->roots(s, N_VGetArrayPointer(y), g);
+  }
+  // CVODE's error weights 1 / (rtol |y_i| + atol_i) from the current rtol and atol, the same
+  // arithmetic as its own (cvEwtSetSV: N_VAbs, N_VLinearSum(rtol, |y|, 1, atol), N_VInv), for
+  // tolerances that change between steps: CVodeSVtolerances after the first step leaves CVODE's
+  // weight function without its data (SUNDIALS 6 sets it at the first step after a (re)init
+  // only), so a CVODE integrator with changing tolerances gives this function instead
+  // (CVodeWFtolerances), which reads them here.
+  static int weights(N_Vector y, N_Vector w, void* state) {
+    const SundialsState& sun = *static_cast<SundialsState*>(state);
+    const sunindextype n = N_VGetLength(y);
+    const double* yd = N_VGetArrayPointer(y);
+    const double* atol = N_VGetArrayPointer(sun.atol);
+    double* wd = N_VGetArrayPointer(w);
+    for (sunindextype i = 0; i < n; ++i) {
+      const double tol = sun.rtol * std::abs(yd[i]) + atol[i];
+      if (!(tol > 0)) return -1;
+      wd[i] = 1.0 / tol;
+    }
+    return 0;
   }
   static void error_handler(int, const char* module, const char* function, char* msg,
                             void* state) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "design/paper_example.hpp"
 #include "simulation/cvode_integrator.hpp"
@@ -111,6 +112,83 @@ TEST(RestPoint, LinearisedSolutionAgreesWithTheNonlinearOneToItsBound) {
     if (previous > 0) EXPECT_NEAR(previous / worst, 4.0, 0.5);  // quadratic in d
     previous = worst;
   }
+}
+
+// y' = M y, a decaying spiral with the closed form y(s) = e^{-s/10} R(2 s) y(0).
+class SpiralLoop final : public OdeSystem {
+ public:
+  int dimension() const override { return 2; }
+  int root_count() const override { return 0; }
+  int rhs(double, const double* y, double* dy) override {
+    dy[0] = -0.1 * y[0] + 2.0 * y[1];
+    dy[1] = -2.0 * y[0] - 0.1 * y[1];
+    return 0;
+  }
+  int roots(double, const double*, double*) override { return 0; }
+  static Vector exact(double s) {
+    Vector y(2);
+    y << std::exp(-0.1 * s) * std::cos(2.0 * s), -std::exp(-0.1 * s) * std::sin(2.0 * s);
+    return y;
+  }
+};
+
+struct SpiralRun {
+  long steps_to_half = 0, steps = 0;
+  Vector y_end;
+  std::vector<double> s;  // every step's end
+};
+
+// Steps to s = 5 one at a time from y(0) = (1, 0); at s >= 2.5 the tolerances are multiplied by
+// `factor_after_half` between two steps, without a reset.
+SpiralRun run_spiral(bool between_steps, double factor_after_half) {
+  SpiralLoop loop;
+  CvodeSettings settings;
+  settings.rtol = 1e-10;
+  settings.atol.assign(2, 1e-12);
+  settings.tolerances_between_steps = between_steps;
+  CvodeIntegrator cvode(loop, settings);
+  SpiralRun run;
+  cvode.reset(0.0, SpiralLoop::exact(0.0));
+  bool changed = false;
+  while (cvode.s() < 5.0) {
+    if (cvode.step(5.0) == Integrator::Outcome::failure) {
+      ADD_FAILURE() << cvode.failure_message();
+      break;
+    }
+    run.s.push_back(cvode.s());
+    if (!changed && cvode.s() >= 2.5) {
+      changed = true;
+      run.steps_to_half = cvode.steps();
+      if (factor_after_half != 1.0) cvode.set_tolerance_factor(factor_after_half);
+    }
+  }
+  run.steps = cvode.steps();
+  run.y_end = cvode.y();
+  return run;
+}
+
+// The noisy runs' physical phase moves its tolerances between steps without a restart
+// (Simulator::Run::tune_physical). Ground truths: CVODE's own error weights (the weight function
+// given with tolerances_between_steps must be the same arithmetic: every step bitwise the same),
+// and the closed form of the spiral (a tolerance moved between steps takes effect: looser, fewer
+// steps and a larger error, within the looser tolerance's reach). Measured: 167 steps (69 after
+// s = 2.5) and error 7.5e-10 at rtol 1e-10 throughout; with rtol 1e-7 from s = 2.5 on, 27 steps
+// after it and error 3.8e-7 (a global error of ~4 tolerances over ~3 turns); bounds 0.8x the
+// steps and 20 tolerances. (Without the given weight function, CVodeSVtolerances between steps
+// leaves SUNDIALS 6's weight function without its data: the next step crashed.)
+TEST(Integrator, TolerancesMoveBetweenStepsWithoutARestart) {
+  const SpiralRun own = run_spiral(false, 1.0), given = run_spiral(true, 1.0);
+  ASSERT_EQ(own.s.size(), given.s.size());
+  for (std::size_t k = 0; k < own.s.size(); ++k) EXPECT_EQ(own.s[k], given.s[k]) << "step " << k;
+  EXPECT_EQ(own.y_end, given.y_end);
+  const double tight_error = (own.y_end - SpiralLoop::exact(5.0)).norm();
+  EXPECT_LT(tight_error, 1e-8);
+  const SpiralRun loose = run_spiral(true, 1e3);
+  EXPECT_EQ(loose.steps_to_half, own.steps_to_half);
+  EXPECT_LT(loose.steps - loose.steps_to_half, 0.8 * (own.steps - own.steps_to_half));
+  const double loose_error = (loose.y_end - SpiralLoop::exact(5.0)).norm();
+  EXPECT_GT(loose_error, 10.0 * tight_error);
+  EXPECT_LT(loose_error, 2e-6);
 }
 
 // An independent reference for the fast regime: per held value q1_k, the measurement itself,
@@ -244,13 +322,16 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // its rest point r* ~ 2e-7 and then the rest point for the rest of the held value). Samples on
 // every jump and in the middle of every held value, where the run is at a rest point it jumped
 // to (the linearised solution about it, or the rest point itself). Tolerance 1e-7 ||x0|| (as
-// noise_fidelity_test.cpp). After T the physical phase integrates to the run's own absolute
-// accuracy, rtol ||x0|| per step and at most kNoisyToleranceCap = 1e-6 relative to x_hat
-// (simulator.cpp, "The accuracy of noisy runs"), not to rtol relative to x_hat: measured worst
-// after T 1.47e-8 / 1.47e-8 / 1.41e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
-// 7.3e-4 there; bound 5e-8 ||x0||. (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 / 2.8e-13
-// absolute, and the bound 2e-9 sup ||x||: that accuracy, 1e-18 ||x0|| per step, is what the
-// criterion gives up, at 4.4x fewer steps.)
+// noise_fidelity_test.cpp). After T each held value after one that ended at its rest point is
+// integrated at the fast regime's relative tolerance kNoisyTransientAccuracy / r_hat (simulator.cpp,
+// "The fast regime"), for an error ~K 3e-10 ||x0|| (K ~ 20 for ct, ~60 for fxt): measured worst
+// after T 5.2e-9 / 5.2e-9 / 1.8e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
+// 7.3e-4 there; bound 5e-8 ||x0||. Steps 4,221 / 4,219 / 11,976; bounds 4,400 / 4,400 / 13,500
+// (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
+// / 1.47e-8 / 1.42e-8 ||x0|| at 4,607 ct steps, and with its tolerances moved without restarts
+// 4,280 / 15,316 steps for ct / fxt). (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 /
+// 2.8e-13 absolute, and the bound 2e-9 sup ||x||: that accuracy, 1e-18 ||x0|| per step, is what
+// the criterion gives up, at 4.4x fewer steps.)
 TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -267,6 +348,7 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
     EXPECT_LT(a.worst_after_T, 5e-8 * x0.norm());
+    EXPECT_LE(a.run_steps, kind == control::ControllerKind::fxt ? 13500 : 4400);
   }
 }
 
@@ -277,9 +359,12 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
 // (~825 per held value after T); with the physical phase at the run's own accuracy (simulator.cpp,
 // "The accuracy of noisy runs") 19,542: ~175 Adams steps per held value after T, ~130 of them in
 // the transient's swing (x_hat out to ~1e3 times the noise and back, at tolerance rtol ||x0|| /
-// ||x_hat|| ~ 3e-9) and the rest into the focus. Bound: 2,000 + 20 per held value plus 200 per
-// held value after T = 26,000 (fails against the code before this criterion, 86,021); the step
-// budget 2,000 + 20 per held value = 6,000 is not met in this regime (README).
+// ||x_hat|| ~ 3e-9) and the rest into the focus; with the fast regime's tolerance
+// (simulator.cpp, "The fast regime": one relative tolerance per held value from its jump's
+// homogeneous size, moved with the swing's scale without restarts) 17,648, ~135 per held value
+// after T. Bound: 2,000 + 20 per held value plus 130 per held value after T = 19,000 (fails
+// against the code before, 19,542); the step budget 2,000 + 20 per held value = 6,000 is not met
+// in this regime (README).
 TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -288,7 +373,7 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Simulator sim(spec);
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, 2000 + 20 * 200 + 200 * 100);
+  EXPECT_LT(res.steps, 2000 + 20 * 200 + 130 * 100);
 }
 
 // Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
@@ -351,6 +436,38 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
       sup = std::max(sup, sampled.x.col(k).norm());
   EXPECT_EQ(plain.steps, sampled.steps);  // the same run
   EXPECT_LT(std::abs(plain.final_residual / sup - 1.0), 5e-4);
+}
+
+// The fast regime's tolerance (simulator.cpp, "The fast regime") over the whole horizon of three
+// over-budget cells held 1e-1 (README, "Noisy runs against the step budget"; ten held values after
+// T, each a transient into its rest point), against the measurement-centred reference above,
+// samples every 1e-4 T (5-10 in every transient): tolerance 1e-7 ||x0|| (item 3 of the
+// fidelity requirement, noise_fidelity_test.cpp). Measured (worst over the run / steps):
+// ct noise 1e-6 ||x0|| 1.04e-8 ||x0|| / 2,684; fxt noise 1e-6 1.16e-8 / 3,995; fxt noise 1e-3
+// 2.83e-8 / 4,256 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
+// steps before, 2,513 / 3,850 / 3,924 now). Step bounds 5 % above the measured counts.
+TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  struct Cell {
+    control::ControllerKind kind;
+    double noise;
+    long steps;
+  };
+  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 2684},
+                           Cell{control::ControllerKind::fxt, 1e-6, 3995},
+                           Cell{control::ControllerKind::fxt, 1e-3, 4256}}) {
+    auto spec = small_noise_oscillator(cell.kind, cell.noise * x0.norm(), 1e-1, 2.0);
+    spec.output.sample_period = 1e-4;
+    const Agreement a = agree(spec, x0, 1);
+    SCOPED_TRACE(control::to_string(cell.kind) + " noise " + std::to_string(cell.noise) +
+                 ": worst " + std::to_string(a.worst / x0.norm()) + " ||x0||, spread " +
+                 std::to_string(a.spread / x0.norm()) + ", steps " + std::to_string(a.run_steps));
+    EXPECT_LT(a.spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
+    EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
+    EXPECT_LE(a.run_steps, static_cast<long>(1.05 * cell.steps));
+  }
 }
 
 }  // namespace
