@@ -79,9 +79,15 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // ~K kNoisyTransientAccuracy ||x0|| = 6e-9 / 1.8e-8 ||x0||, within the fidelity requirement's
 // 1e-7 ||x0|| by 5x, whatever the swing; the tolerances follow the swing's scale without a
 // restart (above). Before, the rule above gave 1e-6 at the start and ~1.5e-9 relative where
-// the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 / 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786,
-// fxt 37,399 -> 25,206 (README table).
+// the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 /
+// 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786, fxt 37,399 -> 25,206, and with the rest
+// point's linearised solution at the same absolute accuracy (kRestToleranceMax) 16,331 / 23,573,
+// errors unchanged (README table).
 constexpr double kNoisyTransientAccuracy = 3e-10;
+// The loosest tolerance, relative to ||x_hat*||, of the linearised solution about a held value's
+// rest point in the fast regime (Run::rest_until): its bound kappa^3 L d^2 / (2 alpha) holds for
+// small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator.
+constexpr double kRestToleranceMax = 1e-3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -1063,8 +1069,16 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   constexpr long kRetrySteps = 10;  // steps before Newton is tried again after a failure
   // The phase's tolerance relative to w (rtol, or looser under noise: reset_physical), and the
   // distance sqrt(tol) where the linearised solution's error ~d^2 reaches it (1e-6 at rtol
-  // 1e-12): Newton is tried, and polished, from there on.
-  const double tol = physical_tolerance();
+  // 1e-12): Newton is tried, and polished, from there on. In the fast regime (simulator.cpp, "The
+  // fast regime") the linearised solution's error counts in absolute terms, like the transient's:
+  // its bound times ||x_hat|| (~1e-7 ||x0|| there) within kNoisyTransientAccuracy ||x0||, at most
+  // kRestToleranceMax relative. It is the trajectory's only until the jump: there the solution is
+  // the rest point to rounding (e^{-alpha D}, rest_point.hpp), so it does not reach the next held
+  // value.
+  double tol = physical_tolerance();
+  if (transient_size_ > 0)
+    tol = std::clamp(kNoisyTransientAccuracy * N0_ / (physical_loop_.scale() * w_.norm()), tol,
+                     std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
     if (pint_->steps() < rest_retry_) return false;
