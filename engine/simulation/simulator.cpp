@@ -74,16 +74,19 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // point), and it passes close to the law's singular point x_hat = 0, which amplifies a relative
 // error tau made anywhere on it to ~K tau r_hat ||x0||, measured K ~ 20 (ct) and ~60 (fxt) on
 // the paper's oscillator (tests/simulation/rest_point_test.cpp). So such a held value is
-// integrated at one relative tolerance throughout, tau = clamp(kNoisyTransientAccuracy / r_hat,
-// rtol, cap) (noise 1e-6 ||x0||: r_hat ~ 2e-4..1.3e-3, tau ~ 2e-7..1e-6), for an error
-// ~K kNoisyTransientAccuracy ||x0|| = 6e-9 / 1.8e-8 ||x0||, within the fidelity requirement's
-// 1e-7 ||x0|| by 5x, whatever the swing; the tolerances follow the swing's scale without a
+// integrated at one relative tolerance throughout, tau = clamp(a / r_hat, rtol, cap) with the
+// transient's accuracy a = kNoisyTransientAccuracy rtol (3e-10 at the default rtol 1e-12; noise
+// 1e-6 ||x0||: r_hat ~ 2e-4..1.3e-3, tau ~ 2e-7..1e-6), for an error ~K a ||x0|| = 6e-9 / 1.8e-8
+// ||x0|| at rtol 1e-12, within the fidelity requirement's 1e-7 ||x0|| by 5x, whatever the swing
+// (proportional to rtol: at the robustness study's 1e-9 the rule above gave 1e-6 relative
+// wherever the jump was below 1e-3 ||x0||, ~30 cap ||x0|| of error; a fixed a = 3e-10 made its
+// smoke study 4 % dearer); the tolerances follow the swing's scale without a
 // restart (above). Before, the rule above gave 1e-6 at the start and ~1.5e-9 relative where
 // the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 /
 // 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786, fxt 37,399 -> 25,206, and with the rest
 // point's linearised solution at the same absolute accuracy (kRestToleranceMax) 16,331 / 23,573,
 // errors unchanged (README table).
-constexpr double kNoisyTransientAccuracy = 3e-10;
+constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // The loosest tolerance, relative to ||x_hat*||, of the linearised solution about a held value's
 // rest point in the fast regime (Run::rest_until): its bound kappa^3 L d^2 / (2 alpha) holds for
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator.
@@ -1071,13 +1074,15 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   // distance sqrt(tol) where the linearised solution's error ~d^2 reaches it (1e-6 at rtol
   // 1e-12): Newton is tried, and polished, from there on. In the fast regime (simulator.cpp, "The
   // fast regime") the linearised solution's error counts in absolute terms, like the transient's:
-  // its bound times ||x_hat|| (~1e-7 ||x0|| there) within kNoisyTransientAccuracy ||x0||, at most
-  // kRestToleranceMax relative. It is the trajectory's only until the jump: there the solution is
-  // the rest point to rounding (e^{-alpha D}, rest_point.hpp), so it does not reach the next held
-  // value.
+  // its bound times ||x_hat|| (~1e-7 ||x0|| there) within the transient's accuracy a ||x0|| (a =
+  // kNoisyTransientAccuracy rtol), at most kRestToleranceMax relative. It is the trajectory's only
+  // until the jump: there the solution is the rest point to rounding (e^{-alpha D},
+  // rest_point.hpp), so it does not reach the next held value.
   double tol = physical_tolerance();
   if (transient_size_ > 0)
-    tol = std::clamp(kNoisyTransientAccuracy * N0_ / (physical_loop_.scale() * w_.norm()), tol,
+    tol = std::clamp(kNoisyTransientAccuracy * spec_.integrator.rtol * N0_ /
+                         (physical_loop_.scale() * w_.norm()),
+                     tol,
                      std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
@@ -1228,7 +1233,7 @@ void Simulator::Run::tune_physical() {
   const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
   const double S_tol = physical_loop_.tolerance_scale();
   const double factor = transient_size_ > 0
-                            ? std::clamp(kNoisyTransientAccuracy / (rtol * transient_size_), 1.0, cap)
+                            ? std::clamp(kNoisyTransientAccuracy / transient_size_, 1.0, cap)
                             : std::clamp(N0_ / S_tol, 1.0, cap);
   pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
 }

@@ -326,7 +326,7 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // integrated at the fast regime's relative tolerance kNoisyTransientAccuracy / r_hat (simulator.cpp,
 // "The fast regime"), for an error ~K 3e-10 ||x0|| (K ~ 20 for ct, ~60 for fxt): measured worst
 // after T 5.2e-9 / 5.2e-9 / 1.8e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
-// 7.3e-4 there; bound 5e-8 ||x0||. Steps 3,945 / 3,967 / 11,177 (4,221 / 4,219 / 11,976 with the
+// 7.3e-4 there; bound 5e-8 ||x0||. Steps 3,938 / 3,945 / 11,156 (4,221 / 4,219 / 11,976 with the
 // linearised solution about the rest point at the transient's relative tolerance, Run::rest_until);
 // bounds 4,400 / 4,400 / 13,500
 // (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
@@ -364,7 +364,7 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
 // ||x_hat|| ~ 3e-9) and the rest into the focus; with the fast regime's tolerance
 // (simulator.cpp, "The fast regime": one relative tolerance per held value from its jump's
 // homogeneous size, moved with the swing's scale without restarts, and the rest point's linearised
-// solution from where its error is below that accuracy in absolute terms) 16,322, ~154 per held
+// solution from where its error is below that accuracy in absolute terms) 16,280, ~154 per held
 // value after T. Bound: 2,000 + 20 per held value plus 130 per held value after T = 19,000 (fails
 // against the code before, 19,542); the step budget 2,000 + 20 per held value = 6,000 is not met
 // in this regime (README).
@@ -446,9 +446,9 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 // T, each a transient into its rest point), against the measurement-centred reference above,
 // samples every 1e-4 T (5-10 in every transient): tolerance 1e-7 ||x0|| (item 3 of the
 // fidelity requirement, noise_fidelity_test.cpp). Measured (worst over the run / steps):
-// ct noise 1e-6 ||x0|| 1.01e-8 ||x0|| / 2,530; fxt noise 1e-6 1.16e-8 / 3,857; fxt noise 1e-3
-// 2.84e-8 / 4,117 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
-// steps before, 2,349 / 3,672 / 3,735 now). Step bounds 5 % above the measured counts.
+// ct noise 1e-6 ||x0|| 1.01e-8 ||x0|| / 2,531; fxt noise 1e-6 1.16e-8 / 3,868; fxt noise 1e-3
+// 2.84e-8 / 4,133 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
+// steps before, 2,351 / 3,673 / 3,752 now). Step bounds 5 % above the measured counts.
 TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -457,9 +457,9 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
     double noise;
     long steps;
   };
-  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 2530},
-                           Cell{control::ControllerKind::fxt, 1e-6, 3857},
-                           Cell{control::ControllerKind::fxt, 1e-3, 4117}}) {
+  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 2531},
+                           Cell{control::ControllerKind::fxt, 1e-6, 3868},
+                           Cell{control::ControllerKind::fxt, 1e-3, 4133}}) {
     auto spec = small_noise_oscillator(cell.kind, cell.noise * x0.norm(), 1e-1, 2.0);
     spec.output.sample_period = 1e-4;
     const Agreement a = agree(spec, x0, 1);
