@@ -55,6 +55,8 @@
 //   2 .. 2+E-1   ln r - ln eps_j            (both) epsilon-crossings, r = ||xi/N0||_d
 //   2+E ..       the controller's switch surfaces (both)
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -114,7 +116,7 @@ class PhysicalClosedLoop final : public OdeSystem {
   // Centred phase, at a rescale root: the tolerance scale becomes the current ||x_hat|| = S ||w||;
   // w and S are unchanged (no restart), and the rescale roots follow the new scale.
   void follow_scale(const Eigen::Ref<const Vector>& w) {
-    S_tol_ = S_ * w.norm();
+    S_tol_ = std::max(S_ * w.norm(), kRescaleFloor * N0_);  // > 0, like S
     log_scale_ratio_ = std::log(S_ / S_tol_);
   }
   // The distance ||xi - c|| the scale follows (xi from the state), for the caller's floor rules.

@@ -70,8 +70,8 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // and ends at its own rest point, where its errors decay (above): only the error along its
 // transient counts. That transient is the homogeneous loop's from the jump's homogeneous size
 // r_hat = ||x_hat / ||x0|| ||_d (x_hat swings out to ~r_hat ||x0||, ~1e3 times the jump, and
-// spirals, within 1.2-1.7 turns about x_hat = 0 over its 2.4-3.5 decades of r, into the rest
-// point), and it passes close to the law's singular point x_hat = 0, which amplifies a relative
+// spirals, within 1.2-1.7 turns about x_hat = 0 over its 3-4 decades of r and the time r_hat T,
+// into the rest point; README, Known limits), and it passes close to the law's singular point x_hat = 0, which amplifies a relative
 // error tau made anywhere on it to ~K tau r_hat ||x0||, measured K ~ 20 (ct) and ~60 (fxt) on
 // the paper's oscillator (tests/simulation/rest_point_test.cpp). So such a held value is
 // integrated at one relative tolerance throughout, tau = clamp(a / r_hat, rtol, cap) with the
@@ -80,8 +80,7 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // ||x0|| at rtol 1e-12, within the fidelity requirement's 1e-7 ||x0|| by 5x, whatever the swing
 // (proportional to rtol: at the robustness study's 1e-9 the rule above gave 1e-6 relative
 // wherever the jump was below 1e-3 ||x0||, ~30 cap ||x0|| of error; a fixed a = 3e-10 made its
-// smoke study 4 % dearer); the tolerances follow the swing's scale without a
-// restart (above). Before, the rule above gave 1e-6 at the start and ~1.5e-9 relative where
+// smoke study 4 % dearer); the tolerances follow the swing's scale without a restart (above). Before, the rule above gave 1e-6 at the start and ~1.5e-9 relative where
 // the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 /
 // 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786, fxt 37,399 -> 25,206, and with the rest
 // point's linearised solution at the same absolute accuracy (kRestToleranceMax) 16,331 / 23,573,
