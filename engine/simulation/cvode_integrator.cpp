@@ -38,14 +38,19 @@ struct CvodeIntegrator::Impl {
 };
 
 CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& settings)
-    : Integrator(system, settings), impl_(std::make_unique<Impl>()) {
+    : Integrator(system, settings),
+      impl_(std::make_unique<Impl>()),
+      uses_weight_function_(settings.tolerances_between_steps || system.graded_tolerances()) {
   const int n = system.dimension();
   SundialsState& sun = *sun_;
   impl_->mem = CVodeCreate(settings.bdf ? CV_BDF : CV_ADAMS, sun.ctx);
   if (!impl_->mem) throw std::runtime_error("CVODE: CVodeCreate failed");
   check(CVodeInit(impl_->mem, SundialsState::rhs, 0.0, sun.y), "CVodeInit");
   check(CVodeSetUserData(impl_->mem, &sun), "CVodeSetUserData");
-  apply_tolerances(settings.rtol);
+  if (uses_weight_function_)
+    check(CVodeWFtolerances(impl_->mem, SundialsState::error_weights), "CVodeWFtolerances");
+  else
+    check(CVodeSVtolerances(impl_->mem, settings.rtol, sun.atol), "CVodeSVtolerances");
   check(CVodeSetErrHandlerFn(impl_->mem, SundialsState::error_handler, &sun),
         "CVodeSetErrHandlerFn");
   // ptsim counts steps itself (IntegratorSettings::max_steps); in one-step mode this limit only
@@ -101,13 +106,13 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
   return a;
 }
 
-// Graded tolerances (OdeSystem::tolerance_factors) are CVODE's error-weight function, which it
-// calls before every step with the current state; sun_->rtol and sun_->atol hold the tolerances.
+// Tolerances that change between steps, and graded tolerances (OdeSystem::tolerance_factors), are
+// CVODE's error-weight function SundialsState::error_weights, which it calls before every step
+// with the current state; sun_->rtol and sun_->atol hold the tolerances.
 void CvodeIntegrator::apply_tolerances(double rtol) {
-  if (system_.graded_tolerances())
-    check(CVodeWFtolerances(impl_->mem, SundialsState::error_weights), "CVodeWFtolerances");
-  else
-    check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
+  sun_->rtol = rtol;
+  if (uses_weight_function_) return;  // SundialsState::error_weights reads them from the next step
+  check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
 }
 
 std::string CvodeIntegrator::flag_name(int flag) const {

@@ -12,6 +12,9 @@ namespace ptsim::simulation {
 
 struct CvodeSettings : ToleranceSettings {
   bool bdf = false;  // false: Adams-Moulton (non-stiff, orders 1-12); true: BDF with a dense solver
+  // Whether set_tolerance_factor may change the tolerances between steps without a reset (the
+  // error weights then come from SundialsState::error_weights, the same arithmetic as CVODE's own).
+  bool tolerances_between_steps = false;
 };
 
 class CvodeIntegrator final : public Integrator {
@@ -32,6 +35,9 @@ class CvodeIntegrator final : public Integrator {
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  // The error weights come from SundialsState::error_weights (tolerances_between_steps, or the
+  // system grades its tolerances), not from CVODE's own function.
+  bool uses_weight_function_;
 };
 
 // The CVODE settings of a closed-loop integration of `dimension` components from the spec's

@@ -20,8 +20,10 @@ struct SundialsState {
   SUNContext ctx = nullptr;
   N_Vector y = nullptr, scratch = nullptr, atol = nullptr;
   std::string last_error;  // written by error_handler
+  // The callbacks' user data is this state: the system they forward to, and the tolerances of
+  // error_weights() (rtol here, atol in `atol`).
   OdeSystem* system = nullptr;
-  double rtol = 0;  // the solver's rtol (error_weights)
+  double rtol = 0;
 
   SundialsState() = default;
   SundialsState(const SundialsState&) = delete;
@@ -47,19 +49,26 @@ struct SundialsState {
   static int roots(realtype s, N_Vector y, realtype* g, void* state) {
     return static_cast<SundialsState*>(state)->system->roots(s, N_VGetArrayPointer(y), g);
   }
-  // The error weights of graded tolerances (OdeSystem::tolerance_factors): component i's weight
-  // 1 / (f_i(y) (rtol |y_i| + atol_i)), the solvers' own formula with both tolerances times f_i.
+  // CVODE's error weights from the current rtol and atol, for tolerances that change between
+  // steps or are graded by the state: component i's weight 1 / (f_i(y) (rtol |y_i| + atol_i)),
+  // f_i = OdeSystem::tolerance_factors where the system grades its tolerances, else 1 (then the
+  // same arithmetic as CVODE's own, cvEwtSetSV: N_VAbs, N_VLinearSum(rtol, |y|, 1, atol),
+  // N_VInv). CVodeSVtolerances after the first step leaves CVODE's weight function without its
+  // data (SUNDIALS 6 sets it at the first step after a (re)init only), so an integrator with
+  // changing tolerances gives this function instead (CVodeWFtolerances), which reads them here.
   static int error_weights(N_Vector y, N_Vector ewt, void* data) {
     const SundialsState& state = *static_cast<SundialsState*>(data);
     const double* v = N_VGetArrayPointer(y);
     const double* atol = N_VGetArrayPointer(state.atol);
     double* w = N_VGetArrayPointer(ewt);
-    state.system->tolerance_factors(v, w);
     const sunindextype n = N_VGetLength(y);
+    const bool graded = state.system->graded_tolerances();
+    if (graded) state.system->tolerance_factors(v, w);
     for (sunindextype i = 0; i < n; ++i) {
-      const double tolerance = w[i] * (state.rtol * std::abs(v[i]) + atol[i]);
-      if (!(tolerance > 0)) return -1;
-      w[i] = 1.0 / tolerance;
+      const double tolerance = state.rtol * std::abs(v[i]) + atol[i];
+      const double graded_tolerance = graded ? w[i] * tolerance : tolerance;
+      if (!(graded_tolerance > 0)) return -1;
+      w[i] = 1.0 / graded_tolerance;
     }
     return 0;
   }
