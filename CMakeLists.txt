@@ -60,7 +60,34 @@ function(ptsim_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
 endfunction()
 
+# Precompiled headers: Eigen and the standard headers (and, for the test programs, GoogleTest and
+# GoogleMock) are parsed once per build instead of once per source file; a from-scratch build (CI,
+# tools/setup) saves the parsing, about 1.3 s of CPU per file including Eigen and 1.6 s more per
+# test file. Off by default under a compiler launcher (ccache): ccache caches files compiled with
+# a precompiled header only with sloppiness=pch_defines,time_macros, and misses otherwise; with
+# that setting, -DPTSIM_PRECOMPILED_HEADERS=ON works under ccache too. GCC checks that a
+# precompiled header was made with the same options and macros as the file it serves, and
+# ignores it otherwise (-Winvalid-pch warns), so a mismatch costs time, never correctness.
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  set(PTSIM_PCH_DEFAULT OFF)
+else()
+  set(PTSIM_PCH_DEFAULT ON)
+endif()
+option(PTSIM_PRECOMPILED_HEADERS "Precompile Eigen, GoogleTest and standard headers" ${PTSIM_PCH_DEFAULT})
+set(PTSIM_PCH_HEADERS <algorithm> <cmath> <limits> <memory> <sstream> <stdexcept> <string>
+    <vector> <Eigen/Dense> <unsupported/Eigen/MatrixFunctions>)
+
 add_subdirectory(engine)
+
+if(PTSIM_PRECOMPILED_HEADERS)
+  # One precompiled header for the engine libraries (all compiled alike: -fPIC, no macro that the
+  # headers read), made by ptsim_math, the first of them.
+  target_precompile_headers(ptsim_math PRIVATE ${PTSIM_PCH_HEADERS})
+  foreach(lib ptsim_design ptsim_plant ptsim_control ptsim_simulation ptsim_yaml_reader
+              ptsim_scenario ptsim_io ptsim_hdf5 ptsim_sweep ptsim_cli_commands)
+    target_precompile_headers(${lib} REUSE_FROM ptsim_math)
+  endforeach()
+endif()
 
 if(PTSIM_BUILD_TESTS)
   enable_testing()

@@ -1,6 +1,7 @@
 # End-to-end tests of the `ptsim` program: they run the real binary and check exit codes and output.
+# COST: DesignCommand.UnreachableRateErrorExitsWithOneAndSaysWhy, 7 s (23 s in the sanitizer suite).
 ptsim_add_test(NAME cli_tests SOURCES design_command_test.cpp run_command_test.cpp reliability_test.cpp
-               LIBS nlohmann_json::nlohmann_json)
+               LIBS nlohmann_json::nlohmann_json COST 7)
 target_compile_definitions(cli_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
 add_dependencies(cli_tests ptsim)
 
@@ -23,8 +24,10 @@ endif()
 
 # Outputs never destroyed by accident, failed writes that keep what was finished, corrupt sweep
 # files that never crash a command, bounded input and CLI parse errors (all as processes).
+# COST: CorruptSweepFile.NoCommandCrashesOnAnySeededByteFlip, the longest test (38 s; 29 s in the
+# sanitizer suite, which runs 40 of its corruptions).
 ptsim_add_test(NAME output_safety_tests SOURCES output_safety_test.cpp corrupt_sweep_file_test.cpp
-               LIBS ptsim_hdf5)
+               LIBS ptsim_hdf5 COST 38)
 target_compile_definitions(output_safety_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
 if(PTSIM_SANITIZE)
   target_compile_definitions(output_safety_tests PRIVATE PTSIM_CORRUPTIONS=40)

@@ -11,3 +11,4 @@ foreach(plant IN LISTS PLANTS_SETTLING)
                    --ptsim $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR}/scenarios/plant_${plant}.yaml)
   set_tests_properties(scenario_plant_${plant} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
+set_tests_properties(scenario_plant_integrator_chain_10 PROPERTIES COST 6)  # 6 s, the others 0.3 s

@@ -3,6 +3,7 @@
 # report). They run the real ptsim program and /usr/bin/python3 (numpy, h5py,
 # matplotlib); exit code 77 means skipped (a Python module is missing).
 set(PTSIM_PYTHON /usr/bin/python3)
+# COST: seconds in Release, measured (why: ptsim_add_test in tests/CMakeLists.txt).
 
 add_test(NAME tools_ptsim_plot
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_plot_test.py
@@ -10,7 +11,7 @@ add_test(NAME tools_ptsim_plot
                  --plot-command)
 # 600 s: the inspected figures are drawn to measure legend and tick-label boxes (minutes on a
 # busy 2-core machine).
-set_tests_properties(tools_ptsim_plot PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+set_tests_properties(tools_ptsim_plot PROPERTIES COST 21 TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 add_test(NAME tools_ptsim_files
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_files_test.py
@@ -20,12 +21,12 @@ set_tests_properties(tools_ptsim_files PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 7
 add_test(NAME tools_make_results_smoke
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_results_test.sh $<TARGET_FILE:ptsim>
                  ${PROJECT_SOURCE_DIR})
-set_tests_properties(tools_make_results_smoke PROPERTIES TIMEOUT 300)
+set_tests_properties(tools_make_results_smoke PROPERTIES COST 9 TIMEOUT 300)
 
 add_test(NAME tools_sweep_plots
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/sweep_plots_test.py
                  ${PROJECT_SOURCE_DIR})
-set_tests_properties(tools_sweep_plots PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(tools_sweep_plots PROPERTIES COST 16 TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 add_test(NAME tools_accuracy_study
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_study_test.py
