@@ -30,7 +30,7 @@ ptsim_add_test(NAME output_safety_tests SOURCES output_safety_test.cpp corrupt_s
                LIBS ptsim_hdf5 COST 38)
 target_compile_definitions(output_safety_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>")
 if(PTSIM_SANITIZE)
-  target_compile_definitions(output_safety_tests PRIVATE PTSIM_CORRUPTIONS=40)
+  target_compile_definitions(output_safety_tests PRIVATE PTSIM_CORRUPTIONS=40 PTSIM_PLOT_EVERY=40)
 endif()
 add_dependencies(output_safety_tests ptsim)
 

@@ -1,7 +1,8 @@
 // Corrupt sweep files never crash a command: 200 seeded single-byte corruptions (a random byte of
 // the file XORed with a random nonzero value) of a small complete sweep file, each given to
 // `ptsim replay` and `ptsim sweep --resume`, and every 10th to `ptsim plot` (a plot starts Python
-// with matplotlib, about 2 s: 200 of them would take the test past CI's budget). Every process must exit normally
+// with matplotlib, about 2 s: 200 of them would take the test past CI's budget; the sanitizer
+// suite plots the first only, see kPlotEvery). Every process must exit normally
 // with 0, 1 or 2 (a corruption may hit unused bytes, or data that reads as other numbers), and
 // say why on stderr whenever it does not exit 0. A segfault or an abort in HDF5 shows up as a
 // death by signal, the failure this test exists for.
@@ -32,7 +33,15 @@ const std::string kExe = PTSIM_EXE;
 #define PTSIM_CORRUPTIONS 200
 #endif
 constexpr int kCorruptions = PTSIM_CORRUPTIONS;
-constexpr int kPlotEvery = 10;
+// `ptsim plot` hands the file to Python (tools/ptsim_plot.py, h5py): the corrupt bytes reach no
+// code of ours, only the spawn and the report of the child's exit. The Release suite plots every
+// 10th corruption (h5py and the script on 20 corrupt files); the sanitizer suite, whose
+// instrumentation Python does not see, plots the first only (PTSIM_PLOT_EVERY): the C++ path is
+// the same for each file, and each plot is ~2 s of an uninstrumented interpreter.
+#ifndef PTSIM_PLOT_EVERY
+#define PTSIM_PLOT_EVERY 10
+#endif
+constexpr int kPlotEvery = PTSIM_PLOT_EVERY;
 
 TEST(CorruptSweepFile, NoCommandCrashesOnAnySeededByteFlip) {
   const std::string dir = "/tmp/ptsim_corrupt_" + std::to_string(::getpid());
