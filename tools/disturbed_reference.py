@@ -23,6 +23,9 @@ t_s = t(r = 1e-12) + 1 / |d ln r / dt| there (the engine's extrapolation, simula
 over [0, t(r = 1e-12)] (32 points per step, the largest refined on the dense output), and x at
 the sample times of the run file (runs/0/t, up to the last one before t_s). The reference's own
 error: run it at two tolerances (--rtol) and compare.
+
+Needs scipy (Debian: apt-get install python3-scipy), which tools/setup does not install: the test
+that uses this reference (tests/simulation/disturbed_reference_test.cpp) carries its output.
 Usage: tools/disturbed_reference.py RUN.h5 [--rtol 1e-13] [--out ref.json]
 """
 import argparse
