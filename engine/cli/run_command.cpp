@@ -67,7 +67,12 @@ int run_run_command(const RunCommandOptions& options) {
     // The error estimate of the settling time is on by default for single runs (its cost is one
     // companion run at a tighter tolerance: settling_error_estimate.hpp).
     if (!spec.integrator.error_estimate) spec.integrator.error_estimate = true;
-    simulator = simulation::make_simulator(spec);
+    try {
+      simulator = simulation::make_simulator(spec);
+    } catch (const math::InputError& e) {
+      // The simulators' checks (sampling, delay) name the field, not the file.
+      throw math::InputError(options.scenario + ": " + e.what());
+    }
   } catch (const math::InputError& e) {
     std::cerr << "ptsim run: " << e.what() << "\n";
     return kExitBadInput;

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <string>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 #include "math/zero_order_hold.hpp"
 
@@ -78,10 +82,7 @@ class ConsistentDiscretization final : public SampledFeedback {
       }
       if (nn_ == 0 && j == n) break;  // not reachable
     }
-    if (nn_ == 0)
-      throw math::InputError(
-          "sampling.period: the sampled pair (e^{Ah}, Bd) is not reachable in n samples for h = " +
-          std::to_string(h) + " (a pathological sampling period): choose another h");
+    if (nn_ == 0) throw math::InputError(unreachable_message(A, zoh.Ad, R, h));
     origin_gain_ = residue_gain(zoh.Ad, zoh.Bd);
   }
 
@@ -158,6 +159,51 @@ class ConsistentDiscretization final : public SampledFeedback {
           std::to_string(nn_) + ": the samples the sampled pair needs to reach the origin " +
           "from every state; ceil(T/h) = " + std::to_string(k_land_) +
           ": the landing starts at or after t = 0)");
+  }
+
+  // Why the n-step reachability matrix R_n of the sampled pair failed the rank test. A pair that
+  // is reachable in continuous time loses reachability by sampling exactly when two eigenvalues
+  // of A with equal real parts differ by a nonzero multiple of 2 pi i / h (the pathological
+  // periods, Kalman-Ho-Narendra); otherwise R_n has rank n in exact arithmetic and failed the
+  // test by its conditioning only: sigma_min / sigma_max below the threshold 1e-10 (a chain of
+  // ten integrators at h = T/100: 8.6e-12 in the design's coordinates, 1e-18 in x, where its rows
+  // scale as h^i / i!), or Ad beyond double
+  // precision (an unstable mode growing by e^{70} per sample). The two need different remedies,
+  // so the message says which it is, with the numbers.
+  static std::string unreachable_message(const Matrix& A, const Matrix& Ad, const Matrix& R,
+                                         double h) {
+    std::ostringstream msg;
+    msg.precision(3);
+    msg << "sampling.period: the sampled pair (e^{Ah}, Bd) is not reachable in n = " << A.rows()
+        << " samples for h = " << h << ": ";
+    const Eigen::VectorXcd lambda = Eigen::EigenSolver<Matrix>(A, false).eigenvalues();
+    const double scale = std::max(1.0, lambda.cwiseAbs().maxCoeff());
+    for (Eigen::Index i = 0; i < lambda.size(); ++i)
+      for (Eigen::Index j = 0; j < lambda.size(); ++j) {
+        const double turns = (lambda[i].imag() - lambda[j].imag()) * h / (2.0 * math::kPi);
+        const double k = std::round(turns);
+        if (k >= 1 && std::abs(turns - k) <= 1e-9 * std::max(1.0, k) &&
+            std::abs(lambda[i].real() - lambda[j].real()) <= 1e-12 * scale) {
+          msg << "the eigenvalues " << lambda[i].real() << " + " << lambda[i].imag() << "i and "
+              << lambda[j].real() << " + " << lambda[j].imag() << "i of A differ by " << k << " times 2 pi i / h (a pathological sampling period, "
+              << "where sampling loses reachability): choose another h";
+          return msg.str();
+        }
+      }
+    msg << "it is reachable in exact arithmetic (no two eigenvalues of A differ by a multiple of "
+           "2 pi i / h) but not numerically: ";
+    if (!Ad.allFinite() || !R.allFinite()) {
+      msg << "e^{Ah} overflows double precision";
+    } else {
+      const Eigen::VectorXd sv = Eigen::JacobiSVD<Matrix>(R).singularValues();
+      msg << "||e^{Ah}|| = " << Ad.norm() << ", and the smallest singular value of the n-step "
+          << "reachability matrix is " << (sv[0] > 0 ? sv[sv.size() - 1] / sv[0] : 0.0)
+          << " times its largest (the consistent scheme needs 1e-10; its landing inputs grow as "
+             "the inverse)";
+    }
+    msg << ": choose another h (on chains of integrators a longer h, on fast unstable modes a "
+           "shorter one) or the explicit scheme";
+    return msg.str();
   }
 
   // The gain -F of the state-weighted optimal regulator without input weight,

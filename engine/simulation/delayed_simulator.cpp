@@ -114,7 +114,7 @@ DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
       coordinates_(HomogeneousCoordinates::from_design(spec_.design)),
       norm_(math::Dilation(coordinates_.gains.Gd), coordinates_.gains.PT) {
   feedback_ = std::make_unique<Simulator>(feedback_spec(spec_),
-                                          Matrix((spec_.design.A * spec_.delay.tau).exp() * q2_map_));
+                                          Matrix(predictor_.exp_A_tau() * q2_map_));
   q2_ = plant::MappedSignal(q2_map_, plant::Signal(spec_.disturbance.signal, q2_map_.cols()));
   plant_ = std::make_unique<Plant>(spec_.design.A, spec_.design.B, spec_.delay.tau, history_, q2_);
   integrator_ = std::make_unique<CvodeIntegrator>(

@@ -1,7 +1,10 @@
 #include "simulation/predictor.hpp"
 
 #include <cmath>
+#include <sstream>
 #include <string>
+
+#include <Eigen/Eigenvalues>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -48,6 +51,19 @@ Predictor::Predictor(const Matrix& A, const Matrix& B, double tau, int gauss_poi
   if (gauss_points < 1 || gauss_points > 32)
     throw math::InputError("predictor: gauss_points: expected 1..32, got " + std::to_string(gauss_points));
   eAtau_ = (A_ * tau_).exp();
+  if (!eAtau_.allFinite()) {
+    // The free response e^{A tau} of eq. predictor grows as e^{alpha tau}, alpha = max Re eig(A):
+    // beyond e^{709} (the largest double, 1.8e308) the predictor cannot be formed, and the
+    // feedback loop's disturbance map e^{A tau} q2 (eq. system_y_pert) is not a number either.
+    const double alpha = Eigen::EigenSolver<Matrix>(A_, false).eigenvalues().real().maxCoeff();
+    std::ostringstream msg;
+    msg.precision(4);
+    msg << "delay.tau: the predictor's e^{A tau} (eq. predictor) overflows double precision for "
+           "tau = " << tau_ << ": plant.A has an eigenvalue with real part " << alpha
+        << ", which grows by e^{" << alpha * tau_ << "} over the delay (the largest double is "
+           "e^{709.8}); expected tau * max Re eig(A) < 709.8, i.e. tau < " << 709.78 / alpha;
+    throw math::InputError(msg.str());
+  }
   gauss_legendre(gauss_points, gl_nodes_, gl_weights_);
 }
 

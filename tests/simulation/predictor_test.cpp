@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -127,6 +129,34 @@ TEST(Predictor, RejectsAWindowTheHistoryDoesNotCover) {
   Vector x = Vector::Zero(2);
   EXPECT_THROW(P.apply(x, h, 0.4), math::InputError);  // needs [-0.1, 0.4]
   EXPECT_THROW(Predictor(oscillator_A(), input_B(), -1.0), math::InputError);
+}
+
+// A plant whose unstable mode overflows e^{A tau}: A = [7000 1; -1 6] (the plant library's
+// fast-mode plant), whose eigenvalues are 3503 +- sqrt(3497^2 - 1) in closed form, the larger
+// alpha = 6999.99986. At tau = 0.25 the free response grows by e^{1750} > 1.8e308 = e^{709.78}:
+// refused naming delay.tau, alpha and the largest admissible tau, 709.78 / alpha = 0.1014
+// (before, the predictor was formed with infinities and the run was refused for a "disturbance
+// map" whose entry was NaN, in a scenario without a disturbance). Below that bound
+// (alpha tau = 630 at tau = 0.09) it is formed, finite.
+TEST(Predictor, OverflowOfTheFreeResponseIsRefusedNamingTheBoundOnTau) {
+  Matrix A(2, 2);
+  A << 7000, 1, -1, 6;
+  const double alpha = 3503.0 + std::sqrt(3497.0 * 3497.0 - 1.0);
+  try {
+    Predictor(A, input_B(), 0.25);
+    ADD_FAILURE() << "e^{A tau} overflows: expected an InputError";
+  } catch (const math::InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("delay.tau"), std::string::npos) << what;
+    char alpha_text[32], bound_text[32];
+    std::snprintf(alpha_text, sizeof alpha_text, "real part %.4g", alpha);
+    std::snprintf(bound_text, sizeof bound_text, "tau < %.4g", 709.78 / alpha);
+    EXPECT_NE(what.find(alpha_text), std::string::npos) << what;
+    EXPECT_NE(what.find(bound_text), std::string::npos) << what;
+    EXPECT_EQ(what.find("nan"), std::string::npos) << what;
+  }
+  const Predictor P(A, input_B(), 0.09);
+  EXPECT_TRUE(P.exp_A_tau().allFinite());
 }
 
 }  // namespace
