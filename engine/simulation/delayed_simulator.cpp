@@ -24,6 +24,15 @@ constexpr double kTooClose = 64 * kEps;
 // plant integrations per tau instead of one per feedback step, while the history the plant still
 // needs stays within (1 + kPlantLagFraction) tau.
 constexpr double kPlantLagFraction = 1.0 / 8.0;
+// The plant's tolerances are absolute in z = x / scale. Its right-hand side cancels terms of the
+// trajectory's size (A x against B u(t - tau)), whose rounding, ~1e-16 max ||x||, no step can
+// resolve below; with scale = ||x0|| and atol 1e-13 that needs max ||x|| <~ 1e3 ||x0||. The ten-
+// integrator chain's trajectory reaches 6e10 ||x0|| (max|u| 3.3e12), and its plant stopped at
+// the step limit at T + tau (2,000,000 steps at t = 1.25, against the feedback loop's 50,380).
+// So the scale follows the trajectory: once ||x||_inf exceeds this factor times it, the scale
+// becomes ||x||_inf and the plant restarts there (a restart per factor 64 of growth: the plant's
+// accuracy stays rtol relative to its largest state, as the feedback loop's in polar coordinates).
+constexpr double kPlantScaleGrowth = 64.0;
 
 // ||x||_{P_T} = sqrt(xi^T P_T xi) with P_T and xi = Phi^{-1} x in the design's coordinates.
 double pt_norm(const HomogeneousCoordinates& c, const Vector& x) {
@@ -207,6 +216,12 @@ class DelayedSimulator::Run final : public ControlObserver {
           return;
         }
       }
+      const double size = x_.cwiseAbs().maxCoeff();
+      const bool rescale = size > kPlantScaleGrowth * scale_ && t_x_ < horizon_;
+      if (rescale) {  // kPlantScaleGrowth
+        scale_ = size;
+        s_.plant_->start_run(scale_);
+      }
       if (at_break && stop < horizon_) {
         // A known discontinuity of u(t - tau) or q2: restart the multistep method there.
         if (stop == snap_time_) {
@@ -220,6 +235,11 @@ class DelayedSimulator::Run final : public ControlObserver {
         ++reinitializations_;
         s_x_ = stop_s;
       } else {
+        if (rescale) {
+          z_ = x_ / scale_;
+          integ.reset(t_x_, z_);
+          ++reinitializations_;
+        }
         s_x_ = t_x_ - tau_;
       }
       // Pieces before t - tau are no longer needed (s_x: the restart's side of a breakpoint that

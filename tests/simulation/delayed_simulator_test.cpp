@@ -14,6 +14,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 
 namespace ptsim::simulation {
 namespace {
@@ -280,6 +281,48 @@ TEST(DelayedSimulator, IsWhatMakeSimulatorBuildsForAPositiveDelay) {
   spec.delay.tau = 0.0;
   EXPECT_THROW(DelayedSimulator{spec}, math::InputError);
   EXPECT_THROW(simulate_run(delayed_spec(1.0, 0.5, 2.0), Vector::Zero(3), 1), math::InputError);
+}
+
+// The ten-integrator chain (scenarios/plant_integrator_chain_10.yaml) under the engine's design,
+// u_ct, x0 = e_1, tau = T/4: its trajectory grows to ~6e10 ||x0|| (max|u| 3.3e12) before it
+// lands. The plant's integration, with its absolute tolerance scaled by ||x0|| only, stopped at
+// the step limit at T + tau (2,000,000 steps at t = 1.25 when allowed); with the scale following
+// the trajectory (kPlantScaleGrowth) the run settles. Ground truths: Theorem thm:PT_predictor,
+// t_s = T + tau, to the feedback loop's accuracy: eps T + b + 100 rtol T (eps the design
+// certificate's settling-rate error, b the run's own extrapolation bound, 100 rtol T the
+// integration of t; the plant library test's bound, tests/scenarios/plant_library_test.py),
+// measured |t_s - T - tau| = 3.4e-12; and the identity x(t) = y(t - tau) of its proof, to 1e-9 of
+// the largest state: the plant is integrated at rtol relative to its largest state, whose
+// rounding in A x + B u(t - tau) alone is ~1e-16 of it per step (measured 3.2e-11; 60,132 steps,
+// 9,752 of them the plant's).
+TEST(DelayedSimulator, TenIntegratorChainWithAGrowingTrajectorySettlesAtTPlusTau) {
+  const int n = 10;
+  const double T = 1.0, tau = 0.25;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
+  B(n - 1, 0) = 1.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  ASSERT_TRUE(spec.design.certificate.valid());
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.delay.tau = tau;
+  spec.horizon = T + tau + 0.25;
+  spec.output.sample_period = 0.0025;  // tau = 100 samples
+  spec.output.final_window = 0.1;
+  DelayedSimulator sim(spec);
+  Vector x0 = Vector::Zero(n);
+  x0[0] = 1.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  const double eps = spec.design.certificate.settling_rate_error;
+  EXPECT_NEAR(res.settling_time, T + tau,
+              eps * T + res.settling_time_error_bound + 100 * spec.integrator.rtol * T);
+  double largest = 0, worst = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) largest = std::max(largest, res.x.col(k).norm());
+  for (Eigen::Index k = 0; k + 100 < res.t.size(); ++k)
+    worst = std::max(worst, (res.x.col(k + 100) - res.y.col(k)).norm());
+  EXPECT_GT(largest, 1e9);  // the premise: a trajectory far above ||x0|| = 1
+  EXPECT_LE(worst, 1e-9 * largest);
 }
 
 }  // namespace
