@@ -20,7 +20,8 @@
 //       as degree-8 Chebyshev interpolants in t, both limits at every breakpoint), seeded with phi
 //       on [-tau, 0];
 //   (c) the plant x' = A x + B u(t - tau) + q2(t) is integrated in physical time by a second CVODE
-//       instance (Adams, the spec's rtol, atol = the spec's atol times max(|x0|, |y0|)), reading
+//       instance (Adams, the spec's rtol, atol = the spec's atol times max(|x0|, |y0|), a scale
+//       that follows the trajectory once it grows 64-fold: kPlantScaleGrowth), reading
 //       u(t - tau) from the history, with stop times (and re-initialisation) at every breakpoint
 //       of u plus tau, at the jumps of q2 and at the breakpoints of phi plus tau. The plant is
 //       advanced whenever the feedback loop is a fixed fraction c of tau ahead of it
