@@ -54,6 +54,43 @@ TEST(Reliability, UncontrollablePlantInAScenarioIsBadInput) {
   std::remove(path.c_str());
 }
 
+// Scenarios that load and design but that a simulator refuses (its own checks name the field,
+// not the file): exit 2 and one line naming the file, the field and the cause. Before, the delay
+// case printed "disturbance map: entry (1, 1) is -nan" without a disturbance, and neither named
+// the file. The fast-mode plant (eigenvalue 7000) with tau = 0.25: e^{A tau} grows by e^{1750}
+// (closed form in tests/simulation/predictor_test.cpp); four integrators at h = 1e-4:
+// reachable for every h, conditioned ~2e-11 (tests/control/sampled_feedback_test.cpp).
+TEST(Reliability, SimulatorRefusalsNameTheFileTheFieldAndTheCause) {
+  struct Case {
+    const char* name;
+    const char* text;
+    const char* field;
+    const char* cause;
+  };
+  const Case cases[] = {
+      {"delay_overflow.yaml",
+       "plant:\n  A: [[7000, 1], [-1, 6]]\n  B: [[0], [1]]\ninitial_states:\n  - [1.0e-3, 1]\n"
+       "delay:\n  tau: 0.25\nhorizon: 2.5\n",
+       "delay.tau", "overflows double precision"},
+      {"sampled_unreachable.yaml",
+       "plant:\n  A: [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]]\n"
+       "  B: [[0], [0], [0], [1]]\ninitial_states:\n  - [1, 0, 0, 0]\n"
+       "sampling:\n  scheme: consistent\n  period: 1.0e-4\n",
+       "sampling.period", "not numerically"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = temp_path(c.name);
+    std::ofstream(path) << c.text;
+    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("refused.h5"));
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(path + ": " + c.field + ":"));
+    EXPECT_THAT(r.err, HasSubstr(c.cause));
+    EXPECT_THAT(r.err, ::testing::Not(HasSubstr("nan")));
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    std::remove(path.c_str());
+  }
+}
+
 // The time scale of A against T (closed_loop_spec.hpp): the paper's oscillator with its gains has
 // T ||B K0|| ~ 0.43 T^2 in the simulator's coordinates; at T = 1e6 (4.3e11) and at T = 1,500
 // (9.6e5, the first measured T whose settling time left its error estimate) it is refused with
