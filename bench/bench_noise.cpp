@@ -7,8 +7,10 @@
 // The step budget of a run is 2,000 + 20 x (held values in the horizon), and max_steps is set to
 // it, so a run over budget stops there: `within_budget` = 1 iff the run reached the horizon within
 // it. Held values in the horizon: horizon / period. Counters: steps, held values, budget, steps
-// per held value, the time t the run reached (t_end = H for a complete run) and within_budget;
-// the time per iteration is the cost of one run.
+// per held value, right-hand side evaluations (RunResult::rhs_evaluations: the integrators'
+// evaluations of the loop, the linear phase's sub-steps and the rest points' Newton iterations)
+// and their number per held value, the time t the run reached (t_end = H for a complete run) and
+// within_budget; the time per iteration is the cost of one run.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -59,6 +61,8 @@ void BM_NoisyRun(benchmark::State& state) {
   state.counters["held_values"] = held_values;
   state.counters["budget"] = static_cast<double>(budget);
   state.counters["steps_per_held_value"] = static_cast<double>(res.steps) / held_values;
+  state.counters["rhs_evaluations"] = static_cast<double>(res.rhs_evaluations);
+  state.counters["rhs_per_held_value"] = static_cast<double>(res.rhs_evaluations) / held_values;
   state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
   state.counters["within_budget"] = complete ? 1.0 : 0.0;
 }

@@ -11,19 +11,21 @@ namespace {
 constexpr int kMaxNewtonIterations = 8;
 constexpr double kDifferenceStep = 1e-6;
 
-bool field(OdeSystem& loop, double t, const Vector& w, Vector& f) {
+bool field(OdeSystem& loop, double t, const Vector& w, Vector& f, int& evaluations) {
+  ++evaluations;
   return loop.rhs(t, w.data(), f.data()) == 0 && f.allFinite();
 }
 
-bool jacobian(OdeSystem& loop, double t, const Vector& w, const Vector& scale, Matrix& J) {
+bool jacobian(OdeSystem& loop, double t, const Vector& w, const Vector& scale, Matrix& J,
+              int& evaluations) {
   const Eigen::Index n = w.size();
   Vector wp = w, fp(n), fm(n);
   for (Eigen::Index j = 0; j < n; ++j) {
     const double h = kDifferenceStep * scale[j];
     wp[j] = w[j] + h;
-    if (!field(loop, t, wp, fp)) return false;
+    if (!field(loop, t, wp, fp, evaluations)) return false;
     wp[j] = w[j] - h;
-    if (!field(loop, t, wp, fm)) return false;
+    if (!field(loop, t, wp, fm, evaluations)) return false;
     wp[j] = w[j];
     J.col(j) = (fp - fm) / (2.0 * h);
   }
@@ -42,7 +44,9 @@ RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vect
   bool converged = false;
   for (int it = 0; it < kMaxNewtonIterations && !converged; ++it) {
     rest.newton_iterations = it + 1;
-    if (!field(loop, t, ws, f) || !jacobian(loop, t, ws, scale, J)) return rest;
+    if (!field(loop, t, ws, f, rest.evaluations) ||
+        !jacobian(loop, t, ws, scale, J, rest.evaluations))
+      return rest;
     const Eigen::PartialPivLU<Matrix> lu(J);
     const Vector dw = lu.solve(f);
     if (!dw.allFinite()) return rest;
@@ -50,7 +54,7 @@ RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vect
     // In the scaled norm (below): every component converged relative to its own size.
     converged = dw.cwiseProduct(inv_scale).norm() <= kNewtonTolerance * ws.cwiseProduct(inv_scale).norm();
   }
-  if (!converged || !jacobian(loop, t, ws, scale, J)) return rest;
+  if (!converged || !jacobian(loop, t, ws, scale, J, rest.evaluations)) return rest;
   // In the coordinates z = D^{-1} w, D = diag(scale), every component is O(1) at the rest
   // point's homogeneous size: the eigenvectors' condition and the distance are measured there
   // (in w the components differ by the homogeneous weights, ~1e-7 apart at r* ~ 1e-7, which

@@ -61,6 +61,7 @@ struct RestPoint {
     return (w_now - w).cwiseProduct(inv_scale).norm() / w.cwiseProduct(inv_scale).norm();
   }
   int newton_iterations = 0;
+  int evaluations = 0;  // of the loop's rhs by find_rest_point (the run's rhs_evaluations)
   // J_s = V diag(mu) V^{-1} (the scaled Jacobian at w*) and ||J_s||.
   Eigen::VectorXcd mu;
   Eigen::MatrixXcd V, V_inv;

@@ -404,7 +404,8 @@ class Simulator::Run {
   // jumps, the rest point found in the current held value (if any), and the steps it stood for.
   bool rest_eligible_ = false;
   RestPoint rest_;
-  long rest_steps_ = 0, rest_retry_ = 0;
+  // rest_evaluations_: the loop's rhs evaluated by Newton (counted in rhs_evaluations).
+  long rest_steps_ = 0, rest_retry_ = 0, rest_evaluations_ = 0;
   bool rest_polished_ = false;
   // The fast regime (kNoisyTransientAccuracy): whether the current held value ended at its rest
   // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
@@ -539,7 +540,8 @@ RunResult Simulator::Run::execute() {
   res_.steps = steps_taken();
   res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
                          sim_.physical_integrator_->rhs_evaluations() - physical_rhs0_ +
-                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_;
+                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_ +
+                         rest_evaluations_;
   return res_;
 }
 
@@ -1142,6 +1144,7 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
+    rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
       rest_retry_ = pint_->steps() + kRetrySteps;
       return false;
@@ -1156,6 +1159,7 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
+    rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
     distance = rest_.distance;

@@ -67,6 +67,34 @@ TEST(RestPoint, NewtonFindsAStableRestPointAndAcceptsOnlyAnArrivedState) {
   EXPECT_LE(near.condition * near.distance, 1e-12);
 }
 
+// Newton's work is part of a run's rhs_evaluations (bench_noise.cpp reports it per held value):
+// find_rest_point's count against the calls a wrapper of the loop counted itself (ground truth),
+// and 2n + 1 = 5 per iteration plus the final Jacobian's 2n = 4 (rest_point.hpp).
+TEST(RestPoint, NewtonCountsItsEvaluationsOfTheLoop) {
+  class Counting final : public OdeSystem {
+   public:
+    explicit Counting(OdeSystem& inner) : inner_(inner) {}
+    int dimension() const override { return inner_.dimension(); }
+    int root_count() const override { return 0; }
+    int rhs(double s, const double* w, double* dw) override {
+      ++calls;
+      return inner_.rhs(s, w, dw);
+    }
+    int roots(double, const double*, double*) override { return 0; }
+    int calls = 0;
+
+   private:
+    OdeSystem& inner_;
+  };
+  QuadraticLoop loop = stable_focus_loop();
+  Counting counting(loop);
+  const Vector w = focus_rest_point() + Vector::Constant(2, 1e-3);
+  const RestPoint rest = find_rest_point(counting, 0.0, w, Vector::Ones(2), 1e-12);
+  ASSERT_EQ(rest.w.size(), 2);
+  EXPECT_EQ(rest.evaluations, counting.calls);
+  EXPECT_EQ(rest.evaluations, 5 * rest.newton_iterations + 4);
+}
+
 TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
   Matrix J(2, 2);
   J << 0.5, 5.0, -5.0, 0.5;  // eigenvalues 0.5 +- 5i
