@@ -9,6 +9,13 @@ namespace ptsim::simulation {
 namespace {
 
 constexpr int kMaxNewtonIterations = 8;
+// Newton gives up once a correction after the first is above this fraction of ||w|| (scaled):
+// from a state still far from the rest point (the transient's collapse onto it, simulator.cpp "The
+// fast regime") its corrections stay ~1 and it failed after all 8 iterations (40 evaluations);
+// where it converged, every correction after the first was <= 0.26 (ct and fxt, noise 1e-6
+// ||x0|| held 1e-2 on the paper's oscillator). A give-up only defers the rest point to a later
+// attempt (Simulator::Run::rest_until): what is accepted, and how, is unchanged.
+constexpr double kNewtonContraction = 0.5;
 constexpr double kDifferenceStep = 1e-6;
 
 bool field(OdeSystem& loop, double t, const Vector& w, Vector& f, int& evaluations) {
@@ -52,7 +59,10 @@ RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vect
     if (!dw.allFinite()) return rest;
     ws -= dw;
     // In the scaled norm (below): every component converged relative to its own size.
-    converged = dw.cwiseProduct(inv_scale).norm() <= kNewtonTolerance * ws.cwiseProduct(inv_scale).norm();
+    const double correction =
+        dw.cwiseProduct(inv_scale).norm() / ws.cwiseProduct(inv_scale).norm();
+    if (it > 0 && !(correction <= kNewtonContraction)) return rest;
+    converged = correction <= kNewtonTolerance;
   }
   if (!converged || !jacobian(loop, t, ws, scale, J, rest.evaluations)) return rest;
   // In the coordinates z = D^{-1} w, D = diag(scale), every component is O(1) at the rest

@@ -1138,7 +1138,10 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
                      std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
-    if (pint_->steps() < rest_retry_) return false;
+    // Not in the first kRetrySteps steps of a held value either: there the state is still
+    // leaving the jump (the first step passed the gate below only by being short, and Newton
+    // failed there in every held value of ct under noise 1e-6 held 1e-2, 10 evaluations each).
+    if (pint_->steps() < std::max(rest_retry_, segment_steps0_ + kRetrySteps)) return false;
     pint_->dense(t_now, w_dense_, 1);
     if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
     Vector scale(n_);
@@ -1153,16 +1156,18 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   }
   double distance = rest_.distance_from(w_);
   if (distance <= kRestPolish && !rest_polished_) {
-    // Newton's rest point from the gate's state is polished once from a state within
-    // kRestPolish of it (1-2 iterations), so that its own error stays below the tolerance.
+    // Newton's rest point from the gate's state is polished once, with the component scales of
+    // a state within kRestPolish of it, so that its own error stays below the tolerance. From
+    // the rest point itself Newton needs one iteration (9 evaluations of the loop); from that
+    // state it took 4 (24).
     rest_polished_ = true;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, rest_.w, scale, tol);
     rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
-    distance = rest_.distance;
+    distance = rest_.distance_from(w_);
   }
   if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
     return false;
