@@ -18,7 +18,9 @@ constexpr int kMaxErrorTestFailures = 30;
 // order 9 (cap 9 and 12 give the same steps), and CVODE's Nordsieck predictor costs q(q+1)/2
 // vector sums per step: cap 8 took the disturbed ct run from 1,713 to 1,670 steps and ~9 % less
 // time, the fixed-frame nominal run 551 -> 638 steps at ~3 % less (bench_simulation.cpp,
-// 2026-12-24); 7 costs more steps than it saves (2,128 and 856).
+// 2026-12-24); 7 costs more steps than it saves (2,128 and 856). In the fast regime of noisy runs
+// (simulator.cpp) a restart at every jump keeps Adams at orders <= 6: caps 10 and 12 gave the same
+// steps there (ct and fxt under noise 1e-6 held 1e-2, 16,308 / 23,574).
 constexpr int kAdamsMaxOrder = 8;
 
 }  // namespace

@@ -81,7 +81,9 @@ inline constexpr double kNewtonTolerance = 1e3 * 2.220446049250313e-16;
 
 // The rest point of the autonomous `loop` (its rhs at time t, held inputs) near w, with
 // `scale` the size of each component of w at the state's homogeneous size (the Jacobian's
-// difference steps). Evaluates the loop's rhs ~(2n + 1) times per Newton iteration (<= 8).
+// difference steps). Evaluates the loop's rhs 2n + 1 times per Newton iteration (<= 8; it gives
+// up after the second once a correction is above kNewtonContraction of the state, rest_point.cpp)
+// and 2n times for the final Jacobian, counted in RestPoint::evaluations.
 RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vector& scale,
                           double rtol);
 

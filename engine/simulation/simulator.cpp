@@ -122,11 +122,14 @@ constexpr double kGradedDirectionCap = 1e3;
 // the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 /
 // 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786, fxt 37,399 -> 25,206, and with the rest
 // point's linearised solution at the same absolute accuracy (kRestToleranceMax) 16,331 / 23,573,
-// errors unchanged (README table).
+// errors unchanged (README table); with Newton's give-up (rest_point.cpp) 16,338 / 23,628. At 900
+// ct took 3-8 % fewer steps at 3x the error: not used (README, Known limits, with what the
+// transient costs independent references per held value).
 constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // The loosest tolerance, relative to ||x_hat*||, of the linearised solution about a held value's
 // rest point in the fast regime (Run::rest_until): its bound kappa^3 L d^2 / (2 alpha) holds for
-// small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator.
+// small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
+// (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
