@@ -122,6 +122,16 @@ class Law:
         return float(v @ self.P @ dv) / float(v @ self.P @ (G @ v))
 
 
+def read_run(path):
+    """The scenario, /design, A, B, the group runs/0 and its x0 of a run file of `ptsim run`."""
+    f = h5py.File(path, "r")
+    scenario = yaml.safe_load(f["scenario"].attrs["yaml"])
+    d = f["design"]
+    run = f["runs/0"]
+    return (scenario, d, np.asarray(d["A"][()], dtype=float), np.asarray(d["B"][()], dtype=float),
+            run, np.asarray(run.attrs["x0"], dtype=float))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run_file")
@@ -129,13 +139,7 @@ def main():
     ap.add_argument("--method", default="DOP853")
     ap.add_argument("--out")
     args = ap.parse_args()
-    f = h5py.File(args.run_file, "r")
-    scenario = yaml.safe_load(f["scenario"].attrs["yaml"])
-    d = f["design"]
-    A = np.asarray(d["A"][()], dtype=float)
-    B = np.asarray(d["B"][()], dtype=float)
-    run = f["runs/0"]
-    x0 = np.asarray(run.attrs["x0"], dtype=float)
+    scenario, d, A, B, run, x0 = read_run(args.run_file)
     kind = scenario["controller"]["kind"]
     dist = scenario.get("disturbance", {})
     assert dist.get("kind") == "sinusoid" and dist.get("matched"), "a matched sinusoid only"

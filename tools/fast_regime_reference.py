@@ -30,13 +30,11 @@ import math
 import os
 import sys
 
-import h5py
 import numpy as np
-import yaml
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from disturbed_reference import Law  # noqa: E402  (one implementation of the paper's laws)
+from disturbed_reference import Law, read_run  # noqa: E402  (one implementation of the laws)
 
 
 def held_values(t, x, xm, period, t_from, horizon, count):
@@ -68,13 +66,7 @@ def main():
     ap.add_argument("--arrive", type=float, default=1e-3)
     ap.add_argument("--truth-rtol", type=float, default=1e-12)
     args = ap.parse_args()
-    f = h5py.File(args.run_file, "r")
-    scenario = yaml.safe_load(f["scenario"].attrs["yaml"])
-    d = f["design"]
-    A = np.asarray(d["A"][()], dtype=float)
-    B = np.asarray(d["B"][()], dtype=float)
-    run = f["runs/0"]
-    x0 = np.asarray(run.attrs["x0"], dtype=float)
+    scenario, d, A, B, run, x0 = read_run(args.run_file)
     t = np.asarray(run["t"][()], dtype=float)
     x = np.asarray(run["x"][()], dtype=float)
     xm = np.asarray(run["x_measured"][()], dtype=float)
