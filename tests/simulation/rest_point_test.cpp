@@ -95,6 +95,33 @@ TEST(RestPoint, NewtonCountsItsEvaluationsOfTheLoop) {
   EXPECT_EQ(rest.evaluations, 5 * rest.newton_iterations + 4);
 }
 
+// Newton gives up where it does not contract (rest_point.cpp, kNewtonContraction). Ground truth:
+// on w' = -sign(d) sqrt|d| (componentwise, d = w - w*) Newton's step maps d to -d exactly, so it
+// cycles about w* and never converges; from d = (1, 1) about w* = (1e-3, 1e-3) every correction is
+// 2 |d| ~ 2 ||w||, and the second one ends the attempt: 2 iterations, 10 evaluations (not 8 and
+// 40). The rest point is not returned.
+TEST(RestPoint, NewtonGivesUpWhereItDoesNotContract) {
+  class CyclingLoop final : public OdeSystem {
+   public:
+    int dimension() const override { return 2; }
+    int root_count() const override { return 0; }
+    int rhs(double, const double* w, double* dw) override {
+      for (int i = 0; i < 2; ++i) {
+        const double d = w[i] - 1e-3;
+        dw[i] = -std::copysign(std::sqrt(std::abs(d)), d);
+      }
+      return 0;
+    }
+    int roots(double, const double*, double*) override { return 0; }
+  } loop;
+  Vector w(2);
+  w << 1.001, 1.001;
+  const RestPoint rest = find_rest_point(loop, 0.0, w, Vector::Ones(2), 1e-12);
+  EXPECT_EQ(rest.w.size(), 0);
+  EXPECT_EQ(rest.newton_iterations, 2);
+  EXPECT_EQ(rest.evaluations, 10);
+}
+
 TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
   Matrix J(2, 2);
   J << 0.5, 5.0, -5.0, 0.5;  // eigenvalues 0.5 +- 5i
