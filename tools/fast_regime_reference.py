@@ -136,7 +136,7 @@ def main():
     print("%s held %g: %d held values from t = %g; engine worst error at the samples %.2e ||x0||"
           % (kind, period, len(values), args.t_from, engine_error))
     print("method rtol steps/held nfev/held worst_error/||x0|| (to within %g of x_hat*)" % args.arrive)
-    for method in args.methods.split(","):
+    for method in filter(None, args.methods.split(",")):  # --methods "": the engine's error only
         for rtol in [float(v) for v in args.rtols.split(",")]:
             steps = evals = 0
             worst = 0.0
