@@ -383,7 +383,8 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // after T 5.2e-9 / 5.2e-9 / 1.8e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
 // 7.3e-4 there; bound 5e-8 ||x0||. Steps 3,938 / 3,945 / 11,156 (4,221 / 4,219 / 11,976 with the
 // linearised solution about the rest point at the transient's relative tolerance, Run::rest_until);
-// bounds 4,400 / 4,400 / 13,500
+// with Newton's give-up at the rest points (rest_point.cpp) 3,938 / 3,939 / 11,176, errors
+// unchanged to 3 digits; bounds 4,400 / 4,400 / 13,500
 // (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
 // / 1.47e-8 / 1.42e-8 ||x0|| at 4,607 ct steps, and with its tolerances moved without restarts
 // 4,280 / 15,316 steps for ct / fxt). (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 /
@@ -503,7 +504,9 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 // fidelity requirement, noise_fidelity_test.cpp). Measured (worst over the run / steps):
 // ct noise 1e-6 ||x0|| 1.01e-8 ||x0|| / 2,531; fxt noise 1e-6 1.16e-8 / 3,868; fxt noise 1e-3
 // 2.84e-8 / 4,133 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
-// steps before, 2,351 / 3,673 / 3,752 now). Step bounds 5 % above the measured counts.
+// steps before, 2,351 / 3,673 / 3,752 now; with Newton's give-up, rest_point.cpp, 2,531 / 3,840 /
+// 4,133 here and 2,373 / 3,673 / 3,737 by `ptsim run`, errors unchanged to 3 digits). Step bounds
+// 5 % above the counts measured before it.
 TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   Vector x0(2);
   x0 << 0.2, 0.0;
