@@ -9,21 +9,30 @@ namespace ptsim::simulation {
 namespace {
 
 constexpr int kMaxNewtonIterations = 8;
+// Newton gives up once a correction after the first is above this fraction of ||w|| (scaled):
+// from a state still far from the rest point (the transient's collapse onto it, simulator.cpp "The
+// fast regime") its corrections stay ~1 and it failed after all 8 iterations (40 evaluations);
+// where it converged, every correction after the first was <= 0.26 (ct and fxt, noise 1e-6
+// ||x0|| held 1e-2 on the paper's oscillator). A give-up only defers the rest point to a later
+// attempt (Simulator::Run::rest_until): what is accepted, and how, is unchanged.
+constexpr double kNewtonContraction = 0.5;
 constexpr double kDifferenceStep = 1e-6;
 
-bool field(OdeSystem& loop, double t, const Vector& w, Vector& f) {
+bool field(OdeSystem& loop, double t, const Vector& w, Vector& f, int& evaluations) {
+  ++evaluations;
   return loop.rhs(t, w.data(), f.data()) == 0 && f.allFinite();
 }
 
-bool jacobian(OdeSystem& loop, double t, const Vector& w, const Vector& scale, Matrix& J) {
+bool jacobian(OdeSystem& loop, double t, const Vector& w, const Vector& scale, Matrix& J,
+              int& evaluations) {
   const Eigen::Index n = w.size();
   Vector wp = w, fp(n), fm(n);
   for (Eigen::Index j = 0; j < n; ++j) {
     const double h = kDifferenceStep * scale[j];
     wp[j] = w[j] + h;
-    if (!field(loop, t, wp, fp)) return false;
+    if (!field(loop, t, wp, fp, evaluations)) return false;
     wp[j] = w[j] - h;
-    if (!field(loop, t, wp, fm)) return false;
+    if (!field(loop, t, wp, fm, evaluations)) return false;
     wp[j] = w[j];
     J.col(j) = (fp - fm) / (2.0 * h);
   }
@@ -42,15 +51,20 @@ RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vect
   bool converged = false;
   for (int it = 0; it < kMaxNewtonIterations && !converged; ++it) {
     rest.newton_iterations = it + 1;
-    if (!field(loop, t, ws, f) || !jacobian(loop, t, ws, scale, J)) return rest;
+    if (!field(loop, t, ws, f, rest.evaluations) ||
+        !jacobian(loop, t, ws, scale, J, rest.evaluations))
+      return rest;
     const Eigen::PartialPivLU<Matrix> lu(J);
     const Vector dw = lu.solve(f);
     if (!dw.allFinite()) return rest;
     ws -= dw;
     // In the scaled norm (below): every component converged relative to its own size.
-    converged = dw.cwiseProduct(inv_scale).norm() <= kNewtonTolerance * ws.cwiseProduct(inv_scale).norm();
+    const double correction =
+        dw.cwiseProduct(inv_scale).norm() / ws.cwiseProduct(inv_scale).norm();
+    if (it > 0 && !(correction <= kNewtonContraction)) return rest;
+    converged = correction <= kNewtonTolerance;
   }
-  if (!converged || !jacobian(loop, t, ws, scale, J)) return rest;
+  if (!converged || !jacobian(loop, t, ws, scale, J, rest.evaluations)) return rest;
   // In the coordinates z = D^{-1} w, D = diag(scale), every component is O(1) at the rest
   // point's homogeneous size: the eigenvectors' condition and the distance are measured there
   // (in w the components differ by the homogeneous weights, ~1e-7 apart at r* ~ 1e-7, which

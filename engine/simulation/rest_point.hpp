@@ -61,6 +61,7 @@ struct RestPoint {
     return (w_now - w).cwiseProduct(inv_scale).norm() / w.cwiseProduct(inv_scale).norm();
   }
   int newton_iterations = 0;
+  int evaluations = 0;  // of the loop's rhs by find_rest_point (the run's rhs_evaluations)
   // J_s = V diag(mu) V^{-1} (the scaled Jacobian at w*) and ||J_s||.
   Eigen::VectorXcd mu;
   Eigen::MatrixXcd V, V_inv;
@@ -80,7 +81,9 @@ inline constexpr double kNewtonTolerance = 1e3 * 2.220446049250313e-16;
 
 // The rest point of the autonomous `loop` (its rhs at time t, held inputs) near w, with
 // `scale` the size of each component of w at the state's homogeneous size (the Jacobian's
-// difference steps). Evaluates the loop's rhs ~(2n + 1) times per Newton iteration (<= 8).
+// difference steps). Evaluates the loop's rhs 2n + 1 times per Newton iteration (<= 8; it gives
+// up after the second once a correction is above kNewtonContraction of the state, rest_point.cpp)
+// and 2n times for the final Jacobian, counted in RestPoint::evaluations.
 RestPoint find_rest_point(OdeSystem& loop, double t, const Vector& w, const Vector& scale,
                           double rtol);
 

@@ -122,11 +122,14 @@ constexpr double kGradedDirectionCap = 1e3;
 // the swing outgrew its scale 1e3-fold, for 1.47e-8 / 1.42e-8 ||x0||; measured now 5.2e-9 /
 // 1.8e-8, steps ct noise 1e-6 held 1e-2 19,323 -> 17,786, fxt 37,399 -> 25,206, and with the rest
 // point's linearised solution at the same absolute accuracy (kRestToleranceMax) 16,331 / 23,573,
-// errors unchanged (README table).
+// errors unchanged (README table); with Newton's give-up (rest_point.cpp) 16,338 / 23,628. At 900
+// ct took 3-8 % fewer steps at 3x the error: not used (README, Known limits, with what the
+// transient costs independent references per held value).
 constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // The loosest tolerance, relative to ||x_hat*||, of the linearised solution about a held value's
 // rest point in the fast regime (Run::rest_until): its bound kappa^3 L d^2 / (2 alpha) holds for
-// small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator.
+// small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
+// (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
@@ -404,7 +407,8 @@ class Simulator::Run {
   // jumps, the rest point found in the current held value (if any), and the steps it stood for.
   bool rest_eligible_ = false;
   RestPoint rest_;
-  long rest_steps_ = 0, rest_retry_ = 0;
+  // rest_evaluations_: the loop's rhs evaluated by Newton (counted in rhs_evaluations).
+  long rest_steps_ = 0, rest_retry_ = 0, rest_evaluations_ = 0;
   bool rest_polished_ = false;
   // The fast regime (kNoisyTransientAccuracy): whether the current held value ended at its rest
   // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
@@ -539,7 +543,8 @@ RunResult Simulator::Run::execute() {
   res_.steps = steps_taken();
   res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
                          sim_.physical_integrator_->rhs_evaluations() - physical_rhs0_ +
-                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_;
+                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_ +
+                         rest_evaluations_;
   return res_;
 }
 
@@ -1136,12 +1141,16 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
                      std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
   if (rest_.w.size() == 0) {
-    if (pint_->steps() < rest_retry_) return false;
+    // Not in the first kRetrySteps steps of a held value either: there the state is still
+    // leaving the jump (the first step passed the gate below only by being short, and Newton
+    // failed there in every held value of ct under noise 1e-6 held 1e-2, 10 evaluations each).
+    if (pint_->steps() < std::max(rest_retry_, segment_steps0_ + kRetrySteps)) return false;
     pint_->dense(t_now, w_dense_, 1);
     if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
+    rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
       rest_retry_ = pint_->steps() + kRetrySteps;
       return false;
@@ -1150,15 +1159,18 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   }
   double distance = rest_.distance_from(w_);
   if (distance <= kRestPolish && !rest_polished_) {
-    // Newton's rest point from the gate's state is polished once from a state within
-    // kRestPolish of it (1-2 iterations), so that its own error stays below the tolerance.
+    // Newton's rest point from the gate's state is polished once, with the component scales of
+    // a state within kRestPolish of it, so that its own error stays below the tolerance. From
+    // the rest point itself Newton needs one iteration (9 evaluations of the loop); from that
+    // state it took 4 (24).
     rest_polished_ = true;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
-    RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
+    RestPoint rest = find_rest_point(physical_loop_, t_now, rest_.w, scale, tol);
+    rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) return false;
     rest_ = std::move(rest);
-    distance = rest_.distance;
+    distance = rest_.distance_from(w_);
   }
   if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
     return false;

@@ -67,6 +67,61 @@ TEST(RestPoint, NewtonFindsAStableRestPointAndAcceptsOnlyAnArrivedState) {
   EXPECT_LE(near.condition * near.distance, 1e-12);
 }
 
+// Newton's work is part of a run's rhs_evaluations (bench_noise.cpp reports it per held value):
+// find_rest_point's count against the calls a wrapper of the loop counted itself (ground truth),
+// and 2n + 1 = 5 per iteration plus the final Jacobian's 2n = 4 (rest_point.hpp).
+TEST(RestPoint, NewtonCountsItsEvaluationsOfTheLoop) {
+  class Counting final : public OdeSystem {
+   public:
+    explicit Counting(OdeSystem& inner) : inner_(inner) {}
+    int dimension() const override { return inner_.dimension(); }
+    int root_count() const override { return 0; }
+    int rhs(double s, const double* w, double* dw) override {
+      ++calls;
+      return inner_.rhs(s, w, dw);
+    }
+    int roots(double, const double*, double*) override { return 0; }
+    int calls = 0;
+
+   private:
+    OdeSystem& inner_;
+  };
+  QuadraticLoop loop = stable_focus_loop();
+  Counting counting(loop);
+  const Vector w = focus_rest_point() + Vector::Constant(2, 1e-3);
+  const RestPoint rest = find_rest_point(counting, 0.0, w, Vector::Ones(2), 1e-12);
+  ASSERT_EQ(rest.w.size(), 2);
+  EXPECT_EQ(rest.evaluations, counting.calls);
+  EXPECT_EQ(rest.evaluations, 5 * rest.newton_iterations + 4);
+}
+
+// Newton gives up where it does not contract (rest_point.cpp, kNewtonContraction). Ground truth:
+// on w' = -sign(d) sqrt|d| (componentwise, d = w - w*) Newton's step maps d to -d exactly, so it
+// cycles about w* and never converges; from d = (1, 1) about w* = (1e-3, 1e-3) every correction is
+// 2 |d| ~ 2 ||w||, and the second one ends the attempt: 2 iterations, 10 evaluations (not 8 and
+// 40). The rest point is not returned.
+TEST(RestPoint, NewtonGivesUpWhereItDoesNotContract) {
+  class CyclingLoop final : public OdeSystem {
+   public:
+    int dimension() const override { return 2; }
+    int root_count() const override { return 0; }
+    int rhs(double, const double* w, double* dw) override {
+      for (int i = 0; i < 2; ++i) {
+        const double d = w[i] - 1e-3;
+        dw[i] = -std::copysign(std::sqrt(std::abs(d)), d);
+      }
+      return 0;
+    }
+    int roots(double, const double*, double*) override { return 0; }
+  } loop;
+  Vector w(2);
+  w << 1.001, 1.001;
+  const RestPoint rest = find_rest_point(loop, 0.0, w, Vector::Ones(2), 1e-12);
+  EXPECT_EQ(rest.w.size(), 0);
+  EXPECT_EQ(rest.newton_iterations, 2);
+  EXPECT_EQ(rest.evaluations, 10);
+}
+
 TEST(RestPoint, AnUnstableRestPointIsNotAccepted) {
   Matrix J(2, 2);
   J << 0.5, 5.0, -5.0, 0.5;  // eigenvalues 0.5 +- 5i
@@ -328,7 +383,8 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // after T 5.2e-9 / 5.2e-9 / 1.8e-8 ||x0|| (ct / pt / fxt) against sup ||x|| 4.5e-4 / 4.5e-4 /
 // 7.3e-4 there; bound 5e-8 ||x0||. Steps 3,938 / 3,945 / 11,156 (4,221 / 4,219 / 11,976 with the
 // linearised solution about the rest point at the transient's relative tolerance, Run::rest_until);
-// bounds 4,400 / 4,400 / 13,500
+// with Newton's give-up at the rest points (rest_point.cpp) 3,938 / 3,939 / 11,176, errors
+// unchanged to 3 digits; bounds 4,400 / 4,400 / 13,500
 // (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
 // / 1.47e-8 / 1.42e-8 ||x0|| at 4,607 ct steps, and with its tolerances moved without restarts
 // 4,280 / 15,316 steps for ct / fxt). (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 /
@@ -448,7 +504,9 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 // fidelity requirement, noise_fidelity_test.cpp). Measured (worst over the run / steps):
 // ct noise 1e-6 ||x0|| 1.01e-8 ||x0|| / 2,531; fxt noise 1e-6 1.16e-8 / 3,868; fxt noise 1e-3
 // 2.84e-8 / 4,133 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
-// steps before, 2,351 / 3,673 / 3,752 now). Step bounds 5 % above the measured counts.
+// steps before, 2,351 / 3,673 / 3,752 now; with Newton's give-up, rest_point.cpp, 2,531 / 3,840 /
+// 4,133 here and 2,373 / 3,673 / 3,737 by `ptsim run`, errors unchanged to 3 digits). Step bounds
+// 5 % above the counts measured before it.
 TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   Vector x0(2);
   x0 << 0.2, 0.0;
