@@ -9,6 +9,12 @@
 #include <stdexcept>
 #include <thread>
 
+#include <arpa/inet.h>
+#include <dirent.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
 #ifdef PTSIM_WITH_MPI
 #include <mpi.h>
 #endif
@@ -17,6 +23,56 @@ namespace ptsim::sweep::mpi {
 
 bool launched_by_mpirun() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE") || std::getenv("PMIX_RANK");
+}
+
+// PMIx (under Open MPI 4.1; the server is mpirun) sends its requests over a loopback TCP socket
+// without TCP_NODELAY. In MPI_Finalize a rank sends four small messages in a row that get no
+// reply (event-handler deregistrations) before the finalize request; Nagle's algorithm holds each
+// until the previous one is acknowledged, and the server's kernel delays that ACK by its 40 ms
+// delayed-ACK timer: MPI_Finalize took 0.061 s of wall time against 0.005 s of CPU (one rank,
+// 2026-12-24), 0.018 s with TCP_NODELAY on the socket (0.068 -> 0.027 s with two ranks). The
+// option changes only when the kernel sends what PMIx has written, never what it sends.
+int send_to_pmix_server_without_delay() {
+  const char* uri = nullptr;
+  for (const char* name : {"PMIX_SERVER_URI41", "PMIX_SERVER_URI4", "PMIX_SERVER_URI3", "PMIX_SERVER_URI21",
+                           "PMIX_SERVER_URI2"})
+    if ((uri = std::getenv(name))) break;
+  if (!uri) return 0;
+  const std::string text(uri);
+  const bool v6 = text.find("tcp6://") != std::string::npos;
+  const std::size_t at = text.find(v6 ? "tcp6://" : "tcp4://");
+  if (at == std::string::npos) return 0;
+  const std::string address = text.substr(at + 7);  // host:port, [host]:port for IPv6
+  const std::size_t colon = address.rfind(':');
+  if (colon == std::string::npos) return 0;
+  std::string host = address.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+  const int port = std::atoi(address.c_str() + colon + 1);
+  unsigned char server[16];
+  if (port <= 0 || ::inet_pton(v6 ? AF_INET6 : AF_INET, host.c_str(), server) != 1) return 0;
+  DIR* dir = ::opendir("/proc/self/fd");
+  if (!dir) return 0;
+  int set = 0;
+  while (const dirent* entry = ::readdir(dir)) {
+    char* end = nullptr;
+    const long fd = std::strtol(entry->d_name, &end, 10);
+    if (end == entry->d_name || *end != '\0' || fd == ::dirfd(dir)) continue;
+    sockaddr_storage peer{};
+    socklen_t length = sizeof peer;
+    if (::getpeername(static_cast<int>(fd), reinterpret_cast<sockaddr*>(&peer), &length) != 0) continue;
+    bool match = false;
+    if (!v6 && peer.ss_family == AF_INET) {
+      const auto* in = reinterpret_cast<const sockaddr_in*>(&peer);
+      match = ntohs(in->sin_port) == port && std::memcmp(&in->sin_addr, server, 4) == 0;
+    } else if (v6 && peer.ss_family == AF_INET6) {
+      const auto* in = reinterpret_cast<const sockaddr_in6*>(&peer);
+      match = ntohs(in->sin6_port) == port && std::memcmp(&in->sin6_addr, server, 16) == 0;
+    }
+    const int one = 1;
+    if (match && ::setsockopt(static_cast<int>(fd), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one) == 0) ++set;
+  }
+  ::closedir(dir);
+  return set;
 }
 
 #ifndef PTSIM_WITH_MPI
@@ -250,16 +306,26 @@ void work_for_rank_zero(const Grid& grid, const SweepJob& job) {
 // is the default. Only a default: an explicit choice (`mpirun --mca pml ucx`, OMPI_MCA_pml in
 // the environment) is kept, though one in an mca-params.conf file is not (the environment
 // outranks files); runs on several machines are left to Open MPI.
-void prefer_ob1_on_one_machine() {
+//
+// PMIx's job data store (gds) likewise: by default each rank attaches to mpirun's shared-memory
+// store (ds21/ds12), which mpirun creates and zeroes (several MiB, in its PMIx thread) when the
+// first rank connects -- 24 ms of mpirun's CPU time out of 105 ms for two ranks of an MPI
+// program that only initialises and finalises (2026-12-24), time the ranks' cores give up on a
+// 2-core machine. With the hash store (PMIX_MCA_gds=hash; part of every PMIx) a rank gets the
+// few values it needs in messages and mpirun never creates the segments: 105 -> 81 ms. A gds
+// chosen by the user (PMIX_MCA_gds in the environment, `mpirun -x PMIX_MCA_gds=...`) is kept.
+void prefer_one_machine_defaults() {
   const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
   const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
-  if (size && local && std::strcmp(size, local) == 0) ::setenv("OMPI_MCA_pml", "ob1", 0);
+  if (!size || !local || std::strcmp(size, local) != 0) return;
+  ::setenv("OMPI_MCA_pml", "ob1", 0);
+  ::setenv("PMIX_MCA_gds", "hash", 0);
 }
 
 }  // namespace
 
 Session::Session() {
-  prefer_ob1_on_one_machine();
+  prefer_one_machine_defaults();
   int provided = 0;
   check_mpi(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
   if (provided < MPI_THREAD_FUNNELED) {
@@ -273,6 +339,7 @@ Session::Session() {
             "MPI_Comm_split_type");
   MPI_Comm_size(local, &local_size_);
   MPI_Comm_free(&local);
+  send_to_pmix_server_without_delay();
 }
 
 Session::~Session() { MPI_Finalize(); }

@@ -46,8 +46,18 @@ class Session {
   int rank_ = 0, size_ = 1, local_size_ = 1;
 };
 
-// On one machine (every rank local), Session makes Open MPI's pml ob1 the default unless one is
-// chosen (mpi_runner.cpp: probing the others costs 0.2 s of MPI_Init per rank).
+// On one machine (every rank local), Session makes Open MPI's pml ob1 and PMIx's hash store
+// (gds) the defaults unless chosen (mpi_runner.cpp: probing the other pmls costs 0.2 s of
+// MPI_Init per rank, the shared-memory store 24 ms of mpirun's CPU time). Once MPI is up it
+// turns off Nagle's algorithm on the rank's socket to its PMIx server (mpirun), which otherwise
+// holds MPI_Finalize's messages back for the server's 40 ms delayed ACK (mpi_runner.cpp).
+
+// The PMIx server's TCP address as the launcher tells it to the rank (PMIX_SERVER_URI41, ..._4,
+// _3, _21, _2: "<namespace>.<rank>;tcp4://127.0.0.1:44491" or tcp6://[::1]:port), and sets
+// TCP_NODELAY on every connected TCP socket of this process whose peer is that address. Returns
+// how many sockets it set; 0 without such a variable or socket (a launcher other than PMIx).
+// Needs no MPI (tested without it).
+int send_to_pmix_server_without_delay();
 
 // Rank 0 failed before or while running (its exception was reported there): the other ranks
 // end with this exit code.
