@@ -3,7 +3,7 @@
 // blocks between the ranks: with small chunks and with one chunk larger than the sweep, 1 and 2
 // threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise); it
 // completes a partial file with --resume to the one-thread table; and on one machine it makes
-// Open MPI's pml ob1 the default without overriding a pml chosen on the command line.
+// Open MPI's pml ob1 and PMIx's hash store the defaults without overriding a choice the user made.
 // Built and registered only with PTSIM_WITH_MPI (tests/cli/CMakeLists.txt).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -110,6 +110,27 @@ TEST(SweepMpi, OneMachineDefaultsToPmlOb1UnlessAPmlIsChosen) {
   const auto chosen = ptsim::testing::run_process(kMpirun + "--mca pml_base_verbose 10 --mca pml ^ucx " + sweep);
   ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
   EXPECT_THAT(chosen.err, ::testing::HasSubstr("found loaded component cm"));
+  std::remove(yaml.c_str());
+  std::remove(out.c_str());
+}
+
+// Likewise PMIx's hash store (gds) is the default on one machine (mpi_runner.cpp: mpirun then
+// never creates the shared-memory store): PMIx's own selection log on each rank lists hash as
+// the only candidate; a gds the user gives the ranks (`-x PMIX_MCA_gds=ds21,hash`) is kept, and
+// the log lists ds21 again.
+TEST(SweepMpi, OneMachineDefaultsToPmixHashStoreUnlessOneIsChosen) {
+  const std::string base = "/tmp/ptsim_sweep_mpi_gds_" + std::to_string(::getpid());
+  const std::string yaml = base + ".yaml", out = base + ".h5";
+  write_uneven_scenario(yaml, 1);
+  const std::string sweep = kExe + " sweep " + yaml + " -o " + out + " -q --force --threads 1";
+  const std::string verbose = "-x PMIX_MCA_gds_base_verbose=10 ";
+  const auto by_default = ptsim::testing::run_process(kMpirun + verbose + sweep);
+  ASSERT_EQ(by_default.exit_code, 0) << by_default.err;
+  EXPECT_THAT(by_default.err, ::testing::HasSubstr("Querying component [hash]"));
+  EXPECT_THAT(by_default.err, ::testing::Not(::testing::HasSubstr("Querying component [ds21]")));
+  const auto chosen = ptsim::testing::run_process(kMpirun + verbose + "-x PMIX_MCA_gds=ds21,hash " + sweep);
+  ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
+  EXPECT_THAT(chosen.err, ::testing::HasSubstr("Querying component [ds21]"));
   std::remove(yaml.c_str());
   std::remove(out.c_str());
 }
