@@ -1,7 +1,7 @@
 // `mpirun -np 2 ptsim sweep` (built with PTSIM_WITH_MPI) writes the table a single process
 // writes, bitwise, in the same row order (rank 0 writes in unit order), with the runs shared in
 // blocks between the ranks: with small chunks and with one chunk larger than the sweep, 1 and 2
-// threads per rank, on runs of uneven cost (initial states up to ||x0|| = 3 under noise); it
+// threads per rank, and with 1 and 3 ranks, on runs of uneven cost (initial states up to ||x0|| = 3 under noise); it
 // completes a partial file with --resume to the one-thread table; and on one machine it makes
 // Open MPI's pml ob1 and PMIx's hash store the defaults without overriding a choice the user made.
 // Built and registered only with PTSIM_WITH_MPI (tests/cli/CMakeLists.txt).
@@ -52,6 +52,18 @@ TEST(SweepMpi, TwoRanksOnLoopbackEqualOneThreadBitwise) {
     ASSERT_EQ(f.rows(), 24u) << options;
     const auto b = f.read_rows(0, 24);
     for (std::size_t k = 0; k < 24; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << options << ", row " << k;
+  }
+  // One rank (rank 0 alone: no remote worker) and three (two asking at once) write it as well.
+  for (const std::string np : {"1", "3"}) {
+    std::remove(two.c_str());
+    std::string ranks = mpirun;
+    ranks.replace(ranks.find(" -np 2 "), 7, " -np " + np + " ");
+    const auto r = ptsim::testing::run_process(ranks + kExe + " sweep " + yaml + " -o " + two + " --threads 1 --chunk-size 5");
+    ASSERT_EQ(r.exit_code, 0) << np << " ranks: " << r.out << r.err;
+    const auto f = ptsim::io::SweepFile::open(two, false);
+    ASSERT_EQ(f.rows(), 24u) << np << " ranks";
+    const auto b = f.read_rows(0, 24);
+    for (std::size_t k = 0; k < 24; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << np << " ranks, row " << k;
   }
   std::remove(yaml.c_str());
   std::remove(one.c_str());
