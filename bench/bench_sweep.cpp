@@ -12,7 +12,8 @@
 //              to ~9,000 steps per run, measured 2026-12-18), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
 //              `--threads 2` (processes, start-up included) on the smoke study and on 400 runs of
-//              the uneven kind, with and without the launch (median of five rounds);
+//              the uneven kind, with and without the launch, and with the launch settings README
+//              "MPI start-up" recommends (median of five rounds; CPU time of each command too);
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
 // This machine is shared: each figure is the fastest of five alternating 1-thread / 2-thread
@@ -191,13 +192,23 @@ void BM_SweepScheduleUnevenCosts(benchmark::State& state) {
 }
 BENCHMARK(BM_SweepScheduleUnevenCosts)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
-// Wall-clock seconds of a shell command; throws if it fails.
-double time_command(const std::string& command) {
+double children_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// Wall-clock seconds of a shell command; throws if it fails. With cpu, adds the CPU seconds (user
+// + system) of every process it started (the shell, mpirun, the ranks: all waited for).
+double time_command(const std::string& command, std::vector<double>* cpu = nullptr) {
+  const double c0 = children_cpu_seconds();
   const auto t0 = std::chrono::steady_clock::now();
   // Exit 1 with "N of M runs failed" is a complete sweep (an outcome, timed like any other).
   const int status = std::system((command + " >/dev/null 2>&1").c_str());
   if (!WIFEXITED(status) || WEXITSTATUS(status) > 1) throw std::runtime_error("bench_sweep: failed: " + command);
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (cpu) cpu->push_back(children_cpu_seconds() - c0);
+  return wall;
 }
 
 double median(std::vector<double> v) {
@@ -212,6 +223,9 @@ double median(std::vector<double> v) {
 // which no change to ptsim can cut); medians. speedup_2_ranks is the wall of the whole mpirun
 // command against the one-thread process (the measure); ..._without_launch subtracts
 // each command's launch alone from it (MPI_Init and MPI_Finalize stay in: ptsim calls them).
+// ..._recommended: the same mpirun with the launch settings README "MPI start-up" recommends
+// (mpirun's own: no hwloc I/O discovery, session directory on tmpfs). cpu_seconds_*: CPU time
+// (user + system) of each whole command, medians: what the ranks' cores spend, load or not.
 void BM_SweepMpiTwoRanks(benchmark::State& state) {
 #ifndef PTSIM_MPIEXEC
   state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
@@ -225,14 +239,18 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
+  const std::string recommended = "HWLOC_COMPONENTS=-linux:pci,-linux:io "
+                                  "HWLOC_PLUGINS_BLACKLIST=hwloc_gl,hwloc_opencl,hwloc_pci,hwloc_xml_libxml " +
+                                  mpirun + "--mca orte_tmpdir_base /dev/shm ";
   const std::string version = std::string(PTSIM_EXE) + " --version";
   constexpr int kRounds = 5;
-  std::vector<double> t1, t2, tm, l1, lm;
+  std::vector<double> t1, t2, tm, tr, l1, lm, c1, cm, cr;
   for (auto _ : state) {
     for (int p = 0; p < kRounds; ++p) {
-      t1.push_back(time_command(sweep + "--threads 1"));
+      t1.push_back(time_command(sweep + "--threads 1", &c1));
       t2.push_back(time_command(sweep + "--threads 2"));
-      tm.push_back(time_command(mpirun + sweep + "--threads 1"));
+      tm.push_back(time_command(mpirun + sweep + "--threads 1", &cm));
+      tr.push_back(time_command(recommended + sweep + "--threads 1", &cr));
       l1.push_back(time_command(version));
       lm.push_back(time_command(mpirun + version));
     }
@@ -248,6 +266,11 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   state.counters["speedup_2_threads"] = s1 / s2;
   state.counters["speedup_2_ranks"] = s1 / sm;
   state.counters["speedup_2_ranks_without_launch"] = (s1 - launch1) / (sm - launchm);
+  state.counters["seconds_2_ranks_recommended"] = median(tr);
+  state.counters["speedup_2_ranks_recommended"] = s1 / median(tr);
+  state.counters["cpu_seconds_1_thread"] = median(c1);
+  state.counters["cpu_seconds_2_ranks"] = median(cm);
+  state.counters["cpu_seconds_2_ranks_recommended"] = median(cr);
 #endif
 }
 BENCHMARK(BM_SweepMpiTwoRanks)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
