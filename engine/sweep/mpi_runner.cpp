@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 #include <arpa/inet.h>
 #include <dirent.h>
@@ -32,24 +33,58 @@ bool launched_by_mpirun() {
 // delayed-ACK timer: MPI_Finalize took 0.061 s of wall time against 0.005 s of CPU (one rank,
 // 2026-12-24), 0.018 s with TCP_NODELAY on the socket (0.068 -> 0.027 s with two ranks). The
 // option changes only when the kernel sends what PMIx has written, never what it sends.
+namespace {
+
+// One "tcp4://host:port" or "tcp6://[host]:port" of a PMIx server URI, as a socket address.
+struct ServerAddress {
+  int family = 0;
+  unsigned char address[16] = {};
+  int port = 0;
+};
+
+// Every tcp4:// and tcp6:// address in the URI ("<namespace>.<rank>;tcp4://127.0.0.1:44491", or
+// several separated by ';'); the ones it cannot read are left out.
+std::vector<ServerAddress> server_addresses(const std::string& uri) {
+  std::vector<ServerAddress> out;
+  for (std::size_t at = uri.find("tcp"); at != std::string::npos; at = uri.find("tcp", at + 3)) {
+    ServerAddress a;
+    if (uri.compare(at, 7, "tcp4://") == 0)
+      a.family = AF_INET;
+    else if (uri.compare(at, 7, "tcp6://") == 0)
+      a.family = AF_INET6;
+    else
+      continue;
+    const std::string address = uri.substr(at + 7, uri.find(';', at) - (at + 7));  // host:port
+    const std::size_t colon = address.rfind(':');
+    if (colon == std::string::npos) continue;
+    std::string host = address.substr(0, colon);
+    if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+    a.port = std::atoi(address.c_str() + colon + 1);
+    if (a.port > 0 && ::inet_pton(a.family, host.c_str(), a.address) == 1) out.push_back(a);
+  }
+  return out;
+}
+
+bool is_peer(const sockaddr_storage& peer, const ServerAddress& a) {
+  if (peer.ss_family != a.family) return false;
+  if (a.family == AF_INET) {
+    const auto* in = reinterpret_cast<const sockaddr_in*>(&peer);
+    return ntohs(in->sin_port) == a.port && std::memcmp(&in->sin_addr, a.address, 4) == 0;
+  }
+  const auto* in = reinterpret_cast<const sockaddr_in6*>(&peer);
+  return ntohs(in->sin6_port) == a.port && std::memcmp(&in->sin6_addr, a.address, 16) == 0;
+}
+
+}  // namespace
+
 int send_to_pmix_server_without_delay() {
   const char* uri = nullptr;
   for (const char* name : {"PMIX_SERVER_URI41", "PMIX_SERVER_URI4", "PMIX_SERVER_URI3", "PMIX_SERVER_URI21",
                            "PMIX_SERVER_URI2"})
     if ((uri = std::getenv(name))) break;
   if (!uri) return 0;
-  const std::string text(uri);
-  const bool v6 = text.find("tcp6://") != std::string::npos;
-  const std::size_t at = text.find(v6 ? "tcp6://" : "tcp4://");
-  if (at == std::string::npos) return 0;
-  const std::string address = text.substr(at + 7);  // host:port, [host]:port for IPv6
-  const std::size_t colon = address.rfind(':');
-  if (colon == std::string::npos) return 0;
-  std::string host = address.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
-  const int port = std::atoi(address.c_str() + colon + 1);
-  unsigned char server[16];
-  if (port <= 0 || ::inet_pton(v6 ? AF_INET6 : AF_INET, host.c_str(), server) != 1) return 0;
+  const std::vector<ServerAddress> servers = server_addresses(uri);
+  if (servers.empty()) return 0;
   DIR* dir = ::opendir("/proc/self/fd");
   if (!dir) return 0;
   int set = 0;
@@ -60,16 +95,12 @@ int send_to_pmix_server_without_delay() {
     sockaddr_storage peer{};
     socklen_t length = sizeof peer;
     if (::getpeername(static_cast<int>(fd), reinterpret_cast<sockaddr*>(&peer), &length) != 0) continue;
-    bool match = false;
-    if (!v6 && peer.ss_family == AF_INET) {
-      const auto* in = reinterpret_cast<const sockaddr_in*>(&peer);
-      match = ntohs(in->sin_port) == port && std::memcmp(&in->sin_addr, server, 4) == 0;
-    } else if (v6 && peer.ss_family == AF_INET6) {
-      const auto* in = reinterpret_cast<const sockaddr_in6*>(&peer);
-      match = ntohs(in->sin6_port) == port && std::memcmp(&in->sin6_addr, server, 16) == 0;
-    }
     const int one = 1;
-    if (match && ::setsockopt(static_cast<int>(fd), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one) == 0) ++set;
+    for (const ServerAddress& a : servers)
+      if (is_peer(peer, a) && ::setsockopt(static_cast<int>(fd), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one) == 0) {
+        ++set;
+        break;
+      }
   }
   ::closedir(dir);
   return set;

@@ -53,7 +53,7 @@ class Session {
 // holds MPI_Finalize's messages back for the server's 40 ms delayed ACK (mpi_runner.cpp).
 
 // The PMIx server's TCP address as the launcher tells it to the rank (PMIX_SERVER_URI41, ..._4,
-// _3, _21, _2: "<namespace>.<rank>;tcp4://127.0.0.1:44491" or tcp6://[::1]:port), and sets
+// _3, _21, _2: "<namespace>.<rank>;tcp4://127.0.0.1:44491", tcp6://[::1]:port, or several), and sets
 // TCP_NODELAY on every connected TCP socket of this process whose peer is that address. Returns
 // how many sockets it set; 0 without such a variable or socket (a launcher other than PMIx).
 // Needs no MPI (tested without it).

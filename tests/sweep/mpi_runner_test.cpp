@@ -93,6 +93,15 @@ TEST_F(PmixUriEnvironment, ReadsTheOlderVariableNames) {
   EXPECT_NE(nodelay(to_server), 0);
 }
 
+// A URI may list several addresses (IPv6 first here): the socket to any of them is found.
+TEST_F(PmixUriEnvironment, FindsTheServerAmongSeveralAddresses) {
+  const int port = listen_on_loopback();
+  const int to_server = connect_to(port);
+  ::setenv("PMIX_SERVER_URI4", ("7.0;tcp6://[::1]:9;tcp4://127.0.0.1:" + std::to_string(port)).c_str(), 1);
+  EXPECT_EQ(ptsim::sweep::mpi::send_to_pmix_server_without_delay(), 1);
+  EXPECT_NE(nodelay(to_server), 0);
+}
+
 // No launcher (no variable), an address no socket is connected to, an address it cannot read:
 // nothing is set and nothing fails.
 TEST_F(PmixUriEnvironment, LeavesEverySocketAloneWithoutAMatchingServer) {
