@@ -84,22 +84,18 @@ TEST_F(PmixUriEnvironment, SetsNoDelayOnlyOnTheSocketToTheServer) {
   EXPECT_EQ(nodelay(to_other), 0);
 }
 
-// An older PMIx names the address in PMIX_SERVER_URI2 only: found as well.
-TEST_F(PmixUriEnvironment, ReadsTheOlderVariableNames) {
-  const int port = listen_on_loopback();
-  const int to_server = connect_to(port);
-  ::setenv("PMIX_SERVER_URI2", ("1.0;tcp4://127.0.0.1:" + std::to_string(port)).c_str(), 1);
-  EXPECT_EQ(ptsim::sweep::mpi::send_to_pmix_server_without_delay(), 1);
-  EXPECT_NE(nodelay(to_server), 0);
-}
-
-// A URI may list several addresses (IPv6 first here): the socket to any of them is found.
-TEST_F(PmixUriEnvironment, FindsTheServerAmongSeveralAddresses) {
-  const int port = listen_on_loopback();
-  const int to_server = connect_to(port);
-  ::setenv("PMIX_SERVER_URI4", ("7.0;tcp6://[::1]:9;tcp4://127.0.0.1:" + std::to_string(port)).c_str(), 1);
-  EXPECT_EQ(ptsim::sweep::mpi::send_to_pmix_server_without_delay(), 1);
-  EXPECT_NE(nodelay(to_server), 0);
+// An older PMIx names the address in PMIX_SERVER_URI2 only, and a URI may list several addresses
+// (IPv6 first here): the socket to the server is found in each case (a fresh socket each time).
+TEST_F(PmixUriEnvironment, FindsTheServerUnderOlderNamesAndAmongSeveralAddresses) {
+  for (const auto& [name, before] : {std::pair<const char*, std::string>{"PMIX_SERVER_URI2", "1.0;tcp4://127.0.0.1:"},
+                                     {"PMIX_SERVER_URI4", "7.0;tcp6://[::1]:9;tcp4://127.0.0.1:"}}) {
+    const int port = listen_on_loopback();
+    const int to_server = connect_to(port);
+    ::setenv(name, (before + std::to_string(port)).c_str(), 1);
+    EXPECT_EQ(ptsim::sweep::mpi::send_to_pmix_server_without_delay(), 1) << name;
+    EXPECT_NE(nodelay(to_server), 0) << name;
+    ::unsetenv(name);
+  }
 }
 
 // No launcher (no variable), an address no socket is connected to, an address it cannot read:
