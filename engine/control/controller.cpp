@@ -5,12 +5,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "math/constants.hpp"
+
 namespace ptsim::control {
 
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 
 [[noreturn]] void throw_size(const char* who, const char* what, Eigen::Index expected,
                              Eigen::Index got) {

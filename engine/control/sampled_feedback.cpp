@@ -5,12 +5,11 @@
 #include <limits>
 #include <string>
 
+#include "math/constants.hpp"
 #include "math/zero_order_hold.hpp"
 
 namespace ptsim::control {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class ExplicitHold final : public SampledFeedback {
  public:

@@ -7,14 +7,14 @@
 #include <sstream>
 #include <string>
 
+#include "math/constants.hpp"
+
 namespace ptsim::design {
 
 namespace {
 
 using math::Matrix;
 using math::relative_residual;
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Eigenvalues of a general real matrix; empty on non-convergence (the caller reports infinity).
 Eigen::VectorXcd eigenvalues(const Matrix& M) {

@@ -20,6 +20,16 @@ static_assert(static_cast<int>(RunStatus::settled) == 0 &&
 
 int run_status_code(RunStatus status) { return static_cast<int>(status); }
 
+std::string status_codes_text() {
+  std::string text;
+  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
+                      RunStatus::event_limit}) {
+    if (!text.empty()) text += ", ";
+    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
+  }
+  return text;
+}
+
 void write_scenario_group(hdf5::Group& root, const RunFileMetadata& meta) {
   hdf5::Group g = root.create_group("scenario");
   g.set_attribute("yaml", meta.scenario_text);
@@ -89,17 +99,6 @@ void write_design_group(hdf5::Group& root, const std::string& name,
 }
 
 namespace {
-
-// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit": the code and name of every status.
-std::string status_codes_text() {
-  std::string text;
-  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
-                      RunStatus::event_limit}) {
-    if (!text.empty()) text += ", ";
-    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
-  }
-  return text;
-}
 
 std::vector<hdf5::Column> summary_columns(std::size_t n) {
   using hdf5::ColumnType;

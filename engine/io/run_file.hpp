@@ -93,6 +93,9 @@ struct RunFileMetadata {
 // The code stored in /summary's status column: the position in simulation::RunStatus.
 // (/runs/<i>'s status attribute is simulation::to_string(status).)
 int run_status_code(simulation::RunStatus status);
+// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit": the code and name of every status
+// (the status_codes attribute of run and sweep files).
+std::string status_codes_text();
 
 class RunFileWriter {
  public:

@@ -113,16 +113,6 @@ RunStatus status_from_code(std::int32_t code) {
   throw math::InputError("sweep file: unknown status code " + std::to_string(code));
 }
 
-std::string status_codes_text() {
-  std::string text;
-  for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
-                      RunStatus::event_limit}) {
-    if (!text.empty()) text += ", ";
-    text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
-  }
-  return text;
-}
-
 // ---- attributes read back --------------------------------------------------------------------
 
 std::string read_string_attribute(hid_t loc, const std::string& name, const std::string& file,

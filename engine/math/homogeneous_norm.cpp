@@ -6,12 +6,11 @@
 #include <sstream>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "math/constants.hpp"
+
 namespace ptsim::math {
 
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Stopping rule |Delta s| <= max(kRelativeTolerance, 4 ulp(s)). Below |s| = 16, 4 ulp(s) <= 7.1e-15
 // < 1e-14, so the ulp is computed only where it can matter.

@@ -6,12 +6,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "math/constants.hpp"
+
 namespace ptsim::plant {
 
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // prepare() refuses to hold more than this many samples (dim * K doubles, 400 MB): a horizon/period
 // ratio that large is a configuration error (e.g. a period in the wrong unit), and failing with a

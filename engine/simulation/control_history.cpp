@@ -4,10 +4,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "math/constants.hpp"
+
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kInitialCapacity = 64;
 
 }  // namespace

@@ -13,7 +13,6 @@
 namespace ptsim::simulation {
 namespace {
 
-constexpr int kMaxErrorTestFailures = 30;
 // Adams' order cap (CVODE's default 12). At rtol 1e-12 the closed loops' runs never go above
 // order 9 (cap 9 and 12 give the same steps), and CVODE's Nordsieck predictor costs q(q+1)/2
 // vector sums per step: cap 8 took the disturbed ct run from 1,713 to 1,670 steps and ~9 % less

@@ -7,6 +7,7 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "math/constants.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/output_grid.hpp"
 #include "simulation/run_recorder.hpp"
@@ -15,8 +16,6 @@
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 // Relative distance below which two times are one for CVODE (its CV_TOO_CLOSE test is ~2 ulps).
 constexpr double kTooClose = 64 * kEps;

@@ -9,9 +9,8 @@
 namespace ptsim::simulation {
 namespace {
 
-// As CvodeIntegrator's: a restart that keeps the step may meet a transient many decades faster
-// than it; ARKODE cuts h by at least 0.3 per failure (its etamxf), 30 failures allow ~15 decades.
-constexpr int kMaxErrorTestFailures = 30;
+// kMaxErrorTestFailures (sundials_state.hpp): ARKODE cuts h by at least 0.3 per failure (its
+// etamxf), so 30 failures allow ~15 decades.
 constexpr int kDenseDegree = 3;
 
 ARKODE_ERKTableID table_id(ErkTable table) {

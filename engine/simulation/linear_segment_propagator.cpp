@@ -7,12 +7,12 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "math/constants.hpp"
 #include "math/zero_order_hold.hpp"
 
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 // A cached pair serves a dt within this relative distance: the stretches between known times are
 // differences of absolute times (k h - t), equal in exact arithmetic from hold to hold but not in
 // their last bits; a relative difference of 8 ulp is a shift of the known time below its own

@@ -4,10 +4,9 @@
 #include <cmath>
 #include <limits>
 
+#include "math/constants.hpp"
+
 namespace ptsim::simulation {
-namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-}
 
 RunRecorder::RunRecorder(RunResult& result, const std::vector<double>& times, const SampleRows& rows,
                          SampleStatistics statistics, const OutputSettings& output, double horizon)

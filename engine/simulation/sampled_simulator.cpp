@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "math/constants.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/output_grid.hpp"
 #include "simulation/run_recorder.hpp"
@@ -11,8 +12,6 @@
 
 namespace ptsim::simulation {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The initial control phi at t in [-tau, 0) (eq. initial_condition; samples are held).
 void initial_control(const DelaySettings& d, double t, double h, Eigen::Ref<Vector> out) {

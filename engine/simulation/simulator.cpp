@@ -5,6 +5,7 @@
 #include <limits>
 #include <sstream>
 
+#include "math/constants.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
@@ -20,8 +21,6 @@
 namespace ptsim::simulation {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
 // A switch-surface root within this fraction of T after a restart is the rounding of the
 // surface's function at the restart point, not a crossing (Simulator::Run::polar_events).
 constexpr double kSwitchRepeatWindow = 1e-9;

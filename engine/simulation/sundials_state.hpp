@@ -16,6 +16,11 @@
 
 namespace ptsim::simulation {
 
+// Error-test failures allowed in one step, for both methods: a restart that keeps the last step
+// size may meet a transient many decades faster than the step (each method's file says how many
+// decades 30 failures cover).
+constexpr int kMaxErrorTestFailures = 30;
+
 struct SundialsState {
   SUNContext ctx = nullptr;
   N_Vector y = nullptr, scratch = nullptr, atol = nullptr;

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "math/constants.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "simulation/seeds.hpp"
 
@@ -37,8 +38,6 @@ std::size_t axis_size(const GridAxes& g, int axis) {
   }
   return 0;
 }
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string format(double x) {
   std::ostringstream out;

@@ -6,9 +6,10 @@
 #include <stdexcept>
 #include <utility>
 
+#include "math/constants.hpp"
+
 namespace ptsim::sweep {
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Rows read at a time from the table.
 constexpr std::uint64_t kBlockRows = 65536;
 }  // namespace

@@ -18,12 +18,12 @@
 
 #include "run_process.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ptsim::testing::slurp;
 
 namespace {
 
-const std::string kExe = PTSIM_EXE;
 // Corruptions tried: enough to reach the superblock, object headers, B-trees, heaps, attributes
 // and chunks of a 40-row file (about 30 kB) many times over, few enough for CI (a minute in
 // Release). The Debug + ASan build of the sanitizer suite runs the first 40 of the same seeded

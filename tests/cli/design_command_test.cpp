@@ -10,12 +10,11 @@
 
 #include "run_process.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ::testing::HasSubstr;
 
 namespace {
-
-const std::string kExe = PTSIM_EXE;
 
 TEST(DesignCommand, OscillatorJsonHasEveryKeyAndThePapersGains) {
   const auto r = run_process(kExe + " design --A '0 1; -1 0' --B '0; 1' --T 1 --json");

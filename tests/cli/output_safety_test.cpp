@@ -29,14 +29,13 @@
 #include "io/sweep_file.hpp"
 #include "run_process.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ptsim::testing::slurp;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
 namespace {
-
-const std::string kExe = PTSIM_EXE;
 
 // Every test works in its own directory (so that leftover temporary files can be counted).
 class OutputSafety : public ::testing::Test {

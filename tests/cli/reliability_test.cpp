@@ -17,15 +17,15 @@
 #include "frozen_child.hpp"
 #include "run_process.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ::testing::HasSubstr;
 
 namespace {
 
-const std::string kExe = PTSIM_EXE;
 const std::string kSource = PTSIM_SOURCE_DIR;
 
-std::string temp_path(const std::string& name) {
+std::string reliability_temp_path(const std::string& name) {
   return "/tmp/ptsim_reliability_" + std::to_string(::getpid()) + "_" + name;
 }
 
@@ -33,7 +33,7 @@ TEST(Reliability, EveryMalformedScenarioExitsWithTwoAndOneMessageNamingTheFile) 
   std::size_t count = 0;
   for (const auto& entry : std::filesystem::directory_iterator(kSource + "/tests/data/bad")) {
     const std::string path = entry.path().string();
-    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("bad.h5"));
+    const auto r = run_process(kExe + " run " + path + " -o " + reliability_temp_path("bad.h5"));
     EXPECT_EQ(r.exit_code, 2) << path << "\n" << r.err;
     EXPECT_THAT(r.err, HasSubstr(path + ":")) << path;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << path << "\n" << r.err;
@@ -45,9 +45,9 @@ TEST(Reliability, EveryMalformedScenarioExitsWithTwoAndOneMessageNamingTheFile) 
 
 // A scenario that designs from an uncontrollable pair: exit 2, the file and the rank in the message.
 TEST(Reliability, UncontrollablePlantInAScenarioIsBadInput) {
-  const std::string path = temp_path("uncontrollable.yaml");
+  const std::string path = reliability_temp_path("uncontrollable.yaml");
   std::ofstream(path) << "plant:\n  A: [[1, 0], [0, 2]]\n  B: [[1], [0]]\ninitial_states:\n  - [1, 1]\n";
-  const auto r = run_process(kExe + " run " + path + " -o " + temp_path("u.h5"));
+  const auto r = run_process(kExe + " run " + path + " -o " + reliability_temp_path("u.h5"));
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_THAT(r.err, HasSubstr(path + ": design:"));
   EXPECT_THAT(r.err, HasSubstr("uncontrollable"));
@@ -59,14 +59,14 @@ TEST(Reliability, UncontrollablePlantInAScenarioIsBadInput) {
 // (9.6e5, the first measured T whose settling time left its error estimate) it is refused with
 // exit 2 naming plant.A and T and the supported bound; at T = 1,000 (4.3e5) it runs and settles.
 TEST(Reliability, PlantTooFastForTheTimeScaleOfTIsBadInputNamingPlantAAndT) {
-  const std::string path = temp_path("oscillator_long_T.yaml");
+  const std::string path = reliability_temp_path("oscillator_long_T.yaml");
   for (const char* T : {"1.0e6", "1500", "1000"}) {
     std::ofstream(path) << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: " << T
                         << "\ndesign:\n  K0: [[1, 0]]\n  Gd: [[2, 0], [0, 1]]\n"
                            "  X: [[1, -2], [-2, 5.5]]\n  K: [[-5.5, -3]]\n"
                            "initial_states:\n  - [0.2, 0]\nhorizon: 2.0e6\n"
                            "output:\n  sample_period: 1000\n";
-    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("t.h5") + " --force");
+    const auto r = run_process(kExe + " run " + path + " -o " + reliability_temp_path("t.h5") + " --force");
     SCOPED_TRACE(std::string("T = ") + T);
     if (std::string(T) == "1000") {
       EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -79,17 +79,17 @@ TEST(Reliability, PlantTooFastForTheTimeScaleOfTIsBadInputNamingPlantAAndT) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
   std::remove(path.c_str());
-  std::remove(temp_path("t.h5").c_str());
+  std::remove(reliability_temp_path("t.h5").c_str());
 }
 
 // max_steps too small: every run records solver_failure with the reason, all runs are still
 // written, and the exit code is 1 with the count of failed runs.
 TEST(Reliability, SolverFailuresAreStatusesAndTheExitCodeCountsThem) {
-  const std::string path = temp_path("max_steps.yaml");
+  const std::string path = reliability_temp_path("max_steps.yaml");
   std::ofstream(path) << "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\n"
                          "initial_states:\n  - [0.2, 0]\n  - [0.7, 0]\n"
                          "integrator:\n  max_steps: 2\n";
-  const std::string out = temp_path("max_steps.h5");
+  const std::string out = reliability_temp_path("max_steps.h5");
   const auto r = run_process(kExe + " run " + path + " -o " + out);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.out, HasSubstr("run 0: x0 = [0.2, 0]  solver_failure"));
@@ -127,7 +127,7 @@ long completed_runs(const std::string& out) {
 // machine's load.
 void kill_after_some_runs(int signal_number, long* runs_at_kill, int* exit_status,
                           const std::string& out) {
-  const std::string scenario = temp_path("long_" + std::to_string(signal_number) + ".yaml");
+  const std::string scenario = reliability_temp_path("long_" + std::to_string(signal_number) + ".yaml");
   write_long_scenario(scenario);
   ptsim::testing::FrozenChild child({kExe, "run", scenario, "-o", out, "--quiet"},
                                     [out] { return completed_runs(out); });
@@ -143,7 +143,7 @@ void kill_after_some_runs(int signal_number, long* runs_at_kill, int* exit_statu
 // SIGTERM: the current run finishes, the file is closed, exit code 1, fewer than all runs, and
 // every written run is complete (its group has the samples and a status).
 TEST(Reliability, SigtermStopsAfterTheCurrentRunWithEverythingWritten) {
-  const std::string out = temp_path("term.h5");
+  const std::string out = reliability_temp_path("term.h5");
   long before = 0;
   int status = 0;
   kill_after_some_runs(SIGTERM, &before, &status, out);
@@ -160,7 +160,7 @@ TEST(Reliability, SigtermStopsAfterTheCurrentRunWithEverythingWritten) {
 
 // SIGKILL: no chance to clean up; the file still opens and holds every run completed before.
 TEST(Reliability, SigkillLeavesAReadableFileWithEveryCompletedRun) {
-  const std::string out = temp_path("kill.h5");
+  const std::string out = reliability_temp_path("kill.h5");
   long before = 0;
   int status = 0;
   kill_after_some_runs(SIGKILL, &before, &status, out);

@@ -10,12 +10,12 @@
 
 #include "run_process.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ::testing::HasSubstr;
 
 namespace {
 
-const std::string kExe = PTSIM_EXE;
 const std::string kScenarios = std::string(PTSIM_SOURCE_DIR) + "/scenarios/";
 const std::string kPython = "/usr/bin/python3";
 

@@ -37,4 +37,9 @@ inline ProcessResult run_process(const std::string& command) {
   return r;
 }
 
+#ifdef PTSIM_EXE
+// The ptsim program under test (the command test programs define PTSIM_EXE).
+inline const std::string kExe = PTSIM_EXE;
+#endif
+
 }  // namespace ptsim::testing

@@ -21,12 +21,12 @@
 #include "run_process.hpp"
 #include "sweep/runner.hpp"
 
+using ptsim::testing::kExe;
 using ptsim::testing::run_process;
 using ::testing::HasSubstr;
 
 namespace {
 
-const std::string kExe = PTSIM_EXE;
 const std::string kSource = PTSIM_SOURCE_DIR;
 
 std::string temp_path(const std::string& name) {

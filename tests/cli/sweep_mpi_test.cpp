@@ -16,9 +16,10 @@
 #include "run_process.hpp"
 #include "sweep/runner.hpp"
 
+using ptsim::testing::kExe;
+
 namespace {
 
-const std::string kExe = PTSIM_EXE;
 // As root OpenMPI needs the two variables; shared memory and loopback only (no network).
 const std::string kMpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                             PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +

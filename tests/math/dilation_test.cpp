@@ -20,6 +20,7 @@
 // The shared allocation counter (it defines malloc, so exactly one source file of math_tests
 // includes it: this one; homogeneous_norm_test.cpp reaches it through the functions below).
 #include "../support/allocation_counter.hpp"
+#include "test_matrices.hpp"
 
 namespace ptsim::test {
 bool allocation_counting_available() {
@@ -36,23 +37,8 @@ long stop_counting_allocations() { return ptsim::testing::stop_counting(); }
 namespace ptsim::math {
 namespace {
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
+using namespace test_matrices;  // kEps, mat2, basis3
 
-Matrix mat2(double a, double b, double c, double d) {
-  Matrix M(2, 2);
-  M << a, b, c, d;
-  return M;
-}
-
-// A well-conditioned, non-orthogonal basis (cond ~ 3), so that the eigenbasis path really
-// exercises V and V^{-1}.
-Matrix basis3() {
-  Matrix T(3, 3);
-  T << 1.0, 0.4, -0.3,  //
-      0.2, 1.0, 0.5,    //
-      -0.1, 0.3, 1.0;
-  return T;
-}
 Matrix diagonalizable3() {
   const Matrix T = basis3();
   return T * Eigen::Vector3d(3.0, 2.0, 1.0).asDiagonal() * T.inverse();

@@ -28,6 +28,8 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
+#include "test_matrices.hpp"
+
 namespace ptsim::test {  // dilation_test.cpp, over tests/support/allocation_counter.hpp
 bool allocation_counting_available();
 void start_counting_allocations();
@@ -40,13 +42,7 @@ namespace {
 using LD = long double;
 using MatrixLD = Eigen::Matrix<LD, Eigen::Dynamic, Eigen::Dynamic>;
 using VectorLD = Eigen::Matrix<LD, Eigen::Dynamic, 1>;
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-
-Matrix mat2(double a, double b, double c, double d) {
-  Matrix M(2, 2);
-  M << a, b, c, d;
-  return M;
-}
+using namespace test_matrices;  // kEps, mat2, basis3
 
 // P solving P G + G^T P = Q (Q > 0): then P > 0 (G anti-Hurwitz) and eq. mon_d_P holds by
 // construction. Solved through vec(P G + G^T P) = (G^T (x) I + I (x) G^T) vec(P).
@@ -102,14 +98,6 @@ Case diagonal_identity() {
   return c;
 }
 
-Matrix basis3() {
-  Matrix T(3, 3);
-  T << 1.0, 0.4, -0.3,  //
-      0.2, 1.0, 0.5,    //
-      -0.1, 0.3, 1.0;
-  return T;
-}
-
 Case similarity3() {
   // G = T diag(3, 2, 1) T^{-1}: non-trivial eigenbasis; P from a Lyapunov equation with a
   // non-diagonal right-hand side, so that P_eig = V^T P V is full.
@@ -161,7 +149,7 @@ Case chain4() {
   return c;
 }
 
-Case design_like5() {
+Case design_like5_case() {
   // Block upper triangular with blocks 1*I_2, 2*I_2, 3*I_1 (the kind of generator ptsim::design
   // produces for a two-input chain): repeated eigenvalues, diagonalisable, n = 5 exercises the
   // run-time-size code path.
@@ -588,7 +576,7 @@ TEST_P(HomogeneousNormCase, SmallDilationAgreesWithMatrixExponential) {
 
 INSTANTIATE_TEST_SUITE_P(Generators, HomogeneousNormCase,
                          ::testing::Values(paper_oscillator(), diagonal_identity(), similarity3(),
-                                           non_integer3(), chain4(), design_like5(), jordan(),
+                                           non_integer3(), chain4(), design_like5_case(), jordan(),
                                            rotation(), scalar()),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            return info.param.name;
@@ -695,7 +683,7 @@ TEST(HomogeneousNorm, RejectsInvalidInput) {
 
 TEST(HomogeneousNorm, FastPathDoesNotAllocate) {
   if (!test::allocation_counting_available()) GTEST_SKIP() << "allocation counting unavailable";
-  for (const Case& c : {paper_oscillator(), design_like5()}) {
+  for (const Case& c : {paper_oscillator(), design_like5_case()}) {
     const HomogeneousNorm norm(Dilation(c.G), c.P);
     ASSERT_TRUE(norm.dilation().diagonalizable());
     const Eigen::Index n = c.G.rows();

@@ -10,10 +10,12 @@
 #include <limits>
 #include <string>
 
+#include "test_matrices.hpp"
+
 namespace ptsim::math {
 namespace {
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
+using namespace test_matrices;  // kEps, mat2, basis3
 
 std::string message_of_shape(const Matrix& M, Eigen::Index r, Eigen::Index c,
                              const std::string& name) {

@@ -11,9 +11,8 @@
 namespace ptsim::sweep {
 namespace {
 
+using testing::grid_of;
 using testing::oscillator_header;
-
-Grid grid_of(const std::string& text) { return Grid(scenario::load_scenario_text(text, "grid_test.yaml")); }
 
 const std::string kFullGrid =
     oscillator_header("noise:\n  kind: random\n  amplitude: 0.01\n  period: 0.01\n"

@@ -25,7 +25,7 @@
 namespace ptsim::sweep {
 namespace {
 
-Grid grid_of(const std::string& text) { return Grid(scenario::load_scenario_text(text, "runner_test.yaml")); }
+using testing::grid_of;
 
 TEST(Runner, MissingRangesAndUnits) {
   std::uint64_t dup = 0;

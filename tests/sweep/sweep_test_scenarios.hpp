@@ -3,7 +3,15 @@
 // horizons and tolerances chosen for speed (rtol 1e-8: ~0.8 ms per nominal run, README).
 #include <string>
 
+#include "scenario/scenario_loader.hpp"
+#include "sweep/grid.hpp"
+
 namespace ptsim::sweep::testing {
+
+// The grid of a scenario text (`name`: the file name its error messages give).
+inline Grid grid_of(const std::string& text, const std::string& name = "sweep_test.yaml") {
+  return Grid(scenario::load_scenario_text(text, name));
+}
 
 inline std::string oscillator_header(const std::string& extra = "") {
   return "plant:\n  A: [[0, 1], [-1, 0]]\n  B: [[0], [1]]\nT: 1.0\n"
