@@ -5,10 +5,18 @@
 set(PTSIM_PYTHON /usr/bin/python3)
 # COST: seconds in Release, measured (why: ptsim_add_test in tests/CMakeLists.txt).
 
+# The sanitizer suite (PTSIM_SANITIZE) runs only test_plot_command, the test of the ptsim program's
+# `plot` subcommand (the success path and a missing file): the other tests check the figures of
+# tools/ptsim_plot.py, Python that the sanitizers do not instrument, and the command tests run
+# `ptsim run` on the same scenarios (all of it took 25 s there, its second-longest entry).
+set(plot_filter)
+if(PTSIM_SANITIZE)
+  set(plot_filter -k test_plot_command)
+endif()
 add_test(NAME tools_ptsim_plot
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/ptsim_plot_test.py
                  --ptsim $<TARGET_FILE:ptsim> --source-dir ${PROJECT_SOURCE_DIR}
-                 --plot-command)
+                 --plot-command ${plot_filter})
 # 600 s: the inspected figures are drawn to measure legend and tick-label boxes (minutes on a
 # busy 2-core machine).
 set_tests_properties(tools_ptsim_plot PROPERTIES COST 21 TIMEOUT 600 SKIP_RETURN_CODE 77)
