@@ -21,12 +21,12 @@
 namespace ptsim::cli {
 namespace {
 
-volatile std::sig_atomic_t g_stop_signal = 0;
+volatile std::sig_atomic_t g_sweep_stop_signal = 0;
 // The largest chunk of /runs, in bytes, --chunk-size may ask for: HDF5 holds a chunk whole in
 // memory (and caps it at 4 GiB); 256 MiB is 2.1e6 runs of a 2-state row with 3 epsilons,
 // 8e5 of a 30-state row: far above any useful chunk (256 by default), far below the machine.
 constexpr std::uint64_t kMaxChunkBytes = std::uint64_t{256} << 20;
-extern "C" void on_sweep_stop_signal(int sig) { g_stop_signal = sig; }
+extern "C" void on_sweep_stop_signal(int sig) { g_sweep_stop_signal = sig; }
 
 
 // One line per cell: the counts, the median settling time, the settling-time accuracy
@@ -153,8 +153,8 @@ int run_sweep_command(const SweepCommandOptions& options) {
     error_text << who << options.scenario << ": failed: " << e.what() << "\n";
     status = kExitFailure;
   }
-  if (status == kExitSuccess && g_stop_signal) {
-    error_text << who << "interrupted by signal " << g_stop_signal
+  if (status == kExitSuccess && g_sweep_stop_signal) {
+    error_text << who << "interrupted by signal " << g_sweep_stop_signal
                << " during the set-up (designs, grid); nothing was written\n";
     status = kExitFailure;
   }
@@ -175,7 +175,7 @@ int run_sweep_command(const SweepCommandOptions& options) {
   job.threads = options.threads ? options.threads
                                 : std::max(1u, std::thread::hardware_concurrency() / ranks_here);
   job.metadata = run_metadata(sc, options.command_line);
-  job.stop = [] { return g_stop_signal != 0; };
+  job.stop = [] { return g_sweep_stop_signal != 0; };
   std::unique_ptr<sweep::Progress> progress;
   job.progress = [&](std::uint64_t before, std::uint64_t done, std::uint64_t total,
                       const sweep::WorkEstimate& work) {
@@ -198,10 +198,10 @@ int run_sweep_command(const SweepCommandOptions& options) {
     return kExitFailure;
   }
   if (progress) progress->finish(out.written);
-  if (!root) return out.interrupted || g_stop_signal ? kExitFailure : out.failed > 0 ? kExitFailure : kExitSuccess;
+  if (!root) return out.interrupted || g_sweep_stop_signal ? kExitFailure : out.failed > 0 ? kExitFailure : kExitSuccess;
   if (!options.quiet) print_cells(*grid, out.statistics);
-  if (out.interrupted || g_stop_signal) {
-    std::cerr << who << "interrupted by signal " << g_stop_signal << " with " << out.present << " of "
+  if (out.interrupted || g_sweep_stop_signal) {
+    std::cerr << who << "interrupted by signal " << g_sweep_stop_signal << " with " << out.present << " of "
               << out.total << " runs in " << options.output
               << " (every completed chunk; finish with --resume)\n";
     return kExitFailure;
