@@ -9,12 +9,11 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
+#include "math/constants.hpp"
 #include "math/zero_order_hold.hpp"
 
 namespace ptsim::control {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class ExplicitHold final : public SampledFeedback {
  public:
