@@ -79,9 +79,9 @@ TEST(Reliability, SimulatorRefusalsNameTheFileTheFieldAndTheCause) {
        "sampling.period", "not numerically"},
   };
   for (const Case& c : cases) {
-    const std::string path = temp_path(c.name);
+    const std::string path = reliability_temp_path(c.name);
     std::ofstream(path) << c.text;
-    const auto r = run_process(kExe + " run " + path + " -o " + temp_path("refused.h5"));
+    const auto r = run_process(kExe + " run " + path + " -o " + reliability_temp_path("refused.h5"));
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_THAT(r.err, HasSubstr(path + ": " + c.field + ":"));
     EXPECT_THAT(r.err, HasSubstr(c.cause));
