@@ -22,14 +22,13 @@
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
+#include "design_gains.hpp"
 #include "math/homogeneous_norm.hpp"
 
 namespace ptsim::control {
 namespace {
 
-FeedbackGains gains_of(const design::PrescribedTimeDesign& d) {
-  return {d.K0, d.KT, d.PT, d.Gd, d.T};
-}
+using testing::gains_of;
 
 Vector unit_time_form(const design::PrescribedTimeDesign& d, const Vector& x0, double t) {
   const double r = 1.0 - t / d.T, s = -std::log(r);

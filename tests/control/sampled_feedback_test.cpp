@@ -23,6 +23,7 @@
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
+#include "design_gains.hpp"
 
 namespace ptsim::control {
 namespace {
@@ -31,15 +32,7 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
 
-FeedbackGains gains_of(const design::PrescribedTimeDesign& d) {
-  FeedbackGains g;
-  g.K0 = d.K0;
-  g.KT = d.KT;
-  g.PT = d.PT;
-  g.Gd = d.Gd;
-  g.T = d.T;
-  return g;
-}
+using testing::gains_of;
 
 std::string refusal(const design::PrescribedTimeDesign& d, double h) {
   try {
