@@ -40,3 +40,44 @@ add_test(NAME tools_accuracy_study
          COMMAND ${PTSIM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/accuracy_study_test.py
                  $<TARGET_FILE:ptsim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(tools_accuracy_study PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# Names of internal linkage defined twice in one target (tools/check_unity_names.py): legal file
+# by file, a compile error in the sanitizer suite's unity build. The listing of every target's
+# sources is written once all targets exist (deferred to the end of the top-level directory).
+function(ptsim_collect_targets dir out)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(sub IN LISTS subdirs)
+    ptsim_collect_targets(${sub} sub_targets)
+    list(APPEND targets ${sub_targets})
+  endforeach()
+  set(${out} ${targets} PARENT_SCOPE)
+endfunction()
+function(ptsim_write_unity_listing)
+  ptsim_collect_targets(${PROJECT_SOURCE_DIR} targets)
+  set(listing "")
+  foreach(t IN LISTS targets)
+    get_target_property(type ${t} TYPE)
+    if(NOT type MATCHES "^(EXECUTABLE|STATIC_LIBRARY|SHARED_LIBRARY|MODULE_LIBRARY|OBJECT_LIBRARY)$")
+      continue()
+    endif()
+    get_target_property(sources ${t} SOURCES)
+    get_target_property(source_dir ${t} SOURCE_DIR)
+    set(files "")
+    foreach(s IN LISTS sources)
+      if(s MATCHES "\\$<")
+        continue()
+      endif()
+      cmake_path(ABSOLUTE_PATH s BASE_DIRECTORY ${source_dir} OUTPUT_VARIABLE abs)
+      list(APPEND files ${abs})
+    endforeach()
+    string(APPEND listing "${t}\t${files}\n")
+  endforeach()
+  file(WRITE ${PROJECT_BINARY_DIR}/unity_sources.txt "${listing}")
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL ptsim_write_unity_listing)
+add_test(NAME tools_unity_names
+         COMMAND ${PTSIM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_unity_names.py
+                 ${PROJECT_BINARY_DIR}/unity_sources.txt)
+add_test(NAME tools_unity_names_self_test
+         COMMAND ${PTSIM_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_unity_names.py --self-test)
