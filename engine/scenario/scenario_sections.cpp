@@ -1,5 +1,6 @@
 #include "scenario/scenario_sections.hpp"
 
+#include <algorithm>
 #include <limits>
 
 #include "scenario/closed_loop_spec.hpp"
@@ -124,6 +125,22 @@ control::ControllerOptions read_controller(const Context& ctx, const Value& v) {
 
 namespace {
 
+// The defaults of the settings that are times, relative to the scenario's prescribed time T, so
+// that a scenario at T = 1e-3 or 1e3 gets the same run as one at T = 1 rescaled (at T = 1 they are
+// the numbers of simulation::OutputSettings and plant::SignalSpec): horizon 2 T + tau (the run
+// reaches the arrival T + tau and the same span after it), output.sample_period T / 1000,
+// output.final_window T / 10 (at most the horizon), a random signal's period T / 100 (the
+// paper's 0.01 at T = 1). Absolute defaults made a T = 1e3 scenario a run of 2 time units that
+// never reaches T, with 2e6 samples once its horizon was set, and refused a T = 1e-3 one
+// (final_window 0.1 > horizon). In a sweep over T they are those of the scenario's own T.
+struct TimeScaleDefaults {
+  TimeScaleDefaults(double T, double horizon)
+      : sample_period(1e-3 * T), final_window(std::min(0.1 * T, horizon)), signal_period(1e-2 * T) {}
+  double sample_period;
+  double final_window;
+  double signal_period;
+};
+
 std::vector<Vector> read_initial_states(const Context& ctx, const Value& v, Index n) {
   if (!v.node.IsSequence())
     ctx.fail(v, "expected a list of initial states (each a list of " + std::to_string(n) +
@@ -174,11 +191,13 @@ const std::vector<SignalKey>& signal_keys() {
 }
 
 // Reads the SignalSpec part of a disturbance or noise block (the caller reads its own keys).
-// dim: the signal's dimension, note: where it comes from (for messages).
+// dim: the signal's dimension, note: where it comes from (for messages), T: the prescribed time,
+// whose hundredth is a random signal's default period (TimeScaleDefaults).
 plant::SignalSpec read_signal(const Context& ctx, const Mapping& map, Index dim,
-                              const std::string& note) {
+                              const std::string& note, const TimeScaleDefaults& defaults) {
   using K = plant::SignalKind;
   plant::SignalSpec spec;
+  spec.period = defaults.signal_period;
   if (auto kv = map.find("kind"))
     spec.kind = choice(ctx, *kv, plant::kSignalKindNames);
   const std::string kind = plant::to_string(spec.kind);
@@ -210,7 +229,7 @@ plant::SignalSpec read_signal(const Context& ctx, const Mapping& map, Index dim,
 }
 
 simulation::DisturbanceSettings read_disturbance(const Context& ctx, const Value& v, Index n,
-                                                 Index m) {
+                                                 Index m, const TimeScaleDefaults& defaults) {
   const Mapping map(ctx, v,
                     {"kind", "matched", "amplitude", "frequency", "phase", "period", "distribution"});
   simulation::DisturbanceSettings d;
@@ -219,18 +238,19 @@ simulation::DisturbanceSettings read_disturbance(const Context& ctx, const Value
   const Index dim = d.matched ? m : n;
   const std::string note = d.matched ? "m = " + std::to_string(m) + ", matched: q2 = B gamma"
                                      : "n = " + std::to_string(n) + ", unmatched: q2 in R^n";
-  d.signal = read_signal(ctx, map, dim, note);
+  d.signal = read_signal(ctx, map, dim, note, defaults);
   if (mv && d.signal.kind == plant::SignalKind::zero)
     ctx.fail(*mv, "not used by kind none (used by kind constant, sinusoid and random)");
   return d;
 }
 
-simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n) {
+simulation::NoiseSettings read_noise(const Context& ctx, const Value& v, Index n,
+                                     const TimeScaleDefaults& defaults) {
   const Mapping map(ctx, v, {"kind", "amplitude", "frequency", "phase", "period", "distribution",
                              "initial_offset"});
   simulation::NoiseSettings q;
   const std::string note = "n = " + std::to_string(n) + ", the size of plant.A";
-  q.signal = read_signal(ctx, map, n, note);
+  q.signal = read_signal(ctx, map, n, note, defaults);
   if (auto ov = map.find("initial_offset")) q.initial_offset = vector(ctx, *ov);
   return q;
 }
@@ -253,10 +273,13 @@ simulation::IntegratorSettings read_integrator(const Context& ctx, const Value& 
   return s;
 }
 
-simulation::OutputSettings read_output(const Context& ctx, const Value& v) {
+simulation::OutputSettings read_output(const Context& ctx, const Value& v,
+                                       const TimeScaleDefaults& defaults) {
   const Mapping map(ctx, v, {"sample_period", "sampling", "log_start", "log_floor", "samples_per_decade",
                              "epsilons", "final_window", "keep_samples"});
   simulation::OutputSettings s;
+  s.sample_period = defaults.sample_period;
+  s.final_window = defaults.final_window;
   if (auto x = map.find("sampling")) s.sampling = choice(ctx, *x, simulation::kOutputSamplingNames);
   for (const char* key : {"log_start", "log_floor", "samples_per_decade"})
     if (auto x = map.find(key); x && s.sampling != simulation::OutputSampling::log_to_T)
@@ -351,17 +374,25 @@ Sections read_sections(const Context& ctx, const Value& root, const std::string&
   read_plant(ctx, top.required("plant", "the plant x' = A x + B u, a mapping with keys A and B"), s);
   const Index n = s.A.rows(), m = s.B.cols();
   if (auto v = top.find("T")) s.T = number(ctx, *v);
+  // The delay before the horizon: its default is 2 T + tau (TimeScaleDefaults).
+  if (auto v = top.find("delay")) s.delay = read_delay(ctx, *v);
+  s.horizon = 2 * s.T + s.delay.tau;
   if (auto v = top.find("horizon")) s.horizon = number(ctx, *v);
+  const TimeScaleDefaults defaults{s.T, s.horizon};
   if (auto v = top.find("design")) s.gains = read_gains(ctx, *v, n, m);
   if (auto v = top.find("controller")) s.controller = read_controller(ctx, *v);
   s.initial_states = read_initial_states(
       ctx, top.required("initial_states", "a non-empty list of initial states, e.g. [[0.2, 0]]"), n);
-  if (auto v = top.find("disturbance")) s.disturbance = read_disturbance(ctx, *v, n, m);
-  if (auto v = top.find("noise")) s.noise = read_noise(ctx, *v, n);
+  if (auto v = top.find("disturbance")) s.disturbance = read_disturbance(ctx, *v, n, m, defaults);
+  if (auto v = top.find("noise")) s.noise = read_noise(ctx, *v, n, defaults);
   if (auto v = top.find("integrator")) s.integrator = read_integrator(ctx, *v);
-  if (auto v = top.find("output")) s.output = read_output(ctx, *v);
+  if (auto v = top.find("output")) {
+    s.output = read_output(ctx, *v, defaults);
+  } else {
+    s.output.sample_period = defaults.sample_period;
+    s.output.final_window = defaults.final_window;
+  }
   if (auto v = top.find("seed")) s.seed = unsigned_integer(ctx, *v);
-  if (auto v = top.find("delay")) s.delay = read_delay(ctx, *v);
   if (auto v = top.find("sampling")) s.sampling = read_sampling(ctx, *v);
   out.sweep = top.find("sweep");
   return out;

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "scenario/scenario_loader.hpp"
@@ -174,6 +175,43 @@ TEST(ShippedScenarios, ReadmeExampleLoads) {
 }
 
 // ---- defaults and every key ----------------------------------------------------------------
+
+// The defaults that are times follow T (scenarios/README.md): at T = 1e-3 and 1e3 the same run as
+// at T = 1 rescaled, 2 T + tau with a delay, and the final window at most a given short horizon.
+// Expected values are the documented rules (horizon 2 T + tau, sample_period T / 1000,
+// final_window min(T / 10, horizon), random period T / 100), compared exactly: each is one
+// multiplication of T by a power of ten, as the loader computes it.
+TEST(ScenarioLoader, TimeDefaultsFollowThePrescribedTime) {
+  const std::string noise = "noise: {kind: random, amplitude: 1.0e-3}\n"
+                            "disturbance: {kind: random, amplitude: 1.0e-3}\n";
+  const std::vector<std::pair<double, std::string>> times{{1e-3, "0.001"}, {1.0, "1"}, {1e3, "1000"}};
+  for (const auto& [T, text] : times) {
+    const Scenario s =
+        load_scenario_text(std::string(kOscillator) + "T: " + text + "\n" + noise, "inline.yaml");
+    EXPECT_EQ(s.horizon, 2 * T) << T;
+    EXPECT_EQ(s.output.sample_period, 1e-3 * T) << T;
+    EXPECT_EQ(s.output.final_window, 0.1 * T) << T;
+    EXPECT_EQ(s.noise.signal.period, 1e-2 * T) << T;
+    EXPECT_EQ(s.disturbance.signal.period, 1e-2 * T) << T;
+  }
+  const Scenario at_one = load_scenario_text(std::string(kOscillator) + noise, "inline.yaml");
+  const Scenario d;
+  EXPECT_EQ(at_one.horizon, d.horizon);  // T = 1: the struct's numbers, bitwise
+  EXPECT_EQ(at_one.output.sample_period, d.output.sample_period);
+  EXPECT_EQ(at_one.output.final_window, d.output.final_window);
+  EXPECT_EQ(at_one.noise.signal.period, plant::SignalSpec{}.period);
+  const Scenario delayed = load_scenario_text(std::string(kOscillator) + "delay: {tau: 0.5}\n", "inline.yaml");
+  EXPECT_EQ(delayed.horizon, 2.5);
+  const Scenario short_run = load_scenario_text(std::string(kOscillator) + "horizon: 0.05\n", "inline.yaml");
+  EXPECT_EQ(short_run.output.final_window, 0.05);
+  // Given values are kept as written.
+  const Scenario given = load_scenario_text(
+      std::string(kOscillator) + "T: 1000\nhorizon: 3\noutput: {sample_period: 0.5, final_window: 1}\n",
+      "inline.yaml");
+  EXPECT_EQ(given.horizon, 3.0);
+  EXPECT_EQ(given.output.sample_period, 0.5);
+  EXPECT_EQ(given.output.final_window, 1.0);
+}
 
 TEST(ScenarioLoader, AbsentKeysKeepTheStructDefaults) {
   const Scenario s = load_scenario_text(kOscillator, "some/dir/my_case.yaml");
@@ -404,10 +442,11 @@ TEST(ScenarioLoader, ErrorsInConstructedTexts) {
     std::string text, expected;
   };
   const std::vector<Case> cases{
-      {osc + "output:\n  sample_period: 0.001\nhorizon: 0.05\n",
+      {osc + "output:\n  final_window: 0.1\nhorizon: 2.0e4\n",
        // A default that breaks a rule is reported at its parent (output), as a missing key.
-       "inline.yaml:7:3: output.final_window: expected a value in (0, horizon] = (0, 0.05], got 0.1 "
-       "(the default value: output.final_window is not in the file)"},
+       "inline.yaml:7:3: output.sample_period: expected horizon/sample_period <= 1e7 samples, got "
+       "2e+07 (horizon 20000, sample_period 0.001) (the default value: output.sample_period is not "
+       "in the file)"},
       {osc + "output:\n  epsilons: []\n", "inline.yaml:7:13: output.epsilons: expected a non-empty list"},
       {osc + "integrator:\n  max_steps: 0\n",
        "inline.yaml:7:14: integrator.max_steps: expected an integer in [1, "},

@@ -58,7 +58,7 @@ const std::vector<RuleCase> kRuleCases = {
   {"output: {final_window: @2.5}\n", "output.final_window", "expected a value in (0, horizon] = (0, 2], got 2.5"},
   {"output: {sampling: @log_to_T}\ndelay: {tau: 0.1}\n", "output.sampling", "log_to_T is available for continuous delay-free runs only"},
   // A default that breaks a rule: at its parent block, as a missing key.
-  {"output: @{sample_period: 0.001}\nhorizon: 0.05\n", "output.final_window", "got 0.1 (the default value: output.final_window is not in the file)"},
+  {"output: @{final_window: 0.1}\nhorizon: 2.0e4\n", "output.sample_period", "got 2e+07 (horizon 20000, sample_period 0.001) (the default value: output.sample_period is not in the file)"},
   {"delay: {tau: @-0.5}\n", "delay.tau", "expected a delay tau >= 0, got -0.5"},
   {"delay: {tau: 0, initial_control: {kind: @constant, value: [1]}}\n", "delay.initial_control.kind", "an initial control on (-tau, 0) needs delay.tau > 0, got tau = 0"},
   {"delay: {tau: 0.5, initial_control: {kind: constant, value: @[1, 2]}}\n", "delay.initial_control.value", "expected 1 entry (m = 1, the columns of plant.B), got 2"},
