@@ -140,7 +140,8 @@ class HomogeneousLaw final : public Controller {
                      ControllerWorkspace& ws) const override {
     check_call(x, u, ws);
     const double c = ws.normalization;
-    const double s = c > 0.0 ? near_unit_log(scale / c, rho, theta, x, ws.scaled) : kNaN;
+    const double s =
+        c > 0.0 ? near_unit_log(scale / c, rho, theta, x, ws.scaled, ws.near_unit_error) : kNaN;
     if (!std::isfinite(s)) {
       control(t, x, u, ws);
       return;
@@ -163,7 +164,8 @@ class HomogeneousLaw final : public Controller {
                              ControllerWorkspace& ws, double* g) const override {
     const double c = ws.normalization;
     const double s = kind_ != ControllerKind::pt && c > 0.0
-                         ? near_unit_log(scale / c, rho, theta, x, ws.surface_scaled)
+                         ? near_unit_log(scale / c, rho, theta, x, ws.surface_scaled,
+                                         ws.near_unit_error)
                          : kNaN;
     if (std::isfinite(s)) {
       g[0] = rho + s;
@@ -213,10 +215,10 @@ class HomogeneousLaw final : public Controller {
   // ln||theta'||_d for theta' = ratio theta (into `scaled`) when log_near_unit accepts it and
   // rho is finite and x != 0 (control() returns u = 0 at x = 0); NaN otherwise.
   double near_unit_log(double ratio, double rho, const Eigen::Ref<const Vector>& theta,
-                       const Eigen::Ref<const Vector>& x, Vector& scaled) const {
+                       const Eigen::Ref<const Vector>& x, Vector& scaled, double max_error) const {
     if (!std::isfinite(rho) || theta.size() != x.size() || x.isZero(0.0)) return kNaN;
     scaled = ratio * theta;
-    return norm_.log_near_unit(scaled);
+    return norm_.log_near_unit(scaled, max_error);
   }
 
   void check_call(const Eigen::Ref<const Vector>& x, const Eigen::Ref<Vector>& u,

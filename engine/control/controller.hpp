@@ -86,6 +86,10 @@ struct ControllerWorkspace {
   // see r without recomputing it.
   double normalized_norm = std::numeric_limits<double>::quiet_NaN();
   Vector scaled, projection, surface_scaled;  // scratch: x_hat / c, pi(x_hat / c), d(.) x
+  // The largest error of ln||x/c||_d that control_polar() and switch_surfaces_polar() accept
+  // from HomogeneousNorm::log_near_unit instead of solving: rounding by default; the polar
+  // loop's graded tolerances raise it with theirs (PolarClosedLoop::set_graded_tolerances).
+  double near_unit_error = math::HomogeneousNorm::kNearUnitError;
 };
 
 class Controller {

@@ -306,7 +306,7 @@ HomogeneousNorm::HomogeneousNorm(Dilation dilation, const Matrix& P)
   d_.resize(n, n);
 }
 
-double HomogeneousNorm::log_near_unit(const Eigen::Ref<const Vector>& x) const {
+double HomogeneousNorm::log_near_unit(const Eigen::Ref<const Vector>& x, double max_error) const {
   const Eigen::Index n = dilation_.dimension();
   if (x.size() != n) {
     std::ostringstream msg;
@@ -321,7 +321,7 @@ double HomogeneousNorm::log_near_unit(const Eigen::Ref<const Vector>& x) const {
   }
   if (!(q > 0.5 && q < 2.0) || !(r > 0.0)) return kNaN;  // far from the sphere, 0 or NaN
   const double f0 = 0.5 * std::log(q);
-  if (!(near_unit_error_factor_ * f0 * f0 <= kNearUnitError)) return kNaN;
+  if (!(near_unit_error_factor_ * f0 * f0 <= max_error)) return kNaN;
   return f0 * (q / r);
 }
 

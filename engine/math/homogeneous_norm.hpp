@@ -73,10 +73,12 @@ class HomogeneousNorm {
   // bound, |s_x| <= |f(0)|/alpha, |f'| >= alpha, M >= |f''| = 4 ||P^{1/2} G_d P^{-1/2}||^2, see
   // near_unit_error_factor_); the step is used only where that bound is <= kNearUnitError, below
   // the rounding of s itself, so the result is the one solve() gives to rounding. Elsewhere, or
-  // for x = 0 or a non-finite x: NaN (the caller solves). Throws InputError if x does not have
-  // size n.
+  // for x = 0 or a non-finite x: NaN (the caller solves). A caller that evaluates at states
+  // accurate to far less than rounding may accept a larger bound `max_error` (the polar loop's
+  // graded tolerances, ControllerWorkspace::near_unit_error). Throws InputError if x does not
+  // have size n.
   static constexpr double kNearUnitError = 1e-17;
-  double log_near_unit(const Eigen::Ref<const Vector>& x) const;
+  double log_near_unit(const Eigen::Ref<const Vector>& x, double max_error = kNearUnitError) const;
   // d(-s) x for |s| as small as log_near_unit() accepts (|s| < ~1e-8/alpha), by its Taylor
   // polynomial x - s G_d x + s^2/2 G_d^2 x (the omitted term is below ||G_d s||^3/6 ~ 1e-24
   // relative). Throws InputError if x or out does not have size n.

@@ -75,9 +75,24 @@ void PolarClosedLoop::measured_state(const double* y, double scale_ratio) {
   }
 }
 
+// Under graded tolerances the law's homogeneous norm is taken from one Newton step
+// (HomogeneousNorm::log_near_unit) wherever its error bound is below theta's grading factor
+// (tolerance_factors) times the law's error allowance (set_graded_tolerances): theta is only
+// within ~that factor times rtol of the sphere there (its tolerance, accumulated over the
+// steps), and the rounding-level bound (the default) sent nearly every evaluation to the full
+// solve. At most kMaxNearUnitError: the step's |s| <= sqrt(bound alpha / 2) / ||H||
+// (homogeneous_norm.hpp) stays where small_dilation's Taylor polynomial is exact to rounding.
+void PolarClosedLoop::grade_law_accuracy(const double* y, control::ControllerWorkspace& ws) const {
+  if (!graded_) return;
+  const double factor = std::clamp(std::exp(-y[kRho]), 1.0, grading_cap_);
+  ws.near_unit_error = std::clamp(law_error_ * direction_factor(y, factor),
+                                  math::HomogeneousNorm::kNearUnitError, kMaxNearUnitError);
+}
+
 void PolarClosedLoop::state(const double* y, control::ControllerWorkspace& ws,
                             double scale_ratio) {
   measured_state(y, scale_ratio);
+  grade_law_accuracy(y, ws);
   if (q1_.is_zero()) {  // x_hat = xi = N d(rho) theta: the law may use the polar form
     const Eigen::Map<const Vector> theta(y + kTheta, lambda_.size());
     controller_.control_polar(time(y), xi_hat_, scale_ratio * N0_, y[kRho], theta, u_, ws);
@@ -122,12 +137,16 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
   return 0;
 }
 
+double PolarClosedLoop::direction_factor(const double* y, double factor) const {
+  const double direction = std::min(factor, direction_cap_);
+  if (factor > direction && control_ceiling(y) <= (1.0 - kCeilingClearance) * control_maximum_)
+    return factor;
+  return direction;
+}
+
 void PolarClosedLoop::tolerance_factors(const double* y, double* f) const {
   const double factor = std::clamp(std::exp(-y[kRho]), 1.0, grading_cap_);
-  double direction = std::min(factor, direction_cap_);
-  if (factor > direction &&
-      control_ceiling(y) <= (1.0 - kCeilingClearance) * control_maximum_)
-    direction = factor;
+  const double direction = direction_factor(y, factor);
   f[kTau] = 1.0;
   f[kRho] = factor;
   for (Eigen::Index i = 0; i < lambda_.size(); ++i) f[kTheta + i] = direction;
@@ -165,6 +184,7 @@ int PolarClosedLoop::roots(double, const double* y, double* g) {
   g[handover_root()] = handover_function(y);
   if (controller_.switch_surface_count() > 0) {
     if (!handover_noise_) measured_state(y);  // the surfaces need x_hat only, not the control
+    grade_law_accuracy(y, *workspace_);
     if (q1_.is_zero()) {
       const Eigen::Map<const Vector> theta(y + kTheta, lambda_.size());
       controller_.switch_surfaces_polar(time(y), xi_hat_, N0_, rho, theta, *workspace_,

@@ -71,12 +71,14 @@ class PolarClosedLoop final : public OdeSystem {
   // Tolerances graded by the state (OdeSystem::tolerance_factors; simulator.cpp, "The accuracy
   // of disturbed runs"): rho's rtol and atol times f = clamp(e^-rho, 1, cap), theta's times
   // min(f, direction_cap) unless the law cannot reach the run's max|u| at the state
-  // (control_ceiling), then f; tau's as configured. Set before an integrator is built on the
+  // (control_ceiling), then f; tau's as configured. The law's homogeneous norm may then err by
+  // up to f law_error (relative; grade_law_accuracy). Set before an integrator is built on the
   // loop; off by default.
-  void set_graded_tolerances(bool on, double cap, double direction_cap) {
+  void set_graded_tolerances(bool on, double cap, double direction_cap, double law_error) {
     graded_ = on;
     grading_cap_ = cap;
     direction_cap_ = direction_cap;
+    law_error_ = law_error;
   }
   // The run's max_i |u_i| so far (the simulator sets it after every step; start_run: 0).
   void set_control_maximum(double max_abs_u) { control_maximum_ = max_abs_u; }
@@ -130,6 +132,10 @@ class PolarClosedLoop final : public OdeSystem {
     return !std::isnan(t_segment_) && q.source().piecewise_constant() ? t_segment_ : t;
   }
   void state(const double* y, control::ControllerWorkspace& ws, double scale_ratio = 1.0);  // and u_
+  void grade_law_accuracy(const double* y, control::ControllerWorkspace& ws) const;
+  static constexpr double kMaxNearUnitError = 1e-9;
+  // theta's grading factor at y given rho's `factor` (tolerance_factors).
+  double direction_factor(const double* y, double factor) const;
 
   const HomogeneousCoordinates& c_;
   const control::Controller& controller_;
@@ -142,7 +148,7 @@ class PolarClosedLoop final : public OdeSystem {
   double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
   bool graded_ = false;
-  double grading_cap_ = 1, direction_cap_ = 1, control_maximum_ = 0;
+  double grading_cap_ = 1, direction_cap_ = 1, law_error_ = 0, control_maximum_ = 0;
   // control_ceiling's data: sqrt(K_T,i P^-1 K_T,i^T) per input, |K0|, sqrt((P^-1)_jj); empty
   // for laws without the homogeneous form.
   Vector ceiling_KT_, ceiling_theta_;

@@ -101,6 +101,14 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
 constexpr double kGradedToleranceCap = 1e6;
 constexpr double kGradedDirectionCap = 1e3;
+// The law's error allowance under graded tolerances (PolarClosedLoop::grade_law_accuracy), times
+// rtol and the grading factor f: the homogeneous norm of theta (off the sphere by the integration
+// error, ~f rtol) from one Newton step instead of the full solve. The step's error is quadratic
+// in theta's distance from the sphere, and a tenth of rho's local tolerance f rtol per unit of
+// sigma. Measured (B sin 5t, the oscillator from (0.7, 0)): at the rounding-level bound 1e-17
+// (the default) ~8 % of the run's time was the full solve's (the tail's theta drifts ~1e-4 off the
+// sphere); at 0.1 f rtol it is gone.
+constexpr double kGradedLawError = 0.1;
 
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
@@ -205,7 +213,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                                             spec_.integrator.arrival_threshold);
   // "The accuracy of disturbed runs" (above): before the polar integrators are built.
   const bool graded = spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero();
-  loop_->set_graded_tolerances(graded, kGradedToleranceCap, kGradedDirectionCap);
+  loop_->set_graded_tolerances(graded, kGradedToleranceCap, kGradedDirectionCap,
+                               kGradedLawError * spec_.integrator.rtol);
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
