@@ -58,6 +58,10 @@ struct IntegratorSettings {
   // run's absolute accuracy (simulator.cpp, "The accuracy of disturbed runs"); false: rtol
   // relative to the polar state throughout (the method before it).
   bool graded_tolerances = true;
+  // With graded tolerances under a matched disturbance: the turns after one recorded turn of the
+  // tail in closed form (simulator.cpp, "The tail of matched-disturbance runs"); false: integrated
+  // step by step (the method before it). Engine API only (tests, benchmarks).
+  bool tail_closed_form = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

@@ -17,6 +17,7 @@
 #include "simulation/rest_point.hpp"
 #include "simulation/run_recorder.hpp"
 #include "simulation/seeds.hpp"
+#include "simulation/tail_turn.hpp"
 
 namespace ptsim::simulation {
 namespace {
@@ -97,7 +98,9 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // integrator 3,658 -> 2,075 steps, attitude (MIMO) 2,102 -> 1,288. Where the steps are left (the
 // oscillator): 364 before rho = -5 (factor <= 148: the run's start at rtol, Adams' ~100 steps per
 // turn of the disturbance), ~200 to rho = -13.8 where f reaches the cap, ~220 after it; without
-// the caps (f uncapped, theta too) 675 steps, 2.4x: the grading alone cannot give 3x.
+// the caps (f uncapped, theta too) 675 steps, 2.4x: the grading alone cannot give 3x. Since then
+// the law's norm is cheaper there (kGradedLawError) and the ~220 steps after rho = -13.8 are one
+// recorded turn and a closed form (kTailAccuracy): 669 steps, 2.5x (README, issue 17).
 // Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
 constexpr double kGradedToleranceCap = 1e6;
 constexpr double kGradedDirectionCap = 1e3;
@@ -109,6 +112,35 @@ constexpr double kGradedDirectionCap = 1e3;
 // (the default) ~8 % of the run's time was the full solve's (the tail's theta drifts ~1e-4 off the
 // sphere); at 0.1 f rtol it is gone.
 constexpr double kGradedLawError = 0.1;
+
+// The tail of matched-disturbance runs (tail_turn.hpp; Simulator::Run::follow_tail). Near the
+// origin a graded run under a matched disturbance B gamma(t) is the homogeneous loop with a
+// forcing of the law's degree (G_d B = B): with gamma frozen, one turn of theta determines every
+// later one (rho drops by a fixed D per turn, tau's gains are geometric, q = e^-D), so after one
+// recorded turn the run jumps to its arrival in closed form: the later turns cost no steps; their
+// epsilon crossings, samples and residual come from the record, and the arrival is the engine's
+// (Run::arrival) at the closed form's state. The record starts where rho's grading factor
+// reaches its cap (rho = -13.8: the tolerances are relative from there on, so the turn's errors
+// are those of every later turn) and closes at its return to the section through its start. It
+// is used if its error estimate is below kTailAccuracy rtol (in T and ||x0||), else a new record
+// starts at the return: rho's error per jumped turn is gamma's relative drift over the rest of
+// the run, |gamma'| R / N0 (gamma enters the sigma-rates as T gamma / N0; R = T G / (1 - q), G the
+// turn's gain in tau) acting over a period, plus the orbit's closure (theta at the return, max
+// norm; for n > 2 a limit cycle still converging is not closed); turn j carries j of them at the
+// weight q^j, so t_s moves by ~that R q / (1 - q)^2 and x by ~that ||x0|| e^{rho0 - D} / (1 - q).
+// max|u| cannot change after the turn (the law's ceiling over the sphere,
+// PolarClosedLoop::control_ceiling, at the turn's highest rho lowered by D is below the run's
+// max|u|). Between the record's points the state is the cubic Hermite interpolant of the step
+// ends (error ~h^4/384 |y''''| ~ 1e-6 in rho and theta at h ~ 0.1, i.e. ~1e-6 e^rho in t and x).
+// Measured (tests/simulation/disturbed_reference_test.cpp against the scipy reference,
+// tail_turn_test.cpp against the step-by-step tail; BM_MatchedDisturbanceRun): the oscillator
+// under u_ct and B sin 5t from (0.7, 0) 791 -> 669 steps (one recorded turn from rho = -13.8,
+// D = 5.2, then the arrival at rho = -27.6 in closed form), t_s 1.36e-11 T from the reference
+// as before (changed by 6e-15 T; the estimate 4e-13), epsilon times and samples as before; u_fxt
+// from (0.2, 0) 2,384 -> 1,726. Not used: the triple integrator (its orbit does not close, 1e-2
+// per turn), the attitude plant (the ceiling, 27.6, is above its max|u|, 10.1).
+constexpr double kTailAccuracy = 1.0;
+constexpr int kMaxTailTurns = 64;
 
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
@@ -330,6 +362,11 @@ class Simulator::Run {
   void normalise(Vector& state);
   double sigma_at(double tk, double t_now, double sigma_now, bool rate_from_state);
   void emit_polar_samples(double t_now, double sigma_now);
+  // The tail of matched-disturbance runs (kTailAccuracy).
+  bool tail_eligible(bool arrival_active) const;
+  Next follow_tail();
+  bool tail_usable() const;
+  Next jump_tail();
   void observe_polar_step(double t_now, double sigma_now);
 
   // The origin.
@@ -439,6 +476,12 @@ class Simulator::Run {
   double observed_t_ = 0;
   bool observed_break_ = true;
   Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_;
+  // The tail's closed form (kTailAccuracy): whether the run may use it, the rho where its record
+  // starts, |gamma'|'s bound, the turn being recorded and the restarts it has seen.
+  bool tail_form_ = false;
+  double tail_start_rho_ = 0, tail_drift_ = 0;
+  TailTurn tail_;
+  long tail_restarts_ = 0;
 };
 
 Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer)
@@ -510,6 +553,15 @@ RunResult Simulator::Run::execute() {
   // The rotating frame works in the law's own normalisation c (rotating_frame.hpp).
   integrator_.select(observer_ == nullptr,
                      law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0);
+  tail_form_ = tail_eligible(arrival_active);
+  if (tail_form_) {
+    // |gamma'| <= ||a|| omega, and the record's start level (kTailAccuracy).
+    const plant::SignalSpec& signal = spec_.disturbance.signal;
+    tail_drift_ = signal.kind == plant::SignalKind::sinusoid
+                      ? signal.amplitude.norm() * std::abs(signal.frequency)
+                      : 0.0;
+    tail_start_rho_ = -std::log(kGradedToleranceCap);
+  }
   sim_.physical_integrator_->begin_run();
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
@@ -593,9 +645,14 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     const double t_now = loop_.time(y_.data());
     record_polar_step(t_now);
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome != Integrator::Outcome::root) continue;
-    const Next next = polar_events(t_now);
-    if (next != Next::polar) return next;
+    if (outcome == Integrator::Outcome::root) {
+      const Next next = polar_events(t_now);
+      if (next != Next::polar) return next;
+    }
+    if (tail_form_) {
+      const Next next = follow_tail();
+      if (next != Next::polar) return next;
+    }
   }
 }
 
@@ -938,6 +995,160 @@ void Simulator::Run::emit_polar_samples(double t_now, double sigma_now) {
     loop_.evaluate(y_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, std::exp(y_dense_[PolarClosedLoop::kRho]));
   }
+}
+
+// ---- The tail of matched-disturbance runs (kTailAccuracy) -------------------------------------
+
+// Graded runs (no noise, no observer, the fixed frame) of ct and fxt, which arrive at the origin,
+// under a matched disturbance of degree 0 (G_d B = B) with a known bound of gamma'.
+bool Simulator::Run::tail_eligible(bool arrival_active) const {
+  const auto kind = controller_.kind();
+  if (!spec_.integrator.tail_closed_form || !loop_.graded_tolerances() || !arrival_active ||
+      observer_ || integrator_.rotating() ||
+      !q1_.is_zero() || !spec_.disturbance.matched ||
+      (kind != control::ControllerKind::ct && kind != control::ControllerKind::fxt))
+    return false;
+  if (q2_.map().rows() != c_.B.rows() || q2_.map().cols() != c_.B.cols() ||
+      (q2_.map() - c_.B).cwiseAbs().maxCoeff() != 0.0)
+    return false;
+  if ((c_.lambda.asDiagonal() * c_.B - c_.B).cwiseAbs().maxCoeff() > 1e-14 * c_.B.norm())
+    return false;
+  const plant::SignalSpec& signal = spec_.disturbance.signal;
+  return signal.kind == plant::SignalKind::constant || signal.kind == plant::SignalKind::sinusoid;
+}
+
+// After every polar step of an eligible run: records the turn from the start level on, and at its
+// return either jumps (jump_tail) or starts a new record there.
+Simulator::Run::Next Simulator::Run::follow_tail() {
+  if (res_.reinitializations != tail_restarts_) {  // a restart: the record's history is gone
+    tail_.clear();
+    tail_restarts_ = res_.reinitializations;
+    return Next::polar;
+  }
+  if (!tail_.recording()) {
+    if (y_[PolarClosedLoop::kRho] <= tail_start_rho_) {
+      integrator_.dense(sigma_, dy_, 1);
+      tail_.start(sigma_, y_, dy_);
+    }
+    return Next::polar;
+  }
+  integrator_.dense(sigma_, dy_, 1);
+  if (!tail_.returned(y_)) {
+    tail_.add(sigma_, y_, dy_);
+    return Next::polar;
+  }
+  // The return inside the last step: bisection of the section on its dense output.
+  double a = tail_.last_sigma(), b = sigma_;
+  for (int it = 0; it < 60 && b - a > 4e-16 * std::abs(b); ++it) {
+    const double m = 0.5 * (a + b);
+    integrator_.dense(m, y_dense_, 0);
+    (tail_.section(y_dense_) < 0 ? a : b) = m;
+  }
+  integrator_.dense(b, y_dense_, 0);
+  Vector dy_return(n_ + 2);
+  integrator_.dense(b, dy_return, 1);
+  tail_.close(b, y_dense_, dy_return);
+  if (tail_usable()) return jump_tail();
+  tail_.start(sigma_, y_, dy_);
+  return Next::polar;
+}
+
+// The closed turn's checks (kTailAccuracy): a drop, the orbit closed, gamma's drift over the
+// rest of the run, max|u|, the arrival before the stop time within kMaxTailTurns.
+bool Simulator::Run::tail_usable() const {
+  const double D = tail_.drop(), T = spec_.design.T;
+  if (!(D > 0) || !(tail_.tau_gain() > 0)) return false;
+  const double q = std::exp(-D);
+  const double remaining = T * tail_.tau_gain() / (1.0 - q);
+  const double rho0 = tail_.start_state()[PolarClosedLoop::kRho];
+  const double log_arrival = std::log(spec_.integrator.arrival_threshold);
+  const double turns = (tail_.max_rho() - log_arrival) / D + 2;
+  if (!(turns < kMaxTailTurns)) return false;
+  // rho's error per jumped turn: gamma's relative drift over the rest of the run acting over a
+  // period, and the orbit's closure. Turn j >= 1 carries j of them at the weight q^j: t_s moves
+  // by ~that times R q / (1 - q)^2, x by ~that times ||x0|| e^{rho0 - D} / (1 - q).
+  const double per_turn = tail_drift_ * remaining / N0_ * tail_.period() + tail_.closure();
+  const double jumped = remaining * q;  // the time after the recorded turn
+  if (!(per_turn * (jumped / T + std::exp(rho0 - D)) / (1.0 - q) <=
+        kTailAccuracy * spec_.integrator.rtol))
+    return false;
+  if (!(loop_.time(tail_.start_state().data()) + remaining < loop_.stop_time())) return false;
+  // max|u| after the turn: the law's ceiling over the sphere at the turn's highest rho lowered
+  // by D is below the run's max|u|, so no later turn changes it.
+  Vector y = tail_.start_state();
+  y[PolarClosedLoop::kRho] = tail_.max_rho() - D;
+  return tail_.max_rho() < -1.0 && loop_.control_ceiling(y.data()) < res_.max_abs_u;
+}
+
+// The turns after the record in closed form, from where the integration stands (in the record's
+// first repetition) to the arrival: epsilon crossings and samples on the way, then the arrival.
+Simulator::Run::Next Simulator::Run::jump_tail() {
+  constexpr int kRho = PolarClosedLoop::kRho, kTau = PolarClosedLoop::kTau;
+  const double T = spec_.design.T, period = tail_.period();
+  const double log_arrival = std::log(spec_.integrator.arrival_threshold);
+  std::vector<double> log_eps;
+  for (double e : spec_.output.epsilons) log_eps.push_back(std::log(e));
+  Vector ya(n_ + 2), yb(n_ + 2), ym(n_ + 2);
+  // s in [sa, sb] of turn i, interval k where f(state) changes sign: bisection.
+  auto locate = [&](int i, int k, double sa, double sb, auto&& f) {
+    tail_.state(i, k, sa, ym);
+    const bool fa = f(ym) > 0;
+    for (int it = 0; it < 60 && sb - sa > 4e-16 * (1.0 + std::abs(sb)); ++it) {
+      const double m = 0.5 * (sa + sb);
+      tail_.state(i, k, m, ym);
+      ((f(ym) > 0) == fa ? sa : sb) = m;
+    }
+    tail_.state(i, k, sb, ym);
+    return sb;
+  };
+  const double s_begin = sigma_ - (tail_.start_sigma() + period);
+  for (int i = 1; i < kMaxTailTurns; ++i) {
+    for (int k = 0; k < tail_.intervals(); ++k) {
+      double sa = tail_.offset(k), sb = tail_.offset(k + 1);
+      if (i == 1) {
+        if (sb <= s_begin) continue;
+        sa = std::max(sa, s_begin);
+      }
+      tail_.state(i, k, sa, ya);
+      tail_.state(i, k, sb, yb);
+      const bool arrive = ya[kRho] > log_arrival && yb[kRho] <= log_arrival;
+      if (arrive) {
+        sb = locate(i, k, sa, sb, [&](const Vector& y) { return y[kRho] - log_arrival; });
+        yb = ym;
+      }
+      for (std::size_t j = 0; j < log_eps.size(); ++j) {
+        const double ga = ya[kRho] - log_eps[j], gb = yb[kRho] - log_eps[j];
+        const int direction = ga > 0 && gb <= 0 ? -1 : ga <= 0 && gb > 0 ? 1 : 0;
+        if (direction == 0) continue;
+        locate(i, k, sa, sb, [&](const Vector& y) { return y[kRho] - log_eps[j]; });
+        recorder_.epsilon_crossing(j, direction, T * ym[kTau]);
+      }
+      const double t_b = T * yb[kTau];
+      probe_ws_ = law_ws_;
+      while (recorder_.sample_due(t_b)) {
+        const double tk = recorder_.next_sample_time();
+        locate(i, k, sa, sb, [&](const Vector& y) { return T * y[kTau] - tk; });
+        loop_.evaluate(ym.data(), xi_, xi_m_, u_, probe_ws_);
+        recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, std::exp(ym[kRho]));
+      }
+      for (Eigen::Index r = 0; r < n_; ++r)
+        xi_[r] = N0_ * std::exp(c_.lambda[r] * yb[kRho]) * yb[2 + r];
+      x_.noalias() = c_.Phi * xi_;
+      recorder_.record_state(t_b, x_);
+      if (!arrive) continue;
+      y_ = yb;
+      sigma_ = tail_.start_sigma() + i * period + sb;
+      const double t_now = loop_.time(y_.data());
+      t_prev_ = t_now;
+      sigma_prev_ = sigma_;
+      tail_.clear();
+      ++res_.events;
+      return arrival(t_now);
+    }
+  }
+  // Not reached (tail_usable bounds the turns to the arrival).
+  fail(RunStatus::solver_failure, "the tail's closed form did not reach the arrival");
+  return Next::done;
 }
 
 // The last step as a smooth piece of u for the observer: u(t) = u_ct(x(sigma(t))) on the dense

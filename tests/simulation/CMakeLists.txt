@@ -1,4 +1,4 @@
-ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp disturbed_reference_test.cpp
+ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp disturbed_reference_test.cpp tail_turn_test.cpp
                LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_allocation_tests SOURCES no_allocation_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_delay_tests SOURCES control_history_test.cpp predictor_test.cpp
