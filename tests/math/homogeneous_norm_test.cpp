@@ -536,6 +536,8 @@ TEST_P(HomogeneousNormCase, NearUnitStepAgreesWithLongDoubleReference) {
   const Dilation d(c.G);
   const HomogeneousNorm norm(d, c.P);
   const double alpha = d.monotonicity_rates(c.P).alpha;
+  constexpr double kLargerBound = 1e-9;
+  Vector step_projection(n), full_projection(n);
   for (const Vector& x : sample_points(n, 10, 37)) {
     const Vector theta = x / weighted_norm(c.P, x);
     for (double offset : {0.0, 1e-14, -3e-13, 1e-12, -1e-11}) {
@@ -553,43 +555,29 @@ TEST_P(HomogeneousNormCase, NearUnitStepAgreesWithLongDoubleReference) {
     // Far from the sphere the step is refused: the caller solves.
     EXPECT_TRUE(std::isnan(norm.log_near_unit(1.001 * theta))) << c.name;
     EXPECT_TRUE(std::isnan(norm.log_near_unit(0.2 * theta))) << c.name;
-  }
-  EXPECT_TRUE(std::isnan(norm.log_near_unit(Vector::Zero(n))));
-}
-
-TEST_P(HomogeneousNormCase, NearUnitStepWithALargerBoundAgreesWithLongDoubleReference) {
-  // log_near_unit with the bound the graded polar loop may pass (up to
-  // PolarClosedLoop::kMaxNearUnitError = 1e-9), against the long-double bisection: off the sphere
-  // by 5e-7 and 8e-7 (theta's drift in a disturbed run's tail) the rounding-level bound refuses
-  // the step, the larger one takes it (the factor 2 ||H||^2 / alpha^3 <= 1e3 here: bound
-  // <= 1e3 * 6.4e-13), and the result is within that bound (plus rounding) of the root; far off
-  // (1e-3) it is still refused. Then pi from the step (small_dilation) against the full
-  // projection: the Taylor remainder at |s| <~ 1e-6 is ~1e-18, so the two agree to the bound's
-  // effect (|s error| * ||G_d||) plus 1e-14.
-  const Case& c = GetParam();
-  const Eigen::Index n = c.G.rows();
-  const Dilation d(c.G);
-  const HomogeneousNorm norm(d, c.P);
-  const double alpha = d.monotonicity_rates(c.P).alpha;
-  constexpr double kBound = 1e-9;
-  Vector step_projection(n), full_projection(n);
-  for (const Vector& x : sample_points(n, 10, 41)) {
-    const Vector theta = x / weighted_norm(c.P, x);
+    // With the larger bound the graded polar loop may pass (up to
+    // PolarClosedLoop::kMaxNearUnitError = 1e-9): off the sphere by 5e-7 and 8e-7 (theta's drift
+    // in a disturbed run's tail) the rounding-level bound refuses the step, the larger one takes
+    // it (bound <= 1e3 * 6.4e-13) and the result is within that bound (plus rounding) of the root;
+    // 1e-3 off it is still refused. Then pi from the step (small_dilation, whose Taylor remainder
+    // at |s| <~ 1e-6 is ~1e-18) against the full projection: within the bound's effect
+    // |s error| ||G_d|| plus 1e-14.
     for (double offset : {5e-7, -8e-7}) {
       const Vector y = (1.0 + offset) * theta;
       EXPECT_TRUE(std::isnan(norm.log_near_unit(y))) << c.name << " offset " << offset;
-      const double s = norm.log_near_unit(y, kBound);
+      const double s = norm.log_near_unit(y, kLargerBound);
       ASSERT_TRUE(std::isfinite(s)) << c.name << " offset " << offset;
-      EXPECT_NEAR(s, reference_log_norm_ld(c, y), kBound + (n + 2) * kEps / alpha)
+      EXPECT_NEAR(s, reference_log_norm_ld(c, y), kLargerBound + (n + 2) * kEps / alpha)
           << c.name << " offset " << offset;
       norm.small_dilation(s, y, step_projection);
       norm.projection(y, full_projection);
       EXPECT_LT((step_projection - full_projection).norm(),
-                (kBound + (n + 2) * kEps / alpha) * c.G.norm() * y.norm() + 1e-14)
+                (kLargerBound + (n + 2) * kEps / alpha) * c.G.norm() * y.norm() + 1e-14)
           << c.name << " offset " << offset;
     }
-    EXPECT_TRUE(std::isnan(norm.log_near_unit(1.001 * theta, kBound))) << c.name;
+    EXPECT_TRUE(std::isnan(norm.log_near_unit(1.001 * theta, kLargerBound))) << c.name;
   }
+  EXPECT_TRUE(std::isnan(norm.log_near_unit(Vector::Zero(n))));
 }
 
 TEST_P(HomogeneousNormCase, SmallDilationAgreesWithMatrixExponential) {
