@@ -12,7 +12,8 @@
 //    figure), 4 the triple integrator (engine design) under ct, 5 the cart-pole (n = 4, engine
 //    design) under ct; counters: steps, the settling time.
 //  * BM_MatchedDisturbanceRun/<0|1>: BM_ContinuousRun/3 with the polar tolerances as before (0)
-//    and graded by the state (1, the default): the ratio of the two is the graded tolerances' gain.
+//    and graded by the state (1, the default, with the tail in closed form): the ratio of the two
+//    is issue 17's gain for matched disturbances.
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
@@ -174,8 +175,10 @@ BENCHMARK(BM_ContinuousRun)
 
 // The matched-disturbance run of BM_ContinuousRun/3 (u_ct, B sin 5t, x0 = (0.7, 0), the paper's
 // figure fig:pert_matched_07) with the polar tolerances graded by the state (arg 1, the default;
-// simulator.cpp, "The accuracy of disturbed runs") and rtol relative to the polar state throughout
-// (arg 0, integrator.graded_tolerances: false, the method before it). Counters: steps, and the
+// simulator.cpp, "The accuracy of disturbed runs"; with them the law's one-step norm,
+// kGradedLawError, and the tail in closed form, "The tail of matched-disturbance runs") and rtol
+// relative to the polar state throughout (arg 0, integrator.graded_tolerances: false, the method
+// before it). Counters: steps, and the
 // settling-time error against the independent reference 1.2158023731110 (tools/
 // disturbed_reference.py: scipy DOP853 in physical time at rtol 1e-13 and 1e-14, which agree to
 // 2.5e-15; tests/simulation/simulator_test.cpp asserts it).

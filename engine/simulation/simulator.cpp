@@ -1037,12 +1037,30 @@ Simulator::Run::Next Simulator::Run::follow_tail() {
     tail_.add(sigma_, y_, dy_);
     return Next::polar;
   }
-  // The return inside the last step: bisection of the section on its dense output.
+  // The return inside the last step: the section's root on its dense output (Illinois'
+  // regula falsi: the section is smooth there, a few evaluations instead of bisection's ~50).
   double a = tail_.last_sigma(), b = sigma_;
-  for (int it = 0; it < 60 && b - a > 4e-16 * std::abs(b); ++it) {
-    const double m = 0.5 * (a + b);
+  double fa = tail_.section(tail_.last_state()), fb = tail_.section(y_);
+  int side = 0;
+  for (int it = 0; it < 60 && b - a > 4e-16 * std::abs(b) && fb != 0; ++it) {
+    const double m = b - fb * (b - a) / (fb - fa);
     integrator_.dense(m, y_dense_, 0);
-    (tail_.section(y_dense_) < 0 ? a : b) = m;
+    const double fm = tail_.section(y_dense_);
+    if (std::abs(fm) <= 1e-15) {
+      b = m;
+      break;
+    }
+    if (fm < 0) {
+      a = m;
+      fa = fm;
+      if (side == -1) fb *= 0.5;
+      side = -1;
+    } else {
+      b = m;
+      fb = fm;
+      if (side == 1) fa *= 0.5;
+      side = 1;
+    }
   }
   integrator_.dense(b, y_dense_, 0);
   Vector dy_return(n_ + 2);

@@ -47,11 +47,6 @@ double TailTurn::max_rho() const {
   return m;
 }
 
-double TailTurn::turn_start_tau(int i) const {
-  const double q = std::exp(-drop_);
-  return points_.front().y[kTau] + tau_gain_ * (1.0 - std::pow(q, i)) / (1.0 - q);
-}
-
 void TailTurn::state(int i, int k, double s, Vector& y) const {
   const Point& a = points_[k];
   const Point& b = points_[k + 1];
@@ -60,8 +55,9 @@ void TailTurn::state(int i, int k, double s, Vector& y) const {
   const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2,
                h11 = u3 - u2;
   y = h00 * a.y + (h10 * h) * a.dy + h01 * b.y + (h11 * h) * b.dy;
-  const double tau0 = points_.front().y[kTau];
-  y[kTau] = turn_start_tau(i) + std::pow(std::exp(-drop_), i) * (y[kTau] - tau0);
+  // tau = tau0 + G (1 - q^i) / (1 - q) + q^i (tau_0(s) - tau0) (tail_turn.hpp).
+  const double tau0 = points_.front().y[kTau], qi = std::exp(-i * drop_);
+  y[kTau] = tau0 + tau_gain_ * (1.0 - qi) / (1.0 - std::exp(-drop_)) + qi * (y[kTau] - tau0);
   y[kRho] -= i * drop_;
 }
 

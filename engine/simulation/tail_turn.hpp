@@ -46,6 +46,7 @@ class TailTurn {
   // start: a crossing of the section on the far side of the orbit is not a return).
   bool returned(const Vector& y) const;
   double last_sigma() const { return points_.back().sigma; }
+  const Vector& last_state() const { return points_.back().y; }
   const Vector& start_state() const { return points_.front().y; }
   // Closes the record with the return point: afterwards period(), drop(), tau_gain() and
   // state() are the closed form above.
@@ -63,8 +64,6 @@ class TailTurn {
   double offset(int k) const { return points_[k].sigma - points_.front().sigma; }
   // The state of turn i at offset s (cubic Hermite on interval k, which must contain s).
   void state(int i, int k, double s, Vector& y) const;
-  // tau of turn i at offset 0.
-  double turn_start_tau(int i) const;
 
  private:
   struct Point {
