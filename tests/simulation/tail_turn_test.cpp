@@ -23,15 +23,15 @@
 #include <cmath>
 
 #include "design/paper_example.hpp"
+#include "math/constants.hpp"
 #include "simulation/simulator.hpp"
 #include "simulation/tail_turn.hpp"
 
 namespace ptsim::simulation {
 namespace {
 
+using math::kPi;
 using math::Vector;
-
-constexpr double kPi = 3.14159265358979323846;
 
 Vector rotation_state(double s, double tau0, double rho0) {
   Vector y(4);
