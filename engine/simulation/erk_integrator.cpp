@@ -121,6 +121,12 @@ std::string ErkIntegrator::flag_name(int flag) const {
   return SundialsState::take_name(ERKStepGetReturnFlagName(flag));
 }
 
+double ErkIntegrator::current_time() const {
+  realtype t = 0;
+  check(ERKStepGetCurrentTime(mem_, &t), "ERKStepGetCurrentTime");
+  return t;
+}
+
 void ErkIntegrator::dense(double s, Eigen::Ref<math::Vector> out, int derivative) const {
   check(ERKStepGetDky(mem_, s, derivative, sun_->scratch), "ERKStepGetDky");
   const double* data = N_VGetArrayPointer(sun_->scratch);

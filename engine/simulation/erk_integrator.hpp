@@ -35,6 +35,8 @@ class ErkIntegrator final : public Integrator {
   ~ErkIntegrator() override;
 
   double last_step() const override;
+  // The end of the method's last internal step (after a root return, beyond the root's s()).
+  double current_time() const;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
   const char* solver_name() const override { return "ARKODE"; }
   void begin_run() override { fresh_ = true; }

@@ -36,6 +36,8 @@ void Integrator::check(int flag, const char* call) const {
                              flag_name(flag));
 }
 
+double* Integrator::state_data() { return N_VGetArrayPointer(sun_->y); }
+
 void Integrator::set_tolerance_factor(double factor, double atol_factor) {
   if (!(factor > 0) || !(atol_factor > 0))
     throw std::invalid_argument("Integrator: tolerance factor must be > 0");

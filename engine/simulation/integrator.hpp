@@ -82,6 +82,9 @@ class Integrator {
   virtual double last_step() const = 0;
   // y(s) (derivative 0) or y'(s) (1) for s inside the last step, from the method's interpolant.
   virtual void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const = 0;
+  // y(s) where an estimate at the interpolant's accuracy suffices (a sup over a step): dense(s)
+  // unless the method's dense output costs more (CentredPolarIntegrator).
+  virtual void dense_estimate(double s, Eigen::Ref<math::Vector> out) const { dense(s, out, 0); }
   // The solver's name in messages: "CVODE" or "ARKODE".
   virtual const char* solver_name() const = 0;
 
@@ -120,6 +123,9 @@ class Integrator {
   virtual Advance advance(double s_limit, double& s_out) = 0;
   // Passes rtol and the atol vector (sun_->atol, already scaled) to the solver.
   virtual void apply_tolerances(double rtol) = 0;
+
+  // The state vector's data (n entries): restart() reads y0 there, advance() leaves the state.
+  double* state_data();
 
   // Setup calls must succeed; a failure there is a programming or configuration error.
   void check(int flag, const char* call) const;

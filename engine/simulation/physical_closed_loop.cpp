@@ -95,8 +95,13 @@ void PhysicalClosedLoop::measured_state(double t, const double* w) {
 }
 
 int PhysicalClosedLoop::rhs(double t, const double* w, double* dw) {
+  return rhs_with(t, w, dw, *workspace_);
+}
+
+int PhysicalClosedLoop::rhs_with(double t, const double* w, double* dw,
+                                 control::ControllerWorkspace& ws) {
   measured_state(t, w);
-  controller_.control(t, xi_hat_, u_, *workspace_);
+  controller_.control(t, xi_hat_, u_, ws);
   F_.noalias() = c_.A * xi_;
   F_.noalias() += c_.B * u_;
   if (!q2_.is_zero()) {

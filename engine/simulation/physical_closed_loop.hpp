@@ -99,6 +99,8 @@ class PhysicalClosedLoop final : public OdeSystem {
     workspace_ = &workspace;
     log_r_warm_ = std::numeric_limits<double>::quiet_NaN();  // a run depends on no earlier run
   }
+  // ||x0|| of the run (the normaliser of r).
+  double x0_norm() const { return N0_; }
   // Whether the shrink root is active for the current scale (S >= kRescaleFloor ||x0||).
   bool rescaling_down() const { return S_tol_ >= kRescaleFloor * N0_; }
   // Whether the phase is centred on the measurement's singular point (noise; see above).
@@ -131,6 +133,10 @@ class PhysicalClosedLoop final : public OdeSystem {
   std::vector<int> root_directions() const override;
   int rhs(double t, const double* w, double* dw) override;
   int roots(double t, const double* w, double* g) override;
+  // rhs() with the law evaluated on `ws` (a copy of the run's workspace leaves the run
+  // unperturbed: CentredPolarIntegrator's dense output), and the run's workspace itself.
+  int rhs_with(double t, const double* w, double* dw, control::ControllerWorkspace& ws);
+  control::ControllerWorkspace& workspace() const { return *workspace_; }
 
   // Physical quantities at (t, w), in xi coordinates: the state, the measurement, the control,
   // with the law evaluated on `ws` (a copy of the run's workspace leaves the run unperturbed).

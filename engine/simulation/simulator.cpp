@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "math/constants.hpp"
+#include "simulation/centred_polar_integrator.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
@@ -130,6 +131,13 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
 // (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
+// The fast regime's held values in polar coordinates centred on x_hat = 0
+// (centred_polar_integrator.hpp): their absolute tolerance on (rho, theta) is the fast regime's
+// relative tau (kNoisyTransientAccuracy) times this factor. In those coordinates the error at
+// equal tau is ~20-50x below the physical phase's (tools/fast_frame_prototype.py: Dormand-Prince
+// at tau 1e-5 6e-9 ||x0|| for ct under noise 1e-6 ||x0|| held 1e-2, Adams in t at ~6e-7 1.8e-8),
+// so the factor keeps the fast regime's error where it was (measured below, README).
+constexpr double kCentredPolarLoosening = 3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -261,6 +269,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
   else
     physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
+  // The fast regime needs held values longer than its transient (~r0 T, the long holds).
+  if (homogeneous_law && held_values && !short_hold && !physical.bdf)
+    centred_integrator_ = std::make_unique<CentredPolarIntegrator>(*physical_loop_, c, physical,
+                                                                   kCentredPolarLoosening);
   if (!q1_.is_zero() && !physical.bdf) {
     CvodeSettings stiff = physical;
     stiff.bdf = true;
@@ -361,7 +373,8 @@ class Simulator::Run {
   bool step_cap_reached(double t_now);
   long steps_taken() const {
     return integrator_.steps() - steps0_ + sim_.physical_integrator_->steps() - physical_steps0_ +
-           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0) + rest_steps_ + linear_steps_;
+           (stiff_ ? stiff_->steps() - stiff_steps0_ : 0) +
+           (centred_ ? centred_->steps() - centred_steps0_ : 0) + rest_steps_ + linear_steps_;
   }
   void fail(RunStatus status, const std::string& message) {
     res_.status = status;
@@ -384,6 +397,7 @@ class Simulator::Run {
   // switched to it (switch_to_stiff); stiff_ is null where no switch is possible.
   Integrator* pint_;
   Integrator* stiff_;
+  Integrator* centred_;  // the fast regime's (centred_polar_integrator.hpp), or null
   ControlObserver* observer_;
   const Vector x0_;
   const Eigen::Index n_, m_;
@@ -397,7 +411,7 @@ class Simulator::Run {
   control::FilippovSet U0_;
   double N0_ = 0;
   long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0, stiff_steps0_ = 0,
-       stiff_rhs0_ = 0, segment_steps0_ = 0;
+       stiff_rhs0_ = 0, segment_steps0_ = 0, centred_steps0_ = 0, centred_rhs0_ = 0;
   // Linear phase: segments propagated (one step each) and sub-steps (counted as evaluations).
   long linear_steps_ = 0, linear_substeps_ = 0;
   int origin_events_ = 0;
@@ -444,6 +458,7 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
       physical_loop_(*sim.physical_loop_),
       pint_(sim.physical_integrator_.get()),
       stiff_(sim.stiff_integrator_.get()),
+      centred_(sim.centred_integrator_.get()),
       observer_(observer),
       x0_(x0),
       n_(c_.lambda.size()),
@@ -510,6 +525,11 @@ RunResult Simulator::Run::execute() {
     stiff_steps0_ = stiff_->steps();
     stiff_rhs0_ = stiff_->rhs_evaluations();
   }
+  if (centred_) {
+    centred_->begin_run();
+    centred_steps0_ = centred_->steps();
+    centred_rhs0_ = centred_->rhs_evaluations();
+  }
 
   // Polar initial state: rho = 0 (||x0/||x0|| ||_d = 1 since ||x0/||x0|| || = 1), theta = xi0/N0.
   const Vector xi0 = c_.Phi_inv * x0_;
@@ -542,7 +562,9 @@ RunResult Simulator::Run::execute() {
   res_.steps = steps_taken();
   res_.rhs_evaluations = integrator_.rhs_evaluations() - rhs0_ +
                          sim_.physical_integrator_->rhs_evaluations() - physical_rhs0_ +
-                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) + linear_substeps_ +
+                         (stiff_ ? stiff_->rhs_evaluations() - stiff_rhs0_ : 0) +
+                         (centred_ ? centred_->rhs_evaluations() - centred_rhs0_ : 0) +
+                         linear_substeps_ +
                          rest_evaluations_;
   return res_;
 }
@@ -1268,7 +1290,11 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
       transient_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
     rest_reached_ = false;
   }
-  reset_physical(t, pint_->last_step());
+  const double h = pint_->last_step();
+  // The fast regime's held values in the centred polar coordinates, the others in t.
+  if (centred_ && new_segment)
+    pint_ = transient_size_ > 0 ? centred_ : sim_.physical_integrator_.get();
+  reset_physical(t, h);
   ++res_.reinitializations;
   observed_break_ = true;
   t_prev_ = t;
@@ -1327,7 +1353,7 @@ void Simulator::Run::record_state_inside_step(double t_now) {
   const double t0 = std::max(t_prev_, window_start);
   for (int k = 1; k < kStatePointsPerStep; ++k) {
     const double t = t0 + (t_now - t0) * k / kStatePointsPerStep;
-    pint_->dense(t, w_dense_, 0);
+    pint_->dense_estimate(t, w_dense_);
     physical_loop_.state(w_dense_, xi_o_);
     recorder_.record_state(t, c_.Phi * xi_o_);
   }

@@ -185,6 +185,9 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<PhysicalClosedLoop> physical_loop_;
   std::unique_ptr<Integrator> physical_integrator_;
   std::unique_ptr<Integrator> stiff_integrator_;  // BDF for the fast regime under noise
+  // The fast regime's held values of pt, ct and fxt (centred_polar_integrator.hpp; null where
+  // the regime cannot occur).
+  std::unique_ptr<Integrator> centred_integrator_;
   // The exact solution of a loop linear and time-invariant from linear_from_ on (lin, linear,
   // tv after its freeze; null for the other laws): A_cl = A + B K, and B K for the held forcing.
   std::unique_ptr<LinearSegmentPropagator> linear_;

@@ -1,5 +1,6 @@
 // Tests of the rest points of held values (rest_point.hpp) and of the fast regime after T that
 // they shorten (simulator.hpp, "Phases"; README, "Known limits").
+#include <cstdio>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -402,6 +403,7 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
                  ", after T " + std::to_string(a.worst_after_T) + " of sup " +
                  std::to_string(a.sup_after_T) + ", steps " + std::to_string(a.run_steps) +
                  " (reference " + std::to_string(a.reference_steps) + ")");
+    std::printf("DBG %s worst %.3g after_T %.3g ||x0|| sup %.3g steps %ld\n", control::to_string(kind).c_str(), a.worst / x0.norm(), a.worst_after_T / x0.norm(), a.sup_after_T, a.run_steps);
     EXPECT_LT(a.spread, 1e-8 * x0.norm());
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
@@ -524,6 +526,7 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
     SCOPED_TRACE(control::to_string(cell.kind) + " noise " + std::to_string(cell.noise) +
                  ": worst " + std::to_string(a.worst / x0.norm()) + " ||x0||, spread " +
                  std::to_string(a.spread / x0.norm()) + ", steps " + std::to_string(a.run_steps));
+    std::printf("DBG %s %g worst %.3g ||x0|| steps %ld\n", control::to_string(cell.kind).c_str(), cell.noise, a.worst / x0.norm(), a.run_steps);
     EXPECT_LT(a.spread, 1e-8 * x0.norm());
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled

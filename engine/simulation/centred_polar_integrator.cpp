@@ -1,0 +1,318 @@
+#include "simulation/centred_polar_integrator.hpp"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "math/dilation.hpp"
+#include "math/homogeneous_norm.hpp"
+
+namespace ptsim::simulation {
+
+// The loop in y = ((t - t0) / (T e^rho0), rho - rho0, theta) and sigma (the header). Roots: the
+// physical loop's (at (t, w)), then t - t_limit (increasing).
+class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
+ public:
+  // `with_roots` false: no root functions (the dense output's probe, below).
+  PolarLoop(PhysicalClosedLoop& loop, const HomogeneousCoordinates& c, bool with_roots)
+      : with_roots_(with_roots),
+        loop_(loop),
+        lambda_(c.lambda),
+        P_(c.gains.PT),
+        T_(c.gains.T),
+        norm_(math::Dilation(c.gains.Gd), c.gains.PT) {
+    const auto n = lambda_.size();
+    w_.resize(n);
+    dw_.resize(n);
+    v_.resize(n);
+    gt_.resize(n);
+  }
+
+  // Anchors y = 0 at (t0, x_hat0 = S w0): writes theta0 into y (size n + 2).
+  void anchor(double t0, const double* w0, Eigen::Ref<Vector> y) {
+    const auto n = lambda_.size();
+    t0_ = t0;
+    // The law's own normalisation c (||x0||, fxt max{||x0||, 1}): its homogeneous time scale.
+    const double c = loop_.workspace().normalization;
+    N0_ = c > 0 ? c : loop_.x0_norm();
+    const Vector z = Eigen::Map<const Vector>(w0, n) * (loop_.scale() / N0_);
+    Vector theta(n);
+    rho0_ = norm_.projection(z, theta).log_value;
+    time_scale_ = T_ * std::exp(rho0_);
+    y.setZero();
+    y.tail(n) = theta;
+  }
+  void set_limit(double t_limit) { t_limit_ = t_limit; }
+  // The anchor of `other`, and the workspace the law is evaluated on (null: the run's).
+  void copy_anchor(const PolarLoop& other) {
+    t0_ = other.t0_;
+    rho0_ = other.rho0_;
+    N0_ = other.N0_;
+    time_scale_ = other.time_scale_;
+  }
+  void use_workspace(control::ControllerWorkspace* ws) { ws_ = ws; }
+  double time(const double* y) const { return t0_ + time_scale_ * y[0]; }
+  double time_scale() const { return time_scale_; }
+  // w = x_hat / S at y.
+  void to_w(const double* y, Eigen::Ref<Vector> w) const {
+    const double rho = rho0_ + y[1];
+    const double k = N0_ / loop_.scale();
+    for (Eigen::Index i = 0; i < w.size(); ++i) w[i] = k * std::exp(lambda_[i] * rho) * y[2 + i];
+  }
+  // dw/dt at y from dy/dsigma (the dense output's derivative).
+  void to_w_rate(const double* y, const double* dy, Eigen::Ref<Vector> dw) const {
+    const double rho = rho0_ + y[1];
+    const double k = N0_ / loop_.scale() / (time_scale_ * dy[0]);
+    for (Eigen::Index i = 0; i < dw.size(); ++i)
+      dw[i] = k * std::exp(lambda_[i] * rho) * (lambda_[i] * y[2 + i] * dy[1] + dy[2 + i]);
+  }
+
+  int dimension() const override { return static_cast<int>(lambda_.size()) + 2; }
+  int root_count() const override { return with_roots_ ? loop_.root_count() + 1 : 0; }
+  std::vector<int> root_directions() const override {
+    if (!with_roots_) return {};
+    std::vector<int> d = loop_.root_directions();
+    d.push_back(+1);
+    return d;
+  }
+  int rhs(double /*sigma*/, const double* y, double* dy) override {
+    const auto n = lambda_.size();
+    to_w(y, w_);
+    const int flag = ws_ ? loop_.rhs_with(time(y), w_.data(), dw_.data(), *ws_)
+                         : loop_.rhs(time(y), w_.data(), dw_.data());
+    if (flag != 0) return flag;
+    // v = d(-rho) x_hat' / N0, x_hat' = S w'.
+    const double rho = rho0_ + y[1];
+    const double k = loop_.scale() / N0_;
+    const Eigen::Map<const Vector> theta(y + 2, n);
+    for (Eigen::Index i = 0; i < n; ++i) v_[i] = k * std::exp(-lambda_[i] * rho) * dw_[i];
+    gt_ = lambda_.cwiseProduct(theta);
+    const double rho_t = theta.dot(P_ * v_) / theta.dot(P_ * gt_);
+    const double g = T_ * std::exp(rho);  // dt/dsigma
+    dy[0] = std::exp(y[1]);               // g / (T e^rho0)
+    dy[1] = g * rho_t;
+    for (Eigen::Index i = 0; i < n; ++i) dy[2 + i] = g * (v_[i] - gt_[i] * rho_t);
+    return 0;
+  }
+  int roots(double /*sigma*/, const double* y, double* g) override {
+    if (!with_roots_) return 0;
+    to_w(y, w_);
+    const int flag = loop_.roots(time(y), w_.data(), g);
+    // (t - t_limit) / (dt/dsigma): slope ~1 in sigma. Unscaled, its slope e^(rho - rho0) is ~1e-4
+    // near the rest point, below the root finding's resolution ("root at and very near").
+    g[loop_.root_count()] = (y[0] - (t_limit_ - t0_) / time_scale_) * std::exp(-y[1]);
+    return flag;
+  }
+
+ private:
+  bool with_roots_;
+  PhysicalClosedLoop& loop_;
+  control::ControllerWorkspace* ws_ = nullptr;
+  Vector lambda_;
+  Matrix P_;
+  double T_;
+  math::HomogeneousNorm norm_;
+  double t0_ = 0, rho0_ = 0, N0_ = 1, time_scale_ = 1;
+  double t_limit_ = std::numeric_limits<double>::infinity();
+  Vector w_, dw_, v_, gt_;
+};
+
+namespace {
+ToleranceSettings polar_tolerances(const ToleranceSettings& physical, int n) {
+  ToleranceSettings s;
+  // One absolute tolerance on every O(1) component (the header); the relative one is a tiny
+  // fraction of it, so that rho's size (|rho - rho0| up to ~10) does not loosen rho's.
+  s.rtol = 1e-3 * physical.rtol;
+  s.atol.assign(n + 2, physical.rtol);
+  return s;
+}
+}  // namespace
+
+CentredPolarIntegrator::CentredPolarIntegrator(PhysicalClosedLoop& loop,
+                                               const HomogeneousCoordinates& coordinates,
+                                               const ToleranceSettings& physical, double loosening)
+    : Integrator(loop, physical),
+      loop_(loop),
+      polar_(std::make_unique<PolarLoop>(loop, coordinates, true)),
+      probe_loop_(std::make_unique<PolarLoop>(loop, coordinates, false)),
+      rtol_(physical.rtol),
+      loosening_(loosening) {
+  const int n = loop.dimension();
+  const ErkSettings settings = erk_settings(polar_tolerances(physical, n));
+  inner_ = std::make_unique<ErkIntegrator>(*polar_, settings);
+  inner_->set_tolerance_factor(loosening_);
+  probe_ = std::make_unique<ErkIntegrator>(*probe_loop_, settings);
+  probe_loop_->use_workspace(&probe_ws_);
+  z_.resize(n + 2);
+  dz_.resize(n + 2);
+  za_.resize(n + 2);
+  w_.resize(n);
+}
+
+CentredPolarIntegrator::~CentredPolarIntegrator() = default;
+
+void CentredPolarIntegrator::begin_run() {
+  inner_->begin_run();
+  probe_->begin_run();
+  started_ = false;
+}
+
+Integrator::Counters CentredPolarIntegrator::counters() const {
+  return Counters{inner_->steps(), inner_->rhs_evaluations() + probe_->rhs_evaluations()};
+}
+
+void CentredPolarIntegrator::restart(double t0, double initial_step) {
+  // The polar state is anchored at the jump; the step in sigma is kept from the last held value
+  // (the transients are alike in sigma); the first one is the physical phase's step in t.
+  polar_->anchor(t0, state_data(), z_);
+  double h = started_ ? inner_->last_step() : initial_step / polar_->time_scale();
+  if (!(h > 0)) h = 0.0;
+  h = std::min(h, kMaxSigmaStep);
+  inner_->reset(0.0, z_, h);
+  started_ = true;
+  t_prev_ = t0;
+  sigma_prev_ = 0.0;
+  last_step_ = 0.0;
+}
+
+Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_out) {
+  polar_->set_limit(t_limit);
+  Advance a;
+  const double sigma0 = inner_->s();
+  auto outcome = inner_->step(sigma0 + kMaxSigmaStep);
+  if (outcome == Outcome::failure && !retried_) {
+    // ARKODE refuses a root function that is zero at a returned root and a rounding step beyond
+    // it ("Root found at and very near", ARK_ILL_INPUT): an epsilon level grazed by the swing,
+    // flat in sigma (ct, noise 1e-6 held 1e-2 at t = 1.9313: three crossings of r = 1e-3 within
+    // 7e-4 T). A restart at the root (which ignores roots at its first point) continues past it.
+    retried_ = true;
+    inner_->reset(sigma0, inner_->y(), inner_->last_step());
+    outcome = inner_->step(sigma0 + kMaxSigmaStep);
+  }
+  if (outcome != Outcome::failure) retried_ = false;
+  if (outcome == Outcome::failure) {
+    a.flag = -1;
+    return a;
+  }
+  z_ = inner_->y();
+  double t = polar_->time(z_.data());
+  Eigen::Map<Vector> w(state_data(), loop_.dimension());
+  const double t_start = t_prev_;
+  sigma_prev_ = sigma0;
+  if (outcome == Outcome::root) {
+    const auto& found = inner_->roots_found();
+    const int m = loop_.root_count();
+    for (int i = 0; i < m; ++i) {
+      roots_found_[i] = found[i];
+      if (found[i] != 0) a.root = true;
+    }
+    // ARKODE's state at a root is its cubic interpolant's: the state there is recomputed on the
+    // step itself (accurate_state), and at the stop time t(sigma) = t_limit exactly.
+    if (found[m] != 0) {
+      a.stop_time = true;
+      last_step_ = t_limit - t_start;
+      t_prev_ = t_limit;
+      dense(t_limit, w, 0);
+      t_out = t_limit;
+      return a;
+    }
+    accurate_state(inner_->s(), z_);
+    t = std::min(polar_->time(z_.data()), t_limit);
+  }
+  polar_->to_w(z_.data(), w);
+  last_step_ = t - t_start;
+  t_prev_ = t;
+  t_out = t;
+  return a;
+}
+
+double CentredPolarIntegrator::sigma_at(double t) const {
+  // t(sigma) increases (dt/dsigma = T e^rho > 0): Newton on the interpolant's first component,
+  // kept inside the step's bracket (bisection where Newton leaves it).
+  double lo = sigma_prev_, hi = inner_->s();
+  const double t0 = t_prev_ - last_step_;
+  if (!(t > t0)) return lo;
+  if (!(t < t_prev_)) return hi;
+  double s = lo + (hi - lo) * (t - t0) / (t_prev_ - t0);
+  for (int it = 0; it < 60; ++it) {
+    inner_->dense(s, z_, 0);
+    const double f = polar_->time(z_.data()) - t;
+    if (f == 0) break;
+    (f > 0 ? hi : lo) = s;
+    inner_->dense(s, dz_, 1);
+    double next = s - f / (polar_->time_scale() * dz_[0]);
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::abs(next - s) <= 1e-15 * std::max(1.0, std::abs(s))) {
+      s = next;
+      break;
+    }
+    s = next;
+  }
+  return s;
+}
+
+// The state at sigma inside the method's last internal step [tn - h, tn], to the integration's
+// own accuracy: one more solve by the same method from the step's start (where the interpolant
+// is the step's own state), on a copy of the run's controller workspace. ARKODE's cubic Hermite
+// interpolant (erk_integrator.cpp: degrees 4 and 5 would evaluate the run's law) was off by up to
+// 5e-7 ||x0|| at samples inside the long steps in sigma (ct, noise 1e-6 ||x0|| held 1e-2), 30x
+// the integration's error.
+void CentredPolarIntegrator::accurate_state(double sigma, math::Vector& out) const {
+  const double tn = inner_->current_time();
+  const double sa = tn - inner_->last_step();
+  if (!(sigma < tn)) {
+    inner_->dense(tn, out, 0);
+    return;
+  }
+  inner_->dense(sa, za_, 0);
+  if (!(sigma > sa)) {
+    out = za_;
+    return;
+  }
+  probe_ws_ = loop_.workspace();
+  probe_loop_->copy_anchor(*polar_);
+  probe_->set_tolerance_factor(inner_->tolerance_factor());
+  probe_->reset(sa, za_, sigma - sa);
+  while (probe_->s() < sigma) {
+    if (probe_->step(sigma) == Outcome::failure) {  // keep the interpolant's value
+      inner_->dense(sigma, out, 0);
+      return;
+    }
+  }
+  out = probe_->y();
+}
+
+void CentredPolarIntegrator::dense(double t, Eigen::Ref<math::Vector> out, int derivative) const {
+  const double s = sigma_at(t);
+  if (derivative == 0) {
+    // The state at sigma on the step itself, then to t to first order (t(sigma) - t is the
+    // interpolant's error in t, ~1e-12 of the step: its square is far below rounding).
+    accurate_state(s, z_);
+    polar_->to_w(z_.data(), out);
+    const double dt = t - polar_->time(z_.data());
+    if (dt != 0 && probe_loop_->rhs(s, z_.data(), dz_.data()) == 0) {
+      polar_->to_w_rate(z_.data(), dz_.data(), w_);
+      out += dt * w_;
+    }
+    return;
+  }
+  inner_->dense(s, z_, 0);
+  if (derivative != 1) throw std::invalid_argument("CentredPolarIntegrator: derivative 0 or 1");
+  inner_->dense(s, dz_, 1);
+  polar_->to_w_rate(z_.data(), dz_.data(), out);
+}
+
+void CentredPolarIntegrator::dense_estimate(double t, Eigen::Ref<math::Vector> out) const {
+  inner_->dense(sigma_at(t), z_, 0);
+  polar_->to_w(z_.data(), out);
+}
+
+std::string CentredPolarIntegrator::flag_name(int /*flag*/) const {
+  return inner_->failure_message();
+}
+
+void CentredPolarIntegrator::apply_tolerances(double rtol) {
+  inner_->set_tolerance_factor(loosening_ * rtol / rtol_);
+}
+
+}  // namespace ptsim::simulation

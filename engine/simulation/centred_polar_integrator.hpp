@@ -1,0 +1,88 @@
+#pragma once
+// The fast regime's held values in polar coordinates centred on the law's singular point
+// (simulator.cpp, "The fast regime"; README, Known limits). After T, under small held noise, each
+// held value of pt, ct and fxt is a transient of the measurement x_hat = xi + q1 from its
+// homogeneous size r0 ~ 1e-4 at the jump to its rest point r* ~ 2e-7 (rest_point.hpp), lasting
+// ~r0 T: its time scale ~r T shrinks 3-4 decades along it, and so do the components of x_hat (at
+// the powers lambda_i of r). In the physical phase (t, w = x_hat / S) every integrator resolves
+// that collapse step by step: CVODE's Adams 157 steps per held value (ct, noise 1e-6 ||x0|| held
+// 1e-2). Here the same loop, xi' = A xi + B u(x_hat) + q2 (PhysicalClosedLoop::rhs), is integrated
+// in the law's homogeneous polar coordinates and regularised time about x_hat = 0, as the polar
+// phase does about x = 0 (polar_closed_loop.hpp), re-anchored at every jump:
+//     x_hat = N0 d(rho) theta,   theta^T P_T theta = 1,   dt/dsigma = T e^rho,
+// with the state y = ((t - t0) / (T e^rho0), rho - rho0, theta) from the anchor (t0, rho0) of
+// the jump (every component O(1): the first is 1 - e^-sigma on the nominal flow). The loop's
+// rates v = d(-rho) x_hat' / N0 give (x' = N0 d(rho) (G theta rho_t + theta_t), G = diag(lambda))
+//     rho_t = theta^T P_T v / (theta^T P_T G theta),   theta_t = v - G theta rho_t,
+// times T e^rho in sigma: the transient's time scale is O(1) in sigma at every r (the rest point
+// is a focus with eigenvalues ~ -1.3 +- 0.8 i per unit sigma), and rho and theta carry one
+// relative accuracy of x_hat throughout. The method is the one-step pair (ErkIntegrator: no order
+// to rebuild at each jump). Measured in the prototype (tools/fast_frame_prototype.py; scipy's
+// Dormand-Prince 5(4), the engine's pair, against DOP853 at rtol 1e-13 in t): 40-47 steps per
+// held value at 4-8e-9 ||x0|| (ct / fxt under noise 1e-6 ||x0|| held 1e-2 and 1e-1), against
+// 128-151 steps of VODE's Adams in t at 2-3e-8 ||x0||; in the same coordinates Adams took ~130
+// steps, and the frame rotating with the nominal flow (rotating_frame.hpp) no fewer than the
+// fixed one with the one-step pair (44.5 steps at 1.2e-8 against 44.5 at 6.2e-9): near the rest
+// point p = q2 - A q1 is as large as the law's field, so the nominal flow is not the leading order
+// where most steps are.
+//
+// To the physical phase this is an Integrator in (t, w) like the others (the simulator does not
+// know the coordinates): s() is t, y() is w, step(t_limit) stops exactly at t_limit (a root of
+// t(sigma) - t_limit, then t = t_limit), the loop's own roots are located in sigma, dense(t)
+// inverts t(sigma) on the step's interpolant (Newton on its first component, monotone: dt/dsigma
+// > 0), last_step() is the last step's length in t. Its tolerances: the physical phase's factor
+// (Integrator::set_tolerance_factor, the fast regime's tau) times `loosening`, as one absolute
+// tolerance on every component of y (all O(1); rho and theta are relative in x_hat).
+#include <memory>
+
+#include "simulation/erk_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
+#include "simulation/physical_closed_loop.hpp"
+
+namespace ptsim::simulation {
+
+class CentredPolarIntegrator final : public Integrator {
+ public:
+  // The longest step in sigma (r changes by at most ~e^8 in one step; the transient lasts ~6-9
+  // units of sigma): also the bound ARKODE's first-step estimate is given.
+  static constexpr double kMaxSigmaStep = 8.0;
+  // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
+  // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
+  CentredPolarIntegrator(PhysicalClosedLoop& loop, const HomogeneousCoordinates& coordinates,
+                         const ToleranceSettings& physical, double loosening);
+  ~CentredPolarIntegrator() override;
+
+  double last_step() const override { return last_step_; }
+  void dense(double t, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
+  // The cubic interpolant's state (no second solve): ~1e-7 ||x0|| off inside long steps.
+  void dense_estimate(double t, Eigen::Ref<math::Vector> out) const override;
+  const char* solver_name() const override { return "ARKODE"; }
+  void begin_run() override;
+
+ private:
+  class PolarLoop;
+
+  Counters counters() const override;
+  void restart(double t0, double initial_step) override;
+  Advance advance(double t_limit, double& t_out) override;
+  std::string flag_name(int flag) const override;
+  void apply_tolerances(double rtol) override;
+
+  // sigma inside the inner method's last step where t(sigma) = t.
+  double sigma_at(double t) const;
+  void accurate_state(double sigma, math::Vector& out) const;
+
+  PhysicalClosedLoop& loop_;
+  std::unique_ptr<PolarLoop> polar_;
+  std::unique_ptr<ErkIntegrator> inner_;
+  // The dense output's second solve (accurate_state), on its own loop and workspace copy.
+  std::unique_ptr<PolarLoop> probe_loop_;
+  std::unique_ptr<ErkIntegrator> probe_;
+  mutable control::ControllerWorkspace probe_ws_;
+  double rtol_, loosening_;
+  double last_step_ = 0, t_prev_ = 0, sigma_prev_ = 0;
+  bool started_ = false, retried_ = false;
+  mutable math::Vector z_, dz_, za_, w_;
+};
+
+}  // namespace ptsim::simulation
