@@ -9,28 +9,37 @@
 // 1e-2). Here the same loop, xi' = A xi + B u(x_hat) + q2 (PhysicalClosedLoop::rhs), is integrated
 // in the law's homogeneous polar coordinates and regularised time about x_hat = 0, as the polar
 // phase does about x = 0 (polar_closed_loop.hpp), re-anchored at every jump:
-//     x_hat = N0 d(rho) theta,   theta^T P_T theta = 1,   dt/dsigma = T e^rho,
+//     x_hat = c d(rho) theta,   theta^T P_T theta = 1,   dt/dsigma = T e^rho,
+// (c the law's normalisation, ||x0|| or for fxt max{||x0||, 1}: fxt in the coordinates of
+// ||x0|| = 0.38 took 10,926 steps instead of 6,166, rest_point_test.cpp, its law's field being
+// homogeneous about c, not ||x0||)
 // with the state y = ((t - t0) / (T e^rho0), rho - rho0, theta) from the anchor (t0, rho0) of
 // the jump (every component O(1): the first is 1 - e^-sigma on the nominal flow). The loop's
-// rates v = d(-rho) x_hat' / N0 give (x' = N0 d(rho) (G theta rho_t + theta_t), G = diag(lambda))
+// rates v = d(-rho) x_hat' / c give (x' = c d(rho) (G theta rho_t + theta_t), G = diag(lambda))
 //     rho_t = theta^T P_T v / (theta^T P_T G theta),   theta_t = v - G theta rho_t,
 // times T e^rho in sigma: the transient's time scale is O(1) in sigma at every r (the rest point
 // is a focus with eigenvalues ~ -1.3 +- 0.8 i per unit sigma), and rho and theta carry one
 // relative accuracy of x_hat throughout. The method is the one-step pair (ErkIntegrator: no order
-// to rebuild at each jump). Measured in the prototype (tools/fast_frame_prototype.py; scipy's
-// Dormand-Prince 5(4), the engine's pair, against DOP853 at rtol 1e-13 in t): 40-47 steps per
-// held value at 4-8e-9 ||x0|| (ct / fxt under noise 1e-6 ||x0|| held 1e-2 and 1e-1), against
-// 128-151 steps of VODE's Adams in t at 2-3e-8 ||x0||; in the same coordinates Adams took ~130
-// steps, and the frame rotating with the nominal flow (rotating_frame.hpp) no fewer than the
-// fixed one with the one-step pair (44.5 steps at 1.2e-8 against 44.5 at 6.2e-9): near the rest
-// point p = q2 - A q1 is as large as the law's field, so the nominal flow is not the leading order
-// where most steps are.
+// to rebuild at each jump). Why this formulation (tools/fast_frame_prototype.py, 4 held values of
+// ct under noise 1e-6 ||x0|| held 1e-2 from T, each from the engine's x(t_k), against DOP853 at
+// rtol 1e-13 in t; steps / rhs per held value at the error ||x0|| shown): VODE's Adams (CVODE's
+// ancestor, order <= 8) in t 141-151 / 313-345 at 1.4-2.3e-8, in these coordinates ~130 / 230 at
+// 1.7e-8, in the frame rotating with the nominal flow (rotating_frame.hpp) 128 / 233 at 1.6e-8;
+// Dormand-Prince 5(4) in t 86 / 754 at 3.0e-8, here 44.5 / 308 at 6.2e-9, rotating 44.5 / 355 at
+// 1.2e-8. The rotating frame does not pay: near the rest point p = q2 - A q1 is as large as the
+// law's field, so the nominal flow is not the leading order where most steps are, and a multistep
+// method's steps fall only like (deviation / tolerance)^{1/(q+1)} where it is. In the engine
+// (ptsim run, horizon 2, tolerance kCentredPolarLoosening): ct 16,338 -> 8,289 steps (noise 1e-6
+// held 1e-2), 2,373 -> 1,627 (held 1e-1), fxt 23,628 -> 12,057 / 3,673 -> 2,688; right-hand side
+// evaluations 1.2-1.6x (the pair's 6 per step against Adams' ~2.7, and the dense output below).
 //
 // To the physical phase this is an Integrator in (t, w) like the others (the simulator does not
 // know the coordinates): s() is t, y() is w, step(t_limit) stops exactly at t_limit (a root of
 // t(sigma) - t_limit, then t = t_limit), the loop's own roots are located in sigma, dense(t)
 // inverts t(sigma) on the step's interpolant (Newton on its first component, monotone: dt/dsigma
-// > 0), last_step() is the last step's length in t. Its tolerances: the physical phase's factor
+// > 0) and takes the state there from a second solve of the step's start (accurate_state: the
+// cubic interpolant was 30x less accurate than the steps), last_step() is the last step's length
+// in t. Its tolerances: the physical phase's factor
 // (Integrator::set_tolerance_factor, the fast regime's tau) times `loosening`, as one absolute
 // tolerance on every component of y (all O(1); rho and theta are relative in x_hat).
 #include <memory>

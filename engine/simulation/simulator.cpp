@@ -132,11 +132,14 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
 // The fast regime's held values in polar coordinates centred on x_hat = 0
-// (centred_polar_integrator.hpp): their absolute tolerance on (rho, theta) is the fast regime's
-// relative tau (kNoisyTransientAccuracy) times this factor. In those coordinates the error at
-// equal tau is ~20-50x below the physical phase's (tools/fast_frame_prototype.py: Dormand-Prince
-// at tau 1e-5 6e-9 ||x0|| for ct under noise 1e-6 ||x0|| held 1e-2, Adams in t at ~6e-7 1.8e-8),
-// so the factor keeps the fast regime's error where it was (measured below, README).
+// (centred_polar_integrator.hpp; a held value after one that ended at its rest point, where
+// transient_size_ > 0, Run::restart_physical): the absolute tolerance on (rho, theta) is the fast
+// regime's relative tau (kNoisyTransientAccuracy) times this factor. Measured against the
+// measurement-centred reference (rest_point_test.cpp; ct / fxt, noise 1e-6 ||x0|| held 1e-2,
+// horizon 1.2; worst error over the run, steps): factor 1 5.0e-9 / 1.2e-8 ||x0||, 2,685 / 10,926
+// (with the polar coordinates of ||x0||, not the law's c = 1 of fxt); 3 9.3e-9 / 1.4e-8, 2,350 /
+// 6,166; 5 1.7e-8 / 2.5e-8, 2,231 / 5,768; 10 4.2e-8 / 5.7e-8, 2,079 / 5,324 (Adams in t before:
+// 5.2e-9 / 1.8e-8, 3,938 / 11,176). 3 keeps the errors of the fast regime where they were.
 constexpr double kCentredPolarLoosening = 3;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
@@ -1291,8 +1294,9 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     rest_reached_ = false;
   }
   const double h = pint_->last_step();
-  // The fast regime's held values in the centred polar coordinates, the others in t.
-  if (centred_ && new_segment)
+  // The fast regime's held values in the centred polar coordinates, the others in t (only where
+  // rest points exist: elsewhere pint_ may be the stiff integrator, kept to the horizon).
+  if (centred_ && new_segment && rest_eligible_)
     pint_ = transient_size_ > 0 ? centred_ : sim_.physical_integrator_.get();
   reset_physical(t, h);
   ++res_.reinitializations;

@@ -1,6 +1,5 @@
 // Tests of the rest points of held values (rest_point.hpp) and of the fast regime after T that
 // they shorten (simulator.hpp, "Phases"; README, "Known limits").
-#include <cstdio>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -385,7 +384,10 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // 7.3e-4 there; bound 5e-8 ||x0||. Steps 3,938 / 3,945 / 11,156 (4,221 / 4,219 / 11,976 with the
 // linearised solution about the rest point at the transient's relative tolerance, Run::rest_until);
 // with Newton's give-up at the rest points (rest_point.cpp) 3,938 / 3,939 / 11,176, errors
-// unchanged to 3 digits; bounds 4,400 / 4,400 / 13,500
+// unchanged to 3 digits; with the held values after a rest point in the centred polar
+// coordinates (centred_polar_integrator.hpp, the one-step pair at 3x the fast regime's tolerance)
+// worst 9.3e-9 / 9.3e-9 / 1.4e-8 ||x0|| (after T 9.3e-9 / 9.3e-9 / 1.3e-8) at 2,350 / 2,348 /
+// 6,166 steps; bounds 5 % above: 2,470 / 2,470 / 6,480 (the code before fails them)
 // (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
 // / 1.47e-8 / 1.42e-8 ||x0|| at 4,607 ct steps, and with its tolerances moved without restarts
 // 4,280 / 15,316 steps for ct / fxt). (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 /
@@ -403,12 +405,11 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
                  ", after T " + std::to_string(a.worst_after_T) + " of sup " +
                  std::to_string(a.sup_after_T) + ", steps " + std::to_string(a.run_steps) +
                  " (reference " + std::to_string(a.reference_steps) + ")");
-    std::printf("DBG %s worst %.3g after_T %.3g ||x0|| sup %.3g steps %ld\n", control::to_string(kind).c_str(), a.worst / x0.norm(), a.worst_after_T / x0.norm(), a.sup_after_T, a.run_steps);
     EXPECT_LT(a.spread, 1e-8 * x0.norm());
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
     EXPECT_LT(a.worst_after_T, 5e-8 * x0.norm());
-    EXPECT_LE(a.run_steps, kind == control::ControllerKind::fxt ? 13500 : 4400);
+    EXPECT_LE(a.run_steps, kind == control::ControllerKind::fxt ? 6480 : 2470);
   }
 }
 
@@ -423,9 +424,10 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
 // (simulator.cpp, "The fast regime": one relative tolerance per held value from its jump's
 // homogeneous size, moved with the swing's scale without restarts, and the rest point's linearised
 // solution from where its error is below that accuracy in absolute terms) 16,280, ~154 per held
-// value after T. Bound: 2,000 + 20 per held value plus 130 per held value after T = 19,000 (fails
-// against the code before, 19,542); the step budget 2,000 + 20 per held value = 6,000 is not met
-// in this regime (README).
+// value after T; with the held values after a rest point in the centred polar coordinates
+// (centred_polar_integrator.hpp) 8,289, ~73 per held value after T. Bound: 2,000 + 20 per held
+// value plus 25 per held value after T = 8,500 (fails against the code before, 16,338); the step
+// budget 2,000 + 20 per held value = 6,000 is not met in this regime (README).
 TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -434,7 +436,7 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Simulator sim(spec);
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, 2000 + 20 * 200 + 130 * 100);
+  EXPECT_LT(res.steps, 2000 + 20 * 200 + 25 * 100);
 }
 
 // Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
@@ -507,8 +509,10 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 // ct noise 1e-6 ||x0|| 1.01e-8 ||x0|| / 2,531; fxt noise 1e-6 1.16e-8 / 3,868; fxt noise 1e-3
 // 2.84e-8 / 4,133 (the same cells by `ptsim run` of the scenario, seed 1: 2,814 / 4,665 / 4,399
 // steps before, 2,351 / 3,673 / 3,752 now; with Newton's give-up, rest_point.cpp, 2,531 / 3,840 /
-// 4,133 here and 2,373 / 3,673 / 3,737 by `ptsim run`, errors unchanged to 3 digits). Step bounds
-// 5 % above the counts measured before it.
+// 4,133 here and 2,373 / 3,673 / 3,737 by `ptsim run`, errors unchanged to 3 digits; with the
+// held values after a rest point in the centred polar coordinates, centred_polar_integrator.hpp,
+// 8.1e-9 / 1.4e-8 / 7.1e-9 ||x0|| at 1,727 / 2,837 / 2,933 steps here, 1,627 / 2,688 / 2,464 by
+// `ptsim run`). Step bounds 5 % above the counts measured.
 TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -517,16 +521,15 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
     double noise;
     long steps;
   };
-  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 2531},
-                           Cell{control::ControllerKind::fxt, 1e-6, 3868},
-                           Cell{control::ControllerKind::fxt, 1e-3, 4133}}) {
+  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 1727},
+                           Cell{control::ControllerKind::fxt, 1e-6, 2837},
+                           Cell{control::ControllerKind::fxt, 1e-3, 2933}}) {
     auto spec = small_noise_oscillator(cell.kind, cell.noise * x0.norm(), 1e-1, 2.0);
     spec.output.sample_period = 1e-4;
     const Agreement a = agree(spec, x0, 1);
     SCOPED_TRACE(control::to_string(cell.kind) + " noise " + std::to_string(cell.noise) +
                  ": worst " + std::to_string(a.worst / x0.norm()) + " ||x0||, spread " +
                  std::to_string(a.spread / x0.norm()) + ", steps " + std::to_string(a.run_steps));
-    std::printf("DBG %s %g worst %.3g ||x0|| steps %ld\n", control::to_string(cell.kind).c_str(), cell.noise, a.worst / x0.norm(), a.run_steps);
     EXPECT_LT(a.spread, 1e-8 * x0.norm());
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
