@@ -11,7 +11,7 @@
 // phase does about x = 0 (polar_closed_loop.hpp), re-anchored at every jump:
 //     x_hat = c d(rho) theta,   theta^T P_T theta = 1,   dt/dsigma = T e^rho,
 // (c the law's normalisation, ||x0|| or for fxt max{||x0||, 1}: fxt in the coordinates of
-// ||x0|| = 0.38 took 10,926 steps instead of 6,166, rest_point_test.cpp, its law's field being
+// ||x0|| = 0.38 took 9,648 steps instead of 6,166, rest_point_test.cpp, its law's field being
 // homogeneous about c, not ||x0||)
 // with the state y = ((t - t0) / (T e^rho0), rho - rho0, theta) from the anchor (t0, rho0) of
 // the jump (every component O(1): the first is 1 - e^-sigma on the nominal flow). The loop's
