@@ -8,7 +8,8 @@ ptsim_add_test(NAME simulation_sampled_tests SOURCES sampled_simulator_test.cpp
 ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.cpp noise_fidelity_test.cpp
                linear_segment_test.cpp
                LIBS ptsim_simulation)
-ptsim_add_test(NAME simulation_rest_point_tests SOURCES rest_point_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_rest_point_tests SOURCES rest_point_test.cpp centred_polar_integrator_test.cpp
+               LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_output_grid_tests SOURCES output_grid_test.cpp LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)
