@@ -32,14 +32,13 @@ import argparse
 import math
 import os
 import sys
+import warnings
 
 import numpy as np
 from scipy.integrate import ode, solve_ivp
-from scipy.linalg import expm
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from disturbed_reference import Law, read_run  # noqa: E402
-from fast_regime_reference import held_values  # noqa: E402
+from fast_regime_reference import held_values, read_held_run  # noqa: E402
 
 
 def main():
@@ -53,21 +52,13 @@ def main():
     ap.add_argument("--forms", default="phys,polar,rotating")
     ap.add_argument("--method", default="adams", help="VODE adams or bdf")
     args = ap.parse_args()
-    scenario, d, A, B, run, x0 = read_run(args.run_file)
-    t = np.asarray(run["t"][()], dtype=float)
-    x = np.asarray(run["x"][()], dtype=float)
-    xm = np.asarray(run["x_measured"][()], dtype=float)
-    period = float(scenario["noise"]["period"])
-    horizon = float(scenario.get("horizon", 2.0))
-    kind = scenario["controller"]["kind"]
+    scenario, d, A, B, t, x, xm, period, horizon, kind, law, x0, n0 = read_held_run(args.run_file)
     T = float(scenario["T"])
-    law = Law(d, x0, kind)
     c = law.c
     K0, KT, P = law.K0, law.KT, law.P
     G = law.V @ np.diag(law.lam) @ law.Vinv
     lam = law.lam
     MT = T * (A + B @ K0 + B @ KT) + G  # A0 + B K0 part: A + B K0 is A0 (degree -1), eq. hom_A0
-    n0 = float(np.linalg.norm(x0))
     values = held_values(t, x, xm, period, args.t_from, horizon, args.count)
     nfev = [0]
 
@@ -165,8 +156,7 @@ def main():
         r.set_initial_value(y0, s0)
         steps = 0
         out = []
-        import warnings
-        warnings.filterwarnings("ignore")
+        warnings.filterwarnings("ignore")  # VODE's step-mode notes
         while True:
             r.integrate(b if form in ("phys", "rotating_t") else 1e9, step=True)
             steps += 1
@@ -208,7 +198,7 @@ def main():
         near.direction = -1
         truth = solve_ivp(field(p), (a, b), xh0, method="DOP853", rtol=1e-13,
                           atol=1e-6 * 1e-13 * np.linalg.norm(xh0), events=near, dense_output=True)
-        r0 = math.exp(law.log_norm(xh0 / n0 * 0 + xh0 / c))
+        r0 = math.exp(law.log_norm(xh0 / c))
         rs = math.exp(law.log_norm(x_star / c))
         print("held value at t = %.4f: r0 = %.2e, r* = %.2e, transient %.2e T (truth %d steps)"
               % (a, r0, rs, truth.t[-1] - a, len(truth.t) - 1))

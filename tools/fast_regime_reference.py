@@ -55,6 +55,19 @@ def held_values(t, x, xm, period, t_from, horizon, count):
     return out
 
 
+def read_held_run(path):
+    """The run file's scenario, design, A, B, samples (t, x, x_measured), hold period, horizon, law
+    kind, the law (tools/disturbed_reference.py), x0 and its Euclidean norm."""
+    scenario, d, A, B, run, x0 = read_run(path)
+    t = np.asarray(run["t"][()], dtype=float)
+    x = np.asarray(run["x"][()], dtype=float)
+    xm = np.asarray(run["x_measured"][()], dtype=float)
+    kind = scenario["controller"]["kind"]
+    return (scenario, d, A, B, t, x, xm, float(scenario["noise"]["period"]),
+            float(scenario.get("horizon", 2.0)), kind, Law(d, x0, kind), x0,
+            float(np.linalg.norm(x0)))  # errors relative to the Euclidean ||x0||, as the tests'
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run_file")
@@ -66,15 +79,7 @@ def main():
     ap.add_argument("--arrive", type=float, default=1e-3)
     ap.add_argument("--truth-rtol", type=float, default=1e-12)
     args = ap.parse_args()
-    scenario, d, A, B, run, x0 = read_run(args.run_file)
-    t = np.asarray(run["t"][()], dtype=float)
-    x = np.asarray(run["x"][()], dtype=float)
-    xm = np.asarray(run["x_measured"][()], dtype=float)
-    period = float(scenario["noise"]["period"])
-    horizon = float(scenario.get("horizon", 2.0))
-    kind = scenario["controller"]["kind"]
-    law = Law(d, x0, kind)
-    n0 = float(np.linalg.norm(x0))  # errors relative to the Euclidean ||x0||, as the tests'
+    scenario, d, A, B, t, x, xm, period, horizon, kind, law, x0, n0 = read_held_run(args.run_file)
     values = held_values(t, x, xm, period, args.t_from, horizon, args.count)
     nfev = [0]
 
