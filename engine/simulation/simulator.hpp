@@ -75,7 +75,11 @@
 // state is certified to sit at a stable rest point of the held value (rest_point.hpp), the run
 // advances to the next jump in one step (the fast regime after T, where x_hat rests far below
 // the noise). Other laws switch to BDF for the rest of the run once one held value costs the
-// configured method more than kStiffSegmentSteps steps (simulator.cpp).
+// configured method more than kStiffSegmentSteps steps (simulator.cpp). A held value after one
+// that ended at its rest point (the fast regime, held longer than kOneStepMaxHold T) is
+// integrated in polar coordinates and regularised time centred on x_hat = 0 instead, by the
+// one-step method (centred_polar_integrator.hpp: ~70 steps per held value against ~150 with
+// Adams in t).
 //
 // Settling time. ||x||_d reaches 0 without a sign change, so arrival is detected when r crosses
 // arrival_threshold = eps_a (default 1e-12) at t_a; then the remaining time is extrapolated with
