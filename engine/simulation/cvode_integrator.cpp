@@ -24,13 +24,18 @@ constexpr int kAdamsMaxOrder = 8;
 
 }  // namespace
 
-struct CvodeIntegrator::Impl {
+// One CVODE memory with its solvers: Adams-Moulton with fixed-point iteration, or BDF with a
+// dense direct solver.
+struct CvodeMemory {
   void* mem = nullptr;
   SUNMatrix J = nullptr;
   SUNLinearSolver LS = nullptr;
   SUNNonlinearSolver NLS = nullptr;
 
-  ~Impl() {
+  CvodeMemory() = default;
+  CvodeMemory(const CvodeMemory&) = delete;
+  CvodeMemory& operator=(const CvodeMemory&) = delete;
+  ~CvodeMemory() {
     if (mem) CVodeFree(&mem);
     if (LS) SUNLinSolFree(LS);
     if (NLS) SUNNonlinSolFree(NLS);
@@ -38,53 +43,74 @@ struct CvodeIntegrator::Impl {
   }
 };
 
-CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& settings)
-    : Integrator(system, settings),
-      impl_(std::make_unique<Impl>()),
-      uses_weight_function_(settings.tolerances_between_steps || system.graded_tolerances()) {
-  const int n = system.dimension();
+struct CvodeIntegrator::Impl {
+  CvodeMemory configured, stiff;  // stiff: BDF, only with settings.stiff_alternative
+  CvodeMemory* active = &configured;
+  void* mem = nullptr;            // active->mem
+};
+
+void CvodeIntegrator::create(CvodeMemory& m, bool bdf, const CvodeSettings& settings) {
+  const int n = system_.dimension();
   SundialsState& sun = *sun_;
-  impl_->mem = CVodeCreate(settings.bdf ? CV_BDF : CV_ADAMS, sun.ctx);
-  if (!impl_->mem) throw std::runtime_error("CVODE: CVodeCreate failed");
-  check(CVodeInit(impl_->mem, SundialsState::rhs, 0.0, sun.y), "CVodeInit");
-  check(CVodeSetUserData(impl_->mem, &sun), "CVodeSetUserData");
+  m.mem = CVodeCreate(bdf ? CV_BDF : CV_ADAMS, sun.ctx);
+  if (!m.mem) throw std::runtime_error("CVODE: CVodeCreate failed");
+  check(CVodeInit(m.mem, SundialsState::rhs, 0.0, sun.y), "CVodeInit");
+  check(CVodeSetUserData(m.mem, &sun), "CVodeSetUserData");
   if (uses_weight_function_)
-    check(CVodeWFtolerances(impl_->mem, SundialsState::error_weights), "CVodeWFtolerances");
+    check(CVodeWFtolerances(m.mem, SundialsState::error_weights), "CVodeWFtolerances");
   else
-    check(CVodeSVtolerances(impl_->mem, settings.rtol, sun.atol), "CVodeSVtolerances");
-  check(CVodeSetErrHandlerFn(impl_->mem, SundialsState::error_handler, &sun),
+    check(CVodeSVtolerances(m.mem, settings.rtol, sun.atol), "CVodeSVtolerances");
+  check(CVodeSetErrHandlerFn(m.mem, SundialsState::error_handler, &sun),
         "CVodeSetErrHandlerFn");
   // ptsim counts steps itself (IntegratorSettings::max_steps); in one-step mode this limit only
   // bounds the internal work of a single call.
-  check(CVodeSetMaxNumSteps(impl_->mem, 100000), "CVodeSetMaxNumSteps");
-  check(CVodeSetMaxHnilWarns(impl_->mem, -1), "CVodeSetMaxHnilWarns");
+  check(CVodeSetMaxNumSteps(m.mem, 100000), "CVodeSetMaxNumSteps");
+  check(CVodeSetMaxHnilWarns(m.mem, -1), "CVodeSetMaxHnilWarns");
   // A restart that keeps the last step size (reset's initial_step) may meet a transient many
   // decades faster than the step (a jump of noise through the time-varying baseline's frozen gain
   // ~1e12): CVODE cuts h by 10 per failure after the third, so 7 failures (its default) give up
   // after ~4 decades. 30 allow ~27 decades. A run that succeeds with 7 is unchanged by this.
-  check(CVodeSetMaxErrTestFails(impl_->mem, kMaxErrorTestFailures), "CVodeSetMaxErrTestFails");
-  if (!settings.bdf) check(CVodeSetMaxOrd(impl_->mem, kAdamsMaxOrder), "CVodeSetMaxOrd");
-  if (settings.max_step > 0) check(CVodeSetMaxStep(impl_->mem, settings.max_step), "CVodeSetMaxStep");
-  if (settings.bdf) {
-    impl_->J = SUNDenseMatrix(n, n, sun.ctx);
-    impl_->LS = SUNLinSol_Dense(sun.y, impl_->J, sun.ctx);
-    if (!impl_->J || !impl_->LS) throw std::runtime_error("CVODE: dense linear solver creation failed");
-    check(CVodeSetLinearSolver(impl_->mem, impl_->LS, impl_->J), "CVodeSetLinearSolver");
+  check(CVodeSetMaxErrTestFails(m.mem, kMaxErrorTestFailures), "CVodeSetMaxErrTestFails");
+  if (!bdf) check(CVodeSetMaxOrd(m.mem, kAdamsMaxOrder), "CVodeSetMaxOrd");
+  if (settings.max_step > 0) check(CVodeSetMaxStep(m.mem, settings.max_step), "CVodeSetMaxStep");
+  if (bdf) {
+    m.J = SUNDenseMatrix(n, n, sun.ctx);
+    m.LS = SUNLinSol_Dense(sun.y, m.J, sun.ctx);
+    if (!m.J || !m.LS) throw std::runtime_error("CVODE: dense linear solver creation failed");
+    check(CVodeSetLinearSolver(m.mem, m.LS, m.J), "CVodeSetLinearSolver");
   } else {
     // Adams with functional (fixed-point) iteration: the non-stiff pairing; CVODE's default
     // Newton iteration would need a linear solver.
-    impl_->NLS = SUNNonlinSol_FixedPoint(sun.y, 0, sun.ctx);
-    if (!impl_->NLS) throw std::runtime_error("CVODE: SUNNonlinSol_FixedPoint failed");
-    check(CVodeSetNonlinearSolver(impl_->mem, impl_->NLS), "CVodeSetNonlinearSolver");
+    m.NLS = SUNNonlinSol_FixedPoint(sun.y, 0, sun.ctx);
+    if (!m.NLS) throw std::runtime_error("CVODE: SUNNonlinSol_FixedPoint failed");
+    check(CVodeSetNonlinearSolver(m.mem, m.NLS), "CVodeSetNonlinearSolver");
   }
-  const int nr = system.root_count();
+  const int nr = system_.root_count();
   if (nr > 0) {
-    check(CVodeRootInit(impl_->mem, nr, SundialsState::roots), "CVodeRootInit");
-    std::vector<int> dirs = system.root_directions();
-    check(CVodeSetRootDirection(impl_->mem, dirs.data()), "CVodeSetRootDirection");
-    check(CVodeSetNoInactiveRootWarn(impl_->mem), "CVodeSetNoInactiveRootWarn");
+    check(CVodeRootInit(m.mem, nr, SundialsState::roots), "CVodeRootInit");
+    std::vector<int> dirs = system_.root_directions();
+    check(CVodeSetRootDirection(m.mem, dirs.data()), "CVodeSetRootDirection");
+    check(CVodeSetNoInactiveRootWarn(m.mem), "CVodeSetNoInactiveRootWarn");
   }
 }
+
+CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& settings)
+    : Integrator(system, settings),
+      impl_(std::make_unique<Impl>()),
+      uses_weight_function_(settings.tolerances_between_steps || system.graded_tolerances()) {
+  create(impl_->configured, settings.bdf, settings);
+  if (settings.stiff_alternative && !settings.bdf) create(impl_->stiff, true, settings);
+  impl_->mem = impl_->configured.mem;
+}
+
+void CvodeIntegrator::use_stiff(bool on) {
+  if (on && !impl_->stiff.mem)
+    throw std::logic_error("CvodeIntegrator: no stiff alternative was configured");
+  impl_->active = on ? &impl_->stiff : &impl_->configured;
+  impl_->mem = impl_->active->mem;
+}
+
+bool CvodeIntegrator::stiff_active() const { return impl_->active == &impl_->stiff; }
 
 CvodeIntegrator::~CvodeIntegrator() = default;
 
@@ -113,7 +139,8 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
 void CvodeIntegrator::apply_tolerances(double rtol) {
   sun_->rtol = rtol;
   if (uses_weight_function_) return;  // SundialsState::error_weights reads them from the next step
-  check(CVodeSVtolerances(impl_->mem, rtol, sun_->atol), "CVodeSVtolerances");
+  for (const CvodeMemory* m : {&impl_->configured, &impl_->stiff})
+    if (m->mem) check(CVodeSVtolerances(m->mem, rtol, sun_->atol), "CVodeSVtolerances");
 }
 
 std::string CvodeIntegrator::flag_name(int flag) const {
@@ -134,8 +161,14 @@ double CvodeIntegrator::last_step() const {
 
 Integrator::Counters CvodeIntegrator::counters() const {
   Counters c;
-  CVodeGetNumSteps(impl_->mem, &c.steps);
-  CVodeGetNumRhsEvals(impl_->mem, &c.rhs);
+  for (const CvodeMemory* m : {&impl_->configured, &impl_->stiff}) {
+    if (!m->mem) continue;
+    long steps = 0, rhs = 0;
+    CVodeGetNumSteps(m->mem, &steps);
+    CVodeGetNumRhsEvals(m->mem, &rhs);
+    c.steps += steps;
+    c.rhs += rhs;
+  }
   return c;
 }
 

@@ -15,7 +15,13 @@ struct CvodeSettings : ToleranceSettings {
   // Whether set_tolerance_factor may change the tolerances between steps without a reset (the
   // error weights then come from SundialsState::error_weights, the same arithmetic as CVODE's own).
   bool tolerances_between_steps = false;
+  // A second CVODE memory with BDF (for a configured Adams), which use_stiff selects: the polar
+  // phase of runs under an unmatched disturbance (simulator.cpp, "Unmatched disturbances near
+  // the origin").
+  bool stiff_alternative = false;
 };
+
+struct CvodeMemory;
 
 class CvodeIntegrator final : public Integrator {
  public:
@@ -25,6 +31,10 @@ class CvodeIntegrator final : public Integrator {
   double last_step() const override;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
   const char* solver_name() const override { return "CVODE"; }
+  // The method of the next reset() on: BDF (settings.stiff_alternative required) or the
+  // configured one. Counters cover both.
+  void use_stiff(bool on);
+  bool stiff_active() const;
 
  private:
   Counters counters() const override;
@@ -33,6 +43,7 @@ class CvodeIntegrator final : public Integrator {
   std::string flag_name(int flag) const override;
   void apply_tolerances(double rtol) override;
 
+  void create(CvodeMemory& memory, bool bdf, const CvodeSettings& settings);
   struct Impl;
   std::unique_ptr<Impl> impl_;
   // The error weights come from SundialsState::error_weights (tolerances_between_steps, or the

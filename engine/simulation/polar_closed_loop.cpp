@@ -131,6 +131,14 @@ void PolarClosedLoop::tolerance_factors(const double* y, double* f) const {
   f[kTau] = 1.0;
   f[kRho] = factor;
   for (Eigen::Index i = 0; i < lambda_.size(); ++i) f[kTheta + i] = direction;
+  if (forcing_floor_.size() == 0) return;
+  // One floor for rho and theta: the rounding of q2 in one component's rate reaches every other
+  // through the law (u depends on theta at O(1)), measured: a floor on the disturbed components
+  // alone moved the rejected steps to the others (4x2 plant, 135,907 steps against 26,065).
+  double floor = 0.0;
+  for (Eigen::Index i = 0; i < lambda_.size(); ++i)
+    floor = std::max(floor, forcing_floor_[i] * std::exp((1.0 - lambda_[i]) * y[kRho]) / N0_);
+  for (Eigen::Index i = kRho; i < kTheta + lambda_.size(); ++i) f[i] = std::max(f[i], floor);
 }
 
 double PolarClosedLoop::control_ceiling(const double* y) const {

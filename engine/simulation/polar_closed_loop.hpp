@@ -17,6 +17,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "control/controller.hpp"
@@ -78,6 +79,11 @@ class PolarClosedLoop final : public OdeSystem {
     grading_cap_ = cap;
     direction_cap_ = direction_cap;
   }
+  // Under an unmatched disturbance (simulator.cpp, "Unmatched disturbances near the origin"):
+  // every graded factor but tau's is at least max_i forcing_floor_i e^{(1 - lambda_i) rho} / ||x0||,
+  // the rounding of q2 relative to the state's rates (forcing_floor = K eps T |q2 amplitude_i| /
+  // rtol in xi). Empty (the default): no floor. Set before a run.
+  void set_forcing_floor(Vector forcing_floor) { forcing_floor_ = std::move(forcing_floor); }
   // The run's max_i |u_i| so far (the simulator sets it after every step; start_run: 0).
   void set_control_maximum(double max_abs_u) { control_maximum_ = max_abs_u; }
   // Below this fraction of the run's max|u| the law's ceiling lets theta's tolerance grow.
@@ -143,6 +149,7 @@ class PolarClosedLoop final : public OdeSystem {
   bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
   bool graded_ = false;
   double grading_cap_ = 1, direction_cap_ = 1, control_maximum_ = 0;
+  Vector forcing_floor_;  // set_forcing_floor
   // control_ceiling's data: sqrt(K_T,i P^-1 K_T,i^T) per input, |K0|, sqrt((P^-1)_jj); empty
   // for laws without the homogeneous form.
   Vector ceiling_KT_, ceiling_theta_;

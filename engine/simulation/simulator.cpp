@@ -102,6 +102,46 @@ constexpr double kNoisyToleranceCap = 1e-6;
 constexpr double kGradedToleranceCap = 1e6;
 constexpr double kGradedDirectionCap = 1e3;
 
+// Unmatched disturbances near the origin (pt, ct, fxt; README, Known limits). The law cannot
+// cancel q2 outside range(B) (no equivalent control exists, eq. Filippov_regularization), so near
+// the origin the state tracks a rest point of homogeneous size r* ~ T ||q2|| / ||x0|| that moves
+// with q2. Two things made such runs stop at the step limit, and the polar phase treats both:
+//   * Stiffness. At the rest point the loop contracts at an O(1) rate per unit sigma while the
+//     rest point moves at ~r* T omega per unit sigma: Adams is stability-bound there (~0.1 sigma
+//     per step on the 4x2 plant, ~280 steps per unit of rho while r* follows q2 down). Once
+//     |d rho/d sigma| < kRestPointRate (the nominal loop has -1, eq. PT_hom_control's proof) for
+//     kRestPointSteps steps in a row, the run restarts the polar phase on BDF (CVODE, dense
+//     Jacobian by difference quotients) and keeps it to the end: the rest point regime does not
+//     end before the horizon.
+//   * The passage through x = 0. Where q2 crosses zero, r* falls linearly and the state follows
+//     it down to the arrival at r = eps_a (at t ~ t0 - 1e-11 for a zero t0 of q2), then the origin
+//     logic (Run::arrival: no equivalent control for an unmatched q2 != 0, so it leaves at once in
+//     the Filippov direction, leave_origin) takes over. There t - t0 is ~1e-11 while t itself
+//     is resolved to ~2e-16, and q2 = g sin(omega t + phi) to ~4 eps |g| absolute: q2 relative
+//     to itself, and with it the rest point's direction theta and u, carry a rounding of
+//     ~4 eps |g| / |q2(t)|, up to 1e-5 near the arrival. Graded as above, theta's tolerance
+//     (1e3 rtol) is far below that, and the steps fell to ~1e-3 sigma, orders 1-3, thousands of
+//     failed error tests (4x2 plant, ct: 50,645 steps within 1e-8 of one zero). So every graded
+//     factor but tau's is at least kForcingRoundingMargin times that rounding relative to the
+//     state's rates (PolarClosedLoop::set_forcing_floor): q2_i's rounding enters theta_i's rate
+//     as 4 eps T |g_i| e^{(1 - lambda_i) rho} / ||x0||. Why this stays within the run's accuracy:
+//     the floor exceeds the graded factors only where eps T |g| e^{-rho} > rtol ||x0|| 1e3 /
+//     kForcingRoundingMargin (r < ~2e-7 for |g| = 0.01 ||x0||), an error d in theta there is an
+//     error <= ||x0|| e^rho d in x, i.e. <= kForcingRoundingMargin eps T |g| absolute (1e-14 T |g|,
+//     below rtol ||x0|| for |g| < 1e2 ||x0||), and u there is determined by the double-precision
+//     q2 only to ~(4 eps |g| / |q2|) times its O(1) dependence on theta anyway (u's error there
+//     is at most the floor times c, ~2e-3 c at the arrival for |g| = 0.01 ||x0||, in the passage
+//     only; max|u| is not reached there: u ~ B^+ q2 is small).
+// Measured (rtol 1e-12, horizon 2; tests/simulation/unmatched_disturbance_test.cpp against
+// tools/unmatched_reference.py): the 4x2 plant under ct, q2 = 0.01 ||x0|| sin 5t on every
+// component, step limit at t = 3 pi / 5 before; now 4,366 steps, x within 2.5e-11 ||x0|| of the
+// reference at every sample (margin 10 vs 100: 4,770, 1,000: 3,769 steps, errors alike).
+constexpr double kRestPointRate = 0.1;
+constexpr long kRestPointSteps = 20;
+constexpr double kForcingRoundingMargin = 100;
+// q2 counts as unmatched where its part outside range(B) exceeds this fraction of it.
+constexpr double kUnmatchedPart = 1e-12;
+
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
 // and ends at its own rest point, where its errors decay (above): only the error along its
@@ -206,6 +246,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // "The accuracy of disturbed runs" (above): before the polar integrators are built.
   const bool graded = spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero();
   loop_->set_graded_tolerances(graded, kGradedToleranceCap, kGradedDirectionCap);
+  // "Unmatched disturbances near the origin" (above): some of q2 outside range(B).
+  B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
+  const Matrix unmatched_part = q2_map - c.B * (B_pinv_ * q2_map);
+  unmatched_ = graded && unmatched_part.norm() > kUnmatchedPart * q2_map.norm();
+  if (unmatched_) {
+    loop_->set_forcing_floor((q2_map * spec_.disturbance.signal.amplitude).cwiseAbs() *
+                             (kForcingRoundingMargin * std::numeric_limits<double>::epsilon() *
+                              spec_.design.T / spec_.integrator.rtol));
+  }
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
@@ -219,10 +268,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // "Phases"); otherwise CVODE, bitwise as before.
   const bool one_step = held_noise(spec_);
   std::unique_ptr<Integrator> fixed_frame;
-  if (one_step && !settings.bdf)
+  if (one_step && !settings.bdf) {
     fixed_frame = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
-  else
-    fixed_frame = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  } else {
+    CvodeSettings polar = settings;
+    polar.stiff_alternative = unmatched_ && !settings.bdf;
+    auto cvode = std::make_unique<CvodeIntegrator>(*loop_, polar);
+    if (polar.stiff_alternative) polar_cvode_ = cvode.get();
+    fixed_frame = std::move(cvode);
+  }
   integrator_ = std::make_unique<PolarIntegrator>(
       *loop_, c, settings,
       spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
@@ -282,7 +336,6 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
-  B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
   if (spec_.output.keep_samples)
     sample_times_ = output_sample_times(spec_.output, spec_.design.T, spec_.horizon);
 }
@@ -308,6 +361,7 @@ class Simulator::Run {
 
   // Polar phase.
   Next polar_phase();
+  bool stiff_rest_point();
   void record_polar_step(double t_now);
   void record_control_inside_step(double v_end);
   void refine_control_peak(double a, double fa, double b, double fb, double c, double fc,
@@ -401,6 +455,7 @@ class Simulator::Run {
   // Linear phase: segments propagated (one step each) and sub-steps (counted as evaluations).
   long linear_steps_ = 0, linear_substeps_ = 0;
   int origin_events_ = 0;
+  long rest_rate_steps_ = 0;  // consecutive polar steps at a rest point (stiff_rest_point)
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // The rest points of held values (rest_point.hpp): whether the loop is autonomous between
   // jumps, the rest point found in the current held value (if any), and the steps it stood for.
@@ -502,6 +557,8 @@ RunResult Simulator::Run::execute() {
   integrator_.select(observer_ == nullptr,
                      law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0);
   sim_.physical_integrator_->begin_run();
+  if (sim_.polar_cvode_) sim_.polar_cvode_->use_stiff(false);
+  rest_rate_steps_ = 0;
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = pint_->steps();
@@ -584,10 +641,25 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     const double t_now = loop_.time(y_.data());
     record_polar_step(t_now);
     if (step_cap_reached(t_now)) return Next::done;
-    if (outcome != Integrator::Outcome::root) continue;
+    if (outcome != Integrator::Outcome::root) {
+      if (sim_.polar_cvode_ && !sim_.polar_cvode_->stiff_active() && stiff_rest_point())
+        restart_polar(true);
+      continue;
+    }
     const Next next = polar_events(t_now);
     if (next != Next::polar) return next;
   }
+}
+
+// Whether the polar phase of an unmatched run (Simulator::polar_cvode_) has reached the moving
+// rest point, where Adams is stability-bound (kRestPointRate): if so, BDF from the restart the
+// caller makes on, for the rest of the run.
+bool Simulator::Run::stiff_rest_point() {
+  integrator_.dense(sigma_, dy_, 1);
+  rest_rate_steps_ = dy_[PolarClosedLoop::kRho] > -kRestPointRate ? rest_rate_steps_ + 1 : 0;
+  if (rest_rate_steps_ < kRestPointSteps) return false;
+  sim_.polar_cvode_->use_stiff(true);
+  return true;
 }
 
 // Samples and observer pieces inside the last step, and the statistics at its end.

@@ -193,6 +193,10 @@ class Simulator final : public RunSimulator {
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi
+  // Some of q2 lies outside range(B), no noise (simulator.cpp, "Unmatched disturbances near the
+  // origin").
+  bool unmatched_ = false;
+  CvodeIntegrator* polar_cvode_ = nullptr;  // the fixed frame's, when it may switch to BDF
 };
 
 // One run of make_simulator(spec) from x0 (x0 = 0 gives the zero solution, status settled at
