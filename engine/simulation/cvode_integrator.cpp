@@ -44,9 +44,12 @@ struct CvodeMemory {
 };
 
 struct CvodeIntegrator::Impl {
-  CvodeMemory configured, stiff;  // stiff: BDF, only with settings.stiff_alternative
+  CvodeMemory configured;
+  std::unique_ptr<CvodeMemory> stiff;  // BDF, only with settings.stiff_alternative
   CvodeMemory* active = &configured;
-  void* mem = nullptr;            // active->mem
+  void* mem = nullptr;  // active->mem
+  CvodeSettings settings;
+  long retired_steps = 0, retired_rhs = 0;  // of stiff memories freed by use_stiff
 };
 
 void CvodeIntegrator::create(CvodeMemory& m, bool bdf, const CvodeSettings& settings) {
@@ -99,18 +102,32 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
       impl_(std::make_unique<Impl>()),
       uses_weight_function_(settings.tolerances_between_steps || system.graded_tolerances()) {
   create(impl_->configured, settings.bdf, settings);
-  if (settings.stiff_alternative && !settings.bdf) create(impl_->stiff, true, settings);
+  impl_->settings = settings;
   impl_->mem = impl_->configured.mem;
 }
 
+// A fresh BDF memory at every switch: CVodeReInit of one that integrated an earlier run left
+// something of that run in it (the runs of a sweep depended on the thread count: the fast-mode
+// plant's CV_CONV_FAILURE moved between runs), and a run must depend on its own data only.
 void CvodeIntegrator::use_stiff(bool on) {
-  if (on && !impl_->stiff.mem)
+  if (on && !(impl_->settings.stiff_alternative && !impl_->settings.bdf))
     throw std::logic_error("CvodeIntegrator: no stiff alternative was configured");
-  impl_->active = on ? &impl_->stiff : &impl_->configured;
+  if (on && impl_->active != impl_->stiff.get()) {
+    if (impl_->stiff) {
+      long steps = 0, rhs = 0;
+      CVodeGetNumSteps(impl_->stiff->mem, &steps);
+      CVodeGetNumRhsEvals(impl_->stiff->mem, &rhs);
+      impl_->retired_steps += steps;
+      impl_->retired_rhs += rhs;
+    }
+    impl_->stiff = std::make_unique<CvodeMemory>();
+    create(*impl_->stiff, true, impl_->settings);
+  }
+  impl_->active = on ? impl_->stiff.get() : &impl_->configured;
   impl_->mem = impl_->active->mem;
 }
 
-bool CvodeIntegrator::stiff_active() const { return impl_->active == &impl_->stiff; }
+bool CvodeIntegrator::stiff_active() const { return impl_->active == impl_->stiff.get(); }
 
 CvodeIntegrator::~CvodeIntegrator() = default;
 
@@ -139,8 +156,8 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
 void CvodeIntegrator::apply_tolerances(double rtol) {
   sun_->rtol = rtol;
   if (uses_weight_function_) return;  // SundialsState::error_weights reads them from the next step
-  for (const CvodeMemory* m : {&impl_->configured, &impl_->stiff})
-    if (m->mem) check(CVodeSVtolerances(m->mem, rtol, sun_->atol), "CVodeSVtolerances");
+  for (const CvodeMemory* m : {&impl_->configured, impl_->stiff.get()})
+    if (m) check(CVodeSVtolerances(m->mem, rtol, sun_->atol), "CVodeSVtolerances");
 }
 
 std::string CvodeIntegrator::flag_name(int flag) const {
@@ -161,8 +178,10 @@ double CvodeIntegrator::last_step() const {
 
 Integrator::Counters CvodeIntegrator::counters() const {
   Counters c;
-  for (const CvodeMemory* m : {&impl_->configured, &impl_->stiff}) {
-    if (!m->mem) continue;
+  c.steps = impl_->retired_steps;
+  c.rhs = impl_->retired_rhs;
+  for (const CvodeMemory* m : {&impl_->configured, impl_->stiff.get()}) {
+    if (!m) continue;
     long steps = 0, rhs = 0;
     CVodeGetNumSteps(m->mem, &steps);
     CVodeGetNumRhsEvals(m->mem, &rhs);

@@ -137,6 +137,12 @@ constexpr double kGradedDirectionCap = 1e3;
 // component, step limit at t = 3 pi / 5 before; now 4,366 steps, x within 2.5e-11 ||x0|| of the
 // reference at every sample (margin 10 vs 100: 4,770, 1,000: 3,769 steps, errors alike).
 constexpr double kRestPointRate = 0.1;
+// The exit from the origin puts r at kExitLevel eps_a (Run::exit_step).
+constexpr double kExitLevel = 4.0;
+// Under an unmatched q2 (Run::leaves_origin_at): an arrival within kQuickReturn pull times of the
+// last exit makes the next exit wait for an escape kEscapeShrink times faster.
+constexpr double kQuickReturn = 100.0;
+constexpr double kEscapeShrink = 10.0;
 constexpr long kRestPointSteps = 20;
 constexpr double kForcingRoundingMargin = 100;
 // q2 counts as unmatched where its part outside range(B) exceeds this fraction of it.
@@ -383,6 +389,8 @@ class Simulator::Run {
   void hold_at_origin_until(double t_end);
   void sample_arrival(double t_s);
   void leave_origin(double t_e);
+  double exit_step(double t_e);
+  bool leaves_origin_at(double t);
   double sinusoid_check_step() const;
   bool q2_constant() const;
 
@@ -456,6 +464,8 @@ class Simulator::Run {
   long linear_steps_ = 0, linear_substeps_ = 0;
   int origin_events_ = 0;
   long rest_rate_steps_ = 0;  // consecutive polar steps at a rest point (stiff_rest_point)
+  // The escape test of an unmatched run's exit (leaves_origin_at) and the last exit time.
+  double escape_factor_ = 1.0, last_exit_ = -kInf;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // The rest points of held values (rest_point.hpp): whether the loop is autonomous between
   // jumps, the rest point found in the current held value (if any), and the steps it stood for.
@@ -484,7 +494,7 @@ class Simulator::Run {
   // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
   double observed_t_ = 0;
   bool observed_break_ = true;
-  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_;
+  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_, exit_direction_;
 };
 
 Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer)
@@ -913,7 +923,13 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
     fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
     return Next::done;
   }
+  if (sim_.unmatched_) {
+    const double pull_time = kExitLevel * spec_.integrator.arrival_threshold * spec_.design.T;
+    escape_factor_ = t_s - last_exit_ <= kQuickReturn * pull_time ? escape_factor_ / kEscapeShrink
+                                                                   : 1.0;
+  }
   const double t_e = exit_time_from_origin(t_s);
+  last_exit_ = t_e;
   sample_arrival(t_s);
   hold_at_origin_until(std::min(t_e, spec_.horizon));
   observe_origin(std::min(t_e, spec_.horizon));
@@ -1047,11 +1063,11 @@ double Simulator::Run::sinusoid_check_step() const {
 // At the origin from t_s: x = 0 is held while the equivalent control lies in U0; the exit time
 // (>= horizon: stays until the horizon).
 double Simulator::Run::exit_time_from_origin(double t_s) {
-  if (equivalent_control(t_s, u_eq_) < 0) return t_s;
-  if (q2_constant()) return kInf;
+  if (leaves_origin_at(t_s)) return t_s;
+  if (q2_constant()) return kInf;  // a constant push that does not leave now never will
   if (q2_.source().spec().kind == plant::SignalKind::random) {  // constant between jumps
     for (double b = q2_.next_breakpoint(t_s); b < spec_.horizon; b = q2_.next_breakpoint(b))
-      if (equivalent_control(b, u_eq_) < 0) return b;
+      if (leaves_origin_at(b)) return b;
     return kInf;
   }
   const double h = sinusoid_check_step();
@@ -1059,10 +1075,10 @@ double Simulator::Run::exit_time_from_origin(double t_s) {
   for (long k = 1;; ++k) {
     double b = t_s + static_cast<double>(k) * h;
     if (a >= spec_.horizon) return kInf;
-    if (equivalent_control(b, u_eq_) < 0) {
+    if (leaves_origin_at(b)) {
       for (int it = 0; it < 200 && b - a > 1e-15 * std::max(1.0, b); ++it) {
         const double mid = 0.5 * (a + b);
-        (equivalent_control(mid, u_eq_) < 0 ? b : a) = mid;
+        (leaves_origin_at(mid) ? b : a) = mid;
       }
       return b;
     }
@@ -1090,22 +1106,40 @@ void Simulator::Run::sample_arrival(double t_s) {
   recorder_.emit_off_grid(t_s, zero, zero, u_eq_, 0.0);
 }
 
-// Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the
-// polar state after the explicit step delta that brings r to 4 eps_a.
-void Simulator::Run::leave_origin(double t_e) {
+// The explicit step delta of the exit at t_e (x' = v = B u* + q2(t_e), u* the point of U0
+// closest to u_eq) that brings r to kExitLevel eps_a: ||delta v / N0||_d = kExitLevel eps_a,
+// by bisection in ln delta (the norm is increasing in delta); v is left in exit_direction_.
+double Simulator::Run::exit_step(double t_e) {
   equivalent_control(t_e, u_eq_);
   q2_.value(t_e, q_);
-  Vector v = c_.B * U0_.closest_point(u_eq_) + q_;
-  if (v.norm() == 0.0) v = c_.B.col(0);
-  const double log_r_exit = std::log(4.0 * spec_.integrator.arrival_threshold);
-  double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
+  exit_direction_ = c_.B * U0_.closest_point(u_eq_) + q_;
+  if (exit_direction_.norm() == 0.0) exit_direction_ = c_.B.col(0);
+  const double log_r_exit = std::log(kExitLevel * spec_.integrator.arrival_threshold);
+  double lo = -700.0, hi = 50.0;  // bracket of ln delta
   for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
     const double mid = 0.5 * (lo + hi);
-    const Vector z = std::exp(mid) * v / N0_;
+    const Vector z = std::exp(mid) * exit_direction_ / N0_;
     (sim_.norm_->evaluate(z).log_value < log_r_exit ? lo : hi) = mid;
   }
-  const double delta = std::exp(hi);
-  const Vector z = delta * v / N0_;
+  return std::exp(hi);
+}
+
+// Whether the run leaves the origin at t: no equivalent control exists, and under an unmatched
+// q2 the Filippov push also escapes the law's pull ("Unmatched disturbances near the origin":
+// the exit step reaches kExitLevel eps_a within escape_factor_ times the time ~kExitLevel eps_a T
+// in which the law brings such a state back; escape_factor_ falls by kEscapeShrink at every
+// arrival within kQuickReturn such times of the last exit: the law's pull there was stronger).
+bool Simulator::Run::leaves_origin_at(double t) {
+  if (equivalent_control(t, u_eq_) >= 0) return false;
+  return !sim_.unmatched_ || exit_step(t) <= escape_factor_ * kExitLevel *
+                                                spec_.integrator.arrival_threshold * spec_.design.T;
+}
+
+// Leaves the origin at t_e with x' = B u* + q2(t_e): the polar state after the explicit step
+// delta that brings r to kExitLevel eps_a.
+void Simulator::Run::leave_origin(double t_e) {
+  const double delta = exit_step(t_e);
+  const Vector z = delta * exit_direction_ / N0_;
   Vector theta(n_);
   const auto nr = sim_.norm_->projection(z, theta);
   loop_.set_time(y_.data(), t_e + delta);
