@@ -13,6 +13,11 @@
 //    design) under ct; counters: steps, the settling time.
 //  * BM_MatchedDisturbanceRun/<0|1>: BM_ContinuousRun/3 with the polar tolerances as before (0)
 //    and graded by the state (1, the default): the ratio of the two is the graded tolerances' gain.
+//  * BM_UnmatchedDisturbanceRun/<case>: runs under an unmatched sinusoid to the horizon 2 T
+//    (simulator.cpp, "Unmatched disturbances near the origin"): 0 the paper's oscillator from
+//    (0.2, 0) under u_ct, q2 = 1e-3 sin 5t on both components; 1 the 4x2 plant (engine design)
+//    from (0.3, -0.2, 0.1, 0.4) under u_ct, q2 = 0.01 ||x0|| sin 5t on every component. Counters:
+//    steps and the final residual (both stopped at the step limit or took ~130,000 steps before).
 //  * BM_SampledConsistentRun/<0|1>: the same run with sampled-data control (h = 0.01, consistent
 //    scheme, exact ZOH), delay-free and with tau = 0.5 (sampled predictor).
 //  * BM_SampledCartPoleRun/<0|100>: a consistent sampled run on the cart-pole (n = 4, unstable,
@@ -191,6 +196,33 @@ void BM_MatchedDisturbanceRun(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(res.steps);
 }
 BENCHMARK(BM_MatchedDisturbanceRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// Unmatched disturbances (the header's list): the cost of a run that tracks the moving rest point
+// and passes through x = 0 at each zero of q2.
+void BM_UnmatchedDisturbanceRun(benchmark::State& state) {
+  auto spec = nominal_spec();
+  spec.horizon = 2.0;
+  spec.disturbance.matched = false;
+  spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
+  spec.disturbance.signal.frequency = 5.0;
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  if (state.range(0) == 1) {
+    Matrix A(4, 4), B = Matrix::Zero(4, 2);
+    A << 0, 1, 0, 0, 2, 0, 1, 0, 0, 0, 0, 1, 1, 0, -3, 0.5;
+    B(1, 0) = B(3, 1) = 1;
+    spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+    x0.resize(4);
+    x0 << 0.3, -0.2, 0.1, 0.4;
+  }
+  spec.disturbance.signal.amplitude =
+      Vector::Constant(x0.size(), state.range(0) == 1 ? 0.01 * x0.norm() : 1e-3);
+  sim::Simulator simulator(spec);
+  const sim::RunResult res = timed_runs(state, simulator, x0);
+  state.counters["steps"] = static_cast<double>(res.steps);
+  state.counters["final_residual"] = res.final_residual;
+}
+BENCHMARK(BM_UnmatchedDisturbanceRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // The same nominal run with an input delay tau = 0.5 and phi = 0, in continuous time
 // (delayed_simulator.hpp: the predictor's delay-free loop, the control history, the plant

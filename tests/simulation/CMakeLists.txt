@@ -1,5 +1,7 @@
 ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp disturbed_reference_test.cpp
                LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_unmatched_tests SOURCES unmatched_disturbance_test.cpp
+               LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_allocation_tests SOURCES no_allocation_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_delay_tests SOURCES control_history_test.cpp predictor_test.cpp
                delayed_simulator_test.cpp LIBS ptsim_simulation)
