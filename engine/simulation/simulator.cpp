@@ -134,8 +134,12 @@ constexpr double kGradedDirectionCap = 1e3;
 //     only; max|u| is not reached there: u ~ B^+ q2 is small).
 // Measured (rtol 1e-12, horizon 2; tests/simulation/unmatched_disturbance_test.cpp against
 // tools/unmatched_reference.py): the 4x2 plant under ct, q2 = 0.01 ||x0|| sin 5t on every
-// component, step limit at t = 3 pi / 5 before; now 4,366 steps, x within 2.5e-11 ||x0|| of the
-// reference at every sample (margin 10 vs 100: 4,770, 1,000: 3,769 steps, errors alike).
+// component, step limit at t = 3 pi / 5 before; now 4,495 steps, x within 2.5e-11 ||x0|| of the
+// reference at every sample (kForcingRoundingMargin 10 / 100 / 1,000: 4,770 / 4,366 / 3,769 steps
+// before the escape test below, errors alike; 100 keeps u's error on the passage 10x lower than
+// 1,000). Where the passage ends: the arrival at eps_a and the exit (Run::leaves_origin_at), held
+// at x = 0 until the Filippov push escapes the law's pull, which before went out and came back up
+// to 500 times within ~1e-8 T of a zero (event_limit; fast-mode plant, large ||x0||).
 constexpr double kRestPointRate = 0.1;
 // The exit from the origin puts r at kExitLevel eps_a (Run::exit_step).
 constexpr double kExitLevel = 4.0;
