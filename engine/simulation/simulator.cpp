@@ -1134,7 +1134,7 @@ double Simulator::Run::exit_step(double t_e) {
 // in which the law brings such a state back; escape_factor_ falls by kEscapeShrink at every
 // arrival within kQuickReturn such times of the last exit: the law's pull there was stronger).
 bool Simulator::Run::leaves_origin_at(double t) {
-  if (equivalent_control(t, u_eq_) >= 0) return false;
+  if (!(equivalent_control(t, u_eq_) < 0)) return false;
   return !sim_.unmatched_ || exit_step(t) <= escape_factor_ * kExitLevel *
                                                 spec_.integrator.arrival_threshold * spec_.design.T;
 }
