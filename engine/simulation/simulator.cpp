@@ -143,6 +143,56 @@ constexpr double kGradedLawError = 0.1;
 constexpr double kTailAccuracy = 1.0;
 constexpr int kMaxTailTurns = 64;
 
+// Unmatched disturbances near the origin (pt, ct, fxt; README, Known limits). The law cannot
+// cancel q2 outside range(B) (no equivalent control exists, eq. Filippov_regularization), so near
+// the origin the state tracks a rest point of homogeneous size r* ~ T ||q2|| / ||x0|| that moves
+// with q2. Two things made such runs stop at the step limit, and the polar phase treats both:
+//   * Stiffness. At the rest point the loop contracts at an O(1) rate per unit sigma while the
+//     rest point moves at ~r* T omega per unit sigma: Adams is stability-bound there (~0.1 sigma
+//     per step on the 4x2 plant, ~280 steps per unit of rho while r* follows q2 down). Once
+//     |d rho/d sigma| < kRestPointRate (the nominal loop has -1, eq. PT_hom_control's proof) for
+//     kRestPointSteps steps in a row, the run restarts the polar phase on BDF (CVODE, dense
+//     Jacobian by difference quotients) and keeps it to the end: the rest point regime does not
+//     end before the horizon.
+//   * The passage through x = 0. Where q2 crosses zero, r* falls linearly and the state follows
+//     it down to the arrival at r = eps_a (at t ~ t0 - 1e-11 for a zero t0 of q2), then the origin
+//     logic (Run::arrival: no equivalent control for an unmatched q2 != 0, so it leaves at once in
+//     the Filippov direction, leave_origin) takes over. There t - t0 is ~1e-11 while t itself
+//     is resolved to ~2e-16, and q2 = g sin(omega t + phi) to ~4 eps |g| absolute: q2 relative
+//     to itself, and with it the rest point's direction theta and u, carry a rounding of
+//     ~4 eps |g| / |q2(t)|, up to 1e-5 near the arrival. Graded as above, theta's tolerance
+//     (1e3 rtol) is far below that, and the steps fell to ~1e-3 sigma, orders 1-3, thousands of
+//     failed error tests (4x2 plant, ct: 50,645 steps within 1e-8 of one zero). So every graded
+//     factor but tau's is at least kForcingRoundingMargin times that rounding relative to the
+//     state's rates (PolarClosedLoop::set_forcing_floor): q2_i's rounding enters theta_i's rate
+//     as 4 eps T |g_i| e^{(1 - lambda_i) rho} / ||x0||. Why this stays within the run's accuracy:
+//     the floor exceeds the graded factors only where eps T |g| e^{-rho} > rtol ||x0|| 1e3 /
+//     kForcingRoundingMargin (r < ~2e-7 for |g| = 0.01 ||x0||), an error d in theta there is an
+//     error <= ||x0|| e^rho d in x, i.e. <= kForcingRoundingMargin eps T |g| absolute (1e-14 T |g|,
+//     below rtol ||x0|| for |g| < 1e2 ||x0||), and u there is determined by the double-precision
+//     q2 only to ~(4 eps |g| / |q2|) times its O(1) dependence on theta anyway (u's error there
+//     is at most the floor times c, ~2e-3 c at the arrival for |g| = 0.01 ||x0||, in the passage
+//     only; max|u| is not reached there: u ~ B^+ q2 is small).
+// Measured (rtol 1e-12, horizon 2; tests/simulation/unmatched_disturbance_test.cpp against
+// tools/unmatched_reference.py): the 4x2 plant under ct, q2 = 0.01 ||x0|| sin 5t on every
+// component, step limit at t = 3 pi / 5 before; now 4,495 steps, x within 2.5e-11 ||x0|| of the
+// reference at every sample (kForcingRoundingMargin 10 / 100 / 1,000: 4,770 / 4,366 / 3,769 steps
+// before the escape test below, errors alike; 100 keeps u's error on the passage 10x lower than
+// 1,000). Where the passage ends: the arrival at eps_a and the exit (Run::leaves_origin_at), held
+// at x = 0 until the Filippov push escapes the law's pull, which before went out and came back up
+// to 500 times within ~1e-8 T of a zero (event_limit; fast-mode plant, large ||x0||).
+constexpr double kRestPointRate = 0.1;
+// The exit from the origin puts r at kExitLevel eps_a (Run::exit_step).
+constexpr double kExitLevel = 4.0;
+// Under an unmatched q2 (Run::leaves_origin_at): an arrival within kQuickReturn pull times of the
+// last exit makes the next exit wait for an escape kEscapeShrink times faster.
+constexpr double kQuickReturn = 100.0;
+constexpr double kEscapeShrink = 10.0;
+constexpr long kRestPointSteps = 20;
+constexpr double kForcingRoundingMargin = 100;
+// q2 counts as unmatched where its part outside range(B) exceeds this fraction of it.
+constexpr double kUnmatchedPart = 1e-12;
+
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
 // and ends at its own rest point, where its errors decay (above): only the error along its
@@ -258,6 +308,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   const bool graded = spec_.integrator.graded_tolerances && !q2_.is_zero() && q1_.is_zero();
   loop_->set_graded_tolerances(graded, kGradedToleranceCap, kGradedDirectionCap,
                                kGradedLawError * spec_.integrator.rtol);
+  // "Unmatched disturbances near the origin" (above): some of q2 outside range(B).
+  B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
+  const Matrix unmatched_part = q2_map - c.B * (B_pinv_ * q2_map);
+  unmatched_ = graded && unmatched_part.norm() > kUnmatchedPart * q2_map.norm();
+  if (unmatched_) {
+    loop_->set_forcing_floor((q2_map * spec_.disturbance.signal.amplitude).cwiseAbs() *
+                             (kForcingRoundingMargin * std::numeric_limits<double>::epsilon() *
+                              spec_.design.T / spec_.integrator.rtol));
+  }
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
   const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
@@ -271,10 +330,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // "Phases"); otherwise CVODE, bitwise as before.
   const bool one_step = held_noise(spec_);
   std::unique_ptr<Integrator> fixed_frame;
-  if (one_step && !settings.bdf)
+  if (one_step && !settings.bdf) {
     fixed_frame = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
-  else
-    fixed_frame = std::make_unique<CvodeIntegrator>(*loop_, settings);
+  } else {
+    CvodeSettings polar = settings;
+    polar.stiff_alternative = unmatched_ && !settings.bdf;
+    auto cvode = std::make_unique<CvodeIntegrator>(*loop_, polar);
+    if (polar.stiff_alternative) polar_cvode_ = cvode.get();
+    fixed_frame = std::move(cvode);
+  }
   integrator_ = std::make_unique<PolarIntegrator>(
       *loop_, c, settings,
       spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
@@ -338,7 +402,6 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
-  B_pinv_ = c.B.completeOrthogonalDecomposition().pseudoInverse();
   if (spec_.output.keep_samples)
     sample_times_ = output_sample_times(spec_.output, spec_.design.T, spec_.horizon);
 }
@@ -364,6 +427,7 @@ class Simulator::Run {
 
   // Polar phase.
   Next polar_phase();
+  bool stiff_rest_point();
   void record_polar_step(double t_now);
   void record_control_inside_step(double v_end);
   void refine_control_peak(double a, double fa, double b, double fb, double c, double fc,
@@ -390,6 +454,8 @@ class Simulator::Run {
   void hold_at_origin_until(double t_end);
   void sample_arrival(double t_s);
   void leave_origin(double t_e);
+  double exit_step(double t_e);
+  bool leaves_origin_at(double t);
   double sinusoid_check_step() const;
   bool q2_constant() const;
 
@@ -464,6 +530,9 @@ class Simulator::Run {
   // Linear phase: segments propagated (one step each) and sub-steps (counted as evaluations).
   long linear_steps_ = 0, linear_substeps_ = 0;
   int origin_events_ = 0;
+  long rest_rate_steps_ = 0;  // consecutive polar steps at a rest point (stiff_rest_point)
+  // The escape test of an unmatched run's exit (leaves_origin_at) and the last exit time.
+  double escape_factor_ = 1.0, last_exit_ = -kInf;
   bool at_origin_ = false, physical_ = false;  // physical_: the run handed over to physical time
   // The rest points of held values (rest_point.hpp): whether the loop is autonomous between
   // jumps, the rest point found in the current held value (if any), and the steps it stood for.
@@ -492,7 +561,7 @@ class Simulator::Run {
   // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
   double observed_t_ = 0;
   bool observed_break_ = true;
-  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_;
+  Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_, exit_direction_;
   // The tail's closed form (kTailAccuracy): whether the run may use it, the rho where its record
   // starts, |gamma'|'s bound, the turn being recorded and the restarts it has seen.
   bool tail_form_ = false;
@@ -581,6 +650,8 @@ RunResult Simulator::Run::execute() {
     tail_start_rho_ = -std::log(kGradedToleranceCap);
   }
   sim_.physical_integrator_->begin_run();
+  if (sim_.polar_cvode_) sim_.polar_cvode_->use_stiff(false);
+  rest_rate_steps_ = 0;
   steps0_ = integrator_.steps();
   rhs0_ = integrator_.rhs_evaluations();
   physical_steps0_ = pint_->steps();
@@ -673,12 +744,26 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     if (outcome == Integrator::Outcome::root) {
       const Next next = polar_events(t_now);
       if (next != Next::polar) return next;
+    } else if (sim_.polar_cvode_ && !sim_.polar_cvode_->stiff_active() && stiff_rest_point()) {
+      restart_polar(true);  // "Unmatched disturbances near the origin" (never with the tail form)
+      continue;
     }
     if (tail_form_) {
       const Next next = follow_tail();
       if (next != Next::polar) return next;
     }
   }
+}
+
+// Whether the polar phase of an unmatched run (Simulator::polar_cvode_) has reached the moving
+// rest point, where Adams is stability-bound (kRestPointRate): if so, BDF from the restart the
+// caller makes on, for the rest of the run.
+bool Simulator::Run::stiff_rest_point() {
+  integrator_.dense(sigma_, dy_, 1);
+  rest_rate_steps_ = dy_[PolarClosedLoop::kRho] > -kRestPointRate ? rest_rate_steps_ + 1 : 0;
+  if (rest_rate_steps_ < kRestPointSteps) return false;
+  sim_.polar_cvode_->use_stiff(true);
+  return true;
 }
 
 // Samples and observer pieces inside the last step, and the statistics at its end.
@@ -932,7 +1017,13 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
     fail(RunStatus::event_limit, "more than integrator.max_origin_events arrivals and exits");
     return Next::done;
   }
+  if (sim_.unmatched_) {
+    const double pull_time = kExitLevel * spec_.integrator.arrival_threshold * spec_.design.T;
+    escape_factor_ = t_s - last_exit_ <= kQuickReturn * pull_time ? escape_factor_ / kEscapeShrink
+                                                                   : 1.0;
+  }
   const double t_e = exit_time_from_origin(t_s);
+  last_exit_ = t_e;
   sample_arrival(t_s);
   hold_at_origin_until(std::min(t_e, spec_.horizon));
   observe_origin(std::min(t_e, spec_.horizon));
@@ -1238,11 +1329,11 @@ double Simulator::Run::sinusoid_check_step() const {
 // At the origin from t_s: x = 0 is held while the equivalent control lies in U0; the exit time
 // (>= horizon: stays until the horizon).
 double Simulator::Run::exit_time_from_origin(double t_s) {
-  if (equivalent_control(t_s, u_eq_) < 0) return t_s;
-  if (q2_constant()) return kInf;
+  if (leaves_origin_at(t_s)) return t_s;
+  if (q2_constant()) return kInf;  // a constant push that does not leave now never will
   if (q2_.source().spec().kind == plant::SignalKind::random) {  // constant between jumps
     for (double b = q2_.next_breakpoint(t_s); b < spec_.horizon; b = q2_.next_breakpoint(b))
-      if (equivalent_control(b, u_eq_) < 0) return b;
+      if (leaves_origin_at(b)) return b;
     return kInf;
   }
   const double h = sinusoid_check_step();
@@ -1250,10 +1341,10 @@ double Simulator::Run::exit_time_from_origin(double t_s) {
   for (long k = 1;; ++k) {
     double b = t_s + static_cast<double>(k) * h;
     if (a >= spec_.horizon) return kInf;
-    if (equivalent_control(b, u_eq_) < 0) {
+    if (leaves_origin_at(b)) {
       for (int it = 0; it < 200 && b - a > 1e-15 * std::max(1.0, b); ++it) {
         const double mid = 0.5 * (a + b);
-        (equivalent_control(mid, u_eq_) < 0 ? b : a) = mid;
+        (leaves_origin_at(mid) ? b : a) = mid;
       }
       return b;
     }
@@ -1281,22 +1372,40 @@ void Simulator::Run::sample_arrival(double t_s) {
   recorder_.emit_off_grid(t_s, zero, zero, u_eq_, 0.0);
 }
 
-// Leaves the origin at t_e with x' = B u* + q2(t_e), u* the point of U0 closest to u_eq: the
-// polar state after the explicit step delta that brings r to 4 eps_a.
-void Simulator::Run::leave_origin(double t_e) {
+// The explicit step delta of the exit at t_e (x' = v = B u* + q2(t_e), u* the point of U0
+// closest to u_eq) that brings r to kExitLevel eps_a: ||delta v / N0||_d = kExitLevel eps_a,
+// by bisection in ln delta (the norm is increasing in delta); v is left in exit_direction_.
+double Simulator::Run::exit_step(double t_e) {
   equivalent_control(t_e, u_eq_);
   q2_.value(t_e, q_);
-  Vector v = c_.B * U0_.closest_point(u_eq_) + q_;
-  if (v.norm() == 0.0) v = c_.B.col(0);
-  const double log_r_exit = std::log(4.0 * spec_.integrator.arrival_threshold);
-  double lo = -700.0, hi = 50.0;  // bracket of ln delta: ||delta v / N0||_d is increasing
+  exit_direction_ = c_.B * U0_.closest_point(u_eq_) + q_;
+  if (exit_direction_.norm() == 0.0) exit_direction_ = c_.B.col(0);
+  const double log_r_exit = std::log(kExitLevel * spec_.integrator.arrival_threshold);
+  double lo = -700.0, hi = 50.0;  // bracket of ln delta
   for (int it = 0; it < 200 && hi - lo > 1e-13; ++it) {
     const double mid = 0.5 * (lo + hi);
-    const Vector z = std::exp(mid) * v / N0_;
+    const Vector z = std::exp(mid) * exit_direction_ / N0_;
     (sim_.norm_->evaluate(z).log_value < log_r_exit ? lo : hi) = mid;
   }
-  const double delta = std::exp(hi);
-  const Vector z = delta * v / N0_;
+  return std::exp(hi);
+}
+
+// Whether the run leaves the origin at t: no equivalent control exists, and under an unmatched
+// q2 the Filippov push also escapes the law's pull ("Unmatched disturbances near the origin":
+// the exit step reaches kExitLevel eps_a within escape_factor_ times the time ~kExitLevel eps_a T
+// in which the law brings such a state back; escape_factor_ falls by kEscapeShrink at every
+// arrival within kQuickReturn such times of the last exit: the law's pull there was stronger).
+bool Simulator::Run::leaves_origin_at(double t) {
+  if (!(equivalent_control(t, u_eq_) < 0)) return false;
+  return !sim_.unmatched_ || exit_step(t) <= escape_factor_ * kExitLevel *
+                                                spec_.integrator.arrival_threshold * spec_.design.T;
+}
+
+// Leaves the origin at t_e with x' = B u* + q2(t_e): the polar state after the explicit step
+// delta that brings r to kExitLevel eps_a.
+void Simulator::Run::leave_origin(double t_e) {
+  const double delta = exit_step(t_e);
+  const Vector z = delta * exit_direction_ / N0_;
   Vector theta(n_);
   const auto nr = sim_.norm_->projection(z, theta);
   loop_.set_time(y_.data(), t_e + delta);
