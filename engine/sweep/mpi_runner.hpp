@@ -9,11 +9,22 @@
 // writes, bitwise:
 // rows depend only on the run index (the same build on every rank; designs computed by CSDP on
 // each rank from the same input). Rows travel packed as in the file (io::RowLayout), with their
-// messages and their cost for the progress estimate. Only the main thread of each rank calls MPI
-// (MPI_THREAD_FUNNELED). A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM
+// messages and their cost for the progress estimate. Only the main thread of each rank sends or
+// receives (MPI: MPI_THREAD_FUNNELED).
+//
+// The messages travel over MPI, or -- when Open MPI's mpirun started every rank on one machine --
+// over Unix-domain sockets between the ranks, with MPI never initialised: on this 2-core machine
+// MPI_Init and MPI_Finalize (with mpirun's PMIx work for them) cost a minimal two-rank program
+// 73 ms of wall and 57 ms of CPU (0.125 against 0.052 s, 2026-12-24), a tenth of a 0.7 s sweep,
+// and shared memory between the ranks buys nothing for the few small messages of a sweep (one
+// request, one block and one row message per ~5 ms of work per thread). The same protocol and
+// the same rows either way; PTSIM_SWEEP_TRANSPORT=mpi in the ranks' environment (`mpirun -x`)
+// keeps MPI on one machine (mpi_runner.cpp). A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM
 // to every rank): it computes no new run and tells rank 0 how many runs it was given and did not
 // compute, and rank 0 then hands out no more; rank 0 still writes every complete unit. Rank 0
 // writes the statistics and broadcasts the outcome, so every rank exits with the same code.
+
+#include <memory>
 
 #include "sweep/execute.hpp"
 
@@ -25,11 +36,18 @@ bool available();
 // PMI_SIZE / PMIX_RANK) -- without one, ptsim sweep does not initialise MPI at all.
 bool launched_by_mpirun();
 
-// MPI_Init_thread (FUNNELED) ... MPI_Finalize. Only one per process.
+// The ranks' message carrier (MPI or the one-machine sockets; mpi_runner.cpp).
+class Link;
+
+// The ranks' session: MPI_Init_thread (FUNNELED) ... MPI_Finalize, or on one machine the
+// sockets to rank 0 (above). Only one per process.
 class Session {
  public:
   Session();
   ~Session();
+  // True if the ranks talk over MPI (false: the one-machine sockets).
+  bool uses_mpi() const { return uses_mpi_; }
+  Link& link() const { return *link_; }
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
   int rank() const { return rank_; }
@@ -44,7 +62,14 @@ class Session {
 
  private:
   int rank_ = 0, size_ = 1, local_size_ = 1;
+  bool uses_mpi_ = true;
+  std::unique_ptr<Link> link_;
 };
+
+// True when the ranks of this launch talk over the one-machine sockets: Open MPI's mpirun started
+// every rank on this machine (OMPI_COMM_WORLD_LOCAL_SIZE equal to OMPI_COMM_WORLD_SIZE, its job
+// id and session directory known) and PTSIM_SWEEP_TRANSPORT is not "mpi". Needs no MPI.
+bool one_machine_sockets();
 
 // On one machine (every rank local), Session makes Open MPI's pml ob1 and PMIx's hash store
 // (gds) the defaults unless chosen (mpi_runner.cpp: probing the other pmls costs 0.2 s of
