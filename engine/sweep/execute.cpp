@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "sweep/runner.hpp"
 #include "sweep/statistics.hpp"
@@ -109,7 +110,11 @@ std::vector<CellStatistics> finish_statistics(io::SweepFile& file, const Grid& g
 OpenedSweep open_or_resume(const Grid& grid, const SweepJob& job) {
   const std::uint64_t total = grid.total_runs();
   if (!job.resume)
-    return {io::SweepFile::create(job.output, sweep_file_header(grid, job.metadata, job.chunk_size)),
+    return {std::async(std::launch::async,
+                       [&grid, &job] {
+                         return io::SweepFile::create(job.output,
+                                                      sweep_file_header(grid, job.metadata, job.chunk_size));
+                       }),
             {{0, total}}, 0};
   io::SweepFile f = io::SweepFile::open(job.output, true);
   if (f.scenario_attribute("yaml") != job.metadata.scenario_text)
@@ -119,7 +124,9 @@ OpenedSweep open_or_resume(const Grid& grid, const SweepJob& job) {
   std::uint64_t present = 0;
   auto todo = runs_to_do(f, total, &present);
   f.record_resume(job.metadata.created_utc, job.metadata.command_line);
-  return {std::move(f), std::move(todo), present};
+  std::promise<io::SweepFile> opened;
+  opened.set_value(std::move(f));
+  return {opened.get_future(), std::move(todo), present};
 }
 
 SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep opened,
@@ -127,12 +134,17 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
   SweepOutcome out;
   out.total = grid.total_runs();
   out.present_before = opened.present_before;
-  io::SweepFile& file = opened.file;
+  // The file once created or opened (open_or_resume); only this thread calls HDF5 after that.
+  std::optional<io::SweepFile> opened_file;
+  auto file = [&]() -> io::SweepFile& {
+    if (!opened_file) opened_file.emplace(opened.file.get());
+    return *opened_file;
+  };
   // The statistics follow the table as it is written (the rows already there first, in the
   // file's order), so the end of the sweep does not read the table back: bitwise the same as
   // finish_statistics(file, grid), which tests check.
-  CellStatisticsAccumulator statistics(cell_prescribed_times(grid), file.path());
-  if (out.present_before > 0) statistics.add_table(file);
+  CellStatisticsAccumulator statistics(cell_prescribed_times(grid), job.output);
+  if (out.present_before > 0) statistics.add_table(file());
   RunnerOptions options;
   options.threads = job.threads;
   options.stop = job.stop;
@@ -143,7 +155,7 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
   const RunnerReport report = run_units(
       grid, make_units(opened.todo, job.chunk_size), options,
       [&](const std::vector<io::SweepRow>& rows) {
-        file.append_rows(rows);
+        file().append_rows(rows);
         for (const auto& r : rows)
           statistics.add({r.index, r.cell, r.status, r.settling_time, r.final_residual,
                           r.settling_time_error_estimate});
@@ -151,11 +163,11 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
       remote);
   out.written = report.runs_written;
   out.interrupted = report.interrupted;
-  out.present = file.rows();
+  out.present = file().rows();
   out.complete = out.present == out.total;
-  out.statistics = finish_statistics(file, grid, statistics);
+  out.statistics = finish_statistics(file(), grid, statistics);
   for (const auto& s : out.statistics) out.failed += static_cast<std::uint64_t>(s.failed);
-  file.close();
+  file().close();
   return out;
 }
 

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <string>
 
 #include "io/run_file.hpp"
@@ -52,15 +53,21 @@ io::SweepGroupData cells_group(const Grid& grid);
 io::SweepFileHeader sweep_file_header(const Grid& grid, const io::RunFileMetadata& metadata,
                                       std::uint64_t chunk_size);
 
-// The file of a job, created or (resume) opened and checked, and what is left to do.
+// The file of a job, created or (resume) opened and checked, and what is left to do. A new file
+// is created on a thread of its own while the first runs are computed (all runs are to do, the
+// file is not needed before the first write): creating it takes 13-19 ms (HDF5's /scenario,
+// /designs, /cells, the empty /runs; 2026-12-24), time in which the other MPI ranks, or the
+// other core, would otherwise wait. run_opened_sweep waits for it at the first write and
+// rethrows the creation's error there.
 struct OpenedSweep {
-  io::SweepFile file;
+  std::future<io::SweepFile> file;
   std::vector<IndexRange> todo;     // the missing runs
   std::uint64_t present_before = 0; // rows already in the file
 };
-// Creates job.output, or with job.resume opens it, checks its scenario text, finds the missing
-// runs and records the resume. Throws ResumeMismatch, math::InputError (not a sweep file,
-// duplicate rows), std::runtime_error (HDF5).
+// Starts creating job.output, or with job.resume opens it, checks its scenario text, finds the
+// missing runs and records the resume. Throws ResumeMismatch, math::InputError (not a sweep file,
+// duplicate rows), std::runtime_error (HDF5); the creation's errors (std::runtime_error, HDF5)
+// come with the file.
 OpenedSweep open_or_resume(const Grid& grid, const SweepJob& job);
 // Runs the opened sweep's missing runs (this process's threads and, if not null, `remote`),
 // appends them, writes the statistics and closes the file.

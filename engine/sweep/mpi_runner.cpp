@@ -673,6 +673,7 @@ SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Sess
   const int rank = session.rank(), size = session.size();
   Link& link = session.link();
   // 1. Rank 0 opens the file (the one open-or-resume path); a failure is broadcast as an exit code.
+  // A new file is created on a thread while the runs start (execute.hpp): its errors come in step 2.
   std::unique_ptr<OpenedSweep> opened;
   int status = 0;
   std::exception_ptr error;
@@ -705,9 +706,11 @@ SweepOutcome execute_sweep_mpi(const Grid& grid, const SweepJob& job, const Sess
   } catch (const RankAbort&) {
     throw;  // rank 0 ended (the sockets): it reported why
   } catch (const std::exception& e) {
-    // A failure inside the loop (HDF5, memory, a rank lost) cannot be recovered across ranks.
-    std::cerr << "ptsim sweep: rank " << rank << ": " << e.what() << "\n";
-    link.abort(1);
+    // A failure inside the loop (creating the file, HDF5, memory, a rank lost) cannot be
+    // recovered across ranks.
+    std::cerr << "ptsim sweep: " << (rank == 0 ? job.output : "rank " + std::to_string(rank)) << ": " << e.what()
+              << "\n";
+    link.abort(dynamic_cast<const math::InputError*>(&e) ? 2 : 1);
   } catch (...) {
     link.abort(1);
   }
