@@ -124,7 +124,7 @@ std::string env(const char* name) {
 bool one_machine_sockets() {
   const std::string size = env("OMPI_COMM_WORLD_SIZE");
   return !size.empty() && size == env("OMPI_COMM_WORLD_LOCAL_SIZE") && !env("OMPI_COMM_WORLD_RANK").empty() &&
-         !env("OMPI_MCA_ess_base_jobid").empty() && !env("OMPI_MCA_orte_jobfam_session_dir").empty() &&
+         !env("PMIX_NAMESPACE").empty() && !env("PMIX_SERVER_TMPDIR").empty() &&
          env("PTSIM_SWEEP_TRANSPORT") != "mpi";
 }
 
@@ -635,8 +635,8 @@ Session::Session() {
     if (size_ < 1 || rank_ < 0 || rank_ >= size_)
       throw std::runtime_error("OMPI_COMM_WORLD_RANK " + std::to_string(rank_) + " of OMPI_COMM_WORLD_SIZE " +
                                std::to_string(size_) + ": expected 0 <= rank < size");
-    link_ = std::make_unique<LocalLink>(
-        rank_, size_, env("OMPI_MCA_orte_jobfam_session_dir") + "/" + env("OMPI_MCA_ess_base_jobid"));
+    // The job: its PMIx namespace (the job id) under its mpirun's session directory.
+    link_ = std::make_unique<LocalLink>(rank_, size_, env("PMIX_SERVER_TMPDIR") + "/" + env("PMIX_NAMESPACE"));
     return;
   }
   prefer_one_machine_defaults();

@@ -67,8 +67,9 @@ class Session {
 };
 
 // True when the ranks of this launch talk over the one-machine sockets: Open MPI's mpirun started
-// every rank on this machine (OMPI_COMM_WORLD_LOCAL_SIZE equal to OMPI_COMM_WORLD_SIZE, its job
-// id and session directory known) and PTSIM_SWEEP_TRANSPORT is not "mpi". Needs no MPI.
+// every rank on this machine (OMPI_COMM_WORLD_LOCAL_SIZE equal to OMPI_COMM_WORLD_SIZE, the job's
+// PMIx namespace and session directory known: PMIX_NAMESPACE, PMIX_SERVER_TMPDIR) and
+// PTSIM_SWEEP_TRANSPORT is not "mpi". Needs no MPI.
 bool one_machine_sockets();
 
 // On one machine (every rank local), Session makes Open MPI's pml ob1 and PMIx's hash store

@@ -123,9 +123,10 @@ TEST(SweepMpi, TwoRanksResumeAPartialFileToTheOneThreadTable) {
 }
 
 // A sweep killed in the middle (SIGTERM to mpirun, which forwards it to every rank; the delay
-// grows until the kill lands after the first chunk and before the last) keeps its completed
-// chunks, exits 1, and `mpirun -np 2 ... --resume` completes it to the rows of the one-thread
-// sweep, bitwise, with /cells (statistics included) equal to it by h5diff: over both carriers.
+// grows while the kill lands before the first chunk and shrinks while it lands after the last)
+// keeps its completed chunks, exits 1, and `mpirun -np 2 ... --resume` completes it to the rows
+// of the one-thread sweep, bitwise, with /cells (statistics included) equal to it by h5diff: over
+// both carriers.
 TEST(SweepMpi, TwoRanksKilledThenResumedEqualOneThreadBitwise) {
   const std::string base = "/tmp/ptsim_sweep_mpi_kill_" + std::to_string(::getpid());
   const std::string yaml = base + ".yaml", clean = base + "_clean.h5", out = base + "_out.h5";
@@ -135,15 +136,20 @@ TEST(SweepMpi, TwoRanksKilledThenResumedEqualOneThreadBitwise) {
   const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, 200);
   for (const std::string& carrier : kCarriers) {
     std::uint64_t before = 0;
-    for (double delay = 0.3; before == 0 && delay < 20; delay *= 1.5) {
+    double delay = 0.2;
+    for (int attempt = 0; attempt < 16 && (before == 0 || before == 200); ++attempt) {
       std::remove(out.c_str());
       const auto killed = ptsim::testing::run_process(
           "bash -c '" + kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + options +
           " & p=$!; sleep " + std::to_string(delay) + "; kill -TERM $p; wait $p'");
-      if (killed.exit_code == 0) break;  // finished before the kill: the delay only grows
+      before = std::filesystem::exists(out) ? ptsim::io::SweepFile::open(out, false).rows() : 0;
+      if (before == 200 || killed.exit_code == 0) {
+        delay *= 0.6;  // the kill came after the last chunk
+        before = 200;
+        continue;
+      }
       ASSERT_EQ(killed.exit_code, 1) << carrier << delay << " s: " << killed.err;
-      if (!std::filesystem::exists(out)) continue;  // killed before the file was created
-      before = ptsim::io::SweepFile::open(out, false).rows();
+      if (before == 0) delay *= 1.5;  // before the first chunk
     }
     ASSERT_GT(before, 0u) << carrier;
     ASSERT_LT(before, 200u) << carrier;  // a partial file indeed

@@ -1,4 +1,6 @@
-// send_to_pmix_server_without_delay (sweep/mpi_runner.hpp), without MPI: on loopback sockets of
+// one_machine_sockets (sweep/mpi_runner.hpp): the ranks use the one-machine sockets exactly when
+// Open MPI's variables say that every rank is local and name the job, unless
+// PTSIM_SWEEP_TRANSPORT=mpi. send_to_pmix_server_without_delay, without MPI: on loopback sockets of
 // this process it sets TCP_NODELAY on exactly the connected sockets whose peer is the address in
 // PMIX_SERVER_URI* and leaves every other socket alone. The ground truth is the kernel's own
 // report (getsockopt TCP_NODELAY) on each socket, not the function's return value.
@@ -111,6 +113,52 @@ TEST_F(PmixUriEnvironment, LeavesEverySocketAloneWithoutAMatchingServer) {
     EXPECT_EQ(ptsim::sweep::mpi::send_to_pmix_server_without_delay(), 0) << uri;
   }
   EXPECT_EQ(nodelay(client), 0);
+}
+
+// The launcher's variables a test sets are put back at the end of it.
+class LauncherEnvironment : public ::testing::Test {
+ protected:
+  static constexpr const char* kNames[] = {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE", "OMPI_COMM_WORLD_RANK",
+                                           "PMIX_NAMESPACE", "PMIX_SERVER_TMPDIR", "PTSIM_SWEEP_TRANSPORT"};
+  void SetUp() override {
+    for (const char* name : kNames) {
+      const char* v = std::getenv(name);
+      saved_.emplace_back(name, v ? std::string(v) : std::string("\x01"));
+    }
+    // Two ranks on this machine, as mpirun -np 2 sets them (Open MPI 4.1).
+    ::setenv("OMPI_COMM_WORLD_SIZE", "2", 1);
+    ::setenv("OMPI_COMM_WORLD_LOCAL_SIZE", "2", 1);
+    ::setenv("OMPI_COMM_WORLD_RANK", "1", 1);
+    ::setenv("PMIX_NAMESPACE", "1427505153", 1);
+    ::setenv("PMIX_SERVER_TMPDIR", "/tmp/ompi.vm.0/pid.14824", 1);
+    ::unsetenv("PTSIM_SWEEP_TRANSPORT");
+  }
+  void TearDown() override {
+    for (const auto& [name, value] : saved_) {
+      if (value == "\x01")
+        ::unsetenv(name.c_str());
+      else
+        ::setenv(name.c_str(), value.c_str(), 1);
+    }
+  }
+  std::vector<std::pair<std::string, std::string>> saved_;
+};
+
+TEST_F(LauncherEnvironment, SocketsExactlyWhenEveryRankIsLocalAndTheJobIsNamed) {
+  EXPECT_TRUE(ptsim::sweep::mpi::one_machine_sockets());
+  ::setenv("PTSIM_SWEEP_TRANSPORT", "mpi", 1);  // asked for MPI
+  EXPECT_FALSE(ptsim::sweep::mpi::one_machine_sockets());
+  ::setenv("PTSIM_SWEEP_TRANSPORT", "sockets", 1);  // anything else: the default
+  EXPECT_TRUE(ptsim::sweep::mpi::one_machine_sockets());
+  ::setenv("OMPI_COMM_WORLD_LOCAL_SIZE", "1", 1);  // two machines, one rank each
+  EXPECT_FALSE(ptsim::sweep::mpi::one_machine_sockets());
+  ::setenv("OMPI_COMM_WORLD_LOCAL_SIZE", "2", 1);
+  for (const char* name : {"OMPI_COMM_WORLD_RANK", "PMIX_NAMESPACE", "PMIX_SERVER_TMPDIR", "OMPI_COMM_WORLD_SIZE"}) {
+    const std::string v = std::getenv(name);
+    ::unsetenv(name);  // another launcher (MPICH's hydra, srun: PMI_*), or not enough to name the job
+    EXPECT_FALSE(ptsim::sweep::mpi::one_machine_sockets()) << name;
+    ::setenv(name, v.c_str(), 1);
+  }
 }
 
 }  // namespace
