@@ -222,10 +222,13 @@ double median(std::vector<double> v) {
 // (`ptsim --version` and `mpirun -np 2 ptsim --version`: process start and mpirun's own cost,
 // which no change to ptsim can cut); medians. speedup_2_ranks is the wall of the whole mpirun
 // command against the one-thread process (the issue's measure); ..._without_launch subtracts
-// each command's launch alone from it (MPI_Init and MPI_Finalize stay in: ptsim calls them).
-// ..._recommended: the same mpirun with the launch settings README "MPI start-up" recommends
-// (mpirun's own: no hwloc I/O discovery, session directory on tmpfs). cpu_seconds_*: CPU time
-// (user + system) of each whole command, medians: what the ranks' cores spend, load or not.
+// each command's launch alone from it (on one machine the ranks do not initialise MPI: sockets,
+// mpi_runner.hpp). ..._recommended: the same mpirun with the launch settings README "MPI
+// start-up" recommends (mpirun's own: no hwloc I/O discovery, session directory on tmpfs).
+// speedup_2_ranks_floor(_recommended): the best mpirun -np 2 can do on these cores, the two-thread
+// sweep plus what mpirun's own launch adds to a process start (its launch minus ptsim --version's),
+// against one thread. cpu_seconds_*: CPU time (user + system) of each whole command, medians:
+// what the ranks' cores spend, load or not.
 void BM_SweepMpiTwoRanks(benchmark::State& state) {
 #ifndef PTSIM_MPIEXEC
   state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
@@ -244,7 +247,7 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
                                   mpirun + "--mca orte_tmpdir_base /dev/shm ";
   const std::string version = std::string(PTSIM_EXE) + " --version";
   constexpr int kRounds = 5;
-  std::vector<double> t1, t2, tm, tr, l1, lm, c1, cm, cr;
+  std::vector<double> t1, t2, tm, tr, l1, lm, lr, c1, cm, cr;
   for (auto _ : state) {
     for (int p = 0; p < kRounds; ++p) {
       t1.push_back(time_command(sweep + "--threads 1", &c1));
@@ -253,6 +256,7 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
       tr.push_back(time_command(recommended + sweep + "--threads 1", &cr));
       l1.push_back(time_command(version));
       lm.push_back(time_command(mpirun + version));
+      lr.push_back(time_command(recommended + version));
     }
   }
   if (state.range(0) != 0) std::remove(scenario.c_str());
@@ -268,6 +272,9 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   state.counters["speedup_2_ranks_without_launch"] = (s1 - launch1) / (sm - launchm);
   state.counters["seconds_2_ranks_recommended"] = median(tr);
   state.counters["speedup_2_ranks_recommended"] = s1 / median(tr);
+  state.counters["seconds_launch_mpirun_2_ranks_recommended"] = median(lr);
+  state.counters["speedup_2_ranks_floor"] = s1 / (s2 + launchm - launch1);
+  state.counters["speedup_2_ranks_floor_recommended"] = s1 / (s2 + median(lr) - launch1);
   state.counters["cpu_seconds_1_thread"] = median(c1);
   state.counters["cpu_seconds_2_ranks"] = median(cm);
   state.counters["cpu_seconds_2_ranks_recommended"] = median(cr);

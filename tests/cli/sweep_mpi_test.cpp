@@ -32,6 +32,24 @@ const std::string kOverMpi = "-x PTSIM_SWEEP_TRANSPORT=mpi ";
 // The two carriers: the default (sockets on one machine) and MPI.
 const std::string kCarriers[] = {"", kOverMpi};
 
+// `mpirun -np 2 ... --resume` over a carrier completes `out` (`before` of `total` rows present) to
+// the rows of the one-thread sweep `clean`, bitwise, with /cells (statistics included) equal to
+// it by h5diff.
+void expect_resumed_to_clean(const std::string& carrier, const std::string& yaml, const std::string& out,
+                             const std::string& clean, std::uint64_t total, std::uint64_t before) {
+  const auto r = ptsim::testing::run_process(kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + " --resume --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << carrier << r.out << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + out + " (" + std::to_string(total) + " runs in 4 cells, " +
+                                          std::to_string(total - before) + " resumed)"));
+  const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, total);
+  const auto f = ptsim::io::SweepFile::open(out, false);
+  ASSERT_EQ(f.rows(), total) << carrier;
+  const auto b = f.read_rows(0, total);
+  for (std::size_t k = 0; k < total; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << carrier << "row " << k;
+  const auto d = ptsim::testing::run_process("h5diff -r " + clean + " " + out + " /cells");
+  EXPECT_EQ(d.exit_code, 0) << carrier << d.out << d.err;
+}
+
 // 4 cells (ct, fxt x noise 0, 1e-3) of runs_per_cell runs of uneven cost.
 void write_uneven_scenario(const std::string& yaml, int runs_per_cell) {
   std::ofstream(yaml)
@@ -103,18 +121,9 @@ TEST(SweepMpi, TwoRanksResumeAPartialFileToTheOneThreadTable) {
   ASSERT_LT(before, 120u);  // a partial file indeed
   const std::string partial = base + "_partial.h5";
   std::filesystem::copy_file(out, partial, std::filesystem::copy_options::overwrite_existing);
-  const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, 120);
   for (const std::string& carrier : kCarriers) {
     std::filesystem::copy_file(partial, out, std::filesystem::copy_options::overwrite_existing);
-    const auto r = ptsim::testing::run_process(kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + " --resume --threads 1");
-    ASSERT_EQ(r.exit_code, 0) << carrier << r.out << r.err;
-    EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + out + " (120 runs in 4 cells, " + std::to_string(120 - before) + " resumed)"));
-    const auto f = ptsim::io::SweepFile::open(out, false);
-    ASSERT_EQ(f.rows(), 120u) << carrier;
-    const auto b = f.read_rows(0, 120);
-    for (std::size_t k = 0; k < 120; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << carrier << "row " << k;
-    const auto d = ptsim::testing::run_process("h5diff -r " + clean + " " + out + " /cells");
-    EXPECT_EQ(d.exit_code, 0) << carrier << d.out << d.err;
+    expect_resumed_to_clean(carrier, yaml, out, clean, 120, before);
   }
   std::remove(partial.c_str());
   std::remove(yaml.c_str());
@@ -133,7 +142,6 @@ TEST(SweepMpi, TwoRanksKilledThenResumedEqualOneThreadBitwise) {
   write_uneven_scenario(yaml, 50);
   const std::string options = " -q --threads 1 --chunk-size 4";
   ASSERT_EQ(ptsim::testing::run_process(kExe + " sweep " + yaml + " -o " + clean + options).exit_code, 0);
-  const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, 200);
   for (const std::string& carrier : kCarriers) {
     std::uint64_t before = 0;
     double delay = 0.2;
@@ -154,15 +162,7 @@ TEST(SweepMpi, TwoRanksKilledThenResumedEqualOneThreadBitwise) {
     ASSERT_GT(before, 0u) << carrier;
     ASSERT_LT(before, 200u) << carrier;  // a partial file indeed
     ASSERT_EQ(before % 4, 0u) << carrier;  // whole chunks only
-    const auto r = ptsim::testing::run_process(kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + " --resume --threads 1");
-    ASSERT_EQ(r.exit_code, 0) << carrier << r.out << r.err;
-    EXPECT_THAT(r.out, ::testing::HasSubstr("wrote " + out + " (200 runs in 4 cells, " + std::to_string(200 - before) + " resumed)"));
-    const auto f = ptsim::io::SweepFile::open(out, false);
-    ASSERT_EQ(f.rows(), 200u) << carrier;
-    const auto b = f.read_rows(0, 200);
-    for (std::size_t k = 0; k < 200; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << carrier << "row " << k;
-    const auto d = ptsim::testing::run_process("h5diff -r " + clean + " " + out + " /cells");
-    EXPECT_EQ(d.exit_code, 0) << carrier << d.out << d.err;
+    expect_resumed_to_clean(carrier, yaml, out, clean, 200, before);
   }
   std::remove(yaml.c_str());
   std::remove(clean.c_str());

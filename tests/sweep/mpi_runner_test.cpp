@@ -23,15 +23,12 @@ namespace {
 const char* const kUriNames[] = {"PMIX_SERVER_URI41", "PMIX_SERVER_URI4", "PMIX_SERVER_URI3", "PMIX_SERVER_URI21",
                                  "PMIX_SERVER_URI2"};
 
-// The variables a launcher may have set are put back at the end of each test.
-class PmixUriEnvironment : public ::testing::Test {
+// The variables a launcher may have set (those saved) are put back at the end of each test.
+class SavedEnvironment : public ::testing::Test {
  protected:
-  void SetUp() override {
-    for (const char* name : kUriNames) {
-      const char* v = std::getenv(name);
-      saved_.emplace_back(name, v ? std::string(v) : std::string("\x01"));
-      ::unsetenv(name);
-    }
+  void save(const char* name) {
+    const char* v = std::getenv(name);
+    saved_.emplace_back(name, v ? std::string(v) : std::string("\x01"));
   }
   void TearDown() override {
     for (const auto& [name, value] : saved_) {
@@ -40,6 +37,20 @@ class PmixUriEnvironment : public ::testing::Test {
       else
         ::setenv(name.c_str(), value.c_str(), 1);
     }
+  }
+  std::vector<std::pair<std::string, std::string>> saved_;
+};
+
+class PmixUriEnvironment : public SavedEnvironment {
+ protected:
+  void SetUp() override {
+    for (const char* name : kUriNames) {
+      save(name);
+      ::unsetenv(name);
+    }
+  }
+  void TearDown() override {
+    SavedEnvironment::TearDown();
     for (int fd : fds_) ::close(fd);
   }
   // A listening socket on 127.0.0.1 (port chosen by the kernel); returns its port.
@@ -72,7 +83,6 @@ class PmixUriEnvironment : public ::testing::Test {
     EXPECT_EQ(::getsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &v, &n), 0);
     return v;
   }
-  std::vector<std::pair<std::string, std::string>> saved_;
   std::vector<int> fds_;
 };
 
@@ -115,17 +125,13 @@ TEST_F(PmixUriEnvironment, LeavesEverySocketAloneWithoutAMatchingServer) {
   EXPECT_EQ(nodelay(client), 0);
 }
 
-// The launcher's variables a test sets are put back at the end of it.
-class LauncherEnvironment : public ::testing::Test {
+// Two ranks on this machine, as mpirun -np 2 sets them (Open MPI 4.1).
+class LauncherEnvironment : public SavedEnvironment {
  protected:
-  static constexpr const char* kNames[] = {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE", "OMPI_COMM_WORLD_RANK",
-                                           "PMIX_NAMESPACE", "PMIX_SERVER_TMPDIR", "PTSIM_SWEEP_TRANSPORT"};
   void SetUp() override {
-    for (const char* name : kNames) {
-      const char* v = std::getenv(name);
-      saved_.emplace_back(name, v ? std::string(v) : std::string("\x01"));
-    }
-    // Two ranks on this machine, as mpirun -np 2 sets them (Open MPI 4.1).
+    for (const char* name : {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE", "OMPI_COMM_WORLD_RANK",
+                             "PMIX_NAMESPACE", "PMIX_SERVER_TMPDIR", "PTSIM_SWEEP_TRANSPORT"})
+      save(name);
     ::setenv("OMPI_COMM_WORLD_SIZE", "2", 1);
     ::setenv("OMPI_COMM_WORLD_LOCAL_SIZE", "2", 1);
     ::setenv("OMPI_COMM_WORLD_RANK", "1", 1);
@@ -133,15 +139,6 @@ class LauncherEnvironment : public ::testing::Test {
     ::setenv("PMIX_SERVER_TMPDIR", "/tmp/ompi.vm.0/pid.14824", 1);
     ::unsetenv("PTSIM_SWEEP_TRANSPORT");
   }
-  void TearDown() override {
-    for (const auto& [name, value] : saved_) {
-      if (value == "\x01")
-        ::unsetenv(name.c_str());
-      else
-        ::setenv(name.c_str(), value.c_str(), 1);
-    }
-  }
-  std::vector<std::pair<std::string, std::string>> saved_;
 };
 
 TEST_F(LauncherEnvironment, SocketsExactlyWhenEveryRankIsLocalAndTheJobIsNamed) {
