@@ -1,5 +1,6 @@
 #include "sweep/execute.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -148,10 +149,13 @@ SweepOutcome run_opened_sweep(const Grid& grid, const SweepJob& job, OpenedSweep
   RunnerOptions options;
   options.threads = job.threads;
   options.stop = job.stop;
-  if (job.progress)
-    options.progress = [&](std::uint64_t done, const WorkEstimate& work) {
-      job.progress(out.present_before, done, out.total, work);
-    };
+  // The writer's loop also takes the file as soon as it is created, so that a failed creation
+  // stops the sweep within a poll of the writer, not at the first chunk (the whole sweep, when it
+  // is smaller than a chunk).
+  options.progress = [&](std::uint64_t done, const WorkEstimate& work) {
+    if (!opened_file && opened.file.wait_for(std::chrono::seconds(0)) == std::future_status::ready) file();
+    if (job.progress) job.progress(out.present_before, done, out.total, work);
+  };
   const RunnerReport report = run_units(
       grid, make_units(opened.todo, job.chunk_size), options,
       [&](const std::vector<io::SweepRow>& rows) {

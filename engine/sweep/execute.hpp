@@ -57,8 +57,8 @@ io::SweepFileHeader sweep_file_header(const Grid& grid, const io::RunFileMetadat
 // is created on a thread of its own while the first runs are computed (all runs are to do, the
 // file is not needed before the first write): creating it takes 13-19 ms (HDF5's /scenario,
 // /designs, /cells, the empty /runs; 2026-12-24), time in which the other MPI ranks, or the
-// other core, would otherwise wait. run_opened_sweep waits for it at the first write and
-// rethrows the creation's error there.
+// other core, would otherwise wait. run_opened_sweep takes it once created (its writer's loop
+// looks every poll; the first write waits for it) and rethrows the creation's error then.
 struct OpenedSweep {
   std::future<io::SweepFile> file;
   std::vector<IndexRange> todo;     // the missing runs

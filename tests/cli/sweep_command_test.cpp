@@ -308,6 +308,21 @@ TEST(SweepCommand, BadInputExitsTwo) {
   EXPECT_THAT(bad.err, HasSubstr("sweep_runs_negative.yaml:8:18: sweep.runs_per_cell:"));
 }
 
+// The file is created on a thread while the first runs are computed (execute.hpp); a creation
+// that fails (here: the output's directory does not exist, which the set-up's checks allow)
+// stops the sweep at the writer's next poll, not after the runs: of 4,000 runs in one chunk, the
+// progress lines (every 10 ms) never reach the end, and the error names the file (exit 1).
+TEST(SweepCommand, AFileThatCannotBeCreatedStopsTheSweepAtOnce) {
+  const std::string yaml = write_scenario("uncreatable.yaml", scenario_text(1000));
+  const std::string out = temp_path("no_such_directory") + "/out.h5";
+  const auto r = run_process(kExe + " sweep " + yaml + " -o " + out +
+                             " --progress-interval 0.01 --chunk-size 100000 --threads 1");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("ptsim sweep: " + out + ": "));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("4000/4000 runs")));
+  std::remove(yaml.c_str());
+}
+
 TEST(SweepCommand, PrintsPlainProgressLinesWhenNotATerminal) {
   const std::string yaml = write_scenario("progress.yaml", scenario_text(10));
   const std::string out = temp_path("progress.h5");

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -34,7 +35,8 @@ const std::string kCarriers[] = {"", kOverMpi};
 
 // `mpirun -np 2 ... --resume` over a carrier completes `out` (`before` of `total` rows present) to
 // the rows of the one-thread sweep `clean`, bitwise, with /cells (statistics included) equal to
-// it by h5diff.
+// it by h5diff. Rows are compared by index: an interrupted sweep writes the complete chunks after
+// an incomplete one too, and the resume appends the missing runs after them.
 void expect_resumed_to_clean(const std::string& carrier, const std::string& yaml, const std::string& out,
                              const std::string& clean, std::uint64_t total, std::uint64_t before) {
   const auto r = ptsim::testing::run_process(kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + " --resume --threads 1");
@@ -44,7 +46,8 @@ void expect_resumed_to_clean(const std::string& carrier, const std::string& yaml
   const auto a = ptsim::io::SweepFile::open(clean, false).read_rows(0, total);
   const auto f = ptsim::io::SweepFile::open(out, false);
   ASSERT_EQ(f.rows(), total) << carrier;
-  const auto b = f.read_rows(0, total);
+  auto b = f.read_rows(0, total);
+  std::sort(b.begin(), b.end(), [](const auto& x, const auto& y) { return x.index < y.index; });
   for (std::size_t k = 0; k < total; ++k) EXPECT_EQ(ptsim::sweep::row_difference(a[k], b[k]), "") << carrier << "row " << k;
   const auto d = ptsim::testing::run_process("h5diff -r " + clean + " " + out + " /cells");
   EXPECT_EQ(d.exit_code, 0) << carrier << d.out << d.err;
