@@ -19,10 +19,12 @@
 // and shared memory between the ranks buys nothing for the few small messages of a sweep (one
 // request, one block and one row message per ~5 ms of work per thread). The same protocol and
 // the same rows either way; PTSIM_SWEEP_TRANSPORT=mpi in the ranks' environment (`mpirun -x`)
-// keeps MPI on one machine (mpi_runner.cpp). A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM
-// to every rank): it computes no new run and tells rank 0 how many runs it was given and did not
-// compute, and rank 0 then hands out no more; rank 0 still writes every complete unit. Rank 0
-// writes the statistics and broadcasts the outcome, so every rank exits with the same code.
+// keeps MPI on one machine (mpi_runner.cpp).
+//
+// A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM to every rank): it
+// computes no new run and tells rank 0 how many runs it was given and did not compute, and rank 0
+// then hands out no more; rank 0 still writes every complete unit. Rank 0 writes the statistics
+// and broadcasts the outcome, so every rank exits with the same code.
 
 #include <memory>
 
@@ -45,8 +47,6 @@ class Session {
  public:
   Session();
   ~Session();
-  // True if the ranks talk over MPI (false: the one-machine sockets).
-  bool uses_mpi() const { return uses_mpi_; }
   Link& link() const { return *link_; }
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
@@ -62,7 +62,7 @@ class Session {
 
  private:
   int rank_ = 0, size_ = 1, local_size_ = 1;
-  bool uses_mpi_ = true;
+  bool uses_mpi_ = true;  // false: the one-machine sockets
   std::unique_ptr<Link> link_;
 };
 
