@@ -134,38 +134,43 @@ TEST(SweepMpi, TwoRanksResumeAPartialFileToTheOneThreadTable) {
   std::remove(out.c_str());
 }
 
-// A sweep killed in the middle (SIGTERM to mpirun, which forwards it to every rank; the delay
-// grows while the kill lands before the first chunk and shrinks while it lands after the last)
-// keeps its completed chunks, exits 1, and `mpirun -np 2 ... --resume` completes it to the rows
-// of the one-thread sweep, bitwise, with /cells (statistics included) equal to it by h5diff: over
-// both carriers.
+// A sweep killed in the middle (SIGTERM to mpirun, which forwards it to every rank) keeps its
+// completed chunks, exits 1, and `mpirun -np 2 ... --resume` completes it to the rows of the
+// one-thread sweep, bitwise, with /cells (statistics included) equal to it by h5diff: over both
+// carriers. When to kill: the sweep (1,000 uneven runs, ~1.5 s on 2 ranks) writes its first chunk
+// within ~0.1 s of the start, so a kill at 0.5 s lands mid-way unless the machine is very busy;
+// the delay is then bisected between one that came too early (no rows) and one too late (the
+// sweep finished), so a slow or fast machine only costs attempts (the earlier 200-run version,
+// whose window was ~0.3 s, ran out of its 16 multiplicative attempts under a loaded ctest -j2).
 TEST(SweepMpi, TwoRanksKilledThenResumedEqualOneThreadBitwise) {
   const std::string base = "/tmp/ptsim_sweep_mpi_kill_" + std::to_string(::getpid());
   const std::string yaml = base + ".yaml", clean = base + "_clean.h5", out = base + "_out.h5";
-  write_uneven_scenario(yaml, 50);
+  constexpr std::uint64_t kRows = 1000;
+  write_uneven_scenario(yaml, kRows / 4);
   const std::string options = " -q --threads 1 --chunk-size 4";
   ASSERT_EQ(ptsim::testing::run_process(kExe + " sweep " + yaml + " -o " + clean + options).exit_code, 0);
   for (const std::string& carrier : kCarriers) {
     std::uint64_t before = 0;
-    double delay = 0.2;
-    for (int attempt = 0; attempt < 16 && (before == 0 || before == 200); ++attempt) {
+    double early = 0, late = 0, delay = 0.5;  // late == 0: no delay found too late yet
+    for (int attempt = 0; attempt < 16 && (before == 0 || before == kRows); ++attempt) {
       std::remove(out.c_str());
       const auto killed = ptsim::testing::run_process(
           "bash -c '" + kMpirun + carrier + kExe + " sweep " + yaml + " -o " + out + options +
           " & p=$!; sleep " + std::to_string(delay) + "; kill -TERM $p; wait $p'");
       before = std::filesystem::exists(out) ? ptsim::io::SweepFile::open(out, false).rows() : 0;
-      if (before == 200 || killed.exit_code == 0) {
-        delay *= 0.6;  // the kill came after the last chunk
-        before = 200;
-        continue;
+      if (before == kRows || killed.exit_code == 0) {
+        before = kRows;  // the kill came after the last chunk
+        late = delay;
+      } else {
+        ASSERT_EQ(killed.exit_code, 1) << carrier << delay << " s: " << killed.err;
+        if (before == 0) early = delay;  // before the first chunk
       }
-      ASSERT_EQ(killed.exit_code, 1) << carrier << delay << " s: " << killed.err;
-      if (before == 0) delay *= 1.5;  // before the first chunk
+      delay = late > 0 ? 0.5 * (early + late) : 2 * delay;
     }
     ASSERT_GT(before, 0u) << carrier;
-    ASSERT_LT(before, 200u) << carrier;  // a partial file indeed
+    ASSERT_LT(before, kRows) << carrier;  // a partial file indeed
     ASSERT_EQ(before % 4, 0u) << carrier;  // whole chunks only
-    expect_resumed_to_clean(carrier, yaml, out, clean, 200, before);
+    expect_resumed_to_clean(carrier, yaml, out, clean, kRows, before);
   }
   std::remove(yaml.c_str());
   std::remove(clean.c_str());
