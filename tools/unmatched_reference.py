@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Independent reference of a continuous run under an unmatched sinusoidal disturbance.
+"""Independent reference of a continuous run under an unmatched sinusoidal or held disturbance.
 
 A second method for the runs ptsim integrates in homogeneous polar coordinates and regularised
 time (engine/simulation/simulator.cpp, "Unmatched disturbances near the origin"): scipy's Radau
@@ -15,10 +15,19 @@ cannot step through there (t + h = t), so the reference skips a window of +-delt
 zero (below); the loop's contraction towards its rest point (time scale ~r T) forgets the skip.
 The reference is valid away from q2's zeros.
 
+A held (random, uniform) unmatched q2 (q2(t) = xi_k on [k h, (k+1) h)) is rebuilt from the run's
+seed by the engine's generator written out here (the run file does not store q2): the
+disturbance's seed is mix_seed(run seed, 2) (engine/simulation/seeds.hpp), xi_k's components are
+drawn column by column from std::mt19937_64 (MT19937_64 below, checked against the C++
+standard's 10000th value) and mapped to [-a, a] as libstdc++'s uniform_real_distribution does
+(generate_canonical: double(g()) / 2^64, then a + ret (b - a)). The integration then stops at
+every jump t = k h (the engine's jump times are these products exactly, plant/signal.cpp) and
+restarts from the state reached; no window is skipped (a held q2 has no zeros to cross).
+
 Output (JSON, to stdout or --out): x at the run file's sample times (runs/0/t; null inside a
 skipped window), the zeros of q2 skipped, and the reference's steps. Its own error: run
 it at two tolerances and two --delta and compare.
-Usage: tools/unmatched_reference.py RUN.h5 [--rtol 1e-11] [--atol 1e-15] [--delta 1e-6]
+Usage: tools/unmatched_reference.py RUN.h5 [--rtol 1e-11] [--atol 1e-15] [--delta 1e-6] (--delta: sinusoids only)
        [--method Radau]
 """
 import argparse
@@ -32,6 +41,100 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from disturbed_reference import Law, read_run  # noqa: E402
+
+M64 = (1 << 64) - 1
+
+
+def mix_seed(a, b):
+    """simulation::mix_seed (seeds.hpp): the SplitMix64 finaliser of a + golden (b + 1)."""
+    z = (a + 0x9E3779B97F4A7C15 * (b + 1)) & M64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & M64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M64
+    return z ^ (z >> 31)
+
+
+class MT19937_64:
+    """std::mt19937_64 (the parameters of the C++ standard, [rand.predef])."""
+
+    def __init__(self, seed):
+        self.mt = [seed & M64] + [0] * 311
+        for i in range(1, 312):
+            p = self.mt[i - 1]
+            self.mt[i] = (6364136223846793005 * (p ^ (p >> 62)) + i) & M64
+        self.i = 312
+
+    def __call__(self):
+        if self.i >= 312:
+            mt = self.mt
+            for k in range(312):
+                y = (mt[k] & 0xFFFFFFFF80000000) | (mt[(k + 1) % 312] & 0x7FFFFFFF)
+                v = mt[(k + 156) % 312] ^ (y >> 1)
+                mt[k] = v ^ 0xB5026F5AA96619E9 if y & 1 else v
+            self.i = 0
+        y = self.mt[self.i]
+        self.i += 1
+        y ^= (y >> 29) & 0x5555555555555555
+        y ^= (y << 17) & 0x71D67FFFEDA60000
+        y ^= (y << 37) & 0xFFF7EEE000000000
+        return (y ^ (y >> 43)) & M64
+
+
+def held_values(run_seed, amplitude, count):
+    """The first `count` held values xi_k (rows) of a uniform random signal of run `run_seed`'s
+    disturbance stream (plant::Signal::prepare with libstdc++'s uniform_real_distribution)."""
+    g = MT19937_64(mix_seed(run_seed, 2))
+    out = np.empty((count, amplitude.size))
+    for k in range(count):
+        for i, a in enumerate(amplitude):
+            ret = float(g()) / 18446744073709551616.0
+            if ret >= 1.0:
+                ret = math.nextafter(1.0, 0.0)
+            out[k, i] = ret * (a - -a) + -a
+    return out
+
+
+def held_reference(args, scenario, A, B, run, x0, law, n0):
+    """x at the run's samples under the held q2, integrated from jump to jump."""
+    dist = scenario["disturbance"]
+    assert dist.get("distribution", "uniform") == "uniform", "a uniform held q2 only"
+    T = float(scenario.get("T", 1.0))
+    h = float(dist.get("period", T / 100))
+    horizon = float(scenario.get("horizon", 2.0 * T))
+    a = np.atleast_1d(np.asarray(dist["amplitude"], dtype=float))
+    a = a if a.size == A.shape[0] else np.full(A.shape[0], float(a[0]))
+    count = int(math.floor(horizon / h)) + 2
+    xi = held_values(int(run.attrs["seed"]), a, count)
+    nfev = [0]
+    q = xi[0]
+
+    def rhs(t, x):
+        nfev[0] += 1
+        u, _ = law.control(x)
+        return A @ x + B @ u + q
+
+    pieces, steps, x, k = [], 0, x0, 0
+    while k * h < horizon:
+        t0, t1 = k * h, min((k + 1) * h, horizon)
+        q = xi[k]
+        sol = solve_ivp(rhs, (t0, t1), x, method=args.method, rtol=args.rtol,
+                        atol=args.atol * n0, first_step=min(1e-6 * T, t1 - t0), dense_output=True)
+        if sol.status != 0:
+            print(f"reference failed at t = {sol.t[-1]!r}: {sol.message}", file=sys.stderr)
+            sys.exit(1)
+        pieces.append((t0, t1, sol.sol))
+        steps += len(sol.t) - 1
+        x = sol.y[:, -1]
+        k += 1
+    times = np.asarray(run["t"][()], dtype=float)
+    samples = []
+    for t in times:
+        # A sample at a jump belongs to the new held value's piece (value() there returns it);
+        # both pieces agree there (x is continuous).
+        piece = [p for p in pieces if p[0] <= t <= p[1]]
+        samples.append(piece[-1][2](t).tolist())
+    return {"rtol": args.rtol, "atol": args.atol, "method": args.method, "steps": int(steps),
+            "nfev": nfev[0], "x0_norm": n0, "held_values": int(k), "first_held": xi[0].tolist(),
+            "sample_t": times.tolist(), "sample_x": samples}
 
 
 def main():
@@ -49,8 +152,13 @@ def main():
     scenario, d, A, B, run, x0 = read_run(args.run_file)
     kind = scenario["controller"]["kind"]
     dist = scenario.get("disturbance", {})
-    assert dist.get("kind") == "sinusoid" and not dist.get("matched", True), \
-        "an unmatched sinusoid only"
+    assert dist.get("kind") in ("sinusoid", "random") and not dist.get("matched", True), \
+        "an unmatched sinusoid or held random q2 only"
+    if dist["kind"] == "random":
+        law = Law(d, x0, kind)
+        n0 = math.sqrt(float(x0 @ law.P @ x0))
+        emit(held_reference(args, scenario, A, B, run, x0, law, n0), args.out)
+        return
     g = np.atleast_1d(np.asarray(dist["amplitude"], dtype=float))
     g = g if g.size == A.shape[0] else np.full(A.shape[0], float(g[0]))
     omega, phi = float(dist["frequency"]), float(dist.get("phase", 0.0))
@@ -95,9 +203,13 @@ def main():
     out = {"rtol": args.rtol, "atol": args.atol, "method": args.method, "delta": args.delta,
            "steps": int(steps), "nfev": nfev[0], "x0_norm": n0, "q2_zeros": skipped,
            "sample_t": times.tolist(), "sample_x": samples}
+    emit(out, args.out)
+
+
+def emit(out, path):
     text = json.dumps(out)
-    if args.out:
-        with open(args.out, "w") as fh:
+    if path:
+        with open(path, "w") as fh:
             fh.write(text)
     else:
         print(text)

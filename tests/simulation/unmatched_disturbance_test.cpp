@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "design/prescribed_time_design.hpp"
+#include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -184,6 +185,140 @@ TEST(UnmatchedDisturbance, RunsReachTheHorizonAndFollowTheReference) {
       error = std::max(error, (res.x.col(k) - ref).norm() / scale);
     }
     EXPECT_LE(error, 1e-9);
+    std::printf("[ %s ] steps %ld, max error / scale %.2g\n", c.name, res.steps, error);
+  }
+}
+
+// A held (random) unmatched q2: amplitude 1e-3 on every component, uniform, held 0.01 T (a new
+// value every 0.01, 200 over the horizon 2 T), the shipped x0 of the plant library, rtol 1e-12,
+// `ptsim run` of the scenario (seed 1: run seed run_seed(1, 0)). Each jump starts a transient of
+// the law near its singular point towards the held value's rest point (homogeneous size ~1e-3
+// relative), ~230-260 steps per held value.
+//
+// The reference: tools/unmatched_reference.py on the run file (scipy Radau in physical time on the
+// plant's coordinates, the law in Python), rtol 1e-12, atol 1e-16 ||x0||, which rebuilds the
+// held sequence from the run's seed with its own copy of the engine's generator (SplitMix64 seed,
+// std::mt19937_64, libstdc++'s uniform mapping; checked below against plant::Signal, bitwise) and
+// stops at every jump k h. Its own error: at rtol 1e-10 it agrees with rtol 1e-12 to 3.3e-13
+// ||x0|| (double integrator); the engine at rtol 1e-13 agrees with it to 7.5e-9 ||x0|| (triple
+// integrator), the engine with graded_tolerances: false to 7.7e-10 (attitude plant), so the
+// reference's error is below those. Its cost: 178,654 / 225,713 / 229,308 steps (893-1,147 per
+// held value; 316 at rtol 1e-10): the transients, not the engine, set the work per held value.
+//
+// Tolerance: 5e-8 of the trajectory's scale max(||x0||, sup ||x||). The graded polar phase
+// (simulator.cpp, "The accuracy of disturbed runs") integrates to the absolute accuracy rtol x
+// scale per step, and these runs take ~5e4 steps: 5e4 x 1e-12 = 5e-8 is the accumulated bound.
+// Measured, max error / scale over every sample (every 0.01 T), and in ||x0||: double integrator
+// ct 8.0e-9 (1.8e-8 ||x0||), triple integrator fxt 1.4e-8 (1.5e-7 ||x0||: the run swings out to
+// 12.5 ||x0||), attitude plant ct 8.8e-9 (2.0e-8 ||x0||); the error is made before T (after T
+// <= 1.5e-9 ||x0||), it is the grading's: with graded_tolerances: false the triple integrator has
+// 1.1e-8 ||x0|| (44,233 steps instead of 51,336), the attitude plant 7.7e-10 (78,859 steps).
+// The samples checked here include the largest errors (t = 0.92 and 0.93 before the collapse).
+struct HeldCase {
+  const char* name;
+  Matrix A, B;
+  control::ControllerKind kind;
+  Vector x0;
+  double sup_x;               // sup ||x|| over the reference's samples
+  std::vector<double> first;  // the reference's first held value xi_0 (its generator)
+  std::vector<Sample> samples;
+};
+
+ClosedLoopSpec held_spec(const Matrix& A, const Matrix& B, control::ControllerKind kind) {
+  ClosedLoopSpec spec = unmatched_spec(A, B, kind, 1e-3);
+  spec.disturbance.signal.kind = plant::SignalKind::random;
+  spec.disturbance.signal.distribution = plant::RandomDistribution::uniform;
+  spec.disturbance.signal.period = 0.01;
+  spec.integrator.error_estimate = false;
+  return spec;
+}
+
+std::vector<HeldCase> held_cases() {
+  const Matrix A_att = matrix(6, 6, {0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1,
+                                     0, 0, 0, 0, -1, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0, 0});
+  const Matrix B_att = matrix(6, 3, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0.1, 0, 0, 0, 0.05, 0, 0, 0, 0.04});
+  std::vector<HeldCase> c;
+  c.push_back({"double integrator ct", matrix(2, 2, {0, 1, 0, 0}), matrix(2, 1, {0, 1}),
+               control::ControllerKind::ct, vec({1, 0}), 2.2424651931388833, {0.0005705862116440329, -0.000244286338933492}, {
+      {0.10, {0.9567299975030154, -0.8455382199325967}},
+      {0.30, {0.6558434698529662, -2.0162245339778826}},
+      {0.50, {0.22873270824482558, -2.011880373222372}},
+      {0.70, {-0.0461156793242184, -0.5241614350245706}},
+      {0.80, {-0.05166290896385226, 0.3556213082998074}},
+      {0.90, {-0.003876410067815619, 0.3645329890730109}},
+      {0.92, {0.0017551013961182188, 0.19086162455202063}},
+      {0.95, {0.003174533263481603, -0.08137665230236564}},
+      {0.99, {-0.00012026989212472, 0.03052642129476393}},
+      {1.00, {-1.3403117256743856e-08, 0.00038435710357530593}},
+      {1.01, {-7.381087562608008e-08, 0.0009019696428404245}},
+      {1.10, {-5.655306327643604e-09, 0.0002496757435261781}},
+      {1.50, {-2.990932929096066e-08, 0.000574209257878693}},
+      {2.00, {2.432856112469099e-09, -0.00016376554934719465}},
+  }});
+  c.push_back({"triple integrator fxt", matrix(3, 3, {0, 1, 0, 0, 0, 1, 0, 0, 0}),
+               matrix(3, 1, {0, 0, 1}), control::ControllerKind::fxt, vec({1, -0.5, 0.3}),
+               12.515878159363394, {0.0005705862116440329, -0.000244286338933492, 0.00048669432190724}, {
+      {0.10, {0.9370877221069657, -0.8842034889805985, -7.21807648279032}},
+      {0.30, {0.5912114856584165, -2.4767085224212693, -4.326681441664}},
+      {0.50, {0.12887482833658248, -1.5624159645302556, 12.05601538000642}},
+      {0.70, {0.019277112214280752, -0.050754846306774834, -1.4756751534690695}},
+      {0.80, {0.004987765705079877, -0.16356462044183206, 2.2536645077957784}},
+      {0.90, {9.21978315670704e-05, -0.011638248873869755, 0.6783688969934217}},
+      {0.92, {-6.681112828398312e-07, 0.00021557207085789554, -0.13918746333924428}},
+      {0.95, {3.440361434149917e-06, -0.0007093192711866221, -0.0073948622915587245}},
+      {0.99, {-1.6876368556970009e-06, 0.00040888243017952824, 0.005204793857534173}},
+      {1.00, {-2.0201841877638544e-06, 0.0004991109049693926, -0.0005160393149713628}},
+      {1.01, {4.216211467767278e-06, -0.0009000394625725165, -0.014036835288630225}},
+      {1.10, {-5.046744054051136e-06, 0.0009962139985091618, 0.057700793320303305}},
+      {1.50, {2.1596056024482022e-06, -0.00061143642426707, 0.015731656494941026}},
+      {2.00, {-3.3507506117475793e-06, 0.0007162583150977774, 0.005435781731184806}},
+  }});
+  c.push_back({"attitude plant ct", A_att, B_att, control::ControllerKind::ct,
+               vec({0.1, -0.05, 0, 0, 0, 0.02}), 0.2507022338445023, {0.0005705862116440329, -0.000244286338933492, 0.00048669432190724, 3.904427919779294e-05, -0.0005519803209076532, -0.0005345453256451116}, {
+      {0.10, {0.09563882285578036, -0.04784294316045828, 0.0016851548167040311, -0.08454312281887592, 0.0422693321529458, 0.013770052686856684}},
+      {0.30, {0.06552289775779369, -0.03278275221718952, 0.0031272261796118682, -0.20158816519661796, 0.10082954242525718, 0.0008786827191593773}},
+      {0.50, {0.02284803267994473, -0.011436263077466388, 0.0022295644665676607, -0.20109364352814996, 0.10065749544111931, -0.008647808460422587}},
+      {0.70, {-0.004610213181833412, 0.002309518430158064, 0.0003618596028778619, -0.052393869434341135, 0.026093271183705035, -0.007812169863982369}},
+      {0.80, {-0.00521317100669561, 0.0025854045744047784, -0.00013775747969460193, 0.03567399469204433, -0.01773075158372521, -0.0022618772835143347}},
+      {0.90, {-0.00040029756787576354, 0.00018000302859525304, -8.734679840473039e-05, 0.0368614541876305, -0.017914798581800687, 0.0023422508961721874}},
+      {0.92, {0.0001632727816107137, -0.00010152087334798428, -2.9587374610899612e-05, 0.019539956033949913, -0.009183055329558642, 0.002086587002700574}},
+      {0.95, {0.0003337178646967824, -0.0001526476898004778, 9.614052845323777e-06, -0.007993957194573329, 0.003985341687815876, 0.0006790157398909514}},
+      {0.99, {-1.110197545444384e-05, 2.9484365528136946e-06, 1.2763043655275092e-07, 0.0024770309256505305, -0.0003814291276814892, -0.0008880471259444042}},
+      {1.00, {-1.877102543616652e-08, 1.1419257827129692e-07, 4.413039967666143e-08, 8.033579249286537e-05, -0.00036657470529798467, -0.00013118721481056094}},
+      {1.01, {5.15464055279651e-07, -9.041756112743264e-07, 6.601001994544351e-07, -0.0005168786553361417, 0.0009047573624679767, -0.0006607529081364632}},
+      {1.10, {4.01341008547682e-09, 2.0288330427781595e-07, -1.7950860918222281e-07, -8.45800647195759e-06, -0.00043308890185177965, 0.0003829432497438415}},
+      {1.50, {-6.974927049326579e-07, -8.695707106550293e-07, -1.05754835436148e-06, 0.0006314991697462055, 0.0007799505939346192, 0.0009477282264325343}},
+      {2.00, {-7.779729153606271e-07, 5.511883437727167e-07, -4.798621416608069e-07, 0.000837517975146047, -0.0005935590558111449, 0.000515839323835222}},
+  }});
+  return c;
+}
+
+TEST(UnmatchedDisturbance, HeldRandomQ2FollowsTheReference) {
+  const std::uint64_t seed = run_seed(1, 0);  // `ptsim run`'s first run, seed: 1
+  for (const HeldCase& c : held_cases()) {
+    SCOPED_TRACE(c.name);
+    const ClosedLoopSpec spec = held_spec(c.A, c.B, c.kind);
+    // The reference integrated the engine's held sequence: its first value, bitwise.
+    plant::Signal q2(seeded(spec.disturbance.signal, seed, SeedStream::disturbance), c.A.rows());
+    q2.prepare(spec.horizon);
+    Vector xi0(c.A.rows());
+    q2.value(0.0, xi0);
+    for (Eigen::Index i = 0; i < xi0.size(); ++i)
+      EXPECT_EQ(xi0[i], c.first[static_cast<std::size_t>(i)]) << "component " << i;
+    const RunResult res = make_simulator(spec)->run(c.x0, seed);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+    // Measured 47,396 / 51,336 / 50,416 steps; the default cap is 200,000.
+    EXPECT_LT(res.steps, 100000);
+    const double scale = std::max(c.x0.norm(), c.sup_x);
+    double error = 0.0;
+    for (const Sample& s : c.samples) {
+      const auto k = static_cast<Eigen::Index>(std::lround(s.t / spec.output.sample_period));
+      ASSERT_NEAR(res.t[k], s.t, 1e-15);
+      Vector ref(static_cast<Eigen::Index>(s.x.size()));
+      for (std::size_t i = 0; i < s.x.size(); ++i) ref[static_cast<Eigen::Index>(i)] = s.x[i];
+      error = std::max(error, (res.x.col(k) - ref).norm() / scale);
+    }
+    EXPECT_LE(error, 5e-8);
     std::printf("[ %s ] steps %ld, max error / scale %.2g\n", c.name, res.steps, error);
   }
 }
