@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -205,6 +206,17 @@ class DelayedSimulator::Run final : public ControlObserver {
         }
         const double t_now = integ.s();
         x_ = scale_ * integ.y();
+        if (!x_.allFinite()) {
+          // Beyond double precision (an unstable plant under a long delay: the predictor cancels
+          // e^{A tau}-sized terms and the plant amplifies their rounding; the cart-pole at T = 100,
+          // tau = 25 overflowed at t = 153 and was reported not_settled with inf samples).
+          failed_ = true;
+          std::ostringstream msg;
+          msg << "plant: the state x left double precision at t = " << t_now
+              << " (largest finite ||x||_inf before: " << scale_ << ")";
+          message_ = msg.str();
+          return;
+        }
         emit_samples_until(t_now, true);
         recorder_.record_state(t_now, x_);
         track_epsilons(t_prev_, t_now);
