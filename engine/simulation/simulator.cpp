@@ -547,6 +547,7 @@ class Simulator::Run {
   double transient_size_ = 0;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
+  double known_time_reached_ = -kInf;  // the last known time the polar phase stopped at
   // max_i |u_i| at sigma_prev_ (NaN after a restart: u may jump there) and whether it was rising
   // there (a peak lies in the next step or beyond; record_control_inside_step).
   double control_size_prev_ = kNaN;
@@ -958,6 +959,7 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
   // never be snapped back afterwards.
   if (events.known_time) {
     loop_.set_time(y_.data(), loop_.stop_time());  // a known time: snap t onto it
+    known_time_reached_ = loop_.stop_time();
     if (loop_.stop_time() >= spec_.horizon) {
       emit_polar_samples(spec_.horizon, sigma_);
       res_.status = RunStatus::not_settled;
@@ -1046,8 +1048,14 @@ Simulator::Run::Next Simulator::Run::arrival(double t_now) {
 }
 
 void Simulator::Run::restart_polar(bool keep_step) {
-  loop_.set_stop_time(next_known_time(loop_.time(y_.data())));
-  if (held_noise(spec_)) loop_.set_segment_start(loop_.time(y_.data()));
+  // The run's time is t_k exactly at a known time it was snapped onto (polar_events), whatever
+  // tau T rounds to: tau = t_k / T, and tau T may fall an ulp below t_k (T = 100: 0.29 * 100 =
+  // 28.999999999999996), where the next known time would be t_k again, a stop root already at
+  // zero that CVODE never reports (the stiff plant under noise at T = 100 ran on past its horizon
+  // 200 to the step limit at t = 19,512), and the held inputs of the segment those of before t_k.
+  const double t = std::max(loop_.time(y_.data()), known_time_reached_);
+  loop_.set_stop_time(next_known_time(t));
+  if (held_noise(spec_)) loop_.set_segment_start(t);
   normalise(y_);
   integrator_.reset(sigma_, y_, keep_step ? integrator_.last_step() : 0.0);
   t_restart_ = loop_.time(y_.data());

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
 #include "design/prescribed_time_design.hpp"
+#include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -49,6 +51,53 @@ TEST(AuditRegression, DelayedUnstablePlantBeyondDoublePrecisionFailsClearly) {
     EXPECT_GT(res.t[res.t.size() - 1], 140.0);
     EXPECT_LT(res.t[res.t.size() - 1], 170.0);
   }
+}
+
+// A known time the polar phase stops at is t_k exactly: the library's stiff plant
+// (scenarios/plant_stiff.yaml, method bdf) under u_ct and measurement noise 1e-3 held T / 100 at
+// T = 100 (the audit's run: seed 1). At the jump t = 29 the state's tau = 29 / 100 gives tau T = 28.999999999999996, from
+// which the next known time was 29 again: a stop root already at zero, never reported, so the
+// polar phase ran on past the horizon 200 to the step limit at t = 19,512 (pt: 35,784). The run
+// must end at its horizon. The check of its trajectory: where ||x/||x0|| ||_d >= 1 u_ct is
+// u_lin = (K0 + K_T) x (eq. PT_hom_control_robust's min{1, .}), and this run stays there after
+// its start (the noise, amplified through the actuator's cancelled mode, keeps ||x|| at 2-50);
+// u_lin's run is solved exactly by the linear phase (linear_segment_propagator.hpp), a second
+// method. Measured: 44,010 steps; ||x_ct - x_lin|| <= 3.1e-6 sup ||x|| at every sample (1e-5
+// relative from the first samples on, where r dips below 1 for a moment: the laws differ there),
+// so 1e-4 of sup ||x|| separates agreement from a wrong held value (a jump of 1e-3 in the
+// measurement moves x by ~1 through the actuator's gain 1000).
+TEST(AuditRegression, PolarPhaseStopsAtKnownTimesThatTauTRoundsBelow) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
+  B << 0, 0, 1000;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, 100.0);
+  spec.integrator.method = IntegrationMethod::bdf;
+  spec.integrator.error_estimate = false;
+  spec.horizon = 200.0;
+  spec.output.sample_period = 0.1;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(3, 1e-3);
+  spec.noise.signal.period = 1.0;
+  const Vector x0 = Vector::Unit(3, 0);
+  spec.controller.kind = control::ControllerKind::ct;
+  const RunResult ct = make_simulator(spec)->run(x0, run_seed(1, 0));
+  spec.controller.kind = control::ControllerKind::lin;
+  const RunResult lin = make_simulator(spec)->run(x0, run_seed(1, 0));
+  ASSERT_EQ(ct.status, RunStatus::not_settled) << ct.message;
+  ASSERT_EQ(lin.status, RunStatus::not_settled) << lin.message;
+  EXPECT_LT(ct.steps, 100000);
+  ASSERT_EQ(ct.t.size(), 2001);
+  ASSERT_EQ(lin.t.size(), 2001);
+  EXPECT_EQ(ct.t[2000], 200.0);
+  double sup = 0.0, error = 0.0;
+  for (Eigen::Index k = 0; k < ct.x.cols(); ++k) {
+    sup = std::max(sup, lin.x.col(k).norm());
+    error = std::max(error, (ct.x.col(k) - lin.x.col(k)).norm());
+  }
+  EXPECT_LE(error, 1e-4 * sup);
+  std::printf("[ stiff plant, T = 100 ] steps %ld, sup ||x|| %.3g, ||x_ct - x_lin|| / sup %.2g\n",
+              ct.steps, sup, error / sup);
 }
 
 }  // namespace
