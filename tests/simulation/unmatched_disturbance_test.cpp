@@ -56,6 +56,7 @@ struct Case {
   Vector x0;
   double sup_x;  // sup ||x|| over the reference's samples (every 0.01 T)
   std::vector<Sample> samples;
+  double tolerance = 1e-9;  // of the trajectory's scale (below)
 };
 
 Matrix matrix(Eigen::Index rows, Eigen::Index cols, std::initializer_list<double> values) {
@@ -124,6 +125,10 @@ std::vector<Case> cases() {
       {1.88, {2.3229531696129618e-09, -0.00013663791950123261, 2.3229531696129704e-09, -0.00013663791950123261}},
       {1.89, {-2.3660891330624196e-09, 0.00013719423240346178, -2.3660891330624283e-09, 0.00013719423240346178}},
       {2.00, {-1.1030908902056595e-06, 0.0029626827355399396, -1.1030908902056635e-06, 0.0029626827355399396}}}});
+  // The switch to BDF at the rest point only (stiff_rest_point: |d rho/d sigma| < 0.1), not on
+  // the initial swing outwards (d rho/d sigma = +1.38 at t = 0.146, where it switched before):
+  // 2.1e-12 of the scale, 4.1e-11 before.
+  c.back().tolerance = 1e-11;
   // The double integrator from (1, 0), q2 = 0.01 sin 5t.
   c.push_back({"double integrator ct", unmatched_spec(A2, B2, control::ControllerKind::ct, 0.01),
                vec({1, 0}), 2.2439812584487346, {
@@ -184,7 +189,7 @@ TEST(UnmatchedDisturbance, RunsReachTheHorizonAndFollowTheReference) {
       for (std::size_t i = 0; i < s.x.size(); ++i) ref[static_cast<Eigen::Index>(i)] = s.x[i];
       error = std::max(error, (res.x.col(k) - ref).norm() / scale);
     }
-    EXPECT_LE(error, 1e-9);
+    EXPECT_LE(error, c.tolerance);
     std::printf("[ %s ] steps %ld, max error / scale %.2g\n", c.name, res.steps, error);
   }
 }
@@ -307,7 +312,7 @@ TEST(UnmatchedDisturbance, HeldRandomQ2FollowsTheReference) {
       EXPECT_EQ(xi0[i], c.first[static_cast<std::size_t>(i)]) << "component " << i;
     const RunResult res = make_simulator(spec)->run(c.x0, seed);
     ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-    // Measured 47,396 / 51,336 / 50,416 steps; the default cap is 200,000.
+    // Measured 47,485 / 51,027 / 50,416 steps; the default cap is 200,000.
     EXPECT_LT(res.steps, 100000);
     const double scale = std::max(c.x0.norm(), c.sup_x);
     double error = 0.0;
