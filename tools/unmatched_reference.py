@@ -93,6 +93,16 @@ def held_values(run_seed, amplitude, count):
     return out
 
 
+def solve_segment(rhs, a, b, x, args, atol, first_step):
+    """One stretch [a, b] of the reference (dense output), exiting with a message on failure."""
+    sol = solve_ivp(rhs, (a, b), x, method=args.method, rtol=args.rtol, atol=atol,
+                    first_step=first_step, dense_output=True)
+    if sol.status != 0:
+        print(f"reference failed at t = {sol.t[-1]!r}: {sol.message}", file=sys.stderr)
+        sys.exit(1)
+    return sol
+
+
 def held_reference(args, scenario, A, B, run, x0, law, n0):
     """x at the run's samples under the held q2, integrated from jump to jump."""
     dist = scenario["disturbance"]
@@ -116,11 +126,7 @@ def held_reference(args, scenario, A, B, run, x0, law, n0):
     while k * h < horizon:
         t0, t1 = k * h, min((k + 1) * h, horizon)
         q = xi[k]
-        sol = solve_ivp(rhs, (t0, t1), x, method=args.method, rtol=args.rtol,
-                        atol=args.atol * n0, first_step=min(1e-6 * T, t1 - t0), dense_output=True)
-        if sol.status != 0:
-            print(f"reference failed at t = {sol.t[-1]!r}: {sol.message}", file=sys.stderr)
-            sys.exit(1)
+        sol = solve_segment(rhs, t0, t1, x, args, args.atol * n0, min(1e-6 * T, t1 - t0))
         pieces.append((t0, t1, sol.sol))
         steps += len(sol.t) - 1
         x = sol.y[:, -1]
@@ -182,11 +188,7 @@ def main():
     pieces, steps, skipped, x, a = [], 0, [], x0, 0.0
     for b in zeros + [horizon]:
         end = b - args.delta if b < horizon else b
-        sol = solve_ivp(rhs, (a, end), x, method=args.method, rtol=args.rtol,
-                        atol=args.atol * n0, first_step=1e-6, dense_output=True)
-        if sol.status != 0:
-            print(f"reference failed at t = {sol.t[-1]!r}: {sol.message}", file=sys.stderr)
-            sys.exit(1)
+        sol = solve_segment(rhs, a, end, x, args, args.atol * n0, 1e-6)
         pieces.append((a, end, sol.sol))
         steps += len(sol.t) - 1
         x = sol.y[:, -1]
