@@ -22,13 +22,14 @@
 // disturbed_reference_test.cpp for matched runs (the run's accuracy is ~rtol ||x0|| per step of
 // the graded polar phase; its global error on these plants at rtol 1e-12 is measured below).
 // The fast-mode plant swings out to 5.5e6 ||x0|| before T (its gains are ~1e8): its scale is
-// that swing. Measured (max error / scale at these samples): 4x2 ct 1.2e-11, 4x2 fxt 4.1e-11,
-// double integrator 4.7e-11, unstable oscillator 2.5e-11, fast-mode 3.9e-10; over all samples
+// that swing. Measured (max error / scale at these samples): 4x2 ct 1.2e-11, 4x2 fxt 2.1e-12
+// (4.1e-11 while its BDF switch came on the initial swing, below), double integrator 4.7e-11,
+// unstable oscillator 2.5e-11, fast-mode 3.9e-10; over all samples
 // (every 0.01 T) 2.5e-11 / 2.1e-10 / 1.1e-10 / 5.6e-11 ||x0|| for the first four, of which the
 // engine before this change, where it ran at all (before its step limit), had the same 1.1e-10
 // and 5.6e-11 (double integrator, unstable oscillator) and 7.7e-11 (4x2 fxt, before pi/5).
 // Steps (rtol 1e-12, horizon 2 T): each case must stay below 30,000 (the default cap 200,000 was
-// reached before): measured 4,495 / 9,612 / 4,020 / 3,989 / 3,726.
+// reached before): measured 4,434 / 8,499 / 3,953 / 3,918 / 3,483 (2026-12-24, audit branch).
 #include <gtest/gtest.h>
 
 #include <cmath>
