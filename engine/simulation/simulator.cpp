@@ -761,14 +761,22 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
 // caller makes on, for the rest of the run.
 bool Simulator::Run::stiff_rest_point() {
   integrator_.dense(sigma_, dy_, 1);
-  // |d rho/d sigma| small, not d rho/d sigma > -kRestPointRate: a swing outwards (rho rising at
-  // ~1) is no rest point, and BDF from there cost more and was less accurate (the 4x2 plant
-  // under fxt switched at t = 0.146, rho = -0.2, d rho/d sigma = +1.38: 9,612 steps, 4.1e-11 of
-  // the reference; now at t = 0.557, -0.014: 8,499, 2.1e-12; the ten-integrator chain under ct
-  // and q2 = 1e-4 sin 0.05 t at T = 100 reached the step limit at t = 8.3 with max|u| 1e51,
-  // now the horizon in 8,078 steps).
-  rest_rate_steps_ =
-      std::abs(dy_[PolarClosedLoop::kRho]) < kRestPointRate ? rest_rate_steps_ + 1 : 0;
+  // For pt, ct and fxt |d rho/d sigma| small, not d rho/d sigma > -kRestPointRate: a swing
+  // outwards (rho rising at ~1) is no rest point, and BDF from there cost more and was less
+  // accurate (the 4x2 plant under fxt switched at t = 0.146, rho = -0.2, d rho/d sigma = +1.38:
+  // 9,612 steps, 4.1e-11 of the reference; now at t = 0.557, -0.014: 8,499, 2.1e-12; the
+  // ten-integrator chain under ct and q2 = 1e-4 sin 0.05 t at T = 100 reached the step limit at
+  // t = 8.3 with max|u| 1e51, now the horizon in 8,078 steps). The other laws keep the test of
+  // before: tv's polar phase, stiff from its growing gain, needs BDF wherever rho does not fall
+  // (the fast-mode plant under tv and q2 = sin 500 t at T = 0.01: 6,380 steps with it, the
+  // step limit at t = 0.0103 without).
+  const double drho = dy_[PolarClosedLoop::kRho];
+  const auto kind = controller_.kind();
+  const bool homogeneous_law = kind == control::ControllerKind::pt ||
+                               kind == control::ControllerKind::ct ||
+                               kind == control::ControllerKind::fxt;
+  const bool at_rest = homogeneous_law ? std::abs(drho) < kRestPointRate : drho > -kRestPointRate;
+  rest_rate_steps_ = at_rest ? rest_rate_steps_ + 1 : 0;
   if (rest_rate_steps_ < kRestPointSteps) return false;
   sim_.polar_cvode_->use_stiff(true);
   return true;

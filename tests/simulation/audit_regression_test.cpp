@@ -100,5 +100,35 @@ TEST(AuditRegression, PolarPhaseStopsAtKnownTimesThatTauTRoundsBelow) {
               ct.steps, sup, error / sup);
 }
 
+// The switch of an unmatched run's polar phase to BDF (simulator.cpp, stiff_rest_point) waits
+// for |d rho/d sigma| < 0.1 under pt, ct and fxt only: tv's polar phase is stiff from its growing
+// gain wherever rho does not fall, and needs the switch there. The audit's fast-mode plant
+// (scenarios/plant_fast_mode.yaml, x0 = (1e-3, 1)) under tv and q2 = 1e-2 ||x0|| / T sin(5 t / T)
+// on every component at T = 0.01 reached the step limit at t = 0.0103 with the rest-point test
+// applied to every law, and reaches its horizon with this one (6,380 steps, as before).
+TEST(AuditRegression, TimeVaryingBaselineUnderAnUnmatchedQ2KeepsItsBdfSwitch) {
+  Matrix A(2, 2), B(2, 1);
+  A << 7000, 1, -1, 6;
+  B << 0, 1;
+  Vector x0(2);
+  x0 << 1e-3, 1;
+  const double T = 0.01;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  spec.controller.kind = control::ControllerKind::tv;
+  spec.horizon = 2 * T;
+  spec.output.sample_period = T / 1000;
+  spec.output.final_window = T / 10;
+  spec.integrator.error_estimate = false;
+  spec.disturbance.matched = false;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(2, 1e-2 * x0.norm() / T);
+  spec.disturbance.signal.frequency = 5.0 / T;
+  const RunResult res = make_simulator(spec)->run(x0, run_seed(1, 0));
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LT(res.steps, 20000);
+  EXPECT_TRUE(res.x.allFinite());
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
