@@ -11,9 +11,12 @@
 //    (3, 1), 2 pt from (0.2, 0), 3 ct under the matched B sin(5t) from (0.7, 0) (the paper's
 //    figure), 4 the triple integrator (engine design) under ct, 5 the cart-pole (n = 4, engine
 //    design) under ct; counters: steps, the settling time.
-//  * BM_MatchedDisturbanceRun/<0|1>: BM_ContinuousRun/3 with the polar tolerances as before (0)
-//    and graded by the state (1, the default, with the tail in closed form): the ratio of the two
-//    is issue 17's gain for matched disturbances.
+//  * BM_MatchedDisturbanceRun/<0|1|2>: BM_ContinuousRun/3 by the method before issue 17's work on
+//    it (0: the polar tolerances relative to the state, NVECTOR_SERIAL's vector operations), by
+//    today's (1, the defaults: tolerances graded by the state, the tail in closed form, the compact
+//    vector operations of integrator.cpp), and with the tolerances before on the compact
+//    operations (2): /0 over /1 is issue 17's gain for matched disturbances, /0 over /2 the share
+//    of the vector operations (which every CVODE run gets).
 //  * BM_UnmatchedDisturbanceRun/<case>: runs under an unmatched sinusoid to the horizon 2 T
 //    (simulator.cpp, "Unmatched disturbances near the origin"): 0 the paper's oscillator from
 //    (0.2, 0) under u_ct, q2 = 1e-3 sin 5t on both components; 1 the 4x2 plant (engine design)
@@ -191,6 +194,7 @@ void BM_MatchedDisturbanceRun(benchmark::State& state) {
   constexpr double kReferenceSettlingTime = 1.2158023731110;
   auto spec = matched_disturbance_spec();
   spec.integrator.graded_tolerances = state.range(0) == 1;
+  spec.integrator.compact_vector_operations = state.range(0) != 0;
   sim::Simulator simulator(spec);
   Vector x0(2);
   x0 << 0.7, 0.0;
@@ -198,7 +202,7 @@ void BM_MatchedDisturbanceRun(benchmark::State& state) {
   state.counters["settling_error"] = std::abs(res.settling_time - kReferenceSettlingTime);
   state.counters["steps"] = static_cast<double>(res.steps);
 }
-BENCHMARK(BM_MatchedDisturbanceRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MatchedDisturbanceRun)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // Unmatched disturbances (the header's list): the cost of a run that tracks the moving rest point
 // and passes through x = 0 at each zero of q2.

@@ -62,6 +62,10 @@ struct IntegratorSettings {
   // tail in closed form (simulator.cpp, "The tail of matched-disturbance runs"); false: integrated
   // step by step (the method before it). Engine API only (tests, benchmarks).
   bool tail_closed_form = true;
+  // The solvers' compact vector operations (integrator.cpp; bit for bit NVECTOR_SERIAL's results
+  // in fewer calls); false: NVECTOR_SERIAL's own (the method before them). Engine API only
+  // (benchmarks).
+  bool compact_vector_operations = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

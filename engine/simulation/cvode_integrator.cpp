@@ -195,6 +195,7 @@ CvodeSettings cvode_settings(const IntegratorSettings& integrator, int dimension
   CvodeSettings settings;
   settings.bdf = integrator.method == IntegrationMethod::bdf;
   settings.rtol = integrator.rtol;
+  settings.compact_vector_operations = integrator.compact_vector_operations;
   settings.atol.assign(static_cast<std::size_t>(dimension), integrator.atol);
   return settings;
 }

@@ -1,11 +1,109 @@
 #include "simulation/integrator.hpp"
 
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 #include "simulation/sundials_state.hpp"
 
 namespace ptsim::simulation {
+namespace {
+
+// CVODE's vector operations on the loops' few components (issue 17: cheaper steps). With n <= ~10
+// the work of a step is CVODE's calls, not arithmetic: the Nordsieck predictor alone makes
+// q (q + 1) / 2 linear sums a step (36 at order 8), and NVECTOR_SERIAL's N_VLinearSum reaches its
+// loop through a chain of special cases and a second call (~160 instructions for 4 components,
+// callgrind). These are the same operations with the same arithmetic in every case (the products
+// by +-1 that the special cases skip are exact, and the cases a = b, a = -b keep their factored
+// form c (x + y), c (x - y)), so every result is bit for bit NVECTOR_SERIAL's; only the calls
+// are fewer. The fused linear combination and scale-add of NVECTOR_SERIAL replace CVODE's loops
+// of linear sums in the dense output and the step's completion (the same sums in the same order).
+void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  const realtype* xd = NV_DATA_S(x);
+  const realtype* yd = NV_DATA_S(y);
+  realtype* zd = NV_DATA_S(z);
+  if (b == 1.0 && z == y) {  // y += a x
+    if (a == 1.0)
+      for (sunindextype i = 0; i < n; ++i) zd[i] += xd[i];
+    else if (a == -1.0)
+      for (sunindextype i = 0; i < n; ++i) zd[i] -= xd[i];
+    else
+      for (sunindextype i = 0; i < n; ++i) zd[i] += a * xd[i];
+    return;
+  }
+  if (a == 1.0 && z == x) {  // x += b y
+    if (b == 1.0)
+      for (sunindextype i = 0; i < n; ++i) zd[i] += yd[i];
+    else if (b == -1.0)
+      for (sunindextype i = 0; i < n; ++i) zd[i] -= yd[i];
+    else
+      for (sunindextype i = 0; i < n; ++i) zd[i] += b * yd[i];
+    return;
+  }
+  if (a == 1.0 && b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
+  } else if (a == 1.0 && b == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] - yd[i];
+  } else if (a == -1.0 && b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = yd[i] - xd[i];
+  } else if (a == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = b * yd[i] + xd[i];
+  } else if (b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + yd[i];
+  } else if (a == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = b * yd[i] - xd[i];
+  } else if (b == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] - yd[i];
+  } else if (a == b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] + yd[i]);
+  } else if (a == -b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] - yd[i]);
+  } else {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  }
+}
+
+void scale(realtype c, N_Vector x, N_Vector z) {
+  const sunindextype n = NV_LENGTH_S(z);
+  const realtype* xd = NV_DATA_S(x);
+  realtype* zd = NV_DATA_S(z);
+  if (z == x) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] *= c;
+  } else if (c == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i];
+  } else if (c == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = -xd[i];
+  } else {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+  }
+}
+
+// sqrt(sum (x_i w_i)^2 / n), summed in order.
+realtype wrms_norm(N_Vector x, N_Vector w) {
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype* xd = NV_DATA_S(x);
+  const realtype* wd = NV_DATA_S(w);
+  realtype sum = 0.0;
+  for (sunindextype i = 0; i < n; ++i) {
+    const realtype p = xd[i] * wd[i];
+    sum += p * p;
+  }
+  const realtype mean = sum / static_cast<realtype>(n);
+  return mean <= 0.0 ? 0.0 : std::sqrt(mean);
+}
+
+// The operations above on a serial vector (its clones, CVODE's and ARKODE's work vectors, inherit
+// them).
+void use_compact_operations(N_Vector v) {
+  v->ops->nvlinearsum = linear_sum;
+  v->ops->nvscale = scale;
+  v->ops->nvwrmsnorm = wrms_norm;
+  N_VEnableLinearCombination_Serial(v, SUNTRUE);
+  N_VEnableScaleAddMulti_Serial(v, SUNTRUE);
+}
+
+}  // namespace
 
 Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
     : system_(system), sun_(std::make_unique<SundialsState>()), rtol_(settings.rtol),
@@ -20,6 +118,8 @@ Integrator::Integrator(OdeSystem& system, const ToleranceSettings& settings)
   sun_->atol = N_VNew_Serial(n, sun_->ctx);
   if (!sun_->y || !sun_->scratch || !sun_->atol)
     throw std::runtime_error("SUNDIALS: N_VNew_Serial failed");
+  if (settings.compact_vector_operations)
+    for (N_Vector v : {sun_->y, sun_->scratch}) use_compact_operations(v);
   for (int i = 0; i < n; ++i) NV_Ith_S(sun_->atol, i) = settings.atol[i];
   N_VConst(0.0, sun_->y);
   sun_->system = &system_;

@@ -47,6 +47,9 @@ struct ToleranceSettings {
   double rtol = 1e-12;
   std::vector<double> atol;  // one per component
   double max_step = 0;       // 0: no limit
+  // The solvers' vector operations on the state: integrator.cpp's compact ones (the same
+  // arithmetic with fewer calls), or NVECTOR_SERIAL's (the method before them, for benchmarks).
+  bool compact_vector_operations = true;
 };
 
 struct SundialsState;  // the SUNDIALS context and vectors shared by both methods (integrator.cpp)
