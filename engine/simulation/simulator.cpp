@@ -255,6 +255,15 @@ constexpr double kControlAngleSpacing = 0.5;
 constexpr double kTurnScreen = 0.25;
 constexpr double kBoundSlack = 1e-9;
 constexpr double kSlopeProbe = 1e-3;
+// In the fixed frame no scan is needed where the law's ceiling over the sphere
+// (PolarClosedLoop::control_ceiling, increasing in rho) at the step's end raised by
+// kCeilingRhoMargin is below the running maximum: rho moves by at most |rho'| ds in a step, with
+// |rho'| ~ 1 (-1 nominally, eq. PT_hom_control's proof) and ds <= kCeilingMaxStep, so nothing
+// inside the step can exceed max|u|. That is the tail of a disturbed run after its early peak
+// (the oscillator under B sin 5t from rho ~ -5.7 on, half its steps), whose scan cost a dense
+// output per step (~4 % of BM_MatchedDisturbanceRun/1); max|u| is unchanged (disturbed_reference_test).
+constexpr double kCeilingRhoMargin = 1.0;
+constexpr double kCeilingMaxStep = 0.5;
 constexpr int kMaxControlPointsPerStep = 4096;
 constexpr int kControlRefinements = 6;
 
@@ -555,7 +564,7 @@ class Simulator::Run {
   double speed_prev_ = kNaN;
   // The point of the scan before sigma_prev_ (its sigma and max_i |u_i|; NaN: none).
   double sigma_before_ = kNaN, control_size_before_ = kNaN;
-  Vector y_, y_dense_, dy_;
+  Vector y_, y_dense_, dy_, ceiling_probe_;
   // Physical phase: the state w at t.
   Vector w_, w_dense_;
   // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
@@ -799,6 +808,14 @@ void Simulator::Run::record_control_inside_step(double v_end) {
   sigma_before_ = control_size_before_ = kNaN;
   if (!(ds > 0)) return;
   double turn = integrator_.rotation_rate() * ds;
+  if (!integrator_.rotating() && ds <= kCeilingMaxStep) {
+    ceiling_probe_ = y_;
+    ceiling_probe_[PolarClosedLoop::kRho] += kCeilingRhoMargin;
+    if (loop_.control_ceiling(ceiling_probe_.data()) < res_.max_abs_u) {
+      speed_prev_ = kNaN;  // not computed at this end
+      return;
+    }
+  }
   if (!integrator_.rotating()) {
     // The speed at the start is the last step's at its end (the same point, a different
     // interpolant) unless the integration restarted there: one dense output per step.
