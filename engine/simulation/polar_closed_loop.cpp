@@ -5,6 +5,23 @@
 #include <cmath>
 
 namespace ptsim::simulation {
+namespace {
+
+// out = M v, or out += M v (add): each row's products summed in column order from 0, then
+// stored or added, which is the arithmetic of Eigen's matrix-vector kernel for fewer than 128
+// columns (no FMA in this build), without its dispatch: the right-hand side's three products cost
+// ~8 % of a disturbed run at n = 2 (callgrind, BM_MatchedDisturbanceRun/1); results are bit for
+// bit the same (tests/cli nominal golden, bitwise).
+void multiply(const Matrix& M, const Eigen::Ref<const Vector>& v, Vector& out, bool add) {
+  const Eigen::Index rows = M.rows(), cols = M.cols();
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    double sum = 0.0;
+    for (Eigen::Index j = 0; j < cols; ++j) sum += M(i, j) * v[j];
+    out[i] = add ? out[i] + sum : sum;
+  }
+}
+
+}  // namespace
 
 PolarClosedLoop::PolarClosedLoop(const HomogeneousCoordinates& coordinates,
                                  const control::Controller& controller, const plant::MappedSignal& q2,
@@ -107,8 +124,8 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
   state(y, *workspace_, scale_ratio);
   const double t = time(y), rho = y[kRho], N = scale_ratio * N0_;
   const auto n = lambda_.size();
-  F_.noalias() = c_.A * xi_;
-  F_.noalias() += c_.B * u_;
+  multiply(c_.A, xi_, F_, false);
+  multiply(c_.B, u_, F_, true);
   if (!q2_.is_zero()) {
     q2_.value(signal_time(q2_, t), q_);
     F_ += q_;
@@ -124,7 +141,7 @@ int PolarClosedLoop::rhs_scaled(const double* y, double* dy, double scale_ratio)
     w_[i] = T * rate * F_[i] / N;
   }
   Eigen::Map<const Vector> theta(y + kTheta, n);
-  Ptheta_.noalias() = c_.gains.PT * theta;
+  multiply(c_.gains.PT, theta, Ptheta_, false);
   // theta^T P G theta > 0 by monotonicity (eq. mon_d_P); G = diag(lambda).
   double denominator = 0.0;
   for (Eigen::Index i = 0; i < n; ++i) denominator += Ptheta_[i] * lambda_[i] * theta[i];
