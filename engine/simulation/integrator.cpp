@@ -18,29 +18,24 @@ namespace {
 // form c (x + y), c (x - y)), so every result is bit for bit NVECTOR_SERIAL's; only the calls
 // are fewer. The fused linear combination and scale-add of NVECTOR_SERIAL replace CVODE's loops
 // of linear sums in the dense output and the step's completion (the same sums in the same order).
+
+// z += a x, a = +-1 as an addition or a subtraction.
+void add_multiple(realtype a, const realtype* x, realtype* z, sunindextype n) {
+  if (a == 1.0)
+    for (sunindextype i = 0; i < n; ++i) z[i] += x[i];
+  else if (a == -1.0)
+    for (sunindextype i = 0; i < n; ++i) z[i] -= x[i];
+  else
+    for (sunindextype i = 0; i < n; ++i) z[i] += a * x[i];
+}
+
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const sunindextype n = NV_LENGTH_S(z);
   const realtype* xd = NV_DATA_S(x);
   const realtype* yd = NV_DATA_S(y);
   realtype* zd = NV_DATA_S(z);
-  if (b == 1.0 && z == y) {  // y += a x
-    if (a == 1.0)
-      for (sunindextype i = 0; i < n; ++i) zd[i] += xd[i];
-    else if (a == -1.0)
-      for (sunindextype i = 0; i < n; ++i) zd[i] -= xd[i];
-    else
-      for (sunindextype i = 0; i < n; ++i) zd[i] += a * xd[i];
-    return;
-  }
-  if (a == 1.0 && z == x) {  // x += b y
-    if (b == 1.0)
-      for (sunindextype i = 0; i < n; ++i) zd[i] += yd[i];
-    else if (b == -1.0)
-      for (sunindextype i = 0; i < n; ++i) zd[i] -= yd[i];
-    else
-      for (sunindextype i = 0; i < n; ++i) zd[i] += b * yd[i];
-    return;
-  }
+  if (b == 1.0 && z == y) return add_multiple(a, xd, zd, n);
+  if (a == 1.0 && z == x) return add_multiple(b, yd, zd, n);
   if (a == 1.0 && b == 1.0) {
     for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
   } else if (a == 1.0 && b == -1.0) {

@@ -1,4 +1,5 @@
 ptsim_add_test(NAME simulation_tests SOURCES simulator_test.cpp disturbed_reference_test.cpp tail_turn_test.cpp
+               vector_operations_test.cpp
                LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_unmatched_tests SOURCES unmatched_disturbance_test.cpp
                LIBS ptsim_simulation)
