@@ -101,7 +101,8 @@ constexpr double kNoisyToleranceCap = 1e-6;
 // turn of the disturbance), ~200 to rho = -13.8 where f reaches the cap, ~220 after it; without
 // the caps (f uncapped, theta too) 675 steps, 2.4x: the grading alone cannot give 3x. Since then
 // the law's norm is cheaper there (kGradedLawError) and the ~220 steps after rho = -13.8 are one
-// recorded turn and a closed form (kTailAccuracy): 669 steps, 2.5x (README, issue 17).
+// recorded turn and a closed form (kTailAccuracy): 669 steps, 2.5x; with the compact vector
+// operations (integrator.cpp) 3.2x against the method before on NVECTOR_SERIAL's (README, issue 17).
 // Runs without a disturbance, and noisy runs (their own factor above), are configured as before.
 constexpr double kGradedToleranceCap = 1e6;
 constexpr double kGradedDirectionCap = 1e3;
