@@ -16,8 +16,9 @@ namespace {
 // callgrind). These are the same operations with the same arithmetic in every case (the products
 // by +-1 that the special cases skip are exact, and the cases a = b, a = -b keep their factored
 // form c (x + y), c (x - y)), so every result is bit for bit NVECTOR_SERIAL's; only the calls
-// are fewer. The fused linear combination and scale-add of NVECTOR_SERIAL replace CVODE's loops
-// of linear sums in the dense output and the step's completion (the same sums in the same order).
+// are fewer. A scale-add of several vectors and NVECTOR_SERIAL's fused linear combination replace
+// CVODE's loops of linear sums in the step's completion and the dense output (the same sums in the
+// same order).
 
 // z += a x, a = +-1 as an addition or a subtraction.
 void add_multiple(realtype a, const realtype* x, realtype* z, sunindextype n) {
@@ -74,6 +75,26 @@ void scale(realtype c, N_Vector x, N_Vector z) {
   }
 }
 
+// Z_k = a_k x + Y_k for k < count (Y_k += a_k x where Z is Y): the completion of every step.
+int scale_add_multi(int count, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+  if (count < 1) return -1;
+  if (count == 1) {
+    linear_sum(a[0], x, 1.0, Y[0], Z[0]);
+    return 0;
+  }
+  const sunindextype n = NV_LENGTH_S(x);
+  const realtype* xd = NV_DATA_S(x);
+  for (int k = 0; k < count; ++k) {
+    const realtype* yd = NV_DATA_S(Y[k]);
+    realtype* zd = NV_DATA_S(Z[k]);
+    if (Y == Z)
+      for (sunindextype i = 0; i < n; ++i) zd[i] += a[k] * xd[i];
+    else
+      for (sunindextype i = 0; i < n; ++i) zd[i] = a[k] * xd[i] + yd[i];
+  }
+  return 0;
+}
+
 // sqrt(sum (x_i w_i)^2 / n), summed in order.
 realtype wrms_norm(N_Vector x, N_Vector w) {
   const sunindextype n = NV_LENGTH_S(x);
@@ -94,8 +115,8 @@ void use_compact_operations(N_Vector v) {
   v->ops->nvlinearsum = linear_sum;
   v->ops->nvscale = scale;
   v->ops->nvwrmsnorm = wrms_norm;
+  v->ops->nvscaleaddmulti = scale_add_multi;
   N_VEnableLinearCombination_Serial(v, SUNTRUE);
-  N_VEnableScaleAddMulti_Serial(v, SUNTRUE);
 }
 
 }  // namespace
