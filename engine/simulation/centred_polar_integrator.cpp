@@ -130,7 +130,8 @@ ToleranceSettings polar_tolerances(const ToleranceSettings& physical, int n) {
 
 CentredPolarIntegrator::CentredPolarIntegrator(PhysicalClosedLoop& loop,
                                                const HomogeneousCoordinates& coordinates,
-                                               const ToleranceSettings& physical, double loosening)
+                                               const ToleranceSettings& physical, double loosening,
+                                               ErkTable table)
     : Integrator(loop, physical),
       loop_(loop),
       polar_(std::make_unique<PolarLoop>(loop, coordinates, true)),
@@ -138,11 +139,12 @@ CentredPolarIntegrator::CentredPolarIntegrator(PhysicalClosedLoop& loop,
       rtol_(physical.rtol),
       loosening_(loosening) {
   const int n = loop.dimension();
-  // Dormand-Prince 5(4), the simulators' pair. Tried: Fehlberg 8(7) (its samples accurate by
-  // accurate_state) ct / fxt noise 1e-6 ||x0|| held 1e-2 8,289 -> 6,683 / 12,057 -> 9,610 steps
-  // but 1.38x the evaluations, CPU 1.20x the session's starting binary against 0.93x (ptsim run,
-  // 11 runs minus 1, medians of 3); Verner 6(5) 11,786 / 17,096: not used.
-  const ErkSettings settings = erk_settings(polar_tolerances(physical, n));
+  // Tried before DOP853 (the header): Fehlberg 8(7) (its samples accurate by accurate_state) ct /
+  // fxt noise 1e-6 ||x0|| held 1e-2 8,289 -> 6,683 / 12,057 -> 9,610 steps but 1.38x the
+  // evaluations, CPU 1.20x the session's starting binary against 0.93x (ptsim run, 11 runs minus
+  // 1, medians of 3); Verner 6(5) 11,786 / 17,096: not used.
+  ErkSettings settings = erk_settings(polar_tolerances(physical, n));
+  settings.table = table;
   inner_ = std::make_unique<ErkIntegrator>(*polar_, settings);
   inner_->set_tolerance_factor(loosening_);
   probe_ = std::make_unique<ErkIntegrator>(*probe_loop_, settings);

@@ -33,6 +33,16 @@
 // held 1e-2), 2,373 -> 1,627 (held 1e-1), fxt 23,628 -> 12,057 / 3,673 -> 2,688; right-hand side
 // evaluations 1.2-1.6x (the pair's 6 per step against Adams' ~2.7, and the dense output below).
 //
+// DOP853's 8th-order method (erk_integrator.hpp, ErkTable::dormand_prince_8_5, the simulator's
+// choice: IntegratorSettings::centred_polar_dop853) instead of Dormand-Prince 5(4): at equal
+// error ~half the steps (12 right-hand sides per step instead of 6, ~0.85x the evaluations),
+// stepped by ARKODE with its 5th-order embedding and ARKODE's default controller (the tolerance
+// factor for equal error: simulator.cpp, kCentredPolarLooseningDop853). Neither the samples nor
+// the roots need an interpolant of the method's order: samples come from the second solve below,
+// the jump's time is exact (Newton on the interpolant's t, then the second solve and a
+// first-order correction), and the loop's own roots (epsilon levels, the scale's bounds) are
+// located on ARKODE's cubic interpolant, their state then taken from the second solve there.
+//
 // To the physical phase this is an Integrator in (t, w) like the others (the simulator does not
 // know the coordinates): s() is t, y() is w, step(t_limit) stops exactly at t_limit (a root of
 // t(sigma) - t_limit, then t = t_limit), the loop's own roots are located in sigma, dense(t)
@@ -57,8 +67,9 @@ class CentredPolarIntegrator final : public Integrator {
   static constexpr double kMaxSigmaStep = 8.0;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
+  // `table`: the one-step pair (Dormand-Prince 5(4) or DOP853's dormand_prince_8_5, above).
   CentredPolarIntegrator(PhysicalClosedLoop& loop, const HomogeneousCoordinates& coordinates,
-                         const ToleranceSettings& physical, double loosening);
+                         const ToleranceSettings& physical, double loosening, ErkTable table);
   ~CentredPolarIntegrator() override;
 
   double last_step() const override { return last_step_; }

@@ -62,6 +62,10 @@ struct IntegratorSettings {
   // tail in closed form (simulator.cpp, "The tail of matched-disturbance runs"); false: integrated
   // step by step (the method before it). Engine API only (tests, benchmarks).
   bool tail_closed_form = true;
+  // The fast regime's held values in centred polar coordinates (centred_polar_integrator.hpp)
+  // by DOP853's 8th-order method; false: Dormand-Prince 5(4) (the method before it). Engine API
+  // only (tests, benchmarks).
+  bool centred_polar_dop853 = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

@@ -1,8 +1,14 @@
 #include "simulation/erk_integrator.hpp"
 
+#include <cstdio>  // FILE in arkode_butcher.h
+
+#include <arkode/arkode_butcher.h>
 #include <arkode/arkode_erkstep.h>
 
+#include <iterator>
+#include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include "simulation/sundials_state.hpp"
 
@@ -18,21 +24,141 @@ ARKODE_ERKTableID table_id(ErkTable table) {
     case ErkTable::verner_6_5: return ARKODE_VERNER_8_5_6;
     case ErkTable::fehlberg_8_7: return ARKODE_FEHLBERG_13_7_8;
     case ErkTable::dormand_prince_5_4: return ARKODE_DORMAND_PRINCE_7_4_5;
+    case ErkTable::dormand_prince_8_5: break;  // a custom table (custom_table)
   }
-  return ARKODE_VERNER_8_5_6;
+  return ARKODE_ERK_NONE;
+}
+
+// DOP853's coefficients as printed in Hairer's code dop853.f (c_i, a_ij, b_i and the error
+// weights e5_i = b_i - bhat_i of its 5th-order estimate; Hairer, Norsett and Wanner, sec. II.10),
+// here in the transcription of scipy's integrate/_ivp/dop853_coefficients.py (30 digits).
+constexpr double kDop853C[12] = {0.0,
+                                 0.526001519587677318785587544488e-01,
+                                 0.789002279381515978178381316732e-01,
+                                 0.118350341907227396726757197510,
+                                 0.281649658092772603273242802490,
+                                 0.333333333333333333333333333333,
+                                 0.25,
+                                 0.307692307692307692307692307692,
+                                 0.651282051282051282051282051282,
+                                 0.6,
+                                 0.857142857142857142857142857142,
+                                 1.0};
+constexpr double kDop853A[12][12] = {
+    {},
+    {5.26001519587677318785587544488e-2},
+    {1.97250569845378994544595329183e-2, 5.91751709536136983633785987549e-2},
+    {2.95875854768068491816892993775e-2, 0, 8.87627564304205475450678981324e-2},
+    {2.41365134159266685502369798665e-1, 0, -8.84549479328286085344864962717e-1,
+     9.24834003261792003115737966543e-1},
+    {3.7037037037037037037037037037e-2, 0, 0, 1.70828608729473871279604482173e-1,
+     1.25467687566822425016691814123e-1},
+    {3.7109375e-2, 0, 0, 1.70252211019544039314978060272e-1, 6.02165389804559606850219397283e-2,
+     -1.7578125e-2},
+    {3.70920001185047927108779319836e-2, 0, 0, 1.70383925712239993810214054705e-1,
+     1.07262030446373284651809199168e-1, -1.53194377486244017527936158236e-2,
+     8.27378916381402288758473766002e-3},
+    {6.24110958716075717114429577812e-1, 0, 0, -3.36089262944694129406857109825,
+     -8.68219346841726006818189891453e-1, 2.75920996994467083049415600797e1,
+     2.01540675504778934086186788979e1, -4.34898841810699588477366255144e1},
+    {4.77662536438264365890433908527e-1, 0, 0, -2.48811461997166764192642586468,
+     -5.90290826836842996371446475743e-1, 2.12300514481811942347288949897e1,
+     1.52792336328824235832596922938e1, -3.32882109689848629194453265587e1,
+     -2.03312017085086261358222928593e-2},
+    {-9.3714243008598732571704021658e-1, 0, 0, 5.18637242884406370830023853209,
+     1.09143734899672957818500254654, -8.14978701074692612513997267357,
+     -1.85200656599969598641566180701e1, 2.27394870993505042818970056734e1,
+     2.49360555267965238987089396762, -3.0467644718982195003823669022},
+    {2.27331014751653820792359768449, 0, 0, -1.05344954667372501984066689879e1,
+     -2.00087205822486249909675718444, -1.79589318631187989172765950534e1,
+     2.79488845294199600508499808837e1, -2.85899827713502369474065508674,
+     -8.87285693353062954433549289258, 1.23605671757943030647266201528e1,
+     6.43392746015763530355970484046e-1},
+};
+constexpr double kDop853B[12] = {5.42937341165687622380535766363e-2,
+                                 0,
+                                 0,
+                                 0,
+                                 0,
+                                 4.45031289275240888144113950566,
+                                 1.89151789931450038304281599044,
+                                 -5.8012039600105847814672114227,
+                                 3.1116436695781989440891606237e-1,
+                                 -1.52160949662516078556178806805e-1,
+                                 2.01365400804030348374776537501e-1,
+                                 4.47106157277725905176885569043e-2};
+constexpr double kDop853E5[12] = {0.1312004499419488073250102996e-1,
+                                  0,
+                                  0,
+                                  0,
+                                  0,
+                                  -0.1225156446376204440720569753e+1,
+                                  -0.4957589496572501915214079952,
+                                  0.1664377182454986536961530415e+1,
+                                  -0.3503288487499736816886487290,
+                                  0.3341791187130174790297318841,
+                                  0.8192320648511571246570742613e-1,
+                                  -0.2235530786388629525884427845e-1};
+
+// ARKODE's copy of a custom table, built once (ERKStepSetTable copies it into each memory).
+// DOP853 is given with a 13th stage c = 1, a_13j = b_j (b_13 = d_13 = 0): the new solution
+// itself, so that its right-hand side is f(t_n+1, y_n+1). Why: SUNDIALS 6.4.1's ERKStep takes a
+// table whose last c is 1 for "first same as last" and reuses its last stage's right-hand side as
+// the next step's first, which for DOP853's 12th stage (c = 1, a state of lower order than
+// y_n+1) makes the method of order 5 (measured, Kepler over [0, 2] in N fixed steps: 3.6e-8 /
+// 1.1e-9 at N = 32 / 64 against 3.0e-11 / 1.4e-13 of the table itself; erk_integrator_test.cpp).
+// The extra stage is the evaluation ARKODE's interpolant needs at the step's end anyway: 12
+// right-hand sides per accepted step either way (one more per rejected step).
+ARKodeButcherTable custom_table(ErkTable table) {
+  if (table != ErkTable::dormand_prince_8_5) return nullptr;
+  static const std::unique_ptr<ARKodeButcherTableMem, void (*)(ARKodeButcherTable)> built(
+      [] {
+        const ButcherTable& t = dormand_prince_8_5_table();
+        const int s = t.stages + 1;
+        std::vector<double> c(s, 1.0), A(s * s, 0.0), b(s, 0.0), d(s, 0.0);
+        for (int i = 0; i < t.stages; ++i) {
+          c[i] = t.c[i];
+          b[i] = t.b[i];
+          d[i] = t.d[i];
+          for (int j = 0; j < t.stages; ++j) A[s * i + j] = t.A[t.stages * i + j];
+          A[s * t.stages + i] = t.b[i];
+        }
+        return ARKodeButcherTable_Create(s, t.q, t.p, c.data(), A.data(), b.data(), d.data());
+      }(),
+      ARKodeButcherTable_Free);
+  if (!built) throw std::runtime_error("ARKODE: ARKodeButcherTable_Create failed");
+  return built.get();
 }
 
 // The pair of the closed loops, chosen by measurement at rtol 1e-12 (README, "Phases"): the
 // noise-fidelity reference (tests/simulation/noise_fidelity_test.cpp, u_ct under the paper's
 // noise) agrees to 1.9e-11 ||x0|| with Dormand-Prince 5(4), but only to 9.8e-7 with Verner 6(5)
-// and 3.3e-7 with Fehlberg 8(7) (tolerance 1e-7; likely cause, not traced: events restart from
-// ARKODE's Hermite interpolant, of degree <= 5, which matches the order of the 5(4) pair but not
-// the longer steps of the higher orders). Where the hold limits the step all three cost 1-2.6
+// and 3.3e-7 with Fehlberg 8(7) (tolerance 1e-7; cause not traced; a likely one: both tables end
+// with c = 1 without being "first same as last", which SUNDIALS 6.4.1's ERKStep takes them for,
+// reducing their order: custom_table above). Where the hold limits the step all three cost 1-2.6
 // steps per held value; Verner 6(5) is never cheaper than Dormand-Prince, Fehlberg 8(7) is
 // 1.8-2.3 times cheaper at holds >= 1e-2 T (bench_noise.cpp).
 constexpr ErkTable kClosedLoopTable = ErkTable::dormand_prince_5_4;
 
 }  // namespace
+
+const ButcherTable& dormand_prince_8_5_table() {
+  static const ButcherTable table = [] {
+    ButcherTable t;
+    t.stages = 12;
+    t.q = 8;
+    t.p = 5;
+    t.c.assign(std::begin(kDop853C), std::end(kDop853C));
+    t.A.assign(12 * 12, 0.0);
+    for (int i = 0; i < 12; ++i)
+      for (int j = 0; j < 12; ++j) t.A[12 * i + j] = kDop853A[i][j];
+    t.b.assign(std::begin(kDop853B), std::end(kDop853B));
+    t.d.resize(12);
+    for (int i = 0; i < 12; ++i) t.d[i] = kDop853B[i] - kDop853E5[i];
+    return t;
+  }();
+  return table;
+}
 
 ErkSettings erk_settings(const ToleranceSettings& tolerances) {
   ErkSettings settings;
@@ -58,7 +184,10 @@ void ErkIntegrator::create(double s0) {
     throw std::logic_error("ErkIntegrator: graded tolerances are CVODE's only");
   check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
   check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
-  check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");
+  if (ARKodeButcherTable custom = custom_table(settings.table))
+    check(ERKStepSetTable(mem_, custom), "ERKStepSetTable");
+  else
+    check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");
   // Cubic Hermite dense output: built from y and f at the ends of the step only. Degrees 4 and 5
   // evaluate f at interior points whenever the interpolant is evaluated, i.e. the loop's
   // right-hand side (and the controller's warm start) would run for every sample, and a run with

@@ -9,17 +9,37 @@
 // 1e-12.
 
 #include <memory>
+#include <vector>
 
 #include "simulation/integrator.hpp"
 
 namespace ptsim::simulation {
 
-// The embedded pairs of ARKODE 6.4 of order >= 5 (order / embedding / stages).
+// The embedded pairs of order >= 5 (order / embedding): ARKODE 6.4's built-in ones, and
+// DOP853's method given to ARKODE as a custom table (dormand_prince_8_5_table below).
 enum class ErkTable {
   verner_6_5,          // ARKODE_VERNER_8_5_6
   fehlberg_8_7,        // ARKODE_FEHLBERG_13_7_8
   dormand_prince_5_4,  // ARKODE_DORMAND_PRINCE_7_4_5
+  dormand_prince_8_5,  // DOP853's 12 stages, its 5th-order embedding alone (below)
 };
+
+// An explicit Runge-Kutta pair by its coefficients, in ARKODE's layout (ARKodeButcherTable_Create):
+// A row-major stages x stages (strictly lower), the method's weights b (order q), the embedding's
+// d (order p).
+struct ButcherTable {
+  int stages = 0, q = 0, p = 0;
+  std::vector<double> c, A, b, d;
+};
+// DOP853's 8th-order method (Dormand and Prince 1980; Hairer, Norsett and Wanner, Solving
+// Ordinary Differential Equations I, 2nd ed., sec. II.10 and its code DOP853) with the
+// 5th-order embedding of its error estimator, d = b - e5. DOP853 itself combines that estimate
+// with a 3rd-order one into a nonlinear one of order ~8 (err5^2 / sqrt(err5^2 + 0.01 err3^2));
+// ARKODE controls the step by the linear embedding alone, so its steps are those of an error
+// estimate of order 6 in h, more cautious than DOP853's (the tolerance factor is tuned for equal
+// error: centred_polar_integrator.hpp). No dense output of matching order: ARKODE interpolates
+// its steps by cubic Hermite (below).
+const ButcherTable& dormand_prince_8_5_table();
 
 struct ErkSettings : ToleranceSettings {
   ErkTable table = ErkTable::dormand_prince_5_4;

@@ -231,6 +231,18 @@ constexpr double kRestToleranceMax = 1e-3;
 // 6,166; 5 1.7e-8 / 2.5e-8, 2,231 / 5,768; 10 4.2e-8 / 5.7e-8, 2,079 / 5,324 (Adams in t before:
 // 5.2e-9 / 1.8e-8, 3,938 / 11,176). 3 keeps the errors of the fast regime where they were.
 constexpr double kCentredPolarLoosening = 3;
+// The same factor for DOP853's 8th-order method (IntegratorSettings::centred_polar_dop853, the
+// default; centred_polar_integrator.hpp), tuned for equal error, not equal tolerance: its
+// 5th-order error estimate overstates the 8th-order step's error. Measured against the
+// measurement-centred reference over the whole horizon 2 (rest_point_test.cpp's comparison; ct
+// and fxt, noise 1e-6 / 1e-3 / 1e-1 ||x0||, held 1e-2 / 1e-1, samples every 1e-4 T; worst error
+// after T, steps): Dormand-Prince 5(4) at 3: ct noise 1e-6 held 1e-2 9.4e-9 ||x0||, 8,149 steps;
+// fxt 1.46e-8, 12,168; ct / fxt noise 1e-3 held 1e-1 4.3e-9 / 7.1e-9. DOP853 at 10: 3.7e-9 at
+// 4,173, 6.9e-9 at 6,400, 1.1e-9 / 1.9e-9; at 20: 8.1e-9 at 3,907, 1.19e-8 at 5,998, 3.4e-9 /
+// 4.4e-9 (every one of the 12 cells at or below Dormand-Prince's error); at 30 / 100 (with
+// ARKODE's controller at safety 0.8, a little more accurate) 1.2e-8 / 3.7e-8 (ct), 1.9e-8 /
+// 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100.
+constexpr double kCentredPolarLooseningDop853 = 20;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -378,9 +390,12 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   else
     physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
   // The fast regime needs held values longer than its transient (~r0 T, the long holds).
-  if (homogeneous_law && held_values && !short_hold && !physical.bdf)
-    centred_integrator_ = std::make_unique<CentredPolarIntegrator>(*physical_loop_, c, physical,
-                                                                   kCentredPolarLoosening);
+  if (homogeneous_law && held_values && !short_hold && !physical.bdf) {
+    const bool dop853 = spec_.integrator.centred_polar_dop853;
+    centred_integrator_ = std::make_unique<CentredPolarIntegrator>(
+        *physical_loop_, c, physical, dop853 ? kCentredPolarLooseningDop853 : kCentredPolarLoosening,
+        dop853 ? ErkTable::dormand_prince_8_5 : ErkTable::dormand_prince_5_4);
+  }
   if (!q1_.is_zero() && !physical.bdf) {
     CvodeSettings stiff = physical;
     stiff.bdf = true;
@@ -1696,9 +1711,12 @@ void Simulator::Run::emit_physical_samples(double t_now) {
 // at the noisy runs' own accuracy (kNoisyToleranceCap) a transient's swing, of which the sup is
 // made, takes ~4x fewer steps, and the maximum over step ends alone came out low (ct, noise 1e-6
 // ||x0|| held 1e-2: 4.30827e-4 against 4.32061e-4 with samples every 2e-6 T, -0.28 %). Runs
-// without noise (not centred) keep the step ends only, bitwise as before.
+// without noise (not centred) keep the step ends only, bitwise as before. 8 points since DOP853's
+// ~2x longer steps in the centred polar coordinates (kCentredPolarLooseningDop853): with 4,
+// -7.8e-4 against the samples' sup (Dormand-Prince's steps: -4.3e-5), with 8 -1.8e-4
+// (rest_point_test.cpp, bound 5e-4).
 void Simulator::Run::record_state_inside_step(double t_now) {
-  constexpr int kStatePointsPerStep = 4;
+  constexpr int kStatePointsPerStep = 8;
   const double window_start = spec_.horizon - spec_.output.final_window;
   if (!physical_loop_.centred() || !(t_now > window_start)) return;
   const double t0 = std::max(t_prev_, window_start);

@@ -17,3 +17,4 @@ ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_input_range_tests SOURCES input_range_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_rotating_frame_tests SOURCES rotating_frame_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_erk_tests SOURCES erk_integrator_test.cpp LIBS ptsim_simulation)

@@ -387,7 +387,9 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
 // unchanged to 3 digits; with the held values after a rest point in the centred polar
 // coordinates (centred_polar_integrator.hpp, the one-step pair at 3x the fast regime's tolerance)
 // worst 9.3e-9 / 9.3e-9 / 1.4e-8 ||x0|| (after T 9.3e-9 / 9.3e-9 / 1.3e-8) at 2,350 / 2,348 /
-// 6,166 steps; bounds 5 % above: 2,470 / 2,470 / 6,480 (the code before fails them)
+// 6,166 steps; with DOP853's 8th-order method there (kCentredPolarLooseningDop853) worst 6.4e-9 /
+// 6.4e-9 / 1.17e-8 ||x0|| (after T 6.4e-9 / 6.4e-9 / 9.9e-9) at 1,517 / 1,511 / 3,560 steps;
+// bounds 5 % above: 1,593 / 1,593 / 3,738 (Dormand-Prince 5(4) there fails them)
 // (the run's own absolute accuracy throughout, simulator.cpp "The accuracy of noisy runs": 1.47e-8
 // / 1.47e-8 / 1.42e-8 ||x0|| at 4,607 ct steps, and with its tolerances moved without restarts
 // 4,280 / 15,316 steps for ct / fxt). (With rtol relative to x_hat it was 5.3e-14 / 4.6e-14 /
@@ -409,7 +411,7 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
     EXPECT_LT(a.worst, 1e-7 * x0.norm());
     EXPECT_GT(a.sup_after_T, 1e-4);  // the transients were sampled
     EXPECT_LT(a.worst_after_T, 5e-8 * x0.norm());
-    EXPECT_LE(a.run_steps, kind == control::ControllerKind::fxt ? 6480 : 2470);
+    EXPECT_LE(a.run_steps, kind == control::ControllerKind::fxt ? 3738 : 1593);
   }
 }
 
@@ -425,9 +427,9 @@ TEST(RestPoint, FastRegimeAgreesWithAMeasurementCentredReference) {
 // homogeneous size, moved with the swing's scale without restarts, and the rest point's linearised
 // solution from where its error is below that accuracy in absolute terms) 16,280, ~154 per held
 // value after T; with the held values after a rest point in the centred polar coordinates
-// (centred_polar_integrator.hpp) 8,289, ~73 per held value after T. Bound: 2,000 + 20 per held
-// value plus 25 per held value after T = 8,500 (fails against the code before, 16,338); the step
-// budget 2,000 + 20 per held value = 6,000 is not met in this regime (README).
+// (centred_polar_integrator.hpp) 8,289, ~73 per held value after T; with DOP853's 8th-order
+// method there 3,907, ~29 per held value after T. Bound: the step budget 2,000 + 20 per held
+// value = 6,000 (fails against Dormand-Prince 5(4) there, 8,149 for this seed).
 TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -436,7 +438,7 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   Simulator sim(spec);
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, 2000 + 20 * 200 + 25 * 100);
+  EXPECT_LE(res.steps, 2000 + 20 * 200);
 }
 
 // Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
@@ -480,8 +482,9 @@ TEST(RestPoint, RunsAtTheirOwnAccuracyStayWithinTheStepBudget) {
 // accuracy a transient's swing takes few steps, and the maximum over step ends alone was low by
 // 2.9e-3 (ct, noise 1e-6 ||x0|| held 1e-2, horizon 2, window 0.1 T, the run of `ptsim run` with
 // scenario seed 1); with 3 interior points per step in the window
-// (Simulator::Run::record_state_inside_step) measured 4.3e-5 low. Bound 5e-4 (fails against the
-// step ends alone).
+// (Simulator::Run::record_state_inside_step) measured 4.3e-5 low; with DOP853's longer steps in
+// the centred polar coordinates 7.8e-4 low with 3 interior points, 1.8e-4 with 7 (now). Bound
+// 5e-4 (fails against the step ends alone, and against 3 interior points of DOP853's steps).
 TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -512,7 +515,8 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 // 4,133 here and 2,373 / 3,673 / 3,737 by `ptsim run`, errors unchanged to 3 digits; with the
 // held values after a rest point in the centred polar coordinates, centred_polar_integrator.hpp,
 // 8.1e-9 / 1.4e-8 / 7.1e-9 ||x0|| at 1,727 / 2,837 / 2,933 steps here, 1,627 / 2,688 / 2,464 by
-// `ptsim run`). Step bounds 5 % above the counts measured.
+// `ptsim run`; with DOP853's 8th-order method there 5.5e-9 / 8.1e-9 / 4.4e-9 at 1,310 / 2,281 /
+// 1,982, by `ptsim run` 1,222 / 2,118 / 1,539). Step bounds 5 % above the counts measured.
 TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -521,9 +525,9 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
     double noise;
     long steps;
   };
-  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 1727},
-                           Cell{control::ControllerKind::fxt, 1e-6, 2837},
-                           Cell{control::ControllerKind::fxt, 1e-3, 2933}}) {
+  for (const Cell& cell : {Cell{control::ControllerKind::ct, 1e-6, 1310},
+                           Cell{control::ControllerKind::fxt, 1e-6, 2281},
+                           Cell{control::ControllerKind::fxt, 1e-3, 1982}}) {
     auto spec = small_noise_oscillator(cell.kind, cell.noise * x0.norm(), 1e-1, 2.0);
     spec.output.sample_period = 1e-4;
     const Agreement a = agree(spec, x0, 1);
@@ -536,6 +540,7 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
     EXPECT_LE(a.run_steps, static_cast<long>(1.05 * cell.steps));
   }
 }
+
 
 }  // namespace
 }  // namespace ptsim::simulation
