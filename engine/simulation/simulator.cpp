@@ -243,6 +243,13 @@ constexpr double kCentredPolarLoosening = 3;
 // ARKODE's controller at safety 0.8, a little more accurate) 1.2e-8 / 3.7e-8 (ct), 1.9e-8 /
 // 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100.
 constexpr double kCentredPolarLooseningDop853 = 20;
+// The final window's sup ||x|| inside a step of the centred polar coordinates
+// (Run::record_state_inside_step): a step whose interior points come within this fraction of the
+// running sup is searched on the accurate dense output, kSupRefineIterations golden-section steps
+// (bracket 0.618^8 = 2 % of two point spacings). Margin: the interpolant's points were at most
+// 0.71 % low (robustness_study_smoke.yaml against the accurate dense output at 31 points a step).
+constexpr double kSupRefineMargin = 0.02;
+constexpr int kSupRefineIterations = 8;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
@@ -1711,20 +1718,65 @@ void Simulator::Run::emit_physical_samples(double t_now) {
 // at the noisy runs' own accuracy (kNoisyToleranceCap) a transient's swing, of which the sup is
 // made, takes ~4x fewer steps, and the maximum over step ends alone came out low (ct, noise 1e-6
 // ||x0|| held 1e-2: 4.30827e-4 against 4.32061e-4 with samples every 2e-6 T, -0.28 %). Runs
-// without noise (not centred) keep the step ends only, bitwise as before. 8 points since DOP853's
-// ~2x longer steps in the centred polar coordinates (kCentredPolarLooseningDop853): with 4,
-// -7.8e-4 against the samples' sup (Dormand-Prince's steps: -4.3e-5), with 8 -1.8e-4
-// (rest_point_test.cpp, bound 5e-4).
+// without noise (not centred) keep the step ends only, bitwise as before. Inside DOP853's ~2x
+// longer steps in the centred polar coordinates (kCentredPolarLooseningDop853) the interpolant's
+// points fall short: ct noise 1e-6 held 1e-2 -7.8e-4 against the samples' sup with 3 points,
+// -1.8e-4 with 7 (Dormand-Prince's steps: -4.3e-5; rest_point_test.cpp, bound 5e-4); the
+// robustness smoke study (rtol 1e-9) up to -7.1e-3 with 7, -2.8e-3 with 31, against the accurate
+// dense output at 31 points per step. So 7 points, and where they come within kSupRefineMargin of
+// the running sup a golden-section search on the accurate dense output: smoke study within
+// -2.3e-5 / +3.9e-4 of that reference (Dormand-Prince with 3 points: -6.1e-4), its right-hand
+// sides +0.55 %; ct / fxt noise 1e-6 held 1e-2 (bench, window 0.5 T) +1.7 % / +1.3 %; the ct test
+// above +1.1e-6 (the search finds the peak between the samples).
 void Simulator::Run::record_state_inside_step(double t_now) {
   constexpr int kStatePointsPerStep = 8;
   const double window_start = spec_.horizon - spec_.output.final_window;
   if (!physical_loop_.centred() || !(t_now > window_start)) return;
   const double t0 = std::max(t_prev_, window_start);
+  const double dt = (t_now - t0) / kStatePointsPerStep;
+  double best = -1.0;
+  int k_best = 0;
   for (int k = 1; k < kStatePointsPerStep; ++k) {
-    const double t = t0 + (t_now - t0) * k / kStatePointsPerStep;
+    const double t = t0 + dt * k;
     pint_->dense_estimate(t, w_dense_);
     physical_loop_.state(w_dense_, xi_o_);
-    recorder_.record_state(t, c_.Phi * xi_o_);
+    const Vector x = c_.Phi * xi_o_;
+    recorder_.record_state(t, x);
+    if (x.norm() > best) {
+      best = x.norm();
+      k_best = k;
+    }
+  }
+  if (pint_ != centred_ || !(best >= (1.0 - kSupRefineMargin) * res_.final_residual)) return;
+  // Inside the centred polar coordinates' long steps (DOP853) the cubic interpolant and 7 points
+  // missed the window's sup by up to 0.7 % (robustness_study_smoke.yaml): where this step may
+  // hold it, golden-section search on the accurate dense output (the second solve) around the
+  // largest point.
+  auto norm_at = [&](double t) {
+    pint_->dense(t, w_dense_, 0);
+    physical_loop_.state(w_dense_, xi_o_);
+    const Vector x = c_.Phi * xi_o_;
+    recorder_.record_state(t, x);
+    return x.norm();
+  };
+  constexpr double kGolden = 0.6180339887498949;
+  double lo = t0 + dt * (k_best - 1), hi = t0 + dt * (k_best + 1);
+  double a = hi - kGolden * (hi - lo), b = lo + kGolden * (hi - lo);
+  double fa = norm_at(a), fb = norm_at(b);
+  for (int it = 0; it < kSupRefineIterations; ++it) {
+    if (fa > fb) {
+      hi = b;
+      b = a;
+      fb = fa;
+      a = hi - kGolden * (hi - lo);
+      fa = norm_at(a);
+    } else {
+      lo = a;
+      a = b;
+      fa = fb;
+      b = lo + kGolden * (hi - lo);
+      fb = norm_at(b);
+    }
   }
 }
 

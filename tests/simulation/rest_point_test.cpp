@@ -483,8 +483,10 @@ TEST(RestPoint, RunsAtTheirOwnAccuracyStayWithinTheStepBudget) {
 // 2.9e-3 (ct, noise 1e-6 ||x0|| held 1e-2, horizon 2, window 0.1 T, the run of `ptsim run` with
 // scenario seed 1); with 3 interior points per step in the window
 // (Simulator::Run::record_state_inside_step) measured 4.3e-5 low; with DOP853's longer steps in
-// the centred polar coordinates 7.8e-4 low with 3 interior points, 1.8e-4 with 7 (now). Bound
-// 5e-4 (fails against the step ends alone, and against 3 interior points of DOP853's steps).
+// the centred polar coordinates 7.8e-4 low with 3 interior points, 1.8e-4 with 7, and with the
+// golden-section search on the accurate dense output where a step may hold the sup (now) 1.1e-6
+// high (the search finds the peak between the samples). Bound 5e-4 (fails against the step ends
+// alone, and against 3 interior points of DOP853's steps).
 TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
   Vector x0(2);
   x0 << 0.2, 0.0;
