@@ -37,8 +37,10 @@ struct ButcherTable {
 // with a 3rd-order one into a nonlinear one of order ~8 (err5^2 / sqrt(err5^2 + 0.01 err3^2));
 // ARKODE controls the step by the linear embedding alone, so its steps are those of an error
 // estimate of order 6 in h, more cautious than DOP853's (the tolerance factor is tuned for equal
-// error: centred_polar_integrator.hpp). No dense output of matching order: ARKODE interpolates
-// its steps by cubic Hermite (below).
+// error: simulator.cpp, kCentredPolarLooseningDop853). ARKODE is given the 12 stages plus a 13th,
+// the new solution itself (erk_integrator.cpp, custom_table: SUNDIALS 6.4.1 would otherwise reuse
+// the 12th stage's right-hand side as the next step's first). No dense output of matching order:
+// ARKODE interpolates its steps by cubic Hermite (below).
 const ButcherTable& dormand_prince_8_5_table();
 
 struct ErkSettings : ToleranceSettings {
