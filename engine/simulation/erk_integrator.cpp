@@ -227,11 +227,31 @@ void ErkIntegrator::restart(double s0, double initial_step) {
   check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
 }
 
+// A right-hand side that fails recoverably (> 0: a stage left the region where the loop is
+// finite, e.g. e^rho of a wild trial stage) ends ERKStep 6.4's step with ARK_UNREC_RHSFUNC_ERR:
+// unlike CVODE it does not retry. The retry is done here as CVODE does it (cvode.c: at most
+// MXNCF = 10 times, the step times ETACF = 0.25): from the last accepted state, kept by the
+// base class, with the failed step shrunk. Measured: 25 of the robustness study's 32,000 runs
+// (fxt, noise 1e-4, rtol 1e-9; the fast regime's DOP853 steps) and the fast-mode plant under fxt
+// and noise at T = 1 ended there; each now completes after one to a few retries.
 Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
+  constexpr int kMaxRhsRetries = 10;
+  constexpr double kRetryShrink = 0.25;
   check(ERKStepSetStopTime(mem_, s_limit), "ERKStepSetStopTime");
   realtype s_ret = s_out;
   Advance a;
   a.flag = ERKStepEvolve(mem_, s_limit, sun_->y, &s_ret, ARK_ONE_STEP);
+  for (int retry = 0; a.flag == ARK_UNREC_RHSFUNC_ERR && retry < kMaxRhsRetries; ++retry) {
+    realtype h = 0;
+    check(ERKStepGetCurrentStep(mem_, &h), "ERKStepGetCurrentStep");
+    double* data = N_VGetArrayPointer(sun_->y);
+    for (Eigen::Index i = 0; i < y().size(); ++i) data[i] = y()[i];
+    check(ERKStepReset(mem_, s(), sun_->y), "ERKStepReset");
+    check(ERKStepSetInitStep(mem_, kRetryShrink * h), "ERKStepSetInitStep");
+    check(ERKStepSetStopTime(mem_, s_limit), "ERKStepSetStopTime");
+    s_ret = s_out;
+    a.flag = ERKStepEvolve(mem_, s_limit, sun_->y, &s_ret, ARK_ONE_STEP);
+  }
   if (a.flag < 0) return a;
   s_out = s_ret;
   a.stop_time = a.flag == ARK_TSTOP_RETURN;

@@ -130,5 +130,50 @@ TEST(AuditRegression, TimeVaryingBaselineUnderAnUnmatchedQ2KeepsItsBdfSwitch) {
   EXPECT_TRUE(res.x.allFinite());
 }
 
+// A right-hand side that fails recoverably inside a Runge-Kutta stage is retried with a smaller
+// step (ErkIntegrator::advance, as CVODE retries): ARKODE 6.4's ERKStep ends the step with
+// ARK_UNREC_RHSFUNC_ERR instead. The audit's fast-mode plant (scenarios/plant_fast_mode.yaml,
+// x0 = (1e-3, 1)) under fxt and measurement noise 1e-3 ||x0|| held T / 100 at T = 1 failed so at
+// t = 0.03 (and 25 of the robustness study's 32,000 runs, fxt under noise 1e-4, in the fast
+// regime's DOP853 steps). Now the run reaches its horizon. Its trajectory is checked against the
+// same run with the fast regime's held values by Dormand-Prince 5(4) (centred_polar_dop853 =
+// false), a second method with its own steps and stages. Measured: 60,533 / 82,039 steps,
+// sup ||x|| = 116 ||x0|| (the fast mode amplifies the noise), difference 1.1e-9 of it at every
+// sample; 1e-8 of sup ||x|| is that with a 10x margin and far below what one wrong held value
+// would do (a held value of 1e-3 ||x0|| moves x by more than 1e-3 ||x0|| here). Without the
+// retry both runs end as solver failures.
+TEST(AuditRegression, RecoverableRhsFailureInARungeKuttaStageIsRetried) {
+  Matrix A(2, 2), B(2, 1);
+  A << 7000, 1, -1, 6;
+  B << 0, 1;
+  Vector x0(2);
+  x0 << 1e-3, 1;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, 1.0);
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.horizon = 2.0;
+  spec.output.sample_period = 1e-3;
+  spec.integrator.error_estimate = false;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, 1e-3 * x0.norm());
+  spec.noise.signal.period = 0.01;
+  const RunResult dop853 = make_simulator(spec)->run(x0, run_seed(1, 0));
+  spec.integrator.centred_polar_dop853 = false;
+  const RunResult dp5 = make_simulator(spec)->run(x0, run_seed(1, 0));
+  ASSERT_EQ(dop853.status, RunStatus::not_settled) << dop853.message;
+  ASSERT_EQ(dp5.status, RunStatus::not_settled) << dp5.message;
+  ASSERT_EQ(dop853.t.size(), 2001);
+  ASSERT_EQ(dp5.t.size(), 2001);
+  EXPECT_TRUE(dop853.x.allFinite());
+  double sup = 0.0, error = 0.0;
+  for (Eigen::Index k = 0; k < dop853.x.cols(); ++k) {
+    sup = std::max(sup, dp5.x.col(k).norm());
+    error = std::max(error, (dop853.x.col(k) - dp5.x.col(k)).norm());
+  }
+  std::printf("[ fast-mode fxt, noise ] steps %ld / %ld, sup ||x|| %.3g, difference / sup %.2g\n",
+              dop853.steps, dp5.steps, sup, error / sup);
+  EXPECT_LE(error, 1e-8 * sup);
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
