@@ -18,6 +18,13 @@ namespace {
 using math::Matrix;
 using math::Vector;
 
+// The library's fast-mode plant (scenarios/plant_fast_mode.yaml) and its shipped x0.
+struct FastModePlant {
+  Matrix A{(Matrix(2, 2) << 7000, 1, -1, 6).finished()};
+  Matrix B{(Matrix(2, 1) << 0, 1).finished()};
+  Vector x0{(Vector(2) << 1e-3, 1).finished()};
+};
+
 // The cart-pole (scenarios/plant_cart_pole.yaml) under the delayed predictor loop with T = 100,
 // tau = T / 4 = 25, tv: the pole's unstable mode lambda = sqrt(21.582) = 4.6457 / s grows by
 // e^{lambda tau} = 2e50 before the first control arrives, so the predictor's u (max|u| 3.8e51)
@@ -107,11 +114,10 @@ TEST(AuditRegression, PolarPhaseStopsAtKnownTimesThatTauTRoundsBelow) {
 // on every component at T = 0.01 reached the step limit at t = 0.0103 with the rest-point test
 // applied to every law, and reaches its horizon with this one (6,380 steps, as before).
 TEST(AuditRegression, TimeVaryingBaselineUnderAnUnmatchedQ2KeepsItsBdfSwitch) {
-  Matrix A(2, 2), B(2, 1);
-  A << 7000, 1, -1, 6;
-  B << 0, 1;
-  Vector x0(2);
-  x0 << 1e-3, 1;
+  const FastModePlant plant;
+  const Matrix& A = plant.A;
+  const Matrix& B = plant.B;
+  const Vector& x0 = plant.x0;
   const double T = 0.01;
   ClosedLoopSpec spec;
   spec.design = design::design_prescribed_time(A, B, T);
@@ -143,11 +149,10 @@ TEST(AuditRegression, TimeVaryingBaselineUnderAnUnmatchedQ2KeepsItsBdfSwitch) {
 // would do (a held value of 1e-3 ||x0|| moves x by more than 1e-3 ||x0|| here). Without the
 // retry both runs end as solver failures.
 TEST(AuditRegression, RecoverableRhsFailureInARungeKuttaStageIsRetried) {
-  Matrix A(2, 2), B(2, 1);
-  A << 7000, 1, -1, 6;
-  B << 0, 1;
-  Vector x0(2);
-  x0 << 1e-3, 1;
+  const FastModePlant plant;
+  const Matrix& A = plant.A;
+  const Matrix& B = plant.B;
+  const Vector& x0 = plant.x0;
   ClosedLoopSpec spec;
   spec.design = design::design_prescribed_time(A, B, 1.0);
   spec.controller.kind = control::ControllerKind::fxt;
