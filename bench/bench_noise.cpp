@@ -5,7 +5,9 @@
 //   10^-a ||x0||, hold period 10^-h, horizon H = 2 (the whole run) or 1 (the cost before T: the
 //   run is causal, so its steps up to T are those of the longer run up to T).
 //   BM_NoisyRunFastRegimeMethod/<law>/<a>/<h>/2/<m>: the same runs of pt, ct, fxt held 1e-2 and
-//   1e-1 with the fast regime's DOP853 (m = 1) or Dormand-Prince 5(4) (m = 0), side by side.
+//   1e-1 with every held value in the centred polar coordinates by DOP853 (m = 2, the default),
+//   only those after a rest point by DOP853 (m = 1) or by Dormand-Prince 5(4) (m = 0), the
+//   others in t by Adams, side by side.
 // The step budget of a run is 2,000 + 20 x (held values in the horizon), and max_steps is set to
 // it, so a run over budget stops there: `within_budget` = 1 iff the run reached the horizon within
 // it. Held values in the horizon: horizon / period. Counters: steps, held values, budget, steps
@@ -34,11 +36,12 @@ double stop_time(const std::string& message) {
   return at == std::string::npos ? std::nan("") : std::atof(message.c_str() + at + 4);
 }
 
-// One noisy run of the cell (law, a, h, H) = state.range(0..3); `dop853`: the fast regime's held
-// values by DOP853 (the default) or by Dormand-Prince 5(4)
-// (IntegratorSettings::centred_polar_dop853);
+// One noisy run of the cell (law, a, h, H) = state.range(0..3); `method` 2: every long-held value
+// of pt, ct, fxt in the centred polar coordinates by DOP853 (the default), 1: only the fast
+// regime's (after a rest point) by DOP853, 0: those by Dormand-Prince 5(4)
+// (IntegratorSettings::centred_every_held_value, centred_polar_dop853);
 // `capped`: max_steps is the budget (else 1e7: the run's whole cost, within_budget from its steps).
-void noisy_run(benchmark::State& state, bool dop853, bool capped) {
+void noisy_run(benchmark::State& state, int method, bool capped) {
   constexpr ControllerKind kLaws[] = {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt,
                                       ControllerKind::lin, ControllerKind::tv};
   Vector x0(2);
@@ -56,7 +59,8 @@ void noisy_run(benchmark::State& state, bool dop853, bool capped) {
   const double held_values = std::round(spec.horizon / spec.noise.signal.period);
   const long budget = 2000 + static_cast<long>(20 * held_values);
   spec.integrator.max_steps = capped ? budget : 10000000;
-  spec.integrator.centred_polar_dop853 = dop853;
+  spec.integrator.centred_polar_dop853 = method >= 1;
+  spec.integrator.centred_every_held_value = method == 2;
   sim::Simulator simulator(spec);
   sim::RunResult res;
   for (auto _ : state) {
@@ -74,21 +78,22 @@ void noisy_run(benchmark::State& state, bool dop853, bool capped) {
   state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
 }
 
-void BM_NoisyRun(benchmark::State& state) { noisy_run(state, true, true); }
+void BM_NoisyRun(benchmark::State& state) { noisy_run(state, 2, true); }
 BENCHMARK(BM_NoisyRun)
     ->ArgsProduct({{0, 1, 2, 3, 4}, {6, 3, 1}, {4, 2, 1}, {2, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
-// The fast regime's two methods in one run (centred_polar_integrator.hpp): BM_NoisyRun's cells
-// of pt, ct and fxt held 1e-2 and 1e-1 over the whole horizon, the last argument 1 = DOP853 (the
-// default), 0 = Dormand-Prince 5(4) (the method before it). Uncapped (the time of the whole run
-// for both, also where one is over budget); budget and counters as BM_NoisyRun.
+// The fast regime's methods in one run (centred_polar_integrator.hpp): BM_NoisyRun's cells of
+// pt, ct and fxt held 1e-2 and 1e-1 over the whole horizon, the last argument 2 = every held value
+// centred, by DOP853 (the default), 1 = only those after a rest point, by DOP853, 0 = those by
+// Dormand-Prince 5(4) (the methods before it). Uncapped (the time of the whole run
+// for each, also where one is over budget); budget and counters as BM_NoisyRun.
 void BM_NoisyRunFastRegimeMethod(benchmark::State& state) {
-  noisy_run(state, state.range(4) != 0, false);
+  noisy_run(state, static_cast<int>(state.range(4)), false);
 }
 BENCHMARK(BM_NoisyRunFastRegimeMethod)
-    ->ArgsProduct({{0, 1, 2}, {6, 3, 1}, {2, 1}, {2}, {1, 0}})
+    ->ArgsProduct({{0, 1, 2}, {6, 3, 1}, {2, 1}, {2}, {2, 1, 0}})
     ->Iterations(5)
     ->Unit(benchmark::kMillisecond);
 

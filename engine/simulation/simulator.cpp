@@ -244,6 +244,17 @@ constexpr double kCentredPolarLoosening = 3;
 // ARKODE's controller at safety 0.8, a little more accurate) 1.2e-8 / 3.7e-8 (ct), 1.9e-8 /
 // 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100.
 constexpr double kCentredPolarLooseningDop853 = 20;
+// The held values in those coordinates that did not start at a rest point (Run::restart_physical;
+// their tolerance factor is the physical phase's clamp(||x0|| / S, 1, cap), tune_physical): this
+// factor on it, tuned for equal error with the Adams steps in t they replace, not equal tolerance.
+// Measured against the measurement-centred reference (rest_point_test.cpp, horizon 2, seed 1,
+// samples every 1e-4 T; worst error after T ||x0|| / steps) and CPU per run against Adams
+// (BM_NoisyRunFastRegimeMethod, m = 2 against m = 1 in one benchmark run, medians of 3), factor
+// 1 / 4 / 8 / 16 / 32: fxt noise 1e-3 held 1e-2 5.4e-9 / - / 4.8e-9 / 1.23e-8 / 3.3e-8, 3,903 /
+// 3,454 / 3,129 / 3,015 / 2,871 steps (Adams 6.2e-9, 13,485), CPU 0.90 / 0.78 / 0.72 / 0.68x;
+// noise 1e-1 held 1e-1 CPU 1.15-1.27x at 1, 1.01-1.10x at 4, 0.97-1.06x at 8, 0.95-0.97x at 16
+// (pt, ct, fxt). 8 keeps every cell's error over the run at or below Adams' in t.
+constexpr double kCentredSlowLoosening = 8;
 // The final window's sup ||x|| inside a step of the centred polar coordinates
 // (Run::record_state_inside_step): a step whose interior points come within this fraction of the
 // running sup is searched on the accurate dense output, kSupRefineIterations golden-section steps
@@ -1704,10 +1715,26 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     rest_reached_ = false;
   }
   const double h = pint_->last_step();
-  // The fast regime's held values in the centred polar coordinates, the others in t (only where
-  // rest points exist: elsewhere pint_ may be the stiff integrator, kept to the horizon).
+  // Every held value of pt, ct and fxt under a long hold in the centred polar coordinates
+  // (centred_polar_integrator.hpp), not only the fast regime's after a rest point (only where rest
+  // points exist: elsewhere pint_ may be the stiff integrator, kept to the horizon). The held
+  // values that do not end at their rest point (slow transients, r0 ~ 0.03-0.3 T, outlasting the
+  // hold) cost CVODE's Adams in t 73-111 steps each, restarting at order 1 after every jump; the
+  // one-step DOP853 with its accurate samples (the second solve) needs a fraction of that at equal
+  // error (kCentredSlowLoosening). Measured against the measurement-centred reference
+  // (rest_point_test.cpp, horizon 2, samples every 1e-4 T, seed 1; worst error after T / steps,
+  // Adams in t -> here): fxt noise 1e-3 ||x0|| held 1e-2 6.2e-9 -> 4.8e-9 ||x0||, 13,485 -> 3,129
+  // (budget 6,000); fxt noise 1e-1 held 1e-1 7.2e-10 -> 1.7e-10, 2,710 -> 853 (budget 2,400); ct
+  // noise 1e-3 held 1e-2 9.5e-10 -> 1.35e-9, 5,318 -> 755; ct noise 1e-1 held 1e-1 1.3e-10 ->
+  // 9.4e-11, 989 -> 266 (the worst over the run, before T, unchanged in all four); the cells whose
+  // held values all end at a rest point (noise 1e-6) unchanged. Only after T (at the same
+  // tolerance factor 1): 6,427 / 1,427 / 1,215 / 374 steps, against 3,903 / 982 / 917 / 292 from
+  // the physical phase's start. IntegratorSettings::centred_every_held_value false: the rule
+  // before it.
   if (centred_ && new_segment && rest_eligible_)
-    pint_ = transient_size_ > 0 ? centred_ : sim_.physical_integrator_.get();
+    pint_ = transient_size_ > 0 || spec_.integrator.centred_every_held_value
+                ? centred_
+                : sim_.physical_integrator_.get();
   reset_physical(t, h);
   ++res_.reinitializations;
   observed_break_ = true;
@@ -1735,7 +1762,8 @@ void Simulator::Run::tune_physical() {
   const double S_tol = physical_loop_.tolerance_scale();
   const double factor = transient_size_ > 0
                             ? std::clamp(kNoisyTransientAccuracy / transient_size_, 1.0, cap)
-                            : std::clamp(N0_ / S_tol, 1.0, cap);
+                            : std::clamp(N0_ / S_tol, 1.0, cap) *
+                                  (pint_ == centred_ ? kCentredSlowLoosening : 1.0);
   pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
 }
 

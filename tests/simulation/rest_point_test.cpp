@@ -444,7 +444,8 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
 // Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
 // accuracy (simulator.cpp, "The accuracy of noisy runs") brought within it, each run with
 // max_steps = its budget 2,000 + 20 per held value over the horizon 2 T (a run over it fails):
-//   * u_ct under noise 1e-3 ||x0|| held 1e-2 (budget 6,000; measured 5,343 steps, 10,619 before),
+//   * u_ct under noise 1e-3 ||x0|| held 1e-2 (budget 6,000; measured 5,343 steps, 10,619 before;
+//     now 755 with its held values in the centred polar coordinates, SlowHeldValues... below),
 //     checked against the measurement-centred reference above over the whole horizon, 64 samples
 //     per held value; tolerance 1e-7 ||x0|| (noise_fidelity_test.cpp), measured 4.9e-9 ||x0||
 //     (reference spread 2.0e-11);
@@ -543,6 +544,45 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
   }
 }
 
+
+// The held values that do not end at their rest point (slow transients outlasting the hold), in
+// the centred polar coordinates by DOP853 with its accurate samples (simulator.cpp,
+// Run::restart_physical; kCentredSlowLoosening) instead of CVODE's Adams in t: the two cells
+// that were over the step budget (README, "Noisy runs against the step budget") and the same
+// noises for ct, over the whole horizon against the measurement-centred reference above (an
+// independent integration, CVODE at 1e-2 rtol with a stop at every jump), samples every 1e-4 T:
+// tolerance 1e-7 ||x0|| (item 3 of the fidelity requirement, noise_fidelity_test.cpp). Measured
+// (worst over the run ||x0|| / steps; Adams in t before): fxt noise 1e-3 held 1e-2 1.01e-8 /
+// 3,129 (1.01e-8 / 13,485, budget 6,000); fxt noise 1e-1 held 1e-1 5.1e-9 / 853 (5.1e-9 / 2,710,
+// budget 2,400); ct noise 1e-3 held 1e-2 4.9e-9 / 755 (4.9e-9 / 5,318); ct noise 1e-1 held 1e-1
+// 2.3e-9 / 266 (2.3e-9 / 989). Step bounds 5 % above the counts measured, and the budget.
+TEST(RestPoint, SlowHeldValuesAgreeWithTheReferenceWithinTheStepBudget) {
+  Vector x0(2);
+  x0 << 0.2, 0.0;
+  struct Cell {
+    control::ControllerKind kind;
+    double noise, hold;
+    long steps;
+  };
+  for (const Cell& cell : {Cell{control::ControllerKind::fxt, 1e-3, 1e-2, 3129},
+                           Cell{control::ControllerKind::fxt, 1e-1, 1e-1, 853},
+                           Cell{control::ControllerKind::ct, 1e-3, 1e-2, 755},
+                           Cell{control::ControllerKind::ct, 1e-1, 1e-1, 266}}) {
+    auto spec = small_noise_oscillator(cell.kind, cell.noise * x0.norm(), cell.hold, 2.0);
+    spec.output.sample_period = 1e-4;
+    const Agreement a = agree(spec, x0, 1);
+    SCOPED_TRACE(control::to_string(cell.kind) + " noise " + std::to_string(cell.noise) +
+                 " held " + std::to_string(cell.hold) + ": worst " +
+                 std::to_string(a.worst / x0.norm()) + " ||x0||, spread " +
+                 std::to_string(a.spread / x0.norm()) + ", steps " + std::to_string(a.run_steps));
+    EXPECT_LT(a.spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
+    EXPECT_GT(a.sup_after_T, 1e-2 * cell.noise * x0.norm());  // the transients were sampled
+    const long budget = 2000 + static_cast<long>(std::round(20 * 2.0 / cell.hold));
+    EXPECT_LE(a.run_steps, budget);
+    EXPECT_LE(a.run_steps, static_cast<long>(1.05 * cell.steps));
+  }
+}
 
 }  // namespace
 }  // namespace ptsim::simulation
