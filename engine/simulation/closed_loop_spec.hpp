@@ -72,8 +72,8 @@ struct IntegratorSettings {
   bool centred_polar_dop853 = true;
   // Every held value of pt, ct and fxt under a long hold in those centred polar coordinates
   // (simulator.cpp, Run::restart_physical); false: only those after a held value that ended at
-  // its rest point, the others by CVODE's Adams in t (the method before it). Engine API only
-  // (tests, benchmarks).
+  // its rest point, the others by CVODE's Adams in t (the method before it; also with
+  // centred_polar_dop853 false). Engine API only (tests, benchmarks).
   bool centred_every_held_value = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for

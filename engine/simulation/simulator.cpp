@@ -1729,10 +1729,12 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
   // 9.4e-11, 989 -> 266 (the worst over the run, before T, unchanged in all four); the cells whose
   // held values all end at a rest point (noise 1e-6) unchanged. Only after T (at the same
   // tolerance factor 1): 6,427 / 1,427 / 1,215 / 374 steps, against 3,903 / 982 / 917 / 292 from
-  // the physical phase's start. IntegratorSettings::centred_every_held_value false: the rule
-  // before it.
+  // the physical phase's start. IntegratorSettings::centred_every_held_value false, or
+  // Dormand-Prince 5(4) in those coordinates (centred_polar_dop853 false, not tuned for these
+  // held values): the rule before it.
   if (centred_ && new_segment && rest_eligible_)
-    pint_ = transient_size_ > 0 || spec_.integrator.centred_every_held_value
+    pint_ = transient_size_ > 0 || (spec_.integrator.centred_every_held_value &&
+                                    spec_.integrator.centred_polar_dop853)
                 ? centred_
                 : sim_.physical_integrator_.get();
   reset_physical(t, h);
