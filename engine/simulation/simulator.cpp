@@ -224,8 +224,9 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 constexpr double kRestToleranceMax = 1e-3;
 // The fast regime's held values in polar coordinates centred on x_hat = 0
 // (centred_polar_integrator.hpp; a held value after one that ended at its rest point, where
-// transient_size_ > 0, Run::restart_physical): the absolute tolerance on (rho, theta) is the fast
-// regime's relative tau (kNoisyTransientAccuracy) times this factor. Measured against the
+// transient_size_ > 0, Run::restart_physical; the others there: kCentredSlowLoosening): the
+// absolute tolerance on (rho, theta) is the fast regime's relative tau (kNoisyTransientAccuracy)
+// times this factor. Measured against the
 // measurement-centred reference (rest_point_test.cpp; ct / fxt, noise 1e-6 ||x0|| held 1e-2,
 // horizon 1.2; worst error over the run, steps): factor 1 5.0e-9 / 1.2e-8 ||x0||, 2,685 / 10,926
 // (with the polar coordinates of ||x0||, not the law's c = 1 of fxt); 3 9.3e-9 / 1.4e-8, 2,350 /
@@ -411,7 +412,9 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // against ~19 (ct, noise 5e-4 ||x0|| held 1e-4: 33,894 steps over 2 T). At the noisy runs' own
   // accuracy (kNoisyToleranceCap) the one-step method takes 1.3-1.6x fewer steps than Adams at
   // holds 1e-2 and 1e-1 T but evaluates the loop 2x as often: CPU time equal for ct and 1.0-1.2x
-  // Adams' for fxt and noise 1e-3 (one benchmark run, noise 1e-6 / 1e-3, both laws), so Adams stays.
+  // Adams' for fxt and noise 1e-3 (one benchmark run, noise 1e-6 / 1e-3, both laws), so Adams stays
+  // (with DOP853 in the centred coordinates, only up to the physical phase's first jump:
+  // Run::restart_physical).
   const bool short_hold = spec_.noise.signal.period <= kOneStepMaxHold * spec_.design.T;
   if (one_step && !physical.bdf && (!homogeneous_law || short_hold))
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
