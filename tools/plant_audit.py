@@ -6,7 +6,7 @@ shipped initial state, one law (pt, ct, fxt, lin, tv), one condition and one T:
 
     nominal     no disturbance, no noise
     delay       input delay tau = T/4 with the continuous predictor (nominal otherwise)
-    noise       measurement noise uniform 1e-3 ||x0||, held T/100
+    noise       measurement noise uniform 1e-3 ||x0||, held T/100 (--noise for other sizes)
     matched     q2 = B gamma, gamma = 0.1 ||x0|| / T sin(5 t / T) per input
     unmatched   q2 = 1e-2 ||x0|| / T sin(5 t / T) on every state component
 
@@ -14,13 +14,15 @@ shipped initial state, one law (pt, ct, fxt, lin, tv), one condition and one T:
 `ptsim run` with the error estimate off, horizon 2 T + tau. Checked: the process exits 0, or 2
 with a message naming the field (a refused design); no crash (signal), no hang (--timeout);
 status not solver_failure / event_limit (the step limit is a solver_failure); x, u finite at
-every sample; nominal and delay runs of pt, ct, fxt settle at T (T + tau) within 1e-10 T (fxt:
+every sample; noisy runs take at most 2,000 + 20 x (held values in the horizon) steps (issue 12
+item 2's budget); nominal and delay runs of pt, ct, fxt settle at T (T + tau) within 1e-10 T (fxt:
 at T min(1, ||x0||_d) with the law's c = max(||x0||, 1), the fixed-time bound; x0 is the
 predictor's initial state e^{A tau} x0 under a delay; the norm from tools/disturbed_reference.py).
 Prints one line per failure with the command that reproduces it, and a summary; --json writes
 every run's record.
 Usage: tools/plant_audit.py [--ptsim build/ptsim] [--jobs 2] [--timeout 300] [--out DIR]
        [--plants a,b] [--laws ct,fxt] [--conditions nominal,noise] [--T 0.01,1,100]
+       [--noise 1e-6:1e-4,1e-1:1e-1]   (noise amplitude / ||x0|| : hold period / T pairs)
 """
 import argparse
 import concurrent.futures
@@ -57,7 +59,7 @@ def plants():
     return out
 
 
-def scenario(base, law, condition, T):
+def scenario(base, law, condition, T, noise=(1e-3, 1e-2)):
     s = json.loads(json.dumps(base))
     s["name"] = "audit"
     s["T"] = T
@@ -75,7 +77,7 @@ def scenario(base, law, condition, T):
     if condition == "delay":
         s["delay"] = {"tau": tau}
     elif condition == "noise":
-        s["noise"] = {"kind": "random", "amplitude": 1e-3 * n0, "period": T / 100}
+        s["noise"] = {"kind": "random", "amplitude": noise[0] * n0, "period": noise[1] * T}
     elif condition == "matched":
         s["disturbance"] = {"kind": "sinusoid", "matched": True, "amplitude": [0.1 * n0 / T] * m,
                             "frequency": 5.0 / T}
@@ -86,14 +88,18 @@ def scenario(base, law, condition, T):
 
 
 def run_one(job):
-    ptsim, out_dir, plant, law, condition, T, text, tau, timeout = job
+    ptsim, out_dir, plant, law, condition, T, text, tau, timeout, noise = job
     tag = f"{plant}_{law}_{condition}_T{T:g}"
+    if condition == "noise":
+        tag += f"_a{noise[0]:g}_h{noise[1]:g}"
     path = os.path.join(out_dir, tag + ".yaml")
     h5 = os.path.join(out_dir, tag + ".h5")
     with open(path, "w") as fh:
         fh.write(text)
     cmd = [ptsim, "run", path, "-o", h5, "--force"]
     rec = {"plant": plant, "law": law, "condition": condition, "T": T, "command": " ".join(cmd)}
+    if condition == "noise":
+        rec["noise"] = list(noise)
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -135,6 +141,12 @@ def run_one(job):
         problems.append(f"{status}: {rec['message']}")
     if not finite:
         problems.append("non-finite x or u")
+    if condition == "noise":
+        # Issue 12 item 2: 2,000 + 20 per held value of the horizon (2 T).
+        budget = 2000 + 20 * math.ceil(2.0 / noise[1])
+        rec["budget"] = budget
+        if rec["steps"] > budget:
+            problems.append(f"steps {rec['steps']} over the budget {budget}")
     if condition in ("nominal", "delay") and law in ("pt", "ct", "fxt"):
         err = abs(rec["settling_time"] - expected) if math.isfinite(rec["settling_time"]) else math.inf
         rec["settling_error"] = err / T
@@ -157,26 +169,31 @@ def main():
     ap.add_argument("--laws", default=",".join(LAWS))
     ap.add_argument("--conditions", default=",".join(CONDITIONS))
     ap.add_argument("--T", default=",".join(f"{t:g}" for t in TIMES))
+    ap.add_argument("--noise", default="1e-3:1e-2",
+                    help="amplitude/||x0||:period/T pairs of the noise condition, comma-separated")
     ap.add_argument("--json")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     lib = plants()
+    noises = [tuple(float(v) for v in pair.split(":")) for pair in args.noise.split(",")]
     names = args.plants.split(",") if args.plants else list(lib)
     jobs = []
     for plant in names:
         for law in args.laws.split(","):
             for condition in args.conditions.split(","):
                 for T in (float(t) for t in args.T.split(",")):
-                    s, tau = scenario(lib[plant], law, condition, T)
-                    jobs.append((args.ptsim, args.out, plant, law, condition, T,
-                                 yaml.safe_dump(s, sort_keys=False), tau, args.timeout))
+                    for noise in (noises if condition == "noise" else [None]):
+                        s, tau = scenario(lib[plant], law, condition, T, noise)
+                        jobs.append((args.ptsim, args.out, plant, law, condition, T,
+                                     yaml.safe_dump(s, sort_keys=False), tau, args.timeout, noise))
     records = []
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for rec in pool.map(run_one, jobs):
             records.append(rec)
             line = (f"{rec['plant']:22s} {rec['law']:4s} {rec['condition']:9s} T={rec['T']:<6g} "
                     f"{rec.get('status', 'refused' if 'refused' in rec else '-'):12s} "
-                    f"steps={rec.get('steps', '-')}")
+                    + (f"noise={rec['noise'][0]:g}:{rec['noise'][1]:g} " if "noise" in rec else "")
+                    + f"steps={rec.get('steps', '-')}")
             if "failure" in rec:
                 line += f"  FAIL: {rec['failure']}\n    reproduce: {rec['command']}"
             print(line, flush=True)
