@@ -8,9 +8,13 @@ ptsim_add_test(NAME simulation_delay_tests SOURCES control_history_test.cpp pred
                delayed_simulator_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_sampled_tests SOURCES sampled_simulator_test.cpp
                certified_designs_sampled_delayed_test.cpp LIBS ptsim_simulation)
-ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.cpp noise_fidelity_test.cpp
-               linear_segment_test.cpp
+ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.cpp linear_segment_test.cpp
                LIBS ptsim_simulation)
+# Noisy runs against the independent reference of noise_reference.hpp: the paper's oscillator and
+# the plant library (scenarios/plant_*.yaml, hence ptsim_scenario).
+ptsim_add_test(NAME simulation_noise_fidelity_tests SOURCES noise_reference.cpp noise_fidelity_test.cpp
+               noise_fidelity_plants_test.cpp
+               LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_rest_point_tests SOURCES rest_point_test.cpp centred_polar_integrator_test.cpp
                LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_output_grid_tests SOURCES output_grid_test.cpp LIBS ptsim_simulation ptsim_scenario)

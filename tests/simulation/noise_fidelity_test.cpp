@@ -1,178 +1,22 @@
-// Fidelity of noisy runs of the delay-free simulator against an independent reference.
-//
-// The reference rebuilds the run's held noise sequence from its seed (seeds.hpp: the noise of run
-// `seed` is the random signal seeded with stream_seed(seed, SeedStream::noise)) and integrates the
-// same closed loop,
-//     x' = A x + B u(t, x + q1_k),    t in [k h, (k+1) h),   q1_k the k-th held value,
-// in a different formulation: the plant's own coordinates and matrices (not the structured xi of
-// HomogeneousCoordinates), physical time from t = 0 (no polar coordinates, no regularised time,
-// no hand-over, no centring on x_hat = 0, no rescaling), BDF throughout, a fresh CVODE start at
-// every jump of q1 (and at the tv law's freeze time), and a tolerance 100 times tighter than the
-// run's. The law itself is the engine's (built from the design's gains in plant coordinates):
-// what is checked is the integration of the noisy loop (phases, hand-over, restarts that keep
-// their step, the measurement-centred physical phase, the switch to BDF), not the formula of u.
-// The reference's own error is bounded by running it at two tolerances (below).
+// Fidelity of noisy runs of the delay-free simulator on the paper's oscillator against an
+// independent reference: the run's held noise rebuilt from its seed and the same closed loop
+// integrated in physical time in the plant's coordinates by BDF, fresh at every jump, at two
+// tolerances whose spread bounds its error; tv after its freeze in closed form
+// (noise_reference.hpp). The plant library: noise_fidelity_plants_test.cpp.
 #include <gtest/gtest.h>
 
-#include <algorithm>
-#include <cmath>
-#include <complex>
-#include <limits>
-#include <memory>
-#include <sstream>
-
-#include <Eigen/Eigenvalues>
+#include <string>
 
 #include "design/paper_example.hpp"
-#include "simulation/cvode_integrator.hpp"
-#include "simulation/seeds.hpp"
+#include "noise_reference.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
 namespace {
 
-using math::Matrix;
-using math::Vector;
-
-// x' = A x + B u(t, x + q) with q the held value of the current hold (set by the caller).
-class ReferenceLoop final : public OdeSystem {
- public:
-  ReferenceLoop(const design::PrescribedTimeDesign& d, const control::ControllerOptions& options,
-                const Vector& x0_measured)
-      : A_(d.A), B_(d.B),
-        law_(control::make_controller(options, control::FeedbackGains{d.K0, d.KT, d.PT, d.Gd, d.T})),
-        ws_(law_->make_workspace()), q_(Vector::Zero(d.A.rows())), u_(d.B.cols()) {
-    law_->reset(x0_measured, ws_);
-  }
-  void hold(const Vector& q) { q_ = q; }
-  // The gain of a law linear in x_hat at t: column j is u(t, e_j).
-  Matrix linear_gain(double t) {
-    const Eigen::Index n = A_.rows();
-    Matrix K(B_.cols(), n);
-    for (Eigen::Index j = 0; j < n; ++j) {
-      law_->control(t, Vector::Unit(n, j), u_, ws_);
-      K.col(j) = u_;
-    }
-    return K;
-  }
-  int dimension() const override { return static_cast<int>(A_.rows()); }
-  int root_count() const override { return 0; }
-  int rhs(double t, const double* x, double* dx) override {
-    const Eigen::Map<const Vector> xv(x, dimension());
-    law_->control(t, xv + q_, u_, ws_);
-    Eigen::Map<Vector>(dx, dimension()) = A_ * xv + B_ * u_;
-    return 0;
-  }
-  int roots(double, const double*, double*) override { return 0; }
-
- private:
-  Matrix A_, B_;
-  std::unique_ptr<const control::Controller> law_;
-  control::ControllerWorkspace ws_;
-  Vector q_, u_;
-};
-
-// The frozen loop x' = A_f x + B K_f q on a hold, solved by the eigendecomposition of A_f in long
-// double: x(t) = x* + V e^{Lambda (t - t_k)} V^{-1} (x(t_k) - x*), x* = -A_f^{-1} B K_f q. No
-// matrix exponential: the engine's linear phase takes one of A_f (balanced, in its own
-// coordinates), so this is a second method. Long double (64-bit mantissa) because V is
-// ill-conditioned for the frozen gain (A_f's entries range over 12 decades): the ~1e-19 rounding
-// times cond V (~1e6) stays far below the 1e-6 sup ||x|| checked.
-class FrozenLoopSolution {
- public:
-  using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  using CMatrix = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, Eigen::Dynamic>;
-  using CVector = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, 1>;
-  FrozenLoopSolution(const Matrix& A_f, const Matrix& BK_f)
-      : A_(A_f.cast<long double>()), BK_(BK_f.cast<long double>()) {
-    Eigen::EigenSolver<LMatrix> es(A_);
-    V_ = es.eigenvectors();
-    lambda_ = es.eigenvalues();
-    V_lu_ = V_.partialPivLu();
-  }
-  // x(t0 + tau) from x(t0) under the held q.
-  Vector at(const Vector& x, const Vector& q, double tau) const {
-    using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
-    const LVector rest = -A_.partialPivLu().solve(BK_ * q.cast<long double>());
-    CVector c = V_lu_.solve((x.cast<long double>() - rest).cast<std::complex<long double>>());
-    for (Eigen::Index i = 0; i < c.size(); ++i) c[i] *= std::exp(lambda_[i] * static_cast<long double>(tau));
-    return (rest + (V_ * c).real()).cast<double>();
-  }
-
- private:
-  LMatrix A_, BK_;
-  CMatrix V_;
-  CVector lambda_;
-  Eigen::PartialPivLU<CMatrix> V_lu_;
-};
-
-struct Reference {
-  Matrix x;         // n x samples, at `times`
-  long steps = 0;
-  bool ok = true;
-};
-
-// The reference at `times` (sorted, in [0, horizon]), stopping at every jump of the run's noise,
-// at every sample time and at `extra_stop` (the tv freeze; NaN: none).
-Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
-                        const Eigen::VectorXd& times, double rtol, double atol, double extra_stop) {
-  plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
-  q1.prepare(spec.horizon);
-  ReferenceLoop loop(spec.design, spec.controller, x0);
-  CvodeSettings settings;
-  settings.bdf = true;
-  settings.rtol = rtol;
-  settings.atol.assign(x0.size(), atol);
-  CvodeIntegrator cvode(loop, settings);
-  Reference ref;
-  ref.x.resize(x0.size(), times.size());
-  Vector x = x0, q(x0.size());
-  double t = 0.0;
-  Eigen::Index k = 0;
-  while (k < times.size() && times[k] <= 0.0) ref.x.col(k++) = x;
-  // After the tv law's freeze the loop is linear with constant coefficients on each hold,
-  // x' = A_f x + B K_f q_k, A_f = A + B K_f, solved in closed form (FrozenLoopSolution). Its rate
-  // ~1e6/T (1e12 on the lambda = 2 component) makes any integrator resolve a fresh transient at
-  // every jump; the closed form needs none.
-  std::unique_ptr<FrozenLoopSolution> frozen;
-  if (std::isfinite(extra_stop)) {
-    const Matrix BK_f = spec.design.B * loop.linear_gain(extra_stop);
-    frozen = std::make_unique<FrozenLoopSolution>(spec.design.A + BK_f, BK_f);
-  }
-  while (t < spec.horizon && k < times.size()) {
-    q1.value(t, q);  // the value held on [t, next jump)
-    loop.hold(q);
-    if (std::isfinite(extra_stop) && t >= extra_stop) {
-      const double stop = std::min(q1.next_breakpoint(t), spec.horizon);
-      while (k < times.size() && times[k] <= stop) {
-        ref.x.col(k) = frozen->at(x, q, times[k] - t);
-        ++k;
-      }
-      x = frozen->at(x, q, stop - t);
-      t = stop;
-      continue;
-    }
-    double stop = std::min(q1.next_breakpoint(t), spec.horizon);
-    if (extra_stop > t && extra_stop < stop) stop = extra_stop;
-    cvode.reset(t, x);
-    while (true) {
-      const double limit = std::min(stop, times[k]);
-      if (cvode.step(limit) == CvodeIntegrator::Outcome::failure) {
-        ref.ok = false;
-        return ref;
-      }
-      if (cvode.s() >= times[k]) {
-        ref.x.col(k++) = cvode.y();
-        if (k == times.size()) break;
-      }
-      if (cvode.s() >= stop) break;
-    }
-    x = cvode.y();
-    t = stop;
-  }
-  ref.steps = cvode.steps();
-  return ref;
-}
+using testing::Agreement;
+using testing::compare_with_reference;
+using testing::describe;
 
 ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, double period) {
   ClosedLoopSpec spec;
@@ -186,48 +30,6 @@ ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, 
   spec.output.sample_period = 0.5 * period;
   spec.output.final_window = 0.5;
   return spec;
-}
-
-struct Agreement {
-  double worst = 0, sup_x = 0, reference_spread = 0;
-  long run_steps = 0, reference_steps = 0;
-  RunStatus status = RunStatus::solver_failure;
-  std::string message;
-  bool reference_ok = true;
-};
-
-Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
-  Agreement a;
-  Simulator sim(spec);
-  const RunResult res = sim.run(x0, seed);
-  a.status = res.status;
-  a.message = res.message;
-  a.run_steps = res.steps;
-  const double freeze = spec.controller.kind == control::ControllerKind::tv
-                            ? spec.design.T * (1.0 - spec.controller.tv_freeze_fraction)
-                            : std::numeric_limits<double>::quiet_NaN();
-  // Two reference tolerances: the tighter is the reference, their difference bounds its error
-  // (BDF's error is roughly proportional to rtol, so the tighter one is ~10x closer to the truth).
-  const double rtol = 1e-2 * spec.integrator.rtol, atol = 1e-4 * spec.integrator.atol;
-  const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze);
-  const Reference coarse = reference_run(spec, x0, seed, res.t, 10 * rtol, 10 * atol, freeze);
-  a.reference_ok = fine.ok && coarse.ok;
-  if (!a.reference_ok) return a;
-  a.reference_steps = fine.steps;
-  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
-    a.worst = std::max(a.worst, (res.x.col(k) - fine.x.col(k)).norm());
-    a.reference_spread = std::max(a.reference_spread, (fine.x.col(k) - coarse.x.col(k)).norm());
-    a.sup_x = std::max(a.sup_x, fine.x.col(k).norm());
-  }
-  return a;
-}
-
-std::string describe(const Agreement& a) {
-  std::ostringstream out;
-  out << "worst |x - x_ref| = " << a.worst << ", reference spread " << a.reference_spread
-      << ", sup |x| " << a.sup_x << ", steps " << a.run_steps << " (reference " << a.reference_steps
-      << "), " << a.message;
-  return out.str();
 }
 
 // The paper's noise (uniform 1e-2 held 0.01, scenarios/oscillator_noise_x0_0.2.yaml) and a
@@ -296,7 +98,7 @@ TEST(NoiseFidelity, NoiseHeldForShortPeriodsStaysWithinTheBudgetAndAgreesWithThe
 // which amplifies every difference; hence the tolerance 1e-6 sup ||x||. After the freeze the
 // engine solves the loop exactly per segment (the linear phase, one balanced matrix exponential
 // per distinct segment length), the reference by the eigendecomposition of the frozen loop in
-// long double (FrozenLoopSolution): different methods, different coordinates (the engine works in
+// long double (FrozenLoopSolution, noise_reference.cpp): different methods, different coordinates (the engine works in
 // the eigenbasis of G_d, the reference in the plant's). Before the freeze the reference is the
 // BDF integration above, fresh at every jump. Measured worst differences: 1.2e-10 and 1.1e-9
 // sup ||x|| (paper's noise / 1e-4), reference spreads 4.7e-12 and 2.2e-10 sup ||x||; before, the
