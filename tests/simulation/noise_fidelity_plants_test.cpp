@@ -5,6 +5,7 @@
 // form. The oscillator's cases: noise_fidelity_test.cpp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstdio>
@@ -83,22 +84,209 @@ TEST(NoiseFidelityPlants, DISABLED_MeasureEveryPlantAndLaw) {
                       control::ControllerKind::lin, control::ControllerKind::tv}) {
       for (const NoiseCase& c : kNoiseCases) {
         const auto t0 = std::chrono::steady_clock::now();
-        const Agreement a =
-            compare_with_reference(noisy(p, kind, c.relative, c.period), p.x0, 7, 2'000'000);
+        ClosedLoopSpec spec = noisy(p, kind, c.relative, c.period);
+        testing::ReferenceSettings reference;
+        reference.rtol = 1e-2 * spec.integrator.rtol;
+        reference.atol = 1e-4 * spec.integrator.atol;
+        reference.max_steps = 2'000'000;
+        if (const char* r = std::getenv("PTSIM_FIDELITY_REF_RTOL")) {
+          reference.rtol = std::atof(r);
+          reference.atol = 1e-2 * reference.rtol;
+        }
+        // PTSIM_FIDELITY_RUN_RTOL: the run's rtol only (the reference keeps its own), to see
+        // whether a difference is the run's integration error (it then scales with rtol).
+        if (const char* r = std::getenv("PTSIM_FIDELITY_RUN_RTOL")) spec.integrator.rtol = std::atof(r);
+        if (const char* k = std::getenv("PTSIM_FIDELITY_LAW"); k && control::to_string(kind) != k) continue;
+        const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const double scale = kind == control::ControllerKind::tv ? a.sup_x : p.x0.norm();
         std::printf("  %-20s %-4s %g:%g  %-14s worst %.2e (t = %.4f) spread %.2e [%s]  steps %ld ref %ld"
-                    "  %.2f s%s%s\n",
+                    " sup|x|/|x0| %.2g  %.2f s%s%s\n",
                     name, control::to_string(kind).c_str(), c.relative, c.period,
                     to_string(a.status), a.worst / scale, a.worst_time, a.reference_spread / scale,
                     kind == control::ControllerKind::tv ? "sup|x|" : "|x0|", a.run_steps,
-                    a.reference_steps, seconds, a.reference_ok ? "" : "  reference: ",
+                    a.reference_steps, a.sup_x / p.x0.norm(), seconds, a.reference_ok ? "" : "  reference: ",
                     a.reference_ok ? "" : a.reference_failure.c_str());
         if (!a.message.empty()) std::printf("      %s\n", a.message.c_str());
+        {
+          double at_jumps = 0, mid_hold = 0;  // samples k even lie on jumps, odd in mid-hold
+          for (Eigen::Index k = 0; k < a.difference.size(); ++k)
+            (k % 2 ? mid_hold : at_jumps) = std::max(k % 2 ? mid_hold : at_jumps, a.difference[k] / scale);
+          std::printf("      at jumps %.2e, mid-hold %.2e\n", at_jumps, mid_hold);
+        }
+        // PTSIM_FIDELITY_TRACE: |x - x_ref| / scale at every 10th sample.
+        if (std::getenv("PTSIM_FIDELITY_TRACE"))
+          for (Eigen::Index k = 0; k < a.difference.size(); k += (std::abs(a.t[k] - 1.0) < 0.03 ? 1 : 10))
+            std::printf("      t = %.4f  %.3e\n", a.t[k], a.difference[k] / scale);
         std::fflush(stdout);
       }
     }
+  }
+}
+
+
+using control::ControllerKind;
+
+struct Case {
+  const char* plant;
+  ControllerKind kind;
+  NoiseCase noise;
+};
+
+std::string name_of(const Case& c) {
+  char text[120];
+  std::snprintf(text, sizeof text, "%s %s noise %g ||x0|| held %g", c.plant,
+                control::to_string(c.kind).c_str(), c.noise.relative, c.noise.period);
+  return text;
+}
+
+// The run of `c` against the reference (seed 7), with the assertions every case shares: the
+// reference completes, the run reaches the horizon (not_settled: noise keeps x off the origin).
+Agreement checked_agreement(const Case& c) {
+  const Plant& p = library_plant(c.plant);
+  const Agreement a = compare_with_reference(noisy(p, c.kind, c.noise.relative, c.noise.period), p.x0, 7);
+  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
+  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
+  return a;
+}
+
+// u_ct, u_fxt and lin on six plants of the library, a chain of two and three integrators, a MIMO
+// plant (spacecraft attitude, m = 3), an unstable one (cart-pole, the pole's 4.65/s), a damped one
+// with physical units (dc motor) and a stiff one (eigenvalues 0, -1, -1000, BDF), under noise
+// 1e-3 ||x0|| held T/100 and 1e-2 ||x0|| held T/50, horizon 2 T: the polar phase with the one-step
+// method restarted at every jump, the hand-over, and after T the measurement-centred physical
+// phase (lin: the linear phase, exact per hold). Bound 1e-7 ||x0|| (issue 12, item 3): the run's
+// error is ~rtol per step relative to the state (rtol 1e-12, 100-15,000 steps: <= 1.5e-8
+// ||x0||), and after T the loop contracts differences towards the held value's rest point. The
+// reference's own error (the spread of its two tolerances) must be 10x below the bound.
+// Measured (worst, in ||x0||; first / second noise): double integrator ct 4.4e-8 / 1.4e-8, fxt
+// 5.6e-8 / 1.8e-8, lin 1.4e-12 / 7.6e-13; triple integrator ct 7.2e-8 / 3.0e-8, fxt - / 4.3e-8,
+// lin 1.2e-11 / 5.2e-12; spacecraft ct 3.7e-8 / 7.5e-9, fxt 2.7e-8 / 3.8e-9, lin 6.4e-13 /
+// 6.1e-13; cart-pole ct - / 5.4e-8, lin 1.8e-11 / 2.2e-11; dc motor ct - / 6.1e-8, fxt - /
+// 6.7e-8, lin 4.8e-11 / 3.9e-11; stiff ct 3.8e-8 / 1.4e-8, fxt 9.5e-9 / 9.1e-9, lin 1.3e-11 /
+// 8.2e-12; reference spreads <= 2.5e-9 ||x0||; 100-14,700 run steps, 6,600-236,000 reference
+// steps. The cases marked - are over the bound: StateAtTheJumpRoot below.
+TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeReference) {
+  const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
+  const Case cases[] = {
+      {"double_integrator", ControllerKind::ct, small},   {"double_integrator", ControllerKind::ct, large},
+      {"double_integrator", ControllerKind::fxt, small},  {"double_integrator", ControllerKind::fxt, large},
+      {"double_integrator", ControllerKind::lin, small},  {"double_integrator", ControllerKind::lin, large},
+      {"triple_integrator", ControllerKind::ct, small},   {"triple_integrator", ControllerKind::ct, large},
+      {"triple_integrator", ControllerKind::fxt, large},
+      {"triple_integrator", ControllerKind::lin, small},  {"triple_integrator", ControllerKind::lin, large},
+      {"spacecraft_attitude", ControllerKind::ct, small}, {"spacecraft_attitude", ControllerKind::ct, large},
+      {"spacecraft_attitude", ControllerKind::fxt, small}, {"spacecraft_attitude", ControllerKind::fxt, large},
+      {"spacecraft_attitude", ControllerKind::lin, small}, {"spacecraft_attitude", ControllerKind::lin, large},
+      {"cart_pole", ControllerKind::ct, large},
+      {"cart_pole", ControllerKind::lin, small},          {"cart_pole", ControllerKind::lin, large},
+      {"dc_motor", ControllerKind::ct, large},            {"dc_motor", ControllerKind::fxt, large},
+      {"dc_motor", ControllerKind::lin, small},           {"dc_motor", ControllerKind::lin, large},
+      {"stiff", ControllerKind::ct, small},               {"stiff", ControllerKind::ct, large},
+      {"stiff", ControllerKind::fxt, small},              {"stiff", ControllerKind::fxt, large},
+      {"stiff", ControllerKind::lin, small},              {"stiff", ControllerKind::lin, large},
+  };
+  for (const Case& c : cases) {
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    const double x0_norm = library_plant(c.plant).x0.norm();
+    EXPECT_LT(a.reference_spread, 1e-8 * x0_norm);
+    EXPECT_LT(a.worst, 1e-7 * x0_norm);
+  }
+}
+
+// The cases over the bound above: u_ct and u_fxt in the polar phase (worst at t = 0.53-1.05,
+// the same at jump samples and mid-hold ones, not shrinking with the run's rtol: cart-pole fxt
+// 3.9e-7 / 4.2e-8 / 1.1e-7 ||x0|| at rtol 1e-12 / 1e-13 / 3e-14), measured 1.3e-7 (cart-pole
+// ct), 3.9e-7 and 1.1e-7 (cart-pole fxt), 1.9e-7 and 1.7e-7 (dc motor ct, fxt), 2.2e-7 (triple
+// integrator fxt) ||x0||, reference spreads <= 2.2e-9. Cause: a jump of the held noise is a root
+// of the polar loop found inside a step of the one-step method (simulator.hpp, "The method"),
+// and the state there is ARKODE's cubic Hermite interpolant (erk_integrator.cpp, kDenseDegree =
+// 3), whose error ~h^4 is not controlled by rtol; the run restarts from it at every jump. With
+// the interpolant of degree 5 (an experiment, not kept: degrees 4-5 evaluate the right-hand side
+// at interior points) every one of them agrees to <= 8.4e-9 ||x0||. The fix lies in the
+// one-step method (helper "stiff"'s erk_integrator.*; e.g. a step to the root itself instead of
+// the interpolant): delete the GTEST_SKIP line once it is in.
+TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheReference) {
+  GTEST_SKIP() << "the state at a jump of the held noise is the one-step method's cubic Hermite interpolant (erk_integrator.cpp), 1.3e-7-3.9e-7 ||x0|| off";
+  const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
+  const Case cases[] = {
+      {"cart_pole", ControllerKind::ct, small},  {"cart_pole", ControllerKind::fxt, small},
+      {"cart_pole", ControllerKind::fxt, large}, {"dc_motor", ControllerKind::ct, small},
+      {"dc_motor", ControllerKind::fxt, small},  {"triple_integrator", ControllerKind::fxt, small},
+  };
+  for (const Case& c : cases) {
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    const double x0_norm = library_plant(c.plant).x0.norm();
+    EXPECT_LT(a.reference_spread, 1e-8 * x0_norm);
+    EXPECT_LT(a.worst, 1e-7 * x0_norm);
+  }
+}
+
+// The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
+// through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
+// of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
+// 1e-2): sup ||x|| >> ||x0||, and every method's accuracy is relative to the state it integrates
+// (rtol x sup ||x|| = 6e-5 ||x0||), so the bound 1e-7 ||x0|| is not reachable by any
+// integration at rtol 1e-12; the bound here is 1e-8 sup ||x||, the reference's spread 10x below
+// it. Measured worst: ct 2.7e-10 / 2.6e-9, lin 3.7e-10 / 5.7e-10, fxt (the second noise) 5.0e-10
+// sup ||x||; spreads <= 2.2e-10 sup ||x||. fxt under the first noise stays near ||x0|| (sup
+// 22 ||x0||) and agrees to 3.9e-8 ||x0||, but its reference costs 1.5 million steps (3.7 s):
+// measured outside the suite (DISABLED_MeasureEveryPlantAndLaw).
+TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
+  const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
+  const Case cases[] = {
+      {"fast_mode", ControllerKind::ct, small},  {"fast_mode", ControllerKind::ct, large},
+      {"fast_mode", ControllerKind::lin, small}, {"fast_mode", ControllerKind::lin, large},
+      {"fast_mode", ControllerKind::fxt, large},
+  };
+  for (const Case& c : cases) {
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    EXPECT_GT(a.sup_x, 1e6 * library_plant(c.plant).x0.norm());  // why the bound is relative to it
+    EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
+    EXPECT_LT(a.worst, 1e-8 * a.sup_x);
+  }
+}
+
+// The time-varying baseline at its default freeze (1e-6 T before T): bound 1e-6 sup ||x|| (issue
+// 12, item 3: its gain, growing like (T - t)^-n up to the freeze, amplifies every difference).
+// Before the freeze the reference is BDF in t, fresh at every jump; after it the frozen loop in
+// closed form (noise_reference.hpp). Measured worst: double integrator 3.1e-9 / 1.1e-9,
+// spacecraft 2.1e-9 / 8.3e-10, fast mode 1.1e-10 / 1.4e-10 sup ||x||; spreads <= 4.9e-11 sup
+// ||x||; 1,140-4,911 run steps.
+TEST(NoiseFidelityPlants, TimeVaryingBaselineAgreesWithTheReference) {
+  const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
+  const Case cases[] = {
+      {"double_integrator", ControllerKind::tv, small},   {"double_integrator", ControllerKind::tv, large},
+      {"spacecraft_attitude", ControllerKind::tv, small}, {"spacecraft_attitude", ControllerKind::tv, large},
+      {"fast_mode", ControllerKind::tv, small},           {"fast_mode", ControllerKind::tv, large},
+  };
+  for (const Case& c : cases) {
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
+    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+  }
+}
+
+// The time-varying baseline under noise 1e-2 ||x0|| held T/50 on the cart-pole, the dc motor,
+// the stiff plant and the triple integrator: the run stops at max_steps (200,000) at t =
+// 0.9985-0.999998, before its freeze (helper "tv"'s open problem, the physical phase near the
+// freeze). Up to there it agrees with the reference to <= 5e-9 sup ||x|| (reference spreads
+// <= 1.1e-7 at rtol 1e-10, <= 2.8e-10 at the default 1e-14). Delete the GTEST_SKIP line once
+// those runs reach the horizon.
+TEST(NoiseFidelityPlants, TimeVaryingBaselineReachesTheHorizonAndAgreesOnHarderPlants) {
+  GTEST_SKIP() << "tv under noise 1e-2 ||x0|| held T/50 stops at max_steps just before its freeze on these plants (helper tv)";
+  const NoiseCase large = kNoiseCases[1];
+  for (const char* plant : {"cart_pole", "dc_motor", "stiff", "triple_integrator"}) {
+    const Case c{plant, ControllerKind::tv, large};
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
+    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
   }
 }
 

@@ -159,7 +159,7 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
 }
 
 Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
-                                 long reference_max_steps) {
+                                 const ReferenceSettings& reference) {
   Agreement a;
   Simulator sim(spec);
   const RunResult res = sim.run(x0, seed);
@@ -170,7 +170,9 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
                             ? spec.design.T * (1.0 - spec.controller.tv_freeze_fraction)
                             : std::numeric_limits<double>::quiet_NaN();
   // Two reference tolerances (noise_reference.hpp).
-  const double rtol = 1e-2 * spec.integrator.rtol, atol = 1e-4 * spec.integrator.atol;
+  const double rtol = reference.rtol > 0 ? reference.rtol : 1e-2 * spec.integrator.rtol;
+  const double atol = reference.atol > 0 ? reference.atol : 1e-4 * spec.integrator.atol;
+  const long reference_max_steps = reference.max_steps;
   const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze, reference_max_steps);
   if (!fine.ok) {
     a.reference_ok = false;
@@ -183,8 +185,11 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
   a.reference_failure = coarse.failure;
   if (!a.reference_ok) return a;
   a.reference_steps = fine.steps;
+  a.t = res.t;
+  a.difference.resize(res.t.size());
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
     const double d = (res.x.col(k) - fine.x.col(k)).norm();
+    a.difference[k] = d;
     if (d > a.worst) {
       a.worst = d;
       a.worst_time = res.t[k];

@@ -42,6 +42,7 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
 struct Agreement {
   double worst = 0, sup_x = 0, reference_spread = 0;
   double worst_time = 0;  // where the worst difference is
+  Eigen::VectorXd t, difference;  // |x - x_ref| at each output sample t (for diagnosis)
   long run_steps = 0, reference_steps = 0;
   RunStatus status = RunStatus::solver_failure;
   std::string message;
@@ -49,12 +50,19 @@ struct Agreement {
   std::string reference_failure;
 };
 
-// The run of `spec` from x0 with `seed` and the reference at two tolerances, 1e-2 and 1e-1 times
-// the run's rtol (atol 1e-4 and 1e-3 times the run's): the tighter one is the reference, their
-// difference (reference_spread) bounds its error (BDF's error is roughly proportional to rtol, so
-// the tighter one is ~10x closer to the truth).
+// The reference's tolerances: rtol and atol of the tighter of its two runs (0: 1e-2 times the
+// run's rtol, 1e-4 times its atol); the other at 10 times both.
+struct ReferenceSettings {
+  double rtol = 0, atol = 0;
+  long max_steps = 10'000'000;  // of each of the two runs
+};
+
+// The run of `spec` from x0 with `seed` and the reference at two tolerances, by default 1e-2 and
+// 1e-1 times the run's rtol (atol 1e-4 and 1e-3 times the run's): the tighter one is the
+// reference, their difference (reference_spread) bounds its error (BDF's error is roughly
+// proportional to rtol, so the tighter one is ~10x closer to the truth).
 Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
-                                 long reference_max_steps = 10'000'000);
+                                 const ReferenceSettings& reference = {});
 
 // "worst |x - x_ref| = ..., reference spread ..., sup |x| ..., steps ... (reference ...), message".
 std::string describe(const Agreement& a);
