@@ -132,6 +132,7 @@ struct Case {
   const char* plant;
   ControllerKind kind;
   NoiseCase noise;
+  double reference_rtol = 0;  // the reference's (0: its default, 1e-2 times the run's)
 };
 
 std::string name_of(const Case& c) {
@@ -145,7 +146,11 @@ std::string name_of(const Case& c) {
 // reference completes, the run reaches the horizon (not_settled: noise keeps x off the origin).
 Agreement checked_agreement(const Case& c) {
   const Plant& p = library_plant(c.plant);
-  const Agreement a = compare_with_reference(noisy(p, c.kind, c.noise.relative, c.noise.period), p.x0, 7);
+  testing::ReferenceSettings reference;
+  reference.rtol = c.reference_rtol;
+  reference.atol = 1e-2 * c.reference_rtol;
+  const Agreement a =
+      compare_with_reference(noisy(p, c.kind, c.noise.relative, c.noise.period), p.x0, 7, reference);
   EXPECT_TRUE(a.reference_ok) << a.reference_failure;
   EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
   return a;
@@ -256,13 +261,21 @@ TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
 // Before the freeze the reference is BDF in t, fresh at every jump; after it the frozen loop in
 // closed form (noise_reference.hpp). Measured worst: double integrator 3.1e-9 / 1.1e-9,
 // spacecraft 2.1e-9 / 8.3e-10, fast mode 1.1e-10 / 1.4e-10 sup ||x||; spreads <= 4.9e-11 sup
-// ||x||; 1,140-4,911 run steps.
+// ||x||; 1,140-4,911 run steps. On the stiff plant and the triple integrator under the first
+// noise (the second: the skipped test below) the reference's BDF at rtol 1e-14 does not reach
+// the freeze (> 2,000,000 steps at T - t ~ 1e-5: its Newton matrix in x is as ill-conditioned as
+// the gain, ~(T - t)^-n, n = 3; 1e-12 neither, 1e-11 reaches it with a spread of 7.5e-7 sup
+// ||x||): there it runs at rtol 1e-10 (37,000-43,000 steps), spread 6.2e-8 and 3.7e-8 sup ||x||,
+// 10x below the bound; measured worst 6.2e-8 and 3.0e-8 sup ||x|| (15,116 and 14,815 run steps).
+// The dc motor under that noise agrees to 1.4e-7 sup ||x|| (11,324 run steps), but the
+// reference's spread there (1.8e-7 at rtol 1e-10) is not 10x below the bound: not checked.
 TEST(NoiseFidelityPlants, TimeVaryingBaselineAgreesWithTheReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
   const Case cases[] = {
       {"double_integrator", ControllerKind::tv, small},   {"double_integrator", ControllerKind::tv, large},
       {"spacecraft_attitude", ControllerKind::tv, small}, {"spacecraft_attitude", ControllerKind::tv, large},
       {"fast_mode", ControllerKind::tv, small},           {"fast_mode", ControllerKind::tv, large},
+      {"stiff", ControllerKind::tv, small, 1e-10},        {"triple_integrator", ControllerKind::tv, small, 1e-10},
   };
   for (const Case& c : cases) {
     const Agreement a = checked_agreement(c);

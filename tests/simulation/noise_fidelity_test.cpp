@@ -97,11 +97,12 @@ TEST(NoiseFidelity, NoiseHeldForShortPeriodsStaysWithinTheBudgetAndAgreesWithThe
 // (1e-2 held 1e-2) and under 1e-4 held 1e-4. Its gain grows like 1/(T - t) until the freeze,
 // which amplifies every difference; hence the tolerance 1e-6 sup ||x||. After the freeze the
 // engine solves the loop exactly per segment (the linear phase, one balanced matrix exponential
-// per distinct segment length), the reference by the eigendecomposition of the frozen loop in
-// long double (FrozenLoopSolution, noise_reference.cpp): different methods, different coordinates (the engine works in
-// the eigenbasis of G_d, the reference in the plant's). Before the freeze the reference is the
-// BDF integration above, fresh at every jump. Measured worst differences: 1.2e-10 and 1.1e-9
-// sup ||x|| (paper's noise / 1e-4), reference spreads 4.7e-12 and 2.2e-10 sup ||x||; before, the
+// per distinct segment length), the reference by the eigendecomposition of the balanced frozen
+// loop in long double (FrozenLoopSolution, noise_reference.cpp): different methods, different
+// coordinates (the engine works in the eigenbasis of G_d, the reference in the plant's). Before
+// the freeze the reference is the BDF integration above, fresh at every jump. Measured worst
+// differences: 4.3e-10 and 5.1e-10 sup ||x|| (paper's noise / 1e-4; 1.2e-10 and 1.1e-9 with the
+// frozen loop decomposed unbalanced), reference spreads 4.7e-12 and 2.2e-10 sup ||x||; before, the
 // step-by-step physical phase failed shortly after T (CVODE's corrector at t = 1.03 on the
 // paper's noise) and this test froze the gain 1e-2 T before T. The step budget of a noisy run,
 // 2,000 + 20 per held value, is the run's max_steps and is checked (measured 4,305 of 6,000 and

@@ -57,35 +57,66 @@ class ReferenceLoop final : public OdeSystem {
 // The frozen loop x' = A_f x + B K_f q on a hold, solved by the eigendecomposition of A_f in long
 // double: x(t) = x* + V e^{Lambda (t - t_k)} V^{-1} (x(t_k) - x*), x* = -A_f^{-1} B K_f q. No
 // matrix exponential: the engine's linear phase takes one of A_f (balanced, in its own
-// coordinates), so this is a second method. Long double (64-bit mantissa) because V is
-// ill-conditioned for the frozen gain (A_f's entries range over 12 decades): the ~1e-19 rounding
-// times cond V (~1e6) stays far below the 1e-6 sup ||x|| checked.
+// coordinates), so this is a second method. A_f's entries range over many decades (the frozen
+// gain grows like (T - t_f)^-n: 1e12 on the oscillator, 1e18-1e20 on three states), and its
+// eigenvectors in x are as ill-conditioned (cond V ~ 1e6 for n = 2, ~1e13 for n = 3, where the
+// rounding of long double, ~1e-19 cond V, reached 1e-6 of sup ||x||). Hence the decomposition
+// of the balanced D^-1 A_f D (D diagonal, powers of 2: exact; Parlett & Reinsch's iteration),
+// whose eigenvectors are well conditioned, in long double (64-bit mantissa).
 class FrozenLoopSolution {
  public:
   using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
   using CMatrix = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, Eigen::Dynamic>;
   using CVector = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, 1>;
   FrozenLoopSolution(const Matrix& A_f, const Matrix& BK_f)
-      : A_(A_f.cast<long double>()), BK_(BK_f.cast<long double>()) {
+      : A_(A_f.cast<long double>()), BK_(BK_f.cast<long double>()), d_(LVector::Ones(A_f.rows())) {
+    balance();
     Eigen::EigenSolver<LMatrix> es(A_);
     V_ = es.eigenvectors();
     lambda_ = es.eigenvalues();
     V_lu_ = V_.partialPivLu();
+    A_lu_ = A_.partialPivLu();
   }
-  // x(t0 + tau) from x(t0) under the held q.
+  // x(t0 + tau) from x(t0) under the held q, in z = D^-1 x.
   Vector at(const Vector& x, const Vector& q, double tau) const {
-    using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
-    const LVector rest = -A_.partialPivLu().solve(BK_ * q.cast<long double>());
-    CVector c = V_lu_.solve((x.cast<long double>() - rest).cast<std::complex<long double>>());
+    const LVector rest = -A_lu_.solve(d_.cwiseInverse().cwiseProduct(BK_ * q.cast<long double>()));
+    const LVector z = d_.cwiseInverse().cwiseProduct(x.cast<long double>());
+    CVector c = V_lu_.solve((z - rest).cast<std::complex<long double>>());
     for (Eigen::Index i = 0; i < c.size(); ++i) c[i] *= std::exp(lambda_[i] * static_cast<long double>(tau));
-    return (rest + (V_ * c).real()).cast<double>();
+    return d_.cwiseProduct(rest + (V_ * c).real()).cast<double>();
   }
 
  private:
+  // A_ := D^-1 A_ D with d_ = diag D, until no row/column pair gains 5% by a factor of 2.
+  void balance() {
+    const Eigen::Index n = A_.rows();
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        long double c = A_.col(i).cwiseAbs().sum() - std::abs(A_(i, i));
+        long double r = A_.row(i).cwiseAbs().sum() - std::abs(A_(i, i));
+        if (c == 0 || r == 0) continue;
+        const long double before = c + r;
+        long double f = 1;
+        for (; c < r / 2; f *= 2) c *= 2, r /= 2;
+        for (; c >= 2 * r; f /= 2) c /= 2, r *= 2;
+        if (c + r < 0.95L * before) {
+          changed = true;
+          d_[i] *= f;
+          A_.col(i) *= f;
+          A_.row(i) /= f;
+        }
+      }
+    }
+  }
+
   LMatrix A_, BK_;
+  LVector d_;
   CMatrix V_;
   CVector lambda_;
   Eigen::PartialPivLU<CMatrix> V_lu_;
+  Eigen::PartialPivLU<LMatrix> A_lu_;
 };
 
 }  // namespace
