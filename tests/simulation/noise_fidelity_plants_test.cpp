@@ -208,11 +208,12 @@ TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeRefe
 // integrator fxt) ||x0||, reference spreads <= 2.2e-9. Cause: a jump of the held noise is a root
 // of the polar loop found inside a step of the one-step method (simulator.hpp, "The method"),
 // and the state there is ARKODE's cubic Hermite interpolant (erk_integrator.cpp, kDenseDegree =
-// 3), whose error ~h^4 is not controlled by rtol; the run restarts from it at every jump. With
-// the interpolant of degree 5 (an experiment, not kept: degrees 4-5 evaluate the right-hand side
-// at interior points) every one of them agrees to <= 8.4e-9 ||x0||. The fix lies in the
-// one-step method (helper "stiff"'s erk_integrator.*; e.g. a step to the root itself instead of
-// the interpolant): delete the GTEST_SKIP line once it is in.
+// 3), whose error ~h^4 is not controlled by rtol; the run restarts from it at every jump. Two
+// experiments (not kept) confirm it: with the interpolant of degree 5 (which evaluates the
+// right-hand side at interior points) every one of them agrees to <= 8.4e-9 ||x0||, steps
+// unchanged; with the state at the root recomputed by steps of the method from the step's start
+// (ErkIntegrator::advance), to <= 2.1e-8 ||x0||, 5-25% more steps. The fix lies in the one-step
+// method (helper "stiff"'s erk_integrator.*): delete the GTEST_SKIP line once it is in.
 TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheReference) {
   GTEST_SKIP() << "the state at a jump of the held noise is the one-step method's cubic Hermite interpolant (erk_integrator.cpp), 1.3e-7-3.9e-7 ||x0|| off";
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
