@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstdio>
+#include <initializer_list>
 #include <map>
 #include <string>
 
@@ -156,6 +157,22 @@ Agreement checked_agreement(const Case& c) {
   return a;
 }
 
+// The size the bounds are relative to: ||x0|| (issue 12's bound for ct, fxt, lin) or sup ||x||
+// over the horizon (tv's, and the fast-mode plant's, below).
+enum class Scale { initial_state, largest_state };
+
+// Every case agrees with the reference to `bound` times the scale, and the reference's own error
+// (the spread of its two tolerances) is 10x below that.
+void expect_agreement(std::initializer_list<Case> cases, Scale scale, double bound) {
+  for (const Case& c : cases) {
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    const double size = scale == Scale::initial_state ? library_plant(c.plant).x0.norm() : a.sup_x;
+    EXPECT_LT(a.reference_spread, 0.1 * bound * size);
+    EXPECT_LT(a.worst, bound * size);
+  }
+}
+
 // u_ct, u_fxt and lin on six plants of the library, a chain of two and three integrators, a MIMO
 // plant (spacecraft attitude, m = 3), an unstable one (cart-pole, the pole's 4.65/s), a damped one
 // with physical units (dc motor) and a stiff one (eigenvalues 0, -1, -1000, BDF), under noise
@@ -174,7 +191,7 @@ Agreement checked_agreement(const Case& c) {
 // steps. The cases marked - are over the bound: StateAtTheJumpRoot below.
 TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
-  const Case cases[] = {
+  expect_agreement({
       {"double_integrator", ControllerKind::ct, small},   {"double_integrator", ControllerKind::ct, large},
       {"double_integrator", ControllerKind::fxt, small},  {"double_integrator", ControllerKind::fxt, large},
       {"double_integrator", ControllerKind::lin, small},  {"double_integrator", ControllerKind::lin, large},
@@ -191,14 +208,7 @@ TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeRefe
       {"stiff", ControllerKind::ct, small},               {"stiff", ControllerKind::ct, large},
       {"stiff", ControllerKind::fxt, small},              {"stiff", ControllerKind::fxt, large},
       {"stiff", ControllerKind::lin, small},              {"stiff", ControllerKind::lin, large},
-  };
-  for (const Case& c : cases) {
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    const double x0_norm = library_plant(c.plant).x0.norm();
-    EXPECT_LT(a.reference_spread, 1e-8 * x0_norm);
-    EXPECT_LT(a.worst, 1e-7 * x0_norm);
-  }
+  }, Scale::initial_state, 1e-7);
 }
 
 // The cases over the bound above: u_ct and u_fxt in the polar phase (worst at t = 0.53-1.05,
@@ -217,18 +227,11 @@ TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeRefe
 TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheReference) {
   GTEST_SKIP() << "the state at a jump of the held noise is the one-step method's cubic Hermite interpolant (erk_integrator.cpp), 1.3e-7-3.9e-7 ||x0|| off";
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
-  const Case cases[] = {
+  expect_agreement({
       {"cart_pole", ControllerKind::ct, small},  {"cart_pole", ControllerKind::fxt, small},
       {"cart_pole", ControllerKind::fxt, large}, {"dc_motor", ControllerKind::ct, small},
       {"dc_motor", ControllerKind::fxt, small},  {"triple_integrator", ControllerKind::fxt, small},
-  };
-  for (const Case& c : cases) {
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    const double x0_norm = library_plant(c.plant).x0.norm();
-    EXPECT_LT(a.reference_spread, 1e-8 * x0_norm);
-    EXPECT_LT(a.worst, 1e-7 * x0_norm);
-  }
+  }, Scale::initial_state, 1e-7);
 }
 
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
@@ -243,18 +246,15 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
 // measured outside the suite (DISABLED_MeasureEveryPlantAndLaw).
 TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
-  const Case cases[] = {
-      {"fast_mode", ControllerKind::ct, small},  {"fast_mode", ControllerKind::ct, large},
-      {"fast_mode", ControllerKind::lin, small}, {"fast_mode", ControllerKind::lin, large},
-      {"fast_mode", ControllerKind::fxt, large},
-  };
-  for (const Case& c : cases) {
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    EXPECT_GT(a.sup_x, 1e6 * library_plant(c.plant).x0.norm());  // why the bound is relative to it
-    EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
-    EXPECT_LT(a.worst, 1e-8 * a.sup_x);
-  }
+  const Case swing{"fast_mode", ControllerKind::ct, small};
+  EXPECT_GT(checked_agreement(swing).sup_x, 1e6 * library_plant("fast_mode").x0.norm())
+      << "why the bound is relative to sup ||x||";
+  expect_agreement({swing,
+                    {"fast_mode", ControllerKind::ct, large},
+                    {"fast_mode", ControllerKind::lin, small},
+                    {"fast_mode", ControllerKind::lin, large},
+                    {"fast_mode", ControllerKind::fxt, large}},
+                   Scale::largest_state, 1e-8);
 }
 
 // The time-varying baseline at its default freeze (1e-6 T before T): bound 1e-6 sup ||x|| (issue
@@ -264,44 +264,37 @@ TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
 // spacecraft 2.1e-9 / 8.3e-10, fast mode 1.1e-10 / 1.4e-10 sup ||x||; spreads <= 4.9e-11 sup
 // ||x||; 1,140-4,911 run steps. On the stiff plant and the triple integrator under the first
 // noise (the second: the skipped test below) the reference's BDF at rtol 1e-14 does not reach
-// the freeze (> 2,000,000 steps at T - t ~ 1e-5: its Newton matrix in x is as ill-conditioned as
-// the gain, ~(T - t)^-n, n = 3; 1e-12 neither, 1e-11 reaches it with a spread of 7.5e-7 sup
-// ||x||): there it runs at rtol 1e-10 (37,000-43,000 steps), spread 6.2e-8 and 3.7e-8 sup ||x||,
+// the freeze: > 2,000,000 steps, stalled at T - t ~ 1.5e-5 T with steps of ~1e-12 T (the gain
+// there ~1e16; neither integrating x_hat = x + q1 instead of x nor a constant balancing of x
+// cured it; cause not established), 1e-12 neither, 1e-11 reaches it with a spread of 7.5e-7 sup
+// ||x||. There it runs at rtol 1e-10 (37,000-43,000 steps), spread 6.2e-8 and 3.7e-8 sup ||x||,
 // 10x below the bound; measured worst 6.2e-8 and 3.0e-8 sup ||x|| (15,116 and 14,815 run steps).
 // The dc motor under that noise agrees to 1.4e-7 sup ||x|| (11,324 run steps), but the
 // reference's spread there (1.8e-7 at rtol 1e-10) is not 10x below the bound: not checked.
 TEST(NoiseFidelityPlants, TimeVaryingBaselineAgreesWithTheReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
-  const Case cases[] = {
+  expect_agreement({
       {"double_integrator", ControllerKind::tv, small},   {"double_integrator", ControllerKind::tv, large},
       {"spacecraft_attitude", ControllerKind::tv, small}, {"spacecraft_attitude", ControllerKind::tv, large},
       {"fast_mode", ControllerKind::tv, small},           {"fast_mode", ControllerKind::tv, large},
       {"stiff", ControllerKind::tv, small, 1e-10},        {"triple_integrator", ControllerKind::tv, small, 1e-10},
-  };
-  for (const Case& c : cases) {
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
-    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
-  }
+  }, Scale::largest_state, 1e-6);
 }
 
-// The time-varying baseline under noise 1e-2 ||x0|| held T/50 on the cart-pole, the dc motor,
-// the stiff plant and the triple integrator: the run stops at max_steps (200,000) at t =
-// 0.9985-0.999998, before its freeze (helper "tv"'s open problem, the physical phase near the
-// freeze). Up to there it agrees with the reference to <= 5e-9 sup ||x|| (reference spreads
-// <= 1.1e-7 at rtol 1e-10, <= 2.8e-10 at the default 1e-14). Delete the GTEST_SKIP line once
-// those runs reach the horizon.
-TEST(NoiseFidelityPlants, TimeVaryingBaselineReachesTheHorizonAndAgreesOnHarderPlants) {
-  GTEST_SKIP() << "tv under noise 1e-2 ||x0|| held T/50 stops at max_steps just before its freeze on these plants (helper tv)";
-  const NoiseCase large = kNoiseCases[1];
-  for (const char* plant : {"cart_pole", "dc_motor", "stiff", "triple_integrator"}) {
-    const Case c{plant, ControllerKind::tv, large};
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
-    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
-  }
+// The time-varying baseline under noise 1e-2 ||x0|| held T/50 on the triple integrator: the run
+// stops at max_steps (200,000) at t = 0.999998, before its freeze (helper "tv"'s open problem,
+// the physical phase near the freeze); up to there it agrees with the reference to 1.6e-9 sup
+// ||x||. The reference (rtol 1e-10, as for the stiff plant and the triple integrator above) was
+// run over the whole horizon: 571,000 steps, spread 1.9e-8 sup ||x||, 50x below the bound.
+// Delete the GTEST_SKIP line once the run reaches the horizon. Left out (the engine stops at
+// max_steps before its freeze as here, and the reference is not good enough to judge the rest):
+// the cart-pole under both noises (reference over the horizon: > 2,000,000 steps before the
+// freeze at rtol 1e-14 and 1e-10), the dc motor and the stiff plant under this noise (reference
+// spreads 2.7e-7 and 4.6e-7 sup ||x|| at rtol 1e-10, not 10x below the bound).
+TEST(NoiseFidelityPlants, TimeVaryingBaselineReachesTheHorizonOnTheTripleIntegrator) {
+  GTEST_SKIP() << "tv under noise 1e-2 ||x0|| held T/50 stops at max_steps just before its freeze (helper tv)";
+  expect_agreement({{"triple_integrator", ControllerKind::tv, kNoiseCases[1], 1e-10}},
+                   Scale::largest_state, 1e-6);
 }
 
 }  // namespace
