@@ -58,6 +58,11 @@ ClosedLoopSpec noisy(const Plant& p, control::ControllerKind kind, double relati
   return spec;
 }
 
+// The ten-integrator chain is measured (DISABLED_MeasureEveryPlantAndLaw) but not in the suite:
+// under these noises its state swings to 5e10-7e10 ||x0|| (gains up to ~1e12), where neither
+// the run nor the reference resolves 1e-7 ||x0|| (ct and fxt: worst 167 and 65 ||x0|| = 2.8e-9
+// and 9e-10 sup ||x||, reference spreads 36 and 16 ||x0||, i.e. not 10x below; lin 0.6 ||x0||,
+// spread 3 ||x0||), at 3 s per case; tv stops at max_steps at t = 0.971 / 0.938.
 const char* const kPlantNames[] = {"double_integrator", "triple_integrator", "spacecraft_attitude",
                                    "cart_pole",         "fast_mode",         "dc_motor",
                                    "stiff",             "integrator_chain_10"};
