@@ -6,6 +6,50 @@
 
 namespace ptsim::control {
 
+ModalExponential::ModalExponential(const Matrix& M, double max_condition) {
+  const Eigen::Index n = M.rows();
+  cz_.resize(n);
+  cw_.resize(n);
+  Eigen::EigenSolver<Matrix> es(M);
+  if (es.info() == Eigen::Success) {
+    V_ = es.eigenvectors();
+    mu_ = es.eigenvalues();
+    Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V_);
+    const auto& sv = svd.singularValues();
+    const double cond = sv(sv.size() - 1) > 0 ? sv(0) / sv(sv.size() - 1) : INFINITY;
+    eigenbasis_condition_ = cond;
+    if (cond <= max_condition) {
+      V_inv_ = V_.inverse();
+      eigen_path_ = true;
+    }
+  }
+}
+
+Matrix ModalExponential::matrix(double s) const {
+  const Eigen::VectorXcd e = (s * mu_).array().exp().matrix();
+  return (V_ * e.asDiagonal() * V_inv_).real();
+}
+
+void ModalExponential::rotate(double s, const Eigen::Ref<const Vector>& z,
+                              Eigen::Ref<Vector> out) const {
+  // e^{s M} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product. Work vectors and
+  // coefficient-wise products: no temporaries (called every sample and every right-hand side).
+  cw_ = z.cast<std::complex<double>>();
+  cz_.noalias() = V_inv_.lazyProduct(cw_);
+  cz_.array() *= (s * mu_).array().exp();
+  cw_.noalias() = V_.lazyProduct(cz_);
+  out = cw_.real();
+}
+
+void ModalExponential::apply_generator(const Eigen::Ref<const Vector>& z,
+                                       Eigen::Ref<Vector> out) const {
+  cw_ = z.cast<std::complex<double>>();
+  cz_.noalias() = V_inv_.lazyProduct(cw_);
+  cz_.array() *= mu_.array();
+  cw_.noalias() = V_.lazyProduct(cz_);
+  out = cw_.real();
+}
+
 HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const FeedbackGains& g)
     : T_(g.T), d_(g.Gd) {
   const Eigen::Index n = A.rows();
@@ -19,27 +63,12 @@ HomogeneousFlow::HomogeneousFlow(const Matrix& A, const Matrix& B, const Feedbac
   A_lin_ = A + B * (g.K0 + g.KT);
   z_.resize(n);
   w_.resize(n);
-  cz_.resize(n);
-  cw_.resize(n);
-  Eigen::EigenSolver<Matrix> es(MT_);
-  if (es.info() == Eigen::Success) {
-    V_ = es.eigenvectors();
-    mu_ = es.eigenvalues();
-    Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V_);
-    const auto& sv = svd.singularValues();
-    const double cond = sv(sv.size() - 1) > 0 ? sv(0) / sv(sv.size() - 1) : INFINITY;
-    eigenbasis_condition_ = cond;
-    if (cond <= kMaxEigenbasisCondition) {
-      V_inv_ = V_.inverse();
-      eigen_path_ = true;
-    }
-  }
+  modes_ = ModalExponential(MT_, kMaxEigenbasisCondition);
 }
 
 Matrix HomogeneousFlow::exp_MT(double s) const {
-  if (!eigen_path_) return (s * MT_).exp();
-  const Eigen::VectorXcd e = (s * mu_).array().exp().matrix();
-  return (V_ * e.asDiagonal() * V_inv_).real();
+  if (!modes_.has_eigenbasis()) return (s * MT_).exp();
+  return modes_.matrix(s);
 }
 
 void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, double delta,
@@ -51,32 +80,12 @@ void HomogeneousFlow::advance(const Eigen::Ref<const Vector>& x, double rho, dou
   }
   const double s = -std::log(r);
   d_.apply(-std::log(rho), x, z_);
-  if (eigen_path_) {
+  if (modes_.has_eigenbasis()) {
     rotate(s, z_, w_);
   } else {
     w_.noalias() = (s * MT_).exp() * z_;
   }
   d_.apply(std::log(rho) + std::log(r), w_, out);
-}
-
-void HomogeneousFlow::rotate(double s, const Eigen::Ref<const Vector>& z,
-                             Eigen::Ref<Vector> out) const {
-  // e^{s M_T} z = Re(V (e^{s mu} .* (V^{-1} z))): O(n^2), no matrix product. Work vectors and
-  // coefficient-wise products: no temporaries (called every sample and every right-hand side).
-  cw_ = z.cast<std::complex<double>>();
-  cz_.noalias() = V_inv_.lazyProduct(cw_);
-  cz_.array() *= (s * mu_).array().exp();
-  cw_.noalias() = V_.lazyProduct(cz_);
-  out = cw_.real();
-}
-
-void HomogeneousFlow::apply_generator(const Eigen::Ref<const Vector>& z,
-                                      Eigen::Ref<Vector> out) const {
-  cw_ = z.cast<std::complex<double>>();
-  cz_.noalias() = V_inv_.lazyProduct(cw_);
-  cz_.array() *= mu_.array();
-  cw_.noalias() = V_.lazyProduct(cz_);
-  out = cw_.real();
 }
 
 void HomogeneousFlow::advance_linear(const Eigen::Ref<const Vector>& x, double delta,

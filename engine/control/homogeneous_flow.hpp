@@ -30,6 +30,35 @@
 
 namespace ptsim::control {
 
+// e^{s M} z for a real matrix M from one complex eigendecomposition M = V diag(mu) V^{-1}
+// (computed once), where its eigenvectors are well conditioned (cond(V) <= max_condition).
+class ModalExponential {
+ public:
+  ModalExponential() = default;
+  ModalExponential(const Matrix& M, double max_condition);
+  // Whether the eigendecomposition is used (cond(V) <= max_condition).
+  bool has_eigenbasis() const { return eigen_path_; }
+  // cond(V) (2-norm; +infinity when the eigensolver failed).
+  double eigenbasis_condition() const { return eigenbasis_condition_; }
+  // out = e^{s M} z, and out = M~ z with M~ = V diag(mu) V^{-1} the generator of the exponential
+  // actually evaluated (M to ~eps cond(V)): d/ds (e^{s M} z) = M~ e^{s M} z to rounding.
+  // Eigenbasis only (has_eigenbasis()); no allocation; out must not alias z.
+  void rotate(double s, const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
+  void apply_generator(const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
+  // e^{s M} as a matrix (eigenbasis only).
+  Matrix matrix(double s) const;
+  const Eigen::VectorXcd& eigenvalues() const { return mu_; }
+  const Eigen::MatrixXcd& eigenvectors() const { return V_; }
+  const Eigen::MatrixXcd& inverse_eigenvectors() const { return V_inv_; }
+
+ private:
+  bool eigen_path_ = false;
+  double eigenbasis_condition_ = INFINITY;
+  Eigen::MatrixXcd V_, V_inv_;
+  Eigen::VectorXcd mu_;
+  mutable Eigen::VectorXcd cz_, cw_;
+};
+
 class HomogeneousFlow {
  public:
   // Largest cond(V) of M_T's eigenvectors for the eigendecomposition path.
@@ -50,34 +79,36 @@ class HomogeneousFlow {
   // e^{s M_T}.
   Matrix exp_MT(double s) const;
   // Whether e^{s M_T} is evaluated from the eigendecomposition (cond(V) <= kMaxEigenbasisCondition).
-  bool has_eigenbasis() const { return eigen_path_; }
+  bool has_eigenbasis() const { return modes_.has_eigenbasis(); }
   // cond(V) of M_T's eigenvectors (2-norm; +infinity when the eigensolver failed).
-  double eigenbasis_condition() const { return eigenbasis_condition_; }
+  double eigenbasis_condition() const { return modes_.eigenbasis_condition(); }
   // out = e^{s M_T} z, and out = M~ z with M~ = V diag(mu) V^{-1} the generator of the exponential
   // actually evaluated (M_T to ~eps cond(V)): d/ds (e^{s M_T} z) = M~ e^{s M_T} z to rounding, so a
   // frame rotating with e^{s M_T} and subtracting M~ is consistent whatever cond(V) is. Eigenbasis
   // path only (has_eigenbasis()); no allocation; out must not alias z.
-  void rotate(double s, const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
-  void apply_generator(const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const;
+  void rotate(double s, const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const {
+    modes_.rotate(s, z, out);
+  }
+  void apply_generator(const Eigen::Ref<const Vector>& z, Eigen::Ref<Vector> out) const {
+    modes_.apply_generator(z, out);
+  }
   double T() const { return T_; }
+  const Matrix& MT() const { return MT_; }
   // M_T = V diag(mu) V^{-1} on the eigenbasis path (has_eigenbasis()): e^{s M_T} z is the sum
   // over the modes k of V_k e^{s mu_k} (V^{-1} z)_k. On the nominal loop M_T preserves the unit
   // sphere theta^T P_T theta = 1 (||x/c||_d falls as 1 - t/T, Theorem thm:PT_hom_control), so
   // mu is imaginary up to rounding and each mode turns at |Im mu_k| rad per unit of s.
-  const Eigen::VectorXcd& eigenvalues() const { return mu_; }
-  const Eigen::MatrixXcd& eigenvectors() const { return V_; }
-  const Eigen::MatrixXcd& inverse_eigenvectors() const { return V_inv_; }
+  const Eigen::VectorXcd& eigenvalues() const { return modes_.eigenvalues(); }
+  const Eigen::MatrixXcd& eigenvectors() const { return modes_.eigenvectors(); }
+  const Eigen::MatrixXcd& inverse_eigenvectors() const { return modes_.inverse_eigenvectors(); }
+  const ModalExponential& modes() const { return modes_; }
 
  private:
   double T_ = 1;
   math::Dilation d_;
   Matrix MT_, A_lin_;
-  bool eigen_path_ = false;
-  double eigenbasis_condition_ = INFINITY;
-  Eigen::MatrixXcd V_, V_inv_;
-  Eigen::VectorXcd mu_;
+  ModalExponential modes_;
   mutable Vector z_, w_;            // workspace of advance() (not thread-safe: one per loop)
-  mutable Eigen::VectorXcd cz_, cw_;
   mutable double linear_delta_ = std::numeric_limits<double>::quiet_NaN();
   mutable Matrix linear_exp_;        // e^{(A + B (K0 + K_T)) linear_delta_}
 };

@@ -9,12 +9,13 @@ namespace ptsim::simulation {
 
 using K = PolarClosedLoop;
 
-RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow,
-                             const HomogeneousCoordinates& c)
+RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::ModalExponential& flow,
+                             const HomogeneousCoordinates& c, Matrix basis)
     : loop_(loop),
       flow_(flow),
       norm_(math::Dilation(c.gains.Gd), c.gains.PT),
-      lambda_(c.lambda) {
+      lambda_(c.lambda),
+      W_(std::move(basis)) {
   const int d = loop_.dimension();
   y_.resize(d);
   dy_.resize(d);
@@ -25,7 +26,19 @@ RotatingFrame::RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFl
   w_.resize(d - K::kTheta);
   kv_.resize(d - K::kTheta);
   u_.resize(d - K::kTheta);
-  const Eigen::MatrixXcd& V = flow_.eigenvectors();
+  // The modes in theta: W^{-1} V (V: the flow's eigenvectors in the frame's basis psi = W theta).
+  Eigen::MatrixXcd V = flow_.eigenvectors();
+  if (W_.size() != 0) {
+    W_inv_ = W_.inverse();
+    V = W_inv_.cast<std::complex<double>>() * V;
+    for (Vector* v : {&q_, &p_, &w2_, &dq_}) v->resize(d - K::kTheta);
+    const double T = c.gains.T;
+    A0_psi_ = T * (W_ * (c.A + c.B * c.gains.K0) * W_inv_);
+    BKT_psi_ = T * (W_ * c.B) * (c.gains.KT * W_inv_);
+    H_ = W_ * c.gains.Gd * W_inv_;
+    psi_norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(H_),
+                                                        Matrix::Identity(H_.rows(), H_.cols()));
+  }
   KTV_abs_ = (c.gains.KT.cast<std::complex<double>>() * V).cwiseAbs();
   K0_abs_ = c.gains.K0.cwiseAbs();
   Klin_abs_ = (c.gains.K0 + c.gains.KT).cwiseAbs();
@@ -81,6 +94,11 @@ void RotatingFrame::anchor(double sigma0, const Eigen::Ref<const Vector>& y0,
   rho0_ = z0[K::kRho];
   z0[K::kTau] = 0.0;
   z0[K::kRho] = 0.0;
+  if (W_.size() != 0) {  // psi = W theta_c, and rho0 takes -a0 (frame_polar)
+    v_ = z0.tail(v_.size());
+    z0.tail(v_.size()).noalias() = W_ * v_;
+    rho0_ -= psi_norm_->evaluate(z0.tail(v_.size()), 0.0).log_value;
+  }
 }
 
 void RotatingFrame::frame_polar(double sigma, const double* z, double* yc) const {
@@ -89,7 +107,22 @@ void RotatingFrame::frame_polar(double sigma, const double* z, double* yc) const
   // e^rho0 (1 - e^-s) as -expm1(-s): exact for the short s after a restart.
   yc[K::kTau] = tau0_ + std::exp(rho0_) * -std::expm1(-s) + z[K::kTau];
   yc[K::kRho] = rho0_ - s + z[K::kRho];
-  flow_.rotate(s, Eigen::Map<const Vector>(z + K::kTheta, n), Eigen::Map<Vector>(yc + K::kTheta, n));
+  Eigen::Map<Vector> theta(yc + K::kTheta, n);
+  if (W_.size() == 0) {
+    flow_.rotate(s, Eigen::Map<const Vector>(z + K::kTheta, n), theta);
+    return;
+  }
+  // p = pi(psi) (psi = d(a) p, |p| = 1), rho += a, theta = W^{-1} e^{s S} p
+  const Eigen::Map<const Vector> psi(z + K::kTheta, n);
+  a_frame_ = psi_norm_->log_near_unit(psi, kFrameProjectionError);
+  if (std::isfinite(a_frame_)) {
+    psi_norm_->small_dilation(a_frame_, psi, p_);
+  } else {
+    a_frame_ = psi_norm_->projection(psi, p_, 0.0).log_value;
+  }
+  yc[K::kRho] += a_frame_;
+  flow_.rotate(s, p_, q_);
+  theta.noalias() = W_inv_ * q_;
 }
 
 void RotatingFrame::frame_polar_rate(double sigma, const double* z, const double* dz,
@@ -100,8 +133,23 @@ void RotatingFrame::frame_polar_rate(double sigma, const double* z, const double
   dyc[K::kRho] = dz[K::kRho] - 1.0;
   // theta' = e^{s M} (phi' + M~ phi)
   flow_.apply_generator(Eigen::Map<const Vector>(z + K::kTheta, n), w_);
-  w_ += Eigen::Map<const Vector>(dz + K::kTheta, n);
-  flow_.rotate(s, w_, Eigen::Map<Vector>(dyc + K::kTheta, n));
+  Eigen::Map<Vector> dtheta(dyc + K::kTheta, n);
+  if (W_.size() == 0) {
+    w_ += Eigen::Map<const Vector>(dz + K::kTheta, n);
+    flow_.rotate(s, w_, dtheta);
+    return;
+  }
+  // After frame_polar at z: psi = d(a) p gives d(-a) psi' = a' H p + p' with p^T p' = 0, and
+  // theta' = W^{-1} (S~ q + e^{s S} p'), rho' = eta' - 1 + a'.
+  psi_norm_->small_dilation(a_frame_, Eigen::Map<const Vector>(dz + K::kTheta, n), w2_);
+  dq_.noalias() = H_ * p_;
+  const double da = p_.dot(w2_) / p_.dot(dq_);
+  dyc[K::kRho] += da;
+  w2_ -= da * dq_;
+  flow_.rotate(s, w2_, dq_);
+  flow_.apply_generator(q_, w2_);
+  w2_ += dq_;
+  dtheta.noalias() = W_inv_ * w2_;
 }
 
 void RotatingFrame::from_frame(const double* yc, double* y) const {
@@ -152,6 +200,7 @@ int RotatingFrame::rhs(double sigma, const double* z, double* dz) {
   const double s = sigma - sigma0_;
   const auto n = v_.size();
   frame_polar(sigma, z, y_.data());
+  if (W_.size() != 0) return rhs_psi(s, z, dz);
   const int flag = loop_.rhs_scaled(y_.data(), dy_.data(), k_);
   if (flag != 0) return flag;
   // zeta' = e^{rho0 - s} (e^eta - 1): the expm1 form is exactly zero on the nominal loop.
@@ -163,6 +212,35 @@ int RotatingFrame::rhs(double sigma, const double* z, double* dz) {
   flow_.rotate(-s, v_, Eigen::Map<Vector>(dz + K::kTheta, n));
   for (int i = 0; i < dimension(); ++i)
     if (!std::isfinite(dz[i])) return 1;  // recoverable, as in the fixed frame
+  return 0;
+}
+
+// The nominal polar loop in the basis psi (rotating_frame.hpp): at q = W theta_c on the unit
+// sphere, w = T (A0 + B K_T) theta_c in psi (the homogeneous law u = K0 x + c K_T pi(x / c),
+// eqs. PT_hom_control, PT_hom_control_robust, FxT_hom_control, with A = A0 - B K0 cancelled
+// exactly), rho' = q^T w / q^T H q and q' = w - rho' H q. The frame runs nominal loops only
+// (PolarIntegrator), from rho_c <= 0 with rho_c' = -1: inside the unit ball of c, where ct and
+// fxt are the homogeneous law too (on its boundary the linear one equals it).
+int RotatingFrame::rhs_psi(double s, const double* z, double* dz) {
+  const auto n = v_.size();
+  // The law at pi(q): q leaves the sphere by the rounding of e^{s S} only.
+  double b = psi_norm_->log_near_unit(q_, kFrameProjectionError);
+  if (!std::isfinite(b)) b = 0.0;
+  psi_norm_->small_dilation(b, q_, w2_);
+  dq_.noalias() = BKT_psi_ * w2_;
+  dq_.noalias() += A0_psi_ * q_;
+  w2_.noalias() = H_ * q_;
+  const double drho = q_.dot(dq_) / q_.dot(w2_);
+  dq_ -= drho * w2_;
+  dz[K::kTau] = std::exp(rho0_ - s) * std::expm1(z[K::kRho] + a_frame_);
+  dz[K::kRho] = drho + 1.0;
+  // p' = e^{-s S} (q' - S~ q), psi' = d(a) p' (a = ln||psi||_d stays constant).
+  flow_.apply_generator(q_, w2_);
+  dq_ -= w2_;
+  flow_.rotate(-s, dq_, w2_);
+  psi_norm_->small_dilation(-a_frame_, w2_, Eigen::Map<Vector>(dz + K::kTheta, n));
+  for (int i = 0; i < dimension(); ++i)
+    if (!std::isfinite(dz[i])) return 1;
   return 0;
 }
 
@@ -178,8 +256,18 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
   if (rotating) {
     flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
     if (flow_->has_eigenbasis() &&
-        flow_->eigenbasis_condition() <= RotatingFrame::kMaxEigenbasisCondition)
-      frame_ = std::make_unique<RotatingFrame>(loop, *flow_, c);
+        flow_->eigenbasis_condition() <= RotatingFrame::kMaxEigenbasisCondition) {
+      frame_ = std::make_unique<RotatingFrame>(loop, flow_->modes(), c, Matrix());
+    } else {
+      // The P_T-orthonormal basis psi = W theta, P_T = W^T W (Cholesky), rotating with the skew
+      // part of S = W M_T W^{-1} (rotating_frame.hpp).
+      const Matrix W = Eigen::LLT<Matrix>(c.gains.PT).matrixU();
+      const Matrix S = W * flow_->MT() * W.inverse();
+      psi_modes_ = control::ModalExponential(0.5 * (S - S.transpose()),
+                                             RotatingFrame::kMaxEigenbasisCondition);
+      if (psi_modes_.has_eigenbasis())
+        frame_ = std::make_unique<RotatingFrame>(loop, psi_modes_, c, W);
+    }
   }
   if (frame_) {
     CvodeSettings s = settings;

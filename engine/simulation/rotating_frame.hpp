@@ -33,6 +33,24 @@
 // frame's, which the simulator only uses as the integration variable (restarts, dense output;
 // an observed run keeps the fixed frame, Simulator::Run::execute).
 //
+// Ill-conditioned eigenbases (cond(V) > kMaxEigenbasisCondition, e.g. the integrator chains of
+// length >= 5): the basis psi = W theta_c, P_T = W^T W (Cholesky), in which the unit sphere is
+// |psi| = 1 and S = W M_T W^{-1} is skew up to the design's settling-rate error, so that its
+// eigenvectors are unitary. In xi the loop's right-hand side there cancels terms far larger
+// than itself (the ten-integrator chain: theta_c has components up to ~1.5e3 on its unit
+// sphere, cond P_T = 1.2e8, and K_T theta_c sums terms 5e3 times u), so its rounding, ~1e-9
+// in psi', held Adams to ~1e-3 steps (21,276 steps in the frame, 50,380 fixed). In psi the
+// frame evaluates the nominal loop itself (rhs_psi): with q = W theta_c on the sphere,
+//     w = T (A0 + B K_T) q (in psi),   rho' = q^T w / q^T H q,   q' = w - rho' H q,
+// H = W G_d W^{-1} (u = K0 x + c K_T pi(x / c) with A = A0 - B K0 cancelled exactly; the
+// terms' sum is within 3x of u). The frame's state is psi = d(a) p with p = pi(psi) on the
+// sphere, its rotation e^{s S_k} with S_k = (S - S^T)/2 (exactly norm-preserving), and
+//     theta_c = W^{-1} e^{s S_k} p,   rho_c = rho0 - s + eta + a,   a = ln||psi||_d,
+//     p' = e^{-s S_k} (q' - S_k q),   psi' = d(a) p'   (a is constant),   eta' = rho' + 1,
+// so that the integrated deviation is the design's own (S - S_k and the rate error q^T S q),
+// not a drift of theta_c off the sphere amplified by [G_d, M_T] (measured: chain, T = 1, 970
+// steps, settling within 1.3e-12 T).
+//
 // PolarIntegrator integrates the polar loop in the fixed frame (CVODE on (tau, rho, theta)
 // directly) or in the rotating one, and presents polar states (tau, rho, theta) either way: the
 // simulator's polar phase reads states, dense output and roots from it without knowing the frame.
@@ -61,11 +79,12 @@ class RotatingFrame final : public OdeSystem {
   // of the right-hand side) sees that noise: measured on the integrator chains (engine design,
   // T = 1, rtol 1e-12) cond(V) = 2.2 / 5.0 / 15 / 54 / 189 for n = 2 / 3 / 4 / 5 / 6 gave 5 / 10 /
   // 79 / 504 / 7,098 steps in this frame (n = 7, 8, 9: 85,000 steps to the step cap). Above the
-  // limit the fixed frame is used.
+  // limit the frame works in the P_T-orthonormal basis psi (above), where cond(V) ~ 1.
   static constexpr double kMaxEigenbasisCondition = 20.0;
 
-  RotatingFrame(PolarClosedLoop& loop, const control::HomogeneousFlow& flow,
-                const HomogeneousCoordinates& coordinates);
+  // `flow` is the nominal flow in the frame's basis psi = W theta (`basis` W; empty: W = I).
+  RotatingFrame(PolarClosedLoop& loop, const control::ModalExponential& flow,
+                const HomogeneousCoordinates& coordinates, Matrix basis);
   // k = c / ||x0|| of the next run (before its anchor): 1 for pt and ct (no conversion).
   void set_scale_ratio(double k) { k_ = k; }
   // Anchors the frame at (sigma0, y0) (the run's polar state) and writes the frame's state
@@ -111,9 +130,18 @@ class RotatingFrame final : public OdeSystem {
   void from_frame_rate(const double* y, const double* dyc, double* dy) const;
 
   PolarClosedLoop& loop_;
-  const control::HomogeneousFlow& flow_;
+  const control::ModalExponential& flow_;
   math::HomogeneousNorm norm_;
   Vector lambda_;
+  Matrix W_, W_inv_;  // the frame's basis psi = W theta (empty: W = I) and its inverse
+  // The basis psi (W non-empty): T A0, T B K_T and G_d there, the homogeneous norm of (H, I),
+  // and of the last frame_polar p = pi(psi), a = ln||psi||_d, q = e^{s S} p = W theta_c.
+  Matrix A0_psi_, BKT_psi_, H_;
+  std::unique_ptr<math::HomogeneousNorm> psi_norm_;
+  mutable Vector q_, p_, w2_, dq_;
+  mutable double a_frame_ = 0;
+  int rhs_psi(double s, const double* z, double* dz);
+  static constexpr double kFrameProjectionError = 1e-15;
   double k_ = 1.0;
   double sigma0_ = 0, tau0_ = 0, rho0_ = 0;
   // control_bound's data: |K_T V|, |K0|, |K0 + K_T|, |V|, and per step the amplitudes a_k, the
@@ -129,9 +157,9 @@ class RotatingFrame final : public OdeSystem {
 
 class PolarIntegrator {
  public:
-  // The rotating frame is available when `rotating` and the flow has an eigenbasis
-  // (HomogeneousFlow) with cond(V) <= RotatingFrame::kMaxEigenbasisCondition; the fixed frame
-  // always.
+  // The rotating frame is available when `rotating` and M_T has an eigenbasis with
+  // cond(V) <= RotatingFrame::kMaxEigenbasisCondition in xi or in psi (RotatingFrame); the fixed
+  // frame always.
   // `fixed` integrates the loop itself (the fixed frame: CVODE, or the one-step method under held
   // noise, simulator.hpp "Phases"); the rotating frame always runs on CVODE with `settings`.
   PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
@@ -167,6 +195,7 @@ class PolarIntegrator {
 
  private:
   std::unique_ptr<control::HomogeneousFlow> flow_;
+  control::ModalExponential psi_modes_;  // the skew part of S in psi (W non-empty)
   std::unique_ptr<RotatingFrame> frame_;
   std::unique_ptr<Integrator> fixed_, rotating_;
   Integrator* active_ = nullptr;
