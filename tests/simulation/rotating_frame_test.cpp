@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <memory>
+#include <string>
+#include <utility>
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
@@ -363,6 +366,68 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
         EXPECT_LT(4 * res.steps, reference.steps) << which;  // long steps: the case being tested
       EXPECT_NEAR(res.max_abs_u, peak, 1e-7 * peak) << which;
     }
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// The ten-integrator chain (scenarios/plant_integrator_chain_10.yaml, x0 = e_1): M_T's
+// eigenbasis is ill-conditioned in xi (cond P_T = 1.2e8 there), so the frame works in the
+// P_T-orthonormal basis psi (rotating_frame.hpp). Ground truths: the settling time of the design,
+// T for pt and ct (Theorem thm:PT_hom_control) and T min(1, ||x0 / c||_d) for fxt with
+// c = max(||x0||, 1) (Theorem thm:FxT_hom_control; ||x0|| is 6.3e-5 at T = 100, so c = 1 and
+// ||x0 / c||_d = 0.095 from math::HomogeneousNorm, independent of the simulator); and the fixed
+// frame, a second integration of the same loop, where it is affordable (pt and ct at T = 1:
+// 50,380 steps). Required: settling within 1e-10 T (issue 12; measured 1.3e-12 T at T = 1,
+// 4.3e-15 T for fxt at T = 100), at most 2,000 steps (issue 12 item 2's base budget; measured
+// 970 at T = 1, 721 for fxt at T = 100, against 50,380 fixed and the step limit), and samples
+// that agree with the fixed frame's to the same 1e-10 T as a shift in time: in the homogeneous
+// measure of the accuracy benchmark, e(t) = ||d(-ln r) (x_rot - x_fixed)||_P / ||x0|| with
+// r = 1 - t/T, a time shift dt shows as dt / (r T), so r e(t) <= 1e-10 (measured max 5.9e-11,
+// at t = 0.998 T where e = 2.9e-8; both are integrations at rtol 1e-12 of a loop that turns ~220
+// times).
+TEST(RotatingFrame, TenIntegratorChainInThePsiBasis) {
+  const int n = 10;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+  B(n - 1, 0) = 1;
+  const Vector x0 = Vector::Unit(n, 0);
+  for (const auto& [T, kind] : {std::pair{1.0, control::ControllerKind::pt},
+                                std::pair{1.0, control::ControllerKind::ct},
+                                std::pair{100.0, control::ControllerKind::fxt}}) {
+    const auto d = design::design_prescribed_time(A, B, T);
+    const std::string what = "T=" + std::to_string(T) + " law " + control::to_string(kind);
+    const double size = std::sqrt(x0.dot(d.PT * x0));
+    const double c = std::max(size, 1.0);
+    const double expected =
+        kind == control::ControllerKind::fxt
+            ? T * std::min(1.0, math::HomogeneousNorm(math::Dilation(d.Gd), d.PT)
+                                    .evaluate(x0 / c)
+                                    .value)
+            : T;
+    auto spec = spec_for(d, kind, IntegrationFrame::rotating);
+    spec.output.sample_period = expected / 500.0;
+    const auto res = Simulator(spec).run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::settled) << what << ": " << res.message;
+    EXPECT_NEAR(res.settling_time, expected, 1e-10 * T) << what;
+    EXPECT_LE(res.steps, 2000) << what;
+    if (kind == control::ControllerKind::fxt) continue;  // the fixed frame reaches the step limit
+    spec.integrator.frame = IntegrationFrame::fixed;
+    const auto fixed = Simulator(spec).run(x0, 1);
+    ASSERT_EQ(fixed.status, RunStatus::settled) << what;
+    ASSERT_EQ(fixed.t.size(), res.t.size()) << what;
+    const math::Dilation dil(d.Gd);
+    double worst = 0;
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+      if (res.t[k] >= T) continue;
+      const Vector e = dil.matrix(-std::log(1.0 - res.t[k] / T)) * (res.x.col(k) - fixed.x.col(k));
+      worst = std::max(worst, (1.0 - res.t[k] / T) * std::sqrt(e.dot(d.PT * e)) / size);
+    }
+    EXPECT_LE(worst, 1e-10) << what;
   }
 }
 
