@@ -10,7 +10,9 @@
 //    method): 0 fxt from x0 = (0.2, 0) (||x0|| < 1: c = 1, settling before T), 1 fxt from
 //    (3, 1), 2 pt from (0.2, 0), 3 ct under the matched B sin(5t) from (0.7, 0) (the paper's
 //    figure), 4 the triple integrator (engine design) under ct, 5 the cart-pole (n = 4, engine
-//    design) under ct; counters: steps, the settling time.
+//    design) under ct, 6 the ten-integrator chain (engine design, x0 = e_1) under ct (its eigenbasis
+//    is ill-conditioned in xi: the rotating frame's psi basis, rotating_frame.hpp); counters:
+//    steps, the settling time.
 //  * BM_MatchedDisturbanceRun/<0|1|2>: BM_ContinuousRun/3 by the method before issue 17's work on
 //    it (0: the polar tolerances relative to the state, NVECTOR_SERIAL's vector operations), by
 //    today's (1, the defaults: tolerances graded by the state, the tail in closed form, the compact
@@ -166,10 +168,19 @@ void BM_ContinuousRun(benchmark::State& state) {
       x0 = Vector::Constant(3, 0.5);
       break;
     }
-    default:
+    case 5:
       spec.design = ptsim::design::design_prescribed_time(cart_pole_A(), cart_pole_B(), 1.0);
       x0.resize(4);
       x0 << 0.1, 0.0, 0.2, 0.0;
+      break;
+    default: {
+      const int n = 10;
+      Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+      for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+      B(n - 1, 0) = 1;
+      spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+      x0 = Vector::Unit(n, 0);
+    }
   }
   spec.integrator.frame = frame_arg(state, 1);
   sim::Simulator simulator(spec);
@@ -178,7 +189,7 @@ void BM_ContinuousRun(benchmark::State& state) {
   state.counters["steps"] = static_cast<double>(res.steps);
 }
 BENCHMARK(BM_ContinuousRun)
-    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}})
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5, 6}, {0, 1}})
     ->Unit(benchmark::kMicrosecond);
 
 // The matched-disturbance run of BM_ContinuousRun/3 (u_ct, B sin 5t, x0 = (0.7, 0), the paper's
