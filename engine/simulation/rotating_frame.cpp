@@ -251,8 +251,16 @@ int RotatingFrame::roots(double sigma, const double* z, double* g) {
 
 PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& c,
                                  const CvodeSettings& settings, bool rotating,
-                                 std::unique_ptr<Integrator> fixed)
+                                 std::unique_ptr<Integrator> fixed,
+                                 const std::function<std::unique_ptr<Integrator>(OdeSystem&)>& scaled)
     : fixed_(std::move(fixed)) {
+  if (scaled) {
+    // The fixed frame in the law's scale: the frame of the zero generator (rotating_frame.hpp).
+    const auto n = c.lambda.size();
+    zero_modes_ = control::ModalExponential(Matrix::Zero(n, n), RotatingFrame::kMaxEigenbasisCondition);
+    scaled_frame_ = std::make_unique<RotatingFrame>(loop, zero_modes_, c, Matrix());
+    scaled_ = scaled(*scaled_frame_);
+  }
   if (rotating) {
     flow_ = std::make_unique<control::HomogeneousFlow>(c.A, c.B, c.gains);
     if (flow_->has_eigenbasis() &&
@@ -284,40 +292,49 @@ PolarIntegrator::PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordin
   dz_dense_.resize(d);
 }
 
+RotatingFrame* PolarIntegrator::active_frame() const {
+  if (active_ == rotating_.get()) return frame_.get();
+  if (active_ == scaled_.get()) return scaled_frame_.get();
+  return nullptr;
+}
+
 void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step) {
   y_ = y0;
-  if (!rotating()) {
+  RotatingFrame* frame = active_frame();
+  if (!frame) {
     active_->reset(s0, y0, initial_step);
     return;
   }
-  frame_->anchor(s0, y0, z_);
+  frame->anchor(s0, y0, z_);
   active_->reset(s0, z_, initial_step);
 }
 
 Integrator::Outcome PolarIntegrator::step(double s_limit) {
-  if (rotating()) z_start_ = active_->y();
+  RotatingFrame* frame = active_frame();
+  if (frame) z_start_ = active_->y();
   bound_ready_ = false;
   const auto outcome = active_->step(s_limit);
-  if (!rotating()) {
+  if (!frame) {
     y_ = active_->y();
   } else {
-    frame_->to_polar(active_->s(), active_->y().data(), y_.data());
+    frame->to_polar(active_->s(), active_->y().data(), y_.data());
   }
   return outcome;
 }
 
 void PolarIntegrator::dense(double s, Eigen::Ref<Vector> out, int derivative) const {
-  if (!rotating()) {
+  const RotatingFrame* frame = active_frame();
+  if (!frame) {
     active_->dense(s, out, derivative);
     return;
   }
   active_->dense(s, z_dense_, 0);
   if (derivative == 0) {
-    frame_->to_polar(s, z_dense_.data(), out.data());
+    frame->to_polar(s, z_dense_.data(), out.data());
     return;
   }
   active_->dense(s, dz_dense_, 1);
-  frame_->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
+  frame->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
 }
 
 double PolarIntegrator::control_bound(double s) {

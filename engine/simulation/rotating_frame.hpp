@@ -55,6 +55,7 @@
 // directly) or in the rotating one, and presents polar states (tau, rho, theta) either way: the
 // simulator's polar phase reads states, dense output and roots from it without knowing the frame.
 
+#include <functional>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -162,13 +163,21 @@ class PolarIntegrator {
   // frame always.
   // `fixed` integrates the loop itself (the fixed frame: CVODE, or the one-step method under held
   // noise, simulator.hpp "Phases"); the rotating frame always runs on CVODE with `settings`.
+  // `scaled` (if given) builds the integrator of the fixed frame in the law's scale c: the
+  // frame above with a zero generator (RotatingFrame's conversions with M = 0: the loop's own
+  // right-hand side in the coordinates of c, presented in the run's), the same method as `fixed`.
   PolarIntegrator(PolarClosedLoop& loop, const HomogeneousCoordinates& coordinates,
-                  const CvodeSettings& settings, bool rotating, std::unique_ptr<Integrator> fixed);
+                  const CvodeSettings& settings, bool rotating, std::unique_ptr<Integrator> fixed,
+                  const std::function<std::unique_ptr<Integrator>(OdeSystem&)>& scaled = {});
   // Chooses the frame of the next run (before its reset): rotating if asked and available, with
-  // the ratio c / ||x0|| of the law's normalisation to ||x0|| (see above).
+  // the ratio c / ||x0|| of the law's normalisation to ||x0|| (see above); else, for a ratio
+  // other than 1, the fixed frame in the law's scale where it was built.
   void select(bool rotating, double scale_ratio = 1.0) {
-    active_ = rotating && rotating_ ? rotating_.get() : fixed_.get();
+    active_ = rotating && rotating_           ? rotating_.get()
+              : scale_ratio != 1.0 && scaled_ ? scaled_.get()
+                                              : fixed_.get();
     if (frame_) frame_->set_scale_ratio(scale_ratio);
+    if (scaled_frame_) scaled_frame_->set_scale_ratio(scale_ratio);
   }
   bool rotating() const { return active_ == rotating_.get(); }
 
@@ -181,9 +190,12 @@ class PolarIntegrator {
   void dense(double s, Eigen::Ref<Vector> out, int derivative = 0) const;
   const std::vector<int>& roots_found() const { return active_->roots_found(); }
   // Over both frames' integrators (a run's count is the difference of two calls).
-  long steps() const { return fixed_->steps() + (rotating_ ? rotating_->steps() : 0); }
+  long steps() const {
+    return fixed_->steps() + (rotating_ ? rotating_->steps() : 0) + (scaled_ ? scaled_->steps() : 0);
+  }
   long rhs_evaluations() const {
-    return fixed_->rhs_evaluations() + (rotating_ ? rotating_->rhs_evaluations() : 0);
+    return fixed_->rhs_evaluations() + (rotating_ ? rotating_->rhs_evaluations() : 0) +
+           (scaled_ ? scaled_->rhs_evaluations() : 0);
   }
   const Integrator& active() const { return *active_; }
   // The rotating frame's bound of max_i |u_i| / c over [s, end of the last step] (c the law's
@@ -198,7 +210,12 @@ class PolarIntegrator {
   control::ModalExponential psi_modes_;  // the skew part of S in psi (W non-empty)
   std::unique_ptr<RotatingFrame> frame_;
   std::unique_ptr<Integrator> fixed_, rotating_;
+  // The fixed frame in the law's scale (constructor's `scaled`): its frame and integrator.
+  control::ModalExponential zero_modes_;
+  std::unique_ptr<RotatingFrame> scaled_frame_;
+  std::unique_ptr<Integrator> scaled_;
   Integrator* active_ = nullptr;
+  RotatingFrame* active_frame() const;  // the active frame's conversions (null: fixed)
   Vector y_, z_, z_start_;  // z_start_: the frame's state at the last step's start
   bool bound_ready_ = false;
   mutable Vector z_dense_, dz_dense_;

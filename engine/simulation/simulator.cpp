@@ -380,11 +380,22 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     if (polar.stiff_alternative) polar_cvode_ = cvode.get();
     fixed_frame = std::move(cvode);
   }
+  // fxt from ||x0|| < 1 is homogeneous in x / c with c = 1, not in x / ||x0||: the fixed frame
+  // in the law's scale (rotating_frame.hpp) where a run is not in the rotating frame (noise,
+  // a disturbance without graded tolerances, an observed run); graded runs keep the run's scale.
+  std::function<std::unique_ptr<Integrator>(OdeSystem&)> scaled;
+  if (options.kind == control::ControllerKind::fxt && !graded) {
+    scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
+      if (one_step && !settings.bdf)
+        return std::make_unique<ErkIntegrator>(frame, erk_settings(settings));
+      return std::make_unique<CvodeIntegrator>(frame, settings);
+    };
+  }
   integrator_ = std::make_unique<PolarIntegrator>(
       *loop_, c, settings,
       spec_.integrator.frame == IntegrationFrame::rotating && homogeneous_law && q1_.is_zero() &&
           q2_.is_zero(),
-      std::move(fixed_frame));
+      std::move(fixed_frame), scaled);
   // The physical-time phase (physical_closed_loop.hpp): w = (xi - c) / S is O(1) as well. Two
   // loops are stiff there, so BDF (with a dense Jacobian) integrates them: the time-varying
   // baseline, whose gain grows like 1/(T - t) and is frozen at ~1/tv_freeze_fraction times its

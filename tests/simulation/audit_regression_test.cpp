@@ -3,12 +3,17 @@
 // {1e-2, 1, 100}): each test is one failure it found, fixed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <string>
 
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include "design/prescribed_time_design.hpp"
+#include "math/dilation.hpp"
+#include "math/homogeneous_norm.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
@@ -178,6 +183,45 @@ TEST(AuditRegression, RecoverableRhsFailureInARungeKuttaStageIsRetried) {
   std::printf("[ fast-mode fxt, noise ] steps %ld / %ld, sup ||x|| %.3g, difference / sup %.2g\n",
               dop853.steps, dp5.steps, sup, error / sup);
   EXPECT_LE(error, 1e-8 * sup);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// The DC motor (scenarios/plant_dc_motor.yaml, x0 = (1, 0, 0)) under u_fxt with the input delay
+// tau = T/4 at T = 100: the predictor's initial state y0 = e^{A tau} x0 has ||y0|| = 6.3e-5 in
+// P_T, far below the law's c = max(||y0||, 1) = 1, and fxt is homogeneous in y / c, not in
+// y / ||y0||. The predictor loop is observed (fixed frame); its polar coordinates were those of
+// ||y0||, where the fixed-time law is not the nominal rotation, and the run settled 3.0e-9 T late
+// (154,913 steps). Now the fixed frame works in the law's scale (rotating_frame.hpp,
+// PolarIntegrator's `scaled`). Ground truth: Theorem thm:FxT_hom_control's settling time
+// T min(1, ||y0 / c||_d) after the delay, from the design and math::HomogeneousNorm (independent
+// of the simulator), as tools/plant_audit.py checks it. Required: 1e-10 T (issue 12; measured
+// 1.4e-13 T, 97,462 steps).
+TEST(AuditRegression, DelayedFxtBelowTheUnitBallSettlesInTheLawsScale) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, -10, 1, 0, -0.02, -2;
+  B << 0, 0, 2;
+  const double T = 100.0, tau = 25.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.delay.tau = tau;
+  spec.horizon = 2 * T + tau;
+  spec.output.sample_period = 0.1;
+  spec.integrator.error_estimate = false;
+  const Vector x0 = Vector::Unit(3, 0);
+  const Vector y0 = (A * tau).exp() * x0;
+  const double c = std::max(std::sqrt(y0.dot(spec.design.PT * y0)), 1.0);
+  const double r0 =
+      math::HomogeneousNorm(math::Dilation(spec.design.Gd), spec.design.PT).evaluate(y0 / c).value;
+  ASSERT_LT(r0, 1.0);  // the case: settling before T
+  const RunResult res = make_simulator(spec)->run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  EXPECT_NEAR(res.settling_time, tau + T * r0, 1e-10 * T);
 }
 
 }  // namespace
