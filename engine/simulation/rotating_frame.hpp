@@ -51,6 +51,15 @@
 // not a drift of theta_c off the sphere amplified by [G_d, M_T] (measured: chain, T = 1, 970
 // steps, settling within 1.3e-12 T).
 //
+// The fixed frame in the law's scale: a run of fxt from ||x0|| < 1 that does not take the
+// rotating frame (noise, an observed run such as the delayed simulator's predictor, a
+// disturbance without graded tolerances) integrates the loop in the coordinates of c all the
+// same, through this frame with M = 0 (no rotation; the conversions above, the loop's own
+// right-hand side rhs_scaled in the coordinates of c). In the run's coordinates of ||x0|| the
+// fixed-time law is the nominal flow distorted by theta_c -> pi(k theta_c) (above), and at
+// T = 100 (||x0|| down to 6e-5 in P_T, k up to 1.6e4) the delayed DC motor settled 3.0e-9 T
+// late (154,913 steps); in c it settles within 1.4e-13 T (97,462).
+//
 // PolarIntegrator integrates the polar loop in the fixed frame (CVODE on (tau, rho, theta)
 // directly) or in the rotating one, and presents polar states (tau, rho, theta) either way: the
 // simulator's polar phase reads states, dense output and roots from it without knowing the frame.
