@@ -381,10 +381,13 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     fixed_frame = std::move(cvode);
   }
   // fxt from ||x0|| < 1 is homogeneous in x / c with c = 1, not in x / ||x0||: the fixed frame
-  // in the law's scale (rotating_frame.hpp) where a run is not in the rotating frame (noise,
-  // a disturbance without graded tolerances, an observed run); graded runs keep the run's scale.
+  // in the law's scale (rotating_frame.hpp) where a run is not in the rotating frame (noise, an
+  // observed run). Disturbed runs without noise keep the run's scale, where their graded
+  // tolerances were tuned (in c the oscillator's fxt under B sin 5t without the grading took 1,711
+  // steps, 1,726 with it: the grading's measured gain, tests/simulation/disturbed_reference_test.cpp,
+  // would need re-tuning there).
   std::function<std::unique_ptr<Integrator>(OdeSystem&)> scaled;
-  if (options.kind == control::ControllerKind::fxt && !graded) {
+  if (options.kind == control::ControllerKind::fxt && !(q1_.is_zero() && !q2_.is_zero())) {
     scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
       if (one_step && !settings.bdf)
         return std::make_unique<ErkIntegrator>(frame, erk_settings(settings));
