@@ -408,10 +408,7 @@ void finish_from_unit_time(PrescribedTimeDesign& d) {
 // max |eig(M)|, M = T (A0 + B K_T) + G_d (see PrescribedTimeDesign::rotation_rate); infinity if
 // the eigensolver does not converge.
 double rotation_rate(const PrescribedTimeDesign& d) {
-  const Matrix M = d.T * (d.A0 + d.B * d.KT) + d.Gd;
-  Eigen::EigenSolver<Matrix> es(M, /*computeEigenvectors=*/false);
-  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-  return es.eigenvalues().cwiseAbs().maxCoeff();
+  return math::spectral_radius(d.T * (d.A0 + d.B * d.KT) + d.Gd);
 }
 
 // Rotation rate (radians per T) above which the design is repeated at smaller time scales, and

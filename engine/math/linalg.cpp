@@ -40,6 +40,13 @@ double lambda_max_sym(const Matrix& M) {
   return es.eigenvalues().maxCoeff();
 }
 
+double spectral_radius(const Matrix& M) {
+  if (M.size() == 0) return 0.0;
+  Eigen::EigenSolver<Matrix> es(M, /*computeEigenvectors=*/false);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().cwiseAbs().maxCoeff();
+}
+
 double condition_number(const Matrix& M) {
   if (M.size() == 0) return 1.0;
   Eigen::JacobiSVD<Matrix> svd(M);

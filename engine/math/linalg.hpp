@@ -31,6 +31,8 @@ void require_finite(const Matrix& M, const std::string& name);
 // Smallest and largest eigenvalue of the symmetric part (M + M^T)/2.
 double lambda_min_sym(const Matrix& M);
 double lambda_max_sym(const Matrix& M);
+// max |eig(M)| (0 for an empty M); infinity if the eigensolver does not converge.
+double spectral_radius(const Matrix& M);
 // 2-norm condition number sigma_max / sigma_min (infinity for a singular matrix).
 double condition_number(const Matrix& M);
 // sqrt(x^T P x) for P > 0 without overflow or underflow of the square: where x^T P x lies in

@@ -217,6 +217,19 @@ constexpr double kUnmatchedPart = 1e-12;
 // ct took 3-8 % fewer steps at 3x the error: not used (README, Known limits, with what the
 // transient costs independent references per held value).
 constexpr double kNoisyTransientAccuracy = 300;  // times rtol
+// Rest points that the linearised solution cannot take over (Run::rest_until). Its error bound
+// kappa^3 L d^2 / (2 alpha) (rest_point.hpp) needs d below ~sqrt(2 alpha tol / (kappa^3 L)); on the
+// fast-mode plant (A = [[7000, 1], [-1, 6]]) under fxt, noise 1e-6 ||x0|| held 1e-2, the rest
+// points have kappa ~1.9e3 and L / alpha ~3e3 (eigenvalues ~(-8.7e7 +- 1.4e8 i) / T), so d <~ 8e-10,
+// while DOP853 in the centred coordinates, held at its stability limit (h |mu| ~ 6.5, steps of
+// 4e-8 T), hovers at d ~ 1e-9..1e-8: ~250,000 steps per held value, the step limit at t = 0.248.
+// Once a polished rest point is found and kRestStiffSteps steps of the one-step method in the held value
+// had h max|mu| >= kRestStiffStability (its step set by stability: an accuracy-bound step at a
+// focus this close to its rest point would be longer), the held value continues on BDF (the
+// physical phase's stiff integrator, CVODE with a dense Jacobian, keeping the step size), whose
+// steps grow there; the next jump restarts with the configured method.
+constexpr double kRestStiffStability = 1.0;
+constexpr long kRestStiffSteps = 10;
 // The loosest tolerance, relative to ||x_hat*||, of the linearised solution about a held value's
 // rest point in the fast regime (Run::rest_until): its bound kappa^3 L d^2 / (2 alpha) holds for
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
@@ -305,6 +318,37 @@ bool held_noise(const ClosedLoopSpec& spec) {
   return spec.noise.signal.kind == plant::SignalKind::random;
 }
 
+// A configured BDF under held noise (pt, ct, fxt; Simulator::Simulator). BDF is what a stiff plant
+// asks for in physical time, but every jump of the noise restarts it at order 1 with a tiny step,
+// and in the homogeneous coordinates of the polar phase and of the centred fast regime
+// (centred_polar_integrator.hpp) the plant's fastest mode lambda enters the rates in sigma only
+// times dt/dsigma = T e^rho: an explicit method's stability bound |h lambda| <~ beta then costs
+// int |lambda| / beta dt over the run, at most spectral_radius(A) horizon / beta steps whatever
+// the coordinates (beta ~ 3.3, Dormand-Prince 5(4)'s real stability interval; DOP853's is ~6).
+// Where that bound is at most kExplicitStabilitySteps, such runs use the one-step methods of held
+// noise instead (the polar phase, the physical phase, the centred coordinates after T), as for a
+// configured Adams, with the polar phase at kExplicitPolarTolerance times the run's tolerances.
+// A plant that fast over a long horizon (spectral radius times horizon above 3,300) keeps BDF.
+// Measured on the stiff plant (scenarios/plant_stiff.yaml, eigenvalues 0, -1, -1000: bound 606 at
+// horizon 2; tools/plant_audit.py cells noise / ||x0|| : hold / T, pt / ct / fxt, BDF -> now):
+// 1e-6:1e-2 49,778 -> 8,210 / 8,210 / 8,560 steps (the polar phase before T 8,229 -> ~3,300; each
+// held value after T ~420 BDF steps in t -> ~50 in the centred coordinates); 1e-3:1e-2 15,083 ->
+// 2,516 / 2,516 / 1,989; 1e-1:1e-1 -> 1,470 / 1,508 / 1,560 (budget 2,400). Against the BDF
+// reference in the plant's coordinates (noise_fidelity_test.cpp, seed 1, horizon 2; worst error
+// ||x0||, steps): ct 1e-3:1e-2 BDF 1.28e-8 at 17,314 -> 3.06e-8 at 4,297; fxt 1.01e-8 at 17,520 ->
+// 2.21e-8 at 4,371; pt 1e-1:1e-1 4.28e-9 at 3,504 -> 4.12e-9 at 1,796. At the run's own
+// tolerance in the polar phase (factor 1) 2,834 / 2,894 / 1,159 steps but 1.24e-7 / 9.7e-8 /
+// 2.5e-8: the errors of the polar phase before T (its worst at t = 0.93-0.96 T, where the noisy
+// loop swings to ~10 ||x0||) are amplified by the loop and carried past T; 0.1 keeps them within
+// the fidelity requirement's 1e-7 ||x0|| by 3x. DOP853 there (its 5th-order embedding's estimate):
+// 1,362 steps but 2.5e-5: not used.
+constexpr double kExplicitStabilityInterval = 3.3;
+constexpr double kExplicitStabilitySteps = 1000;
+constexpr double kExplicitPolarTolerance = 0.1;
+double explicit_stability_steps(const ClosedLoopSpec& spec) {
+  return math::spectral_radius(spec.design.A) * spec.horizon / kExplicitStabilityInterval;
+}
+
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
 template <class F>
 class FunctionSource final : public ControlSource {
@@ -359,7 +403,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
                               spec_.design.T / spec_.integrator.rtol));
   }
   // Every component of (tau = t/T, rho, theta) is O(1): one absolute tolerance for all.
-  const CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
+  CvodeSettings settings = cvode_settings(spec_.integrator, static_cast<int>(n + 2));
   // The rotating frame follows the nominal flow of the homogeneous laws (rotating_frame.hpp).
   // Runs with noise or a disturbance keep the fixed frame: under noise the polar phase hands over
   // to physical time; under the paper's matched B sin(5t) the deviation is as large as the
@@ -370,6 +414,15 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // Under held noise every jump restarts the polar loop: a one-step method there (simulator.hpp,
   // "Phases"); otherwise CVODE, bitwise as before.
   const bool one_step = held_noise(spec_);
+  // A configured BDF under held noise (kExplicitStabilitySteps): the one-step methods where their
+  // stability bound costs few steps.
+  const bool explicit_despite_bdf = settings.bdf && one_step && homogeneous_law &&
+                                    explicit_stability_steps(spec_) <= kExplicitStabilitySteps;
+  if (explicit_despite_bdf) {
+    settings.bdf = false;
+    settings.rtol *= kExplicitPolarTolerance;
+    for (double& a : settings.atol) a *= kExplicitPolarTolerance;
+  }
   std::unique_ptr<Integrator> fixed_frame;
   if (one_step && !settings.bdf) {
     fixed_frame = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
@@ -399,7 +452,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // costing the configured method more than kStiffSegmentSteps); without held values to switch
   // at (no noise, or a sinusoidal one) BDF throughout.
   const bool held_values = !q1_.is_zero() && q1_.source().piecewise_constant();
-  physical.bdf = settings.bdf || (options.kind == control::ControllerKind::tv && !held_values);
+  physical.bdf = (spec_.integrator.method == IntegrationMethod::bdf && !explicit_despite_bdf) ||
+                 (options.kind == control::ControllerKind::tv && !held_values);
   physical_loop_->set_centred(!q1_.is_zero());
   // Centred, the tolerances follow the distance from x_hat = 0 between steps (tune_physical).
   physical.tolerances_between_steps = !q1_.is_zero();
@@ -587,6 +641,10 @@ class Simulator::Run {
   // rest_evaluations_: the loop's rhs evaluated by Newton (counted in rhs_evaluations).
   long rest_steps_ = 0, rest_retry_ = 0, rest_evaluations_ = 0;
   bool rest_polished_ = false;
+  // A held value finished by BDF at its rest point (kRestStiffStability): the stability-bound
+  // steps counted so far, and whether pint_ is BDF for that reason until the next jump.
+  long rest_bound_steps_ = 0;
+  bool rest_on_stiff_ = false;
   // The fast regime (kNoisyTransientAccuracy): whether the current held value ended at its rest
   // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
   bool rest_reached_ = false;
@@ -1620,8 +1678,18 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     rest_ = std::move(rest);
     distance = rest_.distance_from(w_);
   }
-  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol))
+  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol)) {
+    // kRestStiffStability: at a polished rest point that the linearised solution's bound cannot
+    // take over, a one-step method stepping at its stability limit goes to BDF for the rest of
+    // the held value.
+    if (rest_polished_ && stiff_ && pint_ != stiff_ &&
+        rest_.mu.cwiseAbs().maxCoeff() * pint_->last_step() >= kRestStiffStability &&
+        ++rest_bound_steps_ >= kRestStiffSteps) {
+      switch_to_stiff(t_now);
+      rest_on_stiff_ = true;
+    }
     return false;
+  }
   rest_linear_from(t_now, t_stop);
   rest_reached_ = true;
   return true;
@@ -1708,6 +1776,11 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
   rest_ = RestPoint();  // a new held value, or a new scale of w
   rest_retry_ = 0;
   rest_polished_ = false;
+  rest_bound_steps_ = 0;
+  if (new_segment && rest_on_stiff_) {  // the configured method again (kRestStiffStability)
+    pint_ = sim_.physical_integrator_.get();
+    rest_on_stiff_ = false;
+  }
   if (new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));

@@ -24,6 +24,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
@@ -190,6 +191,7 @@ ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, 
 
 struct Agreement {
   double worst = 0, sup_x = 0, reference_spread = 0;
+  double worst_after_T = 0, t_worst = 0;  // over the samples at t >= T
   long run_steps = 0, reference_steps = 0;
   RunStatus status = RunStatus::solver_failure;
   std::string message;
@@ -215,7 +217,10 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
   if (!a.reference_ok) return a;
   a.reference_steps = fine.steps;
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    if ((res.x.col(k) - fine.x.col(k)).norm() > a.worst) a.t_worst = res.t[k];
     a.worst = std::max(a.worst, (res.x.col(k) - fine.x.col(k)).norm());
+    if (res.t[k] >= spec.design.T)
+      a.worst_after_T = std::max(a.worst_after_T, (res.x.col(k) - fine.x.col(k)).norm());
     a.reference_spread = std::max(a.reference_spread, (fine.x.col(k) - coarse.x.col(k)).norm());
     a.sup_x = std::max(a.sup_x, fine.x.col(k).norm());
   }
@@ -224,7 +229,7 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
 
 std::string describe(const Agreement& a) {
   std::ostringstream out;
-  out << "worst |x - x_ref| = " << a.worst << ", reference spread " << a.reference_spread
+  out << "worst |x - x_ref| = " << a.worst << " at t = " << a.t_worst << " (after T " << a.worst_after_T << "), reference spread " << a.reference_spread
       << ", sup |x| " << a.sup_x << ", steps " << a.run_steps << " (reference " << a.reference_steps
       << "), " << a.message;
   return out.str();
@@ -323,6 +328,51 @@ TEST(NoiseFidelity, TimeVaryingBaselineAtItsDefaultFreezeAgreesWithAnIndependent
     EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
     EXPECT_LT(a.worst, 1e-6 * a.sup_x);
     EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+  }
+}
+
+// The stiff plant (scenarios/plant_stiff.yaml: eigenvalues 0, -1, -1000) as shipped, with BDF
+// configured, under held noise: the one-step methods of held noise replace the configured BDF
+// where an explicit method's stability bound costs few steps (simulator.cpp,
+// kExplicitStabilitySteps: spectral radius 1000 times the horizon 2 over 3.3, 606 steps). BDF
+// restarted at order 1 after every jump: here 17,314 / 17,520 / 3,504 steps, over the budget in
+// the first two; measured now 4,297 / 4,371 / 1,796. Checked against the BDF reference above
+// (the plant's own coordinates, fresh at every jump, 100x tighter): the fidelity requirement's
+// 1e-7 ||x0|| (issue 12 item 3), with the reference's spread 10x below it; measured 3.1e-8 /
+// 2.2e-8 / 4.1e-9 ||x0|| (BDF before: 1.3e-8 / 1.0e-8 / 4.3e-9; at the run's own tolerance in
+// the polar phase 1.24e-7 for ct, which this test rejects).
+TEST(NoiseFidelity, StiffPlantWithBdfConfiguredMeetsTheBudgetAndAgreesWithTheReference) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
+  B << 0, 0, 1000;
+  Vector x0(3);
+  x0 << 1, 0, 0;
+  struct Case {
+    control::ControllerKind kind;
+    double amplitude, period;
+  };
+  for (const Case& c : {Case{control::ControllerKind::ct, 1e-3, 1e-2},
+                        Case{control::ControllerKind::fxt, 1e-3, 1e-2},
+                        Case{control::ControllerKind::pt, 1e-1, 1e-1}}) {
+    ClosedLoopSpec spec;
+    spec.design = design::design_prescribed_time(A, B, 1.0);
+    spec.controller.kind = c.kind;
+    spec.integrator.method = IntegrationMethod::bdf;
+    spec.horizon = 2.0;
+    spec.noise.signal.kind = plant::SignalKind::random;
+    spec.noise.signal.amplitude = Vector::Constant(3, c.amplitude);
+    spec.noise.signal.period = c.period;
+    spec.output.sample_period = 0.5 * c.period;
+    spec.output.final_window = 0.5;
+    const double held_values = spec.horizon / c.period;
+    const Agreement a = compare_with_reference(spec, x0, 1);
+    SCOPED_TRACE(control::to_string(c.kind) + " noise " + std::to_string(c.amplitude) + " held " +
+                 std::to_string(c.period) + ": " + describe(a));
+    ASSERT_TRUE(a.reference_ok);
+    ASSERT_EQ(a.status, RunStatus::not_settled);
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+    EXPECT_LT(a.reference_spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
   }
 }
 
