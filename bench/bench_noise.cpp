@@ -22,6 +22,7 @@
 #include <string>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "simulation/simulator.hpp"
 
 namespace {
@@ -95,6 +96,68 @@ void BM_NoisyRunFastRegimeMethod(benchmark::State& state) {
 BENCHMARK(BM_NoisyRunFastRegimeMethod)
     ->ArgsProduct({{0, 1, 2}, {6, 3, 1}, {2, 1}, {2}, {2, 1, 0}})
     ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
+
+// Noisy runs on two plants of the library where the fast regime is not the oscillator's
+// (simulator.cpp, kExplicitStabilitySteps and kRestStiffStability), capped at the budget like
+// BM_NoisyRun: BM_NoisyRunPlant/<plant>/<law>/<a>/<h>/<m>, plant 0 = the stiff plant
+// (scenarios/plant_stiff.yaml, x0 = (1, 0, 0), BDF configured as shipped), 1 = the fast-mode
+// plant (A = [[7000, 1], [-1, 6]], B = (0, 1), x0 = (0.001, 1), Adams); law, a, h as BM_NoisyRun,
+// horizon 2; m = 1 the engine's default, m = 0 the configured BDF kept under held noise
+// (IntegratorSettings::explicit_under_held_noise false, the method before; the stiff plant only).
+void BM_NoisyRunPlant(benchmark::State& state) {
+  constexpr ControllerKind kLaws[] = {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt};
+  const bool stiff = state.range(0) == 0;
+  ptsim::math::Matrix A, B;
+  Vector x0;
+  if (stiff) {
+    A.resize(3, 3);
+    A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
+    B.resize(3, 1);
+    B << 0, 0, 1000;
+    x0.resize(3);
+    x0 << 1, 0, 0;
+  } else {
+    A.resize(2, 2);
+    A << 7000, 1, -1, 6;
+    B.resize(2, 1);
+    B << 0, 1;
+    x0.resize(2);
+    x0 << 0.001, 1;
+  }
+  sim::ClosedLoopSpec spec;
+  spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+  spec.controller.kind = kLaws[state.range(1)];
+  if (stiff) spec.integrator.method = sim::IntegrationMethod::bdf;
+  spec.integrator.explicit_under_held_noise = state.range(4) == 1;
+  spec.horizon = 2.0;
+  spec.output.keep_samples = false;
+  spec.noise.signal.kind = ptsim::plant::SignalKind::random;
+  spec.noise.signal.amplitude =
+      Vector::Constant(x0.size(), std::pow(10.0, -static_cast<double>(state.range(2))) * x0.norm());
+  spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(3)));
+  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
+  const long budget = 2000 + static_cast<long>(20 * held_values);
+  spec.integrator.max_steps = budget;
+  sim::Simulator simulator(spec);
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);
+  }
+  const bool complete = res.status != sim::RunStatus::solver_failure;
+  state.counters["steps"] = static_cast<double>(res.steps);
+  state.counters["budget"] = static_cast<double>(budget);
+  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
+  state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
+}
+BENCHMARK(BM_NoisyRunPlant)
+    ->ArgsProduct({{0}, {1, 2}, {6, 3, 1}, {2, 1}, {1, 0}})
+    ->Args({1, 2, 6, 2, 1})
+    ->Args({1, 2, 3, 2, 1})
+    ->Args({1, 2, 6, 1, 1})
+    ->Args({1, 2, 3, 1, 1})
+    ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

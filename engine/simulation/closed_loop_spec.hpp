@@ -75,6 +75,10 @@ struct IntegratorSettings {
   // its rest point, the others by CVODE's Adams in t (the method before it; also with
   // centred_polar_dop853 false). Engine API only (tests, benchmarks).
   bool centred_every_held_value = true;
+  // Under held noise with BDF configured, pt, ct and fxt on the one-step methods where an explicit
+  // method's stability bound costs few steps (simulator.cpp, kExplicitStabilitySteps); false: BDF
+  // as configured (the method before it). Engine API only (benchmarks).
+  bool explicit_under_held_noise = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

@@ -416,7 +416,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   const bool one_step = held_noise(spec_);
   // A configured BDF under held noise (kExplicitStabilitySteps): the one-step methods where their
   // stability bound costs few steps.
-  const bool explicit_despite_bdf = settings.bdf && one_step && homogeneous_law &&
+  const bool explicit_despite_bdf = spec_.integrator.explicit_under_held_noise && settings.bdf &&
+                                    one_step && homogeneous_law &&
                                     explicit_stability_steps(spec_) <= kExplicitStabilitySteps;
   if (explicit_despite_bdf) {
     settings.bdf = false;
