@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "simulation/cvode_integrator.hpp"
 #include "simulation/rest_point.hpp"
 #include "simulation/seeds.hpp"
@@ -582,6 +584,64 @@ TEST(RestPoint, SlowHeldValuesAgreeWithTheReferenceWithinTheStepBudget) {
     EXPECT_LE(a.run_steps, budget);
     EXPECT_LE(a.run_steps, static_cast<long>(1.05 * cell.steps));
   }
+}
+
+// The fast-mode plant (A = [[7000, 1], [-1, 6]], B = e_2, x0 = (0.001, 1)) under fxt: its rest
+// points after each jump have eigenvalues ~(-1e7..-9e7 +- 1.4e8 i) / T, kappa ~1.9e3 and
+// ||J|| / alpha ~3e3, so the linearised solution's bound (rest_point.hpp) needs a distance below
+// ~1e-9, and DOP853 in the centred coordinates, held at its stability limit (h |mu| ~ 6.5), hovered
+// at 1e-9..1e-8: noise 1e-6 ||x0|| held 1e-2 reached the step limit (200,001 steps) at t = 0.248.
+// Such a held value now finishes on BDF (simulator.cpp, kRestStiffStability). Noise 1e-3 ||x0||
+// held 1e-1 against the measurement-centred reference above (BDF at 1e-2 rtol, fresh at every
+// jump, samples every 1e-3 T) over the whole horizon 2: tolerance 1e-7 ||x0|| (item 3 of the
+// fidelity requirement), the reference's spread 10x below it; measured 4.3e-8 ||x0||, spread
+// 2.3e-9, 2,170 steps (within the budget 2,400; 3,388 before, scenario seed) against the
+// reference's 193,153. Noise 1e-6 held 1e-2: the reference did not finish within 300 s, so the run
+// only: it reaches the horizon, 14,520 steps (over the budget 6,000 by 2.4x; ~50 of its ~65 steps
+// per held value are the transient into the rest point). Step bounds 5 % above the counts.
+TEST(RestPoint, FastModePlantRestPointsAtTheStabilityLimitFinishOnBdf) {
+  Matrix A(2, 2), B(2, 1);
+  A << 7000, 1, -1, 6;
+  B << 0, 1;
+  Vector x0(2);
+  x0 << 0.001, 1.0;
+  struct Cell {
+    double noise, period;
+    long steps;
+  };
+  for (const Cell& cell : {Cell{1e-3, 1e-1, 2170}}) {
+    ClosedLoopSpec spec;
+    spec.design = design::design_prescribed_time(A, B, 1.0);
+    spec.controller.kind = control::ControllerKind::fxt;
+    spec.horizon = 2.0;
+    spec.noise.signal.kind = plant::SignalKind::random;
+    spec.noise.signal.amplitude = Vector::Constant(2, cell.noise * x0.norm());
+    spec.noise.signal.period = cell.period;
+    spec.output.sample_period = 1e-3;
+    spec.output.final_window = 0.1;
+    const Agreement a = agree(spec, x0, 1);
+    std::ostringstream trace;
+    trace << "noise " << cell.noise << " held " << cell.period << ": worst " << a.worst / x0.norm()
+          << " ||x0||, spread " << a.spread / x0.norm() << ", steps " << a.run_steps
+          << " (reference " << a.reference_steps << ")";
+    SCOPED_TRACE(trace.str());
+    EXPECT_LT(a.spread, 1e-8 * x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * x0.norm());
+    EXPECT_LE(a.run_steps, static_cast<long>(1.05 * cell.steps));
+  }
+  // The cell that reached the step limit: its reference (BDF centred on x_hat through 200 fast
+  // transients) did not finish within 300 s, so only the run: it reaches the horizon.
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, 1.0);
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.horizon = 2.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, 1e-6 * x0.norm());
+  spec.noise.signal.period = 1e-2;
+  Simulator sim(spec);
+  const RunResult res = sim.run(x0, 1);
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LE(res.steps, static_cast<long>(1.05 * 14520));
 }
 
 }  // namespace
