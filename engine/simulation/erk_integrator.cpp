@@ -5,7 +5,10 @@
 #include <arkode/arkode_butcher.h>
 #include <arkode/arkode_erkstep.h>
 
+#include <algorithm>
+#include <cmath>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <vector>
@@ -18,6 +21,9 @@ namespace {
 // kMaxErrorTestFailures (sundials_state.hpp): ARKODE cuts h by at least 0.3 per failure (its
 // etamxf), so 30 failures allow ~15 decades.
 constexpr int kDenseDegree = 3;
+// The re-step to a root (ErkIntegrator::restep_to_root) is one step shorter than an accepted one;
+// this only bounds its work should it be rejected (each rejection cuts h by >= 0.3).
+constexpr long kMaxRootRestepSteps = 50;
 
 ARKODE_ERKTableID table_id(ErkTable table) {
   switch (table) {
@@ -172,43 +178,61 @@ ErkIntegrator::ErkIntegrator(OdeSystem& system, const ErkSettings& settings)
   create(0.0);
 }
 
-// A new ARKODE memory at s0 from the state vector, configured from settings_.
-void ErkIntegrator::create(double s0) {
-  if (mem_) ERKStepFree(&mem_);
+// A new ARKODE memory at s0 from the state vector, configured from settings_; the root
+// functions only `with_roots`.
+void* ErkIntegrator::configured_memory(double s0, bool with_roots) const {
   SundialsState& sun = *sun_;
-  mem_ = ERKStepCreate(SundialsState::rhs, s0, sun.y, sun.ctx);
-  if (!mem_) throw std::runtime_error("ARKODE: ERKStepCreate failed");
+  void* mem = ERKStepCreate(SundialsState::rhs, s0, sun.y, sun.ctx);
+  if (!mem) throw std::runtime_error("ARKODE: ERKStepCreate failed");
   const ErkSettings& settings = settings_;
-  check(ERKStepSetUserData(mem_, &sun), "ERKStepSetUserData");
+  check(ERKStepSetUserData(mem, &sun), "ERKStepSetUserData");
   if (system_.graded_tolerances())
     throw std::logic_error("ErkIntegrator: graded tolerances are CVODE's only");
-  check(ERKStepSVtolerances(mem_, settings.rtol, sun.atol), "ERKStepSVtolerances");
-  check(ERKStepSetErrHandlerFn(mem_, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
+  check(ERKStepSVtolerances(mem, settings.rtol, sun.atol), "ERKStepSVtolerances");
+  check(ERKStepSetErrHandlerFn(mem, SundialsState::error_handler, &sun), "ERKStepSetErrHandlerFn");
   if (ARKodeButcherTable custom = custom_table(settings.table))
-    check(ERKStepSetTable(mem_, custom), "ERKStepSetTable");
+    check(ERKStepSetTable(mem, custom), "ERKStepSetTable");
   else
-    check(ERKStepSetTableNum(mem_, table_id(settings.table)), "ERKStepSetTableNum");
+    check(ERKStepSetTableNum(mem, table_id(settings.table)), "ERKStepSetTableNum");
   // Cubic Hermite dense output: built from y and f at the ends of the step only. Degrees 4 and 5
   // evaluate f at interior points whenever the interpolant is evaluated, i.e. the loop's
   // right-hand side (and the controller's warm start) would run for every sample, and a run with
-  // samples would no longer be bitwise the run without.
-  check(ERKStepSetInterpolantDegree(mem_, kDenseDegree), "ERKStepSetInterpolantDegree");
+  // samples would no longer be bitwise the run without. Its error (~h^4, not controlled by rtol)
+  // is why the state at a root is not taken from it (advance).
+  check(ERKStepSetInterpolantDegree(mem, kDenseDegree), "ERKStepSetInterpolantDegree");
   // ptsim counts steps itself; in one-step mode this limit only bounds one call's internal work.
-  check(ERKStepSetMaxNumSteps(mem_, 100000), "ERKStepSetMaxNumSteps");
-  check(ERKStepSetMaxHnilWarns(mem_, -1), "ERKStepSetMaxHnilWarns");
-  check(ERKStepSetMaxErrTestFails(mem_, kMaxErrorTestFailures), "ERKStepSetMaxErrTestFails");
-  if (settings.max_step > 0) check(ERKStepSetMaxStep(mem_, settings.max_step), "ERKStepSetMaxStep");
+  check(ERKStepSetMaxNumSteps(mem, 100000), "ERKStepSetMaxNumSteps");
+  check(ERKStepSetMaxHnilWarns(mem, -1), "ERKStepSetMaxHnilWarns");
+  check(ERKStepSetMaxErrTestFails(mem, kMaxErrorTestFailures), "ERKStepSetMaxErrTestFails");
+  if (settings.max_step > 0) check(ERKStepSetMaxStep(mem, settings.max_step), "ERKStepSetMaxStep");
   const int nr = system_.root_count();
-  if (nr > 0) {
-    check(ERKStepRootInit(mem_, nr, SundialsState::roots), "ERKStepRootInit");
+  if (with_roots && nr > 0) {
+    check(ERKStepRootInit(mem, nr, SundialsState::roots), "ERKStepRootInit");
     std::vector<int> dirs = system_.root_directions();
-    check(ERKStepSetRootDirection(mem_, dirs.data()), "ERKStepSetRootDirection");
-    check(ERKStepSetNoInactiveRootWarn(mem_), "ERKStepSetNoInactiveRootWarn");
+    check(ERKStepSetRootDirection(mem, dirs.data()), "ERKStepSetRootDirection");
+    check(ERKStepSetNoInactiveRootWarn(mem), "ERKStepSetNoInactiveRootWarn");
+  }
+  return mem;
+}
+
+// The run's memory and, for a system with root functions, the re-step's (advance). The re-step's
+// controller is ARKODE's I controller: its step after a rejection depends on that step's error
+// alone, not on the re-steps before it (a run depends on its own data only).
+void ErkIntegrator::create(double s0) {
+  if (mem_) ERKStepFree(&mem_);
+  if (root_mem_) ERKStepFree(&root_mem_);
+  mem_ = configured_memory(s0, true);
+  if (system_.root_count() > 0) {
+    root_mem_ = configured_memory(s0, false);
+    check(ERKStepSetAdaptivityMethod(root_mem_, ARK_ADAPT_I, 1, 0, nullptr),
+          "ERKStepSetAdaptivityMethod");
+    check(ERKStepSetMaxNumSteps(root_mem_, kMaxRootRestepSteps), "ERKStepSetMaxNumSteps");
   }
 }
 
 ErkIntegrator::~ErkIntegrator() {
   if (mem_) ERKStepFree(&mem_);
+  if (root_mem_) ERKStepFree(&root_mem_);
 }
 
 // A restart that keeps the step (initial_step > 0) is ERKStepReset: the step-size controller's
@@ -225,6 +249,8 @@ void ErkIntegrator::restart(double s0, double initial_step) {
     create(s0);
   fresh_ = false;
   check(ERKStepSetInitStep(mem_, initial_step), "ERKStepSetInitStep");
+  pending_s_ = s0;
+  pending_y_ = Eigen::Map<const math::Vector>(N_VGetArrayPointer(sun_->y), y().size());
 }
 
 // A right-hand side that fails recoverably (> 0: a stage left the region where the loop is
@@ -247,6 +273,8 @@ Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
     double* data = N_VGetArrayPointer(sun_->y);
     for (Eigen::Index i = 0; i < y().size(); ++i) data[i] = y()[i];
     check(ERKStepReset(mem_, s(), sun_->y), "ERKStepReset");
+    pending_s_ = s();
+    pending_y_ = y();
     check(ERKStepSetInitStep(mem_, kRetryShrink * h), "ERKStepSetInitStep");
     check(ERKStepSetStopTime(mem_, s_limit), "ERKStepSetStopTime");
     s_ret = s_out;
@@ -256,14 +284,91 @@ Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
   s_out = s_ret;
   a.stop_time = a.flag == ARK_TSTOP_RETURN;
   a.root = a.flag == ARK_ROOT_RETURN;
-  if (a.root) check(ERKStepGetRootInfo(mem_, roots_found_.data()), "ERKStepGetRootInfo");
+  track_step_start(a.root);
+  if (a.root) {
+    check(ERKStepGetRootInfo(mem_, roots_found_.data()), "ERKStepGetRootInfo");
+    restep_to_root(s_out);
+  }
   return a;
+}
+
+// Where mem_'s last step began: after a step mem_ has taken, the (s, y) it had before it. mem_'s
+// new state is the returned one, except after a root inside the step (then its step's end, which
+// the cubic Hermite interpolant at its right end gives exactly).
+void ErkIntegrator::track_step_start(bool root) {
+  const double s_now = current_time();
+  if (s_now == pending_s_) return;  // the rest of a step that ended at an earlier root
+  step_start_s_ = pending_s_;
+  step_start_y_.swap(pending_y_);
+  pending_s_ = s_now;
+  if (root) check(ERKStepGetDky(mem_, s_now, 0, sun_->scratch), "ERKStepGetDky");
+  pending_y_ = Eigen::Map<const math::Vector>(N_VGetArrayPointer(root ? sun_->scratch : sun_->y),
+                                              y().size());
+}
+
+// The state at a root found inside a step. ARKODE locates the root on its cubic Hermite
+// interpolant and returns the interpolant's state there, whose error ~h^4 rtol does not control
+// (kDenseDegree); a run restarts from it at every jump of a held input found as a root
+// (simulator.hpp, "The method"), and the snap of t onto the known time (Simulator::polar_events)
+// turns the interpolant's error in t into one of the state. Measured: 1.3e-7-3.9e-7 ||x0|| off the
+// physical-time reference on the cart-pole, dc motor and triple integrator under noise, not
+// shrinking with rtol (tests/simulation/noise_fidelity_plants_test.cpp). Here the state at the
+// root is recomputed by the method itself: a step from the step's start to the root (root_mem_,
+// without root functions; a shorter step from the same accepted state, so within the accepted
+// step's error), then one Newton correction of the root's location on that state, along the
+// flow y' = f at the root, for a single root function g: ds = -g / (dg/ds), the slope by a
+// difference over kSlopeFraction of the step, the state moved by ds f (its error ~ds^2 |y''|, ds
+// ~ the interpolant's error). mem_ is untouched: its steps, its step-size history and its dense
+// output inside the step stay those of the run without the re-step, which costs one step (one
+// more evaluation of f at the step's start) per root. Where the re-step fails (a right-hand side
+// error, a span below rounding), the interpolant's state stays.
+void ErkIntegrator::restep_to_root(double& s_root) {
+  constexpr double kSlopeFraction = 1e-3;
+  constexpr double kMaxCorrection = 1e-3;  // of the span: the interpolant's error is far smaller
+  const double span = s_root - step_start_s_;
+  const double rounding = 64 * std::numeric_limits<double>::epsilon() *
+                          std::max(std::abs(s_root), std::abs(step_start_s_));
+  if (!root_mem_ || !(std::abs(span) > rounding)) return;
+  const Eigen::Index n = y().size();
+  double* data = N_VGetArrayPointer(sun_->y);
+  Eigen::Map<math::Vector> state(data, n);
+  state = step_start_y_;
+  check(ERKStepReset(root_mem_, step_start_s_, sun_->y), "ERKStepReset");
+  check(ERKStepSetInitStep(root_mem_, span), "ERKStepSetInitStep");
+  check(ERKStepSetStopTime(root_mem_, s_root), "ERKStepSetStopTime");
+  realtype s_ret = step_start_s_;
+  const int flag = ERKStepEvolve(root_mem_, s_root, sun_->y, &s_ret, ARK_NORMAL);
+  if (flag < 0 || s_ret != s_root) {
+    check(ERKStepGetDky(mem_, s_root, 0, sun_->y), "ERKStepGetDky");
+    return;
+  }
+  int root = -1, found = 0;
+  for (std::size_t i = 0; i < roots_found_.size(); ++i)
+    if (roots_found_[i] != 0) {
+      root = static_cast<int>(i);
+      ++found;
+    }
+  if (found != 1) return;
+  // f at the root: the interpolant's derivative at its right end is the step's last f.
+  check(ERKStepGetDky(root_mem_, s_root, 1, sun_->scratch), "ERKStepGetDky");
+  slope_ = Eigen::Map<const math::Vector>(N_VGetArrayPointer(sun_->scratch), n);
+  g_.resize(static_cast<std::size_t>(system_.root_count()));
+  if (system_.roots(s_root, data, g_.data()) != 0) return;
+  const double g0 = g_[root];
+  const double ds_trial = kSlopeFraction * span;
+  trial_ = state + ds_trial * slope_;
+  if (system_.roots(s_root + ds_trial, trial_.data(), g_.data()) != 0) return;
+  const double ds = -g0 * ds_trial / (g_[root] - g0);
+  if (!(std::abs(ds) <= kMaxCorrection * std::abs(span)) || s_root + ds > current_time()) return;
+  state += ds * slope_;
+  s_root += ds;
 }
 
 // create() reads settings_.rtol and sun_->atol: a fresh memory keeps the scaled tolerances.
 void ErkIntegrator::apply_tolerances(double rtol) {
   settings_.rtol = rtol;
   check(ERKStepSVtolerances(mem_, rtol, sun_->atol), "ERKStepSVtolerances");
+  if (root_mem_) check(ERKStepSVtolerances(root_mem_, rtol, sun_->atol), "ERKStepSVtolerances");
 }
 
 std::string ErkIntegrator::flag_name(int flag) const {
@@ -288,10 +393,18 @@ double ErkIntegrator::last_step() const {
   return h;
 }
 
+// The re-steps to roots count as steps (and their evaluations of f) of the run.
 Integrator::Counters ErkIntegrator::counters() const {
   Counters c;
   ERKStepGetNumSteps(mem_, &c.steps);
   ERKStepGetNumRhsEvals(mem_, &c.rhs);
+  if (root_mem_) {
+    long steps = 0, rhs = 0;
+    ERKStepGetNumSteps(root_mem_, &steps);
+    ERKStepGetNumRhsEvals(root_mem_, &rhs);
+    c.steps += steps;
+    c.rhs += rhs;
+  }
   return c;
 }
 

@@ -71,9 +71,19 @@ class ErkIntegrator final : public Integrator {
   void apply_tolerances(double rtol) override;
 
   void create(double s0);
+  void* configured_memory(double s0, bool with_roots) const;
+  void track_step_start(bool root);
+  void restep_to_root(double& s_root);
 
   ErkSettings settings_;
   void* mem_ = nullptr;
+  // The state at a root (advance): the step from step_start_ to the root, taken by root_mem_
+  // (no root functions, its own step controller) so that mem_'s steps stay those of the run
+  // without it. pending_ is mem_'s (s, y) that its next step starts from.
+  void* root_mem_ = nullptr;
+  double step_start_s_ = 0, pending_s_ = 0;
+  math::Vector step_start_y_, pending_y_, slope_, trial_;
+  std::vector<double> g_;
   bool fresh_ = true;  // the next restart creates the solver anew (begin_run)
 };
 

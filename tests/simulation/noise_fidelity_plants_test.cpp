@@ -107,11 +107,11 @@ TEST(NoiseFidelityPlants, DISABLED_MeasureEveryPlantAndLaw) {
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const double scale = kind == control::ControllerKind::tv ? a.sup_x : p.x0.norm();
-        std::printf("  %-20s %-4s %g:%g  %-14s worst %.2e (t = %.4f) spread %.2e [%s]  steps %ld ref %ld"
+        std::printf("  %-20s %-4s %g:%g  %-14s worst %.2e (t = %.4f) spread %.2e [%s]  steps %ld rhs %ld ref %ld"
                     " sup|x|/|x0| %.2g  %.2f s%s%s\n",
                     name, control::to_string(kind).c_str(), c.relative, c.period,
                     to_string(a.status), a.worst / scale, a.worst_time, a.reference_spread / scale,
-                    kind == control::ControllerKind::tv ? "sup|x|" : "|x0|", a.run_steps,
+                    kind == control::ControllerKind::tv ? "sup|x|" : "|x0|", a.run_steps, a.run_rhs,
                     a.reference_steps, a.sup_x / p.x0.norm(), seconds, a.reference_ok ? "" : "  reference: ",
                     a.reference_ok ? "" : a.reference_failure.c_str());
         if (!a.message.empty()) std::printf("      %s\n", a.message.c_str());

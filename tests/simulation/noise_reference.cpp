@@ -197,6 +197,7 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
   a.status = res.status;
   a.message = res.message;
   a.run_steps = res.steps;
+  a.run_rhs = res.rhs_evaluations;
   const double freeze = spec.controller.kind == control::ControllerKind::tv
                             ? spec.design.T * (1.0 - spec.controller.tv_freeze_fraction)
                             : std::numeric_limits<double>::quiet_NaN();

@@ -44,6 +44,7 @@ struct Agreement {
   double worst_time = 0;  // where the worst difference is
   Eigen::VectorXd t, difference;  // |x - x_ref| at each output sample t (for diagnosis)
   long run_steps = 0, reference_steps = 0;
+  long run_rhs = 0;  // the run's right-hand side evaluations (its cost beside its steps)
   RunStatus status = RunStatus::solver_failure;
   std::string message;
   bool reference_ok = true;
