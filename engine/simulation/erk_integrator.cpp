@@ -319,8 +319,8 @@ void ErkIntegrator::track_step_start(bool root) {
 // flow y' = f at the root, for a single root function g: ds = -g / (dg/ds), the slope by a
 // difference over kSlopeFraction of the step, the state moved by ds f (its error ~ds^2 |y''|, ds
 // ~ the interpolant's error). mem_ is untouched: its steps, its step-size history and its dense
-// output inside the step stay those of the run without the re-step, which costs one step (one
-// more evaluation of f at the step's start) per root. Where the re-step fails (a right-hand side
+// output inside the step stay those of the run without the re-step, which costs one step's
+// evaluations of f (and one more at the step's start) per root. Where the re-step fails (a right-hand side
 // error, a span below rounding), the interpolant's state stays.
 void ErkIntegrator::restep_to_root(double& s_root) {
   constexpr double kSlopeFraction = 1e-3;
@@ -393,16 +393,16 @@ double ErkIntegrator::last_step() const {
   return h;
 }
 
-// The re-steps to roots count as steps (and their evaluations of f) of the run.
+// Steps are those that advance the run (mem_'s); a re-step to a root (restep_to_root) evaluates
+// the state at a point inside one of them, as a dense output would, and its evaluations of f
+// count in rhs (7-8 per root with Dormand-Prince 5(4)).
 Integrator::Counters ErkIntegrator::counters() const {
   Counters c;
   ERKStepGetNumSteps(mem_, &c.steps);
   ERKStepGetNumRhsEvals(mem_, &c.rhs);
   if (root_mem_) {
-    long steps = 0, rhs = 0;
-    ERKStepGetNumSteps(root_mem_, &steps);
+    long rhs = 0;
     ERKStepGetNumRhsEvals(root_mem_, &rhs);
-    c.steps += steps;
     c.rhs += rhs;
   }
   return c;

@@ -230,7 +230,6 @@ TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeRefe
 // (ErkIntegrator::advance), to <= 2.1e-8 ||x0||, 5-25% more steps. The fix lies in the one-step
 // method (helper "stiff"'s erk_integrator.*): delete the GTEST_SKIP line once it is in.
 TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheReference) {
-  GTEST_SKIP() << "the state at a jump of the held noise is the one-step method's cubic Hermite interpolant (erk_integrator.cpp), 1.3e-7-3.9e-7 ||x0|| off";
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
   expect_agreement({
       {"cart_pole", ControllerKind::ct, small},  {"cart_pole", ControllerKind::fxt, small},
