@@ -187,13 +187,13 @@ void expect_agreement(std::initializer_list<Case> cases, Scale scale, double bou
 // error is ~rtol per step relative to the state (rtol 1e-12, 100-15,000 steps: <= 1.5e-8
 // ||x0||), and after T the loop contracts differences towards the held value's rest point. The
 // reference's own error (the spread of its two tolerances) must be 10x below the bound.
-// Measured (worst, in ||x0||; first / second noise): double integrator ct 4.4e-8 / 1.4e-8, fxt
-// 5.6e-8 / 1.8e-8, lin 1.4e-12 / 7.6e-13; triple integrator ct 7.2e-8 / 3.0e-8, fxt - / 4.3e-8,
-// lin 1.2e-11 / 5.2e-12; spacecraft ct 3.7e-8 / 7.5e-9, fxt 2.7e-8 / 3.8e-9, lin 6.4e-13 /
-// 6.1e-13; cart-pole ct - / 5.4e-8, lin 1.8e-11 / 2.2e-11; dc motor ct - / 6.1e-8, fxt - /
-// 6.7e-8, lin 4.8e-11 / 3.9e-11; stiff ct 3.8e-8 / 1.4e-8, fxt 9.5e-9 / 9.1e-9, lin 1.3e-11 /
-// 8.2e-12; reference spreads <= 2.5e-9 ||x0||; 100-14,700 run steps, 6,600-236,000 reference
-// steps. The cases marked - are over the bound: StateAtTheJumpRoot below.
+// Measured (worst, in ||x0||; first / second noise): double integrator ct 1.5e-9 / 7.5e-10, fxt
+// 6.2e-10 / 1.4e-9, lin 1.4e-12 / 7.6e-13; triple integrator ct 5.7e-9 / 2.7e-9, fxt - / 4.2e-9,
+// lin 1.2e-11 / 5.2e-12; spacecraft ct 6.4e-10 / 1.0e-9, fxt 3.1e-9 / 1.1e-9, lin 6.4e-13 /
+// 6.1e-13; cart-pole ct - / 6.4e-9, lin 1.8e-11 / 2.2e-11; dc motor ct - / 2.9e-9, fxt - /
+// 3.4e-9, lin 4.8e-11 / 3.9e-11; stiff ct 3.8e-8 / 1.4e-8, fxt 9.5e-9 / 9.1e-9, lin 1.3e-11 /
+// 8.2e-12; reference spreads <= 2.5e-9 ||x0||; 100-14,800 run steps, 6,600-236,000 reference
+// steps. The cases marked -: StateAtTheJumpRoot below.
 TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
   expect_agreement({
@@ -216,19 +216,17 @@ TEST(NoiseFidelityPlants, DiscontinuousAndLinearLawsAgreeWithThePhysicalTimeRefe
   }, Scale::initial_state, 1e-7);
 }
 
-// The cases over the bound above: u_ct and u_fxt in the polar phase (worst at t = 0.53-1.05,
-// the same at jump samples and mid-hold ones, not shrinking with the run's rtol: cart-pole fxt
-// 3.9e-7 / 4.2e-8 / 1.1e-7 ||x0|| at rtol 1e-12 / 1e-13 / 3e-14), measured 1.3e-7 (cart-pole
-// ct), 3.9e-7 and 1.1e-7 (cart-pole fxt), 1.9e-7 and 1.7e-7 (dc motor ct, fxt), 2.2e-7 (triple
-// integrator fxt) ||x0||, reference spreads <= 2.2e-9. Cause: a jump of the held noise is a root
-// of the polar loop found inside a step of the one-step method (simulator.hpp, "The method"),
-// and the state there is ARKODE's cubic Hermite interpolant (erk_integrator.cpp, kDenseDegree =
-// 3), whose error ~h^4 is not controlled by rtol; the run restarts from it at every jump. Two
-// experiments (not kept) confirm it: with the interpolant of degree 5 (which evaluates the
-// right-hand side at interior points) every one of them agrees to <= 8.4e-9 ||x0||, steps
-// unchanged; with the state at the root recomputed by steps of the method from the step's start
-// (ErkIntegrator::advance), to <= 2.1e-8 ||x0||, 5-25% more steps. The fix lies in the one-step
-// method (helper "stiff"'s erk_integrator.*): delete the GTEST_SKIP line once it is in.
+// The cases that were over the bound above: a jump of the held noise is a root of the polar
+// loop found inside a step of the one-step method (simulator.hpp, "The method"), and the state
+// there was ARKODE's cubic Hermite interpolant, whose error ~h^4 rtol does not control: 1.3e-7
+// (cart-pole ct), 3.9e-7 and 1.1e-7 (cart-pole fxt), 1.9e-7 and 1.7e-7 (dc motor ct, fxt), 2.2e-7
+// (triple integrator fxt) ||x0||, not shrinking with the run's rtol (cart-pole fxt 3.9e-7 /
+// 4.2e-8 / 1.1e-7 at rtol 1e-12 / 1e-13 / 3e-14). The state at a root is now a step of the
+// method from the step's start plus a Newton correction of the root's location
+// (ErkIntegrator::restep_to_root). Measured: 6.1e-9, 1.7e-8, 4.1e-9, 3.6e-9, 3.2e-9, 4.5e-9
+// ||x0|| (the re-step alone, without the correction: 5.9e-9, 2.3e-8, 7.8e-9, 3.6e-9, 3.2e-9,
+// 1.3e-8), reference spreads <= 2.2e-9; steps unchanged (cart-pole, triple integrator fxt) or
+// within -0.5% (dc motor ct 2,310 -> 2,299), right-hand sides +1.9-13% (a re-step per root).
 TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
   expect_agreement({
@@ -246,7 +244,7 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
 // integration at rtol 1e-12; the bound here is 1e-8 sup ||x||, the reference's spread 10x below
 // it. Measured worst: ct 2.7e-10 / 2.6e-9, lin 3.7e-10 / 5.7e-10, fxt (the second noise) 5.0e-10
 // sup ||x||; spreads <= 2.2e-10 sup ||x||. fxt under the first noise stays near ||x0|| (sup
-// 22 ||x0||) and agrees to 3.9e-8 ||x0||, but its reference costs 1.5 million steps (3.7 s):
+// 22 ||x0||) and agrees to 5.9e-8 ||x0||, but its reference costs 1.5 million steps (3.7 s):
 // measured outside the suite (DISABLED_MeasureEveryPlantAndLaw).
 TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
@@ -264,8 +262,8 @@ TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
 // The time-varying baseline at its default freeze (1e-6 T before T): bound 1e-6 sup ||x|| (issue
 // 12, item 3: its gain, growing like (T - t)^-n up to the freeze, amplifies every difference).
 // Before the freeze the reference is BDF in t, fresh at every jump; after it the frozen loop in
-// closed form (noise_reference.hpp). Measured worst: double integrator 3.1e-9 / 1.1e-9,
-// spacecraft 2.1e-9 / 8.3e-10, fast mode 1.1e-10 / 1.4e-10 sup ||x||; spreads <= 4.9e-11 sup
+// closed form (noise_reference.hpp). Measured worst: double integrator 2.6e-10 / 3.1e-10,
+// spacecraft 2.1e-10 / 1.2e-10, fast mode 1.1e-10 / 1.4e-10 sup ||x||; spreads <= 4.9e-11 sup
 // ||x||; 1,140-4,911 run steps. On the stiff plant and the triple integrator under the first
 // noise (the second: the skipped test below) the reference's BDF at rtol 1e-14 does not reach
 // the freeze: > 2,000,000 steps, stalled at T - t ~ 1.5e-5 T with steps of ~1e-12 T (the gain
