@@ -270,8 +270,8 @@ TEST(NoiseFidelityPlants, FastModePlantAgreesRelativeToItsLargestState) {
 // there ~1e16; neither integrating x_hat = x + q1 instead of x nor a constant balancing of x
 // cured it; cause not established), 1e-12 neither, 1e-11 reaches it with a spread of 7.5e-7 sup
 // ||x||. There it runs at rtol 1e-10 (37,000-43,000 steps), spread 6.2e-8 and 3.7e-8 sup ||x||,
-// 10x below the bound; measured worst 6.2e-8 and 3.0e-8 sup ||x|| (15,116 and 14,815 run steps).
-// The dc motor under that noise agrees to 1.4e-7 sup ||x|| (11,324 run steps), but the
+// 10x below the bound; measured worst 6.2e-8 and 3.0e-8 sup ||x|| (15,116 and 14,626 run steps).
+// The dc motor under that noise agrees to 1.5e-7 sup ||x|| (11,705 run steps), but the
 // reference's spread there (1.8e-7 at rtol 1e-10) is not 10x below the bound: not checked.
 TEST(NoiseFidelityPlants, TimeVaryingBaselineAgreesWithTheReference) {
   const NoiseCase small = kNoiseCases[0], large = kNoiseCases[1];
