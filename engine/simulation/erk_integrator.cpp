@@ -198,7 +198,7 @@ void* ErkIntegrator::configured_memory(double s0, bool with_roots) const {
   // evaluate f at interior points whenever the interpolant is evaluated, i.e. the loop's
   // right-hand side (and the controller's warm start) would run for every sample, and a run with
   // samples would no longer be bitwise the run without. Its error (~h^4, not controlled by rtol)
-  // is why the state at a root is not taken from it (advance).
+  // is why the state at a root is not taken from it (restep_to_root).
   check(ERKStepSetInterpolantDegree(mem, kDenseDegree), "ERKStepSetInterpolantDegree");
   // ptsim counts steps itself; in one-step mode this limit only bounds one call's internal work.
   check(ERKStepSetMaxNumSteps(mem, 100000), "ERKStepSetMaxNumSteps");
@@ -312,16 +312,17 @@ void ErkIntegrator::track_step_start(bool root) {
 // (simulator.hpp, "The method"), and the snap of t onto the known time (Simulator::polar_events)
 // turns the interpolant's error in t into one of the state. Measured: 1.3e-7-3.9e-7 ||x0|| off the
 // physical-time reference on the cart-pole, dc motor and triple integrator under noise, not
-// shrinking with rtol (tests/simulation/noise_fidelity_plants_test.cpp). Here the state at the
-// root is recomputed by the method itself: a step from the step's start to the root (root_mem_,
+// shrinking with rtol; 3.2e-9-1.7e-8 with the re-step below, 3.2e-9-2.3e-8 without its Newton
+// correction (tests/simulation/noise_fidelity_plants_test.cpp). Here the state at the root is
+// recomputed by the method itself: a step from the step's start to the root (root_mem_,
 // without root functions; a shorter step from the same accepted state, so within the accepted
 // step's error), then one Newton correction of the root's location on that state, along the
 // flow y' = f at the root, for a single root function g: ds = -g / (dg/ds), the slope by a
 // difference over kSlopeFraction of the step, the state moved by ds f (its error ~ds^2 |y''|, ds
 // ~ the interpolant's error). mem_ is untouched: its steps, its step-size history and its dense
 // output inside the step stay those of the run without the re-step, which costs one step's
-// evaluations of f (and one more at the step's start) per root. Where the re-step fails (a right-hand side
-// error, a span below rounding), the interpolant's state stays.
+// evaluations of f (and one more at the step's start) per root. Where the re-step fails (a
+// right-hand side error, a span below rounding), the interpolant's state stays.
 void ErkIntegrator::restep_to_root(double& s_root) {
   constexpr double kSlopeFraction = 1e-3;
   constexpr double kMaxCorrection = 1e-3;  // of the span: the interpolant's error is far smaller
