@@ -2,8 +2,9 @@
 // The one-step implementation of the integrator interface (integrator.hpp): ARKODE's ERKStep
 // (SUNDIALS 6.4), an embedded explicit Runge-Kutta pair with ARKODE's adaptive step control and
 // Hermite dense output; the state at a root found inside a step is a step of the pair itself
-// (erk_integrator.cpp, restep_to_root), not the interpolant's. reset() is ERKStepReset: the state and the time are replaced, the step
-// size and the controller's error history are kept (initial_step > 0 sets the next step); a
+// (erk_integrator.cpp, restep_to_root), not the interpolant's. reset() is ERKStepReset: the state
+// and the time are replaced, the step size and the controller's error history are kept
+// (initial_step > 0 sets the next step); a
 // fresh start (initial_step 0, ARKODE estimates the step) begins with a new ARKODE memory. A one-step method has no history to rebuild after a restart, which is
 // why it integrates the loops that restart at every jump of a held input (simulator.hpp,
 // "Phases"): CVODE's Adams method climbs back from order 1 there, ~19 steps per restart at rtol
