@@ -1,8 +1,10 @@
 #pragma once
 // The one-step implementation of the integrator interface (integrator.hpp): ARKODE's ERKStep
 // (SUNDIALS 6.4), an embedded explicit Runge-Kutta pair with ARKODE's adaptive step control and
-// Hermite dense output. reset() is ERKStepReset: the state and the time are replaced, the step
-// size and the controller's error history are kept (initial_step > 0 sets the next step); a
+// Hermite dense output; the state at a root found inside a step is a step of the pair itself
+// (erk_integrator.cpp, restep_to_root), not the interpolant's. reset() is ERKStepReset: the state
+// and the time are replaced, the step size and the controller's error history are kept
+// (initial_step > 0 sets the next step); a
 // fresh start (initial_step 0, ARKODE estimates the step) begins with a new ARKODE memory. A one-step method has no history to rebuild after a restart, which is
 // why it integrates the loops that restart at every jump of a held input (simulator.hpp,
 // "Phases"): CVODE's Adams method climbs back from order 1 there, ~19 steps per restart at rtol
@@ -71,9 +73,19 @@ class ErkIntegrator final : public Integrator {
   void apply_tolerances(double rtol) override;
 
   void create(double s0);
+  void* configured_memory(double s0, bool with_roots) const;
+  void track_step_start(bool root);
+  void restep_to_root(double& s_root);
 
   ErkSettings settings_;
   void* mem_ = nullptr;
+  // The state at a root (advance): the step from step_start_ to the root, taken by root_mem_
+  // (no root functions, its own step controller) so that mem_'s steps stay those of the run
+  // without it. pending_ is mem_'s (s, y) that its next step starts from.
+  void* root_mem_ = nullptr;
+  double step_start_s_ = 0, pending_s_ = 0;
+  math::Vector step_start_y_, pending_y_, slope_, trial_;
+  std::vector<double> g_;
   bool fresh_ = true;  // the next restart creates the solver anew (begin_run)
 };
 
