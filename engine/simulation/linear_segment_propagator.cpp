@@ -108,6 +108,18 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
   cache_.reserve(kCacheSize);
 }
 
+LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates)
+    : LinearSegmentPropagator(std::move(A_cl)) {
+  math::require_shape(forcing_rates, A_cl_.rows(), 1, "LinearSegmentPropagator: forcing rates");
+  math::require_finite(forcing_rates, "LinearSegmentPropagator: forcing rates");
+  forcing_rates_ = std::move(forcing_rates);
+  invertible_ = false;  // b moves: no rest point
+  // b grows by at most e per sub-step, so that the statistics at sub-step ends follow it.
+  const double mu = forcing_rates_.cwiseAbs().maxCoeff();
+  if (mu > 0) h_forcing_ = std::min(h_forcing_, 1.0 / mu);
+  h_max_ = std::min(h_max_, h_forcing_);
+}
+
 void LinearSegmentPropagator::forcing(double t, const Eigen::Ref<const Vector>& b,
                                       Eigen::Ref<Vector> u) const {
   const Eigen::Index n = A_cl_.rows();
@@ -128,6 +140,18 @@ void LinearSegmentPropagator::forcing(double t, const Eigen::Ref<const Vector>& 
 // by D^{-1} as b's: each oscillator block acts on every component alone and commutes with D.
 LinearSegmentPropagator::Pair LinearSegmentPropagator::compute(double dt) const {
   const Eigen::Index n = A_cl_.rows(), m = sinusoids(), N = n * (1 + 2 * m);
+  if (forcing_rates_.size() != 0) {
+    // b as a state with b' = mu .* b (diagonal: commutes with D, so b is scaled by D^{-1} too).
+    Matrix A = Matrix::Zero(2 * n, 2 * n);
+    A.topLeftCorner(n, n) = A_balanced_;
+    A.topRightCorner(n, n).setIdentity();
+    A.bottomRightCorner(n, n) = forcing_rates_.asDiagonal();
+    const auto zoh = math::zero_order_hold(A, Matrix::Zero(2 * n, 1), dt);
+    const auto D = D_.asDiagonal();
+    const auto D_inv = D_.cwiseInverse().asDiagonal();
+    return Pair{dt, D * zoh.Ad.topLeftCorner(n, n) * D_inv,
+                D * zoh.Ad.topRightCorner(n, n) * D_inv};
+  }
   Matrix A = Matrix::Zero(N, N);  // the states (x, S_1, C_1, ...)
   A.topLeftCorner(n, n) = A_balanced_;
   for (Eigen::Index k = 0; k < m; ++k) {

@@ -74,6 +74,13 @@ class LinearSegmentPropagator {
   // A_cl (n x n, finite) and the sinusoids (g of size n, all finite). Throws math::InputError
   // otherwise.
   explicit LinearSegmentPropagator(Matrix A_cl, std::vector<Sinusoid> sinusoids = {});
+  // The loop x' = A_cl x + b(t) with a held part that grows exponentially per component,
+  // b(t0 + dt) = e^{mu dt} .* b(t0) (mu of size n, finite; no sinusoids): the pair is the top
+  // row of the exponential of [[A_cl, I], [0, diag(mu)]] dt, and there is no rest point. The
+  // time-varying baseline before its freeze in the time s = -ln(1 - t/T) and the dilated
+  // measurement z = d(s) x_hat (simulator.cpp, "The time-varying baseline before its freeze"):
+  // A_cl = G_d + T (A0 + B K_T), mu = lambda - 1.
+  LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates);
 
   const Matrix& matrix() const { return A_cl_; }
   Eigen::Index dimension() const { return A_cl_.rows(); }
@@ -120,6 +127,7 @@ class LinearSegmentPropagator {
 
   Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)
   std::vector<Sinusoid> sinusoids_;
+  Vector forcing_rates_;  // mu (empty: a held b constant between jumps)
   Vector D_;
   Eigen::PartialPivLU<Matrix> lu_;
   // Per sinusoid [Re, Im] of (i omega_k - A_cl)^{-1} (n x 2n), for the periodic rest point.

@@ -447,6 +447,30 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     }
     linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
+  // The time-varying baseline before its freeze under held noise (and a piecewise-constant or
+  // no q2). Between jumps x_hat = xi + q1 obeys x_hat' = (A0 + B K_T d(s)) x_hat + c with the
+  // held c = q2 - A q1 (A0 = A + B K0), s = -ln(1 - t/T). In xi, d(s) A0 = e^s A0 d(s) and
+  // d(s) B = e^s B hold exactly (homogeneous_coordinates.hpp, eq. hom_A0), and dt/ds = T e^{-s},
+  // so z = d(s) x_hat obeys
+  //     dz/ds = (G_d + T (A0 + B K_T)) z + T e^{(lambda - 1) s} .* c,
+  // linear with constant coefficients under a forcing that grows exponentially per component:
+  // exact per sub-step in one matrix exponential (LinearSegmentPropagator, forcing rates
+  // lambda - 1), and u = K0 x_hat + K_T z. Why: stepped in t the loop's rates grow like
+  // 1/(T - t) and its forcing B K_T d(s) q1 like (T - t)^{-lambda_max}; the fixed-frame polar
+  // phase (ERK, no hand-over while ||x|| > 10 ||q1||) and then BDF with a difference-quotient
+  // Jacobian of w stalled there (measured on main 3906f34, noise 1e-3 ||x0|| held 1e-2: triple
+  // integrator 50,267 BDF steps in its last held value between t = 0.99984 and the freeze, ~10,000
+  // per unit of s; the ten-integrator chain 200,000 steps in the polar phase before t = 0.98; the
+  // cart-pole the step limit at t = 0.99996). In s the loop is autonomous: its sub-steps follow
+  // the fixed spectrum of G_d + T (A0 + B K_T) and e^{max(lambda - 1)} growth of the forcing per
+  // sub-step, a few dozen per held value near the freeze and one elsewhere.
+  if (options.kind == control::ControllerKind::tv && held_values &&
+      q2_.source().piecewise_constant()) {
+    const Matrix M = c.lambda.asDiagonal().toDenseMatrix() +
+                     spec_.design.T * (c.A + c.B * (c.gains.K0 + c.gains.KT));
+    tv_dilated_ = std::make_unique<LinearSegmentPropagator>(
+        M, Vector(c.lambda.array() - 1.0));
+  }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   if (spec_.output.keep_samples)
     sample_times_ = output_sample_times(spec_.output, spec_.design.T, spec_.horizon);
@@ -526,6 +550,11 @@ class Simulator::Run {
   Next linear_phase(double t);
   void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
                         double& log_r);
+  // The epsilon-crossings of ln r over (t0, t1] on an exact solution xi_at(t, out), x1 = xi(t1).
+  template <class F>
+  void crossings_on(double t0, double t1, const Vector& x1, double& log_r, const F& xi_at);
+  // The time-varying baseline before its freeze (Simulator::tv_dilated_), then the linear phase.
+  Next tv_phase();
 
   // The observer's view of u (ControlObserver).
   void observe_constant(double t1, const Vector& value, bool breakpoint);
@@ -727,7 +756,9 @@ RunResult Simulator::Run::execute() {
   // Before the first evaluation of the loop (handover_due below): the held inputs of this run's
   // first segment, not the last segment of the run before (a run depends on its own data only).
   if (held_noise(spec_)) loop_.set_segment_start(0.0);
-  if (handover_due(y_.data()) || (forced && linear_due(0.0))) {
+  if (sim_.tv_dilated_ && observer_ == nullptr) {
+    next = tv_phase();
+  } else if (handover_due(y_.data()) || (forced && linear_due(0.0))) {
     enter_physical(xi0, 0.0);
     next = Next::physical;
   } else {
@@ -1998,17 +2029,24 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
 void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& u,
                                       const Vector& x1, double& log_r) {
   LinearSegmentPropagator& prop = *sim_.linear_;
+  crossings_on(t0, t0 + h, x1, log_r,
+               [&](double t, Vector& x) { prop.evaluate(t - t0, x0, u, x); });
+}
+
+template <class F>
+void Simulator::Run::crossings_on(double t0, double t1, const Vector& x1, double& log_r,
+                                  const F& xi_at) {
   Vector x(n_);
   const double guess = std::isfinite(log_r) ? log_r : kNaN;
   auto log_r_at = [&](double tau) {
-    prop.evaluate(tau, x0, u, x);
+    xi_at(t0 + tau, x);
     return sim_.norm_->evaluate(x / N0_, guess).log_value;
   };
   const double lr0 = log_r, lr1 = sim_.norm_->evaluate(x1 / N0_, guess).log_value;
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j) {
     const double level = std::log(res_.epsilons[j]);
     if ((lr0 > level) == (lr1 > level)) continue;
-    double lo = 0.0, hi = h;
+    double lo = 0.0, hi = t1 - t0;
     for (int it = 0; it < 200 && hi - lo > 1e-15 * (t0 + hi); ++it) {
       const double mid = 0.5 * (lo + hi);
       ((log_r_at(mid) > level) == (lr0 > level) ? lo : hi) = mid;
@@ -2016,6 +2054,83 @@ void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, con
     recorder_.epsilon_crossing(j, lr1 > level ? +1 : -1, t0 + hi);
   }
   log_r = lr1;
+}
+
+// The time-varying baseline from t = 0 to its freeze under held noise (Simulator::tv_dilated_):
+// per held value the state z = d(s) x_hat at its start (x_hat jumps with q1, xi is continuous),
+// then sub-steps in s of the exact solution, each counted as a right-hand side evaluation and
+// each held value as one step (as the linear phase); the statistics at sub-step ends, samples and
+// epsilon-crossings on the exact solution inside. At the freeze the linear phase takes over.
+Simulator::Run::Next Simulator::Run::tv_phase() {
+  LinearSegmentPropagator& prop = *sim_.tv_dilated_;
+  const double T = spec_.design.T, t_freeze = sim_.linear_from_;
+  const auto& lambda = c_.lambda.array();
+  auto s_of = [T](double t) { return -std::log1p(-t / T); };
+  Vector z(n_), z_next(n_), z_k(n_), b(n_), c(n_), q1(n_), q2(n_), x_hat(n_), xi(n_), xi_k(n_);
+  // xi and x_hat from z at s (the held q1).
+  auto state_at = [&](double s, const Vector& zs, Vector& xh, Vector& x) {
+    xh = (-s * lambda).exp() * zs.array();
+    x = xh - q1;
+  };
+  double t = 0.0, s = 0.0;
+  xi = c_.Phi_inv * x0_;
+  double log_r = sim_.norm_->evaluate(xi / N0_).log_value;
+  while (t < t_freeze && t < spec_.horizon) {
+    const double t_end = std::min(next_known_time(t), t_freeze);
+    const double s_end = s_of(t_end);
+    q1_.value(t, q1);  // the values held on [t, t_end)
+    q2_.value(t, q2);
+    x_hat = xi + q1;
+    z = (s * lambda).exp() * x_hat.array();
+    c.noalias() = q2 - c_.A * q1;
+    controller_.control(t, x_hat, u_, law_ws_);  // u's right limit at the jump
+    recorder_.record_control(u_);
+    double since_jump = 0.0;
+    while (s < s_end) {
+      const double h = std::min(prop.substep(since_jump), s_end - s);
+      const bool last = h >= s_end - s;
+      b = T * ((s * (lambda - 1.0)).exp() * c.array());  // T e^{-s} d(s) c
+      prop.advance(h, z, b, z_next);
+      ++linear_substeps_;
+      const double s_next = last ? s_end : s + h;
+      const double t_next = last ? t_end : -T * std::expm1(-s_next);
+      const double s0 = s;
+      auto xi_at = [&](double tk, Vector& out) {
+        prop.evaluate(s_of(tk) - s0, z, b, z_k);
+        state_at(s_of(tk), z_k, x_hat, out);
+      };
+      state_at(s_next, z_next, x_hat, xi);
+      if (!res_.epsilons.empty()) crossings_on(t, t_next, xi, log_r, xi_at);
+      probe_ws_ = law_ws_;
+      while (recorder_.sample_due(t_next)) {
+        const double tk = recorder_.next_sample_time();
+        if (tk >= t_next) xi_k = xi; else xi_at(tk, xi_k);
+        xi_mo_ = xi_k + q1;
+        controller_.control(std::min(tk, t_next), xi_mo_, u_eq_, probe_ws_);
+        recorder_.emit(c_.Phi * xi_k, c_.Phi * xi_mo_, u_eq_,
+                       sim_.norm_->evaluate(xi_k / N0_).value);
+      }
+      state_at(s_next, z_next, x_hat, xi);
+      z.swap(z_next);
+      s = s_next;
+      t = t_next;
+      since_jump += h;
+      controller_.control(t, x_hat, u_, law_ws_);
+      x_.noalias() = c_.Phi * xi;
+      recorder_.record_state(t, x_);
+      recorder_.record_control(u_);
+    }
+    ++linear_steps_;
+    ++res_.reinitializations;
+    t_prev_ = t;
+    if (step_cap_reached(t)) return Next::done;
+  }
+  enter_physical(xi, t);  // w_ for the linear phase (and for r at the horizon)
+  if (t >= spec_.horizon) {
+    res_.status = RunStatus::not_settled;
+    return Next::done;
+  }
+  return linear_phase(t);
 }
 
 // ---- The observer's view of u -----------------------------------------------------------------

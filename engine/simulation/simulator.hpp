@@ -32,6 +32,9 @@
 //   origin    x = 0 held while the equivalent control exists (below), then the polar phase again;
 //   physical  physical time t in xi = S w (physical_closed_loop.hpp), from the hand-over to the
 //             horizon; known times are CVODE stop times there.
+//   tv        the time-varying baseline under held noise from t = 0 to its freeze: linear with
+//             constant coefficients in s = -ln(1 - t/T) and z = d(s) x_hat, solved exactly
+//             per held value like the linear phase (simulator.cpp), then the linear phase;
 //   linear    for a loop linear and time-invariant from then on (lin, linear; tv once frozen)
 //             under any forcing (noise and disturbance none, constant, held or sinusoidal):
 //             the physical phase's state solved exactly from one known time (jumps, the
@@ -195,6 +198,10 @@ class Simulator final : public RunSimulator {
   // The exact solution of a loop linear and time-invariant from linear_from_ on (lin, linear,
   // tv after its freeze; null for the other laws): A_cl = A + B K, and B K for the held forcing.
   std::unique_ptr<LinearSegmentPropagator> linear_;
+  // The time-varying baseline before its freeze under held noise, exactly in the time
+  // s = -ln(1 - t/T) and z = d(s) x_hat (simulator.cpp, "The time-varying baseline before its
+  // freeze"; null elsewhere).
+  std::unique_ptr<LinearSegmentPropagator> tv_dilated_;
   double linear_from_ = 0;
   Matrix linear_gain_, linear_BK_;
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
