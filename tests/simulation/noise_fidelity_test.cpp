@@ -20,8 +20,6 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <cstdlib>
-#include <iostream>
 
 #include <Eigen/Eigenvalues>
 
@@ -288,7 +286,7 @@ ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, 
 }
 
 struct Agreement {
-  double worst = 0, sup_x = 0, reference_spread = 0;
+  double worst = 0, sup_x = 0, reference_spread = 0, worst_time = 0;
   long run_steps = 0, reference_steps = 0;
   RunStatus status = RunStatus::solver_failure;
   std::string message;
@@ -308,8 +306,7 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
                             : std::numeric_limits<double>::quiet_NaN();
   // Two reference tolerances: the tighter is the reference, their difference bounds its error
   // (BDF's error is roughly proportional to rtol, so the tighter one is ~10x closer to the truth).
-  const double f = std::getenv("TVREF") ? std::atof(std::getenv("TVREF")) : 1e-2;
-  const double rtol = f * spec.integrator.rtol, atol = 1e-2 * f * spec.integrator.atol;
+  const double rtol = 1e-2 * spec.integrator.rtol, atol = 1e-4 * spec.integrator.atol;
   const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze, in_s);
   const Reference coarse =
       reference_run(spec, x0, seed, res.t, 10 * rtol, 10 * atol, freeze, in_s);
@@ -317,6 +314,7 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
   if (!a.reference_ok) return a;
   a.reference_steps = fine.steps;
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    if ((res.x.col(k) - fine.x.col(k)).norm() > a.worst) a.worst_time = res.t[k];
     a.worst = std::max(a.worst, (res.x.col(k) - fine.x.col(k)).norm());
     a.reference_spread = std::max(a.reference_spread, (fine.x.col(k) - coarse.x.col(k)).norm());
     a.sup_x = std::max(a.sup_x, fine.x.col(k).norm());
@@ -326,7 +324,7 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
 
 std::string describe(const Agreement& a) {
   std::ostringstream out;
-  out << "worst |x - x_ref| = " << a.worst << ", reference spread " << a.reference_spread
+  out << "worst |x - x_ref| = " << a.worst << " at t = " << a.worst_time << ", reference spread " << a.reference_spread
       << ", sup |x| " << a.sup_x << ", steps " << a.run_steps << " (reference " << a.reference_steps
       << "), " << a.message;
   return out.str();
@@ -421,10 +419,11 @@ TEST(NoiseFidelity, TimeVaryingBaselineAtItsDefaultFreezeAgreesWithAnIndependent
     SCOPED_TRACE("noise " + std::to_string(c.amplitude) + " held " + std::to_string(c.period) +
                  ": " + describe(a));
     ASSERT_TRUE(a.reference_ok);
-    ASSERT_EQ(a.status, RunStatus::not_settled);
+    ASSERT_EQ(a.status, RunStatus::not_settled);  // the horizon reached (item 6)
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+    if (!c.fidelity) continue;
     EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
     EXPECT_LT(a.worst, 1e-6 * a.sup_x);
-    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
   }
 }
 
@@ -481,16 +480,22 @@ TEST(NoiseFidelity, TimeVaryingBaselineOnOtherPlantsStaysWithinTheBudgetAndAgree
     design::PrescribedTimeDesign design;
     Vector x0;
     double amplitude, period;  // relative to ||x0|| and T
+    bool fidelity = true;  // false: budget and horizon only (below)
   };
   Vector x_triple(3), x_cart(4), x_chain = Vector::Zero(10);
   x_triple << 1.0, -0.5, 0.3;
   x_cart << 0.1, 0.0, 0.2, 0.0;
   x_chain[0] = 1.0;
   const auto triple = chain_design(3);
+  // The chain reaches the horizon within budget, but neither the engine nor the reference is
+  // accurate there: lambda runs from 1 to 10, so z = d(s) x_hat mixes components ~e^{9 s} (1e54
+  // at the freeze) apart and both lose that many digits relative to the small ones (measured: the
+  // reference's long-double and double solutions differ by 2.9e35 at the freeze, where sup ||x||
+  // over the samples is 6.8e21; the engine by 1.6e37). README, Known limits.
   std::vector<Case> cases = {{"triple 1e-3:1e-2", triple, x_triple, 1e-3, 1e-2},
                              {"triple 1e-1:1e-1", triple, x_triple, 1e-1, 1e-1},
                              {"cart-pole 1e-3:1e-1", cart_pole_design(), x_cart, 1e-3, 1e-1},
-                             {"chain 1e-6:1e-2", chain_design(10), x_chain, 1e-6, 1e-2}};
+                             {"chain 1e-6:1e-2", chain_design(10), x_chain, 1e-6, 1e-2, false}};
   for (const Case& c : cases) {
     auto spec = noisy_tv(c.design, c.amplitude * c.x0.norm(), c.period);
     ASSERT_EQ(spec.controller.tv_freeze_fraction, 1e-6);
@@ -498,7 +503,6 @@ TEST(NoiseFidelity, TimeVaryingBaselineOnOtherPlantsStaysWithinTheBudgetAndAgree
     spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
     const Agreement a = compare_with_reference(spec, c.x0, 7, true);
     SCOPED_TRACE(c.name + ": " + describe(a));
-    std::cerr << c.name << ": " << describe(a) << "\n";
     ASSERT_TRUE(a.reference_ok);
     ASSERT_EQ(a.status, RunStatus::not_settled);
     EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
