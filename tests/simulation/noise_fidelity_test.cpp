@@ -419,11 +419,10 @@ TEST(NoiseFidelity, TimeVaryingBaselineAtItsDefaultFreezeAgreesWithAnIndependent
     SCOPED_TRACE("noise " + std::to_string(c.amplitude) + " held " + std::to_string(c.period) +
                  ": " + describe(a));
     ASSERT_TRUE(a.reference_ok);
-    ASSERT_EQ(a.status, RunStatus::not_settled);  // the horizon reached (item 6)
-    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
-    if (!c.fidelity) continue;
+    ASSERT_EQ(a.status, RunStatus::not_settled);
     EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
     EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
   }
 }
 
@@ -504,10 +503,11 @@ TEST(NoiseFidelity, TimeVaryingBaselineOnOtherPlantsStaysWithinTheBudgetAndAgree
     const Agreement a = compare_with_reference(spec, c.x0, 7, true);
     SCOPED_TRACE(c.name + ": " + describe(a));
     ASSERT_TRUE(a.reference_ok);
-    ASSERT_EQ(a.status, RunStatus::not_settled);
+    ASSERT_EQ(a.status, RunStatus::not_settled);  // the horizon reached (item 6)
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+    if (!c.fidelity) continue;
     EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
     EXPECT_LT(a.worst, 1e-6 * a.sup_x);
-    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
   }
 }
 
