@@ -22,6 +22,7 @@
 #include <string>
 
 #include "design/paper_example.hpp"
+#include "design/prescribed_time_design.hpp"
 #include "simulation/simulator.hpp"
 
 namespace {
@@ -96,5 +97,66 @@ BENCHMARK(BM_NoisyRunFastRegimeMethod)
     ->ArgsProduct({{0, 1, 2}, {6, 3, 1}, {2, 1}, {2}, {2, 1, 0}})
     ->Iterations(5)
     ->Unit(benchmark::kMillisecond);
+
+// The time-varying baseline at its default freeze under noise 1e-3 ||x0|| held 1e-2 T, horizon
+// 2 T, on plants other than the oscillator (tools/plant_audit.py's, T = 1, x0 as there):
+//   BM_NoisyRunTimeVarying/<plant>/<m>: plant 0 = triple integrator, 1 = cart-pole, 2 = the
+//   ten-integrator chain; m = 1 before the freeze exactly per held value in s = -ln(1 - t/T)
+//   (IntegratorSettings::tv_dilated, the default), m = 0 step by step in t (the method before
+//   it), max_steps 200,000 (the audit's). Counters as BM_NoisyRun (t_end where a run stopped).
+ptsim::design::PrescribedTimeDesign audit_plant(int plant, Vector& x0) {
+  using ptsim::math::Matrix;
+  const int n = plant == 0 ? 3 : plant == 1 ? 4 : 10;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  x0 = Vector::Zero(n);
+  if (plant == 1) {
+    A(0, 1) = 1;
+    A(1, 2) = -0.981;
+    A(2, 3) = 1;
+    A(3, 2) = 21.582;
+    B(1, 0) = 1;
+    B(3, 0) = -2;
+    x0 << 0.1, 0.0, 0.2, 0.0;
+  } else {
+    for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+    B(n - 1, 0) = 1;
+    x0[0] = 1.0;
+    if (plant == 0) x0 << 1.0, -0.5, 0.3;
+  }
+  return ptsim::design::design_prescribed_time(A, B, 1.0);
+}
+
+void BM_NoisyRunTimeVarying(benchmark::State& state) {
+  Vector x0;
+  sim::ClosedLoopSpec spec;
+  spec.design = audit_plant(static_cast<int>(state.range(0)), x0);
+  spec.controller.kind = ControllerKind::tv;
+  spec.horizon = 2.0;
+  spec.output.keep_samples = false;
+  spec.output.final_window = 0.5;
+  spec.noise.signal.kind = ptsim::plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(x0.size(), 1e-3 * x0.norm());
+  spec.noise.signal.period = 1e-2;
+  spec.integrator.max_steps = 200000;
+  spec.integrator.tv_dilated = state.range(1) == 1;
+  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
+  const long budget = 2000 + static_cast<long>(20 * held_values);
+  sim::Simulator simulator(spec);
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);
+  }
+  const bool complete = res.status != sim::RunStatus::solver_failure;
+  state.counters["steps"] = static_cast<double>(res.steps);
+  state.counters["budget"] = static_cast<double>(budget);
+  state.counters["rhs_evaluations"] = static_cast<double>(res.rhs_evaluations);
+  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
+  state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
+}
+BENCHMARK(BM_NoisyRunTimeVarying)
+    ->ArgsProduct({{0, 1, 2}, {1, 0}})
+    ->Iterations(3)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -75,6 +75,10 @@ struct IntegratorSettings {
   // its rest point, the others by CVODE's Adams in t (the method before it; also with
   // centred_polar_dop853 false). Engine API only (tests, benchmarks).
   bool centred_every_held_value = true;
+  // The time-varying baseline before its freeze under held noise exactly per held value in
+  // s = -ln(1 - t/T) (simulator.cpp, Simulator::Simulator, "tv_dilated_"); false: step by step
+  // in t (the method before it). Engine API only (benchmarks).
+  bool tv_dilated = true;
   // RunResult::settling_time_error_estimate from a companion run (settling_error_estimate.hpp).
   // Absent: the command's default (on for `ptsim run` and ptsim.run, off for sweeps and for
   // make_simulator itself).

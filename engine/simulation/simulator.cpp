@@ -465,7 +465,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // the fixed spectrum of G_d + T (A0 + B K_T) and e^{max(lambda - 1)} growth of the forcing per
   // sub-step, a few dozen per held value near the freeze and one elsewhere.
   if (options.kind == control::ControllerKind::tv && held_values &&
-      q2_.source().piecewise_constant()) {
+      q2_.source().piecewise_constant() && spec_.integrator.tv_dilated) {
     const Matrix M = c.lambda.asDiagonal().toDenseMatrix() +
                      spec_.design.T * (c.A + c.B * (c.gains.K0 + c.gains.KT));
     tv_dilated_ = std::make_unique<LinearSegmentPropagator>(
