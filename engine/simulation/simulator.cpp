@@ -550,9 +550,10 @@ class Simulator::Run {
   Next linear_phase(double t);
   void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
                         double& log_r);
-  // The epsilon-crossings of ln r over (t0, t1] on an exact solution xi_at(t, out), x1 = xi(t1).
+  // The epsilon-crossings of ln r over (t0, t0 + h] on an exact solution xi_at(tau, out) (the
+  // state at t0 + tau), x1 = xi(t0 + h).
   template <class F>
-  void crossings_on(double t0, double t1, const Vector& x1, double& log_r, const F& xi_at);
+  void crossings_on(double t0, double h, const Vector& x1, double& log_r, const F& xi_at);
   // The time-varying baseline before its freeze (Simulator::tv_dilated_), then the linear phase.
   Next tv_phase();
 
@@ -2029,24 +2030,23 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
 void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& u,
                                       const Vector& x1, double& log_r) {
   LinearSegmentPropagator& prop = *sim_.linear_;
-  crossings_on(t0, t0 + h, x1, log_r,
-               [&](double t, Vector& x) { prop.evaluate(t - t0, x0, u, x); });
+  crossings_on(t0, h, x1, log_r, [&](double tau, Vector& x) { prop.evaluate(tau, x0, u, x); });
 }
 
 template <class F>
-void Simulator::Run::crossings_on(double t0, double t1, const Vector& x1, double& log_r,
+void Simulator::Run::crossings_on(double t0, double h, const Vector& x1, double& log_r,
                                   const F& xi_at) {
   Vector x(n_);
   const double guess = std::isfinite(log_r) ? log_r : kNaN;
   auto log_r_at = [&](double tau) {
-    xi_at(t0 + tau, x);
+    xi_at(tau, x);
     return sim_.norm_->evaluate(x / N0_, guess).log_value;
   };
   const double lr0 = log_r, lr1 = sim_.norm_->evaluate(x1 / N0_, guess).log_value;
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j) {
     const double level = std::log(res_.epsilons[j]);
     if ((lr0 > level) == (lr1 > level)) continue;
-    double lo = 0.0, hi = t1 - t0;
+    double lo = 0.0, hi = h;
     for (int it = 0; it < 200 && hi - lo > 1e-15 * (t0 + hi); ++it) {
       const double mid = 0.5 * (lo + hi);
       ((log_r_at(mid) > level) == (lr0 > level) ? lo : hi) = mid;
@@ -2099,8 +2099,9 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
         prop.evaluate(s_of(tk) - s0, z, b, z_k);
         state_at(s_of(tk), z_k, x_hat, out);
       };
+      auto xi_after = [&](double tau, Vector& out) { xi_at(t + tau, out); };
       state_at(s_next, z_next, x_hat, xi);
-      if (!res_.epsilons.empty()) crossings_on(t, t_next, xi, log_r, xi_at);
+      if (!res_.epsilons.empty()) crossings_on(t, t_next - t, xi, log_r, xi_after);
       probe_ws_ = law_ws_;
       while (recorder_.sample_due(t_next)) {
         const double tk = recorder_.next_sample_time();
