@@ -398,12 +398,14 @@ TEST(NoiseFidelity, NoiseHeldForShortPeriodsStaysWithinTheBudgetAndAgreesWithThe
 // per distinct segment length), the reference by the eigendecomposition of the frozen loop in
 // long double (FrozenLoopSolution): different methods, different coordinates (the engine works in
 // the eigenbasis of G_d, the reference in the plant's). Before the freeze the reference is the
-// BDF integration above, fresh at every jump. Measured worst differences: 1.2e-10 and 1.1e-9
-// sup ||x|| (paper's noise / 1e-4), reference spreads 4.7e-12 and 2.2e-10 sup ||x||; before, the
-// step-by-step physical phase failed shortly after T (CVODE's corrector at t = 1.03 on the
-// paper's noise) and this test froze the gain 1e-2 T before T. The step budget of a noisy run,
-// 2,000 + 20 per held value, is the run's max_steps and is checked (measured 4,305 of 6,000 and
-// 253,505 of 402,000, nearly all of it before the freeze).
+// BDF integration above, fresh at every jump; the engine's there is exact per held value in
+// s = -ln(1 - t/T) (simulator.cpp, tv_dilated_). Measured worst differences: 4.9e-12 and 3.6e-11
+// sup ||x|| (paper's noise / 1e-4; 1.2e-10 and 1.1e-9 when the engine stepped in t), reference
+// spreads 4.7e-12 and 2.2e-10 sup ||x||; before that, the step-by-step physical phase failed
+// shortly after T (CVODE's corrector at t = 1.03 on the paper's noise) and this test froze the
+// gain 1e-2 T before T. The step budget of a noisy run, 2,000 + 20 per held value, is the run's
+// max_steps and is checked (measured 201 of 6,000 and 20,001 of 402,000: one per held value;
+// 4,305 and 253,505 stepped in t).
 TEST(NoiseFidelity, TimeVaryingBaselineAtItsDefaultFreezeAgreesWithAnIndependentReference) {
   Vector x0(2);
   x0 << 0.2, 0.0;
@@ -472,7 +474,12 @@ ClosedLoopSpec noisy_tv(const design::PrescribedTimeDesign& d, double amplitude,
 // engine solves the loop before the freeze exactly per held value in s = -ln(1 - t/T) and
 // z = d(s) x_hat (simulator.cpp, "The time-varying baseline before its freeze"): a different
 // formulation, coordinates and method. Tolerance 1e-6 sup ||x|| (issue 12 item 3: the gain
-// amplifies every difference). Budget 2,000 + 20 per held value.
+// amplifies every difference). Budget 2,000 + 20 per held value. Measured (worst difference /
+// sup ||x|| over the samples, steps): triple 1e-3:1e-2 3.0e-8, 201; triple 1e-1:1e-1 2.5e-8, 21;
+// cart-pole 1e-3:1e-1 9.4e-8, 21 (stepped in t: the step limit 200,000 at t = 0.9998-0.99996);
+// the reference's spread (double against long double) 0 / 0 / 6e-16 sup ||x||. The reference is
+// not independent of the transformation to (s, z) itself, which the oscillator's test above
+// checks against the physical-time BDF reference.
 TEST(NoiseFidelity, TimeVaryingBaselineOnOtherPlantsStaysWithinTheBudgetAndAgreesWithTheReference) {
   struct Case {
     std::string name;
