@@ -476,7 +476,7 @@ ClosedLoopSpec noisy_tv(const design::PrescribedTimeDesign& d, double amplitude,
 // formulation, coordinates and method. Tolerance 1e-6 sup ||x|| (issue 12 item 3: the gain
 // amplifies every difference). Budget 2,000 + 20 per held value. Measured (worst difference /
 // sup ||x|| over the samples, steps): triple 1e-3:1e-2 3.0e-8, 201; triple 1e-1:1e-1 2.5e-8, 21;
-// cart-pole 1e-3:1e-1 9.4e-8, 21 (stepped in t: the step limit 200,000 at t = 0.9998-0.99996);
+// cart-pole 1e-3:1e-1 9.4e-8, 21 (stepped in t: the step limit 200,000 at t = 0.999957, audit);
 // the reference's spread (double against long double) 0 / 0 / 6e-16 sup ||x||. The reference is
 // not independent of the transformation to (s, z) itself, which the oscillator's test above
 // checks against the physical-time BDF reference.
