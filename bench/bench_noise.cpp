@@ -157,6 +157,6 @@ void BM_NoisyRunTimeVarying(benchmark::State& state) {
 BENCHMARK(BM_NoisyRunTimeVarying)
     ->ArgsProduct({{0, 1, 2}, {1, 0}})
     ->Iterations(3)
-    ->Unit(benchmark::kMicrosecond);
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
