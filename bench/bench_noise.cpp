@@ -37,6 +37,34 @@ double stop_time(const std::string& message) {
   return at == std::string::npos ? std::nan("") : std::atof(message.c_str() + at + 4);
 }
 
+// Issue 12 item 2's step budget of a noisy run: 2,000 + 20 per held value of the horizon.
+long step_budget(const sim::ClosedLoopSpec& spec) {
+  return 2000 + static_cast<long>(20 * std::round(spec.horizon / spec.noise.signal.period));
+}
+
+// Times runs of `spec` from x0 (seed 1) and reports the counters of every noisy benchmark: steps
+// and right-hand sides, per held value, the budget 2,000 + 20 per held value, t_end (where a run
+// stopped; the horizon for a complete run) and within_budget.
+void time_noisy_run(benchmark::State& state, const sim::ClosedLoopSpec& spec, const Vector& x0) {
+  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
+  const long budget = step_budget(spec);
+  sim::Simulator simulator(spec);
+  sim::RunResult res;
+  for (auto _ : state) {
+    res = simulator.run(x0, 1);
+    benchmark::DoNotOptimize(res);  // the whole struct (bench_simulation.cpp, the note)
+  }
+  const bool complete = res.status != sim::RunStatus::solver_failure;
+  state.counters["steps"] = static_cast<double>(res.steps);
+  state.counters["held_values"] = held_values;
+  state.counters["budget"] = static_cast<double>(budget);
+  state.counters["steps_per_held_value"] = static_cast<double>(res.steps) / held_values;
+  state.counters["rhs_evaluations"] = static_cast<double>(res.rhs_evaluations);
+  state.counters["rhs_per_held_value"] = static_cast<double>(res.rhs_evaluations) / held_values;
+  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
+  state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
+}
+
 // One noisy run of the cell (law, a, h, H) = state.range(0..3); `method` 2: every long-held value
 // of pt, ct, fxt in the centred polar coordinates by DOP853 (the default), 1: only the fast
 // regime's (after a rest point) by DOP853, 0: those by Dormand-Prince 5(4)
@@ -57,26 +85,10 @@ void noisy_run(benchmark::State& state, int method, bool capped) {
   spec.noise.signal.amplitude =
       Vector::Constant(2, std::pow(10.0, -static_cast<double>(state.range(1))) * x0.norm());
   spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(2)));
-  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
-  const long budget = 2000 + static_cast<long>(20 * held_values);
-  spec.integrator.max_steps = capped ? budget : 10000000;
+  spec.integrator.max_steps = capped ? step_budget(spec) : 10000000;
   spec.integrator.centred_polar_dop853 = method >= 1;
   spec.integrator.centred_every_held_value = method == 2;
-  sim::Simulator simulator(spec);
-  sim::RunResult res;
-  for (auto _ : state) {
-    res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res);  // the whole struct (bench_simulation.cpp, the note)
-  }
-  const bool complete = res.status != sim::RunStatus::solver_failure;
-  state.counters["steps"] = static_cast<double>(res.steps);
-  state.counters["held_values"] = held_values;
-  state.counters["budget"] = static_cast<double>(budget);
-  state.counters["steps_per_held_value"] = static_cast<double>(res.steps) / held_values;
-  state.counters["rhs_evaluations"] = static_cast<double>(res.rhs_evaluations);
-  state.counters["rhs_per_held_value"] = static_cast<double>(res.rhs_evaluations) / held_values;
-  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
-  state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
+  time_noisy_run(state, spec, x0);
 }
 
 void BM_NoisyRun(benchmark::State& state) { noisy_run(state, 2, true); }
@@ -136,20 +148,8 @@ void BM_NoisyRunPlant(benchmark::State& state) {
   spec.noise.signal.amplitude =
       Vector::Constant(x0.size(), std::pow(10.0, -static_cast<double>(state.range(2))) * x0.norm());
   spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(3)));
-  const double held_values = std::round(spec.horizon / spec.noise.signal.period);
-  const long budget = 2000 + static_cast<long>(20 * held_values);
-  spec.integrator.max_steps = budget;
-  sim::Simulator simulator(spec);
-  sim::RunResult res;
-  for (auto _ : state) {
-    res = simulator.run(x0, 1);
-    benchmark::DoNotOptimize(res);
-  }
-  const bool complete = res.status != sim::RunStatus::solver_failure;
-  state.counters["steps"] = static_cast<double>(res.steps);
-  state.counters["budget"] = static_cast<double>(budget);
-  state.counters["t_end"] = complete ? spec.horizon : stop_time(res.message);
-  state.counters["within_budget"] = complete && res.steps <= budget ? 1.0 : 0.0;
+  spec.integrator.max_steps = step_budget(spec);
+  time_noisy_run(state, spec, x0);
 }
 BENCHMARK(BM_NoisyRunPlant)
     ->ArgsProduct({{0}, {1, 2}, {6, 3, 1}, {2, 1}, {1, 0}})
@@ -157,6 +157,54 @@ BENCHMARK(BM_NoisyRunPlant)
     ->Args({1, 2, 3, 2, 1})
     ->Args({1, 2, 6, 1, 1})
     ->Args({1, 2, 3, 1, 1})
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
+
+// The time-varying baseline at its default freeze under noise 1e-3 ||x0|| held 1e-2 T, horizon
+// 2 T, on plants other than the oscillator (tools/plant_audit.py's, T = 1, x0 as there):
+//   BM_NoisyRunTimeVarying/<plant>/<m>: plant 0 = triple integrator, 1 = cart-pole, 2 = the
+//   ten-integrator chain; m = 1 before the freeze exactly per held value in s = -ln(1 - t/T)
+//   (IntegratorSettings::tv_dilated, the default), m = 0 step by step in t (the method before
+//   it), max_steps 200,000 (the audit's). Counters as BM_NoisyRun (t_end where a run stopped).
+ptsim::design::PrescribedTimeDesign audit_plant(int plant, Vector& x0) {
+  using ptsim::math::Matrix;
+  const int n = plant == 0 ? 3 : plant == 1 ? 4 : 10;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  x0 = Vector::Zero(n);
+  if (plant == 1) {
+    A(0, 1) = 1;
+    A(1, 2) = -0.981;
+    A(2, 3) = 1;
+    A(3, 2) = 21.582;
+    B(1, 0) = 1;
+    B(3, 0) = -2;
+    x0 << 0.1, 0.0, 0.2, 0.0;
+  } else {
+    for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+    B(n - 1, 0) = 1;
+    x0[0] = 1.0;
+    if (plant == 0) x0 << 1.0, -0.5, 0.3;
+  }
+  return ptsim::design::design_prescribed_time(A, B, 1.0);
+}
+
+void BM_NoisyRunTimeVarying(benchmark::State& state) {
+  Vector x0;
+  sim::ClosedLoopSpec spec;
+  spec.design = audit_plant(static_cast<int>(state.range(0)), x0);
+  spec.controller.kind = ControllerKind::tv;
+  spec.horizon = 2.0;
+  spec.output.keep_samples = false;
+  spec.output.final_window = 0.5;
+  spec.noise.signal.kind = ptsim::plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(x0.size(), 1e-3 * x0.norm());
+  spec.noise.signal.period = 1e-2;
+  spec.integrator.max_steps = 200000;
+  spec.integrator.tv_dilated = state.range(1) == 1;
+  time_noisy_run(state, spec, x0);
+}
+BENCHMARK(BM_NoisyRunTimeVarying)
+    ->ArgsProduct({{0, 1, 2}, {1, 0}})
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 

@@ -284,19 +284,73 @@ TEST(NoiseFidelityPlants, TimeVaryingBaselineAgreesWithTheReference) {
 }
 
 // The time-varying baseline under noise 1e-2 ||x0|| held T/50 on the triple integrator: the run
-// stops at max_steps (200,000) at t = 0.999998, before its freeze (helper "tv"'s open problem,
-// the physical phase near the freeze); up to there it agrees with the reference to 1.6e-9 sup
-// ||x||. The reference (rtol 1e-10, as for the stiff plant and the triple integrator above) was
+// stopped at max_steps (200,000) at t = 0.999998, before its freeze, when it stepped in t; it is
+// now exact per held value in s = -ln(1 - t/T) before the freeze (simulator.cpp, the tv phase),
+// and this is the physical-time BDF reference's check of that formulation on a plant other than
+// the oscillator. The reference (rtol 1e-10, as for the stiff plant and the triple integrator above) was
 // run over the whole horizon: 571,000 steps, spread 1.9e-8 sup ||x||, 50x below the bound.
-// Delete the GTEST_SKIP line once the run reaches the horizon. Left out (the engine stops at
-// max_steps before its freeze as here, and the reference is not good enough to judge the rest):
+// Left out (the reference is not good enough to judge them):
 // the cart-pole under both noises (reference over the horizon: > 2,000,000 steps before the
 // freeze at rtol 1e-14 and 1e-10), the dc motor and the stiff plant under this noise (reference
 // spreads 2.7e-7 and 4.6e-7 sup ||x|| at rtol 1e-10, not 10x below the bound).
+//
+// Measured on the merged engine (the tv phase in s): worst 3.7e-4 = 1.6e-7 sup ||x|| (at t = T),
+// 101 steps; the reference's spread 2.3e-4 = 1.03e-7 sup ||x||, just over the 10x margin the
+// other cases keep (the spread is largest at the freeze, where BDF in t loses the gain's digits).
+// The claim is the bound on the run's error, |x - x_true| <= |x - x_ref| + |x_ref - x_true|,
+// with the reference's error bounded by its spread: worst + spread < 1e-6 sup ||x|| (measured
+// 2.7e-7, 3.7x below), and the spread itself at most a fifth of the bound.
 TEST(NoiseFidelityPlants, TimeVaryingBaselineReachesTheHorizonOnTheTripleIntegrator) {
-  GTEST_SKIP() << "tv under noise 1e-2 ||x0|| held T/50 stops at max_steps just before its freeze (helper tv)";
-  expect_agreement({{"triple_integrator", ControllerKind::tv, kNoiseCases[1], 1e-10}},
-                   Scale::largest_state, 1e-6);
+  const Case c{"triple_integrator", ControllerKind::tv, kNoiseCases[1], 1e-10};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  EXPECT_LT(a.reference_spread, 0.2e-6 * a.sup_x);
+  EXPECT_LT(a.worst + a.reference_spread, 1e-6 * a.sup_x);
+}
+
+// The time-varying baseline at its default freeze on the plants where, stepped in t, it stopped
+// at the step limit before its freeze (tools/plant_audit.py, T = 1): the triple integrator, the
+// cart-pole and the ten-integrator chain. The engine solves the loop before the freeze exactly per
+// held value in s = -ln(1 - t/T), z = d(s) x_hat (a Pade exponential of an augmented matrix,
+// linear_segment_propagator.hpp); the reference here (ReferenceSettings::in_s) solves the same
+// (s, z) system per hold by an eigendecomposition in long double (double: its spread), because
+// BDF in t loses the gain's digits near the freeze (on the cart-pole it does not reach the
+// freeze at rtol 1e-14 or 1e-10). It shares the transformation to (s, z) with the engine; that
+// transformation is checked against the physical-time BDF reference on the triple integrator
+// (above) and the oscillator (noise_fidelity_test.cpp). Bound 1e-6 sup ||x|| (issue 12 item 3),
+// budget 2,000 + 20 per held value (item 2), the horizon reached (item 6). Measured (worst / sup
+// ||x||, steps = held values): triple 1e-3:1e-2 3.0e-8, 201; triple 1e-1:1e-1 2.5e-8, 21;
+// cart-pole 1e-3:1e-1 9.4e-8, 21. The chain (1e-6:1e-2) is checked for budget and horizon only:
+// lambda runs from 1 to 10, so z = d(s) x_hat spans ~e^{9 s} (1e54 at the freeze) and neither the
+// engine nor the reference keeps a digit of the small components there (the reference's
+// long-double and double solutions differ by 2.9e35 where sup ||x|| is 6.8e21; README, Known
+// limits).
+TEST(NoiseFidelityPlants, TimeVaryingBaselineWhereSteppingInTStoppedBeforeTheFreeze) {
+  struct TvCase {
+    const char* plant;
+    NoiseCase noise;
+    bool fidelity;  // false: budget and horizon only
+  };
+  for (const TvCase& c : {TvCase{"triple_integrator", {1e-3, 1e-2}, true},
+                          TvCase{"triple_integrator", {1e-1, 1e-1}, true},
+                          TvCase{"cart_pole", {1e-3, 1e-1}, true},
+                          TvCase{"integrator_chain_10", {1e-6, 1e-2}, false}}) {
+    const Plant& p = library_plant(c.plant);
+    ClosedLoopSpec spec = noisy(p, ControllerKind::tv, c.noise.relative, c.noise.period);
+    ASSERT_EQ(spec.controller.tv_freeze_fraction, 1e-6);
+    const double held_values = spec.horizon / c.noise.period;
+    spec.integrator.max_steps = static_cast<long>(2000 + 20 * held_values);
+    testing::ReferenceSettings reference;
+    reference.in_s = true;
+    const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
+    SCOPED_TRACE(name_of({c.plant, ControllerKind::tv, c.noise}) + ": " + describe(a));
+    ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+    ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;  // the horizon reached
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
+    if (!c.fidelity) continue;
+    EXPECT_LT(a.reference_spread, 1e-7 * a.sup_x);
+    EXPECT_LT(a.worst, 1e-6 * a.sup_x);
+  }
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/seeds.hpp"
 
 namespace ptsim::simulation::testing {
@@ -119,22 +120,109 @@ class FrozenLoopSolution {
   Eigen::PartialPivLU<LMatrix> A_lu_;
 };
 
+// The tv loop before its freeze in the time s = -ln(1 - t/T), in the coordinates xi where G_d is
+// diagonal (homogeneous_coordinates.hpp), solved per hold by the eigendecomposition of
+//     dz/ds = M z + T e^{(lambda - 1) s} .* c,   z = d(s) x_hat,   M = G_d + T (A0 + B K_T),
+// c = -A q the held forcing (x_hat = x + q): z(s) = p(s) + V e^{Lambda (s - s0)} V^{-1}
+// (z(s0) - p(s0)), p(s) = sum_i T c_i e^{(lambda_i - 1) s} ((lambda_i - 1) I - M)^{-1} e_i, in
+// Scalar arithmetic (long double: the reference; double: its rounding spread). No matrix
+// exponential and no augmented matrix: the engine's tv phase takes a Pade exponential of
+// [[M, I], [0, diag(lambda - 1)]] (linear_segment_propagator.hpp), so this is a second method.
+// Why not the physical-time BDF above: near the freeze t carries T - t to ~1e-16 T only, ~1e-10
+// relative at T - t = 1e-6 T, so the gain (T - t)^-lambda of t has a relative rounding
+// ~lambda 1e-10 far above its rtol: on the triple integrator (noise 1e-3 held 1e-2) it took
+// 9,166,247 steps for a spread of 8e-5 sup ||x|| in t, and 1,487,775 for 3e-6 in s and xi.
+template <class Scalar>
+class TimeVaryingHoldSolution {
+ public:
+  using SMatrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using SVector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using CMatrix = Eigen::Matrix<std::complex<Scalar>, Eigen::Dynamic, Eigen::Dynamic>;
+  using CVector = Eigen::Matrix<std::complex<Scalar>, Eigen::Dynamic, 1>;
+  TimeVaryingHoldSolution(const HomogeneousCoordinates& c, double T)
+      : A_(c.A.cast<Scalar>()), lambda_(c.lambda.cast<Scalar>()), T_(T) {
+    const SMatrix M = SMatrix(lambda_.asDiagonal()) +
+                      Scalar(T) * (c.A + c.B * (c.gains.K0 + c.gains.KT)).cast<Scalar>();
+    Eigen::EigenSolver<SMatrix> es(M);
+    V_ = es.eigenvectors();
+    mu_ = es.eigenvalues();
+    V_lu_ = V_.partialPivLu();
+    const Eigen::Index n = M.rows();
+    W_.resize(n, n);
+    for (Eigen::Index i = 0; i < n; ++i)
+      W_.col(i) = ((lambda_[i] - Scalar(1)) * SMatrix::Identity(n, n) - M)
+                      .partialPivLu()
+                      .solve(SVector::Unit(n, i));
+  }
+  // x(t) from x(t0) under the held q (t0 <= t < T).
+  Vector at(const Vector& x0, const Vector& q, double t0, double t) const {
+    const Scalar s0 = -std::log1p(-Scalar(t0) / Scalar(T_)), s = -std::log1p(-Scalar(t) / Scalar(T_));
+    const SVector qs = q.cast<Scalar>(), cf = -(A_ * qs);
+    const SVector z0 = (s0 * lambda_.array()).exp() * (x0.cast<Scalar>() + qs).array();
+    CVector k = V_lu_.solve((z0 - particular(cf, s0)).template cast<std::complex<Scalar>>());
+    for (Eigen::Index i = 0; i < k.size(); ++i) k[i] *= std::exp(mu_[i] * (s - s0));
+    const SVector z = particular(cf, s) + (V_ * k).real();
+    const SVector x = (-s * lambda_.array()).exp() * z.array();
+    return (x - qs).template cast<double>();
+  }
+
+ private:
+  SVector particular(const SVector& cf, Scalar s) const {
+    const SVector a = Scalar(T_) * ((s * (lambda_.array() - Scalar(1))).exp() * cf.array());
+    return W_ * a;
+  }
+  SMatrix A_, W_;
+  SVector lambda_;
+  double T_;
+  CMatrix V_;
+  CVector mu_;
+  Eigen::PartialPivLU<CMatrix> V_lu_;
+};
+
 }  // namespace
 
 Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
                         const Eigen::VectorXd& times, double rtol, double atol, double extra_stop,
-                        long max_steps) {
+                        long max_steps, bool in_s) {
   plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
   q1.prepare(spec.horizon);
-  ReferenceLoop loop(spec.design, spec.controller, x0);
+  // in_s: in the coordinates xi where G_d is diagonal, before the freeze the exact solution per
+  // hold in s (TimeVaryingHoldSolution), after it the frozen loop's closed form in xi; the states
+  // taken back to x = Phi xi.
+  design::PrescribedTimeDesign d = spec.design;
+  Matrix Phi = Matrix::Identity(x0.size(), x0.size()), Phi_inv = Phi;
+  const auto coordinates = HomogeneousCoordinates::from_design(spec.design);
+  if (in_s) {
+    Phi = coordinates.Phi;
+    Phi_inv = coordinates.Phi_inv;
+    d.A = coordinates.A;
+    d.B = coordinates.B;
+    d.K0 = coordinates.gains.K0;
+    d.KT = coordinates.gains.KT;
+    d.PT = coordinates.gains.PT;
+    d.Gd = coordinates.gains.Gd;
+  }
+  ReferenceLoop loop(d, spec.controller, Phi_inv * x0);
   CvodeSettings settings;
   settings.bdf = true;
   settings.rtol = rtol;
   settings.atol.assign(x0.size(), atol);
   CvodeIntegrator cvode(loop, settings);
+  // in_s: the exact solution per hold in long double where rtol < 1e-13 (the reference), else in
+  // double (its rounding spread).
+  const bool extended = rtol < 1e-13;
+  std::unique_ptr<TimeVaryingHoldSolution<long double>> tv_l;
+  std::unique_ptr<TimeVaryingHoldSolution<double>> tv_d;
+  if (in_s && extended)
+    tv_l = std::make_unique<TimeVaryingHoldSolution<long double>>(coordinates, spec.design.T);
+  if (in_s && !extended)
+    tv_d = std::make_unique<TimeVaryingHoldSolution<double>>(coordinates, spec.design.T);
+  auto tv_at = [&](const Vector& xs, const Vector& qs, double t0, double t1) {
+    return extended ? tv_l->at(xs, qs, t0, t1) : tv_d->at(xs, qs, t0, t1);
+  };
   Reference ref;
   ref.x.resize(x0.size(), times.size());
-  Vector x = x0, q(x0.size());
+  Vector x = Phi_inv * x0, q(x0.size());
   double t = 0.0;
   Eigen::Index k = 0;
   while (k < times.size() && times[k] <= 0.0) ref.x.col(k++) = x;
@@ -144,11 +232,12 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
   // every jump; the closed form needs none.
   std::unique_ptr<FrozenLoopSolution> frozen;
   if (std::isfinite(extra_stop)) {
-    const Matrix BK_f = spec.design.B * loop.linear_gain(extra_stop);
-    frozen = std::make_unique<FrozenLoopSolution>(spec.design.A + BK_f, BK_f);
+    const Matrix BK_f = d.B * loop.linear_gain(extra_stop);
+    frozen = std::make_unique<FrozenLoopSolution>(d.A + BK_f, BK_f);
   }
   while (t < spec.horizon && k < times.size()) {
     q1.value(t, q);  // the value held on [t, next jump)
+    q = Phi_inv * q;
     loop.hold(q);
     if (std::isfinite(extra_stop) && t >= extra_stop) {
       const double stop = std::min(q1.next_breakpoint(t), spec.horizon);
@@ -162,6 +251,15 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
     }
     double stop = std::min(q1.next_breakpoint(t), spec.horizon);
     if (extra_stop > t && extra_stop < stop) stop = extra_stop;
+    if (in_s) {
+      while (k < times.size() && times[k] <= stop) {
+        ref.x.col(k) = tv_at(x, q, t, times[k]);
+        ++k;
+      }
+      x = tv_at(x, q, t, stop);
+      t = stop;
+      continue;
+    }
     cvode.reset(t, x);
     while (true) {
       const double limit = std::min(stop, times[k]);
@@ -186,6 +284,7 @@ Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint6
     t = stop;
   }
   ref.steps = cvode.steps();
+  ref.x = Phi * ref.x;
   return ref;
 }
 
@@ -205,14 +304,16 @@ Agreement compare_with_reference(const ClosedLoopSpec& spec, const Vector& x0, s
   const double rtol = reference.rtol > 0 ? reference.rtol : 1e-2 * spec.integrator.rtol;
   const double atol = reference.atol > 0 ? reference.atol : 1e-4 * spec.integrator.atol;
   const long reference_max_steps = reference.max_steps;
-  const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze, reference_max_steps);
+  const Reference fine = reference_run(spec, x0, seed, res.t, rtol, atol, freeze, reference_max_steps,
+                                       reference.in_s);
   if (!fine.ok) {
     a.reference_ok = false;
     a.reference_failure = fine.failure;
     return a;
   }
   const Reference coarse =
-      reference_run(spec, x0, seed, res.t, 10 * rtol, 10 * atol, freeze, reference_max_steps);
+      reference_run(spec, x0, seed, res.t, 10 * rtol, 10 * atol, freeze, reference_max_steps,
+                                       reference.in_s);
   a.reference_ok = coarse.ok;
   a.reference_failure = coarse.failure;
   if (!a.reference_ok) return a;

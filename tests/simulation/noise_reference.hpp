@@ -33,10 +33,15 @@ struct Reference {
 
 // The reference at `times` (sorted, in [0, horizon]), stopping at every jump of the run's noise,
 // at every sample time and at `extra_stop` (the tv freeze; NaN: none), with BDF at (rtol, atol),
-// and at most `max_steps` steps (then ok = false).
+// and at most `max_steps` steps (then ok = false). in_s (the tv law only): before the freeze
+// not BDF but the exact solution per hold in s = -ln(1 - t/T), in the coordinates where G_d is
+// diagonal, by an eigendecomposition (long double where rtol < 1e-13, double otherwise, so the
+// two tolerances' spread is its rounding). It shares the transformation to (s, z = d(s) x_hat)
+// with the engine's tv phase (not its method: no matrix exponential); BDF in t loses ~lambda
+// 1e-16 T / (T - t) of the gain near the freeze (1e-10 relative at the default freeze).
 Reference reference_run(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
                         const Eigen::VectorXd& times, double rtol, double atol, double extra_stop,
-                        long max_steps = 10'000'000);
+                        long max_steps = 10'000'000, bool in_s = false);
 
 // A run of the engine against the reference at every output sample of the run.
 struct Agreement {
@@ -56,6 +61,7 @@ struct Agreement {
 struct ReferenceSettings {
   double rtol = 0, atol = 0;
   long max_steps = 10'000'000;  // of each of the two runs
+  bool in_s = false;  // the tv law before its freeze exactly per hold in s (reference_run)
 };
 
 // The run of `spec` from x0 with `seed` and the reference at two tolerances, by default 1e-2 and
