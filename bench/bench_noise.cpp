@@ -23,6 +23,8 @@
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
+#include "scenario/closed_loop_spec.hpp"
+#include "scenario/scenario_loader.hpp"
 #include "simulation/simulator.hpp"
 
 namespace {
@@ -110,37 +112,27 @@ BENCHMARK(BM_NoisyRunFastRegimeMethod)
     ->Iterations(5)
     ->Unit(benchmark::kMillisecond);
 
+// The shipped plant scenario (scenarios/plant_<name>.yaml): its design and integrator settings,
+// x0 its first initial state.
+sim::ClosedLoopSpec library_plant(const char* name, Vector& x0) {
+  const auto scenario = ptsim::scenario::load_scenario_file(
+      std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" + name + ".yaml");
+  x0 = scenario.initial_states.front();
+  return ptsim::scenario::closed_loop_spec(scenario);
+}
+
 // Noisy runs on two plants of the library where the fast regime is not the oscillator's
 // (simulator.cpp, kExplicitStabilitySteps and kRestStiffStability), capped at the budget like
 // BM_NoisyRun: BM_NoisyRunPlant/<plant>/<law>/<a>/<h>/<m>, plant 0 = the stiff plant
 // (scenarios/plant_stiff.yaml, x0 = (1, 0, 0), BDF configured as shipped), 1 = the fast-mode
-// plant (A = [[7000, 1], [-1, 6]], B = (0, 1), x0 = (0.001, 1), Adams); law, a, h as BM_NoisyRun,
+// plant (scenarios/plant_fast_mode.yaml, x0 = (0.001, 1), Adams); law, a, h as BM_NoisyRun,
 // horizon 2; m = 1 the engine's default, m = 0 the configured BDF kept under held noise
 // (IntegratorSettings::explicit_under_held_noise false, the method before; the stiff plant only).
 void BM_NoisyRunPlant(benchmark::State& state) {
   constexpr ControllerKind kLaws[] = {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt};
-  const bool stiff = state.range(0) == 0;
-  ptsim::math::Matrix A, B;
   Vector x0;
-  if (stiff) {
-    A.resize(3, 3);
-    A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
-    B.resize(3, 1);
-    B << 0, 0, 1000;
-    x0.resize(3);
-    x0 << 1, 0, 0;
-  } else {
-    A.resize(2, 2);
-    A << 7000, 1, -1, 6;
-    B.resize(2, 1);
-    B << 0, 1;
-    x0.resize(2);
-    x0 << 0.001, 1;
-  }
-  sim::ClosedLoopSpec spec;
-  spec.design = ptsim::design::design_prescribed_time(A, B, 1.0);
+  sim::ClosedLoopSpec spec = library_plant(state.range(0) == 0 ? "stiff" : "fast_mode", x0);
   spec.controller.kind = kLaws[state.range(1)];
-  if (stiff) spec.integrator.method = sim::IntegrationMethod::bdf;
   spec.integrator.explicit_under_held_noise = state.range(4) == 1;
   spec.horizon = 2.0;
   spec.output.keep_samples = false;
@@ -161,37 +153,15 @@ BENCHMARK(BM_NoisyRunPlant)
     ->Unit(benchmark::kMillisecond);
 
 // The time-varying baseline at its default freeze under noise 1e-3 ||x0|| held 1e-2 T, horizon
-// 2 T, on plants other than the oscillator (tools/plant_audit.py's, T = 1, x0 as there):
+// 2 T, on plants of the library (scenarios/plant_*.yaml as shipped, T = 1, x0 as there):
 //   BM_NoisyRunTimeVarying/<plant>/<m>: plant 0 = triple integrator, 1 = cart-pole, 2 = the
 //   ten-integrator chain; m = 1 before the freeze exactly per held value in s = -ln(1 - t/T)
 //   (IntegratorSettings::tv_dilated, the default), m = 0 step by step in t (the method before
 //   it), max_steps 200,000 (the audit's). Counters as BM_NoisyRun (t_end where a run stopped).
-ptsim::design::PrescribedTimeDesign audit_plant(int plant, Vector& x0) {
-  using ptsim::math::Matrix;
-  const int n = plant == 0 ? 3 : plant == 1 ? 4 : 10;
-  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
-  x0 = Vector::Zero(n);
-  if (plant == 1) {
-    A(0, 1) = 1;
-    A(1, 2) = -0.981;
-    A(2, 3) = 1;
-    A(3, 2) = 21.582;
-    B(1, 0) = 1;
-    B(3, 0) = -2;
-    x0 << 0.1, 0.0, 0.2, 0.0;
-  } else {
-    for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
-    B(n - 1, 0) = 1;
-    x0[0] = 1.0;
-    if (plant == 0) x0 << 1.0, -0.5, 0.3;
-  }
-  return ptsim::design::design_prescribed_time(A, B, 1.0);
-}
-
 void BM_NoisyRunTimeVarying(benchmark::State& state) {
+  constexpr const char* kPlants[] = {"triple_integrator", "cart_pole", "integrator_chain_10"};
   Vector x0;
-  sim::ClosedLoopSpec spec;
-  spec.design = audit_plant(static_cast<int>(state.range(0)), x0);
+  sim::ClosedLoopSpec spec = library_plant(kPlants[state.range(0)], x0);
   spec.controller.kind = ControllerKind::tv;
   spec.horizon = 2.0;
   spec.output.keep_samples = false;
