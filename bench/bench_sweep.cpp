@@ -227,8 +227,10 @@ double median(std::vector<double> v) {
 // start-up" recommends (mpirun's own: no hwloc I/O discovery, session directory on tmpfs).
 // speedup_2_ranks_floor(_recommended): the best mpirun -np 2 can do on these cores, the two-thread
 // sweep plus what mpirun's own launch adds to a process start (its launch minus ptsim --version's),
-// against one thread. cpu_seconds_*: CPU time (user + system) of each whole command, medians:
-// what the ranks' cores spend, load or not.
+// against one thread. speedup_2_ranks_vs_1_rank: `mpirun -np 2` against `mpirun -np 1` (the same
+// launcher on both sides: how the sweep scales with ranks, the usual strong-scaling figure).
+// cpu_seconds_*: CPU time (user + system) of each whole command, medians: what the ranks' cores
+// spend, load or not.
 void BM_SweepMpiTwoRanks(benchmark::State& state) {
 #ifndef PTSIM_MPIEXEC
   state.SkipWithError("ptsim was built without MPI (PTSIM_WITH_MPI=OFF)");
@@ -242,17 +244,20 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   const std::string mpirun = std::string("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ") +
                              PTSIM_MPIEXEC + " -np 2 --oversubscribe --mca btl self,vader,tcp " +
                              "--mca btl_tcp_if_include lo --mca oob_tcp_if_include lo ";
+  std::string one_rank = mpirun;
+  one_rank.replace(one_rank.find(" -np 2 "), 7, " -np 1 ");
   const std::string recommended = "HWLOC_COMPONENTS=-linux:pci,-linux:io "
                                   "HWLOC_PLUGINS_BLACKLIST=hwloc_gl,hwloc_opencl,hwloc_pci,hwloc_xml_libxml " +
                                   mpirun + "--mca orte_tmpdir_base /dev/shm ";
   const std::string version = std::string(PTSIM_EXE) + " --version";
   constexpr int kRounds = 5;
-  std::vector<double> t1, t2, tm, tr, l1, lm, lr, c1, cm, cr;
+  std::vector<double> t1, t2, tm, tm1, tr, l1, lm, lr, c1, cm, cr;
   for (auto _ : state) {
     for (int p = 0; p < kRounds; ++p) {
       t1.push_back(time_command(sweep + "--threads 1", &c1));
       t2.push_back(time_command(sweep + "--threads 2"));
       tm.push_back(time_command(mpirun + sweep + "--threads 1", &cm));
+      tm1.push_back(time_command(one_rank + sweep + "--threads 1"));
       tr.push_back(time_command(recommended + sweep + "--threads 1", &cr));
       l1.push_back(time_command(version));
       lm.push_back(time_command(mpirun + version));
@@ -269,6 +274,8 @@ void BM_SweepMpiTwoRanks(benchmark::State& state) {
   state.counters["seconds_launch_mpirun_2_ranks"] = launchm;
   state.counters["speedup_2_threads"] = s1 / s2;
   state.counters["speedup_2_ranks"] = s1 / sm;
+  state.counters["seconds_1_rank"] = median(tm1);
+  state.counters["speedup_2_ranks_vs_1_rank"] = median(tm1) / sm;
   state.counters["speedup_2_ranks_without_launch"] = (s1 - launch1) / (sm - launchm);
   state.counters["seconds_2_ranks_recommended"] = median(tr);
   state.counters["speedup_2_ranks_recommended"] = s1 / median(tr);
