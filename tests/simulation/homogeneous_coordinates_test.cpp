@@ -102,8 +102,12 @@ TEST(HomogeneousCoordinates, ExportedRepresentationInXiIsTheDesignInX) {
   for (Eigen::Index i = 0; i < n; ++i) {
     EXPECT_EQ(h.PT(i, i), 1.0) << "unit diagonal, to the last bit? " << h.PT(i, i) - 1.0;
     for (Eigen::Index j = 0; j < n; ++j)
-      if (h.lambda(i) != h.lambda(j) + 1.0) EXPECT_EQ(h.A0(i, j), 0.0);
-    if (h.lambda(i) != 1.0) EXPECT_EQ(h.B.row(i).cwiseAbs().maxCoeff(), 0.0);
+      if (h.lambda(i) != h.lambda(j) + 1.0) {
+        EXPECT_EQ(h.A0(i, j), 0.0);
+      }
+    if (h.lambda(i) != 1.0) {
+      EXPECT_EQ(h.B.row(i).cwiseAbs().maxCoeff(), 0.0);
+    }
   }
   // What the simulator integrates is this representation itself.
   const auto c = HomogeneousCoordinates::from_design(d);

@@ -166,7 +166,9 @@ TEST(RestPoint, LinearisedSolutionAgreesWithTheNonlinearOneToItsBound) {
     SCOPED_TRACE("d = " + std::to_string(d) + ": worst " + std::to_string(worst));
     EXPECT_GT(worst, 0.0);
     EXPECT_LE(worst, rest.linearisation_error(d));
-    if (previous > 0) EXPECT_NEAR(previous / worst, 4.0, 0.5);  // quadratic in d
+    if (previous > 0) {
+      EXPECT_NEAR(previous / worst, 4.0, 0.5);  // quadratic in d
+    }
     previous = worst;
   }
 }

@@ -317,7 +317,9 @@ TEST(RotatingFrame, ControlBoundHoldsOnTheNominalFlowAndIsReachedForOnePairOfMod
       step_max = suffix_max;
       step_bound = ws.normalization * integrator.control_bound(s0);
     }
-    if (k.one_pair) EXPECT_NEAR(step_max, step_bound, 1e-6 * step_bound) << what;
+    if (k.one_pair) {
+      EXPECT_NEAR(step_max, step_bound, 1e-6 * step_bound) << what;
+    }
   }
 }
 
@@ -362,8 +364,9 @@ TEST(RotatingFrame, MaxAbsUReachesThePeakInsideLongSteps) {
       const auto res = Simulator(spec).run(c.x0, 1);
       const std::string which = what + (frame == IntegrationFrame::rotating ? " rotating" : " fixed");
       ASSERT_EQ(res.status, RunStatus::settled) << which << ": " << res.message;
-      if (frame == IntegrationFrame::rotating)
+      if (frame == IntegrationFrame::rotating) {
         EXPECT_LT(4 * res.steps, reference.steps) << which;  // long steps: the case being tested
+      }
       EXPECT_NEAR(res.max_abs_u, peak, 1e-7 * peak) << which;
     }
   }

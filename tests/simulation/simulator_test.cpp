@@ -345,8 +345,9 @@ TEST(Simulator, KeptSamplesDoNotChangeTheRunBitwise) {
     // window (run_recorder.hpp): the run with samples takes it over more points of the same
     // trajectory, so it is >= (equal when the sup is at a step end, as for the u_ct runs).
     EXPECT_GE(a.final_residual, b.final_residual);
-    if (c.kind == control::ControllerKind::ct)
+    if (c.kind == control::ControllerKind::ct) {
       EXPECT_EQ(std::memcmp(&a.final_residual, &b.final_residual, sizeof(double)), 0);
+    }
     EXPECT_EQ(a.epsilon_settling_times.size(), b.epsilon_settling_times.size());
     for (std::size_t j = 0; j < a.epsilon_settling_times.size(); ++j)
       EXPECT_EQ(std::memcmp(&a.epsilon_settling_times[j], &b.epsilon_settling_times[j],
@@ -382,7 +383,9 @@ TEST(Simulator, LogToTSamplesTheArrivalInstantItself) {
   EXPECT_TRUE(r.x.col(k_s).isZero(0));
   EXPECT_EQ(r.r[k_s], 0.0);
   for (Eigen::Index k = 0; k < k_s; ++k)
-    if (r.t[k] <= spec.design.T * (1 - 1e-11)) EXPECT_GT(r.x.col(k).norm(), 0.0) << "t = " << r.t[k];
+    if (r.t[k] <= spec.design.T * (1 - 1e-11)) {
+      EXPECT_GT(r.x.col(k).norm(), 0.0) << "t = " << r.t[k];
+    }
   for (Eigen::Index k = k_s; k < r.t.size(); ++k) EXPECT_TRUE(r.x.col(k).isZero(0)) << "t = " << r.t[k];
   std::vector<double> others;
   for (Eigen::Index k = 0; k < r.t.size(); ++k)
