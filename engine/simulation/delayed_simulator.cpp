@@ -226,14 +226,20 @@ class DelayedSimulator::Run final : public ControlObserver {
           message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_now);
           return;
         }
+        // The scale follows the trajectory at every step, not only at the ends of intervals: after
+        // the feedback loop's arrival the history is one constant piece to the horizon, and the
+        // plant's last interval runs from there to the snap at t_s + tau in one go (the chain at
+        // T = 100, tau = 25: [9.5, 34.5] at scale 1 while ||x||_inf reached 166).
+        if (x_.cwiseAbs().maxCoeff() > kPlantScaleGrowth * scale_) break;
       }
+      const bool reached = t_x_ >= stop;
       const double size = x_.cwiseAbs().maxCoeff();
       const bool rescale = size > kPlantScaleGrowth * scale_ && t_x_ < horizon_;
       if (rescale) {  // kPlantScaleGrowth
         scale_ = size;
         s_.plant_->start_run(scale_);
       }
-      if (at_break && stop < horizon_) {
+      if (at_break && reached && stop < horizon_) {
         // A known discontinuity of u(t - tau) or q2: restart the multistep method there.
         if (stop == snap_time_) {
           s_.diagnostics_.snap_jump = x_.norm();
