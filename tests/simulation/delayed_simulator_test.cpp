@@ -15,6 +15,8 @@
 
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
+#include "math/dilation.hpp"
+#include "math/homogeneous_norm.hpp"
 
 namespace ptsim::simulation {
 namespace {
@@ -323,6 +325,49 @@ TEST(DelayedSimulator, TenIntegratorChainWithAGrowingTrajectorySettlesAtTPlusTau
     worst = std::max(worst, (res.x.col(k + 100) - res.y.col(k)).norm());
   EXPECT_GT(largest, 1e9);  // the premise: a trajectory far above ||x0|| = 1
   EXPECT_LE(worst, 1e-9 * largest);
+}
+
+// The audit's cell integrator_chain_10 / fxt / delay at T = 100 (tools/plant_audit.py): the chain
+// of ten integrators, the engine's design, u_fxt, x0 = e_1, tau = T/4 = 25. The feedback loop
+// arrives at t_s ~ 9.49 and the history is then one constant piece to the horizon, so the plant's
+// last interval is [t_s, t_s + tau] in one go, while ||x||_inf grows from 1 to 166 in it. With the
+// scale checked only at interval ends the plant kept its absolute tolerance at ||x0|| there and
+// stopped at the step limit 2e-4 before the arrival (200,000 steps at t = 34.4902); with the scale
+// following the trajectory at every step it settles (216,380 steps, 162,056 of them the plant's).
+// Ground truth: Theorems thm:FxT_hom_control and thm:PT_predictor, t_s = tau + T ||y0 / c||_d
+// with y0 = e^{A tau} x0 (= e_1: e_1 spans the chain's kernel) and c = max(||y0||_{P_T}, 1), the
+// audit's closed form, with ||.||_d evaluated independently by HomogeneousNorm. Tolerance as the
+// test above, eps T + b + 100 rtol T (measured |t_s - expected| = 2.7e-11 = 2.7e-13 T).
+TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
+  const int n = 10;
+  const double T = 100.0, tau = 25.0;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
+  B(n - 1, 0) = 1.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  ASSERT_TRUE(spec.design.certificate.valid());
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.delay.tau = tau;
+  spec.horizon = T + tau + 100.0;
+  spec.output.sample_period = 0.1;
+  DelayedSimulator sim(spec);
+  Vector x0 = Vector::Zero(n);
+  x0[0] = 1.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  const Vector y0 = (A * tau).exp() * x0;
+  const double c = std::max(std::sqrt(y0.dot(spec.design.PT * y0)), 1.0);
+  const math::HomogeneousNorm norm(math::Dilation(spec.design.Gd), spec.design.PT);
+  const double expected = tau + T * std::min(1.0, norm.evaluate(y0 / c).value);
+  const double eps = spec.design.certificate.settling_rate_error;
+  EXPECT_LT(expected, T + tau - 1.0);  // the premise: fxt from ||y0 / c||_d < 1 lands before T
+  EXPECT_NEAR(res.settling_time, expected,
+              eps * T + res.settling_time_error_bound + 100 * spec.integrator.rtol * T);
+  double largest = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k)
+    largest = std::max(largest, res.x.col(k).cwiseAbs().maxCoeff());
+  EXPECT_GT(largest, 64.0);  // the premise: the trajectory outgrows the scale (kPlantScaleGrowth)
 }
 
 }  // namespace
