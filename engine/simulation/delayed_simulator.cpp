@@ -414,8 +414,13 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
 
   const double nx0 = pt_norm(coordinates_, x0), ny0 = pt_norm(coordinates_, y0);
   const double c_norm = nx0 > 0 ? nx0 : (ny0 > 0 ? ny0 : 1.0);
-  const double scale_inf = std::max(x0.cwiseAbs().maxCoeff(), y0.cwiseAbs().maxCoeff());
-  const double scale = scale_inf > 0 ? scale_inf : 1.0;
+  // The plant's scale starts at ||x0||_inf and follows the trajectory (kPlantScaleGrowth); y0 only
+  // for x0 = 0 (phi != 0). Not max(||x0||, ||y0||): y0 = e^{A tau} x0 + ... is the state at tau,
+  // and for an unstable plant it is far above x0 (the cart-pole, tau = 25: ||y0|| = 1.3e50 against
+  // ||x0|| = 0.2), so that z = x / scale ~ 1e-51 met the absolute tolerance with any step: the
+  // plant took h = 1.13 at order 1 and x(tau) came out 4.8e12 instead of e^{A tau} x0 = 1.3e50.
+  const double nx0_inf = x0.cwiseAbs().maxCoeff(), ny0_inf = y0.cwiseAbs().maxCoeff();
+  const double scale = nx0_inf > 0 ? nx0_inf : (ny0_inf > 0 ? ny0_inf : 1.0);
 
   RunResult res;
   Run run(*this, res, scale, c_norm);

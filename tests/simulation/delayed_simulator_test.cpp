@@ -370,5 +370,43 @@ TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
   EXPECT_GT(largest, 64.0);  // the premise: the trajectory outgrows the scale (kPlantScaleGrowth)
 }
 
+// The plant's free response on [0, tau] (u = phi = 0) is x(t) = e^{A t} x0, a closed form. On the
+// cart-pole (scenarios/plant_cart_pole.yaml, open-loop unstable: eigenvalue 4.65/s) with tau = 5,
+// y0 = e^{A tau} x0 is 1.1e10 x0: a plant scale max(||x0||, ||y0||) made z = x / scale ~ 1e-11,
+// which met the absolute tolerance 1e-13 with almost any step (at tau = 25 x(tau) came out 4.8e12
+// instead of 1.3e50). With the scale starting at ||x0|| and following the growth, x(t) is
+// e^{A t} x0 to the integration's relative accuracy: tolerance 1e-9 of ||e^{A t} x0|| (rtol 1e-12
+// per step, the relative error growing ~3e-11 per second of the growth: measured 7.6e-10 at
+// t = 25, here 2.3e-10).
+TEST(DelayedSimulator, UnstablePlantFollowsItsFreeResponseBeforeTau) {
+  Matrix A(4, 4), B(4, 1);
+  A << 0, 1, 0, 0, 0, 0, -0.981, 0, 0, 0, 0, 1, 0, 0, 21.582, 0;
+  B << 0, 1, 0, -2;
+  const double T = 1.0, tau = 5.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  ASSERT_TRUE(spec.design.certificate.valid());
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.delay.tau = tau;
+  spec.horizon = tau + 0.5;
+  spec.output.sample_period = 0.05;
+  DelayedSimulator sim(spec);
+  Vector x0(4);
+  x0 << 0.1, 0.0, 0.2, 0.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;  // the horizon ends before T + tau
+  EXPECT_GT(sim.diagnostics().y0.norm(), 1e9 * x0.norm());  // the premise: y0 far above x0
+  double worst = 0;
+  int checked = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    if (res.t[k] > tau) break;
+    const Vector free = (A * res.t[k]).exp() * x0;
+    worst = std::max(worst, (res.x.col(k) - free).norm() / free.norm());
+    ++checked;
+  }
+  EXPECT_EQ(checked, 101);  // t = 0, 0.05, ..., tau
+  EXPECT_LE(worst, 1e-9);
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
