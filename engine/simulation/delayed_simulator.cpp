@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "math/constants.hpp"
@@ -207,13 +208,26 @@ class DelayedSimulator::Run final : public ControlObserver {
         const double t_now = integ.s();
         x_ = scale_ * integ.y();
         if (!x_.allFinite()) {
-          // Beyond double precision (an unstable plant under a long delay: the predictor cancels
-          // e^{A tau}-sized terms and the plant amplifies their rounding; the cart-pole at T = 100,
-          // tau = 25 overflowed at t = 153 and was reported not_settled with inf samples).
+          // Beyond double precision: an open-loop unstable plant (alpha = max Re eig(A) > 0) is
+          // integrated here from the history of u alone; nothing feeds its own error back (the
+          // predictor loop integrates y by eq. system_y, not from this x), so the error in the
+          // unstable mode grows as e^{alpha t} and x leaves x(t) = y(t - tau) once that factor
+          // exceeds ~1 / rtol. The cart-pole at T = 100, tau = 25 (alpha = 4.65): x(t) = y(t - tau)
+          // to 1e-9 at t = 25.1, departed by t ~ 30 (ln(1e12) / 4.65 = 5.9), overflowed at t = 157
+          // (lin and tv, which never snap to x = 0). A limit of this open-loop integration of the
+          // plant, not of the closed loop (y stays finite): solver_failure, with that said.
           failed_ = true;
+          const double alpha =
+              Eigen::EigenSolver<Matrix>(s_.spec_.design.A, false).eigenvalues().real().maxCoeff();
           std::ostringstream msg;
+          msg.precision(4);
           msg << "plant: the state x left double precision at t = " << t_now
-              << " (largest finite ||x||_inf before: " << scale_ << ")";
+              << " (largest finite ||x||_inf before: " << scale_ << "): the plant is integrated "
+                 "open-loop from the history of u, and with max Re eig(A) = " << alpha
+              << " its integration error grows as e^{" << alpha << " t}, so x departs from x(t) = "
+                 "y(t - tau) (the predictor loop's state) about ln(1/rtol) / " << alpha << " = "
+              << std::log(1.0 / s_.spec_.integrator.rtol) / alpha
+              << " after tau: a limit of the plant's open-loop simulation, not of the closed loop";
           message_ = msg.str();
           return;
         }

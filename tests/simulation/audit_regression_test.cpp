@@ -57,8 +57,11 @@ TEST(AuditRegression, DelayedUnstablePlantBeyondDoublePrecisionFailsClearly) {
     const RunResult res = make_simulator(spec)->run(x0, 1);
     EXPECT_EQ(res.status, RunStatus::solver_failure);
     EXPECT_NE(res.message.find("left double precision"), std::string::npos) << res.message;
+    // ... and why: the plant's open-loop integration, not the closed loop (delayed_simulator.cpp).
+    EXPECT_NE(res.message.find("open-loop"), std::string::npos) << res.message;
     EXPECT_TRUE(res.x.allFinite());
-    // Where: the estimate above, ~150 (measured 152.95 for both laws).
+    // Where: the estimate above, ~150 (measured 157.5 for both laws; 152.95 while the plant's
+    // scale started at ||y0|| = 1.3e50 instead of ||x0||, which left x(tau) wrong).
     ASSERT_GT(res.t.size(), 0);
     EXPECT_GT(res.t[res.t.size() - 1], 140.0);
     EXPECT_LT(res.t[res.t.size() - 1], 170.0);
