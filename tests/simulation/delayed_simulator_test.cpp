@@ -32,6 +32,19 @@ ClosedLoopSpec delayed_spec(double T, double tau, double horizon) {
   return spec;
 }
 
+// The chain of n integrators (scenarios/plant_integrator_chain_10.yaml for n = 10) under the
+// engine's design for T, with the input delay tau.
+ClosedLoopSpec chain_spec(int n, double T, double tau, control::ControllerKind kind) {
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
+  B(n - 1, 0) = 1.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  spec.controller.kind = kind;
+  spec.delay.tau = tau;
+  return spec;
+}
+
 Vector vec2(double a, double b) {
   Vector v(2);
   v << a, b;
@@ -300,14 +313,8 @@ TEST(DelayedSimulator, IsWhatMakeSimulatorBuildsForAPositiveDelay) {
 TEST(DelayedSimulator, TenIntegratorChainWithAGrowingTrajectorySettlesAtTPlusTau) {
   const int n = 10;
   const double T = 1.0, tau = 0.25;
-  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
-  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
-  B(n - 1, 0) = 1.0;
-  ClosedLoopSpec spec;
-  spec.design = design::design_prescribed_time(A, B, T);
+  auto spec = chain_spec(n, T, tau, control::ControllerKind::ct);
   ASSERT_TRUE(spec.design.certificate.valid());
-  spec.controller.kind = control::ControllerKind::ct;
-  spec.delay.tau = tau;
   spec.horizon = T + tau + 0.25;
   spec.output.sample_period = 0.0025;  // tau = 100 samples
   spec.output.final_window = 0.1;
@@ -341,14 +348,8 @@ TEST(DelayedSimulator, TenIntegratorChainWithAGrowingTrajectorySettlesAtTPlusTau
 TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
   const int n = 10;
   const double T = 100.0, tau = 25.0;
-  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
-  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
-  B(n - 1, 0) = 1.0;
-  ClosedLoopSpec spec;
-  spec.design = design::design_prescribed_time(A, B, T);
+  auto spec = chain_spec(n, T, tau, control::ControllerKind::fxt);
   ASSERT_TRUE(spec.design.certificate.valid());
-  spec.controller.kind = control::ControllerKind::fxt;
-  spec.delay.tau = tau;
   spec.horizon = T + tau + 100.0;
   spec.output.sample_period = 0.1;
   DelayedSimulator sim(spec);
@@ -356,7 +357,7 @@ TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
   x0[0] = 1.0;
   const auto res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::settled) << res.message;
-  const Vector y0 = (A * tau).exp() * x0;
+  const Vector y0 = (spec.design.A * tau).exp() * x0;
   const double c = std::max(std::sqrt(y0.dot(spec.design.PT * y0)), 1.0);
   const math::HomogeneousNorm norm(math::Dilation(spec.design.Gd), spec.design.PT);
   const double expected = tau + T * std::min(1.0, norm.evaluate(y0 / c).value);
