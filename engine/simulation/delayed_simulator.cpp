@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "math/constants.hpp"
@@ -207,13 +208,26 @@ class DelayedSimulator::Run final : public ControlObserver {
         const double t_now = integ.s();
         x_ = scale_ * integ.y();
         if (!x_.allFinite()) {
-          // Beyond double precision (an unstable plant under a long delay: the predictor cancels
-          // e^{A tau}-sized terms and the plant amplifies their rounding; the cart-pole at T = 100,
-          // tau = 25 overflowed at t = 153 and was reported not_settled with inf samples).
+          // Beyond double precision: an open-loop unstable plant (alpha = max Re eig(A) > 0) is
+          // integrated here from the history of u alone; nothing feeds its own error back (the
+          // predictor loop integrates y by eq. system_y, not from this x), so the error in the
+          // unstable mode grows as e^{alpha t} and x leaves x(t) = y(t - tau) once that factor
+          // exceeds ~1 / rtol. The cart-pole at T = 100, tau = 25 (alpha = 4.65): x(t) = y(t - tau)
+          // to 1e-9 at t = 25.1, departed by t ~ 30 (ln(1e12) / 4.65 = 5.9), overflowed at t = 157
+          // (lin and tv, which never snap to x = 0). A limit of this open-loop integration of the
+          // plant, not of the closed loop (y stays finite): solver_failure, with that said.
           failed_ = true;
+          const double alpha =
+              Eigen::EigenSolver<Matrix>(s_.spec_.design.A, false).eigenvalues().real().maxCoeff();
           std::ostringstream msg;
+          msg.precision(4);
           msg << "plant: the state x left double precision at t = " << t_now
-              << " (largest finite ||x||_inf before: " << scale_ << ")";
+              << " (largest finite ||x||_inf before: " << scale_ << "): the plant is integrated "
+                 "open-loop from the history of u, and with max Re eig(A) = " << alpha
+              << " its integration error grows as e^{" << alpha << " t}, so x departs from x(t) = "
+                 "y(t - tau) (the predictor loop's state) about ln(1/rtol) / " << alpha << " = "
+              << std::log(1.0 / s_.spec_.integrator.rtol) / alpha
+              << " after tau: a limit of the plant's open-loop simulation, not of the closed loop";
           message_ = msg.str();
           return;
         }
@@ -226,14 +240,20 @@ class DelayedSimulator::Run final : public ControlObserver {
           message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_now);
           return;
         }
+        // The scale follows the trajectory at every step, not only at the ends of intervals: after
+        // the feedback loop's arrival the history is one constant piece to the horizon, and the
+        // plant's last interval runs from there to the snap at t_s + tau in one go (the chain at
+        // T = 100, tau = 25: [9.5, 34.5] at scale 1 while ||x||_inf reached 166).
+        if (x_.cwiseAbs().maxCoeff() > kPlantScaleGrowth * scale_) break;
       }
+      const bool reached = t_x_ >= stop;
       const double size = x_.cwiseAbs().maxCoeff();
       const bool rescale = size > kPlantScaleGrowth * scale_ && t_x_ < horizon_;
       if (rescale) {  // kPlantScaleGrowth
         scale_ = size;
         s_.plant_->start_run(scale_);
       }
-      if (at_break && stop < horizon_) {
+      if (at_break && reached && stop < horizon_) {
         // A known discontinuity of u(t - tau) or q2: restart the multistep method there.
         if (stop == snap_time_) {
           s_.diagnostics_.snap_jump = x_.norm();
@@ -408,8 +428,13 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
 
   const double nx0 = pt_norm(coordinates_, x0), ny0 = pt_norm(coordinates_, y0);
   const double c_norm = nx0 > 0 ? nx0 : (ny0 > 0 ? ny0 : 1.0);
-  const double scale_inf = std::max(x0.cwiseAbs().maxCoeff(), y0.cwiseAbs().maxCoeff());
-  const double scale = scale_inf > 0 ? scale_inf : 1.0;
+  // The plant's scale starts at ||x0||_inf and follows the trajectory (kPlantScaleGrowth); y0 only
+  // for x0 = 0 (phi != 0). Not max(||x0||, ||y0||): y0 = e^{A tau} x0 + ... is the state at tau,
+  // and for an unstable plant it is far above x0 (the cart-pole, tau = 25: ||y0|| = 1.3e50 against
+  // ||x0|| = 0.2), so that z = x / scale ~ 1e-51 met the absolute tolerance with any step: the
+  // plant took h = 1.13 at order 1 and x(tau) came out 4.8e12 instead of e^{A tau} x0 = 1.3e50.
+  const double nx0_inf = x0.cwiseAbs().maxCoeff(), ny0_inf = y0.cwiseAbs().maxCoeff();
+  const double scale = nx0_inf > 0 ? nx0_inf : (ny0_inf > 0 ? ny0_inf : 1.0);
 
   RunResult res;
   Run run(*this, res, scale, c_norm);
