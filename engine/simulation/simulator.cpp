@@ -268,6 +268,20 @@ constexpr double kCentredPolarLooseningDop853 = 20;
 // 3,454 / 3,129 / 3,015 / 2,871 steps (Adams 6.2e-9, 13,485), CPU 0.90 / 0.78 / 0.72 / 0.68x;
 // noise 1e-1 held 1e-1 CPU 1.15-1.27x at 1, 1.01-1.10x at 4, 0.97-1.06x at 8, 0.95-0.97x at 16
 // (pt, ct, fxt). 8 keeps every cell's error over the run at or below Adams' in t.
+// That factor is also bounded by the fast regime's rule at the jump, tau = clamp(a / r_hat, rtol,
+// cap rtol) (kNoisyTransientAccuracy, r_hat = ||x_hat / ||x0|| ||_d at the jump;
+// Run::tune_physical), before this factor multiplies it: such a held value's transient passes near x_hat = 0 like the fast
+// regime's, which amplifies a relative error tau to ~K tau r_hat ||x0||, and, not ending at a rest
+// point, it hands its error on to the next held value. The absolute rule alone reached its cap
+// (factor 8e6, ~8e-6 relative to x_hat) where the swing fell ~1e6-fold below ||x0||, which the
+// plants of order 3 under noise 1e-6 ||x0|| held 1e-2 T do in every other held value (r_hat ~
+// 1e-2 ~ the noise^(1/3), a transient of ~r_hat T as long as the hold, so half of them never reach
+// their rest point; the transient rule there: 3-5e4). Measured against the physical-time
+// reference (noise_fidelity_plants_test.cpp, seed 7, horizon 2; worst error ||x0||, steps; absolute
+// rule -> bounded): dc motor ct 1.52e-6 -> 2.98e-8 (the worst now at T, before this phase),
+// 11,017 -> 10,947; dc motor fxt 1.26e-6 -> 1.96e-8, 11,221 -> 11,195; triple integrator ct
+// 3.52e-7 -> 8.46e-8, 7,315 -> 7,280; stiff ct 3.48e-7 -> 7.52e-8, 7,876 -> 8,012. The bound
+// with factor 1 instead of 8 on top: dc motor ct 2.98e-8 at 11,093 steps: 8 costs nothing.
 constexpr double kCentredSlowLoosening = 8;
 // The final window's sup ||x|| inside a step of the centred polar coordinates
 // (Run::record_state_inside_step): a step whose interior points come within this fraction of the
@@ -694,6 +708,8 @@ class Simulator::Run {
   // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
   bool rest_reached_ = false;
   double transient_size_ = 0;
+  // r_hat at the last jump of the centred phase (0 before the first; kCentredSlowLoosening).
+  double jump_size_ = 0;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
   double known_time_reached_ = -kInf;  // the last known time the polar phase stopped at
@@ -1832,9 +1848,10 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
     // The fast regime (kNoisyTransientAccuracy): the last held value ended at its rest point.
-    transient_size_ = 0.0;
-    if (rest_reached_ && physical_loop_.centred())
-      transient_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
+    transient_size_ = jump_size_ = 0.0;
+    if (physical_loop_.centred())
+      jump_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
+    if (rest_reached_) transient_size_ = jump_size_;
     rest_reached_ = false;
   }
   const double h = pint_->last_step();
@@ -1885,10 +1902,17 @@ void Simulator::Run::tune_physical() {
   const double rtol = spec_.integrator.rtol;
   const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
   const double S_tol = physical_loop_.tolerance_scale();
-  const double factor = transient_size_ > 0
-                            ? std::clamp(kNoisyTransientAccuracy / transient_size_, 1.0, cap)
-                            : std::clamp(N0_ / S_tol, 1.0, cap) *
-                                  (pint_ == centred_ ? kCentredSlowLoosening : 1.0);
+  double factor = transient_size_ > 0
+                      ? std::clamp(kNoisyTransientAccuracy / transient_size_, 1.0, cap)
+                      : std::clamp(N0_ / S_tol, 1.0, cap);
+  // The held values in the centred coordinates that did not start at a rest point: the
+  // fast regime's transient rule at the jump's r_hat bounds the absolute rule's factor
+  // (kCentredSlowLoosening).
+  if (pint_ == centred_ && transient_size_ == 0) {
+    if (jump_size_ > 0)
+      factor = std::min(factor, std::clamp(kNoisyTransientAccuracy / jump_size_, 1.0, cap));
+    factor *= kCentredSlowLoosening;
+  }
   pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
 }
 

@@ -236,6 +236,27 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
   }, Scale::initial_state, 1e-7);
 }
 
+// Held values of the centred phase that do not end at their rest point (simulator.cpp,
+// kCentredSlowLoosening): on a plant of order 3 under noise 1e-6 ||x0|| held T/100 the jump's
+// homogeneous size r_hat ~ 1e-2 (the noise^(1/3)) makes each transient (~r_hat T) as long as the
+// hold, so about half of the held values after T end before their rest point and hand their error
+// on. Their tolerance followed the absolute rule alone, which reached its cap (~8e-6 relative to
+// x_hat) where the swing fell 1e6-fold below ||x0||: 1.26e-6 ||x0|| off the reference at t =
+// 1.375 (main fb7864b, 11,221 steps), 12x the bound. Bounded by the fast regime's transient rule
+// at the jump: 1.96e-8 at 11,195 steps. The reference (BDF in the plant's coordinates, fresh at
+// every jump) is independent of the engine's phases; bound 1e-7 ||x0|| (issue 12, item 3).
+// The steps stay over issue 12's budget (6,000; README, Known limits): the bound must not cost
+// more than main's count plus 2 %.
+TEST(NoiseFidelityPlants, HeldValuesEndingBeforeTheirRestPointKeepTheTransientAccuracy) {
+  const Case c{"dc_motor", ControllerKind::fxt, {1e-6, 1e-2}};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  const double x0 = library_plant(c.plant).x0.norm();
+  EXPECT_LT(a.reference_spread, 1e-8 * x0);
+  EXPECT_LT(a.worst, 1e-7 * x0);
+  EXPECT_LE(a.run_steps, 11'221 * 102 / 100);
+}
+
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
 // through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
 // of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
