@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <string>
 
 #include <Eigen/Eigenvalues>
 
@@ -108,11 +109,26 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
   cache_.reserve(kCacheSize);
 }
 
-LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates)
+LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates, int degree)
     : LinearSegmentPropagator(std::move(A_cl)) {
   math::require_shape(forcing_rates, A_cl_.rows(), 1, "LinearSegmentPropagator: forcing rates");
   math::require_finite(forcing_rates, "LinearSegmentPropagator: forcing rates");
+  if (degree < 0 || degree > kMaxDegree)
+    throw math::InputError("LinearSegmentPropagator: expected a polynomial degree in [0, " +
+                           std::to_string(kMaxDegree) + "], got " + std::to_string(degree));
   forcing_rates_ = std::move(forcing_rates);
+  degree_ = degree;
+  if (degree_ > 0) {
+    nodes_.resize(degree_ + 1);
+    Matrix V(degree_ + 1, degree_ + 1);
+    for (int k = 0; k <= degree_; ++k) {
+      nodes_[k] = 0.5 * (1.0 - std::cos(math::kPi * k / degree_));
+      for (int j = 0; j <= degree_; ++j) V(k, j) = std::pow(nodes_[k], j);
+    }
+    nodes_[0] = 0.0;
+    nodes_[degree_] = 1.0;
+    vandermonde_inv_ = V.fullPivLu().inverse();
+  }
   invertible_ = false;  // b moves: no rest point
   // b grows by at most e per sub-step, so that the statistics at sub-step ends follow it.
   const double mu = forcing_rates_.cwiseAbs().maxCoeff();
@@ -141,16 +157,23 @@ void LinearSegmentPropagator::forcing(double t, const Eigen::Ref<const Vector>& 
 LinearSegmentPropagator::Pair LinearSegmentPropagator::compute(double dt) const {
   const Eigen::Index n = A_cl_.rows(), m = sinusoids(), N = n * (1 + 2 * m);
   if (forcing_rates_.size() != 0) {
-    // b as a state with b' = mu .* b (diagonal: commutes with D, so b is scaled by D^{-1} too).
-    Matrix A = Matrix::Zero(2 * n, 2 * n);
+    // b as a state with b' = mu .* b (diagonal: commutes with D, so b is scaled by D^{-1} too),
+    // under degree p the Jordan chain v_j' = mu .* v_j + v_{j+1} (identity couplings: commute too).
+    const Eigen::Index K = n * (degree_ + 1);
+    Matrix A = Matrix::Zero(n + K, n + K);
     A.topLeftCorner(n, n) = A_balanced_;
-    A.topRightCorner(n, n).setIdentity();
-    A.bottomRightCorner(n, n) = forcing_rates_.asDiagonal();
-    const auto zoh = math::zero_order_hold(A, Matrix::Zero(2 * n, 1), dt);
+    A.block(0, n, n, n).setIdentity();
+    for (int j = 0; j <= degree_; ++j) {
+      A.block(n * (j + 1), n * (j + 1), n, n) = forcing_rates_.asDiagonal();
+      if (j < degree_) A.block(n * (j + 1), n * (j + 2), n, n).setIdentity();
+    }
+    const auto zoh = math::zero_order_hold(A, Matrix::Zero(n + K, 1), dt);
     const auto D = D_.asDiagonal();
     const auto D_inv = D_.cwiseInverse().asDiagonal();
-    return Pair{dt, D * zoh.Ad.topLeftCorner(n, n) * D_inv,
-                D * zoh.Ad.topRightCorner(n, n) * D_inv};
+    Pair p{dt, D * zoh.Ad.topLeftCorner(n, n) * D_inv, Matrix(n, K)};
+    for (int j = 0; j <= degree_; ++j)
+      p.F.middleCols(n * j, n) = D * zoh.Ad.block(0, n * (j + 1), n, n) * D_inv;
+    return p;
   }
   Matrix A = Matrix::Zero(N, N);  // the states (x, S_1, C_1, ...)
   A.topLeftCorner(n, n) = A_balanced_;
@@ -200,6 +223,33 @@ void LinearSegmentPropagator::evaluate(double dt, const Eigen::Ref<const Vector>
   const Pair p = compute(dt);
   out.noalias() = p.E * x;
   out.noalias() += p.F * b;
+}
+
+// The interpolant in x = tau / h: a_0 = values(:, 0) (node 0 is tau = 0), a_j = sum_k V^{-1}(j, k)
+// (values(:, k) - a_0) for j >= 1, then b_j = a_j j! / h^j (the basis tau^j / j! of the Jordan
+// chain). The differences first: the rows j >= 1 of V^{-1} sum to 0 with entries up to ~1e3
+// (p = 5), so applied to the values themselves they leave ~1e3 ulp of |values| in every a_j
+// (1e-13 of the forcing, measured: the 1e-14 check of simulator.cpp then failed at every h),
+// applied to the differences ~1e3 ulp of the forcing's variation over the sub-step.
+void LinearSegmentPropagator::polynomial_forcing(double h, const Matrix& values,
+                                                 Eigen::Ref<Vector> u) const {
+  const Eigen::Index n = A_cl_.rows();
+  u.head(n) = values.col(0);
+  const Matrix differences = values.colwise() - values.col(0);
+  double factor = 1.0;  // j! / h^j
+  for (int j = 1; j <= degree_; ++j) {
+    factor *= j / h;
+    auto bj = u.segment(n * j, n);
+    bj.noalias() = differences * vandermonde_inv_.row(j).transpose();
+    bj *= factor;
+  }
+}
+
+void LinearSegmentPropagator::polynomial_value(double tau, const Eigen::Ref<const Vector>& u,
+                                               Eigen::Ref<Vector> out) const {
+  const Eigen::Index n = A_cl_.rows();
+  out = u.segment(n * degree_, n);  // Horner in tau^j / j!: b_p, then b_{j} + tau / (j + 1) (.)
+  for (int j = degree_ - 1; j >= 0; --j) out = u.segment(n * j, n) + (tau / (j + 1)) * out;
 }
 
 bool LinearSegmentPropagator::rest_point(const Eigen::Ref<const Vector>& u,

@@ -64,6 +64,10 @@ class LinearSegmentPropagator {
   // an oscillation within 1 - cos(pi / 64) = 1.2e-3 of its peak. A quarter turn missed the
   // overshoot of the frozen tv loop's transient (~7 % of a jump) by up to 1.05 % of sup ||x||.
   static constexpr double kSubstepsPerTurn = 64;
+  // The largest degree of a polynomial forcing: the monomial coefficients of an interpolant on
+  // [0, 1] at Chebyshev-Lobatto nodes amplify rounding by ~(3 + sqrt 8)^p / 2 (the size of the
+  // shifted Chebyshev polynomial's coefficients): 1e5 at p = 7, 1e-11 of the forcing.
+  static constexpr int kMaxDegree = 7;
 
   // A sinusoidal forcing g sin(omega t + phi) (g in the coordinates of A_cl).
   struct Sinusoid {
@@ -80,12 +84,33 @@ class LinearSegmentPropagator {
   // time-varying baseline before its freeze in the time s = -ln(1 - t/T) and the dilated
   // measurement z = d(s) x_hat (simulator.cpp, "The time-varying baseline before its freeze"):
   // A_cl = G_d + T (A0 + B K_T), mu = lambda - 1.
-  LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates);
+  // With degree p > 0 the held part is an exponential times a polynomial, b(t0 + tau) =
+  // e^{mu tau} .* sum_j b_j tau^j / j! (the forcing vector u = (b_0, ..., b_p), n (p + 1)
+  // entries): the pair is the top row of the exponential of the Jordan chain
+  //     [[A_cl, I, 0, ..., 0], [0, diag(mu), I, ...], ..., [0, ..., diag(mu)]] dt,
+  // exact for that forcing (v_j' = mu .* v_j + v_{j+1} gives v_0 = b). The tv baseline before its
+  // freeze under a smooth (sinusoidal) q2: its forcing T e^{(lambda - 1) s} .* phi(s), phi(s) =
+  // q2(t(s)) - A q1, is interpolated per sub-step in s by polynomial_forcing() (simulator.cpp,
+  // "The time-varying baseline before its freeze").
+  LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates, int degree = 0);
+
+  // Degree p of the polynomial forcing (0: b itself, or no forcing rates).
+  int degree() const { return degree_; }
+  // The p + 1 interpolation nodes of polynomial_forcing() on [0, h]: Chebyshev-Lobatto,
+  // h (1 - cos(pi k / p)) / 2, k = 0..p (the ends included, so b(t0) is the forcing itself).
+  double node(int k, double h) const { return h * nodes_[k]; }
+  // u = (b_0, ..., b_p) of the polynomial through the columns of `values` (n x (p + 1), the
+  // forcing's polynomial factor at node(k, h)).
+  void polynomial_forcing(double h, const Matrix& values, Eigen::Ref<Vector> u) const;
+  // The polynomial sum_j b_j tau^j / j! of u at tau (the check of the interpolation).
+  void polynomial_value(double tau, const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
 
   const Matrix& matrix() const { return A_cl_; }
   Eigen::Index dimension() const { return A_cl_.rows(); }
   // Entries of the forcing vector u: n (1 + 2 m).
-  Eigen::Index forcing_dimension() const { return A_cl_.rows() * (1 + 2 * sinusoids()); }
+  Eigen::Index forcing_dimension() const {
+    return A_cl_.rows() * (1 + 2 * sinusoids() + degree_);
+  }
   Eigen::Index sinusoids() const { return static_cast<Eigen::Index>(sinusoids_.size()); }
 
   // The forcing vector at t under the held part b: u = (b, g_k sin(omega_k t + phi_k),
@@ -128,6 +153,9 @@ class LinearSegmentPropagator {
   Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)
   std::vector<Sinusoid> sinusoids_;
   Vector forcing_rates_;  // mu (empty: a held b constant between jumps)
+  int degree_ = 0;
+  Vector nodes_;             // the interpolation nodes on [0, 1] (degree_ > 0)
+  Matrix vandermonde_inv_;   // inverse of x_k^j at the nodes: monomial coefficients on [0, 1]
   Vector D_;
   Eigen::PartialPivLU<Matrix> lu_;
   // Per sinusoid [Re, Im] of (i omega_k - A_cl)^{-1} (n x 2n), for the periodic rest point.

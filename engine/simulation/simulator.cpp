@@ -281,6 +281,17 @@ constexpr int kSupRefineIterations = 8;
 // one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
 // and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
 constexpr double kOneStepMaxHold = 1e-3;
+// The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
+// the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative
+// to its size, and the halvings of a sub-step before the run fails. 1e-14: the forcing's error
+// enters z like a perturbation of q2 by that fraction, 100 times below the default rtol (1e-12),
+// and ~100 ulp, above the rounding of the interpolant's coefficients (the phase per sub-step is
+// small: sum |a_j| ~ 1). Degree 5: the sub-steps the spectrum and the growth e^{lambda - 1} ask
+// for anyway carry a phase change of <= omega T h; at omega T = 5 (tools/plant_audit.py) the
+// check halves them at most a few times.
+constexpr int kTvForcingDegree = 5;
+constexpr double kTvForcingAccuracy = 1e-14;
+constexpr int kTvForcingMaxHalvings = 40;
 // max|u| inside a polar step (Simulator::Run::record_control_inside_step). Steps in the rotating
 // frame (rotating_frame.hpp) span whole turns of the nominal flow (8 steps per oscillator run),
 // so the maximum over step ends alone missed the peak (fxt from (0.2, 0): 3.678 against 3.709),
@@ -533,12 +544,20 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // cart-pole the step limit at t = 0.99996). In s the loop is autonomous: its sub-steps follow
   // the fixed spectrum of G_d + T (A0 + B K_T) and e^{max(lambda - 1)} growth of the forcing per
   // sub-step, a few dozen per held value near the freeze and one elsewhere.
-  if (options.kind == control::ControllerKind::tv && held_values &&
-      q2_.source().piecewise_constant() && spec_.integrator.tv_dilated) {
+  // Under a sinusoidal q2 (with or without held noise) the same holds with c(t) = q2(t) - A q1:
+  // the forcing T e^{(lambda - 1) s} .* c(t(s)), t(s) = T (1 - e^{-s}), is smooth in s (its
+  // phase omega t moves at omega (T - t) per unit of s, ever slower towards T), and is solved
+  // per sub-step as e^{(lambda - 1) tau} times its interpolant of degree kTvForcingDegree
+  // (Run::tv_phase; stepped in t it reached the step limit before the freeze: cart-pole, DC
+  // motor, stiff, triple integrator at T = 0.01, 1, 100, within 2e-4 T of T, main fb7864b).
+  const bool smooth_q2 = q2_.source().spec().kind == plant::SignalKind::sinusoid;
+  if (options.kind == control::ControllerKind::tv && spec_.integrator.tv_dilated &&
+      ((held_values && q2_.source().piecewise_constant()) ||
+       (smooth_q2 && q1_.source().piecewise_constant()))) {
     const Matrix M = c.lambda.asDiagonal().toDenseMatrix() +
                      spec_.design.T * (c.A + c.B * (c.gains.K0 + c.gains.KT));
     tv_dilated_ = std::make_unique<LinearSegmentPropagator>(
-        M, Vector(c.lambda.array() - 1.0));
+        M, Vector(c.lambda.array() - 1.0), smooth_q2 ? kTvForcingDegree : 0);
   }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   if (spec_.output.keep_samples)
@@ -2149,12 +2168,47 @@ void Simulator::Run::crossings_on(double t0, double h, const Vector& x1, double&
 // then sub-steps in s of the exact solution, each counted as a right-hand side evaluation and
 // each held value as one step (as the linear phase); the statistics at sub-step ends, samples and
 // epsilon-crossings on the exact solution inside. At the freeze the linear phase takes over.
+//
+// Under a smooth q2 (prop.degree() > 0) the forcing's factor phi(s) = q2(t(s)) - A q1 of
+// T e^{(lambda - 1) s} is interpolated per sub-step [s, s + h] at the propagator's nodes, and the
+// sub-step is halved until the interpolant matches phi at the midpoints between the nodes to
+// kTvForcingAccuracy per component (relative to its size |g| + |A q1|, q2 = g sin(.)); each
+// accepted sub-step counts as a step (it is limited by the forcing's accuracy, as an
+// integrator's), each tried one as an evaluation.
 Simulator::Run::Next Simulator::Run::tv_phase() {
   LinearSegmentPropagator& prop = *sim_.tv_dilated_;
   const double T = spec_.design.T, t_freeze = sim_.linear_from_;
   const auto& lambda = c_.lambda.array();
   auto s_of = [T](double t) { return -std::log1p(-t / T); };
-  Vector z(n_), z_next(n_), z_k(n_), b(n_), c(n_), q1(n_), q2(n_), x_hat(n_), xi(n_), xi_k(n_);
+  auto t_of = [T](double s) { return -T * std::expm1(-s); };
+  const int p = prop.degree();
+  Vector z(n_), z_next(n_), z_k(n_), b(prop.forcing_dimension()), c(n_), q1(n_), q2(n_),
+      x_hat(n_), xi(n_), xi_k(n_), phi(n_), scale(n_);
+  Matrix nodes(n_, p + 1);
+  // The size of phi per component, |g| + |c| for q2 = g sin(omega t + phi) (the interpolant's
+  // error is measured against it: near a zero of the sinusoid, phi itself carries the rounding
+  // of its phase, ~10 ulp of |g| at omega t = 10, not of its own value).
+  const Vector amplitude =
+      p > 0 ? Vector((q2_.map() * q2_.source().spec().amplitude).cwiseAbs()) : Vector::Zero(n_);
+  // The forcing vector of the sub-step [s, s + h] into b; false if the interpolant misses phi.
+  auto smooth_forcing = [&](double s0, double h) {
+    for (int k = 0; k <= p; ++k) {
+      q2_.value(t_of(s0 + prop.node(k, h)), q2);
+      nodes.col(k) = q2 + c;
+    }
+    prop.polynomial_forcing(h, nodes, b);
+    const Vector size = amplitude + c.cwiseAbs();
+    bool ok = true;
+    for (int k = 0; k < p && ok; ++k) {
+      const double tau = 0.5 * (prop.node(k, h) + prop.node(k + 1, h));
+      q2_.value(t_of(s0 + tau), q2);
+      prop.polynomial_value(tau, b, phi);
+      ok = ((phi - q2 - c).array().abs() <= kTvForcingAccuracy * size.array()).all();
+    }
+    scale = T * (s0 * (lambda - 1.0)).exp();  // T e^{-s} d(s)
+    for (int j = 0; j <= p; ++j) b.segment(n_ * j, n_) = scale.cwiseProduct(b.segment(n_ * j, n_));
+    return ok;
+  };
   // xi and x_hat from z at s (the held q1).
   auto state_at = [&](double s, const Vector& zs, Vector& xh, Vector& x) {
     xh = (-s * lambda).exp() * zs.array();
@@ -2170,18 +2224,33 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
     q2_.value(t, q2);
     x_hat = xi + q1;
     z = (s * lambda).exp() * x_hat.array();
-    c.noalias() = q2 - c_.A * q1;
+    c.noalias() = -(c_.A * q1);
+    if (p == 0) c += q2;
     controller_.control(t, x_hat, u_, law_ws_);  // u's right limit at the jump
     recorder_.record_control(u_);
     double since_jump = 0.0;
     while (s < s_end) {
-      const double h = std::min(prop.substep(since_jump), s_end - s);
+      double h = std::min(prop.substep(since_jump), s_end - s);
+      if (p == 0) {
+        b = T * ((s * (lambda - 1.0)).exp() * c.array());  // T e^{-s} d(s) c
+      } else {
+        int halvings = 0;
+        for (; !smooth_forcing(s, h); ++halvings, h *= 0.5) {
+          ++linear_substeps_;
+          if (halvings == kTvForcingMaxHalvings) {
+            fail(RunStatus::solver_failure,
+                 "the time-varying baseline's disturbance could not be interpolated to 1e-14 at t = " +
+                     std::to_string(t));
+            return Next::done;
+          }
+        }
+        ++linear_steps_;
+      }
       const bool last = h >= s_end - s;
-      b = T * ((s * (lambda - 1.0)).exp() * c.array());  // T e^{-s} d(s) c
       prop.advance(h, z, b, z_next);
       ++linear_substeps_;
       const double s_next = last ? s_end : s + h;
-      const double t_next = last ? t_end : -T * std::expm1(-s_next);
+      const double t_next = last ? t_end : t_of(s_next);
       const double s0 = s;
       auto xi_at = [&](double tk, Vector& out) {
         prop.evaluate(s_of(tk) - s0, z, b, z_k);
@@ -2208,8 +2277,9 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
       x_.noalias() = c_.Phi * xi;
       recorder_.record_state(t, x_);
       recorder_.record_control(u_);
+      if (p > 0 && step_cap_reached(t)) return Next::done;
     }
-    ++linear_steps_;
+    if (p == 0) ++linear_steps_;
     ++res_.reinitializations;
     t_prev_ = t;
     if (step_cap_reached(t)) return Next::done;
