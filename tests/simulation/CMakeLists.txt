@@ -24,3 +24,7 @@ ptsim_add_test(NAME simulation_input_range_tests SOURCES input_range_test.cpp LI
 ptsim_add_test(NAME simulation_rotating_frame_tests SOURCES rotating_frame_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_audit_tests SOURCES audit_regression_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_erk_tests SOURCES erk_integrator_test.cpp LIBS ptsim_simulation)
+# tv at its default freeze under a sinusoidal disturbance against a long-double Radau IIA
+# reference in physical time (plant library scenarios, hence ptsim_scenario).
+ptsim_add_test(NAME simulation_tv_sinusoid_tests SOURCES tv_sinusoid_reference_test.cpp
+               LIBS ptsim_simulation ptsim_scenario)
