@@ -192,6 +192,56 @@ ClosedLoopSpec noisy_oscillator(control::ControllerKind kind, double amplitude, 
 // each hold adds the rounding of one product (~1e-16 of the state) in both methods, and the
 // loop forgets old errors only over its decay time 1/1.5, i.e. ~7,000 holds of 1e-4; measured
 // 5.0e-15 ||x0|| (hold 1e-2, 200 steps) and 1.2e-12 ||x0|| (hold 1e-4, 20,000 steps).
+// The polynomial forcing (degree p, the tv phase under a sinusoidal q2): on the scalar loop
+// x' = a x + e^{mu tau} tau^j / j!, x(0) = x0, the closed form
+//     x(h) = e^{a h} x0 + e^{a h} I_j(c, h),  I_j(c, h) = int_0^h e^{c s} s^j / j! ds,  c = mu - a,
+// with I_0 = (e^{c h} - 1) / c and I_j = (e^{c h} h^j / j! - I_{j-1}) / c (by parts), in long
+// double. Tolerance 1e-13 relative: the Pade exponential of the augmented matrix is accurate to
+// a few ulp of its norm (entries up to |a| h = 2 here). And the interpolant: sin over a phase
+// range L = 0.5 at the 6 Chebyshev-Lobatto nodes (degree 5), within the interpolation bound
+// max |sin^(6)| (L / 2)^6 max |(x^2 - 1) U_4(x)| / (2^4 6!) = 2.12e-8 at 101 points (measured up
+// to 1.3e-8), and exact (1e-14) for a polynomial of degree 5.
+TEST(LinearSegmentPropagator, PolynomialForcingMatchesTheClosedForm) {
+  constexpr int p = 5;
+  const double a = -2.0, mu = 0.7, h = 1.0, x0 = 0.3;
+  LinearSegmentPropagator prop(Matrix::Constant(1, 1, a), Vector::Constant(1, mu), p);
+  ASSERT_EQ(prop.forcing_dimension(), p + 1);
+  const long double c = static_cast<long double>(mu) - a, eah = std::exp(static_cast<long double>(a) * h);
+  long double I = (std::exp(c * h) - 1) / c, hj = 1;  // I_0, h^0 / 0!
+  for (int j = 0; j <= p; ++j) {
+    if (j > 0) {
+      hj *= static_cast<long double>(h) / j;
+      I = (std::exp(c * h) * hj - I) / c;
+    }
+    Vector u = Vector::Zero(p + 1), x(1), out(1);
+    u[j] = 1.0;
+    x[0] = x0;
+    prop.advance(h, x, u, out);
+    const long double expected = eah * x0 + eah * I;
+    EXPECT_NEAR(out[0], static_cast<double>(expected), 1e-13 * std::abs(static_cast<double>(expected)))
+        << "j = " << j;
+  }
+  // The interpolant of phi(tau) = sin(1 + 0.5 tau / h) and of a quintic.
+  Matrix values(1, p + 1), quintic(1, p + 1);
+  auto q = [](double t) { return 1 - 2 * t + 3 * t * t * t - 0.5 * std::pow(t, 5); };
+  for (int k = 0; k <= p; ++k) {
+    values(0, k) = std::sin(1 + 0.5 * prop.node(k, h) / h);
+    quintic(0, k) = q(prop.node(k, h));
+  }
+  Vector u(p + 1), uq(p + 1), v(1);
+  prop.polynomial_forcing(h, values, u);
+  prop.polynomial_forcing(h, quintic, uq);
+  EXPECT_EQ(prop.node(0, h), 0.0);
+  EXPECT_EQ(prop.node(p, h), h);
+  for (int i = 0; i <= 100; ++i) {
+    const double tau = h * i / 100.0;
+    prop.polynomial_value(tau, u, v);
+    EXPECT_NEAR(v[0], std::sin(1 + 0.5 * tau / h), 2.2e-8) << "tau = " << tau;
+    prop.polynomial_value(tau, uq, v);
+    EXPECT_NEAR(v[0], q(tau), 1e-14) << "tau = " << tau;
+  }
+}
+
 TEST(LinearPhase, NoisyLinearLawIsExactPerHoldWithinItsBudget) {
   Vector x0(2);
   x0 << 0.2, 0.0;
