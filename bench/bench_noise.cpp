@@ -178,4 +178,35 @@ BENCHMARK(BM_NoisyRunTimeVarying)
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 
+// The time-varying baseline at its default freeze under tools/plant_audit.py's sinusoidal
+// disturbance, no noise, horizon 2 T (plants as shipped, T = 1):
+//   BM_DisturbedRunTimeVarying/<plant>/<matched>/<m>: plant 0..3 = DC motor, cart-pole, stiff
+//   plant, triple integrator; matched 1: q2 = B 0.1 ||x0|| sin 5t, 0: q2 = 1e-2 ||x0|| sin 5t on
+//   every component; m = 1 before the freeze in s with the interpolated forcing
+//   (IntegratorSettings::tv_dilated, the default; simulator.cpp, Run::tv_phase), m = 0 step by
+//   step in t (the method before it), max_steps 200,000. Counters as BM_NoisyRun (the "held
+//   values" are the default period's, not meaningful here; t_end where a run stopped).
+void BM_DisturbedRunTimeVarying(benchmark::State& state) {
+  constexpr const char* kPlants[] = {"dc_motor", "cart_pole", "stiff", "triple_integrator"};
+  Vector x0;
+  sim::ClosedLoopSpec spec = library_plant(kPlants[state.range(0)], x0);
+  const bool matched = state.range(1) == 1;
+  spec.controller.kind = ControllerKind::tv;
+  spec.horizon = 2.0;
+  spec.output.keep_samples = false;
+  spec.output.final_window = 0.5;
+  spec.disturbance.matched = matched;
+  spec.disturbance.signal.kind = ptsim::plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude =
+      Vector::Constant(matched ? spec.design.B.cols() : x0.size(), (matched ? 0.1 : 1e-2) * x0.norm());
+  spec.disturbance.signal.frequency = 5.0;
+  spec.integrator.max_steps = 200000;
+  spec.integrator.tv_dilated = state.range(2) == 1;
+  time_noisy_run(state, spec, x0);
+}
+BENCHMARK(BM_DisturbedRunTimeVarying)
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1}, {1, 0}})
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
+
 }  // namespace
