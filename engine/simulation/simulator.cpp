@@ -2183,7 +2183,7 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
   auto t_of = [T](double s) { return -T * std::expm1(-s); };
   const int p = prop.degree();
   Vector z(n_), z_next(n_), z_k(n_), b(prop.forcing_dimension()), c(n_), q1(n_), q2(n_),
-      x_hat(n_), xi(n_), xi_k(n_), phi(n_), scale(n_);
+      x_hat(n_), xi(n_), xi_k(n_), phi(n_), scale(n_), size(n_);
   Matrix nodes(n_, p + 1);
   // The size of phi per component, |g| + |c| for q2 = g sin(omega t + phi) (the interpolant's
   // error is measured against it: near a zero of the sinusoid, phi itself carries the rounding
@@ -2197,7 +2197,7 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
       nodes.col(k) = q2 + c;
     }
     prop.polynomial_forcing(h, nodes, b);
-    const Vector size = amplitude + c.cwiseAbs();
+    size = amplitude + c.cwiseAbs();
     bool ok = true;
     for (int k = 0; k < p && ok; ++k) {
       const double tau = 0.5 * (prop.node(k, h) + prop.node(k + 1, h));

@@ -120,8 +120,9 @@ class TvSinusoid : public ::testing::TestWithParam<Case> {};
 
 // Tolerance: the for tv, 1e-6 of sup ||x|| (tv's gain ~1e6^lambda at the freeze amplifies
 // every difference), and at least 10x the reference's spread (so that the reference's own error
-// cannot hide a failure). Measured: matched 4e-15 .. 6e-14 sup ||x||, unmatched 3.3e-9 .. 1.3e-8
-// sup ||x|| (worst just after the freeze, t = 0.9999996 .. 0.9999998 T, where ||x|| peaks: 1.7e4 ||x0|| on the DC motor,
+// cannot hide a failure). Measured: matched 4e-15 .. 6e-14 sup ||x||; unmatched 2.7e-14 .. 2.2e-12
+// on the double integrator, attitude and fast-mode plants, 3.3e-9 .. 1.3e-8 sup ||x|| on the
+// n = 3 plants (worst just after the freeze, t = 0.9999996 .. 0.9999998 T, where ||x|| peaks: 1.7e4 ||x0|| on the DC motor,
 // 3.3e9 on the cart-pole; the unmatched q2 is not rejected and the gain at the freeze is
 // ~1e6^lambda), reference spreads <= 1e-9 sup ||x||; steps 699 .. 1,250 (the step limit,
 // 200,000, before t = 0.99987 T on main fb7864b for every unmatched case).
@@ -181,7 +182,10 @@ INSTANTIATE_TEST_SUITE_P(
     AuditPlants, TvSinusoid,
     ::testing::Values(Case{"dc_motor", false}, Case{"dc_motor", true}, Case{"cart_pole", false},
                       Case{"cart_pole", true}, Case{"stiff", false}, Case{"stiff", true},
-                      Case{"triple_integrator", false}, Case{"triple_integrator", true}),
+                      Case{"triple_integrator", false}, Case{"triple_integrator", true},
+                      Case{"double_integrator", false}, Case{"double_integrator", true},
+                      Case{"spacecraft_attitude", false}, Case{"spacecraft_attitude", true},
+                      Case{"fast_mode", false}, Case{"fast_mode", true}),
     [](const ::testing::TestParamInfo<Case>& info) {
       return info.param.plant + (info.param.matched ? "_matched" : "_unmatched");
     });
