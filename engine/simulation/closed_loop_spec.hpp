@@ -75,9 +75,9 @@ struct IntegratorSettings {
   // its rest point, the others by CVODE's Adams in t (the method before it; also with
   // centred_polar_dop853 false). Engine API only (tests, benchmarks).
   bool centred_every_held_value = true;
-  // Under held noise with BDF configured, pt, ct and fxt on the one-step methods where an explicit
-  // method's stability bound costs few steps (simulator.cpp, kExplicitStabilitySteps); false: BDF
-  // as configured (the method before it). Engine API only (benchmarks).
+  // Under held noise with BDF configured, pt, ct and fxt on the one-step methods (their loop's
+  // linear part A + B K0 is nilpotent: simulator.cpp, kExplicitPolarTolerance); false: BDF as
+  // configured (the method before it). Engine API only (benchmarks).
   bool explicit_under_held_noise = true;
   // The time-varying baseline before its freeze under held noise exactly per held value in
   // s = -ln(1 - t/T) (simulator.cpp, Simulator::Simulator, "tv_dilated_"); false: step by step

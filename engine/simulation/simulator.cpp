@@ -319,18 +319,18 @@ bool held_noise(const ClosedLoopSpec& spec) {
 }
 
 // A configured BDF under held noise (pt, ct, fxt; Simulator::Simulator). BDF is what a stiff plant
-// asks for in physical time, but every jump of the noise restarts it at order 1 with a tiny step,
-// and in the homogeneous coordinates of the polar phase and of the centred fast regime
-// (centred_polar_integrator.hpp) the plant's fastest mode lambda enters the rates in sigma only
-// times dt/dsigma = T e^rho: an explicit method's stability bound |h lambda| <~ beta then costs
-// int |lambda| / beta dt over the run, at most spectral_radius(A) horizon / beta steps whatever
-// the coordinates (beta ~ 3.3, Dormand-Prince 5(4)'s real stability interval; DOP853's is ~6).
-// Where that bound is at most kExplicitStabilitySteps, such runs use the one-step methods of held
-// noise instead (the polar phase, the physical phase, the centred coordinates after T), as for a
-// configured Adams, with the polar phase at kExplicitPolarTolerance times the run's tolerances.
-// A plant that fast over a long horizon (spectral radius times horizon above 3,300) keeps BDF.
-// Measured on the stiff plant (scenarios/plant_stiff.yaml, eigenvalues 0, -1, -1000: bound 606 at
-// horizon 2; tools/plant_audit.py cells noise / ||x0|| : hold / T, pt / ct / fxt, BDF -> now):
+// asks for in physical time, but every jump of the noise restarts it at order 1 with a tiny step.
+// And the loop of pt, ct and fxt is not stiff through the plant: its linear part is A + B K0 =
+// A0 (u = K0 x_hat + c K_T pi(x_hat / c)), nilpotent (A0 G_d = (G_d - I) A0, eq. hom_A0: A0
+// lowers the degree by one), so the plant's fast modes (the stiff plant's -1000) are cancelled by
+// the law's K0; the rest is the constant B K0 q1 of the held value, the homogeneous part, whose
+// rates ~1 / (r T) the polar phase and the centred coordinates (centred_polar_integrator.hpp)
+// regularise, and where ||x_hat / c||_d >= 1 the linear law's A0 + B K_T (the nominal loop's
+// rates ~1 / T). Such runs therefore use the one-step methods of held noise instead (the polar
+// phase, the physical phase, the centred coordinates after T), as for a configured Adams, with
+// the polar phase at kExplicitPolarTolerance times the run's tolerances.
+// Measured on the stiff plant (scenarios/plant_stiff.yaml, eigenvalues 0, -1, -1000;
+// tools/plant_audit.py cells noise / ||x0|| : hold / T, pt / ct / fxt, BDF -> now): at T = 1
 // 1e-6:1e-2 49,778 -> 8,210 / 8,210 / 8,560 steps (the polar phase before T 8,229 -> ~3,300; each
 // held value after T ~420 BDF steps in t -> ~50 in the centred coordinates); 1e-3:1e-2 15,083 ->
 // 2,516 / 2,516 / 1,989; 1e-1:1e-1 -> 1,470 / 1,508 / 1,560 (budget 2,400). Against the BDF
@@ -341,13 +341,16 @@ bool held_noise(const ClosedLoopSpec& spec) {
 // 2.5e-8: the errors of the polar phase before T (its worst at t = 0.93-0.96 T, where the noisy
 // loop swings to ~10 ||x0||) are amplified by the loop and carried past T; 0.1 keeps them within
 // the fidelity requirement's 1e-7 ||x0|| by 3x. DOP853 there (its 5th-order embedding's estimate):
-// 1,362 steps but 2.5e-5: not used.
-constexpr double kExplicitStabilityInterval = 3.3;
-constexpr double kExplicitStabilitySteps = 1000;
+// 1,362 steps but 2.5e-5: not used. Before, BDF was kept where the plant's spectral radius times
+// the horizon exceeded 3,300 (an explicit stability bound of the plant's -1000 that the loop does
+// not have): the stiff plant at T = 100 (horizon 200), noise 1e-3 held 1e-2, BDF -> now: pt / ct
+// / fxt 26,321 / 44,010 / the step limit at t = 105 -> 13,736 / 33,656 / 33,188 steps; 1e-6:1e-2
+// 124,430 / 124,707 / the step limit -> 19,194 / 19,229 / 57,273; 1e-1:1e-2 11,154 / 16,212 /
+// 16,358 -> 2,030 / 4,129 / 2,636; 1e-3:1e-1 4,692 / 21,779 / 117,131 -> 4,149 / 24,091 / 13,797.
+// Against the reference over the first 30 held values (noise_fidelity_plants_test.cpp, seed 7;
+// worst error ||x0||): fxt 7.9e-7 -> 2.8e-9, ct 6.4e-7 -> 5.3e-8 (BDF's restarts at order 1 after
+// every jump, against the bound 1e-7 ||x0||).
 constexpr double kExplicitPolarTolerance = 0.1;
-double explicit_stability_steps(const ClosedLoopSpec& spec) {
-  return math::spectral_radius(spec.design.A) * spec.horizon / kExplicitStabilityInterval;
-}
 
 // A ControlSource that calls f(t, u) (a lambda of Simulator::run; no allocation).
 template <class F>
@@ -414,11 +417,9 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   // Under held noise every jump restarts the polar loop: a one-step method there (simulator.hpp,
   // "Phases"); otherwise CVODE, bitwise as before.
   const bool one_step = held_noise(spec_);
-  // A configured BDF under held noise (kExplicitStabilitySteps): the one-step methods where their
-  // stability bound costs few steps.
+  // A configured BDF under held noise (kExplicitPolarTolerance): the one-step methods.
   const bool explicit_despite_bdf = spec_.integrator.explicit_under_held_noise && settings.bdf &&
-                                    one_step && homogeneous_law &&
-                                    explicit_stability_steps(spec_) <= kExplicitStabilitySteps;
+                                    one_step && homogeneous_law;
   if (explicit_despite_bdf) {
     settings.bdf = false;
     settings.rtol *= kExplicitPolarTolerance;
