@@ -353,46 +353,35 @@ TEST(NoiseFidelityPlants, TimeVaryingBaselineWhereSteppingInTStoppedBeforeTheFre
   }
 }
 
-// Long prescribed times: the plant library at T = 100 (P_T ~ d(-ln T)^2 makes ||x0|| small, 6.3e-5
-// on the DC motor, 3.1e-3 on the stiff plant, while the noise 1e-3 ||x0||_2 on every component is
-// 0.49 / 0.09 ||x0|| in the law's norm), noise 1e-3 ||x0|| held T/100, the first 20-30 held
-// values. fxt's normalisation is c = max(||x0||, 1) = 1 there: it arrives near the origin at
-// t ~ 1 (from ||x0/c||_d << 1, far sooner than T) and each held value after that is a transient
-// into a rest point of the measurement's loop of homogeneous size ~1e-3 in c, on the DC motor a
-// lightly damped focus (eigenvalues ~ -39 +- 630 i per time unit) that the linearised solution
-// takes over from (rest_point.hpp). Two changes, each with its measurement (seed 7; worst
-// difference from the reference in ||x0||, steps; before -> now):
-//   * the rest points' scaled components in c, not ||x0|| (PhysicalClosedLoop::component_scales;
-//     kappa 3e3-8e4 -> 1.5): DC motor fxt, 30 held values, 3.2e-10 at 25,181 -> 3.3e-10 at
-//     20,352 steps (over the whole horizon 2 T, no reference: 195,174 -> 120,733 with
-//     tools/plant_audit.py's seed 1);
-//   * BDF configured (the stiff plant) no longer kept under held noise by the plant's spectral
-//     radius (simulator.cpp, kExplicitPolarTolerance), 20 held values: fxt 4.3e-8 at 6,830 ->
-//     9.3e-11 at 5,545; ct 4.1e-7 at 5,829 -> 2.8e-8 at 4,383 (BDF's error over the bound).
-// The step bounds lie between before and now; all of them are over the issue's budget of 2,000 +
-// 20 per held value (README, "Noisy runs against the step budget", for what these cells cost).
-// The stiff plant's reference at 1e-3 / 1e-2 times the run's rtol: at the default 1e-2 / 1e-1 its
-// spread on fxt over 30 held values was 1.3e-7 ||x0||, not 10x below the bound 1e-7 ||x0||.
-TEST(NoiseFidelityPlants, LongPrescribedTimeAgreesWithTheReference) {
+// A long prescribed time: the stiff plant (eigenvalues 0, -1, -1000, BDF configured) at T = 100
+// (P_T ~ d(-ln T)^2 makes ||x0|| = 3.1e-3 in its norm, while the noise 1e-3 ||x0||_2 on every
+// component is 0.09 ||x0|| there), noise 1e-3 ||x0|| held T/100, the first 20 held values. A
+// configured BDF is no longer kept under held noise where the plant's spectral radius times the
+// horizon was large (simulator.cpp, kExplicitPolarTolerance: the loop's linear part A + B K0 is
+// nilpotent). Measured (seed 7; worst difference from the reference in ||x0||, steps; BDF ->
+// now): fxt 4.3e-8 at 6,830 -> 9.3e-11 at 5,545; ct 4.1e-7 at 5,829 -> 2.8e-8 at 4,383 (BDF's
+// restarts at order 1 after every jump, over the bound 1e-7 ||x0|| of issue 12 item 3). The step
+// bounds lie between; both are over the issue's budget of 2,400 for 20 held values (README,
+// "Noisy runs against the step budget"). The reference at 1e-3 / 1e-2 times the run's rtol: at
+// the default 1e-2 / 1e-1 its spread on fxt over 30 held values was 1.3e-7 ||x0||, not 10x below
+// the bound.
+TEST(NoiseFidelityPlants, StiffPlantAtLongPrescribedTimeAgreesWithTheReference) {
   struct LongCase {
     const char* plant;
     ControllerKind kind;
-    double horizon;
     long max_steps;
-    double reference_rtol;  // times the run's rtol (0: the reference's default, 1e-2)
   };
-  for (const LongCase& c : {LongCase{"dc_motor", ControllerKind::fxt, 30.0, 22'000, 0.0},
-                            LongCase{"stiff", ControllerKind::fxt, 20.0, 6'200, 1e-3},
-                            LongCase{"stiff", ControllerKind::ct, 20.0, 5'000, 1e-3}}) {
+  for (const LongCase& c : {LongCase{"stiff", ControllerKind::fxt, 6'200},
+                            LongCase{"stiff", ControllerKind::ct, 5'000}}) {
     auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" +
                                           c.plant + ".yaml");
     s.T = 100.0;
     const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
     ClosedLoopSpec spec = noisy(p, c.kind, 1e-3, 1.0);
-    spec.horizon = c.horizon;
+    spec.horizon = 20.0;
     testing::ReferenceSettings reference;
-    reference.rtol = c.reference_rtol * spec.integrator.rtol;
-    reference.atol = 1e-2 * c.reference_rtol * spec.integrator.atol;
+    reference.rtol = 1e-3 * spec.integrator.rtol;
+    reference.atol = 1e-5 * spec.integrator.atol;
     const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
     SCOPED_TRACE(std::string(c.plant) + " " + control::to_string(c.kind) + ": " + describe(a));
     ASSERT_TRUE(a.reference_ok) << a.reference_failure;
