@@ -374,5 +374,44 @@ TEST(NoiseFidelityPlants, TimeVaryingBaselineWhereSteppingInTStoppedBeforeTheFre
   }
 }
 
+// A long prescribed time: the stiff plant (eigenvalues 0, -1, -1000, BDF configured) at T = 100
+// (P_T ~ d(-ln T)^2 makes ||x0|| = 3.1e-3 in its norm, while the noise 1e-3 ||x0||_2 on every
+// component is 0.09 ||x0|| there), noise 1e-3 ||x0|| held T/100, the first 20 held values. A
+// configured BDF is no longer kept under held noise where the plant's spectral radius times the
+// horizon was large (simulator.cpp, kExplicitPolarTolerance: the loop's linear part A + B K0 is
+// nilpotent). Measured (seed 7; worst difference from the reference in ||x0||, steps; BDF ->
+// now): fxt 4.3e-8 at 6,830 -> 9.3e-11 at 5,545; ct 4.1e-7 at 5,829 -> 2.8e-8 at 4,383 (BDF's
+// restarts at order 1 after every jump, over the bound 1e-7 ||x0|| of issue 12 item 3). The step
+// bounds lie between; both are over the issue's budget of 2,400 for 20 held values (README,
+// "Noisy runs against the step budget"). The reference at 1e-3 / 1e-2 times the run's rtol: at
+// the default 1e-2 / 1e-1 its spread on fxt over 30 held values was 1.3e-7 ||x0||, not 10x below
+// the bound.
+TEST(NoiseFidelityPlants, StiffPlantAtLongPrescribedTimeAgreesWithTheReference) {
+  struct LongCase {
+    const char* plant;
+    ControllerKind kind;
+    long max_steps;
+  };
+  for (const LongCase& c : {LongCase{"stiff", ControllerKind::fxt, 6'200},
+                            LongCase{"stiff", ControllerKind::ct, 5'000}}) {
+    auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" +
+                                          c.plant + ".yaml");
+    s.T = 100.0;
+    const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+    ClosedLoopSpec spec = noisy(p, c.kind, 1e-3, 1.0);
+    spec.horizon = 20.0;
+    testing::ReferenceSettings reference;
+    reference.rtol = 1e-3 * spec.integrator.rtol;
+    reference.atol = 1e-5 * spec.integrator.atol;
+    const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
+    SCOPED_TRACE(std::string(c.plant) + " " + control::to_string(c.kind) + ": " + describe(a));
+    ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+    ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+    EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+    EXPECT_LE(a.run_steps, c.max_steps);
+  }
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
