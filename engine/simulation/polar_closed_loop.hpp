@@ -12,7 +12,15 @@
 //   3+E            the hand-over to the physical-time phase (-1; simulator.hpp), only when set:
 //                  rho - ln kDecayHandover for a law continuous at the origin, and
 //                  ln ||xi|| - ln(kNoiseHandover ||q1(t)||) under measurement noise (the smaller
-//                  of the two when both apply); 1 otherwise
+//                  of the two when both apply); 1 otherwise. Under noise after T also
+//                  -ln(kNoiseHandover ||d(-rho) q1(t) / N0||_{P_T}): the noise against theta
+//                  (P_T norm 1), i.e. in the state's own homogeneous scale. A plant whose
+//                  components differ in weight keeps its fast ones far above the noise while its
+//                  slow ones carry it: the cart-pole under noise 1e-6 ||x0|| (weights up to 4)
+//                  hovers after T at r ~ (1e-6)^(1/4) ~ 0.03 with ||x|| ~ 1e5 ||q1||, where the
+//                  Euclidean test never fired and the polar phase centred on x = 0 resolved the
+//                  law about x_hat = 0 (39,152 steps; now 4,877, the measurement-centred physical
+//                  phase after the jump at T; tests/simulation/noise_fidelity_plants_test.cpp).
 //   4+E ..         the controller's switch surfaces (both)
 
 #include <cmath>

@@ -236,6 +236,28 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
   }, Scale::initial_state, 1e-7);
 }
 
+// The cart-pole under small noise after T (tools/plant_audit.py, noise 1e-6 ||x0|| held T/100:
+// 39,152 steps, budget 6,000): its slowest component (cart position, homogeneous weight 4 of
+// the chain) carries the noise at the state's homogeneous size r ~ (1e-6)^(1/4) ~ 0.03, while
+// its fastest (the velocities along B) stays ~r ||x0||, 1e5 times the noise: the Euclidean
+// hand-over test ||x|| <= kNoiseHandover ||q1|| never fired, and the polar phase centred on x = 0
+// integrated the loop about x_hat = 0 at rtol relative to x until the horizon. The hand-over
+// after T now also fires where the noise is 1 / kNoiseHandover of the state in its own
+// homogeneous scale (PolarClosedLoop::handover_function). Checked: the run within the budget
+// 2,000 + 20 x 200 held values and within the 1e-7 ||x0|| of the physical-time
+// reference (its spread 10x below), for ct and pt (pt's law is ct's with another name here).
+TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
+  for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt}) {
+    const Case c{"cart_pole", kind, {1e-6, 1e-2}};
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    const double size = library_plant(c.plant).x0.norm();
+    EXPECT_LE(a.run_steps, 2000 + 20 * 200);
+    EXPECT_LT(a.reference_spread, 1e-8 * size);
+    EXPECT_LT(a.worst, 1e-7 * size);
+  }
+}
+
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
 // through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
 // of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
