@@ -1152,6 +1152,14 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
                            !events.handover;
   if (switch_only && t_now - t_restart_ <= kSwitchRepeatWindow * spec_.design.T)
     return Next::polar;
+  // At a jump of the held noise the hand-over test is that of the value held from there on: the
+  // jump of q1 may take the root function below zero at once, and a root function that starts a
+  // segment below zero is never reported (no sign change), so the polar phase would go on about
+  // x = 0 while the law is singular at x_hat = 0 (the robustness study's oscillator, ct under
+  // B sin 5t and noise 1e-4 held 1e-2, seed 3606054370660791508: at the jump at T the
+  // homogeneous-scale test went from 0.37 to -0.38 and the run chattered at x_hat_1 ~ 0 up to
+  // the step limit at t = 1.0049; tests/simulation/physical_phase_test.cpp).
+  if (events.known_time && held_noise(spec_)) loop_.set_segment_start(loop_.stop_time());
   if (events.handover || handover_due(y_.data())) {
     loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
     enter_physical(xi_, loop_.time(y_.data()));

@@ -128,6 +128,39 @@ TEST(PhysicalPhase, FastRegimeAfterTUnderSmallNoiseReachesTheHorizon) {
   }
 }
 
+// The robustness study's oscillator (scenarios/robustness_study.yaml, cell 5: u_ct, matched
+// q2 = B sin 5t, noise 1e-4 held 1e-2, rtol 1e-9, horizon 1.5; its run 5907, ||x0|| = 65.6). The
+// jump of the held noise at T took the hand-over test (after T also in the state's homogeneous
+// scale, PolarClosedLoop::handover_function) from 0.37 to -0.38 at once; a root function that
+// starts a segment below zero is never reported, so the polar phase, centred on x = 0, went on
+// while the law is singular at x_hat = 0 and chattered at x_hat_1 ~ 0 (steps ~4e-8) up to the
+// 200,000-step limit at t = 1.0049. The test at a jump now sees the value held from there on
+// (Simulator::Run::polar_events): the run hands over at T and reaches the horizon in 13,907 steps
+// (main, in the polar phase to the horizon: 14,129). The cap 50,000 is the smoke study's (the
+// budget 2,000 + 20 per held value does not apply: the sinusoid leaves no rest point). The
+// residual over the final window is that of the orbits about x_hat = 0 that the noise excites
+// (the noiseless run settles): 0.142 = 2.2e-3 ||x0||, below 0.01 ||x0|| as in the test above;
+// main's polar-only run, another formulation after T, gave 0.1420578 against 0.1420598 here.
+TEST(PhysicalPhase, JumpOfTheHeldNoiseAtTheHandOverReachesTheHorizon) {
+  auto spec = oscillator_spec(control::ControllerKind::ct, 1.5);
+  spec.integrator.rtol = 1e-9;
+  spec.integrator.max_steps = 50000;
+  spec.output.final_window = 0.25;
+  spec.output.epsilons = {1e-2, 1e-4, 1e-6};  // the study's: their crossings end polar steps
+  spec.disturbance.matched = true;
+  spec.disturbance.signal.kind = plant::SignalKind::sinusoid;
+  spec.disturbance.signal.amplitude = Vector::Constant(1, 1.0);
+  spec.disturbance.signal.frequency = 5.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(2, 1e-4);
+  spec.noise.signal.period = 0.01;
+  Vector x0(2);
+  x0 << 12.192018337656814, 64.42060496523538;
+  const RunResult res = Simulator(spec).run(x0, 3606054370660791508ull);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LT(res.final_residual, 0.01 * x0.norm());
+}
+
 // Fidelity of a noisy run against an independent reference: u_lin = (K0 + K_T) x_hat is linear,
 // so between the jumps of the held noise the loop x' = A_cl x + B K q1_k (A_cl = A + B K,
 // K = K0 + K_T) has the exact solution of the zero-order-hold pair of [[A_cl, B K], [0, 0]] h.
