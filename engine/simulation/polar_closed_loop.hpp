@@ -21,6 +21,12 @@
 //                  Euclidean test never fired and the polar phase centred on x = 0 resolved the
 //                  law about x_hat = 0 (39,152 steps; now 4,877, the measurement-centred physical
 //                  phase after the jump at T; tests/simulation/noise_fidelity_plants_test.cpp).
+//                  u_fxt (eq. FxT_hom_control) has that test at all times: its law does not
+//                  depend on t, and its state reaches the noise's size at its fixed-time
+//                  arrival, before T (cart-pole, noise 1e-6 ||x0|| held 1e-2: 23,679 -> 6,839
+//                  steps over 2 T, 5.6e-8 ||x0|| from the reference before T, 1.4e-8 with the
+//                  test after T only; tools/plant_audit.py T = 1: fxt 25 (main) -> 16 of 54 cells over
+//                  the budget). pt and ct before T: not measured.
 //   4+E ..         the controller's switch surfaces (both)
 
 #include <cmath>

@@ -258,6 +258,28 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
   }
 }
 
+// u_fxt does not depend on t (eq. FxT_hom_control): on the cart-pole under noise 1e-6 ||x0|| held
+// 1e-2 its state reaches the noise's homogeneous size at its fixed-time arrival before T, and the
+// homogeneous-scale hand-over applies at all times (PolarClosedLoop::handover_function): 23,679
+// steps over 2 T with the test after T only, 6,839 now. Checked: the agreement with the
+// physical-time reference before T within the 1e-7 ||x0|| (measured 5.6e-8; 1.4e-8 with
+// the test after T only), its spread 10x below, and the steps within 2x the budget 2,000 + 20 x
+// 200 (after T the run is not within the bound: 9.2e-6 ||x0|| at t = 1.56, the same on main
+// fb7864b, where this hand-over never fires for fxt: not this change's, not checked here).
+TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
+  const Case c{"cart_pole", ControllerKind::fxt, {1e-6, 1e-2}};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  const double size = library_plant(c.plant).x0.norm();
+  const double T = library_plant(c.plant).spec.design.T;
+  double before_T = 0.0;
+  for (Eigen::Index k = 0; k < a.t.size(); ++k)
+    if (a.t[k] < T) before_T = std::max(before_T, a.difference[k]);
+  EXPECT_LE(a.run_steps, 2 * (2000 + 20 * 200));
+  EXPECT_LT(a.reference_spread, 1e-8 * size);
+  EXPECT_LT(before_T, 1e-7 * size);
+}
+
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
 // through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
 // of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
