@@ -127,10 +127,13 @@ double PhysicalClosedLoop::log_r(const double* w) {
 
 void PhysicalClosedLoop::component_scales(const Eigen::Ref<const Vector>& w,
                                           Eigen::Ref<Vector> scale) {
-  xi_ = (S_ / N0_) * w;
+  // In the law's normalisation c (component_scales in the header): ||x0|| for pt and ct, so
+  // bitwise as before there.
+  const double c = workspace_->normalization > 0 ? workspace_->normalization : N0_;
+  xi_ = (S_ / c) * w;
   const double log_rho = norm_.evaluate(xi_).log_value;
   for (Eigen::Index i = 0; i < scale.size(); ++i)
-    scale[i] = (N0_ / S_) * std::exp(c_.lambda[i] * log_rho);
+    scale[i] = (c / S_) * std::exp(c_.lambda[i] * log_rho);
 }
 
 int PhysicalClosedLoop::roots(double t, const double* w, double* g) {

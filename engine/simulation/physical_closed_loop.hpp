@@ -145,7 +145,14 @@ class PhysicalClosedLoop final : public OdeSystem {
   // ln r = ln ||xi/N0||_d at w (warm-started along the trajectory).
   double log_r(const double* w);
   // The size of each component of w at the homogeneous size of the distance from the centre,
-  // N0 rho^lambda_i / S with rho = ||(xi - c)/N0||_d (the steps of a difference Jacobian).
+  // c rho^lambda_i / S with rho = ||(xi - centre)/c||_d, c the law's normalisation (the steps of a
+  // difference Jacobian, the scaled components of a rest point, rest_point.hpp). The law's field
+  // is homogeneous about c, so a rest point has components ~c rho^lambda_i. For fxt from
+  // ||x0|| < 1 (c = 1) the scales of ||x0|| had another shape: DC motor at T = 100 (||x0|| =
+  // 6.3e-5, fxt, noise 1e-3 held 1e-2) at a rest point rho = 0.18 in ||x0||, 7.4e-4 in c, so
+  // the scales of lambda = 1, 2, 3 were 1.1e-5, 2.0e-6, 3.7e-7 against 7.4e-4, 5.5e-7, 4.1e-10;
+  // its eigenvector condition kappa came out 3e3-8e4 instead of 1.5 and the linearised solution
+  // (bound ~kappa^3) never took over: 195,174 steps, now 120,733. pt, ct (c = ||x0||): as before.
   void component_scales(const Eigen::Ref<const Vector>& w, Eigen::Ref<Vector> scale);
 
  private:
