@@ -244,8 +244,18 @@ constexpr double kRestToleranceMax = 1e-3;
 // horizon 1.2; worst error over the run, steps): factor 1 5.0e-9 / 1.2e-8 ||x0||, 2,685 / 10,926
 // (with the polar coordinates of ||x0||, not the law's c = 1 of fxt); 3 9.3e-9 / 1.4e-8, 2,350 /
 // 6,166; 5 1.7e-8 / 2.5e-8, 2,231 / 5,768; 10 4.2e-8 / 5.7e-8, 2,079 / 5,324 (Adams in t before:
-// 5.2e-9 / 1.8e-8, 3,938 / 11,176). 3 keeps the errors of the fast regime where they were.
-constexpr double kCentredPolarLoosening = 3;
+// 5.2e-9 / 1.8e-8, 3,938 / 11,176). 3 kept the errors of the fast regime where they were there,
+// but not on the fast-mode plant (A = [[7000, 1], [-1, 6]], fxt, noise 1e-3 ||x0|| held 1e-2,
+// AuditRegression.RecoverableRhsFailureInARungeKuttaStageIsRetried, DOP853 as the second
+// method): once its rest points' component scales are the law's (c = 1, not ||x0||_P = 6.3e-4:
+// PhysicalClosedLoop::component_scales; the second component's scale was 4.7e-4 for a component
+// of 8.8e-7, kappa 1.8e3 -> 2) the linearised solution takes over from d ~ 1e-6 instead of
+// 1e-12, more held values end at their rest point, and the next one's transient is this
+// method's; at 3 its error was 1.4e-6 at t = 1.791 (1.2e-8 sup ||x||, DOP853 and the run before
+// the scales agreeing to 1e-8 there; the rest point's own hand-over at t = 1.79 2e-10 sup), at 1
+// 4e-9 sup ||x|| at 46,117 steps (37,355 at 3; 54,803 before the scales). The default DOP853
+// unchanged (13,950 steps, 7.5e-10).
+constexpr double kCentredPolarLoosening = 1;
 // The same factor for DOP853's 8th-order method (IntegratorSettings::centred_polar_dop853, the
 // default; centred_polar_integrator.hpp), tuned for equal error, not equal tolerance: its
 // 5th-order error estimate overstates the 8th-order step's error. Measured against the
