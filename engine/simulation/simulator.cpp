@@ -217,6 +217,19 @@ constexpr double kUnmatchedPart = 1e-12;
 // ct took 3-8 % fewer steps at 3x the error: not used (README, Known limits, with what the
 // transient costs independent references per held value).
 constexpr double kNoisyTransientAccuracy = 300;  // times rtol
+// The held value in which u_pt or u_ct hands over to physical time before T (Run::tune_physical;
+// the hand-over's r_hat = ||x_hat / ||x0|| ||_d in place of the jump's). Up to T that law still
+// drives x_hat to the singular point x_hat = 0 by the prescribed time (eq. PT_hom_control), so the
+// transient through T amplifies a relative error tau far more than a held value's after T that
+// ends at its rest point: measured K ~ 400 (dc motor, ct, noise 1e-6 ||x0|| held 1e-1 T, seed 7:
+// hand-over at t = 0.9938, r_hat = 6.2e-3; the absolute rule's factor 4.8e4 gave 1.27e-7 ||x0||
+// off the physical-time reference at t = T; factor 1e4 / 3e3 / 1e3 / 1: 2.6e-8 / 8.6e-9 / 7.4e-10
+// / 2.1e-10 at 3,622 / 3,636 / 3,648 / 3,891 steps, 3,541 before; noise_fidelity_plants_test.cpp).
+// 10 (factor 1.6e3 there): 2.4e-9 at 3,637 steps. u_fxt does not depend on t (its hand-over
+// before T is at its fixed-time arrival, the rule after T's): there the tighter factor cost
+// 5-8 % more steps (dc motor, cart-pole, triple integrator, noise 1e-6 held 1e-1) for no
+// smaller error.
+constexpr double kHandoverTransientAccuracy = 10;  // times rtol
 // Rest points that the linearised solution cannot take over (Run::rest_until). Its error bound
 // kappa^3 L d^2 / (2 alpha) (rest_point.hpp) needs d below ~sqrt(2 alpha tol / (kappa^3 L)); on the
 // fast-mode plant (A = [[7000, 1], [-1, 6]]) under fxt, noise 1e-6 ||x0|| held 1e-2, the rest
@@ -730,6 +743,8 @@ class Simulator::Run {
   double transient_size_ = 0;
   // r_hat at the last jump of the centred phase (0 before the first; kCentredSlowLoosening).
   double jump_size_ = 0;
+  // The held value of pt's and ct's hand-over before T, up to its end (kHandoverTransientAccuracy).
+  bool handover_segment_ = false;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
   double known_time_reached_ = -kInf;  // the last known time the polar phase stopped at
@@ -1198,6 +1213,11 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
   if (events.known_time && held_noise(spec_)) loop_.set_segment_start(loop_.stop_time());
   if (events.handover || handover_due(y_.data())) {
     loop_.evaluate(y_.data(), xi_, xi_m_, u_, law_ws_);
+    // kHandoverTransientAccuracy (set before enter_physical's tolerances): u_fxt does not
+    // depend on t, so only pt's and ct's hand-over before T.
+    handover_segment_ = loop_.time(y_.data()) < spec_.design.T &&
+                        (spec_.controller.kind == control::ControllerKind::ct ||
+                         spec_.controller.kind == control::ControllerKind::pt);
     enter_physical(xi_, loop_.time(y_.data()));
     return Next::physical;
   }
@@ -1661,6 +1681,8 @@ double Simulator::Run::segment_floor(double t) {
 // Hand-over at t with the state xi (continuous in x, exact in t).
 void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
   w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
+  if (handover_segment_ && physical_loop_.centred())
+    jump_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
   physical_ = true;
   reset_physical(t, 0.0);
   segment_steps0_ = pint_->steps();
@@ -1873,6 +1895,7 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     rest_on_stiff_ = false;
   }
   if (new_segment) {
+    handover_segment_ = false;
     physical_loop_.state(w_, xi_);
     w_ = physical_loop_.start_segment(t, xi_, segment_floor(t));
     // The fast regime (kNoisyTransientAccuracy): the last held value ended at its rest point.
@@ -1941,6 +1964,10 @@ void Simulator::Run::tune_physical() {
       factor = std::min(factor, std::clamp(kNoisyTransientAccuracy / jump_size_, 1.0, cap));
     factor *= kCentredSlowLoosening;
   }
+  // The held value of pt's and ct's hand-over before T: the transient rule at the hand-over's
+  // r_hat, with its own accuracy (kHandoverTransientAccuracy).
+  if (handover_segment_ && jump_size_ > 0)
+    factor = std::min(factor, std::clamp(kHandoverTransientAccuracy / jump_size_, 1.0, cap));
   pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
 }
 

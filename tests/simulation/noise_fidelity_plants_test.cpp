@@ -12,6 +12,7 @@
 #include <initializer_list>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
@@ -88,7 +89,13 @@ TEST(NoiseFidelityPlants, DISABLED_MeasureEveryPlantAndLaw) {
                 p.x0.norm());
     for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt,
                       control::ControllerKind::lin, control::ControllerKind::tv}) {
-      for (const NoiseCase& c : kNoiseCases) {
+      // PTSIM_FIDELITY_NOISE=relative:period: that noise case instead of kNoiseCases.
+      std::vector<NoiseCase> noises(std::begin(kNoiseCases), std::end(kNoiseCases));
+      if (const char* n = std::getenv("PTSIM_FIDELITY_NOISE")) {
+        NoiseCase one{};
+        if (std::sscanf(n, "%lf:%lf", &one.relative, &one.period) == 2) noises = {one};
+      }
+      for (const NoiseCase& c : noises) {
         const auto t0 = std::chrono::steady_clock::now();
         ClosedLoopSpec spec = noisy(p, kind, c.relative, c.period);
         testing::ReferenceSettings reference;
@@ -283,22 +290,38 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
 // 1e-2 its state reaches the noise's homogeneous size at its fixed-time arrival before T, and the
 // homogeneous-scale hand-over applies at all times (PolarClosedLoop::handover_function): 23,679
 // steps over 2 T with the test after T only, 6,839 now. Checked: the agreement with the
-// physical-time reference before T within the 1e-7 ||x0|| (measured 5.6e-8; 1.4e-8 with
-// the test after T only), its spread 10x below, and the steps within 2x the budget 2,000 + 20 x
-// 200 (after T the run is not within the bound: 9.2e-6 ||x0|| at t = 1.56, the same on main
-// fb7864b, where this hand-over never fires for fxt: not this change's, not checked here).
+// physical-time reference over the whole horizon within the 1e-7 ||x0|| (measured on main
+// c20b503: 1.44e-8 at t = 0.37, after T <= 1e-9; the 9.2e-6 at t = 1.56 measured before the
+// cartpole merge is not reproduced there), its spread 10x below (4.0e-9), and the steps within 2x
+// the budget 2,000 + 20 x 200.
 TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
   const Case c{"cart_pole", ControllerKind::fxt, {1e-6, 1e-2}};
   const Agreement a = checked_agreement(c);
   SCOPED_TRACE(name_of(c) + ": " + describe(a));
   const double size = library_plant(c.plant).x0.norm();
-  const double T = library_plant(c.plant).spec.design.T;
-  double before_T = 0.0;
-  for (Eigen::Index k = 0; k < a.t.size(); ++k)
-    if (a.t[k] < T) before_T = std::max(before_T, a.difference[k]);
   EXPECT_LE(a.run_steps, 2 * (2000 + 20 * 200));
   EXPECT_LT(a.reference_spread, 1e-8 * size);
-  EXPECT_LT(before_T, 1e-7 * size);
+  EXPECT_LT(a.worst, 1e-7 * size);
+}
+
+// u_ct's hand-over before T (simulator.cpp, kHandoverTransientAccuracy): on the dc motor under
+// noise 1e-6 ||x0|| held T/10 the polar phase hands over at t = 0.9938, where the law still drives
+// x_hat to its singular point x_hat = 0 by T; at the absolute rule's tolerance (~5e-8 relative to
+// x_hat there) the run was 1.27e-7 ||x0|| off the reference at t = T, in the current (3,541
+// steps); the transient rule at the hand-over's r_hat: 2.4e-9 at 3,637 steps. Checked: the issue's
+// 1e-7 ||x0|| over the whole horizon, the reference's spread 10x below, and the steps within 3 %
+// of the 3,541 before (the budget 2,000 + 20 x 20 is not met: README, Known limits). The
+// reference at rtol 3e-15 (atol 3e-17): at the default 1e-14 its spread was 1.8e-8 ||x0|| (sup
+// ||x|| = 39 ||x0||), at 3e-15 / 1e-15 4.8e-10 / 1.5e-10, the run's difference 2.40e-9 / 2.45e-9
+// / 2.47e-9 from the three.
+TEST(NoiseFidelityPlants, ContinuousLawHandingOverBeforeTKeepsTheTransientAccuracy) {
+  const Case c{"dc_motor", ControllerKind::ct, {1e-6, 1e-1}, 3e-15};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  const double size = library_plant(c.plant).x0.norm();
+  EXPECT_LT(a.reference_spread, 1e-8 * size);
+  EXPECT_LT(a.worst, 1e-7 * size);
+  EXPECT_LE(a.run_steps, 3'541 * 103 / 100);
 }
 
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
