@@ -291,7 +291,7 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
 // homogeneous-scale hand-over applies at all times (PolarClosedLoop::handover_function): 23,679
 // steps over 2 T with the test after T only, 6,839 now. Checked: the agreement with the
 // physical-time reference over the whole horizon within the 1e-7 ||x0|| (measured on main
-// c20b503: 1.44e-8 at t = 0.37, after T <= 1e-9; the 9.2e-6 at t = 1.56 measured before the
+// c20b503: 1.44e-8 at t = 0.37, less after T; the 9.2e-6 at t = 1.56 measured before the
 // cartpole merge is not reproduced there), its spread 10x below (4.0e-9), and the steps within 2x
 // the budget 2,000 + 20 x 200.
 TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
