@@ -70,6 +70,10 @@ struct IntegratorSettings {
   // by DOP853's 8th-order method; false: Dormand-Prince 5(4) (the method before it). Engine API
   // only (tests, benchmarks).
   bool centred_polar_dop853 = true;
+  // The noisy fixed-frame polar phase (before the hand-over) by DOP853's 8th-order method, its
+  // samples from a second solve (simulator.cpp, kPolarLooseningDop853); false: Dormand-Prince
+  // 5(4) (the method before it). Engine API only (tests, benchmarks).
+  bool polar_dop853 = true;
   // Every held value of pt, ct and fxt under a long hold in those centred polar coordinates
   // (simulator.cpp, Run::restart_physical); false: only those after a held value that ended at
   // its rest point, the others by CVODE's Adams in t (the method before it; also with

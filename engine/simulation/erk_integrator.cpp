@@ -365,6 +365,33 @@ void ErkIntegrator::restep_to_root(double& s_root) {
   s_root += ds;
 }
 
+// The state at s inside mem_'s last step, to the method's own accuracy: as restep_to_root, a
+// step of the method from the step's start (root_mem_, into the scratch vector; mem_ untouched).
+// Why: DOP853's steps in the noisy fixed-frame polar phase (simulator.cpp, kPolarLooseningDop853)
+// are long enough that the cubic Hermite interpolant between them was up to 1.1e-6 ||x0|| off
+// the reference at samples (DC motor ct, noise 1e-3 held 1e-2; the steps' ends within 3e-10),
+// over the noise-fidelity bound 1e-7 (tests/simulation/noise_fidelity_plants_test.cpp).
+// Dormand-Prince 5(4)'s shorter steps keep the interpolant (false).
+bool ErkIntegrator::accurate_state(double s, Eigen::Ref<math::Vector> out) const {
+  if (settings_.table != ErkTable::dormand_prince_8_5 || !root_mem_) return false;
+  const double tn = current_time();
+  const double span = s - step_start_s_;
+  const double rounding = 64 * std::numeric_limits<double>::epsilon() *
+                          std::max(std::abs(s), std::abs(step_start_s_));
+  if (!(span > rounding) || !(s < tn)) return false;  // at an end the interpolant is exact
+  const Eigen::Index n = y().size();
+  Eigen::Map<math::Vector> state(N_VGetArrayPointer(sun_->scratch), n);
+  state = step_start_y_;
+  check(ERKStepReset(root_mem_, step_start_s_, sun_->scratch), "ERKStepReset");
+  check(ERKStepSetInitStep(root_mem_, span), "ERKStepSetInitStep");
+  check(ERKStepSetStopTime(root_mem_, s), "ERKStepSetStopTime");
+  realtype s_ret = step_start_s_;
+  const int flag = ERKStepEvolve(root_mem_, s, sun_->scratch, &s_ret, ARK_NORMAL);
+  if (flag < 0 || s_ret != s) return false;
+  out = state;
+  return true;
+}
+
 // create() reads settings_.rtol and sun_->atol: a fresh memory keeps the scaled tolerances.
 void ErkIntegrator::apply_tolerances(double rtol) {
   settings_.rtol = rtol;

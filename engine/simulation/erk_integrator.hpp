@@ -62,6 +62,9 @@ class ErkIntegrator final : public Integrator {
   // The end of the method's last internal step (after a root return, beyond the root's s()).
   double current_time() const;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
+  // DOP853 only (its steps are long enough for the cubic interpolant's error to show,
+  // erk_integrator.cpp): the state at s by a step of the method from the last step's start.
+  bool accurate_state(double s, Eigen::Ref<math::Vector> out) const override;
   const char* solver_name() const override { return "ARKODE"; }
   void begin_run() override { fresh_ = true; }
 

@@ -88,6 +88,14 @@ class Integrator {
   // y(s) where an estimate at the interpolant's accuracy suffices (a sup over a step): dense(s)
   // unless the method's dense output costs more (CentredPolarIntegrator).
   virtual void dense_estimate(double s, Eigen::Ref<math::Vector> out) const { dense(s, out, 0); }
+  // y(s) for s inside the last step at the integration's own accuracy where the interpolant's
+  // is coarser (ErkIntegrator with DOP853: a second solve from the step's start); returns
+  // whether it did so (false: `out` untouched, dense(s) is the state). The second solve evaluates
+  // the system's right-hand side: a caller whose system keeps state between calls (the law's
+  // warm starts) saves and restores it around the call.
+  virtual bool accurate_state(double /*s*/, Eigen::Ref<math::Vector> /*out*/) const {
+    return false;
+  }
   // The solver's name in messages: "CVODE" or "ARKODE".
   virtual const char* solver_name() const = 0;
 

@@ -337,6 +337,14 @@ void PolarIntegrator::dense(double s, Eigen::Ref<Vector> out, int derivative) co
   frame->to_polar_rate(s, z_dense_.data(), dz_dense_.data(), out.data());
 }
 
+bool PolarIntegrator::accurate_state(double s, Eigen::Ref<Vector> out) const {
+  const RotatingFrame* frame = active_frame();
+  if (!frame) return active_->accurate_state(s, out);
+  if (!active_->accurate_state(s, z_dense_)) return false;
+  frame->to_polar(s, z_dense_.data(), out.data());
+  return true;
+}
+
 double PolarIntegrator::control_bound(double s) {
   if (!rotating()) return std::numeric_limits<double>::infinity();
   if (!bound_ready_) {

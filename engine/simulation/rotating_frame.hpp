@@ -197,6 +197,8 @@ class PolarIntegrator {
   const Vector& y() const { return y_; }
   double last_step() const { return active_->last_step(); }
   void dense(double s, Eigen::Ref<Vector> out, int derivative = 0) const;
+  // Integrator::accurate_state of the active integrator, in the polar coordinates.
+  bool accurate_state(double s, Eigen::Ref<Vector> out) const;
   const std::vector<int>& roots_found() const { return active_->roots_found(); }
   // Over both frames' integrators (a run's count is the difference of two calls).
   long steps() const {

@@ -258,6 +258,11 @@ constexpr double kCentredPolarLoosening = 3;
 // ARKODE's controller at safety 0.8, a little more accurate) 1.2e-8 / 3.7e-8 (ct), 1.9e-8 /
 // 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100.
 constexpr double kCentredPolarLooseningDop853 = 20;
+// The same for the noisy fixed-frame polar phase before the hand-over (polar coordinates of
+// ||x0||, Dormand-Prince 5(4) at the run's tolerances before; IntegratorSettings::polar_dop853):
+// DOP853 at this factor, its samples from a second solve (Integrator::accurate_state: the cubic
+// interpolant between its longer steps was 1.1e-6 ||x0|| off at samples). Measured: see below.
+constexpr double kPolarLooseningDop853 = 5;
 // The held values in those coordinates that did not start at a rest point (Run::restart_physical;
 // their tolerance factor is the physical phase's clamp(||x0|| / S, 1, cap), tune_physical): this
 // factor on it, tuned for equal error with the Adams steps in t they replace, not equal tolerance.
@@ -450,9 +455,19 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
     settings.rtol *= kExplicitPolarTolerance;
     for (double& a : settings.atol) a *= kExplicitPolarTolerance;
   }
+  // The one-step method of the fixed frame (kPolarLooseningDop853).
+  auto polar_erk = [&](OdeSystem& system) {
+    ErkSettings erk = erk_settings(settings);
+    if (spec_.integrator.polar_dop853) {
+      erk.table = ErkTable::dormand_prince_8_5;
+      erk.rtol *= kPolarLooseningDop853;
+      for (double& a : erk.atol) a *= kPolarLooseningDop853;
+    }
+    return std::make_unique<ErkIntegrator>(system, erk);
+  };
   std::unique_ptr<Integrator> fixed_frame;
   if (one_step && !settings.bdf) {
-    fixed_frame = std::make_unique<ErkIntegrator>(*loop_, erk_settings(settings));
+    fixed_frame = polar_erk(*loop_);
   } else {
     CvodeSettings polar = settings;
     polar.stiff_alternative = unmatched_ && !settings.bdf;
@@ -469,8 +484,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) 
   std::function<std::unique_ptr<Integrator>(OdeSystem&)> scaled;
   if (options.kind == control::ControllerKind::fxt && !(q1_.is_zero() && !q2_.is_zero())) {
     scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
-      if (one_step && !settings.bdf)
-        return std::make_unique<ErkIntegrator>(frame, erk_settings(settings));
+      if (one_step && !settings.bdf) return polar_erk(frame);
       return std::make_unique<CvodeIntegrator>(frame, settings);
     };
   }
@@ -614,6 +628,7 @@ class Simulator::Run {
   void normalise(Vector& state);
   double sigma_at(double tk, double t_now, double sigma_now, bool rate_from_state);
   void emit_polar_samples(double t_now, double sigma_now);
+  void accurate_sample(double sk, double tk);
   // The tail of matched-disturbance runs (kTailAccuracy).
   bool tail_eligible(bool arrival_active) const;
   Next follow_tail();
@@ -701,7 +716,7 @@ class Simulator::Run {
   // The controller's workspace of this run (the integration evaluates the law with it), and the
   // one samples and the observer evaluate it with: a copy of the run's taken before each batch,
   // so that they never write into the run's (a run with samples is bitwise the run without).
-  control::ControllerWorkspace law_ws_, probe_ws_;
+  control::ControllerWorkspace law_ws_, probe_ws_, sample_ws_;  // sample_ws_: accurate_sample
   control::FilippovSet U0_;
   double N0_ = 0;
   long steps0_ = 0, rhs0_ = 0, physical_steps0_ = 0, physical_rhs0_ = 0, stiff_steps0_ = 0,
@@ -741,7 +756,7 @@ class Simulator::Run {
   double speed_prev_ = kNaN;
   // The point of the scan before sigma_prev_ (its sigma and max_i |u_i|; NaN: none).
   double sigma_before_ = kNaN, control_size_before_ = kNaN;
-  Vector y_, y_dense_, dy_, ceiling_probe_;
+  Vector y_, y_dense_, y_accurate_, dy_, ceiling_probe_;
   // Physical phase: the state w at t.
   Vector w_, w_dense_;
   // The observer's pieces reach observed_t_; observed_break_ marks a restart since the last one.
@@ -788,6 +803,7 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   U0_ = controller_.filippov_set(law_ws_);
   y_.resize(n_ + 2);
   y_dense_.resize(n_ + 2);
+  y_accurate_.resize(n_ + 2);
   dy_.resize(n_ + 2);
   w_.resize(n_);
   w_dense_.resize(n_);
@@ -1333,10 +1349,30 @@ double Simulator::Run::sigma_at(double tk, double t_now, double sigma_now, bool 
 void Simulator::Run::emit_polar_samples(double t_now, double sigma_now) {
   probe_ws_ = law_ws_;
   while (recorder_.sample_due(t_now)) {
-    sigma_at(recorder_.next_sample_time(), t_now, sigma_now, false);
+    const double tk = recorder_.next_sample_time();
+    accurate_sample(sigma_at(tk, t_now, sigma_now, false), tk);
     loop_.evaluate(y_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, std::exp(y_dense_[PolarClosedLoop::kRho]));
   }
+}
+
+// y_dense_ at the sample sigma_k (t_k = t(sigma_k) on the interpolant) replaced by the state
+// there at the integration's accuracy where the method's interpolant is coarser
+// (Integrator::accurate_state: DOP853 in the noisy fixed frame, kPolarLooseningDop853), moved
+// to t_k to first order along the flow (the second solve's t(sigma_k) - t_k is the interpolant's
+// error in t, whose square is far below rounding). The second solve evaluates the law on the
+// run's workspace: restored after it (a run with samples is bitwise the run without).
+void Simulator::Run::accurate_sample(double sk, double tk) {
+  sample_ws_ = law_ws_;
+  if (!integrator_.accurate_state(sk, y_accurate_)) {
+    law_ws_ = sample_ws_;
+    return;
+  }
+  const bool flow = loop_.rhs(sk, y_accurate_.data(), dy_.data()) == 0;
+  law_ws_ = sample_ws_;
+  y_dense_ = y_accurate_;
+  const double rate = loop_.time_rate(dy_.data());
+  if (flow && rate > 0) y_dense_ += ((tk - loop_.time(y_accurate_.data())) / rate) * dy_;
 }
 
 // ---- The tail of matched-disturbance runs (kTailAccuracy) -------------------------------------
