@@ -152,6 +152,34 @@ BENCHMARK(BM_NoisyRunPlant)
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 
+// The noisy fixed-frame polar phase's method before the hand-over on plants of the library
+// (scenarios/plant_*.yaml as shipped, T = 1, x0 as there, samples as shipped, horizon 2, capped
+// at the budget like BM_NoisyRun): BM_NoisyRunPolarMethod/<plant>/<law>/<a>/<h>/<m>, plant 0 =
+// DC motor, 1 = triple integrator, 2 = cart-pole; law, a, h as BM_NoisyRun; m = 1 DOP853 with
+// its samples from a second solve (IntegratorSettings::polar_dop853, the default), m = 0
+// Dormand-Prince 5(4) (the method before it), side by side.
+void BM_NoisyRunPolarMethod(benchmark::State& state) {
+  constexpr const char* kPlants[] = {"dc_motor", "triple_integrator", "cart_pole"};
+  constexpr ControllerKind kLaws[] = {ControllerKind::pt, ControllerKind::ct, ControllerKind::fxt};
+  Vector x0;
+  sim::ClosedLoopSpec spec = library_plant(kPlants[state.range(0)], x0);
+  spec.controller.kind = kLaws[state.range(1)];
+  spec.integrator.polar_dop853 = state.range(4) == 1;
+  spec.horizon = 2.0;
+  spec.noise.signal.kind = ptsim::plant::SignalKind::random;
+  spec.noise.signal.amplitude =
+      Vector::Constant(x0.size(), std::pow(10.0, -static_cast<double>(state.range(2))) * x0.norm());
+  spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(3)));
+  spec.integrator.max_steps = step_budget(spec);
+  time_noisy_run(state, spec, x0);
+}
+BENCHMARK(BM_NoisyRunPolarMethod)
+    ->ArgsProduct({{0, 1, 2}, {1, 2}, {6, 3}, {1}, {1, 0}})
+    ->Args({0, 1, 3, 2, 1})
+    ->Args({0, 1, 3, 2, 0})
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
+
 // The time-varying baseline at its default freeze under noise 1e-3 ||x0|| held 1e-2 T, horizon
 // 2 T, on plants of the library (scenarios/plant_*.yaml as shipped, T = 1, x0 as there):
 //   BM_NoisyRunTimeVarying/<plant>/<m>: plant 0 = triple integrator, 1 = cart-pole, 2 = the
