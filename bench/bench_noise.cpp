@@ -153,8 +153,9 @@ BENCHMARK(BM_NoisyRunPlant)
     ->Unit(benchmark::kMillisecond);
 
 // The noisy fixed-frame polar phase's method before the hand-over on plants of the library
-// (scenarios/plant_*.yaml as shipped, T = 1, x0 as there, samples as shipped, horizon 2, capped
-// at the budget like BM_NoisyRun): BM_NoisyRunPolarMethod/<plant>/<law>/<a>/<h>/<m>, plant 0 =
+// (scenarios/plant_*.yaml as shipped, T = 1, x0 as there, samples as shipped, horizon 2, max_steps
+// 1e7, uncapped, so that both methods run the whole horizon; within_budget from the steps):
+// BM_NoisyRunPolarMethod/<plant>/<law>/<a>/<h>/<m>, plant 0 =
 // DC motor, 1 = triple integrator, 2 = cart-pole; law, a, h as BM_NoisyRun; m = 1 DOP853 with
 // its samples from a second solve (IntegratorSettings::polar_dop853, the default), m = 0
 // Dormand-Prince 5(4) (the method before it), side by side.
@@ -170,13 +171,13 @@ void BM_NoisyRunPolarMethod(benchmark::State& state) {
   spec.noise.signal.amplitude =
       Vector::Constant(x0.size(), std::pow(10.0, -static_cast<double>(state.range(2))) * x0.norm());
   spec.noise.signal.period = std::pow(10.0, -static_cast<double>(state.range(3)));
-  spec.integrator.max_steps = step_budget(spec);
+  spec.integrator.max_steps = 10000000;
   time_noisy_run(state, spec, x0);
 }
 BENCHMARK(BM_NoisyRunPolarMethod)
     ->ArgsProduct({{0, 1, 2}, {1, 2}, {6, 3}, {1}, {1, 0}})
-    ->Args({0, 1, 3, 2, 1})
-    ->Args({0, 1, 3, 2, 0})
+    ->Args({1, 1, 3, 2, 1})
+    ->Args({1, 1, 3, 2, 0})
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 
