@@ -333,13 +333,7 @@ void ErkIntegrator::restep_to_root(double& s_root) {
   const Eigen::Index n = y().size();
   double* data = N_VGetArrayPointer(sun_->y);
   Eigen::Map<math::Vector> state(data, n);
-  state = step_start_y_;
-  check(ERKStepReset(root_mem_, step_start_s_, sun_->y), "ERKStepReset");
-  check(ERKStepSetInitStep(root_mem_, span), "ERKStepSetInitStep");
-  check(ERKStepSetStopTime(root_mem_, s_root), "ERKStepSetStopTime");
-  realtype s_ret = step_start_s_;
-  const int flag = ERKStepEvolve(root_mem_, s_root, sun_->y, &s_ret, ARK_NORMAL);
-  if (flag < 0 || s_ret != s_root) {
+  if (!step_from_start(s_root, sun_->y)) {
     check(ERKStepGetDky(mem_, s_root, 0, sun_->y), "ERKStepGetDky");
     return;
   }
@@ -380,16 +374,21 @@ bool ErkIntegrator::accurate_state(double s, Eigen::Ref<math::Vector> out) const
                           std::max(std::abs(s), std::abs(step_start_s_));
   if (!(span > rounding) || !(s < tn)) return false;  // at an end the interpolant is exact
   const Eigen::Index n = y().size();
-  Eigen::Map<math::Vector> state(N_VGetArrayPointer(sun_->scratch), n);
-  state = step_start_y_;
-  check(ERKStepReset(root_mem_, step_start_s_, sun_->scratch), "ERKStepReset");
-  check(ERKStepSetInitStep(root_mem_, span), "ERKStepSetInitStep");
+  if (!step_from_start(s, sun_->scratch)) return false;
+  out = Eigen::Map<const math::Vector>(N_VGetArrayPointer(sun_->scratch), n);
+  return true;
+}
+
+// root_mem_ from (step_start_s_, step_start_y_) to s in one step (more after a rejection), the
+// state left in `into`; false where it failed or stopped short.
+bool ErkIntegrator::step_from_start(double s, N_Vector into) const {
+  Eigen::Map<math::Vector>(N_VGetArrayPointer(into), y().size()) = step_start_y_;
+  check(ERKStepReset(root_mem_, step_start_s_, into), "ERKStepReset");
+  check(ERKStepSetInitStep(root_mem_, s - step_start_s_), "ERKStepSetInitStep");
   check(ERKStepSetStopTime(root_mem_, s), "ERKStepSetStopTime");
   realtype s_ret = step_start_s_;
-  const int flag = ERKStepEvolve(root_mem_, s, sun_->scratch, &s_ret, ARK_NORMAL);
-  if (flag < 0 || s_ret != s) return false;
-  out = state;
-  return true;
+  const int flag = ERKStepEvolve(root_mem_, s, into, &s_ret, ARK_NORMAL);
+  return flag >= 0 && s_ret == s;
 }
 
 // create() reads settings_.rtol and sun_->atol: a fresh memory keeps the scaled tolerances.

@@ -15,6 +15,8 @@
 
 #include "simulation/integrator.hpp"
 
+struct _generic_N_Vector;  // SUNDIALS' N_Vector (erk_integrator.cpp)
+
 namespace ptsim::simulation {
 
 // The embedded pairs of order >= 5 (order / embedding): ARKODE 6.4's built-in ones, and
@@ -79,6 +81,7 @@ class ErkIntegrator final : public Integrator {
   void* configured_memory(double s0, bool with_roots) const;
   void track_step_start(bool root);
   void restep_to_root(double& s_root);
+  bool step_from_start(double s, _generic_N_Vector* into) const;
 
   ErkSettings settings_;
   void* mem_ = nullptr;
