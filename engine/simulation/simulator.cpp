@@ -261,7 +261,11 @@ constexpr double kCentredPolarLooseningDop853 = 20;
 // The same for the noisy fixed-frame polar phase before the hand-over (polar coordinates of
 // ||x0||, Dormand-Prince 5(4) at the run's tolerances before; IntegratorSettings::polar_dop853):
 // DOP853 at this factor, its samples from a second solve (Integrator::accurate_state: the cubic
-// interpolant between its longer steps was 1.1e-6 ||x0|| off at samples). Measured: see below.
+// interpolant between its longer steps was 1.1e-6 ||x0|| off at samples). Measured at 5 (the
+// only factor tried, not tuned): the noise-fidelity tests pass at their bounds
+// (noise_fidelity_plants_test.cpp, 1e-7 ||x0||); tools/plant_audit.py at T = 1 (270 noisy
+// runs): 44 -> 16 over the budget, steps 0.65x, right-hand sides 1.0-2.2x (~13 per output sample
+// for the second solve); CPU time 0.85-1.29x (bench_noise.cpp, BM_NoisyRunPolarMethod).
 constexpr double kPolarLooseningDop853 = 5;
 // The held values in those coordinates that did not start at a rest point (Run::restart_physical;
 // their tolerance factor is the physical phase's clamp(||x0|| / S, 1, cap), tune_physical): this
