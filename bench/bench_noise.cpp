@@ -178,6 +178,7 @@ BENCHMARK(BM_NoisyRunPolarMethod)
     ->ArgsProduct({{0, 1, 2}, {1, 2}, {6, 3}, {1}, {1, 0}})
     ->Args({1, 1, 3, 2, 1})
     ->Args({1, 1, 3, 2, 0})
+    ->Args({0, 1, 3, 2, 1})
     ->Iterations(3)
     ->Unit(benchmark::kMillisecond);
 

@@ -1987,12 +1987,18 @@ void Simulator::Run::tune_physical() {
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).
 // Neither the run's controller workspace nor the loop's warm start is touched (samples do not
 // perturb a run): the law runs on a copy of the workspace, r comes from the simulator's own norm,
-// without warm start.
+// without warm start. A sample a hair before the phase's start is the polar phase's: its time t
+// is a component of its state, so at a hand-over at T it can end at T - 3e-12 (DOP853, DC motor
+// ct, noise 1e-3 held 1e-2, BM_NoisyRunPolarMethod/0/1/3/2/1) and leave the sample at T(1 -
+// 1e-11 ...) of log_to_T to this phase, before its first step (CVodeGetDky: CV_BAD_T): taken at
+// the step's start (kSampleSnap of the time scale; further back is an error, as before).
 void Simulator::Run::emit_physical_samples(double t_now) {
+  constexpr double kSampleSnap = 1e-9;
   probe_ws_ = law_ws_;
   while (recorder_.sample_due(t_now)) {
     const double tk = recorder_.next_sample_time();
-    pint_->dense(tk, w_dense_, 0);
+    const double td = tk < t_prev_ && t_prev_ - tk <= kSampleSnap * std::max(1.0, std::abs(t_prev_)) ? t_prev_ : tk;
+    pint_->dense(td, w_dense_, 0);
     physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
     recorder_.emit(c_.Phi * xi_, c_.Phi * xi_m_, u_, r);

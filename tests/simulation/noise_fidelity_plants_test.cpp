@@ -457,5 +457,35 @@ TEST(NoiseFidelityPlants, StiffPlantAtLongPrescribedTimeAgreesWithTheReference) 
   }
 }
 
+// A sample a hair before a hand-over at T (Run::emit_physical_samples): the polar phase's time is
+// a component of its state, so on the DC motor (ct, noise 1e-3 ||x0|| held 1e-2, seed 1, the
+// scenario's log_to_T samples, DOP853 in the fixed frame) it handed over at T - 3e-12 and left the
+// sample at T - 2.8e-12 to the physical phase, before its first step: the run stopped with
+// "CVodeGetDky failed: CV_BAD_T". Checked: the run reaches the horizon with every sample, and the
+// sample just before T agrees with the first sample after it to the state's change over that
+// instant (the law is continuous in x away from x_hat = 0; bound 1e-6 ||x0||, the gap is ~1e-11 T
+// of a state moving at ~||x0|| / T).
+TEST(NoiseFidelityPlants, SampleJustBeforeAHandOverAtTIsTakenAtThePhysicalPhasesStart) {
+  const Plant& p = library_plant("dc_motor");
+  ClosedLoopSpec spec = p.spec;
+  spec.controller.kind = ControllerKind::ct;
+  spec.horizon = 2.0 * spec.design.T;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(p.x0.size(), 1e-3 * p.x0.norm());
+  spec.noise.signal.period = 1e-2;
+  spec.integrator.max_steps = 10'000'000;
+  Simulator simulator(spec);
+  const RunResult r = simulator.run(p.x0, 1);
+  ASSERT_NE(r.status, RunStatus::solver_failure) << r.message;
+  ASSERT_EQ(r.t[r.t.size() - 1], spec.horizon);
+  const double T = spec.design.T;
+  Eigen::Index before = -1;
+  for (Eigen::Index k = 0; k + 1 < r.t.size(); ++k)
+    if (r.t[k] < T && r.t[k + 1] >= T) before = k;
+  ASSERT_GE(before, 0);
+  EXPECT_LT(T - r.t[before], 1e-9 * T) << "the case: a sample within rounding of T";
+  EXPECT_LT((r.x.col(before) - r.x.col(before + 1)).norm(), 1e-6 * p.x0.norm());
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
