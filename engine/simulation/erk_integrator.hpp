@@ -15,6 +15,8 @@
 
 #include "simulation/integrator.hpp"
 
+struct _generic_N_Vector;  // SUNDIALS' N_Vector (erk_integrator.cpp)
+
 namespace ptsim::simulation {
 
 // The embedded pairs of order >= 5 (order / embedding): ARKODE 6.4's built-in ones, and
@@ -62,6 +64,9 @@ class ErkIntegrator final : public Integrator {
   // The end of the method's last internal step (after a root return, beyond the root's s()).
   double current_time() const;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
+  // DOP853 only (its steps are long enough for the cubic interpolant's error to show,
+  // erk_integrator.cpp): the state at s by a step of the method from the last step's start.
+  bool accurate_state(double s, Eigen::Ref<math::Vector> out) const override;
   const char* solver_name() const override { return "ARKODE"; }
   void begin_run() override { fresh_ = true; }
 
@@ -76,6 +81,7 @@ class ErkIntegrator final : public Integrator {
   void* configured_memory(double s0, bool with_roots) const;
   void track_step_start(bool root);
   void restep_to_root(double& s_root);
+  bool step_from_start(double s, _generic_N_Vector* into) const;
 
   ErkSettings settings_;
   void* mem_ = nullptr;
