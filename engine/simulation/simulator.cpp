@@ -2034,7 +2034,8 @@ void Simulator::Run::emit_physical_samples(double t_now) {
   probe_ws_ = law_ws_;
   while (recorder_.sample_due(t_now)) {
     const double tk = recorder_.next_sample_time();
-    const double td = tk < t_prev_ && t_prev_ - tk <= kSampleSnap * std::max(1.0, std::abs(t_prev_)) ? t_prev_ : tk;
+    const bool straggler = tk < t_prev_ && t_prev_ - tk <= kSampleSnap * std::max(1.0, std::abs(t_prev_));
+    const double td = straggler ? t_prev_ : tk;
     pint_->dense(td, w_dense_, 0);
     physical_loop_.evaluate(tk, w_dense_.data(), xi_, xi_m_, u_, probe_ws_);
     const double r = sim_.norm_->evaluate(xi_ / N0_).value;
