@@ -29,6 +29,15 @@ using math::Vector;
 // sum_k Im((i omega_k - A)^{-1} g_k e^{i(omega_k t + phi_k)}) (frequency response, no matrix
 // exponential and no oscillator state: a second method), in long double (64-bit mantissa: ~1e-19
 // times cond V, ~1e6 for the frozen tv loop, well below the tolerances checked).
+// ||a - b|| by a plain loop: GCC 12 reports a false -Warray-bounds for Eigen's vectorised
+// (a - b).norm() of these 2-vectors once inlined into the test below (a 16-byte packet read
+// past the allocation it cannot see the size of); the loop computes the same norm.
+double distance(const Vector& a, const Vector& b) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < a.size(); ++i) sum += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(sum);
+}
+
 class EigenSolution {
  public:
   using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
@@ -159,11 +168,11 @@ TEST(LinearSegmentPropagator, SinusoidalForcingMatchesTheFrequencyResponse) {
     }
     ASSERT_TRUE(p.rest_point(u, rest));
     const Vector orbit = exact.particular(b, 0.0);
-    EXPECT_LE((rest - orbit).norm(), 1e-12 * orbit.norm());
+    EXPECT_LE(distance(rest, orbit), 1e-12 * orbit.norm());
     // From the rest point the solution is the orbit: at t = 10 (reference x_p(10)).
     p.advance(10.0, rest, u, out);
     const Vector later = exact.particular(b, 10.0);
-    EXPECT_LE((out - later).norm(), 1e-10 * x0.norm());
+    EXPECT_LE(distance(out, later), 1e-10 * x0.norm());
   }
 }
 
