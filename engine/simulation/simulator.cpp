@@ -5,6 +5,9 @@
 #include <limits>
 #include <sstream>
 
+#include <Eigen/Cholesky>
+#include <Eigen/SVD>
+
 #include "math/constants.hpp"
 #include "simulation/centred_polar_integrator.hpp"
 #include "simulation/cvode_integrator.hpp"
@@ -217,6 +220,24 @@ constexpr double kUnmatchedPart = 1e-12;
 // ct took 3-8 % fewer steps at 3x the error: not used (README, Known limits, with what the
 // transient costs independent references per held value).
 constexpr double kNoisyTransientAccuracy = 300;  // times rtol
+// The requirement's norm (Run::requirement_factor). The accuracy a above is relative to N0, the
+// P_T norm of xi0, and K was measured at T = 1, where N0 is ||x0|| in the plant's coordinates to
+// within 0.8-1.1 on most of the plant library; the requirement it serves (issue 12, item 3) is
+// 1e-7 ||x0|| in the plant's coordinates. At a long T, P_T ~ d(-ln T) P d(-ln T) makes N0 small
+// (T = 100: 1.5e-3 ||x0|| on the double integrator, 6.3e-5 on the dc motor), and the rule asked
+// for errors far below the requirement: measured 1.5e-12 ||x0|| (double integrator, fxt, noise
+// 1e-3 ||x0|| held T/100). The transient's tolerance tau therefore carries the factor by which a
+// relative error of the sphere's point x_hat = N0 d(r_hat) theta at the jump is smaller in
+// ||x|| / ||x0|| than in ||xi||_{P_T} / N0, in its worst direction (spectral norms; at least 1,
+// so never tighter than before): an error K tau r_hat N0 in P_T of before is then one of at most
+// that size relative to ||x0|| in x. The factor grows as r falls (d(r) shrinks the components of
+// weight lambda > 1 faster, and P_T weighs them least), so the transient's later, smaller points
+// are covered by the jump's. Not the ratio ||x0|| / N0 of the initial state: that is x0's
+// direction, not the error's, and at 195 / 1.6e4 (cart-pole, dc motor at T = 100) it gave
+// 1.2e-7 / 1.7e-6 ||x0|| off the reference (noise_fidelity_plants_test.cpp). Only the fast
+// regime's rule carries it (its errors end at the held value's rest point); the others are as
+// before. The factor at T = 100 (r = 1e-2 / 1e-3): double integrator 20 / 20, dc motor 56 / 59,
+// stiff 30 / 30, spacecraft 5.5 / 5.5, triple integrator 3.8 / 3.8, cart-pole 3.4 / 3.5.
 // The held value in which u_pt or u_ct hands over to physical time before T (Run::tune_physical;
 // the hand-over's r_hat = ||x_hat / ||x0|| ||_d in place of the jump's). Up to T that law still
 // drives x_hat to the singular point x_hat = 0 by the prescribed time (eq. PT_hom_control), so the
@@ -682,6 +703,7 @@ class Simulator::Run {
   void restart_physical(double t, bool new_segment);
   void reset_physical(double t, double initial_step);
   void tune_physical();
+  double requirement_factor(double r) const;
   double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
@@ -770,6 +792,12 @@ class Simulator::Run {
   // point, and r_hat = ||x_hat / ||x0|| ||_d at the last jump if the one before it did (else 0).
   bool rest_reached_ = false;
   double transient_size_ = 0;
+  // The fast regime's transient accuracy in the requirement's norm (Run::requirement_factor):
+  // the factor at the last jump's r_hat (1 outside the fast regime), ||x0|| in the plant's
+  // coordinates, and U and U^{-1} with U^T U = P_T (a unit vector u is the point U^{-1} u of the
+  // P_T sphere).
+  double transient_scale_ = 1, x0_norm_ = 0;
+  Matrix sphere_to_P_, sphere_from_P_;
   // r_hat at the last jump of the centred phase (0 before the first; kCentredSlowLoosening).
   double jump_size_ = 0;
   // The held value of pt's and ct's hand-over before T, up to its end (kHandoverTransientAccuracy).
@@ -824,6 +852,12 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   prepare_signals(seed);
   const Vector xi0 = c_.Phi_inv * x0;
   N0_ = math::quadratic_norm(c_.gains.PT, xi0);
+  x0_norm_ = x0.norm();
+  {
+    const Eigen::LLT<Matrix> llt(c_.gains.PT);
+    sphere_to_P_ = llt.matrixU();
+    sphere_from_P_ = sphere_to_P_.inverse();
+  }
   Vector x0_measured = x0;
   if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
   law_ws_ = controller_.make_workspace();
@@ -1804,7 +1838,7 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   // rest_point.hpp), so it does not reach the next held value.
   double tol = physical_tolerance();
   if (transient_size_ > 0)
-    tol = std::clamp(kNoisyTransientAccuracy * spec_.integrator.rtol * N0_ /
+    tol = std::clamp(transient_scale_ * kNoisyTransientAccuracy * spec_.integrator.rtol * N0_ /
                          (physical_loop_.scale() * w_.norm()),
                      tol,
                      std::max(tol, kRestToleranceMax));
@@ -1953,6 +1987,7 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
     if (physical_loop_.centred())
       jump_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
     if (rest_reached_) transient_size_ = jump_size_;
+    transient_scale_ = transient_size_ > 0 ? requirement_factor(transient_size_) : 1.0;
     rest_reached_ = false;
   }
   const double h = pint_->last_step();
@@ -2004,7 +2039,8 @@ void Simulator::Run::tune_physical() {
   const double cap = std::max(1.0, kNoisyToleranceCap / rtol);
   const double S_tol = physical_loop_.tolerance_scale();
   double factor = transient_size_ > 0
-                      ? std::clamp(kNoisyTransientAccuracy / transient_size_, 1.0, cap)
+                      ? std::clamp(transient_scale_ * kNoisyTransientAccuracy / transient_size_,
+                                   1.0, cap)
                       : std::clamp(N0_ / S_tol, 1.0, cap);
   // The held values in the centred coordinates that did not start at a rest point: the
   // fast regime's transient rule at the jump's r_hat bounds the absolute rule's factor
@@ -2019,6 +2055,18 @@ void Simulator::Run::tune_physical() {
   if (handover_segment_ && jump_size_ > 0)
     factor = std::min(factor, std::clamp(kHandoverTransientAccuracy / jump_size_, 1.0, cap));
   pint_->set_tolerance_factor(factor, factor * (S_tol / physical_loop_.scale()));
+}
+
+// The requirement's norm (kNoisyTransientAccuracy): how much smaller an error of the point
+// N0 d(r) theta of the homogeneous sphere is relative to ||x0|| in the plant's coordinates than
+// relative to N0 in xi's P_T norm, in the error's worst direction, at least 1: with theta = U^{-1} v
+// (|v| = 1), ||U d(r) U^{-1}|| / (N0 ||Phi d(r) U^{-1}|| / ||x0||), spectral norms.
+double Simulator::Run::requirement_factor(double r) const {
+  const Vector d = c_.lambda.unaryExpr([r](double l) { return std::pow(r, l); });
+  const Matrix scaled = d.asDiagonal() * sphere_from_P_;
+  const double in_P = (sphere_to_P_ * scaled).jacobiSvd().singularValues()[0];
+  const double in_x = N0_ * (c_.Phi * scaled).jacobiSvd().singularValues()[0] / x0_norm_;
+  return std::max(1.0, in_P / in_x);
 }
 
 // Samples in (t_prev, t_now] from the dense output (in physical time no inversion is needed).

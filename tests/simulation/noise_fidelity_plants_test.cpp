@@ -17,6 +17,7 @@
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
 namespace ptsim::simulation {
@@ -543,6 +544,81 @@ TEST(NoiseFidelityPlants, DcMotorFxtAtLongPrescribedTimeAgreesWithTheReference) 
   EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
   EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
   EXPECT_LE(a.run_steps, 45'000);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// A scenario file of tools/plant_audit.py (PTSIM_FIDELITY_SCENARIO, e.g. a cell at T = 100)
+// against the physical-time reference: worst difference in ||x0||, spread, steps. Horizon
+// PTSIM_FIDELITY_HORIZON (default the scenario's), reference at 1e-3 / 1e-5 of the run's rtol /
+// atol as the long-T tests above. Not part of the suite.
+TEST(NoiseFidelityPlants, DISABLED_MeasureScenarioFile) {
+  const char* file = std::getenv("PTSIM_FIDELITY_SCENARIO");
+  if (!file) GTEST_SKIP() << "PTSIM_FIDELITY_SCENARIO not set";
+  const auto s = scenario::load_scenario_file(file);
+  ClosedLoopSpec spec = scenario::closed_loop_spec(s);
+  const Vector x0 = s.initial_states.front();
+  if (const char* h = std::getenv("PTSIM_FIDELITY_HORIZON")) spec.horizon = std::atof(h);
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 0.5 * spec.noise.signal.period;
+  spec.output.final_window = 0.5;
+  testing::ReferenceSettings reference;
+  reference.rtol = 1e-3 * spec.integrator.rtol;
+  reference.atol = 1e-5 * spec.integrator.atol;
+  if (const char* r = std::getenv("PTSIM_FIDELITY_REF_RTOL")) {
+    reference.rtol = std::atof(r);
+    reference.atol = 1e-2 * reference.rtol;
+  }
+  const Agreement a = compare_with_reference(spec, x0, run_seed(s.seed, 0), reference);
+  std::printf("%s: worst %.2e ||x0|| (t = %.4g) spread %.2e steps %ld ref %ld %s\n", file,
+              a.worst / x0.norm(), a.worst_time, a.reference_spread / x0.norm(), a.run_steps,
+              a.reference_steps, a.reference_ok ? "" : a.reference_failure.c_str());
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// The fast regime's transient accuracy in the requirement's norm (simulator.cpp,
+// kNoisyTransientAccuracy, "The requirement's norm"): the double integrator at T = 100, where
+// ||x0|| = 1 is N0 = 1.5e-3 in P_T, under u_fxt and noise 1e-3 ||x0|| held T/100 (the audit's
+// cell, tools/plant_audit.py --T 100, run seed of its master seed 1). Its state reaches the noise
+// at t = 2.9 and every later held value ends at its rest point; the transient rule in N0 asked
+// for 1.5e-12 ||x0|| where the requirement is 1e-7 ||x0|| (issue 12, item 3). Ground truth: the
+// physical-time reference (noise_reference.hpp) over the first 20 held values, at rtol 1e-14
+// (its spread 10x below the bound; at 1e-15 it does not reach t = 14). Cost over the horizon 2 T:
+// 17,799 steps on main 54541da; the bound lies between that and today's count.
+TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLongT) {
+  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                        "/scenarios/plant_double_integrator.yaml");
+  s.T = 100.0;
+  const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+  ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
+  const std::uint64_t seed = run_seed(1, 0);
+  {
+    Simulator simulator(spec);
+    const RunResult r = simulator.run(p.x0, seed);
+    ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+    std::printf("steps over 2 T: %ld\n", r.steps);
+    EXPECT_LE(r.steps, 12'500);
+  }
+  spec.horizon = 20.0;
+  testing::ReferenceSettings reference;
+  reference.rtol = 1e-14;
+  reference.atol = 1e-16;
+  const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
+  SCOPED_TRACE(describe(a));
+  std::printf("%s\n", describe(a).c_str());
+  ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+  ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
 }
 
 }  // namespace
