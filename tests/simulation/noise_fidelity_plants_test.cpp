@@ -44,6 +44,14 @@ const Plant& library_plant(const std::string& name) {
   return it->second;
 }
 
+// The plant's scenario at prescribed time T instead of its own (designed anew).
+Plant library_plant_at(const std::string& name, double T) {
+  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" +
+                                        name + ".yaml");
+  s.T = T;
+  return Plant{scenario::closed_loop_spec(s), s.initial_states.front()};
+}
+
 // Held noise of amplitude `relative` ||x0|| on every component, held `period`, over the
 // horizon 2 T, under `kind`. Samples on every jump and in the middle of every hold (x is
 // continuous across a jump), uniform in t (not the scenario's log_to_T).
@@ -462,10 +470,7 @@ TEST(NoiseFidelityPlants, StiffPlantAtLongPrescribedTimeAgreesWithTheReference) 
   };
   for (const LongCase& c : {LongCase{"stiff", ControllerKind::fxt, 6'200},
                             LongCase{"stiff", ControllerKind::ct, 5'000}}) {
-    auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" +
-                                          c.plant + ".yaml");
-    s.T = 100.0;
-    const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+    const Plant p = library_plant_at(c.plant, 100.0);
     ClosedLoopSpec spec = noisy(p, c.kind, 1e-3, 1.0);
     spec.horizon = 20.0;
     testing::ReferenceSettings reference;
@@ -528,10 +533,7 @@ namespace {
 // -> 3.7e-10 ||x0||, reference spread 6.6e-11 ||x0||. The step bound lies between (both over the
 // issue's 2,000 + 20 per held value = 3,200); the accuracy bound is issue 12 item 3's 1e-7 ||x0||.
 TEST(NoiseFidelityPlants, DcMotorFxtAtLongPrescribedTimeAgreesWithTheReference) {
-  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
-                                        "/scenarios/plant_dc_motor.yaml");
-  s.T = 100.0;
-  const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+  const Plant p = library_plant_at("dc_motor", 100.0);
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
   spec.horizon = 60.0;
   testing::ReferenceSettings reference;
@@ -589,23 +591,20 @@ namespace {
 // kNoisyTransientAccuracy, "The requirement's norm"): the double integrator at T = 100, where
 // ||x0|| = 1 is N0 = 1.5e-3 in P_T, under u_fxt and noise 1e-3 ||x0|| held T/100 (the audit's
 // cell, tools/plant_audit.py --T 100, run seed of its master seed 1). Its state reaches the noise
-// at t = 2.9 and every later held value ends at its rest point; the transient rule in N0 asked
-// for 1.5e-12 ||x0|| where the requirement is 1e-7 ||x0|| (issue 12, item 3). Ground truth: the
-// physical-time reference (noise_reference.hpp) over the first 20 held values, at rtol 1e-14
-// (its spread 10x below the bound; at 1e-15 it does not reach t = 14). Cost over the horizon 2 T:
-// 17,799 steps on main 54541da; the bound lies between that and today's count.
+// at t = 2.9 and every later held value ends at its rest point. Ground truth: the physical-time
+// reference (noise_reference.hpp) over the first 20 held values, at rtol 1e-14 (its spread 10x
+// below the bound; at 1e-15 it does not reach t = 14); bound issue 12 item 3's 1e-7 ||x0||.
+// Measured: 1.45e-12 ||x0|| (spread 6.8e-12) with the rule in N0 (main 54541da) and now, the
+// worst at the hand-over (t = 3), not in the fast regime. Cost over the horizon 2 T: 17,799 ->
+// 10,957 steps (the factor ~20 on tau); the bound lies between (both over the budget 6,000).
 TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLongT) {
-  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
-                                        "/scenarios/plant_double_integrator.yaml");
-  s.T = 100.0;
-  const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+  const Plant p = library_plant_at("double_integrator", 100.0);
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
   const std::uint64_t seed = run_seed(1, 0);
   {
     Simulator simulator(spec);
     const RunResult r = simulator.run(p.x0, seed);
     ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
-    std::printf("steps over 2 T: %ld\n", r.steps);
     EXPECT_LE(r.steps, 12'500);
   }
   spec.horizon = 20.0;
@@ -614,7 +613,6 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
   reference.atol = 1e-16;
   const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
   SCOPED_TRACE(describe(a));
-  std::printf("%s\n", describe(a).c_str());
   ASSERT_TRUE(a.reference_ok) << a.reference_failure;
   ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
   EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
