@@ -703,7 +703,7 @@ class Simulator::Run {
   void restart_physical(double t, bool new_segment);
   void reset_physical(double t, double initial_step);
   void tune_physical();
-  double requirement_factor(double r) const;
+  double requirement_factor(double r);
   double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
@@ -795,7 +795,7 @@ class Simulator::Run {
   // The fast regime's transient accuracy in the requirement's norm (Run::requirement_factor):
   // the factor at the last jump's r_hat (1 outside the fast regime), ||x0|| in the plant's
   // coordinates, and U and U^{-1} with U^T U = P_T (a unit vector u is the point U^{-1} u of the
-  // P_T sphere).
+  // P_T sphere; computed at the run's first use).
   double transient_scale_ = 1, x0_norm_ = 0;
   Matrix sphere_to_P_, sphere_from_P_;
   // r_hat at the last jump of the centred phase (0 before the first; kCentredSlowLoosening).
@@ -853,11 +853,6 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   const Vector xi0 = c_.Phi_inv * x0;
   N0_ = math::quadratic_norm(c_.gains.PT, xi0);
   x0_norm_ = x0.norm();
-  {
-    const Eigen::LLT<Matrix> llt(c_.gains.PT);
-    sphere_to_P_ = llt.matrixU();
-    sphere_from_P_ = sphere_to_P_.inverse();
-  }
   Vector x0_measured = x0;
   if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
   law_ws_ = controller_.make_workspace();
@@ -2061,7 +2056,12 @@ void Simulator::Run::tune_physical() {
 // N0 d(r) theta of the homogeneous sphere is relative to ||x0|| in the plant's coordinates than
 // relative to N0 in xi's P_T norm, in the error's worst direction, at least 1: with theta = U^{-1} v
 // (|v| = 1), ||U d(r) U^{-1}|| / (N0 ||Phi d(r) U^{-1}|| / ||x0||), spectral norms.
-double Simulator::Run::requirement_factor(double r) const {
+double Simulator::Run::requirement_factor(double r) {
+  if (sphere_to_P_.size() == 0) {  // the first held value of the fast regime in this run
+    const Eigen::LLT<Matrix> llt(c_.gains.PT);
+    sphere_to_P_ = llt.matrixU();
+    sphere_from_P_ = sphere_to_P_.inverse();
+  }
   const Vector d = c_.lambda.unaryExpr([r](double l) { return std::pow(r, l); });
   const Matrix scaled = d.asDiagonal() * sphere_from_P_;
   const double in_P = (sphere_to_P_ * scaled).jacobiSvd().singularValues()[0];
