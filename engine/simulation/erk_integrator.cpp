@@ -24,6 +24,20 @@ constexpr int kDenseDegree = 3;
 // The re-step to a root (ErkIntegrator::restep_to_root) is one step shorter than an accepted one;
 // this only bounds its work should it be rejected (each rejection cuts h by >= 0.3).
 constexpr long kMaxRootRestepSteps = 50;
+// The band of proposed step growth in which ARKODE keeps the step unchanged (its fixed-step
+// bounds, ERKStepSetFixedStepBounds; SUNDIALS 6.4's default [1, 1.5]): an upper bound of 1 makes
+// the band empty, so DOP853's steps grow as its controller proposes. Such a band pays where a
+// change of h costs work (CVODE's THRESH = 1.5: a Nordsieck rescaling, a Newton matrix); an
+// explicit pair has none, and with it DOP853's steps stood at one size in runs of 4-8 steps while the controller
+// asked for up to 1.5x more (the centred polar coordinates of the fast regime, fxt on the
+// fast-mode plant, noise 1e-6 ||x0|| held 1e-2 T: plateaus of h = 0.152 x 8, 0.264 x 4, 0.406
+// x 2 in sigma through one held value). Measured (tools/plant_audit.py, T = 1, the 270 noisy
+// cells; default band -> none): steps 314,542 -> 277,008, no cell more than 5 % dearer, over the
+// budget 16 -> 9 (fxt: spacecraft 7,331 -> 6,584, triple integrator 6,327 -> 5,455, ten-integrator
+// chain 6,555 -> 4,886, fast-mode 11,130 -> 10,207 and 13,950 -> 11,541); the noise-fidelity
+// tests at their bounds (noise_fidelity_plants_test.cpp). Dormand-Prince 5(4) keeps ARKODE's band:
+// the same change there altered no audit cell (measured), so it is not made where unmeasured.
+constexpr double kFreeStepGrowth = 1.0;
 
 ARKODE_ERKTableID table_id(ErkTable table) {
   switch (table) {
@@ -205,6 +219,9 @@ void* ErkIntegrator::configured_memory(double s0, bool with_roots) const {
   check(ERKStepSetMaxHnilWarns(mem, -1), "ERKStepSetMaxHnilWarns");
   check(ERKStepSetMaxErrTestFails(mem, kMaxErrorTestFailures), "ERKStepSetMaxErrTestFails");
   if (settings.max_step > 0) check(ERKStepSetMaxStep(mem, settings.max_step), "ERKStepSetMaxStep");
+  // DOP853: the step follows the controller's proposal whenever it grows (kFreeStepGrowth).
+  if (settings.table == ErkTable::dormand_prince_8_5)
+    check(ERKStepSetFixedStepBounds(mem, 1.0, kFreeStepGrowth), "ERKStepSetFixedStepBounds");
   const int nr = system_.root_count();
   if (with_roots && nr > 0) {
     check(ERKStepRootInit(mem, nr, SundialsState::roots), "ERKStepRootInit");

@@ -128,8 +128,9 @@ TEST(Dop853Table, ConvergesAtOrderEightWithAnEmbeddingOfOrderFive) {
 
 // The table through ARKODE (ErkIntegrator: ERKStepSetTable, ARKODE's stepping and error control)
 // on Kepler over [0, 20] (3.2 orbits) at rtol = atol = 1e-8 and 1e-10, against the closed form,
-// and against Dormand-Prince 5(4) on the same problem and tolerances. Measured: DOP853 154 / 316
-// steps, error 1.3e-8 / 2.5e-11; Dormand-Prince 288 / 721 steps, 2.3e-6 / 1.3e-9 (its global
+// and against Dormand-Prince 5(4) on the same problem and tolerances. Measured: DOP853 132 / 259
+// steps, error 9.6e-9 / 9.7e-12 (154 / 316, 1.3e-8 / 2.5e-11 in ARKODE's fixed-step band, the
+// test below); Dormand-Prince 288 / 721 steps, 2.3e-6 / 1.3e-9 (its global
 // error over 3 orbits ~1e3 times the tolerance). Bounds: DOP853 within 10x the tolerance, which
 // the 12-stage table as ARKODE 6.4.1 would step it fails (5.5e-6 / 6.7e-8: it reuses the 12th
 // stage's right-hand side as the next step's first, erk_integrator.cpp, custom_table),
@@ -159,6 +160,50 @@ TEST(Dop853Table, ThroughArkodeFollowsTheClosedFormInFewerStepsThanDormandPrince
       steps[k++] = integ.steps();
     }
     EXPECT_LT(steps[1], 0.6 * steps[0]);
+  }
+}
+
+// DOP853's steps follow its controller (erk_integrator.cpp, kFreeStepGrowth): ARKODE's default
+// band of growth factors [1, 1.5] in which it keeps the step unchanged held DOP853's steps at one
+// size for runs of several steps where the controller proposed growth (the centred polar
+// coordinates of the fast regime: plateaus of 8, 4 and 2 equal steps in one held value), costing
+// steps at no gain in accuracy. Ground truth: the Kepler problem's closed form over [0, 20] at
+// rtol = atol = 1e-8 and 1e-10 (the test above). Measured (band -> none): 154 -> 132 and 316 ->
+// 259 steps, of which 87 -> 3 and 197 -> 0 repeat the step before exactly (the 3: the step after
+// a rejection at periapsis, which ARKODE does not let grow), error 1.3e-8 -> 9.6e-9 and 2.5e-11
+// -> 9.7e-12. Checked: fewer than 5 % of the steps repeat the one before (the band's signature:
+// 56-62 %; the last step, cut at the stop time, excluded), the error within 10x the tolerance as
+// above, and the steps at most the band's count less 5 %.
+TEST(Dop853Table, StepsFollowTheControllerWithoutARunOfEqualSteps) {
+  struct Measured {
+    double tol;
+    long steps_with_band;
+  };
+  for (const Measured m : {Measured{1e-8, 154}, Measured{1e-10, 316}}) {
+    KeplerSystem kepler;
+    ErkSettings s;
+    s.rtol = m.tol;
+    s.atol.assign(4, m.tol);
+    s.table = ErkTable::dormand_prince_8_5;
+    ErkIntegrator integ(kepler, s);
+    const std::vector<double> y0 = kepler_exact(0.0);
+    integ.begin_run();
+    integ.reset(0.0, Eigen::Map<const math::Vector>(y0.data(), 4), 0.0);
+    double h_prev = 0;
+    int repeats = 0;
+    while (integ.s() < 20.0) {
+      ASSERT_NE(integ.step(20.0), Integrator::Outcome::failure) << integ.failure_message();
+      if (integ.s() < 20.0 && integ.last_step() == h_prev) ++repeats;
+      h_prev = integ.last_step();
+    }
+    const std::vector<double> exact = kepler_exact(20.0);
+    double err = 0;
+    for (int c = 0; c < 4; ++c) err = std::max(err, std::abs(integ.y()[c] - exact[c]));
+    SCOPED_TRACE("tol " + std::to_string(m.tol) + ": error " + std::to_string(err) + ", steps " +
+                 std::to_string(integ.steps()) + ", repeated " + std::to_string(repeats));
+    EXPECT_LT(repeats, 0.05 * integ.steps());
+    EXPECT_LT(err, 10 * m.tol);
+    EXPECT_LE(integ.steps(), m.steps_with_band * 95 / 100);
   }
 }
 
