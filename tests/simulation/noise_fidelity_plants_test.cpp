@@ -304,6 +304,23 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
   EXPECT_LT(a.worst, 1e-7 * size);
 }
 
+// u_fxt on the triple integrator under noise 1e-6 ||x0|| held T/100 (tools/plant_audit.py at T =
+// 1: 6,327 steps, over the budget 2,000 + 20 x 200 = 6,000): its fixed-time arrival hands over
+// before T (t = 0.92 in the audit's run), and the held values after it are DOP853's in the
+// centred polar coordinates, whose steps stood at one size in runs of 2-8 steps in ARKODE's
+// default band of growth factors [1, 1.5] (erk_integrator.cpp, kFreeStepGrowth). Without the band: 6,372 -> 5,462 steps (seed 7),
+// worst difference from the physical-time reference 2.1e-8 -> 7.2e-9 ||x0|| (its spread 8.4e-10).
+// Checked: the budget, the 1e-7 ||x0|| over the whole horizon and the spread 10x below.
+TEST(NoiseFidelityPlants, FixedTimeLawOnTheTripleIntegratorUnderSmallNoiseWithinBudget) {
+  const Case c{"triple_integrator", ControllerKind::fxt, {1e-6, 1e-2}};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  const double size = library_plant(c.plant).x0.norm();
+  EXPECT_LE(a.run_steps, 2000 + 20 * 200);
+  EXPECT_LT(a.reference_spread, 1e-8 * size);
+  EXPECT_LT(a.worst, 1e-7 * size);
+}
+
 // u_ct's hand-over before T (simulator.cpp, kHandoverTransientAccuracy): on the dc motor under
 // noise 1e-6 ||x0|| held T/10 the polar phase hands over at t = 0.9938, where the law still drives
 // x_hat to its singular point x_hat = 0 by T; at the absolute rule's tolerance (~5e-8 relative to
