@@ -185,6 +185,17 @@ void expect_agreement(std::initializer_list<Case> cases, Scale scale, double bou
   }
 }
 
+// One case within `max_steps` and within the issue's 1e-7 ||x0|| of the reference over the whole
+// horizon, the reference's spread 10x below (issue 12, items 2 and 3).
+void expect_steps_and_agreement(const Case& c, long max_steps) {
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  const double size = library_plant(c.plant).x0.norm();
+  EXPECT_LE(a.run_steps, max_steps);
+  EXPECT_LT(a.reference_spread, 1e-8 * size);
+  EXPECT_LT(a.worst, 1e-7 * size);
+}
+
 // u_ct, u_fxt and lin on six plants of the library, a chain of two and three integrators, a MIMO
 // plant (spacecraft attitude, m = 3), an unstable one (cart-pole, the pole's 4.65/s), a damped one
 // with physical units (dc motor) and a stiff one (eigenvalues 0, -1, -1000, BDF), under noise
@@ -275,15 +286,8 @@ TEST(NoiseFidelityPlants, HeldValuesEndingBeforeTheirRestPointKeepTheTransientAc
 // 2,000 + 20 x 200 held values and within the issue's 1e-7 ||x0|| of the physical-time
 // reference (its spread 10x below), for ct and pt (pt's law is ct's with another name here).
 TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
-  for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt}) {
-    const Case c{"cart_pole", kind, {1e-6, 1e-2}};
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    const double size = library_plant(c.plant).x0.norm();
-    EXPECT_LE(a.run_steps, 2000 + 20 * 200);
-    EXPECT_LT(a.reference_spread, 1e-8 * size);
-    EXPECT_LT(a.worst, 1e-7 * size);
-  }
+  for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt})
+    expect_steps_and_agreement({"cart_pole", kind, {1e-6, 1e-2}}, 2000 + 20 * 200);
 }
 
 // u_fxt does not depend on t (eq. FxT_hom_control): on the cart-pole under noise 1e-6 ||x0|| held
@@ -295,30 +299,21 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
 // cartpole merge is not reproduced there), its spread 10x below (4.0e-9), and the steps within 2x
 // the budget 2,000 + 20 x 200.
 TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
-  const Case c{"cart_pole", ControllerKind::fxt, {1e-6, 1e-2}};
-  const Agreement a = checked_agreement(c);
-  SCOPED_TRACE(name_of(c) + ": " + describe(a));
-  const double size = library_plant(c.plant).x0.norm();
-  EXPECT_LE(a.run_steps, 2 * (2000 + 20 * 200));
-  EXPECT_LT(a.reference_spread, 1e-8 * size);
-  EXPECT_LT(a.worst, 1e-7 * size);
+  expect_steps_and_agreement({"cart_pole", ControllerKind::fxt, {1e-6, 1e-2}},
+                             2 * (2000 + 20 * 200));
 }
 
 // u_fxt on the triple integrator under noise 1e-6 ||x0|| held T/100 (tools/plant_audit.py at T =
 // 1: 6,327 steps, over the budget 2,000 + 20 x 200 = 6,000): its fixed-time arrival hands over
 // before T (t = 0.92 in the audit's run), and the held values after it are DOP853's in the
 // centred polar coordinates, whose steps stood at one size in runs of 2-8 steps in ARKODE's
-// default band of growth factors [1, 1.5] (erk_integrator.cpp, kFreeStepGrowth). Without the band: 6,372 -> 5,462 steps (seed 7),
-// worst difference from the physical-time reference 2.1e-8 -> 7.2e-9 ||x0|| (its spread 8.4e-10).
+// default band of growth factors [1, 1.5] (erk_integrator.cpp, kFreeStepGrowth). Without the
+// band: 6,372 -> 5,462 steps (seed 7), worst difference from the physical-time reference 2.1e-8
+// -> 7.2e-9 ||x0|| (its spread 8.4e-10).
 // Checked: the budget, the issue's 1e-7 ||x0|| over the whole horizon and the spread 10x below.
 TEST(NoiseFidelityPlants, FixedTimeLawOnTheTripleIntegratorUnderSmallNoiseWithinBudget) {
-  const Case c{"triple_integrator", ControllerKind::fxt, {1e-6, 1e-2}};
-  const Agreement a = checked_agreement(c);
-  SCOPED_TRACE(name_of(c) + ": " + describe(a));
-  const double size = library_plant(c.plant).x0.norm();
-  EXPECT_LE(a.run_steps, 2000 + 20 * 200);
-  EXPECT_LT(a.reference_spread, 1e-8 * size);
-  EXPECT_LT(a.worst, 1e-7 * size);
+  expect_steps_and_agreement({"triple_integrator", ControllerKind::fxt, {1e-6, 1e-2}},
+                             2000 + 20 * 200);
 }
 
 // u_ct's hand-over before T (simulator.cpp, kHandoverTransientAccuracy): on the dc motor under
