@@ -87,7 +87,9 @@ TEST(Dop853Table, IsExplicitAndConsistent) {
   for (int i = 0; i < 12; ++i) {
     double row = 0, magnitude = 0;
     for (int j = 0; j < 12; ++j) {
-      if (j >= i) EXPECT_EQ(t.A[12 * i + j], 0.0) << "a(" << i << ", " << j << ")";
+      if (j >= i) {
+        EXPECT_EQ(t.A[12 * i + j], 0.0) << "a(" << i << ", " << j << ")";
+      }
       row += t.A[12 * i + j];
       magnitude += std::abs(t.A[12 * i + j]);
     }
