@@ -26,7 +26,16 @@
 //                  arrival, before T (cart-pole, noise 1e-6 ||x0|| held 1e-2: 23,679 -> 6,839
 //                  steps over 2 T, 5.6e-8 ||x0|| from the reference before T, 1.4e-8 with the
 //                  test after T only; tools/plant_audit.py T = 1: fxt 25 (main) -> 16 of 54 cells over
-//                  the budget). pt and ct before T: not measured.
+//                  the budget). So do u_pt and u_ct: their state, too, reaches the noise's
+//                  homogeneous size before T where the noise is small against the slow
+//                  components (cart-pole, noise 1e-6 ||x0|| held 1e-1: at t = 0.956, where the
+//                  polar phase then resolved the law about x_hat = 0 up to T; 2,614 -> 2,039
+//                  steps, 1,728 with the hand-over's held value in the centred polar coordinates,
+//                  simulator.cpp; the ten-integrator chain at t ~ 0.7: 4,154 -> 2,807 with
+//                  centred_polar_integrator.cpp, kThetaRange; cart-pole 2.9e-9
+//                  ||x0|| from the reference, noise_fidelity_plants_test.cpp). Since the physical
+//                  phase integrates the time-varying law exactly as the polar one does, a
+//                  hand-over before T changes the method, not the loop.
 //   4+E ..         the controller's switch surfaces (both)
 
 #include <cmath>

@@ -59,7 +59,8 @@ ClosedLoopSpec noisy(const Plant& p, control::ControllerKind kind, double relati
   return spec;
 }
 
-// The ten-integrator chain is measured (DISABLED_MeasureEveryPlantAndLaw) but not in the suite:
+// The ten-integrator chain is measured (DISABLED_MeasureEveryPlantAndLaw), in the suite only
+// relative to sup ||x|| (TenIntegratorChainKeepsItsStepsInTheCentredPolarCoordinates):
 // under these noises its state swings to 5e10-7e10 ||x0|| (gains up to ~1e12), where neither
 // the run nor the reference resolves 1e-7 ||x0|| (ct and fxt: worst 167 and 65 ||x0|| = 2.8e-9
 // and 9e-10 sup ||x||, reference spreads 36 and 16 ||x0||, i.e. not 10x below; lin 0.6 ||x0||,
@@ -284,6 +285,48 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
     EXPECT_LT(a.reference_spread, 1e-8 * size);
     EXPECT_LT(a.worst, 1e-7 * size);
   }
+}
+
+// The same homogeneous-scale hand-over before T for u_pt and u_ct (PolarClosedLoop::
+// handover_function; before, after T only): under noise 1e-6 ||x0|| held T/10 the cart-pole's
+// slowest component reaches the noise's homogeneous size at t ~ 0.956 (seed 1), and up to T the
+// polar phase centred on x = 0 resolved the law about x_hat = 0 in its last held value (673 steps
+// for 0.9 -> T), then CVODE's Adams started afresh at the hand-over at T (644 steps for T -> 1.1):
+// 2,608 steps over 2 T (tools/plant_audit.py, seed 1: 2,614), over the budget 2,000 + 20 x 20
+// held values. Handed over there: 1,951 (audit 2,039); with the hand-over's held value in the
+// centred polar coordinates (simulator.cpp, "The hand-over's held value") 1,717 (audit 1,728).
+// Checked: the budget, and the agreement with the physical-time reference (BDF in the plant's
+// coordinates, fresh at every jump; the engine's phases play no part in it) over the whole
+// horizon within the 1e-7 ||x0|| (measured 2.9e-9, before 2.3e-10), its spread 10x
+// below (1.6e-9).
+TEST(NoiseFidelityPlants, CartPoleUnderSmallLongHeldNoiseHandsOverBeforeT) {
+  for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt}) {
+    const Case c{"cart_pole", kind, {1e-6, 1e-1}};
+    const Agreement a = checked_agreement(c);
+    SCOPED_TRACE(name_of(c) + ": " + describe(a));
+    const double size = library_plant(c.plant).x0.norm();
+    EXPECT_LE(a.run_steps, 2000 + 20 * 20);
+    EXPECT_LT(a.reference_spread, 1e-8 * size);
+    EXPECT_LT(a.worst, 1e-7 * size);
+  }
+}
+
+// The ten-integrator chain under fxt, noise 1e-6 ||x0|| held T/100 (centred_polar_integrator.cpp,
+// kThetaRange): theta's components on the unit sphere of its P_T reach ~1e3, and DOP853 in the
+// centred polar coordinates stepped at the rounding of the loop's right-hand side, ~1,000 steps
+// per held value while ||x_hat|| >~ N0: 6,555 steps over 2 T (tools/plant_audit.py, seed 1), over
+// the budget 2,000 + 20 x 200; their tolerance relative to their range: 2,699 (seed 7: 2,718).
+// Neither the run nor the reference resolves 1e-7 ||x0|| here (sup ||x|| ~ 6e10 ||x0||, above):
+// checked against the physical-time reference relative to sup ||x||, 1e-8 (measured 7.8e-10 at
+// the reference's spread 6.0e-10, which is 10x below the bound), and the budget.
+TEST(NoiseFidelityPlants, TenIntegratorChainKeepsItsStepsInTheCentredPolarCoordinates) {
+  const Case c{"integrator_chain_10", ControllerKind::fxt, {1e-6, 1e-2}};
+  const Agreement a = checked_agreement(c);
+  SCOPED_TRACE(name_of(c) + ": " + describe(a));
+  EXPECT_GT(a.sup_x, 1e9 * library_plant(c.plant).x0.norm()) << "why the bound is relative to sup ||x||";
+  EXPECT_LE(a.run_steps, 2000 + 20 * 200);
+  EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-8 * a.sup_x);
 }
 
 // u_fxt does not depend on t (eq. FxT_hom_control): on the cart-pole under noise 1e-6 ||x0|| held
