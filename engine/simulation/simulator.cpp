@@ -315,6 +315,22 @@ constexpr double kPolarLooseningDop853 = 5;
 // 3.52e-7 -> 8.46e-8, 7,315 -> 7,280; stiff ct 3.48e-7 -> 7.52e-8, 7,876 -> 8,012. The bound
 // with factor 1 instead of 8 on top: dc motor ct 2.98e-8 at 11,093 steps: 8 costs nothing.
 constexpr double kCentredSlowLoosening = 8;
+// The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
+// phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
+// as every later held value is (Run::restart_physical), not by CVODE's Adams in t from a fresh
+// start at order 1. Measured (tools/plant_audit.py, T = 1, noise held 1e-1 T): that held value
+// cost Adams 784 steps on the cart-pole under fxt (noise 1e-6 ||x0||, hand-over at t = 0.61)
+// against ~115 per later held value, and 644 under ct (hand-over at T); in those coordinates
+// 213 / 112. With the hand-over's
+// homogeneous-scale test before T for pt and ct (PolarClosedLoop::handover_function) a hand-over
+// in the middle of a long held value made Adams' fresh start dearer still (oscillator ct, noise
+// 1e-6 held 1e-1: 684 -> 788 steps; here 497). Not at a hand-over at t = 0 (a law continuous at
+// the origin, or the Euclidean noise test from the start): there the law's whole transient lies
+// ahead, and the fast-mode plant under ct (noise 1e-3 ||x0|| held 1e-2, seed 7) stopped at the
+// step limit at t = 1.43e-4 in those coordinates. The audit (270 noisy cells at T = 1, with the
+// hand-over's test and kThetaRange, centred_polar_integrator.cpp): 16 -> 10 over the budget,
+// steps 314,542 -> 271,987, no cell more than 5 % dearer; the noise-fidelity tests at their
+// bounds.
 // The final window's sup ||x|| inside a step of the centred polar coordinates
 // (Run::record_state_inside_step): a step whose interior points come within this fraction of the
 // running sup is searched on the accurate dense output, kSupRefineIterations golden-section steps
@@ -676,7 +692,7 @@ class Simulator::Run {
 
   // Physical phase.
   double segment_floor(double t);
-  void enter_physical(const Eigen::Ref<const Vector>& xi, double t);
+  void enter_physical(const Eigen::Ref<const Vector>& xi, double t, bool from_polar = false);
   Next physical_phase();
   Next physical_events(double t_now);
   void restart_physical(double t, bool new_segment);
@@ -1248,7 +1264,7 @@ Simulator::Run::Next Simulator::Run::polar_events(double t_now) {
     handover_segment_ = loop_.time(y_.data()) < spec_.design.T &&
                         (spec_.controller.kind == control::ControllerKind::ct ||
                          spec_.controller.kind == control::ControllerKind::pt);
-    enter_physical(xi_, loop_.time(y_.data()));
+    enter_physical(xi_, loop_.time(y_.data()), true);
     return Next::physical;
   }
   // A jump of a held input keeps the step size (the solution is smooth, only its forcing jumps);
@@ -1729,10 +1745,17 @@ double Simulator::Run::segment_floor(double t) {
 }
 
 // Hand-over at t with the state xi (continuous in x, exact in t).
-void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t) {
+void Simulator::Run::enter_physical(const Eigen::Ref<const Vector>& xi, double t, bool from_polar) {
   w_ = physical_loop_.start_segment(t, xi, segment_floor(t));
-  if (handover_segment_ && physical_loop_.centred())
+  // "The hand-over's held value" (after kCentredSlowLoosening): from the polar phase in the
+  // centred polar coordinates, its tolerance bounded by the transient rule at the hand-over's
+  // r_hat as a jump's is (kCentredSlowLoosening).
+  const bool centred_handover = from_polar && centred_ && rest_eligible_ &&
+                                spec_.integrator.centred_every_held_value &&
+                                spec_.integrator.centred_polar_dop853;
+  if ((handover_segment_ || centred_handover) && physical_loop_.centred())
     jump_size_ = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
+  if (centred_handover) pint_ = centred_;
   physical_ = true;
   reset_physical(t, 0.0);
   segment_steps0_ = pint_->steps();
