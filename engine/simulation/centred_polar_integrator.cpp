@@ -1,5 +1,6 @@
 #include "simulation/centred_polar_integrator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -118,12 +119,33 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
 };
 
 namespace {
-ToleranceSettings polar_tolerances(const ToleranceSettings& physical, int n) {
+// The range of theta's components beyond which their absolute tolerance grows with the range.
+// On the unit sphere theta^T P_T theta = 1 component i reaches sqrt((P_T^-1)_ii): O(1) on every
+// library plant (at most 12.4, the stiff plant) but the ten-integrator chain, whose P_T spans
+// ~16 decades (ranges up to 2,389, theta ~1e3 with alternating signs at its hand-over). There the
+// loop's rate rho_t = theta^T P_T v / theta^T P_T G theta cancels terms ~1e6 times the result,
+// and the one absolute tolerance (~1.6e-10 at rtol 1e-12 under the factors) sat at the rounding
+// of the right-hand side: DOP853's steps fell ~100x, in proportion to the tolerance (factor 1 /
+// 10 / 100 on it: 7,192 / ~800 / ~100 steps in one held value; ct and fxt under noise 1e-6
+// ||x0|| held 1e-2: ~1,000 steps per held value while ||x_hat|| >~ N0, ~20 after), where the
+// same held value cost Adams in t 429. So the tolerance of such a component is the absolute
+// one times range / kThetaRange, i.e. relative to its range; ranges within kThetaRange keep it
+// (every other library plant: bitwise unchanged). Measured (tools/plant_audit.py, T = 1, the
+// chain, with the hand-over's held value in these coordinates, simulator.cpp): kThetaRange 1 /
+// 10 / 20 / 30 / 100: ct noise 1e-6 held 1e-2 2,292 / 2,626 / 2,699 / 2,786 / 3,115 steps (6,555
+// without), held 1e-1 2,471 / 2,748 / 2,807 / 2,941 / 3,615 (9,904 without, 3,143 with Adams'
+// hand-over). 20: above the library's well-conditioned ranges with margin.
+constexpr double kThetaRange = 20;
+
+ToleranceSettings polar_tolerances(const ToleranceSettings& physical, const Matrix& P, int n) {
   ToleranceSettings s;
   // One absolute tolerance on every O(1) component (the header); the relative one is a tiny
   // fraction of it, so that rho's size (|rho - rho0| up to ~10) does not loosen rho's.
   s.rtol = 1e-3 * physical.rtol;
   s.atol.assign(n + 2, physical.rtol);
+  const Matrix P_inv = P.inverse();
+  for (int i = 0; i < n; ++i)
+    s.atol[2 + i] *= std::max(1.0, std::sqrt(std::max(0.0, P_inv(i, i))) / kThetaRange);
   return s;
 }
 }  // namespace
@@ -143,7 +165,7 @@ CentredPolarIntegrator::CentredPolarIntegrator(PhysicalClosedLoop& loop,
   // fxt noise 1e-6 ||x0|| held 1e-2 8,289 -> 6,683 / 12,057 -> 9,610 steps but 1.38x the
   // evaluations, CPU 1.20x the session's starting binary against 0.93x (ptsim run, 11 runs minus
   // 1, medians of 3); Verner 6(5) 11,786 / 17,096: not used.
-  ErkSettings settings = erk_settings(polar_tolerances(physical, n));
+  ErkSettings settings = erk_settings(polar_tolerances(physical, coordinates.gains.PT, n));
   settings.table = table;
   inner_ = std::make_unique<ErkIntegrator>(*polar_, settings);
   inner_->set_tolerance_factor(loosening_);
