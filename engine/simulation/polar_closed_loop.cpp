@@ -240,14 +240,11 @@ double PolarClosedLoop::handover_function(const double* y) {
     measured_state(y);  // leaves q1(t) in q_
     const double noise = q_.norm();
     if (noise > 0) g = std::min(g, std::log(xi_.norm()) - std::log(kNoiseHandover * noise));
-    // For u_pt, u_ct and u_fxt at all times (the other laws after T) also where the noise is
+    // After T (u_fxt, and u_pt and u_ct under long holds: at all times) also where the noise is
     // 1 / kNoiseHandover of the state in the state's own homogeneous scale: ||d(-rho) q1 /
     // N0||_{P_T} against theta's 1 (polar_closed_loop.hpp).
-    const auto kind = controller_.kind();
-    const bool homogeneous_law = kind == control::ControllerKind::pt ||
-                                 kind == control::ControllerKind::ct ||
-                                 kind == control::ControllerKind::fxt;
-    if (noise > 0 && (homogeneous_law || time(y) >= c_.gains.T)) {
+    const bool fixed_time = controller_.kind() == control::ControllerKind::fxt;
+    if (noise > 0 && (fixed_time || handover_scale_before_T_ || time(y) >= c_.gains.T)) {
       for (Eigen::Index i = 0; i < lambda_.size(); ++i) w_[i] = q_[i] / (N0_ * dilation_[i]);
       multiply(c_.gains.PT, w_, Ptheta_, false);
       g = std::min(g, -std::log(kNoiseHandover * std::sqrt(w_.dot(Ptheta_))));

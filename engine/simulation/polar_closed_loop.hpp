@@ -26,16 +26,19 @@
 //                  arrival, before T (cart-pole, noise 1e-6 ||x0|| held 1e-2: 23,679 -> 6,839
 //                  steps over 2 T, 5.6e-8 ||x0|| from the reference before T, 1.4e-8 with the
 //                  test after T only; tools/plant_audit.py T = 1: fxt 25 (main) -> 16 of 54 cells over
-//                  the budget). So do u_pt and u_ct: their state, too, reaches the noise's
-//                  homogeneous size before T where the noise is small against the slow
-//                  components (cart-pole, noise 1e-6 ||x0|| held 1e-1: at t = 0.956, where the
+//                  the budget). So do u_pt and u_ct under noise held longer than
+//                  kOneStepMaxHold T (set_handover's scale_before_T; simulator.cpp): their state,
+//                  too, reaches the noise's homogeneous size before T where the noise is small
+//                  against the slow components (cart-pole, noise 1e-6 ||x0|| held 1e-1: at t = 0.956, where the
 //                  polar phase then resolved the law about x_hat = 0 up to T; 2,614 -> 2,039
 //                  steps, 1,728 with the hand-over's held value in the centred polar coordinates,
 //                  simulator.cpp; the ten-integrator chain at t ~ 0.7: 4,154 -> 2,807 with
 //                  centred_polar_integrator.cpp, kThetaRange; cart-pole 2.9e-9
 //                  ||x0|| from the reference, noise_fidelity_plants_test.cpp). Since the physical
 //                  phase integrates the time-varying law exactly as the polar one does, a
-//                  hand-over before T changes the method, not the loop.
+//                  hand-over before T changes the method, not the loop. Under shorter holds the
+//                  physical phase steps in t (no centred polar coordinates), where the hand-over
+//                  before T cost more (held 1e-3 T: the chain +12..+42 %, cart-pole +6.7 %).
 //   4+E ..         the controller's switch surfaces (both)
 
 #include <cmath>
@@ -85,9 +88,12 @@ class PolarClosedLoop final : public OdeSystem {
                  control::ControllerWorkspace& workspace);
   // Which hand-overs to the physical-time phase the run watches (root 3+E): decay (a law
   // continuous at the origin) and noise (a measurement with noise). Both false: the root is off.
-  void set_handover(bool on_decay, bool on_noise) {
+  // `scale_before_T`: the noise's homogeneous-scale test before T for every law (u_fxt has it
+  // always; above).
+  void set_handover(bool on_decay, bool on_noise, bool scale_before_T = false) {
     handover_decay_ = on_decay;
     handover_noise_ = on_noise;
+    handover_scale_before_T_ = scale_before_T;
   }
   // The hand-over root function at a state (<= 0: hand over), +1 when off.
   double handover_function(const double* y);
@@ -175,7 +181,8 @@ class PolarClosedLoop final : public OdeSystem {
   double log_arrival_;
   Vector lambda_;
   double N0_ = 1, t_stop_ = 0, t_segment_ = std::numeric_limits<double>::quiet_NaN();
-  bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false;
+  bool arrival_active_ = false, handover_decay_ = false, handover_noise_ = false,
+       handover_scale_before_T_ = false;
   bool graded_ = false;
   double grading_cap_ = 1, direction_cap_ = 1, law_error_ = 0, control_maximum_ = 0;
   Vector forcing_floor_;  // set_forcing_floor

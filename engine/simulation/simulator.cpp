@@ -880,7 +880,9 @@ RunResult Simulator::Run::execute() {
   // (U0 != {0}) and an exact measurement. The hand-over to physical time is watched where the
   // polar formulation degenerates: a law continuous at the origin, or a noisy measurement.
   const bool arrival_active = U0_.radius > 0 && q1_.is_zero();
-  loop_.set_handover(U0_.radius == 0, !q1_.is_zero());
+  // The homogeneous-scale test before T for u_pt and u_ct where their hand-over's held value
+  // goes to the centred polar coordinates (polar_closed_loop.hpp; "The hand-over's held value").
+  loop_.set_handover(U0_.radius == 0, !q1_.is_zero(), centred_ != nullptr && rest_eligible_);
   physical_loop_.start_run(N0_, law_ws_);
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
   // interpolates u on each step, which needs steps short in t, not the rotating frame's.
