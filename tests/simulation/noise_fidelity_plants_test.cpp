@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <initializer_list>
@@ -275,16 +276,25 @@ TEST(NoiseFidelityPlants, HeldValuesEndingBeforeTheirRestPointKeepTheTransientAc
 // homogeneous scale (PolarClosedLoop::handover_function). Checked: the run within the budget
 // 2,000 + 20 x 200 held values and within the issue's 1e-7 ||x0|| of the physical-time
 // reference (its spread 10x below), for ct and pt (pt's law is ct's with another name here).
-TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
+// Since that test applies before T for ct and pt under long holds as well (below) this run hands
+// over at t ~ 0.95 (measured 1,956 steps, 4.1e-10 ||x0||; 2,358 -> 1,930 in the audit, seed 1).
+// The cart-pole under ct and pt with `noise` over 2 T: within issue 12's budget 2,000 + 20 x the
+// held values, the issue's 1e-7 ||x0|| of the reference, its spread 10x below.
+void expect_cart_pole_within_budget_and_bound(NoiseCase noise) {
+  const long held_values = std::lround(2.0 / noise.period);  // T = 1, horizon 2 T
   for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt}) {
-    const Case c{"cart_pole", kind, {1e-6, 1e-2}};
+    const Case c{"cart_pole", kind, noise};
     const Agreement a = checked_agreement(c);
     SCOPED_TRACE(name_of(c) + ": " + describe(a));
     const double size = library_plant(c.plant).x0.norm();
-    EXPECT_LE(a.run_steps, 2000 + 20 * 200);
+    EXPECT_LE(a.run_steps, 2000 + 20 * held_values);
     EXPECT_LT(a.reference_spread, 1e-8 * size);
     EXPECT_LT(a.worst, 1e-7 * size);
   }
+}
+
+TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
+  expect_cart_pole_within_budget_and_bound({1e-6, 1e-2});
 }
 
 // The same homogeneous-scale hand-over before T for u_pt and u_ct (PolarClosedLoop::
@@ -300,15 +310,7 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseHandsOverAfterT) {
 // horizon within the issue's 1e-7 ||x0|| (measured 2.9e-9, before 2.3e-10), its spread 10x
 // below (1.6e-9).
 TEST(NoiseFidelityPlants, CartPoleUnderSmallLongHeldNoiseHandsOverBeforeT) {
-  for (const ControllerKind kind : {ControllerKind::ct, ControllerKind::pt}) {
-    const Case c{"cart_pole", kind, {1e-6, 1e-1}};
-    const Agreement a = checked_agreement(c);
-    SCOPED_TRACE(name_of(c) + ": " + describe(a));
-    const double size = library_plant(c.plant).x0.norm();
-    EXPECT_LE(a.run_steps, 2000 + 20 * 20);
-    EXPECT_LT(a.reference_spread, 1e-8 * size);
-    EXPECT_LT(a.worst, 1e-7 * size);
-  }
+  expect_cart_pole_within_budget_and_bound({1e-6, 1e-1});
 }
 
 // The ten-integrator chain under fxt, noise 1e-6 ||x0|| held T/100 (centred_polar_integrator.cpp,
