@@ -26,6 +26,9 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
     dw_.resize(n);
     v_.resize(n);
     gt_.resize(n);
+    u_.resize(n + 1);
+    du_.resize(n + 1);
+    m_.resize(n + 1);
   }
 
   // Anchors y = 0 at (t0, x_hat0 = S w0): writes theta0 into y (size n + 2).
@@ -41,6 +44,41 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
     time_scale_ = T_ * std::exp(rho0_);
     y.setZero();
     y.tail(n) = theta;
+    rest_modes_ = nullptr;  // a new held value starts in the fixed coordinates
+  }
+  // The rest point's frame (the header, "The rest point's frame"): from sigma_c on, the state's
+  // last n + 1 components are phi with u = (rho - rho0, theta) = u* + e^{(sigma - sigma_c) J} phi.
+  bool in_rest_frame() const { return rest_modes_ != nullptr; }
+  void enter_rest_frame(const control::ModalExponential* modes, const Vector& u_star,
+                        double sigma_c) {
+    rest_modes_ = modes;
+    u_star_ = u_star;
+    sigma_c_ = sigma_c;
+  }
+  double frame_age(double sigma) const { return sigma - sigma_c_; }
+  // Moves the frame's origin to sigma (the same state): phi = u - u*.
+  void rebase(double sigma, Eigen::Ref<Vector> y) {
+    polar_state(sigma, y.data(), u_);
+    y.tail(u_.size()) = u_ - u_star_;
+    sigma_c_ = sigma;
+  }
+  // u = (rho - rho0, theta) at (sigma, y) in either coordinates.
+  void polar_state(double sigma, const double* y, Eigen::Ref<Vector> u) const {
+    const Eigen::Map<const Vector> phi(y + 1, u.size());
+    if (rest_modes_) {
+      rest_modes_->rotate(sigma - sigma_c_, phi, u);
+      u += u_star_;
+    } else {
+      u = phi;
+    }
+  }
+  // (rho - rho0, theta) of w (the anchor's projection, as anchor() does).
+  void polar_of(const Vector& w, Eigen::Ref<Vector> u) const {
+    const auto n = lambda_.size();
+    const Vector z = w * (loop_.scale() / N0_);
+    Vector theta(n);
+    u[0] = norm_.projection(z, theta).log_value - rho0_;
+    u.tail(n) = theta;
   }
   void set_limit(double t_limit) { t_limit_ = t_limit; }
   // The anchor of `other`, and the workspace the law is evaluated on (null: the run's).
@@ -49,22 +87,37 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
     rho0_ = other.rho0_;
     N0_ = other.N0_;
     time_scale_ = other.time_scale_;
+    rest_modes_ = other.rest_modes_;
+    u_star_ = other.u_star_;
+    sigma_c_ = other.sigma_c_;
   }
   void use_workspace(control::ControllerWorkspace* ws) { ws_ = ws; }
   double time(const double* y) const { return t0_ + time_scale_ * y[0]; }
   double time_scale() const { return time_scale_; }
-  // w = x_hat / S at y.
-  void to_w(const double* y, Eigen::Ref<Vector> w) const {
-    const double rho = rho0_ + y[1];
+  // w = x_hat / S at (sigma, y).
+  void to_w(double sigma, const double* y, Eigen::Ref<Vector> w) const {
+    polar_state(sigma, y, u_);
+    const double rho = rho0_ + u_[0];
     const double k = N0_ / loop_.scale();
-    for (Eigen::Index i = 0; i < w.size(); ++i) w[i] = k * std::exp(lambda_[i] * rho) * y[2 + i];
+    for (Eigen::Index i = 0; i < w.size(); ++i) w[i] = k * std::exp(lambda_[i] * rho) * u_[1 + i];
   }
-  // dw/dt at y from dy/dsigma (the dense output's derivative).
-  void to_w_rate(const double* y, const double* dy, Eigen::Ref<Vector> dw) const {
-    const double rho = rho0_ + y[1];
+  // dw/dt at (sigma, y) from dy/dsigma (the dense output's derivative); in the rest point's frame
+  // u' = J~ e^{(sigma - sigma_c) J} phi + e^{(sigma - sigma_c) J} phi'.
+  void to_w_rate(double sigma, const double* y, const double* dy, Eigen::Ref<Vector> dw) const {
+    const auto n1 = u_.size();
+    polar_state(sigma, y, u_);
+    if (rest_modes_) {
+      rest_modes_->rotate(sigma - sigma_c_, Eigen::Map<const Vector>(y + 1, n1), m_);
+      rest_modes_->apply_generator(m_, du_);
+      rest_modes_->rotate(sigma - sigma_c_, Eigen::Map<const Vector>(dy + 1, n1), m_);
+      du_ += m_;
+    } else {
+      du_ = Eigen::Map<const Vector>(dy + 1, n1);
+    }
+    const double rho = rho0_ + u_[0];
     const double k = N0_ / loop_.scale() / (time_scale_ * dy[0]);
     for (Eigen::Index i = 0; i < dw.size(); ++i)
-      dw[i] = k * std::exp(lambda_[i] * rho) * (lambda_[i] * y[2 + i] * dy[1] + dy[2 + i]);
+      dw[i] = k * std::exp(lambda_[i] * rho) * (lambda_[i] * u_[1 + i] * du_[0] + du_[1 + i]);
   }
 
   int dimension() const override { return static_cast<int>(lambda_.size()) + 2; }
@@ -75,38 +128,50 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
     d.push_back(+1);
     return d;
   }
-  int rhs(double /*sigma*/, const double* y, double* dy) override {
+  int rhs(double sigma, const double* y, double* dy) override {
     const auto n = lambda_.size();
-    to_w(y, w_);
+    to_w(sigma, y, w_);
     const int flag = ws_ ? loop_.rhs_with(time(y), w_.data(), dw_.data(), *ws_)
                          : loop_.rhs(time(y), w_.data(), dw_.data());
     if (flag != 0) return flag;
     // v = d(-rho) x_hat' / N0, x_hat' = S w'.
-    const double rho = rho0_ + y[1];
+    const double rho = rho0_ + u_[0];
     const double k = loop_.scale() / N0_;
-    const Eigen::Map<const Vector> theta(y + 2, n);
+    const auto theta = u_.tail(n);  // set by to_w
     for (Eigen::Index i = 0; i < n; ++i) v_[i] = k * std::exp(-lambda_[i] * rho) * dw_[i];
     gt_ = lambda_.cwiseProduct(theta);
     const double rho_t = theta.dot(P_ * v_) / theta.dot(P_ * gt_);
     const double g = T_ * std::exp(rho);  // dt/dsigma
-    dy[0] = std::exp(y[1]);               // g / (T e^rho0)
-    dy[1] = g * rho_t;
-    for (Eigen::Index i = 0; i < n; ++i) dy[2 + i] = g * (v_[i] - gt_[i] * rho_t);
+    dy[0] = std::exp(u_[0]);              // g / (T e^rho0)
+    Eigen::Map<Vector> du(dy + 1, n + 1);
+    du[0] = g * rho_t;
+    du.tail(n) = g * (v_ - gt_ * rho_t);
+    if (rest_modes_) {
+      // phi' = e^{-(sigma - sigma_c) J} (u' - J~ u~), u~ = e^{(sigma - sigma_c) J} phi: the
+      // field's part beyond the rest point's linearisation, carried back to sigma_c.
+      rest_modes_->rotate(sigma - sigma_c_, Eigen::Map<const Vector>(y + 1, n + 1), m_);
+      rest_modes_->apply_generator(m_, du_);
+      m_ = du - du_;
+      rest_modes_->rotate(-(sigma - sigma_c_), m_, du);
+    }
     return 0;
   }
-  int roots(double /*sigma*/, const double* y, double* g) override {
+  int roots(double sigma, const double* y, double* g) override {
     if (!with_roots_) return 0;
-    to_w(y, w_);
+    to_w(sigma, y, w_);
     const int flag = loop_.roots(time(y), w_.data(), g);
     // (t - t_limit) / (dt/dsigma): slope ~1 in sigma. Unscaled, its slope e^(rho - rho0) is ~1e-4
     // near the rest point, below the root finding's resolution ("root at and very near").
-    g[loop_.root_count()] = (y[0] - (t_limit_ - t0_) / time_scale_) * std::exp(-y[1]);
+    g[loop_.root_count()] = (y[0] - (t_limit_ - t0_) / time_scale_) * std::exp(-u_[0]);
     return flag;
   }
 
  private:
   bool with_roots_;
   PhysicalClosedLoop& loop_;
+  const control::ModalExponential* rest_modes_ = nullptr;  // e^{s J}, or null: fixed
+  Vector u_star_;
+  double sigma_c_ = 0;
   control::ControllerWorkspace* ws_ = nullptr;
   Vector lambda_;
   Matrix P_;
@@ -115,6 +180,7 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
   double t0_ = 0, rho0_ = 0, N0_ = 1, time_scale_ = 1;
   double t_limit_ = std::numeric_limits<double>::infinity();
   Vector w_, dw_, v_, gt_;
+  mutable Vector u_, du_, m_;
 };
 
 namespace {
@@ -164,7 +230,8 @@ void CentredPolarIntegrator::begin_run() {
 }
 
 Integrator::Counters CentredPolarIntegrator::counters() const {
-  return Counters{inner_->steps(), inner_->rhs_evaluations() + probe_->rhs_evaluations()};
+  return Counters{inner_->steps(),
+                  inner_->rhs_evaluations() + probe_->rhs_evaluations() + rest_evaluations_};
 }
 
 void CentredPolarIntegrator::restart(double t0, double initial_step) {
@@ -185,6 +252,14 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
   polar_->set_limit(t_limit);
   Advance a;
   const double sigma0 = inner_->s();
+  if (polar_->in_rest_frame() && polar_->frame_age(sigma0) * rest_growth_ > kRestFrameRebase) {
+    // e^{-(sigma - sigma_c) J} amplifies the rounding of the field in phi' (measured: steps
+    // ~1.5x longer per 15 steps without it, dc motor fxt T = 100 noise 1e-3 held 1e-2 79,718
+    // steps against 64,791 at 0.3, 65,751 at 1, 69,720 at 3, 72,080 at 0.1).
+    z_ = inner_->y();
+    polar_->rebase(sigma0, z_);
+    inner_->reset(sigma0, z_, inner_->last_step());
+  }
   auto outcome = inner_->step(sigma0 + kMaxSigmaStep);
   if (outcome == Outcome::failure && !retried_) {
     // ARKODE refuses a root function that is zero at a returned root and a rounding step beyond
@@ -225,11 +300,46 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     accurate_state(inner_->s(), z_);
     t = std::min(polar_->time(z_.data()), t_limit);
   }
-  polar_->to_w(z_.data(), w);
+  polar_->to_w(inner_->s(), z_.data(), w);
   last_step_ = t - t_start;
   t_prev_ = t;
   t_out = t;
   return a;
+}
+
+bool CentredPolarIntegrator::in_rest_frame() const { return polar_->in_rest_frame(); }
+
+bool CentredPolarIntegrator::enter_rest_frame(const math::Vector& w_star) {
+  if (polar_->in_rest_frame() || !started_) return false;
+  const Eigen::Index n1 = loop_.dimension() + 1;
+  const double sigma = inner_->s();
+  // u* and the Jacobian of the polar loop's (rho, theta) rates there, by central differences
+  // (steps kRestFrameDifference of the O(1) components), in the fixed coordinates.
+  Vector u_star(n1), y(n1 + 1), fp(n1 + 1), fm(n1 + 1);
+  polar_->polar_of(w_star, u_star);
+  Matrix J(n1, n1);
+  probe_ws_ = loop_.workspace();
+  probe_loop_->copy_anchor(*polar_);
+  y[0] = 0.0;
+  for (Eigen::Index j = 0; j < n1; ++j) {
+    y.tail(n1) = u_star;
+    y[1 + j] += kRestFrameDifference;
+    if (probe_loop_->rhs(sigma, y.data(), fp.data()) != 0) return false;
+    y[1 + j] -= 2 * kRestFrameDifference;
+    if (probe_loop_->rhs(sigma, y.data(), fm.data()) != 0) return false;
+    J.col(j) = (fp.tail(n1) - fm.tail(n1)) / (2 * kRestFrameDifference);
+  }
+  rest_evaluations_ += 2 * n1;
+  if (!J.allFinite()) return false;
+  rest_modes_ = control::ModalExponential(J, control::HomogeneousFlow::kMaxEigenbasisCondition);
+  if (!rest_modes_.has_eigenbasis()) return false;
+  rest_growth_ = rest_modes_.eigenvalues().real().cwiseAbs().maxCoeff();
+  // phi at sigma_c = sigma: u - u* (e^{0 J} = I).
+  z_ = inner_->y();
+  z_.tail(n1) -= u_star;
+  polar_->enter_rest_frame(&rest_modes_, u_star, sigma);
+  inner_->reset(sigma, z_, inner_->last_step());
+  return true;
 }
 
 double CentredPolarIntegrator::sigma_at(double t) const {
@@ -294,10 +404,11 @@ void CentredPolarIntegrator::dense(double t, Eigen::Ref<math::Vector> out, int d
     // The state at sigma on the step itself, then to t to first order (t(sigma) - t is the
     // interpolant's error in t, ~1e-12 of the step: its square is far below rounding).
     accurate_state(s, z_);
-    polar_->to_w(z_.data(), out);
+    polar_->to_w(s, z_.data(), out);
     const double dt = t - polar_->time(z_.data());
+    probe_loop_->copy_anchor(*polar_);
     if (dt != 0 && probe_loop_->rhs(s, z_.data(), dz_.data()) == 0) {
-      polar_->to_w_rate(z_.data(), dz_.data(), w_);
+      polar_->to_w_rate(s, z_.data(), dz_.data(), w_);
       out += dt * w_;
     }
     return;
@@ -305,12 +416,13 @@ void CentredPolarIntegrator::dense(double t, Eigen::Ref<math::Vector> out, int d
   inner_->dense(s, z_, 0);
   if (derivative != 1) throw std::invalid_argument("CentredPolarIntegrator: derivative 0 or 1");
   inner_->dense(s, dz_, 1);
-  polar_->to_w_rate(z_.data(), dz_.data(), out);
+  polar_->to_w_rate(s, z_.data(), dz_.data(), out);
 }
 
 void CentredPolarIntegrator::dense_estimate(double t, Eigen::Ref<math::Vector> out) const {
-  inner_->dense(sigma_at(t), z_, 0);
-  polar_->to_w(z_.data(), out);
+  const double s = sigma_at(t);
+  inner_->dense(s, z_, 0);
+  polar_->to_w(s, z_.data(), out);
 }
 
 std::string CentredPolarIntegrator::flag_name(int /*flag*/) const {

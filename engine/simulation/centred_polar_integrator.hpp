@@ -52,8 +52,26 @@
 // in t. Its tolerances: the physical phase's factor
 // (Integrator::set_tolerance_factor, the fast regime's tau) times `loosening`, as one absolute
 // tolerance on every component of y (all O(1); rho and theta are relative in x_hat).
+//
+// The rest point's frame. Near the end of a held value the state rings into its rest point, a
+// focus: on the dc motor (fxt, noise 1e-3 ||x0|| held 1e-2 T at T = 100) with eigenvalues of the
+// polar loop's (rho, theta) rates ~-1.5 +- 25.4 i, -2.0 and 0 (the invariant theta^T P_T theta)
+// per unit sigma, 2.6 turns per e-folding of its distance d, ~100 turns per held value, 60 of
+// them before the linearised solution's bound admits it (Simulator::Run::rest_until, d ~ 1e-6
+// at the held values' tolerance ~1e-9); DOP853 resolves them at ~8-14 steps per turn (its
+// accuracy, h |mu| ~ 0.45, not its stability), 450 of the 577 steps of a held value. Once the
+// simulator has found the rest point w* (enter_rest_frame, Simulator::Run::rest_until), the held
+// value continues in the frame of its linearisation: with u = (rho - rho0, theta), u* that of w*,
+// J the Jacobian of u's rates at u* (central differences) and its modal exponential
+// (control::ModalExponential: J~ = V diag(mu) V^{-1} the generator actually evaluated),
+//     u = u* + e^{(sigma - sigma_c) J} phi,   phi' = e^{-(sigma - sigma_c) J} (u' - J~ (u - u*)),
+// an exact change of variables (whatever J's error, which only leaves more in phi'): phi' is the
+// field's part beyond the linearisation, O(d^2), so the steps follow the nonlinearity, not the
+// turns, and grow as d falls. The frame's origin sigma_c moves with the state (kRestFrameRebase).
+// A new held value (restart) starts in the fixed coordinates again.
 #include <memory>
 
+#include "control/homogeneous_flow.hpp"
 #include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
@@ -65,6 +83,12 @@ class CentredPolarIntegrator final : public Integrator {
   // The longest step in sigma (r changes by at most ~e^8 in one step; the transient lasts ~6-9
   // units of sigma): also the bound ARKODE's first-step estimate is given.
   static constexpr double kMaxSigmaStep = 8.0;
+  // The difference step of the rest point's frame's Jacobian (O(1) components: truncation
+  // ~1e-12, rounding ~1e-10 relative, which only moves the frame, not the solution).
+  static constexpr double kRestFrameDifference = 1e-6;
+  // The frame's origin moves to the current sigma (a restart of the one-step method there) once
+  // e^{(sigma - sigma_c) max|Re mu|} exceeds e^kRestFrameRebase (advance()).
+  static constexpr double kRestFrameRebase = 0.3;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
   // `table`: the one-step pair (Dormand-Prince 5(4) or DOP853's dormand_prince_8_5, above).
@@ -78,6 +102,10 @@ class CentredPolarIntegrator final : public Integrator {
   void dense_estimate(double t, Eigen::Ref<math::Vector> out) const override;
   const char* solver_name() const override { return "ARKODE"; }
   void begin_run() override;
+  // The rest point's frame (the header) about w* (loop coordinates) for the rest of the held
+  // value, from the current state: false (nothing changed) where it cannot be built.
+  bool enter_rest_frame(const math::Vector& w_star);
+  bool in_rest_frame() const;
 
  private:
   class PolarLoop;
@@ -93,6 +121,9 @@ class CentredPolarIntegrator final : public Integrator {
   void accurate_state(double sigma, math::Vector& out) const;
 
   PhysicalClosedLoop& loop_;
+  control::ModalExponential rest_modes_;  // e^{s J} of the rest point's frame
+  long rest_evaluations_ = 0;             // the frame's Jacobians
+  double rest_growth_ = 0;                // max |Re mu| of J
   std::unique_ptr<PolarLoop> polar_;
   std::unique_ptr<ErkIntegrator> inner_;
   // The dense output's second solve (accurate_state), on its own loop and workspace copy.

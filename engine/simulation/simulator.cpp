@@ -248,6 +248,18 @@ constexpr long kRestStiffSteps = 10;
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
 // (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
+// The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame"): where the
+// centred polar coordinates step a held value, Newton is tried once the last step changed w by
+// <= kRestFrameGate of itself (not only from sqrt(tol), where the linearised solution is near),
+// and at a rest point found within kRestFrameDistance of the state (the scaled distance,
+// rest_point.hpp) the held value continues in that frame: an exact change of variables, whose
+// steps are limited by the field's part beyond the linearisation (~d^2), not by the focus's
+// turns. Measured (dc motor, fxt; tools/plant_audit.py cells, steps before -> after): T = 1,
+// noise 1e-6 ||x0|| held 1e-2 8,380 -> 6,587; T = 100, 1e-3:1e-2 121,522 -> 60,118, 1e-6:1e-2
+// 56,332 -> 33,924. Gate / distance 1e-2 / 0.1: 7,865 / 82,073 / 44,173; 0.1 / 0.3: 6,626 /
+// 64,791 / 35,371; 1 / 1: 6,647 / 60,718 / 34,006.
+constexpr double kRestFrameGate = 0.3;
+constexpr double kRestFrameDistance = 1.0;
 // The fast regime's held values in polar coordinates centred on x_hat = 0
 // (centred_polar_integrator.hpp; a held value after one that ended at its rest point, where
 // transient_size_ > 0, Run::restart_physical; the others there: kCentredSlowLoosening): the
@@ -1809,13 +1821,16 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
                      tol,
                      std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
+  auto* const centred =
+      pint_ == centred_ && centred_ ? static_cast<CentredPolarIntegrator*>(centred_) : nullptr;
   if (rest_.w.size() == 0) {
     // Not in the first kRetrySteps steps of a held value either: there the state is still
     // leaving the jump (the first step passed the gate below only by being short, and Newton
     // failed there in every held value of ct under noise 1e-6 held 1e-2, 10 evaluations each).
     if (pint_->steps() < std::max(rest_retry_, segment_steps0_ + kRetrySteps)) return false;
     pint_->dense(t_now, w_dense_, 1);
-    if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
+    const double gate = centred ? std::max(kRestGate, kRestFrameGate) : kRestGate;
+    if (!(w_dense_.norm() * pint_->last_step() <= gate * w_.norm())) return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
@@ -1827,6 +1842,8 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     rest_ = std::move(rest);
   }
   double distance = rest_.distance_from(w_);
+  if (centred && !centred->in_rest_frame() && distance <= kRestFrameDistance)
+    centred->enter_rest_frame(rest_.w);
   if (distance <= kRestPolish && !rest_polished_) {
     // Newton's rest point from the gate's state is polished once, with the component scales of
     // a state within kRestPolish of it, so that its own error stays below the tolerance. From
@@ -1845,7 +1862,8 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     // kRestStiffStability: at a polished rest point that the linearised solution's bound cannot
     // take over, a one-step method stepping at its stability limit goes to BDF for the rest of
     // the held value.
-    if (rest_polished_ && stiff_ && pint_ != stiff_ &&
+    // (Not in the rest point's frame: its steps are not set by the focus's stability.)
+    if (rest_polished_ && stiff_ && pint_ != stiff_ && !(centred && centred->in_rest_frame()) &&
         rest_.mu.cwiseAbs().maxCoeff() * pint_->last_step() >= kRestStiffStability &&
         ++rest_bound_steps_ >= kRestStiffSteps) {
       switch_to_stiff(t_now);
