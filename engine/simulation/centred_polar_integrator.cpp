@@ -56,6 +56,12 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
     sigma_c_ = sigma_c;
   }
   double frame_age(double sigma) const { return sigma - sigma_c_; }
+  // Back to the fixed coordinates at sigma (the same state).
+  void leave_rest_frame(double sigma, Eigen::Ref<Vector> y) {
+    polar_state(sigma, y.data(), u_);
+    y.tail(u_.size()) = u_;
+    rest_modes_ = nullptr;
+  }
   // Moves the frame's origin to sigma (the same state): phi = u - u*.
   void rebase(double sigma, Eigen::Ref<Vector> y) {
     polar_state(sigma, y.data(), u_);
@@ -238,6 +244,7 @@ void CentredPolarIntegrator::restart(double t0, double initial_step) {
   // The polar state is anchored at the jump; the step in sigma is kept from the last held value
   // (the transients are alike in sigma); the first one is the physical phase's step in t.
   polar_->anchor(t0, state_data(), z_);
+  rest_frame_refused_ = false;
   double h = started_ ? inner_->last_step() : initial_step / polar_->time_scale();
   if (!(h > 0)) h = 0.0;
   h = std::min(h, kMaxSigmaStep);
@@ -252,7 +259,18 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
   polar_->set_limit(t_limit);
   Advance a;
   const double sigma0 = inner_->s();
-  if (polar_->in_rest_frame() && polar_->frame_age(sigma0) * rest_growth_ > kRestFrameRebase) {
+  const double step_bound =
+      polar_->in_rest_frame() ? std::min(kMaxSigmaStep, 1.0 / rest_growth_) : kMaxSigmaStep;
+  if (polar_->in_rest_frame() && inner_->last_step() < kRestFrameShrink * rest_entry_step_) {
+    // Its steps fell below the fixed coordinates' (the fast-mode plant's rest points before T,
+    // fxt noise 1e-1 ||x0|| held 1e-2: 1e-4 of the entry's, the step limit at t = 0.85, where its
+    // field's rounding, through gains of 5e7, dominates phi'): the fixed coordinates again.
+    z_ = inner_->y();
+    polar_->leave_rest_frame(sigma0, z_);
+    inner_->reset(sigma0, z_, rest_entry_step_);
+    rest_frame_refused_ = true;
+  } else if (polar_->in_rest_frame() &&
+             polar_->frame_age(sigma0) * rest_growth_ > kRestFrameRebase) {
     // e^{-(sigma - sigma_c) J} amplifies the rounding of the field in phi' (measured: steps
     // ~1.5x longer per 15 steps without it, dc motor fxt T = 100 noise 1e-3 held 1e-2 79,718
     // steps against 64,791 at 0.3, 65,751 at 1, 69,720 at 3, 72,080 at 0.1).
@@ -260,7 +278,7 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     polar_->rebase(sigma0, z_);
     inner_->reset(sigma0, z_, inner_->last_step());
   }
-  auto outcome = inner_->step(sigma0 + kMaxSigmaStep);
+  auto outcome = inner_->step(sigma0 + step_bound);
   if (outcome == Outcome::failure && !retried_) {
     // ARKODE refuses a root function that is zero at a returned root and a rounding step beyond
     // it ("Root found at and very near", ARK_ILL_INPUT): an epsilon level grazed by the swing,
@@ -268,7 +286,7 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     // 7e-4 T). A restart at the root (which ignores roots at its first point) continues past it.
     retried_ = true;
     inner_->reset(sigma0, inner_->y(), inner_->last_step());
-    outcome = inner_->step(sigma0 + kMaxSigmaStep);
+    outcome = inner_->step(sigma0 + step_bound);
   }
   if (outcome != Outcome::failure) retried_ = false;
   if (outcome == Outcome::failure) {
@@ -310,7 +328,8 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
 bool CentredPolarIntegrator::in_rest_frame() const { return polar_->in_rest_frame(); }
 
 bool CentredPolarIntegrator::enter_rest_frame(const math::Vector& w_star) {
-  if (polar_->in_rest_frame() || !started_) return false;
+  if (polar_->in_rest_frame() || !started_ || rest_frame_refused_) return false;
+  rest_frame_refused_ = true;  // until it is entered, or the next held value (restart)
   const Eigen::Index n1 = loop_.dimension() + 1;
   const double sigma = inner_->s();
   // u* and the Jacobian of the polar loop's (rho, theta) rates there, by central differences
@@ -333,7 +352,18 @@ bool CentredPolarIntegrator::enter_rest_frame(const math::Vector& w_star) {
   if (!J.allFinite()) return false;
   rest_modes_ = control::ModalExponential(J, control::HomogeneousFlow::kMaxEigenbasisCondition);
   if (!rest_modes_.has_eigenbasis()) return false;
-  rest_growth_ = rest_modes_.eigenvalues().real().cwiseAbs().maxCoeff();
+  // Where it pays (kRestFrameTurns) and where its steps are not bounded below the current one by
+  // e^{-(sigma - sigma_c) J}'s growth (advance(): a step of at most 1 / max|Re mu|; the fast-mode
+  // plant's stiff rest points, |Re mu| h >> 1, went to the step limit before T).
+  const double growth = rest_modes_.eigenvalues().real().cwiseAbs().maxCoeff();
+  const double turning = rest_modes_.eigenvalues().imag().cwiseAbs().maxCoeff();
+  const double h = inner_->last_step();
+  if (!(turning >= kRestFrameTurns * growth) || !(growth * h <= 1.0) ||
+      !(turning * h >= kRestFrameStepTurn))
+    return false;
+  rest_growth_ = growth;
+  rest_entry_step_ = inner_->last_step();
+  rest_frame_refused_ = false;
   // phi at sigma_c = sigma: u - u* (e^{0 J} = I).
   z_ = inner_->y();
   z_.tail(n1) -= u_star;

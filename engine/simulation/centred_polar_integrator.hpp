@@ -89,6 +89,17 @@ class CentredPolarIntegrator final : public Integrator {
   // The frame's origin moves to the current sigma (a restart of the one-step method there) once
   // e^{(sigma - sigma_c) max|Re mu|} exceeds e^kRestFrameRebase (advance()).
   static constexpr double kRestFrameRebase = 0.3;
+  // The frame only about a focus that turns at least this many radians per e-folding of its
+  // fastest mode (max|Im mu| / max|Re mu|): dc motor 3.9 (T = 1) and 12.7 (T = 100); the paper's
+  // oscillator's rest points (~-1.3 +- 0.8 i) ring too little for the frame's restarts to pay.
+  static constexpr double kRestFrameTurns = 2.0;
+  // The frame is left (for the rest of the held value) where its step falls below this fraction
+  // of the last one before it.
+  static constexpr double kRestFrameShrink = 0.25;
+  // ... and entered only where the steps are set by the focus's turns: the last step turned it by
+  // at least this many radians (dc motor ~0.5; the fast-mode plant's rest points ~0.01, its steps
+  // set by its gains of 5e7, where the frame's entries and exits cost 3-21 % more steps).
+  static constexpr double kRestFrameStepTurn = 0.1;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
   // `table`: the one-step pair (Dormand-Prince 5(4) or DOP853's dormand_prince_8_5, above).
@@ -124,6 +135,8 @@ class CentredPolarIntegrator final : public Integrator {
   control::ModalExponential rest_modes_;  // e^{s J} of the rest point's frame
   long rest_evaluations_ = 0;             // the frame's Jacobians
   double rest_growth_ = 0;                // max |Re mu| of J
+  bool rest_frame_refused_ = false;       // enter_rest_frame declined in this held value
+  double rest_entry_step_ = 0;            // the last step before the frame
   std::unique_ptr<PolarLoop> polar_;
   std::unique_ptr<ErkIntegrator> inner_;
   // The dense output's second solve (accurate_state), on its own loop and workspace copy.

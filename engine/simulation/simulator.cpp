@@ -772,7 +772,7 @@ class Simulator::Run {
   bool rest_eligible_ = false;
   RestPoint rest_;
   // rest_evaluations_: the loop's rhs evaluated by Newton (counted in rhs_evaluations).
-  long rest_steps_ = 0, rest_retry_ = 0, rest_evaluations_ = 0;
+  long rest_steps_ = 0, rest_retry_ = 0, rest_frame_retry_ = 0, rest_evaluations_ = 0;
   bool rest_polished_ = false;
   // A held value finished by BDF at its rest point (kRestStiffStability): the stability-bound
   // steps counted so far, and whether pint_ is BDF for that reason until the next jump.
@@ -1829,14 +1829,19 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     // failed there in every held value of ct under noise 1e-6 held 1e-2, 10 evaluations each).
     if (pint_->steps() < std::max(rest_retry_, segment_steps0_ + kRetrySteps)) return false;
     pint_->dense(t_now, w_dense_, 1);
-    const double gate = centred ? std::max(kRestGate, kRestFrameGate) : kRestGate;
-    if (!(w_dense_.norm() * pint_->last_step() <= gate * w_.norm())) return false;
+    // The frame's looser gate has its own retries: its failures do not delay the attempts at
+    // kRestGate (which cost the paper's oscillator 1 % more steps).
+    const double change = w_dense_.norm() * pint_->last_step();
+    const bool near = change <= kRestGate * w_.norm();
+    if (!near && !(centred && change <= kRestFrameGate * w_.norm() &&
+                   pint_->steps() >= rest_frame_retry_))
+      return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
-      rest_retry_ = pint_->steps() + kRetrySteps;
+      (near ? rest_retry_ : rest_frame_retry_) = pint_->steps() + kRetrySteps;
       return false;
     }
     rest_ = std::move(rest);
@@ -1955,7 +1960,7 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
 // only the forcing (or the scale of w) changed.
 void Simulator::Run::restart_physical(double t, bool new_segment) {
   rest_ = RestPoint();  // a new held value, or a new scale of w
-  rest_retry_ = 0;
+  rest_retry_ = rest_frame_retry_ = 0;
   rest_polished_ = false;
   rest_bound_steps_ = 0;
   if (new_segment && rest_on_stiff_) {  // the configured method again (kRestStiffStability)

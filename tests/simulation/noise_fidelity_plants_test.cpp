@@ -324,6 +324,32 @@ TEST(NoiseFidelityPlants, ContinuousLawHandingOverBeforeTKeepsTheTransientAccura
   EXPECT_LE(a.run_steps, 3'541 * 103 / 100);
 }
 
+// The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame") where it pays
+// most: the dc motor under u_fxt at T = 100, noise 1e-3 ||x0|| held T/100, from T over 20 held
+// values (horizon 1.2 T: the reference's cost). Each held value rings into its rest point, a focus
+// with ~100 turns per held value and 2.6 turns per e-folding (tools/plant_audit.py at T = 100:
+// 121,522 steps over 2 T before the frame, 60,118 with it); from the rest point found by Newton
+// the held value is integrated in the frame of its linearisation, an exact change of variables.
+// The reference (BDF in the plant's coordinates, fresh at every jump) knows nothing of rest
+// points or frames; bound 1e-7 ||x0|| (issue 12, item 3). Measured: see the assertions' values.
+TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReference) {
+  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_dc_motor.yaml");
+  s.T = 100.0;
+  const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
+  ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1e-2 * s.T);
+  spec.horizon = 1.2 * s.T;
+  testing::ReferenceSettings reference;
+  reference.rtol = 3e-15;  // at the default 1e-14 the spread was 1.5e-8 ||x0||
+  reference.atol = 1e-2 * reference.rtol;
+  const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
+  SCOPED_TRACE(describe(a));
+  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
+  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+  std::printf("rest frame T=100: worst %.3e spread %.3e steps %ld ref %ld\n", a.worst, a.reference_spread, a.run_steps, a.reference_steps);
+}
+
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
 // through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
 // of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
