@@ -68,7 +68,15 @@
 // an exact change of variables (whatever J's error, which only leaves more in phi'): phi' is the
 // field's part beyond the linearisation, O(d^2), so the steps follow the nonlinearity, not the
 // turns, and grow as d falls. The frame's origin sigma_c moves with the state (kRestFrameRebase).
-// A new held value (restart) starts in the fixed coordinates again.
+// It is entered only about a focus whose turns set the steps (kRestFrameTurns,
+// kRestFrameStepTurn), left where its steps shrink (kRestFrameShrink), and a new held value
+// (restart) starts in the fixed coordinates again. Measured (tools/plant_audit.py, dc motor,
+// steps before -> after): T = 1, noise 1e-6 ||x0|| held 1e-2: fxt 8,380 -> 6,587, pt / ct 8,455 ->
+// 6,867 (budget 6,000: the held values' transient before their rest point, ~39 of ~78 steps
+// each, ~10 steps per turn of the nominal flow's e^{sigma M_T}, M_T's eigenvalues +- 7.4 i, is
+// not this frame's); T = 100, noise 1e-3 held 1e-2: fxt 121,522 -> 60,553; 1e-6 held 1e-2: fxt
+// 56,332 -> 33,924, pt / ct 11,543 / 11,538 -> 8,155 / 8,161. Against the physical-time
+// reference: noise_fidelity_plants_test.cpp (RestPointFrameAtLongPrescribedTime..., 1.7e-9 ||x0||).
 #include <memory>
 
 #include "control/homogeneous_flow.hpp"

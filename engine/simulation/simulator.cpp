@@ -254,10 +254,11 @@ constexpr double kRestToleranceMax = 1e-3;
 // and at a rest point found within kRestFrameDistance of the state (the scaled distance,
 // rest_point.hpp) the held value continues in that frame: an exact change of variables, whose
 // steps are limited by the field's part beyond the linearisation (~d^2), not by the focus's
-// turns. Measured (dc motor, fxt; tools/plant_audit.py cells, steps before -> after): T = 1,
-// noise 1e-6 ||x0|| held 1e-2 8,380 -> 6,587; T = 100, 1e-3:1e-2 121,522 -> 60,118, 1e-6:1e-2
-// 56,332 -> 33,924. Gate / distance 1e-2 / 0.1: 7,865 / 82,073 / 44,173; 0.1 / 0.3: 6,626 /
-// 64,791 / 35,371; 1 / 1: 6,647 / 60,718 / 34,006.
+// turns. Measured (dc motor, fxt; tools/plant_audit.py cells T = 1 noise 1e-6 ||x0|| held 1e-2,
+// T = 100 1e-3:1e-2 and 1e-6:1e-2; before the frame 8,380 / 121,522 / 56,332 steps), gate /
+// distance 1e-2 / 0.1: 7,865 / 82,073 / 44,173; 0.1 / 0.3: 6,626 / 64,791 / 35,371; 0.3 / 1:
+// 6,587 / 60,118 / 33,924; 1 / 1: 6,647 / 60,718 / 34,006 (before the frame's entry criteria,
+// centred_polar_integrator.hpp: with them 6,587 / 60,553 / 33,924).
 constexpr double kRestFrameGate = 0.3;
 constexpr double kRestFrameDistance = 1.0;
 // The fast regime's held values in polar coordinates centred on x_hat = 0

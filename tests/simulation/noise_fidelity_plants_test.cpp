@@ -331,7 +331,9 @@ TEST(NoiseFidelityPlants, ContinuousLawHandingOverBeforeTKeepsTheTransientAccura
 // 121,522 steps over 2 T before the frame, 60,118 with it); from the rest point found by Newton
 // the held value is integrated in the frame of its linearisation, an exact change of variables.
 // The reference (BDF in the plant's coordinates, fresh at every jump) knows nothing of rest
-// points or frames; bound 1e-7 ||x0|| (issue 12, item 3). Measured: see the assertions' values.
+// points or frames; bound 1e-7 ||x0|| (issue 12, item 3), the reference at rtol 3e-15 (at the
+// default 1e-14 its spread was 1.5e-8 ||x0||, not 10x below the bound). Measured: worst 1.66e-9
+// ||x0|| (t = 91.5), spread 5.6e-10, 36,443 steps (reference 3,176,676), 27 s.
 TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReference) {
   auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_dc_motor.yaml");
   s.T = 100.0;
@@ -347,7 +349,8 @@ TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReferen
   EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
   EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
   EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
-  std::printf("rest frame T=100: worst %.3e spread %.3e steps %ld ref %ld\n", a.worst, a.reference_spread, a.run_steps, a.reference_steps);
+  // main 54541da (before the frame): 73,805 steps on the same run (its scenario file).
+  EXPECT_LE(a.run_steps, 40'000);
 }
 
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
