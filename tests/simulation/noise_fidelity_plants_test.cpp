@@ -324,35 +324,6 @@ TEST(NoiseFidelityPlants, ContinuousLawHandingOverBeforeTKeepsTheTransientAccura
   EXPECT_LE(a.run_steps, 3'541 * 103 / 100);
 }
 
-// The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame") where it pays
-// most: the dc motor under u_fxt at T = 100, noise 1e-3 ||x0|| held T/100, from T over 20 held
-// values (horizon 1.2 T: the reference's cost). Each held value rings into its rest point, a focus
-// with ~100 turns per held value and 2.6 turns per e-folding (tools/plant_audit.py at T = 100:
-// 121,522 steps over 2 T before the frame, 60,118 with it); from the rest point found by Newton
-// the held value is integrated in the frame of its linearisation, an exact change of variables.
-// The reference (BDF in the plant's coordinates, fresh at every jump) knows nothing of rest
-// points or frames; bound 1e-7 ||x0|| (issue 12, item 3), the reference at rtol 3e-15 (at the
-// default 1e-14 its spread was 1.5e-8 ||x0||, not 10x below the bound). Measured: worst 1.66e-9
-// ||x0|| (t = 91.5), spread 5.6e-10, 36,443 steps (reference 3,176,676), 27 s.
-TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReference) {
-  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_dc_motor.yaml");
-  s.T = 100.0;
-  const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
-  ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1e-2 * s.T);
-  spec.horizon = 1.2 * s.T;
-  testing::ReferenceSettings reference;
-  reference.rtol = 3e-15;  // at the default 1e-14 the spread was 1.5e-8 ||x0||
-  reference.atol = 1e-2 * reference.rtol;
-  const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
-  SCOPED_TRACE(describe(a));
-  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
-  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
-  EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
-  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
-  // main 54541da (before the frame): 73,805 steps on the same run (its scenario file).
-  EXPECT_LE(a.run_steps, 40'000);
-}
-
 // The fast-mode plant (open-loop eigenvalues ~7000 and 6, the input acting on the fast mode
 // through a coupling of 1): its design cancels the fast mode with K0 = (-4.9e7, -7006), so noise
 // of 1e-3 ||x0|| on x_1 alone moves u by ~5e4 and swings the state out to 2e6 ||x0|| (6e7 under
@@ -555,23 +526,46 @@ namespace {
 // Measured (seed 7; scales in ||x0|| -> in c): steps 55,475 -> 39,382, worst difference 3.3e-10
 // -> 3.7e-10 ||x0||, reference spread 6.6e-11 ||x0||. The step bound lies between (both over the
 // issue's 2,000 + 20 per held value = 3,200); the accuracy bound is issue 12 item 3's 1e-7 ||x0||.
-TEST(NoiseFidelityPlants, DcMotorFxtAtLongPrescribedTimeAgreesWithTheReference) {
+// The DC motor at T = 100 under u_fxt, noise 1e-3 ||x0|| held T / 100, seed 7, over `horizon`,
+// against the physical-time reference at `reference` times the run's rtol (and 1e-2 of that times
+// its atol): the cases below.
+Agreement dc_motor_fxt_at_long_prescribed_time(double horizon, double reference) {
   auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
                                         "/scenarios/plant_dc_motor.yaml");
   s.T = 100.0;
   const Plant p{scenario::closed_loop_spec(s), s.initial_states.front()};
-  ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
-  spec.horizon = 60.0;
-  testing::ReferenceSettings reference;
-  reference.rtol = 1e-3 * spec.integrator.rtol;
-  reference.atol = 1e-5 * spec.integrator.atol;
-  const Agreement a = compare_with_reference(spec, p.x0, 7, reference);
-  SCOPED_TRACE(describe(a));
-  ASSERT_TRUE(a.reference_ok) << a.reference_failure;
-  ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+  ClosedLoopSpec spec = noisy(p, control::ControllerKind::fxt, 1e-3, 1.0);
+  spec.horizon = horizon;
+  testing::ReferenceSettings settings;
+  settings.rtol = reference * spec.integrator.rtol;
+  settings.atol = 1e-2 * reference * spec.integrator.atol;
+  const Agreement a = compare_with_reference(spec, p.x0, 7, settings);
+  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
+  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
   EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
-  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
-  EXPECT_LE(a.run_steps, 45'000);
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm()) << describe(a);
+  return a;
+}
+
+TEST(NoiseFidelityPlants, DcMotorFxtAtLongPrescribedTimeAgreesWithTheReference) {
+  const Agreement a = dc_motor_fxt_at_long_prescribed_time(60.0, 1e-3);
+  EXPECT_LE(a.run_steps, 45'000) << describe(a);
+}
+
+// The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame") where it pays
+// most: the dc motor under u_fxt at T = 100, noise 1e-3 ||x0|| held T/100, from T over 20 held
+// values (horizon 1.2 T: the reference's cost). Each held value rings into its rest point, a focus
+// with ~100 turns per held value and 2.6 turns per e-folding (tools/plant_audit.py at T = 100:
+// 121,522 steps over 2 T before the frame, 60,553 with it); from the rest point found by Newton
+// the held value is integrated in the frame of its linearisation, an exact change of variables.
+// The reference (BDF in the plant's coordinates, fresh at every jump) knows nothing of rest
+// points or frames; bound 1e-7 ||x0|| (issue 12, item 3), the reference at 3e-3 of the run's
+// rtol (at the default 1e-2 its spread was 1.5e-8 ||x0||, not 10x below the bound). Measured: worst 1.66e-9
+// ||x0|| (t = 91.5), spread 5.6e-10, 36,443 steps (reference 3,176,676), 27 s.
+TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReference) {
+  const Agreement a = dc_motor_fxt_at_long_prescribed_time(120.0, 3e-3);
+  // main 54541da (before the frame): 73,805 steps on the same run (its scenario file).
+  EXPECT_LE(a.run_steps, 40'000) << describe(a);
 }
 
 }  // namespace
