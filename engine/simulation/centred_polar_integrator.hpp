@@ -52,8 +52,34 @@
 // in t. Its tolerances: the physical phase's factor
 // (Integrator::set_tolerance_factor, the fast regime's tau) times `loosening`, as one absolute
 // tolerance on every component of y (all O(1); rho and theta are relative in x_hat).
+//
+// The rest point's frame. Near the end of a held value the state rings into its rest point, a
+// focus: on the dc motor (fxt, noise 1e-3 ||x0|| held 1e-2 T at T = 100) with eigenvalues of the
+// polar loop's (rho, theta) rates ~-1.5 +- 25.4 i, -2.0 and 0 (the invariant theta^T P_T theta)
+// per unit sigma, 2.6 turns per e-folding of its distance d, ~100 turns per held value, 60 of
+// them before the linearised solution's bound admits it (Simulator::Run::rest_until, d ~ 1e-6
+// at the held values' tolerance ~1e-9); DOP853 resolves them at ~8-14 steps per turn (its
+// accuracy, h |mu| ~ 0.45, not its stability), 450 of the 577 steps of a held value. Once the
+// simulator has found the rest point w* (enter_rest_frame, Simulator::Run::rest_until), the held
+// value continues in the frame of its linearisation: with u = (rho - rho0, theta), u* that of w*,
+// J the Jacobian of u's rates at u* (central differences) and its modal exponential
+// (control::ModalExponential: J~ = V diag(mu) V^{-1} the generator actually evaluated),
+//     u = u* + e^{(sigma - sigma_c) J} phi,   phi' = e^{-(sigma - sigma_c) J} (u' - J~ (u - u*)),
+// an exact change of variables (whatever J's error, which only leaves more in phi'): phi' is the
+// field's part beyond the linearisation, O(d^2), so the steps follow the nonlinearity, not the
+// turns, and grow as d falls. The frame's origin sigma_c moves with the state (kRestFrameRebase).
+// It is entered only about a focus whose turns set the steps (kRestFrameTurns,
+// kRestFrameStepTurn), left where its steps shrink (kRestFrameShrink), and a new held value
+// (restart) starts in the fixed coordinates again. Measured (tools/plant_audit.py, dc motor,
+// steps before -> after): T = 1, noise 1e-6 ||x0|| held 1e-2: fxt 8,380 -> 6,587, pt / ct 8,455 ->
+// 6,867 (budget 6,000: the held values' transient before their rest point, ~39 of ~78 steps
+// each, ~10 steps per turn of the nominal flow's e^{sigma M_T}, M_T's eigenvalues +- 7.4 i, is
+// not this frame's); T = 100, noise 1e-3 held 1e-2: fxt 121,522 -> 60,553; 1e-6 held 1e-2: fxt
+// 56,332 -> 33,924, pt / ct 11,543 / 11,538 -> 8,155 / 8,161. Against the physical-time
+// reference: noise_fidelity_plants_test.cpp (RestPointFrameAtLongPrescribedTime..., 1.7e-9 ||x0||).
 #include <memory>
 
+#include "control/homogeneous_flow.hpp"
 #include "simulation/erk_integrator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
@@ -65,6 +91,23 @@ class CentredPolarIntegrator final : public Integrator {
   // The longest step in sigma (r changes by at most ~e^8 in one step; the transient lasts ~6-9
   // units of sigma): also the bound ARKODE's first-step estimate is given.
   static constexpr double kMaxSigmaStep = 8.0;
+  // The difference step of the rest point's frame's Jacobian (O(1) components: truncation
+  // ~1e-12, rounding ~1e-10 relative, which only moves the frame, not the solution).
+  static constexpr double kRestFrameDifference = 1e-6;
+  // The frame's origin moves to the current sigma (a restart of the one-step method there) once
+  // e^{(sigma - sigma_c) max|Re mu|} exceeds e^kRestFrameRebase (advance()).
+  static constexpr double kRestFrameRebase = 0.3;
+  // The frame only about a focus that turns at least this many radians per e-folding of its
+  // fastest mode (max|Im mu| / max|Re mu|): dc motor 3.9 (T = 1) and 12.7 (T = 100); the paper's
+  // oscillator's rest points (~-1.3 +- 0.8 i) ring too little for the frame's restarts to pay.
+  static constexpr double kRestFrameTurns = 2.0;
+  // The frame is left (for the rest of the held value) where its step falls below this fraction
+  // of the last one before it.
+  static constexpr double kRestFrameShrink = 0.25;
+  // ... and entered only where the steps are set by the focus's turns: the last step turned it by
+  // at least this many radians (dc motor ~0.5; the fast-mode plant's rest points ~0.01, its steps
+  // set by its gains of 5e7, where the frame's entries and exits cost 3-21 % more steps).
+  static constexpr double kRestFrameStepTurn = 0.1;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
   // `table`: the one-step pair (Dormand-Prince 5(4) or DOP853's dormand_prince_8_5, above).
@@ -78,6 +121,10 @@ class CentredPolarIntegrator final : public Integrator {
   void dense_estimate(double t, Eigen::Ref<math::Vector> out) const override;
   const char* solver_name() const override { return "ARKODE"; }
   void begin_run() override;
+  // The rest point's frame (the header) about w* (loop coordinates) for the rest of the held
+  // value, from the current state: false (nothing changed) where it cannot be built.
+  bool enter_rest_frame(const math::Vector& w_star);
+  bool in_rest_frame() const;
 
  private:
   class PolarLoop;
@@ -93,6 +140,11 @@ class CentredPolarIntegrator final : public Integrator {
   void accurate_state(double sigma, math::Vector& out) const;
 
   PhysicalClosedLoop& loop_;
+  control::ModalExponential rest_modes_;  // e^{s J} of the rest point's frame
+  long rest_evaluations_ = 0;             // the frame's Jacobians
+  double rest_growth_ = 0;                // max |Re mu| of J
+  bool rest_frame_refused_ = false;       // enter_rest_frame declined in this held value
+  double rest_entry_step_ = 0;            // the last step before the frame
   std::unique_ptr<PolarLoop> polar_;
   std::unique_ptr<ErkIntegrator> inner_;
   // The dense output's second solve (accurate_state), on its own loop and workspace copy.

@@ -269,6 +269,19 @@ constexpr long kRestStiffSteps = 10;
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
 // (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
+// The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame"): where the
+// centred polar coordinates step a held value, Newton is tried once the last step changed w by
+// <= kRestFrameGate of itself (not only from sqrt(tol), where the linearised solution is near),
+// and at a rest point found within kRestFrameDistance of the state (the scaled distance,
+// rest_point.hpp) the held value continues in that frame: an exact change of variables, whose
+// steps are limited by the field's part beyond the linearisation (~d^2), not by the focus's
+// turns. Measured (dc motor, fxt; tools/plant_audit.py cells T = 1 noise 1e-6 ||x0|| held 1e-2,
+// T = 100 1e-3:1e-2 and 1e-6:1e-2; before the frame 8,380 / 121,522 / 56,332 steps), gate /
+// distance 1e-2 / 0.1: 7,865 / 82,073 / 44,173; 0.1 / 0.3: 6,626 / 64,791 / 35,371; 0.3 / 1:
+// 6,587 / 60,118 / 33,924; 1 / 1: 6,647 / 60,718 / 34,006 (before the frame's entry criteria,
+// centred_polar_integrator.hpp: with them 6,587 / 60,553 / 33,924).
+constexpr double kRestFrameGate = 0.3;
+constexpr double kRestFrameDistance = 1.0;
 // The fast regime's held values in polar coordinates centred on x_hat = 0
 // (centred_polar_integrator.hpp; a held value after one that ended at its rest point, where
 // transient_size_ > 0, Run::restart_physical; the others there: kCentredSlowLoosening): the
@@ -798,7 +811,7 @@ class Simulator::Run {
   bool rest_eligible_ = false;
   RestPoint rest_;
   // rest_evaluations_: the loop's rhs evaluated by Newton (counted in rhs_evaluations).
-  long rest_steps_ = 0, rest_retry_ = 0, rest_evaluations_ = 0;
+  long rest_steps_ = 0, rest_retry_ = 0, rest_frame_retry_ = 0, rest_evaluations_ = 0;
   bool rest_polished_ = false;
   // A held value finished by BDF at its rest point (kRestStiffStability): the stability-bound
   // steps counted so far, and whether pint_ is BDF for that reason until the next jump.
@@ -1863,24 +1876,34 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
                      tol,
                      std::max(tol, kRestToleranceMax));
   const double kRestGate = std::sqrt(tol), kRestPolish = kRestGate;
+  auto* const centred =
+      pint_ == centred_ && centred_ ? static_cast<CentredPolarIntegrator*>(centred_) : nullptr;
   if (rest_.w.size() == 0) {
     // Not in the first kRetrySteps steps of a held value either: there the state is still
     // leaving the jump (the first step passed the gate below only by being short, and Newton
     // failed there in every held value of ct under noise 1e-6 held 1e-2, 10 evaluations each).
     if (pint_->steps() < std::max(rest_retry_, segment_steps0_ + kRetrySteps)) return false;
     pint_->dense(t_now, w_dense_, 1);
-    if (!(w_dense_.norm() * pint_->last_step() <= kRestGate * w_.norm())) return false;
+    // The frame's looser gate has its own retries: its failures do not delay the attempts at
+    // kRestGate (which cost the paper's oscillator 1 % more steps).
+    const double change = w_dense_.norm() * pint_->last_step();
+    const bool near = change <= kRestGate * w_.norm();
+    if (!near && !(centred && change <= kRestFrameGate * w_.norm() &&
+                   pint_->steps() >= rest_frame_retry_))
+      return false;
     Vector scale(n_);
     physical_loop_.component_scales(w_, scale);
     RestPoint rest = find_rest_point(physical_loop_, t_now, w_, scale, tol);
     rest_evaluations_ += rest.evaluations;
     if (rest.w.size() == 0 || !(rest.decay_rate > 0)) {
-      rest_retry_ = pint_->steps() + kRetrySteps;
+      (near ? rest_retry_ : rest_frame_retry_) = pint_->steps() + kRetrySteps;
       return false;
     }
     rest_ = std::move(rest);
   }
   double distance = rest_.distance_from(w_);
+  if (centred && !centred->in_rest_frame() && distance <= kRestFrameDistance)
+    centred->enter_rest_frame(rest_.w);
   if (distance <= kRestPolish && !rest_polished_) {
     // Newton's rest point from the gate's state is polished once, with the component scales of
     // a state within kRestPolish of it, so that its own error stays below the tolerance. From
@@ -1899,7 +1922,8 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     // kRestStiffStability: at a polished rest point that the linearised solution's bound cannot
     // take over, a one-step method stepping at its stability limit goes to BDF for the rest of
     // the held value.
-    if (rest_polished_ && stiff_ && pint_ != stiff_ &&
+    // (Not in the rest point's frame: its steps are not set by the focus's stability.)
+    if (rest_polished_ && stiff_ && pint_ != stiff_ && !(centred && centred->in_rest_frame()) &&
         rest_.mu.cwiseAbs().maxCoeff() * pint_->last_step() >= kRestStiffStability &&
         ++rest_bound_steps_ >= kRestStiffSteps) {
       switch_to_stiff(t_now);
@@ -1991,7 +2015,7 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
 // only the forcing (or the scale of w) changed.
 void Simulator::Run::restart_physical(double t, bool new_segment) {
   rest_ = RestPoint();  // a new held value, or a new scale of w
-  rest_retry_ = 0;
+  rest_retry_ = rest_frame_retry_ = 0;
   rest_polished_ = false;
   rest_bound_steps_ = 0;
   if (new_segment && rest_on_stiff_) {  // the configured method again (kRestStiffStability)
