@@ -15,6 +15,7 @@
 #include "control/homogeneous_flow.hpp"
 #include "design/paper_example.hpp"
 #include "math/homogeneous_norm.hpp"
+#include "math/linalg.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/physical_closed_loop.hpp"
 
@@ -66,7 +67,7 @@ TEST(CentredPolarIntegrator, NominalLoopFollowsTheClosedFormAndStopsExactly) {
     const math::HomogeneousNorm norm(math::Dilation(c.gains.Gd), c.gains.PT);
     Vector xi0(2);
     xi0 << 0.6, -0.8;
-    xi0 *= 0.2 / std::sqrt(xi0.dot(c.gains.PT * xi0));
+    xi0 *= 0.2 / math::quadratic_norm(c.gains.PT, xi0);  // ||xi0|| in P_T: 0.2
     const double N0 = 0.2;
     nl.controller->reset(xi0, nl.ws);
     nl.loop.start_run(N0, nl.ws);
