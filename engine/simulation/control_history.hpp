@@ -79,6 +79,8 @@ class ControlHistory {
   // `side` (left: piece k-1, right: piece k); at begin() and end() the only piece there.
   // Throws std::out_of_range outside [begin(), end()].
   void value(double s, Side side, Eigen::Ref<Vector> u) const;
+  // The index of the piece that serves value(s, side) (s in [begin(), end()], unchecked).
+  std::size_t piece_at(double s, Side side) const { return find(s, side); }
   // The first breakpoint strictly after s among the stored pieces (+inf if none).
   double next_breakpoint(double s) const;
   // Frees the pieces with b_k <= s (the piece containing s, if any, and the newest piece are kept).

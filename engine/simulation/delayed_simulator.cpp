@@ -145,7 +145,8 @@ class DelayedSimulator::Run final : public ControlObserver {
   Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
       : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
         horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau * kPlantLagFraction),
-        n_(s.spec_.design.A.rows()), x_(n_), z_(n_), xi_unit_(n_),
+        n_(s.spec_.design.A.rows()), exact_(s.q2_.is_zero()), x_(n_), z_(n_), xi_unit_(n_),
+        seg_x_(n_), f_(n_), f_dense_(n_), z_dense_(n_), E_(n_, n_),
         recorder_(res, s.sample_times_, SampleRows{n_, 0, false}, SampleStatistics::state,
                   s.spec_.output, s.spec_.horizon) {
     if (s.check_predictor_)
@@ -155,11 +156,18 @@ class DelayedSimulator::Run final : public ControlObserver {
   // Plant at t = 0.
   void start(const Vector& x0) {
     x_ = x0;
+    largest_ = x0.cwiseAbs().maxCoeff();
+    const Matrix& A = s_.spec_.design.A;
+    log_norm_ = -kInf;
+    for (Eigen::Index i = 0; i < A.rows(); ++i)
+      log_norm_ = std::max(log_norm_, A(i, i) + A.row(i).cwiseAbs().sum() - std::abs(A(i, i)));
     z_ = x0 / scale_;
     s_x_ = -tau_;
     s_.plant_->start_run(scale_);
-    s_.integrator_->reset(0.0, z_);
-    ++reinitializations_;
+    if (!exact_) {
+      s_.integrator_->reset(0.0, z_);
+      ++reinitializations_;
+    }
     steps0_ = s_.integrator_->steps();
     rhs0_ = s_.integrator_->rhs_evaluations();
     recorder_.observe_levels(r_of(x0), [](std::size_t) { return 0.0; });
@@ -178,11 +186,18 @@ class DelayedSimulator::Run final : public ControlObserver {
   }
   void arrived(double t_s) override {
     // With q2 = 0, x(t) = y(t - tau) (proof of Theorem thm:PT_predictor): x = 0 from t_s + tau.
-    if (s_.q2_.is_zero() && snap_time_ == kInf) snap_time_ = t_s + tau_;
+    if (s_.q2_.is_zero() && snap_time_ == kInf) {
+      snap_s_ = t_s;
+      snap_time_ = t_s + tau_;
+    }
   }
 
   // Advances the plant as far as the history allows (at most to `until`).
   void advance(double until) {
+    if (exact_) {
+      advance_exact(until);
+      return;
+    }
     ControlHistory& h = s_.history_;
     CvodeIntegrator& integ = *s_.integrator_;
     until = std::min({until, h.end(), horizon_});
@@ -216,19 +231,7 @@ class DelayedSimulator::Run final : public ControlObserver {
           // to 1e-9 at t = 25.1, departed by t ~ 30 (ln(1e12) / 4.65 = 5.9), overflowed at t = 157
           // (lin and tv, which never snap to x = 0). A limit of this open-loop integration of the
           // plant, not of the closed loop (y stays finite): solver_failure, with that said.
-          failed_ = true;
-          const double alpha =
-              Eigen::EigenSolver<Matrix>(s_.spec_.design.A, false).eigenvalues().real().maxCoeff();
-          std::ostringstream msg;
-          msg.precision(4);
-          msg << "plant: the state x left double precision at t = " << t_now
-              << " (largest finite ||x||_inf before: " << scale_ << "): the plant is integrated "
-                 "open-loop from the history of u, and with max Re eig(A) = " << alpha
-              << " its integration error grows as e^{" << alpha << " t}, so x departs from x(t) = "
-                 "y(t - tau) (the predictor loop's state) about ln(1/rtol) / " << alpha << " = "
-              << std::log(1.0 / s_.spec_.integrator.rtol) / alpha
-              << " after tau: a limit of the plant's open-loop simulation, not of the closed loop";
-          message_ = msg.str();
+          fail_beyond_double(t_now, scale_);
           return;
         }
         emit_samples_until(t_now, true);
@@ -279,6 +282,128 @@ class DelayedSimulator::Run final : public ControlObserver {
     }
   }
 
+  // q2 = 0: the plant propagated by the closed form of its solution (Predictor::fit and
+  // response, predictor.hpp): over a step [s0, s1] of the history's time (t = s + tau),
+  //     x(s1 + tau) = e^{A (s1 - s0)} x(s0 + tau) + int_{s0}^{s1} e^{A (s1 - s)} B u(s) ds,
+  // exact (to rounding) for the polynomial or constant u of one piece, so no step size follows
+  // A's spectrum (the stiff plant, eigenvalue -1000, fxt at T = 100: CVODE's BDF stopped at the
+  // step limit, ~323,000 steps needed). A step may span several smooth pieces between two
+  // breakpoints of u when one interpolant of the history's degree reproduces u on them to rtol
+  // (fit()'s check at the midpoints between its nodes and at both ends): the pieces are
+  // consecutive steps of the feedback loop, far shorter than the plant's own time scales. The
+  // number of pieces tried doubles after an accepted step and halves after a rejected one.
+  // Samples and epsilon-crossings inside a step come from the same formula over [s0, t - tau].
+  void advance_exact(double until) {
+    ControlHistory& h = s_.history_;
+    until = std::min({until, h.end(), horizon_});
+    const double s_until = until - tau_;
+    const double rtol = s_.spec_.integrator.rtol;
+    while (!failed_ && s_x_ < s_until) {
+      const std::size_t k = h.piece_at(s_x_, ControlHistory::Side::right);
+      const bool constant = h.piece_constant(k);
+      // The last piece a step from s_x may reach: up to the next breakpoint, or s_until.
+      std::size_t last = k;
+      if (!constant)
+        while (last + 1 < h.size() && h.piece_begin(last + 1) < s_until &&
+               !h.piece_breakpoint(last + 1) && !h.piece_constant(last + 1))
+          ++last;
+      std::size_t span = std::min<std::size_t>(span_, last - k + 1);
+      const int degree = constant ? 0 : h.degree();
+      seg_s0_ = s_x_;
+      for (;;) {
+        seg_s1_ = std::min(h.piece_end(k + span - 1), s_until);
+        const double deviation = s_.predictor_.fit(h, seg_s0_, seg_s1_, degree, seg_g_);
+        // The state's error from the interpolant's: <= len deviation sup ||e^{A r}||_inf, with
+        // ||e^{A r}||_inf <= e^{mu r} (mu the logarithmic norm), against the CVODE plant's local
+        // tolerance rtol ||x|| + atol (its largest state).
+        const double len = seg_s1_ - seg_s0_;
+        const double tol = rtol * x_.cwiseAbs().maxCoeff() + s_.spec_.integrator.atol * largest_;
+        if (span == 1 || len * deviation * std::exp(std::max(log_norm_, 0.0) * len) <= tol) break;
+        span = (span + 1) / 2;
+      }
+      span_ = span == std::min<std::size_t>(span_, last - k + 1) ? std::min<std::size_t>(2 * span_, 1u << 20)
+                                                                 : span;
+      seg_x_ = x_;
+      const double t1 = seg_s1_ == s_until ? until : seg_s1_ + tau_;
+      s_.predictor_.response(seg_s1_ - seg_s0_, seg_g_, E_, f_);
+      x_.noalias() = E_ * seg_x_;
+      x_ += f_;
+      ++exact_steps_;
+      largest_ = std::max(largest_, x_.cwiseAbs().maxCoeff());
+      if (!x_.allFinite()) {
+        fail_beyond_double(t1, seg_x_.cwiseAbs().maxCoeff());
+        return;
+      }
+      emit_samples_until(t1, true);
+      recorder_.record_state(t1, x_);
+      track_epsilons(t_prev_, t1);
+      t_prev_ = t_x_ = t1;
+      s_x_ = seg_s1_;
+      if (seg_s1_ == snap_s_) {  // x(t_s + tau) = y(t_s) = 0: the identity takes over
+        s_.diagnostics_.snap_jump = x_.norm();
+        x_.setZero();
+        t_prev_ = t_x_ = snap_time_;
+        recorder_.record_state(t_x_, x_);
+        track_epsilons(t_x_, t_x_);
+      }
+      if (exact_steps_ > s_.spec_.integrator.max_steps) {
+        failed_ = true;
+        message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_x_);
+        return;
+      }
+      h.drop_before(s_x_);
+    }
+  }
+
+  // x(t) within the plant's last step: CVODE's dense output, or (exact) the closed form over
+  // [s0, t - tau] with the step's interpolant restricted there (re-fitted at its own nodes).
+  void state_at(double t, Vector& out) {
+    if (exact_) {
+      const double s = std::clamp(t - tau_, seg_s0_, seg_s1_);
+      const Eigen::Index d = seg_g_.cols() - 1;
+      // sigma' in [-1, 1] on [s0, s] is sigma = -1 + theta (sigma' + 1) on [s0, s1].
+      const double theta = (s - seg_s0_) / (seg_s1_ - seg_s0_);
+      dense_g_.resize(seg_g_.rows(), d + 1);
+      // Composition with the affine map, by Horner on the coefficient columns: the polynomial
+      // in sigma' is sum_j g_j (theta sigma' + theta - 1)^j.
+      Matrix acc = Matrix::Zero(seg_g_.rows(), d + 1);
+      for (Eigen::Index j = d; j >= 0; --j) {
+        // acc <- acc * (theta sigma' + (theta - 1)) + g_j
+        Matrix next = Matrix::Zero(seg_g_.rows(), d + 1);
+        for (Eigen::Index i = 0; i <= d; ++i) {
+          next.col(i) += (theta - 1.0) * acc.col(i);
+          if (i + 1 <= d) next.col(i + 1) += theta * acc.col(i);
+        }
+        next.col(0) += seg_g_.col(j);
+        acc = next;
+      }
+      dense_g_ = acc;
+      s_.predictor_.response(s - seg_s0_, dense_g_, E_dense_, f_dense_);
+      out.noalias() = E_dense_ * seg_x_;
+      out += f_dense_;
+      return;
+    }
+    s_.integrator_->dense(t, z_dense_);
+    out = scale_ * z_dense_;
+  }
+
+  // x left double precision at t_now (largest finite ||x||_inf before: `largest`).
+  void fail_beyond_double(double t_now, double largest) {
+    failed_ = true;
+    const double alpha =
+        Eigen::EigenSolver<Matrix>(s_.spec_.design.A, false).eigenvalues().real().maxCoeff();
+    std::ostringstream msg;
+    msg.precision(4);
+    msg << "plant: the state x left double precision at t = " << t_now
+        << " (largest finite ||x||_inf before: " << largest << "): the plant is integrated "
+           "open-loop from the history of u, and with max Re eig(A) = " << alpha
+        << " its integration error grows as e^{" << alpha << " t}, so x departs from x(t) = "
+           "y(t - tau) (the predictor loop's state) about ln(1/rtol) / " << alpha << " = "
+        << std::log(1.0 / s_.spec_.integrator.rtol) / alpha
+        << " after tau: a limit of the plant's open-loop simulation, not of the closed loop";
+    message_ = msg.str();
+  }
+
   // The plant up to the horizon (or the end of the history), then the recorder's end of the run;
   // at most `feedback_samples` samples are kept (those of the feedback loop's u and y).
   void finish(Eigen::Index feedback_samples) {
@@ -295,8 +420,10 @@ class DelayedSimulator::Run final : public ControlObserver {
 
   bool failed() const { return failed_; }
   const std::string& message() const { return message_; }
-  long steps() const { return s_.integrator_->steps() - steps0_; }
-  long rhs_evaluations() const { return s_.integrator_->rhs_evaluations() - rhs0_; }
+  long steps() const { return exact_ ? exact_steps_ : s_.integrator_->steps() - steps0_; }
+  long rhs_evaluations() const {
+    return exact_ ? 0 : s_.integrator_->rhs_evaluations() - rhs0_;
+  }
   long reinitializations() const { return reinitializations_; }
 
  private:
@@ -343,11 +470,11 @@ class DelayedSimulator::Run final : public ControlObserver {
       const double eps = res_.epsilons[j];
       double lo = t0, hi = t1;
       if (t1 > t0) {
-        Vector z(n_);
+        Vector xm(n_);
         for (int it = 0; it < 60 && hi - lo > 4 * kEps * std::max(1.0, hi); ++it) {
           const double mid = 0.5 * (lo + hi);
-          s_.integrator_->dense(mid, z);
-          (r_of(scale_ * z) > eps ? lo : hi) = mid;
+          state_at(mid, xm);
+          (r_of(xm) > eps ? lo : hi) = mid;
         }
       }
       return hi;
@@ -360,10 +487,7 @@ class DelayedSimulator::Run final : public ControlObserver {
     while (recorder_.sample_due(t_now)) {
       const double tk = recorder_.next_sample_time();
       Vector xk = x_;
-      if (dense && tk < t_now) {
-        s_.integrator_->dense(tk, z_);
-        xk = scale_ * z_;
-      }
+      if (dense && tk < t_now) state_at(tk, xk);
       if (s_.check_predictor_) {
         // The history covers [t_k - tau, t_k] (the plant never passes its end).
         const ControlHistory& h = s_.history_;
@@ -378,7 +502,16 @@ class DelayedSimulator::Run final : public ControlObserver {
   RunResult& res_;
   double scale_, c_norm_, tau_, horizon_, chunk_;
   Eigen::Index n_;
+  bool exact_;  // q2 = 0: exact propagation per piece (advance_exact), else CVODE
   Vector x_, z_, xi_unit_;
+  // The exact propagation's last step: over [seg_s0_, seg_s1_] from seg_x_.
+  std::size_t span_ = 1;  // pieces the next exact step tries
+  double seg_s0_ = 0, seg_s1_ = 0, snap_s_ = kNaN;
+  Matrix seg_g_, dense_g_;  // the step's interpolant of B u (Predictor::fit), its restriction
+  Vector seg_x_, f_, f_dense_, z_dense_;
+  Matrix E_, E_dense_;
+  long exact_steps_ = 0;
+  double largest_ = 0, log_norm_ = 0;  // max ||x||_inf so far; mu_inf(A) = max_i a_ii + sum_j!=i |a_ij|
   const Vector no_control_;  // the plant's samples hold no u (SampleRows::m = 0)
   RunRecorder recorder_;
   double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, last_log_r_ = kNaN;

@@ -1,5 +1,6 @@
 #include "simulation/predictor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -8,48 +9,17 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "math/zero_order_hold.hpp"
+#include "math/constants.hpp"
 
 namespace ptsim::simulation {
-namespace {
 
-
-// Gauss-Legendre nodes and weights on [-1, 1]: Newton's method on P_G from the Chebyshev guess
-// (converges to rounding in a few iterations for G <= 32).
-void gauss_legendre(int G, Vector& x, Vector& w) {
-  x.resize(G);
-  w.resize(G);
-  for (int i = 0; i < G; ++i) {
-    double z = std::cos(math::kPi * (i + 0.75) / (G + 0.5)), dp = 1.0;
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1.0, p1 = z;  // P_0, P_1; recurrence up to P_G
-      for (int k = 2; k <= G; ++k) {
-        const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = G * (z * p1 - p0) / (z * z - 1.0);
-      const double dz = p1 / dp;
-      z -= dz;
-      if (std::abs(dz) <= 1e-16) break;
-    }
-    x[i] = z;
-    w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
-  }
-}
-
-}  // namespace
-
-Predictor::Predictor(const Matrix& A, const Matrix& B, double tau, int gauss_points)
-    : A_(A), B_(B), tau_(tau) {
+Predictor::Predictor(const Matrix& A, const Matrix& B, double tau) : A_(A), B_(B), tau_(tau) {
   math::require_shape(A, A.rows(), A.rows(), "predictor: A");
   math::require_shape(B, A.rows(), -1, "predictor: B");
   math::require_finite(A, "predictor: A");
   math::require_finite(B, "predictor: B");
   if (!(std::isfinite(tau) && tau >= 0))
     throw math::InputError("predictor: tau: expected a finite number >= 0, got " + std::to_string(tau));
-  if (gauss_points < 1 || gauss_points > 32)
-    throw math::InputError("predictor: gauss_points: expected 1..32, got " + std::to_string(gauss_points));
   eAtau_ = (A_ * tau_).exp();
   if (!eAtau_.allFinite()) {
     // The free response e^{A tau} of eq. predictor grows as e^{alpha tau}, alpha = max Re eig(A):
@@ -64,7 +34,6 @@ Predictor::Predictor(const Matrix& A, const Matrix& B, double tau, int gauss_poi
            "e^{709.8}); expected tau * max Re eig(A) < 709.8, i.e. tau < " << 709.78 / alpha;
     throw math::InputError(msg.str());
   }
-  gauss_legendre(gauss_points, gl_nodes_, gl_weights_);
 }
 
 Vector Predictor::integral(const ControlHistory& h, double lo, double hi) const {
@@ -76,8 +45,8 @@ Vector Predictor::integral(const ControlHistory& h, double lo, double hi) const 
     throw math::InputError("predictor: the history [" + std::to_string(h.begin()) + ", " +
                            std::to_string(h.end()) + "] does not cover the window [" +
                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  Vector acc = Vector::Zero(n), u(m), sum(n);
-  Matrix Phi = Matrix::Identity(n, n);  // e^{A (hi - b')}, b' the upper end of the current overlap
+  Vector acc = Vector::Zero(n), f(n);
+  Matrix Phi = Matrix::Identity(n, n), E(n, n);  // e^{A (hi - b')}, b' the upper end of the overlap
   for (std::size_t k = h.size(); k-- > 0;) {
     const double a = std::max(h.piece_begin(k), lo), b = std::min(h.piece_end(k), hi);
     if (h.piece_begin(k) >= hi) continue;  // newer than the window
@@ -85,26 +54,79 @@ Vector Predictor::integral(const ControlHistory& h, double lo, double hi) const 
       if (h.piece_end(k) <= lo) break;     // older than the window: done
       continue;
     }
-    const double len = b - a;
-    if (h.piece_constant(k)) {
-      h.piece_value(k, a, u);
-      const auto zoh = math::zero_order_hold(A_, B_, len);
-      acc.noalias() += Phi * (zoh.Bd * u);
-      Phi = Phi * zoh.Ad;
-    } else {
-      sum.setZero();
-      for (Eigen::Index i = 0; i < gl_nodes_.size(); ++i) {
-        const double s = 0.5 * (a + b) + 0.5 * len * gl_nodes_[i];
-        h.piece_value(k, s, u);
-        const Matrix E = (A_ * (b - s)).exp();
-        sum.noalias() += (0.5 * len * gl_weights_[i]) * (E * (B_ * u));
-      }
-      acc.noalias() += Phi * sum;
-      Phi = Phi * Matrix((A_ * len).exp());
-    }
+    fit(h, a, b, h.piece_constant(k) ? 0 : h.degree(), G_);
+    response(b - a, G_, E, f);
+    acc.noalias() += Phi * f;
+    Phi = Phi * E;
     if (a <= lo) break;
   }
   return acc;
+}
+
+const Predictor::Fit& Predictor::fit_of(int d) const {
+  if (fits_.size() <= static_cast<std::size_t>(d)) fits_.resize(static_cast<std::size_t>(d) + 1);
+  Fit& f = fits_[static_cast<std::size_t>(d)];
+  if (f.nodes.size() == 0) {
+    f.nodes.resize(d + 1);
+    Matrix V(d + 1, d + 1);
+    for (int i = 0; i <= d; ++i) {
+      f.nodes[i] = std::cos(math::kPi * (i + 0.5) / (d + 1));
+      for (int j = 0; j <= d; ++j) V(i, j) = std::pow(f.nodes[i], j);
+    }
+    f.vandermonde_inv = V.fullPivLu().inverse();
+  }
+  return f;
+}
+
+void Predictor::polynomial(const Matrix& G, double sigma, Eigen::Ref<Vector> out) {
+  out = G.col(G.cols() - 1);
+  for (Eigen::Index j = G.cols() - 1; j-- > 0;) out = G.col(j) + sigma * out;
+}
+
+double Predictor::fit(const ControlHistory& h, double lo, double hi, int d, Matrix& G) const {
+  const Eigen::Index n = A_.rows();
+  const Fit& fd = fit_of(d);
+  const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
+  u_.resize(B_.cols());
+  values_.resize(n, d + 1);
+  for (int i = 0; i <= d; ++i) {
+    h.value(mid + half * fd.nodes[i], ControlHistory::Side::right, u_);
+    values_.col(i).noalias() = B_ * u_;
+  }
+  // From the differences to node 0's value: the rows j >= 1 of V^{-1} sum to 0, so their rounding
+  // is relative to u's variation over [lo, hi], not to u (LinearSegmentPropagator::polynomial_forcing).
+  const Matrix differences = values_.colwise() - values_.col(0);
+  G.noalias() = differences * fd.vandermonde_inv.transpose();
+  G.col(0) += values_.col(0);
+  if (d == 0) return 0.0;
+  double worst = 0;
+  bu_.resize(n);
+  p_.resize(n);
+  auto check = [&](double sigma, double s, ControlHistory::Side side) {
+    h.value(s, side, u_);
+    bu_.noalias() = B_ * u_;
+    polynomial(G, sigma, p_);
+    worst = std::max(worst, (bu_ - p_).cwiseAbs().maxCoeff());
+  };
+  check(-1.0, lo, ControlHistory::Side::right);
+  check(1.0, hi, ControlHistory::Side::left);
+  for (int i = 0; i < d; ++i) {
+    const double sigma = 0.5 * (fd.nodes[i] + fd.nodes[i + 1]);
+    check(sigma, mid + half * sigma, ControlHistory::Side::right);
+  }
+  return worst;
+}
+
+void Predictor::response(double len, const Matrix& G, Matrix& E, Vector& f) const {
+  const Eigen::Index n = A_.rows(), d = G.cols() - 1, N = n + d + 1;
+  augmented_.setZero(N, N);
+  augmented_.topLeftCorner(n, n) = A_ * len;
+  augmented_.topRightCorner(n, d + 1) = len * G;
+  for (Eigen::Index j = 1; j <= d; ++j) augmented_(n + j, n + j - 1) = 2.0 * j;  // (sigma^j)' = j sigma^{j-1}, dsigma = 2
+  const Matrix X = augmented_.exp();
+  E = X.topLeftCorner(n, n);
+  f = X.col(n).head(n);
+  for (Eigen::Index j = 1; j <= d; ++j) f += (j % 2 ? -1.0 : 1.0) * X.col(n + j).head(n);  // w(-1)
 }
 
 Vector Predictor::apply(const Eigen::Ref<const Vector>& x, const ControlHistory& h, double t) const {
