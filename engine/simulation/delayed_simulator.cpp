@@ -62,6 +62,48 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
   return spec;
 }
 
+
+// The identity x(t) = y(t - tau) for t >= tau (q2 = 0, proof of Theorem thm:PT_predictor) on the
+// recorded x. The plant is propagated open-loop from the history of u: nothing feeds its error
+// back, so with alpha = max Re eig(A) > 0 its rounding (and, under CVODE, integration) error grows
+// as e^{alpha t} and x leaves the identity once that factor beats ~1/eps (the cart-pole, alpha =
+// 4.65, T = 100, tau = 25: exact to 5e-14 of max ||y|| at t = 25.1, 7 % at t = 32, 1e186 times
+// max ||y|| before the snap at 125, where x = 0 is set by the identity). Checked: the jump of the
+// snap, ||x(t_s + tau-)|| <= kIdentityTolerance max ||y|| (max over y0 and the feedback loop's
+// samples), and ||x(t_k)|| <= 2 max ||y|| at the samples t_k >= tau (sup ||x|| on [tau, horizon]
+// is sup ||y|| on [0, horizon - tau]; the factor 2 covers the two sample grids' phases). Returns
+// what failed ("" if nothing).
+constexpr double kIdentityTolerance = 1e-6;
+
+std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
+                               const Vector& y0, double snap_jump) {
+  double y_sup = y0.stableNorm();
+  for (Eigen::Index k = 0; k < y.cols(); ++k) y_sup = std::max(y_sup, y.col(k).stableNorm());
+  double t_departed = kNaN;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k)
+    if (res.t[k] >= tau && !(res.x.col(k).stableNorm() <= 2 * y_sup)) {
+      t_departed = res.t[k];
+      break;
+    }
+  const bool jump = std::isfinite(snap_jump) && !(snap_jump <= kIdentityTolerance * y_sup);
+  if (!jump && std::isnan(t_departed)) return "";
+  const double alpha = Eigen::EigenSolver<Matrix>(A, false).eigenvalues().real().maxCoeff();
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << "plant: the integrated x left the identity x(t) = y(t - tau) of the predictor (q2 = 0): ";
+  if (jump)
+    msg << "||x(t_s + tau-)|| = " << snap_jump << " against max ||y|| = " << y_sup
+        << " (tolerance " << kIdentityTolerance << " max ||y||)";
+  if (jump && !std::isnan(t_departed)) msg << "; ";
+  if (!std::isnan(t_departed)) msg << "||x|| exceeded 2 max ||y|| = " << 2 * y_sup << " first at t = " << t_departed;
+  msg << ". The plant is simulated open-loop from the history of u, and with max Re eig(A) = "
+      << alpha << " its error grows as e^{" << alpha << " t} (from rounding, 1e-16, the departure "
+      << "takes about ln(1e16) / " << alpha << " = " << std::log(1e16) / std::max(alpha, 1e-300)
+      << " after tau): the predictor loop's y and settling time are not affected, the recorded x "
+         "is not the plant's state";
+  return msg.str();
+}
+
 }  // namespace
 
 // z' = A z + (B u(t - tau) + q2(t)) / scale with x = scale z: the plant, scaled so that one
@@ -259,7 +301,7 @@ class DelayedSimulator::Run final : public ControlObserver {
       if (at_break && reached && stop < horizon_) {
         // A known discontinuity of u(t - tau) or q2: restart the multistep method there.
         if (stop == snap_time_) {
-          s_.diagnostics_.snap_jump = x_.norm();
+          s_.diagnostics_.snap_jump = x_.stableNorm();
           x_.setZero();
           recorder_.record_state(stop, x_);
           track_epsilons(stop, stop);
@@ -340,7 +382,7 @@ class DelayedSimulator::Run final : public ControlObserver {
       t_prev_ = t_x_ = t1;
       s_x_ = seg_s1_;
       if (seg_s1_ == snap_s_) {  // x(t_s + tau) = y(t_s) = 0: the identity takes over
-        s_.diagnostics_.snap_jump = x_.norm();
+        s_.diagnostics_.snap_jump = x_.stableNorm();
         x_.setZero();
         t_prev_ = t_x_ = snap_time_;
         recorder_.record_state(t_x_, x_);
@@ -614,6 +656,20 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
     return res;
   }
   // q2 = 0: x(t) = y(t - tau) for t >= tau.
+  const std::string departure =
+      identity_departure(spec_.design.A, d.tau, res, res.y, y0, diagnostics_.snap_jump);
+  if (!departure.empty()) {
+    res.status = RunStatus::solver_failure;
+    res.message = departure;
+    if (fb.status == RunStatus::settled) {
+      std::ostringstream ts;
+      ts.precision(15);
+      ts << " (the predictor loop settled at t_s = " << fb.settling_time << ", t_s + tau = "
+         << fb.settling_time + d.tau << ")";
+      res.message += ts.str();
+    }
+    return res;
+  }
   for (double t : fb.arrival_times)
     if (t + d.tau <= spec_.horizon) res.arrival_times.push_back(t + d.tau);
   for (double t : fb.exit_times)

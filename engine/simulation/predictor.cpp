@@ -121,12 +121,18 @@ void Predictor::response(double len, const Matrix& G, Matrix& E, Vector& f) cons
   const Eigen::Index n = A_.rows(), d = G.cols() - 1, N = n + d + 1;
   augmented_.setZero(N, N);
   augmented_.topLeftCorner(n, n) = A_ * len;
-  augmented_.topRightCorner(n, d + 1) = len * G;
+  // f is linear in G: the exponential is taken of G / gamma (gamma = max |g|), so that the
+  // forcing's size does not enter the scaling and squaring (Eigen scales by the whole matrix's
+  // norm: the cart-pole's u ~ 1e52 at T = 100, tau = 25 meant ~170 squarings of A len / 2^170,
+  // and x came out 0).
+  const double g = G.cwiseAbs().maxCoeff(), gamma = g > 0 && std::isfinite(g) ? g : 1.0;
+  augmented_.topRightCorner(n, d + 1) = (len / gamma) * G;
   for (Eigen::Index j = 1; j <= d; ++j) augmented_(n + j, n + j - 1) = 2.0 * j;  // (sigma^j)' = j sigma^{j-1}, dsigma = 2
   const Matrix X = augmented_.exp();
   E = X.topLeftCorner(n, n);
   f = X.col(n).head(n);
   for (Eigen::Index j = 1; j <= d; ++j) f += (j % 2 ? -1.0 : 1.0) * X.col(n + j).head(n);  // w(-1)
+  f *= gamma;
 }
 
 Vector Predictor::apply(const Eigen::Ref<const Vector>& x, const ControlHistory& h, double t) const {
