@@ -187,7 +187,7 @@ class DelayedSimulator::Run final : public ControlObserver {
   Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
       : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
         horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau * kPlantLagFraction),
-        n_(s.spec_.design.A.rows()), exact_(s.q2_.is_zero()), x_(n_), z_(n_), xi_unit_(n_),
+        n_(s.spec_.design.A.rows()), exact_(s.q2_.is_zero() && s.closed_form_plant_), x_(n_), z_(n_), xi_unit_(n_),
         seg_x_(n_), f_(n_), f_dense_(n_), z_dense_(n_), E_(n_, n_),
         recorder_(res, s.sample_times_, SampleRows{n_, 0, false}, SampleStatistics::state,
                   s.spec_.output, s.spec_.horizon) {

@@ -104,6 +104,9 @@ class DelayedSimulator final : public RunSimulator {
   // Evaluates the predictor formula (eq. predictor) from the integrated x and the history at
   // every sample: an independent check of the method (costs a matrix exponential per piece).
   void set_check_predictor(bool on) { check_predictor_ = on; }
+  // q2 = 0: the plant by its closed form per piece of the history (on, the default) or, off, by
+  // CVODE in physical time as under a disturbance (the second method, for tests and benchmarks).
+  void set_closed_form_plant(bool on) { closed_form_plant_ = on; }
 
  private:
   class Plant;
@@ -120,6 +123,7 @@ class DelayedSimulator final : public RunSimulator {
   std::unique_ptr<CvodeIntegrator> integrator_;
   std::vector<double> sample_times_;  // output sample times (empty: none kept)
   bool check_predictor_ = false;
+  bool closed_form_plant_ = true;
   Diagnostics diagnostics_;
 };
 

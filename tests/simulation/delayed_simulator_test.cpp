@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -407,6 +408,109 @@ TEST(DelayedSimulator, UnstablePlantFollowsItsFreeResponseBeforeTau) {
   }
   EXPECT_EQ(checked, 101);  // t = 0, 0.05, ..., tau
   EXPECT_LE(worst, 1e-9);
+}
+
+// The audit's cell stiff / fxt / delay at T = 100 (tools/plant_audit.py, scenarios/plant_stiff.yaml:
+// eigenvalues 0, -1, -1000, BDF), tau = T/4 = 25, x0 = (1, 0, 0). Integrated by CVODE in physical
+// time the plant stopped at the step limit at t = 37.84 (200,000 plant steps, ~323,000 needed);
+// propagated by the closed form per piece of the history (Predictor::fit/response) it settles.
+// Ground truths: (1) Theorems thm:FxT_hom_control and thm:PT_predictor, t_s = tau + T ||y0 / c||_d
+// with y0 = e^{A tau} x0, c = max(||y0||_{P_T}, 1) (the audit's closed form; ||.||_d evaluated
+// independently by HomogeneousNorm), to the audit's delay tolerance 1e-10 T (measured 2.6e-12 T);
+// (2) a second method on a shorter case: CVODE (BDF, rtol 1e-12) integrating the same plant in
+// physical time up to t = 28 (it gets there within 1,000,000 steps), x to 1e-10 of the largest
+// state (measured 4.6e-12: both are accurate to ~rtol, the closed form to rounding);
+// (3) the identity x(t + tau) = y(t) of the proof against the feedback loop's y (its own CVODE
+// integration in polar coordinates): here only to 1e-6 of the largest state, measured 1.2e-7, the
+// same for both plant methods (1.1e-7 at t = 27 for each): the feedback loop's error on this
+// plant at T = 100, not the plant's; the snap jump ||x(t_s + tau-)|| is within it (2.2e-9).
+TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
+  B << 0, 0, 1000;
+  const double T = 100.0, tau = 25.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  ASSERT_TRUE(spec.design.certificate.valid());
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.integrator.method = IntegrationMethod::bdf;
+  spec.delay.tau = tau;
+  spec.horizon = 60.0;
+  spec.output.sample_period = 0.1;  // tau = 250 samples
+  DelayedSimulator sim(spec);
+  Vector x0 = Vector::Zero(3);
+  x0[0] = 1.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  const Vector y0 = (A * tau).exp() * x0;
+  const double c = std::max(std::sqrt(y0.dot(spec.design.PT * y0)), 1.0);
+  const math::HomogeneousNorm norm(math::Dilation(spec.design.Gd), spec.design.PT);
+  const double expected = tau + T * std::min(1.0, norm.evaluate(y0 / c).value);
+  EXPECT_LT(expected, T + tau - 1.0);  // the premise: fxt lands before T + tau
+  EXPECT_NEAR(res.settling_time, expected, 1e-10 * T);
+  double largest = 0, worst = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) largest = std::max(largest, res.x.col(k).norm());
+  for (Eigen::Index k = 0; k + 250 < res.t.size(); ++k)
+    worst = std::max(worst, (res.x.col(k + 250) - res.y.col(k)).norm());
+  EXPECT_LE(worst, 1e-6 * largest);
+  EXPECT_LE(sim.diagnostics().snap_jump, 1e-6 * largest);
+
+  auto shorter = spec;
+  shorter.horizon = 28.0;
+  shorter.integrator.max_steps = 1000000;
+  DelayedSimulator cvode(shorter);
+  cvode.set_closed_form_plant(false);
+  const auto ref = cvode.run(x0, 1);
+  ASSERT_EQ(ref.status, RunStatus::not_settled) << ref.message;  // the horizon ends before t_s
+  ASSERT_EQ(ref.t.size(), 281);
+  double apart = 0;
+  for (Eigen::Index k = 0; k < ref.t.size(); ++k) {
+    ASSERT_EQ(ref.t[k], res.t[k]);
+    apart = std::max(apart, (ref.x.col(k) - res.x.col(k)).norm());
+  }
+  EXPECT_LE(apart, 1e-10 * largest);
+}
+
+// The cart-pole (scenarios/plant_cart_pole.yaml, open-loop unstable: max Re eig(A) = 4.65) at
+// T = 10, tau = 2.5: the plant, propagated open-loop from the history of u, leaves the identity
+// x(t) = y(t - tau) as its rounding grows as e^{4.65 t} (about ln(1e16) / 4.65 = 7.9 after the
+// start of the stretch it amplifies), before the snap at T + tau = 12.5 sets x = 0. That was a
+// silent "settled" over a wrong x (at T = 100: ||x|| up to 1e240 against max ||y|| = 9e52); the
+// run now fails and says why. Ground truth: the feedback loop's y (an independent integration):
+// the departure the check reports is real (||x(t + tau) - y(t)|| >= max ||y|| at the reported
+// time, from the samples), and early on x follows y (<= 1e-9 max ||y|| at t = tau + 0.1: the
+// check is not what a correct x would trip).
+TEST(DelayedSimulator, UnstablePlantLeavingThePredictorIdentityFailsWithTheReason) {
+  Matrix A(4, 4), B(4, 1);
+  A << 0, 1, 0, 0, 0, 0, -0.981, 0, 0, 0, 0, 1, 0, 0, 21.582, 0;
+  B << 0, 1, 0, -2;
+  const double T = 10.0, tau = 2.5;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  ASSERT_TRUE(spec.design.certificate.valid());
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.delay.tau = tau;
+  spec.horizon = T + tau + 1.0;
+  spec.output.sample_period = 0.01;  // tau = 250 samples
+  DelayedSimulator sim(spec);
+  Vector x0(4);
+  x0 << 0.1, 0.0, 0.2, 0.0;
+  const auto res = sim.run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::solver_failure);
+  EXPECT_NE(res.message.find("left the identity x(t) = y(t - tau)"), std::string::npos) << res.message;
+  EXPECT_NE(res.message.find("max Re eig(A) = 4.646"), std::string::npos) << res.message;
+  const auto at = res.message.find("first at t = ");
+  ASSERT_NE(at, std::string::npos) << res.message;
+  const double t_departed = std::stod(res.message.substr(at + 13));
+  double y_sup = 0;
+  for (Eigen::Index k = 0; k < res.y.cols(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
+  const auto k_dep = static_cast<Eigen::Index>(std::lround(t_departed / 0.01));
+  const auto k_early = static_cast<Eigen::Index>(std::lround((tau + 0.1) / 0.01));
+  ASSERT_LT(k_dep, res.t.size());
+  EXPECT_GT(t_departed, tau);
+  EXPECT_LT(t_departed, T + tau);
+  EXPECT_GE((res.x.col(k_dep) - res.y.col(k_dep - 250)).norm(), y_sup);
+  EXPECT_LE((res.x.col(k_early) - res.y.col(k_early - 250)).norm(), 1e-9 * y_sup);
 }
 
 }  // namespace
