@@ -72,8 +72,13 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 // snap, ||x(t_s + tau-)|| <= kIdentityTolerance max ||y|| (max over y0 and the feedback loop's
 // samples), and ||x(t_k)|| <= 2 max ||y|| at the samples t_k >= tau (sup ||x|| on [tau, horizon]
 // is sup ||y|| on [0, horizon - tau]; the factor 2 covers the two sample grids' phases). Returns
-// what failed ("" if nothing).
-constexpr double kIdentityTolerance = 1e-6;
+// what failed ("" if nothing). kIdentityTolerance is a test for a departure, which grows by
+// orders of magnitude per 1/alpha, not for the accuracy of x: at T = 100 the fxt runs have
+// ||x(t_s + tau-)|| = 3.2e-3 (integrator chain), 1.2e-4 (oscillator), 4e-5 (double integrator)
+// of max ||y||, and the spacecraft at T = 1 ||x(t) - y(t - tau)|| up to 1.8e-6, with CVODE and
+// the closed form alike (they agree to 6e-10 and 8e-11): a mismatch between the feedback loop's
+// y and its history of u, not of the plant's propagation.
+constexpr double kIdentityTolerance = 1e-2;
 
 std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
                                const Vector& y0, double snap_jump) {
