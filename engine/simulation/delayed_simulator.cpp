@@ -444,9 +444,10 @@ class DelayedSimulator::Run final : public ControlObserver {
     msg << "plant: the state x left double precision at t = " << t_now
         << " (largest finite ||x||_inf before: " << largest << "): the plant is integrated "
            "open-loop from the history of u, and with max Re eig(A) = " << alpha
-        << " its integration error grows as e^{" << alpha << " t}, so x departs from x(t) = "
-           "y(t - tau) (the predictor loop's state) about ln(1/rtol) / " << alpha << " = "
-        << std::log(1.0 / s_.spec_.integrator.rtol) / alpha
+        << " its " << (exact_ ? "rounding" : "integration") << " error grows as e^{" << alpha
+        << " t}, so x departs from x(t) = y(t - tau) (the predictor loop's state) about ln(1/"
+        << (exact_ ? "eps" : "rtol") << ") / " << alpha << " = "
+        << std::log(1.0 / (exact_ ? kEps : s_.spec_.integrator.rtol)) / alpha
         << " after tau: a limit of the plant's open-loop simulation, not of the closed loop";
     message_ = msg.str();
   }

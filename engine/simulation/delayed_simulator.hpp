@@ -19,11 +19,17 @@
 //       appended to a ControlHistory (control_history.hpp: constant pieces exact, smooth pieces
 //       as degree-8 Chebyshev interpolants in t, both limits at every breakpoint), seeded with phi
 //       on [-tau, 0];
-//   (c) the plant x' = A x + B u(t - tau) + q2(t) is integrated in physical time by a second CVODE
-//       instance (Adams, the spec's rtol, atol = the spec's atol times max(|x0|, |y0|), a scale
-//       that follows the trajectory once it grows 64-fold: kPlantScaleGrowth), reading
-//       u(t - tau) from the history, with stop times (and re-initialisation) at every breakpoint
-//       of u plus tau, at the jumps of q2 and at the breakpoints of phi plus tau. The plant is
+//   (c) the plant x' = A x + B u(t - tau) + q2(t) in physical time, reading u(t - tau) from the
+//       history. With q2 = 0 by the closed form of its solution, step by step along the history's
+//       pieces, x(b + tau) = e^{A (b - a)} x(a + tau) + int_a^b e^{A (b - s)} B u(s) ds, exact to
+//       rounding for the piece's constant or polynomial u (Predictor::fit / response: one matrix
+//       exponential of size n + p + 1 per step, no step size from A's spectrum; a step spans
+//       several smooth pieces between breakpoints when one interpolant reproduces them within
+//       rtol ||x|| + atol max ||x||). With q2 != 0 (or set_closed_form_plant(false)) by a second
+//       CVODE instance (the spec's method and rtol, atol = the spec's atol times max(|x0|, |y0|),
+//       a scale that follows the trajectory once it grows 64-fold: kPlantScaleGrowth), with stop
+//       times (and re-initialisation) at every breakpoint of u plus tau, at the jumps of q2 and
+//       at the breakpoints of phi plus tau. The plant is
 //       advanced whenever the feedback loop is a fixed fraction c of tau ahead of it
 //       (kPlantLagFraction in delayed_simulator.cpp), never beyond the end of the history, so the
 //       predictor of x(t) is computable at every t the plant reaches; pieces older than t - tau
@@ -46,8 +52,11 @@
 //     x0 != 0). Reported: settling_time = t_y + tau, with the feedback loop's error bound
 //     (status settled if that is <= horizon), arrival/exit times shifted by tau. At t_y + tau the
 //     plant's integrator is stopped and x is set to 0 exactly (the identity); the integrated
-//     value there, ||x(t_y + tau-)||, is only as accurate as the integration tolerance (about
-//     rtol ||x0||), not machine precision: DelayedSimulator::diagnostics().snap_jump. If y0 = 0
+//     value there, ||x(t_y + tau-)||, is only as accurate as the plant's propagation and the
+//     feedback loop's y: DelayedSimulator::diagnostics().snap_jump. An open-loop unstable plant's
+//     x leaves the identity (its rounding grows as e^{alpha t}): a snap jump above 1e-2 max ||y||
+//     or ||x(t_k)|| > 2 max ||y|| at a sample t_k >= tau is a solver_failure that says so
+//     (identity_departure in delayed_simulator.cpp). If y0 = 0
 //     (phi != 0 with the paper's x0* = -e^{-A tau} int e^{-A theta} B phi, the counter-example after
 //     Theorem thm:PT_predictor) t_y = 0 and the settling time is tau (0 if also x0 = 0 and
 //     phi = 0); the engine does not search [0, tau) for an earlier permanent zero of x, which

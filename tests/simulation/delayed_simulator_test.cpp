@@ -88,8 +88,8 @@ TEST(DelayedSimulator, SettlesAtExactlyTPlusTauForEveryInitialState) {
 }
 
 // The predictor is the future state: (1) y(t) of the feedback loop equals the predictor formula
-// evaluated from the integrated x(t) and the history (an independent computation: quadrature
-// and ZOH products, not the loop's ODE), and (2) x(t + tau) = y(t). Both compare two CVODE
+// evaluated from the integrated x(t) and the history (an independent computation: closed-form
+// products per piece, not the loop's ODE), and (2) x(t + tau) = y(t). Both compare two CVODE
 // integrations at rtol = 1e-12 over [0, 2.5] with errors ~ rtol ||x0|| per unit time, amplified
 // by at most ||e^{A s}|| = 1: tolerance 1e-10 ||x0|| (measured 2e-11 ||x0|| here, up to 2e-10 for
 // tau = 1.5, T = 0.5).

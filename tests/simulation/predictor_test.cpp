@@ -94,10 +94,11 @@ TEST(Predictor, ConstantPiecesAreExactForASingularA) {
   EXPECT_NEAR(I[1], 2 * 0.5 - 1.0, 1e-15);
 }
 
-// Polynomial (smooth) pieces: Gauss-Legendre with 8 points integrates e^{A(b-s)} B u(s) to far
-// below rounding on pieces of length 0.05 (error term 1.4e-24 h^17 sup|f^(16)|), so the predictor
-// equals Van Loan's exact value to rounding: 1e-14 relative. The window cuts the first and last
-// pieces (the partial overlaps are integrated on the cut interval).
+// Polynomial (smooth) pieces: the closed form per piece (Predictor::fit / response: centred
+// monomials through the Chebyshev nodes, one augmented exponential) against Van Loan's exact value
+// with the Taylor coefficients at lo (an independent construction: another basis, the whole window
+// in one exponential): to rounding, 1e-14 relative. The window cuts the first and last pieces (the
+// partial overlaps are integrated on the cut interval).
 TEST(Predictor, PolynomialPiecesMatchVanLoansExactIntegral) {
   const double tau = 0.5;
   const Predictor P(oscillator_A(), input_B(), tau);
@@ -119,6 +120,38 @@ TEST(Predictor, PolynomialPiecesMatchVanLoansExactIntegral) {
     const Vector exact = van_loan(oscillator_A(), input_B(), d, lo, t);
     const Vector got = P.integral(h, lo, t);
     EXPECT_LE((got - exact).norm(), 1e-14 * exact.norm()) << "t=" << t;
+  }
+}
+
+// The stiff plant (scenarios/plant_stiff.yaml: eigenvalues 0, -1, -1000) with pieces of length 0.5
+// (||A|| h = 500): Gauss-Legendre quadrature of e^{A (b - s)} B u(s), the predictor's former
+// method, has no useful error bound there (sup |f^(16)| ~ 1000^16); the closed form per piece has
+// no step-size condition. Reference: Van Loan's exponential over the whole window with the Taylor
+// coefficients at lo, as above; tolerance 1e-12 relative (the exponential of A h with
+// ||A h|| = 500 or 1000 by scaling and squaring, ~1e-13 relative; measured 2e-14 to 3e-14).
+TEST(Predictor, PolynomialPiecesOfAStiffPlantMatchVanLoansExactIntegral) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
+  B << 0, 0, 1000;
+  const double tau = 1.0;
+  const Predictor P(A, B, tau);
+  const std::vector<double> c{0.3, -1.2, 2.0, 0.5};
+  const Polynomial u(c, 0.0);
+  ControlHistory h(1);
+  for (int k = 0; k < 6; ++k) h.append_smooth(0.5 * k, 0.5 * (k + 1), false, u);
+  for (double t : {1.0, 1.73, 3.0}) {
+    const double lo = t - tau;
+    std::vector<double> d(c.size(), 0.0);
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      double f = 1;
+      for (std::size_t j = k; j < c.size(); ++j) {
+        d[k] += c[j] * std::pow(lo, static_cast<double>(j - k)) / f;
+        f *= static_cast<double>(j - k + 1);
+      }
+    }
+    const Vector exact = van_loan(A, B, d, lo, t);
+    const Vector got = P.integral(h, lo, t);
+    EXPECT_LE((got - exact).norm(), 1e-12 * exact.norm()) << "t=" << t;
   }
 }
 
