@@ -55,6 +55,7 @@
 #include "math/dilation.hpp"
 #include "control/controller.hpp"
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/delayed_simulator.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/simulator.hpp"
@@ -246,11 +247,14 @@ BENCHMARK(BM_UnmatchedDisturbanceRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosec
 // (delayed_simulator.hpp: the predictor's delay-free loop, the control history, the plant
 // integrated behind it), end to end to the horizon 2 (settling at T + tau = 1.5), no dense
 // samples. BM_DelayedRun / BM_NominalOscillatorRun in one benchmark run is the cost of the delay.
+// Arg 1: the plant by its closed form per piece of the history (the default); arg 0: by CVODE in
+// physical time (DelayedSimulator::set_closed_form_plant(false)); their ratio is the closed form's.
 void BM_DelayedRun(benchmark::State& state) {
   auto spec = nominal_spec();
   spec.delay.tau = 0.5;
   spec.horizon = 2.0;
-  const auto simulator = sim::make_simulator(spec);
+  const auto simulator = std::make_unique<sim::DelayedSimulator>(spec);
+  simulator->set_closed_form_plant(state.range(0) != 0);
   Vector x0(2);
   x0 << 0.2, 0.0;
   double error = 0;
@@ -264,7 +268,7 @@ void BM_DelayedRun(benchmark::State& state) {
   state.counters["settling_error"] = error;
   state.counters["steps"] = static_cast<double>(steps);
 }
-BENCHMARK(BM_DelayedRun)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DelayedRun)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 // The same nominal oscillator run (T = 1, horizon 1.5, x0 = (0.2, 0)) with sampled-data control,
 // h = 0.01 (the paper's numerical setting): the consistent discretization with the exact ZOH

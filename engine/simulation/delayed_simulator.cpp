@@ -62,7 +62,6 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
   return spec;
 }
 
-
 // The identity x(t) = y(t - tau) for t >= tau (q2 = 0, proof of Theorem thm:PT_predictor) on the
 // recorded x. The plant is propagated open-loop from the history of u: nothing feeds its error
 // back, so with alpha = max Re eig(A) > 0 its rounding (and, under CVODE, integration) error grows
@@ -100,12 +99,14 @@ std::string identity_departure(const Matrix& A, double tau, const RunResult& res
     msg << "||x(t_s + tau-)|| = " << snap_jump << " against max ||y|| = " << y_sup
         << " (tolerance " << kIdentityTolerance << " max ||y||)";
   if (jump && !std::isnan(t_departed)) msg << "; ";
-  if (!std::isnan(t_departed)) msg << "||x|| exceeded 2 max ||y|| = " << 2 * y_sup << " first at t = " << t_departed;
-  msg << ". The plant is simulated open-loop from the history of u, and with max Re eig(A) = "
-      << alpha << " its error grows as e^{" << alpha << " t} (from rounding, 1e-16, the departure "
-      << "takes about ln(1e16) / " << alpha << " = " << std::log(1e16) / std::max(alpha, 1e-300)
-      << " after tau): the predictor loop's y and settling time are not affected, the recorded x "
-         "is not the plant's state";
+  if (!std::isnan(t_departed))
+    msg << "||x|| exceeded 2 max ||y|| = " << 2 * y_sup << " first at t = " << t_departed;
+  msg << ". The plant is simulated open-loop from the history of u, with max Re eig(A) = " << alpha;
+  if (alpha > 0)
+    msg << ": its error grows as e^{" << alpha << " t} (from rounding, 1e-16, the departure takes "
+        << "about ln(1e16) / " << alpha << " = " << std::log(1e16) / alpha << " after tau)";
+  msg << ": the predictor loop's y and settling time are not affected, the recorded x is not the "
+         "plant's state";
   return msg.str();
 }
 
@@ -192,7 +193,8 @@ class DelayedSimulator::Run final : public ControlObserver {
   Run(DelayedSimulator& s, RunResult& res, double scale, double c_norm)
       : s_(s), res_(res), scale_(scale), c_norm_(c_norm), tau_(s.spec_.delay.tau),
         horizon_(s.spec_.horizon), chunk_(s.spec_.delay.tau * kPlantLagFraction),
-        n_(s.spec_.design.A.rows()), exact_(s.q2_.is_zero() && s.closed_form_plant_), x_(n_), z_(n_), xi_unit_(n_),
+        n_(s.spec_.design.A.rows()), exact_(s.q2_.is_zero() && s.closed_form_plant_), x_(n_),
+        z_(n_), xi_unit_(n_),
         seg_x_(n_), f_(n_), f_dense_(n_), z_dense_(n_), E_(n_, n_),
         recorder_(res, s.sample_times_, SampleRows{n_, 0, false}, SampleStatistics::state,
                   s.spec_.output, s.spec_.horizon) {
@@ -368,8 +370,8 @@ class DelayedSimulator::Run final : public ControlObserver {
         if (span == 1 || len * deviation * std::exp(std::max(log_norm_, 0.0) * len) <= tol) break;
         span = (span + 1) / 2;
       }
-      span_ = span == std::min<std::size_t>(span_, last - k + 1) ? std::min<std::size_t>(2 * span_, 1u << 20)
-                                                                 : span;
+      const bool whole = span == std::min<std::size_t>(span_, last - k + 1);  // none rejected
+      span_ = whole ? std::min<std::size_t>(2 * span_, std::size_t{1} << 20) : span;
       seg_x_ = x_;
       const double t1 = seg_s1_ == s_until ? until : seg_s1_ + tau_;
       s_.predictor_.response(seg_s1_ - seg_s0_, seg_g_, E_, f_);

@@ -127,7 +127,8 @@ void Predictor::response(double len, const Matrix& G, Matrix& E, Vector& f) cons
   // and x came out 0).
   const double g = G.cwiseAbs().maxCoeff(), gamma = g > 0 && std::isfinite(g) ? g : 1.0;
   augmented_.topRightCorner(n, d + 1) = (len / gamma) * G;
-  for (Eigen::Index j = 1; j <= d; ++j) augmented_(n + j, n + j - 1) = 2.0 * j;  // (sigma^j)' = j sigma^{j-1}, dsigma = 2
+  // (sigma^j)' = j sigma^{j-1}, over sigma in [-1, 1] (length 2) for one unit of the matrix.
+  for (Eigen::Index j = 1; j <= d; ++j) augmented_(n + j, n + j - 1) = 2.0 * j;
   const Matrix X = augmented_.exp();
   E = X.topLeftCorner(n, n);
   f = X.col(n).head(n);

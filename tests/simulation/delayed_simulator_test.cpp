@@ -46,6 +46,19 @@ ClosedLoopSpec chain_spec(int n, double T, double tau, control::ControllerKind k
   return spec;
 }
 
+// The cart-pole (scenarios/plant_cart_pole.yaml, open-loop unstable: eigenvalue 4.65/s) under
+// the engine's design for T, u_ct, input delay tau.
+ClosedLoopSpec cart_pole_spec(double T, double tau) {
+  Matrix A(4, 4), B(4, 1);
+  A << 0, 1, 0, 0, 0, 0, -0.981, 0, 0, 0, 0, 1, 0, 0, 21.582, 0;
+  B << 0, 1, 0, -2;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, T);
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.delay.tau = tau;
+  return spec;
+}
+
 Vector vec2(double a, double b) {
   Vector v(2);
   v << a, b;
@@ -381,15 +394,10 @@ TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
 // per step, the relative error growing ~3e-11 per second of the growth: measured 7.6e-10 at
 // t = 25, here 2.3e-10).
 TEST(DelayedSimulator, UnstablePlantFollowsItsFreeResponseBeforeTau) {
-  Matrix A(4, 4), B(4, 1);
-  A << 0, 1, 0, 0, 0, 0, -0.981, 0, 0, 0, 0, 1, 0, 0, 21.582, 0;
-  B << 0, 1, 0, -2;
   const double T = 1.0, tau = 5.0;
-  ClosedLoopSpec spec;
-  spec.design = design::design_prescribed_time(A, B, T);
+  auto spec = cart_pole_spec(T, tau);
   ASSERT_TRUE(spec.design.certificate.valid());
-  spec.controller.kind = control::ControllerKind::ct;
-  spec.delay.tau = tau;
+  const Matrix& A = spec.design.A;
   spec.horizon = tau + 0.5;
   spec.output.sample_period = 0.05;
   DelayedSimulator sim(spec);
@@ -481,15 +489,9 @@ TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
 // time, from the samples), and early on x follows y (<= 1e-9 max ||y|| at t = tau + 0.1: the
 // check is not what a correct x would trip).
 TEST(DelayedSimulator, UnstablePlantLeavingThePredictorIdentityFailsWithTheReason) {
-  Matrix A(4, 4), B(4, 1);
-  A << 0, 1, 0, 0, 0, 0, -0.981, 0, 0, 0, 0, 1, 0, 0, 21.582, 0;
-  B << 0, 1, 0, -2;
   const double T = 10.0, tau = 2.5;
-  ClosedLoopSpec spec;
-  spec.design = design::design_prescribed_time(A, B, T);
+  auto spec = cart_pole_spec(T, tau);
   ASSERT_TRUE(spec.design.certificate.valid());
-  spec.controller.kind = control::ControllerKind::ct;
-  spec.delay.tau = tau;
   spec.horizon = T + tau + 1.0;
   spec.output.sample_period = 0.01;  // tau = 250 samples
   DelayedSimulator sim(spec);

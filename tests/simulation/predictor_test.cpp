@@ -46,6 +46,19 @@ class Polynomial final : public ControlSource {
 
 // int_{lo}^{hi} e^{A(hi - s)} B u(s) ds for u = sum_k c_k (s - lo)^k/k! (single input), by the
 // augmented exponential: z' = A z + B w_0, w_k' = w_{k+1}, w(lo) = c, z(lo) = 0.
+// The polynomial sum_j c_j s^j expanded at lo: coefficients d_k = u^{(k)}(lo).
+std::vector<double> taylor_at(const std::vector<double>& c, double lo) {
+  std::vector<double> d(c.size(), 0.0);
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    double f = 1;
+    for (std::size_t j = k; j < c.size(); ++j) {
+      d[k] += c[j] * std::pow(lo, static_cast<double>(j - k)) / f;
+      f *= static_cast<double>(j - k + 1);
+    }
+  }
+  return d;
+}
+
 Vector van_loan(const Matrix& A, const Matrix& B, const std::vector<double>& c, double lo, double hi) {
   const Eigen::Index n = A.rows(), K = static_cast<Eigen::Index>(c.size());
   Matrix M = Matrix::Zero(n + K, n + K);
@@ -108,15 +121,7 @@ TEST(Predictor, PolynomialPiecesMatchVanLoansExactIntegral) {
   for (int k = 0; k < 30; ++k) h.append_smooth(0.05 * k, 0.05 * (k + 1), false, u);
   for (double t : {0.5, 0.73, 1.5}) {
     const double lo = t - tau;
-    // Shift the polynomial's expansion point to lo: coefficients c_k' = u^{(k)}(lo).
-    std::vector<double> d(c.size(), 0.0);
-    for (std::size_t k = 0; k < c.size(); ++k) {
-      double f = 1;
-      for (std::size_t j = k; j < c.size(); ++j) {
-        d[k] += c[j] * std::pow(lo, static_cast<double>(j - k)) / f;
-        f *= static_cast<double>(j - k + 1);
-      }
-    }
+    const std::vector<double> d = taylor_at(c, lo);
     const Vector exact = van_loan(oscillator_A(), input_B(), d, lo, t);
     const Vector got = P.integral(h, lo, t);
     EXPECT_LE((got - exact).norm(), 1e-14 * exact.norm()) << "t=" << t;
@@ -141,14 +146,7 @@ TEST(Predictor, PolynomialPiecesOfAStiffPlantMatchVanLoansExactIntegral) {
   for (int k = 0; k < 6; ++k) h.append_smooth(0.5 * k, 0.5 * (k + 1), false, u);
   for (double t : {1.0, 1.73, 3.0}) {
     const double lo = t - tau;
-    std::vector<double> d(c.size(), 0.0);
-    for (std::size_t k = 0; k < c.size(); ++k) {
-      double f = 1;
-      for (std::size_t j = k; j < c.size(); ++j) {
-        d[k] += c[j] * std::pow(lo, static_cast<double>(j - k)) / f;
-        f *= static_cast<double>(j - k + 1);
-      }
-    }
+    const std::vector<double> d = taylor_at(c, lo);
     const Vector exact = van_loan(A, B, d, lo, t);
     const Vector got = P.integral(h, lo, t);
     EXPECT_LE((got - exact).norm(), 1e-12 * exact.norm()) << "t=" << t;
