@@ -68,8 +68,8 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 // as e^{alpha t} and x leaves the identity once that factor beats ~1/eps (the cart-pole, alpha =
 // 4.65, T = 100, tau = 25: exact to 5e-14 of max ||y|| at t = 25.1, 7 % at t = 32, 1e186 times
 // max ||y|| before the snap at 125, where x = 0 is set by the identity). Checked: the jump of the
-// snap, ||x(t_s + tau-)|| <= kIdentityTolerance max ||y|| (max over y0 and the feedback loop's
-// samples), and ||x(t_k)|| <= 2 max ||y|| at the samples t_k >= tau (sup ||x|| on [tau, horizon]
+// snap, ||x(t_s + tau-)|| <= kIdentityTolerance max ||y|| (max over y0, the feedback loop's
+// samples, x0 and x's samples before tau), and ||x(t_k)|| <= 2 max ||y|| at the samples t_k >= tau (sup ||x|| on [tau, horizon]
 // is sup ||y|| on [0, horizon - tau]; the factor 2 covers the two sample grids' phases). Returns
 // what failed ("" if nothing). kIdentityTolerance is a test for a departure, which grows by
 // orders of magnitude per 1/alpha, not for the accuracy of x: at T = 100 the fxt runs have
@@ -80,9 +80,13 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 constexpr double kIdentityTolerance = 1e-2;
 
 std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
-                               const Vector& y0, double snap_jump) {
-  double y_sup = y0.stableNorm();
+                               const Vector& x0, const Vector& y0, double snap_jump) {
+  // The trajectory's scale: y, and x before tau (its free response and phi's, which y does not
+  // hold: y = 0 for the paper's x0* with y0 = 0).
+  double y_sup = std::max(y0.stableNorm(), x0.stableNorm());
   for (Eigen::Index k = 0; k < y.cols(); ++k) y_sup = std::max(y_sup, y.col(k).stableNorm());
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] < tau; ++k)
+    y_sup = std::max(y_sup, res.x.col(k).stableNorm());
   double t_departed = kNaN;
   for (Eigen::Index k = 0; k < res.t.size(); ++k)
     if (res.t[k] >= tau && !(res.x.col(k).stableNorm() <= 2 * y_sup)) {
@@ -380,7 +384,10 @@ class DelayedSimulator::Run final : public ControlObserver {
       ++exact_steps_;
       largest_ = std::max(largest_, x_.cwiseAbs().maxCoeff());
       if (!x_.allFinite()) {
-        fail_beyond_double(t1, seg_x_.cwiseAbs().maxCoeff());
+        // The finite samples inside the step are kept; x left double precision by the first
+        // sample that is not (or by the step's end).
+        const double t_bad = emit_samples_until(t1, true);
+        fail_beyond_double(std::isnan(t_bad) ? t1 : t_bad, largest_);
         return;
       }
       emit_samples_until(t1, true);
@@ -533,11 +540,13 @@ class DelayedSimulator::Run final : public ControlObserver {
 
   // Samples with t_k <= t_now: from the dense output of the plant's last step (dense), or the
   // current state (t_now = 0).
-  void emit_samples_until(double t_now, bool dense) {
+  // Returns the first t_k at which x is not finite (not emitted; NaN if none).
+  double emit_samples_until(double t_now, bool dense) {
     while (recorder_.sample_due(t_now)) {
       const double tk = recorder_.next_sample_time();
       Vector xk = x_;
       if (dense && tk < t_now) state_at(tk, xk);
+      if (!xk.allFinite()) return tk;
       if (s_.check_predictor_) {
         // The history covers [t_k - tau, t_k] (the plant never passes its end).
         const ControlHistory& h = s_.history_;
@@ -546,6 +555,7 @@ class DelayedSimulator::Run final : public ControlObserver {
       }
       recorder_.emit(xk, xk, no_control_, r_of(xk));
     }
+    return kNaN;
   }
 
   DelayedSimulator& s_;
@@ -665,7 +675,7 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
   }
   // q2 = 0: x(t) = y(t - tau) for t >= tau.
   const std::string departure =
-      identity_departure(spec_.design.A, d.tau, res, res.y, y0, diagnostics_.snap_jump);
+      identity_departure(spec_.design.A, d.tau, res, res.y, x0, y0, diagnostics_.snap_jump);
   if (!departure.empty()) {
     res.status = RunStatus::solver_failure;
     res.message = departure;
