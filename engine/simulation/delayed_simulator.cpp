@@ -382,7 +382,6 @@ class DelayedSimulator::Run final : public ControlObserver {
       x_.noalias() = E_ * seg_x_;
       x_ += f_;
       ++exact_steps_;
-      largest_ = std::max(largest_, x_.cwiseAbs().maxCoeff());
       if (!x_.allFinite()) {
         // The finite samples inside the step are kept; x left double precision by the first
         // sample that is not (or by the step's end).
@@ -390,6 +389,7 @@ class DelayedSimulator::Run final : public ControlObserver {
         fail_beyond_double(std::isnan(t_bad) ? t1 : t_bad, largest_);
         return;
       }
+      largest_ = std::max(largest_, x_.cwiseAbs().maxCoeff());
       emit_samples_until(t1, true);
       recorder_.record_state(t1, x_);
       track_epsilons(t_prev_, t1);
