@@ -1,5 +1,6 @@
 #include "simulation/closed_loop_spec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -87,8 +88,9 @@ void validate_integrator(const IntegratorSettings& s) {
   if (!(s.rtol > 0 && s.rtol < 1))
     fail("integrator.rtol", "expected a value in (0, 1), got " + number_text(s.rtol));
   require_positive(s.atol, "integrator.atol");
-  if (s.max_steps < 1)
-    fail("integrator.max_steps", "expected an integer >= 1, got " + std::to_string(s.max_steps));
+  if (s.max_steps < 0)
+    fail("integrator.max_steps",
+         "expected an integer >= 1 (0: the default), got " + std::to_string(s.max_steps));
   if (!(s.arrival_threshold > 0 && s.arrival_threshold < kMaxArrivalThreshold))
     fail("integrator.arrival_threshold", "expected a value in (0, " + number_text(kMaxArrivalThreshold) +
                                              "), got " + number_text(s.arrival_threshold));
@@ -218,6 +220,24 @@ void validate(const ClosedLoopSpec& spec) {
     fail("design", "expected A n x n (n >= 1) and B n x m, got A " + shape_text(A.rows(), A.cols()) +
                        " and B " + shape_text(B.rows(), B.cols()));
   validate_settings(spec, PlantShape{spec.design.T, A.rows(), B.cols()});
+}
+
+long default_step_limit(const ClosedLoopSpec& spec) {
+  double held_values = 0;
+  for (const plant::SignalSpec* q : {&spec.noise.signal, &spec.disturbance.signal})
+    if (q->kind == plant::SignalKind::random && q->period > 0)
+      held_values += std::ceil(spec.horizon / q->period);
+  // At most 2 kMaxSampleCount for a valid spec (validate_settings); the simulators call this
+  // before validating, so a spec with a zero or non-finite period or horizon is bounded here
+  // (and refused there), which keeps the product far inside a long.
+  if (!(held_values <= 2 * kMaxSampleCount)) held_values = 2 * kMaxSampleCount;
+  const double budget = 2000.0 + 20.0 * held_values;
+  return std::max(kDefaultStepLimit, static_cast<long>(kStepLimitPerBudget * budget));
+}
+
+ClosedLoopSpec with_step_limit(ClosedLoopSpec spec) {
+  if (spec.integrator.max_steps == 0) spec.integrator.max_steps = default_step_limit(spec);
+  return spec;
 }
 
 }  // namespace ptsim::simulation

@@ -51,7 +51,7 @@ struct IntegratorSettings {
   IntegrationFrame frame = IntegrationFrame::rotating;  // of the polar phase (see above)
   double rtol = 1e-12;              // CVODE relative tolerance in (0, 1) (settling error ~5e-12 T)
   double atol = 1e-13;              // absolute tolerance (> 0) of the O(1) polar coordinates
-  long max_steps = 200000;          // per run, >= 1
+  long max_steps = 0;               // per run, >= 1; 0: the default (default_step_limit)
   double arrival_threshold = 1e-12; // eps_a in (0, kMaxArrivalThreshold): r below which the origin is reached
   int max_origin_events = 1000;     // arrivals + exits per run (>= 1) before status event_limit
   // Under a disturbance without noise: the polar phase's tolerances graded by the state, the
@@ -174,6 +174,22 @@ inline constexpr double kMinPrescribedTime = 1e-6, kMaxPrescribedTime = 1e6;
 // The largest number of output samples (horizon / output.sample_period) and of held values of a
 // sampled control or a random signal (horizon / period) a spec may ask for.
 inline constexpr double kMaxSampleCount = 1e7;
+
+// The step cap of a run whose integrator.max_steps is 0 (the default): kDefaultStepLimit, or
+// under a held random measurement noise or disturbance (SignalKind::random) kStepLimitPerBudget
+// times issue 12's cost budget 2,000 + 20 x the held values of both signals in the horizon,
+// whichever is larger. The cap only stops a run that went astray; under short holds a fixed
+// 200,000 lay below the budget itself (hold 1e-4 over a horizon 2: 402,000), so runs the engine
+// serves within its documented cost stopped at it (spacecraft attitude, fxt, noise 1e-6 ||x0||
+// held 1e-4 at T = 1: t = 1.38 of 2, ~290,000 steps needed). 10x leaves room for the cells known
+// to cost more than the budget (README, "Where the budget holds and where not": up to ~8x at
+// holds 1e-3 and 1e-4 on the fast-mode plant) while a run astray still stops.
+inline constexpr long kDefaultStepLimit = 200000;
+inline constexpr long kStepLimitPerBudget = 10;
+long default_step_limit(const ClosedLoopSpec& spec);
+// `spec` with integrator.max_steps 0 replaced by default_step_limit(spec) (what the simulators
+// run and report as their spec()).
+ClosedLoopSpec with_step_limit(ClosedLoopSpec spec);
 
 // A violated rule of validate_settings(): what() = "<path>: <message>".
 class SpecError : public math::InputError {

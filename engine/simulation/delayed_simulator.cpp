@@ -169,7 +169,7 @@ class DelayedSimulator::Plant final : public OdeSystem {
 };
 
 DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
-    : spec_(checked(spec)),
+    : spec_(with_step_limit(checked(spec))),
       q2_map_(disturbance_map(spec_)),
       history_(spec_.design.B.cols()),
       predictor_(spec_.design.A, spec_.design.B, spec_.delay.tau),

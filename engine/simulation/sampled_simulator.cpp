@@ -74,7 +74,7 @@ class SampledSimulator::HeldInputPlant final : public OdeSystem {
   double scale_ = 1;
 };
 
-SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(spec) {
+SampledSimulator::SampledSimulator(const ClosedLoopSpec& spec) : spec_(with_step_limit(spec)) {
   validate(spec_);
   if (spec_.sampling.scheme == SamplingScheme::continuous)
     throw math::InputError("sampling.scheme: the sampled simulator needs scheme explicit or consistent");

@@ -472,7 +472,8 @@ class FunctionSource final : public ControlSource {
 
 }  // namespace
 
-Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map) : spec_(spec) {
+Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
+    : spec_(with_step_limit(spec)) {
   validate(spec_);
   if (spec_.delay.tau != 0 || spec_.sampling.scheme != SamplingScheme::continuous)
     throw math::InputError(

@@ -245,7 +245,7 @@ TEST(ScenarioLoader, AbsentKeysKeepTheStructDefaults) {
   EXPECT_EQ(d.controller.kind, ControllerKind::ct);
   EXPECT_EQ(d.integrator.rtol, 1e-12);
   EXPECT_EQ(d.integrator.atol, 1e-13);
-  EXPECT_EQ(d.integrator.max_steps, 200000);
+  EXPECT_EQ(d.integrator.max_steps, 0);  // the default step limit (default_step_limit)
   EXPECT_EQ(d.output.epsilons, (std::vector<double>{1e-3, 1e-6, 1e-9}));
 }
 

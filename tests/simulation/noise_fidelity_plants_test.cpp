@@ -701,3 +701,33 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
 
 }  // namespace
 }  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// The default step limit under short holds (closed_loop_spec.hpp, default_step_limit): the
+// spacecraft attitude (MIMO, m = 3) under u_fxt, noise 1e-6 ||x0|| held 1e-4 T over 2 T, the
+// audit's cell (tools/plant_audit.py --noise 1e-6:1e-4, run seed of its master seed 1). Issue 12's
+// budget is 2,000 + 20 x 20,000 held values = 402,000 steps; the fixed cap of 200,000 before
+// stopped the run at t = 1.379 (solver_failure), within that budget. Checked: the default limit
+// is 10x the budget, the run reaches the horizon with it, needs more than the old cap (the case)
+// and stays within the budget (measured 317,076 steps). Cost only: the reference at 20,000 jumps
+// is out of the suite's reach; this path's agreement is the 1e-2 / 1e-3 holds' above.
+TEST(NoiseFidelityPlants, ShortHoldsRunToTheHorizonUnderTheDefaultStepLimit) {
+  const Plant& p = library_plant("spacecraft_attitude");
+  ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-6, 1e-4);
+  spec.output.sample_period = 1e-3;  // the audit's output (and fewer samples)
+  ASSERT_EQ(spec.integrator.max_steps, 0) << "the library's scenario leaves the default";
+  const long budget = 2000 + 20 * 20'000;
+  EXPECT_EQ(default_step_limit(spec), 10 * budget);
+  Simulator simulator(spec);
+  EXPECT_EQ(simulator.spec().integrator.max_steps, 10 * budget);
+  const RunResult r = simulator.run(p.x0, run_seed(1, 0));
+  ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+  EXPECT_EQ(r.t[r.t.size() - 1], spec.horizon);
+  EXPECT_GT(r.steps, kDefaultStepLimit);
+  EXPECT_LE(r.steps, budget);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
