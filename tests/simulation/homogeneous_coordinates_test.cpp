@@ -161,7 +161,7 @@ RunResult nominal_run(const design::PrescribedTimeDesign& d, unsigned seed) {
   const bool estimate = d.rotation_rate <= kEstimatedUpToRotation;
   spec.integrator.error_estimate = estimate;
   spec.integrator.max_steps =
-      std::max(spec.integrator.max_steps,
+      std::max(kDefaultStepLimit,
                static_cast<long>((estimate ? 12000.0 : 1000.0) * d.rotation_rate));
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, 1.0);

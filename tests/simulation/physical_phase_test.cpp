@@ -42,7 +42,7 @@ TEST(PhysicalPhase, LinearLawDecaysExponentiallyWithoutAStepCap) {
   x0 << 0.2, 0.0;
   const RunResult res = sim.run(x0, 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, spec.integrator.max_steps / 20);
+  EXPECT_LT(res.steps, sim.spec().integrator.max_steps / 20);  // the default limit
   const auto& d = spec.design;
   const Matrix closed = d.A + d.B * (d.K0 + d.KT);
   double worst = 0.0;
@@ -71,7 +71,7 @@ TEST(PhysicalPhase, TimeVaryingBaselineAtTheDefaultFreezeReachesTheHorizon) {
   x0 << 0.2, 0.0;
   const RunResult res = sim.run(x0, 1);
   EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
-  EXPECT_LT(res.steps, spec.integrator.max_steps);
+  EXPECT_LT(res.steps, sim.spec().integrator.max_steps);  // the default limit
   EXPECT_LT(res.final_residual, 1e-30 * x0.norm());
   ASSERT_EQ(res.t.size(), 5);
   EXPECT_EQ(res.t[4], 2.0);
