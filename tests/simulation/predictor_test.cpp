@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <string>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -112,20 +113,27 @@ TEST(Predictor, ConstantPiecesAreExactForASingularA) {
 // with the Taylor coefficients at lo (an independent construction: another basis, the whole window
 // in one exponential): to rounding, 1e-14 relative. The window cuts the first and last pieces (the
 // partial overlaps are integrated on the cut interval).
-TEST(Predictor, PolynomialPiecesMatchVanLoansExactIntegral) {
-  const double tau = 0.5;
-  const Predictor P(oscillator_A(), input_B(), tau);
-  const std::vector<double> c{0.3, -1.2, 2.0, 0.5};  // cubic: exact in a degree-6 interpolant
+// The predictor's integral over [t - tau, t] of a history of `pieces` pieces of length `piece`,
+// each the cubic u(s) = 0.3 - 1.2 s + 2 s^2 + 0.5 s^3 (exact in the degree-8 interpolant), against
+// Van Loan's exponential with its Taylor coefficients at t - tau, relative `tolerance`.
+void expect_polynomial_pieces_match(const Matrix& A, const Matrix& B, double tau, double piece,
+                                    int pieces, std::initializer_list<double> times,
+                                    double tolerance) {
+  const Predictor P(A, B, tau);
+  const std::vector<double> c{0.3, -1.2, 2.0, 0.5};
   const Polynomial u(c, 0.0);
   ControlHistory h(1);
-  for (int k = 0; k < 30; ++k) h.append_smooth(0.05 * k, 0.05 * (k + 1), false, u);
-  for (double t : {0.5, 0.73, 1.5}) {
+  for (int k = 0; k < pieces; ++k) h.append_smooth(piece * k, piece * (k + 1), false, u);
+  for (double t : times) {
     const double lo = t - tau;
-    const std::vector<double> d = taylor_at(c, lo);
-    const Vector exact = van_loan(oscillator_A(), input_B(), d, lo, t);
+    const Vector exact = van_loan(A, B, taylor_at(c, lo), lo, t);
     const Vector got = P.integral(h, lo, t);
-    EXPECT_LE((got - exact).norm(), 1e-14 * exact.norm()) << "t=" << t;
+    EXPECT_LE((got - exact).norm(), tolerance * exact.norm()) << "t=" << t;
   }
+}
+
+TEST(Predictor, PolynomialPiecesMatchVanLoansExactIntegral) {
+  expect_polynomial_pieces_match(oscillator_A(), input_B(), 0.5, 0.05, 30, {0.5, 0.73, 1.5}, 1e-14);
 }
 
 // The stiff plant (scenarios/plant_stiff.yaml: eigenvalues 0, -1, -1000) with pieces of length 0.5
@@ -138,19 +146,7 @@ TEST(Predictor, PolynomialPiecesOfAStiffPlantMatchVanLoansExactIntegral) {
   Matrix A(3, 3), B(3, 1);
   A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
   B << 0, 0, 1000;
-  const double tau = 1.0;
-  const Predictor P(A, B, tau);
-  const std::vector<double> c{0.3, -1.2, 2.0, 0.5};
-  const Polynomial u(c, 0.0);
-  ControlHistory h(1);
-  for (int k = 0; k < 6; ++k) h.append_smooth(0.5 * k, 0.5 * (k + 1), false, u);
-  for (double t : {1.0, 1.73, 3.0}) {
-    const double lo = t - tau;
-    const std::vector<double> d = taylor_at(c, lo);
-    const Vector exact = van_loan(A, B, d, lo, t);
-    const Vector got = P.integral(h, lo, t);
-    EXPECT_LE((got - exact).norm(), 1e-12 * exact.norm()) << "t=" << t;
-  }
+  expect_polynomial_pieces_match(A, B, 1.0, 0.5, 6, {1.0, 1.73, 3.0}, 1e-12);
 }
 
 TEST(Predictor, RejectsAWindowTheHistoryDoesNotCover) {
