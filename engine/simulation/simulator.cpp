@@ -1867,9 +1867,11 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   // 1e-12): Newton is tried, and polished, from there on. In the fast regime (simulator.cpp, "The
   // fast regime") the linearised solution's error counts in absolute terms, like the transient's:
   // its bound times ||x_hat|| (~1e-7 ||x0|| there) within the transient's accuracy a ||x0|| (a =
-  // kNoisyTransientAccuracy rtol), at most kRestToleranceMax relative. It is the trajectory's only
-  // until the jump: there the solution is the rest point to rounding (e^{-alpha D},
-  // rest_point.hpp), so it does not reach the next held value.
+  // kNoisyTransientAccuracy rtol), at most kRestToleranceMax relative. It is the trajectory's
+  // until the jump, where the state is within ~e^{-alpha D} of its distance d from the rest point
+  // (D the rest of the held value, rest_point.hpp): not always rounding (measured up to 3.7e-4),
+  // so a part of it reaches the next held value, whose own transient contracts it (measured
+  // 2e-10 sup ||x|| there).
   double tol = physical_tolerance();
   if (transient_size_ > 0)
     tol = std::clamp(transient_scale_ * kNoisyTransientAccuracy * spec_.integrator.rtol * N0_ /
