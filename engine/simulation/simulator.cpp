@@ -374,9 +374,15 @@ constexpr double kSupRefineMargin = 0.02;
 constexpr int kSupRefineIterations = 8;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
-// one-step method (Simulator::Simulator): measured at the two ends, 1e-4 (one-step ~10x cheaper)
-// and 1e-2 (Adams 1.6x cheaper); between them the choice is not measured.
-constexpr double kOneStepMaxHold = 1e-3;
+// one-step method in t (Simulator::Simulator); longer holds take Adams and the centred polar
+// coordinates. Measured at 1e-4 (one-step ~10x cheaper), 1e-2 (Adams 1.6x cheaper) and 1e-3
+// (tools/plant_audit.py --laws pt,ct,fxt --T 1 --noise 1e-6:1e-3,1e-3:1e-3,1e-1:1e-3, 81 runs:
+// one-step in t 2,470,044 steps, 11 over issue 12's budget 42,000, the fast-mode plant's fxt at
+// the step limit; the longer holds' path 680,969, 3 over, e.g. the oscillator fxt noise 1e-6
+// 138,785 -> 40,417, the double integrator ct 114,520 -> 30,206; only the fast-mode plant's pt /
+// ct at noise 1e-3 / 1e-1 dearer, 4,642 -> 6,954 and 4,014 -> 8,714, within the budget); between
+// 1e-4 and 1e-3 not measured.
+constexpr double kOneStepMaxHold = 1e-4;
 // The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
 // the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative
 // to its size, and the halvings of a sub-step before the run fails. 1e-14: the forcing's error

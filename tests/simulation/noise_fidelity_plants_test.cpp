@@ -731,3 +731,24 @@ TEST(NoiseFidelityPlants, ShortHoldsRunToTheHorizonUnderTheDefaultStepLimit) {
 
 }  // namespace
 }  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// Holds of 1e-3 T take the longer holds' path (simulator.cpp, kOneStepMaxHold: Adams and the
+// centred polar coordinates, not the one-step method in t): the audit's 81 pt / ct / fxt runs
+// at holds 1e-3 2,470,044 -> 680,969 steps. The double integrator under u_ct, noise 1e-3 ||x0||
+// held 1e-3 T over 2 T (2,000 held values): within issue 12's budget 2,000 + 20 x 2,000 and its
+// 1e-7 ||x0|| of the physical-time reference (BDF in the plant's coordinates, fresh at every
+// jump; the engine's phases play no part in it), its spread 10x below. Measured (seed 7): 2,077
+// steps, 3.6e-11 ||x0|| (spread 8.9e-11); the one-step method in t took 5,580 on the audit's
+// seed 1 (2,101 now), so the step bound 3,000 lies between. On cells whose reference does not
+// finish (noise 1e-6 held 1e-3: its BDF stops at 1e7 steps before t = 1) the two paths agree
+// with each other over 2 T to 3e-17 / 7.9e-9 / 1.1e-11 / 1.1e-8 ||x0|| (oscillator fxt, double
+// integrator ct, attitude fxt, dc motor ct; ptsim run, audit files, samples every 1e-3 T).
+TEST(NoiseFidelityPlants, HoldsOfAThousandthOfTTakeTheLongerHoldsPath) {
+  expect_steps_and_agreement({"double_integrator", ControllerKind::ct, {1e-3, 1e-3}}, 3000);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
