@@ -38,6 +38,12 @@ if(PTSIM_BUILD_TESTS)
   set_tests_properties(fuzz_replay_selftest_throw fuzz_replay_selftest_abort
                        fuzz_replay_selftest_hang fuzz_replay_selftest_missing
                        PROPERTIES WILL_FAIL TRUE TIMEOUT 60)
+  # The hang's self-test needs only that the limit fires, not its default length (10 s of busy
+  # loop per suite); a bad value of the variable is its own failing self-test.
+  set_tests_properties(fuzz_replay_selftest_hang PROPERTIES ENVIRONMENT PTSIM_REPLAY_TIMEOUT_SECONDS=1)
+  add_test(NAME fuzz_replay_selftest_bad_timeout COMMAND fuzz_replay_selftest ${selftest_dir}/ok)
+  set_tests_properties(fuzz_replay_selftest_bad_timeout PROPERTIES
+                       ENVIRONMENT PTSIM_REPLAY_TIMEOUT_SECONDS=0 WILL_FAIL TRUE TIMEOUT 60)
 
   foreach(t IN LISTS PTSIM_FUZZ_TARGETS)
     add_executable(fuzz_replay_${t} fuzz_${t}.cpp replay_main.cpp)

@@ -7,7 +7,9 @@
 //  * an escaping exception: reported, and the replay goes on with the next input;
 //  * an abort (assertion, FUZZ_CHECK, sanitizer report) or an input running longer than
 //    kTimeoutSeconds (a hang, as libFuzzer's -timeout in tools/fuzz; the limit also bounds the
-//    memory of a hang that allocates as it loops): the run ends at once;
+//    memory of a hang that allocates as it loops): the run ends at once. The environment variable
+//    PTSIM_REPLAY_TIMEOUT_SECONDS (an integer >= 1) replaces the limit: the self-test of a hang
+//    sets 1 s, so that proving the limit works does not cost 10 s of busy loop in every suite;
 //  * a fatal signal kills the process; the "replaying <path>" line printed before each input
 //    names the culprit.
 // A missing path, or no input at all, is an error (exit 2): a replay that ran nothing must not
@@ -19,6 +21,7 @@
 #include <csignal>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -35,7 +38,10 @@ namespace fs = std::filesystem;
 
 // A legitimate input takes well under 0.1 s even in the sanitized Debug build.
 constexpr unsigned kTimeoutSeconds = 10;
-std::string g_current;  // the input being replayed, for the messages of the signal handlers
+std::string g_current;
+// "timeout (hang) after N s", written by the SIGALRM handler (built before any input runs: a
+// signal handler may not format).
+std::string g_timeout_message;  // the input being replayed, for the messages of the signal handlers
 
 // Ends the run from a signal handler with "FINDING: <what> on <input>" and exit code 1. Only
 // async-signal-safe calls: write(2) and _exit(2).
@@ -48,9 +54,23 @@ std::string g_current;  // the input being replayed, for the messages of the sig
   (void)ignored;
   _exit(1);
 }
-void on_timeout(int) {
-  const char what[] = "timeout (hang) after 10 s";
-  finding_from_signal(what, sizeof(what) - 1);
+void on_timeout(int) { finding_from_signal(g_timeout_message.c_str(), g_timeout_message.size()); }
+
+// The hang limit: kTimeoutSeconds unless PTSIM_REPLAY_TIMEOUT_SECONDS gives another; anything but
+// an integer >= 1 there is an error (exit 2) rather than a silently unbounded or default run.
+bool timeout_seconds(unsigned& seconds) {
+  seconds = kTimeoutSeconds;
+  const char* text = std::getenv("PTSIM_REPLAY_TIMEOUT_SECONDS");
+  if (text == nullptr) return true;
+  char* end = nullptr;
+  const long value = std::strtol(text, &end, 10);
+  if (end == text || *end != '\0' || value < 1 || value > 86400) {
+    std::cerr << "error: PTSIM_REPLAY_TIMEOUT_SECONDS is '" << text
+              << "': expected an integer number of seconds from 1 to 86400\n";
+    return false;
+  }
+  seconds = static_cast<unsigned>(value);
+  return true;
 }
 // abort() (a failed assertion or FUZZ_CHECK, std::terminate, a sanitizer with abort_on_error=1)
 // becomes exit code 1 as well, which CTest's WILL_FAIL can invert for the self-test; a fatal
@@ -79,6 +99,9 @@ int main(int argc, char** argv) {
     std::cerr << "usage: " << argv[0] << " DIR_OR_FILE...\n";
     return 2;
   }
+  unsigned timeout = 0;
+  if (!timeout_seconds(timeout)) return 2;
+  g_timeout_message = "timeout (hang) after " + std::to_string(timeout) + " s";
   std::signal(SIGALRM, on_timeout);
   std::signal(SIGABRT, on_abort);
   std::size_t replayed = 0, failed = 0;
@@ -93,7 +116,7 @@ int main(int argc, char** argv) {
                                     std::istreambuf_iterator<char>()};
       std::cerr << "replaying " << file.string() << " (" << bytes.size() << " bytes)" << std::endl;
       g_current = file.string();
-      alarm(kTimeoutSeconds);
+      alarm(timeout);
       try {
         // data() of an empty vector may be null; libFuzzer passes a valid pointer: do the same.
         static const std::uint8_t kNothing = 0;
