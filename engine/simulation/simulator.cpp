@@ -238,6 +238,17 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // regime's rule carries it (its errors end at the held value's rest point); the others are as
 // before. The factor at T = 100 (r = 1e-2 / 1e-3): double integrator 20 / 20, dc motor 56 / 59,
 // stiff 30 / 30, spacecraft 5.5 / 5.5, triple integrator 3.8 / 3.8, cart-pole 3.4 / 3.5.
+// The held values in the centred polar coordinates that did not start at a rest point
+// (kCentredSlowLoosening; Run::tune_physical) carry the same factor on both of their rules: the
+// absolute rule's error per step rtol N0 in P_T is one of the point x_hat at its homogeneous size
+// r (factor at r, the current point), the transient rule's at the jump's r_hat. Their errors are
+// handed on to the next held value (no rest point ends them), so this was measured over the whole
+// horizon 2 T against the physical-time reference (noise_fidelity_plants_test.cpp's
+// MeasureScenarioFile, reference rtol 1e-13; tools/plant_audit.py --T 100 cells, noise 1e-6
+// ||x0|| held T/100; worst error ||x0||, steps, before -> with the factor): stiff pt 7.6e-10 ->
+// 2.5e-8, 6,985 -> 5,162; dc motor pt / ct 2.8e-10 -> 1.0e-8, 7,133 / 7,139 -> 4,318 / 4,324;
+// cart-pole pt 6.6e-9 -> 1.9e-8 (reference spread 2.4e-8), 8,653 -> 7,787. At T = 1 the factor
+// is ~1 (tools/plant_audit.py --T 1: see the README).
 // The held value in which u_pt or u_ct hands over to physical time before T (Run::tune_physical;
 // the hand-over's r_hat = ||x_hat / ||x0|| ||_d in place of the jump's). Up to T that law still
 // drives x_hat to the singular point x_hat = 0 by the prescribed time (eq. PT_hom_control), so the
@@ -2097,10 +2108,17 @@ void Simulator::Run::tune_physical() {
                       : std::clamp(N0_ / S_tol, 1.0, cap);
   // The held values in the centred coordinates that did not start at a rest point: the
   // fast regime's transient rule at the jump's r_hat bounds the absolute rule's factor
-  // (kCentredSlowLoosening).
+  // (kCentredSlowLoosening). Both in the requirement's norm ("The requirement's norm", at
+  // kNoisyTransientAccuracy): the absolute rule's at the current point, the transient rule's at
+  // the jump.
   if (pint_ == centred_ && transient_size_ == 0) {
-    if (jump_size_ > 0)
-      factor = std::min(factor, std::clamp(kNoisyTransientAccuracy / jump_size_, 1.0, cap));
+    if (jump_size_ > 0) {
+      const double r_now = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
+      factor = std::min(std::clamp(requirement_factor(r_now) * N0_ / S_tol, 1.0, cap),
+                        std::clamp(requirement_factor(jump_size_) * kNoisyTransientAccuracy /
+                                       jump_size_,
+                                   1.0, cap));
+    }
     factor *= kCentredSlowLoosening;
   }
   // The held value of pt's and ct's hand-over before T: the transient rule at the hand-over's

@@ -752,3 +752,43 @@ TEST(NoiseFidelityPlants, HoldsOfAThousandthOfTTakeTheLongerHoldsPath) {
 
 }  // namespace
 }  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// The requirement's norm on the held values that do not start at a rest point (simulator.cpp,
+// "The requirement's norm", Run::tune_physical): at T = 100 N0 is 6.3e-5 ||x0|| (dc motor) and
+// 3.1e-3 ||x0|| (stiff) in P_T, and the absolute and transient rules of those held values asked
+// for errors far below the requirement in ||x0||. The audit's cells (tools/plant_audit.py --T 100,
+// noise 1e-6 ||x0|| held T/100, u_pt, run seed of its master seed 1): before the factor 7,133 /
+// 6,985 steps over 2 T, over issue 12 item 2's budget 2,000 + 20 x 200 = 6,000 (the bound here);
+// with it 4,318 / 5,162. Ground truth for the accuracy: the physical-time reference
+// (noise_reference.hpp) at rtol 1e-13 over 15 held values after T (over the whole horizon 2 T,
+// measured: 1.0e-8 / 2.5e-8 ||x0||; before 2.8e-10 / 7.6e-10); bound issue 12 item 3's
+// 1e-7 ||x0||, the reference's spread 10x below it.
+TEST(NoiseFidelityPlants, HeldValuesWithoutARestPointTakeTheRequirementsNormAtLongT) {
+  for (const char* name : {"dc_motor", "stiff"}) {
+    const Plant p = library_plant_at(name, 100.0);
+    ClosedLoopSpec spec = noisy(p, ControllerKind::pt, 1e-6, 1.0);
+    const std::uint64_t seed = run_seed(1, 0);
+    {
+      Simulator simulator(spec);
+      const RunResult r = simulator.run(p.x0, seed);
+      ASSERT_EQ(r.status, RunStatus::not_settled) << name << ": " << r.message;
+      EXPECT_LE(r.steps, 6'000) << name;
+    }
+    spec.horizon = 115.0;
+    testing::ReferenceSettings reference;
+    reference.rtol = 1e-13;
+    reference.atol = 1e-15;
+    const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
+    SCOPED_TRACE(std::string(name) + ": " + describe(a));
+    ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+    ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+    EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
+    EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+  }
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
