@@ -247,8 +247,14 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // MeasureScenarioFile, reference rtol 1e-13; tools/plant_audit.py --T 100 cells, noise 1e-6
 // ||x0|| held T/100; worst error ||x0||, steps, before -> with the factor): stiff pt 7.6e-10 ->
 // 2.5e-8, 6,985 -> 5,162; dc motor pt / ct 2.8e-10 -> 1.0e-8, 7,133 / 7,139 -> 4,318 / 4,324;
-// cart-pole pt 6.6e-9 -> 1.9e-8 (reference spread 2.4e-8), 8,653 -> 7,787. At T = 1 the factor
-// is ~1 (tools/plant_audit.py --T 1: see the README).
+// cart-pole pt 6.6e-9 -> 1.9e-8 (reference spread 2.4e-8), 8,653 -> 7,787; noise 1e-3 ||x0||:
+// double integrator pt 1.8e-10 (1,669 -> 1,154 steps), oscillator ct 2.8e-11, spacecraft ct
+// 2.0e-10, triple integrator ct 1.9e-9, cart-pole ct within 4.8e-10 of the run before (its
+// reference's spread 3e-7 at rtol 1e-14). Not under u_fxt: its law is homogeneous in x / c
+// (eq. FxT_hom_control, c = 1), not on the sphere of N0 that the factor measures, and there the
+// factor was over the bound (cart-pole fxt, noise 1e-3 ||x0||: 1.36e-7 ||x0|| at t = 9, a held
+// value after its hand-over at its fixed-time arrival; reference spread 2.7e-8). At T = 1 the
+// factor is 1: the audit's 270 runs (tools/plant_audit.py --T 1) take the same steps.
 // The held value in which u_pt or u_ct hands over to physical time before T (Run::tune_physical;
 // the hand-over's r_hat = ||x_hat / ||x0|| ||_d in place of the jump's). Up to T that law still
 // drives x_hat to the singular point x_hat = 0 by the prescribed time (eq. PT_hom_control), so the
@@ -2108,11 +2114,11 @@ void Simulator::Run::tune_physical() {
                       : std::clamp(N0_ / S_tol, 1.0, cap);
   // The held values in the centred coordinates that did not start at a rest point: the
   // fast regime's transient rule at the jump's r_hat bounds the absolute rule's factor
-  // (kCentredSlowLoosening). Both in the requirement's norm ("The requirement's norm", at
-  // kNoisyTransientAccuracy): the absolute rule's at the current point, the transient rule's at
-  // the jump.
+  // (kCentredSlowLoosening). Under u_pt and u_ct both in the requirement's norm ("The
+  // requirement's norm", at kNoisyTransientAccuracy): the absolute rule's at the current point,
+  // the transient rule's at the jump.
   if (pint_ == centred_ && transient_size_ == 0) {
-    if (jump_size_ > 0) {
+    if (jump_size_ > 0 && spec_.controller.kind != control::ControllerKind::fxt) {
       const double r_now = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
       factor = std::min(std::clamp(requirement_factor(r_now) * N0_ / S_tol, 1.0, cap),
                         std::clamp(requirement_factor(jump_size_) * kNoisyTransientAccuracy /
