@@ -2118,12 +2118,16 @@ void Simulator::Run::tune_physical() {
   // requirement's norm", at kNoisyTransientAccuracy): the absolute rule's at the current point,
   // the transient rule's at the jump.
   if (pint_ == centred_ && transient_size_ == 0) {
-    if (jump_size_ > 0 && spec_.controller.kind != control::ControllerKind::fxt) {
-      const double r_now = sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value;
-      factor = std::min(std::clamp(requirement_factor(r_now) * N0_ / S_tol, 1.0, cap),
-                        std::clamp(requirement_factor(jump_size_) * kNoisyTransientAccuracy /
-                                       jump_size_,
-                                   1.0, cap));
+    if (jump_size_ > 0) {
+      // The requirement's norm under u_pt and u_ct only (1 under u_fxt).
+      const bool in_requirement = spec_.controller.kind != control::ControllerKind::fxt;
+      const double at_point =
+          in_requirement
+              ? requirement_factor(sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value)
+              : 1.0;
+      const double at_jump = in_requirement ? requirement_factor(jump_size_) : 1.0;
+      factor = std::min(std::clamp(at_point * N0_ / S_tol, 1.0, cap),
+                        std::clamp(at_jump * kNoisyTransientAccuracy / jump_size_, 1.0, cap));
     }
     factor *= kCentredSlowLoosening;
   }
