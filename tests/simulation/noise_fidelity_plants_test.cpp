@@ -667,6 +667,22 @@ TEST(NoiseFidelityPlants, DISABLED_MeasureScenarioFile) {
 namespace ptsim::simulation {
 namespace {
 
+// The run of `spec` over [0, horizon] against the physical-time reference at (rtol, 1e-2 rtol):
+// within issue 12 item 3's 1e-7 ||x0||, the reference's spread 10x below it.
+void expect_within_requirement_to(ClosedLoopSpec spec, const Plant& p, std::uint64_t seed,
+                                  double horizon, double rtol, const std::string& what) {
+  spec.horizon = horizon;
+  testing::ReferenceSettings reference;
+  reference.rtol = rtol;
+  reference.atol = 1e-2 * rtol;
+  const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
+  SCOPED_TRACE(what + ": " + describe(a));
+  ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+  ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+}
+
 // The fast regime's transient accuracy in the requirement's norm (simulator.cpp,
 // kNoisyTransientAccuracy, "The requirement's norm"): the double integrator at T = 100, where
 // ||x0|| = 1 is N0 = 1.5e-3 in P_T, under u_fxt and noise 1e-3 ||x0|| held T/100 (the audit's
@@ -687,23 +703,8 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
     ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
     EXPECT_LE(r.steps, 12'500);
   }
-  spec.horizon = 20.0;
-  testing::ReferenceSettings reference;
-  reference.rtol = 1e-14;
-  reference.atol = 1e-16;
-  const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
-  SCOPED_TRACE(describe(a));
-  ASSERT_TRUE(a.reference_ok) << a.reference_failure;
-  ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
-  EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
-  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+  expect_within_requirement_to(spec, p, seed, 20.0, 1e-14, "double_integrator fxt");
 }
-
-}  // namespace
-}  // namespace ptsim::simulation
-
-namespace ptsim::simulation {
-namespace {
 
 // The default step limit under short holds (closed_loop_spec.hpp, default_step_limit): the
 // spacecraft attitude (MIMO, m = 3) under u_fxt, noise 1e-6 ||x0|| held 1e-4 T over 2 T, the
@@ -777,16 +778,7 @@ TEST(NoiseFidelityPlants, HeldValuesWithoutARestPointTakeTheRequirementsNormAtLo
       ASSERT_EQ(r.status, RunStatus::not_settled) << name << ": " << r.message;
       EXPECT_LE(r.steps, 6'000) << name;
     }
-    spec.horizon = 115.0;
-    testing::ReferenceSettings reference;
-    reference.rtol = 1e-13;
-    reference.atol = 1e-15;
-    const Agreement a = compare_with_reference(spec, p.x0, seed, reference);
-    SCOPED_TRACE(std::string(name) + ": " + describe(a));
-    ASSERT_TRUE(a.reference_ok) << a.reference_failure;
-    ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
-    EXPECT_LT(a.reference_spread, 1e-8 * p.x0.norm());
-    EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+    expect_within_requirement_to(spec, p, seed, 115.0, 1e-13, name);
   }
 }
 
