@@ -250,11 +250,12 @@ constexpr double kNoisyTransientAccuracy = 300;  // times rtol
 // cart-pole pt 6.6e-9 -> 1.9e-8 (reference spread 2.4e-8), 8,653 -> 7,787; noise 1e-3 ||x0||:
 // double integrator pt 1.8e-10 (1,669 -> 1,154 steps), oscillator ct 2.8e-11, spacecraft ct
 // 2.0e-10, triple integrator ct 1.9e-9, cart-pole ct within 4.8e-10 of the run before (its
-// reference's spread 3e-7 at rtol 1e-14). Not under u_fxt: its law is homogeneous in x / c
-// (eq. FxT_hom_control, c = 1), not on the sphere of N0 that the factor measures, and there the
-// factor was over the bound (cart-pole fxt, noise 1e-3 ||x0||: 1.36e-7 ||x0|| at t = 9, a held
-// value after its hand-over at its fixed-time arrival; reference spread 2.7e-8). At T = 1 the
-// factor is 1: the audit's 270 runs (tools/plant_audit.py --T 1) take the same steps.
+// reference's spread 3e-7 at rtol 1e-14). Not under u_fxt, measured over the bound there
+// (cart-pole fxt, noise 1e-3 ||x0||: 1.36e-7 ||x0|| at t = 9, a held value after its hand-over
+// at its fixed-time arrival; reference spread 2.7e-8); a likely reason, not verified: u_fxt is
+// homogeneous in x / c (eq. FxT_hom_control, c = 1), not on the sphere of N0 that the factor
+// measures. At T = 1 the factor is 1: the audit's 270 runs (tools/plant_audit.py --T 1) take
+// the same steps as before.
 // The held value in which u_pt or u_ct hands over to physical time before T (Run::tune_physical;
 // the hand-over's r_hat = ||x_hat / ||x0|| ||_d in place of the jump's). Up to T that law still
 // drives x_hat to the singular point x_hat = 0 by the prescribed time (eq. PT_hom_control), so the
