@@ -189,6 +189,10 @@ class PolarIntegrator {
     if (scaled_frame_) scaled_frame_->set_scale_ratio(scale_ratio);
   }
   bool rotating() const { return active_ == rotating_.get(); }
+  // Whether the active integrator steps the run's own polar state (the fixed frame in the scale
+  // ||x0||), whose dt/dsigma is T e^rho of that state; not in the rotating frame or the fixed
+  // frame in the law's scale, whose states dense() converts.
+  bool run_coordinates() const { return active_ == fixed_.get(); }
 
   // The Integrator interface, in polar states (tau, rho, theta).
   void reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step = 0.0);

@@ -1418,7 +1418,11 @@ void Simulator::Run::normalise(Vector& state) {
 // sigma_k with t(sigma_k) = t_k inside the last step (t_prev, t_now]: Newton's method on the
 // dense output (t is monotone in sigma). Leaves y(sigma_k) in y_dense_. The samples take
 // dt/dsigma from the interpolant's derivative; the observer's nodes (`rate_from_state`, 9 per
-// step) from the state, dt/dsigma = T e^rho, which saves one CVodeGetDky per iteration.
+// step) from the state, dt/dsigma = T e^rho, which saves one CVodeGetDky per iteration, where
+// that holds (PolarIntegrator::run_coordinates). In the fixed frame in the law's scale (fxt with
+// c != ||x0||) T e^rho of the converted state is not dt/dsigma (the chain at T = 100: 3.6e10
+// against 9.3): Newton stalled at its linear first guess, u went into the delayed simulator's
+// history up to 6e-8 off in t, and the plant's x left y(t - tau) by 3e-3 max ||y||.
 double Simulator::Run::sigma_at(double tk, double t_now, double sigma_now, bool rate_from_state) {
   double sk = (t_now > t_prev_)
                   ? sigma_prev_ + (sigma_now - sigma_prev_) * (tk - t_prev_) / (t_now - t_prev_)
@@ -1653,8 +1657,9 @@ Simulator::Run::Next Simulator::Run::jump_tail() {
 void Simulator::Run::observe_polar_step(double t_now, double sigma_now) {
   if (!observer_ || !(t_now > observed_t_)) return;
   probe_ws_ = law_ws_;
+  const bool rate_from_state = integrator_.run_coordinates();
   auto u_at = [&](double t, Eigen::Ref<Vector> out) {
-    sigma_at(t, t_now, sigma_now, true);
+    sigma_at(t, t_now, sigma_now, rate_from_state);
     loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, out, probe_ws_);
   };
   observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
