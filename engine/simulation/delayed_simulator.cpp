@@ -72,12 +72,18 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 // samples, x0 and x's samples before tau), and ||x(t_k)|| <= 2 max ||y|| at the samples t_k >= tau (sup ||x|| on [tau, horizon]
 // is sup ||y|| on [0, horizon - tau]; the factor 2 covers the two sample grids' phases). Returns
 // what failed ("" if nothing). kIdentityTolerance is a test for a departure, which grows by
-// orders of magnitude per 1/alpha, not for the accuracy of x: at T = 100 the fxt runs have
-// ||x(t_s + tau-)|| = 3.2e-3 (integrator chain), 1.2e-4 (oscillator), 4e-5 (double integrator)
-// of max ||y||, and the spacecraft at T = 1 ||x(t) - y(t - tau)|| up to 1.8e-6, with CVODE and
-// the closed form alike (they agree to 6e-10 and 8e-11): a mismatch between the feedback loop's
-// y and its history of u, not of the plant's propagation.
-constexpr double kIdentityTolerance = 1e-2;
+// orders of magnitude per 1/alpha, not for the accuracy of x. Legitimate mismatches: the plant is
+// the open-loop response to the history of u, so it carries the feedback loop's local errors
+// propagated by e^{A (t - s)} instead of the closed loop's contraction (x(t + tau) - y(t) =
+// -int_0^t e^{A (t - s)} delta(s) ds, delta the feedback loop's defect); for the ten-integrator
+// chain ||e^{A s}|| grows as s^9 / 9!. Measured over the delay audit (pt, ct, fxt, lin, tv on the
+// plant library, T = 1 and 100, max over the samples of ||x(t + tau) - y(t)|| / max ||y||): at
+// most 4.1e-5 for the runs that snap (the chain's pt / ct at T = 100, 1.5e-6 at rtol 1e-13: the
+// feedback loop's integration error), all other settling runs <= 1.2e-9; the chain's lin / tv at
+// T = 100, which never snap, 7.6e-3 / 3.6e-2 (only the 2 max ||y|| test applies to them). Before
+// the observer's u was timed right in the law's scale (sigma_at in simulator.cpp) fxt runs from
+// ||y0||_{P_T} < 1 had up to 3.0e-3 here (the chain at T = 100; now 3.9e-9).
+constexpr double kIdentityTolerance = 1e-3;
 
 std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
                                const Vector& x0, const Vector& y0, double snap_jump) {

@@ -54,7 +54,7 @@
 //     plant's integrator is stopped and x is set to 0 exactly (the identity); the integrated
 //     value there, ||x(t_y + tau-)||, is only as accurate as the plant's propagation and the
 //     feedback loop's y: DelayedSimulator::diagnostics().snap_jump. An open-loop unstable plant's
-//     x leaves the identity (its rounding grows as e^{alpha t}): a snap jump above 1e-2 max ||y||
+//     x leaves the identity (its rounding grows as e^{alpha t}): a snap jump above 1e-3 max ||y||
 //     or ||x(t_k)|| > 2 max ||y|| at a sample t_k >= tau is a solver_failure that says so
 //     (identity_departure in delayed_simulator.cpp). If y0 = 0
 //     (phi != 0 with the paper's x0* = -e^{-A tau} int e^{-A theta} B phi, the counter-example after

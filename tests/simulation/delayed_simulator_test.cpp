@@ -359,6 +359,14 @@ TEST(DelayedSimulator, TenIntegratorChainWithAGrowingTrajectorySettlesAtTPlusTau
 // with y0 = e^{A tau} x0 (= e_1: e_1 spans the chain's kernel) and c = max(||y0||_{P_T}, 1), the
 // audit's closed form, with ||.||_d evaluated independently by HomogeneousNorm. Tolerance as the
 // test above, eps T + b + 100 rtol T (measured |t_s - expected| = 2.7e-11 = 2.7e-13 T).
+// Second ground truth: the identity x(t + tau) = y(t) of the proof of Theorem thm:PT_predictor,
+// the plant (closed form from the history of u) against the feedback loop's y (its own
+// integration in polar coordinates), and the snap's jump ||x(t_s + tau-)||, both to 1e-7 max ||y||.
+// Measured 3.9e-9 / 4.2e-9: the feedback loop's integration error carried open-loop by the chain's
+// e^{A s} (~s^9 / 9!), so it scales with rtol (5.1e-7, 5.2e-8, 3.9e-9, 8e-10 at rtol 1e-10 ..
+// 1e-13). Before the observer's u was timed right in the fixed frame in the law's scale (fxt with
+// c = 1 > ||y0||_{P_T}: sigma_at in simulator.cpp) both were 3.0e-3: the history's u was up to
+// 6e-8 off in t.
 TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
   const int n = 10;
   const double T = 100.0, tau = 25.0;
@@ -383,6 +391,12 @@ TEST(DelayedSimulator, TenIntegratorChainFxtAtTHundredSettlesAtTheClosedForm) {
   for (Eigen::Index k = 0; k < res.t.size(); ++k)
     largest = std::max(largest, res.x.col(k).cwiseAbs().maxCoeff());
   EXPECT_GT(largest, 64.0);  // the premise: the trajectory outgrows the scale (kPlantScaleGrowth)
+  double y_sup = 0, worst = 0;
+  for (Eigen::Index k = 0; k < res.y.cols(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
+  for (Eigen::Index k = 0; k + 250 < res.t.size(); ++k)  // tau = 250 samples
+    worst = std::max(worst, (res.x.col(k + 250) - res.y.col(k)).norm());
+  EXPECT_LE(worst, 1e-7 * y_sup);
+  EXPECT_LE(sim.diagnostics().snap_jump, 1e-7 * y_sup);
 }
 
 // The plant's free response on [0, tau] (u = phi = 0) is x(t) = e^{A t} x0, a closed form. On the
@@ -427,11 +441,11 @@ TEST(DelayedSimulator, UnstablePlantFollowsItsFreeResponseBeforeTau) {
 // independently by HomogeneousNorm), to the audit's delay tolerance 1e-10 T (measured 2.6e-12 T);
 // (2) a second method on a shorter case: CVODE (BDF, rtol 1e-12) integrating the same plant in
 // physical time up to t = 28 (it gets there within 1,000,000 steps), x to 1e-10 of the largest
-// state (measured 4.6e-12: both are accurate to ~rtol, the closed form to rounding);
+// state (measured 2.8e-11: both are accurate to ~rtol, the closed form to rounding);
 // (3) the identity x(t + tau) = y(t) of the proof against the feedback loop's y (its own CVODE
-// integration in polar coordinates): here only to 1e-6 of the largest state, measured 1.2e-7, the
-// same for both plant methods (1.1e-7 at t = 27 for each): the feedback loop's error on this
-// plant at T = 100, not the plant's; the snap jump ||x(t_s + tau-)|| is within it (2.2e-9).
+// integration in polar coordinates) and the snap jump ||x(t_s + tau-)||, to 1e-9 of the largest
+// state (measured 9.1e-12 / 2.6e-12). Before the observer's u was timed right in the law's scale
+// (sigma_at in simulator.cpp) they were 1.2e-7 / 2.2e-9, with both plant methods alike.
 TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
   Matrix A(3, 3), B(3, 1);
   A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
@@ -460,8 +474,8 @@ TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
   for (Eigen::Index k = 0; k < res.t.size(); ++k) largest = std::max(largest, res.x.col(k).norm());
   for (Eigen::Index k = 0; k + 250 < res.t.size(); ++k)
     worst = std::max(worst, (res.x.col(k + 250) - res.y.col(k)).norm());
-  EXPECT_LE(worst, 1e-6 * largest);
-  EXPECT_LE(sim.diagnostics().snap_jump, 1e-6 * largest);
+  EXPECT_LE(worst, 1e-9 * largest);
+  EXPECT_LE(sim.diagnostics().snap_jump, 1e-9 * largest);
 
   auto shorter = spec;
   shorter.horizon = 28.0;
