@@ -6,7 +6,10 @@ shipped initial state, one law (pt, ct, fxt, lin, tv), one condition and one T:
 
     nominal     no disturbance, no noise
     delay       input delay tau = T/4 with the continuous predictor (nominal otherwise)
-    noise       measurement noise uniform 1e-3 ||x0||, held T/100 (--noise for other sizes)
+    noise       measurement noise uniform 1e-3 ||x0||, held T/10, T/100, T/1000 and T/10^4
+                (issue 12 names holds 1e-4 ... 1e-1 T; --noise for other sizes); holds
+                shorter than T/100 at T = 1 only (--short-holds-at; at T = 100 a hold of
+                T/10^4 costs up to ~1e6 steps and ~100 s a run)
     matched     q2 = B gamma, gamma = 0.1 ||x0|| / T sin(5 t / T) per input
     unmatched   q2 = 1e-2 ||x0|| / T sin(5 t / T) on every state component
 
@@ -23,6 +26,7 @@ every run's record.
 Usage: tools/plant_audit.py [--ptsim build/ptsim] [--jobs 2] [--timeout 300] [--out DIR]
        [--plants a,b] [--laws ct,fxt] [--conditions nominal,noise] [--T 0.01,1,100]
        [--noise 1e-6:1e-4,1e-1:1e-1]   (noise amplitude / ||x0|| : hold period / T pairs)
+       [--short-holds-at 1 | all]      (the T at which holds < T/100 run)
 """
 import argparse
 import concurrent.futures
@@ -31,6 +35,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 
 import h5py
 import numpy as np
@@ -44,6 +49,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAWS = ["pt", "ct", "fxt", "lin", "tv"]
 CONDITIONS = ["nominal", "delay", "noise", "matched", "unmatched"]
 TIMES = [1e-2, 1.0, 100.0]
+NOISE_HOLDS = [1e-1, 1e-2, 1e-3, 1e-4]  # relative to T, at amplitude 1e-3 ||x0||
+SHORT_HOLD = 1e-2  # holds below this (relative to T) run only at --short-holds-at
 SETTLING_TOLERANCE = 1e-10  # relative to T
 
 
@@ -100,11 +107,13 @@ def run_one(job):
     rec = {"plant": plant, "law": law, "condition": condition, "T": T, "command": " ".join(cmd)}
     if condition == "noise":
         rec["noise"] = list(noise)
+    start = time.monotonic()
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         rec["failure"] = f"hang: no exit within {timeout} s"
         return rec
+    rec["seconds"] = time.monotonic() - start
     rec["exit"] = p.returncode
     rec["stderr"] = p.stderr.strip()[-400:]
     if p.returncode < 0:
@@ -169,8 +178,12 @@ def main():
     ap.add_argument("--laws", default=",".join(LAWS))
     ap.add_argument("--conditions", default=",".join(CONDITIONS))
     ap.add_argument("--T", default=",".join(f"{t:g}" for t in TIMES))
-    ap.add_argument("--noise", default="1e-3:1e-2",
-                    help="amplitude/||x0||:period/T pairs of the noise condition, comma-separated")
+    ap.add_argument("--noise", default=",".join(f"1e-3:{h:g}" for h in NOISE_HOLDS),
+                    help="amplitude/||x0||:period/T pairs of the noise condition, comma-separated "
+                         "(default %(default)s)")
+    ap.add_argument("--short-holds-at", default="1",
+                    help="prescribed times (comma-separated, or 'all') at which noise cells held "
+                         "shorter than T/100 run (default %(default)s)")
     ap.add_argument("--json")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
@@ -183,23 +196,30 @@ def main():
             for condition in args.conditions.split(","):
                 for T in (float(t) for t in args.T.split(",")):
                     for noise in (noises if condition == "noise" else [None]):
+                        if noise and noise[1] < SHORT_HOLD and not (
+                                args.short_holds_at == "all" or
+                                T in (float(t) for t in args.short_holds_at.split(","))):
+                            continue
                         s, tau = scenario(lib[plant], law, condition, T, noise)
                         jobs.append((args.ptsim, args.out, plant, law, condition, T,
                                      yaml.safe_dump(s, sort_keys=False), tau, args.timeout, noise))
     records = []
+    start = time.monotonic()
     with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
         for rec in pool.map(run_one, jobs):
             records.append(rec)
             line = (f"{rec['plant']:22s} {rec['law']:4s} {rec['condition']:9s} T={rec['T']:<6g} "
                     f"{rec.get('status', 'refused' if 'refused' in rec else '-'):12s} "
                     + (f"noise={rec['noise'][0]:g}:{rec['noise'][1]:g} " if "noise" in rec else "")
-                    + f"steps={rec.get('steps', '-')}")
+                    + f"steps={rec.get('steps', '-')} {rec.get('seconds', 0.0):.2f}s")
             if "failure" in rec:
                 line += f"  FAIL: {rec['failure']}\n    reproduce: {rec['command']}"
             print(line, flush=True)
     fails = [r for r in records if "failure" in r]
     refused = [r for r in records if "refused" in r and "failure" not in r]
-    print(f"\n{len(records)} runs, {len(fails)} failures, {len(refused)} refused designs")
+    print(f"\n{len(records)} runs, {len(fails)} failures, {len(refused)} refused designs; "
+          f"{time.monotonic() - start:.0f} s wall, runs summed "
+          f"{sum(r.get('seconds', 0.0) for r in records):.0f} s")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(records, fh, indent=1)

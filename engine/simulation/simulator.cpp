@@ -313,17 +313,36 @@ constexpr double kCentredPolarLoosening = 1;
 // 4,173, 6.9e-9 at 6,400, 1.1e-9 / 1.9e-9; at 20: 8.1e-9 at 3,907, 1.19e-8 at 5,998, 3.4e-9 /
 // 4.4e-9 (every one of the 12 cells at or below Dormand-Prince's error); at 30 / 100 (with
 // ARKODE's controller at safety 0.8, a little more accurate) 1.2e-8 / 3.7e-8 (ct), 1.9e-8 /
-// 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100.
+// 5.7e-8 (fxt), 5.2e-8 fxt noise 1e-3 held 1e-1 at 100. Re-measured on main cb290ad (DOP853's
+// step following its controller, kFreeStepGrowth), factor 5 / 10 / 12 / 15 / 20 / 40: the audit's
+// 108 ct / fxt runs at T = 1 (as kPolarLooseningDop853's) 190,851 / 174,276 / 170,071 / 165,517 /
+// 159,785 / 146,870 steps, 7 / 5 / 5 / 5 / 3 / 2 over the budget (the DC motor's noise 1e-6 held
+// 1e-2 over from 15 down); the noise-fidelity tests' worst cell, DC motor fxt noise 1e-6 held
+// 1e-2 (seed 7, error growing after T), - / 2.0e-8 / 2.9e-8 / 9.3e-8 / 4.0e-8 / 1.8e-7 ||x0||
+// (not monotonic in the factor), the next ones cart-pole fxt (same noise) - / 1.4e-8 / 1.6e-8 /
+// 1.8e-8 / 3.0e-8 / 7.2e-8 (on the audit's seed 1, reference at rtol 1e-14: 1.85e-8 / 1.8e-8 /
+// - / 3.7e-8 / -) and triple integrator fxt 1.5e-8 at every factor; at 10 the fast-mode
+// plant's fxt (noise 1e-2 held 2e-2, seed 7) stopped at the step limit at t = 0.31. So 20 stays:
+// no factor measured keeps 5x below 1e-7 ||x0|| on the DC motor's cell and finishes every run
+// (at 20 2.5x; that cell's margin is not this factor's to give).
 constexpr double kCentredPolarLooseningDop853 = 20;
 // The same for the noisy fixed-frame polar phase before the hand-over (polar coordinates of
 // ||x0||, Dormand-Prince 5(4) at the run's tolerances before; IntegratorSettings::polar_dop853):
 // DOP853 at this factor, its samples from a second solve (Integrator::accurate_state: the cubic
-// interpolant between its longer steps was 1.1e-6 ||x0|| off at samples). Measured at 5 (the
-// only factor tried, not tuned): the noise-fidelity tests pass at their bounds
-// (noise_fidelity_plants_test.cpp, 1e-7 ||x0||); tools/plant_audit.py at T = 1 (270 noisy
-// runs): 44 -> 16 over the budget, steps 0.65x, right-hand sides 1.0-2.2x (~13 per output sample
-// for the second solve); CPU time 0.85-1.29x (bench_noise.cpp, BM_NoisyRunPolarMethod).
-constexpr double kPolarLooseningDop853 = 5;
+// interpolant between its longer steps was 1.1e-6 ||x0|| off at samples). At 5 against
+// Dormand-Prince: tools/plant_audit.py at T = 1 (270 noisy runs) 44 -> 16 over the budget, steps
+// 0.65x, right-hand sides 1.0-2.2x (~13 per output sample for the second solve); CPU time
+// 0.85-1.29x (bench_noise.cpp, BM_NoisyRunPolarMethod). Tuned on main cb290ad (DOP853's step
+// following its controller, kFreeStepGrowth), factor 1 / 2 / 5 / 10 / 20: the audit's ct and fxt
+// runs at T = 1 (noise 1e-6 / 1e-3 / 1e-1 ||x0|| held 1e-2 / 1e-1, 108 runs) 168,260 / 163,495 /
+// 159,785 / 157,892 / 156,471 steps, 6 / 6 / 3 / 3 / 3 over the budget; the noise-fidelity tests'
+// 65 pt / ct / fxt / lin cells against the physical-time reference (noise_fidelity*_test.cpp, 2 /
+// 5 / 10 / 20): their worst cells the same at every factor (DC motor, cart-pole, triple
+// integrator fxt under noise 1e-6 held 1e-2: 4.0e-8 / 3.0e-8 / 1.4e-8 ||x0||, after T, in the
+// centred coordinates), the fixed frame's largest (attitude fxt noise 1e-3 held 1e-2) 1.6e-9 /
+// 1.9e-9 / 1.9e-9 / 3.2e-9 ||x0||, 31x inside the bound 1e-7 ||x0|| at 20, no cell's error at
+// 20 more than 1.8x its error at 5. 20: the largest factor measured.
+constexpr double kPolarLooseningDop853 = 20;
 // The held values in those coordinates that did not start at a rest point (Run::restart_physical;
 // their tolerance factor is the physical phase's clamp(||x0|| / S, 1, cap), tune_physical): this
 // factor on it, tuned for equal error with the Adams steps in t they replace, not equal tolerance.
@@ -375,13 +394,22 @@ constexpr int kSupRefineIterations = 8;
 
 // Holds (of the noise, relative to T) up to which the physical phase of pt, ct and fxt uses the
 // one-step method in t (Simulator::Simulator); longer holds take Adams and the centred polar
-// coordinates. Measured at 1e-4 (one-step ~10x cheaper), 1e-2 (Adams 1.6x cheaper) and 1e-3
-// (tools/plant_audit.py --laws pt,ct,fxt --T 1 --noise 1e-6:1e-3,1e-3:1e-3,1e-1:1e-3, 81 runs:
-// one-step in t 2,470,044 steps, 11 over issue 12's budget 42,000, the fast-mode plant's fxt at
-// the step limit; the longer holds' path 680,969, 3 over, e.g. the oscillator fxt noise 1e-6
-// 138,785 -> 40,417, the double integrator ct 114,520 -> 30,206; only the fast-mode plant's pt /
-// ct at noise 1e-3 / 1e-1 dearer, 4,642 -> 6,954 and 4,014 -> 8,714, within the budget); between
-// 1e-4 and 1e-3 not measured.
+// coordinates. Criterion: every run finishes, then issue 12's step budget (2,000 + 20 per held
+// value). Measured on main cb290ad (tools/plant_audit.py --laws ct,fxt --T 1, noise 1e-6 / 1e-3 /
+// 1e-1 ||x0||, the double and triple integrators, oscillator, attitude, DC motor and cart-pole:
+// 36 runs per hold; steps one-step / longer path, runs over the budget): hold 1e-4 1,861,251 /
+// 754,315, 0 / 0; 2e-4 1,433,613 / 429,669, 1 / 0; 5e-4 1,417,810 / 367,708, 5 / 1; 1e-3
+// 1,066,708 / 273,822, 6 / 1 (lead, earlier: the audit's 81 pt / ct / fxt runs at 1e-3 2,470,044
+// / 680,969). The longer path took fewer steps in all 144 pairs (~1 per held value at noise 1e-3
+// and 1e-1), and its samples were closer to the physical-time reference (noise 1e-3, horizon
+// 1.2, double integrator ct, oscillator fxt, DC motor ct, attitude fxt, holds 1e-4 ... 5e-4:
+// <= 2.2e-10 ||x0||, the one-step method <= 1.2e-8). The one-step method stays at 1e-4: there
+// the fast-mode plant under ct (noise 1e-3) did not finish within 200 s on the longer path
+// (one-step: 40,836 steps), and elsewhere the longer path's 2.5x fewer steps took 1.4x the wall
+// time (runs summed, 125 / 91 s, loaded machine; 1.14x / 1.57x / 0.88x at 2e-4 / 5e-4 / 1e-3).
+// At 2e-4 the fast-mode plant finishes on the longer path (ct 15,346-25,781 steps, fxt noise
+// 1e-3 / 1e-1 145,749 / 12,587; fxt noise 1e-6 487,706, 2.4x the budget: its fast regime, as at
+// 1e-4 on the one-step method, 3,147,691). Below 1e-4 (outside the issue's range) not measured.
 constexpr double kOneStepMaxHold = 1e-4;
 // The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
 // the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative

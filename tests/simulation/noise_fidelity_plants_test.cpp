@@ -752,3 +752,23 @@ TEST(NoiseFidelityPlants, HoldsOfAThousandthOfTTakeTheLongerHoldsPath) {
 
 }  // namespace
 }  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// Holds between 1e-4 and 1e-3 T take the longer holds' path as well (simulator.cpp,
+// kOneStepMaxHold: Adams and the centred polar coordinates, not the one-step method in t): at
+// holds 2e-4 and 5e-4 T it took fewer steps in all 72 audit runs measured (tools/plant_audit.py,
+// 6 plants, ct / fxt, noise 1e-6 / 1e-3 / 1e-1 ||x0||). The double integrator under u_fxt, noise
+// 1e-3 ||x0|| held 5e-4 T over 2 T (4,000 held values): 4,045 steps on this path, 7,398 on the
+// one-step method (seed 7; the audit's seed 1 4,110 / 7,451), so the step bound 5,500 lies
+// between; and within issue 12's 1e-7 ||x0|| of the physical-time reference (BDF in the plant's
+// coordinates, fresh at every jump; the engine's phases play no part in it) over the whole
+// horizon, its spread 10x below. Measured: 1.7e-11 ||x0|| (the one-step method 6.3e-9), spread
+// 3.9e-10.
+TEST(NoiseFidelityPlants, HoldsBetweenATenThousandthAndAThousandthOfTTakeTheLongerHoldsPath) {
+  expect_steps_and_agreement({"double_integrator", ControllerKind::fxt, {1e-3, 5e-4}}, 5500);
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
