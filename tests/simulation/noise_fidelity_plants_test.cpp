@@ -750,12 +750,6 @@ TEST(NoiseFidelityPlants, HoldsOfAThousandthOfTTakeTheLongerHoldsPath) {
   expect_steps_and_agreement({"double_integrator", ControllerKind::ct, {1e-3, 1e-3}}, 3000);
 }
 
-}  // namespace
-}  // namespace ptsim::simulation
-
-namespace ptsim::simulation {
-namespace {
-
 // Holds between 1e-4 and 1e-3 T take the longer holds' path as well (simulator.cpp,
 // kOneStepMaxHold: Adams and the centred polar coordinates, not the one-step method in t): at
 // holds 2e-4 and 5e-4 T it took fewer steps in all 72 audit runs measured (tools/plant_audit.py,
