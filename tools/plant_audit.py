@@ -35,6 +35,8 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
+import threading
 import time
 
 import h5py
@@ -94,6 +96,25 @@ def scenario(base, law, condition, T, noise=(1e-3, 1e-2)):
     return s, tau
 
 
+def run_timed(cmd, timeout):
+    """Runs cmd; its exit code, stderr and CPU seconds (user + system, from wait4: on a shared
+    machine the wall time says more about the load than about the run), or None on a timeout."""
+    with tempfile.TemporaryFile(mode="w+") as err:
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, text=True)
+        timer = threading.Timer(timeout, p.kill)
+        timer.start()
+        _, status, usage = os.wait4(p.pid, 0)
+        timed_out = not timer.is_alive()
+        timer.cancel()
+        p.returncode = os.waitstatus_to_exitcode(status)  # reaped here, not by Popen
+        if timed_out:
+            return None
+        err.seek(0)
+        p.stderr = err.read()
+        p.cpu_seconds = usage.ru_utime + usage.ru_stime
+        return p
+
+
 def run_one(job):
     ptsim, out_dir, plant, law, condition, T, text, tau, timeout, noise = job
     tag = f"{plant}_{law}_{condition}_T{T:g}"
@@ -108,12 +129,12 @@ def run_one(job):
     if condition == "noise":
         rec["noise"] = list(noise)
     start = time.monotonic()
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
+    p = run_timed(cmd, timeout)
+    if p is None:
         rec["failure"] = f"hang: no exit within {timeout} s"
         return rec
     rec["seconds"] = time.monotonic() - start
+    rec["cpu_seconds"] = p.cpu_seconds
     rec["exit"] = p.returncode
     rec["stderr"] = p.stderr.strip()[-400:]
     if p.returncode < 0:
@@ -211,7 +232,7 @@ def main():
             line = (f"{rec['plant']:22s} {rec['law']:4s} {rec['condition']:9s} T={rec['T']:<6g} "
                     f"{rec.get('status', 'refused' if 'refused' in rec else '-'):12s} "
                     + (f"noise={rec['noise'][0]:g}:{rec['noise'][1]:g} " if "noise" in rec else "")
-                    + f"steps={rec.get('steps', '-')} {rec.get('seconds', 0.0):.2f}s")
+                    + f"steps={rec.get('steps', '-')} cpu={rec.get('cpu_seconds', 0.0):.2f}s")
             if "failure" in rec:
                 line += f"  FAIL: {rec['failure']}\n    reproduce: {rec['command']}"
             print(line, flush=True)
@@ -219,7 +240,8 @@ def main():
     refused = [r for r in records if "refused" in r and "failure" not in r]
     print(f"\n{len(records)} runs, {len(fails)} failures, {len(refused)} refused designs; "
           f"{time.monotonic() - start:.0f} s wall, runs summed "
-          f"{sum(r.get('seconds', 0.0) for r in records):.0f} s")
+          f"{sum(r.get('seconds', 0.0) for r in records):.0f} s wall, "
+          f"{sum(r.get('cpu_seconds', 0.0) for r in records):.0f} s CPU")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(records, fh, indent=1)
