@@ -341,7 +341,9 @@ constexpr double kCentredPolarLooseningDop853 = 20;
 // integrator fxt under noise 1e-6 held 1e-2: 4.0e-8 / 3.0e-8 / 1.4e-8 ||x0||, after T, in the
 // centred coordinates), the fixed frame's largest (attitude fxt noise 1e-3 held 1e-2) 1.6e-9 /
 // 1.9e-9 / 1.9e-9 / 3.2e-9 ||x0||, 31x inside the bound 1e-7 ||x0|| at 20, no cell's error at
-// 20 more than 1.8x its error at 5. 20: the largest factor measured.
+// 20 more than 1.8x its error at 5; at T = 100 (the audit's 48 pt / ct / fxt runs, noise 1e-3 /
+// 1e-6 held 1e-2) 417,883 -> 408,328 steps from 5 to 20, none dearer. 20: the largest factor
+// measured.
 constexpr double kPolarLooseningDop853 = 20;
 // The held values in those coordinates that did not start at a rest point (Run::restart_physical;
 // their tolerance factor is the physical phase's clamp(||x0|| / S, 1, cap), tune_physical): this
