@@ -272,8 +272,10 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
 // on. Their tolerance followed the absolute rule alone, which reached its cap (~8e-6 relative to
 // x_hat) where the swing fell 1e6-fold below ||x0||: 1.26e-6 ||x0|| off the reference at t =
 // 1.375 (main fb7864b, 11,221 steps), 12x the bound. Bounded by the fast regime's transient rule
-// at the jump: 1.96e-8 at 11,195 steps. The reference (BDF in the plant's coordinates, fresh at
-// every jump) is independent of the engine's phases; bound 1e-7 ||x0|| (issue 12, item 3).
+// at the jump: 1.96e-8 at 11,195 steps (main cb290ad: 4.0e-8 at t = 1.33 at 5,807 steps, the
+// error growing after T; simulator.cpp, kCentredPolarLooseningDop853). The reference (BDF in the
+// plant's coordinates, fresh at every jump) is independent of the engine's phases; bound 1e-7
+// ||x0|| (issue 12, item 3).
 // The steps stay over issue 12's budget (6,000; README, Known limits): the bound must not cost
 // more than main's count plus 2 %.
 TEST(NoiseFidelityPlants, HeldValuesEndingBeforeTheirRestPointKeepTheTransientAccuracy) {
@@ -349,8 +351,9 @@ TEST(NoiseFidelityPlants, TenIntegratorChainKeepsItsStepsInTheCentredPolarCoordi
 // homogeneous-scale hand-over applies at all times (PolarClosedLoop::handover_function): 23,679
 // steps over 2 T with the test after T only, 6,839 now. Checked: the agreement with the
 // physical-time reference over the whole horizon within the issue's 1e-7 ||x0|| (measured on main
-// c20b503: 1.44e-8 at t = 0.37, less after T; the 9.2e-6 at t = 1.56 measured before the
-// cartpole merge is not reproduced there), its spread 10x below (4.0e-9), and the steps within 2x
+// c20b503: 1.44e-8 at t = 0.37, less after T; on cb290ad 3.0e-8 at 4,425 steps; the 9.2e-6 at
+// t = 1.56 measured before the cartpole merge is not reproduced there), its spread 10x below
+// (4.0e-9), and the steps within 2x
 // the budget 2,000 + 20 x 200.
 TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
   expect_steps_and_agreement({"cart_pole", ControllerKind::fxt, {1e-6, 1e-2}},
@@ -363,7 +366,7 @@ TEST(NoiseFidelityPlants, CartPoleUnderSmallNoiseFixedTimeLawHandsOverBeforeT) {
 // centred polar coordinates, whose steps stood at one size in runs of 2-8 steps in ARKODE's
 // default band of growth factors [1, 1.5] (erk_integrator.cpp, kFreeStepGrowth). Without the
 // band: 6,372 -> 5,462 steps (seed 7), worst difference from the physical-time reference 2.1e-8
-// -> 7.2e-9 ||x0|| (its spread 8.4e-10).
+// -> 7.2e-9 ||x0|| (its spread 8.4e-10; main cb290ad: 1.4e-8 at 5,146 steps).
 // Checked: the budget, the issue's 1e-7 ||x0|| over the whole horizon and the spread 10x below.
 TEST(NoiseFidelityPlants, FixedTimeLawOnTheTripleIntegratorUnderSmallNoiseWithinBudget) {
   expect_steps_and_agreement({"triple_integrator", ControllerKind::fxt, {1e-6, 1e-2}},
