@@ -383,6 +383,17 @@ constexpr int kSupRefineIterations = 8;
 // ct at noise 1e-3 / 1e-1 dearer, 4,642 -> 6,954 and 4,014 -> 8,714, within the budget); between
 // 1e-4 and 1e-3 not measured.
 constexpr double kOneStepMaxHold = 1e-4;
+// ... except for fxt where the noise's size in the law's scale, r_q = ||a / c||_d (a the noise's
+// amplitude in xi, c = max{||x0||_P, 1} the law's normalisation), makes a held value's
+// transient (~r_q T) at most this many holds long (Simulator::Run::Run): kOneStepMaxHold was
+// measured at the scale ||x0||_P (ct, noise 5e-4 ||x0||: r_q ~ 2e-2, transients ~200 holds of
+// 1e-4 T), but fxt's c can be far larger (the fast-mode plant: 1,600 ||x0||_P). Measured there
+// (fxt, held 1e-4 T, horizon 2 T, budget 402,000; one-step in t -> centred polar coordinates):
+// noise 1e-6 ||x0|| (r_q T = 0.21 holds; transients measured ~1.6e-5 T) 3,147,691 -> 975,059
+// steps; 1e-3 (8.6 holds) 835,546 -> 175,325, the two paths 2.7e-8 ||x0|| apart over 2 T;
+// 1e-1 (556 holds) 44,207 -> the step limit at t = 1.74. 30: between 8.6 and 556, not measured
+// in between.
+constexpr double kShortHoldTransients = 30;
 // The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
 // the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative
 // to its size, and the halvings of a sub-step before the run fails. 1e-14: the forcing's error
@@ -613,8 +624,12 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
     physical_integrator_ = std::make_unique<ErkIntegrator>(*physical_loop_, erk_settings(physical));
   else
     physical_integrator_ = std::make_unique<CvodeIntegrator>(*physical_loop_, physical);
-  // The fast regime needs held values longer than its transient (~r0 T, the long holds).
-  if (homogeneous_law && held_values && !short_hold && !physical.bdf) {
+  // The fast regime needs held values longer than its transient (~r0 T, the long holds). Under a
+  // short hold fxt builds it too, for the runs whose transients are short in the law's scale
+  // (kShortHoldTransients, Run::Run).
+  short_hold_ = short_hold;
+  if (homogeneous_law && held_values && !physical.bdf &&
+      (!short_hold || options.kind == control::ControllerKind::fxt)) {
     const bool dop853 = spec_.integrator.centred_polar_dop853;
     centred_integrator_ = std::make_unique<CentredPolarIntegrator>(
         *physical_loop_, c, physical, dop853 ? kCentredPolarLooseningDop853 : kCentredPolarLoosening,
@@ -893,6 +908,16 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   if (spec_.noise.initial_offset.size() == n_) x0_measured += spec_.noise.initial_offset;
   law_ws_ = controller_.make_workspace();
   controller_.reset(c_.Phi_inv * x0_measured, law_ws_);
+  // Short holds in the law's scale (kShortHoldTransients): fxt under a hold of at most
+  // kOneStepMaxHold T keeps the centred polar coordinates where its held values' transients are
+  // short in its own scale c = max{||x0||_P, 1}.
+  if (sim.short_hold_ && centred_) {
+    const Vector q_amplitude = q1_.map() * spec_.noise.signal.amplitude;
+    const double c = law_ws_.normalization > 0 ? law_ws_.normalization : N0_;
+    const double r_q = sim.norm_->evaluate(q_amplitude / c).value;
+    if (!(r_q * spec_.design.T <= kShortHoldTransients * spec_.noise.signal.period))
+      centred_ = nullptr;
+  }
   probe_ws_ = law_ws_;
   U0_ = controller_.filippov_set(law_ws_);
   y_.resize(n_ + 2);

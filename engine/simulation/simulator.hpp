@@ -195,6 +195,9 @@ class Simulator final : public RunSimulator {
   // The fast regime's held values of pt, ct and fxt (centred_polar_integrator.hpp; null where
   // the regime cannot occur).
   std::unique_ptr<Integrator> centred_integrator_;
+  // The noise's hold is at most kOneStepMaxHold T (simulator.cpp): the one-step method in t,
+  // unless a run's transients are shorter (Run::Run).
+  bool short_hold_ = false;
   // The exact solution of a loop linear and time-invariant from linear_from_ on (lin, linear,
   // tv after its freeze; null for the other laws): A_cl = A + B K, and B K for the held forcing.
   std::unique_ptr<LinearSegmentPropagator> linear_;
