@@ -752,3 +752,36 @@ TEST(NoiseFidelityPlants, HoldsOfAThousandthOfTTakeTheLongerHoldsPath) {
 
 }  // namespace
 }  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// Short holds in the law's scale (simulator.cpp, kShortHoldTransients): the fast-mode plant under
+// u_fxt, whose c = 1 is ~1,600 ||x0||_P, noise 1e-3 ||x0|| held 1e-4 T, over 0.1 T (1,000 held
+// values: the reference's cost). Its held values' transients are ~8.6 holds long in c, so the run
+// keeps the centred polar coordinates instead of the one-step method in t (over 2 T, audit seed
+// 1: 835,546 -> 175,325 steps, budget 402,000). Checked: issue 12's budget over this horizon
+// (2,000 + 20 x 1,000), and the physical-time reference (BDF in the plant's coordinates, fresh
+// at every jump: noise_reference.hpp), which knows nothing of either path, within 1e-8 sup ||x||
+// (the bound of FastModePlantAgreesRelativeToItsLargestState above: the noise swings the state
+// out to ~50 ||x0||, and every method's accuracy is relative to the state it integrates), its
+// spread 10x below, and within the issue's 1e-7 ||x0||. Measured (seed 7): 9,108 steps (main
+// cb290ad, the one-step method in t: 41,987 over the same horizon, over this budget of 22,000),
+// worst 3.7e-8 ||x0|| = 7.8e-10 sup ||x||, spread 2.0e-8 ||x0||, reference 306,930 steps, 1.9 s.
+TEST(NoiseFidelityPlants, FixedTimeLawUnderShortHoldsKeepsTheCentredCoordinatesOfItsScale) {
+  const Plant& p = library_plant("fast_mode");
+  ClosedLoopSpec spec = noisy(p, control::ControllerKind::fxt, 1e-3, 1e-4);
+  spec.horizon = 0.1;
+  spec.output.final_window = 0.05;
+  const Agreement a = compare_with_reference(spec, p.x0, 7, testing::ReferenceSettings{});
+  SCOPED_TRACE(describe(a));
+  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
+  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LE(a.run_steps, 2'000 + 20 * 1'000);
+  EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-8 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
