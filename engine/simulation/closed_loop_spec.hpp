@@ -79,6 +79,10 @@ struct IntegratorSettings {
   // its rest point, the others by CVODE's Adams in t (the method before it; also with
   // centred_polar_dop853 false). Engine API only (tests, benchmarks).
   bool centred_every_held_value = true;
+  // fxt under holds <= kOneStepMaxHold T in those centred polar coordinates where its transients
+  // are short in the law's scale (simulator.cpp, kShortHoldTransients); false: the one-step
+  // method in t for every such hold (the method before it). Engine API only (tests, benchmarks).
+  bool centred_short_holds = true;
   // Under held noise with BDF configured, pt, ct and fxt on the one-step methods (their loop's
   // linear part A + B K0 is nilpotent: simulator.cpp, kExplicitPolarTolerance); false: BDF as
   // configured (the method before it). Engine API only (benchmarks).

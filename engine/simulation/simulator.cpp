@@ -629,7 +629,8 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
   // (kShortHoldTransients, Run::Run).
   short_hold_ = short_hold;
   if (homogeneous_law && held_values && !physical.bdf &&
-      (!short_hold || options.kind == control::ControllerKind::fxt)) {
+      (!short_hold ||
+       (options.kind == control::ControllerKind::fxt && spec_.integrator.centred_short_holds))) {
     const bool dop853 = spec_.integrator.centred_polar_dop853;
     centred_integrator_ = std::make_unique<CentredPolarIntegrator>(
         *physical_loop_, c, physical, dop853 ? kCentredPolarLooseningDop853 : kCentredPolarLoosening,

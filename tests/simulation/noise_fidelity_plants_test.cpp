@@ -712,11 +712,14 @@ namespace {
 // stopped the run at t = 1.379 (solver_failure), within that budget. Checked: the default limit
 // is 10x the budget, the run reaches the horizon with it, needs more than the old cap (the case)
 // and stays within the budget (measured 317,076 steps). Cost only: the reference at 20,000 jumps
-// is out of the suite's reach; this path's agreement is the 1e-2 / 1e-3 holds' above.
+// is out of the suite's reach; this path's agreement is the 1e-2 / 1e-3 holds' above. The case
+// is the one-step method in t (centred_short_holds false): by default this run now keeps the
+// centred polar coordinates (simulator.cpp, kShortHoldTransients), 37,152 steps, below the old cap.
 TEST(NoiseFidelityPlants, ShortHoldsRunToTheHorizonUnderTheDefaultStepLimit) {
   const Plant& p = library_plant("spacecraft_attitude");
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-6, 1e-4);
   spec.output.sample_period = 1e-3;  // the audit's output (and fewer samples)
+  spec.integrator.centred_short_holds = false;
   ASSERT_EQ(spec.integrator.max_steps, 0) << "the library's scenario leaves the default";
   const long budget = 2000 + 20 * 20'000;
   EXPECT_EQ(default_step_limit(spec), 10 * budget);
@@ -781,6 +784,10 @@ TEST(NoiseFidelityPlants, FixedTimeLawUnderShortHoldsKeepsTheCentredCoordinatesO
   EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
   EXPECT_LT(a.worst, 1e-8 * a.sup_x);
   EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+  // The one-step method in t on the same run (the method before it) is over this budget.
+  ClosedLoopSpec one_step = spec;
+  one_step.integrator.centred_short_holds = false;
+  EXPECT_GT(Simulator(one_step).run(p.x0, 7).steps, 2'000 + 20 * 1'000);
 }
 
 }  // namespace
