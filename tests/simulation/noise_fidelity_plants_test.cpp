@@ -716,11 +716,14 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
 // stopped the run at t = 1.379 (solver_failure), within that budget. Checked: the default limit
 // is 10x the budget, the run reaches the horizon with it, needs more than the old cap (the case)
 // and stays within the budget (measured 317,076 steps). Cost only: the reference at 20,000 jumps
-// is out of the suite's reach; this path's agreement is the 1e-2 / 1e-3 holds' above.
+// is out of the suite's reach; this path's agreement is the 1e-2 / 1e-3 holds' above. The case
+// is the one-step method in t (centred_short_holds false): by default this run now keeps the
+// centred polar coordinates (simulator.cpp, kShortHoldTransients), 37,152 steps, below the old cap.
 TEST(NoiseFidelityPlants, ShortHoldsRunToTheHorizonUnderTheDefaultStepLimit) {
   const Plant& p = library_plant("spacecraft_attitude");
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-6, 1e-4);
   spec.output.sample_period = 1e-3;  // the audit's output (and fewer samples)
+  spec.integrator.centred_short_holds = false;
   ASSERT_EQ(spec.integrator.max_steps, 0) << "the library's scenario leaves the default";
   const long budget = 2000 + 20 * 20'000;
   EXPECT_EQ(default_step_limit(spec), 10 * budget);
@@ -797,6 +800,43 @@ TEST(NoiseFidelityPlants, HeldValuesWithoutARestPointTakeTheRequirementsNormAtLo
     }
     expect_within_requirement_to(spec, p, seed, 115.0, 1e-13, name);
   }
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
+
+namespace ptsim::simulation {
+namespace {
+
+// Short holds in the law's scale (simulator.cpp, kShortHoldTransients): the fast-mode plant under
+// u_fxt, whose c = 1 is ~1,600 ||x0||_P, noise 1e-3 ||x0|| held 1e-4 T, over 0.1 T (1,000 held
+// values: the reference's cost). Its held values' transients are ~8.6 holds long in c, so the run
+// keeps the centred polar coordinates instead of the one-step method in t (over 2 T, audit seed
+// 1: 835,546 -> 175,325 steps, budget 402,000). Checked: issue 12's budget over this horizon
+// (2,000 + 20 x 1,000), and the physical-time reference (BDF in the plant's coordinates, fresh
+// at every jump: noise_reference.hpp), which knows nothing of either path, within 1e-8 sup ||x||
+// (the bound of FastModePlantAgreesRelativeToItsLargestState above: the noise swings the state
+// out to ~50 ||x0||, and every method's accuracy is relative to the state it integrates), its
+// spread 10x below, and within the issue's 1e-7 ||x0||. Measured (seed 7): 9,108 steps (main
+// cb290ad, the one-step method in t: 41,987 over the same horizon, over this budget of 22,000),
+// worst 3.7e-8 ||x0|| = 7.8e-10 sup ||x||, spread 2.0e-8 ||x0||, reference 306,930 steps, 1.9 s.
+TEST(NoiseFidelityPlants, FixedTimeLawUnderShortHoldsKeepsTheCentredCoordinatesOfItsScale) {
+  const Plant& p = library_plant("fast_mode");
+  ClosedLoopSpec spec = noisy(p, control::ControllerKind::fxt, 1e-3, 1e-4);
+  spec.horizon = 0.1;
+  spec.output.final_window = 0.05;
+  const Agreement a = compare_with_reference(spec, p.x0, 7, testing::ReferenceSettings{});
+  SCOPED_TRACE(describe(a));
+  EXPECT_TRUE(a.reference_ok) << a.reference_failure;
+  EXPECT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LE(a.run_steps, 2'000 + 20 * 1'000);
+  EXPECT_LT(a.reference_spread, 1e-9 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-8 * a.sup_x);
+  EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
+  // The one-step method in t on the same run (the method before it) is over this budget.
+  ClosedLoopSpec one_step = spec;
+  one_step.integrator.centred_short_holds = false;
+  EXPECT_GT(Simulator(one_step).run(p.x0, 7).steps, 2'000 + 20 * 1'000);
 }
 
 }  // namespace
