@@ -142,6 +142,14 @@ Integrator::Advance CvodeIntegrator::advance(double s_limit, double& s_out) {
   realtype s_ret = s_out;
   Advance a;
   a.flag = CVode(impl_->mem, s_limit, sun_->y, &s_ret, CV_ONE_STEP);
+  // CVODE's CV_TOO_CLOSE, as ARK_TOO_CLOSE in ErkIntegrator::advance (the reason in
+  // integrator.hpp, advance()).
+  if (a.flag == CV_TOO_CLOSE) {
+    s_out = s_limit;
+    a.flag = CV_TSTOP_RETURN;
+    a.stop_time = true;
+    return a;
+  }
   if (a.flag < 0) return a;
   s_out = s_ret;
   a.stop_time = a.flag == CV_TSTOP_RETURN;

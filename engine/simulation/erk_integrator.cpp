@@ -297,6 +297,15 @@ Integrator::Advance ErkIntegrator::advance(double s_limit, double& s_out) {
     s_ret = s_out;
     a.flag = ERKStepEvolve(mem_, s_limit, sun_->y, &s_ret, ARK_ONE_STEP);
   }
+  // A stop time within ~2 ulps of the start of a fresh or reset integration (ARKODE's
+  // ARK_TOO_CLOSE: |s_limit - s| < 2 uround max(|s|, |s_limit|)): the limit is reached where the
+  // state is, a shift of s by those ulps (the reason in integrator.hpp, advance()).
+  if (a.flag == ARK_TOO_CLOSE) {
+    s_out = s_limit;
+    a.flag = ARK_TSTOP_RETURN;
+    a.stop_time = true;
+    return a;
+  }
   if (a.flag < 0) return a;
   s_out = s_ret;
   a.stop_time = a.flag == ARK_TSTOP_RETURN;

@@ -130,7 +130,13 @@ class Integrator {
   // Restart the solver at s0 from the state vector (already holding y0).
   virtual void restart(double s0, double initial_step) = 0;
   // One step in one-step mode with stop time s_limit; leaves the new s in `s_out`, the state in
-  // the state vector and, after a root, the directions in roots_found_.
+  // the state vector and, after a root, the directions in roots_found_. A stop time the solver
+  // refuses as too close to the start of a fresh or reset integration (ARK_TOO_CLOSE,
+  // CV_TOO_CLOSE: within ~2 ulps of s) is reached where the state is (stop_time, s_out = s_limit,
+  // the state unchanged): a shift of s by those ulps, not a failure. Such a limit arises where a
+  // phase ends an ulp short of a known time it computes in another way (e.g. t = tau T just
+  // below the noise's jump k h; the triple integrator under u_fxt, noise 1e-3 held 1e-4 T at
+  // T = 0.01, failed so at t = 0.007755).
   virtual Advance advance(double s_limit, double& s_out) = 0;
   // Passes rtol and the atol vector (sun_->atol, already scaled) to the solver.
   virtual void apply_tolerances(double rtol) = 0;

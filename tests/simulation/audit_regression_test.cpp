@@ -227,5 +227,37 @@ TEST(AuditRegression, DelayedFxtBelowTheUnitBallSettlesInTheLawsScale) {
   EXPECT_NEAR(res.settling_time, tau + T * r0, 1e-10 * T);
 }
 
+// A stop time the solver refuses as too close to its start is reached, not a failure
+// (integrator.hpp, advance()): the triple integrator under u_fxt at T = 0.01 with measurement
+// noise 1e-3 ||x0|| held T / 10^4 (the audit's run: tools/plant_audit.py --T 0.01
+// --short-holds-at all, seed 1) stopped at t = 0.007755 with ARKODE's ARK_TOO_CLOSE: the
+// one-step method in t stood one ulp (8.7e-19) before the jump 7755 h it was to stop at (as the
+// ten-integrator chain's noise 1e-6 run at t = 0.006847). Horizon 0.008: just past it. What is
+// checked is that the run goes on to its horizon (it failed at t = 0.007755 without the change:
+// measured by reverting it); its trajectory's accuracy under short holds is the noise-fidelity
+// tests' (NoiseHeldForShortPeriods...). Measured: 8,254 steps, sample times to t = 0.008.
+TEST(AuditRegression, StopTimeAnUlpAheadIsReachedNotAFailure) {
+  Matrix A(3, 3), B(3, 1);
+  A << 0, 1, 0, 0, 0, 1, 0, 0, 0;
+  B << 0, 0, 1;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, 0.01);
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.integrator.error_estimate = false;
+  spec.horizon = 0.008;
+  spec.output.sample_period = 1e-5;
+  spec.output.final_window = 1e-3;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(3, 0.0011575836902790227);
+  spec.noise.signal.period = 1.0000000000000002e-06;  // 0.01 * 1e-4 as the audit computes it
+  Vector x0(3);
+  x0 << 1.0, -0.5, 0.3;
+  const RunResult r = make_simulator(spec)->run(x0, run_seed(1, 0));
+  ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+  ASSERT_EQ(r.t.size(), 801);
+  EXPECT_EQ(r.t[800], spec.horizon);
+  EXPECT_TRUE(r.x.allFinite());
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
