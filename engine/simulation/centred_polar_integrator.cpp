@@ -100,6 +100,7 @@ class CentredPolarIntegrator::PolarLoop final : public OdeSystem {
   }
   void use_workspace(control::ControllerWorkspace* ws) { ws_ = ws; }
   double time(const double* y) const { return t0_ + time_scale_ * y[0]; }
+  double anchor_time() const { return t0_; }
   double time_scale() const { return time_scale_; }
   // w = x_hat / S at (sigma, y).
   void to_w(double sigma, const double* y, Eigen::Ref<Vector> w) const {
@@ -240,6 +241,7 @@ CentredPolarIntegrator::CentredPolarIntegrator(PhysicalClosedLoop& loop,
   ErkSettings settings = erk_settings(polar_tolerances(physical, coordinates.gains.PT, n));
   settings.table = table;
   inner_ = std::make_unique<ErkIntegrator>(*polar_, settings);
+  phase_factor_ = loosening_;
   inner_->set_tolerance_factor(loosening_);
   probe_ = std::make_unique<ErkIntegrator>(*probe_loop_, settings);
   probe_loop_->use_workspace(&probe_ws_);
@@ -300,6 +302,7 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     polar_->rebase(sigma0, z_);
     inner_->reset(sigma0, z_, inner_->last_step());
   }
+  follow_collapse(t_limit);
   auto outcome = inner_->step(sigma0 + step_bound);
   if (outcome == Outcome::failure && !retried_) {
     // ARKODE refuses a root function that is zero at a returned root and a rounding step beyond
@@ -345,6 +348,18 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
   t_prev_ = t;
   t_out = t;
   return a;
+}
+
+void CentredPolarIntegrator::follow_collapse(double t_limit) {
+  double gain = 1.0;
+  if (!polar_->in_rest_frame() &&
+      t_limit - polar_->anchor_time() >= kCollapseTimeScales * polar_->time_scale()) {
+    const double below = std::max(-inner_->y()[1], 0.0);  // rho0 - rho
+    gain = std::min(std::exp(kCollapseExponent * below), kCollapseGainMax);
+  }
+  if (gain == collapse_gain_) return;
+  collapse_gain_ = gain;
+  inner_->set_tolerance_factor(phase_factor_ * gain);
 }
 
 bool CentredPolarIntegrator::in_rest_frame() const { return polar_->in_rest_frame(); }
@@ -482,7 +497,8 @@ std::string CentredPolarIntegrator::flag_name(int /*flag*/) const {
 }
 
 void CentredPolarIntegrator::apply_tolerances(double rtol) {
-  inner_->set_tolerance_factor(loosening_ * rtol / rtol_);
+  phase_factor_ = loosening_ * rtol / rtol_;
+  inner_->set_tolerance_factor(phase_factor_ * collapse_gain_);
 }
 
 }  // namespace ptsim::simulation

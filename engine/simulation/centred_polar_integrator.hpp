@@ -108,6 +108,34 @@ class CentredPolarIntegrator final : public Integrator {
   // at least this many radians (dc motor ~0.5; the fast-mode plant's rest points ~0.01, its steps
   // set by its gains of 5e7, where the frame's entries and exits cost 3-21 % more steps).
   static constexpr double kRestFrameStepTurn = 0.1;
+  // The collapse's tolerance (simulator.cpp, "The fast regime"). A held value whose anchor lies at
+  // least kCollapseTimeScales of its time scales T e^rho0 before the jump it is integrated to is a
+  // collapse of rho from rho0 to its rest point at rho' ~ -1 per unit sigma (the homogeneous
+  // law's nominal rate), which then has many of its own time scales to forget the errors made on
+  // the way; below the anchor's size its tolerance is loosened by e^{kCollapseExponent (rho0 -
+  // rho)}, at most kCollapseGainMax. The exponent: x_hat = c d(rho) theta, so an error delta of
+  // theta_i at rho is an error c e^{lambda_i rho} delta in x_hat; with delta = tol e^{beta (rho0 -
+  // rho)} it is the anchor's c e^{lambda_i rho0} tol times e^{(lambda_i - beta)(rho - rho0)}, and
+  // with beta = lambda_min / 2 (G_d's spectrum is {1, ..., k}) every step's share falls at least
+  // like e^{(rho - rho0) / 2} along the collapse, so their sum stays within a small factor of the
+  // first steps'. The rest point's frame keeps the phase's tolerance. Ratios of the time left to
+  // the time scale (T = 1, noise 1e-6 ||x0|| held 1e-2 T, fxt): attitude 10-100 (every held value
+  // reaches its rest point), fast-mode plant 280-930, dc motor and triple integrator all below 10
+  // (95 / 101 below 3; a third of them end before their rest point and hand their error on).
+  // Measured (tools/plant_audit.py; against the measurement-centred reference with samples every
+  // 1e-5 T, ~40 inside each transient, rest_point_test.cpp's DISABLED_MeasureScenarioFile...;
+  // steps, worst error / ||x0||, before -> after): attitude fxt 6,504 / 3.95e-8 -> 4,775 / 2.72e-8
+  // (RestPoint.FixedTimeLawOnTheAttitudePlantUnderSmallNoiseWithinBudget), double integrator fxt
+  // 4,025 / 9.9e-9 -> 3,232 / 1.07e-8, oscillator fxt 4,185 / 1.28e-8 -> 3,067 / 7.5e-9,
+  // double integrator ct 3,946 / 1.01e-8 -> 3,191 / 1.37e-8; the dc motor, triple integrator,
+  // stiff and cart-pole cells unchanged. Rejected: exponent 1 (attitude 3,929 steps but 6.6e-8,
+  // 1.7x the error: the steps' shares no longer fall), and exponent 1 without the time-scale test
+  // (dc motor fxt noise 1e-6 held 1e-2 1.5e-7 ||x0||, at T = 100 noise 1e-3 held T/100 1.7e-7;
+  // triple integrator ct 5.5e-7). kCollapseGainMax is a bound only: at exponent 1/2 the attitude
+  // plant's collapses by ~9.3 reach ~105.
+  static constexpr double kCollapseTimeScales = 10.0;
+  static constexpr double kCollapseExponent = 0.5;
+  static constexpr double kCollapseGainMax = 1e3;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.
   // `table`: the one-step pair (Dormand-Prince 5(4) or DOP853's dormand_prince_8_5, above).
@@ -135,6 +163,9 @@ class CentredPolarIntegrator final : public Integrator {
   std::string flag_name(int flag) const override;
   void apply_tolerances(double rtol) override;
 
+  // The inner method's tolerance for the next step: the phase's factor times the collapse's gain
+  // (kCollapseTimeScales) for a step towards t_limit.
+  void follow_collapse(double t_limit);
   // sigma inside the inner method's last step where t(sigma) = t.
   double sigma_at(double t) const;
   void accurate_state(double sigma, math::Vector& out) const;
@@ -152,6 +183,8 @@ class CentredPolarIntegrator final : public Integrator {
   std::unique_ptr<ErkIntegrator> probe_;
   mutable control::ControllerWorkspace probe_ws_;
   double rtol_, loosening_;
+  double phase_factor_ = 1.0;   // the inner method's factor without the collapse's gain
+  double collapse_gain_ = 1.0;  // (kCollapseTimeScales)
   double last_step_ = 0, t_prev_ = 0, sigma_prev_ = 0;
   bool started_ = false, retried_ = false;
   mutable math::Vector z_, dz_, za_, w_;

@@ -16,7 +16,7 @@ ptsim_add_test(NAME simulation_noise_fidelity_tests SOURCES noise_reference.cpp 
                noise_fidelity_plants_test.cpp
                LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_rest_point_tests SOURCES rest_point_test.cpp centred_polar_integrator_test.cpp
-               LIBS ptsim_simulation)
+               LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_output_grid_tests SOURCES output_grid_test.cpp LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -14,6 +16,8 @@
 #include "simulation/rest_point.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
+#include "scenario/closed_loop_spec.hpp"
+#include "scenario/scenario_loader.hpp"
 
 namespace ptsim::simulation {
 namespace {
@@ -644,6 +648,63 @@ TEST(RestPoint, FastModePlantRestPointsAtTheStabilityLimitFinishOnBdf) {
   const RunResult res = sim.run(x0, 1);
   EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
   EXPECT_LE(res.steps, static_cast<long>(1.05 * 14520));
+}
+
+// A scenario's spec with uniform samples every `sample_period` (the measurement-centred reference
+// is compared at every sample).
+ClosedLoopSpec uniformly_sampled(const scenario::Scenario& s, double sample_period) {
+  ClosedLoopSpec spec = scenario::closed_loop_spec(s);
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = sample_period;
+  spec.output.final_window = 0.1;
+  return spec;
+}
+
+// The collapse's tolerance (centred_polar_integrator.hpp, kCollapseTimeScales): the attitude
+// plant under u_fxt and noise 1e-6 ||x0|| held T/100 (the audit's cell, tools/plant_audit.py at
+// T = 1, run seed of its master seed 1). fxt's arrival before T hands over at t = 0.33, and each
+// of the 167 held values after it is a collapse of rho by ~9.3 from its jump to its rest point at
+// ~6 DOP853 steps per turn of the nominal flow, ~37 steps each: 6,504 steps over 2 T, over the
+// budget 2,000 + 20 x 200 = 6,000. With the tolerance loosened along the collapse 4,775. Checked:
+// the budget, and against the measurement-centred reference above with samples every 1e-5 T (~40
+// inside each transient; samples every T/800 see only rest points: 6.3e-11 ||x0||) over the
+// whole horizon within the 1e-7 ||x0||, its spread 10x below.
+// Measured: worst 3.95e-8 ||x0|| before, 2.7e-8 now (spread 2.0e-11).
+TEST(RestPoint, FixedTimeLawOnTheAttitudePlantUnderSmallNoiseWithinBudget) {
+  const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                              "/scenarios/plant_spacecraft_attitude.yaml");
+  const Vector x0 = s.initial_states.front();
+  ClosedLoopSpec spec = uniformly_sampled(s, 1e-5);
+  spec.controller.kind = control::ControllerKind::fxt;
+  spec.horizon = 2.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(x0.size(), 1e-6 * x0.norm());
+  spec.noise.signal.period = 1e-2;
+  const Agreement a = agree(spec, x0, run_seed(1, 0));
+  std::ostringstream trace;
+  trace << "worst " << a.worst / x0.norm() << " ||x0||, spread " << a.spread / x0.norm()
+        << ", steps " << a.run_steps << " (reference " << a.reference_steps << ")";
+  SCOPED_TRACE(trace.str());
+  EXPECT_LT(a.spread, 1e-8 * x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * x0.norm());
+  EXPECT_LE(a.run_steps, 2000 + 20 * 200);
+}
+
+// Measurement (not in the suite): a scenario file's first run against the measurement-centred
+// reference, samples every PTSIM_FIDELITY_SAMPLE (default a thousandth of the hold: inside the
+// transients), horizon PTSIM_FIDELITY_HORIZON (default the file's).
+TEST(RestPoint, DISABLED_MeasureScenarioFileAgainstTheMeasurementCentredReference) {
+  const char* file = std::getenv("PTSIM_FIDELITY_SCENARIO");
+  if (!file) GTEST_SKIP() << "PTSIM_FIDELITY_SCENARIO not set";
+  const auto s = scenario::load_scenario_file(file);
+  const char* d = std::getenv("PTSIM_FIDELITY_SAMPLE");
+  ClosedLoopSpec spec = uniformly_sampled(s, d ? std::atof(d) : 1e-3 * s.noise.signal.period);
+  const Vector x0 = s.initial_states.front();
+  if (const char* h = std::getenv("PTSIM_FIDELITY_HORIZON")) spec.horizon = std::atof(h);
+  const Agreement a = agree(spec, x0, run_seed(s.seed, 0));
+  std::printf("%s: worst %.3e ||x0||, after T %.3e, spread %.3e, steps %ld (reference %ld)\n", file,
+              a.worst / x0.norm(), a.worst_after_T / x0.norm(), a.spread / x0.norm(), a.run_steps,
+              a.reference_steps);
 }
 
 }  // namespace
