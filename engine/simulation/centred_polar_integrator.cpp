@@ -354,7 +354,7 @@ void CentredPolarIntegrator::follow_collapse(double t_limit) {
   double gain = 1.0;
   if (!polar_->in_rest_frame() &&
       t_limit - polar_->anchor_time() >= kCollapseTimeScales * polar_->time_scale()) {
-    const double below = std::max(-inner_->y()[1], 0.0);  // rho0 - rho
+    const double below = std::max(-inner_->y()[1] - kCollapseOnset, 0.0);  // rho0 - rho - onset
     gain = std::min(std::exp(kCollapseExponent * below), kCollapseGainMax);
   }
   if (gain == collapse_gain_) return;

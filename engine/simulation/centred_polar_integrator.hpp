@@ -112,29 +112,30 @@ class CentredPolarIntegrator final : public Integrator {
   // least kCollapseTimeScales of its time scales T e^rho0 before the jump it is integrated to is a
   // collapse of rho from rho0 to its rest point at rho' ~ -1 per unit sigma (the homogeneous
   // law's nominal rate), which then has many of its own time scales to forget the errors made on
-  // the way; below the anchor's size its tolerance is loosened by e^{kCollapseExponent (rho0 -
-  // rho)}, at most kCollapseGainMax. The exponent: x_hat = c d(rho) theta, so an error delta of
-  // theta_i at rho is an error c e^{lambda_i rho} delta in x_hat; with delta = tol e^{beta (rho0 -
-  // rho)} it is the anchor's c e^{lambda_i rho0} tol times e^{(lambda_i - beta)(rho - rho0)}, and
-  // with beta = lambda_min / 2 (G_d's spectrum is {1, ..., k}) every step's share falls at least
-  // like e^{(rho - rho0) / 2} along the collapse, so their sum stays within a small factor of the
-  // first steps'. The rest point's frame keeps the phase's tolerance. Ratios of the time left to
-  // the time scale (T = 1, noise 1e-6 ||x0|| held 1e-2 T, fxt): attitude 10-100 (every held value
-  // reaches its rest point), fast-mode plant 280-930, dc motor and triple integrator all below 10
-  // (95 / 101 below 3; a third of them end before their rest point and hand their error on).
-  // Measured (tools/plant_audit.py; against the measurement-centred reference with samples every
-  // 1e-5 T, ~40 inside each transient, rest_point_test.cpp's DISABLED_MeasureScenarioFile...;
-  // steps, worst error / ||x0||, before -> after): attitude fxt 6,504 / 3.95e-8 -> 4,775 / 2.72e-8
-  // (RestPoint.FixedTimeLawOnTheAttitudePlantUnderSmallNoiseWithinBudget), double integrator fxt
-  // 4,025 / 9.9e-9 -> 3,232 / 1.07e-8, oscillator fxt 4,185 / 1.28e-8 -> 3,067 / 7.5e-9,
-  // double integrator ct 3,946 / 1.01e-8 -> 3,191 / 1.37e-8; the dc motor, triple integrator,
-  // stiff and cart-pole cells unchanged. Rejected: exponent 1 (attitude 3,929 steps but 6.6e-8,
-  // 1.7x the error: the steps' shares no longer fall), and exponent 1 without the time-scale test
-  // (dc motor fxt noise 1e-6 held 1e-2 1.5e-7 ||x0||, at T = 100 noise 1e-3 held T/100 1.7e-7;
-  // triple integrator ct 5.5e-7). kCollapseGainMax is a bound only: at exponent 1/2 the attitude
-  // plant's collapses by ~9.3 reach ~105.
+  // the way; more than kCollapseOnset below the anchor's size its tolerance is loosened by
+  // e^{kCollapseExponent (rho0 - rho - kCollapseOnset)}, at most kCollapseGainMax. The exponent:
+  // x_hat = c d(rho) theta, so an error delta of theta_i at rho is an error c e^{lambda_i rho}
+  // delta in x_hat; with delta = tol e^{beta (rho0 - rho)} it is the anchor's c e^{lambda_i rho0}
+  // tol times e^{(lambda_i - beta)(rho - rho0)}, and with beta = lambda_min / 2 (G_d's spectrum
+  // is {1, ..., k}) every step's share falls at least like e^{(rho - rho0) / 2} along the
+  // collapse. The onset: from e^4 = 55 times below the anchor, where the measured errors of every
+  // cell below stayed at or below main's (from the anchor on, the fast-mode plant's collapses of
+  // only ~3.6 doubled its error). The rest point's frame keeps the phase's tolerance. Ratios of
+  // the time left to the time scale (T = 1, noise 1e-6 ||x0|| held 1e-2 T, fxt): attitude 10-100
+  // (every held value reaches its rest point), fast-mode plant 280-930, dc motor and triple
+  // integrator all below 10 (95 / 101 below 3; a third of them end before their rest point and
+  // hand their error on). Measured: RestPoint.FixedTimeLawOnTheAttitudePlantUnderSmallNoise...,
+  // the report of branch attitude (tools/plant_audit.py; the measurement-centred reference with
+  // samples every 1e-5 T, ~40 inside each transient, RestPoint.DISABLED_MeasureScenarioFile...).
+  // Rejected: no onset (attitude 4,775 steps, 2.7e-8 ||x0||, but the fast-mode plant fxt noise
+  // 1e-6 held 1e-2 over 0.12 T 4.6e-7 ||x0|| against main's 2.1e-7); exponent 1 (attitude 3,929
+  // steps but 6.6e-8 ||x0||, 1.7x main's: the steps' shares no longer fall); exponent 1 without
+  // the time-scale test (dc motor fxt noise 1e-6 held 1e-2 1.5e-7 ||x0||, at T = 100 noise 1e-3
+  // held T/100 1.7e-7; triple integrator ct 5.5e-7). kCollapseGainMax is a bound only (the
+  // attitude plant's collapses by ~9.3 reach ~14).
   static constexpr double kCollapseTimeScales = 10.0;
   static constexpr double kCollapseExponent = 0.5;
+  static constexpr double kCollapseOnset = 4.0;
   static constexpr double kCollapseGainMax = 1e3;
   // `physical`: the physical phase's tolerances (n components), whose factor the phase sets;
   // the polar state gets the absolute tolerance `loosening` times physical.rtol times that factor.

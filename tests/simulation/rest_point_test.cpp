@@ -352,6 +352,7 @@ ClosedLoopSpec small_noise_oscillator(control::ControllerKind kind, double ampli
 
 struct Agreement {
   double worst = 0, spread = 0, sup_after_T = 0, worst_after_T = 0;
+  double worst_time = 0, sup = 0;  // where the worst difference is; sup ||x_ref||
   long run_steps = 0, reference_steps = 0;
 };
 
@@ -370,7 +371,10 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
   EXPECT_EQ(coarse.cols(), res.t.size());
   if (fine.cols() != res.t.size() || coarse.cols() != res.t.size()) return a;
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
-    a.worst = std::max(a.worst, (res.x.col(k) - fine.col(k)).norm());
+    const double difference = (res.x.col(k) - fine.col(k)).norm();
+    if (difference > a.worst) a.worst_time = res.t[k];
+    a.worst = std::max(a.worst, difference);
+    a.sup = std::max(a.sup, fine.col(k).norm());
     a.spread = std::max(a.spread, (fine.col(k) - coarse.col(k)).norm());
     if (res.t[k] > spec.design.T) {
       a.sup_after_T = std::max(a.sup_after_T, fine.col(k).norm());
@@ -665,11 +669,11 @@ ClosedLoopSpec uniformly_sampled(const scenario::Scenario& s, double sample_peri
 // T = 1, run seed of its master seed 1). fxt's arrival before T hands over at t = 0.33, and each
 // of the 167 held values after it is a collapse of rho by ~9.3 from its jump to its rest point at
 // ~6 DOP853 steps per turn of the nominal flow, ~37 steps each: 6,504 steps over 2 T, over the
-// budget 2,000 + 20 x 200 = 6,000. With the tolerance loosened along the collapse 4,775. Checked:
+// budget 2,000 + 20 x 200 = 6,000. With the tolerance loosened along the collapse 5,564. Checked:
 // the budget, and against the measurement-centred reference above with samples every 1e-5 T (~40
 // inside each transient; samples every T/800 see only rest points: 6.3e-11 ||x0||) over the
 // whole horizon within the 1e-7 ||x0||, its spread 10x below.
-// Measured: worst 3.95e-8 ||x0|| before, 2.7e-8 now (spread 2.0e-11).
+// Measured: worst 3.95e-8 ||x0|| before, 1.9e-8 now (spread 2.0e-11).
 TEST(RestPoint, FixedTimeLawOnTheAttitudePlantUnderSmallNoiseWithinBudget) {
   const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
                                               "/scenarios/plant_spacecraft_attitude.yaml");
@@ -702,9 +706,10 @@ TEST(RestPoint, DISABLED_MeasureScenarioFileAgainstTheMeasurementCentredReferenc
   const Vector x0 = s.initial_states.front();
   if (const char* h = std::getenv("PTSIM_FIDELITY_HORIZON")) spec.horizon = std::atof(h);
   const Agreement a = agree(spec, x0, run_seed(s.seed, 0));
-  std::printf("%s: worst %.3e ||x0||, after T %.3e, spread %.3e, steps %ld (reference %ld)\n", file,
-              a.worst / x0.norm(), a.worst_after_T / x0.norm(), a.spread / x0.norm(), a.run_steps,
-              a.reference_steps);
+  std::printf("%s: worst %.3e ||x0|| (t = %.6g, sup ||x|| %.3g ||x0||), after T %.3e, spread %.3e, "
+              "steps %ld (reference %ld)\n",
+              file, a.worst / x0.norm(), a.worst_time, a.sup / x0.norm(), a.worst_after_T / x0.norm(),
+              a.spread / x0.norm(), a.run_steps, a.reference_steps);
 }
 
 }  // namespace
