@@ -388,6 +388,22 @@ constexpr double kPolarLooseningDop853 = 20;
 // 3.52e-7 -> 8.46e-8, 7,315 -> 7,280; stiff ct 3.48e-7 -> 7.52e-8, 7,876 -> 8,012. The bound
 // with factor 1 instead of 8 on top: dc motor ct 2.98e-8 at 11,093 steps: 8 costs nothing.
 constexpr double kCentredSlowLoosening = 8;
+// Under u_fxt the factor of those held values (before kCentredSlowLoosening and the DOP853
+// factor multiply it) is at most kFxtSlowToleranceCap / rtol (Run::tune_physical). Where the
+// accuracy went on the noise-fidelity tests' tightest cell, DC motor fxt noise 1e-6 ||x0|| held
+// 1e-2 T (seed 7, 4.0e-8 ||x0|| at t = 1.325; 3.5e-10 at T): of its 101 held values after T, 38
+// end before their rest point, and the 5 worst errors (2.5e-8..4.0e-8) are all in those, at
+// factors 1.4e4-2.9e4 (the absolute or the transient rule at r_hat ~ 1e-2, tolerances 2-5e-6 on
+// (rho, theta)); the held values at factors ~1e3 stay <= 4e-9. Not the rest point's frame (without
+// it 3.97e-8 at the same t) nor a build-up: at the next jump (t = 1.33) 1.4e-11, the collapse
+// contracts it. Cap 1e-8 / 5e-9 (factor 1e4 / 5e3 at rtol 1e-12): 1.5e-8 / 8.8e-9 ||x0|| (the
+// latter the run's worst elsewhere, t = 1.74), 5,719 -> 5,831 / 5,918 steps; tools/plant_audit.py
+// fxt at T = 1 (54 runs) 94,808 -> 95,097 / 95,323 steps, no run > 2 % / 3 % dearer, but at 5e-9
+// the DC motor's 1e-6 held 1e-2 over the budget (6,025 of 6,000); at T = 100 (14 fxt runs)
+// unchanged (286,154 -> 286,167). kCentredSlowLoosening 8 -> 4 / 2 for all instead: 2.2e-8 /
+// 8.8e-9, but the fxt audit at T = 1 98,586 / 102,974 steps, 37 / 45 runs > 5 % dearer. pt / ct
+// unchanged (not measured with the cap).
+constexpr double kFxtSlowToleranceCap = 1e-8;
 // The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
 // phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
 // as every later held value is (Run::restart_physical), not by CVODE's Adams in t from a fresh
@@ -2191,6 +2207,8 @@ void Simulator::Run::tune_physical() {
       factor = std::min(std::clamp(at_point * N0_ / S_tol, 1.0, cap),
                         std::clamp(at_jump * kNoisyTransientAccuracy / jump_size_, 1.0, cap));
     }
+    if (spec_.controller.kind == control::ControllerKind::fxt)  // kFxtSlowToleranceCap
+      factor = std::min(factor, std::max(1.0, kFxtSlowToleranceCap / rtol));
     factor *= kCentredSlowLoosening;
   }
   // The held value of pt's and ct's hand-over before T: the transient rule at the hand-over's

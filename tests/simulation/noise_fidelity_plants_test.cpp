@@ -278,13 +278,17 @@ TEST(NoiseFidelityPlants, StateAtTheJumpRootOfTheOneStepMethodAgreesWithTheRefer
 // ||x0|| (issue 12, item 3).
 // The steps stay over issue 12's budget (6,000; README, Known limits): the bound must not cost
 // more than main's count plus 2 %.
+// The margin (simulator.cpp, kFxtSlowToleranceCap): 4.0e-8 ||x0|| at t = 1.325 (main 4b97dcb,
+// 5,719 steps), in a held value ending before its rest point at a tolerance factor 1.4e4; with
+// u_fxt's cap on that factor 1.5e-8 (5,831 steps). Bound a quarter of the requirement (4x margin,
+// the reference's spread 4.5e-10 ||x0|| 50x below it).
 TEST(NoiseFidelityPlants, HeldValuesEndingBeforeTheirRestPointKeepTheTransientAccuracy) {
   const Case c{"dc_motor", ControllerKind::fxt, {1e-6, 1e-2}};
   const Agreement a = checked_agreement(c);
   SCOPED_TRACE(name_of(c) + ": " + describe(a));
   const double x0 = library_plant(c.plant).x0.norm();
   EXPECT_LT(a.reference_spread, 1e-8 * x0);
-  EXPECT_LT(a.worst, 1e-7 * x0);
+  EXPECT_LT(a.worst, 0.25e-7 * x0);
   EXPECT_LE(a.run_steps, 11'221 * 102 / 100);
 }
 
