@@ -296,9 +296,19 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     // e^{-(sigma - sigma_c) J} amplifies the rounding of the field in phi' (measured: steps
     // ~1.5x longer per 15 steps without it, dc motor fxt T = 100 noise 1e-3 held 1e-2 79,718
     // steps against 64,791 at 0.3, 65,751 at 1, 69,720 at 3, 72,080 at 0.1).
+    // The restart takes the step the controller proposed after the last one, not the last one
+    // itself: otherwise, once every step is long enough to rebase before the next, each restarts
+    // at the same length and the steps stop growing (dc motor fxt T = 100 noise 1e-3 held 1e-2:
+    // runs of 20-30 equal steps in t per held value at the end of the frame). Measured
+    // (tools/plant_audit.py, steps): T = 100 fxt noise 1e-3 / 1e-6 held 1e-2, 14 runs, 286,167 ->
+    // 280,317 (cart-pole 1e-6 24,449 -> 21,660, dc motor 39,994 -> 38,850 / 17,519 -> 16,855,
+    // none dearer); T = 1, 162 pt / ct / fxt runs, 214,871 -> 212,868, none > 2 % dearer. Against
+    // the physical-time reference (noise_fidelity_plants_test.cpp, dc motor fxt T = 100 noise
+    // 1e-3 held 1e-2, seed 7, horizon 60 / 120): 5.8e-9 -> 2.2e-8 / 1.5e-8 -> 2.6e-8 ||x0||
+    // (the steps now at the tolerance the frame is given, no longer below it).
     z_ = inner_->y();
     polar_->rebase(sigma0, z_);
-    inner_->reset(sigma0, z_, inner_->last_step());
+    inner_->reset(sigma0, z_, inner_->next_step());
   }
   auto outcome = inner_->step(sigma0 + step_bound);
   if (outcome == Outcome::failure && !retried_) {

@@ -631,8 +631,30 @@ TEST(NoiseFidelityPlants, DcMotorFxtAtLongPrescribedTimeAgreesWithTheReference) 
 // ||x0|| (t = 91.5), spread 5.6e-10, 36,443 steps (reference 3,176,676), 27 s.
 TEST(NoiseFidelityPlants, RestPointFrameAtLongPrescribedTimeAgreesWithTheReference) {
   const Agreement a = dc_motor_fxt_at_long_prescribed_time(120.0, 3e-3);
-  // main 54541da (before the frame): 73,805 steps on the same run (its scenario file).
+  // main 54541da (before the frame): 73,805 steps on the same run (its scenario file). Main
+  // 4b97dcb 26,178 steps, 1.5e-8 ||x0||; with the rebase's proposed step (RestPointFrameSteps...
+  // below) 24,999, 2.6e-8 ||x0|| (t = 91.5), spread 2.5e-9.
   EXPECT_LE(a.run_steps, 40'000) << describe(a);
+}
+
+// The rest point's frame moves its origin with the state (kRestFrameRebase), restarting the
+// one-step method there: the restart takes the step the controller proposed after the last one,
+// not the last step itself, which froze the steps at the end of the frame (runs of 20-30 equal
+// steps in t per held value on the dc motor at T = 100). Where it pays most: the cart-pole under
+// u_fxt at T = 100, noise 1e-6 ||x0|| held T / 100, over 2 T (tools/plant_audit.py's cell; ~56 of
+// its ~115 steps per held value after T in the frame). Measured (seed 7): 24,005 -> 21,432 steps;
+// the bound between them (both over the budget 6,000). The frame's accuracy with it:
+// RestPointFrameAtLongPrescribedTime... above (dc motor); this run against the physical-time
+// reference over its first 20 (the reference's BDF fails at t = 20.7 on the audit's seed) 3.4e-11
+// -> 7.1e-11 ||x0||, below the reference's spread 4.5e-10.
+TEST(NoiseFidelityPlants, RestPointFrameStepsGrowAcrossItsRebases) {
+  const Plant p = library_plant_at("cart_pole", 100.0);
+  ClosedLoopSpec spec = noisy(p, control::ControllerKind::fxt, 1e-6, 1.0);
+  spec.output.keep_samples = false;
+  Simulator sim(spec);
+  const RunResult res = sim.run(p.x0, 7);
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  EXPECT_LE(res.steps, 23'000);
 }
 
 }  // namespace
