@@ -80,13 +80,35 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 // plant library, T = 1 and 100, max over the samples of ||x(t + tau) - y(t)|| / max ||y||): at
 // most 4.1e-5 for the runs that snap (the chain's pt / ct at T = 100, 1.5e-6 at rtol 1e-13: the
 // feedback loop's integration error), all other settling runs <= 1.2e-9; the chain's lin / tv at
-// T = 100, which never snap, 7.6e-3 / 3.6e-2 (only the 2 max ||y|| test applies to them). Before
-// the observer's u was timed right in the law's scale (sigma_at in simulator.cpp) fxt runs from
-// ||y0||_{P_T} < 1 had up to 3.0e-3 here (the chain at T = 100; now 3.9e-9).
+// T = 100, which never snap, 7.6e-3 / 3.6e-2. Before the observer's u was timed right in the law's
+// scale (sigma_at in simulator.cpp) fxt runs from ||y0||_{P_T} < 1 had up to 3.0e-3 here (the
+// chain at T = 100; now 3.9e-9).
+// The chain's lin / tv mismatch is the conditioning of the open-loop propagation, not a defect
+// (measured 2026-12-25): it does not fall with rtol (lin 1.9e-2 / 7.6e-3 / 8.2e-3 at rtol 1e-10 /
+// 1e-12 / 1e-13: the feedback loop is the exact linear propagator there), the history's pieces are
+// resolved (no piece's Chebyshev tail |c_7| + |c_8| exceeded 1e-14 of its size: subdividing them
+// changed nothing), and it grows as ||e^{A t}|| (~t^9 / 9!): at t = 50 / 100 / 225 it is 2.0e-10 /
+// 1.7e-6 / 7.6e-3 max ||y|| against eps ||e^{A t}||_2 = 1.2e-6 / 6.2e-4 / 0.9, i.e. x(t) is a
+// difference of terms ~||e^{A t}|| ||x0|| and keeps only their rounding. So the identity is also
+// checked sample by sample against max(kIdentityTolerance, kIdentityRounding unit kappa(t))
+// max ||y|| (identity_departure, below): what rounding can explain passes, a larger departure is
+// a defect (before, a mismatch below 2 max ||y|| without a snap went unseen).
 constexpr double kIdentityTolerance = 1e-3;
 
+}  // namespace
+
+// The condition of the plant's open-loop propagation (the comment of kIdentityTolerance):
+// kappa(t) = max_{r <= t} ||e^{A r}||_F, a bound on the amplification of an error made at any
+// s <= t into x(t). The relative errors the plant makes per step, `unit` (eps for the closed form,
+// rtol for CVODE), allow ||x(t) - y(t - tau)|| up to ~unit kappa(t) max ||y|| without any defect.
+// Measured on the ten-integrator chain at T = 100, tau = 25 (kappa(225) = 4.1e15 in the 2-norm,
+// eps kappa = 0.9): lin / tv 7.6e-3 / 3.6e-2 max ||y|| at t = 225, 2.7e-3 / 4.3e-3 of eps kappa(t)
+// max ||y|| at t = 100 and 8.4e-3 / 4.0e-2 at t = 225; independent of rtol below 1e-12 (8.2e-3 /
+// 6.8e-3 at rtol 1e-13): rounding, not integration error.
+constexpr double kIdentityRounding = 1.0;
+
 std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
-                               const Vector& x0, const Vector& y0, double snap_jump) {
+                               const Vector& x0, const Vector& y0, double snap_jump, double unit) {
   // The trajectory's scale: y, and x before tau (its free response and phi's, which y does not
   // hold: y = 0 for the paper's x0* with y0 = 0).
   double y_sup = std::max(y0.stableNorm(), x0.stableNorm());
@@ -99,18 +121,61 @@ std::string identity_departure(const Matrix& A, double tau, const RunResult& res
       t_departed = res.t[k];
       break;
     }
+  // The identity itself at the samples t_k whose t_k - tau is a sample t_j (the audit's grid:
+  // tau = 250 sample periods), against the condition kappa(t_k) (kIdentityRounding).
+  double t_mismatch = kNaN, mismatch = 0, mismatch_tol = 0;
+  {
+    const Eigen::Index n = A.rows();
+    Matrix Phi = Matrix::Identity(n, n), step(n, n);
+    double kappa = std::sqrt(static_cast<double>(n)), t_prev = 0, dt_prev = kNaN;
+    Eigen::Index j = 0;
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+      const double t = res.t[k];
+      if (t > t_prev && std::isfinite(kappa)) {
+        const double dt = t - t_prev;
+        if (!(std::abs(dt - dt_prev) <= 8 * kEps * dt)) {
+          step = (A * dt).exp();
+          dt_prev = dt;
+        }
+        Phi = step * Phi;
+        kappa = std::max(kappa, Phi.norm());
+        t_prev = t;
+      }
+      if (t < tau) continue;
+      const double s = t - tau, close = 1e-9 * std::max(1.0, std::abs(t));
+      while (j + 1 < res.t.size() && res.t[j] < s - close) ++j;
+      if (!(std::abs(res.t[j] - s) <= close) || j >= y.cols()) continue;
+      const double d = (res.x.col(k) - y.col(j)).stableNorm();
+      const double tol = std::max(kIdentityTolerance, kIdentityRounding * unit * kappa) * y_sup;
+      if (!(d <= tol)) {
+        t_mismatch = t;
+        mismatch = d;
+        mismatch_tol = tol;
+        break;
+      }
+    }
+  }
   const bool jump = std::isfinite(snap_jump) && !(snap_jump <= kIdentityTolerance * y_sup);
-  if (!jump && std::isnan(t_departed)) return "";
+  if (!jump && std::isnan(t_departed) && std::isnan(t_mismatch)) return "";
   const double alpha = Eigen::EigenSolver<Matrix>(A, false).eigenvalues().real().maxCoeff();
   std::ostringstream msg;
   msg.precision(4);
   msg << "plant: the integrated x left the identity x(t) = y(t - tau) of the predictor (q2 = 0): ";
-  if (jump)
+  const char* sep = "";
+  if (jump) {
     msg << "||x(t_s + tau-)|| = " << snap_jump << " against max ||y|| = " << y_sup
         << " (tolerance " << kIdentityTolerance << " max ||y||)";
-  if (jump && !std::isnan(t_departed)) msg << "; ";
-  if (!std::isnan(t_departed))
-    msg << "||x|| exceeded 2 max ||y|| = " << 2 * y_sup << " first at t = " << t_departed;
+    sep = "; ";
+  }
+  if (!std::isnan(t_departed)) {
+    msg << sep << "||x|| exceeded 2 max ||y|| = " << 2 * y_sup << " first at t = " << t_departed;
+    sep = "; ";
+  }
+  if (!std::isnan(t_mismatch))
+    msg << sep << "||x(t) - y(t - tau)|| = " << mismatch << " at t = " << t_mismatch
+        << ", above max(" << kIdentityTolerance << ", " << unit
+        << " max_{r <= t} ||e^{A r}||_F) max ||y|| = " << mismatch_tol
+        << " (what the plant's errors of " << unit << " per step amplified by e^{A r} explain)";
   msg << ". The plant is simulated open-loop from the history of u, with max Re eig(A) = " << alpha;
   if (alpha > 0)
     msg << ": its error grows as e^{" << alpha << " t} (from rounding, 1e-16, the departure takes "
@@ -120,7 +185,6 @@ std::string identity_departure(const Matrix& A, double tau, const RunResult& res
   return msg.str();
 }
 
-}  // namespace
 
 // z' = A z + (B u(t - tau) + q2(t)) / scale with x = scale z: the plant, scaled so that one
 // absolute tolerance fits every x0. u(t - tau) comes from the history. The integration runs on
@@ -681,7 +745,8 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
   }
   // q2 = 0: x(t) = y(t - tau) for t >= tau.
   const std::string departure =
-      identity_departure(spec_.design.A, d.tau, res, res.y, x0, y0, diagnostics_.snap_jump);
+      identity_departure(spec_.design.A, d.tau, res, res.y, x0, y0, diagnostics_.snap_jump,
+                         closed_form_plant_ ? kEps : spec_.integrator.rtol);
   if (!departure.empty()) {
     res.status = RunStatus::solver_failure;
     res.message = departure;

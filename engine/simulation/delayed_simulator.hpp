@@ -73,6 +73,7 @@
 // both integrations; events are the feedback loop's.
 
 #include <memory>
+#include <string>
 
 #include "math/homogeneous_norm.hpp"
 #include "simulation/control_history.hpp"
@@ -135,5 +136,16 @@ class DelayedSimulator final : public RunSimulator {
   bool closed_form_plant_ = true;
   Diagnostics diagnostics_;
 };
+
+// The check of a q2 = 0 run's recorded x against the identity x(t) = y(t - tau) (proof of Theorem
+// thm:PT_predictor; DelayedSimulator::run applies it, exposed for tests): the snap's jump
+// ||x(t_s + tau-)|| (snap_jump, NaN if none) <= 1e-3 max ||y||, ||x(t_k)|| <= 2 max ||y|| at the
+// samples t_k >= tau, and ||x(t_k) - y(t_k - tau)|| <= max(1e-3, unit kappa(t_k)) max ||y|| at the
+// samples whose t_k - tau is a sample, kappa(t) = max_{r <= t} ||e^{A r}||_F the open-loop
+// propagation's amplification, unit the plant's relative error per step (eps for the closed form,
+// rtol for CVODE). y: the feedback loop's samples (column k at res.t[k]). Returns what failed, ""
+// if nothing.
+std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
+                               const Vector& x0, const Vector& y0, double snap_jump, double unit);
 
 }  // namespace ptsim::simulation

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <unsupported/Eigen/MatrixFunctions>
@@ -440,12 +441,20 @@ TEST(DelayedSimulator, UnstablePlantFollowsItsFreeResponseBeforeTau) {
 // with y0 = e^{A tau} x0, c = max(||y0||_{P_T}, 1) (the audit's closed form; ||.||_d evaluated
 // independently by HomogeneousNorm), to the audit's delay tolerance 1e-10 T (measured 2.6e-12 T);
 // (2) a second method on a shorter case: CVODE (BDF, rtol 1e-12) integrating the same plant in
-// physical time up to t = 28 (it gets there within 1,000,000 steps), x to 1e-10 of the largest
-// state (measured 2.8e-11: both are accurate to ~rtol, the closed form to rounding);
-// (3) the identity x(t + tau) = y(t) of the proof against the feedback loop's y (its own CVODE
-// integration in polar coordinates) and the snap jump ||x(t_s + tau-)||, to 1e-9 of the largest
-// state (measured 9.1e-12 / 2.6e-12). Before the observer's u was timed right in the law's scale
-// (sigma_at in simulator.cpp) they were 1.2e-7 / 2.2e-9, with both plant methods alike.
+// physical time up to t = 28 (it gets there within 1,000,000 steps), x to 50 rtol of the largest
+// state (measured 2.8e-11 = 28 rtol). The gap is CVODE's: the closed form is exact to rounding for
+// the history's u (with one piece per step, no spans, the same 9.0e-12 from y below), CVODE's
+// plant is 2.7e-11 from y, and the gap follows CVODE's rtol (1.3e-10 / 2.8e-11 / 1.4e-11 at rtol
+// 1e-11 / 1e-12 / 1e-13, with the feedback loop's own rtol alike); a scipy Radau integration of
+// the delay-free loop (rtol 1e-12 and 1e-13 agree to 1e-13) is 6.5e-11 from y and from both x
+// alike (the law evaluated in x with P_T rounded, not in the engine's xi): it does not separate
+// the two plants at this level. (It was 4.6e-12 before the observer's u was timed right, a
+// different u; that engine was not re-run.) (3) the identity x(t + tau) = y(t) of the proof
+// against the feedback loop's y (its own CVODE integration in polar coordinates) and the snap
+// jump ||x(t_s + tau-)||, to 30 rtol of the largest state (measured 9.1e-12 / 2.6e-12: the
+// feedback loop's integration error, 5.7e-11 at rtol 1e-11). Before the observer's u was timed
+// right in the law's scale (sigma_at in simulator.cpp) they were 1.2e-7 / 2.2e-9, with both plant
+// methods alike.
 TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
   Matrix A(3, 3), B(3, 1);
   A << 0, 1, 0, 0, -1, 1, 0, 0, -1000;
@@ -474,8 +483,9 @@ TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
   for (Eigen::Index k = 0; k < res.t.size(); ++k) largest = std::max(largest, res.x.col(k).norm());
   for (Eigen::Index k = 0; k + 250 < res.t.size(); ++k)
     worst = std::max(worst, (res.x.col(k + 250) - res.y.col(k)).norm());
-  EXPECT_LE(worst, 1e-9 * largest);
-  EXPECT_LE(sim.diagnostics().snap_jump, 1e-9 * largest);
+  const double rtol = spec.integrator.rtol;
+  EXPECT_LE(worst, 30 * rtol * largest);
+  EXPECT_LE(sim.diagnostics().snap_jump, 30 * rtol * largest);
 
   auto shorter = spec;
   shorter.horizon = 28.0;
@@ -490,7 +500,7 @@ TEST(DelayedSimulator, StiffPlantFxtAtTHundredSettlesWithTheClosedFormPlant) {
     ASSERT_EQ(ref.t[k], res.t[k]);
     apart = std::max(apart, (ref.x.col(k) - res.x.col(k)).norm());
   }
-  EXPECT_LE(apart, 1e-10 * largest);
+  EXPECT_LE(apart, 50 * rtol * largest);
 }
 
 // The cart-pole (scenarios/plant_cart_pole.yaml, open-loop unstable: max Re eig(A) = 4.65) at
@@ -527,6 +537,108 @@ TEST(DelayedSimulator, UnstablePlantLeavingThePredictorIdentityFailsWithTheReaso
   EXPECT_LT(t_departed, T + tau);
   EXPECT_GE((res.x.col(k_dep) - res.y.col(k_dep - 250)).norm(), y_sup);
   EXPECT_LE((res.x.col(k_early) - res.y.col(k_early - 250)).norm(), 1e-9 * y_sup);
+}
+
+// The chain of ten integrators under lin and tv at T = 100, tau = 25, x0 = e_1 (the delay audit's
+// cells, tools/plant_audit.py): these never snap to x = 0, so the identity x(t) = y(t - tau) of the
+// proof of Theorem thm:PT_predictor is the only check of the plant. It holds to the conditioning
+// of the plant's open-loop propagation: x(t) = e^{A t} x0 + int e^{A (t - s)} B u(s - tau) ds is a
+// difference of terms ~||e^{A t}|| max ||y|| (t^9 / 9!: ||e^{A 225}||_2 = 4.1e15), of which double
+// precision keeps the rounding. Tolerance: eps ||e^{A t}||_2 max ||y|| at every sample, the
+// first-order effect of one rounding in the worst direction (measured at most 8.4e-3 / 4.0e-2 of
+// it, lin / tv at t = 225, 7.6e-3 / 3.6e-2 max ||y||); where that bound is small the identity is
+// tight (t <= 50: 1e-9 max ||y||, measured 2.0e-10 / 2.6e-10). The mismatch does not fall with
+// rtol below 1e-12 (lin 8.2e-3 at rtol 1e-13: not the feedback loop's integration error), and the
+// history's pieces reproduce u (subdividing any piece whose Chebyshev tail exceeds 1e-14 of its
+// size changed nothing). The engine's check follows the same condition (identity_departure), so
+// neither run is a failure; the premise: the mismatch exceeds the check's 1e-3 floor.
+TEST(DelayedSimulator, TenIntegratorChainLinearLawsKeepTheIdentityToItsConditioning) {
+  const int n = 10;
+  const double T = 100.0, tau = 25.0;
+  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::tv}) {
+    auto spec = chain_spec(n, T, tau, kind);
+    spec.horizon = 2 * T + tau;
+    spec.output.sample_period = 0.1;  // tau = 250 samples
+    DelayedSimulator sim(spec);
+    Vector x0 = Vector::Zero(n);
+    x0[0] = 1.0;
+    const auto res = sim.run(x0, 1);
+    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+    double y_sup = 0, worst = 0;
+    for (Eigen::Index k = 0; k < res.y.cols(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
+    const Matrix step = (spec.design.A * spec.output.sample_period).exp();
+    Matrix Phi = Matrix::Identity(n, n);  // e^{A t_k}
+    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+      if (k > 0) Phi = step * Phi;
+      if (k < 250) continue;
+      const double d = (res.x.col(k) - res.y.col(k - 250)).norm();
+      worst = std::max(worst, d);
+      const double bound = std::numeric_limits<double>::epsilon() *
+                           Phi.operatorNorm() * y_sup;
+      EXPECT_LE(d, bound) << "t = " << res.t[k];
+      if (res.t[k] <= 50.0 + 1e-9) {
+        EXPECT_LE(d, 1e-9 * y_sup) << "t = " << res.t[k];
+      }
+    }
+    EXPECT_GT(worst, 1e-3 * y_sup);  // the premise: beyond the check's floor
+  }
+}
+
+// identity_departure (delayed_simulator.hpp) on constructed samples: the oscillator A (||e^{A r}||
+// = 1, kappa = sqrt 2 in the Frobenius norm), tau = 0.5, y(t) = (cos t, -sin t), x(t) = y(t - tau)
+// from tau on. A departure of 1e-2 max ||y|| at one sample, far below the 2 max ||y|| test and
+// without a snap, is reported with its time (before, only a snap jump or ||x|| > 2 max ||y|| was);
+// one of 1e-4 (below the 1e-3 floor) is not; and on the ten-integrator chain, whose kappa(t)
+// reaches 1e15, the same 1e-2 is within eps kappa(t) at t = 225 (what rounding explains) and
+// reported at t = 40 (eps kappa = 6e-8).
+TEST(DelayedSimulator, IdentityCheckReportsAMismatchThatRoundingCannotExplain) {
+  auto make = [](double tau, double h, int K, double t_bad, double size) {
+    RunResult res;
+    res.t.resize(K);
+    res.x.resize(2, K);
+    Matrix y(2, K);
+    for (int k = 0; k < K; ++k) {
+      res.t[k] = k * h;
+      y.col(k) = vec2(std::cos(k * h), -std::sin(k * h));
+      const double s = k * h - tau;
+      res.x.col(k) = s >= -1e-12 ? vec2(std::cos(s), -std::sin(s)) : vec2(0.5, 0.0);
+      if (std::abs(k * h - t_bad) < 0.5 * h) res.x(0, k) += size;
+    }
+    res.y = y;
+    return res;
+  };
+  Matrix A(2, 2);
+  A << 0, 1, -1, 0;
+  const Vector x0 = vec2(0.5, 0.0), y0 = vec2(1.0, 0.0);
+  const double eps = std::numeric_limits<double>::epsilon(), nan = std::nan("");
+  const auto bad = make(0.5, 0.01, 300, 1.5, 1e-2);
+  const std::string msg = identity_departure(A, 0.5, bad, bad.y, x0, y0, nan, eps);
+  EXPECT_NE(msg.find("||x(t) - y(t - tau)|| = 0.01 at t = 1.5"), std::string::npos) << msg;
+  const auto fine = make(0.5, 0.01, 300, 1.5, 1e-4);
+  EXPECT_EQ(identity_departure(A, 0.5, fine, fine.y, x0, y0, nan, eps), "");
+
+  // The same samples embedded in the first two components of the ten-integrator chain, whose
+  // kappa(t) (~t^9 / 9!) is what the tolerance follows.
+  const int n = 10;
+  Matrix C = Matrix::Zero(n, n);
+  for (int i = 0; i + 1 < n; ++i) C(i, i + 1) = 1.0;
+  auto embed = [&](const RunResult& r) {
+    RunResult e = r;
+    e.x = Matrix::Zero(n, r.x.cols());
+    e.x.topRows(2) = r.x;
+    Matrix ye = Matrix::Zero(n, r.y.cols());
+    ye.topRows(2) = r.y;
+    e.y = ye;
+    return e;
+  };
+  Vector x0c = Vector::Zero(n), y0c = Vector::Zero(n);
+  x0c.head(2) = x0;
+  y0c.head(2) = y0;
+  const auto late = embed(make(25.0, 0.1, 2251, 225.0, 1e-2));
+  EXPECT_EQ(identity_departure(C, 25.0, late, late.y, x0c, y0c, nan, eps), "");
+  const auto early = embed(make(25.0, 0.1, 2251, 40.0, 1e-2));
+  const std::string m2 = identity_departure(C, 25.0, early, early.y, x0c, y0c, nan, eps);
+  EXPECT_NE(m2.find("at t = 40"), std::string::npos) << m2;
 }
 
 }  // namespace
