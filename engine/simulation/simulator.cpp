@@ -196,6 +196,20 @@ constexpr long kRestPointSteps = 20;
 constexpr double kForcingRoundingMargin = 100;
 // q2 counts as unmatched where its part outside range(B) exceeds this fraction of it.
 constexpr double kUnmatchedPart = 1e-12;
+// fxt under a disturbance without noise: the fixed frame in the law's scale c = max(||x0||, 1)
+// (rotating_frame.hpp) once c / ||x0|| (P_T norms) reaches these ratios; below, the run's scale,
+// where the graded tolerances were tuned (Run::frame_scale_ratio). Measured on the audit's fxt
+// cells (tools/plant_audit.py --conditions matched,unmatched --T 1,100, 2026-12-25; ratios 1 to
+// 1.6e3 at T = 1, 31 to 1.7e10 at T = 100): in the law's scale the matched runs at ratios 1.6e3 /
+// 1.6e4 / 2.6e4 / 1.6e3 / 1.7e10 (attitude, DC motor, oscillator at T = 100, fast-mode at T = 1,
+// ten-integrator chain) took 9,364 -> 2,501, 100,813 -> 15,087, 5,029 -> 881, 4,217 -> 1,342
+// steps and the step limit (t = 6.45) -> 49,171 (settled); unmatched, the same plants at 1.6e3 to
+// 2.6e4 reached the step limit in it (8,722 / 153,599 / 7,656 / 9,509 steps in the run's scale),
+// only the chain at 1.7e10 gained (the step limit at t = 5.28 -> 44,528 steps). The 4x2 plant's
+// fxt under its unmatched q2 (ratio 3.0, tests/simulation/unmatched_disturbance_test.cpp) and
+// every T = 1 cell but the fast-mode plant's stay in the run's scale.
+constexpr double kMatchedLawScaleRatio = 1e3;
+constexpr double kUnmatchedLawScaleRatio = 1e6;
 
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
@@ -623,9 +637,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
   // observed run). Disturbed runs without noise keep the run's scale, where their graded
   // tolerances were tuned (in c the oscillator's fxt under B sin 5t without the grading took 1,711
   // steps, 1,726 with it: the grading's measured gain, tests/simulation/disturbed_reference_test.cpp,
-  // would need re-tuning there).
+  // would need re-tuning there), unless c / ||x0|| is large (kMatchedLawScaleRatio,
+  // kUnmatchedLawScaleRatio: Run::frame_scale_ratio).
   std::function<std::unique_ptr<Integrator>(OdeSystem&)> scaled;
-  if (options.kind == control::ControllerKind::fxt && !(q1_.is_zero() && !q2_.is_zero())) {
+  if (options.kind == control::ControllerKind::fxt) {
     scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
       if (one_step && !settings.bdf) return polar_erk(frame);
       return std::make_unique<CvodeIntegrator>(frame, settings);
@@ -752,6 +767,7 @@ class Simulator::Run {
  public:
   Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer);
   RunResult execute();
+  double frame_scale_ratio() const;
 
  private:
   enum class Next { polar, physical, done };
@@ -994,6 +1010,18 @@ void Simulator::Run::prepare_signals(std::uint64_t seed) {
                    spec_.horizon);
 }
 
+// The ratio c / ||x0|| of the law's normalisation to the run's, for PolarIntegrator::select. A
+// disturbed run without noise keeps the run's scale (ratio 1), where its graded tolerances were
+// tuned, unless c / ||x0|| reaches kMatchedLawScaleRatio (q2 in range(B)) or
+// kUnmatchedLawScaleRatio (otherwise); there the run's scale gives fxt steps of h_sigma ~1e-15.
+double Simulator::Run::frame_scale_ratio() const {
+  const double ratio = law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0;
+  if (q1_.is_zero() && !q2_.is_zero() &&
+      ratio < (sim_.unmatched_ ? kUnmatchedLawScaleRatio : kMatchedLawScaleRatio))
+    return 1.0;
+  return ratio;
+}
+
 RunResult Simulator::Run::execute() {
   if (N0_ == 0.0) {
     zero_solution();
@@ -1010,8 +1038,7 @@ RunResult Simulator::Run::execute() {
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
   // interpolates u on each step, which needs steps short in t, not the rotating frame's.
   // The rotating frame works in the law's own normalisation c (rotating_frame.hpp).
-  integrator_.select(observer_ == nullptr,
-                     law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0);
+  integrator_.select(observer_ == nullptr, frame_scale_ratio());
   tail_form_ = tail_eligible(arrival_active);
   if (tail_form_) {
     // |gamma'| <= ||a|| omega, and the record's start level (kTailAccuracy).

@@ -22,7 +22,8 @@ ptsim_add_test(NAME simulation_coordinates_tests SOURCES homogeneous_coordinates
 ptsim_add_test(NAME simulation_error_estimate_tests SOURCES settling_error_estimate_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_input_range_tests SOURCES input_range_test.cpp LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_rotating_frame_tests SOURCES rotating_frame_test.cpp LIBS ptsim_simulation)
-ptsim_add_test(NAME simulation_audit_tests SOURCES audit_regression_test.cpp LIBS ptsim_simulation)
+ptsim_add_test(NAME simulation_audit_tests SOURCES audit_regression_test.cpp disturbed_law_scale_test.cpp
+               LIBS ptsim_simulation)
 ptsim_add_test(NAME simulation_erk_tests SOURCES erk_integrator_test.cpp LIBS ptsim_simulation)
 # tv at its default freeze under a sinusoidal disturbance against a long-double Radau IIA
 # reference in physical time (plant library scenarios, hence ptsim_scenario).
