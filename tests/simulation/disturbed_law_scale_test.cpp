@@ -14,10 +14,11 @@
 // absolute, <= 1.6e-11 of it (over all samples up to 0.99 t_s 7.4e-11). The same switch on the
 // audit's other matched cells with c / ||x0|| >= 1e3 (DC motor, attitude, oscillator at T = 100)
 // lowered their error against that reference from 1.7e-7 / 8.0e-10 / 2.6e-9 to 3.8e-11 /
-// 3.9e-11 / 2.6e-11 of the scale.
+// 3.9e-11 / 2.6e-11 of the scale. The unmatched run against the same reference: below.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "design/prescribed_time_design.hpp"
@@ -98,6 +99,24 @@ TEST(DisturbedLawScale, TenIntegratorChainFxtUnderUnmatchedQ2ReachesTheHorizon) 
   ASSERT_GT(res.t.size(), 0);
   EXPECT_EQ(res.t[res.t.size() - 1], spec.horizon);
   EXPECT_TRUE(res.x.allFinite());
+  // Against the same DOP853 reference with q2 = 1e-2 / T sin(5 t / T) on every component (rtol
+  // 1e-13, no zero of q2 in (0, 5.2]): measured 2.8e-11 of the scale 407 up to t = 5.2. In the
+  // run's scale the engine was 100 % of the scale off there (at t = 3.1) before its step limit.
+  const std::vector<std::pair<double, std::vector<double>>> ref = {
+      {3.0, {0.6348766570636477, -0.48976694029623535, -0.18878585273855608, 0.7124328034233612,
+             0.7198289880972681, -2.975219142408702, -4.402458384286267, 20.419080074865274,
+             51.349877808798006, -288.5620083570076}},
+      {5.0, {0.009130990869281453, -0.04138653551246724, 0.136574396107663, -0.3028144842025573,
+             0.2942123226913197, 0.5834588512243314, -2.503630267344885, 2.9001034655745577,
+             14.48952621763051, -54.47070159938275}}};
+  double sup = 1.0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) sup = std::max(sup, res.x.col(k).norm());
+  EXPECT_GT(sup, 400.0);
+  for (const auto& [t, x] : ref) {
+    const auto k = static_cast<Eigen::Index>(std::lround(t / spec.output.sample_period));
+    ASSERT_NEAR(res.t[k], t, 1e-9);
+    EXPECT_LE((res.x.col(k) - Eigen::Map<const Vector>(x.data(), 10)).norm(), 1e-9 * sup) << "t = " << t;
+  }
 }
 
 }  // namespace
