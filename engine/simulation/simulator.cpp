@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "math/constants.hpp"
@@ -442,6 +443,33 @@ constexpr double kOneStepMaxHold = 1e-4;
 // 1e-1 (556 holds) 44,207 -> the step limit at t = 1.74. 30: between 8.6 and 556, not measured
 // in between.
 constexpr double kShortHoldTransients = 30;
+// u_ct's linear region under held noise (Simulator::Run::linear_region). Where ||x_hat / c||_d >= 1
+// u_ct is the linear law u_lin = (K0 + K_T) x_hat (min{1, ||x_hat / c||_d} = 1, eq.
+// PT_hom_control_robust), so between jumps the measurement obeys the linear, time-invariant loop
+// x_hat' = (A + B K_lin) x_hat + (q2 - A q1): a held value that stays in that region is solved
+// exactly, as lin's are (the linear phase's propagator, one step per held value, its sub-steps
+// as right-hand side evaluations), instead of in the centred polar coordinates, where that
+// field is not homogeneous: their components then move at rates ~r per unit t (the
+// ten-integrator chain at T = 100 under noise 1e-3 ||x0|| held T/100, r ~ 1e2..1e4 from t = 0 on,
+// the loop's own eigenvalues |mu| <= 0.67: DOP853 took 47 steps per held value at steps of
+// 1e-3..1e-2 in t, CVODE's Adams in t 43). The held value is taken only if the region holds with
+// this margin on ||x_hat / c||_d at every sub-step's end and at kLinearRegionChecks points per
+// unit of rho(A_cl) t inside it (at least its midpoint), else it is integrated as before from its
+// start (nothing is recorded before the check). The interior points are needed: the propagator's
+// sub-steps follow its statistics, and on the fast-mode plant (T = 1, noise 1e-3 ||x0|| held 1e-2)
+// one spans the whole hold; with the ends and midpoint only, a swing through the region's
+// boundary inside it was missed (4.0 ||x0|| = 1.9e-6 sup ||x|| off the reference at t = 0.285,
+// NoiseFidelityPlants.FastModePlantAgreesRelativeToItsLargestState; margin 10 the same).
+// Nor where the plant's spectral radius exceeds the closed loop's rho(A + B K_lin) more than
+// kLinearRegionCancellation-fold (the law cancels the plant's fast rates): on the fast-mode plant
+// (7,000 against 5.3) the exact solution was off the reference by 1.9e-6 sup ||x|| (held values
+// well inside the region, the field A xi + B u there equal to A_cl xi + b to 1e-14, the
+// propagator's steps self-consistent to 1e-15; not traced further, likely the cancellation's
+// rounding in A_cl through the ill-conditioned Phi), where the centred coordinates agree to 1e-8.
+// Taken: the ten-integrator chain (0 against 0.67), the DC motor (10 against 0.26, T = 100).
+constexpr double kLinearRegionMargin = 2.0;
+constexpr double kLinearRegionChecks = 8.0;
+constexpr double kLinearRegionCancellation = 100.0;
 // The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
 // the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative
 // to its size, and the halvings of a sub-step before the run fails. 1e-14: the forcing's error
@@ -704,6 +732,19 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
     }
     linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
+  // u_ct's linear region under held noise (kLinearRegionMargin): pt, ct and fxt's long holds
+  // (the centred coordinates), no sinusoidal q2.
+  if (options.kind == control::ControllerKind::ct && held_values &&
+      q2_.source().piecewise_constant() && centred_integrator_ && !short_hold) {
+    ct_linear_gain_ = c.gains.K0 + c.gains.KT;
+    ct_linear_BK_ = c.B * ct_linear_gain_;
+    ct_linear_ = std::make_unique<LinearSegmentPropagator>(c.A + ct_linear_BK_);
+    // Not where the law cancels plant rates far above the loop's (kLinearRegionCancellation).
+    const double plant_rate =
+        Eigen::EigenSolver<Matrix>(c.A, false).eigenvalues().cwiseAbs().maxCoeff();
+    if (!(plant_rate <= kLinearRegionCancellation * ct_linear_->spectral_radius()))
+      ct_linear_.reset();
+  }
   // The time-varying baseline before its freeze under held noise (and a piecewise-constant or
   // no q2). Between jumps x_hat = xi + q1 obeys x_hat' = (A0 + B K_T d(s)) x_hat + c with the
   // held c = q2 - A q1 (A0 = A + B K0), s = -ln(1 - t/T). In xi, d(s) A0 = e^s A0 d(s) and
@@ -814,6 +855,9 @@ class Simulator::Run {
 
   // Linear phase (linear_segment_propagator.hpp).
   bool linear_due(double t) const;
+  // u_ct's linear region (kLinearRegionMargin): 0 not taken, 1 the held value from t solved (t
+  // moved to its end), 2 the run ends there.
+  int linear_region(double& t);
   Next linear_phase(double t);
   void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
                         double& log_r);
@@ -1928,6 +1972,11 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       }
       restart_physical(t_now, true);
       segment_steps0_ = pint_->steps();
+      for (int taken; sim_.ct_linear_ && (taken = linear_region(t_now)) != 0;) {
+        if (taken == 2) return Next::done;
+        restart_physical(t_now, true);
+        segment_steps0_ = pint_->steps();
+      }
     } else if (stiff_ && pint_ != stiff_ && !rest_eligible_ &&
                pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
       switch_to_stiff(t_now);
@@ -2325,6 +2374,97 @@ void Simulator::Run::observe_physical_step(double t_now) {
 // at the freeze lies within CVODE's root tolerance (~1e-14 t) of the freeze time, maybe before
 // it: the window kFreezeWindow accepts it (the gain there differs from the frozen one by a
 // relative ~1e-13 / tv_freeze_fraction, acting over ~1e-13 T: nothing a double can show).
+// u_ct's linear region (kLinearRegionMargin): the held value from the known time t (the physical
+// phase restarted there) on the exact solution of x_hat' = (A + B K_lin) x_hat + q2 - A q1, if
+// ||x_hat / c||_d >= kLinearRegionMargin at every sub-step's end and midpoint; then t is its end.
+// What the linear phase records per sub-step is recorded (samples on the closed form, state and
+// u at the sub-step ends, epsilon-crossings), and the state goes back to the physical phase's
+// coordinates at the end. Not for an observed run (its pieces of u come from the integrators).
+int Simulator::Run::linear_region(double& t) {
+  if (observer_ || !physical_loop_.centred() || law_ws_.normalization <= 0) return 0;
+  LinearSegmentPropagator& prop = *sim_.ct_linear_;
+  const double t_end = next_known_time(t);
+  Vector x(n_), x_next(n_), mid(n_), b(n_), q1(n_), q2(n_), x_hat(n_),
+      u(prop.forcing_dimension());
+  physical_loop_.state(w_, x);
+  q1_.value(t, q1);
+  q2_.value(t, q2);
+  const double c = law_ws_.normalization;
+  auto in_region = [&](const Vector& xi) {
+    x_hat = (xi + q1) / c;
+    return sim_.norm_->evaluate(x_hat).value >= kLinearRegionMargin;
+  };
+  if (!in_region(x)) return 0;
+  b.noalias() = sim_.ct_linear_BK_ * q1;
+  b += q2;
+  prop.forcing(t, b, u);
+  // The check, without recording anything.
+  int substeps = 0;
+  {
+    Vector xs = x;
+    for (double ts = t, since = 0.0; ts < t_end; ++substeps) {
+      const double h = std::min(prop.substep(since), t_end - ts);
+      // Interior points at most 1 / (kLinearRegionChecks rho(A_cl)) apart, the loop's fastest
+      // time scale (a single sub-step can span a whole hold).
+      const int points = std::max(
+          2, static_cast<int>(std::ceil(kLinearRegionChecks * h * prop.spectral_radius())));
+      for (int j = 1; j < points; ++j) {
+        prop.evaluate(h * j / points, xs, u, mid);
+        if (!in_region(mid)) return 0;
+      }
+      prop.advance(h, xs, u, x_next);
+      if (!in_region(x_next)) return 0;
+      xs.swap(x_next);
+      ts = h >= t_end - ts ? t_end : ts + h;
+      since += h;
+    }
+  }
+  // The held value on it (the same sub-steps, their pairs now from the cache).
+  double log_r = sim_.norm_->evaluate(x / N0_).log_value;
+  observed_break_ = true;
+  xi_m_ = x + q1;  // u's right limit at the jump
+  u_.noalias() = sim_.ct_linear_gain_ * xi_m_;
+  recorder_.record_control(u_);
+  double since = 0.0;
+  for (int k = 0; k < substeps; ++k) {
+    const double h = std::min(prop.substep(since), t_end - t);
+    const bool last = k + 1 == substeps;
+    prop.advance(h, x, u, x_next);
+    ++linear_substeps_;
+    if (!res_.epsilons.empty())
+      crossings_on(t, h, x_next, log_r,
+                   [&](double tau, Vector& out) { prop.evaluate(tau, x, u, out); });
+    const double t_next = last ? t_end : t + h;
+    while (recorder_.sample_due(t_next)) {
+      const double tk = recorder_.next_sample_time();
+      if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, u, xi_o_);
+      xi_mo_ = xi_o_ + q1;
+      u_eq_.noalias() = sim_.ct_linear_gain_ * xi_mo_;
+      recorder_.emit(c_.Phi * xi_o_, c_.Phi * xi_mo_, u_eq_,
+                     sim_.norm_->evaluate(xi_o_ / N0_).value);
+    }
+    x.swap(x_next);
+    since += h;
+    t = t_next;
+    xi_m_ = x + q1;
+    u_.noalias() = sim_.ct_linear_gain_ * xi_m_;
+    x_.noalias() = c_.Phi * x;
+    recorder_.record_state(t, x_);
+    recorder_.record_control(u_);
+  }
+  ++linear_steps_;
+  t_prev_ = t;
+  // Back to the physical phase's coordinates (its segment is the held value's, started at the
+  // held value's start: the centre -q1 is the same).
+  w_ = physical_loop_.start_segment(t, x, segment_floor(t));
+  if (step_cap_reached(t)) return 2;
+  if (t >= spec_.horizon) {
+    res_.status = RunStatus::not_settled;
+    return 2;
+  }
+  return 1;
+}
+
 bool Simulator::Run::linear_due(double t) const {
   constexpr double kFreezeWindow = 1e-12;
   return sim_.linear_ && t >= sim_.linear_from_ - kFreezeWindow * spec_.design.T;

@@ -207,6 +207,11 @@ class Simulator final : public RunSimulator {
   std::unique_ptr<LinearSegmentPropagator> tv_dilated_;
   double linear_from_ = 0;
   Matrix linear_gain_, linear_BK_;
+  // u_ct's linear region under held noise (simulator.cpp, kLinearRegionMargin): the exact
+  // solution of x_hat' = (A + B K_lin) x_hat + q2 - A q1 where ||x_hat / c||_d >= 1, u = K_lin
+  // x_hat (null for the other laws and inputs).
+  std::unique_ptr<LinearSegmentPropagator> ct_linear_;
+  Matrix ct_linear_gain_, ct_linear_BK_;
   std::vector<double> sample_times_;             // output sample times (empty: none kept)
   std::unique_ptr<math::HomogeneousNorm> norm_;  // ||.||_d in xi coordinates
   Matrix B_pinv_;                                // (B^T B)^{-1} B^T in xi

@@ -802,6 +802,27 @@ TEST(NoiseFidelityPlants, HeldValuesWithoutARestPointTakeTheRequirementsNormAtLo
   }
 }
 
+// u_ct's linear region (simulator.cpp, kLinearRegionMargin): the ten-integrator chain at T = 100
+// under noise 1e-3 ||x0|| held T/100 (the audit's cell, tools/plant_audit.py --T 100, run seed of
+// its master seed 1) hands over at t = 0 and keeps ||x_hat / c||_d ~ 1e2..1e4 over the whole
+// horizon, where u_ct = (K0 + K_T) x_hat: its held values are solved exactly instead of in the
+// centred polar coordinates (there 9,365 steps, ~47 per held value, and 2.2e-4 ||x0|| off the
+// reference at t = 150.5; now 238). Checked: issue 12's budget (2,000 + 20 x 200), and the
+// physical-time reference over 2 T (BDF in the plant's coordinates, fresh at every jump, rtol
+// 1e-14: measured 6.5e-10 ||x0||, spread 2.4e-9) within the issue's 1e-7 ||x0||.
+TEST(NoiseFidelityPlants, ContinuousLawInItsLinearRegionIsSolvedExactlyPerHeldValue) {
+  const Plant p = library_plant_at("integrator_chain_10", 100.0);
+  ClosedLoopSpec spec = noisy(p, ControllerKind::ct, 1e-3, 1.0);
+  const std::uint64_t seed = run_seed(1, 0);
+  {
+    Simulator simulator(spec);
+    const RunResult r = simulator.run(p.x0, seed);
+    ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+    EXPECT_LE(r.steps, 2'000 + 20 * 200);
+  }
+  expect_within_requirement_to(spec, p, seed, 200.0, 1e-14, "integrator_chain_10 ct");
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
 
