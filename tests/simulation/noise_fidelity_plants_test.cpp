@@ -686,6 +686,15 @@ void expect_within_requirement_to(ClosedLoopSpec spec, const Plant& p, std::uint
   EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
 }
 
+// The run of `spec` over its horizon reaches it (not_settled) within `limit` steps.
+void expect_steps_at_most(const ClosedLoopSpec& spec, const Plant& p, std::uint64_t seed,
+                          long limit) {
+  Simulator simulator(spec);
+  const RunResult r = simulator.run(p.x0, seed);
+  ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+  EXPECT_LE(r.steps, limit);
+}
+
 // The fast regime's transient accuracy in the requirement's norm (simulator.cpp,
 // kNoisyTransientAccuracy, "The requirement's norm"): the double integrator at T = 100, where
 // ||x0|| = 1 is N0 = 1.5e-3 in P_T, under u_fxt and noise 1e-3 ||x0|| held T/100 (the audit's
@@ -700,12 +709,7 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
   const Plant p = library_plant_at("double_integrator", 100.0);
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
   const std::uint64_t seed = run_seed(1, 0);
-  {
-    Simulator simulator(spec);
-    const RunResult r = simulator.run(p.x0, seed);
-    ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
-    EXPECT_LE(r.steps, 12'500);
-  }
+  expect_steps_at_most(spec, p, seed, 12'500);
   expect_within_requirement_to(spec, p, seed, 20.0, 1e-14, "double_integrator fxt");
 }
 
@@ -814,12 +818,7 @@ TEST(NoiseFidelityPlants, ContinuousLawInItsLinearRegionIsSolvedExactlyPerHeldVa
   const Plant p = library_plant_at("integrator_chain_10", 100.0);
   ClosedLoopSpec spec = noisy(p, ControllerKind::ct, 1e-3, 1.0);
   const std::uint64_t seed = run_seed(1, 0);
-  {
-    Simulator simulator(spec);
-    const RunResult r = simulator.run(p.x0, seed);
-    ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
-    EXPECT_LE(r.steps, 2'000 + 20 * 200);
-  }
+  expect_steps_at_most(spec, p, seed, 2'000 + 20 * 200);
   expect_within_requirement_to(spec, p, seed, 200.0, 1e-14, "integrator_chain_10 ct");
 }
 
