@@ -296,9 +296,13 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     // e^{-(sigma - sigma_c) J} amplifies the rounding of the field in phi' (measured: steps
     // ~1.5x longer per 15 steps without it, dc motor fxt T = 100 noise 1e-3 held 1e-2 79,718
     // steps against 64,791 at 0.3, 65,751 at 1, 69,720 at 3, 72,080 at 0.1).
+    // The restart takes the controller's proposal, not the last step: where every step is
+    // longer than the rebase interval (0.3 / max|Re mu|) the last step froze the frame's steps at
+    // their first rebase (cart-pole / triple integrator ct, T = 100, noise 1e-6 ||x0|| held T/100:
+    // 0.0245 / 0.0247 in t for ~25 steps per held value, h |mu| ~ 3.2 / 3.7 with d falling 100x).
     z_ = inner_->y();
     polar_->rebase(sigma0, z_);
-    inner_->reset(sigma0, z_, inner_->last_step());
+    inner_->reset(sigma0, z_, inner_->next_step());
   }
   auto outcome = inner_->step(sigma0 + step_bound);
   if (outcome == Outcome::failure && !retried_) {

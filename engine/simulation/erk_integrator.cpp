@@ -446,6 +446,12 @@ double ErkIntegrator::last_step() const {
   return h;
 }
 
+double ErkIntegrator::next_step() const {
+  realtype h = 0;
+  ERKStepGetCurrentStep(mem_, &h);
+  return h;
+}
+
 // Steps are those that advance the run (mem_'s); a re-step to a root (restep_to_root) evaluates
 // the state at a point inside one of them, as a dense output would, and its evaluations of f
 // count in rhs (7-8 per root with Dormand-Prince 5(4)).

@@ -61,6 +61,8 @@ class ErkIntegrator final : public Integrator {
   ~ErkIntegrator() override;
 
   double last_step() const override;
+  // The step the controller proposes next (ARKODE's current step after the last accepted one).
+  double next_step() const;
   // The end of the method's last internal step (after a root return, beyond the root's s()).
   double current_time() const;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;

@@ -822,6 +822,21 @@ TEST(NoiseFidelityPlants, ContinuousLawInItsLinearRegionIsSolvedExactlyPerHeldVa
   expect_within_requirement_to(spec, p, seed, 200.0, 1e-14, "integrator_chain_10 ct");
 }
 
+// The rest point's frame keeps its steps growing across its rebases (centred_polar_integrator.cpp,
+// kRestFrameRebase: the restart takes the controller's proposed step, not the last one, which froze
+// the frame's steps at their first rebase): the cart-pole under u_ct at T = 100, noise 1e-6 ||x0||
+// held T/100 (the audit's cell, run seed of master seed 1), ~100 held values after T in the frame,
+// none reaching its rest point's linearisation. Measured: 7,379 -> 6,969 steps (over the budget
+// 6,000 still: ~20 turns of the focus per held value), 1.9e-8 -> 3.8e-8 ||x0|| from the
+// physical-time reference over 2 T (rtol 1e-15, spread 5.6e-10).
+TEST(NoiseFidelityPlants, RestPointFrameStepsGrowAcrossItsRebases) {
+  const Plant p = library_plant_at("cart_pole", 100.0);
+  ClosedLoopSpec spec = noisy(p, ControllerKind::ct, 1e-6, 1.0);
+  const std::uint64_t seed = run_seed(1, 0);
+  expect_steps_at_most(spec, p, seed, 7'200);
+  expect_within_requirement_to(spec, p, seed, 200.0, 1e-15, "cart_pole ct");
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
 
