@@ -305,7 +305,9 @@ Integrator::Advance CentredPolarIntegrator::advance(double t_limit, double& t_ou
     // none dearer); T = 1, 162 pt / ct / fxt runs, 214,871 -> 212,868, none > 2 % dearer. Against
     // the physical-time reference (noise_fidelity_plants_test.cpp, dc motor fxt T = 100 noise
     // 1e-3 held 1e-2, seed 7, horizon 60 / 120): 5.8e-9 -> 2.2e-8 / 1.5e-8 -> 2.6e-8 ||x0||
-    // (the steps now at the tolerance the frame is given, no longer below it).
+    // (the steps now at the tolerance the frame is given, no longer below it). Under ct (cart-pole
+    // / triple integrator, T = 100, noise 1e-6 ||x0|| held T/100) the last step had frozen them at
+    // 0.0245 / 0.0247 in t for ~25 steps per held value, h |mu| ~ 3.2 / 3.7 with d falling 100x.
     z_ = inner_->y();
     polar_->rebase(sigma0, z_);
     inner_->reset(sigma0, z_, inner_->next_step());

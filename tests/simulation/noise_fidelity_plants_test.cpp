@@ -712,6 +712,15 @@ void expect_within_requirement_to(ClosedLoopSpec spec, const Plant& p, std::uint
   EXPECT_LT(a.worst, 1e-7 * p.x0.norm());
 }
 
+// The run of `spec` over its horizon reaches it (not_settled) within `limit` steps.
+void expect_steps_at_most(const ClosedLoopSpec& spec, const Plant& p, std::uint64_t seed,
+                          long limit) {
+  Simulator simulator(spec);
+  const RunResult r = simulator.run(p.x0, seed);
+  ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
+  EXPECT_LE(r.steps, limit);
+}
+
 // The fast regime's transient accuracy in the requirement's norm (simulator.cpp,
 // kNoisyTransientAccuracy, "The requirement's norm"): the double integrator at T = 100, where
 // ||x0|| = 1 is N0 = 1.5e-3 in P_T, under u_fxt and noise 1e-3 ||x0|| held T/100 (the audit's
@@ -726,12 +735,7 @@ TEST(NoiseFidelityPlants, FastRegimeTransientAccuracyIsInTheRequirementsNormAtLo
   const Plant p = library_plant_at("double_integrator", 100.0);
   ClosedLoopSpec spec = noisy(p, ControllerKind::fxt, 1e-3, 1.0);
   const std::uint64_t seed = run_seed(1, 0);
-  {
-    Simulator simulator(spec);
-    const RunResult r = simulator.run(p.x0, seed);
-    ASSERT_EQ(r.status, RunStatus::not_settled) << r.message;
-    EXPECT_LE(r.steps, 12'500);
-  }
+  expect_steps_at_most(spec, p, seed, 12'500);
   expect_within_requirement_to(spec, p, seed, 20.0, 1e-14, "double_integrator fxt");
 }
 
@@ -826,6 +830,38 @@ TEST(NoiseFidelityPlants, HeldValuesWithoutARestPointTakeTheRequirementsNormAtLo
     }
     expect_within_requirement_to(spec, p, seed, 115.0, 1e-13, name);
   }
+}
+
+// u_ct's linear region (simulator.cpp, kLinearRegionMargin): the ten-integrator chain at T = 100
+// under noise 1e-3 ||x0|| held T/100 (the audit's cell, tools/plant_audit.py --T 100, run seed of
+// its master seed 1) hands over at t = 0 and keeps ||x_hat / c||_d ~ 1e2..1e4 over the whole
+// horizon, where u_ct = (K0 + K_T) x_hat: its held values are solved exactly instead of in the
+// centred polar coordinates (there 9,365 steps, ~47 per held value, and 2.2e-4 ||x0|| off the
+// reference at t = 150.5; now 238). Checked: issue 12's budget (2,000 + 20 x 200), and the
+// physical-time reference over 2 T (BDF in the plant's coordinates, fresh at every jump, rtol
+// 1e-14: measured 6.5e-10 ||x0||, spread 2.4e-9) within the issue's 1e-7 ||x0||.
+TEST(NoiseFidelityPlants, ContinuousLawInItsLinearRegionIsSolvedExactlyPerHeldValue) {
+  const Plant p = library_plant_at("integrator_chain_10", 100.0);
+  ClosedLoopSpec spec = noisy(p, ControllerKind::ct, 1e-3, 1.0);
+  const std::uint64_t seed = run_seed(1, 0);
+  expect_steps_at_most(spec, p, seed, 2'000 + 20 * 200);
+  expect_within_requirement_to(spec, p, seed, 200.0, 1e-14, "integrator_chain_10 ct");
+}
+
+// The rest point's frame keeps its steps growing across its rebases (centred_polar_integrator.cpp,
+// kRestFrameRebase: the restart takes the controller's proposed step, not the last one, which froze
+// the frame's steps at their first rebase; RestPointFrameStepsGrowAcrossItsRebases above under
+// u_fxt, here with the reference): the cart-pole under u_ct at T = 100, noise 1e-6 ||x0||
+// held T/100 (the audit's cell, run seed of master seed 1), ~100 held values after T in the frame,
+// none reaching its rest point's linearisation. Measured: 7,379 -> 6,969 steps (over the budget
+// 6,000 still: ~20 turns of the focus per held value), 1.9e-8 -> 3.8e-8 ||x0|| from the
+// physical-time reference over 2 T (rtol 1e-15, spread 5.6e-10).
+TEST(NoiseFidelityPlants, RestPointFrameStepsGrowAcrossItsRebasesUnderTheContinuousLaw) {
+  const Plant p = library_plant_at("cart_pole", 100.0);
+  ClosedLoopSpec spec = noisy(p, ControllerKind::ct, 1e-6, 1.0);
+  const std::uint64_t seed = run_seed(1, 0);
+  expect_steps_at_most(spec, p, seed, 7'200);
+  expect_within_requirement_to(spec, p, seed, 200.0, 1e-15, "cart_pole ct");
 }
 
 }  // namespace
