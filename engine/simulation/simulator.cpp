@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "math/constants.hpp"
@@ -196,6 +197,20 @@ constexpr long kRestPointSteps = 20;
 constexpr double kForcingRoundingMargin = 100;
 // q2 counts as unmatched where its part outside range(B) exceeds this fraction of it.
 constexpr double kUnmatchedPart = 1e-12;
+// fxt under a disturbance without noise: the fixed frame in the law's scale c = max(||x0||, 1)
+// (rotating_frame.hpp) once c / ||x0|| (P_T norms) reaches these ratios; below, the run's scale,
+// where the graded tolerances were tuned (Run::frame_scale_ratio). Measured on the audit's fxt
+// cells (tools/plant_audit.py --conditions matched,unmatched --T 1,100, 2026-12-25; ratios 1 to
+// 1.6e3 at T = 1, 31 to 1.7e10 at T = 100): in the law's scale the matched runs at ratios 1.6e3 /
+// 1.6e4 / 2.6e4 / 1.6e3 / 1.7e10 (attitude, DC motor, oscillator at T = 100, fast-mode at T = 1,
+// ten-integrator chain) took 9,364 -> 2,501, 100,813 -> 15,087, 5,029 -> 881, 4,217 -> 1,342
+// steps and the step limit (t = 6.45) -> 49,171 (settled); unmatched, the same plants at 1.6e3 to
+// 2.6e4 reached the step limit in it (8,722 / 153,599 / 7,656 / 9,509 steps in the run's scale),
+// only the chain at 1.7e10 gained (the step limit at t = 5.28 -> 44,528 steps). The 4x2 plant's
+// fxt under its unmatched q2 (ratio 3.0, tests/simulation/unmatched_disturbance_test.cpp) and
+// every T = 1 cell but the fast-mode plant's stay in the run's scale.
+constexpr double kMatchedLawScaleRatio = 1e3;
+constexpr double kUnmatchedLawScaleRatio = 1e6;
 
 // The fast regime (kNoisyTransientAccuracy). Once a held value has ended at its certified rest
 // point (Run::rest_until), the next one starts from a state that depends on the held inputs only
@@ -388,6 +403,22 @@ constexpr double kPolarLooseningDop853 = 20;
 // 3.52e-7 -> 8.46e-8, 7,315 -> 7,280; stiff ct 3.48e-7 -> 7.52e-8, 7,876 -> 8,012. The bound
 // with factor 1 instead of 8 on top: dc motor ct 2.98e-8 at 11,093 steps: 8 costs nothing.
 constexpr double kCentredSlowLoosening = 8;
+// Under u_fxt the factor of those held values (before kCentredSlowLoosening and the DOP853
+// factor multiply it) is at most kFxtSlowToleranceCap / rtol (Run::tune_physical). Where the
+// accuracy went on the noise-fidelity tests' tightest cell, DC motor fxt noise 1e-6 ||x0|| held
+// 1e-2 T (seed 7, 4.0e-8 ||x0|| at t = 1.325; 3.5e-10 at T): of its 101 held values after T, 38
+// end before their rest point, and the 5 worst errors (2.5e-8..4.0e-8) are all in those, at
+// factors 1.4e4-2.9e4 (the absolute or the transient rule at r_hat ~ 1e-2, tolerances 2-5e-6 on
+// (rho, theta)); the held values at factors ~1e3 stay <= 4e-9. Not the rest point's frame (without
+// it 3.97e-8 at the same t) nor a build-up: at the next jump (t = 1.33) 1.4e-11, the collapse
+// contracts it. Cap 1e-8 / 5e-9 (factor 1e4 / 5e3 at rtol 1e-12): 1.5e-8 / 8.8e-9 ||x0|| (the
+// latter the run's worst elsewhere, t = 1.74), 5,719 -> 5,831 / 5,918 steps; tools/plant_audit.py
+// fxt at T = 1 (54 runs) 94,808 -> 95,097 / 95,323 steps, no run > 2 % / 3 % dearer, but at 5e-9
+// the DC motor's 1e-6 held 1e-2 over the budget (6,025 of 6,000); at T = 100 (14 fxt runs)
+// unchanged (286,154 -> 286,167). kCentredSlowLoosening 8 -> 4 / 2 for all instead: 2.2e-8 /
+// 8.8e-9, but the fxt audit at T = 1 98,586 / 102,974 steps, 37 / 45 runs > 5 % dearer. pt / ct
+// unchanged (not measured with the cap).
+constexpr double kFxtSlowToleranceCap = 1e-8;
 // The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
 // phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
 // as every later held value is (Run::restart_physical), not by CVODE's Adams in t from a fresh
@@ -442,6 +473,33 @@ constexpr double kOneStepMaxHold = 1e-4;
 // 1e-1 (556 holds) 44,207 -> the step limit at t = 1.74. 30: between 8.6 and 556, not measured
 // in between.
 constexpr double kShortHoldTransients = 30;
+// u_ct's linear region under held noise (Simulator::Run::linear_region). Where ||x_hat / c||_d >= 1
+// u_ct is the linear law u_lin = (K0 + K_T) x_hat (min{1, ||x_hat / c||_d} = 1, eq.
+// PT_hom_control_robust), so between jumps the measurement obeys the linear, time-invariant loop
+// x_hat' = (A + B K_lin) x_hat + (q2 - A q1): a held value that stays in that region is solved
+// exactly, as lin's are (the linear phase's propagator, one step per held value, its sub-steps
+// as right-hand side evaluations), instead of in the centred polar coordinates, where that
+// field is not homogeneous: their components then move at rates ~r per unit t (the
+// ten-integrator chain at T = 100 under noise 1e-3 ||x0|| held T/100, r ~ 1e2..1e4 from t = 0 on,
+// the loop's own eigenvalues |mu| <= 0.67: DOP853 took 47 steps per held value at steps of
+// 1e-3..1e-2 in t, CVODE's Adams in t 43). The held value is taken only if the region holds with
+// this margin on ||x_hat / c||_d at every sub-step's end and at kLinearRegionChecks points per
+// unit of rho(A_cl) t inside it (at least its midpoint), else it is integrated as before from its
+// start (nothing is recorded before the check). The interior points are needed: the propagator's
+// sub-steps follow its statistics, and on the fast-mode plant (T = 1, noise 1e-3 ||x0|| held 1e-2)
+// one spans the whole hold; with the ends and midpoint only, a swing through the region's
+// boundary inside it was missed (4.0 ||x0|| = 1.9e-6 sup ||x|| off the reference at t = 0.285,
+// NoiseFidelityPlants.FastModePlantAgreesRelativeToItsLargestState; margin 10 the same).
+// Nor where the plant's spectral radius exceeds the closed loop's rho(A + B K_lin) more than
+// kLinearRegionCancellation-fold (the law cancels the plant's fast rates): on the fast-mode plant
+// (7,000 against 5.3) the exact solution was off the reference by 1.9e-6 sup ||x|| (held values
+// well inside the region, the field A xi + B u there equal to A_cl xi + b to 1e-14, the
+// propagator's steps self-consistent to 1e-15; not traced further, likely the cancellation's
+// rounding in A_cl through the ill-conditioned Phi), where the centred coordinates agree to 1e-8.
+// Taken: the ten-integrator chain (0 against 0.67), the DC motor (10 against 0.26, T = 100).
+constexpr double kLinearRegionMargin = 2.0;
+constexpr double kLinearRegionChecks = 8.0;
+constexpr double kLinearRegionCancellation = 100.0;
 // The tv baseline before its freeze under a smooth q2 (Simulator::Run::tv_phase): the degree of
 // the forcing's interpolant per sub-step in s, the interpolant's accuracy per component relative
 // to its size, and the halvings of a sub-step before the run fails. 1e-14: the forcing's error
@@ -623,9 +681,10 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
   // observed run). Disturbed runs without noise keep the run's scale, where their graded
   // tolerances were tuned (in c the oscillator's fxt under B sin 5t without the grading took 1,711
   // steps, 1,726 with it: the grading's measured gain, tests/simulation/disturbed_reference_test.cpp,
-  // would need re-tuning there).
+  // would need re-tuning there), unless c / ||x0|| is large (kMatchedLawScaleRatio,
+  // kUnmatchedLawScaleRatio: Run::frame_scale_ratio).
   std::function<std::unique_ptr<Integrator>(OdeSystem&)> scaled;
-  if (options.kind == control::ControllerKind::fxt && !(q1_.is_zero() && !q2_.is_zero())) {
+  if (options.kind == control::ControllerKind::fxt) {
     scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
       if (one_step && !settings.bdf) return polar_erk(frame);
       return std::make_unique<CvodeIntegrator>(frame, settings);
@@ -704,6 +763,19 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
     }
     linear_ = std::make_unique<LinearSegmentPropagator>(c.A + linear_BK_, std::move(sinusoids));
   }
+  // u_ct's linear region under held noise (kLinearRegionMargin): pt, ct and fxt's long holds
+  // (the centred coordinates), no sinusoidal q2.
+  if (options.kind == control::ControllerKind::ct && held_values &&
+      q2_.source().piecewise_constant() && centred_integrator_ && !short_hold) {
+    ct_linear_gain_ = c.gains.K0 + c.gains.KT;
+    ct_linear_BK_ = c.B * ct_linear_gain_;
+    ct_linear_ = std::make_unique<LinearSegmentPropagator>(c.A + ct_linear_BK_);
+    // Not where the law cancels plant rates far above the loop's (kLinearRegionCancellation).
+    const double plant_rate =
+        Eigen::EigenSolver<Matrix>(c.A, false).eigenvalues().cwiseAbs().maxCoeff();
+    if (!(plant_rate <= kLinearRegionCancellation * ct_linear_->spectral_radius()))
+      ct_linear_.reset();
+  }
   // The time-varying baseline before its freeze under held noise (and a piecewise-constant or
   // no q2). Between jumps x_hat = xi + q1 obeys x_hat' = (A0 + B K_T d(s)) x_hat + c with the
   // held c = q2 - A q1 (A0 = A + B K0), s = -ln(1 - t/T). In xi, d(s) A0 = e^s A0 d(s) and
@@ -752,6 +824,7 @@ class Simulator::Run {
  public:
   Run(Simulator& sim, const Vector& x0, std::uint64_t seed, ControlObserver* observer);
   RunResult execute();
+  double frame_scale_ratio() const;
 
  private:
   enum class Next { polar, physical, done };
@@ -814,6 +887,9 @@ class Simulator::Run {
 
   // Linear phase (linear_segment_propagator.hpp).
   bool linear_due(double t) const;
+  // u_ct's linear region (kLinearRegionMargin): 0 not taken, 1 the held value from t solved (t
+  // moved to its end), 2 the run ends there.
+  int linear_region(double& t);
   Next linear_phase(double t);
   void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
                         double& log_r);
@@ -994,6 +1070,18 @@ void Simulator::Run::prepare_signals(std::uint64_t seed) {
                    spec_.horizon);
 }
 
+// The ratio c / ||x0|| of the law's normalisation to the run's, for PolarIntegrator::select. A
+// disturbed run without noise keeps the run's scale (ratio 1), where its graded tolerances were
+// tuned, unless c / ||x0|| reaches kMatchedLawScaleRatio (q2 in range(B)) or
+// kUnmatchedLawScaleRatio (otherwise); there the run's scale gives fxt steps of h_sigma ~1e-15.
+double Simulator::Run::frame_scale_ratio() const {
+  const double ratio = law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0;
+  if (q1_.is_zero() && !q2_.is_zero() &&
+      ratio < (sim_.unmatched_ ? kUnmatchedLawScaleRatio : kMatchedLawScaleRatio))
+    return 1.0;
+  return ratio;
+}
+
 RunResult Simulator::Run::execute() {
   if (N0_ == 0.0) {
     zero_solution();
@@ -1010,8 +1098,7 @@ RunResult Simulator::Run::execute() {
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
   // interpolates u on each step, which needs steps short in t, not the rotating frame's.
   // The rotating frame works in the law's own normalisation c (rotating_frame.hpp).
-  integrator_.select(observer_ == nullptr,
-                     law_ws_.normalization > 0 ? law_ws_.normalization / N0_ : 1.0);
+  integrator_.select(observer_ == nullptr, frame_scale_ratio());
   tail_form_ = tail_eligible(arrival_active);
   if (tail_form_) {
     // |gamma'| <= ||a|| omega, and the record's start level (kTailAccuracy).
@@ -1928,6 +2015,11 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       }
       restart_physical(t_now, true);
       segment_steps0_ = pint_->steps();
+      for (int taken; sim_.ct_linear_ && (taken = linear_region(t_now)) != 0;) {
+        if (taken == 2) return Next::done;
+        restart_physical(t_now, true);
+        segment_steps0_ = pint_->steps();
+      }
     } else if (stiff_ && pint_ != stiff_ && !rest_eligible_ &&
                pint_->steps() - segment_steps0_ > kStiffSegmentSteps) {
       switch_to_stiff(t_now);
@@ -2191,6 +2283,8 @@ void Simulator::Run::tune_physical() {
       factor = std::min(std::clamp(at_point * N0_ / S_tol, 1.0, cap),
                         std::clamp(at_jump * kNoisyTransientAccuracy / jump_size_, 1.0, cap));
     }
+    if (spec_.controller.kind == control::ControllerKind::fxt)  // kFxtSlowToleranceCap
+      factor = std::min(factor, std::max(1.0, kFxtSlowToleranceCap / rtol));
     factor *= kCentredSlowLoosening;
   }
   // The held value of pt's and ct's hand-over before T: the transient rule at the hand-over's
@@ -2325,6 +2419,97 @@ void Simulator::Run::observe_physical_step(double t_now) {
 // at the freeze lies within CVODE's root tolerance (~1e-14 t) of the freeze time, maybe before
 // it: the window kFreezeWindow accepts it (the gain there differs from the frozen one by a
 // relative ~1e-13 / tv_freeze_fraction, acting over ~1e-13 T: nothing a double can show).
+// u_ct's linear region (kLinearRegionMargin): the held value from the known time t (the physical
+// phase restarted there) on the exact solution of x_hat' = (A + B K_lin) x_hat + q2 - A q1, if
+// ||x_hat / c||_d >= kLinearRegionMargin at every sub-step's end and midpoint; then t is its end.
+// What the linear phase records per sub-step is recorded (samples on the closed form, state and
+// u at the sub-step ends, epsilon-crossings), and the state goes back to the physical phase's
+// coordinates at the end. Not for an observed run (its pieces of u come from the integrators).
+int Simulator::Run::linear_region(double& t) {
+  if (observer_ || !physical_loop_.centred() || law_ws_.normalization <= 0) return 0;
+  LinearSegmentPropagator& prop = *sim_.ct_linear_;
+  const double t_end = next_known_time(t);
+  Vector x(n_), x_next(n_), mid(n_), b(n_), q1(n_), q2(n_), x_hat(n_),
+      u(prop.forcing_dimension());
+  physical_loop_.state(w_, x);
+  q1_.value(t, q1);
+  q2_.value(t, q2);
+  const double c = law_ws_.normalization;
+  auto in_region = [&](const Vector& xi) {
+    x_hat = (xi + q1) / c;
+    return sim_.norm_->evaluate(x_hat).value >= kLinearRegionMargin;
+  };
+  if (!in_region(x)) return 0;
+  b.noalias() = sim_.ct_linear_BK_ * q1;
+  b += q2;
+  prop.forcing(t, b, u);
+  // The check, without recording anything.
+  int substeps = 0;
+  {
+    Vector xs = x;
+    for (double ts = t, since = 0.0; ts < t_end; ++substeps) {
+      const double h = std::min(prop.substep(since), t_end - ts);
+      // Interior points at most 1 / (kLinearRegionChecks rho(A_cl)) apart, the loop's fastest
+      // time scale (a single sub-step can span a whole hold).
+      const int points = std::max(
+          2, static_cast<int>(std::ceil(kLinearRegionChecks * h * prop.spectral_radius())));
+      for (int j = 1; j < points; ++j) {
+        prop.evaluate(h * j / points, xs, u, mid);
+        if (!in_region(mid)) return 0;
+      }
+      prop.advance(h, xs, u, x_next);
+      if (!in_region(x_next)) return 0;
+      xs.swap(x_next);
+      ts = h >= t_end - ts ? t_end : ts + h;
+      since += h;
+    }
+  }
+  // The held value on it (the same sub-steps, their pairs now from the cache).
+  double log_r = sim_.norm_->evaluate(x / N0_).log_value;
+  observed_break_ = true;
+  xi_m_ = x + q1;  // u's right limit at the jump
+  u_.noalias() = sim_.ct_linear_gain_ * xi_m_;
+  recorder_.record_control(u_);
+  double since = 0.0;
+  for (int k = 0; k < substeps; ++k) {
+    const double h = std::min(prop.substep(since), t_end - t);
+    const bool last = k + 1 == substeps;
+    prop.advance(h, x, u, x_next);
+    ++linear_substeps_;
+    if (!res_.epsilons.empty())
+      crossings_on(t, h, x_next, log_r,
+                   [&](double tau, Vector& out) { prop.evaluate(tau, x, u, out); });
+    const double t_next = last ? t_end : t + h;
+    while (recorder_.sample_due(t_next)) {
+      const double tk = recorder_.next_sample_time();
+      if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, u, xi_o_);
+      xi_mo_ = xi_o_ + q1;
+      u_eq_.noalias() = sim_.ct_linear_gain_ * xi_mo_;
+      recorder_.emit(c_.Phi * xi_o_, c_.Phi * xi_mo_, u_eq_,
+                     sim_.norm_->evaluate(xi_o_ / N0_).value);
+    }
+    x.swap(x_next);
+    since += h;
+    t = t_next;
+    xi_m_ = x + q1;
+    u_.noalias() = sim_.ct_linear_gain_ * xi_m_;
+    x_.noalias() = c_.Phi * x;
+    recorder_.record_state(t, x_);
+    recorder_.record_control(u_);
+  }
+  ++linear_steps_;
+  t_prev_ = t;
+  // Back to the physical phase's coordinates (its segment is the held value's, started at the
+  // held value's start: the centre -q1 is the same).
+  w_ = physical_loop_.start_segment(t, x, segment_floor(t));
+  if (step_cap_reached(t)) return 2;
+  if (t >= spec_.horizon) {
+    res_.status = RunStatus::not_settled;
+    return 2;
+  }
+  return 1;
+}
+
 bool Simulator::Run::linear_due(double t) const {
   constexpr double kFreezeWindow = 1e-12;
   return sim_.linear_ && t >= sim_.linear_from_ - kFreezeWindow * spec_.design.T;
