@@ -6,6 +6,7 @@
 #include "design/prescribed_time_design.hpp"
 #include "io/design_report.hpp"
 #include "io/matrix_text.hpp"
+#include "scenario/closed_loop_spec.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
 
 namespace ptsim::cli {
@@ -50,6 +51,12 @@ int run_design_command(const DesignCommandOptions& options) {
       if (!rejection.empty()) std::cerr << "; the simulator rejects it: " << rejection;
       std::cerr << "\n";
       return kExitFailure;
+    }
+    // A design `ptsim run` would refuse is not passed here either (the same rule and message).
+    const std::string cancellation = scenario::linear_cancellation_problem(design);
+    if (!cancellation.empty()) {
+      std::cerr << "ptsim design: --A, --T: " << cancellation << "\n";
+      return kExitBadInput;
     }
     return kExitSuccess;
   } catch (const math::InputError& e) {

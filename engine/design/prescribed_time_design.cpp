@@ -1,5 +1,7 @@
 #include "design/prescribed_time_design.hpp"
 
+#include <exception>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -449,9 +451,11 @@ void certify_both(PrescribedTimeDesign& d, const Matrix& XT) {
 }
 
 // The design in the given coordinates, without its certificates (design_prescribed_time adds the
-// balancing and certifies); X_T = P_T^{-1} formed directly is returned in XT.
+// balancing and certifies); X_T = P_T^{-1} formed directly is returned in XT. part1, if given,
+// receives the design after Part 1 (before the SDP, which may throw).
 PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, double T,
-                                           const DesignOptions& options, Matrix& XT) {
+                                           const DesignOptions& options, Matrix& XT,
+                                           PrescribedTimeDesign* part1 = nullptr) {
   const auto [n, m] = require_plant(A, B);
   PrescribedTimeDesign d;
   d.A = A;
@@ -475,6 +479,7 @@ PrescribedTimeDesign design_in_coordinates(const Matrix& A, const Matrix& B, dou
   d.Y0 = -p1.W * Q.transpose();  // = K0 (G0 - I) = -K0 G_d
   d.K0 = K0t * Q.transpose();
   d.A0 = A + B * d.K0;
+  if (part1 != nullptr) *part1 = d;
 
   // Part 2 in staircase coordinates, where Bt = [B1; 0] with B1 m x m invertible (r_1 = m).
   const Matrix At0 = At + Bt * K0t;  // Q^T A0 Q
@@ -577,12 +582,89 @@ void undo_scaling(PrescribedTimeDesign& d, const Matrix& A, const Matrix& B, con
   d.state_scaling = s;
 }
 
+// Power-of-two diagonal balancing of the pair (Osborne's iteration, LAPACK's dgebal without its
+// permutations): x = diag(s) x~ with A~ = diag(s)^-1 A diag(s), B~ = diag(s)^-1 B, such that each
+// state's column of A~ (off the diagonal) and its row of [A~ B~] have norms within a factor ~2.
+Vector osborne_scaling(const Matrix& A, const Matrix& B) {
+  const Eigen::Index n = A.rows();
+  Matrix At = A, Bt = B;
+  Vector s = Vector::Ones(n);
+  constexpr int kSweeps = 32;
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    bool changed = false;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double c = 0, r = Bt.row(i).squaredNorm();
+      for (Eigen::Index j = 0; j < n; ++j)
+        if (j != i) {
+          c += At(j, i) * At(j, i);
+          r += At(i, j) * At(i, j);
+        }
+      if (!(c > 0 && r > 0)) continue;
+      const int e = static_cast<int>(std::lround(0.25 * std::log2(r / c)));
+      if (e == 0) continue;
+      const double f = std::ldexp(1.0, e);
+      if (!(c * f * f + r / (f * f) < 0.95 * (c + r))) continue;  // dgebal's test
+      At.col(i) *= f;
+      At.row(i) /= f;
+      Bt.row(i) /= f;
+      s(i) *= f;
+      changed = true;
+    }
+    if (!changed) break;
+  }
+  return s;
+}
+
+// The design failed in the given coordinates (the SDP at every time scale, or the rank test):
+// repeated in balanced coordinates, mapped back exactly: first those that equilibrate Part 1's
+// eigenbasis of G_d (balancing_scaling; when Part 1 was reached), then Osborne's balancing of
+// the pair. A badly scaled state (x = D x~, D spread over decades: units of mm beside km) makes
+// the SDP's X graded by D^2, so that CSDP misses its margins, or puts a singular value of the
+// controllability staircase below the rank test's tolerance (relative to ||[A B]||), while the
+// same plant in x~ designs (tools/plant_audit.py --random-plants, classes scaled and
+// scaled_unstable, seeds 1-3: 8 of 10 such refusals certified with both). The first certified balanced
+// design is kept; if none is, the first failure is reported as it was.
+PrescribedTimeDesign design_balanced_after_failure(const Matrix& A, const Matrix& B, double T,
+                                                   const DesignOptions& options,
+                                                   const PrescribedTimeDesign& part1,
+                                                   const std::exception_ptr& failure) {
+  std::vector<Vector> scalings;
+  if (!part1.block_sizes.empty()) scalings.push_back(balancing_scaling(part1));
+  scalings.push_back(osborne_scaling(A, B));
+  for (const Vector& s : scalings) {
+    if ((s.array() == 1.0).all()) continue;
+    const auto D = s.asDiagonal();
+    const auto Dinv = s.cwiseInverse().asDiagonal();
+    Matrix XT_b;
+    PrescribedTimeDesign b;
+    try {
+      b = design_in_coordinates(Matrix(Dinv * A * D), Matrix(Dinv * B), T, options, XT_b);
+    } catch (const std::exception&) {
+      continue;
+    }
+    undo_scaling(b, A, B, s);
+    certify_both(b, Matrix(D * XT_b * D));
+    if (b.certificate.valid()) return b;
+  }
+  std::rethrow_exception(failure);
+}
+
 // The design at the time scales of `options` (one given c, or the automatic sequence), with the
 // balancing below; certified.
 PrescribedTimeDesign design_with_balancing(const Matrix& A, const Matrix& B, double T,
                                            const DesignOptions& options) {
   Matrix XT;
-  PrescribedTimeDesign d = design_in_coordinates(A, B, T, options, XT);
+  PrescribedTimeDesign part1;
+  PrescribedTimeDesign d;
+  try {
+    d = design_in_coordinates(A, B, T, options, XT, &part1);
+  } catch (const std::runtime_error&) {
+    return design_balanced_after_failure(A, B, T, options, part1, std::current_exception());
+  } catch (const math::InputError& e) {
+    // Only the rank test's verdict can depend on the state's units; bad sizes, NaN, T cannot.
+    if (std::string(e.what()).rfind("uncontrollable", 0) != 0) throw;
+    return design_balanced_after_failure(A, B, T, options, part1, std::current_exception());
+  }
   certify_both(d, XT);
   // Balancing: when the eigenbasis of G_d is ill-conditioned, the gains cancel large terms
   // (K0 ~ cond(V) ||A||) and the simulator's coordinates inherit that rounding; the design is then

@@ -91,17 +91,21 @@ simulation::ClosedLoopSpec closed_loop_spec(const Scenario& s) {
     if (s.gains) throw math::InputError(msg.str());
     throw std::runtime_error(msg.str());
   }
-  const double cancellation =
-      simulation::HomogeneousCoordinates::from_design(spec.design).linear_cancellation;
-  if (!(cancellation <= kMaxLinearCancellation))
-    throw math::InputError(
-        where + ": plant.A, T: the feedback's term K0 x cancels the part of A that is not "
-        "homogeneous (eq. hom_A0), T ||B K0|| = " + format_number(cancellation) +
-        " in the simulator's coordinates; expected at most " +
-        format_number(kMaxLinearCancellation) +
-        " (the supported range of A against T: beyond it the cancellation's rounding exceeds the "
-        "settling time's error estimate); choose a shorter T or rescale the plant's time");
+  const std::string cancellation = linear_cancellation_problem(spec.design);
+  if (!cancellation.empty()) throw math::InputError(where + ": plant.A, T: " + cancellation);
   return spec;
+}
+
+std::string linear_cancellation_problem(const design::PrescribedTimeDesign& design) {
+  const double cancellation =
+      simulation::HomogeneousCoordinates::from_design(design).linear_cancellation;
+  if (cancellation <= kMaxLinearCancellation) return "";
+  return "the feedback's term K0 x cancels the part of A that is not homogeneous (eq. hom_A0), "
+         "T ||B K0|| = " + format_number(cancellation) +
+         " in the simulator's coordinates; expected at most " +
+         format_number(kMaxLinearCancellation) +
+         " (the supported range of A against T: beyond it the cancellation's rounding exceeds the "
+         "settling time's error estimate); choose a shorter T or rescale the plant's time";
 }
 
 }  // namespace ptsim::scenario

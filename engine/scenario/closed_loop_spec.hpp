@@ -31,6 +31,13 @@ namespace ptsim::scenario {
 inline constexpr double kMinInitialNorm = 1e-150, kMaxInitialNorm = 1e150;
 inline constexpr double kMaxLinearCancellation = 5e5;
 
+// "" if the design's T ||B K0|| (in the simulator's coordinates) is within
+// kMaxLinearCancellation, else why not, without the field (plant.A and T): closed_loop_spec
+// refuses such a design, and `ptsim design` reports it the same way, so that a design it passes
+// is one `ptsim run` accepts (tools/plant_audit.py --random-plants: stiff plants, spread 1e3..1e5,
+// were certified by ptsim design and refused by ptsim run).
+std::string linear_cancellation_problem(const design::PrescribedTimeDesign& design);
+
 // "" if ||x0||_2 = norm is in the supported range, else what was expected and what was found.
 std::string initial_norm_problem(double norm);
 

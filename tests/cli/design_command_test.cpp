@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <cstdio>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -134,6 +136,40 @@ TEST(DesignCommand, FastModePlantIsCertified) {
   const auto c = nlohmann::json::parse(r.out)["certificate"];
   EXPECT_TRUE(c["valid"].get<bool>());
   EXPECT_LE(c["settling_rate_error_integrated"].get<double>(), 1e-9);
+}
+
+// The number after "T ||B K0|| = " in a message ("" if none).
+std::string cancellation_in(const std::string& message) {
+  const std::string key = "T ||B K0|| = ";
+  const auto at = message.find(key);
+  if (at == std::string::npos) return "";
+  return message.substr(at + key.size(), message.find(' ', at + key.size()) - at - key.size());
+}
+
+// The shipped stiff plant at T = 1,000 is certified, but its T ||B K0|| in the simulator's
+// coordinates (2.0e8) is beyond the supported range, and `ptsim run` refuses it naming plant.A
+// and T (exit 2). `ptsim design` passed it (exit 0; tools/plant_audit.py --random-plants found
+// stiff plants, eigenvalue spread 1e3..1e5 at T = 1, certified by design and refused by run);
+// now it refuses it by the same rule, with the same reason and number.
+TEST(DesignCommand, DesignThatPtsimRunRefusesIsRefusedWithTheSameReason) {
+  const auto d =
+      run_process(kExe + " design --A '0 1 0; 0 -1 1; 0 0 -1000' --B '0; 0; 1000' --T 1000");
+  EXPECT_EQ(d.exit_code, 2) << d.err;
+  EXPECT_THAT(d.err, HasSubstr("--A, --T: the feedback's term K0 x cancels"));
+  const std::string yaml = "/tmp/ptsim_design_refusal_" + std::to_string(::getpid()) + ".yaml";
+  {
+    std::ofstream f(yaml);
+    f << "name: stiff\nplant:\n  A: [[0, 1, 0], [0, -1, 1], [0, 0, -1000]]\n"
+         "  B: [[0], [0], [1000]]\nT: 1000.0\ncontroller: {kind: ct}\n"
+         "initial_states: [[1, 0, 0]]\nhorizon: 2000.0\n";
+  }
+  const auto r = run_process(kExe + " run " + yaml + " -o " + yaml + ".h5 --force");
+  std::remove(yaml.c_str());
+  std::remove((yaml + ".h5").c_str());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("plant.A, T: the feedback's term K0 x cancels"));
+  EXPECT_FALSE(cancellation_in(d.err).empty());
+  EXPECT_EQ(cancellation_in(d.err), cancellation_in(r.err));
 }
 
 TEST(DesignCommand, BadInputExitsWithTwoAndNamesTheField) {

@@ -533,6 +533,53 @@ TEST(PrescribedTimeDesign, FastModeIsDesignedAtASlowerTimeScale) {
   EXPECT_LT(ratio, 2.0 / d.sdp_time_scale);
 }
 
+// A design found in balanced coordinates (design_balanced_after_failure): certified, the
+// equations of Theorem 1 re-evaluated in x (check_design), and the independent quad-precision
+// rate error of the exported pair in xi (the one the simulator integrates).
+void expect_balanced_design_certified(const PrescribedTimeDesign& d) {
+  EXPECT_TRUE(d.certificate.valid()) << failure_summary(d.certificate);
+  const Residuals r = check_design(d);
+  EXPECT_LE(r.sylvester, kRandomResidualBound);
+  EXPECT_LE(r.homogeneity, kRandomResidualBound);
+  EXPECT_LE(r.GdB, kRandomResidualBound);
+  const auto& h = d.xi;
+  ASSERT_FALSE(h.empty());
+  EXPECT_LE(independent_rate_error(h.A0, h.B, h.KT, Matrix(h.lambda.asDiagonal()), h.PT, d.T),
+            Certificate::kResidualTolerance);
+}
+
+// A badly scaled state: the plant x~' = A~ x~ + B~ u (an unstable random pair, eigenvalues 3.79,
+// 3.17, 1.99, -2.71, entries rounded) in units x = D x~, D = diag(10, 0.01, 0.01, 0.01)
+// (tools/plant_audit.py --random-plants 50 --seed 3: rand49_scaled_unstable, rounded). Before,
+// the SDP missed its margins at every time scale in x ("the SDP for eq. LMI_Rn failed at every
+// time scale tried", measured on main b550c7c) although the same plant designs in x~; now the
+// failed design is repeated in the coordinates that equilibrate Part 1's eigenbasis of G_d.
+TEST(PrescribedTimeDesign, BadlyScaledStateIsDesignedInBalancedCoordinates) {
+  const Matrix A = (Matrix(4, 4) << -0.9, 2400, 2300, 800,  //
+                    0.0012, 2.4, -0.3, -0.1,                 //
+                    0.0019, -0.7, 0.8, -0.5,                 //
+                    -0.0009, 0.8, 0.6, 3.9)
+                       .finished();
+  const Matrix B = (Matrix(4, 1) << -2, 0.007, 0.005, -0.004).finished();
+  const auto d = design_prescribed_time(A, B, 1.0);
+  EXPECT_EQ(d.state_scaling.size(), 4);
+  expect_balanced_design_certified(d);
+}
+
+// A controllable pair in badly scaled units: x~' = A~ x~ + B~ u (a random 2-state pair,
+// entries rounded) with x = diag(1e3, 1e-3) x~ (tools/plant_audit.py --random-plants 37 --seed 2:
+// rand36_scaled, rounded). The staircase's second singular value (~1e-6) fell below the rank
+// test's tolerance 1e-10 ||[A B]|| = 6e-5, and the pair was refused as "uncontrollable: rank of
+// the controllability matrix is 1 < 2" (main b550c7c); Osborne's balancing of the pair
+// (osborne_scaling) makes it A~, B~, which designs.
+TEST(PrescribedTimeDesign, BadlyScaledControllablePairIsNotRefusedAsUncontrollable) {
+  const Matrix A = (Matrix(2, 2) << -1.1, 6e5, -1.5e-6, 0.7).finished();
+  const Matrix B = (Matrix(2, 1) << -900, -0.0012).finished();
+  expect_balanced_design_certified(design_prescribed_time(A, B, 1.0));
+  // Exactly uncontrollable pairs are still refused (RejectsUncontrollablePairs): no balancing
+  // makes a zero singular value non-zero.
+}
+
 // A slowly turning design (the oscillator at T = 1: ~2 rad per T) keeps c = T.
 TEST(PrescribedTimeDesign, SlowLoopKeepsTheTimeScaleT) {
   const Matrix A = (Matrix(2, 2) << 0, 1, -1, 0).finished();
