@@ -186,7 +186,7 @@ inline constexpr double kMaxSampleCount = 1e7;
 // 200,000 lay below the budget itself (hold 1e-4 over a horizon 2: 402,000), so runs the engine
 // serves within its documented cost stopped at it (spacecraft attitude, fxt, noise 1e-6 ||x0||
 // held 1e-4 at T = 1: t = 1.38 of 2, ~290,000 steps needed). 10x leaves room for the cells known
-// to cost more than the budget (README, "Where the budget holds and where not": up to ~8x at
+// to cost more than the budget (bench/README.md, "Where the budget holds and where not": up to ~8x at
 // holds 1e-3 and 1e-4 on the fast-mode plant) while a run astray still stops.
 inline constexpr long kDefaultStepLimit = 200000;
 inline constexpr long kStepLimitPerBudget = 10;

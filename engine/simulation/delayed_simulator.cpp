@@ -186,6 +186,36 @@ std::string identity_departure(const Matrix& A, double tau, const RunResult& res
 }
 
 
+// The identity x(t) = y(t - tau) at the run's last sample whose t - tau is a sample: passed by
+// identity_departure's tolerance (max(1e-3, unit kappa) max ||y||), it may still leave the final
+// x unresolved where the trajectory has fallen far below max ||y|| (lin and tv, which do not snap
+// to x = 0, on open-loop unstable or long-chain plants under long delays): the ten-integrator
+// chain's tv at T = 1, tau = T, x(3) = 4.67 ||x0|| against y(2) = 0 (max ||y|| = 4.7e10 ||x0||,
+// u ~ 3e12 cancelled by the plant's open-loop propagation). Said in the run's message (the status
+// and the samples are unchanged) where ||x - y(t - tau)|| > kFinalIdentityRelative ||y(t - tau)||
+// + kFinalIdentityAbsolute ||x0||.
+constexpr double kFinalIdentityRelative = 1e-6;
+constexpr double kFinalIdentityAbsolute = 1e-9;
+
+std::string final_identity_note(double tau, const RunResult& res, const Matrix& y, const Vector& x0) {
+  for (Eigen::Index k = res.t.size() - 1; k >= 0 && res.t[k] >= tau; --k) {
+    const double s = res.t[k] - tau, close = 1e-9 * std::max(1.0, std::abs(res.t[k]));
+    Eigen::Index j = k;
+    while (j > 0 && res.t[j] > s + close) --j;
+    if (!(std::abs(res.t[j] - s) <= close) || j >= y.cols()) continue;
+    const double d = (res.x.col(k) - y.col(j)).stableNorm(), yn = y.col(j).stableNorm();
+    if (d <= kFinalIdentityRelative * yn + kFinalIdentityAbsolute * x0.stableNorm()) return "";
+    std::ostringstream msg;
+    msg.precision(4);
+    msg << "x is not resolved at the end: ||x(t) - y(t - tau)|| = " << d << " at t = " << res.t[k]
+        << " against ||y(t - tau)|| = " << yn << " (||x0|| = " << x0.stableNorm()
+        << "): the plant is simulated open-loop from the history of u and keeps the rounding of "
+           "its cancellation; y(t - tau) is the plant's state there (q2 = 0)";
+    return msg.str();
+  }
+  return "";
+}
+
 // z' = A z + (B u(t - tau) + q2(t)) / scale with x = scale z: the plant, scaled so that one
 // absolute tolerance fits every x0. u(t - tau) comes from the history. The integration runs on
 // intervals [t0, t1] between restarts, which correspond to [s0, s1] in the history's time
@@ -759,11 +789,13 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
     }
     return res;
   }
+  const std::string unresolved = final_identity_note(d.tau, res, res.y, x0);
   for (double t : fb.arrival_times)
     if (t + d.tau <= spec_.horizon) res.arrival_times.push_back(t + d.tau);
   for (double t : fb.exit_times)
     if (t + d.tau <= spec_.horizon) res.exit_times.push_back(t + d.tau);
   res.message = fb.message;
+  if (!unresolved.empty()) res.message += (res.message.empty() ? "" : "; ") + unresolved;
   if (fb.status == RunStatus::settled) {
     const double ts = (fb.settling_time == 0.0 && x0.isZero(0.0) && phi_zero) ? 0.0
                                                                             : fb.settling_time + d.tau;

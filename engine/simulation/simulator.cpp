@@ -62,7 +62,7 @@ constexpr long kStiffSegmentSteps = 1000;
 // (86,021 and 128,909 at rtol relative to w); the noise_fidelity_test cases (noise >= 1e-3, the
 // cap not reached) agree with their reference as before (ct 5.4e-9, fxt 1.5e-8 ||x0||). The cap
 // 1e-6 keeps the fast regime's error 4x below the 1e-7 ||x0|| of the fidelity requirement
-// (README, "Noisy runs against the step budget"). Runs without noise never set the factor. S
+// (bench/README.md, "Noisy runs against the step budget"). Runs without noise never set the factor. S
 // here is the tolerance scale (PhysicalClosedLoop::tolerance_scale): where ||x_hat|| leaves
 // [1e-3, 1e3] S the tolerances move to the new scale between steps (Run::tune_physical), which is
 // the rescaled error test without the restart that rescaling w cost (~120 steps where the swing
@@ -302,6 +302,30 @@ constexpr long kRestStiffSteps = 10;
 // small distances d (rest_point.hpp); 1e-3 means d <~ 3e-3 on the paper's oscillator. Looser
 // (3e-3 / 1e-2 / 3e-2) saved 0.1-1.8 % of the steps (ct and fxt, noise 1e-6 held 1e-2): not used.
 constexpr double kRestToleranceMax = 1e-3;
+// That bound in the fast regime (Run::rest_until, Run::rest_plain_norm_factor). The bound
+// kappa^3 L d^2 / (2 alpha) is relative to ||D^-1 w*|| in the rest point's scaled components
+// (rest_point.hpp), while the fast regime's tolerance is an absolute accuracy relative to ||w||
+// itself; in w the error can be ||D|| ||D^-1 w*|| / ||w*|| times larger (the plain-norm factor,
+// >= 1): 2.4e3-6.0e3 at the DC motor's rest points after T (noise 1e-6 ||x0|| held 1e-2 T),
+// whose w* lies in its components of small scale. Unconverted, the linearised solution took over
+// where its bound was 0.5-6 relative to ||w|| (absolute 2e-7..1e-6 ||x0||, the target a ||x0|| =
+// 3e-10) and the audit's cells' worst errors at samples every 1e-5 T were just after those
+// hand-overs: DC motor ct / fxt 9.1e-8 / 9.2e-8 ||x0|| at t = 1.5185 (a 1.09x margin on issue
+// 12's 1e-7), the other held values' <= 3.4e-8. There (t = 1.51836: d = 3.7e-3, kappa = 2.4,
+// bound 6.9e-4 <= tol 7.0e-4, plain-norm factor 2.6e3) the bound in w was 1.9 ||w||, ~8e-7
+// ||x0||, the error 9.1e-8: it overstates ~10x. So the bound converted to w, over this slack, is
+// held to the tolerance. Slack 1 / 10 / 100 / 300 / 1000 (DC motor fxt, the audit's seed; steps,
+// 5,752 before): 6,098 / 5,996 / 5,880 / 5,836 / 5,795, worst over 2 T 1.4e-8 / - / 1.42e-8 /
+// 1.43e-8 / 3.4e-8 ||x0|| (elsewhere: t = 1.913 / 1.927); ct 5,945 / 5,860 / 5,726 / - / 5,641.
+// At 100 the window t = 1.51-1.52 is 1.96e-9 / 2.56e-9 ||x0|| (ct / fxt; 9.05e-8 / 9.19e-8
+// before). Cost elsewhere (the plain-norm factors are larger): the cart-pole's rest points at
+// T = 100 have factors 4e4-1.8e6, its fxt cell (noise 1e-6 held T/100) 21,660 -> 25,318 steps
+// (at 1000: 24,198), the triple integrator's / stiff / DC motor's +3-4 %, errors not measured.
+// So not where the requirement's factor (transient_scale_, "The requirement's norm") is above 1:
+// there the tolerance already carries the conversion from P_T to x, the two conversions were not
+// measured together, and those cells keep their steps (every T = 100 cell of the audit); at
+// T = 1 the factor is 1 on the whole plant library.
+constexpr double kRestPlainNormSlack = 100;
 // The rest point's frame (centred_polar_integrator.hpp, "The rest point's frame"): where the
 // centred polar coordinates step a held value, Newton is tried once the last step changed w by
 // <= kRestFrameGate of itself (not only from sqrt(tol), where the linearised solution is near),
@@ -419,6 +443,22 @@ constexpr double kCentredSlowLoosening = 8;
 // 8.8e-9, but the fxt audit at T = 1 98,586 / 102,974 steps, 37 / 45 runs > 5 % dearer. pt / ct
 // unchanged (not measured with the cap).
 constexpr double kFxtSlowToleranceCap = 1e-8;
+// The same cap under u_pt and u_ct (Run::tune_physical), where the requirement's factor at the
+// jump is 1 (at T = 1; "The requirement's norm"), for the same reason: the audit's DC motor ct (noise
+// 1e-6 ||x0|| held 1e-2 T, T = 1, the audit's seed), samples every 1e-5 T against the
+// measurement-centred reference (rest_point_test.cpp), had its worst error after the rest points'
+// one (kRestPlainNormSlack) at t = 1.8045, 8.7e-8 ||x0||, in the fourth of four held values
+// (t = 1.77-1.81) none of which started at a rest point, at factors 1.8e4-5.7e4 (the transient
+// rule at r_hat ~ 5e-3..1.2e-2; 5.1e-8 carried over the jump at 1.79). Cap 1e-8 / 2e-8 / 3e-8 /
+// 1e-7 (with the slack above; the window t = 1.74-1.81 at samples every 2e-5 T, steps of that
+// cell / cart-pole ct at T = 100 (6,969 before) / triple integrator ct noise 1e-6 held 1e-2 (4,162
+// before)): 6.9e-9 / 2.5e-8 / 8.7e-8 / 8.7e-8 ||x0||, 5,783 / 5,765 / 5,755 / 5,726, 7,735 /
+// 7,337 / 7,136 / 6,974, 4,383 / 4,341 / 4,293 / 4,257; over the whole horizon at 1e-8 / 2e-8
+// 1.61e-8 (t = 1.418) / 5.35e-8 (t = 1.913, another slow held value): 1e-8, the margin >= 2x.
+// At T = 100 (requirement's factor 3-60) cap 1e-8 made the audit's cells 27-48 % dearer (DC
+// motor, stiff, cart-pole pt / ct, noise 1e-6 held T/100), 1e-8 times that factor still cart-pole
+// pt / ct +11 % (6,969 -> 7,735), errors not measured: there the cap is not applied.
+constexpr double kPtCtSlowToleranceCap = 1e-8;
 // The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
 // phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
 // as every later held value is (Run::restart_physical), not by CVODE's Adams in t from a fresh
@@ -880,7 +920,9 @@ class Simulator::Run {
   double physical_tolerance() const { return pint_->tolerance_factor() * spec_.integrator.rtol; }
   void switch_to_stiff(double t);
   bool rest_until(double t_now, double t_stop);
+  double rest_plain_norm_factor() const;
   void rest_linear_from(double t_now, double t_stop);
+  bool slides_until(double t_now, double t_stop);
   void emit_physical_samples(double t_now);
   void record_state_inside_step(double t_now);
   void observe_physical_step(double t_now);
@@ -980,6 +1022,7 @@ class Simulator::Run {
   bool handover_segment_ = false;
   // Polar phase: the state y = (tau, rho, theta) at sigma, and the last step's start.
   double sigma_ = 0, t_prev_ = 0, sigma_prev_ = 0, t_restart_ = 0;
+  double t_physical_restart_ = -kInf;  // the physical phase's last (re)start (physical_events)
   double known_time_reached_ = -kInf;  // the last known time the polar phase stopped at
   // max_i |u_i| at sigma_prev_ (NaN after a restart: u may jump there) and whether it was rising
   // there (a peak lies in the next step or beyond; record_control_inside_step).
@@ -1492,6 +1535,12 @@ Simulator::Run::Next Simulator::Run::numerical_zero(double t_now) {
       << " by a law that is continuous at x = 0; x = 0 from then on";
   res_.message = msg.str();
   hold_at_origin_until(spec_.horizon);
+  // The delayed loop's plant (delayed_simulator.cpp) takes x(t_now + tau) = y(t_now) = 0 from the
+  // identity, as at an arrival (before the origin's pieces, which the plant follows at once): its
+  // open-loop propagation of the history's u would otherwise keep the rounding of the
+  // cancellation of terms ~max ||y|| (tv on the cart-pole at T = 1, tau = 4 T: x(6) = 11.4 ||x0||
+  // where y = 0 from t = 1.00022; DelayExtremes.TimeVaryingNumericalZeroIsTheDelayedPlantsArrival).
+  if (observer_) observer_->arrived(t_now);
   observe_origin(spec_.horizon);
   recorder_.all_levels_reached(t_now);
   res_.status = RunStatus::not_settled;
@@ -2006,7 +2055,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
       if (next != Next::physical) return next;
     }
     if (outcome == Integrator::Outcome::step && rest_eligible_ && t_now < t_stop &&
-        rest_until(t_now, t_stop))
+        (slides_until(t_now, t_stop) || rest_until(t_now, t_stop)))
       t_now = t_stop;
     if (t_now >= t_stop) {  // a known time: a jump of q1 or q2, or the horizon
       if (t_stop >= spec_.horizon) {
@@ -2098,7 +2147,7 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
     rest_ = std::move(rest);
     distance = rest_.distance_from(w_);
   }
-  if (!rest_polished_ || !(rest_.linearisation_error(distance) <= tol)) {
+  if (!rest_polished_ || !(rest_.linearisation_error(distance) * rest_plain_norm_factor() <= tol)) {
     // kRestStiffStability: at a polished rest point that the linearised solution's bound cannot
     // take over, a one-step method stepping at its stability limit goes to BDF for the rest of
     // the held value.
@@ -2114,6 +2163,64 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
   rest_linear_from(t_now, t_stop);
   rest_reached_ = true;
   return true;
+}
+
+// The sliding point of a held value (tools/plant_audit.py --random-plants: fully actuated plants,
+// m = n). Between jumps x_hat obeys x_hat' = A x_hat + B u(x_hat) + p with the held p = q2 - A q1;
+// where p = -B u_eq is matched and u_eq lies inside U0 (with m = n inputs every p is matched, and
+// a small noise's u_eq is inside), x_hat = 0 is a Filippov sliding point: the discontinuous law
+// brings x_hat there in finite time (~||x_hat / c||_d T) and holds it, x = -q1, u = u_eq, until
+// the jump. No rest point of the smooth field exists there, and the integrator chattered across
+// x_hat = 0 to the step limit (the oscillator with B = I under noise 1e-6 ||x0|| held 1e-2 T:
+// 200,000 steps at t = 0.999999). Once the state reaches kSlideDistance rtol ||x0|| of x_hat = 0
+// (the run's own absolute accuracy) with the field pointing inwards, it is held there until
+// t_stop in one step, as at a rest point (rest_until).
+bool Simulator::Run::slides_until(double t_now, double t_stop) {
+  constexpr double kSlideDistance = 1.0;
+  if (!(U0_.radius > 0)) return false;
+  Vector xi(n_), q1(n_), p(n_), x_hat(n_);
+  physical_loop_.state(w_, xi);
+  q1_.value(t_now, q1);
+  x_hat.noalias() = c_.Phi * (xi + q1);
+  if (!(x_hat.norm() <= kSlideDistance * spec_.integrator.rtol * x0_.norm())) return false;
+  p.noalias() = -(c_.A * q1);
+  if (!q2_.is_zero()) {
+    q2_.value(t_now, q_);
+    p += q_;
+  }
+  u_eq_ = -(sim_.B_pinv_ * p);
+  if ((c_.B * u_eq_ + p).norm() > 1e-12 * std::max(1.0, p.norm())) return false;
+  if (!(U0_.margin(u_eq_) > 0)) return false;
+  // The field at the state points towards x_hat = 0 (the held value's last steps converged).
+  physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_, law_ws_);
+  Vector f = c_.A * xi_ + c_.B * u_ + p + c_.A * q1;
+  if (!((xi_ + q1).dot(f) < 0)) return false;
+  // Held at x_hat = 0: x = -q1 (in xi), x_measured = 0, u = u_eq until t_stop.
+  ++rest_steps_;
+  xi = -q1;
+  const Vector x = c_.Phi * xi, zero = Vector::Zero(n_);
+  const double r = sim_.norm_->evaluate(xi / N0_).value;
+  while (recorder_.sample_due(t_stop)) recorder_.emit(x, zero, u_eq_, r);
+  w_.setZero();  // S w = x_hat for a held q1 (the centre is -q1 of the segment)
+  observe_constant(t_stop, u_eq_, false);
+  x_ = x;
+  u_ = u_eq_;
+  recorder_.record_state(t_stop, x_);
+  recorder_.record_control(u_);
+  t_prev_ = t_stop;
+  rest_reached_ = true;
+  return true;
+}
+
+// The factor on the linearised solution's bound in rest_until (kRestPlainNormSlack): in the fast
+// regime the plain-norm factor ||D|| ||D^-1 w*|| / ||w*|| of the rest point rest_ over the slack,
+// at least 1; elsewhere, and where the requirement's factor is above 1 (T far from 1), 1 (the
+// bound as before).
+double Simulator::Run::rest_plain_norm_factor() const {
+  if (!(transient_size_ > 0) || rest_.w.size() == 0 || transient_scale_ > 1.0) return 1.0;
+  const double plain = rest_.inv_scale.cwiseInverse().maxCoeff() *
+                       rest_.w.cwiseProduct(rest_.inv_scale).norm() / rest_.w.norm();
+  return std::max(1.0, plain / kRestPlainNormSlack);
 }
 
 // From (t_now, w_) to t_stop on the linearised solution about the rest point rest_ (rest_until).
@@ -2185,7 +2292,14 @@ Simulator::Run::Next Simulator::Run::physical_events(double t_now) {
       return numerical_zero(t_now);
     w_ = physical_loop_.start_segment(t_now, xi_, segment_floor(t_now));
   }
-  if ((events.rescale && !physical_loop_.centred()) || events.switch_surface)
+  // A switch surface met again right after a restart is the rounding of its function at the
+  // restart point, as in the polar phase (kSwitchRepeatWindow): stepped through, not restarted
+  // again (each restart met it again ~5e-19 sigma on: the paper's oscillator, ct, T = 1,000,
+  // noise 1e-3 ||x0|| held 1e-2 T, x_hat at u_ct's switch r = 1 at t = 32.36 until the step
+  // limit; NoiseExtremes.SwitchSurfaceRightAfterAPhysicalRestartIsSteppedThrough).
+  const bool switch_repeat = events.switch_surface && !events.rescale &&
+                             t_now - t_physical_restart_ <= kSwitchRepeatWindow * spec_.design.T;
+  if (((events.rescale && !physical_loop_.centred()) || events.switch_surface) && !switch_repeat)
     restart_physical(t_now, false);
   return Next::physical;
 }
@@ -2251,6 +2365,7 @@ void Simulator::Run::restart_physical(double t, bool new_segment) {
 void Simulator::Run::reset_physical(double t, double initial_step) {
   tune_physical();
   pint_->reset(t, w_, initial_step);
+  t_physical_restart_ = t;
 }
 
 // The tolerances of the physical phase for the current tolerance scale S_tol of the centred
@@ -2272,6 +2387,7 @@ void Simulator::Run::tune_physical() {
   // requirement's norm", at kNoisyTransientAccuracy): the absolute rule's at the current point,
   // the transient rule's at the jump.
   if (pint_ == centred_ && transient_size_ == 0) {
+    double requirement_at_jump = 1.0;  // kPtCtSlowToleranceCap
     if (jump_size_ > 0) {
       // The requirement's norm under u_pt and u_ct only (1 under u_fxt).
       const bool in_requirement = spec_.controller.kind != control::ControllerKind::fxt;
@@ -2280,11 +2396,14 @@ void Simulator::Run::tune_physical() {
               ? requirement_factor(sim_.norm_->evaluate((physical_loop_.scale() / N0_) * w_).value)
               : 1.0;
       const double at_jump = in_requirement ? requirement_factor(jump_size_) : 1.0;
+      requirement_at_jump = at_jump;
       factor = std::min(std::clamp(at_point * N0_ / S_tol, 1.0, cap),
                         std::clamp(at_jump * kNoisyTransientAccuracy / jump_size_, 1.0, cap));
     }
     if (spec_.controller.kind == control::ControllerKind::fxt)  // kFxtSlowToleranceCap
       factor = std::min(factor, std::max(1.0, kFxtSlowToleranceCap / rtol));
+    else if (requirement_at_jump <= 1.0)  // kPtCtSlowToleranceCap
+      factor = std::min(factor, std::max(1.0, kPtCtSlowToleranceCap / rtol));
     factor *= kCentredSlowLoosening;
   }
   // The held value of pt's and ct's hand-over before T: the transient rule at the hand-over's
@@ -2683,11 +2802,16 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
   Vector z(n_), z_next(n_), z_k(n_), b(prop.forcing_dimension()), c(n_), q1(n_), q2(n_),
       x_hat(n_), xi(n_), xi_k(n_), phi(n_), scale(n_), size(n_);
   Matrix nodes(n_, p + 1);
-  // The size of phi per component, |g| + |c| for q2 = g sin(omega t + phi) (the interpolant's
-  // error is measured against it: near a zero of the sinusoid, phi itself carries the rounding
-  // of its phase, ~10 ulp of |g| at omega t = 10, not of its own value).
+  // The size of phi per component, |M| |a| + |c| for q2 = g sin(omega t + phi), g = M a (M the
+  // map into xi; the interpolant's error is measured against it: near a zero of the sinusoid,
+  // phi itself carries the rounding of its phase, ~10 ulp of |g| at omega t = 10, not of its own
+  // value; and g's component carries the rounding of its sum over M's row, ~ulp of |M| |a|:
+  // where that row cancels (|M a| 540 times below |M| |a| on a random 8-state plant,
+  // tools/plant_audit.py --random-plants 20 --seed 2, rand03_unstable_complex, unmatched q2),
+  // 1e-14 |g| was below the rounding and the sub-step halvings ran out at t = 0.12).
   const Vector amplitude =
-      p > 0 ? Vector((q2_.map() * q2_.source().spec().amplitude).cwiseAbs()) : Vector::Zero(n_);
+      p > 0 ? Vector(q2_.map().cwiseAbs() * q2_.source().spec().amplitude.cwiseAbs())
+            : Vector::Zero(n_);
   // The forcing vector of the sub-step [s, s + h] into b; false if the interpolant misses phi.
   auto smooth_forcing = [&](double s0, double h) {
     for (int k = 0; k <= p; ++k) {

@@ -68,7 +68,7 @@
 // bitwise. The physical phase of pt, ct and fxt keeps Adams where the noise is held longer than
 // kOneStepMaxHold T (simulator.cpp: the rest points' transients cost less with a multistep
 // method). Where the natural step is shorter than the hold (hold >= 1e-1 T, noise <= 1e-3) the
-// order-5 pair costs up to ~1.3 times Adams (README, "Noisy runs against the step budget").
+// order-5 pair costs up to ~1.3 times Adams (bench/README.md, "Noisy runs against the step budget").
 // In the physical phase the time-varying baseline integrates with BDF (its frozen gain makes the
 // loop stiff by the factor 1/tv_freeze_fraction), every other law with the configured method (the
 // one-step method under held noise).

@@ -13,7 +13,7 @@ ptsim_add_test(NAME simulation_physical_phase_tests SOURCES physical_phase_test.
 # Noisy runs against the independent reference of noise_reference.hpp: the paper's oscillator and
 # the plant library (scenarios/plant_*.yaml, hence ptsim_scenario).
 ptsim_add_test(NAME simulation_noise_fidelity_tests SOURCES noise_reference.cpp noise_fidelity_test.cpp
-               noise_fidelity_plants_test.cpp
+               noise_fidelity_plants_test.cpp extremes_regression_test.cpp sliding_point_test.cpp
                LIBS ptsim_simulation ptsim_scenario)
 ptsim_add_test(NAME simulation_rest_point_tests SOURCES rest_point_test.cpp centred_polar_integrator_test.cpp
                LIBS ptsim_simulation ptsim_scenario)

@@ -56,13 +56,21 @@ TEST(AuditRegression, DelayedUnstablePlantBeyondDoublePrecisionFailsClearly) {
     x0 << 0.1, 0, 0.2, 0;
     const RunResult res = make_simulator(spec)->run(x0, 1);
     EXPECT_EQ(res.status, RunStatus::solver_failure);
-    EXPECT_NE(res.message.find("left double precision"), std::string::npos) << res.message;
     // ... and why: the plant's open-loop integration, not the closed loop (delayed_simulator.cpp).
     EXPECT_NE(res.message.find("open-loop"), std::string::npos) << res.message;
     EXPECT_TRUE(res.x.allFinite());
+    ASSERT_GT(res.t.size(), 0);
+    if (kind == control::ControllerKind::tv) {
+      // Since tv's numerical zero (just after T) is the plant's arrival (x = 0 at t_z + tau by the
+      // identity, DelayExtremes.TimeVaryingNumericalZeroIsTheDelayedPlantsArrival), x reaches
+      // t_z + tau in double precision and the snap's check reports the departure there
+      // (||x(t_z + tau-)|| = 3e239 against max ||y|| = 9e52), as for pt / ct / fxt.
+      EXPECT_NE(res.message.find("left the identity"), std::string::npos) << res.message;
+      continue;
+    }
+    EXPECT_NE(res.message.find("left double precision"), std::string::npos) << res.message;
     // Where: the estimate above, ~150 (measured 157.5 for both laws; 152.95 while the plant's
     // scale started at ||y0|| = 1.3e50 instead of ||x0||, which left x(tau) wrong).
-    ASSERT_GT(res.t.size(), 0);
     EXPECT_GT(res.t[res.t.size() - 1], 140.0);
     EXPECT_LT(res.t[res.t.size() - 1], 170.0);
   }

@@ -522,7 +522,7 @@ TEST(NoiseFidelityPlants, TimeVaryingBaselineWhereSteppingInTStoppedBeforeTheFre
 // nilpotent). Measured (seed 7; worst difference from the reference in ||x0||, steps; BDF ->
 // now): fxt 4.3e-8 at 6,830 -> 9.3e-11 at 5,545; ct 4.1e-7 at 5,829 -> 2.8e-8 at 4,383 (BDF's
 // restarts at order 1 after every jump, over the bound 1e-7 ||x0|| of issue 12 item 3). The step
-// bounds lie between; both are over the issue's budget of 2,400 for 20 held values (README,
+// bounds lie between; both are over the issue's budget of 2,400 for 20 held values (bench/README.md,
 // "Noisy runs against the step budget"). The reference at 1e-3 / 1e-2 times the run's rtol: at
 // the default 1e-2 / 1e-1 its spread on fxt over 30 held values was 1.3e-7 ||x0||, not 10x below
 // the bound.

@@ -74,7 +74,7 @@ TEST(NoiseFidelity, DiscontinuousAndLinearLawsAgreeWithAPhysicalTimeReference) {
 // (ErkIntegrator, simulator.hpp "Phases") costs ~1 step per held value where the hold limits the
 // step: measured 33,894 steps (1.7 per held value), worst difference 5.0e-11 from the reference
 // (726,474 BDF steps, spread of its two tolerances 5.3e-10). Bounds: the budget of noisy runs
-// (README, "Noisy runs against the step budget"), and 2 steps per held value (+ 2,000 for the
+// (bench/README.md, "Noisy runs against the step budget"), and 2 steps per held value (+ 2,000 for the
 // nominal part), which only a method that keeps no history across restarts meets; the trajectory
 // is checked against the reference like the cases above.
 TEST(NoiseFidelity, NoiseHeldForShortPeriodsStaysWithinTheBudgetAndAgreesWithTheReference) {

@@ -83,7 +83,7 @@ TEST(PhysicalPhase, TimeVaryingBaselineAtTheDefaultFreezeReachesTheHorizon) {
 // at 20.9 steps per held value (229,651 for ct, 231,751 for fxt: each restart rebuilt the
 // order). With the one-step method of held-noise runs (simulator.hpp, "Phases") it costs 12,478
 // (ct) and 21,542 (fxt) steps. The bound is the budget of noisy runs, 2,000 + 20 per held value
-// (README, "Noisy runs against the step budget").
+// (bench/README.md, "Noisy runs against the step budget").
 TEST(PhysicalPhase, NoiseHeldForShortPeriodsCompletesWithinItsStepBudget) {
   for (auto kind : {control::ControllerKind::ct, control::ControllerKind::fxt}) {
     auto spec = oscillator_spec(kind, 1.1);

@@ -13,6 +13,7 @@
 #include "design/paper_example.hpp"
 #include "design/prescribed_time_design.hpp"
 #include "simulation/cvode_integrator.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/rest_point.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
@@ -292,9 +293,12 @@ class MeasurementLoop final : public OdeSystem {
   double S_ = 1;
 };
 
-// x at `times` (the run's samples, on the jumps and in the middle of every held value).
+// x at `times` (the run's samples, on the jumps and in the middle of every held value), from x0
+// at t = 0, or (a window, `times` in [t_start, horizon]) from the state x_start at t_start; the law
+// is the run's from x0 either way (fxt's normalisation c).
 Matrix measurement_reference(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
-                             const Vector& times, double rtol, long& steps) {
+                             const Vector& times, double rtol, long& steps, double t_start = 0.0,
+                             const Vector* x_start = nullptr) {
   plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
   q1.prepare(spec.horizon);
   MeasurementLoop loop(spec.design, spec.controller, x0);
@@ -304,8 +308,8 @@ Matrix measurement_reference(const ClosedLoopSpec& spec, const Vector& x0, std::
   settings.atol.assign(x0.size(), 1e-3 * rtol);  // w = x_hat / S is O(1)
   CvodeIntegrator cvode(loop, settings);
   Matrix out(x0.size(), times.size());
-  Vector x = x0, q(x0.size());
-  double t = 0.0;
+  Vector x = x_start ? *x_start : x0, q(x0.size());
+  double t = t_start;
   Eigen::Index k = 0;
   steps = 0;
   while (k < times.size()) {
@@ -354,6 +358,8 @@ struct Agreement {
   double worst = 0, spread = 0, sup_after_T = 0, worst_after_T = 0;
   double worst_time = 0, sup = 0;  // where the worst difference is; sup ||x_ref||
   long run_steps = 0, reference_steps = 0;
+  Vector t, difference, size;  // per sample: |x - x_ref|, |x_ref| (for diagnosis)
+  Matrix x, x_ref;               // the run's and the reference's samples (for diagnosis)
 };
 
 Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed) {
@@ -370,8 +376,15 @@ Agreement agree(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed
   EXPECT_EQ(fine.cols(), res.t.size());
   EXPECT_EQ(coarse.cols(), res.t.size());
   if (fine.cols() != res.t.size() || coarse.cols() != res.t.size()) return a;
+  a.t = res.t;
+  a.x = res.x;
+  a.x_ref = fine;
+  a.difference.resize(res.t.size());
+  a.size.resize(res.t.size());
   for (Eigen::Index k = 0; k < res.t.size(); ++k) {
     const double difference = (res.x.col(k) - fine.col(k)).norm();
+    a.difference[k] = difference;
+    a.size[k] = fine.col(k).norm();
     if (difference > a.worst) a.worst_time = res.t[k];
     a.worst = std::max(a.worst, difference);
     a.sup = std::max(a.sup, fine.col(k).norm());
@@ -453,7 +466,7 @@ TEST(RestPoint, FastRegimeCostsOneTransientPerHeldValue) {
   EXPECT_LE(res.steps, 2000 + 20 * 200);
 }
 
-// Two cells of the step budget (README, "Noisy runs against the step budget") that the run's own
+// Two cells of the step budget (bench/README.md, "Noisy runs against the step budget") that the run's own
 // accuracy (simulator.cpp, "The accuracy of noisy runs") brought within it, each run with
 // max_steps = its budget 2,000 + 20 per held value over the horizon 2 T (a run over it fails):
 //   * u_ct under noise 1e-3 ||x0|| held 1e-2 (budget 6,000; measured 5,343 steps, 10,619 before;
@@ -520,7 +533,7 @@ TEST(RestPoint, FinalResidualOfANoisyRunReachesThePeakInsideSteps) {
 }
 
 // The fast regime's tolerance (simulator.cpp, "The fast regime") over the whole horizon of three
-// over-budget cells held 1e-1 (README, "Noisy runs against the step budget"; ten held values after
+// over-budget cells held 1e-1 (bench/README.md, "Noisy runs against the step budget"; ten held values after
 // T, each a transient into its rest point), against the measurement-centred reference above,
 // samples every 1e-4 T (5-10 in every transient): tolerance 1e-7 ||x0|| (item 3 of the
 // fidelity requirement, noise_fidelity_test.cpp). Measured (worst over the run / steps):
@@ -560,7 +573,7 @@ TEST(RestPoint, FastRegimeHeldLongAgreesWithTheReferenceOverTheWholeHorizon) {
 // The held values that do not end at their rest point (slow transients outlasting the hold), in
 // the centred polar coordinates by DOP853 with its accurate samples (simulator.cpp,
 // Run::restart_physical; kCentredSlowLoosening) instead of CVODE's Adams in t: the two cells
-// that were over the step budget (README, "Noisy runs against the step budget") and the same
+// that were over the step budget (bench/README.md, "Noisy runs against the step budget") and the same
 // noises for ct, over the whole horizon against the measurement-centred reference above (an
 // independent integration, CVODE at 1e-2 rtol with a stop at every jump), samples every 1e-4 T:
 // tolerance 1e-7 ||x0|| (item 3 of the fidelity requirement, noise_fidelity_test.cpp). Measured
@@ -694,6 +707,234 @@ TEST(RestPoint, FixedTimeLawOnTheAttitudePlantUnderSmallNoiseWithinBudget) {
   EXPECT_LE(a.run_steps, 2000 + 20 * 200);
 }
 
+// Dense samples where the transients are (issue 12 item 3: <= 1e-7 ||x0|| over the whole
+// horizon). Samples every half hold see most held values after T at their rest points; inside the
+// transients (samples every 1e-5 T, ~1,000 per held value; DISABLED_MeasureScenarioFileAgainst...
+// below) the audit's worst cells had their errors where a transient ends (simulator.cpp,
+// kRestPlainNormSlack, kPtCtSlowToleranceCap). A reference over the whole horizon 2 T costs
+// 1.4-6.8 M BDF steps, so these tests compare a window [t_a, t_b] of held values around the worst
+// time, the run's horizon t_b (its trajectory up to there is the same; checked on the DC motor:
+// the same worst error to 6 digits). The reference starts at the jump t_a
+//   * from a state of its own where the held value before t_a ends at its rest point: that rest
+//     point x_hat* of the measurement loop under that held value (Newton on the reference's loop,
+//     reference_rest_point; it depends on the held value only), and the test checks that the run's
+//     state at t_a is within kWindowStartGap ||x0|| of it;
+//   * else from the run's state at t_a: then it checks the error made inside the window only (the
+//     cart-pole under fxt reaches no rest point after T; on the triple integrator's window the
+//     run's state at t = 1.69 was 9.4e-7 ||x0|| from that rest point, its third component 1.1e-6
+//     where the rest point's is 0: that held value had not ended there, though the run took its
+//     rest point's linearised solution from t = 1.6897; not traced further).
+constexpr double kWindowStartGap = 1e-9;
+
+struct WindowAgreement {
+  double worst = 0, worst_time = 0, spread = 0, sup = 0, start_gap = -1;
+  long run_steps = 0, reference_steps = 0;
+};
+
+// The audit's noisy cell of a plant of the library (tools/plant_audit.py's noise condition at
+// T = 1: every component's noise uniform of amplitude `noise` ||x0||, held `hold` T, horizon 2 T,
+// the error estimate off, the scenario's seed), samples every `sample_period`.
+ClosedLoopSpec audit_noise_cell(const scenario::Scenario& s, control::ControllerKind kind,
+                                double noise, double hold, double sample_period) {
+  ClosedLoopSpec spec = uniformly_sampled(s, sample_period);
+  const Vector x0 = s.initial_states.front();
+  spec.controller.kind = kind;
+  spec.horizon = 2.0 * spec.design.T;
+  spec.integrator.error_estimate = false;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(x0.size(), noise * x0.norm());
+  spec.noise.signal.period = hold * spec.design.T;
+  return spec;
+}
+
+// The rest point x_hat* (A x_hat + B u(x_hat) - A q = 0) of the measurement loop under the held
+// value q, near `guess`: Newton with a central-difference Jacobian, the test's own (not the
+// engine's find_rest_point), in the components of xi = Phi^-1 x_hat (homogeneous_coordinates.hpp)
+// each scaled by its size s_i = r^lambda_i at the guess's homogeneous size r = max_i
+// |xi_i|^{1/lambda_i} (the components of a rest point differ by the homogeneous weights),
+// difference steps 1e-6 s_i. Empty if it does not converge to 1e-14 of the scaled state.
+Vector reference_rest_point(const ClosedLoopSpec& spec, const Vector& x0, const Vector& q,
+                            const Vector& guess) {
+  MeasurementLoop loop(spec.design, spec.controller, x0);
+  loop.hold(q, 1.0);
+  const auto c = HomogeneousCoordinates::from_design(spec.design);
+  const Eigen::Index n = x0.size();
+  Vector xi = c.Phi_inv * guess;
+  double r = 0;
+  for (Eigen::Index i = 0; i < n; ++i) r = std::max(r, std::pow(std::abs(xi[i]), 1.0 / c.lambda[i]));
+  Vector scale(n);
+  for (Eigen::Index i = 0; i < n; ++i) scale[i] = std::pow(r, c.lambda[i]);
+  auto field = [&](const Vector& z) {  // the field in the scaled xi
+    const Vector x_hat = c.Phi * z.cwiseProduct(scale);
+    Vector f(n);
+    loop.rhs(0.0, x_hat.data(), f.data());
+    return Vector((c.Phi_inv * f).cwiseQuotient(scale));
+  };
+  Vector z = xi.cwiseQuotient(scale);
+  for (int it = 0; it < 30; ++it) {
+    Matrix J(n, n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      Vector p = z, m = z;
+      p[j] += 1e-6;
+      m[j] -= 1e-6;
+      J.col(j) = (field(p) - field(m)) / 2e-6;
+    }
+    const Vector step = J.partialPivLu().solve(field(z));
+    z -= step;
+    if (step.norm() <= 1e-14 * z.norm()) return c.Phi * z.cwiseProduct(scale);
+  }
+  return Vector();
+}
+
+// The run `res` of `spec` (horizon at least t_b) against the measurement-centred reference over
+// its samples in [t_a, t_b] (jumps of the noise; above); `own_start`: from the reference's rest
+// point of the held value before t_a, else from the run's state at t_a.
+WindowAgreement agree_in_window(const ClosedLoopSpec& spec, const Vector& x0, std::uint64_t seed,
+                                const RunResult& res, double t_a, double t_b, bool own_start) {
+  WindowAgreement a;
+  EXPECT_EQ(res.status, RunStatus::not_settled) << res.message;
+  a.run_steps = res.steps;
+  const double near = 1e-12 * spec.horizon;
+  Eigen::Index k0 = 0, k1 = 0;
+  while (k0 < res.t.size() && res.t[k0] < t_a - near) ++k0;
+  for (k1 = k0; k1 < res.t.size() && res.t[k1] <= t_b + near;) ++k1;
+  EXPECT_LT(k0, k1);
+  if (k0 >= k1) return a;
+  const Vector times = res.t.segment(k0, k1 - k0);
+  Vector x_a = res.x.col(k0);
+  if (own_start) {
+    plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), x0.size());
+    q1.prepare(spec.horizon);
+    Vector q(x0.size());
+    q1.value(t_a - 0.5 * spec.noise.signal.period, q);  // the held value before t_a
+    const Vector x_hat = reference_rest_point(spec, x0, q, x_a + q);
+    EXPECT_EQ(x_hat.size(), x0.size()) << "Newton did not converge";
+    if (x_hat.size() != x0.size()) return a;
+    a.start_gap = (x_hat - q - x_a).norm();
+    x_a = x_hat - q;
+  }
+  long coarse_steps = 0;
+  const double rtol = spec.integrator.rtol;
+  const Matrix fine = measurement_reference(spec, x0, seed, times, 1e-2 * rtol, a.reference_steps,
+                                            times[0], &x_a);
+  const Matrix coarse =
+      measurement_reference(spec, x0, seed, times, 1e-1 * rtol, coarse_steps, times[0], &x_a);
+  if (fine.cols() != times.size() || coarse.cols() != times.size()) {
+    ADD_FAILURE() << "reference failed";
+    return a;
+  }
+  for (Eigen::Index k = 0; k < times.size(); ++k) {
+    const double d = (res.x.col(k0 + k) - fine.col(k)).norm();
+    if (d > a.worst) a.worst = d, a.worst_time = times[k];
+    a.spread = std::max(a.spread, (fine.col(k) - coarse.col(k)).norm());
+    a.sup = std::max(a.sup, fine.col(k).norm());
+  }
+  return a;
+}
+
+std::string describe(const WindowAgreement& a, const Vector& x0) {
+  std::ostringstream out;
+  out << "worst " << a.worst / x0.norm() << " ||x0|| (t = " << a.worst_time << "), spread "
+      << a.spread / x0.norm() << ", sup ||x_ref|| " << a.sup / x0.norm() << " ||x0||, ";
+  if (a.start_gap >= 0)
+    out << "start gap " << a.start_gap / x0.norm() << " ||x0||";
+  else
+    out << "from the run's state";
+  out << ", steps " << a.run_steps
+      << " (reference " << a.reference_steps << ")";
+  return out.str();
+}
+
+// Measurement (not in the suite): agree_in_window on a scenario file's first run,
+// PTSIM_WINDOW="t_a t_b [own]" (own: 1 from the reference's rest point, the default; 0 from the
+// run's state), samples every PTSIM_FIDELITY_SAMPLE (default 2e-5 T).
+TEST(RestPoint, DISABLED_MeasureScenarioFileInAWindow) {
+  const char* file = std::getenv("PTSIM_FIDELITY_SCENARIO");
+  const char* w = std::getenv("PTSIM_WINDOW");
+  if (!file || !w) GTEST_SKIP() << "PTSIM_FIDELITY_SCENARIO or PTSIM_WINDOW not set";
+  const auto s = scenario::load_scenario_file(file);
+  const char* d = std::getenv("PTSIM_FIDELITY_SAMPLE");
+  ClosedLoopSpec spec = uniformly_sampled(s, d ? std::atof(d) : 2e-5 * s.T);
+  double t_a = 0, t_b = 0;
+  int own = 1;
+  std::istringstream(w) >> t_a >> t_b >> own;
+  const Vector x0 = s.initial_states.front();
+  spec.horizon = t_b;
+  const RunResult res = Simulator(spec).run(x0, run_seed(s.seed, 0));
+  const WindowAgreement a = agree_in_window(spec, x0, run_seed(s.seed, 0), res, t_a, t_b, own != 0);
+  std::printf("%s [%g, %g]%s: %s\n", file, t_a, t_b, own ? " own start" : "",
+              describe(a, x0).c_str());
+}
+
+// One of the audit's cells (audit_noise_cell, noise 1e-6 ||x0|| held 1e-2 T) against the
+// measurement-centred reference in windows of held values, samples every 2e-5 T (~500 per held
+// value; the transients' turns ~3e-4 T long on the DC motor), the run's horizon the last window's
+// end. Each window must agree within `bound` ||x0||, the reference's spread 10x below it, and its
+// transients be sampled (sup ||x_ref|| there >= 1e-2 ||x0||, ~1e4 times the noise).
+struct DenseWindow {
+  double t_a, t_b;
+  bool own_start;
+};
+void expect_dense_windows(const std::string& plant, control::ControllerKind kind,
+                          const std::vector<DenseWindow>& windows, double bound) {
+  const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/plant_" +
+                                              plant + ".yaml");
+  const Vector x0 = s.initial_states.front();
+  ClosedLoopSpec spec = audit_noise_cell(s, kind, 1e-6, 1e-2, 2e-5);
+  spec.horizon = windows.back().t_b;
+  const std::uint64_t seed = run_seed(s.seed, 0);
+  const RunResult res = Simulator(spec).run(x0, seed);
+  for (const DenseWindow& w : windows) {
+    const WindowAgreement a = agree_in_window(spec, x0, seed, res, w.t_a, w.t_b, w.own_start);
+    SCOPED_TRACE(plant + " " + control::to_string(kind) + " [" + std::to_string(w.t_a) + ", " +
+                 std::to_string(w.t_b) + "]: " + describe(a, x0));
+    EXPECT_LE(a.worst, bound * x0.norm());
+    EXPECT_LE(a.spread, 0.1 * bound * x0.norm());
+    EXPECT_GE(a.sup, 1e-2 * x0.norm());
+    if (w.own_start) {
+      EXPECT_LE(a.start_gap, kWindowStartGap * x0.norm());
+    }
+  }
+}
+
+// The DC motor's worst cells at dense samples (simulator.cpp, kRestPlainNormSlack and
+// kPtCtSlowToleranceCap). Measured over the whole horizon 2 T (samples every 1e-5 T, the full
+// reference): ct 9.14e-8 ||x0|| at t = 1.5185 before (just after a rest point's hand-over to its
+// linearised solution) and 8.70e-8 at t = 1.8045 (slow held values), now 1.61e-8 (t = 1.418),
+// 5,597 -> 5,783 steps. Windows: [1.51, 1.52] 9.05e-8 before, 1.96e-9 now; [1.74, 1.81] (the four
+// held values without a rest point and the three before them) 8.70e-8 before, 6.9e-9 now; the run's
+// state at the windows' starts within 2.7e-11 / 4.3e-14 ||x0|| of the reference's own rest point.
+// Bound 5e-8 ||x0||: issue 12's 1e-7 with the margin 2 (fails before in both windows).
+TEST(RestPoint, DenseSamplesOfTheDcMotorUnderTheContinuousLawAgreeWhereItsTransientsEnd) {
+  expect_dense_windows("dc_motor", control::ControllerKind::ct,
+                       {DenseWindow{1.51, 1.52, true}, DenseWindow{1.74, 1.81, true}}, 5e-8);
+}
+
+// The same under fxt: over the whole horizon 9.19e-8 ||x0|| at t = 1.5185 before, 1.42e-8 now
+// (t = 1.913), 5,752 -> 5,880 steps; the window [1.51, 1.52] 9.19e-8 before, 2.56e-9 now, the
+// run's state at 1.51 within 7.0e-10 ||x0|| of the reference's rest point. Bound 5e-8 ||x0||.
+TEST(RestPoint, DenseSamplesOfTheDcMotorUnderTheFixedTimeLawAgreeWhereItsTransientsEnd) {
+  expect_dense_windows("dc_motor", control::ControllerKind::fxt, {DenseWindow{1.51, 1.52, true}},
+                       5e-8);
+}
+
+// The triple integrator and the cart-pole under fxt, each in the held value of its worst error
+// over the whole horizon at samples every 1e-5 T, the reference from the run's state at the
+// window's start (the run's state there within 1.8e-18 / 1.5e-10 ||x0|| of the whole-horizon
+// reference's, so the window's error is the one made inside it). Triple integrator: whole
+// horizon 1.41e-8 ||x0|| before (t = 1.699), 6.4e-9 now (t = 1.3636, 4,857 -> 5,017 steps);
+// bound 2e-8 ||x0||. Cart-pole (no rest point is reached after T, unchanged: 3,991 steps): whole
+// horizon 2.81e-8 at t = 1.7095, in the window 2.80e-8 (sup ||x_ref|| there 2.3 ||x0||, so 1.2e-8
+// of the state); bound 1e-7 ||x0||.
+TEST(RestPoint, DenseSamplesOfTheTripleIntegratorUnderTheFixedTimeLawAgree) {
+  expect_dense_windows("triple_integrator", control::ControllerKind::fxt,
+                       {DenseWindow{1.36, 1.37, false}}, 2e-8);
+}
+TEST(RestPoint, DenseSamplesOfTheCartPoleUnderTheFixedTimeLawAgree) {
+  expect_dense_windows("cart_pole", control::ControllerKind::fxt,
+                       {DenseWindow{1.70, 1.71, false}}, 1e-7);
+}
+
 // Measurement (not in the suite): a scenario file's first run against the measurement-centred
 // reference, samples every PTSIM_FIDELITY_SAMPLE (default a thousandth of the hold: inside the
 // transients), horizon PTSIM_FIDELITY_HORIZON (default the file's).
@@ -710,6 +951,34 @@ TEST(RestPoint, DISABLED_MeasureScenarioFileAgainstTheMeasurementCentredReferenc
               "steps %ld (reference %ld)\n",
               file, a.worst / x0.norm(), a.worst_time, a.sup / x0.norm(), a.worst_after_T / x0.norm(),
               a.spread / x0.norm(), a.run_steps, a.reference_steps);
+  // PTSIM_FIDELITY_PROFILE set: per held value after T, its worst difference and largest state,
+  // and the difference at its start (||x0||).
+  // PTSIM_FIDELITY_DUMP="t0 t1": every sample in [t0, t1], x - x_ref and x_ref.
+  if (const char* w = std::getenv("PTSIM_FIDELITY_DUMP")) {
+    double t0 = 0, t1 = 0;
+    std::istringstream(w) >> t0 >> t1;
+    for (Eigen::Index k = 0; k < a.t.size(); ++k) {
+      if (a.t[k] < t0 || a.t[k] > t1) continue;
+      std::printf("%.7f %.3e", a.t[k], a.difference[k] / x0.norm());
+      for (Eigen::Index i = 0; i < x0.size(); ++i) std::printf(" %.3e", (a.x(i, k) - a.x_ref(i, k)) / x0.norm());
+      for (Eigen::Index i = 0; i < x0.size(); ++i) std::printf(" %.6e", a.x_ref(i, k) / x0.norm());
+      std::printf("\n");
+    }
+  }
+  if (!std::getenv("PTSIM_FIDELITY_PROFILE")) return;
+  const double h = s.noise.signal.period;
+  for (long j = 0; j * h < spec.horizon; ++j) {
+    double worst = 0, size = 0, first = -1, worst_t = 0;
+    for (Eigen::Index k = 0; k < a.t.size(); ++k) {
+      if (a.t[k] < j * h || a.t[k] >= (j + 1) * h) continue;
+      if (first < 0) first = a.difference[k];
+      if (a.difference[k] > worst) worst = a.difference[k], worst_t = a.t[k];
+      size = std::max(size, a.size[k]);
+    }
+    std::printf("held %ld [%.4g, %.4g): start %.3e worst %.3e at %.6g, sup ||x_ref|| %.3e\n", j,
+                j * h, (j + 1) * h, first / x0.norm(), worst / x0.norm(), worst_t,
+                size / x0.norm());
+  }
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 // The reference runs at kappa and 2 kappa; their difference (the spread) bounds its error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -153,6 +154,39 @@ TEST_P(TvSinusoid, ReachesTheHorizonAndAgreesWithRadauInLongDouble) {
   std::printf("%s\n", what);
   EXPECT_LE(spread, 0.1 * 1e-6 * sup_x) << what;
   EXPECT_LE(worst, 1e-6 * sup_x) << what;
+}
+
+// A random 8-state plant whose map into xi cancels (tests/data/random_plant_rand03_unstable_
+// complex.yaml): the unmatched q2's component in xi, g = Phi^-1 a, is up to 540 times below
+// |Phi^-1| |a|, the size its rounding follows, so the interpolant's check against 1e-14 |g| could
+// not be met and the run failed at t = 0.12 ("could not be interpolated", main b550c7c); the
+// check is now against |Phi^-1| |a| (Run::tv_phase). Judged like the library's cases above, on
+// [0, T/2].
+TEST(TvSinusoid, CancellingMapReachesTheHorizonAndAgreesWithRadauInLongDouble) {
+  const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                              "/tests/data/random_plant_rand03_unstable_complex.yaml");
+  ClosedLoopSpec spec = scenario::closed_loop_spec(s);
+  const Vector x0 = s.initial_states.front();
+  // Over [0, T/2] only: towards the freeze (gain ~1e6^8 there, lambda up to 8) the reference
+  // itself breaks down, as on the ten-integrator chain below (horizon 2 T: its two step sizes
+  // differ by 100 % of sup ||x|| ~ 3e41, measured; the run reaches the horizon in 4,700 steps).
+  spec.horizon = 0.5;
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 0.005;
+  const RunResult res = Simulator(spec).run(x0, 1);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  const Matrix fine = radau_reference(spec, x0, res.t, 1e-3L);
+  const Matrix coarse = radau_reference(spec, x0, res.t, 2e-3L);
+  double worst = 0, spread = 0, sup_x = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    worst = std::max(worst, (res.x.col(k) - fine.col(k)).norm());
+    spread = std::max(spread, (fine.col(k) - coarse.col(k)).norm());
+    sup_x = std::max(sup_x, fine.col(k).norm());
+  }
+  std::printf("rand03 unmatched: worst %.3g sup|x|, spread %.3g, sup|x| %.3g, steps %ld\n",
+              worst / sup_x, spread / sup_x, sup_x, res.steps);
+  EXPECT_LE(spread, 0.1 * 1e-6 * sup_x);
+  EXPECT_LE(worst, 1e-6 * sup_x);
 }
 
 // The ten-integrator chain (README, known limits: z spans e^{9 s}): measured, not asserted.

@@ -1,0 +1,150 @@
+// Noisy runs outside the audit's grid (tools/plant_audit.py --T 1e-3,1e3, --x0-scale, noise at and
+// above ||x0||; the extremes audit of 2026-12-25): each test is one failure it found, fixed,
+// checked against the independent physical-time reference of noise_reference.hpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "design/prescribed_time_design.hpp"
+#include "noise_reference.hpp"
+#include "scenario/closed_loop_spec.hpp"
+#include "scenario/scenario_loader.hpp"
+#include "simulation/seeds.hpp"
+#include "simulation/simulator.hpp"
+
+namespace ptsim::simulation {
+namespace {
+
+using testing::Agreement;
+using testing::compare_with_reference;
+using testing::describe;
+
+// A shipped scenario at prescribed time T (designed anew), x0 its first initial state.
+struct Scenario {
+  ClosedLoopSpec spec;
+  Vector x0;
+};
+
+Scenario shipped_at(const std::string& file, double T) {
+  auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) + "/scenarios/" + file);
+  s.T = T;
+  return Scenario{scenario::closed_loop_spec(s), s.initial_states.front()};
+}
+
+// A switch surface of the law met in the physical phase, then met again at the restart that
+// followed it: the paper's oscillator under u_ct at T = 1,000 (its gains' K0 x cancels the
+// oscillation, so a held noise value acts as a constant input of ~1e-3 ||x0|| against the loop's
+// rate ~||x0|| / T^2 and swings x_hat back out to u_ct's switch r = 1 (eq. PT_hom_control_robust's
+// min{1, .}) at t = 32.36, before T). The restart there found the surface's root again ~5e-19 of
+// sigma on (its function's rounding at the restart point), restarted again, and so on until the
+// step limit at t = 32.3609 (200,001 steps; tools/plant_audit.py --T 1e3, noise 1e-3 ||x0|| held
+// 1e-2 T, seed 1). The polar phase steps through such a repeat (kSwitchRepeatWindow); now the
+// physical phase too. Measured over [0, 100] (4 crossings of held values, the switch at 32.36):
+// 246 steps, worst 3.8e-12 ||x0|| against the reference (BDF in t, fresh at every jump, rtol 1e-15:
+// it knows no switch surfaces), spread 5.6e-13; bound issue 12 item 3's 1e-7 ||x0||. Over 2 T
+// the audit's run takes 2,605 steps (budget 6,000).
+TEST(NoiseExtremes, SwitchSurfaceRightAfterAPhysicalRestartIsSteppedThrough) {
+  Scenario sc = shipped_at("oscillator_nominal.yaml", 1000.0);
+  ClosedLoopSpec spec = sc.spec;
+  spec.controller.kind = control::ControllerKind::ct;
+  spec.horizon = 100.0;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(sc.x0.size(), 1e-3 * sc.x0.norm());
+  spec.noise.signal.period = 10.0;
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 5.0;
+  spec.output.final_window = 0.5;
+  spec.integrator.error_estimate = false;
+  spec.integrator.max_steps = 20'000;  // without the fix the run spends them all at t = 32.3609
+  testing::ReferenceSettings reference;
+  reference.rtol = 1e-3 * spec.integrator.rtol;
+  reference.atol = 1e-5 * spec.integrator.atol;
+  const Agreement a = compare_with_reference(spec, sc.x0, run_seed(1, 0), reference);
+  SCOPED_TRACE(describe(a));
+  ASSERT_TRUE(a.reference_ok) << a.reference_failure;
+  ASSERT_EQ(a.status, RunStatus::not_settled) << a.message;
+  EXPECT_LT(a.reference_spread, 1e-8 * sc.x0.norm());
+  EXPECT_LT(a.worst, 1e-7 * sc.x0.norm());
+  EXPECT_LE(a.run_steps, 1'000);
+}
+
+// The time-varying baseline's numerical zero under a long delay on an unstable plant: the cart-pole
+// (scenarios/plant_cart_pole.yaml, pole eigenvalue 4.646) at T = 1 with tau = 4 T (--tau 4). The
+// predictor loop's y reaches r < 1e-150 at t_z = 1.00022 (u_tv frozen at T - 1e-6 T, gains ~1e6)
+// and is 0 from then on, so x(t) = y(t - tau) = 0 for t >= t_z + tau (proof of Theorem
+// thm:PT_predictor, q2 = 0): the reference here is that identity. The plant, propagated
+// open-loop from the history of u, instead kept the rounding of the cancellation of terms of
+// max ||y|| = 4.5e8 = 2.0e9 ||x0|| (max|u| 2.7e9), grown by e^{4.646 t}: ||x|| = 0.25 = 1.1 ||x0||
+// at t = 5.5, final residual (sup ||x|| over the final window) 2.55 = 11.4 ||x0|| at t = 6, under
+// status not_settled, within the identity's tolerance (max(1e-3, eps max ||e^{A r}||_F)
+// max ||y||), i.e. silently. Now the numerical zero
+// is an arrival for the plant, as pt's, ct's and fxt's are: x = 0 exactly from t_z + tau (the
+// snap's own check, ||x(t_z + tau-)|| <= 1e-3 max ||y||, still guards it). The identity before
+// t_z + tau is unchanged (checked at t = 5: x(5) against y(1), 2e-4 relative, as before).
+TEST(DelayExtremes, TimeVaryingNumericalZeroIsTheDelayedPlantsArrival) {
+  Scenario sc = shipped_at("plant_cart_pole.yaml", 1.0);
+  ClosedLoopSpec spec = sc.spec;
+  spec.controller.kind = control::ControllerKind::tv;
+  spec.delay.tau = 4.0;
+  spec.horizon = 6.0;
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 1e-3;
+  spec.integrator.error_estimate = false;
+  const RunResult res = make_simulator(spec)->run(sc.x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  ASSERT_NE(res.message.find("numerical zero"), std::string::npos) << res.message;
+  const double t_z = std::atof(res.message.substr(res.message.find("t = ") + 4).c_str());
+  EXPECT_NEAR(t_z, 1.00022, 1e-5);
+  double y_sup = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
+  Eigen::Index checked = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    const double t = res.t[k];
+    if (t > t_z + spec.delay.tau) {
+      EXPECT_EQ(res.x.col(k).norm(), 0.0) << "t = " << t;
+      ++checked;
+    } else if (std::abs(t - 5.0) < 1e-9) {
+      const Eigen::Index j = k - 4000;  // t - tau on the same grid
+      ASSERT_NEAR(res.t[j], 1.0, 1e-9);
+      EXPECT_LT((res.x.col(k) - res.y.col(j)).norm(), 1e-3 * res.y.col(j).norm() + 1e-12 * y_sup);
+    }
+  }
+  EXPECT_GT(checked, 900);
+  EXPECT_EQ(res.message.find("not resolved"), std::string::npos) << res.message;
+}
+
+// Where no snap comes before the horizon, the final x of lin / tv under a delay can still be the
+// open-loop plant's rounding, far above the state it should be: a six-integrator chain (x' = A x
+// + e6 u, A the shift) under tv at T = 1, tau = T, from e1. Its y reaches r < 1e-150 in the
+// linear phase's last sub-step (recognised at the horizon t = 3, so no snap), and x(3) is
+// 2.0e-7 ||x0|| against x(3) = y(2) = 0 of the identity (max|u| 9.1e5; 7 integrators 4.2e-5,
+// 10 integrators 4.67 ||x0||), within the identity's tolerance max(1e-3, eps kappa) max ||y||.
+// The run's message now says that x is not resolved there and what y(t - tau) is (status and
+// samples unchanged); a resolved end (the cart-pole's snap above) says nothing.
+TEST(DelayExtremes, UnresolvedFinalStateOfTheDelayedPlantIsSaid) {
+  const int n = 6;
+  Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
+  B(n - 1, 0) = 1.0;
+  ClosedLoopSpec spec;
+  spec.design = design::design_prescribed_time(A, B, 1.0);
+  spec.controller.kind = control::ControllerKind::tv;
+  spec.delay.tau = 1.0;
+  spec.horizon = 3.0;
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 1e-3;
+  spec.integrator.error_estimate = false;
+  const Vector x0 = Vector::Unit(n, 0);
+  const RunResult res = make_simulator(spec)->run(x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  const Eigen::Index last = res.t.size() - 1;
+  ASSERT_NEAR(res.t[last], 3.0, 1e-12);
+  const double d = res.x.col(last).norm();
+  EXPECT_GT(d, 1e-9);  // the open-loop rounding kept (y(2) = 0)
+  EXPECT_EQ(res.y.col(last - 1000).norm(), 0.0);
+  EXPECT_NE(res.message.find("x is not resolved at the end"), std::string::npos) << res.message;
+}
+
+}  // namespace
+}  // namespace ptsim::simulation
