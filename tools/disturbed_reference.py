@@ -45,11 +45,18 @@ class Law:
         self.KT = np.asarray(design["KT"][()], dtype=float)
         self.P = np.asarray(design["PT"][()], dtype=float)
         Gd = np.asarray(design["Gd"][()], dtype=float)
-        lam, V = np.linalg.eig(Gd)
-        assert np.all(np.abs(lam.imag) < 1e-12), "G_d with a complex spectrum"
-        self.lam = lam.real
-        self.V = V.real
-        self.Vinv = np.linalg.inv(self.V)
+        if "xi" in design:
+            # The design's own eigenbasis of G_d (x = Phi xi, G_d = Phi diag(lambda) Phi^-1):
+            # with m > 1 inputs G_d's eigenvalues repeat and np.linalg.eig's basis can be singular.
+            self.lam = np.asarray(design["xi/lambda"][()], dtype=float).ravel()
+            self.V = np.asarray(design["xi/Phi"][()], dtype=float)
+            self.Vinv = np.asarray(design["xi/Phi_inv"][()], dtype=float)
+        else:
+            lam, V = np.linalg.eig(Gd)
+            assert np.all(np.abs(lam.imag) < 1e-12), "G_d with a complex spectrum"
+            self.lam = lam.real
+            self.V = V.real
+            self.Vinv = np.linalg.inv(self.V)
         # P in G_d's eigen-coordinates: z = V zeta, d(-s) z = V diag(e^{-lam s}) zeta.
         self.Pz = self.V.T @ self.P @ self.V
         self.kind = kind

@@ -51,6 +51,8 @@ def main():
     ap.add_argument("--order", type=int, default=8)
     ap.add_argument("--forms", default="phys,polar,rotating")
     ap.add_argument("--method", default="adams", help="VODE adams or bdf")
+    ap.add_argument("--polar-rtol", type=float, default=1e-14,
+                    help="relative tolerance of solve_ivp in the polar forms (their atol is tau)")
     args = ap.parse_args()
     scenario, d, A, B, t, x, xm, period, horizon, kind, law, x0, n0 = read_held_run(args.run_file)
     T = float(scenario["T"])
@@ -146,7 +148,7 @@ def main():
             arrived.terminal = True
             arrived.direction = -1
             sol = solve_ivp(rhs, (s0, b if form in ("phys", "rotating_t") else 1e3), y0, method=args.method,
-                            rtol=max(rtol, 1e-14) if form == "phys" else 1e-14, atol=atol,
+                            rtol=max(rtol, 1e-14) if form == "phys" else args.polar_rtol, atol=atol,
                             events=arrived, dense_output=True)
             grid = np.unique(np.concatenate([np.linspace(u, v, 9) for u, v in zip(sol.t[:-1], sol.t[1:])]))
             out = [x_of(g, sol.sol(g)) for g in grid]
