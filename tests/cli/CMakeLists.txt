@@ -16,7 +16,9 @@ if(PTSIM_WITH_MPI)
   if(NOT MPIEXEC_EXECUTABLE)
     message(FATAL_ERROR "PTSIM_WITH_MPI is ON but no mpiexec/mpirun was found (MPIEXEC_EXECUTABLE)")
   endif()
-  ptsim_add_test(NAME sweep_mpi_tests SOURCES sweep_mpi_test.cpp LIBS ptsim_sweep)
+  # COST: SweepMpi.TwoRanksKilledThenResumedEqualOneThreadBitwise, 12 s (41 s in the sanitizer
+  # suite, where without a cost it started last and ran alone on one core; 2026-12-25).
+  ptsim_add_test(NAME sweep_mpi_tests SOURCES sweep_mpi_test.cpp LIBS ptsim_sweep COST 12)
   target_compile_definitions(sweep_mpi_tests PRIVATE PTSIM_EXE="$<TARGET_FILE:ptsim>"
                              PTSIM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(sweep_mpi_tests ptsim)
