@@ -42,7 +42,7 @@
 //  * BM_SettlingAccuracyVsRtol/<k>/<frame>: rtol = 10^-k, frame as above; counters report the settling-time error
 //    |t_s - T| / T, its error estimate (settling_error_estimate.hpp) and the worst homogeneous trajectory error against the closed form
 //    (simulation/nominal_closed_form.hpp) together with steps and right-hand-side evaluations,
-//    so one benchmark run gives the error/cost table of the README.
+//    so one benchmark run gives the error/cost table of bench/README.md.
 // Note: benchmark::DoNotOptimize is applied to whole structs, not to one double member: with
 // Google Benchmark 1.7.1 and GCC 12, DoNotOptimize(res.settling_time) on a double was seen to
 // corrupt the value read back afterwards (its "+m,r" in/out constraint), giving nonsense counters.

@@ -12,7 +12,7 @@
 //              to ~9,000 steps per run, measured 2026-12-18), fewer runs than one write chunk;
 //   mpi        `mpirun -np 2 ptsim sweep --threads 1` against `ptsim sweep --threads 1` and
 //              `--threads 2` (processes, start-up included) on the smoke study and on 400 runs of
-//              the uneven kind, with and without the launch, and with the launch settings README
+//              the uneven kind, with and without the launch, and with the launch settings bench/README.md
 //              "MPI start-up" recommends (median of five rounds; CPU time of each command too);
 // and the peak-RSS growth between a 10^3- and a 10^4-run sweep (memory flat in the number of runs).
 // No shortcut: every run is a full simulation from a random x0 (norms log-uniform in [1e-2, 1e2]).
@@ -223,7 +223,7 @@ double median(std::vector<double> v) {
 // which no change to ptsim can cut); medians. speedup_2_ranks is the wall of the whole mpirun
 // command against the one-thread process (the issue's measure); ..._without_launch subtracts
 // each command's launch alone from it (on one machine the ranks do not initialise MPI: sockets,
-// mpi_runner.hpp). ..._recommended: the same mpirun with the launch settings README "MPI
+// mpi_runner.hpp). ..._recommended: the same mpirun with the launch settings bench/README.md "MPI
 // start-up" recommends (mpirun's own: no hwloc I/O discovery, session directory on tmpfs).
 // speedup_2_ranks_floor(_recommended): the best mpirun -np 2 can do on these cores, the two-thread
 // sweep plus what mpirun's own launch adds to a process start (its launch minus ptsim --version's),
