@@ -1039,6 +1039,8 @@ class Simulator::Run {
   double observed_t_ = 0;
   bool observed_break_ = true;
   Vector xi_, xi_m_, u_, q_, x_, u_eq_, xi_o_, xi_mo_, u_probe_, exit_direction_;
+  // slides_until's workspace (it is tried after every physical step of a held value).
+  Vector slide_xi_, slide_q1_, slide_p_, slide_x_hat_;
   // The tail's closed form (kTailAccuracy): whether the run may use it, the rho where its record
   // starts, |gamma'|'s bound, the turn being recorded and the restarts it has seen.
   bool tail_form_ = false;
@@ -1094,7 +1096,9 @@ Simulator::Run::Run(Simulator& sim, const Vector& x0, std::uint64_t seed, Contro
   dy_.resize(n_ + 2);
   w_.resize(n_);
   w_dense_.resize(n_);
-  for (Vector* v : {&xi_, &xi_m_, &q_, &x_, &xi_o_, &xi_mo_}) v->resize(n_);
+  for (Vector* v : {&xi_, &xi_m_, &q_, &x_, &xi_o_, &xi_mo_, &slide_xi_, &slide_q1_, &slide_p_,
+                    &slide_x_hat_})
+    v->resize(n_);
   u_.resize(m_);
   u_probe_.resize(m_);
   u_eq_.resize(m_);
@@ -2178,23 +2182,28 @@ bool Simulator::Run::rest_until(double t_now, double t_stop) {
 bool Simulator::Run::slides_until(double t_now, double t_stop) {
   constexpr double kSlideDistance = 1.0;
   if (!(U0_.radius > 0)) return false;
-  Vector xi(n_), q1(n_), p(n_), x_hat(n_);
+  Vector &xi = slide_xi_, &q1 = slide_q1_, &p = slide_p_, &x_hat = slide_x_hat_;
   physical_loop_.state(w_, xi);
   q1_.value(t_now, q1);
-  x_hat.noalias() = c_.Phi * (xi + q1);
+  xi += q1;  // x_hat in xi's coordinates
+  x_hat.noalias() = c_.Phi * xi;
   if (!(x_hat.norm() <= kSlideDistance * spec_.integrator.rtol * x0_.norm())) return false;
   p.noalias() = -(c_.A * q1);
   if (!q2_.is_zero()) {
     q2_.value(t_now, q_);
     p += q_;
   }
-  u_eq_ = -(sim_.B_pinv_ * p);
+  u_eq_.noalias() = -(sim_.B_pinv_ * p);
   if ((c_.B * u_eq_ + p).norm() > 1e-12 * std::max(1.0, p.norm())) return false;
   if (!(U0_.margin(u_eq_) > 0)) return false;
-  // The field at the state points towards x_hat = 0 (the held value's last steps converged).
+  // The field at the state points towards x_hat = 0 (the held value's last steps converged):
+  // (xi + q1) . (A (xi + q1) + B u + p) < 0, x_hat's field formed in slide_x_hat_.
   physical_loop_.evaluate(t_now, w_.data(), xi_, xi_m_, u_, law_ws_);
-  Vector f = c_.A * xi_ + c_.B * u_ + p + c_.A * q1;
-  if (!((xi_ + q1).dot(f) < 0)) return false;
+  xi = xi_ + q1;
+  x_hat.noalias() = c_.A * xi;
+  x_hat.noalias() += c_.B * u_;
+  x_hat += p;
+  if (!(xi.dot(x_hat) < 0)) return false;
   // Held at x_hat = 0: x = -q1 (in xi), x_measured = 0, u = u_eq until t_stop.
   ++rest_steps_;
   xi = -q1;
