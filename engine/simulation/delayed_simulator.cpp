@@ -80,19 +80,19 @@ const ClosedLoopSpec& checked(const ClosedLoopSpec& spec) {
 // plant library, T = 1 and 100, max over the samples of ||x(t + tau) - y(t)|| / max ||y||): at
 // most 4.1e-5 for the runs that snap (the chain's pt / ct at T = 100, 1.5e-6 at rtol 1e-13: the
 // feedback loop's integration error), all other settling runs <= 1.2e-9; the chain's lin / tv at
-// T = 100, which never snap, 7.6e-3 / 3.6e-2. Before the observer's u was timed right in the law's
+// T = 100, which never snap, 5.6e-5 / 1.9e-4 (7.6e-3 / 3.6e-2 before the merged steps were held
+// per component). Before the observer's u was timed right in the law's
 // scale (sigma_at in simulator.cpp) fxt runs from ||y0||_{P_T} < 1 had up to 3.0e-3 here (the
 // chain at T = 100; now 3.9e-9).
-// The chain's lin / tv mismatch is the conditioning of the open-loop propagation, not a defect
-// (measured 2026-12-25): it does not fall with rtol (lin 1.9e-2 / 7.6e-3 / 8.2e-3 at rtol 1e-10 /
-// 1e-12 / 1e-13: the feedback loop is the exact linear propagator there), the history's pieces are
-// resolved (no piece's Chebyshev tail |c_7| + |c_8| exceeded 1e-14 of its size: subdividing them
-// changed nothing), and it grows as ||e^{A t}|| (~t^9 / 9!): at t = 50 / 100 / 225 it is 2.0e-10 /
-// 1.7e-6 / 7.6e-3 max ||y|| against eps ||e^{A t}||_2 = 1.2e-6 / 6.2e-4 / 0.9, i.e. x(t) is a
-// difference of terms ~||e^{A t}|| ||x0|| and keeps only their rounding. So the identity is also
+// The chain's lin / tv mismatch at T = 100 was once taken for the conditioning of the open-loop
+// propagation (eps ||e^{A t}||_2 = 0.9 at t = 225); it was the plant's merged steps, held to
+// rtol ||x||_inf only (advance_exact's comment): now 5.6e-5 / 1.9e-4 max ||y||, what the feedback
+// loop's own u error explains (lin against its closed form, 50 digits). The identity is also
 // checked sample by sample against max(kIdentityTolerance, kIdentityRounding unit kappa(t))
-// max ||y|| (identity_departure, below): what rounding can explain passes, a larger departure is
-// a defect (before, a mismatch below 2 max ||y|| without a snap went unseen).
+// max ||y|| (identity_departure, below): kappa(t) is a normwise bound, loose where the state's
+// components differ in size (on the chain it passed the old 7.6e-3 at t = 225; the 1e-3 floor
+// alone would have caught it), and a larger departure is reported (before, a mismatch below
+// 2 max ||y|| without a snap went unseen).
 constexpr double kIdentityTolerance = 1e-3;
 
 }  // namespace
@@ -100,11 +100,10 @@ constexpr double kIdentityTolerance = 1e-3;
 // The condition of the plant's open-loop propagation (the comment of kIdentityTolerance):
 // kappa(t) = max_{r <= t} ||e^{A r}||_F, a bound on the amplification of an error made at any
 // s <= t into x(t). The relative errors the plant makes per step, `unit` (eps for the closed form,
-// rtol for CVODE), allow ||x(t) - y(t - tau)|| up to ~unit kappa(t) max ||y|| without any defect.
-// Measured on the ten-integrator chain at T = 100, tau = 25 (kappa(225) = 4.1e15 in the 2-norm,
-// eps kappa = 0.9): lin / tv 7.6e-3 / 3.6e-2 max ||y|| at t = 225, 2.7e-3 / 4.3e-3 of eps kappa(t)
-// max ||y|| at t = 100 and 8.4e-3 / 4.0e-2 at t = 225; independent of rtol below 1e-12 (8.2e-3 /
-// 6.8e-3 at rtol 1e-13): rounding, not integration error.
+// rtol for CVODE), allow ||x(t) - y(t - tau)|| up to ~unit kappa(t) max ||y|| without any defect
+// (an upper bound: rounding is relative per component, and where the components differ in size,
+// as on the ten-integrator chain at T = 100, kappa(225) = 4.1e15 in the 2-norm, eps kappa = 0.9,
+// the plant is far more accurate: 5.6e-5 / 1.9e-4 max ||y|| for lin / tv, advance_exact).
 constexpr double kIdentityRounding = 1.0;
 
 std::string identity_departure(const Matrix& A, double tau, const RunResult& res, const Matrix& y,
@@ -191,7 +190,11 @@ std::string identity_departure(const Matrix& A, double tau, const RunResult& res
 // x unresolved where the trajectory has fallen far below max ||y|| (lin and tv, which do not snap
 // to x = 0, on open-loop unstable or long-chain plants under long delays): the ten-integrator
 // chain's tv at T = 1, tau = T, x(3) = 4.67 ||x0|| against y(2) = 0 (max ||y|| = 4.7e10 ||x0||,
-// u ~ 3e12 cancelled by the plant's open-loop propagation). Said in the run's message (the status
+// u ~ 3e12 cancelled by the plant's open-loop propagation). In the audit's cell (tau = T / 4)
+// ||x(2.25) - y(2)|| = 4.58 ||x0|| is the feedback loop's integration error carried open-loop, not
+// the plant's: 266 / 17 / 4.6 / 0.055 at rtol 1e-10 / 1e-11 / 1e-12 / 1e-13, unchanged with one
+// history piece per plant step; x_10(t) = int u, with int |u| = 1.6e12 ||x0||, so u's relative
+// error ~rtol is ~1 in x_10 (and eps would be 3.5e-4). Said in the run's message (the status
 // and the samples are unchanged) where ||x - y(t - tau)|| > kFinalIdentityRelative ||y(t - tau)||
 // + kFinalIdentityAbsolute ||x0||.
 constexpr double kFinalIdentityRelative = 1e-6;
@@ -310,6 +313,7 @@ class DelayedSimulator::Run final : public ControlObserver {
   void start(const Vector& x0) {
     x_ = x0;
     largest_ = x0.cwiseAbs().maxCoeff();
+    largest_each_ = x0.cwiseAbs();
     const Matrix& A = s_.spec_.design.A;
     log_norm_ = -kInf;
     for (Eigen::Index i = 0; i < A.rows(); ++i)
@@ -445,6 +449,19 @@ class DelayedSimulator::Run final : public ControlObserver {
   // (fit()'s check at the midpoints between its nodes and at both ends): the pieces are
   // consecutive steps of the feedback loop, far shorter than the plant's own time scales. The
   // number of pieces tried doubles after an accepted step and halves after a rejected one.
+  // The merge's deviation is held both in the norm of x and per component of B u against
+  // rtol max_t |x_i|: the norm alone let the small components take errors
+  // far above their own size. The ten-integrator chain at T = 100 (tau = 25, x0 = e_1): |x_1| ~ 1
+  // while |x_10| <~ 1e-6, so rtol ||x||_inf allowed B u a deviation ~1e-5 of |u| per merged step,
+  // which e^{A r} (r^9 / 9!, 1.4e15 at r = 200) carries into x_1: ||x(225) - y(200)|| was
+  // 7.6e-3 (lin) / 3.6e-2 (tv) max ||y||. Against lin's closed form y(t) = e^{(A + B K) t} y0
+  // (50 digits) the feedback loop's y was right to 1.9e-12 max ||y|| and the whole error was the
+  // plant's; with one piece per step it fell to 5.6e-5, what the feedback loop's own u error
+  // (u - K y_exact at the samples, propagated open-loop: 5.3e-5) explains, and so it does with the
+  // componentwise test (lin 5.6e-5, tv 1.9e-4; 6,899 / 45,475 steps against 6,690 / 44,631).
+  // The alternative of holding the deviation to rtol |u| cost 1.6x to 5x the steps over the
+  // library's delay audit for no change elsewhere; the componentwise test changed no other cell
+  // but the stiff plant's lin at T = 100 (11,782 -> 12,875 steps, x unchanged to 1e-13).
   // Samples and epsilon-crossings inside a step come from the same formula over [s0, t - tau].
   void advance_exact(double until) {
     ControlHistory& h = s_.history_;
@@ -454,10 +471,12 @@ class DelayedSimulator::Run final : public ControlObserver {
     while (!failed_ && s_x_ < s_until) {
       const std::size_t k = h.piece_at(s_x_, ControlHistory::Side::right);
       const bool constant = h.piece_constant(k);
-      // The last piece a step from s_x may reach: up to the next breakpoint, or s_until.
+      // The last piece a step from s_x may reach: up to the next breakpoint, or s_until, and at
+      // most span_ pieces on (the step tries no more: scanning on to the breakpoint cost a pass
+      // over the history per step, 24 % of the chain's tv run at T = 100 once steps were short).
       std::size_t last = k;
       if (!constant)
-        while (last + 1 < h.size() && h.piece_begin(last + 1) < s_until &&
+        while (last + 1 < h.size() && last + 1 < k + span_ && h.piece_begin(last + 1) < s_until &&
                !h.piece_breakpoint(last + 1) && !h.piece_constant(last + 1))
           ++last;
       std::size_t span = std::min<std::size_t>(span_, last - k + 1);
@@ -465,13 +484,19 @@ class DelayedSimulator::Run final : public ControlObserver {
       seg_s0_ = s_x_;
       for (;;) {
         seg_s1_ = std::min(h.piece_end(k + span - 1), s_until);
-        const double deviation = s_.predictor_.fit(h, seg_s0_, seg_s1_, degree, seg_g_);
+        const double deviation =
+            s_.predictor_.fit(h, seg_s0_, seg_s1_, degree, seg_g_, &deviations_);
         // The state's error from the interpolant's: <= len deviation sup ||e^{A r}||_inf, with
         // ||e^{A r}||_inf <= e^{mu r} (mu the logarithmic norm), against the CVODE plant's local
-        // tolerance rtol ||x|| + atol (its largest state).
+        // tolerance rtol ||x|| + atol (its largest state), and per component of B u against
+        // rtol max_t |x_i| (advance_exact's comment).
         const double len = seg_s1_ - seg_s0_;
         const double tol = rtol * x_.cwiseAbs().maxCoeff() + s_.spec_.integrator.atol * largest_;
-        if (span == 1 || len * deviation * std::exp(std::max(log_norm_, 0.0) * len) <= tol) break;
+        const double growth = len * std::exp(std::max(log_norm_, 0.0) * len);
+        if (span == 1 ||
+            (growth * deviation <= tol &&
+             (growth * deviations_.array() <= rtol * largest_each_.array()).all()))
+          break;
         span = (span + 1) / 2;
       }
       const bool whole = span == std::min<std::size_t>(span_, last - k + 1);  // none rejected
@@ -490,6 +515,7 @@ class DelayedSimulator::Run final : public ControlObserver {
         return;
       }
       largest_ = std::max(largest_, x_.cwiseAbs().maxCoeff());
+      largest_each_ = largest_each_.cwiseMax(x_.cwiseAbs());
       emit_samples_until(t1, true);
       recorder_.record_state(t1, x_);
       track_epsilons(t_prev_, t1);
@@ -672,6 +698,8 @@ class DelayedSimulator::Run final : public ControlObserver {
   Matrix E_, E_dense_;
   long exact_steps_ = 0;
   double largest_ = 0, log_norm_ = 0;  // max ||x||_inf so far; mu_inf(A) = max_i a_ii + sum_j!=i |a_ij|
+  // max_t |x_i(t)| so far per component; the last fit's deviation per component of B u.
+  Vector largest_each_, deviations_;
   const Vector no_control_;  // the plant's samples hold no u (SampleRows::m = 0)
   RunRecorder recorder_;
   double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, last_log_r_ = kNaN;

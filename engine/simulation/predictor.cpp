@@ -83,7 +83,8 @@ void Predictor::polynomial(const Matrix& G, double sigma, Eigen::Ref<Vector> out
   for (Eigen::Index j = G.cols() - 1; j-- > 0;) out = G.col(j) + sigma * out;
 }
 
-double Predictor::fit(const ControlHistory& h, double lo, double hi, int d, Matrix& G) const {
+double Predictor::fit(const ControlHistory& h, double lo, double hi, int d, Matrix& G,
+                      Vector* componentwise) const {
   const Eigen::Index n = A_.rows();
   const Fit& fd = fit_of(d);
   const double mid = 0.5 * (lo + hi), half = 0.5 * (hi - lo);
@@ -98,6 +99,7 @@ double Predictor::fit(const ControlHistory& h, double lo, double hi, int d, Matr
   const Matrix differences = values_.colwise() - values_.col(0);
   G.noalias() = differences * fd.vandermonde_inv.transpose();
   G.col(0) += values_.col(0);
+  if (componentwise) componentwise->setZero(n);
   if (d == 0) return 0.0;
   double worst = 0;
   bu_.resize(n);
@@ -107,6 +109,7 @@ double Predictor::fit(const ControlHistory& h, double lo, double hi, int d, Matr
     bu_.noalias() = B_ * u_;
     polynomial(G, sigma, p_);
     worst = std::max(worst, (bu_ - p_).cwiseAbs().maxCoeff());
+    if (componentwise) *componentwise = componentwise->cwiseMax((bu_ - p_).cwiseAbs());
   };
   check(-1.0, lo, ControlHistory::Side::right);
   check(1.0, hi, ControlHistory::Side::left);

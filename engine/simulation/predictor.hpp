@@ -49,8 +49,10 @@ class Predictor {
   // (lo < hi inside the history, unchecked) in sigma = (2 s - lo - hi) / (hi - lo), through the
   // d + 1 Chebyshev points of the first kind (the history's values there, Side::right). Returns
   // the largest ||B u - interpolant||_inf at the d midpoints between the nodes and at lo+ and hi-
-  // (0 for d = 0: only the value at the middle is read).
-  double fit(const ControlHistory& history, double lo, double hi, int d, Matrix& G) const;
+  // (0 for d = 0: only the value at the middle is read). `componentwise`, if given, receives that
+  // largest deviation per component of B u (n entries; zero for d = 0).
+  double fit(const ControlHistory& history, double lo, double hi, int d, Matrix& G,
+             Vector* componentwise = nullptr) const;
   // E = e^{A len} and f = int_0^len e^{A (len - r)} sum_j g_j sigma(r)^j dr, sigma = 2 r / len - 1,
   // for the columns g_j of G: x(lo + len) = E x(lo) + f.
   void response(double len, const Matrix& G, Matrix& E, Vector& f) const;

@@ -539,49 +539,81 @@ TEST(DelayedSimulator, UnstablePlantLeavingThePredictorIdentityFailsWithTheReaso
   EXPECT_LE((res.x.col(k_early) - res.y.col(k_early - 250)).norm(), 1e-9 * y_sup);
 }
 
+// The cell integrator_chain_10 / kind / delay at T = 100 (x0 = e_1, tau = T / 4, horizon 2T + tau,
+// samples every T / 1000: tau = 250 samples).
+RunResult chain_cell_at_T100(control::ControllerKind kind, ClosedLoopSpec& spec) {
+  const int n = 10;
+  const double T = 100.0;
+  spec = chain_spec(n, T, T / 4, kind);
+  spec.horizon = 2 * T + spec.delay.tau;
+  spec.output.sample_period = 0.1;
+  DelayedSimulator sim(spec);
+  return sim.run(Vector::Unit(n, 0), 1);
+}
+
+// max_k ||x(t_k) - y_ref(t_k - tau)|| over t_k >= tau (tau = 250 samples), with the identity held
+// to 1e-9 y_sup for t_k <= 50, where e^{A r} is still small.
+double chain_identity_error(const RunResult& res, const Matrix& y_ref, double y_sup) {
+  double worst = 0;
+  for (Eigen::Index k = 250; k < res.t.size(); ++k) {
+    const double d = (res.x.col(k) - y_ref.col(k - 250)).norm();
+    worst = std::max(worst, d);
+    if (res.t[k] <= 50.0 + 1e-9) {
+      EXPECT_LE(d, 1e-9 * y_sup) << "t = " << res.t[k];
+    }
+  }
+  return worst;
+}
+
 // The chain of ten integrators under lin and tv at T = 100, tau = 25, x0 = e_1 (the delay audit's
 // cells, tools/plant_audit.py): these never snap to x = 0, so the identity x(t) = y(t - tau) of the
-// proof of Theorem thm:PT_predictor is the only check of the plant. It holds to the conditioning
-// of the plant's open-loop propagation: x(t) = e^{A t} x0 + int e^{A (t - s)} B u(s - tau) ds is a
-// difference of terms ~||e^{A t}|| max ||y|| (t^9 / 9!: ||e^{A 225}||_2 = 4.1e15), of which double
-// precision keeps the rounding. Tolerance: eps ||e^{A t}||_2 max ||y|| at every sample, the
-// first-order effect of one rounding in the worst direction (measured at most 8.4e-3 / 4.0e-2 of
-// it, lin / tv at t = 225, 7.6e-3 / 3.6e-2 max ||y||); where that bound is small the identity is
-// tight (t <= 50: 1e-9 max ||y||, measured 2.0e-10 / 2.6e-10). The mismatch does not fall with
-// rtol below 1e-12 (lin 8.2e-3 at rtol 1e-13: not the feedback loop's integration error), and the
-// history's pieces reproduce u (subdividing any piece whose Chebyshev tail exceeds 1e-14 of its
-// size changed nothing). The engine's check follows the same condition (identity_departure), so
-// neither run is a failure; the premise: the mismatch exceeds the check's 1e-3 floor.
-TEST(DelayedSimulator, TenIntegratorChainLinearLawsKeepTheIdentityToItsConditioning) {
-  const int n = 10;
-  const double T = 100.0, tau = 25.0;
-  for (auto kind : {control::ControllerKind::lin, control::ControllerKind::tv}) {
-    auto spec = chain_spec(n, T, tau, kind);
-    spec.horizon = 2 * T + tau;
-    spec.output.sample_period = 0.1;  // tau = 250 samples
-    DelayedSimulator sim(spec);
-    Vector x0 = Vector::Zero(n);
-    x0[0] = 1.0;
-    const auto res = sim.run(x0, 1);
-    ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
-    double y_sup = 0, worst = 0;
-    for (Eigen::Index k = 0; k < res.y.cols(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
-    const Matrix step = (spec.design.A * spec.output.sample_period).exp();
-    Matrix Phi = Matrix::Identity(n, n);  // e^{A t_k}
-    for (Eigen::Index k = 0; k < res.t.size(); ++k) {
-      if (k > 0) Phi = step * Phi;
-      if (k < 250) continue;
-      const double d = (res.x.col(k) - res.y.col(k - 250)).norm();
-      worst = std::max(worst, d);
-      const double bound = std::numeric_limits<double>::epsilon() *
-                           Phi.operatorNorm() * y_sup;
-      EXPECT_LE(d, bound) << "t = " << res.t[k];
-      if (res.t[k] <= 50.0 + 1e-9) {
-        EXPECT_LE(d, 1e-9 * y_sup) << "t = " << res.t[k];
-      }
-    }
-    EXPECT_GT(worst, 1e-3 * y_sup);  // the premise: beyond the check's floor
+// proof of Theorem thm:PT_predictor is the only check of the plant, propagated open-loop by
+// e^{A r} (~r^9 / 9!: an error of 1e-18 in x_10 at t = 25 is 1e-3 in x_1 at t = 225). The plant's
+// steps that merged several history pieces held their interpolant's deviation only against
+// rtol ||x||_inf, ~1e-5 of |u| here (|x_1| ~ 1, |x_10| <~ 1e-6): x(225) left y(200) by 7.6e-3
+// (lin) / 3.6e-2 (tv) max ||y||, which an earlier note took for rounding (eps ||e^{A t}||_2 = 0.9).
+// It was the merge (one piece per step: 5.6e-5 / 2.0e-4); with the deviation also held per
+// component against rtol max_t |x_i| it is 5.6e-5 / 1.9e-4 (advance_exact in
+// delayed_simulator.cpp). Ground truth for lin, whose gain is constant: the closed form
+// y(t) = e^{(A + B K) t} y0, y0 = e^{A tau} x0 (= x0: e_1 spans the chain's kernel), and
+// x(t) = y(t - tau). Against it (checked to 50 digits: the feedback loop's y is right to 1.9e-12
+// max ||y||) the plant's error is what the feedback loop's own u error explains (u - K y at the
+// samples, propagated open-loop: 5.3e-5 at t = 225). Tolerances: y to 1e-10 max ||y|| (its
+// integration, measured 1.9e-12 with the closed form in double here), x to 5e-4 max ||y||
+// (measured 5.6e-5, the old merge 7.6e-3), and 1e-9 max ||y|| for t <= 50 where e^{A r} is small
+// (measured 4e-13). 0.2 s.
+TEST(DelayedSimulator, TenIntegratorChainLinFollowsItsClosedFormWithTheDelay) {
+  ClosedLoopSpec spec;
+  const auto res = chain_cell_at_T100(control::ControllerKind::lin, spec);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  const Matrix& A = spec.design.A;
+  const Matrix M = A + spec.design.B * (spec.design.K0 + spec.design.KT);
+  const Matrix step = (M * spec.output.sample_period).exp();
+  Matrix y_exact(A.rows(), res.t.size());
+  y_exact.col(0) = (A * spec.delay.tau).exp() * res.x.col(0);
+  for (Eigen::Index k = 1; k < res.t.size(); ++k) y_exact.col(k) = step * y_exact.col(k - 1);
+  double y_sup = 0, y_err = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    ASSERT_NEAR(res.t[k], k * spec.output.sample_period, 1e-9);
+    y_sup = std::max(y_sup, y_exact.col(k).norm());
+    y_err = std::max(y_err, (res.y.col(k) - y_exact.col(k)).norm());
   }
+  EXPECT_LE(y_err, 1e-10 * y_sup);
+  EXPECT_LE(chain_identity_error(res, y_exact, y_sup), 5e-4 * y_sup);
+}
+
+// tv on the same cell: no closed form (the gain grows as 1 / (T - t) to its freeze at
+// T (1 - 1e-6)), so the ground truth is the identity x(t) = y(t - tau) itself, y the feedback
+// loop's independent integration (in polar coordinates). Tolerance 1e-3 max ||y|| at every sample
+// (measured 1.9e-4 at t = 225, what one piece per step gives too: 2.0e-4; the old merge 3.6e-2)
+// and 1e-9 max ||y|| for t <= 50 (measured 3e-13). 1.9 s.
+TEST(DelayedSimulator, TenIntegratorChainTvKeepsThePredictorIdentity) {
+  ClosedLoopSpec spec;
+  const auto res = chain_cell_at_T100(control::ControllerKind::tv, spec);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  double y_sup = 0;
+  for (Eigen::Index k = 0; k < res.y.cols(); ++k) y_sup = std::max(y_sup, res.y.col(k).norm());
+  EXPECT_LE(chain_identity_error(res, res.y, y_sup), 1e-3 * y_sup);
 }
 
 // identity_departure (delayed_simulator.hpp) on constructed samples: the oscillator A (||e^{A r}||
