@@ -581,7 +581,7 @@ double chain_identity_error(const RunResult& res, const Matrix& y_ref, double y_
 // samples, propagated open-loop: 5.3e-5 at t = 225). Tolerances: y to 1e-10 max ||y|| (its
 // integration, measured 1.9e-12 with the closed form in double here), x to 5e-4 max ||y||
 // (measured 5.6e-5, the old merge 7.6e-3), and 1e-9 max ||y|| for t <= 50 where e^{A r} is small
-// (measured 4e-13). 0.2 s.
+// (measured 1.6e-12). 0.2 s.
 TEST(DelayedSimulator, TenIntegratorChainLinFollowsItsClosedFormWithTheDelay) {
   ClosedLoopSpec spec;
   const auto res = chain_cell_at_T100(control::ControllerKind::lin, spec);
@@ -606,7 +606,7 @@ TEST(DelayedSimulator, TenIntegratorChainLinFollowsItsClosedFormWithTheDelay) {
 // T (1 - 1e-6)), so the ground truth is the identity x(t) = y(t - tau) itself, y the feedback
 // loop's independent integration (in polar coordinates). Tolerance 1e-3 max ||y|| at every sample
 // (measured 1.9e-4 at t = 225, what one piece per step gives too: 2.0e-4; the old merge 3.6e-2)
-// and 1e-9 max ||y|| for t <= 50 (measured 3e-13). 1.9 s.
+// and 1e-9 max ||y|| for t <= 50 (measured 5.5e-13). 1.9 s.
 TEST(DelayedSimulator, TenIntegratorChainTvKeepsThePredictorIdentity) {
   ClosedLoopSpec spec;
   const auto res = chain_cell_at_T100(control::ControllerKind::tv, spec);
