@@ -460,8 +460,11 @@ class DelayedSimulator::Run final : public ControlObserver {
   // (u - K y_exact at the samples, propagated open-loop: 5.3e-5) explains, and so it does with the
   // componentwise test (lin 5.6e-5, tv 1.9e-4; 6,899 / 45,475 steps against 6,690 / 44,631).
   // The alternative of holding the deviation to rtol |u| cost 1.6x to 5x the steps over the
-  // library's delay audit for no change elsewhere; the componentwise test changed no other cell
-  // but the stiff plant's lin at T = 100 (11,782 -> 12,875 steps, x unchanged to 1e-13).
+  // library's delay audit for no change elsewhere; the componentwise test costs at most 4 % more
+  // steps in any other cell of that audit but the stiff plant's lin at T = 100 (11,782 -> 12,875,
+  // x unchanged to 1e-13), no settling time changed, and on the random plants (--random-plants 20
+  // --seed 2) the lin cells' final x now matches what the feedback loop's u error predicts
+  // (rand10_chain 4.74 against 4.77; before 0.78, the merge's error cancelling part of it).
   // Samples and epsilon-crossings inside a step come from the same formula over [s0, t - tau].
   void advance_exact(double until) {
     ControlHistory& h = s_.history_;
