@@ -551,6 +551,19 @@ constexpr double kLinearRegionCancellation = 100.0;
 constexpr int kTvForcingDegree = 5;
 constexpr double kTvForcingAccuracy = 1e-14;
 constexpr int kTvForcingMaxHalvings = 40;
+// The nominal tv loop (no noise, no disturbance) in s = -ln(1 - t/T) is z' = M z, z = d(s) x,
+// M = G_d + T (A0 + B K_T), with the spectrum of M on the imaginary axis (||z||_d is the nominal
+// u_ct loop's constant 1: tv's gain is u_ct's along its trajectory). Stepped in sigma (the polar
+// phase, Adams) and then in t (BDF after the hand-over at r = 1e-3, ~T - t = 1e-3 T) the cost
+// grows with M's turn rate |mu|max per unit s: the shipped plants have |mu| <= 66 (ten-integrator
+// chain, T = 100; at T = 1 |mu| = 51 and 33,943 steps), the random stiff plant rand04_stiff
+// (tools/plant_audit.py --random-plants 20 --seed 2, eigenvalues of A -0.51 .. -7,135) |mu| = 364
+// at T = 1: 130,508 Adams steps at a constant h = 5.3e-5 in sigma (order 5, no error-test
+// failure: accuracy on ~400 turns of z) to the hand-over at t = 0.999, then BDF at h ~ 4e-8 .. 3e-9
+// in t, the step limit (200,000) at t = 0.999905 before the freeze. Above this rate the run takes
+// the exact solution in s instead (Run::tv_phase with no forcing: one step to the freeze); below
+// it nominal runs keep the stepped method, bitwise.
+constexpr double kTvNominalTurnRate = 100.0;
 // max|u| inside a polar step (Simulator::Run::record_control_inside_step). Steps in the rotating
 // frame (rotating_frame.hpp) span whole turns of the nominal flow (8 steps per oscillator run),
 // so the maximum over step ends alone missed the peak (fxt from (0.2, 0): 3.678 against 3.709),
@@ -839,14 +852,20 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
   // per sub-step as e^{(lambda - 1) tau} times its interpolant of degree kTvForcingDegree
   // (Run::tv_phase; stepped in t it reached the step limit before the freeze: cart-pole, DC
   // motor, stiff, triple integrator at T = 0.01, 1, 100, within 2e-4 T of T, main fb7864b).
+  // Without noise and disturbance the same exact solution is taken where the loop in s turns
+  // fast (kTvNominalTurnRate).
   const bool smooth_q2 = q2_.source().spec().kind == plant::SignalKind::sinusoid;
-  if (options.kind == control::ControllerKind::tv && spec_.integrator.tv_dilated &&
-      ((held_values && q2_.source().piecewise_constant()) ||
-       (smooth_q2 && q1_.source().piecewise_constant()))) {
+  if (options.kind == control::ControllerKind::tv && spec_.integrator.tv_dilated) {
     const Matrix M = c.lambda.asDiagonal().toDenseMatrix() +
                      spec_.design.T * (c.A + c.B * (c.gains.K0 + c.gains.KT));
-    tv_dilated_ = std::make_unique<LinearSegmentPropagator>(
-        M, Vector(c.lambda.array() - 1.0), smooth_q2 ? kTvForcingDegree : 0);
+    const bool forced = (held_values && q2_.source().piecewise_constant()) ||
+                        (smooth_q2 && q1_.source().piecewise_constant());
+    const bool unforced = q1_.is_zero() && q2_.is_zero();
+    if (forced ||
+        (unforced && Eigen::EigenSolver<Matrix>(M, false).eigenvalues().cwiseAbs().maxCoeff() >
+                         kTvNominalTurnRate))
+      tv_dilated_ = std::make_unique<LinearSegmentPropagator>(
+          M, Vector(c.lambda.array() - 1.0), smooth_q2 ? kTvForcingDegree : 0);
   }
   norm_ = std::make_unique<math::HomogeneousNorm>(math::Dilation(c.gains.Gd), c.gains.PT);
   if (spec_.output.keep_samples)

@@ -10,6 +10,7 @@
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "simulation/nominal_closed_form.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
@@ -144,6 +145,49 @@ TEST(DelayExtremes, UnresolvedFinalStateOfTheDelayedPlantIsSaid) {
   EXPECT_GT(d, 1e-9);  // the open-loop rounding kept (y(2) = 0)
   EXPECT_EQ(res.y.col(last - 1000).norm(), 0.0);
   EXPECT_NE(res.message.find("x is not resolved at the end"), std::string::npos) << res.message;
+}
+
+// The random stiff plant rand04_stiff (tests/data/random_plant_rand04_stiff.yaml; eigenvalues of A
+// -0.51 .. -7,135), law and condition set by the test.
+Scenario stiff_random_plant(control::ControllerKind kind) {
+  const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                              "/tests/data/random_plant_rand04_stiff.yaml");
+  Scenario sc{scenario::closed_loop_spec(s), s.initial_states.front()};
+  sc.spec.controller.kind = kind;
+  return sc;
+}
+
+// tv without noise or disturbance on rand04_stiff at T = 1: its loop in s = -ln(1 - t/T) turns at
+// |mu| = 364 per unit s (kTvNominalTurnRate), and the stepped method reached the step limit at
+// t = 0.999905, before the freeze (main dff9f9d: 130,508 Adams steps in sigma to the hand-over,
+// then BDF in t). The run now takes the exact solution in s to the freeze. The truth: along the
+// nominal u_ct trajectory from x0 (||x0 / ||x0|| ||_d = 1) ||x / ||x0|| ||_d = 1 - t/T, so u_ct's
+// gain K0 + K_T d(-ln ||x / ||x0|| ||_d) is tv's K0 + K_T d(s) there, and tv's trajectory is u_ct's
+// closed form (nominal_closed_form.hpp) up to the freeze. Measured: worst 3.3e-10 sup ||x|| over
+// the samples t <= T (1 - 1e-6), sup ||x|| = 3.8e2 ||x0|| (the design's transient), 2 steps. The
+// bound 1e-9 sup ||x|| is the problem's own conditioning, not the method's: the design's
+// matrices in double (|A0| = 3.5e4 in x) perturb the loop by ~eps |A0| T per unit s, grown by the
+// transient (~4e-8 absolute); a 40-digit exponential (mpmath) of the same double design differs
+// from the run by 1.3e-10 sup ||x||, from the closed form by about as much. Horizon T: the frozen
+// loop after it (the linear phase, ~8e5 sub-steps to the numerical zero) is not what is tested.
+TEST(StiffRandomPlant, TimeVaryingNominalIsTheClosedFormToTheFreeze) {
+  Scenario sc = stiff_random_plant(control::ControllerKind::tv);
+  sc.spec.horizon = sc.spec.design.T;
+  const RunResult res = make_simulator(sc.spec)->run(sc.x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  const double t_freeze = sc.spec.design.T * (1.0 - sc.spec.controller.tv_freeze_fraction);
+  double worst = 0, sup_x = 0;
+  Eigen::Index checked = 0;
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] <= t_freeze; ++k, ++checked) {
+    const Vector truth = nominal_closed_form(sc.spec.design, sc.x0, res.t[k]);
+    worst = std::max(worst, (res.x.col(k) - truth).norm());
+    sup_x = std::max(sup_x, truth.norm());
+  }
+  std::printf("rand04_stiff tv nominal: worst %.3g sup|x|, sup|x| %.3g, steps %ld\n", worst / sup_x,
+              sup_x, res.steps);
+  EXPECT_EQ(checked, 1000);
+  EXPECT_LT(worst, 1e-9 * sup_x);
+  EXPECT_LE(res.steps, 10);
 }
 
 }  // namespace
