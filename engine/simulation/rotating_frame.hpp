@@ -219,6 +219,8 @@ class PolarIntegrator {
   double control_bound(double s);
   // RotatingFrame::rotation_rate() in the rotating frame, 0 in the fixed one.
   double rotation_rate() const { return rotating() ? frame_->rotation_rate() : 0.0; }
+  // The rotating frame's rotation_rate() whichever frame is active (0 where it is unavailable).
+  double frame_rotation_rate() const { return rotating_ ? frame_->rotation_rate() : 0.0; }
 
  private:
   std::unique_ptr<control::HomogeneousFlow> flow_;

@@ -564,6 +564,18 @@ constexpr int kTvForcingMaxHalvings = 40;
 // the exact solution in s instead (Run::tv_phase with no forcing: one step to the freeze); below
 // it nominal runs keep the stepped method, bitwise.
 constexpr double kTvNominalTurnRate = 100.0;
+// The delayed loop's predictor (delayed_simulator.hpp) is an observed run (its ControlHistory
+// takes u per step), which kept the fixed frame: on rand04_stiff (above) under u_ct, T = 1,
+// tau = T/4, the nominal flow turns at 364 rad per unit sigma, ~1,600 turns to the arrival, and
+// Adams took 149,407 steps (order 5 at h = 2.0e-4 in sigma throughout) to a settling time 1.03e-10
+// T off T + tau (the engine's claim: 1e-10 T; rtol 1e-11 / 1e-13: 3.3e-10 / 1.3e-11, 176,366 /
+// 164,170 steps, 3e-13 the step limit). Above this rate (the shipped plants' nominal flows turn at
+// most at 66, as tv's M: the same matrix) such runs take the rotating frame, its steps cut into
+// pieces of at most kObservedTurnAngle rad of the fastest turn for the observer: the history's
+// Chebyshev interpolant of degree 8 (control_history.hpp) is then within
+// (a/2)^9 / (2^8 9!) = 4e-14 of u relative to its size at a = 0.5 rad.
+constexpr double kObservedRotatingTurnRate = kTvNominalTurnRate;
+constexpr double kObservedTurnAngle = 0.5;
 // max|u| inside a polar step (Simulator::Run::record_control_inside_step). Steps in the rotating
 // frame (rotating_frame.hpp) span whole turns of the nominal flow (8 steps per oscillator run),
 // so the maximum over step ends alone missed the peak (fxt from (0.2, 0): 3.678 against 3.709),
@@ -1158,9 +1170,13 @@ RunResult Simulator::Run::execute() {
   loop_.set_handover(U0_.radius == 0, !q1_.is_zero(), centred_ != nullptr && rest_eligible_);
   physical_loop_.start_run(N0_, law_ws_);
   // An observed run keeps the fixed frame: the observer (the delayed simulator's ControlHistory)
-  // interpolates u on each step, which needs steps short in t, not the rotating frame's.
+  // interpolates u on each step, which needs steps short in t, not the rotating frame's; unless
+  // the nominal flow turns faster than kObservedRotatingTurnRate, where the rotating frame's
+  // steps are cut into pieces for it (observe_polar_step).
   // The rotating frame works in the law's own normalisation c (rotating_frame.hpp).
-  integrator_.select(observer_ == nullptr, frame_scale_ratio());
+  integrator_.select(observer_ == nullptr ||
+                         integrator_.frame_rotation_rate() > kObservedRotatingTurnRate,
+                     frame_scale_ratio());
   tail_form_ = tail_eligible(arrival_active);
   if (tail_form_) {
     // |gamma'| <= ||a|| omega, and the record's start level (kTailAccuracy).
@@ -1891,9 +1907,23 @@ void Simulator::Run::observe_polar_step(double t_now, double sigma_now) {
     sigma_at(t, t_now, sigma_now, rate_from_state);
     loop_.evaluate(y_dense_.data(), xi_o_, xi_mo_, out, probe_ws_);
   };
-  observer_->smooth(observed_t_, t_now, observed_break_, FunctionSource<decltype(u_at)>(u_at));
-  observed_t_ = t_now;
-  observed_break_ = false;
+  // In the rotating frame (kObservedRotatingTurnRate) pieces of at most kObservedTurnAngle of
+  // the fastest turn, their ends in t from the dense output.
+  const double rate = integrator_.rotation_rate();
+  const int pieces =
+      rate > 0 ? static_cast<int>(std::ceil((sigma_now - sigma_prev_) * rate / kObservedTurnAngle))
+               : 1;
+  for (int k = 1; k <= pieces; ++k) {
+    double t_k = t_now;
+    if (k < pieces) {
+      integrator_.dense(sigma_prev_ + (sigma_now - sigma_prev_) * k / pieces, y_dense_, 0);
+      t_k = loop_.time(y_dense_.data());
+      if (!(t_k > observed_t_ && t_k < t_now)) continue;
+    }
+    observer_->smooth(observed_t_, t_k, observed_break_, FunctionSource<decltype(u_at)>(u_at));
+    observed_t_ = t_k;
+    observed_break_ = false;
+  }
 }
 
 // ---- The origin ----------------------------------------------------------------------------

@@ -144,7 +144,7 @@ struct HomogeneousCoordinates;
 // Observes the control signal u(t) of a Simulator run (the delayed simulator records it in its
 // ControlHistory, delayed_simulator.hpp). Pieces are reported in increasing t and tile [0, end of
 // the run] without gaps (each starts where the previous one ended): one per accepted CVODE step
-// (smooth; `source` evaluates u on the step's dense output, in physical time), the short
+// (in the rotating frame pieces of it, simulator.cpp kObservedRotatingTurnRate; smooth; `source` evaluates u on the step's dense output, in physical time), the short
 // extrapolated stretch [t_a, t_s] before the origin (u(t_a), constant), the stay at the origin
 // (the equivalent control: constant between jumps of q2, or smooth stretches of at most
 // h_check), and the explicit exit step (constant). `breakpoint`: u or one of its derivatives may

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <string>
 
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include "design/prescribed_time_design.hpp"
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
@@ -188,6 +190,40 @@ TEST(StiffRandomPlant, TimeVaryingNominalIsTheClosedFormToTheFreeze) {
   EXPECT_EQ(checked, 1000);
   EXPECT_LT(worst, 1e-9 * sup_x);
   EXPECT_LE(res.steps, 10);
+}
+
+// u_ct under the input delay tau = T/4 on rand04_stiff at T = 1 (tools/plant_audit.py's delay
+// condition): the predictor loop is observed (its ControlHistory), so it kept the fixed frame, and
+// its nominal flow turns at 364 rad per unit sigma (~1,600 turns to the arrival): 149,407 Adams
+// steps and a settling time 1.03e-10 T off T + tau (main dff9f9d), above the engine's 1e-10 T.
+// It now takes the rotating frame (kObservedRotatingTurnRate). The truth: the predictor y obeys
+// the nominal loop from y0 = e^{A tau} x0 (eq. predictor), so y(t) is u_ct's closed form from y0
+// (nominal_closed_form.hpp) and settles at T exactly (Theorem thm:PT_hom_control), x at T + tau.
+// Measured: settling time 8e-15 T below T + tau, y within 4.2e-10 sup ||y|| of the closed form
+// (the problem's own conditioning on this design, see the test above), 4,571 steps.
+TEST(StiffRandomPlant, DelayedCtSettlesAtTPlusTau) {
+  Scenario sc = stiff_random_plant(control::ControllerKind::ct);
+  ClosedLoopSpec& spec = sc.spec;
+  spec.delay.tau = 0.25 * spec.design.T;
+  spec.horizon = 2.0 * spec.design.T + spec.delay.tau;
+  const RunResult res = make_simulator(spec)->run(sc.x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  const double T = spec.design.T;
+  const double tolerance = spec.design.certificate.settling_rate_error * T +
+                           res.settling_time_error_bound + 10 * spec.integrator.rtol * T;
+  EXPECT_NEAR(res.settling_time, T + spec.delay.tau, tolerance);
+  EXPECT_LT(tolerance, 2e-11 * T);  // the premise: the failure (1.03e-10 T) lies outside
+  const Vector y0 = (spec.design.A * spec.delay.tau).exp() * sc.x0;
+  double worst = 0, y_sup = 0;
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] < T; ++k) {
+    const Vector truth = nominal_closed_form(spec.design, y0, res.t[k]);
+    worst = std::max(worst, (res.y.col(k) - truth).norm());
+    y_sup = std::max(y_sup, truth.norm());
+  }
+  std::printf("rand04_stiff ct delayed: settling %.17g, y worst %.3g sup|y|, steps %ld\n",
+              res.settling_time, worst / y_sup, res.steps);
+  EXPECT_LT(worst, 1e-9 * y_sup);
+  EXPECT_LE(res.steps, 10'000);
 }
 
 }  // namespace
