@@ -6,10 +6,13 @@
 #include <cmath>
 #include <string>
 
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include "design/prescribed_time_design.hpp"
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "simulation/nominal_closed_form.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
 
@@ -144,6 +147,83 @@ TEST(DelayExtremes, UnresolvedFinalStateOfTheDelayedPlantIsSaid) {
   EXPECT_GT(d, 1e-9);  // the open-loop rounding kept (y(2) = 0)
   EXPECT_EQ(res.y.col(last - 1000).norm(), 0.0);
   EXPECT_NE(res.message.find("x is not resolved at the end"), std::string::npos) << res.message;
+}
+
+// The random stiff plant rand04_stiff (tests/data/random_plant_rand04_stiff.yaml; eigenvalues of A
+// -0.51 .. -7,135), law and condition set by the test.
+Scenario stiff_random_plant(control::ControllerKind kind) {
+  const auto s = scenario::load_scenario_file(std::string(PTSIM_SOURCE_DIR) +
+                                              "/tests/data/random_plant_rand04_stiff.yaml");
+  Scenario sc{scenario::closed_loop_spec(s), s.initial_states.front()};
+  sc.spec.controller.kind = kind;
+  return sc;
+}
+
+// tv without noise or disturbance on rand04_stiff at T = 1: its loop in s = -ln(1 - t/T) turns at
+// |mu| = 364 per unit s (kTvNominalTurnRate), and the stepped method reached the step limit at
+// t = 0.999905, before the freeze (main dff9f9d: 130,508 Adams steps in sigma to the hand-over,
+// then BDF in t). The run now takes the exact solution in s to the freeze. The truth: along the
+// nominal u_ct trajectory from x0 (||x0 / ||x0|| ||_d = 1) ||x / ||x0|| ||_d = 1 - t/T, so u_ct's
+// gain K0 + K_T d(-ln ||x / ||x0|| ||_d) is tv's K0 + K_T d(s) there, and tv's trajectory is u_ct's
+// closed form (nominal_closed_form.hpp) up to the freeze. Measured: worst 3.3e-10 sup ||x|| over
+// the samples t <= T (1 - 1e-6), sup ||x|| = 3.8e2 ||x0|| (the design's transient), 2 steps. The
+// bound 1e-9 sup ||x|| is the problem's own conditioning, not the method's: the design's
+// matrices in double (|A0| = 3.5e4 in x) perturb the loop by ~eps |A0| T per unit s, grown by the
+// transient (~4e-8 absolute); a 40-digit exponential (mpmath) of the same double design differs
+// from the run by 1.3e-10 sup ||x||, from the closed form by about as much. Horizon T: the frozen
+// loop after it (the linear phase, ~8e5 sub-steps to the numerical zero) is not what is tested.
+TEST(StiffRandomPlant, TimeVaryingNominalIsTheClosedFormToTheFreeze) {
+  Scenario sc = stiff_random_plant(control::ControllerKind::tv);
+  sc.spec.horizon = sc.spec.design.T;
+  const RunResult res = make_simulator(sc.spec)->run(sc.x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
+  const double t_freeze = sc.spec.design.T * (1.0 - sc.spec.controller.tv_freeze_fraction);
+  double worst = 0, sup_x = 0;
+  Eigen::Index checked = 0;
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] <= t_freeze; ++k, ++checked) {
+    const Vector truth = nominal_closed_form(sc.spec.design, sc.x0, res.t[k]);
+    worst = std::max(worst, (res.x.col(k) - truth).norm());
+    sup_x = std::max(sup_x, truth.norm());
+  }
+  std::printf("rand04_stiff tv nominal: worst %.3g sup|x|, sup|x| %.3g, steps %ld\n", worst / sup_x,
+              sup_x, res.steps);
+  EXPECT_EQ(checked, 1000);
+  EXPECT_LT(worst, 1e-9 * sup_x);
+  EXPECT_LE(res.steps, 10);
+}
+
+// u_ct under the input delay tau = T/4 on rand04_stiff at T = 1 (tools/plant_audit.py's delay
+// condition): the predictor loop is observed (its ControlHistory), so it kept the fixed frame, and
+// its nominal flow turns at 364 rad per unit sigma (~1,600 turns to the arrival): 149,407 Adams
+// steps and a settling time 1.03e-10 T off T + tau (main dff9f9d), above the engine's 1e-10 T.
+// It now takes the rotating frame (kObservedRotatingTurnRate). The truth: the predictor y obeys
+// the nominal loop from y0 = e^{A tau} x0 (eq. predictor), so y(t) is u_ct's closed form from y0
+// (nominal_closed_form.hpp) and settles at T exactly (Theorem thm:PT_hom_control), x at T + tau.
+// Measured: settling time 8e-15 T below T + tau, y within 4.2e-10 sup ||y|| of the closed form
+// (the problem's own conditioning on this design, see the test above), 4,571 steps.
+TEST(StiffRandomPlant, DelayedCtSettlesAtTPlusTau) {
+  Scenario sc = stiff_random_plant(control::ControllerKind::ct);
+  ClosedLoopSpec& spec = sc.spec;
+  spec.delay.tau = 0.25 * spec.design.T;
+  spec.horizon = 2.0 * spec.design.T + spec.delay.tau;
+  const RunResult res = make_simulator(spec)->run(sc.x0, run_seed(1, 0));
+  ASSERT_EQ(res.status, RunStatus::settled) << res.message;
+  const double T = spec.design.T;
+  const double tolerance = spec.design.certificate.settling_rate_error * T +
+                           res.settling_time_error_bound + 10 * spec.integrator.rtol * T;
+  EXPECT_NEAR(res.settling_time, T + spec.delay.tau, tolerance);
+  EXPECT_LT(tolerance, 2e-11 * T);  // the premise: the failure (1.03e-10 T) lies outside
+  const Vector y0 = (spec.design.A * spec.delay.tau).exp() * sc.x0;
+  double worst = 0, y_sup = 0;
+  for (Eigen::Index k = 0; k < res.t.size() && res.t[k] < T; ++k) {
+    const Vector truth = nominal_closed_form(spec.design, y0, res.t[k]);
+    worst = std::max(worst, (res.y.col(k) - truth).norm());
+    y_sup = std::max(y_sup, truth.norm());
+  }
+  std::printf("rand04_stiff ct delayed: settling %.17g, y worst %.3g sup|y|, steps %ld\n",
+              res.settling_time, worst / y_sup, res.steps);
+  EXPECT_LT(worst, 1e-9 * y_sup);
+  EXPECT_LE(res.steps, 10'000);
 }
 
 }  // namespace
