@@ -223,6 +223,23 @@ def random_plants(count, seed):
     return out, rejected
 
 
+def turn_rate(xi, T):
+    """max |Im mu| over the eigenvalues mu of M_T = T (A0 + B K_T) + G_d in the coordinates xi
+    (design/xi of a run file): the rate, in radians per unit of the regularised time sigma
+    (dt/dsigma = T r), at which the nominal homogeneous flow turns theta (theta = e^{s M_T} theta0,
+    rotating_frame.hpp). Under held noise a held value of pt / ct / fxt after T is a collapse of
+    the measurement in that flow (centred_polar_integrator.hpp), which a step-by-step method
+    resolves turn by turn (>= 2 steps per turn). Measured (ct, noise 1e-6 ||x0|| held 1e-2 T,
+    T = 1; rate, steps per held value after T): rand08_stiff_mimo (seed 2) 46.3, 197 (144 of them
+    in the ~3.1 units of sigma of the collapse before the rest point's frame, 23 turns);
+    rand07_mimo_unstable 17.3, 86; rand11_mimo 16.0, 71; dc motor 7.4, 54; triple integrator 4.8,
+    41; cart-pole 8.6, 13 (an indicator of the cost, not a predictor).
+    """
+    A0, B, KT = (np.asarray(xi[k][()], dtype=float) for k in ("A0", "B", "KT"))
+    lam = np.asarray(xi["lambda"][()], dtype=float).ravel()
+    return float(np.max(np.abs(np.linalg.eigvals(T * (A0 + B @ KT) + np.diag(lam)).imag)))
+
+
 def matrix_arg(M):
     return "; ".join(" ".join(repr(float(v)) for v in row) for row in M)
 
@@ -352,6 +369,8 @@ def run_checked(job):
                    max_abs_u=float(a["max_abs_u"]), final_residual=float(a["final_residual"]),
                    message=str(a["message"]))
         finite = all(np.all(np.isfinite(r[k][()])) for k in ("x", "u") if k in r)
+        if "design/xi" in f:
+            rec["turn_rate"] = turn_rate(f["design/xi"], T)
         expected = T + tau
         if law == "fxt":
             # The fixed-time law's c = max(||y0||, 1) (y0 = e^{A tau} x0, the predictor's start):
@@ -372,7 +391,9 @@ def run_checked(job):
         budget = 2000 + 20 * math.ceil(2.0 / noise[1])
         rec["budget"] = budget
         if rec["steps"] > budget:
-            problems.append(f"steps {rec['steps']} over the budget {budget}")
+            turns = f" (nominal flow turns {rec['turn_rate']:.3g} rad per unit sigma)" \
+                if "turn_rate" in rec else ""
+            problems.append(f"steps {rec['steps']} over the budget {budget}{turns}")
     if condition in ("nominal", "delay") and law in ("pt", "ct", "fxt"):
         err = abs(rec["settling_time"] - expected) if math.isfinite(rec["settling_time"]) else math.inf
         rec["settling_error"] = err / T
