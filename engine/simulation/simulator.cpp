@@ -459,6 +459,16 @@ constexpr double kFxtSlowToleranceCap = 1e-8;
 // motor, stiff, cart-pole pt / ct, noise 1e-6 held T/100), 1e-8 times that factor still cart-pole
 // pt / ct +11 % (6,969 -> 7,735), errors not measured: there the cap is not applied.
 constexpr double kPtCtSlowToleranceCap = 1e-8;
+// The linear phase's sub-steps (LinearSegmentPropagator::substep) count as right-hand-side
+// evaluations, not as steps, so the step limit did not bound them: on a design whose frozen tv
+// loop turns at 3.6e8 rad per T (tests/data/random_plant_rand04_stiff.yaml under held noise) the
+// state settles within 1e-4 T of each jump to a rounding floor 2e-13 ||x*|| (balanced norm) from
+// the rest point, twice LinearSegmentPropagator::kAtRest, so each held value of 1e-2 T was
+// sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could not
+// interrupt (signals are read between runs). A run stops with solver_failure once its sub-steps
+// exceed this many per allowed step (2e8 at the default limit, about a minute of sub-steps); the
+// runs of the shipped plants take far fewer (the audit: rhs evaluations, tools/plant_audit.py).
+constexpr long kLinearSubstepsPerStep = 1000;
 // The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
 // phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
 // as every later held value is (Run::restart_physical), not by CVODE's Adams in t from a fresh
@@ -2741,6 +2751,15 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       recorder_.record_control(u_);
     }
     while (t < t_end) {
+      if (linear_substeps_ > kLinearSubstepsPerStep * spec_.integrator.max_steps) {
+        std::ostringstream msg;
+        msg << "linear phase: " << kLinearSubstepsPerStep << " x max_steps ("
+            << spec_.integrator.max_steps << ") sub-steps of the exact propagator reached at t = "
+            << t << " (the held value's rest point is not met to "
+            << LinearSegmentPropagator::kAtRest << " of itself)";
+        fail(RunStatus::solver_failure, msg.str());
+        return Next::done;
+      }
       const double h = at_rest ? std::min(prop.rest_substep(), t_end - t)
                                : std::min(prop.substep(since_jump), t_end - t);
       const bool last = h >= t_end - t;

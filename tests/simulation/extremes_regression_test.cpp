@@ -226,5 +226,31 @@ TEST(StiffRandomPlant, DelayedCtSettlesAtTPlusTau) {
   EXPECT_LE(res.steps, 10'000);
 }
 
+// tv under held measurement noise (1e-6 ||x0|| held T/100) on rand04_stiff: after the freeze the
+// frozen loop turns at 3.6e8 rad per T, and its linear phase's state settles within 1e-4 T of
+// each jump to a rounding floor 2e-13 of the rest point (balanced norm; raw components oscillate
+// at ~1e-8 without decaying, traced), above LinearSegmentPropagator::kAtRest = 1e-13, so every
+// held value was sub-stepped at 1/64 turn, ~3.7e7 sub-steps each, and the run did not end
+// (main 95e7fe5: > 9 min of CPU at t = 1.0016). The sub-steps now count against the step limit
+// (kLinearSubstepsPerStep x max_steps; simulator.cpp): at max_steps 200 the run stops at t =
+// 1.00004 with solver_failure and says why, in 0.13 s. Not a fix of the floor itself (a rest test
+// relative to the map's own rounding at x*: not done), a bound on a run that would not end.
+// Without the change this test does not end either (ctest's 600 s timeout fails it).
+TEST(StiffRandomPlant, TimeVaryingHeldNoiseStopsAtTheSubstepLimitAndSaysWhy) {
+  Scenario sc = stiff_random_plant(control::ControllerKind::tv);
+  sc.spec.horizon = 1.1 * sc.spec.design.T;
+  sc.spec.integrator.max_steps = 200;
+  sc.spec.noise.signal.kind = plant::SignalKind::random;
+  sc.spec.noise.signal.amplitude = Vector::Constant(sc.x0.size(), 1e-6 * sc.x0.norm());
+  sc.spec.noise.signal.period = 1e-2 * sc.spec.design.T;
+  const RunResult res = make_simulator(sc.spec)->run(sc.x0, run_seed(1, 0));
+  EXPECT_EQ(res.status, RunStatus::solver_failure);
+  EXPECT_NE(res.message.find("sub-steps of the exact propagator"), std::string::npos) << res.message;
+  ASSERT_GT(res.t.size(), 0);
+  const double t_end = res.t[res.t.size() - 1];
+  EXPECT_GE(t_end, sc.spec.design.T);  // samples up to T at least: it got past the freeze
+  EXPECT_LT(t_end, sc.spec.horizon);
+}
+
 }  // namespace
 }  // namespace ptsim::simulation
