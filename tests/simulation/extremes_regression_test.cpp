@@ -72,6 +72,18 @@ TEST(NoiseExtremes, SwitchSurfaceRightAfterAPhysicalRestartIsSteppedThrough) {
   EXPECT_LE(a.run_steps, 1'000);
 }
 
+// `spec` under tv with the input delay tau to the horizon, samples every 1e-3 (uniform), no
+// error estimate: the delayed tv cases below.
+ClosedLoopSpec delayed_tv_sampled(ClosedLoopSpec spec, double tau, double horizon) {
+  spec.controller.kind = control::ControllerKind::tv;
+  spec.delay.tau = tau;
+  spec.horizon = horizon;
+  spec.output.sampling = OutputSampling::uniform;
+  spec.output.sample_period = 1e-3;
+  spec.integrator.error_estimate = false;
+  return spec;
+}
+
 // The time-varying baseline's numerical zero under a long delay on an unstable plant: the cart-pole
 // (scenarios/plant_cart_pole.yaml, pole eigenvalue 4.646) at T = 1 with tau = 4 T (--tau 4). The
 // predictor loop's y reaches r < 1e-150 at t_z = 1.00022 (u_tv frozen at T - 1e-6 T, gains ~1e6)
@@ -87,13 +99,7 @@ TEST(NoiseExtremes, SwitchSurfaceRightAfterAPhysicalRestartIsSteppedThrough) {
 // t_z + tau is unchanged (checked at t = 5: x(5) against y(1), 2e-4 relative, as before).
 TEST(DelayExtremes, TimeVaryingNumericalZeroIsTheDelayedPlantsArrival) {
   Scenario sc = shipped_at("plant_cart_pole.yaml", 1.0);
-  ClosedLoopSpec spec = sc.spec;
-  spec.controller.kind = control::ControllerKind::tv;
-  spec.delay.tau = 4.0;
-  spec.horizon = 6.0;
-  spec.output.sampling = OutputSampling::uniform;
-  spec.output.sample_period = 1e-3;
-  spec.integrator.error_estimate = false;
+  const ClosedLoopSpec spec = delayed_tv_sampled(sc.spec, 4.0, 6.0);
   const RunResult res = make_simulator(spec)->run(sc.x0, run_seed(1, 0));
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
   ASSERT_NE(res.message.find("numerical zero"), std::string::npos) << res.message;
@@ -130,14 +136,9 @@ TEST(DelayExtremes, UnresolvedFinalStateOfTheDelayedPlantIsSaid) {
   Matrix A = Matrix::Zero(n, n), B = Matrix::Zero(n, 1);
   for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1.0;
   B(n - 1, 0) = 1.0;
-  ClosedLoopSpec spec;
-  spec.design = design::design_prescribed_time(A, B, 1.0);
-  spec.controller.kind = control::ControllerKind::tv;
-  spec.delay.tau = 1.0;
-  spec.horizon = 3.0;
-  spec.output.sampling = OutputSampling::uniform;
-  spec.output.sample_period = 1e-3;
-  spec.integrator.error_estimate = false;
+  ClosedLoopSpec plain;
+  plain.design = design::design_prescribed_time(A, B, 1.0);
+  const ClosedLoopSpec spec = delayed_tv_sampled(plain, 1.0, 3.0);
   const Vector x0 = Vector::Unit(n, 0);
   const RunResult res = make_simulator(spec)->run(x0, run_seed(1, 0));
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;
