@@ -291,6 +291,11 @@ DelayedSimulator::DelayedSimulator(const ClosedLoopSpec& spec)
 
 DelayedSimulator::~DelayedSimulator() = default;
 
+void DelayedSimulator::set_stop(StopRequest stop) {
+  feedback_->set_stop(stop);
+  RunSimulator::set_stop(std::move(stop));
+}
+
 // One run's state: the observer of the feedback loop's control, and the plant's integration,
 // advanced behind it.
 class DelayedSimulator::Run final : public ControlObserver {
@@ -400,6 +405,7 @@ class DelayedSimulator::Run final : public ControlObserver {
           message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_now);
           return;
         }
+        if (stopped()) return;
         // The scale follows the trajectory at every step, not only at the ends of intervals: after
         // the feedback loop's arrival the history is one constant piece to the horizon, and the
         // plant's last interval runs from there to the snap at t_s + tau in one go (the chain at
@@ -536,6 +542,7 @@ class DelayedSimulator::Run final : public ControlObserver {
         message_ = "plant: " + step_limit_text(s_.spec_.integrator.max_steps, t_x_);
         return;
       }
+      if (stopped()) return;
       h.drop_before(s_x_);
     }
   }
@@ -572,6 +579,14 @@ class DelayedSimulator::Run final : public ControlObserver {
     out = scale_ * z_dense_;
   }
 
+  // A stop requested (RunSimulator::set_stop), polled after every plant step: the run ends at t_x.
+  bool stopped() {
+    if (!s_.stop_requested()) return false;
+    failed_ = interrupted_ = true;
+    message_ = interrupted_text(t_x_);
+    return true;
+  }
+
   // x left double precision at t_now (largest finite ||x||_inf before: `largest`).
   void fail_beyond_double(double t_now, double largest) {
     failed_ = true;
@@ -599,12 +614,15 @@ class DelayedSimulator::Run final : public ControlObserver {
       failed_ = true;
       if (message_.empty()) message_ = "plant: stopped at t = " + std::to_string(t_x_);
     }
-    if (failed_) res_.status = RunStatus::solver_failure;  // DelayedSimulator::run says which
+    if (failed_)  // DelayedSimulator::run says which
+      res_.status = interrupted_ ? RunStatus::interrupted : RunStatus::solver_failure;
     recorder_.finish(r_of(x_), feedback_samples);
     if (s_.check_predictor_) s_.diagnostics_.predicted.conservativeResize(n_, recorder_.samples());
   }
 
   bool failed() const { return failed_; }
+  bool interrupted() const { return interrupted_; }
+  double time() const { return t_x_; }  // the plant's time reached
   const std::string& message() const { return message_; }
   long steps() const { return exact_ ? exact_steps_ : s_.integrator_->steps() - steps0_; }
   long rhs_evaluations() const {
@@ -706,7 +724,7 @@ class DelayedSimulator::Run final : public ControlObserver {
   const Vector no_control_;  // the plant's samples hold no u (SampleRows::m = 0)
   RunRecorder recorder_;
   double t_x_ = 0, s_x_ = 0, t_prev_ = 0, snap_time_ = kInf, last_log_r_ = kNaN;
-  bool failed_ = false;
+  bool failed_ = false, interrupted_ = false;  // interrupted_: failed_ by a stop request
   std::string message_;
   long steps0_ = 0, rhs0_ = 0, reinitializations_ = 0;
 };
@@ -788,6 +806,13 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
   res.events = fb.events;
   res.reinitializations = fb.reinitializations + run.reinitializations();
 
+  // Stopped on request (the plant or the predictor loop, which share the StopRequest): the
+  // plant's samples up to its time (it lags the loop by up to kPlantLagFraction tau).
+  if (fb.status == RunStatus::interrupted || run.interrupted()) {
+    res.status = RunStatus::interrupted;
+    res.message = interrupted_text(run.time());
+    return res;
+  }
   if (fb.status == RunStatus::solver_failure || fb.status == RunStatus::event_limit) {
     res.status = fb.status;
     res.message = "predictor loop: " + fb.message;

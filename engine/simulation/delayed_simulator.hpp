@@ -97,6 +97,8 @@ class DelayedSimulator final : public RunSimulator {
   // coordinates are scaled by ||y0||).
   RunResult run(const Vector& x0, std::uint64_t seed) override;
   const ClosedLoopSpec& spec() const override { return spec_; }
+  // Polled by the plant's steps and the predictor loop's (feedback_).
+  void set_stop(StopRequest stop) override;
 
   // What the last run measured about itself (tests, benchmarks).
   struct Diagnostics {

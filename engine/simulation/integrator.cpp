@@ -207,4 +207,10 @@ std::string step_limit_text(long max_steps, double t) {
   return msg.str();
 }
 
+std::string interrupted_text(double t) {
+  std::ostringstream msg;
+  msg << "interrupted at t = " << t;
+  return msg.str();
+}
+
 }  // namespace ptsim::simulation

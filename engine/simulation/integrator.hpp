@@ -167,5 +167,7 @@ class Integrator {
 // time), and the run's step cap.
 std::string failure_text(const Integrator& integrator, double t);
 std::string step_limit_text(long max_steps, double t);
+// The message of a run stopped on request (RunStatus::interrupted) at the run's time t.
+std::string interrupted_text(double t);
 
 }  // namespace ptsim::simulation

@@ -109,7 +109,7 @@ void RunRecorder::all_levels_reached(double t) {
 void RunRecorder::finish(double r_end, Eigen::Index max_samples) {
   count_ = std::min(count_, max_samples);
   if (count_ < res_.t.size()) resize_samples(count_);
-  if (res_.status == RunStatus::solver_failure || res_.status == RunStatus::event_limit) return;
+  if (!reached_horizon(res_.status)) return;  // failed or interrupted
   for (std::size_t j = 0; j < res_.epsilons.size(); ++j)
     if (r_end <= res_.epsilons[j])
       res_.epsilon_settling_times[j] = std::isnan(candidate_[j]) ? 0.0 : candidate_[j];

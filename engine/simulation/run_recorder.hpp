@@ -5,7 +5,7 @@
 // epsilon-settling times from the crossings of r = ||x/||x0|| ||_d.
 //
 // Contract: samples are emitted in increasing time, each once; a run that ends early (solver
-// failure) keeps exactly the samples it reached (finish() cuts the arrays back). Besides the grid
+// failure, interrupted) keeps exactly the samples it reached (finish() cuts the arrays back). Besides the grid
 // `times`, emit_off_grid() adds a sample at an instant the grid does not have (the arrival
 // instant t_s with output.sampling log_to_T, output_grid.hpp): the arrays then hold one such
 // sample without reallocating, further ones (a run that arrives again after leaving the origin)
@@ -94,7 +94,7 @@ class RunRecorder {
 
   // Cuts the arrays to the samples emitted (at most `max_samples`: the delayed simulator keeps only
   // the samples its feedback loop reached as well) and sets the epsilon-settling times from r at
-  // the end (`r_end`) for a run that ended with a status other than a failure.
+  // the end (`r_end`) for a run that reached the horizon (not failed, not interrupted).
   void finish(double r_end, Eigen::Index max_samples = std::numeric_limits<Eigen::Index>::max());
 
  private:

@@ -20,6 +20,10 @@ enum class RunStatus {
   not_settled,      // x != 0 at the horizon
   solver_failure,   // CVODE failed; message holds CVODE's flag name and text
   event_limit,      // more origin arrivals/exits than IntegratorSettings::max_origin_events
+  // Stopped on request (RunSimulator::set_stop: `ptsim run` on SIGINT/SIGTERM) before the
+  // horizon; message "interrupted at t = ...". Its samples and statistics are those of the
+  // uninterrupted run up to that t (a prefix, bitwise); not a result: `ptsim sweep` never writes it.
+  interrupted,
 };
 inline const char* to_string(RunStatus s) {
   switch (s) {
@@ -27,6 +31,7 @@ inline const char* to_string(RunStatus s) {
     case RunStatus::not_settled: return "not_settled";
     case RunStatus::solver_failure: return "solver_failure";
     case RunStatus::event_limit: return "event_limit";
+    case RunStatus::interrupted: return "interrupted";
   }
   return "unknown";
 }
@@ -80,9 +85,9 @@ inline bool reached_horizon(RunStatus s) {
   return s == RunStatus::settled || s == RunStatus::not_settled;
 }
 
-// A failed run (solver_failure, event_limit) stopped before the horizon: sets the statistics it
-// did not reach to NaN, so that no number of a failed run reads as a result (a final residual of
-// 0 looks perfect). Called where results leave the engine: the run and replay commands and the
+// A failed run (solver_failure, event_limit) or an interrupted one stopped before the horizon:
+// sets the statistics it did not reach to NaN, so that no number of such a run reads as a result
+// (a final residual of 0 looks perfect). Called where results leave the engine: the run and replay commands and the
 // sweep's row conversion.
 inline void clear_unreached_statistics(RunResult& r) {
   if (reached_horizon(r.status)) return;

@@ -301,7 +301,7 @@ void SampledSimulator::Run::hold_exact(long k, double t_k, double t_next, bool l
 }
 
 // With a disturbance: CVODE from t_k to t_next, restarted at every jump of q2. False after a
-// failure (status and message set).
+// failure or a stop request (status and message set).
 bool SampledSimulator::Run::hold_integrated(double t_k, double t_next, bool last) {
   CvodeIntegrator& cvode = *sim_.cvode_;
   sim_.plant_->set_input(v_, N0_);
@@ -327,6 +327,11 @@ bool SampledSimulator::Run::hold_integrated(double t_k, double t_next, bool last
       res_.message = step_limit_text(spec_.integrator.max_steps, t);
       return false;
     }
+    if (sim_.stop_requested()) {
+      res_.status = RunStatus::interrupted;
+      res_.message = interrupted_text(t);
+      return false;
+    }
     if (t >= stop && t < t_next) {  // a jump of q2: restart the multistep history
       cvode.reset(t, cvode.y());
       ++res_.reinitializations;
@@ -344,6 +349,12 @@ RunResult SampledSimulator::Run::execute() {
   for (long k = 0;; ++k) {
     const double t_k = static_cast<double>(k) * h_;
     if (t_k > horizon_) break;
+    if (k % kStopPollInstants == 0 && sim_.stop_requested()) {
+      res_.status = RunStatus::interrupted;
+      res_.message = interrupted_text(t_k);
+      failed = true;
+      break;
+    }
     control(k, t_k);
     observe_instant(t_k, x_, true);
     ++res_.steps;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "simulation/homogeneous_coordinates.hpp"
 
@@ -49,10 +50,25 @@ EstimatingSimulator::EstimatingSimulator(std::unique_ptr<RunSimulator> primary,
       companion_(std::move(companion)),
       design_error_(design_error) {}
 
+void EstimatingSimulator::set_stop(StopRequest stop) {
+  primary_->set_stop(stop);
+  companion_->set_stop(std::move(stop));
+}
+
 RunResult EstimatingSimulator::run(const Vector& x0, std::uint64_t seed) {
   RunResult r = primary_->run(x0, seed);
   if (r.status != RunStatus::settled) return r;
   const RunResult c = companion_->run(x0, seed);
+  if (c.status == RunStatus::interrupted) {
+    // The run itself is complete, its estimate is not: not a result (a sweep recomputes it).
+    std::ostringstream msg;
+    msg.precision(15);
+    msg << "companion run of the error estimate " << c.message
+        << " (the run itself settled at t_s = " << r.settling_time << ")";
+    r.status = RunStatus::interrupted;
+    r.message = msg.str();
+    return r;
+  }
   r.settling_time_error_estimate = settling_time_error_estimate(r, c, design_error_);
   return r;
 }

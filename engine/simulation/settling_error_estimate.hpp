@@ -52,6 +52,8 @@ class EstimatingSimulator final : public RunSimulator {
                       double design_error);
   RunResult run(const Vector& x0, std::uint64_t seed) override;
   const ClosedLoopSpec& spec() const override { return primary_->spec(); }
+  // Both runs poll it; a companion stopped makes the run interrupted (its estimate is not known).
+  void set_stop(StopRequest stop) override;
 
  private:
   std::unique_ptr<RunSimulator> primary_, companion_;

@@ -987,7 +987,19 @@ class Simulator::Run {
   void observe_constant(double t1, const Vector& value, bool breakpoint);
   void observe_origin(double t1);
 
-  bool step_cap_reached(double t_now);
+  // After an accepted step at t_now: the step limit reached (solver_failure) or a stop requested
+  // (interrupted, RunSimulator::set_stop): the status is set and the run ends.
+  bool must_end(double t_now);
+  // A stop requested (polled every kStopPollSubsteps sub-steps of an exact propagator): the
+  // status is set (interrupted at t) and the run ends.
+  bool substep_stop(double t) {
+    return linear_substeps_ % kStopPollSubsteps == 0 && stopped(t);
+  }
+  bool stopped(double t) {
+    if (!sim_.stop_requested()) return false;
+    fail(RunStatus::interrupted, interrupted_text(t));
+    return true;
+  }
   long steps_taken() const {
     return integrator_.steps() - steps0_ + sim_.physical_integrator_->steps() - physical_steps0_ +
            (stiff_ ? stiff_->steps() - stiff_steps0_ : 0) +
@@ -1273,9 +1285,9 @@ void Simulator::Run::zero_solution() {
   std::fill(res_.epsilon_settling_times.begin(), res_.epsilon_settling_times.end(), 0.0);
 }
 
-bool Simulator::Run::step_cap_reached(double t_now) {
+bool Simulator::Run::must_end(double t_now) {
   const long steps = steps_taken();
-  if (steps <= spec_.integrator.max_steps) return false;
+  if (steps <= spec_.integrator.max_steps) return stopped(t_now);
   fail(RunStatus::solver_failure, step_limit_text(spec_.integrator.max_steps, t_now));
   return true;
 }
@@ -1293,7 +1305,7 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
     y_ = integrator_.y();
     const double t_now = loop_.time(y_.data());
     record_polar_step(t_now);
-    if (step_cap_reached(t_now)) return Next::done;
+    if (must_end(t_now)) return Next::done;
     if (outcome == Integrator::Outcome::root) {
       const Next next = polar_events(t_now);
       if (next != Next::polar) return next;
@@ -2112,7 +2124,7 @@ Simulator::Run::Next Simulator::Run::physical_phase() {
     recorder_.record_state(t_now, x_);
     recorder_.record_control(u_);
     t_prev_ = t_now;
-    if (step_cap_reached(t_now)) return Next::done;
+    if (must_end(t_now)) return Next::done;
     if (outcome == Integrator::Outcome::root) {
       const Next next = physical_events(t_now);
       if (next != Next::physical) return next;
@@ -2659,6 +2671,7 @@ int Simulator::Run::linear_region(double& t) {
   recorder_.record_control(u_);
   double since = 0.0;
   for (int k = 0; k < substeps; ++k) {
+    if (substep_stop(t)) return 2;
     const double h = std::min(prop.substep(since), t_end - t);
     const bool last = k + 1 == substeps;
     prop.advance(h, x, u, x_next);
@@ -2689,7 +2702,7 @@ int Simulator::Run::linear_region(double& t) {
   // Back to the physical phase's coordinates (its segment is the held value's, started at the
   // held value's start: the centre -q1 is the same).
   w_ = physical_loop_.start_segment(t, x, segment_floor(t));
-  if (step_cap_reached(t)) return 2;
+  if (must_end(t)) return 2;
   if (t >= spec_.horizon) {
     res_.status = RunStatus::not_settled;
     return 2;
@@ -2751,6 +2764,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       recorder_.record_control(u_);
     }
     while (t < t_end) {
+      if (substep_stop(t)) return Next::done;
       if (linear_substeps_ > kLinearSubstepsPerStep * spec_.integrator.max_steps) {
         std::ostringstream msg;
         msg << "linear phase: " << kLinearSubstepsPerStep << " x max_steps ("
@@ -2814,7 +2828,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
     }
     ++linear_steps_;
     t_prev_ = t;
-    if (step_cap_reached(t)) return Next::done;
+    if (must_end(t)) return Next::done;
     if (t >= spec_.horizon) {
       w_ = physical_loop_.start_segment(t, x, segment_floor(t));  // r at the end (execute())
       res_.status = RunStatus::not_settled;
@@ -2929,6 +2943,7 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
     recorder_.record_control(u_);
     double since_jump = 0.0;
     while (s < s_end) {
+      if (substep_stop(t)) return Next::done;
       double h = std::min(prop.substep(since_jump), s_end - s);
       if (p == 0) {
         b = T * ((s * (lambda - 1.0)).exp() * c.array());  // T e^{-s} d(s) c
@@ -2976,12 +2991,12 @@ Simulator::Run::Next Simulator::Run::tv_phase() {
       x_.noalias() = c_.Phi * xi;
       recorder_.record_state(t, x_);
       recorder_.record_control(u_);
-      if (p > 0 && step_cap_reached(t)) return Next::done;
+      if (p > 0 && must_end(t)) return Next::done;
     }
     if (p == 0) ++linear_steps_;
     ++res_.reinitializations;
     t_prev_ = t;
-    if (step_cap_reached(t)) return Next::done;
+    if (must_end(t)) return Next::done;
   }
   enter_physical(xi, t);  // w_ for the linear phase (and for r at the horizon)
   if (t >= spec_.horizon) {

@@ -104,6 +104,7 @@
 // sliding mode exists and integration continues through the origin's neighbourhood.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -117,6 +118,22 @@
 
 namespace ptsim::simulation {
 
+// A request to end the runs in progress early (the command running them saw SIGINT or SIGTERM;
+// the simulators know nothing of signals): true once they are to stop. Called from the thread
+// that runs the simulator, so it must be safe to call there (e.g. read an atomic flag).
+using StopRequest = std::function<bool()>;
+
+// How often a run polls its StopRequest: at every accepted step of an integrator (polar,
+// physical, centred, stiff; the delayed plant's CVODE or closed-form steps), every
+// kStopPollSubsteps sub-steps of the exact propagators (linear phase, u_ct's linear region, the
+// time-varying baseline before its freeze: a held value can take ~4e7 of them, simulator.cpp
+// kLinearSubstepsPerStep) and every kStopPollInstants instants of a sampled loop without a
+// disturbance (its hold is one matrix product). A sub-step or an instant costs ~0.1-1 us, so a
+// stop is seen within ~1 ms of the request, and the poll (a std::function call, ~2 ns) costs
+// under 1 % of any loop (measured: bench/README.md has none of it in its numbers).
+inline constexpr long kStopPollSubsteps = 256;
+inline constexpr long kStopPollInstants = 256;
+
 // Any closed-loop simulator: built once for a spec (validated, design transformed, memory
 // allocated), then run for many initial states and seeds (sweeps).
 class RunSimulator {
@@ -125,6 +142,18 @@ class RunSimulator {
   // One run from x0 with the run's seed (see simulate_run()).
   virtual RunResult run(const Vector& x0, std::uint64_t seed) = 0;
   virtual const ClosedLoopSpec& spec() const = 0;
+  // Polled during every later run (kStopPollSubsteps above); once it returns true the run ends
+  // at the time t it reached with status interrupted (message interrupted_text(t)), keeping the
+  // samples and statistics recorded up to t: those of the uninterrupted run, bitwise (the poll
+  // changes nothing else). Empty (the default): never. Simulators made of others (the delayed
+  // loop's feedback Simulator, EstimatingSimulator's companion) pass it on.
+  virtual void set_stop(StopRequest stop) { stop_ = std::move(stop); }
+
+ protected:
+  bool stop_requested() const { return stop_ && stop_(); }
+
+ private:
+  StopRequest stop_;
 };
 
 // The simulator the spec asks for: the continuous delay-free Simulator below, the continuous
