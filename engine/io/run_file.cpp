@@ -15,15 +15,17 @@ using simulation::RunStatus;
 static_assert(static_cast<int>(RunStatus::settled) == 0 &&
                   static_cast<int>(RunStatus::not_settled) == 1 &&
                   static_cast<int>(RunStatus::solver_failure) == 2 &&
-                  static_cast<int>(RunStatus::event_limit) == 3,
+                  static_cast<int>(RunStatus::event_limit) == 3 &&
+                  static_cast<int>(RunStatus::interrupted) == 4,
               "RunStatus changed: update the status codes of run_file.hpp");
 
 int run_status_code(RunStatus status) { return static_cast<int>(status); }
 
-std::string status_codes_text() {
+std::string status_codes_text(bool interrupted) {
   std::string text;
   for (RunStatus s : {RunStatus::settled, RunStatus::not_settled, RunStatus::solver_failure,
-                      RunStatus::event_limit}) {
+                      RunStatus::event_limit, RunStatus::interrupted}) {
+    if (s == RunStatus::interrupted && !interrupted) continue;
     if (!text.empty()) text += ", ";
     text += std::to_string(run_status_code(s)) + " " + simulation::to_string(s);
   }

@@ -33,7 +33,8 @@
 //                        (RunResult stores x as n x K, columns = samples; the file stores its
 //                        transpose). Attributes:
 //                          x0 (n doubles), seed (uint64), status (string, simulation::to_string:
-//                          settled, not_settled, solver_failure, event_limit), message (string), settling_time,
+//                          settled, not_settled, solver_failure, event_limit, interrupted),
+//                          message (string), settling_time,
 //                          settling_time_error_bound (the arrival extrapolation's part),
 //                          settling_time_error_estimate (the error estimate of t_s,
 //                          simulation/settling_error_estimate.hpp; doubles, NaN if not settled
@@ -47,11 +48,15 @@
 //                          settling_time, settling_time_error_estimate (doubles, NaN if not
 //                          settled),
 //                          status (int32: 0 settled, 1 not_settled, 2 solver_failure,
-//                                  3 event_limit -- the order of simulation::RunStatus),
+//                                  3 event_limit, 4 interrupted -- the order of
+//                                  simulation::RunStatus; interrupted: the run was stopped by
+//                                  SIGINT/SIGTERM at the t of its message, its samples end
+//                                  there, its statistics over [0, horizon] are NaN),
 //                          final_residual, max_abs_u (doubles),
 //                          steps, rhs_evaluations, events (int64)
 //                        attribute status_codes (string) =
-//                          "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit"
+//                          "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit,
+//                          4 interrupted" (files from before have no 4)
 //
 // h5py:  f = h5py.File(path);  f['runs/0/x'][:, 0];  f['summary'][:]['settling_time'];
 //        f['runs/3'].attrs['status'];  f['scenario'].attrs['yaml'].
@@ -93,9 +98,10 @@ struct RunFileMetadata {
 // The code stored in /summary's status column: the position in simulation::RunStatus.
 // (/runs/<i>'s status attribute is simulation::to_string(status).)
 int run_status_code(simulation::RunStatus status);
-// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit": the code and name of every status
-// (the status_codes attribute of run and sweep files).
-std::string status_codes_text();
+// "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit, 4 interrupted": the code and name
+// of every status (the status_codes attribute of run files); without interrupted (a sweep file's:
+// an interrupted run is never a row) "0 settled, ..., 3 event_limit".
+std::string status_codes_text(bool interrupted = true);
 
 class RunFileWriter {
  public:

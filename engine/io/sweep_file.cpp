@@ -411,7 +411,7 @@ SweepFile SweepFile::create(const std::string& path, const SweepFileHeader& head
     obj.set_attribute("rows_written", std::uint64_t{0});
     obj.set_attribute("messages_written", std::uint64_t{0});
     obj.set_attribute("epsilons", header.epsilons);
-    obj.set_attribute("status_codes", status_codes_text());
+    obj.set_attribute("status_codes", status_codes_text(/*interrupted=*/false));
     obj.set_attribute("chunk_rows", static_cast<std::uint64_t>(header.chunk_rows));
     obj.close();
   }

@@ -64,7 +64,8 @@
 //                          epsilon_settling_times (E doubles, NaN where not reached),
 //                          final_residual, max_abs_u (doubles), steps, rhs_evaluations, events
 //                          (int64), status (int32: 0 settled, 1 not_settled, 2 solver_failure,
-//                          3 event_limit); packed, and the same in memory, so that a chunk is
+//                          3 event_limit; never 4 interrupted: a run stopped by a signal is
+//                          not a row, its chunk is left to --resume); packed, and the same in memory, so that a chunk is
 //                          written without a type conversion (format_version 1 had a message
 //                          string in each row, and converting every row was the largest part
 //                          of the writing thread's work; format_version 2 had no

@@ -119,6 +119,8 @@ void CellStatisticsAccumulator::add(const io::SweepRowSummary& r) {
       break;
     case RunStatus::solver_failure:
     case RunStatus::event_limit: ++c.failed; break;
+    case RunStatus::interrupted:  // never a row (runner.hpp: the run is recomputed)
+      throw std::logic_error("sweep statistics: an interrupted run as a row");
   }
 }
 
