@@ -201,11 +201,18 @@ void RunPool::work() {
       if (it == simulators.end()) {
         if (simulators.size() >= kMaxCached) simulators.clear();
         it = simulators.emplace(cell, simulation::make_simulator(grid_.spec(cell))).first;
+        // A run in progress ends within ~1 ms of the stop (simulator.hpp, kStopPollSubsteps).
+        it->second->set_stop(stopping);
       }
       ComputedRun run{simulate_row(grid_, *it->second, i), 0.0};
       run.seconds = thread_cpu_seconds() - t0;
       {
         std::lock_guard<std::mutex> lock(mutex_);
+        if (run.row.status == simulation::RunStatus::interrupted) {
+          // Not a result: its unit stays incomplete (not written; --resume recomputes it).
+          ++interrupted_;
+          break;
+        }
         done_.push_back(std::move(run));
         if (done_.size() >= wake_rows_) done_cv_.notify_all();
       }
@@ -242,7 +249,7 @@ bool RunPool::finished() const {
 
 std::uint64_t RunPool::dropped() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return queued_;
+  return queued_ + interrupted_;
 }
 
 // ---- ChunkAssembler ----------------------------------------------------------------------------

@@ -19,9 +19,10 @@
 //   ChunkAssembler puts the rows (in any order) back into their units and hands the units out
 //                  in unit order once complete.
 //
-// Stopping (SIGINT/SIGTERM): once stop() returns true, no thread starts a new run (a run in
-// progress completes); units left incomplete are not written (the file only ever holds whole
-// units), complete ones are, in unit order.
+// Stopping (SIGINT/SIGTERM): once stop() returns true, no thread starts a new run and the runs
+// in progress end within ~1 ms (RunSimulator::set_stop) with status interrupted; such a run is
+// not a result and is dropped, so its unit stays incomplete; units left incomplete are not
+// written (the file only ever holds whole units), complete ones are, in unit order.
 
 #include <algorithm>
 #include <atomic>
@@ -97,7 +98,8 @@ double thread_cpu_seconds();
 // Threads computing the runs fed to them, one run at a time, in the order fed.
 class RunPool {
  public:
-  // threads >= 1. stop: polled by the workers before each run (may be empty: never stop).
+  // threads >= 1. stop: polled by the workers before each run and by their simulators during
+  // it (may be empty: never stop).
   RunPool(const Grid& grid, unsigned threads, std::function<bool()> stop);
   ~RunPool();  // stops and joins the workers
   RunPool(const RunPool&) = delete;
@@ -116,7 +118,8 @@ class RunPool {
              std::chrono::milliseconds timeout);
   // Every worker has ended (closed and empty, or stopped) and every row was drained.
   bool finished() const;
-  // Runs fed that no worker will start (stopped): known once finished().
+  // Runs fed that no worker will start or finish (stopped; interrupted runs are dropped): known
+  // once finished().
   std::uint64_t dropped() const;
 
  private:
@@ -128,6 +131,7 @@ class RunPool {
   std::condition_variable feed_cv_, done_cv_;
   std::deque<IndexRange> queue_;  // guarded by mutex_
   std::uint64_t queued_ = 0;      // runs in queue_
+  std::uint64_t interrupted_ = 0;  // runs stopped in progress (dropped)
   std::vector<ComputedRun> done_;
   std::size_t wake_rows_ = 1;
   std::uint64_t low_water_ = 0;
