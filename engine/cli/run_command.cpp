@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <optional>
 
 #include "cli/exit_codes.hpp"
 #include "cli/output_guard.hpp"
@@ -91,8 +92,13 @@ int run_run_command(const RunCommandOptions& options) {
   }
 
   const io::RunFileMetadata meta = run_metadata(sc, options.command_line);
+  // A signal also ends the run in progress (within ~1 ms: simulator.hpp, kStopPollSubsteps),
+  // which is written with status interrupted and the samples it reached.
+  simulator->set_stop([] { return g_stop_signal != 0; });
 
   std::size_t failed = 0, done = 0;
+  std::optional<std::size_t> cut;  // the run a signal interrupted
+  std::string cut_message;
   try {
     io::RunFileWriter writer(options.output, meta, spec.design, existing_policy(options.force));
     for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
@@ -110,9 +116,12 @@ int run_run_command(const RunCommandOptions& options) {
       }
       writer.write_run(i, x0, seed, res);
       ++done;
-      const bool ok = res.status == simulation::RunStatus::settled ||
-                      res.status == simulation::RunStatus::not_settled;
-      if (!ok) ++failed;
+      if (res.status == simulation::RunStatus::interrupted) {
+        cut = i;
+        cut_message = res.message;
+      } else if (!simulation::reached_horizon(res.status)) {
+        ++failed;
+      }
       if (!options.quiet) {
         std::printf("run %zu: x0 = %s  %s", i, format_vector(x0).c_str(),
                     simulation::to_string(res.status));
@@ -129,6 +138,13 @@ int run_run_command(const RunCommandOptions& options) {
     writer.close();
   } catch (const std::exception& e) {
     std::cerr << "ptsim run: " << options.output << ": " << e.what() << "\n";
+    return kExitFailure;
+  }
+  if (cut) {
+    std::cerr << "ptsim run: interrupted by signal " << g_stop_signal << " in run " << *cut << " ("
+              << cut_message << ") after " << *cut << " of " << sc.initial_states.size()
+              << " runs; " << options.output << " holds every completed run and run " << *cut
+              << " up to there (status interrupted)\n";
     return kExitFailure;
   }
   if (g_stop_signal) {
