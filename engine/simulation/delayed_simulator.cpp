@@ -606,8 +606,15 @@ class DelayedSimulator::Run final : public ControlObserver {
   }
 
   // The plant up to the horizon (or the end of the history), then the recorder's end of the run;
-  // at most `feedback_samples` samples are kept (those of the feedback loop's u and y).
-  void finish(Eigen::Index feedback_samples) {
+  // at most `feedback_samples` samples are kept (those of the feedback loop's u and y). After a
+  // stop request (the predictor loop `interrupted`) the plant stays where it is: a last step to
+  // the history's end would not be the uninterrupted run's step (the interpolant of u over a
+  // longer stretch), so its samples would not be that run's.
+  void finish(Eigen::Index feedback_samples, bool interrupted) {
+    if (interrupted && !failed_) {
+      failed_ = interrupted_ = true;
+      message_ = interrupted_text(t_x_);
+    }
     advance(horizon_);
     if (!failed_ && t_x_ < horizon_) {
       // The history ended before the horizon (the feedback loop failed): what was computed stays.
@@ -791,7 +798,7 @@ RunResult DelayedSimulator::run(const Vector& x0, std::uint64_t seed) {
           "disturbance or noise this is not supported (the feedback loop is scaled by ||y0||)");
     throw;
   }
-  run.finish(fb.t.size());
+  run.finish(fb.t.size(), fb.status == RunStatus::interrupted);
 
   // Samples: x and r from the plant, y and u from the feedback loop (same grid).
   const Eigen::Index K = res.t.size();

@@ -29,3 +29,6 @@ ptsim_add_test(NAME simulation_erk_tests SOURCES erk_integrator_test.cpp LIBS pt
 # reference in physical time (plant library scenarios, hence ptsim_scenario).
 ptsim_add_test(NAME simulation_tv_sinusoid_tests SOURCES tv_sinusoid_reference_test.cpp
                LIBS ptsim_simulation ptsim_scenario)
+# RunSimulator::set_stop in every phase family against the uninterrupted run (a prefix, bitwise).
+ptsim_add_test(NAME simulation_stop_request_tests SOURCES stop_request_test.cpp
+               LIBS ptsim_simulation ptsim_scenario)
