@@ -8,11 +8,15 @@
 // test fails saying so.
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
 #include <functional>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -78,15 +82,37 @@ class FrozenChild {
     }
     return n;
   }
-  // Sends `signal` to the frozen child, lets it continue and returns its wait status.
-  int signal_and_wait(int signal) {
+  // Sends `signal` to the frozen child, lets it continue and returns its wait status; with
+  // `cpu_seconds`, the CPU time (user + system) the child had used when it ended.
+  int signal_and_wait(int signal, double* cpu_seconds = nullptr) {
     ::kill(pid_, signal);
     ::kill(pid_, SIGCONT);
     int status = 0;
-    waitpid(pid_, &status, 0);
+    struct rusage usage {};
+    wait4(pid_, &status, 0, &usage);
     reaped_ = true;
     frozen_ = false;
+    if (cpu_seconds)
+      *cpu_seconds = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                     1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
     return status;
+  }
+  // The CPU time (user + system, seconds) the child has used so far (/proc/<pid>/stat); -1 if
+  // unreadable. Measures work independently of the machine's load (the wall clock does not).
+  double cpu_seconds() const {
+    std::ifstream in("/proc/" + std::to_string(pid_) + "/stat");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto close = text.rfind(')');  // the command name may hold spaces
+    if (close == std::string::npos) return -1;
+    std::istringstream fields(text.substr(close + 2));
+    std::string field;
+    long utime = -1, stime = -1;
+    for (int k = 3; k <= 15 && fields >> field; ++k) {  // fields 14, 15: utime, stime
+      if (k == 14) utime = std::stol(field);
+      if (k == 15) stime = std::stol(field);
+    }
+    if (utime < 0 || stime < 0) return -1;
+    return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
   }
   bool frozen() const { return frozen_; }
   // How the child ended when run_until() found it gone: "exit N", "signal N" (for messages).

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +20,7 @@
 
 using ptsim::testing::kExe;
 using ptsim::testing::run_process;
+using ::testing::AnyOf;
 using ::testing::HasSubstr;
 
 namespace {
@@ -177,9 +179,10 @@ void kill_after_some_runs(int signal_number, long* runs_at_kill, int* exit_statu
   std::remove(scenario.c_str());
 }
 
-// SIGTERM: the current run finishes, the file is closed, exit code 1, fewer than all runs, and
-// every written run is complete (its group has the samples and a status).
-TEST(Reliability, SigtermStopsAfterTheCurrentRunWithEverythingWritten) {
+// SIGTERM: the current run ends (status interrupted, unless the signal came between two runs),
+// the file is closed, exit code 1, fewer than all runs, and every run before it is complete (its
+// group has the samples and a status).
+TEST(Reliability, SigtermStopsTheCurrentRunWithEverythingWritten) {
   const std::string out = reliability_temp_path("term.h5");
   long before = 0;
   int status = 0;
@@ -191,7 +194,62 @@ TEST(Reliability, SigtermStopsAfterTheCurrentRunWithEverythingWritten) {
   EXPECT_LT(after, 400);
   const auto last = run_process("h5dump -A -g /runs/" + std::to_string(after - 1) + " " + out);
   EXPECT_EQ(last.exit_code, 0) << last.err;
-  EXPECT_THAT(last.out, HasSubstr("not_settled"));
+  EXPECT_THAT(last.out, AnyOf(HasSubstr("interrupted at t = "), HasSubstr("not_settled")));
+  const auto before_last = run_process("h5dump -A -g /runs/" + std::to_string(after - 2) + " " + out);
+  EXPECT_THAT(before_last.out, HasSubstr("not_settled"));
+  std::remove(out.c_str());
+}
+
+// SIGINT in the middle of one long run: the frozen tv loop of rand04_stiff under held noise
+// sub-steps its rest point's rounding floor (simulator.cpp, kLinearSubstepsPerStep): 2e8
+// sub-steps from t ~ 1, ~60 s of CPU before its solver_failure (2026-12-25; before the stop
+// request `ptsim run` waited for all of it). Now the run ends within a poll (~1 ms), is written
+// with status interrupted and its samples up to the t of its message, and the command exits 1.
+// The child runs 0.5 s after its file exists (set-up done: the run has begun), then is signalled.
+TEST(Reliability, SigintEndsALongRunAtOnceWithItsSamplesWritten) {
+  const std::string scenario = reliability_temp_path("long_run.yaml");
+  {
+    std::ifstream in(kSource + "/tests/data/random_plant_rand04_stiff.yaml");
+    std::ofstream(scenario) << in.rdbuf() << "noise: {kind: random, amplitude: 0.001, period: 0.01}\n";
+  }
+  const std::string out = reliability_temp_path("long_run.h5");
+  long slices = 0;
+  ptsim::testing::FrozenChild child({kExe, "run", scenario, "-o", out, "--quiet"}, [&] {
+    return std::filesystem::exists(out) ? ++slices : 0;
+  });
+  ASSERT_TRUE(child.frozen());
+  ASSERT_GE(child.run_until(5, std::chrono::milliseconds(100)), 5)
+      << "the child exited (" << child.how_it_ended() << ") before it was signalled";
+  const double cpu_at_signal = child.cpu_seconds();
+  ASSERT_GT(cpu_at_signal, 0.0);
+  const auto signalled = std::chrono::steady_clock::now();
+  double cpu_at_exit = 0;
+  const int status = child.signal_and_wait(SIGINT, &cpu_at_exit);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count();
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  // The run had ~60 s of CPU left; the stop, the last write and the exit take milliseconds. The
+  // CPU time is the measure (independent of the machine's load), the wall clock a loose bound.
+  EXPECT_LT(cpu_at_exit - cpu_at_signal, 0.2);
+  EXPECT_LT(wall, 2.0);
+  const auto attrs = run_process("h5dump -A -g /runs/0 " + out);
+  ASSERT_EQ(attrs.exit_code, 0) << attrs.err;
+  EXPECT_THAT(attrs.out, HasSubstr("\"interrupted\""));
+  const auto pos = attrs.out.find("interrupted at t = ");
+  ASSERT_NE(pos, std::string::npos) << attrs.out;
+  const double t_stop = std::stod(attrs.out.substr(pos + 19));
+  EXPECT_GT(t_stop, 0.0);
+  EXPECT_LT(t_stop, 2.0);  // the horizon
+  // The samples (output.sample_period 0.001 from t = 0) up to t_stop: floor(1000 t_stop) + 1 of
+  // them (t_stop printed to 6 digits: +-1).
+  const auto header = run_process("h5dump -H -d /runs/0/t " + out);
+  const auto dims = header.out.find("DATASPACE  SIMPLE { ( ");
+  ASSERT_NE(dims, std::string::npos) << header.out << header.err;
+  const long samples = std::stol(header.out.substr(dims + 22));
+  EXPECT_NEAR(static_cast<double>(samples), std::floor(1000 * t_stop) + 1, 1.0);
+  const auto summary = run_process("h5dump -d /summary " + out);
+  EXPECT_THAT(summary.out, HasSubstr("4 interrupted"));  // the status_codes attribute
+  std::remove(scenario.c_str());
   std::remove(out.c_str());
 }
 

@@ -262,6 +262,62 @@ TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
   std::remove(yaml.c_str());
 }
 
+// A run in progress when the signal comes: the frozen tv loop of rand04_stiff under held noise
+// (cell 1; simulator.cpp, kLinearSubstepsPerStep) sub-steps until max_steps 2000 x 1000, ~0.8 s
+// of CPU in all before its solver_failure (2026-12-25; cell 0 without noise is cheap). Signalled
+// 0.2 s after the cheap row is written, the long run ends within a poll (~1 ms) and is not a row:
+// its unit (chunk size 1) stays to --resume, which recomputes it, and the file then equals an
+// uninterrupted sweep's bitwise. Before the stop request the sweep waited for the whole run.
+TEST(SweepCommand, SignalEndsARunInProgressAndResumeRecomputesIt) {
+  std::string text;
+  {
+    std::ifstream in(kSource + "/tests/data/random_plant_rand04_stiff.yaml");
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("integrator:", 0) != 0 && line.rfind("output:", 0) != 0) text += line + "\n";
+  }
+  text += "integrator: {max_steps: 2000}\nnoise: {kind: random, amplitude: 0.001, period: 0.01}\n"
+          "sweep:\n  runs_per_cell: 1\n  seed: 5\n  initial_state:\n"
+          "    magnitude: {kind: fixed, value: 1.0}\n  grid:\n    noise_amplitude: [0, 1.0e-3]\n";
+  const std::string yaml = write_scenario("long_run.yaml", text);
+  const std::string out = temp_path("long_run.h5"), ref = temp_path("long_run_ref.h5");
+  {
+    long slices = 0;
+    ptsim::testing::FrozenChild child(
+        {kExe, "sweep", yaml, "-o", out, "--quiet", "--threads", "2", "--chunk-size", "1"},
+        [&] { return rows_written(out) >= 1 ? ++slices : 0; });
+    ASSERT_TRUE(child.frozen());
+    ASSERT_GE(child.run_until(2, std::chrono::milliseconds(100)), 2)
+        << "the child exited (" << child.how_it_ended() << ") before it was signalled";
+    ASSERT_EQ(rows_written(out), 1);
+    const double cpu_at_signal = child.cpu_seconds();
+    ASSERT_GT(cpu_at_signal, 0.0);
+    const auto signalled = std::chrono::steady_clock::now();
+    double cpu_at_exit = 0;
+    const int status = child.signal_and_wait(SIGTERM, &cpu_at_exit);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count();
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    // The long run had >= 0.3 s of CPU left; the stop, the statistics and the exit take
+    // milliseconds (CPU time: independent of the machine's load; the wall clock a loose bound).
+    EXPECT_LT(cpu_at_exit - cpu_at_signal, 0.1);
+    EXPECT_LT(wall, 1.5);
+  }
+  EXPECT_EQ(ptsim::io::SweepFile::open(out, false).rows(), 1u);  // the interrupted run is no row
+  const auto resumed = run_process(kExe + " sweep " + yaml + " -o " + out + " --resume -q");
+  EXPECT_EQ(resumed.exit_code, 1) << resumed.err;  // the long run's solver_failure
+  EXPECT_THAT(resumed.err, HasSubstr("1 of 2 runs failed"));
+  ASSERT_EQ(run_process(kExe + " sweep " + yaml + " -o " + ref + " -q --threads 1 --chunk-size 1").exit_code, 1);
+  expect_identical_tables(out, ref);
+  for (const char* object : {"/runs", "/messages", "/cells"}) {
+    const auto d = run_process("h5diff -r " + out + " " + ref + " " + object);
+    EXPECT_EQ(d.exit_code, 0) << object << ": " << d.out << d.err;
+  }
+  std::remove(out.c_str());
+  std::remove(ref.c_str());
+  std::remove(yaml.c_str());
+}
+
 TEST(SweepCommand, SolverFailuresAreRecordedAndCountedInTheExitCode) {
   const std::string yaml = write_scenario(
       "fail.yaml", scenario_text(3, "").replace(scenario_text(3, "").find("  rtol: 1.0e-8\n"), 15,

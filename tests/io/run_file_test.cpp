@@ -529,6 +529,9 @@ TEST_F(RunFile, SummaryHasOneRowPerRun) {
             (std::vector<std::int64_t>{5678, 20}));
   EXPECT_EQ(f.column<std::int64_t>("events", H5T_NATIVE_INT64), (std::vector<std::int64_t>{9, 0}));
   EXPECT_EQ(f.attr_string("/summary", "status_codes"),
+            "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit, 4 interrupted");
+  // A sweep file's rows are never interrupted (sweep/runner.hpp): its codes stop at 3.
+  EXPECT_EQ(ptsim::io::status_codes_text(false),
             "0 settled, 1 not_settled, 2 solver_failure, 3 event_limit");
 }
 
@@ -537,9 +540,11 @@ TEST_F(RunFile, StatusCodesFollowRunStatus) {
   EXPECT_EQ(ptsim::io::run_status_code(RunStatus::not_settled), 1);
   EXPECT_EQ(ptsim::io::run_status_code(RunStatus::solver_failure), 2);
   EXPECT_EQ(ptsim::io::run_status_code(RunStatus::event_limit), 3);
+  EXPECT_EQ(ptsim::io::run_status_code(RunStatus::interrupted), 4);
   // The per-run status attribute is simulation::to_string: the names the codes stand for.
   EXPECT_STREQ(ptsim::simulation::to_string(RunStatus::solver_failure), "solver_failure");
   EXPECT_STREQ(ptsim::simulation::to_string(RunStatus::event_limit), "event_limit");
+  EXPECT_STREQ(ptsim::simulation::to_string(RunStatus::interrupted), "interrupted");
 }
 
 TEST_F(RunFile, RunsMayCompleteOutOfOrder) {
