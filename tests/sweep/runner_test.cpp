@@ -333,8 +333,14 @@ TEST(ExecuteSweep, StatisticsEqualTheTableReadBackBitwiseAlsoAfterAResume) {
   job.chunk_size = 3;
   job.threads = 2;
   job.metadata.scenario_text = g.scenario().source_text;
-  std::atomic<int> polls{0};
-  job.stop = [&] { return polls.fetch_add(1) >= 10; };  // a few runs, then a stop
+  // A few runs, then a stop (the runs poll it too, so it cannot count polls): once 7 runs are
+  // done, of which at most 2 in flight are missing from the first 9, so that one of their 3
+  // units is complete and written.
+  std::atomic<bool> enough{false};
+  job.progress = [&](std::uint64_t, std::uint64_t done, std::uint64_t, const WorkEstimate&) {
+    if (done >= 7) enough = true;
+  };
+  job.stop = [&] { return enough.load(); };
   const SweepOutcome first = execute_sweep(g, job);
   ASSERT_TRUE(first.interrupted);
   ASSERT_GT(first.present, 0u);
