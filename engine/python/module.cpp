@@ -15,13 +15,16 @@
 //
 // source is a scenario file path (is_file) or YAML text, called `name` in messages. Errors: math::InputError (bad input,
 // e.g. a scenario field, a matrix shape) raises ValueError with the CLI's message; other engine
-// failures raise RuntimeError; Ctrl-C raises KeyboardInterrupt after stopping cleanly (a run:
-// between runs; a sweep: as `ptsim sweep` on SIGINT, every completed chunk and the statistics
-// written).
+// failures raise RuntimeError; Ctrl-C raises KeyboardInterrupt after stopping cleanly (a run: as
+// `ptsim run` on SIGINT, the run in progress ends and is written with status interrupted; a
+// sweep: as `ptsim sweep` on SIGINT, every completed chunk and the statistics written, the runs
+// in progress dropped).
 //
 // The GIL is released while the engine computes. Signals: Python's own SIGINT handler only sets
 // a flag while the GIL is released; PyErr_CheckSignals (main thread, GIL held) runs it. A run
-// checks between runs; a sweep checks from its progress callback, which the writer thread (the
+// checks from its stop request (RunSimulator::set_stop, polled by the run on the calling thread
+// at every step), at most every kSignalCheck (it takes the GIL then); a sweep checks from its
+// progress callback, which the writer thread (the
 // calling thread) calls after each chunk and at least every ~200 ms (runner.hpp), and turns a
 // raised KeyboardInterrupt into the sweep's stop flag.
 #include <pybind11/eigen.h>
@@ -31,6 +34,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <thread>
@@ -163,6 +167,10 @@ void check_output(const std::string& output, const std::string& source, bool is_
   if (!problem.empty()) throw math::InputError(problem);
 }
 
+// How often a run's stop request looks for Ctrl-C: it takes the GIL for it (a poll at every step,
+// ~1 us apart, would contend for it; 50 ms is within a fraction of a second of a key press).
+constexpr std::chrono::milliseconds kSignalCheck{50};
+
 py::list run(const std::string& source, bool is_file, const std::string& name,
              const std::string& output, bool force, const std::string& command_line) {
   check_output(output, source, is_file, force);
@@ -179,6 +187,19 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
   if (!output.empty())
     writer = std::make_unique<io::RunFileWriter>(
         output, cli::run_metadata(sc, command_line), spec.design, cli::existing_policy(force));
+  // The KeyboardInterrupt a signal handler raised inside a run, re-raised once it is written.
+  std::unique_ptr<py::error_already_set> interrupt;
+  auto checked = std::chrono::steady_clock::now();
+  simulator->set_stop([&interrupt, &checked] {
+    if (interrupt) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - checked < kSignalCheck) return false;
+    checked = now;
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() == 0) return false;
+    interrupt = std::make_unique<py::error_already_set>();
+    return true;
+  });
   py::list runs;
   for (std::size_t i = 0; i < sc.initial_states.size(); ++i) {
     if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C between runs
@@ -196,6 +217,11 @@ py::list run(const std::string& source, bool is_file, const std::string& name,
       if (writer) writer->write_run(i, x0, seed, res);
     }
     runs.append(run_dict(i, x0, seed, std::move(res)));
+    if (interrupt) {  // the run is in the file with status interrupted
+      if (writer) writer->close();
+      interrupt->restore();
+      throw py::error_already_set();
+    }
   }
   if (writer) writer->close();
   return runs;

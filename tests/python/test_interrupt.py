@@ -83,3 +83,52 @@ def test_sweep_is_interruptible_and_resumable(tmp_path, ptsim_exe):
     assert np.array_equal(a["index"], np.arange(RUNS))
     for name in a.dtype.names:
         assert same(a[name], b[name]), name
+
+
+# ptsim.run in the middle of one long run (the frozen tv loop of rand04_stiff under held noise,
+# ~60 s of CPU: tests/cli/reliability_test.cpp, SigintEndsALongRunAtOnceWithItsSamplesWritten):
+# Ctrl-C ends the run within the stop request's check of the signal (module.cpp, kSignalCheck:
+# 50 ms), the run is in the file with status interrupted, and KeyboardInterrupt is raised.
+RUN_CHILD = textwrap.dedent("""
+    import signal, sys
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # even if the parent ignores it
+    import ptsim
+    text = open({scenario!r}).read() + "noise: {{kind: random, amplitude: 0.001, period: 0.01}}\\n"
+    print("started", flush=True)
+    try:
+        ptsim.run(text, {path!r})
+    except KeyboardInterrupt:
+        print("KeyboardInterrupt", flush=True)
+        sys.exit(3)
+    print("finished", flush=True)
+""")
+
+
+def test_run_is_interruptible_inside_a_run(tmp_path, source_dir):
+    path = str(tmp_path / "run.h5")
+    scenario = os.path.join(source_dir, "tests", "data", "random_plant_rand04_stiff.yaml")
+    child = subprocess.Popen([sys.executable, "-c", RUN_CHILD.format(scenario=scenario, path=path)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "started"
+    deadline = time.monotonic() + 60
+    while not os.path.exists(path):  # the file is created once the set-up is done
+        assert time.monotonic() < deadline and child.poll() is None, child.stderr.read()
+        time.sleep(0.02)
+    time.sleep(0.5)  # in the run (t ~ 1 after ~0.3 s; its sub-steps go on for ~60 s)
+    child.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    out, err = child.communicate(timeout=STOP_TIMEOUT)
+    # The run had ~60 s of CPU left; 5 s leaves room for a loaded machine.
+    assert time.monotonic() - sent < 5
+    assert child.returncode == 3 and out.strip() == "KeyboardInterrupt", (out, err)
+    with h5py.File(path, "r") as f:
+        run = f["runs/0"]
+        assert run.attrs["status"] in ("interrupted", b"interrupted")
+        message = run.attrs["message"]
+        message = message.decode() if isinstance(message, bytes) else message
+        t_stop = float(message.split("interrupted at t = ")[1])
+        assert 0 < t_stop < 2
+        # Its samples (sample_period 0.001 from 0) up to t_stop (printed to 6 digits: +-1).
+        assert abs(len(run["t"]) - (np.floor(1000 * t_stop) + 1)) <= 1
+        assert run["t"][-1] <= t_stop * (1 + 1e-5)
+        assert int(f["summary"]["status"][0]) == 4

@@ -86,7 +86,7 @@ class Run(_Fields):
       t (K), x (K x n), x_measured (K x n), u (K x m), r (K) = ||x / ||x0|| ||_d,
       y (K x n, the predictor of an input-delay run; empty when tau = 0).
     Outcome: index, x0, seed, status ('settled', 'not_settled', 'solver_failure',
-      'event_limit'), message, settling_time, settling_time_error_bound (the arrival
+      'event_limit', 'interrupted': stopped by Ctrl-C at the t of its message), message, settling_time, settling_time_error_bound (the arrival
       extrapolation), settling_time_error_estimate (the error estimate of t_s; NaN if not settled),
       arrival_times, exit_times, epsilons, epsilon_settling_times (NaN where not reached),
       final_residual, max_abs_u, steps, rhs_evaluations, events, reinitializations.
@@ -164,8 +164,9 @@ def run(scenario, output=None, force=False):
     force=True (as `ptsim run --force`), and never the scenario file itself (ValueError).
     Returns a list of Run objects (t, x, x_measured, u, r as numpy arrays, rows = samples;
     status, settling_time, epsilon_settling_times, steps, ...). The GIL is released while the
-    engine integrates; Ctrl-C between runs raises KeyboardInterrupt (a run file written so far
-    holds every completed run).
+    engine integrates; Ctrl-C raises KeyboardInterrupt within a fraction of a second, also in the
+    middle of a run (a run file written so far holds every completed run and the interrupted
+    one, status 'interrupted', its samples up to the t of its message).
     """
     source, is_file, name = _source(scenario)
     out = "" if output is None else os.fspath(output)

@@ -7,7 +7,8 @@
 Columns. Sub-arrays become one column per entry: x0 -> x0_0 ... x0_{n-1}; the epsilon-settling
 times -> eps_settling_<epsilon> (epsilon_column: eps_settling_1e-03 for 1e-3); quantiles ->
 <name>_q<percent> (settling_time_q50 is the median). Strings come decoded (str); status is the
-name ('settled', 'not_settled', 'solver_failure', 'event_limit'). Rows are sorted by run index.
+name ('settled', 'not_settled', 'solver_failure', 'event_limit'; a run file's also
+'interrupted'). Rows are sorted by run index.
 A sweep's runs frame has the run's grid cell parameters joined (controller, sampling_scheme, T,
 sampling_period, tau, noise_amplitude, disturbance_amplitude, disturbance_frequency, design) and
 the message of a failed run (empty if none). The file's /scenario attributes (yaml, path,
