@@ -128,9 +128,14 @@ using StopRequest = std::function<bool()>;
 // kStopPollSubsteps sub-steps of the exact propagators (linear phase, u_ct's linear region, the
 // time-varying baseline before its freeze: a held value can take ~4e7 of them, simulator.cpp
 // kLinearSubstepsPerStep) and every kStopPollInstants instants of a sampled loop without a
-// disturbance (its hold is one matrix product). A sub-step or an instant costs ~0.1-1 us, so a
-// stop is seen within ~1 ms of the request, and the poll (a std::function call, ~2 ns) costs
-// under 1 % of any loop (measured: bench/README.md has none of it in its numbers).
+// disturbance (its hold is one matrix product). A step costs microseconds and 256 sub-steps
+// ~0.1 ms (the frozen tv loop of tests/data/random_plant_rand04_stiff.yaml under held noise:
+// 5e6 sub-steps in ~1.2 s), so a stop is seen within a millisecond: `ptsim run` on that run
+// exited 23 ms after SIGINT, the run written. The poll costs nothing measurable (2026-12-25,
+// against main ffdfc84: a 640-run sweep of ct, fxt, lin, tv x noise 0, 1e-3 x continuous,
+// explicit took 1.00-1.02 s of CPU with either binary; that tv run 1.39 s against 1.49 s, the
+// machine's noise) and changes no number (the 24 single-run scenarios/ and that sweep: /runs
+// bitwise the same).
 inline constexpr long kStopPollSubsteps = 256;
 inline constexpr long kStopPollInstants = 256;
 
