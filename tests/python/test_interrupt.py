@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import h5py
@@ -26,19 +25,21 @@ CHUNK = 10
 # guards against a hang on a loaded machine.
 STOP_TIMEOUT = 30
 
-CHILD = textwrap.dedent("""
-    import signal, sys
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even if the parent ignores it
-    sys.path.insert(0, {tests!r})
-    import ptsim, sweeps
-    try:
-        ptsim.sweep(sweeps.long_sweep({runs}), {path!r}, threads=2, chunk_size={chunk},
-                    progress_interval=0.05)
-    except KeyboardInterrupt:
-        print("KeyboardInterrupt", flush=True)
-        sys.exit(3)
-    print("finished", flush=True)
-""")
+# A child's program: `prelude`, then `call` (one line); it prints KeyboardInterrupt and exits 3
+# when Ctrl-C interrupts the call, prints "finished" otherwise.
+CHILD_FRAME = """import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # even if the parent ignores it
+%s
+try:
+    %s
+except KeyboardInterrupt:
+    print("KeyboardInterrupt", flush=True)
+    sys.exit(3)
+print("finished", flush=True)
+"""
+CHILD = CHILD_FRAME % ("sys.path.insert(0, {tests!r})\nimport ptsim, sweeps",
+                       "ptsim.sweep(sweeps.long_sweep({runs}), {path!r}, threads=2, "
+                       "chunk_size={chunk}, progress_interval=0.05)")
 
 
 def test_sweep_is_interruptible_and_resumable(tmp_path, ptsim_exe):
@@ -89,19 +90,11 @@ def test_sweep_is_interruptible_and_resumable(tmp_path, ptsim_exe):
 # ~60 s of CPU: tests/cli/reliability_test.cpp, SigintEndsALongRunAtOnceWithItsSamplesWritten):
 # Ctrl-C ends the run within the stop request's check of the signal (module.cpp, kSignalCheck:
 # 50 ms), the run is in the file with status interrupted, and KeyboardInterrupt is raised.
-RUN_CHILD = textwrap.dedent("""
-    import signal, sys
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even if the parent ignores it
-    import ptsim
-    text = open({scenario!r}).read() + "noise: {{kind: random, amplitude: 0.001, period: 0.01}}\\n"
-    print("started", flush=True)
-    try:
-        ptsim.run(text, {path!r})
-    except KeyboardInterrupt:
-        print("KeyboardInterrupt", flush=True)
-        sys.exit(3)
-    print("finished", flush=True)
-""")
+RUN_CHILD = CHILD_FRAME % (
+    "import ptsim\n"
+    "text = open({scenario!r}).read() + 'noise: {{kind: random, amplitude: 0.001, period: 0.01}}\\n'\n"
+    "print('started', flush=True)",
+    "ptsim.run(text, {path!r})")
 
 
 def test_run_is_interruptible_inside_a_run(tmp_path, source_dir):
