@@ -1,7 +1,9 @@
 #pragma once
 // `ptsim run FILE.yaml -o OUT.h5 [--quiet] [--force]`: simulates every initial state of a scenario and
 // writes the HDF5 run file (layout: engine/io/run_file.hpp, README). Each run is written and
-// flushed as soon as it completes; SIGINT/SIGTERM stop after the current run with the file closed.
+// flushed as soon as it completes; SIGINT/SIGTERM end the current run within a millisecond
+// (RunSimulator::set_stop), write it with status interrupted and the samples it reached, start no
+// other and close the file (exit 1).
 
 #include <CLI/CLI.hpp>
 #include <memory>

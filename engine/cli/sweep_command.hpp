@@ -3,8 +3,9 @@
 //  [--progress-interval S] [--force]`: the Monte Carlo sweep of the scenario's `sweep:` block
 // (scenarios/README.md) into a sweep file (engine/io/sweep_file.hpp). All cores by default;
 // under `mpirun -np K` (built with PTSIM_WITH_MPI) the ranks split the chunks and rank 0 writes.
-// Rows are written and flushed chunk by chunk; SIGINT/SIGTERM stop at once (the chunks being
-// computed are dropped) with every completed chunk written, the statistics of what is there and
+// Rows are written and flushed chunk by chunk; SIGINT/SIGTERM stop at once (the runs in progress
+// end within a millisecond, RunSimulator::set_stop, and with the chunks being computed are
+// dropped) with every completed chunk written, the statistics of what is there and
 // the file closed; --resume runs exactly the missing runs of OUT.h5.
 
 #include <CLI/CLI.hpp>

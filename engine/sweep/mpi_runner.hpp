@@ -21,8 +21,9 @@
 // the same rows either way; PTSIM_SWEEP_TRANSPORT=mpi in the ranks' environment (`mpirun -x`)
 // keeps MPI on one machine (mpi_runner.cpp).
 //
-// A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM to every rank): it
-// computes no new run and tells rank 0 how many runs it was given and did not compute, and rank 0
+// A stop signal on a rank stops that rank (mpirun forwards SIGINT/SIGTERM to every rank): its
+// runs in progress end (RunSimulator::set_stop, dropped), it computes no new run and tells rank
+// 0 how many runs it was given and did not complete, and rank 0
 // then hands out no more; rank 0 still writes every complete unit. Rank 0 writes the statistics
 // and broadcasts the outcome, so every rank exits with the same code.
 
