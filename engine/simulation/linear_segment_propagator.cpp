@@ -96,16 +96,26 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
     if (s.omega != 0)
       h_forcing_ = std::min(h_forcing_, 2 * math::kPi / (kSubstepsPerTurn * std::abs(s.omega)));
   }
+  // The cap 1 / decay_ is the slowest decay time (a mode's envelope e^{Re lambda t} changes by at
+  // most e per sub-step, so the statistics at sub-step ends follow the transient), its rotation
+  // capped apart at 1/kSubstepsPerTurn turn; min |lambda| (as before) took a lightly damped
+  // mode's rotation for its decay. With 64 sub-steps per turn the two caps differ only where
+  // every eigenvalue lies within asin(2 pi / 64) = 5.6 degrees of the real axis (else
+  // 1 / min |lambda| is above the turn's cap), by at most 1 / cos(5.6 deg) = 1.0049. Measured
+  // on the lin and tv loops of the library and of the random plants (--seed 2): h_max_ the
+  // same to the bit, so no run changes. No decaying mode (Re lambda = 0 to the bit, as the
+  // pre-freeze tv loop's rotation of fast_mode): decay_ = 0, no cap (the rotation's applies).
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Matrix>(A_cl_, false).eigenvalues();
   decay_ = kInf;
   for (Eigen::Index i = 0; i < lambda.size(); ++i) {
     rho_ = std::max(rho_, std::abs(lambda[i]));
     omega_ = std::max(omega_, std::abs(lambda[i].imag()));
-    if (std::abs(lambda[i]) > 0) decay_ = std::min(decay_, std::abs(lambda[i]));
+    if (lambda[i].real() != 0) decay_ = std::min(decay_, std::abs(lambda[i].real()));
   }
+  if (decay_ == kInf) decay_ = 0;
   h_min_ = rho_ > 0 ? 0.125 / rho_ : kInf;
-  h_max_ = std::min(
-      {omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf, 1.0 / decay_, h_forcing_});
+  h_max_ = std::min({omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf,
+                     decay_ > 0 ? 1.0 / decay_ : kInf, h_forcing_});
   cache_.reserve(kCacheSize);
 }
 

@@ -137,7 +137,8 @@ class LinearSegmentPropagator {
   // The sub-step once at rest: +infinity (the rest of the stretch) without sinusoids.
   double rest_substep() const { return h_forcing_; }
 
-  // Spectral data of A_cl the sub-steps follow: rho(A_cl), max |Im lambda|, min |Re lambda|.
+  // Spectral data of A_cl the sub-steps follow: rho(A_cl), max |Im lambda|, min |Re lambda|
+  // over the modes with Re lambda != 0 (0 if none: no decay time caps the sub-steps).
   double spectral_radius() const { return rho_; }
   double fastest_rotation() const { return omega_; }
   double slowest_decay() const { return decay_; }

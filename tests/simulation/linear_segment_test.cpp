@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "design/paper_example.hpp"
+#include "math/constants.hpp"
 #include "math/dilation.hpp"
 #include "math/homogeneous_norm.hpp"
 #include "simulation/homogeneous_coordinates.hpp"
@@ -134,6 +135,31 @@ TEST(LinearSegmentPropagator, OneStepMatchesTheEigendecomposition) {
     ASSERT_TRUE(p.rest_point(b, rest));
     EXPECT_LE((rest - exact.at(x0, b, 1e3)).norm(), 1e-12 * rest.norm());
   }
+}
+
+// The sub-steps' cap from the spectrum, on loops with known eigenvalues (block-diagonal
+// [[a, w], [-w, a]] has a +- i w): slowest_decay() is min |Re lambda| (0.01 here, where
+// min |lambda| = 1 was taken before), the longest sub-step 1/64 turn of the fastest rotation
+// (2 pi / 64 for w = 1, below the decay time 100), and a loop without a decaying mode (a pure
+// rotation, Re lambda = 0) is capped by its turn, not by 1 / 0. Tolerance 1e-12: the
+// eigenvalues of these 2 x 2 blocks in double (rounding ~1e-16 of |lambda|).
+TEST(LinearSegmentPropagator, SubstepsFollowTheSlowestDecayAndTheFastestTurn) {
+  Matrix lightly_damped = Matrix::Zero(3, 3);
+  lightly_damped.topLeftCorner(2, 2) << -0.01, 1.0, -1.0, -0.01;
+  lightly_damped(2, 2) = -3.0;
+  const LinearSegmentPropagator p(lightly_damped);
+  EXPECT_NEAR(p.slowest_decay(), 0.01, 1e-12);
+  EXPECT_NEAR(p.fastest_rotation(), 1.0, 1e-12);
+  EXPECT_NEAR(p.substep(1e9), 2 * math::kPi / LinearSegmentPropagator::kSubstepsPerTurn, 1e-12);
+  Matrix rotation(2, 2);
+  rotation << 0.0, 2.0, -2.0, 0.0;
+  const LinearSegmentPropagator r(rotation);
+  EXPECT_EQ(r.slowest_decay(), 0.0);
+  EXPECT_NEAR(r.substep(1e9), math::kPi / LinearSegmentPropagator::kSubstepsPerTurn, 1e-12);
+  // A real loop: the decay time 1/2 caps the sub-steps (no rotation).
+  Matrix real(2, 2);
+  real << -2.0, 1.0, 0.0, -5.0;
+  EXPECT_NEAR(LinearSegmentPropagator(real).substep(1e9), 0.5, 1e-12);
 }
 
 // Sinusoidal forcing through the oscillators: a sinusoidal noise (b = B K a sin(7 t + 0.3)) and
