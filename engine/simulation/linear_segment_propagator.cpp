@@ -7,6 +7,7 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 #include "math/constants.hpp"
 #include "math/zero_order_hold.hpp"
@@ -206,8 +207,8 @@ LinearSegmentPropagator::Pair LinearSegmentPropagator::compute(double dt) const 
   return p;
 }
 
-const LinearSegmentPropagator::Pair& LinearSegmentPropagator::pair(double dt) {
-  for (const Pair& p : cache_)
+LinearSegmentPropagator::Pair& LinearSegmentPropagator::pair(double dt) {
+  for (Pair& p : cache_)
     if (std::abs(p.dt - dt) <= kSameStep * dt) return p;
   Pair p = compute(dt);
   if (cache_.size() < kCacheSize) {
@@ -274,8 +275,38 @@ bool LinearSegmentPropagator::rest_point(const Eigen::Ref<const Vector>& u,
 }
 
 bool LinearSegmentPropagator::at_rest(const Eigen::Ref<const Vector>& x,
-                                      const Eigen::Ref<const Vector>& rest) const {
-  return (x - rest).cwiseQuotient(D_).norm() <= kAtRest * rest.cwiseQuotient(D_).norm();
+                                      const Eigen::Ref<const Vector>& rest, double floor) const {
+  return balanced_norm(x - rest) <= std::max(kAtRest * balanced_norm(rest), floor);
+}
+
+double LinearSegmentPropagator::rest_floor(double dt, const Eigen::Ref<const Vector>& rest,
+                                           const Eigen::Ref<const Vector>& u) {
+  Pair& p = pair(dt);
+  if (p.floor_gain < 0) {
+    const Eigen::Index n = A_cl_.rows();
+    const Matrix I_E = Matrix::Identity(n, n) - D_.cwiseInverse().asDiagonal() * p.E * D_.asDiagonal();
+    const Vector sigma = Eigen::JacobiSVD<Matrix>(I_E).singularValues();
+    const double smallest = sigma.size() > 0 ? sigma[sigma.size() - 1] : 0.0;
+    p.floor_gain = smallest > 0 ? 1.0 / smallest : kInf;
+  }
+  Vector image = p.E * rest;
+  image.noalias() += p.F * u;
+  const double floor = kRestFloorMargin * p.floor_gain * balanced_norm(image - rest);
+  return std::isfinite(floor) ? floor : 0.0;  // E with an eigenvalue 1: no floor, kAtRest alone
+}
+
+void LinearSegmentPropagator::advance_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                                              const Eigen::Ref<const Vector>& rest,
+                                              Eigen::Ref<Vector> out) {
+  out.noalias() = pair(dt).E * (x - rest);
+  out += rest;
+}
+
+void LinearSegmentPropagator::evaluate_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                                               const Eigen::Ref<const Vector>& rest,
+                                               Eigen::Ref<Vector> out) const {
+  out.noalias() = compute(dt).E * (x - rest);
+  out += rest;
 }
 
 double LinearSegmentPropagator::substep(double since_jump) const {

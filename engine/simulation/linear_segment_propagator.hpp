@@ -130,8 +130,35 @@ class LinearSegmentPropagator {
   // (the solution all others approach); false (out untouched) if A_cl is singular or an omega_k
   // resonant (i omega_k an eigenvalue, to the pivots' test).
   bool rest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
-  // Whether x is at the rest point `rest` (kAtRest).
-  bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest) const;
+  // ||D^{-1} v||: the balanced norm of the at-rest test.
+  double balanced_norm(const Eigen::Ref<const Vector>& v) const { return v.cwiseQuotient(D_).norm(); }
+  // Whether x is at the rest point `rest`: ||x - rest|| <= max(kAtRest ||rest||, floor) in the
+  // balanced norm, `floor` from rest_floor() (0: kAtRest alone).
+  bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest,
+               double floor = 0.0) const;
+  // The distance from the rest point below which sub-steps of dt cannot bring x, times
+  // kRestFloorMargin: the rounded map x -> fl(E x + F u) has its fixed point y = (I - E)^{-1} r
+  // from `rest` (r = fl(E rest + F u) - rest, its rounding there), so the sub-stepped state
+  // settles at ||y|| <= ||(I - E)^{-1}|| ||r|| (balanced norms; the gain cached with the pair).
+  // Measured on the frozen tv loop of rand04_stiff (1/64 turn, 3.6e8 rad per T): ||r|| =
+  // 1.4e-16..1.9e-16 ||rest||, the gain 2,769, the floor the state settled at 2.04e-13 ||rest||
+  // (= ||(I - E)^{-1} r|| to 3 digits, traced) = 0.49 gain ||r|| in each of 10 held values.
+  double rest_floor(double dt, const Eigen::Ref<const Vector>& rest,
+                    const Eigen::Ref<const Vector>& u);
+  // Margin over the gain's bound: 8x the measured 0.49; the state is then declared at rest at
+  // most ~4 gain ||r|| from the rest point (1.6e-12 ||rest|| on rand04_stiff, below any printed
+  // digit), and once at rest the remainder is exact whatever the distance (advance_at_rest()).
+  static constexpr double kRestFloorMargin = 4;
+  // out = rest + E(dt) (x - rest): the solution from x at a rest point of the held b without
+  // sinusoids (E rest + F b = rest in exact arithmetic), without F's rounding at long dt (F b
+  // carries 1.2e-10 of ||rest|| over a held value's remainder ~1e-2 T on rand04_stiff's frozen tv
+  // loop, measured; E (x - rest) only the rounding of a vanishing transient). `out` may not
+  // alias x or rest.
+  void advance_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                       const Eigen::Ref<const Vector>& rest, Eigen::Ref<Vector> out);
+  // The same at a point inside a step, without touching the cache.
+  void evaluate_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                        const Eigen::Ref<const Vector>& rest, Eigen::Ref<Vector> out) const;
   // The next sub-step's length (see above), `since_jump` the time since b last changed.
   double substep(double since_jump) const;
   // The sub-step once at rest: +infinity (the rest of the stretch) without sinusoids.
@@ -147,8 +174,9 @@ class LinearSegmentPropagator {
   struct Pair {
     double dt;
     Matrix E, F;
+    double floor_gain = -1;  // ||(I - D^{-1} E D)^{-1}||_2 (rest_floor()), -1 until needed
   };
-  const Pair& pair(double dt);
+  Pair& pair(double dt);
   Pair compute(double dt) const;
 
   Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)

@@ -465,9 +465,12 @@ constexpr double kPtCtSlowToleranceCap = 1e-8;
 // state settles within 1e-4 T of each jump to a rounding floor 2e-13 ||x*|| (balanced norm) from
 // the rest point, twice LinearSegmentPropagator::kAtRest, so each held value of 1e-2 T was
 // sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could not
-// interrupt (signals are read between runs). A run stops with solver_failure once its sub-steps
-// exceed this many per allowed step (2e8 at the default limit, about a minute of sub-steps); the
-// runs of the shipped plants take far fewer (the audit: rhs evaluations, tools/plant_audit.py).
+// interrupt (signals are read between runs). That floor is now the at-rest test's own
+// (LinearSegmentPropagator::rest_floor: ~6.6e4 sub-steps per held value there), and this limit
+// stays as the bound on a run whose sub-steps do not end (under sinusoids the at-rest test is
+// kAtRest alone). A run stops with solver_failure once its sub-steps exceed this many per allowed
+// step (2e8 at the default limit, about a minute of sub-steps); the runs of the shipped plants
+// take far fewer (the audit: rhs evaluations, tools/plant_audit.py).
 constexpr long kLinearSubstepsPerStep = 1000;
 // The hand-over's held value: the one in which a run of pt, ct or fxt hands over from the polar
 // phase to physical time (Run::enter_physical) is integrated in the centred polar coordinates,
@@ -974,8 +977,6 @@ class Simulator::Run {
   // moved to its end), 2 the run ends there.
   int linear_region(double& t);
   Next linear_phase(double t);
-  void linear_crossings(double t0, double h, const Vector& x0, const Vector& u, const Vector& x1,
-                        double& log_r);
   // The epsilon-crossings of ln r over (t0, t0 + h] on an exact solution xi_at(tau, out) (the
   // state at t0 + tau), x1 = xi(t0 + h).
   template <class F>
@@ -2729,6 +2730,10 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
   double log_r = sim_.norm_->evaluate(x / N0_).log_value;
   double since_jump = 0.0;
   bool has_rest = false, at_rest = false;
+  // The rounding floor of the sub-steps of length floor_h at the held value's rest point
+  // (LinearSegmentPropagator::rest_floor), recomputed when h changes; 0 under sinusoids (the
+  // rest point moves along its orbit: kAtRest alone).
+  double floor = 0.0, floor_h = kNaN;
   observed_break_ = true;
   while (true) {
     const double t_end = next_known_time(t);
@@ -2742,6 +2747,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       prop.forcing(t, b, u);
       has_rest = prop.rest_point(u, rest);
       at_rest = false;
+      floor_h = kNaN;
       observed_break_ = true;
       // u = K (x + q1) jumps with q1: its right limit at t enters max |u| (the sub-steps record
       // u at their ends, after the transient has begun to decay: 15 % less for the frozen tv).
@@ -2756,7 +2762,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
         msg << "linear phase: " << kLinearSubstepsPerStep << " x max_steps ("
             << spec_.integrator.max_steps << ") sub-steps of the exact propagator reached at t = "
             << t << " (the held value's rest point is not met to "
-            << LinearSegmentPropagator::kAtRest << " of itself)";
+            << LinearSegmentPropagator::kAtRest << " of itself nor to its rounding floor)";
         fail(RunStatus::solver_failure, msg.str());
         return Next::done;
       }
@@ -2764,13 +2770,20 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
                                : std::min(prop.substep(since_jump), t_end - t);
       const bool last = h >= t_end - t;
       prop.forcing(t, b, u);
-      prop.advance(h, x, u, x_next);
+      // At the rest point of a held b (no sinusoids) the rest of the stretch is rest + E (x -
+      // rest), exact as E x + F b is, without F b's rounding over a long remainder.
+      const bool resting = at_rest && !periodic;
+      auto state_at = [&](double tau, Eigen::Ref<Vector> out) {
+        if (resting) prop.evaluate_at_rest(tau, x, rest, out);
+        else prop.evaluate(tau, x, u, out);
+      };
+      if (resting) prop.advance_at_rest(h, x, rest, x_next); else prop.advance(h, x, u, x_next);
       ++linear_substeps_;
-      if (!res_.epsilons.empty()) linear_crossings(t, h, x, u, x_next, log_r);
+      if (!res_.epsilons.empty()) crossings_on(t, h, x_next, log_r, state_at);
       if (observer_ && t + h > observed_t_) {
         const double t0 = t;
         auto u_at = [&](double tu, Eigen::Ref<Vector> out) {
-          prop.evaluate(tu - t0, x, u, xi_o_);
+          state_at(tu - t0, xi_o_);
           add_noise(tu, xi_o_);
           out.noalias() = sim_.linear_gain_ * xi_o_;
         };
@@ -2784,7 +2797,7 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
       const double t_next = last ? t_end : t + h;
       while (recorder_.sample_due(t_next)) {
         const double tk = recorder_.next_sample_time();
-        if (tk >= t_next) xi_o_ = x_next; else prop.evaluate(tk - t, x, u, xi_o_);
+        if (tk >= t_next) xi_o_ = x_next; else state_at(tk - t, xi_o_);
         xi_mo_ = xi_o_;
         add_noise(std::min(tk, t_next), xi_mo_);
         u_eq_.noalias() = sim_.linear_gain_ * xi_mo_;
@@ -2805,7 +2818,11 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
         prop.forcing(t, b, u);
         has_rest = prop.rest_point(u, rest);
       }
-      at_rest = (periodic && at_rest) || (has_rest && prop.at_rest(x, rest));
+      if (has_rest && !periodic && !at_rest && h != floor_h) {
+        floor = prop.rest_floor(h, rest, u);
+        floor_h = h;
+      }
+      at_rest = (periodic && at_rest) || (has_rest && prop.at_rest(x, rest, floor));
       if (!physical_loop_.centred() &&
           std::max(x.norm(), segment_floor(t)) < PolarClosedLoop::kNumericalZero * N0_) {
         ++linear_steps_;
@@ -2823,17 +2840,12 @@ Simulator::Run::Next Simulator::Run::linear_phase(double t) {
   }
 }
 
-// Epsilon-crossings of ln r = ln ||x/||x0|| ||_d over the sub-step (t0, t0 + h] from x0 under the
-// forcing vector u at t0 (the held b and the sinusoids, exact over the sub-step): the sign of
-// ln r - ln eps_j at the sub-step's ends, each change located by bisection on the exact solution
-// (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h; x1 is the state at
-// t0 + h (the sub-step's, so that only a bisection takes exponentials outside the cache).
-void Simulator::Run::linear_crossings(double t0, double h, const Vector& x0, const Vector& u,
-                                      const Vector& x1, double& log_r) {
-  LinearSegmentPropagator& prop = *sim_.linear_;
-  crossings_on(t0, h, x1, log_r, [&](double tau, Vector& x) { prop.evaluate(tau, x0, u, x); });
-}
-
+// Epsilon-crossings of ln r = ln ||x/||x0|| ||_d over the sub-step (t0, t0 + h] (in the linear
+// phase from x0 under the forcing vector u at t0, the held b and the sinusoids, exact over the
+// sub-step): the sign of ln r - ln eps_j at the sub-step's ends, each change located by bisection
+// on the exact solution (to 1e-15 relative in t). `log_r` enters at t0 and leaves at t0 + h; x1
+// is the state at t0 + h (the sub-step's, so that only a bisection takes exponentials outside
+// the cache).
 template <class F>
 void Simulator::Run::crossings_on(double t0, double h, const Vector& x1, double& log_r,
                                   const F& xi_at) {

@@ -12,6 +12,8 @@
 #include "noise_reference.hpp"
 #include "scenario/closed_loop_spec.hpp"
 #include "scenario/scenario_loader.hpp"
+#include "control/controller.hpp"
+#include "simulation/homogeneous_coordinates.hpp"
 #include "simulation/nominal_closed_form.hpp"
 #include "simulation/seeds.hpp"
 #include "simulation/simulator.hpp"
@@ -228,29 +230,67 @@ TEST(StiffRandomPlant, DelayedCtSettlesAtTPlusTau) {
 }
 
 // tv under held measurement noise (1e-6 ||x0|| held T/100) on rand04_stiff: after the freeze the
-// frozen loop turns at 3.6e8 rad per T, and its linear phase's state settles within 1e-4 T of
-// each jump to a rounding floor 2e-13 of the rest point (balanced norm; raw components oscillate
-// at ~1e-8 without decaying, traced), above LinearSegmentPropagator::kAtRest = 1e-13, so every
-// held value was sub-stepped at 1/64 turn, ~3.7e7 sub-steps each, and the run did not end
-// (main 95e7fe5: > 9 min of CPU at t = 1.0016). The sub-steps now count against the step limit
-// (kLinearSubstepsPerStep x max_steps; simulator.cpp): at max_steps 200 the run stops at t =
-// 1.00004 with solver_failure and says why, in 0.13 s. Not a fix of the floor itself (a rest test
-// relative to the map's own rounding at x*: not done), a bound on a run that would not end.
-// Without the change this test does not end either (ctest's 600 s timeout fails it).
-TEST(StiffRandomPlant, TimeVaryingHeldNoiseStopsAtTheSubstepLimitAndSaysWhy) {
+// frozen loop turns at 3.6e8 rad per T, and its linear phase's state settled within ~1.8e-5 T of
+// each jump to a rounding floor 2.0e-13 of the rest point (balanced norm), above
+// LinearSegmentPropagator::kAtRest = 1e-13, so every held value was sub-stepped at 1/64 turn
+// (~3.7e7 sub-steps each): the run did not end (main 95e7fe5), then stopped at the sub-step limit
+// with solver_failure (main ffdfc84, at t = 1.00004 under max_steps 200). That floor is the
+// rounded map's fixed point (I - E)^{-1} r (LinearSegmentPropagator::rest_floor), now part of
+// the at-rest test. The truth: the rest point x* = -A_f^{-1} B K_f q of each held value q,
+// solved here in long double (in xi, A_f = A + B K_f with the law's frozen gain; full pivoting, no
+// exponential, no balancing: partial pivoting on this graded A_f was 132x off). Checked at the
+// samples of the held values after T, each >= 1e-3 T after its jump (~1,500 decay times of the
+// slowest mode, Re lambda = -1.5e6 / T): measured 0 (the run's state is that rest point rounded
+// to double at all 100 samples; a 50-digit mpmath solve of the same matrices: <= 9e-17 ||x*|| at
+// every hold's end). Bound 1e-13 ||x*||; with the remainder E x + F b of before instead of
+// LinearSegmentPropagator::advance_at_rest the same run is 9.4e5 ||x*|| off in plant coordinates
+// (F b's rounding, 1.2e-10 in the balanced norm, lands on components that D scales by ~1e11).
+// (The physical-time reference of noise_reference.hpp is not the truth here: its long-double
+// closed form of the frozen loop was 4.5e-4 ||x*|| off in the held value [1.05, 1.06) T.)
+// Steps: one per held value (111); sub-steps 635,361, ~6.6e4 per held value after the freeze
+// (the transient to the floor, 1.8e-5 T at 1/64 turn = 2.7e-10 T); bound 1e5 per held value.
+// 0.2 s.
+TEST(StiffRandomPlant, TimeVaryingHeldNoiseReachesTheHorizonAtTheHeldRestPoints) {
   Scenario sc = stiff_random_plant(control::ControllerKind::tv);
-  sc.spec.horizon = 1.1 * sc.spec.design.T;
-  sc.spec.integrator.max_steps = 200;
-  sc.spec.noise.signal.kind = plant::SignalKind::random;
-  sc.spec.noise.signal.amplitude = Vector::Constant(sc.x0.size(), 1e-6 * sc.x0.norm());
-  sc.spec.noise.signal.period = 1e-2 * sc.spec.design.T;
-  const RunResult res = make_simulator(sc.spec)->run(sc.x0, run_seed(1, 0));
-  EXPECT_EQ(res.status, RunStatus::solver_failure);
-  EXPECT_NE(res.message.find("sub-steps of the exact propagator"), std::string::npos) << res.message;
-  ASSERT_GT(res.t.size(), 0);
-  const double t_end = res.t[res.t.size() - 1];
-  EXPECT_GE(t_end, sc.spec.design.T);  // samples up to T at least: it got past the freeze
-  EXPECT_LT(t_end, sc.spec.horizon);
+  ClosedLoopSpec& spec = sc.spec;
+  const double T = spec.design.T;
+  spec.horizon = 1.1 * T;
+  spec.noise.signal.kind = plant::SignalKind::random;
+  spec.noise.signal.amplitude = Vector::Constant(sc.x0.size(), 1e-6 * sc.x0.norm());
+  spec.noise.signal.period = 1e-2 * T;
+  const std::uint64_t seed = run_seed(1, 0);
+  const RunResult res = make_simulator(spec)->run(sc.x0, seed);
+  ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;  // the horizon reached
+  const double held_values = spec.horizon / spec.noise.signal.period;
+  EXPECT_LE(res.steps, std::lround(held_values) + 1);
+  EXPECT_LE(res.rhs_evaluations, static_cast<long>(1e5 * held_values));
+
+  using LMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using LVector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  const auto c = HomogeneousCoordinates::from_design(spec.design);
+  const Matrix BK =
+      c.B * control::make_controller(c.law_options(spec.controller), c.gains)->linear_gain();
+  const Eigen::FullPivLU<LMatrix> A_f((c.A + BK).cast<long double>());
+  plant::Signal q1(seeded(spec.noise.signal, seed, SeedStream::noise), sc.x0.size());
+  q1.prepare(spec.horizon);
+  Vector q(sc.x0.size());
+  double worst = 0;
+  Eigen::Index checked = 0;
+  for (Eigen::Index k = 0; k < res.t.size(); ++k) {
+    const double t = res.t[k], holds = t / spec.noise.signal.period;
+    if (t < T + 1e-3 * T) continue;
+    // The value held on the stretch the sample closes or lies in (a sample at a jump is the
+    // previous held value's end).
+    q1.value(std::abs(holds - std::round(holds)) < 1e-6 ? t - 1e-3 * T : t, q);
+    const LVector b = (BK * (c.Phi_inv * q)).cast<long double>();
+    const Vector rest = c.Phi * Vector(LVector(-A_f.solve(b)).cast<double>());
+    worst = std::max(worst, (res.x.col(k) - rest).norm() / rest.norm());
+    ++checked;
+  }
+  std::printf("rand04_stiff tv held noise: steps %ld, sub-steps %ld, worst %.3g ||x*|| (%ld samples)\n",
+              res.steps, res.rhs_evaluations, worst, static_cast<long>(checked));
+  EXPECT_GE(checked, 90);
+  EXPECT_LT(worst, 1e-13);
 }
 
 }  // namespace
