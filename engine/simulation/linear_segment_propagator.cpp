@@ -118,6 +118,7 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
   h_max_ = std::min({omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf,
                      decay_ > 0 ? 1.0 / decay_ : kInf, h_forcing_});
   cache_.reserve(kCacheSize);
+  scratch_.resize(n);
 }
 
 LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates, int degree)
@@ -289,16 +290,18 @@ double LinearSegmentPropagator::rest_floor(double dt, const Eigen::Ref<const Vec
     const double smallest = sigma.size() > 0 ? sigma[sigma.size() - 1] : 0.0;
     p.floor_gain = smallest > 0 ? 1.0 / smallest : kInf;
   }
-  Vector image = p.E * rest;
-  image.noalias() += p.F * u;
-  const double floor = kRestFloorMargin * p.floor_gain * balanced_norm(image - rest);
+  scratch_.noalias() = p.E * rest;
+  scratch_.noalias() += p.F * u;
+  scratch_ -= rest;
+  const double floor = kRestFloorMargin * p.floor_gain * balanced_norm(scratch_);
   return std::isfinite(floor) ? floor : 0.0;  // E with an eigenvalue 1: no floor, kAtRest alone
 }
 
 void LinearSegmentPropagator::advance_at_rest(double dt, const Eigen::Ref<const Vector>& x,
                                               const Eigen::Ref<const Vector>& rest,
                                               Eigen::Ref<Vector> out) {
-  out.noalias() = pair(dt).E * (x - rest);
+  scratch_ = x - rest;
+  out.noalias() = pair(dt).E * scratch_;
   out += rest;
 }
 

@@ -38,10 +38,11 @@
 // ends). They follow the loop's own time scales: from 1/(8 rho(A_cl)) after a jump, doubling
 // with the time since the jump, at most 1/kSubstepsPerTurn of a turn of the fastest rotation
 // of A_cl and of the fastest sinusoid, and the slowest decay time; once x is at its rest point
-// (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest, the
-// sub-steps are rest_substep() (the rest of the stretch without sinusoids: x(t) stays within
-// kAtRest of x*; with them 1/kSubstepsPerTurn of a forcing period, so the statistics see the
-// periodic orbit).
+// (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest or,
+// without sinusoids, to the sub-steps' own rounding floor there (rest_floor()), the sub-steps
+// are rest_substep() (the rest of the stretch without sinusoids, x* + E (x - x*):
+// advance_at_rest(); with them 1/kSubstepsPerTurn of a forcing period, so the statistics see
+// the periodic orbit).
 
 #include <vector>
 
@@ -57,7 +58,9 @@ class LinearSegmentPropagator {
   static constexpr std::size_t kCacheSize = 32;
   // The rest point counts as reached when ||x - x*|| <= kAtRest ||x*|| (norms in the balanced
   // coordinates D^{-1} x, below): 1e3 ulp, above the rounding the products E x + F b leave at
-  // the rest point (~1e-16, so a stricter test would never pass), below any printed digit.
+  // the rest point (~1e-16, so a stricter test would never pass), below any printed digit; or
+  // within the floor those products settle at, where that is higher (rest_floor(): 2.0e-13 on
+  // rand04_stiff's frozen tv loop, whose every held value was sub-stepped to its end before).
   static constexpr double kAtRest = 1e-13;
   // Sub-steps per turn of a rotation (a forcing period 2 pi / |omega_k|, an oscillation of the
   // transient 2 pi / |Im lambda|): the statistics (sup ||x||, max |u|) taken at sub-step ends see
@@ -193,6 +196,7 @@ class LinearSegmentPropagator {
   double rho_ = 0, omega_ = 0, decay_ = 0, h_min_ = 0, h_max_ = 0, h_forcing_ = 0;
   std::vector<Pair> cache_;
   std::size_t victim_ = 0;
+  Vector scratch_;  // n entries: rest_floor(), advance_at_rest() (no allocation per call)
 };
 
 }  // namespace ptsim::simulation
