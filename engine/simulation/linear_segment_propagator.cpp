@@ -7,6 +7,7 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 #include "math/constants.hpp"
 #include "math/zero_order_hold.hpp"
@@ -96,17 +97,28 @@ LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, std::vector<Sinuso
     if (s.omega != 0)
       h_forcing_ = std::min(h_forcing_, 2 * math::kPi / (kSubstepsPerTurn * std::abs(s.omega)));
   }
+  // The cap 1 / decay_ is the slowest decay time (a mode's envelope e^{Re lambda t} changes by at
+  // most e per sub-step, so the statistics at sub-step ends follow the transient), its rotation
+  // capped apart at 1/kSubstepsPerTurn turn; min |lambda| (as before) took a lightly damped
+  // mode's rotation for its decay. With 64 sub-steps per turn the two caps differ only where
+  // every eigenvalue lies within asin(2 pi / 64) = 5.6 degrees of the real axis (else
+  // 1 / min |lambda| is above the turn's cap), by at most 1 / cos(5.6 deg) = 1.0049. Measured
+  // on the lin and tv loops of the library and of the random plants (--seed 2): h_max_ the
+  // same to the bit, so no run changes. No decaying mode (Re lambda = 0 to the bit, as the
+  // pre-freeze tv loop's rotation of fast_mode): decay_ = 0, no cap (the rotation's applies).
   const Eigen::VectorXcd lambda = Eigen::EigenSolver<Matrix>(A_cl_, false).eigenvalues();
   decay_ = kInf;
   for (Eigen::Index i = 0; i < lambda.size(); ++i) {
     rho_ = std::max(rho_, std::abs(lambda[i]));
     omega_ = std::max(omega_, std::abs(lambda[i].imag()));
-    if (std::abs(lambda[i]) > 0) decay_ = std::min(decay_, std::abs(lambda[i]));
+    if (lambda[i].real() != 0) decay_ = std::min(decay_, std::abs(lambda[i].real()));
   }
+  if (decay_ == kInf) decay_ = 0;
   h_min_ = rho_ > 0 ? 0.125 / rho_ : kInf;
-  h_max_ = std::min(
-      {omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf, 1.0 / decay_, h_forcing_});
+  h_max_ = std::min({omega_ > 0 ? 2 * math::kPi / (kSubstepsPerTurn * omega_) : kInf,
+                     decay_ > 0 ? 1.0 / decay_ : kInf, h_forcing_});
   cache_.reserve(kCacheSize);
+  scratch_.resize(n);
 }
 
 LinearSegmentPropagator::LinearSegmentPropagator(Matrix A_cl, Vector forcing_rates, int degree)
@@ -196,8 +208,8 @@ LinearSegmentPropagator::Pair LinearSegmentPropagator::compute(double dt) const 
   return p;
 }
 
-const LinearSegmentPropagator::Pair& LinearSegmentPropagator::pair(double dt) {
-  for (const Pair& p : cache_)
+LinearSegmentPropagator::Pair& LinearSegmentPropagator::pair(double dt) {
+  for (Pair& p : cache_)
     if (std::abs(p.dt - dt) <= kSameStep * dt) return p;
   Pair p = compute(dt);
   if (cache_.size() < kCacheSize) {
@@ -264,8 +276,40 @@ bool LinearSegmentPropagator::rest_point(const Eigen::Ref<const Vector>& u,
 }
 
 bool LinearSegmentPropagator::at_rest(const Eigen::Ref<const Vector>& x,
-                                      const Eigen::Ref<const Vector>& rest) const {
-  return (x - rest).cwiseQuotient(D_).norm() <= kAtRest * rest.cwiseQuotient(D_).norm();
+                                      const Eigen::Ref<const Vector>& rest, double floor) const {
+  return balanced_norm(x - rest) <= std::max(kAtRest * balanced_norm(rest), floor);
+}
+
+double LinearSegmentPropagator::rest_floor(double dt, const Eigen::Ref<const Vector>& rest,
+                                           const Eigen::Ref<const Vector>& u) {
+  Pair& p = pair(dt);
+  if (p.floor_gain < 0) {
+    const Eigen::Index n = A_cl_.rows();
+    const Matrix I_E = Matrix::Identity(n, n) - D_.cwiseInverse().asDiagonal() * p.E * D_.asDiagonal();
+    const Vector sigma = Eigen::JacobiSVD<Matrix>(I_E).singularValues();
+    const double smallest = sigma.size() > 0 ? sigma[sigma.size() - 1] : 0.0;
+    p.floor_gain = smallest > 0 ? 1.0 / smallest : kInf;
+  }
+  scratch_.noalias() = p.E * rest;
+  scratch_.noalias() += p.F * u;
+  scratch_ -= rest;
+  const double floor = kRestFloorMargin * p.floor_gain * balanced_norm(scratch_);
+  return std::isfinite(floor) ? floor : 0.0;  // E with an eigenvalue 1: no floor, kAtRest alone
+}
+
+void LinearSegmentPropagator::advance_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                                              const Eigen::Ref<const Vector>& rest,
+                                              Eigen::Ref<Vector> out) {
+  scratch_ = x - rest;
+  out.noalias() = pair(dt).E * scratch_;
+  out += rest;
+}
+
+void LinearSegmentPropagator::evaluate_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                                               const Eigen::Ref<const Vector>& rest,
+                                               Eigen::Ref<Vector> out) const {
+  out.noalias() = compute(dt).E * (x - rest);
+  out += rest;
 }
 
 double LinearSegmentPropagator::substep(double since_jump) const {

@@ -38,10 +38,11 @@
 // ends). They follow the loop's own time scales: from 1/(8 rho(A_cl)) after a jump, doubling
 // with the time since the jump, at most 1/kSubstepsPerTurn of a turn of the fastest rotation
 // of A_cl and of the fastest sinusoid, and the slowest decay time; once x is at its rest point
-// (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest, the
-// sub-steps are rest_substep() (the rest of the stretch without sinusoids: x(t) stays within
-// kAtRest of x*; with them 1/kSubstepsPerTurn of a forcing period, so the statistics see the
-// periodic orbit).
+// (rest_point(): x* = -A_cl^{-1} b, plus the periodic response to the sinusoids) to kAtRest or,
+// without sinusoids, to the sub-steps' own rounding floor there (rest_floor()), the sub-steps
+// are rest_substep() (the rest of the stretch without sinusoids, x* + E (x - x*):
+// advance_at_rest(); with them 1/kSubstepsPerTurn of a forcing period, so the statistics see
+// the periodic orbit).
 
 #include <vector>
 
@@ -57,7 +58,9 @@ class LinearSegmentPropagator {
   static constexpr std::size_t kCacheSize = 32;
   // The rest point counts as reached when ||x - x*|| <= kAtRest ||x*|| (norms in the balanced
   // coordinates D^{-1} x, below): 1e3 ulp, above the rounding the products E x + F b leave at
-  // the rest point (~1e-16, so a stricter test would never pass), below any printed digit.
+  // the rest point (~1e-16, so a stricter test would never pass), below any printed digit; or
+  // within the floor those products settle at, where that is higher (rest_floor(): 2.0e-13 on
+  // rand04_stiff's frozen tv loop, whose every held value was sub-stepped to its end before).
   static constexpr double kAtRest = 1e-13;
   // Sub-steps per turn of a rotation (a forcing period 2 pi / |omega_k|, an oscillation of the
   // transient 2 pi / |Im lambda|): the statistics (sup ||x||, max |u|) taken at sub-step ends see
@@ -130,14 +133,42 @@ class LinearSegmentPropagator {
   // (the solution all others approach); false (out untouched) if A_cl is singular or an omega_k
   // resonant (i omega_k an eigenvalue, to the pivots' test).
   bool rest_point(const Eigen::Ref<const Vector>& u, Eigen::Ref<Vector> out) const;
-  // Whether x is at the rest point `rest` (kAtRest).
-  bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest) const;
+  // ||D^{-1} v||: the balanced norm of the at-rest test.
+  double balanced_norm(const Eigen::Ref<const Vector>& v) const { return v.cwiseQuotient(D_).norm(); }
+  // Whether x is at the rest point `rest`: ||x - rest|| <= max(kAtRest ||rest||, floor) in the
+  // balanced norm, `floor` from rest_floor() (0: kAtRest alone).
+  bool at_rest(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& rest,
+               double floor = 0.0) const;
+  // The distance from the rest point below which sub-steps of dt cannot bring x, times
+  // kRestFloorMargin: the rounded map x -> fl(E x + F u) has its fixed point y = (I - E)^{-1} r
+  // from `rest` (r = fl(E rest + F u) - rest, its rounding there), so the sub-stepped state
+  // settles at ||y|| <= ||(I - E)^{-1}|| ||r|| (balanced norms; the gain cached with the pair).
+  // Measured on the frozen tv loop of rand04_stiff (1/64 turn, 3.6e8 rad per T): ||r|| =
+  // 1.4e-16..1.9e-16 ||rest||, the gain 2,769, the floor the state settled at 2.04e-13 ||rest||
+  // (= ||(I - E)^{-1} r|| to 3 digits, traced) = 0.49 gain ||r|| in each of 10 held values.
+  double rest_floor(double dt, const Eigen::Ref<const Vector>& rest,
+                    const Eigen::Ref<const Vector>& u);
+  // Margin over the gain's bound: 8x the measured 0.49; the state is then declared at rest at
+  // most ~4 gain ||r|| from the rest point (1.6e-12 ||rest|| on rand04_stiff, below any printed
+  // digit), and once at rest the remainder is exact whatever the distance (advance_at_rest()).
+  static constexpr double kRestFloorMargin = 4;
+  // out = rest + E(dt) (x - rest): the solution from x at a rest point of the held b without
+  // sinusoids (E rest + F b = rest in exact arithmetic), without F's rounding at long dt (F b
+  // carries 1.2e-10 of ||rest|| over a held value's remainder ~1e-2 T on rand04_stiff's frozen tv
+  // loop, measured; E (x - rest) only the rounding of a vanishing transient). `out` may not
+  // alias x or rest.
+  void advance_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                       const Eigen::Ref<const Vector>& rest, Eigen::Ref<Vector> out);
+  // The same at a point inside a step, without touching the cache.
+  void evaluate_at_rest(double dt, const Eigen::Ref<const Vector>& x,
+                        const Eigen::Ref<const Vector>& rest, Eigen::Ref<Vector> out) const;
   // The next sub-step's length (see above), `since_jump` the time since b last changed.
   double substep(double since_jump) const;
   // The sub-step once at rest: +infinity (the rest of the stretch) without sinusoids.
   double rest_substep() const { return h_forcing_; }
 
-  // Spectral data of A_cl the sub-steps follow: rho(A_cl), max |Im lambda|, min |Re lambda|.
+  // Spectral data of A_cl the sub-steps follow: rho(A_cl), max |Im lambda|, min |Re lambda|
+  // over the modes with Re lambda != 0 (0 if none: no decay time caps the sub-steps).
   double spectral_radius() const { return rho_; }
   double fastest_rotation() const { return omega_; }
   double slowest_decay() const { return decay_; }
@@ -146,8 +177,9 @@ class LinearSegmentPropagator {
   struct Pair {
     double dt;
     Matrix E, F;
+    double floor_gain = -1;  // ||(I - D^{-1} E D)^{-1}||_2 (rest_floor()), -1 until needed
   };
-  const Pair& pair(double dt);
+  Pair& pair(double dt);
   Pair compute(double dt) const;
 
   Matrix A_cl_, A_balanced_;  // A_balanced_ = D^{-1} A_cl D, D = diag(D_) (powers of 2)
@@ -164,6 +196,7 @@ class LinearSegmentPropagator {
   double rho_ = 0, omega_ = 0, decay_ = 0, h_min_ = 0, h_max_ = 0, h_forcing_ = 0;
   std::vector<Pair> cache_;
   std::size_t victim_ = 0;
+  Vector scratch_;  // n entries: rest_floor(), advance_at_rest() (no allocation per call)
 };
 
 }  // namespace ptsim::simulation
