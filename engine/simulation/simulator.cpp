@@ -464,8 +464,8 @@ constexpr double kPtCtSlowToleranceCap = 1e-8;
 // loop turns at 3.6e8 rad per T (tests/data/random_plant_rand04_stiff.yaml under held noise) the
 // state settles within 1e-4 T of each jump to a rounding floor 2e-13 ||x*|| (balanced norm) from
 // the rest point, twice LinearSegmentPropagator::kAtRest, so each held value of 1e-2 T was
-// sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could not
-// interrupt (signals are read between runs). That floor is now the at-rest test's own
+// sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could not then
+// interrupt (signals were read between runs; now the run polls its stop request, set_stop). That floor is now the at-rest test's own
 // (LinearSegmentPropagator::rest_floor: ~6.6e4 sub-steps per held value there), and this limit
 // stays as the bound on a run whose sub-steps do not end (under sinusoids the at-rest test is
 // kAtRest alone). A run stops with solver_failure once its sub-steps exceed this many per allowed
