@@ -110,7 +110,7 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeSettings& setting
 // something of that run in it (the runs of a sweep depended on the thread count: the fast-mode
 // plant's CV_CONV_FAILURE moved between runs), and a run must depend on its own data only.
 void CvodeIntegrator::use_stiff(bool on) {
-  if (on && !(impl_->settings.stiff_alternative && !impl_->settings.bdf))
+  if (on && !can_use_stiff())
     throw std::logic_error("CvodeIntegrator: no stiff alternative was configured");
   if (on && impl_->active != impl_->stiff.get()) {
     if (impl_->stiff) {
@@ -128,6 +128,10 @@ void CvodeIntegrator::use_stiff(bool on) {
 }
 
 bool CvodeIntegrator::stiff_active() const { return impl_->active == impl_->stiff.get(); }
+
+bool CvodeIntegrator::can_use_stiff() const {
+  return impl_->settings.stiff_alternative && !impl_->settings.bdf;
+}
 
 CvodeIntegrator::~CvodeIntegrator() = default;
 

@@ -31,10 +31,12 @@ class CvodeIntegrator final : public Integrator {
   double last_step() const override;
   void dense(double s, Eigen::Ref<math::Vector> out, int derivative = 0) const override;
   const char* solver_name() const override { return "CVODE"; }
-  // The method of the next reset() on: BDF (settings.stiff_alternative required) or the
-  // configured one. Counters cover both.
+  // The method of the next reset() on: BDF (can_use_stiff() required) or the configured one.
+  // Counters cover both.
   void use_stiff(bool on);
   bool stiff_active() const;
+  // Whether a BDF alternative exists (settings.stiff_alternative with a configured Adams).
+  bool can_use_stiff() const;
 
  private:
   Counters counters() const override;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <stdexcept>
 
 namespace ptsim::simulation {
 
@@ -296,6 +297,25 @@ RotatingFrame* PolarIntegrator::active_frame() const {
   if (active_ == rotating_.get()) return frame_.get();
   if (active_ == scaled_.get()) return scaled_frame_.get();
   return nullptr;
+}
+
+CvodeIntegrator* PolarIntegrator::stiff_capable() const {
+  auto* cvode = dynamic_cast<CvodeIntegrator*>(active_);
+  return cvode && cvode->can_use_stiff() ? cvode : nullptr;
+}
+
+void PolarIntegrator::use_stiff(bool on) {
+  CvodeIntegrator* cvode = stiff_capable();
+  if (cvode) {
+    cvode->use_stiff(on);
+  } else if (on) {
+    throw std::logic_error("PolarIntegrator: the active integrator has no stiff alternative");
+  }
+}
+
+bool PolarIntegrator::stiff_active() const {
+  const CvodeIntegrator* cvode = stiff_capable();
+  return cvode && cvode->stiff_active();
 }
 
 void PolarIntegrator::reset(double s0, const Eigen::Ref<const Vector>& y0, double initial_step) {

@@ -213,6 +213,13 @@ class PolarIntegrator {
            (scaled_ ? scaled_->rhs_evaluations() : 0);
   }
   const Integrator& active() const { return *active_; }
+  // CvodeIntegrator's BDF alternative (CvodeSettings::stiff_alternative) of the active
+  // integrator, the one that steps: the fixed frame in the run's scale or in the law's (the
+  // rotating frame and the one-step method have none). Without one, can_use_stiff() is false,
+  // stiff_active() false and use_stiff(false) does nothing.
+  bool can_use_stiff() const { return stiff_capable() != nullptr; }
+  void use_stiff(bool on);
+  bool stiff_active() const;
   // The rotating frame's bound of max_i |u_i| / c over [s, end of the last step] (c the law's
   // normalisation; RotatingFrame::control_bound), +infinity in the fixed frame. The first call
   // after a step prepares it (RotatingFrame::bound_step).
@@ -233,6 +240,7 @@ class PolarIntegrator {
   std::unique_ptr<Integrator> scaled_;
   Integrator* active_ = nullptr;
   RotatingFrame* active_frame() const;  // the active frame's conversions (null: fixed)
+  CvodeIntegrator* stiff_capable() const;  // the active integrator if it can_use_stiff()
   Vector y_, z_, z_start_;  // z_start_: the frame's state at the last step's start
   bool bound_ready_ = false;
   mutable Vector z_dense_, dz_dense_;

@@ -218,7 +218,6 @@ class Simulator final : public RunSimulator {
   // Some of q2 lies outside range(B), no noise (simulator.cpp, "Unmatched disturbances near the
   // origin").
   bool unmatched_ = false;
-  CvodeIntegrator* polar_cvode_ = nullptr;  // the fixed frame's, when it may switch to BDF
 };
 
 // One run of make_simulator(spec) from x0 (x0 = 0 gives the zero solution, status settled at

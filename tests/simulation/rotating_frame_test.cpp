@@ -7,6 +7,7 @@
 #include <cmath>
 #include <algorithm>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -197,6 +198,77 @@ TEST(RotatingFrame, ConvertedDenseOutputAndItsDerivative) {
     integrator.dense(s - h, ym);
     for (int i = 0; i < 4; ++i) EXPECT_NEAR(dy[i], (yp[i] - ym[i]) / (2 * h), 1e-6) << s << " " << i;
   }
+}
+
+// The BDF alternative of the polar phase (CvodeSettings::stiff_alternative; simulator.cpp,
+// "Unmatched disturbances near the origin", Run::stiff_rest_point) belongs to the integrator that
+// steps. fxt from ||x0|| = 0.2 (k = c / ||x0|| = 5) steps in the fixed frame of the law's scale:
+// use_stiff switches that frame's CVODE and leaves the run-scale frame's alone (before, the
+// simulator held the run-scale frame's CVODE and switched it, and the law-scale frame that
+// stepped stayed on Adams). The reset of a run (use_stiff(false) after select) acts on the frame
+// selected. Ground truth for the BDF run: the same frame on Adams, both at rtol 1e-12 over
+// sigma in [0, 5] (rho from 0 to -4.9); measured 5.7e-11 apart (max over the components); 1e-8
+// leaves a factor of ~170, and a frame that did not integrate the loop is O(1) off.
+TEST(RotatingFrame, StiffSwitchActsOnTheFrameThatSteps) {
+  const auto d = design::paper_oscillator_design(1.0);
+  const auto c = HomogeneousCoordinates::from_design(d);
+  control::ControllerOptions options;
+  options.kind = control::ControllerKind::fxt;
+  const auto law = control::make_controller(options, c.gains);
+  const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
+  const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, 2));
+  PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+  IntegratorSettings defaults;
+  auto settings = cvode_settings(defaults, 4);
+  settings.stiff_alternative = true;
+  PolarIntegrator integrator(
+      loop, c, settings, false, std::make_unique<CvodeIntegrator>(loop, settings),
+      [&](OdeSystem& frame) { return std::make_unique<CvodeIntegrator>(frame, settings); });
+  const Vector x0 = (Vector(2) << 0.2, 0.0).finished();
+  const Vector xi0 = c.Phi_inv * x0;
+  const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+  auto ws = law->make_workspace();
+  law->reset(xi0, ws);
+  ASSERT_DOUBLE_EQ(ws.normalization, 1.0);
+  Vector y0(4);
+  y0 << 0.0, 0.0, xi0[0] / n0, xi0[1] / n0;
+  const double s_end = 5.0;
+  auto run = [&](bool stiff) {
+    loop.start_run(n0, true, 10.0, ws);
+    integrator.select(false, ws.normalization / n0);
+    EXPECT_FALSE(integrator.run_coordinates());  // the fixed frame in the law's scale
+    integrator.use_stiff(false);                 // a run's reset (Run::execute)
+    EXPECT_TRUE(integrator.can_use_stiff());
+    EXPECT_FALSE(integrator.stiff_active());
+    if (stiff) integrator.use_stiff(true);
+    EXPECT_EQ(integrator.stiff_active(), stiff);
+    integrator.reset(0.0, y0);
+    const long steps0 = integrator.steps();
+    while (integrator.s() < s_end) {
+      if (integrator.step(s_end) == Integrator::Outcome::failure) break;
+    }
+    EXPECT_EQ(integrator.s(), s_end);
+    return std::make_pair(Vector(integrator.y()), integrator.steps() - steps0);
+  };
+  const auto [adams, adams_steps] = run(false);
+  const auto [bdf, bdf_steps] = run(true);
+  EXPECT_LE((bdf - adams).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT(adams[1], -4.0);  // rho fell with sigma (measured -4.90)
+  // BDF (orders <= 5) stepped, not Adams (orders <= 12) again: on this smooth, non-stiff loop
+  // measured 712 steps against 200.
+  EXPECT_GT(bdf_steps, 2 * adams_steps);
+  // The run-scale frame was not switched; selecting it reads its own (configured) method.
+  integrator.select(false, 1.0);
+  EXPECT_TRUE(integrator.run_coordinates());
+  EXPECT_TRUE(integrator.can_use_stiff());
+  EXPECT_FALSE(integrator.stiff_active());
+  // Without an alternative in the active frame there is nothing to switch.
+  PolarIntegrator plain(loop, c, cvode_settings(defaults, 4), false,
+                        std::make_unique<CvodeIntegrator>(loop, cvode_settings(defaults, 4)));
+  EXPECT_FALSE(plain.can_use_stiff());
+  EXPECT_FALSE(plain.stiff_active());
+  plain.use_stiff(false);
+  EXPECT_THROW(plain.use_stiff(true), std::logic_error);
 }
 
 // The frame is a change of variables, exact for any state: where the loop is not the nominal
