@@ -146,6 +146,27 @@ TEST(RotatingFrame, FxtFromInsideTheUnitBallIsTheNominalRotationInItsOwnScale) {
   }
 }
 
+// The paper's oscillator under u_fxt from x0 = (0.2, 0), without disturbance or noise: ||x0|| < 1,
+// so the law's normalisation is c = 1 and k = c / ||x0|| = 5. Its polar loop, the run's polar
+// initial state y0 = (0, 0, xi0 / ||x0||) and the law's workspace after its reset.
+struct FxtOscillatorFromInside {
+  design::PrescribedTimeDesign d = design::paper_oscillator_design(1.0);
+  HomogeneousCoordinates c = HomogeneousCoordinates::from_design(d);
+  std::unique_ptr<control::Controller> law = [this] {
+    control::ControllerOptions options;
+    options.kind = control::ControllerKind::fxt;
+    return control::make_controller(options, c.gains);
+  }();
+  plant::MappedSignal q2{c.B, plant::Signal(plant::SignalSpec{}, 1)};
+  plant::MappedSignal q1{c.Phi_inv, plant::Signal(plant::SignalSpec{}, 2)};
+  PolarClosedLoop loop{c, *law, q2, q1, {}, 1e-12};
+  Vector xi0 = c.Phi_inv * (Vector(2) << 0.2, 0.0).finished();
+  double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
+  control::ControllerWorkspace ws = law->make_workspace();
+  Vector y0 = (Vector(4) << 0.0, 0.0, xi0[0] / n0, xi0[1] / n0).finished();
+  FxtOscillatorFromInside() { law->reset(xi0, ws); }
+};
+
 // The conversion from the frame's scale to the run's polar coordinates, on PolarIntegrator
 // directly (fxt from ||x0|| = 0.2, k = c / ||x0|| = 5): the polar state presented is on the run's
 // unit sphere (||theta|| = 1, rho = ln||x / ||x0|| ||_d of the state it stands for), and the
@@ -154,30 +175,17 @@ TEST(RotatingFrame, FxtFromInsideTheUnitBallIsTheNominalRotationInItsOwnScale) {
 // here) plus rounding ~1e-16 / h = 1e-11 (the interpolant is a polynomial in s composed with
 // the smooth conversion); 1e-6 leaves a factor of ~500, and a wrong a' shows at O(1).
 TEST(RotatingFrame, ConvertedDenseOutputAndItsDerivative) {
-  const auto d = design::paper_oscillator_design(1.0);
-  const auto c = HomogeneousCoordinates::from_design(d);
-  control::ControllerOptions options;
-  options.kind = control::ControllerKind::fxt;
-  const auto law = control::make_controller(options, c.gains);
-  const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
-  const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, 2));
-  PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+  FxtOscillatorFromInside f;
+  const auto& c = f.c;
   IntegratorSettings defaults;
   const auto settings = cvode_settings(defaults, 4);
-  PolarIntegrator integrator(loop, c, settings, true,
-                             std::make_unique<CvodeIntegrator>(loop, settings));
-  const Vector x0 = (Vector(2) << 0.2, 0.0).finished();
-  const Vector xi0 = c.Phi_inv * x0;
-  const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
-  auto ws = law->make_workspace();
-  law->reset(xi0, ws);
-  ASSERT_DOUBLE_EQ(ws.normalization, 1.0);
-  loop.start_run(n0, true, 10.0, ws);
-  integrator.select(true, ws.normalization / n0);
+  PolarIntegrator integrator(f.loop, c, settings, true,
+                             std::make_unique<CvodeIntegrator>(f.loop, settings));
+  ASSERT_DOUBLE_EQ(f.ws.normalization, 1.0);
+  f.loop.start_run(f.n0, true, 10.0, f.ws);
+  integrator.select(true, f.ws.normalization / f.n0);
   ASSERT_TRUE(integrator.rotating());
-  Vector y0(4);
-  y0 << 0.0, 0.0, xi0[0] / n0, xi0[1] / n0;
-  integrator.reset(0.0, y0);
+  integrator.reset(0.0, f.y0);
   ASSERT_EQ(integrator.step(1e6), Integrator::Outcome::step);
   const double s1 = integrator.s();
   ASSERT_GT(s1, 0.5);
@@ -210,39 +218,27 @@ TEST(RotatingFrame, ConvertedDenseOutputAndItsDerivative) {
 // sigma in [0, 5] (rho from 0 to -4.9); measured 5.7e-11 apart (max over the components); 1e-8
 // leaves a factor of ~170, and a frame that did not integrate the loop is O(1) off.
 TEST(RotatingFrame, StiffSwitchActsOnTheFrameThatSteps) {
-  const auto d = design::paper_oscillator_design(1.0);
-  const auto c = HomogeneousCoordinates::from_design(d);
-  control::ControllerOptions options;
-  options.kind = control::ControllerKind::fxt;
-  const auto law = control::make_controller(options, c.gains);
-  const plant::MappedSignal q2(c.B, plant::Signal(plant::SignalSpec{}, 1));
-  const plant::MappedSignal q1(c.Phi_inv, plant::Signal(plant::SignalSpec{}, 2));
-  PolarClosedLoop loop(c, *law, q2, q1, {}, 1e-12);
+  FxtOscillatorFromInside f;
+  auto& loop = f.loop;
+  const auto& c = f.c;
   IntegratorSettings defaults;
   auto settings = cvode_settings(defaults, 4);
   settings.stiff_alternative = true;
   PolarIntegrator integrator(
       loop, c, settings, false, std::make_unique<CvodeIntegrator>(loop, settings),
       [&](OdeSystem& frame) { return std::make_unique<CvodeIntegrator>(frame, settings); });
-  const Vector x0 = (Vector(2) << 0.2, 0.0).finished();
-  const Vector xi0 = c.Phi_inv * x0;
-  const double n0 = std::sqrt(xi0.dot(c.gains.PT * xi0));
-  auto ws = law->make_workspace();
-  law->reset(xi0, ws);
-  ASSERT_DOUBLE_EQ(ws.normalization, 1.0);
-  Vector y0(4);
-  y0 << 0.0, 0.0, xi0[0] / n0, xi0[1] / n0;
+  ASSERT_DOUBLE_EQ(f.ws.normalization, 1.0);
   const double s_end = 5.0;
   auto run = [&](bool stiff) {
-    loop.start_run(n0, true, 10.0, ws);
-    integrator.select(false, ws.normalization / n0);
+    loop.start_run(f.n0, true, 10.0, f.ws);
+    integrator.select(false, f.ws.normalization / f.n0);
     EXPECT_FALSE(integrator.run_coordinates());  // the fixed frame in the law's scale
     integrator.use_stiff(false);                 // a run's reset (Run::execute)
     EXPECT_TRUE(integrator.can_use_stiff());
     EXPECT_FALSE(integrator.stiff_active());
     if (stiff) integrator.use_stiff(true);
     EXPECT_EQ(integrator.stiff_active(), stiff);
-    integrator.reset(0.0, y0);
+    integrator.reset(0.0, f.y0);
     const long steps0 = integrator.steps();
     while (integrator.s() < s_end) {
       if (integrator.step(s_end) == Integrator::Outcome::failure) break;
