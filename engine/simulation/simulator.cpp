@@ -158,17 +158,23 @@ constexpr int kMaxTailTurns = 64;
 //     |d rho/d sigma| < kRestPointRate (the nominal loop has -1, eq. PT_hom_control's proof) for
 //     kRestPointSteps steps in a row, the run restarts the polar phase on BDF (CVODE, dense
 //     Jacobian by difference quotients) and keeps it to the end: the rest point regime does not
-//     end before the horizon. BDF in the frame that steps (PolarIntegrator::use_stiff): the run's
-//     scale, or the law's for fxt at c / ||x0|| >= kUnmatchedLawScaleRatio. There the audit's
-//     ten-integrator chain (T = 100, 1.7e10; tests/simulation/disturbed_law_scale_test.cpp)
-//     leaves its rest point after each zero of q2 for a non-stiff excursion (|d rho/d sigma| ~60,
-//     up to ||x|| = 25), where BDF costs ~3x Adams: 60,188 steps with BDF from t = 41.7, 36,240
-//     on Adams throughout (t in [41.7, 62], at rest: 1,080 against 2,915; [62.8, 70]: 10,436
-//     against 2,694; 44,528 before, when the switch went to the idle run-scale integrator but
-//     restarted this one). Switching back to Adams once
-//     d rho/d sigma > 2 for kRestPointSteps steps gave it 30,478 but cost the run-scale cells
-//     (the oscillator's fxt at T = 100 7,656 -> 13,859, the DC motor's 153,599 -> 188,665 steps;
-//     2026-12-25), so the switch stays one-way.
+//     end before the horizon. Only in the fixed frame of the run's scale (the one integrator
+//     with a BDF alternative, PolarIntegrator::can_use_stiff): fxt's fixed frame in the law's
+//     scale (c / ||x0|| >= kUnmatchedLawScaleRatio) keeps Adams. Measured on the one audit cell
+//     that frame takes with an unmatched q2, the ten-integrator chain (T = 100, ratio 1.7e10;
+//     tests/simulation/disturbed_law_scale_test.cpp): it leaves its rest point after each zero
+//     of q2 for a non-stiff excursion (|d rho/d sigma| ~60, up to ||x|| = 25), where BDF costs
+//     ~3x Adams: 60,188 steps with BDF from t = 41.7 on, 36,240 on Adams throughout (t in
+//     [41.7, 62], at rest: 1,080 against 2,915; [62.8, 70]: 10,436 against 2,694; 44,528 until
+//     2026-12-25, when the switch went to the idle run-scale integrator but restarted this one).
+//     Switching back to Adams once d rho/d sigma > 2 for kRestPointSteps steps gave the chain
+//     30,478 but cost the run-scale cells (the oscillator's fxt at T = 100 7,656 -> 13,859, the
+//     DC motor's 153,599 -> 188,665 steps), so the switch stays one-way. The other cell of that
+//     frame, rand04_stiff (tools/plant_audit.py --random-plants 20 --seed 2, ratio 1.06e6),
+//     reaches the step limit either way (t = 0.093 on Adams, 0.114 with BDF: BDF's step at the
+//     rest point does not follow the tolerance, rtol 1e-12 / 1e-10 / 1e-8 -> t = 0.114 / 0.116
+//     / 0.136; max order 2 got to t = 0.42: likely BDF's stability on its lightly damped modes
+//     turning at 364 rad per T).
 //   * The passage through x = 0. Where q2 crosses zero, r* falls linearly and the state follows
 //     it down to the arrival at r = eps_a (at t ~ t0 - 1e-11 for a zero t0 of q2), then the origin
 //     logic (Run::arrival: no equivalent control for an unmatched q2 != 0, so it leaves at once in
@@ -216,8 +222,8 @@ constexpr double kUnmatchedPart = 1e-12;
 // ten-integrator chain) took 9,364 -> 2,501, 100,813 -> 15,087, 5,029 -> 881, 4,217 -> 1,342
 // steps and the step limit (t = 6.45) -> 49,171 (settled); unmatched, the same plants at 1.6e3 to
 // 2.6e4 reached the step limit in it (8,722 / 153,599 / 7,656 / 9,509 steps in the run's scale),
-// only the chain at 1.7e10 gained (the step limit at t = 5.28 -> 44,528 steps; 60,188 since the
-// rest point's BDF acts on this frame, "Unmatched disturbances near the origin"). The 4x2 plant's
+// only the chain at 1.7e10 gained (the step limit at t = 5.28 -> 44,528 steps; 36,240 since this
+// frame no longer restarts at the rest point, "Unmatched disturbances near the origin"). The 4x2 plant's
 // fxt under its unmatched q2 (ratio 3.0, tests/simulation/unmatched_disturbance_test.cpp) and
 // every T = 1 cell but the fast-mode plant's stay in the run's scale.
 constexpr double kMatchedLawScaleRatio = 1e3;
@@ -752,14 +758,14 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
     }
     return std::make_unique<ErkIntegrator>(system, erk);
   };
-  // CVODE in either fixed frame, with BDF to switch to at an unmatched run's rest point
-  // (Run::stiff_rest_point) in whichever of them steps: the run's scale or the law's.
-  CvodeSettings polar = settings;
-  polar.stiff_alternative = unmatched_ && !settings.bdf;
   std::unique_ptr<Integrator> fixed_frame;
   if (one_step && !settings.bdf) {
     fixed_frame = polar_erk(*loop_);
   } else {
+    // BDF to switch to at an unmatched run's rest point (Run::stiff_rest_point), in this frame
+    // only ("Unmatched disturbances near the origin": the law-scale frame below keeps Adams).
+    CvodeSettings polar = settings;
+    polar.stiff_alternative = unmatched_ && !settings.bdf;
     fixed_frame = std::make_unique<CvodeIntegrator>(*loop_, polar);
   }
   // fxt from ||x0|| < 1 is homogeneous in x / c with c = 1, not in x / ||x0||: the fixed frame
@@ -773,7 +779,7 @@ Simulator::Simulator(const ClosedLoopSpec& spec, const Matrix& disturbance_map)
   if (options.kind == control::ControllerKind::fxt) {
     scaled = [&](OdeSystem& frame) -> std::unique_ptr<Integrator> {
       if (one_step && !settings.bdf) return polar_erk(frame);
-      return std::make_unique<CvodeIntegrator>(frame, polar);
+      return std::make_unique<CvodeIntegrator>(frame, settings);
     };
   }
   integrator_ = std::make_unique<PolarIntegrator>(
@@ -1319,8 +1325,8 @@ Simulator::Run::Next Simulator::Run::polar_phase() {
   }
 }
 
-// Whether the polar phase of an unmatched run (the fixed frame on CVODE, in the run's scale or
-// the law's: PolarIntegrator::can_use_stiff) has reached the moving rest point, where Adams is
+// Whether the polar phase of an unmatched run (the fixed frame on CVODE in the run's scale:
+// PolarIntegrator::can_use_stiff) has reached the moving rest point, where Adams is
 // stability-bound (kRestPointRate): if so, BDF in that frame from the restart the caller makes
 // on, for the rest of the run.
 bool Simulator::Run::stiff_rest_point() {

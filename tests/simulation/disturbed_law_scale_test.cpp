@@ -5,7 +5,7 @@
 // 1e-2 ||x0|| / T sin(5 t / T) on every component, horizon 2 T), c / ||x0|| = 1.7e10: in the run's
 // scale both stopped at the step limit (200,000 steps at t = 6.45 / 5.28, h_sigma ~1e-15); in the
 // law's scale the matched run settles in 49,171 steps and the unmatched one reaches the horizon in
-// 44,528 (2026-12-25; 60,188 with BDF from its rest point on, below).
+// 44,528 (2026-12-25; 36,240 since this frame keeps Adams at the rest point, below).
 // Reference (matched): scipy's DOP853 in physical time on the plant's coordinates with the law
 // evaluated in Python (tools/disturbed_reference.py's Law, no engine code), rtol 1e-13, atol
 // 1e-60 (rtol 1e-12 agrees to 8.6e-10 absolute, 2e-12 of the scale); the values below are its x at
@@ -95,10 +95,11 @@ TEST(DisturbedLawScale, TenIntegratorChainFxtUnderUnmatchedQ2ReachesTheHorizon) 
   Simulator sim(spec);
   const auto res = sim.run(e1(10), 1);
   ASSERT_EQ(res.status, RunStatus::not_settled) << res.message;  // q2 outside range(B)
-  // Measured 60,188 (the step limit at t = 5.28 in the run's scale; 44,528 in this frame while the
-  // rest point's switch to BDF went to the idle run-scale integrator, simulator.cpp
-  // "Unmatched disturbances near the origin": BDF from t = 41.7 to the horizon now).
-  EXPECT_LE(res.steps, 70000);
+  // Measured 36,240 on Adams throughout (the step limit at t = 5.28 in the run's scale; 44,528
+  // while the rest point's switch went to the idle run-scale integrator but restarted this one,
+  // 60,188 with BDF from the rest point on: simulator.cpp "Unmatched disturbances near the
+  // origin"). The bound 40,000 (10 % over) fails on either of those.
+  EXPECT_LE(res.steps, 40000);
   ASSERT_GT(res.t.size(), 0);
   EXPECT_EQ(res.t[res.t.size() - 1], spec.horizon);
   EXPECT_TRUE(res.x.allFinite());
