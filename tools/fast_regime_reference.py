@@ -121,22 +121,26 @@ def main():
                       events=[arrived, held_end], dense_output=True)
         grid = np.unique(np.concatenate([np.linspace(u, v, 17) for u, v in zip(s.t[:-1], s.t[1:])]))
         ys = s.sol(grid)
-        err = np.linalg.norm(ys[1:].T - s_true.sol(a + ys[0]).T, axis=1)
+        err = np.linalg.norm(ys[1:].T - s_true.sol(ys[0]).T, axis=1)
         return s, err
 
-    # Ground truth per held value: Radau at truth_rtol over the whole held value.
+    # Ground truth per held value: Radau at truth_rtol over the whole held value. Every held value
+    # is integrated in its own time t - t_k (the loop is autonomous between jumps): in t itself
+    # the steps near x_hat = 0 fell below the spacing of the doubles at t_k (Radau failed at
+    # t = 27 on the double integrator, fxt, T = 100, noise 1e-6 ||x0|| held 1e-2 T, where the
+    # transient passes within ~2e-9 of the law's singular point).
     truth = []
     engine_error = 0.0
     for a, b, xk, q1, inside in values:
         xh0 = xk + q1
         rhs = field(q1)
-        s = solve_ivp(rhs, (a, b), xh0, method="Radau", rtol=args.truth_rtol,
+        s = solve_ivp(rhs, (0.0, b - a), xh0, method="Radau", rtol=args.truth_rtol,
                       atol=1e-3 * args.truth_rtol * np.linalg.norm(xh0), dense_output=True)
         if not s.success:
             sys.exit("truth failed at t = %g: %s" % (a, s.message))
         x_star = s.y[:, -1]
         truth.append((s, x_star))
-        ref = s.sol(t[inside]).T - q1
+        ref = s.sol(t[inside] - a).T - q1
         engine_error = max(engine_error, float(np.max(np.linalg.norm(x[inside] - ref, axis=1))) / n0)
     print("%s held %g: %d held values from t = %g; engine worst error at the samples %.2e ||x0||"
           % (kind, period, len(values), args.t_from, engine_error))
@@ -157,11 +161,11 @@ def main():
                 if method.endswith("/s"):
                     s, err = regularised(method[:-2], q1, a, b, xh0, rtol, x_star, scale, s_true)
                 else:
-                    s = solve_ivp(field(q1), (a, b), xh0, method=method, rtol=rtol,
+                    s = solve_ivp(field(q1), (0.0, b - a), xh0, method=method, rtol=rtol,
                                   atol=1e-3 * rtol * np.linalg.norm(xh0), events=arrived,
                                   dense_output=True)
-                    pts = inside[t[inside] <= s.t[-1]]
-                    err = (np.linalg.norm(s.sol(t[pts]).T - s_true.sol(t[pts]).T, axis=1)
+                    pts = inside[t[inside] - a <= s.t[-1]]
+                    err = (np.linalg.norm(s.sol(t[pts] - a).T - s_true.sol(t[pts] - a).T, axis=1)
                            if len(pts) else np.zeros(1))
                 if not s.success:
                     sys.exit("%s at rtol %g failed at t = %g: %s" % (method, rtol, a, s.message))
