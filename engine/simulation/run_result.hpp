@@ -87,8 +87,8 @@ inline bool reached_horizon(RunStatus s) {
 
 // A failed run (solver_failure, event_limit) or an interrupted one stopped before the horizon:
 // sets the statistics it did not reach to NaN, so that no number of such a run reads as a result
-// (a final residual of 0 looks perfect). Called where results leave the engine: the run and replay commands and the
-// sweep's row conversion.
+// (a final residual of 0 looks perfect). Called where results leave the engine: the run and
+// replay commands and the sweep's row conversion.
 inline void clear_unreached_statistics(RunResult& r) {
   if (reached_horizon(r.status)) return;
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

@@ -223,9 +223,9 @@ constexpr double kUnmatchedPart = 1e-12;
 // steps and the step limit (t = 6.45) -> 49,171 (settled); unmatched, the same plants at 1.6e3 to
 // 2.6e4 reached the step limit in it (8,722 / 153,599 / 7,656 / 9,509 steps in the run's scale),
 // only the chain at 1.7e10 gained (the step limit at t = 5.28 -> 44,528 steps; 36,240 since this
-// frame no longer restarts at the rest point, "Unmatched disturbances near the origin"). The 4x2 plant's
-// fxt under its unmatched q2 (ratio 3.0, tests/simulation/unmatched_disturbance_test.cpp) and
-// every T = 1 cell but the fast-mode plant's stay in the run's scale.
+// frame no longer restarts at the rest point, "Unmatched disturbances near the origin"). The 4x2
+// plant's fxt under its unmatched q2 (ratio 3.0, tests/simulation/unmatched_disturbance_test.cpp)
+// and every T = 1 cell but the fast-mode plant's stay in the run's scale.
 constexpr double kMatchedLawScaleRatio = 1e3;
 constexpr double kUnmatchedLawScaleRatio = 1e6;
 
@@ -481,8 +481,9 @@ constexpr double kPtCtSlowToleranceCap = 1e-8;
 // loop turns at 3.6e8 rad per T (tests/data/random_plant_rand04_stiff.yaml under held noise) the
 // state settles within 1e-4 T of each jump to a rounding floor 2e-13 ||x*|| (balanced norm) from
 // the rest point, twice LinearSegmentPropagator::kAtRest, so each held value of 1e-2 T was
-// sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could not then
-// interrupt (signals were read between runs; now the run polls its stop request, set_stop). That floor is now the at-rest test's own
+// sub-stepped at 1/64 turn: ~3.7e7 sub-steps per hold, a run of hours that `ptsim run` could
+// not then interrupt (signals were read between runs; now the run polls its stop request,
+// set_stop). That floor is now the at-rest test's own
 // (LinearSegmentPropagator::rest_floor: ~6.6e4 sub-steps per held value there), and this limit
 // stays as the bound on a run whose sub-steps do not end (under sinusoids the at-rest test is
 // kAtRest alone). A run stops with solver_failure once its sub-steps exceed this many per allowed
