@@ -200,17 +200,23 @@ TEST(Reliability, SigtermStopsTheCurrentRunWithEverythingWritten) {
   std::remove(out.c_str());
 }
 
-// SIGINT in the middle of one long run: the frozen tv loop of rand04_stiff under held noise
-// sub-steps its rest point's rounding floor (simulator.cpp, kLinearSubstepsPerStep): 2e8
-// sub-steps from t ~ 1, ~60 s of CPU before its solver_failure (2026-12-25; before the stop
-// request `ptsim run` waited for all of it). Now the run ends within a poll (~1 ms), is written
+// SIGINT in the middle of one long run: the frozen tv loop of rand04_stiff under held noise over
+// a horizon of 50 T sub-steps each held value to its rest point's rounding floor (~6.6e4 sub-steps
+// per held value, LinearSegmentPropagator::rest_floor): ~1.3 s of CPU per T after T (measured
+// 2026-12-25: t = 5.97 after 8 s), over a minute in all (the horizon 2 T of the shipped file
+// takes 1.7 s, too short to be sure of signalling it mid-run; before the stop request `ptsim run`
+// waited for all of it). Now the run ends within a poll (~1 ms), is written
 // with status interrupted and its samples up to the t of its message, and the command exits 1.
 // The child runs 0.5 s after its file exists (set-up done: the run has begun), then is signalled.
 TEST(Reliability, SigintEndsALongRunAtOnceWithItsSamplesWritten) {
   const std::string scenario = reliability_temp_path("long_run.yaml");
   {
     std::ifstream in(kSource + "/tests/data/random_plant_rand04_stiff.yaml");
-    std::ofstream(scenario) << in.rdbuf() << "noise: {kind: random, amplitude: 0.001, period: 0.01}\n";
+    std::string text;
+    for (std::string line; std::getline(in, line);)
+      text += (line == "horizon: 2.0" ? std::string("horizon: 50.0") : line) + "\n";
+    ASSERT_NE(text.find("horizon: 50.0"), std::string::npos);
+    std::ofstream(scenario) << text << "noise: {kind: random, amplitude: 0.001, period: 0.01}\n";
   }
   const std::string out = reliability_temp_path("long_run.h5");
   long slices = 0;
@@ -228,7 +234,7 @@ TEST(Reliability, SigintEndsALongRunAtOnceWithItsSamplesWritten) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count();
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 1);
-  // The run had ~60 s of CPU left; the stop, the last write and the exit take milliseconds. The
+  // The run had over a minute of CPU left; the stop, the last write and the exit take milliseconds. The
   // CPU time is the measure (independent of the machine's load), the wall clock a loose bound.
   EXPECT_LT(cpu_at_exit - cpu_at_signal, 0.2);
   EXPECT_LT(wall, 2.0);
@@ -239,7 +245,7 @@ TEST(Reliability, SigintEndsALongRunAtOnceWithItsSamplesWritten) {
   ASSERT_NE(pos, std::string::npos) << attrs.out;
   const double t_stop = std::stod(attrs.out.substr(pos + 19));
   EXPECT_GT(t_stop, 0.0);
-  EXPECT_LT(t_stop, 2.0);  // the horizon
+  EXPECT_LT(t_stop, 50.0);  // the horizon
   // The samples (output.sample_period 0.001 from t = 0) up to t_stop: floor(1000 t_stop) + 1 of
   // them (t_stop printed to 6 digits: +-1).
   const auto header = run_process("h5dump -H -d /runs/0/t " + out);

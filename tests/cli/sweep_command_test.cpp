@@ -263,9 +263,11 @@ TEST(SweepCommand, SigtermExitsOneWithEveryCompletedChunkAndTheFileClosed) {
 }
 
 // A run in progress when the signal comes: the frozen tv loop of rand04_stiff under held noise
-// (cell 1; simulator.cpp, kLinearSubstepsPerStep) sub-steps until max_steps 2000 x 1000, ~0.8 s
-// of CPU in all before its solver_failure (2026-12-25; cell 0 without noise is cheap). Signalled
-// 0.2 s after the cheap row is written, the long run ends within a poll (~1 ms) and is not a row:
+// (cell 1; simulator.cpp, kLinearSubstepsPerStep) sub-steps until max_steps 5000 x 1000, short
+// of the 6.2e6 its horizon needs since the at-rest floor (LinearSegmentPropagator::rest_floor):
+// 1.32 s of CPU on an idle machine before its solver_failure (2026-12-25; cell 0 without noise
+// is cheap). At max_steps 2000 it took 0.56 s and once ended before the signal in CI: 1.32 s
+// leaves it ~1 s after the signal. Signalled 0.2 s after the cheap row is written, the long run ends within a poll (~1 ms) and is not a row:
 // its unit (chunk size 1) stays to --resume, which recomputes it, and the file then equals an
 // uninterrupted sweep's bitwise. Before the stop request the sweep waited for the whole run.
 TEST(SweepCommand, SignalEndsARunInProgressAndResumeRecomputesIt) {
@@ -275,7 +277,7 @@ TEST(SweepCommand, SignalEndsARunInProgressAndResumeRecomputesIt) {
     for (std::string line; std::getline(in, line);)
       if (line.rfind("integrator:", 0) != 0 && line.rfind("output:", 0) != 0) text += line + "\n";
   }
-  text += "integrator: {max_steps: 2000}\nnoise: {kind: random, amplitude: 0.001, period: 0.01}\n"
+  text += "integrator: {max_steps: 5000}\nnoise: {kind: random, amplitude: 0.001, period: 0.01}\n"
           "sweep:\n  runs_per_cell: 1\n  seed: 5\n  initial_state:\n"
           "    magnitude: {kind: fixed, value: 1.0}\n  grid:\n    noise_amplitude: [0, 1.0e-3]\n";
   const std::string yaml = write_scenario("long_run.yaml", text);
@@ -298,7 +300,7 @@ TEST(SweepCommand, SignalEndsARunInProgressAndResumeRecomputesIt) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count();
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 1);
-    // The long run had >= 0.3 s of CPU left; the stop, the statistics and the exit take
+    // The long run had ~1 s of CPU left; the stop, the statistics and the exit take
     // milliseconds (CPU time: independent of the machine's load; the wall clock a loose bound).
     EXPECT_LT(cpu_at_exit - cpu_at_signal, 0.1);
     EXPECT_LT(wall, 1.5);

@@ -86,13 +86,16 @@ def test_sweep_is_interruptible_and_resumable(tmp_path, ptsim_exe):
         assert same(a[name], b[name]), name
 
 
-# ptsim.run in the middle of one long run (the frozen tv loop of rand04_stiff under held noise,
-# ~60 s of CPU: tests/cli/reliability_test.cpp, SigintEndsALongRunAtOnceWithItsSamplesWritten):
+# ptsim.run in the middle of one long run (the frozen tv loop of rand04_stiff under held noise over
+# a horizon of 50 T, over a minute of CPU: tests/cli/reliability_test.cpp,
+# SigintEndsALongRunAtOnceWithItsSamplesWritten):
 # Ctrl-C ends the run within the stop request's check of the signal (module.cpp, kSignalCheck:
 # 50 ms), the run is in the file with status interrupted, and KeyboardInterrupt is raised.
 RUN_CHILD = CHILD_FRAME % (
     "import ptsim\n"
-    "text = open({scenario!r}).read() + 'noise: {{kind: random, amplitude: 0.001, period: 0.01}}\\n'\n"
+    "text = open({scenario!r}).read().replace('horizon: 2.0\\n', 'horizon: 50.0\\n')\n"
+    "assert 'horizon: 50.0' in text\n"
+    "text += 'noise: {{kind: random, amplitude: 0.001, period: 0.01}}\\n'\n"
     "print('started', flush=True)",
     "ptsim.run(text, {path!r})")
 
@@ -107,11 +110,11 @@ def test_run_is_interruptible_inside_a_run(tmp_path, source_dir):
     while not os.path.exists(path):  # the file is created once the set-up is done
         assert time.monotonic() < deadline and child.poll() is None, child.stderr.read()
         time.sleep(0.02)
-    time.sleep(0.5)  # in the run (t ~ 1 after ~0.3 s; its sub-steps go on for ~60 s)
+    time.sleep(0.5)  # in the run (t ~ 1 after ~0.3 s; its sub-steps go on for over a minute)
     child.send_signal(signal.SIGINT)
     sent = time.monotonic()
     out, err = child.communicate(timeout=STOP_TIMEOUT)
-    # The run had ~60 s of CPU left; 5 s leaves room for a loaded machine.
+    # The run had over a minute of CPU left; 5 s leaves room for a loaded machine.
     assert time.monotonic() - sent < 5
     assert child.returncode == 3 and out.strip() == "KeyboardInterrupt", (out, err)
     with h5py.File(path, "r") as f:
@@ -120,7 +123,7 @@ def test_run_is_interruptible_inside_a_run(tmp_path, source_dir):
         message = run.attrs["message"]
         message = message.decode() if isinstance(message, bytes) else message
         t_stop = float(message.split("interrupted at t = ")[1])
-        assert 0 < t_stop < 2
+        assert 0 < t_stop < 50  # the horizon
         # Its samples (sample_period 0.001 from 0) up to t_stop (printed to 6 digits: +-1).
         assert abs(len(run["t"]) - (np.floor(1000 * t_stop) + 1)) <= 1
         assert run["t"][-1] <= t_stop * (1 + 1e-5)
